@@ -1,0 +1,1 @@
+"""The counterfactual scenario DSL (YAML scenario files compiled onto Scenes)."""

@@ -1,0 +1,1 @@
+"""Running scenarios: factual vs counterfactual diffs, studies, golden files."""

@@ -1,0 +1,1 @@
+"""XHGP: explainable heterograph motion prediction, its data and its counterfactual laboratory."""

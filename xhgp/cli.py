@@ -1,0 +1,199 @@
+"""The `xhgp` command line: thin sub-commands over functions you can also call from Python."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from xhgp.errors import UserError
+
+EPILOG = """\
+Every command that reads data takes --dataroot/--version and defaults to the shipped demo town
+(v1.0-mini, unpacked on first use into ~/.cache/xhgp or $XHGP_CACHE).
+"""
+
+
+def _add_data_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--dataroot",
+        default=None,
+        help="nuScenes-format dataroot (real nuScenes or `xhgp synth` output); default: the demo town",
+    )
+    p.add_argument(
+        "--version",
+        default=None,
+        help="table directory inside the dataroot, e.g. v1.0-mini, v1.0-trainval (default: the only one)",
+    )
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {value}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="xhgp",
+        description="XHGP counterfactual laboratory: explainable heterograph motion prediction on nuScenes-format data.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser(
+        "synth",
+        help="simulate the synthetic town with SUMO and write it as a nuScenes-format dataroot",
+        description=(
+            "Build the town's road network, simulate cars, trucks, buses, bicycles, motorcycles and pedestrians "
+            "at 0.5 s with SUMO, cut 20 s scenes that follow an ego car, and write the 13 nuScenes v1.0 tables, "
+            "the map expansion 1.3 files and maps/prediction/prediction_scenes.json. The same seed gives "
+            "byte-identical files. Needs the synth extra (pip install 'xhgp[synth]')."
+        ),
+    )
+    p.add_argument("--out", required=True, type=Path, help="output dataroot (must not exist, or be empty)")
+    p.add_argument(
+        "--seed",
+        type=_positive_int,
+        default=None,
+        help="random seed of the traffic (default 0; with --demo, 7: the shipped demo's seed)",
+    )
+    p.add_argument(
+        "--version", default="v1.0-trainval", help="name of the table directory (default v1.0-trainval)"
+    )
+    from xhgp.synth.pipeline import DEFAULT_SCENES
+
+    for split, n in DEFAULT_SCENES.items():
+        p.add_argument(
+            f"--{split.replace('_', '-')}-scenes",
+            type=_positive_int,
+            default=n,
+            dest=f"scenes_{split}",
+            metavar="N",
+            help=f"scenes in the {split} split (default {n})",
+        )
+    p.add_argument(
+        "--demo",
+        action="store_true",
+        help="build the demo set instead: 10 mini scenes chosen to hold the paper's situations",
+    )
+    p.add_argument(
+        "--archive",
+        type=Path,
+        default=None,
+        help="also pack the dataroot into this reproducible .tar.xz (how the shipped demo is made)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_synth)
+
+    p = sub.add_parser(
+        "demo",
+        help="load a dataset (the demo town by default), draw a scene and write a summary",
+        description="Load the dataset through nuscenes-devkit, draw one prediction sample and summarise the tables, "
+        "splits and map layers into OUT/summary.md and OUT/summary.json.",
+    )
+    _add_data_args(p)
+    p.add_argument(
+        "--out", type=Path, default=Path("outputs/demo"), help="output directory (default outputs/demo)"
+    )
+    p.add_argument(
+        "--token",
+        default=None,
+        help="prediction token INSTANCE_SAMPLE to draw (default: one in a roundabout, else the first)",
+    )
+    p.set_defaults(func=cmd_demo)
+    return parser
+
+
+def cmd_synth(args: argparse.Namespace) -> int:
+    from xhgp.synth.pipeline import SynthSettings, synthesize
+
+    if args.demo:
+        from xhgp.synth.demo_builder import build_demo
+
+        situations = build_demo(args.out, seed=7 if args.seed is None else args.seed, progress=not args.quiet)
+        result = {"dataroot": str(args.out), "situations": situations}
+    else:
+        scenes = {k[len("scenes_") :]: v for k, v in vars(args).items() if k.startswith("scenes_")}
+        result = synthesize(
+            args.out,
+            SynthSettings(seed=args.seed or 0, scenes=scenes, version=args.version),
+            progress=not args.quiet,
+        )
+    if args.archive:
+        from xhgp.synth.demo_builder import pack
+
+        pack(args.out, args.archive)
+        result["archive"] = str(args.archive)
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from xhgp.data.dataset import open_nuscenes
+    from xhgp.data.summary import summarize_dataset, summary_markdown
+    from xhgp.viz.sample_view import render_sample
+    from xhgp.viz.scene_picker import pick_token
+
+    nusc = open_nuscenes(args.dataroot, args.version)
+    summary = summarize_dataset(nusc)
+    token = args.token or pick_token(nusc)
+    instance, sample = _split_token(nusc, token)
+    args.out.mkdir(parents=True, exist_ok=True)
+    from nuscenes.map_expansion.map_api import NuScenesMap
+
+    location = nusc.get("log", nusc.get("scene", nusc.get("sample", sample)["scene_token"])["log_token"])[
+        "location"
+    ]
+    picture = render_sample(
+        nusc,
+        NuScenesMap(nusc.dataroot, location),
+        sample,
+        args.out / "scene.png",
+        focal_instance=instance,
+        title=f"{token[:8]}…_{sample[:8]}… ({location})",
+    )
+    summary["picture"] = {"token": token, "path": str(picture)}
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    (args.out / "summary.md").write_text(summary_markdown(summary))
+    print(summary_markdown(summary))
+    print(f"wrote {picture}, {args.out / 'summary.md'} and {args.out / 'summary.json'}")
+    return 0
+
+
+def _split_token(nusc, token: str) -> tuple[str, str]:
+    parts = token.split("_")
+    if len(parts) != 2:
+        raise UserError(f"--token {token!r}: expected INSTANCE_SAMPLE (two tokens joined by one underscore)")
+    instance, sample = parts
+    try:
+        nusc.get("instance", instance)
+        nusc.get("sample", sample)
+    except KeyError:
+        raise UserError(
+            f"--token {token!r}: no such instance or sample in {nusc.dataroot} ({nusc.version})"
+        ) from None
+    return instance, sample
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except UserError as exc:
+        print(f"xhgp {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"xhgp {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""The synthetic town: a SUMO simulation exported in nuScenes format."""

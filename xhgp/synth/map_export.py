@@ -1,0 +1,392 @@
+"""SUMO network -> nuScenes map expansion 1.3 (the town's map, in the `singapore-onenorth` canvas).
+
+SUMO normal lanes become `lane` records and junction-internal lanes `lane_connector` records, each with an
+`arcline_path_3` centreline and a `connectivity` entry. Around them: `drivable_area` (roads and junctions
+less their walking areas), `road_segment` (one per road, one per junction with `is_intersection`),
+`road_block` (one per direction), `ped_crossing`, `walkway`, `stop_line` (typed by the junction's control),
+`traffic_light`, `lane_divider` and `road_divider`.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+
+from shapely import ops
+from shapely.geometry import LineString, Point, Polygon
+
+from xhgp.synth import town
+from xhgp.synth.map_records import MapRecords, arcline_paths
+from xhgp.synth.sumo_tools import require_sumolib
+from xhgp.synth.tokens import make_token
+
+VEHICLE_CLASSES = ("passenger", "truck", "bus", "motorcycle", "bicycle")
+STOP_LINE_DEPTH_M = 1.0
+LAYOUT_EDGE_ENDS = {f"{a}{b}": (a, b) for a, b in (*town.AVENUE, *town.STREETS)} | {
+    f"{b}{a}": (b, a) for a, b in (*town.AVENUE, *town.STREETS)
+}
+
+
+def _is_vehicular(lane) -> bool:
+    return any(lane.allows(c) for c in VEHICLE_CLASSES)
+
+
+def _lane_polygon(lane) -> Polygon:
+    line = LineString(lane.getShape())
+    return line.buffer(lane.getWidth() / 2.0, cap_style="flat", join_style="mitre", mitre_limit=3.0)
+
+
+def _walkingarea_polygon(lane) -> Polygon:
+    shape = Polygon(lane.getShape())
+    return shape if shape.is_valid else shape.buffer(0)
+
+
+def _end_strip(lane, depth: float, offset_from_end: float = 0.0) -> Polygon:
+    """A rectangle across the lane, `depth` long, ending `offset_from_end` before the lane's end."""
+    line = LineString(lane.getShape())
+    end = max(line.length - offset_from_end, 0.0)
+    piece = ops.substring(line, max(end - depth, 0.0), end)
+    return piece.buffer(lane.getWidth() / 2.0, cap_style="flat")
+
+
+def _road_key(edge_id: str) -> str:
+    """Undirected road name of a normal edge (split pieces `B0B1.-40` belong to road `B0-B1`)."""
+    base = edge_id.split(".")[0]
+    if base in LAYOUT_EDGE_ENDS:
+        a, b = sorted(LAYOUT_EDGE_ENDS[base])
+        return f"{a}-{b}"
+    return base  # ring edges of the roundabout are one-way roads of their own
+
+
+def _sorted_edges(net, function: str) -> list:
+    return sorted((e for e in net.getEdges() if e.getFunction() == function), key=lambda e: e.getID())
+
+
+def export_map(net_path: Path) -> dict:
+    """Read a SUMO network and return the expansion JSON dict of the town's map."""
+    sumolib = require_sumolib()
+    net = sumolib.net.readNet(str(net_path), withInternal=True, withPedestrianConnections=True)
+    rec = MapRecords(town.CANVAS_M)
+    normal_edges = _sorted_edges(net, "")
+    internal_edges = _sorted_edges(net, "internal")
+
+    # --- centrelines, lanes, connectors, connectivity -----------------------------------------------
+    lane_token: dict[str, str] = {}
+    lane_poly: dict[str, Polygon] = {}
+    vehicular = [
+        lane for e in (*normal_edges, *internal_edges) for lane in e.getLanes() if _is_vehicular(lane)
+    ]
+    for lane in vehicular:
+        lane_token[lane.getID()] = make_token("lane", lane.getID())
+        lane_poly[lane.getID()] = _lane_polygon(lane)
+    outgoing: dict[str, list[str]] = {t: [] for t in lane_token.values()}
+    incoming: dict[str, list[str]] = {t: [] for t in lane_token.values()}
+    for lane in vehicular:
+        src = lane_token[lane.getID()]
+        for conn in lane.getOutgoing():
+            nxt = conn.getViaLaneID() or conn.getToLane().getID()
+            dst = lane_token.get(nxt)
+            if dst is not None and dst not in outgoing[src]:
+                outgoing[src].append(dst)
+                incoming[dst].append(src)
+    for lane in vehicular:
+        tok = lane_token[lane.getID()]
+        rec.data["arcline_path_3"][tok] = arcline_paths(lane.getShape())
+        rec.data["connectivity"][tok] = {"incoming": incoming[tok], "outgoing": outgoing[tok]}
+
+    # --- walking areas, sidewalks, crossings ----------------------------------------------------------
+    walking_polys: list[Polygon] = []
+    for edge in _sorted_edges(net, "walkingarea"):
+        poly = _walkingarea_polygon(edge.getLanes()[0])
+        walking_polys.append(poly)
+        for tok in rec.polygons(f"walkingarea/{edge.getID()}", poly):
+            rec.add("walkway", {"token": make_token("walkway", edge.getID(), tok), "polygon_token": tok})
+    for edge in normal_edges:
+        for lane in edge.getLanes():
+            if not _is_vehicular(lane) and lane.allows("pedestrian"):
+                tok = rec.polygon(f"sidewalk/{lane.getID()}", _lane_polygon(lane))
+                rec.add("walkway", {"token": make_token("walkway", lane.getID()), "polygon_token": tok})
+    walking_area = ops.unary_union(walking_polys)
+
+    crossing_token: dict[str, str] = {}  # crossing edge id -> ped_crossing token
+    crossing_poly: dict[str, Polygon] = {}
+    crossings_over_edge: dict[str, list[str]] = defaultdict(list)
+    for edge in _sorted_edges(net, "crossing"):
+        lane = edge.getLanes()[0]
+        poly = _lane_polygon(lane)
+        crossing_poly[edge.getID()] = poly
+        crossing_token[edge.getID()] = make_token("ped_crossing", edge.getID())
+        for crossed in edge.getCrossingEdges():
+            crossings_over_edge[crossed.getID()].append(edge.getID())
+
+    # --- junction areas, road segments, road blocks -----------------------------------------------
+    named = {j.name for j in town.JUNCTIONS}
+    junction_area: dict[str, Polygon] = {}
+    for node in sorted(net.getNodes(), key=lambda n: n.getID()):
+        shape = node.getShape()
+        if len(shape) >= 3:
+            junction_area[node.getID()] = Polygon(shape).buffer(0).difference(walking_area)
+    # A small closing (grow then shrink by 2 cm) fuses lanes that touch along their edges.
+    road_area = ops.unary_union([*lane_poly.values(), *junction_area.values()]).buffer(0.02).buffer(-0.02)
+    drivable_tokens = rec.polygons("drivable_area", road_area)
+    drivable_token = make_token("drivable_area", "town")
+    rec.add("drivable_area", {"token": drivable_token, "polygon_tokens": drivable_tokens})
+
+    road_parts: dict[str, list[Polygon]] = defaultdict(list)
+    block_of_edge: dict[str, str] = {}
+    for edge in normal_edges:
+        polys = [lane_poly[lane.getID()] for lane in edge.getLanes() if lane.getID() in lane_poly]
+        if polys:
+            road_parts[_road_key(edge.getID())].append(ops.unary_union(polys))
+    for node_id, area in junction_area.items():
+        if node_id not in named:  # lane-count split points belong to their road
+            road_parts[_road_key(node_id)].append(area)
+    segment_of_road: dict[str, str] = {}
+    for road, parts in sorted(road_parts.items()):
+        geom = ops.unary_union(parts)
+        for i, tok in enumerate(rec.polygons(f"road_segment/{road}", geom)):
+            seg = make_token("road_segment", road, i)
+            segment_of_road.setdefault(road, seg)
+            rec.add(
+                "road_segment",
+                {
+                    "token": seg,
+                    "polygon_token": tok,
+                    "is_intersection": False,
+                    "drivable_area_token": drivable_token,
+                },
+            )
+    segment_of_junction: dict[str, str] = {}
+    for node_id, area in junction_area.items():
+        if node_id in named and not area.is_empty:
+            for i, tok in enumerate(rec.polygons(f"junction/{node_id}", area)):
+                seg = make_token("road_segment", "junction", node_id, i)
+                segment_of_junction.setdefault(node_id, seg)
+                rec.add(
+                    "road_segment",
+                    {
+                        "token": seg,
+                        "polygon_token": tok,
+                        "is_intersection": True,
+                        "drivable_area_token": drivable_token,
+                    },
+                )
+    for edge_id, tok in sorted(crossing_token.items()):
+        node_id = edge_id[1:].split("_")[0]
+        for poly_tok in rec.polygons(f"ped_crossing/{edge_id}", crossing_poly[edge_id])[:1]:
+            rec.add(
+                "ped_crossing",
+                {
+                    "token": tok,
+                    "polygon_token": poly_tok,
+                    "road_segment_token": segment_of_junction.get(node_id, ""),
+                },
+            )
+
+    for edge in normal_edges:
+        lanes = [lane for lane in edge.getLanes() if lane.getID() in lane_poly]
+        if not lanes:
+            continue
+        geom = ops.unary_union([lane_poly[lane.getID()] for lane in lanes])
+        shape = LineString(lanes[0].getShape())
+        width = sum(lane.getWidth() for lane in lanes)
+        start_line = _across(shape, 0.0, width, lanes[0].getWidth())
+        end_line = _across(shape, shape.length, width, lanes[0].getWidth())
+        from_tok = rec.line(f"edge_start/{edge.getID()}", start_line)
+        to_tok = rec.line(f"edge_end/{edge.getID()}", end_line)
+        block = make_token("road_block", edge.getID())
+        block_of_edge[edge.getID()] = block
+        poly_tok = rec.polygons(f"road_block/{edge.getID()}", geom)[0]
+        rec.add(
+            "road_block",
+            {
+                "token": block,
+                "polygon_token": poly_tok,
+                "from_edge_line_token": from_tok,
+                "to_edge_line_token": to_tok,
+                "road_segment_token": segment_of_road.get(_road_key(edge.getID()), ""),
+            },
+        )
+        _add_lanes_and_dividers(rec, edge, lanes, lane_token, lane_poly, from_tok, to_tok)
+        ends = LAYOUT_EDGE_ENDS.get(edge.getID().split(".")[0])
+        if ends is not None and ends[0] < ends[1]:  # one divider per two-way road, drawn along a -> b
+            left = LineString(lanes[-1].getShape()).offset_curve(lanes[-1].getWidth() / 2.0)
+            rec.add(
+                "road_divider",
+                {
+                    "token": make_token("road_divider", edge.getID()),
+                    "line_token": rec.line(f"road_divider/{edge.getID()}", left),
+                    "road_segment_token": segment_of_road.get(_road_key(edge.getID()), ""),
+                },
+            )
+
+    for lane in vehicular:
+        if lane.getEdge().getFunction() == "internal":
+            rec.add(
+                "lane_connector",
+                {
+                    "token": lane_token[lane.getID()],
+                    "polygon_token": rec.polygon(f"connector/{lane.getID()}", lane_poly[lane.getID()]),
+                },
+            )
+
+    _add_stop_lines_and_lights(
+        rec, net, normal_edges, lane_token, block_of_edge, crossing_token, crossing_poly, crossings_over_edge
+    )
+    return rec.to_json()
+
+
+def _across(shape: LineString, at: float, width: float, first_width: float) -> LineString:
+    """A line across a road block at distance `at` along its rightmost lane, spanning `width` metres."""
+    p = shape.interpolate(at)
+    q = shape.interpolate(min(at + 0.5, shape.length) if at < shape.length else max(at - 0.5, 0.0))
+    dx, dy = (q.x - p.x, q.y - p.y) if at < shape.length else (p.x - q.x, p.y - q.y)
+    norm = max((dx * dx + dy * dy) ** 0.5, 1e-9)
+    lx, ly = -dy / norm, dx / norm  # unit vector to the left of travel
+    right = first_width / 2.0
+    return LineString(
+        [(p.x - lx * right, p.y - ly * right), (p.x + lx * (width - right), p.y + ly * (width - right))]
+    )
+
+
+def _add_lanes_and_dividers(rec, edge, lanes, lane_token, lane_poly, from_tok, to_tok) -> None:
+    divider_nodes: list[list[dict]] = []
+    for left_lane in lanes[1:]:
+        right_lane_shape = LineString(lanes[lanes.index(left_lane) - 1].getShape())
+        line = right_lane_shape.offset_curve(lanes[0].getWidth() / 2.0)
+        segs = [{"node_token": rec.node(x, y), "segment_type": "DOUBLE_DASHED_WHITE"} for x, y in line.coords]
+        divider_nodes.append(segs)
+        rec.add(
+            "lane_divider",
+            {
+                "token": make_token("lane_divider", left_lane.getID()),
+                "line_token": rec.line(f"lane_divider/{left_lane.getID()}", line),
+                "lane_divider_segments": segs,
+            },
+        )
+    for i, lane in enumerate(lanes):
+        rec.add(
+            "lane",
+            {
+                "token": lane_token[lane.getID()],
+                "polygon_token": rec.polygon(f"lane/{lane.getID()}", lane_poly[lane.getID()]),
+                "lane_type": "CAR",
+                "from_edge_line_token": from_tok,
+                "to_edge_line_token": to_tok,
+                "left_lane_divider_segments": divider_nodes[i] if i < len(divider_nodes) else [],
+                "right_lane_divider_segments": divider_nodes[i - 1] if i > 0 else [],
+            },
+        )
+
+
+def _add_stop_lines_and_lights(
+    rec, net, normal_edges, lane_token, block_of_edge, crossing_token, crossing_poly, crossings_over_edge
+) -> None:
+    """Stop lines at lane ends, typed by the junction's control; TURN_STOP on signalled right turns."""
+    for edge in normal_edges:
+        node = edge.getToNode()
+        lanes = [lane for lane in edge.getLanes() if lane.getID() in lane_token]
+        if not lanes or node.getType() == "dead_end" or "." in node.getID():
+            continue
+        light_token = ""
+        if node.getType() == "traffic_light":
+            width = sum(lane.getWidth() for lane in lanes)
+            shape = LineString(lanes[0].getShape())
+            light_token = make_token("traffic_light", edge.getID())
+            end = shape.interpolate(shape.length)
+            rec.add(
+                "traffic_light",
+                {
+                    "token": light_token,
+                    "line_token": rec.line(
+                        f"traffic_light/{edge.getID()}",
+                        _across(shape, shape.length, width, lanes[0].getWidth()),
+                    ),
+                    "traffic_light_type": "VERTICAL",
+                    "from_road_block_token": block_of_edge.get(edge.getID(), ""),
+                    "items": [
+                        {
+                            "color": c,
+                            "shape": "CIRCLE",
+                            "rel_pos": {"tx": 0.0, "ty": 0.0, "tz": 0.3 * k, "rx": 0.0, "ry": 0.0, "rz": 0.0},
+                            "to_road_block_tokens": [],
+                        }
+                        for k, c in enumerate(("GREEN", "YELLOW", "RED"))
+                    ],
+                    "pose": {
+                        "tx": round(end.x, 3),
+                        "ty": round(end.y, 3),
+                        "tz": 3.0,
+                        "rx": 0.0,
+                        "ry": 0.0,
+                        "rz": 0.0,
+                    },
+                },
+            )
+        own_crossings = [
+            c for c in crossings_over_edge.get(edge.getID(), []) if c[1:].split("_")[0] == node.getID()
+        ]
+        for lane in lanes:
+            states = {
+                conn.getState() for conn in lane.getOutgoing() if conn.getToLane().getID() in lane_token
+            }
+            if not states:
+                continue
+            if node.getType() == "traffic_light":
+                kind = "TRAFFIC_LIGHT"
+            elif node.getType() == "allway_stop" or "s" in states or "w" in states:
+                kind = "STOP_SIGN"
+            elif states & {"m", "="}:
+                kind = "YIELD"
+            elif own_crossings:
+                kind = "PED_CROSSING"
+            else:
+                continue
+            tok = rec.polygon(f"stop_line/{lane.getID()}", _end_strip(lane, STOP_LINE_DEPTH_M))
+            rec.add(
+                "stop_line",
+                {
+                    "token": make_token("stop_line", lane.getID()),
+                    "polygon_token": tok,
+                    "stop_line_type": kind,
+                    "ped_crossing_tokens": [crossing_token[c] for c in own_crossings]
+                    if kind == "PED_CROSSING"
+                    else [],
+                    "traffic_light_tokens": [light_token] if kind == "TRAFFIC_LIGHT" else [],
+                    "road_block_token": block_of_edge.get(edge.getID(), ""),
+                },
+            )
+            if node.getType() != "traffic_light":
+                continue
+            for conn in lane.getOutgoing():
+                via = conn.getViaLaneID()
+                if conn.getDirection() != "r" or not via or via not in lane_token:
+                    continue
+                via_lane = net.getLane(via)
+                path = LineString(via_lane.getShape())
+                for cid in sorted(crossings_over_edge.get(conn.getToLane().getEdge().getID(), [])):
+                    hit = path.intersection(crossing_poly[cid])
+                    if hit.is_empty:
+                        continue
+                    at = min(path.project(Point(c)) for c in _coords(hit))
+                    strip = ops.substring(path, max(at - STOP_LINE_DEPTH_M, 0.0), max(at, 0.05))
+                    rec.add(
+                        "stop_line",
+                        {
+                            "token": make_token("stop_line", "turn", via),
+                            "polygon_token": rec.polygon(
+                                f"turn_stop/{via}", strip.buffer(via_lane.getWidth() / 2.0, cap_style="flat")
+                            ),
+                            "stop_line_type": "TURN_STOP",
+                            "ped_crossing_tokens": [crossing_token[cid]],
+                            "traffic_light_tokens": [],
+                            "road_block_token": "",
+                        },
+                    )
+                    break
+
+
+def _coords(geom) -> list[tuple[float, float]]:
+    if hasattr(geom, "geoms"):
+        return [c for g in geom.geoms for c in g.coords]
+    return list(geom.coords)
