@@ -25,7 +25,7 @@ AGENT_TYPES: tuple[AgentType, ...] = (
     AgentType("bus", "bus", "vehicle.bus.rigid", 11.5, 2.55, 3.2, 0.03, 13.0),
     AgentType("moto", "motorcycle", "vehicle.motorcycle", 2.1, 0.8, 1.5, 0.08, 16.0),
     AgentType("bike", "bicycle", "vehicle.bicycle", 1.8, 0.65, 1.7, 0.18, 6.0),
-    AgentType("ped", "pedestrian", "human.pedestrian.adult", 0.3, 0.65, 1.75, 0.0, 1.6),
+    AgentType("ped", "pedestrian", "human.pedestrian.adult", 0.72, 0.67, 1.76, 0.0, 1.6),
 )
 BY_SUMO_ID = {t.sumo_id: t for t in AGENT_TYPES}
 VEHICLE_TYPES = tuple(t for t in AGENT_TYPES if t.vclass != "pedestrian")
@@ -63,8 +63,10 @@ def vtypes_xml() -> str:
     """SUMO additional file declaring every vType (sizes, classes, speed limits)."""
     rows = []
     for t in AGENT_TYPES:
+        # No sideways sliding at standstill during SUMO's timed lane changes (lcMaxSpeedLatStanding).
+        lane_change = ' lcMaxSpeedLatStanding="0"' if t.vclass != "pedestrian" else ""
         rows.append(
             f'  <vType id="{t.sumo_id}" vClass="{t.vclass}" length="{t.length}" width="{t.width}" '
-            f'height="{t.height}" maxSpeed="{t.max_speed}"/>'
+            f'height="{t.height}" maxSpeed="{t.max_speed}"{lane_change}/>'
         )
     return "<additional>\n" + "\n".join(rows) + "\n</additional>\n"

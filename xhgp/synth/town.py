@@ -27,6 +27,8 @@ CANVAS_M = (1585.6, 2025.0)  # the devkit's hard-coded onenorth canvas, width x 
 ORIGIN = (400.0, 900.0)  # where the layout's (0, 0) lands in the map frame, metres
 LANE_WIDTH_M = 3.2
 SPACING_M = 150.0
+TURN_LATERAL_ACCEL = 3.5  # m/s^2: junction speeds for comfortable turns (netconvert's default is 5.5)
+CORNER_RADIUS_M = 12.0  # the grid's 90 deg bends: a street corner, not a junction's tight turn
 
 
 @dataclass(frozen=True)
@@ -97,11 +99,14 @@ RING_SPEED = 8.33
 
 
 def _nodes_xml() -> str:
-    rows = [f'  <node id="{j.name}" x="{j.x:.2f}" y="{j.y:.2f}" type="{j.control}"/>' for j in JUNCTIONS]
+    rows = []
+    for j in JUNCTIONS:
+        radius = f' radius="{CORNER_RADIUS_M}"' if j.kind == "corner" else ""
+        rows.append(f'  <node id="{j.name}" x="{j.x:.2f}" y="{j.y:.2f}" type="{j.control}"{radius}/>')
     return "<nodes>\n" + "\n".join(rows) + "\n</nodes>\n"
 
 
-def _edge(a: str, b: str, lanes: int, speed: float, priority: int, extra: str = "", shape: str = "") -> str:
+def _edge(a: str, b: str, lanes: int, speed: float, priority: int, shape: str = "") -> str:
     eid = f"{a}{b}"
     shape_attr = f' shape="{shape}"' if shape else ""
     head = (
@@ -160,7 +165,9 @@ def build_network(workdir: Path, seed: int) -> Path:
             "5",
             "--default.lanewidth",
             str(LANE_WIDTH_M),
-            "--no-turnarounds.except-deadend",
+            "--no-turnarounds",
+            "--junctions.limit-turn-speed",
+            str(TURN_LATERAL_ACCEL),
             "--offset.disable-normalization",
             "--seed",
             str(seed),

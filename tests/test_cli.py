@@ -1,0 +1,76 @@
+"""The command line: the demo job works, and bad input gives one clear error (exit 2, no traceback)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from xhgp.cli import main
+
+
+def _run(args: list[str], env_cache: Path) -> subprocess.CompletedProcess:
+    env = {"XHGP_CACHE": str(env_cache), "PATH": "/usr/bin:/bin", "HOME": str(env_cache)}
+    return subprocess.run(
+        [sys.executable, "-m", "xhgp.cli", *args], capture_output=True, text=True, env=env, check=False
+    )
+
+
+def test_demo_writes_picture_and_summary(demo_cache, tmp_path):
+    proc = _run(["demo", "--out", str(tmp_path / "out")], demo_cache)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["scenes"] == 10 and summary["prediction_tokens"]["mini_train"] > 100
+    assert summary["maps"]["singapore-onenorth"]["lane_connector"] > 50
+    png = (tmp_path / "out" / "scene.png").read_bytes()
+    assert png.startswith(b"\x89PNG") and len(png) > 20_000
+    assert "# Dataset summary" in (tmp_path / "out" / "summary.md").read_text()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["demo", "--dataroot", "/nonexistent/dataroot"], "does not exist"),
+        (["demo", "--token", "nounderscore"], "expected INSTANCE_SAMPLE"),
+        (["demo", "--token", "abc_def"], "no such instance or sample"),
+        (["synth", "--out", "/tmp", "--train-scenes", "1"], "not empty"),
+    ],
+)
+def test_bad_input_is_one_clear_error(demo_cache, tmp_path, args, message):
+    proc = _run(args, demo_cache)
+    assert proc.returncode == 2
+    assert message in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_bad_option_values_are_rejected_by_the_parser(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["synth", "--out", "x", "--val-scenes", "-3"])
+    assert exc.value.code == 2
+    assert "expected a number >= 0" in capsys.readouterr().err
+
+
+def test_wrong_version_names_the_candidates(demo_root, capsys):
+    assert main(["demo", "--dataroot", str(demo_root), "--version", "v1.0-trainval"]) == 2
+    err = capsys.readouterr().err
+    assert "v1.0-mini" in err and "Traceback" not in err
+
+
+def test_synth_without_sumo_says_how_to_install(monkeypatch, tmp_path, capsys):
+    from xhgp.synth import sumo_tools
+
+    def missing(name: str) -> str:
+        raise sumo_tools.UserError(f"SUMO's `{name}` was not found: {sumo_tools.INSTALL_HINT}")
+
+    monkeypatch.setattr(sumo_tools, "sumo_binary", missing)
+    assert main(["synth", "--out", str(tmp_path / "new"), "--quiet"]) == 2
+    assert "pip install 'xhgp[synth]'" in capsys.readouterr().err
+    assert not (tmp_path / "new").exists()  # nothing written half-way
+
+
+def test_too_many_scenes_for_a_split(tmp_path, capsys):
+    assert main(["synth", "--out", str(tmp_path / "new"), "--mini-val-scenes", "5", "--quiet"]) == 2
+    assert "mini_val has only 2 official scene names" in capsys.readouterr().err
