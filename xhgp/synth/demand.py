@@ -20,7 +20,7 @@ class DemandSettings:
     """Rates in agents per second over the whole town; durations in seconds."""
 
     end_s: float = 600.0
-    vehicles_per_s: float = 1.1
+    vehicles_per_s: float = 0.8
     pedestrians_per_s: float = 0.8
     stop_probability: float = 0.04  # a vehicle makes a roadside stop (delivery, drop-off)
     stop_duration_s: tuple[float, float] = (20.0, 90.0)
@@ -43,16 +43,32 @@ def write_demand(net_path: Path, out_path: Path, seed: int, settings: DemandSett
     def edges_for(vclass: str) -> list:
         return [e for e in normal if any(lane.allows(vclass) for lane in e.getLanes())]
 
-    # A kerb stop goes on the rightmost vehicle lane of an edge long enough to stop on.
-    stop_edges = [e for e in edges_for("passenger") if e.getLength() > 60.0 and "." not in e.getID()]
+    def departs(edge, vclass: str) -> bool:  # traffic can leave it (not the last stretch to a dead end)
+        return any(c.getToLane().allows(vclass) for lane in edge.getLanes() for c in lane.getOutgoing())
+
+    def arrives(edge, vclass: str) -> bool:  # traffic can reach it (not the first stretch from a dead end)
+        return any(lane.allows(vclass) for e in edge.getIncoming() for lane in e.getLanes())
+
+    # A kerb stop goes on the rightmost vehicle lane of a multi-lane road (traffic passes in the next lane;
+    # on a one-lane street it would block everyone behind for minutes).
+    stop_edges = [
+        e
+        for e in edges_for("passenger")
+        if e.getLength() > 60.0
+        and "." not in e.getID()
+        and sum(lane.allows("passenger") for lane in e.getLanes()) >= 2
+    ]
     shares = np.array([t.share for t in VEHICLE_TYPES])
     shares = shares / shares.sum()
 
     items: list[tuple[float, str]] = []
     for i, depart in enumerate(_poisson_departures(rng, settings.vehicles_per_s, settings.end_s)):
         vtype = VEHICLE_TYPES[int(rng.choice(len(VEHICLE_TYPES), p=shares))]
-        candidates = edges_for(vtype.vclass)
-        src, dst = rng.choice(len(candidates), size=2, replace=False)
+        origins = [e for e in edges_for(vtype.vclass) if departs(e, vtype.vclass)]
+        destinations = [e for e in edges_for(vtype.vclass) if arrives(e, vtype.vclass)]
+        src, dst = int(rng.integers(len(origins))), int(rng.integers(len(destinations)))
+        if origins[src].getID() == destinations[dst].getID():
+            dst = (dst + 1) % len(destinations)
         stop = ""
         u = rng.uniform()
         if vtype.vclass == "passenger" and u < settings.stop_probability + settings.parked_probability:
@@ -66,7 +82,7 @@ def write_demand(net_path: Path, out_path: Path, seed: int, settings: DemandSett
             )
         trip = (
             f'  <trip id="{vtype.sumo_id}{i}" type="{vtype.sumo_id}" depart="{depart:.1f}" '
-            f'from="{candidates[src].getID()}" to="{candidates[dst].getID()}" '
+            f'from="{origins[src].getID()}" to="{destinations[dst].getID()}" '
             f'departLane="best" departSpeed="max">{stop}</trip>'
         )
         items.append((depart, trip))

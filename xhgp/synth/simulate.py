@@ -19,6 +19,8 @@ from xhgp.synth.agent_types import BY_SUMO_ID, AgentType
 from xhgp.synth.sumo_tools import run_sumo_tool
 
 STEP_S = 0.5
+TELEPORT_AFTER_S = 300  # SUMO's last resort against gridlock; the gap splits the track (see read_tracks)
+JUNCTION_BLOCKER_S = 20  # a vehicle stuck inside a junction this long stops blocking cross traffic
 LANE_CHANGE_S = 3.0  # SUMO's lane changes are instantaneous jumps unless given a duration
 PEDESTRIAN_MAX_SPEED = 2.2  # m/s; faster steps are stripe switches of SUMO's striping model, smoothed away
 
@@ -67,8 +69,10 @@ def run_simulation(net: Path, routes: Path, vtypes: Path, fcd: Path, end_s: floa
             "--no-step-log",
             "--no-warnings",
             "--time-to-teleport",
-            "-1",
+            str(TELEPORT_AFTER_S),
             "--ignore-route-errors",
+            "--ignore-junction-blocker",
+            str(JUNCTION_BLOCKER_S),
             "--lanechange.duration",
             str(LANE_CHANGE_S),
             "--pedestrian.model",
