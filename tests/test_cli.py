@@ -74,3 +74,43 @@ def test_synth_without_sumo_says_how_to_install(monkeypatch, tmp_path, capsys):
 def test_too_many_scenes_for_a_split(tmp_path, capsys):
     assert main(["synth", "--out", str(tmp_path / "new"), "--mini-val-scenes", "5", "--quiet"]) == 2
     assert "mini_val has only 2 official scene names" in capsys.readouterr().err
+
+
+def test_show_draws_a_scene_with_edges(demo_cache, tmp_path):
+    out = tmp_path / "scene.png"
+    proc = _run(["show", "--edges", "--out", str(out)], demo_cache)
+    assert proc.returncode == 0, proc.stderr
+    assert out.read_bytes().startswith(b"\x89PNG") and "lane nodes" in proc.stdout
+
+
+def test_extract_a_few_samples_then_resume(demo_cache, tmp_path):
+    args = [
+        "extract",
+        "--split",
+        "mini_val",
+        "--limit",
+        "8",
+        "--out",
+        str(tmp_path),
+        "--quiet",
+        "--workers",
+        "1",
+    ]
+    first = _run(args, demo_cache)
+    assert first.returncode == 0, first.stderr
+    assert json.loads(first.stdout)["extracted"] == 8
+    second = _run(args, demo_cache)
+    assert json.loads(second.stdout)["reused"] == 8
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["extract", "--split", "test"], "unknown split 'test'"),
+        (["show", "--token", "abc_def"], "no such instance or sample"),
+        (["show", "--dataroot", "/nonexistent"], "does not exist"),
+    ],
+)
+def test_extract_and_show_errors(demo_cache, args, message):
+    proc = _run(args, demo_cache)
+    assert proc.returncode == 2 and message in proc.stderr and "Traceback" not in proc.stderr

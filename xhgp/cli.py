@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -108,7 +109,100 @@ def build_parser() -> argparse.ArgumentParser:
         help="prediction token INSTANCE_SAMPLE to draw (default: one in a roundabout, else the first)",
     )
     p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser(
+        "extract",
+        help="extract a split's prediction samples into the Scene cache (parallel, resumable)",
+        description="Extract every prediction token of a split into typed Scenes (focal agent, agents, lane "
+        "graph, ground-truth traversal) through nuscenes-devkit, and pack their heterographs for training. "
+        "The cache is keyed by the dataset, split, settings and code version; an interrupted run resumes; "
+        "corrupt entries are reported and extracted again.",
+    )
+    _add_data_args(p)
+    p.add_argument("--split", required=True, help="mini_train, mini_val, train, train_val or val")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="cache directory (default: ~/.cache/xhgp/scenes or $XHGP_CACHE)",
+    )
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help="parallel processes (default: all cores)",
+    )
+    p.add_argument(
+        "--limit", type=_positive_int, default=None, help="only the split's first N tokens (a quick look)"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_extract)
+
+    p = sub.add_parser(
+        "show",
+        help="draw one prediction sample as its Scene: lane nodes, agents, history, future, graph edges",
+        description="Draw a Scene in the focal agent's frame (+y ahead): lane nodes with direction arrows and "
+        "stop-line / crosswalk / traffic-light flags, agents as oriented boxes coloured by type, 2 s "
+        "histories dashed, the recorded future, and with --edges the heterograph's edges by type.",
+    )
+    _add_data_args(p)
+    p.add_argument(
+        "--token",
+        default=None,
+        help="prediction token INSTANCE_SAMPLE (default: a moving vehicle of the demo)",
+    )
+    p.add_argument(
+        "--edges", action=argparse.BooleanOptionalAction, default=False, help="draw the heterograph's edges"
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("outputs/show/scene.png"),
+        help="PNG to write (default outputs/show/scene.png)",
+    )
+    p.set_defaults(func=cmd_show)
     return parser
+
+
+def cmd_extract(args: argparse.Namespace) -> int:
+    from xhgp.data.cache import extract_split
+    from xhgp.data.dataset import open_nuscenes
+
+    nusc = open_nuscenes(args.dataroot, args.version)
+    result = extract_split(
+        nusc, args.split, args.out, workers=max(1, args.workers), progress=not args.quiet, limit=args.limit
+    )
+    rate = result.extracted / result.seconds if result.seconds > 0 else 0.0
+    print(json.dumps({
+        "cache": str(result.directory), "tokens": result.tokens, "extracted": result.extracted,
+        "reused": result.reused, "corrupt_reextracted": result.corrupt, "failed": len(result.failed),
+        "seconds": round(result.seconds, 2), "samples_per_s": round(rate, 1),
+    }, indent=2))  # fmt: skip
+    for token, why in sorted(result.failed.items())[:20]:
+        print(f"failed {token}: {why}", file=sys.stderr)
+    if result.failed:
+        raise UserError(
+            f"{len(result.failed)} of {result.tokens} samples could not be extracted (listed above)"
+        )
+    return 0
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    from xhgp.data.dataset import open_nuscenes
+    from xhgp.data.nuscenes import SceneExtractor
+    from xhgp.graph import build_heterograph
+    from xhgp.viz.scene_picker import pick_token
+    from xhgp.viz.scene_view import render_scene
+
+    nusc = open_nuscenes(args.dataroot, args.version)
+    token = args.token or pick_token(nusc)
+    _split_token(nusc, token)
+    scene = SceneExtractor(nusc).scene(token)
+    graph = build_heterograph(scene) if args.edges else None
+    path = render_scene(scene, args.out, graph)
+    print(f"wrote {path}: {len(scene.lanes)} lane nodes, {len(scene.vehicles())} vehicles, "
+          f"{len(scene.pedestrians())} pedestrians, traversal {list(scene.traversal.node_sequence)}")  # fmt: skip
+    return 0
 
 
 def cmd_synth(args: argparse.Namespace) -> int:

@@ -21,7 +21,7 @@ from xhgp.synth.sumo_tools import require_sumolib
 from xhgp.synth.tokens import make_token
 
 VEHICLE_CLASSES = ("passenger", "truck", "bus", "motorcycle", "bicycle")
-STOP_LINE_DEPTH_M = 1.0
+STOP_LINE_DEPTH_M = 2.0  # deep enough that lane poses 1 m apart always land in one
 LAYOUT_EDGE_ENDS = {f"{a}{b}": (a, b) for a, b in (*town.AVENUE, *town.STREETS)} | {
     f"{b}{a}": (b, a) for a, b in (*town.AVENUE, *town.STREETS)
 }

@@ -1,0 +1,86 @@
+"""The Scene cache: keyed by what made it, resumable, self-repairing, and fast to load for training."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import pytest
+import torch
+
+from xhgp.data.cache import PackedSplit, extract_split, load_split
+from xhgp.data.nuscenes import DEFAULT_SETTINGS, SceneExtractor
+from xhgp.errors import UserError
+from xhgp.graph import build_heterograph
+
+LIMIT = 24
+
+
+@pytest.fixture()
+def extracted(demo_nusc, tmp_path):
+    result = extract_split(demo_nusc, "mini_val", tmp_path, workers=2, progress=False, limit=LIMIT)
+    return result
+
+
+def test_extract_writes_entries_and_a_packed_split(extracted, demo_nusc, tmp_path):
+    assert extracted.tokens == LIMIT and extracted.extracted == LIMIT and not extracted.failed
+    entries = sorted((extracted.directory / "entries").glob("*.json"))
+    assert len(entries) == LIMIT
+    manifest = json.loads((extracted.directory / "manifest.json").read_text())
+    assert manifest["split"] == f"mini_val[:{LIMIT}]" and len(manifest["tokens"]) == LIMIT
+
+    split = load_split(demo_nusc, "mini_val", tmp_path, limit=LIMIT)
+    assert len(split) == LIMIT
+    extractor = SceneExtractor(demo_nusc)
+    for i in (0, LIMIT // 2, LIMIT - 1):
+        direct = build_heterograph(extractor.scene(split.tokens[i]))
+        cached = split[i]
+        assert cached.token == direct.token
+        for store in direct.node_stores + direct.edge_stores:
+            for attr, value in store.items():
+                assert torch.equal(cached[store._key][attr], value), (store._key, attr)
+        assert torch.equal(cached.y, direct.y)
+
+
+def test_a_changed_setting_never_reuses_the_cache(extracted, demo_nusc, tmp_path):
+    other = replace(DEFAULT_SETTINGS, proximal_distance_m=3.0)
+    again = extract_split(demo_nusc, "mini_val", tmp_path, other, progress=False, limit=LIMIT)
+    assert again.directory != extracted.directory
+    assert again.extracted == LIMIT and again.reused == 0
+    same = extract_split(demo_nusc, "mini_val", tmp_path, DEFAULT_SETTINGS, progress=False, limit=LIMIT)
+    assert same.directory == extracted.directory and same.reused == LIMIT and same.extracted == 0
+
+
+def test_an_interrupted_run_resumes(extracted, demo_nusc, tmp_path):
+    entries = sorted((extracted.directory / "entries").glob("*.json"))
+    for path in entries[:5]:
+        path.unlink()
+    (extracted.directory / "packed.pt").unlink()
+    again = extract_split(demo_nusc, "mini_val", tmp_path, progress=False, limit=LIMIT)
+    assert again.extracted == 5 and again.reused == LIMIT - 5
+    assert len(load_split(demo_nusc, "mini_val", tmp_path, limit=LIMIT)) == LIMIT
+
+
+def test_a_corrupt_entry_is_reported_and_extracted_again(extracted, demo_nusc, tmp_path):
+    victim = sorted((extracted.directory / "entries").glob("*.json"))[3]
+    good = victim.read_text()
+    victim.write_text(good[: len(good) // 2])  # a truncated write
+    (extracted.directory / "packed.pt").unlink()
+    again = extract_split(demo_nusc, "mini_val", tmp_path, progress=False, limit=LIMIT)
+    assert again.corrupt == 1 and not again.failed
+    assert victim.read_text() == good
+
+
+def test_a_corrupt_packed_file_is_a_clear_error_and_rebuilt(extracted, demo_nusc, tmp_path):
+    (extracted.directory / "packed.pt").write_bytes(b"not a torch file")
+    with pytest.raises(UserError, match="unreadable"):
+        PackedSplit(extracted.directory)
+    extract_split(demo_nusc, "mini_val", tmp_path, progress=False, limit=LIMIT)
+    assert len(PackedSplit(extracted.directory)) == LIMIT
+
+
+def test_unknown_split_and_missing_cache_are_clear_errors(demo_nusc, tmp_path):
+    with pytest.raises(UserError, match="unknown split"):
+        extract_split(demo_nusc, "test", tmp_path, progress=False)
+    with pytest.raises(UserError, match="run `xhgp extract`"):
+        load_split(demo_nusc, "mini_train", tmp_path)

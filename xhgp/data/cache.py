@@ -1,0 +1,293 @@
+"""The on-disk cache of extracted splits: `xhgp extract` writes it, training reads it.
+
+Layout of one split (a directory named after its key):
+    manifest.json            what the key was made of, and the split's tokens
+    entries/<token>.json     one Scene per prediction token, written atomically (resumable, checkable)
+    packed.pt                all graphs of the split as concatenated tensors + counts (loaded with
+                             `torch.load(weights_only=True)`; no per-sample JSON parsing when training)
+
+The key hashes the dataset (dataroot, version and a fingerprint of its tables and maps), the split, the
+extraction settings and `EXTRACTION_CODE_VERSION`, so a changed setting or dataset never reuses a stale
+cache. A corrupt entry is reported and extracted again; a corrupt packed file is rebuilt from the entries.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing as mp
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from nuscenes import NuScenes
+from nuscenes.eval.prediction.splits import get_prediction_challenge_split
+from torch_geometric.data import HeteroData
+from tqdm import tqdm
+
+from xhgp.data.demo import cache_root
+from xhgp.data.nuscenes import DEFAULT_SETTINGS, ExtractionSettings, SceneExtractor
+from xhgp.data.scene import Scene
+from xhgp.errors import UserError
+from xhgp.graph import build_heterograph
+from xhgp.graph_schema import EDGE_TYPES, NODE_TYPES
+
+EXTRACTION_CODE_VERSION = 1  # bump when extraction or graph code changes what it produces
+PACKED_FORMAT = 1
+SPLITS = ("mini_train", "mini_val", "train", "train_val", "val")
+
+
+def _fingerprint(nusc: NuScenes) -> dict:
+    root = Path(nusc.dataroot)
+    files = [
+        Path(nusc.version) / f"{t}.json" for t in ("sample", "sample_annotation", "instance", "scene", "log")
+    ]
+    files += [Path("maps/prediction/prediction_scenes.json")]
+    files += sorted(p.relative_to(root) for p in (root / "maps" / "expansion").glob("*.json"))
+    out = {}
+    for rel in files:
+        st = (root / rel).stat() if (root / rel).exists() else None
+        out[str(rel)] = [st.st_size, st.st_mtime_ns] if st else None
+    return out
+
+
+def cache_key(nusc: NuScenes, split: str, settings: ExtractionSettings) -> tuple[str, dict]:
+    """(short hash, the inputs it hashes)."""
+    inputs = {
+        "dataroot": str(Path(nusc.dataroot).resolve()),
+        "version": nusc.version,
+        "tables": _fingerprint(nusc),
+        "split": split,
+        "settings": json.loads(settings.key()),
+        "code_version": EXTRACTION_CODE_VERSION,
+    }
+    digest = hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:16]
+    return digest, inputs
+
+
+@dataclass(frozen=True)
+class ExtractResult:
+    directory: Path
+    tokens: int
+    extracted: int
+    reused: int
+    corrupt: int
+    failed: dict[str, str]
+    seconds: float
+
+
+def split_directory(
+    nusc: NuScenes, split: str, settings: ExtractionSettings, out: Path | None, limit: int | None = None
+) -> tuple[Path, dict]:
+    key, inputs = cache_key(nusc, split if limit is None else f"{split}[:{limit}]", settings)
+    base = Path(out) if out is not None else cache_root() / "scenes"
+    name = f"{nusc.version}-{split}-{key}" if limit is None else f"{nusc.version}-{split}-first{limit}-{key}"
+    return base / name, inputs
+
+
+# --- parallel extraction (fork: workers inherit the parent's loaded devkit and map index) ---------------
+_WORKER: SceneExtractor | None = None
+
+
+def _extract_one(token: str) -> tuple[str, str | None, str | None]:
+    try:
+        return token, _WORKER.scene(token).to_json(), None
+    except Exception as exc:  # reported per token; one bad sample must not stop a split
+        return token, None, f"{type(exc).__name__}: {exc}"
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _tokens(nusc: NuScenes, split: str) -> list[str]:
+    if split not in SPLITS:
+        raise UserError(f"unknown split {split!r}: choose one of {', '.join(SPLITS)}")
+    tokens = get_prediction_challenge_split(split, dataroot=nusc.dataroot)
+    if not tokens:
+        raise UserError(f"split {split} of {nusc.dataroot} has no prediction tokens")
+    return tokens
+
+
+def extract_split(nusc: NuScenes, split: str, out: Path | None = None, settings: ExtractionSettings = DEFAULT_SETTINGS,
+                  workers: int = 1, progress: bool = True, limit: int | None = None) -> ExtractResult:  # fmt: skip
+    """Extract (or resume) a split into the cache and pack it; returns what was done.
+
+    `limit` keeps the split's first N tokens (a quick look at a big split); it is part of the cache key.
+    """
+    global _WORKER
+    start = time.perf_counter()
+    tokens = _tokens(nusc, split)
+    if limit is not None:
+        tokens = tokens[:limit]
+    directory, inputs = split_directory(nusc, split, settings, out, limit)
+    entries = directory / "entries"
+    entries.mkdir(parents=True, exist_ok=True)
+    _write_atomic(
+        directory / "manifest.json", json.dumps({**inputs, "tokens": tokens}, indent=1, sort_keys=True)
+    )
+
+    todo = [t for t in tokens if not (entries / f"{t}.json").is_file()]
+    reused = len(tokens) - len(todo)
+    _WORKER = SceneExtractor(nusc, settings)
+    failed: dict[str, str] = {}
+    corrupt = 0
+    if not todo and _packed_tokens(directory) == tokens:
+        _WORKER = None
+        return ExtractResult(directory, len(tokens), 0, reused, 0, {}, time.perf_counter() - start)
+    for attempt in range(2):  # the second pass re-extracts entries found corrupt while packing
+        if todo:
+            _WORKER.map_index(_WORKER.helper.get_map_name_from_sample_token(todo[0].split("_")[1]))
+            bar = tqdm(total=len(todo), desc=f"extract {split}", unit="sample", disable=not progress)
+            if workers > 1:
+                with mp.get_context("fork").Pool(workers) as pool:
+                    for token, text, error in pool.imap_unordered(_extract_one, todo, chunksize=8):
+                        _store(entries, token, text, error, failed)
+                        bar.update()
+            else:
+                for token in todo:
+                    _store(entries, *_extract_one(token), failed)
+                    bar.update()
+            bar.close()
+        bad = _pack(directory, [t for t in tokens if t not in failed], progress)
+        if not bad or attempt == 1:
+            for token in bad:
+                failed[token] = "entry unreadable after re-extraction"
+            break
+        corrupt = len(bad)
+        if progress:
+            print(f"{len(bad)} corrupt cache entries in {entries}: extracting them again")
+        for token in bad:
+            (entries / f"{token}.json").unlink(missing_ok=True)
+        todo = bad
+    _WORKER = None
+    return ExtractResult(directory, len(tokens), len(tokens) - reused, reused, corrupt, failed,
+                         time.perf_counter() - start)  # fmt: skip
+
+
+def _packed_tokens(directory: Path) -> list[str] | None:
+    try:
+        return torch.load(directory / "packed.pt", weights_only=True)["tokens"]
+    except Exception:  # absent or unreadable: pack again
+        return None
+
+
+def _store(entries: Path, token: str, text: str | None, error: str | None, failed: dict[str, str]) -> None:
+    if text is None:
+        failed[token] = error or "unknown error"
+    else:
+        _write_atomic(entries / f"{token}.json", text)
+
+
+# --- packing: many small graphs as a few concatenated tensors ------------------------------------------
+def _fields(graph: HeteroData) -> dict[str, tuple[torch.Tensor, int]]:
+    """name -> (tensor, concatenation dim) for every tensor of a graph."""
+    out = {"y": (graph.y, 0)}
+    for nt in NODE_TYPES:
+        for attr, value in graph[nt].items():
+            out[f"{nt}/{attr}"] = (value, 0)
+    for et in EDGE_TYPES:
+        for attr, value in graph[et].items():
+            out[f"{'__'.join(et)}/{attr}"] = (value, 1 if attr == "edge_index" else 0)
+    return out
+
+
+def _pack(directory: Path, tokens: list[str], progress: bool) -> list[str]:
+    """Write packed.pt from the entries; returns the tokens whose entry could not be read."""
+    columns: dict[str, list[torch.Tensor]] = {}
+    dims: dict[str, int] = {}
+    good, bad = [], []
+    for token in tqdm(tokens, desc="pack", unit="sample", disable=not progress, leave=False):
+        try:
+            scene = Scene.from_json((directory / "entries" / f"{token}.json").read_text())
+        except (OSError, ValueError, KeyError, TypeError):
+            bad.append(token)
+            continue
+        for name, (tensor, dim) in _fields(build_heterograph(scene)).items():
+            columns.setdefault(name, []).append(tensor)
+            dims[name] = dim
+        good.append(token)
+    if bad:
+        return bad
+    packed = {
+        "format": PACKED_FORMAT,
+        "tokens": good,
+        "dims": dims,
+        "counts": {
+            k: torch.tensor([t.shape[dims[k]] for t in v], dtype=torch.long) for k, v in columns.items()
+        },
+        "data": {k: torch.cat(v, dim=dims[k]) for k, v in columns.items()},
+    }
+    tmp = directory / "packed.pt.tmp"
+    torch.save(packed, tmp)
+    os.replace(tmp, directory / "packed.pt")
+    return []
+
+
+class PackedSplit(torch.utils.data.Dataset):
+    """A cached split as a Dataset of HeteroData, sliced out of the packed tensors (no JSON parsing)."""
+
+    def __init__(self, directory: Path) -> None:
+        path = Path(directory) / "packed.pt"
+        try:
+            packed = torch.load(path, weights_only=True)
+            if packed.get("format") != PACKED_FORMAT:
+                raise ValueError(f"format {packed.get('format')!r}")
+        except FileNotFoundError:
+            raise UserError(f"no packed split in {directory}: run `xhgp extract` for it") from None
+        except Exception as exc:
+            raise UserError(
+                f"the packed split {path} is unreadable ({exc}): run `xhgp extract` again to rebuild it"
+            ) from None
+        self.tokens: list[str] = packed["tokens"]
+        self._dims = packed["dims"]
+        self._data = packed["data"]
+        self._offsets = {
+            k: torch.cat([torch.zeros(1, dtype=torch.long), c.cumsum(0)]) for k, c in packed["counts"].items()
+        }
+
+    def __len__(self) -> int:
+        return len(self.tokens)
+
+    def __getitem__(self, i: int) -> HeteroData:
+        graph = HeteroData()
+        for name, data in self._data.items():
+            lo, hi = int(self._offsets[name][i]), int(self._offsets[name][i + 1])
+            value = data.narrow(self._dims[name], lo, hi - lo)
+            if name == "y":
+                graph.y = value
+                continue
+            owner, attr = name.split("/")
+            key = tuple(owner.split("__")) if "__" in owner else owner
+            graph[key][attr] = value
+        graph.token = self.tokens[i]
+        return graph
+
+
+def load_split(
+    nusc: NuScenes,
+    split: str,
+    out: Path | None = None,
+    settings: ExtractionSettings = DEFAULT_SETTINGS,
+    limit: int | None = None,
+) -> PackedSplit:
+    """The packed graphs of a split extracted before with the same dataset, settings and code."""
+    directory, _ = split_directory(nusc, split, settings, out, limit)
+    return PackedSplit(directory)
+
+
+def load_scene(nusc: NuScenes, split: str, token: str, out: Path | None = None,
+               settings: ExtractionSettings = DEFAULT_SETTINGS) -> Scene:  # fmt: skip
+    """One Scene from the cache if it is there, else extracted now (not written)."""
+    directory, _ = split_directory(nusc, split, settings, out)
+    path = directory / "entries" / f"{token}.json"
+    if path.is_file():
+        try:
+            return Scene.from_json(path.read_text())
+        except (ValueError, KeyError, TypeError):
+            pass
+    return SceneExtractor(nusc, settings).scene(token)

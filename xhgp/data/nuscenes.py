@@ -1,0 +1,218 @@
+"""Extracting `Scene`s from any nuScenes-format dataroot through the devkit (real nuScenes or the town).
+
+Per token: the focal agent's history and future from `PredictHelper`; the other vehicles and pedestrians in
+the region (50 m either side, 20 m behind, 80 m ahead) with their 2 s histories; the lane nodes of the region
+from a per-map `MapIndex` (devkit discretisation, spatially indexed); successor edges along and between lanes
+(`get_outgoing_lane_ids`), proximal edges between nodes within 4 m whose mean yaws differ by at most pi/4;
+and the ground-truth traversal.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+import shapely
+from nuscenes import NuScenes
+from nuscenes.eval.common.utils import quaternion_yaw
+from nuscenes.map_expansion.map_api import NuScenesMap
+from nuscenes.prediction import PredictHelper
+from pyquaternion import Quaternion
+from scipy.spatial import cKDTree
+
+from xhgp.data.map_index import MapIndex
+from xhgp.data.scene import HISTORY_FRAMES, AgentState, FocalAgent, LaneNode, Scene
+from xhgp.data.traversal import TraversalSettings, ground_truth_traversal
+from xhgp.errors import UserError
+
+FRAME_US = 500_000  # 2 Hz
+
+
+@dataclass(frozen=True)
+class ExtractionSettings:
+    """Everything that changes what is extracted; part of the cache key."""
+
+    extent: tuple[float, float, float, float] = (
+        -50.0,
+        50.0,
+        -20.0,
+        80.0,
+    )  # x_min, x_max, y_min, y_max (agent frame)
+    proximal_distance_m: float = 4.0
+    proximal_yaw_rad: float = math.pi / 4
+    categories: tuple[str, ...] = ("vehicle.", "human.")  # prefixes of the agent categories kept
+    traversal: TraversalSettings = field(default_factory=TraversalSettings)
+
+    def key(self) -> str:
+        return json.dumps(asdict(self), sort_keys=True)
+
+
+DEFAULT_SETTINGS = ExtractionSettings()
+
+
+def _wrap(a):
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _yaw(record: dict) -> float:
+    return quaternion_yaw(Quaternion(record["rotation"]))
+
+
+class SceneExtractor:
+    """Turns prediction tokens into Scenes; holds the devkit objects and one MapIndex per map."""
+
+    def __init__(self, nusc: NuScenes, settings: ExtractionSettings = DEFAULT_SETTINGS) -> None:
+        self.nusc = nusc
+        self.helper = PredictHelper(nusc)
+        self.settings = settings
+        self._maps: dict[str, MapIndex] = {}
+
+    def map_index(self, map_name: str) -> MapIndex:
+        if map_name not in self._maps:
+            self._maps[map_name] = MapIndex(NuScenesMap(self.nusc.dataroot, map_name))
+        return self._maps[map_name]
+
+    # --- agents ---------------------------------------------------------------------------------------
+    def _history(self, instance: str, sample: str, current: dict, to_local, focal_yaw: float):
+        """history [5, 5], mask [5], heading [5] of one agent, oldest first (slot 4 = now)."""
+        history = np.zeros((HISTORY_FRAMES, 5))
+        mask = np.zeros(HISTORY_FRAMES, dtype=bool)
+        heading = np.zeros(HISTORY_FRAMES)
+        t_now = self.nusc.get("sample", sample)["timestamp"]
+        past = self.helper.get_past_for_agent(instance, sample, 2, in_agent_frame=False, just_xy=False)
+        for rec in [current, *past]:
+            dt = t_now - self.nusc.get("sample", rec["sample_token"])["timestamp"]
+            slot = HISTORY_FRAMES - 1 - round(dt / FRAME_US)
+            if not 0 <= slot < HISTORY_FRAMES:
+                continue
+            xy = to_local(np.asarray(rec["translation"][:2]))
+            kin = [
+                self.helper.get_velocity_for_agent(instance, rec["sample_token"]),
+                self.helper.get_acceleration_for_agent(instance, rec["sample_token"]),
+                self.helper.get_heading_change_rate_for_agent(instance, rec["sample_token"]),
+            ]
+            history[slot] = [xy[0], xy[1], *np.nan_to_num(kin, nan=0.0)]
+            mask[slot] = True
+            heading[slot] = float(_wrap(_yaw(rec) - focal_yaw))
+        return history, mask, heading
+
+    def _inside(self, xy: np.ndarray) -> np.ndarray:
+        x_min, x_max, y_min, y_max = self.settings.extent
+        return (xy[..., 0] >= x_min) & (xy[..., 0] <= x_max) & (xy[..., 1] >= y_min) & (xy[..., 1] <= y_max)
+
+    # --- the Scene ------------------------------------------------------------------------------------
+    def scene(self, token: str) -> Scene:
+        """The Scene of one prediction token `instance_sample`."""
+        try:
+            instance, sample = token.split("_")
+            focal_ann = self.helper.get_sample_annotation(instance, sample)
+        except (ValueError, KeyError):
+            raise UserError(
+                f"unknown prediction token {token!r} (expected INSTANCE_SAMPLE of this dataset)"
+            ) from None
+        map_name = self.helper.get_map_name_from_sample_token(sample)
+        focal_yaw = _yaw(focal_ann)
+        translation = np.asarray(focal_ann["translation"][:2])
+        rotation = tuple(float(v) for v in focal_ann["rotation"])
+        angle = math.pi / 2.0 - focal_yaw
+        c, s = math.cos(angle), math.sin(angle)
+
+        def to_local(xy: np.ndarray) -> np.ndarray:
+            d = np.asarray(xy, dtype=np.float64) - translation
+            return np.stack([c * d[..., 0] - s * d[..., 1], s * d[..., 0] + c * d[..., 1]], axis=-1)
+
+        history, mask, heading = self._history(instance, sample, focal_ann, to_local, focal_yaw)
+        future = self.helper.get_future_for_agent(instance, sample, 6, in_agent_frame=True)
+        future = np.asarray(future, dtype=np.float64).reshape(-1, 2)
+        focal = FocalAgent(
+            instance_token=instance,
+            category=focal_ann["category_name"],
+            node_type="pedestrian" if focal_ann["category_name"].startswith("human.") else "vehicle",
+            history=history,
+            history_mask=mask,
+            heading=heading,
+            size=tuple(float(v) for v in focal_ann["size"]),
+            future=future,
+            translation=(float(translation[0]), float(translation[1])),
+            rotation=rotation,
+        )
+
+        agents = []
+        for ann in sorted(self.helper.get_annotations_for_sample(sample), key=lambda a: a["instance_token"]):
+            if ann["instance_token"] == instance or not ann["category_name"].startswith(
+                self.settings.categories
+            ):
+                continue
+            h, m, hd = self._history(ann["instance_token"], sample, ann, to_local, focal_yaw)
+            if not self._inside(h[m, :2]).any():
+                continue
+            agents.append(
+                AgentState(
+                    instance_token=ann["instance_token"],
+                    category=ann["category_name"],
+                    node_type="pedestrian" if ann["category_name"].startswith("human.") else "vehicle",
+                    history=h,
+                    history_mask=m,
+                    heading=hd,
+                    size=tuple(float(v) for v in ann["size"]),
+                )
+            )
+
+        lanes = self._lanes(map_name, to_local, focal_yaw, translation, angle)
+        traversal = ground_truth_traversal(lanes, future, self.settings.extent, self.settings.traversal)
+        return Scene(instance, sample, map_name, focal, tuple(agents), lanes, traversal)
+
+    def _lanes(self, map_name, to_local, focal_yaw, translation, angle) -> tuple[LaneNode, ...]:
+        index = self.map_index(map_name)
+        x_min, x_max, y_min, y_max = self.settings.extent
+        corners = np.array([[x_min, y_min], [x_max, y_min], [x_max, y_max], [x_min, y_max]])
+        c, s = math.cos(-angle), math.sin(-angle)
+        region = shapely.Polygon(
+            np.stack([c * corners[:, 0] - s * corners[:, 1], s * corners[:, 0] + c * corners[:, 1]], 1)
+            + translation
+        )
+        kept: list[int] = []
+        local_poses: dict[int, np.ndarray] = {}
+        for map_id in index.query(region):
+            node = index.nodes[int(map_id)]
+            xy = to_local(node.poses[:, :2])
+            if self._inside(xy).any():
+                kept.append(int(map_id))
+                local_poses[int(map_id)] = np.concatenate([xy, _wrap(node.poses[:, 2:3] - focal_yaw)], axis=1)
+        scene_id = {m: i for i, m in enumerate(kept)}
+        successors = [tuple(scene_id[n] for n in index.successors(m) if n in scene_id) for m in kept]
+        proximal = self._proximal([local_poses[m] for m in kept], successors)
+        return tuple(
+            LaneNode(
+                i,
+                index.nodes[m].lane_token,
+                local_poses[m],
+                index.nodes[m].flags.copy(),
+                successors[i],
+                proximal[i],
+            )
+            for i, m in enumerate(kept)
+        )
+
+    def _proximal(self, poses: list[np.ndarray], successors: list[tuple[int, ...]]) -> list[tuple[int, ...]]:
+        """Symmetric pairs within `proximal_distance_m` with mean yaws within `proximal_yaw_rad`, not successors."""
+        if not poses:
+            return []
+        xy = np.concatenate([p[:, :2] for p in poses])
+        owner = np.concatenate([np.full(len(p), i) for i, p in enumerate(poses)])
+        mean_yaw = np.array([math.atan2(np.sin(p[:, 2]).mean(), np.cos(p[:, 2]).mean()) for p in poses])
+        pairs = cKDTree(xy).query_pairs(self.settings.proximal_distance_m, output_type="ndarray")
+        near = {
+            (int(a), int(b)) for a, b in zip(owner[pairs[:, 0]], owner[pairs[:, 1]], strict=True) if a != b
+        }
+        linked = {(i, j) for i, succ in enumerate(successors) for j in succ}
+        out: list[set[int]] = [set() for _ in poses]
+        for a, b in near:
+            if (a, b) in linked or (b, a) in linked:
+                continue
+            if _wrap(mean_yaw[a] - mean_yaw[b]).__abs__() <= self.settings.proximal_yaw_rad:
+                out[a].add(b)
+                out[b].add(a)
+        return [tuple(sorted(s)) for s in out]

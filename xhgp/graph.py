@@ -1,0 +1,121 @@
+"""`build_heterograph(scene)`: the PyG `HeteroData` of a Scene, a pure function of it.
+
+Edges are recomputed from the Scene's geometry with the paper's rules (see `graph_schema`), so an edited
+Scene (an inserted, moved or removed agent, dropped lanes) gets exactly the edges it should. Every node and
+edge type is always present, possibly empty, so that graphs batch together whatever they contain.
+
+Per graph it also carries the behaviour-cloning labels: `lane.init` (start nodes), `lane.goal` (where the
+recorded future ends), `visited` on the succ / prox edges walked, and `y` [1, 12, 2], the focal future.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch_geometric.data import HeteroData
+
+from xhgp.data.scene import FUTURE_FRAMES, Scene
+from xhgp.graph_schema import (
+    AGENT_LANE_RADIUS_M,
+    AGENT_SHAPE,
+    INTERACTION_RADIUS_M,
+    LANE,
+    LANE_SHAPE,
+    P2V,
+    PEDESTRIAN,
+    PROX,
+    SUCC,
+    V2L,
+    V2V,
+    VEHICLE,
+)
+
+
+def _agent_arrays(agents) -> tuple[torch.Tensor, torch.Tensor, np.ndarray]:
+    n = len(agents)
+    x = np.zeros((n, *AGENT_SHAPE), dtype=np.float32)
+    mask = np.zeros((n, AGENT_SHAPE[0]), dtype=bool)
+    pos = np.zeros((n, 2))
+    for i, a in enumerate(agents):
+        x[i] = a.history * a.history_mask[:, None]
+        mask[i] = a.history_mask
+        pos[i] = a.position
+    return torch.from_numpy(x.reshape(n, AGENT_SHAPE[0] * AGENT_SHAPE[1])), torch.from_numpy(mask), pos
+
+
+def _edges(pairs) -> torch.Tensor:
+    if len(pairs) == 0:
+        return torch.zeros((2, 0), dtype=torch.long)
+    return torch.as_tensor(np.asarray(pairs, dtype=np.int64).T.copy())
+
+
+def build_heterograph(scene: Scene) -> HeteroData:
+    """The Scene's heterograph: node types lane / vehicle (focal = 0) / pedestrian; five edge types."""
+    data = HeteroData()
+    vehicles = (scene.focal, *scene.vehicles())
+    pedestrians = scene.pedestrians()
+
+    # lanes
+    n_lanes = len(scene.lanes)
+    lane_x = np.zeros((n_lanes, *LANE_SHAPE), dtype=np.float32)
+    lane_mask = np.zeros((n_lanes, LANE_SHAPE[0]), dtype=bool)
+    for i, node in enumerate(scene.lanes):
+        k = len(node.poses)
+        lane_x[i, :k, :3] = node.poses
+        lane_x[i, :k, 3:] = node.flags
+        lane_mask[i, :k] = True
+    data[LANE].x = torch.from_numpy(lane_x.reshape(n_lanes, LANE_SHAPE[0] * LANE_SHAPE[1]))
+    data[LANE].mask = torch.from_numpy(lane_mask)
+    ids = {node.node_id: i for i, node in enumerate(scene.lanes)}
+
+    for node_type, agents in ((VEHICLE, vehicles), (PEDESTRIAN, pedestrians)):
+        x, mask, _ = _agent_arrays(agents)
+        data[node_type].x = x
+        data[node_type].mask = mask
+    _, _, veh_pos = _agent_arrays(vehicles)
+    _, _, ped_pos = _agent_arrays(pedestrians)
+
+    succ = [(ids[n.node_id], ids[s]) for n in scene.lanes for s in n.successors if s in ids]
+    prox = [(ids[n.node_id], ids[p]) for n in scene.lanes for p in n.proximal if p in ids]
+    data[SUCC].edge_index = _edges(succ)
+    data[PROX].edge_index = _edges(prox)
+
+    # vehicles -> lanes: within 10 m of any pose; the focal agent to every lane
+    v2l = [(0, j) for j in range(n_lanes)]
+    if n_lanes and len(vehicles) > 1:
+        poses = np.concatenate([n.poses[:, :2] for n in scene.lanes])
+        starts = np.cumsum([0] + [len(n.poses) for n in scene.lanes[:-1]])
+        near = (
+            np.hypot(*(poses[None] - veh_pos[1:, None]).transpose(2, 0, 1)) <= AGENT_LANE_RADIUS_M
+        )  # [V-1, P]
+        close = np.logical_or.reduceat(near, starts, axis=1)  # [V-1, lanes]: any pose within the radius
+        v2l += [(int(i) + 1, int(j)) for i, j in zip(*np.nonzero(close), strict=True)]
+    data[V2L].edge_index = _edges(v2l)
+
+    d_vv = np.hypot(*(veh_pos[:, None, :] - veh_pos[None, :, :]).transpose(2, 0, 1))
+    v2v = [(i, j) for i, j in zip(*np.nonzero(d_vv < INTERACTION_RADIUS_M), strict=True) if i != j]
+    data[V2V].edge_index = _edges(v2v)
+    d_pv = (
+        np.hypot(*(ped_pos[:, None, :] - veh_pos[None, :, :]).transpose(2, 0, 1))
+        if len(ped_pos)
+        else np.zeros((0, len(veh_pos)))
+    )
+    data[P2V].edge_index = _edges(list(zip(*np.nonzero(d_pv < INTERACTION_RADIUS_M), strict=True)))
+
+    # behaviour-cloning labels
+    init = torch.zeros(n_lanes, dtype=torch.bool)
+    init[[ids[i] for i in scene.traversal.initial_nodes if i in ids]] = True
+    goal = torch.zeros(n_lanes, dtype=torch.bool)
+    if scene.traversal.node_sequence and scene.traversal.node_sequence[-1] in ids:
+        goal[ids[scene.traversal.node_sequence[-1]]] = True
+    data[LANE].init = init
+    data[LANE].goal = goal
+    walked = {(ids[a], ids[b]) for a, b in scene.traversal.edges if a in ids and b in ids}
+    data[SUCC].visited = torch.tensor([e in walked for e in succ], dtype=torch.bool)
+    data[PROX].visited = torch.tensor([e in walked for e in prox], dtype=torch.bool)
+
+    future = np.zeros((1, FUTURE_FRAMES, 2), dtype=np.float32)
+    future[0, : len(scene.focal.future)] = scene.focal.future
+    data.y = torch.from_numpy(future)
+    data.token = scene.token
+    return data

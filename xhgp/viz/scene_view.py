@@ -1,0 +1,137 @@
+"""The Scene picture, in the focal agent's frame: the base every later figure draws on.
+
+Lane nodes as centrelines with direction arrows, stop lines / turn stops / crosswalks / traffic lights marked
+on their poses, agents as oriented boxes coloured by type, 2 s histories dashed, the focal agent's recorded
+future dashed, and optionally the heterograph's edges by type. Axes in metres: +y is the focal heading.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.lines import Line2D
+from matplotlib.patches import Polygon as MplPolygon
+
+from xhgp.data.scene import AgentState, Scene
+from xhgp.viz.sample_view import COLOURS, agent_colour
+
+FLAG_STYLE = (  # per LANE_FLAGS index: marker, colour, label
+    ("s", "#d62728", "stop line"),
+    ("v", "#ff7f0e", "turn stop"),
+    ("o", "#e6b800", "crosswalk"),
+    ("^", "#9467bd", "traffic light"),
+)
+EDGE_STYLE = {
+    "succ": ("#555555", "-"),
+    "prox": ("#17becf", ":"),
+    "v2l": ("#bcbd22", "-"),
+    "v2v": ("#1f77b4", "-"),
+    "p2v": ("#2ca02c", "-"),
+}
+
+
+def _direction(yaw: np.ndarray) -> np.ndarray:
+    """Unit vectors [..., 2] of Scene yaws (0 = +y, positive to the left)."""
+    return np.stack([-np.sin(yaw), np.cos(yaw)], axis=-1)
+
+
+def agent_box(agent: AgentState) -> np.ndarray:
+    """[4, 2] corners of the agent's box now, agent frame."""
+    w, length = agent.size[0], agent.size[1]
+    fwd = _direction(np.asarray(agent.current_heading))
+    left = np.array([-fwd[1], fwd[0]])
+    c = agent.position
+    return np.array([c + fwd * length / 2 + left * w / 2, c + fwd * length / 2 - left * w / 2,
+                     c - fwd * length / 2 - left * w / 2, c - fwd * length / 2 + left * w / 2])  # fmt: skip
+
+
+def draw_lanes(ax: Axes, scene: Scene) -> None:
+    for node in scene.lanes:
+        xy = node.poses[:, :2]
+        ax.plot(xy[:, 0], xy[:, 1], color="#9a9a9a", lw=1.0, zorder=2)
+        if len(xy) >= 3:
+            mid = len(xy) // 2
+            ax.annotate("", xy=xy[mid + 1], xytext=xy[mid], zorder=2,
+                        arrowprops={"arrowstyle": "-|>", "color": "#9a9a9a", "lw": 0.8})  # fmt: skip
+        for k, (marker, colour, _) in enumerate(FLAG_STYLE):
+            on = node.flags[:, k]
+            if on.any():
+                ax.scatter(xy[on, 0], xy[on, 1], marker=marker, s=14, color=colour, zorder=3, linewidths=0)
+
+
+def draw_agents(ax: Axes, scene: Scene, focal_colour: str = COLOURS["focal"]) -> None:
+    for agent in (*scene.agents, scene.focal):
+        is_focal = agent is scene.focal
+        colour = focal_colour if is_focal else agent_colour(agent.category)
+        ax.add_patch(
+            MplPolygon(
+                agent_box(agent), closed=True, fc=colour, ec="k", lw=0.4, zorder=6 if not is_focal else 7
+            )
+        )
+        hist = agent.history[agent.history_mask, :2]
+        if len(hist) > 1:
+            ax.plot(
+                hist[:, 0],
+                hist[:, 1],
+                "--",
+                color="k" if is_focal else colour,
+                lw=1.2 if is_focal else 0.8,
+                zorder=5,
+            )
+    future = np.concatenate([np.zeros((1, 2)), scene.focal.future])
+    ax.plot(future[:, 0], future[:, 1], "--", color="#444444", lw=1.4, zorder=8)
+
+
+def draw_edges(ax: Axes, scene: Scene, graph) -> None:
+    """Heterograph edges by type, between node positions (lanes: middle pose; agents: position now)."""
+    from xhgp.graph_schema import EDGE_TYPES
+
+    lane_xy = np.array([n.poses[len(n.poses) // 2, :2] for n in scene.lanes]).reshape(-1, 2)
+    veh_xy = np.array([a.position for a in (scene.focal, *scene.vehicles())]).reshape(-1, 2)
+    ped_xy = np.array([a.position for a in scene.pedestrians()]).reshape(-1, 2)
+    where = {"lane": lane_xy, "vehicle": veh_xy, "pedestrian": ped_xy}
+    for src, rel, dst in EDGE_TYPES:
+        colour, style = EDGE_STYLE[rel]
+        ei = graph[(src, rel, dst)].edge_index.numpy()
+        for a, b in ei.T:
+            p, q = where[src][a], where[dst][b]
+            ax.plot([p[0], q[0]], [p[1], q[1]], style, color=colour, lw=0.5, alpha=0.5, zorder=1)
+
+
+def scene_figure(scene: Scene, graph=None, extent=(-50.0, 50.0, -20.0, 80.0), title: str | None = None):
+    """A matplotlib (figure, axes) of the Scene; later figures add predictions on the same axes."""
+    fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
+    draw_lanes(ax, scene)
+    draw_agents(ax, scene)
+    if graph is not None:
+        draw_edges(ax, scene, graph)
+    handles = [Line2D([], [], marker=m, color=c, ls="", label=lbl) for m, c, lbl in FLAG_STYLE]
+    handles += [Line2D([], [], color="k", ls="--", label="history (2 s)"),
+                Line2D([], [], color="#444444", ls="--", label="recorded future (6 s)")]  # fmt: skip
+    if graph is not None:
+        handles += [Line2D([], [], color=c, ls=s, label=rel) for rel, (c, s) in EDGE_STYLE.items()]
+    ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.9)
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m] (right of the focal agent)")
+    ax.set_ylabel("y [m] (ahead)")
+    ax.set_title(
+        title or f"{scene.token[:8]}…  {len(scene.lanes)} lane nodes, {len(scene.agents)} agents", fontsize=9
+    )
+    fig.tight_layout()
+    return fig, ax
+
+
+def render_scene(scene: Scene, out_path: Path, graph=None, **kwargs) -> Path:
+    fig, _ = scene_figure(scene, graph, **kwargs)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_path)
+    plt.close(fig)
+    return out_path
