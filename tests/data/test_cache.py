@@ -24,7 +24,7 @@ def extracted(demo_nusc, tmp_path):
 
 def test_extract_writes_entries_and_a_packed_split(extracted, demo_nusc, tmp_path):
     assert extracted.tokens == LIMIT and extracted.extracted == LIMIT and not extracted.failed
-    entries = sorted((extracted.directory / "entries").glob("*.json"))
+    entries = sorted((extracted.directory / "entries").glob("*.json.gz"))
     assert len(entries) == LIMIT
     manifest = json.loads((extracted.directory / "manifest.json").read_text())
     assert manifest["split"] == f"mini_val[:{LIMIT}]" and len(manifest["tokens"]) == LIMIT
@@ -52,7 +52,7 @@ def test_a_changed_setting_never_reuses_the_cache(extracted, demo_nusc, tmp_path
 
 
 def test_an_interrupted_run_resumes(extracted, demo_nusc, tmp_path):
-    entries = sorted((extracted.directory / "entries").glob("*.json"))
+    entries = sorted((extracted.directory / "entries").glob("*.json.gz"))
     for path in entries[:5]:
         path.unlink()
     (extracted.directory / "packed.pt").unlink()
@@ -62,13 +62,13 @@ def test_an_interrupted_run_resumes(extracted, demo_nusc, tmp_path):
 
 
 def test_a_corrupt_entry_is_reported_and_extracted_again(extracted, demo_nusc, tmp_path):
-    victim = sorted((extracted.directory / "entries").glob("*.json"))[3]
-    good = victim.read_text()
-    victim.write_text(good[: len(good) // 2])  # a truncated write
+    victim = sorted((extracted.directory / "entries").glob("*.json.gz"))[3]
+    good = victim.read_bytes()
+    victim.write_bytes(good[: len(good) // 2])  # a truncated write
     (extracted.directory / "packed.pt").unlink()
     again = extract_split(demo_nusc, "mini_val", tmp_path, progress=False, limit=LIMIT)
     assert again.corrupt == 1 and not again.failed
-    assert victim.read_text() == good
+    assert victim.read_bytes() == good
 
 
 def test_a_corrupt_packed_file_is_a_clear_error_and_rebuilt(extracted, demo_nusc, tmp_path):

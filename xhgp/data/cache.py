@@ -2,7 +2,7 @@
 
 Layout of one split (a directory named after its key):
     manifest.json            what the key was made of, and the split's tokens
-    entries/<token>.json     one Scene per prediction token, written atomically (resumable, checkable)
+    entries/<token>.json.gz  one Scene per prediction token (gzipped JSON), written atomically
     packed.pt                all graphs of the split as concatenated tensors + counts (loaded with
                              `torch.load(weights_only=True)`; no per-sample JSON parsing when training)
 
@@ -13,6 +13,7 @@ cache. A corrupt entry is reported and extracted again; a corrupt packed file is
 
 from __future__ import annotations
 
+import gzip
 import hashlib
 import json
 import multiprocessing as mp
@@ -34,8 +35,9 @@ from xhgp.errors import UserError
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import EDGE_TYPES, NODE_TYPES
 
-EXTRACTION_CODE_VERSION = 1  # bump when extraction or graph code changes what it produces
+EXTRACTION_CODE_VERSION = 2  # bump when extraction or graph code changes what it produces
 PACKED_FORMAT = 1
+ENTRY_SUFFIX = ".json.gz"
 SPLITS = ("mini_train", "mini_val", "train", "train_val", "val")
 
 
@@ -98,6 +100,23 @@ def _extract_one(token: str) -> tuple[str, str | None, str | None]:
         return token, None, f"{type(exc).__name__}: {exc}"
 
 
+def _entry(directory: Path, token: str) -> Path:
+    return directory / "entries" / f"{token}{ENTRY_SUFFIX}"
+
+
+def _write_entry(path: Path, text: str) -> None:
+    """Gzip-compressed Scene JSON (exact, about 5x smaller), written atomically; mtime 0 for stable bytes."""
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with open(tmp, "wb") as raw, gzip.GzipFile(fileobj=raw, mode="wb", mtime=0) as f:
+        f.write(text.encode())
+    os.replace(tmp, path)
+
+
+def _read_entry(path: Path) -> Scene:
+    with gzip.open(path, "rt") as f:
+        return Scene.from_json(f.read())
+
+
 def _write_atomic(path: Path, text: str) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(text)
@@ -131,7 +150,7 @@ def extract_split(nusc: NuScenes, split: str, out: Path | None = None, settings:
         directory / "manifest.json", json.dumps({**inputs, "tokens": tokens}, indent=1, sort_keys=True)
     )
 
-    todo = [t for t in tokens if not (entries / f"{t}.json").is_file()]
+    todo = [t for t in tokens if not _entry(directory, t).is_file()]
     reused = len(tokens) - len(todo)
     _WORKER = SceneExtractor(nusc, settings)
     failed: dict[str, str] = {}
@@ -162,7 +181,7 @@ def extract_split(nusc: NuScenes, split: str, out: Path | None = None, settings:
         if progress:
             print(f"{len(bad)} corrupt cache entries in {entries}: extracting them again")
         for token in bad:
-            (entries / f"{token}.json").unlink(missing_ok=True)
+            _entry(directory, token).unlink(missing_ok=True)
         todo = bad
     _WORKER = None
     return ExtractResult(directory, len(tokens), len(tokens) - reused, reused, corrupt, failed,
@@ -180,7 +199,7 @@ def _store(entries: Path, token: str, text: str | None, error: str | None, faile
     if text is None:
         failed[token] = error or "unknown error"
     else:
-        _write_atomic(entries / f"{token}.json", text)
+        _write_entry(entries / f"{token}{ENTRY_SUFFIX}", text)
 
 
 # --- packing: many small graphs as a few concatenated tensors ------------------------------------------
@@ -203,8 +222,8 @@ def _pack(directory: Path, tokens: list[str], progress: bool) -> list[str]:
     good, bad = [], []
     for token in tqdm(tokens, desc="pack", unit="sample", disable=not progress, leave=False):
         try:
-            scene = Scene.from_json((directory / "entries" / f"{token}.json").read_text())
-        except (OSError, ValueError, KeyError, TypeError):
+            scene = _read_entry(_entry(directory, token))
+        except (OSError, EOFError, ValueError, KeyError, TypeError):
             bad.append(token)
             continue
         for name, (tensor, dim) in _fields(build_heterograph(scene)).items():
@@ -284,10 +303,10 @@ def load_scene(nusc: NuScenes, split: str, token: str, out: Path | None = None,
                settings: ExtractionSettings = DEFAULT_SETTINGS) -> Scene:  # fmt: skip
     """One Scene from the cache if it is there, else extracted now (not written)."""
     directory, _ = split_directory(nusc, split, settings, out)
-    path = directory / "entries" / f"{token}.json"
+    path = _entry(directory, token)
     if path.is_file():
         try:
-            return Scene.from_json(path.read_text())
-        except (ValueError, KeyError, TypeError):
+            return _read_entry(path)
+        except (OSError, EOFError, ValueError, KeyError, TypeError):
             pass
     return SceneExtractor(nusc, settings).scene(token)

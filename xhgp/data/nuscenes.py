@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 import shapely
@@ -98,6 +98,18 @@ class SceneExtractor:
             heading[slot] = float(_wrap(_yaw(rec) - focal_yaw))
         return history, mask, heading
 
+    def _agent_state(self, ann: dict, sample: str, to_local, focal_yaw: float) -> AgentState:
+        history, mask, heading = self._history(ann["instance_token"], sample, ann, to_local, focal_yaw)
+        return AgentState(
+            instance_token=ann["instance_token"],
+            category=ann["category_name"],
+            node_type="pedestrian" if ann["category_name"].startswith("human.") else "vehicle",
+            history=history,
+            history_mask=mask,
+            heading=heading,
+            size=tuple(float(v) for v in ann["size"]),
+        )
+
     def _inside(self, xy: np.ndarray) -> np.ndarray:
         x_min, x_max, y_min, y_max = self.settings.extent
         return (xy[..., 0] >= x_min) & (xy[..., 0] <= x_max) & (xy[..., 1] >= y_min) & (xy[..., 1] <= y_max)
@@ -123,42 +135,23 @@ class SceneExtractor:
             d = np.asarray(xy, dtype=np.float64) - translation
             return np.stack([c * d[..., 0] - s * d[..., 1], s * d[..., 0] + c * d[..., 1]], axis=-1)
 
-        history, mask, heading = self._history(instance, sample, focal_ann, to_local, focal_yaw)
+        base = self._agent_state(focal_ann, sample, to_local, focal_yaw)
         future = self.helper.get_future_for_agent(instance, sample, 6, in_agent_frame=True)
-        future = np.asarray(future, dtype=np.float64).reshape(-1, 2)
         focal = FocalAgent(
-            instance_token=instance,
-            category=focal_ann["category_name"],
-            node_type="pedestrian" if focal_ann["category_name"].startswith("human.") else "vehicle",
-            history=history,
-            history_mask=mask,
-            heading=heading,
-            size=tuple(float(v) for v in focal_ann["size"]),
-            future=future,
+            **{f.name: getattr(base, f.name) for f in fields(AgentState)},
+            future=np.asarray(future, dtype=np.float64).reshape(-1, 2),
             translation=(float(translation[0]), float(translation[1])),
             rotation=rotation,
         )
-
         agents = []
         for ann in sorted(self.helper.get_annotations_for_sample(sample), key=lambda a: a["instance_token"]):
             if ann["instance_token"] == instance or not ann["category_name"].startswith(
                 self.settings.categories
             ):
                 continue
-            h, m, hd = self._history(ann["instance_token"], sample, ann, to_local, focal_yaw)
-            if not self._inside(h[m, :2]).any():
-                continue
-            agents.append(
-                AgentState(
-                    instance_token=ann["instance_token"],
-                    category=ann["category_name"],
-                    node_type="pedestrian" if ann["category_name"].startswith("human.") else "vehicle",
-                    history=h,
-                    history_mask=m,
-                    heading=hd,
-                    size=tuple(float(v) for v in ann["size"]),
-                )
-            )
+            agent = self._agent_state(ann, sample, to_local, focal_yaw)
+            if self._inside(agent.history[agent.history_mask, :2]).any():
+                agents.append(agent)
 
         lanes = self._lanes(map_name, to_local, focal_yaw, translation, angle)
         traversal = ground_truth_traversal(lanes, future, self.settings.extent, self.settings.traversal)

@@ -109,21 +109,11 @@ def build_tables(
     sensor_token = make_token("sensor", "LIDAR_TOP")
     r["sensor"].append({"token": sensor_token, "channel": "LIDAR_TOP", "modality": "lidar"})
 
-    stationary = {aid: _stationary_run_s(tr) for aid, tr in tracks.items()}
-    prediction_scenes: dict[str, list[str]] = {}
+    ctx = _Context(r, {}, tracks, {aid: _stationary_run_s(tr) for aid, tr in tracks.items()}, seed,
+                   category_token, attribute_token, sensor_token)  # fmt: skip
     for window, scene_boxes in zip(windows, boxes, strict=True):
-        _write_scene(
-            r,
-            prediction_scenes,
-            window,
-            scene_boxes,
-            tracks,
-            stationary,
-            seed,
-            category_token,
-            attribute_token,
-            sensor_token,
-        )
+        _write_scene(ctx, window, scene_boxes)
+    prediction_scenes = ctx.prediction_scenes
 
     r["map"].append(
         {
@@ -136,18 +126,24 @@ def build_tables(
     return Tables(r, prediction_scenes)
 
 
-def _write_scene(
-    r,
-    prediction_scenes,
-    window,
-    scene_boxes,
-    tracks,
-    stationary,
-    seed,
-    category_token,
-    attribute_token,
-    sensor_token,
-) -> None:
+@dataclass
+class _Context:
+    """What every scene's records are written with: the tables so far and the shared tokens."""
+
+    records: dict[str, list[dict]]
+    prediction_scenes: dict[str, list[str]]
+    tracks: dict[str, Track]
+    stationary: dict[str, np.ndarray]
+    seed: int
+    category_token: dict[str, str]
+    attribute_token: dict[str, str]
+    sensor_token: str
+
+
+def _write_scene(ctx: _Context, window: SceneWindow, scene_boxes: list[list[Box]]) -> None:
+    r, prediction_scenes, tracks, stationary, seed = (ctx.records, ctx.prediction_scenes, ctx.tracks,
+                                                      ctx.stationary, ctx.seed)  # fmt: skip
+    category_token, attribute_token, sensor_token = ctx.category_token, ctx.attribute_token, ctx.sensor_token
     ego = tracks[window.ego_id]
     log_token = make_token("log", seed, window.name)
     r["log"].append(
