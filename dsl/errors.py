@@ -1,0 +1,66 @@
+"""Located problems of a scenario file: file:line:column, the path inside the document, what was expected,
+what was found and, where one exists, a suggestion. A stage collects every problem before it stops."""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+from xhgp.errors import UserError
+
+Path_ = tuple[str | int, ...]
+
+
+def format_path(path: Path_) -> str:
+    """('edits', 2, 'placement', 'distance') -> 'edits[2].placement.distance'."""
+    out = ""
+    for part in path:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(document)"
+
+
+def suggest(word: str, options: Iterable[str]) -> str | None:
+    """The closest of `options` to `word`, if any is close."""
+    match = difflib.get_close_matches(str(word), [str(o) for o in options], n=1, cutoff=0.6)
+    return match[0] if match else None
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One problem of one file. `severity` is "error" or "warning"."""
+
+    file: str
+    line: int  # 1-based; 0 when unknown
+    column: int  # 1-based; 0 when unknown
+    path: Path_
+    message: str
+    expected: str | None = None
+    found: str | None = None
+    suggestion: str | None = None
+    severity: str = "error"
+
+    def __str__(self) -> str:
+        where = f"{self.file}:{self.line}:{self.column}" if self.line else self.file
+        text = f"{where}: {self.severity}: {format_path(self.path)}: {self.message}"
+        if self.expected is not None:
+            text += f"; expected {self.expected}"
+        if self.found is not None:
+            text += f", found {self.found}"
+        if self.suggestion:
+            text += f" (did you mean {self.suggestion}?)"
+        return text
+
+
+@dataclass
+class ScenarioError(UserError):
+    """All the problems of a file at once; the CLI prints them and exits 2."""
+
+    problems: list[Problem] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        super().__init__(str(self))
+
+    def __str__(self) -> str:
+        errors = [p for p in self.problems if p.severity == "error"]
+        return "\n".join(str(p) for p in self.problems) + f"\n{len(errors)} error(s)"

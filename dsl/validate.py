@@ -1,0 +1,116 @@
+"""Validating a document against the published JSON Schema, every problem at once, located and explained."""
+
+from __future__ import annotations
+
+import json
+from functools import cache
+from importlib import resources
+
+import jsonschema
+
+from dsl.errors import Problem, suggest
+from dsl.source import Source
+
+SCHEMA_VERSION = 1
+SCHEMA_FILE = f"scenario-{SCHEMA_VERSION}.schema.json"
+
+
+@cache
+def schema() -> dict:
+    """The scenario format's JSON Schema (draft 2020-12), shipped in the package."""
+    return json.loads(resources.files("dsl").joinpath("schema", SCHEMA_FILE).read_text())
+
+
+@cache
+def _validator() -> jsonschema.Draft202012Validator:
+    return jsonschema.Draft202012Validator(schema())
+
+
+def _type_name(value: object) -> str:
+    return {
+        dict: "a mapping",
+        list: "a list",
+        str: "a string",
+        bool: "a boolean",
+        type(None): "nothing (null)",
+    }.get(type(value), "a number" if isinstance(value, (int, float)) else type(value).__name__)
+
+
+def _leaf_errors(error: jsonschema.ValidationError) -> list[jsonschema.ValidationError]:
+    """For if/then, anyOf and allOf failures, the specific errors underneath (oneOf reported as such)."""
+    if error.validator == "anyOf" and error.context:
+        same_type = [e for e in error.context if e.validator not in ("type", "const", "enum")]
+        if same_type and all(len(e.absolute_path) == len(error.absolute_path) for e in error.context):
+            return [
+                leaf for e in same_type for leaf in _leaf_errors(e)
+            ]  # the alternative of the value's type
+    if error.validator in ("anyOf", "allOf") and error.context:
+        deepest = max(len(e.absolute_path) for e in error.context)
+        picked = [e for e in error.context if len(e.absolute_path) == deepest]
+        if error.validator == "anyOf" and deepest == len(error.absolute_path):
+            return [error]  # no alternative got further than this value: report the value itself
+        return [leaf for e in picked for leaf in _leaf_errors(e)]
+    return [error]
+
+
+def _describe(error: jsonschema.ValidationError, source: Source) -> Problem:
+    path = tuple(error.absolute_path)
+    v, instance, sub = error.validator, error.instance, error.schema
+    if v == "required":
+        missing = error.message.split("'")[1]
+        return source.problem(path, f"missing required key {missing!r}")
+    if v == "additionalProperties":
+        allowed = sorted(sub.get("properties", {}))
+        extra = [k for k in instance if k not in sub.get("properties", {})]
+        key = extra[0] if extra else "?"
+        return source.problem((*path, key), f"unknown key {key!r}", expected="one of " + ", ".join(allowed),
+                              suggestion=suggest(key, allowed))  # fmt: skip
+    if v in ("enum", "const"):
+        options = sub["enum"] if v == "enum" else [sub["const"]]
+        found = json.dumps(instance) if not isinstance(instance, (dict, list)) else _type_name(instance)
+        hint = suggest(instance, [str(o) for o in options]) if isinstance(instance, str) else None
+        return source.problem(path, "value not allowed", expected="one of " + ", ".join(map(str, options)),
+                              found=found, suggestion=hint)  # fmt: skip
+    if v == "type":
+        wanted = sub["type"] if isinstance(sub["type"], list) else [sub["type"]]
+        return source.problem(path, "wrong type", expected=" or ".join(wanted), found=_type_name(instance))
+    if v == "oneOf":
+        keys = [alt["required"][0] for alt in sub["oneOf"] if "required" in alt]
+        given = [k for k in keys if isinstance(instance, dict) and k in instance]
+        return source.problem(
+            path, f"give exactly one of {', '.join(keys)}", found=", ".join(given) or "none"
+        )
+    if v == "anyOf":
+        dims = [
+            alt.get("x-dimension") for alt in sub["anyOf"] if isinstance(alt, dict) and "x-dimension" in alt
+        ]
+        expected = (f"a {dims[0]}: an SI number or a string with a unit, or a ${{param}}" if dims
+                    else (sub.get("description") or "one of the allowed forms"))  # fmt: skip
+        return source.problem(path, "value not allowed", expected=expected, found=repr(instance))
+    if v == "pattern":
+        return source.problem(path, "badly formed", expected=sub.get("description") or f"to match {sub['pattern']}",
+                              found=repr(instance))  # fmt: skip
+    return source.problem(path, error.message)
+
+
+def validate(source: Source) -> list[Problem]:
+    """Every schema problem of the document (an empty list when it is valid)."""
+    if not isinstance(source.data, dict):
+        return [
+            source.problem(
+                (),
+                "a scenario file is a mapping of keys",
+                expected="a mapping",
+                found=_type_name(source.data),
+            )
+        ]
+    problems = []
+    seen = set()
+    for error in sorted(_validator().iter_errors(source.data), key=lambda e: list(map(str, e.absolute_path))):
+        for leaf in _leaf_errors(error):
+            p = _describe(leaf, source)
+            key = (p.path, p.message, p.expected)
+            if key not in seen:
+                seen.add(key)
+                problems.append(p)
+    return sorted(problems, key=lambda p: (p.file, p.line, p.column))
