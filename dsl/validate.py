@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from functools import cache
-from importlib import resources
+from pathlib import Path
 
 import jsonschema
 
@@ -13,12 +13,13 @@ from dsl.source import Source
 
 SCHEMA_VERSION = 1
 SCHEMA_FILE = f"scenario-{SCHEMA_VERSION}.schema.json"
+SCHEMA_PATH = Path(__file__).resolve().parent / "schema" / SCHEMA_FILE  # shipped in the package
 
 
 @cache
 def schema() -> dict:
     """The scenario format's JSON Schema (draft 2020-12), shipped in the package."""
-    return json.loads(resources.files("dsl").joinpath("schema", SCHEMA_FILE).read_text())
+    return json.loads(SCHEMA_PATH.read_text())
 
 
 @cache

@@ -161,7 +161,57 @@ def build_parser() -> argparse.ArgumentParser:
         help="PNG to write (default outputs/show/scene.png)",
     )
     p.set_defaults(func=cmd_show)
+
+    cf = sub.add_parser("cf", help="counterfactual scenario files: check and expand (see docs/dsl.md)",
+                        description="Work with counterfactual scenario files (YAML, schema dsl/schema/scenario-1.schema.json).")  # fmt: skip
+    cf_sub = cf.add_subparsers(dest="cf_command", required=True, metavar="ACTION")
+    p = cf_sub.add_parser("check", help="validate and compile scenario files without running a model",
+                          description="Load, validate, expand sweeps, bind to the base scene, apply every edit and run "
+                          "the plausibility checks. Every problem of every file is reported with file:line:column; "
+                          "exit status 2 if any file has an error. Nothing is written.")  # fmt: skip
+    p.add_argument("files", nargs="+", type=Path, help="scenario files")
+    _add_data_args(p)
+    p.set_defaults(func=cmd_cf_check)
+    p = cf_sub.add_parser("expand", help="print a file's resolved variants (extends and sweeps applied) as YAML",
+                          description="Resolve extends and sweeps and print every variant with its stable id, label and "
+                          "parameters, as YAML. Validates before and after expansion; does not open the dataset.")  # fmt: skip
+    p.add_argument("file", type=Path, help="a scenario file")
+    p.set_defaults(func=cmd_cf_expand)
     return parser
+
+
+def cmd_cf_check(args: argparse.Namespace) -> int:
+    from dsl.compiler import SceneProvider, compile_file
+    from dsl.errors import ScenarioError
+
+    provider = SceneProvider(args.dataroot, args.version)
+    failed = 0
+    for path in args.files:
+        try:
+            compiled = compile_file(path, provider)
+        except ScenarioError as exc:
+            failed += 1
+            print(str(exc), file=sys.stderr)
+            continue
+        warnings = {str(w) for c in compiled for w in c.warnings}
+        for w in sorted(warnings):
+            print(w)
+        print(f"{path}: ok, {len(compiled)} variant(s), {len(warnings)} warning(s)")
+    if failed:
+        raise UserError(f"{failed} of {len(args.files)} file(s) have errors (listed above)")
+    return 0
+
+
+def cmd_cf_expand(args: argparse.Namespace) -> int:
+    import yaml
+
+    from dsl.compose import load_document
+    from dsl.sweeps import expand
+
+    variants = expand(load_document(args.file))
+    out = [{"id": v.id, "label": v.label, "params": v.params, "scenario": v.source.data} for v in variants]
+    print(yaml.safe_dump(out, sort_keys=False, default_flow_style=None, width=110), end="")
+    return 0
 
 
 def cmd_extract(args: argparse.Namespace) -> int:
@@ -282,7 +332,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except UserError as exc:
-        print(f"xhgp {args.command}: error: {exc}", file=sys.stderr)
+        from dsl.errors import ScenarioError
+
+        if isinstance(exc, ScenarioError):
+            print(str(exc), file=sys.stderr)  # already located, one line per problem
+        else:
+            print(f"xhgp {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"xhgp {args.command}: interrupted", file=sys.stderr)

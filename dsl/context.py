@@ -1,0 +1,46 @@
+"""What an edit works with: the document (for positions), its path, a seeded generator, and problem lists."""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dsl.errors import Path_, Problem
+from dsl.source import Source
+from dsl.units import UnitError, quantity
+
+
+class EditFailed(Exception):
+    """Raised inside an edit after its problems are recorded: the edit cannot be applied."""
+
+
+@dataclass
+class EditContext:
+    source: Source
+    path: Path_  # ("edits", i)
+    seed: int
+    variant_id: str
+    problems: list[Problem] = field(default_factory=list)
+    inserted: dict[str, str] = field(default_factory=dict)  # inserted agent id -> category
+
+    def rng(self) -> np.random.Generator:
+        """A generator seeded from (scenario seed, variant, edit index): independent of run order."""
+        return np.random.default_rng([self.seed, zlib.crc32(self.variant_id.encode()), int(self.path[-1])])
+
+    def fail(self, rel: Path_, message: str, **kwargs) -> EditFailed:
+        self.problems.append(self.source.problem((*self.path, *rel), message, **kwargs))
+        return EditFailed(message)
+
+    def quantity(
+        self, spec: dict, key: str, dimension: str, default: float | None = None, rel: Path_ = ()
+    ) -> float:
+        if key not in spec:
+            if default is None:
+                raise self.fail((*rel, key), f"missing {key}")
+            return default
+        try:
+            return quantity(spec[key], dimension)
+        except UnitError as exc:
+            raise self.fail((*rel, key), str(exc), expected=exc.expected, found=repr(spec[key])) from None

@@ -1,0 +1,209 @@
+"""Edits of agents: `insert_agent`, `remove_agents`, `modify_trajectory` (with `cross_path_of`).
+
+Histories are rebuilt from positions so speed, acceleration and yaw rate stay consistent (dsl.kinematics).
+Other agents have no recorded future in a Scene: where an edit needs one (cross_path_of, shift_time) the
+agent is extrapolated at its current velocity, which is also what the model can infer from its history.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from dsl.context import EditContext
+from dsl.edits.registry import register, with_provenance
+from dsl.kinematics import derived_history, headings_from_motion
+from dsl.placement import _dir, frame_to_focal, place, point_on_future
+from dsl.selectors import resolve_agent, select
+from xhgp.data.scene import AgentState, Scene
+
+TIMES = np.arange(-4, 1) * 0.5  # history frame times, s
+DEFAULT_SIZE = {  # (width, length, height) m, typical nuScenes boxes
+    "vehicle.car": (1.9, 4.6, 1.6), "vehicle.truck": (2.5, 8.0, 3.3), "vehicle.bus.rigid": (2.55, 11.5, 3.2),
+    "vehicle.bus.bendy": (2.9, 17.0, 3.4), "vehicle.motorcycle": (0.8, 2.1, 1.5), "vehicle.bicycle": (0.65, 1.8, 1.7),
+    "vehicle.trailer": (2.3, 10.0, 3.8), "vehicle.construction": (2.8, 6.5, 3.2), "vehicle.emergency.police": (2.0, 5.0, 1.8),
+    "human.pedestrian.adult": (0.67, 0.72, 1.76), "human.pedestrian.child": (0.5, 0.5, 1.3),
+}  # fmt: skip
+
+
+def _state(token, category, xy, heading, size, mask=None) -> AgentState:
+    mask = np.ones(len(xy), bool) if mask is None else mask
+    node_type = "pedestrian" if category.startswith("human.") else "vehicle"
+    return AgentState(
+        token,
+        category,
+        node_type,
+        derived_history(xy, heading, mask),
+        mask,
+        np.where(mask, heading, 0.0),
+        size,
+    )
+
+
+def _velocity(agent: AgentState) -> np.ndarray:
+    """Current velocity [2] m/s from the last two observed frames (0 if there are not two)."""
+    valid = np.flatnonzero(agent.history_mask)
+    if len(valid) < 2:
+        return np.zeros(2)
+    a, b = valid[-2], valid[-1]
+    return (agent.history[b, :2] - agent.history[a, :2]) / ((b - a) * 0.5)
+
+
+def _replace(scene: Scene, old: AgentState, new: AgentState) -> Scene:
+    if old is scene.focal:
+        fields = {k: getattr(new, k) for k in ("history", "history_mask", "heading")}
+        return replace(scene, focal=replace(scene.focal, **fields))
+    return replace(scene, agents=tuple(new if a is old else a for a in scene.agents))
+
+
+def _waypoint_positions(scene, spec_list, ctx, rel) -> np.ndarray:
+    ts, xs = [], []
+    for i, wp in enumerate(spec_list):
+        t = ctx.quantity(wp, "t", "time", rel=(*rel, i))
+        xy = np.array(
+            [ctx.quantity(wp, "x", "length", rel=(*rel, i)), ctx.quantity(wp, "y", "length", rel=(*rel, i))]
+        )
+        xy, _ = frame_to_focal(scene, wp.get("frame", "focal"), xy, 0.0, ctx, (*rel, i, "frame"))
+        ts.append(t)
+        xs.append(xy)
+    order = np.argsort(ts)
+    ts, xs = np.asarray(ts)[order], np.asarray(xs)[order]
+    if np.any(np.diff(ts) <= 0):
+        raise ctx.fail(rel, "waypoint times must differ", found=str(list(ts)))
+    if ts[0] > TIMES[0] + 1e-9 or ts[-1] < 0.0 - 1e-9:
+        raise ctx.fail(
+            rel,
+            "waypoints must cover the history",
+            expected="times from -2 s to 0 s",
+            found=f"{ts[0]} s to {ts[-1]} s",
+        )
+    return np.stack([np.interp(TIMES, ts, xs[:, 0]), np.interp(TIMES, ts, xs[:, 1])], axis=1)
+
+
+@register("insert_agent")
+def insert_agent(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
+    category = spec["category"]
+    token = spec.get("id") or f"inserted{ctx.path[-1]}"
+    if token == "focal" or any(a.instance_token == token for a in scene.agents):
+        raise ctx.fail(("id",), f"an agent {token!r} already exists", expected="a new id")
+    default = DEFAULT_SIZE.get(
+        category, DEFAULT_SIZE["human.pedestrian.adult" if category.startswith("human.") else "vehicle.car"]
+    )
+    size_spec = spec.get("size", {})
+    size = tuple(
+        ctx.quantity(size_spec, k, "length", default[i], ("size",))
+        for i, k in enumerate(("width", "length", "height"))
+    )
+    pos, heading = place(scene, spec["placement"], ctx)
+    motion = spec.get("motion", {"stopped": True})
+    if "stopped" in motion:
+        xy = np.repeat(pos[None], len(TIMES), axis=0)
+    elif "constant_speed" in motion:
+        v = ctx.quantity(motion, "constant_speed", "speed", rel=("motion",))
+        xy = pos + TIMES[:, None] * v * _dir(heading)
+    elif "waypoints" in motion:
+        xy = _waypoint_positions(scene, motion["waypoints"], ctx, ("motion", "waypoints"))
+        xy = xy - xy[-1] + pos  # the placement says where it is now
+    else:
+        src = resolve_agent(scene, motion["copy_of"]["agent"], ctx, ("motion", "copy_of", "agent"))
+        shift_spec = motion["copy_of"].get("shift", {})
+        shift = np.array(
+            [ctx.quantity(shift_spec, k, "length", 0.0, ("motion", "copy_of", "shift")) for k in ("x", "y")]
+        )
+        xy = src.history[:, :2] - src.position + pos + shift
+    headings = headings_from_motion(xy, heading)
+    headings[-1] = heading if "stopped" in motion else headings[-1]
+    agent = _state(token, category, xy, headings, size)
+    ctx.inserted[token] = category
+    out = replace(scene, agents=(*scene.agents, agent))
+    return with_provenance(out, ctx, "insert_agent", f"{category} {token!r} at ({pos[0]:.1f}, {pos[1]:.1f}) m, "
+                           f"heading {math.degrees(heading):.0f} deg, {next(iter(motion))}")  # fmt: skip
+
+
+@register("remove_agents")
+def remove_agents(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
+    chosen = select(scene, spec["agents"], ctx, ("agents",), allow_focal=False)
+    ids = {id(a) for a in chosen}
+    out = replace(scene, agents=tuple(a for a in scene.agents if id(a) not in ids))
+    names = ", ".join(a.instance_token[:12] for a in chosen) or "none"
+    return with_provenance(out, ctx, "remove_agents", f"removed {len(chosen)}: {names}")
+
+
+@register("modify_trajectory")
+def modify_trajectory(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
+    chosen = select(scene, spec["agents"], ctx, ("agents",))
+    changes = [
+        k for k in ("waypoints", "cross_path_of", "shift_time", "scale_speed", "rotate", "shift") if k in spec
+    ]
+    if not changes:
+        raise ctx.fail((), "modify_trajectory needs at least one change",
+                       expected="shift, rotate, scale_speed, shift_time, waypoints or cross_path_of")  # fmt: skip
+    out = scene
+    for agent in chosen:
+        mask = agent.history_mask.copy()
+        xy = agent.history[:, :2].copy()
+        now = agent.position.copy()
+        if "waypoints" in spec:
+            xy, mask = (
+                _waypoint_positions(scene, spec["waypoints"], ctx, ("waypoints",)),
+                np.ones(len(TIMES), bool),
+            )
+            now = xy[-1]
+        if "scale_speed" in spec:
+            s = float(spec["scale_speed"])
+            xy = now + s * (xy - now)
+        if "shift_time" in spec:
+            dt = ctx.quantity(spec, "shift_time", "time")
+            vel = _velocity(agent)
+            valid = np.flatnonzero(mask)
+            t_obs = TIMES[valid]
+            shifted = TIMES - dt  # the agent is later along its own path: where it was dt earlier
+            xy = np.stack([np.interp(shifted, t_obs, xy[valid, k]) for k in range(2)], axis=1)
+            xy += np.where(shifted[:, None] > 0, shifted[:, None] * vel, 0.0)  # beyond now: constant velocity
+            xy += np.where(shifted[:, None] < t_obs[0], (shifted[:, None] - t_obs[0]) * vel, 0.0)
+            now = xy[-1]
+        if "rotate" in spec:
+            a = ctx.quantity(spec, "rotate", "angle")
+            c, s_ = math.cos(a), math.sin(a)
+            d = xy - now
+            xy = now + np.stack([c * d[:, 0] - s_ * d[:, 1], s_ * d[:, 0] + c * d[:, 1]], axis=1)
+        if "shift" in spec:
+            sh = spec["shift"]
+            delta = np.array([ctx.quantity(sh, k, "length", 0.0, ("shift",)) for k in ("x", "y")])
+            if sh.get("frame", "focal") != "focal":
+                origin, _ = frame_to_focal(scene, sh["frame"], np.zeros(2), 0.0, ctx, ("shift", "frame"))
+                moved, _ = frame_to_focal(scene, sh["frame"], delta, 0.0, ctx, ("shift", "frame"))
+                delta = moved - origin
+            xy = xy + delta
+        if "cross_path_of" in spec:
+            target_ref = resolve_agent(scene, spec["cross_path_of"]["agent"], ctx, ("cross_path_of", "agent"))
+            if target_ref is not scene.focal:
+                raise ctx.fail(
+                    ("cross_path_of", "agent"),
+                    "only the focal agent has a recorded path in a Scene",
+                    expected="focal",
+                )
+            if agent is scene.focal:
+                raise ctx.fail(("agents",), "the focal agent cannot cross its own path")
+            t = ctx.quantity(spec["cross_path_of"], "at", "time", rel=("cross_path_of",))
+            if not 0.0 < t <= 6.0:
+                raise ctx.fail(
+                    ("cross_path_of", "at"),
+                    "time outside the recorded future",
+                    expected="0 s < t <= 6 s",
+                    found=f"{t} s",
+                )
+            vel = (xy[-1] - xy[-2]) / 0.5 if mask[-1] and mask[-2] else _velocity(agent)
+            if np.hypot(*vel) < 0.3:
+                raise ctx.fail(("agents",), f"agent {agent.instance_token[:12]} is standing still, so no shift makes it cross",
+                               suggestion="insert_agent with waypoints, or scale_speed first")  # fmt: skip
+            target, _ = point_on_future(scene, t)
+            xy = xy + (target - (xy[-1] + t * vel))  # its constant-velocity position at t lands on the path
+        headings = headings_from_motion(np.where(mask[:, None], xy, xy[-1]), agent.current_heading)
+        new = AgentState(agent.instance_token, agent.category, agent.node_type, derived_history(xy, headings, mask), mask,
+                         np.where(mask, headings, 0.0), agent.size)  # fmt: skip
+        out = _replace(out, agent, new)
+    names = ", ".join("focal" if a is scene.focal else a.instance_token[:12] for a in chosen)
+    return with_provenance(out, ctx, "modify_trajectory", f"{'+'.join(changes)} on {names}")

@@ -1,0 +1,30 @@
+"""Graph-level edits, applied to the HeteroData after it is built: `drop_edges` of one relation."""
+
+from __future__ import annotations
+
+from torch_geometric.data import HeteroData
+
+from dsl.context import EditContext
+from dsl.edits.registry import register
+from xhgp.graph_schema import EDGE_TYPES
+
+
+@register("drop_edges", graph=True)
+def drop_edges(graph: HeteroData, spec: dict, ctx: EditContext) -> tuple[HeteroData, str]:
+    edge_type = next(et for et in EDGE_TYPES if et[1] == spec["relation"])
+    fraction = ctx.quantity(spec, "fraction", "fraction", 1.0)
+    if not 0.0 <= fraction <= 1.0:
+        raise ctx.fail(("fraction",), "fraction must be between 0 and 1", found=str(fraction))
+    out = graph.clone()
+    store = out[edge_type]
+    n = store.edge_index.shape[1]
+    import torch
+
+    generator = torch.Generator().manual_seed(int(ctx.rng().integers(2**31)))
+    keep = torch.rand(n, generator=generator) >= fraction
+    for key, value in list(store.items()):
+        store[key] = value[:, keep] if key == "edge_index" else value[keep]
+    return (
+        out,
+        f"edits[{ctx.path[-1]}] drop_edges: dropped {int((~keep).sum())} of {n} {spec['relation']} edges",
+    )

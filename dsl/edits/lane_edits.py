@@ -1,0 +1,77 @@
+"""Edits that remove lane nodes: `drop_lanes` (by id, radius, or on the focal agent's recorded path) and
+`lane_recall` (each node kept with probability p, the paper's Table 3). Node ids are renumbered, edges to
+removed nodes disappear, and the behaviour-cloning traversal is recomputed on what is left."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from dsl.context import EditContext
+from dsl.edits.registry import register, with_provenance
+from dsl.selectors import resolve_agent
+from xhgp.data.nuscenes import DEFAULT_SETTINGS
+from xhgp.data.scene import LaneNode, Scene
+from xhgp.data.traversal import ground_truth_traversal
+
+
+def keep_lanes(scene: Scene, keep: set[int]) -> Scene:
+    """The Scene with only the lane nodes in `keep`, renumbered 0..n-1, traversal labels recomputed."""
+    kept = [n for n in scene.lanes if n.node_id in keep]
+    new_id = {n.node_id: i for i, n in enumerate(kept)}
+    lanes = tuple(
+        LaneNode(
+            new_id[n.node_id],
+            n.source_token,
+            n.poses,
+            n.flags,
+            tuple(new_id[s] for s in n.successors if s in new_id),
+            tuple(new_id[p] for p in n.proximal if p in new_id),
+        )
+        for n in kept
+    )
+    traversal = ground_truth_traversal(
+        lanes, scene.focal.future, DEFAULT_SETTINGS.extent, DEFAULT_SETTINGS.traversal
+    )
+    return replace(scene, lanes=lanes, traversal=traversal)
+
+
+@register("drop_lanes")
+def drop_lanes(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
+    drop: set[int] = set()
+    if "ids" in spec:
+        unknown = [i for i in spec["ids"] if i >= len(scene.lanes)]
+        if unknown:
+            raise ctx.fail(("ids",), f"no lane node {unknown[0]}", expected=f"ids 0..{len(scene.lanes) - 1}")
+        drop |= set(spec["ids"])
+    if "radius" in spec:
+        centre = resolve_agent(
+            scene, spec["radius"].get("around", "focal"), ctx, ("radius", "around")
+        ).position
+        r = ctx.quantity(spec["radius"], "distance", "length", rel=("radius",))
+        drop |= {n.node_id for n in scene.lanes if np.min(np.hypot(*(n.poses[:, :2] - centre).T)) <= r}
+    if "on_focal_path" in spec:
+        seq = scene.traversal.node_sequence
+        if not seq:
+            raise ctx.fail(("on_focal_path",), "the focal agent has no recorded path on the lane graph")
+        on = spec["on_focal_path"]
+        drop |= set(seq if on == "all" else seq[: on["first"]])
+    if not any(k in spec for k in ("ids", "radius", "on_focal_path")):
+        raise ctx.fail((), "drop_lanes needs ids, radius or on_focal_path")
+    out = keep_lanes(scene, {n.node_id for n in scene.lanes} - drop)
+    return with_provenance(out, ctx, "drop_lanes", f"dropped {len(drop)} of {len(scene.lanes)} lane nodes")
+
+
+@register("lane_recall")
+def lane_recall(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
+    p = ctx.quantity(spec, "recall", "fraction")
+    if not 0.0 <= p <= 1.0:
+        raise ctx.fail(("recall",), "recall must be between 0 and 1", found=str(p))
+    keep = {
+        n.node_id for n, u in zip(scene.lanes, ctx.rng().uniform(size=len(scene.lanes)), strict=True) if u < p
+    }
+    out = keep_lanes(scene, keep)
+    return with_provenance(
+        out, ctx, "lane_recall", f"recall {p:.3g}: kept {len(keep)} of {len(scene.lanes)} lane nodes"
+    )

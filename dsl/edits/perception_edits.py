@@ -1,0 +1,71 @@
+"""Edits that degrade what the model observes: `agent_recall` (random masking of history frames of agents
+interacting with the focal agent, the paper's Table 3) and `history_noise` (Gaussian position noise)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from dsl.context import EditContext
+from dsl.edits.registry import register, with_provenance
+from dsl.kinematics import derived_history
+from dsl.selectors import select
+from xhgp.data.scene import AgentState, Scene
+from xhgp.graph_schema import INTERACTION_RADIUS_M
+
+
+def _interacting(scene: Scene) -> list[AgentState]:
+    return [a for a in scene.agents if np.hypot(*a.position) < INTERACTION_RADIUS_M]
+
+
+@register("agent_recall")
+def agent_recall(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
+    p = ctx.quantity(spec, "recall", "fraction")
+    if not 0.0 <= p <= 1.0:
+        raise ctx.fail(("recall",), "recall must be between 0 and 1", found=str(p))
+    targets = (
+        select(scene, spec["agents"], ctx, ("agents",), allow_focal=False)
+        if "agents" in spec
+        else _interacting(scene)
+    )
+    rng = ctx.rng()
+    ids = {id(a) for a in targets}
+    agents, masked, frames, gone = [], 0, 0, 0
+    for a in scene.agents:
+        if id(a) not in ids:
+            agents.append(a)
+            continue
+        keep = a.history_mask & (rng.uniform(size=len(a.history_mask)) < p)
+        frames += int(a.history_mask.sum())
+        masked += int(a.history_mask.sum() - keep.sum())
+        if not keep.any():
+            gone += 1  # nothing observed: the agent is not in the graph at all
+            continue
+        history = derived_history(a.history[:, :2], a.heading, keep)
+        agents.append(replace(a, history=history, history_mask=keep, heading=np.where(keep, a.heading, 0.0)))
+    out = replace(scene, agents=tuple(agents))
+    return with_provenance(out, ctx, "agent_recall", f"recall {p:.3g}: masked {masked} of {frames} frames of "
+                           f"{len(targets)} agents; {gone} left unobserved")  # fmt: skip
+
+
+@register("history_noise")
+def history_noise(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
+    std = ctx.quantity(spec, "std", "length")
+    if std < 0:
+        raise ctx.fail(("std",), "std must be >= 0", found=str(std))
+    targets = select(scene, spec["agents"], ctx, ("agents",)) if "agents" in spec else list(scene.agents)
+    ids = {id(a) for a in targets}
+    rng = ctx.rng()
+
+    def noisy(a: AgentState) -> AgentState:
+        if id(a) not in ids:
+            return a
+        h = a.history.copy()
+        h[:, :2] += np.where(a.history_mask[:, None], rng.normal(0.0, std, size=(len(h), 2)), 0.0)
+        return replace(a, history=h)
+
+    out = replace(scene, agents=tuple(noisy(a) for a in scene.agents))
+    if id(scene.focal) in ids:
+        out = replace(out, focal=noisy(scene.focal))
+    return with_provenance(out, ctx, "history_noise", f"std {std:.3g} m on {len(targets)} agents' positions")

@@ -1,0 +1,147 @@
+"""Where an inserted agent stands now (focal frame position and Scene heading), from a placement spec.
+
+Absolute: `at: {x, y, yaw, frame}` with frame `focal` (default), `global` or `agent:<id>`. Relative:
+`ahead_of` / `behind: {agent, distance, along: lane | straight}` (along the lane graph by default: the walk
+follows the focal agent's recorded path where it can, else the straightest successor), `on_path_of:
+{agent, at}` (a point of that agent's recorded future; focal only, other agents have no recorded future in
+a Scene). `lateral_offset` then moves it sideways (+ left).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dsl.context import EditContext
+from dsl.selectors import _lane_nodes_of, resolve_agent
+from xhgp.data.scene import Scene
+
+FUTURE_DT = 0.5
+
+
+def _dir(yaw: float) -> np.ndarray:
+    return np.array([-math.sin(yaw), math.cos(yaw)])
+
+
+def frame_to_focal(
+    scene: Scene, frame: str, xy: np.ndarray, yaw: float, ctx: EditContext, rel
+) -> tuple[np.ndarray, float]:
+    """A pose given in `frame` as (focal-frame position, Scene heading)."""
+    if frame == "focal":
+        return xy, yaw
+    if frame == "global":
+        return scene.to_local(xy), yaw - scene.focal.global_yaw + math.pi / 2
+    ref = resolve_agent(scene, frame.split(":", 1)[1], ctx, rel)
+    h = ref.current_heading  # the agent's frame: origin at it, +y its heading, +x its right
+    fwd, right = _dir(h), -np.array([-_dir(h)[1], _dir(h)[0]])
+    return ref.position + xy[0] * right + xy[1] * fwd, h + yaw
+
+
+def point_on_future(scene: Scene, t: float) -> tuple[np.ndarray, float]:
+    """Position and heading on the focal agent's recorded future at time t (0 < t <= 6 s)."""
+    path = np.concatenate([np.zeros((1, 2)), scene.focal.future])
+    times = np.arange(len(path)) * FUTURE_DT
+    xy = np.array([np.interp(t, times, path[:, 0]), np.interp(t, times, path[:, 1])])
+    k = min(int(t / FUTURE_DT), len(path) - 2)
+    d = path[k + 1] - path[k]
+    yaw = math.atan2(-d[0], d[1]) if np.hypot(*d) > 1e-3 else scene.focal.current_heading
+    return xy, yaw
+
+
+def _walk_lanes(scene: Scene, start_xy: np.ndarray, start_yaw: float, distance: float, forward: bool):
+    """Walk `distance` metres along the lane graph from the node under (start_xy, start_yaw)."""
+    from dsl.selectors import AgentState  # a probe agent to reuse the lane matching
+
+    probe = AgentState(
+        "probe",
+        "vehicle.car",
+        "vehicle",
+        np.zeros((5, 5)),
+        np.ones(5, bool),
+        np.full(5, start_yaw),
+        (1, 1, 1),
+    )
+    probe.history[:, :2] = start_xy
+    nodes = _lane_nodes_of(scene, probe)
+    if not nodes:
+        return None
+    on_path = set(scene.traversal.node_sequence)
+    node = scene.lanes[
+        min(nodes, key=lambda i: np.min(np.hypot(*(scene.lanes[i].poses[:, :2] - start_xy).T)))
+    ]
+    preds: dict[int, list[int]] = {}
+    for n in scene.lanes:
+        for s in n.successors:
+            preds.setdefault(s, []).append(n.node_id)
+    poses = node.poses
+    k = int(np.argmin(np.hypot(*(poses[:, :2] - start_xy).T)))
+    path = [poses[k:] if forward else poses[: k + 1][::-1]]
+    for _ in range(20):
+        nxt = node.successors if forward else preds.get(node.node_id, [])
+        if not nxt:
+            break
+        heading = path[-1][-1, 2]
+        node = scene.lanes[min(nxt, key=lambda i: (i not in on_path, abs(math.remainder(
+            (scene.lanes[i].poses[0 if forward else -1, 2]) - heading, 2 * math.pi))))]  # fmt: skip
+        path.append(node.poses if forward else node.poses[::-1])
+        if sum(len(p) for p in path) > distance + 25:
+            break
+    pts = np.concatenate(path)
+    seg = np.hypot(*np.diff(pts[:, :2], axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] < distance:
+        return None
+    xy = np.array([np.interp(distance, s, pts[:, 0]), np.interp(distance, s, pts[:, 1])])
+    j = min(int(np.searchsorted(s, distance)), len(pts) - 1)
+    yaw = float(pts[j, 2])  # lane direction, also when walking backwards
+    return xy, yaw
+
+
+def place(scene: Scene, spec: dict, ctx: EditContext) -> tuple[np.ndarray, float]:
+    """(position [2] focal frame, heading) of a placement spec at `ctx.path + ('placement',)`."""
+    rel = ("placement",)
+    if "at" in spec:
+        at = spec["at"]
+        xy = np.array(
+            [
+                ctx.quantity(at, "x", "length", rel=(*rel, "at")),
+                ctx.quantity(at, "y", "length", rel=(*rel, "at")),
+            ]
+        )
+        yaw = ctx.quantity(at, "yaw", "angle", 0.0, (*rel, "at"))
+        pos, heading = frame_to_focal(scene, at.get("frame", "focal"), xy, yaw, ctx, (*rel, "at", "frame"))
+    elif "on_path_of" in spec:
+        ref = spec["on_path_of"]["agent"]
+        if resolve_agent(scene, ref, ctx, (*rel, "on_path_of", "agent")) is not scene.focal:
+            raise ctx.fail((*rel, "on_path_of", "agent"), "only the focal agent has a recorded future in a Scene",
+                           expected="focal", found=ref)  # fmt: skip
+        t = ctx.quantity(spec["on_path_of"], "at", "time", rel=(*rel, "on_path_of"))
+        if not 0.0 < t <= 6.0:
+            raise ctx.fail(
+                (*rel, "on_path_of", "at"),
+                "time outside the recorded future",
+                expected="0 s < t <= 6 s",
+                found=f"{t} s",
+            )
+        pos, heading = point_on_future(scene, t)
+    else:
+        key = "ahead_of" if "ahead_of" in spec else "behind"
+        rel_spec = spec[key]
+        ref = resolve_agent(scene, rel_spec["agent"], ctx, (*rel, key, "agent"))
+        d = ctx.quantity(rel_spec, "distance", "length", rel=(*rel, key))
+        if d < 0:
+            raise ctx.fail((*rel, key, "distance"), "distance must be positive", found=str(d))
+        forward = key == "ahead_of"
+        if rel_spec.get("along", "lane") == "lane":
+            walked = _walk_lanes(scene, ref.position, ref.current_heading, d, forward)
+            if walked is None:
+                raise ctx.fail((*rel, key), f"no lane continues {d:.1f} m {'ahead of' if forward else 'behind'} "
+                               f"{rel_spec['agent']}", suggestion="along: straight, or a shorter distance")  # fmt: skip
+            pos, heading = walked
+        else:
+            pos = ref.position + (d if forward else -d) * _dir(ref.current_heading)
+            heading = ref.current_heading
+    offset = ctx.quantity(spec, "lateral_offset", "length", 0.0, rel)
+    left = np.array([-_dir(heading)[1], _dir(heading)[0]])
+    return pos + offset * left, float(math.remainder(heading, 2 * math.pi))

@@ -1,0 +1,150 @@
+"""Selecting agents of a Scene, and resolving references to one agent; binding errors name the candidates.
+
+A reference is `focal`, the id of an inserted agent, or an instance token (or a unique prefix of one).
+A selector's predicates all hold for what it matches (token, category glob, role, within, ahead_of / behind,
+same_lane, on_focal_path, static); then `nearest` keeps the N nearest to `nearest_to` (default the focal
+agent) and `count` demands exactly N. Matching nothing is an error unless `allow_empty: true`.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+
+import numpy as np
+
+from dsl.context import EditContext
+from dsl.errors import Path_, suggest
+from xhgp.data.scene import AgentState, Scene
+
+SAME_LANE_LATERAL_M = 2.0
+ON_PATH_M = 2.0
+STATIC_DISPLACEMENT_M = 0.5
+
+
+def _all(scene: Scene) -> list[AgentState]:
+    return [scene.focal, *scene.agents]
+
+
+def describe(agent: AgentState, scene: Scene) -> str:
+    d = float(np.hypot(*agent.position))
+    name = "focal" if agent is scene.focal else agent.instance_token[:12]
+    return f"{name} ({agent.category}, {d:.0f} m)"
+
+
+def candidates(scene: Scene, limit: int = 8) -> str:
+    others = sorted(scene.agents, key=lambda a: np.hypot(*a.position))[:limit]
+    return ", ".join(describe(a, scene) for a in others) or "no other agents"
+
+
+def resolve_agent(scene: Scene, ref: str, ctx: EditContext, rel: Path_) -> AgentState:
+    """The one agent that `ref` names."""
+    if ref == "focal":
+        return scene.focal
+    exact = [a for a in scene.agents if a.instance_token == ref]
+    if exact:
+        return exact[0]
+    prefixed = [a for a in scene.agents if a.instance_token.startswith(ref)]
+    if len(prefixed) == 1:
+        return prefixed[0]
+    if len(prefixed) > 1:
+        raise ctx.fail(rel, f"agent {ref!r} is ambiguous", expected="a longer prefix",
+                       found=", ".join(describe(a, scene) for a in prefixed[:6]))  # fmt: skip
+    ids = [a.instance_token for a in scene.agents]
+    raise ctx.fail(rel, f"no agent {ref!r} in scene {scene.token[:16]}…", expected="focal, an inserted id or a token",
+                   found=f"candidates: {candidates(scene)}", suggestion=suggest(ref, [*ids, "focal"]))  # fmt: skip
+
+
+def _forward(agent: AgentState) -> np.ndarray:
+    h = agent.current_heading
+    return np.array([-np.sin(h), np.cos(h)])
+
+
+def _lane_nodes_of(scene: Scene, agent: AgentState) -> list[int]:
+    """Lane nodes the agent is on: a pose within 2 m laterally, heading within 45 deg."""
+    out = []
+    for node in scene.lanes:
+        d = np.hypot(*(node.poses[:, :2] - agent.position).T)
+        k = int(np.argmin(d))
+        dyaw = abs(np.remainder(node.poses[k, 2] - agent.current_heading + np.pi, 2 * np.pi) - np.pi)
+        if d[k] <= SAME_LANE_LATERAL_M and dyaw <= np.pi / 4:
+            out.append(node.node_id)
+    return out
+
+
+def _lane_corridor(scene: Scene, start: list[int], depth: int = 5) -> set[int]:
+    """Nodes reachable from `start` along successors (both ways), `depth` steps at most."""
+    preds: dict[int, list[int]] = {}
+    for node in scene.lanes:
+        for s in node.successors:
+            preds.setdefault(s, []).append(node.node_id)
+    seen, frontier = set(start), list(start)
+    for _ in range(depth):
+        nxt = []
+        for i in frontier:
+            for j in (*scene.lanes[i].successors, *preds.get(i, [])):
+                if j not in seen:
+                    seen.add(j)
+                    nxt.append(j)
+        frontier = nxt
+    return seen
+
+
+def select(
+    scene: Scene, spec: dict, ctx: EditContext, rel: Path_, allow_focal: bool = True
+) -> list[AgentState]:
+    """The agents matched by selector `spec` (at `rel` inside the edit), focal included only if named."""
+    pool = _all(scene) if spec.get("role") == "focal" or spec.get("token") == "focal" else list(scene.agents)
+    if "token" in spec and spec["token"] != "focal":
+        pool = [resolve_agent(scene, spec["token"], ctx, (*rel, "token"))]
+    if "category" in spec:
+        pool = [a for a in pool if fnmatch.fnmatchcase(a.category, spec["category"])]
+    if spec.get("role") == "focal":
+        pool = [a for a in pool if a is scene.focal]
+    elif spec.get("role") == "other":
+        pool = [a for a in pool if a is not scene.focal]
+    if "within" in spec:
+        ref = resolve_agent(scene, spec["within"].get("of", "focal"), ctx, (*rel, "within", "of"))
+        radius = ctx.quantity(spec["within"], "distance", "length", rel=(*rel, "within"))
+        pool = [a for a in pool if a is not ref and np.hypot(*(a.position - ref.position)) <= radius]
+    for key, sign in (("ahead_of", 1.0), ("behind", -1.0)):
+        if key in spec:
+            ref = resolve_agent(scene, spec[key], ctx, (*rel, key))
+            pool = [
+                a
+                for a in pool
+                if a is not ref and sign * float((a.position - ref.position) @ _forward(ref)) > 0
+            ]
+    if spec.get("same_lane"):
+        ref = resolve_agent(scene, spec.get("ahead_of", spec.get("behind", "focal")), ctx, rel)
+        corridor = _lane_corridor(scene, _lane_nodes_of(scene, ref))
+        pool = [a for a in pool if set(_lane_nodes_of(scene, a)) & corridor]
+    if spec.get("on_focal_path"):
+        path = np.concatenate([np.zeros((1, 2)), scene.focal.future])
+        pool = [a for a in pool if np.min(np.hypot(*(path - a.position).T)) <= ON_PATH_M]
+    if "static" in spec and spec["static"] is not False:
+        limit = STATIC_DISPLACEMENT_M
+        if isinstance(spec["static"], dict):
+            limit = ctx.quantity(
+                spec["static"], "max_displacement", "length", STATIC_DISPLACEMENT_M, (*rel, "static")
+            )
+        pool = [a for a in pool if _displacement(a) <= limit]
+    if "nearest" in spec:
+        ref = resolve_agent(scene, spec.get("nearest_to", "focal"), ctx, (*rel, "nearest_to"))
+        pool = sorted(
+            (a for a in pool if a is not ref), key=lambda a: float(np.hypot(*(a.position - ref.position)))
+        )
+        pool = pool[: spec["nearest"]]
+    if not pool and not spec.get("allow_empty", False):
+        raise ctx.fail(rel, "the selector matches no agent", expected="at least one (or allow_empty: true)",
+                       found=f"agents in the scene: {candidates(scene)}")  # fmt: skip
+    if "count" in spec and len(pool) != spec["count"]:
+        raise ctx.fail((*rel, "count"), f"the selector matches {len(pool)} agents", expected=str(spec["count"]),
+                       found=", ".join(describe(a, scene) for a in pool[:6]) or "none")  # fmt: skip
+    if not allow_focal and any(a is scene.focal for a in pool):
+        raise ctx.fail(rel, "this edit cannot act on the focal agent", expected="other agents")
+    return pool
+
+
+def _displacement(agent: AgentState) -> float:
+    xy = agent.history[agent.history_mask, :2]
+    return float(np.max(np.hypot(*(xy - agent.position).T))) if len(xy) else 0.0

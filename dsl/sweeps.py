@@ -1,0 +1,121 @@
+"""Sweeps: one scenario file, many variants. Each variant resolves every `${name}` and has a stable id.
+
+Axes: a list of values; `range: {start, stop, step}` (stop included when it falls on the grid); seeded
+random draws `uniform: {low, high}` / `normal: {mean, std}` with `samples`. `sweep_mode: grid` (default)
+takes every combination, `zip` the i-th value of each axis together. Random draws come from a generator
+seeded by (the file's seed, the axis name), never from global state, so they do not depend on the order or
+parallelism of a run. Variants are validated against the schema again after substitution.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import re
+import zlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from dsl.errors import Problem, ScenarioError, suggest
+from dsl.source import Source
+from dsl.validate import validate
+
+_REF = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)\}")
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One resolved scenario: `data` has no `${...}` left; `id` hashes the scenario name and parameters."""
+
+    id: str
+    label: str
+    params: dict
+    source: Source  # the resolved document, positions of the original file(s)
+
+
+def _axis_values(name: str, axis, seed: int) -> list:
+    if isinstance(axis, list):
+        return list(axis)
+    if "range" in axis:
+        r = axis["range"]
+        n = int(np.floor((r["stop"] - r["start"]) / r["step"] + 1e-9)) + 1
+        return [round(r["start"] + k * r["step"], 12) for k in range(max(n, 0))]
+    rng = np.random.default_rng([seed, zlib.crc32(name.encode())])
+    if "uniform" in axis:
+        return [
+            float(v) for v in rng.uniform(axis["uniform"]["low"], axis["uniform"]["high"], axis["samples"])
+        ]
+    return [float(v) for v in rng.normal(axis["normal"]["mean"], axis["normal"]["std"], axis["samples"])]
+
+
+def _substitute(value, params: dict, path: tuple, source: Source, problems: list[Problem]):
+    if isinstance(value, dict):
+        return {k: _substitute(v, params, (*path, k), source, problems) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_substitute(v, params, (*path, i), source, problems) for i, v in enumerate(value)]
+    if not isinstance(value, str) or "${" not in value:
+        return value
+    for name in _REF.findall(value):
+        if name not in params:
+            problems.append(source.problem(path, f"unknown parameter ${{{name}}}", expected="a key of sweep or params",
+                                           suggestion=suggest(name, params)))  # fmt: skip
+    whole = _REF.fullmatch(value)
+    if whole and whole.group(1) in params:
+        return params[whole.group(1)]  # keeps the parameter's type (a number stays a number)
+    return _REF.sub(lambda m: str(params.get(m.group(1), m.group(0))), value)
+
+
+def _label(params: dict) -> str:
+    def fmt(v):
+        return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+    return ", ".join(f"{k}={fmt(v)}" for k, v in params.items()) or "base"
+
+
+def expand(source: Source) -> list[Variant]:
+    """Every variant of a (schema-valid, extends-resolved) document, in a fixed order."""
+    data = source.data
+    seed = int(data.get("seed", 0))
+    defaults = dict(data.get("params", {}))
+    sweep = data.get("sweep", {})
+    axes = {name: _axis_values(name, axis, seed) for name, axis in sweep.items()}
+    if data.get("sweep_mode", "grid") == "zip":
+        lengths = {name: len(v) for name, v in axes.items()}
+        if len(set(lengths.values())) > 1:
+            raise ScenarioError(
+                [source.problem(("sweep_mode",), "zip needs axes of equal length", found=str(lengths))]
+            )
+        combos = list(zip(*axes.values(), strict=True)) if axes else [()]
+    else:
+        combos = list(itertools.product(*axes.values()))
+    body = {k: v for k, v in data.items() if k not in ("sweep", "sweep_mode", "params")}
+    variants, problems = [], []
+    for combo in combos:
+        params = {**defaults, **dict(zip(axes, combo, strict=True))}
+        resolved = _substitute(body, params, (), source, problems)
+        if problems:
+            raise ScenarioError(_unique(problems))
+        variant_source = Source(source.file, resolved, source.positions)
+        after = validate(variant_source)
+        if after:
+            raise ScenarioError([
+                Problem(p.file, p.line, p.column, p.path, f"{p.message} (variant {_label(params)})", p.expected,
+                        p.found, p.suggestion) for p in after
+            ])  # fmt: skip
+        key = json.dumps(
+            {"name": data.get("name", source.file), "params": params}, sort_keys=True, default=str
+        )
+        vid = hashlib.sha256(key.encode()).hexdigest()[:12]
+        variants.append(Variant(vid, _label({k: params[k] for k in axes}), params, variant_source))
+    return variants
+
+
+def _unique(problems: list[Problem]) -> list[Problem]:
+    seen, out = set(), []
+    for p in problems:
+        if (p.path, p.message) not in seen:
+            seen.add((p.path, p.message))
+            out.append(p)
+    return out
