@@ -103,12 +103,12 @@ def _split_or_empty(split: str, dataroot: str) -> list[str]:
         return []
 
 
-def apply_edits(base: Scene, variant: Variant) -> tuple[Scene, list, list[Problem]]:
-    """Scene edits in order; returns (scene, graph edits to apply after building, problems)."""
+def apply_edits(base: Scene, variant: Variant) -> tuple[Scene, list, list[Problem], set[str]]:
+    """Scene edits in order; returns (scene, graph edits to apply after building, problems, moved agents)."""
     data = variant.source.data
-    scene, graph_edits, problems = base, [], []
+    scene, graph_edits, problems, moved = base, [], [], set()
     for i, spec in enumerate(data.get("edits", [])):
-        ctx = EditContext(variant.source, ("edits", i), int(data.get("seed", 0)), variant.id)
+        ctx = EditContext(variant.source, ("edits", i), int(data.get("seed", 0)), variant.id, moved=moved)
         op = spec["op"]
         if op in GRAPH_EDITS:
             graph_edits.append((spec, ctx))
@@ -116,12 +116,12 @@ def apply_edits(base: Scene, variant: Variant) -> tuple[Scene, list, list[Proble
         with contextlib.suppress(EditFailed):  # its problems are in ctx.problems; later edits still run
             scene = SCENE_EDITS[op](scene, spec, ctx)
         problems += ctx.problems
-    return scene, graph_edits, problems
+    return scene, graph_edits, problems, moved
 
 
 def compile_variant(variant: Variant, provider: SceneProvider) -> CompiledVariant:
     base, nusc_map = provider.bind(variant.source)
-    scene, graph_edits, problems = apply_edits(base, variant)
+    scene, graph_edits, problems, moved = apply_edits(base, variant)
     graph = build_heterograph(scene)
     provenance = list(scene.provenance)
     for spec, ctx in graph_edits:
@@ -133,7 +133,7 @@ def compile_variant(variant: Variant, provider: SceneProvider) -> CompiledVarian
     def on_drivable(xy: np.ndarray) -> bool:
         return bool(nusc_map.record_on_point(float(xy[0]), float(xy[1]), "drivable_area"))
 
-    problems += check_scene(base, scene, variant.source, variant.source.data.get("checks", {}),
+    problems += check_scene(base, scene, moved, variant.source, variant.source.data.get("checks", {}),
                             on_drivable if nusc_map is not None else None)  # fmt: skip
     errors = [p for p in problems if p.severity == "error"]
     if errors:

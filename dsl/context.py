@@ -23,7 +23,9 @@ class EditContext:
     seed: int
     variant_id: str
     problems: list[Problem] = field(default_factory=list)
-    inserted: dict[str, str] = field(default_factory=dict)  # inserted agent id -> category
+    moved: set[str] = field(
+        default_factory=set
+    )  # agents an edit placed or moved (shared by a variant's edits)
 
     def rng(self) -> np.random.Generator:
         """A generator seeded from (scenario seed, variant, edit index): independent of run order."""

@@ -1,6 +1,6 @@
 """Checks of a compiled Scene against its factual base: is what the edits made physically plausible?
 
-- overlap: an inserted or moved agent's box overlaps another box at the prediction instant;
+- overlap: an inserted or moved agent's box overlaps another box at the prediction instant (newly);
 - kinematics: an inserted or moved agent's history exceeds the limits of its category;
 - off_road: an inserted or moved vehicle stands off the drivable area;
 - focal_without_lane: the focal agent has no lane node within 5 m any more (after lane edits).
@@ -16,7 +16,7 @@ import shapely
 
 from dsl.errors import Problem
 from dsl.source import Source
-from xhgp.data.scene import AgentState, Scene
+from xhgp.data.scene import Scene
 from xhgp.viz.scene_view import agent_box
 
 DEFAULT_SEVERITY = {
@@ -37,24 +37,12 @@ def _limits(category: str) -> tuple[float, float, float]:
     return next(v for k, v in LIMITS.items() if category.startswith(k))
 
 
-def changed_agents(base: Scene, edited: Scene) -> list[AgentState]:
-    """Agents that edits inserted or moved (the focal agent included when its history changed)."""
-    before = {a.instance_token: a for a in (base.focal, *base.agents)}
-    out = []
-    for a in (edited.focal, *edited.agents):
-        old = before.get(a.instance_token)
-        if (
-            old is None
-            or not np.array_equal(old.history, a.history)
-            or not np.array_equal(old.history_mask, a.history_mask)
-        ):
-            out.append(a)
-    return out
-
-
-def check_scene(base: Scene, edited: Scene, source: Source, severity: dict[str, str],
+def check_scene(base: Scene, edited: Scene, moved: set[str], source: Source, severity: dict[str, str],
                 on_drivable: Callable[[np.ndarray], bool] | None) -> list[Problem]:  # fmt: skip
-    """Plausibility problems of `edited`, located at the file's `edits` key."""
+    """Plausibility problems of the agents edits placed or moved (`moved` ids), and of the lane graph.
+
+    An overlap counts only if the two boxes did not already overlap in the factual `base`.
+    """
     levels = {**DEFAULT_SEVERITY, **severity}
     problems: list[Problem] = []
 
@@ -65,13 +53,19 @@ def check_scene(base: Scene, edited: Scene, source: Source, severity: dict[str, 
                 Problem(file, line, col, ("edits",), f"{check}: {message}", severity=levels[check])
             )
 
-    changed = changed_agents(base, edited)
     everyone = (edited.focal, *edited.agents)
+    changed = [a for a in everyone if a.instance_token in moved]
     boxes = {id(a): shapely.Polygon(agent_box(a)) for a in everyone}
+    before = {a.instance_token: shapely.Polygon(agent_box(a)) for a in (base.focal, *base.agents)}
     for a in changed:
         name = "focal" if a is edited.focal else a.instance_token[:12]
         for b in everyone:
-            if b is not a and boxes[id(a)].intersects(boxes[id(b)]):
+            already = (
+                a.instance_token in before
+                and b.instance_token in before
+                and before[a.instance_token].intersects(before[b.instance_token])
+            )
+            if b is not a and not already and boxes[id(a)].intersects(boxes[id(b)]):
                 other = "focal" if b is edited.focal else b.instance_token[:12]
                 report("overlap", f"{name} overlaps {other} at the prediction instant")
         vmax, amax, wmax = _limits(a.category)

@@ -71,21 +71,18 @@ def _lane_nodes_of(scene: Scene, agent: AgentState) -> list[int]:
     return out
 
 
-def _lane_corridor(scene: Scene, start: list[int], depth: int = 5) -> set[int]:
-    """Nodes reachable from `start` along successors (both ways), `depth` steps at most."""
+def _lane_corridor(scene: Scene, start: list[int], depth: int = 4) -> set[int]:
+    """The lane ahead and behind: nodes reachable from `start` by successors only, or by predecessors only."""
     preds: dict[int, list[int]] = {}
     for node in scene.lanes:
         for s in node.successors:
             preds.setdefault(s, []).append(node.node_id)
-    seen, frontier = set(start), list(start)
-    for _ in range(depth):
-        nxt = []
-        for i in frontier:
-            for j in (*scene.lanes[i].successors, *preds.get(i, [])):
-                if j not in seen:
-                    seen.add(j)
-                    nxt.append(j)
-        frontier = nxt
+    seen = set(start)
+    for step in (lambda i: scene.lanes[i].successors, lambda i: preds.get(i, [])):
+        frontier = list(start)
+        for _ in range(depth):
+            frontier = [j for i in frontier for j in step(i) if j not in seen]
+            seen.update(frontier)
     return seen
 
 

@@ -177,7 +177,35 @@ def build_parser() -> argparse.ArgumentParser:
                           "parameters, as YAML. Validates before and after expansion; does not open the dataset.")  # fmt: skip
     p.add_argument("file", type=Path, help="a scenario file")
     p.set_defaults(func=cmd_cf_expand)
+    p = cf_sub.add_parser("show", help="draw each variant's counterfactual Scene next to the factual one",
+                          description="Compile a scenario file and write one PNG per variant: the factual Scene "
+                          "and the edited one side by side, with the edits' provenance in the title.")  # fmt: skip
+    p.add_argument("file", type=Path, help="a scenario file")
+    p.add_argument(
+        "--out", type=Path, default=Path("outputs/cf"), help="directory for the PNGs (default outputs/cf)"
+    )
+    _add_data_args(p)
+    p.set_defaults(func=cmd_cf_show)
     return parser
+
+
+def cmd_cf_show(args: argparse.Namespace) -> int:
+    import matplotlib.pyplot as plt
+
+    from dsl.compiler import SceneProvider, compile_file
+    from xhgp.viz.scene_view import comparison_figure
+
+    compiled = compile_file(args.file, SceneProvider(args.dataroot, args.version))
+    args.out.mkdir(parents=True, exist_ok=True)
+    for c in compiled:
+        name = c.variant.source.data.get("name", args.file.stem)
+        title = f"{name} [{c.variant.label}]\n" + "\n".join(c.provenance)
+        fig, _ = comparison_figure(c.base, c.scene, title)
+        path = args.out / f"{name}-{c.variant.id}.png"
+        fig.savefig(path)
+        plt.close(fig)
+        print(f"wrote {path}")
+    return 0
 
 
 def cmd_cf_check(args: argparse.Namespace) -> int:

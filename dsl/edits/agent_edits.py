@@ -116,7 +116,7 @@ def insert_agent(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
     headings = headings_from_motion(xy, heading)
     headings[-1] = heading if "stopped" in motion else headings[-1]
     agent = _state(token, category, xy, headings, size)
-    ctx.inserted[token] = category
+    ctx.moved.add(token)
     out = replace(scene, agents=(*scene.agents, agent))
     return with_provenance(out, ctx, "insert_agent", f"{category} {token!r} at ({pos[0]:.1f}, {pos[1]:.1f}) m, "
                            f"heading {math.degrees(heading):.0f} deg, {next(iter(motion))}")  # fmt: skip
@@ -205,5 +205,6 @@ def modify_trajectory(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
         new = AgentState(agent.instance_token, agent.category, agent.node_type, derived_history(xy, headings, mask), mask,
                          np.where(mask, headings, 0.0), agent.size)  # fmt: skip
         out = _replace(out, agent, new)
+        ctx.moved.add(agent.instance_token)
     names = ", ".join("focal" if a is scene.focal else a.instance_token[:12] for a in chosen)
     return with_provenance(out, ctx, "modify_trajectory", f"{'+'.join(changes)} on {names}")

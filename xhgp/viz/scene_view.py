@@ -104,19 +104,26 @@ def draw_edges(ax: Axes, scene: Scene, graph) -> None:
             ax.plot([p[0], q[0]], [p[1], q[1]], style, color=colour, lw=0.5, alpha=0.5, zorder=1)
 
 
-def scene_figure(scene: Scene, graph=None, extent=(-50.0, 50.0, -20.0, 80.0), title: str | None = None):
-    """A matplotlib (figure, axes) of the Scene; later figures add predictions on the same axes."""
-    fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
+def draw_scene(
+    ax: Axes,
+    scene: Scene,
+    graph=None,
+    extent=(-50.0, 50.0, -20.0, 80.0),
+    title: str | None = None,
+    legend: bool = True,
+) -> None:
+    """Draw the Scene on `ax` (lanes, agents, histories, future, optionally the graph's edges)."""
     draw_lanes(ax, scene)
     draw_agents(ax, scene)
     if graph is not None:
         draw_edges(ax, scene, graph)
-    handles = [Line2D([], [], marker=m, color=c, ls="", label=lbl) for m, c, lbl in FLAG_STYLE]
-    handles += [Line2D([], [], color="k", ls="--", label="history (2 s)"),
-                Line2D([], [], color="#444444", ls="--", label="recorded future (6 s)")]  # fmt: skip
-    if graph is not None:
-        handles += [Line2D([], [], color=c, ls=s, label=rel) for rel, (c, s) in EDGE_STYLE.items()]
-    ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.9)
+    if legend:
+        handles = [Line2D([], [], marker=m, color=c, ls="", label=lbl) for m, c, lbl in FLAG_STYLE]
+        handles += [Line2D([], [], color="k", ls="--", label="history (2 s)"),
+                    Line2D([], [], color="#444444", ls="--", label="recorded future (6 s)")]  # fmt: skip
+        if graph is not None:
+            handles += [Line2D([], [], color=c, ls=st, label=rel) for rel, (c, st) in EDGE_STYLE.items()]
+        ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.9)
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
     ax.set_aspect("equal")
@@ -125,8 +132,24 @@ def scene_figure(scene: Scene, graph=None, extent=(-50.0, 50.0, -20.0, 80.0), ti
     ax.set_title(
         title or f"{scene.token[:8]}…  {len(scene.lanes)} lane nodes, {len(scene.agents)} agents", fontsize=9
     )
+
+
+def scene_figure(scene: Scene, graph=None, extent=(-50.0, 50.0, -20.0, 80.0), title: str | None = None):
+    """A matplotlib (figure, axes) of the Scene; later figures add predictions on the same axes."""
+    fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
+    draw_scene(ax, scene, graph, extent, title)
     fig.tight_layout()
     return fig, ax
+
+
+def comparison_figure(factual: Scene, edited: Scene, title: str, extent=(-50.0, 50.0, -20.0, 80.0)):
+    """Factual and counterfactual Scenes side by side, same axes limits."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 6.5), dpi=100)
+    draw_scene(axes[0], factual, extent=extent, title="factual", legend=False)
+    draw_scene(axes[1], edited, extent=extent, title="counterfactual")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig, axes
 
 
 def render_scene(scene: Scene, out_path: Path, graph=None, **kwargs) -> Path:
