@@ -35,6 +35,18 @@ class Variant:
     source: Source  # the resolved document, positions of the original file(s)
 
 
+MAX_VARIANTS = 10_000
+
+
+def _axis_size(axis) -> float:
+    if isinstance(axis, list):
+        return len(axis)
+    if "range" in axis:
+        r = axis["range"]
+        return max(np.floor((r["stop"] - r["start"]) / r["step"] + 1e-9) + 1, 0)
+    return axis["samples"]
+
+
 def _axis_values(name: str, axis, seed: int) -> list:
     if isinstance(axis, list):
         return list(axis)
@@ -80,6 +92,15 @@ def expand(source: Source) -> list[Variant]:
     seed = int(data.get("seed", 0))
     defaults = dict(data.get("params", {}))
     sweep = data.get("sweep", {})
+    sizes = {name: _axis_size(axis) for name, axis in sweep.items()}
+    total = (
+        int(np.prod(list(sizes.values()), dtype=float))
+        if data.get("sweep_mode", "grid") == "grid"
+        else max(sizes.values(), default=1)
+    )
+    if total > MAX_VARIANTS:
+        raise ScenarioError([source.problem(("sweep",), f"the sweep makes {total:.3g} variants", expected=f"at most {MAX_VARIANTS}",
+                                            found=", ".join(f"{k}: {v:.3g}" for k, v in sizes.items()))])  # fmt: skip
     axes = {name: _axis_values(name, axis, seed) for name, axis in sweep.items()}
     if data.get("sweep_mode", "grid") == "zip":
         lengths = {name: len(v) for name, v in axes.items()}

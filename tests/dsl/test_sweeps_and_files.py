@@ -1,0 +1,207 @@
+"""Sweeps, extends, the shipped scenario files, the CLI, and a property-based fuzz test of the compiler."""
+
+from __future__ import annotations
+
+import copy
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from dsl.compiler import SceneProvider, compile_file
+from dsl.compose import load_document
+from dsl.errors import ScenarioError
+from dsl.source import parse_yaml
+from dsl.sweeps import expand
+
+SCENARIOS = sorted((Path(__file__).resolve().parents[2] / "scenarios").rglob("*.yaml"))
+TOKEN = "ddc989004eb890ae55b3187e929ab47e_e1e5e821781ef19658655311b68d83a5"
+
+
+def _variants(text: str):
+    return expand(parse_yaml(text, "s.yaml"))
+
+
+def test_list_sweep_gives_stable_distinct_ids():
+    text = "version: 1\nname: s\nsweep: {recall: [0.9, 0.5, 0.0]}\nedits:\n  - {op: lane_recall, recall: '${recall}'}\n"
+    a, b = _variants(text), _variants(text)
+    assert [v.id for v in a] == [v.id for v in b] and len({v.id for v in a}) == 3
+    assert [v.label for v in a] == ["recall=0.9", "recall=0.5", "recall=0"]
+    assert a[1].source.data["edits"][0]["recall"] == 0.5  # substituted with its type
+
+
+def test_grid_zip_range_and_seeded_draws():
+    grid = _variants("version: 1\nsweep: {a: [1, 2], b: {range: {start: 0, stop: 1, step: 0.5}}}\n")
+    assert [v.params for v in grid] == [{"a": 1, "b": 0.0}, {"a": 1, "b": 0.5}, {"a": 1, "b": 1.0},
+                                        {"a": 2, "b": 0.0}, {"a": 2, "b": 0.5}, {"a": 2, "b": 1.0}]  # fmt: skip
+    zipped = _variants("version: 1\nsweep_mode: zip\nsweep: {a: [1, 2], b: [3, 4]}\n")
+    assert [v.params for v in zipped] == [{"a": 1, "b": 3}, {"a": 2, "b": 4}]
+    draws = "version: 1\nseed: 4\nsweep: {s: {uniform: {low: 0, high: 1}, samples: 5}}\n"
+    assert [v.params for v in _variants(draws)] == [v.params for v in _variants(draws)]
+    other = [v.params for v in _variants(draws.replace("seed: 4", "seed: 5"))]
+    assert other != [v.params for v in _variants(draws)]
+    normal = _variants("version: 1\nsweep: {s: {normal: {mean: 1, std: 0.1}, samples: 3}}\n")
+    assert len(normal) == 3 and all(0.5 < v.params["s"] < 1.5 for v in normal)
+
+
+def test_an_exploding_sweep_is_refused_before_it_is_expanded():
+    with pytest.raises(ScenarioError, match=r"makes 1e\+09 variants"):
+        _variants("version: 1\nsweep: {a: {range: {start: 0, stop: 1, step: 1.0e-9}}}\n")
+    with pytest.raises(ScenarioError, match="at most 10000"):
+        _variants("version: 1\nsweep: {a: {uniform: {low: 0, high: 1}, samples: 1000000000}}\n")
+
+
+def test_unknown_parameter_and_bad_substitution_are_reported():
+    with pytest.raises(ScenarioError) as exc:
+        _variants("version: 1\nsweep: {recall: [0.5]}\nedits:\n  - {op: lane_recall, recall: '${recal}'}\n")
+    assert "unknown parameter ${recal}" in str(exc.value) and "did you mean recall?" in str(exc.value)
+    with pytest.raises(ScenarioError) as exc:  # valid before expansion, not after
+        _variants("version: 1\nsweep: {n: [oops]}\nedits:\n  - {op: drop_lanes, on_focal_path: '${n}'}\n")
+    assert "variant n=oops" in str(exc.value)
+
+
+def test_extends_merges_and_appends_edits(tmp_path):
+    (tmp_path / "base.yaml").write_text(f"version: 1\nscene: {{token: {TOKEN}}}\nseed: 3\n"
+                                        "edits:\n  - {op: lane_recall, recall: 0.9}\n")  # fmt: skip
+    (tmp_path / "child.yaml").write_text(
+        "version: 1\nextends: base.yaml\nseed: 8\nedits:\n  - {op: drop_edges, relation: p2v}\n"
+    )
+    doc = load_document(tmp_path / "child.yaml")
+    assert doc.data["seed"] == 8 and doc.data["scene"]["token"] == TOKEN
+    assert [e["op"] for e in doc.data["edits"]] == ["lane_recall", "drop_edges"]
+    assert doc.where(("edits", 0))[0].endswith("base.yaml") and doc.where(("edits", 1))[0].endswith(
+        "child.yaml"
+    )
+    (tmp_path / "loop.yaml").write_text("version: 1\nextends: loop.yaml\n")
+    with pytest.raises(ScenarioError, match="cycle"):
+        load_document(tmp_path / "loop.yaml")
+
+
+@pytest.fixture(scope="module")
+def provider(demo_cache):
+    return SceneProvider()
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: str(p.relative_to(p.parents[1])))
+def test_every_shipped_scenario_compiles(path, provider):
+    compiled = compile_file(path, provider)
+    assert compiled
+    for c in compiled:
+        assert c.graph["vehicle"].num_nodes >= 1
+        c.graph.validate()
+
+
+def test_a_compiled_scenario_is_deterministic(provider):
+    path = next(p for p in SCENARIOS if p.name == "lane_recall_sweep.yaml")
+    a = [c.scene.to_json() for c in compile_file(path, provider)]
+    b = [c.scene.to_json() for c in compile_file(path, SceneProvider())]
+    assert a == b and len(set(a)) == len(a)
+
+
+def test_binding_errors_name_candidates(tmp_path, provider):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(
+        f"version: 1\nscene: {{token: {TOKEN[:-1]}0}}\nedits:\n  - op: remove_agents\n    agents: {{token: zzz}}\n"
+    )
+    with pytest.raises(ScenarioError) as exc:
+        compile_file(bad, provider)
+    assert "bad.yaml:2:" in str(exc.value) and "no such prediction token" in str(exc.value)
+    assert TOKEN in str(exc.value)  # the nearest real token is suggested
+    bad.write_text(
+        f"version: 1\nscene: {{token: {TOKEN}}}\nedits:\n  - op: remove_agents\n    agents: {{token: zzz}}\n"
+    )
+    with pytest.raises(ScenarioError) as exc:
+        compile_file(bad, provider)
+    assert "bad.yaml:5:" in str(exc.value) and "candidates:" in str(exc.value)
+
+
+def test_cf_check_cli_reports_every_problem_and_exits_2(tmp_path, demo_cache):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("version: 1\nsed: 1\nedits:\n  - op: remove_agent\n")
+    env = {"XHGP_CACHE": str(demo_cache), "PATH": "/usr/bin:/bin", "HOME": str(demo_cache)}
+    proc = subprocess.run(
+        [sys.executable, "-m", "xhgp.cli", "cf", "check", str(bad)], capture_output=True, text=True, env=env
+    )
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert (
+        f"{bad}:2:1" in proc.stderr
+        and "did you mean seed?" in proc.stderr
+        and "did you mean remove_agents?" in proc.stderr
+    )
+    good = next(p for p in SCENARIOS if p.name == "lane_recall_sweep.yaml")
+    proc = subprocess.run(
+        [sys.executable, "-m", "xhgp.cli", "cf", "expand", str(good)], capture_output=True, text=True, env=env
+    )
+    assert proc.returncode == 0 and len(yaml.safe_load(proc.stdout)) == 6
+
+
+# --- fuzzing: any mutation of a valid file compiles or is reported, never an exception escaping ------------
+BASES = [load_document(p).data for p in SCENARIOS]  # extends resolved, so sweeps are fuzzed too
+JUNK = st.one_of(st.none(), st.booleans(), st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True),
+                 st.text(max_size=12), st.sampled_from(["10 m", "3 s", "80 %", "-5 km/h", "focal", "vehicle.*", "${x}", "1e308 m"]),
+                 st.lists(st.integers(-3, 300), max_size=4), st.dictionaries(st.text(max_size=6), st.integers(), max_size=2))  # fmt: skip
+FUZZ_STATS = {"inputs": 0, "compiled": 0, "reported": 0}
+
+
+def _paths(obj, prefix=()):
+    yield prefix
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            yield from _paths(v, (*prefix, k))
+    elif isinstance(obj, list):
+        for i, v in enumerate(obj):
+            yield from _paths(v, (*prefix, i))
+
+
+@st.composite
+def mutated(draw):
+    doc = copy.deepcopy(draw(st.sampled_from(BASES)))
+    for _ in range(draw(st.integers(1, 3))):
+        paths = [p for p in _paths(doc) if p]
+        path = draw(st.sampled_from(paths))
+        parent = doc
+        for key in path[:-1]:
+            parent = parent[key]
+        action = draw(st.sampled_from(["replace", "delete", "add_key", "rename"]))
+        if action == "replace":
+            parent[path[-1]] = draw(JUNK)
+        elif action == "delete" and isinstance(parent, dict):
+            parent.pop(path[-1], None)
+        elif action == "add_key" and isinstance(parent, dict):
+            parent[draw(st.sampled_from(["nearest", "count", "frame", "along", "zzz", "op", "agents"]))] = (
+                draw(JUNK)
+            )
+        elif action == "rename" and isinstance(parent, dict) and isinstance(path[-1], str):
+            parent[path[-1] + draw(st.sampled_from(["s", "_", ""]))] = parent.pop(path[-1])
+    return doc
+
+
+@settings(
+    max_examples=150,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+@given(doc=mutated())
+def test_fuzz_mutated_files_compile_or_report(doc, tmp_path_factory, provider):
+    path = tmp_path_factory.mktemp("fuzz") / "f.yaml"
+    path.write_text(yaml.safe_dump(doc) if isinstance(doc, dict) else json.dumps(doc))
+    FUZZ_STATS["inputs"] += 1
+    try:
+        compile_file(path, provider)
+        FUZZ_STATS["compiled"] += 1
+    except ScenarioError as exc:
+        assert exc.problems and all(p.message for p in exc.problems)
+        FUZZ_STATS["reported"] += 1
+
+
+def test_fuzz_summary():
+    """Prints the fuzz figures for the record (runs after the fuzz test in file order)."""
+    print(
+        f"fuzz: {FUZZ_STATS['inputs']} inputs, {FUZZ_STATS['compiled']} compiled, {FUZZ_STATS['reported']} reported, 0 escaped"
+    )
+    assert FUZZ_STATS["inputs"] >= 100
