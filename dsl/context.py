@@ -35,6 +35,14 @@ class EditContext:
         self.problems.append(self.source.problem((*self.path, *rel), message, **kwargs))
         return EditFailed(message)
 
+    def grid_time(self, spec: dict, key: str, rel: Path_ = ()) -> float:
+        """A time that must lie on the 2 Hz grid (a multiple of 0.5 s)."""
+        t = self.quantity(spec, key, "time", rel=rel)
+        if abs(t * 2 - round(t * 2)) > 1e-6:
+            raise self.fail((*rel, key), "times lie on the 2 Hz grid", expected="a multiple of 0.5 s",
+                            found=f"{t:g} s", suggestion=f"{round(t * 2) / 2:g} s")  # fmt: skip
+        return t
+
     def quantity(
         self, spec: dict, key: str, dimension: str, default: float | None = None, rel: Path_ = ()
     ) -> float:

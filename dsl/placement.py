@@ -116,7 +116,7 @@ def place(scene: Scene, spec: dict, ctx: EditContext) -> tuple[np.ndarray, float
         if resolve_agent(scene, ref, ctx, (*rel, "on_path_of", "agent")) is not scene.focal:
             raise ctx.fail((*rel, "on_path_of", "agent"), "only the focal agent has a recorded future in a Scene",
                            expected="focal", found=ref)  # fmt: skip
-        t = ctx.quantity(spec["on_path_of"], "at", "time", rel=(*rel, "on_path_of"))
+        t = ctx.grid_time(spec["on_path_of"], "at", rel=(*rel, "on_path_of"))
         if not 0.0 < t <= 6.0:
             raise ctx.fail(
                 (*rel, "on_path_of", "at"),

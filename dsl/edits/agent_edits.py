@@ -82,6 +82,22 @@ def _waypoint_positions(scene, spec_list, ctx, rel) -> np.ndarray:
     return np.stack([np.interp(TIMES, ts, xs[:, 0]), np.interp(TIMES, ts, xs[:, 1])], axis=1)
 
 
+def _behind_along_lane(scene: Scene, pos: np.ndarray, heading: float, speed: float) -> np.ndarray | None:
+    """History positions [5, 2] of an agent that drove at `speed` along the lane it is on now, or None."""
+    from dsl.placement import _walk_lanes
+
+    out = [pos]
+    for t in TIMES[-2::-1]:  # -0.5, -1.0, ... -2.0 s
+        if speed * -t < 1e-6:
+            out.append(pos)
+            continue
+        walked = _walk_lanes(scene, pos, heading, speed * -t, forward=False)
+        if walked is None:
+            return None
+        out.append(walked[0])
+    return np.array(out[::-1])
+
+
 @register("insert_agent")
 def insert_agent(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
     category = spec["category"]
@@ -102,7 +118,9 @@ def insert_agent(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
         xy = np.repeat(pos[None], len(TIMES), axis=0)
     elif "constant_speed" in motion:
         v = ctx.quantity(motion, "constant_speed", "speed", rel=("motion",))
-        xy = pos + TIMES[:, None] * v * _dir(heading)
+        xy = _behind_along_lane(scene, pos, heading, v)
+        if xy is None:  # no lane under it: straight back along its heading
+            xy = pos + TIMES[:, None] * v * _dir(heading)
     elif "waypoints" in motion:
         xy = _waypoint_positions(scene, motion["waypoints"], ctx, ("motion", "waypoints"))
         xy = xy - xy[-1] + pos  # the placement says where it is now
@@ -155,7 +173,7 @@ def modify_trajectory(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
             s = float(spec["scale_speed"])
             xy = now + s * (xy - now)
         if "shift_time" in spec:
-            dt = ctx.quantity(spec, "shift_time", "time")
+            dt = ctx.grid_time(spec, "shift_time")
             vel = _velocity(agent)
             valid = np.flatnonzero(mask)
             t_obs = TIMES[valid]
@@ -187,7 +205,7 @@ def modify_trajectory(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
                 )
             if agent is scene.focal:
                 raise ctx.fail(("agents",), "the focal agent cannot cross its own path")
-            t = ctx.quantity(spec["cross_path_of"], "at", "time", rel=("cross_path_of",))
+            t = ctx.grid_time(spec["cross_path_of"], "at", rel=("cross_path_of",))
             if not 0.0 < t <= 6.0:
                 raise ctx.fail(
                     ("cross_path_of", "at"),

@@ -93,3 +93,24 @@ def test_bad_units_say_what_is_wrong(value, dimension, message):
     with pytest.raises(UnitError, match=message) as exc:
         quantity(value, dimension)
     assert "SI" in exc.value.expected
+
+
+def _schema_keys(node, out):
+    if isinstance(node, dict):
+        for key, value in node.get("properties", {}).items():
+            out.add(key)
+            _schema_keys(value, out)
+        for value in node.values():
+            _schema_keys(value, out)
+    elif isinstance(node, list):
+        for value in node:
+            _schema_keys(value, out)
+    return out
+
+
+def test_docs_describe_every_key_of_the_schema():
+    from pathlib import Path
+
+    docs = (Path(__file__).resolve().parents[2] / "docs" / "dsl.md").read_text()
+    missing = sorted(k for k in _schema_keys(schema(), set()) if f"`{k}" not in docs and f"{k}:" not in docs)
+    assert missing == []
