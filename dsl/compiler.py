@@ -52,8 +52,8 @@ class SceneProvider:
 
     default_dataroot: str | None = None
     default_version: str | None = None
-    _datasets: dict = field(default_factory=dict)
-    _scenes: dict = field(default_factory=dict)
+    _datasets: dict = field(default_factory=dict, repr=False)
+    _scenes: dict = field(default_factory=dict, repr=False)
 
     def _dataset(self, dataroot, version):
         key = (dataroot, version)

@@ -6,6 +6,7 @@ import copy
 import json
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -187,9 +188,14 @@ def mutated(draw):
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
 @given(doc=mutated())
-def test_fuzz_mutated_files_compile_or_report(doc, tmp_path_factory, provider):
-    path = tmp_path_factory.mktemp("fuzz") / "f.yaml"
-    path.write_text(yaml.safe_dump(doc) if isinstance(doc, dict) else json.dumps(doc))
+def test_fuzz_mutated_files_compile_or_report(doc, provider):
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "f.yaml"
+        path.write_text(yaml.safe_dump(doc) if isinstance(doc, dict) else json.dumps(doc))
+        _compile_or_report(path, provider)
+
+
+def _compile_or_report(path, provider):
     FUZZ_STATS["inputs"] += 1
     try:
         compile_file(path, provider)
