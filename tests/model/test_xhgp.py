@@ -1,0 +1,113 @@
+"""The model on tiny graphs: shapes and masks, attention normalisation, determinism, a BC overfit."""
+
+from __future__ import annotations
+
+import torch
+from torch_geometric.loader import DataLoader
+
+from tests import scene_builders as sb
+from xhgp.data.nuscenes import DEFAULT_SETTINGS
+from xhgp.data.traversal import ground_truth_traversal
+from xhgp.graph import build_heterograph
+from xhgp.graph_schema import EDGE_TYPES, P2V, V2V
+from xhgp.model.config import ModelConfig
+from xhgp.model.kmeans import cluster_modes, kmeans
+from xhgp.model.xhgp import XHGP, training_loss
+
+SMALL = ModelConfig(samples_train=40, samples_eval=60)
+
+
+def _labelled(scene):
+    traversal = ground_truth_traversal(scene.lanes, scene.focal.future, DEFAULT_SETTINGS.extent)
+    return sb.scene(scene.lanes, scene.agents, scene.focal, traversal)
+
+
+def _batch(*scenes):
+    return next(iter(DataLoader([build_heterograph(_labelled(s)) for s in scenes], batch_size=len(scenes))))
+
+
+SCENES = {
+    "road with agents": sb.scene(sb.straight_road().lanes, [sb.agent("a", 3, 10, speed=4), sb.agent("p", -3, 5, "human.pedestrian.adult")]),
+    "no pedestrians": sb.t_junction(),
+    "one lane": sb.scene([sb.lane(0, (0, -5), (0, 14))]),
+    "isolated agent, no lanes": sb.scene([], [sb.agent("far", 40, 70)]),
+}  # fmt: skip
+
+
+def test_shapes_on_tiny_graphs():
+    model = XHGP(SMALL)
+    out = model(_batch(*SCENES.values()), torch.Generator().manual_seed(0))
+    assert out.modes.shape == (4, 10, 12, 2) and out.probabilities.shape == (4, 10)
+    torch.testing.assert_close(out.probabilities.sum(1), torch.ones(4))
+    assert out.traversals.shape == (4, 40, SMALL.max_steps)
+    assert torch.all(out.traversals[3] == -1)  # no lane nodes: no traversal
+    assert torch.isfinite(out.modes).all()
+
+
+def test_attention_sums_to_one_per_destination_and_over_types():
+    batch = _batch(*SCENES.values())
+    model = XHGP(SMALL)
+    out = model(batch, torch.Generator().manual_seed(0))
+    assert len(out.attention) == SMALL.layers
+    for layer in out.attention:
+        for et in EDGE_TYPES:
+            alpha, dst = layer["object"][et], batch[et].edge_index[1]
+            if dst.numel():
+                sums = torch.zeros(batch[et[2]].num_nodes).index_add_(0, dst, alpha)
+                torch.testing.assert_close(sums[torch.unique(dst)], torch.ones(len(torch.unique(dst))))
+        for weights in layer["type"].values():
+            torch.testing.assert_close(weights.sum(1), torch.ones(weights.shape[0]))
+    # a vehicle without v2v or p2v neighbours gives those relations no weight (columns: self, v2v, p2v)
+    veh_type = out.attention[0]["type"]["vehicle"]
+    receivers = set(batch[V2V].edge_index[1].tolist()) | set(batch[P2V].edge_index[1].tolist())
+    isolated = [i for i in range(batch["vehicle"].num_nodes) if i not in receivers]
+    assert isolated and receivers
+    for i in isolated:
+        torch.testing.assert_close(veh_type[i], torch.tensor([1.0, 0.0, 0.0]))
+
+
+def test_same_seed_same_output_different_seed_different_samples():
+    model = XHGP(SMALL).eval()
+    batch = _batch(SCENES["road with agents"], SCENES["no pedestrians"])
+    with torch.no_grad():
+        a = model(batch, torch.Generator().manual_seed(3))
+        b = model(batch, torch.Generator().manual_seed(3))
+        c = model(batch, torch.Generator().manual_seed(4))
+    torch.testing.assert_close(a.modes, b.modes, rtol=0, atol=0)
+    assert torch.equal(a.traversals, b.traversals)
+    assert not torch.allclose(a.modes, c.modes)
+
+
+def test_bc_loss_is_finite_and_decreases_on_a_tiny_overfit():
+    torch.manual_seed(0)
+    model = XHGP(SMALL)
+    batch = _batch(SCENES["no pedestrians"], SCENES["road with agents"])
+    optimiser = torch.optim.AdamW(model.parameters(), lr=3e-3)
+    history = []
+    for step in range(25):
+        out = model(batch, torch.Generator().manual_seed(step))
+        loss, parts = training_loss(out, batch)
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+        history.append(parts)
+    assert all(torch.isfinite(torch.tensor(h["bc"])) for h in history)
+    assert history[-1]["bc"] < 0.5 * history[0]["bc"]
+    assert history[-1]["min_ade"] < history[0]["min_ade"]
+
+
+def test_batched_kmeans_separates_clusters_and_counts_fractions():
+    g = torch.Generator().manual_seed(0)
+    centres = torch.tensor([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
+    pts = (centres[torch.arange(90) % 3] + 0.1 * torch.randn(90, 2, generator=g)).expand(2, 90, 2)
+    assign, found = kmeans(pts, 3, 10, g)
+    for b in range(2):
+        assert len(torch.unique(assign[b])) == 3
+        assert torch.cdist(found[b], centres).min(1).values.max() < 0.2
+    traj = torch.zeros(1, 30, 12, 2)
+    traj[0, :20, :, 1] = torch.linspace(1, 12, 12)  # 20 samples straight ahead
+    traj[0, 20:, :, 0] = torch.linspace(1, 12, 12)  # 10 to the right
+    modes, probs = cluster_modes(traj, 2, 10, g)
+    torch.testing.assert_close(probs[0].sort().values, torch.tensor([10 / 30, 20 / 30]))  # float32
+    ends = sorted(modes[0, :, -1].tolist())
+    assert ends == [[0.0, 12.0], [12.0, 0.0]]  # each mode is the mean of its cluster's trajectories

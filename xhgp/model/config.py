@@ -1,0 +1,20 @@
+"""The model's hyper-parameters in one typed place (a training config's `model:` section maps onto it)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    hidden: int = 32  # encoder and aggregation size
+    layers: int = 2  # heterogeneous attention layers
+    path_attention: int = 128  # focal-to-path-nodes attention size
+    path_heads: int = 4
+    latent: int = 5  # z of the latent-variable decoder
+    modes: int = 10  # K
+    max_steps: int = 15  # lane nodes per sampled traversal
+    samples_train: int = 200  # traversals sampled per agent in training
+    samples_eval: int = 1000  # ... at inference
+    kmeans_iterations: int = 15
+    probabilities: str = "fraction"  # "fraction" of samples per cluster, or "rank" (the reference's 1/rank)

@@ -1,0 +1,142 @@
+"""XHGP: GRU encoders -> two heterogeneous attention layers -> traversal policy -> sampled traversals ->
+path attention -> latent-variable decoder -> k-means into K modes with probabilities.
+
+Input: a (batched) heterograph from `build_heterograph`. Every random draw (start nodes, traversals, z,
+k-means initialisation) comes from the `torch.Generator` passed to `forward`, so a forward is deterministic
+for a given seed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+from torch_geometric.data import HeteroData
+
+from xhgp.graph_schema import AGENT_SHAPE, EDGE_TYPES, LANE, LANE_SHAPE, PEDESTRIAN, PROX, SUCC, VEHICLE
+from xhgp.model.config import ModelConfig
+from xhgp.model.decoder import LatentDecoder, PathAttention
+from xhgp.model.encoders import MaskedGRUEncoder
+from xhgp.model.hetero_attention import HeteroAttentionLayer
+from xhgp.model.kmeans import cluster_modes
+from xhgp.model.policy import TraversalPolicy, behaviour_cloning_loss
+from xhgp.model.sampler import option_table, sample_traversals, unique_traversals
+
+
+@dataclass
+class ModelOutput:
+    """A batch's outputs. modes [B, K, 12, 2] agent frame (m); probabilities [B, K]; edge_log_p [E] over the
+    batch's succ + prox edges (`policy_edges` [2, E]); goal_log_p [N_lanes]; traversals [B, S, T] (-1 past
+    the goal); attention per layer {"object": {edge type: [E_t]}, "type": {node type: [N, 1 + R]}}."""
+
+    modes: torch.Tensor
+    probabilities: torch.Tensor
+    edge_log_p: torch.Tensor
+    goal_log_p: torch.Tensor
+    policy_edges: torch.Tensor
+    traversals: torch.Tensor
+    attention: list[dict]
+
+
+class XHGP(nn.Module):
+    def __init__(self, config: ModelConfig = ModelConfig()) -> None:  # noqa: B008 (a frozen dataclass)
+        super().__init__()
+        self.config = config
+        h = config.hidden
+        self.lane_encoder = MaskedGRUEncoder(LANE_SHAPE[1], 16, h)
+        self.agent_encoder = MaskedGRUEncoder(AGENT_SHAPE[1] + 1, 16, h)  # + vehicle/pedestrian flag
+        self.focal_encoder = MaskedGRUEncoder(AGENT_SHAPE[1], 16, h)
+        self.layers = nn.ModuleList(
+            HeteroAttentionLayer(h, EDGE_TYPES, (LANE, VEHICLE)) for _ in range(config.layers)
+        )
+        self.policy = TraversalPolicy(2 * h, h, h)
+        self.path_attention = PathAttention(
+            2 * h, h, config.path_attention, config.path_heads, config.max_steps
+        )
+        self.decoder = LatentDecoder(config.path_attention + 2 * h, config.latent)
+
+    # --- encoding ----------------------------------------------------------------------------------------
+    def encode(
+        self,
+        x: dict[str, torch.Tensor],
+        edge_index: dict,
+        masks: dict[str, torch.Tensor],
+        focal: torch.Tensor,
+    ):
+        """x: 2-D node features per type; masks per type; focal: [B] vehicle index of each graph's focal agent.
+
+        Returns (node encodings per type, focal encoding [B, 2h], attention per layer).
+        """
+        lanes = x[LANE].view(-1, *LANE_SHAPE)
+        enc = {LANE: self.lane_encoder(lanes, masks[LANE])}
+        for nt, flag in ((VEHICLE, 0.0), (PEDESTRIAN, 1.0)):
+            seq = x[nt].view(-1, *AGENT_SHAPE)
+            seq = torch.cat([seq, torch.full_like(seq[..., :1], flag)], -1)
+            enc[nt] = self.agent_encoder(seq, masks[nt])
+        target = self.focal_encoder(x[VEHICLE].view(-1, *AGENT_SHAPE)[focal], masks[VEHICLE][focal])
+        attention = []
+        for layer in self.layers:
+            enc, att = layer(enc, edge_index)
+            attention.append(att)
+        return enc, torch.cat([target, enc[VEHICLE][focal]], -1), attention
+
+    # --- the whole forward ---------------------------------------------------------------------------------
+    def forward(
+        self, batch: HeteroData, generator: torch.Generator, samples: int | None = None
+    ) -> ModelOutput:
+        cfg = self.config
+        samples = samples or (cfg.samples_train if self.training else cfg.samples_eval)
+        num_graphs = int(batch.num_graphs) if hasattr(batch, "num_graphs") else 1
+        veh_ptr = (
+            batch[VEHICLE].ptr if "ptr" in batch[VEHICLE] else torch.tensor([0, batch[VEHICLE].num_nodes])
+        )
+        lane_batch = (
+            batch[LANE].batch
+            if "batch" in batch[LANE]
+            else torch.zeros(batch[LANE].num_nodes, dtype=torch.long)
+        )
+        focal = veh_ptr[:-1]
+        x = {nt: batch[nt].x for nt in (LANE, VEHICLE, PEDESTRIAN)}
+        masks = {nt: batch[nt].mask for nt in (LANE, VEHICLE, PEDESTRIAN)}
+        edge_index = {et: batch[et].edge_index for et in EDGE_TYPES}
+        enc, focal_enc, attention = self.encode(x, edge_index, masks, focal)
+
+        policy_edges = torch.cat([batch[SUCC].edge_index, batch[PROX].edge_index], 1)
+        edge_type = torch.cat([torch.zeros(batch[SUCC].edge_index.shape[1], dtype=torch.long),
+                               torch.ones(batch[PROX].edge_index.shape[1], dtype=torch.long)])  # fmt: skip
+        edge_log_p, goal_log_p = self.policy(focal_enc[lane_batch], enc[LANE], policy_edges, edge_type)
+
+        dest, prob = option_table(enc[LANE].shape[0], policy_edges, edge_log_p, goal_log_p)
+        seq, _ = sample_traversals(
+            batch[LANE].init, lane_batch, num_graphs, dest, prob, samples, cfg.max_steps, generator
+        )
+        contexts = []
+        for b, (uniq, _counts, inverse) in enumerate(unique_traversals(seq)):
+            nodes = enc[LANE].new_zeros(*uniq.shape, enc[LANE].shape[1])
+            valid = uniq >= 0
+            nodes[valid] = enc[LANE][uniq[valid]]
+            f = focal_enc[b].expand(uniq.shape[0], -1)
+            ctx, _ = self.path_attention(f, nodes, ~valid)
+            contexts.append(torch.cat([ctx, f], -1)[inverse])  # one row per sample
+        traj = self.decoder(torch.cat(contexts), generator).view(num_graphs, samples, 12, 2)
+        modes, probs = cluster_modes(traj, cfg.modes, cfg.kmeans_iterations, generator, cfg.probabilities)
+        return ModelOutput(modes, probs, edge_log_p, goal_log_p, policy_edges, seq, attention)
+
+
+def min_ade_loss(modes: torch.Tensor, future: torch.Tensor) -> torch.Tensor:
+    """min over K of the average displacement error, mean over the batch. modes [B, K, 12, 2]; future [B, 12, 2]."""
+    return (modes - future[:, None]).norm(dim=-1).mean(-1).min(-1).values.mean()
+
+
+def training_loss(
+    model_out: ModelOutput, batch: HeteroData, bc_weight: float = 0.5
+) -> tuple[torch.Tensor, dict]:
+    """min-ADE over the K modes + bc_weight x behaviour cloning, and the two parts for logging."""
+    num_graphs = model_out.modes.shape[0]
+    visited = torch.cat([batch[SUCC].visited, batch[PROX].visited])
+    bc = behaviour_cloning_loss(
+        model_out.edge_log_p, model_out.goal_log_p, visited, batch[LANE].goal, num_graphs
+    )
+    ade = min_ade_loss(model_out.modes, batch.y)
+    return ade + bc_weight * bc, {"min_ade": ade.item(), "bc": bc.item()}
