@@ -162,6 +162,40 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=cmd_show)
 
+    p = sub.add_parser("train", help="train XHGP from a YAML config (checkpoints every epoch, resumable)",
+                       description="Train the model: min-ADE over the K modes + behaviour cloning of the lane-graph "
+                       "traversal, AdamW with a step learning rate, horizontal flips. Writes last.pt every epoch "
+                       "(a rerun resumes from it), best.pt by validation minADE_5, log.csv, log.json and curves.png.")  # fmt: skip
+    p.add_argument("--config", required=True, type=Path, help="YAML training config (see configs/)")
+    p.add_argument(
+        "--out", type=Path, default=Path("outputs/train"), help="run directory (default outputs/train)"
+    )
+    p.add_argument("--device", default="cpu", help="cpu (default) or cuda")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("eval", help="nuScenes metrics of a checkpoint (devkit compute_metrics) next to the devkit's baselines",
+                       description="Predict every token of a split, score the predictions with nuscenes-devkit's own "
+                       "compute_metrics (minADE_5/10, miss rate 5/10 at 2 m, minFDE_1, off-road rate via the "
+                       "memory-light version) and put the devkit's ConstantVelocityHeading and PhysicsOracle "
+                       "baselines in the same table, from the same run.")  # fmt: skip
+    _add_data_args(p)
+    p.add_argument("--checkpoint", type=Path, default=None, help="a checkpoint (default: the shipped one)")
+    p.add_argument("--split", required=True, help="mini_train, mini_val, train, train_val or val")
+    p.add_argument("--limit", type=_positive_int, default=None, help="only the split's first N tokens")
+    p.add_argument("--seed", type=_positive_int, default=0, help="seed of the traversal and latent sampling")
+    p.add_argument(
+        "--submission",
+        type=Path,
+        default=None,
+        help="also write the predictions in the nuScenes submission format",
+    )
+    p.add_argument(
+        "--out", type=Path, default=None, help="write the table as Markdown and JSON here (a directory)"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_eval)
+
     cf = sub.add_parser("cf", help="counterfactual scenario files: check and expand (see docs/dsl.md)",
                         description="Work with counterfactual scenario files (YAML, schema dsl/schema/scenario-1.schema.json).")  # fmt: skip
     cf_sub = cf.add_subparsers(dest="cf_command", required=True, metavar="ACTION")
@@ -205,6 +239,39 @@ def cmd_cf_show(args: argparse.Namespace) -> int:
         fig.savefig(path)
         plt.close(fig)
         print(f"wrote {path}")
+    return 0
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from xhgp.train import train
+    from xhgp.train_config import load_train_config
+
+    best = train(load_train_config(args.config), args.out, args.device, progress=not args.quiet)
+    print(json.dumps({"run": str(args.out), "best": best}, indent=2))
+    return 0
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
+    from xhgp.data.dataset import open_nuscenes
+    from xhgp.evaluate import evaluate, table_markdown
+
+    path = args.checkpoint or SHIPPED_CHECKPOINT
+    if args.checkpoint is None and not path.is_file():
+        raise UserError(
+            f"no shipped checkpoint at {path} yet: pass --checkpoint (see configs/ and xhgp train)"
+        )
+    model, _ = load_checkpoint(path)
+    nusc = open_nuscenes(args.dataroot, args.version)
+    table = evaluate(
+        model, nusc, args.split, args.limit, args.seed, submission=args.submission, progress=not args.quiet
+    )
+    text = table_markdown(table)
+    print(text, end="")
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "eval.md").write_text(text)
+        (args.out / "eval.json").write_text(json.dumps(table, indent=2))
     return 0
 
 

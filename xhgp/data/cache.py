@@ -310,3 +310,15 @@ def load_scene(nusc: NuScenes, split: str, token: str, out: Path | None = None,
         except (OSError, EOFError, ValueError, KeyError, TypeError):
             pass
     return SceneExtractor(nusc, settings).scene(token)
+
+
+def load_scenes(nusc: NuScenes, split: str, out: Path | None = None, settings: ExtractionSettings = DEFAULT_SETTINGS,
+                limit: int | None = None, progress: bool = True) -> list[Scene]:  # fmt: skip
+    """The Scenes of a split from the cache (extracted first if needed), in split order."""
+    result = extract_split(nusc, split, out, settings, progress=progress, limit=limit)
+    if result.failed:
+        raise UserError(
+            f"{len(result.failed)} samples of {split} could not be extracted; run `xhgp extract` to see them"
+        )
+    tokens = _tokens(nusc, split)[:limit] if limit is not None else _tokens(nusc, split)
+    return [_read_entry(_entry(result.directory, t)) for t in tokens]

@@ -1,0 +1,97 @@
+"""Training: logs and checkpoints, resume after an interruption, safe loading, clear config errors; eval."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import pytest
+import torch
+
+from xhgp.augment import flip_horizontal
+from xhgp.checkpoint import load_checkpoint, save_checkpoint
+from xhgp.errors import UserError
+from xhgp.evaluate import evaluate
+from xhgp.model.config import ModelConfig
+from xhgp.model.xhgp import XHGP
+from xhgp.train import train
+from xhgp.train_config import TrainConfig, load_train_config
+
+QUICK = TrainConfig(train_split="mini_train", val_split="mini_val", limit_train=32, limit_val=16, epochs=2,
+                    batch_size=16, workers=1, model=ModelConfig(samples_train=16, samples_eval=24))  # fmt: skip
+
+
+def test_a_short_run_logs_checkpoints_and_resumes(demo_cache, tmp_path):
+    one = replace(QUICK, epochs=1)
+    train(one, tmp_path, progress=False)
+    assert {p.name for p in tmp_path.iterdir()} >= {"last.pt", "best.pt", "log.csv", "log.json", "curves.png"}
+    rows = json.loads((tmp_path / "log.json").read_text())
+    assert [r["epoch"] for r in rows] == [1] and rows[0]["val_min_ade_5"] > 0
+    train(QUICK, tmp_path, progress=False)  # the same run directory: resumes at epoch 2
+    rows = json.loads((tmp_path / "log.json").read_text())
+    assert [r["epoch"] for r in rows] == [1, 2]
+    model, record = load_checkpoint(tmp_path / "last.pt", QUICK.model)
+    assert record["epoch"] == 1 and isinstance(model, XHGP)
+
+
+def test_checkpoints_load_safely_and_refuse_another_config(tmp_path):
+    model = XHGP(ModelConfig(samples_train=16))
+    save_checkpoint(tmp_path / "m.pt", model, epoch=0)
+    loaded, _ = load_checkpoint(tmp_path / "m.pt")
+    for a, b in zip(model.state_dict().values(), loaded.state_dict().values(), strict=True):
+        assert torch.equal(a, b)
+    with pytest.raises(UserError, match="another config"):
+        load_checkpoint(tmp_path / "m.pt", ModelConfig(hidden=64))
+    (tmp_path / "bad.pt").write_bytes(b"garbage")
+    with pytest.raises(UserError, match="unreadable"):
+        load_checkpoint(tmp_path / "bad.pt")
+    torch.save(
+        {"format": 1, "model_config": {"hidden": 32}, "state_dict": {}, "obj": object()},
+        tmp_path / "pickle.pt",
+    )
+    with pytest.raises(UserError, match="unreadable or not a plain checkpoint"):
+        load_checkpoint(tmp_path / "pickle.pt")  # weights_only refuses arbitrary objects
+
+
+def test_config_errors_name_the_key(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("epochs: 3\nlr: fast\n")
+    with pytest.raises(UserError, match="lr must be a number"):
+        load_train_config(path)
+    path.write_text("epoch: 3\n")
+    with pytest.raises(UserError, match="did you mean epochs"):
+        load_train_config(path)
+    path.write_text("model: {hiden: 8}\n")
+    with pytest.raises(UserError, match=r"unknown key model\.'hiden'"):
+        load_train_config(path)
+    path.write_text("model: {hidden: 16}\nepochs: 2\n")
+    assert load_train_config(path).model.hidden == 16
+
+
+def test_flip_mirrors_x_lane_yaw_yaw_rate_and_future():
+    from torch_geometric.loader import DataLoader
+
+    from tests import scene_builders as sb
+    from xhgp.graph import build_heterograph
+
+    scene = sb.scene(sb.t_junction().lanes, [sb.agent("a", 3, 10, speed=4, heading=0.3)])
+    batch = next(iter(DataLoader([build_heterograph(scene)], batch_size=1)))
+    flipped = flip_horizontal(batch, 1.0, torch.Generator().manual_seed(0))
+    lanes, lanes_f = batch["lane"].x.view(-1, 20, 7), flipped["lane"].x.view(-1, 20, 7)
+    torch.testing.assert_close(lanes_f[..., 0], -lanes[..., 0])
+    torch.testing.assert_close(lanes_f[..., 1], lanes[..., 1])
+    torch.testing.assert_close(lanes_f[..., 2], -lanes[..., 2])
+    torch.testing.assert_close(flipped.y[..., 0], -batch.y[..., 0])
+    assert torch.equal(flip_horizontal(batch, 0.0, torch.Generator()).y, batch.y)
+
+
+def test_eval_uses_the_devkit_metrics_and_baselines(demo_nusc, tmp_path):
+    model = XHGP(ModelConfig(samples_eval=24))
+    table = evaluate(model, demo_nusc, "mini_val", limit=12, submission=tmp_path / "sub.json", progress=False)
+    assert table["tokens"] == 12
+    for name in ("model", "ConstantVelocityHeading", "PhysicsOracle"):
+        row = table[name]
+        assert 0 <= row["MissRate_10"] <= 1 and row["minADE_10"] <= row["minADE_5"] + 1e-9
+    assert table["PhysicsOracle"]["minADE_5"] <= table["ConstantVelocityHeading"]["minADE_5"] + 1e-9
+    sub = json.loads((tmp_path / "sub.json").read_text())
+    assert len(sub) == 12 and len(sub[0]["prediction"]) == 10 and len(sub[0]["prediction"][0]) == 12

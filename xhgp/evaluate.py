@@ -1,0 +1,96 @@
+"""`xhgp eval`: the nuScenes prediction metrics of a checkpoint, by nuscenes-devkit's own `compute_metrics`.
+
+Predictions go to global coordinates (the devkit's ground truth is global), are scored with the devkit's
+`predict_2020_icra` metrics (minADE_k, minFDE_k, MissRateTopK_2, OffRoadRate through the memory-light
+`LightOffRoadRate`), next to the devkit's `ConstantVelocityHeading` and `PhysicsOracle` baselines on the same
+tokens in the same run. `--submission` writes the serialised devkit `Prediction`s (the challenge format).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+from nuscenes.eval.prediction.compute_metrics import compute_metrics
+from nuscenes.eval.prediction.data_classes import Prediction
+from nuscenes.prediction import PredictHelper
+from nuscenes.prediction.models.physics import ConstantVelocityHeading, PhysicsOracle
+from torch_geometric.loader import DataLoader
+from tqdm import tqdm
+
+from xhgp.data.cache import load_scenes
+from xhgp.graph import build_heterograph
+from xhgp.metrics.offroad import light_prediction_config
+from xhgp.model.xhgp import XHGP, training_loss
+
+COLUMNS = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "minFDE_1", "OffRoadRate")
+
+
+def _table_row(metrics: dict) -> dict[str, float]:
+    ade, fde, miss = (
+        metrics["MinADEK"]["RowMean"],
+        metrics["MinFDEK"]["RowMean"],
+        metrics["MissRateTopK_2"]["RowMean"],
+    )
+    return {"minADE_5": ade[1], "minADE_10": ade[2], "MissRate_5": miss[1], "MissRate_10": miss[2], "minFDE_1": fde[0],
+            "OffRoadRate": metrics["OffRoadRate"]["RowMean"][0]}  # fmt: skip
+
+
+@torch.no_grad()
+def model_predictions(model: XHGP, scenes, seed: int = 0, samples: int | None = None, batch_size: int = 32,
+                      progress: bool = True) -> tuple[list[Prediction], float]:  # fmt: skip
+    """Devkit Predictions in global coordinates for `scenes`, and the mean BC loss."""
+    model.eval()
+    preds, bc_sum = [], 0.0
+    for i in tqdm(range(0, len(scenes), batch_size), desc="predict", unit="batch", disable=not progress):
+        chunk = scenes[i : i + batch_size]
+        batch = next(iter(DataLoader([build_heterograph(s) for s in chunk], batch_size=len(chunk))))
+        out = model(batch, torch.Generator().manual_seed(seed + i), samples=samples)
+        bc_sum += training_loss(out, batch)[1]["bc"] * len(chunk)
+        for s, modes, probs in zip(chunk, out.modes.numpy(), out.probabilities.numpy(), strict=True):
+            preds.append(Prediction(s.instance_token, s.sample_token, s.to_global(modes), probs))
+    return preds, bc_sum / max(len(scenes), 1)
+
+
+def evaluate(model: XHGP, nusc, split: str, limit: int | None = None, seed: int = 0, samples: int | None = None,
+             submission: Path | None = None, progress: bool = True) -> dict:  # fmt: skip
+    """{'model': row, 'ConstantVelocityHeading': row, 'PhysicsOracle': row, 'tokens': n} on `split`."""
+    scenes = load_scenes(nusc, split, limit=limit, progress=progress)
+    helper = PredictHelper(nusc)
+    config = light_prediction_config(helper)
+    preds, bc = model_predictions(model, scenes, seed, samples, progress=progress)
+    table = {
+        "tokens": len(scenes),
+        "model": {**_table_row(compute_metrics([p.serialize() for p in preds], helper, config)), "BC": bc},
+    }
+    tokens = [s.token for s in scenes]
+    for baseline in (ConstantVelocityHeading(6, helper), PhysicsOracle(6, helper)):
+        table[type(baseline).__name__] = _table_row(
+            compute_metrics([baseline(t).serialize() for t in tokens], helper, config)
+        )
+    if submission is not None:
+        submission.parent.mkdir(parents=True, exist_ok=True)
+        submission.write_text(json.dumps([p.serialize() for p in preds]))
+    return table
+
+
+def table_markdown(table: dict) -> str:
+    lines = [f"| method ({table['tokens']} samples) | " + " | ".join(COLUMNS) + " | BC |",
+             "|---|" + "---|" * (len(COLUMNS) + 1)]  # fmt: skip
+    for name in ("model", "ConstantVelocityHeading", "PhysicsOracle"):
+        row = table[name]
+        bc = f"{row['BC']:.2f}" if "BC" in row else "-"
+        lines.append(
+            f"| {'XHGP' if name == 'model' else name} | "
+            + " | ".join(f"{row[c]:.3f}" for c in COLUMNS)
+            + f" | {bc} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def ratio_to_oracle(table: dict) -> dict[str, float]:
+    return {
+        c: float(np.divide(table["model"][c], table["PhysicsOracle"][c])) for c in ("minADE_5", "MissRate_10")
+    }

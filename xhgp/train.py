@@ -1,0 +1,155 @@
+"""`xhgp train --config C`: min-ADE + behaviour cloning, AdamW, step learning rate, horizontal flips.
+
+Every epoch writes `last.pt` (model, optimiser, scheduler, epoch, generator state: an interrupted run resumes
+from it) and, when the validation minADE_5 improves, `best.pt`; `log.csv` / `log.json` hold the losses and
+metrics per epoch and `curves.png` the learning curves. Data comes from the Scene cache (`xhgp extract`),
+extracted first if needed.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import torch
+from torch_geometric.loader import DataLoader
+from tqdm import tqdm
+
+from xhgp.augment import flip_horizontal
+from xhgp.checkpoint import load_checkpoint, save_checkpoint
+from xhgp.data.cache import extract_split, load_split
+from xhgp.data.dataset import open_nuscenes
+from xhgp.errors import UserError
+from xhgp.metrics.displacement import displacement_metrics
+from xhgp.model.xhgp import XHGP, training_loss
+from xhgp.train_config import TrainConfig
+
+
+def _loader(nusc, split: str, limit, cfg: TrainConfig, shuffle: bool, progress: bool) -> DataLoader:
+    extract_split(nusc, split, workers=cfg.workers, progress=progress, limit=limit)
+    data = load_split(nusc, split, limit=limit)
+    if len(data) == 0:
+        raise UserError(f"split {split} has no samples")
+    generator = torch.Generator().manual_seed(cfg.seed)
+    return DataLoader(data, batch_size=cfg.batch_size, shuffle=shuffle, generator=generator)
+
+
+@torch.no_grad()
+def validate(model: XHGP, loader: DataLoader, seed: int, samples: int | None = None) -> dict[str, float]:
+    """Mean displacement metrics and BC loss over a loader, with seeded sampling."""
+    model.eval()
+    totals: dict[str, float] = {}
+    n = 0
+    for i, batch in enumerate(loader):
+        out = model(batch, torch.Generator().manual_seed(seed + i), samples=samples)
+        _, parts = training_loss(out, batch)
+        metrics = displacement_metrics(out.modes, out.probabilities, batch.y)
+        b = out.modes.shape[0]
+        for k, v in metrics.items():
+            totals[k] = totals.get(k, 0.0) + float(v.sum())
+        totals["bc"] = totals.get("bc", 0.0) + parts["bc"] * b
+        n += b
+    return {k: v / n for k, v in totals.items()}
+
+
+def plot_curves(rows: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), dpi=100)
+    epochs = [r["epoch"] for r in rows]
+    axes[0].plot(epochs, [r["train_min_ade"] for r in rows], label="train minADE_10 (modes)")
+    axes[0].plot(epochs, [r["val_min_ade_5"] for r in rows], label="val minADE_5")
+    axes[0].plot(epochs, [r["val_min_ade_10"] for r in rows], label="val minADE_10")
+    axes[0].set_ylabel("m")
+    axes[1].plot(epochs, [r["train_bc"] for r in rows], label="train BC")
+    axes[1].plot(epochs, [r["val_bc"] for r in rows], label="val BC")
+    axes[2].plot(epochs, [r["val_miss_rate_5"] for r in rows], label="val miss rate 5")
+    axes[2].plot(epochs, [r["val_miss_rate_10"] for r in rows], label="val miss rate 10")
+    for ax in axes:
+        ax.set_xlabel("epoch")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool = True) -> dict:
+    """Train (or resume) into `out_dir`; returns the best validation metrics."""
+    if device != "cpu" and not torch.cuda.is_available():
+        raise UserError(f"--device {device}: no CUDA device here; use --device cpu")
+    torch.manual_seed(cfg.seed)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    nusc = open_nuscenes(cfg.dataroot, cfg.version)
+    train_loader = _loader(nusc, cfg.train_split, cfg.limit_train, cfg, True, progress)
+    val_loader = _loader(nusc, cfg.val_split, cfg.limit_val, cfg, False, progress)
+
+    model = XHGP(cfg.model)
+    optimiser = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    scheduler = torch.optim.lr_scheduler.StepLR(optimiser, cfg.lr_step_epochs, cfg.lr_gamma)
+    generator = torch.Generator().manual_seed(cfg.seed)
+    rows: list[dict] = []
+    best = {"val_min_ade_5": float("inf")}
+    start_epoch = 0
+    last = out_dir / "last.pt"
+    if last.is_file():
+        model, record = load_checkpoint(last, cfg.model)
+        optimiser = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+        optimiser.load_state_dict(record["optimiser"])
+        scheduler = torch.optim.lr_scheduler.StepLR(optimiser, cfg.lr_step_epochs, cfg.lr_gamma)
+        scheduler.load_state_dict(record["scheduler"])
+        generator.set_state(record["generator"])
+        rows, best, start_epoch = record["rows"], record["best"], record["epoch"] + 1
+        if progress:
+            print(f"resuming from {last} at epoch {start_epoch}")
+    model.to(device)
+
+    for epoch in range(start_epoch, cfg.epochs):
+        model.train()
+        t0 = time.perf_counter()
+        sums = {"min_ade": 0.0, "bc": 0.0}
+        batches = 0
+        bar = tqdm(train_loader, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="batch", disable=not progress)
+        for batch in bar:
+            batch = flip_horizontal(batch, cfg.flip_probability, generator).to(device)
+            out = model(batch, generator)
+            loss, parts = training_loss(out, batch, cfg.bc_weight)
+            optimiser.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+            optimiser.step()
+            for k in sums:
+                sums[k] += parts[k]
+            batches += 1
+            bar.set_postfix(min_ade=f"{parts['min_ade']:.2f}", bc=f"{parts['bc']:.2f}")
+        scheduler.step()
+        val = validate(model, val_loader, cfg.seed)
+        row = {"epoch": epoch + 1, "lr": optimiser.param_groups[0]["lr"], "seconds": time.perf_counter() - t0,
+               "train_samples_per_s": len(train_loader.dataset) / (time.perf_counter() - t0),
+               "train_min_ade": sums["min_ade"] / batches, "train_bc": sums["bc"] / batches,
+               **{f"val_{k}": v for k, v in val.items()}}  # fmt: skip
+        rows.append(row)
+        if row["val_min_ade_5"] < best["val_min_ade_5"]:
+            best = dict(row)
+            save_checkpoint(out_dir / "best.pt", model, epoch=epoch, best=best, train_config=asdict(cfg))
+        save_checkpoint(last, model, epoch=epoch, best=best, rows=rows, optimiser=optimiser.state_dict(),
+                        scheduler=scheduler.state_dict(), generator=generator.get_state(), train_config=asdict(cfg))  # fmt: skip
+        _write_logs(out_dir, rows)
+        if progress:
+            print(f"epoch {epoch + 1}: train minADE {row['train_min_ade']:.2f} BC {row['train_bc']:.2f} | "
+                  f"val minADE5 {val['min_ade_5']:.2f} minADE10 {val['min_ade_10']:.2f} MR10 {val['miss_rate_10']:.2f}")  # fmt: skip
+    return best
+
+
+def _write_logs(out_dir: Path, rows: list[dict]) -> None:
+    (out_dir / "log.json").write_text(json.dumps(rows, indent=1))
+    with open(out_dir / "log.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    plot_curves(rows, out_dir / "curves.png")

@@ -1,0 +1,87 @@
+"""The training configuration: every hyper-parameter in one YAML file (see configs/town.yaml)."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import yaml
+
+from dsl.errors import suggest
+from xhgp.errors import UserError
+from xhgp.model.config import ModelConfig
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    dataroot: str | None = None  # None: the shipped demo town
+    version: str | None = None
+    train_split: str = "train"
+    val_split: str = "train_val"
+    limit_train: int | None = None  # first N tokens of a split (quick runs)
+    limit_val: int | None = None
+    epochs: int = 20
+    batch_size: int = 32
+    lr: float = 1e-3
+    weight_decay: float = 0.01
+    lr_step_epochs: int = 10  # StepLR period
+    lr_gamma: float = 0.5
+    bc_weight: float = 0.5
+    grad_clip: float = 10.0
+    flip_probability: float = 0.5  # horizontal-flip augmentation, training only
+    seed: int = 0
+    workers: int = 2  # extraction processes
+    model: ModelConfig = field(default_factory=ModelConfig)
+
+
+def _typed(name: str, value, default, path: str):
+    """`value` checked against the type of the field's default."""
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise UserError(f"{path}: {name} must be true or false, found {value!r}")
+        return value
+    if isinstance(default, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise UserError(f"{path}: {name} must be a number, found {value!r}")
+        if isinstance(default, int) and not isinstance(value, int):
+            raise UserError(f"{path}: {name} must be a whole number, found {value!r}")
+        return float(value) if isinstance(default, float) else value
+    if isinstance(default, str) and not isinstance(value, str):
+        raise UserError(f"{path}: {name} must be text, found {value!r}")
+    return value
+
+
+def _build(cls, data: dict, path: str, prefix: str = ""):
+    if not isinstance(data, dict):
+        raise UserError(
+            f"{path}: {prefix or 'the file'} must be a mapping of keys, found {type(data).__name__}"
+        )
+    known = {f.name: f for f in fields(cls)}
+    unknown = [k for k in data if k not in known]
+    if unknown:
+        hint = suggest(unknown[0], known)
+        raise UserError(f"{path}: unknown key {prefix}{unknown[0]!r}" + (f" (did you mean {hint}?)" if hint else "")
+                        + f"; keys: {', '.join(known)}")  # fmt: skip
+    values = {}
+    for name, value in data.items():
+        default = known[name].default if known[name].default is not dataclasses.MISSING else None
+        if name == "model":
+            values[name] = _build(ModelConfig, value, path, "model.")
+        elif default is not None and value is not None:
+            values[name] = _typed(f"{prefix}{name}", value, default, path)
+        else:
+            values[name] = value
+    return cls(**values)
+
+
+def load_train_config(path: str | Path) -> TrainConfig:
+    """A TrainConfig from YAML (safe loader); a bad file gives one clear error naming the key."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except FileNotFoundError:
+        raise UserError(f"config {path} not found") from None
+    except yaml.YAMLError as exc:
+        raise UserError(f"config {path} is not valid YAML: {exc}") from None
+    return _build(TrainConfig, data, str(path))
