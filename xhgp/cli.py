@@ -196,6 +196,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_eval)
 
+    p = sub.add_parser("predict", help="draw the model's 10 modes for one sample on its Scene picture",
+                       description="Predict one sample and draw the paper's figure: 2 s history dashed black, recorded "
+                       "future dashed, ten modes coloured by probability (colour bar) and widths by probability.")  # fmt: skip
+    _add_data_args(p)
+    p.add_argument(
+        "--token",
+        default=None,
+        help="prediction token INSTANCE_SAMPLE (default: a moving vehicle of the demo)",
+    )
+    p.add_argument("--checkpoint", type=Path, default=None, help="a checkpoint (default: the shipped one)")
+    p.add_argument("--seed", type=_positive_int, default=0, help="seed of the traversal and latent sampling")
+    p.add_argument("--out", type=Path, default=Path("outputs/predict/prediction.png"), help="PNG to write")
+    p.set_defaults(func=cmd_predict)
+
     cf = sub.add_parser("cf", help="counterfactual scenario files: check and expand (see docs/dsl.md)",
                         description="Work with counterfactual scenario files (YAML, schema dsl/schema/scenario-1.schema.json).")  # fmt: skip
     cf_sub = cf.add_subparsers(dest="cf_command", required=True, metavar="ACTION")
@@ -272,6 +286,42 @@ def cmd_eval(args: argparse.Namespace) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "eval.md").write_text(text)
         (args.out / "eval.json").write_text(json.dumps(table, indent=2))
+    return 0
+
+
+def cmd_predict(args: argparse.Namespace) -> int:
+    import numpy as np
+    import torch
+    from torch_geometric.loader import DataLoader
+
+    from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
+    from xhgp.data.dataset import open_nuscenes
+    from xhgp.data.nuscenes import SceneExtractor
+    from xhgp.graph import build_heterograph
+    from xhgp.viz.prediction_view import render_prediction
+    from xhgp.viz.scene_picker import pick_token
+
+    path = args.checkpoint or SHIPPED_CHECKPOINT
+    if args.checkpoint is None and not path.is_file():
+        raise UserError(
+            f"no shipped checkpoint at {path} yet: pass --checkpoint (see configs/ and xhgp train)"
+        )
+    model, _ = load_checkpoint(path)
+    nusc = open_nuscenes(args.dataroot, args.version)
+    token = args.token or pick_token(nusc)
+    _split_token(nusc, token)
+    scene = SceneExtractor(nusc).scene(token)
+    batch = next(iter(DataLoader([build_heterograph(scene)], batch_size=1)))
+    with torch.no_grad():
+        out = model(batch, torch.Generator().manual_seed(args.seed))
+    modes, probs = out.modes[0].numpy(), out.probabilities[0].numpy()
+    picture = render_prediction(
+        scene, modes, probs, args.out, title=f"{token[:8]}…  XHGP, {len(probs)} modes"
+    )
+    best = int(np.argmax(probs))
+    print(
+        f"wrote {picture}; most probable mode p={probs[best]:.2f}, ends at ({modes[best, -1, 0]:.1f}, {modes[best, -1, 1]:.1f}) m"
+    )
     return 0
 
 
