@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -182,8 +183,11 @@ def mutated(draw):
     return doc
 
 
+FUZZ_EXAMPLES = int(os.environ.get("XHGP_FUZZ_EXAMPLES", "150"))  # XHGP_FUZZ_EXAMPLES=1000 for a longer run
+
+
 @settings(
-    max_examples=150,
+    max_examples=FUZZ_EXAMPLES,
     deadline=None,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
@@ -210,4 +214,4 @@ def test_fuzz_summary():
     print(
         f"fuzz: {FUZZ_STATS['inputs']} inputs, {FUZZ_STATS['compiled']} compiled, {FUZZ_STATS['reported']} reported, 0 escaped"
     )
-    assert FUZZ_STATS["inputs"] >= 100
+    assert FUZZ_STATS["inputs"] >= min(100, FUZZ_EXAMPLES)
