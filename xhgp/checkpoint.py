@@ -15,6 +15,17 @@ FORMAT = 1
 SHIPPED_CHECKPOINT = Path(__file__).resolve().parent / "checkpoints" / "xhgp-town.pt"
 
 
+def resolve_checkpoint(path: Path | None) -> Path:
+    """`path`, or the shipped checkpoint when None (a clear error if there is none yet)."""
+    if path is not None:
+        return Path(path)
+    if not SHIPPED_CHECKPOINT.is_file():
+        raise UserError(
+            f"no shipped checkpoint at {SHIPPED_CHECKPOINT}: pass --checkpoint (see configs/ and xhgp train)"
+        )
+    return SHIPPED_CHECKPOINT
+
+
 def save_checkpoint(path: Path, model: XHGP, **extra) -> None:
     """Atomically write {'format', 'model_config', 'state_dict', **extra} (extra: optimiser state, epoch, ...)."""
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -266,16 +266,11 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
+    from xhgp.checkpoint import load_checkpoint, resolve_checkpoint
     from xhgp.data.dataset import open_nuscenes
     from xhgp.evaluate import evaluate, table_markdown
 
-    path = args.checkpoint or SHIPPED_CHECKPOINT
-    if args.checkpoint is None and not path.is_file():
-        raise UserError(
-            f"no shipped checkpoint at {path} yet: pass --checkpoint (see configs/ and xhgp train)"
-        )
-    model, _ = load_checkpoint(path)
+    model, _ = load_checkpoint(resolve_checkpoint(args.checkpoint))
     nusc = open_nuscenes(args.dataroot, args.version)
     table = evaluate(
         model, nusc, args.split, args.limit, args.seed, submission=args.submission, progress=not args.quiet
@@ -294,19 +289,14 @@ def cmd_predict(args: argparse.Namespace) -> int:
     import torch
     from torch_geometric.loader import DataLoader
 
-    from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
+    from xhgp.checkpoint import load_checkpoint, resolve_checkpoint
     from xhgp.data.dataset import open_nuscenes
     from xhgp.data.nuscenes import SceneExtractor
     from xhgp.graph import build_heterograph
     from xhgp.viz.prediction_view import render_prediction
     from xhgp.viz.scene_picker import pick_token
 
-    path = args.checkpoint or SHIPPED_CHECKPOINT
-    if args.checkpoint is None and not path.is_file():
-        raise UserError(
-            f"no shipped checkpoint at {path} yet: pass --checkpoint (see configs/ and xhgp train)"
-        )
-    model, _ = load_checkpoint(path)
+    model, _ = load_checkpoint(resolve_checkpoint(args.checkpoint))
     nusc = open_nuscenes(args.dataroot, args.version)
     token = args.token or pick_token(nusc)
     _split_token(nusc, token)
