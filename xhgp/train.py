@@ -110,6 +110,7 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
     model.to(device)
 
     for epoch in range(start_epoch, cfg.epochs):
+        train_loader.generator.manual_seed(cfg.seed + epoch)  # the epoch's order: the same after a resume
         model.train()
         t0 = time.perf_counter()
         sums = {"min_ade": 0.0, "bc": 0.0}
