@@ -7,9 +7,11 @@ from pathlib import Path
 
 import pytest
 from nuscenes import NuScenes
+from nuscenes.eval.prediction.splits import get_prediction_challenge_split
 from nuscenes.map_expansion.map_api import NuScenesMap
 from nuscenes.prediction import PredictHelper
 
+from xhgp.data.nuscenes import SceneExtractor
 from xhgp.synth.pipeline import SynthSettings, synthesize
 
 SMALL_TOWN_SCENES = {"train": 2, "train_val": 1, "val": 2, "mini_train": 2, "mini_val": 1}
@@ -66,3 +68,18 @@ def demo_root(demo_cache) -> Path:
 @pytest.fixture(scope="session")
 def demo_nusc(demo_root) -> NuScenes:
     return NuScenes("v1.0-mini", str(demo_root), verbose=False)
+
+
+@pytest.fixture(scope="session")
+def demo_extractor(demo_nusc) -> SceneExtractor:
+    return SceneExtractor(demo_nusc)
+
+
+@pytest.fixture(scope="session")
+def demo_tokens(demo_root) -> list[str]:
+    return get_prediction_challenge_split("mini_train", dataroot=str(demo_root))
+
+
+@pytest.fixture(scope="session")
+def demo_scenes(demo_extractor, demo_tokens):
+    return [demo_extractor.scene(t) for t in demo_tokens[::40]]

@@ -1,0 +1,31 @@
+"""The shipped checkpoint loads safely and predicts a demo sample."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from torch_geometric.loader import DataLoader
+
+from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
+from xhgp.graph import build_heterograph
+
+MAX_BYTES = 5 * 1024 * 1024
+
+
+def test_shipped_checkpoint_is_within_budget_and_predicts_a_demo_sample(demo_extractor, demo_tokens):
+    if not SHIPPED_CHECKPOINT.is_file():
+        pytest.fail(f"{SHIPPED_CHECKPOINT} is missing: it is part of the repository (see MODEL.md)")
+    assert SHIPPED_CHECKPOINT.stat().st_size <= MAX_BYTES
+    model, record = load_checkpoint(SHIPPED_CHECKPOINT)  # weights_only=True inside
+    graphs = [build_heterograph(demo_extractor.scene(t)) for t in demo_tokens[::100][:16]]
+    batch = next(iter(DataLoader(graphs, batch_size=len(graphs))))
+    with torch.no_grad():
+        a = model(batch, torch.Generator().manual_seed(0))
+        b = model(batch, torch.Generator().manual_seed(0))
+    assert a.modes.shape == (len(graphs), 10, 12, 2) and torch.isfinite(a.modes).all()
+    torch.testing.assert_close(a.probabilities.sum(1), torch.ones(len(graphs)))
+    torch.testing.assert_close(a.modes, b.modes, rtol=0, atol=0)
+    # trained: the best of 10 modes is near the recorded future (an untrained model scored 6.9 m here)
+    min_ade = (a.modes - batch.y[:, None]).norm(dim=-1).mean(-1).min(-1).values.mean()
+    assert min_ade < 3.0
+    assert record["best"]["val_min_ade_5"] > 0
