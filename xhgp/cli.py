@@ -210,7 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("outputs/predict/prediction.png"), help="PNG to write")
     p.set_defaults(func=cmd_predict)
 
-    cf = sub.add_parser("cf", help="counterfactual scenario files: check and expand (see docs/dsl.md)",
+    cf = sub.add_parser("cf", help="counterfactual scenario files: check, expand, show (see docs/dsl.md)",
                         description="Work with counterfactual scenario files (YAML, schema dsl/schema/scenario-1.schema.json).")  # fmt: skip
     cf_sub = cf.add_subparsers(dest="cf_command", required=True, metavar="ACTION")
     p = cf_sub.add_parser("check", help="validate and compile scenario files without running a model",
