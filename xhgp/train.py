@@ -10,11 +10,15 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import torch
+import torch.distributed as dist
+from torch.nn.parallel import DistributedDataParallel
+from torch.utils.data.distributed import DistributedSampler
 from torch_geometric.loader import DataLoader
 from tqdm import tqdm
 
@@ -28,13 +32,42 @@ from xhgp.model.xhgp import XHGP, training_loss
 from xhgp.train_config import TrainConfig
 
 
-def _loader(nusc, split: str, limit, cfg: TrainConfig, shuffle: bool, progress: bool) -> DataLoader:
-    extract_split(nusc, split, workers=cfg.workers, progress=progress, limit=limit)
+@dataclass(frozen=True)
+class Ranks:
+    """Where this process stands in a torchrun launch (world 1, rank 0 without one)."""
+
+    rank: int = 0
+    world: int = 1
+
+    @classmethod
+    def from_env(cls) -> Ranks:
+        return cls(int(os.environ.get("RANK", "0")), int(os.environ.get("WORLD_SIZE", "1")))
+
+    @property
+    def main(self) -> bool:
+        return self.rank == 0
+
+    def barrier(self) -> None:
+        if self.world > 1:
+            dist.barrier()
+
+
+def _loader(
+    nusc, split: str, limit, cfg: TrainConfig, train: bool, progress: bool, ranks: Ranks
+) -> DataLoader:
+    if ranks.main:
+        extract_split(nusc, split, workers=cfg.workers, progress=progress, limit=limit)
+    ranks.barrier()  # the other ranks read what rank 0 extracted
     data = load_split(nusc, split, limit=limit)
     if len(data) == 0:
         raise UserError(f"split {split} has no samples")
+    if train and ranks.world > 1:
+        sampler = DistributedSampler(
+            data, num_replicas=ranks.world, rank=ranks.rank, shuffle=True, seed=cfg.seed
+        )
+        return DataLoader(data, batch_size=cfg.batch_size, sampler=sampler)
     generator = torch.Generator().manual_seed(cfg.seed)
-    return DataLoader(data, batch_size=cfg.batch_size, shuffle=shuffle, generator=generator)
+    return DataLoader(data, batch_size=cfg.batch_size, shuffle=train, generator=generator)
 
 
 @torch.no_grad()
@@ -80,19 +113,27 @@ def plot_curves(rows: list[dict], path: Path) -> None:
 
 
 def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool = True) -> dict:
-    """Train (or resume) into `out_dir`; returns the best validation metrics."""
+    """Train (or resume) into `out_dir`; returns the best validation metrics.
+
+    Under `torchrun --nproc_per_node N` it trains with DistributedDataParallel (gloo on CPU, nccl on CUDA):
+    each rank sees 1/N of every epoch; rank 0 validates and writes checkpoints and logs.
+    """
     if device != "cpu" and not torch.cuda.is_available():
         raise UserError(f"--device {device}: no CUDA device here; use --device cpu")
+    ranks = Ranks.from_env()
+    if ranks.world > 1 and not dist.is_initialized():
+        dist.init_process_group("gloo" if device == "cpu" else "nccl")
+    progress = progress and ranks.main
     torch.manual_seed(cfg.seed)
     out_dir.mkdir(parents=True, exist_ok=True)
     nusc = open_nuscenes(cfg.dataroot, cfg.version)
-    train_loader = _loader(nusc, cfg.train_split, cfg.limit_train, cfg, True, progress)
-    val_loader = _loader(nusc, cfg.val_split, cfg.limit_val, cfg, False, progress)
+    train_loader = _loader(nusc, cfg.train_split, cfg.limit_train, cfg, True, progress, ranks)
+    val_loader = _loader(nusc, cfg.val_split, cfg.limit_val, cfg, False, progress, ranks)
 
     model = XHGP(cfg.model)
     optimiser = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     scheduler = torch.optim.lr_scheduler.StepLR(optimiser, cfg.lr_step_epochs, cfg.lr_gamma)
-    generator = torch.Generator().manual_seed(cfg.seed)
+    generator = torch.Generator().manual_seed(cfg.seed + 1000 * ranks.rank)  # flips, traversals, z per rank
     rows: list[dict] = []
     best = {"val_min_ade_5": float("inf")}
     start_epoch = 0
@@ -108,9 +149,13 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
         if progress:
             print(f"resuming from {last} at epoch {start_epoch}")
     model.to(device)
+    step_model = DistributedDataParallel(model, find_unused_parameters=True) if ranks.world > 1 else model
 
     for epoch in range(start_epoch, cfg.epochs):
-        train_loader.generator.manual_seed(cfg.seed + epoch)  # the epoch's order: the same after a resume
+        if isinstance(train_loader.sampler, DistributedSampler):
+            train_loader.sampler.set_epoch(epoch)
+        else:
+            train_loader.generator.manual_seed(cfg.seed + epoch)  # the epoch's order: the same after a resume
         model.train()
         t0 = time.perf_counter()
         sums = {"min_ade": 0.0, "bc": 0.0}
@@ -118,7 +163,7 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
         bar = tqdm(train_loader, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="batch", disable=not progress)
         for batch in bar:
             batch = flip_horizontal(batch, cfg.flip_probability, generator).to(device)
-            out = model(batch, generator)
+            out = step_model(batch, generator)
             loss, parts = training_loss(out, batch, cfg.bc_weight)
             optimiser.zero_grad()
             loss.backward()
@@ -129,6 +174,9 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
             batches += 1
             bar.set_postfix(min_ade=f"{parts['min_ade']:.2f}", bc=f"{parts['bc']:.2f}")
         scheduler.step()
+        if not ranks.main:
+            ranks.barrier()  # rank 0 validates and writes; the others wait for it
+            continue
         val = validate(model, val_loader, cfg.seed)
         row = {"epoch": epoch + 1, "lr": optimiser.param_groups[0]["lr"], "seconds": time.perf_counter() - t0,
                "train_samples_per_s": len(train_loader.dataset) / (time.perf_counter() - t0),
@@ -141,6 +189,7 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
         save_checkpoint(last, model, epoch=epoch, best=best, rows=rows, optimiser=optimiser.state_dict(),
                         scheduler=scheduler.state_dict(), generator=generator.get_state(), train_config=asdict(cfg))  # fmt: skip
         _write_logs(out_dir, rows)
+        ranks.barrier()
         if progress:
             print(f"epoch {epoch + 1}: train minADE {row['train_min_ade']:.2f} BC {row['train_bc']:.2f} | "
                   f"val minADE5 {val['min_ade_5']:.2f} minADE10 {val['min_ade_10']:.2f} MR10 {val['miss_rate_10']:.2f}")  # fmt: skip

@@ -32,6 +32,6 @@ def render_prediction(
         cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax, fraction=0.04, pad=0.02, label="mode probability"
     )
     out_path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_path)
+    fig.savefig(out_path, bbox_inches="tight")  # keeps the colour bar's labels
     plt.close(fig)
     return out_path
