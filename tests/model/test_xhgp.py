@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch_geometric.loader import DataLoader
 
@@ -111,3 +112,28 @@ def test_batched_kmeans_separates_clusters_and_counts_fractions():
     torch.testing.assert_close(probs[0].sort().values, torch.tensor([10 / 30, 20 / 30]))  # float32
     ends = sorted(modes[0, :, -1].tolist())
     assert ends == [[0.0, 12.0], [12.0, 0.0]]  # each mode is the mean of its cluster's trajectories
+
+
+def test_typed_prediction_per_sample():
+    from xhgp.model.prediction import predict
+
+    scenes = [_labelled(SCENES["no pedestrians"]), _labelled(SCENES["road with agents"])]
+    model = XHGP(SMALL)
+    preds = predict(model, scenes, seed=1)
+    again = predict(model, scenes, seed=1)
+    for p, q, scene in zip(preds, again, scenes, strict=True):
+        assert p.token == scene.token and p.modes.shape == (10, 12, 2)
+        np.testing.assert_allclose(p.modes_global, scene.to_global(p.modes), atol=1e-4)
+        np.testing.assert_array_equal(p.modes, q.modes)
+        assert abs(p.probabilities.sum() - 1) < 1e-5
+        assert sum(c for _, c in p.traversals) == SMALL.samples_eval  # every sample took one traversal
+        ids = {n.node_id for n in scene.lanes}
+        assert all(set(seq) <= ids for seq, _ in p.traversals)
+        for node in scene.lanes:  # the policy's options at each node sum to one
+            total = (
+                sum(v for (s, _), v in p.edge_probabilities.items() if s == node.node_id)
+                + p.goal_probabilities[node.node_id]
+            )
+            assert abs(total - 1) < 1e-4
+        assert len(p.attention) == SMALL.layers
+        assert p.attention[0]["type"]["vehicle"].shape[0] == 1 + len(scene.vehicles())

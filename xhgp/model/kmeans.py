@@ -14,7 +14,7 @@ def kmeans(
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """points: [B, S, F]. Returns (assignment [B, S] in 0..k-1, centres [B, k, F]); k <= S."""
     b, s, _ = points.shape
-    x = points.detach()
+    x = points.detach().cpu()  # seeded with a CPU generator, whatever the device of the points
     first = torch.randint(s, (b,), generator=generator)
     centres = [x[torch.arange(b), first]]
     for _ in range(1, k):
@@ -29,7 +29,7 @@ def kmeans(
         counts = one_hot.sum(1)  # [B, k]
         sums = torch.einsum("bsk,bsf->bkf", one_hot, x)
         c = torch.where(counts.unsqueeze(-1) > 0, sums / counts.clamp_min(1).unsqueeze(-1), c)
-    return torch.cdist(x, c).argmin(-1), c
+    return torch.cdist(x, c).argmin(-1).to(points.device), c.to(points.device)
 
 
 def cluster_modes(

@@ -8,7 +8,9 @@ import torch
 def option_table(num_nodes: int, edges: torch.Tensor, edge_log_p: torch.Tensor, goal_log_p: torch.Tensor):
     """Per node, its options padded to the largest out-degree + 1: destinations [N, D+1] (-1 = goal) and
     probabilities [N, D+1] (0 for padding)."""
-    src, dst = edges
+    src, dst = (
+        edges.cpu()
+    )  # the discrete sampling runs on the CPU with a CPU generator, whatever the model's device
     degree = (
         torch.bincount(src, minlength=num_nodes) if src.numel() else torch.zeros(num_nodes, dtype=torch.long)
     )
@@ -18,9 +20,9 @@ def option_table(num_nodes: int, edges: torch.Tensor, edge_log_p: torch.Tensor, 
     order = torch.argsort(src, stable=True)
     slot = torch.arange(src.numel()) - torch.repeat_interleave(torch.cumsum(degree, 0) - degree, degree)
     dest[src[order], slot] = dst[order]
-    prob[src[order], slot] = edge_log_p.detach()[order].exp()
+    prob[src[order], slot] = edge_log_p.detach().cpu()[order].exp()
     dest[:, -1] = -1
-    prob[:, -1] = goal_log_p.detach().exp()
+    prob[:, -1] = goal_log_p.detach().cpu().exp()
     return dest, prob
 
 
@@ -28,6 +30,7 @@ def sample_traversals(init_mask: torch.Tensor, lane_batch: torch.Tensor, num_gra
                       prob: torch.Tensor, samples: int, max_steps: int, generator: torch.Generator):  # fmt: skip
     """Sample `samples` traversals per graph. Returns sequences [B, S, max_steps] of node indices (-1 after
     the goal), and which graphs could start anywhere [B] (graphs without lane nodes cannot)."""
+    init_mask, lane_batch = init_mask.cpu(), lane_batch.cpu()
     seq = torch.full((num_graphs, samples, max_steps), -1, dtype=torch.long)
     has_start = torch.zeros(num_graphs, dtype=torch.bool)
     for b in range(num_graphs):
