@@ -68,12 +68,10 @@ def build_heterograph(scene: Scene) -> HeteroData:
     data[LANE].mask = torch.from_numpy(lane_mask)
     ids = {node.node_id: i for i, node in enumerate(scene.lanes)}
 
+    positions = {}
     for node_type, agents in ((VEHICLE, vehicles), (PEDESTRIAN, pedestrians)):
-        x, mask, _ = _agent_arrays(agents)
-        data[node_type].x = x
-        data[node_type].mask = mask
-    _, _, veh_pos = _agent_arrays(vehicles)
-    _, _, ped_pos = _agent_arrays(pedestrians)
+        data[node_type].x, data[node_type].mask, positions[node_type] = _agent_arrays(agents)
+    veh_pos, ped_pos = positions[VEHICLE], positions[PEDESTRIAN]
 
     succ = [(ids[n.node_id], ids[s]) for n in scene.lanes for s in n.successors if s in ids]
     prox = [(ids[n.node_id], ids[p]) for n in scene.lanes for p in n.proximal if p in ids]
