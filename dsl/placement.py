@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from dsl.context import EditContext
-from dsl.selectors import _lane_nodes_of, resolve_agent
+from dsl.selectors import lane_nodes_at, predecessors, resolve_agent
 from xhgp.data.scene import Scene
 
 FUTURE_DT = 0.5
@@ -49,31 +49,16 @@ def point_on_future(scene: Scene, t: float) -> tuple[np.ndarray, float]:
     return xy, yaw
 
 
-def _walk_lanes(scene: Scene, start_xy: np.ndarray, start_yaw: float, distance: float, forward: bool):
+def walk_lanes(scene: Scene, start_xy: np.ndarray, start_yaw: float, distance: float, forward: bool):
     """Walk `distance` metres along the lane graph from the node under (start_xy, start_yaw)."""
-    from dsl.selectors import AgentState  # a probe agent to reuse the lane matching
-
-    probe = AgentState(
-        "probe",
-        "vehicle.car",
-        "vehicle",
-        np.zeros((5, 5)),
-        np.ones(5, bool),
-        np.full(5, start_yaw),
-        (1, 1, 1),
-    )
-    probe.history[:, :2] = start_xy
-    nodes = _lane_nodes_of(scene, probe)
+    nodes = lane_nodes_at(scene, start_xy, start_yaw)
     if not nodes:
         return None
     on_path = set(scene.traversal.node_sequence)
     node = scene.lanes[
         min(nodes, key=lambda i: np.min(np.hypot(*(scene.lanes[i].poses[:, :2] - start_xy).T)))
     ]
-    preds: dict[int, list[int]] = {}
-    for n in scene.lanes:
-        for s in n.successors:
-            preds.setdefault(s, []).append(n.node_id)
+    preds = predecessors(scene)
     poses = node.poses
     k = int(np.argmin(np.hypot(*(poses[:, :2] - start_xy).T)))
     path = [poses[k:] if forward else poses[: k + 1][::-1]]
@@ -134,7 +119,7 @@ def place(scene: Scene, spec: dict, ctx: EditContext) -> tuple[np.ndarray, float
             raise ctx.fail((*rel, key, "distance"), "distance must be positive", found=str(d))
         forward = key == "ahead_of"
         if rel_spec.get("along", "lane") == "lane":
-            walked = _walk_lanes(scene, ref.position, ref.current_heading, d, forward)
+            walked = walk_lanes(scene, ref.position, ref.current_heading, d, forward)
             if walked is None:
                 raise ctx.fail((*rel, key), f"no lane continues {d:.1f} m {'ahead of' if forward else 'behind'} "
                                f"{rel_spec['agent']}", suggestion="along: straight, or a shorter distance")  # fmt: skip

@@ -59,24 +59,34 @@ def _forward(agent: AgentState) -> np.ndarray:
     return np.array([-np.sin(h), np.cos(h)])
 
 
-def _lane_nodes_of(scene: Scene, agent: AgentState) -> list[int]:
-    """Lane nodes the agent is on: a pose within 2 m laterally, heading within 45 deg."""
+def lane_nodes_at(scene: Scene, xy: np.ndarray, heading: float) -> list[int]:
+    """Lane nodes under a pose: one of their poses within 2 m, with a heading within 45 deg."""
     out = []
     for node in scene.lanes:
-        d = np.hypot(*(node.poses[:, :2] - agent.position).T)
+        d = np.hypot(*(node.poses[:, :2] - xy).T)
         k = int(np.argmin(d))
-        dyaw = abs(np.remainder(node.poses[k, 2] - agent.current_heading + np.pi, 2 * np.pi) - np.pi)
+        dyaw = abs(np.remainder(node.poses[k, 2] - heading + np.pi, 2 * np.pi) - np.pi)
         if d[k] <= SAME_LANE_LATERAL_M and dyaw <= np.pi / 4:
             out.append(node.node_id)
     return out
 
 
-def _lane_corridor(scene: Scene, start: list[int], depth: int = 4) -> set[int]:
-    """The lane ahead and behind: nodes reachable from `start` by successors only, or by predecessors only."""
+def _lane_nodes_of(scene: Scene, agent: AgentState) -> list[int]:
+    return lane_nodes_at(scene, agent.position, agent.current_heading)
+
+
+def predecessors(scene: Scene) -> dict[int, list[int]]:
+    """For each lane node, the nodes whose successor it is."""
     preds: dict[int, list[int]] = {}
     for node in scene.lanes:
         for s in node.successors:
             preds.setdefault(s, []).append(node.node_id)
+    return preds
+
+
+def _lane_corridor(scene: Scene, start: list[int], depth: int = 4) -> set[int]:
+    """The lane ahead and behind: nodes reachable from `start` by successors only, or by predecessors only."""
+    preds = predecessors(scene)
     seen = set(start)
     for step in (lambda i: scene.lanes[i].successors, lambda i: preds.get(i, [])):
         frontier = list(start)

@@ -15,7 +15,7 @@ import numpy as np
 from dsl.context import EditContext
 from dsl.edits.registry import register, with_provenance
 from dsl.kinematics import derived_history, headings_from_motion
-from dsl.placement import _dir, frame_to_focal, place, point_on_future
+from dsl.placement import _dir, frame_to_focal, place, point_on_future, walk_lanes
 from dsl.selectors import resolve_agent, select
 from xhgp.data.scene import AgentState, Scene
 
@@ -84,14 +84,12 @@ def _waypoint_positions(scene, spec_list, ctx, rel) -> np.ndarray:
 
 def _behind_along_lane(scene: Scene, pos: np.ndarray, heading: float, speed: float) -> np.ndarray | None:
     """History positions [5, 2] of an agent that drove at `speed` along the lane it is on now, or None."""
-    from dsl.placement import _walk_lanes
-
     out = [pos]
     for t in TIMES[-2::-1]:  # -0.5, -1.0, ... -2.0 s
         if speed * -t < 1e-6:
             out.append(pos)
             continue
-        walked = _walk_lanes(scene, pos, heading, speed * -t, forward=False)
+        walked = walk_lanes(scene, pos, heading, speed * -t, forward=False)
         if walked is None:
             return None
         out.append(walked[0])
