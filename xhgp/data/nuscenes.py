@@ -23,7 +23,15 @@ from pyquaternion import Quaternion
 from scipy.spatial import cKDTree
 
 from xhgp.data.map_index import MapIndex
-from xhgp.data.scene import HISTORY_FRAMES, AgentState, FocalAgent, LaneNode, Scene
+from xhgp.data.scene import (
+    HISTORY_FRAMES,
+    AgentState,
+    FocalAgent,
+    LaneNode,
+    Scene,
+    agent_to_global,
+    global_to_agent,
+)
 from xhgp.data.traversal import TraversalSettings, ground_truth_traversal
 from xhgp.errors import UserError
 
@@ -128,12 +136,9 @@ class SceneExtractor:
         focal_yaw = _yaw(focal_ann)
         translation = np.asarray(focal_ann["translation"][:2])
         rotation = tuple(float(v) for v in focal_ann["rotation"])
-        angle = math.pi / 2.0 - focal_yaw
-        c, s = math.cos(angle), math.sin(angle)
 
         def to_local(xy: np.ndarray) -> np.ndarray:
-            d = np.asarray(xy, dtype=np.float64) - translation
-            return np.stack([c * d[..., 0] - s * d[..., 1], s * d[..., 0] + c * d[..., 1]], axis=-1)
+            return global_to_agent(xy, translation, focal_yaw)
 
         base = self._agent_state(focal_ann, sample, to_local, focal_yaw)
         future = self.helper.get_future_for_agent(instance, sample, 6, in_agent_frame=True)
@@ -153,19 +158,15 @@ class SceneExtractor:
             if self._inside(agent.history[agent.history_mask, :2]).any():
                 agents.append(agent)
 
-        lanes = self._lanes(map_name, to_local, focal_yaw, translation, angle)
+        lanes = self._lanes(map_name, to_local, focal_yaw, translation)
         traversal = ground_truth_traversal(lanes, future, self.settings.extent, self.settings.traversal)
         return Scene(instance, sample, map_name, focal, tuple(agents), lanes, traversal)
 
-    def _lanes(self, map_name, to_local, focal_yaw, translation, angle) -> tuple[LaneNode, ...]:
+    def _lanes(self, map_name, to_local, focal_yaw, translation) -> tuple[LaneNode, ...]:
         index = self.map_index(map_name)
         x_min, x_max, y_min, y_max = self.settings.extent
         corners = np.array([[x_min, y_min], [x_max, y_min], [x_max, y_max], [x_min, y_max]])
-        c, s = math.cos(-angle), math.sin(-angle)
-        region = shapely.Polygon(
-            np.stack([c * corners[:, 0] - s * corners[:, 1], s * corners[:, 0] + c * corners[:, 1]], 1)
-            + translation
-        )
+        region = shapely.Polygon(agent_to_global(corners, translation, focal_yaw))
         kept: list[int] = []
         local_poses: dict[int, np.ndarray] = {}
         for map_id in index.query(region):

@@ -27,6 +27,28 @@ NODE_TYPES = ("vehicle", "pedestrian")
 SCHEMA_VERSION = 1
 
 
+def _rotate(xy: np.ndarray, angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    x, y = xy[..., 0], xy[..., 1]
+    return np.stack([c * x - s * y, s * x + c * y], axis=-1)
+
+
+def global_to_agent(xy, translation, yaw: float) -> np.ndarray:
+    """Global points [..., 2] -> the frame of an agent at `translation` with global `yaw` (the devkit's
+    convert_global_coords_to_local: rotation by pi/2 - yaw, so the heading becomes +y)."""
+    return _rotate(
+        np.asarray(xy, dtype=np.float64) - np.asarray(translation, dtype=np.float64)[:2], math.pi / 2.0 - yaw
+    )
+
+
+def agent_to_global(xy, translation, yaw: float) -> np.ndarray:
+    """Inverse of `global_to_agent`."""
+    return (
+        _rotate(np.asarray(xy, dtype=np.float64), yaw - math.pi / 2.0)
+        + np.asarray(translation, dtype=np.float64)[:2]
+    )
+
+
 @dataclass(frozen=True, eq=False)
 class AgentState:
     """An agent's recent past and shape.
@@ -133,21 +155,11 @@ class Scene:
 
     def to_global(self, xy: np.ndarray) -> np.ndarray:
         """Agent-frame points [..., 2] -> global [..., 2] metres (inverse of the devkit's transform)."""
-        xy = np.asarray(xy, dtype=np.float64)
-        # The devkit rotates global -> local by angle_of_rotation(yaw) = pi/2 - yaw; undo it.
-        angle = -(math.pi / 2.0 - self.focal.global_yaw)
-        c, s = math.cos(angle), math.sin(angle)
-        x, y = xy[..., 0], xy[..., 1]
-        out = np.stack([c * x - s * y, s * x + c * y], axis=-1)
-        return out + np.asarray(self.focal.translation)
+        return agent_to_global(xy, self.focal.translation, self.focal.global_yaw)
 
     def to_local(self, xy: np.ndarray) -> np.ndarray:
         """Global points [..., 2] -> agent frame [..., 2] metres (as the devkit's transform)."""
-        xy = np.asarray(xy, dtype=np.float64) - np.asarray(self.focal.translation)
-        angle = math.pi / 2.0 - self.focal.global_yaw
-        c, s = math.cos(angle), math.sin(angle)
-        x, y = xy[..., 0], xy[..., 1]
-        return np.stack([c * x - s * y, s * x + c * y], axis=-1)
+        return global_to_agent(xy, self.focal.translation, self.focal.global_yaw)
 
     # --- JSON ---------------------------------------------------------------------------------------
     def to_dict(self) -> dict:
