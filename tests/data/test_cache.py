@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import json
+import shutil
 from dataclasses import replace
 
 import pytest
 import torch
 
-from xhgp.data.cache import PackedSplit, extract_split, load_split
+from xhgp.data.cache import PackedSplit, extract_split, load_split, split_directory
 from xhgp.data.nuscenes import DEFAULT_SETTINGS, SceneExtractor
 from xhgp.errors import UserError
 from xhgp.graph import build_heterograph
@@ -84,3 +85,22 @@ def test_unknown_split_and_missing_cache_are_clear_errors(demo_nusc, tmp_path):
         extract_split(demo_nusc, "test", tmp_path, progress=False)
     with pytest.raises(UserError, match="run `xhgp extract`"):
         load_split(demo_nusc, "mini_train", tmp_path)
+
+
+def test_a_limited_split_reuses_the_whole_splits_entries(extracted, demo_nusc, tmp_path):
+    whole = split_directory(demo_nusc, "mini_val", DEFAULT_SETTINGS, tmp_path)[0] / "entries"
+    whole.mkdir(parents=True)
+    for entry in (extracted.directory / "entries").glob("*.json.gz"):
+        shutil.copyfile(entry, whole / entry.name)
+
+    fewer = extract_split(demo_nusc, "mini_val", tmp_path, progress=False, limit=LIMIT // 2)
+    assert fewer.directory != extracted.directory
+    assert fewer.extracted == 0 and fewer.reused == LIMIT // 2
+    assert (
+        load_split(demo_nusc, "mini_val", tmp_path, limit=LIMIT // 2).tokens
+        == extracted_tokens(extracted)[: LIMIT // 2]
+    )
+
+
+def extracted_tokens(result) -> list[str]:
+    return json.loads((result.directory / "manifest.json").read_text())["tokens"]

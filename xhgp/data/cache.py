@@ -18,6 +18,7 @@ import hashlib
 import json
 import multiprocessing as mp
 import os
+import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -150,6 +151,8 @@ def extract_split(nusc: NuScenes, split: str, out: Path | None = None, settings:
         directory / "manifest.json", json.dumps({**inputs, "tokens": tokens}, indent=1, sort_keys=True)
     )
 
+    if limit is not None:
+        _reuse_full_split_entries(directory, split_directory(nusc, split, settings, out)[0], tokens)
     todo = [t for t in tokens if not _entry(directory, t).is_file()]
     reused = len(tokens) - len(todo)
     _WORKER = SceneExtractor(nusc, settings)
@@ -186,6 +189,17 @@ def extract_split(nusc: NuScenes, split: str, out: Path | None = None, settings:
     _WORKER = None
     return ExtractResult(directory, len(tokens), len(tokens) - reused, reused, corrupt, failed,
                          time.perf_counter() - start)  # fmt: skip
+
+
+def _reuse_full_split_entries(directory: Path, full: Path, tokens: list[str]) -> None:
+    """A limited split copies what the whole split's cache already has (same settings and data) instead of
+    extracting it again."""
+    if not (full / "entries").is_dir():
+        return
+    for token in tokens:
+        src, dst = _entry(full, token), _entry(directory, token)
+        if src.is_file() and not dst.is_file():
+            shutil.copyfile(src, dst)
 
 
 def _packed_tokens(directory: Path) -> list[str] | None:
