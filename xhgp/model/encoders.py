@@ -11,21 +11,35 @@ from torch import nn
 
 
 class MaskedGRUEncoder(nn.Module):
-    """Linear embedding, LeakyReLU, then a GRU over the valid steps.
+    """Linear embedding, LeakyReLU, then a GRU over the valid steps only.
 
-    x: [N, T, F] float; mask: [N, T] bool. Returns [N, hidden].
+    x: [N, T, F] float; mask: [N, T] bool. Returns [N, hidden] (zeros where no step is valid).
+
+    Skipping a masked step is the same as leaving it out of the sequence, so the valid steps are moved to the
+    front (in order) and one fused `nn.GRU` call runs over all rows; each row's state is read after its last
+    valid step.
     """
 
     def __init__(self, in_features: int, embed: int = 16, hidden: int = 32) -> None:
         super().__init__()
         self.embed = nn.Linear(in_features, embed)
-        self.cell = nn.GRUCell(embed, hidden)
+        self.gru = nn.GRU(embed, hidden, batch_first=True)
         self.hidden = hidden
 
     def forward(self, x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        h = x.new_zeros(x.shape[0], self.hidden)
+        if x.shape[0] == 0:
+            return x.new_zeros(0, self.hidden)
+        order = torch.argsort((~mask).to(torch.int8), dim=1, stable=True)  # valid steps first, in order
         e = nn.functional.leaky_relu(self.embed(x))
-        for t in range(x.shape[1]):
-            step = self.cell(e[:, t], h)
-            h = torch.where(mask[:, t : t + 1], step, h)
-        return h
+        e = torch.gather(e, 1, order.unsqueeze(-1).expand(-1, -1, e.shape[-1]))
+        out, _ = self.gru(e)
+        length = mask.sum(1)
+        last = torch.gather(out, 1, (length - 1).clamp_min(0).view(-1, 1, 1).expand(-1, 1, self.hidden))
+        return torch.where((length > 0).unsqueeze(1), last.squeeze(1), 0.0)
+
+    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
+        for name in ("weight_ih", "weight_hh", "bias_ih", "bias_hh"):  # checkpoints of the GRUCell version
+            old = f"{prefix}cell.{name}"
+            if old in state_dict:
+                state_dict[f"{prefix}gru.{name}_l0"] = state_dict.pop(old)
+        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)

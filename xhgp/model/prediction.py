@@ -60,7 +60,7 @@ def predict(model: XHGP, scenes: list[Scene], seed: int = 0, samples: int | None
         sel = edge_graph == b
         edge_p = {(ids[int(s) - off], ids[int(d) - off]): float(p)
                   for s, d, p in zip(src[sel], dst[sel], out.edge_log_p[sel].exp(), strict=True)}  # fmt: skip
-        uniq, counts, _ = per_traversal[b]
+        uniq, counts = per_traversal.of_graph(b)
         traversals = tuple(
             (tuple(ids[int(n) - off] for n in seq if n >= 0), int(c))
             for seq, c in sorted(zip(uniq, counts, strict=True), key=lambda sc: -int(sc[1]))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 
 
@@ -28,35 +30,75 @@ def option_table(num_nodes: int, edges: torch.Tensor, edge_log_p: torch.Tensor, 
 
 def sample_traversals(init_mask: torch.Tensor, lane_batch: torch.Tensor, num_graphs: int, dest: torch.Tensor,
                       prob: torch.Tensor, samples: int, max_steps: int, generator: torch.Generator):  # fmt: skip
-    """Sample `samples` traversals per graph. Returns sequences [B, S, max_steps] of node indices (-1 after
-    the goal), and which graphs could start anywhere [B] (graphs without lane nodes cannot)."""
+    """Sample `samples` traversals per graph, all graphs of the batch at once (lane nodes are grouped by graph,
+    as PyG batches them). Returns sequences [B, S, max_steps] of node indices (-1 after the goal), and which
+    graphs could start anywhere [B] (graphs without lane nodes cannot).
+
+    A traversal starts on one of its graph's `init` nodes, uniformly (on the graph's first node when it has
+    none), then takes one policy step at a time until it picks the goal option or runs out of steps."""
     init_mask, lane_batch = init_mask.cpu(), lane_batch.cpu()
-    seq = torch.full((num_graphs, samples, max_steps), -1, dtype=torch.long)
-    has_start = torch.zeros(num_graphs, dtype=torch.bool)
-    for b in range(num_graphs):
-        starts = torch.nonzero(init_mask & (lane_batch == b)).flatten()
-        if starts.numel() == 0:
-            starts = torch.nonzero(lane_batch == b).flatten()[:1]
-        if starts.numel() == 0:
-            continue
-        has_start[b] = True
-        current = starts[torch.randint(len(starts), (samples,), generator=generator)]
-        alive = torch.ones(samples, dtype=torch.bool)
-        for t in range(max_steps):
-            seq[b, alive, t] = current[alive]
-            choice = torch.multinomial(prob[current] + 1e-12, 1, generator=generator).squeeze(1)
-            nxt = dest[current, choice]
-            alive = alive & (nxt >= 0)
-            current = torch.where(alive, nxt, current)
-            if not alive.any():
-                break
-    return seq, has_start
+    graphs = torch.arange(num_graphs)
+    nodes_per_graph = torch.bincount(lane_batch, minlength=num_graphs)
+    has_start = nodes_per_graph > 0
+    has_init = torch.zeros(num_graphs, dtype=torch.bool)
+    has_init[lane_batch[init_mask]] = True
+    is_start = init_mask.clone()
+    fallback = has_start & ~has_init
+    is_start[torch.searchsorted(lane_batch, graphs[fallback])] = True
+    starts = torch.nonzero(is_start).flatten()  # sorted, so grouped by graph
+    count = torch.bincount(lane_batch[starts], minlength=num_graphs)
+    offset = torch.cumsum(count, 0) - count
+    draw = torch.rand(num_graphs, samples, generator=generator)
+    pick = offset[:, None] + (draw * count[:, None]).long().clamp_max((count - 1).clamp_min(0)[:, None])
+
+    seq = torch.full((num_graphs * samples, max_steps), -1, dtype=torch.long)
+    alive = has_start.repeat_interleave(samples)
+    if len(starts):
+        current = starts[pick.flatten().clamp_max(len(starts) - 1)]  # graphs without a start: masked by alive
+    else:
+        current = torch.zeros(num_graphs * samples, dtype=torch.long)
+    for t in range(max_steps):
+        if not alive.any():
+            break
+        seq[alive, t] = current[alive]
+        choice = torch.multinomial(prob[current] + 1e-12, 1, generator=generator).squeeze(1)
+        nxt = dest[current, choice]
+        alive = alive & (nxt >= 0)
+        current = torch.where(alive, nxt, current)
+    return seq.view(num_graphs, samples, max_steps), has_start
 
 
-def unique_traversals(seq: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
-    """Per graph: (unique sequences [U, T], counts [U], inverse [S] mapping each sample to its sequence)."""
-    out = []
-    for s in seq:
-        uniq, inverse, counts = torch.unique(s, dim=0, return_inverse=True, return_counts=True)
-        out.append((uniq, counts, inverse))
-    return out
+@dataclass(frozen=True)
+class UniqueTraversals:
+    """The distinct traversals of a batch. sequences [U, T] node indices (-1 padding), graph [U] the graph of
+    each, counts [U] how many samples took it, inverse [B, S] the row of each sample's traversal."""
+
+    sequences: torch.Tensor
+    graph: torch.Tensor
+    counts: torch.Tensor
+    inverse: torch.Tensor
+
+    def of_graph(self, b: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """(sequences [U_b, T], counts [U_b]) of graph b."""
+        mine = self.graph == b
+        return self.sequences[mine], self.counts[mine]
+
+
+def unique_traversals(seq: torch.Tensor) -> UniqueTraversals:
+    """De-duplicate the traversals of every graph of a batch in one pass. seq: [B, S, T].
+
+    Rows are sorted lexicographically by (graph, node at step 0, step 1, ...) with one stable argsort per
+    column, which is much faster on the CPU than `torch.unique(dim=0)`; the result is the same."""
+    b, s, _ = seq.shape
+    keyed = torch.cat([torch.arange(b).repeat_interleave(s)[:, None], seq.reshape(b * s, -1)], 1)
+    order = torch.arange(keyed.shape[0])
+    for column in reversed(range(keyed.shape[1])):
+        order = order[torch.argsort(keyed[order, column], stable=True)]
+    ordered = keyed[order]
+    starts_group = torch.ones(len(order), dtype=torch.bool)
+    starts_group[1:] = (ordered[1:] != ordered[:-1]).any(1)
+    group = torch.cumsum(starts_group, 0) - 1
+    inverse = torch.empty_like(group)
+    inverse[order] = group
+    uniq = ordered[starts_group]
+    return UniqueTraversals(uniq[:, 1:], uniq[:, 0], torch.bincount(group), inverse.view(b, s))

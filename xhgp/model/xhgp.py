@@ -111,15 +111,14 @@ class XHGP(nn.Module):
         seq, _ = sample_traversals(
             batch[LANE].init, lane_batch, num_graphs, dest, prob, samples, cfg.max_steps, generator
         )
-        contexts = []
-        for b, (uniq, _counts, inverse) in enumerate(unique_traversals(seq)):
-            nodes = enc[LANE].new_zeros(*uniq.shape, enc[LANE].shape[1])
-            valid = uniq >= 0
-            nodes[valid] = enc[LANE][uniq[valid]]
-            f = focal_enc[b].expand(uniq.shape[0], -1)
-            ctx, _ = self.path_attention(f, nodes, ~valid)
-            contexts.append(torch.cat([ctx, f], -1)[inverse])  # one row per sample
-        traj = self.decoder(torch.cat(contexts), generator).view(num_graphs, samples, 12, 2)
+        paths = unique_traversals(seq)
+        valid = paths.sequences >= 0
+        nodes = enc[LANE].new_zeros(*paths.sequences.shape, enc[LANE].shape[1])
+        nodes[valid] = enc[LANE][paths.sequences[valid]]
+        path_focal = focal_enc[paths.graph]
+        ctx, _ = self.path_attention(path_focal, nodes, ~valid)
+        contexts = torch.cat([ctx, path_focal], -1)[paths.inverse.flatten()]  # one row per sample
+        traj = self.decoder(contexts, generator).view(num_graphs, samples, 12, 2)
         modes, probs = cluster_modes(traj, cfg.modes, cfg.kmeans_iterations, generator, cfg.probabilities)
         return ModelOutput(modes, probs, edge_log_p, goal_log_p, policy_edges, seq, attention)
 

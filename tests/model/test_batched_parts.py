@@ -1,0 +1,64 @@
+"""The batched building blocks give the same results as the plain per-row / per-graph computation."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from xhgp.model.encoders import MaskedGRUEncoder
+from xhgp.model.sampler import sample_traversals, unique_traversals
+
+
+def test_gru_encoder_skips_masked_steps_including_gaps():
+    torch.manual_seed(0)
+    encoder = MaskedGRUEncoder(6, 16, 32)
+    x = torch.randn(40, 7, 6)
+    mask = torch.rand(40, 7) > 0.4  # gaps anywhere, and some rows with no valid step
+    mask[0] = False
+    cell = nn.GRUCell(16, 32)
+    cell.load_state_dict(
+        {k[len("gru.") : -len("_l0")]: v for k, v in encoder.state_dict().items() if k.startswith("gru.")}
+    )
+    h = torch.zeros(40, 32)
+    e = nn.functional.leaky_relu(encoder.embed(x))
+    for t in range(7):
+        h = torch.where(mask[:, t : t + 1], cell(e[:, t], h), h)
+    assert torch.allclose(encoder(x, mask), h, atol=1e-6)
+    assert torch.equal(encoder(x, mask)[0], torch.zeros(32))
+
+
+def test_gru_encoder_loads_checkpoints_of_the_gru_cell_version():
+    encoder = MaskedGRUEncoder(6, 16, 32)
+    old = {
+        k.replace("gru.", "cell.").replace("_l0", ""): torch.full_like(v, 0.5)
+        for k, v in encoder.state_dict().items()
+    }
+    encoder.load_state_dict(old)
+    assert torch.equal(encoder.gru.weight_hh_l0, torch.full((96, 32), 0.5))
+
+
+def test_unique_traversals_match_torch_unique_per_graph():
+    seq = torch.randint(-1, 4, (5, 300, 6), generator=torch.Generator().manual_seed(0))
+    paths = unique_traversals(seq)
+    for b in range(5):
+        expected, counts = torch.unique(seq[b], dim=0, return_counts=True)
+        mine, mine_counts = paths.of_graph(b)
+        assert torch.equal(mine, expected) and torch.equal(mine_counts, counts)
+        assert torch.equal(paths.sequences[paths.inverse[b]], seq[b])
+    assert int(paths.counts.sum()) == 5 * 300
+
+
+def test_traversals_start_on_init_nodes_and_follow_the_options():
+    # graph 0: nodes 0-2, a chain 0 -> 1 -> 2 -> goal, starts on 1; graph 1: nodes 3-4 with no init node
+    # (starts on its first node, 3); graph 2: no lane node at all.
+    lane_batch = torch.tensor([0, 0, 0, 1, 1])
+    init = torch.tensor([False, True, False, False, False])
+    dest = torch.tensor([[1, -1], [2, -1], [-2, -1], [4, -1], [-2, -1]])
+    prob = torch.tensor([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 0.0], [0.0, 1.0]])
+    seq, has_start = sample_traversals(
+        init, lane_batch, 3, dest, prob, 8, 4, torch.Generator().manual_seed(0)
+    )
+    assert has_start.tolist() == [True, True, False]
+    assert torch.equal(seq[0], torch.tensor([1, 2, -1, -1]).expand(8, 4))
+    assert torch.equal(seq[1], torch.tensor([3, 4, -1, -1]).expand(8, 4))
+    assert torch.all(seq[2] == -1)
