@@ -54,17 +54,19 @@ def sample_traversals(init_mask: torch.Tensor, lane_batch: torch.Tensor, num_gra
     seq = torch.full((num_graphs * samples, max_steps), -1, dtype=torch.long)
     alive = has_start.repeat_interleave(samples)
     if len(starts):
-        current = starts[pick.flatten().clamp_max(len(starts) - 1)]  # graphs without a start: masked by alive
+        current = starts[pick.flatten().clamp_max(len(starts) - 1)]  # graphs without a start: not alive
     else:
         current = torch.zeros(num_graphs * samples, dtype=torch.long)
+    walking = torch.nonzero(alive).flatten()  # the samples that have not reached their goal yet
+    current = current[walking]
     for t in range(max_steps):
-        if not alive.any():
+        if walking.numel() == 0:
             break
-        seq[alive, t] = current[alive]
+        seq[walking, t] = current
         choice = torch.multinomial(prob[current] + 1e-12, 1, generator=generator).squeeze(1)
         nxt = dest[current, choice]
-        alive = alive & (nxt >= 0)
-        current = torch.where(alive, nxt, current)
+        going_on = nxt >= 0
+        walking, current = walking[going_on], nxt[going_on]
     return seq.view(num_graphs, samples, max_steps), has_start
 
 
