@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
+import pytest
 import torch
 from torch_geometric.loader import DataLoader
 
@@ -35,8 +38,9 @@ SCENES = {
 }  # fmt: skip
 
 
-def test_shapes_on_tiny_graphs():
-    model = XHGP(SMALL)
+@pytest.mark.parametrize("residual", [False, True])
+def test_shapes_on_tiny_graphs(residual):
+    model = XHGP(replace(SMALL, residual=residual))
     out = model(_batch(*SCENES.values()), torch.Generator().manual_seed(0))
     assert out.modes.shape == (4, 10, 12, 2) and out.probabilities.shape == (4, 10)
     torch.testing.assert_close(out.probabilities.sum(1), torch.ones(4))

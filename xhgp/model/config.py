@@ -9,6 +9,7 @@ from dataclasses import dataclass
 class ModelConfig:
     hidden: int = 32  # encoder and aggregation size
     layers: int = 2  # heterogeneous attention layers
+    residual: bool = False  # add each attention layer's input to its output (lanes and vehicles)
     path_attention: int = 128  # focal-to-path-nodes attention size
     path_heads: int = 4
     latent: int = 5  # z of the latent-variable decoder

@@ -77,7 +77,10 @@ class XHGP(nn.Module):
         target = self.focal_encoder(x[VEHICLE].view(-1, *AGENT_SHAPE)[focal], masks[VEHICLE][focal])
         attention = []
         for layer in self.layers:
-            enc, att = layer(enc, edge_index)
+            new, att = layer(enc, edge_index)
+            if self.config.residual:
+                new = {nt: new[nt] + enc[nt] if nt in layer.node_types else new[nt] for nt in new}
+            enc = new
             attention.append(att)
         return enc, torch.cat([target, enc[VEHICLE][focal]], -1), attention
 
