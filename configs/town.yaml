@@ -4,11 +4,11 @@ dataroot: data/town-train
 version: v1.0-trainval
 train_split: train
 val_split: train_val
-epochs: 14
+epochs: 32
 batch_size: 32
 lr: 0.001
 weight_decay: 0.01
-lr_step_epochs: 6
+lr_step_epochs: 8
 lr_gamma: 0.5
 bc_weight: 0.5
 grad_clip: 10.0
