@@ -107,20 +107,22 @@ class XHGP(nn.Module):
 
         policy_edges = torch.cat([batch[SUCC].edge_index, batch[PROX].edge_index], 1)
         edge_type = torch.cat([torch.zeros(batch[SUCC].edge_index.shape[1], dtype=torch.long),
-                               torch.ones(batch[PROX].edge_index.shape[1], dtype=torch.long)])  # fmt: skip
+                               torch.ones(batch[PROX].edge_index.shape[1], dtype=torch.long)]).to(policy_edges.device)  # fmt: skip
         edge_log_p, goal_log_p = self.policy(focal_enc[lane_batch], enc[LANE], policy_edges, edge_type)
 
         dest, prob = option_table(enc[LANE].shape[0], policy_edges, edge_log_p, goal_log_p)
         seq, _ = sample_traversals(
             batch[LANE].init, lane_batch, num_graphs, dest, prob, samples, cfg.max_steps, generator
         )
-        paths = unique_traversals(seq)
-        valid = paths.sequences >= 0
-        nodes = enc[LANE].new_zeros(*paths.sequences.shape, enc[LANE].shape[1])
-        nodes[valid] = enc[LANE][paths.sequences[valid]]
-        path_focal = focal_enc[paths.graph]
+        paths = unique_traversals(seq)  # on the CPU, like the sampling; the model's tensors may be elsewhere
+        device = enc[LANE].device
+        sequences = paths.sequences.to(device)
+        valid = sequences >= 0
+        nodes = enc[LANE].new_zeros(*sequences.shape, enc[LANE].shape[1])
+        nodes[valid] = enc[LANE][sequences[valid]]
+        path_focal = focal_enc[paths.graph.to(device)]
         ctx, _ = self.path_attention(path_focal, nodes, ~valid)
-        contexts = torch.cat([ctx, path_focal], -1)[paths.inverse.flatten()]  # one row per sample
+        contexts = torch.cat([ctx, path_focal], -1)[paths.inverse.flatten().to(device)]  # one row per sample
         traj = self.decoder(contexts, generator).view(num_graphs, samples, 12, 2)
         modes, probs = cluster_modes(traj, cfg.modes, cfg.kmeans_iterations, generator, cfg.probabilities)
         return ModelOutput(modes, probs, edge_log_p, goal_log_p, policy_edges, seq, attention)
