@@ -49,16 +49,11 @@ def sample_traversals(init_mask: torch.Tensor, lane_batch: torch.Tensor, num_gra
     count = torch.bincount(lane_batch[starts], minlength=num_graphs)
     offset = torch.cumsum(count, 0) - count
     draw = torch.rand(num_graphs, samples, generator=generator)
-    pick = offset[:, None] + (draw * count[:, None]).long().clamp_max((count - 1).clamp_min(0)[:, None])
+    pick = offset[:, None] + torch.minimum((draw * count[:, None]).long(), (count - 1)[:, None])
 
     seq = torch.full((num_graphs * samples, max_steps), -1, dtype=torch.long)
-    alive = has_start.repeat_interleave(samples)
-    if len(starts):
-        current = starts[pick.flatten().clamp_max(len(starts) - 1)]  # graphs without a start: not alive
-    else:
-        current = torch.zeros(num_graphs * samples, dtype=torch.long)
-    walking = torch.nonzero(alive).flatten()  # the samples that have not reached their goal yet
-    current = current[walking]
+    walking = torch.nonzero(has_start.repeat_interleave(samples)).flatten()  # samples not at their goal yet
+    current = starts[pick.flatten()[walking]]
     for t in range(max_steps):
         if walking.numel() == 0:
             break
