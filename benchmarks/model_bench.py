@@ -1,4 +1,4 @@
-"""Benchmark XHGP inference (untrained weights: speed does not depend on them) on demo-town graphs.
+"""Benchmark XHGP inference (the shipped checkpoint: its configuration and weights) on demo-town graphs.
 
     python benchmarks/model_bench.py [--samples 1000]
 
@@ -21,11 +21,11 @@ import torch
 from nuscenes.eval.prediction.splits import get_prediction_challenge_split
 from torch_geometric.loader import DataLoader
 
+from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 from xhgp.data.dataset import open_nuscenes
 from xhgp.data.nuscenes import SceneExtractor
 from xhgp.graph import build_heterograph
 from xhgp.model.kmeans import kmeans
-from xhgp.model.xhgp import XHGP
 
 
 def main() -> None:
@@ -39,7 +39,8 @@ def main() -> None:
     extractor = SceneExtractor(nusc)
     tokens = get_prediction_challenge_split("mini_train", dataroot=nusc.dataroot)[::20][:64]
     graphs = [build_heterograph(extractor.scene(t)) for t in tokens]
-    model = XHGP().eval()
+    model, _ = load_checkpoint(SHIPPED_CHECKPOINT)
+    print(f"configuration of {SHIPPED_CHECKPOINT.name}: {model.config}")
     print(f"model parameters: {sum(p.numel() for p in model.parameters())}")
 
     torch.set_num_threads(1)

@@ -20,3 +20,5 @@ model:
   samples_train: 100
   samples_eval: 1000
   modes: 10
+  residual: true  # not in the paper: see MODEL.md
+  path_heads: 32  # the reference code's value
