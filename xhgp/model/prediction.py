@@ -11,7 +11,6 @@ from torch_geometric.loader import DataLoader
 from xhgp.data.scene import Scene
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import EDGE_TYPES, LANE, VEHICLE
-from xhgp.model.sampler import unique_traversals
 from xhgp.model.xhgp import XHGP
 
 
@@ -52,7 +51,6 @@ def predict(model: XHGP, scenes: list[Scene], seed: int = 0, samples: int | None
     lane_ptr, veh_ptr = batch[LANE].ptr, batch[VEHICLE].ptr
     src, dst = out.policy_edges
     edge_graph = batch[LANE].batch[src] if src.numel() else src
-    per_traversal = unique_traversals(out.traversals)
     results = []
     for b, scene in enumerate(scenes):
         off = int(lane_ptr[b])
@@ -60,7 +58,7 @@ def predict(model: XHGP, scenes: list[Scene], seed: int = 0, samples: int | None
         sel = edge_graph == b
         edge_p = {(ids[int(s) - off], ids[int(d) - off]): float(p)
                   for s, d, p in zip(src[sel], dst[sel], out.edge_log_p[sel].exp(), strict=True)}  # fmt: skip
-        uniq, counts = per_traversal.of_graph(b)
+        uniq, counts = out.paths.of_graph(b)
         traversals = tuple(
             (tuple(ids[int(n) - off] for n in seq if n >= 0), int(c))
             for seq, c in sorted(zip(uniq, counts, strict=True), key=lambda sc: -int(sc[1]))

@@ -37,14 +37,12 @@ def sample_traversals(init_mask: torch.Tensor, lane_batch: torch.Tensor, num_gra
     A traversal starts on one of its graph's `init` nodes, uniformly (on the graph's first node when it has
     none), then takes one policy step at a time until it picks the goal option or runs out of steps."""
     init_mask, lane_batch = init_mask.cpu(), lane_batch.cpu()
-    graphs = torch.arange(num_graphs)
-    nodes_per_graph = torch.bincount(lane_batch, minlength=num_graphs)
-    has_start = nodes_per_graph > 0
+    has_start = torch.bincount(lane_batch, minlength=num_graphs) > 0
     has_init = torch.zeros(num_graphs, dtype=torch.bool)
     has_init[lane_batch[init_mask]] = True
     is_start = init_mask.clone()
-    fallback = has_start & ~has_init
-    is_start[torch.searchsorted(lane_batch, graphs[fallback])] = True
+    fallback = torch.nonzero(has_start & ~has_init).flatten()  # graphs that start on their first node
+    is_start[torch.searchsorted(lane_batch, fallback)] = True
     starts = torch.nonzero(is_start).flatten()  # sorted, so grouped by graph
     count = torch.bincount(lane_batch[starts], minlength=num_graphs)
     offset = torch.cumsum(count, 0) - count

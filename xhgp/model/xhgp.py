@@ -21,14 +21,15 @@ from xhgp.model.encoders import MaskedGRUEncoder
 from xhgp.model.hetero_attention import HeteroAttentionLayer
 from xhgp.model.kmeans import cluster_modes
 from xhgp.model.policy import TraversalPolicy, behaviour_cloning_loss
-from xhgp.model.sampler import option_table, sample_traversals, unique_traversals
+from xhgp.model.sampler import UniqueTraversals, option_table, sample_traversals, unique_traversals
 
 
 @dataclass
 class ModelOutput:
     """A batch's outputs. modes [B, K, 12, 2] agent frame (m); probabilities [B, K]; edge_log_p [E] over the
     batch's succ + prox edges (`policy_edges` [2, E]); goal_log_p [N_lanes]; traversals [B, S, T] (-1 past
-    the goal); attention per layer {"object": {edge type: [E_t]}, "type": {node type: [N, 1 + R]}}."""
+    the goal) and `paths`, the same de-duplicated with counts; attention per layer {"object": {edge type:
+    [E_t]}, "type": {node type: [N, 1 + R]}}."""
 
     modes: torch.Tensor
     probabilities: torch.Tensor
@@ -36,6 +37,7 @@ class ModelOutput:
     goal_log_p: torch.Tensor
     policy_edges: torch.Tensor
     traversals: torch.Tensor
+    paths: UniqueTraversals
     attention: list[dict]
 
 
@@ -125,7 +127,7 @@ class XHGP(nn.Module):
         contexts = torch.cat([ctx, path_focal], -1)[paths.inverse.flatten().to(device)]  # one row per sample
         traj = self.decoder(contexts, generator).view(num_graphs, samples, 12, 2)
         modes, probs = cluster_modes(traj, cfg.modes, cfg.kmeans_iterations, generator, cfg.probabilities)
-        return ModelOutput(modes, probs, edge_log_p, goal_log_p, policy_edges, seq, attention)
+        return ModelOutput(modes, probs, edge_log_p, goal_log_p, policy_edges, seq, paths, attention)
 
 
 def min_ade_loss(modes: torch.Tensor, future: torch.Tensor) -> torch.Tensor:
