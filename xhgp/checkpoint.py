@@ -52,7 +52,7 @@ def load_checkpoint(path: str | Path, expect: ModelConfig | None = None) -> tupl
                         f"expected {FORMAT}")  # fmt: skip
     try:
         config = ModelConfig(**record["model_config"])
-    except TypeError as exc:
+    except (TypeError, ValueError) as exc:
         raise UserError(f"checkpoint {path} was made with another model configuration ({exc})") from None
     if expect is not None and config != expect:
         diff = {k: (v, getattr(expect, k)) for k, v in asdict(config).items() if getattr(expect, k) != v}

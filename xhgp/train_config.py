@@ -72,7 +72,10 @@ def _build(cls, data: dict, path: str, prefix: str = ""):
             values[name] = _typed(f"{prefix}{name}", value, default, path)
         else:
             values[name] = value
-    return cls(**values)
+    try:
+        return cls(**values)
+    except ValueError as exc:  # a value the type allows but the model cannot use
+        raise UserError(f"{path}: {prefix.rstrip('.') or 'the file'}: {exc}") from None
 
 
 def load_train_config(path: str | Path) -> TrainConfig:

@@ -64,6 +64,14 @@ def test_config_errors_name_the_key(tmp_path):
     path.write_text("model: {hiden: 8}\n")
     with pytest.raises(UserError, match=r"unknown key model\.'hiden'"):
         load_train_config(path)
+    path.write_text("model: {path_heads: 5}\n")
+    with pytest.raises(
+        UserError, match=r"model: path_attention \(128\) must be a multiple of path_heads \(5\)"
+    ):
+        load_train_config(path)
+    path.write_text("model: {samples_train: 4, probabilities: best}\n")
+    with pytest.raises(UserError, match=r"samples_train \(4\) must be at least modes.*'fraction' or 'rank'"):
+        load_train_config(path)
     path.write_text("model: {hidden: 16}\nepochs: 2\n")
     assert load_train_config(path).model.hidden == 16
 

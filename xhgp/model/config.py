@@ -19,3 +19,22 @@ class ModelConfig:
     samples_eval: int = 1000  # ... at inference
     kmeans_iterations: int = 15
     probabilities: str = "fraction"  # "fraction" of samples per cluster, or "rank" (the reference's 1/rank)
+
+    def __post_init__(self) -> None:
+        problems = []
+        for name in ("hidden", "path_attention", "path_heads", "latent", "modes", "max_steps"):
+            if getattr(self, name) < 1:
+                problems.append(f"{name} must be at least 1, found {getattr(self, name)}")
+        if self.path_heads >= 1 and self.path_attention % self.path_heads:
+            problems.append(
+                f"path_attention ({self.path_attention}) must be a multiple of path_heads ({self.path_heads})"
+            )
+        for name in ("samples_train", "samples_eval"):
+            if getattr(self, name) < self.modes:
+                problems.append(
+                    f"{name} ({getattr(self, name)}) must be at least modes ({self.modes}): k-means needs a sample per mode"
+                )
+        if self.probabilities not in ("fraction", "rank"):
+            problems.append(f"probabilities must be 'fraction' or 'rank', found {self.probabilities!r}")
+        if problems:
+            raise ValueError("; ".join(problems))
