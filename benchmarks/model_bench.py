@@ -1,9 +1,12 @@
-"""Benchmark XHGP inference (the shipped checkpoint: its configuration and weights) on demo-town graphs.
+"""Benchmark XHGP inference (the shipped checkpoint: its configuration and weights) on demo-town graphs,
+through the one inference path (`xhgp.inference.predict_samples`: per-sample random streams, typed
+Predictions keyed by stable ids).
 
     python benchmarks/model_bench.py [--samples 1000]
 
 - latency per sample at batch 1 on one thread (median over 30 samples), 1000 traversals and clustering;
-- throughput at batch 32 on 2 threads;
+- throughput at batch 32 on 2 threads, for the raw forward and for `predict_samples` (forward + typed
+  Predictions);
 - the batched torch k-means against sklearn's KMeans run once per sample on the same inputs (the
   reference's approach), as a ratio measured in this run;
 - peak memory (max RSS) of the process.
@@ -25,7 +28,9 @@ from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 from xhgp.data.dataset import open_nuscenes
 from xhgp.data.nuscenes import SceneExtractor
 from xhgp.graph import build_heterograph
+from xhgp.inference import predict_samples
 from xhgp.model.kmeans import kmeans
+from xhgp.model.streams import SampleStreams
 
 
 def main() -> None:
@@ -38,42 +43,46 @@ def main() -> None:
     nusc = open_nuscenes()
     extractor = SceneExtractor(nusc)
     tokens = get_prediction_challenge_split("mini_train", dataroot=nusc.dataroot)[::20][:64]
-    graphs = [build_heterograph(extractor.scene(t)) for t in tokens]
+    scenes = [extractor.scene(t) for t in tokens]
+    graphs = [build_heterograph(s) for s in scenes]
     model, _ = load_checkpoint(SHIPPED_CHECKPOINT)
     print(f"configuration of {SHIPPED_CHECKPOINT.name}: {model.config}")
     print(f"model parameters: {sum(p.numel() for p in model.parameters())}")
 
     torch.set_num_threads(1)
     latencies = []
-    with torch.no_grad():
-        for i, g in enumerate(graphs[:31]):
-            batch = next(iter(DataLoader([g], batch_size=1)))
-            t0 = time.perf_counter()
-            model(batch, torch.Generator().manual_seed(i), samples=args.samples)
-            if i:  # the first call warms up
-                latencies.append(time.perf_counter() - t0)
+    for i, scene in enumerate(scenes[:31]):
+        t0 = time.perf_counter()
+        predict_samples(model, [scene], seed=i, samples=args.samples, batch_size=1)
+        if i:  # the first call warms up
+            latencies.append(time.perf_counter() - t0)
     print(f"batch 1, 1 thread, {args.samples} traversals: median {statistics.median(latencies) * 1000:.1f} ms/sample "
           f"(p90 {np.percentile(latencies, 90) * 1000:.1f} ms)")  # fmt: skip
 
     torch.set_num_threads(2)
     batch = next(iter(DataLoader(graphs[:32], batch_size=32)))
+    runs = 3
     with torch.no_grad():
-        model(batch, torch.Generator().manual_seed(0), samples=args.samples)
+        model(batch, SampleStreams.for_tokens(0, batch.token), samples=args.samples)
         t0 = time.perf_counter()
-        runs = 3
         for r in range(runs):
-            model(batch, torch.Generator().manual_seed(r), samples=args.samples)
+            model(batch, SampleStreams.for_tokens(r, batch.token), samples=args.samples)
     dt = (time.perf_counter() - t0) / runs
     print(
-        f"batch 32, 2 threads, {args.samples} traversals: {32 / dt:.0f} samples/s ({dt / 32 * 1000:.1f} ms/sample)"
+        f"batch 32, 2 threads, {args.samples} traversals, forward: {32 / dt:.0f} samples/s ({dt / 32 * 1000:.1f} ms/sample)"
     )
+    t0 = time.perf_counter()
+    for r in range(runs):
+        predict_samples(model, scenes[:32], seed=r, samples=args.samples, batch_size=32)
+    dt = (time.perf_counter() - t0) / runs
+    print(f"batch 32, 2 threads, {args.samples} traversals, predict_samples: {32 / dt:.0f} samples/s")
 
     from sklearn.cluster import KMeans
 
     g = torch.Generator().manual_seed(0)
     points = torch.randn(32, args.samples, 8, generator=g) * 5
     t0 = time.perf_counter()
-    kmeans(points, 10, 15, g)
+    kmeans(points, 10, 15, torch.rand(32, 10, generator=g))
     ours = time.perf_counter() - t0
     t0 = time.perf_counter()
     for b in range(32):

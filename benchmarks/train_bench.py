@@ -27,6 +27,7 @@ from xhgp.data.nuscenes import SceneExtractor
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import LANE, PROX, SUCC
 from xhgp.model.sampler import option_table, sample_traversals, unique_traversals
+from xhgp.model.streams import SampleStreams
 from xhgp.model.xhgp import XHGP, training_loss
 
 
@@ -105,7 +106,7 @@ def main() -> None:
 
         def batched(samples=samples):
             seq, _ = sample_traversals(
-                init, lane_batch, 32, dest, prob, samples, 15, torch.Generator().manual_seed(0)
+                init, lane_batch, 32, dest, prob, samples, 15, SampleStreams.for_tokens(0, batch.token)
             )
             unique_traversals(seq)
 

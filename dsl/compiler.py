@@ -13,7 +13,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from nuscenes.eval.prediction.splits import get_prediction_challenge_split
 from nuscenes.map_expansion.map_api import NuScenesMap
 from torch_geometric.data import HeteroData
 
@@ -21,22 +20,26 @@ import dsl.edits  # noqa: F401  (registers every edit)
 from dsl.compose import load_document
 from dsl.context import EditContext, EditFailed
 from dsl.edits.registry import GRAPH_EDITS, SCENE_EDITS
-from dsl.errors import Problem, ScenarioError, suggest
+from dsl.errors import Problem, ScenarioError
+from dsl.expectations import Expectation, parse_expectations
 from dsl.plausibility import check_scene
 from dsl.source import Source
 from dsl.sweeps import Variant, expand
-from xhgp.data.dataset import open_nuscenes
-from xhgp.data.nuscenes import SceneExtractor
+from xhgp.data.provider import Dataset, SceneProvider, UnknownToken
 from xhgp.data.scene import Scene
 from xhgp.errors import UserError
 from xhgp.graph import build_heterograph
 
-PREDICTION_SPLITS = ("mini_train", "mini_val", "train", "train_val", "val")
+__all__ = ["CompiledVariant", "SceneProvider", "apply_edits", "bind", "compile_file", "compile_variant"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CompiledVariant:
-    """One variant ready for the model: the factual base, the edited Scene and its graph, and what happened."""
+    """One variant ready for the model: the factual base, the edited Scene and its graph, and what happened.
+
+    edited_agents: {agent id: "inserted" | "moved"} for every agent an edit placed or moved (the focal agent
+    included when an edit moved it); expectations: the variant's parsed `expect:` list; dataset: where the
+    factual sample came from."""
 
     variant: Variant
     base: Scene
@@ -44,63 +47,46 @@ class CompiledVariant:
     graph: HeteroData
     provenance: tuple[str, ...]
     warnings: tuple[Problem, ...] = ()
+    edited_agents: dict[str, str] = field(default_factory=dict)
+    expectations: tuple[Expectation, ...] = ()
+    dataset: Dataset | None = None
+
+    @property
+    def model_seed(self) -> int:
+        """The run seed of the model's sampling (the file's `model_seed`, default 0)."""
+        return int(self.variant.source.data.get("model_seed", 0))
 
 
-@dataclass
-class SceneProvider:
-    """Factual Scenes by (dataroot, version, token), with the devkit loaded once per dataset."""
-
-    default_dataroot: str | None = None
-    default_version: str | None = None
-    _datasets: dict = field(default_factory=dict, repr=False)
-    _scenes: dict = field(default_factory=dict, repr=False)
-
-    def _dataset(self, dataroot, version):
-        key = (dataroot, version)
-        if key not in self._datasets:
-            nusc = open_nuscenes(dataroot, version)
-            tokens = [t for s in PREDICTION_SPLITS for t in _split_or_empty(s, nusc.dataroot)]
-            location = nusc.log[0]["location"] if nusc.log else None
-            self._datasets[key] = (
-                SceneExtractor(nusc),
-                set(tokens),
-                NuScenesMap(nusc.dataroot, location) if location else None,
-            )
-        return self._datasets[key]
-
-    def bind(self, source: Source) -> tuple[Scene, NuScenesMap | None]:
-        spec = source.data.get("scene")
-        if not spec:
-            raise ScenarioError(
-                [source.problem(("scene",), "no base scene", expected="scene: {token: INSTANCE_SAMPLE}")]
-            )
-        dataroot = spec.get("dataroot", self.default_dataroot)
-        if dataroot is not None and not Path(dataroot).is_absolute():
-            dataroot = str((Path(source.file).parent / dataroot).resolve())
-        try:
-            extractor, tokens, nusc_map = self._dataset(dataroot, spec.get("version", self.default_version))
-        except UserError as exc:
-            raise ScenarioError(
-                [source.problem(("scene", "dataroot"), f"cannot open the dataset: {exc}")]
-            ) from None
-        token = spec["token"]
-        if token not in tokens:
-            close = suggest(token, tokens)
-            same_instance = sorted(t for t in tokens if t.split("_")[0] == token.split("_")[0])[:3]
-            raise ScenarioError([source.problem(("scene", "token"), "no such prediction token in the dataset",
-                                                found=token, suggestion=close or (same_instance[0] if same_instance else None),
-                                                expected=f"one of the {len(tokens)} tokens of its splits")])  # fmt: skip
-        key = (dataroot, spec.get("version"), token)
-        if key not in self._scenes:
-            self._scenes[key] = extractor.scene(token)
-        return self._scenes[key], nusc_map
-
-
-def _split_or_empty(split: str, dataroot: str) -> list[str]:
+def bind(source: Source, provider: SceneProvider) -> tuple[Scene, NuScenesMap, Dataset]:
+    """The factual Scene a file names and that scene's own map; problems located at `scene:`."""
+    spec = source.data.get("scene")
+    if not spec:
+        raise ScenarioError(
+            [source.problem(("scene",), "no base scene", expected="scene: {token: INSTANCE_SAMPLE}")]
+        )
+    dataroot = spec.get("dataroot")
+    if dataroot is not None and not Path(dataroot).is_absolute():
+        dataroot = str((Path(source.file).parent / dataroot).resolve())
     try:
-        return get_prediction_challenge_split(split, dataroot=dataroot)
-    except FileNotFoundError:
-        return []
+        dataset = provider.dataset(dataroot, spec.get("version"))
+    except UserError as exc:
+        raise ScenarioError(
+            [source.problem(("scene", "dataroot"), f"cannot open the dataset: {exc}")]
+        ) from None
+    token = spec["token"]
+    try:
+        scene = dataset.scene(token)
+    except UnknownToken as exc:
+        raise ScenarioError([source.problem(("scene", "token"), "no such prediction token in the dataset",
+                                            found=token, suggestion=exc.suggestions[0] if exc.suggestions else None,
+                                            expected=f"one of the {exc.known} tokens of its splits")]) from None  # fmt: skip
+    except UserError as exc:
+        raise ScenarioError([source.problem(("scene", "token"), str(exc))]) from None
+    try:
+        nusc_map = dataset.map(scene.map_name)
+    except UserError as exc:
+        raise ScenarioError([source.problem(("scene",), str(exc))]) from None
+    return scene, nusc_map, dataset
 
 
 def apply_edits(base: Scene, variant: Variant) -> tuple[Scene, list, list[Problem], set[str]]:
@@ -120,7 +106,7 @@ def apply_edits(base: Scene, variant: Variant) -> tuple[Scene, list, list[Proble
 
 
 def compile_variant(variant: Variant, provider: SceneProvider) -> CompiledVariant:
-    base, nusc_map = provider.bind(variant.source)
+    base, nusc_map, dataset = bind(variant.source, provider)
     scene, graph_edits, problems, moved = apply_edits(base, variant)
     graph = build_heterograph(scene)
     provenance = list(scene.provenance)
@@ -133,12 +119,18 @@ def compile_variant(variant: Variant, provider: SceneProvider) -> CompiledVarian
     def on_drivable(xy: np.ndarray) -> bool:
         return bool(nusc_map.record_on_point(float(xy[0]), float(xy[1]), "drivable_area"))
 
-    problems += check_scene(base, scene, moved, variant.source, variant.source.data.get("checks", {}),
-                            on_drivable if nusc_map is not None else None)  # fmt: skip
+    problems += check_scene(
+        base, scene, moved, variant.source, variant.source.data.get("checks", {}), on_drivable
+    )
+    expectations, expectation_problems = parse_expectations(variant.source)
+    problems += expectation_problems
     errors = [p for p in problems if p.severity == "error"]
     if errors:
         raise ScenarioError(problems)
-    return CompiledVariant(variant, base, scene, graph, tuple(provenance), tuple(problems))
+    present = {a.instance_token for a in (base.focal, *base.agents)}
+    edited = {a: "moved" if a in present else "inserted" for a in sorted(moved)}
+    return CompiledVariant(variant, base, scene, graph, tuple(provenance), tuple(problems), edited,
+                           tuple(expectations), dataset)  # fmt: skip
 
 
 def compile_file(path: str | Path, provider: SceneProvider | None = None) -> list[CompiledVariant]:

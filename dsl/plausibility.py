@@ -16,8 +16,8 @@ import shapely
 
 from dsl.errors import Problem
 from dsl.source import Source
+from xhgp.data.geometry import agent_box
 from xhgp.data.scene import Scene
-from xhgp.viz.scene_view import agent_box
 
 DEFAULT_SEVERITY = {
     "overlap": "error",

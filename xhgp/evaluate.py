@@ -12,18 +12,15 @@ import json
 from pathlib import Path
 
 import numpy as np
-import torch
 from nuscenes.eval.prediction.compute_metrics import compute_metrics
 from nuscenes.eval.prediction.data_classes import Prediction
 from nuscenes.prediction import PredictHelper
 from nuscenes.prediction.models.physics import ConstantVelocityHeading, PhysicsOracle
-from torch_geometric.loader import DataLoader
-from tqdm import tqdm
 
 from xhgp.data.cache import load_scenes
-from xhgp.graph import build_heterograph
+from xhgp.inference import predict_samples
 from xhgp.metrics.offroad import light_prediction_config
-from xhgp.model.xhgp import XHGP, training_loss
+from xhgp.model.xhgp import XHGP
 
 COLUMNS = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "minFDE_1", "OffRoadRate")
 
@@ -38,20 +35,14 @@ def _table_row(metrics: dict) -> dict[str, float]:
             "OffRoadRate": metrics["OffRoadRate"]["RowMean"][0]}  # fmt: skip
 
 
-@torch.no_grad()
 def model_predictions(model: XHGP, scenes, seed: int = 0, samples: int | None = None, batch_size: int = 32,
                       progress: bool = True) -> tuple[list[Prediction], float]:  # fmt: skip
-    """Devkit Predictions in global coordinates for `scenes`, and the mean BC loss."""
-    model.eval()
-    preds, bc_sum = [], 0.0
-    for i in tqdm(range(0, len(scenes), batch_size), desc="predict", unit="batch", disable=not progress):
-        chunk = scenes[i : i + batch_size]
-        batch = next(iter(DataLoader([build_heterograph(s) for s in chunk], batch_size=len(chunk))))
-        out = model(batch, torch.Generator().manual_seed(seed + i), samples=samples)
-        bc_sum += training_loss(out, batch)[1]["bc"] * len(chunk)
-        for s, modes, probs in zip(chunk, out.modes.numpy(), out.probabilities.numpy(), strict=True):
-            preds.append(Prediction(s.instance_token, s.sample_token, s.to_global(modes), probs))
-    return preds, bc_sum / max(len(scenes), 1)
+    """Devkit Predictions in global coordinates for `scenes`, and the mean BC loss (the one inference path:
+    each sample's random stream comes from (seed, its token), so the batch size changes no number)."""
+    ours = predict_samples(model, scenes, seed, samples, batch_size, progress=progress)
+    preds = [Prediction(s.instance_token, s.sample_token, p.modes_global, p.probabilities)
+             for s, p in zip(scenes, ours, strict=True)]  # fmt: skip
+    return preds, float(np.mean([p.bc_loss for p in ours])) if ours else 0.0
 
 
 def evaluate(model: XHGP, nusc, split: str, limit: int | None = None, seed: int = 0, samples: int | None = None,
@@ -88,9 +79,3 @@ def table_markdown(table: dict) -> str:
             + f" | {bc} |"
         )
     return "\n".join(lines) + "\n"
-
-
-def ratio_to_oracle(table: dict) -> dict[str, float]:
-    return {
-        c: float(np.divide(table["model"][c], table["PhysicsOracle"][c])) for c in ("minADE_5", "MissRate_10")
-    }

@@ -28,6 +28,7 @@ from xhgp.data.cache import extract_split, load_split
 from xhgp.data.dataset import open_nuscenes
 from xhgp.errors import UserError
 from xhgp.metrics.displacement import displacement_metrics
+from xhgp.model.streams import SampleStreams
 from xhgp.model.xhgp import XHGP, training_loss
 from xhgp.train_config import TrainConfig
 
@@ -72,12 +73,12 @@ def _loader(
 
 @torch.no_grad()
 def validate(model: XHGP, loader: DataLoader, seed: int, samples: int | None = None) -> dict[str, float]:
-    """Mean displacement metrics and BC loss over a loader, with seeded sampling."""
+    """Mean displacement metrics and BC loss over a loader; each sample's stream from (seed, its token)."""
     model.eval()
     totals: dict[str, float] = {}
     n = 0
-    for i, batch in enumerate(loader):
-        out = model(batch, torch.Generator().manual_seed(seed + i), samples=samples)
+    for batch in loader:
+        out = model(batch, SampleStreams.for_tokens(seed, batch.token), samples=samples)
         _, parts = training_loss(out, batch)
         metrics = displacement_metrics(out.modes, out.probabilities, batch.y)
         b = out.modes.shape[0]
@@ -89,9 +90,6 @@ def validate(model: XHGP, loader: DataLoader, seed: int, samples: int | None = N
 
 
 def plot_curves(rows: list[dict], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), dpi=100)

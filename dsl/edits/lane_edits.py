@@ -28,6 +28,7 @@ def keep_lanes(scene: Scene, keep: set[int]) -> Scene:
             n.flags,
             tuple(new_id[s] for s in n.successors if s in new_id),
             tuple(new_id[p] for p in n.proximal if p in new_id),
+            n.piece,
         )
         for n in kept
     )

@@ -7,6 +7,7 @@ from torch import nn
 
 from xhgp.model.encoders import MaskedGRUEncoder
 from xhgp.model.sampler import sample_traversals, unique_traversals
+from xhgp.model.streams import SampleStreams, categorical
 
 
 def test_gru_encoder_skips_masked_steps_including_gaps():
@@ -56,9 +57,27 @@ def test_traversals_start_on_init_nodes_and_follow_the_options():
     dest = torch.tensor([[1, -1], [2, -1], [-2, -1], [4, -1], [-2, -1]])
     prob = torch.tensor([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 0.0], [0.0, 1.0]])
     seq, has_start = sample_traversals(
-        init, lane_batch, 3, dest, prob, 8, 4, torch.Generator().manual_seed(0)
+        init, lane_batch, 3, dest, prob, 8, 4, SampleStreams.for_tokens(0, ["a", "b", "c"])
     )
     assert has_start.tolist() == [True, True, False]
     assert torch.equal(seq[0], torch.tensor([1, 2, -1, -1]).expand(8, 4))
     assert torch.equal(seq[1], torch.tensor([3, 4, -1, -1]).expand(8, 4))
     assert torch.all(seq[2] == -1)
+
+
+def test_categorical_follows_the_weights_and_never_picks_a_zero_weight_option():
+    weights = torch.tensor([[0.0, 1.0, 0.0, 3.0]]).expand(20000, 4)
+    u = torch.rand(20000, generator=torch.Generator().manual_seed(0))
+    picks = categorical(weights, u)
+    counts = torch.bincount(picks, minlength=4).float() / 20000
+    assert counts[0] == 0 and counts[2] == 0
+    assert abs(counts[1] - 0.25) < 0.01 and abs(counts[3] - 0.75) < 0.01
+    edge = categorical(torch.tensor([[0.5, 0.5, 0.0]]), torch.tensor([0.9999999]))
+    assert edge.item() == 1  # rounding at the top never falls onto the zero-weight padding
+
+
+def test_sample_streams_depend_on_seed_and_token_only():
+    a = SampleStreams.for_tokens(3, ["x", "y"]).uniform(5)
+    b = SampleStreams.for_tokens(3, ["y"]).uniform(5)
+    c = SampleStreams.for_tokens(4, ["y"]).uniform(5)
+    assert torch.equal(a[1], b[0]) and not torch.equal(b, c)

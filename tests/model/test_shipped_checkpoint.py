@@ -8,6 +8,7 @@ from torch_geometric.loader import DataLoader
 
 from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 from xhgp.graph import build_heterograph
+from xhgp.model.streams import SampleStreams
 
 MAX_BYTES = 5 * 1024 * 1024
 
@@ -20,8 +21,8 @@ def test_shipped_checkpoint_is_within_budget_and_predicts_a_demo_sample(demo_ext
     graphs = [build_heterograph(demo_extractor.scene(t)) for t in demo_tokens[::100][:16]]
     batch = next(iter(DataLoader(graphs, batch_size=len(graphs))))
     with torch.no_grad():
-        a = model(batch, torch.Generator().manual_seed(0))
-        b = model(batch, torch.Generator().manual_seed(0))
+        streams = [SampleStreams.for_tokens(0, batch.token) for _ in range(2)]
+        a, b = model(batch, streams[0]), model(batch, streams[1])
     assert a.modes.shape == (len(graphs), 10, 12, 2) and torch.isfinite(a.modes).all()
     torch.testing.assert_close(a.probabilities.sum(1), torch.ones(len(graphs)))
     torch.testing.assert_close(a.modes, b.modes, rtol=0, atol=0)

@@ -105,39 +105,44 @@ def test_batched_kmeans_separates_clusters_and_counts_fractions():
     g = torch.Generator().manual_seed(0)
     centres = torch.tensor([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
     pts = (centres[torch.arange(90) % 3] + 0.1 * torch.randn(90, 2, generator=g)).expand(2, 90, 2)
-    assign, found = kmeans(pts, 3, 10, g)
+    assign, found = kmeans(pts, 3, 10, torch.rand(2, 3, generator=g))
     for b in range(2):
         assert len(torch.unique(assign[b])) == 3
         assert torch.cdist(found[b], centres).min(1).values.max() < 0.2
     traj = torch.zeros(1, 30, 12, 2)
     traj[0, :20, :, 1] = torch.linspace(1, 12, 12)  # 20 samples straight ahead
     traj[0, 20:, :, 0] = torch.linspace(1, 12, 12)  # 10 to the right
-    modes, probs = cluster_modes(traj, 2, 10, g)
+    modes, probs = cluster_modes(traj, 2, 10, torch.rand(1, 2, generator=g))
     torch.testing.assert_close(probs[0].sort().values, torch.tensor([10 / 30, 20 / 30]))  # float32
     ends = sorted(modes[0, :, -1].tolist())
     assert ends == [[0.0, 12.0], [12.0, 0.0]]  # each mode is the mean of its cluster's trajectories
 
 
-def test_typed_prediction_per_sample():
-    from xhgp.model.prediction import predict
+def test_typed_prediction_per_sample_in_stable_ids():
+    from xhgp.inference import predict_samples
 
     scenes = [_labelled(SCENES["no pedestrians"]), _labelled(SCENES["road with agents"])]
     model = XHGP(SMALL)
-    preds = predict(model, scenes, seed=1)
-    again = predict(model, scenes, seed=1)
+    preds = predict_samples(model, scenes, seed=1)
+    again = predict_samples(model, scenes, seed=1)
     for p, q, scene in zip(preds, again, scenes, strict=True):
         assert p.token == scene.token and p.modes.shape == (10, 12, 2)
         np.testing.assert_allclose(p.modes_global, scene.to_global(p.modes), atol=1e-4)
         np.testing.assert_array_equal(p.modes, q.modes)
         assert abs(p.probabilities.sum() - 1) < 1e-5
         assert sum(c for _, c in p.traversals) == SMALL.samples_eval  # every sample took one traversal
-        ids = {n.node_id for n in scene.lanes}
-        assert all(set(seq) <= ids for seq, _ in p.traversals)
+        keys = {n.key for n in scene.lanes}
+        assert all(set(seq) <= keys for seq, _ in p.traversals)
         for node in scene.lanes:  # the policy's options at each node sum to one
             total = (
-                sum(v for (s, _), v in p.edge_probabilities.items() if s == node.node_id)
-                + p.goal_probabilities[node.node_id]
+                sum(v for (s, _), v in p.edge_probabilities.items() if s == node.key)
+                + p.goal_probabilities[node.key]
             )
             assert abs(total - 1) < 1e-4
         assert len(p.attention) == SMALL.layers
-        assert p.attention[0]["type"]["vehicle"].shape[0] == 1 + len(scene.vehicles())
+        vehicles = p.attention[0].types["vehicle"]
+        assert vehicles.nodes == (scene.focal.instance_token, *(a.instance_token for a in scene.vehicles()))
+        assert vehicles.columns == ("self", "v2v", "p2v")
+        assert p.attention[0].types["lane"].nodes == tuple(n.key for n in scene.lanes)
+        np.testing.assert_allclose(vehicles.weights.sum(1), 1.0, atol=1e-6)
+        assert np.isfinite(p.bc_loss) and p.bc_loss > 0

@@ -36,7 +36,7 @@ from xhgp.errors import UserError
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import EDGE_TYPES, NODE_TYPES
 
-EXTRACTION_CODE_VERSION = 2  # bump when extraction or graph code changes what it produces
+EXTRACTION_CODE_VERSION = 3  # bump when extraction or graph code changes what it produces
 PACKED_FORMAT = 1
 ENTRY_SUFFIX = ".json.gz"
 SPLITS = ("mini_train", "mini_val", "train", "train_val", "val")

@@ -186,6 +186,7 @@ class SceneExtractor:
                 index.nodes[m].flags.copy(),
                 successors[i],
                 proximal[i],
+                index.nodes[m].piece,
             )
             for i, m in enumerate(kept)
         )

@@ -24,7 +24,7 @@ LANE_POSES = 20
 HISTORY_FEATURES = ("x", "y", "speed", "acceleration", "yaw_rate")
 LANE_FLAGS = ("stop_line", "turn_stop", "ped_crossing", "traffic_light")
 NODE_TYPES = ("vehicle", "pedestrian")
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: lane nodes carry their piece index (stable ids)
 
 
 def _rotate(xy: np.ndarray, angle: float) -> np.ndarray:
@@ -102,9 +102,11 @@ class FocalAgent(AgentState):
 class LaneNode:
     """A lane-graph node: up to 20 poses 1 m apart along a lane or lane connector.
 
+    node_id: its index in this Scene (renumbered by lane edits); `key` is its stable id.
     poses: [n, 3] float64, (x, y, yaw) agent frame, n <= 20.
     flags: [n, 4] bool, per pose (stop_line, turn_stop, ped_crossing, traffic_light).
-    successors / proximal: ids of other nodes in the same Scene.
+    successors / proximal: node ids of other nodes in the same Scene.
+    piece: which piece of its lane record it is (0 = the first 20 m along the lane).
     """
 
     node_id: int
@@ -113,6 +115,17 @@ class LaneNode:
     flags: np.ndarray
     successors: tuple[int, ...]
     proximal: tuple[int, ...]
+    piece: int = 0
+
+    @property
+    def key(self) -> str:
+        """The stable id `lane_token:piece`, the same in every edited copy of the Scene."""
+        return lane_key(self.source_token, self.piece)
+
+
+def lane_key(source_token: str, piece: int) -> str:
+    """The stable id of a lane node: its lane record's token and piece index."""
+    return f"{source_token}:{piece}"
 
 
 @dataclass(frozen=True)
@@ -226,6 +239,7 @@ def _decode_scene(d: dict) -> Scene:
             flags=_array(n["flags"], "flags"),
             successors=tuple(n["successors"]),
             proximal=tuple(n["proximal"]),
+            piece=int(n["piece"]),
         )
         for n in d["lanes"]
     )

@@ -12,6 +12,8 @@ import math
 import torch
 from torch import nn
 
+from xhgp.model.rowwise import RowLinear, padded
+
 
 def positional_encoding(steps: int, channels: int) -> torch.Tensor:
     """[steps, channels] sinusoidal encoding of the step along a traversal."""
@@ -26,9 +28,9 @@ def positional_encoding(steps: int, channels: int) -> torch.Tensor:
 class PathAttention(nn.Module):
     def __init__(self, focal: int, node: int, size: int, heads: int, max_steps: int) -> None:
         super().__init__()
-        self.query = nn.Linear(focal, size)
-        self.key = nn.Linear(node, size)
-        self.value = nn.Linear(node, size)
+        self.query = RowLinear(focal, size)
+        self.key = RowLinear(node, size)
+        self.value = RowLinear(node, size)
         self.attention = nn.MultiheadAttention(size, heads, batch_first=True)
         self.register_buffer("pe", positional_encoding(max_steps, node), persistent=False)
 
@@ -39,9 +41,10 @@ class PathAttention(nn.Module):
         padding = padding.clone()
         empty = padding.all(1)
         padding[empty, 0] = False  # a path with no node attends to one zero vector instead of nothing
-        ctx, w = self.attention(
-            self.query(focal).unsqueeze(1), self.key(x), self.value(x), key_padding_mask=padding
-        )
+        ctx, w = padded(
+            lambda q, k, v, m: self.attention(q, k, v, key_padding_mask=m),
+            self.query(focal).unsqueeze(1), self.key(x), self.value(x), padding,
+        )  # fmt: skip
         return ctx.squeeze(1), w.squeeze(1)
 
 
@@ -51,10 +54,10 @@ class LatentDecoder(nn.Module):
         self.latent = latent
         self.horizon = horizon
         self.mlp = nn.Sequential(
-            nn.Linear(context + latent, hidden), nn.LeakyReLU(), nn.Linear(hidden, horizon * 2)
+            RowLinear(context + latent, hidden), nn.LeakyReLU(), RowLinear(hidden, horizon * 2)
         )
 
-    def forward(self, context: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
-        """context: [S, C] one row per sample. Returns trajectories [S, 12, 2] (agent frame, metres)."""
-        z = torch.randn(context.shape[0], self.latent, generator=generator).to(context)
-        return self.mlp(torch.cat([context, z], -1)).view(-1, self.horizon, 2)
+    def forward(self, context: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        """context: [S, C] one row per sample; z: [S, latent] standard normal. Returns trajectories [S, 12, 2]
+        (agent frame, metres)."""
+        return self.mlp(torch.cat([context, z.to(context)], -1)).view(-1, self.horizon, 2)

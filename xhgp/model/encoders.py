@@ -9,6 +9,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from xhgp.model.rowwise import RowLinear, padded
+
 
 class MaskedGRUEncoder(nn.Module):
     """Linear embedding, LeakyReLU, then a GRU over the valid steps only.
@@ -22,7 +24,7 @@ class MaskedGRUEncoder(nn.Module):
 
     def __init__(self, in_features: int, embed: int = 16, hidden: int = 32) -> None:
         super().__init__()
-        self.embed = nn.Linear(in_features, embed)
+        self.embed = RowLinear(in_features, embed)
         self.gru = nn.GRU(embed, hidden, batch_first=True)
         self.hidden = hidden
 
@@ -32,7 +34,7 @@ class MaskedGRUEncoder(nn.Module):
         order = torch.argsort((~mask).to(torch.int8), dim=1, stable=True)  # valid steps first, in order
         e = nn.functional.leaky_relu(self.embed(x))
         e = torch.gather(e, 1, order.unsqueeze(-1).expand(-1, -1, e.shape[-1]))
-        out, _ = self.gru(e)
+        out, _ = padded(self.gru, e)  # rows padded: a row's arithmetic is the same in any batch
         length = mask.sum(1)
         last = torch.gather(out, 1, (length - 1).clamp_min(0).view(-1, 1, 1).expand(-1, 1, self.hidden))
         return torch.where((length > 0).unsqueeze(1), last.squeeze(1), 0.0)

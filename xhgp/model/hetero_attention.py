@@ -16,6 +16,8 @@ from torch import nn
 from torch_geometric.nn import MessagePassing
 from torch_geometric.utils import softmax
 
+from xhgp.model.rowwise import RowLinear, elu
+
 EdgeType = tuple[str, str, str]
 
 
@@ -28,9 +30,9 @@ class ObjectAttention(MessagePassing):
 
     def __init__(self, channels: int, negative_slope: float = 0.2) -> None:
         super().__init__(aggr="add", node_dim=0)
-        self.w_src = nn.Linear(channels, channels, bias=False)
-        self.w_dst = nn.Linear(channels, channels, bias=False)
-        self.att = nn.Linear(2 * channels, 1, bias=False)
+        self.w_src = RowLinear(channels, channels, bias=False)
+        self.w_dst = RowLinear(channels, channels, bias=False)
+        self.att = RowLinear(2 * channels, 1, bias=False)
         self.negative_slope = negative_slope
         self.alpha: torch.Tensor | None = None
 
@@ -56,11 +58,11 @@ class TypeAttention(nn.Module):
 
     def __init__(self, channels: int) -> None:
         super().__init__()
-        self.w_self = nn.Linear(channels, channels)
-        self.q = nn.Linear(channels, channels, bias=False)
-        self.k = nn.Linear(channels, channels, bias=False)
-        self.w_q = nn.Linear(channels, 1, bias=False)
-        self.w_k = nn.Linear(channels, 1, bias=False)
+        self.w_self = RowLinear(channels, channels)
+        self.q = RowLinear(channels, channels, bias=False)
+        self.k = RowLinear(channels, channels, bias=False)
+        self.w_q = RowLinear(channels, 1, bias=False)
+        self.w_k = RowLinear(channels, 1, bias=False)
 
     def forward(self, x: torch.Tensor, candidates: list[torch.Tensor], present: list[torch.Tensor]):
         """x: [N, C]; candidates: per relation [N, C]; present: per relation [N] bool (has an incoming edge).
@@ -69,11 +71,11 @@ class TypeAttention(nn.Module):
         """
         z_self = self.w_self(x)
         z = torch.stack([z_self, *candidates], dim=1)  # [N, 1 + R, C]
-        scores = nn.functional.elu(self.w_k(self.k(z)).squeeze(-1) + self.w_q(self.q(z_self)))  # [N, 1 + R]
+        scores = elu(self.w_k(self.k(z)).squeeze(-1) + self.w_q(self.q(z_self)))  # [N, 1 + R]
         self_col = torch.ones(x.shape[0], 1, dtype=torch.bool, device=x.device)
         valid = torch.cat([self_col, torch.stack(present, dim=1)], dim=1) if present else self_col
         weights = torch.softmax(scores.masked_fill(~valid, float("-inf")), dim=1)
-        return nn.functional.elu((weights.unsqueeze(-1) * z).sum(1)), weights
+        return elu((weights.unsqueeze(-1) * z).sum(1)), weights
 
 
 class HeteroAttentionLayer(nn.Module):

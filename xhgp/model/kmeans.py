@@ -1,50 +1,72 @@
 """Batched k-means in torch: the sampled trajectories of every agent of a batch clustered at once.
 
-Replaces the reference's sklearn call per sample (dispatched through ray). Initialisation is k-means++ with a
-seeded generator; `iterations` Lloyd steps; empty clusters keep their previous centre.
+Replaces the reference's sklearn call per sample (dispatched through ray). Initialisation is k-means++ from
+per-row uniforms (each agent's own random stream, see `streams.py`); `iterations` Lloyd steps; empty clusters
+keep their previous centre.
+
+Every row is clustered on its own, with arithmetic that does not depend on the other rows: distances are
+computed from differences (`cdist` without its matrix-product path) and cluster sums are sequential
+`index_add`s, so an agent gets the same modes alone or in any batch.
 """
 
 from __future__ import annotations
 
 import torch
 
+from xhgp.model.streams import categorical
+
+
+def distances(x: torch.Tensor, centres: torch.Tensor) -> torch.Tensor:
+    """x [B, S, F], centres [B, k, F] -> [B, S, k] Euclidean distances, each from its own differences."""
+    return torch.cdist(x, centres, compute_mode="donot_use_mm_for_euclid_dist")
+
+
+def cluster_sums(values: torch.Tensor, assign: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """values [B, S, D] summed per cluster of `assign` [B, S]: (sums [B, k, D], counts [B, k]).
+    Differentiable in `values`."""
+    b, s, d = values.shape
+    index = (torch.arange(b, device=assign.device)[:, None] * k + assign).flatten()
+    sums = values.new_zeros(b * k, d).index_add(0, index, values.reshape(b * s, d))
+    counts = torch.bincount(index, minlength=b * k).to(values.dtype)
+    return sums.view(b, k, d), counts.view(b, k)
+
 
 def kmeans(
-    points: torch.Tensor, k: int, iterations: int, generator: torch.Generator
+    points: torch.Tensor, k: int, iterations: int, u: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """points: [B, S, F]. Returns (assignment [B, S] in 0..k-1, centres [B, k, F]); k <= S."""
+    """points: [B, S, F]; u: [B, k] uniforms in [0, 1) (row b: agent b's stream). Returns (assignment [B, S]
+    in 0..k-1, centres [B, k, F]); k <= S."""
     b, s, _ = points.shape
-    x = points.detach().cpu()  # seeded with a CPU generator, whatever the device of the points
-    first = torch.randint(s, (b,), generator=generator)
-    centres = [x[torch.arange(b), first]]
-    for _ in range(1, k):
-        d = torch.cdist(x, torch.stack(centres, 1)).min(-1).values ** 2  # [B, S]
-        weights = d + 1e-12
-        pick = torch.multinomial(weights / weights.sum(1, keepdim=True), 1, generator=generator).squeeze(1)
-        centres.append(x[torch.arange(b), pick])
+    x = points.detach().cpu()  # the seeding is drawn on the CPU, whatever the device of the points
+    u = u.cpu()
+    rows = torch.arange(b)
+    first = torch.minimum((u[:, 0] * s).long(), torch.tensor(s - 1))
+    centres = [x[rows, first]]
+    nearest = distances(x, centres[0].unsqueeze(1)).squeeze(2)  # [B, S]
+    for j in range(1, k):
+        pick = categorical(nearest**2 + 1e-12, u[:, j])
+        centres.append(x[rows, pick])
+        nearest = torch.minimum(nearest, distances(x, centres[-1].unsqueeze(1)).squeeze(2))
     c = torch.stack(centres, 1)
     for _ in range(iterations):
-        assign = torch.cdist(x, c).argmin(-1)  # [B, S]
-        one_hot = torch.nn.functional.one_hot(assign, k).to(x.dtype)  # [B, S, k]
-        counts = one_hot.sum(1)  # [B, k]
-        sums = torch.einsum("bsk,bsf->bkf", one_hot, x)
+        assign = distances(x, c).argmin(-1)  # [B, S]
+        sums, counts = cluster_sums(x, assign, k)
         c = torch.where(counts.unsqueeze(-1) > 0, sums / counts.clamp_min(1).unsqueeze(-1), c)
-    return torch.cdist(x, c).argmin(-1).to(points.device), c.to(points.device)
+    return distances(x, c).argmin(-1).to(points.device), c.to(points.device)
 
 
 def cluster_modes(
-    traj: torch.Tensor, k: int, iterations: int, generator: torch.Generator, probabilities: str = "fraction"
+    traj: torch.Tensor, k: int, iterations: int, u: torch.Tensor, probabilities: str = "fraction"
 ):
-    """traj: [B, S, 12, 2] sampled trajectories. Returns (modes [B, k, 12, 2] as cluster means of the full
-    trajectories (differentiable), probabilities [B, k])."""
+    """traj: [B, S, 12, 2] sampled trajectories; u: [B, k] uniforms for the seeding. Returns (modes
+    [B, k, 12, 2] as cluster means of the full trajectories (differentiable), probabilities [B, k])."""
     b, s = traj.shape[:2]
     features = traj[:, :, [2, 5, 8, 11]].flatten(2)  # 1.5 s, 3 s, 4.5 s, 6 s
-    assign, _ = kmeans(features, k, iterations, generator)
-    one_hot = torch.nn.functional.one_hot(assign, k).to(traj.dtype)  # [B, S, k]
-    counts = one_hot.sum(1)  # [B, k]
-    modes = torch.einsum("bsk,bstd->bktd", one_hot, traj) / counts.clamp_min(1)[:, :, None, None]
+    assign, _ = kmeans(features, k, iterations, u)
+    sums, counts = cluster_sums(traj.flatten(2), assign, k)
+    modes = (sums / counts.clamp_min(1).unsqueeze(-1)).view(b, k, *traj.shape[2:])
     if probabilities == "rank":
-        order = torch.argsort(counts, dim=1, descending=True)
+        order = torch.argsort(counts, dim=1, descending=True, stable=True)
         ranks = torch.empty_like(order)
         ranks.scatter_(1, order, torch.arange(1, k + 1).expand(b, k))
         probs = 1.0 / ranks.to(traj.dtype)

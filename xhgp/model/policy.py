@@ -12,9 +12,11 @@ import torch
 from torch import nn
 from torch_geometric.utils import softmax
 
+from xhgp.model.rowwise import RowLinear
+
 
 def _mlp(i: int, h: int) -> nn.Sequential:
-    return nn.Sequential(nn.Linear(i, h), nn.LeakyReLU(), nn.Linear(h, h), nn.LeakyReLU(), nn.Linear(h, 1))
+    return nn.Sequential(RowLinear(i, h), nn.LeakyReLU(), RowLinear(h, h), nn.LeakyReLU(), RowLinear(h, 1))
 
 
 class TraversalPolicy(nn.Module):

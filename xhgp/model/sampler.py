@@ -1,10 +1,12 @@
-"""Sampling lane-graph traversals from the policy with a seeded generator, de-duplicated with counts."""
+"""Sampling lane-graph traversals from the policy with per-sample random streams, de-duplicated with counts."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import torch
+
+from xhgp.model.streams import SampleStreams, categorical
 
 
 def option_table(num_nodes: int, edges: torch.Tensor, edge_log_p: torch.Tensor, goal_log_p: torch.Tensor):
@@ -29,13 +31,15 @@ def option_table(num_nodes: int, edges: torch.Tensor, edge_log_p: torch.Tensor, 
 
 
 def sample_traversals(init_mask: torch.Tensor, lane_batch: torch.Tensor, num_graphs: int, dest: torch.Tensor,
-                      prob: torch.Tensor, samples: int, max_steps: int, generator: torch.Generator):  # fmt: skip
+                      prob: torch.Tensor, samples: int, max_steps: int, streams: SampleStreams):  # fmt: skip
     """Sample `samples` traversals per graph, all graphs of the batch at once (lane nodes are grouped by graph,
     as PyG batches them). Returns sequences [B, S, max_steps] of node indices (-1 after the goal), and which
     graphs could start anywhere [B] (graphs without lane nodes cannot).
 
     A traversal starts on one of its graph's `init` nodes, uniformly (on the graph's first node when it has
-    none), then takes one policy step at a time until it picks the goal option or runs out of steps."""
+    none), then takes one policy step at a time until it picks the goal option or runs out of steps. Graph b's
+    uniforms come from `streams` row b ([S] for the starts, [S, max_steps] for the steps, drawn whether or not
+    a traversal is still walking), so its traversals do not depend on the other graphs of the batch."""
     init_mask, lane_batch = init_mask.cpu(), lane_batch.cpu()
     has_start = torch.bincount(lane_batch, minlength=num_graphs) > 0
     has_init = torch.zeros(num_graphs, dtype=torch.bool)
@@ -46,7 +50,8 @@ def sample_traversals(init_mask: torch.Tensor, lane_batch: torch.Tensor, num_gra
     starts = torch.nonzero(is_start).flatten()  # sorted, so grouped by graph
     count = torch.bincount(lane_batch[starts], minlength=num_graphs)
     offset = torch.cumsum(count, 0) - count
-    draw = torch.rand(num_graphs, samples, generator=generator)
+    draw = streams.uniform(samples)  # [B, S]
+    steps = streams.uniform(samples, max_steps).view(num_graphs * samples, max_steps)
     pick = offset[:, None] + torch.minimum((draw * count[:, None]).long(), (count - 1)[:, None])
 
     seq = torch.full((num_graphs * samples, max_steps), -1, dtype=torch.long)
@@ -56,7 +61,7 @@ def sample_traversals(init_mask: torch.Tensor, lane_batch: torch.Tensor, num_gra
         if walking.numel() == 0:
             break
         seq[walking, t] = current
-        choice = torch.multinomial(prob[current] + 1e-12, 1, generator=generator).squeeze(1)
+        choice = categorical(prob[current], steps[walking, t])
         nxt = dest[current, choice]
         going_on = nxt >= 0
         walking, current = walking[going_on], nxt[going_on]

@@ -2,8 +2,9 @@
 path attention -> latent-variable decoder -> k-means into K modes with probabilities.
 
 Input: a (batched) heterograph from `build_heterograph`. Every random draw (start nodes, traversals, z,
-k-means initialisation) comes from the `torch.Generator` passed to `forward`, so a forward is deterministic
-for a given seed.
+k-means initialisation) comes from the per-sample `SampleStreams` passed to `forward`, one stream per graph,
+so a graph's outputs depend on that graph and its stream only, never on the rest of the batch. (Training may
+pass one `torch.Generator` instead: per-graph streams are then spawned from it.)
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from xhgp.model.hetero_attention import HeteroAttentionLayer
 from xhgp.model.kmeans import cluster_modes
 from xhgp.model.policy import TraversalPolicy, behaviour_cloning_loss
 from xhgp.model.sampler import UniqueTraversals, option_table, sample_traversals, unique_traversals
+from xhgp.model.streams import SampleStreams
 
 
 @dataclass
@@ -88,11 +90,15 @@ class XHGP(nn.Module):
 
     # --- the whole forward ---------------------------------------------------------------------------------
     def forward(
-        self, batch: HeteroData, generator: torch.Generator, samples: int | None = None
+        self, batch: HeteroData, streams: SampleStreams | torch.Generator, samples: int | None = None
     ) -> ModelOutput:
         cfg = self.config
         samples = samples or (cfg.samples_train if self.training else cfg.samples_eval)
         num_graphs = int(batch.num_graphs) if hasattr(batch, "num_graphs") else 1
+        if isinstance(streams, torch.Generator):
+            streams = SampleStreams.spawn(streams, num_graphs)
+        if len(streams) != num_graphs:
+            raise ValueError(f"{len(streams)} random streams for a batch of {num_graphs} graphs")
         veh_ptr = (
             batch[VEHICLE].ptr if "ptr" in batch[VEHICLE] else torch.tensor([0, batch[VEHICLE].num_nodes])
         )
@@ -114,7 +120,7 @@ class XHGP(nn.Module):
 
         dest, prob = option_table(enc[LANE].shape[0], policy_edges, edge_log_p, goal_log_p)
         seq, _ = sample_traversals(
-            batch[LANE].init, lane_batch, num_graphs, dest, prob, samples, cfg.max_steps, generator
+            batch[LANE].init, lane_batch, num_graphs, dest, prob, samples, cfg.max_steps, streams
         )
         paths = unique_traversals(seq)  # on the CPU, like the sampling; the model's tensors may be elsewhere
         device = enc[LANE].device
@@ -125,8 +131,10 @@ class XHGP(nn.Module):
         path_focal = focal_enc[paths.graph.to(device)]
         ctx, _ = self.path_attention(path_focal, nodes, ~valid)
         contexts = torch.cat([ctx, path_focal], -1)[paths.inverse.flatten().to(device)]  # one row per sample
-        traj = self.decoder(contexts, generator).view(num_graphs, samples, 12, 2)
-        modes, probs = cluster_modes(traj, cfg.modes, cfg.kmeans_iterations, generator, cfg.probabilities)
+        z = streams.normal(samples, self.decoder.latent).view(num_graphs * samples, -1)
+        traj = self.decoder(contexts, z).view(num_graphs, samples, 12, 2)
+        seeding = streams.uniform(cfg.modes)
+        modes, probs = cluster_modes(traj, cfg.modes, cfg.kmeans_iterations, seeding, cfg.probabilities)
         return ModelOutput(modes, probs, edge_log_p, goal_log_p, policy_edges, seq, paths, attention)
 
 

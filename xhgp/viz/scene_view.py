@@ -7,18 +7,17 @@ future dashed, and optionally the heterograph's edges by type. Axes in metres: +
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.lines import Line2D
 from matplotlib.patches import Polygon as MplPolygon
 
-from xhgp.data.scene import AgentState, Scene
+from xhgp.data.geometry import agent_box
+from xhgp.data.scene import Scene
 from xhgp.viz.sample_view import COLOURS, agent_colour
 
 FLAG_STYLE = (  # per LANE_FLAGS index: marker, colour, label
@@ -36,22 +35,13 @@ EDGE_STYLE = {
 }
 
 
-def _direction(yaw: np.ndarray) -> np.ndarray:
-    """Unit vectors [..., 2] of Scene yaws (0 = +y, positive to the left)."""
-    return np.stack([-np.sin(yaw), np.cos(yaw)], axis=-1)
+HIGHLIGHT = "#e600e6"  # inserted or moved agents
+DROPPED = "#d62728"  # lane nodes an edit removed
 
 
-def agent_box(agent: AgentState) -> np.ndarray:
-    """[4, 2] corners of the agent's box now, agent frame."""
-    w, length = agent.size[0], agent.size[1]
-    fwd = _direction(np.asarray(agent.current_heading))
-    left = np.array([-fwd[1], fwd[0]])
-    c = agent.position
-    return np.array([c + fwd * length / 2 + left * w / 2, c + fwd * length / 2 - left * w / 2,
-                     c - fwd * length / 2 - left * w / 2, c - fwd * length / 2 + left * w / 2])  # fmt: skip
-
-
-def draw_lanes(ax: Axes, scene: Scene) -> None:
+def draw_lanes(ax: Axes, scene: Scene, label_ids: bool = False) -> None:
+    """Lane centrelines with direction arrows and flags; `label_ids` writes each node's id (as `drop_lanes:
+    {ids: [...]}` takes them) at its middle pose."""
     for node in scene.lanes:
         xy = node.poses[:, :2]
         ax.plot(xy[:, 0], xy[:, 1], color="#9a9a9a", lw=1.0, zorder=2)
@@ -59,10 +49,35 @@ def draw_lanes(ax: Axes, scene: Scene) -> None:
             mid = len(xy) // 2
             ax.annotate("", xy=xy[mid + 1], xytext=xy[mid], zorder=2,
                         arrowprops={"arrowstyle": "-|>", "color": "#9a9a9a", "lw": 0.8})  # fmt: skip
+        if label_ids:
+            ax.text(*xy[len(xy) // 2], str(node.node_id), fontsize=5.5, color="#555555", zorder=4,
+                    ha="center", va="bottom", clip_on=True)  # fmt: skip
         for k, (marker, colour, _) in enumerate(FLAG_STYLE):
             on = node.flags[:, k]
             if on.any():
                 ax.scatter(xy[on, 0], xy[on, 1], marker=marker, s=14, color=colour, zorder=3, linewidths=0)
+
+
+def draw_dropped_lanes(ax: Axes, base: Scene, edited: Scene) -> int:
+    """The lane nodes of `base` that `edited` no longer has, as faded red circles; returns how many."""
+    kept = {n.key for n in edited.lanes}
+    dropped = [n for n in base.lanes if n.key not in kept]
+    for node in dropped:
+        xy = node.poses[:, :2]
+        ax.scatter(
+            xy[::2, 0], xy[::2, 1], s=22, facecolors="none", edgecolors=DROPPED, alpha=0.45, lw=0.9, zorder=3
+        )
+    return len(dropped)
+
+
+def highlight_agents(ax: Axes, scene: Scene, ids) -> None:
+    """Outline the agents with these ids (inserted or moved by an edit) and write their ids."""
+    for agent in (scene.focal, *scene.agents):
+        if agent.instance_token in ids:
+            ax.add_patch(MplPolygon(agent_box(agent), closed=True, fc="none", ec=HIGHLIGHT, lw=2.0, zorder=9))
+            x, y = agent.position
+            ax.text(x + 1.2, y + 1.2, agent.instance_token[:14], fontsize=6.5, color=HIGHLIGHT, zorder=9,
+                    clip_on=True)  # fmt: skip
 
 
 def draw_agents(ax: Axes, scene: Scene, focal_colour: str = COLOURS["focal"]) -> None:
@@ -111,9 +126,10 @@ def draw_scene(
     extent=(-50.0, 50.0, -20.0, 80.0),
     title: str | None = None,
     legend: bool = True,
+    label_ids: bool = False,
 ) -> None:
     """Draw the Scene on `ax` (lanes, agents, histories, future, optionally the graph's edges)."""
-    draw_lanes(ax, scene)
+    draw_lanes(ax, scene, label_ids)
     draw_agents(ax, scene)
     if graph is not None:
         draw_edges(ax, scene, graph)
@@ -134,20 +150,31 @@ def draw_scene(
     )
 
 
-def scene_figure(scene: Scene, graph=None, extent=(-50.0, 50.0, -20.0, 80.0), title: str | None = None):
+def scene_figure(scene: Scene, graph=None, extent=(-50.0, 50.0, -20.0, 80.0), title: str | None = None,
+                 label_ids: bool = False):  # fmt: skip
     """A matplotlib (figure, axes) of the Scene; later figures add predictions on the same axes."""
     fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
-    draw_scene(ax, scene, graph, extent, title)
+    draw_scene(ax, scene, graph, extent, title, label_ids=label_ids)
     fig.tight_layout()
     return fig, ax
 
 
-def comparison_figure(factual: Scene, edited: Scene, title: str, extent=(-50.0, 50.0, -20.0, 80.0)):
-    """Factual and counterfactual Scenes side by side, same axes limits."""
-    fig, axes = plt.subplots(1, 2, figsize=(12, 6.5), dpi=100)
-    draw_scene(axes[0], factual, extent=extent, title="factual", legend=False)
-    draw_scene(axes[1], edited, extent=extent, title="counterfactual")
-    fig.suptitle(title, fontsize=10)
+def wrap_title(text: str, width: int = 110) -> str:
+    """Long provenance lines wrapped instead of cut off at the figure's edge."""
+    return "\n".join(textwrap.fill(line, width, subsequent_indent="    ") for line in text.splitlines())
+
+
+def comparison_figure(
+    factual: Scene, edited: Scene, title: str, edited_ids=(), extent=(-50.0, 50.0, -20.0, 80.0)
+):
+    """Factual and counterfactual Scenes side by side, same axes limits, lane node ids labelled; agents an
+    edit inserted or moved outlined, lane nodes it dropped as faded red circles."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 6.8), dpi=100)
+    draw_scene(axes[0], factual, extent=extent, title="factual", legend=False, label_ids=True)
+    draw_scene(axes[1], edited, extent=extent, title="counterfactual", label_ids=True)
+    draw_dropped_lanes(axes[1], factual, edited)
+    highlight_agents(axes[1], edited, set(edited_ids))
+    fig.suptitle(wrap_title(title), fontsize=9)
     fig.tight_layout()
     return fig, axes
 

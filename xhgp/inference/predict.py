@@ -1,0 +1,162 @@
+"""`predict_samples`: the single function from compiled inputs to typed `Prediction`s.
+
+A sample's prediction depends on its graph, the run seed and its stream key only: every sample draws from
+its own random stream, seeded by (run seed, stream key) (`xhgp.model.streams`), and the model's arithmetic
+is the same for a row wherever it sits in a batch. So `batch_size` changes speed, never numbers, and a
+counterfactual variant run with its factual sample's stream key sees the same random draws as the factual.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch_geometric.data import Batch, HeteroData
+from tqdm import tqdm
+
+from xhgp.data.scene import Scene
+from xhgp.errors import UserError
+from xhgp.graph import build_heterograph
+from xhgp.graph_schema import EDGE_TYPES, LANE, NODE_TYPES, PEDESTRIAN, PROX, SUCC, VEHICLE
+from xhgp.inference.prediction import EdgeWeights, LayerAttention, Prediction, TypeWeights
+from xhgp.model.streams import SampleStreams
+from xhgp.model.xhgp import XHGP, ModelOutput
+
+
+@dataclass(frozen=True)
+class InferenceInput:
+    """One sample to predict: its Scene, the graph the model sees (built from the Scene when None; a
+    graph-level edit passes its edited graph), and the key of its random stream (default: the Scene's
+    prediction token, so an edited copy of a sample keeps the factual sample's stream)."""
+
+    scene: Scene
+    graph: HeteroData | None = None
+    stream: str | None = None
+
+    @property
+    def stream_key(self) -> str:
+        return self.stream if self.stream is not None else self.scene.token
+
+
+def node_ids(scene: Scene) -> dict[str, list[str]]:
+    """Stable ids of the graph's nodes, in graph order, per node type (vehicle 0 is the focal agent)."""
+    return {
+        LANE: [n.key for n in scene.lanes],
+        VEHICLE: [scene.focal.instance_token, *(a.instance_token for a in scene.vehicles())],
+        PEDESTRIAN: [a.instance_token for a in scene.pedestrians()],
+    }
+
+
+def check_inputs(scene: Scene, graph: HeteroData) -> None:
+    """The graph must be the Scene's (same nodes) and finite everywhere; else one clear error."""
+    ids = node_ids(scene)
+    for nt in NODE_TYPES:
+        n = graph[nt].num_nodes or 0
+        if n != len(ids[nt]):
+            raise ValueError(f"sample {scene.token}: the graph has {n} {nt} nodes, its Scene {len(ids[nt])}")
+        if not torch.isfinite(graph[nt].x).all():
+            bad = sorted({ids[nt][int(i)] for i in torch.nonzero(~torch.isfinite(graph[nt].x))[:, 0]})
+            raise UserError(f"sample {scene.token}: non-finite {nt} features (NaN or inf) for {', '.join(bad[:5])}; "
+                            "an edit produced an impossible value - check its numbers")  # fmt: skip
+
+
+def predict_samples(model: XHGP, inputs: Sequence[InferenceInput | Scene], seed: int = 0,
+                    samples: int | None = None, batch_size: int = 32, progress: bool = False,
+                    desc: str = "predict") -> list[Prediction]:  # fmt: skip
+    """Predictions for `inputs` (Scenes or `InferenceInput`s), in order, `batch_size` graphs per forward."""
+    model.eval()
+    items = [i if isinstance(i, InferenceInput) else InferenceInput(i) for i in inputs]
+    device = next(model.parameters()).device
+    results: list[Prediction] = []
+    bar = tqdm(total=len(items), desc=desc, unit="sample", disable=not progress)
+    with torch.no_grad():
+        for start in range(0, len(items), max(1, batch_size)):
+            chunk = items[start : start + max(1, batch_size)]
+            graphs = [it.graph if it.graph is not None else build_heterograph(it.scene) for it in chunk]
+            for it, g in zip(chunk, graphs, strict=True):
+                check_inputs(it.scene, g)
+            batch = Batch.from_data_list(graphs).to(device)
+            streams = SampleStreams.for_tokens(seed, [it.stream_key for it in chunk])
+            out = model(batch, streams, samples=samples)
+            results += _split(out, batch.cpu(), [it.scene for it in chunk], seed)
+            bar.update(len(chunk))
+    bar.close()
+    return results
+
+
+def _groups(graph_of: np.ndarray, num_graphs: int) -> list[np.ndarray]:
+    """Per graph, the positions whose graph index is that graph (in their original order)."""
+    order = np.argsort(graph_of, kind="stable")
+    bounds = np.cumsum(np.bincount(graph_of, minlength=num_graphs))[:-1]
+    return np.split(order, bounds)
+
+
+def _split(out: ModelOutput, batch: HeteroData, scenes: list[Scene], seed: int) -> list[Prediction]:
+    """Per-graph Predictions from a batch's outputs (numpy and Python lists: no per-element tensor access)."""
+    num_graphs = len(scenes)
+    ptr = {nt: batch[nt].ptr.numpy() for nt in NODE_TYPES}
+    lane_graph = batch[LANE].batch.numpy()
+    src, dst = out.policy_edges.cpu().numpy()
+    edge_p, goal_p = out.edge_log_p.detach().cpu().exp().numpy(), out.goal_log_p.detach().cpu().exp().numpy()
+    edge_log_p, goal_log_p = out.edge_log_p.detach().cpu().numpy(), out.goal_log_p.detach().cpu().numpy()
+    policy_groups = _groups(lane_graph[src], num_graphs)
+    visited = torch.cat([batch[SUCC].visited, batch[PROX].visited]).numpy()
+    init, goal = batch[LANE].init.numpy(), batch[LANE].goal.numpy()
+    lane_groups = _groups(lane_graph, num_graphs)
+    edge_index = {et: batch[et].edge_index.numpy() for et in EDGE_TYPES}
+    edge_groups = {
+        et: _groups(batch[et[2]].batch.numpy()[edge_index[et][1]], num_graphs) for et in EDGE_TYPES
+    }
+    type_columns = {nt: ("self", *(et[1] for et in EDGE_TYPES if et[2] == nt)) for nt in (LANE, VEHICLE)}
+    attention = [({et: layer["object"][et].detach().cpu().numpy() for et in EDGE_TYPES},
+                  {nt: w.detach().cpu().numpy() for nt, w in layer["type"].items()}) for layer in out.attention]  # fmt: skip
+    samples = int(out.traversals.shape[1])
+    modes_all, probs_all = out.modes.detach().cpu().numpy(), out.probabilities.detach().cpu().numpy()
+    path_groups = _groups(out.paths.graph.numpy(), num_graphs)
+    sequences, counts = out.paths.sequences.numpy(), out.paths.counts.numpy()
+
+    predictions = []
+    for b, scene in enumerate(scenes):
+        ids = node_ids(scene)
+        lane_off = int(ptr[LANE][b])
+        lane_ids = ids[LANE]
+        mine, lanes = policy_groups[b], lane_groups[b]
+        local_src, local_dst = (src[mine] - lane_off).tolist(), (dst[mine] - lane_off).tolist()
+        edges_p = {
+            (lane_ids[s], lane_ids[d]): p
+            for s, d, p in zip(local_src, local_dst, edge_p[mine].tolist(), strict=True)
+        }
+        goals_p = dict(
+            zip([lane_ids[i] for i in (lanes - lane_off).tolist()], goal_p[lanes].tolist(), strict=True)
+        )
+        bc = -float(
+            edge_log_p[mine][visited[mine]].sum(dtype=np.float64)
+            + goal_log_p[lanes][goal[lanes]].sum(dtype=np.float64)
+        )
+        traversals = []
+        for row in path_groups[b]:
+            keys = tuple(lane_ids[n - lane_off] for n in sequences[row].tolist() if n >= 0)
+            if keys:
+                traversals.append((keys, int(counts[row])))
+        traversals.sort(key=lambda kc: (-kc[1], kc[0]))
+        starts = tuple(lane_ids[i - lane_off] for i in lanes[init[lanes]].tolist())
+        layers = []
+        for objects, types in attention:
+            edges = {}
+            for et in EDGE_TYPES:
+                rows = edge_groups[et][b]
+                ei = edge_index[et][:, rows]
+                s_ids, d_ids = ids[et[0]], ids[et[2]]
+                s_off, d_off = int(ptr[et[0]][b]), int(ptr[et[2]][b])
+                edges[et[1]] = EdgeWeights(tuple(s_ids[i] for i in (ei[0] - s_off).tolist()),
+                                           tuple(d_ids[i] for i in (ei[1] - d_off).tolist()),
+                                           objects[et][rows] if len(rows) else np.zeros(0, np.float32))  # fmt: skip
+            per_type = {nt: TypeWeights(tuple(ids[nt]), type_columns[nt], w[int(ptr[nt][b]) : int(ptr[nt][b + 1])])
+                        for nt, w in types.items()}  # fmt: skip
+            layers.append(LayerAttention(edges, per_type))
+        modes = modes_all[b]
+        predictions.append(Prediction(scene.token, seed, modes, scene.to_global(modes), probs_all[b], samples,
+                                      tuple(traversals), starts, edges_p, goals_p, tuple(layers), bc))  # fmt: skip
+    return predictions
