@@ -46,7 +46,7 @@ def load_document(path: str | Path, _chain: tuple[Path, ...] = ()) -> Source:
     """A scenario file with its `extends` chain resolved; each file is schema-checked on its own first."""
     path = Path(path)
     source = load_source(path)
-    problems = validate(source)
+    problems = validate(source, allow_refs=True)
     if problems:
         raise ScenarioError(problems)
     parent_name = source.data.get("extends")

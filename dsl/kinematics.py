@@ -1,14 +1,19 @@
 """Consistent derived features for edited or inserted histories: speed, acceleration, yaw rate from positions.
 
 Follows the devkit's definitions at 2 Hz: speed = |dp| / dt against the previous frame, acceleration = dv/dt,
-yaw rate = d(heading)/dt; 0 where there is no previous observed frame (the devkit returns NaN there).
+yaw rate = d(heading)/dt. The oldest observed frame has no previous one inside the history; where the
+devkit would use the frame before the window, the forward difference stands in (the speed of the next
+observed step, acceleration and yaw rate 0), so an edited agent does not seem to start from standstill.
+Only observed frames (mask True) are used; unobserved rows stay 0.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-DT = 0.5
+from xhgp.constants import FRAME_S, wrap_angle
+
+DT = FRAME_S
 
 
 def derived_history(xy: np.ndarray, heading: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -20,23 +25,31 @@ def derived_history(xy: np.ndarray, heading: np.ndarray, mask: np.ndarray) -> np
     for i in range(1, n):
         if mask[i] and mask[i - 1]:
             speed[i] = np.hypot(*(xy[i] - xy[i - 1])) / DT
-            out[i, 4] = np.remainder(heading[i] - heading[i - 1] + np.pi, 2 * np.pi) - np.pi
-            out[i, 4] /= DT
+            out[i, 4] = wrap_angle(heading[i] - heading[i - 1]) / DT
             if i >= 2 and mask[i - 2]:
                 out[i, 3] = (speed[i] - speed[i - 1]) / DT
+    valid = np.flatnonzero(mask)
+    if len(valid) >= 2 and valid[1] == valid[0] + 1:
+        speed[valid[0]] = speed[valid[1]]  # forward difference for the oldest observed frame
     out[:, 2] = speed
     return out
 
 
-def headings_from_motion(xy: np.ndarray, fallback: float) -> np.ndarray:
-    """Headings [n] (Scene convention: 0 along +y, positive left) along a path; `fallback` where it stands."""
+def headings_from_motion(xy: np.ndarray, fallback: float, mask: np.ndarray | None = None) -> np.ndarray:
+    """Headings [n] (Scene convention: 0 along +y, positive left) along a path of observed frames (all when
+    `mask` is None); `fallback` where it stands; 0 at unobserved frames."""
     n = len(xy)
-    out = np.full(n, fallback, dtype=float)
-    for i in range(n):
-        a, b = xy[max(i - 1, 0)], xy[min(i + 1, n - 1)]
+    mask = np.ones(n, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+    valid = np.flatnonzero(mask)
+    pts = xy[valid]
+    headings = np.full(len(valid), fallback, dtype=float)
+    for i in range(len(valid)):
+        a, b = pts[max(i - 1, 0)], pts[min(i + 1, len(valid) - 1)]
         d = b - a
         if np.hypot(*d) > 0.05:
-            out[i] = np.arctan2(-d[0], d[1])
+            headings[i] = np.arctan2(-d[0], d[1])
         elif i > 0:
-            out[i] = out[i - 1]
+            headings[i] = headings[i - 1]
+    out = np.zeros(n)
+    out[valid] = headings
     return out

@@ -49,8 +49,10 @@ def point_on_future(scene: Scene, t: float) -> tuple[np.ndarray, float]:
     return xy, yaw
 
 
-def walk_lanes(scene: Scene, start_xy: np.ndarray, start_yaw: float, distance: float, forward: bool):
-    """Walk `distance` metres along the lane graph from the node under (start_xy, start_yaw)."""
+def lane_polyline(scene: Scene, start_xy: np.ndarray, start_yaw: float, length: float, forward: bool):
+    """Poses [n, 3] along the lane graph from the node under (start_xy, start_yaw), at least `length` metres
+    where the graph goes that far (following the focal agent's recorded path where it can, else the
+    straightest successor / predecessor), starting at the pose nearest start_xy; None when no lane is under it."""
     nodes = lane_nodes_at(scene, start_xy, start_yaw)
     if not nodes:
         return None
@@ -61,7 +63,10 @@ def walk_lanes(scene: Scene, start_xy: np.ndarray, start_yaw: float, distance: f
     preds = predecessors(scene)
     poses = node.poses
     k = int(np.argmin(np.hypot(*(poses[:, :2] - start_xy).T)))
-    path = [poses[k:] if forward else poses[: k + 1][::-1]]
+    start = _projection(poses, k, start_xy)  # distances count from the agent, not from the nearest 1 m pose
+    point, f = start
+    rest = poses[math.floor(f) + 1 :] if forward else poses[: math.ceil(f)][::-1]
+    path = [np.concatenate([point[None], rest])]
     for _ in range(20):
         nxt = node.successors if forward else preds.get(node.node_id, [])
         if not nxt:
@@ -70,11 +75,45 @@ def walk_lanes(scene: Scene, start_xy: np.ndarray, start_yaw: float, distance: f
         node = scene.lanes[min(nxt, key=lambda i: (i not in on_path, abs(math.remainder(
             (scene.lanes[i].poses[0 if forward else -1, 2]) - heading, 2 * math.pi))))]  # fmt: skip
         path.append(node.poses if forward else node.poses[::-1])
-        if sum(len(p) for p in path) > distance + 25:
+        if sum(len(p) for p in path) > length + 25:
             break
-    pts = np.concatenate(path)
-    seg = np.hypot(*np.diff(pts[:, :2], axis=0).T)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
+    return np.concatenate(path)
+
+
+def _projection(poses: np.ndarray, k: int, xy: np.ndarray) -> tuple[np.ndarray, float]:
+    """The point of the polyline `poses` nearest `xy` on the segments around pose k: (pose [3] there, its
+    fractional index along the poses)."""
+    best = (poses[k].copy(), float(k))
+    best_d = float(np.hypot(*(poses[k, :2] - xy)))
+    for a in (k - 1, k):
+        if a < 0 or a + 1 >= len(poses):
+            continue
+        p, q = poses[a, :2], poses[a + 1, :2]
+        seg = q - p
+        length2 = float(seg @ seg)
+        if length2 < 1e-12:
+            continue
+        u = float(np.clip((xy - p) @ seg / length2, 0.0, 1.0))
+        point = p + u * seg
+        d = float(np.hypot(*(point - xy)))
+        if d < best_d:
+            best = (np.array([point[0], point[1], poses[a, 2]]), a + u)
+            best_d = d
+    return best
+
+
+def arclength(xy: np.ndarray) -> np.ndarray:
+    """[n] cumulative distance along a polyline [n, 2], from 0."""
+    return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+
+
+def walk_lanes(scene: Scene, start_xy: np.ndarray, start_yaw: float, distance: float, forward: bool):
+    """(position, lane heading) `distance` metres along the lane graph from the node under (start_xy,
+    start_yaw), or None when there is no lane there or it ends sooner."""
+    pts = lane_polyline(scene, start_xy, start_yaw, distance, forward)
+    if pts is None:
+        return None
+    s = arclength(pts[:, :2])
     if s[-1] < distance:
         return None
     xy = np.array([np.interp(distance, s, pts[:, 0]), np.interp(distance, s, pts[:, 1])])

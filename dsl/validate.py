@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from functools import cache
 from pathlib import Path
 
@@ -94,8 +95,15 @@ def _describe(error: jsonschema.ValidationError, source: Source) -> Problem:
     return source.problem(path, error.message)
 
 
-def validate(source: Source) -> list[Problem]:
-    """Every schema problem of the document (an empty list when it is valid)."""
+_WHOLE_REF = re.compile(r"^\$\{[A-Za-z_][A-Za-z0-9_]*\}$")
+
+
+def validate(source: Source, allow_refs: bool = False) -> list[Problem]:
+    """Every schema problem of the document (an empty list when it is valid).
+
+    With `allow_refs` (a file before its sweeps are expanded), a whole-value `${name}` is accepted wherever
+    a value stands - a token, a lane id, a number: each variant is validated again after substitution, with
+    the substituted, typed value."""
     if not isinstance(source.data, dict):
         return [
             source.problem(
@@ -109,6 +117,8 @@ def validate(source: Source) -> list[Problem]:
     seen = set()
     for error in sorted(_validator().iter_errors(source.data), key=lambda e: list(map(str, e.absolute_path))):
         for leaf in _leaf_errors(error):
+            if allow_refs and isinstance(leaf.instance, str) and _WHOLE_REF.match(leaf.instance):
+                continue
             p = _describe(leaf, source)
             key = (p.path, p.message, p.expected)
             if key not in seen:

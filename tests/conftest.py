@@ -83,3 +83,20 @@ def demo_tokens(demo_root) -> list[str]:
 @pytest.fixture(scope="session")
 def demo_scenes(demo_extractor, demo_tokens):
     return [demo_extractor.scene(t) for t in demo_tokens[::40]]
+
+
+def pytest_addoption(parser):
+    parser.addoption(
+        "--update-goldens",
+        action="store_true",
+        default=False,
+        help="rewrite tests/golden/*.json from the current reports instead of comparing with them",
+    )
+
+
+@pytest.fixture(scope="session")
+def shipped_runner(demo_cache):
+    """The runner with the shipped checkpoint on the demo town (one per test session)."""
+    from runner.run import Runner
+
+    return Runner.from_checkpoint()

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
-import subprocess
-import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -12,11 +13,22 @@ import pytest
 from xhgp.cli import main
 
 
-def _run(args: list[str], env_cache: Path) -> subprocess.CompletedProcess:
-    env = {"XHGP_CACHE": str(env_cache), "PATH": "/usr/bin:/bin", "HOME": str(env_cache)}
-    return subprocess.run(
-        [sys.executable, "-m", "xhgp.cli", *args], capture_output=True, text=True, env=env, check=False
-    )
+@dataclass
+class Completed:
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def _run(args: list[str], env_cache: Path) -> Completed:
+    """`xhgp ARGS` in this process (the demo_cache fixture points $XHGP_CACHE at the test cache)."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(args)
+        except SystemExit as exc:  # argparse's own errors
+            code = exc.code
+    return Completed(code, out.getvalue(), err.getvalue())
 
 
 def test_demo_writes_picture_and_summary(demo_cache, tmp_path):
@@ -28,6 +40,12 @@ def test_demo_writes_picture_and_summary(demo_cache, tmp_path):
     png = (tmp_path / "out" / "scene.png").read_bytes()
     assert png.startswith(b"\x89PNG") and len(png) > 20_000
     assert "# Dataset summary" in (tmp_path / "out" / "summary.md").read_text()
+    # the main job also runs the shipped paper scenarios: a report and a figure per scenario
+    reports = sorted((tmp_path / "out" / "scenarios").glob("*/report.json"))
+    assert [r.parent.name for r in reports] == ["bicycle-crosses-focal-path", "drop-lanes-on-gt-path",
+                                                 "stopped-vehicle-ahead", "vehicle-in-roundabout"]  # fmt: skip
+    assert all(list(r.parent.glob("*.png")) for r in reports)
+    assert "passed" in proc.stdout
 
 
 @pytest.mark.parametrize(
@@ -107,7 +125,7 @@ def test_extract_a_few_samples_then_resume(demo_cache, tmp_path):
     ("args", "message"),
     [
         (["extract", "--split", "test"], "unknown split 'test'"),
-        (["show", "--token", "abc_def"], "no such instance or sample"),
+        (["show", "--token", "abc_def"], "unknown prediction token 'abc_def'"),
         (["show", "--dataroot", "/nonexistent"], "does not exist"),
     ],
 )

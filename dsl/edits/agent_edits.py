@@ -11,12 +11,14 @@ import math
 from dataclasses import replace
 
 import numpy as np
+import shapely
 
 from dsl.context import EditContext
 from dsl.edits.registry import register, with_provenance
 from dsl.kinematics import derived_history, headings_from_motion
-from dsl.placement import _dir, frame_to_focal, place, point_on_future, walk_lanes
+from dsl.placement import _dir, arclength, frame_to_focal, lane_polyline, place, point_on_future, walk_lanes
 from dsl.selectors import resolve_agent, select
+from xhgp.constants import wrap_angle
 from xhgp.data.scene import AgentState, Scene
 
 TIMES = np.arange(-4, 1) * 0.5  # history frame times, s
@@ -130,7 +132,7 @@ def insert_agent(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
         )
         xy = src.history[:, :2] - src.position + pos + shift
     headings = headings_from_motion(xy, heading)
-    headings[-1] = heading if "stopped" in motion else headings[-1]
+    headings[-1] = heading if "stopped" in motion else headings[-1]  # fmt: skip
     agent = _state(token, category, xy, headings, size)
     ctx.moved.add(token)
     out = replace(scene, agents=(*scene.agents, agent))
@@ -157,21 +159,44 @@ def modify_trajectory(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
         raise ctx.fail((), "modify_trajectory needs at least one change",
                        expected="shift, rotate, scale_speed, shift_time, waypoints or cross_path_of")  # fmt: skip
     out = scene
+    notes: list[str] = []
     for agent in chosen:
-        mask = agent.history_mask.copy()
-        xy = agent.history[:, :2].copy()
-        now = agent.position.copy()
-        if "waypoints" in spec:
-            xy, mask = (
-                _waypoint_positions(scene, spec["waypoints"], ctx, ("waypoints",)),
-                np.ones(len(TIMES), bool),
-            )
-            now = xy[-1]
-        if "scale_speed" in spec:
-            s = float(spec["scale_speed"])
-            xy = now + s * (xy - now)
-        if "shift_time" in spec:
-            dt = ctx.grid_time(spec, "shift_time")
+        new = _modified(scene, agent, spec, ctx, notes)
+        if new is not agent:  # an identity change (shift 0, rotate 0, ...) leaves the agent as it was
+            out = _replace(out, agent, new)
+            ctx.moved.add(agent.instance_token)
+    names = ", ".join("focal" if a is scene.focal else a.instance_token[:12] for a in chosen)
+    detail = f" ({'; '.join(notes)})" if notes else ""
+    return with_provenance(out, ctx, "modify_trajectory", f"{'+'.join(changes)} on {names}{detail}")
+
+
+def _modified(scene: Scene, agent: AgentState, spec: dict, ctx: EditContext, notes: list[str]) -> AgentState:
+    """The agent after the changes of a modify_trajectory spec (the same object when nothing changes).
+
+    Shifts, rotations and speed scaling transform the recorded kinematics exactly (a shift keeps speeds,
+    accelerations, yaw rates and headings; a rotation turns the headings; a speed scale multiplies speeds and
+    accelerations); waypoints, time shifts and retiming recompute them from the new positions."""
+    mask = agent.history_mask.copy()
+    xy = agent.history[:, :2].copy()
+    kinematics = agent.history[:, 2:].copy()  # speed, acceleration, yaw rate
+    heading = agent.heading.copy()
+    now = agent.position.copy()
+    recompute = False
+    if "waypoints" in spec:
+        xy, mask = (
+            _waypoint_positions(scene, spec["waypoints"], ctx, ("waypoints",)),
+            np.ones(len(TIMES), bool),
+        )
+        now, recompute = xy[-1], True
+    if "scale_speed" in spec:
+        s = float(spec["scale_speed"])
+        if s != 1.0:
+            xy = np.where(mask[:, None], now + s * (xy - now), xy)
+            kinematics[:, :2] *= s
+            kinematics[:, 2] *= s > 0  # standing still: no turning
+    if "shift_time" in spec:
+        dt = ctx.grid_time(spec, "shift_time")
+        if dt != 0.0:
             vel = _velocity(agent)
             valid = np.flatnonzero(mask)
             t_obs = TIMES[valid]
@@ -179,48 +204,93 @@ def modify_trajectory(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
             xy = np.stack([np.interp(shifted, t_obs, xy[valid, k]) for k in range(2)], axis=1)
             xy += np.where(shifted[:, None] > 0, shifted[:, None] * vel, 0.0)  # beyond now: constant velocity
             xy += np.where(shifted[:, None] < t_obs[0], (shifted[:, None] - t_obs[0]) * vel, 0.0)
-            now = xy[-1]
-        if "rotate" in spec:
-            a = ctx.quantity(spec, "rotate", "angle")
+            now, recompute = xy[-1], True
+    if "rotate" in spec:
+        a = ctx.quantity(spec, "rotate", "angle")
+        if a != 0.0:
             c, s_ = math.cos(a), math.sin(a)
             d = xy - now
             xy = now + np.stack([c * d[:, 0] - s_ * d[:, 1], s_ * d[:, 0] + c * d[:, 1]], axis=1)
-        if "shift" in spec:
-            sh = spec["shift"]
-            delta = np.array([ctx.quantity(sh, k, "length", 0.0, ("shift",)) for k in ("x", "y")])
-            if sh.get("frame", "focal") != "focal":
-                origin, _ = frame_to_focal(scene, sh["frame"], np.zeros(2), 0.0, ctx, ("shift", "frame"))
-                moved, _ = frame_to_focal(scene, sh["frame"], delta, 0.0, ctx, ("shift", "frame"))
-                delta = moved - origin
+            heading = np.where(mask, wrap_angle(heading + a), 0.0)
+    if "shift" in spec:
+        sh = spec["shift"]
+        delta = np.array([ctx.quantity(sh, k, "length", 0.0, ("shift",)) for k in ("x", "y")])
+        if sh.get("frame", "focal") != "focal":
+            origin, _ = frame_to_focal(scene, sh["frame"], np.zeros(2), 0.0, ctx, ("shift", "frame"))
+            moved, _ = frame_to_focal(scene, sh["frame"], delta, 0.0, ctx, ("shift", "frame"))
+            delta = moved - origin
+        if np.any(delta != 0.0):
             xy = xy + delta
-        if "cross_path_of" in spec:
-            target_ref = resolve_agent(scene, spec["cross_path_of"]["agent"], ctx, ("cross_path_of", "agent"))
-            if target_ref is not scene.focal:
-                raise ctx.fail(
-                    ("cross_path_of", "agent"),
-                    "only the focal agent has a recorded path in a Scene",
-                    expected="focal",
-                )
-            if agent is scene.focal:
-                raise ctx.fail(("agents",), "the focal agent cannot cross its own path")
-            t = ctx.grid_time(spec["cross_path_of"], "at", rel=("cross_path_of",))
-            if not 0.0 < t <= 6.0:
-                raise ctx.fail(
-                    ("cross_path_of", "at"),
-                    "time outside the recorded future",
-                    expected="0 s < t <= 6 s",
-                    found=f"{t} s",
-                )
+    if "cross_path_of" in spec:
+        target_ref = resolve_agent(scene, spec["cross_path_of"]["agent"], ctx, ("cross_path_of", "agent"))
+        if target_ref is not scene.focal:
+            raise ctx.fail(("cross_path_of", "agent"), "only the focal agent has a recorded path in a Scene",
+                           expected="focal")  # fmt: skip
+        if agent is scene.focal:
+            raise ctx.fail(("agents",), "the focal agent cannot cross its own path")
+        t = ctx.grid_time(spec["cross_path_of"], "at", rel=("cross_path_of",))
+        if not 0.0 < t <= 6.0:
+            raise ctx.fail(("cross_path_of", "at"), "time outside the recorded future", expected="0 s < t <= 6 s",
+                           found=f"{t} s")  # fmt: skip
+        if spec["cross_path_of"].get("method", "translate") == "retime":
+            xy, speed = _retimed_to_cross(scene, agent, xy, mask, t, ctx)
+            notes.append(f"retimed along its own path to {speed:.1f} m/s")
+            recompute = True
+        else:
             vel = (xy[-1] - xy[-2]) / 0.5 if mask[-1] and mask[-2] else _velocity(agent)
             if np.hypot(*vel) < 0.3:
                 raise ctx.fail(("agents",), f"agent {agent.instance_token[:12]} is standing still, so no shift makes it cross",
-                               suggestion="insert_agent with waypoints, or scale_speed first")  # fmt: skip
+                               suggestion="method: retime, insert_agent with waypoints, or scale_speed first")  # fmt: skip
             target, _ = point_on_future(scene, t)
             xy = xy + (target - (xy[-1] + t * vel))  # its constant-velocity position at t lands on the path
-        headings = headings_from_motion(np.where(mask[:, None], xy, xy[-1]), agent.current_heading)
-        new = AgentState(agent.instance_token, agent.category, agent.node_type, derived_history(xy, headings, mask), mask,
-                         np.where(mask, headings, 0.0), agent.size)  # fmt: skip
-        out = _replace(out, agent, new)
-        ctx.moved.add(agent.instance_token)
-    names = ", ".join("focal" if a is scene.focal else a.instance_token[:12] for a in chosen)
-    return with_provenance(out, ctx, "modify_trajectory", f"{'+'.join(changes)} on {names}")
+    if recompute:
+        heading = headings_from_motion(xy, agent.current_heading, mask)
+        history = derived_history(xy, heading, mask)
+    else:
+        history = np.concatenate(
+            [np.where(mask[:, None], xy, 0.0), np.where(mask[:, None], kinematics, 0.0)], axis=1
+        )
+    if (np.array_equal(history, agent.history) and np.array_equal(mask, agent.history_mask)
+            and np.array_equal(heading, agent.heading)):  # fmt: skip
+        return agent
+    return AgentState(
+        agent.instance_token, agent.category, agent.node_type, history, mask, heading, agent.size
+    )
+
+
+CROSS_SEARCH_M = 80.0  # how far ahead along its own path an agent may meet the focal agent's path
+
+
+def _retimed_to_cross(scene: Scene, agent: AgentState, xy: np.ndarray, mask: np.ndarray, t: float,
+                      ctx: EditContext) -> tuple[np.ndarray, float]:  # fmt: skip
+    """History positions [5, 2] of `agent` moving at the constant speed along its own path (its lane ahead,
+    its recorded positions behind) that brings it from where it is now to the first point where that path
+    crosses the focal agent's recorded path, at time t; and that speed (m/s)."""
+    valid = np.flatnonzero(mask)
+    now = xy[valid[-1]]
+    heading = agent.current_heading
+    lane = lane_polyline(scene, now, heading, CROSS_SEARCH_M, forward=True)
+    if lane is not None and len(lane) > 1:
+        ahead = np.concatenate([now[None], lane[:, :2]])
+    else:  # no lane under it (a pedestrian, say): straight on along its heading
+        ahead = now + np.outer(np.linspace(0.0, CROSS_SEARCH_M, 81), _dir(heading))
+    own = shapely.LineString(ahead)
+    focal_path = shapely.LineString(np.concatenate([np.zeros((1, 2)), scene.focal.future]))
+    crossing = own.intersection(focal_path)
+    name = agent.instance_token[:12]
+    if crossing.is_empty:
+        raise ctx.fail(("cross_path_of",), f"the path of {name} ahead ({'its lane' if lane is not None else 'straight on'}, "
+                       f"{CROSS_SEARCH_M:g} m) never crosses the focal agent's recorded path",
+                       suggestion="method: translate (moves the agent onto the path), or another agent")  # fmt: skip
+    distance = min(own.project(shapely.Point(p)) for p in shapely.get_coordinates(crossing))
+    speed = distance / t
+    past = xy[valid][::-1]  # now first, then back in time along its recorded positions
+    if len(past) >= 2 and np.hypot(*(past[-1] - past[-2])) > 1e-3:
+        back = (past[-1] - past[-2]) / np.hypot(*(past[-1] - past[-2]))
+    else:
+        back = -_dir(heading)
+    behind = np.concatenate([past, past[-1] + np.outer(np.linspace(1.0, 200.0, 200), back)])
+    s = arclength(behind)
+    walked = speed * -TIMES  # metres behind "now" at each history time
+    out = np.stack([np.interp(walked, s, behind[:, 0]), np.interp(walked, s, behind[:, 1])], axis=1)
+    return out, speed

@@ -18,6 +18,8 @@ from xhgp.data.traversal import ground_truth_traversal
 
 def keep_lanes(scene: Scene, keep: set[int]) -> Scene:
     """The Scene with only the lane nodes in `keep`, renumbered 0..n-1, traversal labels recomputed."""
+    if keep >= {n.node_id for n in scene.lanes}:
+        return scene  # nothing dropped: the same lanes, ids and labels
     kept = [n for n in scene.lanes if n.node_id in keep]
     new_id = {n.node_id: i for i, n in enumerate(kept)}
     lanes = tuple(

@@ -1,5 +1,5 @@
 """Edits that degrade what the model observes: `agent_recall` (random masking of history frames of agents
-interacting with the focal agent, the paper's Table 3) and `history_noise` (Gaussian position noise)."""
+interacting with the focal agent, the paper's Table 3: a frame kept keeps its recorded values) and `history_noise` (Gaussian position noise)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,6 @@ import numpy as np
 
 from dsl.context import EditContext
 from dsl.edits.registry import register, with_provenance
-from dsl.kinematics import derived_history
 from dsl.selectors import select
 from xhgp.data.scene import AgentState, Scene
 from xhgp.graph_schema import INTERACTION_RADIUS_M
@@ -42,7 +41,11 @@ def agent_recall(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
         if not keep.any():
             gone += 1  # nothing observed: the agent is not in the graph at all
             continue
-        history = derived_history(a.history[:, :2], a.heading, keep)
+        if np.array_equal(keep, a.history_mask):
+            agents.append(a)  # every frame kept: the agent as it was
+            continue
+        # a missed frame is missing; the frames still observed keep what the tracker measured at them
+        history = np.where(keep[:, None], a.history, 0.0)
         agents.append(replace(a, history=history, history_mask=keep, heading=np.where(keep, a.heading, 0.0)))
     out = replace(scene, agents=tuple(agents))
     return with_provenance(out, ctx, "agent_recall", f"recall {p:.3g}: masked {masked} of {frames} frames of "
@@ -55,6 +58,8 @@ def history_noise(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
     if std < 0:
         raise ctx.fail(("std",), "std must be >= 0", found=str(std))
     targets = select(scene, spec["agents"], ctx, ("agents",)) if "agents" in spec else list(scene.agents)
+    if std == 0:  # no noise: the Scene as it was
+        return with_provenance(scene, ctx, "history_noise", f"std 0 m on {len(targets)} agents' positions")
     ids = {id(a) for a in targets}
     rng = ctx.rng()
 

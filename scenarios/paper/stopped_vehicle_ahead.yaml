@@ -1,10 +1,12 @@
 # yaml-language-server: $schema=../../dsl/schema/scenario-1.schema.json
-# The paper's second counterfactual: a fictitious vehicle stopped in front of the focal car.
+# The paper's second counterfactual: a fictitious vehicle stopped in front of the focal car. The paper's model
+# slows down behind it.
 version: 1
 name: stopped-vehicle-ahead
 description: A car stopped 12 m ahead of the focal car, on its lane.
 scene: {token: ddc989004eb890ae55b3187e929ab47e_e1e5e821781ef19658655311b68d83a5}
 seed: 7
+model_seed: 0
 edits:
   - op: insert_agent
     id: stopped_car
@@ -12,3 +14,28 @@ edits:
     placement:
       ahead_of: {agent: focal, distance: 12 m, along: lane}
     motion: {stopped: true}
+expect:
+  - name: the predictions slow down
+    quantity: mean_speed
+    at: 6 s
+    of: relative_change
+    below: -30 %
+    beyond_noise: true
+  - name: most modes are slower than their factual match at 6 s
+    quantity: slower_modes
+    at: 6 s
+    at_least: 6
+    known_failure: only 5 of the 10 matched modes are 0.5 m/s or more slower at 6 s (the mean speed falls 75 %)
+  - name: stopping gains probability
+    quantity: manoeuvre_probability
+    manoeuvre: stop
+    of: change
+    above: 20 %
+    beyond_noise: true
+  - name: no likely mode drives through the stopped car
+    quantity: clearance
+    agents: {token: stopped_car}
+    min_probability: 10 %
+    at_least: 0.5 m
+    known_failure: >-
+      the shipped checkpoint slows down but its most probable modes still end inside the stopped car's box

@@ -5,6 +5,7 @@ name: vehicle-in-roundabout
 description: A car on the focal car's recorded path 2 s ahead, driving at 3 m/s.
 scene: {token: 3d3d51e1c205dbdcbc0744e0bf1d153b_f91db2e566335846a9389b6b84ce2f42}
 seed: 7
+model_seed: 0
 edits:
   - op: insert_agent
     id: slow_car
@@ -12,3 +13,13 @@ edits:
     placement:
       on_path_of: {agent: focal, at: 2 s}
     motion: {constant_speed: 3 m/s}
+expect:
+  - name: the predictions slow down behind the slow car
+    quantity: mean_speed
+    at: 6 s
+    of: relative_change
+    below: -10 %
+    beyond_noise: true
+    known_failure: >-
+      the shipped checkpoint predicts the focal car faster, not slower, behind the slow car (+17 % at 6 s with
+      consistent kinematics of the inserted car; -30 % when its oldest frame read 0 m/s, before issue 12's fix)

@@ -43,3 +43,9 @@ def open_nuscenes(
         raise UserError(f"dataroot {root}, version {version}: a table is not valid JSON ({exc})") from exc
     except (KeyError, IndexError, AssertionError) as exc:
         raise UserError(f"dataroot {root}, version {version}: tables are inconsistent ({exc!r})") from exc
+
+
+def map_name_of_sample(nusc: NuScenes, sample_token: str) -> str:
+    """The map (log location) a sample was recorded on."""
+    scene = nusc.get("scene", nusc.get("sample", sample_token)["scene_token"])
+    return nusc.get("log", scene["log_token"])["location"]

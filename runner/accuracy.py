@@ -1,0 +1,38 @@
+"""Accuracy of one prediction against the recorded future, with nuscenes-devkit's own metric classes
+(`MinADEK`, `MinFDEK`, `MissRateTopK` at 2 m, and the off-road rate through `LightOffRoadRate`, which gives
+the stock metric's numbers), in global coordinates as the devkit scores them.
+
+An edit can make the recorded future no longer the right answer (a car stopped on the focal path): these
+numbers then measure distance to what happened in the factual world, not error.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from nuscenes.eval.prediction.data_classes import Prediction as DevkitPrediction
+from nuscenes.prediction import PredictHelper
+
+from xhgp.data.scene import Scene
+from xhgp.inference import Prediction
+from xhgp.metrics.offroad import light_prediction_config
+
+ACCURACY_METRICS = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "minFDE_1", "OffRoadRate")
+
+
+class AccuracyScorer:
+    """Scores Predictions of one dataset (the off-road raster of its maps is built once)."""
+
+    def __init__(self, helper: PredictHelper) -> None:
+        self.metrics = {m.name: m for m in light_prediction_config(helper).metrics}
+
+    def score(self, scene: Scene, prediction: Prediction) -> dict[str, float]:
+        """{metric name: value} for one sample; the ground truth is the Scene's recorded future."""
+        truth = scene.to_global(scene.focal.future)
+        ours = DevkitPrediction(scene.instance_token, scene.sample_token, prediction.modes_global,
+                                prediction.probabilities.astype(float))  # fmt: skip
+        ade = self.metrics["MinADEK"](truth, ours)[0]  # k = 1, 5, 10
+        fde = self.metrics["MinFDEK"](truth, ours)[0]
+        miss = self.metrics["MissRateTopK_2"](truth, ours)[0]
+        off = np.asarray(self.metrics["OffRoadRate"](truth, ours)).ravel()
+        return {"minADE_5": float(ade[1]), "minADE_10": float(ade[2]), "MissRate_5": float(miss[1]),
+                "MissRate_10": float(miss[2]), "minFDE_1": float(fde[0]), "OffRoadRate": float(off[0])}  # fmt: skip

@@ -1,0 +1,226 @@
+"""Evaluating a file's expectations (`dsl.expectations`) on one variant's factual and counterfactual results.
+
+Each expectation reads one quantity of the factual or the counterfactual prediction (or their change, or
+relative change), or a quantity comparing the two (mass moved, route change, slower modes, identical);
+compares it with its threshold; and reports the spread the same quantity shows between the factual
+prediction and the factual scene predicted at the noise seeds, so that an effect can be told from sampling.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dsl.context import EditContext, EditFailed
+from dsl.expectations import QUANTITIES, Expectation
+from dsl.placement import frame_to_focal
+from dsl.selectors import select
+from dsl.source import Source
+from dsl.units import quantity
+from runner.measures import clearance
+from runner.results import Diff, ExpectationResult, PredictionSummary
+from xhgp.constants import FRAME_S
+from xhgp.data.scene import Scene
+
+
+class NotMeasurable(Exception):
+    """The expectation cannot be evaluated on this variant (its message says why)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Side:
+    """One prediction as expectations see it: its summary, and the Scene it was made on."""
+
+    summary: PredictionSummary
+    scene: Scene
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """Everything a variant's expectations may read."""
+
+    source: Source
+    variant_id: str
+    factual: Side
+    counterfactual: Side
+    diff: Diff
+    noise: tuple[tuple[Side, Diff], ...]  # (factual at a noise seed, its diff against the run seed's factual)
+
+
+def evaluate(expectation: Expectation, ev: Evaluation) -> ExpectationResult:
+    """The result of one (possibly combined) expectation."""
+    result = _evaluate(expectation, ev)
+    if expectation.known_failure:
+        if result.status == "failed":
+            return _with(result, status="known failure", message=expectation.known_failure)
+        if result.status == "passed":
+            return _with(result, status="unexpectedly passed",
+                         message=f"declared a known failure ({expectation.known_failure}) but it held")  # fmt: skip
+    return result
+
+
+def _with(result: ExpectationResult, **changes) -> ExpectationResult:
+    return ExpectationResult(**{**result.__dict__, **changes})
+
+
+def _evaluate(e: Expectation, ev: Evaluation) -> ExpectationResult:
+    if e.combine:
+        parts = tuple(_evaluate(p, ev) for p in e.parts)
+        if any(p.status == "error" for p in parts):
+            status = "error"
+        else:
+            holds = [p.status == "passed" for p in parts]
+            status = "passed" if (any(holds) if e.combine == "any" else all(holds)) else "failed"
+        return ExpectationResult(e.name, e.where, status, e.describe(), None, e.combine, parts=parts)
+    try:
+        measured, noise = _measure(e, ev)
+    except NotMeasurable as exc:
+        return ExpectationResult(
+            e.name, e.where, "error", e.describe(), None, e.threshold_text, message=str(exc)
+        )
+    holds = _compare(e, measured)
+    if e.beyond_noise is not None:
+        beyond = abs(measured) > noise
+        holds = holds and (beyond if e.beyond_noise else not beyond)
+    return ExpectationResult(e.name, e.where, "passed" if holds else "failed", e.describe(), measured,
+                             e.threshold_text, noise)  # fmt: skip
+
+
+def _compare(e: Expectation, value: float) -> bool:
+    if e.comparison is None:  # identical_to_factual
+        return bool(value)
+    name, threshold = e.comparison
+    if name == "below":
+        return value < threshold
+    if name == "above":
+        return value > threshold
+    if name == "at_most":
+        return value <= threshold
+    if name == "at_least":
+        return value >= threshold
+    low, high = threshold
+    return low <= value <= high
+
+
+def _measure(e: Expectation, ev: Evaluation) -> tuple[float, float]:
+    """(the measured value, the noise floor of the same value)."""
+    spec = QUANTITIES[e.quantity]
+    if spec.pairwise:
+        value = _pairwise(e, ev.diff)
+        noise = max((abs(_pairwise(e, d)) for _, d in ev.noise), default=0.0)
+        return value, noise
+    f, c = _single(e, ev.factual, ev), _single(e, ev.counterfactual, ev)
+    noise_values = [_single(e, side, ev) for side, _ in ev.noise]
+    if e.of == "factual":
+        return f, max((abs(v - f) for v in noise_values), default=0.0)
+    if e.of == "counterfactual":
+        return c, max((abs(v - f) for v in noise_values), default=0.0)
+    if e.of == "change":
+        return c - f, max((abs(v - f) for v in noise_values), default=0.0)
+    if f == 0:
+        raise NotMeasurable("the relative change of a quantity whose factual value is 0 is undefined")
+    return (c - f) / abs(f), max((abs(v - f) / abs(f) for v in noise_values), default=0.0)
+
+
+def _step(e: Expectation) -> int:
+    return round(e.args["at"] / FRAME_S) - 1
+
+
+def _pairwise(e: Expectation, d: Diff) -> float:
+    if e.quantity == "slower_modes":
+        return float(d.slower_modes[_step(e)])
+    if e.quantity == "mass_moved":
+        return d.mass_moved
+    if e.quantity == "route_change":
+        return d.route_tv
+    return float(d.identical)  # identical_to_factual
+
+
+ACCURACY_NAMES = {
+    "min_ade": "minADE_{k}",
+    "miss_rate": "MissRate_{k}",
+    "min_fde": "minFDE_1",
+    "off_road_rate": "OffRoadRate",
+}
+
+
+def _single(e: Expectation, side: Side, ev: Evaluation) -> float:
+    s = side.summary
+    q = e.quantity
+    if q == "mean_speed":
+        return float(s.mean_speed[_step(e)])
+    if q in ACCURACY_NAMES:
+        return s.accuracy[ACCURACY_NAMES[q].format(k=e.args.get("k", 1))]
+    if q == "manoeuvre_probability":
+        m = e.args["manoeuvre"]
+        return s.manoeuvres["left"] + s.manoeuvres["right"] if m == "turn" else s.manoeuvres[m]
+    if q == "route_probability":
+        lanes = selected_lanes(e, ev)
+        ending = bool(e.args.get("ending", False))
+        return float(sum(p for route, p in s.traversals.routes.items()
+                         if (route[-1] in lanes if ending else lanes & set(route))))  # fmt: skip
+    if q == "clearance":
+        agents = _selected_agents(e, ev)
+        keep = s.probabilities >= e.args.get("min_probability", 0.0)
+        if not keep.any():
+            raise NotMeasurable("no mode is as probable as min_probability")
+        return float(min(clearance(s.modes[keep], a).min() for a in agents))
+    raise NotMeasurable(f"unknown quantity {q!r}")
+
+
+def _context(e: Expectation, ev: Evaluation) -> EditContext:
+    return EditContext(ev.source, e.path, 0, ev.variant_id)
+
+
+def _problem_text(ctx: EditContext) -> str:
+    return (
+        "; ".join(f"{p.message}" + (f" ({p.found})" if p.found else "") for p in ctx.problems)
+        or "cannot resolve"
+    )
+
+
+def _selected_agents(e: Expectation, ev: Evaluation) -> list:
+    ctx = _context(e, ev)
+    try:
+        return select(ev.counterfactual.scene, e.args["agents"], ctx, ("agents",), allow_focal=False)
+    except EditFailed:
+        raise NotMeasurable(f"agents: {_problem_text(ctx)}") from None
+
+
+def selected_lanes(e: Expectation, ev: Evaluation) -> set[str]:
+    """Lane-record tokens chosen by the expectation's `lanes:` (every given predicate must hold)."""
+    spec = e.args["lanes"]
+    scene = ev.factual.scene
+    records = {n.source_token for n in scene.lanes} | {n.source_token for n in ev.counterfactual.scene.lanes}
+    chosen = set(records)
+    if "tokens" in spec:
+        picked = set()
+        for ref in spec["tokens"]:
+            token = ref.rsplit(":", 1)[0] if ":" in ref else ref
+            matches = [r for r in records if r == token] or [r for r in records if r.startswith(token)]
+            if len(matches) != 1:
+                raise NotMeasurable(f"lanes.tokens: {ref!r} matches {len(matches)} lanes of the scene")
+            picked.add(matches[0])
+        chosen &= picked
+    path = [scene.lanes[i].source_token for i in scene.traversal.node_sequence]
+    if spec.get("on_focal_path") or spec.get("last_on_focal_path"):
+        if not path:
+            raise NotMeasurable("the focal agent's recorded path is on no lane node")
+        chosen &= set(path) if spec.get("on_focal_path") else {path[-1]}
+    if "near" in spec:
+        near = spec["near"]
+        ctx = _context(e, ev)
+        try:
+            xy = np.array([quantity(near["x"], "length"), quantity(near["y"], "length")])
+            xy, _ = frame_to_focal(
+                scene, near.get("frame", "focal"), xy, 0.0, ctx, ("lanes", "near", "frame")
+            )
+        except EditFailed:
+            raise NotMeasurable(f"lanes.near: {_problem_text(ctx)}") from None
+        radius = quantity(near["distance"], "length")
+        close = {n.source_token for n in scene.lanes if np.min(np.hypot(*(n.poses[:, :2] - xy).T)) <= radius}
+        chosen &= close
+    if not chosen:
+        raise NotMeasurable("lanes: the selector chooses no lane of the scene")
+    return chosen

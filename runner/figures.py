@@ -1,0 +1,25 @@
+"""One PNG per variant: the factual and counterfactual predictions side by side (`xhgp.viz`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from runner.results import RunResult
+from xhgp.viz.counterfactual_view import render_counterfactual
+
+
+def variant_figures(result: RunResult, out_dir: Path) -> dict[str, str]:
+    """Write `<name>-<variant id>.png` into out_dir for every predicted variant; {variant id: file name}."""
+    written = {}
+    for v in result.variants:
+        if v.summary is None or v.scene is None:
+            continue
+        factual = result.sample(v.token).factual
+        noise = result.sample(v.token).noise.spread
+        title = (f"{result.name} [{v.label}]  mass moved {v.diff.mass_moved:.2f} (noise {noise.get('mass_moved', 0):.2f}), "
+                 f"speed at 6 s {factual.mean_speed[-1]:.1f} -> {v.summary.mean_speed[-1]:.1f} m/s\n" + "\n".join(v.provenance))  # fmt: skip
+        name = f"{result.name}-{v.id}.png"
+        render_counterfactual(out_dir / name, v.factual_scene, v.scene, factual.modes, factual.probabilities,
+                              v.summary.modes, v.summary.probabilities, v.edited_agents, title)  # fmt: skip
+        written[v.id] = name
+    return written

@@ -1,0 +1,186 @@
+"""The runner's typed results: a summary per prediction, the factual-vs-counterfactual diff, expectation
+results, one `VariantResult` per variant and the `RunResult` of a scenario file.
+
+Arrays are numpy (shapes in the field comments); ids are stable ids (lane `token:piece`, agent instance
+token or inserted id), never graph indices. `runner.report` turns these into the published JSON.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from runner.measures import Traversals
+from xhgp.data.scene import Scene
+
+
+@dataclass(frozen=True, eq=False)
+class PredictionSummary:
+    """What the runner reads off one prediction.
+
+    modes [K, 12, 2] m agent frame; probabilities [K]; mode_speeds [K, 12] m/s; mean_speed [12] m/s
+    (probability-weighted); manoeuvres: probability per manoeuvre; mode_manoeuvres [K]; accuracy: devkit
+    metrics against the recorded future; traversals: route / end lane / lane / node distributions;
+    start_policy: {start node: {option: p}}; attention: per layer {"type": {...}, "incoming": [...]};
+    bc_loss: -log-likelihood of the Scene's recorded traversal.
+    """
+
+    modes: np.ndarray
+    probabilities: np.ndarray
+    mode_speeds: np.ndarray
+    mean_speed: np.ndarray
+    manoeuvres: dict[str, float]
+    mode_manoeuvres: tuple[str, ...]
+    accuracy: dict[str, float]
+    traversals: Traversals
+    start_policy: dict[str, dict[str, float]]
+    attention: list[dict]
+    bc_loss: float
+
+
+@dataclass(frozen=True)
+class ModePair:
+    """A counterfactual mode matched to a factual one (Hungarian assignment on ADE). Distances in metres."""
+
+    factual: int
+    counterfactual: int
+    ade: float
+    fde: float
+    p_factual: float
+    p_counterfactual: float
+
+    @property
+    def dp(self) -> float:
+        return self.p_counterfactual - self.p_factual
+
+
+@dataclass(frozen=True, eq=False)
+class AgentClearance:
+    """Each mode's smallest distance (m) over the horizon to one inserted or moved agent's box (the agent
+    moving at its current velocity). `factual` measures the factual modes against the agent as the edit
+    left it: would the unedited prediction have driven through it?"""
+
+    agent: str
+    edit: str  # "inserted" or "moved"
+    factual: np.ndarray  # [K]
+    counterfactual: np.ndarray  # [K]
+
+
+@dataclass(frozen=True, eq=False)
+class Diff:
+    """Counterfactual against factual (cf - factual where a change is signed).
+
+    pairs: the K matched mode pairs; mass_moved: 0.5 sum |p_cf(match) - p_factual| over pairs;
+    mean_speed_change [12] m/s; slower_modes [12]: matched pairs whose cf mode is slower at each step
+    (by at least 0.5 m/s);
+    manoeuvre_change: per manoeuvre; accuracy_change: per metric; route_tv / end_lane_tv: total-variation
+    distance between the route / end-lane distributions; lane_changes: (lane token, factual, cf) visit
+    probabilities, largest changes first; identical: every number of the two predictions equal.
+    """
+
+    pairs: tuple[ModePair, ...]
+    mass_moved: float
+    mean_speed_change: np.ndarray
+    slower_modes: np.ndarray
+    manoeuvre_change: dict[str, float]
+    accuracy_change: dict[str, float]
+    route_tv: float
+    end_lane_tv: float
+    lane_changes: tuple[tuple[str, float, float], ...]
+    identical: bool
+    clearance: tuple[AgentClearance, ...] = ()
+
+
+@dataclass(frozen=True)
+class ExpectationResult:
+    """One expectation of the file on one variant: status is "passed", "failed", "known failure" (failed,
+    declared with `known_failure`), "unexpectedly passed" (declared known failure that held) or "error"
+    (could not be measured). measured / threshold are in SI units (or the quantity's own: a count, a
+    probability); noise is the spread sampling alone gives the same quantity (None when not asked)."""
+
+    name: str
+    where: str  # file:line of the expectation
+    status: str
+    description: str
+    measured: float | None
+    threshold: str
+    noise: float | None = None
+    message: str | None = None
+    parts: tuple[ExpectationResult, ...] = ()
+
+    @property
+    def counts_as_failure(self) -> bool:
+        return self.status in ("failed", "error")
+
+
+@dataclass(frozen=True, eq=False)
+class VariantResult:
+    """One variant of a file: what was edited, the counterfactual summary, the diff and the expectations;
+    or, when the variant could not be compiled or predicted, status "failed" with the message."""
+
+    id: str
+    label: str
+    params: dict
+    token: str  # the factual sample it edits
+    provenance: tuple[str, ...]
+    warnings: tuple[str, ...]
+    edited_agents: dict[str, str]  # id -> "inserted" | "moved"
+    status: str
+    error: str | None = None
+    summary: PredictionSummary | None = None
+    diff: Diff | None = None
+    expectations: tuple[ExpectationResult, ...] = ()
+    factual_scene: Scene | None = None  # the Scenes it was predicted on (not in the JSON report)
+    scene: Scene | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class NoiseFloor:
+    """What sampling alone changes: the factual scene predicted at `seeds` besides the run seed, each
+    diffed against the run seed's factual prediction; `diffs` are those diffs, `spread` the largest
+    absolute value of each scalar (per step for per-step quantities)."""
+
+    seeds: tuple[int, ...]
+    diffs: tuple[Diff, ...]
+    spread: dict[str, object] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, eq=False)
+class SampleResult:
+    """One factual sample of a file (a file names one, or sweeps over several): its map, its prediction at
+    the run seed, and the noise floor of that prediction."""
+
+    token: str
+    map_name: str
+    factual: PredictionSummary
+    noise: NoiseFloor
+
+
+@dataclass(frozen=True, eq=False)
+class RunResult:
+    """A scenario file run: each factual sample with its noise floor, and every variant."""
+
+    file: str
+    name: str
+    description: str
+    model_seed: int
+    samples_per_prediction: int
+    checkpoint: str
+    checkpoint_digest: str
+    samples: tuple[SampleResult, ...]
+    variants: tuple[VariantResult, ...]
+
+    def sample(self, token: str) -> SampleResult:
+        return next(s for s in self.samples if s.token == token)
+
+    @property
+    def expectations(self) -> list[ExpectationResult]:
+        return [e for v in self.variants for e in v.expectations]
+
+    @property
+    def passed(self) -> bool:
+        """No failed expectation and no failed variant (declared known failures do not count)."""
+        return all(v.status == "ok" for v in self.variants) and not any(
+            e.counts_as_failure for e in self.expectations
+        )

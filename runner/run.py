@@ -1,0 +1,177 @@
+"""`run_file`: a scenario file -> `RunResult` (the Python API under `xhgp cf run`).
+
+The factual sample and every variant go through the one inference path in one call, each variant with its
+factual sample's random stream, so what differs between them comes from the edit, not from sampling. The
+factual sample is predicted again at `noise_seeds` other run seeds: the spread those predictions show is
+the noise floor every change is reported next to.
+
+A file that cannot be compiled (bad YAML, schema, selectors, expectations, implausible edits) raises
+`ScenarioError` with every problem, located, before any model runs. With `keep_going`, a variant that
+cannot be compiled or predicted becomes a failed `VariantResult` instead.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from dsl.compiler import CompiledVariant, SceneProvider, compile_variant
+from dsl.compose import load_document
+from dsl.errors import ScenarioError
+from dsl.sweeps import Variant, expand
+from runner.accuracy import AccuracyScorer
+from runner.diff import agent_clearances, diff, identical, noise_spread, summarize
+from runner.expect import Evaluation, Side, evaluate
+from runner.results import NoiseFloor, RunResult, SampleResult, VariantResult
+from xhgp.checkpoint import load_checkpoint, resolve_checkpoint
+from xhgp.data.provider import Dataset
+from xhgp.errors import UserError
+from xhgp.inference import InferenceInput, Prediction, predict_samples
+from xhgp.model.xhgp import XHGP
+
+DEFAULT_NOISE_SEEDS = 3
+
+
+def file_digest(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()[:16]
+
+
+@dataclass
+class Runner:
+    """A model and the datasets it runs on; `run` turns scenario files into `RunResult`s.
+
+    seed: overrides every file's `model_seed`; samples: traversals sampled per prediction (the model's
+    `samples_eval` when None); noise_seeds: how many other run seeds give the noise floor."""
+
+    model: XHGP
+    checkpoint: Path
+    provider: SceneProvider = field(default_factory=SceneProvider)
+    noise_seeds: int = DEFAULT_NOISE_SEEDS
+    samples: int | None = None
+    seed: int | None = None
+    keep_going: bool = False
+    batch_size: int = 32
+    _scorers: dict = field(default_factory=dict, repr=False)
+    _digest: str | None = field(default=None, repr=False)
+
+    @classmethod
+    def from_checkpoint(cls, checkpoint: Path | None = None, **kwargs) -> Runner:
+        path = resolve_checkpoint(checkpoint)
+        return cls(load_checkpoint(path)[0], path, **kwargs)
+
+    def scorer(self, dataset: Dataset) -> AccuracyScorer:
+        key = id(dataset)
+        if key not in self._scorers:
+            self._scorers[key] = AccuracyScorer(dataset.extractor.helper)
+        return self._scorers[key]
+
+    def compile(self, path: Path) -> tuple[list[Variant], list[CompiledVariant | VariantResult]]:
+        """Every variant of the file, compiled (or, with keep_going, failed results)."""
+        source = load_document(path)
+        variants = expand(source)
+        compiled: list[CompiledVariant | VariantResult] = []
+        problems = []
+        for v in variants:
+            try:
+                compiled.append(compile_variant(v, self.provider))
+            except ScenarioError as exc:
+                if not self.keep_going:
+                    problems += [p for p in exc.problems if p not in problems]
+                    continue
+                token = str((v.source.data.get("scene") or {}).get("token", ""))
+                compiled.append(VariantResult(v.id, v.label, v.params, token, (), (), {}, "failed", str(exc)))
+        if problems:
+            raise ScenarioError(problems)
+        return variants, compiled
+
+    def run(self, path: str | Path) -> RunResult:
+        path = Path(path)
+        variants, compiled = self.compile(path)
+        ready = [c for c in compiled if isinstance(c, CompiledVariant)]
+        source = variants[0].source
+        model_seed = self.seed if self.seed is not None else int(source.data.get("model_seed", 0))
+        bases = {c.base.token: c for c in ready}  # one factual per distinct sample, first variant's view
+        inputs = [InferenceInput(c.base) for c in bases.values()]
+        inputs += [InferenceInput(c.scene, c.graph, stream=c.base.token) for c in ready]
+        predictions, failures = self._predict(inputs, model_seed, ready, len(bases))
+        factual_pred = dict(zip(bases, predictions[: len(bases)], strict=True))
+        noise_preds: dict[str, list[Prediction]] = {t: [] for t in bases}
+        noise_seeds = tuple(model_seed + 1 + i for i in range(self.noise_seeds))
+        for s in noise_seeds:
+            for token, p in zip(bases, predict_samples(self.model, [InferenceInput(c.base) for c in bases.values()], s,
+                                                       self.samples, self.batch_size), strict=True):  # fmt: skip
+                noise_preds[token].append(p)
+
+        samples, sides = [], {}
+        for token, c in bases.items():
+            scorer = self.scorer(c.dataset)
+            f_summary = summarize(c.base, factual_pred[token], scorer.score(c.base, factual_pred[token]))
+            noise = []
+            for p in noise_preds[token]:
+                s_summary = summarize(c.base, p, scorer.score(c.base, p))
+                noise.append(
+                    (Side(s_summary, c.base), diff(f_summary, s_summary, identical(factual_pred[token], p)))
+                )
+            sides[token] = (Side(f_summary, c.base), tuple(noise))
+            floor = NoiseFloor(noise_seeds, tuple(d for _, d in noise), noise_spread([d for _, d in noise]))
+            samples.append(SampleResult(token, c.base.map_name, f_summary, floor))
+
+        results = []
+        cf_iter = iter(predictions[len(bases) :])
+        for c in compiled:
+            if isinstance(c, VariantResult):
+                results.append(c)
+                continue
+            prediction = next(cf_iter)
+            meta = (c.variant.id, c.variant.label, c.variant.params, c.base.token, c.provenance,
+                    tuple(str(w) for w in c.warnings), c.edited_agents)  # fmt: skip
+            if prediction is None:
+                results.append(VariantResult(*meta, "failed", failures[c.variant.id]))
+                continue
+            f_side, noise = sides[c.base.token]
+            scorer = self.scorer(c.dataset)
+            summary = summarize(c.scene, prediction, scorer.score(c.scene, prediction))
+            clear = agent_clearances(c.edited_agents, c.scene, f_side.summary, summary)
+            d = diff(f_side.summary, summary, identical(factual_pred[c.base.token], prediction), clear)
+            ev = Evaluation(c.variant.source, c.variant.id, f_side, Side(summary, c.scene), d, noise)
+            checks = tuple(evaluate(e, ev) for e in c.expectations)
+            results.append(VariantResult(*meta, "ok", None, summary, d, checks, c.base, c.scene))
+        data = source.data
+        return RunResult(str(path), str(data.get("name", path.stem)), str(data.get("description", "")), model_seed,
+                         self.samples or self.model.config.samples_eval, str(self.checkpoint), self.digest,
+                         tuple(samples), tuple(results))  # fmt: skip
+
+    @property
+    def digest(self) -> str:
+        if self._digest is None:
+            self._digest = file_digest(self.checkpoint)
+        return self._digest
+
+    def _predict(self, inputs, seed, ready, n_bases):
+        """Predictions in input order; with keep_going a variant that cannot be predicted gets None."""
+        try:
+            return predict_samples(self.model, inputs, seed, self.samples, self.batch_size), {}
+        except UserError as exc:
+            if not self.keep_going:
+                raise
+            first_error = str(exc)
+        out, failures = [], {}
+        for i, item in enumerate(inputs):
+            try:
+                out.append(predict_samples(self.model, [item], seed, self.samples, 1)[0])
+            except UserError as exc:
+                if i < n_bases:
+                    raise
+                out.append(None)
+                failures[ready[i - n_bases].variant.id] = str(exc)
+        return out, failures or {"": first_error}
+
+
+def run_file(path: str | Path, checkpoint: Path | None = None, **kwargs) -> RunResult:
+    """Run one scenario file with a checkpoint (the shipped one by default); see `Runner` for the options."""
+    return Runner.from_checkpoint(checkpoint, **kwargs).run(path)

@@ -1,0 +1,82 @@
+"""`xhgp cf run`: exit codes, outputs, golden files, and the same report in another process."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from runner.report import report_json, validate_report
+from tests.test_cli import _run
+
+ROOT = Path(__file__).resolve().parents[2]
+IDENTITY = ROOT / "scenarios" / "examples" / "identity_edits.yaml"
+STOPPED = ROOT / "scenarios" / "paper" / "stopped_vehicle_ahead.yaml"
+
+
+def _failing_copy(tmp_path: Path) -> Path:
+    path = tmp_path / "too_slow.yaml"
+    path.write_text(STOPPED.read_text().replace("name: stopped-vehicle-ahead", "name: too-slow")
+                    + "  - name: impossible\n    quantity: mean_speed\n    at: 6 s\n    above: 100 m/s\n")  # fmt: skip
+    return path
+
+
+def test_a_passing_file_exits_0_and_writes_report_markdown_and_figure(tmp_path, demo_cache):
+    proc = _run(["cf", "run", str(IDENTITY), "--out", str(tmp_path / "out"), "--noise-seeds", "1"], demo_cache)
+    assert proc.returncode == 0, proc.stderr
+    out = tmp_path / "out" / "identity-edits"
+    report = json.loads((out / "report.json").read_text())
+    validate_report(report)
+    assert report["outcome"] == "passed" and report["variants"][0]["diff"]["identical"]
+    assert "PASS" in proc.stdout and "identical to the factual prediction" in proc.stdout
+    assert "| identical to the factual prediction | passed |" in (out / "report.md").read_text()
+    assert (out / f"identity-edits-{report['variants'][0]['id']}.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_a_failed_expectation_exits_1_with_its_value_and_line(tmp_path, demo_cache):
+    proc = _run(["cf", "run", str(_failing_copy(tmp_path)), "--out", str(tmp_path / "out"), "--no-figures"],
+                demo_cache)  # fmt: skip
+    assert proc.returncode == 1
+    assert "FAIL" in proc.stdout and "too_slow.yaml:42 impossible: measured" in proc.stdout
+
+
+def test_a_bad_file_exits_2_and_nothing_is_written(tmp_path, demo_cache):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(IDENTITY.read_text().replace("recall: 100 %", "recall: 100 kg", 1))
+    proc = _run(["cf", "run", str(IDENTITY), str(bad), "--out", str(tmp_path / "out")], demo_cache)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "bad.yaml:" in proc.stderr and "unknown unit 'kg'" in proc.stderr
+    assert not (tmp_path / "out").exists()
+    proc = _run(["cf", "run", str(IDENTITY), "--update"], demo_cache)
+    assert proc.returncode == 2 and "--update needs --golden" in proc.stderr
+
+
+def test_golden_missing_then_written_then_compared(tmp_path, demo_cache):
+    args = ["cf", "run", str(IDENTITY), "--out", str(tmp_path / "out"), "--no-figures", "--noise-seeds", "1",
+            "--golden", str(tmp_path / "golden")]  # fmt: skip
+    missing = _run(args, demo_cache)
+    assert missing.returncode == 1 and "--golden" in missing.stderr and "--update" in missing.stderr
+    assert _run([*args, "--update"], demo_cache).returncode == 0
+    assert _run(args, demo_cache).returncode == 0
+    golden = tmp_path / "golden" / "identity-edits.json"
+    data = json.loads(golden.read_text())
+    data["variants"][0]["counterfactual"]["mean_speed"][11] += 0.5
+    golden.write_text(json.dumps(data))
+    changed = _run(args, demo_cache)
+    assert changed.returncode == 1 and "mean_speed[11]: expected" in changed.stderr
+
+
+def test_the_same_report_in_another_process_with_another_hash_seed_and_with_other_files(
+    tmp_path, demo_cache, shipped_runner
+):
+    alone = report_json(shipped_runner.run(STOPPED))
+    env = {**os.environ, "PYTHONHASHSEED": "123", "XHGP_CACHE": str(demo_cache)}
+    proc = subprocess.run([sys.executable, "-m", "xhgp.cli", "cf", "run", str(IDENTITY), str(STOPPED), "--format",
+                           "json", "--no-figures", "--out", str(tmp_path / "out")],
+                          capture_output=True, text=True, env=env, check=False)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    together = json.loads(proc.stdout)
+    assert [r["name"] for r in together] == ["identity-edits", "stopped-vehicle-ahead"]
+    assert together[1] == json.loads(json.dumps(alone))

@@ -1,0 +1,94 @@
+"""The diff on hand-made predictions: a known mode shift gives the known matching and numbers."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from runner.diff import diff, identical, match_modes, summarize
+from runner.measures import (
+    manoeuvre,
+    mean_speed,
+    mode_speeds,
+    route_of,
+    total_variation,
+    traversal_distributions,
+)
+from tests import scene_builders as sb
+from xhgp.inference import LayerAttention, Prediction, TypeWeights
+
+K = 3
+ACCURACY = dict.fromkeys(
+    ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "minFDE_1", "OffRoadRate"), 0.0
+)
+
+
+def straight(speed: float, x: float = 0.0) -> np.ndarray:
+    """[12, 2] a mode driving along +y at `speed` m/s, offset x metres sideways."""
+    t = np.arange(1, 13) * 0.5
+    return np.stack([np.full(12, x), speed * t], axis=1)
+
+
+def prediction(modes, probabilities, traversals=(), token="focal_sample") -> Prediction:
+    modes = np.asarray(modes, dtype=np.float32)
+    attention = LayerAttention(
+        {}, {"vehicle": TypeWeights(("focal",), ("self", "v2v", "p2v"), np.array([[1.0, 0, 0]]))}
+    )
+    return Prediction(token, 0, modes, modes.astype(float), np.asarray(probabilities, dtype=np.float32), 1000,
+                      tuple(traversals), (), {}, {}, (attention,), 1.0)  # fmt: skip
+
+
+def test_speeds_and_manoeuvres_of_known_modes():
+    modes = np.stack([straight(10.0), straight(0.0)])
+    np.testing.assert_allclose(mode_speeds(modes), [[10.0] * 12, [0.0] * 12])
+    np.testing.assert_allclose(mean_speed(modes, np.array([0.25, 0.75])), np.full(12, 2.5))
+    assert manoeuvre(straight(10.0)) == "straight" and manoeuvre(straight(0.0)) == "stop"
+    left = straight(8.0)
+    left[-1] = left[-2] + [-3.0, 1.0]  # last step heads 72 deg to the left
+    assert manoeuvre(left) == "left"
+    left[-1] = left[-2] + [3.0, 1.0]
+    assert manoeuvre(left) == "right"
+
+
+def test_a_shifted_mode_is_matched_to_its_factual_mode_with_the_known_numbers():
+    scene = sb.straight_road()
+    factual = prediction([straight(10), straight(5), straight(0)], [0.5, 0.3, 0.2])
+    # the counterfactual lists the same modes in another order, the 10 m/s one shifted 1 m sideways,
+    # and moves 0.2 of probability from it to the stopped mode
+    cf = prediction([straight(0), straight(10, x=1.0), straight(5)], [0.4, 0.3, 0.3])
+    f, c = summarize(scene, factual, ACCURACY), summarize(scene, cf, ACCURACY)
+    pairs = match_modes(f, c)
+    assert [(p.factual, p.counterfactual) for p in pairs] == [(0, 1), (1, 2), (2, 0)]
+    np.testing.assert_allclose([p.ade for p in pairs], [1.0, 0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose([p.fde for p in pairs], [1.0, 0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose([p.dp for p in pairs], [-0.2, 0.0, 0.2], atol=1e-6)
+    d = diff(f, c, identical(factual, cf))
+    assert abs(d.mass_moved - 0.2) < 1e-6
+    # mean speed 0.5 x 10 + 0.3 x 5 = 6.5 -> 0.3 x 10 + 0.3 x 5 = 4.5; the shifted mode's first step also
+    # covers the 1 m sideways: |(1, 5)| / 0.5 s
+    expected = np.full(12, -2.0)
+    expected[0] = 0.3 * np.hypot(1.0, 5.0) / 0.5 + 0.3 * 5.0 - 6.5
+    np.testing.assert_allclose(d.mean_speed_change, expected, atol=1e-5)
+    assert list(d.slower_modes) == [0] * 12  # every matched mode keeps its speed
+    assert abs(d.manoeuvre_change["stop"] - 0.2) < 1e-6 and abs(d.manoeuvre_change["straight"] + 0.2) < 1e-6
+    assert not d.identical
+
+
+def test_identical_predictions_give_exactly_zero_difference():
+    scene = sb.straight_road()
+    p = prediction([straight(10), straight(5), straight(0)], [0.5, 0.3, 0.2], [(("a:0", "a:1", "b:0"), 1000)])
+    q = prediction([straight(10), straight(5), straight(0)], [0.5, 0.3, 0.2], [(("a:0", "a:1", "b:0"), 1000)])
+    d = diff(summarize(scene, p, ACCURACY), summarize(scene, q, ACCURACY), identical(p, q))
+    assert d.identical and d.mass_moved == 0.0 and d.route_tv == 0.0
+    assert np.all(d.mean_speed_change == 0.0) and all(v == 0.0 for v in d.accuracy_change.values())
+    assert all(pair.ade == 0.0 and pair.dp == 0.0 for pair in d.pairs)
+
+
+def test_routes_merge_pieces_of_one_lane_and_total_variation_is_known():
+    assert route_of(("a:0", "a:1", "b:0", "b:1", "a:2")) == ("a", "b", "a")
+    p = prediction([straight(1)] * K, [1 / 3] * K, [(("a:0", "a:1", "b:0"), 600), (("a:0", "c:0"), 400)])
+    t = traversal_distributions(p)
+    assert t.routes == {("a", "b"): 0.6, ("a", "c"): 0.4}
+    assert t.end_lanes == {"b": 0.6, "c": 0.4}
+    assert t.lane_visits == {"a": 1.0, "b": 0.6, "c": 0.4}
+    assert t.node_visits["a:0"] == 1.0 and t.node_visits["a:1"] == 0.6
+    assert abs(total_variation(t.routes, {("a", "b"): 0.1, ("a", "d"): 0.9}) - 0.9) < 1e-12

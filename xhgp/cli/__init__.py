@@ -1,0 +1,53 @@
+"""The `xhgp` command line: thin sub-commands over functions you can also call from Python.
+
+One module per command group, each registering its sub-commands: `data` (synth, demo, extract, show),
+`model` (train, eval, predict), `cf` (check, expand, show, run). Shared options live in `common`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from xhgp.cli import cf, data, model
+from xhgp.errors import UserError
+
+EPILOG = """\
+Every command that reads data takes --dataroot/--version and defaults to the shipped demo town
+(v1.0-mini, unpacked on first use into ~/.cache/xhgp or $XHGP_CACHE).
+"""
+GROUPS = (data, model, cf)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="xhgp",
+        description="XHGP counterfactual laboratory: explainable heterograph motion prediction on nuScenes-format data.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for group in GROUPS:
+        group.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")  # the command line only writes files; a library user keeps their own backend
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except UserError as exc:
+        from dsl.errors import ScenarioError
+
+        if isinstance(exc, ScenarioError):
+            print(str(exc), file=sys.stderr)  # already located, one line per problem
+        else:
+            print(f"xhgp {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"xhgp {args.command}: interrupted", file=sys.stderr)
+        return 130

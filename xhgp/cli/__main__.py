@@ -1,0 +1,5 @@
+import sys
+
+from xhgp.cli import main
+
+sys.exit(main())

@@ -1,0 +1,219 @@
+"""Counterfactual scenario commands: `cf check`, `cf expand`, `cf show`, `cf run`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import textwrap
+from pathlib import Path
+
+from xhgp.cli.common import add_checkpoint_arg, add_data_args, add_out_arg, positive_int
+from xhgp.errors import UserError
+
+RUN_EPILOG = """\
+exit status: 0 when every expectation holds (declared known failures included), 1 when an expectation,
+a variant or a golden comparison fails, 2 for a bad file or bad arguments (nothing is written then).
+
+examples:
+  xhgp cf run scenarios/paper/*.yaml                      # reports and figures in outputs/cf-run
+  xhgp cf run my.yaml --format json > report.json         # the JSON report (runner/schema/...)
+  xhgp cf run my.yaml --golden tests/golden --update      # pin the current report as a golden file
+  xhgp cf run my.yaml --golden tests/golden               # compare with it (tolerances: docs/runner.md)
+"""
+
+
+def register(sub) -> None:
+    cf = sub.add_parser("cf", help="counterfactual scenario files: check, expand, show, run (see docs/dsl.md)",
+                        description="Work with counterfactual scenario files (YAML, schema dsl/schema/scenario-1.schema.json).")  # fmt: skip
+    cf_sub = cf.add_subparsers(dest="cf_command", required=True, metavar="ACTION")
+    p = cf_sub.add_parser("check", help="validate and compile scenario files without running a model",
+                          description="Load, validate, expand sweeps, bind to the base scene, apply every edit, parse the "
+                          "expectations and run the plausibility checks. Every problem of every file is reported with "
+                          "file:line:column; exit status 2 if any file has an error. Nothing is written.")  # fmt: skip
+    p.add_argument("files", nargs="+", type=Path, help="scenario files")
+    add_data_args(p)
+    p.set_defaults(func=cmd_cf_check)
+
+    p = cf_sub.add_parser("expand", help="print a file's resolved variants (extends and sweeps applied) as YAML",
+                          description="Resolve extends and sweeps and print every variant with its stable id, label and "
+                          "parameters, as YAML. Validates before and after expansion; does not open the dataset.")  # fmt: skip
+    p.add_argument("file", type=Path, help="a scenario file")
+    p.set_defaults(func=cmd_cf_expand)
+
+    p = cf_sub.add_parser("show", help="draw each variant's counterfactual Scene next to the factual one",
+                          description="Compile a scenario file and write one PNG per variant: the factual Scene and the "
+                          "edited one side by side (lane node ids labelled, inserted / moved agents outlined, dropped "
+                          "lane nodes as faded red circles), with the edits' provenance in the title.")  # fmt: skip
+    p.add_argument("file", type=Path, help="a scenario file")
+    add_out_arg(p, Path("outputs/cf"), "directory for the PNGs")
+    add_data_args(p)
+    p.set_defaults(func=cmd_cf_show)
+
+    p = cf_sub.add_parser(
+        "run", help="run scenario files through the model: factual vs counterfactual diffs, expectations, reports",
+        description=textwrap.fill("Predict the factual sample and every variant with the same per-sample random stream, diff them "
+        "(matched modes, probability mass moved, speeds, manoeuvres, accuracy against the recorded future, route and "
+        "lane-visit probabilities, clearance to inserted or moved agents, attention), report the noise floor that "
+        "sampling alone gives, check the file's expectations, and write OUT/<scenario>/report.json, report.md and "
+        "one PNG per variant.", 100),
+        epilog=RUN_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument("files", nargs="+", type=Path, help="scenario files")
+    add_checkpoint_arg(p)
+    add_out_arg(p, Path("outputs/cf-run"), "output directory (one sub-directory per scenario)")
+    p.add_argument(
+        "--format", choices=("text", "json", "md"), default="text", help="what is printed (default text)"
+    )
+    p.add_argument("--seed", type=positive_int, default=None,
+                   help="run seed of the model's sampling (default: each file's model_seed, else 0)")  # fmt: skip
+    p.add_argument("--noise-seeds", type=positive_int, default=3,
+                   help="other seeds the factual sample is predicted at, for the noise floor (default 3)")  # fmt: skip
+    p.add_argument("--samples", type=positive_int, default=None,
+                   help="trajectories sampled per prediction (default: the model's, 1000)")  # fmt: skip
+    p.add_argument(
+        "--figures", action=argparse.BooleanOptionalAction, default=True, help="write the PNGs (default yes)"
+    )
+    p.add_argument("--golden", type=Path, default=None, help="compare each report with DIR/<scenario>.json")
+    p.add_argument(
+        "--update", action="store_true", help="with --golden: write the goldens instead of comparing"
+    )
+    p.add_argument("--keep-going", action="store_true",
+                   help="a variant that cannot be compiled or predicted becomes a failed result instead of an error")  # fmt: skip
+    add_data_args(p)
+    p.set_defaults(func=cmd_cf_run)
+
+
+def cmd_cf_check(args: argparse.Namespace) -> int:
+    from dsl.compiler import SceneProvider, compile_file
+    from dsl.errors import ScenarioError
+
+    provider = SceneProvider(args.dataroot, args.version)
+    failed = 0
+    for path in args.files:
+        try:
+            compiled = compile_file(path, provider)
+        except ScenarioError as exc:
+            failed += 1
+            print(str(exc), file=sys.stderr)
+            continue
+        warnings = {str(w) for c in compiled for w in c.warnings}
+        for w in sorted(warnings):
+            print(w)
+        expectations = sum(len(c.expectations) for c in compiled[:1])
+        print(
+            f"{path}: ok, {len(compiled)} variant(s), {expectations} expectation(s), {len(warnings)} warning(s)"
+        )
+    if failed:
+        raise UserError(f"{failed} of {len(args.files)} file(s) have errors (listed above)")
+    return 0
+
+
+def cmd_cf_expand(args: argparse.Namespace) -> int:
+    import yaml
+
+    from dsl.compose import load_document
+    from dsl.sweeps import expand
+
+    variants = expand(load_document(args.file))
+    out = [{"id": v.id, "label": v.label, "params": v.params, "scenario": v.source.data} for v in variants]
+    print(yaml.safe_dump(out, sort_keys=False, default_flow_style=None, width=110), end="")
+    return 0
+
+
+def cmd_cf_show(args: argparse.Namespace) -> int:
+    import matplotlib.pyplot as plt
+
+    from dsl.compiler import SceneProvider, compile_file
+    from xhgp.viz.scene_view import comparison_figure
+
+    compiled = compile_file(args.file, SceneProvider(args.dataroot, args.version))
+    args.out.mkdir(parents=True, exist_ok=True)
+    for c in compiled:
+        name = c.variant.source.data.get("name", args.file.stem)
+        title = f"{name} [{c.variant.label}]\n" + "\n".join(c.provenance)
+        fig, _ = comparison_figure(c.base, c.scene, title, c.edited_agents)
+        path = args.out / f"{name}-{c.variant.id}.png"
+        fig.savefig(path)
+        plt.close(fig)
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_cf_run(args: argparse.Namespace) -> int:
+    from dsl.compiler import SceneProvider
+    from runner.run import Runner
+
+    if args.update and args.golden is None:
+        raise UserError("--update needs --golden DIR (the directory of the golden reports)")
+    runner = Runner.from_checkpoint(args.checkpoint, provider=SceneProvider(args.dataroot, args.version),
+                                    noise_seeds=args.noise_seeds, samples=args.samples, seed=args.seed,
+                                    keep_going=args.keep_going)  # fmt: skip
+    return run_files(args.files, args.out, runner=runner, fmt=args.format, figures=args.figures,
+                     golden=args.golden, update=args.update)  # fmt: skip
+
+
+def run_files(files, out: Path, runner=None, provider=None, fmt: str = "text", figures: bool = True,
+              golden: Path | None = None, update: bool = False, quiet: bool = False) -> int:  # fmt: skip
+    """Run every file, then write its outputs; a bad file stops everything before anything is written."""
+    from dsl.errors import ScenarioError
+    from runner.figures import variant_figures
+    from runner.golden import check_golden, write_golden
+    from runner.report import dumps, markdown_summary, report_json, text_summary
+    from runner.run import Runner
+
+    runner = runner or Runner.from_checkpoint(provider=provider)
+    results, problems = [], []
+    for path in files:
+        try:
+            results.append(runner.run(path))
+        except ScenarioError as exc:
+            problems.append(str(exc))
+    if problems:
+        print("\n".join(problems), file=sys.stderr)
+        raise UserError(
+            f"{len(problems)} of {len(files)} file(s) have errors (listed above); nothing was written"
+        )
+
+    status = 0
+    reports = []
+    used: set[str] = set()
+    for result in results:
+        report = report_json(result)
+        reports.append(report)
+        name = result.name if result.name not in used else f"{result.name}-{Path(result.file).stem}"
+        used.add(name)
+        target = out / name
+        tmp = out / f".{name}.tmp-{os.getpid()}"
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir(parents=True)
+        written = variant_figures(result, tmp) if figures else {}
+        (tmp / "report.json").write_text(dumps(report))
+        (tmp / "report.md").write_text(markdown_summary(result, written))
+        shutil.rmtree(target, ignore_errors=True)
+        os.replace(tmp, target)
+        if not result.passed:
+            status = 1
+        if golden is not None:
+            if update:
+                print(f"wrote golden {write_golden(golden, report)}")
+            else:
+                problems = check_golden(golden, report, result.file)
+                for p in problems:
+                    print(f"golden: {p}", file=sys.stderr)
+                status = status or (1 if problems else 0)
+        if fmt == "text" and not quiet:
+            print(text_summary(result), end="")
+        if quiet:
+            counts = report["expectation_counts"]
+            summary = ", ".join(f"{n} {s}" for s, n in counts.items() if n) or "no expectations"
+            print(f"{result.file}: {report['outcome']} ({summary}) -> {target}")
+        elif fmt == "text":
+            print(f"  wrote {target}/report.json, report.md and {len(written)} figure(s)")
+    if fmt == "json":
+        print(json.dumps(reports[0] if len(reports) == 1 else reports, indent=1, sort_keys=True))
+    elif fmt == "md":
+        for result in results:
+            print(markdown_summary(result))
+    return status

@@ -1,0 +1,66 @@
+"""Options shared by the sub-commands, defined once, and small helpers of the command line."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from xhgp.errors import UserError
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {value}")
+    return value
+
+
+def add_data_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--dataroot", default=None,
+                   help="nuScenes-format dataroot (real nuScenes or `xhgp synth` output); default: the demo town")  # fmt: skip
+    p.add_argument("--version", default=None,
+                   help="table directory inside the dataroot, e.g. v1.0-mini, v1.0-trainval (default: the only one)")  # fmt: skip
+
+
+def add_token_arg(p: argparse.ArgumentParser, default_help: str = "a moving vehicle of the demo") -> None:
+    p.add_argument(
+        "--token", default=None, help=f"prediction token INSTANCE_SAMPLE (default: {default_help})"
+    )
+
+
+def add_checkpoint_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--checkpoint", type=Path, default=None, help="a checkpoint (default: the shipped one)")
+
+
+def add_seed_arg(p: argparse.ArgumentParser, default: int | None = 0, what: str = "") -> None:
+    p.add_argument("--seed", type=positive_int, default=default,
+                   help=what or "run seed of the model's sampling: each sample's random stream is seeded by "
+                   "(seed, sample token)")  # fmt: skip
+
+
+def add_out_arg(p: argparse.ArgumentParser, default: Path | None, what: str) -> None:
+    shown = f" (default {default})" if default is not None else ""
+    p.add_argument("--out", type=Path, default=default, help=f"{what}{shown}")
+
+
+def add_quiet_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def check_token(nusc, token: str) -> tuple[str, str]:
+    """(instance, sample) of a prediction token of this dataset, or one clear error."""
+    parts = token.split("_")
+    if len(parts) != 2:
+        raise UserError(f"--token {token!r}: expected INSTANCE_SAMPLE (two tokens joined by one underscore)")
+    instance, sample = parts
+    try:
+        nusc.get("instance", instance)
+        nusc.get("sample", sample)
+    except KeyError:
+        raise UserError(
+            f"--token {token!r}: no such instance or sample in {nusc.dataroot} ({nusc.version})"
+        ) from None
+    return instance, sample

@@ -1,0 +1,186 @@
+"""Data commands: `synth`, `demo`, `extract`, `show`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from xhgp.cli.common import (
+    add_data_args,
+    add_out_arg,
+    add_quiet_arg,
+    add_token_arg,
+    check_token,
+    positive_int,
+)
+from xhgp.errors import UserError
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "synth",
+        help="simulate the synthetic town with SUMO and write it as a nuScenes-format dataroot",
+        description="Build the town's road network, simulate cars, trucks, buses, bicycles, motorcycles and pedestrians "
+        "at 0.5 s with SUMO, cut 20 s scenes that follow an ego car, and write the 13 nuScenes v1.0 tables, the map "
+        "expansion 1.3 files and maps/prediction/prediction_scenes.json. The same seed gives byte-identical files. "
+        "Needs the synth extra (pip install 'xhgp[synth]').",
+    )
+    p.add_argument("--out", required=True, type=Path, help="output dataroot (must not exist, or be empty)")
+    p.add_argument("--seed", type=positive_int, default=None,
+                   help="random seed of the traffic (default 0; with --demo, 7: the shipped demo's seed)")  # fmt: skip
+    p.add_argument(
+        "--version", default="v1.0-trainval", help="name of the table directory (default v1.0-trainval)"
+    )
+    from xhgp.synth.pipeline import DEFAULT_SCENES
+
+    for split, n in DEFAULT_SCENES.items():
+        p.add_argument(f"--{split.replace('_', '-')}-scenes", type=positive_int, default=n, dest=f"scenes_{split}",
+                       metavar="N", help=f"scenes in the {split} split (default {n})")  # fmt: skip
+    p.add_argument("--demo", action="store_true",
+                   help="build the demo set instead: 10 mini scenes chosen to hold the paper's situations")  # fmt: skip
+    p.add_argument("--archive", type=Path, default=None,
+                   help="also pack the dataroot into this reproducible .tar.xz (how the shipped demo is made)")  # fmt: skip
+    add_quiet_arg(p)
+    p.set_defaults(func=cmd_synth)
+
+    p = sub.add_parser(
+        "demo",
+        help="the main job: summarise the dataset, draw a scene, and run the paper's counterfactual scenarios",
+        description="Load the dataset through nuscenes-devkit, draw one prediction sample, summarise the tables, splits "
+        "and map layers into OUT/summary.md and OUT/summary.json, and run the shipped paper scenarios "
+        "(scenarios/paper) with the shipped checkpoint into OUT/scenarios (reports and figures).",
+    )
+    add_data_args(p)
+    add_out_arg(p, Path("outputs/demo"), "output directory")
+    add_token_arg(p, "one in a roundabout, else the first")
+    p.add_argument("--scenarios", action=argparse.BooleanOptionalAction, default=True,
+                   help="also run the shipped paper scenarios (default: yes)")  # fmt: skip
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser(
+        "extract",
+        help="extract a split's prediction samples into the Scene cache (parallel, resumable)",
+        description="Extract every prediction token of a split into typed Scenes (focal agent, agents, lane graph, "
+        "ground-truth traversal) through nuscenes-devkit, and pack their heterographs for training. The cache is "
+        "keyed by the dataset, split, settings and code version; an interrupted run resumes; corrupt entries are "
+        "reported and extracted again.",
+    )
+    add_data_args(p)
+    p.add_argument("--split", required=True, help="mini_train, mini_val, train, train_val or val")
+    add_out_arg(p, None, "cache directory (default: ~/.cache/xhgp/scenes or $XHGP_CACHE)")
+    p.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1,
+                   help="parallel processes (default: all cores)")  # fmt: skip
+    p.add_argument(
+        "--limit", type=positive_int, default=None, help="only the split's first N tokens (a quick look)"
+    )
+    add_quiet_arg(p)
+    p.set_defaults(func=cmd_extract)
+
+    p = sub.add_parser(
+        "show",
+        help="draw one prediction sample as its Scene: lane nodes, agents, history, future, graph edges",
+        description="Draw a Scene in the focal agent's frame (+y ahead): lane nodes with direction arrows, their ids "
+        "(as drop_lanes takes them) and stop-line / crosswalk / traffic-light flags, agents as oriented boxes "
+        "coloured by type, 2 s histories dashed, the recorded future, and with --edges the heterograph's edges.",
+    )
+    add_data_args(p)
+    add_token_arg(p)
+    p.add_argument(
+        "--edges", action=argparse.BooleanOptionalAction, default=False, help="draw the heterograph's edges"
+    )
+    add_out_arg(p, Path("outputs/show/scene.png"), "PNG to write")
+    p.set_defaults(func=cmd_show)
+
+
+def cmd_synth(args: argparse.Namespace) -> int:
+    from xhgp.synth.pipeline import SynthSettings, synthesize
+
+    if args.demo:
+        from xhgp.synth.demo_builder import build_demo
+
+        situations = build_demo(args.out, seed=7 if args.seed is None else args.seed, progress=not args.quiet)
+        result = {"dataroot": str(args.out), "situations": situations}
+    else:
+        scenes = {k[len("scenes_") :]: v for k, v in vars(args).items() if k.startswith("scenes_")}
+        result = synthesize(args.out, SynthSettings(seed=args.seed or 0, scenes=scenes, version=args.version),
+                            progress=not args.quiet)  # fmt: skip
+    if args.archive:
+        from xhgp.synth.demo_builder import pack
+
+        pack(args.out, args.archive)
+        result["archive"] = str(args.archive)
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from xhgp.data.dataset import map_name_of_sample, open_nuscenes
+    from xhgp.data.summary import summarize_dataset, summary_markdown
+    from xhgp.viz.sample_view import render_sample
+    from xhgp.viz.scene_picker import pick_token
+
+    nusc = open_nuscenes(args.dataroot, args.version)
+    summary = summarize_dataset(nusc)
+    token = args.token or pick_token(nusc)
+    instance, sample = check_token(nusc, token)
+    args.out.mkdir(parents=True, exist_ok=True)
+    from nuscenes.map_expansion.map_api import NuScenesMap
+
+    location = map_name_of_sample(nusc, sample)
+    picture = render_sample(nusc, NuScenesMap(nusc.dataroot, location), sample, args.out / "scene.png",
+                            focal_instance=instance, title=f"{token[:8]}…_{sample[:8]}… ({location})")  # fmt: skip
+    summary["picture"] = {"token": token, "path": str(picture)}
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    (args.out / "summary.md").write_text(summary_markdown(summary))
+    print(summary_markdown(summary))
+    print(f"wrote {picture}, {args.out / 'summary.md'} and {args.out / 'summary.json'}")
+    if args.scenarios and args.dataroot is None:
+        from runner.shipped import shipped_scenarios
+        from xhgp.cli.cf import run_files
+        from xhgp.data.provider import SceneProvider
+
+        files = shipped_scenarios("paper")
+        print(f"\nrunning the {len(files)} shipped paper scenarios with the shipped checkpoint:")
+        run_files(files, out=args.out / "scenarios", provider=SceneProvider(), quiet=True)
+    return 0
+
+
+def cmd_extract(args: argparse.Namespace) -> int:
+    from xhgp.data.cache import extract_split
+    from xhgp.data.dataset import open_nuscenes
+
+    nusc = open_nuscenes(args.dataroot, args.version)
+    result = extract_split(nusc, args.split, args.out, workers=max(1, args.workers), progress=not args.quiet,
+                           limit=args.limit)  # fmt: skip
+    rate = result.extracted / result.seconds if result.seconds > 0 else 0.0
+    print(json.dumps({
+        "cache": str(result.directory), "tokens": result.tokens, "extracted": result.extracted,
+        "reused": result.reused, "corrupt_reextracted": result.corrupt, "failed": len(result.failed),
+        "seconds": round(result.seconds, 2), "samples_per_s": round(rate, 1),
+    }, indent=2))  # fmt: skip
+    for token, why in sorted(result.failed.items())[:20]:
+        print(f"failed {token}: {why}", file=sys.stderr)
+    if result.failed:
+        raise UserError(
+            f"{len(result.failed)} of {result.tokens} samples could not be extracted (listed above)"
+        )
+    return 0
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    from xhgp.data.dataset import open_nuscenes
+    from xhgp.data.nuscenes import SceneExtractor
+    from xhgp.graph import build_heterograph
+    from xhgp.viz.scene_picker import pick_token
+    from xhgp.viz.scene_view import render_scene
+
+    nusc = open_nuscenes(args.dataroot, args.version)
+    scene = SceneExtractor(nusc).scene(args.token or pick_token(nusc))
+    graph = build_heterograph(scene) if args.edges else None
+    path = render_scene(scene, args.out, graph, label_ids=True)
+    print(f"wrote {path}: {len(scene.lanes)} lane nodes, {len(scene.vehicles())} vehicles, "
+          f"{len(scene.pedestrians())} pedestrians, traversal {list(scene.traversal.node_sequence)}")  # fmt: skip
+    return 0

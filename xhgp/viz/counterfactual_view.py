@@ -1,0 +1,81 @@
+"""The runner's figure in the paper's style: factual and counterfactual predictions side by side.
+
+Modes coloured by probability (one colour bar for both panels) and drawn wider the more probable they are,
+the focal agent's history dashed black, its recorded future dashed grey, agents an edit inserted or moved
+outlined in magenta, lane nodes an edit dropped as faded red circles. Axes in metres, agent frame.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib import cm, colors
+from matplotlib.axes import Axes
+
+from xhgp.constants import SCENE_EXTENT
+from xhgp.data.scene import Scene
+from xhgp.viz.scene_view import draw_dropped_lanes, draw_scene, highlight_agents, wrap_title
+
+MARGIN_M = 12.0
+
+
+def draw_modes(ax: Axes, modes: np.ndarray, probabilities: np.ndarray, norm, cmap) -> None:
+    """modes [K, 12, 2] agent frame (m), probabilities [K]; the most probable drawn last, on top."""
+    for k in np.argsort(probabilities, kind="stable"):
+        path = np.concatenate([np.zeros((1, 2)), modes[k]])
+        colour = cmap(norm(probabilities[k]))
+        ax.plot(path[:, 0], path[:, 1], "-", color=colour, lw=1.0 + 6.0 * float(probabilities[k]), zorder=10,
+                alpha=0.9, solid_capstyle="round")  # fmt: skip
+        ax.plot(*modes[k, -1], "o", color=colour, ms=3, zorder=11)
+
+
+def focus_extent(
+    scenes: list[Scene], modes: list[np.ndarray], points=()
+) -> tuple[float, float, float, float]:
+    """A square view around everything that matters (modes, recorded future, given points), within the Scene."""
+    xy = [m.reshape(-1, 2) for m in modes] + [s.focal.future for s in scenes] + [np.zeros((1, 2))]
+    xy += [np.asarray(p, dtype=float).reshape(-1, 2) for p in points]
+    pts = np.concatenate(xy)
+    lo, hi = pts.min(0) - MARGIN_M, pts.max(0) + MARGIN_M
+    centre, half = (lo + hi) / 2, max(float((hi - lo).max()) / 2, 20.0)
+    x0, x1, y0, y1 = SCENE_EXTENT
+    return (
+        max(x0, centre[0] - half),
+        min(x1, centre[0] + half),
+        max(y0, centre[1] - half),
+        min(y1, centre[1] + half),
+    )
+
+
+def counterfactual_figure(factual: Scene, counterfactual: Scene, factual_modes: np.ndarray,
+                          factual_probabilities: np.ndarray, cf_modes: np.ndarray, cf_probabilities: np.ndarray,
+                          edited_ids=(), title: str = "", subtitles=("factual", "counterfactual")):  # fmt: skip
+    """(figure, axes) of the two predictions on their Scenes."""
+    ids = set(edited_ids)
+    edited_xy = [a.position for a in counterfactual.agents if a.instance_token in ids]
+    extent = focus_extent([factual, counterfactual], [factual_modes, cf_modes], edited_xy)
+    vmax = max(float(factual_probabilities.max()), float(cf_probabilities.max()), 1e-6)
+    norm, cmap = colors.Normalize(vmin=0.0, vmax=vmax), plt.get_cmap("viridis")
+    fig, axes = plt.subplots(1, 2, figsize=(12.5, 6.6), dpi=110)
+    for ax, scene, modes, probs, sub in ((axes[0], factual, factual_modes, factual_probabilities, subtitles[0]),
+                                         (axes[1], counterfactual, cf_modes, cf_probabilities, subtitles[1])):  # fmt: skip
+        draw_scene(ax, scene, extent=extent, title=sub, legend=ax is axes[1])
+        draw_modes(ax, modes, probs, norm, cmap)
+    draw_dropped_lanes(axes[1], factual, counterfactual)
+    highlight_agents(axes[1], counterfactual, ids)
+    highlight_agents(axes[0], factual, ids)
+    fig.colorbar(cm.ScalarMappable(norm=norm, cmap=cmap), ax=list(axes), fraction=0.025, pad=0.02,
+                 label="mode probability")  # fmt: skip
+    if title:
+        fig.suptitle(wrap_title(title, 130), fontsize=8.5)
+    return fig, axes
+
+
+def render_counterfactual(out_path: Path, *args, **kwargs) -> Path:
+    fig, _ = counterfactual_figure(*args, **kwargs)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_path, bbox_inches="tight")
+    plt.close(fig)
+    return out_path
