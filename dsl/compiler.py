@@ -45,11 +45,16 @@ class CompiledVariant:
     base: Scene
     scene: Scene
     graph: HeteroData
-    provenance: tuple[str, ...]
+    graph_provenance: tuple[str, ...] = ()  # what graph-level edits did (scene edits: scene.provenance)
     warnings: tuple[Problem, ...] = ()
     edited_agents: dict[str, str] = field(default_factory=dict)
     expectations: tuple[Expectation, ...] = ()
     dataset: Dataset | None = None
+
+    @property
+    def provenance(self) -> tuple[str, ...]:
+        """Every edit's line, in the order they were applied (scene edits, then graph edits)."""
+        return (*self.scene.provenance, *self.graph_provenance)
 
     @property
     def model_seed(self) -> int:
@@ -109,7 +114,7 @@ def compile_variant(variant: Variant, provider: SceneProvider) -> CompiledVarian
     base, nusc_map, dataset = bind(variant.source, provider)
     scene, graph_edits, problems, moved = apply_edits(base, variant)
     graph = build_heterograph(scene)
-    provenance = list(scene.provenance)
+    provenance = []
     for spec, ctx in graph_edits:
         with contextlib.suppress(EditFailed):
             graph, line = GRAPH_EDITS[spec["op"]](graph, spec, ctx)

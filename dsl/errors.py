@@ -3,11 +3,11 @@ what was found and, where one exists, a suggestion. A stage collects every probl
 
 from __future__ import annotations
 
-import difflib
-from collections.abc import Iterable
 from dataclasses import dataclass, field
 
-from xhgp.errors import UserError
+from xhgp.errors import UserError, suggest
+
+__all__ = ["Path_", "Problem", "ScenarioError", "format_path", "suggest"]
 
 Path_ = tuple[str | int, ...]
 
@@ -18,12 +18,6 @@ def format_path(path: Path_) -> str:
     for part in path:
         out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
     return out or "(document)"
-
-
-def suggest(word: str, options: Iterable[str]) -> str | None:
-    """The closest of `options` to `word`, if any is close."""
-    match = difflib.get_close_matches(str(word), [str(o) for o in options], n=1, cutoff=0.6)
-    return match[0] if match else None
 
 
 @dataclass(frozen=True)

@@ -15,9 +15,10 @@ import numpy as np
 
 from dsl.context import EditContext
 from dsl.selectors import lane_nodes_at, predecessors, resolve_agent
+from xhgp.constants import FRAME_S, HORIZON_S
 from xhgp.data.scene import Scene
 
-FUTURE_DT = 0.5
+FUTURE_DT = FRAME_S
 
 
 def _dir(yaw: float) -> np.ndarray:
@@ -141,7 +142,7 @@ def place(scene: Scene, spec: dict, ctx: EditContext) -> tuple[np.ndarray, float
             raise ctx.fail((*rel, "on_path_of", "agent"), "only the focal agent has a recorded future in a Scene",
                            expected="focal", found=ref)  # fmt: skip
         t = ctx.grid_time(spec["on_path_of"], "at", rel=(*rel, "on_path_of"))
-        if not 0.0 < t <= 6.0:
+        if not 0.0 < t <= HORIZON_S:
             raise ctx.fail(
                 (*rel, "on_path_of", "at"),
                 "time outside the recorded future",

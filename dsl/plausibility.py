@@ -55,8 +55,12 @@ def check_scene(base: Scene, edited: Scene, moved: set[str], source: Source, sev
 
     everyone = (edited.focal, *edited.agents)
     changed = [a for a in everyone if a.instance_token in moved]
-    boxes = {id(a): shapely.Polygon(agent_box(a)) for a in everyone}
-    before = {a.instance_token: shapely.Polygon(agent_box(a)) for a in (base.focal, *base.agents)}
+    boxes = {id(a): shapely.Polygon(agent_box(a)) for a in everyone} if changed else {}
+    before = (
+        {a.instance_token: shapely.Polygon(agent_box(a)) for a in (base.focal, *base.agents)}
+        if changed
+        else {}
+    )
     for a in changed:
         name = "focal" if a is edited.focal else a.instance_token[:12]
         for b in everyone:

@@ -14,6 +14,7 @@ import numpy as np
 
 from dsl.context import EditContext
 from dsl.errors import Path_, suggest
+from xhgp.constants import wrap_angle
 from xhgp.data.scene import AgentState, Scene
 
 SAME_LANE_LATERAL_M = 2.0
@@ -65,7 +66,7 @@ def lane_nodes_at(scene: Scene, xy: np.ndarray, heading: float) -> list[int]:
     for node in scene.lanes:
         d = np.hypot(*(node.poses[:, :2] - xy).T)
         k = int(np.argmin(d))
-        dyaw = abs(np.remainder(node.poses[k, 2] - heading + np.pi, 2 * np.pi) - np.pi)
+        dyaw = abs(wrap_angle(node.poses[k, 2] - heading))
         if d[k] <= SAME_LANE_LATERAL_M and dyaw <= np.pi / 4:
             out.append(node.node_id)
     return out

@@ -16,6 +16,7 @@ import jsonschema
 import numpy as np
 
 from runner.results import Diff, ExpectationResult, PredictionSummary, RunResult, VariantResult
+from xhgp.constants import future_times
 
 REPORT_VERSION = 1
 SCHEMA_PATH = Path(__file__).resolve().parent / "schema" / f"run-report-{REPORT_VERSION}.schema.json"
@@ -259,7 +260,7 @@ def markdown_summary(result: RunResult, figures: dict[str, str] | None = None) -
     for s in result.samples:
         f = s.factual
         out += [f"## Factual sample `{s.token}` ({s.map_name})", "",
-                "| step (s) | " + " | ".join(f"{0.5 * (i + 1):g}" for i in range(12)) + " |",
+                "| step (s) | " + " | ".join(f"{t:g}" for t in future_times()) + " |",
                 "|---|" + "---|" * 12, f"| mean speed (m/s) | {_speed_row(f.mean_speed)} |",
                 f"| noise floor (m/s) | {_speed_row(s.noise.spread.get('mean_speed_change', np.zeros(12)))} |", "",
                 "Accuracy against the recorded future: " + ", ".join(f"{k} {v:.3f}" for k, v in f.accuracy.items()), ""]  # fmt: skip

@@ -27,6 +27,7 @@ from runner.results import NoiseFloor, RunResult, SampleResult, VariantResult
 from xhgp.checkpoint import load_checkpoint, resolve_checkpoint
 from xhgp.data.provider import Dataset
 from xhgp.errors import UserError
+from xhgp.graph import build_heterograph
 from xhgp.inference import InferenceInput, Prediction, predict_samples
 from xhgp.model.xhgp import XHGP
 
@@ -96,15 +97,18 @@ class Runner:
         source = variants[0].source
         model_seed = self.seed if self.seed is not None else int(source.data.get("model_seed", 0))
         bases = {c.base.token: c for c in ready}  # one factual per distinct sample, first variant's view
-        inputs = [InferenceInput(c.base) for c in bases.values()]
+        noise_seeds = tuple(model_seed + 1 + i for i in range(self.noise_seeds))
+        graphs = {t: build_heterograph(c.base) for t, c in bases.items()}
+        inputs = [InferenceInput(c.base, graphs[t]) for t, c in bases.items()]
+        inputs += [InferenceInput(c.base, graphs[t], seed=s) for s in noise_seeds for t, c in bases.items()]
         inputs += [InferenceInput(c.scene, c.graph, stream=c.base.token) for c in ready]
-        predictions, failures = self._predict(inputs, model_seed, ready, len(bases))
+        n_factual = len(bases) * (1 + len(noise_seeds))
+        predictions, failures = self._predict(inputs, model_seed, ready, n_factual)
         factual_pred = dict(zip(bases, predictions[: len(bases)], strict=True))
         noise_preds: dict[str, list[Prediction]] = {t: [] for t in bases}
-        noise_seeds = tuple(model_seed + 1 + i for i in range(self.noise_seeds))
-        for s in noise_seeds:
-            for token, p in zip(bases, predict_samples(self.model, [InferenceInput(c.base) for c in bases.values()], s,
-                                                       self.samples, self.batch_size), strict=True):  # fmt: skip
+        for i in range(len(noise_seeds)):
+            start = len(bases) * (1 + i)
+            for token, p in zip(bases, predictions[start : start + len(bases)], strict=True):
                 noise_preds[token].append(p)
 
         samples, sides = [], {}
@@ -122,7 +126,7 @@ class Runner:
             samples.append(SampleResult(token, c.base.map_name, f_summary, floor))
 
         results = []
-        cf_iter = iter(predictions[len(bases) :])
+        cf_iter = iter(predictions[n_factual:])
         for c in compiled:
             if isinstance(c, VariantResult):
                 results.append(c)
@@ -152,7 +156,7 @@ class Runner:
             self._digest = file_digest(self.checkpoint)
         return self._digest
 
-    def _predict(self, inputs, seed, ready, n_bases):
+    def _predict(self, inputs, seed, ready, n_bases: int):
         """Predictions in input order; with keep_going a variant that cannot be predicted gets None."""
         try:
             return predict_samples(self.model, inputs, seed, self.samples, self.batch_size), {}

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from xhgp.data.scene import AgentState, FocalAgent, LaneNode, Scene, Traversal
+from xhgp.data.scene import AgentState, FocalAgent, LaneNode, Scene, Traversal, node_type_of
 
 CAR = (1.9, 4.6, 1.6)
 PERSON = (0.67, 0.72, 1.76)
@@ -39,7 +39,7 @@ def agent(
     history = np.zeros((5, 5))
     history[:, :2] = xy
     history[:, 2] = speed
-    node_type = "pedestrian" if category.startswith("human.") else "vehicle"
+    node_type = node_type_of(category)
     return AgentState(token, category, node_type, history, np.ones(5, bool), np.full(5, heading),
                       PERSON if node_type == "pedestrian" else CAR)  # fmt: skip
 

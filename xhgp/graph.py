@@ -14,10 +14,12 @@ import numpy as np
 import torch
 from torch_geometric.data import HeteroData
 
-from xhgp.data.scene import FUTURE_FRAMES, Scene
+from xhgp.constants import FUTURE_FRAMES
+from xhgp.data.scene import Scene
 from xhgp.graph_schema import (
     AGENT_LANE_RADIUS_M,
     AGENT_SHAPE,
+    FOCAL_INDEX,
     INTERACTION_RADIUS_M,
     LANE,
     LANE_SHAPE,
@@ -52,7 +54,7 @@ def _edges(pairs) -> torch.Tensor:
 def build_heterograph(scene: Scene) -> HeteroData:
     """The Scene's heterograph: node types lane / vehicle (focal = 0) / pedestrian; five edge types."""
     data = HeteroData()
-    vehicles = (scene.focal, *scene.vehicles())
+    vehicles = (scene.focal, *scene.vehicles())  # the focal agent is vehicle FOCAL_INDEX (0)
     pedestrians = scene.pedestrians()
 
     # lanes
@@ -79,7 +81,7 @@ def build_heterograph(scene: Scene) -> HeteroData:
     data[PROX].edge_index = _edges(prox)
 
     # vehicles -> lanes: within 10 m of any pose; the focal agent to every lane
-    v2l = [(0, j) for j in range(n_lanes)]
+    v2l = [(FOCAL_INDEX, j) for j in range(n_lanes)]
     if n_lanes and len(vehicles) > 1:
         poses = np.concatenate([n.poses[:, :2] for n in scene.lanes])
         starts = np.cumsum([0] + [len(n.poses) for n in scene.lanes[:-1]])

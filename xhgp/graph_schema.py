@@ -6,7 +6,8 @@ the graph; reshape with `LANE_SHAPE` / `AGENT_SHAPE` inside the model.
 
 from __future__ import annotations
 
-from xhgp.data.scene import HISTORY_FEATURES, HISTORY_FRAMES, LANE_FLAGS, LANE_POSES
+from xhgp.constants import HISTORY_FRAMES
+from xhgp.data.scene import HISTORY_FEATURES, LANE_FLAGS, LANE_POSES
 
 LANE, VEHICLE, PEDESTRIAN = "lane", "vehicle", "pedestrian"
 NODE_TYPES = (LANE, VEHICLE, PEDESTRIAN)
@@ -17,6 +18,13 @@ V2L = (VEHICLE, "v2l", LANE)  # each vehicle to the lanes within 10 m; the focal
 V2V = (VEHICLE, "v2v", VEHICLE)  # vehicles closer than 20 m (both directions, no self loops)
 P2V = (PEDESTRIAN, "p2v", VEHICLE)  # pedestrians closer than 20 m to a vehicle
 EDGE_TYPES = (SUCC, PROX, V2L, V2V, P2V)
+RELATIONS = tuple(et[1] for et in EDGE_TYPES)
+
+
+def edge_key(edge_type: tuple[str, str, str]) -> str:
+    """The string key of an edge type (`lane__succ__lane`), for module dicts and packed files."""
+    return "__".join(edge_type)
+
 
 AGENT_LANE_RADIUS_M = 10.0
 INTERACTION_RADIUS_M = 20.0

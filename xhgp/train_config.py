@@ -8,8 +8,7 @@ from pathlib import Path
 
 import yaml
 
-from dsl.errors import suggest
-from xhgp.errors import UserError
+from xhgp.errors import UserError, suggest
 from xhgp.model.config import ModelConfig
 
 

@@ -18,10 +18,10 @@ from dsl.edits.registry import register, with_provenance
 from dsl.kinematics import derived_history, headings_from_motion
 from dsl.placement import _dir, arclength, frame_to_focal, lane_polyline, place, point_on_future, walk_lanes
 from dsl.selectors import resolve_agent, select
-from xhgp.constants import wrap_angle
-from xhgp.data.scene import AgentState, Scene
+from xhgp.constants import FRAME_S, HORIZON_S, history_times, wrap_angle
+from xhgp.data.scene import AgentState, Scene, node_type_of
 
-TIMES = np.arange(-4, 1) * 0.5  # history frame times, s
+TIMES = history_times()  # history frame times, s
 DEFAULT_SIZE = {  # (width, length, height) m, typical nuScenes boxes
     "vehicle.car": (1.9, 4.6, 1.6), "vehicle.truck": (2.5, 8.0, 3.3), "vehicle.bus.rigid": (2.55, 11.5, 3.2),
     "vehicle.bus.bendy": (2.9, 17.0, 3.4), "vehicle.motorcycle": (0.8, 2.1, 1.5), "vehicle.bicycle": (0.65, 1.8, 1.7),
@@ -32,7 +32,7 @@ DEFAULT_SIZE = {  # (width, length, height) m, typical nuScenes boxes
 
 def _state(token, category, xy, heading, size, mask=None) -> AgentState:
     mask = np.ones(len(xy), bool) if mask is None else mask
-    node_type = "pedestrian" if category.startswith("human.") else "vehicle"
+    node_type = node_type_of(category)
     return AgentState(
         token,
         category,
@@ -50,7 +50,7 @@ def _velocity(agent: AgentState) -> np.ndarray:
     if len(valid) < 2:
         return np.zeros(2)
     a, b = valid[-2], valid[-1]
-    return (agent.history[b, :2] - agent.history[a, :2]) / ((b - a) * 0.5)
+    return (agent.history[b, :2] - agent.history[a, :2]) / ((b - a) * FRAME_S)
 
 
 def _replace(scene: Scene, old: AgentState, new: AgentState) -> Scene:
@@ -105,7 +105,8 @@ def insert_agent(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
     if token == "focal" or any(a.instance_token == token for a in scene.agents):
         raise ctx.fail(("id",), f"an agent {token!r} already exists", expected="a new id")
     default = DEFAULT_SIZE.get(
-        category, DEFAULT_SIZE["human.pedestrian.adult" if category.startswith("human.") else "vehicle.car"]
+        category,
+        DEFAULT_SIZE["human.pedestrian.adult" if node_type_of(category) == "pedestrian" else "vehicle.car"],
     )
     size_spec = spec.get("size", {})
     size = tuple(
@@ -229,7 +230,7 @@ def _modified(scene: Scene, agent: AgentState, spec: dict, ctx: EditContext, not
         if agent is scene.focal:
             raise ctx.fail(("agents",), "the focal agent cannot cross its own path")
         t = ctx.grid_time(spec["cross_path_of"], "at", rel=("cross_path_of",))
-        if not 0.0 < t <= 6.0:
+        if not 0.0 < t <= HORIZON_S:
             raise ctx.fail(("cross_path_of", "at"), "time outside the recorded future", expected="0 s < t <= 6 s",
                            found=f"{t} s")  # fmt: skip
         if spec["cross_path_of"].get("method", "translate") == "retime":
@@ -237,7 +238,7 @@ def _modified(scene: Scene, agent: AgentState, spec: dict, ctx: EditContext, not
             notes.append(f"retimed along its own path to {speed:.1f} m/s")
             recompute = True
         else:
-            vel = (xy[-1] - xy[-2]) / 0.5 if mask[-1] and mask[-2] else _velocity(agent)
+            vel = (xy[-1] - xy[-2]) / FRAME_S if mask[-1] and mask[-2] else _velocity(agent)
             if np.hypot(*vel) < 0.3:
                 raise ctx.fail(("agents",), f"agent {agent.instance_token[:12]} is standing still, so no shift makes it cross",
                                suggestion="method: retime, insert_agent with waypoints, or scale_speed first")  # fmt: skip

@@ -11,9 +11,8 @@ import numpy as np
 from dsl.context import EditContext
 from dsl.edits.registry import register, with_provenance
 from dsl.selectors import resolve_agent
-from xhgp.data.nuscenes import DEFAULT_SETTINGS
-from xhgp.data.scene import LaneNode, Scene
-from xhgp.data.traversal import ground_truth_traversal
+from xhgp.data.scene import LaneNode, Scene, Traversal
+from xhgp.data.traversal import DEFAULT_TRAVERSAL, ground_truth_traversal
 
 
 def keep_lanes(scene: Scene, keep: set[int]) -> Scene:
@@ -34,9 +33,16 @@ def keep_lanes(scene: Scene, keep: set[int]) -> Scene:
         )
         for n in kept
     )
-    traversal = ground_truth_traversal(
-        lanes, scene.focal.future, DEFAULT_SETTINGS.extent, DEFAULT_SETTINGS.traversal
-    )
+    t = scene.traversal
+    dropped = {n.node_id for n in scene.lanes} - keep
+    initial = tuple(new_id[i] for i in t.initial_nodes if i in new_id)
+    if not dropped & set(t.node_sequence) and initial:
+        # no visited node was dropped: the labels are the same nodes under their new ids (each step's nearest
+        # node was not a dropped one, so it stays the nearest among the nodes left)
+        traversal = Traversal(initial, tuple(new_id[i] for i in t.node_sequence),
+                              tuple((new_id[a], new_id[b]) for a, b in t.edges))  # fmt: skip
+    else:
+        traversal = ground_truth_traversal(lanes, scene.focal.future, scene.extent, DEFAULT_TRAVERSAL)
     return replace(scene, lanes=lanes, traversal=traversal)
 
 

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from nuscenes.map_expansion.map_api import NuScenesMap
 
-from xhgp.data.scene import HISTORY_FRAMES, LANE_POSES
+from xhgp.constants import HISTORY_FRAMES
+from xhgp.data.scene import LANE_POSES, node_type_of
 from xhgp.errors import UserError
 from xhgp.synth.situations import DatasetView, right_turn_at_t_junction
 
@@ -38,7 +39,7 @@ def test_other_agents_match_the_devkit_and_lie_in_the_region(demo_extractor, dem
     for s in demo_scenes:
         for a in s.agents:
             assert a.category.startswith(("vehicle.", "human."))
-            assert a.node_type == ("pedestrian" if a.category.startswith("human.") else "vehicle")
+            assert a.node_type == node_type_of(a.category)
             xy = a.history[a.history_mask, :2]
             inside = (xy[:, 0] >= -50) & (xy[:, 0] <= 50) & (xy[:, 1] >= -20) & (xy[:, 1] <= 80)
             assert inside.any()

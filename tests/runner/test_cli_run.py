@@ -24,7 +24,9 @@ def _failing_copy(tmp_path: Path) -> Path:
 
 
 def test_a_passing_file_exits_0_and_writes_report_markdown_and_figure(tmp_path, demo_cache):
-    proc = _run(["cf", "run", str(IDENTITY), "--out", str(tmp_path / "out"), "--noise-seeds", "1"], demo_cache)
+    proc = _run(
+        ["cf", "run", str(IDENTITY), "--out", str(tmp_path / "out"), "--noise-seeds", "1"], demo_cache
+    )
     assert proc.returncode == 0, proc.stderr
     out = tmp_path / "out" / "identity-edits"
     report = json.loads((out / "report.json").read_text())

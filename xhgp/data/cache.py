@@ -29,17 +29,18 @@ from nuscenes.eval.prediction.splits import get_prediction_challenge_split
 from torch_geometric.data import HeteroData
 from tqdm import tqdm
 
+from xhgp.constants import PREDICTION_SPLITS
 from xhgp.data.demo import cache_root
 from xhgp.data.nuscenes import DEFAULT_SETTINGS, ExtractionSettings, SceneExtractor
 from xhgp.data.scene import Scene
 from xhgp.errors import UserError
 from xhgp.graph import build_heterograph
-from xhgp.graph_schema import EDGE_TYPES, NODE_TYPES
+from xhgp.graph_schema import EDGE_TYPES, NODE_TYPES, edge_key
 
 EXTRACTION_CODE_VERSION = 3  # bump when extraction or graph code changes what it produces
 PACKED_FORMAT = 1
 ENTRY_SUFFIX = ".json.gz"
-SPLITS = ("mini_train", "mini_val", "train", "train_val", "val")
+SPLITS = PREDICTION_SPLITS
 
 
 def _fingerprint(nusc: NuScenes) -> dict:
@@ -225,7 +226,7 @@ def _fields(graph: HeteroData) -> dict[str, tuple[torch.Tensor, int]]:
             out[f"{nt}/{attr}"] = (value, 0)
     for et in EDGE_TYPES:
         for attr, value in graph[et].items():
-            out[f"{'__'.join(et)}/{attr}"] = (value, 1 if attr == "edge_index" else 0)
+            out[f"{edge_key(et)}/{attr}"] = (value, 1 if attr == "edge_index" else 0)
     return out
 
 
@@ -311,19 +312,6 @@ def load_split(
     """The packed graphs of a split extracted before with the same dataset, settings and code."""
     directory, _ = split_directory(nusc, split, settings, out, limit)
     return PackedSplit(directory)
-
-
-def load_scene(nusc: NuScenes, split: str, token: str, out: Path | None = None,
-               settings: ExtractionSettings = DEFAULT_SETTINGS) -> Scene:  # fmt: skip
-    """One Scene from the cache if it is there, else extracted now (not written)."""
-    directory, _ = split_directory(nusc, split, settings, out)
-    path = _entry(directory, token)
-    if path.is_file():
-        try:
-            return _read_entry(path)
-        except (OSError, EOFError, ValueError, KeyError, TypeError):
-            pass
-    return SceneExtractor(nusc, settings).scene(token)
 
 
 def load_scenes(nusc: NuScenes, split: str, out: Path | None = None, settings: ExtractionSettings = DEFAULT_SETTINGS,

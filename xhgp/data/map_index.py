@@ -16,9 +16,16 @@ import numpy as np
 import shapely
 from nuscenes.map_expansion.map_api import NuScenesMap
 
-from xhgp.data.scene import LANE_POSES
+from xhgp.data.scene import LANE_FLAGS, LANE_POSES
 
-STOP_LINE_FLAG = {"STOP_SIGN": 0, "YIELD": 0, "TURN_STOP": 1, "PED_CROSSING": 2, "TRAFFIC_LIGHT": 3}
+STOP_LINE_FLAG = {  # stop-line type -> the lane flag it sets (index into LANE_FLAGS)
+    "STOP_SIGN": LANE_FLAGS.index("stop_line"),
+    "YIELD": LANE_FLAGS.index("stop_line"),
+    "TURN_STOP": LANE_FLAGS.index("turn_stop"),
+    "PED_CROSSING": LANE_FLAGS.index("ped_crossing"),
+    "TRAFFIC_LIGHT": LANE_FLAGS.index("traffic_light"),
+}
+CROSSWALK_FLAG = LANE_FLAGS.index("ped_crossing")
 
 
 @dataclass(frozen=True)
@@ -87,13 +94,13 @@ def _dedupe(poses: np.ndarray) -> np.ndarray:
 
 def _flag_areas(nusc_map: NuScenesMap) -> list[shapely.Geometry | None]:
     """Per flag, the union of the areas that set it (prepared for fast point tests), or None."""
-    areas: list[list[shapely.Geometry]] = [[] for _ in range(4)]
+    areas: list[list[shapely.Geometry]] = [[] for _ in LANE_FLAGS]
     for rec in nusc_map.stop_line:
         k = STOP_LINE_FLAG.get(rec.get("stop_line_type", ""))
         if k is not None:
             areas[k].append(nusc_map.extract_polygon(rec["polygon_token"]))
     for rec in nusc_map.ped_crossing:
-        areas[2].append(nusc_map.extract_polygon(rec["polygon_token"]))
+        areas[CROSSWALK_FLAG].append(nusc_map.extract_polygon(rec["polygon_token"]))
     unions = []
     for polys in areas:
         union = shapely.union_all(polys) if polys else None
@@ -104,7 +111,7 @@ def _flag_areas(nusc_map: NuScenesMap) -> list[shapely.Geometry | None]:
 
 
 def _flags(poses: np.ndarray, areas: list[shapely.Geometry | None]) -> np.ndarray:
-    flags = np.zeros((len(poses), 4), dtype=bool)
+    flags = np.zeros((len(poses), len(LANE_FLAGS)), dtype=bool)
     for k, union in enumerate(areas):
         if union is not None:
             flags[:, k] = shapely.contains_xy(union, poses[:, 0], poses[:, 1])

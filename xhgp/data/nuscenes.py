@@ -22,32 +22,26 @@ from nuscenes.prediction import PredictHelper
 from pyquaternion import Quaternion
 from scipy.spatial import cKDTree
 
+from xhgp.constants import FRAME_US, HISTORY_FRAMES, SCENE_EXTENT, wrap_angle
 from xhgp.data.map_index import MapIndex
 from xhgp.data.scene import (
-    HISTORY_FRAMES,
     AgentState,
     FocalAgent,
     LaneNode,
     Scene,
     agent_to_global,
     global_to_agent,
+    node_type_of,
 )
 from xhgp.data.traversal import TraversalSettings, ground_truth_traversal
 from xhgp.errors import UserError
-
-FRAME_US = 500_000  # 2 Hz
 
 
 @dataclass(frozen=True)
 class ExtractionSettings:
     """Everything that changes what is extracted; part of the cache key."""
 
-    extent: tuple[float, float, float, float] = (
-        -50.0,
-        50.0,
-        -20.0,
-        80.0,
-    )  # x_min, x_max, y_min, y_max (agent frame)
+    extent: tuple[float, float, float, float] = SCENE_EXTENT  # x_min, x_max, y_min, y_max (agent frame)
     proximal_distance_m: float = 4.0
     proximal_yaw_rad: float = math.pi / 4
     categories: tuple[str, ...] = ("vehicle.", "human.")  # prefixes of the agent categories kept
@@ -58,10 +52,6 @@ class ExtractionSettings:
 
 
 DEFAULT_SETTINGS = ExtractionSettings()
-
-
-def _wrap(a):
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
 def _yaw(record: dict) -> float:
@@ -103,7 +93,7 @@ class SceneExtractor:
             ]
             history[slot] = [xy[0], xy[1], *np.nan_to_num(kin, nan=0.0)]
             mask[slot] = True
-            heading[slot] = float(_wrap(_yaw(rec) - focal_yaw))
+            heading[slot] = float(wrap_angle(_yaw(rec) - focal_yaw))
         return history, mask, heading
 
     def _agent_state(self, ann: dict, sample: str, to_local, focal_yaw: float) -> AgentState:
@@ -111,7 +101,7 @@ class SceneExtractor:
         return AgentState(
             instance_token=ann["instance_token"],
             category=ann["category_name"],
-            node_type="pedestrian" if ann["category_name"].startswith("human.") else "vehicle",
+            node_type=node_type_of(ann["category_name"]),
             history=history,
             history_mask=mask,
             heading=heading,
@@ -160,7 +150,9 @@ class SceneExtractor:
 
         lanes = self._lanes(map_name, to_local, focal_yaw, translation)
         traversal = ground_truth_traversal(lanes, future, self.settings.extent, self.settings.traversal)
-        return Scene(instance, sample, map_name, focal, tuple(agents), lanes, traversal)
+        return Scene(
+            instance, sample, map_name, focal, tuple(agents), lanes, traversal, (), self.settings.extent
+        )
 
     def _lanes(self, map_name, to_local, focal_yaw, translation) -> tuple[LaneNode, ...]:
         index = self.map_index(map_name)
@@ -174,7 +166,9 @@ class SceneExtractor:
             xy = to_local(node.poses[:, :2])
             if self._inside(xy).any():
                 kept.append(int(map_id))
-                local_poses[int(map_id)] = np.concatenate([xy, _wrap(node.poses[:, 2:3] - focal_yaw)], axis=1)
+                local_poses[int(map_id)] = np.concatenate(
+                    [xy, wrap_angle(node.poses[:, 2:3] - focal_yaw)], axis=1
+                )
         scene_id = {m: i for i, m in enumerate(kept)}
         successors = [tuple(scene_id[n] for n in index.successors(m) if n in scene_id) for m in kept]
         proximal = self._proximal([local_poses[m] for m in kept], successors)
@@ -207,7 +201,7 @@ class SceneExtractor:
         for a, b in near:
             if (a, b) in linked or (b, a) in linked:
                 continue
-            if _wrap(mean_yaw[a] - mean_yaw[b]).__abs__() <= self.settings.proximal_yaw_rad:
+            if wrap_angle(mean_yaw[a] - mean_yaw[b]).__abs__() <= self.settings.proximal_yaw_rad:
                 out[a].add(b)
                 out[b].add(a)
         return [tuple(sorted(s)) for s in out]

@@ -18,12 +18,20 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-HISTORY_FRAMES = 5
-FUTURE_FRAMES = 12
+from xhgp.constants import FUTURE_FRAMES, SCENE_EXTENT
+
 LANE_POSES = 20
 HISTORY_FEATURES = ("x", "y", "speed", "acceleration", "yaw_rate")
 LANE_FLAGS = ("stop_line", "turn_stop", "ped_crossing", "traffic_light")
-NODE_TYPES = ("vehicle", "pedestrian")
+AGENT_NODE_TYPES = ("vehicle", "pedestrian")
+
+
+def node_type_of(category: str) -> str:
+    """The graph node type of a nuScenes category: humans are pedestrians, everything else (bicycles and
+    motorcycles included) a vehicle."""
+    return "pedestrian" if category.startswith("human.") else "vehicle"
+
+
 SCHEMA_VERSION = 2  # 2: lane nodes carry their piece index (stable ids)
 
 
@@ -154,6 +162,7 @@ class Scene:
     lanes: tuple[LaneNode, ...]
     traversal: Traversal
     provenance: tuple[str, ...] = ()  # what edited this Scene, one line per edit (the DSL appends)
+    extent: tuple[float, float, float, float] = SCENE_EXTENT  # the region it was extracted from (agent frame)
 
     @property
     def token(self) -> str:
@@ -256,4 +265,5 @@ def _decode_scene(d: dict) -> Scene:
         lanes=lanes,
         traversal=traversal,
         provenance=tuple(d.get("provenance", ())),
+        extent=tuple(float(v) for v in d["extent"]),
     )

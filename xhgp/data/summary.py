@@ -8,7 +8,8 @@ from nuscenes import NuScenes
 from nuscenes.eval.prediction.splits import get_prediction_challenge_split
 from nuscenes.map_expansion.map_api import NuScenesMap
 
-PREDICTION_SPLITS = ("mini_train", "mini_val", "train", "train_val", "val")
+from xhgp.constants import PREDICTION_SPLITS
+
 MAP_LAYERS = (
     "lane",
     "lane_connector",

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from xhgp.constants import wrap_angle
 from xhgp.data.scene import LaneNode, Traversal
 
 
@@ -31,7 +32,7 @@ DEFAULT_TRAVERSAL = TraversalSettings()
 
 
 def _angle_diff(a: np.ndarray, b: np.ndarray | float) -> np.ndarray:
-    return np.abs((a - b + np.pi) % (2 * np.pi) - np.pi)
+    return np.abs(wrap_angle(a - b))
 
 
 def _pose_table(lanes: tuple[LaneNode, ...]) -> tuple[np.ndarray, np.ndarray]:

@@ -28,12 +28,14 @@ from xhgp.model.xhgp import XHGP, ModelOutput
 @dataclass(frozen=True)
 class InferenceInput:
     """One sample to predict: its Scene, the graph the model sees (built from the Scene when None; a
-    graph-level edit passes its edited graph), and the key of its random stream (default: the Scene's
-    prediction token, so an edited copy of a sample keeps the factual sample's stream)."""
+    graph-level edit passes its edited graph), the key of its random stream (default: the Scene's
+    prediction token, so an edited copy of a sample keeps the factual sample's stream), and optionally its
+    own run seed (the noise floor predicts one sample at several seeds in one call)."""
 
     scene: Scene
     graph: HeteroData | None = None
     stream: str | None = None
+    seed: int | None = None  # the run seed of this input (default: the call's)
 
     @property
     def stream_key(self) -> str:
@@ -78,9 +80,12 @@ def predict_samples(model: XHGP, inputs: Sequence[InferenceInput | Scene], seed:
             for it, g in zip(chunk, graphs, strict=True):
                 check_inputs(it.scene, g)
             batch = Batch.from_data_list(graphs).to(device)
-            streams = SampleStreams.for_tokens(seed, [it.stream_key for it in chunk])
+            seeds = [seed if it.seed is None else it.seed for it in chunk]
+            streams = SampleStreams(tuple(
+                SampleStreams.for_tokens(s, [it.stream_key]).generators[0] for s, it in zip(seeds, chunk, strict=True)
+            ))  # fmt: skip
             out = model(batch, streams, samples=samples)
-            results += _split(out, batch.cpu(), [it.scene for it in chunk], seed)
+            results += _split(out, batch.cpu(), [it.scene for it in chunk], seeds)
             bar.update(len(chunk))
     bar.close()
     return results
@@ -93,7 +98,7 @@ def _groups(graph_of: np.ndarray, num_graphs: int) -> list[np.ndarray]:
     return np.split(order, bounds)
 
 
-def _split(out: ModelOutput, batch: HeteroData, scenes: list[Scene], seed: int) -> list[Prediction]:
+def _split(out: ModelOutput, batch: HeteroData, scenes: list[Scene], seeds: list[int]) -> list[Prediction]:
     """Per-graph Predictions from a batch's outputs (numpy and Python lists: no per-element tensor access)."""
     num_graphs = len(scenes)
     ptr = {nt: batch[nt].ptr.numpy() for nt in NODE_TYPES}
@@ -157,6 +162,6 @@ def _split(out: ModelOutput, batch: HeteroData, scenes: list[Scene], seed: int) 
                         for nt, w in types.items()}  # fmt: skip
             layers.append(LayerAttention(edges, per_type))
         modes = modes_all[b]
-        predictions.append(Prediction(scene.token, seed, modes, scene.to_global(modes), probs_all[b], samples,
+        predictions.append(Prediction(scene.token, seeds[b], modes, scene.to_global(modes), probs_all[b], samples,
                                       tuple(traversals), starts, edges_p, goals_p, tuple(layers), bc))  # fmt: skip
     return predictions

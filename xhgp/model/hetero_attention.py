@@ -16,13 +16,10 @@ from torch import nn
 from torch_geometric.nn import MessagePassing
 from torch_geometric.utils import softmax
 
+from xhgp.graph_schema import edge_key
 from xhgp.model.rowwise import RowLinear, elu
 
 EdgeType = tuple[str, str, str]
-
-
-def edge_key(edge_type: EdgeType) -> str:
-    return "__".join(edge_type)
 
 
 class ObjectAttention(MessagePassing):

@@ -15,7 +15,17 @@ import torch
 from torch import nn
 from torch_geometric.data import HeteroData
 
-from xhgp.graph_schema import AGENT_SHAPE, EDGE_TYPES, LANE, LANE_SHAPE, PEDESTRIAN, PROX, SUCC, VEHICLE
+from xhgp.graph_schema import (
+    AGENT_SHAPE,
+    EDGE_TYPES,
+    FOCAL_INDEX,
+    LANE,
+    LANE_SHAPE,
+    PEDESTRIAN,
+    PROX,
+    SUCC,
+    VEHICLE,
+)
 from xhgp.model.config import ModelConfig
 from xhgp.model.decoder import LatentDecoder, PathAttention
 from xhgp.model.encoders import MaskedGRUEncoder
@@ -107,7 +117,7 @@ class XHGP(nn.Module):
             if "batch" in batch[LANE]
             else torch.zeros(batch[LANE].num_nodes, dtype=torch.long)
         )
-        focal = veh_ptr[:-1]
+        focal = veh_ptr[:-1] + FOCAL_INDEX
         x = {nt: batch[nt].x for nt in (LANE, VEHICLE, PEDESTRIAN)}
         masks = {nt: batch[nt].mask for nt in (LANE, VEHICLE, PEDESTRIAN)}
         edge_index = {et: batch[et].edge_index for et in EDGE_TYPES}

@@ -11,9 +11,11 @@ from __future__ import annotations
 
 from nuscenes.utils.splits import create_splits_scenes
 
+from xhgp.constants import PREDICTION_SPLITS
 from xhgp.errors import UserError
 
-SPLITS = ("train", "train_val", "val", "mini_train", "mini_val")
+SPLITS = ("train", "train_val", "val", "mini_train", "mini_val")  # the order names are handed out
+assert set(SPLITS) == set(PREDICTION_SPLITS)
 
 
 def _split_names() -> dict[str, list[str]]:

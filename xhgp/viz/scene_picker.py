@@ -7,6 +7,7 @@ from nuscenes import NuScenes
 from nuscenes.eval.prediction.splits import get_prediction_challenge_split
 from nuscenes.prediction import PredictHelper
 
+from xhgp.constants import PREDICTION_SPLITS
 from xhgp.errors import UserError
 
 MIN_FUTURE_TRAVEL_M = 25.0
@@ -16,7 +17,7 @@ def pick_token(nusc: NuScenes) -> str:
     """A token whose focal agent drives at least 25 m in its 6 s future, from a roundabout scene if any."""
     helper = PredictHelper(nusc)
     scene_of = {s["token"]: s for s in nusc.scene}
-    for split in ("mini_train", "mini_val", "train", "train_val", "val"):
+    for split in PREDICTION_SPLITS:
         try:
             tokens = get_prediction_challenge_split(split, dataroot=nusc.dataroot)
         except FileNotFoundError:
