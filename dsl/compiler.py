@@ -12,8 +12,6 @@ import contextlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-from nuscenes.map_expansion.map_api import NuScenesMap
 from torch_geometric.data import HeteroData
 
 import dsl.edits  # noqa: F401  (registers every edit)
@@ -62,8 +60,9 @@ class CompiledVariant:
         return int(self.variant.source.data.get("model_seed", 0))
 
 
-def bind(source: Source, provider: SceneProvider) -> tuple[Scene, NuScenesMap, Dataset]:
-    """The factual Scene a file names and that scene's own map; problems located at `scene:`."""
+def bind(source: Source, provider: SceneProvider) -> tuple[Scene, Dataset]:
+    """The factual Scene a file names and its dataset (whose maps are each scene's own); problems located
+    at `scene:`."""
     spec = source.data.get("scene")
     if not spec:
         raise ScenarioError(
@@ -87,32 +86,37 @@ def bind(source: Source, provider: SceneProvider) -> tuple[Scene, NuScenesMap, D
                                             expected=f"one of the {exc.known} tokens of its splits")]) from None  # fmt: skip
     except UserError as exc:
         raise ScenarioError([source.problem(("scene", "token"), str(exc))]) from None
-    try:
-        nusc_map = dataset.map(scene.map_name)
-    except UserError as exc:
-        raise ScenarioError([source.problem(("scene",), str(exc))]) from None
-    return scene, nusc_map, dataset
+    return scene, dataset
 
 
-def apply_edits(base: Scene, variant: Variant) -> tuple[Scene, list, list[Problem], set[str]]:
-    """Scene edits in order; returns (scene, graph edits to apply after building, problems, moved agents)."""
+LANE_OPS = ("drop_lanes", "lane_recall")
+
+
+def apply_edits(
+    base: Scene, variant: Variant
+) -> tuple[Scene, list, list[Problem], dict[str, int], int | None]:
+    """Scene edits in order; returns (scene, graph edits to apply after building, problems, moved agents ->
+    the edit that moved them, the last lane edit that dropped nodes)."""
     data = variant.source.data
-    scene, graph_edits, problems, moved = base, [], [], set()
+    scene, graph_edits, problems, moved, lane_edit = base, [], [], {}, None
     for i, spec in enumerate(data.get("edits", [])):
         ctx = EditContext(variant.source, ("edits", i), int(data.get("seed", 0)), variant.id, moved=moved)
         op = spec["op"]
         if op in GRAPH_EDITS:
             graph_edits.append((spec, ctx))
             continue
+        before = len(scene.lanes)
         with contextlib.suppress(EditFailed):  # its problems are in ctx.problems; later edits still run
             scene = SCENE_EDITS[op](scene, spec, ctx)
+        if op in LANE_OPS and len(scene.lanes) < before:
+            lane_edit = i
         problems += ctx.problems
-    return scene, graph_edits, problems, moved
+    return scene, graph_edits, problems, moved, lane_edit
 
 
 def compile_variant(variant: Variant, provider: SceneProvider) -> CompiledVariant:
-    base, nusc_map, dataset = bind(variant.source, provider)
-    scene, graph_edits, problems, moved = apply_edits(base, variant)
+    base, dataset = bind(variant.source, provider)
+    scene, graph_edits, problems, moved, lane_edit = apply_edits(base, variant)
     graph = build_heterograph(scene)
     provenance = []
     for spec, ctx in graph_edits:
@@ -120,12 +124,12 @@ def compile_variant(variant: Variant, provider: SceneProvider) -> CompiledVarian
             graph, line = GRAPH_EDITS[spec["op"]](graph, spec, ctx)
             provenance.append(line)
         problems += ctx.problems
-
-    def on_drivable(xy: np.ndarray) -> bool:
-        return bool(nusc_map.record_on_point(float(xy[0]), float(xy[1]), "drivable_area"))
-
+    try:
+        areas = dataset.areas(base.map_name)
+    except UserError as exc:
+        raise ScenarioError([variant.source.problem(("scene",), str(exc))]) from None
     problems += check_scene(
-        base, scene, moved, variant.source, variant.source.data.get("checks", {}), on_drivable
+        base, scene, moved, variant.source, variant.source.data.get("checks", {}), areas, lane_edit
     )
     expectations, expectation_problems = parse_expectations(variant.source)
     problems += expectation_problems

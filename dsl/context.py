@@ -23,9 +23,13 @@ class EditContext:
     seed: int
     variant_id: str
     problems: list[Problem] = field(default_factory=list)
-    moved: set[str] = field(
-        default_factory=set
-    )  # agents an edit placed or moved (shared by a variant's edits)
+    moved: dict[str, int] = field(
+        default_factory=dict
+    )  # agent -> the last edit that placed or moved it (shared)
+
+    def mark_moved(self, agent_id: str) -> None:
+        """Record that this edit placed or moved the agent (plausibility checks then point at this edit)."""
+        self.moved[agent_id] = int(self.path[-1])
 
     def rng(self) -> np.random.Generator:
         """A generator seeded from (scenario seed, variant, edit index): independent of run order."""

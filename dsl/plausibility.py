@@ -1,15 +1,20 @@
 """Checks of a compiled Scene against its factual base: is what the edits made physically plausible?
 
+- off_map: an inserted or moved agent stands off the map's canvas or more than 10 m from any drivable
+  area, walkway or crossing - it is not on the map at all (an error by default, for every agent type);
+- off_road: an inserted or moved vehicle stands off the drivable area, a pedestrian off walkways, crossings
+  and the drivable area;
 - overlap: an inserted or moved agent's box overlaps another box at the prediction instant (newly);
 - kinematics: an inserted or moved agent's history exceeds the limits of its category;
-- off_road: an inserted or moved vehicle stands off the drivable area;
 - focal_without_lane: the focal agent has no lane node within 5 m any more (after lane edits).
-Each check's severity is configurable per file (`checks: {overlap: warning, ...}`); `ignore` skips it.
+Each problem points at the edit that caused it (`edits[i]`). Each check's severity is configurable per file
+(`checks: {off_map: warning, ...}`); `ignore` skips it. A history with NaN or infinite values is always an
+error.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 import shapely
@@ -20,6 +25,7 @@ from xhgp.data.geometry import agent_box
 from xhgp.data.scene import Scene
 
 DEFAULT_SEVERITY = {
+    "off_map": "error",
     "overlap": "error",
     "kinematics": "warning",
     "off_road": "warning",
@@ -31,27 +37,38 @@ LIMITS = {  # category prefix: (max speed m/s, max |acceleration| m/s^2, max |ya
     "vehicle.": (25.0, 10.0, 2.0),
 }
 FOCAL_LANE_RADIUS_M = 5.0
+OFF_MAP_M = 10.0
+
+
+class Areas(Protocol):
+    """Where agents can be, global frame (`xhgp.data.map_areas.MapAreas`)."""
+
+    def on_canvas(self, xy: np.ndarray) -> bool: ...
+    def on_drivable(self, xy: np.ndarray) -> bool: ...
+    def on_walkable(self, xy: np.ndarray) -> bool: ...
+    def distance_to_map(self, xy: np.ndarray) -> float: ...
 
 
 def _limits(category: str) -> tuple[float, float, float]:
     return next(v for k, v in LIMITS.items() if category.startswith(k))
 
 
-def check_scene(base: Scene, edited: Scene, moved: set[str], source: Source, severity: dict[str, str],
-                on_drivable: Callable[[np.ndarray], bool] | None) -> list[Problem]:  # fmt: skip
-    """Plausibility problems of the agents edits placed or moved (`moved` ids), and of the lane graph.
+def check_scene(base: Scene, edited: Scene, moved: dict[str, int], source: Source, severity: dict[str, str],
+                areas: Areas | None, lane_edit: int | None = None) -> list[Problem]:  # fmt: skip
+    """Plausibility problems of the agents edits placed or moved (`moved`: agent id -> the edit's index), and
+    of the lane graph (`lane_edit`: the last edit that dropped lane nodes), each located at its edit.
 
     An overlap counts only if the two boxes did not already overlap in the factual `base`.
     """
     levels = {**DEFAULT_SEVERITY, **severity}
     problems: list[Problem] = []
 
-    def report(check: str, message: str) -> None:
-        if levels[check] != "ignore":
-            file, line, col = source.where(("edits",))
-            problems.append(
-                Problem(file, line, col, ("edits",), f"{check}: {message}", severity=levels[check])
-            )
+    def report(check: str, message: str, edit: int | None, always: bool = False) -> None:
+        level = "error" if always else levels[check]
+        if level != "ignore":
+            path = ("edits",) if edit is None else ("edits", edit)
+            file, line, col = source.where(path)
+            problems.append(Problem(file, line, col, path, f"{check}: {message}", severity=level))
 
     everyone = (edited.focal, *edited.agents)
     changed = [a for a in everyone if a.instance_token in moved]
@@ -62,7 +79,29 @@ def check_scene(base: Scene, edited: Scene, moved: set[str], source: Source, sev
         else {}
     )
     for a in changed:
+        edit = moved[a.instance_token]
         name = "focal" if a is edited.focal else a.instance_token[:12]
+        h = a.history[a.history_mask]
+        if not np.isfinite(h).all() or not np.isfinite(a.heading).all():
+            report("kinematics", f"{name} has NaN or infinite values in its history: an edit's numbers are out of range",
+                   edit, always=True)  # fmt: skip
+            continue
+        if areas is not None:
+            xy = edited.to_global(a.position)
+            far = areas.distance_to_map(xy)
+            if far > OFF_MAP_M:
+                where = (
+                    "off the map's canvas"
+                    if not areas.on_canvas(xy)
+                    else f"{far:.0f} m from any road or walkway"
+                )
+                report(
+                    "off_map", f"{name} ({a.category}) stands {where} (global {xy[0]:.1f}, {xy[1]:.1f})", edit
+                )
+            elif a.node_type == "vehicle" and not areas.on_drivable(xy):
+                report("off_road", f"{name} stands off the drivable area", edit)
+            elif a.node_type == "pedestrian" and not (areas.on_walkable(xy) or areas.on_drivable(xy)):
+                report("off_road", f"{name} stands off walkways, crossings and the drivable area", edit)
         for b in everyone:
             already = (
                 a.instance_token in before
@@ -71,23 +110,21 @@ def check_scene(base: Scene, edited: Scene, moved: set[str], source: Source, sev
             )
             if b is not a and not already and boxes[id(a)].intersects(boxes[id(b)]):
                 other = "focal" if b is edited.focal else b.instance_token[:12]
-                report("overlap", f"{name} overlaps {other} at the prediction instant")
+                report("overlap", f"{name} overlaps {other} at the prediction instant", edit)
         vmax, amax, wmax = _limits(a.category)
-        h = a.history[a.history_mask]
         if len(h) and (
             h[:, 2].max() > vmax
             or np.abs(h[:, 3]).max() > amax
             or np.abs(h[h[:, 2] > 2.0, 4]).max(initial=0) > wmax
         ):
             report("kinematics", f"{name} ({a.category}) exceeds {vmax:g} m/s, {amax:g} m/s^2 or {wmax:g} rad/s: "
-                   f"max speed {h[:, 2].max():.1f}, |accel| {np.abs(h[:, 3]).max():.1f}, |yaw rate| {np.abs(h[:, 4]).max():.2f}")  # fmt: skip
-        if (
-            on_drivable is not None
-            and a.category.startswith("vehicle.")
-            and not on_drivable(edited.to_global(a.position))
-        ):
-            report("off_road", f"{name} stands off the drivable area")
-    near = [n for n in edited.lanes if np.min(np.hypot(*n.poses[:, :2].T)) <= FOCAL_LANE_RADIUS_M]
-    if not near:
-        report("focal_without_lane", f"no lane node within {FOCAL_LANE_RADIUS_M:g} m of the focal agent")
+                   f"max speed {h[:, 2].max():.1f}, |accel| {np.abs(h[:, 3]).max():.1f}, |yaw rate| {np.abs(h[:, 4]).max():.2f}",
+                   edit)  # fmt: skip
+    if _lane_near_focal(base) and not _lane_near_focal(edited):
+        report("focal_without_lane", f"no lane node within {FOCAL_LANE_RADIUS_M:g} m of the focal agent any more",
+               lane_edit)  # fmt: skip
     return problems
+
+
+def _lane_near_focal(scene: Scene) -> bool:
+    return any(np.min(np.hypot(*n.poses[:, :2].T)) <= FOCAL_LANE_RADIUS_M for n in scene.lanes)

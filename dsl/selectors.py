@@ -2,8 +2,9 @@
 
 A reference is `focal`, the id of an inserted agent, or an instance token (or a unique prefix of one).
 A selector's predicates all hold for what it matches (token, category glob, role, within, ahead_of / behind,
-same_lane, on_focal_path, static); then `nearest` keeps the N nearest to `nearest_to` (default the focal
-agent) and `count` demands exactly N. Matching nothing is an error unless `allow_empty: true`.
+same_lane, on_focal_path, static - the last three select the complement when false - and `not`, a selector
+whose matches are left out); then `nearest` keeps the N nearest to `nearest_to` (default the focal agent)
+and `count` demands exactly N. Matching nothing is an error unless `allow_empty: true`.
 """
 
 from __future__ import annotations
@@ -102,8 +103,9 @@ def select(
 ) -> list[AgentState]:
     """The agents matched by selector `spec` (at `rel` inside the edit), focal included only if named."""
     pool = _all(scene) if spec.get("role") == "focal" or spec.get("token") == "focal" else list(scene.agents)
-    if "token" in spec and spec["token"] != "focal":
-        pool = [resolve_agent(scene, spec["token"], ctx, (*rel, "token"))]
+    if "token" in spec:
+        named = resolve_agent(scene, spec["token"], ctx, (*rel, "token"))
+        pool = [a for a in pool if a is named]
     if "category" in spec:
         pool = [a for a in pool if fnmatch.fnmatchcase(a.category, spec["category"])]
     if spec.get("role") == "focal":
@@ -122,20 +124,26 @@ def select(
                 for a in pool
                 if a is not ref and sign * float((a.position - ref.position) @ _forward(ref)) > 0
             ]
-    if spec.get("same_lane"):
+    if "same_lane" in spec:
         ref = resolve_agent(scene, spec.get("ahead_of", spec.get("behind", "focal")), ctx, rel)
         corridor = _lane_corridor(scene, _lane_nodes_of(scene, ref))
-        pool = [a for a in pool if set(_lane_nodes_of(scene, a)) & corridor]
-    if spec.get("on_focal_path"):
+        want = bool(spec["same_lane"])
+        pool = [a for a in pool if bool(set(_lane_nodes_of(scene, a)) & corridor) == want]
+    if "on_focal_path" in spec:
         path = np.concatenate([np.zeros((1, 2)), scene.focal.future])
-        pool = [a for a in pool if np.min(np.hypot(*(path - a.position).T)) <= ON_PATH_M]
-    if "static" in spec and spec["static"] is not False:
+        want = bool(spec["on_focal_path"])
+        pool = [a for a in pool if (np.min(np.hypot(*(path - a.position).T)) <= ON_PATH_M) == want]
+    if "static" in spec:
         limit = STATIC_DISPLACEMENT_M
         if isinstance(spec["static"], dict):
             limit = ctx.quantity(
                 spec["static"], "max_displacement", "length", STATIC_DISPLACEMENT_M, (*rel, "static")
             )
-        pool = [a for a in pool if _displacement(a) <= limit]
+        want = spec["static"] is not False
+        pool = [a for a in pool if (_displacement(a) <= limit) == want]
+    if "not" in spec:
+        excluded = {id(a) for a in select(scene, {**spec["not"], "allow_empty": True}, ctx, (*rel, "not"))}
+        pool = [a for a in pool if id(a) not in excluded]
     if "nearest" in spec:
         ref = resolve_agent(scene, spec.get("nearest_to", "focal"), ctx, (*rel, "nearest_to"))
         pool = sorted(

@@ -135,7 +135,7 @@ def insert_agent(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
     headings = headings_from_motion(xy, heading)
     headings[-1] = heading if "stopped" in motion else headings[-1]  # fmt: skip
     agent = _state(token, category, xy, headings, size)
-    ctx.moved.add(token)
+    ctx.mark_moved(token)
     out = replace(scene, agents=(*scene.agents, agent))
     return with_provenance(out, ctx, "insert_agent", f"{category} {token!r} at ({pos[0]:.1f}, {pos[1]:.1f}) m, "
                            f"heading {math.degrees(heading):.0f} deg, {next(iter(motion))}")  # fmt: skip
@@ -165,7 +165,7 @@ def modify_trajectory(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
         new = _modified(scene, agent, spec, ctx, notes)
         if new is not agent:  # an identity change (shift 0, rotate 0, ...) leaves the agent as it was
             out = _replace(out, agent, new)
-            ctx.moved.add(agent.instance_token)
+            ctx.mark_moved(agent.instance_token)
     names = ", ".join("focal" if a is scene.focal else a.instance_token[:12] for a in chosen)
     detail = f" ({'; '.join(notes)})" if notes else ""
     return with_provenance(out, ctx, "modify_trajectory", f"{'+'.join(changes)} on {names}{detail}")
@@ -275,7 +275,8 @@ def _retimed_to_cross(scene: Scene, agent: AgentState, xy: np.ndarray, mask: np.
         ahead = np.concatenate([now[None], lane[:, :2]])
     else:  # no lane under it (a pedestrian, say): straight on along its heading
         ahead = now + np.outer(np.linspace(0.0, CROSS_SEARCH_M, 81), _dir(heading))
-    own = shapely.LineString(ahead)
+    keep = np.concatenate([[True], np.hypot(*np.diff(ahead, axis=0).T) > 1e-6])
+    own = shapely.LineString(ahead[keep])  # no zero-length segment (the lane may start where the agent is)
     focal_path = shapely.LineString(np.concatenate([np.zeros((1, 2)), scene.focal.future]))
     crossing = own.intersection(focal_path)
     name = agent.instance_token[:12]

@@ -14,6 +14,6 @@ def run_edit(scene, edit_yaml: str, seed: int = 0, variant: str = "v0", moved=No
     """Apply the single edit written in `edit_yaml` (a mapping with `op`) to `scene`."""
     spec = yaml.safe_load(edit_yaml)
     source = parse_yaml(yaml.safe_dump({"version": 1, "edits": [spec]}), "test.yaml")
-    ctx = EditContext(source, ("edits", 0), seed, variant, moved=moved if moved is not None else set())
+    ctx = EditContext(source, ("edits", 0), seed, variant, moved=moved if moved is not None else {})
     fn = GRAPH_EDITS.get(spec["op"]) or SCENE_EDITS[spec["op"]]
     return fn(scene, source.data["edits"][0], ctx)

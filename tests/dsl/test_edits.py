@@ -64,7 +64,7 @@ def test_removed_agent_leaves_no_node_and_no_edge():
 
 def test_cross_path_of_really_crosses_at_the_given_time():
     bike = sb.agent("bike", -15.0, 20.0, "vehicle.bicycle", speed=5.0, heading=-np.pi / 2)  # riding east
-    moved = set()
+    moved = {}
     s = run_edit(sb.scene([], [bike]), "op: modify_trajectory\nagents: {category: vehicle.bicycle}\n"
                  "cross_path_of: {agent: focal, at: 3 s}\n", moved=moved)  # fmt: skip
     b = s.agents[0]
@@ -72,7 +72,53 @@ def test_cross_path_of_really_crosses_at_the_given_time():
     target, _ = point_on_future(s, 3.0)
     np.testing.assert_allclose(b.position + 3.0 * vel, target, atol=1e-9)
     np.testing.assert_allclose(vel, [5.0, 0.0], atol=1e-9)  # its speed and heading are kept
-    assert moved == {"bike"}
+    np.testing.assert_array_equal(b.history[:, 2:], bike.history[:, 2:])  # a translation keeps the kinematics
+    assert moved == {"bike": 0}
+
+
+def test_cross_path_of_with_retime_stays_on_the_agents_own_path():
+    # a bike riding east along y = 20 towards the focal path (x = 0), 15 m away at 5 m/s: it would cross at 3 s
+    lanes = [*sb.straight_road().lanes, sb.lane(3, (-30, 20), (-11, 20), successors=(4,)),
+             sb.lane(4, (-10, 20), (9, 20))]  # fmt: skip
+    bike = sb.agent("bike", -15.0, 20.0, "vehicle.bicycle", speed=5.0, heading=-np.pi / 2)
+    s = run_edit(sb.scene(lanes, [bike]), "op: modify_trajectory\nagents: {token: bike}\n"
+                 "cross_path_of: {agent: focal, at: 2 s, method: retime}\n")  # fmt: skip
+    b = s.agents[0]
+    np.testing.assert_allclose(b.position, bike.position)  # where it is now is kept
+    np.testing.assert_allclose(b.history[:, 1], 20.0, atol=1e-9)  # on its own lane, not moved sideways
+    np.testing.assert_allclose(b.history[1:, 2], 7.5, atol=1e-9)  # 15 m to the crossing in 2 s
+    np.testing.assert_allclose(b.history[:, 0], -15.0 + 7.5 * np.arange(-4, 1) * 0.5, atol=1e-9)
+    assert "retimed along its own path to 7.5 m/s" in s.provenance[-1]
+
+
+def test_cross_path_of_with_retime_needs_a_path_that_crosses():
+    lanes = [*sb.straight_road().lanes, sb.lane(3, (-30, 20), (-11, 20))]  # ends before the focal path
+    bike = sb.agent("bike", -25.0, 20.0, "vehicle.bicycle", speed=5.0, heading=np.pi / 2)  # riding west, away
+    with pytest.raises(EditFailed):
+        run_edit(sb.scene(lanes, [bike]), "op: modify_trajectory\nagents: {token: bike}\n"
+                 "cross_path_of: {agent: focal, at: 2 s, method: retime}\n")  # fmt: skip
+
+
+def test_identity_changes_keep_the_agent_object_and_do_not_mark_it_moved():
+    base = sb.scene(sb.straight_road().lanes, [sb.agent("car", 3.0, 10.0, speed=4.0)])
+    moved = {}
+    s = run_edit(base, "op: modify_trajectory\nagents: {token: car}\nshift: {x: 0 m, y: 0 m}\nrotate: 0 deg\n"
+                 "scale_speed: 1\nshift_time: 0 s\n", moved=moved)  # fmt: skip
+    assert s.agents[0] is base.agents[0] and moved == {}
+
+
+def test_placement_distances_are_measured_from_the_agent():
+    focal = sb.agent("focal", 0.4, 0.3)  # not on a lane pose: 0.4 m to the side, between two poses
+    base = sb.scene(sb.straight_road().lanes, [], sb.focal())
+    base = type(base)(**{**base.__dict__, "focal": type(base.focal)(**{**base.focal.__dict__,
+                      "history": focal.history})})  # fmt: skip
+    for key, sign in (("ahead_of", 1), ("behind", -1)):
+        s = run_edit(
+            base,
+            f"op: insert_agent\nid: c\ncategory: vehicle.car\nplacement: {{{key}: {{agent: focal, distance: 8 m}}}}\n",
+        )
+        # along the lane (x = 0) from the agent's projection onto it (y = 0.3)
+        np.testing.assert_allclose(s.agents[-1].position, [0.0, 0.3 + sign * 8.0], atol=1e-9)
 
 
 def test_cross_path_of_a_standing_agent_is_an_error():

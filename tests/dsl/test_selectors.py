@@ -66,3 +66,50 @@ def test_empty_match_and_count_mismatch_are_errors_unless_allowed():
 def test_bad_values_inside_selectors_are_located(spec):
     result, ctx = _select(spec)
     assert result is None and ctx.problems[0].path[:3] == ("edits", 0, "agents")
+
+
+def _scene_for_selectors():
+    road = sb.straight_road()
+    agents = [
+        sb.agent("parked", 0.3, 12.0),  # on the focal lane, standing
+        sb.agent("mover", 0.0, 25.0, speed=6.0),  # on the focal lane ahead, moving
+        sb.agent("sidecar", 12.0, 5.0, speed=3.0),  # off the lane, moving
+        sb.agent("walker", -3.0, 8.0, "human.pedestrian.adult", speed=1.2),
+        sb.agent("bike", 6.0, -6.0, "vehicle.bicycle", speed=4.0),
+    ]
+    return sb.scene(road.lanes, agents)
+
+
+@pytest.mark.parametrize(
+    ("selector", "expected"),
+    [
+        ("{token: focal}", ["focal"]),
+        ("{token: park}", ["parked"]),
+        ("{role: other, category: 'vehicle.*'}", ["parked", "mover", "sidecar", "bike"]),
+        ("{role: focal}", ["focal"]),
+        ("{category: human.pedestrian.adult}", ["walker"]),
+        ("{within: {distance: 10 m}}", ["walker", "bike"]),
+        ("{ahead_of: focal}", ["parked", "mover", "sidecar", "walker"]),
+        ("{behind: focal}", ["bike"]),
+        ("{same_lane: true}", ["parked", "mover"]),
+        ("{same_lane: false}", ["sidecar", "walker", "bike"]),
+        ("{on_focal_path: true}", ["parked", "mover"]),
+        ("{on_focal_path: false}", ["sidecar", "walker", "bike"]),
+        ("{static: true}", ["parked"]),
+        ("{static: false}", ["mover", "sidecar", "walker", "bike"]),
+        ("{static: {max_displacement: 5 m}}", ["parked", "walker"]),
+        ("{not: {category: 'vehicle.*'}}", ["walker"]),
+        ("{category: 'vehicle.*', not: {static: true}}", ["mover", "sidecar", "bike"]),
+        ("{nearest: 2}", ["walker", "bike"]),
+        ("{nearest: 1, nearest_to: mover}", ["parked"]),
+        ("{category: 'vehicle.*', count: 4}", ["parked", "mover", "sidecar", "bike"]),
+    ],
+)
+def test_every_selector_key_against_a_hand_built_scene(selector, expected):
+    import yaml
+
+    scene = _scene_for_selectors()
+    ctx = EditContext(parse_yaml("version: 1\n", "t.yaml"), ("edits", 0), 0, "v")
+    chosen = select(scene, yaml.safe_load(selector), ctx, ("agents",))
+    names = ["focal" if a is scene.focal else a.instance_token for a in chosen]
+    assert sorted(names) == sorted(expected)

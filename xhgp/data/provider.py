@@ -18,6 +18,7 @@ from nuscenes.map_expansion.map_api import NuScenesMap
 
 from xhgp.constants import PREDICTION_SPLITS
 from xhgp.data.dataset import open_nuscenes
+from xhgp.data.map_areas import MapAreas
 from xhgp.data.nuscenes import SceneExtractor
 from xhgp.data.scene import Scene
 from xhgp.errors import UserError
@@ -42,6 +43,7 @@ class Dataset:
     extractor: SceneExtractor
     splits: dict[str, list[str]]
     _maps: dict[str, NuScenesMap] = field(default_factory=dict, repr=False)
+    _areas: dict[str, MapAreas] = field(default_factory=dict, repr=False)
     _scenes: dict[str, Scene] = field(default_factory=dict, repr=False)
 
     @property
@@ -64,6 +66,12 @@ class Dataset:
             except (FileNotFoundError, AssertionError, ValueError, KeyError) as exc:
                 raise UserError(f"{self.nusc.dataroot}: cannot load the map {map_name!r} ({exc})") from None
         return self._maps[map_name]
+
+    def areas(self, map_name: str) -> MapAreas:
+        """Where agents can be on `map_name` (drivable area, walkways, crossings), built once."""
+        if map_name not in self._areas:
+            self._areas[map_name] = MapAreas(self.map(map_name))
+        return self._areas[map_name]
 
     def similar(self, token: str, n: int = 3) -> list[str]:
         """The closest tokens by spelling (a mistyped character), then other samples of the same instance."""
