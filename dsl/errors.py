@@ -33,17 +33,29 @@ class Problem:
     found: str | None = None
     suggestion: str | None = None
     severity: str = "error"
+    hint: str | None = None  # what to do, when it is not a replacement value
 
     def __str__(self) -> str:
         where = f"{self.file}:{self.line}:{self.column}" if self.line else self.file
-        text = f"{where}: {self.severity}: {format_path(self.path)}: {self.message}"
+        text = f"{where}: {self.severity}: {format_path(self.path)}: {_cut(self.message)}"
         if self.expected is not None:
-            text += f"; expected {self.expected}"
+            text += f"; expected {_cut(self.expected)}"
         if self.found is not None:
-            text += f", found {self.found}"
+            text += f", found {_cut(self.found)}"
         if self.suggestion:
-            text += f" (did you mean {self.suggestion}?)"
+            text += f" (did you mean {_cut(self.suggestion)}?)"
+        if self.hint:
+            text += f" - {self.hint}"
         return text
+
+
+MAX_TEXT = 160  # characters of a message part: values are echoed, never whole
+MAX_SHOWN = 50  # problems printed per error; the rest are counted
+
+
+def _cut(text: str) -> str:
+    text = str(text)
+    return text if len(text) <= MAX_TEXT else text[: MAX_TEXT - 1] + "…"
 
 
 @dataclass
@@ -57,4 +69,7 @@ class ScenarioError(UserError):
 
     def __str__(self) -> str:
         errors = [p for p in self.problems if p.severity == "error"]
-        return "\n".join(str(p) for p in self.problems) + f"\n{len(errors)} error(s)"
+        shown = [str(p) for p in self.problems[:MAX_SHOWN]]
+        if len(self.problems) > MAX_SHOWN:
+            shown.append(f"... and {len(self.problems) - MAX_SHOWN} more problems")
+        return "\n".join(shown) + f"\n{len(errors)} error(s)"

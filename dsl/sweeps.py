@@ -35,7 +35,34 @@ class Variant:
     source: Source  # the resolved document, positions of the original file(s)
 
 
-MAX_VARIANTS = 10_000
+MAX_VARIANTS = 2_000  # a file's sweep; studies over whole splits apply files to many samples instead
+
+
+def _axis_problems(name: str, axis, source: Source) -> list[Problem]:
+    """What makes an axis impossible to expand (the schema checks types; finiteness is checked on load)."""
+    path = ("sweep", name)
+    if isinstance(axis, list):
+        return []
+    if "range" in axis:
+        r = axis["range"]
+        if r["step"] <= 0:
+            return [
+                source.problem(
+                    (*path, "range", "step"), "the step of a range must be positive", found=str(r["step"])
+                )
+            ]
+        if r["stop"] < r["start"]:
+            return [source.problem((*path, "range"), "a range's stop is below its start",
+                                   found=f"start {r['start']}, stop {r['stop']}")]  # fmt: skip
+        return []
+    if "uniform" in axis and axis["uniform"]["low"] > axis["uniform"]["high"]:
+        return [source.problem((*path, "uniform"), "low is above high", found=f"low {axis['uniform']['low']}, "
+                               f"high {axis['uniform']['high']}")]  # fmt: skip
+    if "normal" in axis and axis["normal"]["std"] < 0:
+        return [
+            source.problem((*path, "normal", "std"), "std must be >= 0", found=str(axis["normal"]["std"]))
+        ]
+    return []
 
 
 def _axis_size(axis) -> float:
@@ -43,7 +70,7 @@ def _axis_size(axis) -> float:
         return len(axis)
     if "range" in axis:
         r = axis["range"]
-        return max(np.floor((r["stop"] - r["start"]) / r["step"] + 1e-9) + 1, 0)
+        return float(np.floor((r["stop"] - r["start"]) / r["step"] + 1e-9) + 1)
     return axis["samples"]
 
 
@@ -53,7 +80,7 @@ def _axis_values(name: str, axis, seed: int) -> list:
     if "range" in axis:
         r = axis["range"]
         n = int(np.floor((r["stop"] - r["start"]) / r["step"] + 1e-9)) + 1
-        return [round(r["start"] + k * r["step"], 12) for k in range(max(n, 0))]
+        return [round(r["start"] + k * r["step"], 12) for k in range(n)]
     rng = np.random.default_rng([seed, zlib.crc32(name.encode())])
     if "uniform" in axis:
         return [
@@ -92,9 +119,12 @@ def expand(source: Source) -> list[Variant]:
     seed = int(data.get("seed", 0))
     defaults = dict(data.get("params", {}))
     sweep = data.get("sweep", {})
+    axis_problems = [p for name, axis in sweep.items() for p in _axis_problems(name, axis, source)]
+    if axis_problems:
+        raise ScenarioError(axis_problems)
     sizes = {name: _axis_size(axis) for name, axis in sweep.items()}
     total = (
-        int(np.prod(list(sizes.values()), dtype=float))
+        float(np.prod(list(sizes.values()), dtype=float))
         if data.get("sweep_mode", "grid") == "grid"
         else max(sizes.values(), default=1)
     )

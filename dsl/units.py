@@ -19,6 +19,16 @@ DIMENSIONS: dict[str, dict[str, float]] = {
 _NUMBER_WITH_UNIT = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-zA-Z/%^0-9]*)\s*$")
 
 
+LIMITS = {  # the largest magnitude (SI) a scenario may write for each dimension
+    "length": 100_000.0,  # 100 km: far beyond any scene
+    "time": 3600.0,
+    "angle": 100.0,  # radians (about 16 turns)
+    "speed": 200.0,
+    "acceleration": 100.0,
+    "fraction": 1000.0,
+}
+
+
 class UnitError(ValueError):
     """A quantity that cannot be read; the message says what was expected."""
 
@@ -33,16 +43,30 @@ def expected_units(dimension: str) -> str:
 
 
 def quantity(value: object, dimension: str) -> float:
-    """`value` in SI units of `dimension` (length, time, angle, speed, acceleration, fraction)."""
+    """`value` in SI units of `dimension` (length, time, angle, speed, acceleration, fraction); finite and
+    within `LIMITS` (a 1e308 km shift or an infinite time is an error, not a number)."""
+    out = _si(value, dimension)
+    if not math.isfinite(out) or abs(out) > LIMITS[dimension]:
+        raise UnitError(
+            f"{value!r} is out of range ({dimension})", f"at most {LIMITS[dimension]:g} in SI units"
+        )
+    return out
+
+
+def _si(value: object, dimension: str) -> float:
     if isinstance(value, bool):
         raise UnitError(f"{value!r} is not a {dimension}", expected_units(dimension))
     if isinstance(value, (int, float)):
-        if not math.isfinite(value):
+        try:
+            number = float(value)
+        except OverflowError:
+            raise UnitError(f"{value!r} is out of range", expected_units(dimension)) from None
+        if not math.isfinite(number):
             raise UnitError(f"{value!r} is not a finite {dimension}", expected_units(dimension))
-        return float(value)
+        return number
     if isinstance(value, str):
-        m = _NUMBER_WITH_UNIT.match(value)
-        if m:
+        m = _NUMBER_WITH_UNIT.match(value[:64])
+        if m and len(value) <= 64:
             number, unit = float(m.group(1)), m.group(2)
             scale = DIMENSIONS[dimension].get(unit)
             if scale is not None and (unit or dimension == "fraction"):

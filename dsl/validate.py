@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import re
 from functools import cache
 from pathlib import Path
@@ -98,6 +99,17 @@ def _describe(error: jsonschema.ValidationError, source: Source) -> Problem:
 _WHOLE_REF = re.compile(r"^\$\{[A-Za-z_][A-Za-z0-9_]*\}$")
 
 
+def _non_finite(value, path, source: Source) -> list[Problem]:
+    """NaN and infinite numbers anywhere (JSON Schema's bounds let NaN through: every comparison is false)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return [source.problem(path, "not a finite number", found=repr(value), expected="a finite number")]
+    if isinstance(value, dict):
+        return [p for k, v in value.items() for p in _non_finite(v, (*path, k), source)]
+    if isinstance(value, list):
+        return [p for i, v in enumerate(value) for p in _non_finite(v, (*path, i), source)]
+    return []
+
+
 def validate(source: Source, allow_refs: bool = False) -> list[Problem]:
     """Every schema problem of the document (an empty list when it is valid).
 
@@ -113,7 +125,7 @@ def validate(source: Source, allow_refs: bool = False) -> list[Problem]:
                 found=_type_name(source.data),
             )
         ]
-    problems = []
+    problems = _non_finite(source.data, (), source)
     seen = set()
     for error in sorted(_validator().iter_errors(source.data), key=lambda e: list(map(str, e.absolute_path))):
         for leaf in _leaf_errors(error):

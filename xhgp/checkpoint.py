@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict
+from dataclasses import asdict, fields
 from pathlib import Path
 
 import torch
@@ -50,16 +50,75 @@ def load_checkpoint(path: str | Path, expect: ModelConfig | None = None) -> tupl
     if not isinstance(record, dict) or record.get("format") != FORMAT:
         raise UserError(f"checkpoint {path} has format {record.get('format') if isinstance(record, dict) else '?'}, "
                         f"expected {FORMAT}")  # fmt: skip
-    try:
-        config = ModelConfig(**record["model_config"])
-    except (TypeError, ValueError) as exc:
-        raise UserError(f"checkpoint {path} was made with another model configuration ({exc})") from None
+    config = _config_of(path, record)
     if expect is not None and config != expect:
         diff = {k: (v, getattr(expect, k)) for k, v in asdict(config).items() if getattr(expect, k) != v}
         raise UserError(f"checkpoint {path} was trained with another config: {diff} (checkpoint, asked)")
+    state = record.get("state_dict")
+    if not isinstance(state, dict) or not all(
+        isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in state.items()
+    ):
+        raise UserError(f"checkpoint {path}: 'state_dict' is {type(state).__name__}, not a mapping of names to tensors; "
+                        "it is not a checkpoint of `xhgp train`")  # fmt: skip
+    bad = sorted(k for k, v in state.items() if v.is_floating_point() and not torch.isfinite(v).all())
+    if bad:
+        raise UserError(f"checkpoint {path}: NaN or infinite weights in {', '.join(bad[:5])}"
+                        f"{' ...' if len(bad) > 5 else ''}; the training diverged - use an earlier checkpoint")  # fmt: skip
     model = XHGP(config)
+    expected = model.state_dict()
+    missing = sorted(set(expected) - set(state) - {k for k in expected if _legacy_key(k) in state})
+    unexpected = sorted(k for k in set(state) - set(expected) if _legacy_key(k) is None)
+    shapes = sorted(f"{k} {tuple(state[k].shape)} (the model wants {tuple(v.shape)})" for k, v in expected.items()
+                    if k in state and state[k].shape != v.shape)  # fmt: skip
+    if missing or unexpected or shapes:
+        parts = [f"missing {', '.join(missing[:5])}" if missing else "", f"unexpected {', '.join(unexpected[:5])}" if unexpected else "",
+                 f"other shapes: {', '.join(shapes[:3])}" if shapes else ""]  # fmt: skip
+        raise UserError(
+            f"checkpoint {path} does not fit its model configuration: {'; '.join(p for p in parts if p)}"
+        )
     try:
-        model.load_state_dict(record["state_dict"])
+        model.load_state_dict(state)
     except RuntimeError as exc:
-        raise UserError(f"checkpoint {path} does not fit the model: {str(exc).splitlines()[0]}") from None
+        raise UserError(
+            f"checkpoint {path} does not fit the model: {' '.join(str(exc).split())[:300]}"
+        ) from None
     return model.eval(), record
+
+
+MAX_PARAMETERS = 50_000_000  # far above any XHGP (the shipped one has 169,258); guards against absurd configs
+
+
+def _config_of(path: Path, record: dict) -> ModelConfig:
+    raw = record.get("model_config")
+    if not isinstance(raw, dict):
+        raise UserError(f"checkpoint {path} has no model configuration ('model_config' is "
+                        f"{type(raw).__name__}); it is not a checkpoint of `xhgp train`")  # fmt: skip
+    known = {f.name: f for f in fields(ModelConfig)}
+    unknown = sorted(set(raw) - set(known))
+    if unknown:
+        raise UserError(f"checkpoint {path}: unknown model settings {unknown} (made by another version?)")
+    for name, value in raw.items():
+        default = getattr(ModelConfig(), name)
+        if type(value) is not type(default):
+            raise UserError(
+                f"checkpoint {path}: model setting {name} is {value!r}, expected a {type(default).__name__}"
+            )
+    try:
+        config = ModelConfig(**raw)
+    except ValueError as exc:
+        raise UserError(f"checkpoint {path}: its model configuration is invalid ({exc})") from None
+    h, p = config.hidden, config.path_attention
+    estimate = 60 * h * h + 8 * p * p + 400 * h  # the model's size grows with these squares
+    if estimate > MAX_PARAMETERS or config.samples_eval > 100_000 or config.max_steps > 1000:
+        raise UserError(f"checkpoint {path}: its model configuration is implausibly large (hidden {h}, path_attention "
+                        f"{p}, samples_eval {config.samples_eval}); it is not a checkpoint of this project")  # fmt: skip
+    return config
+
+
+def _legacy_key(key: str) -> str | None:
+    """Checkpoints of the GRUCell encoders name `...gru.weight_ih_l0` as `...cell.weight_ih`."""
+    if ".gru." in key and key.endswith("_l0"):
+        return key.replace(".gru.", ".cell.")[: -len("_l0")]
+    if ".cell." in key:
+        return key.replace(".cell.", ".gru.") + "_l0"
+    return None

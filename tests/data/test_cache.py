@@ -104,3 +104,34 @@ def test_a_limited_split_reuses_the_whole_splits_entries(extracted, demo_nusc, t
 
 def extracted_tokens(result) -> list[str]:
     return json.loads((result.directory / "manifest.json").read_text())["tokens"]
+
+
+def test_a_truncated_entry_behind_an_intact_packed_file_is_extracted_again(extracted, demo_nusc, tmp_path):
+    from xhgp.data.cache import load_scenes
+
+    victim = sorted((extracted.directory / "entries").glob("*.json.gz"))[3]
+    good = victim.read_bytes()
+    victim.write_bytes(good[: len(good) // 2])
+    again = extract_split(demo_nusc, "mini_val", tmp_path, progress=False, limit=LIMIT)
+    assert again.corrupt == 1 and again.extracted == 1 and not again.failed
+    assert victim.read_bytes() == good  # the same bytes as the first extraction
+    victim.write_bytes(b"\x1f\x8b garbage of the right size..."[: len(good)].ljust(len(good), b"x"))
+    scenes = load_scenes(
+        demo_nusc, "mini_val", tmp_path, limit=LIMIT, progress=False
+    )  # same size: read fails
+    assert len(scenes) == LIMIT and victim.read_bytes() == good
+
+
+def test_two_concurrent_extractions_of_one_split_both_succeed(demo_root, tmp_path):
+    import subprocess
+    import sys
+
+    code = ("import sys; from xhgp.data.dataset import open_nuscenes; from xhgp.data.cache import extract_split; "
+            f"r = extract_split(open_nuscenes({str(demo_root)!r}), 'mini_val', {str(tmp_path)!r}, workers=1, "
+            "progress=False, limit=40); print(r.extracted, r.reused, len(r.failed))")  # fmt: skip
+    procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for _ in range(2)]  # fmt: skip
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [o[1][-500:] for o in outs]
+    counts = sorted(tuple(map(int, o[0].split())) for o in outs)
+    assert counts == [(0, 40, 0), (40, 0, 0)]  # the second waited for the first, then reused everything

@@ -13,6 +13,8 @@ cache. A corrupt entry is reported and extracted again; a corrupt packed file is
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import gzip
 import hashlib
 import json
@@ -108,7 +110,7 @@ def _entry(directory: Path, token: str) -> Path:
 
 def _write_entry(path: Path, text: str) -> None:
     """Gzip-compressed Scene JSON (exact, about 5x smaller), written atomically; mtime 0 for stable bytes."""
-    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp = _tmp(path)
     with open(tmp, "wb") as raw, gzip.GzipFile(fileobj=raw, mode="wb", mtime=0) as f:
         f.write(text.encode())
     os.replace(tmp, path)
@@ -120,15 +122,41 @@ def _read_entry(path: Path) -> Scene:
 
 
 def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp = _tmp(path)
     tmp.write_text(text)
     os.replace(tmp, path)
+
+
+def _tmp(path: Path) -> Path:
+    """A temporary name of this process next to `path` (two processes never write the same temporary)."""
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+@contextlib.contextmanager
+def _locked(directory: Path):
+    """One extraction of a split at a time: a second process waits here, then reuses what the first wrote."""
+    with open(directory / ".lock", "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def _tokens(nusc: NuScenes, split: str) -> list[str]:
     if split not in SPLITS:
         raise UserError(f"unknown split {split!r}: choose one of {', '.join(SPLITS)}")
-    tokens = get_prediction_challenge_split(split, dataroot=nusc.dataroot)
+    try:
+        tokens = get_prediction_challenge_split(split, dataroot=nusc.dataroot)
+    except FileNotFoundError:
+        raise UserError(
+            f"{nusc.dataroot} has no maps/prediction/prediction_scenes.json: it is not a prediction "
+            "dataset (the devkit's prediction challenge split file lists the tokens of each split)"
+        ) from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise UserError(
+            f"{nusc.dataroot}/maps/prediction/prediction_scenes.json is unreadable ({exc})"
+        ) from None
     if not tokens:
         raise UserError(f"split {split} of {nusc.dataroot} has no prediction tokens")
     return tokens
@@ -140,7 +168,6 @@ def extract_split(nusc: NuScenes, split: str, out: Path | None = None, settings:
 
     `limit` keeps the split's first N tokens (a quick look at a big split); it is part of the cache key.
     """
-    global _WORKER
     start = time.perf_counter()
     tokens = _tokens(nusc, split)
     if limit is not None:
@@ -148,6 +175,15 @@ def extract_split(nusc: NuScenes, split: str, out: Path | None = None, settings:
     directory, inputs = split_directory(nusc, split, settings, out, limit)
     entries = directory / "entries"
     entries.mkdir(parents=True, exist_ok=True)
+    with _locked(directory):
+        return _extract_locked(
+            nusc, split, directory, inputs, tokens, settings, workers, progress, limit, out, start
+        )
+
+
+def _extract_locked(nusc, split, directory, inputs, tokens, settings, workers, progress, limit, out, start):
+    global _WORKER
+    entries = directory / "entries"
     _write_atomic(
         directory / "manifest.json", json.dumps({**inputs, "tokens": tokens}, indent=1, sort_keys=True)
     )
@@ -155,13 +191,24 @@ def extract_split(nusc: NuScenes, split: str, out: Path | None = None, settings:
     if limit is not None:
         _reuse_full_split_entries(directory, split_directory(nusc, split, settings, out)[0], tokens)
     todo = [t for t in tokens if not _entry(directory, t).is_file()]
+    corrupt = 0
+    packed = _packed_index(directory)
+    if not todo and packed is not None and packed[0] == tokens:
+        # reuse only entries of the size they had when packed: a truncated or overwritten entry is re-extracted
+        changed = [t for t, size in zip(*packed, strict=True) if _entry(directory, t).stat().st_size != size]
+        if not changed:
+            return ExtractResult(directory, len(tokens), 0, len(tokens), 0, {}, time.perf_counter() - start)
+        corrupt = len(changed)
+        if progress:
+            print(
+                f"{len(changed)} cache entries in {entries} changed since they were packed: extracting them again"
+            )
+        for token in changed:
+            _entry(directory, token).unlink(missing_ok=True)
+        todo = changed
     reused = len(tokens) - len(todo)
     _WORKER = SceneExtractor(nusc, settings)
     failed: dict[str, str] = {}
-    corrupt = 0
-    if not todo and _packed_tokens(directory) == tokens:
-        _WORKER = None
-        return ExtractResult(directory, len(tokens), 0, reused, 0, {}, time.perf_counter() - start)
     for attempt in range(2):  # the second pass re-extracts entries found corrupt while packing
         if todo:
             _WORKER.map_index(_WORKER.helper.get_map_name_from_sample_token(todo[0].split("_")[1]))
@@ -181,7 +228,7 @@ def extract_split(nusc: NuScenes, split: str, out: Path | None = None, settings:
             for token in bad:
                 failed[token] = "entry unreadable after re-extraction"
             break
-        corrupt = len(bad)
+        corrupt += len(bad)
         if progress:
             print(f"{len(bad)} corrupt cache entries in {entries}: extracting them again")
         for token in bad:
@@ -203,10 +250,12 @@ def _reuse_full_split_entries(directory: Path, full: Path, tokens: list[str]) ->
             shutil.copyfile(src, dst)
 
 
-def _packed_tokens(directory: Path) -> list[str] | None:
+def _packed_index(directory: Path) -> tuple[list[str], list[int]] | None:
+    """(tokens, entry sizes in bytes) of the packed file, or None when it is absent, unreadable or old."""
     try:
-        return torch.load(directory / "packed.pt", weights_only=True)["tokens"]
-    except Exception:  # absent or unreadable: pack again
+        packed = torch.load(directory / "packed.pt", weights_only=True)
+        return list(packed["tokens"]), [int(b) for b in packed["entry_bytes"]]
+    except Exception:  # absent, unreadable or written before entry sizes were kept: pack again
         return None
 
 
@@ -250,13 +299,14 @@ def _pack(directory: Path, tokens: list[str], progress: bool) -> list[str]:
     packed = {
         "format": PACKED_FORMAT,
         "tokens": good,
+        "entry_bytes": [_entry(directory, t).stat().st_size for t in good],
         "dims": dims,
         "counts": {
             k: torch.tensor([t.shape[dims[k]] for t in v], dtype=torch.long) for k, v in columns.items()
         },
         "data": {k: torch.cat(v, dim=dims[k]) for k, v in columns.items()},
     }
-    tmp = directory / "packed.pt.tmp"
+    tmp = _tmp(directory / "packed.pt")
     torch.save(packed, tmp)
     os.replace(tmp, directory / "packed.pt")
     return []
@@ -323,4 +373,14 @@ def load_scenes(nusc: NuScenes, split: str, out: Path | None = None, settings: E
             f"{len(result.failed)} samples of {split} could not be extracted; run `xhgp extract` to see them"
         )
     tokens = _tokens(nusc, split)[:limit] if limit is not None else _tokens(nusc, split)
-    return [_read_entry(_entry(result.directory, t)) for t in tokens]
+    scenes, extractor = [], None
+    for t in tokens:
+        path = _entry(result.directory, t)
+        try:
+            scenes.append(_read_entry(path))
+        except (OSError, EOFError, ValueError, KeyError, TypeError):  # damaged after it was checked: redo it
+            extractor = extractor or SceneExtractor(nusc, settings)
+            scene = extractor.scene(t)
+            _write_entry(path, scene.to_json())
+            scenes.append(scene)
+    return scenes

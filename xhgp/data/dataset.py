@@ -15,34 +15,67 @@ def resolve_dataroot(dataroot: str | Path | None, version: str | None) -> tuple[
     """(dataroot, version): the shipped demo town when `dataroot` is None."""
     if dataroot is None:
         return demo_dataroot(), version or DEMO_VERSION
-    root = Path(dataroot).expanduser()
-    if not root.is_dir():
+    try:
+        root = Path(dataroot).expanduser()
+        is_dir = root.is_dir()
+        found = (
+            sorted(p.name for p in root.iterdir() if p.is_dir() and (p / "sample.json").is_file())
+            if is_dir
+            else []
+        )
+    except (
+        OSError,
+        ValueError,
+        RuntimeError,
+    ) as exc:  # NUL byte, a name too long, a symlink loop, no permission
+        raise UserError(f"dataroot {str(dataroot)[:200]!r} cannot be used ({exc})") from None
+    if not is_dir:
         raise UserError(f"dataroot {root} does not exist or is not a directory")
     if version is None:
-        found = sorted(p.name for p in root.iterdir() if p.is_dir() and (p / "sample.json").is_file())
+        if not found:
+            raise UserError(f"dataroot {root} holds no nuScenes tables (no sub-directory with sample.json): "
+                            "is it a nuScenes-format dataroot?")  # fmt: skip
         if len(found) != 1:
-            raise UserError(f"dataroot {root}: give --version (found table directories: {found or 'none'})")
+            raise UserError(f"dataroot {root} has several table directories {found}: give --version")
         version = found[0]
     return root, version
+
+
+def _unreadable_table(tables: Path) -> str | None:
+    """The first table file of a version directory that is not valid JSON of the expected shape (a list)."""
+    for path in sorted(tables.glob("*.json")):
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            return f"{path.name} is not valid JSON ({exc})"
+        if not isinstance(data, list):
+            return f"{path.name} holds {type(data).__name__}, not a list of records"
+    return None
 
 
 def open_nuscenes(
     dataroot: str | Path | None = None, version: str | None = None, verbose: bool = False
 ) -> NuScenes:
-    """Load the tables through the unmodified devkit; a broken dataroot gives one UserError."""
+    """Load the tables through the unmodified devkit; a broken dataroot gives one UserError naming the file."""
     root, version = resolve_dataroot(dataroot, version)
-    tables = root / version
-    if not tables.is_dir():
+    try:
+        tables = root / version
+        is_dir = tables.is_dir()
+    except (OSError, ValueError) as exc:
+        raise UserError(f"--version {str(version)[:80]!r} cannot be used ({exc})") from None
+    if not is_dir:
         candidates = sorted(p.name for p in root.iterdir() if p.is_dir() and p.name.startswith("v"))
         raise UserError(f"dataroot {root} has no version directory {version!r}; found {candidates}")
     try:
         return NuScenes(version=version, dataroot=str(root), verbose=verbose)
     except FileNotFoundError as exc:
-        raise UserError(f"dataroot {root}, version {version}: missing file {exc.filename}") from exc
-    except json.JSONDecodeError as exc:
-        raise UserError(f"dataroot {root}, version {version}: a table is not valid JSON ({exc})") from exc
-    except (KeyError, IndexError, AssertionError) as exc:
-        raise UserError(f"dataroot {root}, version {version}: tables are inconsistent ({exc!r})") from exc
+        raise UserError(f"dataroot {root}, version {version}: missing file {exc.filename}") from None
+    except (KeyError, IndexError, AssertionError, TypeError, ValueError, AttributeError) as exc:
+        bad = _unreadable_table(tables)  # only now read each table again, to name the broken one
+        what = bad or f"the tables are inconsistent ({type(exc).__name__}: {str(exc)[:200]})"
+        raise UserError(
+            f"dataroot {root}, version {version}: {what}; restore the file or rebuild the dataset"
+        ) from None
 
 
 def map_name_of_sample(nusc: NuScenes, sample_token: str) -> str:

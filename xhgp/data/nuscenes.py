@@ -58,6 +58,26 @@ def _yaw(record: dict) -> float:
     return quaternion_yaw(Quaternion(record["rotation"]))
 
 
+def load_map(dataroot: str, map_name: str) -> NuScenesMap:
+    """The devkit's map expansion of `map_name`, or one clear error naming its file."""
+    path = f"{dataroot}/maps/expansion/{map_name}.json"
+    try:
+        return NuScenesMap(dataroot, map_name)
+    except FileNotFoundError:
+        raise UserError(
+            f"the map expansion file {path} is missing: restore it (or rebuild the dataset)"
+        ) from None
+    except (
+        ValueError,
+        KeyError,
+        IndexError,
+        TypeError,
+        AssertionError,
+    ) as exc:  # JSONDecodeError is a ValueError
+        raise UserError(f"the map expansion file {path} is unreadable ({type(exc).__name__}: {str(exc)[:120]}): "
+                        "restore it (or rebuild the dataset)") from None  # fmt: skip
+
+
 class SceneExtractor:
     """Turns prediction tokens into Scenes; holds the devkit objects and one MapIndex per map."""
 
@@ -69,7 +89,7 @@ class SceneExtractor:
 
     def map_index(self, map_name: str) -> MapIndex:
         if map_name not in self._maps:
-            self._maps[map_name] = MapIndex(NuScenesMap(self.nusc.dataroot, map_name))
+            self._maps[map_name] = MapIndex(load_map(self.nusc.dataroot, map_name))
         return self._maps[map_name]
 
     # --- agents ---------------------------------------------------------------------------------------

@@ -19,7 +19,7 @@ from nuscenes.map_expansion.map_api import NuScenesMap
 from xhgp.constants import PREDICTION_SPLITS
 from xhgp.data.dataset import open_nuscenes
 from xhgp.data.map_areas import MapAreas
-from xhgp.data.nuscenes import SceneExtractor
+from xhgp.data.nuscenes import SceneExtractor, load_map
 from xhgp.data.scene import Scene
 from xhgp.errors import UserError
 
@@ -61,10 +61,7 @@ class Dataset:
     def map(self, map_name: str) -> NuScenesMap:
         """The map expansion of `map_name` (e.g. a Scene's `map_name`), loaded once."""
         if map_name not in self._maps:
-            try:
-                self._maps[map_name] = NuScenesMap(self.nusc.dataroot, map_name)
-            except (FileNotFoundError, AssertionError, ValueError, KeyError) as exc:
-                raise UserError(f"{self.nusc.dataroot}: cannot load the map {map_name!r} ({exc})") from None
+            self._maps[map_name] = load_map(self.nusc.dataroot, map_name)
         return self._maps[map_name]
 
     def areas(self, map_name: str) -> MapAreas:
