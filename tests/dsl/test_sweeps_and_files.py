@@ -54,7 +54,7 @@ def test_grid_zip_range_and_seeded_draws():
 def test_an_exploding_sweep_is_refused_before_it_is_expanded():
     with pytest.raises(ScenarioError, match=r"makes 1e\+09 variants"):
         _variants("version: 1\nsweep: {a: {range: {start: 0, stop: 1, step: 1.0e-9}}}\n")
-    with pytest.raises(ScenarioError, match="at most 10000"):
+    with pytest.raises(ScenarioError, match="at most 2000"):
         _variants("version: 1\nsweep: {a: {uniform: {low: 0, high: 1}, samples: 1000000000}}\n")
 
 
