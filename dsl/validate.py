@@ -26,7 +26,12 @@ def schema() -> dict:
 
 @cache
 def _validator() -> jsonschema.Draft202012Validator:
-    return jsonschema.Draft202012Validator(schema())
+    # JSON Schema counts 7.0 (and 1e308) as an integer; a scenario's counts, ids and seeds must be whole numbers
+    checker = jsonschema.Draft202012Validator.TYPE_CHECKER.redefine(
+        "integer", lambda _, value: isinstance(value, int) and not isinstance(value, bool)
+    )
+    strict = jsonschema.validators.extend(jsonschema.Draft202012Validator, type_checker=checker)
+    return strict(schema())
 
 
 def _type_name(value: object) -> str:
@@ -96,6 +101,7 @@ def _describe(error: jsonschema.ValidationError, source: Source) -> Problem:
     return source.problem(path, error.message)
 
 
+NOT_SUBSTITUTED = ("sweep", "sweep_mode", "params", "extends", "seed")  # keys a sweep never fills in
 _WHOLE_REF = re.compile(r"^\$\{[A-Za-z_][A-Za-z0-9_]*\}$")
 
 
@@ -129,7 +135,8 @@ def validate(source: Source, allow_refs: bool = False) -> list[Problem]:
     seen = set()
     for error in sorted(_validator().iter_errors(source.data), key=lambda e: list(map(str, e.absolute_path))):
         for leaf in _leaf_errors(error):
-            if allow_refs and isinstance(leaf.instance, str) and _WHOLE_REF.match(leaf.instance):
+            if (allow_refs and isinstance(leaf.instance, str) and _WHOLE_REF.match(leaf.instance)
+                    and leaf.absolute_path and leaf.absolute_path[0] not in NOT_SUBSTITUTED):  # fmt: skip
                 continue
             p = _describe(leaf, source)
             key = (p.path, p.message, p.expected)

@@ -2,18 +2,12 @@
 
 from __future__ import annotations
 
-import copy
-import json
-import os
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 from dsl.compiler import SceneProvider, compile_file
 from dsl.compose import load_document
@@ -140,78 +134,3 @@ def test_cf_check_cli_reports_every_problem_and_exits_2(tmp_path, demo_cache):
         [sys.executable, "-m", "xhgp.cli", "cf", "expand", str(good)], capture_output=True, text=True, env=env
     )
     assert proc.returncode == 0 and len(yaml.safe_load(proc.stdout)) == 6
-
-
-# --- fuzzing: any mutation of a valid file compiles or is reported, never an exception escaping ------------
-BASES = [load_document(p).data for p in SCENARIOS]  # extends resolved, so sweeps are fuzzed too
-JUNK = st.one_of(st.none(), st.booleans(), st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True),
-                 st.text(max_size=12), st.sampled_from(["10 m", "3 s", "80 %", "-5 km/h", "focal", "vehicle.*", "${x}", "1e308 m"]),
-                 st.lists(st.integers(-3, 300), max_size=4), st.dictionaries(st.text(max_size=6), st.integers(), max_size=2))  # fmt: skip
-FUZZ_STATS = {"inputs": 0, "compiled": 0, "reported": 0}
-
-
-def _paths(obj, prefix=()):
-    yield prefix
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            yield from _paths(v, (*prefix, k))
-    elif isinstance(obj, list):
-        for i, v in enumerate(obj):
-            yield from _paths(v, (*prefix, i))
-
-
-@st.composite
-def mutated(draw):
-    doc = copy.deepcopy(draw(st.sampled_from(BASES)))
-    for _ in range(draw(st.integers(1, 3))):
-        paths = [p for p in _paths(doc) if p]
-        path = draw(st.sampled_from(paths))
-        parent = doc
-        for key in path[:-1]:
-            parent = parent[key]
-        action = draw(st.sampled_from(["replace", "delete", "add_key", "rename"]))
-        if action == "replace":
-            parent[path[-1]] = draw(JUNK)
-        elif action == "delete" and isinstance(parent, dict):
-            parent.pop(path[-1], None)
-        elif action == "add_key" and isinstance(parent, dict):
-            parent[draw(st.sampled_from(["nearest", "count", "frame", "along", "zzz", "op", "agents"]))] = (
-                draw(JUNK)
-            )
-        elif action == "rename" and isinstance(parent, dict) and isinstance(path[-1], str):
-            parent[path[-1] + draw(st.sampled_from(["s", "_", ""]))] = parent.pop(path[-1])
-    return doc
-
-
-FUZZ_EXAMPLES = int(os.environ.get("XHGP_FUZZ_EXAMPLES", "150"))  # XHGP_FUZZ_EXAMPLES=1000 for a longer run
-
-
-@settings(
-    max_examples=FUZZ_EXAMPLES,
-    deadline=None,
-    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
-)
-@given(doc=mutated())
-def test_fuzz_mutated_files_compile_or_report(doc, provider):
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "f.yaml"
-        path.write_text(yaml.safe_dump(doc) if isinstance(doc, dict) else json.dumps(doc))
-        _compile_or_report(path, provider)
-
-
-def _compile_or_report(path, provider):
-    FUZZ_STATS["inputs"] += 1
-    try:
-        compile_file(path, provider)
-        FUZZ_STATS["compiled"] += 1
-    except ScenarioError as exc:
-        assert exc.problems and all(p.message for p in exc.problems)
-        FUZZ_STATS["reported"] += 1
-
-
-def test_fuzz_summary():
-    """Prints the fuzz figures for the record (runs after the fuzz test in file order)."""
-    print(
-        f"fuzz: {FUZZ_STATS['inputs']} inputs, {FUZZ_STATS['compiled']} compiled, {FUZZ_STATS['reported']} reported, 0 escaped"
-    )
-    assert FUZZ_STATS["inputs"] >= min(100, FUZZ_EXAMPLES)

@@ -1,0 +1,51 @@
+"""The long fuzz run of scenario files (the test suite runs a short one: tests/dsl/test_fuzz.py).
+
+    python benchmarks/fuzz_bench.py [--inputs 12000] [--seed 1]
+
+Each input goes through the path of `xhgp cf check`; it compiles, is reported with a location, or escapes
+(another exception, or more than 10 s). Prints the figures: inputs, compiled, reported, escaped, the slowest
+input's time, and the process's peak memory. Escaped inputs are written to --save (default
+/tmp/xhgp-fuzz-escapes) so they can join tests/dsl/fuzz_corpus/.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import dsl.compiler
+from tests.dsl.fuzzing import FuzzStats, check_input, make_inputs
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--inputs", type=int, default=12_000)
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--save", type=Path, default=Path(tempfile.gettempdir()) / "xhgp-fuzz-escapes")
+    args = parser.parse_args()
+    provider = dsl.compiler.SceneProvider()
+    stats = FuzzStats()
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        for text in make_inputs(args.inputs, args.seed):
+            check_input(text, Path(tmp), provider, stats)
+    wall = time.perf_counter() - t0
+    print(stats.summary())
+    print(f"wall {wall:.0f} s ({wall / max(stats.inputs, 1) * 1000:.1f} ms per input), seed {args.seed}")
+    print(f"slowest input starts: {stats.slowest_input[:120]!r}")
+    if stats.escaped:
+        args.save.mkdir(parents=True, exist_ok=True)
+        for i, (text, what) in enumerate(stats.escaped):
+            (args.save / f"escape-{i:03d}.yaml").write_text(text, encoding="utf-8", errors="surrogatepass")
+            print(f"escaped ({what}) -> {args.save / f'escape-{i:03d}.yaml'}")
+
+
+if __name__ == "__main__":
+    main()

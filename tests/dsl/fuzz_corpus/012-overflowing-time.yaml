@@ -1,0 +1,5 @@
+version: 1
+name: corpus
+scene: {token: ddc989004eb890ae55b3187e929ab47e_e1e5e821781ef19658655311b68d83a5}
+edits:
+- {op: modify_trajectory, agents: {role: other}, shift_time: '1e400 s'}

@@ -1,0 +1,6 @@
+version: 1
+name: corpus
+scene: {token: ddc989004eb890ae55b3187e929ab47e_e1e5e821781ef19658655311b68d83a5}
+sweep: {r: {range: {start: 0, stop: 1, step: 1.0e-300}}}
+edits:
+- {op: lane_recall, recall: '${r}'}

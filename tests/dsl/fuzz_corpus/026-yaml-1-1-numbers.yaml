@@ -1,0 +1,6 @@
+version: 1
+name: corpus
+scene: {token: ddc989004eb890ae55b3187e929ab47e_e1e5e821781ef19658655311b68d83a5}
+edits:
+- {op: modify_trajectory, agents: {category: vehicle.car, nearest: 1}, scale_speed: 1e1}
+- {op: history_noise, std: 1e-1}

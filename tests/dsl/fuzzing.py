@@ -1,0 +1,214 @@
+"""A seeded, mutation- and grammar-based fuzzer of scenario files, shared by the test suite
+(tests/dsl/test_fuzz.py, a quick run) and benchmarks/fuzz_bench.py (the long run).
+
+Every input goes through the path of `xhgp cf check` (`compile_file`). It either compiles, or is reported as
+a `ScenarioError` (located problems); anything else - another exception, or more than `TIME_LIMIT_S` - is an
+escape. Inputs are made from the shipped scenario files: document mutations (type swaps, deleted, renamed and
+added keys, huge numbers, NaN / inf, bad units, long and unicode strings, selectors, sweeps, expectations) and
+text mutations (control characters and NUL bytes, tabs, truncation, duplicated keys, deep nesting, anchors and
+aliases, binary junk, `extends` to itself, to a missing file or through odd paths).
+"""
+
+from __future__ import annotations
+
+import copy
+import random
+import resource
+import signal
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from dsl.compiler import SceneProvider, compile_file
+from dsl.compose import load_document
+from dsl.errors import ScenarioError
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENARIOS = sorted((ROOT / "scenarios").rglob("*.yaml"))
+CORPUS = Path(__file__).resolve().parent / "fuzz_corpus"
+TIME_LIMIT_S = 10.0
+
+JUNK = [
+    None, True, False, 0, -1, 7, 10**6, -(10**6), 10**40, 3.5, -0.0, 1e-300, 1e308, float("nan"), float("inf"),
+    float("-inf"), "", " ", "x" * 5000, "10 m", "3 s", "80 %", "-5 km/h", "1e400 s", "1e308 km", "1e400 deg",
+    "12 kg", "m", "1e-1", "focal", "vehicle.*", "human.*", "${x}", "${seed}", "agent:focal", "agent:nobody",
+    "global", "é漢字\u202e", "\t", "0x1f", "[1, 2]", [], [1, 2, 3], [[[]]], {}, {"a": 1}, {"op": "drop_edges"},
+    {"token": "focal"}, {"role": "focal"}, {"static": False}, {"nearest": 0}, {"range": {"start": 0, "stop": 1, "step": 0}},
+    {"uniform": {"low": 1, "high": 0}, "samples": 3}, {"normal": {"mean": 0, "std": -1}, "samples": 2},
+]  # fmt: skip
+KEYS = ["nearest", "count", "frame", "along", "zzz", "op", "agents", "at", "quantity", "of", "below", "between",
+        "beyond_noise", "known_failure", "method", "not", "static", "lanes", "ids", "model_seed", "extends", "any"]  # fmt: skip
+OPS = ["insert_agent", "remove_agents", "modify_trajectory", "drop_lanes", "lane_recall", "agent_recall",
+       "history_noise", "drop_edges", "no_such_op"]  # fmt: skip
+
+
+@dataclass
+class FuzzStats:
+    inputs: int = 0
+    compiled: int = 0
+    reported: int = 0
+    escaped: list[tuple[str, str]] = field(default_factory=list)  # (input text, what escaped)
+    slowest_s: float = 0.0
+    slowest_input: str = ""
+
+    def summary(self) -> str:
+        return (f"{self.inputs} inputs: {self.compiled} compiled, {self.reported} reported with a location, "
+                f"{len(self.escaped)} escaped; slowest {self.slowest_s:.2f} s; "
+                f"max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")  # fmt: skip
+
+
+def base_documents() -> list[dict]:
+    return [load_document(p).data for p in SCENARIOS if p.name != "base.yaml"]
+
+
+def _paths(obj, prefix=()):
+    yield prefix
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            yield from _paths(v, (*prefix, k))
+    elif isinstance(obj, list):
+        for i, v in enumerate(obj):
+            yield from _paths(v, (*prefix, i))
+
+
+def mutate_document(doc: dict, rng: random.Random) -> dict:
+    doc = copy.deepcopy(doc)
+    for _ in range(rng.randint(1, 4)):
+        paths = [p for p in _paths(doc) if p]
+        if not paths:
+            break
+        path = rng.choice(paths)
+        parent = doc
+        for key in path[:-1]:
+            parent = parent[key]
+        action = rng.choice(["replace", "replace", "delete", "add_key", "rename", "op", "grow"])
+        last = path[-1]
+        if action == "replace":
+            parent[last] = copy.deepcopy(rng.choice(JUNK))
+        elif action == "delete" and isinstance(parent, dict):
+            parent.pop(last, None)
+        elif action == "add_key" and isinstance(parent, dict):
+            parent[rng.choice(KEYS)] = copy.deepcopy(rng.choice(JUNK))
+        elif action == "rename" and isinstance(parent, dict) and isinstance(last, str):
+            parent[last + rng.choice(["s", "_", "", "X"])] = parent.pop(last)
+        elif action == "op" and isinstance(parent, dict) and "op" in parent:
+            parent["op"] = rng.choice(OPS)
+        elif action == "grow" and isinstance(parent, list):
+            parent.extend(copy.deepcopy(parent[:1]) * rng.randint(1, 50))
+    return doc
+
+
+def _dump(doc) -> str:
+    try:
+        return yaml.safe_dump(doc, allow_unicode=True, sort_keys=False)
+    except yaml.YAMLError:
+        return repr(doc)
+
+
+def mutate_text(text: str, rng: random.Random) -> str:
+    kind = rng.choice(["control", "nul", "tab", "truncate", "duplicate", "nest", "alias", "bomb", "binary",
+                       "flip", "extends_self", "extends_missing", "extends_nul", "tag", "bigint", "unicode"])  # fmt: skip
+    lines = text.splitlines(keepends=True) or [""]
+    i = rng.randrange(len(lines))
+    if kind == "control":
+        return text[: len(text) // 2] + chr(rng.choice([1, 7, 8, 11, 12, 27, 127])) + text[len(text) // 2 :]
+    if kind == "nul":
+        return text.replace(":", ":\x00", 1)
+    if kind == "tab":
+        lines[i] = "\t" + lines[i]
+        return "".join(lines)
+    if kind == "truncate":
+        return text[: rng.randrange(max(1, len(text)))]
+    if kind == "duplicate":
+        return "".join(lines[: i + 1] + [lines[i]] + lines[i + 1 :])
+    if kind == "nest":
+        depth = rng.choice([40, 200, 600])
+        return text + "params: {deep: " + "[" * depth + "1" + "]" * depth + "}\n"
+    if kind == "alias":
+        return text + "params: &p {a: *p}\n" if rng.random() < 0.5 else text + "x: &a [*a]\n"
+    if kind == "bomb":
+        levels = ["a: &a [1,1,1,1,1,1,1,1,1]"] + [
+            f"{chr(98 + k)}: &{chr(98 + k)} [" + ",".join([f"*{chr(97 + k)}"] * 9) + "]" for k in range(8)
+        ]
+        return (
+            "version: 1\nexpect:\n  - name: n\n    quantity: mass_moved\n    at_most: 1\nparams:\n"
+            + "".join(f"  {line}\n" for line in levels)
+        )
+    if kind == "binary":
+        return "".join(chr(rng.randrange(0, 256)) for _ in range(rng.randint(1, 300)))
+    if kind == "flip":
+        pos = rng.randrange(max(1, len(text)))
+        return text[:pos] + chr(rng.randrange(32, 127)) + text[pos + 1 :]
+    if kind == "extends_self":
+        return "extends: f.yaml\n" + text
+    if kind == "extends_missing":
+        return "extends: nowhere/missing.yaml\n" + text
+    if kind == "extends_nul":
+        return (
+            rng.choice(['extends: "a\\0b.yaml"\n', "extends: " + "a" * 300 + ".yaml\n", "extends: /\n"])
+            + text
+        )
+    if kind == "tag":
+        return text + rng.choice(["model_seed: !!int abc\n", "x: !!bool maybe\n", "x: !!float ''\n",
+                                  "x: !!python/object:os.system [ls]\n", "x: !!binary aGk=\n"])  # fmt: skip
+    if kind == "bigint":
+        return text.replace("seed: ", "seed: " + "9" * rng.choice([20, 400, 5000]), 1)
+    return text.replace("name: ", "name: \u202e\ufeff漢字", 1)
+
+
+def make_inputs(count: int, seed: int) -> list[str]:
+    """`count` fuzz inputs (YAML text), the same for the same seed."""
+    rng = random.Random(seed)
+    bases = base_documents()
+    out = []
+    for _ in range(count):
+        doc = rng.choice(bases)
+        if rng.random() < 0.65:
+            out.append(_dump(mutate_document(doc, rng)))
+        else:
+            out.append(mutate_text(_dump(doc), rng))
+    return out
+
+
+class _Timeout(Exception):
+    pass
+
+
+def _alarm(signum, frame):
+    raise _Timeout()
+
+
+def check_input(text: str, directory: Path, provider: SceneProvider, stats: FuzzStats) -> None:
+    """Compile one input the way `xhgp cf check` does and record how it ended."""
+    path = directory / "f.yaml"
+    path.write_text(text, encoding="utf-8", errors="surrogatepass")
+    stats.inputs += 1
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, TIME_LIMIT_S)
+    t0 = time.perf_counter()
+    try:
+        compile_file(path, provider)
+        stats.compiled += 1
+    except ScenarioError as exc:
+        if not exc.problems or not all(p.file for p in exc.problems):
+            stats.escaped.append((text, "a ScenarioError without located problems"))
+        else:
+            stats.reported += 1
+    except _Timeout:
+        stats.escaped.append((text, f"more than {TIME_LIMIT_S:g} s"))
+    except Exception as exc:  # the escapes this fuzzer exists to find
+        stats.escaped.append((text, f"{type(exc).__name__}: {str(exc)[:200]}"))
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+    elapsed = time.perf_counter() - t0
+    if elapsed > stats.slowest_s:
+        stats.slowest_s, stats.slowest_input = elapsed, text[:200]
+
+
+def corpus_inputs(paths: list[Path] | None = None) -> list[str]:
+    """Every input that ever escaped (or the given corpus files), kept as regression cases."""
+    paths = sorted(CORPUS.glob("*.yaml")) if paths is None else paths
+    return [p.read_text(encoding="utf-8", errors="surrogatepass") for p in paths]

@@ -1,0 +1,84 @@
+"""Bad input never escapes: fuzzed scenario files either compile or are reported with a location.
+
+A quick seeded run here (XHGP_FUZZ_EXAMPLES inputs, default 600) and the saved corpus of every input that
+ever escaped; the long run (12,000 inputs and more) is benchmarks/fuzz_bench.py.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from dsl.compiler import SceneProvider, compile_file
+from dsl.errors import MAX_SHOWN, ScenarioError
+from tests.dsl.fuzzing import CORPUS, FuzzStats, check_input, corpus_inputs, make_inputs
+
+EXAMPLES = int(os.environ.get("XHGP_FUZZ_EXAMPLES", "600"))
+
+
+@pytest.fixture(scope="module")
+def provider(demo_cache):
+    return SceneProvider()
+
+
+def _report(stats: FuzzStats) -> str:
+    lines = [stats.summary()]
+    lines += [f"ESCAPED ({what}):\n{text[:400]}" for text, what in stats.escaped[:10]]
+    return "\n".join(lines)
+
+
+VALID = {
+    "negative-zero-std",
+    "token-focal-selector",
+    "yaml-1-1-numbers",
+}  # these compile now; the rest are errors
+
+
+@pytest.mark.parametrize("path", sorted(CORPUS.glob("*.yaml")), ids=lambda p: p.stem)
+def test_the_saved_corpus_of_escapes_never_escapes_again(path, provider, tmp_path):
+    stats = FuzzStats()
+    check_input(corpus_inputs([path])[0], tmp_path, provider, stats)
+    assert stats.escaped == [], _report(stats)
+    assert stats.compiled == (path.stem.split("-", 1)[1] in VALID)
+
+
+def test_the_corpus_is_there():
+    assert len(list(CORPUS.glob("*.yaml"))) >= 29, f"the corpus in {CORPUS} is missing files"
+
+
+def test_seeded_fuzzing_finds_no_escape(provider, tmp_path):
+    stats = FuzzStats()
+    for text in make_inputs(EXAMPLES, seed=0):
+        check_input(text, tmp_path, provider, stats)
+    print(_report(stats))
+    assert stats.inputs == EXAMPLES and stats.compiled > 0 and stats.reported > 0
+    assert stats.escaped == [], _report(stats)
+
+
+def test_twenty_thousand_errors_are_counted_not_all_printed(provider, tmp_path):
+    path = tmp_path / "many.yaml"
+    path.write_text("version: 1\nedits:\n" + "- {op: no_such_op}\n" * 20_000)
+    with pytest.raises(ScenarioError) as exc:
+        compile_file(path, provider)
+    text = str(exc.value)
+    assert len(exc.value.problems) == 20_000
+    assert len(text.splitlines()) == MAX_SHOWN + 2 and "and 19950 more problems" in text
+    assert len(text) < 30_000
+
+
+def test_long_values_are_cut_in_messages(provider, tmp_path):
+    path = tmp_path / "long.yaml"
+    path.write_text("version: 1\nname: " + "x" * 50_000 + "!\n")
+    with pytest.raises(ScenarioError) as exc:
+        compile_file(path, provider)
+    assert len(str(exc.value)) < 1_000
+
+
+def test_yaml_1_2_numbers_and_words(tmp_path):
+    from dsl.source import parse_yaml
+
+    data = parse_yaml("a: 1e-1\nb: 1e3\nc: off\nd: 010\ne: 1:30\nf: yes\ng: True\n").data
+    assert data == {"a": 0.1, "b": 1000.0, "c": "off", "d": 10, "e": "1:30", "f": "yes", "g": True}
+    assert Path(__file__).name  # (a pure parse: no dataset needed)
