@@ -122,7 +122,7 @@ def mutate_text(text: str, rng: random.Random) -> str:
     if kind == "truncate":
         return text[: rng.randrange(max(1, len(text)))]
     if kind == "duplicate":
-        return "".join(lines[: i + 1] + [lines[i]] + lines[i + 1 :])
+        return "".join([*lines[: i + 1], lines[i], *lines[i + 1 :]])
     if kind == "nest":
         depth = rng.choice([40, 200, 600])
         return text + "params: {deep: " + "[" * depth + "1" + "]" * depth + "}\n"
