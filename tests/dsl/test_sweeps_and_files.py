@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -117,12 +115,11 @@ def test_binding_errors_name_candidates(tmp_path, provider):
 
 
 def test_cf_check_cli_reports_every_problem_and_exits_2(tmp_path, demo_cache):
+    from tests.test_cli import _run
+
     bad = tmp_path / "bad.yaml"
     bad.write_text("version: 1\nsed: 1\nedits:\n  - op: remove_agent\n")
-    env = {"XHGP_CACHE": str(demo_cache), "PATH": "/usr/bin:/bin", "HOME": str(demo_cache)}
-    proc = subprocess.run(
-        [sys.executable, "-m", "xhgp.cli", "cf", "check", str(bad)], capture_output=True, text=True, env=env
-    )
+    proc = _run(["cf", "check", str(bad)], demo_cache)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert (
         f"{bad}:2:1" in proc.stderr
@@ -130,7 +127,5 @@ def test_cf_check_cli_reports_every_problem_and_exits_2(tmp_path, demo_cache):
         and "did you mean remove_agents?" in proc.stderr
     )
     good = next(p for p in SCENARIOS if p.name == "lane_recall_sweep.yaml")
-    proc = subprocess.run(
-        [sys.executable, "-m", "xhgp.cli", "cf", "expand", str(good)], capture_output=True, text=True, env=env
-    )
+    proc = _run(["cf", "expand", str(good)], demo_cache)
     assert proc.returncode == 0 and len(yaml.safe_load(proc.stdout)) == 6

@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 
+import pytest
 import yaml
 
 CONFIG = {"train_split": "mini_train", "val_split": "mini_val", "limit_train": 96, "limit_val": 16, "epochs": 3,
@@ -19,6 +20,7 @@ def _run(args, cwd, env):
     assert proc.returncode == 0, proc.stderr[-3000:]
 
 
+@pytest.mark.slow  # two training processes under torchrun (15 s)
 def test_two_gloo_processes_train_like_one(demo_cache, tmp_path):
     (tmp_path / "c.yaml").write_text(yaml.safe_dump(CONFIG))
     env = {**os.environ, "XHGP_CACHE": str(demo_cache), "OMP_NUM_THREADS": "1"}

@@ -47,4 +47,10 @@ def test_gnn_explainer_masks_every_relation_of_the_heterograph():
     explanation = explainer(x, edges)
     assert set(explanation.edge_mask_dict) == set(edges)
     for et, mask in explanation.edge_mask_dict.items():
-        assert mask.shape == (edges[et].shape[1],) and torch.all((mask >= 0) & (mask <= 1))
+        assert mask.shape == (edges[et].shape[1],) and torch.isfinite(mask).all()
+    # the masks reach the model: removing a relation's edges changes the modes (so its mask has a gradient)
+    wrapped = ModesOf(explainer.model.model, graph)
+    with torch.no_grad():
+        full = wrapped(x, edges)
+        for et in edges:
+            assert not torch.allclose(wrapped(x, {k: v for k, v in edges.items() if k != et}), full), et

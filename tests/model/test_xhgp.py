@@ -121,7 +121,8 @@ def test_batched_kmeans_separates_clusters_and_counts_fractions():
 def test_typed_prediction_per_sample_in_stable_ids():
     from xhgp.inference import predict_samples
 
-    scenes = [_labelled(SCENES["no pedestrians"]), _labelled(SCENES["road with agents"])]
+    scenes = [replace(_labelled(SCENES["no pedestrians"]), instance_token="first"),
+              replace(_labelled(SCENES["road with agents"]), instance_token="second")]  # fmt: skip
     model = XHGP(SMALL)
     preds = predict_samples(model, scenes, seed=1)
     again = predict_samples(model, scenes, seed=1)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
+import pytest
+
 from tests.conftest import make_small_town
 
 
@@ -24,6 +26,7 @@ def test_same_seed_gives_identical_files(small_town, tmp_path):
     assert first == second
 
 
+@pytest.mark.slow  # a second SUMO run (the first determinism test already simulates twice)
 def test_another_seed_gives_other_traffic(small_town, tmp_path):
     other = tmp_path / "other"
     make_small_town(other, seed=11)

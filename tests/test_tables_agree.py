@@ -1,0 +1,34 @@
+"""Tables that must agree are compared (in Scenic's style): the schema's enums against the registries."""
+
+from __future__ import annotations
+
+from dsl.edits.registry import GRAPH_EDITS, SCENE_EDITS
+from dsl.expectations import MANOEUVRE_NAMES, OF, QUANTITIES
+from dsl.plausibility import DEFAULT_SEVERITY
+from dsl.validate import schema
+from xhgp.graph_schema import RELATIONS
+
+
+def test_schema_ops_are_the_registered_edits():
+    defs = schema()["$defs"]
+    ops = {alt["properties"]["op"]["const"] for name, alt in defs.items() if name.startswith("op_")}
+    assert ops == set(SCENE_EDITS) | set(GRAPH_EDITS)
+    assert set(defs["edit"]["properties"]["op"]["enum"]) == ops
+    branches = {b["if"]["properties"]["op"]["const"]: b["then"]["$ref"] for b in defs["edit"]["allOf"]}
+    assert branches == {op: f"#/$defs/op_{op}" for op in ops}
+
+
+def test_schema_relations_are_the_graph_edge_types():
+    relation = schema()["$defs"]["op_drop_edges"]["properties"]["relation"]
+    assert set(relation["enum"]) == set(RELATIONS)
+
+
+def test_schema_checks_are_the_plausibility_checks():
+    assert set(schema()["properties"]["checks"]["properties"]) == set(DEFAULT_SEVERITY)
+
+
+def test_schema_quantities_are_the_expectation_quantities():
+    props = schema()["$defs"]["expectation"]["properties"]
+    assert set(props["quantity"]["enum"]) == set(QUANTITIES)
+    assert tuple(props["of"]["enum"]) == OF
+    assert set(props["manoeuvre"]["enum"]) == set(MANOEUVRE_NAMES)
