@@ -16,7 +16,7 @@ import jsonschema
 import numpy as np
 
 from runner.results import Diff, ExpectationResult, PredictionSummary, RunResult, VariantResult
-from xhgp.constants import future_times
+from xhgp.constants import FUTURE_FRAMES, future_times
 
 REPORT_VERSION = 1
 SCHEMA_PATH = Path(__file__).resolve().parent / "schema" / f"run-report-{REPORT_VERSION}.schema.json"
@@ -207,7 +207,7 @@ def variant_lines(v: VariantResult, result: RunResult) -> list[str]:
     d, s = v.diff, v.summary
     f = result.sample(v.token).factual
     noise = _noise_of(result, v.token)
-    n_speed = noise.get("mean_speed_change", np.zeros(12))
+    n_speed = noise.get("mean_speed_change", np.zeros(FUTURE_FRAMES))
     lines = []
     if d.identical:
         lines.append("identical to the factual prediction (every number equal)")
@@ -261,8 +261,8 @@ def markdown_summary(result: RunResult, figures: dict[str, str] | None = None) -
         f = s.factual
         out += [f"## Factual sample `{s.token}` ({s.map_name})", "",
                 "| step (s) | " + " | ".join(f"{t:g}" for t in future_times()) + " |",
-                "|---|" + "---|" * 12, f"| mean speed (m/s) | {_speed_row(f.mean_speed)} |",
-                f"| noise floor (m/s) | {_speed_row(s.noise.spread.get('mean_speed_change', np.zeros(12)))} |", "",
+                "|---|" + "---|" * FUTURE_FRAMES, f"| mean speed (m/s) | {_speed_row(f.mean_speed)} |",
+                f"| noise floor (m/s) | {_speed_row(s.noise.spread.get('mean_speed_change', np.zeros(FUTURE_FRAMES)))} |", "",
                 "Accuracy against the recorded future: " + ", ".join(f"{k} {v:.3f}" for k, v in f.accuracy.items()), ""]  # fmt: skip
     for v in result.variants:
         out += [f"## Variant {v.label} (`{v.id}`)", ""]

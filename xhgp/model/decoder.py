@@ -12,6 +12,7 @@ import math
 import torch
 from torch import nn
 
+from xhgp.constants import FUTURE_FRAMES
 from xhgp.model.rowwise import RowLinear, padded
 
 
@@ -49,7 +50,7 @@ class PathAttention(nn.Module):
 
 
 class LatentDecoder(nn.Module):
-    def __init__(self, context: int, latent: int, hidden: int = 128, horizon: int = 12) -> None:
+    def __init__(self, context: int, latent: int, hidden: int = 128, horizon: int = FUTURE_FRAMES) -> None:
         super().__init__()
         self.latent = latent
         self.horizon = horizon

@@ -142,7 +142,7 @@ class XHGP(nn.Module):
         ctx, _ = self.path_attention(path_focal, nodes, ~valid)
         contexts = torch.cat([ctx, path_focal], -1)[paths.inverse.flatten().to(device)]  # one row per sample
         z = streams.normal(samples, self.decoder.latent).view(num_graphs * samples, -1)
-        traj = self.decoder(contexts, z).view(num_graphs, samples, 12, 2)
+        traj = self.decoder(contexts, z).view(num_graphs, samples, self.decoder.horizon, 2)
         seeding = streams.uniform(cfg.modes)
         modes, probs = cluster_modes(traj, cfg.modes, cfg.kmeans_iterations, seeding, cfg.probabilities)
         return ModelOutput(modes, probs, edge_log_p, goal_log_p, policy_edges, seq, paths, attention)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from xhgp.constants import wrap_angle
 from xhgp.synth.agent_types import BY_SUMO_ID, AgentType
 from xhgp.synth.sumo_tools import run_sumo_tool
 
@@ -107,7 +108,7 @@ def read_tracks(fcd: Path) -> dict[str, Track]:
         steps = arr[:, 0].astype(np.int64)
         if agent_type.vclass == "pedestrian":
             xy = smooth_jumps(arr[:, 1:3], PEDESTRIAN_MAX_SPEED * STEP_S)
-            yaw = (arr[:, 3] + math.pi) % (2 * math.pi) - math.pi
+            yaw = wrap_angle(arr[:, 3])
         else:
             xy, yaw = body_along_path(arr[:, 1:3], float(arr[0, 3]), agent_type.length)
         breaks = np.flatnonzero(np.diff(steps) != 1) + 1

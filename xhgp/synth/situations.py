@@ -18,6 +18,7 @@ from nuscenes.prediction import PredictHelper
 from pyquaternion import Quaternion
 from shapely import ops
 
+from xhgp.constants import wrap_angle
 from xhgp.synth import town
 
 NEAR_M = 30.0
@@ -81,7 +82,7 @@ def right_turn_at_t_junction(view: DatasetView, instance: str, sample: str) -> b
     here, yaw0, future = _focal(view, instance, sample)
     records = view.helper.get_future_for_agent(instance, sample, 6, in_agent_frame=False, just_xy=False)
     yaw_end = quaternion_yaw(Quaternion(records[-1]["rotation"]))
-    turn = (yaw_end - yaw0 + np.pi) % (2 * np.pi) - np.pi
+    turn = wrap_angle(yaw_end - yaw0)
     if not -2.2 < turn < -1.0:
         return False
     path = np.concatenate([here[None], future])
