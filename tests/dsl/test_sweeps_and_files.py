@@ -129,3 +129,49 @@ def test_cf_check_cli_reports_every_problem_and_exits_2(tmp_path, demo_cache):
     good = next(p for p in SCENARIOS if p.name == "lane_recall_sweep.yaml")
     proc = _run(["cf", "expand", str(good)], demo_cache)
     assert proc.returncode == 0 and len(yaml.safe_load(proc.stdout)) == 6
+
+
+def test_a_sweep_over_samples_and_lane_nodes_is_typed_after_substitution(tmp_path, provider):
+    other = "ea9a9914e4e0efb8c1271f6f34121266_04f4487d336a5b846613d8458dc5e9f5"
+    path = tmp_path / "s.yaml"
+    path.write_text(f"version: 1\nname: s\nsweep_mode: zip\nsweep: {{tok: [{TOKEN}, {other}], node: [3, 5]}}\n"
+                    "scene: {token: '${tok}'}\nchecks: {focal_without_lane: ignore}\n"
+                    "edits:\n  - {op: drop_lanes, ids: ['${node}']}\n")  # fmt: skip
+    compiled = compile_file(path, provider)
+    assert [c.base.token for c in compiled] == [TOKEN, other]
+    assert [len(c.base.lanes) - len(c.scene.lanes) for c in compiled] == [1, 1]
+    path.write_text(path.read_text().replace("node: [3, 5]", "node: [3, x]"))
+    with pytest.raises(ScenarioError) as exc:  # the wrong type is reported for its variant
+        compile_file(path, provider)
+    assert "edits[0].ids[0]: wrong type" in str(exc.value) and "variant" in str(exc.value)
+
+
+def test_yaml_syntax_errors_read_naturally():
+    with pytest.raises(ScenarioError) as exc:
+        parse_yaml("a: [1, 2\nb: 3\n", "s.yaml")
+    text = str(exc.value)
+    assert "s.yaml:2:" in text and "check the indentation and quoting near this line" in text
+    assert "did you mean" not in text
+
+
+def test_the_compiler_checks_each_scene_against_its_own_map(tmp_path, provider, monkeypatch):
+    from dataclasses import replace
+
+    from xhgp.data.provider import Dataset
+
+    asked = []
+    original_scene, original_areas = Dataset.scene, Dataset.areas
+
+    def scene_on_another_map(self, token):
+        return replace(original_scene(self, token), map_name="boston-seaport")
+
+    def areas(self, map_name):
+        asked.append(map_name)
+        return original_areas(self, "singapore-onenorth")
+
+    monkeypatch.setattr(Dataset, "scene", scene_on_another_map)
+    monkeypatch.setattr(Dataset, "areas", areas)
+    path = tmp_path / "s.yaml"
+    path.write_text(f"version: 1\nname: s\nscene: {{token: {TOKEN}}}\nedits: []\n")
+    compile_file(path, SceneProvider())
+    assert asked == ["boston-seaport"]  # not the dataset's first log's map

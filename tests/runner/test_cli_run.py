@@ -82,3 +82,19 @@ def test_the_same_report_in_another_process_with_another_hash_seed_and_with_othe
     together = json.loads(proc.stdout)
     assert [r["name"] for r in together] == ["identity-edits", "stopped-vehicle-ahead"]
     assert together[1] == json.loads(json.dumps(alone))
+
+
+def test_the_model_seed_of_the_file_and_of_the_command_line(tmp_path, shipped_runner):
+    from runner.run import Runner
+
+    seeded = tmp_path / "seeded.yaml"
+    seeded.write_text(STOPPED.read_text().replace("model_seed: 0", "model_seed: 5"))
+    a = shipped_runner.run(STOPPED)
+    b = shipped_runner.run(seeded)
+    assert (a.model_seed, b.model_seed) == (0, 5)
+    assert b.samples[0].noise.seeds == (6, 7, 8)
+    assert not (a.samples[0].factual.modes == b.samples[0].factual.modes).all()
+    forced = Runner(shipped_runner.model, shipped_runner.checkpoint, shipped_runner.provider, seed=0).run(
+        seeded
+    )
+    assert (forced.samples[0].factual.modes == a.samples[0].factual.modes).all()

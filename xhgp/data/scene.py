@@ -23,7 +23,6 @@ from xhgp.constants import FUTURE_FRAMES, SCENE_EXTENT
 LANE_POSES = 20
 HISTORY_FEATURES = ("x", "y", "speed", "acceleration", "yaw_rate")
 LANE_FLAGS = ("stop_line", "turn_stop", "ped_crossing", "traffic_light")
-AGENT_NODE_TYPES = ("vehicle", "pedestrian")
 
 
 def node_type_of(category: str) -> str:
