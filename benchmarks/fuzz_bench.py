@@ -14,6 +14,7 @@ import argparse
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -30,6 +31,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--save", type=Path, default=Path(tempfile.gettempdir()) / "xhgp-fuzz-escapes")
     args = parser.parse_args()
+    warnings.simplefilter("ignore", ResourceWarning)  # the devkit's split loader leaves a file open per call
     provider = dsl.compiler.SceneProvider()
     stats = FuzzStats()
     t0 = time.perf_counter()
