@@ -12,7 +12,6 @@ cannot be compiled or predicted becomes a failed `VariantResult` instead.
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,6 +24,7 @@ from runner.diff import agent_clearances, diff, identical, noise_spread, summari
 from runner.expect import Evaluation, Side, evaluate
 from runner.results import NoiseFloor, RunResult, SampleResult, VariantResult
 from xhgp.checkpoint import load_checkpoint, resolve_checkpoint
+from xhgp.data.demo import file_digest
 from xhgp.data.provider import Dataset
 from xhgp.errors import UserError
 from xhgp.graph import build_heterograph
@@ -32,14 +32,6 @@ from xhgp.inference import InferenceInput, Prediction, predict_samples
 from xhgp.model.xhgp import XHGP
 
 DEFAULT_NOISE_SEEDS = 3
-
-
-def file_digest(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()[:16]
 
 
 @dataclass

@@ -30,7 +30,8 @@ def cache_root() -> Path:
     return Path(base) / "xhgp"
 
 
-def _digest(path: Path) -> str:
+def file_digest(path: Path) -> str:
+    """The first 16 hex digits of the file's SHA-256."""
     h = hashlib.sha256()
     with open(path, "rb") as f:
         for block in iter(lambda: f.read(1 << 20), b""):
@@ -42,7 +43,7 @@ def demo_dataroot(archive: Path = DEMO_ARCHIVE) -> Path:
     """Path of the unpacked demo dataroot, unpacking it first if needed."""
     if not archive.is_file():
         raise UserError(f"the demo archive {archive} is missing: reinstall the package (pip install -e .)")
-    target = cache_root() / "demo" / f"town-mini-{_digest(archive)}"
+    target = cache_root() / "demo" / f"town-mini-{file_digest(archive)}"
     if (target / _COMPLETE).is_file():
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
