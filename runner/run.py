@@ -86,61 +86,66 @@ class Runner:
         path = Path(path)
         variants, compiled = self.compile(path)
         ready = [c for c in compiled if isinstance(c, CompiledVariant)]
-        source = variants[0].source
-        model_seed = self.seed if self.seed is not None else int(source.data.get("model_seed", 0))
+        data = variants[0].source.data
+        model_seed = self.seed if self.seed is not None else int(data.get("model_seed", 0))
         bases = {c.base.token: c for c in ready}  # one factual per distinct sample, first variant's view
         noise_seeds = tuple(model_seed + 1 + i for i in range(self.noise_seeds))
         graphs = {t: build_heterograph(c.base) for t, c in bases.items()}
-        inputs = [InferenceInput(c.base, graphs[t]) for t, c in bases.items()]
-        inputs += [InferenceInput(c.base, graphs[t], seed=s) for s in noise_seeds for t, c in bases.items()]
+        inputs = [
+            InferenceInput(c.base, graphs[t], seed=s)
+            for s in (model_seed, *noise_seeds)
+            for t, c in bases.items()
+        ]
         inputs += [InferenceInput(c.scene, c.graph, stream=c.base.token) for c in ready]
-        n_factual = len(bases) * (1 + len(noise_seeds))
-        predictions, failures = self._predict(inputs, model_seed, ready, n_factual)
-        factual_pred = dict(zip(bases, predictions[: len(bases)], strict=True))
-        noise_preds: dict[str, list[Prediction]] = {t: [] for t in bases}
-        for i in range(len(noise_seeds)):
-            start = len(bases) * (1 + i)
-            for token, p in zip(bases, predictions[start : start + len(bases)], strict=True):
-                noise_preds[token].append(p)
-
+        predictions, failures = self._predict(inputs, model_seed, ready, len(inputs) - len(ready))
+        by_seed = [dict(zip(bases, predictions[k * len(bases) : (k + 1) * len(bases)], strict=True))
+                   for k in range(1 + len(noise_seeds))]  # fmt: skip
         samples, sides = [], {}
         for token, c in bases.items():
-            scorer = self.scorer(c.dataset)
-            f_summary = summarize(c.base, factual_pred[token], scorer.score(c.base, factual_pred[token]))
-            noise = []
-            for p in noise_preds[token]:
-                s_summary = summarize(c.base, p, scorer.score(c.base, p))
-                noise.append(
-                    (Side(s_summary, c.base), diff(f_summary, s_summary, identical(factual_pred[token], p)))
-                )
-            sides[token] = (Side(f_summary, c.base), tuple(noise))
-            floor = NoiseFloor(noise_seeds, tuple(d for _, d in noise), noise_spread([d for _, d in noise]))
-            samples.append(SampleResult(token, c.base.map_name, f_summary, floor))
-
-        results = []
-        cf_iter = iter(predictions[n_factual:])
+            sample, sides[token] = self._factual(
+                c, by_seed[0][token], [p[token] for p in by_seed[1:]], noise_seeds
+            )
+            samples.append(sample)
+        results, cf = [], iter(predictions[len(inputs) - len(ready) :])
         for c in compiled:
             if isinstance(c, VariantResult):
                 results.append(c)
-                continue
-            prediction = next(cf_iter)
-            meta = (c.variant.id, c.variant.label, c.variant.params, c.base.token, c.provenance,
-                    tuple(str(w) for w in c.warnings), c.edited_agents)  # fmt: skip
-            if prediction is None:
-                results.append(VariantResult(*meta, "failed", failures[c.variant.id]))
-                continue
-            f_side, noise = sides[c.base.token]
-            scorer = self.scorer(c.dataset)
-            summary = summarize(c.scene, prediction, scorer.score(c.scene, prediction))
-            clear = agent_clearances(c.edited_agents, c.scene, f_side.summary, summary)
-            d = diff(f_side.summary, summary, identical(factual_pred[c.base.token], prediction), clear)
-            ev = Evaluation(c.variant.source, c.variant.id, f_side, Side(summary, c.scene), d, noise)
-            checks = tuple(evaluate(e, ev) for e in c.expectations)
-            results.append(VariantResult(*meta, "ok", None, summary, d, checks, c.base, c.scene))
-        data = source.data
+            else:
+                results.append(
+                    self._variant(c, next(cf), by_seed[0][c.base.token], sides[c.base.token], failures)
+                )
         return RunResult(str(path), str(data.get("name", path.stem)), str(data.get("description", "")), model_seed,
                          self.samples or self.model.config.samples_eval, str(self.checkpoint), self.digest,
                          tuple(samples), tuple(results))  # fmt: skip
+
+    def _factual(self, c: CompiledVariant, prediction: Prediction, noise_predictions: list[Prediction],
+                 noise_seeds: tuple[int, ...]) -> tuple[SampleResult, tuple]:  # fmt: skip
+        """A factual sample's summary and noise floor, and what its variants' expectations read of it."""
+        scorer = self.scorer(c.dataset)
+        summary = summarize(c.base, prediction, scorer.score(c.base, prediction))
+        noise = []
+        for p in noise_predictions:
+            other = summarize(c.base, p, scorer.score(c.base, p))
+            noise.append((Side(other, c.base), diff(summary, other, identical(prediction, p))))
+        floor = NoiseFloor(noise_seeds, tuple(d for _, d in noise), noise_spread([d for _, d in noise]))
+        return SampleResult(c.base.token, c.base.map_name, summary, floor), (
+            Side(summary, c.base),
+            tuple(noise),
+        )
+
+    def _variant(self, c: CompiledVariant, prediction: Prediction | None, factual: Prediction, side: tuple,
+                 failures: dict[str, str]) -> VariantResult:  # fmt: skip
+        meta = (c.variant.id, c.variant.label, c.variant.params, c.base.token, c.provenance,
+                tuple(str(w) for w in c.warnings), c.edited_agents)  # fmt: skip
+        if prediction is None:
+            return VariantResult(*meta, "failed", failures[c.variant.id])
+        f_side, noise = side
+        summary = summarize(c.scene, prediction, self.scorer(c.dataset).score(c.scene, prediction))
+        clear = agent_clearances(c.edited_agents, c.scene, f_side.summary, summary)
+        d = diff(f_side.summary, summary, identical(factual, prediction), clear)
+        ev = Evaluation(c.variant.source, c.variant.id, f_side, Side(summary, c.scene), d, noise)
+        checks = tuple(evaluate(e, ev) for e in c.expectations)
+        return VariantResult(*meta, "ok", None, summary, d, checks, c.base, c.scene)
 
     @property
     def digest(self) -> str:
@@ -149,13 +154,13 @@ class Runner:
         return self._digest
 
     def _predict(self, inputs, seed, ready, n_bases: int):
-        """Predictions in input order; with keep_going a variant that cannot be predicted gets None."""
+        """Predictions in input order; with keep_going a variant that cannot be predicted gets None (and its
+        message in the failures); a factual sample that cannot be predicted is always an error."""
         try:
             return predict_samples(self.model, inputs, seed, self.samples, self.batch_size), {}
-        except UserError as exc:
+        except UserError:
             if not self.keep_going:
                 raise
-            first_error = str(exc)
         out, failures = [], {}
         for i, item in enumerate(inputs):
             try:
@@ -165,7 +170,7 @@ class Runner:
                     raise
                 out.append(None)
                 failures[ready[i - n_bases].variant.id] = str(exc)
-        return out, failures or {"": first_error}
+        return out, failures
 
 
 def run_file(path: str | Path, checkpoint: Path | None = None, **kwargs) -> RunResult:

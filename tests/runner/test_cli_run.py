@@ -98,3 +98,20 @@ def test_the_model_seed_of_the_file_and_of_the_command_line(tmp_path, shipped_ru
         seeded
     )
     assert (forced.samples[0].factual.modes == a.samples[0].factual.modes).all()
+
+
+def test_keep_going_turns_a_variant_that_cannot_compile_into_a_failed_result(tmp_path, demo_cache):
+    path = tmp_path / "sweep.yaml"
+    path.write_text((ROOT / "scenarios" / "robustness" / "one_lane_node_dropped.yaml").read_text()
+                    .replace("extends: base.yaml", f"extends: {ROOT / 'scenarios' / 'robustness' / 'base.yaml'}")
+                    .replace("node: [8, 22, 42, 56]", "node: [8, 9999]"))  # fmt: skip
+    strict = _run(["cf", "run", str(path), "--out", str(tmp_path / "a"), "--no-figures"], demo_cache)
+    assert strict.returncode == 2 and "no lane node 9999" in strict.stderr and not (tmp_path / "a").exists()
+    lenient = _run(
+        ["cf", "run", str(path), "--out", str(tmp_path / "b"), "--no-figures", "--keep-going"], demo_cache
+    )
+    assert lenient.returncode == 1
+    report = json.loads((tmp_path / "b" / "one-lane-node-dropped" / "report.json").read_text())
+    validate_report(report)
+    assert [v["status"] for v in report["variants"]] == ["ok", "failed"]
+    assert "no lane node 9999" in report["variants"][1]["error"]
