@@ -89,13 +89,14 @@ def _axis_values(name: str, axis, seed: int) -> list:
     return [float(v) for v in rng.normal(axis["normal"]["mean"], axis["normal"]["std"], axis["samples"])]
 
 
-def _substitute(value, params: dict, path: tuple, source: Source, problems: list[Problem]):
+def _substitute(value, params: dict, path: tuple, source: Source, problems: list[Problem], touched: set):
     if isinstance(value, dict):
-        return {k: _substitute(v, params, (*path, k), source, problems) for k, v in value.items()}
+        return {k: _substitute(v, params, (*path, k), source, problems, touched) for k, v in value.items()}
     if isinstance(value, list):
-        return [_substitute(v, params, (*path, i), source, problems) for i, v in enumerate(value)]
+        return [_substitute(v, params, (*path, i), source, problems, touched) for i, v in enumerate(value)]
     if not isinstance(value, str) or "${" not in value:
         return value
+    touched.add(path[:2] if path[0] in ("edits", "expect") else path[:1])  # the part to validate again
     for name in _REF.findall(value):
         if name not in params:
             problems.append(source.problem(path, f"unknown parameter ${{{name}}}", expected="a key of sweep or params",
@@ -145,11 +146,12 @@ def expand(source: Source) -> list[Variant]:
     variants, problems = [], []
     for combo in combos:
         params = {**defaults, **dict(zip(axes, combo, strict=True))}
-        resolved = _substitute(body, params, (), source, problems)
+        touched: set[tuple] = set()
+        resolved = _substitute(body, params, (), source, problems, touched)
         if problems:
             raise ScenarioError(_unique(problems))
         variant_source = Source(source.file, resolved, source.positions)
-        after = validate(variant_source)
+        after = validate(variant_source, only=touched) if touched else []
         if after:
             raise ScenarioError([
                 Problem(p.file, p.line, p.column, p.path, f"{p.message} (variant {_label(params)})", p.expected,

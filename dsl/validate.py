@@ -61,8 +61,8 @@ def _leaf_errors(error: jsonschema.ValidationError) -> list[jsonschema.Validatio
     return [error]
 
 
-def _describe(error: jsonschema.ValidationError, source: Source) -> Problem:
-    path = tuple(error.absolute_path)
+def _describe(error: jsonschema.ValidationError, source: Source, remap=None) -> Problem:
+    path = tuple(error.absolute_path) if remap is None else remap(tuple(error.absolute_path))
     v, instance, sub = error.validator, error.instance, error.schema
     if v == "required":
         missing = error.message.split("'")[1]
@@ -116,12 +116,13 @@ def _non_finite(value, path, source: Source) -> list[Problem]:
     return []
 
 
-def validate(source: Source, allow_refs: bool = False) -> list[Problem]:
+def validate(source: Source, allow_refs: bool = False, only: set[tuple] | None = None) -> list[Problem]:
     """Every schema problem of the document (an empty list when it is valid).
 
     With `allow_refs` (a file before its sweeps are expanded), a whole-value `${name}` is accepted wherever
     a value stands - a token, a lane id, a number: each variant is validated again after substitution, with
-    the substituted, typed value."""
+    the substituted, typed value. `only` limits a check to some parts - `("edits", 2)`, `("scene",)` - of a
+    document whose other parts were already validated (a sweep validates only what it substituted)."""
     if not isinstance(source.data, dict):
         return [
             source.problem(
@@ -131,16 +132,44 @@ def validate(source: Source, allow_refs: bool = False) -> list[Problem]:
                 found=_type_name(source.data),
             )
         ]
-    problems = _non_finite(source.data, (), source)
+    document, remap = source.data, None
+    if only is not None:
+        document, remap = _parts(source.data, only)
+    problems = _non_finite(document, (), source) if remap is None else [
+        source.problem(remap(p.path), p.message, expected=p.expected, found=p.found)
+        for p in _non_finite(document, (), source)
+    ]  # fmt: skip
     seen = set()
-    for error in sorted(_validator().iter_errors(source.data), key=lambda e: list(map(str, e.absolute_path))):
+    for error in sorted(_validator().iter_errors(document), key=lambda e: list(map(str, e.absolute_path))):
         for leaf in _leaf_errors(error):
             if (allow_refs and isinstance(leaf.instance, str) and _WHOLE_REF.match(leaf.instance)
                     and leaf.absolute_path and leaf.absolute_path[0] not in NOT_SUBSTITUTED):  # fmt: skip
                 continue
-            p = _describe(leaf, source)
+            p = _describe(leaf, source, remap)
             key = (p.path, p.message, p.expected)
             if key not in seen:
                 seen.add(key)
                 problems.append(p)
     return sorted(problems, key=lambda p: (p.file, p.line, p.column))
+
+
+def _parts(data: dict, only: set[tuple]):
+    """A document with just the given parts (and `version`), and the map of its paths back to `data`'s."""
+    part = {"version": data.get("version", 1)}
+    index: dict[str, list[int]] = {}
+    for unit in sorted(only, key=str):
+        key = unit[0]
+        if len(unit) > 1 and isinstance(data.get(key), list):
+            index.setdefault(key, []).append(unit[1])
+        elif key in data:
+            part[key] = data[key]
+    for key, items in index.items():
+        part[key] = [data[key][i] for i in sorted(set(items))]
+        index[key] = sorted(set(items))
+
+    def remap(path: tuple) -> tuple:
+        if len(path) > 1 and path[0] in index and isinstance(path[1], int):
+            return (path[0], index[path[0]][path[1]], *path[2:])
+        return path
+
+    return part, remap

@@ -29,6 +29,7 @@ class TraversalSettings:
 
 
 DEFAULT_TRAVERSAL = TraversalSettings()
+NEAR_M = 20.0  # beyond every radius above: a pose farther than this from a point never decides its node
 
 
 def _angle_diff(a: np.ndarray, b: np.ndarray | float) -> np.ndarray:
@@ -82,8 +83,23 @@ def ground_truth_traversal(
     step = np.diff(points, axis=0, append=points[-1:] + (points[-1:] - points[-2:-1]))
     moving = np.hypot(step[:, 0], step[:, 1]) > 1e-6
     yaw = np.where(moving, np.arctan2(-step[:, 0], step[:, 1]), 0.0)
-    dist = np.hypot(points[:, None, 0] - poses[None, :, 0], points[:, None, 1] - poses[None, :, 1])  # [T, P]
-    yaw_ok = _angle_diff(poses[None, :, 2], yaw[:, None]) <= settings.assign_yaw_rad
+    # Only poses near the path can be within the assignment radii; the rest matter only for a point with no
+    # pose within NEAR_M at all, which then takes the nearest pose of the whole Scene (as before).
+    lo, hi = points.min(0) - NEAR_M, points.max(0) + NEAR_M
+    columns = np.flatnonzero(
+        (poses[:, 0] >= lo[0]) & (poses[:, 0] <= hi[0]) & (poses[:, 1] >= lo[1]) & (poses[:, 1] <= hi[1])
+    )
+    near, near_owner = poses[columns], owner[columns]
+    dist = np.hypot(points[:, None, 0] - near[None, :, 0], points[:, None, 1] - near[None, :, 1])  # [T, C]
+    yaw_ok = _angle_diff(near[None, :, 2], yaw[:, None]) <= settings.assign_yaw_rad
+    node_columns = [np.flatnonzero(near_owner == i) for i in range(len(lanes))]
+
+    def best(k: int) -> int:
+        if len(columns) and dist[k].min() <= NEAR_M:
+            return _best_node(dist[k], yaw_ok[k], near_owner, len(lanes), settings.assign_distance_m)
+        d = np.hypot(points[k, 0] - poses[:, 0], points[k, 1] - poses[:, 1])
+        ok = _angle_diff(poses[:, 2], yaw[k]) <= settings.assign_yaw_rad
+        return _best_node(d, ok, owner, len(lanes), settings.assign_distance_m)
 
     x_min, x_max, y_min, y_max = extent
     pad = settings.pad_m
@@ -91,15 +107,16 @@ def ground_truth_traversal(
         (n.node_id, p) for n in lanes for p in n.proximal
     }
     node_id = [n.node_id for n in lanes]
-    current = _best_node(dist[0], yaw_ok[0], owner, len(lanes), settings.assign_distance_m)
+    current = best(0)
     sequence, edges = [node_id[current]], []
     for k in range(1, len(points)):
         x, y = points[k]
         if not (x_min - pad <= x <= x_max + pad and y_min - pad <= y <= y_max + pad):
             break
-        if dist[k][owner == current].min() < settings.reassign_distance_m:
+        own = node_columns[current]
+        if len(own) and dist[k][own].min() < settings.reassign_distance_m:
             continue
-        new = _best_node(dist[k], yaw_ok[k], owner, len(lanes), settings.assign_distance_m)
+        new = best(k)
         if new == current:
             continue
         if (node_id[current], node_id[new]) in linked:
