@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The project's two entry points, each doing all set-up on a fresh machine:
 #   ./tasks.sh demo   - create .venv if missing, install, run the main job on the shipped demo town
-#   ./tasks.sh test   - create .venv if missing, install (with the synth and dev extras), run the test suite
+#   ./tasks.sh test   - create .venv if missing, install (with the synth, dev and dist extras), run the test suite
 # Extra arguments go to the command (e.g. ./tasks.sh test -m slow, ./tasks.sh demo --out /tmp/demo).
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -28,11 +28,11 @@ cmd=${1:-}
 shift || true
 case "$cmd" in
   demo)
-    setup synth,dev
+    setup synth,dev,dist
     exec "$VENV/bin/xhgp" demo "$@"
     ;;
   test)
-    setup synth,dev
+    setup synth,dev,dist
     "$VENV/bin/ruff" check .
     exec "$PY" -m pytest "$@"
     ;;

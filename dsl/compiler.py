@@ -28,7 +28,15 @@ from xhgp.data.scene import Scene
 from xhgp.errors import UserError
 from xhgp.graph import build_heterograph
 
-__all__ = ["CompiledVariant", "SceneProvider", "apply_edits", "bind", "compile_file", "compile_variant"]
+__all__ = [
+    "CompiledVariant",
+    "SceneProvider",
+    "apply_edits",
+    "bind",
+    "compile_file",
+    "compile_on",
+    "compile_variant",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,7 +108,8 @@ def apply_edits(
     data = variant.source.data
     scene, graph_edits, problems, moved, lane_edit = base, [], [], {}, None
     for i, spec in enumerate(data.get("edits", [])):
-        ctx = EditContext(variant.source, ("edits", i), int(data.get("seed", 0)), variant.id, moved=moved)
+        ctx = EditContext(variant.source, ("edits", i), int(data.get("seed", 0)), variant.id, moved=moved,
+                          sample=base.token)  # fmt: skip
         op = spec["op"]
         if op in GRAPH_EDITS:
             graph_edits.append((spec, ctx))
@@ -115,7 +124,14 @@ def apply_edits(
 
 
 def compile_variant(variant: Variant, provider: SceneProvider) -> CompiledVariant:
+    """A variant on the sample its file names."""
     base, dataset = bind(variant.source, provider)
+    return compile_on(variant, base, dataset)
+
+
+def compile_on(variant: Variant, base: Scene, dataset: Dataset) -> CompiledVariant:
+    """A variant's edits applied to `base`, any factual Scene of `dataset` (a study applies one file's edits
+    to every sample of a split); raises ScenarioError with every problem."""
     scene, graph_edits, problems, moved, lane_edit = apply_edits(base, variant)
     graph = build_heterograph(scene)
     provenance = []

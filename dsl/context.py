@@ -26,14 +26,23 @@ class EditContext:
     moved: dict[str, int] = field(
         default_factory=dict
     )  # agent -> the last edit that placed or moved it (shared)
+    sample: str = ""  # the prediction token the edits act on (a study applies one file to many samples)
 
     def mark_moved(self, agent_id: str) -> None:
         """Record that this edit placed or moved the agent (plausibility checks then point at this edit)."""
         self.moved[agent_id] = int(self.path[-1])
 
     def rng(self) -> np.random.Generator:
-        """A generator seeded from (scenario seed, variant, edit index): independent of run order."""
-        return np.random.default_rng([self.seed, zlib.crc32(self.variant_id.encode()), int(self.path[-1])])
+        """A generator seeded from (scenario seed, variant, sample, edit index): independent of run order, and
+        of the other samples of a study."""
+        return np.random.default_rng(
+            [
+                self.seed,
+                zlib.crc32(self.variant_id.encode()),
+                zlib.crc32(self.sample.encode()),
+                int(self.path[-1]),
+            ]
+        )
 
     def fail(self, rel: Path_, message: str, **kwargs) -> EditFailed:
         self.problems.append(self.source.problem((*self.path, *rel), message, **kwargs))

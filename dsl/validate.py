@@ -19,19 +19,19 @@ SCHEMA_PATH = Path(__file__).resolve().parent / "schema" / SCHEMA_FILE  # shippe
 
 
 @cache
-def schema() -> dict:
-    """The scenario format's JSON Schema (draft 2020-12), shipped in the package."""
-    return json.loads(SCHEMA_PATH.read_text())
+def schema(name: str = SCHEMA_FILE) -> dict:
+    """A JSON Schema (draft 2020-12) shipped in the package: the scenario format by default."""
+    return json.loads((SCHEMA_PATH.parent / name).read_text())
 
 
 @cache
-def _validator() -> jsonschema.Draft202012Validator:
+def _validator(name: str = SCHEMA_FILE) -> jsonschema.Draft202012Validator:
     # JSON Schema counts 7.0 (and 1e308) as an integer; a scenario's counts, ids and seeds must be whole numbers
     checker = jsonschema.Draft202012Validator.TYPE_CHECKER.redefine(
         "integer", lambda _, value: isinstance(value, int) and not isinstance(value, bool)
     )
     strict = jsonschema.validators.extend(jsonschema.Draft202012Validator, type_checker=checker)
-    return strict(schema())
+    return strict(schema(name))
 
 
 def _type_name(value: object) -> str:
@@ -116,7 +116,8 @@ def _non_finite(value, path, source: Source) -> list[Problem]:
     return []
 
 
-def validate(source: Source, allow_refs: bool = False, only: set[tuple] | None = None) -> list[Problem]:
+def validate(source: Source, allow_refs: bool = False, only: set[tuple] | None = None,
+             schema_file: str = SCHEMA_FILE) -> list[Problem]:  # fmt: skip
     """Every schema problem of the document (an empty list when it is valid).
 
     With `allow_refs` (a file before its sweeps are expanded), a whole-value `${name}` is accepted wherever
@@ -127,7 +128,7 @@ def validate(source: Source, allow_refs: bool = False, only: set[tuple] | None =
         return [
             source.problem(
                 (),
-                "a scenario file is a mapping of keys",
+                "the file is a mapping of keys",
                 expected="a mapping",
                 found=_type_name(source.data),
             )
@@ -140,7 +141,8 @@ def validate(source: Source, allow_refs: bool = False, only: set[tuple] | None =
         for p in _non_finite(document, (), source)
     ]  # fmt: skip
     seen = set()
-    for error in sorted(_validator().iter_errors(document), key=lambda e: list(map(str, e.absolute_path))):
+    errors = _validator(schema_file).iter_errors(document)
+    for error in sorted(errors, key=lambda e: list(map(str, e.absolute_path))):
         for leaf in _leaf_errors(error):
             if (allow_refs and isinstance(leaf.instance, str) and _WHOLE_REF.match(leaf.instance)
                     and leaf.absolute_path and leaf.absolute_path[0] not in NOT_SUBSTITUTED):  # fmt: skip

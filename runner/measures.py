@@ -102,7 +102,7 @@ def traversal_distributions(prediction: Prediction) -> Traversals:
 
 def total_variation(p: dict, q: dict) -> float:
     """0.5 sum |p - q| over the union of keys (a missing key has probability 0)."""
-    return 0.5 * sum(abs(p.get(k, 0.0) - q.get(k, 0.0)) for k in set(p) | set(q))
+    return 0.5 * sum(abs(p.get(k, 0.0) - q.get(k, 0.0)) for k in sorted(set(p) | set(q)))  # a fixed order
 
 
 def start_policy(prediction: Prediction) -> dict[str, dict[str, float]]:

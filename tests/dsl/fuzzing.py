@@ -26,7 +26,9 @@ from dsl.compose import load_document
 from dsl.errors import ScenarioError
 
 ROOT = Path(__file__).resolve().parents[2]
-SCENARIOS = sorted((ROOT / "scenarios").rglob("*.yaml"))
+SCENARIOS = sorted(
+    p for p in (ROOT / "scenarios").rglob("*.yaml") if p.parent.name != "studies"
+)  # scenario files only
 CORPUS = Path(__file__).resolve().parent / "fuzz_corpus"
 TIME_LIMIT_S = 10.0
 

@@ -13,7 +13,11 @@ from dsl.errors import ScenarioError
 from dsl.source import parse_yaml
 from dsl.sweeps import expand
 
-SCENARIOS = sorted((Path(__file__).resolve().parents[2] / "scenarios").rglob("*.yaml"))
+SCENARIOS = sorted(
+    p
+    for p in (Path(__file__).resolve().parents[2] / "scenarios").rglob("*.yaml")
+    if p.parent.name != "studies"
+)
 TOKEN = "ddc989004eb890ae55b3187e929ab47e_e1e5e821781ef19658655311b68d83a5"
 
 

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import shutil
 import sys
 import textwrap
 from pathlib import Path
@@ -84,6 +82,51 @@ def register(sub) -> None:
     add_data_args(p)
     p.set_defaults(func=cmd_cf_run)
 
+    p = cf_sub.add_parser(
+        "study", help="apply scenarios to every sample of a split: tables, intervals, the paper's figure (a study file)",
+        description=textwrap.fill("Run every (sample, variant) pair of a study file (docs/studies.md) plus each sample's "
+        "factual prediction, store the results in OUT/results.sqlite (crash-safe: a killed study resumes, a finished "
+        "one does no work, another checkpoint or setting never reuses old rows), and write per-variant tables with "
+        "bootstrap intervals (variants.md / .csv), per-sample changes (changes.csv), the figure of the relative "
+        "change per sweep value, and report.md with the most affected samples' cf run reports.", 100),
+        epilog="example:\n  xhgp cf study scenarios/studies/recall.yaml --workers 2\n"
+        "  xhgp cf study scenarios/studies/recall-demo.yaml --executor ray --export",
+        formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument("file", type=Path, help="a study file")
+    add_out_arg(p, None, "output directory (default outputs/studies/<study name>)")
+    p.add_argument(
+        "--workers", type=positive_int, default=1, help="worker processes or Ray actors (default 1)"
+    )
+    p.add_argument(
+        "--executor", choices=("local", "ray"), default="local", help="where the workers run (default local)"
+    )
+    p.add_argument(
+        "--address", default=None, help="with --executor ray: the cluster's address (default: a local Ray)"
+    )
+    p.add_argument("--export", action="store_true", help="also write export/results.csv and results.parquet")
+    p.add_argument("--commit-every", type=positive_int, default=16,
+                   help="samples whose results go to the store in one transaction (default 16)")  # fmt: skip
+    p.add_argument(
+        "--figures", action=argparse.BooleanOptionalAction, default=True, help="write the PNGs (default yes)"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_cf_study)
+
+
+def cmd_cf_study(args: argparse.Namespace) -> int:
+    from runner.study import run_study
+    from runner.study_report import compact_summary, write_study
+
+    result = run_study(
+        args.file, args.out, args.workers, args.executor, args.address, progress=not args.quiet
+    )
+    out = args.out or Path("outputs/studies") / result.spec.name
+    written = write_study(result, out, export=args.export, figures=args.figures)
+    print(compact_summary(result), end="")
+    print(f"{len(result.tokens)} samples ({result.evaluated} evaluated, {result.reused} reused), "
+          f"{len(result.failed_rows)} failed pairs, {result.seconds:.1f} s; wrote {written['report']}")  # fmt: skip
+    return 0
+
 
 def cmd_cf_check(args: argparse.Namespace) -> int:
     from dsl.compiler import SceneProvider, compile_file
@@ -158,9 +201,9 @@ def run_files(files, out: Path, runner=None, provider=None, fmt: str = "text", f
               golden: Path | None = None, update: bool = False, quiet: bool = False) -> int:  # fmt: skip
     """Run every file, then write its outputs; a bad file stops everything before anything is written."""
     from dsl.errors import ScenarioError
-    from runner.figures import variant_figures
     from runner.golden import check_golden, write_golden
-    from runner.report import dumps, markdown_summary, report_json, text_summary
+    from runner.outputs import write_outputs
+    from runner.report import markdown_summary, text_summary
     from runner.run import Runner
 
     runner = runner or Runner.from_checkpoint(provider=provider)
@@ -180,19 +223,11 @@ def run_files(files, out: Path, runner=None, provider=None, fmt: str = "text", f
     reports = []
     used: set[str] = set()
     for result in results:
-        report = report_json(result)
-        reports.append(report)
         name = result.name if result.name not in used else f"{result.name}-{Path(result.file).stem}"
         used.add(name)
         target = out / name
-        tmp = out / f".{name}.tmp-{os.getpid()}"
-        shutil.rmtree(tmp, ignore_errors=True)
-        tmp.mkdir(parents=True)
-        written = variant_figures(result, tmp) if figures else {}
-        (tmp / "report.json").write_text(dumps(report))
-        (tmp / "report.md").write_text(markdown_summary(result, written))
-        shutil.rmtree(target, ignore_errors=True)
-        os.replace(tmp, target)
+        report, written = write_outputs(result, target, figures)
+        reports.append(report)
         if not result.passed:
             status = 1
         if golden is not None:

@@ -1,0 +1,197 @@
+"""Study files (`xhgp cf study`): which samples, which scenarios, which checkpoint - parsed into a typed
+`StudySpec`, every problem located in the file (schema `dsl/schema/study-1.schema.json`, docs/studies.md).
+
+A study applies scenarios to every selected sample of a split: each scenario (a file, or one written inline)
+is expanded into its variants as `xhgp cf run` would, and its `scene:` is replaced by each sample in turn.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from dsl.compose import load_document
+from dsl.errors import ScenarioError
+from dsl.source import Source, load_source
+from dsl.sweeps import Variant, expand
+from dsl.units import UnitError, quantity
+from dsl.validate import validate
+
+STUDY_SCHEMA = "study-1.schema.json"
+METRICS = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "minFDE_1", "OffRoadRate", "bc_loss",
+           "mean_speed_3s", "mean_speed_6s", "route_change", "end_lane_change", "mass_moved", "stop")  # fmt: skip
+LATERAL_TURN_M = 2.0  # the recorded future ends this far to the side: a turn
+MOVING_M = 2.0  # moves at least this far in 6 s
+STANDING_MPS = 0.5
+
+
+@dataclass(frozen=True)
+class StudyScenario:
+    """One scenario of a study: its group name and its variants (scene-less: applied to every sample)."""
+
+    name: str
+    variants: tuple[Variant, ...]
+
+
+@dataclass(frozen=True)
+class SampleFilter:
+    """Which tokens of a split a study takes (all given conditions hold), then every N-th, then at most N."""
+
+    split: str
+    tokens: tuple[str, ...] = ()
+    category: str | None = None
+    min_speed: float | None = None
+    max_speed: float | None = None
+    situation: str | None = None
+    every: int = 1
+    limit: int | None = None
+
+    def accepts(self, category: str, speed: float, future: np.ndarray) -> bool:
+        """Whether a sample with this focal category, current speed (m/s) and recorded future ([12, 2] agent
+        frame) is taken."""
+        if self.category and not fnmatch.fnmatchcase(category, self.category):
+            return False
+        if self.min_speed is not None and speed < self.min_speed:
+            return False
+        if self.max_speed is not None and speed > self.max_speed:
+            return False
+        return self.situation is None or situation_of(speed, future) == self.situation
+
+
+def situation_of(speed: float, future: np.ndarray) -> str:
+    """What a recorded future does: stopped (moves less than 2 m in 6 s), starting (from under 0.5 m/s),
+    turn (ends 2 m or more to the side) or straight."""
+    future = np.asarray(future, dtype=float).reshape(-1, 2)
+    if len(future) == 0 or np.hypot(*future[-1]) < MOVING_M:
+        return "stopped"
+    if speed < STANDING_MPS:
+        return "starting"
+    return "turn" if abs(future[-1, 0]) >= LATERAL_TURN_M else "straight"
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    """A parsed study file. Paths are absolute; `settings_key` hashes everything that changes a result."""
+
+    file: str
+    name: str
+    description: str
+    dataroot: str | None
+    version: str | None
+    samples: SampleFilter
+    checkpoint: str | None
+    model_seed: int
+    samples_per_prediction: int | None
+    scenarios: tuple[StudyScenario, ...]
+    aggregates: tuple[str, ...]
+    resamples: int
+    confidence: float
+    figure_parameter: str | None
+    figure_metric: str
+    figure_title: str
+    most_affected: int
+    settings: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def variants(self) -> list[tuple[str, Variant]]:
+        """(study variant id `scenario/variant-id`, variant) of every scenario, in file order."""
+        return [(f"{s.name}/{v.id}", v) for s in self.scenarios for v in s.variants]
+
+    def settings_key(self, checkpoint_digest: str, code_version: int) -> str:
+        blob = json.dumps({**self.settings, "checkpoint": checkpoint_digest, "code": code_version}, sort_keys=True,
+                          default=str)  # fmt: skip
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _sub_source(source: Source, prefix: tuple, data: dict) -> Source:
+    """The inline scenario at `prefix` of the study file as a Source of its own (positions kept)."""
+    n = len(prefix)
+    positions = {p[n:]: where for p, where in source.positions.items() if p[:n] == prefix}
+    return Source(source.file, data, positions)
+
+
+def load_study(path: str | Path) -> StudySpec:
+    """Read, validate and expand a study file; every problem of the file and its scenarios at once."""
+    path = Path(path)
+    source = load_source(path)
+    problems = validate(source, schema_file=STUDY_SCHEMA)
+    data = source.data
+    if not isinstance(data, dict):
+        raise ScenarioError(problems)
+    here = path.resolve().parent
+    scenarios, settings_docs = [], []
+    items = data.get("scenarios") if isinstance(data.get("scenarios"), list) else []
+    for i, item in enumerate(items):  # checked even when the rest has problems: every problem at once
+        if not isinstance(item, dict) or not isinstance(item.get("name"), str):
+            continue
+        try:
+            if isinstance(item.get("file"), str):
+                doc = load_document(here / item["file"])
+            elif isinstance(item.get("scenario"), dict):
+                if "scene" in item["scenario"]:
+                    problems.append(source.problem(("scenarios", i, "scenario", "scene"), "a study's scenarios take "
+                                                   "their scene from its samples", suggestion="remove scene:"))  # fmt: skip
+                    continue
+                inline = {"version": 1, "name": item["name"], **item["scenario"]}
+                doc = _sub_source(source, ("scenarios", i, "scenario"), inline)
+                found = validate(doc, allow_refs=True)
+                if found:
+                    raise ScenarioError(found)
+            else:
+                continue
+            variants = tuple(expand(doc))
+        except ScenarioError as exc:
+            problems += exc.problems
+            continue
+        scenarios.append(StudyScenario(item["name"], variants))
+        settings_docs.append({"name": item["name"], "variants": [v.source.data for v in variants]})
+    names = [item.get("name") for item in items if isinstance(item, dict)]
+    for i, name in enumerate(names):
+        if name in names[:i]:
+            problems.append(source.problem(("scenarios", i, "name"), f"two scenarios are named {name!r}"))
+    if problems:
+        raise ScenarioError(sorted(problems, key=lambda p: (p.line, p.column)))
+    samples = data["samples"]
+    speeds = {}
+    for key in ("min_speed", "max_speed"):
+        if key in samples:
+            try:
+                speeds[key] = quantity(samples[key], "speed")
+            except UnitError as exc:
+                problems.append(source.problem(("samples", key), str(exc), expected=exc.expected))
+    boot = data.get("bootstrap", {})
+    try:
+        confidence = quantity(boot.get("confidence", 0.95), "fraction")
+        if not 0.5 <= confidence < 1.0:
+            raise UnitError(
+                f"{boot.get('confidence')!r} is not a confidence level", "between 50 % and 99.9 %"
+            )
+    except UnitError as exc:
+        problems.append(source.problem(("bootstrap", "confidence"), str(exc), expected=exc.expected))
+        confidence = 0.95
+    if problems:
+        raise ScenarioError(problems)
+    dataroot = samples.get("dataroot")
+    if dataroot is not None and not Path(dataroot).is_absolute():
+        dataroot = str((here / dataroot).resolve())
+    checkpoint = data.get("checkpoint")
+    if checkpoint is not None and not Path(checkpoint).is_absolute():
+        checkpoint = str((here / checkpoint).resolve())
+    selection = SampleFilter(samples["split"], tuple(samples.get("tokens", ())), samples.get("category"),
+                             speeds.get("min_speed"), speeds.get("max_speed"), samples.get("situation"),
+                             samples.get("every", 1), samples.get("limit"))  # fmt: skip
+    first = scenarios[0].variants[0].params if scenarios and scenarios[0].variants else {}
+    settings = {"dataroot": dataroot, "version": samples.get("version"), "samples": selection.__dict__,
+                "model_seed": data.get("model_seed", 0), "samples_per_prediction": data.get("samples_per_prediction"),
+                "scenarios": settings_docs}  # fmt: skip
+    figure = data.get("figure", {})
+    return StudySpec(str(path), data["name"], data.get("description", ""), dataroot, samples.get("version"),
+                     selection, checkpoint, int(data.get("model_seed", 0)), data.get("samples_per_prediction"),
+                     tuple(scenarios), tuple(data.get("aggregates", METRICS)), int(boot.get("resamples", 2000)),
+                     confidence, figure.get("parameter", next(iter(first), None)), figure.get("metric", "minADE_5"),
+                     figure.get("title", ""), int(data.get("most_affected", 5)), settings)  # fmt: skip

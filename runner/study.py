@@ -1,0 +1,145 @@
+"""`run_study`: a study file -> every (sample, variant) evaluated into the result store -> tables, a figure
+and a report (the Python API under `xhgp cf study`).
+
+The driver selects the samples (devkit calls only, no extraction), skips every sample whose rows the store
+already holds for this study key, hands the rest to an executor, and writes each batch of finished samples
+in one transaction. Killed at any moment, it resumes where the store stands; run again when finished, it
+does no work; with another checkpoint or setting it starts a new study key.
+"""
+
+from __future__ import annotations
+
+import time
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from dsl.study_file import StudySpec, load_study
+from runner.aggregate import FACTUAL, VariantStats, aggregate
+from runner.executors import make_executor
+from runner.store import ResultRow, ResultStore
+from runner.study_worker import WorkerArgs
+from xhgp.checkpoint import resolve_checkpoint
+from xhgp.data.demo import file_digest
+from xhgp.data.provider import SceneProvider
+from xhgp.errors import UserError
+
+STUDY_CODE_VERSION = 1  # bump when what a worker computes for a (sample, variant) changes
+WRITE_EVERY_S = 5.0
+WRITE_EVERY_SAMPLES = 16
+
+
+@dataclass(frozen=True, eq=False)
+class StudyResult:
+    """A study's state after a run: what was evaluated now and before, its rows and their aggregates."""
+
+    spec: StudySpec
+    key: str
+    store: Path
+    tokens: tuple[str, ...]
+    evaluated: int  # samples evaluated by this run
+    reused: int  # samples the store already held
+    rows: tuple[ResultRow, ...]
+    factual: VariantStats
+    variants: tuple[VariantStats, ...]
+    seconds: float
+
+    @property
+    def failed_rows(self) -> list[ResultRow]:
+        return [r for r in self.rows if r.status != "ok"]
+
+
+def select_samples(spec: StudySpec, provider: SceneProvider) -> list[str]:
+    """The study's tokens: the split, then its filters, then every N-th, then the limit (devkit calls only)."""
+    dataset = provider.dataset(spec.dataroot, spec.version)
+    s = spec.samples
+    tokens = list(dataset.splits.get(s.split, []))
+    if not tokens:
+        raise UserError(f"split {s.split} of {dataset.nusc.dataroot} has no prediction tokens")
+    if s.tokens:
+        unknown = sorted(set(s.tokens) - set(tokens))
+        if unknown:
+            raise UserError(f"{spec.file}: samples.tokens has {len(unknown)} token(s) not in split {s.split}, "
+                            f"e.g. {unknown[0]}")  # fmt: skip
+        tokens = [t for t in tokens if t in set(s.tokens)]
+    if s.category or s.min_speed is not None or s.max_speed is not None or s.situation:
+        helper = dataset.extractor.helper
+        kept = []
+        for token in tokens:
+            instance, sample = token.split("_")
+            category = helper.get_sample_annotation(instance, sample)["category_name"]
+            speed = float(np.nan_to_num(helper.get_velocity_for_agent(instance, sample)))
+            future = helper.get_future_for_agent(instance, sample, 6, in_agent_frame=True)
+            if s.accepts(category, speed, future):
+                kept.append(token)
+        tokens = kept
+    tokens = tokens[:: s.every]
+    return tokens[: s.limit] if s.limit else tokens
+
+
+def run_study(path: str | Path, out: Path | None = None, workers: int = 1, executor: str = "local",
+              address: str | None = None, progress: bool = True, commit_every: int = WRITE_EVERY_SAMPLES) -> StudyResult:  # fmt: skip
+    """Run (or resume) a study; `commit_every` samples' rows go to the store in one transaction."""
+    start = time.perf_counter()
+    spec = load_study(path)
+    out = Path(out) if out is not None else Path("outputs/studies") / spec.name
+    checkpoint = resolve_checkpoint(Path(spec.checkpoint) if spec.checkpoint else None)
+    if not checkpoint.is_file():
+        raise UserError(f"{spec.file}: checkpoint {checkpoint} not found")
+    key = spec.settings_key(file_digest(checkpoint), STUDY_CODE_VERSION)
+    provider = SceneProvider()
+    tokens = select_samples(spec, provider)
+    if not tokens:
+        raise UserError(f"{spec.file}: no sample of split {spec.samples.split} passes the study's filters")
+    store = ResultStore(out / "results.sqlite")
+    store.register(key, spec.name, spec.settings)
+    variant_ids = [vid for vid, _ in spec.variants]
+    done = store.done_samples(key, len(variant_ids)) & set(tokens)
+    todo = [t for t in tokens if t not in done]
+    runner = make_executor(executor, workers, address)
+    bar = tqdm(total=len(tokens), initial=len(tokens) - len(todo), desc=f"study {spec.name}", unit="sample",
+               disable=not progress)  # fmt: skip
+    pending: list[ResultRow] = []
+    last_write = time.perf_counter()
+    for rows in runner.run(WorkerArgs(str(Path(spec.file).resolve()), str(checkpoint)), todo):
+        pending += rows
+        bar.update()
+        bar.set_postfix(failed=sum(r.status != "ok" for r in pending))
+        if (
+            len(pending) >= WRITE_EVERY_SAMPLES * (1 + len(variant_ids))
+            or time.perf_counter() - last_write > WRITE_EVERY_S
+        ):
+            store.write(key, pending)
+            pending, last_write = [], time.perf_counter()
+    store.write(key, pending)
+    bar.close()
+    rows = [r for r in store.rows(key) if r.sample in set(tokens)]
+    store.close()
+    seed = zlib.crc32(spec.name.encode())
+    factual, stats = aggregate(rows, variant_ids, spec.aggregates, spec.resamples, spec.confidence, seed)
+    return StudyResult(spec, key, out / "results.sqlite", tuple(tokens), len(todo), len(tokens) - len(todo),
+                       tuple(rows), factual, tuple(stats), time.perf_counter() - start)  # fmt: skip
+
+
+def variant_labels(spec: StudySpec) -> dict[str, tuple[str, str, dict]]:
+    """{study variant id: (scenario name, variant label, parameters)}."""
+    return {f"{s.name}/{v.id}": (s.name, v.label, v.params) for s in spec.scenarios for v in s.variants}
+
+
+def most_affected(result: StudyResult, metric: str, count: int) -> list[tuple[str, str, float]]:
+    """The (sample, variant, change of `metric`) pairs with the largest absolute change, largest first."""
+    factual = {r.sample: getattr(r, metric) for r in result.rows if r.variant == FACTUAL and r.status == "ok"}
+    changes = []
+    for r in result.rows:
+        value = getattr(r, metric)
+        if (
+            r.variant != FACTUAL
+            and r.status == "ok"
+            and value is not None
+            and factual.get(r.sample) is not None
+        ):
+            changes.append((r.sample, r.variant, float(value - factual[r.sample])))
+    return sorted(changes, key=lambda c: (-abs(c[2]), c[0], c[1]))[:count]

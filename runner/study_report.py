@@ -1,0 +1,246 @@
+"""A study's outputs: per-variant tables (Markdown and CSV), per-sample changes (CSV), the paper's figure
+(relative change of a metric per sweep value, one line per scenario, with its intervals), the most affected
+samples as runnable scenario files with their `cf run` reports and figures, and the Markdown report."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import yaml
+
+from runner.aggregate import FACTUAL, Interval
+from runner.study import StudyResult, most_affected, variant_labels
+
+TABLE_METRICS = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "OffRoadRate", "bc_loss")
+SHIFT_METRICS = ("mean_speed_6s", "route_change", "mass_moved")
+
+
+def _fmt(i: Interval, percent: bool = False) -> str:
+    if not math.isfinite(i.value):
+        return "-"
+    if percent:
+        return f"{i.value * 100:+.1f} % [{i.low * 100:+.1f}, {i.high * 100:+.1f}]"
+    return f"{i.value:.3f} [{i.low:.3f}, {i.high:.3f}]"
+
+
+def _metrics(result: StudyResult, wanted: tuple[str, ...]) -> list[str]:
+    return [m for m in wanted if m in result.spec.aggregates]
+
+
+def variant_table_markdown(result: StudyResult) -> str:
+    labels = variant_labels(result.spec)
+    metrics = _metrics(result, TABLE_METRICS)
+    level = f"{result.spec.confidence * 100:g} %"
+    lines = [f"Means over the samples with {level} bootstrap intervals; relative change = mean(variant) / "
+             "mean(factual) - 1 over the same samples.", "",
+             "| scenario | variant | samples | failed | " + " | ".join(metrics) + " |",
+             "|---|---|---|---|" + "---|" * len(metrics)]  # fmt: skip
+    f = result.factual
+    lines.append(
+        f"| factual | - | {f.samples} | {f.failed} | " + " | ".join(_fmt(f.means[m]) for m in metrics) + " |"
+    )
+    for v in result.variants:
+        scenario, label, _ = labels[v.variant]
+        cells = [f"{_fmt(v.means[m])}<br>{_fmt(v.relative[m], True)}" for m in metrics]
+        lines.append(f"| {scenario} | {label} | {v.samples} | {v.failed} | " + " | ".join(cells) + " |")
+    shifts = _metrics(result, SHIFT_METRICS)
+    if shifts:
+        lines += ["", "Per-sample changes (variant - factual), means with intervals:", "",
+                  "| scenario | variant | " + " | ".join(shifts) + " |", "|---|---|" + "---|" * len(shifts)]  # fmt: skip
+        for v in result.variants:
+            scenario, label, _ = labels[v.variant]
+            lines.append(f"| {scenario} | {label} | " + " | ".join(_fmt(v.change[m]) for m in shifts) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def compact_summary(result: StudyResult, metrics: tuple[str, ...] = ("minADE_5", "MissRate_10")) -> str:
+    """A few columns for the terminal: each variant's mean and relative change, and its failures."""
+    labels = variant_labels(result.spec)
+    shown = _metrics(result, metrics)
+    head = f"{'scenario':12s} {'variant':18s} " + " ".join(f"{m:>30s}" for m in shown) + "  failed"
+    lines = [head]
+    f = result.factual
+    lines.append(
+        f"{'factual':12s} {'-':18s} " + " ".join(f"{f.means[m].value:30.3f}" for m in shown) + f"  {f.failed}"
+    )
+    for v in result.variants:
+        scenario, label, _ = labels[v.variant]
+        cells = [f"{v.means[m].value:.3f} ({_fmt(v.relative[m], True)})" for m in shown]
+        lines.append(
+            f"{scenario[:12]:12s} {label[:18]:18s} " + " ".join(f"{c:>30s}" for c in cells) + f"  {v.failed}"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def write_tables(result: StudyResult, out: Path) -> list[Path]:
+    labels = variant_labels(result.spec)
+    metrics = list(result.spec.aggregates)
+    variants_csv = out / "variants.csv"
+    with open(variants_csv, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["scenario", "variant", "label", "samples", "failed", "metric", "mean", "mean_low", "mean_high",
+                    "change", "change_low", "change_high", "relative", "relative_low", "relative_high"])  # fmt: skip
+        for stats in (result.factual, *result.variants):
+            scenario, label, _ = labels.get(stats.variant, ("factual", "-", {}))
+            for m in metrics:
+                mean = stats.means[m]
+                ch = stats.change.get(m, Interval(math.nan, math.nan, math.nan))
+                rel = stats.relative.get(m, Interval(math.nan, math.nan, math.nan))
+                w.writerow([scenario, stats.variant, label, stats.samples, stats.failed, m,
+                            mean.value, mean.low, mean.high, ch.value, ch.low, ch.high, rel.value, rel.low, rel.high])  # fmt: skip
+    changes_csv = out / "changes.csv"
+    factual = {r.sample: r for r in result.rows if r.variant == FACTUAL}
+    with open(changes_csv, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["sample", "scenario", "variant", "label", "status", "error",
+                    *[f"{m}_factual" for m in metrics], *[f"{m}_change" for m in metrics]])  # fmt: skip
+        for r in result.rows:
+            if r.variant == FACTUAL:
+                continue
+            base = factual.get(r.sample)
+            scenario, label, _ = labels.get(r.variant, ("?", "?", {}))
+            fv = [getattr(base, m) if base else None for m in metrics]
+            dv = [
+                None if (a is None or getattr(r, m) is None) else getattr(r, m) - a
+                for a, m in zip(fv, metrics, strict=True)
+            ]
+            w.writerow([r.sample, scenario, r.variant, label, r.status, r.error or "", *fv, *dv])
+    (out / "variants.md").write_text(variant_table_markdown(result))
+    return [variants_csv, changes_csv, out / "variants.md"]
+
+
+def write_figure(result: StudyResult, out: Path) -> Path | None:
+    """Relative change of the figure metric against the sweep parameter, one line per scenario."""
+    spec = result.spec
+    param, metric = spec.figure_parameter, spec.figure_metric
+    labels = variant_labels(spec)
+    series: dict[str, list[tuple[float, Interval]]] = {}
+    for v in result.variants:
+        scenario, _, params = labels[v.variant]
+        if param in params and isinstance(params[param], (int, float)) and metric in v.relative:
+            series.setdefault(scenario, []).append((float(params[param]), v.relative[metric]))
+    if not series:
+        return None
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120)
+    for scenario, points in series.items():
+        points.sort()
+        x = np.array([p for p, _ in points])
+        y = np.array([i.value for _, i in points]) * 100
+        low = y - np.array([i.low for _, i in points]) * 100
+        high = np.array([i.high for _, i in points]) * 100 - y
+        scale = 100.0 if np.all(x <= 1.0) else 1.0
+        ax.errorbar(
+            x * scale,
+            y,
+            yerr=[np.nan_to_num(low), np.nan_to_num(high)],
+            marker="o",
+            capsize=3,
+            label=scenario,
+        )
+    ax.axhline(0.0, color="#999999", lw=0.8)
+    ax.set_xlabel(f"{param}" + (" (%)" if all(p <= 1.0 for pts in series.values() for p, _ in pts) else ""))
+    ax.set_ylabel(f"relative change of {metric} (%)")
+    ax.set_title(spec.figure_title or f"{spec.name}: {metric} against the factual scenes "
+                 f"({result.factual.samples} samples, {spec.confidence * 100:g} % intervals)", fontsize=9)  # fmt: skip
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path = out / f"{spec.name}-{metric}.png"
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def affected_scenarios(result: StudyResult, out: Path) -> list[Path]:
+    """The most affected (sample, variant) pairs as scenario files (the variant's edits on that sample)."""
+    spec = result.spec
+    by_id = dict(spec.variants)
+    paths = []
+    directory = out / "most-affected"
+    directory.mkdir(parents=True, exist_ok=True)
+    for k, (sample, vid, change) in enumerate(most_affected(result, spec.figure_metric, spec.most_affected)):
+        data = dict(by_id[vid].source.data)
+        data.pop("extends", None)
+        scene = {"token": sample}
+        if spec.dataroot:
+            scene["dataroot"] = spec.dataroot
+        if spec.version:
+            scene["version"] = spec.version
+        doc = {"version": 1, "name": f"{spec.name}-{k + 1}", "description": f"{vid} on {sample}: "
+               f"{spec.figure_metric} changed by {change:+.3f}", "scene": scene, "model_seed": spec.model_seed,
+               **{key: v for key, v in data.items() if key not in ("version", "name", "description", "scene", "model_seed", "expect")}}  # fmt: skip
+        path = directory / f"{k + 1:02d}-{sample[:8]}.yaml"
+        path.write_text(
+            "# written by xhgp cf study: run it with xhgp cf run\n" + yaml.safe_dump(doc, sort_keys=False)
+        )
+        paths.append(path)
+    return paths
+
+
+def study_markdown(result: StudyResult, figure: Path | None, affected: list[tuple[Path, str | None]]) -> str:
+    spec = result.spec
+    failed = result.failed_rows
+    lines = [f"# Study {spec.name}", "", spec.description, "",
+             f"- samples: {len(result.tokens)} of split `{spec.samples.split}` ({result.evaluated} evaluated now, "
+             f"{result.reused} from the store `{result.store.name}`); study key `{result.key}`",
+             "- scenarios: " + ", ".join(f"{s.name} ({len(s.variants)} variants)" for s in spec.scenarios),
+             f"- failed (sample, variant) pairs: {len(failed)}", ""]  # fmt: skip
+    if failed:
+        reasons: dict[str, int] = {}
+        for r in failed:
+            reasons[r.error or "?"] = reasons.get(r.error or "?", 0) + 1
+        lines += [
+            f"  - {n} x {why[:160]}" for why, n in sorted(reasons.items(), key=lambda kv: -kv[1])[:10]
+        ] + [""]
+    lines += ["## Per variant", "", variant_table_markdown(result)]
+    if figure is not None:
+        lines += ["## Figure", "", f"![{figure.name}]({figure.name})", ""]
+    if affected:
+        lines += [f"## The {len(affected)} most affected samples (by the change of {spec.figure_metric})", ""]
+        for path, report_dir in affected:
+            lines.append(
+                f"- `{path.relative_to(path.parents[1])}`"
+                + (f": [report]({report_dir}/report.md)" if report_dir else "")
+            )
+        lines.append("")
+    return "\n".join(lines) + "\n"
+
+
+def write_study(
+    result: StudyResult, out: Path, export: bool = False, figures: bool = True
+) -> dict[str, Path]:
+    """Every output of a study into `out` (next to its store); returns the paths by kind."""
+    from runner.outputs import write_outputs
+    from runner.run import Runner
+    from runner.store import ResultStore
+    from xhgp.checkpoint import resolve_checkpoint
+
+    out.mkdir(parents=True, exist_ok=True)
+    written = {p.name: p for p in write_tables(result, out)}
+    figure = write_figure(result, out) if figures else None
+    if figure:
+        written["figure"] = figure
+    affected = []
+    scenario_files = affected_scenarios(result, out)
+    if scenario_files:
+        checkpoint = resolve_checkpoint(Path(result.spec.checkpoint) if result.spec.checkpoint else None)
+        runner = Runner.from_checkpoint(
+            checkpoint, seed=result.spec.model_seed, samples=result.spec.samples_per_prediction
+        )
+        for path in scenario_files:
+            run = runner.run(path)
+            write_outputs(run, path.parent / path.stem, figures)
+            affected.append((path, path.stem))
+    report = out / "report.md"
+    report.write_text(study_markdown(result, figure, affected))
+    written["report"] = report
+    if export:
+        store = ResultStore(result.store)
+        for p in store.export(result.key, out / "export"):
+            written[p.name] = p
+        store.close()
+    return written

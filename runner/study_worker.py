@@ -1,0 +1,100 @@
+"""What a study worker does with one sample: extract it, compile every variant onto it, predict the factual
+sample and its variants in one batch, score them, and return one `ResultRow` each.
+
+A worker is built once per process (model, dataset, metric rasters) from picklable arguments, so the local
+and Ray executors run exactly the same code. A sample or variant that cannot be edited or predicted becomes a
+failed row with its message, never an exception out of the worker.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from dsl.compiler import CompiledVariant, SceneProvider, compile_on
+from dsl.errors import ScenarioError
+from dsl.study_file import load_study
+from runner.accuracy import AccuracyScorer
+from runner.diff import diff, identical, summarize
+from runner.results import PredictionSummary
+from runner.store import ResultRow
+from xhgp.checkpoint import load_checkpoint
+from xhgp.errors import UserError
+from xhgp.inference import InferenceInput, predict_samples
+
+FACTUAL = "factual"
+ROUTES_KEPT = 5
+
+
+@dataclass(frozen=True)
+class WorkerArgs:
+    """Everything a worker process needs to rebuild its state (picklable)."""
+
+    study_file: str
+    checkpoint: str
+    threads: int = 0  # torch threads of the process (0: leave torch's default)
+
+
+def _metrics(s: PredictionSummary) -> dict:
+    routes = {">".join(r): round(p, 6) for r, p in list(s.traversals.routes.items())[:ROUTES_KEPT]}
+    return {**{k: float(v) for k, v in s.accuracy.items()}, "bc_loss": float(s.bc_loss),
+            "mean_speed_3s": float(s.mean_speed[5]), "mean_speed_6s": float(s.mean_speed[11]),
+            "stop": float(s.manoeuvres["stop"]), "routes": json.dumps(routes, sort_keys=True)}  # fmt: skip
+
+
+class StudyWorker:
+    def __init__(self, args: WorkerArgs) -> None:
+        import torch
+
+        if args.threads:
+            torch.set_num_threads(args.threads)
+        self.spec = load_study(args.study_file)
+        self.model = load_checkpoint(Path(args.checkpoint))[0]
+        self.provider = SceneProvider()
+        self.dataset = self.provider.dataset(self.spec.dataroot, self.spec.version)
+        self.scorer = AccuracyScorer(self.dataset.extractor.helper)
+        self.variants = self.spec.variants
+
+    def evaluate(self, token: str) -> list[ResultRow]:
+        """The rows of one sample: the factual one first, then one per variant (failed ones included)."""
+        start = time.perf_counter()
+        try:
+            base = self.dataset.scene(token)
+        except UserError as exc:
+            return [ResultRow(token, v, "failed", f"the sample cannot be extracted: {exc}")
+                    for v in (FACTUAL, *(vid for vid, _ in self.variants))]  # fmt: skip
+        compiled: dict[str, CompiledVariant] = {}
+        failed: dict[str, str] = {}
+        for vid, variant in self.variants:
+            try:
+                compiled[vid] = compile_on(variant, base, self.dataset)
+            except ScenarioError as exc:
+                errors = [p for p in exc.problems if p.severity == "error"] or exc.problems
+                failed[vid] = f"{len(errors)} problem(s): " + "; ".join(p.message for p in errors[:3])
+        inputs = [InferenceInput(base)] + [
+            InferenceInput(c.scene, c.graph, base.token) for c in compiled.values()
+        ]
+        try:
+            predictions = predict_samples(
+                self.model, inputs, self.spec.model_seed, self.spec.samples_per_prediction
+            )
+        except UserError as exc:
+            return [ResultRow(token, v, "failed", f"cannot be predicted: {exc}")
+                    for v in (FACTUAL, *(vid for vid, _ in self.variants))]  # fmt: skip
+        factual = summarize(base, predictions[0], self.scorer.score(base, predictions[0]))
+        rows = [ResultRow(token, FACTUAL, "ok", None, **_metrics(factual), route_change=0.0, end_lane_change=0.0,
+                          mass_moved=0.0)]  # fmt: skip
+        by_id = dict(zip(compiled, predictions[1:], strict=True))
+        for vid, _ in self.variants:
+            if vid in failed:
+                rows.append(ResultRow(token, vid, "failed", failed[vid]))
+                continue
+            c, p = compiled[vid], by_id[vid]
+            summary = summarize(c.scene, p, self.scorer.score(c.scene, p))
+            d = diff(factual, summary, identical(predictions[0], p))
+            rows.append(ResultRow(token, vid, "ok", None, **_metrics(summary), route_change=d.route_tv,
+                                  end_lane_change=d.end_lane_tv, mass_moved=d.mass_moved))  # fmt: skip
+        elapsed = time.perf_counter() - start
+        return [ResultRow(**{**r.__dict__, "seconds": elapsed / len(rows)}) for r in rows]
