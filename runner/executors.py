@@ -55,8 +55,15 @@ class LocalExecutor:
                 yield worker.evaluate(token)
             return
         args = WorkerArgs(args.study_file, args.checkpoint, _threads(self.workers))
-        with mp.get_context("spawn").Pool(self.workers, initializer=_init, initargs=(args,)) as pool:
+        pool = mp.get_context("spawn").Pool(self.workers, initializer=_init, initargs=(args,))
+        try:
             yield from pool.imap_unordered(_evaluate, tokens, chunksize=1)
+            pool.close()  # every task is done: let the workers exit on their own
+        except BaseException:
+            pool.terminate()
+            raise
+        finally:
+            pool.join()
 
 
 class RayExecutor:

@@ -214,3 +214,37 @@ def corpus_inputs(paths: list[Path] | None = None) -> list[str]:
     """Every input that ever escaped (or the given corpus files), kept as regression cases."""
     paths = sorted(CORPUS.glob("*.yaml")) if paths is None else paths
     return [p.read_text(encoding="utf-8", errors="surrogatepass") for p in paths]
+
+
+def study_documents() -> list[dict]:
+    return [yaml.safe_load(p.read_text()) for p in sorted((ROOT / "scenarios" / "studies").glob("*.yaml"))]
+
+
+def make_study_inputs(count: int, seed: int) -> list[str]:
+    """Mutated study files (the same mutations as scenario files)."""
+    rng = random.Random(seed)
+    bases = study_documents()
+    out = []
+    for _ in range(count):
+        doc = rng.choice(bases)
+        out.append(_dump(mutate_document(doc, rng)) if rng.random() < 0.7 else mutate_text(_dump(doc), rng))
+    return out
+
+
+def check_study_input(text: str, directory: Path, stats: FuzzStats) -> None:
+    """Load one study file the way `xhgp cf study` does before it runs anything."""
+    from dsl.study_file import load_study
+
+    path = directory / "study.yaml"
+    path.write_text(text, encoding="utf-8", errors="surrogatepass")
+    stats.inputs += 1
+    try:
+        load_study(path)
+        stats.compiled += 1
+    except ScenarioError as exc:
+        if exc.problems and all(p.file for p in exc.problems):
+            stats.reported += 1
+        else:
+            stats.escaped.append((text, "a ScenarioError without located problems"))
+    except Exception as exc:
+        stats.escaped.append((text, f"{type(exc).__name__}: {str(exc)[:200]}"))

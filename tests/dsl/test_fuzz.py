@@ -85,3 +85,14 @@ def test_yaml_1_2_numbers_and_words(tmp_path):
     data = parse_yaml("a: 1e-1\nb: 1e3\nc: off\nd: 010\ne: 1:30\nf: yes\ng: True\n").data
     assert data == {"a": 0.1, "b": 1000.0, "c": "off", "d": 10, "e": "1:30", "f": "yes", "g": True}
     assert Path(__file__).name  # (a pure parse: no dataset needed)
+
+
+def test_fuzzed_study_files_load_or_are_reported(tmp_path):
+    from tests.dsl.fuzzing import check_study_input, make_study_inputs
+
+    stats = FuzzStats()
+    for text in make_study_inputs(300, seed=0):
+        check_study_input(text, tmp_path, stats)
+    print(_report(stats))
+    assert stats.compiled > 0 and stats.reported > 0
+    assert stats.escaped == [], _report(stats)
