@@ -50,8 +50,15 @@ def test_the_shipped_study_files_validate():
     table3 = load_study(TABLE3_STUDY)
     assert [s.name for s in table3.scenarios] == ["lanes", "agents"]
     assert [v.params["recall"] for v in table3.scenarios[0].variants] == [1.0, 0.95, 0.9, 0.8, 0.5, 0.2, 0.0]
-    assert table3.samples.split == "val" and table3.dataroot.endswith("data/town-train")
+    assert table3.samples.split == "val" and Path(table3.dataroot).name == "town-train"
     assert load_study(DEMO_STUDY).samples.limit == 12
+
+
+def test_the_study_key_changes_with_the_checkpoint_the_code_and_the_settings():
+    spec = load_study(DEMO_STUDY)
+    key = spec.settings_key("digest-a", 1)
+    assert key == load_study(DEMO_STUDY).settings_key("digest-a", 1)  # stable
+    assert key != spec.settings_key("digest-b", 1) and key != spec.settings_key("digest-a", 2)
 
 
 def test_a_bad_study_file_is_located(tmp_path):
@@ -124,7 +131,6 @@ def test_a_study_killed_with_sigkill_resumes_without_losing_or_duplicating_resul
     assert sqlite3.connect(store).execute("SELECT COUNT(*) FROM results").fetchone()[0] == 40 * per_sample
 
 
-@pytest.mark.slow
 def test_the_shipped_demo_study_runs(tmp_path, demo_cache):
     result = run_study(DEMO_STUDY, tmp_path / "demo", progress=False)
     lanes = [v for v in result.variants if v.variant.startswith("lanes/")]
