@@ -56,13 +56,21 @@ def kmeans(
 
 
 def cluster_modes(
-    traj: torch.Tensor, k: int, iterations: int, u: torch.Tensor, probabilities: str = "fraction"
-):
+    traj: torch.Tensor, k: int, iterations: int, u: torch.Tensor, probabilities: str = "fraction",
+    return_assignment: bool = False,
+):  # fmt: skip
     """traj: [B, S, 12, 2] sampled trajectories; u: [B, k] uniforms for the seeding. Returns (modes
-    [B, k, 12, 2] as cluster means of the full trajectories (differentiable), probabilities [B, k])."""
-    b, s = traj.shape[:2]
+    [B, k, 12, 2] as cluster means of the full trajectories (differentiable), probabilities [B, k]) and, with
+    `return_assignment`, each trajectory's mode [B, S]."""
     features = traj[:, :, [2, 5, 8, 11]].flatten(2)  # 1.5 s, 3 s, 4.5 s, 6 s
     assign, _ = kmeans(features, k, iterations, u)
+    modes, probs = modes_of_assignment(traj, assign, k, probabilities)
+    return (modes, probs, assign) if return_assignment else (modes, probs)
+
+
+def modes_of_assignment(traj: torch.Tensor, assign: torch.Tensor, k: int, probabilities: str = "fraction"):
+    """(modes [B, k, 12, 2], probabilities [B, k]) of trajectories [B, S, 12, 2] already assigned to modes."""
+    b, s = traj.shape[:2]
     sums, counts = cluster_sums(traj.flatten(2), assign, k)
     modes = (sums / counts.clamp_min(1).unsqueeze(-1)).view(b, k, *traj.shape[2:])
     if probabilities == "rank":

@@ -41,7 +41,9 @@ class ModelOutput:
     """A batch's outputs. modes [B, K, 12, 2] agent frame (m); probabilities [B, K]; edge_log_p [E] over the
     batch's succ + prox edges (`policy_edges` [2, E]); goal_log_p [N_lanes]; traversals [B, S, T] (-1 past
     the goal) and `paths`, the same de-duplicated with counts; attention per layer {"object": {edge type:
-    [E_t]}, "type": {node type: [N, 1 + R]}}."""
+    [E_t]}, "type": {node type: [N, 1 + R]}}; path_weights [U, T] the focal agent's attention over each
+    distinct path's nodes (mean over heads); latents [B * S, latent] the decoder's z; assignment [B, S] each
+    sampled trajectory's mode. (The last three let an explanation hold the decoder fixed.)"""
 
     modes: torch.Tensor
     probabilities: torch.Tensor
@@ -51,6 +53,23 @@ class ModelOutput:
     traversals: torch.Tensor
     paths: UniqueTraversals
     attention: list[dict]
+    path_weights: torch.Tensor | None = None
+    latents: torch.Tensor | None = None
+    assignment: torch.Tensor | None = None
+
+
+@dataclass
+class Encoded:
+    """The encoder's and the policy's outputs for a batch (what decoding needs)."""
+
+    enc: dict[str, torch.Tensor]
+    focal_enc: torch.Tensor  # [B, 2h]
+    attention: list[dict]
+    lane_batch: torch.Tensor  # [N_lanes] graph of each lane node
+    num_graphs: int
+    policy_edges: torch.Tensor  # [2, E] succ then prox
+    edge_log_p: torch.Tensor
+    goal_log_p: torch.Tensor
 
 
 class XHGP(nn.Module):
@@ -77,8 +96,10 @@ class XHGP(nn.Module):
         edge_index: dict,
         masks: dict[str, torch.Tensor],
         focal: torch.Tensor,
+        edge_weight: dict | None = None,
     ):
-        """x: 2-D node features per type; masks per type; focal: [B] vehicle index of each graph's focal agent.
+        """x: 2-D node features per type; masks per type; focal: [B] vehicle index of each graph's focal agent;
+        edge_weight: optional per-edge-type message weights (explanations).
 
         Returns (node encodings per type, focal encoding [B, 2h], attention per layer).
         """
@@ -91,24 +112,17 @@ class XHGP(nn.Module):
         target = self.focal_encoder(x[VEHICLE].view(-1, *AGENT_SHAPE)[focal], masks[VEHICLE][focal])
         attention = []
         for layer in self.layers:
-            new, att = layer(enc, edge_index)
+            new, att = layer(enc, edge_index, edge_weight)
             if self.config.residual:
                 new = {nt: new[nt] + enc[nt] if nt in layer.node_types else new[nt] for nt in new}
             enc = new
             attention.append(att)
         return enc, torch.cat([target, enc[VEHICLE][focal]], -1), attention
 
-    # --- the whole forward ---------------------------------------------------------------------------------
-    def forward(
-        self, batch: HeteroData, streams: SampleStreams | torch.Generator, samples: int | None = None
-    ) -> ModelOutput:
-        cfg = self.config
-        samples = samples or (cfg.samples_train if self.training else cfg.samples_eval)
+    # --- the stages of a forward ---------------------------------------------------------------------------
+    def encode_batch(self, batch: HeteroData, edge_weight: dict | None = None) -> Encoded:
+        """Encoders, attention layers and the traversal policy of a (batched) heterograph."""
         num_graphs = int(batch.num_graphs) if hasattr(batch, "num_graphs") else 1
-        if isinstance(streams, torch.Generator):
-            streams = SampleStreams.spawn(streams, num_graphs)
-        if len(streams) != num_graphs:
-            raise ValueError(f"{len(streams)} random streams for a batch of {num_graphs} graphs")
         veh_ptr = (
             batch[VEHICLE].ptr if "ptr" in batch[VEHICLE] else torch.tensor([0, batch[VEHICLE].num_nodes])
         )
@@ -121,31 +135,53 @@ class XHGP(nn.Module):
         x = {nt: batch[nt].x for nt in (LANE, VEHICLE, PEDESTRIAN)}
         masks = {nt: batch[nt].mask for nt in (LANE, VEHICLE, PEDESTRIAN)}
         edge_index = {et: batch[et].edge_index for et in EDGE_TYPES}
-        enc, focal_enc, attention = self.encode(x, edge_index, masks, focal)
-
+        enc, focal_enc, attention = self.encode(x, edge_index, masks, focal, edge_weight)
         policy_edges = torch.cat([batch[SUCC].edge_index, batch[PROX].edge_index], 1)
         edge_type = torch.cat([torch.zeros(batch[SUCC].edge_index.shape[1], dtype=torch.long),
                                torch.ones(batch[PROX].edge_index.shape[1], dtype=torch.long)]).to(policy_edges.device)  # fmt: skip
         edge_log_p, goal_log_p = self.policy(focal_enc[lane_batch], enc[LANE], policy_edges, edge_type)
-
-        dest, prob = option_table(enc[LANE].shape[0], policy_edges, edge_log_p, goal_log_p)
-        seq, _ = sample_traversals(
-            batch[LANE].init, lane_batch, num_graphs, dest, prob, samples, cfg.max_steps, streams
+        return Encoded(
+            enc, focal_enc, attention, lane_batch, num_graphs, policy_edges, edge_log_p, goal_log_p
         )
-        paths = unique_traversals(seq)  # on the CPU, like the sampling; the model's tensors may be elsewhere
-        device = enc[LANE].device
+
+    def decode(self, e: Encoded, paths: UniqueTraversals, z: torch.Tensor, samples: int):
+        """Trajectories [B, S, 12, 2] of the sampled traversals `paths` with latents z [B * S, latent], and the
+        path attention [U, T]."""
+        device = e.enc[LANE].device
         sequences = paths.sequences.to(device)
         valid = sequences >= 0
-        nodes = enc[LANE].new_zeros(*sequences.shape, enc[LANE].shape[1])
-        nodes[valid] = enc[LANE][sequences[valid]]
-        path_focal = focal_enc[paths.graph.to(device)]
-        ctx, _ = self.path_attention(path_focal, nodes, ~valid)
+        nodes = e.enc[LANE].new_zeros(*sequences.shape, e.enc[LANE].shape[1])
+        nodes[valid] = e.enc[LANE][sequences[valid]]
+        path_focal = e.focal_enc[paths.graph.to(device)]
+        ctx, weights = self.path_attention(path_focal, nodes, ~valid)
         contexts = torch.cat([ctx, path_focal], -1)[paths.inverse.flatten().to(device)]  # one row per sample
+        traj = self.decoder(contexts, z).view(e.num_graphs, samples, self.decoder.horizon, 2)
+        return traj, weights
+
+    # --- the whole forward ---------------------------------------------------------------------------------
+    def forward(
+        self, batch: HeteroData, streams: SampleStreams | torch.Generator, samples: int | None = None
+    ) -> ModelOutput:
+        cfg = self.config
+        samples = samples or (cfg.samples_train if self.training else cfg.samples_eval)
+        num_graphs = int(batch.num_graphs) if hasattr(batch, "num_graphs") else 1
+        if isinstance(streams, torch.Generator):
+            streams = SampleStreams.spawn(streams, num_graphs)
+        if len(streams) != num_graphs:
+            raise ValueError(f"{len(streams)} random streams for a batch of {num_graphs} graphs")
+        e = self.encode_batch(batch)
+        dest, prob = option_table(e.enc[LANE].shape[0], e.policy_edges, e.edge_log_p, e.goal_log_p)
+        seq, _ = sample_traversals(
+            batch[LANE].init, e.lane_batch, num_graphs, dest, prob, samples, cfg.max_steps, streams
+        )
+        paths = unique_traversals(seq)  # on the CPU, like the sampling; the model's tensors may be elsewhere
         z = streams.normal(samples, self.decoder.latent).view(num_graphs * samples, -1)
-        traj = self.decoder(contexts, z).view(num_graphs, samples, self.decoder.horizon, 2)
+        traj, path_weights = self.decode(e, paths, z, samples)
         seeding = streams.uniform(cfg.modes)
-        modes, probs = cluster_modes(traj, cfg.modes, cfg.kmeans_iterations, seeding, cfg.probabilities)
-        return ModelOutput(modes, probs, edge_log_p, goal_log_p, policy_edges, seq, paths, attention)
+        modes, probs, assign = cluster_modes(traj, cfg.modes, cfg.kmeans_iterations, seeding, cfg.probabilities,
+                                             return_assignment=True)  # fmt: skip
+        return ModelOutput(modes, probs, e.edge_log_p, e.goal_log_p, e.policy_edges, seq, paths, e.attention,
+                           path_weights, z, assign)  # fmt: skip
 
 
 def min_ade_loss(modes: torch.Tensor, future: torch.Tensor) -> torch.Tensor:
