@@ -90,19 +90,9 @@ class XHGP(nn.Module):
         self.decoder = LatentDecoder(config.path_attention + 2 * h, config.latent)
 
     # --- encoding ----------------------------------------------------------------------------------------
-    def encode(
-        self,
-        x: dict[str, torch.Tensor],
-        edge_index: dict,
-        masks: dict[str, torch.Tensor],
-        focal: torch.Tensor,
-        edge_weight: dict | None = None,
-    ):
-        """x: 2-D node features per type; masks per type; focal: [B] vehicle index of each graph's focal agent;
-        edge_weight: optional per-edge-type message weights (explanations).
-
-        Returns (node encodings per type, focal encoding [B, 2h], attention per layer).
-        """
+    def encode_nodes(self, x: dict[str, torch.Tensor], masks: dict[str, torch.Tensor], focal: torch.Tensor):
+        """The GRU encoders: (node encodings per type [N_t, h], focal history encoding [B, h]). They do not
+        depend on the edges, so an explanation computes them once."""
         lanes = x[LANE].view(-1, *LANE_SHAPE)
         enc = {LANE: self.lane_encoder(lanes, masks[LANE])}
         for nt, flag in ((VEHICLE, 0.0), (PEDESTRIAN, 1.0)):
@@ -110,6 +100,24 @@ class XHGP(nn.Module):
             seq = torch.cat([seq, torch.full_like(seq[..., :1], flag)], -1)
             enc[nt] = self.agent_encoder(seq, masks[nt])
         target = self.focal_encoder(x[VEHICLE].view(-1, *AGENT_SHAPE)[focal], masks[VEHICLE][focal])
+        return enc, target
+
+    def encode(
+        self,
+        x: dict[str, torch.Tensor],
+        edge_index: dict,
+        masks: dict[str, torch.Tensor],
+        focal: torch.Tensor,
+        edge_weight: dict | None = None,
+        nodes: tuple | None = None,
+    ):
+        """x: 2-D node features per type; masks per type; focal: [B] vehicle index of each graph's focal agent;
+        edge_weight: optional per-edge-type message weights (explanations); nodes: `encode_nodes`' output,
+        when already computed.
+
+        Returns (node encodings per type, focal encoding [B, 2h], attention per layer).
+        """
+        enc, target = nodes if nodes is not None else self.encode_nodes(x, masks, focal)
         attention = []
         for layer in self.layers:
             new, att = layer(enc, edge_index, edge_weight)
@@ -120,8 +128,12 @@ class XHGP(nn.Module):
         return enc, torch.cat([target, enc[VEHICLE][focal]], -1), attention
 
     # --- the stages of a forward ---------------------------------------------------------------------------
-    def encode_batch(self, batch: HeteroData, edge_weight: dict | None = None) -> Encoded:
-        """Encoders, attention layers and the traversal policy of a (batched) heterograph."""
+    def encode_batch(
+        self, batch: HeteroData, edge_weight: dict | None = None, nodes: tuple | None = None
+    ) -> Encoded:
+        """Encoders, attention layers and the traversal policy of a (batched) heterograph. An edge type with a
+        boolean `message_mask` [E] passes messages only along its True edges (the policy still traverses every
+        lane edge): that is how an explanation's edges are removed."""
         num_graphs = int(batch.num_graphs) if hasattr(batch, "num_graphs") else 1
         veh_ptr = (
             batch[VEHICLE].ptr if "ptr" in batch[VEHICLE] else torch.tensor([0, batch[VEHICLE].num_nodes])
@@ -135,7 +147,18 @@ class XHGP(nn.Module):
         x = {nt: batch[nt].x for nt in (LANE, VEHICLE, PEDESTRIAN)}
         masks = {nt: batch[nt].mask for nt in (LANE, VEHICLE, PEDESTRIAN)}
         edge_index = {et: batch[et].edge_index for et in EDGE_TYPES}
-        enc, focal_enc, attention = self.encode(x, edge_index, masks, focal, edge_weight)
+        for et in EDGE_TYPES:
+            if "message_mask" in batch[et]:
+                edge_index[et] = edge_index[et][:, batch[et].message_mask]
+        enc, focal_enc, attention = self.encode(x, edge_index, masks, focal, edge_weight, nodes)
+        for et in EDGE_TYPES:
+            if "message_mask" in batch[et]:  # removed edges report attention 0, so edges keep their positions
+                keep = batch[et].message_mask
+                for layer in attention:
+                    alpha = layer["object"][et]
+                    layer["object"][et] = alpha.new_zeros((keep.shape[0], *alpha.shape[1:])).index_put(
+                        (keep,), alpha
+                    )
         policy_edges = torch.cat([batch[SUCC].edge_index, batch[PROX].edge_index], 1)
         edge_type = torch.cat([torch.zeros(batch[SUCC].edge_index.shape[1], dtype=torch.long),
                                torch.ones(batch[PROX].edge_index.shape[1], dtype=torch.long)]).to(policy_edges.device)  # fmt: skip

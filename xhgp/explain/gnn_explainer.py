@@ -1,0 +1,92 @@
+"""GNNExplainer (PyG's `torch_geometric.explain`) on the heterograph: one soft mask per relation, optimised so
+that the masked graph keeps the target (a mode's trajectory, or a route's log-probability), with the
+decoder held fixed (`FrozenSample`), the loss the trajectory distance (ADE) and PyG's size and entropy terms.
+
+Restarts are one optimisation of a batch of copies of the graph (each copy has its own masks; the size and
+entropy terms are sums, so the copies do not interact), and the masks are averaged. PyG's masks multiply the
+messages after the softmax, like `ObjectAttention`'s edge weights. Afterwards every mask is removed from the
+model (its predictions are exactly what they were).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch_geometric.explain import Explainer, GNNExplainer
+from torch_geometric.explain.algorithm.utils import clear_masks
+
+from xhgp.explain.frozen import FrozenSample, Replicas
+from xhgp.explain.targets import Target
+from xhgp.graph_schema import EDGE_TYPES
+
+EPOCHS = 100
+LR = 0.1
+RESTARTS = 3
+EDGE_SIZE = 0.01  # x the sum of the mask: calibrated on the demo town so that the important edges pass 0.8
+EDGE_ENT = 1.0
+
+
+class TrajectoryGNNExplainer(GNNExplainer):
+    """GNNExplainer whose regression loss is the trajectory distance (ADE) or the route log-probability gap."""
+
+    def __init__(self, target: Target, replicas: int, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.target, self.replicas = target, replicas
+
+    def _loss_regression(self, y_hat: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        return self.target.distance(y_hat, y).sum()
+
+
+class _Masked(torch.nn.Module):
+    """The model as PyG's explainers call it: (x_dict, edge_index_dict) -> the target output of each copy."""
+
+    def __init__(self, frozen: FrozenSample, target: Target, replicas: Replicas) -> None:
+        super().__init__()
+        self.frozen, self.target, self.replicas = frozen, target, replicas
+        self.model = frozen.model  # PyG finds the MessagePassing modules to mask through this attribute
+
+    def forward(self, x_dict, edge_index_dict):
+        return self.target.evaluate(self.frozen, self.replicas)
+
+
+def remove_masks(model: torch.nn.Module) -> None:
+    """No mask left registered on the model (PyG leaves `_edge_mask` behind after some runs)."""
+    clear_masks(model)
+    for module in model.modules():
+        for name in ("_edge_mask", "_loop_mask"):
+            module._parameters.pop(
+                name, None
+            )  # a leftover Parameter key would cut later explainers' gradients
+            if hasattr(module, name):
+                setattr(module, name, None)
+
+
+def gnn_explainer_edges(frozen: FrozenSample, target: Target, epochs: int = EPOCHS, lr: float = LR,
+                        restarts: int = RESTARTS, edge_size: float = EDGE_SIZE, seed: int = 0) -> dict[tuple, np.ndarray]:  # fmt: skip
+    """Mask values in [0, 1] per edge type (0 for edges the target does not depend on), averaged over
+    `restarts` copies optimised together."""
+    replicas = target.replicate(frozen, restarts)
+    batch = replicas.batch
+    edges = {et: batch[et].edge_index for et in EDGE_TYPES if batch[et].edge_index.shape[1] > 0}
+    x = {nt: batch[nt].x for nt in batch.node_types}
+    wrapper = _Masked(frozen, target, replicas)
+    algorithm = TrajectoryGNNExplainer(
+        target, restarts, epochs=epochs, lr=lr, edge_size=edge_size, edge_ent=EDGE_ENT
+    )
+    explainer = Explainer(wrapper, algorithm, explanation_type="model", edge_mask_type="object", node_mask_type=None,
+                          model_config={"mode": "regression", "task_level": "graph", "return_type": "raw"})  # fmt: skip
+    try:
+        with torch.random.fork_rng():  # PyG draws the initial masks from torch's global generator
+            torch.manual_seed(seed)
+            explanation = explainer(x, edges)
+    finally:
+        remove_masks(frozen.model)
+    out = {}
+    for et in EDGE_TYPES:
+        n = frozen.graph[et].edge_index.shape[1]
+        if et in edges:
+            mask = explanation[et].edge_mask.detach().cpu().numpy().reshape(restarts, n)
+            out[et] = mask.mean(0).astype(np.float64)
+        else:
+            out[et] = np.zeros(n)
+    return out
