@@ -11,7 +11,7 @@ import numpy as np
 from tqdm import tqdm
 
 from xhgp.data.scene import Scene
-from xhgp.explain.explain import METHODS, explain_frozen
+from xhgp.explain.registry import METHODS, explain_frozen
 from xhgp.explain.frozen import FrozenSample
 from xhgp.explain.metrics import CURVE_THRESHOLDS, THRESHOLD, FidelitySummary, fidelity, summarize
 from xhgp.graph import build_heterograph

@@ -110,18 +110,20 @@ class FrozenSample:
 
     def forward(self, edge_weight: dict | None = None, replicas: Replicas | int = 1, decode: bool = True):
         """(modes [R, K, 12, 2] - [R, 1, 12, 2], the one mode, for `Replicas` of one mode; None without
-        `decode` - and the policy's edge log-probabilities [R, E_policy]) with the given per-edge weights
-        ([R * E_t] per edge type, replica-major)."""
+        `decode` -, the policy's edge log-probabilities [R, E_policy] and goal log-probabilities [R, N_lanes])
+        with the given per-edge weights ([R * E_t] per edge type, replica-major)."""
         r = replicas if isinstance(replicas, Replicas) else self.replicate(replicas)
         e = self.model.encode_batch(r.batch, edge_weight, r.nodes)
-        edge_log_p = e.edge_log_p.view(r.count, -1)
+        succ = self.edge_counts[SUCC] * r.count  # the policy's edges are every copy's succ, then every copy's prox
+        edge_log_p = torch.cat([e.edge_log_p[:succ].view(r.count, -1), e.edge_log_p[succ:].view(r.count, -1)], 1)
+        goal_log_p = e.goal_log_p.view(r.count, -1)
         if not decode:
-            return None, edge_log_p
+            return None, edge_log_p, goal_log_p
         traj, _ = self.model.decode(e, r.paths, r.latents, r.samples)
         if r.mode is not None:
-            return traj.mean(1, keepdim=True), edge_log_p
+            return traj.mean(1, keepdim=True), edge_log_p, goal_log_p
         modes, _ = modes_of_assignment(traj, r.assignment, self.model.config.modes)
-        return modes, edge_log_p
+        return modes, edge_log_p, goal_log_p
 
     def target_mode(self, name: str) -> int:
         """Which mode a target explains: `best` (the most probable), `mode:K` (the K-th most probable, 1-based),
@@ -132,15 +134,19 @@ class FrozenSample:
             k = int(name.split(":", 1)[1])
             if not 1 <= k <= len(self.order):
                 raise ValueError(f"mode:{k}: there are {len(self.order)} modes")
-            return int(self.order[k - 1])
+            mode = int(self.order[k - 1])
+            if not bool((self.assignment[0] == mode).any()):
+                raise ValueError(f"mode:{k}: no sample fell into that mode (probability 0), nothing to explain")
+            return mode
         if name == "minade":
             future = torch.as_tensor(self.scene.focal.future, dtype=self.modes.dtype)
             return int((self.modes - future).norm(dim=-1).mean(-1).argmin())
         raise ValueError(f"unknown target {name!r}: best, mode:K, minade or route:LANE")
 
-    def route_edges(self, lane: str | None) -> torch.Tensor:
-        """Indices into the policy's edges of the most sampled traversal (through `lane`, a lane token or
-        node key, when given): the route whose log-probability a `route:` target explains."""
+    def route(self, lane: str | None) -> tuple[torch.Tensor, int | None]:
+        """The most sampled traversal (through `lane`, a lane token or node key, when given) as the policy
+        terms whose log-probabilities a `route:` target sums: (indices into the policy's edges [n], the lane
+        node where it chose to stop, None when it ran to the step limit)."""
         ids = node_ids(self.scene)[LANE]
         src, dst = torch.cat([self.graph[SUCC].edge_index, self.graph[PROX].edge_index], 1)
         lookup = {(int(s), int(d)): i for i, (s, d) in enumerate(zip(src, dst, strict=True))}
@@ -149,6 +155,7 @@ class FrozenSample:
             seq = [int(n) for n in self.paths.sequences[row] if n >= 0]
             keys = [ids[n] for n in seq]
             if lane is None or any(k == lane or k.split(":")[0] == lane for k in keys):
-                return torch.tensor([lookup[(a, b)] for a, b in itertools.pairwise(seq) if (a, b) in lookup],
-                                    dtype=torch.long)  # fmt: skip
+                edges = [lookup[(a, b)] for a, b in itertools.pairwise(seq) if (a, b) in lookup]
+                stop = seq[-1] if seq and len(seq) < self.model.config.max_steps else None
+                return torch.tensor(edges, dtype=torch.long), stop
         raise ValueError(f"route:{lane}: no sampled traversal passes that lane")

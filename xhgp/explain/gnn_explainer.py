@@ -22,19 +22,21 @@ from xhgp.graph_schema import EDGE_TYPES
 EPOCHS = 100
 LR = 0.1
 RESTARTS = 3
-EDGE_SIZE = 0.01  # x the sum of the mask: calibrated on the demo town so that the important edges pass 0.8
+EDGE_SIZE = 0.05  # x the sum of the mask, the loss in units of the no-message distance: see docs/explanations.md
 EDGE_ENT = 1.0
 
 
 class TrajectoryGNNExplainer(GNNExplainer):
-    """GNNExplainer whose regression loss is the trajectory distance (ADE) or the route log-probability gap."""
+    """GNNExplainer whose regression loss is the trajectory distance (ADE) or the route log-probability gap,
+    divided by `scale` (that distance when no message flows at all), so that the size coefficient means the
+    same on every sample: an edge stays when it holds more than about `edge_size` of the whole effect."""
 
-    def __init__(self, target: Target, replicas: int, **kwargs) -> None:
+    def __init__(self, target: Target, scale: float, **kwargs) -> None:
         super().__init__(**kwargs)
-        self.target, self.replicas = target, replicas
+        self.target, self.scale = target, scale
 
     def _loss_regression(self, y_hat: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-        return self.target.distance(y_hat, y).sum()
+        return self.target.distance(y_hat, y).sum() / self.scale
 
 
 class _Masked(torch.nn.Module):
@@ -54,11 +56,19 @@ def remove_masks(model: torch.nn.Module) -> None:
     clear_masks(model)
     for module in model.modules():
         for name in ("_edge_mask", "_loop_mask"):
-            module._parameters.pop(
-                name, None
-            )  # a leftover Parameter key would cut later explainers' gradients
+            # a leftover Parameter key would cut later explainers' gradients
+            module._parameters.pop(name, None)
             if hasattr(module, name):
                 setattr(module, name, None)
+
+
+def no_message_distance(frozen: FrozenSample, target: Target) -> float:
+    """The target's distance from its full-graph value when every message is weighed 0 (at least 1e-3)."""
+    one = target.replicate(frozen, 1)
+    zeros = {et: torch.zeros(n) for et, n in frozen.edge_counts.items()}
+    with torch.no_grad():
+        full, empty = target.evaluate(frozen, one), target.evaluate(frozen, one, zeros)
+    return max(float(target.distance(empty, full)[0]), 1e-3)
 
 
 def gnn_explainer_edges(frozen: FrozenSample, target: Target, epochs: int = EPOCHS, lr: float = LR,
@@ -70,9 +80,8 @@ def gnn_explainer_edges(frozen: FrozenSample, target: Target, epochs: int = EPOC
     edges = {et: batch[et].edge_index for et in EDGE_TYPES if batch[et].edge_index.shape[1] > 0}
     x = {nt: batch[nt].x for nt in batch.node_types}
     wrapper = _Masked(frozen, target, replicas)
-    algorithm = TrajectoryGNNExplainer(
-        target, restarts, epochs=epochs, lr=lr, edge_size=edge_size, edge_ent=EDGE_ENT
-    )
+    algorithm = TrajectoryGNNExplainer(target, no_message_distance(frozen, target), epochs=epochs, lr=lr,
+                                       edge_size=edge_size, edge_ent=EDGE_ENT)  # fmt: skip
     explainer = Explainer(wrapper, algorithm, explanation_type="model", edge_mask_type="object", node_mask_type=None,
                           model_config={"mode": "regression", "task_level": "graph", "return_type": "raw"})  # fmt: skip
     try:

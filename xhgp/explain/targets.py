@@ -15,14 +15,15 @@ from xhgp.explain.frozen import FrozenSample, Replicas
 class Target:
     name: str
     mode: int  # the mode a trajectory target reads (the most probable one for a route target)
-    route: torch.Tensor | None  # policy edge indices of a route target
+    route: torch.Tensor | None = None  # policy edge indices of a route target
+    stop: int | None = None  # the lane node where a route target's traversal chose to stop
 
     @classmethod
     def parse(cls, name: str, frozen: FrozenSample) -> Target:
-        route = None
         if name == "route" or name.startswith("route:"):
-            route = frozen.route_edges(name.split(":", 1)[1] if ":" in name else None)
-        return cls(name, frozen.target_mode(name), route)
+            edges, stop = frozen.route(name.split(":", 1)[1] if ":" in name else None)
+            return cls(name, frozen.target_mode(name), edges, stop)
+        return cls(name, frozen.target_mode(name))
 
     @property
     def is_route(self) -> bool:
@@ -36,10 +37,11 @@ class Target:
         self, frozen: FrozenSample, replicas: Replicas, edge_weight: dict | None = None
     ) -> torch.Tensor:
         """[R, 24] the target mode's trajectory (metres, agent frame, flattened), or [R, 1] the route's
-        log-probability, per copy."""
-        modes, edge_log_p = frozen.forward(edge_weight, replicas, decode=not self.is_route)
+        log-probability (its edges' and its stop's), per copy."""
+        modes, edge_log_p, goal_log_p = frozen.forward(edge_weight, replicas, decode=not self.is_route)
         if self.route is not None:
-            return edge_log_p[:, self.route].sum(1, keepdim=True)
+            log_p = edge_log_p[:, self.route].sum(1, keepdim=True)
+            return log_p + goal_log_p[:, self.stop : self.stop + 1] if self.stop is not None else log_p
         return modes[:, 0 if replicas.mode is not None else self.mode].flatten(1)
 
     def distance(self, output: torch.Tensor, reference: torch.Tensor) -> torch.Tensor:
