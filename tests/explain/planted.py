@@ -33,13 +33,17 @@ def planted_scene(rng: np.random.Generator, index: int) -> Scene:
                       heading=math.pi / 2 if x_w > 0 else -math.pi / 2)  # fmt: skip
     standing = [sb.agent(f"ped{i}", float(rng.uniform(-9, 9)), float(rng.uniform(-5, 18)), "human.pedestrian.adult")
                 for i in range(3)]  # fmt: skip
-    parked = [sb.agent(f"car{i}", float(rng.choice([-4.0, 4.0])), float(rng.uniform(0, 18))) for i in range(1)]
+    parked = [
+        sb.agent(f"car{i}", float(rng.choice([-4.0, 4.0])), float(rng.uniform(0, 18))) for i in range(1)
+    ]
     t = np.arange(1, 13) / 12
     future = np.stack([-SWERVE * x_w * t, 2.5 * np.arange(1, 13)], axis=1)
     focal = sb.focal(5.0, future)
     scene = sb.scene(road.lanes, [walker, *standing, *parked], focal)
     traversal = ground_truth_traversal(scene.lanes, focal.future, DEFAULT_SETTINGS.extent)
-    return Scene(f"focal{index}", f"sample{index}", scene.map_name, focal, scene.agents, scene.lanes, traversal)
+    return Scene(
+        f"focal{index}", f"sample{index}", scene.map_name, focal, scene.agents, scene.lanes, traversal
+    )
 
 
 def planted_scenes(n: int, seed: int) -> list[Scene]:

@@ -39,7 +39,7 @@ def walker_labels(e: Explanation) -> tuple[list[int], list[float]]:
 
 
 def test_the_planted_model_depends_on_the_walker(planted):
-    model, frozen = planted
+    _, frozen = planted
     for f in frozen[:4]:
         future = f.scene.focal.future
         assert np.linalg.norm(f.modes[0].numpy() - future, axis=-1).mean() < 1.0  # it learned the swerve
@@ -68,7 +68,7 @@ def test_removing_the_top_edges_changes_the_prediction_more_than_removing_random
         flat = [(r, i, v) for r, edges in e.edges.items() for i, v in enumerate(edges.values)]
         order = sorted(range(len(flat)), key=lambda k: -flat[k][2])
 
-        def without(chosen, e=e, flat=flat):
+        def without(chosen, f=f, e=e, flat=flat):
             keep = {r: np.ones(edges.values.size, bool) for r, edges in e.edges.items()}
             for k in chosen:
                 keep[flat[k][0]][flat[k][1]] = False
@@ -205,8 +205,8 @@ def test_fidelity_removes_edges_and_the_attention_renormalises(planted):
     f = frozen[4]
     e = explain_frozen(f, "attention", "best")
     hand = {r: np.zeros(v.values.size) for r, v in e.edges.items()}
-    walker_edge = [i for i, (s, d) in enumerate(zip(e.edges["p2v"].sources, e.edges["p2v"].destinations, strict=True))
-                   if s == WALKER and d == "focal"][0]  # fmt: skip
+    walker_edge = next(i for i, (s, d) in enumerate(zip(e.edges["p2v"].sources, e.edges["p2v"].destinations, strict=True))
+                       if s == WALKER and d == "focal")  # fmt: skip
     hand["p2v"][walker_edge] = 0.9
     only_walker = Explanation(e.token, "hand", "best", {r: EdgeImportance(e.edges[r].sources, e.edges[r].destinations,
                               hand[r]) for r in hand}, 0.0)  # fmt: skip

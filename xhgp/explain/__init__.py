@@ -7,9 +7,9 @@ Three methods, one registry (`METHODS`), one entry point (`explain`):
 Every method returns an `Explanation` keyed by stable ids (lane `token:piece`, agent instance tokens).
 """
 
-from xhgp.explain.registry import METHODS, explain, explain_frozen
 from xhgp.explain.explanation import EdgeImportance, Explanation
 from xhgp.explain.frozen import FrozenSample
+from xhgp.explain.registry import METHODS, explain, explain_frozen
 from xhgp.explain.targets import Target
 
 __all__ = ["METHODS", "EdgeImportance", "Explanation", "FrozenSample", "Target", "explain", "explain_frozen"]

@@ -11,9 +11,9 @@ import numpy as np
 from tqdm import tqdm
 
 from xhgp.data.scene import Scene
-from xhgp.explain.registry import METHODS, explain_frozen
 from xhgp.explain.frozen import FrozenSample
 from xhgp.explain.metrics import CURVE_THRESHOLDS, THRESHOLD, FidelitySummary, fidelity, summarize
+from xhgp.explain.registry import METHODS, explain_frozen
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import EDGE_TYPES
 from xhgp.inference import InferenceInput, predict_samples

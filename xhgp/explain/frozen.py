@@ -114,8 +114,12 @@ class FrozenSample:
         with the given per-edge weights ([R * E_t] per edge type, replica-major)."""
         r = replicas if isinstance(replicas, Replicas) else self.replicate(replicas)
         e = self.model.encode_batch(r.batch, edge_weight, r.nodes)
-        succ = self.edge_counts[SUCC] * r.count  # the policy's edges are every copy's succ, then every copy's prox
-        edge_log_p = torch.cat([e.edge_log_p[:succ].view(r.count, -1), e.edge_log_p[succ:].view(r.count, -1)], 1)
+        succ = (
+            self.edge_counts[SUCC] * r.count
+        )  # the policy's edges are every copy's succ, then every copy's prox
+        edge_log_p = torch.cat(
+            [e.edge_log_p[:succ].view(r.count, -1), e.edge_log_p[succ:].view(r.count, -1)], 1
+        )
         goal_log_p = e.goal_log_p.view(r.count, -1)
         if not decode:
             return None, edge_log_p, goal_log_p
@@ -136,7 +140,9 @@ class FrozenSample:
                 raise ValueError(f"mode:{k}: there are {len(self.order)} modes")
             mode = int(self.order[k - 1])
             if not bool((self.assignment[0] == mode).any()):
-                raise ValueError(f"mode:{k}: no sample fell into that mode (probability 0), nothing to explain")
+                raise ValueError(
+                    f"mode:{k}: no sample fell into that mode (probability 0), nothing to explain"
+                )
             return mode
         if name == "minade":
             future = torch.as_tensor(self.scene.focal.future, dtype=self.modes.dtype)

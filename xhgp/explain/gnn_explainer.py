@@ -22,7 +22,9 @@ from xhgp.graph_schema import EDGE_TYPES
 EPOCHS = 100
 LR = 0.1
 RESTARTS = 3
-EDGE_SIZE = 0.05  # x the sum of the mask, the loss in units of the no-message distance: see docs/explanations.md
+EDGE_SIZE = (
+    0.05  # x the sum of the mask, the loss in units of the no-message distance: see docs/explanations.md
+)
 EDGE_ENT = 1.0
 
 
