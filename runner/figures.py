@@ -1,4 +1,5 @@
-"""One PNG per variant: the factual and counterfactual predictions side by side (`xhgp.viz`)."""
+"""One PNG per variant: the factual and counterfactual predictions side by side (`xhgp.viz`); with explanations,
+a second PNG of the factual and counterfactual explanations side by side."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ from pathlib import Path
 
 from runner.results import RunResult
 from xhgp.viz.counterfactual_view import render_counterfactual
+from xhgp.viz.explanation_view import render_explanation_pair
 
 
 def variant_figures(result: RunResult, out_dir: Path) -> dict[str, str]:
@@ -22,4 +24,12 @@ def variant_figures(result: RunResult, out_dir: Path) -> dict[str, str]:
         render_counterfactual(out_dir / name, v.factual_scene, v.scene, factual.modes, factual.probabilities,
                               v.summary.modes, v.summary.probabilities, v.edited_agents, title)  # fmt: skip
         written[v.id] = name
+        if v.explanation is not None:
+            x = v.explanation
+            name = f"{result.name}-{v.id}-explanation.png"
+            render_explanation_pair(out_dir / name, v.factual_scene, v.scene, x.factual, x.counterfactual,
+                                    factual.modes[x.factual.details["mode"]],
+                                    v.summary.modes[x.counterfactual.details["mode"]],
+                                    f"{result.name} [{v.label}]: {x.factual.method} explanations of the {x.factual.target} mode")  # fmt: skip
+            written[f"{v.id}.explanation"] = name
     return written

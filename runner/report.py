@@ -113,6 +113,8 @@ def variant_json(v: VariantResult, result: RunResult) -> dict:
         factual = result.sample(v.token).factual
         out["counterfactual"] = summary_json(v.summary)
         out["diff"] = diff_json(v.diff, factual, v.summary)
+    if v.explanation is not None:
+        out["explanation"] = v.explanation.to_dict()
     return out
 
 
@@ -225,7 +227,18 @@ def variant_lines(v: VariantResult, result: RunResult) -> list[str]:
         lines.append(f"clearance to {c.edit} {c.agent[:16]}: closest mode {c.factual.min():.2f} -> {c.counterfactual.min():.2f} m; "
                      f"probability through it {_through(c.factual, f.probabilities):.2f} -> "
                      f"{_through(c.counterfactual, s.probabilities):.2f}")  # fmt: skip
+    if v.explanation is not None:
+        lines.append(explanation_line(v.explanation))
     return lines
+
+
+def explanation_line(x) -> str:
+    """Which relations gained or lost importance, and the edges that changed most."""
+    shares = ", ".join(
+        f"{r} {d:+.2f}" for r, d in sorted(x.share_change().items(), key=lambda kv: -abs(kv[1]))
+    )
+    edges = "; ".join(f"{r} {s[:10]}->{d[:12]} {a:.2f}->{b:.2f}" for r, s, d, a, b in x.changes[:4])
+    return f"explanation ({x.factual.method}, {x.factual.target}): share change {shares}; edges {edges or 'none changed'}"
 
 
 def expectation_line(e: ExpectationResult) -> str:
@@ -272,6 +285,8 @@ def markdown_summary(result: RunResult, figures: dict[str, str] | None = None) -
         out += [f"- {line}" for line in variant_lines(v, result)]
         if v.id in figures:
             out += ["", f"![{v.label}]({figures[v.id]})"]
+        if f"{v.id}.explanation" in figures:
+            out += ["", f"![{v.label}, explanations]({figures[v.id + '.explanation']})"]
         if v.expectations:
             out += [
                 "",

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from runner.explanations import ExplanationDiff
 from runner.measures import Traversals
 from xhgp.data.scene import Scene
 
@@ -133,6 +134,7 @@ class VariantResult:
     expectations: tuple[ExpectationResult, ...] = ()
     factual_scene: Scene | None = None  # the Scenes it was predicted on (not in the JSON report)
     scene: Scene | None = None
+    explanation: ExplanationDiff | None = None  # with `cf run --explain`
 
 
 @dataclass(frozen=True, eq=False)

@@ -12,7 +12,7 @@ cannot be compiled or predicted becomes a failed `VariantResult` instead.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from dsl.compiler import CompiledVariant, SceneProvider, compile_variant
@@ -22,11 +22,13 @@ from dsl.sweeps import Variant, expand
 from runner.accuracy import AccuracyScorer
 from runner.diff import agent_clearances, diff, identical, noise_spread, summarize
 from runner.expect import Evaluation, Side, evaluate
+from runner.explanations import explanation_diff
 from runner.results import NoiseFloor, RunResult, SampleResult, VariantResult
 from xhgp.checkpoint import load_checkpoint, resolve_checkpoint
 from xhgp.data.demo import file_digest
 from xhgp.data.provider import Dataset
 from xhgp.errors import UserError
+from xhgp.explain import Explanation, FrozenSample, explain_frozen
 from xhgp.graph import build_heterograph
 from xhgp.inference import InferenceInput, Prediction, predict_samples
 from xhgp.model.xhgp import XHGP
@@ -39,7 +41,9 @@ class Runner:
     """A model and the datasets it runs on; `run` turns scenario files into `RunResult`s.
 
     seed: overrides every file's `model_seed`; samples: traversals sampled per prediction (the model's
-    `samples_eval` when None); noise_seeds: how many other run seeds give the noise floor."""
+    `samples_eval` when None); noise_seeds: how many other run seeds give the noise floor; explain: an
+    explanation method (`xhgp.explain.METHODS`) that explains the factual and every counterfactual
+    prediction's `explain_target`, None for none."""
 
     model: XHGP
     checkpoint: Path
@@ -49,6 +53,8 @@ class Runner:
     seed: int | None = None
     keep_going: bool = False
     batch_size: int = 32
+    explain: str | None = None
+    explain_target: str = "best"
     _scorers: dict = field(default_factory=dict, repr=False)
     _digest: str | None = field(default=None, repr=False)
 
@@ -114,6 +120,8 @@ class Runner:
                 results.append(
                     self._variant(c, next(cf), by_seed[0][c.base.token], sides[c.base.token], failures)
                 )
+        if self.explain:
+            results = self._explain(compiled, results, graphs, model_seed)
         return RunResult(str(path), str(data.get("name", path.stem)), str(data.get("description", "")), model_seed,
                          self.samples or self.model.config.samples_eval, str(self.checkpoint), self.digest,
                          tuple(samples), tuple(results))  # fmt: skip
@@ -146,6 +154,29 @@ class Runner:
         ev = Evaluation(c.variant.source, c.variant.id, f_side, Side(summary, c.scene), d, noise)
         checks = tuple(evaluate(e, ev) for e in c.expectations)
         return VariantResult(*meta, "ok", None, summary, d, checks, c.base, c.scene)
+
+    def _explain(
+        self, compiled, results: list[VariantResult], graphs: dict, seed: int
+    ) -> list[VariantResult]:
+        """The results with the factual and counterfactual explanations of every predicted variant."""
+        factual: dict[str, Explanation] = {}
+        out = []
+        for c, r in zip(compiled, results, strict=True):
+            if r.status != "ok" or not isinstance(c, CompiledVariant):
+                out.append(r)
+                continue
+            token = c.base.token
+            try:
+                if token not in factual:
+                    frozen = FrozenSample.of(self.model, c.base, graphs[token], seed, self.samples)
+                    factual[token] = explain_frozen(frozen, self.explain, self.explain_target, seed)
+                graph = c.graph if c.graph is not None else build_heterograph(c.scene)
+                frozen = FrozenSample.of(self.model, c.scene, graph, seed, self.samples, stream=token)
+                counterfactual = explain_frozen(frozen, self.explain, self.explain_target, seed)
+            except ValueError as exc:  # a target the prediction does not have (e.g. mode:K of an empty mode)
+                raise UserError(f"--explain-target {self.explain_target}: {exc}") from None
+            out.append(replace(r, explanation=explanation_diff(factual[token], counterfactual)))
+        return out
 
     @property
     def digest(self) -> str:

@@ -16,7 +16,7 @@ RANKS = {
     "xhgp.graph_schema": 1, "xhgp.graph": 1, "xhgp.augment": 1, "xhgp.data.cache": 1, "xhgp.viz": 1,
     "xhgp.model": 2, "xhgp.checkpoint": 2, "xhgp.train": 2, "xhgp.train_config": 2,
     "xhgp.inference": 3, "xhgp.evaluate": 3,
-    "xhgp.explain": 4,
+    "xhgp.explain": 4, "xhgp.viz.explanation_view": 4,  # figures of explanations draw on that layer
     "dsl": 5,
     "runner": 6,
     "xhgp.cli": 7,

@@ -1,7 +1,8 @@
 """The `xhgp` command line: thin sub-commands over functions you can also call from Python.
 
 One module per command group, each registering its sub-commands: `data` (synth, demo, extract, show),
-`model` (train, eval, predict), `cf` (check, expand, show, run). Shared options live in `common`.
+`model` (train, eval, predict), `explain` (one sample, or eval over a split), `cf` (check, expand, show, run,
+study). Shared options live in `common`.
 """
 
 from __future__ import annotations
@@ -9,14 +10,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from xhgp.cli import cf, data, model
+from xhgp.cli import cf, data, explain, model
 from xhgp.errors import UserError
 
 EPILOG = """\
 Every command that reads data takes --dataroot/--version and defaults to the shipped demo town
 (v1.0-mini, unpacked on first use into ~/.cache/xhgp or $XHGP_CACHE).
 """
-GROUPS = (data, model, cf)
+GROUPS = (data, model, explain, cf)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -79,6 +79,14 @@ def register(sub) -> None:
     )
     p.add_argument("--keep-going", action="store_true",
                    help="a variant that cannot be compiled or predicted becomes a failed result instead of an error")  # fmt: skip
+    p.add_argument("--explain", nargs="?", const="attention", default=None, choices=("attention", "gnnexplainer", "ig"),
+                   metavar="METHOD", help="also explain the factual and every counterfactual prediction and report which "
+                   "interactions gained or lost importance (METHOD: attention (default), gnnexplainer or ig)")  # fmt: skip
+    p.add_argument(
+        "--explain-target",
+        default="best",
+        help="with --explain: best (default), mode:K, minade, route[:LANE]",
+    )
     add_data_args(p)
     p.set_defaults(func=cmd_cf_run)
 
@@ -192,7 +200,8 @@ def cmd_cf_run(args: argparse.Namespace) -> int:
         raise UserError("--update needs --golden DIR (the directory of the golden reports)")
     runner = Runner.from_checkpoint(args.checkpoint, provider=SceneProvider(args.dataroot, args.version),
                                     noise_seeds=args.noise_seeds, samples=args.samples, seed=args.seed,
-                                    keep_going=args.keep_going)  # fmt: skip
+                                    keep_going=args.keep_going, explain=args.explain,
+                                    explain_target=args.explain_target)  # fmt: skip
     return run_files(args.files, args.out, runner=runner, fmt=args.format, figures=args.figures,
                      golden=args.golden, update=args.update)  # fmt: skip
 

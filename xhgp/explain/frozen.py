@@ -67,14 +67,14 @@ class FrozenSample:
     nodes: tuple  # `XHGP.encode_nodes` of the graph: the encoders before any message passing
 
     @classmethod
-    def of(
-        cls, model: XHGP, scene: Scene, graph: HeteroData, seed: int = 0, samples: int | None = None
-    ) -> FrozenSample:
-        """Run the model once (its own number of samples unless given) with the sample's stream."""
+    def of(cls, model: XHGP, scene: Scene, graph: HeteroData, seed: int = 0, samples: int | None = None,
+           stream: str | None = None) -> FrozenSample:  # fmt: skip
+        """Run the model once (its own number of samples unless given) with the sample's random stream (keyed
+        by `stream`, default the Scene's token: an edited copy passes its factual sample's token)."""
         model.eval()
         batch = Batch.from_data_list([graph])
         with torch.no_grad():
-            out = model(batch, SampleStreams.for_tokens(seed, [scene.token]), samples=samples)
+            out = model(batch, SampleStreams.for_tokens(seed, [stream or scene.token]), samples=samples)
             x = {nt: batch[nt].x for nt in NODE_TYPES}
             masks = {nt: batch[nt].mask for nt in NODE_TYPES}
             nodes = model.encode_nodes(x, masks, torch.tensor([FOCAL_INDEX]))

@@ -1,0 +1,94 @@
+"""Benchmark the explanation methods with the shipped checkpoint on demo samples (mini_val, 2 threads).
+
+    python benchmarks/explain_bench.py [--samples 12]
+
+- seconds per explanation for attention, GNNExplainer (100 epochs, 3 restarts batched) and Integrated
+  Gradients (32 steps), median and max over the samples, next to one `predict_samples` call on the same
+  sample (the baseline of this run);
+- what the frozen decoder buys: one GNNExplainer step (masked forward of the target + backward) against one
+  full forward of the model on the same graph (sampling, decoding 1000 samples, clustering);
+- GNNExplainer with restarts batched in one forward against the same restarts run one after another;
+- peak memory (max RSS).
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import statistics
+import time
+
+import torch
+from torch_geometric.data import Batch
+
+from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
+from xhgp.data.cache import load_scenes
+from xhgp.data.dataset import open_nuscenes
+from xhgp.explain import METHODS, FrozenSample, Target, explain_frozen
+from xhgp.explain.gnn_explainer import gnn_explainer_edges
+from xhgp.graph import build_heterograph
+from xhgp.inference import predict_samples
+from xhgp.model.streams import SampleStreams
+
+
+def timed(fn, repeat: int = 1) -> float:
+    start = time.perf_counter()
+    for _ in range(repeat):
+        fn()
+    return (time.perf_counter() - start) / repeat
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--samples", type=int, default=12, help="demo samples to explain")
+    args = parser.parse_args()
+    torch.set_num_threads(2)
+    model, _ = load_checkpoint(SHIPPED_CHECKPOINT)
+    scenes = load_scenes(open_nuscenes(), "mini_val", progress=False)
+    scenes = scenes[:: max(1, len(scenes) // args.samples)][: args.samples]
+    graphs = [build_heterograph(s) for s in scenes]
+    edges = [sum(g[et].edge_index.shape[1] for et in g.edge_types) for g in graphs]
+    print(f"{len(scenes)} mini_val samples, {min(edges)}-{max(edges)} edges per graph, "
+          f"{model.config.samples_eval} samples per prediction")  # fmt: skip
+
+    predict = [timed(lambda s=s: predict_samples(model, [s])) for s in scenes]
+    rows = {"predict_samples (baseline)": predict}
+    frozen = [FrozenSample.of(model, s, g) for s, g in zip(scenes, graphs, strict=True)]
+    for method in METHODS:
+        rows[method] = [explain_frozen(f, method, "best").seconds for f in frozen]
+    print("\n| | median s | max s | x predict |")
+    print("|---|---|---|---|")
+    base = statistics.median(predict)
+    for name, values in rows.items():
+        print(
+            f"| {name} | {statistics.median(values):.3f} | {max(values):.3f} | {statistics.median(values) / base:.1f} |"
+        )
+
+    f = frozen[0]
+    target = Target.parse("best", f)
+    replicas = target.replicate(f, 3)
+    weights = {et: torch.full((3 * n,), 0.7, requires_grad=True) for et, n in f.edge_counts.items()}
+
+    def mask_step():
+        target.evaluate(f, replicas, weights).sum().backward()
+
+    batch = Batch.from_data_list([f.graph])
+
+    def full_forward():
+        with torch.no_grad():
+            model(batch, SampleStreams.for_tokens(0, [f.scene.token]))
+
+    step, full = timed(mask_step, 20), timed(full_forward, 10)
+    print(f"\none GNNExplainer step (3 restarts, forward + backward) {step * 1e3:.1f} ms; one full forward "
+          f"(1 graph, no gradient) {full * 1e3:.1f} ms: ratio {full / step:.1f}")  # fmt: skip
+    batched = timed(lambda: gnn_explainer_edges(f, target, restarts=3))
+    serial = timed(lambda: [gnn_explainer_edges(f, target, restarts=1, seed=s) for s in range(3)])
+    print(f"GNNExplainer, 3 restarts batched {batched:.2f} s vs one after another {serial:.2f} s: "
+          f"{serial / batched:.2f}x")  # fmt: skip
+    print(f"peak memory {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
+
+
+if __name__ == "__main__":
+    main()

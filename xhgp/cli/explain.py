@@ -1,0 +1,165 @@
+"""`xhgp explain`: explain one sample's prediction (figures and JSON), or score the methods over a split."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from xhgp.cli.common import (
+    add_checkpoint_arg,
+    add_data_args,
+    add_quiet_arg,
+    add_seed_arg,
+    add_token_arg,
+    check_token,
+    positive_int,
+)
+from xhgp.errors import UserError
+
+DESCRIPTION = """\
+Which edges of a sample's heterograph its prediction depends on, by three methods:
+  attention     the model's own object- and type-level attention, propagated back from the read-out
+                (the focal agent and, through the path attention, the lanes of the sampled traversals)
+  gnnexplainer  PyG's GNNExplainer: soft edge masks optimised to keep the target, the decoder held fixed
+  ig            Integrated Gradients (Captum) over one weight per edge, from no message to the full graph
+Targets: best (the most probable mode), mode:K (the K-th most probable), minade (the mode closest to the
+recorded future), route or route:LANE (the probability of the most sampled traversal, through LANE).
+
+  xhgp explain --token T [--method M] [--target X]   figure + JSON of one explanation
+  xhgp explain --token T --sequence 4                 the paper's Fig. 5: gnnexplainer over attention, 4 samples
+  xhgp explain --token T --per-mode                   the paper's Fig. 6: every mode explained
+  xhgp explain eval --split mini_val --limit 50       the paper's Table 2 (Fidelity+, Fidelity-, Sparsity)
+"""
+
+
+def register(sub) -> None:
+    p = sub.add_parser("explain", help="explain a prediction (attention, GNNExplainer, IG) or score the methods (eval)",
+                       description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument("action", nargs="?", choices=("sample", "eval"), default="sample",
+                   help="sample (default): explain --token; eval: Table 2 over --split")  # fmt: skip
+    add_data_args(p)
+    add_token_arg(p)
+    add_checkpoint_arg(p)
+    add_seed_arg(p)
+    p.add_argument("--method", default=None, choices=("attention", "gnnexplainer", "ig"),
+                   help="explanation method (default gnnexplainer; eval runs all three unless given)")  # fmt: skip
+    p.add_argument("--target", default="best", help="best (default), mode:K, minade, route or route:LANE")
+    p.add_argument("--sequence", type=positive_int, default=0,
+                   help="also draw N consecutive samples of the focal agent's scene, gnnexplainer over attention (Fig. 5)")  # fmt: skip
+    p.add_argument("--per-mode", action="store_true", help="also explain and draw every mode (Fig. 6)")
+    p.add_argument("--split", default=None, help="eval: the split to score (e.g. mini_val, val)")
+    p.add_argument("--limit", type=positive_int, default=None, help="eval: only the split's first N samples")
+    p.add_argument(
+        "--out", type=Path, default=Path("outputs/explain"), help="output directory (default outputs/explain)"
+    )
+    add_quiet_arg(p)
+    p.set_defaults(func=cmd_explain)
+
+
+def cmd_explain(args: argparse.Namespace) -> int:
+    from xhgp.checkpoint import load_checkpoint, resolve_checkpoint
+    from xhgp.data.dataset import open_nuscenes
+
+    model, _ = load_checkpoint(resolve_checkpoint(args.checkpoint))
+    nusc = open_nuscenes(args.dataroot, args.version)
+    if args.action == "eval":
+        return _eval(args, model, nusc)
+    return _sample(args, model, nusc)
+
+
+def _sample(args, model, nusc) -> int:
+    from xhgp.data.nuscenes import SceneExtractor
+    from xhgp.explain import FrozenSample, explain_frozen
+    from xhgp.graph import build_heterograph
+    from xhgp.viz.explanation_view import render_explanation, render_per_mode, render_sequence
+    from xhgp.viz.scene_picker import pick_token
+
+    args.method = args.method or "gnnexplainer"
+    token = args.token or pick_token(nusc)
+    check_token(nusc, token)
+    extractor = SceneExtractor(nusc)
+    scene = extractor.scene(token)
+    frozen = FrozenSample.of(model, scene, build_heterograph(scene), args.seed)
+    try:
+        explanation = explain_frozen(frozen, args.method, args.target, args.seed)
+    except ValueError as exc:
+        raise UserError(f"--target {args.target}: {exc}") from None
+    args.out.mkdir(parents=True, exist_ok=True)
+    stem = f"{token[:8]}-{args.method}-{args.target.replace(':', '_')}"
+    mode = frozen.modes[explanation.details["mode"]].numpy()
+    picture = render_explanation(scene, explanation, mode, args.out / f"{stem}.png",
+                                 f"{token[:8]}…  {args.method}, target {args.target} "
+                                 f"(mode p = {explanation.details['probability']:.2f}, {explanation.seconds:.2f} s)")  # fmt: skip
+    exported = [explanation.to_dict()]
+    written = [picture]
+    if args.per_mode:
+        order = frozen.order.tolist()
+        per_mode = [explain_frozen(frozen, args.method, f"mode:{k + 1}", args.seed)
+                    for k in range(len(order)) if float(frozen.probabilities[order[k]]) > 0]  # fmt: skip
+        modes = frozen.modes[order[: len(per_mode)]].numpy()
+        probs = frozen.probabilities[order[: len(per_mode)]].numpy()
+        written.append(render_per_mode(scene, per_mode, modes, probs, args.out / f"{token[:8]}-{args.method}-modes.png",
+                                       f"{token[:8]}…  {args.method}: every mode explained"))  # fmt: skip
+        exported += [e.to_dict() for e in per_mode]
+    if args.sequence:
+        rows, more = _sequence(model, nusc, extractor, token, args.sequence, args.target, args.seed)
+        written.append(render_sequence(rows, args.out / f"{token[:8]}-sequence.png",
+                                       f"{token[:8]}…  {len(rows['gnnexplainer'])} consecutive samples, target {args.target}"))  # fmt: skip
+        exported += more
+    (args.out / f"{stem}.json").write_text(json.dumps(exported, indent=1, sort_keys=True))
+    top = [
+        f"{r}:{s[:8]}->{d[:12]} {v:.2f}"
+        for r, e in explanation.edges.items()
+        for s, d, v in e.top(2)
+        if v > 0
+    ]
+    print(f"wrote {', '.join(str(p) for p in written)} and {args.out / (stem + '.json')}")
+    print(f"{args.method} in {explanation.seconds:.2f} s; relation shares "
+          + ", ".join(f"{r} {v:.2f}" for r, v in sorted(explanation.relation_share().items(), key=lambda kv: -kv[1]))
+          + f"; top edges {'; '.join(top[:6])}")  # fmt: skip
+    return 0
+
+
+def _sequence(model, nusc, extractor, token: str, n: int, target: str, seed: int):
+    """Explanations of the focal agent at `n` consecutive samples from `token` (fewer where its track ends)."""
+    from xhgp.explain import FrozenSample, explain_frozen
+    from xhgp.graph import build_heterograph
+
+    instance, sample = token.split("_")
+    rows: dict[str, list] = {"gnnexplainer": [], "attention": []}
+    exported = []
+    while sample and len(rows["attention"]) < n:
+        try:
+            scene = extractor.scene(f"{instance}_{sample}")
+        except (KeyError, ValueError, UserError):
+            break  # the agent is not annotated there, or has no 6 s future
+        frozen = FrozenSample.of(model, scene, build_heterograph(scene), seed)
+        for m in rows:
+            e = explain_frozen(frozen, m, target, seed)
+            rows[m].append((scene, e, frozen.modes[e.details["mode"]].numpy()))
+            exported.append(e.to_dict())
+        sample = nusc.get("sample", sample)["next"]
+    return rows, exported
+
+
+def _eval(args, model, nusc) -> int:
+    from xhgp.data.cache import load_scenes
+    from xhgp.explain.evaluation import evaluate_explanations, table_markdown
+
+    if not args.split:
+        raise UserError("explain eval needs --split (e.g. mini_val on the demo, val on a full town)")
+    scenes = load_scenes(nusc, args.split, limit=args.limit, progress=not args.quiet)
+    if not scenes:
+        raise UserError(f"--split {args.split}: no samples")
+    methods = [args.method] if args.method else ["attention", "gnnexplainer", "ig"]
+    results = evaluate_explanations(model, scenes, methods, args.target, args.seed, progress=not args.quiet)
+    text = table_markdown(results, args.split, len(scenes))
+    print(text, end="")
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "table2.md").write_text(text)
+    (args.out / "table2.json").write_text(json.dumps({"split": args.split, "samples": len(scenes), "target": args.target,
+                                                      "seed": args.seed, "methods": [r.to_dict() for r in results.values()]},
+                                                     indent=1))  # fmt: skip
+    print(f"wrote {args.out / 'table2.md'} and {args.out / 'table2.json'}")
+    return 0
