@@ -234,3 +234,14 @@ def test_explanations_export_stable_ids_as_json(planted):
     assert WALKER in ids and all(not s.isdigit() for s in ids)
     assert {x["destination"] for x in data["edges"]["succ"]} <= {n.key for n in frozen[0].scene.lanes}
     assert max(e.nodes.values()) == pytest.approx(1.0)
+
+
+def test_the_random_control_removes_as_many_edges_seeded_by_the_sample(planted):
+    from xhgp.explain.evaluation import random_like
+
+    _, frozen = planted
+    e = explain_frozen(frozen[5], "gnnexplainer", "best")
+    a, b = random_like(e, 0), random_like(e, 0)
+    count = sum(int(m.sum()) for m in e.important(0.8).values())
+    assert sum(int(m.sum()) for m in a.important(0.8).values()) == count >= 1
+    assert all(np.array_equal(a.edges[r].values, b.edges[r].values) for r in a.edges)

@@ -50,6 +50,8 @@ def register(sub) -> None:
     p.add_argument("--per-mode", action="store_true", help="also explain and draw every mode (Fig. 6)")
     p.add_argument("--split", default=None, help="eval: the split to score (e.g. mini_val, val)")
     p.add_argument("--limit", type=positive_int, default=None, help="eval: only the split's first N samples")
+    p.add_argument("--stride", type=positive_int, default=1,
+                   help="eval: every K-th sample of the split (a spread-out subset of a large split)")  # fmt: skip
     p.add_argument(
         "--out", type=Path, default=Path("outputs/explain"), help="output directory (default outputs/explain)"
     )
@@ -149,16 +151,20 @@ def _eval(args, model, nusc) -> int:
 
     if not args.split:
         raise UserError("explain eval needs --split (e.g. mini_val on the demo, val on a full town)")
-    scenes = load_scenes(nusc, args.split, limit=args.limit, progress=not args.quiet)
+    if args.stride < 1:
+        raise UserError("--stride must be at least 1")
+    scenes = load_scenes(nusc, args.split, limit=args.limit, progress=not args.quiet)[:: args.stride]
     if not scenes:
         raise UserError(f"--split {args.split}: no samples")
     methods = [args.method] if args.method else ["attention", "gnnexplainer", "ig"]
     results = evaluate_explanations(model, scenes, methods, args.target, args.seed, progress=not args.quiet)
-    text = table_markdown(results, args.split, len(scenes))
+    split = args.split + (f", every {args.stride}th sample" if args.stride > 1 else "")
+    text = table_markdown(results, split, len(scenes))
     print(text, end="")
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "table2.md").write_text(text)
-    (args.out / "table2.json").write_text(json.dumps({"split": args.split, "samples": len(scenes), "target": args.target,
+    (args.out / "table2.json").write_text(json.dumps({"split": args.split, "stride": args.stride, "samples": len(scenes),
+                                                      "target": args.target,
                                                       "seed": args.seed, "methods": [r.to_dict() for r in results.values()]},
                                                      indent=1))  # fmt: skip
     print(f"wrote {args.out / 'table2.md'} and {args.out / 'table2.json'}")

@@ -3,6 +3,7 @@ Sparsity at 0.8 and over a curve of thresholds, and which relations and node typ
 
 from __future__ import annotations
 
+import hashlib
 from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -11,6 +12,7 @@ import numpy as np
 from tqdm import tqdm
 
 from xhgp.data.scene import Scene
+from xhgp.explain.explanation import EdgeImportance, Explanation
 from xhgp.explain.frozen import FrozenSample
 from xhgp.explain.metrics import CURVE_THRESHOLDS, THRESHOLD, FidelitySummary, fidelity, summarize
 from xhgp.explain.registry import METHODS, explain_frozen
@@ -19,6 +21,7 @@ from xhgp.graph_schema import EDGE_TYPES
 from xhgp.inference import InferenceInput, predict_samples
 from xhgp.model.xhgp import XHGP
 
+RANDOM_CONTROL = "random edges"  # as many as GNNExplainer selects, per sample
 PAPER_TABLE_2 = {"gnnexplainer": (0.47, 0.97, 0.81), "attention": (0.57, 0.96, 0.64)}  # Fid+, Fid-, Sparsity
 SOURCE_TYPE = {et[1]: et[0] for et in EDGE_TYPES}
 
@@ -62,6 +65,7 @@ def evaluate_explanations(model: XHGP, scenes: Sequence[Scene], methods: Sequenc
     types = {m: defaultdict(list) for m in methods}
     means = {m: defaultdict(list) for m in methods}
     seconds = {m: [] for m in methods}
+    control = [] if "gnnexplainer" in methods else None
     for scene in tqdm(scenes, desc="explain", unit="sample", disable=not progress):
         graph = build_heterograph(scene)
         original = predict_samples(model, [InferenceInput(scene, graph)], seed=seed)[0]
@@ -81,11 +85,32 @@ def evaluate_explanations(model: XHGP, scenes: Sequence[Scene], methods: Sequenc
             for relation, e in explanation.edges.items():
                 if e.values.size:
                     means[m][relation].append(float(e.values.mean()))
-    return {m: MethodResult(m, [summarize(scores[m][t]) for t in thresholds],
+            if m == "gnnexplainer" and control is not None:
+                control += fidelity(
+                    model, scene, graph, random_like(explanation, seed), seed, (THRESHOLD,), original
+                )
+    results = {m: MethodResult(m, [summarize(scores[m][t]) for t in thresholds],
                             {r: float(np.mean(v)) for r, v in shares[m].items()},
                             {r: float(np.mean(v)) for r, v in types[m].items()},
                             {r: float(np.mean(v)) for r, v in means[m].items()}, seconds[m])
-            for m in methods}  # fmt: skip
+               for m in methods}  # fmt: skip
+    if control:
+        results[RANDOM_CONTROL] = MethodResult(RANDOM_CONTROL, [summarize(control)], {}, {}, {}, [0.0])
+    return results
+
+
+def random_like(explanation: Explanation, seed: int) -> Explanation:
+    """As many edges as `explanation` has at >= 0.8, chosen at random (seeded by the sample), at 1; the
+    control that tells what removing that many edges does by itself."""
+    flat = [(r, i) for r, e in explanation.edges.items() for i in range(e.values.size)]
+    n = sum(int(m.sum()) for m in explanation.important(THRESHOLD).values())
+    rng = np.random.default_rng([seed, int(hashlib.sha256(explanation.token.encode()).hexdigest()[:8], 16)])
+    chosen = rng.choice(len(flat), size=min(n, len(flat)), replace=False) if flat else []
+    values = {r: np.zeros(e.values.size) for r, e in explanation.edges.items()}
+    for k in chosen:
+        values[flat[k][0]][flat[k][1]] = 1.0
+    edges = {r: EdgeImportance(e.sources, e.destinations, values[r]) for r, e in explanation.edges.items()}
+    return Explanation(explanation.token, RANDOM_CONTROL, explanation.target, edges, 0.0)
 
 
 def table_markdown(results: dict[str, MethodResult], split: str, samples: int) -> str:
@@ -98,15 +123,17 @@ def table_markdown(results: dict[str, MethodResult], split: str, samples: int) -
         paper = " / ".join(f"{v:.2f}" for v in PAPER_TABLE_2[m]) if m in PAPER_TABLE_2 else "-"
         lines.append(f"| {m} | {s.fid_plus:.2f} | {s.fid_minus:.2f} | {s.sparsity:.2f} | {s.fid_plus_ade:.2f} | "
                      f"{s.fid_minus_ade:.2f} | {paper} | {np.mean(r.seconds):.3f} |")  # fmt: skip
-    lines += ["", "Influence: mean share of the summed importance (by relation; by source node type)", ""]
-    for m, r in results.items():
+    lines += ["", f"`{RANDOM_CONTROL}`: per sample, as many random edges as GNNExplainer selects (what removing that many "
+              "edges does by itself)", "", "Influence: mean share of the summed importance (by relation; by source node type)", ""]  # fmt: skip
+    methods = {m: r for m, r in results.items() if m != RANDOM_CONTROL}
+    for m, r in methods.items():
         rel = ", ".join(f"{k} {v:.2f}" for k, v in _rounded(r.relation_share).items())
         typ = ", ".join(f"{k} {v:.2f}" for k, v in _rounded(r.source_type_share).items())
         lines.append(f"- {m}: {rel}; {typ}")
     lines += ["", "Threshold curve (Fid+ / Fid- / Sparsity)", "",
-              "| method | " + " | ".join(f"{s.threshold:.1f}" for s in next(iter(results.values())).curve) + " |",
-              "|---|" + "---|" * len(next(iter(results.values())).curve)]  # fmt: skip
-    for m, r in results.items():
+              "| method | " + " | ".join(f"{s.threshold:.1f}" for s in next(iter(methods.values())).curve) + " |",
+              "|---|" + "---|" * len(next(iter(methods.values())).curve)]  # fmt: skip
+    for m, r in methods.items():
         lines.append(
             f"| {m} | "
             + " | ".join(f"{s.fid_plus:.2f} / {s.fid_minus:.2f} / {s.sparsity:.2f}" for s in r.curve)
