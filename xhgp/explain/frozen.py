@@ -108,19 +108,22 @@ class FrozenSample:
         return Replicas(count, batch, paths, self.latents[keep].repeat(count, 1), assignment, int(keep.numel()), mode,
                         nodes)  # fmt: skip
 
-    def forward(self, edge_weight: dict | None = None, replicas: Replicas | int = 1, decode: bool = True):
+    def forward(self, edge_weight: dict | None = None, replicas: Replicas | int = 1, decode: bool = True,
+                policy: bool = True):  # fmt: skip
         """(modes [R, K, 12, 2] - [R, 1, 12, 2], the one mode, for `Replicas` of one mode; None without
-        `decode` -, the policy's edge log-probabilities [R, E_policy] and goal log-probabilities [R, N_lanes])
-        with the given per-edge weights ([R * E_t] per edge type, replica-major)."""
+        `decode` -, the policy's edge log-probabilities [R, E_policy] and goal log-probabilities [R, N_lanes],
+        None without `policy`) with the given per-edge weights ([R * E_t] per edge type, replica-major)."""
         r = replicas if isinstance(replicas, Replicas) else self.replicate(replicas)
-        e = self.model.encode_batch(r.batch, edge_weight, r.nodes)
-        succ = (
-            self.edge_counts[SUCC] * r.count
-        )  # the policy's edges are every copy's succ, then every copy's prox
-        edge_log_p = torch.cat(
-            [e.edge_log_p[:succ].view(r.count, -1), e.edge_log_p[succ:].view(r.count, -1)], 1
-        )
-        goal_log_p = e.goal_log_p.view(r.count, -1)
+        e = self.model.encode_batch(r.batch, edge_weight, r.nodes, policy)
+        edge_log_p = goal_log_p = None
+        if policy:
+            succ = (
+                self.edge_counts[SUCC] * r.count
+            )  # the policy's edges: every copy's succ, then every copy's prox
+            edge_log_p = torch.cat(
+                [e.edge_log_p[:succ].view(r.count, -1), e.edge_log_p[succ:].view(r.count, -1)], 1
+            )
+            goal_log_p = e.goal_log_p.view(r.count, -1)
         if not decode:
             return None, edge_log_p, goal_log_p
         traj, _ = self.model.decode(e, r.paths, r.latents, r.samples)

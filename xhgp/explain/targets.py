@@ -38,7 +38,9 @@ class Target:
     ) -> torch.Tensor:
         """[R, 24] the target mode's trajectory (metres, agent frame, flattened), or [R, 1] the route's
         log-probability (its edges' and its stop's), per copy."""
-        modes, edge_log_p, goal_log_p = frozen.forward(edge_weight, replicas, decode=not self.is_route)
+        modes, edge_log_p, goal_log_p = frozen.forward(
+            edge_weight, replicas, decode=not self.is_route, policy=self.is_route
+        )
         if self.route is not None:
             log_p = edge_log_p[:, self.route].sum(1, keepdim=True)
             return log_p + goal_log_p[:, self.stop : self.stop + 1] if self.stop is not None else log_p

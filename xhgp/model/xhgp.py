@@ -128,9 +128,8 @@ class XHGP(nn.Module):
         return enc, torch.cat([target, enc[VEHICLE][focal]], -1), attention
 
     # --- the stages of a forward ---------------------------------------------------------------------------
-    def encode_batch(
-        self, batch: HeteroData, edge_weight: dict | None = None, nodes: tuple | None = None
-    ) -> Encoded:
+    def encode_batch(self, batch: HeteroData, edge_weight: dict | None = None, nodes: tuple | None = None,
+                     policy: bool = True) -> Encoded:  # fmt: skip
         """Encoders, attention layers and the traversal policy of a (batched) heterograph. An edge type with a
         boolean `message_mask` [E] passes messages only along its True edges (the policy still traverses every
         lane edge): that is how an explanation's edges are removed."""
@@ -162,7 +161,9 @@ class XHGP(nn.Module):
         policy_edges = torch.cat([batch[SUCC].edge_index, batch[PROX].edge_index], 1)
         edge_type = torch.cat([torch.zeros(batch[SUCC].edge_index.shape[1], dtype=torch.long),
                                torch.ones(batch[PROX].edge_index.shape[1], dtype=torch.long)]).to(policy_edges.device)  # fmt: skip
-        edge_log_p, goal_log_p = self.policy(focal_enc[lane_batch], enc[LANE], policy_edges, edge_type)
+        edge_log_p = goal_log_p = None  # `policy=False`: a caller that only decodes kept traversals
+        if policy:
+            edge_log_p, goal_log_p = self.policy(focal_enc[lane_batch], enc[LANE], policy_edges, edge_type)
         return Encoded(
             enc, focal_enc, attention, lane_batch, num_graphs, policy_edges, edge_log_p, goal_log_p
         )
