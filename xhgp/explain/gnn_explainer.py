@@ -19,7 +19,9 @@ from xhgp.explain.frozen import FrozenSample, Replicas
 from xhgp.explain.targets import Target
 from xhgp.graph_schema import EDGE_TYPES
 
-EPOCHS = 50  # as good as 100 at lr 0.1 on the demo and the planted model (docs/explanations.md), half the time
+EPOCHS = (
+    50  # as good as 100 at lr 0.1 on the demo and the planted model (docs/explanations.md), half the time
+)
 LR = 0.1
 RESTARTS = 3
 EDGE_SIZE = (
