@@ -23,6 +23,7 @@ from dsl.expectations import Expectation, parse_expectations
 from dsl.plausibility import check_scene
 from dsl.source import Source
 from dsl.sweeps import Variant, expand
+from dsl.world import WorldChange, world_change
 from xhgp.data.provider import Dataset, SceneProvider, UnknownToken
 from xhgp.data.scene import Scene
 from xhgp.errors import UserError
@@ -56,6 +57,7 @@ class CompiledVariant:
     edited_agents: dict[str, str] = field(default_factory=dict)
     expectations: tuple[Expectation, ...] = ()
     dataset: Dataset | None = None
+    world: tuple[WorldChange, ...] = ()  # what each edit did to the world (dsl.world), in the file's order
 
     @property
     def provenance(self) -> tuple[str, ...]:
@@ -101,10 +103,11 @@ LANE_OPS = ("drop_lanes", "lane_recall")
 
 
 def apply_edits(
-    base: Scene, variant: Variant
+    base: Scene, variant: Variant, world: list[WorldChange] | None = None
 ) -> tuple[Scene, list, list[Problem], dict[str, int], int | None]:
     """Scene edits in order; returns (scene, graph edits to apply after building, problems, moved agents ->
-    the edit that moved them, the last lane edit that dropped nodes)."""
+    the edit that moved them, the last lane edit that dropped nodes). Each edit's effect on the world is
+    appended to `world` when given."""
     data = variant.source.data
     scene, graph_edits, problems, moved, lane_edit = base, [], [], {}, None
     for i, spec in enumerate(data.get("edits", [])):
@@ -113,12 +116,19 @@ def apply_edits(
         op = spec["op"]
         if op in GRAPH_EDITS:
             graph_edits.append((spec, ctx))
+            if world is not None:
+                world.append(WorldChange(i, op, "perception"))
             continue
-        before = len(scene.lanes)
-        with contextlib.suppress(EditFailed):  # its problems are in ctx.problems; later edits still run
+        before = scene
+        try:
             scene = SCENE_EDITS[op](scene, spec, ctx)
-        if op in LANE_OPS and len(scene.lanes) < before:
+        except EditFailed:  # its problems are in ctx.problems; later edits still run
+            problems += ctx.problems
+            continue
+        if op in LANE_OPS and len(scene.lanes) < len(before.lanes):
             lane_edit = i
+        if world is not None:
+            world.append(world_change(i, spec, before, scene))
         problems += ctx.problems
     return scene, graph_edits, problems, moved, lane_edit
 
@@ -132,7 +142,8 @@ def compile_variant(variant: Variant, provider: SceneProvider) -> CompiledVarian
 def compile_on(variant: Variant, base: Scene, dataset: Dataset) -> CompiledVariant:
     """A variant's edits applied to `base`, any factual Scene of `dataset` (a study applies one file's edits
     to every sample of a split); raises ScenarioError with every problem."""
-    scene, graph_edits, problems, moved, lane_edit = apply_edits(base, variant)
+    world: list[WorldChange] = []
+    scene, graph_edits, problems, moved, lane_edit = apply_edits(base, variant, world)
     graph = build_heterograph(scene)
     provenance = []
     for spec, ctx in graph_edits:
@@ -155,7 +166,7 @@ def compile_on(variant: Variant, base: Scene, dataset: Dataset) -> CompiledVaria
     present = {a.instance_token for a in (base.focal, *base.agents)}
     edited = {a: "moved" if a in present else "inserted" for a in sorted(moved)}
     return CompiledVariant(variant, base, scene, graph, tuple(provenance), tuple(problems), edited,
-                           tuple(expectations), dataset)  # fmt: skip
+                           tuple(expectations), dataset, tuple(sorted(world, key=lambda w: w.edit)))  # fmt: skip
 
 
 def compile_file(path: str | Path, provider: SceneProvider | None = None) -> list[CompiledVariant]:

@@ -50,8 +50,14 @@ QUANTITIES: dict[str, QuantitySpec] = {
     "route_change": QuantitySpec("fraction", pairwise=True,
                                  description="total-variation distance between the route distributions"),
     "identical_to_factual": QuantitySpec("", pairwise=True, description="every number equal to the factual prediction"),
+    "simulated_min_ade": QuantitySpec("length", ("k",),
+                                      description="minADE_k against the re-simulated counterfactual future"),
+    "speed_change_agrees_with_simulation": QuantitySpec(
+        "", ("at",), pairwise=True,
+        description="the predicted change of mean speed at a time has the sign of the simulated change"),
 }  # fmt: skip
-K_VALUES = {"min_ade": (5, 10), "miss_rate": (5, 10), "min_fde": (1,)}
+NO_THRESHOLD = frozenset({"identical_to_factual", "speed_change_agrees_with_simulation"})
+K_VALUES = {"min_ade": (5, 10), "miss_rate": (5, 10), "min_fde": (1,), "simulated_min_ade": (1, 5, 10)}
 
 
 @dataclass(frozen=True)
@@ -184,11 +190,9 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
         )
     comparisons = [c for c in COMPARISONS if c in item]
     comparison, text = None, ""
-    if q == "identical_to_factual":
+    if q in NO_THRESHOLD:
         if comparisons:
-            problems.append(
-                source.problem((*path, comparisons[0]), "identical_to_factual takes no threshold")
-            )
+            problems.append(source.problem((*path, comparisons[0]), f"{q} takes no threshold"))
     elif len(comparisons) != 1:
         problems.append(source.problem(path, "give exactly one comparison", expected=", ".join(COMPARISONS),
                                        found=", ".join(comparisons) or "none"))  # fmt: skip

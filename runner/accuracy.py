@@ -25,9 +25,12 @@ class AccuracyScorer:
     def __init__(self, helper: PredictHelper) -> None:
         self.metrics = {m.name: m for m in light_prediction_config(helper).metrics}
 
-    def score(self, scene: Scene, prediction: Prediction) -> dict[str, float]:
-        """{metric name: value} for one sample; the ground truth is the Scene's recorded future."""
-        truth = scene.to_global(scene.focal.future)
+    def score(
+        self, scene: Scene, prediction: Prediction, truth: np.ndarray | None = None
+    ) -> dict[str, float]:
+        """{metric name: value} for one sample against `truth` ([12, 2] metres, agent frame; by default the
+        Scene's recorded future)."""
+        truth = scene.to_global(scene.focal.future if truth is None else truth)
         ours = DevkitPrediction(scene.instance_token, scene.sample_token, prediction.modes_global,
                                 prediction.probabilities.astype(float))  # fmt: skip
         ade = self.metrics["MinADEK"](truth, ours)[0]  # k = 1, 5, 10

@@ -19,7 +19,7 @@ from dsl.selectors import select
 from dsl.source import Source
 from dsl.units import quantity
 from runner.measures import clearance
-from runner.results import Diff, ExpectationResult, PredictionSummary
+from runner.results import Diff, ExpectationResult, GroundTruthResult, PredictionSummary
 from xhgp.constants import FRAME_S
 from xhgp.data.scene import Scene
 
@@ -46,6 +46,7 @@ class Evaluation:
     counterfactual: Side
     diff: Diff
     noise: tuple[tuple[Side, Diff], ...]  # (factual at a noise seed, its diff against the run seed's factual)
+    ground_truth: GroundTruthResult | None = None  # the true counterfactual future, where there is one
 
 
 def evaluate(expectation: Expectation, ev: Evaluation) -> ExpectationResult:
@@ -107,8 +108,10 @@ def _measure(e: Expectation, ev: Evaluation) -> tuple[float, float]:
     """(the measured value, the noise floor of the same value)."""
     spec = QUANTITIES[e.quantity]
     if spec.pairwise:
-        value = _pairwise(e, ev.diff)
-        noise = max((abs(_pairwise(e, d)) for _, d in ev.noise), default=0.0)
+        value = _pairwise(e, ev.diff, ev)
+        if e.quantity == "speed_change_agrees_with_simulation":
+            return value, 0.0  # a sign against the world: sampling noise has no counterpart
+        noise = max((abs(_pairwise(e, d, ev)) for _, d in ev.noise), default=0.0)
         return value, noise
     f, c = _single(e, ev.factual, ev), _single(e, ev.counterfactual, ev)
     noise_values = [_single(e, side, ev) for side, _ in ev.noise]
@@ -127,7 +130,30 @@ def _step(e: Expectation) -> int:
     return round(e.args["at"] / FRAME_S) - 1
 
 
-def _pairwise(e: Expectation, d: Diff) -> float:
+def _simulated(ev: Evaluation):
+    """The simulated ground truth, or NotMeasurable saying why there is none."""
+    gt = ev.ground_truth
+    if gt is None:
+        raise NotMeasurable("re-simulation is off (--no-resim)")
+    if gt.truth.source != "simulated":
+        raise NotMeasurable(f"no simulated future: {gt.truth.reason}")
+    return gt.truth
+
+
+SPEED_SIGN_DEADBAND_MPS = 0.1  # changes smaller than this count as no change (sign 0)
+
+
+def _sign(x: float) -> int:
+    return 0 if abs(x) < SPEED_SIGN_DEADBAND_MPS else (1 if x > 0 else -1)
+
+
+def _pairwise(e: Expectation, d: Diff, ev: Evaluation) -> float:
+    if e.quantity == "speed_change_agrees_with_simulation":
+        truth = _simulated(ev)
+        step = _step(e)
+        return float(
+            _sign(d.mean_speed_change[step]) == _sign(truth.speed[step] - truth.recorded_speed[step])
+        )
     if e.quantity == "slower_modes":
         return float(d.slower_modes[_step(e)])
     if e.quantity == "mass_moved":
@@ -148,6 +174,10 @@ ACCURACY_NAMES = {
 def _single(e: Expectation, side: Side, ev: Evaluation) -> float:
     s = side.summary
     q = e.quantity
+    if q == "simulated_min_ade":
+        truth = _simulated(ev)
+        order = np.argsort(-s.probabilities, kind="stable")[: int(e.args["k"])]
+        return float(np.linalg.norm(s.modes[order] - truth.future[None], axis=-1).mean(-1).min())
     if q == "mean_speed":
         return float(s.mean_speed[_step(e)])
     if q in ACCURACY_NAMES:

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from runner.explanations import ExplanationDiff
+from runner.ground_truth import GroundTruth
 from runner.measures import Traversals
 from xhgp.data.scene import Scene
 
@@ -135,6 +136,17 @@ class VariantResult:
     factual_scene: Scene | None = None  # the Scenes it was predicted on (not in the JSON report)
     scene: Scene | None = None
     explanation: ExplanationDiff | None = None  # with `cf run --explain`
+    ground_truth: GroundTruthResult | None = None  # the true counterfactual future, where there is one
+
+
+@dataclass(frozen=True, eq=False)
+class GroundTruthResult:
+    """The counterfactual's true future (runner.ground_truth) and both predictions scored against it with
+    the devkit's metrics (minADE_k, MissRate_k, minFDE_1; empty when there is no true future)."""
+
+    truth: GroundTruth
+    factual_accuracy: dict[str, float] = field(default_factory=dict)
+    counterfactual_accuracy: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)

@@ -23,7 +23,8 @@ from runner.accuracy import AccuracyScorer
 from runner.diff import agent_clearances, diff, identical, noise_spread, summarize
 from runner.expect import Evaluation, Side, evaluate
 from runner.explanations import explanation_diff
-from runner.results import NoiseFloor, RunResult, SampleResult, VariantResult
+from runner.ground_truth import NONE, GroundTruth, ground_truths
+from runner.results import GroundTruthResult, NoiseFloor, RunResult, SampleResult, VariantResult
 from xhgp.checkpoint import load_checkpoint, resolve_checkpoint
 from xhgp.data.demo import file_digest
 from xhgp.data.provider import Dataset
@@ -32,6 +33,7 @@ from xhgp.explain import Explanation, FrozenSample, explain_frozen
 from xhgp.graph import build_heterograph
 from xhgp.inference import InferenceInput, Prediction, predict_samples
 from xhgp.model.xhgp import XHGP
+from xhgp.synth.resim_bundle import ResimBundle, open_bundle
 
 DEFAULT_NOISE_SEEDS = 3
 
@@ -43,7 +45,8 @@ class Runner:
     seed: overrides every file's `model_seed`; samples: traversals sampled per prediction (the model's
     `samples_eval` when None); noise_seeds: how many other run seeds give the noise floor; explain: an
     explanation method (`xhgp.explain.METHODS`) that explains the factual and every counterfactual
-    prediction's `explain_target`, None for none."""
+    prediction's `explain_target`, None for none; resimulate: give variants with world edits their true
+    counterfactual future by re-simulating the town (runner.ground_truth) where the dataroot allows."""
 
     model: XHGP
     checkpoint: Path
@@ -55,7 +58,9 @@ class Runner:
     batch_size: int = 32
     explain: str | None = None
     explain_target: str = "best"
+    resimulate: bool = True
     _scorers: dict = field(default_factory=dict, repr=False)
+    _bundles: dict[str, ResimBundle | None] = field(default_factory=dict, repr=False)
     _digest: str | None = field(default=None, repr=False)
 
     @classmethod
@@ -112,14 +117,14 @@ class Runner:
                 c, by_seed[0][token], [p[token] for p in by_seed[1:]], noise_seeds
             )
             samples.append(sample)
+        truths = dict(zip((c.variant.id for c in ready), self._ground_truths(ready), strict=True))
         results, cf = [], iter(predictions[len(inputs) - len(ready) :])
         for c in compiled:
             if isinstance(c, VariantResult):
                 results.append(c)
             else:
-                results.append(
-                    self._variant(c, next(cf), by_seed[0][c.base.token], sides[c.base.token], failures)
-                )
+                results.append(self._variant(c, next(cf), by_seed[0][c.base.token], sides[c.base.token], failures,
+                                             truths[c.variant.id]))  # fmt: skip
         if self.explain:
             results = self._explain(compiled, results, graphs, model_seed)
         return RunResult(str(path), str(data.get("name", path.stem)), str(data.get("description", "")), model_seed,
@@ -141,8 +146,35 @@ class Runner:
             tuple(noise),
         )
 
+    def _ground_truths(self, ready: list[CompiledVariant]) -> list[GroundTruth | None]:
+        """Each variant's true counterfactual future (None everywhere when re-simulation is off)."""
+        if not self.resimulate:
+            return [None] * len(ready)
+        for c in ready:
+            root = c.dataset.nusc.dataroot
+            if root not in self._bundles:
+                self._bundles[root] = open_bundle(root)
+        resimulators: dict = {}
+        try:
+            return ground_truths(ready, self._bundles, resimulators)
+        finally:
+            for r in resimulators.values():
+                r.close()
+
+    def _truth_result(self, c: CompiledVariant, truth: GroundTruth | None, factual: Prediction,
+                      prediction: Prediction) -> GroundTruthResult | None:  # fmt: skip
+        if truth is None:
+            return None
+        if truth.source == NONE or truth.future is None:
+            return GroundTruthResult(truth)
+        scorer = self.scorer(c.dataset)
+        keep = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "minFDE_1")
+        f = scorer.score(c.base, factual, truth.future)
+        cf = scorer.score(c.base, prediction, truth.future)
+        return GroundTruthResult(truth, {k: f[k] for k in keep}, {k: cf[k] for k in keep})
+
     def _variant(self, c: CompiledVariant, prediction: Prediction | None, factual: Prediction, side: tuple,
-                 failures: dict[str, str]) -> VariantResult:  # fmt: skip
+                 failures: dict[str, str], truth: GroundTruth | None = None) -> VariantResult:  # fmt: skip
         meta = (c.variant.id, c.variant.label, c.variant.params, c.base.token, c.provenance,
                 tuple(str(w) for w in c.warnings), c.edited_agents)  # fmt: skip
         if prediction is None:
@@ -151,9 +183,14 @@ class Runner:
         summary = summarize(c.scene, prediction, self.scorer(c.dataset).score(c.scene, prediction))
         clear = agent_clearances(c.edited_agents, c.scene, f_side.summary, summary)
         d = diff(f_side.summary, summary, identical(factual, prediction), clear)
-        ev = Evaluation(c.variant.source, c.variant.id, f_side, Side(summary, c.scene), d, noise)
+        truth_result = self._truth_result(c, truth, factual, prediction)
+        ev = Evaluation(
+            c.variant.source, c.variant.id, f_side, Side(summary, c.scene), d, noise, truth_result
+        )
         checks = tuple(evaluate(e, ev) for e in c.expectations)
-        return VariantResult(*meta, "ok", None, summary, d, checks, c.base, c.scene)
+        return VariantResult(
+            *meta, "ok", None, summary, d, checks, c.base, c.scene, ground_truth=truth_result
+        )
 
     def _explain(
         self, compiled, results: list[VariantResult], graphs: dict, seed: int

@@ -24,6 +24,7 @@ from xhgp.synth.agent_types import vtypes_xml
 from xhgp.synth.demand import DemandSettings, write_demand
 from xhgp.synth.map_export import export_map
 from xhgp.synth.map_records import empty_map
+from xhgp.synth.resim_bundle import write_bundle
 from xhgp.synth.scenes import SAMPLES_PER_SCENE, SceneWindow, agents_by_step, annotate, candidate_windows
 from xhgp.synth.simulate import STEP_S, Track, read_tracks, run_simulation
 from xhgp.synth.splits import SPLITS, assign_scene_names
@@ -113,6 +114,7 @@ def export_dataroot(
         if descriptions and scene["name"] in descriptions:
             scene["description"] += f"; {descriptions[scene['name']]}"
     write_dataroot(root, version, tables, export_map(run.net))
+    write_bundle(root, run.net.parent, seed, tables.instance_agents)
     return tables
 
 

@@ -48,41 +48,30 @@ class Track:
         return i if 0 <= i < len(self.steps) else None
 
 
+def sumo_options(net: str, routes: str, vtypes: str, seed: int) -> list[str]:
+    """SUMO's options for the town (file paths as given): the recording and every re-simulation use exactly
+    these, so a replay with the same seed reproduces the recorded run."""
+    return [
+        "--net-file", net,
+        "--route-files", routes,
+        "--additional-files", vtypes,
+        "--step-length", str(STEP_S),
+        "--seed", str(seed),
+        "--no-step-log",
+        "--no-warnings",
+        "--time-to-teleport", str(TELEPORT_AFTER_S),
+        "--ignore-route-errors",
+        "--ignore-junction-blocker", str(JUNCTION_BLOCKER_S),
+        "--lanechange.duration", str(LANE_CHANGE_S),
+        "--pedestrian.model", "striping",
+        "--collision.action", "none",
+    ]  # fmt: skip
+
+
 def run_simulation(net: Path, routes: Path, vtypes: Path, fcd: Path, end_s: float, seed: int) -> None:
     """Simulate `end_s` seconds at 0.5 s steps, writing floating-car data to `fcd`."""
-    run_sumo_tool(
-        "sumo",
-        [
-            "--net-file",
-            net.name,
-            "--route-files",
-            routes.name,
-            "--additional-files",
-            vtypes.name,
-            "--step-length",
-            str(STEP_S),
-            "--end",
-            str(end_s),
-            "--fcd-output",
-            fcd.name,
-            "--seed",
-            str(seed),
-            "--no-step-log",
-            "--no-warnings",
-            "--time-to-teleport",
-            str(TELEPORT_AFTER_S),
-            "--ignore-route-errors",
-            "--ignore-junction-blocker",
-            str(JUNCTION_BLOCKER_S),
-            "--lanechange.duration",
-            str(LANE_CHANGE_S),
-            "--pedestrian.model",
-            "striping",
-            "--collision.action",
-            "none",
-        ],
-        cwd=net.parent,
-    )
+    options = sumo_options(net.name, routes.name, vtypes.name, seed)
+    run_sumo_tool("sumo", [*options, "--end", str(end_s), "--fcd-output", fcd.name], cwd=net.parent)
 
 
 def read_tracks(fcd: Path) -> dict[str, Track]:

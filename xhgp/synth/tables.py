@@ -33,10 +33,12 @@ def quaternion_from_yaw(yaw: float) -> list[float]:
 
 @dataclass
 class Tables:
-    """The thirteen tables as lists of records, plus the prediction split {scene name: [tokens]}."""
+    """The thirteen tables as lists of records, the prediction split {scene name: [tokens]} and, for
+    re-simulation, which SUMO agent each instance is {instance token: SUMO id}."""
 
     records: dict[str, list[dict]]
     prediction_scenes: dict[str, list[str]]
+    instance_agents: dict[str, str]
 
 
 def _stationary_run_s(track: Track) -> np.ndarray:
@@ -109,7 +111,7 @@ def build_tables(
     sensor_token = make_token("sensor", "LIDAR_TOP")
     r["sensor"].append({"token": sensor_token, "channel": "LIDAR_TOP", "modality": "lidar"})
 
-    ctx = _Context(r, {}, tracks, {aid: _stationary_run_s(tr) for aid, tr in tracks.items()}, seed,
+    ctx = _Context(r, {}, {}, tracks, {aid: _stationary_run_s(tr) for aid, tr in tracks.items()}, seed,
                    category_token, attribute_token, sensor_token)  # fmt: skip
     for window, scene_boxes in zip(windows, boxes, strict=True):
         _write_scene(ctx, window, scene_boxes)
@@ -123,7 +125,7 @@ def build_tables(
             "filename": MAP_PNG,
         }
     )
-    return Tables(r, prediction_scenes)
+    return Tables(r, prediction_scenes, ctx.instance_agents)
 
 
 @dataclass
@@ -132,6 +134,7 @@ class _Context:
 
     records: dict[str, list[dict]]
     prediction_scenes: dict[str, list[str]]
+    instance_agents: dict[str, str]
     tracks: dict[str, Track]
     stationary: dict[str, np.ndarray]
     seed: int
@@ -196,6 +199,7 @@ def _write_scene(ctx: _Context, window: SceneWindow, scene_boxes: list[list[Box]
     tokens_for_prediction = []
     for inst, items in runs.items():
         aid = items[0][1].agent_id
+        ctx.instance_agents[inst] = aid.split("#")[0]  # a track split at a teleport is still one SUMO agent
         track = tracks[aid]
         t = track.agent_type
         for n, (k, box) in enumerate(items):

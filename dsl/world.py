@@ -1,0 +1,50 @@
+"""What each edit of a scenario does to the world the sample was recorded in, as opposed to what the model
+perceives of it: the input of re-simulation (runner/ground_truth.py).
+
+World edits take an agent out, put one in, or change an agent's motion. Perception edits (lane_recall,
+agent_recall, drop_lanes, history_noise, drop_edges) change only what the model sees: the world, and so
+its true future, stays as recorded.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from xhgp.data.scene import AgentState, Scene
+
+PERCEPTION_OPS = frozenset({"lane_recall", "agent_recall", "drop_lanes", "history_noise", "drop_edges"})
+
+
+@dataclass(frozen=True)
+class WorldChange:
+    """One edit's effect on the world.
+
+    edit: its index in `edits`; kind: "remove" (agents: the ids taken out), "insert" (inserted: the new
+    agent, stopped: whether it stands still), "move" (agents: the ids whose motion changed) or "perception"
+    (nothing in the world changed)."""
+
+    edit: int
+    op: str
+    kind: str
+    agents: tuple[str, ...] = ()
+    inserted: AgentState | None = None
+    stopped: bool = False
+
+
+def world_change(index: int, spec: dict, before: Scene, after: Scene) -> WorldChange:
+    """The effect of edit `index` (its `spec`) that turned `before` into `after`."""
+    op = spec["op"]
+    if op in PERCEPTION_OPS:
+        return WorldChange(index, op, "perception")
+    old = {a.instance_token: a for a in before.agents}
+    new = {a.instance_token: a for a in after.agents}
+    if op == "remove_agents":
+        return WorldChange(index, op, "remove", tuple(sorted(set(old) - set(new))))
+    if op == "insert_agent":
+        (token,) = set(new) - set(old)
+        stopped = "stopped" in spec.get("motion", {"stopped": True})
+        return WorldChange(index, op, "insert", (token,), new[token], stopped)
+    moved = [t for t, a in new.items() if t in old and a is not old[t]]
+    if after.focal is not before.focal:
+        moved.append("focal")
+    return WorldChange(index, op, "move", tuple(moved))

@@ -1,0 +1,168 @@
+"""Counterfactual ground truth: what the focal agent would really have done after the edit.
+
+On the synthetic town the world edits of a variant (remove an agent, insert a vehicle) are applied to the
+simulation at the sample's time and the 6 s are simulated again (xhgp.synth.resimulate). Perception edits
+change what the model sees, not the world, so their ground truth is the recorded future. An edit that SUMO
+cannot express (an agent's changed past, an inserted pedestrian, a vehicle placed off its lanes) gives no
+ground truth, and the report says why; nothing falls back silently.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from dsl.compiler import CompiledVariant
+from dsl.placement import _dir
+from runner.measures import manoeuvre, manoeuvre_shares, mode_speeds
+from xhgp.data.scene import Scene
+from xhgp.synth.resim_bundle import ResimBundle
+from xhgp.synth.resimulate import ResimQuery, Resimulator, SimulatedFuture, sample_step
+from xhgp.synth.world_edits import InsertVehicle, RemoveAgent, WorldEdit
+
+SIMULATED, RECORDED, NONE = "simulated", "recorded", "none"
+VTYPE_OF_CATEGORY = {"vehicle.car": "car", "vehicle.truck": "truck", "vehicle.bus.rigid": "bus",
+                     "vehicle.motorcycle": "moto", "vehicle.bicycle": "bike"}  # fmt: skip
+END_LANE_RADIUS_M = 3.0  # a future's end lane: the nearest lane node pose within this distance
+
+
+@dataclass(frozen=True)
+class GroundTruthPlan:
+    """How a variant's true future is obtained: `source` simulated (with `edits`), recorded or none, and
+    one line saying why."""
+
+    source: str
+    reason: str
+    edits: tuple[WorldEdit, ...] = ()
+
+
+def plan(c: CompiledVariant, bundle: ResimBundle | None) -> GroundTruthPlan:
+    """What re-simulation a compiled variant needs, or why it needs none or can have none."""
+    world = [w for w in c.world if w.kind != "perception"]
+    if not world:
+        what = "perception edits change what the model sees, not the world" if c.world else "no edit"
+        return GroundTruthPlan(RECORDED, f"{what}: the true future is the recorded one")
+    if bundle is None:
+        return GroundTruthPlan(
+            NONE, "the dataroot has no re-simulation folder (xhgp-resim/, written by xhgp synth)"
+        )
+    edits: list[WorldEdit] = []
+    for w in world:
+        if w.kind == "move":
+            return GroundTruthPlan(
+                NONE, f"edits[{w.edit}] {w.op} changes an agent's past, which SUMO cannot replay"
+            )
+        if w.kind == "remove":
+            for token in w.agents:
+                sumo_id = bundle.sumo_id(token)
+                if sumo_id is None:
+                    return GroundTruthPlan(
+                        NONE, f"edits[{w.edit}]: agent {token[:12]} is not a SUMO agent of this town"
+                    )
+                edits.append(RemoveAgent(sumo_id))
+        elif w.kind == "insert":
+            agent = w.inserted
+            vtype = VTYPE_OF_CATEGORY.get(agent.category)
+            if vtype is None:
+                return GroundTruthPlan(NONE, f"edits[{w.edit}]: inserting a {agent.category} is not re-simulated "
+                                       f"(SUMO inserts the town's vehicle types: {', '.join(VTYPE_OF_CATEGORY)})")  # fmt: skip
+            xy, yaw = _global_pose(c.base, agent.position, agent.current_heading)
+            speed = 0.0 if w.stopped else float(agent.history[-1, 2])
+            edits.append(InsertVehicle(f"xhgp-{agent.instance_token}", vtype, xy, yaw, speed, w.stopped))
+    perception = [w.op for w in c.world if w.kind == "perception"]
+    note = f"; {', '.join(perception)} change only what the model sees" if perception else ""
+    return GroundTruthPlan(SIMULATED, "re-simulated with " + ", ".join(sorted({w.op for w in world})) + note,
+                           tuple(edits))  # fmt: skip
+
+
+def _global_pose(scene: Scene, position: np.ndarray, heading: float) -> tuple[tuple[float, float], float]:
+    """Map-frame (x, y) and yaw of an agent-frame position and heading."""
+    a, b = scene.to_global(np.stack([position, position + _dir(heading)]))
+    return (float(a[0]), float(a[1])), math.atan2(b[1] - a[1], b[0] - a[0])
+
+
+@dataclass(frozen=True, eq=False)
+class GroundTruth:
+    """A variant's true counterfactual future of the focal agent.
+
+    source: simulated | recorded | none; reason: one line; future: [12, 2] metres, agent frame (None when
+    source is none); speed: [12] m/s over each 0.5 s step, from the positions as mode speeds are;
+    recorded_speed: the same of the recorded future; manoeuvre / recorded_manoeuvre: straight, left, right
+    or stop; end_lane / recorded_end_lane: the lane record its last point lies on (None when off lanes)."""
+
+    source: str
+    reason: str
+    future: np.ndarray | None = None
+    speed: np.ndarray | None = None
+    recorded_speed: np.ndarray | None = None
+    manoeuvre: str | None = None
+    recorded_manoeuvre: str | None = None
+    end_lane: str | None = None
+    recorded_end_lane: str | None = None
+
+
+def end_lane(scene: Scene, point: np.ndarray) -> str | None:
+    """The lane record whose node poses come nearest to `point` [2] (agent frame), within END_LANE_RADIUS_M."""
+    best, best_d = None, END_LANE_RADIUS_M
+    for node in scene.lanes:
+        d = float(np.min(np.linalg.norm(node.poses[:, :2] - point, axis=1))) if len(node.poses) else math.inf
+        if d < best_d:
+            best, best_d = node.source_token, d
+    return best
+
+
+def ground_truth(
+    plan_: GroundTruthPlan, base: Scene, sim: SimulatedFuture | None, focal_id: str | None
+) -> GroundTruth:
+    """The GroundTruth of one variant from its plan and, when simulated, the simulation's answer."""
+    recorded = base.focal.future
+    common = {"recorded_speed": mode_speeds(recorded[None])[0], "recorded_manoeuvre": manoeuvre(recorded),
+              "recorded_end_lane": end_lane(base, recorded[-1])}  # fmt: skip
+    if plan_.source == NONE:
+        return GroundTruth(NONE, plan_.reason, **common)
+    if plan_.source == RECORDED:
+        future = recorded
+    else:
+        if sim is None or sim.refused:
+            return GroundTruth(
+                NONE, f"SUMO refused the edit: {sim.refused if sim else 'no answer'}", **common
+            )
+        focal = sim.agents.get(focal_id or "")
+        if focal is None or not np.isfinite(focal.xy).all():
+            return GroundTruth(NONE, "the focal agent left the simulation within the horizon", **common)
+        future = base.to_local(focal.xy)
+    return GroundTruth(plan_.source, plan_.reason, future, mode_speeds(future[None])[0], manoeuvre=manoeuvre(future),
+                       end_lane=end_lane(base, future[-1]), **common)  # fmt: skip
+
+
+def ground_truths(compiled: list[CompiledVariant], bundles: dict[str, ResimBundle | None],
+                  resimulators: dict[str, Resimulator]) -> list[GroundTruth]:  # fmt: skip
+    """Every variant's ground truth; the simulated ones of one dataroot in one batch (one replay).
+
+    bundles: {dataroot: its bundle or None}; resimulators: {dataroot: Resimulator}, filled as needed."""
+    plans = [plan(c, bundles[c.dataset.nusc.dataroot]) for c in compiled]
+    answers: dict[int, SimulatedFuture] = {}
+    by_root: dict[str, list[int]] = {}
+    for i, (c, p) in enumerate(zip(compiled, plans, strict=True)):
+        if p.source == SIMULATED:
+            by_root.setdefault(c.dataset.nusc.dataroot, []).append(i)
+    for root, indices in by_root.items():
+        if root not in resimulators:
+            resimulators[root] = Resimulator(bundles[root])
+        queries = [ResimQuery(str(i), sample_step(compiled[i].dataset.nusc, compiled[i].base.sample_token),
+                              plans[i].edits) for i in indices]  # fmt: skip
+        for i, answer in zip(indices, resimulators[root].run(queries), strict=True):
+            answers[i] = answer
+    out = []
+    for i, (c, p) in enumerate(zip(compiled, plans, strict=True)):
+        bundle = bundles[c.dataset.nusc.dataroot]
+        focal_id = bundle.sumo_id(c.base.instance_token) if bundle else None
+        out.append(ground_truth(p, c.base, answers.get(i), focal_id))
+    return out
+
+
+def predicted_stop_change(factual_modes, factual_p, cf_modes, cf_p) -> float:
+    """Change in the probability of the stop manoeuvre between two predictions."""
+    return manoeuvre_shares(cf_modes, cf_p)["stop"] - manoeuvre_shares(factual_modes, factual_p)["stop"]

@@ -1,0 +1,286 @@
+"""The re-simulation worker: replays the recorded town run in libsumo and branches it at each sample.
+
+It runs in a process of its own (spawned, never importing torch: libsumo is one simulation per process, and
+forking a process that runs torch's thread pools is unsafe). One replay serves every query of a batch:
+queries are taken in time order, and at each one the process forks; the child applies the edits, simulates
+the horizon, converts the futures and sends them back through a pipe, and the parent replays on. A fork
+copies the simulation exactly, which SUMO's own state files do not (see resim_bundle.py).
+
+Every frame is rounded as SUMO's FCD output writes it (2 decimals) and converted as the export converts it
+(`body_along_path` for vehicles over their whole recorded path, `smooth_jumps` for pedestrians), so an
+unedited branch reproduces the dataset's annotations.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import pickle
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from xhgp.synth.agent_types import BY_SUMO_ID
+from xhgp.synth.simulate import PEDESTRIAN_MAX_SPEED, STEP_S, body_along_path, smooth_jumps
+from xhgp.synth.world_edits import InsertVehicle, RemoveAgent, WorldEdit
+
+FUTURE_STEPS = 12
+FCD_DECIMALS = 2
+ROUTE_AHEAD_M = 300.0  # an inserted moving vehicle's route: its lane's continuation for this far
+PLACEMENT_TOLERANCE_M = 1.0  # an inserted vehicle further than this from where it was asked for is refused
+
+# libsumo's variable ids (libsumo.constants): position, angle, speed, type
+_POSITION, _ANGLE, _SPEED, _TYPE = 0x42, 0x43, 0x40, 0x4F
+
+
+@dataclass(frozen=True)
+class ResimQuery:
+    """Branch the replay after simulation step `step` (the sample's time) and apply `edits` there."""
+
+    key: str
+    step: int
+    edits: tuple[WorldEdit, ...] = ()
+
+
+@dataclass(frozen=True)
+class AgentFuture:
+    """One agent over the FUTURE_STEPS steps after the sample, as the dataset would have annotated it.
+
+    xy: [12, 2] box centre, map frame, metres (NaN where the agent is not in the simulation);
+    yaw: [12] radians; speed: [12] m/s; vtype: SUMO vType id."""
+
+    vtype: str
+    xy: np.ndarray
+    yaw: np.ndarray
+    speed: np.ndarray
+
+
+@dataclass(frozen=True)
+class SimulatedFuture:
+    """What the simulation did after a query's sample: every agent's future keyed by SUMO id, or `refused`
+    saying why the edits could not be applied (then `agents` is empty)."""
+
+    key: str
+    step: int
+    agents: dict[str, AgentFuture] = field(default_factory=dict)
+    refused: str | None = None
+
+
+class _Recorder:
+    """Every agent's FCD frames since it entered: {id: [(step, x, y, angle, speed)]}, and its vType."""
+
+    def __init__(self, sumo) -> None:
+        self.sumo = sumo
+        self.frames: dict[str, list[tuple[int, float, float, float, float]]] = {}
+        self.vtype: dict[str, str] = {}
+        self.persons: set[str] = set()
+
+    def watch(self) -> None:
+        s = self.sumo
+        for vid in s.simulation.getDepartedIDList():
+            s.vehicle.subscribe(vid, [_POSITION, _ANGLE, _SPEED, _TYPE])
+        for pid in s.simulation.getDepartedPersonIDList():
+            s.person.subscribe(pid, [_POSITION, _ANGLE, _SPEED, _TYPE])
+            self.persons.add(pid)
+
+    def collect(self, step: int) -> None:
+        self.watch()
+        r = FCD_DECIMALS
+        for results in (
+            self.sumo.vehicle.getAllSubscriptionResults(),
+            self.sumo.person.getAllSubscriptionResults(),
+        ):
+            for aid, v in results.items():
+                x, y = v[_POSITION][:2]
+                self.frames.setdefault(aid, []).append(
+                    (step, round(x, r), round(y, r), round(v[_ANGLE], r), round(v[_SPEED], r))
+                )
+                self.vtype.setdefault(aid, v[_TYPE])
+
+
+def completed_step(sumo) -> int:
+    """The last step whose positions the simulation holds (FCD time = step * 0.5 s)."""
+    return round(sumo.simulation.getTime() / STEP_S) - 1
+
+
+def _route_ahead(sumo, lane_id: str) -> list[str]:
+    """The normal edges from `lane_id` on (its own edge first unless it is a junction's internal lane),
+    following straight-on links first, for ROUTE_AHEAD_M metres."""
+    edges, lane, length = [], lane_id, 0.0
+    if not lane.startswith(":"):
+        edges.append(sumo.lane.getEdgeID(lane))
+    while length < ROUTE_AHEAD_M:
+        links = sumo.lane.getLinks(lane)
+        if not links:
+            break
+        link = next((k for k in links if k[6] == "s"), links[0])
+        lane = link[0]
+        if lane.startswith(":"):
+            continue
+        edge = sumo.lane.getEdgeID(lane)
+        if edge in edges:
+            break
+        edges.append(edge)
+        length += sumo.lane.getLength(lane)
+    return edges
+
+
+def _entry_edge(sumo, internal_lane: str) -> str | None:
+    """The normal edge whose connection runs through a junction's internal lane."""
+    for lane in sumo.lane.getIDList():
+        if lane.startswith(":"):
+            continue
+        for link in sumo.lane.getLinks(lane):
+            via = link[4]
+            while via:
+                if via == internal_lane:
+                    return sumo.lane.getEdgeID(lane)
+                nxt = sumo.lane.getLinks(via)
+                via = nxt[0][0] if nxt and nxt[0][0].startswith(":") else ""
+    return None
+
+
+def _insert(sumo, edit: InsertVehicle) -> str | None:
+    """Add the vehicle where it was asked for (inserted there at the next step, junctions included); None,
+    or why SUMO cannot put it there."""
+    kind = BY_SUMO_ID[edit.vtype]
+    front = (
+        edit.xy[0] + 0.5 * kind.length * math.cos(edit.yaw),
+        edit.xy[1] + 0.5 * kind.length * math.sin(edit.yaw),
+    )
+    try:
+        edge, pos, lane_index = sumo.simulation.convertRoad(front[0], front[1], False, kind.vclass)
+    except Exception as exc:  # libsumo.TraCIException: no lane for that class near the point
+        return f"no {kind.vclass} lane under {edit.sumo_id} ({exc})"
+    off = math.dist(sumo.simulation.convert2D(edge, pos, lane_index), front)
+    if off > PLACEMENT_TOLERANCE_M:
+        return f"{edit.sumo_id} is {off:.1f} m from the nearest {kind.vclass} lane"
+    lane_id = f"{edge}_{lane_index}"
+    lane_yaw = math.radians(90.0 - sumo.lane.getAngle(lane_id, pos))
+    if abs(math.remainder(lane_yaw - edit.yaw, 2 * math.pi)) > math.radians(45):
+        return f"{edit.sumo_id} faces against the lane it is on ({lane_id})"
+    edges = _route_ahead(sumo, lane_id)
+    if edge.startswith(":"):
+        entry = _entry_edge(sumo, lane_id)
+        if entry is None:
+            return f"no road leads into the junction lane {lane_id} under {edit.sumo_id}"
+        edges = [entry, *edges]
+    if not edges:
+        return f"no route continues from {lane_id}"
+    route = f"xhgp-route-{edit.sumo_id}"
+    sumo.route.add(route, edges)
+    speed = 0.0 if edit.stopped else edit.speed
+    sumo.vehicle.add(edit.sumo_id, route, typeID=edit.vtype, depart="now", departSpeed=f"{speed:.3f}")
+    sumo.vehicle.moveToXY(
+        edit.sumo_id, "", -1, front[0], front[1], 90.0 - math.degrees(edit.yaw), keepRoute=1
+    )
+    if edit.stopped:
+        sumo.vehicle.setSpeedMode(edit.sumo_id, 0)
+        sumo.vehicle.setSpeed(edit.sumo_id, 0.0)
+    return None
+
+
+def _apply(sumo, edits: tuple[WorldEdit, ...], persons: set[str]) -> str | None:
+    vehicles = set(sumo.vehicle.getIDList())
+    people = set(sumo.person.getIDList())
+    for edit in edits:
+        if isinstance(edit, RemoveAgent):
+            if edit.sumo_id in vehicles:
+                sumo.vehicle.remove(edit.sumo_id)
+            elif edit.sumo_id in people:
+                sumo.person.remove(edit.sumo_id)
+            else:
+                return f"{edit.sumo_id} is not in the simulation at the sample's time"
+        elif isinstance(edit, InsertVehicle):
+            why = _insert(sumo, edit)
+            if why:
+                return why
+    return None
+
+
+def _convert(frames: list[tuple], vtype: str, steps: range, pedestrian: bool) -> AgentFuture:
+    arr = np.asarray(frames, dtype=np.float64)
+    yaw = np.radians(90.0 - arr[:, 3])
+    if pedestrian:
+        xy = smooth_jumps(arr[:, 1:3], PEDESTRIAN_MAX_SPEED * STEP_S)
+    else:
+        xy, yaw = body_along_path(arr[:, 1:3], float(yaw[0]), BY_SUMO_ID[vtype].length)
+    out_xy = np.full((len(steps), 2), np.nan)
+    out_yaw = np.full(len(steps), np.nan)
+    out_speed = np.full(len(steps), np.nan)
+    index = {int(s): i for i, s in enumerate(arr[:, 0])}
+    for k, step in enumerate(steps):
+        i = index.get(step)
+        if i is not None:
+            out_xy[k], out_yaw[k], out_speed[k] = xy[i], yaw[i], arr[i, 4]
+    return AgentFuture(vtype, out_xy, out_yaw, out_speed)
+
+
+def _branch(sumo, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
+    """In the forked child: edit, simulate the horizon, convert."""
+    refused = _apply(sumo, query.edits, recorder.persons)
+    if refused:
+        return SimulatedFuture(query.key, query.step, refused=refused)
+    steps = range(query.step + 1, query.step + 1 + FUTURE_STEPS)
+    for step in steps:
+        sumo.simulationStep()
+        recorder.collect(step)
+    for edit in query.edits:
+        if isinstance(edit, InsertVehicle):
+            first = recorder.frames.get(edit.sumo_id, [(None,)])[0]
+            if first[0] != query.step + 1:
+                return SimulatedFuture(
+                    query.key, query.step, refused=f"SUMO did not insert {edit.sumo_id} at once"
+                )
+    agents = {}
+    for aid, frames in recorder.frames.items():
+        if frames[-1][0] < steps[0]:
+            continue
+        agents[aid] = _convert(frames, recorder.vtype[aid], steps, aid in recorder.persons)
+    return SimulatedFuture(query.key, query.step, agents)
+
+
+def run_batch(options: list[str], queries: list[ResimQuery]) -> list[SimulatedFuture]:
+    """Replay once and answer every query (in the order given)."""
+    os.environ.setdefault("LIBSUMO_AS_TRACI", "quiet")  # libsumo's import-time pyarrow version notice
+    import libsumo
+
+    libsumo.start(["sumo", *options])
+    try:
+        recorder = _Recorder(libsumo)
+        answers: dict[int, SimulatedFuture] = {}
+        for i in sorted(range(len(queries)), key=lambda i: queries[i].step):
+            query = queries[i]
+            while completed_step(libsumo) < query.step:
+                libsumo.simulationStep()
+                recorder.collect(completed_step(libsumo))
+            if completed_step(libsumo) != query.step:
+                answers[i] = SimulatedFuture(
+                    query.key, query.step, refused="the step is before the replay's start"
+                )
+                continue
+            answers[i] = _forked(libsumo, recorder, query)
+    finally:
+        libsumo.close()
+    return [answers[i] for i in range(len(queries))]
+
+
+def _forked(sumo, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
+    read_end, write_end = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: everything it does dies with it
+        os.close(read_end)
+        try:
+            payload = pickle.dumps(_branch(sumo, recorder, query))
+        except BaseException as exc:
+            payload = pickle.dumps(
+                SimulatedFuture(query.key, query.step, refused=f"re-simulation failed: {exc!r}")
+            )
+        with os.fdopen(write_end, "wb") as out:
+            out.write(payload)
+        os._exit(0)
+    os.close(write_end)
+    with os.fdopen(read_end, "rb") as inp:
+        data = inp.read()
+    os.waitpid(pid, 0)
+    return pickle.loads(data)

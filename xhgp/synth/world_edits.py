@@ -1,0 +1,34 @@
+"""Edits of the simulated world, in SUMO's terms: what a re-simulation applies at the sample's time.
+
+Positions are in the map frame (metres), headings are mathematical yaws (radians, counter-clockwise from +x),
+speeds in m/s, as in the nuScenes tables.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class RemoveAgent:
+    """Take a vehicle or person out of the simulation at the sample's time (its past stays as recorded)."""
+
+    sumo_id: str
+
+
+@dataclass(frozen=True)
+class InsertVehicle:
+    """Put a vehicle on the lane under `xy` (its box centre) at the sample's time.
+
+    stopped: it stays at standstill for the whole horizon (a broken-down or parked car); otherwise it starts
+    at `speed` and SUMO's car-following drives it on along its lane."""
+
+    sumo_id: str
+    vtype: str  # a vType of the town (car, truck, bus, moto, bike)
+    xy: tuple[float, float]
+    yaw: float
+    speed: float
+    stopped: bool
+
+
+WorldEdit = RemoveAgent | InsertVehicle
