@@ -21,8 +21,11 @@ def variant_figures(result: RunResult, out_dir: Path) -> dict[str, str]:
         title = (f"{result.name} [{v.label}]  mass moved {v.diff.mass_moved:.2f} (noise {noise.get('mass_moved', 0):.2f}), "
                  f"speed at 6 s {factual.mean_speed[-1]:.1f} -> {v.summary.mean_speed[-1]:.1f} m/s\n" + "\n".join(v.provenance))  # fmt: skip
         name = f"{result.name}-{v.id}.png"
+        truth = v.ground_truth.truth if v.ground_truth is not None else None
+        simulated = truth.future if truth is not None and truth.source == "simulated" else None
         render_counterfactual(out_dir / name, v.factual_scene, v.scene, factual.modes, factual.probabilities,
-                              v.summary.modes, v.summary.probabilities, v.edited_agents, title)  # fmt: skip
+                              v.summary.modes, v.summary.probabilities, v.edited_agents, title,
+                              simulated_future=simulated)  # fmt: skip
         written[v.id] = name
         if v.explanation is not None:
             x = v.explanation

@@ -115,7 +115,45 @@ def variant_json(v: VariantResult, result: RunResult) -> dict:
         out["diff"] = diff_json(v.diff, factual, v.summary)
     if v.explanation is not None:
         out["explanation"] = v.explanation.to_dict()
+    if v.ground_truth is not None:
+        out["ground_truth"] = ground_truth_json(v, result)
     return out
+
+
+def ground_truth_json(v: VariantResult, result: RunResult) -> dict:
+    """The true counterfactual future and the predicted change next to the true one."""
+    g, t = v.ground_truth, v.ground_truth.truth
+    out = {"source": t.source, "reason": t.reason, "recorded_speed": _arr(t.recorded_speed),
+           "recorded_manoeuvre": t.recorded_manoeuvre, "recorded_end_lane": t.recorded_end_lane,
+           "future": None, "speed": None, "manoeuvre": None, "end_lane": None, "true_speed_change": None,
+           "factual_accuracy": {k: _r(x) for k, x in g.factual_accuracy.items()},
+           "counterfactual_accuracy": {k: _r(x) for k, x in g.counterfactual_accuracy.items()},
+           "end_lane_probability": None}  # fmt: skip
+    if t.future is None:
+        return out
+    f = result.sample(v.token).factual
+    out.update(future=_arr(t.future), speed=_arr(t.speed), manoeuvre=t.manoeuvre, end_lane=t.end_lane,
+               true_speed_change=_arr(t.speed - t.recorded_speed))  # fmt: skip
+    if v.summary is not None and t.end_lane is not None:
+        out["end_lane_probability"] = {"factual": _r(f.traversals.end_lanes.get(t.end_lane, 0.0)),
+                                       "counterfactual": _r(v.summary.traversals.end_lanes.get(t.end_lane, 0.0))}  # fmt: skip
+    return out
+
+
+def ground_truth_line(v: VariantResult, result: RunResult) -> str:
+    """One line: the simulated future against the predicted change, or why there is no true future."""
+    t = v.ground_truth.truth
+    if t.future is None:
+        return f"no true counterfactual future: {t.reason}"
+    if t.source == "recorded":
+        return f"true future: the recorded one ({t.reason})"
+    f, s, g = result.sample(v.token).factual, v.summary, v.ground_truth
+    ade = ", ".join(f"{k} {g.factual_accuracy[k]:.2f}->{g.counterfactual_accuracy[k]:.2f}"
+                    for k in ("minADE_5", "minADE_10", "minFDE_1"))  # fmt: skip
+    return (f"simulated future ({t.reason}): speed at 6 s {t.recorded_speed[-1]:.2f} -> {t.speed[-1]:.2f} m/s "
+            f"(predicted {f.mean_speed[-1]:.2f} -> {s.mean_speed[-1]:.2f}); manoeuvre {t.recorded_manoeuvre} -> "
+            f"{t.manoeuvre} (predicted stop {f.manoeuvres['stop']:.2f} -> {s.manoeuvres['stop']:.2f}); "
+            f"vs simulated future: {ade}")  # fmt: skip
 
 
 def _noise_json(spread: dict) -> dict:
@@ -227,6 +265,8 @@ def variant_lines(v: VariantResult, result: RunResult) -> list[str]:
         lines.append(f"clearance to {c.edit} {c.agent[:16]}: closest mode {c.factual.min():.2f} -> {c.counterfactual.min():.2f} m; "
                      f"probability through it {_through(c.factual, f.probabilities):.2f} -> "
                      f"{_through(c.counterfactual, s.probabilities):.2f}")  # fmt: skip
+    if v.ground_truth is not None:
+        lines.append(ground_truth_line(v, result))
     if v.explanation is not None:
         lines.append(explanation_line(v.explanation))
     return lines

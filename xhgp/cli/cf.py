@@ -87,6 +87,9 @@ def register(sub) -> None:
         default="best",
         help="with --explain: best (default), mode:K, minade, route[:LANE]",
     )
+    p.add_argument("--resim", action=argparse.BooleanOptionalAction, default=True,
+                   help="on a town dataroot, re-simulate variants with world edits to give them a true counterfactual "
+                   "future (default yes; docs/resimulation.md)")  # fmt: skip
     add_data_args(p)
     p.set_defaults(func=cmd_cf_run)
 
@@ -119,6 +122,35 @@ def register(sub) -> None:
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_cf_study)
+
+    p = cf_sub.add_parser(
+        "faithfulness", help="re-simulate the town with each edit and score predicted against simulated changes",
+        description=textwrap.fill("Apply each scenario of a study file to every selected sample where it compiles (a "
+        "selector that finds nothing means the edit is not meaningful there), re-simulate the town with the world "
+        "edits (docs/resimulation.md), and score the shipped checkpoint and the devkit's physics baselines: "
+        "correlation and sign agreement of the predicted change of mean speed with the simulated change at 3 s and "
+        "6 s, and minADE of the factual and counterfactual predictions against the simulated future. Writes "
+        "OUT/faithfulness.md and .json.", 100),
+        epilog="example:\n  xhgp cf faithfulness scenarios/studies/faithfulness-demo.yaml\n"
+        "  xhgp cf faithfulness scenarios/studies/faithfulness.yaml   (the town's val split, MODEL.md)",
+        formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument("file", type=Path, help="a study file (scenarios/studies/faithfulness*.yaml)")
+    add_checkpoint_arg(p)
+    add_out_arg(p, None, "output directory (default outputs/studies/<study name>)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_cf_faithfulness)
+
+
+def cmd_cf_faithfulness(args: argparse.Namespace) -> int:
+    from dsl.study_file import load_study
+    from runner.faithfulness import faithfulness_markdown, run_faithfulness, write_faithfulness
+
+    rows = run_faithfulness(args.file, args.checkpoint, progress=not args.quiet)
+    out = args.out or Path("outputs/studies") / load_study(args.file).name
+    written = write_faithfulness(rows, out)
+    print(faithfulness_markdown(rows), end="")
+    print(f"wrote {written} and faithfulness.json")
+    return 0
 
 
 def cmd_cf_study(args: argparse.Namespace) -> int:
@@ -201,7 +233,7 @@ def cmd_cf_run(args: argparse.Namespace) -> int:
     runner = Runner.from_checkpoint(args.checkpoint, provider=SceneProvider(args.dataroot, args.version),
                                     noise_seeds=args.noise_seeds, samples=args.samples, seed=args.seed,
                                     keep_going=args.keep_going, explain=args.explain,
-                                    explain_target=args.explain_target)  # fmt: skip
+                                    explain_target=args.explain_target, resimulate=args.resim)  # fmt: skip
     return run_files(args.files, args.out, runner=runner, fmt=args.format, figures=args.figures,
                      golden=args.golden, update=args.update)  # fmt: skip
 

@@ -135,45 +135,50 @@ def _entry_edge(sumo, internal_lane: str) -> str | None:
             while via:
                 if via == internal_lane:
                     return sumo.lane.getEdgeID(lane)
-                nxt = sumo.lane.getLinks(via)
-                via = nxt[0][0] if nxt and nxt[0][0].startswith(":") else ""
+                nxt = sumo.lane.getLinks(
+                    via
+                )  # an internal lane's link: (next normal lane, ..., via: next internal)
+                via = nxt[0][4] if nxt else ""
     return None
+
+
+def _front(edit: InsertVehicle) -> tuple[float, float]:
+    """Where SUMO puts a vehicle: its front bumper, half its length ahead of the box centre."""
+    half = 0.5 * BY_SUMO_ID[edit.vtype].length
+    return edit.xy[0] + half * math.cos(edit.yaw), edit.xy[1] + half * math.sin(edit.yaw)
 
 
 def _insert(sumo, edit: InsertVehicle) -> str | None:
     """Add the vehicle where it was asked for (inserted there at the next step, junctions included); None,
-    or why SUMO cannot put it there."""
+    or why SUMO cannot put it there.
+
+    A stopped vehicle is mapped by SUMO onto the lane that best fits its position and heading (moveToXY,
+    keepRoute=2). A moving one needs a route: from the lane under its centre on, straight on where it can."""
     kind = BY_SUMO_ID[edit.vtype]
-    front = (
-        edit.xy[0] + 0.5 * kind.length * math.cos(edit.yaw),
-        edit.xy[1] + 0.5 * kind.length * math.sin(edit.yaw),
-    )
     try:
-        edge, pos, lane_index = sumo.simulation.convertRoad(front[0], front[1], False, kind.vclass)
+        edge, pos, lane_index = sumo.simulation.convertRoad(edit.xy[0], edit.xy[1], False, kind.vclass)
     except Exception as exc:  # libsumo.TraCIException: no lane for that class near the point
         return f"no {kind.vclass} lane under {edit.sumo_id} ({exc})"
-    off = math.dist(sumo.simulation.convert2D(edge, pos, lane_index), front)
-    if off > PLACEMENT_TOLERANCE_M:
-        return f"{edit.sumo_id} is {off:.1f} m from the nearest {kind.vclass} lane"
+    if math.dist(sumo.simulation.convert2D(edge, pos, lane_index), edit.xy) > PLACEMENT_TOLERANCE_M:
+        return f"{edit.sumo_id} is more than {PLACEMENT_TOLERANCE_M:g} m from the nearest {kind.vclass} lane"
     lane_id = f"{edge}_{lane_index}"
-    lane_yaw = math.radians(90.0 - sumo.lane.getAngle(lane_id, pos))
-    if abs(math.remainder(lane_yaw - edit.yaw, 2 * math.pi)) > math.radians(45):
-        return f"{edit.sumo_id} faces against the lane it is on ({lane_id})"
     edges = _route_ahead(sumo, lane_id)
     if edge.startswith(":"):
         entry = _entry_edge(sumo, lane_id)
-        if entry is None:
-            return f"no road leads into the junction lane {lane_id} under {edit.sumo_id}"
-        edges = [entry, *edges]
+        edges = [entry, *edges] if entry else edges
     if not edges:
-        return f"no route continues from {lane_id}"
+        return f"no route continues from the lane under {edit.sumo_id}"
+    if not edit.stopped:
+        lane_yaw = math.radians(90.0 - sumo.lane.getAngle(lane_id, pos))
+        if abs(math.remainder(lane_yaw - edit.yaw, 2 * math.pi)) > math.radians(45):
+            return f"{edit.sumo_id} faces against the lane under it, so SUMO cannot drive it"
     route = f"xhgp-route-{edit.sumo_id}"
     sumo.route.add(route, edges)
     speed = 0.0 if edit.stopped else edit.speed
     sumo.vehicle.add(edit.sumo_id, route, typeID=edit.vtype, depart="now", departSpeed=f"{speed:.3f}")
-    sumo.vehicle.moveToXY(
-        edit.sumo_id, "", -1, front[0], front[1], 90.0 - math.degrees(edit.yaw), keepRoute=1
-    )
+    front = _front(edit)
+    sumo.vehicle.moveToXY(edit.sumo_id, "", -1, front[0], front[1], 90.0 - math.degrees(edit.yaw),
+                          keepRoute=2 if edit.stopped else 1)  # fmt: skip
     if edit.stopped:
         sumo.vehicle.setSpeedMode(edit.sumo_id, 0)
         sumo.vehicle.setSpeed(edit.sumo_id, 0.0)
@@ -185,9 +190,11 @@ def _apply(sumo, edits: tuple[WorldEdit, ...], persons: set[str]) -> str | None:
     people = set(sumo.person.getIDList())
     for edit in edits:
         if isinstance(edit, RemoveAgent):
-            if edit.sumo_id in vehicles:
+            if edit.sumo_id in vehicles:  # a subscription outliving its vehicle fails the next step
+                sumo.vehicle.unsubscribe(edit.sumo_id)
                 sumo.vehicle.remove(edit.sumo_id)
             elif edit.sumo_id in people:
+                sumo.person.unsubscribe(edit.sumo_id)
                 sumo.person.remove(edit.sumo_id)
             else:
                 return f"{edit.sumo_id} is not in the simulation at the sample's time"
@@ -227,10 +234,12 @@ def _branch(sumo, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
         recorder.collect(step)
     for edit in query.edits:
         if isinstance(edit, InsertVehicle):
-            first = recorder.frames.get(edit.sumo_id, [(None,)])[0]
-            if first[0] != query.step + 1:
+            first = recorder.frames.get(edit.sumo_id, [(None, math.nan, math.nan)])[0]
+            if first[0] != query.step + 1 or not math.dist(first[1:3], _front(edit)) <= PLACEMENT_TOLERANCE_M:
                 return SimulatedFuture(
-                    query.key, query.step, refused=f"SUMO did not insert {edit.sumo_id} at once"
+                    query.key,
+                    query.step,
+                    refused=f"SUMO did not insert {edit.sumo_id} at once where it was asked for",
                 )
     agents = {}
     for aid, frames in recorder.frames.items():
@@ -272,10 +281,10 @@ def _forked(sumo, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
         os.close(read_end)
         try:
             payload = pickle.dumps(_branch(sumo, recorder, query))
-        except BaseException as exc:
-            payload = pickle.dumps(
-                SimulatedFuture(query.key, query.step, refused=f"re-simulation failed: {exc!r}")
-            )
+        except BaseException as exc:  # reported to the parent, never raised in a fork
+            message = exc.getString() if hasattr(exc, "getString") else str(exc)  # libsumo's TraCIException
+            refused = f"SUMO: {message or type(exc).__name__}"
+            payload = pickle.dumps(SimulatedFuture(query.key, query.step, refused=refused))
         with os.fdopen(write_end, "wb") as out:
             out.write(payload)
         os._exit(0)

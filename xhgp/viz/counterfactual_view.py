@@ -2,7 +2,8 @@
 
 Modes coloured by probability (one colour bar for both panels) and drawn wider the more probable they are,
 the focal agent's history dashed black, its recorded future dashed grey, agents an edit inserted or moved
-outlined in magenta, lane nodes an edit dropped as faded red circles. Axes in metres, agent frame.
+outlined in magenta, lane nodes an edit dropped as faded red circles, and, where the town was re-simulated,
+the simulated counterfactual future dashed red on the counterfactual panel. Axes in metres, agent frame.
 """
 
 from __future__ import annotations
@@ -51,10 +52,13 @@ def focus_extent(
 
 def counterfactual_figure(factual: Scene, counterfactual: Scene, factual_modes: np.ndarray,
                           factual_probabilities: np.ndarray, cf_modes: np.ndarray, cf_probabilities: np.ndarray,
-                          edited_ids=(), title: str = "", subtitles=("factual", "counterfactual")):  # fmt: skip
-    """(figure, axes) of the two predictions on their Scenes."""
+                          edited_ids=(), title: str = "", subtitles=("factual", "counterfactual"),
+                          simulated_future: np.ndarray | None = None):  # fmt: skip
+    """(figure, axes) of the two predictions on their Scenes; simulated_future [12, 2] m agent frame."""
     ids = set(edited_ids)
     edited_xy = [a.position for a in counterfactual.agents if a.instance_token in ids]
+    if simulated_future is not None:
+        edited_xy.append(simulated_future)
     extent = focus_extent([factual, counterfactual], [factual_modes, cf_modes], edited_xy)
     vmax = max(float(factual_probabilities.max()), float(cf_probabilities.max()), 1e-6)
     norm, cmap = colors.Normalize(vmin=0.0, vmax=vmax), plt.get_cmap("viridis")
@@ -63,6 +67,15 @@ def counterfactual_figure(factual: Scene, counterfactual: Scene, factual_modes: 
                                          (axes[1], counterfactual, cf_modes, cf_probabilities, subtitles[1])):  # fmt: skip
         draw_scene(ax, scene, extent=extent, title=sub, legend=ax is axes[1])
         draw_modes(ax, modes, probs, norm, cmap)
+    if simulated_future is not None:
+        path = np.concatenate([np.zeros((1, 2)), simulated_future])
+        (line,) = axes[1].plot(path[:, 0], path[:, 1], "--", color="tab:red", lw=2.2, zorder=12,
+                               label="simulated future")  # fmt: skip
+        axes[1].plot(*simulated_future[-1], "x", color="tab:red", ms=7, mew=2, zorder=12)
+        scene_legend = axes[1].get_legend()
+        axes[1].legend(handles=[line], loc="upper left", fontsize=7, framealpha=0.85)
+        if scene_legend is not None:
+            axes[1].add_artist(scene_legend)
     draw_dropped_lanes(axes[1], factual, counterfactual)
     highlight_agents(axes[1], counterfactual, ids)
     highlight_agents(axes[0], factual, ids)

@@ -1,0 +1,234 @@
+"""Counterfactual faithfulness (`xhgp cf faithfulness STUDY_FILE`): does a predictor change its prediction the
+way traffic really changes when the world is edited?
+
+A study file (docs/studies.md) names the samples and the scenarios; each scenario's world edits are applied
+to every sample where they compile (a selector that finds no leading vehicle leaves the sample out: the
+edit is not meaningful there), the town is re-simulated with them (one replay for all samples), and each
+predictor is scored on the pairs that got a simulated future:
+
+- corr: Pearson correlation, over samples, of the predicted change of mean speed at 3 s and 6 s
+  (counterfactual minus factual prediction, probability-weighted) with the simulated change (simulated minus
+  recorded future);
+- sign: the share of samples where the two changes have the same sign (|change| < 0.1 m/s counts as 0);
+- minADE_k of the factual and of the counterfactual prediction against the simulated future (devkit metric).
+
+The devkit's physics baselines read the recorded history of the focal agent only, so every edit leaves
+their prediction unchanged: their predicted change is 0 (correlation undefined), the floor any
+interaction-aware model must beat.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from nuscenes.prediction.models.physics import ConstantVelocityHeading, PhysicsOracle
+from tqdm import tqdm
+
+from dsl.compiler import CompiledVariant, compile_on
+from dsl.errors import ScenarioError
+from dsl.study_file import StudySpec, load_study
+from runner.accuracy import AccuracyScorer
+from runner.ground_truth import SIMULATED, plan
+from runner.measures import mean_speed, mode_speeds
+from runner.study import select_samples
+from xhgp.checkpoint import load_checkpoint, resolve_checkpoint
+from xhgp.data.provider import SceneProvider
+from xhgp.errors import UserError
+from xhgp.inference import InferenceInput, Prediction, predict_samples
+from xhgp.synth.resim_bundle import open_bundle
+from xhgp.synth.resimulate import ResimQuery, Resimulator, sample_step
+
+SIGN_DEADBAND_MPS = 0.1
+STEPS = {"3s": 5, "6s": 11}  # future step index of each reported time
+PREDICTORS = ("XHGP", "ConstantVelocityHeading", "PhysicsOracle")
+KS = (1, 5, 10)
+
+
+@dataclass(frozen=True)
+class FaithfulnessRow:
+    """One (scenario variant, predictor): how many samples took part and the scores (NaN where undefined)."""
+
+    variant: str
+    predictor: str
+    applicable: int  # samples the edit compiled on
+    simulated: int  # of those, samples with a simulated future
+    corr_3s: float
+    corr_6s: float
+    sign_3s: float
+    sign_6s: float
+    true_change_6s: float  # mean simulated change of speed at 6 s, m/s
+    predicted_change_6s: float
+    min_ade_5_factual: float
+    min_ade_5_counterfactual: float
+    min_ade_10_factual: float
+    min_ade_10_counterfactual: float
+    no_ground_truth: dict  # {reason: samples}
+
+
+@dataclass
+class _Pair:
+    """One sample under one variant with its simulated future: per predictor, (factual, cf) modes and probs."""
+
+    true_speed: np.ndarray  # [12] m/s, simulated future
+    recorded_speed: np.ndarray  # [12] m/s
+    ade: dict  # {predictor: {(k, "factual"|"counterfactual"): minADE_k}}
+    predicted_change: dict  # {predictor: [12] m/s}
+
+
+def _sign(x: np.ndarray) -> np.ndarray:
+    return np.where(np.abs(x) < SIGN_DEADBAND_MPS, 0, np.sign(x))
+
+
+def _corr(a: np.ndarray, b: np.ndarray) -> float:
+    if len(a) < 3 or np.std(a) < 1e-9 or np.std(b) < 1e-9:
+        return math.nan
+    return float(np.corrcoef(a, b)[0, 1])
+
+
+def _physics(baseline, base) -> tuple[np.ndarray, np.ndarray]:
+    """A devkit baseline's one mode [1, 12, 2] (agent frame) and probability [1] for a factual sample."""
+    p = baseline(base.token)
+    return base.to_local(np.asarray(p.prediction)[:1]), np.ones(1)
+
+
+def run_faithfulness(
+    path: str | Path, checkpoint: Path | None = None, progress: bool = True
+) -> list[FaithfulnessRow]:
+    """Every (variant, predictor) row of a faithfulness study file."""
+    spec: StudySpec = load_study(path)
+    provider = SceneProvider()
+    dataset = provider.dataset(spec.dataroot, spec.version)
+    bundle = open_bundle(dataset.nusc.dataroot)
+    if bundle is None:
+        raise UserError(f"{dataset.nusc.dataroot} has no re-simulation folder (xhgp-resim/): counterfactual "
+                        "faithfulness needs a town built by `xhgp synth`")  # fmt: skip
+    model = load_checkpoint(resolve_checkpoint(Path(spec.checkpoint) if spec.checkpoint else checkpoint))[0]
+    scorer = AccuracyScorer(dataset.extractor.helper)
+    physics = {"ConstantVelocityHeading": ConstantVelocityHeading(6, dataset.extractor.helper),
+               "PhysicsOracle": PhysicsOracle(6, dataset.extractor.helper)}  # fmt: skip
+    tokens = select_samples(spec, provider)
+    compiled: list[tuple[str, CompiledVariant]] = []
+    applicable: dict[str, int] = {vid: 0 for vid, _ in spec.variants}
+    missing: dict[str, dict[str, int]] = {vid: {} for vid, _ in spec.variants}
+    for token in tqdm(tokens, desc="compile", disable=not progress):
+        base = dataset.scene(token)
+        for vid, variant in spec.variants:
+            try:
+                c = compile_on(variant, base, dataset)
+            except ScenarioError:
+                continue  # the edit does not apply to this sample (no leading vehicle, no room, ...)
+            applicable[vid] += 1
+            p = plan(c, bundle)
+            if p.source != SIMULATED:
+                missing[vid][p.reason] = missing[vid].get(p.reason, 0) + 1
+                continue
+            compiled.append((vid, c))
+    queries = [ResimQuery(str(i), sample_step(dataset.nusc, c.base.sample_token), plan(c, bundle).edits)
+               for i, (_, c) in enumerate(compiled)]  # fmt: skip
+    with Resimulator(bundle) as resim:
+        answers = resim.run(queries)
+    bases = {c.base.token: c.base for _, c in compiled}
+    inputs = [InferenceInput(b) for b in bases.values()] + [
+        InferenceInput(c.scene, c.graph, stream=c.base.token) for _, c in compiled
+    ]
+    predictions = predict_samples(
+        model, inputs, spec.model_seed, spec.samples_per_prediction, progress=progress
+    )
+    factual: dict[str, Prediction] = dict(zip(bases, predictions[: len(bases)], strict=True))
+    pairs: dict[str, list[_Pair]] = {vid: [] for vid, _ in spec.variants}
+    for (vid, c), sim, cf in zip(compiled, answers, predictions[len(bases) :], strict=True):
+        focal = sim.agents.get(bundle.sumo_id(c.base.instance_token) or "")
+        if sim.refused or focal is None or not np.isfinite(focal.xy).all():
+            why = (
+                f"SUMO refused the edit: {sim.refused}"
+                if sim.refused
+                else "the focal agent left the simulation"
+            )
+            missing[vid][why] = missing[vid].get(why, 0) + 1
+            continue
+        truth = c.base.to_local(focal.xy)
+        f = factual[c.base.token]
+        ade, change = {}, {}
+        for name in PREDICTORS:
+            if name == "XHGP":
+                fm, fp, cm, cp = f.modes, f.probabilities, cf.modes, cf.probabilities
+                fa, ca = scorer.score(c.base, f, truth), scorer.score(c.base, cf, truth)
+            else:
+                fm, fp = _physics(physics[name], c.base)
+                cm, cp = fm, fp  # the edit does not reach a model of the focal agent's own history
+                ade_1 = float(np.linalg.norm(fm[0] - truth, axis=1).mean())
+                fa = ca = {"minADE_5": ade_1, "minADE_10": ade_1}
+            ade[name] = {
+                (k, side): acc[f"minADE_{k}"]
+                for k in (5, 10)
+                for side, acc in (("factual", fa), ("counterfactual", ca))
+            }
+            change[name] = mean_speed(np.asarray(cm, float), np.asarray(cp, float)) - mean_speed(
+                np.asarray(fm, float), np.asarray(fp, float)
+            )
+        pairs[vid].append(
+            _Pair(mode_speeds(truth[None])[0], mode_speeds(c.base.focal.future[None])[0], ade, change)
+        )
+    return [
+        _row(vid, name, applicable[vid], pairs[vid], missing[vid])
+        for vid, _ in spec.variants
+        for name in PREDICTORS
+    ]
+
+
+def _row(vid: str, name: str, applicable: int, pairs: list[_Pair], missing: dict) -> FaithfulnessRow:
+    if not pairs:
+        nan = math.nan
+        return FaithfulnessRow(
+            vid, name, applicable, 0, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, missing
+        )
+    true = np.stack([p.true_speed - p.recorded_speed for p in pairs])
+    pred = np.stack([p.predicted_change[name] for p in pairs])
+    scores = {}
+    for label, step in STEPS.items():
+        scores[f"corr_{label}"] = _corr(pred[:, step], true[:, step])
+        scores[f"sign_{label}"] = float(np.mean(_sign(pred[:, step]) == _sign(true[:, step])))
+    mean = {key: float(np.mean([p.ade[name][key] for p in pairs])) for key in pairs[0].ade[name]}
+    return FaithfulnessRow(vid, name, applicable, len(pairs), scores["corr_3s"], scores["corr_6s"], scores["sign_3s"],
+                           scores["sign_6s"], float(true[:, 11].mean()), float(pred[:, 11].mean()),
+                           mean[(5, "factual")], mean[(5, "counterfactual")], mean[(10, "factual")],
+                           mean[(10, "counterfactual")], dict(missing))  # fmt: skip
+
+
+def _f(x: float, digits: int = 2) -> str:
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+def faithfulness_markdown(rows: list[FaithfulnessRow]) -> str:
+    """The table, one row per (variant, predictor), and each variant's samples without a simulated future."""
+    out = ["| variant | predictor | samples (simulated) | corr 3 s | corr 6 s | sign 3 s | sign 6 s | "
+           "true / predicted change 6 s (m/s) | minADE_5 factual -> cf | minADE_10 factual -> cf |",
+           "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        out.append(f"| {r.variant} | {r.predictor} | {r.applicable} ({r.simulated}) | {_f(r.corr_3s)} | {_f(r.corr_6s)} | "
+                   f"{_f(r.sign_3s)} | {_f(r.sign_6s)} | {_f(r.true_change_6s)} / {_f(r.predicted_change_6s)} | "
+                   f"{_f(r.min_ade_5_factual)} -> {_f(r.min_ade_5_counterfactual)} | "
+                   f"{_f(r.min_ade_10_factual)} -> {_f(r.min_ade_10_counterfactual)} |")  # fmt: skip
+    notes = {r.variant: r.no_ground_truth for r in rows if r.no_ground_truth}
+    for vid, reasons in notes.items():
+        out.append("")
+        out.append(
+            f"{vid}: no simulated future for "
+            + "; ".join(f"{n} sample(s): {why}" for why, n in reasons.items())
+        )
+    return "\n".join(out) + "\n"
+
+
+def write_faithfulness(rows: list[FaithfulnessRow], out: Path) -> Path:
+    """OUT/faithfulness.md and OUT/faithfulness.json; returns the Markdown file."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "faithfulness.json").write_text(
+        json.dumps([asdict(r) for r in rows], indent=1, allow_nan=True) + "\n"
+    )
+    md = out / "faithfulness.md"
+    md.write_text(faithfulness_markdown(rows))
+    return md

@@ -1,0 +1,33 @@
+# yaml-language-server: $schema=../../dsl/schema/study-1.schema.json
+# Counterfactual faithfulness on the synthetic town's val split: each world edit is applied where it is
+# meaningful, the town is re-simulated with it (docs/resimulation.md), and the predicted change is scored
+# against the simulated one, for the shipped checkpoint and the devkit's physics baselines.
+# Make the town first (MODEL.md), then: xhgp cf faithfulness scenarios/studies/faithfulness.yaml
+version: 1
+name: faithfulness
+description: >-
+  Remove the vehicle ahead on the focal lane (within 30 m), or put a stopped car 30 m ahead on the focal
+  lane (a car at up to 12 m/s stops in about 21 m at 3.5 m/s^2), on every 4th val sample whose focal agent
+  drives at most 12 m/s.
+samples:
+  dataroot: ../../data/town-train
+  split: val
+  category: "vehicle.car"
+  max_speed: 12 m/s
+  every: 4
+model_seed: 0
+scenarios:
+  - name: remove_leader
+    scenario:
+      edits:
+        - op: remove_agents
+          agents: {category: "vehicle.*", ahead_of: focal, same_lane: true, within: {distance: 30 m}, nearest: 1}
+  - name: stopped_ahead
+    scenario:
+      edits:
+        - op: insert_agent
+          id: stopped_car
+          category: vehicle.car
+          placement:
+            ahead_of: {agent: focal, distance: 30 m, along: lane}
+          motion: {stopped: true}
