@@ -20,8 +20,9 @@ class WorldChange:
     """One edit's effect on the world.
 
     edit: its index in `edits`; kind: "remove" (agents: the ids taken out), "insert" (inserted: the new
-    agent, stopped: whether it stands still), "move" (agents: the ids whose motion changed) or "perception"
-    (nothing in the world changed)."""
+    agent, stopped: whether it stands still), "move" (agents: the ids whose motion changed), "perception"
+    (what the model sees changed, not the world) or "none" (the edit changed nothing: an identity edit, or a
+    selector with allow_empty that matched no agent)."""
 
     edit: int
     op: str
@@ -39,7 +40,8 @@ def world_change(index: int, spec: dict, before: Scene, after: Scene) -> WorldCh
     old = {a.instance_token: a for a in before.agents}
     new = {a.instance_token: a for a in after.agents}
     if op == "remove_agents":
-        return WorldChange(index, op, "remove", tuple(sorted(set(old) - set(new))))
+        removed = tuple(sorted(set(old) - set(new)))
+        return WorldChange(index, op, "remove" if removed else "none", removed)
     if op == "insert_agent":
         (token,) = set(new) - set(old)
         stopped = "stopped" in spec.get("motion", {"stopped": True})
@@ -47,4 +49,4 @@ def world_change(index: int, spec: dict, before: Scene, after: Scene) -> WorldCh
     moved = [t for t, a in new.items() if t in old and a is not old[t]]
     if after.focal is not before.focal:
         moved.append("focal")
-    return WorldChange(index, op, "move", tuple(moved))
+    return WorldChange(index, op, "move" if moved else "none", tuple(moved))

@@ -40,7 +40,7 @@ from xhgp.data.provider import SceneProvider
 from xhgp.errors import UserError
 from xhgp.inference import InferenceInput, Prediction, predict_samples
 from xhgp.synth.resim_bundle import open_bundle
-from xhgp.synth.resimulate import ResimQuery, Resimulator, sample_step
+from xhgp.synth.resimulate import ResimQuery, Resimulator, near_of, sample_step
 
 SIGN_DEADBAND_MPS = 0.1
 STEPS = {"3s": 5, "6s": 11}  # future step index of each reported time
@@ -127,7 +127,7 @@ def run_faithfulness(
                 missing[vid][p.reason] = missing[vid].get(p.reason, 0) + 1
                 continue
             compiled.append((vid, c))
-    queries = [ResimQuery(str(i), sample_step(dataset.nusc, c.base.sample_token), plan(c, bundle).edits)
+    queries = [ResimQuery(str(i), sample_step(dataset.nusc, c.base.sample_token), plan(c, bundle).edits, near_of(c.base))
                for i, (_, c) in enumerate(compiled)]  # fmt: skip
     with Resimulator(bundle) as resim:
         answers = resim.run(queries)

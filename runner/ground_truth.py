@@ -19,7 +19,7 @@ from dsl.placement import _dir
 from runner.measures import manoeuvre, manoeuvre_shares, mode_speeds
 from xhgp.data.scene import Scene
 from xhgp.synth.resim_bundle import ResimBundle
-from xhgp.synth.resimulate import ResimQuery, Resimulator, SimulatedFuture, sample_step
+from xhgp.synth.resimulate import ResimQuery, Resimulator, SimulatedFuture, near_of, sample_step
 from xhgp.synth.world_edits import InsertVehicle, RemoveAgent, WorldEdit
 
 SIMULATED, RECORDED, NONE = "simulated", "recorded", "none"
@@ -40,9 +40,14 @@ class GroundTruthPlan:
 
 def plan(c: CompiledVariant, bundle: ResimBundle | None) -> GroundTruthPlan:
     """What re-simulation a compiled variant needs, or why it needs none or can have none."""
-    world = [w for w in c.world if w.kind != "perception"]
+    world = [w for w in c.world if w.kind not in ("perception", "none")]
     if not world:
-        what = "perception edits change what the model sees, not the world" if c.world else "no edit"
+        perceived = any(w.kind == "perception" for w in c.world)
+        what = (
+            "perception edits change what the model sees, not the world"
+            if perceived
+            else "no edit changes the world"
+        )
         return GroundTruthPlan(RECORDED, f"{what}: the true future is the recorded one")
     if bundle is None:
         return GroundTruthPlan(
@@ -152,7 +157,7 @@ def ground_truths(compiled: list[CompiledVariant], bundles: dict[str, ResimBundl
         if root not in resimulators:
             resimulators[root] = Resimulator(bundles[root])
         queries = [ResimQuery(str(i), sample_step(compiled[i].dataset.nusc, compiled[i].base.sample_token),
-                              plans[i].edits) for i in indices]  # fmt: skip
+                              plans[i].edits, near_of(compiled[i].base)) for i in indices]  # fmt: skip
         for i, answer in zip(indices, resimulators[root].run(queries), strict=True):
             answers[i] = answer
     out = []

@@ -2,7 +2,7 @@
 
 One module per command group, each registering its sub-commands: `data` (synth, demo, extract, show),
 `model` (train, eval, predict), `explain` (one sample, or eval over a split), `cf` (check, expand, show, run,
-study). Shared options live in `common`.
+study, faithfulness), `resim` (check). Shared options live in `common`.
 """
 
 from __future__ import annotations
@@ -10,14 +10,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from xhgp.cli import cf, data, explain, model
+from xhgp.cli import cf, data, explain, model, resim
 from xhgp.errors import UserError
 
 EPILOG = """\
 Every command that reads data takes --dataroot/--version and defaults to the shipped demo town
 (v1.0-mini, unpacked on first use into ~/.cache/xhgp or $XHGP_CACHE).
 """
-GROUPS = (data, model, explain, cf)
+GROUPS = (data, model, explain, cf, resim)
 
 
 def build_parser() -> argparse.ArgumentParser:

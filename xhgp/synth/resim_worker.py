@@ -35,11 +35,15 @@ _POSITION, _ANGLE, _SPEED, _TYPE = 0x42, 0x43, 0x40, 0x4F
 
 @dataclass(frozen=True)
 class ResimQuery:
-    """Branch the replay after simulation step `step` (the sample's time) and apply `edits` there."""
+    """Branch the replay after simulation step `step` (the sample's time) and apply `edits` there; the
+    answer holds every agent's future, or those within `radius_m` of `near` at the sample's time (inserted
+    ones always)."""
 
     key: str
     step: int
     edits: tuple[WorldEdit, ...] = ()
+    near: tuple[float, float] | None = None  # only agents within radius_m of this map point (None: all)
+    radius_m: float = 120.0
 
 
 @dataclass(frozen=True)
@@ -205,13 +209,41 @@ def _apply(sumo, edits: tuple[WorldEdit, ...], persons: set[str]) -> str | None:
     return None
 
 
+PEDESTRIAN_TAIL = 40  # frames before the horizon that smoothing can reach (its windows span up to 17)
+
+
+def _tail(frames: list[tuple], first_future: int, length: float) -> list[tuple]:
+    """The frames a vehicle's conversion needs: from the last frame whose bumper path to the horizon's start
+    is longer than the vehicle (its rear is interpolated there), or all of them. The result for the horizon's
+    frames is the same as with the whole track (up to float rounding of the arc length)."""
+    start = next((i for i in range(len(frames) - 1, -1, -1) if frames[i][0] < first_future), -1) + 1
+    chunk = 32
+    while True:
+        lo = max(start - chunk, 0)
+        xy = np.asarray([f[1:3] for f in frames[lo : start + 1]], dtype=np.float64)
+        back = np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1)[::-1])  # arc from the horizon back
+        reach = np.flatnonzero(back > length + 1.0)
+        if len(reach):
+            return frames[max(start - 2 - int(reach[0]), 0) :]  # one frame before the one it needs
+        if lo == 0:
+            return frames
+        chunk *= 4
+
+
 def _convert(frames: list[tuple], vtype: str, steps: range, pedestrian: bool) -> AgentFuture:
-    arr = np.asarray(frames, dtype=np.float64)
+    """An agent's horizon frames converted as the export converts its track (simulate.read_tracks)."""
+    length = BY_SUMO_ID[vtype].length
+    if pedestrian:
+        start = next((i for i, f in enumerate(frames) if f[0] >= steps[0]), len(frames))
+        used = frames[max(start - PEDESTRIAN_TAIL, 0) :]
+    else:
+        used = _tail(frames, steps[0], length)
+    arr = np.asarray(used, dtype=np.float64)
     yaw = np.radians(90.0 - arr[:, 3])
     if pedestrian:
         xy = smooth_jumps(arr[:, 1:3], PEDESTRIAN_MAX_SPEED * STEP_S)
-    else:
-        xy, yaw = body_along_path(arr[:, 1:3], float(yaw[0]), BY_SUMO_ID[vtype].length)
+    else:  # from a tail, the first frame's yaw only places rears the horizon never reaches
+        xy, yaw = body_along_path(arr[:, 1:3], float(yaw[0]), length)
     out_xy = np.full((len(steps), 2), np.nan)
     out_yaw = np.full(len(steps), np.nan)
     out_speed = np.full(len(steps), np.nan)
@@ -221,6 +253,14 @@ def _convert(frames: list[tuple], vtype: str, steps: range, pedestrian: bool) ->
         if i is not None:
             out_xy[k], out_yaw[k], out_speed[k] = xy[i], yaw[i], arr[i, 4]
     return AgentFuture(vtype, out_xy, out_yaw, out_speed)
+
+
+def _near(frames: list[tuple], query: ResimQuery) -> bool:
+    """Whether an agent is within the query's radius at the sample's time (or first seen after it)."""
+    if query.near is None:
+        return True
+    here = next((f for f in reversed(frames) if f[0] <= query.step), frames[0])
+    return math.dist(here[1:3], query.near) <= query.radius_m
 
 
 def _branch(sumo, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
@@ -243,7 +283,7 @@ def _branch(sumo, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
                 )
     agents = {}
     for aid, frames in recorder.frames.items():
-        if frames[-1][0] < steps[0]:
+        if frames[-1][0] < steps[0] or not _near(frames, query):
             continue
         agents[aid] = _convert(frames, recorder.vtype[aid], steps, aid in recorder.persons)
     return SimulatedFuture(query.key, query.step, agents)

@@ -18,13 +18,27 @@ from xhgp.synth.resim_worker import ResimQuery, SimulatedFuture, run_batch
 from xhgp.synth.simulate import STEP_S
 from xhgp.synth.tables import BASE_TIMESTAMP_US
 
-__all__ = ["IdentityError", "ResimQuery", "Resimulator", "SimulatedFuture", "identity_errors", "sample_step"]
+__all__ = [
+    "IdentityError",
+    "ResimQuery",
+    "Resimulator",
+    "SimulatedFuture",
+    "identity_errors",
+    "near_of",
+    "sample_step",
+]
 
 
 def sample_step(nusc, sample_token: str) -> int:
     """The simulation step of a town sample (its timestamp is the step's time after BASE_TIMESTAMP_US)."""
     timestamp = int(nusc.get("sample", sample_token)["timestamp"])
     return round((timestamp - BASE_TIMESTAMP_US) / (STEP_S * 1e6))
+
+
+def near_of(scene) -> tuple[float, float]:
+    """The focal agent's map position: queries keep the agents around it (a Scene reaches 80 m ahead)."""
+    x, y = scene.focal.translation[:2]
+    return float(x), float(y)
 
 
 class Resimulator:
@@ -81,7 +95,7 @@ def identity_errors(dataset, bundle: ResimBundle, tokens: list[str], resim: Resi
             chunk = tokens[start : start + batch]
             scenes = [dataset.scene(t) for t in chunk]
             queries = [
-                ResimQuery(t, sample_step(dataset.nusc, s.sample_token))
+                ResimQuery(t, sample_step(dataset.nusc, s.sample_token), near=near_of(s))
                 for t, s in zip(chunk, scenes, strict=True)
             ]
             for token, scene, sim in zip(chunk, scenes, resim.run(queries), strict=True):

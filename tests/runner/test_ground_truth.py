@@ -1,0 +1,172 @@
+"""The true counterfactual future in `xhgp cf run`: simulated for world edits, recorded for perception edits,
+none (with the reason) where SUMO cannot express the edit or the dataroot cannot be re-simulated."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+
+import pytest
+
+from dsl.compiler import compile_file
+from dsl.errors import ScenarioError
+from runner.faithfulness import faithfulness_markdown, run_faithfulness
+from runner.report import report_json, text_summary, validate_report
+from tests.test_cli import _run
+
+ROOT = Path(__file__).resolve().parents[2]
+STOPPED = ROOT / "scenarios" / "paper" / "stopped_vehicle_ahead.yaml"
+BICYCLE = ROOT / "scenarios" / "paper" / "bicycle_crosses_focal_path.yaml"
+TOKEN = "ddc989004eb890ae55b3187e929ab47e_e1e5e821781ef19658655311b68d83a5"
+AGREES = "  - name: slows as traffic does\n    quantity: speed_change_agrees_with_simulation\n    at: 6 s\n"
+CLOSER = "  - name: closer to the true future\n    quantity: simulated_min_ade\n    k: 5\n    of: change\n    below: 0 m\n"
+
+
+def _scenario(tmp_path: Path, edits: str, expect: str = "", scene: str = f"{{token: {TOKEN}}}") -> Path:
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        f"version: 1\nname: gt\nscene: {scene}\nseed: 7\nedits:\n{edits}"
+        + (f"expect:\n{expect}" if expect else "")
+    )
+    return path
+
+
+STOP_CAR = ("  - op: insert_agent\n    id: stopped_car\n    category: vehicle.car\n"
+            "    placement: {ahead_of: {agent: focal, distance: 12 m, along: lane}}\n    motion: {stopped: true}\n")  # fmt: skip
+
+
+def test_a_world_edit_gets_its_simulated_future_scored_and_drawn(tmp_path, shipped_runner):
+    result = shipped_runner.run(_scenario(tmp_path, STOP_CAR, AGREES + CLOSER))
+    (v,) = result.variants
+    truth = v.ground_truth.truth
+    assert truth.source == "simulated" and "insert_agent" in truth.reason
+    assert truth.speed[-1] < 0.3 < truth.recorded_speed[-1], (
+        "traffic stops behind the car; the recording drove on"
+    )
+    assert truth.manoeuvre == "stop" and truth.recorded_manoeuvre != "stop"
+    assert set(v.ground_truth.counterfactual_accuracy) == {
+        "minADE_5",
+        "minADE_10",
+        "MissRate_5",
+        "MissRate_10",
+        "minFDE_1",
+    }
+    assert [e.status for e in v.expectations] == ["passed", "passed"], [e.message for e in v.expectations]
+    report = report_json(result)
+    validate_report(report)
+    gt = report["variants"][0]["ground_truth"]
+    assert gt["source"] == "simulated" and len(gt["future"]) == 12 and gt["true_speed_change"][-1] < -5
+    assert "simulated future (re-simulated with insert_agent)" in text_summary(result)
+
+
+def test_perception_edits_keep_the_recorded_future(tmp_path, shipped_runner):
+    result = shipped_runner.run(
+        _scenario(tmp_path, "  - {op: lane_recall, recall: 80 %}\n  - {op: agent_recall, recall: 50 %}\n")
+    )
+    truth = result.variants[0].ground_truth.truth
+    assert truth.source == "recorded" and "perception" in truth.reason
+    assert (truth.future == result.variants[0].factual_scene.focal.future).all()
+
+
+def test_an_edit_sumo_cannot_express_has_no_ground_truth_and_expectations_on_it_are_errors(
+    tmp_path, shipped_runner
+):
+    text = BICYCLE.read_text().split("expect:")[0] + "expect:\n" + AGREES
+    path = tmp_path / "bicycle.yaml"
+    path.write_text(text)
+    (v,) = shipped_runner.run(path).variants
+    assert v.ground_truth.truth.source == "none" and v.ground_truth.truth.future is None
+    assert "changes an agent's past" in v.ground_truth.truth.reason
+    assert not v.ground_truth.counterfactual_accuracy, "no silent fallback to the recorded future"
+    (e,) = v.expectations
+    assert e.status == "error" and "no simulated future" in e.message
+
+
+def test_inserting_a_pedestrian_is_not_simulated_silently(tmp_path, shipped_runner):
+    edits = ("  - op: insert_agent\n    category: human.pedestrian.adult\n"
+             "    placement: {on_path_of: {agent: focal, at: 2 s}}\n")  # fmt: skip
+    truth = shipped_runner.run(_scenario(tmp_path, edits)).variants[0].ground_truth.truth
+    assert truth.source in ("simulated", "none")
+    if truth.source == "none":
+        assert "pedestrian" in truth.reason
+
+
+def test_a_dataroot_without_the_resimulation_folder_skips_it_with_one_line(tmp_path, demo_root, demo_cache):
+    copy = tmp_path / "nuscenes"
+    shutil.copytree(demo_root, copy, ignore=shutil.ignore_patterns("xhgp-resim"))
+    path = _scenario(tmp_path, STOP_CAR, scene=f"{{dataroot: {copy}, version: v1.0-mini, token: {TOKEN}}}")
+    proc = _run(
+        ["cf", "run", str(path), "--out", str(tmp_path / "out"), "--noise-seeds", "1", "--no-figures"],
+        demo_cache,
+    )
+    assert proc.returncode == 0, proc.stderr
+    lines = [line for line in proc.stdout.splitlines() if "re-simulation" in line]
+    assert (
+        len(lines) == 1
+        and "no true counterfactual future: the dataroot has no re-simulation folder" in lines[0]
+    )
+    report = json.loads((tmp_path / "out" / "gt" / "report.json").read_text())
+    assert report["variants"][0]["ground_truth"]["source"] == "none"
+
+
+def test_no_resim_leaves_the_report_without_ground_truth(tmp_path, demo_cache):
+    path = _scenario(tmp_path, STOP_CAR)
+    proc = _run(
+        [
+            "cf",
+            "run",
+            str(path),
+            "--out",
+            str(tmp_path / "out"),
+            "--noise-seeds",
+            "1",
+            "--no-figures",
+            "--no-resim",
+        ],
+        demo_cache,
+    )
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads((tmp_path / "out" / "gt" / "report.json").read_text())
+    assert "ground_truth" not in report["variants"][0]
+
+
+def test_world_changes_are_classified_per_edit(tmp_path, demo_cache):
+    edits = STOP_CAR + ("  - op: remove_agents\n    agents: {category: 'vehicle.*', ahead_of: focal, nearest: 1, allow_empty: true}\n"
+                        "  - {op: lane_recall, recall: 90 %}\n  - op: modify_trajectory\n    agents: {role: other}\n"
+                        "    shift: {x: 0 m, y: 0 m}\n")  # fmt: skip
+    (c,) = compile_file(_scenario(tmp_path, edits))
+    kinds = [(w.edit, w.op, w.kind) for w in c.world]
+    assert (
+        kinds[0] == (0, "insert_agent", "insert")
+        and c.world[0].stopped
+        and c.world[0].inserted.instance_token == "stopped_car"
+    )
+    assert kinds[1][2] in ("remove", "none") and kinds[2] == (2, "lane_recall", "perception")
+    assert kinds[3] == (3, "modify_trajectory", "none"), "an identity shift changes nothing in the world"
+
+
+def test_a_threshold_on_the_sign_agreement_is_a_located_error(tmp_path, demo_cache):
+    path = _scenario(tmp_path, STOP_CAR, AGREES + "    above: 0.5\n")
+    with pytest.raises(ScenarioError, match="takes no threshold"):
+        compile_file(path)
+
+
+def test_faithfulness_scores_the_model_against_the_physics_floor(tmp_path, demo_cache):
+    study = tmp_path / "faith.yaml"
+    study.write_text(
+        (ROOT / "scenarios" / "studies" / "faithfulness-demo.yaml")
+        .read_text()
+        .replace("  every: 6\n", "  every: 40\n  limit: 12\n")
+    )
+    rows = run_faithfulness(study, progress=False)
+    by = {(r.variant.split("/")[0], r.predictor): r for r in rows}
+    stopped = by[("stopped_ahead", "XHGP")]
+    assert stopped.simulated >= 8 and stopped.true_change_6s < -1.0, "stopped cars ahead slow traffic down"
+    assert math.isfinite(stopped.corr_3s) and 0.0 <= stopped.sign_6s <= 1.0
+    for name in ("ConstantVelocityHeading", "PhysicsOracle"):
+        floor = by[("stopped_ahead", name)]
+        assert floor.predicted_change_6s == 0.0 and math.isnan(floor.corr_6s), "physics ignores other agents"
+        assert floor.min_ade_5_factual == floor.min_ade_5_counterfactual
+    assert "| stopped_ahead/" in faithfulness_markdown(rows)
