@@ -26,7 +26,7 @@ import numpy as np
 
 from xhgp.synth.resim_bundle import open_bundle
 from xhgp.synth.resim_worker import _Recorder, completed_step
-from xhgp.synth.resimulate import Resimulator, ResimQuery, identity_errors, near_of, sample_step
+from xhgp.synth.resimulate import ResimQuery, Resimulator, identity_errors, near_of, sample_step
 from xhgp.synth.simulate import STEP_S
 from xhgp.synth.sumo_tools import sumo_binary
 from xhgp.synth.world_edits import InsertVehicle
@@ -64,7 +64,9 @@ def stopped_ahead(scene, key: str) -> tuple:
 def main() -> None:
     from xhgp.data.provider import SceneProvider  # here, not above: the spawned worker re-imports this module
 
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--dataroot", default=None)
     parser.add_argument("--version", default=None)
     parser.add_argument("--split", default="mini_val")
@@ -78,7 +80,9 @@ def main() -> None:
     scenes = {t: dataset.scene(t) for t in picked}
     steps = {t: sample_step(dataset.nusc, s.sample_token) for t, s in scenes.items()}
     last = max(steps.values()) + 12
-    print(f"{dataset.nusc.dataroot}, split {args.split}: samples at steps {min(steps.values())}..{max(steps.values())}")
+    print(
+        f"{dataset.nusc.dataroot}, split {args.split}: samples at steps {min(steps.values())}..{max(steps.values())}"
+    )
     base = binary_run(bundle, last)
     rep = replay(bundle, last)
     print(f"| SUMO binary, recording to step {last} (baseline) | {base:.2f} s | 1.00 |")

@@ -4,7 +4,8 @@ Absolute: `at: {x, y, yaw, frame}` with frame `focal` (default), `global` or `ag
 `ahead_of` / `behind: {agent, distance, along: lane | straight}` (along the lane graph by default: the walk
 follows the focal agent's recorded path where it can, else the straightest successor), `on_path_of:
 {agent, at}` (a point of that agent's recorded future; focal only, other agents have no recorded future in
-a Scene). `lateral_offset` then moves it sideways (+ left).
+a Scene), `on_crosswalk: {agent, within, from}` (where the agent's lane ahead crosses the first pedestrian
+crossing, facing across the road). `lateral_offset` then moves it sideways (+ left).
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from xhgp.constants import FRAME_S, HORIZON_S
 from xhgp.data.scene import Scene
 
 FUTURE_DT = FRAME_S
+CROSSWALK_SEARCH_M = 40.0  # on_crosswalk's default `within`
+ON_CROSSWALK_M = 0.75  # a lane point this close to a pose flagged ped_crossing is on the crosswalk
 
 
 def _dir(yaw: float) -> np.ndarray:
@@ -150,6 +153,8 @@ def place(scene: Scene, spec: dict, ctx: EditContext) -> tuple[np.ndarray, float
                 found=f"{t} s",
             )
         pos, heading = point_on_future(scene, t)
+    elif "on_crosswalk" in spec:
+        pos, heading = _on_crosswalk(scene, spec["on_crosswalk"], ctx, (*rel, "on_crosswalk"))
     else:
         key = "ahead_of" if "ahead_of" in spec else "behind"
         rel_spec = spec[key]
@@ -170,3 +175,26 @@ def place(scene: Scene, spec: dict, ctx: EditContext) -> tuple[np.ndarray, float
     offset = ctx.quantity(spec, "lateral_offset", "length", 0.0, rel)
     left = np.array([-_dir(heading)[1], _dir(heading)[0]])
     return pos + offset * left, float(math.remainder(heading, 2 * math.pi))
+
+
+def _on_crosswalk(scene: Scene, spec: dict, ctx: EditContext, rel: tuple) -> tuple[np.ndarray, float]:
+    """Where the agent's lane walk ahead first meets a lane pose flagged ped_crossing (within `within`),
+    and a heading across the lane there, from the `from` side (default right) to the other."""
+    name = spec.get("agent", "focal")
+    ref = resolve_agent(scene, name, ctx, (*rel, "agent"))
+    within = ctx.quantity(spec, "within", "length", CROSSWALK_SEARCH_M, rel)
+    flagged = [n.poses[n.flags[:, 2], :2] for n in scene.lanes if len(n.poses) and n.flags[:, 2].any()]
+    pts = lane_polyline(scene, ref.position, ref.current_heading, within, forward=True)
+    if pts is not None and flagged:
+        crossing = np.concatenate(flagged)
+        s = arclength(pts[:, :2])
+        near = np.min(np.hypot(*(pts[:, None, :2] - crossing[None]).transpose(2, 0, 1)), axis=1)
+        hits = np.flatnonzero((near <= ON_CROSSWALK_M) & (s <= within))
+        if len(hits):
+            point = pts[hits[0]]
+            side = (
+                1.0 if spec.get("from", "right") == "right" else -1.0
+            )  # from the right: facing left (+90 deg)
+            return point[:2].copy(), float(point[2]) + side * math.pi / 2
+    raise ctx.fail(rel, f"no pedestrian crossing on the lanes within {within:.0f} m ahead of {name}",
+                   suggestion="a larger `within`, or a sample that approaches a junction")  # fmt: skip

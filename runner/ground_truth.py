@@ -1,10 +1,10 @@
 """Counterfactual ground truth: what the focal agent would really have done after the edit.
 
-On the synthetic town the world edits of a variant (remove an agent, insert a vehicle) are applied to the
-simulation at the sample's time and the 6 s are simulated again (xhgp.synth.resimulate). Perception edits
-change what the model sees, not the world, so their ground truth is the recorded future. An edit that SUMO
-cannot express (an agent's changed past, an inserted pedestrian, a vehicle placed off its lanes) gives no
-ground truth, and the report says why; nothing falls back silently.
+On the synthetic town the world edits of a variant (remove an agent, insert a vehicle or a pedestrian) are
+applied to the simulation at the sample's time and the 6 s are simulated again (xhgp.synth.resimulate).
+Perception edits change what the model sees, not the world, so their ground truth is the recorded future. An
+edit that SUMO cannot express (an agent's changed past, a vehicle placed off its lanes, a pedestrian off the
+footways and crossings) gives no ground truth, and the report says why; nothing falls back silently.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from runner.measures import manoeuvre, manoeuvre_shares, mode_speeds
 from xhgp.data.scene import Scene
 from xhgp.synth.resim_bundle import ResimBundle
 from xhgp.synth.resimulate import ResimQuery, Resimulator, SimulatedFuture, near_of, sample_step
-from xhgp.synth.world_edits import InsertVehicle, RemoveAgent, WorldEdit
+from xhgp.synth.world_edits import InsertPerson, InsertVehicle, RemoveAgent, WorldEdit
 
 SIMULATED, RECORDED, NONE = "simulated", "recorded", "none"
 VTYPE_OF_CATEGORY = {"vehicle.car": "car", "vehicle.truck": "truck", "vehicle.bus.rigid": "bus",
@@ -69,12 +69,15 @@ def plan(c: CompiledVariant, bundle: ResimBundle | None) -> GroundTruthPlan:
                 edits.append(RemoveAgent(sumo_id))
         elif w.kind == "insert":
             agent = w.inserted
+            xy, yaw = _global_pose(c.base, agent.position, agent.current_heading)
+            speed = 0.0 if w.stopped else float(agent.history[-1, 2])
+            if agent.node_type == "pedestrian":
+                edits.append(InsertPerson(f"xhgp-{agent.instance_token}", xy, yaw, speed, w.stopped))
+                continue
             vtype = VTYPE_OF_CATEGORY.get(agent.category)
             if vtype is None:
                 return GroundTruthPlan(NONE, f"edits[{w.edit}]: inserting a {agent.category} is not re-simulated "
                                        f"(SUMO inserts the town's vehicle types: {', '.join(VTYPE_OF_CATEGORY)})")  # fmt: skip
-            xy, yaw = _global_pose(c.base, agent.position, agent.current_heading)
-            speed = 0.0 if w.stopped else float(agent.history[-1, 2])
             edits.append(InsertVehicle(f"xhgp-{agent.instance_token}", vtype, xy, yaw, speed, w.stopped))
     perception = [w.op for w in c.world if w.kind == "perception"]
     note = f"; {', '.join(perception)} change only what the model sees" if perception else ""

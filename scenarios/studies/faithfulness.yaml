@@ -6,8 +6,9 @@
 version: 1
 name: faithfulness
 description: >-
-  Remove the vehicle ahead on the focal lane (within 30 m), or put a stopped car 30 m ahead on the focal
-  lane (a car at up to 12 m/s stops in about 21 m at 3.5 m/s^2), on every 4th val sample whose focal agent
+  Remove the vehicle ahead on the focal lane (within 30 m), put a stopped car 30 m ahead on the focal
+  lane (a car at up to 12 m/s stops in about 21 m at 3.5 m/s^2), or a pedestrian walking onto the first
+  crosswalk within 40 m ahead, on every 4th val sample whose focal agent
   drives at most 12 m/s.
 samples:
   dataroot: ../../data/town-train
@@ -31,3 +32,12 @@ scenarios:
           placement:
             ahead_of: {agent: focal, distance: 30 m, along: lane}
           motion: {stopped: true}
+  - name: pedestrian_crossing
+    scenario:
+      edits:
+        - op: insert_agent
+          id: walker
+          category: human.pedestrian.adult
+          placement:
+            on_crosswalk: {agent: focal, within: 40 m}
+          motion: {constant_speed: 1.3 m/s}

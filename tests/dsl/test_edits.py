@@ -214,3 +214,32 @@ def test_drop_edges_acts_on_the_graph():
     )
     graph, line = run_edit(build_heterograph(scene), "op: drop_edges\nrelation: p2v\n")
     assert graph[P2V].edge_index.shape[1] == 0 and "dropped 2 of 2 p2v" in line
+
+
+def _with_crosswalk(y0: float, y1: float):
+    """The straight road with its poses between y0 and y1 flagged ped_crossing."""
+    from dataclasses import replace
+
+    s = sb.straight_road()
+    lanes = []
+    for node in s.lanes:
+        flags = node.flags.copy()
+        flags[:, 2] = (node.poses[:, 1] >= y0) & (node.poses[:, 1] <= y1)
+        lanes.append(replace(node, flags=flags))
+    return replace(s, lanes=tuple(lanes))
+
+
+def test_on_crosswalk_puts_a_walker_where_the_lane_ahead_crosses_it_facing_across():
+    scene = _with_crosswalk(22.0, 25.0)
+    edit = "op: insert_agent\nid: walker\ncategory: human.pedestrian.adult\nplacement: {on_crosswalk: {agent: focal%s}}\n"
+    right = run_edit(scene, edit % "").agents[-1]
+    np.testing.assert_allclose(
+        right.position, [0.0, 22.0], atol=1e-9
+    )  # the first flagged pose along the lane
+    assert right.current_heading == pytest.approx(np.pi / 2)  # from the right (+x), facing left (-x)
+    left = run_edit(scene, edit % ", from: left").agents[-1]
+    assert left.current_heading == pytest.approx(-np.pi / 2)
+    with pytest.raises(EditFailed):
+        run_edit(scene, edit % ", within: 15 m")  # the crosswalk is 22 m ahead
+    with pytest.raises(EditFailed):
+        run_edit(sb.straight_road(), edit % "")  # no crosswalk at all

@@ -84,13 +84,20 @@ def test_an_edit_sumo_cannot_express_has_no_ground_truth_and_expectations_on_it_
     assert e.status == "error" and "no simulated future" in e.message
 
 
-def test_inserting_a_pedestrian_is_not_simulated_silently(tmp_path, shipped_runner):
-    edits = ("  - op: insert_agent\n    category: human.pedestrian.adult\n"
-             "    placement: {on_path_of: {agent: focal, at: 2 s}}\n")  # fmt: skip
-    truth = shipped_runner.run(_scenario(tmp_path, edits)).variants[0].ground_truth.truth
-    assert truth.source in ("simulated", "none")
-    if truth.source == "none":
-        assert "pedestrian" in truth.reason
+def test_a_pedestrian_walking_onto_the_crosswalk_ahead_is_simulated(tmp_path, shipped_runner):
+    edits = ("  - op: insert_agent\n    id: walker\n    category: human.pedestrian.adult\n"
+             "    placement: {on_crosswalk: {agent: focal, within: 40 m}}\n    motion: {constant_speed: 1.3 m/s}\n")  # fmt: skip
+    (v,) = shipped_runner.run(_scenario(tmp_path, edits)).variants
+    assert v.ground_truth.truth.source == "simulated", v.ground_truth.truth.reason
+    assert "walker" in v.edited_agents
+
+
+def test_a_pedestrian_off_the_footways_has_no_ground_truth(tmp_path, shipped_runner):
+    edits = "  - op: insert_agent\n    category: human.pedestrian.adult\n    placement: {at: {x: 40 m, y: 70 m}}\n"
+    path = _scenario(tmp_path, edits)
+    path.write_text(path.read_text() + "checks: {off_map: ignore, off_road: ignore}\n")
+    truth = shipped_runner.run(path).variants[0].ground_truth.truth
+    assert truth.source == "none" and "footway or crossing" in truth.reason
 
 
 def test_a_dataroot_without_the_resimulation_folder_skips_it_with_one_line(tmp_path, demo_root, demo_cache):

@@ -120,3 +120,25 @@ def test_a_dataroot_without_the_folder_has_no_bundle_and_a_broken_one_says_so(tm
     (broken / "agents.json").unlink()
     with pytest.raises(UserError, match=r"agents\.json"):
         open_bundle(tmp_path)
+
+
+def test_a_branch_that_crashes_becomes_a_refused_answer(monkeypatch):
+    import os
+    import signal
+
+    from xhgp.synth import resim_worker
+
+    monkeypatch.setattr(resim_worker, "_branch", lambda *args: os.kill(os.getpid(), signal.SIGKILL))
+    answer = resim_worker._forked(None, None, ResimQuery("boom", 10))
+    assert answer.refused == "SUMO crashed while simulating this edit (signal 9)" and not answer.agents
+
+
+def test_a_freshly_synthesized_town_replays_its_recording(small_town, small_nusc):
+    from xhgp.data.provider import SceneProvider
+
+    bundle = open_bundle(small_town)
+    assert {r["token"] for r in small_nusc.instance} == set(bundle.agents)
+    dataset = SceneProvider().dataset(small_town, "v1.0-trainval")
+    tokens = dataset.splits["val"][::60]
+    errors = identity_errors(dataset, bundle, tokens)
+    assert len(errors) >= 3 and max(e.max_m for e in errors) < 0.005

@@ -25,7 +25,9 @@ def register(sub) -> None:
         help="simulate the synthetic town with SUMO and write it as a nuScenes-format dataroot",
         description="Build the town's road network, simulate cars, trucks, buses, bicycles, motorcycles and pedestrians "
         "at 0.5 s with SUMO, cut 20 s scenes that follow an ego car, and write the 13 nuScenes v1.0 tables, the map "
-        "expansion 1.3 files and maps/prediction/prediction_scenes.json. The same seed gives byte-identical files. "
+        "expansion 1.3 files and maps/prediction/prediction_scenes.json, and in xhgp-resim/ what re-simulating a "
+        "sample needs (the SUMO inputs, seed and instance ids; docs/resimulation.md). The same seed gives "
+        "byte-identical files. "
         "Needs the synth extra (pip install 'xhgp[synth]').",
     )
     p.add_argument("--out", required=True, type=Path, help="output dataroot (must not exist, or be empty)")

@@ -22,12 +22,15 @@ import numpy as np
 
 from xhgp.synth.agent_types import BY_SUMO_ID
 from xhgp.synth.simulate import PEDESTRIAN_MAX_SPEED, STEP_S, body_along_path, smooth_jumps
-from xhgp.synth.world_edits import InsertVehicle, RemoveAgent, WorldEdit
+from xhgp.synth.world_edits import InsertPerson, InsertVehicle, RemoveAgent, WorldEdit
 
 FUTURE_STEPS = 12
 FCD_DECIMALS = 2
 ROUTE_AHEAD_M = 300.0  # an inserted moving vehicle's route: its lane's continuation for this far
 PLACEMENT_TOLERANCE_M = 1.0  # an inserted vehicle further than this from where it was asked for is refused
+FOOTWAY_TOLERANCE_M = 4.0  # a pedestrian: crossings are 4 m wide, SUMO puts walkers on stripes across them
+WAIT_S = 10.0  # a standing pedestrian waits longer than the horizon
+ARRIVAL_MARGIN_M = 0.3  # an inserted walker walks to this near its footway's or crossing's end (and leaves)
 
 # libsumo's variable ids (libsumo.constants): position, angle, speed, type
 _POSITION, _ANGLE, _SPEED, _TYPE = 0x42, 0x43, 0x40, 0x4F
@@ -189,6 +192,28 @@ def _insert(sumo, edit: InsertVehicle) -> str | None:
     return None
 
 
+def _insert_person(sumo, edit: InsertPerson) -> str | None:
+    """Add the pedestrian on the footway or crossing under it; None, or why SUMO cannot put it there."""
+    try:
+        edge, pos, lane_index = sumo.simulation.convertRoad(edit.xy[0], edit.xy[1], False, "pedestrian")
+    except Exception as exc:  # libsumo.TraCIException
+        return f"no footway or crossing under {edit.sumo_id} ({exc})"
+    if math.dist(sumo.simulation.convert2D(edge, pos, lane_index), edit.xy) > FOOTWAY_TOLERANCE_M:
+        return f"{edit.sumo_id} is more than {FOOTWAY_TOLERANCE_M:g} m from a footway or crossing"
+    lane_id = f"{edge}_{lane_index}"
+    sumo.person.add(edit.sumo_id, edge, pos, depart=-3, typeID="ped")  # -3: now
+    if edit.stopped:
+        sumo.person.appendWaitingStage(edit.sumo_id, WAIT_S)
+    else:
+        lane_yaw = math.radians(90.0 - sumo.lane.getAngle(lane_id, pos))
+        forward = abs(math.remainder(lane_yaw - edit.yaw, 2 * math.pi)) <= math.pi / 2
+        end = (
+            sumo.lane.getLength(lane_id) - ARRIVAL_MARGIN_M if forward else ARRIVAL_MARGIN_M
+        )  # 0 reads as unset
+        sumo.person.appendWalkingStage(edit.sumo_id, [edge], end, speed=max(edit.speed, 0.1))
+    return None
+
+
 def _apply(sumo, edits: tuple[WorldEdit, ...], persons: set[str]) -> str | None:
     vehicles = set(sumo.vehicle.getIDList())
     people = set(sumo.person.getIDList())
@@ -204,6 +229,10 @@ def _apply(sumo, edits: tuple[WorldEdit, ...], persons: set[str]) -> str | None:
                 return f"{edit.sumo_id} is not in the simulation at the sample's time"
         elif isinstance(edit, InsertVehicle):
             why = _insert(sumo, edit)
+            if why:
+                return why
+        elif isinstance(edit, InsertPerson):
+            why = _insert_person(sumo, edit)
             if why:
                 return why
     return None
@@ -273,14 +302,20 @@ def _branch(sumo, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
         sumo.simulationStep()
         recorder.collect(step)
     for edit in query.edits:
-        if isinstance(edit, InsertVehicle):
+        if isinstance(edit, (InsertVehicle, InsertPerson)):
             first = recorder.frames.get(edit.sumo_id, [(None, math.nan, math.nan)])[0]
-            if first[0] != query.step + 1 or not math.dist(first[1:3], _front(edit)) <= PLACEMENT_TOLERANCE_M:
+            vehicle = isinstance(edit, InsertVehicle)
+            where, tolerance = (
+                (_front(edit), PLACEMENT_TOLERANCE_M) if vehicle else (edit.xy, FOOTWAY_TOLERANCE_M)
+            )
+            if first[0] != query.step + 1:
                 return SimulatedFuture(
-                    query.key,
-                    query.step,
-                    refused=f"SUMO did not insert {edit.sumo_id} at once where it was asked for",
+                    query.key, query.step, refused=f"SUMO did not insert {edit.sumo_id} at once"
                 )
+            off = math.dist(first[1:3], where)
+            if not off <= tolerance:
+                return SimulatedFuture(query.key, query.step, refused=f"SUMO put {edit.sumo_id} more than "
+                                       f"{tolerance:g} m from where it was asked for")  # fmt: skip
     agents = {}
     for aid, frames in recorder.frames.items():
         if frames[-1][0] < steps[0] or not _near(frames, query):
@@ -331,5 +366,16 @@ def _forked(sumo, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
     os.close(write_end)
     with os.fdopen(read_end, "rb") as inp:
         data = inp.read()
-    os.waitpid(pid, 0)
+    _, status = os.waitpid(pid, 0)
+    if (
+        not data
+    ):  # SUMO itself died in the branch (a segfault, say): that query has no answer, the replay goes on
+        why = (
+            f"signal {os.WTERMSIG(status)}"
+            if os.WIFSIGNALED(status)
+            else f"exit status {os.waitstatus_to_exitcode(status)}"
+        )
+        return SimulatedFuture(
+            query.key, query.step, refused=f"SUMO crashed while simulating this edit ({why})"
+        )
     return pickle.loads(data)

@@ -31,4 +31,18 @@ class InsertVehicle:
     stopped: bool
 
 
-WorldEdit = RemoveAgent | InsertVehicle
+@dataclass(frozen=True)
+class InsertPerson:
+    """Put a pedestrian on the footway or crossing under `xy` at the sample's time.
+
+    stopped: it stands there for the whole horizon; otherwise it walks at `speed` along the footway or
+    crossing it stands on, in the direction of `yaw` (SUMO's pedestrians keep to footways and crossings)."""
+
+    sumo_id: str
+    xy: tuple[float, float]
+    yaw: float
+    speed: float
+    stopped: bool
+
+
+WorldEdit = RemoveAgent | InsertVehicle | InsertPerson
