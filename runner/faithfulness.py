@@ -130,7 +130,7 @@ def run_faithfulness(
     queries = [ResimQuery(str(i), sample_step(dataset.nusc, c.base.sample_token), plan(c, bundle).edits, near_of(c.base))
                for i, (_, c) in enumerate(compiled)]  # fmt: skip
     with Resimulator(bundle) as resim:
-        answers = resim.run(queries)
+        answers = resim.run(queries, progress=progress)
     bases = {c.base.token: c.base for _, c in compiled}
     inputs = [InferenceInput(b) for b in bases.values()] + [
         InferenceInput(c.scene, c.graph, stream=c.base.token) for _, c in compiled

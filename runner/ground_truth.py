@@ -10,13 +10,13 @@ footways and crossings) gives no ground truth, and the report says why; nothing 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from dsl.compiler import CompiledVariant
 from dsl.placement import _dir
-from runner.measures import manoeuvre, manoeuvre_shares, mode_speeds
+from runner.measures import manoeuvre, mode_speeds
 from xhgp.data.scene import Scene
 from xhgp.synth.resim_bundle import ResimBundle
 from xhgp.synth.resimulate import ResimQuery, Resimulator, SimulatedFuture, near_of, sample_step
@@ -161,16 +161,14 @@ def ground_truths(compiled: list[CompiledVariant], bundles: dict[str, ResimBundl
             resimulators[root] = Resimulator(bundles[root])
         queries = [ResimQuery(str(i), sample_step(compiled[i].dataset.nusc, compiled[i].base.sample_token),
                               plans[i].edits, near_of(compiled[i].base)) for i in indices]  # fmt: skip
+        note = resimulators[root].release_note
         for i, answer in zip(indices, resimulators[root].run(queries), strict=True):
             answers[i] = answer
+            if note:
+                plans[i] = replace(plans[i], reason=f"{plans[i].reason} ({note})")
     out = []
     for i, (c, p) in enumerate(zip(compiled, plans, strict=True)):
         bundle = bundles[c.dataset.nusc.dataroot]
         focal_id = bundle.sumo_id(c.base.instance_token) if bundle else None
         out.append(ground_truth(p, c.base, answers.get(i), focal_id))
     return out
-
-
-def predicted_stop_change(factual_modes, factual_p, cf_modes, cf_p) -> float:
-    """Change in the probability of the stop manoeuvre between two predictions."""
-    return manoeuvre_shares(cf_modes, cf_p)["stop"] - manoeuvre_shares(factual_modes, factual_p)["stop"]

@@ -61,6 +61,7 @@ class Runner:
     resimulate: bool = True
     _scorers: dict = field(default_factory=dict, repr=False)
     _bundles: dict[str, ResimBundle | None] = field(default_factory=dict, repr=False)
+    _resimulators: dict = field(default_factory=dict, repr=False)  # dataroot -> Resimulator, kept across runs
     _digest: str | None = field(default=None, repr=False)
 
     @classmethod
@@ -154,12 +155,13 @@ class Runner:
             root = c.dataset.nusc.dataroot
             if root not in self._bundles:
                 self._bundles[root] = open_bundle(root)
-        resimulators: dict = {}
-        try:
-            return ground_truths(ready, self._bundles, resimulators)
-        finally:
-            for r in resimulators.values():
-                r.close()
+        return ground_truths(ready, self._bundles, self._resimulators)
+
+    def close(self) -> None:
+        """Stop the re-simulation workers (they also stop when the process exits)."""
+        for r in self._resimulators.values():
+            r.close()
+        self._resimulators.clear()
 
     def _truth_result(self, c: CompiledVariant, truth: GroundTruth | None, factual: Prediction,
                       prediction: Prediction) -> GroundTruthResult | None:  # fmt: skip

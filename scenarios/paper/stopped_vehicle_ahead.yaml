@@ -39,3 +39,11 @@ expect:
     at_least: 0.5 m
     known_failure: >-
       the shipped checkpoint slows down but its most probable modes still end inside the stopped car's box
+  - name: slows down as the re-simulated traffic does
+    quantity: speed_change_agrees_with_simulation
+    at: 6 s
+  - name: the counterfactual prediction is closer to the re-simulated future than the factual one
+    quantity: simulated_min_ade
+    k: 5
+    of: change
+    below: 0 m

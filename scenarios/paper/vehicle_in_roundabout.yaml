@@ -23,3 +23,8 @@ expect:
     known_failure: >-
       the shipped checkpoint predicts the focal car faster, not slower, behind the slow car (+17 % at 6 s with
       consistent kinematics of the inserted car; -30 % when its oldest frame read 0 m/s, before issue 12's fix)
+  - name: changes speed the way the re-simulated traffic does
+    # SUMO drives the inserted car on from 3 m/s with its own car-following, and the focal car ends a little
+    # faster too (6.85 -> 7.03 m/s at 6 s): the recorded-future expectation above asks for the opposite
+    quantity: speed_change_agrees_with_simulation
+    at: 6 s

@@ -51,15 +51,17 @@ def test_an_unedited_replay_reproduces_the_recorded_future(demo):
 
 def test_a_query_alone_and_in_a_batch_give_the_same_future(demo):
     dataset, _bundle, resim = demo
-    steps = [
-        sample_step(dataset.nusc, dataset.scene(t).sample_token) for t in dataset.splits["mini_val"][:40:8]
-    ]
+    steps = sorted(
+        sample_step(dataset.nusc, dataset.scene(t).sample_token) for t in dataset.splits["mini_val"][:400:80]
+    )
     queries = [ResimQuery(str(s), s) for s in steps]
     batch = resim.run(queries)
-    alone = resim.run([queries[2]])[0]
-    assert set(alone.agents) == set(batch[2].agents)
-    for aid, future in alone.agents.items():
-        np.testing.assert_array_equal(future.xy, batch[2].agents[aid].xy)
+    alone = resim.run([queries[2]])[0]  # earlier than where the replay stands: it starts again
+    later = resim.run([queries[4]])[0]  # later: the worker continues the same replay
+    for answer, expected in ((alone, batch[2]), (later, batch[4])):
+        assert set(answer.agents) == set(expected.agents)
+        for aid, future in answer.agents.items():
+            np.testing.assert_array_equal(future.xy, expected.agents[aid].xy)
 
 
 def test_removing_the_car_a_queued_focal_car_waits_behind_lets_it_move_off(demo):

@@ -27,6 +27,7 @@ def register(sub) -> None:
     p.add_argument("--every", type=positive_int, default=1, help="every N-th token of the split (default 1)")
     p.add_argument("--tolerance", type=float, default=0.05, help="metres (default 0.05)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_resim_check)
 
 
@@ -47,7 +48,7 @@ def cmd_resim_check(args: argparse.Namespace) -> int:
         dataset.scene(token)
     start = time.perf_counter()
     with Resimulator(bundle) as resim:
-        errors = identity_errors(dataset, bundle, tokens, resim, batch=len(tokens))
+        errors = identity_errors(dataset, bundle, tokens, resim, progress=not args.quiet)
     seconds = time.perf_counter() - start
     worst = max(errors, key=lambda e: e.max_m)
     result = {"dataroot": dataset.nusc.dataroot, "split": args.split, "samples": len(errors),

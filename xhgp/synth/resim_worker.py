@@ -324,28 +324,55 @@ def _branch(sumo, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
     return SimulatedFuture(query.key, query.step, agents)
 
 
-def run_batch(options: list[str], queries: list[ResimQuery]) -> list[SimulatedFuture]:
-    """Replay once and answer every query (in the order given)."""
-    os.environ.setdefault("LIBSUMO_AS_TRACI", "quiet")  # libsumo's import-time pyarrow version notice
-    import libsumo
+class _Replay:
+    """The worker's one libsumo simulation, kept between batches: a batch whose samples all lie at or after
+    where the replay stands continues it; an earlier sample (or other options) starts it again."""
 
-    libsumo.start(["sumo", *options])
+    def __init__(self) -> None:
+        self.options: list[str] | None = None
+        self.sumo = None
+        self.recorder: _Recorder | None = None
+
+    def at(self, options: list[str], step: int):
+        """The simulation, standing at or before `step` (started again if it is past it)."""
+        if self.sumo is None or options != self.options or completed_step(self.sumo) > step:
+            self.close()
+            os.environ.setdefault("LIBSUMO_AS_TRACI", "quiet")  # libsumo's import-time pyarrow version notice
+            import libsumo
+
+            libsumo.start(["sumo", *options])
+            self.options, self.sumo, self.recorder = list(options), libsumo, _Recorder(libsumo)
+        return self.sumo
+
+    def advance(self, step: int) -> None:
+        while completed_step(self.sumo) < step:
+            self.sumo.simulationStep()
+            self.recorder.collect(completed_step(self.sumo))
+
+    def close(self) -> None:
+        if self.sumo is not None:
+            self.sumo.close()
+        self.sumo = self.recorder = None
+
+
+_REPLAY = _Replay()
+
+
+def run_batch(options: list[str], queries: list[ResimQuery]) -> list[SimulatedFuture]:
+    """Answer every query (in the order given) from one replay, continued from the last batch's where it
+    can be (see _Replay)."""
+    if not queries:
+        return []
+    order = sorted(range(len(queries)), key=lambda i: queries[i].step)
+    sumo = _REPLAY.at(options, queries[order[0]].step)
+    answers: dict[int, SimulatedFuture] = {}
     try:
-        recorder = _Recorder(libsumo)
-        answers: dict[int, SimulatedFuture] = {}
-        for i in sorted(range(len(queries)), key=lambda i: queries[i].step):
-            query = queries[i]
-            while completed_step(libsumo) < query.step:
-                libsumo.simulationStep()
-                recorder.collect(completed_step(libsumo))
-            if completed_step(libsumo) != query.step:
-                answers[i] = SimulatedFuture(
-                    query.key, query.step, refused="the step is before the replay's start"
-                )
-                continue
-            answers[i] = _forked(libsumo, recorder, query)
-    finally:
-        libsumo.close()
+        for i in order:
+            _REPLAY.advance(queries[i].step)
+            answers[i] = _forked(sumo, _REPLAY.recorder, queries[i])
+    except BaseException:
+        _REPLAY.close()  # a replay that failed half-way is not continued
+        raise
     return [answers[i] for i in range(len(queries))]
 
 

@@ -2,7 +2,8 @@
 
 A query names the sample's simulation step (from its timestamp: `sample_step`) and the world edits to apply
 there. The work happens in one spawned worker process per Resimulator (resim_worker.py), started on first
-use and kept for the next batch; queries in one batch share one replay of the recorded run.
+use and kept for the next batch. The worker keeps its replay of the recorded run between calls: samples later
+than the last one continue it, an earlier one starts it again.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+from tqdm import tqdm
 
 from xhgp.synth.resim_bundle import ResimBundle, sumo_release
 from xhgp.synth.resim_worker import ResimQuery, SimulatedFuture, run_batch
@@ -54,13 +56,27 @@ class Resimulator:
             else f"recorded with SUMO {bundle.sumo_release}, re-simulated with {release}: replays may differ"
         )
 
-    def run(self, queries: list[ResimQuery]) -> list[SimulatedFuture]:
-        """Every query's simulated future, in the order given (one replay for the whole batch)."""
+    def run(
+        self, queries: list[ResimQuery], progress: bool = False, chunk: int = 64
+    ) -> list[SimulatedFuture]:
+        """Every query's simulated future, in the order given. Queries go to the worker in time order, `chunk`
+        at a time (a progress bar counts them); the worker continues one replay across chunks and calls."""
         if not queries:
             return []
         if self._pool is None:
             self._pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
-        return self._pool.submit(run_batch, self.bundle.options(), list(queries)).result()
+        order = sorted(range(len(queries)), key=lambda i: queries[i].step)
+        answers: dict[int, SimulatedFuture] = {}
+        with tqdm(total=len(queries), desc="resimulate", unit="sample", disable=not progress) as bar:
+            for start in range(0, len(order), chunk):
+                part = order[start : start + chunk]
+                batch = [queries[i] for i in part]
+                for i, answer in zip(
+                    part, self._pool.submit(run_batch, self.bundle.options(), batch).result(), strict=True
+                ):
+                    answers[i] = answer
+                bar.update(len(part))
+        return [answers[i] for i in range(len(queries))]
 
     def close(self) -> None:
         if self._pool is not None:
@@ -85,28 +101,26 @@ class IdentityError:
 
 
 def identity_errors(dataset, bundle: ResimBundle, tokens: list[str], resim: Resimulator | None = None,
-                    batch: int = 64) -> list[IdentityError]:  # fmt: skip
+                    progress: bool = False) -> list[IdentityError]:  # fmt: skip
     """Re-simulate each token with no edit and compare the focal future with the dataset's annotations."""
     own = resim is None
     resim = resim or Resimulator(bundle)
-    out: list[IdentityError] = []
+    scenes = [dataset.scene(t) for t in tokens]
+    queries = [
+        ResimQuery(t, sample_step(dataset.nusc, s.sample_token), near=near_of(s))
+        for t, s in zip(tokens, scenes, strict=True)
+    ]
     try:
-        for start in range(0, len(tokens), batch):
-            chunk = tokens[start : start + batch]
-            scenes = [dataset.scene(t) for t in chunk]
-            queries = [
-                ResimQuery(t, sample_step(dataset.nusc, s.sample_token), near=near_of(s))
-                for t, s in zip(chunk, scenes, strict=True)
-            ]
-            for token, scene, sim in zip(chunk, scenes, resim.run(queries), strict=True):
-                focal = sim.agents.get(bundle.sumo_id(scene.instance_token) or "")
-                if sim.refused or focal is None:
-                    out.append(IdentityError(token, float("inf"), float("inf")))
-                    continue
-                d = np.linalg.norm(focal.xy - scene.to_global(scene.focal.future), axis=1)
-                out.append(IdentityError(token, float(np.nanmax(d)) if np.isfinite(d).all() else float("inf"),
-                                         float(np.mean(d))))  # fmt: skip
+        answers = resim.run(queries, progress=progress)
     finally:
         if own:
             resim.close()
+    out: list[IdentityError] = []
+    for token, scene, sim in zip(tokens, scenes, answers, strict=True):
+        focal = sim.agents.get(bundle.sumo_id(scene.instance_token) or "")
+        if sim.refused or focal is None or not np.isfinite(focal.xy).all():
+            out.append(IdentityError(token, float("inf"), float("inf")))
+            continue
+        d = np.linalg.norm(focal.xy - scene.to_global(scene.focal.future), axis=1)
+        out.append(IdentityError(token, float(d.max()), float(d.mean())))
     return out
