@@ -64,7 +64,9 @@ def test_placement_needs_exactly_one_anchor():
         "version: 1\nedits:\n  - op: insert_agent\n    category: vehicle.car\n"
         "    placement: {at: {x: 1, y: 2}, ahead_of: {agent: focal, distance: 5 m}}\n"
     )
-    assert [p.message for p in problems] == ["give exactly one of at, ahead_of, behind, on_path_of"]
+    assert [p.message for p in problems] == [
+        "give exactly one of at, ahead_of, behind, on_path_of, on_crosswalk"
+    ]
     assert problems[0].found == "at, ahead_of"
 
 

@@ -41,7 +41,8 @@ def test_a_failed_expectation_exits_1_with_its_value_and_line(tmp_path, demo_cac
     proc = _run(["cf", "run", str(_failing_copy(tmp_path)), "--out", str(tmp_path / "out"), "--no-figures"],
                 demo_cache)  # fmt: skip
     assert proc.returncode == 1
-    assert "FAIL" in proc.stdout and "too_slow.yaml:42 impossible: measured" in proc.stdout
+    line = len(STOPPED.read_text().splitlines()) + 1  # the appended expectation
+    assert "FAIL" in proc.stdout and f"too_slow.yaml:{line} impossible: measured" in proc.stdout
 
 
 def test_a_bad_file_exits_2_and_nothing_is_written(tmp_path, demo_cache):
