@@ -144,3 +144,17 @@ def test_a_freshly_synthesized_town_replays_its_recording(small_town, small_nusc
     tokens = dataset.splits["val"][::60]
     errors = identity_errors(dataset, bundle, tokens)
     assert len(errors) >= 3 and max(e.max_m for e in errors) < 0.005
+
+
+def test_resim_check_reports_the_identity_error_and_refuses_a_dataroot_without_the_folder(
+    tmp_path, demo_root, demo_cache
+):
+    from tests.test_cli import _run
+
+    proc = _run(["resim", "check", "--split", "mini_val", "--every", "100", "--quiet"], demo_cache)
+    assert proc.returncode == 0, proc.stderr
+    assert "samples of mini_val: focal future off by at most" in proc.stdout
+    copy = tmp_path / "plain"
+    shutil.copytree(demo_root, copy, ignore=shutil.ignore_patterns(RESIM_DIR))
+    proc = _run(["resim", "check", "--dataroot", str(copy), "--quiet"], demo_cache)
+    assert proc.returncode == 2 and "no re-simulation folder" in proc.stderr and not proc.stdout
