@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -158,3 +159,17 @@ def test_resim_check_reports_the_identity_error_and_refuses_a_dataroot_without_t
     shutil.copytree(demo_root, copy, ignore=shutil.ignore_patterns(RESIM_DIR))
     proc = _run(["resim", "check", "--dataroot", str(copy), "--quiet"], demo_cache)
     assert proc.returncode == 2 and "no re-simulation folder" in proc.stderr and not proc.stdout
+
+
+def test_a_corrupt_network_is_one_clear_error_and_the_next_run_starts_afresh(tmp_path, demo):
+    dataset, _, _ = demo
+    broken = tmp_path / "root"
+    shutil.copytree(Path(dataset.nusc.dataroot) / RESIM_DIR, broken / RESIM_DIR)
+    net = broken / RESIM_DIR / "town.net.xml"
+    net.write_text(net.read_text()[:5000])  # cut off mid-file
+    with Resimulator(open_bundle(broken)) as resim:
+        with pytest.raises(UserError, match=r"cannot load the recording's inputs.*xhgp synth"):
+            resim.run([ResimQuery("q", 100)])
+        net.write_text((Path(dataset.nusc.dataroot) / RESIM_DIR / "town.net.xml").read_text())
+        (answer,) = resim.run([ResimQuery("q", 100)])
+        assert answer.refused is None and answer.agents

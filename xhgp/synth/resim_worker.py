@@ -324,6 +324,10 @@ def _branch(sumo, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
     return SimulatedFuture(query.key, query.step, agents)
 
 
+class ReplayFailed(RuntimeError):
+    """The worker could not replay the recording (its message says why)."""
+
+
 class _Replay:
     """The worker's one libsumo simulation, kept between batches: a batch whose samples all lie at or after
     where the replay stands continues it; an earlier sample (or other options) starts it again."""
@@ -340,7 +344,11 @@ class _Replay:
             os.environ.setdefault("LIBSUMO_AS_TRACI", "quiet")  # libsumo's import-time pyarrow version notice
             import libsumo
 
-            libsumo.start(["sumo", *options])
+            try:
+                libsumo.start(["sumo", *options])
+            except Exception as exc:  # libsumo's TraCIException does not cross the process boundary intact
+                message = exc.getString() if hasattr(exc, "getString") else str(exc)
+                raise ReplayFailed(f"SUMO cannot load the recording's inputs: {message}") from None
             self.options, self.sumo, self.recorder = list(options), libsumo, _Recorder(libsumo)
         return self.sumo
 

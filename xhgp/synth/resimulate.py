@@ -10,13 +10,15 @@ from __future__ import annotations
 
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 
 import numpy as np
 from tqdm import tqdm
 
+from xhgp.errors import UserError
 from xhgp.synth.resim_bundle import ResimBundle, sumo_release
-from xhgp.synth.resim_worker import ResimQuery, SimulatedFuture, run_batch
+from xhgp.synth.resim_worker import ReplayFailed, ResimQuery, SimulatedFuture, run_batch
 from xhgp.synth.simulate import STEP_S
 from xhgp.synth.tables import BASE_TIMESTAMP_US
 
@@ -71,12 +73,25 @@ class Resimulator:
             for start in range(0, len(order), chunk):
                 part = order[start : start + chunk]
                 batch = [queries[i] for i in part]
-                for i, answer in zip(
-                    part, self._pool.submit(run_batch, self.bundle.options(), batch).result(), strict=True
-                ):
+                for i, answer in zip(part, self._batch(batch), strict=True):
                     answers[i] = answer
                 bar.update(len(part))
         return [answers[i] for i in range(len(queries))]
+
+    def _batch(self, batch: list[ResimQuery]) -> list[SimulatedFuture]:
+        try:
+            return self._pool.submit(run_batch, self.bundle.options(), batch).result()
+        except (ReplayFailed, BrokenProcessPool) as exc:
+            self.close()
+            why = (
+                str(exc)
+                if isinstance(exc, ReplayFailed)
+                else "the worker died (SUMO crashed while replaying)"
+            )
+            raise UserError(
+                f"re-simulating {self.bundle.folder}: {why}; rebuild the dataroot with `xhgp synth`, "
+                "or run without re-simulation (xhgp cf run --no-resim)"
+            ) from None
 
     def close(self) -> None:
         if self._pool is not None:
