@@ -106,7 +106,10 @@ def run_faithfulness(
     if bundle is None:
         raise UserError(f"{dataset.nusc.dataroot} has no re-simulation folder (xhgp-resim/): counterfactual "
                         "faithfulness needs a town built by `xhgp synth`")  # fmt: skip
-    model = load_checkpoint(resolve_checkpoint(Path(spec.checkpoint) if spec.checkpoint else checkpoint))[0]
+    chosen = checkpoint or (
+        Path(spec.checkpoint) if spec.checkpoint else None
+    )  # --checkpoint over the file's
+    model = load_checkpoint(resolve_checkpoint(chosen))[0]
     scorer = AccuracyScorer(dataset.extractor.helper)
     physics = {"ConstantVelocityHeading": ConstantVelocityHeading(6, dataset.extractor.helper),
                "PhysicsOracle": PhysicsOracle(6, dataset.extractor.helper)}  # fmt: skip
@@ -160,7 +163,7 @@ def run_faithfulness(
             else:
                 fm, fp = _physics(physics[name], c.base)
                 cm, cp = fm, fp  # the edit does not reach a model of the focal agent's own history
-                ade_1 = float(np.linalg.norm(fm[0] - truth, axis=1).mean())
+                ade_1 = float(np.linalg.norm(fm[0] - truth, axis=1).mean())  # one mode: minADE_k is its ADE
                 fa = ca = {"minADE_5": ade_1, "minADE_10": ade_1}
             ade[name] = {
                 (k, side): acc[f"minADE_{k}"]

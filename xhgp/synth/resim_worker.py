@@ -7,8 +7,9 @@ the horizon, converts the futures and sends them back through a pipe, and the pa
 copies the simulation exactly, which SUMO's own state files do not (see resim_bundle.py).
 
 Every frame is rounded as SUMO's FCD output writes it (2 decimals) and converted as the export converts it
-(`body_along_path` for vehicles over their whole recorded path, `smooth_jumps` for pedestrians), so an
-unedited branch reproduces the dataset's annotations.
+(`body_along_path` for vehicles, on the stretch of their path the horizon needs, which gives the same
+result as the whole path; `smooth_jumps` for pedestrians), so an unedited branch reproduces the dataset's
+annotations.
 """
 
 from __future__ import annotations
@@ -39,8 +40,8 @@ _POSITION, _ANGLE, _SPEED, _TYPE = 0x42, 0x43, 0x40, 0x4F
 @dataclass(frozen=True)
 class ResimQuery:
     """Branch the replay after simulation step `step` (the sample's time) and apply `edits` there; the
-    answer holds every agent's future, or those within `radius_m` of `near` at the sample's time (inserted
-    ones always)."""
+    answer holds every agent's future, or those within `radius_m` of `near` at the sample's time (an agent
+    that appears later, an inserted one say: where it first appears)."""
 
     key: str
     step: int
