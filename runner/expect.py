@@ -18,7 +18,7 @@ from dsl.placement import frame_to_focal
 from dsl.selectors import select
 from dsl.source import Source
 from dsl.units import quantity
-from runner.measures import clearance
+from runner.measures import clearance, speed_change_sign
 from runner.results import Diff, ExpectationResult, GroundTruthResult, PredictionSummary
 from xhgp.constants import FRAME_S
 from xhgp.data.scene import Scene
@@ -140,20 +140,12 @@ def _simulated(ev: Evaluation):
     return gt.truth
 
 
-SPEED_SIGN_DEADBAND_MPS = 0.1  # changes smaller than this count as no change (sign 0)
-
-
-def _sign(x: float) -> int:
-    return 0 if abs(x) < SPEED_SIGN_DEADBAND_MPS else (1 if x > 0 else -1)
-
-
 def _pairwise(e: Expectation, d: Diff, ev: Evaluation) -> float:
     if e.quantity == "speed_change_agrees_with_simulation":
         truth = _simulated(ev)
         step = _step(e)
-        return float(
-            _sign(d.mean_speed_change[step]) == _sign(truth.speed[step] - truth.recorded_speed[step])
-        )
+        change = truth.speed[step] - truth.recorded_speed[step]
+        return float(speed_change_sign(d.mean_speed_change[step]) == speed_change_sign(change))
     if e.quantity == "slower_modes":
         return float(d.slower_modes[_step(e)])
     if e.quantity == "mass_moved":

@@ -9,7 +9,8 @@ predictor is scored on the pairs that got a simulated future:
 - corr: Pearson correlation, over samples, of the predicted change of mean speed at 3 s and 6 s
   (counterfactual minus factual prediction, probability-weighted) with the simulated change (simulated minus
   recorded future);
-- sign: the share of samples where the two changes have the same sign (|change| < 0.1 m/s counts as 0);
+- sign: the share of samples where the two changes have the same sign (`speed_change_sign`: |change| under
+  0.1 m/s counts as 0);
 - minADE_k of the factual and of the counterfactual prediction against the simulated future (devkit metric).
 
 The devkit's physics baselines read the recorded history of the focal agent only, so every edit leaves
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections import Counter
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -32,20 +34,18 @@ from dsl.compiler import CompiledVariant, compile_on
 from dsl.errors import ScenarioError
 from dsl.study_file import StudySpec, load_study
 from runner.accuracy import AccuracyScorer
-from runner.ground_truth import SIMULATED, plan
-from runner.measures import mean_speed, mode_speeds
+from runner.ground_truth import SIMULATED, GroundTruth, ground_truths
+from runner.measures import mean_speed, speed_change_sign
 from runner.study import select_samples
 from xhgp.checkpoint import load_checkpoint, resolve_checkpoint
 from xhgp.data.provider import SceneProvider
 from xhgp.errors import UserError
 from xhgp.inference import InferenceInput, Prediction, predict_samples
 from xhgp.synth.resim_bundle import open_bundle
-from xhgp.synth.resimulate import ResimQuery, Resimulator, near_of, sample_step
+from xhgp.synth.resimulate import Resimulator
 
-SIGN_DEADBAND_MPS = 0.1
 STEPS = {"3s": 5, "6s": 11}  # future step index of each reported time
 PREDICTORS = ("XHGP", "ConstantVelocityHeading", "PhysicsOracle")
-KS = (1, 5, 10)
 
 
 @dataclass(frozen=True)
@@ -71,16 +71,11 @@ class FaithfulnessRow:
 
 @dataclass
 class _Pair:
-    """One sample under one variant with its simulated future: per predictor, (factual, cf) modes and probs."""
+    """One sample under one variant with its simulated future, and per predictor its scores against it."""
 
-    true_speed: np.ndarray  # [12] m/s, simulated future
-    recorded_speed: np.ndarray  # [12] m/s
+    truth: GroundTruth
     ade: dict  # {predictor: {(k, "factual"|"counterfactual"): minADE_k}}
     predicted_change: dict  # {predictor: [12] m/s}
-
-
-def _sign(x: np.ndarray) -> np.ndarray:
-    return np.where(np.abs(x) < SIGN_DEADBAND_MPS, 0, np.sign(x))
 
 
 def _corr(a: np.ndarray, b: np.ndarray) -> float:
@@ -115,55 +110,47 @@ def run_faithfulness(
                "PhysicsOracle": PhysicsOracle(6, dataset.extractor.helper)}  # fmt: skip
     tokens = select_samples(spec, provider)
     compiled: list[tuple[str, CompiledVariant]] = []
-    applicable: dict[str, int] = {vid: 0 for vid, _ in spec.variants}
-    missing: dict[str, dict[str, int]] = {vid: {} for vid, _ in spec.variants}
+    applicable: Counter = Counter()
     for token in tqdm(tokens, desc="compile", disable=not progress):
         base = dataset.scene(token)
         for vid, variant in spec.variants:
             try:
-                c = compile_on(variant, base, dataset)
+                compiled.append((vid, compile_on(variant, base, dataset)))
             except ScenarioError:
                 continue  # the edit does not apply to this sample (no leading vehicle, no room, ...)
             applicable[vid] += 1
-            p = plan(c, bundle)
-            if p.source != SIMULATED:
-                missing[vid][p.reason] = missing[vid].get(p.reason, 0) + 1
-                continue
-            compiled.append((vid, c))
-    queries = [ResimQuery(str(i), sample_step(dataset.nusc, c.base.sample_token), plan(c, bundle).edits, near_of(c.base))
-               for i, (_, c) in enumerate(compiled)]  # fmt: skip
+    root = dataset.nusc.dataroot
     with Resimulator(bundle) as resim:
-        answers = resim.run(queries, progress=progress)
-    bases = {c.base.token: c.base for _, c in compiled}
+        truths = ground_truths([c for _, c in compiled], {root: bundle}, {root: resim}, progress=progress)
+    missing: dict[str, Counter] = {vid: Counter() for vid, _ in spec.variants}
+    kept: list[tuple[str, CompiledVariant, GroundTruth]] = []
+    for (vid, c), truth in zip(compiled, truths, strict=True):
+        if truth.source == SIMULATED:
+            kept.append((vid, c, truth))
+        else:
+            missing[vid][truth.reason] += 1
+    bases = {c.base.token: c.base for _, c, _ in kept}
     inputs = [InferenceInput(b) for b in bases.values()] + [
-        InferenceInput(c.scene, c.graph, stream=c.base.token) for _, c in compiled
+        InferenceInput(c.scene, c.graph, stream=c.base.token) for _, c, _ in kept
     ]
     predictions = predict_samples(
         model, inputs, spec.model_seed, spec.samples_per_prediction, progress=progress
     )
     factual: dict[str, Prediction] = dict(zip(bases, predictions[: len(bases)], strict=True))
     pairs: dict[str, list[_Pair]] = {vid: [] for vid, _ in spec.variants}
-    for (vid, c), sim, cf in zip(compiled, answers, predictions[len(bases) :], strict=True):
-        focal = sim.agents.get(bundle.sumo_id(c.base.instance_token) or "")
-        if sim.refused or focal is None or not np.isfinite(focal.xy).all():
-            why = (
-                f"SUMO refused the edit: {sim.refused}"
-                if sim.refused
-                else "the focal agent left the simulation"
-            )
-            missing[vid][why] = missing[vid].get(why, 0) + 1
-            continue
-        truth = c.base.to_local(focal.xy)
+    for (vid, c, truth), cf in zip(kept, predictions[len(bases) :], strict=True):
         f = factual[c.base.token]
         ade, change = {}, {}
         for name in PREDICTORS:
             if name == "XHGP":
                 fm, fp, cm, cp = f.modes, f.probabilities, cf.modes, cf.probabilities
-                fa, ca = scorer.score(c.base, f, truth), scorer.score(c.base, cf, truth)
+                fa, ca = scorer.score(c.base, f, truth.future), scorer.score(c.base, cf, truth.future)
             else:
                 fm, fp = _physics(physics[name], c.base)
                 cm, cp = fm, fp  # the edit does not reach a model of the focal agent's own history
-                ade_1 = float(np.linalg.norm(fm[0] - truth, axis=1).mean())  # one mode: minADE_k is its ADE
+                ade_1 = float(
+                    np.linalg.norm(fm[0] - truth.future, axis=1).mean()
+                )  # one mode: minADE_k is its ADE
                 fa = ca = {"minADE_5": ade_1, "minADE_10": ade_1}
             ade[name] = {
                 (k, side): acc[f"minADE_{k}"]
@@ -173,11 +160,9 @@ def run_faithfulness(
             change[name] = mean_speed(np.asarray(cm, float), np.asarray(cp, float)) - mean_speed(
                 np.asarray(fm, float), np.asarray(fp, float)
             )
-        pairs[vid].append(
-            _Pair(mode_speeds(truth[None])[0], mode_speeds(c.base.focal.future[None])[0], ade, change)
-        )
+        pairs[vid].append(_Pair(truth, ade, change))
     return [
-        _row(vid, name, applicable[vid], pairs[vid], missing[vid])
+        _row(vid, name, applicable[vid], pairs[vid], dict(missing[vid]))
         for vid, _ in spec.variants
         for name in PREDICTORS
     ]
@@ -189,12 +174,14 @@ def _row(vid: str, name: str, applicable: int, pairs: list[_Pair], missing: dict
         return FaithfulnessRow(
             vid, name, applicable, 0, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, missing
         )
-    true = np.stack([p.true_speed - p.recorded_speed for p in pairs])
+    true = np.stack([p.truth.speed - p.truth.recorded_speed for p in pairs])
     pred = np.stack([p.predicted_change[name] for p in pairs])
     scores = {}
     for label, step in STEPS.items():
         scores[f"corr_{label}"] = _corr(pred[:, step], true[:, step])
-        scores[f"sign_{label}"] = float(np.mean(_sign(pred[:, step]) == _sign(true[:, step])))
+        scores[f"sign_{label}"] = float(
+            np.mean(speed_change_sign(pred[:, step]) == speed_change_sign(true[:, step]))
+        )
     mean = {key: float(np.mean([p.ade[name][key] for p in pairs])) for key in pairs[0].ade[name]}
     return FaithfulnessRow(vid, name, applicable, len(pairs), scores["corr_3s"], scores["corr_6s"], scores["sign_3s"],
                            scores["sign_6s"], float(true[:, 11].mean()), float(pred[:, 11].mean()),

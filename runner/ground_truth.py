@@ -146,7 +146,7 @@ def ground_truth(
 
 
 def ground_truths(compiled: list[CompiledVariant], bundles: dict[str, ResimBundle | None],
-                  resimulators: dict[str, Resimulator]) -> list[GroundTruth]:  # fmt: skip
+                  resimulators: dict[str, Resimulator], progress: bool = False) -> list[GroundTruth]:  # fmt: skip
     """Every variant's ground truth; the simulated ones of one dataroot in one batch (one replay).
 
     bundles: {dataroot: its bundle or None}; resimulators: {dataroot: Resimulator}, filled as needed."""
@@ -162,7 +162,7 @@ def ground_truths(compiled: list[CompiledVariant], bundles: dict[str, ResimBundl
         queries = [ResimQuery(str(i), sample_step(compiled[i].dataset.nusc, compiled[i].base.sample_token),
                               plans[i].edits, near_of(compiled[i].base)) for i in indices]  # fmt: skip
         note = resimulators[root].release_note
-        for i, answer in zip(indices, resimulators[root].run(queries), strict=True):
+        for i, answer in zip(indices, resimulators[root].run(queries, progress=progress), strict=True):
             answers[i] = answer
             if note:
                 plans[i] = replace(plans[i], reason=f"{plans[i].reason} ({note})")

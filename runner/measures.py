@@ -23,12 +23,18 @@ from xhgp.inference import Prediction
 STOP_SPEED_MPS = 1.0  # a mode whose mean speed over its last second is below this is "stop"
 TURN_ANGLE_RAD = math.radians(30.0)  # heading change at 6 s beyond this is a turn (left +, right -)
 MANOEUVRES = ("straight", "left", "right", "stop")
+SPEED_SIGN_DEADBAND_MPS = 0.1  # a change of speed smaller than this has sign 0 (no change)
 
 
 def mode_speeds(modes: np.ndarray) -> np.ndarray:
     """[K, 12] m/s: the speed of each mode over each 0.5 s step, from (0, 0) at t = 0."""
     path = np.concatenate([np.zeros((modes.shape[0], 1, 2)), modes], axis=1)
     return np.linalg.norm(np.diff(path, axis=1), axis=-1) / FRAME_S
+
+
+def speed_change_sign(change):
+    """-1, 0 or +1 per element of a speed change (m/s), 0 within SPEED_SIGN_DEADBAND_MPS (scalars too)."""
+    return np.where(np.abs(change) < SPEED_SIGN_DEADBAND_MPS, 0, np.sign(change))
 
 
 def mean_speed(modes: np.ndarray, probabilities: np.ndarray) -> np.ndarray:
