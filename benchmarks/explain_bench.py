@@ -16,9 +16,9 @@ from __future__ import annotations
 import argparse
 import resource
 import statistics
-import time
 
 import torch
+from timing import timed  # benchmarks/timing.py
 from torch_geometric.data import Batch
 
 from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
@@ -29,13 +29,6 @@ from xhgp.explain.gnn_explainer import gnn_explainer_edges
 from xhgp.graph import build_heterograph
 from xhgp.inference import predict_samples
 from xhgp.model.streams import SampleStreams
-
-
-def timed(fn, repeat: int = 1) -> float:
-    start = time.perf_counter()
-    for _ in range(repeat):
-        fn()
-    return (time.perf_counter() - start) / repeat
 
 
 def main() -> None:

@@ -21,6 +21,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from timing import timed  # benchmarks/timing.py
+
 from runner.run import Runner
 from xhgp.inference import InferenceInput, predict_samples
 
@@ -38,14 +40,6 @@ def sweep_file(directory: Path, n: int) -> Path:
     return path
 
 
-def timed(fn, repeats: int) -> float:
-    fn()  # start-up: datasets, maps, off-road rasters, first forward
-    t0 = time.perf_counter()
-    for _ in range(repeats):
-        fn()
-    return (time.perf_counter() - t0) / repeats
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -57,14 +51,14 @@ def main() -> None:
         path = sweep_file(Path(tmp), args.variants)
         for noise in (3, 0):
             runner = Runner.from_checkpoint(noise_seeds=noise)
-            dt = timed(lambda runner=runner: runner.run(path), args.repeats)
+            dt = timed(lambda runner=runner: runner.run(path), args.repeats, warmup=True)
             print(f"cf run, {args.variants} variants, noise seeds {noise}: {dt:.3f} s per file, "
                   f"{args.variants / dt:.0f} variant evaluations/s")  # fmt: skip
         compiled = runner.compile(path)[1]
         inputs = [InferenceInput(c.base) for c in compiled[:1]] + [
             InferenceInput(c.scene, c.graph, c.base.token) for c in compiled
         ]
-        dt = timed(lambda: predict_samples(runner.model, inputs), args.repeats)
+        dt = timed(lambda: predict_samples(runner.model, inputs), args.repeats, warmup=True)
         print(
             f"model alone (predict_samples), {len(inputs)} samples: {dt:.3f} s, {len(inputs) / dt:.0f} samples/s"
         )

@@ -19,6 +19,7 @@ from dataclasses import replace
 
 import torch
 from nuscenes.eval.prediction.splits import get_prediction_challenge_split
+from timing import timed  # benchmarks/timing.py
 from torch_geometric.loader import DataLoader
 
 from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
@@ -51,14 +52,6 @@ def per_graph_sampling(init, lane_batch, num_graphs, dest, prob, samples, max_st
                 break
         out.append(torch.unique(seq, dim=0, return_inverse=True, return_counts=True))
     return out
-
-
-def timed(fn, repeats: int) -> float:
-    fn()
-    t0 = time.perf_counter()
-    for _ in range(repeats):
-        fn()
-    return (time.perf_counter() - t0) / repeats
 
 
 def main() -> None:
@@ -115,7 +108,7 @@ def main() -> None:
                 init, lane_batch, 32, dest, prob, samples, 15, torch.Generator().manual_seed(0)
             )
 
-        ours, theirs = timed(batched, 5), timed(looped, 5)
+        ours, theirs = timed(batched, 5, warmup=True), timed(looped, 5, warmup=True)
         print(f"sample + de-duplicate 32 x {samples} traversals: batched {ours * 1000:.1f} ms, per graph "
               f"{theirs * 1000:.1f} ms, ratio {theirs / ours:.1f}x")  # fmt: skip
     print(f"max RSS: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
