@@ -2,12 +2,13 @@
 
     python benchmarks/explain_bench.py [--samples 12]
 
-- seconds per explanation for attention, GNNExplainer (100 epochs, 3 restarts batched) and Integrated
+- seconds per explanation for attention, GNNExplainer (50 epochs, one copy per size coefficient of
+  its ladder, batched) and Integrated
   Gradients (32 steps), median and max over the samples, next to one `predict_samples` call on the same
   sample (the baseline of this run);
 - what the frozen decoder buys: one GNNExplainer step (masked forward of the target + backward) against one
   full forward of the model on the same graph (sampling, decoding 1000 samples, clustering);
-- GNNExplainer with restarts batched in one forward against the same restarts run one after another;
+- GNNExplainer with the ladder's copies batched in one forward against the same copies run one after another;
 - peak memory (max RSS).
 """
 
@@ -25,7 +26,7 @@ from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 from xhgp.data.cache import load_scenes
 from xhgp.data.dataset import open_nuscenes
 from xhgp.explain import METHODS, FrozenSample, Target, explain_frozen
-from xhgp.explain.gnn_explainer import gnn_explainer_edges
+from xhgp.explain.gnn_explainer import EDGE_SIZES, gnn_explainer_edges
 from xhgp.graph import build_heterograph
 from xhgp.inference import predict_samples
 from xhgp.model.streams import SampleStreams
@@ -61,8 +62,9 @@ def main() -> None:
 
     f = frozen[0]
     target = Target.parse("best", f)
-    replicas = target.replicate(f, 3)
-    weights = {et: torch.full((3 * n,), 0.7, requires_grad=True) for et, n in f.edge_counts.items()}
+    copies = len(EDGE_SIZES)
+    replicas = target.replicate(f, copies)
+    weights = {et: torch.full((copies * n,), 0.7, requires_grad=True) for et, n in f.edge_counts.items()}
 
     def mask_step():
         target.evaluate(f, replicas, weights).sum().backward()
@@ -74,11 +76,11 @@ def main() -> None:
             model(batch, SampleStreams.for_tokens(0, [f.scene.token]))
 
     step, full = timed(mask_step, 20), timed(full_forward, 10)
-    print(f"\none GNNExplainer step (3 restarts, forward + backward) {step * 1e3:.1f} ms; one full forward "
+    print(f"\none GNNExplainer step ({copies} copies, forward + backward) {step * 1e3:.1f} ms; one full forward "
           f"(1 graph, no gradient) {full * 1e3:.1f} ms: ratio {full / step:.1f}")  # fmt: skip
-    batched = timed(lambda: gnn_explainer_edges(f, target, restarts=3))
-    serial = timed(lambda: [gnn_explainer_edges(f, target, restarts=1, seed=s) for s in range(3)])
-    print(f"GNNExplainer, 3 restarts batched {batched:.2f} s vs one after another {serial:.2f} s: "
+    batched = timed(lambda: gnn_explainer_edges(f, target))
+    serial = timed(lambda: [gnn_explainer_edges(f, target, edge_sizes=(c,)) for c in EDGE_SIZES])
+    print(f"GNNExplainer, {copies} copies batched {batched:.2f} s vs one after another {serial:.2f} s: "
           f"{serial / batched:.2f}x")  # fmt: skip
     print(f"peak memory {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
 

@@ -19,6 +19,8 @@ from xhgp.graph import build_heterograph
 from xhgp.graph_schema import EDGE_TYPES, FOCAL_INDEX, P2V
 from xhgp.inference import InferenceInput, predict_samples
 
+pytestmark = pytest.mark.kernel_sensitive  # .ci/run runs these again on the AVX2 kernel path
+
 
 @pytest.fixture(scope="module")
 def planted():

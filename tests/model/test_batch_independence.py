@@ -8,6 +8,8 @@ import pytest
 from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 from xhgp.inference import Prediction, predict_samples
 
+pytestmark = pytest.mark.kernel_sensitive  # .ci/run runs these again on the AVX2 kernel path
+
 
 @pytest.fixture(scope="module")
 def shipped_model():

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 from torch import nn
 
 from xhgp.model.encoders import MaskedGRUEncoder
 from xhgp.model.sampler import sample_traversals, unique_traversals
 from xhgp.model.streams import SampleStreams, categorical
+
+pytestmark = pytest.mark.kernel_sensitive  # .ci/run runs these again on the AVX2 kernel path
 
 
 def test_gru_encoder_skips_masked_steps_including_gaps():

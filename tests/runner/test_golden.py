@@ -17,6 +17,8 @@ from runner.golden import check_golden, write_golden
 from runner.report import report_json, validate_report
 from runner.shipped import shipped_scenarios
 
+pytestmark = pytest.mark.kernel_sensitive  # .ci/run runs these again on the AVX2 kernel path
+
 GOLDEN_DIR = Path(__file__).resolve().parents[1] / "golden"
 SCENARIOS = shipped_scenarios()
 

@@ -2,10 +2,14 @@
 that the masked graph keeps the target (a mode's trajectory, or a route's log-probability), with the
 decoder held fixed (`FrozenSample`), the loss the trajectory distance (ADE) and PyG's size and entropy terms.
 
-Restarts are one optimisation of a batch of copies of the graph (each copy has its own masks; the size and
-entropy terms are sums, so the copies do not interact), and the masks are averaged. PyG's masks multiply the
-messages after the softmax, like `ObjectAttention`'s edge weights. Afterwards every mask is removed from the
-model (its predictions are exactly what they were).
+The restarts are a regularisation path: one copy of the graph per size coefficient of `EDGE_SIZES` (a
+ladder from lenient to strict), optimised together in one batch (each copy has its own masks and its own
+size term, so the copies do not interact), and the masks are averaged. An edge's importance is then about
+the share of the ladder it survives: the edge that carries the effect keeps its mask under the strictest
+coefficient, an edge that helps a little only under the lenient ones. A single coefficient leaves every edge
+above it saturated near 1, and their order to the rounding of the CPU that trained the model
+(docs/explanations.md). PyG's masks multiply the messages after the softmax, like `ObjectAttention`'s edge
+weights. Afterwards every mask is removed from the model (its predictions are exactly what they were).
 """
 
 from __future__ import annotations
@@ -23,24 +27,41 @@ EPOCHS = (
     50  # as good as 100 at lr 0.1 on the demo and the planted model (docs/explanations.md), half the time
 )
 LR = 0.1
-RESTARTS = 3
-EDGE_SIZE = (
-    0.05  # x the sum of the mask, the loss in units of the no-message distance: see docs/explanations.md
-)
+EDGE_SIZES = (0.025, 0.05, 0.1, 0.2, 0.4)  # one copy each; x the sum of its mask, the loss in units of the
+# no-message distance: see docs/explanations.md
 EDGE_ENT = 1.0
+ENTROPY_EPS = 1e-15
 
 
 class TrajectoryGNNExplainer(GNNExplainer):
     """GNNExplainer whose regression loss is the trajectory distance (ADE) or the route log-probability gap,
-    divided by `scale` (that distance when no message flows at all), so that the size coefficient means the
-    same on every sample: an edge stays when it holds more than about `edge_size` of the whole effect."""
+    divided by `scale` (that distance when no message flows at all), so that a size coefficient means the
+    same on every sample: under coefficient c an edge stays when it holds more than about c of the whole
+    effect. Copy r of the batch has its own coefficient `edge_sizes[r]`; the entropy term is PyG's."""
 
-    def __init__(self, target: Target, scale: float, **kwargs) -> None:
+    def __init__(self, target: Target, scale: float, edge_sizes: tuple[float, ...], **kwargs) -> None:
         super().__init__(**kwargs)
         self.target, self.scale = target, scale
+        self.edge_sizes = torch.tensor(edge_sizes)
 
     def _loss_regression(self, y_hat: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         return self.target.distance(y_hat, y).sum() / self.scale
+
+    def _apply_hetero_regularization(self, loss: torch.Tensor) -> torch.Tensor:
+        """Size (per copy, its own coefficient) and entropy terms of every relation's masks [R * E_t], the
+        copies replica-major as `Batch` lays them out."""
+        copies = self.edge_sizes.numel()
+        for edge_type, mask in self.edge_mask.items():
+            hard = self.hard_edge_mask[edge_type]
+            if mask is None or hard is None:
+                continue  # the first epoch: PyG has not yet found which edges reach the output
+            m = mask.sigmoid()
+            size = (m * hard).view(copies, -1).sum(1)
+            loss = loss + (self.edge_sizes * size).sum()
+            kept = m[hard]
+            entropy = -kept * torch.log(kept + ENTROPY_EPS) - (1 - kept) * torch.log(1 - kept + ENTROPY_EPS)
+            loss = loss + self.coeffs["edge_ent"] * entropy.mean()
+        return loss
 
 
 class _Masked(torch.nn.Module):
@@ -75,17 +96,30 @@ def no_message_distance(frozen: FrozenSample, target: Target) -> float:
     return max(float(target.distance(empty, full)[0]), 1e-3)
 
 
-def gnn_explainer_edges(frozen: FrozenSample, target: Target, epochs: int = EPOCHS, lr: float = LR,
-                        restarts: int = RESTARTS, edge_size: float = EDGE_SIZE, seed: int = 0) -> dict[tuple, np.ndarray]:  # fmt: skip
-    """Mask values in [0, 1] per edge type (0 for edges the target does not depend on), averaged over
-    `restarts` copies optimised together."""
+def gnn_explainer_edges(
+    frozen: FrozenSample,
+    target: Target,
+    epochs: int = EPOCHS,
+    lr: float = LR,
+    edge_sizes: tuple[float, ...] = EDGE_SIZES,
+    seed: int = 0,
+) -> dict[tuple, np.ndarray]:
+    """Mask values in [0, 1] per edge type (0 for edges the target does not depend on), averaged over one
+    copy per size coefficient, optimised together."""
+    restarts = len(edge_sizes)
     replicas = target.replicate(frozen, restarts)
     batch = replicas.batch
     edges = {et: batch[et].edge_index for et in EDGE_TYPES if batch[et].edge_index.shape[1] > 0}
     x = {nt: batch[nt].x for nt in batch.node_types}
     wrapper = _Masked(frozen, target, replicas)
-    algorithm = TrajectoryGNNExplainer(target, no_message_distance(frozen, target), epochs=epochs, lr=lr,
-                                       edge_size=edge_size, edge_ent=EDGE_ENT)  # fmt: skip
+    algorithm = TrajectoryGNNExplainer(
+        target,
+        no_message_distance(frozen, target),
+        tuple(edge_sizes),
+        epochs=epochs,
+        lr=lr,
+        edge_ent=EDGE_ENT,
+    )
     explainer = Explainer(wrapper, algorithm, explanation_type="model", edge_mask_type="object", node_mask_type=None,
                           model_config={"mode": "regression", "task_level": "graph", "return_type": "raw"})  # fmt: skip
     try:
