@@ -21,7 +21,7 @@ from dsl.edits.registry import GRAPH_EDITS, SCENE_EDITS
 from dsl.errors import Problem, ScenarioError
 from dsl.expectations import Expectation, parse_expectations
 from dsl.plausibility import check_scene
-from dsl.source import Source
+from dsl.source import Source, path_problem
 from dsl.sweeps import Variant, expand
 from dsl.world import WorldChange, world_change
 from xhgp.data.provider import Dataset, SceneProvider, UnknownToken
@@ -79,6 +79,9 @@ def bind(source: Source, provider: SceneProvider) -> tuple[Scene, Dataset]:
             [source.problem(("scene",), "no base scene", expected="scene: {token: INSTANCE_SAMPLE}")]
         )
     dataroot = spec.get("dataroot")
+    problem = path_problem(source, ("scene", "dataroot"), dataroot)
+    if problem:
+        raise ScenarioError([problem])
     if dataroot is not None and not Path(dataroot).is_absolute():
         dataroot = str((Path(source.file).parent / dataroot).resolve())
     try:
@@ -170,15 +173,26 @@ def compile_on(variant: Variant, base: Scene, dataset: Dataset) -> CompiledVaria
 
 
 def compile_file(path: str | Path, provider: SceneProvider | None = None) -> list[CompiledVariant]:
-    """Every variant of a scenario file, compiled; all problems of all variants in one ScenarioError."""
+    """Every variant of a scenario file, compiled; all problems of all variants in one ScenarioError.
+
+    Once variants fail, a failing variant that adds no new problem stops the compilation: a problem outside
+    the sweep repeats in every variant, and compiling 2,000 of them to say it 2,000 times took a minute. The
+    variants not compiled are counted in a warning; fixing what is shown and checking again shows the rest."""
     provider = provider or SceneProvider()
     source = load_document(path)
+    variants = expand(source)
     compiled, problems = [], []
-    for variant in expand(source):
+    for n, variant in enumerate(variants):
         try:
             compiled.append(compile_variant(variant, provider))
         except ScenarioError as exc:
-            problems += [p for p in exc.problems if p not in problems]
+            new = [p for p in exc.problems if p not in problems]
+            problems += new
+            if not new and n + 1 < len(variants):
+                rest = len(variants) - n - 1
+                problems.append(source.problem(("sweep",), f"{rest} more variant(s) not compiled: they would repeat "
+                                               "the problems above", severity="warning"))  # fmt: skip
+                break
     if problems:
         raise ScenarioError(problems)
     return compiled

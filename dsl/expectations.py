@@ -161,12 +161,13 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
         except UnitError as exc:
             problems.append(source.problem((*path, "at"), str(exc), expected=exc.expected))
         else:
+            steps = round(t / FRAME_S) if 0 < t <= HORIZON_S + 1e-9 else 0
             if not 0 < t <= HORIZON_S + 1e-9:
                 problems.append(source.problem((*path, "at"), "time outside the predicted horizon",
                                                expected=f"0 s < t <= {HORIZON_S:g} s", found=f"{t:g} s"))  # fmt: skip
-            elif abs(t / FRAME_S - round(t / FRAME_S)) > 1e-6:
+            elif steps < 1 or abs(t / FRAME_S - steps) > 1e-6:
                 problems.append(source.problem((*path, "at"), "times lie on the 2 Hz grid", expected="a multiple of 0.5 s",
-                                               found=f"{t:g} s", suggestion=f"{round(t / FRAME_S) * FRAME_S:g} s"))  # fmt: skip
+                                               found=f"{t:g} s", suggestion=f"{max(steps, 1) * FRAME_S:g} s"))  # fmt: skip
             args["at"] = round(t / FRAME_S) * FRAME_S
     if q in K_VALUES:
         k = item.get("k", K_VALUES[q][0])
@@ -178,6 +179,15 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
     for key in ("lanes", "agents", "ending", "manoeuvre"):
         if key in item:
             args[key] = item[key]
+    near = item.get("lanes", {}).get("near") if isinstance(item.get("lanes"), dict) else None
+    if isinstance(near, dict):
+        for key in ("x", "y", "distance"):
+            try:
+                quantity(near.get(key), "length")
+            except UnitError as exc:
+                problems.append(
+                    source.problem((*path, "lanes", "near", key), str(exc), expected=exc.expected)
+                )
     if "min_probability" in item:
         try:
             args["min_probability"] = quantity(item["min_probability"], "fraction")

@@ -7,6 +7,7 @@ The document is composed into PyYAML nodes (safe constructors only) and converte
 from __future__ import annotations
 
 import re
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -209,18 +210,45 @@ def parse_yaml(text: str, file: str = "<string>") -> Source:
 
 
 def load_source(path: str | Path) -> Source:
-    """Read and parse a scenario file; a missing or unreadable file is one clear error."""
+    """Read and parse a scenario file; a missing, unreadable, oversized or undecodable file, or one that is
+    not a regular file (a device such as /dev/zero, a FIFO, a folder), is one clear error."""
     path = Path(path)
+    limit = MAX_BYTES * 4  # UTF-8 takes at most 4 bytes a character
     try:
-        if path.is_file() and path.stat().st_size > MAX_BYTES * 4:
-            raise ScenarioError([Problem(str(path), 0, 0, (), f"the file is {path.stat().st_size} bytes; a scenario file "
-                                         f"has at most {MAX_BYTES} characters")])  # fmt: skip
-        text = path.read_text(encoding="utf-8")
+        kind = _not_regular(path.stat().st_mode)
+        if kind:
+            raise ScenarioError([Problem(str(path), 0, 0, (), f"not a regular file ({kind})",
+                                         expected="a YAML scenario file")])  # fmt: skip
+        with open(path, "rb") as f:
+            raw = f.read(limit + 1)  # never more than the limit, whatever the file claims its size is
     except FileNotFoundError:
         raise ScenarioError([Problem(str(path), 0, 0, (), "file not found")]) from None
-    except (
-        OSError,
-        ValueError,
-    ) as exc:  # a directory, no permission, a symlink loop, NUL in the name, not UTF-8
+    except (OSError, ValueError) as exc:  # no permission, a symlink loop, NUL in the name
         raise ScenarioError([Problem(str(path), 0, 0, (), f"cannot read the file ({exc})")]) from None
+    if len(raw) > limit:
+        raise ScenarioError([Problem(str(path), 0, 0, (), f"the file has more than {limit} bytes; a scenario file "
+                                     f"has at most {MAX_BYTES} characters")])  # fmt: skip
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        column = exc.start - (raw.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise ScenarioError([Problem(str(path), line, column, (), f"byte 0x{raw[exc.start]:02x} is not UTF-8",
+                                     expected="a file saved as UTF-8")]) from None  # fmt: skip
     return parse_yaml(text, str(path))
+
+
+def _not_regular(mode: int) -> str:
+    """What a file that is not a regular file is ('' for a regular one)."""
+    if stat.S_ISREG(mode):
+        return ""
+    kinds = [(stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+             (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket")]  # fmt: skip
+    return next((name for test, name in kinds if test(mode)), "not a regular file")
+
+
+def path_problem(source: Source, path: Path_, value: object) -> Problem | None:
+    """A file or folder name given in a document that no operating system accepts (a NUL byte in it)."""
+    if isinstance(value, str) and "\0" in value:
+        return source.problem(path, "a path cannot hold a NUL byte", found=repr(value)[:80])
+    return None

@@ -16,8 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from dsl.compose import load_document
-from dsl.errors import ScenarioError
-from dsl.source import Source, load_source
+from dsl.errors import Problem, ScenarioError
+from dsl.expectations import parse_expectations
+from dsl.source import Source, load_source, path_problem
 from dsl.sweeps import Variant, expand
 from dsl.units import UnitError, quantity
 from dsl.validate import validate
@@ -115,6 +116,23 @@ def _sub_source(source: Source, prefix: tuple, data: dict) -> Source:
     return Source(source.file, data, positions)
 
 
+def _file_problem(source: Source, path: tuple, name: str, here: Path) -> Problem | None:
+    """A scenario `file:` that cannot be opened, located at the study's line that names it."""
+    problem = path_problem(source, path, name)
+    if problem:
+        return problem
+    target = here / name
+    try:
+        if target.is_file():
+            return None
+        what = "no such file" if not target.exists() else "not a regular file"
+    except (OSError, ValueError) as exc:
+        what = f"cannot read it ({exc})"
+    return source.problem(
+        path, f"scenario file {name!r}: {what}", expected="a scenario file, relative to the study file"
+    )
+
+
 def load_study(path: str | Path) -> StudySpec:
     """Read, validate and expand a study file; every problem of the file and its scenarios at once."""
     path = Path(path)
@@ -131,6 +149,10 @@ def load_study(path: str | Path) -> StudySpec:
             continue
         try:
             if isinstance(item.get("file"), str):
+                missing = _file_problem(source, ("scenarios", i, "file"), item["file"], here)
+                if missing:
+                    problems.append(missing)
+                    continue
                 doc = load_document(here / item["file"])
             elif isinstance(item.get("scenario"), dict):
                 if "scene" in item["scenario"]:
@@ -145,6 +167,9 @@ def load_study(path: str | Path) -> StudySpec:
             else:
                 continue
             variants = tuple(expand(doc))
+            found = list(dict.fromkeys(p for v in variants for p in parse_expectations(v.source)[1]))
+            if found:
+                raise ScenarioError(found)
         except ScenarioError as exc:
             problems += exc.problems
             continue
@@ -174,6 +199,13 @@ def load_study(path: str | Path) -> StudySpec:
     except UnitError as exc:
         problems.append(source.problem(("bootstrap", "confidence"), str(exc), expected=exc.expected))
         confidence = 0.95
+    for where, value in (
+        (("samples", "dataroot"), samples.get("dataroot")),
+        (("checkpoint",), data.get("checkpoint")),
+    ):
+        problem = path_problem(source, where, value)
+        if problem:
+            problems.append(problem)
     if problems:
         raise ScenarioError(problems)
     dataroot = samples.get("dataroot")

@@ -12,7 +12,9 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import re
+import sys
 import zlib
 from dataclasses import dataclass
 
@@ -58,6 +60,13 @@ def _axis_problems(name: str, axis, source: Source) -> list[Problem]:
     if "uniform" in axis and axis["uniform"]["low"] > axis["uniform"]["high"]:
         return [source.problem((*path, "uniform"), "low is above high", found=f"low {axis['uniform']['low']}, "
                                f"high {axis['uniform']['high']}")]  # fmt: skip
+    if "uniform" in axis and not math.isfinite(axis["uniform"]["high"] - axis["uniform"]["low"]):
+        return [source.problem((*path, "uniform"), "the interval is too wide to draw from (high - low overflows)",
+                               found=f"low {axis['uniform']['low']}, high {axis['uniform']['high']}",
+                               expected=f"high - low below {sys.float_info.max:.3g}")]  # fmt: skip
+    if "normal" in axis and not math.isfinite(abs(axis["normal"]["mean"]) + 40 * axis["normal"]["std"]):
+        return [source.problem((*path, "normal"), "mean and std are too large to draw from (a draw overflows)",
+                               found=f"mean {axis['normal']['mean']}, std {axis['normal']['std']}")]  # fmt: skip
     if "normal" in axis and axis["normal"]["std"] < 0:
         return [
             source.problem((*path, "normal", "std"), "std must be >= 0", found=str(axis["normal"]["std"]))

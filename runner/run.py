@@ -20,6 +20,7 @@ from dsl.compose import load_document
 from dsl.errors import ScenarioError
 from dsl.sweeps import Variant, expand
 from runner.accuracy import AccuracyScorer
+from runner.defaults import DEFAULT_NOISE_SEEDS, MAX_NOISE_SEEDS
 from runner.diff import agent_clearances, diff, identical, noise_spread, summarize
 from runner.expect import Evaluation, Side, evaluate
 from runner.explanations import explanation_diff
@@ -34,8 +35,6 @@ from xhgp.graph import build_heterograph
 from xhgp.inference import InferenceInput, Prediction, predict_samples
 from xhgp.model.xhgp import XHGP
 from xhgp.synth.resim_bundle import ResimBundle, open_bundle
-
-DEFAULT_NOISE_SEEDS = 3
 
 
 @dataclass
@@ -63,6 +62,10 @@ class Runner:
     _bundles: dict[str, ResimBundle | None] = field(default_factory=dict, repr=False)
     _resimulators: dict = field(default_factory=dict, repr=False)  # dataroot -> Resimulator, kept across runs
     _digest: str | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.noise_seeds <= MAX_NOISE_SEEDS:
+            raise UserError(f"noise seeds: {self.noise_seeds}; give 0 to {MAX_NOISE_SEEDS}")
 
     @classmethod
     def from_checkpoint(cls, checkpoint: Path | None = None, **kwargs) -> Runner:

@@ -20,7 +20,8 @@ from tqdm import tqdm
 from dsl.study_file import StudySpec, load_study
 from runner.aggregate import FACTUAL, VariantStats, aggregate
 from runner.executors import make_executor
-from runner.store import ResultRow, ResultStore
+from runner.output_folder import FolderLock, check_writable
+from runner.store import ResultRow, ResultStore, StoreIntegrity
 from runner.study_worker import WorkerArgs
 from xhgp.checkpoint import resolve_checkpoint
 from xhgp.data.demo import file_digest
@@ -28,7 +29,7 @@ from xhgp.data.provider import SceneProvider
 from xhgp.errors import UserError
 
 STUDY_CODE_VERSION = 1  # bump when what a worker computes for a (sample, variant) changes
-WRITE_EVERY_S = 5.0
+WRITE_EVERY_S = 5.0  # the pending rows go to the store at least this often, whatever `commit_every` says
 WRITE_EVERY_SAMPLES = 16
 
 
@@ -46,6 +47,7 @@ class StudyResult:
     factual: VariantStats
     variants: tuple[VariantStats, ...]
     seconds: float
+    integrity: StoreIntegrity  # what the store found damaged and had recomputed (empty when all was well)
 
     @property
     def failed_rows(self) -> list[ResultRow]:
@@ -82,20 +84,41 @@ def select_samples(spec: StudySpec, provider: SceneProvider) -> list[str]:
 
 def run_study(path: str | Path, out: Path | None = None, workers: int = 1, executor: str = "local",
               address: str | None = None, progress: bool = True, commit_every: int = WRITE_EVERY_SAMPLES) -> StudyResult:  # fmt: skip
-    """Run (or resume) a study; `commit_every` samples' rows go to the store in one transaction."""
+    """Run (or resume) a study; `commit_every` samples' rows go to the store in one transaction (sooner when
+    WRITE_EVERY_S pass). Another process working in `out` is waited for (`FolderLock`), and what it stored
+    is reused. Damaged rows in the store are dropped and computed again (`StudyResult.integrity`)."""
     start = time.perf_counter()
     spec = load_study(path)
     out = Path(out) if out is not None else Path("outputs/studies") / spec.name
     checkpoint = resolve_checkpoint(Path(spec.checkpoint) if spec.checkpoint else None)
     if not checkpoint.is_file():
         raise UserError(f"{spec.file}: checkpoint {checkpoint} not found")
+    check_writable(out, "the study")
     key = spec.settings_key(file_digest(checkpoint), STUDY_CODE_VERSION)
     provider = SceneProvider()
     tokens = select_samples(spec, provider)
     if not tokens:
         raise UserError(f"{spec.file}: no sample of split {spec.samples.split} passes the study's filters")
-    store = ResultStore(out / "results.sqlite")
+    with FolderLock(out, f"cf study {spec.name}"):
+        store = ResultStore(out / "results.sqlite")
+        try:
+            rows, todo = _evaluate(spec, store, key, tokens, checkpoint, executor, workers, address, progress,
+                                   commit_every)  # fmt: skip
+        finally:
+            store.close()
+    seed = zlib.crc32(spec.name.encode())
+    variant_ids = [vid for vid, _ in spec.variants]
+    factual, stats = aggregate(rows, variant_ids, spec.aggregates, spec.resamples, spec.confidence, seed)
+    return StudyResult(spec, key, out / "results.sqlite", tuple(tokens), len(todo), len(tokens) - len(todo),
+                       tuple(rows), factual, tuple(stats), time.perf_counter() - start, store.integrity)  # fmt: skip
+
+
+def _evaluate(spec: StudySpec, store: ResultStore, key: str, tokens: list[str], checkpoint: Path, executor: str,
+              workers: int, address: str | None, progress: bool, commit_every: int) -> tuple[list[ResultRow], list[str]]:  # fmt: skip
+    """Every (sample, variant) row the store lacks, computed and written; returns (the study's rows, the
+    samples computed now)."""
     store.register(key, spec.name, spec.settings)
+    store.verify(key)
     variant_ids = [vid for vid, _ in spec.variants]
     done = store.done_samples(key, len(variant_ids)) & set(tokens)
     todo = [t for t in tokens if t not in done]
@@ -103,25 +126,23 @@ def run_study(path: str | Path, out: Path | None = None, workers: int = 1, execu
     bar = tqdm(total=len(tokens), initial=len(tokens) - len(todo), desc=f"study {spec.name}", unit="sample",
                disable=not progress)  # fmt: skip
     pending: list[ResultRow] = []
+    failed = 0
     last_write = time.perf_counter()
     for rows in runner.run(WorkerArgs(str(Path(spec.file).resolve()), str(checkpoint)), todo):
         pending += rows
+        failed += sum(r.status != "ok" for r in rows)
         bar.update()
-        bar.set_postfix(failed=sum(r.status != "ok" for r in pending))
+        bar.set_postfix(failed=failed)
         if (
-            len(pending) >= WRITE_EVERY_SAMPLES * (1 + len(variant_ids))
+            len(pending) >= commit_every * (1 + len(variant_ids))
             or time.perf_counter() - last_write > WRITE_EVERY_S
         ):
             store.write(key, pending)
             pending, last_write = [], time.perf_counter()
     store.write(key, pending)
     bar.close()
-    rows = [r for r in store.rows(key) if r.sample in set(tokens)]
-    store.close()
-    seed = zlib.crc32(spec.name.encode())
-    factual, stats = aggregate(rows, variant_ids, spec.aggregates, spec.resamples, spec.confidence, seed)
-    return StudyResult(spec, key, out / "results.sqlite", tuple(tokens), len(todo), len(tokens) - len(todo),
-                       tuple(rows), factual, tuple(stats), time.perf_counter() - start)  # fmt: skip
+    wanted = set(tokens)
+    return [r for r in store.rows(key) if r.sample in wanted], todo
 
 
 def variant_labels(spec: StudySpec) -> dict[str, tuple[str, str, dict]]:

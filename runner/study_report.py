@@ -189,6 +189,9 @@ def study_markdown(result: StudyResult, figure: Path | None, affected: list[tupl
              f"{result.reused} from the store `{result.store.name}`); study key `{result.key}`",
              "- scenarios: " + ", ".join(f"{s.name} ({len(s.variants)} variants)" for s in spec.scenarios),
              f"- failed (sample, variant) pairs: {len(failed)}", ""]  # fmt: skip
+    damage = result.integrity.lines()
+    if damage:
+        lines += ["## Store integrity", "", *[f"- {line}" for line in damage], ""]
     if failed:
         reasons: dict[str, int] = {}
         for r in failed:

@@ -160,6 +160,39 @@ def mutate_text(text: str, rng: random.Random) -> str:
     return text.replace("name: ", "name: \u202e\ufeff漢字", 1)
 
 
+TIMES = ["1e-7 s", "0.25 s", "0 s", "-1 s", "6.5 s", "1e308 s", "3 m", "3", 3, 0.5, "nan s", "3 s", "6 s"]
+LENGTHS = ["5 s", "10 m", "1e400 m", "-3 m", "inf m", "10 km/h", 10, "x", None, [], "1e308 km"]
+PATHS = ["/dev/zero", "/dev/null", "/proc/self/mem", "/tmp", "nul\x00byte", "", "../" * 40, "missing.yaml",
+         "x" * 5000, "/", "é漢字.yaml"]  # fmt: skip
+
+
+def mutate_expectation(doc: dict, rng: random.Random) -> dict:
+    """A unit or time of one expectation replaced: `at`, `lanes.near` and thresholds."""
+    doc = copy.deepcopy(doc)
+    items = doc.get("expect") if isinstance(doc.get("expect"), list) else None
+    if not items:
+        doc["expect"] = items = [{"quantity": "route_probability", "lanes": {"near": {"x": 0, "y": 10, "distance": 5}},
+                                  "of": "change", "below": 0.5}]  # fmt: skip
+    item = rng.choice(items)
+    if not isinstance(item, dict):
+        return doc
+    kind = rng.choice(["at", "near", "threshold"])
+    if kind == "at":
+        item["at"] = rng.choice(TIMES)
+    elif kind == "near":
+        item["lanes"] = {
+            "near": {"x": rng.choice(LENGTHS), "y": rng.choice(LENGTHS), "distance": rng.choice(LENGTHS)}
+        }
+    else:
+        key = rng.choice(["below", "above", "at_most", "at_least", "between"])
+        for k in ("below", "above", "at_most", "at_least", "between"):
+            item.pop(k, None)
+        item[key] = (
+            [rng.choice(LENGTHS), rng.choice(LENGTHS)] if key == "between" else rng.choice(LENGTHS + TIMES)
+        )
+    return doc
+
+
 def make_inputs(count: int, seed: int) -> list[str]:
     """`count` fuzz inputs (YAML text), the same for the same seed."""
     rng = random.Random(seed)
@@ -167,8 +200,11 @@ def make_inputs(count: int, seed: int) -> list[str]:
     out = []
     for _ in range(count):
         doc = rng.choice(bases)
-        if rng.random() < 0.65:
+        draw = rng.random()
+        if draw < 0.55:
             out.append(_dump(mutate_document(doc, rng)))
+        elif draw < 0.7:
+            out.append(_dump(mutate_expectation(doc, rng)))
         else:
             out.append(mutate_text(_dump(doc), rng))
     return out
@@ -220,14 +256,45 @@ def study_documents() -> list[dict]:
     return [yaml.safe_load(p.read_text()) for p in sorted((ROOT / "scenarios" / "studies").glob("*.yaml"))]
 
 
+def mutate_study(doc: dict, rng: random.Random) -> dict:
+    """Study-specific mutations: a scenario's `file:` (devices, folders, NUL bytes, missing files), its
+    inline scenario's expectations, and `samples:` / `checkpoint:`."""
+    doc = copy.deepcopy(doc)
+    kind = rng.choice(["file", "file", "inline", "samples", "checkpoint"])
+    scenarios = doc.get("scenarios") if isinstance(doc.get("scenarios"), list) else []
+    if kind == "file" and scenarios and isinstance(scenarios[0], dict):
+        item = rng.choice([s for s in scenarios if isinstance(s, dict)])
+        item.pop("scenario", None)
+        item["file"] = rng.choice([*PATHS, *JUNK[:8]])
+    elif kind == "inline" and scenarios and isinstance(scenarios[0], dict):
+        item = rng.choice([s for s in scenarios if isinstance(s, dict)])
+        item.pop("file", None)
+        item["scenario"] = {k: v for k, v in mutate_expectation({"edits": [{"op": "lane_recall", "recall": 0.5}]},
+                                                                rng).items()}  # fmt: skip
+    elif kind == "samples" and isinstance(doc.get("samples"), dict):
+        key = rng.choice(
+            ["dataroot", "split", "tokens", "min_speed", "max_speed", "every", "limit", "category"]
+        )
+        doc["samples"][key] = rng.choice([*PATHS, *JUNK, *LENGTHS])
+    else:
+        doc["checkpoint"] = rng.choice([*PATHS, *JUNK[:8]])
+    return doc
+
+
 def make_study_inputs(count: int, seed: int) -> list[str]:
-    """Mutated study files (the same mutations as scenario files)."""
+    """Mutated study files (the scenario files' mutations, and study-specific ones)."""
     rng = random.Random(seed)
     bases = study_documents()
     out = []
     for _ in range(count):
         doc = rng.choice(bases)
-        out.append(_dump(mutate_document(doc, rng)) if rng.random() < 0.7 else mutate_text(_dump(doc), rng))
+        draw = rng.random()
+        if draw < 0.45:
+            out.append(_dump(mutate_document(doc, rng)))
+        elif draw < 0.8:
+            out.append(_dump(mutate_study(doc, rng)))
+        else:
+            out.append(mutate_text(_dump(doc), rng))
     return out
 
 
@@ -238,6 +305,9 @@ def check_study_input(text: str, directory: Path, stats: FuzzStats) -> None:
     path = directory / "study.yaml"
     path.write_text(text, encoding="utf-8", errors="surrogatepass")
     stats.inputs += 1
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, TIME_LIMIT_S)
+    t0 = time.perf_counter()
     try:
         load_study(path)
         stats.compiled += 1
@@ -246,5 +316,13 @@ def check_study_input(text: str, directory: Path, stats: FuzzStats) -> None:
             stats.reported += 1
         else:
             stats.escaped.append((text, "a ScenarioError without located problems"))
+    except _Timeout:
+        stats.escaped.append((text, f"more than {TIME_LIMIT_S:g} s"))
     except Exception as exc:
         stats.escaped.append((text, f"{type(exc).__name__}: {str(exc)[:200]}"))
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+    elapsed = time.perf_counter() - t0
+    if elapsed > stats.slowest_s:
+        stats.slowest_s, stats.slowest_input = elapsed, text[:200]

@@ -96,3 +96,39 @@ def test_fuzzed_study_files_load_or_are_reported(tmp_path):
     print(_report(stats))
     assert stats.compiled > 0 and stats.reported > 0
     assert stats.escaped == [], _report(stats)
+
+
+STUDY_CORPUS = CORPUS / "studies"
+
+
+@pytest.mark.parametrize("path", sorted(STUDY_CORPUS.glob("*.yaml")), ids=lambda p: p.stem)
+def test_the_saved_corpus_of_study_files_is_reported_with_a_location(path, tmp_path):
+    from tests.dsl.fuzzing import check_study_input
+
+    stats = FuzzStats()
+    check_study_input(path.read_text(), tmp_path, stats)
+    assert stats.escaped == [] and stats.reported == 1, _report(stats)
+
+
+def test_a_study_names_the_line_of_a_scenario_file_it_cannot_open():
+    from dsl.study_file import load_study
+
+    for name, what in [
+        ("001-scenario-file-missing", "no such file"),
+        ("000-scenario-file-is-a-device", "not a regular file"),
+    ]:
+        with pytest.raises(ScenarioError) as exc:
+            load_study(STUDY_CORPUS / f"{name}.yaml")
+        (problem,) = exc.value.problems
+        assert problem.file.endswith(f"{name}.yaml") and (problem.line, problem.column) == (5, 13)
+        assert what in problem.message and problem.path == ("scenarios", 0, "file")
+
+
+def test_cf_check_of_a_device_exits_2_with_one_line(demo_cache):
+    from tests.test_cli import _run
+
+    proc = _run(["cf", "check", "/dev/zero"], demo_cache)
+    assert (
+        proc.returncode == 2
+        and "/dev/zero: error: (document): not a regular file (a character device)" in proc.stderr
+    )

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+import os
+from pathlib import Path
 
 import jsonschema
 import pytest
 
 from dsl.errors import ScenarioError
-from dsl.source import load_source, parse_yaml
+from dsl.source import MAX_BYTES, load_source, parse_yaml
 from dsl.units import UnitError, quantity
 from dsl.validate import schema, validate
 
@@ -46,6 +48,50 @@ def test_syntax_error_and_duplicate_keys_are_located():
 def test_missing_file_is_one_clear_problem(tmp_path):
     with pytest.raises(ScenarioError, match="file not found"):
         load_source(tmp_path / "absent.yaml")
+
+
+@pytest.mark.parametrize("kind", ["a character device", "a FIFO", "a folder"])
+def test_what_is_not_a_regular_file_is_refused_before_it_is_read(tmp_path, kind):
+    if kind == "a character device":
+        path = Path("/dev/zero")  # endless: reading it whole took all memory
+    elif kind == "a FIFO":
+        path = tmp_path / "pipe.yaml"
+        os.mkfifo(path)  # opening it for reading blocked forever
+    else:
+        path = tmp_path
+    with pytest.raises(ScenarioError, match=f"not a regular file \\({kind}\\)"):
+        load_source(path)
+
+
+def test_a_file_larger_than_the_limit_is_refused_without_reading_it_all(tmp_path):
+    path = tmp_path / "big.yaml"
+    path.write_bytes(b"a: 1\n" * (MAX_BYTES + 1))
+    with pytest.raises(ScenarioError, match="has more than"):
+        load_source(path)
+
+
+def test_a_byte_that_is_not_utf8_is_located_at_its_line_and_column(tmp_path):
+    path = tmp_path / "latin1.yaml"
+    path.write_bytes(b"version: 1\nname: x\ndescription: caf\xe9\n")
+    with pytest.raises(ScenarioError) as exc:
+        load_source(path)
+    (problem,) = exc.value.problems
+    assert (problem.line, problem.column) == (3, 17) and "0xe9 is not UTF-8" in problem.message
+
+
+def test_a_problem_outside_the_sweep_is_not_compiled_two_thousand_times(demo_cache, monkeypatch):
+    import dsl.compiler
+    from tests.dsl.fuzzing import CORPUS
+
+    calls = []
+    original = dsl.compiler.compile_variant
+    monkeypatch.setattr(dsl.compiler, "compile_variant", lambda v, p: (calls.append(v.id), original(v, p))[1])
+    with pytest.raises(ScenarioError) as exc:
+        dsl.compiler.compile_file(
+            CORPUS / "034-the-same-error-in-2000-variants.yaml", dsl.compiler.SceneProvider()
+        )
+    assert len(calls) == 2  # the first failing variant, and the second that only repeats it
+    assert "no agent 'nobody'" in str(exc.value) and "1998 more variant(s) not compiled" in str(exc.value)
 
 
 def test_every_problem_is_reported_at_once_with_suggestions():

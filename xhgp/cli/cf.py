@@ -8,7 +8,8 @@ import sys
 import textwrap
 from pathlib import Path
 
-from xhgp.cli.common import add_checkpoint_arg, add_data_args, add_out_arg, positive_int
+from runner.defaults import DEFAULT_NOISE_SEEDS, MAX_NOISE_SEEDS
+from xhgp.cli.common import add_checkpoint_arg, add_data_args, add_out_arg, bounded_int, positive_int
 from xhgp.errors import UserError
 
 RUN_EPILOG = """\
@@ -66,8 +67,9 @@ def register(sub) -> None:
     )
     p.add_argument("--seed", type=positive_int, default=None,
                    help="run seed of the model's sampling (default: each file's model_seed, else 0)")  # fmt: skip
-    p.add_argument("--noise-seeds", type=positive_int, default=3,
-                   help="other seeds the factual sample is predicted at, for the noise floor (default 3)")  # fmt: skip
+    p.add_argument("--noise-seeds", type=bounded_int(0, MAX_NOISE_SEEDS), default=DEFAULT_NOISE_SEEDS,
+                   help=f"other seeds the factual sample is predicted at, for the noise floor (default "
+                   f"{DEFAULT_NOISE_SEEDS}, at most {MAX_NOISE_SEEDS})")  # fmt: skip
     p.add_argument("--samples", type=positive_int, default=None,
                    help="trajectories sampled per prediction (default: the model's, 1000)")  # fmt: skip
     p.add_argument(
@@ -144,9 +146,11 @@ def register(sub) -> None:
 def cmd_cf_faithfulness(args: argparse.Namespace) -> int:
     from dsl.study_file import load_study
     from runner.faithfulness import faithfulness_markdown, run_faithfulness, write_faithfulness
+    from runner.output_folder import check_writable
 
-    rows = run_faithfulness(args.file, args.checkpoint, progress=not args.quiet)
     out = args.out or Path("outputs/studies") / load_study(args.file).name
+    check_writable(out, "the faithfulness tables")
+    rows = run_faithfulness(args.file, args.checkpoint, progress=not args.quiet)
     written = write_faithfulness(rows, out)
     print(faithfulness_markdown(rows), end="")
     print(f"wrote {written} and faithfulness.json")
@@ -154,14 +158,18 @@ def cmd_cf_faithfulness(args: argparse.Namespace) -> int:
 
 
 def cmd_cf_study(args: argparse.Namespace) -> int:
+    from dsl.study_file import load_study
+    from runner.output_folder import FolderLock
     from runner.study import run_study
     from runner.study_report import compact_summary, write_study
 
-    result = run_study(
-        args.file, args.out, args.workers, args.executor, args.address, progress=not args.quiet
-    )
-    out = args.out or Path("outputs/studies") / result.spec.name
-    written = write_study(result, out, export=args.export, figures=args.figures)
+    out = args.out or Path("outputs/studies") / load_study(args.file).name
+    with FolderLock(out, "cf study"):  # held over the computation and the writing of the report
+        result = run_study(args.file, out, args.workers, args.executor, args.address, progress=not args.quiet,
+                           commit_every=args.commit_every)  # fmt: skip
+        written = write_study(result, out, export=args.export, figures=args.figures)
+    for line in result.integrity.lines():
+        print(f"store: {line}", file=sys.stderr)
     print(compact_summary(result), end="")
     print(f"{len(result.tokens)} samples ({result.evaluated} evaluated, {result.reused} reused), "
           f"{len(result.failed_rows)} failed pairs, {result.seconds:.1f} s; wrote {written['report']}")  # fmt: skip
@@ -226,10 +234,12 @@ def cmd_cf_show(args: argparse.Namespace) -> int:
 
 def cmd_cf_run(args: argparse.Namespace) -> int:
     from dsl.compiler import SceneProvider
+    from runner.output_folder import check_writable
     from runner.run import Runner
 
     if args.update and args.golden is None:
         raise UserError("--update needs --golden DIR (the directory of the golden reports)")
+    check_writable(args.out, "the reports")  # before the model is loaded
     runner = Runner.from_checkpoint(args.checkpoint, provider=SceneProvider(args.dataroot, args.version),
                                     noise_seeds=args.noise_seeds, samples=args.samples, seed=args.seed,
                                     keep_going=args.keep_going, explain=args.explain,
@@ -243,10 +253,14 @@ def run_files(files, out: Path, runner=None, provider=None, fmt: str = "text", f
     """Run every file, then write its outputs; a bad file stops everything before anything is written."""
     from dsl.errors import ScenarioError
     from runner.golden import check_golden, write_golden
+    from runner.output_folder import check_writable
     from runner.outputs import write_outputs
     from runner.report import markdown_summary, text_summary
     from runner.run import Runner
 
+    check_writable(out, "the reports")
+    if golden is not None and update:
+        check_writable(golden, "the goldens")
     runner = runner or Runner.from_checkpoint(provider=provider)
     results, problems = [], []
     for path in files:

@@ -18,6 +18,18 @@ def positive_int(text: str) -> int:
     return value
 
 
+def bounded_int(low: int, high: int):
+    """An argparse type: a whole number from `low` to `high`."""
+
+    def parse(text: str) -> int:
+        value = positive_int(text)
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"expected a number from {low} to {high}, got {value}")
+        return value
+
+    return parse
+
+
 def add_data_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dataroot", default=None,
                    help="nuScenes-format dataroot (real nuScenes or `xhgp synth` output); default: the demo town")  # fmt: skip

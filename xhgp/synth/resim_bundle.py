@@ -78,6 +78,9 @@ def open_bundle(dataroot: Path | str) -> ResimBundle | None:
 
     A folder that is there but unreadable is a UserError naming the file."""
     folder = Path(dataroot) / RESIM_DIR
+    if folder.exists() and not folder.is_dir():
+        raise UserError(f"{folder} is a file, not the re-simulation folder `xhgp synth` writes: move it away, or "
+                        "rebuild the dataroot with `xhgp synth`")  # fmt: skip
     if not folder.is_dir():
         return None
     missing = [
@@ -88,8 +91,11 @@ def open_bundle(dataroot: Path | str) -> ResimBundle | None:
     try:
         settings = json.loads((folder / "simulation.json").read_text())
         agents = json.loads((folder / "agents.json").read_text())
-        if settings.get("format") != FORMAT or not isinstance(agents, dict):
-            raise ValueError(f"format {settings.get('format')!r}, expected {FORMAT}")
+        for name, value in (("simulation.json", settings), ("agents.json", agents)):
+            if not isinstance(value, dict):
+                raise ValueError(f"{name} holds a JSON {type(value).__name__}, expected an object")
+        if settings.get("format") != FORMAT:
+            raise ValueError(f"simulation.json has format {settings.get('format')!r}, expected {FORMAT}")
         return ResimBundle(folder, int(settings["seed"]), str(settings.get("sumo_release", "unknown")),
                            {str(k): str(v) for k, v in agents.items()})  # fmt: skip
     except (ValueError, KeyError, TypeError) as exc:

@@ -1,0 +1,6 @@
+version: 1
+name: corpus
+scene: {token: ea9a9914e4e0efb8c1271f6f34121266_04f4487d336a5b846613d8458dc5e9f5}
+sweep: {p: {uniform: {low: -1e308, high: 1e308}, samples: 1}}
+edits:
+- {op: lane_recall, recall: '${p}'}
