@@ -133,6 +133,24 @@ def _file_problem(source: Source, path: tuple, name: str, here: Path) -> Problem
     )
 
 
+def _load_scenario_file(source: Source, path: tuple, target: Path) -> Source:
+    """A study's scenario file; a problem of the file as a whole (unreadable, too big) is located at the
+    study's line that names it."""
+    try:
+        return load_document(target)
+    except ScenarioError as exc:
+        raise ScenarioError(
+            [
+                source.problem(
+                    path, f"scenario file {str(target)!r}: {p.message}", expected=p.expected, found=p.found
+                )
+                if p.line == 0 and p.file == str(target)
+                else p
+                for p in exc.problems
+            ]
+        ) from None
+
+
 def load_study(path: str | Path) -> StudySpec:
     """Read, validate and expand a study file; every problem of the file and its scenarios at once."""
     path = Path(path)
@@ -153,7 +171,7 @@ def load_study(path: str | Path) -> StudySpec:
                 if missing:
                     problems.append(missing)
                     continue
-                doc = load_document(here / item["file"])
+                doc = _load_scenario_file(source, ("scenarios", i, "file"), here / item["file"])
             elif isinstance(item.get("scenario"), dict):
                 if "scene" in item["scenario"]:
                     problems.append(source.problem(("scenarios", i, "scenario", "scene"), "a study's scenarios take "

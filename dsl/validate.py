@@ -125,8 +125,12 @@ def validate(source: Source, allow_refs: bool = False, only: set[tuple] | None =
     the substituted, typed value. `only` limits a check to some parts - `("edits", 2)`, `("scene",)` - of a
     document whose other parts were already validated (a sweep validates only what it substituted)."""
     if not isinstance(source.data, dict):
-        return [
-            source.problem(
+        file, line, column = source.where(())
+        return [  # an empty document has no position of its own: its first line is where it goes wrong
+            Problem(
+                file,
+                line or 1,
+                column or 1,
                 (),
                 "the file is a mapping of keys",
                 expected="a mapping",

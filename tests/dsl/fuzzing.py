@@ -51,12 +51,14 @@ class FuzzStats:
     inputs: int = 0
     compiled: int = 0
     reported: int = 0
+    without_line: int = 0  # reported, but some problem has no line:column
     escaped: list[tuple[str, str]] = field(default_factory=list)  # (input text, what escaped)
     slowest_s: float = 0.0
     slowest_input: str = ""
 
     def summary(self) -> str:
-        return (f"{self.inputs} inputs: {self.compiled} compiled, {self.reported} reported with a location, "
+        return (f"{self.inputs} inputs: {self.compiled} compiled, {self.reported} reported with a location "
+                f"({self.without_line} of them with a problem without line:column), "
                 f"{len(self.escaped)} escaped; slowest {self.slowest_s:.2f} s; "
                 f"max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")  # fmt: skip
 
@@ -218,22 +220,22 @@ def _alarm(signum, frame):
     raise _Timeout()
 
 
-def check_input(text: str, directory: Path, provider: SceneProvider, stats: FuzzStats) -> None:
-    """Compile one input the way `xhgp cf check` does and record how it ended."""
-    path = directory / "f.yaml"
-    path.write_text(text, encoding="utf-8", errors="surrogatepass")
+def _record(text: str, stats: FuzzStats, load) -> None:
+    """Run `load()` on one input within TIME_LIMIT_S and record how it ended: it loaded, it was reported
+    as a located ScenarioError, or it escaped (anything else, or too slow)."""
     stats.inputs += 1
     previous = signal.signal(signal.SIGALRM, _alarm)
     signal.setitimer(signal.ITIMER_REAL, TIME_LIMIT_S)
     t0 = time.perf_counter()
     try:
-        compile_file(path, provider)
+        load()
         stats.compiled += 1
     except ScenarioError as exc:
         if not exc.problems or not all(p.file for p in exc.problems):
             stats.escaped.append((text, "a ScenarioError without located problems"))
         else:
             stats.reported += 1
+            stats.without_line += any(p.line == 0 for p in exc.problems)
     except _Timeout:
         stats.escaped.append((text, f"more than {TIME_LIMIT_S:g} s"))
     except Exception as exc:  # the escapes this fuzzer exists to find
@@ -244,6 +246,13 @@ def check_input(text: str, directory: Path, provider: SceneProvider, stats: Fuzz
     elapsed = time.perf_counter() - t0
     if elapsed > stats.slowest_s:
         stats.slowest_s, stats.slowest_input = elapsed, text[:200]
+
+
+def check_input(text: str, directory: Path, provider: SceneProvider, stats: FuzzStats) -> None:
+    """Compile one input the way `xhgp cf check` does and record how it ended."""
+    path = directory / "f.yaml"
+    path.write_text(text, encoding="utf-8", errors="surrogatepass")
+    _record(text, stats, lambda: compile_file(path, provider))
 
 
 def corpus_inputs(paths: list[Path] | None = None) -> list[str]:
@@ -304,25 +313,4 @@ def check_study_input(text: str, directory: Path, stats: FuzzStats) -> None:
 
     path = directory / "study.yaml"
     path.write_text(text, encoding="utf-8", errors="surrogatepass")
-    stats.inputs += 1
-    previous = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, TIME_LIMIT_S)
-    t0 = time.perf_counter()
-    try:
-        load_study(path)
-        stats.compiled += 1
-    except ScenarioError as exc:
-        if exc.problems and all(p.file for p in exc.problems):
-            stats.reported += 1
-        else:
-            stats.escaped.append((text, "a ScenarioError without located problems"))
-    except _Timeout:
-        stats.escaped.append((text, f"more than {TIME_LIMIT_S:g} s"))
-    except Exception as exc:
-        stats.escaped.append((text, f"{type(exc).__name__}: {str(exc)[:200]}"))
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
-    elapsed = time.perf_counter() - t0
-    if elapsed > stats.slowest_s:
-        stats.slowest_s, stats.slowest_input = elapsed, text[:200]
+    _record(text, stats, lambda: load_study(path))

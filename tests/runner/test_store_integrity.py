@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import random
 import sqlite3
+import struct
 import subprocess
 import sys
 import time
@@ -76,44 +77,30 @@ def _overwrite(path: Path, needle: bytes, replacement: bytes) -> None:
     path.write_bytes(data[:at] + replacement + data[at + len(replacement) :])
 
 
-def test_a_changed_value_inside_a_row_fails_its_checksum_and_is_dropped(tmp_path):
+ROW_DAMAGE = {
+    # the bytes of one REAL: what a 1-byte truncation did to a minADE_5 in the store
+    "a changed value": lambda r: (struct.pack(">d", r.minADE_5), struct.pack(">d", 11.5)),
+    # 70 bytes written into the file landed in a routes JSON
+    "bytes written into a text": lambda r: (r.routes.encode(), b'{"a1>b": 0.999}'),
+    # the table's record, not the index's: the index keeps its own copy of the sample
+    "a byte that is not UTF-8": lambda r: (f"{r.sample}{r.variant}ok".encode(), b"\xff\xfe"),
+}
+
+
+@pytest.mark.parametrize("damage", sorted(ROW_DAMAGE))
+def test_a_damaged_row_fails_its_check_is_dropped_and_the_rest_is_served(tmp_path, damage):
     path = tmp_path / "r.sqlite"
     rows = made_rows(10, 3)
     reference = stored(path, rows)
     victim = rows[7]
-    # the bytes of one REAL (what a 1-byte truncation did to a minADE_5 in the store)
-    import struct
-
-    _overwrite(path, struct.pack(">d", victim.minADE_5), struct.pack(">d", 11.5))
+    _overwrite(path, *ROW_DAMAGE[damage](victim))
     store, back = reopened(path)
-    assert store.integrity.dropped == [(victim.sample, victim.variant)]
-    assert all(reference[(r.sample, r.variant)] == r for r in back) and len(back) == len(rows) - 1
-    assert "failed their checksum and were recomputed" in store.integrity.lines()[0]
-
-
-def test_bytes_written_into_a_text_value_fail_its_checksum(tmp_path):
-    path = tmp_path / "r.sqlite"
-    rows = made_rows(10, 3)
-    stored(path, rows)
-    victim = rows[4]
-    _overwrite(
-        path, victim.routes.encode(), b'{"a1>b": 0.999}'[: len(victim.routes)].ljust(len(victim.routes))
+    ((sample, variant),) = store.integrity.dropped
+    assert variant == victim.variant and sample == (
+        victim.sample if damage != "a byte that is not UTF-8" else "\ufffd\ufffd" + victim.sample[2:]
     )
-    store, back = reopened(path)
-    assert store.integrity.dropped == [(victim.sample, victim.variant)] and len(back) == len(rows) - 1
-
-
-def test_a_byte_that_is_not_utf8_is_a_damaged_row_not_a_traceback(tmp_path):
-    path = tmp_path / "r.sqlite"
-    rows = made_rows(10, 3)
-    stored(path, rows)
-    victim = rows[5]
-    _overwrite(
-        path, f"{victim.sample}{victim.variant}ok".encode(), b"\xff\xfe"
-    )  # the table's record, not the index's
-    store, back = reopened(path)
-    assert len(store.integrity.dropped) == 1 and len(back) == len(rows) - 1
-    assert (victim.sample, victim.variant) not in {(r.sample, r.variant) for r in back}
+    assert all(reference[(r.sample, r.variant)] == r for r in back) and len(back) == len(rows) - 1
+    assert any("failed their checksum and were recomputed" in line for line in store.integrity.lines())
 
 
 CORRUPTIONS = {
