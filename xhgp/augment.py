@@ -1,11 +1,25 @@
-"""Horizontal-flip augmentation of batched heterographs (the agent frame mirrored about its +y axis)."""
+"""Augmentation of batched training heterographs: horizontal flips (the agent frame mirrored about its +y
+axis) and perception errors (lane and agent dropout, history noise), with the behaviour-cloning labels
+following what is left."""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import torch
 from torch_geometric.data import HeteroData
 
-from xhgp.graph_schema import AGENT_SHAPE, LANE, LANE_SHAPE, PEDESTRIAN, VEHICLE
+from xhgp.graph_schema import (
+    AGENT_SHAPE,
+    FOCAL_INDEX,
+    LANE,
+    LANE_SHAPE,
+    NODE_TYPES,
+    PEDESTRIAN,
+    PROX,
+    SUCC,
+    VEHICLE,
+)
 
 
 def flip_horizontal(batch: HeteroData, probability: float, generator: torch.Generator) -> HeteroData:
@@ -28,4 +42,142 @@ def flip_horizontal(batch: HeteroData, probability: float, generator: torch.Gene
     y = out.y.clone()
     y[flip, :, 0] *= -1
     out.y = y
+    return out
+
+
+@dataclass(frozen=True)
+class PerceptionAugmentation:
+    """What a perception stack gets wrong, simulated on training graphs (all off by default). Each
+    probability is per graph; the recorded future stays the label. Lane and agent dropout remove nodes as
+    the DSL's `lane_recall` / `agent_recall` do (their edges go with them); history noise moves the other
+    agents' past positions as `history_noise` does (the edges stay those of the true positions)."""
+
+    lane_dropout: float = (
+        0.0  # a graph loses lane nodes, each kept with a recall drawn from [lane_recall_min, 1]
+    )
+    lane_recall_min: float = 0.5
+    path_node_dropout: float = 0.0  # one node of the recorded path, not its first, is dropped
+    agent_dropout: float = (
+        0.0  # a graph loses agents (never the focal one), each kept with [agent_recall_min, 1]
+    )
+    agent_recall_min: float = 0.0
+    history_noise: float = 0.0  # the other agents' past positions get Gaussian noise of history_noise_std_m
+    history_noise_std_m: float = 0.3
+
+    def __post_init__(self) -> None:
+        for name in ("lane_dropout", "lane_recall_min", "path_node_dropout", "agent_dropout", "agent_recall_min",
+                     "history_noise"):  # fmt: skip
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be between 0 and 1, found {getattr(self, name)}")
+        if self.history_noise_std_m < 0:
+            raise ValueError(f"history_noise_std_m must be >= 0, found {self.history_noise_std_m}")
+
+    @property
+    def active(self) -> bool:
+        return any((self.lane_dropout, self.path_node_dropout, self.agent_dropout, self.history_noise))
+
+
+def recorded_paths(batch: HeteroData) -> list[list[tuple[int, int | None, int | None]]]:
+    """Each graph's behaviour-cloning path as [(lane node, relation of the edge into it: 0 succ / 1 prox,
+    that edge's index)], in walking order (batch-global indices; the first node has no edge into it)."""
+    out_edge: dict[int, tuple[int, int, int]] = {}
+    entered: set[int] = set()
+    for r, et in enumerate((SUCC, PROX)):
+        ei = batch[et].edge_index
+        for e in torch.nonzero(batch[et].visited)[:, 0].tolist():
+            s, d = int(ei[0, e]), int(ei[1, e])
+            out_edge[s] = (d, r, e)
+            entered.add(d)
+    goals = torch.nonzero(batch[LANE].goal)[:, 0].tolist()
+    starts = sorted(({*out_edge} | set(goals)) - entered)
+    paths: list[list] = [[] for _ in range(int(batch.num_graphs))]
+    owner = batch[LANE].batch
+    for start in starts:
+        path, node = [(start, None, None)], start
+        while node in out_edge and len(path) <= len(out_edge):
+            node, r, e = out_edge[node]
+            path.append((node, r, e))
+        paths[int(owner[start])] = path
+    return paths
+
+
+def _truncate_at_the_first_gap(batch: HeteroData, paths: list, keep_lane: torch.Tensor) -> None:
+    """The behaviour-cloning target on a lane graph with holes: the recorded path as far as the perceived
+    lanes carry it. The walked edges from the first dropped node on are no longer walked, and the goal moves
+    to the last node before it (the policy learns to stop where the visible path ends; the recorded future
+    stays the trajectory label, so the decoder learns to go on). A path whose first node is dropped has no
+    target (such a graph adds nothing to the behaviour-cloning loss)."""
+    visited = (batch[SUCC].visited, batch[PROX].visited)
+    for path in paths:
+        cut = next((i for i, (node, _, _) in enumerate(path) if not keep_lane[node]), None)
+        if cut is None:
+            continue
+        for _, r, e in path[max(cut, 1) :]:
+            visited[r][e] = False
+        batch[LANE].goal[path[-1][0]] = False
+        if cut > 0:
+            batch[LANE].goal[path[cut - 1][0]] = True
+
+
+def _per_graph(probability: float, n: int, generator: torch.Generator) -> torch.Tensor:
+    return torch.rand(n, generator=generator) < probability
+
+
+def _keep_nodes(
+    owner: torch.Tensor, chosen: torch.Tensor, recall_min: float, generator: torch.Generator
+) -> torch.Tensor:
+    """[N] keep mask: nodes of unchosen graphs stay; in a chosen graph each is kept with its graph's recall."""
+    recall = recall_min + (1.0 - recall_min) * torch.rand(chosen.numel(), generator=generator)
+    kept = torch.rand(owner.numel(), generator=generator) < recall[owner]
+    return kept | ~chosen[owner]
+
+
+def augment_perception(
+    batch: HeteroData, aug: PerceptionAugmentation, generator: torch.Generator
+) -> HeteroData:
+    """A copy of a training batch with lane nodes and agents dropped and histories made noisy per `aug`,
+    its behaviour-cloning labels following the lanes that are left (`_truncate_at_the_first_gap`). The
+    focal agent (vehicle 0 of each graph) is never dropped and keeps its own history. With nothing asked,
+    the batch itself."""
+    if not aug.active:
+        return batch
+    out = batch.clone()
+    graphs = int(out.num_graphs)
+    lane_owner = out[LANE].batch
+    keep_lane = _keep_nodes(
+        lane_owner, _per_graph(aug.lane_dropout, graphs, generator), aug.lane_recall_min, generator
+    )
+    paths = recorded_paths(out)
+    for g in torch.nonzero(_per_graph(aug.path_node_dropout, graphs, generator))[:, 0].tolist():
+        if len(paths[g]) > 1:
+            node = paths[g][1 + int(torch.randint(len(paths[g]) - 1, (1,), generator=generator))][0]
+            keep_lane[node] = False
+    _truncate_at_the_first_gap(out, paths, keep_lane)
+    veh_owner = out[VEHICLE].batch
+    focal = torch.zeros_like(veh_owner, dtype=torch.bool)
+    focal[out[VEHICLE].ptr[:-1] + FOCAL_INDEX] = True
+    agents_chosen = _per_graph(aug.agent_dropout, graphs, generator)
+    keep = {
+        LANE: keep_lane,
+        VEHICLE: _keep_nodes(veh_owner, agents_chosen, aug.agent_recall_min, generator) | focal,
+        PEDESTRIAN: _keep_nodes(out[PEDESTRIAN].batch, agents_chosen, aug.agent_recall_min, generator),
+    }
+    if aug.history_noise > 0:
+        noisy = _per_graph(aug.history_noise, graphs, generator)
+        for nt, others in (
+            (VEHICLE, ~focal),
+            (PEDESTRIAN, torch.ones_like(out[PEDESTRIAN].batch, dtype=torch.bool)),
+        ):
+            seq = out[nt].x.view(-1, *AGENT_SHAPE).clone()
+            moved = (noisy[out[nt].batch] & others)[:, None] & out[nt].mask.bool()  # [N, frames]
+            noise = torch.randn((*seq.shape[:2], 2), generator=generator) * aug.history_noise_std_m
+            seq[..., :2] = torch.where(moved[..., None], seq[..., :2] + noise, seq[..., :2])
+            out[nt].x = seq.view(out[nt].x.shape)
+    for nt in NODE_TYPES:
+        if "ptr" in out[nt]:
+            del out[nt].ptr  # not a node attribute: subgraph must not index it
+    out = out.subgraph(keep)
+    for nt in NODE_TYPES:
+        counts = torch.bincount(out[nt].batch, minlength=graphs)
+        out[nt].ptr = torch.cat([counts.new_zeros(1), counts.cumsum(0)])
     return out

@@ -1,4 +1,5 @@
-"""`xhgp train --config C`: min-ADE + behaviour cloning, AdamW, step learning rate, horizontal flips.
+"""`xhgp train --config C`: min-ADE + behaviour cloning, AdamW, step learning rate, horizontal flips and,
+when the config's `augment:` asks for them, perception errors (lane and agent dropout, history noise).
 
 Every epoch writes `last.pt` (model, optimiser, scheduler, epoch, generator state: an interrupted run resumes
 from it) and, when the validation minADE_5 improves, `best.pt`; `log.csv` / `log.json` hold the losses and
@@ -22,7 +23,7 @@ from torch.utils.data.distributed import DistributedSampler
 from torch_geometric.loader import DataLoader
 from tqdm import tqdm
 
-from xhgp.augment import flip_horizontal
+from xhgp.augment import augment_perception, flip_horizontal
 from xhgp.checkpoint import load_checkpoint, save_checkpoint
 from xhgp.data.cache import extract_split, load_split
 from xhgp.data.dataset import open_nuscenes
@@ -160,7 +161,8 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
         batches = 0
         bar = tqdm(train_loader, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="batch", disable=not progress)
         for batch in bar:
-            batch = flip_horizontal(batch, cfg.flip_probability, generator).to(device)
+            batch = flip_horizontal(batch, cfg.flip_probability, generator)
+            batch = augment_perception(batch, cfg.augment, generator).to(device)
             out = step_model(batch, generator)
             loss, parts = training_loss(out, batch, cfg.bc_weight)
             optimiser.zero_grad()

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import yaml
 
+from xhgp.augment import PerceptionAugmentation
 from xhgp.errors import UserError, suggest
 from xhgp.model.config import ModelConfig
 
@@ -32,6 +33,7 @@ class TrainConfig:
     seed: int = 0
     workers: int = 2  # extraction processes
     model: ModelConfig = field(default_factory=ModelConfig)
+    augment: PerceptionAugmentation = field(default_factory=PerceptionAugmentation)  # perception errors, off
 
 
 def _typed(name: str, value, default, path: str):
@@ -65,8 +67,9 @@ def _build(cls, data: dict, path: str, prefix: str = ""):
     values = {}
     for name, value in data.items():
         default = known[name].default if known[name].default is not dataclasses.MISSING else None
-        if name == "model":
-            values[name] = _build(ModelConfig, value, path, "model.")
+        factory = known[name].default_factory
+        if factory is not dataclasses.MISSING and dataclasses.is_dataclass(factory):
+            values[name] = _build(factory, value, path, f"{name}.")  # a nested section: model, augment
         elif default is not None and value is not None:
             values[name] = _typed(f"{prefix}{name}", value, default, path)
         else:
