@@ -116,6 +116,16 @@ def _sub_source(source: Source, prefix: tuple, data: dict) -> Source:
     return Source(source.file, data, positions)
 
 
+def is_study_file(path: str | Path) -> bool:
+    """Whether a YAML file is a study file (it has `samples:` and `scenarios:`) rather than a scenario file;
+    False for a file that cannot be read or parsed (the scenario checks then report why)."""
+    try:
+        data = load_source(path).data
+    except ScenarioError:
+        return False
+    return isinstance(data, dict) and "samples" in data and "scenarios" in data
+
+
 def _file_problem(source: Source, path: tuple, name: str, here: Path) -> Problem | None:
     """A scenario `file:` that cannot be opened, located at the study's line that names it."""
     problem = path_problem(source, path, name)

@@ -132,3 +132,16 @@ def test_extract_a_few_samples_then_resume(demo_cache, tmp_path):
 def test_extract_and_show_errors(demo_cache, args, message):
     proc = _run(args, demo_cache)
     assert proc.returncode == 2 and message in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_cf_check_recognises_a_study_file_and_checks_it_as_one(demo_cache, tmp_path):
+    study = Path(__file__).resolve().parents[1] / "scenarios" / "studies" / "recall-demo.yaml"
+    proc = _run(["cf", "check", str(study)], demo_cache)
+    assert proc.returncode == 0, proc.stderr
+    assert "ok, a study file: 2 scenario(s), 8 variant(s) applied to split mini_val" in proc.stdout
+    bad = tmp_path / "bad-study.yaml"
+    bad.write_text(
+        "version: 1\nname: b\nsamples: {split: mini_val}\nscenarios:\n  - {name: a, file: gone.yaml}\n"
+    )
+    proc = _run(["cf", "check", str(bad)], demo_cache)
+    assert proc.returncode == 2 and "bad-study.yaml:5:" in proc.stderr and "no such file" in proc.stderr

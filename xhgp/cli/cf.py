@@ -179,11 +179,17 @@ def cmd_cf_study(args: argparse.Namespace) -> int:
 def cmd_cf_check(args: argparse.Namespace) -> int:
     from dsl.compiler import SceneProvider, compile_file
     from dsl.errors import ScenarioError
+    from dsl.study_file import is_study_file, load_study
 
     provider = SceneProvider(args.dataroot, args.version)
     failed = 0
     for path in args.files:
         try:
+            if is_study_file(path):
+                spec = load_study(path)
+                print(f"{path}: ok, a study file: {len(spec.scenarios)} scenario(s), {len(spec.variants)} "
+                      f"variant(s) applied to split {spec.samples.split}")  # fmt: skip
+                continue
             compiled = compile_file(path, provider)
         except ScenarioError as exc:
             failed += 1
