@@ -28,9 +28,11 @@ class Interval:
 
 @dataclass(frozen=True)
 class VariantStats:
-    """One variant over the study's samples: `means` of each metric; `change`, the mean per-sample change
-    (variant - factual); `relative`, mean(variant) / mean(factual) - 1 over the same samples (the paper's
-    relative drop); counts of samples that went through and that failed."""
+    """One variant over the study's samples: `means` of each metric; `factual`, the factual predictions'
+    mean over the same samples (those where both have the metric: what `relative` divides by); `change`, the
+    mean per-sample change (variant - factual); `relative`, mean(variant) / mean(factual) - 1 over the same
+    samples (the paper's relative drop); counts of samples that went through and that failed. The factual
+    row itself (`aggregate`'s first result) has empty `factual`, `change` and `relative`."""
 
     variant: str
     samples: int
@@ -38,6 +40,7 @@ class VariantStats:
     means: dict[str, Interval]
     change: dict[str, Interval]
     relative: dict[str, Interval]
+    factual: dict[str, Interval]
 
 
 def bootstrap_weights(n: int, resamples: int, seed: int) -> np.ndarray:
@@ -93,7 +96,7 @@ def aggregate(rows: list[ResultRow], variants: list[str], metrics: tuple[str, ..
     def stats(variant: str, values, ok, failed, paired: bool) -> VariantStats:
         point, draws = mean_draws(values, ok)
         means = {m: _interval(point[j], draws[:, j], confidence) for j, m in enumerate(metrics)}
-        change, relative = {}, {}
+        change, relative, factual = {}, {}, {}
         if paired:
             both = ok & f_ok
             d_point, d_draws = mean_draws(values - np.where(f_ok, f_values, 0.0), both)
@@ -105,7 +108,8 @@ def aggregate(rows: list[ResultRow], variants: list[str], metrics: tuple[str, ..
             for j, m in enumerate(metrics):
                 change[m] = _interval(d_point[j], d_draws[:, j], confidence)
                 relative[m] = _interval(r_point[j] if b_point[j] != 0 else np.nan, r_draws[:, j], confidence)
-        return VariantStats(variant, int(ok.any(1).sum()), failed, means, change, relative)
+                factual[m] = _interval(b_point[j], b_draws[:, j], confidence)
+        return VariantStats(variant, int(ok.any(1).sum()), failed, means, change, relative, factual)
 
     factual = stats(FACTUAL, f_values, f_ok, f_failed, paired=False)
     return factual, [stats(v, *table(v), paired=True) for v in variants]

@@ -35,8 +35,9 @@ def variant_table_markdown(result: StudyResult) -> str:
     labels = variant_labels(result.spec)
     metrics = _metrics(result, TABLE_METRICS)
     level = f"{result.spec.confidence * 100:g} %"
-    lines = [f"Means over the samples with {level} bootstrap intervals; relative change = mean(variant) / "
-             "mean(factual) - 1 over the same samples.", "",
+    lines = [f"Means over the samples with {level} bootstrap intervals; under each variant's mean, the factual "
+             "mean over the same samples (a variant that did not compile on a sample leaves it out) and the "
+             "relative change = mean(variant) / mean(factual) - 1.", "",
              "| scenario | variant | samples | failed | " + " | ".join(metrics) + " |",
              "|---|---|---|---|" + "---|" * len(metrics)]  # fmt: skip
     f = result.factual
@@ -45,7 +46,10 @@ def variant_table_markdown(result: StudyResult) -> str:
     )
     for v in result.variants:
         scenario, label, _ = labels[v.variant]
-        cells = [f"{_fmt(v.means[m])}<br>{_fmt(v.relative[m], True)}" for m in metrics]
+        cells = [
+            f"{_fmt(v.means[m])}<br>factual {_fmt(v.factual[m])}<br>{_fmt(v.relative[m], True)}"
+            for m in metrics
+        ]
         lines.append(f"| {scenario} | {label} | {v.samples} | {v.failed} | " + " | ".join(cells) + " |")
     shifts = _metrics(result, SHIFT_METRICS)
     if shifts:
@@ -83,15 +87,17 @@ def write_tables(result: StudyResult, out: Path) -> list[Path]:
     with open(variants_csv, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["scenario", "variant", "label", "samples", "failed", "metric", "mean", "mean_low", "mean_high",
-                    "change", "change_low", "change_high", "relative", "relative_low", "relative_high"])  # fmt: skip
+                    "factual_same_samples", "change", "change_low", "change_high", "relative", "relative_low",
+                    "relative_high"])  # fmt: skip
         for stats in (result.factual, *result.variants):
             scenario, label, _ = labels.get(stats.variant, ("factual", "-", {}))
             for m in metrics:
                 mean = stats.means[m]
                 ch = stats.change.get(m, Interval(math.nan, math.nan, math.nan))
                 rel = stats.relative.get(m, Interval(math.nan, math.nan, math.nan))
-                w.writerow([scenario, stats.variant, label, stats.samples, stats.failed, m,
-                            mean.value, mean.low, mean.high, ch.value, ch.low, ch.high, rel.value, rel.low, rel.high])  # fmt: skip
+                same = stats.factual.get(m, mean)  # the factual row: its own mean
+                w.writerow([scenario, stats.variant, label, stats.samples, stats.failed, m, mean.value, mean.low,
+                            mean.high, same.value, ch.value, ch.low, ch.high, rel.value, rel.low, rel.high])  # fmt: skip
     changes_csv = out / "changes.csv"
     factual = {r.sample: r for r in result.rows if r.variant == FACTUAL}
     with open(changes_csv, "w", newline="") as f:

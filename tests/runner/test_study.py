@@ -164,6 +164,7 @@ def test_aggregates_on_hand_made_rows():
     assert factual.means["minADE_5"].value == pytest.approx(18.0 / 5)
     assert stats.samples == 4 and stats.failed == 1
     assert stats.means["minADE_5"].value == pytest.approx(3.0)
+    assert stats.factual["minADE_5"].value == pytest.approx(2.0)  # the factual mean of the same 4 samples
     assert stats.change["minADE_5"].value == pytest.approx(
         1.0
     )  # (1 + 0 + 2 + 1) / 4, the failed sample left out
