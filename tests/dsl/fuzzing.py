@@ -195,21 +195,26 @@ def mutate_expectation(doc: dict, rng: random.Random) -> dict:
     return doc
 
 
-def make_inputs(count: int, seed: int) -> list[str]:
-    """`count` fuzz inputs (YAML text), the same for the same seed."""
+def _mutated(bases: list[dict], count: int, seed: int, specific, cuts: tuple[float, float]) -> list[str]:
+    """`count` inputs from `bases`: a generic document mutation below cuts[0], the `specific` one below
+    cuts[1], a text mutation above; the same for the same seed."""
     rng = random.Random(seed)
-    bases = base_documents()
     out = []
     for _ in range(count):
         doc = rng.choice(bases)
         draw = rng.random()
-        if draw < 0.55:
+        if draw < cuts[0]:
             out.append(_dump(mutate_document(doc, rng)))
-        elif draw < 0.7:
-            out.append(_dump(mutate_expectation(doc, rng)))
+        elif draw < cuts[1]:
+            out.append(_dump(specific(doc, rng)))
         else:
             out.append(mutate_text(_dump(doc), rng))
     return out
+
+
+def make_inputs(count: int, seed: int) -> list[str]:
+    """`count` fuzz inputs (YAML text), the same for the same seed."""
+    return _mutated(base_documents(), count, seed, mutate_expectation, (0.55, 0.7))
 
 
 class _Timeout(Exception):
@@ -292,19 +297,7 @@ def mutate_study(doc: dict, rng: random.Random) -> dict:
 
 def make_study_inputs(count: int, seed: int) -> list[str]:
     """Mutated study files (the scenario files' mutations, and study-specific ones)."""
-    rng = random.Random(seed)
-    bases = study_documents()
-    out = []
-    for _ in range(count):
-        doc = rng.choice(bases)
-        draw = rng.random()
-        if draw < 0.45:
-            out.append(_dump(mutate_document(doc, rng)))
-        elif draw < 0.8:
-            out.append(_dump(mutate_study(doc, rng)))
-        else:
-            out.append(mutate_text(_dump(doc), rng))
-    return out
+    return _mutated(study_documents(), count, seed, mutate_study, (0.45, 0.8))
 
 
 def check_study_input(text: str, directory: Path, stats: FuzzStats) -> None:
