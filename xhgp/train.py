@@ -158,7 +158,7 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
         model.train()
         t0 = time.perf_counter()
         sums = {"min_ade": 0.0, "bc": 0.0}
-        batches = 0
+        batches = skipped = 0
         bar = tqdm(train_loader, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="batch", disable=not progress)
         for batch in bar:
             batch = flip_horizontal(batch, cfg.flip_probability, generator)
@@ -167,7 +167,12 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
             loss, parts = training_loss(out, batch, cfg.bc_weight)
             optimiser.zero_grad()
             loss.backward()
-            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+            norm = torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+            if not (torch.isfinite(loss) and torch.isfinite(norm)):
+                skipped += (
+                    1  # one bad step would turn every weight into NaN (clipping an inf norm gives 0 x inf)
+                )
+                continue
             optimiser.step()
             for k in sums:
                 sums[k] += parts[k]
@@ -180,7 +185,8 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
         val = validate(model, val_loader, cfg.seed)
         row = {"epoch": epoch + 1, "lr": optimiser.param_groups[0]["lr"], "seconds": time.perf_counter() - t0,
                "train_samples_per_s": len(train_loader.dataset) / (time.perf_counter() - t0),
-               "train_min_ade": sums["min_ade"] / batches, "train_bc": sums["bc"] / batches,
+               "train_min_ade": sums["min_ade"] / max(batches, 1), "train_bc": sums["bc"] / max(batches, 1),
+               "skipped_steps": skipped,
                **{f"val_{k}": v for k, v in val.items()}}  # fmt: skip
         rows.append(row)
         if row["val_min_ade_5"] < best["val_min_ade_5"]:

@@ -103,3 +103,22 @@ def test_eval_uses_the_devkit_metrics_and_baselines(demo_nusc, tmp_path):
     assert table["PhysicsOracle"]["minADE_5"] <= table["ConstantVelocityHeading"]["minADE_5"] + 1e-9
     sub = json.loads((tmp_path / "sub.json").read_text())
     assert len(sub) == 12 and len(sub[0]["prediction"]) == 10 and len(sub[0]["prediction"][0]) == 12
+
+
+def test_a_step_with_a_non_finite_loss_is_skipped_not_taken(demo_cache, tmp_path, monkeypatch):
+    import xhgp.train as training
+
+    calls = []
+    original = training.training_loss
+
+    def sometimes_nan(out, batch, bc_weight=0.5):
+        loss, parts = original(out, batch, bc_weight)
+        calls.append(1)
+        return (loss * float("nan"), parts) if len(calls) == 1 else (loss, parts)
+
+    monkeypatch.setattr(training, "training_loss", sometimes_nan)
+    train(replace(QUICK, epochs=1), tmp_path, progress=False)
+    rows = json.loads((tmp_path / "log.json").read_text())
+    assert rows[0]["skipped_steps"] == 1
+    model, _ = load_checkpoint(tmp_path / "last.pt", QUICK.model)
+    assert all(torch.isfinite(p).all() for p in model.parameters())  # the NaN step never reached the weights
