@@ -20,7 +20,7 @@ from tqdm import tqdm
 from dsl.study_file import StudySpec, load_study
 from runner.aggregate import FACTUAL, VariantStats, aggregate
 from runner.executors import make_executor
-from runner.output_folder import FolderLock, check_writable
+from runner.output_folder import FolderLock
 from runner.store import ResultRow, ResultStore, StoreIntegrity
 from runner.study_worker import WorkerArgs
 from xhgp.checkpoint import resolve_checkpoint
@@ -93,13 +93,12 @@ def run_study(path: str | Path, out: Path | None = None, workers: int = 1, execu
     checkpoint = resolve_checkpoint(Path(spec.checkpoint) if spec.checkpoint else None)
     if not checkpoint.is_file():
         raise UserError(f"{spec.file}: checkpoint {checkpoint} not found")
-    check_writable(out, "the study")
     key = spec.settings_key(file_digest(checkpoint), STUDY_CODE_VERSION)
     provider = SceneProvider()
     tokens = select_samples(spec, provider)
     if not tokens:
         raise UserError(f"{spec.file}: no sample of split {spec.samples.split} passes the study's filters")
-    with FolderLock(out, f"cf study {spec.name}"):
+    with FolderLock(out, f"cf study {spec.name}"):  # checks first that `out` can take files
         store = ResultStore(out / "results.sqlite")
         try:
             rows, todo = _evaluate(spec, store, key, tokens, checkpoint, executor, workers, address, progress,
