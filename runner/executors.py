@@ -1,39 +1,49 @@
-"""Executors of a study: they run `StudyWorker.evaluate` over samples and yield each sample's rows as soon
-as they are done (in any order). The driver alone writes the store.
+"""Executors: they run a worker's `evaluate` over work items (a study's samples, blocks of counterfactual
+training samples) and yield each item's result as soon as it is done (in any order). The driver alone
+writes the results.
 
+A worker class is built once per process from picklable arguments (a frozen dataclass with a `threads`
+field); the default is the study's `StudyWorker`.
 - `LocalExecutor`: the driver's own process (1 worker) or N worker processes (spawned: the model and the
-  dataset are loaded once per process; torch threads are shared out between them).
+  dataset are loaded once per process; torch threads are shared out between them). The processes are not
+  daemons, so a worker may start processes of its own (the re-simulation worker).
 - `RayExecutor`: `ray.init(address)` - a running cluster, or a local Ray instance when no address is given;
-  one actor per worker holds the model, and each task is one sample with all its variants.
+  one actor per worker holds the model, and each task is one item.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing as mp
+import multiprocessing.util
 import os
 from collections.abc import Iterator
-from typing import Protocol
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from typing import Any, Protocol
 
-from runner.store import ResultRow
-from runner.study_worker import StudyWorker, WorkerArgs
+from runner.study_worker import StudyWorker
 from xhgp.errors import UserError
 
-_WORKER: StudyWorker | None = None
+_WORKER: Any = None
+IN_FLIGHT_PER_WORKER = 2  # items submitted ahead per worker: it never waits for the driver
 
 
 class Executor(Protocol):
     name: str
 
-    def run(self, args: WorkerArgs, tokens: list[str]) -> Iterator[list[ResultRow]]: ...
+    def run(self, args, items: list, worker: type = StudyWorker) -> Iterator[Any]: ...
 
 
-def _init(args: WorkerArgs) -> None:
+def _init(worker: type, args) -> None:
     global _WORKER
-    _WORKER = StudyWorker(args)
+    _WORKER = worker(args)
+    close = getattr(_WORKER, "close", None)
+    if close:  # before the process joins its children at exit: a worker's own pool must be told to end first
+        mp.util.Finalize(_WORKER, close, exitpriority=100)  # before the queues (10)
 
 
-def _evaluate(token: str) -> list[ResultRow]:
-    return _WORKER.evaluate(token)
+def _evaluate(item):
+    return _WORKER.evaluate(item)
 
 
 def _threads(workers: int) -> int:
@@ -46,24 +56,33 @@ class LocalExecutor:
     def __init__(self, workers: int = 1) -> None:
         self.workers = max(1, workers)
 
-    def run(self, args: WorkerArgs, tokens: list[str]) -> Iterator[list[ResultRow]]:
-        if not tokens:
+    def run(self, args, items: list, worker: type = StudyWorker) -> Iterator[Any]:
+        if not items:
             return
         if self.workers == 1:
-            worker = StudyWorker(args)
-            for token in tokens:
-                yield worker.evaluate(token)
+            one = worker(args)
+            for item in items:
+                yield one.evaluate(item)
+            close = getattr(one, "close", None)
+            if close:
+                close()
             return
-        args = WorkerArgs(args.study_file, args.checkpoint, _threads(self.workers))
-        pool = mp.get_context("spawn").Pool(self.workers, initializer=_init, initargs=(args,))
+        args = dataclasses.replace(args, threads=_threads(self.workers))
+        pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"), initializer=_init,
+                                   initargs=(worker, args))  # fmt: skip
+        queue = list(reversed(items))
+        pending = set()
         try:
-            yield from pool.imap_unordered(_evaluate, tokens, chunksize=1)
-            pool.close()  # every task is done: let the workers exit on their own
+            while queue or pending:
+                while queue and len(pending) < IN_FLIGHT_PER_WORKER * self.workers:
+                    pending.add(pool.submit(_evaluate, queue.pop()))
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    yield future.result()
         except BaseException:
-            pool.terminate()
+            pool.shutdown(wait=True, cancel_futures=True)
             raise
-        finally:
-            pool.join()
+        pool.shutdown(wait=True)
 
 
 class RayExecutor:
@@ -73,8 +92,8 @@ class RayExecutor:
         self.workers = max(1, workers)
         self.address = address
 
-    def run(self, args: WorkerArgs, tokens: list[str]) -> Iterator[list[ResultRow]]:
-        if not tokens:
+    def run(self, args, items: list, worker: type = StudyWorker) -> Iterator[Any]:
+        if not items:
             return
         try:
             import ray
@@ -90,13 +109,13 @@ class RayExecutor:
                     f"cannot start or reach Ray at {self.address or 'a local instance'} ({exc})"
                 ) from None
         try:
-            actor = ray.remote(num_cpus=0)(StudyWorker)
-            args = WorkerArgs(args.study_file, args.checkpoint, _threads(self.workers))
+            actor = ray.remote(num_cpus=0)(worker)
+            args = dataclasses.replace(args, threads=_threads(self.workers))
             actors = [actor.remote(args) for _ in range(self.workers)]
-            queue = list(tokens)
+            queue = list(items)
             pending = {}
-            for a in actors:  # two tasks in flight per actor: it never waits for the driver
-                for _ in range(2):
+            for a in actors:
+                for _ in range(IN_FLIGHT_PER_WORKER):
                     if queue:
                         pending[a.evaluate.remote(queue.pop(0))] = a
             while pending:

@@ -11,7 +11,10 @@ predictor is scored on the pairs that got a simulated future:
   recorded future);
 - sign: the share of samples where the two changes have the same sign (`speed_change_sign`: |change| under
   0.1 m/s counts as 0);
-- minADE_k of the factual and of the counterfactual prediction against the simulated future (devkit metric).
+- minADE_k of the factual and of the counterfactual prediction against the simulated future (devkit metric);
+- near_inserted: where the edit inserts an agent, the probability of the counterfactual modes that pass
+  within NEAR_M (0.5 m) of its box at the same step (a stopped agent stays put, a moving one keeps its
+  velocity: `runner.measures.clearance`), averaged over samples.
 
 The devkit's physics baselines read the recorded history of the focal agent only, so every edit leaves
 their prediction unchanged: their predicted change is 0 (correlation undefined), the floor any
@@ -35,7 +38,7 @@ from dsl.errors import ScenarioError
 from dsl.study_file import StudySpec, load_study
 from runner.accuracy import AccuracyScorer
 from runner.ground_truth import SIMULATED, GroundTruth, ground_truths
-from runner.measures import mean_speed, speed_change_sign
+from runner.measures import clearance, mean_speed, speed_change_sign
 from runner.study import select_samples
 from xhgp.checkpoint import load_checkpoint, resolve_checkpoint
 from xhgp.data.provider import SceneProvider
@@ -45,6 +48,7 @@ from xhgp.synth.resim_bundle import open_bundle
 from xhgp.synth.resimulate import Resimulator
 
 STEPS = {"3s": 5, "6s": 11}  # future step index of each reported time
+NEAR_M = 0.5  # a mode this close to an inserted agent's box drives into it
 PREDICTORS = ("XHGP", "ConstantVelocityHeading", "PhysicsOracle")
 
 
@@ -67,6 +71,7 @@ class FaithfulnessRow:
     min_ade_10_factual: float
     min_ade_10_counterfactual: float
     no_ground_truth: dict  # {reason: samples}
+    near_inserted: float = math.nan  # probability within NEAR_M of an inserted agent (NaN: none inserted)
 
 
 @dataclass
@@ -76,6 +81,7 @@ class _Pair:
     truth: GroundTruth
     ade: dict  # {predictor: {(k, "factual"|"counterfactual"): minADE_k}}
     predicted_change: dict  # {predictor: [12] m/s}
+    near: dict  # {predictor: probability of modes within NEAR_M of an inserted agent, NaN: none inserted}
 
 
 def _corr(a: np.ndarray, b: np.ndarray) -> float:
@@ -140,7 +146,8 @@ def run_faithfulness(
     pairs: dict[str, list[_Pair]] = {vid: [] for vid, _ in spec.variants}
     for (vid, c, truth), cf in zip(kept, predictions[len(bases) :], strict=True):
         f = factual[c.base.token]
-        ade, change = {}, {}
+        ade, change, near = {}, {}, {}
+        inserted = [a for a in c.scene.agents if c.edited_agents.get(a.instance_token) == "inserted"]
         for name in PREDICTORS:
             if name == "XHGP":
                 fm, fp, cm, cp = f.modes, f.probabilities, cf.modes, cf.probabilities
@@ -160,12 +167,21 @@ def run_faithfulness(
             change[name] = mean_speed(np.asarray(cm, float), np.asarray(cp, float)) - mean_speed(
                 np.asarray(fm, float), np.asarray(fp, float)
             )
-        pairs[vid].append(_Pair(truth, ade, change))
+            near[name] = _near_probability(np.asarray(cm, float), np.asarray(cp, float), inserted)
+        pairs[vid].append(_Pair(truth, ade, change, near))
     return [
         _row(vid, name, applicable[vid], pairs[vid], dict(missing[vid]))
         for vid, _ in spec.variants
         for name in PREDICTORS
     ]
+
+
+def _near_probability(modes: np.ndarray, probabilities: np.ndarray, agents: list) -> float:
+    """Probability of the modes [K, 12, 2] passing within NEAR_M of any of `agents` (NaN without agents)."""
+    if not agents:
+        return math.nan
+    gap = np.min([clearance(modes, a) for a in agents], axis=0)  # [K] metres
+    return float(probabilities[gap < NEAR_M].sum())
 
 
 def _row(vid: str, name: str, applicable: int, pairs: list[_Pair], missing: dict) -> FaithfulnessRow:
@@ -183,10 +199,12 @@ def _row(vid: str, name: str, applicable: int, pairs: list[_Pair], missing: dict
             np.mean(speed_change_sign(pred[:, step]) == speed_change_sign(true[:, step]))
         )
     mean = {key: float(np.mean([p.ade[name][key] for p in pairs])) for key in pairs[0].ade[name]}
+    near = [p.near[name] for p in pairs if not math.isnan(p.near[name])]
     return FaithfulnessRow(vid, name, applicable, len(pairs), scores["corr_3s"], scores["corr_6s"], scores["sign_3s"],
                            scores["sign_6s"], float(true[:, 11].mean()), float(pred[:, 11].mean()),
                            mean[(5, "factual")], mean[(5, "counterfactual")], mean[(10, "factual")],
-                           mean[(10, "counterfactual")], dict(missing))  # fmt: skip
+                           mean[(10, "counterfactual")], dict(missing),
+                           float(np.mean(near)) if near else math.nan)  # fmt: skip
 
 
 def _f(x: float, digits: int = 2) -> str:
@@ -196,13 +214,14 @@ def _f(x: float, digits: int = 2) -> str:
 def faithfulness_markdown(rows: list[FaithfulnessRow]) -> str:
     """The table, one row per (variant, predictor), and each variant's samples without a simulated future."""
     out = ["| variant | predictor | samples (simulated) | corr 3 s | corr 6 s | sign 3 s | sign 6 s | "
-           "true / predicted change 6 s (m/s) | minADE_5 factual -> cf | minADE_10 factual -> cf |",
-           "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+           "true / predicted change 6 s (m/s) | minADE_5 factual -> cf | minADE_10 factual -> cf | "
+           f"p within {NEAR_M} m of the inserted agent |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in rows:
         out.append(f"| {r.variant} | {r.predictor} | {r.applicable} ({r.simulated}) | {_f(r.corr_3s)} | {_f(r.corr_6s)} | "
                    f"{_f(r.sign_3s)} | {_f(r.sign_6s)} | {_f(r.true_change_6s)} / {_f(r.predicted_change_6s)} | "
                    f"{_f(r.min_ade_5_factual)} -> {_f(r.min_ade_5_counterfactual)} | "
-                   f"{_f(r.min_ade_10_factual)} -> {_f(r.min_ade_10_counterfactual)} |")  # fmt: skip
+                   f"{_f(r.min_ade_10_factual)} -> {_f(r.min_ade_10_counterfactual)} | {_f(r.near_inserted)} |")  # fmt: skip
     notes = {r.variant: r.no_ground_truth for r in rows if r.no_ground_truth}
     for vid, reasons in notes.items():
         out.append("")

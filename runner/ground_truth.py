@@ -19,6 +19,7 @@ from dsl.placement import _dir
 from runner.measures import manoeuvre, mode_speeds
 from xhgp.data.scene import Scene
 from xhgp.synth.resim_bundle import ResimBundle
+from xhgp.synth.resim_worker import FUTURE_STEPS
 from xhgp.synth.resimulate import ResimQuery, Resimulator, SimulatedFuture, near_of, sample_step
 from xhgp.synth.world_edits import InsertPerson, InsertVehicle, RemoveAgent, WorldEdit
 
@@ -98,7 +99,9 @@ class GroundTruth:
     source: simulated | recorded | none; reason: one line; future: [12, 2] metres, agent frame (None when
     source is none); speed: [12] m/s over each 0.5 s step, from the positions as mode speeds are;
     recorded_speed: the same of the recorded future; manoeuvre / recorded_manoeuvre: straight, left, right
-    or stop; end_lane / recorded_end_lane: the lane record its last point lies on (None when off lanes)."""
+    or stop; end_lane / recorded_end_lane: the lane record its last point lies on (None when off lanes);
+    agent_futures: when simulated, {instance token: [12, 2] metres, agent frame, NaN where the agent is not in
+    the simulation} for every other agent of the edited Scene (a stopped inserted one stays put)."""
 
     source: str
     reason: str
@@ -109,6 +112,7 @@ class GroundTruth:
     recorded_manoeuvre: str | None = None
     end_lane: str | None = None
     recorded_end_lane: str | None = None
+    agent_futures: dict[str, np.ndarray] | None = None
 
 
 def end_lane(scene: Scene, point: np.ndarray) -> str | None:
@@ -170,5 +174,20 @@ def ground_truths(compiled: list[CompiledVariant], bundles: dict[str, ResimBundl
     for i, (c, p) in enumerate(zip(compiled, plans, strict=True)):
         bundle = bundles[c.dataset.nusc.dataroot]
         focal_id = bundle.sumo_id(c.base.instance_token) if bundle else None
-        out.append(ground_truth(p, c.base, answers.get(i), focal_id))
+        truth = ground_truth(p, c.base, answers.get(i), focal_id)
+        if truth.source == SIMULATED and p.source == SIMULATED:
+            truth = replace(truth, agent_futures=agent_futures(c.scene, answers[i], bundle))
+        out.append(truth)
+    return out
+
+
+def agent_futures(scene: Scene, sim: SimulatedFuture, bundle: ResimBundle) -> dict[str, np.ndarray]:
+    """Every other agent's simulated future in `scene`'s agent frame ([12, 2] m, NaN where it is absent); an
+    inserted agent is the SUMO agent `xhgp-<its id>`."""
+    out = {}
+    nan = np.full((FUTURE_STEPS, 2), np.nan)
+    for agent in scene.agents:
+        sumo_id = bundle.sumo_id(agent.instance_token) or f"xhgp-{agent.instance_token}"
+        future = sim.agents.get(sumo_id)
+        out[agent.instance_token] = scene.to_local(future.xy) if future is not None else nan
     return out

@@ -23,7 +23,8 @@ from xhgp.graph_schema import (
 
 
 def flip_horizontal(batch: HeteroData, probability: float, generator: torch.Generator) -> HeteroData:
-    """Mirror each graph with `probability`: negate x, lane yaw and yaw rate, and the future's x. Returns a copy."""
+    """Mirror each graph with `probability`: negate x, lane yaw and yaw rate, and the futures' x (the focal
+    agent's and, where a graph has them, the other agents'). Returns a copy."""
     out = batch.clone()
     flip = torch.rand(int(out.num_graphs), generator=generator) < probability
     if not flip.any():
@@ -39,6 +40,13 @@ def flip_horizontal(batch: HeteroData, probability: float, generator: torch.Gene
         seq[sel, :, 0] *= -1  # x
         seq[sel, :, 4] *= -1  # yaw rate
         out[nt].x = seq.view(out[nt].x.shape)
+        if "future" in out[nt]:  # the agents' known futures (counterfactual samples), [N, 12, 2]
+            future = out[nt].future.clone()
+            future[sel, :, 0] *= -1
+            out[nt].future = future
+            heading = out[nt].future_heading.clone()
+            heading[sel] *= -1
+            out[nt].future_heading = heading
     y = out.y.clone()
     y[flip, :, 0] *= -1
     out.y = y

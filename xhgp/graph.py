@@ -119,3 +119,51 @@ def build_heterograph(scene: Scene) -> HeteroData:
     data.y = torch.from_numpy(future)
     data.token = scene.token
     return data
+
+
+def with_agent_futures(graph: HeteroData, scene: Scene, futures: dict[str, np.ndarray] | None) -> HeteroData:
+    """`graph` with every agent node's future and box: `future` [N, 12, 2] float32 metres, agent frame (NaN
+    where unknown, and for the focal node, whose future is `y`), `future_heading` [N, 12] radians (agent
+frame, 0 along +y, from the motion; a stopped agent keeps its heading) and `box` [N, 2] (width, length) m, for
+    vehicles and pedestrians. `futures`: {instance token: [12, 2]}, None when no agent's future is known."""
+    futures = futures or {}
+    groups = {VEHICLE: (scene.focal, *scene.vehicles()), PEDESTRIAN: scene.pedestrians()}
+    for node_type, agents in groups.items():
+        future = np.full((len(agents), FUTURE_FRAMES, 2), np.nan, dtype=np.float32)
+        heading = np.zeros((len(agents), FUTURE_FRAMES), dtype=np.float32)
+        for i, agent in enumerate(agents):
+            if agent is not scene.focal and agent.instance_token in futures:
+                future[i] = np.asarray(futures[agent.instance_token], dtype=np.float32)[:FUTURE_FRAMES]
+                heading[i] = _headings(agent.position, agent.current_heading, future[i])
+        graph[node_type].future = torch.from_numpy(future)
+        graph[node_type].future_heading = torch.from_numpy(heading)
+        graph[node_type].box = torch.tensor([a.size[:2] for a in agents], dtype=torch.float32).reshape(-1, 2)
+    return graph
+
+
+MOVING_M = 0.05  # a step shorter than this keeps the previous heading (a stopped agent keeps its own)
+
+
+def _headings(position: np.ndarray, heading: float, future: np.ndarray) -> np.ndarray:
+    """[12] headings (radians, agent frame, 0 along +y, positive left) of a future [12, 2] from its motion."""
+    out = np.zeros(len(future), dtype=np.float32)
+    previous, current = np.asarray(position, dtype=np.float64), heading
+    for t, point in enumerate(future):
+        step = point - previous
+        if np.isfinite(step).all() and np.hypot(*step) >= MOVING_M:
+            current = float(np.arctan2(-step[0], step[1]))
+        out[t] = current
+        previous = point if np.isfinite(point).all() else previous
+    return out
+
+
+def ensure_agent_futures(graph: HeteroData) -> HeteroData:
+    """A graph without agent futures (a factual sample) given unknown ones (NaN) and zero boxes, so it
+    batches with graphs that have them."""
+    for node_type in (VEHICLE, PEDESTRIAN):
+        if "future" not in graph[node_type]:
+            n = graph[node_type].x.shape[0]
+            graph[node_type].future = torch.full((n, FUTURE_FRAMES, 2), float("nan"))
+            graph[node_type].future_heading = torch.zeros(n, FUTURE_FRAMES)
+            graph[node_type].box = torch.zeros(n, 2)
+    return graph

@@ -25,9 +25,10 @@ from tqdm import tqdm
 
 from xhgp.augment import augment_perception, flip_horizontal
 from xhgp.checkpoint import load_checkpoint, save_checkpoint
-from xhgp.data.cache import extract_split, load_split
+from xhgp.data.cache import PackedSplit, extract_split, load_split
 from xhgp.data.dataset import open_nuscenes
 from xhgp.errors import UserError
+from xhgp.graph import ensure_agent_futures
 from xhgp.metrics.displacement import displacement_metrics
 from xhgp.model.streams import SampleStreams
 from xhgp.model.xhgp import XHGP, training_loss
@@ -63,6 +64,12 @@ def _loader(
     data = load_split(nusc, split, limit=limit)
     if len(data) == 0:
         raise UserError(f"split {split} has no samples")
+    if train and cfg.counterfactual_data:
+        extra = [counterfactual_split(folder, nusc, cfg) for folder in cfg.counterfactual_data]
+        if progress:
+            print(f"training on {len(data)} samples of {split} and "
+                  + ", ".join(f"{len(d)} counterfactual samples from {d.directory}" for d in extra))  # fmt: skip
+        data = WithAgentFutures(torch.utils.data.ConcatDataset([data, *extra]))
     if train and ranks.world > 1:
         sampler = DistributedSampler(
             data, num_replicas=ranks.world, rank=ranks.rank, shuffle=True, seed=cfg.seed
@@ -70,6 +77,33 @@ def _loader(
         return DataLoader(data, batch_size=cfg.batch_size, sampler=sampler)
     generator = torch.Generator().manual_seed(cfg.seed)
     return DataLoader(data, batch_size=cfg.batch_size, shuffle=train, generator=generator)
+
+
+class WithAgentFutures(torch.utils.data.Dataset):
+    """Graphs that all carry agent futures (NaN where unknown), so factual and counterfactual ones batch."""
+
+    def __init__(self, data: torch.utils.data.Dataset) -> None:
+        self.data = data
+
+    def __len__(self) -> int:
+        return len(self.data)
+
+    def __getitem__(self, i: int):
+        return ensure_agent_futures(self.data[i])
+
+
+def counterfactual_split(folder: str, nusc, cfg: TrainConfig) -> PackedSplit:
+    """A folder of `xhgp cf training-data`, checked to come from this dataroot and not from the split that
+    chooses the best epoch."""
+    data = PackedSplit(Path(folder))
+    made_from = Path(data.meta.get("dataroot") or ".").resolve()
+    if made_from != Path(nusc.dataroot).resolve():
+        raise UserError(f"counterfactual_data {folder} was made from {made_from}, not the training dataroot "
+                        f"{Path(nusc.dataroot).resolve()}")  # fmt: skip
+    if data.meta.get("split") in (cfg.val_split, "val", "train_val", "mini_val"):
+        raise UserError(f"counterfactual_data {folder} was made from the {data.meta.get('split')} split, which the "
+                        "lab measures on: make it from the training split")  # fmt: skip
+    return data
 
 
 @torch.no_grad()
@@ -101,6 +135,8 @@ def plot_curves(rows: list[dict], path: Path) -> None:
     axes[0].set_ylabel("m")
     axes[1].plot(epochs, [r["train_bc"] for r in rows], label="train BC")
     axes[1].plot(epochs, [r["val_bc"] for r in rows], label="val BC")
+    if any(r.get("train_interaction") for r in rows):
+        axes[1].plot(epochs, [r.get("train_interaction", 0.0) for r in rows], label="train interaction (m)")
     axes[2].plot(epochs, [r["val_miss_rate_5"] for r in rows], label="val miss rate 5")
     axes[2].plot(epochs, [r["val_miss_rate_10"] for r in rows], label="val miss rate 10")
     for ax in axes:
@@ -157,14 +193,14 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
             train_loader.generator.manual_seed(cfg.seed + epoch)  # the epoch's order: the same after a resume
         model.train()
         t0 = time.perf_counter()
-        sums = {"min_ade": 0.0, "bc": 0.0}
+        sums = {"min_ade": 0.0, "bc": 0.0, "interaction": 0.0}
         batches = skipped = 0
         bar = tqdm(train_loader, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="batch", disable=not progress)
         for batch in bar:
             batch = flip_horizontal(batch, cfg.flip_probability, generator)
             batch = augment_perception(batch, cfg.augment, generator).to(device)
             out = step_model(batch, generator)
-            loss, parts = training_loss(out, batch, cfg.bc_weight)
+            loss, parts = training_loss(out, batch, cfg.bc_weight, cfg.interaction_weight)
             optimiser.zero_grad()
             loss.backward()
             norm = torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
@@ -175,7 +211,7 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
                 continue
             optimiser.step()
             for k in sums:
-                sums[k] += parts[k]
+                sums[k] += parts.get(k, 0.0)
             batches += 1
             bar.set_postfix(min_ade=f"{parts['min_ade']:.2f}", bc=f"{parts['bc']:.2f}")
         scheduler.step()
@@ -186,6 +222,7 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
         row = {"epoch": epoch + 1, "lr": optimiser.param_groups[0]["lr"], "seconds": time.perf_counter() - t0,
                "train_samples_per_s": len(train_loader.dataset) / (time.perf_counter() - t0),
                "train_min_ade": sums["min_ade"] / max(batches, 1), "train_bc": sums["bc"] / max(batches, 1),
+               "train_interaction": sums["interaction"] / max(batches, 1),
                "skipped_steps": skipped,
                **{f"val_{k}": v for k, v in val.items()}}  # fmt: skip
         rows.append(row)

@@ -28,12 +28,15 @@ class TrainConfig:
     lr_step_epochs: int = 10  # StepLR period
     lr_gamma: float = 0.5
     bc_weight: float = 0.5
+    interaction_weight: float = 0.0  # every sampled trajectory's overlap with agents whose future is known
     grad_clip: float = 10.0
     flip_probability: float = 0.5  # horizontal-flip augmentation, training only
     seed: int = 0
     workers: int = 2  # extraction processes
     model: ModelConfig = field(default_factory=ModelConfig)
     augment: PerceptionAugmentation = field(default_factory=PerceptionAugmentation)  # perception errors, off
+    # folders written by `xhgp cf training-data` (re-simulated counterfactual samples), added to train_split
+    counterfactual_data: tuple[str, ...] = ()
 
 
 def _typed(name: str, value, default, path: str):
@@ -53,6 +56,14 @@ def _typed(name: str, value, default, path: str):
     return value
 
 
+def _folders(value, path: str, name: str) -> tuple[str, ...]:
+    if isinstance(value, str):
+        value = [value]
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise UserError(f"{path}: {name} must be a folder or a list of folders, found {value!r}")
+    return tuple(value)
+
+
 def _build(cls, data: dict, path: str, prefix: str = ""):
     if not isinstance(data, dict):
         raise UserError(
@@ -66,6 +77,9 @@ def _build(cls, data: dict, path: str, prefix: str = ""):
                         + f"; keys: {', '.join(known)}")  # fmt: skip
     values = {}
     for name, value in data.items():
+        if name == "counterfactual_data":
+            values[name] = _folders(value, path, f"{prefix}{name}")
+            continue
         default = known[name].default if known[name].default is not dataclasses.MISSING else None
         factory = known[name].default_factory
         if factory is not dataclasses.MISSING and dataclasses.is_dataclass(factory):

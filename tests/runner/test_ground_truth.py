@@ -176,4 +176,8 @@ def test_faithfulness_scores_the_model_against_the_physics_floor(tmp_path, demo_
         floor = by[("stopped_ahead", name)]
         assert floor.predicted_change_6s == 0.0 and math.isnan(floor.corr_6s), "physics ignores other agents"
         assert floor.min_ade_5_factual == floor.min_ade_5_counterfactual
+    assert 0.0 <= stopped.near_inserted <= 1.0, "the probability of modes driving into the stopped car"
+    assert all(math.isnan(r.near_inserted) for r in rows if not r.variant.startswith(("stopped", "pedestrian")))
+    cv = by[("stopped_ahead", "ConstantVelocityHeading")].near_inserted
+    assert 0.0 < cv <= 1.0, "constant velocity drives into some of the stopped cars (one mode per sample)"
     assert "| stopped_ahead/" in faithfulness_markdown(rows)

@@ -142,6 +142,45 @@ def register(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_cf_faithfulness)
 
+    p = cf_sub.add_parser(
+        "training-data", help="counterfactual training samples: world edits on train samples, labelled by re-simulation",
+        description=textwrap.fill("Apply each scenario of a study file (world edits: a stopped or slower vehicle ahead, "
+        "the leader removed, a pedestrian on the crosswalk, agents removed) to the selected samples of a town's "
+        "training split, compiled by the DSL, and label each edited sample with the re-simulated future of its focal "
+        "agent and the traversal along it. Never built from val, train_val or mini_val. Cached in a folder keyed "
+        "by its inputs and resumable; refusals are counted with their reasons. Train on it with "
+        "`counterfactual_data: [FOLDER]` in a training config.", 100),
+        epilog="example:\n  xhgp cf training-data scenarios/training/counterfactuals.yaml --workers 2 "
+        "--out data/town-train-counterfactuals",
+        formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument("file", type=Path, help="a study file of world edits on a training split")
+    add_out_arg(p, None, "output folder (default ~/.cache/xhgp/counterfactuals/<study name>-<key>)")
+    p.add_argument("--variants-per-sample", type=int, default=0, metavar="N",
+                   help="keep N variants per sample, drawn per sample from the study seed (default 0: all)")  # fmt: skip
+    p.add_argument(
+        "--workers", type=positive_int, default=1, help="worker processes or Ray actors (default 1)"
+    )
+    p.add_argument(
+        "--executor", choices=("local", "ray"), default="local", help="where the workers run (default local)"
+    )
+    p.add_argument(
+        "--address", default=None, help="with --executor ray: the cluster's address (default: a local Ray)"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_cf_training_data)
+
+
+def cmd_cf_training_data(args: argparse.Namespace) -> int:
+    from runner.counterfactual_data import build_training_data, summary_markdown
+
+    if args.variants_per_sample < 0:
+        raise UserError(f"--variants-per-sample must be 0 (all) or more, found {args.variants_per_sample}")
+    result = build_training_data(args.file, args.out, args.workers, args.executor, args.address,
+                                 args.variants_per_sample, progress=not args.quiet)  # fmt: skip
+    print(summary_markdown(result), end="")
+    print(f"train on it with `counterfactual_data: [{result.directory}]` in a training config")
+    return 0
+
 
 def cmd_cf_faithfulness(args: argparse.Namespace) -> int:
     from dsl.study_file import load_study

@@ -45,7 +45,7 @@ ENTRY_SUFFIX = ".json.gz"
 SPLITS = PREDICTION_SPLITS
 
 
-def _fingerprint(nusc: NuScenes) -> dict:
+def dataset_fingerprint(nusc: NuScenes) -> dict:
     root = Path(nusc.dataroot)
     files = [
         Path(nusc.version) / f"{t}.json" for t in ("sample", "sample_annotation", "instance", "scene", "log")
@@ -64,7 +64,7 @@ def cache_key(nusc: NuScenes, split: str, settings: ExtractionSettings) -> tuple
     inputs = {
         "dataroot": str(Path(nusc.dataroot).resolve()),
         "version": nusc.version,
-        "tables": _fingerprint(nusc),
+        "tables": dataset_fingerprint(nusc),
         "split": split,
         "settings": json.loads(settings.key()),
         "code_version": EXTRACTION_CODE_VERSION,
@@ -281,35 +281,44 @@ def _fields(graph: HeteroData) -> dict[str, tuple[torch.Tensor, int]]:
 
 def _pack(directory: Path, tokens: list[str], progress: bool) -> list[str]:
     """Write packed.pt from the entries; returns the tokens whose entry could not be read."""
-    columns: dict[str, list[torch.Tensor]] = {}
-    dims: dict[str, int] = {}
-    good, bad = [], []
+    graphs, good, bad = [], [], []
     for token in tqdm(tokens, desc="pack", unit="sample", disable=not progress, leave=False):
         try:
             scene = _read_entry(_entry(directory, token))
         except (OSError, EOFError, ValueError, KeyError, TypeError):
             bad.append(token)
             continue
-        for name, (tensor, dim) in _fields(build_heterograph(scene)).items():
-            columns.setdefault(name, []).append(tensor)
-            dims[name] = dim
+        graphs.append(build_heterograph(scene))
         good.append(token)
     if bad:
         return bad
+    pack_graphs(directory / "packed.pt", good, graphs,
+                entry_bytes=[_entry(directory, t).stat().st_size for t in good])  # fmt: skip
+    return []
+
+
+def pack_graphs(path: Path, tokens: list[str], graphs: list[HeteroData], **extra) -> None:
+    """Write graphs as one packed file (concatenated tensors + counts) that `PackedSplit` reads; `extra`
+    entries (lists, numbers, strings) are stored beside them. Written atomically."""
+    columns: dict[str, list[torch.Tensor]] = {}
+    dims: dict[str, int] = {}
+    for graph in graphs:
+        for name, (tensor, dim) in _fields(graph).items():
+            columns.setdefault(name, []).append(tensor)
+            dims[name] = dim
     packed = {
         "format": PACKED_FORMAT,
-        "tokens": good,
-        "entry_bytes": [_entry(directory, t).stat().st_size for t in good],
+        "tokens": list(tokens),
+        **extra,
         "dims": dims,
         "counts": {
             k: torch.tensor([t.shape[dims[k]] for t in v], dtype=torch.long) for k, v in columns.items()
         },
         "data": {k: torch.cat(v, dim=dims[k]) for k, v in columns.items()},
     }
-    tmp = _tmp(directory / "packed.pt")
+    tmp = _tmp(path)
     torch.save(packed, tmp)
-    os.replace(tmp, directory / "packed.pt")
-    return []
+    os.replace(tmp, path)
 
 
 class PackedSplit(torch.utils.data.Dataset):
@@ -327,7 +336,9 @@ class PackedSplit(torch.utils.data.Dataset):
             raise UserError(
                 f"the packed split {path} is unreadable ({exc}): run `xhgp extract` again to rebuild it"
             ) from None
+        self.directory = Path(directory)
         self.tokens: list[str] = packed["tokens"]
+        self.meta = {k: v for k, v in packed.items() if isinstance(v, str)}  # what made it (pack_graphs extras)
         self._dims = packed["dims"]
         self._data = packed["data"]
         self._offsets = {

@@ -30,6 +30,7 @@ from xhgp.model.config import ModelConfig
 from xhgp.model.decoder import LatentDecoder, PathAttention
 from xhgp.model.encoders import MaskedGRUEncoder
 from xhgp.model.hetero_attention import HeteroAttentionLayer
+from xhgp.model.interaction import interaction_loss
 from xhgp.model.kmeans import cluster_modes
 from xhgp.model.policy import TraversalPolicy, behaviour_cloning_loss
 from xhgp.model.sampler import UniqueTraversals, option_table, sample_traversals, unique_traversals
@@ -56,6 +57,7 @@ class ModelOutput:
     path_weights: torch.Tensor | None = None
     latents: torch.Tensor | None = None
     assignment: torch.Tensor | None = None
+    trajectories: torch.Tensor | None = None  # [B, S, 12, 2] every sampled trajectory (the modes' input)
 
 
 @dataclass
@@ -205,7 +207,7 @@ class XHGP(nn.Module):
         modes, probs, assign = cluster_modes(traj, cfg.modes, cfg.kmeans_iterations, seeding, cfg.probabilities,
                                              return_assignment=True)  # fmt: skip
         return ModelOutput(modes, probs, e.edge_log_p, e.goal_log_p, e.policy_edges, seq, paths, e.attention,
-                           path_weights, z, assign)  # fmt: skip
+                           path_weights, z, assign, traj)  # fmt: skip
 
 
 def min_ade_loss(modes: torch.Tensor, future: torch.Tensor) -> torch.Tensor:
@@ -214,13 +216,21 @@ def min_ade_loss(modes: torch.Tensor, future: torch.Tensor) -> torch.Tensor:
 
 
 def training_loss(
-    model_out: ModelOutput, batch: HeteroData, bc_weight: float = 0.5
+    model_out: ModelOutput, batch: HeteroData, bc_weight: float = 0.5, interaction_weight: float = 0.0
 ) -> tuple[torch.Tensor, dict]:
-    """min-ADE over the K modes + bc_weight x behaviour cloning, and the two parts for logging."""
+    """min-ADE over the K modes + bc_weight x behaviour cloning + interaction_weight x the interaction term
+    (every sampled trajectory against the other agents' known futures, model/interaction.py), and the parts
+    for logging."""
     num_graphs = model_out.modes.shape[0]
     visited = torch.cat([batch[SUCC].visited, batch[PROX].visited])
     bc = behaviour_cloning_loss(
         model_out.edge_log_p, model_out.goal_log_p, visited, batch[LANE].goal, num_graphs
     )
     ade = min_ade_loss(model_out.modes, batch.y)
-    return ade + bc_weight * bc, {"min_ade": ade.item(), "bc": bc.item()}
+    loss = ade + bc_weight * bc
+    parts = {"min_ade": ade.item(), "bc": bc.item()}
+    if interaction_weight:
+        overlap = interaction_loss(model_out.trajectories, batch)
+        loss = loss + interaction_weight * overlap
+        parts["interaction"] = overlap.item()
+    return loss, parts
