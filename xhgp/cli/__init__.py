@@ -34,11 +34,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)  # `--help` and usage errors end here, before anything heavy is imported
     import matplotlib
 
     matplotlib.use("Agg")  # the command line only writes files; a library user keeps their own backend
-    parser = build_parser()
-    args = parser.parse_args(argv)
     try:
         return args.func(args)
     except UserError as exc:

@@ -36,7 +36,7 @@ def register(sub) -> None:
     p.add_argument(
         "--version", default="v1.0-trainval", help="name of the table directory (default v1.0-trainval)"
     )
-    from xhgp.synth.pipeline import DEFAULT_SCENES
+    from xhgp.synth.defaults import DEFAULT_SCENES
 
     for split, n in DEFAULT_SCENES.items():
         p.add_argument(f"--{split.replace('_', '-')}-scenes", type=positive_int, default=n, dest=f"scenes_{split}",

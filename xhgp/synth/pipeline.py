@@ -21,6 +21,7 @@ from tqdm import tqdm
 from xhgp.errors import UserError
 from xhgp.synth import town
 from xhgp.synth.agent_types import vtypes_xml
+from xhgp.synth.defaults import DEFAULT_SCENES
 from xhgp.synth.demand import DemandSettings, write_demand
 from xhgp.synth.map_export import export_map
 from xhgp.synth.map_records import empty_map
@@ -35,7 +36,6 @@ OTHER_MAPS = {  # the devkit loads all four locations; the town lives in onenort
     "singapore-queenstown": (3228.6, 3687.1),
     "boston-seaport": (2979.5, 2118.1),
 }
-DEFAULT_SCENES = {"train": 16, "train_val": 4, "val": 8, "mini_train": 8, "mini_val": 2}
 WARMUP_S = 120.0
 
 
