@@ -116,6 +116,11 @@ def _sub_source(source: Source, prefix: tuple, data: dict) -> Source:
     return Source(source.file, data, positions)
 
 
+def _is_checkpoint_name(text: str) -> bool:
+    """A bare name (`xhgp-town-2026-12`: no folder, no suffix) names a shipped checkpoint, not a file."""
+    return "/" not in text and Path(text).suffix == ""
+
+
 def is_study_file(path: str | Path) -> bool:
     """Whether a YAML file is a study file (it has `samples:` and `scenarios:`) rather than a scenario file;
     False for a file that cannot be read or parsed (the scenario checks then report why)."""
@@ -240,7 +245,7 @@ def load_study(path: str | Path) -> StudySpec:
     if dataroot is not None and not Path(dataroot).is_absolute():
         dataroot = str((here / dataroot).resolve())
     checkpoint = data.get("checkpoint")
-    if checkpoint is not None and not Path(checkpoint).is_absolute():
+    if checkpoint is not None and not Path(checkpoint).is_absolute() and not _is_checkpoint_name(checkpoint):
         checkpoint = str((here / checkpoint).resolve())
     selection = SampleFilter(samples["split"], tuple(samples.get("tokens", ())), samples.get("category"),
                              speeds.get("min_speed"), speeds.get("max_speed"), samples.get("situation"),

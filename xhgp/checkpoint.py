@@ -12,13 +12,24 @@ from xhgp.model.config import ModelConfig
 from xhgp.model.xhgp import XHGP
 
 FORMAT = 1
-SHIPPED_CHECKPOINT = Path(__file__).resolve().parent / "checkpoints" / "xhgp-town.pt"
+CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"
+SHIPPED_CHECKPOINT = CHECKPOINT_DIR / "xhgp-town.pt"  # the default
 
 
-def resolve_checkpoint(path: Path | None) -> Path:
-    """`path`, or the shipped checkpoint when None (a clear error if there is none yet)."""
+def shipped_checkpoints() -> dict[str, Path]:
+    """{name: file} of the checkpoints shipped with the package (MODEL.md describes each)."""
+    return {p.stem: p for p in sorted(CHECKPOINT_DIR.glob("*.pt"))}
+
+
+def resolve_checkpoint(path: Path | str | None) -> Path:
+    """`path`; a shipped checkpoint's name (`xhgp-town-2026-12`) when no such file exists; or the default
+    shipped checkpoint when None (a clear error if there is none yet)."""
     if path is not None:
-        return Path(path)
+        path = Path(path)
+        shipped = shipped_checkpoints()
+        if not path.exists() and str(path) in shipped:
+            return shipped[str(path)]
+        return path
     if not SHIPPED_CHECKPOINT.is_file():
         raise UserError(
             f"no shipped checkpoint at {SHIPPED_CHECKPOINT}: pass --checkpoint (see configs/ and xhgp train)"

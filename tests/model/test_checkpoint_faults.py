@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 import torch
 
@@ -59,3 +61,16 @@ def test_garbage_and_pickles_are_refused(tmp_path):
     torch.save({"format": 1, "payload": Evil()}, evil)
     with pytest.raises(UserError, match="unreadable or not a plain checkpoint"):
         load_checkpoint(evil)
+
+
+def test_a_shipped_checkpoint_is_found_by_its_name(tmp_path, monkeypatch):
+    from xhgp.checkpoint import resolve_checkpoint, shipped_checkpoints
+
+    names = shipped_checkpoints()
+    assert names["xhgp-town"] == SHIPPED_CHECKPOINT
+    for name, path in names.items():
+        assert resolve_checkpoint(name) == path
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "xhgp-town").write_bytes(b"")  # a file of that name here wins: a path is never reinterpreted
+    assert resolve_checkpoint("xhgp-town") == Path("xhgp-town")
+    assert resolve_checkpoint("no-such-checkpoint") == Path("no-such-checkpoint")  # loading it says not found

@@ -44,7 +44,8 @@ def add_token_arg(p: argparse.ArgumentParser, default_help: str = "a moving vehi
 
 
 def add_checkpoint_arg(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--checkpoint", type=Path, default=None, help="a checkpoint (default: the shipped one)")
+    p.add_argument("--checkpoint", type=Path, default=None,
+                   help="a checkpoint file, or the name of a shipped one (MODEL.md; default: xhgp-town)")  # fmt: skip
 
 
 def add_seed_arg(p: argparse.ArgumentParser, default: int | None = 0, what: str = "") -> None:
