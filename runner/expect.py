@@ -8,6 +8,7 @@ prediction and the factual scene predicted at the noise seeds, so that an effect
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -140,19 +141,25 @@ def _simulated(ev: Evaluation):
     return gt.truth
 
 
+def _sign_agrees(e: Expectation, d: Diff, ev: Evaluation) -> float:
+    truth = _simulated(ev)
+    step = _step(e)
+    change = truth.speed[step] - truth.recorded_speed[step]
+    return float(speed_change_sign(d.mean_speed_change[step]) == speed_change_sign(change))
+
+
+# One measure per pairwise quantity (dsl.expectations.QUANTITIES with pairwise=True): (e, diff, ev) -> value.
+PAIRWISE_MEASURES: dict[str, Callable[[Expectation, Diff, Evaluation], float]] = {
+    "speed_change_agrees_with_simulation": _sign_agrees,
+    "slower_modes": lambda e, d, ev: float(d.slower_modes[_step(e)]),
+    "mass_moved": lambda e, d, ev: d.mass_moved,
+    "route_change": lambda e, d, ev: d.route_tv,
+    "identical_to_factual": lambda e, d, ev: float(d.identical),
+}
+
+
 def _pairwise(e: Expectation, d: Diff, ev: Evaluation) -> float:
-    if e.quantity == "speed_change_agrees_with_simulation":
-        truth = _simulated(ev)
-        step = _step(e)
-        change = truth.speed[step] - truth.recorded_speed[step]
-        return float(speed_change_sign(d.mean_speed_change[step]) == speed_change_sign(change))
-    if e.quantity == "slower_modes":
-        return float(d.slower_modes[_step(e)])
-    if e.quantity == "mass_moved":
-        return d.mass_moved
-    if e.quantity == "route_change":
-        return d.route_tv
-    return float(d.identical)  # identical_to_factual
+    return PAIRWISE_MEASURES[e.quantity](e, d, ev)
 
 
 ACCURACY_NAMES = {
@@ -163,32 +170,52 @@ ACCURACY_NAMES = {
 }
 
 
+def _simulated_min_ade(e: Expectation, s: PredictionSummary, ev: Evaluation) -> float:
+    truth = _simulated(ev)
+    order = np.argsort(-s.probabilities, kind="stable")[: int(e.args["k"])]
+    return float(np.linalg.norm(s.modes[order] - truth.future[None], axis=-1).mean(-1).min())
+
+
+def _accuracy(e: Expectation, s: PredictionSummary, ev: Evaluation) -> float:
+    return s.accuracy[ACCURACY_NAMES[e.quantity].format(k=e.args.get("k", 1))]
+
+
+def _manoeuvre_probability(e: Expectation, s: PredictionSummary, ev: Evaluation) -> float:
+    m = e.args["manoeuvre"]
+    return s.manoeuvres["left"] + s.manoeuvres["right"] if m == "turn" else s.manoeuvres[m]
+
+
+def _route_probability(e: Expectation, s: PredictionSummary, ev: Evaluation) -> float:
+    lanes = selected_lanes(e, ev)
+    ending = bool(e.args.get("ending", False))
+    return float(sum(p for route, p in s.traversals.routes.items()
+                     if (route[-1] in lanes if ending else lanes & set(route))))  # fmt: skip
+
+
+def _clearance(e: Expectation, s: PredictionSummary, ev: Evaluation) -> float:
+    agents = _selected_agents(e, ev)
+    keep = s.probabilities >= e.args.get("min_probability", 0.0)
+    if not keep.any():
+        raise NotMeasurable("no mode is as probable as min_probability")
+    return float(min(clearance(s.modes[keep], a).min() for a in agents))
+
+
+# One measure per quantity of one prediction (the others of dsl.expectations.QUANTITIES): (e, summary, ev).
+SINGLE_MEASURES: dict[str, Callable[[Expectation, PredictionSummary, Evaluation], float]] = {
+    "simulated_min_ade": _simulated_min_ade,
+    "mean_speed": lambda e, s, ev: float(s.mean_speed[_step(e)]),
+    **dict.fromkeys(ACCURACY_NAMES, _accuracy),
+    "manoeuvre_probability": _manoeuvre_probability,
+    "route_probability": _route_probability,
+    "clearance": _clearance,
+}
+
+
 def _single(e: Expectation, side: Side, ev: Evaluation) -> float:
-    s = side.summary
-    q = e.quantity
-    if q == "simulated_min_ade":
-        truth = _simulated(ev)
-        order = np.argsort(-s.probabilities, kind="stable")[: int(e.args["k"])]
-        return float(np.linalg.norm(s.modes[order] - truth.future[None], axis=-1).mean(-1).min())
-    if q == "mean_speed":
-        return float(s.mean_speed[_step(e)])
-    if q in ACCURACY_NAMES:
-        return s.accuracy[ACCURACY_NAMES[q].format(k=e.args.get("k", 1))]
-    if q == "manoeuvre_probability":
-        m = e.args["manoeuvre"]
-        return s.manoeuvres["left"] + s.manoeuvres["right"] if m == "turn" else s.manoeuvres[m]
-    if q == "route_probability":
-        lanes = selected_lanes(e, ev)
-        ending = bool(e.args.get("ending", False))
-        return float(sum(p for route, p in s.traversals.routes.items()
-                         if (route[-1] in lanes if ending else lanes & set(route))))  # fmt: skip
-    if q == "clearance":
-        agents = _selected_agents(e, ev)
-        keep = s.probabilities >= e.args.get("min_probability", 0.0)
-        if not keep.any():
-            raise NotMeasurable("no mode is as probable as min_probability")
-        return float(min(clearance(s.modes[keep], a).min() for a in agents))
-    raise NotMeasurable(f"unknown quantity {q!r}")
+    measure = SINGLE_MEASURES.get(e.quantity)
+    if measure is None:
+        raise NotMeasurable(f"unknown quantity {e.quantity!r}")
+    return measure(e, side.summary, ev)
 
 
 def _context(e: Expectation, ev: Evaluation) -> EditContext:

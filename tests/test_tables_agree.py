@@ -32,3 +32,22 @@ def test_schema_quantities_are_the_expectation_quantities():
     assert set(props["quantity"]["enum"]) == set(QUANTITIES)
     assert tuple(props["of"]["enum"]) == OF
     assert set(props["manoeuvre"]["enum"]) == set(MANOEUVRE_NAMES)
+
+
+def test_every_expectation_quantity_has_one_measure_of_its_kind():
+    from runner.expect import PAIRWISE_MEASURES, SINGLE_MEASURES
+
+    assert set(PAIRWISE_MEASURES) == {q for q, spec in QUANTITIES.items() if spec.pairwise}
+    assert set(SINGLE_MEASURES) == {q for q, spec in QUANTITIES.items() if not spec.pairwise}
+
+
+def test_the_docs_table_of_quantities_is_the_registry():
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "dsl.md").read_text()
+    table = text[text.index("| quantity | arguments |") :].split("\n\n")[0].splitlines()[2:]
+    rows = {line.split("|")[1].strip().strip("`"): line.split("|")[2] for line in table}
+    assert set(rows) == set(QUANTITIES)
+    for name, spec in QUANTITIES.items():
+        for arg in (*spec.needs, *spec.allows):
+            assert f"`{arg}`" in rows[name], f"docs/dsl.md: {name} does not list its argument {arg}"
