@@ -51,3 +51,10 @@ def test_the_docs_table_of_quantities_is_the_registry():
     for name, spec in QUANTITIES.items():
         for arg in (*spec.needs, *spec.allows):
             assert f"`{arg}`" in rows[name], f"docs/dsl.md: {name} does not list its argument {arg}"
+
+
+def test_the_command_line_offers_the_registered_explanation_methods():
+    from xhgp.constants import EXPLANATION_METHODS
+    from xhgp.explain import METHODS
+
+    assert tuple(METHODS) == EXPLANATION_METHODS

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from runner.defaults import DEFAULT_NOISE_SEEDS, MAX_NOISE_SEEDS
 from xhgp.cli.common import add_checkpoint_arg, add_data_args, add_out_arg, bounded_int, positive_int
+from xhgp.constants import EXPLANATION_METHODS
 from xhgp.errors import UserError
 
 RUN_EPILOG = """\
@@ -81,9 +82,9 @@ def register(sub) -> None:
     )
     p.add_argument("--keep-going", action="store_true",
                    help="a variant that cannot be compiled or predicted becomes a failed result instead of an error")  # fmt: skip
-    p.add_argument("--explain", nargs="?", const="attention", default=None, choices=("attention", "gnnexplainer", "ig"),
+    p.add_argument("--explain", nargs="?", const="attention", default=None, choices=EXPLANATION_METHODS,
                    metavar="METHOD", help="also explain the factual and every counterfactual prediction and report which "
-                   "interactions gained or lost importance (METHOD: attention (default), gnnexplainer or ig)")  # fmt: skip
+                   f"interactions gained or lost importance (METHOD: {', '.join(EXPLANATION_METHODS)}; default attention)")  # fmt: skip
     p.add_argument(
         "--explain-target",
         default="best",

@@ -15,6 +15,7 @@ from xhgp.cli.common import (
     check_token,
     positive_int,
 )
+from xhgp.constants import EXPLANATION_METHODS
 from xhgp.errors import UserError
 
 DESCRIPTION = """\
@@ -42,7 +43,7 @@ def register(sub) -> None:
     add_token_arg(p)
     add_checkpoint_arg(p)
     add_seed_arg(p)
-    p.add_argument("--method", default=None, choices=("attention", "gnnexplainer", "ig"),
+    p.add_argument("--method", default=None, choices=EXPLANATION_METHODS,
                    help="explanation method (default gnnexplainer; eval runs all three unless given)")  # fmt: skip
     p.add_argument("--target", default="best", help="best (default), mode:K, minade, route or route:LANE")
     p.add_argument("--sequence", type=positive_int, default=0,
