@@ -12,7 +12,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 RANKS = {
-    "xhgp": 0, "xhgp.constants": 0, "xhgp.errors": 0, "xhgp.data": 0, "xhgp.synth": 0, "xhgp.metrics": 0,
+    "xhgp": 0, "xhgp.constants": 0, "xhgp.names": 0, "xhgp.errors": 0, "xhgp.data": 0, "xhgp.synth": 0, "xhgp.metrics": 0,
     "xhgp.graph_schema": 1, "xhgp.graph": 1, "xhgp.augment": 1, "xhgp.data.cache": 1, "xhgp.viz": 1,
     "xhgp.model": 2, "xhgp.checkpoint": 2, "xhgp.train": 2, "xhgp.train_config": 2,
     "xhgp.inference": 3, "xhgp.evaluate": 3,

@@ -54,7 +54,7 @@ def test_the_docs_table_of_quantities_is_the_registry():
 
 
 def test_the_command_line_offers_the_registered_explanation_methods():
-    from xhgp.constants import EXPLANATION_METHODS
     from xhgp.explain import METHODS
+    from xhgp.names import EXPLANATION_METHODS
 
     assert tuple(METHODS) == EXPLANATION_METHODS

@@ -10,8 +10,8 @@ from pathlib import Path
 
 from runner.defaults import DEFAULT_NOISE_SEEDS, MAX_NOISE_SEEDS
 from xhgp.cli.common import add_checkpoint_arg, add_data_args, add_out_arg, bounded_int, positive_int
-from xhgp.constants import EXPLANATION_METHODS
 from xhgp.errors import UserError
+from xhgp.names import EXPLANATION_METHODS
 
 RUN_EPILOG = """\
 exit status: 0 when every expectation holds (declared known failures included), 1 when an expectation,

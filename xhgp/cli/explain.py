@@ -15,8 +15,8 @@ from xhgp.cli.common import (
     check_token,
     positive_int,
 )
-from xhgp.constants import EXPLANATION_METHODS
 from xhgp.errors import UserError
+from xhgp.names import EXPLANATION_METHODS
 
 DESCRIPTION = """\
 Which edges of a sample's heterograph its prediction depends on, by three methods:
