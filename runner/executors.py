@@ -47,7 +47,10 @@ def _evaluate(item):
 
 
 def _threads(workers: int) -> int:
-    return max(1, (os.cpu_count() or 1) // max(1, workers))
+    """Torch threads of each of `workers` processes: the cores shared out, at most XHGP_THREADS."""
+    share = max(1, (os.cpu_count() or 1) // max(1, workers))
+    limit = os.environ.get("XHGP_THREADS", "")
+    return min(share, int(limit)) if limit.isdigit() and int(limit) > 0 else share
 
 
 class LocalExecutor:

@@ -8,6 +8,7 @@ study, faithfulness), `resim` (check). Shared options live in `common`.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from xhgp.cli import cf, data, explain, model, resim
@@ -15,9 +16,11 @@ from xhgp.errors import UserError
 
 EPILOG = """\
 Every command that reads data takes --dataroot/--version and defaults to the shipped demo town
-(v1.0-mini, unpacked on first use into ~/.cache/xhgp or $XHGP_CACHE).
+(v1.0-mini, unpacked on first use into ~/.cache/xhgp or $XHGP_CACHE). XHGP_THREADS=N sizes the torch
+threads of every process a command starts (default: the cores, shared out between a study's workers).
 """
 GROUPS = (data, model, explain, cf, resim)
+THREADS_VARIABLE = "XHGP_THREADS"  # torch threads of every process a command starts (default: its cores)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -36,6 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)  # `--help` and usage errors end here, before anything heavy is imported
+    threads = os.environ.get(THREADS_VARIABLE)
+    if threads:  # before torch is imported, so its pools (and spawned workers') start with this size
+        os.environ["OMP_NUM_THREADS"] = threads
     import matplotlib
 
     matplotlib.use("Agg")  # the command line only writes files; a library user keeps their own backend
