@@ -15,7 +15,7 @@ import torch
 from torch_geometric.data import HeteroData
 
 from xhgp.constants import FUTURE_FRAMES
-from xhgp.data.scene import Scene
+from xhgp.data.scene import AgentState, Scene
 from xhgp.graph_schema import (
     AGENT_LANE_RADIUS_M,
     AGENT_SHAPE,
@@ -51,11 +51,23 @@ def _edges(pairs) -> torch.Tensor:
     return torch.as_tensor(np.asarray(pairs, dtype=np.int64).T.copy())
 
 
+def graph_agents(scene: Scene) -> dict[str, tuple[AgentState, ...]]:
+    """The agents behind each agent node type, in graph order (the focal agent is vehicle FOCAL_INDEX, 0)."""
+    return {VEHICLE: (scene.focal, *scene.vehicles()), PEDESTRIAN: tuple(scene.pedestrians())}
+
+
+def node_ids(scene: Scene) -> dict[str, list[str]]:
+    """Stable ids of the graph's nodes, in graph order, per node type: lane `token:piece`, agent instance
+    tokens (vehicle 0 is the focal agent)."""
+    agents = graph_agents(scene)
+    return {LANE: [n.key for n in scene.lanes], **{nt: [a.instance_token for a in agents[nt]] for nt in agents}}
+
+
 def build_heterograph(scene: Scene) -> HeteroData:
     """The Scene's heterograph: node types lane / vehicle (focal = 0) / pedestrian; five edge types."""
     data = HeteroData()
-    vehicles = (scene.focal, *scene.vehicles())  # the focal agent is vehicle FOCAL_INDEX (0)
-    pedestrians = scene.pedestrians()
+    agents = graph_agents(scene)
+    vehicles, pedestrians = agents[VEHICLE], agents[PEDESTRIAN]
 
     # lanes
     n_lanes = len(scene.lanes)
@@ -127,8 +139,7 @@ def with_agent_futures(graph: HeteroData, scene: Scene, futures: dict[str, np.nd
 frame, 0 along +y, from the motion; a stopped agent keeps its heading) and `box` [N, 2] (width, length) m, for
     vehicles and pedestrians. `futures`: {instance token: [12, 2]}, None when no agent's future is known."""
     futures = futures or {}
-    groups = {VEHICLE: (scene.focal, *scene.vehicles()), PEDESTRIAN: scene.pedestrians()}
-    for node_type, agents in groups.items():
+    for node_type, agents in graph_agents(scene).items():
         future = np.full((len(agents), FUTURE_FRAMES, 2), np.nan, dtype=np.float32)
         heading = np.zeros((len(agents), FUTURE_FRAMES), dtype=np.float32)
         for i, agent in enumerate(agents):

@@ -68,7 +68,7 @@ def attention_edges(frozen: FrozenSample, target=None) -> dict[tuple, np.ndarray
 
 
 def to_edge_importance(frozen: FrozenSample, values: dict[tuple, np.ndarray]) -> dict[str, EdgeImportance]:
-    from xhgp.inference.predict import node_ids
+    from xhgp.graph import node_ids
 
     ids = node_ids(frozen.scene)
     out = {}

@@ -19,8 +19,8 @@ import torch
 from torch_geometric.data import Batch, HeteroData
 
 from xhgp.data.scene import Scene
+from xhgp.graph import node_ids
 from xhgp.graph_schema import EDGE_TYPES, FOCAL_INDEX, LANE, NODE_TYPES, PROX, SUCC
-from xhgp.inference.predict import node_ids
 from xhgp.model.kmeans import modes_of_assignment
 from xhgp.model.sampler import UniqueTraversals
 from xhgp.model.streams import SampleStreams

@@ -18,8 +18,8 @@ from tqdm import tqdm
 
 from xhgp.data.scene import Scene
 from xhgp.errors import UserError
-from xhgp.graph import build_heterograph
-from xhgp.graph_schema import EDGE_TYPES, LANE, NODE_TYPES, PEDESTRIAN, PROX, SUCC, VEHICLE
+from xhgp.graph import build_heterograph, node_ids
+from xhgp.graph_schema import EDGE_TYPES, LANE, NODE_TYPES, PROX, SUCC, VEHICLE
 from xhgp.inference.prediction import EdgeWeights, LayerAttention, Prediction, TypeWeights
 from xhgp.model.streams import SampleStreams
 from xhgp.model.xhgp import XHGP, ModelOutput
@@ -40,15 +40,6 @@ class InferenceInput:
     @property
     def stream_key(self) -> str:
         return self.stream if self.stream is not None else self.scene.token
-
-
-def node_ids(scene: Scene) -> dict[str, list[str]]:
-    """Stable ids of the graph's nodes, in graph order, per node type (vehicle 0 is the focal agent)."""
-    return {
-        LANE: [n.key for n in scene.lanes],
-        VEHICLE: [scene.focal.instance_token, *(a.instance_token for a in scene.vehicles())],
-        PEDESTRIAN: [a.instance_token for a in scene.pedestrians()],
-    }
 
 
 def check_inputs(scene: Scene, graph: HeteroData) -> None:
