@@ -1,4 +1,5 @@
-"""The shipped checkpoint loads safely and predicts a demo sample."""
+"""Every shipped checkpoint (the default and the named ones, MODEL.md) loads safely and predicts a demo
+sample."""
 
 from __future__ import annotations
 
@@ -6,18 +7,24 @@ import pytest
 import torch
 from torch_geometric.loader import DataLoader
 
-from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
+from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint, shipped_checkpoints
 from xhgp.graph import build_heterograph
 from xhgp.model.streams import SampleStreams
 
 MAX_BYTES = 5 * 1024 * 1024
 
 
-def test_shipped_checkpoint_is_within_budget_and_predicts_a_demo_sample(demo_extractor, demo_tokens):
+def test_the_default_checkpoint_is_shipped():
     if not SHIPPED_CHECKPOINT.is_file():
         pytest.fail(f"{SHIPPED_CHECKPOINT} is missing: it is part of the repository (see MODEL.md)")
-    assert SHIPPED_CHECKPOINT.stat().st_size <= MAX_BYTES
-    model, record = load_checkpoint(SHIPPED_CHECKPOINT)  # weights_only=True inside
+    assert len(shipped_checkpoints()) >= 2  # the default and the counterfactual-trained one
+
+
+@pytest.mark.parametrize("name", sorted(shipped_checkpoints()))
+def test_shipped_checkpoint_is_within_budget_and_predicts_a_demo_sample(name, demo_extractor, demo_tokens):
+    path = shipped_checkpoints()[name]
+    assert path.stat().st_size <= MAX_BYTES
+    model, record = load_checkpoint(path)  # weights_only=True inside
     graphs = [build_heterograph(demo_extractor.scene(t)) for t in demo_tokens[::100][:16]]
     batch = next(iter(DataLoader(graphs, batch_size=len(graphs))))
     with torch.no_grad():
