@@ -24,10 +24,11 @@ import yaml
 from dsl.compiler import SceneProvider, compile_file
 from dsl.compose import load_document
 from dsl.errors import ScenarioError
+from dsl.study_file import is_study_file
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = sorted(
-    p for p in (ROOT / "scenarios").rglob("*.yaml") if p.parent.name != "studies"
+    p for p in (ROOT / "scenarios").rglob("*.yaml") if not is_study_file(p)
 )  # scenario files only
 CORPUS = Path(__file__).resolve().parent / "fuzz_corpus"
 TIME_LIMIT_S = 10.0

@@ -11,12 +11,13 @@ from dsl.compiler import SceneProvider, compile_file
 from dsl.compose import load_document
 from dsl.errors import ScenarioError
 from dsl.source import parse_yaml
+from dsl.study_file import is_study_file
 from dsl.sweeps import expand
 
 SCENARIOS = sorted(
     p
     for p in (Path(__file__).resolve().parents[2] / "scenarios").rglob("*.yaml")
-    if p.parent.name != "studies"
+    if not is_study_file(p)  # studies/ and training/ hold study files (tested in test_study)
 )
 TOKEN = "ddc989004eb890ae55b3187e929ab47e_e1e5e821781ef19658655311b68d83a5"
 

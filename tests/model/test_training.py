@@ -111,8 +111,8 @@ def test_a_step_with_a_non_finite_loss_is_skipped_not_taken(demo_cache, tmp_path
     calls = []
     original = training.training_loss
 
-    def sometimes_nan(out, batch, bc_weight=0.5):
-        loss, parts = original(out, batch, bc_weight)
+    def sometimes_nan(out, batch, *weights):
+        loss, parts = original(out, batch, *weights)
         calls.append(1)
         return (loss * float("nan"), parts) if len(calls) == 1 else (loss, parts)
 

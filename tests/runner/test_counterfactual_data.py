@@ -144,3 +144,14 @@ def test_a_training_config_names_the_folders(tmp_path):
     path.write_text("counterfactual_data: [1, 2]\n")
     with pytest.raises(UserError, match="counterfactual_data must be a folder"):
         load_train_config(path)
+
+
+def test_the_shipped_training_study_validates_and_names_the_train_split():
+    from dsl.study_file import load_study
+
+    spec = load_study(Path(__file__).resolve().parents[2] / "scenarios" / "training" / "counterfactuals.yaml")
+    assert spec.samples.split == "train" and Path(spec.dataroot).name == "town-train"
+    assert {s.name for s in spec.scenarios} == {
+        "stopped_ahead", "slower_ahead", "remove_leader", "pedestrian_crossing", "remove_nearby"}  # fmt: skip
+    distances = [v.params["distance"] for v in spec.scenarios[0].variants]
+    assert len(distances) == 6 and all(8 <= d <= 45 for d in distances)
