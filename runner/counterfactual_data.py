@@ -40,6 +40,7 @@ from runner.executors import make_executor
 from runner.ground_truth import SIMULATED, ground_truths, plan
 from runner.output_folder import FolderLock
 from runner.study import select_samples
+from xhgp.constants import MEASURED_SPLITS
 from xhgp.data.cache import dataset_fingerprint, pack_graphs
 from xhgp.data.demo import cache_root
 from xhgp.data.provider import SceneProvider
@@ -52,7 +53,6 @@ from xhgp.synth.resim_bundle import open_bundle
 from xhgp.synth.resimulate import Resimulator, sample_step
 
 CODE_VERSION = 2  # bump when what a sample's entry holds changes
-MEASURED_SPLITS = ("val", "train_val", "mini_val")  # the lab scores on these: never trained on
 BLOCK_SAMPLES = 32  # samples per work item: one re-simulation batch
 ENTRY_SUFFIX = ".json.gz"
 SEPARATOR = "|"  # between the variant id and the sample token in a packed training token

@@ -14,6 +14,7 @@ FUTURE_FRAMES = 12  # 6 s
 HORIZON_S = FUTURE_FRAMES * FRAME_S
 HISTORY_S = (HISTORY_FRAMES - 1) * FRAME_S
 
+MEASURED_SPLITS = ("val", "train_val", "mini_val")  # the lab scores on these: never trained on
 PREDICTION_SPLITS = ("mini_train", "mini_val", "train", "train_val", "val")
 
 # The region of a Scene in the focal agent's frame: x_min, x_max (right +), y_min, y_max (ahead +), metres.

@@ -136,8 +136,8 @@ def build_heterograph(scene: Scene) -> HeteroData:
 def with_agent_futures(graph: HeteroData, scene: Scene, futures: dict[str, np.ndarray] | None) -> HeteroData:
     """`graph` with every agent node's future and box: `future` [N, 12, 2] float32 metres, agent frame (NaN
     where unknown, and for the focal node, whose future is `y`), `future_heading` [N, 12] radians (agent
-frame, 0 along +y, from the motion; a stopped agent keeps its heading) and `box` [N, 2] (width, length) m, for
-    vehicles and pedestrians. `futures`: {instance token: [12, 2]}, None when no agent's future is known."""
+    frame, 0 along +y, from the motion; a stopped agent keeps its heading) and `box` [N, 2] (width, length)
+    metres, for vehicles and pedestrians. `futures`: {instance token: [12, 2]}, None when no agent's future is known."""
     futures = futures or {}
     for node_type, agents in graph_agents(scene).items():
         future = np.full((len(agents), FUTURE_FRAMES, 2), np.nan, dtype=np.float32)

@@ -25,6 +25,7 @@ from tqdm import tqdm
 
 from xhgp.augment import augment_perception, flip_horizontal
 from xhgp.checkpoint import load_checkpoint, save_checkpoint
+from xhgp.constants import MEASURED_SPLITS
 from xhgp.data.cache import PackedSplit, extract_split, load_split
 from xhgp.data.dataset import open_nuscenes
 from xhgp.errors import UserError
@@ -100,7 +101,7 @@ def counterfactual_split(folder: str, nusc, cfg: TrainConfig) -> PackedSplit:
     if made_from != Path(nusc.dataroot).resolve():
         raise UserError(f"counterfactual_data {folder} was made from {made_from}, not the training dataroot "
                         f"{Path(nusc.dataroot).resolve()}")  # fmt: skip
-    if data.meta.get("split") in (cfg.val_split, "val", "train_val", "mini_val"):
+    if data.meta.get("split") in (cfg.val_split, *MEASURED_SPLITS):
         raise UserError(f"counterfactual_data {folder} was made from the {data.meta.get('split')} split, which the "
                         "lab measures on: make it from the training split")  # fmt: skip
     return data
@@ -205,9 +206,8 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
             loss.backward()
             norm = torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
             if not (torch.isfinite(loss) and torch.isfinite(norm)):
-                skipped += (
-                    1  # one bad step would turn every weight into NaN (clipping an inf norm gives 0 x inf)
-                )
+                # one bad step would turn every weight into NaN (clipping an inf norm gives 0 x inf)
+                skipped += 1
                 continue
             optimiser.step()
             for k in sums:

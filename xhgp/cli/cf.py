@@ -108,15 +108,7 @@ def register(sub) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     p.add_argument("file", type=Path, help="a study file")
     add_out_arg(p, None, "output directory (default outputs/studies/<study name>)")
-    p.add_argument(
-        "--workers", type=positive_int, default=1, help="worker processes or Ray actors (default 1)"
-    )
-    p.add_argument(
-        "--executor", choices=("local", "ray"), default="local", help="where the workers run (default local)"
-    )
-    p.add_argument(
-        "--address", default=None, help="with --executor ray: the cluster's address (default: a local Ray)"
-    )
+    add_executor_args(p)
     p.add_argument("--export", action="store_true", help="also write export/results.csv and results.parquet")
     p.add_argument("--commit-every", type=positive_int, default=16,
                    help="samples whose results go to the store in one transaction (default 16)")  # fmt: skip
@@ -158,6 +150,13 @@ def register(sub) -> None:
     add_out_arg(p, None, "output folder (default ~/.cache/xhgp/counterfactuals/<study name>-<key>)")
     p.add_argument("--variants-per-sample", type=int, default=0, metavar="N",
                    help="keep N variants per sample, drawn per sample from the study seed (default 0: all)")  # fmt: skip
+    add_executor_args(p)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_cf_training_data)
+
+
+def add_executor_args(p: argparse.ArgumentParser) -> None:
+    """--workers, --executor and --address: where a study's (or training data's) work runs."""
     p.add_argument(
         "--workers", type=positive_int, default=1, help="worker processes or Ray actors (default 1)"
     )
@@ -167,8 +166,6 @@ def register(sub) -> None:
     p.add_argument(
         "--address", default=None, help="with --executor ray: the cluster's address (default: a local Ray)"
     )
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_cf_training_data)
 
 
 def cmd_cf_training_data(args: argparse.Namespace) -> int:
