@@ -79,6 +79,7 @@ class Expectation:
     threshold_text: str = ""
     beyond_noise: bool | None = None
     known_failure: str | None = None
+    known_failure_for: tuple[str, ...] = ()  # predictor names the known failure is declared for (empty: all)
     combine: str | None = None  # "any" or "all"
     parts: tuple[Expectation, ...] = ()
 
@@ -129,9 +130,11 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
     file, line, _ = source.where(path)
     name = item.get("name") or ""
     known = item.get("known_failure") if top else None
-    if "known_failure" in item and not top:
-        problems.append(source.problem((*path, "known_failure"), "known_failure belongs to a top-level expectation",
-                                       suggestion="move it to the enclosing any / all"))  # fmt: skip
+    known_for = tuple(item.get("known_failure_for", ())) if top else ()
+    for key in ("known_failure", "known_failure_for"):
+        if key in item and not top:
+            problems.append(source.problem((*path, key), f"{key} belongs to a top-level expectation",
+                                           suggestion="move it to the enclosing any / all"))  # fmt: skip
     for combine in ("any", "all"):
         if combine in item:
             parts = [
@@ -141,7 +144,8 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
             if any(p is None for p in parts):
                 return None
             exp = Expectation(
-                file, line, path, name, combine=combine, parts=tuple(parts), known_failure=known
+                file, line, path, name, combine=combine, parts=tuple(parts), known_failure=known,
+                known_failure_for=known_for,
             )
             return exp if name else Expectation(**{**exp.__dict__, "name": exp.describe()})
     q = item["quantity"]
@@ -231,7 +235,7 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
                                        expected="of: change or relative_change"))  # fmt: skip
     if len(problems) > before:
         return None
-    exp = Expectation(file, line, path, name, q, of, args, comparison, text, beyond, known)
+    exp = Expectation(file, line, path, name, q, of, args, comparison, text, beyond, known, known_for)
     return exp if name else Expectation(**{**exp.__dict__, "name": exp.describe()})
 
 

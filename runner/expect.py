@@ -23,6 +23,15 @@ from runner.measures import clearance, speed_change_sign
 from runner.results import Diff, ExpectationResult, GroundTruthResult, PredictionSummary
 from xhgp.constants import FRAME_S
 from xhgp.data.scene import Scene
+from xhgp.inference.predictor import Capability
+
+NOT_AVAILABLE = "not available"
+
+# What a quantity reads beyond modes and probabilities; a predictor without it gets "not available".
+QUANTITY_NEEDS: dict[str, tuple[Capability, ...]] = {
+    "route_probability": (Capability.TRAVERSALS,),
+    "route_change": (Capability.TRAVERSALS,),
+}
 
 
 class NotMeasurable(Exception):
@@ -48,12 +57,15 @@ class Evaluation:
     diff: Diff
     noise: tuple[tuple[Side, Diff], ...]  # (factual at a noise seed, its diff against the run seed's factual)
     ground_truth: GroundTruthResult | None = None  # the true counterfactual future, where there is one
+    predictor: str = ""  # the predictor's name (a known failure may be declared for some predictors only)
+    capabilities: frozenset[Capability] = frozenset(Capability)  # what its predictions carry
 
 
 def evaluate(expectation: Expectation, ev: Evaluation) -> ExpectationResult:
     """The result of one (possibly combined) expectation."""
     result = _evaluate(expectation, ev)
-    if expectation.known_failure:
+    declared_for = expectation.known_failure_for
+    if expectation.known_failure and (not declared_for or ev.predictor in declared_for):
         if result.status == "failed":
             return _with(result, status="known failure", message=expectation.known_failure)
         if result.status == "passed":
@@ -69,12 +81,22 @@ def _with(result: ExpectationResult, **changes) -> ExpectationResult:
 def _evaluate(e: Expectation, ev: Evaluation) -> ExpectationResult:
     if e.combine:
         parts = tuple(_evaluate(p, ev) for p in e.parts)
+        available = [p for p in parts if p.status != NOT_AVAILABLE]
+        decided = any(p.status == "passed" for p in available) if e.combine == "any" else any(
+            p.status != "passed" for p in available
+        )  # a passing part decides `any`, a failing one `all`, whatever the parts not available say
         if any(p.status == "error" for p in parts):
             status = "error"
+        elif len(available) < len(parts) and not decided:
+            status = NOT_AVAILABLE
         else:
-            holds = [p.status == "passed" for p in parts]
+            holds = [p.status == "passed" for p in available]
             status = "passed" if (any(holds) if e.combine == "any" else all(holds)) else "failed"
         return ExpectationResult(e.name, e.where, status, e.describe(), None, e.combine, parts=parts)
+    missing = [c.value for c in QUANTITY_NEEDS.get(e.quantity, ()) if c not in ev.capabilities]
+    if missing:
+        return ExpectationResult(e.name, e.where, NOT_AVAILABLE, e.describe(), None, e.threshold_text,
+                                 message=f"needs {', '.join(missing)}, which predictor {ev.predictor} does not give")  # fmt: skip
     try:
         measured, noise = _measure(e, ev)
     except NotMeasurable as exc:

@@ -16,9 +16,10 @@ predictor is scored on the pairs that got a simulated future:
   within NEAR_M (0.5 m) of its box at the same step (a stopped agent stays put, a moving one keeps its
   velocity: `runner.measures.clearance`), averaged over samples.
 
-The devkit's physics baselines read the recorded history of the focal agent only, so every edit leaves
-their prediction unchanged: their predicted change is 0 (correlation undefined), the floor any
-interaction-aware model must beat.
+Any predictor can be scored (`--predictor`, docs/predictors.md); by default the checkpoint and the devkit's
+physics baselines (`physics:cv`, `physics:oracle`), which read the focal agent's own history only, so a
+world edit leaves their prediction unchanged: their predicted change is 0 (correlation undefined), the
+floor any interaction-aware model must beat.
 """
 
 from __future__ import annotations
@@ -30,7 +31,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-from nuscenes.prediction.models.physics import ConstantVelocityHeading, PhysicsOracle
 from tqdm import tqdm
 
 from dsl.compiler import CompiledVariant, compile_on
@@ -40,16 +40,17 @@ from runner.accuracy import AccuracyScorer
 from runner.ground_truth import SIMULATED, GroundTruth, ground_truths
 from runner.measures import clearance, mean_speed, speed_change_sign
 from runner.study import select_samples
-from xhgp.checkpoint import load_checkpoint, resolve_checkpoint
+from xhgp.checkpoint import resolve_checkpoint
 from xhgp.data.provider import SceneProvider
 from xhgp.errors import UserError
-from xhgp.inference import InferenceInput, Prediction, predict_samples
+from xhgp.inference import InferenceInput, Prediction
+from xhgp.inference.predictor_spec import load_predictor
 from xhgp.synth.resim_bundle import open_bundle
 from xhgp.synth.resimulate import Resimulator
 
 STEPS = {"3s": 5, "6s": 11}  # future step index of each reported time
 NEAR_M = 0.5  # a mode this close to an inserted agent's box drives into it
-PREDICTORS = ("XHGP", "ConstantVelocityHeading", "PhysicsOracle")
+DEFAULT_BASELINES = ("physics:cv", "physics:oracle")  # scored next to the checkpoint by default
 
 
 @dataclass(frozen=True)
@@ -90,16 +91,11 @@ def _corr(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.corrcoef(a, b)[0, 1])
 
 
-def _physics(baseline, base) -> tuple[np.ndarray, np.ndarray]:
-    """A devkit baseline's one mode [1, 12, 2] (agent frame) and probability [1] for a factual sample."""
-    p = baseline(base.token)
-    return base.to_local(np.asarray(p.prediction)[:1]), np.ones(1)
-
-
-def run_faithfulness(
-    path: str | Path, checkpoint: Path | None = None, progress: bool = True
-) -> list[FaithfulnessRow]:
-    """Every (variant, predictor) row of a faithfulness study file."""
+def run_faithfulness(path: str | Path, checkpoint: Path | None = None, progress: bool = True,
+                     predictors: list[str] | None = None) -> list[FaithfulnessRow]:  # fmt: skip
+    """Every (variant, predictor) row of a faithfulness study file. predictors: `--predictor` SPECs
+    (docs/predictors.md); default: the checkpoint (`checkpoint`, else the file's, else the shipped one) and
+    the devkit's physics baselines."""
     spec: StudySpec = load_study(path)
     provider = SceneProvider()
     dataset = provider.dataset(spec.dataroot, spec.version)
@@ -107,13 +103,11 @@ def run_faithfulness(
     if bundle is None:
         raise UserError(f"{dataset.nusc.dataroot} has no re-simulation folder (xhgp-resim/): counterfactual "
                         "faithfulness needs a town built by `xhgp synth`")  # fmt: skip
-    chosen = checkpoint or (
-        Path(spec.checkpoint) if spec.checkpoint else None
-    )  # --checkpoint over the file's
-    model = load_checkpoint(resolve_checkpoint(chosen))[0]
+    if not predictors:
+        chosen = checkpoint or (Path(spec.checkpoint) if spec.checkpoint else None)  # --checkpoint over the file's
+        predictors = [str(resolve_checkpoint(chosen)), *DEFAULT_BASELINES]
+    loaded = [load_predictor(p, spec.samples_per_prediction) for p in predictors]
     scorer = AccuracyScorer(dataset.extractor.helper)
-    physics = {"ConstantVelocityHeading": ConstantVelocityHeading(6, dataset.extractor.helper),
-               "PhysicsOracle": PhysicsOracle(6, dataset.extractor.helper)}  # fmt: skip
     tokens = select_samples(spec, provider)
     compiled: list[tuple[str, CompiledVariant]] = []
     applicable: Counter = Counter()
@@ -139,41 +133,38 @@ def run_faithfulness(
     inputs = [InferenceInput(b) for b in bases.values()] + [
         InferenceInput(c.scene, c.graph, stream=c.base.token) for _, c, _ in kept
     ]
-    predictions = predict_samples(
-        model, inputs, spec.model_seed, spec.samples_per_prediction, progress=progress
-    )
-    factual: dict[str, Prediction] = dict(zip(bases, predictions[: len(bases)], strict=True))
-    pairs: dict[str, list[_Pair]] = {vid: [] for vid, _ in spec.variants}
-    for (vid, c, truth), cf in zip(kept, predictions[len(bases) :], strict=True):
-        f = factual[c.base.token]
-        ade, change, near = {}, {}, {}
-        inserted = [a for a in c.scene.agents if c.edited_agents.get(a.instance_token) == "inserted"]
-        for name in PREDICTORS:
-            if name == "XHGP":
-                fm, fp, cm, cp = f.modes, f.probabilities, cf.modes, cf.probabilities
-                fa, ca = scorer.score(c.base, f, truth.future), scorer.score(c.base, cf, truth.future)
-            else:
-                fm, fp = _physics(physics[name], c.base)
-                cm, cp = fm, fp  # the edit does not reach a model of the focal agent's own history
-                ade_1 = float(
-                    np.linalg.norm(fm[0] - truth.future, axis=1).mean()
-                )  # one mode: minADE_k is its ADE
-                fa = ca = {"minADE_5": ade_1, "minADE_10": ade_1}
-            ade[name] = {
-                (k, side): acc[f"minADE_{k}"]
-                for k in (5, 10)
-                for side, acc in (("factual", fa), ("counterfactual", ca))
+    pairs: dict[str, list[_Pair]] = {vid: [_Pair(truth, {}, {}, {}) for v, _, truth in kept if v == vid]
+                                     for vid, _ in spec.variants}  # fmt: skip
+    for predictor in loaded:
+        predictions = _predict(predictor, inputs, spec.model_seed, progress)
+        factual: dict[str, Prediction] = dict(zip(bases, predictions[: len(bases)], strict=True))
+        position = Counter()
+        for (vid, c, truth), cf in zip(kept, predictions[len(bases) :], strict=True):
+            pair = pairs[vid][position[vid]]
+            position[vid] += 1
+            f = factual[c.base.token]
+            fa, ca = scorer.score(c.base, f, truth.future), scorer.score(c.base, cf, truth.future)
+            pair.ade[predictor.name] = {
+                (k, side): acc[f"minADE_{k}"] for k in (5, 10) for side, acc in (("factual", fa), ("counterfactual", ca))
             }
-            change[name] = mean_speed(np.asarray(cm, float), np.asarray(cp, float)) - mean_speed(
-                np.asarray(fm, float), np.asarray(fp, float)
-            )
-            near[name] = _near_probability(np.asarray(cm, float), np.asarray(cp, float), inserted)
-        pairs[vid].append(_Pair(truth, ade, change, near))
+            fm, fp = np.asarray(f.modes, float), np.asarray(f.probabilities, float)
+            cm, cp = np.asarray(cf.modes, float), np.asarray(cf.probabilities, float)
+            pair.predicted_change[predictor.name] = mean_speed(cm, cp) - mean_speed(fm, fp)
+            inserted = [a for a in c.scene.agents if c.edited_agents.get(a.instance_token) == "inserted"]
+            pair.near[predictor.name] = _near_probability(cm, cp, inserted)
     return [
-        _row(vid, name, applicable[vid], pairs[vid], dict(missing[vid]))
-        for vid, _ in spec.variants
-        for name in PREDICTORS
+        _row(vid, p.name, applicable[vid], pairs[vid], dict(missing[vid])) for vid, _ in spec.variants for p in loaded
     ]
+
+
+def _predict(predictor, inputs: list[InferenceInput], seed: int, progress: bool) -> list[Prediction]:
+    """The predictor's predictions in batches of 32 inputs (a progress bar counts them)."""
+    out: list[Prediction] = []
+    with tqdm(total=len(inputs), desc=f"predict {predictor.name}", unit="sample", disable=not progress) as bar:
+        for start in range(0, len(inputs), 32):
+            out += predictor.predict(inputs[start : start + 32], seed)
+            bar.update(min(32, len(inputs) - start))
+    return out
 
 
 def _near_probability(modes: np.ndarray, probabilities: np.ndarray, agents: list) -> float:

@@ -13,6 +13,7 @@ import math
 from pathlib import Path
 
 from runner.report import dumps
+from xhgp.names import DEFAULT_CHECKPOINT_NAME
 
 ABS_TOL = 2e-3  # metres, m/s, probabilities: above the rounding of modes (1e-3 m), far below any effect
 REL_TOL = 1e-3
@@ -20,7 +21,11 @@ MAX_SHOWN = 20
 
 
 def golden_path(directory: Path, report: dict) -> Path:
-    return Path(directory) / f"{report['name']}.json"
+    """`DIR/<scenario>.json` for the default shipped checkpoint, `DIR/<scenario>.<predictor>.json` for any
+    other predictor: goldens are per (scenario, predictor)."""
+    predictor = (report.get("predictor") or {}).get("name", DEFAULT_CHECKPOINT_NAME)
+    suffix = "" if predictor == DEFAULT_CHECKPOINT_NAME else f".{predictor}"
+    return Path(directory) / f"{report['name']}{suffix}.json"
 
 
 def write_golden(directory: Path, report: dict) -> Path:
@@ -66,9 +71,10 @@ def check_golden(directory: Path, report: dict, scenario_file: str = "FILE") -> 
     command that writes it)."""
     path = golden_path(directory, report)
     if not path.is_file():
-        return [
-            f"no golden report {path}: write it with `xhgp cf run {scenario_file} --golden {directory} --update`"
-        ]
+        predictor = (report.get("predictor") or {}).get("name", DEFAULT_CHECKPOINT_NAME)
+        option = "" if predictor == DEFAULT_CHECKPOINT_NAME else f" --predictor {predictor}"
+        return [f"no golden report {path}: write it with `xhgp cf run {scenario_file}{option} --golden {directory} "
+                "--update`"]  # fmt: skip
     try:
         expected = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as exc:

@@ -1,4 +1,5 @@
-"""Reports of a `RunResult`: the JSON report (published schema `runner/schema/run-report-1.schema.json`),
+"""Reports of a `RunResult`: the JSON report (published schema `runner/schema/run-report-2.schema.json`; version 1,
+without the predictor, stays next to it),
 a Markdown summary, and the short terminal summary.
 
 The JSON holds no path of this machine and no time, so the same scenario gives the same report on any
@@ -17,8 +18,9 @@ import numpy as np
 
 from runner.results import Diff, ExpectationResult, PredictionSummary, RunResult, VariantResult
 from xhgp.constants import FUTURE_FRAMES, future_times
+from xhgp.inference.predictor import Capability
 
-REPORT_VERSION = 1
+REPORT_VERSION = 2
 SCHEMA_PATH = Path(__file__).resolve().parent / "schema" / f"run-report-{REPORT_VERSION}.schema.json"
 TOP_ROUTES = 8
 TOP_EDGES = 6
@@ -31,7 +33,7 @@ NOTES = (
     f"Clearance: each mode's smallest distance to an agent's box over 6 s, the agent moving at its current velocity; "
     f"'through' is the probability of modes closer than {THROUGH_M} m.",
 )
-STATUSES = ("passed", "failed", "known failure", "unexpectedly passed", "error")
+STATUSES = ("passed", "failed", "known failure", "unexpectedly passed", "error", "not available")
 
 
 def _r(x) -> float:
@@ -52,7 +54,7 @@ def summary_json(s: PredictionSummary) -> dict:
         "mean_speed": _arr(s.mean_speed),
         "manoeuvres": {k: _r(v) for k, v in s.manoeuvres.items()},
         "accuracy": {k: _r(v) for k, v in s.accuracy.items()},
-        "bc_loss": _r(s.bc_loss),
+        "bc_loss": None if np.isnan(s.bc_loss) else _r(s.bc_loss),
         "routes": [{"lanes": list(r), "probability": _r(p)} for r, p in list(t.routes.items())[:TOP_ROUTES]],
         "route_count": len(t.routes),
         "end_lanes": {k: _r(v) for k, v in t.end_lanes.items()},
@@ -181,7 +183,11 @@ def report_json(result: RunResult) -> dict:
         "file": Path(result.file).name,
         "name": result.name,
         "description": result.description,
-        "checkpoint": {"name": Path(result.checkpoint).name, "digest": result.checkpoint_digest},
+        "checkpoint": {"name": Path(result.checkpoint).name, "digest": result.checkpoint_digest}
+        if result.checkpoint
+        else None,
+        "predictor": _predictor_json(result),
+        "not_available": list(result.not_available),
         "model_seed": result.model_seed,
         "samples_per_prediction": result.samples_per_prediction,
         "outcome": "passed" if result.passed else "failed",
@@ -192,6 +198,14 @@ def report_json(result: RunResult) -> dict:
                     for s in result.samples],
         "variants": [variant_json(v, result) for v in result.variants],
     }  # fmt: skip
+
+
+def _predictor_json(result: RunResult) -> dict:
+    p = result.predictor
+    if p is None:  # a RunResult made without the predictor protocol: an XHGP checkpoint
+        return {"name": Path(result.checkpoint).stem, "kind": "xhgp", "identity": result.checkpoint_digest,
+                "capabilities": sorted(c.value for c in Capability)}  # fmt: skip
+    return {"name": p.name, "kind": p.kind, "identity": p.identity, "capabilities": list(p.capabilities)}
 
 
 def _is_flat(value) -> bool:
@@ -283,16 +297,21 @@ def explanation_line(x) -> str:
 
 def expectation_line(e: ExpectationResult) -> str:
     mark = {"passed": "PASS", "failed": "FAIL", "known failure": "XFAIL", "unexpectedly passed": "XPASS",
-            "error": "ERROR"}[e.status]  # fmt: skip
+            "error": "ERROR", "not available": "N/A"}[e.status]  # fmt: skip
     measured = "" if e.measured is None else f" measured {e.measured:.4g}"
     noise = "" if e.noise is None else f" (noise {e.noise:.3g})"
     extra = f" - {e.message}" if e.message else ""
     return f"{mark} {e.where} {e.name}:{measured}{noise}{extra}"
 
 
+def predictor_label(result: RunResult) -> str:
+    return result.predictor.name if result.predictor is not None else Path(result.checkpoint).stem
+
+
 def text_summary(result: RunResult) -> str:
-    out = [f"{result.file}: {result.name} - {len(result.variants)} variant(s), seed {result.model_seed}, "
-           f"{'passed' if result.passed else 'FAILED'}"]  # fmt: skip
+    out = [f"{result.file}: {result.name} - {len(result.variants)} variant(s), predictor {predictor_label(result)}, "
+           f"seed {result.model_seed}, {'passed' if result.passed else 'FAILED'}"]  # fmt: skip
+    out += [f"  {n}" for n in result.not_available]
     for v in result.variants:
         edited = ", ".join(f"{k[:16]} ({e})" for k, e in v.edited_agents.items())
         out.append(f"  [{v.label}] {v.id}" + (f"  edited: {edited}" if edited else ""))
@@ -304,10 +323,17 @@ def text_summary(result: RunResult) -> str:
     return "\n".join(out) + "\n"
 
 
+def _predictor_line(result: RunResult) -> str:
+    if result.checkpoint:
+        return f"- checkpoint: `{Path(result.checkpoint).name}` ({result.checkpoint_digest})"
+    p = result.predictor
+    return f"- predictor: `{p.name}` ({p.kind}: {p.identity}; gives {', '.join(p.capabilities) or 'modes only'})"
+
+
 def markdown_summary(result: RunResult, figures: dict[str, str] | None = None) -> str:
     figures = figures or {}
     out = [f"# {result.name}", "", result.description or "", "",
-           f"- file: `{result.file}`", f"- checkpoint: `{Path(result.checkpoint).name}` ({result.checkpoint_digest})",
+           f"- file: `{result.file}`", _predictor_line(result),
            f"- model seed {result.model_seed}, {result.samples_per_prediction} sampled trajectories per prediction",
            f"- outcome: **{'passed' if result.passed else 'failed'}**", ""]  # fmt: skip
     for s in result.samples:

@@ -15,6 +15,7 @@ from runner.explanations import ExplanationDiff
 from runner.ground_truth import GroundTruth
 from runner.measures import Traversals
 from xhgp.data.scene import Scene
+from xhgp.inference.predictor import PredictorInfo
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,8 +98,9 @@ class Diff:
 @dataclass(frozen=True)
 class ExpectationResult:
     """One expectation of the file on one variant: status is "passed", "failed", "known failure" (failed,
-    declared with `known_failure`), "unexpectedly passed" (declared known failure that held) or "error"
-    (could not be measured). measured / threshold are in SI units (or the quantity's own: a count, a
+    declared with `known_failure`), "unexpectedly passed" (declared known failure that held), "error"
+    (could not be measured) or "not available" (it needs what the predictor cannot give: neither passed nor
+    failed). measured / threshold are in SI units (or the quantity's own: a count, a
     probability); noise is the spread sampling alone gives the same quantity (None when not asked)."""
 
     name: str
@@ -173,7 +175,7 @@ class SampleResult:
 
 @dataclass(frozen=True, eq=False)
 class RunResult:
-    """A scenario file run: each factual sample with its noise floor, and every variant."""
+    """A scenario file run by one predictor: each factual sample with its noise floor, and every variant."""
 
     file: str
     name: str
@@ -184,6 +186,8 @@ class RunResult:
     checkpoint_digest: str
     samples: tuple[SampleResult, ...]
     variants: tuple[VariantResult, ...]
+    predictor: PredictorInfo | None = None  # what made the predictions (checkpoint and digest: XHGP only)
+    not_available: tuple[str, ...] = ()  # report sections this predictor cannot give (e.g. explanations)
 
     def sample(self, token: str) -> SampleResult:
         return next(s for s in self.samples if s.token == token)

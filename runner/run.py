@@ -1,6 +1,6 @@
 """`run_file`: a scenario file -> `RunResult` (the Python API under `xhgp cf run`).
 
-The factual sample and every variant go through the one inference path in one call, each variant with its
+The factual sample and every variant go through each predictor in one call, each variant with its
 factual sample's random stream, so what differs between them comes from the edit, not from sampling. The
 factual sample is predicted again at `noise_seeds` other run seeds: the spread those predictions show is
 the noise floor every change is reported next to.
@@ -26,51 +26,78 @@ from runner.expect import Evaluation, Side, evaluate
 from runner.explanations import explanation_diff
 from runner.ground_truth import NONE, GroundTruth, ground_truths
 from runner.results import GroundTruthResult, NoiseFloor, RunResult, SampleResult, VariantResult
-from xhgp.checkpoint import load_checkpoint, resolve_checkpoint
-from xhgp.data.demo import file_digest
 from xhgp.data.provider import Dataset
 from xhgp.errors import UserError
 from xhgp.explain import Explanation, FrozenSample, explain_frozen
 from xhgp.graph import build_heterograph
-from xhgp.inference import InferenceInput, Prediction, predict_samples
-from xhgp.model.xhgp import XHGP
+from xhgp.inference import InferenceInput, Prediction
+from xhgp.inference.predictor import Capability, Predictor, PredictorInfo, XHGPPredictor, info_of
+from xhgp.inference.predictor_spec import checkpoint_predictor, load_predictor
 from xhgp.synth.resim_bundle import ResimBundle, open_bundle
 
 
 @dataclass
 class Runner:
-    """A model and the datasets it runs on; `run` turns scenario files into `RunResult`s.
+    """Predictors and the datasets they run on; `run` turns a scenario file into a `RunResult` per predictor.
 
-    seed: overrides every file's `model_seed`; samples: traversals sampled per prediction (the model's
-    `samples_eval` when None); noise_seeds: how many other run seeds give the noise floor; explain: an
-    explanation method (`xhgp.explain.METHODS`) that explains the factual and every counterfactual
-    prediction's `explain_target`, None for none; resimulate: give variants with world edits their true
-    counterfactual future by re-simulating the town (runner.ground_truth) where the dataroot allows."""
+    predictors: what predicts (`xhgp.inference.Predictor`: XHGP checkpoints, physics baselines, a user's
+    model); every predictor sees the same compiled variants and the same re-simulated ground truth, compiled
+    and simulated once. seed: overrides every file's `model_seed`; noise_seeds: how many other run seeds
+    give the noise floor; explain: an explanation method (`xhgp.explain.METHODS`) that explains the factual
+    and every counterfactual prediction's `explain_target` (predictors that can be explained only), None for
+    none; resimulate: give variants with world edits their true counterfactual future by re-simulating the
+    town (runner.ground_truth) where the dataroot allows."""
 
-    model: XHGP
-    checkpoint: Path
+    predictors: tuple[Predictor, ...]
     provider: SceneProvider = field(default_factory=SceneProvider)
     noise_seeds: int = DEFAULT_NOISE_SEEDS
-    samples: int | None = None
     seed: int | None = None
     keep_going: bool = False
-    batch_size: int = 32
     explain: str | None = None
     explain_target: str = "best"
     resimulate: bool = True
     _scorers: dict = field(default_factory=dict, repr=False)
     _bundles: dict[str, ResimBundle | None] = field(default_factory=dict, repr=False)
     _resimulators: dict = field(default_factory=dict, repr=False)  # dataroot -> Resimulator, kept across runs
-    _digest: str | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if not 0 <= self.noise_seeds <= MAX_NOISE_SEEDS:
             raise UserError(f"noise seeds: {self.noise_seeds}; give 0 to {MAX_NOISE_SEEDS}")
+        if not isinstance(self.predictors, (tuple, list)):
+            self.predictors = (self.predictors,)
+        self.predictors = tuple(self.predictors)
+        if not self.predictors:
+            raise UserError("no predictor to run")
+        names = [p.name for p in self.predictors]
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            raise UserError(f"predictor name {', '.join(twice)} given twice: each predictor needs its own name "
+                            "(two checkpoints with the same file name: copy one under another name)")  # fmt: skip
 
     @classmethod
-    def from_checkpoint(cls, checkpoint: Path | None = None, **kwargs) -> Runner:
-        path = resolve_checkpoint(checkpoint)
-        return cls(load_checkpoint(path)[0], path, **kwargs)
+    def from_checkpoint(cls, checkpoint: Path | None = None, samples: int | None = None, batch_size: int = 32,
+                        **kwargs) -> Runner:  # fmt: skip
+        return cls((checkpoint_predictor(checkpoint, samples, batch_size),), **kwargs)
+
+    @classmethod
+    def from_specs(cls, specs: list[str], samples: int | None = None, batch_size: int = 32, **kwargs) -> Runner:
+        """Predictors by `--predictor` SPEC (xhgp.inference.predictor_spec); no spec: the shipped checkpoint."""
+        predictors = [load_predictor(s, samples, batch_size) for s in specs] or [
+            checkpoint_predictor(None, samples, batch_size)
+        ]
+        return cls(tuple(predictors), **kwargs)
+
+    @property
+    def predictor(self) -> Predictor:
+        """The runner's one predictor (an error when it has several: use `run_all`)."""
+        if len(self.predictors) != 1:
+            raise UserError(f"this runner has {len(self.predictors)} predictors; use run_all")
+        return self.predictors[0]
+
+    @property
+    def model(self):
+        """The XHGP model of the runner's one predictor."""
+        return _unwrapped(self.predictor).model
 
     def scorer(self, dataset: Dataset) -> AccuracyScorer:
         key = id(dataset)
@@ -98,11 +125,23 @@ class Runner:
         return variants, compiled
 
     def run(self, path: str | Path) -> RunResult:
+        """The file's `RunResult` with the runner's one predictor."""
+        if len(self.predictors) != 1:
+            raise UserError(f"this runner has {len(self.predictors)} predictors; use run_all")
+        return self.run_all(path)[0]
+
+    def run_all(self, path: str | Path) -> tuple[RunResult, ...]:
+        """One `RunResult` per predictor, in the runner's order; the file is compiled and re-simulated once."""
         path = Path(path)
         variants, compiled = self.compile(path)
         ready = [c for c in compiled if isinstance(c, CompiledVariant)]
         data = variants[0].source.data
         model_seed = self.seed if self.seed is not None else int(data.get("model_seed", 0))
+        truths = dict(zip((c.variant.id for c in ready), self._ground_truths(ready), strict=True))
+        return tuple(self._run_with(p, path, data, compiled, ready, truths, model_seed) for p in self.predictors)
+
+    def _run_with(self, predictor: Predictor, path: Path, data: dict, compiled: list, ready: list[CompiledVariant],
+                  truths: dict, model_seed: int) -> RunResult:  # fmt: skip
         bases = {c.base.token: c for c in ready}  # one factual per distinct sample, first variant's view
         noise_seeds = tuple(model_seed + 1 + i for i in range(self.noise_seeds))
         graphs = {t: build_heterograph(c.base) for t, c in bases.items()}
@@ -112,7 +151,7 @@ class Runner:
             for t, c in bases.items()
         ]
         inputs += [InferenceInput(c.scene, c.graph, stream=c.base.token) for c in ready]
-        predictions, failures = self._predict(inputs, model_seed, ready, len(inputs) - len(ready))
+        predictions, failures = self._predict(predictor, inputs, model_seed, ready, len(inputs) - len(ready))
         by_seed = [dict(zip(bases, predictions[k * len(bases) : (k + 1) * len(bases)], strict=True))
                    for k in range(1 + len(noise_seeds))]  # fmt: skip
         samples, sides = [], {}
@@ -121,19 +160,26 @@ class Runner:
                 c, by_seed[0][token], [p[token] for p in by_seed[1:]], noise_seeds
             )
             samples.append(sample)
-        truths = dict(zip((c.variant.id for c in ready), self._ground_truths(ready), strict=True))
+        info = info_of(predictor)
         results, cf = [], iter(predictions[len(inputs) - len(ready) :])
         for c in compiled:
             if isinstance(c, VariantResult):
                 results.append(c)
             else:
                 results.append(self._variant(c, next(cf), by_seed[0][c.base.token], sides[c.base.token], failures,
-                                             truths[c.variant.id]))  # fmt: skip
+                                             truths[c.variant.id], info))  # fmt: skip
+        unavailable = ()
         if self.explain:
-            results = self._explain(compiled, results, graphs, model_seed)
+            if Capability.EXPLANATIONS in predictor.capabilities:
+                results = self._explain(_unwrapped(predictor), compiled, results, graphs, model_seed)
+            else:
+                unavailable = (f"explanations (--explain {self.explain}): not available for this predictor",)
+        inner = _unwrapped(predictor)
+        checkpoint = str(inner.checkpoint) if isinstance(inner, XHGPPredictor) else ""
+        per_prediction = getattr(predictor, "samples_per_prediction", None) or 1
         return RunResult(str(path), str(data.get("name", path.stem)), str(data.get("description", "")), model_seed,
-                         self.samples or self.model.config.samples_eval, str(self.checkpoint), self.digest,
-                         tuple(samples), tuple(results))  # fmt: skip
+                         per_prediction, checkpoint, info.identity if checkpoint else "",
+                         tuple(samples), tuple(results), predictor=info, not_available=unavailable)  # fmt: skip
 
     def _factual(self, c: CompiledVariant, prediction: Prediction, noise_predictions: list[Prediction],
                  noise_seeds: tuple[int, ...]) -> tuple[SampleResult, tuple]:  # fmt: skip
@@ -179,7 +225,7 @@ class Runner:
         return GroundTruthResult(truth, {k: f[k] for k in keep}, {k: cf[k] for k in keep})
 
     def _variant(self, c: CompiledVariant, prediction: Prediction | None, factual: Prediction, side: tuple,
-                 failures: dict[str, str], truth: GroundTruth | None = None) -> VariantResult:  # fmt: skip
+                 failures: dict[str, str], truth: GroundTruth | None, predictor: PredictorInfo) -> VariantResult:  # fmt: skip
         meta = (c.variant.id, c.variant.label, c.variant.params, c.base.token, c.provenance,
                 tuple(str(w) for w in c.warnings), c.edited_agents)  # fmt: skip
         if prediction is None:
@@ -189,17 +235,15 @@ class Runner:
         clear = agent_clearances(c.edited_agents, c.scene, f_side.summary, summary)
         d = diff(f_side.summary, summary, identical(factual, prediction), clear)
         truth_result = self._truth_result(c, truth, factual, prediction)
-        ev = Evaluation(
-            c.variant.source, c.variant.id, f_side, Side(summary, c.scene), d, noise, truth_result
-        )
+        ev = Evaluation(c.variant.source, c.variant.id, f_side, Side(summary, c.scene), d, noise, truth_result,
+                        predictor.name, frozenset(predictor.capabilities))  # fmt: skip
         checks = tuple(evaluate(e, ev) for e in c.expectations)
         return VariantResult(
             *meta, "ok", None, summary, d, checks, c.base, c.scene, ground_truth=truth_result
         )
 
-    def _explain(
-        self, compiled, results: list[VariantResult], graphs: dict, seed: int
-    ) -> list[VariantResult]:
+    def _explain(self, predictor: XHGPPredictor, compiled, results: list[VariantResult], graphs: dict,
+                 seed: int) -> list[VariantResult]:  # fmt: skip
         """The results with the factual and counterfactual explanations of every predicted variant."""
         factual: dict[str, Explanation] = {}
         out = []
@@ -210,34 +254,28 @@ class Runner:
             token = c.base.token
             try:
                 if token not in factual:
-                    frozen = FrozenSample.of(self.model, c.base, graphs[token], seed, self.samples)
+                    frozen = FrozenSample.of(predictor.model, c.base, graphs[token], seed, predictor.samples)
                     factual[token] = explain_frozen(frozen, self.explain, self.explain_target, seed)
                 graph = c.graph if c.graph is not None else build_heterograph(c.scene)
-                frozen = FrozenSample.of(self.model, c.scene, graph, seed, self.samples, stream=token)
+                frozen = FrozenSample.of(predictor.model, c.scene, graph, seed, predictor.samples, stream=token)
                 counterfactual = explain_frozen(frozen, self.explain, self.explain_target, seed)
             except ValueError as exc:  # a target the prediction does not have (e.g. mode:K of an empty mode)
                 raise UserError(f"--explain-target {self.explain_target}: {exc}") from None
             out.append(replace(r, explanation=explanation_diff(factual[token], counterfactual)))
         return out
 
-    @property
-    def digest(self) -> str:
-        if self._digest is None:
-            self._digest = file_digest(self.checkpoint)
-        return self._digest
-
-    def _predict(self, inputs, seed, ready, n_bases: int):
+    def _predict(self, predictor: Predictor, inputs, seed, ready, n_bases: int):
         """Predictions in input order; with keep_going a variant that cannot be predicted gets None (and its
         message in the failures); a factual sample that cannot be predicted is always an error."""
         try:
-            return predict_samples(self.model, inputs, seed, self.samples, self.batch_size), {}
+            return predictor.predict(inputs, seed), {}
         except UserError:
             if not self.keep_going:
                 raise
         out, failures = [], {}
         for i, item in enumerate(inputs):
             try:
-                out.append(predict_samples(self.model, [item], seed, self.samples, 1)[0])
+                out.append(predictor.predict([item], seed)[0])
             except UserError as exc:
                 if i < n_bases:
                     raise
@@ -246,6 +284,23 @@ class Runner:
         return out, failures
 
 
-def run_file(path: str | Path, checkpoint: Path | None = None, **kwargs) -> RunResult:
-    """Run one scenario file with a checkpoint (the shipped one by default); see `Runner` for the options."""
-    return Runner.from_checkpoint(checkpoint, **kwargs).run(path)
+def _unwrapped(predictor: Predictor) -> Predictor:
+    """The predictor inside a `CheckedPredictor` (itself otherwise)."""
+    return getattr(predictor, "inner", predictor)
+
+
+def run_file(path: str | Path, checkpoint: Path | None = None, predictors: list | None = None,
+             **kwargs) -> RunResult | tuple[RunResult, ...]:  # fmt: skip
+    """Run one scenario file (the Python API, e.g. in a notebook). With `predictors` - SPECs
+    (`"xhgp-town"`, `"physics:oracle"`, `"module:callable"`) or `Predictor` objects - one `RunResult` per
+    predictor; else one `RunResult` with `checkpoint` (the shipped one by default). See `Runner` for the
+    options."""
+    samples, batch_size = kwargs.pop("samples", None), kwargs.pop("batch_size", 32)
+    if predictors is None:
+        return Runner.from_checkpoint(checkpoint, samples, batch_size, **kwargs).run(path)
+    loaded = tuple(load_predictor(p, samples, batch_size) if isinstance(p, str) else p for p in predictors)
+    runner = Runner(loaded, **kwargs)
+    try:
+        return runner.run_all(path)
+    finally:
+        runner.close()

@@ -24,9 +24,10 @@ from runner.output_folder import FolderLock
 from runner.store import ResultRow, ResultStore, StoreIntegrity
 from runner.study_worker import WorkerArgs
 from xhgp.checkpoint import resolve_checkpoint
-from xhgp.data.demo import file_digest
 from xhgp.data.provider import SceneProvider
 from xhgp.errors import UserError
+from xhgp.inference.predictor import PredictorInfo, info_of
+from xhgp.inference.predictor_spec import load_predictor
 
 STUDY_CODE_VERSION = 1  # bump when what a worker computes for a (sample, variant) changes
 WRITE_EVERY_S = 5.0  # the pending rows go to the store at least this often, whatever `commit_every` says
@@ -48,6 +49,8 @@ class StudyResult:
     variants: tuple[VariantStats, ...]
     seconds: float
     integrity: StoreIntegrity  # what the store found damaged and had recomputed (empty when all was well)
+    predictor: PredictorInfo | None = None  # what predicted (its identity is part of `key`)
+    predictor_spec: str = ""  # the SPEC it was loaded from (a checkpoint file's absolute path)
 
     @property
     def failed_rows(self) -> list[ResultRow]:
@@ -83,17 +86,33 @@ def select_samples(spec: StudySpec, provider: SceneProvider) -> list[str]:
 
 
 def run_study(path: str | Path, out: Path | None = None, workers: int = 1, executor: str = "local",
-              address: str | None = None, progress: bool = True, commit_every: int = WRITE_EVERY_SAMPLES) -> StudyResult:  # fmt: skip
-    """Run (or resume) a study; `commit_every` samples' rows go to the store in one transaction (sooner when
-    WRITE_EVERY_S pass). Another process working in `out` is waited for (`FolderLock`), and what it stored
-    is reused. Damaged rows in the store are dropped and computed again (`StudyResult.integrity`)."""
+              address: str | None = None, progress: bool = True, commit_every: int = WRITE_EVERY_SAMPLES,
+              predictors: list[str] | None = None) -> StudyResult:  # fmt: skip
+    """Run (or resume) a study with one predictor (the study file's checkpoint by default); see
+    `run_study_all`."""
+    if predictors and len(predictors) > 1:
+        raise UserError(f"{len(predictors)} predictors: use run_study_all")
+    return run_study_all(path, out, workers, executor, address, progress, commit_every, predictors)[0]
+
+
+def run_study_all(path: str | Path, out: Path | None = None, workers: int = 1, executor: str = "local",
+                  address: str | None = None, progress: bool = True, commit_every: int = WRITE_EVERY_SAMPLES,
+                  predictors: list[str] | None = None) -> tuple[StudyResult, ...]:  # fmt: skip
+    """Run (or resume) a study with each predictor (`--predictor` SPECs; default: the study file's
+    checkpoint, else the shipped one); one `StudyResult` per predictor, in order. Each predictor has its own
+    study key (its identity is part of it) in one store; every sample is compiled once for all of them.
+    `commit_every` samples' rows go to the store in one transaction (sooner when WRITE_EVERY_S pass).
+    Another process working in `out` is waited for (`FolderLock`), and what it stored is reused. Damaged
+    rows in the store are dropped and computed again (`StudyResult.integrity`)."""
     start = time.perf_counter()
     spec = load_study(path)
     out = Path(out) if out is not None else Path("outputs/studies") / spec.name
-    checkpoint = resolve_checkpoint(Path(spec.checkpoint) if spec.checkpoint else None)
-    if not checkpoint.is_file():
-        raise UserError(f"{spec.file}: checkpoint {checkpoint} not found")
-    key = spec.settings_key(file_digest(checkpoint), STUDY_CODE_VERSION)
+    specs = _predictor_specs(spec, predictors)
+    loaded = [load_predictor(p, spec.samples_per_prediction) for p in specs]
+    names = [p.name for p in loaded]
+    if len(set(names)) < len(names):
+        raise UserError(f"predictors {', '.join(names)}: each needs its own name")
+    keys = [spec.settings_key(p.identity, STUDY_CODE_VERSION) for p in loaded]
     provider = SceneProvider()
     tokens = select_samples(spec, provider)
     if not tokens:
@@ -101,47 +120,75 @@ def run_study(path: str | Path, out: Path | None = None, workers: int = 1, execu
     with FolderLock(out, f"cf study {spec.name}"):  # checks first that `out` can take files
         store = ResultStore(out / "results.sqlite")
         try:
-            rows, todo = _evaluate(spec, store, key, tokens, checkpoint, executor, workers, address, progress,
+            rows, todo = _evaluate(spec, store, keys, tokens, specs, executor, workers, address, progress,
                                    commit_every)  # fmt: skip
         finally:
             store.close()
     seed = zlib.crc32(spec.name.encode())
     variant_ids = [vid for vid, _ in spec.variants]
-    factual, stats = aggregate(rows, variant_ids, spec.aggregates, spec.resamples, spec.confidence, seed)
-    return StudyResult(spec, key, out / "results.sqlite", tuple(tokens), len(todo), len(tokens) - len(todo),
-                       tuple(rows), factual, tuple(stats), time.perf_counter() - start, store.integrity)  # fmt: skip
+    results = []
+    for predictor, key, mine, computed in zip(loaded, keys, rows, todo, strict=True):
+        factual, stats = aggregate(mine, variant_ids, spec.aggregates, spec.resamples, spec.confidence, seed)
+        results.append(StudyResult(spec, key, out / "results.sqlite", tuple(tokens), len(computed),
+                                   len(tokens) - len(computed), tuple(mine), factual, tuple(stats),
+                                   time.perf_counter() - start, store.integrity, info_of(predictor),
+                                   specs[len(results)]))  # fmt: skip
+    return tuple(results)
 
 
-def _evaluate(spec: StudySpec, store: ResultStore, key: str, tokens: list[str], checkpoint: Path, executor: str,
-              workers: int, address: str | None, progress: bool, commit_every: int) -> tuple[list[ResultRow], list[str]]:  # fmt: skip
-    """Every (sample, variant) row the store lacks, computed and written; returns (the study's rows, the
-    samples computed now)."""
-    store.register(key, spec.name, spec.settings)
-    store.verify(key)
+def _predictor_specs(spec: StudySpec, predictors: list[str] | None) -> list[str]:
+    """SPECs with checkpoint files as absolute paths (workers may run elsewhere); default: the file's
+    checkpoint, else the shipped one."""
+    if not predictors:
+        checkpoint = resolve_checkpoint(Path(spec.checkpoint) if spec.checkpoint else None)
+        if not checkpoint.is_file():
+            raise UserError(f"{spec.file}: checkpoint {checkpoint} not found")
+        return [str(checkpoint)]
+    return [str(Path(p).resolve()) if Path(p).is_file() else p for p in predictors]
+
+
+def _evaluate(spec: StudySpec, store: ResultStore, keys: list[str], tokens: list[str], specs: list[str],
+              executor: str, workers: int, address: str | None, progress: bool,
+              commit_every: int) -> tuple[list[list[ResultRow]], list[list[str]]]:  # fmt: skip
+    """Every (sample, variant) row the store lacks, per predictor, computed and written; returns (each
+    predictor's rows, the samples computed now for each)."""
     variant_ids = [vid for vid, _ in spec.variants]
-    done = store.done_samples(key, len(variant_ids)) & set(tokens)
-    todo = [t for t in tokens if t not in done]
+    wanted = set(tokens)
+    missing: dict[str, list[int]] = {}
+    todo: list[list[str]] = []
+    for i, key in enumerate(keys):
+        store.register(key, spec.name, spec.settings)
+        store.verify(key)
+        done = store.done_samples(key, len(variant_ids)) & wanted
+        todo.append([t for t in tokens if t not in done])
+        for t in todo[-1]:
+            missing.setdefault(t, []).append(i)
+    items = [(t, tuple(missing[t])) for t in tokens if t in missing]
     runner = make_executor(executor, workers, address)
-    bar = tqdm(total=len(tokens), initial=len(tokens) - len(todo), desc=f"study {spec.name}", unit="sample",
+    bar = tqdm(total=len(tokens), initial=len(tokens) - len(items), desc=f"study {spec.name}", unit="sample",
                disable=not progress)  # fmt: skip
-    pending: list[ResultRow] = []
+    pending: dict[str, list[ResultRow]] = {k: [] for k in keys}
     failed = 0
     last_write = time.perf_counter()
-    for rows in runner.run(WorkerArgs(str(Path(spec.file).resolve()), str(checkpoint)), todo):
-        pending += rows
-        failed += sum(r.status != "ok" for r in rows)
+    args = WorkerArgs(str(Path(spec.file).resolve()), tuple(specs))
+    for per_predictor in runner.run(args, items):  # in the order samples finish
+        for i, rows in per_predictor:
+            pending[keys[i]] += rows
+            failed += sum(r.status != "ok" for r in rows)
         bar.update()
         bar.set_postfix(failed=failed)
+        waiting = sum(len(v) for v in pending.values())
         if (
-            len(pending) >= commit_every * (1 + len(variant_ids))
+            waiting >= commit_every * (1 + len(variant_ids)) * len(keys)
             or time.perf_counter() - last_write > WRITE_EVERY_S
         ):
-            store.write(key, pending)
-            pending, last_write = [], time.perf_counter()
-    store.write(key, pending)
+            for key, rows in pending.items():
+                store.write(key, rows)
+            pending, last_write = {k: [] for k in keys}, time.perf_counter()
+    for key, rows in pending.items():
+        store.write(key, rows)
     bar.close()
-    wanted = set(tokens)
-    return [r for r in store.rows(key) if r.sample in wanted], todo
+    return [[r for r in store.rows(key) if r.sample in wanted] for key in keys], todo
 
 
 def variant_labels(spec: StudySpec) -> dict[str, tuple[str, str, dict]]:

@@ -1,11 +1,13 @@
 """A study's outputs: per-variant tables (Markdown and CSV), per-sample changes (CSV), the paper's figure
 (relative change of a metric per sweep value, one line per scenario, with its intervals), the most affected
-samples as runnable scenario files with their `cf run` reports and figures, and the Markdown report."""
+samples as runnable scenario files with their `cf run` reports and figures, and the Markdown report; with
+several predictors, those per predictor and their paired differences (`runner.predictor_comparison`)."""
 
 from __future__ import annotations
 
 import csv
 import math
+import zlib
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -13,6 +15,7 @@ import numpy as np
 import yaml
 
 from runner.aggregate import FACTUAL, Interval
+from runner.predictor_comparison import compare_predictors, comparison_markdown
 from runner.study import StudyResult, most_affected, variant_labels
 
 TABLE_METRICS = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "OffRoadRate", "bc_loss")
@@ -236,14 +239,17 @@ def write_study(
     affected = []
     scenario_files = affected_scenarios(result, out)
     if scenario_files:
-        checkpoint = resolve_checkpoint(Path(result.spec.checkpoint) if result.spec.checkpoint else None)
-        runner = Runner.from_checkpoint(
-            checkpoint, seed=result.spec.model_seed, samples=result.spec.samples_per_prediction
+        spec = result.predictor_spec or str(
+            resolve_checkpoint(Path(result.spec.checkpoint) if result.spec.checkpoint else None)
         )
-        for path in scenario_files:
-            run = runner.run(path)
-            write_outputs(run, path.parent / path.stem, figures)
-            affected.append((path, path.stem))
+        runner = Runner.from_specs([spec], result.spec.samples_per_prediction, seed=result.spec.model_seed)
+        try:
+            for path in scenario_files:
+                run = runner.run(path)
+                write_outputs(run, path.parent / path.stem, figures)
+                affected.append((path, path.stem))
+        finally:
+            runner.close()
     report = out / "report.md"
     report.write_text(study_markdown(result, figure, affected))
     written["report"] = report
@@ -253,3 +259,53 @@ def write_study(
             written[p.name] = p
         store.close()
     return written
+
+
+def write_studies(results: tuple[StudyResult, ...], out: Path, export: bool = False,
+                  figures: bool = True) -> dict[str, Path]:  # fmt: skip
+    """One predictor: `write_study` into `out`. Several: each predictor's outputs into `out/<predictor>/`,
+    and the paired differences of every other predictor against the first in `out/predictors.md` and
+    `predictors.csv`."""
+    if len(results) == 1:
+        return write_study(results[0], out, export, figures)
+    written = {}
+    for r in results:
+        for kind, path in write_study(r, out / r.predictor.name, export, figures).items():
+            written[f"{r.predictor.name}/{kind}"] = path
+    first = results[0]
+    spec = first.spec
+    variant_ids = [vid for vid, _ in spec.variants]
+    differences = compare_predictors({r.predictor.name: list(r.rows) for r in results}, variant_ids,
+                                     spec.aggregates, spec.resamples, spec.confidence, zlib.crc32(spec.name.encode()))  # fmt: skip
+    labels = {vid: f"{name} [{label}]" for vid, (name, label, _) in variant_labels(spec).items()}
+    md = out / "predictors.md"
+    md.write_text(f"# Study {spec.name}: predictors compared\n\n"
+                  + "".join(f"- {r.predictor.name}: {r.predictor.kind}, {r.predictor.identity} (study key `{r.key}`)\n"
+                            for r in results) + "\n" + comparison_markdown(differences, labels))  # fmt: skip
+    csv_path = out / "predictors.csv"
+    with csv_path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["variant", "metric", "baseline", "other", "samples", "change_baseline", "change_other",
+                    "change_difference", "change_difference_low", "change_difference_high", "relative_baseline",
+                    "relative_other", "relative_difference", "relative_difference_low", "relative_difference_high"])  # fmt: skip
+        for d in differences:
+            c, r = d.change_difference, d.relative_difference
+            w.writerow([d.variant, d.metric, d.baseline, d.other, d.samples, d.change_baseline, d.change_other,
+                        c.value, c.low, c.high, d.relative_baseline, d.relative_other, r.value, r.low, r.high])  # fmt: skip
+    written["predictors"], written["predictors.csv"] = md, csv_path
+    return written
+
+
+def predictors_summary(results: tuple[StudyResult, ...], metric: str = "minADE_5") -> str:
+    """A few lines for the terminal: B - A of `metric`'s change per variant."""
+    spec = results[0].spec
+    labels = {vid: f"{name} [{label}]" for vid, (name, label, _) in variant_labels(spec).items()}
+    differences = compare_predictors({r.predictor.name: list(r.rows) for r in results},
+                                     [vid for vid, _ in spec.variants], (metric,), spec.resamples, spec.confidence,
+                                     zlib.crc32(spec.name.encode()))  # fmt: skip
+    lines = []
+    for d in differences:
+        c = d.change_difference
+        lines.append(f"{metric} change under {labels.get(d.variant, d.variant)}: {d.other} - {d.baseline} = "
+                     f"{c.value:+.3f} [{c.low:+.3f}, {c.high:+.3f}] ({d.samples} samples)")  # fmt: skip
+    return "\n".join(lines) + "\n"

@@ -1,17 +1,18 @@
-"""What a study worker does with one sample: extract it, compile every variant onto it, predict the factual
-sample and its variants in one batch, score them, and return one `ResultRow` each.
+"""What a study worker does with one sample: extract it, compile every variant onto it once, predict the
+factual sample and its variants in one batch with each predictor asked for, score them, and return one
+`ResultRow` each, per predictor.
 
-A worker is built once per process (model, dataset, metric rasters) from picklable arguments, so the local
-and Ray executors run exactly the same code. A sample or variant that cannot be edited or predicted becomes a
+A worker is built once per process (predictors, dataset, metric rasters) from picklable arguments, so the
+local and Ray executors run exactly the same code. A sample or variant that cannot be edited or predicted becomes a
 failed row with its message, never an exception out of the worker.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 from dsl.compiler import CompiledVariant, SceneProvider, compile_on
 from dsl.errors import ScenarioError
@@ -20,9 +21,9 @@ from runner.accuracy import AccuracyScorer
 from runner.diff import diff, identical, summarize
 from runner.results import PredictionSummary
 from runner.store import ResultRow
-from xhgp.checkpoint import load_checkpoint
 from xhgp.errors import UserError
-from xhgp.inference import InferenceInput, predict_samples
+from xhgp.inference import InferenceInput
+from xhgp.inference.predictor_spec import load_predictor
 
 FACTUAL = "factual"
 ROUTES_KEPT = 5
@@ -33,13 +34,13 @@ class WorkerArgs:
     """Everything a worker process needs to rebuild its state (picklable)."""
 
     study_file: str
-    checkpoint: str
+    predictors: tuple[str, ...]  # --predictor SPECs (checkpoint files as absolute paths)
     threads: int = 0  # torch threads of the process (0: leave torch's default)
 
 
 def _metrics(s: PredictionSummary) -> dict:
     routes = {">".join(r): round(p, 6) for r, p in list(s.traversals.routes.items())[:ROUTES_KEPT]}
-    return {**{k: float(v) for k, v in s.accuracy.items()}, "bc_loss": float(s.bc_loss),
+    return {**{k: float(v) for k, v in s.accuracy.items()}, "bc_loss": None if math.isnan(s.bc_loss) else float(s.bc_loss),
             "mean_speed_3s": float(s.mean_speed[5]), "mean_speed_6s": float(s.mean_speed[11]),
             "stop": float(s.manoeuvres["stop"]), "routes": json.dumps(routes, sort_keys=True)}  # fmt: skip
 
@@ -51,20 +52,30 @@ class StudyWorker:
         if args.threads:
             torch.set_num_threads(args.threads)
         self.spec = load_study(args.study_file)
-        self.model = load_checkpoint(Path(args.checkpoint))[0]
+        self.predictors = [load_predictor(p, self.spec.samples_per_prediction) for p in args.predictors]
         self.provider = SceneProvider()
         self.dataset = self.provider.dataset(self.spec.dataroot, self.spec.version)
         self.scorer = AccuracyScorer(self.dataset.extractor.helper)
         self.variants = self.spec.variants
 
-    def evaluate(self, token: str) -> list[ResultRow]:
-        """The rows of one sample: the factual one first, then one per variant (failed ones included)."""
+    def evaluate(self, item: str | tuple[str, tuple[int, ...]]) -> list[tuple[int, list[ResultRow]]] | list[ResultRow]:
+        """A sample's rows for each predictor asked for (item: (token, predictor indices)) as (predictor
+        index, rows), the rows the factual one first, then one per variant (failed ones included). A bare
+        token asks for the first predictor and gets its rows alone."""
+        if isinstance(item, str):
+            return self._rows(item, (0,))[0]
+        token, wanted = item
+        return list(zip(wanted, self._rows(token, tuple(wanted)), strict=True))
+
+    def _failed(self, token: str, message: str) -> list[ResultRow]:
+        return [ResultRow(token, v, "failed", message) for v in (FACTUAL, *(vid for vid, _ in self.variants))]
+
+    def _rows(self, token: str, wanted: tuple[int, ...]) -> list[list[ResultRow]]:
         start = time.perf_counter()
         try:
             base = self.dataset.scene(token)
         except UserError as exc:
-            return [ResultRow(token, v, "failed", f"the sample cannot be extracted: {exc}")
-                    for v in (FACTUAL, *(vid for vid, _ in self.variants))]  # fmt: skip
+            return [self._failed(token, f"the sample cannot be extracted: {exc}") for _ in wanted]
         compiled: dict[str, CompiledVariant] = {}
         failed: dict[str, str] = {}
         for vid, variant in self.variants:
@@ -76,13 +87,20 @@ class StudyWorker:
         inputs = [InferenceInput(base)] + [
             InferenceInput(c.scene, c.graph, base.token) for c in compiled.values()
         ]
-        try:
-            predictions = predict_samples(
-                self.model, inputs, self.spec.model_seed, self.spec.samples_per_prediction
-            )
-        except UserError as exc:
-            return [ResultRow(token, v, "failed", f"cannot be predicted: {exc}")
-                    for v in (FACTUAL, *(vid for vid, _ in self.variants))]  # fmt: skip
+        out = []
+        for index in wanted:
+            t0 = time.perf_counter()
+            try:
+                predictions = self.predictors[index].predict(inputs, self.spec.model_seed)
+            except UserError as exc:
+                out.append(self._failed(token, f"cannot be predicted: {exc}"))
+                continue
+            rows = self._scored(token, base, compiled, failed, predictions)
+            elapsed = time.perf_counter() - t0 + (t0 - start) / len(wanted)  # compiling shared out
+            out.append([ResultRow(**{**r.__dict__, "seconds": elapsed / len(rows)}) for r in rows])
+        return out
+
+    def _scored(self, token: str, base, compiled: dict, failed: dict, predictions: list) -> list[ResultRow]:
         factual = summarize(base, predictions[0], self.scorer.score(base, predictions[0]))
         rows = [ResultRow(token, FACTUAL, "ok", None, **_metrics(factual), route_change=0.0, end_lane_change=0.0,
                           mass_moved=0.0)]  # fmt: skip
@@ -96,5 +114,4 @@ class StudyWorker:
             d = diff(factual, summary, identical(predictions[0], p))
             rows.append(ResultRow(token, vid, "ok", None, **_metrics(summary), route_change=d.route_tv,
                                   end_lane_change=d.end_lane_tv, mass_moved=d.mass_moved))  # fmt: skip
-        elapsed = time.perf_counter() - start
-        return [ResultRow(**{**r.__dict__, "seconds": elapsed / len(rows)}) for r in rows]
+        return rows

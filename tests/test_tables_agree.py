@@ -41,6 +41,21 @@ def test_every_expectation_quantity_has_one_measure_of_its_kind():
     assert set(SINGLE_MEASURES) == {q for q, spec in QUANTITIES.items() if not spec.pairwise}
 
 
+def test_what_quantities_need_of_a_predictor_names_quantities_and_capabilities():
+    from runner.expect import QUANTITY_NEEDS
+    from xhgp.inference import Capability
+
+    assert set(QUANTITY_NEEDS) <= set(QUANTITIES)
+    assert all(isinstance(c, Capability) for needs in QUANTITY_NEEDS.values() for c in needs)
+
+
+def test_the_default_checkpoint_name_is_the_shipped_default():
+    from xhgp.checkpoint import SHIPPED_CHECKPOINT
+    from xhgp.names import DEFAULT_CHECKPOINT_NAME
+
+    assert SHIPPED_CHECKPOINT.stem == DEFAULT_CHECKPOINT_NAME and SHIPPED_CHECKPOINT.is_file()
+
+
 def test_the_docs_table_of_quantities_is_the_registry():
     from pathlib import Path
 

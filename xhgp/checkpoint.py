@@ -10,10 +10,11 @@ import torch
 from xhgp.errors import UserError
 from xhgp.model.config import ModelConfig
 from xhgp.model.xhgp import XHGP
+from xhgp.names import DEFAULT_CHECKPOINT_NAME
 
 FORMAT = 1
 CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"
-SHIPPED_CHECKPOINT = CHECKPOINT_DIR / "xhgp-town.pt"  # the default
+SHIPPED_CHECKPOINT = CHECKPOINT_DIR / f"{DEFAULT_CHECKPOINT_NAME}.pt"  # the default
 
 
 def shipped_checkpoints() -> dict[str, Path]:

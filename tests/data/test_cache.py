@@ -135,3 +135,28 @@ def test_two_concurrent_extractions_of_one_split_both_succeed(demo_root, tmp_pat
     assert all(p.returncode == 0 for p in procs), [o[1][-500:] for o in outs]
     counts = sorted(tuple(map(int, o[0].split())) for o in outs)
     assert counts == [(0, 40, 0), (40, 0, 0)]  # the second waited for the first, then reused everything
+
+
+def test_packed_graphs_carry_the_other_agents_recorded_futures(extracted, demo_nusc, tmp_path):
+    import numpy as np
+    from nuscenes.prediction import PredictHelper
+
+    from xhgp.graph import graph_agents
+
+    split = load_split(demo_nusc, "mini_val", tmp_path, limit=LIMIT)
+    extractor, helper = SceneExtractor(demo_nusc), PredictHelper(demo_nusc)
+    checked = 0
+    for i in range(0, LIMIT, 4):
+        scene, graph = extractor.scene(split.tokens[i]), split[i]
+        for node_type, agents in graph_agents(scene).items():
+            for row, agent in enumerate(agents):
+                future = graph[node_type].future[row].numpy()
+                if agent is scene.focal:
+                    assert np.isnan(future).all()  # the focal agent's future is the label, y
+                    continue
+                recorded = helper.get_future_for_agent(agent.instance_token, scene.sample_token, 6, in_agent_frame=False)
+                n = len(recorded)
+                np.testing.assert_allclose(future[:n], scene.to_local(recorded), atol=1e-3)
+                assert np.isnan(future[n:]).all()  # the agent left the recording
+                checked += 1
+    assert checked > 10

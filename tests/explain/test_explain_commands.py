@@ -69,7 +69,7 @@ def test_explain_eval_prints_table_2_next_to_the_paper(demo_cache, tmp_path):
 
 
 def test_cf_run_explain_reports_which_interactions_changed(shipped_runner):
-    runner = Runner(shipped_runner.model, shipped_runner.checkpoint, explain="attention")
+    runner = Runner(shipped_runner.predictors, explain="attention")
     result = runner.run(PAPER)
     [v] = [v for v in result.variants if v.status == "ok"]
     x = v.explanation

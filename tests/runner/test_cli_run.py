@@ -95,7 +95,7 @@ def test_the_model_seed_of_the_file_and_of_the_command_line(tmp_path, shipped_ru
     assert (a.model_seed, b.model_seed) == (0, 5)
     assert b.samples[0].noise.seeds == (6, 7, 8)
     assert not (a.samples[0].factual.modes == b.samples[0].factual.modes).all()
-    forced = Runner(shipped_runner.model, shipped_runner.checkpoint, shipped_runner.provider, seed=0).run(
+    forced = Runner(shipped_runner.predictors, shipped_runner.provider, seed=0).run(
         seeded
     )
     assert (forced.samples[0].factual.modes == a.samples[0].factual.modes).all()

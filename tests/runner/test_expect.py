@@ -136,6 +136,39 @@ def test_known_failures_and_combinations():
     assert any_.status == "passed" and all_.status == "failed" and len(all_.parts) == 2
 
 
+def test_a_known_failure_for_some_predictors_holds_for_them_only():
+    from dataclasses import replace
+
+    ev = _evaluation(cf_speed=5.0)
+    e = _one("{quantity: mean_speed, at: 6 s, above: 8 m/s, known_failure: it brakes, known_failure_for: [slow]}")
+    assert e.known_failure_for == ("slow",)
+    assert evaluate(e, replace(ev, predictor="slow")).status == "known failure"
+    assert evaluate(e, replace(ev, predictor="other")).status == "failed"
+    _, problems = expectations("expect:\n  - {quantity: mass_moved, at_most: 1, known_failure_for: [a]}\n")
+    assert problems and "known_failure" in str(problems[0])
+
+
+def test_what_a_predictor_cannot_give_is_not_available_neither_passed_nor_failed():
+    from dataclasses import replace
+
+    from xhgp.inference import Capability
+
+    ev = replace(_evaluation(cf_speed=5.0), predictor="physics-cv", capabilities=frozenset())
+    route = evaluate(_one("{quantity: route_change, at_most: 100 %}"), ev)
+    assert route.status == "not available" and not route.counts_as_failure
+    assert "needs traversals" in route.message and "physics-cv" in route.message
+    def combined(kind: str, other: str):
+        return evaluate(_one(f"{{{kind}: [{{quantity: route_change, at_most: 1}}, {{quantity: {other}}}]}}"), ev)
+
+    assert combined("any", "mass_moved, at_most: 1").status == "passed"  # one available part passes
+    assert combined("any", "mass_moved, above: 1").status == "not available"  # undecided without the route
+    assert combined("all", "mass_moved, above: 1").status == "failed"  # one available part fails
+    assert combined("all", "mass_moved, at_most: 1").status == "not available"
+    assert evaluate(_one("{quantity: mean_speed, at: 6 s, below: 8 m/s}"), ev).status == "passed"
+    full = replace(ev, capabilities=frozenset(Capability))
+    assert evaluate(_one("{quantity: route_change, at_most: 100 %}"), full).status == "passed"
+
+
 def test_a_missing_lane_or_agent_is_an_error_result_not_a_crash():
     ev = _evaluation(cf_speed=5.0)
     e = evaluate(_one("{quantity: route_probability, lanes: {tokens: [nosuchlane]}, above: 0}"), ev)

@@ -169,15 +169,29 @@ def test_faithfulness_scores_the_model_against_the_physics_floor(tmp_path, demo_
     )
     rows = run_faithfulness(study, progress=False)
     by = {(r.variant.split("/")[0], r.predictor): r for r in rows}
-    stopped = by[("stopped_ahead", "XHGP")]
+    stopped = by[("stopped_ahead", "xhgp-town")]
     assert stopped.simulated >= 8 and stopped.true_change_6s < -1.0, "stopped cars ahead slow traffic down"
     assert math.isfinite(stopped.corr_3s) and 0.0 <= stopped.sign_6s <= 1.0
-    for name in ("ConstantVelocityHeading", "PhysicsOracle"):
+    for name in ("physics-cv", "physics-oracle"):
         floor = by[("stopped_ahead", name)]
         assert floor.predicted_change_6s == 0.0 and math.isnan(floor.corr_6s), "physics ignores other agents"
         assert floor.min_ade_5_factual == floor.min_ade_5_counterfactual
     assert 0.0 <= stopped.near_inserted <= 1.0, "the probability of modes driving into the stopped car"
     assert all(math.isnan(r.near_inserted) for r in rows if not r.variant.startswith(("stopped", "pedestrian")))
-    cv = by[("stopped_ahead", "ConstantVelocityHeading")].near_inserted
+    cv = by[("stopped_ahead", "physics-cv")].near_inserted
     assert 0.0 < cv <= 1.0, "constant velocity drives into some of the stopped cars (one mode per sample)"
     assert "| stopped_ahead/" in faithfulness_markdown(rows)
+
+
+def test_faithfulness_scores_any_predictor(tmp_path, demo_cache):
+    study = tmp_path / "faith.yaml"
+    study.write_text(
+        (ROOT / "scenarios" / "studies" / "faithfulness-demo.yaml")
+        .read_text()
+        .replace("  every: 6\n", "  every: 80\n  limit: 6\n")
+    )
+    rows = run_faithfulness(study, progress=False,
+                            predictors=["examples.constant_acceleration:ConstantAcceleration", "physics:cv"])  # fmt: skip
+    assert {r.predictor for r in rows} == {"const-accel-lane", "physics-cv"}
+    mine = [r for r in rows if r.predictor == "const-accel-lane" and r.simulated]
+    assert mine and all(r.predicted_change_6s == 0.0 for r in mine), "it reads the focal agent's history only"

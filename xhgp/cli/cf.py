@@ -3,13 +3,20 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import textwrap
 from pathlib import Path
 
 from runner.defaults import DEFAULT_NOISE_SEEDS, MAX_NOISE_SEEDS
-from xhgp.cli.common import add_checkpoint_arg, add_data_args, add_out_arg, bounded_int, positive_int
+from xhgp.cli.common import (
+    add_checkpoint_arg,
+    add_data_args,
+    add_out_arg,
+    add_predictor_args,
+    bounded_int,
+    positive_int,
+    predictor_specs,
+)
 from xhgp.errors import UserError
 from xhgp.names import EXPLANATION_METHODS
 
@@ -22,6 +29,8 @@ examples:
   xhgp cf run my.yaml --format json > report.json         # the JSON report (runner/schema/...)
   xhgp cf run my.yaml --golden tests/golden --update      # pin the current report as a golden file
   xhgp cf run my.yaml --golden tests/golden               # compare with it (tolerances: docs/runner.md)
+  xhgp cf run scenarios/paper/*.yaml --predictor xhgp-town --predictor physics:oracle
+                                                          # one report per predictor and the matrix
 """
 
 
@@ -61,7 +70,7 @@ def register(sub) -> None:
         "one PNG per variant.", 100),
         epilog=RUN_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     p.add_argument("files", nargs="+", type=Path, help="scenario files")
-    add_checkpoint_arg(p)
+    add_predictor_args(p)
     add_out_arg(p, Path("outputs/cf-run"), "output directory (one sub-directory per scenario)")
     p.add_argument(
         "--format", choices=("text", "json", "md"), default="text", help="what is printed (default text)"
@@ -107,6 +116,11 @@ def register(sub) -> None:
         "  xhgp cf study scenarios/studies/recall-demo.yaml --executor ray --export",
         formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     p.add_argument("file", type=Path, help="a study file")
+    p.add_argument("--predictor", action="append", default=[], metavar="SPEC",
+                   help="what predicts (repeatable; default: the study file's checkpoint): a checkpoint, a shipped "
+                   "checkpoint's name, physics:cv, physics:oracle or module:callable (docs/predictors.md); with "
+                   "several, each gets its rows (its own study key) and predictors.md the paired differences of "
+                   "every other against the first")  # fmt: skip
     add_out_arg(p, None, "output directory (default outputs/studies/<study name>)")
     add_executor_args(p)
     p.add_argument("--export", action="store_true", help="also write export/results.csv and results.parquet")
@@ -122,7 +136,7 @@ def register(sub) -> None:
         "faithfulness", help="re-simulate the town with each edit and score predicted against simulated changes",
         description=textwrap.fill("Apply each scenario of a study file to every selected sample where it compiles (a "
         "selector that finds nothing means the edit is not meaningful there), re-simulate the town with the world "
-        "edits (docs/resimulation.md), and score the shipped checkpoint and the devkit's physics baselines: "
+        "edits (docs/resimulation.md), and score the predictors (default: the shipped checkpoint and the devkit's physics baselines): "
         "correlation and sign agreement of the predicted change of mean speed with the simulated change at 3 s and "
         "6 s, and minADE of the factual and counterfactual predictions against the simulated future. Writes "
         "OUT/faithfulness.md and .json.", 100),
@@ -131,6 +145,10 @@ def register(sub) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     p.add_argument("file", type=Path, help="a study file (scenarios/studies/faithfulness*.yaml)")
     add_checkpoint_arg(p)
+    p.add_argument("--predictor", action="append", default=[], metavar="SPEC",
+                   help="score these predictors instead (repeatable: a checkpoint, a shipped checkpoint's name, "
+                   "physics:cv, physics:oracle, module:callable; docs/predictors.md); default: the checkpoint, "
+                   "physics:cv and physics:oracle")  # fmt: skip
     add_out_arg(p, None, "output directory (default outputs/studies/<study name>)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_cf_faithfulness)
@@ -187,7 +205,8 @@ def cmd_cf_faithfulness(args: argparse.Namespace) -> int:
 
     out = args.out or Path("outputs/studies") / load_study(args.file).name
     check_writable(out, "the faithfulness tables")
-    rows = run_faithfulness(args.file, args.checkpoint, progress=not args.quiet)
+    specs = predictor_specs(args) if args.predictor else None
+    rows = run_faithfulness(args.file, args.checkpoint, progress=not args.quiet, predictors=specs)
     written = write_faithfulness(rows, out)
     print(faithfulness_markdown(rows), end="")
     print(f"wrote {written} and faithfulness.json")
@@ -197,19 +216,27 @@ def cmd_cf_faithfulness(args: argparse.Namespace) -> int:
 def cmd_cf_study(args: argparse.Namespace) -> int:
     from dsl.study_file import load_study
     from runner.output_folder import FolderLock
-    from runner.study import run_study
-    from runner.study_report import compact_summary, write_study
+    from runner.study import run_study_all
+    from runner.study_report import compact_summary, predictors_summary, write_studies
 
     out = args.out or Path("outputs/studies") / load_study(args.file).name
     with FolderLock(out, "cf study"):  # held over the computation and the writing of the report
-        result = run_study(args.file, out, args.workers, args.executor, args.address, progress=not args.quiet,
-                           commit_every=args.commit_every)  # fmt: skip
-        written = write_study(result, out, export=args.export, figures=args.figures)
-    for line in result.integrity.lines():
+        results = run_study_all(args.file, out, args.workers, args.executor, args.address, progress=not args.quiet,
+                                commit_every=args.commit_every, predictors=args.predictor)  # fmt: skip
+        written = write_studies(results, out, export=args.export, figures=args.figures)
+    for line in results[0].integrity.lines():
         print(f"store: {line}", file=sys.stderr)
-    print(compact_summary(result), end="")
-    print(f"{len(result.tokens)} samples ({result.evaluated} evaluated, {result.reused} reused), "
-          f"{len(result.failed_rows)} failed pairs, {result.seconds:.1f} s; wrote {written['report']}")  # fmt: skip
+    for result in results:
+        if len(results) > 1:
+            print(f"== {result.predictor.name}")
+        print(compact_summary(result), end="")
+        print(f"{len(result.tokens)} samples ({result.evaluated} evaluated, {result.reused} reused), "
+              f"{len(result.failed_rows)} failed pairs, {result.seconds:.1f} s")  # fmt: skip
+    if len(results) > 1:
+        print(predictors_summary(results), end="")
+        print(f"wrote {written['predictors']} and the reports of each predictor under {out}")
+    else:
+        print(f"wrote {written['report']}")
     return 0
 
 
@@ -279,74 +306,18 @@ def cmd_cf_run(args: argparse.Namespace) -> int:
     from dsl.compiler import SceneProvider
     from runner.output_folder import check_writable
     from runner.run import Runner
+    from runner.run_files import run_files
 
     if args.update and args.golden is None:
         raise UserError("--update needs --golden DIR (the directory of the golden reports)")
     check_writable(args.out, "the reports")  # before the model is loaded
-    runner = Runner.from_checkpoint(args.checkpoint, provider=SceneProvider(args.dataroot, args.version),
-                                    noise_seeds=args.noise_seeds, samples=args.samples, seed=args.seed,
-                                    keep_going=args.keep_going, explain=args.explain,
-                                    explain_target=args.explain_target, resimulate=args.resim)  # fmt: skip
-    return run_files(args.files, args.out, runner=runner, fmt=args.format, figures=args.figures,
-                     golden=args.golden, update=args.update)  # fmt: skip
-
-
-def run_files(files, out: Path, runner=None, provider=None, fmt: str = "text", figures: bool = True,
-              golden: Path | None = None, update: bool = False, quiet: bool = False) -> int:  # fmt: skip
-    """Run every file, then write its outputs; a bad file stops everything before anything is written."""
-    from dsl.errors import ScenarioError
-    from runner.golden import check_golden, write_golden
-    from runner.output_folder import check_writable
-    from runner.outputs import write_outputs
-    from runner.report import markdown_summary, text_summary
-    from runner.run import Runner
-
-    check_writable(out, "the reports")
-    if golden is not None and update:
-        check_writable(golden, "the goldens")
-    runner = runner or Runner.from_checkpoint(provider=provider)
-    results, problems = [], []
-    for path in files:
-        try:
-            results.append(runner.run(path))
-        except ScenarioError as exc:
-            problems.append(str(exc))
-    if problems:
-        print("\n".join(problems), file=sys.stderr)
-        raise UserError(
-            f"{len(problems)} of {len(files)} file(s) have errors (listed above); nothing was written"
-        )
-
-    status = 0
-    reports = []
-    used: set[str] = set()
-    for result in results:
-        name = result.name if result.name not in used else f"{result.name}-{Path(result.file).stem}"
-        used.add(name)
-        target = out / name
-        report, written = write_outputs(result, target, figures)
-        reports.append(report)
-        if not result.passed:
-            status = 1
-        if golden is not None:
-            if update:
-                print(f"wrote golden {write_golden(golden, report)}")
-            else:
-                problems = check_golden(golden, report, result.file)
-                for p in problems:
-                    print(f"golden: {p}", file=sys.stderr)
-                status = status or (1 if problems else 0)
-        if fmt == "text" and not quiet:
-            print(text_summary(result), end="")
-        if quiet:
-            counts = report["expectation_counts"]
-            summary = ", ".join(f"{n} {s}" for s, n in counts.items() if n) or "no expectations"
-            print(f"{result.file}: {report['outcome']} ({summary}) -> {target}")
-        elif fmt == "text":
-            print(f"  wrote {target}/report.json, report.md and {len(written)} figure(s)")
-    if fmt == "json":
-        print(json.dumps(reports[0] if len(reports) == 1 else reports, indent=1, sort_keys=True))
-    elif fmt == "md":
-        for result in results:
-            print(markdown_summary(result))
-    return status
+    specs = predictor_specs(args)
+    runner = Runner.from_specs(specs, args.samples, provider=SceneProvider(args.dataroot, args.version),
+                               noise_seeds=args.noise_seeds, seed=args.seed, keep_going=args.keep_going,
+                               explain=args.explain, explain_target=args.explain_target,
+                               resimulate=args.resim)  # fmt: skip
+    try:
+        return run_files(args.files, args.out, runner=runner, fmt=args.format, figures=args.figures,
+                         golden=args.golden, update=args.update)  # fmt: skip
+    finally:
+        runner.close()  # the re-simulation worker stops before the interpreter does

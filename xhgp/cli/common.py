@@ -48,6 +48,23 @@ def add_checkpoint_arg(p: argparse.ArgumentParser) -> None:
                    help="a checkpoint file, or the name of a shipped one (MODEL.md; default: xhgp-town)")  # fmt: skip
 
 
+PREDICTOR_HELP = ("what predicts (repeatable; each gets its own reports and a column of the matrix): a checkpoint "
+                  "file, a shipped checkpoint's name (xhgp-town), physics:cv, physics:oracle, module:callable (a "
+                  "user's model, docs/predictors.md) or an entry point of the group xhgp.predictors; default: the "
+                  "shipped checkpoint")
+
+
+def add_predictor_args(p: argparse.ArgumentParser) -> None:
+    """--predictor SPEC (repeatable) and --checkpoint (the same as one --predictor, given first)."""
+    add_checkpoint_arg(p)
+    p.add_argument("--predictor", action="append", default=[], metavar="SPEC", help=PREDICTOR_HELP)
+
+
+def predictor_specs(args: argparse.Namespace) -> list[str]:
+    """The SPECs of --checkpoint and --predictor, in that order (empty: the shipped checkpoint)."""
+    return ([str(args.checkpoint)] if args.checkpoint is not None else []) + list(args.predictor)
+
+
 def add_seed_arg(p: argparse.ArgumentParser, default: int | None = 0, what: str = "") -> None:
     p.add_argument("--seed", type=positive_int, default=default,
                    help=what or "run seed of the model's sampling: each sample's random stream is seeded by "

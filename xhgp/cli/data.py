@@ -140,8 +140,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(summary_markdown(summary))
     print(f"wrote {picture}, {args.out / 'summary.md'} and {args.out / 'summary.json'}")
     if args.scenarios and args.dataroot is None:
+        from runner.run_files import run_files
         from runner.shipped import shipped_scenarios
-        from xhgp.cli.cf import run_files
         from xhgp.data.provider import SceneProvider
 
         files = shipped_scenarios("paper")

@@ -36,7 +36,7 @@ from xhgp.data.demo import cache_root
 from xhgp.data.nuscenes import DEFAULT_SETTINGS, ExtractionSettings, SceneExtractor
 from xhgp.data.scene import Scene
 from xhgp.errors import UserError
-from xhgp.graph import build_heterograph
+from xhgp.graph import build_heterograph, with_agent_futures
 from xhgp.graph_schema import EDGE_TYPES, NODE_TYPES, edge_key
 
 EXTRACTION_CODE_VERSION = 3  # bump when extraction or graph code changes what it produces
@@ -223,7 +223,7 @@ def _extract_locked(nusc, split, directory, inputs, tokens, settings, workers, p
                     _store(entries, *_extract_one(token), failed)
                     bar.update()
             bar.close()
-        bad = _pack(directory, [t for t in tokens if t not in failed], progress)
+        bad = _pack(directory, [t for t in tokens if t not in failed], progress, _WORKER)
         if not bad or attempt == 1:
             for token in bad:
                 failed[token] = "entry unreadable after re-extraction"
@@ -254,6 +254,8 @@ def _packed_index(directory: Path) -> tuple[list[str], list[int]] | None:
     """(tokens, entry sizes in bytes) of the packed file, or None when it is absent, unreadable or old."""
     try:
         packed = torch.load(directory / "packed.pt", weights_only=True)
+        if not packed.get("agent_futures"):
+            return None  # packed before graphs carried the agents' recorded futures: pack again
         return list(packed["tokens"]), [int(b) for b in packed["entry_bytes"]]
     except Exception:  # absent, unreadable or written before entry sizes were kept: pack again
         return None
@@ -279,8 +281,9 @@ def _fields(graph: HeteroData) -> dict[str, tuple[torch.Tensor, int]]:
     return out
 
 
-def _pack(directory: Path, tokens: list[str], progress: bool) -> list[str]:
-    """Write packed.pt from the entries; returns the tokens whose entry could not be read."""
+def _pack(directory: Path, tokens: list[str], progress: bool, extractor: SceneExtractor) -> list[str]:
+    """Write packed.pt from the entries, each graph with the other agents' recorded futures (the training
+    loss's interaction term reads them); returns the tokens whose entry could not be read."""
     graphs, good, bad = [], [], []
     for token in tqdm(tokens, desc="pack", unit="sample", disable=not progress, leave=False):
         try:
@@ -288,11 +291,11 @@ def _pack(directory: Path, tokens: list[str], progress: bool) -> list[str]:
         except (OSError, EOFError, ValueError, KeyError, TypeError):
             bad.append(token)
             continue
-        graphs.append(build_heterograph(scene))
+        graphs.append(with_agent_futures(build_heterograph(scene), scene, extractor.recorded_agent_futures(scene)))
         good.append(token)
     if bad:
         return bad
-    pack_graphs(directory / "packed.pt", good, graphs,
+    pack_graphs(directory / "packed.pt", good, graphs, agent_futures=True,
                 entry_bytes=[_entry(directory, t).stat().st_size for t in good])  # fmt: skip
     return []
 

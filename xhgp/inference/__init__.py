@@ -1,9 +1,23 @@
 """The one inference path: compiled inputs (Scene + graph + seed) -> typed `Prediction`s keyed by stable ids.
 
-`predict`, `eval`, the runner, studies, explanations and the benchmarks all call `predict_samples`.
+`predict`, `eval`, the runner, studies, explanations and the benchmarks all call `predict_samples` for XHGP;
+the runner reads every model - XHGP, the devkit's physics baselines, a user's model - through the
+`Predictor` protocol (docs/predictors.md).
 """
 
 from xhgp.inference.predict import InferenceInput, predict_samples
 from xhgp.inference.prediction import EdgeWeights, LayerAttention, Prediction, TypeWeights
+from xhgp.inference.predictor import Capability, Predictor, PredictorInfo, XHGPPredictor
 
-__all__ = ["EdgeWeights", "InferenceInput", "LayerAttention", "Prediction", "TypeWeights", "predict_samples"]
+__all__ = [
+    "Capability",
+    "EdgeWeights",
+    "InferenceInput",
+    "LayerAttention",
+    "Prediction",
+    "Predictor",
+    "PredictorInfo",
+    "TypeWeights",
+    "XHGPPredictor",
+    "predict_samples",
+]

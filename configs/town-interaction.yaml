@@ -1,0 +1,36 @@
+# configs/town-counterfactual.yaml with the interaction term on every sample: the factual training graphs now
+# carry the other agents' recorded futures (packed with them by extraction), so the term penalises sampled
+# trajectories that drive into any agent's box, recorded or re-simulated, at weight 5 (at 1 it stayed flat at
+# 0.02 m per batch when only the counterfactual samples had futures). Same data, augmentation and 24-epoch
+# schedule. Make the town and the counterfactual samples first (see configs/town-counterfactual.yaml).
+dataroot: data/town-train
+version: v1.0-trainval
+train_split: train
+val_split: train_val
+counterfactual_data: [data/town-train-counterfactuals]
+epochs: 24
+batch_size: 32
+lr: 0.001
+weight_decay: 0.01
+lr_step_epochs: 6
+lr_gamma: 0.5
+bc_weight: 0.5
+interaction_weight: 5.0
+grad_clip: 10.0
+flip_probability: 0.5
+seed: 0
+model:
+  hidden: 32
+  layers: 2
+  samples_train: 100
+  samples_eval: 1000
+  modes: 10
+  residual: true
+  path_heads: 32
+augment:
+  lane_dropout: 0.4
+  lane_recall_min: 0.6
+  path_node_dropout: 0.1
+  agent_dropout: 0.0
+  history_noise: 0.3
+  history_noise_std_m: 0.3

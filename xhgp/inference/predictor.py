@@ -1,0 +1,98 @@
+"""The predictor protocol: anything that turns compiled inputs into typed `Prediction`s.
+
+XHGP is one implementation (`XHGPPredictor`, through `predict_samples`), the devkit's physics baselines are
+others (`xhgp.inference.physics`), and a user's model is one more, loaded by `--predictor module:callable`
+(`xhgp.inference.predictor_spec`, docs/predictors.md). Every runner command reads predictions through this
+protocol only, so a report or an expectation never depends on which model made them.
+
+A predictor declares what it can give (`Capability`): a quantity that needs what it cannot give (route
+probabilities from a model without lane-graph traversals, attention, explanations) is reported as "not
+available for this predictor" - neither passed nor failed.
+
+The per-sample random stream contract holds for every stochastic predictor: an input's prediction depends
+only on its Scene, its graph, its run seed and its stream key (`InferenceInput.stream_key`), never on the
+other inputs of the call, so a counterfactual predicted on its factual sample's stream sees the same
+random draws.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import Enum
+from pathlib import Path
+from typing import Protocol, runtime_checkable
+
+from xhgp.inference.predict import InferenceInput, predict_samples
+from xhgp.inference.prediction import Prediction
+
+
+class Capability(str, Enum):
+    """What a predictor's `Prediction`s carry beyond modes and probabilities."""
+
+    TRAVERSALS = "traversals"  # sampled lane-graph traversals, policy and goal probabilities, BC loss
+    ATTENTION = "attention"  # object- and type-level attention weights
+    EXPLANATIONS = "explanations"  # a differentiable model `xhgp.explain` can explain (XHGP only)
+    STOCHASTIC = "stochastic"  # predictions depend on the run seed (else the noise floor is 0)
+
+
+@runtime_checkable
+class Predictor(Protocol):
+    """name: a short id used in reports, goldens and study keys (letters, digits, '-', '_', '.');
+    capabilities: what its predictions carry; identity: a string that changes whenever its predictions may
+    change (a checkpoint's digest, a version), so stored study rows are never reused across models."""
+
+    name: str
+    capabilities: frozenset[Capability]
+    identity: str
+
+    def predict(self, inputs: Sequence[InferenceInput], seed: int) -> list[Prediction]:
+        """One `Prediction` per input, in order; `seed` is the run seed of inputs without their own."""
+        ...
+
+
+@dataclass(frozen=True)
+class PredictorInfo:
+    """What a report says about the predictor that made it."""
+
+    name: str
+    kind: str  # "xhgp", "physics" or "user"
+    identity: str
+    capabilities: tuple[str, ...]
+
+
+def info_of(predictor: Predictor) -> PredictorInfo:
+    kind = getattr(predictor, "kind", "user")
+    return PredictorInfo(
+        predictor.name, kind, predictor.identity, tuple(sorted(c.value for c in predictor.capabilities))
+    )
+
+
+class XHGPPredictor:
+    """An XHGP checkpoint as a predictor: `predict_samples` with this predictor's sample count and batch size."""
+
+    kind = "xhgp"
+    capabilities = frozenset(Capability)
+
+    def __init__(
+        self,
+        model,
+        checkpoint: Path,
+        digest: str,
+        name: str | None = None,
+        samples: int | None = None,
+        batch_size: int = 32,
+    ) -> None:
+        self.model = model
+        self.checkpoint = Path(checkpoint)
+        self.name = name or self.checkpoint.stem
+        self.identity = digest
+        self.samples = samples
+        self.batch_size = batch_size
+
+    @property
+    def samples_per_prediction(self) -> int:
+        return self.samples or self.model.config.samples_eval
+
+    def predict(self, inputs: Sequence[InferenceInput], seed: int) -> list[Prediction]:
+        return predict_samples(self.model, inputs, seed, self.samples, self.batch_size)
