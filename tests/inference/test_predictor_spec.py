@@ -117,3 +117,13 @@ def test_a_file_path_spec_loads_the_file(tmp_path, demo_scenes):
 def test_of_modes_makes_a_prediction_without_traversals():
     p = Prediction.of_modes("a_b", 0, np.zeros((1, 12, 2)), np.zeros((1, 12, 2)), np.ones(1))
     assert p.samples == 1 and p.traversals == () and p.edge_probabilities == {} and np.isnan(p.bc_loss)
+
+
+def test_an_entry_point_of_the_group_loads(monkeypatch):
+    from importlib.metadata import EntryPoint
+
+    import xhgp.inference.predictor_spec as spec_module
+
+    point = EntryPoint("const-accel", "examples.constant_acceleration:ConstantAcceleration", "xhgp.predictors")
+    monkeypatch.setattr(spec_module, "entry_points", lambda group: [point] if group == "xhgp.predictors" else [])
+    assert load_predictor("const-accel").name == "const-accel-lane"
