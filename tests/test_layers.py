@@ -73,3 +73,11 @@ def test_only_the_command_line_chooses_a_matplotlib_backend():
             ):
                 callers.append(module)
     assert callers == ["xhgp.cli"]  # a notebook importing the library keeps its inline figures
+
+
+def test_the_architecture_page_lists_the_enforced_layers():
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    table = text[text.index("| layer | modules |") :].split("\n\n")[0].splitlines()[2:]
+    cells = [(int(row.split("|")[1]), m.strip().split(" ")[0].strip("`")) for row in table for m in row.split("|")[2].split(",")]
+    documented = {module: layer for layer, module in cells}
+    assert documented == RANKS
