@@ -29,6 +29,7 @@ examples:
   xhgp cf run my.yaml --format json > report.json         # the JSON report (runner/schema/...)
   xhgp cf run my.yaml --golden tests/golden --update      # pin the current report as a golden file
   xhgp cf run my.yaml --golden tests/golden               # compare with it (tolerances: docs/runner.md)
+  xhgp cf run my.yaml --watch                             # run again on every save (the model stays warm)
   xhgp cf run scenarios/paper/*.yaml --predictor xhgp-town --predictor physics:oracle
                                                           # one report per predictor and the matrix
 """
@@ -99,6 +100,10 @@ def register(sub) -> None:
         default="best",
         help="with --explain: best (default), mode:K, minade, route[:LANE]",
     )
+    p.add_argument("--watch", action="store_true",
+                   help="after the first run, keep the model, the data and the re-simulation warm and run a file "
+                   "again each time it (or a file it extends) is saved; a file saved with an error shows the error "
+                   "and the watch goes on (Ctrl-C stops)")  # fmt: skip
     p.add_argument("--resim", action=argparse.BooleanOptionalAction, default=True,
                    help="on a town dataroot, re-simulate variants with world edits to give them a true counterfactual "
                    "future (default yes; docs/resimulation.md)")  # fmt: skip
@@ -310,6 +315,8 @@ def cmd_cf_run(args: argparse.Namespace) -> int:
 
     if args.update and args.golden is None:
         raise UserError("--update needs --golden DIR (the directory of the golden reports)")
+    if args.watch and args.golden is not None:
+        raise UserError("--watch re-runs files as they are saved; compare with goldens in a run without --watch")
     check_writable(args.out, "the reports")  # before the model is loaded
     specs = predictor_specs(args)
     runner = Runner.from_specs(specs, args.samples, provider=SceneProvider(args.dataroot, args.version),
@@ -317,6 +324,10 @@ def cmd_cf_run(args: argparse.Namespace) -> int:
                                explain=args.explain, explain_target=args.explain_target,
                                resimulate=args.resim)  # fmt: skip
     try:
+        if args.watch:
+            from runner.watch import file_changes, watch
+
+            return watch(args.files, args.out, runner, file_changes(args.files), args.format, args.figures)
         return run_files(args.files, args.out, runner=runner, fmt=args.format, figures=args.figures,
                          golden=args.golden, update=args.update)  # fmt: skip
     finally:
