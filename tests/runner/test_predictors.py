@@ -170,6 +170,21 @@ def test_a_predictor_returning_nan_modes_exits_2_naming_it_and_writes_nothing(
     assert not (tmp_path / "out").exists()
 
 
+def test_the_example_user_predictor_runs_on_every_paper_scenario(demo_cache):
+    from runner.report import report_json
+    from runner.shipped import shipped_scenarios
+
+    results = {}
+    for path in shipped_scenarios("paper"):
+        (result,) = run_file(path, predictors=[USER], noise_seeds=1, resimulate=False)
+        validate_report(report_json(result))
+        assert result.predictor.kind == "user" and all(v.status == "ok" for v in result.variants), path
+        results[result.name] = {e.name: e.status for e in result.expectations}
+    assert len(results) == 4
+    assert set(results["drop-lanes-on-gt-path"].values()) == {"not available"}  # route expectations
+    assert results["stopped-vehicle-ahead"]["stopping gains probability"] == "failed"  # it ignores other agents
+
+
 def test_run_file_takes_predictors_for_notebooks(demo_cache):
     results = run_file(DROP_LANES, predictors=["physics:cv", USER], noise_seeds=1, resimulate=False)
     assert [r.predictor.name for r in results] == ["physics-cv", "const-accel-lane"]
