@@ -73,53 +73,26 @@ def _one_expectation(tmp_path: Path, declared_for: str) -> Path:
     return path
 
 
+def _pair(path: Path, out: Path) -> list[str]:
+    """`cf run PATH` with xhgp-town and physics:cv, fast (no re-simulation, no figures, one noise seed)."""
+    predictors = ["--predictor", "xhgp-town", "--predictor", "physics:cv"]
+    return ["cf", "run", str(path), *predictors, "--no-resim", "--no-figures", "--noise-seeds", "1", "--out", str(out)]
+
+
 def test_a_known_failure_can_be_declared_for_one_predictor(tmp_path, demo_cache):
-    args = [
-        "cf",
-        "run",
-        str(_one_expectation(tmp_path, "physics-cv")),
-        "--predictor",
-        "xhgp-town",
-        "--predictor",
-        "physics:cv",
-        "--no-resim",
-        "--no-figures",
-        "--noise-seeds",
-        "1",
-        "--out",
-    ]
-    proc = _run([*args, str(tmp_path / "out")], demo_cache)
+    proc = _run(_pair(_one_expectation(tmp_path, "physics-cv"), tmp_path / "out"), demo_cache)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    status = {
-        p: json.loads((tmp_path / "out" / "stopped-vehicle-ahead" / p / "report.json").read_text())[
-            "variants"
-        ][0]["expectations"][0]["status"]
-        for p in ("xhgp-town", "physics-cv")
-    }
+    reports = {p: json.loads((tmp_path / "out" / "stopped-vehicle-ahead" / p / "report.json").read_text())
+               for p in ("xhgp-town", "physics-cv")}  # fmt: skip
+    status = {p: r["variants"][0]["expectations"][0]["status"] for p, r in reports.items()}
     assert status == {"xhgp-town": "passed", "physics-cv": "known failure"}
     wrong = _one_expectation(tmp_path, "physics-oracle")  # declared for another predictor: physics-cv fails
-    proc = _run([*args[:2], str(wrong), *args[3:], str(tmp_path / "out2")], demo_cache)
+    proc = _run(_pair(wrong, tmp_path / "out2"), demo_cache)
     assert proc.returncode == 1 and "FAIL" in proc.stdout
 
 
 def test_goldens_are_per_scenario_and_predictor(tmp_path, demo_cache):
-    args = [
-        "cf",
-        "run",
-        str(_one_expectation(tmp_path, "physics-cv")),
-        "--predictor",
-        "xhgp-town",
-        "--predictor",
-        "physics:cv",
-        "--no-resim",
-        "--no-figures",
-        "--noise-seeds",
-        "1",
-        "--out",
-        str(tmp_path / "out"),
-        "--golden",
-        str(tmp_path / "golden"),
-    ]
+    args = [*_pair(_one_expectation(tmp_path, "physics-cv"), tmp_path / "out"), "--golden", str(tmp_path / "golden")]
     assert _run([*args, "--update"], demo_cache).returncode == 0
     assert sorted(p.name for p in (tmp_path / "golden").iterdir()) == [
         "stopped-vehicle-ahead.json",
