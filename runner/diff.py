@@ -71,7 +71,7 @@ def identical(a: Prediction, b: Prediction) -> bool:
         and a.traversals == b.traversals
         and a.edge_probabilities == b.edge_probabilities
         and a.goal_probabilities == b.goal_probabilities
-        and a.bc_loss == b.bc_loss
+        and (a.bc_loss == b.bc_loss or (np.isnan(a.bc_loss) and np.isnan(b.bc_loss)))  # NaN: no traversals
     )
 
 

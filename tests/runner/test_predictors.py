@@ -158,6 +158,12 @@ def test_the_example_user_predictor_runs_on_every_paper_scenario(demo_cache):
     assert results["stopped-vehicle-ahead"]["stopping gains probability"] == "failed"  # it ignores other agents
 
 
+def test_an_identity_edit_leaves_a_physics_prediction_identical(demo_cache):
+    (result,) = run_file(ROOT / "scenarios" / "examples" / "identity_edits.yaml", predictors=["physics:cv"],
+                         noise_seeds=1, resimulate=False)  # fmt: skip
+    assert result.variants[0].diff.identical and result.passed  # NaN BC losses compare equal
+
+
 def test_run_file_takes_predictors_for_notebooks(demo_cache):
     results = run_file(DROP_LANES, predictors=["physics:cv", USER], noise_seeds=1, resimulate=False)
     assert [r.predictor.name for r in results] == ["physics-cv", "const-accel-lane"]
