@@ -4,9 +4,10 @@
 
 For a file without world edits (scenarios/examples/identity_edits.yaml) and one with a world edit that is
 re-simulated (scenarios/paper/stopped_vehicle_ahead.yaml): the first run (start-up of the warm state
-excluded: model, dataset, maps), then each simulated save's re-run (compile, predict, re-simulate, score,
-write the report and the figure), as `runner.watch.watch` does it; and, for the re-simulated file, the
-re-simulation of its one variant alone on the warm worker.
+included: model, dataset, maps, the re-simulation worker), then each simulated save's re-run as
+`runner.watch` does it - the summary and report first (compile, predict, re-simulate, score, write
+report.json and report.md), then the figure; and, for the re-simulated file, the re-simulation of its one
+variant alone on the warm worker.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from contextlib import redirect_stdout
 from io import StringIO
 from pathlib import Path
 
+from runner.outputs import add_figures
 from runner.run import Runner
 from runner.run_files import run_files
 
@@ -41,18 +43,25 @@ def main() -> None:
             with redirect_stdout(StringIO()):
                 run_files([path], Path(tmp), runner=runner)
             first = time.perf_counter() - t0
-            again = []
+            summary, drawing = [], []
             for _ in range(args.saves):
+                written: list = []
                 t0 = time.perf_counter()
                 with redirect_stdout(StringIO()):
-                    run_files([path], Path(tmp), runner=runner)
-                again.append(time.perf_counter() - t0)
-            again.sort()
+                    run_files([path], Path(tmp), runner=runner, figures=False, written_to=written)
+                t1 = time.perf_counter()
+                for result, target in written:
+                    add_figures(result, target)
+                summary.append(t1 - t0)
+                drawing.append(time.perf_counter() - t1)
+            summary.sort()
+            drawing.sort()
+            mid = len(summary) // 2
             print(
-                f"{path.name}: first run {first:.2f} s; a save re-runs in {again[len(again) // 2]:.2f} s "
-                f"(median of {args.saves}, fastest {again[0]:.2f}, slowest {again[-1]:.2f}), figures included"
+                f"{path.name}: first run {first:.2f} s; a save shows its summary in {summary[mid]:.2f} s "
+                f"(median of {args.saves}, {summary[0]:.2f}-{summary[-1]:.2f}), then its figure in {drawing[mid]:.2f} s"
             )
-        compiled = [c for c in runner.compile(FILES[1])[1]]
+        compiled = list(runner.compile(FILES[1])[1])
         t0 = time.perf_counter()
         for _ in range(args.saves):
             runner._ground_truths(compiled)

@@ -8,6 +8,8 @@ inserted or moved agent.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
@@ -71,7 +73,7 @@ def identical(a: Prediction, b: Prediction) -> bool:
         and a.traversals == b.traversals
         and a.edge_probabilities == b.edge_probabilities
         and a.goal_probabilities == b.goal_probabilities
-        and (a.bc_loss == b.bc_loss or (np.isnan(a.bc_loss) and np.isnan(b.bc_loss)))  # NaN: no traversals
+        and (a.bc_loss == b.bc_loss or (math.isnan(a.bc_loss) and math.isnan(b.bc_loss)))  # NaN: no traversals
     )
 
 

@@ -25,3 +25,13 @@ def write_outputs(result: RunResult, target: Path, figures: bool = True) -> tupl
     shutil.rmtree(target, ignore_errors=True)
     os.replace(tmp, target)
     return report, written
+
+
+def add_figures(result: RunResult, target: Path) -> dict[str, str]:
+    """Draw a written run's figures into `target` and rewrite its report.md to show them (the report.json
+    does not name figures, so it stays as written)."""
+    written = variant_figures(result, target)
+    tmp = target / f".report.md.tmp-{os.getpid()}"
+    tmp.write_text(markdown_summary(result, written))
+    os.replace(tmp, target / "report.md")
+    return written

@@ -35,10 +35,12 @@ def run_files(
     golden: Path | None = None,
     update: bool = False,
     quiet: bool = False,
+    written_to: list | None = None,
 ) -> int:
     """Run every file with every predictor of `runner` (the shipped checkpoint when None), then write the
     outputs; returns 0 when every expectation of every predictor holds (declared known failures included),
-    1 when one fails, a variant fails or a golden differs."""
+    1 when one fails, a variant fails or a golden differs. `written_to` gets (RunResult, folder) of every
+    report written."""
     out = Path(out)
     check_writable(out, "the reports")
     if golden is not None and update:
@@ -46,14 +48,22 @@ def run_files(
     own = runner is None
     runner = runner or Runner.from_checkpoint(provider=provider)
     try:
-        return _run_and_write(files, out, runner, fmt, figures, golden, update, quiet)
+        return _run_and_write(files, out, runner, fmt, figures, golden, update, quiet, written_to)
     finally:
         if own:
             runner.close()
 
 
 def _run_and_write(
-    files, out: Path, runner: Runner, fmt: str, figures: bool, golden: Path | None, update: bool, quiet: bool
+    files,
+    out: Path,
+    runner: Runner,
+    fmt: str,
+    figures: bool,
+    golden: Path | None,
+    update: bool,
+    quiet: bool,
+    written_to: list | None,
 ) -> int:
     per_file: list[tuple[RunResult, ...]] = []
     problems = []
@@ -76,6 +86,8 @@ def _run_and_write(
         for result in results:
             target = out / name / predictor_label(result) if several else out / name
             report, written = write_outputs(result, target, figures)
+            if written_to is not None:
+                written_to.append((result, target))
             reports.append(report)
             status = max(status, _golden(golden, update, report, result))
             if not result.passed:

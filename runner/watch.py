@@ -16,6 +16,7 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from dsl.errors import ScenarioError
+from runner.outputs import add_figures
 from runner.run import Runner
 from runner.run_files import run_files
 from xhgp.errors import UserError
@@ -81,10 +82,16 @@ def watch(files: list[Path], out: Path, runner: Runner, changes: Iterable[set[Pa
 
 
 def _run_one(path: Path, out: Path, runner: Runner, fmt: str, figures: bool, stream) -> int:
-    """One file's run, its outputs written; a file with errors prints them (run_files lists them on stderr)
-    and gives status 2."""
+    """One file's run: the report and the summary first, then the figures (the slow part: about 0.3-1.4 s a
+    PNG), so a save's numbers show as soon as they exist. A file with errors prints them and gives 2."""
+    written: list = []
     try:
-        return run_files([path], out, runner=runner, fmt=fmt, figures=figures)
+        status = run_files([path], out, runner=runner, fmt=fmt, figures=False, written_to=written)
     except (ScenarioError, UserError) as exc:
         print(f"{path}: {exc}; still watching", file=sys.stderr, flush=True)
-    return 2
+        return 2
+    if figures:
+        start = time.perf_counter()
+        count = sum(len(add_figures(result, target)) for result, target in written)
+        print(f"  wrote {count} figure(s) in {time.perf_counter() - start:.2f} s", file=stream, flush=True)
+    return status

@@ -40,11 +40,15 @@ def test_saving_a_parent_file_runs_its_children(tmp_path, demo_cache, capsys):
     base = tmp_path / "base.yaml"
     base.write_text(IDENTITY.read_text())
     child = tmp_path / "child.yaml"
-    child.write_text("extends: base.yaml\nname: child\n")
+    child.write_text("version: 1\nextends: base.yaml\nname: child\n")
     assert extended_files(child) == {base.resolve()}
     runner = Runner.from_checkpoint(noise_seeds=0, resimulate=False)
-    watch([child], tmp_path / "out", runner, iter([{base.resolve()}]), figures=False)
-    assert f"{child}: ran again in" in capsys.readouterr().out
+    watch([child], tmp_path / "out", runner, iter([{base.resolve()}]))
+    out = capsys.readouterr().out
+    assert f"{child}: ran again in" in out and "wrote 1 figure(s)" in out  # the figure after the summary
+    folder = tmp_path / "out" / "child"
+    (png,) = folder.glob("*.png")
+    assert f"]({png.name})" in (folder / "report.md").read_text()
 
 
 def test_watchfiles_reports_a_saved_file(tmp_path):
