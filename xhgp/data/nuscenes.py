@@ -22,7 +22,7 @@ from nuscenes.prediction import PredictHelper
 from pyquaternion import Quaternion
 from scipy.spatial import cKDTree
 
-from xhgp.constants import FRAME_US, FUTURE_FRAMES, HISTORY_FRAMES, HORIZON_S, SCENE_EXTENT, wrap_angle
+from xhgp.constants import FRAME_US, FUTURE_FRAMES, HISTORY_FRAMES, SCENE_EXTENT, wrap_angle
 from xhgp.data.map_index import MapIndex
 from xhgp.data.scene import (
     AgentState,
@@ -177,19 +177,23 @@ class SceneExtractor:
     def recorded_agent_futures(self, scene: Scene) -> dict[str, np.ndarray]:
         """{instance token: [12, 2] float64} the recorded future of every other agent of a factual Scene, in
         its agent frame (metres), NaN at the steps it was not annotated (placed by timestamp, as the
-        history is). The training loss's interaction term reads them (`graph.with_agent_futures`)."""
+        history is). The training loss's interaction term reads them (`graph.with_agent_futures`). Walks
+        the annotations' `next` links, as `PredictHelper.get_future_for_agent` does, without its per-call
+        overhead."""
         t_now = self.nusc.get("sample", scene.sample_token)["timestamp"]
         out = {}
         for agent in scene.agents:
             future = np.full((FUTURE_FRAMES, 2), np.nan)
-            records = self.helper.get_future_for_agent(
-                agent.instance_token, scene.sample_token, HORIZON_S, in_agent_frame=False, just_xy=False
-            )
-            for rec in records:
+            token = self.helper.get_sample_annotation(agent.instance_token, scene.sample_token)["next"]
+            while token:
+                rec = self.nusc.get("sample_annotation", token)
                 slot = round((self.nusc.get("sample", rec["sample_token"])["timestamp"] - t_now) / FRAME_US) - 1
-                if 0 <= slot < FUTURE_FRAMES:
-                    future[slot] = scene.to_local(np.asarray(rec["translation"][:2], dtype=np.float64))
-            out[agent.instance_token] = future
+                if slot >= FUTURE_FRAMES:
+                    break
+                if slot >= 0:
+                    future[slot] = rec["translation"][:2]
+                token = rec["next"]
+            out[agent.instance_token] = scene.to_local(future)
         return out
 
     def _lanes(self, map_name, to_local, focal_yaw, translation) -> tuple[LaneNode, ...]:
