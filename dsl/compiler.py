@@ -21,6 +21,7 @@ from dsl.edits.registry import GRAPH_EDITS, SCENE_EDITS
 from dsl.errors import Problem, ScenarioError
 from dsl.expectations import Expectation, parse_expectations
 from dsl.plausibility import check_scene
+from dsl.seeds import edit_seed_of, model_seed_of
 from dsl.source import Source, path_problem
 from dsl.sweeps import Variant, expand
 from dsl.world import WorldChange, world_change
@@ -67,7 +68,7 @@ class CompiledVariant:
     @property
     def model_seed(self) -> int:
         """The run seed of the model's sampling (the file's `model_seed`, default 0)."""
-        return int(self.variant.source.data.get("model_seed", 0))
+        return model_seed_of(self.variant.source.data)
 
 
 def bind(source: Source, provider: SceneProvider) -> tuple[Scene, Dataset]:
@@ -114,7 +115,7 @@ def apply_edits(
     data = variant.source.data
     scene, graph_edits, problems, moved, lane_edit = base, [], [], {}, None
     for i, spec in enumerate(data.get("edits", [])):
-        ctx = EditContext(variant.source, ("edits", i), int(data.get("seed", 0)), variant.id, moved=moved,
+        ctx = EditContext(variant.source, ("edits", i), edit_seed_of(data), variant.id, moved=moved,
                           sample=base.token)  # fmt: skip
         op = spec["op"]
         if op in GRAPH_EDITS:

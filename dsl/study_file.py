@@ -18,6 +18,7 @@ import numpy as np
 from dsl.compose import load_document
 from dsl.errors import Problem, ScenarioError
 from dsl.expectations import parse_expectations
+from dsl.seeds import model_seed_of
 from dsl.source import Source, load_source, path_problem
 from dsl.sweeps import Variant, expand
 from dsl.units import UnitError, quantity
@@ -252,11 +253,11 @@ def load_study(path: str | Path) -> StudySpec:
                              samples.get("every", 1), samples.get("limit"))  # fmt: skip
     first = scenarios[0].variants[0].params if scenarios and scenarios[0].variants else {}
     settings = {"dataroot": dataroot, "version": samples.get("version"), "samples": selection.__dict__,
-                "model_seed": data.get("model_seed", 0), "samples_per_prediction": data.get("samples_per_prediction"),
+                "model_seed": model_seed_of(data), "samples_per_prediction": data.get("samples_per_prediction"),
                 "scenarios": settings_docs}  # fmt: skip
     figure = data.get("figure", {})
     return StudySpec(str(path), data["name"], data.get("description", ""), dataroot, samples.get("version"),
-                     selection, checkpoint, int(data.get("model_seed", 0)), data.get("samples_per_prediction"),
+                     selection, checkpoint, model_seed_of(data), data.get("samples_per_prediction"),
                      tuple(scenarios), tuple(data.get("aggregates", METRICS)), int(boot.get("resamples", 2000)),
                      confidence, figure.get("parameter", next(iter(first), None)), figure.get("metric", "minADE_5"),
                      figure.get("title", ""), int(data.get("most_affected", 5)), settings)  # fmt: skip

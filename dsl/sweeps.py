@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dsl.errors import Problem, ScenarioError, suggest
+from dsl.seeds import edit_seed_of
 from dsl.source import Source
 from dsl.validate import validate
 
@@ -126,7 +127,7 @@ def _label(params: dict) -> str:
 def expand(source: Source) -> list[Variant]:
     """Every variant of a (schema-valid, extends-resolved) document, in a fixed order."""
     data = source.data
-    seed = int(data.get("seed", 0))
+    seed = edit_seed_of(data)
     defaults = dict(data.get("params", {}))
     sweep = data.get("sweep", {})
     axis_problems = [p for name, axis in sweep.items() for p in _axis_problems(name, axis, source)]

@@ -18,6 +18,7 @@ from pathlib import Path
 from dsl.compiler import CompiledVariant, SceneProvider, compile_variant
 from dsl.compose import load_document
 from dsl.errors import ScenarioError
+from dsl.seeds import model_seed_of
 from dsl.sweeps import Variant, expand
 from runner.accuracy import AccuracyScorer
 from runner.defaults import DEFAULT_NOISE_SEEDS, MAX_NOISE_SEEDS
@@ -136,7 +137,7 @@ class Runner:
         variants, compiled = self.compile(path)
         ready = [c for c in compiled if isinstance(c, CompiledVariant)]
         data = variants[0].source.data
-        model_seed = self.seed if self.seed is not None else int(data.get("model_seed", 0))
+        model_seed = self.seed if self.seed is not None else model_seed_of(data)
         truths = dict(zip((c.variant.id for c in ready), self._ground_truths(ready), strict=True))
         return tuple(self._run_with(p, path, data, compiled, ready, truths, model_seed) for p in self.predictors)
 
