@@ -44,7 +44,7 @@ from xhgp.checkpoint import resolve_checkpoint
 from xhgp.data.provider import SceneProvider
 from xhgp.errors import UserError
 from xhgp.inference import InferenceInput, Prediction
-from xhgp.inference.predictor_spec import load_predictor
+from xhgp.inference.predictor_spec import check_distinct_names, load_predictor
 from xhgp.synth.resim_bundle import open_bundle
 from xhgp.synth.resimulate import Resimulator
 
@@ -107,6 +107,7 @@ def run_faithfulness(path: str | Path, checkpoint: Path | None = None, progress:
         chosen = checkpoint or (Path(spec.checkpoint) if spec.checkpoint else None)  # --checkpoint over the file's
         predictors = [str(resolve_checkpoint(chosen)), *DEFAULT_BASELINES]
     loaded = [load_predictor(p, spec.samples_per_prediction) for p in predictors]
+    check_distinct_names(loaded)
     scorer = AccuracyScorer(dataset.extractor.helper)
     tokens = select_samples(spec, provider)
     compiled: list[tuple[str, CompiledVariant]] = []
@@ -133,15 +134,11 @@ def run_faithfulness(path: str | Path, checkpoint: Path | None = None, progress:
     inputs = [InferenceInput(b) for b in bases.values()] + [
         InferenceInput(c.scene, c.graph, stream=c.base.token) for _, c, _ in kept
     ]
-    pairs: dict[str, list[_Pair]] = {vid: [_Pair(truth, {}, {}, {}) for v, _, truth in kept if v == vid]
-                                     for vid, _ in spec.variants}  # fmt: skip
+    kept_pairs = [_Pair(truth, {}, {}, {}) for _, _, truth in kept]  # filled per predictor below
     for predictor in loaded:
         predictions = _predict(predictor, inputs, spec.model_seed, progress)
         factual: dict[str, Prediction] = dict(zip(bases, predictions[: len(bases)], strict=True))
-        position = Counter()
-        for (vid, c, truth), cf in zip(kept, predictions[len(bases) :], strict=True):
-            pair = pairs[vid][position[vid]]
-            position[vid] += 1
+        for (_, c, truth), pair, cf in zip(kept, kept_pairs, predictions[len(bases) :], strict=True):
             f = factual[c.base.token]
             fa, ca = scorer.score(c.base, f, truth.future), scorer.score(c.base, cf, truth.future)
             pair.ade[predictor.name] = {
@@ -152,6 +149,7 @@ def run_faithfulness(path: str | Path, checkpoint: Path | None = None, progress:
             pair.predicted_change[predictor.name] = mean_speed(cm, cp) - mean_speed(fm, fp)
             inserted = [a for a in c.scene.agents if c.edited_agents.get(a.instance_token) == "inserted"]
             pair.near[predictor.name] = _near_probability(cm, cp, inserted)
+    pairs = {vid: [p for (v, _, _), p in zip(kept, kept_pairs, strict=True) if v == vid] for vid, _ in spec.variants}
     return [
         _row(vid, p.name, applicable[vid], pairs[vid], dict(missing[vid])) for vid, _ in spec.variants for p in loaded
     ]

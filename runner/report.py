@@ -18,7 +18,6 @@ import numpy as np
 
 from runner.results import Diff, ExpectationResult, PredictionSummary, RunResult, VariantResult
 from xhgp.constants import FUTURE_FRAMES, future_times
-from xhgp.inference.predictor import Capability
 
 REPORT_VERSION = 2
 SCHEMA_PATH = Path(__file__).resolve().parent / "schema" / f"run-report-{REPORT_VERSION}.schema.json"
@@ -202,9 +201,6 @@ def report_json(result: RunResult) -> dict:
 
 def _predictor_json(result: RunResult) -> dict:
     p = result.predictor
-    if p is None:  # a RunResult made without the predictor protocol: an XHGP checkpoint
-        return {"name": Path(result.checkpoint).stem, "kind": "xhgp", "identity": result.checkpoint_digest,
-                "capabilities": sorted(c.value for c in Capability)}  # fmt: skip
     return {"name": p.name, "kind": p.kind, "identity": p.identity, "capabilities": list(p.capabilities)}
 
 
@@ -305,7 +301,7 @@ def expectation_line(e: ExpectationResult) -> str:
 
 
 def predictor_label(result: RunResult) -> str:
-    return result.predictor.name if result.predictor is not None else Path(result.checkpoint).stem
+    return result.predictor.name
 
 
 def text_summary(result: RunResult) -> str:

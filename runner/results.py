@@ -186,7 +186,7 @@ class RunResult:
     checkpoint_digest: str
     samples: tuple[SampleResult, ...]
     variants: tuple[VariantResult, ...]
-    predictor: PredictorInfo | None = None  # what made the predictions (checkpoint and digest: XHGP only)
+    predictor: PredictorInfo  # what made the predictions (checkpoint and digest: XHGP only)
     not_available: tuple[str, ...] = ()  # report sections this predictor cannot give (e.g. explanations)
 
     def sample(self, token: str) -> SampleResult:

@@ -33,7 +33,7 @@ from xhgp.explain import Explanation, FrozenSample, explain_frozen
 from xhgp.graph import build_heterograph
 from xhgp.inference import InferenceInput, Prediction
 from xhgp.inference.predictor import Capability, Predictor, PredictorInfo, XHGPPredictor, info_of
-from xhgp.inference.predictor_spec import checkpoint_predictor, load_predictor
+from xhgp.inference.predictor_spec import check_distinct_names, checkpoint_predictor, load_predictor
 from xhgp.synth.resim_bundle import ResimBundle, open_bundle
 
 
@@ -69,11 +69,7 @@ class Runner:
         self.predictors = tuple(self.predictors)
         if not self.predictors:
             raise UserError("no predictor to run")
-        names = [p.name for p in self.predictors]
-        twice = sorted({n for n in names if names.count(n) > 1})
-        if twice:
-            raise UserError(f"predictor name {', '.join(twice)} given twice: each predictor needs its own name "
-                            "(two checkpoints with the same file name: copy one under another name)")  # fmt: skip
+        check_distinct_names(self.predictors)
 
     @classmethod
     def from_checkpoint(cls, checkpoint: Path | None = None, samples: int | None = None, batch_size: int = 32,
@@ -126,20 +122,21 @@ class Runner:
         return variants, compiled
 
     def run(self, path: str | Path) -> RunResult:
-        """The file's `RunResult` with the runner's one predictor."""
-        if len(self.predictors) != 1:
-            raise UserError(f"this runner has {len(self.predictors)} predictors; use run_all")
-        return self.run_all(path)[0]
+        """The file's `RunResult` with the runner's one predictor (an error when it has several)."""
+        return self._run_with_each(path, (self.predictor,))[0]
 
     def run_all(self, path: str | Path) -> tuple[RunResult, ...]:
         """One `RunResult` per predictor, in the runner's order; the file is compiled and re-simulated once."""
+        return self._run_with_each(path, self.predictors)
+
+    def _run_with_each(self, path: str | Path, predictors: tuple[Predictor, ...]) -> tuple[RunResult, ...]:
         path = Path(path)
         variants, compiled = self.compile(path)
         ready = [c for c in compiled if isinstance(c, CompiledVariant)]
         data = variants[0].source.data
         model_seed = self.seed if self.seed is not None else model_seed_of(data)
         truths = dict(zip((c.variant.id for c in ready), self._ground_truths(ready), strict=True))
-        return tuple(self._run_with(p, path, data, compiled, ready, truths, model_seed) for p in self.predictors)
+        return tuple(self._run_with(p, path, data, compiled, ready, truths, model_seed) for p in predictors)
 
     def _run_with(self, predictor: Predictor, path: Path, data: dict, compiled: list, ready: list[CompiledVariant],
                   truths: dict, model_seed: int) -> RunResult:  # fmt: skip
@@ -180,7 +177,7 @@ class Runner:
         per_prediction = getattr(predictor, "samples_per_prediction", None) or 1
         return RunResult(str(path), str(data.get("name", path.stem)), str(data.get("description", "")), model_seed,
                          per_prediction, checkpoint, info.identity if checkpoint else "",
-                         tuple(samples), tuple(results), predictor=info, not_available=unavailable)  # fmt: skip
+                         tuple(samples), tuple(results), info, unavailable)  # fmt: skip
 
     def _factual(self, c: CompiledVariant, prediction: Prediction, noise_predictions: list[Prediction],
                  noise_seeds: tuple[int, ...]) -> tuple[SampleResult, tuple]:  # fmt: skip

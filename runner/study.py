@@ -27,7 +27,7 @@ from xhgp.checkpoint import resolve_checkpoint
 from xhgp.data.provider import SceneProvider
 from xhgp.errors import UserError
 from xhgp.inference.predictor import PredictorInfo, info_of
-from xhgp.inference.predictor_spec import load_predictor
+from xhgp.inference.predictor_spec import check_distinct_names, load_predictor
 
 STUDY_CODE_VERSION = 1  # bump when what a worker computes for a (sample, variant) changes
 WRITE_EVERY_S = 5.0  # the pending rows go to the store at least this often, whatever `commit_every` says
@@ -49,8 +49,8 @@ class StudyResult:
     variants: tuple[VariantStats, ...]
     seconds: float
     integrity: StoreIntegrity  # what the store found damaged and had recomputed (empty when all was well)
-    predictor: PredictorInfo | None = None  # what predicted (its identity is part of `key`)
-    predictor_spec: str = ""  # the SPEC it was loaded from (a checkpoint file's absolute path)
+    predictor: PredictorInfo  # what predicted (its identity is part of `key`)
+    predictor_spec: str  # the SPEC it was loaded from (a checkpoint file's absolute path)
 
     @property
     def failed_rows(self) -> list[ResultRow]:
@@ -109,9 +109,7 @@ def run_study_all(path: str | Path, out: Path | None = None, workers: int = 1, e
     out = Path(out) if out is not None else Path("outputs/studies") / spec.name
     specs = _predictor_specs(spec, predictors)
     loaded = [load_predictor(p, spec.samples_per_prediction) for p in specs]
-    names = [p.name for p in loaded]
-    if len(set(names)) < len(names):
-        raise UserError(f"predictors {', '.join(names)}: each needs its own name")
+    check_distinct_names(loaded)
     keys = [spec.settings_key(p.identity, STUDY_CODE_VERSION) for p in loaded]
     provider = SceneProvider()
     tokens = select_samples(spec, provider)
@@ -124,7 +122,7 @@ def run_study_all(path: str | Path, out: Path | None = None, workers: int = 1, e
                                    commit_every)  # fmt: skip
         finally:
             store.close()
-    seed = zlib.crc32(spec.name.encode())
+    seed = bootstrap_seed(spec)
     variant_ids = [vid for vid, _ in spec.variants]
     results = []
     for predictor, key, mine, computed in zip(loaded, keys, rows, todo, strict=True):
@@ -189,6 +187,11 @@ def _evaluate(spec: StudySpec, store: ResultStore, keys: list[str], tokens: list
         store.write(key, rows)
     bar.close()
     return [[r for r in store.rows(key) if r.sample in wanted] for key in keys], todo
+
+
+def bootstrap_seed(spec: StudySpec) -> int:
+    """The seed of a study's bootstrap resampling: its name, so a study's intervals are the same every run."""
+    return zlib.crc32(spec.name.encode())
 
 
 def variant_labels(spec: StudySpec) -> dict[str, tuple[str, str, dict]]:

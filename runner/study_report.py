@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import csv
 import math
-import zlib
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -16,7 +15,7 @@ import yaml
 
 from runner.aggregate import FACTUAL, Interval
 from runner.predictor_comparison import compare_predictors, comparison_markdown
-from runner.study import StudyResult, most_affected, variant_labels
+from runner.study import StudyResult, bootstrap_seed, most_affected, variant_labels
 
 TABLE_METRICS = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "OffRoadRate", "bc_loss")
 SHIFT_METRICS = ("mean_speed_6s", "route_change", "mass_moved")
@@ -229,7 +228,6 @@ def write_study(
     from runner.outputs import write_outputs
     from runner.run import Runner
     from runner.store import ResultStore
-    from xhgp.checkpoint import resolve_checkpoint
 
     out.mkdir(parents=True, exist_ok=True)
     written = {p.name: p for p in write_tables(result, out)}
@@ -239,10 +237,9 @@ def write_study(
     affected = []
     scenario_files = affected_scenarios(result, out)
     if scenario_files:
-        spec = result.predictor_spec or str(
-            resolve_checkpoint(Path(result.spec.checkpoint) if result.spec.checkpoint else None)
+        runner = Runner.from_specs(
+            [result.predictor_spec], result.spec.samples_per_prediction, seed=result.spec.model_seed
         )
-        runner = Runner.from_specs([spec], result.spec.samples_per_prediction, seed=result.spec.model_seed)
         try:
             for path in scenario_files:
                 run = runner.run(path)
@@ -261,27 +258,36 @@ def write_study(
     return written
 
 
-def write_studies(results: tuple[StudyResult, ...], out: Path, export: bool = False,
-                  figures: bool = True) -> dict[str, Path]:  # fmt: skip
+def predictor_differences(results: tuple[StudyResult, ...], metrics: tuple[str, ...] | None = None) -> list:
+    """Every other predictor's paired differences against the first (`runner.predictor_comparison`), per
+    variant and metric (default: the study's aggregates)."""
+    spec = results[0].spec
+    return compare_predictors({r.predictor.name: list(r.rows) for r in results}, [vid for vid, _ in spec.variants],
+                              metrics or spec.aggregates, spec.resamples, spec.confidence, bootstrap_seed(spec))  # fmt: skip
+
+
+def _variant_titles(spec) -> dict[str, str]:
+    """{study variant id: "scenario [variant label]"}."""
+    return {vid: f"{name} [{label}]" for vid, (name, label, _) in variant_labels(spec).items()}
+
+
+def write_studies(results: tuple[StudyResult, ...], out: Path, export: bool = False, figures: bool = True,
+                  differences: list | None = None) -> dict[str, Path]:  # fmt: skip
     """One predictor: `write_study` into `out`. Several: each predictor's outputs into `out/<predictor>/`,
-    and the paired differences of every other predictor against the first in `out/predictors.md` and
-    `predictors.csv`."""
+    and the paired differences of every other predictor against the first (`predictor_differences`, unless
+    given) in `out/predictors.md` and `predictors.csv`."""
     if len(results) == 1:
         return write_study(results[0], out, export, figures)
     written = {}
     for r in results:
         for kind, path in write_study(r, out / r.predictor.name, export, figures).items():
             written[f"{r.predictor.name}/{kind}"] = path
-    first = results[0]
-    spec = first.spec
-    variant_ids = [vid for vid, _ in spec.variants]
-    differences = compare_predictors({r.predictor.name: list(r.rows) for r in results}, variant_ids,
-                                     spec.aggregates, spec.resamples, spec.confidence, zlib.crc32(spec.name.encode()))  # fmt: skip
-    labels = {vid: f"{name} [{label}]" for vid, (name, label, _) in variant_labels(spec).items()}
+    spec = results[0].spec
+    differences = differences if differences is not None else predictor_differences(results)
     md = out / "predictors.md"
     md.write_text(f"# Study {spec.name}: predictors compared\n\n"
                   + "".join(f"- {r.predictor.name}: {r.predictor.kind}, {r.predictor.identity} (study key `{r.key}`)\n"
-                            for r in results) + "\n" + comparison_markdown(differences, labels))  # fmt: skip
+                            for r in results) + "\n" + comparison_markdown(differences, _variant_titles(spec)))  # fmt: skip
     csv_path = out / "predictors.csv"
     with csv_path.open("w", newline="") as f:
         w = csv.writer(f)
@@ -296,16 +302,14 @@ def write_studies(results: tuple[StudyResult, ...], out: Path, export: bool = Fa
     return written
 
 
-def predictors_summary(results: tuple[StudyResult, ...], metric: str = "minADE_5") -> str:
-    """A few lines for the terminal: B - A of `metric`'s change per variant."""
-    spec = results[0].spec
-    labels = {vid: f"{name} [{label}]" for vid, (name, label, _) in variant_labels(spec).items()}
-    differences = compare_predictors({r.predictor.name: list(r.rows) for r in results},
-                                     [vid for vid, _ in spec.variants], (metric,), spec.resamples, spec.confidence,
-                                     zlib.crc32(spec.name.encode()))  # fmt: skip
+def predictors_summary(results: tuple[StudyResult, ...], differences: list, metric: str = "minADE_5") -> str:
+    """A few lines for the terminal: B - A of `metric`'s change per variant (taken from `differences`,
+    computed for `metric` alone when the study does not aggregate it)."""
+    mine = [d for d in differences if d.metric == metric] or predictor_differences(results, (metric,))
+    titles = _variant_titles(results[0].spec)
     lines = []
-    for d in differences:
+    for d in mine:
         c = d.change_difference
-        lines.append(f"{metric} change under {labels.get(d.variant, d.variant)}: {d.other} - {d.baseline} = "
+        lines.append(f"{metric} change under {titles.get(d.variant, d.variant)}: {d.other} - {d.baseline} = "
                      f"{c.value:+.3f} [{c.low:+.3f}, {c.high:+.3f}] ({d.samples} samples)")  # fmt: skip
     return "\n".join(lines) + "\n"

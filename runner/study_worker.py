@@ -58,12 +58,9 @@ class StudyWorker:
         self.scorer = AccuracyScorer(self.dataset.extractor.helper)
         self.variants = self.spec.variants
 
-    def evaluate(self, item: str | tuple[str, tuple[int, ...]]) -> list[tuple[int, list[ResultRow]]] | list[ResultRow]:
+    def evaluate(self, item: tuple[str, tuple[int, ...]]) -> list[tuple[int, list[ResultRow]]]:
         """A sample's rows for each predictor asked for (item: (token, predictor indices)) as (predictor
-        index, rows), the rows the factual one first, then one per variant (failed ones included). A bare
-        token asks for the first predictor and gets its rows alone."""
-        if isinstance(item, str):
-            return self._rows(item, (0,))[0]
+        index, rows), the rows the factual one first, then one per variant (failed ones included)."""
         token, wanted = item
         return list(zip(wanted, self._rows(token, tuple(wanted)), strict=True))
 

@@ -160,14 +160,19 @@ def test_a_threshold_on_the_sign_agreement_is_a_located_error(tmp_path, demo_cac
         compile_file(path)
 
 
-def test_faithfulness_scores_the_model_against_the_physics_floor(tmp_path, demo_cache):
+def _faithfulness_demo(tmp_path: Path, every: int, limit: int) -> Path:
+    """The shipped demo faithfulness study on every `every`-th sample, at most `limit` of them."""
     study = tmp_path / "faith.yaml"
     study.write_text(
         (ROOT / "scenarios" / "studies" / "faithfulness-demo.yaml")
         .read_text()
-        .replace("  every: 6\n", "  every: 40\n  limit: 12\n")
+        .replace("  every: 6\n", f"  every: {every}\n  limit: {limit}\n")
     )
-    rows = run_faithfulness(study, progress=False)
+    return study
+
+
+def test_faithfulness_scores_the_model_against_the_physics_floor(tmp_path, demo_cache):
+    rows = run_faithfulness(_faithfulness_demo(tmp_path, 40, 12), progress=False)
     by = {(r.variant.split("/")[0], r.predictor): r for r in rows}
     stopped = by[("stopped_ahead", "xhgp-town")]
     assert stopped.simulated >= 8 and stopped.true_change_6s < -1.0, "stopped cars ahead slow traffic down"
@@ -184,13 +189,7 @@ def test_faithfulness_scores_the_model_against_the_physics_floor(tmp_path, demo_
 
 
 def test_faithfulness_scores_any_predictor(tmp_path, demo_cache):
-    study = tmp_path / "faith.yaml"
-    study.write_text(
-        (ROOT / "scenarios" / "studies" / "faithfulness-demo.yaml")
-        .read_text()
-        .replace("  every: 6\n", "  every: 80\n  limit: 6\n")
-    )
-    rows = run_faithfulness(study, progress=False,
+    rows = run_faithfulness(_faithfulness_demo(tmp_path, 80, 6), progress=False,
                             predictors=["examples.constant_acceleration:ConstantAcceleration", "physics:cv"])  # fmt: skip
     assert {r.predictor for r in rows} == {"const-accel-lane", "physics-cv"}
     mine = [r for r in rows if r.predictor == "const-accel-lane" and r.simulated]

@@ -169,3 +169,12 @@ def test_run_file_takes_predictors_for_notebooks(demo_cache):
     assert [r.predictor.name for r in results] == ["physics-cv", "const-accel-lane"]
     assert all(e.status == "not available" for r in results for e in r.expectations)
     assert all(r.passed for r in results)  # not available is neither passed nor failed
+
+
+def test_two_predictors_of_one_name_are_refused():
+    from runner.run import Runner
+    from xhgp.inference.predictor_spec import PredictorError, check_distinct_names, load_predictor
+
+    with pytest.raises(PredictorError, match="physics-cv given twice"):
+        Runner((load_predictor("physics:cv"), load_predictor("physics:cv")))
+    check_distinct_names([load_predictor("physics:cv"), load_predictor("physics:oracle")])  # distinct: fine

@@ -222,13 +222,14 @@ def cmd_cf_study(args: argparse.Namespace) -> int:
     from dsl.study_file import load_study
     from runner.output_folder import FolderLock
     from runner.study import run_study_all
-    from runner.study_report import compact_summary, predictors_summary, write_studies
+    from runner.study_report import compact_summary, predictor_differences, predictors_summary, write_studies
 
     out = args.out or Path("outputs/studies") / load_study(args.file).name
     with FolderLock(out, "cf study"):  # held over the computation and the writing of the report
         results = run_study_all(args.file, out, args.workers, args.executor, args.address, progress=not args.quiet,
                                 commit_every=args.commit_every, predictors=args.predictor)  # fmt: skip
-        written = write_studies(results, out, export=args.export, figures=args.figures)
+        differences = predictor_differences(results) if len(results) > 1 else []
+        written = write_studies(results, out, export=args.export, figures=args.figures, differences=differences)
     for line in results[0].integrity.lines():
         print(f"store: {line}", file=sys.stderr)
     for result in results:
@@ -238,7 +239,7 @@ def cmd_cf_study(args: argparse.Namespace) -> int:
         print(f"{len(result.tokens)} samples ({result.evaluated} evaluated, {result.reused} reused), "
               f"{len(result.failed_rows)} failed pairs, {result.seconds:.1f} s")  # fmt: skip
     if len(results) > 1:
-        print(predictors_summary(results), end="")
+        print(predictors_summary(results, differences), end="")
         print(f"wrote {written['predictors']} and the reports of each predictor under {out}")
     else:
         print(f"wrote {written['report']}")

@@ -45,6 +45,17 @@ class PredictorError(UserError):
     """A predictor that cannot be loaded, or that returned a prediction the lab cannot use."""
 
 
+def check_distinct_names(predictors) -> None:
+    """One UserError when two predictors share a name (their reports, goldens and rows would collide)."""
+    names = [p.name for p in predictors]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise PredictorError(
+            f"predictor name {', '.join(twice)} given twice: each predictor needs its own name "
+            "(two checkpoints with the same file name: copy one under another name)"
+        )
+
+
 def checkpoint_predictor(
     checkpoint: Path | str | None = None,
     samples: int | None = None,
