@@ -65,6 +65,12 @@ def _loader(
     data = load_split(nusc, split, limit=limit)
     if len(data) == 0:
         raise UserError(f"split {split} has no samples")
+    if train and cfg.extra_dataroots:
+        other_towns = [_extra_town_split(root, split, limit, cfg, progress, ranks) for root in cfg.extra_dataroots]
+        if progress:
+            parts = [f"{len(d)} of {root}" for d, root in zip(other_towns, cfg.extra_dataroots, strict=True)]
+            print(f"training on {len(data)} samples of {split} and {', '.join(parts)}")
+        data = torch.utils.data.ConcatDataset([data, *other_towns])
     if train and cfg.counterfactual_data:
         extra = [counterfactual_split(folder, nusc, cfg) for folder in cfg.counterfactual_data]
         if progress:
@@ -78,6 +84,18 @@ def _loader(
         return DataLoader(data, batch_size=cfg.batch_size, sampler=sampler)
     generator = torch.Generator().manual_seed(cfg.seed)
     return DataLoader(data, batch_size=cfg.batch_size, shuffle=train, generator=generator)
+
+
+def _extra_town_split(root: str, split: str, limit, cfg: TrainConfig, progress: bool, ranks: Ranks):
+    """`split` of another town dataroot (extracted on rank 0 like the main one)."""
+    other = open_nuscenes(root, cfg.version)
+    if ranks.main:
+        extract_split(other, split, workers=cfg.workers, progress=progress, limit=limit)
+    ranks.barrier()
+    data = load_split(other, split, limit=limit)
+    if len(data) == 0:
+        raise UserError(f"extra_dataroots: {root} has no samples in its {split} split")
+    return data
 
 
 class WithAgentFutures(torch.utils.data.Dataset):

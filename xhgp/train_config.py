@@ -37,6 +37,9 @@ class TrainConfig:
     augment: PerceptionAugmentation = field(default_factory=PerceptionAugmentation)  # perception errors, off
     # folders written by `xhgp cf training-data` (re-simulated counterfactual samples), added to train_split
     counterfactual_data: tuple[str, ...] = ()
+    # more town dataroots (other street layouts, `xhgp synth --layout`) whose train_split joins training;
+    # validation stays on `dataroot`'s val_split
+    extra_dataroots: tuple[str, ...] = ()
 
 
 def _typed(name: str, value, default, path: str):
@@ -77,7 +80,7 @@ def _build(cls, data: dict, path: str, prefix: str = ""):
                         + f"; keys: {', '.join(known)}")  # fmt: skip
     values = {}
     for name, value in data.items():
-        if name == "counterfactual_data":
+        if name in ("counterfactual_data", "extra_dataroots"):
             values[name] = _folders(value, path, f"{prefix}{name}")
             continue
         default = known[name].default if known[name].default is not dataclasses.MISSING else None

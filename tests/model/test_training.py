@@ -122,3 +122,20 @@ def test_a_step_with_a_non_finite_loss_is_skipped_not_taken(demo_cache, tmp_path
     assert rows[0]["skipped_steps"] == 1
     model, _ = load_checkpoint(tmp_path / "last.pt", QUICK.model)
     assert all(torch.isfinite(p).all() for p in model.parameters())  # the NaN step never reached the weights
+
+
+def test_extra_dataroots_add_their_train_split_and_validation_stays_on_the_main_town(
+    demo_cache, demo_nusc, small_town, tmp_path
+):
+    from xhgp.train import Ranks, _loader
+
+    cfg = replace(QUICK, extra_dataroots=(str(small_town),))
+    train_loader = _loader(demo_nusc, "mini_train", 8, cfg, True, False, Ranks())
+    demo_part, town_part = train_loader.dataset.datasets
+    assert len(demo_part) == len(town_part) == 8
+    assert set(demo_part.tokens).isdisjoint(town_part.tokens)
+    val_loader = _loader(demo_nusc, "mini_val", 8, cfg, False, False, Ranks())
+    assert len(val_loader.dataset) == 8
+    path = tmp_path / "c.yaml"
+    path.write_text("extra_dataroots: [data/town-grid3x4, data/other]\n")
+    assert load_train_config(path).extra_dataroots == ("data/town-grid3x4", "data/other")

@@ -22,7 +22,7 @@ def test_same_seed_gives_identical_files(small_town, tmp_path):
     again = tmp_path / "again"
     make_small_town(again)
     first, second = _digests(small_town), _digests(again)
-    assert len(first) == 13 + 4 + 2 + 5  # tables, four expansion maps, split file, map PNG, xhgp-resim/
+    assert len(first) == 13 + 4 + 2 + 6  # tables, four expansion maps, split file, map PNG, xhgp-resim/
     assert first == second
 
 

@@ -41,6 +41,7 @@ def register(sub) -> None:
     for split, n in DEFAULT_SCENES.items():
         p.add_argument(f"--{split.replace('_', '-')}-scenes", type=positive_int, default=n, dest=f"scenes_{split}",
                        metavar="N", help=f"scenes in the {split} split (default {n})")  # fmt: skip
+    _add_layout_args(p)
     p.add_argument("--demo", action="store_true",
                    help="build the demo set instead: 10 mini scenes chosen to hold the paper's situations")  # fmt: skip
     p.add_argument("--archive", type=Path, default=None,
@@ -97,9 +98,75 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_show)
 
 
+def _add_layout_args(p: argparse.ArgumentParser) -> None:
+    from xhgp.synth.layout import LAYOUTS
+
+    g = p.add_argument_group(
+        "street layout",
+        "A grid of junctions with an avenue and a roundabout (xhgp/synth/layout.py). --layout picks a preset; "
+        "the other options change it. Every shipped dataroot is the 'town' layout.",
+    )
+    g.add_argument("--layout", default="town", choices=sorted(LAYOUTS),
+                   help="preset: town (the shipped 4x3 town), heldout (5x4, 30 km/h streets; kept out of training), "
+                   "grid-3x4 (no roundabout, three-lane avenue)")  # fmt: skip
+    g.add_argument("--grid", default=None, metavar="COLSxROWS", help="junctions west-east x north-south, e.g. 5x4")
+    g.add_argument("--block-m", type=float, default=None, metavar="M", help="metres between junctions (60-300)")
+    g.add_argument("--avenue-row", default=None, metavar="ROW|none",
+                   help="which row (0 = northern) is the avenue, or none")  # fmt: skip
+    g.add_argument("--avenue-lanes", type=int, default=None, metavar="N", help="avenue lanes per direction (1-3)")
+    g.add_argument("--street-lanes", type=int, default=None, metavar="N", help="street lanes per direction (1-3)")
+    g.add_argument("--roundabout", default=None, action=argparse.BooleanOptionalAction,
+                   help="a roundabout at the avenue's east end")  # fmt: skip
+    for road in ("avenue", "street", "ring"):
+        g.add_argument(f"--{road}-speed-kmh", type=float, default=None, metavar="KMH",
+                       help=f"speed limit of the {road} roads (up to 50 km/h)")  # fmt: skip
+    g.add_argument("--four-way-controls", default=None, metavar="C,C",
+                   help="controls drawn for four-way junctions: traffic_light, allway_stop, priority, "
+                   "right_before_left")  # fmt: skip
+    g.add_argument("--t-controls", default=None, metavar="C,C", help="controls drawn for T-junctions")
+    g.add_argument("--control-seed", type=positive_int, default=None, metavar="N",
+                   help="seed of the drawn junction controls")  # fmt: skip
+
+
+def layout_options(args: argparse.Namespace):
+    """The preset of --layout with the command line's changes (a LayoutOptions; UserError if impossible)."""
+    from dataclasses import replace
+
+    from xhgp.synth.layout import named_layout
+
+    changes: dict = {}
+    if args.grid is not None:
+        cols, sep, rows = args.grid.lower().partition("x")
+        if not sep or not cols.isdigit() or not rows.isdigit():
+            raise UserError(f"--grid {args.grid!r}: expected COLSxROWS, e.g. 5x4")
+        changes |= {"columns": int(cols), "rows": int(rows)}
+    if args.avenue_row is not None:
+        if args.avenue_row != "none" and not args.avenue_row.isdigit():
+            raise UserError(f"--avenue-row {args.avenue_row!r}: expected a row number or none")
+        changes["avenue_row"] = None if args.avenue_row == "none" else int(args.avenue_row)
+    for key in ("block_m", "avenue_lanes", "street_lanes", "roundabout", "control_seed"):
+        if getattr(args, key) is not None:
+            changes[key] = getattr(args, key)
+    for road in ("avenue", "street", "ring"):
+        kmh = getattr(args, f"{road}_speed_kmh")
+        if kmh is not None:
+            changes[f"{road}_speed"] = round(kmh / 3.6, 2)
+    for key in ("four_way_controls", "t_controls"):
+        if getattr(args, key) is not None:
+            changes[key] = tuple(c.strip() for c in getattr(args, key).split(",") if c.strip())
+    options = named_layout(args.layout)
+    if changes:
+        options = replace(options, name=f"{args.layout}+custom", **changes)
+    options.check()
+    return options
+
+
 def cmd_synth(args: argparse.Namespace) -> int:
     from xhgp.synth.pipeline import SynthSettings, synthesize
 
+    layout = layout_options(args)
+    if args.demo and layout.name != "town":
+        raise UserError("--demo builds the shipped demo, which is the 'town' layout: drop the layout options")
     if args.demo:
         from xhgp.synth.demo_builder import build_demo
 
@@ -107,8 +174,8 @@ def cmd_synth(args: argparse.Namespace) -> int:
         result = {"dataroot": str(args.out), "situations": situations}
     else:
         scenes = {k[len("scenes_") :]: v for k, v in vars(args).items() if k.startswith("scenes_")}
-        result = synthesize(args.out, SynthSettings(seed=args.seed or 0, scenes=scenes, version=args.version),
-                            progress=not args.quiet)  # fmt: skip
+        settings = SynthSettings(seed=args.seed or 0, scenes=scenes, version=args.version, layout=layout)
+        result = synthesize(args.out, settings, progress=not args.quiet)
     if args.archive:
         from xhgp.synth.demo_builder import pack
 

@@ -16,15 +16,13 @@ from shapely import ops
 from shapely.geometry import LineString, Point, Polygon
 
 from xhgp.synth import town
+from xhgp.synth.layout import TownLayout
 from xhgp.synth.map_records import MapRecords, arcline_paths
 from xhgp.synth.sumo_tools import require_sumolib
 from xhgp.synth.tokens import make_token
 
 VEHICLE_CLASSES = ("passenger", "truck", "bus", "motorcycle", "bicycle")
 STOP_LINE_DEPTH_M = 2.0  # deep enough that lane poses 1 m apart always land in one
-LAYOUT_EDGE_ENDS = {f"{a}{b}": (a, b) for a, b in (*town.AVENUE, *town.STREETS)} | {
-    f"{b}{a}": (b, a) for a, b in (*town.AVENUE, *town.STREETS)
-}
 
 
 def _is_vehicular(lane) -> bool:
@@ -49,11 +47,11 @@ def _end_strip(lane, depth: float, offset_from_end: float = 0.0) -> Polygon:
     return piece.buffer(lane.getWidth() / 2.0, cap_style="flat")
 
 
-def _road_key(edge_id: str) -> str:
+def _road_key(edge_id: str, edge_ends: dict[str, tuple[str, str]]) -> str:
     """Undirected road name of a normal edge (split pieces `B0B1.-40` belong to road `B0-B1`)."""
     base = edge_id.split(".")[0]
-    if base in LAYOUT_EDGE_ENDS:
-        a, b = sorted(LAYOUT_EDGE_ENDS[base])
+    if base in edge_ends:
+        a, b = sorted(edge_ends[base])
         return f"{a}-{b}"
     return base  # ring edges of the roundabout are one-way roads of their own
 
@@ -62,8 +60,8 @@ def _sorted_edges(net, function: str) -> list:
     return sorted((e for e in net.getEdges() if e.getFunction() == function), key=lambda e: e.getID())
 
 
-def export_map(net_path: Path) -> dict:
-    """Read a SUMO network and return the expansion JSON dict of the town's map."""
+def export_map(net_path: Path, layout: TownLayout = town.TOWN_LAYOUT) -> dict:
+    """Read the SUMO network built from `layout` and return the expansion JSON dict of the town's map."""
     sumolib = require_sumolib()
     net = sumolib.net.readNet(str(net_path), withInternal=True, withPedestrianConnections=True)
     rec = MapRecords(town.CANVAS_M)
@@ -120,7 +118,8 @@ def export_map(net_path: Path) -> dict:
             crossings_over_edge[crossed.getID()].append(edge.getID())
 
     # --- junction areas, road segments, road blocks -----------------------------------------------
-    named = {j.name for j in town.JUNCTIONS}
+    named = layout.junction_names()
+    edge_ends = layout.edge_ends()
     junction_area: dict[str, Polygon] = {}
     for node in sorted(net.getNodes(), key=lambda n: n.getID()):
         shape = node.getShape()
@@ -137,10 +136,10 @@ def export_map(net_path: Path) -> dict:
     for edge in normal_edges:
         polys = [lane_poly[lane.getID()] for lane in edge.getLanes() if lane.getID() in lane_poly]
         if polys:
-            road_parts[_road_key(edge.getID())].append(ops.unary_union(polys))
+            road_parts[_road_key(edge.getID(), edge_ends)].append(ops.unary_union(polys))
     for node_id, area in junction_area.items():
         if node_id not in named:  # lane-count split points belong to their road
-            road_parts[_road_key(node_id)].append(area)
+            road_parts[_road_key(node_id, edge_ends)].append(area)
     segment_of_road: dict[str, str] = {}
     for road, parts in sorted(road_parts.items()):
         geom = ops.unary_union(parts)
@@ -204,11 +203,11 @@ def export_map(net_path: Path) -> dict:
                 "polygon_token": poly_tok,
                 "from_edge_line_token": from_tok,
                 "to_edge_line_token": to_tok,
-                "road_segment_token": segment_of_road.get(_road_key(edge.getID()), ""),
+                "road_segment_token": segment_of_road.get(_road_key(edge.getID(), edge_ends), ""),
             },
         )
         _add_lanes_and_dividers(rec, edge, lanes, lane_token, lane_poly, from_tok, to_tok)
-        ends = LAYOUT_EDGE_ENDS.get(edge.getID().split(".")[0])
+        ends = edge_ends.get(edge.getID().split(".")[0])
         if ends is not None and ends[0] < ends[1]:  # one divider per two-way road, drawn along a -> b
             left = LineString(lanes[-1].getShape()).offset_curve(lanes[-1].getWidth() / 2.0)
             rec.add(
@@ -216,7 +215,7 @@ def export_map(net_path: Path) -> dict:
                 {
                     "token": make_token("road_divider", edge.getID()),
                     "line_token": rec.line(f"road_divider/{edge.getID()}", left),
-                    "road_segment_token": segment_of_road.get(_road_key(edge.getID()), ""),
+                    "road_segment_token": segment_of_road.get(_road_key(edge.getID(), edge_ends), ""),
                 },
             )
 

@@ -23,6 +23,7 @@ from xhgp.synth import town
 from xhgp.synth.agent_types import vtypes_xml
 from xhgp.synth.defaults import DEFAULT_SCENES
 from xhgp.synth.demand import DemandSettings, write_demand
+from xhgp.synth.layout import TOWN_OPTIONS, LayoutOptions, TownLayout, grid_layout
 from xhgp.synth.map_export import export_map
 from xhgp.synth.map_records import empty_map
 from xhgp.synth.resim_bundle import write_bundle
@@ -57,18 +58,21 @@ def _black_png(size: int = 64) -> bytes:
 
 @dataclass(frozen=True)
 class SynthSettings:
-    """What to generate: the seed, scenes per split and the version directory's name."""
+    """What to generate: the seed, scenes per split, the version directory's name and the street layout."""
 
     seed: int = 0
     scenes: dict[str, int] = field(default_factory=lambda: dict(DEFAULT_SCENES))
     version: str = "v1.0-trainval"
     demand: DemandSettings | None = None
+    layout: LayoutOptions = TOWN_OPTIONS
 
 
 @dataclass(frozen=True)
 class TownRun:
-    """A simulated town: the SUMO network, every agent's track and the seeded candidate ego windows."""
+    """A simulated town: its layout, the SUMO network, every agent's track and the seeded candidate ego
+    windows."""
 
+    layout: TownLayout
     net: Path
     tracks: dict[str, Track]
     candidates: list[tuple[str, int]]  # (ego id, first step), seeded order
@@ -79,10 +83,16 @@ def check_output_dir(out: Path) -> None:
         raise UserError(f"output directory {out} exists and is not empty: choose a new path or remove it")
 
 
-def simulate_town(work: Path, seed: int, demand: DemandSettings, progress: bool = True) -> TownRun:
-    """Build the network, write the demand, run SUMO and read the tracks, all under `work`."""
+def simulate_town(
+    work: Path,
+    seed: int,
+    demand: DemandSettings,
+    progress: bool = True,
+    layout: TownLayout = town.TOWN_LAYOUT,
+) -> TownRun:
+    """Build `layout`'s network, write the demand, run SUMO and read the tracks, all under `work`."""
     steps = tqdm(total=3, desc="simulate", unit="stage", disable=not progress)
-    net = town.build_network(work, seed)
+    net = town.build_network(work, seed, layout)
     steps.update()
     write_demand(net, work / "demand.rou.xml", seed, demand)
     (work / "vtypes.add.xml").write_text(vtypes_xml())
@@ -94,7 +104,7 @@ def simulate_town(work: Path, seed: int, demand: DemandSettings, progress: bool 
     steps.update()
     steps.close()
     candidates = candidate_windows(tracks, int(WARMUP_S / STEP_S), np.random.default_rng(seed))
-    return TownRun(net, tracks, candidates)
+    return TownRun(layout, net, tracks, candidates)
 
 
 def export_dataroot(
@@ -113,8 +123,8 @@ def export_dataroot(
     for scene in tables.records["scene"]:
         if descriptions and scene["name"] in descriptions:
             scene["description"] += f"; {descriptions[scene['name']]}"
-    write_dataroot(root, version, tables, export_map(run.net))
-    write_bundle(root, run.net.parent, seed, tables.instance_agents)
+    write_dataroot(root, version, tables, export_map(run.net, run.layout))
+    write_bundle(root, run.net.parent, seed, tables.instance_agents, run.layout.describe())
     return tables
 
 
@@ -131,7 +141,8 @@ def synthesize(out: Path, settings: SynthSettings, progress: bool = True) -> dic
     demand = settings.demand or default_demand(len(named))
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=".xhgp-synth-", dir=out.parent) as tmp:
-        run = simulate_town(Path(tmp) / "sumo", settings.seed, demand, progress)
+        layout = grid_layout(settings.layout)
+        run = simulate_town(Path(tmp) / "sumo", settings.seed, demand, progress, layout)
         if len(run.candidates) < len(named):
             raise UserError(
                 f"the simulation yielded {len(run.candidates)} usable ego windows, fewer than the {len(named)} "
@@ -144,7 +155,7 @@ def synthesize(out: Path, settings: SynthSettings, progress: bool = True) -> dic
         root = Path(tmp) / "dataroot"
         tables = export_dataroot(root, settings.version, windows, run, settings.seed, progress=progress)
         move_into_place(root, out)
-    return summarize(tables, windows)
+    return {"layout": layout.name} | summarize(tables, windows)
 
 
 def move_into_place(root: Path, out: Path) -> None:

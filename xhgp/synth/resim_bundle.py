@@ -20,11 +20,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from xhgp.errors import UserError
+from xhgp.synth.layout import TOWN_OPTIONS, TownLayout, grid_layout, layout_options_from_dict
 from xhgp.synth.simulate import STEP_S, sumo_options
 
 RESIM_DIR = "xhgp-resim"
 FORMAT = 1
 NET, ROUTES, VTYPES = "town.net.xml", "demand.rou.xml", "vtypes.add.xml"
+LAYOUT = "layout.json"  # absent in dataroots made before layouts had options: those are the "town" layout
 
 
 def sumo_release() -> str:
@@ -58,8 +60,9 @@ class ResimBundle:
         return self.agents.get(instance_token)
 
 
-def write_bundle(dataroot: Path, sumo_dir: Path, seed: int, agents: dict[str, str]) -> None:
-    """Copy the recording's inputs from `sumo_dir` into `dataroot/xhgp-resim` with its settings and ids."""
+def write_bundle(dataroot: Path, sumo_dir: Path, seed: int, agents: dict[str, str], layout: dict) -> None:
+    """Copy the recording's inputs from `sumo_dir` into `dataroot/xhgp-resim` with its settings, ids and
+    street layout (`TownLayout.describe()`, in `layout.json`)."""
     folder = dataroot / RESIM_DIR
     folder.mkdir(parents=True, exist_ok=True)
     for name in (ROUTES, VTYPES):
@@ -71,6 +74,7 @@ def write_bundle(dataroot: Path, sumo_dir: Path, seed: int, agents: dict[str, st
     settings = {"format": FORMAT, "seed": seed, "step_s": STEP_S, "sumo_release": sumo_release()}
     (folder / "simulation.json").write_text(json.dumps(settings, indent=1, sort_keys=True) + "\n")
     (folder / "agents.json").write_text(json.dumps(dict(sorted(agents.items())), indent=0) + "\n")
+    (folder / LAYOUT).write_text(json.dumps(layout, indent=1, sort_keys=True) + "\n")
 
 
 def open_bundle(dataroot: Path | str) -> ResimBundle | None:
@@ -100,3 +104,16 @@ def open_bundle(dataroot: Path | str) -> ResimBundle | None:
                            {str(k): str(v) for k, v in agents.items()})  # fmt: skip
     except (ValueError, KeyError, TypeError) as exc:
         raise UserError(f"{folder} is corrupt ({exc}): rebuild the dataroot with `xhgp synth`") from None
+
+
+def read_layout(dataroot: Path | str) -> TownLayout:
+    """The street layout a town dataroot was simulated on (`xhgp-resim/layout.json`); dataroots written
+    before layouts had options (the shipped demo among them) are the "town" layout."""
+    path = Path(dataroot) / RESIM_DIR / LAYOUT
+    if not path.is_file():
+        return grid_layout(TOWN_OPTIONS)
+    try:
+        options = json.loads(path.read_text())["options"]
+        return grid_layout(layout_options_from_dict(options))
+    except (ValueError, KeyError, TypeError) as exc:
+        raise UserError(f"{path} is corrupt ({exc}): rebuild the dataroot with `xhgp synth`") from None

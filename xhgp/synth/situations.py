@@ -20,6 +20,8 @@ from shapely import ops
 
 from xhgp.constants import wrap_angle
 from xhgp.synth import town
+from xhgp.synth.layout import TownLayout
+from xhgp.synth.resim_bundle import read_layout
 
 NEAR_M = 30.0
 
@@ -33,6 +35,7 @@ class DatasetView:
     nusc_map: NuScenesMap
     intersections: shapely.Geometry
     crossings: shapely.Geometry
+    layout: TownLayout = town.TOWN_LAYOUT
 
     @classmethod
     def open(cls, nusc: NuScenes) -> DatasetView:
@@ -43,7 +46,14 @@ class DatasetView:
             if r["is_intersection"]
         ]
         cross = [nusc_map.extract_polygon(r["polygon_token"]) for r in nusc_map.ped_crossing]
-        return cls(nusc, PredictHelper(nusc), nusc_map, ops.unary_union(inter), ops.unary_union(cross))
+        return cls(
+            nusc,
+            PredictHelper(nusc),
+            nusc_map,
+            ops.unary_union(inter),
+            ops.unary_union(cross),
+            read_layout(nusc.dataroot),
+        )
 
     def others(self, instance: str, sample: str) -> list[dict]:
         return [a for a in self.helper.get_annotations_for_sample(sample) if a["instance_token"] != instance]
@@ -73,8 +83,11 @@ def bicycle_near_crossed_intersection(view: DatasetView, instance: str, sample: 
 def in_roundabout(view: DatasetView, instance: str, sample: str) -> bool:
     """The focal vehicle is on the roundabout's ring."""
     here, _, _ = _focal(view, instance, sample)
-    r = np.hypot(*(here - np.asarray(town.ROUNDABOUT_CENTRE)))
-    return abs(r - town.ROUNDABOUT_RADIUS_M) < 4.0
+    ring = view.layout.roundabout
+    if ring is None:
+        return False
+    r = np.hypot(*(here - np.asarray(ring.centre)))
+    return abs(r - ring.radius) < 4.0
 
 
 def right_turn_at_t_junction(view: DatasetView, instance: str, sample: str) -> bool:
@@ -86,7 +99,7 @@ def right_turn_at_t_junction(view: DatasetView, instance: str, sample: str) -> b
     if not -2.2 < turn < -1.0:
         return False
     path = np.concatenate([here[None], future])
-    for j in town.JUNCTIONS:
+    for j in view.layout.junctions:
         if j.kind == "t_junction" and np.min(np.hypot(path[:, 0] - j.x, path[:, 1] - j.y)) < 12.0:
             return True
     return False
