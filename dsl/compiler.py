@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import contextlib
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
-
-from torch_geometric.data import HeteroData
+from typing import TYPE_CHECKING
 
 import dsl.edits  # noqa: F401  (registers every edit)
 from dsl.compose import load_document
@@ -28,7 +28,9 @@ from dsl.world import WorldChange, world_change
 from xhgp.data.provider import Dataset, SceneProvider, UnknownToken
 from xhgp.data.scene import Scene
 from xhgp.errors import UserError
-from xhgp.graph import build_heterograph
+
+if TYPE_CHECKING:
+    from torch_geometric.data import HeteroData
 
 __all__ = [
     "CompiledVariant",
@@ -45,20 +47,29 @@ __all__ = [
 class CompiledVariant:
     """One variant ready for the model: the factual base, the edited Scene and its graph, and what happened.
 
-    edited_agents: {agent id: "inserted" | "moved"} for every agent an edit placed or moved (the focal agent
+    graph: the heterograph of the edited Scene, built when first read (a check that needs only the Scene
+    never imports PyG), or at compile time by the graph-level edits that act on it; edited_agents: {agent id: "inserted" | "moved"} for every agent an edit placed or moved (the focal agent
     included when an edit moved it); expectations: the variant's parsed `expect:` list; dataset: where the
     factual sample came from."""
 
     variant: Variant
     base: Scene
     scene: Scene
-    graph: HeteroData
+    edited_graph: HeteroData | None = None  # what graph-level edits made; None: none ran
     graph_provenance: tuple[str, ...] = ()  # what graph-level edits did (scene edits: scene.provenance)
     warnings: tuple[Problem, ...] = ()
     edited_agents: dict[str, str] = field(default_factory=dict)
     expectations: tuple[Expectation, ...] = ()
     dataset: Dataset | None = None
     world: tuple[WorldChange, ...] = ()  # what each edit did to the world (dsl.world), in the file's order
+
+    @cached_property
+    def graph(self) -> HeteroData:
+        if self.edited_graph is not None:
+            return self.edited_graph
+        from xhgp.graph import build_heterograph
+
+        return build_heterograph(self.scene)
 
     @property
     def provenance(self) -> tuple[str, ...]:
@@ -86,7 +97,7 @@ def bind(source: Source, provider: SceneProvider) -> tuple[Scene, Dataset]:
     if dataroot is not None and not Path(dataroot).is_absolute():
         dataroot = str((Path(source.file).parent / dataroot).resolve())
     try:
-        dataset = provider.dataset(dataroot, spec.get("version"))
+        dataset = provider.dataset(dataroot, spec.get("version")).open()
     except UserError as exc:
         raise ScenarioError(
             [source.problem(("scene", "dataroot"), f"cannot open the dataset: {exc}")]
@@ -148,7 +159,11 @@ def compile_on(variant: Variant, base: Scene, dataset: Dataset) -> CompiledVaria
     to every sample of a split); raises ScenarioError with every problem."""
     world: list[WorldChange] = []
     scene, graph_edits, problems, moved, lane_edit = apply_edits(base, variant, world)
-    graph = build_heterograph(scene)
+    graph = None
+    if graph_edits:
+        from xhgp.graph import build_heterograph
+
+        graph = build_heterograph(scene)
     provenance = []
     for spec, ctx in graph_edits:
         with contextlib.suppress(EditFailed):

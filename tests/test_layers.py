@@ -61,17 +61,22 @@ def test_imports_point_downwards():
     assert upward == []
 
 
+def _chooses_a_backend(node: ast.AST) -> bool:
+    """`matplotlib.use(...)`, or `...["MPLBACKEND"] = ...` (the variable matplotlib reads when imported)."""
+    func = node.func if isinstance(node, ast.Call) else None
+    if isinstance(func, ast.Attribute) and func.attr == "use" and getattr(func.value, "id", "") == "matplotlib":
+        return True
+    targets = node.targets if isinstance(node, ast.Assign) else []
+    return any(
+        isinstance(t, ast.Subscript) and isinstance(t.slice, ast.Constant) and t.slice.value == "MPLBACKEND"
+        for t in targets
+    )
+
+
 def test_only_the_command_line_chooses_a_matplotlib_backend():
     callers = []
     for module, path in project_modules():
-        for node in ast.walk(ast.parse(path.read_text())):
-            func = node.func if isinstance(node, ast.Call) else None
-            if (
-                isinstance(func, ast.Attribute)
-                and func.attr == "use"
-                and getattr(func.value, "id", "") == "matplotlib"
-            ):
-                callers.append(module)
+        callers += [module for node in ast.walk(ast.parse(path.read_text())) if _chooses_a_backend(node)]
     assert callers == ["xhgp.cli"]  # a notebook importing the library keeps its inline figures
 
 

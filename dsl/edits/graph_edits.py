@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
-from torch_geometric.data import HeteroData
+from typing import TYPE_CHECKING
 
 from dsl.context import EditContext
 from dsl.edits.registry import register
 from xhgp.graph_schema import EDGE_TYPES
+
+if TYPE_CHECKING:
+    from torch_geometric.data import HeteroData
 
 
 @register("drop_edges", graph=True)

@@ -42,9 +42,9 @@ def main(argv: list[str] | None = None) -> int:
     threads = os.environ.get(THREADS_VARIABLE)
     if threads:  # before torch is imported, so its pools (and spawned workers') start with this size
         os.environ["OMP_NUM_THREADS"] = threads
-    import matplotlib
-
-    matplotlib.use("Agg")  # the command line only writes files; a library user keeps their own backend
+    # The command line only writes files: Agg, set for when matplotlib is first imported (a command that
+    # draws nothing never pays for importing it); a library user keeps their own backend.
+    os.environ["MPLBACKEND"] = "Agg"
     try:
         return args.func(args)
     except UserError as exc:

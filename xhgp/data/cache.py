@@ -33,30 +33,25 @@ from tqdm import tqdm
 
 from xhgp.constants import PREDICTION_SPLITS
 from xhgp.data.demo import cache_root
-from xhgp.data.nuscenes import DEFAULT_SETTINGS, ExtractionSettings, SceneExtractor
+from xhgp.data.extraction_settings import (
+    DEFAULT_SETTINGS,
+    EXTRACTION_CODE_VERSION,
+    ExtractionSettings,
+    table_fingerprint,
+)
+from xhgp.data.nuscenes import SceneExtractor
 from xhgp.data.scene import Scene
 from xhgp.errors import UserError
 from xhgp.graph import build_heterograph, with_agent_futures
 from xhgp.graph_schema import EDGE_TYPES, NODE_TYPES, edge_key
 
-EXTRACTION_CODE_VERSION = 3  # bump when extraction or graph code changes what it produces
 PACKED_FORMAT = 1
 ENTRY_SUFFIX = ".json.gz"
 SPLITS = PREDICTION_SPLITS
 
 
 def dataset_fingerprint(nusc: NuScenes) -> dict:
-    root = Path(nusc.dataroot)
-    files = [
-        Path(nusc.version) / f"{t}.json" for t in ("sample", "sample_annotation", "instance", "scene", "log")
-    ]
-    files += [Path("maps/prediction/prediction_scenes.json")]
-    files += sorted(p.relative_to(root) for p in (root / "maps" / "expansion").glob("*.json"))
-    out = {}
-    for rel in files:
-        st = (root / rel).stat() if (root / rel).exists() else None
-        out[str(rel)] = [st.st_size, st.st_mtime_ns] if st else None
-    return out
+    return table_fingerprint(nusc.dataroot, nusc.version)
 
 
 def cache_key(nusc: NuScenes, split: str, settings: ExtractionSettings) -> tuple[str, dict]:

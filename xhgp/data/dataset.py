@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-
-from nuscenes import NuScenes
+from typing import TYPE_CHECKING
 
 from xhgp.data.demo import DEMO_VERSION, demo_dataroot
 from xhgp.errors import UserError
+
+if TYPE_CHECKING:
+    from nuscenes import NuScenes
 
 
 def resolve_dataroot(dataroot: str | Path | None, version: str | None) -> tuple[Path, str]:
@@ -57,6 +59,8 @@ def open_nuscenes(
     dataroot: str | Path | None = None, version: str | None = None, verbose: bool = False
 ) -> NuScenes:
     """Load the tables through the unmodified devkit; a broken dataroot gives one UserError naming the file."""
+    from nuscenes import NuScenes
+
     root, version = resolve_dataroot(dataroot, version)
     try:
         tables = root / version

@@ -7,9 +7,14 @@ area (or off the canvas) is not on the map at all.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import shapely
-from nuscenes.map_expansion.map_api import NuScenesMap
+import shapely.errors
+
+if TYPE_CHECKING:
+    from nuscenes.map_expansion.map_api import NuScenesMap
 
 
 def _union(polygons: list) -> shapely.Geometry | None:
@@ -20,11 +25,32 @@ def _union(polygons: list) -> shapely.Geometry | None:
     return union
 
 
-class MapAreas:
-    """Global-frame areas of one map."""
+def _prepared(geometry: shapely.Geometry | None) -> shapely.Geometry | None:
+    if geometry is not None:
+        shapely.prepare(geometry)
+    return geometry
 
-    def __init__(self, nusc_map: NuScenesMap) -> None:
-        self.map_name = nusc_map.map_name
+
+class MapAreas:
+    """Global-frame areas of one map: `drivable`, `walkable` (walkways and crossings), `anywhere` (either),
+    each a prepared shapely geometry or None; `canvas` (width, height) metres from the origin."""
+
+    def __init__(
+        self,
+        map_name: str,
+        drivable: shapely.Geometry | None,
+        walkable: shapely.Geometry | None,
+        canvas: tuple[float, float],
+    ) -> None:
+        self.map_name = map_name
+        self.drivable = _prepared(drivable)
+        self.walkable = _prepared(walkable)
+        self.anywhere = _union([g for g in (self.drivable, self.walkable) if g is not None])
+        self.canvas = tuple(float(v) for v in canvas)
+
+    @classmethod
+    def of_map(cls, nusc_map: NuScenesMap) -> MapAreas:
+        """The areas of a devkit map expansion (unions of its polygons)."""
         drivable = [
             nusc_map.extract_polygon(t) for rec in nusc_map.drivable_area for t in rec["polygon_tokens"]
         ]
@@ -32,10 +58,29 @@ class MapAreas:
             nusc_map.extract_polygon(rec["polygon_token"])
             for rec in (*nusc_map.walkway, *nusc_map.ped_crossing)
         ]
-        self.drivable = _union(drivable)
-        self.walkable = _union(walkable)
-        self.anywhere = _union([g for g in (self.drivable, self.walkable) if g is not None])
-        self.canvas = tuple(float(v) for v in nusc_map.canvas_edge)  # (width, height) metres from the origin
+        return cls(nusc_map.map_name, _union(drivable), _union(walkable), tuple(nusc_map.canvas_edge))
+
+    def to_dict(self) -> dict:
+        """JSON-ready: the geometries as hex WKB (exact), the canvas and the map's name."""
+
+        def hex_wkb(g: shapely.Geometry | None) -> str | None:
+            return None if g is None else shapely.to_wkb(g, hex=True)
+
+        return {
+            "map_name": self.map_name,
+            "canvas": list(self.canvas),
+            "drivable": hex_wkb(self.drivable),
+            "walkable": hex_wkb(self.walkable),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> MapAreas:
+        """The inverse of `to_dict`; a damaged geometry is a ValueError."""
+        try:
+            geoms = [None if data[k] is None else shapely.from_wkb(data[k]) for k in ("drivable", "walkable")]
+        except shapely.errors.ShapelyError as exc:
+            raise ValueError(f"unreadable map area ({exc})") from None
+        return cls(str(data["map_name"]), *geoms, tuple(data["canvas"]))
 
     def on_canvas(self, xy: np.ndarray) -> bool:
         x, y = float(xy[0]), float(xy[1])

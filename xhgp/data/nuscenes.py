@@ -9,9 +9,8 @@ and the ground-truth traversal.
 
 from __future__ import annotations
 
-import json
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import fields
 
 import numpy as np
 import shapely
@@ -22,7 +21,8 @@ from nuscenes.prediction import PredictHelper
 from pyquaternion import Quaternion
 from scipy.spatial import cKDTree
 
-from xhgp.constants import FRAME_US, FUTURE_FRAMES, HISTORY_FRAMES, SCENE_EXTENT, wrap_angle
+from xhgp.constants import FRAME_US, FUTURE_FRAMES, HISTORY_FRAMES, wrap_angle
+from xhgp.data.extraction_settings import DEFAULT_SETTINGS, ExtractionSettings
 from xhgp.data.map_index import MapIndex
 from xhgp.data.scene import (
     AgentState,
@@ -33,25 +33,8 @@ from xhgp.data.scene import (
     global_to_agent,
     node_type_of,
 )
-from xhgp.data.traversal import TraversalSettings, ground_truth_traversal
+from xhgp.data.traversal import ground_truth_traversal
 from xhgp.errors import UserError
-
-
-@dataclass(frozen=True)
-class ExtractionSettings:
-    """Everything that changes what is extracted; part of the cache key."""
-
-    extent: tuple[float, float, float, float] = SCENE_EXTENT  # x_min, x_max, y_min, y_max (agent frame)
-    proximal_distance_m: float = 4.0
-    proximal_yaw_rad: float = math.pi / 4
-    categories: tuple[str, ...] = ("vehicle.", "human.")  # prefixes of the agent categories kept
-    traversal: TraversalSettings = field(default_factory=TraversalSettings)
-
-    def key(self) -> str:
-        return json.dumps(asdict(self), sort_keys=True)
-
-
-DEFAULT_SETTINGS = ExtractionSettings()
 
 
 def _yaw(record: dict) -> float:

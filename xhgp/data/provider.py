@@ -4,6 +4,10 @@ The data layer's one door for everything above it (the DSL binds scenario files 
 studies fetch samples through it): a dataset is opened once per (dataroot, version), a Scene is extracted
 once per token, and a map is loaded once per map name - each scene's own map, so on real nuScenes (four
 maps) every sample is checked against the map it was recorded on.
+
+The devkit loads only when something needs it: the splits, the Scenes and the map areas already in the
+dataset's start-up index (`scene_index.py`) come from disk, so `cf check` on a file seen before neither
+imports nor loads the devkit. What the devkit makes is stored in the index for the next start.
 """
 
 from __future__ import annotations
@@ -11,17 +15,20 @@ from __future__ import annotations
 import difflib
 from dataclasses import dataclass, field
 from pathlib import Path
-
-from nuscenes import NuScenes
-from nuscenes.eval.prediction.splits import get_prediction_challenge_split
-from nuscenes.map_expansion.map_api import NuScenesMap
+from typing import TYPE_CHECKING
 
 from xhgp.constants import PREDICTION_SPLITS
-from xhgp.data.dataset import open_nuscenes
+from xhgp.data.dataset import resolve_dataroot
 from xhgp.data.map_areas import MapAreas
-from xhgp.data.nuscenes import SceneExtractor, load_map
 from xhgp.data.scene import Scene
+from xhgp.data.scene_index import SceneIndex
 from xhgp.errors import UserError
+
+if TYPE_CHECKING:
+    from nuscenes import NuScenes
+    from nuscenes.map_expansion.map_api import NuScenesMap
+
+    from xhgp.data.nuscenes import SceneExtractor
 
 
 class UnknownToken(UserError):
@@ -37,37 +44,105 @@ class UnknownToken(UserError):
 
 @dataclass
 class Dataset:
-    """One opened dataset: the devkit tables, the extractor and the prediction tokens of every split."""
+    """One dataset: the prediction tokens of every split, factual Scenes by token, maps and their areas.
 
-    nusc: NuScenes
-    extractor: SceneExtractor
-    splits: dict[str, list[str]]
+    `nusc` (the devkit's tables) and `extractor` load on first use; `splits`, `scene` and `areas` serve
+    what the start-up index holds without them (`index` None: no index, always the devkit)."""
+
+    dataroot: str
+    version: str
+    index: SceneIndex | None = None
+    _nusc: NuScenes | None = field(default=None, repr=False)
+    _extractor: SceneExtractor | None = field(default=None, repr=False)
+    _splits: dict[str, list[str]] | None = field(default=None, repr=False)
     _maps: dict[str, NuScenesMap] = field(default_factory=dict, repr=False)
     _areas: dict[str, MapAreas] = field(default_factory=dict, repr=False)
     _scenes: dict[str, Scene] = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def of_nusc(cls, nusc: NuScenes, index: SceneIndex | None = None) -> Dataset:
+        """A Dataset over tables already loaded."""
+        return cls(nusc.dataroot, nusc.version, index, _nusc=nusc)
+
+    @property
+    def nusc(self) -> NuScenes:
+        return self.load_tables()
+
+    def load_tables(self) -> NuScenes:
+        """The devkit's tables, loaded on the first call (a broken dataroot is a UserError naming the file)."""
+        if self._nusc is None:
+            from xhgp.data.dataset import open_nuscenes
+
+            self._nusc = open_nuscenes(self.dataroot, self.version)
+        return self._nusc
+
+    @property
+    def extractor(self) -> SceneExtractor:
+        if self._extractor is None:
+            from xhgp.data.nuscenes import SceneExtractor
+
+            self._extractor = SceneExtractor(self.nusc)
+        return self._extractor
+
+    @property
+    def splits(self) -> dict[str, list[str]]:
+        """{split: prediction tokens} of every prediction split ([] for a split the dataset lacks)."""
+        if self._splits is None:
+            self._splits = self.index.splits() if self.index is not None else None
+        if self._splits is None:
+            from nuscenes.eval.prediction.splits import get_prediction_challenge_split
+
+            self.load_tables()  # a broken dataroot fails here, with the devkit's checks
+            self._splits = {}
+            for split in PREDICTION_SPLITS:
+                try:
+                    self._splits[split] = get_prediction_challenge_split(split, dataroot=self.dataroot)
+                except FileNotFoundError:
+                    self._splits[split] = []
+            if self.index is not None:
+                self.index.store_splits(self._splits)
+        return self._splits
+
+    def open(self) -> Dataset:
+        """Read the splits now (from the index, else through the devkit), so that a broken dataroot fails
+        here rather than at its first Scene; returns self."""
+        _ = self.splits
+        return self
 
     @property
     def tokens(self) -> set[str]:
         return {t for tokens in self.splits.values() for t in tokens}
 
     def scene(self, token: str) -> Scene:
-        """The factual Scene of a prediction token (extracted once)."""
+        """The factual Scene of a prediction token (extracted once, then kept in the index)."""
         if token not in self._scenes:
             if token not in self.tokens:
-                raise UnknownToken(token, self.nusc.dataroot, len(self.tokens), self.similar(token))
-            self._scenes[token] = self.extractor.scene(token)
+                raise UnknownToken(token, self.dataroot, len(self.tokens), self.similar(token))
+            scene = self.index.scene(token) if self.index is not None else None
+            if scene is None:
+                scene = self.extractor.scene(token)
+                if self.index is not None:
+                    self.index.store_scene(scene)
+            self._scenes[token] = scene
         return self._scenes[token]
 
     def map(self, map_name: str) -> NuScenesMap:
         """The map expansion of `map_name` (e.g. a Scene's `map_name`), loaded once."""
         if map_name not in self._maps:
-            self._maps[map_name] = load_map(self.nusc.dataroot, map_name)
+            from xhgp.data.nuscenes import load_map
+
+            self._maps[map_name] = load_map(self.dataroot, map_name)
         return self._maps[map_name]
 
     def areas(self, map_name: str) -> MapAreas:
         """Where agents can be on `map_name` (drivable area, walkways, crossings), built once."""
         if map_name not in self._areas:
-            self._areas[map_name] = MapAreas(self.map(map_name))
+            areas = self.index.areas(map_name) if self.index is not None else None
+            if areas is None:
+                areas = MapAreas.of_map(self.map(map_name))
+                if self.index is not None:
+                    self.index.store_areas(areas)
+            self._areas[map_name] = areas
         return self._areas[map_name]
 
     def similar(self, token: str, n: int = 3) -> list[str]:
@@ -78,19 +153,14 @@ class Dataset:
         return (close + same)[:n]
 
 
-def _split_or_empty(split: str, dataroot: str) -> list[str]:
-    try:
-        return get_prediction_challenge_split(split, dataroot=dataroot)
-    except FileNotFoundError:
-        return []
-
-
 @dataclass
 class SceneProvider:
-    """Datasets by (dataroot, version), the shipped demo town when both are None."""
+    """Datasets by (dataroot, version), the shipped demo town when both are None. `use_index`: serve what
+    the start-up index holds (False: always the devkit, and nothing written to the index)."""
 
     default_dataroot: str | None = None
     default_version: str | None = None
+    use_index: bool = True
     _datasets: dict = field(default_factory=dict, repr=False)
 
     def dataset(self, dataroot: str | Path | None = None, version: str | None = None) -> Dataset:
@@ -98,9 +168,13 @@ class SceneProvider:
         version = self.default_version if version is None else version
         key = (dataroot, version)
         if key not in self._datasets:
-            nusc = open_nuscenes(dataroot, version)
-            splits = {s: _split_or_empty(s, nusc.dataroot) for s in PREDICTION_SPLITS}
-            self._datasets[key] = Dataset(nusc, SceneExtractor(nusc), splits)
+            root, version = resolve_dataroot(dataroot, version)
+            if not (root / version).is_dir():  # the devkit's loader names what is missing
+                from xhgp.data.dataset import open_nuscenes
+
+                open_nuscenes(root, version)
+            index = SceneIndex(root, version) if self.use_index else None
+            self._datasets[key] = Dataset(str(root), version, index)
         return self._datasets[key]
 
     def scene(self, token: str, dataroot: str | Path | None = None, version: str | None = None) -> Scene:
