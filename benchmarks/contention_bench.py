@@ -28,8 +28,14 @@ def _jobs(study: str, count: int, env: dict, tmp: Path) -> float:
     procs = []
     for i in range(count):
         out = Path(tempfile.mkdtemp(dir=tmp))
-        procs.append(subprocess.Popen([str(XHGP), "cf", "study", study, "--out", str(out / f"job{i}"), "--quiet",
-                                       "--no-figures"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE))  # fmt: skip
+        procs.append(
+            subprocess.Popen(
+                [str(XHGP), "cf", "study", study, "--out", str(out / f"job{i}"), "--quiet", "--no-figures"],
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+            )
+        )
     for p in procs:
         _, err = p.communicate()
         if p.returncode:
@@ -57,8 +63,11 @@ def main() -> None:
                     env["XHGP_THREADS"] = threads
                 alone = min(_jobs(args.study, 1, env, Path(tmp)) for _ in range(args.repeats))
                 pair = min(_jobs(args.study, 2, env, Path(tmp)) for _ in range(args.repeats))
-                print(f"| {policy or 'default'} | {threads or 'all cores'} | {alone:.1f} | {pair:.1f} | "
-                      f"{pair / alone:.2f} |", flush=True)  # fmt: skip
+                print(
+                    f"| {policy or 'default'} | {threads or 'all cores'} | {alone:.1f} | {pair:.1f} | "
+                    f"{pair / alone:.2f} |",
+                    flush=True,
+                )
 
 
 if __name__ == "__main__":

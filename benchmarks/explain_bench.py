@@ -44,8 +44,10 @@ def main() -> None:
     scenes = scenes[:: max(1, len(scenes) // args.samples)][: args.samples]
     graphs = [build_heterograph(s) for s in scenes]
     edges = [sum(g[et].edge_index.shape[1] for et in g.edge_types) for g in graphs]
-    print(f"{len(scenes)} mini_val samples, {min(edges)}-{max(edges)} edges per graph, "
-          f"{model.config.samples_eval} samples per prediction")  # fmt: skip
+    print(
+        f"{len(scenes)} mini_val samples, {min(edges)}-{max(edges)} edges per graph, "
+        f"{model.config.samples_eval} samples per prediction"
+    )
 
     predict = [timed(lambda s=s: predict_samples(model, [s])) for s in scenes]
     rows = {"predict_samples (baseline)": predict}
@@ -76,12 +78,16 @@ def main() -> None:
             model(batch, SampleStreams.for_tokens(0, [f.scene.token]))
 
     step, full = timed(mask_step, 20), timed(full_forward, 10)
-    print(f"\none GNNExplainer step ({copies} copies, forward + backward) {step * 1e3:.1f} ms; one full forward "
-          f"(1 graph, no gradient) {full * 1e3:.1f} ms: ratio {full / step:.1f}")  # fmt: skip
+    print(
+        f"\none GNNExplainer step ({copies} copies, forward + backward) {step * 1e3:.1f} ms; one full forward "
+        f"(1 graph, no gradient) {full * 1e3:.1f} ms: ratio {full / step:.1f}"
+    )
     batched = timed(lambda: gnn_explainer_edges(f, target))
     serial = timed(lambda: [gnn_explainer_edges(f, target, edge_sizes=(c,)) for c in EDGE_SIZES])
-    print(f"GNNExplainer, {copies} copies batched {batched:.2f} s vs one after another {serial:.2f} s: "
-          f"{serial / batched:.2f}x")  # fmt: skip
+    print(
+        f"GNNExplainer, {copies} copies batched {batched:.2f} s vs one after another {serial:.2f} s: "
+        f"{serial / batched:.2f}x"
+    )
     print(f"peak memory {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
 
 

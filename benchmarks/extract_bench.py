@@ -116,8 +116,10 @@ def main() -> None:
         print("|---|---|---|---|---|---|---|---|---|")
         for label, workers, r in rows:
             rate = r["n"] / r["seconds"]
-            print(f"| {label} | {workers} | {r['n']} | {rate:.1f} | {rate / workers:.1f} | {r['entries_bytes'] / r['n']:.0f} | "
-                  f"{r['packed_bytes'] / r['n']:.0f} | {r['load_s']:.2f} | {r['rss_mb']:.0f} |")  # fmt: skip
+            print(
+                f"| {label} | {workers} | {r['n']} | {rate:.1f} | {rate / workers:.1f} | {r['entries_bytes'] / r['n']:.0f} | "
+                f"{r['packed_bytes'] / r['n']:.0f} | {r['load_s']:.2f} | {r['rss_mb']:.0f} |"
+            )
 
         nusc = NuScenes("v1.0-trainval", str(big), verbose=False)
         helper = PredictHelper(nusc)

@@ -56,8 +56,10 @@ def main() -> None:
         predict_samples(model, [scene], seed=i, samples=args.samples, batch_size=1)
         if i:  # the first call warms up
             latencies.append(time.perf_counter() - t0)
-    print(f"batch 1, 1 thread, {args.samples} traversals: median {statistics.median(latencies) * 1000:.1f} ms/sample "
-          f"(p90 {np.percentile(latencies, 90) * 1000:.1f} ms)")  # fmt: skip
+    print(
+        f"batch 1, 1 thread, {args.samples} traversals: median {statistics.median(latencies) * 1000:.1f} ms/sample "
+        f"(p90 {np.percentile(latencies, 90) * 1000:.1f} ms)"
+    )
 
     torch.set_num_threads(2)
     batch = next(iter(DataLoader(graphs[:32], batch_size=32)))
@@ -88,8 +90,10 @@ def main() -> None:
     for b in range(32):
         KMeans(10, n_init=1, max_iter=100, init="random", random_state=0).fit(points[b].numpy())
     theirs = time.perf_counter() - t0
-    print(f"k-means of 32 x {args.samples} points (8-D, K=10): torch batched {ours * 1000:.0f} ms, "
-          f"sklearn per sample {theirs * 1000:.0f} ms, ratio {theirs / ours:.1f}x")  # fmt: skip
+    print(
+        f"k-means of 32 x {args.samples} points (8-D, K=10): torch batched {ours * 1000:.0f} ms, "
+        f"sklearn per sample {theirs * 1000:.0f} ms, ratio {theirs / ours:.1f}x"
+    )
     print(f"max RSS: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
 
 

@@ -36,8 +36,18 @@ def binary_run(bundle, end_step: int) -> float:
     with tempfile.TemporaryDirectory() as tmp:
         fcd = Path(tmp) / "fcd.xml"
         t0 = time.perf_counter()
-        subprocess.run([sumo_binary("sumo"), *bundle.options(), "--end", str((end_step + 1) * STEP_S),
-                        "--fcd-output", str(fcd)], check=True, capture_output=True)  # fmt: skip
+        subprocess.run(
+            [
+                sumo_binary("sumo"),
+                *bundle.options(),
+                "--end",
+                str((end_step + 1) * STEP_S),
+                "--fcd-output",
+                str(fcd),
+            ],
+            check=True,
+            capture_output=True,
+        )
         return time.perf_counter() - t0
 
 
@@ -91,8 +101,15 @@ def main() -> None:
     for n in sizes:
         chosen = picked[:: max(len(picked) // n, 1)][:n]
         for label in ("none", "stopped car 15 m ahead"):
-            queries = [ResimQuery(t, steps[t], stopped_ahead(scenes[t], str(i)) if label != "none" else (),
-                                  near_of(scenes[t])) for i, t in enumerate(chosen)]  # fmt: skip
+            queries = [
+                ResimQuery(
+                    t,
+                    steps[t],
+                    stopped_ahead(scenes[t], str(i)) if label != "none" else (),
+                    near_of(scenes[t]),
+                )
+                for i, t in enumerate(chosen)
+            ]
             t0 = time.perf_counter()
             with Resimulator(bundle) as resim:
                 answers = resim.run(queries)

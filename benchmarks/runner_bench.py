@@ -32,11 +32,13 @@ TOKEN = "ea9a9914e4e0efb8c1271f6f34121266_04f4487d336a5b846613d8458dc5e9f5"
 def sweep_file(directory: Path, n: int) -> Path:
     recalls = ", ".join(f"{1 - 0.05 * i:.2f}" for i in range(n))
     path = directory / "sweep.yaml"
-    path.write_text(f"version: 1\nname: bench\nscene: {{token: {TOKEN}}}\nseed: 1\n"
-                    f"checks: {{focal_without_lane: ignore}}\nsweep: {{recall: [{recalls}]}}\n"
-                    "edits:\n  - {op: lane_recall, recall: '${recall}'}\n"
-                    "expect:\n  - {quantity: route_change, at_most: 100 %}\n"
-                    "  - {quantity: mean_speed, at: 6 s, of: relative_change, between: [-100 %, 1000 %]}\n")  # fmt: skip
+    path.write_text(
+        f"version: 1\nname: bench\nscene: {{token: {TOKEN}}}\nseed: 1\n"
+        f"checks: {{focal_without_lane: ignore}}\nsweep: {{recall: [{recalls}]}}\n"
+        "edits:\n  - {op: lane_recall, recall: '${recall}'}\n"
+        "expect:\n  - {quantity: route_change, at_most: 100 %}\n"
+        "  - {quantity: mean_speed, at: 6 s, of: relative_change, between: [-100 %, 1000 %]}\n"
+    )
     return path
 
 
@@ -52,8 +54,10 @@ def main() -> None:
         for noise in (3, 0):
             runner = Runner.from_checkpoint(noise_seeds=noise)
             dt = timed(lambda runner=runner: runner.run(path), args.repeats, warmup=True)
-            print(f"cf run, {args.variants} variants, noise seeds {noise}: {dt:.3f} s per file, "
-                  f"{args.variants / dt:.0f} variant evaluations/s")  # fmt: skip
+            print(
+                f"cf run, {args.variants} variants, noise seeds {noise}: {dt:.3f} s per file, "
+                f"{args.variants / dt:.0f} variant evaluations/s"
+            )
         compiled = runner.compile(path)[1]
         inputs = [InferenceInput(c.base) for c in compiled[:1]] + [
             InferenceInput(c.scene, c.graph, c.base.token) for c in compiled
@@ -70,8 +74,10 @@ def main() -> None:
         )
         wall = time.perf_counter() - t0
         child = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-        print(f"xhgp demo (main command, fresh process, 4 paper scenarios): {wall:.1f} s, exit {proc.returncode}, "
-              f"max RSS {child:.0f} MB")  # fmt: skip
+        print(
+            f"xhgp demo (main command, fresh process, 4 paper scenarios): {wall:.1f} s, exit {proc.returncode}, "
+            f"max RSS {child:.0f} MB"
+        )
 
 
 if __name__ == "__main__":

@@ -85,14 +85,22 @@ def main() -> None:
     print(f"{len(rows)} rows ({args.samples} samples x {args.variants}), {size_mb:.1f} MB\n")
     print("| step | seconds | x plain SELECT of every row |")
     print("|---|---|---|")
-    for name, seconds in [("plain SELECT of every row (baseline)", baseline), ("PRAGMA quick_check", quick),
-                          ("PRAGMA integrity_check", integrity), ("open (integrity_check included)", open_s),
-                          ("verify (every checksum)", verify_s), ("rows (read + check)", rows_s),
-                          ("write every row with checksums", write_s), ("plain executemany of the same rows", plain_write_s),
-                          ("open a damaged copy (salvage)", salvage_s)]:  # fmt: skip
+    for name, seconds in [
+        ("plain SELECT of every row (baseline)", baseline),
+        ("PRAGMA quick_check", quick),
+        ("PRAGMA integrity_check", integrity),
+        ("open (integrity_check included)", open_s),
+        ("verify (every checksum)", verify_s),
+        ("rows (read + check)", rows_s),
+        ("write every row with checksums", write_s),
+        ("plain executemany of the same rows", plain_write_s),
+        ("open a damaged copy (salvage)", salvage_s),
+    ]:
         print(line(name, seconds))
-    print(f"\nsalvage: kept {integrity_found.kept}, unreadable {integrity_found.unreadable}, "
-          f"failed checksum {len(integrity_found.dropped)}")  # fmt: skip
+    print(
+        f"\nsalvage: kept {integrity_found.kept}, unreadable {integrity_found.unreadable}, "
+        f"failed checksum {len(integrity_found.dropped)}"
+    )
 
 
 if __name__ == "__main__":

@@ -62,15 +62,20 @@ def main() -> None:
         for executor, workers in (("local", 1), ("local", 2), ("ray", 2)):
             out = Path(tmp) / f"{executor}-{workers}"
             t0 = time.perf_counter()
-            proc = subprocess.run([sys.executable, "-c", CHILD, str(study), str(out), str(workers), executor],
-                                  capture_output=True, text=True)  # fmt: skip
+            proc = subprocess.run(
+                [sys.executable, "-c", CHILD, str(study), str(out), str(workers), executor],
+                capture_output=True,
+                text=True,
+            )
             if proc.returncode != 0:
                 print(f"{executor} x{workers}: failed: {proc.stderr[-400:]}")
                 continue
             r = json.loads(proc.stdout.strip().splitlines()[-1])
-            print(f"{executor:5s} x{workers}: {r['rows']} evaluations in {r['wall']:.1f} s "
-                  f"({r['rows'] / r['wall']:.0f} /s; process {time.perf_counter() - t0:.1f} s), "
-                  f"max RSS driver {r['rss_driver']:.0f} MB, largest worker {r['rss_child']:.0f} MB")  # fmt: skip
+            print(
+                f"{executor:5s} x{workers}: {r['rows']} evaluations in {r['wall']:.1f} s "
+                f"({r['rows'] / r['wall']:.0f} /s; process {time.perf_counter() - t0:.1f} s), "
+                f"max RSS driver {r['rss_driver']:.0f} MB, largest worker {r['rss_child']:.0f} MB"
+            )
 
 
 if __name__ == "__main__":

@@ -109,8 +109,10 @@ def main() -> None:
             )
 
         ours, theirs = timed(batched, 5, warmup=True), timed(looped, 5, warmup=True)
-        print(f"sample + de-duplicate 32 x {samples} traversals: batched {ours * 1000:.1f} ms, per graph "
-              f"{theirs * 1000:.1f} ms, ratio {theirs / ours:.1f}x")  # fmt: skip
+        print(
+            f"sample + de-duplicate 32 x {samples} traversals: batched {ours * 1000:.1f} ms, per graph "
+            f"{theirs * 1000:.1f} ms, ratio {theirs / ours:.1f}x"
+        )
     print(f"max RSS: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
 
 

@@ -106,9 +106,17 @@ def bind(source: Source, provider: SceneProvider) -> tuple[Scene, Dataset]:
     try:
         scene = dataset.scene(token)
     except UnknownToken as exc:
-        raise ScenarioError([source.problem(("scene", "token"), "no such prediction token in the dataset",
-                                            found=token, suggestion=exc.suggestions[0] if exc.suggestions else None,
-                                            expected=f"one of the {exc.known} tokens of its splits")]) from None  # fmt: skip
+        raise ScenarioError(
+            [
+                source.problem(
+                    ("scene", "token"),
+                    "no such prediction token in the dataset",
+                    found=token,
+                    suggestion=exc.suggestions[0] if exc.suggestions else None,
+                    expected=f"one of the {exc.known} tokens of its splits",
+                )
+            ]
+        ) from None
     except UserError as exc:
         raise ScenarioError([source.problem(("scene", "token"), str(exc))]) from None
     return scene, dataset
@@ -126,8 +134,9 @@ def apply_edits(
     data = variant.source.data
     scene, graph_edits, problems, moved, lane_edit = base, [], [], {}, None
     for i, spec in enumerate(data.get("edits", [])):
-        ctx = EditContext(variant.source, ("edits", i), edit_seed_of(data), variant.id, moved=moved,
-                          sample=base.token)  # fmt: skip
+        ctx = EditContext(
+            variant.source, ("edits", i), edit_seed_of(data), variant.id, moved=moved, sample=base.token
+        )
         op = spec["op"]
         if op in GRAPH_EDITS:
             graph_edits.append((spec, ctx))
@@ -184,8 +193,18 @@ def compile_on(variant: Variant, base: Scene, dataset: Dataset) -> CompiledVaria
         raise ScenarioError(problems)
     present = {a.instance_token for a in (base.focal, *base.agents)}
     edited = {a: "moved" if a in present else "inserted" for a in sorted(moved)}
-    return CompiledVariant(variant, base, scene, graph, tuple(provenance), tuple(problems), edited,
-                           tuple(expectations), dataset, tuple(sorted(world, key=lambda w: w.edit)))  # fmt: skip
+    return CompiledVariant(
+        variant,
+        base,
+        scene,
+        graph,
+        tuple(provenance),
+        tuple(problems),
+        edited,
+        tuple(expectations),
+        dataset,
+        tuple(sorted(world, key=lambda w: w.edit)),
+    )
 
 
 def compile_file(path: str | Path, provider: SceneProvider | None = None) -> list[CompiledVariant]:
@@ -206,8 +225,13 @@ def compile_file(path: str | Path, provider: SceneProvider | None = None) -> lis
             problems += new
             if not new and n + 1 < len(variants):
                 rest = len(variants) - n - 1
-                problems.append(source.problem(("sweep",), f"{rest} more variant(s) not compiled: they would repeat "
-                                               "the problems above", severity="warning"))  # fmt: skip
+                problems.append(
+                    source.problem(
+                        ("sweep",),
+                        f"{rest} more variant(s) not compiled: they would repeat the problems above",
+                        severity="warning",
+                    )
+                )
                 break
     if problems:
         raise ScenarioError(problems)

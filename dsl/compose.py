@@ -57,11 +57,20 @@ def load_document(path: str | Path, _chain: tuple[Path, ...] = ()) -> Source:
         parent_path = (path.parent / parent_name).resolve()
         exists = parent_path.is_file()
     except (OSError, ValueError, RuntimeError) as exc:  # NUL byte, a name too long, a symlink loop
-        raise ScenarioError([Problem(*line, ("extends",), f"cannot use this path ({exc})",
-                                     found=repr(parent_name)[:80])]) from None  # fmt: skip
+        raise ScenarioError(
+            [Problem(*line, ("extends",), f"cannot use this path ({exc})", found=repr(parent_name)[:80])]
+        ) from None
     if parent_path in _chain or parent_path == path.resolve():
-        raise ScenarioError([Problem(*line, ("extends",), "extends forms a cycle",
-                                     found=" -> ".join(str(p) for p in (*_chain, parent_path)))])  # fmt: skip
+        raise ScenarioError(
+            [
+                Problem(
+                    *line,
+                    ("extends",),
+                    "extends forms a cycle",
+                    found=" -> ".join(str(p) for p in (*_chain, parent_path)),
+                )
+            ]
+        )
     if len(_chain) >= MAX_DEPTH:
         raise ScenarioError([Problem(*line, ("extends",), f"extends is nested more than {MAX_DEPTH} deep")])
     if not exists:

@@ -52,8 +52,13 @@ class EditContext:
         """A time that must lie on the 2 Hz grid (a multiple of 0.5 s)."""
         t = self.quantity(spec, key, "time", rel=rel)
         if abs(t * 2 - round(t * 2)) > 1e-6:
-            raise self.fail((*rel, key), "times lie on the 2 Hz grid", expected="a multiple of 0.5 s",
-                            found=f"{t:g} s", suggestion=f"{round(t * 2) / 2:g} s")  # fmt: skip
+            raise self.fail(
+                (*rel, key),
+                "times lie on the 2 Hz grid",
+                expected="a multiple of 0.5 s",
+                found=f"{t:g} s",
+                suggestion=f"{round(t * 2) / 2:g} s",
+            )
         return t
 
     def quantity(

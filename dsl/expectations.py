@@ -34,28 +34,49 @@ class QuantitySpec:
 
 QUANTITIES: dict[str, QuantitySpec] = {
     "mean_speed": QuantitySpec("speed", ("at",), description="probability-weighted mean speed at a time"),
-    "slower_modes": QuantitySpec("count", ("at",), pairwise=True,
-                                 description="matched modes slower than their factual mode at a time"),
-    "route_probability": QuantitySpec("fraction", ("lanes",), ("ending",),
-                                      description="probability of routes through (or ending on) the chosen lanes"),
-    "manoeuvre_probability": QuantitySpec("fraction", ("manoeuvre",),
-                                          description="probability of the modes doing a manoeuvre"),
+    "slower_modes": QuantitySpec(
+        "count", ("at",), pairwise=True, description="matched modes slower than their factual mode at a time"
+    ),
+    "route_probability": QuantitySpec(
+        "fraction",
+        ("lanes",),
+        ("ending",),
+        description="probability of routes through (or ending on) the chosen lanes",
+    ),
+    "manoeuvre_probability": QuantitySpec(
+        "fraction", ("manoeuvre",), description="probability of the modes doing a manoeuvre"
+    ),
     "min_ade": QuantitySpec("length", ("k",), description="minADE_k against the recorded future"),
-    "miss_rate": QuantitySpec("fraction", ("k",), description="miss rate k (2 m) against the recorded future"),
+    "miss_rate": QuantitySpec(
+        "fraction", ("k",), description="miss rate k (2 m) against the recorded future"
+    ),
     "min_fde": QuantitySpec("length", (), ("k",), description="minFDE_1 against the recorded future"),
     "off_road_rate": QuantitySpec("fraction", description="share of modes leaving the drivable area"),
-    "clearance": QuantitySpec("length", ("agents",), ("min_probability",),
-                              description="smallest distance of a mode to the chosen agents' boxes"),
-    "mass_moved": QuantitySpec("fraction", pairwise=True, description="probability mass moved between matched modes"),
-    "route_change": QuantitySpec("fraction", pairwise=True,
-                                 description="total-variation distance between the route distributions"),
-    "identical_to_factual": QuantitySpec("", pairwise=True, description="every number equal to the factual prediction"),
-    "simulated_min_ade": QuantitySpec("length", ("k",),
-                                      description="minADE_k against the re-simulated counterfactual future"),
+    "clearance": QuantitySpec(
+        "length",
+        ("agents",),
+        ("min_probability",),
+        description="smallest distance of a mode to the chosen agents' boxes",
+    ),
+    "mass_moved": QuantitySpec(
+        "fraction", pairwise=True, description="probability mass moved between matched modes"
+    ),
+    "route_change": QuantitySpec(
+        "fraction", pairwise=True, description="total-variation distance between the route distributions"
+    ),
+    "identical_to_factual": QuantitySpec(
+        "", pairwise=True, description="every number equal to the factual prediction"
+    ),
+    "simulated_min_ade": QuantitySpec(
+        "length", ("k",), description="minADE_k against the re-simulated counterfactual future"
+    ),
     "speed_change_agrees_with_simulation": QuantitySpec(
-        "", ("at",), pairwise=True,
-        description="the predicted change of mean speed at a time has the sign of the simulated change"),
-}  # fmt: skip
+        "",
+        ("at",),
+        pairwise=True,
+        description="the predicted change of mean speed at a time has the sign of the simulated change",
+    ),
+}
 NO_THRESHOLD = frozenset({"identical_to_factual", "speed_change_agrees_with_simulation"})
 K_VALUES = {"min_ade": (5, 10), "miss_rate": (5, 10), "min_fde": (1,), "simulated_min_ade": (1, 5, 10)}
 
@@ -133,8 +154,13 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
     known_for = tuple(item.get("known_failure_for", ())) if top else ()
     for key in ("known_failure", "known_failure_for"):
         if key in item and not top:
-            problems.append(source.problem((*path, key), f"{key} belongs to a top-level expectation",
-                                           suggestion="move it to the enclosing any / all"))  # fmt: skip
+            problems.append(
+                source.problem(
+                    (*path, key),
+                    f"{key} belongs to a top-level expectation",
+                    suggestion="move it to the enclosing any / all",
+                )
+            )
     for combine in ("any", "all"):
         if combine in item:
             parts = [
@@ -144,7 +170,13 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
             if any(p is None for p in parts):
                 return None
             exp = Expectation(
-                file, line, path, name, combine=combine, parts=tuple(parts), known_failure=known,
+                file,
+                line,
+                path,
+                name,
+                combine=combine,
+                parts=tuple(parts),
+                known_failure=known,
                 known_failure_for=known_for,
             )
             return exp if name else Expectation(**{**exp.__dict__, "name": exp.describe()})
@@ -157,8 +189,13 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
             problems.append(source.problem(path, f"{q} needs {key!r}", expected=_needs_hint(key)))
     for key in ("at", "k", "lanes", "ending", "agents", "manoeuvre", "min_probability"):
         if key in item and key not in spec.needs + spec.allows:
-            problems.append(source.problem((*path, key), f"{q} takes no {key!r}",
-                                           expected=", ".join(spec.needs + spec.allows) or "no argument"))  # fmt: skip
+            problems.append(
+                source.problem(
+                    (*path, key),
+                    f"{q} takes no {key!r}",
+                    expected=", ".join(spec.needs + spec.allows) or "no argument",
+                )
+            )
     if "at" in item:
         try:
             t = quantity(item["at"], "time")
@@ -167,11 +204,24 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
         else:
             steps = round(t / FRAME_S) if 0 < t <= HORIZON_S + 1e-9 else 0
             if not 0 < t <= HORIZON_S + 1e-9:
-                problems.append(source.problem((*path, "at"), "time outside the predicted horizon",
-                                               expected=f"0 s < t <= {HORIZON_S:g} s", found=f"{t:g} s"))  # fmt: skip
+                problems.append(
+                    source.problem(
+                        (*path, "at"),
+                        "time outside the predicted horizon",
+                        expected=f"0 s < t <= {HORIZON_S:g} s",
+                        found=f"{t:g} s",
+                    )
+                )
             elif steps < 1 or abs(t / FRAME_S - steps) > 1e-6:
-                problems.append(source.problem((*path, "at"), "times lie on the 2 Hz grid", expected="a multiple of 0.5 s",
-                                               found=f"{t:g} s", suggestion=f"{max(steps, 1) * FRAME_S:g} s"))  # fmt: skip
+                problems.append(
+                    source.problem(
+                        (*path, "at"),
+                        "times lie on the 2 Hz grid",
+                        expected="a multiple of 0.5 s",
+                        found=f"{t:g} s",
+                        suggestion=f"{max(steps, 1) * FRAME_S:g} s",
+                    )
+                )
             args["at"] = round(t / FRAME_S) * FRAME_S
     if q in K_VALUES:
         k = item.get("k", K_VALUES[q][0])
@@ -208,8 +258,14 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
         if comparisons:
             problems.append(source.problem((*path, comparisons[0]), f"{q} takes no threshold"))
     elif len(comparisons) != 1:
-        problems.append(source.problem(path, "give exactly one comparison", expected=", ".join(COMPARISONS),
-                                       found=", ".join(comparisons) or "none"))  # fmt: skip
+        problems.append(
+            source.problem(
+                path,
+                "give exactly one comparison",
+                expected=", ".join(COMPARISONS),
+                found=", ".join(comparisons) or "none",
+            )
+        )
     else:
         key = comparisons[0]
         relative = of == "relative_change" and not spec.pairwise
@@ -219,8 +275,10 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
             if key == "between":
                 low, high = (_threshold(v, dimension) for v in raw)
                 if low > high:
-                    raise UnitError(f"between [{raw[0]}, {raw[1]}]: the low end is above the high end",
-                                    "[low, high] with low <= high")  # fmt: skip
+                    raise UnitError(
+                        f"between [{raw[0]}, {raw[1]}]: the low end is above the high end",
+                        "[low, high] with low <= high",
+                    )
                 comparison = (key, (low, high))
                 text = f"in [{_fmt(low, dimension, relative)}, {_fmt(high, dimension, relative)}]"
             else:
@@ -231,8 +289,13 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
             problems.append(source.problem((*path, key), str(exc), expected=exc.expected, found=repr(raw)))
     beyond = item.get("beyond_noise")
     if beyond is not None and not spec.pairwise and of not in ("change", "relative_change"):
-        problems.append(source.problem((*path, "beyond_noise"), "the noise floor applies to a change",
-                                       expected="of: change or relative_change"))  # fmt: skip
+        problems.append(
+            source.problem(
+                (*path, "beyond_noise"),
+                "the noise floor applies to a change",
+                expected="of: change or relative_change",
+            )
+        )
     if len(problems) > before:
         return None
     exp = Expectation(file, line, path, name, q, of, args, comparison, text, beyond, known, known_for)

@@ -76,8 +76,17 @@ def lane_polyline(scene: Scene, start_xy: np.ndarray, start_yaw: float, length: 
         if not nxt:
             break
         heading = path[-1][-1, 2]
-        node = scene.lanes[min(nxt, key=lambda i: (i not in on_path, abs(math.remainder(
-            (scene.lanes[i].poses[0 if forward else -1, 2]) - heading, 2 * math.pi))))]  # fmt: skip
+        node = scene.lanes[
+            min(
+                nxt,
+                key=lambda i: (
+                    i not in on_path,
+                    abs(
+                        math.remainder((scene.lanes[i].poses[0 if forward else -1, 2]) - heading, 2 * math.pi)
+                    ),
+                ),
+            )
+        ]
         path.append(node.poses if forward else node.poses[::-1])
         if sum(len(p) for p in path) > length + 25:
             break
@@ -142,8 +151,12 @@ def place(scene: Scene, spec: dict, ctx: EditContext) -> tuple[np.ndarray, float
     elif "on_path_of" in spec:
         ref = spec["on_path_of"]["agent"]
         if resolve_agent(scene, ref, ctx, (*rel, "on_path_of", "agent")) is not scene.focal:
-            raise ctx.fail((*rel, "on_path_of", "agent"), "only the focal agent has a recorded future in a Scene",
-                           expected="focal", found=ref)  # fmt: skip
+            raise ctx.fail(
+                (*rel, "on_path_of", "agent"),
+                "only the focal agent has a recorded future in a Scene",
+                expected="focal",
+                found=ref,
+            )
         t = ctx.grid_time(spec["on_path_of"], "at", rel=(*rel, "on_path_of"))
         if not 0.0 < t <= HORIZON_S:
             raise ctx.fail(
@@ -166,8 +179,11 @@ def place(scene: Scene, spec: dict, ctx: EditContext) -> tuple[np.ndarray, float
         if rel_spec.get("along", "lane") == "lane":
             walked = walk_lanes(scene, ref.position, ref.current_heading, d, forward)
             if walked is None:
-                raise ctx.fail((*rel, key), f"no lane continues {d:.1f} m {'ahead of' if forward else 'behind'} "
-                               f"{rel_spec['agent']}", suggestion="along: straight, or a shorter distance")  # fmt: skip
+                raise ctx.fail(
+                    (*rel, key),
+                    f"no lane continues {d:.1f} m {'ahead of' if forward else 'behind'} {rel_spec['agent']}",
+                    suggestion="along: straight, or a shorter distance",
+                )
             pos, heading = walked
         else:
             pos = ref.position + (d if forward else -d) * _dir(ref.current_heading)
@@ -196,5 +212,8 @@ def _on_crosswalk(scene: Scene, spec: dict, ctx: EditContext, rel: tuple) -> tup
                 1.0 if spec.get("from", "right") == "right" else -1.0
             )  # from the right: facing left (+90 deg)
             return point[:2].copy(), float(point[2]) + side * math.pi / 2
-    raise ctx.fail(rel, f"no pedestrian crossing on the lanes within {within:.0f} m ahead of {name}",
-                   suggestion="a larger `within`, or a sample that approaches a junction")  # fmt: skip
+    raise ctx.fail(
+        rel,
+        f"no pedestrian crossing on the lanes within {within:.0f} m ahead of {name}",
+        suggestion="a larger `within`, or a sample that approaches a junction",
+    )

@@ -53,8 +53,15 @@ def _limits(category: str) -> tuple[float, float, float]:
     return next(v for k, v in LIMITS.items() if category.startswith(k))
 
 
-def check_scene(base: Scene, edited: Scene, moved: dict[str, int], source: Source, severity: dict[str, str],
-                areas: Areas | None, lane_edit: int | None = None) -> list[Problem]:  # fmt: skip
+def check_scene(
+    base: Scene,
+    edited: Scene,
+    moved: dict[str, int],
+    source: Source,
+    severity: dict[str, str],
+    areas: Areas | None,
+    lane_edit: int | None = None,
+) -> list[Problem]:
     """Plausibility problems of the agents edits placed or moved (`moved`: agent id -> the edit's index), and
     of the lane graph (`lane_edit`: the last edit that dropped lane nodes), each located at its edit.
 
@@ -83,8 +90,12 @@ def check_scene(base: Scene, edited: Scene, moved: dict[str, int], source: Sourc
         name = "focal" if a is edited.focal else a.instance_token[:12]
         h = a.history[a.history_mask]
         if not np.isfinite(h).all() or not np.isfinite(a.heading).all():
-            report("kinematics", f"{name} has NaN or infinite values in its history: an edit's numbers are out of range",
-                   edit, always=True)  # fmt: skip
+            report(
+                "kinematics",
+                f"{name} has NaN or infinite values in its history: an edit's numbers are out of range",
+                edit,
+                always=True,
+            )
             continue
         if areas is not None:
             xy = edited.to_global(a.position)
@@ -117,12 +128,18 @@ def check_scene(base: Scene, edited: Scene, moved: dict[str, int], source: Sourc
             or np.abs(h[:, 3]).max() > amax
             or np.abs(h[h[:, 2] > 2.0, 4]).max(initial=0) > wmax
         ):
-            report("kinematics", f"{name} ({a.category}) exceeds {vmax:g} m/s, {amax:g} m/s^2 or {wmax:g} rad/s: "
-                   f"max speed {h[:, 2].max():.1f}, |accel| {np.abs(h[:, 3]).max():.1f}, |yaw rate| {np.abs(h[:, 4]).max():.2f}",
-                   edit)  # fmt: skip
+            report(
+                "kinematics",
+                f"{name} ({a.category}) exceeds {vmax:g} m/s, {amax:g} m/s^2 or {wmax:g} rad/s: "
+                f"max speed {h[:, 2].max():.1f}, |accel| {np.abs(h[:, 3]).max():.1f}, |yaw rate| {np.abs(h[:, 4]).max():.2f}",
+                edit,
+            )
     if _lane_near_focal(base) and not _lane_near_focal(edited):
-        report("focal_without_lane", f"no lane node within {FOCAL_LANE_RADIUS_M:g} m of the focal agent any more",
-               lane_edit)  # fmt: skip
+        report(
+            "focal_without_lane",
+            f"no lane node within {FOCAL_LANE_RADIUS_M:g} m of the focal agent any more",
+            lane_edit,
+        )
     return problems
 
 

@@ -49,11 +49,20 @@ def resolve_agent(scene: Scene, ref: str, ctx: EditContext, rel: Path_) -> Agent
     if len(prefixed) == 1:
         return prefixed[0]
     if len(prefixed) > 1:
-        raise ctx.fail(rel, f"agent {ref!r} is ambiguous", expected="a longer prefix",
-                       found=", ".join(describe(a, scene) for a in prefixed[:6]))  # fmt: skip
+        raise ctx.fail(
+            rel,
+            f"agent {ref!r} is ambiguous",
+            expected="a longer prefix",
+            found=", ".join(describe(a, scene) for a in prefixed[:6]),
+        )
     ids = [a.instance_token for a in scene.agents]
-    raise ctx.fail(rel, f"no agent {ref!r} in scene {scene.token[:16]}…", expected="focal, an inserted id or a token",
-                   found=f"candidates: {candidates(scene)}", suggestion=suggest(ref, [*ids, "focal"]))  # fmt: skip
+    raise ctx.fail(
+        rel,
+        f"no agent {ref!r} in scene {scene.token[:16]}…",
+        expected="focal, an inserted id or a token",
+        found=f"candidates: {candidates(scene)}",
+        suggestion=suggest(ref, [*ids, "focal"]),
+    )
 
 
 def _forward(agent: AgentState) -> np.ndarray:
@@ -151,11 +160,19 @@ def select(
         )
         pool = pool[: spec["nearest"]]
     if not pool and not spec.get("allow_empty", False):
-        raise ctx.fail(rel, "the selector matches no agent", expected="at least one (or allow_empty: true)",
-                       found=f"agents in the scene: {candidates(scene)}")  # fmt: skip
+        raise ctx.fail(
+            rel,
+            "the selector matches no agent",
+            expected="at least one (or allow_empty: true)",
+            found=f"agents in the scene: {candidates(scene)}",
+        )
     if "count" in spec and len(pool) != spec["count"]:
-        raise ctx.fail((*rel, "count"), f"the selector matches {len(pool)} agents", expected=str(spec["count"]),
-                       found=", ".join(describe(a, scene) for a in pool[:6]) or "none")  # fmt: skip
+        raise ctx.fail(
+            (*rel, "count"),
+            f"the selector matches {len(pool)} agents",
+            expected=str(spec["count"]),
+            found=", ".join(describe(a, scene) for a in pool[:6]) or "none",
+        )
     if not allow_focal and any(a is scene.focal for a in pool):
         raise ctx.fail(rel, "this edit cannot act on the focal agent", expected="other agents")
     return pool

@@ -53,12 +53,16 @@ class ScenarioLoader(yaml.SafeLoader):
 
 
 ScenarioLoader.yaml_implicit_resolvers = {
-    first: [(tag, regex) for tag, regex in resolvers if tag not in
-            ("tag:yaml.org,2002:bool", "tag:yaml.org,2002:float", "tag:yaml.org,2002:int")]
+    first: [
+        (tag, regex)
+        for tag, regex in resolvers
+        if tag not in ("tag:yaml.org,2002:bool", "tag:yaml.org,2002:float", "tag:yaml.org,2002:int")
+    ]
     for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
-}  # fmt: skip
-ScenarioLoader.add_implicit_resolver("tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"),
-                                     list("tTfF"))  # fmt: skip
+}
+ScenarioLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
+)
 ScenarioLoader.add_implicit_resolver(
     "tag:yaml.org,2002:int", re.compile(r"^[-+]?[0-9]+$"), list("-+0123456789")
 )
@@ -106,13 +110,28 @@ def _scalar(node: yaml.Node, path: Path_, problems: list[Problem], file: str, lo
         return loader.construct_object(node)
     except (ValueError, KeyError, IndexError, TypeError, OverflowError, yaml.YAMLError) as exc:
         kind = node.tag.rsplit(":", 1)[-1]
-        problems.append(Problem(file, *_mark(node), path, f"cannot read {node.value!r} as {kind}: {exc}",
-                                hint="write a plain value without a !! tag"))  # fmt: skip
+        problems.append(
+            Problem(
+                file,
+                *_mark(node),
+                path,
+                f"cannot read {node.value!r} as {kind}: {exc}",
+                hint="write a plain value without a !! tag",
+            )
+        )
         return None
 
 
-def _convert(node: yaml.Node, path: Path_, positions: Positions, problems: list[Problem], file: str, loader,
-             budget: _Budget, depth: int = 0):  # fmt: skip
+def _convert(
+    node: yaml.Node,
+    path: Path_,
+    positions: Positions,
+    problems: list[Problem],
+    file: str,
+    loader,
+    budget: _Budget,
+    depth: int = 0,
+):
     budget.values += 1
     if budget.values > MAX_VALUES:
         raise _TooBig(node, f"the document expands to more than {MAX_VALUES} values (anchors and aliases?)")
@@ -120,8 +139,15 @@ def _convert(node: yaml.Node, path: Path_, positions: Positions, problems: list[
         raise _TooBig(node, f"the document is nested more than {MAX_DEPTH} levels deep (a recursive alias?)")
     positions[path] = (file, *_mark(node))
     if node.tag not in PLAIN_TAGS:
-        problems.append(Problem(file, *_mark(node), path, f"YAML tag {node.tag!r} is not allowed",
-                                expected="plain YAML values"))  # fmt: skip
+        problems.append(
+            Problem(
+                file,
+                *_mark(node),
+                path,
+                f"YAML tag {node.tag!r} is not allowed",
+                expected="plain YAML values",
+            )
+        )
         return None
     if isinstance(node, yaml.MappingNode):
         out = {}
@@ -132,13 +158,27 @@ def _convert(node: yaml.Node, path: Path_, positions: Positions, problems: list[
                 else None
             )
             if not isinstance(key, (str, int, float)) or isinstance(key, bool):
-                problems.append(Problem(file, *_mark(key_node), path, "mapping keys must be plain words",
-                                        found=type(key).__name__ if key is not None else "a list or mapping"))  # fmt: skip
+                problems.append(
+                    Problem(
+                        file,
+                        *_mark(key_node),
+                        path,
+                        "mapping keys must be plain words",
+                        found=type(key).__name__ if key is not None else "a list or mapping",
+                    )
+                )
                 continue
             key = str(key)
             if key in out:
-                problems.append(Problem(file, *_mark(key_node), (*path, key), f"duplicate key {key!r}",
-                                        suggestion="remove one of them"))  # fmt: skip
+                problems.append(
+                    Problem(
+                        file,
+                        *_mark(key_node),
+                        (*path, key),
+                        f"duplicate key {key!r}",
+                        suggestion="remove one of them",
+                    )
+                )
                 continue
             out[key] = _convert(
                 value_node, (*path, key), positions, problems, file, loader, budget, depth + 1
@@ -146,8 +186,10 @@ def _convert(node: yaml.Node, path: Path_, positions: Positions, problems: list[
             positions[(*path, key)] = (file, *_mark(key_node))
         return out
     if isinstance(node, yaml.SequenceNode):
-        return [_convert(v, (*path, i), positions, problems, file, loader, budget, depth + 1)
-                for i, v in enumerate(node.value)]  # fmt: skip
+        return [
+            _convert(v, (*path, i), positions, problems, file, loader, budget, depth + 1)
+            for i, v in enumerate(node.value)
+        ]
     return _scalar(node, path, problems, file, loader)
 
 
@@ -159,8 +201,18 @@ def _check_nesting(text: str, file: str) -> None:
             depth += 1
             if depth > MAX_DEPTH:
                 m = event.start_mark
-                raise ScenarioError([Problem(file, m.line + 1, m.column + 1, (), f"nested more than {MAX_DEPTH} levels deep",
-                                             hint="a scenario file needs a few levels; flatten the structure")])  # fmt: skip
+                raise ScenarioError(
+                    [
+                        Problem(
+                            file,
+                            m.line + 1,
+                            m.column + 1,
+                            (),
+                            f"nested more than {MAX_DEPTH} levels deep",
+                            hint="a scenario file needs a few levels; flatten the structure",
+                        )
+                    ]
+                )
         elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
             depth -= 1
 
@@ -169,22 +221,44 @@ def _syntax_problem(file: str, exc: yaml.YAMLError, text: str) -> Problem:
     if isinstance(exc, yaml.reader.ReaderError):
         before = text[: exc.position]
         line, col = before.count("\n") + 1, exc.position - (before.rfind("\n") + 1) + 1
-        return Problem(file, line, col, (), f"not valid YAML text: character {exc.character!r} is not allowed",
-                       hint="remove control characters and NUL bytes")  # fmt: skip
+        return Problem(
+            file,
+            line,
+            col,
+            (),
+            f"not valid YAML text: character {exc.character!r} is not allowed",
+            hint="remove control characters and NUL bytes",
+        )
     if isinstance(exc, yaml.MarkedYAMLError):
         mark = exc.problem_mark or exc.context_mark
         line, col = (mark.line + 1, mark.column + 1) if mark else (0, 0)
         what = " ".join(str(x) for x in (exc.context, exc.problem) if x)
-        return Problem(file, line, col, (), f"not valid YAML: {what or exc}",
-                       hint="check the indentation and quoting near this line")  # fmt: skip
+        return Problem(
+            file,
+            line,
+            col,
+            (),
+            f"not valid YAML: {what or exc}",
+            hint="check the indentation and quoting near this line",
+        )
     return Problem(file, 0, 0, (), f"not valid YAML: {exc}")
 
 
 def parse_yaml(text: str, file: str = "<string>") -> Source:
     """Parse YAML text into a Source; syntax errors and oversized documents become one located Problem."""
     if len(text) > MAX_BYTES:
-        raise ScenarioError([Problem(file, 0, 0, (), f"the file has {len(text)} characters, more than {MAX_BYTES}",
-                                     hint="split it, or use sweeps instead of writing variants out")])  # fmt: skip
+        raise ScenarioError(
+            [
+                Problem(
+                    file,
+                    0,
+                    0,
+                    (),
+                    f"the file has {len(text)} characters, more than {MAX_BYTES}",
+                    hint="split it, or use sweeps instead of writing variants out",
+                )
+            ]
+        )
     problems: list[Problem] = []
     positions: Positions = {}
     loader = None
@@ -217,8 +291,13 @@ def load_source(path: str | Path) -> Source:
     try:
         kind = _not_regular(path.stat().st_mode)
         if kind:
-            raise ScenarioError([Problem(str(path), 0, 0, (), f"not a regular file ({kind})",
-                                         expected="a YAML scenario file")])  # fmt: skip
+            raise ScenarioError(
+                [
+                    Problem(
+                        str(path), 0, 0, (), f"not a regular file ({kind})", expected="a YAML scenario file"
+                    )
+                ]
+            )
         with open(path, "rb") as f:
             raw = f.read(limit + 1)  # never more than the limit, whatever the file claims its size is
     except FileNotFoundError:
@@ -226,15 +305,35 @@ def load_source(path: str | Path) -> Source:
     except (OSError, ValueError) as exc:  # no permission, a symlink loop, NUL in the name
         raise ScenarioError([Problem(str(path), 0, 0, (), f"cannot read the file ({exc})")]) from None
     if len(raw) > limit:
-        raise ScenarioError([Problem(str(path), 0, 0, (), f"the file has more than {limit} bytes; a scenario file "
-                                     f"has at most {MAX_BYTES} characters")])  # fmt: skip
+        raise ScenarioError(
+            [
+                Problem(
+                    str(path),
+                    0,
+                    0,
+                    (),
+                    f"the file has more than {limit} bytes; a scenario file "
+                    f"has at most {MAX_BYTES} characters",
+                )
+            ]
+        )
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         line = raw.count(b"\n", 0, exc.start) + 1
         column = exc.start - (raw.rfind(b"\n", 0, exc.start) + 1) + 1
-        raise ScenarioError([Problem(str(path), line, column, (), f"byte 0x{raw[exc.start]:02x} is not UTF-8",
-                                     expected="a file saved as UTF-8")]) from None  # fmt: skip
+        raise ScenarioError(
+            [
+                Problem(
+                    str(path),
+                    line,
+                    column,
+                    (),
+                    f"byte 0x{raw[exc.start]:02x} is not UTF-8",
+                    expected="a file saved as UTF-8",
+                )
+            ]
+        ) from None
     return parse_yaml(text, str(path))
 
 
@@ -242,8 +341,13 @@ def _not_regular(mode: int) -> str:
     """What a file that is not a regular file is ('' for a regular one)."""
     if stat.S_ISREG(mode):
         return ""
-    kinds = [(stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
-             (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket")]  # fmt: skip
+    kinds = [
+        (stat.S_ISDIR, "a folder"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISSOCK, "a socket"),
+    ]
     return next((name for test, name in kinds if test(mode)), "not a regular file")
 
 

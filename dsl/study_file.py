@@ -25,8 +25,21 @@ from dsl.units import UnitError, quantity
 from dsl.validate import validate
 
 STUDY_SCHEMA = "study-1.schema.json"
-METRICS = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "minFDE_1", "OffRoadRate", "bc_loss",
-           "mean_speed_3s", "mean_speed_6s", "route_change", "end_lane_change", "mass_moved", "stop")  # fmt: skip
+METRICS = (
+    "minADE_5",
+    "minADE_10",
+    "MissRate_5",
+    "MissRate_10",
+    "minFDE_1",
+    "OffRoadRate",
+    "bc_loss",
+    "mean_speed_3s",
+    "mean_speed_6s",
+    "route_change",
+    "end_lane_change",
+    "mass_moved",
+    "stop",
+)
 LATERAL_TURN_M = 2.0  # the recorded future ends this far to the side: a turn
 MOVING_M = 2.0  # moves at least this far in 6 s
 STANDING_MPS = 0.5
@@ -105,8 +118,11 @@ class StudySpec:
         return [(f"{s.name}/{v.id}", v) for s in self.scenarios for v in s.variants]
 
     def settings_key(self, checkpoint_digest: str, code_version: int) -> str:
-        blob = json.dumps({**self.settings, "checkpoint": checkpoint_digest, "code": code_version}, sort_keys=True,
-                          default=str)  # fmt: skip
+        blob = json.dumps(
+            {**self.settings, "checkpoint": checkpoint_digest, "code": code_version},
+            sort_keys=True,
+            default=str,
+        )
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
@@ -190,8 +206,13 @@ def load_study(path: str | Path) -> StudySpec:
                 doc = _load_scenario_file(source, ("scenarios", i, "file"), here / item["file"])
             elif isinstance(item.get("scenario"), dict):
                 if "scene" in item["scenario"]:
-                    problems.append(source.problem(("scenarios", i, "scenario", "scene"), "a study's scenarios take "
-                                                   "their scene from its samples", suggestion="remove scene:"))  # fmt: skip
+                    problems.append(
+                        source.problem(
+                            ("scenarios", i, "scenario", "scene"),
+                            "a study's scenarios take their scene from its samples",
+                            suggestion="remove scene:",
+                        )
+                    )
                     continue
                 inline = {"version": 1, "name": item["name"], **item["scenario"]}
                 doc = _sub_source(source, ("scenarios", i, "scenario"), inline)
@@ -248,16 +269,43 @@ def load_study(path: str | Path) -> StudySpec:
     checkpoint = data.get("checkpoint")
     if checkpoint is not None and not Path(checkpoint).is_absolute() and not _is_checkpoint_name(checkpoint):
         checkpoint = str((here / checkpoint).resolve())
-    selection = SampleFilter(samples["split"], tuple(samples.get("tokens", ())), samples.get("category"),
-                             speeds.get("min_speed"), speeds.get("max_speed"), samples.get("situation"),
-                             samples.get("every", 1), samples.get("limit"))  # fmt: skip
+    selection = SampleFilter(
+        samples["split"],
+        tuple(samples.get("tokens", ())),
+        samples.get("category"),
+        speeds.get("min_speed"),
+        speeds.get("max_speed"),
+        samples.get("situation"),
+        samples.get("every", 1),
+        samples.get("limit"),
+    )
     first = scenarios[0].variants[0].params if scenarios and scenarios[0].variants else {}
-    settings = {"dataroot": dataroot, "version": samples.get("version"), "samples": selection.__dict__,
-                "model_seed": model_seed_of(data), "samples_per_prediction": data.get("samples_per_prediction"),
-                "scenarios": settings_docs}  # fmt: skip
+    settings = {
+        "dataroot": dataroot,
+        "version": samples.get("version"),
+        "samples": selection.__dict__,
+        "model_seed": model_seed_of(data),
+        "samples_per_prediction": data.get("samples_per_prediction"),
+        "scenarios": settings_docs,
+    }
     figure = data.get("figure", {})
-    return StudySpec(str(path), data["name"], data.get("description", ""), dataroot, samples.get("version"),
-                     selection, checkpoint, model_seed_of(data), data.get("samples_per_prediction"),
-                     tuple(scenarios), tuple(data.get("aggregates", METRICS)), int(boot.get("resamples", 2000)),
-                     confidence, figure.get("parameter", next(iter(first), None)), figure.get("metric", "minADE_5"),
-                     figure.get("title", ""), int(data.get("most_affected", 5)), settings)  # fmt: skip
+    return StudySpec(
+        str(path),
+        data["name"],
+        data.get("description", ""),
+        dataroot,
+        samples.get("version"),
+        selection,
+        checkpoint,
+        model_seed_of(data),
+        data.get("samples_per_prediction"),
+        tuple(scenarios),
+        tuple(data.get("aggregates", METRICS)),
+        int(boot.get("resamples", 2000)),
+        confidence,
+        figure.get("parameter", next(iter(first), None)),
+        figure.get("metric", "minADE_5"),
+        figure.get("title", ""),
+        int(data.get("most_affected", 5)),
+        settings,
+    )

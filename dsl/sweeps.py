@@ -55,19 +55,39 @@ def _axis_problems(name: str, axis, source: Source) -> list[Problem]:
                 )
             ]
         if r["stop"] < r["start"]:
-            return [source.problem((*path, "range"), "a range's stop is below its start",
-                                   found=f"start {r['start']}, stop {r['stop']}")]  # fmt: skip
+            return [
+                source.problem(
+                    (*path, "range"),
+                    "a range's stop is below its start",
+                    found=f"start {r['start']}, stop {r['stop']}",
+                )
+            ]
         return []
     if "uniform" in axis and axis["uniform"]["low"] > axis["uniform"]["high"]:
-        return [source.problem((*path, "uniform"), "low is above high", found=f"low {axis['uniform']['low']}, "
-                               f"high {axis['uniform']['high']}")]  # fmt: skip
+        return [
+            source.problem(
+                (*path, "uniform"),
+                "low is above high",
+                found=f"low {axis['uniform']['low']}, high {axis['uniform']['high']}",
+            )
+        ]
     if "uniform" in axis and not math.isfinite(axis["uniform"]["high"] - axis["uniform"]["low"]):
-        return [source.problem((*path, "uniform"), "the interval is too wide to draw from (high - low overflows)",
-                               found=f"low {axis['uniform']['low']}, high {axis['uniform']['high']}",
-                               expected=f"high - low below {sys.float_info.max:.3g}")]  # fmt: skip
+        return [
+            source.problem(
+                (*path, "uniform"),
+                "the interval is too wide to draw from (high - low overflows)",
+                found=f"low {axis['uniform']['low']}, high {axis['uniform']['high']}",
+                expected=f"high - low below {sys.float_info.max:.3g}",
+            )
+        ]
     if "normal" in axis and not math.isfinite(abs(axis["normal"]["mean"]) + 40 * axis["normal"]["std"]):
-        return [source.problem((*path, "normal"), "mean and std are too large to draw from (a draw overflows)",
-                               found=f"mean {axis['normal']['mean']}, std {axis['normal']['std']}")]  # fmt: skip
+        return [
+            source.problem(
+                (*path, "normal"),
+                "mean and std are too large to draw from (a draw overflows)",
+                found=f"mean {axis['normal']['mean']}, std {axis['normal']['std']}",
+            )
+        ]
     if "normal" in axis and axis["normal"]["std"] < 0:
         return [
             source.problem((*path, "normal", "std"), "std must be >= 0", found=str(axis["normal"]["std"]))
@@ -109,8 +129,14 @@ def _substitute(value, params: dict, path: tuple, source: Source, problems: list
     touched.add(path[:2] if path[0] in ("edits", "expect") else path[:1])  # the part to validate again
     for name in _REF.findall(value):
         if name not in params:
-            problems.append(source.problem(path, f"unknown parameter ${{{name}}}", expected="a key of sweep or params",
-                                           suggestion=suggest(name, params)))  # fmt: skip
+            problems.append(
+                source.problem(
+                    path,
+                    f"unknown parameter ${{{name}}}",
+                    expected="a key of sweep or params",
+                    suggestion=suggest(name, params),
+                )
+            )
     whole = _REF.fullmatch(value)
     if whole and whole.group(1) in params:
         return params[whole.group(1)]  # keeps the parameter's type (a number stays a number)
@@ -140,8 +166,16 @@ def expand(source: Source) -> list[Variant]:
         else max(sizes.values(), default=1)
     )
     if total > MAX_VARIANTS:
-        raise ScenarioError([source.problem(("sweep",), f"the sweep makes {total:.3g} variants", expected=f"at most {MAX_VARIANTS}",
-                                            found=", ".join(f"{k}: {v:.3g}" for k, v in sizes.items()))])  # fmt: skip
+        raise ScenarioError(
+            [
+                source.problem(
+                    ("sweep",),
+                    f"the sweep makes {total:.3g} variants",
+                    expected=f"at most {MAX_VARIANTS}",
+                    found=", ".join(f"{k}: {v:.3g}" for k, v in sizes.items()),
+                )
+            ]
+        )
     axes = {name: _axis_values(name, axis, seed) for name, axis in sweep.items()}
     if data.get("sweep_mode", "grid") == "zip":
         lengths = {name: len(v) for name, v in axes.items()}
@@ -163,10 +197,21 @@ def expand(source: Source) -> list[Variant]:
         variant_source = Source(source.file, resolved, source.positions)
         after = validate(variant_source, only=touched) if touched else []
         if after:
-            raise ScenarioError([
-                Problem(p.file, p.line, p.column, p.path, f"{p.message} (variant {_label(params)})", p.expected,
-                        p.found, p.suggestion) for p in after
-            ])  # fmt: skip
+            raise ScenarioError(
+                [
+                    Problem(
+                        p.file,
+                        p.line,
+                        p.column,
+                        p.path,
+                        f"{p.message} (variant {_label(params)})",
+                        p.expected,
+                        p.found,
+                        p.suggestion,
+                    )
+                    for p in after
+                ]
+            )
         key = json.dumps(
             {"name": data.get("name", source.file), "params": params}, sort_keys=True, default=str
         )

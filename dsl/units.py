@@ -74,6 +74,8 @@ def _si(value: object, dimension: str) -> float:
             for other, units in DIMENSIONS.items():
                 if unit and unit in units and other != dimension:
                     raise UnitError(f"{value!r} is a {other}, not a {dimension}", expected_units(dimension))
-            raise UnitError(f"unknown unit {unit!r} in {value!r}" if unit else f"{value!r} needs a unit",
-                            expected_units(dimension))  # fmt: skip
+            raise UnitError(
+                f"unknown unit {unit!r} in {value!r}" if unit else f"{value!r} needs a unit",
+                expected_units(dimension),
+            )
     raise UnitError(f"{value!r} is not a {dimension}", expected_units(dimension))

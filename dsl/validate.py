@@ -71,14 +71,23 @@ def _describe(error: jsonschema.ValidationError, source: Source, remap=None) -> 
         allowed = sorted(sub.get("properties", {}))
         extra = [k for k in instance if k not in sub.get("properties", {})]
         key = extra[0] if extra else "?"
-        return source.problem((*path, key), f"unknown key {key!r}", expected="one of " + ", ".join(allowed),
-                              suggestion=suggest(key, allowed))  # fmt: skip
+        return source.problem(
+            (*path, key),
+            f"unknown key {key!r}",
+            expected="one of " + ", ".join(allowed),
+            suggestion=suggest(key, allowed),
+        )
     if v in ("enum", "const"):
         options = sub["enum"] if v == "enum" else [sub["const"]]
         found = json.dumps(instance) if not isinstance(instance, (dict, list)) else _type_name(instance)
         hint = suggest(instance, [str(o) for o in options]) if isinstance(instance, str) else None
-        return source.problem(path, "value not allowed", expected="one of " + ", ".join(map(str, options)),
-                              found=found, suggestion=hint)  # fmt: skip
+        return source.problem(
+            path,
+            "value not allowed",
+            expected="one of " + ", ".join(map(str, options)),
+            found=found,
+            suggestion=hint,
+        )
     if v == "type":
         wanted = sub["type"] if isinstance(sub["type"], list) else [sub["type"]]
         return source.problem(path, "wrong type", expected=" or ".join(wanted), found=_type_name(instance))
@@ -92,12 +101,19 @@ def _describe(error: jsonschema.ValidationError, source: Source, remap=None) -> 
         dims = [
             alt.get("x-dimension") for alt in sub["anyOf"] if isinstance(alt, dict) and "x-dimension" in alt
         ]
-        expected = (f"a {dims[0]}: an SI number or a string with a unit, or a ${{param}}" if dims
-                    else (sub.get("description") or "one of the allowed forms"))  # fmt: skip
+        expected = (
+            f"a {dims[0]}: an SI number or a string with a unit, or a ${{param}}"
+            if dims
+            else (sub.get("description") or "one of the allowed forms")
+        )
         return source.problem(path, "value not allowed", expected=expected, found=repr(instance))
     if v == "pattern":
-        return source.problem(path, "badly formed", expected=sub.get("description") or f"to match {sub['pattern']}",
-                              found=repr(instance))  # fmt: skip
+        return source.problem(
+            path,
+            "badly formed",
+            expected=sub.get("description") or f"to match {sub['pattern']}",
+            found=repr(instance),
+        )
     return source.problem(path, error.message)
 
 
@@ -116,8 +132,9 @@ def _non_finite(value, path, source: Source) -> list[Problem]:
     return []
 
 
-def validate(source: Source, allow_refs: bool = False, only: set[tuple] | None = None,
-             schema_file: str = SCHEMA_FILE) -> list[Problem]:  # fmt: skip
+def validate(
+    source: Source, allow_refs: bool = False, only: set[tuple] | None = None, schema_file: str = SCHEMA_FILE
+) -> list[Problem]:
     """Every schema problem of the document (an empty list when it is valid).
 
     With `allow_refs` (a file before its sweeps are expanded), a whole-value `${name}` is accepted wherever
@@ -140,16 +157,25 @@ def validate(source: Source, allow_refs: bool = False, only: set[tuple] | None =
     document, remap = source.data, None
     if only is not None:
         document, remap = _parts(source.data, only)
-    problems = _non_finite(document, (), source) if remap is None else [
-        source.problem(remap(p.path), p.message, expected=p.expected, found=p.found)
-        for p in _non_finite(document, (), source)
-    ]  # fmt: skip
+    problems = (
+        _non_finite(document, (), source)
+        if remap is None
+        else [
+            source.problem(remap(p.path), p.message, expected=p.expected, found=p.found)
+            for p in _non_finite(document, (), source)
+        ]
+    )
     seen = set()
     errors = _validator(schema_file).iter_errors(document)
     for error in sorted(errors, key=lambda e: list(map(str, e.absolute_path))):
         for leaf in _leaf_errors(error):
-            if (allow_refs and isinstance(leaf.instance, str) and _WHOLE_REF.match(leaf.instance)
-                    and leaf.absolute_path and leaf.absolute_path[0] not in NOT_SUBSTITUTED):  # fmt: skip
+            if (
+                allow_refs
+                and isinstance(leaf.instance, str)
+                and _WHOLE_REF.match(leaf.instance)
+                and leaf.absolute_path
+                and leaf.absolute_path[0] not in NOT_SUBSTITUTED
+            ):
                 continue
             p = _describe(leaf, source, remap)
             key = (p.path, p.message, p.expected)

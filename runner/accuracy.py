@@ -31,11 +31,21 @@ class AccuracyScorer:
         """{metric name: value} for one sample against `truth` ([12, 2] metres, agent frame; by default the
         Scene's recorded future)."""
         truth = scene.to_global(scene.focal.future if truth is None else truth)
-        ours = DevkitPrediction(scene.instance_token, scene.sample_token, prediction.modes_global,
-                                prediction.probabilities.astype(float))  # fmt: skip
+        ours = DevkitPrediction(
+            scene.instance_token,
+            scene.sample_token,
+            prediction.modes_global,
+            prediction.probabilities.astype(float),
+        )
         ade = self.metrics["MinADEK"](truth, ours)[0]  # k = 1, 5, 10
         fde = self.metrics["MinFDEK"](truth, ours)[0]
         miss = self.metrics["MissRateTopK_2"](truth, ours)[0]
         off = np.asarray(self.metrics["OffRoadRate"](truth, ours)).ravel()
-        return {"minADE_5": float(ade[1]), "minADE_10": float(ade[2]), "MissRate_5": float(miss[1]),
-                "MissRate_10": float(miss[2]), "minFDE_1": float(fde[0]), "OffRoadRate": float(off[0])}  # fmt: skip
+        return {
+            "minADE_5": float(ade[1]),
+            "minADE_10": float(ade[2]),
+            "MissRate_5": float(miss[1]),
+            "MissRate_10": float(miss[2]),
+            "minFDE_1": float(fde[0]),
+            "OffRoadRate": float(off[0]),
+        }

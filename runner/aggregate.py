@@ -62,8 +62,14 @@ def _interval(point: float, draws: np.ndarray, confidence: float) -> Interval:
     return Interval(float(point), float(low), float(high))
 
 
-def aggregate(rows: list[ResultRow], variants: list[str], metrics: tuple[str, ...], resamples: int = 2000,
-              confidence: float = 0.95, seed: int = 0) -> tuple[VariantStats, list[VariantStats]]:  # fmt: skip
+def aggregate(
+    rows: list[ResultRow],
+    variants: list[str],
+    metrics: tuple[str, ...],
+    resamples: int = 2000,
+    confidence: float = 0.95,
+    seed: int = 0,
+) -> tuple[VariantStats, list[VariantStats]]:
     """(the factual predictions' statistics, one VariantStats per variant in `variants` order)."""
     samples = sorted({r.sample for r in rows})
     index = {s: i for i, s in enumerate(samples)}

@@ -156,8 +156,10 @@ class CounterfactualWorker:
 
     def _label_refusal(self, c: CompiledVariant) -> str | None:
         if c.graph_provenance:
-            return ("graph-level edits change what the model sees, not the world: perception errors belong "
-                    "in the training config's augment: section")  # fmt: skip
+            return (
+                "graph-level edits change what the model sees, not the world: perception errors belong "
+                "in the training config's augment: section"
+            )
         p = plan(c, self.bundle)
         if p.source != SIMULATED:
             return f"no simulated future: {p.reason}"
@@ -177,9 +179,14 @@ def labelled(scene: Scene, future: np.ndarray) -> Scene:
 
 def data_key(spec: StudySpec, nusc, variants_per_sample: int) -> tuple[str, dict]:
     """(short hash, the inputs it hashes) of a run's output."""
-    inputs = {"study": spec.settings, "dataroot": str(Path(nusc.dataroot).resolve()), "version": nusc.version,
-              "tables": dataset_fingerprint(nusc), "variants_per_sample": variants_per_sample,
-              "code_version": CODE_VERSION}  # fmt: skip
+    inputs = {
+        "study": spec.settings,
+        "dataroot": str(Path(nusc.dataroot).resolve()),
+        "version": nusc.version,
+        "tables": dataset_fingerprint(nusc),
+        "variants_per_sample": variants_per_sample,
+        "code_version": CODE_VERSION,
+    }
     blob = json.dumps(inputs, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16], inputs
 
@@ -208,11 +215,15 @@ def _read_entry(path: Path) -> dict | None:
 def _check_inputs(spec: StudySpec, dataset) -> None:
     split = spec.samples.split
     if split in MEASURED_SPLITS:
-        raise UserError(f"{spec.file}: samples.split is {split}: counterfactual training data is never built "
-                        f"from {', '.join(MEASURED_SPLITS)} (the lab measures on them); use train or mini_train")  # fmt: skip
+        raise UserError(
+            f"{spec.file}: samples.split is {split}: counterfactual training data is never built "
+            f"from {', '.join(MEASURED_SPLITS)} (the lab measures on them); use train or mini_train"
+        )
     if open_bundle(dataset.nusc.dataroot) is None:
-        raise UserError(f"{dataset.nusc.dataroot} has no re-simulation folder (xhgp-resim/): counterfactual "
-                        "training data needs a town built by `xhgp synth`")  # fmt: skip
+        raise UserError(
+            f"{dataset.nusc.dataroot} has no re-simulation folder (xhgp-resim/): counterfactual "
+            "training data needs a town built by `xhgp synth`"
+        )
 
 
 def _prepare(directory: Path, inputs: dict) -> None:
@@ -223,15 +234,24 @@ def _prepare(directory: Path, inputs: dict) -> None:
         except ValueError:
             held = None
         if held is not None and held.get("inputs") != json.loads(json.dumps(inputs, default=str)):
-            raise UserError(f"{directory} holds counterfactual data made from other inputs (another study file, "
-                            "dataset or code version): choose another --out, or delete the folder")  # fmt: skip
+            raise UserError(
+                f"{directory} holds counterfactual data made from other inputs (another study file, "
+                "dataset or code version): choose another --out, or delete the folder"
+            )
     (directory / "entries").mkdir(parents=True, exist_ok=True)
     manifest.write_text(json.dumps({"inputs": inputs}, indent=1, sort_keys=True, default=str) + "\n")
 
 
-def build_training_data(path: str | Path, out: Path | None = None, workers: int = 1, executor: str = "local",
-                        address: str | None = None, variants_per_sample: int = 0, progress: bool = True,
-                        block: int = BLOCK_SAMPLES) -> CounterfactualData:  # fmt: skip
+def build_training_data(
+    path: str | Path,
+    out: Path | None = None,
+    workers: int = 1,
+    executor: str = "local",
+    address: str | None = None,
+    variants_per_sample: int = 0,
+    progress: bool = True,
+    block: int = BLOCK_SAMPLES,
+) -> CounterfactualData:
     """Make (or resume) the counterfactual training samples of a study file; returns what the folder holds."""
     start = time.perf_counter()
     spec = load_study(path)
@@ -257,8 +277,9 @@ def build_training_data(path: str | Path, out: Path | None = None, workers: int 
         return _pack(directory, spec, tokens, len(todo), time.perf_counter() - start, progress)
 
 
-def _pack(directory: Path, spec: StudySpec, tokens: list[str], evaluated: int, seconds: float,
-          progress: bool) -> CounterfactualData:  # fmt: skip
+def _pack(
+    directory: Path, spec: StudySpec, tokens: list[str], evaluated: int, seconds: float, progress: bool
+) -> CounterfactualData:
     made: Counter = Counter()
     refused: dict[str, Counter] = {}
     names, graphs = [], []
@@ -276,15 +297,36 @@ def _pack(directory: Path, spec: StudySpec, tokens: list[str], evaluated: int, s
             else:
                 refused.setdefault(vid, Counter())[_reason(item["refused"])] += 1
     if not graphs:
-        raise UserError(f"{spec.file}: no variant gave a counterfactual training sample on {len(tokens)} "
-                        f"samples; refusals: {_refusal_lines(refused) or 'none'}")  # fmt: skip
+        raise UserError(
+            f"{spec.file}: no variant gave a counterfactual training sample on {len(tokens)} "
+            f"samples; refusals: {_refusal_lines(refused) or 'none'}"
+        )
     packed = directory / "packed.pt"
-    pack_graphs(packed, names, graphs, study=spec.name, split=spec.samples.split,
-                dataroot=str(Path(spec.dataroot or "").resolve()) if spec.dataroot else "")  # fmt: skip
-    result = CounterfactualData(directory, len(tokens), evaluated, dict(sorted(made.items())),
-                                {v: dict(c.most_common()) for v, c in sorted(refused.items())}, seconds, packed)  # fmt: skip
-    summary = {"samples": result.samples, "evaluated_this_run": evaluated, "made": result.made,
-               "total": result.total, "refused": result.refused, "seconds_this_run": round(seconds, 1)}  # fmt: skip
+    pack_graphs(
+        packed,
+        names,
+        graphs,
+        study=spec.name,
+        split=spec.samples.split,
+        dataroot=str(Path(spec.dataroot or "").resolve()) if spec.dataroot else "",
+    )
+    result = CounterfactualData(
+        directory,
+        len(tokens),
+        evaluated,
+        dict(sorted(made.items())),
+        {v: dict(c.most_common()) for v, c in sorted(refused.items())},
+        seconds,
+        packed,
+    )
+    summary = {
+        "samples": result.samples,
+        "evaluated_this_run": evaluated,
+        "made": result.made,
+        "total": result.total,
+        "refused": result.refused,
+        "seconds_this_run": round(seconds, 1),
+    }
     (directory / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     return result
 
@@ -303,9 +345,13 @@ def by_edit(counts: dict[str, int]) -> dict[str, int]:
 
 def summary_markdown(result: CounterfactualData) -> str:
     """What a run made and refused, per scenario (edit kind), as a Markdown table."""
-    out = [f"{result.total} counterfactual training samples from {result.samples} factual samples "
-           f"({result.evaluated} done by this run, {result.seconds:.0f} s) in {result.directory}", "",
-           "| edit | made | refused | most common refusals |", "|---|---|---|---|"]  # fmt: skip
+    out = [
+        f"{result.total} counterfactual training samples from {result.samples} factual samples "
+        f"({result.evaluated} done by this run, {result.seconds:.0f} s) in {result.directory}",
+        "",
+        "| edit | made | refused | most common refusals |",
+        "|---|---|---|---|",
+    ]
     reasons: dict[str, Counter] = {}
     for vid, counts in result.refused.items():
         reasons.setdefault(vid.split("/")[0], Counter()).update(counts)

@@ -59,10 +59,16 @@ def match_modes(factual: PredictionSummary, counterfactual: PredictionSummary) -
     cost = np.linalg.norm(f[:, None] - c[None], axis=-1).mean(-1)  # [K, K] ADE
     rows, cols = linear_sum_assignment(cost)
     return tuple(
-        ModePair(int(i), int(j), float(cost[i, j]), float(np.linalg.norm(f[i, -1] - c[j, -1])),
-                 float(factual.probabilities[i]), float(counterfactual.probabilities[j]))
+        ModePair(
+            int(i),
+            int(j),
+            float(cost[i, j]),
+            float(np.linalg.norm(f[i, -1] - c[j, -1])),
+            float(factual.probabilities[i]),
+            float(counterfactual.probabilities[j]),
+        )
         for i, j in zip(rows, cols, strict=True)
-    )  # fmt: skip
+    )
 
 
 def identical(a: Prediction, b: Prediction) -> bool:
@@ -73,12 +79,18 @@ def identical(a: Prediction, b: Prediction) -> bool:
         and a.traversals == b.traversals
         and a.edge_probabilities == b.edge_probabilities
         and a.goal_probabilities == b.goal_probabilities
-        and (a.bc_loss == b.bc_loss or (math.isnan(a.bc_loss) and math.isnan(b.bc_loss)))  # NaN: no traversals
+        and (
+            a.bc_loss == b.bc_loss or (math.isnan(a.bc_loss) and math.isnan(b.bc_loss))
+        )  # NaN: no traversals
     )
 
 
-def diff(factual: PredictionSummary, counterfactual: PredictionSummary, same: bool,
-         clearances: tuple[AgentClearance, ...] = ()) -> Diff:  # fmt: skip
+def diff(
+    factual: PredictionSummary,
+    counterfactual: PredictionSummary,
+    same: bool,
+    clearances: tuple[AgentClearance, ...] = (),
+) -> Diff:
     """Counterfactual against factual; `same` is `identical(...)` of the two predictions."""
     pairs = match_modes(factual, counterfactual)
     slower = np.zeros(factual.mode_speeds.shape[1], dtype=np.int64)
@@ -89,8 +101,10 @@ def diff(factual: PredictionSummary, counterfactual: PredictionSummary, same: bo
         )
     ft, ct = factual.traversals, counterfactual.traversals
     lanes = set(ft.lane_visits) | set(ct.lane_visits)
-    changes = sorted(((t, ft.lane_visits.get(t, 0.0), ct.lane_visits.get(t, 0.0)) for t in lanes),
-                     key=lambda x: (-abs(x[2] - x[1]), x[0]))  # fmt: skip
+    changes = sorted(
+        ((t, ft.lane_visits.get(t, 0.0), ct.lane_visits.get(t, 0.0)) for t in lanes),
+        key=lambda x: (-abs(x[2] - x[1]), x[0]),
+    )
     return Diff(
         pairs=pairs,
         mass_moved=0.5 * sum(abs(p.dp) for p in pairs),
@@ -106,16 +120,23 @@ def diff(factual: PredictionSummary, counterfactual: PredictionSummary, same: bo
     )
 
 
-def agent_clearances(edited_agents: dict[str, str], counterfactual_scene: Scene,
-                     factual: PredictionSummary, counterfactual: PredictionSummary) -> tuple[AgentClearance, ...]:  # fmt: skip
+def agent_clearances(
+    edited_agents: dict[str, str],
+    counterfactual_scene: Scene,
+    factual: PredictionSummary,
+    counterfactual: PredictionSummary,
+) -> tuple[AgentClearance, ...]:
     """Clearance of the factual and counterfactual modes to every inserted or moved agent (as edited)."""
     out = []
     for agent_id, kind in sorted(edited_agents.items()):
         agent = find_agent(counterfactual_scene, agent_id)
         if agent is None or agent is counterfactual_scene.focal:
             continue
-        out.append(AgentClearance(agent_id, kind, clearance(factual.modes, agent),
-                                  clearance(counterfactual.modes, agent)))  # fmt: skip
+        out.append(
+            AgentClearance(
+                agent_id, kind, clearance(factual.modes, agent), clearance(counterfactual.modes, agent)
+            )
+        )
     return tuple(out)
 
 

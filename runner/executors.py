@@ -71,8 +71,9 @@ class LocalExecutor:
                 close()
             return
         args = dataclasses.replace(args, threads=_threads(self.workers))
-        pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"), initializer=_init,
-                                   initargs=(worker, args))  # fmt: skip
+        pool = ProcessPoolExecutor(
+            self.workers, mp_context=mp.get_context("spawn"), initializer=_init, initargs=(worker, args)
+        )
         queue = list(reversed(items))
         pending = set()
         try:
@@ -105,8 +106,13 @@ class RayExecutor:
         started = not ray.is_initialized()
         if started:
             try:
-                ray.init(address=self.address, include_dashboard=False, log_to_driver=False,
-                         num_cpus=None if self.address else os.cpu_count(), configure_logging=False)  # fmt: skip
+                ray.init(
+                    address=self.address,
+                    include_dashboard=False,
+                    log_to_driver=False,
+                    num_cpus=None if self.address else os.cpu_count(),
+                    configure_logging=False,
+                )
             except (ConnectionError, RuntimeError, ValueError) as exc:
                 raise UserError(
                     f"cannot start or reach Ray at {self.address or 'a local instance'} ({exc})"

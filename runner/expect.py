@@ -69,8 +69,11 @@ def evaluate(expectation: Expectation, ev: Evaluation) -> ExpectationResult:
         if result.status == "failed":
             return _with(result, status="known failure", message=expectation.known_failure)
         if result.status == "passed":
-            return _with(result, status="unexpectedly passed",
-                         message=f"declared a known failure ({expectation.known_failure}) but it held")  # fmt: skip
+            return _with(
+                result,
+                status="unexpectedly passed",
+                message=f"declared a known failure ({expectation.known_failure}) but it held",
+            )
     return result
 
 
@@ -82,8 +85,10 @@ def _evaluate(e: Expectation, ev: Evaluation) -> ExpectationResult:
     if e.combine:
         parts = tuple(_evaluate(p, ev) for p in e.parts)
         available = [p for p in parts if p.status != NOT_AVAILABLE]
-        decided = any(p.status == "passed" for p in available) if e.combine == "any" else any(
-            p.status != "passed" for p in available
+        decided = (
+            any(p.status == "passed" for p in available)
+            if e.combine == "any"
+            else any(p.status != "passed" for p in available)
         )  # a passing part decides `any`, a failing one `all`, whatever the parts not available say
         if any(p.status == "error" for p in parts):
             status = "error"
@@ -95,8 +100,15 @@ def _evaluate(e: Expectation, ev: Evaluation) -> ExpectationResult:
         return ExpectationResult(e.name, e.where, status, e.describe(), None, e.combine, parts=parts)
     missing = [c.value for c in QUANTITY_NEEDS.get(e.quantity, ()) if c not in ev.capabilities]
     if missing:
-        return ExpectationResult(e.name, e.where, NOT_AVAILABLE, e.describe(), None, e.threshold_text,
-                                 message=f"needs {', '.join(missing)}, which predictor {ev.predictor} does not give")  # fmt: skip
+        return ExpectationResult(
+            e.name,
+            e.where,
+            NOT_AVAILABLE,
+            e.describe(),
+            None,
+            e.threshold_text,
+            message=f"needs {', '.join(missing)}, which predictor {ev.predictor} does not give",
+        )
     try:
         measured, noise = _measure(e, ev)
     except NotMeasurable as exc:
@@ -107,8 +119,9 @@ def _evaluate(e: Expectation, ev: Evaluation) -> ExpectationResult:
     if e.beyond_noise is not None:
         beyond = abs(measured) > noise
         holds = holds and (beyond if e.beyond_noise else not beyond)
-    return ExpectationResult(e.name, e.where, "passed" if holds else "failed", e.describe(), measured,
-                             e.threshold_text, noise)  # fmt: skip
+    return ExpectationResult(
+        e.name, e.where, "passed" if holds else "failed", e.describe(), measured, e.threshold_text, noise
+    )
 
 
 def _compare(e: Expectation, value: float) -> bool:
@@ -210,8 +223,13 @@ def _manoeuvre_probability(e: Expectation, s: PredictionSummary, ev: Evaluation)
 def _route_probability(e: Expectation, s: PredictionSummary, ev: Evaluation) -> float:
     lanes = selected_lanes(e, ev)
     ending = bool(e.args.get("ending", False))
-    return float(sum(p for route, p in s.traversals.routes.items()
-                     if (route[-1] in lanes if ending else lanes & set(route))))  # fmt: skip
+    return float(
+        sum(
+            p
+            for route, p in s.traversals.routes.items()
+            if (route[-1] in lanes if ending else lanes & set(route))
+        )
+    )
 
 
 def _clearance(e: Expectation, s: PredictionSummary, ev: Evaluation) -> float:

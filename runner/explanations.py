@@ -27,20 +27,34 @@ class ExplanationDiff:
 
     def to_dict(self) -> dict:
         def edge(c):
-            return {"relation": c[0], "source": c[1], "destination": c[2], "factual": round(c[3], 4),
-                    "counterfactual": round(c[4], 4), "change": round(c[4] - c[3], 4)}  # fmt: skip
+            return {
+                "relation": c[0],
+                "source": c[1],
+                "destination": c[2],
+                "factual": round(c[3], 4),
+                "counterfactual": round(c[4], 4),
+                "change": round(c[4] - c[3], 4),
+            }
 
-        return {"method": self.factual.method, "target": self.factual.target,
-                "factual_share": {r: round(v, 4) for r, v in sorted(self.factual.relation_share().items())},
-                "counterfactual_share": {r: round(v, 4) for r, v in sorted(self.counterfactual.relation_share().items())},
-                "gained": [edge(c) for c in self.changes if c[4] > c[3]],
-                "lost": [edge(c) for c in self.changes if c[4] < c[3]],
-                "seconds": round(self.factual.seconds + self.counterfactual.seconds, 4)}  # fmt: skip
+        return {
+            "method": self.factual.method,
+            "target": self.factual.target,
+            "factual_share": {r: round(v, 4) for r, v in sorted(self.factual.relation_share().items())},
+            "counterfactual_share": {
+                r: round(v, 4) for r, v in sorted(self.counterfactual.relation_share().items())
+            },
+            "gained": [edge(c) for c in self.changes if c[4] > c[3]],
+            "lost": [edge(c) for c in self.changes if c[4] < c[3]],
+            "seconds": round(self.factual.seconds + self.counterfactual.seconds, 4),
+        }
 
 
 def edge_values(e: Explanation) -> dict[tuple[str, str, str], float]:
-    return {(r, s, d): float(v) for r, edges in e.edges.items()
-            for s, d, v in zip(edges.sources, edges.destinations, edges.values, strict=True)}  # fmt: skip
+    return {
+        (r, s, d): float(v)
+        for r, edges in e.edges.items()
+        for s, d, v in zip(edges.sources, edges.destinations, edges.values, strict=True)
+    }
 
 
 def explanation_diff(

@@ -91,8 +91,12 @@ def _corr(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.corrcoef(a, b)[0, 1])
 
 
-def run_faithfulness(path: str | Path, checkpoint: Path | None = None, progress: bool = True,
-                     predictors: list[str] | None = None) -> list[FaithfulnessRow]:  # fmt: skip
+def run_faithfulness(
+    path: str | Path,
+    checkpoint: Path | None = None,
+    progress: bool = True,
+    predictors: list[str] | None = None,
+) -> list[FaithfulnessRow]:
     """Every (variant, predictor) row of a faithfulness study file. predictors: `--predictor` SPECs
     (docs/predictors.md); default: the checkpoint (`checkpoint`, else the file's, else the shipped one) and
     the devkit's physics baselines."""
@@ -101,10 +105,14 @@ def run_faithfulness(path: str | Path, checkpoint: Path | None = None, progress:
     dataset = provider.dataset(spec.dataroot, spec.version)
     bundle = open_bundle(dataset.nusc.dataroot)
     if bundle is None:
-        raise UserError(f"{dataset.nusc.dataroot} has no re-simulation folder (xhgp-resim/): counterfactual "
-                        "faithfulness needs a town built by `xhgp synth`")  # fmt: skip
+        raise UserError(
+            f"{dataset.nusc.dataroot} has no re-simulation folder (xhgp-resim/): counterfactual "
+            "faithfulness needs a town built by `xhgp synth`"
+        )
     if not predictors:
-        chosen = checkpoint or (Path(spec.checkpoint) if spec.checkpoint else None)  # --checkpoint over the file's
+        chosen = checkpoint or (
+            Path(spec.checkpoint) if spec.checkpoint else None
+        )  # --checkpoint over the file's
         predictors = [str(resolve_checkpoint(chosen)), *DEFAULT_BASELINES]
     loaded = [load_predictor(p, spec.samples_per_prediction) for p in predictors]
     check_distinct_names(loaded)
@@ -142,23 +150,32 @@ def run_faithfulness(path: str | Path, checkpoint: Path | None = None, progress:
             f = factual[c.base.token]
             fa, ca = scorer.score(c.base, f, truth.future), scorer.score(c.base, cf, truth.future)
             pair.ade[predictor.name] = {
-                (k, side): acc[f"minADE_{k}"] for k in (5, 10) for side, acc in (("factual", fa), ("counterfactual", ca))
+                (k, side): acc[f"minADE_{k}"]
+                for k in (5, 10)
+                for side, acc in (("factual", fa), ("counterfactual", ca))
             }
             fm, fp = np.asarray(f.modes, float), np.asarray(f.probabilities, float)
             cm, cp = np.asarray(cf.modes, float), np.asarray(cf.probabilities, float)
             pair.predicted_change[predictor.name] = mean_speed(cm, cp) - mean_speed(fm, fp)
             inserted = [a for a in c.scene.agents if c.edited_agents.get(a.instance_token) == "inserted"]
             pair.near[predictor.name] = _near_probability(cm, cp, inserted)
-    pairs = {vid: [p for (v, _, _), p in zip(kept, kept_pairs, strict=True) if v == vid] for vid, _ in spec.variants}
+    pairs = {
+        vid: [p for (v, _, _), p in zip(kept, kept_pairs, strict=True) if v == vid]
+        for vid, _ in spec.variants
+    }
     return [
-        _row(vid, p.name, applicable[vid], pairs[vid], dict(missing[vid])) for vid, _ in spec.variants for p in loaded
+        _row(vid, p.name, applicable[vid], pairs[vid], dict(missing[vid]))
+        for vid, _ in spec.variants
+        for p in loaded
     ]
 
 
 def _predict(predictor, inputs: list[InferenceInput], seed: int, progress: bool) -> list[Prediction]:
     """The predictor's predictions in batches of 32 inputs (a progress bar counts them)."""
     out: list[Prediction] = []
-    with tqdm(total=len(inputs), desc=f"predict {predictor.name}", unit="sample", disable=not progress) as bar:
+    with tqdm(
+        total=len(inputs), desc=f"predict {predictor.name}", unit="sample", disable=not progress
+    ) as bar:
         for start in range(0, len(inputs), 32):
             out += predictor.predict(inputs[start : start + 32], seed)
             bar.update(min(32, len(inputs) - start))
@@ -189,11 +206,24 @@ def _row(vid: str, name: str, applicable: int, pairs: list[_Pair], missing: dict
         )
     mean = {key: float(np.mean([p.ade[name][key] for p in pairs])) for key in pairs[0].ade[name]}
     near = [p.near[name] for p in pairs if not math.isnan(p.near[name])]
-    return FaithfulnessRow(vid, name, applicable, len(pairs), scores["corr_3s"], scores["corr_6s"], scores["sign_3s"],
-                           scores["sign_6s"], float(true[:, 11].mean()), float(pred[:, 11].mean()),
-                           mean[(5, "factual")], mean[(5, "counterfactual")], mean[(10, "factual")],
-                           mean[(10, "counterfactual")], dict(missing),
-                           float(np.mean(near)) if near else math.nan)  # fmt: skip
+    return FaithfulnessRow(
+        vid,
+        name,
+        applicable,
+        len(pairs),
+        scores["corr_3s"],
+        scores["corr_6s"],
+        scores["sign_3s"],
+        scores["sign_6s"],
+        float(true[:, 11].mean()),
+        float(pred[:, 11].mean()),
+        mean[(5, "factual")],
+        mean[(5, "counterfactual")],
+        mean[(10, "factual")],
+        mean[(10, "counterfactual")],
+        dict(missing),
+        float(np.mean(near)) if near else math.nan,
+    )
 
 
 def _f(x: float, digits: int = 2) -> str:
@@ -202,15 +232,19 @@ def _f(x: float, digits: int = 2) -> str:
 
 def faithfulness_markdown(rows: list[FaithfulnessRow]) -> str:
     """The table, one row per (variant, predictor), and each variant's samples without a simulated future."""
-    out = ["| variant | predictor | samples (simulated) | corr 3 s | corr 6 s | sign 3 s | sign 6 s | "
-           "true / predicted change 6 s (m/s) | minADE_5 factual -> cf | minADE_10 factual -> cf | "
-           f"p within {NEAR_M} m of the inserted agent |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    out = [
+        "| variant | predictor | samples (simulated) | corr 3 s | corr 6 s | sign 3 s | sign 6 s | "
+        "true / predicted change 6 s (m/s) | minADE_5 factual -> cf | minADE_10 factual -> cf | "
+        f"p within {NEAR_M} m of the inserted agent |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        out.append(f"| {r.variant} | {r.predictor} | {r.applicable} ({r.simulated}) | {_f(r.corr_3s)} | {_f(r.corr_6s)} | "
-                   f"{_f(r.sign_3s)} | {_f(r.sign_6s)} | {_f(r.true_change_6s)} / {_f(r.predicted_change_6s)} | "
-                   f"{_f(r.min_ade_5_factual)} -> {_f(r.min_ade_5_counterfactual)} | "
-                   f"{_f(r.min_ade_10_factual)} -> {_f(r.min_ade_10_counterfactual)} | {_f(r.near_inserted)} |")  # fmt: skip
+        out.append(
+            f"| {r.variant} | {r.predictor} | {r.applicable} ({r.simulated}) | {_f(r.corr_3s)} | {_f(r.corr_6s)} | "
+            f"{_f(r.sign_3s)} | {_f(r.sign_6s)} | {_f(r.true_change_6s)} / {_f(r.predicted_change_6s)} | "
+            f"{_f(r.min_ade_5_factual)} -> {_f(r.min_ade_5_counterfactual)} | "
+            f"{_f(r.min_ade_10_factual)} -> {_f(r.min_ade_10_counterfactual)} | {_f(r.near_inserted)} |"
+        )
     notes = {r.variant: r.no_ground_truth for r in rows if r.no_ground_truth}
     for vid, reasons in notes.items():
         out.append("")

@@ -18,21 +18,39 @@ def variant_figures(result: RunResult, out_dir: Path) -> dict[str, str]:
             continue
         factual = result.sample(v.token).factual
         noise = result.sample(v.token).noise.spread
-        title = (f"{result.name} [{v.label}]  mass moved {v.diff.mass_moved:.2f} (noise {noise.get('mass_moved', 0):.2f}), "
-                 f"speed at 6 s {factual.mean_speed[-1]:.1f} -> {v.summary.mean_speed[-1]:.1f} m/s\n" + "\n".join(v.provenance))  # fmt: skip
+        title = (
+            f"{result.name} [{v.label}]  mass moved {v.diff.mass_moved:.2f} (noise {noise.get('mass_moved', 0):.2f}), "
+            f"speed at 6 s {factual.mean_speed[-1]:.1f} -> {v.summary.mean_speed[-1]:.1f} m/s\n"
+            + "\n".join(v.provenance)
+        )
         name = f"{result.name}-{v.id}.png"
         truth = v.ground_truth.truth if v.ground_truth is not None else None
         simulated = truth.future if truth is not None and truth.source == "simulated" else None
-        render_counterfactual(out_dir / name, v.factual_scene, v.scene, factual.modes, factual.probabilities,
-                              v.summary.modes, v.summary.probabilities, v.edited_agents, title,
-                              simulated_future=simulated)  # fmt: skip
+        render_counterfactual(
+            out_dir / name,
+            v.factual_scene,
+            v.scene,
+            factual.modes,
+            factual.probabilities,
+            v.summary.modes,
+            v.summary.probabilities,
+            v.edited_agents,
+            title,
+            simulated_future=simulated,
+        )
         written[v.id] = name
         if v.explanation is not None:
             x = v.explanation
             name = f"{result.name}-{v.id}-explanation.png"
-            render_explanation_pair(out_dir / name, v.factual_scene, v.scene, x.factual, x.counterfactual,
-                                    factual.modes[x.factual.details["mode"]],
-                                    v.summary.modes[x.counterfactual.details["mode"]],
-                                    f"{result.name} [{v.label}]: {x.factual.method} explanations of the {x.factual.target} mode")  # fmt: skip
+            render_explanation_pair(
+                out_dir / name,
+                v.factual_scene,
+                v.scene,
+                x.factual,
+                x.counterfactual,
+                factual.modes[x.factual.details["mode"]],
+                v.summary.modes[x.counterfactual.details["mode"]],
+                f"{result.name} [{v.label}]: {x.factual.method} explanations of the {x.factual.target} mode",
+            )
             written[f"{v.id}.explanation"] = name
     return written

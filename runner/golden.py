@@ -73,8 +73,10 @@ def check_golden(directory: Path, report: dict, scenario_file: str = "FILE") -> 
     if not path.is_file():
         predictor = (report.get("predictor") or {}).get("name", DEFAULT_CHECKPOINT_NAME)
         option = "" if predictor == DEFAULT_CHECKPOINT_NAME else f" --predictor {predictor}"
-        return [f"no golden report {path}: write it with `xhgp cf run {scenario_file}{option} --golden {directory} "
-                "--update`"]  # fmt: skip
+        return [
+            f"no golden report {path}: write it with `xhgp cf run {scenario_file}{option} --golden {directory} "
+            "--update`"
+        ]
     try:
         expected = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as exc:

@@ -24,8 +24,13 @@ from xhgp.synth.resimulate import ResimQuery, Resimulator, SimulatedFuture, near
 from xhgp.synth.world_edits import InsertPerson, InsertVehicle, RemoveAgent, WorldEdit
 
 SIMULATED, RECORDED, NONE = "simulated", "recorded", "none"
-VTYPE_OF_CATEGORY = {"vehicle.car": "car", "vehicle.truck": "truck", "vehicle.bus.rigid": "bus",
-                     "vehicle.motorcycle": "moto", "vehicle.bicycle": "bike"}  # fmt: skip
+VTYPE_OF_CATEGORY = {
+    "vehicle.car": "car",
+    "vehicle.truck": "truck",
+    "vehicle.bus.rigid": "bus",
+    "vehicle.motorcycle": "moto",
+    "vehicle.bicycle": "bike",
+}
 END_LANE_RADIUS_M = 3.0  # a future's end lane: the nearest lane node pose within this distance
 
 
@@ -77,13 +82,17 @@ def plan(c: CompiledVariant, bundle: ResimBundle | None) -> GroundTruthPlan:
                 continue
             vtype = VTYPE_OF_CATEGORY.get(agent.category)
             if vtype is None:
-                return GroundTruthPlan(NONE, f"edits[{w.edit}]: inserting a {agent.category} is not re-simulated "
-                                       f"(SUMO inserts the town's vehicle types: {', '.join(VTYPE_OF_CATEGORY)})")  # fmt: skip
+                return GroundTruthPlan(
+                    NONE,
+                    f"edits[{w.edit}]: inserting a {agent.category} is not re-simulated "
+                    f"(SUMO inserts the town's vehicle types: {', '.join(VTYPE_OF_CATEGORY)})",
+                )
             edits.append(InsertVehicle(f"xhgp-{agent.instance_token}", vtype, xy, yaw, speed, w.stopped))
     perception = [w.op for w in c.world if w.kind == "perception"]
     note = f"; {', '.join(perception)} change only what the model sees" if perception else ""
-    return GroundTruthPlan(SIMULATED, "re-simulated with " + ", ".join(sorted({w.op for w in world})) + note,
-                           tuple(edits))  # fmt: skip
+    return GroundTruthPlan(
+        SIMULATED, "re-simulated with " + ", ".join(sorted({w.op for w in world})) + note, tuple(edits)
+    )
 
 
 def _global_pose(scene: Scene, position: np.ndarray, heading: float) -> tuple[tuple[float, float], float]:
@@ -130,8 +139,11 @@ def ground_truth(
 ) -> GroundTruth:
     """The GroundTruth of one variant from its plan and, when simulated, the simulation's answer."""
     recorded = base.focal.future
-    common = {"recorded_speed": mode_speeds(recorded[None])[0], "recorded_manoeuvre": manoeuvre(recorded),
-              "recorded_end_lane": end_lane(base, recorded[-1])}  # fmt: skip
+    common = {
+        "recorded_speed": mode_speeds(recorded[None])[0],
+        "recorded_manoeuvre": manoeuvre(recorded),
+        "recorded_end_lane": end_lane(base, recorded[-1]),
+    }
     if plan_.source == NONE:
         return GroundTruth(NONE, plan_.reason, **common)
     if plan_.source == RECORDED:
@@ -145,12 +157,23 @@ def ground_truth(
         if focal is None or not np.isfinite(focal.xy).all():
             return GroundTruth(NONE, "the focal agent left the simulation within the horizon", **common)
         future = base.to_local(focal.xy)
-    return GroundTruth(plan_.source, plan_.reason, future, mode_speeds(future[None])[0], manoeuvre=manoeuvre(future),
-                       end_lane=end_lane(base, future[-1]), **common)  # fmt: skip
+    return GroundTruth(
+        plan_.source,
+        plan_.reason,
+        future,
+        mode_speeds(future[None])[0],
+        manoeuvre=manoeuvre(future),
+        end_lane=end_lane(base, future[-1]),
+        **common,
+    )
 
 
-def ground_truths(compiled: list[CompiledVariant], bundles: dict[str, ResimBundle | None],
-                  resimulators: dict[str, Resimulator], progress: bool = False) -> list[GroundTruth]:  # fmt: skip
+def ground_truths(
+    compiled: list[CompiledVariant],
+    bundles: dict[str, ResimBundle | None],
+    resimulators: dict[str, Resimulator],
+    progress: bool = False,
+) -> list[GroundTruth]:
     """Every variant's ground truth; the simulated ones of one dataroot in one batch (one replay).
 
     bundles: {dataroot: its bundle or None}; resimulators: {dataroot: Resimulator}, filled as needed."""
@@ -163,8 +186,15 @@ def ground_truths(compiled: list[CompiledVariant], bundles: dict[str, ResimBundl
     for root, indices in by_root.items():
         if root not in resimulators:
             resimulators[root] = Resimulator(bundles[root])
-        queries = [ResimQuery(str(i), sample_step(compiled[i].dataset.nusc, compiled[i].base.sample_token),
-                              plans[i].edits, near_of(compiled[i].base)) for i in indices]  # fmt: skip
+        queries = [
+            ResimQuery(
+                str(i),
+                sample_step(compiled[i].dataset.nusc, compiled[i].base.sample_token),
+                plans[i].edits,
+                near_of(compiled[i].base),
+            )
+            for i in indices
+        ]
         note = resimulators[root].release_note
         for i, answer in zip(indices, resimulators[root].run(queries, progress=progress), strict=True):
             answers[i] = answer

@@ -133,8 +133,14 @@ def focal_attention(prediction: Prediction, focal_id: str) -> list[dict]:
             if relation not in types:
                 continue
             for source, weight in edges.into(focal_id).items():
-                incoming.append({"relation": relation, "source": source, "weight": weight,
-                                 "importance": weight * types[relation]})  # fmt: skip
+                incoming.append(
+                    {
+                        "relation": relation,
+                        "source": source,
+                        "weight": weight,
+                        "importance": weight * types[relation],
+                    }
+                )
         incoming.sort(key=lambda e: (-e["importance"], e["source"]))
         layers.append({"type": types, "incoming": incoming})
     return layers

@@ -51,15 +51,25 @@ def _values(rows: list[ResultRow], metric: str) -> dict[tuple[str, str], float]:
     return out
 
 
-def _interval(data: tuple[np.ndarray, ...], statistic, confidence: float, resamples: int, seed: int) -> Interval:
+def _interval(
+    data: tuple[np.ndarray, ...], statistic, confidence: float, resamples: int, seed: int
+) -> Interval:
     point = float(statistic(*data, axis=-1))
     if len(data[0]) < 2 or not math.isfinite(point):
         return Interval(point, NAN, NAN)
     for method in ("BCa", "percentile"):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # BCa on a degenerate distribution: fall back below
-            result = stats.bootstrap(data, statistic, paired=True, vectorized=True, confidence_level=confidence,
-                                     n_resamples=resamples, method=method, random_state=np.random.default_rng(seed))  # fmt: skip
+            result = stats.bootstrap(
+                data,
+                statistic,
+                paired=True,
+                vectorized=True,
+                confidence_level=confidence,
+                n_resamples=resamples,
+                method=method,
+                random_state=np.random.default_rng(seed),
+            )
         low, high = result.confidence_interval
         if math.isfinite(low) and math.isfinite(high):
             return Interval(point, float(low), float(high))
@@ -77,8 +87,14 @@ def _relative_difference(fa, ca, fb, cb, axis=-1):
     return b - a
 
 
-def compare_predictors(rows: dict[str, list[ResultRow]], variants: list[str], metrics: tuple[str, ...],
-                       resamples: int = 2000, confidence: float = 0.95, seed: int = 0) -> list[PredictorDifference]:  # fmt: skip
+def compare_predictors(
+    rows: dict[str, list[ResultRow]],
+    variants: list[str],
+    metrics: tuple[str, ...],
+    resamples: int = 2000,
+    confidence: float = 0.95,
+    seed: int = 0,
+) -> list[PredictorDifference]:
     """Every other predictor against the first of `rows` ({predictor name: its study rows}), per variant and
     metric."""
     names = list(rows)
@@ -90,7 +106,9 @@ def compare_predictors(rows: dict[str, list[ResultRow]], variants: list[str], me
             for metric in metrics:
                 a, b = values[baseline][metric], values[other][metric]
                 samples = sorted(
-                    s for (s, v) in a if v == variant and (s, FACTUAL) in a and (s, variant) in b and (s, FACTUAL) in b
+                    s
+                    for (s, v) in a
+                    if v == variant and (s, FACTUAL) in a and (s, variant) in b and (s, FACTUAL) in b
                 )
                 fa, ca, fb, cb = (
                     np.array([table[(s, key)] for s in samples], dtype=np.float64)
@@ -98,22 +116,41 @@ def compare_predictors(rows: dict[str, list[ResultRow]], variants: list[str], me
                 )
                 if not samples:
                     empty = Interval(NAN, NAN, NAN)
-                    out.append(PredictorDifference(variant, metric, baseline, other, 0, NAN, NAN, empty, NAN, NAN, empty))
+                    out.append(
+                        PredictorDifference(
+                            variant, metric, baseline, other, 0, NAN, NAN, empty, NAN, NAN, empty
+                        )
+                    )
                     continue
                 data = (fa, ca, fb, cb)
                 change = _interval(data, _mean_difference, confidence, resamples, seed)
                 relative = _interval(data, _relative_difference, confidence, resamples, seed)
                 with np.errstate(divide="ignore", invalid="ignore"):
                     rel_a, rel_b = ca.mean() / fa.mean() - 1.0, cb.mean() / fb.mean() - 1.0
-                out.append(PredictorDifference(variant, metric, baseline, other, len(samples), float((ca - fa).mean()),
-                                               float((cb - fb).mean()), change, float(rel_a), float(rel_b), relative))  # fmt: skip
+                out.append(
+                    PredictorDifference(
+                        variant,
+                        metric,
+                        baseline,
+                        other,
+                        len(samples),
+                        float((ca - fa).mean()),
+                        float((cb - fb).mean()),
+                        change,
+                        float(rel_a),
+                        float(rel_b),
+                        relative,
+                    )
+                )
     return out
 
 
 def _i(x: Interval, scale: float = 1.0, digits: int = 3, unit: str = "") -> str:
     if not math.isfinite(x.value):
         return "-"
-    bounds = "" if not math.isfinite(x.low) else f" [{x.low * scale:+.{digits}f}, {x.high * scale:+.{digits}f}]"
+    bounds = (
+        "" if not math.isfinite(x.low) else f" [{x.low * scale:+.{digits}f}, {x.high * scale:+.{digits}f}]"
+    )
     return f"{x.value * scale:+.{digits}f}{unit}{bounds}"
 
 
@@ -124,12 +161,17 @@ def comparison_markdown(differences: list[PredictorDifference], labels: dict[str
     for other in dict.fromkeys(d.other for d in differences):
         mine = [d for d in differences if d.other == other]
         a = mine[0].baseline
-        out += [f"### {other} - {a} (paired over the same samples, 95 % bootstrap intervals, BCa)", "",
-                f"| variant | metric | samples | change {a} | change {other} | B - A | relative {a} | relative {other} | B - A (points) |",
-                "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+        out += [
+            f"### {other} - {a} (paired over the same samples, 95 % bootstrap intervals, BCa)",
+            "",
+            f"| variant | metric | samples | change {a} | change {other} | B - A | relative {a} | relative {other} | B - A (points) |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
         for d in mine:
-            out.append(f"| {labels.get(d.variant, d.variant)} | {d.metric} | {d.samples} | {d.change_baseline:+.3f} | "
-                       f"{d.change_other:+.3f} | {_i(d.change_difference)} | {d.relative_baseline * 100:+.1f} % | "
-                       f"{d.relative_other * 100:+.1f} % | {_i(d.relative_difference, 100, 1)} |")  # fmt: skip
+            out.append(
+                f"| {labels.get(d.variant, d.variant)} | {d.metric} | {d.samples} | {d.change_baseline:+.3f} | "
+                f"{d.change_other:+.3f} | {_i(d.change_difference)} | {d.relative_baseline * 100:+.1f} % | "
+                f"{d.relative_other * 100:+.1f} % | {_i(d.relative_difference, 100, 1)} |"
+            )
         out.append("")
     return "\n".join(out)

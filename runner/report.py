@@ -60,10 +60,17 @@ def summary_json(s: PredictionSummary) -> dict:
         "lane_visits": {k: _r(v) for k, v in t.lane_visits.items()},
         "node_visits": {k: _r(v) for k, v in t.node_visits.items()},
         "start_policy": {k: {o: _r(p) for o, p in v.items()} for k, v in s.start_policy.items()},
-        "attention": [{"type": {k: _r(v) for k, v in layer["type"].items()},
-                       "incoming": [{**e, "weight": _r(e["weight"]), "importance": _r(e["importance"])}
-                                    for e in layer["incoming"][:TOP_EDGES]]} for layer in s.attention],
-    }  # fmt: skip
+        "attention": [
+            {
+                "type": {k: _r(v) for k, v in layer["type"].items()},
+                "incoming": [
+                    {**e, "weight": _r(e["weight"]), "importance": _r(e["importance"])}
+                    for e in layer["incoming"][:TOP_EDGES]
+                ],
+            }
+            for layer in s.attention
+        ],
+    }
 
 
 def _through(distances: np.ndarray, probabilities: np.ndarray) -> float:
@@ -73,9 +80,18 @@ def _through(distances: np.ndarray, probabilities: np.ndarray) -> float:
 def diff_json(d: Diff, factual: PredictionSummary, counterfactual: PredictionSummary) -> dict:
     return {
         "identical": d.identical,
-        "modes": [{"factual": p.factual, "counterfactual": p.counterfactual, "ade": _r(p.ade), "fde": _r(p.fde),
-                   "p_factual": _r(p.p_factual), "p_counterfactual": _r(p.p_counterfactual), "dp": _r(p.dp)}
-                  for p in d.pairs],
+        "modes": [
+            {
+                "factual": p.factual,
+                "counterfactual": p.counterfactual,
+                "ade": _r(p.ade),
+                "fde": _r(p.fde),
+                "p_factual": _r(p.p_factual),
+                "p_counterfactual": _r(p.p_counterfactual),
+                "dp": _r(p.dp),
+            }
+            for p in d.pairs
+        ],
         "mass_moved": _r(d.mass_moved),
         "mean_speed_change": _arr(d.mean_speed_change),
         "slower_modes": [int(v) for v in d.slower_modes],
@@ -83,33 +99,59 @@ def diff_json(d: Diff, factual: PredictionSummary, counterfactual: PredictionSum
         "accuracy_change": {k: _r(v) for k, v in d.accuracy_change.items()},
         "route_change": _r(d.route_tv),
         "end_lane_change": _r(d.end_lane_tv),
-        "lane_changes": [{"lane": t, "factual": _r(f), "counterfactual": _r(c)} for t, f, c in d.lane_changes],
-        "clearance": [{"agent": c.agent, "edit": c.edit, "factual": _arr(c.factual, 3),
-                       "counterfactual": _arr(c.counterfactual, 3),
-                       "factual_min": _r(c.factual.min()), "counterfactual_min": _r(c.counterfactual.min()),
-                       "through_factual": _r(_through(c.factual, factual.probabilities)),
-                       "through_counterfactual": _r(_through(c.counterfactual, counterfactual.probabilities))}
-                      for c in d.clearance],
-        "attention": [{"type": {k: [_r(v), _r(lc["type"].get(k, 0.0))] for k, v in lf["type"].items()}}
-                      for lf, lc in zip(factual.attention, counterfactual.attention, strict=True)],
-    }  # fmt: skip
+        "lane_changes": [
+            {"lane": t, "factual": _r(f), "counterfactual": _r(c)} for t, f, c in d.lane_changes
+        ],
+        "clearance": [
+            {
+                "agent": c.agent,
+                "edit": c.edit,
+                "factual": _arr(c.factual, 3),
+                "counterfactual": _arr(c.counterfactual, 3),
+                "factual_min": _r(c.factual.min()),
+                "counterfactual_min": _r(c.counterfactual.min()),
+                "through_factual": _r(_through(c.factual, factual.probabilities)),
+                "through_counterfactual": _r(_through(c.counterfactual, counterfactual.probabilities)),
+            }
+            for c in d.clearance
+        ],
+        "attention": [
+            {"type": {k: [_r(v), _r(lc["type"].get(k, 0.0))] for k, v in lf["type"].items()}}
+            for lf, lc in zip(factual.attention, counterfactual.attention, strict=True)
+        ],
+    }
 
 
 def expectation_json(e: ExpectationResult) -> dict:
     file, _, line = e.where.rpartition(":")
-    out = {"name": e.name, "where": f"{Path(file).name}:{line}", "status": e.status, "description": e.description,
-           "measured": None if e.measured is None else _r(e.measured), "threshold": e.threshold,
-           "noise": None if e.noise is None else _r(e.noise), "message": e.message}  # fmt: skip
+    out = {
+        "name": e.name,
+        "where": f"{Path(file).name}:{line}",
+        "status": e.status,
+        "description": e.description,
+        "measured": None if e.measured is None else _r(e.measured),
+        "threshold": e.threshold,
+        "noise": None if e.noise is None else _r(e.noise),
+        "message": e.message,
+    }
     if e.parts:
         out["parts"] = [expectation_json(p) for p in e.parts]
     return out
 
 
 def variant_json(v: VariantResult, result: RunResult) -> dict:
-    out = {"id": v.id, "label": v.label, "params": v.params, "token": v.token, "status": v.status,
-           "error": v.error, "provenance": list(v.provenance), "warnings": list(v.warnings),
-           "edited_agents": dict(v.edited_agents),
-           "expectations": [expectation_json(e) for e in v.expectations]}  # fmt: skip
+    out = {
+        "id": v.id,
+        "label": v.label,
+        "params": v.params,
+        "token": v.token,
+        "status": v.status,
+        "error": v.error,
+        "provenance": list(v.provenance),
+        "warnings": list(v.warnings),
+        "edited_agents": dict(v.edited_agents),
+        "expectations": [expectation_json(e) for e in v.expectations],
+    }
     if v.summary is not None and v.diff is not None:
         factual = result.sample(v.token).factual
         out["counterfactual"] = summary_json(v.summary)
@@ -124,20 +166,36 @@ def variant_json(v: VariantResult, result: RunResult) -> dict:
 def ground_truth_json(v: VariantResult, result: RunResult) -> dict:
     """The true counterfactual future and the predicted change next to the true one."""
     g, t = v.ground_truth, v.ground_truth.truth
-    out = {"source": t.source, "reason": t.reason, "recorded_speed": _arr(t.recorded_speed),
-           "recorded_manoeuvre": t.recorded_manoeuvre, "recorded_end_lane": t.recorded_end_lane,
-           "future": None, "speed": None, "manoeuvre": None, "end_lane": None, "true_speed_change": None,
-           "factual_accuracy": {k: _r(x) for k, x in g.factual_accuracy.items()},
-           "counterfactual_accuracy": {k: _r(x) for k, x in g.counterfactual_accuracy.items()},
-           "end_lane_probability": None}  # fmt: skip
+    out = {
+        "source": t.source,
+        "reason": t.reason,
+        "recorded_speed": _arr(t.recorded_speed),
+        "recorded_manoeuvre": t.recorded_manoeuvre,
+        "recorded_end_lane": t.recorded_end_lane,
+        "future": None,
+        "speed": None,
+        "manoeuvre": None,
+        "end_lane": None,
+        "true_speed_change": None,
+        "factual_accuracy": {k: _r(x) for k, x in g.factual_accuracy.items()},
+        "counterfactual_accuracy": {k: _r(x) for k, x in g.counterfactual_accuracy.items()},
+        "end_lane_probability": None,
+    }
     if t.future is None:
         return out
     f = result.sample(v.token).factual
-    out.update(future=_arr(t.future), speed=_arr(t.speed), manoeuvre=t.manoeuvre, end_lane=t.end_lane,
-               true_speed_change=_arr(t.speed - t.recorded_speed))  # fmt: skip
+    out.update(
+        future=_arr(t.future),
+        speed=_arr(t.speed),
+        manoeuvre=t.manoeuvre,
+        end_lane=t.end_lane,
+        true_speed_change=_arr(t.speed - t.recorded_speed),
+    )
     if v.summary is not None and t.end_lane is not None:
-        out["end_lane_probability"] = {"factual": _r(f.traversals.end_lanes.get(t.end_lane, 0.0)),
-                                       "counterfactual": _r(v.summary.traversals.end_lanes.get(t.end_lane, 0.0))}  # fmt: skip
+        out["end_lane_probability"] = {
+            "factual": _r(f.traversals.end_lanes.get(t.end_lane, 0.0)),
+            "counterfactual": _r(v.summary.traversals.end_lanes.get(t.end_lane, 0.0)),
+        }
     return out
 
 
@@ -149,12 +207,16 @@ def ground_truth_line(v: VariantResult, result: RunResult) -> str:
     if t.source == "recorded":
         return f"true future: the recorded one ({t.reason})"
     f, s, g = result.sample(v.token).factual, v.summary, v.ground_truth
-    ade = ", ".join(f"{k} {g.factual_accuracy[k]:.2f}->{g.counterfactual_accuracy[k]:.2f}"
-                    for k in ("minADE_5", "minADE_10", "minFDE_1"))  # fmt: skip
-    return (f"simulated future ({t.reason}): speed at 6 s {t.recorded_speed[-1]:.2f} -> {t.speed[-1]:.2f} m/s "
-            f"(predicted {f.mean_speed[-1]:.2f} -> {s.mean_speed[-1]:.2f}); manoeuvre {t.recorded_manoeuvre} -> "
-            f"{t.manoeuvre} (predicted stop {f.manoeuvres['stop']:.2f} -> {s.manoeuvres['stop']:.2f}); "
-            f"vs simulated future: {ade}")  # fmt: skip
+    ade = ", ".join(
+        f"{k} {g.factual_accuracy[k]:.2f}->{g.counterfactual_accuracy[k]:.2f}"
+        for k in ("minADE_5", "minADE_10", "minFDE_1")
+    )
+    return (
+        f"simulated future ({t.reason}): speed at 6 s {t.recorded_speed[-1]:.2f} -> {t.speed[-1]:.2f} m/s "
+        f"(predicted {f.mean_speed[-1]:.2f} -> {s.mean_speed[-1]:.2f}); manoeuvre {t.recorded_manoeuvre} -> "
+        f"{t.manoeuvre} (predicted stop {f.manoeuvres['stop']:.2f} -> {s.manoeuvres['stop']:.2f}); "
+        f"vs simulated future: {ade}"
+    )
 
 
 def _noise_json(spread: dict) -> dict:
@@ -192,11 +254,17 @@ def report_json(result: RunResult) -> dict:
         "outcome": "passed" if result.passed else "failed",
         "expectation_counts": expectation_counts(result),
         "notes": list(NOTES),
-        "samples": [{"token": s.token, "map": s.map_name, "factual": summary_json(s.factual),
-                     "noise_floor": {"seeds": list(s.noise.seeds), **_noise_json(s.noise.spread)}}
-                    for s in result.samples],
+        "samples": [
+            {
+                "token": s.token,
+                "map": s.map_name,
+                "factual": summary_json(s.factual),
+                "noise_floor": {"seeds": list(s.noise.seeds), **_noise_json(s.noise.spread)},
+            }
+            for s in result.samples
+        ],
         "variants": [variant_json(v, result) for v in result.variants],
-    }  # fmt: skip
+    }
 
 
 def _predictor_json(result: RunResult) -> dict:
@@ -207,9 +275,14 @@ def _predictor_json(result: RunResult) -> dict:
 def _is_flat(value) -> bool:
     """A list of numbers (or of lists of numbers): written on one line."""
     return isinstance(value, list) and all(
-        isinstance(v, (int, float, type(None))) or (isinstance(v, list) and _is_flat(v) and not any(isinstance(w, list) and any(isinstance(x, list) for x in w) for w in v))
+        isinstance(v, (int, float, type(None)))
+        or (
+            isinstance(v, list)
+            and _is_flat(v)
+            and not any(isinstance(w, list) and any(isinstance(x, list) for x in w) for w in v)
+        )
         for v in value
-    )  # fmt: skip
+    )
 
 
 def _dump(value, indent: int) -> str:
@@ -261,10 +334,14 @@ def variant_lines(v: VariantResult, result: RunResult) -> list[str]:
     lines = []
     if d.identical:
         lines.append("identical to the factual prediction (every number equal)")
-    lines.append(f"mean speed at 3 s / 6 s: {f.mean_speed[5]:.2f} -> {s.mean_speed[5]:.2f} / {f.mean_speed[11]:.2f} -> "
-                 f"{s.mean_speed[11]:.2f} m/s (noise +-{n_speed[5]:.2f} / +-{n_speed[11]:.2f})")  # fmt: skip
-    lines.append(f"probability mass moved {d.mass_moved:.3f} (noise {noise.get('mass_moved', 0):.3f}); route change "
-                 f"(TV) {d.route_tv:.3f} (noise {noise.get('route_tv', 0):.3f})")  # fmt: skip
+    lines.append(
+        f"mean speed at 3 s / 6 s: {f.mean_speed[5]:.2f} -> {s.mean_speed[5]:.2f} / {f.mean_speed[11]:.2f} -> "
+        f"{s.mean_speed[11]:.2f} m/s (noise +-{n_speed[5]:.2f} / +-{n_speed[11]:.2f})"
+    )
+    lines.append(
+        f"probability mass moved {d.mass_moved:.3f} (noise {noise.get('mass_moved', 0):.3f}); route change "
+        f"(TV) {d.route_tv:.3f} (noise {noise.get('route_tv', 0):.3f})"
+    )
     man = ", ".join(f"{m} {f.manoeuvres[m]:.2f}->{s.manoeuvres[m]:.2f}" for m in f.manoeuvres)
     lines.append(f"manoeuvres: {man}")
     acc = ", ".join(
@@ -272,9 +349,11 @@ def variant_lines(v: VariantResult, result: RunResult) -> list[str]:
     )
     lines.append(f"accuracy vs recorded future: {acc}")
     for c in d.clearance:
-        lines.append(f"clearance to {c.edit} {c.agent[:16]}: closest mode {c.factual.min():.2f} -> {c.counterfactual.min():.2f} m; "
-                     f"probability through it {_through(c.factual, f.probabilities):.2f} -> "
-                     f"{_through(c.counterfactual, s.probabilities):.2f}")  # fmt: skip
+        lines.append(
+            f"clearance to {c.edit} {c.agent[:16]}: closest mode {c.factual.min():.2f} -> {c.counterfactual.min():.2f} m; "
+            f"probability through it {_through(c.factual, f.probabilities):.2f} -> "
+            f"{_through(c.counterfactual, s.probabilities):.2f}"
+        )
     if v.ground_truth is not None:
         lines.append(ground_truth_line(v, result))
     if v.explanation is not None:
@@ -292,8 +371,14 @@ def explanation_line(x) -> str:
 
 
 def expectation_line(e: ExpectationResult) -> str:
-    mark = {"passed": "PASS", "failed": "FAIL", "known failure": "XFAIL", "unexpectedly passed": "XPASS",
-            "error": "ERROR", "not available": "N/A"}[e.status]  # fmt: skip
+    mark = {
+        "passed": "PASS",
+        "failed": "FAIL",
+        "known failure": "XFAIL",
+        "unexpectedly passed": "XPASS",
+        "error": "ERROR",
+        "not available": "N/A",
+    }[e.status]
     measured = "" if e.measured is None else f" measured {e.measured:.4g}"
     noise = "" if e.noise is None else f" (noise {e.noise:.3g})"
     extra = f" - {e.message}" if e.message else ""
@@ -305,8 +390,10 @@ def predictor_label(result: RunResult) -> str:
 
 
 def text_summary(result: RunResult) -> str:
-    out = [f"{result.file}: {result.name} - {len(result.variants)} variant(s), predictor {predictor_label(result)}, "
-           f"seed {result.model_seed}, {'passed' if result.passed else 'FAILED'}"]  # fmt: skip
+    out = [
+        f"{result.file}: {result.name} - {len(result.variants)} variant(s), predictor {predictor_label(result)}, "
+        f"seed {result.model_seed}, {'passed' if result.passed else 'FAILED'}"
+    ]
     out += [f"  {n}" for n in result.not_available]
     for v in result.variants:
         edited = ", ".join(f"{k[:16]} ({e})" for k, e in v.edited_agents.items())
@@ -314,8 +401,11 @@ def text_summary(result: RunResult) -> str:
         out += [f"    {line}" for line in variant_lines(v, result)]
         out += [f"    {expectation_line(e)}" for e in v.expectations]
     counts = expectation_counts(result)
-    out.append("  expectations: " + ", ".join(f"{n} {s}" for s, n in counts.items() if n) if any(counts.values())
-               else "  expectations: none")  # fmt: skip
+    out.append(
+        "  expectations: " + ", ".join(f"{n} {s}" for s, n in counts.items() if n)
+        if any(counts.values())
+        else "  expectations: none"
+    )
     return "\n".join(out) + "\n"
 
 
@@ -323,22 +413,38 @@ def _predictor_line(result: RunResult) -> str:
     if result.checkpoint:
         return f"- checkpoint: `{Path(result.checkpoint).name}` ({result.checkpoint_digest})"
     p = result.predictor
-    return f"- predictor: `{p.name}` ({p.kind}: {p.identity}; gives {', '.join(p.capabilities) or 'modes only'})"
+    return (
+        f"- predictor: `{p.name}` ({p.kind}: {p.identity}; gives {', '.join(p.capabilities) or 'modes only'})"
+    )
 
 
 def markdown_summary(result: RunResult, figures: dict[str, str] | None = None) -> str:
     figures = figures or {}
-    out = [f"# {result.name}", "", result.description or "", "",
-           f"- file: `{result.file}`", _predictor_line(result),
-           f"- model seed {result.model_seed}, {result.samples_per_prediction} sampled trajectories per prediction",
-           f"- outcome: **{'passed' if result.passed else 'failed'}**", ""]  # fmt: skip
+    out = [
+        f"# {result.name}",
+        "",
+        result.description or "",
+        "",
+        f"- file: `{result.file}`",
+        _predictor_line(result),
+        f"- model seed {result.model_seed}, {result.samples_per_prediction} sampled trajectories per prediction",
+        f"- outcome: **{'passed' if result.passed else 'failed'}**",
+        "",
+    ]
     for s in result.samples:
         f = s.factual
-        out += [f"## Factual sample `{s.token}` ({s.map_name})", "",
-                "| step (s) | " + " | ".join(f"{t:g}" for t in future_times()) + " |",
-                "|---|" + "---|" * FUTURE_FRAMES, f"| mean speed (m/s) | {_speed_row(f.mean_speed)} |",
-                f"| noise floor (m/s) | {_speed_row(s.noise.spread.get('mean_speed_change', np.zeros(FUTURE_FRAMES)))} |", "",
-                "Accuracy against the recorded future: " + ", ".join(f"{k} {v:.3f}" for k, v in f.accuracy.items()), ""]  # fmt: skip
+        out += [
+            f"## Factual sample `{s.token}` ({s.map_name})",
+            "",
+            "| step (s) | " + " | ".join(f"{t:g}" for t in future_times()) + " |",
+            "|---|" + "---|" * FUTURE_FRAMES,
+            f"| mean speed (m/s) | {_speed_row(f.mean_speed)} |",
+            f"| noise floor (m/s) | {_speed_row(s.noise.spread.get('mean_speed_change', np.zeros(FUTURE_FRAMES)))} |",
+            "",
+            "Accuracy against the recorded future: "
+            + ", ".join(f"{k} {v:.3f}" for k, v in f.accuracy.items()),
+            "",
+        ]
     for v in result.variants:
         out += [f"## Variant {v.label} (`{v.id}`)", ""]
         out += [f"- {p}" for p in v.provenance]

@@ -72,12 +72,15 @@ class Runner:
         check_distinct_names(self.predictors)
 
     @classmethod
-    def from_checkpoint(cls, checkpoint: Path | None = None, samples: int | None = None, batch_size: int = 32,
-                        **kwargs) -> Runner:  # fmt: skip
+    def from_checkpoint(
+        cls, checkpoint: Path | None = None, samples: int | None = None, batch_size: int = 32, **kwargs
+    ) -> Runner:
         return cls((checkpoint_predictor(checkpoint, samples, batch_size),), **kwargs)
 
     @classmethod
-    def from_specs(cls, specs: list[str], samples: int | None = None, batch_size: int = 32, **kwargs) -> Runner:
+    def from_specs(
+        cls, specs: list[str], samples: int | None = None, batch_size: int = 32, **kwargs
+    ) -> Runner:
         """Predictors by `--predictor` SPEC (xhgp.inference.predictor_spec); no spec: the shipped checkpoint."""
         predictors = [load_predictor(s, samples, batch_size) for s in specs] or [
             checkpoint_predictor(None, samples, batch_size)
@@ -138,8 +141,16 @@ class Runner:
         truths = dict(zip((c.variant.id for c in ready), self._ground_truths(ready), strict=True))
         return tuple(self._run_with(p, path, data, compiled, ready, truths, model_seed) for p in predictors)
 
-    def _run_with(self, predictor: Predictor, path: Path, data: dict, compiled: list, ready: list[CompiledVariant],
-                  truths: dict, model_seed: int) -> RunResult:  # fmt: skip
+    def _run_with(
+        self,
+        predictor: Predictor,
+        path: Path,
+        data: dict,
+        compiled: list,
+        ready: list[CompiledVariant],
+        truths: dict,
+        model_seed: int,
+    ) -> RunResult:
         bases = {c.base.token: c for c in ready}  # one factual per distinct sample, first variant's view
         noise_seeds = tuple(model_seed + 1 + i for i in range(self.noise_seeds))
         graphs = {t: build_heterograph(c.base) for t, c in bases.items()}
@@ -150,8 +161,10 @@ class Runner:
         ]
         inputs += [InferenceInput(c.scene, c.graph, stream=c.base.token) for c in ready]
         predictions, failures = self._predict(predictor, inputs, model_seed, ready, len(inputs) - len(ready))
-        by_seed = [dict(zip(bases, predictions[k * len(bases) : (k + 1) * len(bases)], strict=True))
-                   for k in range(1 + len(noise_seeds))]  # fmt: skip
+        by_seed = [
+            dict(zip(bases, predictions[k * len(bases) : (k + 1) * len(bases)], strict=True))
+            for k in range(1 + len(noise_seeds))
+        ]
         samples, sides = [], {}
         for token, c in bases.items():
             sample, sides[token] = self._factual(
@@ -164,8 +177,17 @@ class Runner:
             if isinstance(c, VariantResult):
                 results.append(c)
             else:
-                results.append(self._variant(c, next(cf), by_seed[0][c.base.token], sides[c.base.token], failures,
-                                             truths[c.variant.id], info))  # fmt: skip
+                results.append(
+                    self._variant(
+                        c,
+                        next(cf),
+                        by_seed[0][c.base.token],
+                        sides[c.base.token],
+                        failures,
+                        truths[c.variant.id],
+                        info,
+                    )
+                )
         unavailable = ()
         if self.explain:
             if Capability.EXPLANATIONS in predictor.capabilities:
@@ -175,12 +197,27 @@ class Runner:
         inner = _unwrapped(predictor)
         checkpoint = str(inner.checkpoint) if isinstance(inner, XHGPPredictor) else ""
         per_prediction = getattr(predictor, "samples_per_prediction", None) or 1
-        return RunResult(str(path), str(data.get("name", path.stem)), str(data.get("description", "")), model_seed,
-                         per_prediction, checkpoint, info.identity if checkpoint else "",
-                         tuple(samples), tuple(results), info, unavailable)  # fmt: skip
+        return RunResult(
+            str(path),
+            str(data.get("name", path.stem)),
+            str(data.get("description", "")),
+            model_seed,
+            per_prediction,
+            checkpoint,
+            info.identity if checkpoint else "",
+            tuple(samples),
+            tuple(results),
+            info,
+            unavailable,
+        )
 
-    def _factual(self, c: CompiledVariant, prediction: Prediction, noise_predictions: list[Prediction],
-                 noise_seeds: tuple[int, ...]) -> tuple[SampleResult, tuple]:  # fmt: skip
+    def _factual(
+        self,
+        c: CompiledVariant,
+        prediction: Prediction,
+        noise_predictions: list[Prediction],
+        noise_seeds: tuple[int, ...],
+    ) -> tuple[SampleResult, tuple]:
         """A factual sample's summary and noise floor, and what its variants' expectations read of it."""
         scorer = self.scorer(c.dataset)
         summary = summarize(c.base, prediction, scorer.score(c.base, prediction))
@@ -210,8 +247,9 @@ class Runner:
             r.close()
         self._resimulators.clear()
 
-    def _truth_result(self, c: CompiledVariant, truth: GroundTruth | None, factual: Prediction,
-                      prediction: Prediction) -> GroundTruthResult | None:  # fmt: skip
+    def _truth_result(
+        self, c: CompiledVariant, truth: GroundTruth | None, factual: Prediction, prediction: Prediction
+    ) -> GroundTruthResult | None:
         if truth is None:
             return None
         if truth.source == NONE or truth.future is None:
@@ -222,10 +260,25 @@ class Runner:
         cf = scorer.score(c.base, prediction, truth.future)
         return GroundTruthResult(truth, {k: f[k] for k in keep}, {k: cf[k] for k in keep})
 
-    def _variant(self, c: CompiledVariant, prediction: Prediction | None, factual: Prediction, side: tuple,
-                 failures: dict[str, str], truth: GroundTruth | None, predictor: PredictorInfo) -> VariantResult:  # fmt: skip
-        meta = (c.variant.id, c.variant.label, c.variant.params, c.base.token, c.provenance,
-                tuple(str(w) for w in c.warnings), c.edited_agents)  # fmt: skip
+    def _variant(
+        self,
+        c: CompiledVariant,
+        prediction: Prediction | None,
+        factual: Prediction,
+        side: tuple,
+        failures: dict[str, str],
+        truth: GroundTruth | None,
+        predictor: PredictorInfo,
+    ) -> VariantResult:
+        meta = (
+            c.variant.id,
+            c.variant.label,
+            c.variant.params,
+            c.base.token,
+            c.provenance,
+            tuple(str(w) for w in c.warnings),
+            c.edited_agents,
+        )
         if prediction is None:
             return VariantResult(*meta, "failed", failures[c.variant.id])
         f_side, noise = side
@@ -233,15 +286,25 @@ class Runner:
         clear = agent_clearances(c.edited_agents, c.scene, f_side.summary, summary)
         d = diff(f_side.summary, summary, identical(factual, prediction), clear)
         truth_result = self._truth_result(c, truth, factual, prediction)
-        ev = Evaluation(c.variant.source, c.variant.id, f_side, Side(summary, c.scene), d, noise, truth_result,
-                        predictor.name, frozenset(predictor.capabilities))  # fmt: skip
+        ev = Evaluation(
+            c.variant.source,
+            c.variant.id,
+            f_side,
+            Side(summary, c.scene),
+            d,
+            noise,
+            truth_result,
+            predictor.name,
+            frozenset(predictor.capabilities),
+        )
         checks = tuple(evaluate(e, ev) for e in c.expectations)
         return VariantResult(
             *meta, "ok", None, summary, d, checks, c.base, c.scene, ground_truth=truth_result
         )
 
-    def _explain(self, predictor: XHGPPredictor, compiled, results: list[VariantResult], graphs: dict,
-                 seed: int) -> list[VariantResult]:  # fmt: skip
+    def _explain(
+        self, predictor: XHGPPredictor, compiled, results: list[VariantResult], graphs: dict, seed: int
+    ) -> list[VariantResult]:
         """The results with the factual and counterfactual explanations of every predicted variant."""
         factual: dict[str, Explanation] = {}
         out = []
@@ -255,7 +318,9 @@ class Runner:
                     frozen = FrozenSample.of(predictor.model, c.base, graphs[token], seed, predictor.samples)
                     factual[token] = explain_frozen(frozen, self.explain, self.explain_target, seed)
                 graph = c.graph if c.graph is not None else build_heterograph(c.scene)
-                frozen = FrozenSample.of(predictor.model, c.scene, graph, seed, predictor.samples, stream=token)
+                frozen = FrozenSample.of(
+                    predictor.model, c.scene, graph, seed, predictor.samples, stream=token
+                )
                 counterfactual = explain_frozen(frozen, self.explain, self.explain_target, seed)
             except ValueError as exc:  # a target the prediction does not have (e.g. mode:K of an empty mode)
                 raise UserError(f"--explain-target {self.explain_target}: {exc}") from None
@@ -287,8 +352,9 @@ def _unwrapped(predictor: Predictor) -> Predictor:
     return getattr(predictor, "inner", predictor)
 
 
-def run_file(path: str | Path, checkpoint: Path | None = None, predictors: list | None = None,
-             **kwargs) -> RunResult | tuple[RunResult, ...]:  # fmt: skip
+def run_file(
+    path: str | Path, checkpoint: Path | None = None, predictors: list | None = None, **kwargs
+) -> RunResult | tuple[RunResult, ...]:
     """Run one scenario file (the Python API, e.g. in a notebook). With `predictors` - SPECs
     (`"xhgp-town"`, `"physics:oracle"`, `"module:callable"`) or `Predictor` objects - one `RunResult` per
     predictor; else one `RunResult` with `checkpoint` (the shipped one by default). See `Runner` for the

@@ -67,8 +67,10 @@ def select_samples(spec: StudySpec, provider: SceneProvider) -> list[str]:
     if s.tokens:
         unknown = sorted(set(s.tokens) - set(tokens))
         if unknown:
-            raise UserError(f"{spec.file}: samples.tokens has {len(unknown)} token(s) not in split {s.split}, "
-                            f"e.g. {unknown[0]}")  # fmt: skip
+            raise UserError(
+                f"{spec.file}: samples.tokens has {len(unknown)} token(s) not in split {s.split}, "
+                f"e.g. {unknown[0]}"
+            )
         tokens = [t for t in tokens if t in set(s.tokens)]
     if s.category or s.min_speed is not None or s.max_speed is not None or s.situation:
         helper = dataset.extractor.helper
@@ -85,9 +87,16 @@ def select_samples(spec: StudySpec, provider: SceneProvider) -> list[str]:
     return tokens[: s.limit] if s.limit else tokens
 
 
-def run_study(path: str | Path, out: Path | None = None, workers: int = 1, executor: str = "local",
-              address: str | None = None, progress: bool = True, commit_every: int = WRITE_EVERY_SAMPLES,
-              predictors: list[str] | None = None) -> StudyResult:  # fmt: skip
+def run_study(
+    path: str | Path,
+    out: Path | None = None,
+    workers: int = 1,
+    executor: str = "local",
+    address: str | None = None,
+    progress: bool = True,
+    commit_every: int = WRITE_EVERY_SAMPLES,
+    predictors: list[str] | None = None,
+) -> StudyResult:
     """Run (or resume) a study with one predictor (the study file's checkpoint by default); see
     `run_study_all`."""
     if predictors and len(predictors) > 1:
@@ -95,9 +104,16 @@ def run_study(path: str | Path, out: Path | None = None, workers: int = 1, execu
     return run_study_all(path, out, workers, executor, address, progress, commit_every, predictors)[0]
 
 
-def run_study_all(path: str | Path, out: Path | None = None, workers: int = 1, executor: str = "local",
-                  address: str | None = None, progress: bool = True, commit_every: int = WRITE_EVERY_SAMPLES,
-                  predictors: list[str] | None = None) -> tuple[StudyResult, ...]:  # fmt: skip
+def run_study_all(
+    path: str | Path,
+    out: Path | None = None,
+    workers: int = 1,
+    executor: str = "local",
+    address: str | None = None,
+    progress: bool = True,
+    commit_every: int = WRITE_EVERY_SAMPLES,
+    predictors: list[str] | None = None,
+) -> tuple[StudyResult, ...]:
     """Run (or resume) a study with each predictor (`--predictor` SPECs; default: the study file's
     checkpoint, else the shipped one); one `StudyResult` per predictor, in order. Each predictor has its own
     study key (its identity is part of it) in one store; every sample is compiled once for all of them.
@@ -118,8 +134,9 @@ def run_study_all(path: str | Path, out: Path | None = None, workers: int = 1, e
     with FolderLock(out, f"cf study {spec.name}"):  # checks first that `out` can take files
         store = ResultStore(out / "results.sqlite")
         try:
-            rows, todo = _evaluate(spec, store, keys, tokens, specs, executor, workers, address, progress,
-                                   commit_every)  # fmt: skip
+            rows, todo = _evaluate(
+                spec, store, keys, tokens, specs, executor, workers, address, progress, commit_every
+            )
         finally:
             store.close()
     seed = bootstrap_seed(spec)
@@ -127,10 +144,23 @@ def run_study_all(path: str | Path, out: Path | None = None, workers: int = 1, e
     results = []
     for predictor, key, mine, computed in zip(loaded, keys, rows, todo, strict=True):
         factual, stats = aggregate(mine, variant_ids, spec.aggregates, spec.resamples, spec.confidence, seed)
-        results.append(StudyResult(spec, key, out / "results.sqlite", tuple(tokens), len(computed),
-                                   len(tokens) - len(computed), tuple(mine), factual, tuple(stats),
-                                   time.perf_counter() - start, store.integrity, info_of(predictor),
-                                   specs[len(results)]))  # fmt: skip
+        results.append(
+            StudyResult(
+                spec,
+                key,
+                out / "results.sqlite",
+                tuple(tokens),
+                len(computed),
+                len(tokens) - len(computed),
+                tuple(mine),
+                factual,
+                tuple(stats),
+                time.perf_counter() - start,
+                store.integrity,
+                info_of(predictor),
+                specs[len(results)],
+            )
+        )
     return tuple(results)
 
 
@@ -145,9 +175,18 @@ def _predictor_specs(spec: StudySpec, predictors: list[str] | None) -> list[str]
     return [str(Path(p).resolve()) if Path(p).is_file() else p for p in predictors]
 
 
-def _evaluate(spec: StudySpec, store: ResultStore, keys: list[str], tokens: list[str], specs: list[str],
-              executor: str, workers: int, address: str | None, progress: bool,
-              commit_every: int) -> tuple[list[list[ResultRow]], list[list[str]]]:  # fmt: skip
+def _evaluate(
+    spec: StudySpec,
+    store: ResultStore,
+    keys: list[str],
+    tokens: list[str],
+    specs: list[str],
+    executor: str,
+    workers: int,
+    address: str | None,
+    progress: bool,
+    commit_every: int,
+) -> tuple[list[list[ResultRow]], list[list[str]]]:
     """Every (sample, variant) row the store lacks, per predictor, computed and written; returns (each
     predictor's rows, the samples computed now for each)."""
     variant_ids = [vid for vid, _ in spec.variants]
@@ -163,8 +202,13 @@ def _evaluate(spec: StudySpec, store: ResultStore, keys: list[str], tokens: list
             missing.setdefault(t, []).append(i)
     items = [(t, tuple(missing[t])) for t in tokens if t in missing]
     runner = make_executor(executor, workers, address)
-    bar = tqdm(total=len(tokens), initial=len(tokens) - len(items), desc=f"study {spec.name}", unit="sample",
-               disable=not progress)  # fmt: skip
+    bar = tqdm(
+        total=len(tokens),
+        initial=len(tokens) - len(items),
+        desc=f"study {spec.name}",
+        unit="sample",
+        disable=not progress,
+    )
     pending: dict[str, list[ResultRow]] = {k: [] for k in keys}
     failed = 0
     last_write = time.perf_counter()

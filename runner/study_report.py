@@ -37,11 +37,14 @@ def variant_table_markdown(result: StudyResult) -> str:
     labels = variant_labels(result.spec)
     metrics = _metrics(result, TABLE_METRICS)
     level = f"{result.spec.confidence * 100:g} %"
-    lines = [f"Means over the samples with {level} bootstrap intervals; under each variant's mean, the factual "
-             "mean over the same samples (a variant that did not compile on a sample leaves it out) and the "
-             "relative change = mean(variant) / mean(factual) - 1.", "",
-             "| scenario | variant | samples | failed | " + " | ".join(metrics) + " |",
-             "|---|---|---|---|" + "---|" * len(metrics)]  # fmt: skip
+    lines = [
+        f"Means over the samples with {level} bootstrap intervals; under each variant's mean, the factual "
+        "mean over the same samples (a variant that did not compile on a sample leaves it out) and the "
+        "relative change = mean(variant) / mean(factual) - 1.",
+        "",
+        "| scenario | variant | samples | failed | " + " | ".join(metrics) + " |",
+        "|---|---|---|---|" + "---|" * len(metrics),
+    ]
     f = result.factual
     lines.append(
         f"| factual | - | {f.samples} | {f.failed} | " + " | ".join(_fmt(f.means[m]) for m in metrics) + " |"
@@ -55,8 +58,13 @@ def variant_table_markdown(result: StudyResult) -> str:
         lines.append(f"| {scenario} | {label} | {v.samples} | {v.failed} | " + " | ".join(cells) + " |")
     shifts = _metrics(result, SHIFT_METRICS)
     if shifts:
-        lines += ["", "Per-sample changes (variant - factual), means with intervals:", "",
-                  "| scenario | variant | " + " | ".join(shifts) + " |", "|---|---|" + "---|" * len(shifts)]  # fmt: skip
+        lines += [
+            "",
+            "Per-sample changes (variant - factual), means with intervals:",
+            "",
+            "| scenario | variant | " + " | ".join(shifts) + " |",
+            "|---|---|" + "---|" * len(shifts),
+        ]
         for v in result.variants:
             scenario, label, _ = labels[v.variant]
             lines.append(f"| {scenario} | {label} | " + " | ".join(_fmt(v.change[m]) for m in shifts) + " |")
@@ -88,9 +96,26 @@ def write_tables(result: StudyResult, out: Path) -> list[Path]:
     variants_csv = out / "variants.csv"
     with open(variants_csv, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["scenario", "variant", "label", "samples", "failed", "metric", "mean", "mean_low", "mean_high",
-                    "factual_same_samples", "change", "change_low", "change_high", "relative", "relative_low",
-                    "relative_high"])  # fmt: skip
+        w.writerow(
+            [
+                "scenario",
+                "variant",
+                "label",
+                "samples",
+                "failed",
+                "metric",
+                "mean",
+                "mean_low",
+                "mean_high",
+                "factual_same_samples",
+                "change",
+                "change_low",
+                "change_high",
+                "relative",
+                "relative_low",
+                "relative_high",
+            ]
+        )
         for stats in (result.factual, *result.variants):
             scenario, label, _ = labels.get(stats.variant, ("factual", "-", {}))
             for m in metrics:
@@ -98,14 +123,42 @@ def write_tables(result: StudyResult, out: Path) -> list[Path]:
                 ch = stats.change.get(m, Interval(math.nan, math.nan, math.nan))
                 rel = stats.relative.get(m, Interval(math.nan, math.nan, math.nan))
                 same = stats.factual.get(m, mean)  # the factual row: its own mean
-                w.writerow([scenario, stats.variant, label, stats.samples, stats.failed, m, mean.value, mean.low,
-                            mean.high, same.value, ch.value, ch.low, ch.high, rel.value, rel.low, rel.high])  # fmt: skip
+                w.writerow(
+                    [
+                        scenario,
+                        stats.variant,
+                        label,
+                        stats.samples,
+                        stats.failed,
+                        m,
+                        mean.value,
+                        mean.low,
+                        mean.high,
+                        same.value,
+                        ch.value,
+                        ch.low,
+                        ch.high,
+                        rel.value,
+                        rel.low,
+                        rel.high,
+                    ]
+                )
     changes_csv = out / "changes.csv"
     factual = {r.sample: r for r in result.rows if r.variant == FACTUAL}
     with open(changes_csv, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["sample", "scenario", "variant", "label", "status", "error",
-                    *[f"{m}_factual" for m in metrics], *[f"{m}_change" for m in metrics]])  # fmt: skip
+        w.writerow(
+            [
+                "sample",
+                "scenario",
+                "variant",
+                "label",
+                "status",
+                "error",
+                *[f"{m}_factual" for m in metrics],
+                *[f"{m}_change" for m in metrics],
+            ]
+        )
         for r in result.rows:
             if r.variant == FACTUAL:
                 continue
@@ -152,8 +205,12 @@ def write_figure(result: StudyResult, out: Path) -> Path | None:
     ax.axhline(0.0, color="#999999", lw=0.8)
     ax.set_xlabel(f"{param}" + (" (%)" if all(p <= 1.0 for pts in series.values() for p, _ in pts) else ""))
     ax.set_ylabel(f"relative change of {metric} (%)")
-    ax.set_title(spec.figure_title or f"{spec.name}: {metric} against the factual scenes "
-                 f"({result.factual.samples} samples, {spec.confidence * 100:g} % intervals)", fontsize=9)  # fmt: skip
+    ax.set_title(
+        spec.figure_title
+        or f"{spec.name}: {metric} against the factual scenes "
+        f"({result.factual.samples} samples, {spec.confidence * 100:g} % intervals)",
+        fontsize=9,
+    )
     ax.legend()
     ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -178,9 +235,18 @@ def affected_scenarios(result: StudyResult, out: Path) -> list[Path]:
             scene["dataroot"] = spec.dataroot
         if spec.version:
             scene["version"] = spec.version
-        doc = {"version": 1, "name": f"{spec.name}-{k + 1}", "description": f"{vid} on {sample}: "
-               f"{spec.figure_metric} changed by {change:+.3f}", "scene": scene, "model_seed": spec.model_seed,
-               **{key: v for key, v in data.items() if key not in ("version", "name", "description", "scene", "model_seed", "expect")}}  # fmt: skip
+        doc = {
+            "version": 1,
+            "name": f"{spec.name}-{k + 1}",
+            "description": f"{vid} on {sample}: {spec.figure_metric} changed by {change:+.3f}",
+            "scene": scene,
+            "model_seed": spec.model_seed,
+            **{
+                key: v
+                for key, v in data.items()
+                if key not in ("version", "name", "description", "scene", "model_seed", "expect")
+            },
+        }
         path = directory / f"{k + 1:02d}-{sample[:8]}.yaml"
         path.write_text(
             "# written by xhgp cf study: run it with xhgp cf run\n" + yaml.safe_dump(doc, sort_keys=False)
@@ -192,11 +258,17 @@ def affected_scenarios(result: StudyResult, out: Path) -> list[Path]:
 def study_markdown(result: StudyResult, figure: Path | None, affected: list[tuple[Path, str | None]]) -> str:
     spec = result.spec
     failed = result.failed_rows
-    lines = [f"# Study {spec.name}", "", spec.description, "",
-             f"- samples: {len(result.tokens)} of split `{spec.samples.split}` ({result.evaluated} evaluated now, "
-             f"{result.reused} from the store `{result.store.name}`); study key `{result.key}`",
-             "- scenarios: " + ", ".join(f"{s.name} ({len(s.variants)} variants)" for s in spec.scenarios),
-             f"- failed (sample, variant) pairs: {len(failed)}", ""]  # fmt: skip
+    lines = [
+        f"# Study {spec.name}",
+        "",
+        spec.description,
+        "",
+        f"- samples: {len(result.tokens)} of split `{spec.samples.split}` ({result.evaluated} evaluated now, "
+        f"{result.reused} from the store `{result.store.name}`); study key `{result.key}`",
+        "- scenarios: " + ", ".join(f"{s.name} ({len(s.variants)} variants)" for s in spec.scenarios),
+        f"- failed (sample, variant) pairs: {len(failed)}",
+        "",
+    ]
     damage = result.integrity.lines()
     if damage:
         lines += ["## Store integrity", "", *[f"- {line}" for line in damage], ""]
@@ -262,8 +334,14 @@ def predictor_differences(results: tuple[StudyResult, ...], metrics: tuple[str, 
     """Every other predictor's paired differences against the first (`runner.predictor_comparison`), per
     variant and metric (default: the study's aggregates)."""
     spec = results[0].spec
-    return compare_predictors({r.predictor.name: list(r.rows) for r in results}, [vid for vid, _ in spec.variants],
-                              metrics or spec.aggregates, spec.resamples, spec.confidence, bootstrap_seed(spec))  # fmt: skip
+    return compare_predictors(
+        {r.predictor.name: list(r.rows) for r in results},
+        [vid for vid, _ in spec.variants],
+        metrics or spec.aggregates,
+        spec.resamples,
+        spec.confidence,
+        bootstrap_seed(spec),
+    )
 
 
 def _variant_titles(spec) -> dict[str, str]:
@@ -271,8 +349,13 @@ def _variant_titles(spec) -> dict[str, str]:
     return {vid: f"{name} [{label}]" for vid, (name, label, _) in variant_labels(spec).items()}
 
 
-def write_studies(results: tuple[StudyResult, ...], out: Path, export: bool = False, figures: bool = True,
-                  differences: list | None = None) -> dict[str, Path]:  # fmt: skip
+def write_studies(
+    results: tuple[StudyResult, ...],
+    out: Path,
+    export: bool = False,
+    figures: bool = True,
+    differences: list | None = None,
+) -> dict[str, Path]:
     """One predictor: `write_study` into `out`. Several: each predictor's outputs into `out/<predictor>/`,
     and the paired differences of every other predictor against the first (`predictor_differences`, unless
     given) in `out/predictors.md` and `predictors.csv`."""
@@ -285,19 +368,58 @@ def write_studies(results: tuple[StudyResult, ...], out: Path, export: bool = Fa
     spec = results[0].spec
     differences = differences if differences is not None else predictor_differences(results)
     md = out / "predictors.md"
-    md.write_text(f"# Study {spec.name}: predictors compared\n\n"
-                  + "".join(f"- {r.predictor.name}: {r.predictor.kind}, {r.predictor.identity} (study key `{r.key}`)\n"
-                            for r in results) + "\n" + comparison_markdown(differences, _variant_titles(spec)))  # fmt: skip
+    md.write_text(
+        f"# Study {spec.name}: predictors compared\n\n"
+        + "".join(
+            f"- {r.predictor.name}: {r.predictor.kind}, {r.predictor.identity} (study key `{r.key}`)\n"
+            for r in results
+        )
+        + "\n"
+        + comparison_markdown(differences, _variant_titles(spec))
+    )
     csv_path = out / "predictors.csv"
     with csv_path.open("w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["variant", "metric", "baseline", "other", "samples", "change_baseline", "change_other",
-                    "change_difference", "change_difference_low", "change_difference_high", "relative_baseline",
-                    "relative_other", "relative_difference", "relative_difference_low", "relative_difference_high"])  # fmt: skip
+        w.writerow(
+            [
+                "variant",
+                "metric",
+                "baseline",
+                "other",
+                "samples",
+                "change_baseline",
+                "change_other",
+                "change_difference",
+                "change_difference_low",
+                "change_difference_high",
+                "relative_baseline",
+                "relative_other",
+                "relative_difference",
+                "relative_difference_low",
+                "relative_difference_high",
+            ]
+        )
         for d in differences:
             c, r = d.change_difference, d.relative_difference
-            w.writerow([d.variant, d.metric, d.baseline, d.other, d.samples, d.change_baseline, d.change_other,
-                        c.value, c.low, c.high, d.relative_baseline, d.relative_other, r.value, r.low, r.high])  # fmt: skip
+            w.writerow(
+                [
+                    d.variant,
+                    d.metric,
+                    d.baseline,
+                    d.other,
+                    d.samples,
+                    d.change_baseline,
+                    d.change_other,
+                    c.value,
+                    c.low,
+                    c.high,
+                    d.relative_baseline,
+                    d.relative_other,
+                    r.value,
+                    r.low,
+                    r.high,
+                ]
+            )
     written["predictors"], written["predictors.csv"] = md, csv_path
     return written
 
@@ -310,6 +432,8 @@ def predictors_summary(results: tuple[StudyResult, ...], differences: list, metr
     lines = []
     for d in mine:
         c = d.change_difference
-        lines.append(f"{metric} change under {titles.get(d.variant, d.variant)}: {d.other} - {d.baseline} = "
-                     f"{c.value:+.3f} [{c.low:+.3f}, {c.high:+.3f}] ({d.samples} samples)")  # fmt: skip
+        lines.append(
+            f"{metric} change under {titles.get(d.variant, d.variant)}: {d.other} - {d.baseline} = "
+            f"{c.value:+.3f} [{c.low:+.3f}, {c.high:+.3f}] ({d.samples} samples)"
+        )
     return "\n".join(lines) + "\n"

@@ -40,9 +40,14 @@ class WorkerArgs:
 
 def _metrics(s: PredictionSummary) -> dict:
     routes = {">".join(r): round(p, 6) for r, p in list(s.traversals.routes.items())[:ROUTES_KEPT]}
-    return {**{k: float(v) for k, v in s.accuracy.items()}, "bc_loss": None if math.isnan(s.bc_loss) else float(s.bc_loss),
-            "mean_speed_3s": float(s.mean_speed[5]), "mean_speed_6s": float(s.mean_speed[11]),
-            "stop": float(s.manoeuvres["stop"]), "routes": json.dumps(routes, sort_keys=True)}  # fmt: skip
+    return {
+        **{k: float(v) for k, v in s.accuracy.items()},
+        "bc_loss": None if math.isnan(s.bc_loss) else float(s.bc_loss),
+        "mean_speed_3s": float(s.mean_speed[5]),
+        "mean_speed_6s": float(s.mean_speed[11]),
+        "stop": float(s.manoeuvres["stop"]),
+        "routes": json.dumps(routes, sort_keys=True),
+    }
 
 
 class StudyWorker:
@@ -99,8 +104,18 @@ class StudyWorker:
 
     def _scored(self, token: str, base, compiled: dict, failed: dict, predictions: list) -> list[ResultRow]:
         factual = summarize(base, predictions[0], self.scorer.score(base, predictions[0]))
-        rows = [ResultRow(token, FACTUAL, "ok", None, **_metrics(factual), route_change=0.0, end_lane_change=0.0,
-                          mass_moved=0.0)]  # fmt: skip
+        rows = [
+            ResultRow(
+                token,
+                FACTUAL,
+                "ok",
+                None,
+                **_metrics(factual),
+                route_change=0.0,
+                end_lane_change=0.0,
+                mass_moved=0.0,
+            )
+        ]
         by_id = dict(zip(compiled, predictions[1:], strict=True))
         for vid, _ in self.variants:
             if vid in failed:
@@ -109,6 +124,16 @@ class StudyWorker:
             c, p = compiled[vid], by_id[vid]
             summary = summarize(c.scene, p, self.scorer.score(c.scene, p))
             d = diff(factual, summary, identical(predictions[0], p))
-            rows.append(ResultRow(token, vid, "ok", None, **_metrics(summary), route_change=d.route_tv,
-                                  end_lane_change=d.end_lane_tv, mass_moved=d.mass_moved))  # fmt: skip
+            rows.append(
+                ResultRow(
+                    token,
+                    vid,
+                    "ok",
+                    None,
+                    **_metrics(summary),
+                    route_change=d.route_tv,
+                    end_lane_change=d.end_lane_tv,
+                    mass_moved=d.mass_moved,
+                )
+            )
         return rows

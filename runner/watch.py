@@ -60,8 +60,14 @@ def file_changes(files: list[Path], stop_event=None) -> Iterator[set[Path]]:
             yield changed
 
 
-def watch(files: list[Path], out: Path, runner: Runner, changes: Iterable[set[Path]], fmt: str = "text",
-          figures: bool = True) -> int:  # fmt: skip
+def watch(
+    files: list[Path],
+    out: Path,
+    runner: Runner,
+    changes: Iterable[set[Path]],
+    fmt: str = "text",
+    figures: bool = True,
+) -> int:
     """Run every file, then each file again when it (or a file it extends) changes; returns the last run's
     exit status (0 when every watched file last passed). Summaries go to stdout, errors to stderr."""
     stream = sys.stdout
@@ -76,8 +82,11 @@ def watch(files: list[Path], out: Path, runner: Runner, changes: Iterable[set[Pa
             if f.resolve() in changed or extended_files(f) & changed:
                 start = time.perf_counter()
                 status[f.resolve()] = _run_one(f, out, runner, fmt, figures, stream)
-                print(f"[{time.strftime('%H:%M:%S')}] {f}: ran again in {time.perf_counter() - start:.2f} s",
-                      file=stream, flush=True)  # fmt: skip
+                print(
+                    f"[{time.strftime('%H:%M:%S')}] {f}: ran again in {time.perf_counter() - start:.2f} s",
+                    file=stream,
+                    flush=True,
+                )
     return max(status.values(), default=0)
 
 

@@ -40,22 +40,45 @@ def agent(
     history[:, :2] = xy
     history[:, 2] = speed
     node_type = node_type_of(category)
-    return AgentState(token, category, node_type, history, np.ones(5, bool), np.full(5, heading),
-                      PERSON if node_type == "pedestrian" else CAR)  # fmt: skip
+    return AgentState(
+        token,
+        category,
+        node_type,
+        history,
+        np.ones(5, bool),
+        np.full(5, heading),
+        PERSON if node_type == "pedestrian" else CAR,
+    )
 
 
 def focal(speed: float = 5.0, future=None) -> FocalAgent:
     base = agent("focal", 0.0, 0.0, speed=speed)
     if future is None:
         future = np.stack([np.zeros(12), speed * 0.5 * np.arange(1, 13)], axis=1)
-    return FocalAgent(base.instance_token, base.category, base.node_type, base.history, base.history_mask, base.heading,
-                      base.size, future=np.asarray(future, float), translation=(100.0, 200.0),
-                      rotation=(math.cos(0.3), 0.0, 0.0, math.sin(0.3)))  # fmt: skip
+    return FocalAgent(
+        base.instance_token,
+        base.category,
+        base.node_type,
+        base.history,
+        base.history_mask,
+        base.heading,
+        base.size,
+        future=np.asarray(future, float),
+        translation=(100.0, 200.0),
+        rotation=(math.cos(0.3), 0.0, 0.0, math.sin(0.3)),
+    )
 
 
 def scene(lanes=(), agents=(), focal_agent=None, traversal=None) -> Scene:
-    return Scene("focal", "sample", "singapore-onenorth", focal_agent or focal(), tuple(agents), tuple(lanes),
-                 traversal or Traversal((), (), ()))  # fmt: skip
+    return Scene(
+        "focal",
+        "sample",
+        "singapore-onenorth",
+        focal_agent or focal(),
+        tuple(agents),
+        tuple(lanes),
+        traversal or Traversal((), (), ()),
+    )
 
 
 def straight_road() -> Scene:

@@ -42,8 +42,12 @@ def test_demo_writes_picture_and_summary(demo_cache, tmp_path):
     assert "# Dataset summary" in (tmp_path / "out" / "summary.md").read_text()
     # the main job also runs the shipped paper scenarios: a report and a figure per scenario
     reports = sorted((tmp_path / "out" / "scenarios").glob("*/report.json"))
-    assert [r.parent.name for r in reports] == ["bicycle-crosses-focal-path", "drop-lanes-on-gt-path",
-                                                 "stopped-vehicle-ahead", "vehicle-in-roundabout"]  # fmt: skip
+    assert [r.parent.name for r in reports] == [
+        "bicycle-crosses-focal-path",
+        "drop-lanes-on-gt-path",
+        "stopped-vehicle-ahead",
+        "vehicle-in-roundabout",
+    ]
     assert all(list(r.parent.glob("*.png")) for r in reports)
     assert "passed" in proc.stdout
 

@@ -12,15 +12,30 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 RANKS = {
-    "xhgp": 0, "xhgp.constants": 0, "xhgp.names": 0, "xhgp.errors": 0, "xhgp.data": 0, "xhgp.synth": 0, "xhgp.metrics": 0,
-    "xhgp.graph_schema": 1, "xhgp.graph": 1, "xhgp.augment": 1, "xhgp.data.cache": 1, "xhgp.viz": 1,
-    "xhgp.model": 2, "xhgp.checkpoint": 2, "xhgp.train": 2, "xhgp.train_config": 2,
-    "xhgp.inference": 3, "xhgp.evaluate": 3,
-    "xhgp.explain": 4, "xhgp.viz.explanation_view": 4,  # figures of explanations draw on that layer
+    "xhgp": 0,
+    "xhgp.constants": 0,
+    "xhgp.names": 0,
+    "xhgp.errors": 0,
+    "xhgp.data": 0,
+    "xhgp.synth": 0,
+    "xhgp.metrics": 0,
+    "xhgp.graph_schema": 1,
+    "xhgp.graph": 1,
+    "xhgp.augment": 1,
+    "xhgp.data.cache": 1,
+    "xhgp.viz": 1,
+    "xhgp.model": 2,
+    "xhgp.checkpoint": 2,
+    "xhgp.train": 2,
+    "xhgp.train_config": 2,
+    "xhgp.inference": 3,
+    "xhgp.evaluate": 3,
+    "xhgp.explain": 4,
+    "xhgp.viz.explanation_view": 4,  # figures of explanations draw on that layer
     "dsl": 5,
     "runner": 6,
     "xhgp.cli": 7,
-}  # fmt: skip
+}
 
 
 def rank(module: str) -> int | None:
@@ -64,7 +79,11 @@ def test_imports_point_downwards():
 def _chooses_a_backend(node: ast.AST) -> bool:
     """`matplotlib.use(...)`, or `...["MPLBACKEND"] = ...` (the variable matplotlib reads when imported)."""
     func = node.func if isinstance(node, ast.Call) else None
-    if isinstance(func, ast.Attribute) and func.attr == "use" and getattr(func.value, "id", "") == "matplotlib":
+    if (
+        isinstance(func, ast.Attribute)
+        and func.attr == "use"
+        and getattr(func.value, "id", "") == "matplotlib"
+    ):
         return True
     targets = node.targets if isinstance(node, ast.Assign) else []
     return any(
@@ -83,6 +102,10 @@ def test_only_the_command_line_chooses_a_matplotlib_backend():
 def test_the_architecture_page_lists_the_enforced_layers():
     text = (ROOT / "docs" / "architecture.md").read_text()
     table = text[text.index("| layer | modules |") :].split("\n\n")[0].splitlines()[2:]
-    cells = [(int(row.split("|")[1]), m.strip().split(" ")[0].strip("`")) for row in table for m in row.split("|")[2].split(",")]
+    cells = [
+        (int(row.split("|")[1]), m.strip().split(" ")[0].strip("`"))
+        for row in table
+        for m in row.split("|")[2].split(",")
+    ]
     documented = {module: layer for layer, module in cells}
     assert documented == RANKS

@@ -73,8 +73,14 @@ class PerceptionAugmentation:
     history_noise_std_m: float = 0.3
 
     def __post_init__(self) -> None:
-        for name in ("lane_dropout", "lane_recall_min", "path_node_dropout", "agent_dropout", "agent_recall_min",
-                     "history_noise"):  # fmt: skip
+        for name in (
+            "lane_dropout",
+            "lane_recall_min",
+            "path_node_dropout",
+            "agent_dropout",
+            "agent_recall_min",
+            "history_noise",
+        ):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be between 0 and 1, found {getattr(self, name)}")
         if self.history_noise_std_m < 0:

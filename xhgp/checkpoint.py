@@ -57,11 +57,15 @@ def load_checkpoint(path: str | Path, expect: ModelConfig | None = None) -> tupl
     except FileNotFoundError:
         raise UserError(f"checkpoint {path} not found") from None
     except Exception as exc:
-        raise UserError(f"checkpoint {path} is unreadable or not a plain checkpoint ({type(exc).__name__}): "
-                        "retrain, or pass another --checkpoint") from None  # fmt: skip
+        raise UserError(
+            f"checkpoint {path} is unreadable or not a plain checkpoint ({type(exc).__name__}): "
+            "retrain, or pass another --checkpoint"
+        ) from None
     if not isinstance(record, dict) or record.get("format") != FORMAT:
-        raise UserError(f"checkpoint {path} has format {record.get('format') if isinstance(record, dict) else '?'}, "
-                        f"expected {FORMAT}")  # fmt: skip
+        raise UserError(
+            f"checkpoint {path} has format {record.get('format') if isinstance(record, dict) else '?'}, "
+            f"expected {FORMAT}"
+        )
     config = _config_of(path, record)
     if expect is not None and config != expect:
         diff = {k: (v, getattr(expect, k)) for k, v in asdict(config).items() if getattr(expect, k) != v}
@@ -70,21 +74,31 @@ def load_checkpoint(path: str | Path, expect: ModelConfig | None = None) -> tupl
     if not isinstance(state, dict) or not all(
         isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in state.items()
     ):
-        raise UserError(f"checkpoint {path}: 'state_dict' is {type(state).__name__}, not a mapping of names to tensors; "
-                        "it is not a checkpoint of `xhgp train`")  # fmt: skip
+        raise UserError(
+            f"checkpoint {path}: 'state_dict' is {type(state).__name__}, not a mapping of names to tensors; "
+            "it is not a checkpoint of `xhgp train`"
+        )
     bad = sorted(k for k, v in state.items() if v.is_floating_point() and not torch.isfinite(v).all())
     if bad:
-        raise UserError(f"checkpoint {path}: NaN or infinite weights in {', '.join(bad[:5])}"
-                        f"{' ...' if len(bad) > 5 else ''}; the training diverged - use an earlier checkpoint")  # fmt: skip
+        raise UserError(
+            f"checkpoint {path}: NaN or infinite weights in {', '.join(bad[:5])}"
+            f"{' ...' if len(bad) > 5 else ''}; the training diverged - use an earlier checkpoint"
+        )
     model = XHGP(config)
     expected = model.state_dict()
     missing = sorted(set(expected) - set(state) - {k for k in expected if _legacy_key(k) in state})
     unexpected = sorted(k for k in set(state) - set(expected) if _legacy_key(k) is None)
-    shapes = sorted(f"{k} {tuple(state[k].shape)} (the model wants {tuple(v.shape)})" for k, v in expected.items()
-                    if k in state and state[k].shape != v.shape)  # fmt: skip
+    shapes = sorted(
+        f"{k} {tuple(state[k].shape)} (the model wants {tuple(v.shape)})"
+        for k, v in expected.items()
+        if k in state and state[k].shape != v.shape
+    )
     if missing or unexpected or shapes:
-        parts = [f"missing {', '.join(missing[:5])}" if missing else "", f"unexpected {', '.join(unexpected[:5])}" if unexpected else "",
-                 f"other shapes: {', '.join(shapes[:3])}" if shapes else ""]  # fmt: skip
+        parts = [
+            f"missing {', '.join(missing[:5])}" if missing else "",
+            f"unexpected {', '.join(unexpected[:5])}" if unexpected else "",
+            f"other shapes: {', '.join(shapes[:3])}" if shapes else "",
+        ]
         raise UserError(
             f"checkpoint {path} does not fit its model configuration: {'; '.join(p for p in parts if p)}"
         )
@@ -103,8 +117,10 @@ MAX_PARAMETERS = 50_000_000  # far above any XHGP (the shipped one has 169,258);
 def _config_of(path: Path, record: dict) -> ModelConfig:
     raw = record.get("model_config")
     if not isinstance(raw, dict):
-        raise UserError(f"checkpoint {path} has no model configuration ('model_config' is "
-                        f"{type(raw).__name__}); it is not a checkpoint of `xhgp train`")  # fmt: skip
+        raise UserError(
+            f"checkpoint {path} has no model configuration ('model_config' is "
+            f"{type(raw).__name__}); it is not a checkpoint of `xhgp train`"
+        )
     known = {f.name: f for f in fields(ModelConfig)}
     unknown = sorted(set(raw) - set(known))
     if unknown:
@@ -122,8 +138,10 @@ def _config_of(path: Path, record: dict) -> ModelConfig:
     h, p = config.hidden, config.path_attention
     estimate = 60 * h * h + 8 * p * p + 400 * h  # the model's size grows with these squares
     if estimate > MAX_PARAMETERS or config.samples_eval > 100_000 or config.max_steps > 1000:
-        raise UserError(f"checkpoint {path}: its model configuration is implausibly large (hidden {h}, path_attention "
-                        f"{p}, samples_eval {config.samples_eval}); it is not a checkpoint of this project")  # fmt: skip
+        raise UserError(
+            f"checkpoint {path}: its model configuration is implausibly large (hidden {h}, path_attention "
+            f"{p}, samples_eval {config.samples_eval}); it is not a checkpoint of this project"
+        )
     return config
 
 

@@ -31,22 +31,44 @@ def _table_row(metrics: dict) -> dict[str, float]:
         metrics["MinFDEK"]["RowMean"],
         metrics["MissRateTopK_2"]["RowMean"],
     )
-    return {"minADE_5": ade[1], "minADE_10": ade[2], "MissRate_5": miss[1], "MissRate_10": miss[2], "minFDE_1": fde[0],
-            "OffRoadRate": metrics["OffRoadRate"]["RowMean"][0]}  # fmt: skip
+    return {
+        "minADE_5": ade[1],
+        "minADE_10": ade[2],
+        "MissRate_5": miss[1],
+        "MissRate_10": miss[2],
+        "minFDE_1": fde[0],
+        "OffRoadRate": metrics["OffRoadRate"]["RowMean"][0],
+    }
 
 
-def model_predictions(model: XHGP, scenes, seed: int = 0, samples: int | None = None, batch_size: int = 32,
-                      progress: bool = True) -> tuple[list[Prediction], float]:  # fmt: skip
+def model_predictions(
+    model: XHGP,
+    scenes,
+    seed: int = 0,
+    samples: int | None = None,
+    batch_size: int = 32,
+    progress: bool = True,
+) -> tuple[list[Prediction], float]:
     """Devkit Predictions in global coordinates for `scenes`, and the mean BC loss (the one inference path:
     each sample's random stream comes from (seed, its token), so the batch size changes no number)."""
     ours = predict_samples(model, scenes, seed, samples, batch_size, progress=progress)
-    preds = [Prediction(s.instance_token, s.sample_token, p.modes_global, p.probabilities)
-             for s, p in zip(scenes, ours, strict=True)]  # fmt: skip
+    preds = [
+        Prediction(s.instance_token, s.sample_token, p.modes_global, p.probabilities)
+        for s, p in zip(scenes, ours, strict=True)
+    ]
     return preds, float(np.mean([p.bc_loss for p in ours])) if ours else 0.0
 
 
-def evaluate(model: XHGP, nusc, split: str, limit: int | None = None, seed: int = 0, samples: int | None = None,
-             submission: Path | None = None, progress: bool = True) -> dict:  # fmt: skip
+def evaluate(
+    model: XHGP,
+    nusc,
+    split: str,
+    limit: int | None = None,
+    seed: int = 0,
+    samples: int | None = None,
+    submission: Path | None = None,
+    progress: bool = True,
+) -> dict:
     """{'model': row, 'ConstantVelocityHeading': row, 'PhysicsOracle': row, 'tokens': n} on `split`."""
     scenes = load_scenes(nusc, split, limit=limit, progress=progress)
     helper = PredictHelper(nusc)
@@ -68,8 +90,10 @@ def evaluate(model: XHGP, nusc, split: str, limit: int | None = None, seed: int 
 
 
 def table_markdown(table: dict) -> str:
-    lines = [f"| method ({table['tokens']} samples) | " + " | ".join(COLUMNS) + " | BC |",
-             "|---|" + "---|" * (len(COLUMNS) + 1)]  # fmt: skip
+    lines = [
+        f"| method ({table['tokens']} samples) | " + " | ".join(COLUMNS) + " | BC |",
+        "|---|" + "---|" * (len(COLUMNS) + 1),
+    ]
     for name in ("model", "ConstantVelocityHeading", "PhysicsOracle"):
         row = table[name]
         bc = f"{row['BC']:.2f}" if "BC" in row else "-"

@@ -60,7 +60,10 @@ def node_ids(scene: Scene) -> dict[str, list[str]]:
     """Stable ids of the graph's nodes, in graph order, per node type: lane `token:piece`, agent instance
     tokens (vehicle 0 is the focal agent)."""
     agents = graph_agents(scene)
-    return {LANE: [n.key for n in scene.lanes], **{nt: [a.instance_token for a in agents[nt]] for nt in agents}}
+    return {
+        LANE: [n.key for n in scene.lanes],
+        **{nt: [a.instance_token for a in agents[nt]] for nt in agents},
+    }
 
 
 def build_heterograph(scene: Scene) -> HeteroData:

@@ -2,4 +2,6 @@
 tests/test_tables_agree.py checks each against the registry it names."""
 
 EXPLANATION_METHODS = ("attention", "gnnexplainer", "ig")  # xhgp.explain.METHODS
-DEFAULT_CHECKPOINT_NAME = "xhgp-town"  # xhgp.checkpoint.SHIPPED_CHECKPOINT's stem: its goldens carry no suffix
+DEFAULT_CHECKPOINT_NAME = (
+    "xhgp-town"  # xhgp.checkpoint.SHIPPED_CHECKPOINT's stem: its goldens carry no suffix
+)

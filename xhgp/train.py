@@ -66,7 +66,9 @@ def _loader(
     if len(data) == 0:
         raise UserError(f"split {split} has no samples")
     if train and cfg.extra_dataroots:
-        other_towns = [_extra_town_split(root, split, limit, cfg, progress, ranks) for root in cfg.extra_dataroots]
+        other_towns = [
+            _extra_town_split(root, split, limit, cfg, progress, ranks) for root in cfg.extra_dataroots
+        ]
         if progress:
             parts = [f"{len(d)} of {root}" for d, root in zip(other_towns, cfg.extra_dataroots, strict=True)]
             print(f"training on {len(data)} samples of {split} and {', '.join(parts)}")
@@ -74,8 +76,10 @@ def _loader(
     if train and cfg.counterfactual_data:
         extra = [counterfactual_split(folder, nusc, cfg) for folder in cfg.counterfactual_data]
         if progress:
-            print(f"training on {len(data)} samples of {split} and "
-                  + ", ".join(f"{len(d)} counterfactual samples from {d.directory}" for d in extra))  # fmt: skip
+            print(
+                f"training on {len(data)} samples of {split} and "
+                + ", ".join(f"{len(d)} counterfactual samples from {d.directory}" for d in extra)
+            )
         data = WithAgentFutures(torch.utils.data.ConcatDataset([data, *extra]))
     if train and ranks.world > 1:
         sampler = DistributedSampler(
@@ -117,11 +121,15 @@ def counterfactual_split(folder: str, nusc, cfg: TrainConfig) -> PackedSplit:
     data = PackedSplit(Path(folder))
     made_from = Path(data.meta.get("dataroot") or ".").resolve()
     if made_from != Path(nusc.dataroot).resolve():
-        raise UserError(f"counterfactual_data {folder} was made from {made_from}, not the training dataroot "
-                        f"{Path(nusc.dataroot).resolve()}")  # fmt: skip
+        raise UserError(
+            f"counterfactual_data {folder} was made from {made_from}, not the training dataroot "
+            f"{Path(nusc.dataroot).resolve()}"
+        )
     if data.meta.get("split") in (cfg.val_split, *MEASURED_SPLITS):
-        raise UserError(f"counterfactual_data {folder} was made from the {data.meta.get('split')} split, which the "
-                        "lab measures on: make it from the training split")  # fmt: skip
+        raise UserError(
+            f"counterfactual_data {folder} was made from the {data.meta.get('split')} split, which the "
+            "lab measures on: make it from the training split"
+        )
     return data
 
 
@@ -237,23 +245,39 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
             ranks.barrier()  # rank 0 validates and writes; the others wait for it
             continue
         val = validate(model, val_loader, cfg.seed)
-        row = {"epoch": epoch + 1, "lr": optimiser.param_groups[0]["lr"], "seconds": time.perf_counter() - t0,
-               "train_samples_per_s": len(train_loader.dataset) / (time.perf_counter() - t0),
-               "train_min_ade": sums["min_ade"] / max(batches, 1), "train_bc": sums["bc"] / max(batches, 1),
-               "train_interaction": sums["interaction"] / max(batches, 1),
-               "skipped_steps": skipped,
-               **{f"val_{k}": v for k, v in val.items()}}  # fmt: skip
+        row = {
+            "epoch": epoch + 1,
+            "lr": optimiser.param_groups[0]["lr"],
+            "seconds": time.perf_counter() - t0,
+            "train_samples_per_s": len(train_loader.dataset) / (time.perf_counter() - t0),
+            "train_min_ade": sums["min_ade"] / max(batches, 1),
+            "train_bc": sums["bc"] / max(batches, 1),
+            "train_interaction": sums["interaction"] / max(batches, 1),
+            "skipped_steps": skipped,
+            **{f"val_{k}": v for k, v in val.items()},
+        }
         rows.append(row)
         if row["val_min_ade_5"] < best["val_min_ade_5"]:
             best = dict(row)
             save_checkpoint(out_dir / "best.pt", model, epoch=epoch, best=best, train_config=asdict(cfg))
-        save_checkpoint(last, model, epoch=epoch, best=best, rows=rows, optimiser=optimiser.state_dict(),
-                        scheduler=scheduler.state_dict(), generator=generator.get_state(), train_config=asdict(cfg))  # fmt: skip
+        save_checkpoint(
+            last,
+            model,
+            epoch=epoch,
+            best=best,
+            rows=rows,
+            optimiser=optimiser.state_dict(),
+            scheduler=scheduler.state_dict(),
+            generator=generator.get_state(),
+            train_config=asdict(cfg),
+        )
         _write_logs(out_dir, rows)
         ranks.barrier()
         if progress:
-            print(f"epoch {epoch + 1}: train minADE {row['train_min_ade']:.2f} BC {row['train_bc']:.2f} | "
-                  f"val minADE5 {val['min_ade_5']:.2f} minADE10 {val['min_ade_10']:.2f} MR10 {val['miss_rate_10']:.2f}")  # fmt: skip
+            print(
+                f"epoch {epoch + 1}: train minADE {row['train_min_ade']:.2f} BC {row['train_bc']:.2f} | "
+                f"val minADE5 {val['min_ade_5']:.2f} minADE10 {val['min_ade_10']:.2f} MR10 {val['miss_rate_10']:.2f}"
+            )
     return best
 
 

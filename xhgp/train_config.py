@@ -76,8 +76,11 @@ def _build(cls, data: dict, path: str, prefix: str = ""):
     unknown = [k for k in data if k not in known]
     if unknown:
         hint = suggest(unknown[0], known)
-        raise UserError(f"{path}: unknown key {prefix}{unknown[0]!r}" + (f" (did you mean {hint}?)" if hint else "")
-                        + f"; keys: {', '.join(known)}")  # fmt: skip
+        raise UserError(
+            f"{path}: unknown key {prefix}{unknown[0]!r}"
+            + (f" (did you mean {hint}?)" if hint else "")
+            + f"; keys: {', '.join(known)}"
+        )
     values = {}
     for name, value in data.items():
         if name in ("counterfactual_data", "extra_dataroots"):

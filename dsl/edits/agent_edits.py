@@ -23,11 +23,18 @@ from xhgp.data.scene import AgentState, Scene, node_type_of
 
 TIMES = history_times()  # history frame times, s
 DEFAULT_SIZE = {  # (width, length, height) m, typical nuScenes boxes
-    "vehicle.car": (1.9, 4.6, 1.6), "vehicle.truck": (2.5, 8.0, 3.3), "vehicle.bus.rigid": (2.55, 11.5, 3.2),
-    "vehicle.bus.bendy": (2.9, 17.0, 3.4), "vehicle.motorcycle": (0.8, 2.1, 1.5), "vehicle.bicycle": (0.65, 1.8, 1.7),
-    "vehicle.trailer": (2.3, 10.0, 3.8), "vehicle.construction": (2.8, 6.5, 3.2), "vehicle.emergency.police": (2.0, 5.0, 1.8),
-    "human.pedestrian.adult": (0.67, 0.72, 1.76), "human.pedestrian.child": (0.5, 0.5, 1.3),
-}  # fmt: skip
+    "vehicle.car": (1.9, 4.6, 1.6),
+    "vehicle.truck": (2.5, 8.0, 3.3),
+    "vehicle.bus.rigid": (2.55, 11.5, 3.2),
+    "vehicle.bus.bendy": (2.9, 17.0, 3.4),
+    "vehicle.motorcycle": (0.8, 2.1, 1.5),
+    "vehicle.bicycle": (0.65, 1.8, 1.7),
+    "vehicle.trailer": (2.3, 10.0, 3.8),
+    "vehicle.construction": (2.8, 6.5, 3.2),
+    "vehicle.emergency.police": (2.0, 5.0, 1.8),
+    "human.pedestrian.adult": (0.67, 0.72, 1.76),
+    "human.pedestrian.child": (0.5, 0.5, 1.3),
+}
 
 
 def _state(token, category, xy, heading, size, mask=None) -> AgentState:
@@ -133,12 +140,17 @@ def insert_agent(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
         )
         xy = src.history[:, :2] - src.position + pos + shift
     headings = headings_from_motion(xy, heading)
-    headings[-1] = heading if "stopped" in motion else headings[-1]  # fmt: skip
+    headings[-1] = heading if "stopped" in motion else headings[-1]
     agent = _state(token, category, xy, headings, size)
     ctx.mark_moved(token)
     out = replace(scene, agents=(*scene.agents, agent))
-    return with_provenance(out, ctx, "insert_agent", f"{category} {token!r} at ({pos[0]:.1f}, {pos[1]:.1f}) m, "
-                           f"heading {math.degrees(heading):.0f} deg, {next(iter(motion))}")  # fmt: skip
+    return with_provenance(
+        out,
+        ctx,
+        "insert_agent",
+        f"{category} {token!r} at ({pos[0]:.1f}, {pos[1]:.1f}) m, "
+        f"heading {math.degrees(heading):.0f} deg, {next(iter(motion))}",
+    )
 
 
 @register("remove_agents")
@@ -157,8 +169,11 @@ def modify_trajectory(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
         k for k in ("waypoints", "cross_path_of", "shift_time", "scale_speed", "rotate", "shift") if k in spec
     ]
     if not changes:
-        raise ctx.fail((), "modify_trajectory needs at least one change",
-                       expected="shift, rotate, scale_speed, shift_time, waypoints or cross_path_of")  # fmt: skip
+        raise ctx.fail(
+            (),
+            "modify_trajectory needs at least one change",
+            expected="shift, rotate, scale_speed, shift_time, waypoints or cross_path_of",
+        )
     out = scene
     notes: list[str] = []
     for agent in chosen:
@@ -225,14 +240,21 @@ def _modified(scene: Scene, agent: AgentState, spec: dict, ctx: EditContext, not
     if "cross_path_of" in spec:
         target_ref = resolve_agent(scene, spec["cross_path_of"]["agent"], ctx, ("cross_path_of", "agent"))
         if target_ref is not scene.focal:
-            raise ctx.fail(("cross_path_of", "agent"), "only the focal agent has a recorded path in a Scene",
-                           expected="focal")  # fmt: skip
+            raise ctx.fail(
+                ("cross_path_of", "agent"),
+                "only the focal agent has a recorded path in a Scene",
+                expected="focal",
+            )
         if agent is scene.focal:
             raise ctx.fail(("agents",), "the focal agent cannot cross its own path")
         t = ctx.grid_time(spec["cross_path_of"], "at", rel=("cross_path_of",))
         if not 0.0 < t <= HORIZON_S:
-            raise ctx.fail(("cross_path_of", "at"), "time outside the recorded future", expected="0 s < t <= 6 s",
-                           found=f"{t} s")  # fmt: skip
+            raise ctx.fail(
+                ("cross_path_of", "at"),
+                "time outside the recorded future",
+                expected="0 s < t <= 6 s",
+                found=f"{t} s",
+            )
         if spec["cross_path_of"].get("method", "translate") == "retime":
             xy, speed = _retimed_to_cross(scene, agent, xy, mask, t, ctx)
             notes.append(f"retimed along its own path to {speed:.1f} m/s")
@@ -240,8 +262,11 @@ def _modified(scene: Scene, agent: AgentState, spec: dict, ctx: EditContext, not
         else:
             vel = (xy[-1] - xy[-2]) / FRAME_S if mask[-1] and mask[-2] else _velocity(agent)
             if np.hypot(*vel) < 0.3:
-                raise ctx.fail(("agents",), f"agent {agent.instance_token[:12]} is standing still, so no shift makes it cross",
-                               suggestion="method: retime, insert_agent with waypoints, or scale_speed first")  # fmt: skip
+                raise ctx.fail(
+                    ("agents",),
+                    f"agent {agent.instance_token[:12]} is standing still, so no shift makes it cross",
+                    suggestion="method: retime, insert_agent with waypoints, or scale_speed first",
+                )
             target, _ = point_on_future(scene, t)
             xy = xy + (target - (xy[-1] + t * vel))  # its constant-velocity position at t lands on the path
     if recompute:
@@ -251,8 +276,11 @@ def _modified(scene: Scene, agent: AgentState, spec: dict, ctx: EditContext, not
         history = np.concatenate(
             [np.where(mask[:, None], xy, 0.0), np.where(mask[:, None], kinematics, 0.0)], axis=1
         )
-    if (np.array_equal(history, agent.history) and np.array_equal(mask, agent.history_mask)
-            and np.array_equal(heading, agent.heading)):  # fmt: skip
+    if (
+        np.array_equal(history, agent.history)
+        and np.array_equal(mask, agent.history_mask)
+        and np.array_equal(heading, agent.heading)
+    ):
         return agent
     return AgentState(
         agent.instance_token, agent.category, agent.node_type, history, mask, heading, agent.size
@@ -262,8 +290,9 @@ def _modified(scene: Scene, agent: AgentState, spec: dict, ctx: EditContext, not
 CROSS_SEARCH_M = 80.0  # how far ahead along its own path an agent may meet the focal agent's path
 
 
-def _retimed_to_cross(scene: Scene, agent: AgentState, xy: np.ndarray, mask: np.ndarray, t: float,
-                      ctx: EditContext) -> tuple[np.ndarray, float]:  # fmt: skip
+def _retimed_to_cross(
+    scene: Scene, agent: AgentState, xy: np.ndarray, mask: np.ndarray, t: float, ctx: EditContext
+) -> tuple[np.ndarray, float]:
     """History positions [5, 2] of `agent` moving at the constant speed along its own path (its lane ahead,
     its recorded positions behind) that brings it from where it is now to the first point where that path
     crosses the focal agent's recorded path, at time t; and that speed (m/s)."""
@@ -281,9 +310,12 @@ def _retimed_to_cross(scene: Scene, agent: AgentState, xy: np.ndarray, mask: np.
     crossing = own.intersection(focal_path)
     name = agent.instance_token[:12]
     if crossing.is_empty:
-        raise ctx.fail(("cross_path_of",), f"the path of {name} ahead ({'its lane' if lane is not None else 'straight on'}, "
-                       f"{CROSS_SEARCH_M:g} m) never crosses the focal agent's recorded path",
-                       suggestion="method: translate (moves the agent onto the path), or another agent")  # fmt: skip
+        raise ctx.fail(
+            ("cross_path_of",),
+            f"the path of {name} ahead ({'its lane' if lane is not None else 'straight on'}, "
+            f"{CROSS_SEARCH_M:g} m) never crosses the focal agent's recorded path",
+            suggestion="method: translate (moves the agent onto the path), or another agent",
+        )
     distance = min(own.project(shapely.Point(p)) for p in shapely.get_coordinates(crossing))
     speed = distance / t
     past = xy[valid][::-1]  # now first, then back in time along its recorded positions

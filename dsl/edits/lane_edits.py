@@ -39,8 +39,11 @@ def keep_lanes(scene: Scene, keep: set[int]) -> Scene:
     if not dropped & set(t.node_sequence) and initial:
         # no visited node was dropped: the labels are the same nodes under their new ids (each step's nearest
         # node was not a dropped one, so it stays the nearest among the nodes left)
-        traversal = Traversal(initial, tuple(new_id[i] for i in t.node_sequence),
-                              tuple((new_id[a], new_id[b]) for a, b in t.edges))  # fmt: skip
+        traversal = Traversal(
+            initial,
+            tuple(new_id[i] for i in t.node_sequence),
+            tuple((new_id[a], new_id[b]) for a, b in t.edges),
+        )
     else:
         traversal = ground_truth_traversal(lanes, scene.focal.future, scene.extent, DEFAULT_TRAVERSAL)
     return replace(scene, lanes=lanes, traversal=traversal)

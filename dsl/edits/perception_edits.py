@@ -48,8 +48,13 @@ def agent_recall(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
         history = np.where(keep[:, None], a.history, 0.0)
         agents.append(replace(a, history=history, history_mask=keep, heading=np.where(keep, a.heading, 0.0)))
     out = replace(scene, agents=tuple(agents))
-    return with_provenance(out, ctx, "agent_recall", f"recall {p:.3g}: masked {masked} of {frames} frames of "
-                           f"{len(targets)} agents; {gone} left unobserved")  # fmt: skip
+    return with_provenance(
+        out,
+        ctx,
+        "agent_recall",
+        f"recall {p:.3g}: masked {masked} of {frames} frames of "
+        f"{len(targets)} agents; {gone} left unobserved",
+    )
 
 
 @register("history_noise")

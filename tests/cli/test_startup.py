@@ -7,8 +7,23 @@ import json
 import subprocess
 import sys
 
-HEAVY = ("torch", "torch_geometric", "nuscenes", "sklearn", "matplotlib", "scipy", "shapely", "numpy",
-         "libsumo", "jsonschema", "yaml", "xhgp.synth.pipeline", "xhgp.model", "dsl.compiler", "runner.run")  # fmt: skip
+HEAVY = (
+    "torch",
+    "torch_geometric",
+    "nuscenes",
+    "sklearn",
+    "matplotlib",
+    "scipy",
+    "shapely",
+    "numpy",
+    "libsumo",
+    "jsonschema",
+    "yaml",
+    "xhgp.synth.pipeline",
+    "xhgp.model",
+    "dsl.compiler",
+    "runner.run",
+)
 
 PROBE = """
 import json, sys

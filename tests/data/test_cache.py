@@ -126,11 +126,17 @@ def test_two_concurrent_extractions_of_one_split_both_succeed(demo_root, tmp_pat
     import subprocess
     import sys
 
-    code = ("import sys; from xhgp.data.dataset import open_nuscenes; from xhgp.data.cache import extract_split; "
-            f"r = extract_split(open_nuscenes({str(demo_root)!r}), 'mini_val', {str(tmp_path)!r}, workers=1, "
-            "progress=False, limit=40); print(r.extracted, r.reused, len(r.failed))")  # fmt: skip
-    procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for _ in range(2)]  # fmt: skip
+    code = (
+        "import sys; from xhgp.data.dataset import open_nuscenes; from xhgp.data.cache import extract_split; "
+        f"r = extract_split(open_nuscenes({str(demo_root)!r}), 'mini_val', {str(tmp_path)!r}, workers=1, "
+        "progress=False, limit=40); print(r.extracted, r.reused, len(r.failed))"
+    )
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        for _ in range(2)
+    ]
     outs = [p.communicate(timeout=300) for p in procs]
     assert all(p.returncode == 0 for p in procs), [o[1][-500:] for o in outs]
     counts = sorted(tuple(map(int, o[0].split())) for o in outs)
@@ -154,7 +160,9 @@ def test_packed_graphs_carry_the_other_agents_recorded_futures(extracted, demo_n
                 if agent is scene.focal:
                     assert np.isnan(future).all()  # the focal agent's future is the label, y
                     continue
-                recorded = helper.get_future_for_agent(agent.instance_token, scene.sample_token, 6, in_agent_frame=False)
+                recorded = helper.get_future_for_agent(
+                    agent.instance_token, scene.sample_token, 6, in_agent_frame=False
+                )
                 n = len(recorded)
                 np.testing.assert_allclose(future[:n], scene.to_local(recorded), atol=1e-3)
                 assert np.isnan(future[n:]).all()  # the agent left the recording

@@ -21,22 +21,42 @@ def copy_of_demo(demo_root, tmp_path):
     ("damage", "command", "message"),
     [
         (lambda r: (r / "v1.0-mini" / "instance.json").write_text("{}"), "show", "instance.json holds dict"),
-        (lambda r: (r / "v1.0-mini" / "sample.json").write_text('[{"tok'), "show", "sample.json is not valid JSON"),
-        (lambda r: os.remove(r / "maps" / "expansion" / "singapore-onenorth.json"), "show",
-         "singapore-onenorth.json is missing"),
-        (lambda r: (r / "maps" / "expansion" / "singapore-onenorth.json").write_text('{"version": "1.3", "polygon'),
-         "show", "singapore-onenorth.json is unreadable"),
-        (lambda r: os.remove(r / "maps" / "prediction" / "prediction_scenes.json"), "extract",
-         "has no maps/prediction/prediction_scenes.json"),
-        (lambda r: os.remove(r / "maps" / "prediction" / "prediction_scenes.json"), "eval",
-         "has no maps/prediction/prediction_scenes.json"),
+        (
+            lambda r: (r / "v1.0-mini" / "sample.json").write_text('[{"tok'),
+            "show",
+            "sample.json is not valid JSON",
+        ),
+        (
+            lambda r: os.remove(r / "maps" / "expansion" / "singapore-onenorth.json"),
+            "show",
+            "singapore-onenorth.json is missing",
+        ),
+        (
+            lambda r: (r / "maps" / "expansion" / "singapore-onenorth.json").write_text(
+                '{"version": "1.3", "polygon'
+            ),
+            "show",
+            "singapore-onenorth.json is unreadable",
+        ),
+        (
+            lambda r: os.remove(r / "maps" / "prediction" / "prediction_scenes.json"),
+            "extract",
+            "has no maps/prediction/prediction_scenes.json",
+        ),
+        (
+            lambda r: os.remove(r / "maps" / "prediction" / "prediction_scenes.json"),
+            "eval",
+            "has no maps/prediction/prediction_scenes.json",
+        ),
     ],
-)  # fmt: skip
+)
 def test_damaged_files_are_named(damage, command, message, copy_of_demo, demo_cache, tmp_path):
     damage(copy_of_demo)
-    args = {"show": ["show", "--out", str(tmp_path / "s.png")],
-            "extract": ["extract", "--split", "mini_val", "--quiet", "--out", str(tmp_path / "cache")],
-            "eval": ["eval", "--split", "mini_val", "--quiet", "--limit", "4"]}[command]  # fmt: skip
+    args = {
+        "show": ["show", "--out", str(tmp_path / "s.png")],
+        "extract": ["extract", "--split", "mini_val", "--quiet", "--out", str(tmp_path / "cache")],
+        "eval": ["eval", "--split", "mini_val", "--quiet", "--limit", "4"],
+    }[command]
     proc = _run([*args, "--dataroot", str(copy_of_demo)], demo_cache)
     assert proc.returncode == 2, proc.stderr
     assert message in proc.stderr and "Traceback" not in proc.stderr

@@ -69,8 +69,9 @@ def test_a_damaged_entry_is_made_again(demo_root, private_index):
     index = SceneIndex(demo_root, "v1.0-mini")
     (index.directory / "scenes" / f"{token}.json.gz").write_bytes(b"not gzip")
     (index.directory / "splits.json").write_text("[1, 2")
-    (index.directory / "areas" / f"{made.map_name}.json").write_text(json.dumps({"map_name": "x", "canvas": [1, 1],
-                                                                                 "drivable": "zz", "walkable": None}))  # fmt: skip
+    (index.directory / "areas" / f"{made.map_name}.json").write_text(
+        json.dumps({"map_name": "x", "canvas": [1, 1], "drivable": "zz", "walkable": None})
+    )
     fresh = SceneProvider(str(demo_root))
     assert fresh.scene(token).to_json() == made.to_json()
     assert fresh.dataset().areas(made.map_name).drivable is not None
@@ -97,8 +98,9 @@ def test_a_second_cf_check_imports_neither_torch_nor_pyg_nor_the_devkit(tmp_path
     file = "scenarios/paper/stopped_vehicle_ahead.yaml"
 
     def modules() -> set[str]:
-        out = subprocess.run([sys.executable, "-c", CHECK_PROBE, file], capture_output=True, text=True, env=env,
-                             check=True)  # fmt: skip
+        out = subprocess.run(
+            [sys.executable, "-c", CHECK_PROBE, file], capture_output=True, text=True, env=env, check=True
+        )
         code, loaded = json.loads(out.stdout.strip().splitlines()[-1])
         assert code == 0
         return set(loaded)

@@ -21,6 +21,10 @@ from pathlib import Path
 
 import yaml
 
+# The compiler imports the graph code (and PyG) on the first graph edit. That one-time import is not what a
+# case's time limit is for: on a loaded machine it alone can exceed TIME_LIMIT_S, and an import cut short
+# leaves PyG half-initialised for every later case.
+import xhgp.graph  # noqa: F401
 from dsl.compiler import SceneProvider, compile_file
 from dsl.compose import load_document
 from dsl.errors import ScenarioError
@@ -34,17 +38,96 @@ CORPUS = Path(__file__).resolve().parent / "fuzz_corpus"
 TIME_LIMIT_S = 10.0
 
 JUNK = [
-    None, True, False, 0, -1, 7, 10**6, -(10**6), 10**40, 3.5, -0.0, 1e-300, 1e308, float("nan"), float("inf"),
-    float("-inf"), "", " ", "x" * 5000, "10 m", "3 s", "80 %", "-5 km/h", "1e400 s", "1e308 km", "1e400 deg",
-    "12 kg", "m", "1e-1", "focal", "vehicle.*", "human.*", "${x}", "${seed}", "agent:focal", "agent:nobody",
-    "global", "é漢字\u202e", "\t", "0x1f", "[1, 2]", [], [1, 2, 3], [[[]]], {}, {"a": 1}, {"op": "drop_edges"},
-    {"token": "focal"}, {"role": "focal"}, {"static": False}, {"nearest": 0}, {"range": {"start": 0, "stop": 1, "step": 0}},
-    {"uniform": {"low": 1, "high": 0}, "samples": 3}, {"normal": {"mean": 0, "std": -1}, "samples": 2},
-]  # fmt: skip
-KEYS = ["nearest", "count", "frame", "along", "zzz", "op", "agents", "at", "quantity", "of", "below", "between",
-        "beyond_noise", "known_failure", "method", "not", "static", "lanes", "ids", "model_seed", "extends", "any"]  # fmt: skip
-OPS = ["insert_agent", "remove_agents", "modify_trajectory", "drop_lanes", "lane_recall", "agent_recall",
-       "history_noise", "drop_edges", "no_such_op"]  # fmt: skip
+    None,
+    True,
+    False,
+    0,
+    -1,
+    7,
+    10**6,
+    -(10**6),
+    10**40,
+    3.5,
+    -0.0,
+    1e-300,
+    1e308,
+    float("nan"),
+    float("inf"),
+    float("-inf"),
+    "",
+    " ",
+    "x" * 5000,
+    "10 m",
+    "3 s",
+    "80 %",
+    "-5 km/h",
+    "1e400 s",
+    "1e308 km",
+    "1e400 deg",
+    "12 kg",
+    "m",
+    "1e-1",
+    "focal",
+    "vehicle.*",
+    "human.*",
+    "${x}",
+    "${seed}",
+    "agent:focal",
+    "agent:nobody",
+    "global",
+    "é漢字\u202e",
+    "\t",
+    "0x1f",
+    "[1, 2]",
+    [],
+    [1, 2, 3],
+    [[[]]],
+    {},
+    {"a": 1},
+    {"op": "drop_edges"},
+    {"token": "focal"},
+    {"role": "focal"},
+    {"static": False},
+    {"nearest": 0},
+    {"range": {"start": 0, "stop": 1, "step": 0}},
+    {"uniform": {"low": 1, "high": 0}, "samples": 3},
+    {"normal": {"mean": 0, "std": -1}, "samples": 2},
+]
+KEYS = [
+    "nearest",
+    "count",
+    "frame",
+    "along",
+    "zzz",
+    "op",
+    "agents",
+    "at",
+    "quantity",
+    "of",
+    "below",
+    "between",
+    "beyond_noise",
+    "known_failure",
+    "method",
+    "not",
+    "static",
+    "lanes",
+    "ids",
+    "model_seed",
+    "extends",
+    "any",
+]
+OPS = [
+    "insert_agent",
+    "remove_agents",
+    "modify_trajectory",
+    "drop_lanes",
+    "lane_recall",
+    "agent_recall",
+    "history_noise",
+    "drop_edges",
+    "no_such_op",
+]
 
 
 @dataclass
@@ -58,10 +141,12 @@ class FuzzStats:
     slowest_input: str = ""
 
     def summary(self) -> str:
-        return (f"{self.inputs} inputs: {self.compiled} compiled, {self.reported} reported with a location "
-                f"({self.without_line} of them with a problem without line:column), "
-                f"{len(self.escaped)} escaped; slowest {self.slowest_s:.2f} s; "
-                f"max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")  # fmt: skip
+        return (
+            f"{self.inputs} inputs: {self.compiled} compiled, {self.reported} reported with a location "
+            f"({self.without_line} of them with a problem without line:column), "
+            f"{len(self.escaped)} escaped; slowest {self.slowest_s:.2f} s; "
+            f"max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB"
+        )
 
 
 def base_documents() -> list[dict]:
@@ -113,8 +198,26 @@ def _dump(doc) -> str:
 
 
 def mutate_text(text: str, rng: random.Random) -> str:
-    kind = rng.choice(["control", "nul", "tab", "truncate", "duplicate", "nest", "alias", "bomb", "binary",
-                       "flip", "extends_self", "extends_missing", "extends_nul", "tag", "bigint", "unicode"])  # fmt: skip
+    kind = rng.choice(
+        [
+            "control",
+            "nul",
+            "tab",
+            "truncate",
+            "duplicate",
+            "nest",
+            "alias",
+            "bomb",
+            "binary",
+            "flip",
+            "extends_self",
+            "extends_missing",
+            "extends_nul",
+            "tag",
+            "bigint",
+            "unicode",
+        ]
+    )
     lines = text.splitlines(keepends=True) or [""]
     i = rng.randrange(len(lines))
     if kind == "control":
@@ -156,8 +259,15 @@ def mutate_text(text: str, rng: random.Random) -> str:
             + text
         )
     if kind == "tag":
-        return text + rng.choice(["model_seed: !!int abc\n", "x: !!bool maybe\n", "x: !!float ''\n",
-                                  "x: !!python/object:os.system [ls]\n", "x: !!binary aGk=\n"])  # fmt: skip
+        return text + rng.choice(
+            [
+                "model_seed: !!int abc\n",
+                "x: !!bool maybe\n",
+                "x: !!float ''\n",
+                "x: !!python/object:os.system [ls]\n",
+                "x: !!binary aGk=\n",
+            ]
+        )
     if kind == "bigint":
         return text.replace("seed: ", "seed: " + "9" * rng.choice([20, 400, 5000]), 1)
     return text.replace("name: ", "name: \u202e\ufeff漢字", 1)
@@ -165,8 +275,19 @@ def mutate_text(text: str, rng: random.Random) -> str:
 
 TIMES = ["1e-7 s", "0.25 s", "0 s", "-1 s", "6.5 s", "1e308 s", "3 m", "3", 3, 0.5, "nan s", "3 s", "6 s"]
 LENGTHS = ["5 s", "10 m", "1e400 m", "-3 m", "inf m", "10 km/h", 10, "x", None, [], "1e308 km"]
-PATHS = ["/dev/zero", "/dev/null", "/proc/self/mem", "/tmp", "nul\x00byte", "", "../" * 40, "missing.yaml",
-         "x" * 5000, "/", "é漢字.yaml"]  # fmt: skip
+PATHS = [
+    "/dev/zero",
+    "/dev/null",
+    "/proc/self/mem",
+    "/tmp",
+    "nul\x00byte",
+    "",
+    "../" * 40,
+    "missing.yaml",
+    "x" * 5000,
+    "/",
+    "é漢字.yaml",
+]
 
 
 def mutate_expectation(doc: dict, rng: random.Random) -> dict:
@@ -174,8 +295,14 @@ def mutate_expectation(doc: dict, rng: random.Random) -> dict:
     doc = copy.deepcopy(doc)
     items = doc.get("expect") if isinstance(doc.get("expect"), list) else None
     if not items:
-        doc["expect"] = items = [{"quantity": "route_probability", "lanes": {"near": {"x": 0, "y": 10, "distance": 5}},
-                                  "of": "change", "below": 0.5}]  # fmt: skip
+        doc["expect"] = items = [
+            {
+                "quantity": "route_probability",
+                "lanes": {"near": {"x": 0, "y": 10, "distance": 5}},
+                "of": "change",
+                "below": 0.5,
+            }
+        ]
     item = rng.choice(items)
     if not isinstance(item, dict):
         return doc
@@ -284,8 +411,10 @@ def mutate_study(doc: dict, rng: random.Random) -> dict:
     elif kind == "inline" and scenarios and isinstance(scenarios[0], dict):
         item = rng.choice([s for s in scenarios if isinstance(s, dict)])
         item.pop("file", None)
-        item["scenario"] = {k: v for k, v in mutate_expectation({"edits": [{"op": "lane_recall", "recall": 0.5}]},
-                                                                rng).items()}  # fmt: skip
+        item["scenario"] = {
+            k: v
+            for k, v in mutate_expectation({"edits": [{"op": "lane_recall", "recall": 0.5}]}, rng).items()
+        }
     elif kind == "samples" and isinstance(doc.get("samples"), dict):
         key = rng.choice(
             ["dataroot", "split", "tokens", "min_speed", "max_speed", "every", "limit", "category"]

@@ -18,8 +18,11 @@ def _pairs(graph, et):
 
 
 def test_insert_ten_metres_ahead_on_the_focal_lane_gets_the_paper_edges():
-    s = run_edit(sb.straight_road(), "op: insert_agent\nid: parked\ncategory: vehicle.car\n"
-                 "placement: {ahead_of: {agent: focal, distance: 10 m, along: lane}}\n")  # fmt: skip
+    s = run_edit(
+        sb.straight_road(),
+        "op: insert_agent\nid: parked\ncategory: vehicle.car\n"
+        "placement: {ahead_of: {agent: focal, distance: 10 m, along: lane}}\n",
+    )
     new = s.agents[-1]
     np.testing.assert_allclose(new.position, [0.0, 10.0], atol=1e-9)
     assert new.instance_token == "parked" and new.size == (1.9, 4.6, 1.6)
@@ -31,8 +34,11 @@ def test_insert_ten_metres_ahead_on_the_focal_lane_gets_the_paper_edges():
 
 
 def test_insert_with_constant_speed_has_consistent_kinematics():
-    s = run_edit(sb.straight_road(), "op: insert_agent\ncategory: vehicle.bicycle\n"
-                 "placement: {at: {x: 3, y: 5, yaw: 0 deg}}\nmotion: {constant_speed: 18 km/h}\n")  # fmt: skip
+    s = run_edit(
+        sb.straight_road(),
+        "op: insert_agent\ncategory: vehicle.bicycle\n"
+        "placement: {at: {x: 3, y: 5, yaw: 0 deg}}\nmotion: {constant_speed: 18 km/h}\n",
+    )
     a = s.agents[-1]
     np.testing.assert_allclose(a.history[:, 1], [-5.0, -2.5, 0.0, 2.5, 5.0])  # 5 m/s for 2 s, now at y = 5
     np.testing.assert_allclose(a.history[1:, 2], 5.0)
@@ -65,8 +71,12 @@ def test_removed_agent_leaves_no_node_and_no_edge():
 def test_cross_path_of_really_crosses_at_the_given_time():
     bike = sb.agent("bike", -15.0, 20.0, "vehicle.bicycle", speed=5.0, heading=-np.pi / 2)  # riding east
     moved = {}
-    s = run_edit(sb.scene([], [bike]), "op: modify_trajectory\nagents: {category: vehicle.bicycle}\n"
-                 "cross_path_of: {agent: focal, at: 3 s}\n", moved=moved)  # fmt: skip
+    s = run_edit(
+        sb.scene([], [bike]),
+        "op: modify_trajectory\nagents: {category: vehicle.bicycle}\n"
+        "cross_path_of: {agent: focal, at: 3 s}\n",
+        moved=moved,
+    )
     b = s.agents[0]
     vel = (b.history[-1, :2] - b.history[-2, :2]) / 0.5
     target, _ = point_on_future(s, 3.0)
@@ -78,11 +88,17 @@ def test_cross_path_of_really_crosses_at_the_given_time():
 
 def test_cross_path_of_with_retime_stays_on_the_agents_own_path():
     # a bike riding east along y = 20 towards the focal path (x = 0), 15 m away at 5 m/s: it would cross at 3 s
-    lanes = [*sb.straight_road().lanes, sb.lane(3, (-30, 20), (-11, 20), successors=(4,)),
-             sb.lane(4, (-10, 20), (9, 20))]  # fmt: skip
+    lanes = [
+        *sb.straight_road().lanes,
+        sb.lane(3, (-30, 20), (-11, 20), successors=(4,)),
+        sb.lane(4, (-10, 20), (9, 20)),
+    ]
     bike = sb.agent("bike", -15.0, 20.0, "vehicle.bicycle", speed=5.0, heading=-np.pi / 2)
-    s = run_edit(sb.scene(lanes, [bike]), "op: modify_trajectory\nagents: {token: bike}\n"
-                 "cross_path_of: {agent: focal, at: 2 s, method: retime}\n")  # fmt: skip
+    s = run_edit(
+        sb.scene(lanes, [bike]),
+        "op: modify_trajectory\nagents: {token: bike}\n"
+        "cross_path_of: {agent: focal, at: 2 s, method: retime}\n",
+    )
     b = s.agents[0]
     np.testing.assert_allclose(b.position, bike.position)  # where it is now is kept
     np.testing.assert_allclose(b.history[:, 1], 20.0, atol=1e-9)  # on its own lane, not moved sideways
@@ -95,23 +111,31 @@ def test_cross_path_of_with_retime_needs_a_path_that_crosses():
     lanes = [*sb.straight_road().lanes, sb.lane(3, (-30, 20), (-11, 20))]  # ends before the focal path
     bike = sb.agent("bike", -25.0, 20.0, "vehicle.bicycle", speed=5.0, heading=np.pi / 2)  # riding west, away
     with pytest.raises(EditFailed):
-        run_edit(sb.scene(lanes, [bike]), "op: modify_trajectory\nagents: {token: bike}\n"
-                 "cross_path_of: {agent: focal, at: 2 s, method: retime}\n")  # fmt: skip
+        run_edit(
+            sb.scene(lanes, [bike]),
+            "op: modify_trajectory\nagents: {token: bike}\n"
+            "cross_path_of: {agent: focal, at: 2 s, method: retime}\n",
+        )
 
 
 def test_identity_changes_keep_the_agent_object_and_do_not_mark_it_moved():
     base = sb.scene(sb.straight_road().lanes, [sb.agent("car", 3.0, 10.0, speed=4.0)])
     moved = {}
-    s = run_edit(base, "op: modify_trajectory\nagents: {token: car}\nshift: {x: 0 m, y: 0 m}\nrotate: 0 deg\n"
-                 "scale_speed: 1\nshift_time: 0 s\n", moved=moved)  # fmt: skip
+    s = run_edit(
+        base,
+        "op: modify_trajectory\nagents: {token: car}\nshift: {x: 0 m, y: 0 m}\nrotate: 0 deg\n"
+        "scale_speed: 1\nshift_time: 0 s\n",
+        moved=moved,
+    )
     assert s.agents[0] is base.agents[0] and moved == {}
 
 
 def test_placement_distances_are_measured_from_the_agent():
     focal = sb.agent("focal", 0.4, 0.3)  # not on a lane pose: 0.4 m to the side, between two poses
     base = sb.scene(sb.straight_road().lanes, [], sb.focal())
-    base = type(base)(**{**base.__dict__, "focal": type(base.focal)(**{**base.focal.__dict__,
-                      "history": focal.history})})  # fmt: skip
+    base = type(base)(
+        **{**base.__dict__, "focal": type(base.focal)(**{**base.focal.__dict__, "history": focal.history})}
+    )
     for key, sign in (("ahead_of", 1), ("behind", -1)):
         s = run_edit(
             base,
@@ -123,8 +147,10 @@ def test_placement_distances_are_measured_from_the_agent():
 
 def test_cross_path_of_a_standing_agent_is_an_error():
     with pytest.raises(EditFailed):
-        run_edit(sb.scene([], [sb.agent("bike", -15, 20, "vehicle.bicycle")]),
-                 "op: modify_trajectory\nagents: {token: bike}\ncross_path_of: {agent: focal, at: 3 s}\n")  # fmt: skip
+        run_edit(
+            sb.scene([], [sb.agent("bike", -15, 20, "vehicle.bicycle")]),
+            "op: modify_trajectory\nagents: {token: bike}\ncross_path_of: {agent: focal, at: 3 s}\n",
+        )
 
 
 def test_shift_rotate_scale_and_retime():

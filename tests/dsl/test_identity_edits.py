@@ -53,8 +53,10 @@ def model():
 @pytest.mark.parametrize("edit", IDENTITY_EDITS)
 def test_identity_edit_changes_nothing(edit, token, provider, model, tmp_path):
     path = tmp_path / "identity.yaml"
-    path.write_text(f"version: 1\nname: identity\nscene: {{token: {token}}}\nchecks: {{focal_without_lane: ignore}}\n"
-                    f"edits:\n  - {IDENTITY_EDITS[edit]}\n")  # fmt: skip
+    path.write_text(
+        f"version: 1\nname: identity\nscene: {{token: {token}}}\nchecks: {{focal_without_lane: ignore}}\n"
+        f"edits:\n  - {IDENTITY_EDITS[edit]}\n"
+    )
     compiled = compile_file(path, provider)[0]
     assert _content(compiled.scene) == _content(compiled.base)
     assert compiled.edited_agents == {}

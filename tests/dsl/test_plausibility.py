@@ -37,8 +37,10 @@ class Areas:
 
 
 def _checks(base, edited, moved, severity=None, areas=None, lane_edit=None):
-    return {p.message.split(":")[0]: p.severity
-            for p in check_scene(base, edited, moved, SOURCE, severity or {}, areas or Areas(), lane_edit)}  # fmt: skip
+    return {
+        p.message.split(":")[0]: p.severity
+        for p in check_scene(base, edited, moved, SOURCE, severity or {}, areas or Areas(), lane_edit)
+    }
 
 
 def test_an_inserted_agent_overlapping_another_is_an_error_by_default():
@@ -57,11 +59,17 @@ def test_overlaps_already_in_the_factual_scene_are_not_blamed_on_the_edit():
 
 def test_kinematics_beyond_the_category_limits():
     base = sb.straight_road()
-    fast = run_edit(base, "op: insert_agent\ncategory: human.pedestrian.adult\nplacement: {at: {x: 20, y: 20}}\n"
-                    "motion: {constant_speed: 30 km/h}\n")  # fmt: skip
+    fast = run_edit(
+        base,
+        "op: insert_agent\ncategory: human.pedestrian.adult\nplacement: {at: {x: 20, y: 20}}\n"
+        "motion: {constant_speed: 30 km/h}\n",
+    )
     assert _checks(base, fast, {"inserted0": 0}) == {"kinematics": "warning"}
-    slow = run_edit(base, "op: insert_agent\ncategory: vehicle.car\nplacement: {at: {x: 20, y: 20}}\n"
-                    "motion: {constant_speed: 30 km/h}\n")  # fmt: skip
+    slow = run_edit(
+        base,
+        "op: insert_agent\ncategory: vehicle.car\nplacement: {at: {x: 20, y: 20}}\n"
+        "motion: {constant_speed: 30 km/h}\n",
+    )
     assert _checks(base, slow, {"inserted0": 0}) == {}
 
 
@@ -108,15 +116,19 @@ def test_dropping_the_focal_lane_is_reported_at_the_lane_edit():
 
 @pytest.mark.parametrize(
     ("placement", "category"),
-    [("{at: {x: -5000 m, y: -5000 m, frame: global}}", "human.pedestrian.adult"),
-     ("{ahead_of: {agent: focal, distance: 500 m, along: straight}}", "human.pedestrian.adult"),
-     ("{at: {x: 2 km, y: 0 m}}", "vehicle.car")],
-)  # fmt: skip
+    [
+        ("{at: {x: -5000 m, y: -5000 m, frame: global}}", "human.pedestrian.adult"),
+        ("{ahead_of: {agent: focal, distance: 500 m, along: straight}}", "human.pedestrian.adult"),
+        ("{at: {x: 2 km, y: 0 m}}", "vehicle.car"),
+    ],
+)
 def test_agents_off_the_demo_map_are_errors_at_their_edit(placement, category, tmp_path, demo_cache):
     path = tmp_path / "off.yaml"
-    path.write_text(f"version: 1\nname: offmap\nscene: {{token: {TOKEN}}}\nedits:\n"
-                    f"  - {{op: remove_agents, agents: {{token: zzzz, allow_empty: true}}}}\n"
-                    f"  - op: insert_agent\n    category: {category}\n    placement: {placement}\n")  # fmt: skip
+    path.write_text(
+        f"version: 1\nname: offmap\nscene: {{token: {TOKEN}}}\nedits:\n"
+        f"  - {{op: remove_agents, agents: {{token: zzzz, allow_empty: true}}}}\n"
+        f"  - op: insert_agent\n    category: {category}\n    placement: {placement}\n"
+    )
     with pytest.raises(ScenarioError) as exc:
         compile_file(path, SceneProvider())
     text = str(exc.value)

@@ -13,9 +13,14 @@ from tests import scene_builders as sb
 def _scene():
     return sb.scene(
         sb.straight_road().lanes,
-        [sb.agent("aaa111", 0.0, 12.0), sb.agent("aaa222", 0.5, -8.0), sb.agent("bbb333", 30.0, 30.0, "vehicle.bicycle"),
-         sb.agent("ccc444", -3.0, 4.0, "human.pedestrian.adult"), sb.agent("ddd555", 0.0, 25.0, speed=6.0)],
-    )  # fmt: skip
+        [
+            sb.agent("aaa111", 0.0, 12.0),
+            sb.agent("aaa222", 0.5, -8.0),
+            sb.agent("bbb333", 30.0, 30.0, "vehicle.bicycle"),
+            sb.agent("ccc444", -3.0, 4.0, "human.pedestrian.adult"),
+            sb.agent("ddd555", 0.0, 25.0, speed=6.0),
+        ],
+    )
 
 
 def _select(spec: dict, scene=None):

@@ -127,16 +127,31 @@ def test_a_valid_file_has_no_problems():
 
 @pytest.mark.parametrize(
     ("value", "dimension", "si"),
-    [("10 m", "length", 10.0), (3, "length", 3.0), ("15 km/h", "speed", 15 / 3.6), ("30 deg", "angle", math.pi / 6),
-     ("1.5 s", "time", 1.5), ("80 %", "fraction", 0.8), ("0.8", "fraction", 0.8), ("-2.5e1 cm", "length", -0.25)],
-)  # fmt: skip
+    [
+        ("10 m", "length", 10.0),
+        (3, "length", 3.0),
+        ("15 km/h", "speed", 15 / 3.6),
+        ("30 deg", "angle", math.pi / 6),
+        ("1.5 s", "time", 1.5),
+        ("80 %", "fraction", 0.8),
+        ("0.8", "fraction", 0.8),
+        ("-2.5e1 cm", "length", -0.25),
+    ],
+)
 def test_units_normalise_to_si(value, dimension, si):
     assert quantity(value, dimension) == pytest.approx(si)
 
 
-@pytest.mark.parametrize(("value", "dimension", "message"),
-                         [("10 s", "length", "is a time, not a length"), ("10 parsecs", "length", "unknown unit"),
-                          ("10", "length", "needs a unit"), (True, "speed", "not a speed"), (float("nan"), "time", "finite")])  # fmt: skip
+@pytest.mark.parametrize(
+    ("value", "dimension", "message"),
+    [
+        ("10 s", "length", "is a time, not a length"),
+        ("10 parsecs", "length", "unknown unit"),
+        ("10", "length", "needs a unit"),
+        (True, "speed", "not a speed"),
+        (float("nan"), "time", "finite"),
+    ],
+)
 def test_bad_units_say_what_is_wrong(value, dimension, message):
     with pytest.raises(UnitError, match=message) as exc:
         quantity(value, dimension)

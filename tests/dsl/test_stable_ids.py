@@ -14,16 +14,21 @@ TOKEN = "ddc989004eb890ae55b3187e929ab47e_e1e5e821781ef19658655311b68d83a5"
 
 def compiled(tmp_path, edits: str):
     path = tmp_path / "s.yaml"
-    path.write_text(f"version: 1\nname: ids\nscene: {{token: {TOKEN}}}\nseed: 5\n"
-                    f"checks: {{focal_without_lane: ignore, overlap: ignore}}\nedits:\n{edits}")  # fmt: skip
+    path.write_text(
+        f"version: 1\nname: ids\nscene: {{token: {TOKEN}}}\nseed: 5\n"
+        f"checks: {{focal_without_lane: ignore, overlap: ignore}}\nedits:\n{edits}"
+    )
     return compile_file(path, SceneProvider())[0]
 
 
 @pytest.mark.parametrize(
     "edits",
-    ["  - {op: drop_lanes, on_focal_path: {first: 2}}\n", "  - {op: lane_recall, recall: 60 %}\n",
-     "  - {op: drop_lanes, ids: [0, 3, 7]}\n"],
-)  # fmt: skip
+    [
+        "  - {op: drop_lanes, on_focal_path: {first: 2}}\n",
+        "  - {op: lane_recall, recall: 60 %}\n",
+        "  - {op: drop_lanes, ids: [0, 3, 7]}\n",
+    ],
+)
 def test_lane_nodes_keep_their_keys_and_geometry_when_others_are_dropped(edits, tmp_path, demo_cache):
     c = compiled(tmp_path, edits)
     before = {n.key: n for n in c.base.lanes}
@@ -43,9 +48,12 @@ def test_lane_nodes_keep_their_keys_and_geometry_when_others_are_dropped(edits, 
 
 
 def test_agents_keep_their_tokens_through_insert_and_remove(tmp_path, demo_cache):
-    c = compiled(tmp_path, "  - {op: remove_agents, agents: {category: 'vehicle.*', role: other, nearest: 1}}\n"
-                           "  - {op: insert_agent, id: stopped_car, category: vehicle.car, placement: "
-                           "{ahead_of: {agent: focal, distance: 15 m}}}\n")  # fmt: skip
+    c = compiled(
+        tmp_path,
+        "  - {op: remove_agents, agents: {category: 'vehicle.*', role: other, nearest: 1}}\n"
+        "  - {op: insert_agent, id: stopped_car, category: vehicle.car, placement: "
+        "{ahead_of: {agent: focal, distance: 15 m}}}\n",
+    )
     before = {a.instance_token for a in c.base.agents}
     after = {a.instance_token for a in c.scene.agents}
     assert "stopped_car" in after and c.edited_agents == {"stopped_car": "inserted"}

@@ -36,8 +36,14 @@ def test_list_sweep_gives_stable_distinct_ids():
 
 def test_grid_zip_range_and_seeded_draws():
     grid = _variants("version: 1\nsweep: {a: [1, 2], b: {range: {start: 0, stop: 1, step: 0.5}}}\n")
-    assert [v.params for v in grid] == [{"a": 1, "b": 0.0}, {"a": 1, "b": 0.5}, {"a": 1, "b": 1.0},
-                                        {"a": 2, "b": 0.0}, {"a": 2, "b": 0.5}, {"a": 2, "b": 1.0}]  # fmt: skip
+    assert [v.params for v in grid] == [
+        {"a": 1, "b": 0.0},
+        {"a": 1, "b": 0.5},
+        {"a": 1, "b": 1.0},
+        {"a": 2, "b": 0.0},
+        {"a": 2, "b": 0.5},
+        {"a": 2, "b": 1.0},
+    ]
     zipped = _variants("version: 1\nsweep_mode: zip\nsweep: {a: [1, 2], b: [3, 4]}\n")
     assert [v.params for v in zipped] == [{"a": 1, "b": 3}, {"a": 2, "b": 4}]
     draws = "version: 1\nseed: 4\nsweep: {s: {uniform: {low: 0, high: 1}, samples: 5}}\n"
@@ -65,8 +71,9 @@ def test_unknown_parameter_and_bad_substitution_are_reported():
 
 
 def test_extends_merges_and_appends_edits(tmp_path):
-    (tmp_path / "base.yaml").write_text(f"version: 1\nscene: {{token: {TOKEN}}}\nseed: 3\n"
-                                        "edits:\n  - {op: lane_recall, recall: 0.9}\n")  # fmt: skip
+    (tmp_path / "base.yaml").write_text(
+        f"version: 1\nscene: {{token: {TOKEN}}}\nseed: 3\nedits:\n  - {{op: lane_recall, recall: 0.9}}\n"
+    )
     (tmp_path / "child.yaml").write_text(
         "version: 1\nextends: base.yaml\nseed: 8\nedits:\n  - {op: drop_edges, relation: p2v}\n"
     )
@@ -139,9 +146,11 @@ def test_cf_check_cli_reports_every_problem_and_exits_2(tmp_path, demo_cache):
 def test_a_sweep_over_samples_and_lane_nodes_is_typed_after_substitution(tmp_path, provider):
     other = "ea9a9914e4e0efb8c1271f6f34121266_04f4487d336a5b846613d8458dc5e9f5"
     path = tmp_path / "s.yaml"
-    path.write_text(f"version: 1\nname: s\nsweep_mode: zip\nsweep: {{tok: [{TOKEN}, {other}], node: [3, 5]}}\n"
-                    "scene: {token: '${tok}'}\nchecks: {focal_without_lane: ignore}\n"
-                    "edits:\n  - {op: drop_lanes, ids: ['${node}']}\n")  # fmt: skip
+    path.write_text(
+        f"version: 1\nname: s\nsweep_mode: zip\nsweep: {{tok: [{TOKEN}, {other}], node: [3, 5]}}\n"
+        "scene: {token: '${tok}'}\nchecks: {focal_without_lane: ignore}\n"
+        "edits:\n  - {op: drop_lanes, ids: ['${node}']}\n"
+    )
     compiled = compile_file(path, provider)
     assert [c.base.token for c in compiled] == [TOKEN, other]
     assert [len(c.base.lanes) - len(c.scene.lanes) for c in compiled] == [1, 1]

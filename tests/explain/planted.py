@@ -20,8 +20,17 @@ from xhgp.model.xhgp import XHGP, training_loss
 
 WALKER = "walker"
 SWERVE = 1.0  # metres of swerve at 6 s per metre of the walker's offset
-CONFIG = ModelConfig(hidden=16, path_attention=16, path_heads=2, latent=2, modes=1, max_steps=3,
-                     samples_train=4, samples_eval=8, kmeans_iterations=1)  # fmt: skip
+CONFIG = ModelConfig(
+    hidden=16,
+    path_attention=16,
+    path_heads=2,
+    latent=2,
+    modes=1,
+    max_steps=3,
+    samples_train=4,
+    samples_eval=8,
+    kmeans_iterations=1,
+)
 
 
 def planted_scene(rng: np.random.Generator, index: int) -> Scene:
@@ -29,10 +38,18 @@ def planted_scene(rng: np.random.Generator, index: int) -> Scene:
     pedestrians and a parked car; the focal future swerves by -SWERVE x_w metres over 6 s."""
     road = sb.straight_road()
     x_w = float(rng.choice([-1.0, 1.0]) * rng.uniform(3, 8))  # >= 3 m: a swerve the target depends on
-    walker = sb.agent(WALKER, x_w, float(rng.uniform(4, 16)), "human.pedestrian.adult", speed=1.5,
-                      heading=math.pi / 2 if x_w > 0 else -math.pi / 2)  # fmt: skip
-    standing = [sb.agent(f"ped{i}", float(rng.uniform(-9, 9)), float(rng.uniform(-5, 18)), "human.pedestrian.adult")
-                for i in range(3)]  # fmt: skip
+    walker = sb.agent(
+        WALKER,
+        x_w,
+        float(rng.uniform(4, 16)),
+        "human.pedestrian.adult",
+        speed=1.5,
+        heading=math.pi / 2 if x_w > 0 else -math.pi / 2,
+    )
+    standing = [
+        sb.agent(f"ped{i}", float(rng.uniform(-9, 9)), float(rng.uniform(-5, 18)), "human.pedestrian.adult")
+        for i in range(3)
+    ]
     parked = [
         sb.agent(f"car{i}", float(rng.choice([-4.0, 4.0])), float(rng.uniform(0, 18))) for i in range(1)
     ]

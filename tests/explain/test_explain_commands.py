@@ -34,20 +34,37 @@ def test_explain_one_sample_writes_the_figures_and_json(demo_cache, tmp_path):
     assert "relation shares" in proc.stdout
 
 
-@pytest.mark.parametrize(("args", "message"), [
-    (["explain", "--target", "mode:99"], "there are 10 modes"),
-    (["explain", "--target", "route:no-such-lane", "--method", "attention"], "no sampled traversal"),
-    (["explain", "eval"], "needs --split"),
-    (["explain", "--token", "abc_def"], "no such instance or sample"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["explain", "--target", "mode:99"], "there are 10 modes"),
+        (["explain", "--target", "route:no-such-lane", "--method", "attention"], "no sampled traversal"),
+        (["explain", "eval"], "needs --split"),
+        (["explain", "--token", "abc_def"], "no such instance or sample"),
+    ],
+)
 def test_explain_bad_input_is_one_clear_error(demo_cache, args, message):
     proc = _run(args, demo_cache)
     assert proc.returncode == 2 and message in proc.stderr and "Traceback" not in proc.stderr
 
 
 def test_explain_eval_prints_table_2_next_to_the_paper(demo_cache, tmp_path):
-    proc = _run(["explain", "eval", "--split", "mini_val", "--limit", "2", "--method", "attention", "--quiet",
-                 "--out", str(tmp_path)], demo_cache)  # fmt: skip
+    proc = _run(
+        [
+            "explain",
+            "eval",
+            "--split",
+            "mini_val",
+            "--limit",
+            "2",
+            "--method",
+            "attention",
+            "--quiet",
+            "--out",
+            str(tmp_path),
+        ],
+        demo_cache,
+    )
     assert proc.returncode == 0, proc.stderr
     assert (
         "| attention |" in proc.stdout

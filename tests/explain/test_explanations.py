@@ -191,8 +191,12 @@ def test_a_prediction_changes_beyond_2_m_or_on_another_end_lane():
 
 
 def test_fidelity_summary_and_sparsity_are_the_documented_means():
-    scores = [SampleFidelity(0.8, True, False, 3.0, 0.5, 2, 10), SampleFidelity(0.8, False, False, 1.0, 0.1, 3, 10),
-              SampleFidelity(0.8, True, True, 5.0, 2.5, 5, 20), SampleFidelity(0.8, False, True, 0.0, 4.0, 0, 4)]  # fmt: skip
+    scores = [
+        SampleFidelity(0.8, True, False, 3.0, 0.5, 2, 10),
+        SampleFidelity(0.8, False, False, 1.0, 0.1, 3, 10),
+        SampleFidelity(0.8, True, True, 5.0, 2.5, 5, 20),
+        SampleFidelity(0.8, False, True, 0.0, 4.0, 0, 4),
+    ]
     s = summarize(scores)
     assert s.samples == 4
     assert s.fid_plus == pytest.approx(0.5) and s.fid_minus == pytest.approx(0.5)
@@ -207,11 +211,19 @@ def test_fidelity_removes_edges_and_the_attention_renormalises(planted):
     f = frozen[4]
     e = explain_frozen(f, "attention", "best")
     hand = {r: np.zeros(v.values.size) for r, v in e.edges.items()}
-    walker_edge = next(i for i, (s, d) in enumerate(zip(e.edges["p2v"].sources, e.edges["p2v"].destinations, strict=True))
-                       if s == WALKER and d == "focal")  # fmt: skip
+    walker_edge = next(
+        i
+        for i, (s, d) in enumerate(zip(e.edges["p2v"].sources, e.edges["p2v"].destinations, strict=True))
+        if s == WALKER and d == "focal"
+    )
     hand["p2v"][walker_edge] = 0.9
-    only_walker = Explanation(e.token, "hand", "best", {r: EdgeImportance(e.edges[r].sources, e.edges[r].destinations,
-                              hand[r]) for r in hand}, 0.0)  # fmt: skip
+    only_walker = Explanation(
+        e.token,
+        "hand",
+        "best",
+        {r: EdgeImportance(e.edges[r].sources, e.edges[r].destinations, hand[r]) for r in hand},
+        0.0,
+    )
     total = sum(f.edge_counts.values())
     [score] = fidelity(model, f.scene, f.graph, only_walker, seed=0, thresholds=(0.8,))
     assert (score.kept, score.total) == (1, total) and score.sparsity == pytest.approx(1 - 1 / total)

@@ -38,9 +38,15 @@ def test_t_junction_branches_and_other_vehicles_reach_lanes_within_10_m():
 
 
 def test_interaction_edges_at_19_9_and_20_1_m():
-    s = sb.scene([], [sb.agent("near", 19.9, 0.0), sb.agent("far", 20.1, 0.0),
-                      sb.agent("walker", 0.0, 19.9, "human.pedestrian.adult"),
-                      sb.agent("stroller", 0.0, -20.1, "human.pedestrian.adult")])  # fmt: skip
+    s = sb.scene(
+        [],
+        [
+            sb.agent("near", 19.9, 0.0),
+            sb.agent("far", 20.1, 0.0),
+            sb.agent("walker", 0.0, 19.9, "human.pedestrian.adult"),
+            sb.agent("stroller", 0.0, -20.1, "human.pedestrian.adult"),
+        ],
+    )
     g = build_heterograph(s)
     # vehicles: 0 focal, 1 near (19.9 m), 2 far (20.1 m; 0.2 m from near)
     assert _pairs(g, V2V) == {(0, 1), (1, 0), (1, 2), (2, 1)}

@@ -124,7 +124,10 @@ def test_an_entry_point_of_the_group_loads(monkeypatch):
 
     import xhgp.inference.predictor_spec as spec_module
 
-    point = EntryPoint("const-accel", "examples.constant_acceleration:ConstantAcceleration", "xhgp.predictors")
-    monkeypatch.setattr(spec_module, "entry_points", lambda group: [point] if group == "xhgp.predictors" else [])
+    point = EntryPoint(
+        "const-accel", "examples.constant_acceleration:ConstantAcceleration", "xhgp.predictors"
+    )
+    monkeypatch.setattr(
+        spec_module, "entry_points", lambda group: [point] if group == "xhgp.predictors" else []
+    )
     assert load_predictor("const-accel").name == "const-accel-lane"
-

@@ -37,12 +37,15 @@ def _damaged(tmp_path, record, change) -> str:
         (lambda r: r["model_config"].update(hidden="32"), "model setting hidden is '32'"),
         (lambda r: r["model_config"].update(colour="red"), "unknown model settings ['colour']"),
         (lambda r: r["model_config"].update(path_heads=5), "must be a multiple of path_heads"),
-        (lambda r: r["state_dict"].update({"decoder.mlp.0.bias": torch.full((128,), float("nan"))}), "NaN or infinite weights in decoder.mlp.0.bias"),
+        (
+            lambda r: r["state_dict"].update({"decoder.mlp.0.bias": torch.full((128,), float("nan"))}),
+            "NaN or infinite weights in decoder.mlp.0.bias",
+        ),
         (lambda r: r["model_config"].update(hidden=16), "does not fit its model configuration: other shapes"),
         (lambda r: r["state_dict"].pop("decoder.mlp.0.bias"), "missing decoder.mlp.0.bias"),
         (lambda r: r.update(format=7), "has format 7"),
     ],
-)  # fmt: skip
+)
 def test_damaged_checkpoints_are_named_errors(change, message, record, tmp_path):
     assert message in _damaged(tmp_path, record, change)
 

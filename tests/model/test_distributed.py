@@ -10,9 +10,18 @@ import sys
 import pytest
 import yaml
 
-CONFIG = {"train_split": "mini_train", "val_split": "mini_val", "limit_train": 96, "limit_val": 16, "epochs": 3,
-          "batch_size": 16, "lr": 0.003, "workers": 1, "seed": 0,
-          "model": {"samples_train": 16, "samples_eval": 24}}  # fmt: skip
+CONFIG = {
+    "train_split": "mini_train",
+    "val_split": "mini_val",
+    "limit_train": 96,
+    "limit_val": 16,
+    "epochs": 3,
+    "batch_size": 16,
+    "lr": 0.003,
+    "workers": 1,
+    "seed": 0,
+    "model": {"samples_train": 16, "samples_eval": 24},
+}
 
 
 def _run(args, cwd, env):
@@ -29,8 +38,26 @@ def test_two_gloo_processes_train_like_one(demo_cache, tmp_path):
         tmp_path,
         env,
     )
-    _run([sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2", "-m", "xhgp.cli",
-          "train", "--config", "c.yaml", "--out", "two", "--quiet"], tmp_path, env)  # fmt: skip
+    _run(
+        [
+            sys.executable,
+            "-m",
+            "torch.distributed.run",
+            "--standalone",
+            "--nproc_per_node",
+            "2",
+            "-m",
+            "xhgp.cli",
+            "train",
+            "--config",
+            "c.yaml",
+            "--out",
+            "two",
+            "--quiet",
+        ],
+        tmp_path,
+        env,
+    )
     one = json.loads((tmp_path / "one" / "log.json").read_text())
     two = json.loads((tmp_path / "two" / "log.json").read_text())
     assert [r["epoch"] for r in two] == [1, 2, 3]

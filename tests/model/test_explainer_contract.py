@@ -32,18 +32,32 @@ class ModesOf(torch.nn.Module):
 
 def test_gnn_explainer_masks_every_relation_of_the_heterograph():
     torch.manual_seed(0)
-    base = sb.scene(sb.t_junction().lanes, [sb.agent("a", 3, 10, speed=4), sb.agent("b", -2, 15),
-                                            sb.agent("p", -3, 5, "human.pedestrian.adult")])  # fmt: skip
-    scene = sb.scene(base.lanes, base.agents, base.focal,
-                     ground_truth_traversal(base.lanes, base.focal.future, DEFAULT_SETTINGS.extent))  # fmt: skip
+    base = sb.scene(
+        sb.t_junction().lanes,
+        [
+            sb.agent("a", 3, 10, speed=4),
+            sb.agent("b", -2, 15),
+            sb.agent("p", -3, 5, "human.pedestrian.adult"),
+        ],
+    )
+    scene = sb.scene(
+        base.lanes,
+        base.agents,
+        base.focal,
+        ground_truth_traversal(base.lanes, base.focal.future, DEFAULT_SETTINGS.extent),
+    )
     graph = build_heterograph(scene)
     x = {nt: graph[nt].x for nt in ("lane", "vehicle", "pedestrian")}
     edges = {
         et: graph[et].edge_index for et in EDGE_TYPES if graph[et].edge_index.shape[1] > 0
     }  # empty types crash PyG
-    explainer = Explainer(ModesOf(XHGP(ModelConfig()).eval(), graph), GNNExplainer(epochs=10),
-                          explanation_type="model", edge_mask_type="object",
-                          model_config={"mode": "regression", "task_level": "graph", "return_type": "raw"})  # fmt: skip
+    explainer = Explainer(
+        ModesOf(XHGP(ModelConfig()).eval(), graph),
+        GNNExplainer(epochs=10),
+        explanation_type="model",
+        edge_mask_type="object",
+        model_config={"mode": "regression", "task_level": "graph", "return_type": "raw"},
+    )
     explanation = explainer(x, edges)
     assert set(explanation.edge_mask_dict) == set(edges)
     for et, mask in explanation.edge_mask_dict.items():

@@ -91,5 +91,7 @@ def test_a_flip_mirrors_the_known_futures_and_their_headings():
     row = [a.instance_token for a in scene.vehicles()].index("mover") + 1
     assert graph[VEHICLE].future_heading[row].numpy() == pytest.approx(np.full(12, 0.3), abs=1e-5)
     flipped = flip_horizontal(Batch.from_data_list([graph]), 1.0, torch.Generator().manual_seed(0))
-    assert flipped[VEHICLE].future[row, :, 0].numpy() == pytest.approx(-graph[VEHICLE].future[row, :, 0].numpy())
+    assert flipped[VEHICLE].future[row, :, 0].numpy() == pytest.approx(
+        -graph[VEHICLE].future[row, :, 0].numpy()
+    )
     assert flipped[VEHICLE].future_heading[row].numpy() == pytest.approx(np.full(12, -0.3), abs=1e-5)

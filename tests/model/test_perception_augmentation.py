@@ -88,8 +88,9 @@ def test_agent_dropout_and_history_noise_never_touch_the_focal_agent(batch):
 
 
 def test_the_model_trains_on_an_augmented_batch(batch):
-    aug = PerceptionAugmentation(lane_dropout=1.0, lane_recall_min=0.3, path_node_dropout=0.5, agent_dropout=0.5,
-                                 history_noise=0.5)  # fmt: skip
+    aug = PerceptionAugmentation(
+        lane_dropout=1.0, lane_recall_min=0.3, path_node_dropout=0.5, agent_dropout=0.5, history_noise=0.5
+    )
     out = augment_perception(batch, aug, torch.Generator().manual_seed(4))
     model = XHGP(ModelConfig(hidden=16, path_attention=16, path_heads=2, samples_train=12, modes=4))
     model.train()

@@ -17,8 +17,16 @@ from xhgp.model.xhgp import XHGP
 from xhgp.train import train
 from xhgp.train_config import TrainConfig, load_train_config
 
-QUICK = TrainConfig(train_split="mini_train", val_split="mini_val", limit_train=32, limit_val=16, epochs=2,
-                    batch_size=16, workers=1, model=ModelConfig(samples_train=16, samples_eval=24))  # fmt: skip
+QUICK = TrainConfig(
+    train_split="mini_train",
+    val_split="mini_val",
+    limit_train=32,
+    limit_val=16,
+    epochs=2,
+    batch_size=16,
+    workers=1,
+    model=ModelConfig(samples_train=16, samples_eval=24),
+)
 
 
 def test_a_short_run_logs_checkpoints_and_resumes(demo_cache, tmp_path):

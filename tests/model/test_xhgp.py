@@ -31,11 +31,14 @@ def _batch(*scenes):
 
 
 SCENES = {
-    "road with agents": sb.scene(sb.straight_road().lanes, [sb.agent("a", 3, 10, speed=4), sb.agent("p", -3, 5, "human.pedestrian.adult")]),
+    "road with agents": sb.scene(
+        sb.straight_road().lanes,
+        [sb.agent("a", 3, 10, speed=4), sb.agent("p", -3, 5, "human.pedestrian.adult")],
+    ),
     "no pedestrians": sb.t_junction(),
     "one lane": sb.scene([sb.lane(0, (0, -5), (0, 14))]),
     "isolated agent, no lanes": sb.scene([], [sb.agent("far", 40, 70)]),
-}  # fmt: skip
+}
 
 
 @pytest.mark.parametrize("residual", [False, True])
@@ -121,8 +124,10 @@ def test_batched_kmeans_separates_clusters_and_counts_fractions():
 def test_typed_prediction_per_sample_in_stable_ids():
     from xhgp.inference import predict_samples
 
-    scenes = [replace(_labelled(SCENES["no pedestrians"]), instance_token="first"),
-              replace(_labelled(SCENES["road with agents"]), instance_token="second")]  # fmt: skip
+    scenes = [
+        replace(_labelled(SCENES["no pedestrians"]), instance_token="first"),
+        replace(_labelled(SCENES["road with agents"]), instance_token="second"),
+    ]
     model = XHGP(SMALL)
     preds = predict_samples(model, scenes, seed=1)
     again = predict_samples(model, scenes, seed=1)

@@ -18,8 +18,10 @@ STOPPED = ROOT / "scenarios" / "paper" / "stopped_vehicle_ahead.yaml"
 
 def _failing_copy(tmp_path: Path) -> Path:
     path = tmp_path / "too_slow.yaml"
-    path.write_text(STOPPED.read_text().replace("name: stopped-vehicle-ahead", "name: too-slow")
-                    + "  - name: impossible\n    quantity: mean_speed\n    at: 6 s\n    above: 100 m/s\n")  # fmt: skip
+    path.write_text(
+        STOPPED.read_text().replace("name: stopped-vehicle-ahead", "name: too-slow")
+        + "  - name: impossible\n    quantity: mean_speed\n    at: 6 s\n    above: 100 m/s\n"
+    )
     return path
 
 
@@ -38,8 +40,10 @@ def test_a_passing_file_exits_0_and_writes_report_markdown_and_figure(tmp_path, 
 
 
 def test_a_failed_expectation_exits_1_with_its_value_and_line(tmp_path, demo_cache):
-    proc = _run(["cf", "run", str(_failing_copy(tmp_path)), "--out", str(tmp_path / "out"), "--no-figures"],
-                demo_cache)  # fmt: skip
+    proc = _run(
+        ["cf", "run", str(_failing_copy(tmp_path)), "--out", str(tmp_path / "out"), "--no-figures"],
+        demo_cache,
+    )
     assert proc.returncode == 1
     line = len(STOPPED.read_text().splitlines()) + 1  # the appended expectation
     assert "FAIL" in proc.stdout and f"too_slow.yaml:{line} impossible: measured" in proc.stdout
@@ -57,8 +61,18 @@ def test_a_bad_file_exits_2_and_nothing_is_written(tmp_path, demo_cache):
 
 
 def test_golden_missing_then_written_then_compared(tmp_path, demo_cache):
-    args = ["cf", "run", str(IDENTITY), "--out", str(tmp_path / "out"), "--no-figures", "--noise-seeds", "1",
-            "--golden", str(tmp_path / "golden")]  # fmt: skip
+    args = [
+        "cf",
+        "run",
+        str(IDENTITY),
+        "--out",
+        str(tmp_path / "out"),
+        "--no-figures",
+        "--noise-seeds",
+        "1",
+        "--golden",
+        str(tmp_path / "golden"),
+    ]
     missing = _run(args, demo_cache)
     assert missing.returncode == 1 and "--golden" in missing.stderr and "--update" in missing.stderr
     assert _run([*args, "--update"], demo_cache).returncode == 0
@@ -76,9 +90,26 @@ def test_the_same_report_in_another_process_with_another_hash_seed_and_with_othe
 ):
     alone = report_json(shipped_runner.run(STOPPED))
     env = {**os.environ, "PYTHONHASHSEED": "123", "XHGP_CACHE": str(demo_cache)}
-    proc = subprocess.run([sys.executable, "-m", "xhgp.cli", "cf", "run", str(IDENTITY), str(STOPPED), "--format",
-                           "json", "--no-figures", "--out", str(tmp_path / "out")],
-                          capture_output=True, text=True, env=env, check=False)  # fmt: skip
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "xhgp.cli",
+            "cf",
+            "run",
+            str(IDENTITY),
+            str(STOPPED),
+            "--format",
+            "json",
+            "--no-figures",
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=False,
+    )
     assert proc.returncode == 0, proc.stderr
     together = json.loads(proc.stdout)
     assert [r["name"] for r in together] == ["identity-edits", "stopped-vehicle-ahead"]
@@ -95,17 +126,18 @@ def test_the_model_seed_of_the_file_and_of_the_command_line(tmp_path, shipped_ru
     assert (a.model_seed, b.model_seed) == (0, 5)
     assert b.samples[0].noise.seeds == (6, 7, 8)
     assert not (a.samples[0].factual.modes == b.samples[0].factual.modes).all()
-    forced = Runner(shipped_runner.predictors, shipped_runner.provider, seed=0).run(
-        seeded
-    )
+    forced = Runner(shipped_runner.predictors, shipped_runner.provider, seed=0).run(seeded)
     assert (forced.samples[0].factual.modes == a.samples[0].factual.modes).all()
 
 
 def test_keep_going_turns_a_variant_that_cannot_compile_into_a_failed_result(tmp_path, demo_cache):
     path = tmp_path / "sweep.yaml"
-    path.write_text((ROOT / "scenarios" / "robustness" / "one_lane_node_dropped.yaml").read_text()
-                    .replace("extends: base.yaml", f"extends: {ROOT / 'scenarios' / 'robustness' / 'base.yaml'}")
-                    .replace("node: [8, 22, 42, 56]", "node: [8, 9999]"))  # fmt: skip
+    path.write_text(
+        (ROOT / "scenarios" / "robustness" / "one_lane_node_dropped.yaml")
+        .read_text()
+        .replace("extends: base.yaml", f"extends: {ROOT / 'scenarios' / 'robustness' / 'base.yaml'}")
+        .replace("node: [8, 22, 42, 56]", "node: [8, 9999]")
+    )
     strict = _run(["cf", "run", str(path), "--out", str(tmp_path / "a"), "--no-figures"], demo_cache)
     assert strict.returncode == 2 and "no lane node 9999" in strict.stderr and not (tmp_path / "a").exists()
     lenient = _run(

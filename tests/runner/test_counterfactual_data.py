@@ -40,15 +40,31 @@ def _study(tmp_path: Path, town: Path, split: str = "train", name: str = "cf-tra
         "samples": {"dataroot": str(town), "split": split, "limit": LIMIT, **samples},
         "model_seed": 3,
         "scenarios": [
-            {"name": "stopped_ahead", "scenario": {"edits": [{
-                "op": "insert_agent", "id": "stopped_car", "category": "vehicle.car",
-                "placement": {"ahead_of": {"agent": "focal", "distance": "25 m", "along": "lane"}},
-                "motion": {"stopped": True}}]}},
-            {"name": "remove_nearest", "scenario": {"edits": [{
-                "op": "remove_agents", "agents": {"category": "vehicle.*", "nearest": 1}}]}},
+            {
+                "name": "stopped_ahead",
+                "scenario": {
+                    "edits": [
+                        {
+                            "op": "insert_agent",
+                            "id": "stopped_car",
+                            "category": "vehicle.car",
+                            "placement": {
+                                "ahead_of": {"agent": "focal", "distance": "25 m", "along": "lane"}
+                            },
+                            "motion": {"stopped": True},
+                        }
+                    ]
+                },
+            },
+            {
+                "name": "remove_nearest",
+                "scenario": {
+                    "edits": [{"op": "remove_agents", "agents": {"category": "vehicle.*", "nearest": 1}}]
+                },
+            },
             {"name": "perceived_only", "scenario": {"edits": [{"op": "lane_recall", "recall": 0.5}]}},
         ],
-    }  # fmt: skip
+    }
     path = tmp_path / f"{name}.yaml"
     path.write_text(yaml.safe_dump(doc))
     return path
@@ -152,6 +168,11 @@ def test_the_shipped_training_study_validates_and_names_the_train_split():
     spec = load_study(Path(__file__).resolve().parents[2] / "scenarios" / "training" / "counterfactuals.yaml")
     assert spec.samples.split == "train" and Path(spec.dataroot).name == "town-train"
     assert {s.name for s in spec.scenarios} == {
-        "stopped_ahead", "slower_ahead", "remove_leader", "pedestrian_crossing", "remove_nearby"}  # fmt: skip
+        "stopped_ahead",
+        "slower_ahead",
+        "remove_leader",
+        "pedestrian_crossing",
+        "remove_nearby",
+    }
     distances = [v.params["distance"] for v in spec.scenarios[0].variants]
     assert len(distances) == 6 and all(8 <= d <= 45 for d in distances)

@@ -33,8 +33,20 @@ def prediction(modes, probabilities, traversals=(), token="focal_sample") -> Pre
     attention = LayerAttention(
         {}, {"vehicle": TypeWeights(("focal",), ("self", "v2v", "p2v"), np.array([[1.0, 0, 0]]))}
     )
-    return Prediction(token, 0, modes, modes.astype(float), np.asarray(probabilities, dtype=np.float32), 1000,
-                      tuple(traversals), (), {}, {}, (attention,), 1.0)  # fmt: skip
+    return Prediction(
+        token,
+        0,
+        modes,
+        modes.astype(float),
+        np.asarray(probabilities, dtype=np.float32),
+        1000,
+        tuple(traversals),
+        (),
+        {},
+        {},
+        (attention,),
+        1.0,
+    )
 
 
 def test_speeds_and_manoeuvres_of_known_modes():

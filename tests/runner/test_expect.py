@@ -79,8 +79,14 @@ def _evaluation(cf_speed: float, noise_speed: float = 10.0) -> Evaluation:
     n_pred = prediction([straight(noise_speed), straight(10)], [0.5, 0.5])
     f, c, n = (summarize(scene, p, ACCURACY) for p in (f_pred, c_pred, n_pred))
     source = parse_yaml(HEADER, "e.yaml")
-    return Evaluation(source, "v", Side(f, scene), Side(c, scene), diff(f, c, identical(f_pred, c_pred)),
-                      ((Side(n, scene), diff(f, n, identical(f_pred, n_pred))),))  # fmt: skip
+    return Evaluation(
+        source,
+        "v",
+        Side(f, scene),
+        Side(c, scene),
+        diff(f, c, identical(f_pred, c_pred)),
+        ((Side(n, scene), diff(f, n, identical(f_pred, n_pred))),),
+    )
 
 
 def _one(text: str):
@@ -140,7 +146,9 @@ def test_a_known_failure_for_some_predictors_holds_for_them_only():
     from dataclasses import replace
 
     ev = _evaluation(cf_speed=5.0)
-    e = _one("{quantity: mean_speed, at: 6 s, above: 8 m/s, known_failure: it brakes, known_failure_for: [slow]}")
+    e = _one(
+        "{quantity: mean_speed, at: 6 s, above: 8 m/s, known_failure: it brakes, known_failure_for: [slow]}"
+    )
     assert e.known_failure_for == ("slow",)
     assert evaluate(e, replace(ev, predictor="slow")).status == "known failure"
     assert evaluate(e, replace(ev, predictor="other")).status == "failed"
@@ -157,8 +165,11 @@ def test_what_a_predictor_cannot_give_is_not_available_neither_passed_nor_failed
     route = evaluate(_one("{quantity: route_change, at_most: 100 %}"), ev)
     assert route.status == "not available" and not route.counts_as_failure
     assert "needs traversals" in route.message and "physics-cv" in route.message
+
     def combined(kind: str, other: str):
-        return evaluate(_one(f"{{{kind}: [{{quantity: route_change, at_most: 1}}, {{quantity: {other}}}]}}"), ev)
+        return evaluate(
+            _one(f"{{{kind}: [{{quantity: route_change, at_most: 1}}, {{quantity: {other}}}]}}"), ev
+        )
 
     assert combined("any", "mass_moved, at_most: 1").status == "passed"  # one available part passes
     assert combined("any", "mass_moved, above: 1").status == "not available"  # undecided without the route
@@ -181,8 +192,10 @@ def test_a_bad_expectation_stops_cf_check(tmp_path, demo_cache):
     from dsl.compiler import SceneProvider, compile_file
 
     path = tmp_path / "bad.yaml"
-    path.write_text("version: 1\nname: bad\nscene: {token: ddc989004eb890ae55b3187e929ab47e_e1e5e821781ef19658655311b68d83a5}\n"
-                    "expect:\n  - quantity: mean_speed\n    at: 9 s\n    below: 1 m/s\n")  # fmt: skip
+    path.write_text(
+        "version: 1\nname: bad\nscene: {token: ddc989004eb890ae55b3187e929ab47e_e1e5e821781ef19658655311b68d83a5}\n"
+        "expect:\n  - quantity: mean_speed\n    at: 9 s\n    below: 1 m/s\n"
+    )
     with pytest.raises(ScenarioError) as exc:
         compile_file(path, SceneProvider())
     assert "bad.yaml:6:5: error: expect[0].at: time outside the predicted horizon" in str(exc.value)

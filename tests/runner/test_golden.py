@@ -47,6 +47,11 @@ def test_every_golden_belongs_to_a_shipped_scenario(reports):
 
 
 def test_no_shipped_expectation_fails(reports):
-    failing = [(r["file"], e["where"], e["name"], e["measured"]) for r in reports.values() for v in r["variants"]
-               for e in v["expectations"] if e["status"] in ("failed", "error")]  # fmt: skip
+    failing = [
+        (r["file"], e["where"], e["name"], e["measured"])
+        for r in reports.values()
+        for v in r["variants"]
+        for e in v["expectations"]
+        if e["status"] in ("failed", "error")
+    ]
     assert failing == []

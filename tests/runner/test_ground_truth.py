@@ -33,8 +33,10 @@ def _scenario(tmp_path: Path, edits: str, expect: str = "", scene: str = f"{{tok
     return path
 
 
-STOP_CAR = ("  - op: insert_agent\n    id: stopped_car\n    category: vehicle.car\n"
-            "    placement: {ahead_of: {agent: focal, distance: 12 m, along: lane}}\n    motion: {stopped: true}\n")  # fmt: skip
+STOP_CAR = (
+    "  - op: insert_agent\n    id: stopped_car\n    category: vehicle.car\n"
+    "    placement: {ahead_of: {agent: focal, distance: 12 m, along: lane}}\n    motion: {stopped: true}\n"
+)
 
 
 def test_a_world_edit_gets_its_simulated_future_scored_and_drawn(tmp_path, shipped_runner):
@@ -85,8 +87,10 @@ def test_an_edit_sumo_cannot_express_has_no_ground_truth_and_expectations_on_it_
 
 
 def test_a_pedestrian_walking_onto_the_crosswalk_ahead_is_simulated(tmp_path, shipped_runner):
-    edits = ("  - op: insert_agent\n    id: walker\n    category: human.pedestrian.adult\n"
-             "    placement: {on_crosswalk: {agent: focal, within: 40 m}}\n    motion: {constant_speed: 1.3 m/s}\n")  # fmt: skip
+    edits = (
+        "  - op: insert_agent\n    id: walker\n    category: human.pedestrian.adult\n"
+        "    placement: {on_crosswalk: {agent: focal, within: 40 m}}\n    motion: {constant_speed: 1.3 m/s}\n"
+    )
     (v,) = shipped_runner.run(_scenario(tmp_path, edits)).variants
     assert v.ground_truth.truth.source == "simulated", v.ground_truth.truth.reason
     assert "walker" in v.edited_agents
@@ -140,9 +144,11 @@ def test_no_resim_leaves_the_report_without_ground_truth(tmp_path, demo_cache):
 
 
 def test_world_changes_are_classified_per_edit(tmp_path, demo_cache):
-    edits = STOP_CAR + ("  - op: remove_agents\n    agents: {category: 'vehicle.*', ahead_of: focal, nearest: 1, allow_empty: true}\n"
-                        "  - {op: lane_recall, recall: 90 %}\n  - op: modify_trajectory\n    agents: {role: other}\n"
-                        "    shift: {x: 0 m, y: 0 m}\n")  # fmt: skip
+    edits = STOP_CAR + (
+        "  - op: remove_agents\n    agents: {category: 'vehicle.*', ahead_of: focal, nearest: 1, allow_empty: true}\n"
+        "  - {op: lane_recall, recall: 90 %}\n  - op: modify_trajectory\n    agents: {role: other}\n"
+        "    shift: {x: 0 m, y: 0 m}\n"
+    )
     (c,) = compile_file(_scenario(tmp_path, edits))
     kinds = [(w.edit, w.op, w.kind) for w in c.world]
     assert (
@@ -182,15 +188,20 @@ def test_faithfulness_scores_the_model_against_the_physics_floor(tmp_path, demo_
         assert floor.predicted_change_6s == 0.0 and math.isnan(floor.corr_6s), "physics ignores other agents"
         assert floor.min_ade_5_factual == floor.min_ade_5_counterfactual
     assert 0.0 <= stopped.near_inserted <= 1.0, "the probability of modes driving into the stopped car"
-    assert all(math.isnan(r.near_inserted) for r in rows if not r.variant.startswith(("stopped", "pedestrian")))
+    assert all(
+        math.isnan(r.near_inserted) for r in rows if not r.variant.startswith(("stopped", "pedestrian"))
+    )
     cv = by[("stopped_ahead", "physics-cv")].near_inserted
     assert 0.0 < cv <= 1.0, "constant velocity drives into some of the stopped cars (one mode per sample)"
     assert "| stopped_ahead/" in faithfulness_markdown(rows)
 
 
 def test_faithfulness_scores_any_predictor(tmp_path, demo_cache):
-    rows = run_faithfulness(_faithfulness_demo(tmp_path, 80, 6), progress=False,
-                            predictors=["examples.constant_acceleration:ConstantAcceleration", "physics:cv"])  # fmt: skip
+    rows = run_faithfulness(
+        _faithfulness_demo(tmp_path, 80, 6),
+        progress=False,
+        predictors=["examples.constant_acceleration:ConstantAcceleration", "physics:cv"],
+    )
     assert {r.predictor for r in rows} == {"const-accel-lane", "physics-cv"}
     mine = [r for r in rows if r.predictor == "const-accel-lane" and r.simulated]
     assert mine and all(r.predicted_change_6s == 0.0 for r in mine), "it reads the focal agent's history only"

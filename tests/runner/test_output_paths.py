@@ -59,8 +59,17 @@ def test_check_writable_names_each_kind_of_bad_path_and_leaves_nothing_behind(tm
 def test_a_bad_out_exits_2_with_one_line_before_any_work(tmp_path, immutable, demo_cache, command):
     target = IDENTITY if command == "run" else small_study(tmp_path, limit=1)
     for kind, out in bad_outputs(tmp_path, immutable).items():
-        proc = _run(["cf", command, str(target), "--out", str(out), "--quiet" if command == "study" else "--no-figures"],
-                    demo_cache)  # fmt: skip
+        proc = _run(
+            [
+                "cf",
+                command,
+                str(target),
+                "--out",
+                str(out),
+                "--quiet" if command == "study" else "--no-figures",
+            ],
+            demo_cache,
+        )
         assert proc.returncode == 2, (kind, proc.stderr)
         lines = [line for line in proc.stderr.splitlines() if line.strip()]
         assert len(lines) == 1 and "cannot write" in lines[0] and "Traceback" not in proc.stderr, (

@@ -76,14 +76,27 @@ def _one_expectation(tmp_path: Path, declared_for: str) -> Path:
 def _pair(path: Path, out: Path) -> list[str]:
     """`cf run PATH` with xhgp-town and physics:cv, fast (no re-simulation, no figures, one noise seed)."""
     predictors = ["--predictor", "xhgp-town", "--predictor", "physics:cv"]
-    return ["cf", "run", str(path), *predictors, "--no-resim", "--no-figures", "--noise-seeds", "1", "--out", str(out)]
+    return [
+        "cf",
+        "run",
+        str(path),
+        *predictors,
+        "--no-resim",
+        "--no-figures",
+        "--noise-seeds",
+        "1",
+        "--out",
+        str(out),
+    ]
 
 
 def test_a_known_failure_can_be_declared_for_one_predictor(tmp_path, demo_cache):
     proc = _run(_pair(_one_expectation(tmp_path, "physics-cv"), tmp_path / "out"), demo_cache)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    reports = {p: json.loads((tmp_path / "out" / "stopped-vehicle-ahead" / p / "report.json").read_text())
-               for p in ("xhgp-town", "physics-cv")}  # fmt: skip
+    reports = {
+        p: json.loads((tmp_path / "out" / "stopped-vehicle-ahead" / p / "report.json").read_text())
+        for p in ("xhgp-town", "physics-cv")
+    }
     status = {p: r["variants"][0]["expectations"][0]["status"] for p, r in reports.items()}
     assert status == {"xhgp-town": "passed", "physics-cv": "known failure"}
     wrong = _one_expectation(tmp_path, "physics-oracle")  # declared for another predictor: physics-cv fails
@@ -92,7 +105,11 @@ def test_a_known_failure_can_be_declared_for_one_predictor(tmp_path, demo_cache)
 
 
 def test_goldens_are_per_scenario_and_predictor(tmp_path, demo_cache):
-    args = [*_pair(_one_expectation(tmp_path, "physics-cv"), tmp_path / "out"), "--golden", str(tmp_path / "golden")]
+    args = [
+        *_pair(_one_expectation(tmp_path, "physics-cv"), tmp_path / "out"),
+        "--golden",
+        str(tmp_path / "golden"),
+    ]
     assert _run([*args, "--update"], demo_cache).returncode == 0
     assert sorted(p.name for p in (tmp_path / "golden").iterdir()) == [
         "stopped-vehicle-ahead.json",
@@ -155,12 +172,18 @@ def test_the_example_user_predictor_runs_on_every_paper_scenario(demo_cache):
         results[result.name] = {e.name: e.status for e in result.expectations}
     assert len(results) == 4
     assert set(results["drop-lanes-on-gt-path"].values()) == {"not available"}  # route expectations
-    assert results["stopped-vehicle-ahead"]["stopping gains probability"] == "failed"  # it ignores other agents
+    assert (
+        results["stopped-vehicle-ahead"]["stopping gains probability"] == "failed"
+    )  # it ignores other agents
 
 
 def test_an_identity_edit_leaves_a_physics_prediction_identical(demo_cache):
-    (result,) = run_file(ROOT / "scenarios" / "examples" / "identity_edits.yaml", predictors=["physics:cv"],
-                         noise_seeds=1, resimulate=False)  # fmt: skip
+    (result,) = run_file(
+        ROOT / "scenarios" / "examples" / "identity_edits.yaml",
+        predictors=["physics:cv"],
+        noise_seeds=1,
+        resimulate=False,
+    )
     assert result.variants[0].diff.identical and result.passed  # NaN BC losses compare equal
 
 

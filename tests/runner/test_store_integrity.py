@@ -182,7 +182,9 @@ def test_a_study_recomputes_the_damaged_row_and_its_report_says_so(tmp_path, dem
 
 def test_commit_every_sets_the_rows_per_transaction(tmp_path, demo_cache, monkeypatch):
     study = small_study(tmp_path, limit=4, every=30, name="commits")
-    monkeypatch.setattr("runner.study.WRITE_EVERY_S", 1e9)  # no time-based write: a slow machine writes sooner
+    monkeypatch.setattr(
+        "runner.study.WRITE_EVERY_S", 1e9
+    )  # no time-based write: a slow machine writes sooner
     batches: list[int] = []
     original = ResultStore.write
     monkeypatch.setattr(

@@ -26,8 +26,14 @@ DEMO_STUDY = ROOT / "scenarios" / "studies" / "recall-demo.yaml"
 TABLE3_STUDY = ROOT / "scenarios" / "studies" / "recall.yaml"
 
 
-def small_study(tmp_path: Path, limit: int = 4, every: int = 30, extra: str = "", name: str = "small",
-                recalls: str = "0.9, 0.0") -> Path:  # fmt: skip
+def small_study(
+    tmp_path: Path,
+    limit: int = 4,
+    every: int = 30,
+    extra: str = "",
+    name: str = "small",
+    recalls: str = "0.9, 0.0",
+) -> Path:
     path = tmp_path / f"{name}.yaml"
     path.write_text(
         f"version: 1\nname: {name}\nsamples: {{split: mini_train, every: {every}, limit: {limit}}}\n"
@@ -63,8 +69,10 @@ def test_the_study_key_changes_with_the_checkpoint_the_code_and_the_settings():
 
 def test_a_bad_study_file_is_located(tmp_path):
     path = tmp_path / "bad.yaml"
-    path.write_text("version: 1\nname: bad\nsamples: {split: vall}\nscenarios:\n  - name: a\n"
-                    "    scenario: {scene: {token: a_b}, edits: [{op: lane_recal}]}\n")  # fmt: skip
+    path.write_text(
+        "version: 1\nname: bad\nsamples: {split: vall}\nscenarios:\n  - name: a\n"
+        "    scenario: {scene: {token: a_b}, edits: [{op: lane_recal}]}\n"
+    )
     with pytest.raises(ScenarioError) as exc:
         load_study(path)
     text = str(exc.value)
@@ -105,8 +113,20 @@ def test_a_study_killed_with_sigkill_resumes_without_losing_or_duplicating_resul
     reference = run_study(study, tmp_path / "reference", progress=False)
     out = tmp_path / "run"
     env = {**os.environ, "XHGP_CACHE": str(demo_cache)}
-    cmd = [sys.executable, "-m", "xhgp.cli", "cf", "study", str(study), "--out", str(out), "--quiet",
-           "--commit-every", "1", "--no-figures"]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "xhgp.cli",
+        "cf",
+        "study",
+        str(study),
+        "--out",
+        str(out),
+        "--quiet",
+        "--commit-every",
+        "1",
+        "--no-figures",
+    ]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     store = out / "results.sqlite"
     deadline = time.time() + 120

@@ -32,8 +32,22 @@ def test_a_second_predictor_gets_its_own_rows_and_the_first_is_reused(tmp_path, 
 
 def test_cf_study_with_two_predictors_prints_the_paired_differences(tmp_path, demo_cache):
     study = small_study(tmp_path, name="pair")
-    proc = _run(["cf", "study", str(study), "--predictor", "xhgp-town", "--predictor", "physics:oracle",
-                 "--out", str(tmp_path / "out"), "--quiet", "--no-figures"], demo_cache)  # fmt: skip
+    proc = _run(
+        [
+            "cf",
+            "study",
+            str(study),
+            "--predictor",
+            "xhgp-town",
+            "--predictor",
+            "physics:oracle",
+            "--out",
+            str(tmp_path / "out"),
+            "--quiet",
+            "--no-figures",
+        ],
+        demo_cache,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "== physics-oracle" in proc.stdout
     assert "minADE_5 change under lanes [recall=0.9]: physics-oracle - xhgp-town = " in proc.stdout
@@ -46,7 +60,9 @@ def _rows(name_shift: float, n: int = 40, seed: int = 0) -> list[ResultRow]:
     for i in range(n):
         f = 1.0 + rng.random()
         rows.append(ResultRow(f"s{i}", "factual", "ok", None, minADE_5=f))
-        rows.append(ResultRow(f"s{i}", "v", "ok", None, minADE_5=f + name_shift + 0.01 * rng.standard_normal()))
+        rows.append(
+            ResultRow(f"s{i}", "v", "ok", None, minADE_5=f + name_shift + 0.01 * rng.standard_normal())
+        )
     return rows
 
 

@@ -20,8 +20,14 @@ assert {t.category for t in AGENT_TYPES} == {
     "human.pedestrian.adult",
 }
 
-MAX_ACCEL = {"vehicle.car": 10.0, "vehicle.truck": 8.0, "vehicle.bus.rigid": 8.0, "vehicle.motorcycle": 10.0,
-             "vehicle.bicycle": 6.0, "human.pedestrian.adult": 5.0}  # m/s^2: about 1 g for motor vehicles  # fmt: skip
+MAX_ACCEL = {
+    "vehicle.car": 10.0,
+    "vehicle.truck": 8.0,
+    "vehicle.bus.rigid": 8.0,
+    "vehicle.motorcycle": 10.0,
+    "vehicle.bicycle": 6.0,
+    "human.pedestrian.adult": 5.0,
+}  # m/s^2: about 1 g for motor vehicles
 MAX_SPEED = {
     "vehicle.car": 20.0,
     "vehicle.truck": 16.0,

@@ -46,8 +46,9 @@ def test_the_comparison_figure_labels_lanes_fades_dropped_nodes_and_outlines_edi
 def test_the_counterfactual_figure_draws_both_predictions_with_one_colour_bar():
     base, edited = _edited()
     modes = np.stack([np.stack([np.zeros(12), np.arange(1, 13) * v], 1) for v in (1.0, 2.0)])
-    fig, axes = counterfactual_figure(base, edited, modes, np.array([0.7, 0.3]), modes * 0.5, np.array([0.4, 0.6]),
-                                      {"stopped_car"}, "title")  # fmt: skip
+    fig, axes = counterfactual_figure(
+        base, edited, modes, np.array([0.7, 0.3]), modes * 0.5, np.array([0.4, 0.6]), {"stopped_car"}, "title"
+    )
     assert len(fig.axes) == 3  # two panels and the colour bar
     assert sum(1 for line in axes[1].lines if len(line.get_xdata()) == 13) >= 2  # each mode from (0, 0)
     plt.close(fig)

@@ -36,53 +36,83 @@ examples:
 
 
 def register(sub) -> None:
-    cf = sub.add_parser("cf", help="counterfactual scenario files: check, expand, show, run (see docs/dsl.md)",
-                        description="Work with counterfactual scenario files (YAML, schema dsl/schema/scenario-1.schema.json).")  # fmt: skip
+    cf = sub.add_parser(
+        "cf",
+        help="counterfactual scenario files: check, expand, show, run (see docs/dsl.md)",
+        description="Work with counterfactual scenario files (YAML, schema dsl/schema/scenario-1.schema.json).",
+    )
     cf_sub = cf.add_subparsers(dest="cf_command", required=True, metavar="ACTION")
-    p = cf_sub.add_parser("check", help="validate and compile scenario files without running a model",
-                          description="Load, validate, expand sweeps, bind to the base scene, apply every edit, parse the "
-                          "expectations and run the plausibility checks. Every problem of every file is reported with "
-                          "file:line:column; exit status 2 if any file has an error. Nothing is written.")  # fmt: skip
+    p = cf_sub.add_parser(
+        "check",
+        help="validate and compile scenario files without running a model",
+        description="Load, validate, expand sweeps, bind to the base scene, apply every edit, parse the "
+        "expectations and run the plausibility checks. Every problem of every file is reported with "
+        "file:line:column; exit status 2 if any file has an error. Nothing is written.",
+    )
     p.add_argument("files", nargs="+", type=Path, help="scenario files")
     add_data_args(p)
     p.set_defaults(func=cmd_cf_check)
 
-    p = cf_sub.add_parser("expand", help="print a file's resolved variants (extends and sweeps applied) as YAML",
-                          description="Resolve extends and sweeps and print every variant with its stable id, label and "
-                          "parameters, as YAML. Validates before and after expansion; does not open the dataset.")  # fmt: skip
+    p = cf_sub.add_parser(
+        "expand",
+        help="print a file's resolved variants (extends and sweeps applied) as YAML",
+        description="Resolve extends and sweeps and print every variant with its stable id, label and "
+        "parameters, as YAML. Validates before and after expansion; does not open the dataset.",
+    )
     p.add_argument("file", type=Path, help="a scenario file")
     p.set_defaults(func=cmd_cf_expand)
 
-    p = cf_sub.add_parser("show", help="draw each variant's counterfactual Scene next to the factual one",
-                          description="Compile a scenario file and write one PNG per variant: the factual Scene and the "
-                          "edited one side by side (lane node ids labelled, inserted / moved agents outlined, dropped "
-                          "lane nodes as faded red circles), with the edits' provenance in the title.")  # fmt: skip
+    p = cf_sub.add_parser(
+        "show",
+        help="draw each variant's counterfactual Scene next to the factual one",
+        description="Compile a scenario file and write one PNG per variant: the factual Scene and the "
+        "edited one side by side (lane node ids labelled, inserted / moved agents outlined, dropped "
+        "lane nodes as faded red circles), with the edits' provenance in the title.",
+    )
     p.add_argument("file", type=Path, help="a scenario file")
     add_out_arg(p, Path("outputs/cf"), "directory for the PNGs")
     add_data_args(p)
     p.set_defaults(func=cmd_cf_show)
 
     p = cf_sub.add_parser(
-        "run", help="run scenario files through the model: factual vs counterfactual diffs, expectations, reports",
-        description=textwrap.fill("Predict the factual sample and every variant with the same per-sample random stream, diff them "
-        "(matched modes, probability mass moved, speeds, manoeuvres, accuracy against the recorded future, route and "
-        "lane-visit probabilities, clearance to inserted or moved agents, attention), report the noise floor that "
-        "sampling alone gives, check the file's expectations, and write OUT/<scenario>/report.json, report.md and "
-        "one PNG per variant.", 100),
-        epilog=RUN_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+        "run",
+        help="run scenario files through the model: factual vs counterfactual diffs, expectations, reports",
+        description=textwrap.fill(
+            "Predict the factual sample and every variant with the same per-sample random stream, diff them "
+            "(matched modes, probability mass moved, speeds, manoeuvres, accuracy against the recorded future, route and "
+            "lane-visit probabilities, clearance to inserted or moved agents, attention), report the noise floor that "
+            "sampling alone gives, check the file's expectations, and write OUT/<scenario>/report.json, report.md and "
+            "one PNG per variant.",
+            100,
+        ),
+        epilog=RUN_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("files", nargs="+", type=Path, help="scenario files")
     add_predictor_args(p)
     add_out_arg(p, Path("outputs/cf-run"), "output directory (one sub-directory per scenario)")
     p.add_argument(
         "--format", choices=("text", "json", "md"), default="text", help="what is printed (default text)"
     )
-    p.add_argument("--seed", type=positive_int, default=None,
-                   help="run seed of the model's sampling (default: each file's model_seed, else 0)")  # fmt: skip
-    p.add_argument("--noise-seeds", type=bounded_int(0, MAX_NOISE_SEEDS), default=DEFAULT_NOISE_SEEDS,
-                   help=f"other seeds the factual sample is predicted at, for the noise floor (default "
-                   f"{DEFAULT_NOISE_SEEDS}, at most {MAX_NOISE_SEEDS})")  # fmt: skip
-    p.add_argument("--samples", type=positive_int, default=None,
-                   help="trajectories sampled per prediction (default: the model's, 1000)")  # fmt: skip
+    p.add_argument(
+        "--seed",
+        type=positive_int,
+        default=None,
+        help="run seed of the model's sampling (default: each file's model_seed, else 0)",
+    )
+    p.add_argument(
+        "--noise-seeds",
+        type=bounded_int(0, MAX_NOISE_SEEDS),
+        default=DEFAULT_NOISE_SEEDS,
+        help=f"other seeds the factual sample is predicted at, for the noise floor (default "
+        f"{DEFAULT_NOISE_SEEDS}, at most {MAX_NOISE_SEEDS})",
+    )
+    p.add_argument(
+        "--samples",
+        type=positive_int,
+        default=None,
+        help="trajectories sampled per prediction (default: the model's, 1000)",
+    )
     p.add_argument(
         "--figures", action=argparse.BooleanOptionalAction, default=True, help="write the PNGs (default yes)"
     )
@@ -90,47 +120,78 @@ def register(sub) -> None:
     p.add_argument(
         "--update", action="store_true", help="with --golden: write the goldens instead of comparing"
     )
-    p.add_argument("--keep-going", action="store_true",
-                   help="a variant that cannot be compiled or predicted becomes a failed result instead of an error")  # fmt: skip
-    p.add_argument("--explain", nargs="?", const="attention", default=None, choices=EXPLANATION_METHODS,
-                   metavar="METHOD", help="also explain the factual and every counterfactual prediction and report which "
-                   f"interactions gained or lost importance (METHOD: {', '.join(EXPLANATION_METHODS)}; default attention)")  # fmt: skip
+    p.add_argument(
+        "--keep-going",
+        action="store_true",
+        help="a variant that cannot be compiled or predicted becomes a failed result instead of an error",
+    )
+    p.add_argument(
+        "--explain",
+        nargs="?",
+        const="attention",
+        default=None,
+        choices=EXPLANATION_METHODS,
+        metavar="METHOD",
+        help="also explain the factual and every counterfactual prediction and report which "
+        f"interactions gained or lost importance (METHOD: {', '.join(EXPLANATION_METHODS)}; default attention)",
+    )
     p.add_argument(
         "--explain-target",
         default="best",
         help="with --explain: best (default), mode:K, minade, route[:LANE]",
     )
-    p.add_argument("--watch", action="store_true",
-                   help="after the first run, keep the model, the data and the re-simulation warm and run a file "
-                   "again each time it (or a file it extends) is saved; a file saved with an error shows the error "
-                   "and the watch goes on (Ctrl-C stops)")  # fmt: skip
-    p.add_argument("--resim", action=argparse.BooleanOptionalAction, default=True,
-                   help="on a town dataroot, re-simulate variants with world edits to give them a true counterfactual "
-                   "future (default yes; docs/resimulation.md)")  # fmt: skip
+    p.add_argument(
+        "--watch",
+        action="store_true",
+        help="after the first run, keep the model, the data and the re-simulation warm and run a file "
+        "again each time it (or a file it extends) is saved; a file saved with an error shows the error "
+        "and the watch goes on (Ctrl-C stops)",
+    )
+    p.add_argument(
+        "--resim",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="on a town dataroot, re-simulate variants with world edits to give them a true counterfactual "
+        "future (default yes; docs/resimulation.md)",
+    )
     add_data_args(p)
     p.set_defaults(func=cmd_cf_run)
 
     p = cf_sub.add_parser(
-        "study", help="apply scenarios to every sample of a split: tables, intervals, the paper's figure (a study file)",
-        description=textwrap.fill("Run every (sample, variant) pair of a study file (docs/studies.md) plus each sample's "
-        "factual prediction, store the results in OUT/results.sqlite (crash-safe: a killed study resumes, a finished "
-        "one does no work, another checkpoint or setting never reuses old rows), and write per-variant tables with "
-        "bootstrap intervals (variants.md / .csv), per-sample changes (changes.csv), the figure of the relative "
-        "change per sweep value, and report.md with the most affected samples' cf run reports.", 100),
+        "study",
+        help="apply scenarios to every sample of a split: tables, intervals, the paper's figure (a study file)",
+        description=textwrap.fill(
+            "Run every (sample, variant) pair of a study file (docs/studies.md) plus each sample's "
+            "factual prediction, store the results in OUT/results.sqlite (crash-safe: a killed study resumes, a finished "
+            "one does no work, another checkpoint or setting never reuses old rows), and write per-variant tables with "
+            "bootstrap intervals (variants.md / .csv), per-sample changes (changes.csv), the figure of the relative "
+            "change per sweep value, and report.md with the most affected samples' cf run reports.",
+            100,
+        ),
         epilog="example:\n  xhgp cf study scenarios/studies/recall.yaml --workers 2\n"
         "  xhgp cf study scenarios/studies/recall-demo.yaml --executor ray --export",
-        formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("file", type=Path, help="a study file")
-    p.add_argument("--predictor", action="append", default=[], metavar="SPEC",
-                   help="what predicts (repeatable; default: the study file's checkpoint): a checkpoint, a shipped "
-                   "checkpoint's name, physics:cv, physics:oracle or module:callable (docs/predictors.md); with "
-                   "several, each gets its rows (its own study key) and predictors.md the paired differences of "
-                   "every other against the first")  # fmt: skip
+    p.add_argument(
+        "--predictor",
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="what predicts (repeatable; default: the study file's checkpoint): a checkpoint, a shipped "
+        "checkpoint's name, physics:cv, physics:oracle or module:callable (docs/predictors.md); with "
+        "several, each gets its rows (its own study key) and predictors.md the paired differences of "
+        "every other against the first",
+    )
     add_out_arg(p, None, "output directory (default outputs/studies/<study name>)")
     add_executor_args(p)
     p.add_argument("--export", action="store_true", help="also write export/results.csv and results.parquet")
-    p.add_argument("--commit-every", type=positive_int, default=16,
-                   help="samples whose results go to the store in one transaction (default 16)")  # fmt: skip
+    p.add_argument(
+        "--commit-every",
+        type=positive_int,
+        default=16,
+        help="samples whose results go to the store in one transaction (default 16)",
+    )
     p.add_argument(
         "--figures", action=argparse.BooleanOptionalAction, default=True, help="write the PNGs (default yes)"
     )
@@ -138,41 +199,61 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_cf_study)
 
     p = cf_sub.add_parser(
-        "faithfulness", help="re-simulate the town with each edit and score predicted against simulated changes",
-        description=textwrap.fill("Apply each scenario of a study file to every selected sample where it compiles (a "
-        "selector that finds nothing means the edit is not meaningful there), re-simulate the town with the world "
-        "edits (docs/resimulation.md), and score the predictors (default: the shipped checkpoint and the devkit's physics baselines): "
-        "correlation and sign agreement of the predicted change of mean speed with the simulated change at 3 s and "
-        "6 s, and minADE of the factual and counterfactual predictions against the simulated future. Writes "
-        "OUT/faithfulness.md and .json.", 100),
+        "faithfulness",
+        help="re-simulate the town with each edit and score predicted against simulated changes",
+        description=textwrap.fill(
+            "Apply each scenario of a study file to every selected sample where it compiles (a "
+            "selector that finds nothing means the edit is not meaningful there), re-simulate the town with the world "
+            "edits (docs/resimulation.md), and score the predictors (default: the shipped checkpoint and the devkit's physics baselines): "
+            "correlation and sign agreement of the predicted change of mean speed with the simulated change at 3 s and "
+            "6 s, and minADE of the factual and counterfactual predictions against the simulated future. Writes "
+            "OUT/faithfulness.md and .json.",
+            100,
+        ),
         epilog="example:\n  xhgp cf faithfulness scenarios/studies/faithfulness-demo.yaml\n"
         "  xhgp cf faithfulness scenarios/studies/faithfulness.yaml   (the town's val split, MODEL.md)",
-        formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("file", type=Path, help="a study file (scenarios/studies/faithfulness*.yaml)")
     add_checkpoint_arg(p)
-    p.add_argument("--predictor", action="append", default=[], metavar="SPEC",
-                   help="score these predictors instead (repeatable: a checkpoint, a shipped checkpoint's name, "
-                   "physics:cv, physics:oracle, module:callable; docs/predictors.md); default: the checkpoint, "
-                   "physics:cv and physics:oracle")  # fmt: skip
+    p.add_argument(
+        "--predictor",
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="score these predictors instead (repeatable: a checkpoint, a shipped checkpoint's name, "
+        "physics:cv, physics:oracle, module:callable; docs/predictors.md); default: the checkpoint, "
+        "physics:cv and physics:oracle",
+    )
     add_out_arg(p, None, "output directory (default outputs/studies/<study name>)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_cf_faithfulness)
 
     p = cf_sub.add_parser(
-        "training-data", help="counterfactual training samples: world edits on train samples, labelled by re-simulation",
-        description=textwrap.fill("Apply each scenario of a study file (world edits: a stopped or slower vehicle ahead, "
-        "the leader removed, a pedestrian on the crosswalk, agents removed) to the selected samples of a town's "
-        "training split, compiled by the DSL, and label each edited sample with the re-simulated future of its focal "
-        "agent and the traversal along it. Never built from val, train_val or mini_val. Cached in a folder keyed "
-        "by its inputs and resumable; refusals are counted with their reasons. Train on it with "
-        "`counterfactual_data: [FOLDER]` in a training config.", 100),
+        "training-data",
+        help="counterfactual training samples: world edits on train samples, labelled by re-simulation",
+        description=textwrap.fill(
+            "Apply each scenario of a study file (world edits: a stopped or slower vehicle ahead, "
+            "the leader removed, a pedestrian on the crosswalk, agents removed) to the selected samples of a town's "
+            "training split, compiled by the DSL, and label each edited sample with the re-simulated future of its focal "
+            "agent and the traversal along it. Never built from val, train_val or mini_val. Cached in a folder keyed "
+            "by its inputs and resumable; refusals are counted with their reasons. Train on it with "
+            "`counterfactual_data: [FOLDER]` in a training config.",
+            100,
+        ),
         epilog="example:\n  xhgp cf training-data scenarios/training/counterfactuals.yaml --workers 2 "
         "--out data/town-train-counterfactuals",
-        formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("file", type=Path, help="a study file of world edits on a training split")
     add_out_arg(p, None, "output folder (default ~/.cache/xhgp/counterfactuals/<study name>-<key>)")
-    p.add_argument("--variants-per-sample", type=int, default=0, metavar="N",
-                   help="keep N variants per sample, drawn per sample from the study seed (default 0: all)")  # fmt: skip
+    p.add_argument(
+        "--variants-per-sample",
+        type=int,
+        default=0,
+        metavar="N",
+        help="keep N variants per sample, drawn per sample from the study seed (default 0: all)",
+    )
     add_executor_args(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_cf_training_data)
@@ -196,8 +277,15 @@ def cmd_cf_training_data(args: argparse.Namespace) -> int:
 
     if args.variants_per_sample < 0:
         raise UserError(f"--variants-per-sample must be 0 (all) or more, found {args.variants_per_sample}")
-    result = build_training_data(args.file, args.out, args.workers, args.executor, args.address,
-                                 args.variants_per_sample, progress=not args.quiet)  # fmt: skip
+    result = build_training_data(
+        args.file,
+        args.out,
+        args.workers,
+        args.executor,
+        args.address,
+        args.variants_per_sample,
+        progress=not args.quiet,
+    )
     print(summary_markdown(result), end="")
     print(f"train on it with `counterfactual_data: [{result.directory}]` in a training config")
     return 0
@@ -226,18 +314,30 @@ def cmd_cf_study(args: argparse.Namespace) -> int:
 
     out = args.out or Path("outputs/studies") / load_study(args.file).name
     with FolderLock(out, "cf study"):  # held over the computation and the writing of the report
-        results = run_study_all(args.file, out, args.workers, args.executor, args.address, progress=not args.quiet,
-                                commit_every=args.commit_every, predictors=args.predictor)  # fmt: skip
+        results = run_study_all(
+            args.file,
+            out,
+            args.workers,
+            args.executor,
+            args.address,
+            progress=not args.quiet,
+            commit_every=args.commit_every,
+            predictors=args.predictor,
+        )
         differences = predictor_differences(results) if len(results) > 1 else []
-        written = write_studies(results, out, export=args.export, figures=args.figures, differences=differences)
+        written = write_studies(
+            results, out, export=args.export, figures=args.figures, differences=differences
+        )
     for line in results[0].integrity.lines():
         print(f"store: {line}", file=sys.stderr)
     for result in results:
         if len(results) > 1:
             print(f"== {result.predictor.name}")
         print(compact_summary(result), end="")
-        print(f"{len(result.tokens)} samples ({result.evaluated} evaluated, {result.reused} reused), "
-              f"{len(result.failed_rows)} failed pairs, {result.seconds:.1f} s")  # fmt: skip
+        print(
+            f"{len(result.tokens)} samples ({result.evaluated} evaluated, {result.reused} reused), "
+            f"{len(result.failed_rows)} failed pairs, {result.seconds:.1f} s"
+        )
     if len(results) > 1:
         print(predictors_summary(results, differences), end="")
         print(f"wrote {written['predictors']} and the reports of each predictor under {out}")
@@ -257,8 +357,10 @@ def cmd_cf_check(args: argparse.Namespace) -> int:
         try:
             if is_study_file(path):
                 spec = load_study(path)
-                print(f"{path}: ok, a study file: {len(spec.scenarios)} scenario(s), {len(spec.variants)} "
-                      f"variant(s) applied to split {spec.samples.split}")  # fmt: skip
+                print(
+                    f"{path}: ok, a study file: {len(spec.scenarios)} scenario(s), {len(spec.variants)} "
+                    f"variant(s) applied to split {spec.samples.split}"
+                )
                 continue
             compiled = compile_file(path, provider)
         except ScenarioError as exc:
@@ -317,19 +419,35 @@ def cmd_cf_run(args: argparse.Namespace) -> int:
     if args.update and args.golden is None:
         raise UserError("--update needs --golden DIR (the directory of the golden reports)")
     if args.watch and args.golden is not None:
-        raise UserError("--watch re-runs files as they are saved; compare with goldens in a run without --watch")
+        raise UserError(
+            "--watch re-runs files as they are saved; compare with goldens in a run without --watch"
+        )
     check_writable(args.out, "the reports")  # before the model is loaded
     specs = predictor_specs(args)
-    runner = Runner.from_specs(specs, args.samples, provider=SceneProvider(args.dataroot, args.version),
-                               noise_seeds=args.noise_seeds, seed=args.seed, keep_going=args.keep_going,
-                               explain=args.explain, explain_target=args.explain_target,
-                               resimulate=args.resim)  # fmt: skip
+    runner = Runner.from_specs(
+        specs,
+        args.samples,
+        provider=SceneProvider(args.dataroot, args.version),
+        noise_seeds=args.noise_seeds,
+        seed=args.seed,
+        keep_going=args.keep_going,
+        explain=args.explain,
+        explain_target=args.explain_target,
+        resimulate=args.resim,
+    )
     try:
         if args.watch:
             from runner.watch import file_changes, watch
 
             return watch(args.files, args.out, runner, file_changes(args.files), args.format, args.figures)
-        return run_files(args.files, args.out, runner=runner, fmt=args.format, figures=args.figures,
-                         golden=args.golden, update=args.update)  # fmt: skip
+        return run_files(
+            args.files,
+            args.out,
+            runner=runner,
+            fmt=args.format,
+            figures=args.figures,
+            golden=args.golden,
+            update=args.update,
+        )
     finally:
         runner.close()  # the re-simulation worker stops before the interpreter does

@@ -31,10 +31,16 @@ def bounded_int(low: int, high: int):
 
 
 def add_data_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--dataroot", default=None,
-                   help="nuScenes-format dataroot (real nuScenes or `xhgp synth` output); default: the demo town")  # fmt: skip
-    p.add_argument("--version", default=None,
-                   help="table directory inside the dataroot, e.g. v1.0-mini, v1.0-trainval (default: the only one)")  # fmt: skip
+    p.add_argument(
+        "--dataroot",
+        default=None,
+        help="nuScenes-format dataroot (real nuScenes or `xhgp synth` output); default: the demo town",
+    )
+    p.add_argument(
+        "--version",
+        default=None,
+        help="table directory inside the dataroot, e.g. v1.0-mini, v1.0-trainval (default: the only one)",
+    )
 
 
 def add_token_arg(p: argparse.ArgumentParser, default_help: str = "a moving vehicle of the demo") -> None:
@@ -44,14 +50,20 @@ def add_token_arg(p: argparse.ArgumentParser, default_help: str = "a moving vehi
 
 
 def add_checkpoint_arg(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--checkpoint", type=Path, default=None,
-                   help="a checkpoint file, or the name of a shipped one (MODEL.md; default: xhgp-town)")  # fmt: skip
+    p.add_argument(
+        "--checkpoint",
+        type=Path,
+        default=None,
+        help="a checkpoint file, or the name of a shipped one (MODEL.md; default: xhgp-town)",
+    )
 
 
-PREDICTOR_HELP = ("what predicts (repeatable; each gets its own reports and a column of the matrix): a checkpoint "
-                  "file, a shipped checkpoint's name (xhgp-town), physics:cv, physics:oracle, module:callable (a "
-                  "user's model, docs/predictors.md) or an entry point of the group xhgp.predictors; default: the "
-                  "shipped checkpoint")
+PREDICTOR_HELP = (
+    "what predicts (repeatable; each gets its own reports and a column of the matrix): a checkpoint "
+    "file, a shipped checkpoint's name (xhgp-town), physics:cv, physics:oracle, module:callable (a "
+    "user's model, docs/predictors.md) or an entry point of the group xhgp.predictors; default: the "
+    "shipped checkpoint"
+)
 
 
 def add_predictor_args(p: argparse.ArgumentParser) -> None:
@@ -66,9 +78,13 @@ def predictor_specs(args: argparse.Namespace) -> list[str]:
 
 
 def add_seed_arg(p: argparse.ArgumentParser, default: int | None = 0, what: str = "") -> None:
-    p.add_argument("--seed", type=positive_int, default=default,
-                   help=what or "run seed of the model's sampling: each sample's random stream is seeded by "
-                   "(seed, sample token)")  # fmt: skip
+    p.add_argument(
+        "--seed",
+        type=positive_int,
+        default=default,
+        help=what
+        or "run seed of the model's sampling: each sample's random stream is seeded by (seed, sample token)",
+    )
 
 
 def add_out_arg(p: argparse.ArgumentParser, default: Path | None, what: str) -> None:

@@ -31,21 +31,38 @@ def register(sub) -> None:
         "Needs the synth extra (pip install 'xhgp[synth]').",
     )
     p.add_argument("--out", required=True, type=Path, help="output dataroot (must not exist, or be empty)")
-    p.add_argument("--seed", type=positive_int, default=None,
-                   help="random seed of the traffic (default 0; with --demo, 7: the shipped demo's seed)")  # fmt: skip
+    p.add_argument(
+        "--seed",
+        type=positive_int,
+        default=None,
+        help="random seed of the traffic (default 0; with --demo, 7: the shipped demo's seed)",
+    )
     p.add_argument(
         "--version", default="v1.0-trainval", help="name of the table directory (default v1.0-trainval)"
     )
     from xhgp.synth.defaults import DEFAULT_SCENES
 
     for split, n in DEFAULT_SCENES.items():
-        p.add_argument(f"--{split.replace('_', '-')}-scenes", type=positive_int, default=n, dest=f"scenes_{split}",
-                       metavar="N", help=f"scenes in the {split} split (default {n})")  # fmt: skip
+        p.add_argument(
+            f"--{split.replace('_', '-')}-scenes",
+            type=positive_int,
+            default=n,
+            dest=f"scenes_{split}",
+            metavar="N",
+            help=f"scenes in the {split} split (default {n})",
+        )
     _add_layout_args(p)
-    p.add_argument("--demo", action="store_true",
-                   help="build the demo set instead: 10 mini scenes chosen to hold the paper's situations")  # fmt: skip
-    p.add_argument("--archive", type=Path, default=None,
-                   help="also pack the dataroot into this reproducible .tar.xz (how the shipped demo is made)")  # fmt: skip
+    p.add_argument(
+        "--demo",
+        action="store_true",
+        help="build the demo set instead: 10 mini scenes chosen to hold the paper's situations",
+    )
+    p.add_argument(
+        "--archive",
+        type=Path,
+        default=None,
+        help="also pack the dataroot into this reproducible .tar.xz (how the shipped demo is made)",
+    )
     add_quiet_arg(p)
     p.set_defaults(func=cmd_synth)
 
@@ -59,8 +76,12 @@ def register(sub) -> None:
     add_data_args(p)
     add_out_arg(p, Path("outputs/demo"), "output directory")
     add_token_arg(p, "one in a roundabout, else the first")
-    p.add_argument("--scenarios", action=argparse.BooleanOptionalAction, default=True,
-                   help="also run the shipped paper scenarios (default: yes)")  # fmt: skip
+    p.add_argument(
+        "--scenarios",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="also run the shipped paper scenarios (default: yes)",
+    )
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser(
@@ -74,8 +95,12 @@ def register(sub) -> None:
     add_data_args(p)
     p.add_argument("--split", required=True, help="mini_train, mini_val, train, train_val or val")
     add_out_arg(p, None, "cache directory (default: ~/.cache/xhgp/scenes or $XHGP_CACHE)")
-    p.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1,
-                   help="parallel processes (default: all cores)")  # fmt: skip
+    p.add_argument(
+        "--workers",
+        type=positive_int,
+        default=os.cpu_count() or 1,
+        help="parallel processes (default: all cores)",
+    )
     p.add_argument(
         "--limit", type=positive_int, default=None, help="only the split's first N tokens (a quick look)"
     )
@@ -106,26 +131,59 @@ def _add_layout_args(p: argparse.ArgumentParser) -> None:
         "A grid of junctions with an avenue and a roundabout (xhgp/synth/layout.py). --layout picks a preset; "
         "the other options change it. Every shipped dataroot is the 'town' layout.",
     )
-    g.add_argument("--layout", default="town", choices=sorted(LAYOUTS),
-                   help="preset: town (the shipped 4x3 town), heldout (5x4, 30 km/h streets; kept out of training), "
-                   "grid-3x4 (no roundabout, three-lane avenue)")  # fmt: skip
-    g.add_argument("--grid", default=None, metavar="COLSxROWS", help="junctions west-east x north-south, e.g. 5x4")
-    g.add_argument("--block-m", type=float, default=None, metavar="M", help="metres between junctions (60-300)")
-    g.add_argument("--avenue-row", default=None, metavar="ROW|none",
-                   help="which row (0 = northern) is the avenue, or none")  # fmt: skip
-    g.add_argument("--avenue-lanes", type=int, default=None, metavar="N", help="avenue lanes per direction (1-3)")
-    g.add_argument("--street-lanes", type=int, default=None, metavar="N", help="street lanes per direction (1-3)")
-    g.add_argument("--roundabout", default=None, action=argparse.BooleanOptionalAction,
-                   help="a roundabout at the avenue's east end")  # fmt: skip
+    g.add_argument(
+        "--layout",
+        default="town",
+        choices=sorted(LAYOUTS),
+        help="preset: town (the shipped 4x3 town), heldout (5x4, 30 km/h streets; kept out of training), "
+        "grid-3x4 (no roundabout, three-lane avenue)",
+    )
+    g.add_argument(
+        "--grid", default=None, metavar="COLSxROWS", help="junctions west-east x north-south, e.g. 5x4"
+    )
+    g.add_argument(
+        "--block-m", type=float, default=None, metavar="M", help="metres between junctions (60-300)"
+    )
+    g.add_argument(
+        "--avenue-row",
+        default=None,
+        metavar="ROW|none",
+        help="which row (0 = northern) is the avenue, or none",
+    )
+    g.add_argument(
+        "--avenue-lanes", type=int, default=None, metavar="N", help="avenue lanes per direction (1-3)"
+    )
+    g.add_argument(
+        "--street-lanes", type=int, default=None, metavar="N", help="street lanes per direction (1-3)"
+    )
+    g.add_argument(
+        "--roundabout",
+        default=None,
+        action=argparse.BooleanOptionalAction,
+        help="a roundabout at the avenue's east end",
+    )
     for road in ("avenue", "street", "ring"):
-        g.add_argument(f"--{road}-speed-kmh", type=float, default=None, metavar="KMH",
-                       help=f"speed limit of the {road} roads (up to 50 km/h)")  # fmt: skip
-    g.add_argument("--four-way-controls", default=None, metavar="C,C",
-                   help="controls drawn for four-way junctions: traffic_light, allway_stop, priority, "
-                   "right_before_left")  # fmt: skip
+        g.add_argument(
+            f"--{road}-speed-kmh",
+            type=float,
+            default=None,
+            metavar="KMH",
+            help=f"speed limit of the {road} roads (up to 50 km/h)",
+        )
+    g.add_argument(
+        "--four-way-controls",
+        default=None,
+        metavar="C,C",
+        help="controls drawn for four-way junctions: traffic_light, allway_stop, priority, right_before_left",
+    )
     g.add_argument("--t-controls", default=None, metavar="C,C", help="controls drawn for T-junctions")
-    g.add_argument("--control-seed", type=positive_int, default=None, metavar="N",
-                   help="seed of the drawn junction controls")  # fmt: skip
+    g.add_argument(
+        "--control-seed",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="seed of the drawn junction controls",
+    )
 
 
 def layout_options(args: argparse.Namespace):
@@ -199,8 +257,14 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from nuscenes.map_expansion.map_api import NuScenesMap
 
     location = map_name_of_sample(nusc, sample)
-    picture = render_sample(nusc, NuScenesMap(nusc.dataroot, location), sample, args.out / "scene.png",
-                            focal_instance=instance, title=f"{token[:8]}…_{sample[:8]}… ({location})")  # fmt: skip
+    picture = render_sample(
+        nusc,
+        NuScenesMap(nusc.dataroot, location),
+        sample,
+        args.out / "scene.png",
+        focal_instance=instance,
+        title=f"{token[:8]}…_{sample[:8]}… ({location})",
+    )
     summary["picture"] = {"token": token, "path": str(picture)}
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
     (args.out / "summary.md").write_text(summary_markdown(summary))
@@ -222,14 +286,25 @@ def cmd_extract(args: argparse.Namespace) -> int:
     from xhgp.data.dataset import open_nuscenes
 
     nusc = open_nuscenes(args.dataroot, args.version)
-    result = extract_split(nusc, args.split, args.out, workers=max(1, args.workers), progress=not args.quiet,
-                           limit=args.limit)  # fmt: skip
+    result = extract_split(
+        nusc, args.split, args.out, workers=max(1, args.workers), progress=not args.quiet, limit=args.limit
+    )
     rate = result.extracted / result.seconds if result.seconds > 0 else 0.0
-    print(json.dumps({
-        "cache": str(result.directory), "tokens": result.tokens, "extracted": result.extracted,
-        "reused": result.reused, "corrupt_reextracted": result.corrupt, "failed": len(result.failed),
-        "seconds": round(result.seconds, 2), "samples_per_s": round(rate, 1),
-    }, indent=2))  # fmt: skip
+    print(
+        json.dumps(
+            {
+                "cache": str(result.directory),
+                "tokens": result.tokens,
+                "extracted": result.extracted,
+                "reused": result.reused,
+                "corrupt_reextracted": result.corrupt,
+                "failed": len(result.failed),
+                "seconds": round(result.seconds, 2),
+                "samples_per_s": round(rate, 1),
+            },
+            indent=2,
+        )
+    )
     for token, why in sorted(result.failed.items())[:20]:
         print(f"failed {token}: {why}", file=sys.stderr)
     if result.failed:
@@ -250,6 +325,8 @@ def cmd_show(args: argparse.Namespace) -> int:
     scene = SceneExtractor(nusc).scene(args.token or pick_token(nusc))
     graph = build_heterograph(scene) if args.edges else None
     path = render_scene(scene, args.out, graph, label_ids=True)
-    print(f"wrote {path}: {len(scene.lanes)} lane nodes, {len(scene.vehicles())} vehicles, "
-          f"{len(scene.pedestrians())} pedestrians, traversal {list(scene.traversal.node_sequence)}")  # fmt: skip
+    print(
+        f"wrote {path}: {len(scene.lanes)} lane nodes, {len(scene.vehicles())} vehicles, "
+        f"{len(scene.pedestrians())} pedestrians, traversal {list(scene.traversal.node_sequence)}"
+    )
     return 0

@@ -35,24 +35,45 @@ recorded future), route or route:LANE (the probability of the most sampled trave
 
 
 def register(sub) -> None:
-    p = sub.add_parser("explain", help="explain a prediction (attention, GNNExplainer, IG) or score the methods (eval)",
-                       description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    p.add_argument("action", nargs="?", choices=("sample", "eval"), default="sample",
-                   help="sample (default): explain --token; eval: Table 2 over --split")  # fmt: skip
+    p = sub.add_parser(
+        "explain",
+        help="explain a prediction (attention, GNNExplainer, IG) or score the methods (eval)",
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "action",
+        nargs="?",
+        choices=("sample", "eval"),
+        default="sample",
+        help="sample (default): explain --token; eval: Table 2 over --split",
+    )
     add_data_args(p)
     add_token_arg(p)
     add_checkpoint_arg(p)
     add_seed_arg(p)
-    p.add_argument("--method", default=None, choices=EXPLANATION_METHODS,
-                   help="explanation method (default gnnexplainer; eval runs all three unless given)")  # fmt: skip
+    p.add_argument(
+        "--method",
+        default=None,
+        choices=EXPLANATION_METHODS,
+        help="explanation method (default gnnexplainer; eval runs all three unless given)",
+    )
     p.add_argument("--target", default="best", help="best (default), mode:K, minade, route or route:LANE")
-    p.add_argument("--sequence", type=positive_int, default=0,
-                   help="also draw N consecutive samples of the focal agent's scene, gnnexplainer over attention (Fig. 5)")  # fmt: skip
+    p.add_argument(
+        "--sequence",
+        type=positive_int,
+        default=0,
+        help="also draw N consecutive samples of the focal agent's scene, gnnexplainer over attention (Fig. 5)",
+    )
     p.add_argument("--per-mode", action="store_true", help="also explain and draw every mode (Fig. 6)")
     p.add_argument("--split", default=None, help="eval: the split to score (e.g. mini_val, val)")
     p.add_argument("--limit", type=positive_int, default=None, help="eval: only the split's first N samples")
-    p.add_argument("--stride", type=positive_int, default=1,
-                   help="eval: every K-th sample of the split (a spread-out subset of a large split)")  # fmt: skip
+    p.add_argument(
+        "--stride",
+        type=positive_int,
+        default=1,
+        help="eval: every K-th sample of the split (a spread-out subset of a large split)",
+    )
     p.add_argument(
         "--out", type=Path, default=Path("outputs/explain"), help="output directory (default outputs/explain)"
     )
@@ -91,24 +112,45 @@ def _sample(args, model, nusc) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     stem = f"{token[:8]}-{args.method}-{args.target.replace(':', '_')}"
     mode = frozen.modes[explanation.details["mode"]].numpy()
-    picture = render_explanation(scene, explanation, mode, args.out / f"{stem}.png",
-                                 f"{token[:8]}…  {args.method}, target {args.target} "
-                                 f"(mode p = {explanation.details['probability']:.2f}, {explanation.seconds:.2f} s)")  # fmt: skip
+    picture = render_explanation(
+        scene,
+        explanation,
+        mode,
+        args.out / f"{stem}.png",
+        f"{token[:8]}…  {args.method}, target {args.target} "
+        f"(mode p = {explanation.details['probability']:.2f}, {explanation.seconds:.2f} s)",
+    )
     exported = [explanation.to_dict()]
     written = [picture]
     if args.per_mode:
         order = frozen.order.tolist()
-        per_mode = [explain_frozen(frozen, args.method, f"mode:{k + 1}", args.seed)
-                    for k in range(len(order)) if float(frozen.probabilities[order[k]]) > 0]  # fmt: skip
+        per_mode = [
+            explain_frozen(frozen, args.method, f"mode:{k + 1}", args.seed)
+            for k in range(len(order))
+            if float(frozen.probabilities[order[k]]) > 0
+        ]
         modes = frozen.modes[order[: len(per_mode)]].numpy()
         probs = frozen.probabilities[order[: len(per_mode)]].numpy()
-        written.append(render_per_mode(scene, per_mode, modes, probs, args.out / f"{token[:8]}-{args.method}-modes.png",
-                                       f"{token[:8]}…  {args.method}: every mode explained"))  # fmt: skip
+        written.append(
+            render_per_mode(
+                scene,
+                per_mode,
+                modes,
+                probs,
+                args.out / f"{token[:8]}-{args.method}-modes.png",
+                f"{token[:8]}…  {args.method}: every mode explained",
+            )
+        )
         exported += [e.to_dict() for e in per_mode]
     if args.sequence:
         rows, more = _sequence(model, nusc, extractor, token, args.sequence, args.target, args.seed)
-        written.append(render_sequence(rows, args.out / f"{token[:8]}-sequence.png",
-                                       f"{token[:8]}…  {len(rows['gnnexplainer'])} consecutive samples, target {args.target}"))  # fmt: skip
+        written.append(
+            render_sequence(
+                rows,
+                args.out / f"{token[:8]}-sequence.png",
+                f"{token[:8]}…  {len(rows['gnnexplainer'])} consecutive samples, target {args.target}",
+            )
+        )
         exported += more
     (args.out / f"{stem}.json").write_text(json.dumps(exported, indent=1, sort_keys=True))
     top = [
@@ -118,9 +160,13 @@ def _sample(args, model, nusc) -> int:
         if v > 0
     ]
     print(f"wrote {', '.join(str(p) for p in written)} and {args.out / (stem + '.json')}")
-    print(f"{args.method} in {explanation.seconds:.2f} s; relation shares "
-          + ", ".join(f"{r} {v:.2f}" for r, v in sorted(explanation.relation_share().items(), key=lambda kv: -kv[1]))
-          + f"; top edges {'; '.join(top[:6])}")  # fmt: skip
+    print(
+        f"{args.method} in {explanation.seconds:.2f} s; relation shares "
+        + ", ".join(
+            f"{r} {v:.2f}" for r, v in sorted(explanation.relation_share().items(), key=lambda kv: -kv[1])
+        )
+        + f"; top edges {'; '.join(top[:6])}"
+    )
     return 0
 
 
@@ -164,9 +210,18 @@ def _eval(args, model, nusc) -> int:
     print(text, end="")
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "table2.md").write_text(text)
-    (args.out / "table2.json").write_text(json.dumps({"split": args.split, "stride": args.stride, "samples": len(scenes),
-                                                      "target": args.target,
-                                                      "seed": args.seed, "methods": [r.to_dict() for r in results.values()]},
-                                                     indent=1))  # fmt: skip
+    (args.out / "table2.json").write_text(
+        json.dumps(
+            {
+                "split": args.split,
+                "stride": args.stride,
+                "samples": len(scenes),
+                "target": args.target,
+                "seed": args.seed,
+                "methods": [r.to_dict() for r in results.values()],
+            },
+            indent=1,
+        )
+    )
     print(f"wrote {args.out / 'table2.md'} and {args.out / 'table2.json'}")
     return 0

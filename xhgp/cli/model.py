@@ -18,35 +18,48 @@ from xhgp.cli.common import (
 
 
 def register(sub) -> None:
-    p = sub.add_parser("train", help="train XHGP from a YAML config (checkpoints every epoch, resumable)",
-                       description="Train the model: min-ADE over the K modes + behaviour cloning of the lane-graph "
-                       "traversal, AdamW with a step learning rate, horizontal flips. Writes last.pt every epoch (a rerun "
-                       "resumes from it), best.pt by validation minADE_5, log.csv, log.json and curves.png.")  # fmt: skip
+    p = sub.add_parser(
+        "train",
+        help="train XHGP from a YAML config (checkpoints every epoch, resumable)",
+        description="Train the model: min-ADE over the K modes + behaviour cloning of the lane-graph "
+        "traversal, AdamW with a step learning rate, horizontal flips. Writes last.pt every epoch (a rerun "
+        "resumes from it), best.pt by validation minADE_5, log.csv, log.json and curves.png.",
+    )
     p.add_argument("--config", required=True, type=Path, help="YAML training config (see configs/)")
     add_out_arg(p, Path("outputs/train"), "run directory")
     p.add_argument("--device", default="cpu", help="cpu (default) or cuda")
     add_quiet_arg(p)
     p.set_defaults(func=cmd_train)
 
-    p = sub.add_parser("eval", help="nuScenes metrics of a checkpoint (devkit compute_metrics) next to the devkit's baselines",
-                       description="Predict every token of a split, score the predictions with nuscenes-devkit's own "
-                       "compute_metrics (minADE_5/10, miss rate 5/10 at 2 m, minFDE_1, off-road rate via the memory-light "
-                       "version) and put the devkit's ConstantVelocityHeading and PhysicsOracle baselines in the same "
-                       "table, from the same run.")  # fmt: skip
+    p = sub.add_parser(
+        "eval",
+        help="nuScenes metrics of a checkpoint (devkit compute_metrics) next to the devkit's baselines",
+        description="Predict every token of a split, score the predictions with nuscenes-devkit's own "
+        "compute_metrics (minADE_5/10, miss rate 5/10 at 2 m, minFDE_1, off-road rate via the memory-light "
+        "version) and put the devkit's ConstantVelocityHeading and PhysicsOracle baselines in the same "
+        "table, from the same run.",
+    )
     add_data_args(p)
     add_checkpoint_arg(p)
     p.add_argument("--split", required=True, help="mini_train, mini_val, train, train_val or val")
     p.add_argument("--limit", type=positive_int, default=None, help="only the split's first N tokens")
     add_seed_arg(p)
-    p.add_argument("--submission", type=Path, default=None,
-                   help="also write the predictions in the nuScenes submission format")  # fmt: skip
+    p.add_argument(
+        "--submission",
+        type=Path,
+        default=None,
+        help="also write the predictions in the nuScenes submission format",
+    )
     add_out_arg(p, None, "write the table as Markdown and JSON here (a directory)")
     add_quiet_arg(p)
     p.set_defaults(func=cmd_eval)
 
-    p = sub.add_parser("predict", help="draw the model's 10 modes for one sample on its Scene picture",
-                       description="Predict one sample and draw the paper's figure: 2 s history dashed black, recorded "
-                       "future dashed, ten modes coloured by probability (colour bar) and widths by probability.")  # fmt: skip
+    p = sub.add_parser(
+        "predict",
+        help="draw the model's 10 modes for one sample on its Scene picture",
+        description="Predict one sample and draw the paper's figure: 2 s history dashed black, recorded "
+        "future dashed, ten modes coloured by probability (colour bar) and widths by probability.",
+    )
     add_data_args(p)
     add_token_arg(p)
     add_checkpoint_arg(p)
@@ -71,8 +84,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
     model, _ = load_checkpoint(resolve_checkpoint(args.checkpoint))
     nusc = open_nuscenes(args.dataroot, args.version)
-    table = evaluate(model, nusc, args.split, args.limit, args.seed, submission=args.submission,
-                     progress=not args.quiet)  # fmt: skip
+    table = evaluate(
+        model, nusc, args.split, args.limit, args.seed, submission=args.submission, progress=not args.quiet
+    )
     text = table_markdown(table)
     print(text, end="")
     if args.out:
@@ -102,6 +116,8 @@ def cmd_predict(args: argparse.Namespace) -> int:
         scene, modes, probs, args.out, title=f"{token[:8]}…  XHGP, {len(probs)} modes"
     )
     best = int(np.argmax(probs))
-    print(f"wrote {picture}; most probable mode p={probs[best]:.2f}, "
-          f"ends at ({modes[best, -1, 0]:.1f}, {modes[best, -1, 1]:.1f}) m")  # fmt: skip
+    print(
+        f"wrote {picture}; most probable mode p={probs[best]:.2f}, "
+        f"ends at ({modes[best, -1, 0]:.1f}, {modes[best, -1, 1]:.1f}) m"
+    )
     return 0

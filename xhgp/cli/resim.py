@@ -39,8 +39,10 @@ def cmd_resim_check(args: argparse.Namespace) -> int:
     dataset = SceneProvider(args.dataroot, args.version).dataset(None, None)
     bundle = open_bundle(dataset.nusc.dataroot)
     if bundle is None:
-        raise UserError(f"{dataset.nusc.dataroot} has no re-simulation folder (xhgp-resim/): only a town written "
-                        "by `xhgp synth` can be re-simulated")  # fmt: skip
+        raise UserError(
+            f"{dataset.nusc.dataroot} has no re-simulation folder (xhgp-resim/): only a town written "
+            "by `xhgp synth` can be re-simulated"
+        )
     tokens = dataset.splits.get(args.split, [])[:: args.every]
     if not tokens:
         raise UserError(f"split {args.split} of {dataset.nusc.dataroot} has no prediction tokens")
@@ -51,14 +53,22 @@ def cmd_resim_check(args: argparse.Namespace) -> int:
         errors = identity_errors(dataset, bundle, tokens, resim, progress=not args.quiet)
     seconds = time.perf_counter() - start
     worst = max(errors, key=lambda e: e.max_m)
-    result = {"dataroot": dataset.nusc.dataroot, "split": args.split, "samples": len(errors),
-              "max_error_m": worst.max_m, "mean_error_m": sum(e.mean_m for e in errors) / len(errors),
-              "worst_token": worst.token, "seconds": round(seconds, 2),
-              "seconds_per_sample": round(seconds / len(errors), 4)}  # fmt: skip
+    result = {
+        "dataroot": dataset.nusc.dataroot,
+        "split": args.split,
+        "samples": len(errors),
+        "max_error_m": worst.max_m,
+        "mean_error_m": sum(e.mean_m for e in errors) / len(errors),
+        "worst_token": worst.token,
+        "seconds": round(seconds, 2),
+        "seconds_per_sample": round(seconds / len(errors), 4),
+    }
     if args.json:
         print(json.dumps(result, indent=1))
     else:
-        print(f"{len(errors)} samples of {args.split}: focal future off by at most {worst.max_m * 1000:.2f} mm "
-              f"(mean {result['mean_error_m'] * 1000:.3f} mm; worst {worst.token}); {seconds:.1f} s, "
-              f"{result['seconds_per_sample']:.3f} s per sample")  # fmt: skip
+        print(
+            f"{len(errors)} samples of {args.split}: focal future off by at most {worst.max_m * 1000:.2f} mm "
+            f"(mean {result['mean_error_m'] * 1000:.3f} mm; worst {worst.token}); {seconds:.1f} s, "
+            f"{result['seconds_per_sample']:.3f} s per sample"
+        )
     return 0 if worst.max_m <= args.tolerance else 1

@@ -157,8 +157,15 @@ def _tokens(nusc: NuScenes, split: str) -> list[str]:
     return tokens
 
 
-def extract_split(nusc: NuScenes, split: str, out: Path | None = None, settings: ExtractionSettings = DEFAULT_SETTINGS,
-                  workers: int = 1, progress: bool = True, limit: int | None = None) -> ExtractResult:  # fmt: skip
+def extract_split(
+    nusc: NuScenes,
+    split: str,
+    out: Path | None = None,
+    settings: ExtractionSettings = DEFAULT_SETTINGS,
+    workers: int = 1,
+    progress: bool = True,
+    limit: int | None = None,
+) -> ExtractResult:
     """Extract (or resume) a split into the cache and pack it; returns what was done.
 
     `limit` keeps the split's first N tokens (a quick look at a big split); it is part of the cache key.
@@ -230,8 +237,9 @@ def _extract_locked(nusc, split, directory, inputs, tokens, settings, workers, p
             _entry(directory, token).unlink(missing_ok=True)
         todo = bad
     _WORKER = None
-    return ExtractResult(directory, len(tokens), len(tokens) - reused, reused, corrupt, failed,
-                         time.perf_counter() - start)  # fmt: skip
+    return ExtractResult(
+        directory, len(tokens), len(tokens) - reused, reused, corrupt, failed, time.perf_counter() - start
+    )
 
 
 def _reuse_full_split_entries(directory: Path, full: Path, tokens: list[str]) -> None:
@@ -286,12 +294,19 @@ def _pack(directory: Path, tokens: list[str], progress: bool, extractor: SceneEx
         except (OSError, EOFError, ValueError, KeyError, TypeError):
             bad.append(token)
             continue
-        graphs.append(with_agent_futures(build_heterograph(scene), scene, extractor.recorded_agent_futures(scene)))
+        graphs.append(
+            with_agent_futures(build_heterograph(scene), scene, extractor.recorded_agent_futures(scene))
+        )
         good.append(token)
     if bad:
         return bad
-    pack_graphs(directory / "packed.pt", good, graphs, agent_futures=True,
-                entry_bytes=[_entry(directory, t).stat().st_size for t in good])  # fmt: skip
+    pack_graphs(
+        directory / "packed.pt",
+        good,
+        graphs,
+        agent_futures=True,
+        entry_bytes=[_entry(directory, t).stat().st_size for t in good],
+    )
     return []
 
 
@@ -336,7 +351,9 @@ class PackedSplit(torch.utils.data.Dataset):
             ) from None
         self.directory = Path(directory)
         self.tokens: list[str] = packed["tokens"]
-        self.meta = {k: v for k, v in packed.items() if isinstance(v, str)}  # what made it (pack_graphs extras)
+        self.meta = {
+            k: v for k, v in packed.items() if isinstance(v, str)
+        }  # what made it (pack_graphs extras)
         self._dims = packed["dims"]
         self._data = packed["data"]
         self._offsets = {
@@ -373,8 +390,14 @@ def load_split(
     return PackedSplit(directory)
 
 
-def load_scenes(nusc: NuScenes, split: str, out: Path | None = None, settings: ExtractionSettings = DEFAULT_SETTINGS,
-                limit: int | None = None, progress: bool = True) -> list[Scene]:  # fmt: skip
+def load_scenes(
+    nusc: NuScenes,
+    split: str,
+    out: Path | None = None,
+    settings: ExtractionSettings = DEFAULT_SETTINGS,
+    limit: int | None = None,
+    progress: bool = True,
+) -> list[Scene]:
     """The Scenes of a split from the cache (extracted first if needed), in split order."""
     result = extract_split(nusc, split, out, settings, progress=progress, limit=limit)
     if result.failed:

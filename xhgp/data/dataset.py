@@ -35,8 +35,10 @@ def resolve_dataroot(dataroot: str | Path | None, version: str | None) -> tuple[
         raise UserError(f"dataroot {root} does not exist or is not a directory")
     if version is None:
         if not found:
-            raise UserError(f"dataroot {root} holds no nuScenes tables (no sub-directory with sample.json): "
-                            "is it a nuScenes-format dataroot?")  # fmt: skip
+            raise UserError(
+                f"dataroot {root} holds no nuScenes tables (no sub-directory with sample.json): "
+                "is it a nuScenes-format dataroot?"
+            )
         if len(found) != 1:
             raise UserError(f"dataroot {root} has several table directories {found}: give --version")
         version = found[0]

@@ -21,8 +21,14 @@ def agent_box_at(position: np.ndarray, heading: float, size: tuple[float, float,
     fwd = direction(heading)
     left = np.array([-fwd[1], fwd[0]])
     c = np.asarray(position, dtype=float)
-    return np.array([c + fwd * length / 2 + left * width / 2, c + fwd * length / 2 - left * width / 2,
-                     c - fwd * length / 2 - left * width / 2, c - fwd * length / 2 + left * width / 2])  # fmt: skip
+    return np.array(
+        [
+            c + fwd * length / 2 + left * width / 2,
+            c + fwd * length / 2 - left * width / 2,
+            c - fwd * length / 2 - left * width / 2,
+            c - fwd * length / 2 + left * width / 2,
+        ]
+    )
 
 
 def agent_box(agent: AgentState) -> np.ndarray:

@@ -57,8 +57,10 @@ def load_map(dataroot: str, map_name: str) -> NuScenesMap:
         TypeError,
         AssertionError,
     ) as exc:  # JSONDecodeError is a ValueError
-        raise UserError(f"the map expansion file {path} is unreadable ({type(exc).__name__}: {str(exc)[:120]}): "
-                        "restore it (or rebuild the dataset)") from None  # fmt: skip
+        raise UserError(
+            f"the map expansion file {path} is unreadable ({type(exc).__name__}: {str(exc)[:120]}): "
+            "restore it (or rebuild the dataset)"
+        ) from None
 
 
 class SceneExtractor:
@@ -170,7 +172,9 @@ class SceneExtractor:
             token = self.helper.get_sample_annotation(agent.instance_token, scene.sample_token)["next"]
             while token:
                 rec = self.nusc.get("sample_annotation", token)
-                slot = round((self.nusc.get("sample", rec["sample_token"])["timestamp"] - t_now) / FRAME_US) - 1
+                slot = (
+                    round((self.nusc.get("sample", rec["sample_token"])["timestamp"] - t_now) / FRAME_US) - 1
+                )
                 if slot >= FUTURE_FRAMES:
                     break
                 if slot >= 0:

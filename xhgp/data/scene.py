@@ -201,8 +201,14 @@ class Scene:
         return cls.from_dict(json.loads(text))
 
 
-_ARRAY_DTYPES = {"history": np.float64, "history_mask": bool, "heading": np.float64, "future": np.float64,
-                 "poses": np.float64, "flags": bool}  # fmt: skip
+_ARRAY_DTYPES = {
+    "history": np.float64,
+    "history_mask": bool,
+    "heading": np.float64,
+    "future": np.float64,
+    "poses": np.float64,
+    "flags": bool,
+}
 
 
 def _encode(obj):

@@ -75,6 +75,9 @@ def to_edge_importance(frozen: FrozenSample, values: dict[tuple, np.ndarray]) ->
     for et in EDGE_TYPES:
         ei = frozen.graph[et].edge_index
         v = values.get(et, np.zeros(ei.shape[1]))
-        out[et[1]] = EdgeImportance(tuple(ids[et[0]][int(i)] for i in ei[0]), tuple(ids[et[2]][int(i)] for i in ei[1]),
-                                    np.asarray(v, dtype=np.float64))  # fmt: skip
+        out[et[1]] = EdgeImportance(
+            tuple(ids[et[0]][int(i)] for i in ei[0]),
+            tuple(ids[et[2]][int(i)] for i in ei[1]),
+            np.asarray(v, dtype=np.float64),
+        )
     return out

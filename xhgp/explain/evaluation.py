@@ -43,21 +43,33 @@ class MethodResult:
         return next(s for s in self.curve if abs(s.threshold - THRESHOLD) < 1e-9)
 
     def to_dict(self) -> dict:
-        return {"method": self.method, "fidelity": self.at_threshold.to_dict(),
-                "curve": [s.to_dict() for s in self.curve],
-                "relation_share": _rounded(self.relation_share), "source_type_share": _rounded(self.source_type_share),
-                "relation_mean_importance": _rounded(self.relation_mean),
-                "seconds_per_explanation": {"mean": round(float(np.mean(self.seconds)), 4),
-                                            "max": round(float(np.max(self.seconds)), 4)}}  # fmt: skip
+        return {
+            "method": self.method,
+            "fidelity": self.at_threshold.to_dict(),
+            "curve": [s.to_dict() for s in self.curve],
+            "relation_share": _rounded(self.relation_share),
+            "source_type_share": _rounded(self.source_type_share),
+            "relation_mean_importance": _rounded(self.relation_mean),
+            "seconds_per_explanation": {
+                "mean": round(float(np.mean(self.seconds)), 4),
+                "max": round(float(np.max(self.seconds)), 4),
+            },
+        }
 
 
 def _rounded(d: dict[str, float]) -> dict[str, float]:
     return {k: round(v, 4) for k, v in sorted(d.items(), key=lambda kv: -kv[1])}
 
 
-def evaluate_explanations(model: XHGP, scenes: Sequence[Scene], methods: Sequence[str] = tuple(METHODS),
-                          target: str = "best", seed: int = 0, thresholds: Sequence[float] = CURVE_THRESHOLDS,
-                          progress: bool = True) -> dict[str, MethodResult]:  # fmt: skip
+def evaluate_explanations(
+    model: XHGP,
+    scenes: Sequence[Scene],
+    methods: Sequence[str] = tuple(METHODS),
+    target: str = "best",
+    seed: int = 0,
+    thresholds: Sequence[float] = CURVE_THRESHOLDS,
+    progress: bool = True,
+) -> dict[str, MethodResult]:
     """Explain each scene with each method and score the explanations (`xhgp explain eval`)."""
     thresholds = sorted({*thresholds, THRESHOLD})
     scores = {m: defaultdict(list) for m in methods}
@@ -89,11 +101,17 @@ def evaluate_explanations(model: XHGP, scenes: Sequence[Scene], methods: Sequenc
                 control += fidelity(
                     model, scene, graph, random_like(explanation, seed), seed, (THRESHOLD,), original
                 )
-    results = {m: MethodResult(m, [summarize(scores[m][t]) for t in thresholds],
-                            {r: float(np.mean(v)) for r, v in shares[m].items()},
-                            {r: float(np.mean(v)) for r, v in types[m].items()},
-                            {r: float(np.mean(v)) for r, v in means[m].items()}, seconds[m])
-               for m in methods}  # fmt: skip
+    results = {
+        m: MethodResult(
+            m,
+            [summarize(scores[m][t]) for t in thresholds],
+            {r: float(np.mean(v)) for r, v in shares[m].items()},
+            {r: float(np.mean(v)) for r, v in types[m].items()},
+            {r: float(np.mean(v)) for r, v in means[m].items()},
+            seconds[m],
+        )
+        for m in methods
+    }
     if control:
         results[RANDOM_CONTROL] = MethodResult(RANDOM_CONTROL, [summarize(control)], {}, {}, {}, [0.0])
     return results
@@ -115,24 +133,39 @@ def random_like(explanation: Explanation, seed: int) -> Explanation:
 
 def table_markdown(results: dict[str, MethodResult], split: str, samples: int) -> str:
     """Table 2 next to the paper's figures, the influence rankings and the times."""
-    lines = [f"## Explanations of the most probable mode, {split}, {samples} samples (importance >= {THRESHOLD})", "",
-             "| method | Fidelity+ | Fidelity- | Sparsity | Fid+ ADE (m) | Fid- ADE (m) | paper Fid+ / Fid- / Sparsity | s / explanation |",
-             "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines = [
+        f"## Explanations of the most probable mode, {split}, {samples} samples (importance >= {THRESHOLD})",
+        "",
+        "| method | Fidelity+ | Fidelity- | Sparsity | Fid+ ADE (m) | Fid- ADE (m) | paper Fid+ / Fid- / Sparsity | s / explanation |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for m, r in results.items():
         s = r.at_threshold
         paper = " / ".join(f"{v:.2f}" for v in PAPER_TABLE_2[m]) if m in PAPER_TABLE_2 else "-"
-        lines.append(f"| {m} | {s.fid_plus:.2f} | {s.fid_minus:.2f} | {s.sparsity:.2f} | {s.fid_plus_ade:.2f} | "
-                     f"{s.fid_minus_ade:.2f} | {paper} | {np.mean(r.seconds):.3f} |")  # fmt: skip
-    lines += ["", f"`{RANDOM_CONTROL}`: per sample, as many random edges as GNNExplainer selects (what removing that many "
-              "edges does by itself)", "", "Influence: mean share of the summed importance (by relation; by source node type)", ""]  # fmt: skip
+        lines.append(
+            f"| {m} | {s.fid_plus:.2f} | {s.fid_minus:.2f} | {s.sparsity:.2f} | {s.fid_plus_ade:.2f} | "
+            f"{s.fid_minus_ade:.2f} | {paper} | {np.mean(r.seconds):.3f} |"
+        )
+    lines += [
+        "",
+        f"`{RANDOM_CONTROL}`: per sample, as many random edges as GNNExplainer selects (what removing that many "
+        "edges does by itself)",
+        "",
+        "Influence: mean share of the summed importance (by relation; by source node type)",
+        "",
+    ]
     methods = {m: r for m, r in results.items() if m != RANDOM_CONTROL}
     for m, r in methods.items():
         rel = ", ".join(f"{k} {v:.2f}" for k, v in _rounded(r.relation_share).items())
         typ = ", ".join(f"{k} {v:.2f}" for k, v in _rounded(r.source_type_share).items())
         lines.append(f"- {m}: {rel}; {typ}")
-    lines += ["", "Threshold curve (Fid+ / Fid- / Sparsity)", "",
-              "| method | " + " | ".join(f"{s.threshold:.1f}" for s in next(iter(methods.values())).curve) + " |",
-              "|---|" + "---|" * len(next(iter(methods.values())).curve)]  # fmt: skip
+    lines += [
+        "",
+        "Threshold curve (Fid+ / Fid- / Sparsity)",
+        "",
+        "| method | " + " | ".join(f"{s.threshold:.1f}" for s in next(iter(methods.values())).curve) + " |",
+        "|---|" + "---|" * len(next(iter(methods.values())).curve),
+    ]
     for m, r in methods.items():
         lines.append(
             f"| {m} | "

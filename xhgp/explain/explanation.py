@@ -57,11 +57,20 @@ class Explanation:
         return {r: e.values >= threshold for r, e in self.edges.items()}
 
     def to_dict(self) -> dict:
-        return {"token": self.token, "method": self.method, "target": self.target, "seconds": round(self.seconds, 4),
-                "details": self.details,
-                "edges": {r: [{"source": s, "destination": d, "importance": round(float(v), 6)}
-                              for s, d, v in zip(e.sources, e.destinations, e.values, strict=True)]
-                          for r, e in self.edges.items()}}  # fmt: skip
+        return {
+            "token": self.token,
+            "method": self.method,
+            "target": self.target,
+            "seconds": round(self.seconds, 4),
+            "details": self.details,
+            "edges": {
+                r: [
+                    {"source": s, "destination": d, "importance": round(float(v), 6)}
+                    for s, d, v in zip(e.sources, e.destinations, e.values, strict=True)
+                ]
+                for r, e in self.edges.items()
+            },
+        }
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=1, sort_keys=True)

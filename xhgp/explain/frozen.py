@@ -67,8 +67,15 @@ class FrozenSample:
     nodes: tuple  # `XHGP.encode_nodes` of the graph: the encoders before any message passing
 
     @classmethod
-    def of(cls, model: XHGP, scene: Scene, graph: HeteroData, seed: int = 0, samples: int | None = None,
-           stream: str | None = None) -> FrozenSample:  # fmt: skip
+    def of(
+        cls,
+        model: XHGP,
+        scene: Scene,
+        graph: HeteroData,
+        seed: int = 0,
+        samples: int | None = None,
+        stream: str | None = None,
+    ) -> FrozenSample:
         """Run the model once (its own number of samples unless given) with the sample's random stream (keyed
         by `stream`, default the Scene's token: an edited copy passes its factual sample's token)."""
         model.eval()
@@ -80,9 +87,24 @@ class FrozenSample:
             nodes = model.encode_nodes(x, masks, torch.tensor([FOCAL_INDEX]))
         probs = out.probabilities[0]
         order = torch.argsort(-probs, stable=True)
-        return cls(model, scene, graph, seed, int(out.traversals.shape[1]), out.paths, out.latents, out.assignment,
-                   out.modes[0], probs, order, out.path_weights, out.attention, out.edge_log_p,
-                   out.goal_log_p, nodes)  # fmt: skip
+        return cls(
+            model,
+            scene,
+            graph,
+            seed,
+            int(out.traversals.shape[1]),
+            out.paths,
+            out.latents,
+            out.assignment,
+            out.modes[0],
+            probs,
+            order,
+            out.path_weights,
+            out.attention,
+            out.edge_log_p,
+            out.goal_log_p,
+            nodes,
+        )
 
     @property
     def edge_counts(self) -> dict[tuple, int]:
@@ -105,11 +127,24 @@ class FrozenSample:
         assignment = self.assignment[:, keep].repeat(count, 1)
         enc, target = self.nodes
         nodes = ({nt: v.repeat(count, 1) for nt, v in enc.items()}, target.repeat(count, 1))
-        return Replicas(count, batch, paths, self.latents[keep].repeat(count, 1), assignment, int(keep.numel()), mode,
-                        nodes)  # fmt: skip
+        return Replicas(
+            count,
+            batch,
+            paths,
+            self.latents[keep].repeat(count, 1),
+            assignment,
+            int(keep.numel()),
+            mode,
+            nodes,
+        )
 
-    def forward(self, edge_weight: dict | None = None, replicas: Replicas | int = 1, decode: bool = True,
-                policy: bool = True):  # fmt: skip
+    def forward(
+        self,
+        edge_weight: dict | None = None,
+        replicas: Replicas | int = 1,
+        decode: bool = True,
+        policy: bool = True,
+    ):
         """(modes [R, K, 12, 2] - [R, 1, 12, 2], the one mode, for `Replicas` of one mode; None without
         `decode` -, the policy's edge log-probabilities [R, E_policy] and goal log-probabilities [R, N_lanes],
         None without `policy`) with the given per-edge weights ([R * E_t] per edge type, replica-major)."""

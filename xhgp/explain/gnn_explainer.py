@@ -120,8 +120,14 @@ def gnn_explainer_edges(
         lr=lr,
         edge_ent=EDGE_ENT,
     )
-    explainer = Explainer(wrapper, algorithm, explanation_type="model", edge_mask_type="object", node_mask_type=None,
-                          model_config={"mode": "regression", "task_level": "graph", "return_type": "raw"})  # fmt: skip
+    explainer = Explainer(
+        wrapper,
+        algorithm,
+        explanation_type="model",
+        edge_mask_type="object",
+        node_mask_type=None,
+        model_config={"mode": "regression", "task_level": "graph", "return_type": "raw"},
+    )
     try:
         with torch.random.fork_rng():  # PyG draws the initial masks from torch's global generator
             torch.manual_seed(seed)

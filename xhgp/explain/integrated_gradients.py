@@ -49,8 +49,13 @@ def integrated_gradients_edges(
 
     ig = IntegratedGradients(forward)
     ones = torch.ones(1, total, requires_grad=True)
-    attributions, delta = ig.attribute(ones, baselines=torch.zeros(1, total), n_steps=steps,
-                                       internal_batch_size=steps, return_convergence_delta=True)  # fmt: skip
+    attributions, delta = ig.attribute(
+        ones,
+        baselines=torch.zeros(1, total),
+        n_steps=steps,
+        internal_batch_size=steps,
+        return_convergence_delta=True,
+    )
     values = attributions.detach().abs()[0].numpy().astype(np.float64)
     with torch.no_grad():
         change = float(forward(torch.ones(1, total))[0])

@@ -108,8 +108,15 @@ def with_messages(graph: HeteroData, keep: dict[str, np.ndarray]) -> HeteroData:
     return out
 
 
-def fidelity(model: XHGP, scene: Scene, graph: HeteroData, explanation: Explanation, seed: int = 0,
-             thresholds: Sequence[float] = (THRESHOLD,), original: Prediction | None = None) -> list[SampleFidelity]:  # fmt: skip
+def fidelity(
+    model: XHGP,
+    scene: Scene,
+    graph: HeteroData,
+    explanation: Explanation,
+    seed: int = 0,
+    thresholds: Sequence[float] = (THRESHOLD,),
+    original: Prediction | None = None,
+) -> list[SampleFidelity]:
     """One sample's scores at each threshold (two predictions per threshold, in one batch)."""
     if original is None:
         original = predict_samples(model, [InferenceInput(scene, graph)], seed=seed)[0]
@@ -126,9 +133,16 @@ def fidelity(model: XHGP, scene: Scene, graph: HeteroData, explanation: Explanat
         without, only = edited[2 * i], edited[2 * i + 1]
         a = without.modes[target_mode_of(without, scene, explanation.target)]
         b = only.modes[target_mode_of(only, scene, explanation.target)]
-        out.append(SampleFidelity(float(t), changed(scene, reference, a), changed(scene, reference, b),
-                                  float(np.linalg.norm(a - reference, axis=-1).mean()),
-                                  float(np.linalg.norm(b - reference, axis=-1).mean()), *sizes[i]))  # fmt: skip
+        out.append(
+            SampleFidelity(
+                float(t),
+                changed(scene, reference, a),
+                changed(scene, reference, b),
+                float(np.linalg.norm(a - reference, axis=-1).mean()),
+                float(np.linalg.norm(b - reference, axis=-1).mean()),
+                *sizes[i],
+            )
+        )
     return out
 
 

@@ -55,8 +55,14 @@ def explain_frozen(
     )
 
 
-def explain(model: XHGP, scene: Scene, method: str = "gnnexplainer", target: str = "best", seed: int = 0,
-            graph: HeteroData | None = None) -> Explanation:  # fmt: skip
+def explain(
+    model: XHGP,
+    scene: Scene,
+    method: str = "gnnexplainer",
+    target: str = "best",
+    seed: int = 0,
+    graph: HeteroData | None = None,
+) -> Explanation:
     """Explain the prediction of one sample (its graph built from the Scene unless given) for `target`:
     `best` (the most probable mode), `mode:K` (the K-th most probable), `minade` (the mode closest to the
     recorded future) or `route` / `route:LANE` (the most sampled traversal's probability). `seed` is the run

@@ -51,13 +51,21 @@ def check_inputs(scene: Scene, graph: HeteroData) -> None:
             raise ValueError(f"sample {scene.token}: the graph has {n} {nt} nodes, its Scene {len(ids[nt])}")
         if not torch.isfinite(graph[nt].x).all():
             bad = sorted({ids[nt][int(i)] for i in torch.nonzero(~torch.isfinite(graph[nt].x))[:, 0]})
-            raise UserError(f"sample {scene.token}: non-finite {nt} features (NaN or inf) for {', '.join(bad[:5])}; "
-                            "an edit produced an impossible value - check its numbers")  # fmt: skip
+            raise UserError(
+                f"sample {scene.token}: non-finite {nt} features (NaN or inf) for {', '.join(bad[:5])}; "
+                "an edit produced an impossible value - check its numbers"
+            )
 
 
-def predict_samples(model: XHGP, inputs: Sequence[InferenceInput | Scene], seed: int = 0,
-                    samples: int | None = None, batch_size: int = 32, progress: bool = False,
-                    desc: str = "predict") -> list[Prediction]:  # fmt: skip
+def predict_samples(
+    model: XHGP,
+    inputs: Sequence[InferenceInput | Scene],
+    seed: int = 0,
+    samples: int | None = None,
+    batch_size: int = 32,
+    progress: bool = False,
+    desc: str = "predict",
+) -> list[Prediction]:
     """Predictions for `inputs` (Scenes or `InferenceInput`s), in order, `batch_size` graphs per forward."""
     model.eval()
     items = [i if isinstance(i, InferenceInput) else InferenceInput(i) for i in inputs]
@@ -72,9 +80,12 @@ def predict_samples(model: XHGP, inputs: Sequence[InferenceInput | Scene], seed:
                 check_inputs(it.scene, g)
             batch = Batch.from_data_list(graphs).to(device)
             seeds = [seed if it.seed is None else it.seed for it in chunk]
-            streams = SampleStreams(tuple(
-                SampleStreams.for_tokens(s, [it.stream_key]).generators[0] for s, it in zip(seeds, chunk, strict=True)
-            ))  # fmt: skip
+            streams = SampleStreams(
+                tuple(
+                    SampleStreams.for_tokens(s, [it.stream_key]).generators[0]
+                    for s, it in zip(seeds, chunk, strict=True)
+                )
+            )
             out = model(batch, streams, samples=samples)
             results += _split(out, batch.cpu(), [it.scene for it in chunk], seeds)
             bar.update(len(chunk))
@@ -106,8 +117,13 @@ def _split(out: ModelOutput, batch: HeteroData, scenes: list[Scene], seeds: list
         et: _groups(batch[et[2]].batch.numpy()[edge_index[et][1]], num_graphs) for et in EDGE_TYPES
     }
     type_columns = {nt: ("self", *(et[1] for et in EDGE_TYPES if et[2] == nt)) for nt in (LANE, VEHICLE)}
-    attention = [({et: layer["object"][et].detach().cpu().numpy() for et in EDGE_TYPES},
-                  {nt: w.detach().cpu().numpy() for nt, w in layer["type"].items()}) for layer in out.attention]  # fmt: skip
+    attention = [
+        (
+            {et: layer["object"][et].detach().cpu().numpy() for et in EDGE_TYPES},
+            {nt: w.detach().cpu().numpy() for nt, w in layer["type"].items()},
+        )
+        for layer in out.attention
+    ]
     samples = int(out.traversals.shape[1])
     modes_all, probs_all = out.modes.detach().cpu().numpy(), out.probabilities.detach().cpu().numpy()
     path_groups = _groups(out.paths.graph.numpy(), num_graphs)
@@ -146,13 +162,31 @@ def _split(out: ModelOutput, batch: HeteroData, scenes: list[Scene], seeds: list
                 ei = edge_index[et][:, rows]
                 s_ids, d_ids = ids[et[0]], ids[et[2]]
                 s_off, d_off = int(ptr[et[0]][b]), int(ptr[et[2]][b])
-                edges[et[1]] = EdgeWeights(tuple(s_ids[i] for i in (ei[0] - s_off).tolist()),
-                                           tuple(d_ids[i] for i in (ei[1] - d_off).tolist()),
-                                           objects[et][rows] if len(rows) else np.zeros(0, np.float32))  # fmt: skip
-            per_type = {nt: TypeWeights(tuple(ids[nt]), type_columns[nt], w[int(ptr[nt][b]) : int(ptr[nt][b + 1])])
-                        for nt, w in types.items()}  # fmt: skip
+                edges[et[1]] = EdgeWeights(
+                    tuple(s_ids[i] for i in (ei[0] - s_off).tolist()),
+                    tuple(d_ids[i] for i in (ei[1] - d_off).tolist()),
+                    objects[et][rows] if len(rows) else np.zeros(0, np.float32),
+                )
+            per_type = {
+                nt: TypeWeights(tuple(ids[nt]), type_columns[nt], w[int(ptr[nt][b]) : int(ptr[nt][b + 1])])
+                for nt, w in types.items()
+            }
             layers.append(LayerAttention(edges, per_type))
         modes = modes_all[b]
-        predictions.append(Prediction(scene.token, seeds[b], modes, scene.to_global(modes), probs_all[b], samples,
-                                      tuple(traversals), starts, edges_p, goals_p, tuple(layers), bc))  # fmt: skip
+        predictions.append(
+            Prediction(
+                scene.token,
+                seeds[b],
+                modes,
+                scene.to_global(modes),
+                probs_all[b],
+                samples,
+                tuple(traversals),
+                starts,
+                edges_p,
+                goals_p,
+                tuple(layers),
+                bc,
+            )
+        )
     return predictions

@@ -85,12 +85,25 @@ class Prediction:
     bc_loss: float
 
     @classmethod
-    def of_modes(cls, token: str, seed: int, modes: np.ndarray, modes_global: np.ndarray,
-                 probabilities: np.ndarray) -> Prediction:  # fmt: skip
+    def of_modes(
+        cls, token: str, seed: int, modes: np.ndarray, modes_global: np.ndarray, probabilities: np.ndarray
+    ) -> Prediction:
         """A prediction of modes and probabilities only (a model without lane-graph traversals or attention):
         no traversals, no policy, no attention, BC loss NaN; `samples` is the number of modes."""
-        return cls(token, seed, np.asarray(modes, np.float32), np.asarray(modes_global, np.float64),
-                   np.asarray(probabilities, np.float32), len(probabilities), (), (), {}, {}, (), float("nan"))  # fmt: skip
+        return cls(
+            token,
+            seed,
+            np.asarray(modes, np.float32),
+            np.asarray(modes_global, np.float64),
+            np.asarray(probabilities, np.float32),
+            len(probabilities),
+            (),
+            (),
+            {},
+            {},
+            (),
+            float("nan"),
+        )
 
     def ranked(self) -> tuple[np.ndarray, np.ndarray]:
         """(modes [K, 12, 2], probabilities [K]) from the most to the least probable (stable order)."""

@@ -10,8 +10,13 @@ from __future__ import annotations
 import torch
 
 
-def displacement_metrics(modes: torch.Tensor, probabilities: torch.Tensor, future: torch.Tensor,
-                         ks=(1, 5, 10), tolerance: float = 2.0) -> dict[str, torch.Tensor]:  # fmt: skip
+def displacement_metrics(
+    modes: torch.Tensor,
+    probabilities: torch.Tensor,
+    future: torch.Tensor,
+    ks=(1, 5, 10),
+    tolerance: float = 2.0,
+) -> dict[str, torch.Tensor]:
     """modes [B, K, 12, 2], probabilities [B, K], future [B, 12, 2] -> per-sample metrics [B] by name."""
     order = torch.argsort(probabilities, dim=1, descending=True)
     ranked = torch.gather(modes, 1, order[:, :, None, None].expand_as(modes))

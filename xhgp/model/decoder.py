@@ -44,8 +44,11 @@ class PathAttention(nn.Module):
         padding[empty, 0] = False  # a path with no node attends to one zero vector instead of nothing
         ctx, w = padded(
             lambda q, k, v, m: self.attention(q, k, v, key_padding_mask=m),
-            self.query(focal).unsqueeze(1), self.key(x), self.value(x), padding,
-        )  # fmt: skip
+            self.query(focal).unsqueeze(1),
+            self.key(x),
+            self.value(x),
+            padding,
+        )
         return ctx.squeeze(1), w.squeeze(1)
 
 

@@ -33,17 +33,33 @@ class ObjectAttention(MessagePassing):
         self.negative_slope = negative_slope
         self.alpha: torch.Tensor | None = None
 
-    def forward(self, x_src: torch.Tensor, x_dst: torch.Tensor, edge_index: torch.Tensor,
-                edge_weight: torch.Tensor | None = None) -> torch.Tensor:  # fmt: skip
+    def forward(
+        self,
+        x_src: torch.Tensor,
+        x_dst: torch.Tensor,
+        edge_index: torch.Tensor,
+        edge_weight: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         """[N_dst, C]: the attention-weighted sum of transformed source features (0 without neighbours).
 
         edge_weight: [E] optional, multiplies each message after the softmax (as PyG's explainers' masks do:
         the attention is not renormalised), so explanations can weigh or remove edges differentiably."""
-        return self.propagate(edge_index, x=(self.w_src(x_src), self.w_dst(x_dst)),
-                              size=(x_src.shape[0], x_dst.shape[0]), edge_weight=edge_weight)  # fmt: skip
+        return self.propagate(
+            edge_index,
+            x=(self.w_src(x_src), self.w_dst(x_dst)),
+            size=(x_src.shape[0], x_dst.shape[0]),
+            edge_weight=edge_weight,
+        )
 
-    def message(self, x_j: torch.Tensor, x_i: torch.Tensor, index: torch.Tensor, ptr, size_i: int,
-                edge_weight: torch.Tensor | None = None) -> torch.Tensor:  # fmt: skip
+    def message(
+        self,
+        x_j: torch.Tensor,
+        x_i: torch.Tensor,
+        index: torch.Tensor,
+        ptr,
+        size_i: int,
+        edge_weight: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         score = self.att(
             nn.functional.leaky_relu(torch.cat([x_i, x_j], dim=-1), self.negative_slope)
         ).squeeze(-1)
@@ -88,8 +104,12 @@ class HeteroAttentionLayer(nn.Module):
         self.types = nn.ModuleDict({nt: TypeAttention(channels) for nt in node_types})
         self.node_types = node_types
 
-    def forward(self, x: dict[str, torch.Tensor], edge_index: dict[EdgeType, torch.Tensor],
-                edge_weight: dict[EdgeType, torch.Tensor] | None = None):  # fmt: skip
+    def forward(
+        self,
+        x: dict[str, torch.Tensor],
+        edge_index: dict[EdgeType, torch.Tensor],
+        edge_weight: dict[EdgeType, torch.Tensor] | None = None,
+    ):
         """Returns (new x, attention): attention = {"object": {edge type: [E]}, "type": {node type: [N, 1+R]}}.
         edge_weight: optional [E_t] weights per edge type (see ObjectAttention)."""
         incoming: dict[str, list[tuple[EdgeType, torch.Tensor, torch.Tensor]]] = {

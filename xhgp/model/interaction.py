@@ -16,8 +16,9 @@ from torch_geometric.data import HeteroData
 from xhgp.graph_schema import FOCAL_INDEX, PEDESTRIAN, VEHICLE
 
 
-def box_penetration(points: torch.Tensor, centre: torch.Tensor, heading: torch.Tensor,
-                    half_extent: torch.Tensor) -> torch.Tensor:  # fmt: skip
+def box_penetration(
+    points: torch.Tensor, centre: torch.Tensor, heading: torch.Tensor, half_extent: torch.Tensor
+) -> torch.Tensor:
     """Depth (m, >= 0) of `points` [..., 2] inside boxes at `centre` [..., 2] with `heading` [...] (radians,
     0 along +y) and `half_extent` [..., 2] (half width, half length); 0 outside."""
     d = points - centre

@@ -56,9 +56,13 @@ def kmeans(
 
 
 def cluster_modes(
-    traj: torch.Tensor, k: int, iterations: int, u: torch.Tensor, probabilities: str = "fraction",
+    traj: torch.Tensor,
+    k: int,
+    iterations: int,
+    u: torch.Tensor,
+    probabilities: str = "fraction",
     return_assignment: bool = False,
-):  # fmt: skip
+):
     """traj: [B, S, 12, 2] sampled trajectories; u: [B, k] uniforms for the seeding. Returns (modes
     [B, k, 12, 2] as cluster means of the full trajectories (differentiable), probabilities [B, k]) and, with
     `return_assignment`, each trajectory's mode [B, S]."""

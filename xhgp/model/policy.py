@@ -42,7 +42,12 @@ class TraversalPolicy(nn.Module):
         return log_p[: src.shape[0]], log_p[src.shape[0] :]
 
 
-def behaviour_cloning_loss(edge_log_p: torch.Tensor, goal_log_p: torch.Tensor, visited: torch.Tensor,
-                           goal: torch.Tensor, num_graphs: int) -> torch.Tensor:  # fmt: skip
+def behaviour_cloning_loss(
+    edge_log_p: torch.Tensor,
+    goal_log_p: torch.Tensor,
+    visited: torch.Tensor,
+    goal: torch.Tensor,
+    num_graphs: int,
+) -> torch.Tensor:
     """-sum log pi of the walked edges and the goal nodes, per graph (mean over the batch)."""
     return -(edge_log_p[visited].sum() + goal_log_p[goal].sum()) / max(num_graphs, 1)

@@ -30,8 +30,16 @@ def option_table(num_nodes: int, edges: torch.Tensor, edge_log_p: torch.Tensor, 
     return dest, prob
 
 
-def sample_traversals(init_mask: torch.Tensor, lane_batch: torch.Tensor, num_graphs: int, dest: torch.Tensor,
-                      prob: torch.Tensor, samples: int, max_steps: int, streams: SampleStreams):  # fmt: skip
+def sample_traversals(
+    init_mask: torch.Tensor,
+    lane_batch: torch.Tensor,
+    num_graphs: int,
+    dest: torch.Tensor,
+    prob: torch.Tensor,
+    samples: int,
+    max_steps: int,
+    streams: SampleStreams,
+):
     """Sample `samples` traversals per graph, all graphs of the batch at once (lane nodes are grouped by graph,
     as PyG batches them). Returns sequences [B, S, max_steps] of node indices (-1 after the goal), and which
     graphs could start anywhere [B] (graphs without lane nodes cannot).

@@ -130,8 +130,13 @@ class XHGP(nn.Module):
         return enc, torch.cat([target, enc[VEHICLE][focal]], -1), attention
 
     # --- the stages of a forward ---------------------------------------------------------------------------
-    def encode_batch(self, batch: HeteroData, edge_weight: dict | None = None, nodes: tuple | None = None,
-                     policy: bool = True) -> Encoded:  # fmt: skip
+    def encode_batch(
+        self,
+        batch: HeteroData,
+        edge_weight: dict | None = None,
+        nodes: tuple | None = None,
+        policy: bool = True,
+    ) -> Encoded:
         """Encoders, attention layers and the traversal policy of a (batched) heterograph. An edge type with a
         boolean `message_mask` [E] passes messages only along its True edges (the policy still traverses every
         lane edge): that is how an explanation's edges are removed."""
@@ -161,8 +166,12 @@ class XHGP(nn.Module):
                         (keep,), alpha
                     )
         policy_edges = torch.cat([batch[SUCC].edge_index, batch[PROX].edge_index], 1)
-        edge_type = torch.cat([torch.zeros(batch[SUCC].edge_index.shape[1], dtype=torch.long),
-                               torch.ones(batch[PROX].edge_index.shape[1], dtype=torch.long)]).to(policy_edges.device)  # fmt: skip
+        edge_type = torch.cat(
+            [
+                torch.zeros(batch[SUCC].edge_index.shape[1], dtype=torch.long),
+                torch.ones(batch[PROX].edge_index.shape[1], dtype=torch.long),
+            ]
+        ).to(policy_edges.device)
         edge_log_p = goal_log_p = None  # `policy=False`: a caller that only decodes kept traversals
         if policy:
             edge_log_p, goal_log_p = self.policy(focal_enc[lane_batch], enc[LANE], policy_edges, edge_type)
@@ -204,10 +213,23 @@ class XHGP(nn.Module):
         z = streams.normal(samples, self.decoder.latent).view(num_graphs * samples, -1)
         traj, path_weights = self.decode(e, paths, z, samples)
         seeding = streams.uniform(cfg.modes)
-        modes, probs, assign = cluster_modes(traj, cfg.modes, cfg.kmeans_iterations, seeding, cfg.probabilities,
-                                             return_assignment=True)  # fmt: skip
-        return ModelOutput(modes, probs, e.edge_log_p, e.goal_log_p, e.policy_edges, seq, paths, e.attention,
-                           path_weights, z, assign, traj)  # fmt: skip
+        modes, probs, assign = cluster_modes(
+            traj, cfg.modes, cfg.kmeans_iterations, seeding, cfg.probabilities, return_assignment=True
+        )
+        return ModelOutput(
+            modes,
+            probs,
+            e.edge_log_p,
+            e.goal_log_p,
+            e.policy_edges,
+            seq,
+            paths,
+            e.attention,
+            path_weights,
+            z,
+            assign,
+            traj,
+        )
 
 
 def min_ade_loss(modes: torch.Tensor, future: torch.Tensor) -> torch.Tensor:

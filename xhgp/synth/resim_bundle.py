@@ -83,8 +83,10 @@ def open_bundle(dataroot: Path | str) -> ResimBundle | None:
     A folder that is there but unreadable is a UserError naming the file."""
     folder = Path(dataroot) / RESIM_DIR
     if folder.exists() and not folder.is_dir():
-        raise UserError(f"{folder} is a file, not the re-simulation folder `xhgp synth` writes: move it away, or "
-                        "rebuild the dataroot with `xhgp synth`")  # fmt: skip
+        raise UserError(
+            f"{folder} is a file, not the re-simulation folder `xhgp synth` writes: move it away, or "
+            "rebuild the dataroot with `xhgp synth`"
+        )
     if not folder.is_dir():
         return None
     missing = [
@@ -100,8 +102,12 @@ def open_bundle(dataroot: Path | str) -> ResimBundle | None:
                 raise ValueError(f"{name} holds a JSON {type(value).__name__}, expected an object")
         if settings.get("format") != FORMAT:
             raise ValueError(f"simulation.json has format {settings.get('format')!r}, expected {FORMAT}")
-        return ResimBundle(folder, int(settings["seed"]), str(settings.get("sumo_release", "unknown")),
-                           {str(k): str(v) for k, v in agents.items()})  # fmt: skip
+        return ResimBundle(
+            folder,
+            int(settings["seed"]),
+            str(settings.get("sumo_release", "unknown")),
+            {str(k): str(v) for k, v in agents.items()},
+        )
     except (ValueError, KeyError, TypeError) as exc:
         raise UserError(f"{folder} is corrupt ({exc}): rebuild the dataroot with `xhgp synth`") from None
 

@@ -185,8 +185,15 @@ def _insert(sumo, edit: InsertVehicle) -> str | None:
     speed = 0.0 if edit.stopped else edit.speed
     sumo.vehicle.add(edit.sumo_id, route, typeID=edit.vtype, depart="now", departSpeed=f"{speed:.3f}")
     front = _front(edit)
-    sumo.vehicle.moveToXY(edit.sumo_id, "", -1, front[0], front[1], 90.0 - math.degrees(edit.yaw),
-                          keepRoute=2 if edit.stopped else 1)  # fmt: skip
+    sumo.vehicle.moveToXY(
+        edit.sumo_id,
+        "",
+        -1,
+        front[0],
+        front[1],
+        90.0 - math.degrees(edit.yaw),
+        keepRoute=2 if edit.stopped else 1,
+    )
     if edit.stopped:
         sumo.vehicle.setSpeedMode(edit.sumo_id, 0)
         sumo.vehicle.setSpeed(edit.sumo_id, 0.0)
@@ -315,8 +322,11 @@ def _branch(sumo, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
                 )
             off = math.dist(first[1:3], where)
             if not off <= tolerance:
-                return SimulatedFuture(query.key, query.step, refused=f"SUMO put {edit.sumo_id} more than "
-                                       f"{tolerance:g} m from where it was asked for")  # fmt: skip
+                return SimulatedFuture(
+                    query.key,
+                    query.step,
+                    refused=f"SUMO put {edit.sumo_id} more than {tolerance:g} m from where it was asked for",
+                )
     agents = {}
     for aid, frames in recorder.frames.items():
         if frames[-1][0] < steps[0] or not _near(frames, query):

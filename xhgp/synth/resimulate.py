@@ -115,8 +115,9 @@ class IdentityError:
     mean_m: float
 
 
-def identity_errors(dataset, bundle: ResimBundle, tokens: list[str], resim: Resimulator | None = None,
-                    progress: bool = False) -> list[IdentityError]:  # fmt: skip
+def identity_errors(
+    dataset, bundle: ResimBundle, tokens: list[str], resim: Resimulator | None = None, progress: bool = False
+) -> list[IdentityError]:
     """Re-simulate each token with no edit and compare the focal future with the dataset's annotations."""
     own = resim is None
     resim = resim or Resimulator(bundle)

@@ -52,20 +52,30 @@ def sumo_options(net: str, routes: str, vtypes: str, seed: int) -> list[str]:
     """SUMO's options for the town (file paths as given): the recording and every re-simulation use exactly
     these, so a replay with the same seed reproduces the recorded run."""
     return [
-        "--net-file", net,
-        "--route-files", routes,
-        "--additional-files", vtypes,
-        "--step-length", str(STEP_S),
-        "--seed", str(seed),
+        "--net-file",
+        net,
+        "--route-files",
+        routes,
+        "--additional-files",
+        vtypes,
+        "--step-length",
+        str(STEP_S),
+        "--seed",
+        str(seed),
         "--no-step-log",
         "--no-warnings",
-        "--time-to-teleport", str(TELEPORT_AFTER_S),
+        "--time-to-teleport",
+        str(TELEPORT_AFTER_S),
         "--ignore-route-errors",
-        "--ignore-junction-blocker", str(JUNCTION_BLOCKER_S),
-        "--lanechange.duration", str(LANE_CHANGE_S),
-        "--pedestrian.model", "striping",
-        "--collision.action", "none",
-    ]  # fmt: skip
+        "--ignore-junction-blocker",
+        str(JUNCTION_BLOCKER_S),
+        "--lanechange.duration",
+        str(LANE_CHANGE_S),
+        "--pedestrian.model",
+        "striping",
+        "--collision.action",
+        "none",
+    ]
 
 
 def run_simulation(net: Path, routes: Path, vtypes: Path, fcd: Path, end_s: float, seed: int) -> None:

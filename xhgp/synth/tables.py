@@ -111,8 +111,17 @@ def build_tables(
     sensor_token = make_token("sensor", "LIDAR_TOP")
     r["sensor"].append({"token": sensor_token, "channel": "LIDAR_TOP", "modality": "lidar"})
 
-    ctx = _Context(r, {}, {}, tracks, {aid: _stationary_run_s(tr) for aid, tr in tracks.items()}, seed,
-                   category_token, attribute_token, sensor_token)  # fmt: skip
+    ctx = _Context(
+        r,
+        {},
+        {},
+        tracks,
+        {aid: _stationary_run_s(tr) for aid, tr in tracks.items()},
+        seed,
+        category_token,
+        attribute_token,
+        sensor_token,
+    )
     for window, scene_boxes in zip(windows, boxes, strict=True):
         _write_scene(ctx, window, scene_boxes)
     prediction_scenes = ctx.prediction_scenes
@@ -144,8 +153,13 @@ class _Context:
 
 
 def _write_scene(ctx: _Context, window: SceneWindow, scene_boxes: list[list[Box]]) -> None:
-    r, prediction_scenes, tracks, stationary, seed = (ctx.records, ctx.prediction_scenes, ctx.tracks,
-                                                      ctx.stationary, ctx.seed)  # fmt: skip
+    r, prediction_scenes, tracks, stationary, seed = (
+        ctx.records,
+        ctx.prediction_scenes,
+        ctx.tracks,
+        ctx.stationary,
+        ctx.seed,
+    )
     category_token, attribute_token, sensor_token = ctx.category_token, ctx.attribute_token, ctx.sensor_token
     ego = tracks[window.ego_id]
     log_token = make_token("log", seed, window.name)

@@ -27,8 +27,16 @@ def draw_modes(ax: Axes, modes: np.ndarray, probabilities: np.ndarray, norm, cma
     for k in np.argsort(probabilities, kind="stable"):
         path = np.concatenate([np.zeros((1, 2)), modes[k]])
         colour = cmap(norm(probabilities[k]))
-        ax.plot(path[:, 0], path[:, 1], "-", color=colour, lw=1.0 + 6.0 * float(probabilities[k]), zorder=10,
-                alpha=0.9, solid_capstyle="round")  # fmt: skip
+        ax.plot(
+            path[:, 0],
+            path[:, 1],
+            "-",
+            color=colour,
+            lw=1.0 + 6.0 * float(probabilities[k]),
+            zorder=10,
+            alpha=0.9,
+            solid_capstyle="round",
+        )
         ax.plot(*modes[k, -1], "o", color=colour, ms=3, zorder=11)
 
 
@@ -50,10 +58,18 @@ def focus_extent(
     )
 
 
-def counterfactual_figure(factual: Scene, counterfactual: Scene, factual_modes: np.ndarray,
-                          factual_probabilities: np.ndarray, cf_modes: np.ndarray, cf_probabilities: np.ndarray,
-                          edited_ids=(), title: str = "", subtitles=("factual", "counterfactual"),
-                          simulated_future: np.ndarray | None = None):  # fmt: skip
+def counterfactual_figure(
+    factual: Scene,
+    counterfactual: Scene,
+    factual_modes: np.ndarray,
+    factual_probabilities: np.ndarray,
+    cf_modes: np.ndarray,
+    cf_probabilities: np.ndarray,
+    edited_ids=(),
+    title: str = "",
+    subtitles=("factual", "counterfactual"),
+    simulated_future: np.ndarray | None = None,
+):
     """(figure, axes) of the two predictions on their Scenes; simulated_future [12, 2] m agent frame."""
     ids = set(edited_ids)
     edited_xy = [a.position for a in counterfactual.agents if a.instance_token in ids]
@@ -63,14 +79,17 @@ def counterfactual_figure(factual: Scene, counterfactual: Scene, factual_modes: 
     vmax = max(float(factual_probabilities.max()), float(cf_probabilities.max()), 1e-6)
     norm, cmap = colors.Normalize(vmin=0.0, vmax=vmax), plt.get_cmap("viridis")
     fig, axes = plt.subplots(1, 2, figsize=(12.5, 6.6), dpi=110)
-    for ax, scene, modes, probs, sub in ((axes[0], factual, factual_modes, factual_probabilities, subtitles[0]),
-                                         (axes[1], counterfactual, cf_modes, cf_probabilities, subtitles[1])):  # fmt: skip
+    for ax, scene, modes, probs, sub in (
+        (axes[0], factual, factual_modes, factual_probabilities, subtitles[0]),
+        (axes[1], counterfactual, cf_modes, cf_probabilities, subtitles[1]),
+    ):
         draw_scene(ax, scene, extent=extent, title=sub, legend=ax is axes[1])
         draw_modes(ax, modes, probs, norm, cmap)
     if simulated_future is not None:
         path = np.concatenate([np.zeros((1, 2)), simulated_future])
-        (line,) = axes[1].plot(path[:, 0], path[:, 1], "--", color="tab:red", lw=2.2, zorder=12,
-                               label="simulated future")  # fmt: skip
+        (line,) = axes[1].plot(
+            path[:, 0], path[:, 1], "--", color="tab:red", lw=2.2, zorder=12, label="simulated future"
+        )
         axes[1].plot(*simulated_future[-1], "x", color="tab:red", ms=7, mew=2, zorder=12)
         scene_legend = axes[1].get_legend()
         axes[1].legend(handles=[line], loc="upper left", fontsize=7, framealpha=0.85)
@@ -79,8 +98,13 @@ def counterfactual_figure(factual: Scene, counterfactual: Scene, factual_modes: 
     draw_dropped_lanes(axes[1], factual, counterfactual)
     highlight_agents(axes[1], counterfactual, ids)
     highlight_agents(axes[0], factual, ids)
-    fig.colorbar(cm.ScalarMappable(norm=norm, cmap=cmap), ax=list(axes), fraction=0.025, pad=0.02,
-                 label="mode probability")  # fmt: skip
+    fig.colorbar(
+        cm.ScalarMappable(norm=norm, cmap=cmap),
+        ax=list(axes),
+        fraction=0.025,
+        pad=0.02,
+        label="mode probability",
+    )
     if title:
         fig.suptitle(wrap_title(title, 130), fontsize=8.5)
     return fig, axes

@@ -34,8 +34,15 @@ def node_positions(scene: Scene) -> dict[str, np.ndarray]:
     return out
 
 
-def draw_explanation(ax: Axes, scene: Scene, explanation: Explanation, mode: np.ndarray | None = None,
-                     title: str | None = None, extent=EXTENT, legend: bool = True) -> None:  # fmt: skip
+def draw_explanation(
+    ax: Axes,
+    scene: Scene,
+    explanation: Explanation,
+    mode: np.ndarray | None = None,
+    title: str | None = None,
+    extent=EXTENT,
+    legend: bool = True,
+) -> None:
     """One explanation on `ax`; `mode` [12, 2] (metres, agent frame) is the explained trajectory."""
     draw_lanes(ax, scene)
     where = node_positions(scene)
@@ -44,8 +51,15 @@ def draw_explanation(ax: Axes, scene: Scene, explanation: Explanation, mode: np.
         v = importance.get(n.key, 0.0)
         if v >= MIN_DRAWN:
             xy = n.poses[:, :2]
-            ax.plot(xy[:, 0], xy[:, 1], color=LANE_MAP(0.35 + 0.65 * v), lw=1.5 + 5.0 * v, alpha=0.8,
-                    zorder=3, solid_capstyle="round")  # fmt: skip
+            ax.plot(
+                xy[:, 0],
+                xy[:, 1],
+                color=LANE_MAP(0.35 + 0.65 * v),
+                lw=1.5 + 5.0 * v,
+                alpha=0.8,
+                zorder=3,
+                solid_capstyle="round",
+            )
     draw_agents(ax, scene)
     for relation, edges in explanation.edges.items():
         if relation in ("succ", "prox"):
@@ -54,9 +68,20 @@ def draw_explanation(ax: Axes, scene: Scene, explanation: Explanation, mode: np.
             if v < MIN_DRAWN or s not in where or d not in where:
                 continue
             p, q = where[s], where[d]
-            ax.annotate("", xy=q, xytext=p, zorder=7 if relation != "v2l" else 4,
-                        arrowprops={"arrowstyle": "-|>", "color": EDGE_COLOURS[relation], "lw": 0.4 + 4.0 * v,
-                                    "alpha": 0.35 + 0.6 * v, "shrinkA": 2, "shrinkB": 2})  # fmt: skip
+            ax.annotate(
+                "",
+                xy=q,
+                xytext=p,
+                zorder=7 if relation != "v2l" else 4,
+                arrowprops={
+                    "arrowstyle": "-|>",
+                    "color": EDGE_COLOURS[relation],
+                    "lw": 0.4 + 4.0 * v,
+                    "alpha": 0.35 + 0.6 * v,
+                    "shrinkA": 2,
+                    "shrinkB": 2,
+                },
+            )
     if mode is not None:
         path = np.concatenate([np.zeros((1, 2)), mode])
         ax.plot(path[:, 0], path[:, 1], "-", color="#2b2b9f", lw=2.2, zorder=10)
@@ -65,40 +90,58 @@ def draw_explanation(ax: Axes, scene: Scene, explanation: Explanation, mode: np.
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m] (ahead)")
-    ax.set_title(wrap_title(title or f"{explanation.method}, {explanation.target}: {_shares(explanation)}", 70),
-                 fontsize=8)  # fmt: skip
+    ax.set_title(
+        wrap_title(title or f"{explanation.method}, {explanation.target}: {_shares(explanation)}", 70),
+        fontsize=8,
+    )
     if legend:
         handles = [
             Line2D([], [], color=c, lw=2.5, label=r)
             for r, c in EDGE_COLOURS.items()
             if r not in ("succ", "prox")
         ]
-        handles += [Line2D([], [], color=LANE_MAP(0.8), lw=4, label="lane importance"),
-                    Line2D([], [], color="#2b2b9f", lw=2.2, label="explained mode"),
-                    Line2D([], [], color="#444444", ls="--", label="recorded future")]  # fmt: skip
+        handles += [
+            Line2D([], [], color=LANE_MAP(0.8), lw=4, label="lane importance"),
+            Line2D([], [], color="#2b2b9f", lw=2.2, label="explained mode"),
+            Line2D([], [], color="#444444", ls="--", label="recorded future"),
+        ]
         ax.legend(handles=handles, loc="upper right", fontsize=6.5, framealpha=0.9)
 
 
 def _finish(fig, out_path: Path, colourbar_axes=None) -> Path:
     if colourbar_axes is not None:
-        fig.colorbar(cm.ScalarMappable(norm=colors.Normalize(0, 1), cmap=LANE_MAP), ax=colourbar_axes,
-                     fraction=0.02, pad=0.01, label="importance")  # fmt: skip
+        fig.colorbar(
+            cm.ScalarMappable(norm=colors.Normalize(0, 1), cmap=LANE_MAP),
+            ax=colourbar_axes,
+            fraction=0.02,
+            pad=0.01,
+            label="importance",
+        )
     out_path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_path, bbox_inches="tight")
     plt.close(fig)
     return out_path
 
 
-def render_explanation(scene: Scene, explanation: Explanation, mode: np.ndarray | None, out_path: Path,
-                       title: str | None = None) -> Path:  # fmt: skip
+def render_explanation(
+    scene: Scene, explanation: Explanation, mode: np.ndarray | None, out_path: Path, title: str | None = None
+) -> Path:
     """One panel: the Scene, the explanation and the explained mode; writes a PNG."""
     fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
     draw_explanation(ax, scene, explanation, mode, title)
     return _finish(fig, out_path, ax)
 
 
-def render_explanation_pair(out_path: Path, factual: Scene, counterfactual: Scene, before: Explanation,
-                            after: Explanation, mode_before: np.ndarray, mode_after: np.ndarray, title: str) -> Path:  # fmt: skip
+def render_explanation_pair(
+    out_path: Path,
+    factual: Scene,
+    counterfactual: Scene,
+    before: Explanation,
+    after: Explanation,
+    mode_before: np.ndarray,
+    mode_after: np.ndarray,
+    title: str,
+) -> Path:
     """The factual and the counterfactual explanation side by side (`cf run --explain`)."""
     fig, axes = plt.subplots(1, 2, figsize=(12, 6.6), dpi=100)
     draw_explanation(axes[0], factual, before, mode_before, "factual: " + _shares(before))
@@ -114,8 +157,9 @@ def _shares(e: Explanation) -> str:
     return ", ".join(f"{r} {v:.2f}" for r, v in sorted(e.relation_share().items(), key=lambda kv: -kv[1]))
 
 
-def render_sequence(rows: dict[str, Sequence[tuple[Scene, Explanation, np.ndarray]]], out_path: Path,
-                    title: str = "") -> Path:  # fmt: skip
+def render_sequence(
+    rows: dict[str, Sequence[tuple[Scene, Explanation, np.ndarray]]], out_path: Path, title: str = ""
+) -> Path:
     """The paper's Fig. 5: one row per method (e.g. gnnexplainer over attention), one column per consecutive
     sample; each cell (Scene, explanation, explained mode [12, 2])."""
     methods = list(rows)
@@ -144,8 +188,14 @@ def render_sequence(rows: dict[str, Sequence[tuple[Scene, Explanation, np.ndarra
     return _finish(fig, out_path, axes.ravel().tolist())
 
 
-def render_per_mode(scene: Scene, explanations: Sequence[Explanation], modes: np.ndarray, probabilities: np.ndarray,
-                    out_path: Path, title: str = "") -> Path:  # fmt: skip
+def render_per_mode(
+    scene: Scene,
+    explanations: Sequence[Explanation],
+    modes: np.ndarray,
+    probabilities: np.ndarray,
+    out_path: Path,
+    title: str = "",
+) -> Path:
     """The paper's Fig. 6: one panel per mode, most probable first; explanations[k] explains modes[k]."""
     n = len(explanations)
     columns = min(5, n)

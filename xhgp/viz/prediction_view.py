@@ -22,8 +22,16 @@ def render_prediction(
     cmap = plt.get_cmap("viridis")
     for k in np.argsort(probabilities):  # the most probable drawn last, on top
         path = np.concatenate([np.zeros((1, 2)), modes[k]])
-        ax.plot(path[:, 0], path[:, 1], "-", color=cmap(norm(probabilities[k])), lw=1.0 + 6.0 * float(probabilities[k]),
-                zorder=10, alpha=0.9, solid_capstyle="round")  # fmt: skip
+        ax.plot(
+            path[:, 0],
+            path[:, 1],
+            "-",
+            color=cmap(norm(probabilities[k])),
+            lw=1.0 + 6.0 * float(probabilities[k]),
+            zorder=10,
+            alpha=0.9,
+            solid_capstyle="round",
+        )
         ax.plot(*modes[k, -1], "o", color=cmap(norm(probabilities[k])), ms=3, zorder=11)
     fig.colorbar(
         cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax, fraction=0.04, pad=0.02, label="mode probability"

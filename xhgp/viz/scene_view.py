@@ -47,11 +47,24 @@ def draw_lanes(ax: Axes, scene: Scene, label_ids: bool = False) -> None:
         ax.plot(xy[:, 0], xy[:, 1], color="#9a9a9a", lw=1.0, zorder=2)
         if len(xy) >= 3:
             mid = len(xy) // 2
-            ax.annotate("", xy=xy[mid + 1], xytext=xy[mid], zorder=2,
-                        arrowprops={"arrowstyle": "-|>", "color": "#9a9a9a", "lw": 0.8})  # fmt: skip
+            ax.annotate(
+                "",
+                xy=xy[mid + 1],
+                xytext=xy[mid],
+                zorder=2,
+                arrowprops={"arrowstyle": "-|>", "color": "#9a9a9a", "lw": 0.8},
+            )
         if label_ids:
-            ax.text(*xy[len(xy) // 2], str(node.node_id), fontsize=5.5, color="#555555", zorder=4,
-                    ha="center", va="bottom", clip_on=True)  # fmt: skip
+            ax.text(
+                *xy[len(xy) // 2],
+                str(node.node_id),
+                fontsize=5.5,
+                color="#555555",
+                zorder=4,
+                ha="center",
+                va="bottom",
+                clip_on=True,
+            )
         for k, (marker, colour, _) in enumerate(FLAG_STYLE):
             on = node.flags[:, k]
             if on.any():
@@ -76,8 +89,15 @@ def highlight_agents(ax: Axes, scene: Scene, ids) -> None:
         if agent.instance_token in ids:
             ax.add_patch(MplPolygon(agent_box(agent), closed=True, fc="none", ec=HIGHLIGHT, lw=2.0, zorder=9))
             x, y = agent.position
-            ax.text(x + 1.2, y + 1.2, agent.instance_token[:14], fontsize=6.5, color=HIGHLIGHT, zorder=9,
-                    clip_on=True)  # fmt: skip
+            ax.text(
+                x + 1.2,
+                y + 1.2,
+                agent.instance_token[:14],
+                fontsize=6.5,
+                color=HIGHLIGHT,
+                zorder=9,
+                clip_on=True,
+            )
 
 
 def draw_agents(ax: Axes, scene: Scene, focal_colour: str = COLOURS["focal"]) -> None:
@@ -135,8 +155,10 @@ def draw_scene(
         draw_edges(ax, scene, graph)
     if legend:
         handles = [Line2D([], [], marker=m, color=c, ls="", label=lbl) for m, c, lbl in FLAG_STYLE]
-        handles += [Line2D([], [], color="k", ls="--", label="history (2 s)"),
-                    Line2D([], [], color="#444444", ls="--", label="recorded future (6 s)")]  # fmt: skip
+        handles += [
+            Line2D([], [], color="k", ls="--", label="history (2 s)"),
+            Line2D([], [], color="#444444", ls="--", label="recorded future (6 s)"),
+        ]
         if graph is not None:
             handles += [Line2D([], [], color=c, ls=st, label=rel) for rel, (c, st) in EDGE_STYLE.items()]
         ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.9)
@@ -150,8 +172,13 @@ def draw_scene(
     )
 
 
-def scene_figure(scene: Scene, graph=None, extent=(-50.0, 50.0, -20.0, 80.0), title: str | None = None,
-                 label_ids: bool = False):  # fmt: skip
+def scene_figure(
+    scene: Scene,
+    graph=None,
+    extent=(-50.0, 50.0, -20.0, 80.0),
+    title: str | None = None,
+    label_ids: bool = False,
+):
     """A matplotlib (figure, axes) of the Scene; later figures add predictions on the same axes."""
     fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
     draw_scene(ax, scene, graph, extent, title, label_ids=label_ids)
