@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 import torch
@@ -17,6 +18,7 @@ from xhgp.model.xhgp import XHGP
 from xhgp.train import train
 from xhgp.train_config import TrainConfig, load_train_config
 
+ROOT = Path(__file__).resolve().parents[2]
 QUICK = TrainConfig(
     train_split="mini_train",
     val_split="mini_val",
@@ -147,3 +149,13 @@ def test_extra_dataroots_add_their_train_split_and_validation_stays_on_the_main_
     path = tmp_path / "c.yaml"
     path.write_text("extra_dataroots: [data/town-grid3x4, data/other]\n")
     assert load_train_config(path).extra_dataroots == ("data/town-grid3x4", "data/other")
+
+
+@pytest.mark.parametrize(
+    "path",
+    sorted(str(p.relative_to(ROOT)) for p in (ROOT / "configs").rglob("*.yaml")),
+)
+def test_every_shipped_training_config_loads(path):
+    cfg = load_train_config(ROOT / path)
+    assert cfg.epochs > 0 and cfg.model.modes == 10
+    assert "heldout" not in " ".join(cfg.extra_dataroots)  # the held-out layout is only measured on
