@@ -62,7 +62,7 @@ def _run(argv: list[str], tree: Path, cache: Path) -> tuple[float, float]:
     wall = time.perf_counter() - start
     code = os.waitstatus_to_exitcode(status)
     shutil.rmtree(out, ignore_errors=True)
-    if code:
+    if code not in ((0, 1) if argv[:2] == ["cf", "run"] else (0,)):  # cf run: 1 = an expectation failed
         raise SystemExit(f"{argv} exited {code}")
     return wall, usage.ru_maxrss / 1024
 
