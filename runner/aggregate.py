@@ -1,29 +1,25 @@
 """Aggregating a study's rows: per-variant means, per-sample changes and relative changes against the factual
-predictions, each with a percentile bootstrap confidence interval over the samples.
+predictions, each with a bootstrap confidence interval over the samples (`runner.bootstrap`: scipy's,
+paired, BCa, seeded).
 
-The bootstrap resamples samples (not rows): one seeded matrix of multinomial weights [B, n] serves every
-variant and metric, so the intervals are paired (a variant and its factual sample are resampled together)
-and the whole study costs one matrix product per variant.
+A variant's change, relative change and factual mean are taken over the samples where both the variant and
+the factual prediction have the metric, and resampled in pairs (a variant and its factual sample are drawn
+together).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from runner.bootstrap import Interval, bootstrap_interval, mean, mean_change, relative_change
 from runner.store import ResultRow
 
 FACTUAL = "factual"
 
-
-@dataclass(frozen=True)
-class Interval:
-    """A statistic and its bootstrap interval (NaN when there is no sample)."""
-
-    value: float
-    low: float
-    high: float
+__all__ = ["FACTUAL", "Interval", "VariantStats", "aggregate"]
 
 
 @dataclass(frozen=True)
@@ -43,25 +39,6 @@ class VariantStats:
     factual: dict[str, Interval]
 
 
-def bootstrap_weights(n: int, resamples: int, seed: int) -> np.ndarray:
-    """[resamples, n] float64 multinomial counts: row b says how often each sample is drawn in resample b."""
-    rng = np.random.default_rng(seed)
-    return (
-        rng.multinomial(n, np.full(n, 1.0 / n), size=resamples).astype(np.float64)
-        if n
-        else np.zeros((resamples, 0))
-    )
-
-
-def _interval(point: float, draws: np.ndarray, confidence: float) -> Interval:
-    draws = draws[np.isfinite(draws)]
-    if not np.isfinite(point) or len(draws) == 0:
-        return Interval(float(point), float("nan"), float("nan"))
-    tail = (1.0 - confidence) / 2.0 * 100.0
-    low, high = np.percentile(draws, [tail, 100.0 - tail])
-    return Interval(float(point), float(low), float(high))
-
-
 def aggregate(
     rows: list[ResultRow],
     variants: list[str],
@@ -74,7 +51,6 @@ def aggregate(
     samples = sorted({r.sample for r in rows})
     index = {s: i for i, s in enumerate(samples)}
     n = len(samples)
-    weights = bootstrap_weights(n, resamples, seed)
 
     def table(variant: str) -> tuple[np.ndarray, np.ndarray, int]:
         values = np.full((n, len(metrics)), np.nan)
@@ -88,33 +64,24 @@ def aggregate(
             values[index[r.sample]] = [np.nan if getattr(r, m) is None else getattr(r, m) for m in metrics]
         return values, np.isfinite(values), failed
 
+    def interval(data: tuple[np.ndarray, ...], statistic) -> Interval:
+        if len(data[0]) == 0:
+            return Interval(math.nan, math.nan, math.nan)
+        found = bootstrap_interval(data, statistic, confidence, resamples, seed)
+        return found if math.isfinite(found.value) else Interval(math.nan, math.nan, math.nan)
+
     f_values, f_ok, f_failed = table(FACTUAL)
 
-    def mean_draws(values: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(point means [M], bootstrap means [B, M]) over the samples where `ok`."""
-        x = np.where(ok, values, 0.0)
-        count = ok.sum(0)
-        point = np.where(count > 0, x.sum(0) / np.maximum(count, 1), np.nan)
-        w_count = weights @ ok.astype(np.float64)
-        draws = np.where(w_count > 0, (weights @ x) / np.maximum(w_count, 1e-12), np.nan)
-        return point, draws
-
     def stats(variant: str, values, ok, failed, paired: bool) -> VariantStats:
-        point, draws = mean_draws(values, ok)
-        means = {m: _interval(point[j], draws[:, j], confidence) for j, m in enumerate(metrics)}
+        means = {m: interval((values[ok[:, j], j],), mean) for j, m in enumerate(metrics)}
         change, relative, factual = {}, {}, {}
         if paired:
-            both = ok & f_ok
-            d_point, d_draws = mean_draws(values - np.where(f_ok, f_values, 0.0), both)
-            v_point, v_draws = mean_draws(values, both)
-            b_point, b_draws = mean_draws(f_values, both)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                r_point = v_point / b_point - 1.0
-                r_draws = v_draws / b_draws - 1.0
             for j, m in enumerate(metrics):
-                change[m] = _interval(d_point[j], d_draws[:, j], confidence)
-                relative[m] = _interval(r_point[j] if b_point[j] != 0 else np.nan, r_draws[:, j], confidence)
-                factual[m] = _interval(b_point[j], b_draws[:, j], confidence)
+                both = ok[:, j] & f_ok[:, j]
+                pair = (f_values[both, j], values[both, j])
+                change[m] = interval(pair, mean_change)
+                relative[m] = interval(pair, relative_change)
+                factual[m] = interval(pair[:1], mean)
         return VariantStats(variant, int(ok.any(1).sum()), failed, means, change, relative, factual)
 
     factual = stats(FACTUAL, f_values, f_ok, f_failed, paired=False)

@@ -12,13 +12,12 @@ difference).
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 
-from runner.aggregate import FACTUAL, Interval
+from runner.aggregate import FACTUAL
+from runner.bootstrap import Interval, bootstrap_interval
 from runner.store import ResultRow
 
 NAN = float("nan")
@@ -49,31 +48,6 @@ def _values(rows: list[ResultRow], metric: str) -> dict[tuple[str, str], float]:
         if r.status == "ok" and value is not None and math.isfinite(value):
             out[(r.sample, r.variant)] = float(value)
     return out
-
-
-def _interval(
-    data: tuple[np.ndarray, ...], statistic, confidence: float, resamples: int, seed: int
-) -> Interval:
-    point = float(statistic(*data, axis=-1))
-    if len(data[0]) < 2 or not math.isfinite(point):
-        return Interval(point, NAN, NAN)
-    for method in ("BCa", "percentile"):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # BCa on a degenerate distribution: fall back below
-            result = stats.bootstrap(
-                data,
-                statistic,
-                paired=True,
-                vectorized=True,
-                confidence_level=confidence,
-                n_resamples=resamples,
-                method=method,
-                random_state=np.random.default_rng(seed),
-            )
-        low, high = result.confidence_interval
-        if math.isfinite(low) and math.isfinite(high):
-            return Interval(point, float(low), float(high))
-    return Interval(point, point, point)  # every resample gives the same value
 
 
 def _mean_difference(fa, ca, fb, cb, axis=-1):
@@ -123,8 +97,8 @@ def compare_predictors(
                     )
                     continue
                 data = (fa, ca, fb, cb)
-                change = _interval(data, _mean_difference, confidence, resamples, seed)
-                relative = _interval(data, _relative_difference, confidence, resamples, seed)
+                change = bootstrap_interval(data, _mean_difference, confidence, resamples, seed)
+                relative = bootstrap_interval(data, _relative_difference, confidence, resamples, seed)
                 with np.errstate(divide="ignore", invalid="ignore"):
                     rel_a, rel_b = ca.mean() / fa.mean() - 1.0, cb.mean() / fb.mean() - 1.0
                 out.append(

@@ -31,6 +31,7 @@ from xhgp.data.dataset import open_nuscenes
 from xhgp.errors import UserError
 from xhgp.graph import ensure_agent_futures
 from xhgp.metrics.displacement import displacement_metrics
+from xhgp.model.off_lane import road_reference
 from xhgp.model.streams import SampleStreams
 from xhgp.model.xhgp import XHGP, training_loss
 from xhgp.train_config import TrainConfig
@@ -164,6 +165,8 @@ def plot_curves(rows: list[dict], path: Path) -> None:
     axes[1].plot(epochs, [r["val_bc"] for r in rows], label="val BC")
     if any(r.get("train_interaction") for r in rows):
         axes[1].plot(epochs, [r.get("train_interaction", 0.0) for r in rows], label="train interaction (m)")
+    if any(r.get("train_off_lane") for r in rows):
+        axes[1].plot(epochs, [r.get("train_off_lane", 0.0) for r in rows], label="train off-lane (m)")
     axes[2].plot(epochs, [r["val_miss_rate_5"] for r in rows], label="val miss rate 5")
     axes[2].plot(epochs, [r["val_miss_rate_10"] for r in rows], label="val miss rate 10")
     for ax in axes:
@@ -220,14 +223,23 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
             train_loader.generator.manual_seed(cfg.seed + epoch)  # the epoch's order: the same after a resume
         model.train()
         t0 = time.perf_counter()
-        sums = {"min_ade": 0.0, "bc": 0.0, "interaction": 0.0}
+        sums = {"min_ade": 0.0, "bc": 0.0, "interaction": 0.0, "off_lane": 0.0}
         batches = skipped = 0
         bar = tqdm(train_loader, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="batch", disable=not progress)
         for batch in bar:
             batch = flip_horizontal(batch, cfg.flip_probability, generator)
+            road = road_reference(batch).to(device) if cfg.off_lane_weight else None
             batch = augment_perception(batch, cfg.augment, generator).to(device)
             out = step_model(batch, generator)
-            loss, parts = training_loss(out, batch, cfg.bc_weight, cfg.interaction_weight)
+            loss, parts = training_loss(
+                out,
+                batch,
+                cfg.bc_weight,
+                cfg.interaction_weight,
+                off_lane_weight=cfg.off_lane_weight,
+                road=road,
+                off_lane_margin_m=cfg.off_lane_margin_m,
+            )
             optimiser.zero_grad()
             loss.backward()
             norm = torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
@@ -239,7 +251,7 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
             for k in sums:
                 sums[k] += parts.get(k, 0.0)
             batches += 1
-            bar.set_postfix(min_ade=f"{parts['min_ade']:.2f}", bc=f"{parts['bc']:.2f}")
+            bar.set_postfix({k: f"{v:.2f}" for k, v in parts.items()})
         scheduler.step()
         if not ranks.main:
             ranks.barrier()  # rank 0 validates and writes; the others wait for it
@@ -253,6 +265,7 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
             "train_min_ade": sums["min_ade"] / max(batches, 1),
             "train_bc": sums["bc"] / max(batches, 1),
             "train_interaction": sums["interaction"] / max(batches, 1),
+            "train_off_lane": sums["off_lane"] / max(batches, 1),
             "skipped_steps": skipped,
             **{f"val_{k}": v for k, v in val.items()},
         }

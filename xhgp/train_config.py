@@ -29,6 +29,8 @@ class TrainConfig:
     lr_gamma: float = 0.5
     bc_weight: float = 0.5
     interaction_weight: float = 0.0  # every sampled trajectory's overlap with agents whose future is known
+    off_lane_weight: float = 0.0  # every sampled trajectory's metres beyond off_lane_margin_m from the lanes
+    off_lane_margin_m: float = 2.0  # from a lane centreline pose (half a 3.5 m lane + the poses' spacing)
     grad_clip: float = 10.0
     flip_probability: float = 0.5  # horizontal-flip augmentation, training only
     seed: int = 0

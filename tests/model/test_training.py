@@ -115,14 +115,24 @@ def test_eval_uses_the_devkit_metrics_and_baselines(demo_nusc, tmp_path):
     assert len(sub) == 12 and len(sub[0]["prediction"]) == 10 and len(sub[0]["prediction"][0]) == 12
 
 
+def test_the_off_lane_term_is_trained_on_and_logged(demo_cache, tmp_path):
+    lanes_hidden = replace(QUICK.augment, lane_dropout=1.0, lane_recall_min=0.5)
+    run = replace(QUICK, epochs=1, off_lane_weight=2.0, off_lane_margin_m=0.0, augment=lanes_hidden)
+    train(run, tmp_path, progress=False)
+    row = json.loads((tmp_path / "log.json").read_text())[0]
+    assert row["train_off_lane"] > 0.0  # at margin 0 every sampled point off a lane pose counts
+    train(replace(QUICK, epochs=1), tmp_path / "plain", progress=False)
+    assert json.loads((tmp_path / "plain" / "log.json").read_text())[0]["train_off_lane"] == 0.0
+
+
 def test_a_step_with_a_non_finite_loss_is_skipped_not_taken(demo_cache, tmp_path, monkeypatch):
     import xhgp.train as training
 
     calls = []
     original = training.training_loss
 
-    def sometimes_nan(out, batch, *weights):
-        loss, parts = original(out, batch, *weights)
+    def sometimes_nan(out, batch, *weights, **options):
+        loss, parts = original(out, batch, *weights, **options)
         calls.append(1)
         return (loss * float("nan"), parts) if len(calls) == 1 else (loss, parts)
 

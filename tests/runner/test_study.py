@@ -13,10 +13,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy import stats as scipy_stats
 
 from dsl.errors import ScenarioError
 from dsl.study_file import load_study
-from runner.aggregate import aggregate, bootstrap_weights
+from runner.aggregate import aggregate
 from runner.store import ResultRow, ResultStore
 from runner.study import run_study
 from runner.study_report import write_study
@@ -193,9 +194,33 @@ def test_aggregates_on_hand_made_rows():
     )  # means over the same 4 samples
     low, high = stats.change["minADE_5"].low, stats.change["minADE_5"].high
     assert 0.0 <= low < 1.0 < high <= 2.0  # the resampled means of {1, 0, 2, 1} lie within [0, 2]
-    w = bootstrap_weights(5, 3, seed=0)
-    assert w.shape == (3, 5) and np.all(w.sum(1) == 5)
-    assert np.array_equal(w, bootstrap_weights(5, 3, seed=0))
+
+
+def test_aggregate_intervals_are_scipys_paired_bca_bootstrap():
+    rng = np.random.default_rng(4)
+    f = rng.gamma(2.0, 1.0, size=40)
+    v = f * 1.3 + rng.normal(0.0, 0.2, size=40)
+    rows = [ResultRow(f"s{i:02d}", "factual", "ok", minADE_5=float(x)) for i, x in enumerate(f)]
+    rows += [ResultRow(f"s{i:02d}", "a/x", "ok", minADE_5=float(x)) for i, x in enumerate(v)]
+    _, (stats,) = aggregate(rows, ["a/x"], ("minADE_5",), resamples=999, confidence=0.9, seed=7)
+    expected = scipy_stats.bootstrap(
+        (f, v),
+        lambda a, b, axis: np.mean(b, axis=axis) / np.mean(a, axis=axis) - 1.0,
+        paired=True,
+        vectorized=True,
+        confidence_level=0.9,
+        n_resamples=999,
+        method="BCa",
+        random_state=np.random.default_rng(7),
+    ).confidence_interval
+    relative = stats.relative["minADE_5"]
+    assert (relative.low, relative.high) == pytest.approx((expected.low, expected.high))
+    assert relative.low < relative.value < relative.high
+    change = stats.change["minADE_5"]
+    assert change.value == pytest.approx(float(np.mean(v - f)))
+    assert change.low < change.value < change.high
+    again = aggregate(rows, ["a/x"], ("minADE_5",), resamples=999, confidence=0.9, seed=7)[1][0]
+    assert again == stats  # seeded: the same intervals every run
 
 
 def test_a_store_that_is_not_sqlite_is_a_clear_error(tmp_path):

@@ -32,6 +32,7 @@ from xhgp.model.encoders import MaskedGRUEncoder
 from xhgp.model.hetero_attention import HeteroAttentionLayer
 from xhgp.model.interaction import interaction_loss
 from xhgp.model.kmeans import cluster_modes
+from xhgp.model.off_lane import DEFAULT_MARGIN_M, RoadReference, off_lane_loss
 from xhgp.model.policy import TraversalPolicy, behaviour_cloning_loss
 from xhgp.model.sampler import UniqueTraversals, option_table, sample_traversals, unique_traversals
 from xhgp.model.streams import SampleStreams
@@ -238,11 +239,19 @@ def min_ade_loss(modes: torch.Tensor, future: torch.Tensor) -> torch.Tensor:
 
 
 def training_loss(
-    model_out: ModelOutput, batch: HeteroData, bc_weight: float = 0.5, interaction_weight: float = 0.0
+    model_out: ModelOutput,
+    batch: HeteroData,
+    bc_weight: float = 0.5,
+    interaction_weight: float = 0.0,
+    off_lane_weight: float = 0.0,
+    road: RoadReference | None = None,
+    off_lane_margin_m: float = DEFAULT_MARGIN_M,
 ) -> tuple[torch.Tensor, dict]:
     """min-ADE over the K modes + bc_weight x behaviour cloning + interaction_weight x the interaction term
-    (every sampled trajectory against the other agents' known futures, model/interaction.py), and the parts
-    for logging."""
+    (every sampled trajectory against the other agents' known futures, model/interaction.py) +
+    off_lane_weight x the off-lane term (every sampled trajectory's distance beyond the margin from the lanes
+    of `road`, the batch's lanes before perception augmentation, model/off_lane.py), and the parts for
+    logging."""
     num_graphs = model_out.modes.shape[0]
     visited = torch.cat([batch[SUCC].visited, batch[PROX].visited])
     bc = behaviour_cloning_loss(
@@ -255,4 +264,10 @@ def training_loss(
         overlap = interaction_loss(model_out.trajectories, batch)
         loss = loss + interaction_weight * overlap
         parts["interaction"] = overlap.item()
+    if off_lane_weight:
+        if road is None:
+            raise ValueError("off_lane_weight needs the road reference of the un-augmented batch")
+        off_lane = off_lane_loss(model_out.trajectories, road, off_lane_margin_m)
+        loss = loss + off_lane_weight * off_lane
+        parts["off_lane"] = off_lane.item()
     return loss, parts
