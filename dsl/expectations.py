@@ -182,8 +182,33 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
             return exp if name else Expectation(**{**exp.__dict__, "name": exp.describe()})
     q = item["quantity"]
     spec = QUANTITIES[q]
-    args: dict = {}
     before = len(problems)
+    args = _arguments(source, item, path, q, problems)
+    of = item.get("of", "counterfactual")
+    if spec.pairwise and "of" in item:
+        problems.append(
+            source.problem((*path, "of"), f"{q} compares the two predictions itself: 'of' does not apply")
+        )
+    comparison, text = _comparison(source, item, path, q, of, problems)
+    beyond = item.get("beyond_noise")
+    if beyond is not None and not spec.pairwise and of not in ("change", "relative_change"):
+        problems.append(
+            source.problem(
+                (*path, "beyond_noise"),
+                "the noise floor applies to a change",
+                expected="of: change or relative_change",
+            )
+        )
+    if len(problems) > before:
+        return None
+    exp = Expectation(file, line, path, name, q, of, args, comparison, text, beyond, known, known_for)
+    return exp if name else Expectation(**{**exp.__dict__, "name": exp.describe()})
+
+
+def _arguments(source: Source, item: dict, path: Path_, q: str, problems: list[Problem]) -> dict:
+    """The quantity's arguments (`at` on the 2 Hz grid, `k`, selectors, `min_probability`), checked."""
+    spec = QUANTITIES[q]
+    args: dict = {}
     for key in spec.needs:
         if key not in item:
             problems.append(source.problem(path, f"{q} needs {key!r}", expected=_needs_hint(key)))
@@ -197,32 +222,9 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
                 )
             )
     if "at" in item:
-        try:
-            t = quantity(item["at"], "time")
-        except UnitError as exc:
-            problems.append(source.problem((*path, "at"), str(exc), expected=exc.expected))
-        else:
-            steps = round(t / FRAME_S) if 0 < t <= HORIZON_S + 1e-9 else 0
-            if not 0 < t <= HORIZON_S + 1e-9:
-                problems.append(
-                    source.problem(
-                        (*path, "at"),
-                        "time outside the predicted horizon",
-                        expected=f"0 s < t <= {HORIZON_S:g} s",
-                        found=f"{t:g} s",
-                    )
-                )
-            elif steps < 1 or abs(t / FRAME_S - steps) > 1e-6:
-                problems.append(
-                    source.problem(
-                        (*path, "at"),
-                        "times lie on the 2 Hz grid",
-                        expected="a multiple of 0.5 s",
-                        found=f"{t:g} s",
-                        suggestion=f"{max(steps, 1) * FRAME_S:g} s",
-                    )
-                )
-            args["at"] = round(t / FRAME_S) * FRAME_S
+        at = _time_on_grid(source, item["at"], (*path, "at"), problems)
+        if at is not None:
+            args["at"] = at
     if q in K_VALUES:
         k = item.get("k", K_VALUES[q][0])
         if k not in K_VALUES[q]:
@@ -247,17 +249,52 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
             args["min_probability"] = quantity(item["min_probability"], "fraction")
         except UnitError as exc:
             problems.append(source.problem((*path, "min_probability"), str(exc), expected=exc.expected))
-    of = item.get("of", "counterfactual")
-    if spec.pairwise and "of" in item:
+    return args
+
+
+def _time_on_grid(source: Source, raw, path: Path_, problems: list[Problem]) -> float | None:
+    """`at:` in seconds, rounded onto the 2 Hz grid (a problem when outside the horizon or off the grid);
+    None when it is not a time."""
+    try:
+        t = quantity(raw, "time")
+    except UnitError as exc:
+        problems.append(source.problem(path, str(exc), expected=exc.expected))
+        return None
+    steps = round(t / FRAME_S) if 0 < t <= HORIZON_S + 1e-9 else 0
+    if not 0 < t <= HORIZON_S + 1e-9:
         problems.append(
-            source.problem((*path, "of"), f"{q} compares the two predictions itself: 'of' does not apply")
+            source.problem(
+                path,
+                "time outside the predicted horizon",
+                expected=f"0 s < t <= {HORIZON_S:g} s",
+                found=f"{t:g} s",
+            )
         )
+    elif steps < 1 or abs(t / FRAME_S - steps) > 1e-6:
+        problems.append(
+            source.problem(
+                path,
+                "times lie on the 2 Hz grid",
+                expected="a multiple of 0.5 s",
+                found=f"{t:g} s",
+                suggestion=f"{max(steps, 1) * FRAME_S:g} s",
+            )
+        )
+    return round(t / FRAME_S) * FRAME_S
+
+
+def _comparison(
+    source: Source, item: dict, path: Path_, q: str, of: str, problems: list[Problem]
+) -> tuple[tuple | None, str]:
+    """(the comparison and its threshold in SI units, the threshold as text), or (None, "") for a quantity
+    without one (or a problem)."""
+    spec = QUANTITIES[q]
     comparisons = [c for c in COMPARISONS if c in item]
-    comparison, text = None, ""
     if q in NO_THRESHOLD:
         if comparisons:
             problems.append(source.problem((*path, comparisons[0]), f"{q} takes no threshold"))
-    elif len(comparisons) != 1:
+        return None, ""
+    if len(comparisons) != 1:
         problems.append(
             source.problem(
                 path,
@@ -266,40 +303,28 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
                 found=", ".join(comparisons) or "none",
             )
         )
-    else:
-        key = comparisons[0]
-        relative = of == "relative_change" and not spec.pairwise
-        dimension = "fraction" if relative else spec.dimension
-        raw = item[key]
-        try:
-            if key == "between":
-                low, high = (_threshold(v, dimension) for v in raw)
-                if low > high:
-                    raise UnitError(
-                        f"between [{raw[0]}, {raw[1]}]: the low end is above the high end",
-                        "[low, high] with low <= high",
-                    )
-                comparison = (key, (low, high))
-                text = f"in [{_fmt(low, dimension, relative)}, {_fmt(high, dimension, relative)}]"
-            else:
-                value = _threshold(raw, dimension)
-                comparison = (key, value)
-                text = f"{COMPARISONS[key]} {_fmt(value, dimension, relative)}"
-        except UnitError as exc:
-            problems.append(source.problem((*path, key), str(exc), expected=exc.expected, found=repr(raw)))
-    beyond = item.get("beyond_noise")
-    if beyond is not None and not spec.pairwise and of not in ("change", "relative_change"):
-        problems.append(
-            source.problem(
-                (*path, "beyond_noise"),
-                "the noise floor applies to a change",
-                expected="of: change or relative_change",
-            )
-        )
-    if len(problems) > before:
-        return None
-    exp = Expectation(file, line, path, name, q, of, args, comparison, text, beyond, known, known_for)
-    return exp if name else Expectation(**{**exp.__dict__, "name": exp.describe()})
+        return None, ""
+    key = comparisons[0]
+    relative = of == "relative_change" and not spec.pairwise
+    dimension = "fraction" if relative else spec.dimension
+    raw = item[key]
+    try:
+        if key == "between":
+            low, high = (_threshold(v, dimension) for v in raw)
+            if low > high:
+                raise UnitError(
+                    f"between [{raw[0]}, {raw[1]}]: the low end is above the high end",
+                    "[low, high] with low <= high",
+                )
+            return (
+                key,
+                (low, high),
+            ), f"in [{_fmt(low, dimension, relative)}, {_fmt(high, dimension, relative)}]"
+        value = _threshold(raw, dimension)
+        return (key, value), f"{COMPARISONS[key]} {_fmt(value, dimension, relative)}"
+    except UnitError as exc:
+        problems.append(source.problem((*path, key), str(exc), expected=exc.expected, found=repr(raw)))
+        return None, ""
 
 
 def _threshold(value, dimension: str) -> float:

@@ -192,44 +192,8 @@ def load_study(path: str | Path) -> StudySpec:
     if not isinstance(data, dict):
         raise ScenarioError(problems)
     here = path.resolve().parent
-    scenarios, settings_docs = [], []
     items = data.get("scenarios") if isinstance(data.get("scenarios"), list) else []
-    for i, item in enumerate(items):  # checked even when the rest has problems: every problem at once
-        if not isinstance(item, dict) or not isinstance(item.get("name"), str):
-            continue
-        try:
-            if isinstance(item.get("file"), str):
-                missing = _file_problem(source, ("scenarios", i, "file"), item["file"], here)
-                if missing:
-                    problems.append(missing)
-                    continue
-                doc = _load_scenario_file(source, ("scenarios", i, "file"), here / item["file"])
-            elif isinstance(item.get("scenario"), dict):
-                if "scene" in item["scenario"]:
-                    problems.append(
-                        source.problem(
-                            ("scenarios", i, "scenario", "scene"),
-                            "a study's scenarios take their scene from its samples",
-                            suggestion="remove scene:",
-                        )
-                    )
-                    continue
-                inline = {"version": 1, "name": item["name"], **item["scenario"]}
-                doc = _sub_source(source, ("scenarios", i, "scenario"), inline)
-                found = validate(doc, allow_refs=True)
-                if found:
-                    raise ScenarioError(found)
-            else:
-                continue
-            variants = tuple(expand(doc))
-            found = list(dict.fromkeys(p for v in variants for p in parse_expectations(v.source)[1]))
-            if found:
-                raise ScenarioError(found)
-        except ScenarioError as exc:
-            problems += exc.problems
-            continue
-        scenarios.append(StudyScenario(item["name"], variants))
-        settings_docs.append({"name": item["name"], "variants": [v.source.data for v in variants]})
+    scenarios, settings_docs = _scenarios(source, items, here, problems)
     names = [item.get("name") for item in items if isinstance(item, dict)]
     for i, name in enumerate(names):
         if name in names[:i]:
@@ -237,23 +201,7 @@ def load_study(path: str | Path) -> StudySpec:
     if problems:
         raise ScenarioError(sorted(problems, key=lambda p: (p.line, p.column)))
     samples = data["samples"]
-    speeds = {}
-    for key in ("min_speed", "max_speed"):
-        if key in samples:
-            try:
-                speeds[key] = quantity(samples[key], "speed")
-            except UnitError as exc:
-                problems.append(source.problem(("samples", key), str(exc), expected=exc.expected))
-    boot = data.get("bootstrap", {})
-    try:
-        confidence = quantity(boot.get("confidence", 0.95), "fraction")
-        if not 0.5 <= confidence < 1.0:
-            raise UnitError(
-                f"{boot.get('confidence')!r} is not a confidence level", "between 50 % and 99.9 %"
-            )
-    except UnitError as exc:
-        problems.append(source.problem(("bootstrap", "confidence"), str(exc), expected=exc.expected))
-        confidence = 0.95
+    speeds, confidence = _sample_speeds_and_confidence(source, data, problems)
     for where, value in (
         (("samples", "dataroot"), samples.get("dataroot")),
         (("checkpoint",), data.get("checkpoint")),
@@ -301,7 +249,7 @@ def load_study(path: str | Path) -> StudySpec:
         data.get("samples_per_prediction"),
         tuple(scenarios),
         tuple(data.get("aggregates", METRICS)),
-        int(boot.get("resamples", 2000)),
+        int(data.get("bootstrap", {}).get("resamples", 2000)),
         confidence,
         figure.get("parameter", next(iter(first), None)),
         figure.get("metric", "minADE_5"),
@@ -309,3 +257,77 @@ def load_study(path: str | Path) -> StudySpec:
         int(data.get("most_affected", 5)),
         settings,
     )
+
+
+def _scenarios(source, items: list, here: Path, problems: list) -> tuple[list[StudyScenario], list[dict]]:
+    """Each scenario of the study (a file or inline) expanded into its variants, and its settings document;
+    the problems of every one of them are added to `problems` (checked even when the rest has problems)."""
+    scenarios, settings_docs = [], []
+    for i, item in enumerate(items):
+        if not isinstance(item, dict) or not isinstance(item.get("name"), str):
+            continue
+        try:
+            doc = _scenario_source(source, i, item, here, problems)
+            if doc is None:
+                continue
+            variants = tuple(expand(doc))
+            found = list(dict.fromkeys(p for v in variants for p in parse_expectations(v.source)[1]))
+            if found:
+                raise ScenarioError(found)
+        except ScenarioError as exc:
+            problems += exc.problems
+            continue
+        scenarios.append(StudyScenario(item["name"], variants))
+        settings_docs.append({"name": item["name"], "variants": [v.source.data for v in variants]})
+    return scenarios, settings_docs
+
+
+def _scenario_source(source, i: int, item: dict, here: Path, problems: list):
+    """The Source of scenario `i` (its file, or its inline `scenario:` as a document of its own); None when
+    there is none (a problem is added where that is an error)."""
+    if isinstance(item.get("file"), str):
+        missing = _file_problem(source, ("scenarios", i, "file"), item["file"], here)
+        if missing:
+            problems.append(missing)
+            return None
+        return _load_scenario_file(source, ("scenarios", i, "file"), here / item["file"])
+    if not isinstance(item.get("scenario"), dict):
+        return None
+    if "scene" in item["scenario"]:
+        problems.append(
+            source.problem(
+                ("scenarios", i, "scenario", "scene"),
+                "a study's scenarios take their scene from its samples",
+                suggestion="remove scene:",
+            )
+        )
+        return None
+    inline = {"version": 1, "name": item["name"], **item["scenario"]}
+    doc = _sub_source(source, ("scenarios", i, "scenario"), inline)
+    found = validate(doc, allow_refs=True)
+    if found:
+        raise ScenarioError(found)
+    return doc
+
+
+def _sample_speeds_and_confidence(source, data: dict, problems: list) -> tuple[dict, float]:
+    """(`samples:`' min_speed / max_speed in m/s, the bootstrap confidence level), problems added."""
+    samples = data["samples"]
+    speeds = {}
+    for key in ("min_speed", "max_speed"):
+        if key in samples:
+            try:
+                speeds[key] = quantity(samples[key], "speed")
+            except UnitError as exc:
+                problems.append(source.problem(("samples", key), str(exc), expected=exc.expected))
+    boot = data.get("bootstrap", {})
+    try:
+        confidence = quantity(boot.get("confidence", 0.95), "fraction")
+        if not 0.5 <= confidence < 1.0:
+            raise UnitError(
+                f"{boot.get('confidence')!r} is not a confidence level", "between 50 % and 99.9 %"
+            )
+    except UnitError as exc:
+        problems.append(source.problem(("bootstrap", "confidence"), str(exc), expected=exc.expected))
+        confidence = 0.95
+    return speeds, confidence

@@ -213,13 +213,7 @@ def _modified(scene: Scene, agent: AgentState, spec: dict, ctx: EditContext, not
     if "shift_time" in spec:
         dt = ctx.grid_time(spec, "shift_time")
         if dt != 0.0:
-            vel = _velocity(agent)
-            valid = np.flatnonzero(mask)
-            t_obs = TIMES[valid]
-            shifted = TIMES - dt  # the agent is later along its own path: where it was dt earlier
-            xy = np.stack([np.interp(shifted, t_obs, xy[valid, k]) for k in range(2)], axis=1)
-            xy += np.where(shifted[:, None] > 0, shifted[:, None] * vel, 0.0)  # beyond now: constant velocity
-            xy += np.where(shifted[:, None] < t_obs[0], (shifted[:, None] - t_obs[0]) * vel, 0.0)
+            xy = _time_shifted(agent, xy, mask, dt)
             now, recompute = xy[-1], True
     if "rotate" in spec:
         a = ctx.quantity(spec, "rotate", "angle")
@@ -229,46 +223,12 @@ def _modified(scene: Scene, agent: AgentState, spec: dict, ctx: EditContext, not
             xy = now + np.stack([c * d[:, 0] - s_ * d[:, 1], s_ * d[:, 0] + c * d[:, 1]], axis=1)
             heading = np.where(mask, wrap_angle(heading + a), 0.0)
     if "shift" in spec:
-        sh = spec["shift"]
-        delta = np.array([ctx.quantity(sh, k, "length", 0.0, ("shift",)) for k in ("x", "y")])
-        if sh.get("frame", "focal") != "focal":
-            origin, _ = frame_to_focal(scene, sh["frame"], np.zeros(2), 0.0, ctx, ("shift", "frame"))
-            moved, _ = frame_to_focal(scene, sh["frame"], delta, 0.0, ctx, ("shift", "frame"))
-            delta = moved - origin
+        delta = _shift_delta(scene, spec["shift"], ctx)
         if np.any(delta != 0.0):
             xy = xy + delta
     if "cross_path_of" in spec:
-        target_ref = resolve_agent(scene, spec["cross_path_of"]["agent"], ctx, ("cross_path_of", "agent"))
-        if target_ref is not scene.focal:
-            raise ctx.fail(
-                ("cross_path_of", "agent"),
-                "only the focal agent has a recorded path in a Scene",
-                expected="focal",
-            )
-        if agent is scene.focal:
-            raise ctx.fail(("agents",), "the focal agent cannot cross its own path")
-        t = ctx.grid_time(spec["cross_path_of"], "at", rel=("cross_path_of",))
-        if not 0.0 < t <= HORIZON_S:
-            raise ctx.fail(
-                ("cross_path_of", "at"),
-                "time outside the recorded future",
-                expected="0 s < t <= 6 s",
-                found=f"{t} s",
-            )
-        if spec["cross_path_of"].get("method", "translate") == "retime":
-            xy, speed = _retimed_to_cross(scene, agent, xy, mask, t, ctx)
-            notes.append(f"retimed along its own path to {speed:.1f} m/s")
-            recompute = True
-        else:
-            vel = (xy[-1] - xy[-2]) / FRAME_S if mask[-1] and mask[-2] else _velocity(agent)
-            if np.hypot(*vel) < 0.3:
-                raise ctx.fail(
-                    ("agents",),
-                    f"agent {agent.instance_token[:12]} is standing still, so no shift makes it cross",
-                    suggestion="method: retime, insert_agent with waypoints, or scale_speed first",
-                )
-            target, _ = point_on_future(scene, t)
-            xy = xy + (target - (xy[-1] + t * vel))  # its constant-velocity position at t lands on the path
+        xy, retimed = _crossing_path(scene, agent, xy, mask, spec["cross_path_of"], ctx, notes)
+        recompute = recompute or retimed
     if recompute:
         heading = headings_from_motion(xy, agent.current_heading, mask)
         history = derived_history(xy, heading, mask)
@@ -285,6 +245,71 @@ def _modified(scene: Scene, agent: AgentState, spec: dict, ctx: EditContext, not
     return AgentState(
         agent.instance_token, agent.category, agent.node_type, history, mask, heading, agent.size
     )
+
+
+def _time_shifted(agent: AgentState, xy: np.ndarray, mask: np.ndarray, dt: float) -> np.ndarray:
+    """[5, 2] positions of an agent `dt` s later along its own path (constant velocity beyond its ends)."""
+    vel = _velocity(agent)
+    valid = np.flatnonzero(mask)
+    t_obs = TIMES[valid]
+    shifted = TIMES - dt  # the agent is later along its own path: where it was dt earlier
+    xy = np.stack([np.interp(shifted, t_obs, xy[valid, k]) for k in range(2)], axis=1)
+    xy += np.where(shifted[:, None] > 0, shifted[:, None] * vel, 0.0)  # beyond now: constant velocity
+    xy += np.where(shifted[:, None] < t_obs[0], (shifted[:, None] - t_obs[0]) * vel, 0.0)
+    return xy
+
+
+def _shift_delta(scene: Scene, shift: dict, ctx: EditContext) -> np.ndarray:
+    """The `shift:` of a spec as a focal-frame displacement [2] metres."""
+    delta = np.array([ctx.quantity(shift, k, "length", 0.0, ("shift",)) for k in ("x", "y")])
+    if shift.get("frame", "focal") != "focal":
+        origin, _ = frame_to_focal(scene, shift["frame"], np.zeros(2), 0.0, ctx, ("shift", "frame"))
+        moved, _ = frame_to_focal(scene, shift["frame"], delta, 0.0, ctx, ("shift", "frame"))
+        delta = moved - origin
+    return delta
+
+
+def _crossing_path(
+    scene: Scene,
+    agent: AgentState,
+    xy: np.ndarray,
+    mask: np.ndarray,
+    cross: dict,
+    ctx: EditContext,
+    notes: list[str],
+) -> tuple[np.ndarray, bool]:
+    """`cross_path_of`: (the agent's new [5, 2] history positions, whether they were retimed, so the
+    kinematics must be derived again)."""
+    target_ref = resolve_agent(scene, cross["agent"], ctx, ("cross_path_of", "agent"))
+    if target_ref is not scene.focal:
+        raise ctx.fail(
+            ("cross_path_of", "agent"),
+            "only the focal agent has a recorded path in a Scene",
+            expected="focal",
+        )
+    if agent is scene.focal:
+        raise ctx.fail(("agents",), "the focal agent cannot cross its own path")
+    t = ctx.grid_time(cross, "at", rel=("cross_path_of",))
+    if not 0.0 < t <= HORIZON_S:
+        raise ctx.fail(
+            ("cross_path_of", "at"),
+            "time outside the recorded future",
+            expected="0 s < t <= 6 s",
+            found=f"{t} s",
+        )
+    if cross.get("method", "translate") == "retime":
+        xy, speed = _retimed_to_cross(scene, agent, xy, mask, t, ctx)
+        notes.append(f"retimed along its own path to {speed:.1f} m/s")
+        return xy, True
+    vel = (xy[-1] - xy[-2]) / FRAME_S if mask[-1] and mask[-2] else _velocity(agent)
+    if np.hypot(*vel) < 0.3:
+        raise ctx.fail(
+            ("agents",),
+            f"agent {agent.instance_token[:12]} is standing still, so no shift makes it cross",
+            suggestion="method: retime, insert_agent with waypoints, or scale_speed first",
+        )
+    target, _ = point_on_future(scene, t)
+    return xy + (target - (xy[-1] + t * vel)), False  # its constant-velocity position at t lands on the path
 
 
 CROSS_SEARCH_M = 80.0  # how far ahead along its own path an agent may meet the focal agent's path

@@ -42,6 +42,20 @@ def register(sub) -> None:
         description="Work with counterfactual scenario files (YAML, schema dsl/schema/scenario-1.schema.json).",
     )
     cf_sub = cf.add_subparsers(dest="cf_command", required=True, metavar="ACTION")
+    for add in (
+        _add_check,
+        _add_expand,
+        _add_show,
+        _add_run,
+        _add_study,
+        _add_faithfulness,
+        _add_training_data,
+    ):
+        add(cf_sub)
+
+
+def _add_check(cf_sub) -> None:
+    """`xhgp cf check`."""
     p = cf_sub.add_parser(
         "check",
         help="validate and compile scenario files without running a model",
@@ -53,6 +67,9 @@ def register(sub) -> None:
     add_data_args(p)
     p.set_defaults(func=cmd_cf_check)
 
+
+def _add_expand(cf_sub) -> None:
+    """`xhgp cf expand`."""
     p = cf_sub.add_parser(
         "expand",
         help="print a file's resolved variants (extends and sweeps applied) as YAML",
@@ -62,6 +79,9 @@ def register(sub) -> None:
     p.add_argument("file", type=Path, help="a scenario file")
     p.set_defaults(func=cmd_cf_expand)
 
+
+def _add_show(cf_sub) -> None:
+    """`xhgp cf show`."""
     p = cf_sub.add_parser(
         "show",
         help="draw each variant's counterfactual Scene next to the factual one",
@@ -74,6 +94,9 @@ def register(sub) -> None:
     add_data_args(p)
     p.set_defaults(func=cmd_cf_show)
 
+
+def _add_run(cf_sub) -> None:
+    """`xhgp cf run`."""
     p = cf_sub.add_parser(
         "run",
         help="run scenario files through the model: factual vs counterfactual diffs, expectations, reports",
@@ -120,6 +143,13 @@ def register(sub) -> None:
     p.add_argument(
         "--update", action="store_true", help="with --golden: write the goldens instead of comparing"
     )
+    _add_run_modes(p)
+    add_data_args(p)
+    p.set_defaults(func=cmd_cf_run)
+
+
+def _add_run_modes(p: argparse.ArgumentParser) -> None:
+    """`cf run`'s ways of running: keep going, explain, watch, re-simulate."""
     p.add_argument(
         "--keep-going",
         action="store_true",
@@ -154,9 +184,10 @@ def register(sub) -> None:
         help="on a town dataroot, re-simulate variants with world edits to give them a true counterfactual "
         "future (default yes; docs/resimulation.md)",
     )
-    add_data_args(p)
-    p.set_defaults(func=cmd_cf_run)
 
+
+def _add_study(cf_sub) -> None:
+    """`xhgp cf study`."""
     p = cf_sub.add_parser(
         "study",
         help="apply scenarios to every sample of a split: tables, intervals, the paper's figure (a study file)",
@@ -198,6 +229,9 @@ def register(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_cf_study)
 
+
+def _add_faithfulness(cf_sub) -> None:
+    """`xhgp cf faithfulness`."""
     p = cf_sub.add_parser(
         "faithfulness",
         help="re-simulate the town with each edit and score predicted against simulated changes",
@@ -229,6 +263,9 @@ def register(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_cf_faithfulness)
 
+
+def _add_training_data(cf_sub) -> None:
+    """`xhgp cf training-data`."""
     p = cf_sub.add_parser(
         "training-data",
         help="counterfactual training samples: world edits on train samples, labelled by re-simulation",

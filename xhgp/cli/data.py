@@ -20,6 +20,12 @@ from xhgp.errors import UserError
 
 
 def register(sub) -> None:
+    for add in (_add_synth, _add_demo, _add_extract, _add_show):
+        add(sub)
+
+
+def _add_synth(sub) -> None:
+    """`xhgp synth`."""
     p = sub.add_parser(
         "synth",
         help="simulate the synthetic town with SUMO and write it as a nuScenes-format dataroot",
@@ -66,6 +72,9 @@ def register(sub) -> None:
     add_quiet_arg(p)
     p.set_defaults(func=cmd_synth)
 
+
+def _add_demo(sub) -> None:
+    """`xhgp demo`."""
     p = sub.add_parser(
         "demo",
         help="the main job: summarise the dataset, draw a scene, and run the paper's counterfactual scenarios",
@@ -84,6 +93,9 @@ def register(sub) -> None:
     )
     p.set_defaults(func=cmd_demo)
 
+
+def _add_extract(sub) -> None:
+    """`xhgp extract`."""
     p = sub.add_parser(
         "extract",
         help="extract a split's prediction samples into the Scene cache (parallel, resumable)",
@@ -107,6 +119,9 @@ def register(sub) -> None:
     add_quiet_arg(p)
     p.set_defaults(func=cmd_extract)
 
+
+def _add_show(sub) -> None:
+    """`xhgp show`."""
     p = sub.add_parser(
         "show",
         help="draw one prediction sample as its Scene: lane nodes, agents, history, future, graph edges",

@@ -10,6 +10,7 @@ less their walking areas), `road_segment` (one per road, one per junction with `
 from __future__ import annotations
 
 from collections import defaultdict
+from dataclasses import dataclass
 from pathlib import Path
 
 from shapely import ops
@@ -60,39 +61,98 @@ def _sorted_edges(net, function: str) -> list:
     return sorted((e for e in net.getEdges() if e.getFunction() == function), key=lambda e: e.getID())
 
 
+@dataclass(frozen=True)
+class _Lanes:
+    """The network's vehicular lanes (edges and junction-internal connectors), their tokens and polygons."""
+
+    vehicular: list
+    token: dict[str, str]  # SUMO lane id -> lane (or lane_connector) token
+    polygon: dict[str, Polygon]
+
+
+@dataclass(frozen=True)
+class _Crossings:
+    token: dict[str, str]  # crossing edge id -> ped_crossing token
+    polygon: dict[str, Polygon]
+    over_edge: dict[str, list[str]]  # crossed edge id -> the crossings over it
+
+
 def export_map(net_path: Path, layout: TownLayout = town.TOWN_LAYOUT) -> dict:
     """Read the SUMO network built from `layout` and return the expansion JSON dict of the town's map."""
     sumolib = require_sumolib()
     net = sumolib.net.readNet(str(net_path), withInternal=True, withPedestrianConnections=True)
     rec = MapRecords(town.CANVAS_M)
     normal_edges = _sorted_edges(net, "")
-    internal_edges = _sorted_edges(net, "internal")
+    lanes = _export_lanes(rec, normal_edges, _sorted_edges(net, "internal"))
+    walking_area = _export_walkways(rec, net, normal_edges)
+    crossings = _crossings(net)
+    edge_ends = layout.edge_ends()
+    segment_of_road, segment_of_junction = _export_road_segments(
+        rec, net, normal_edges, lanes, walking_area, layout.junction_names(), edge_ends
+    )
+    for edge_id, tok in sorted(crossings.token.items()):
+        node_id = edge_id[1:].split("_")[0]
+        for poly_tok in rec.polygons(f"ped_crossing/{edge_id}", crossings.polygon[edge_id])[:1]:
+            rec.add(
+                "ped_crossing",
+                {
+                    "token": tok,
+                    "polygon_token": poly_tok,
+                    "road_segment_token": segment_of_junction.get(node_id, ""),
+                },
+            )
+    block_of_edge = _export_road_blocks(rec, normal_edges, lanes, segment_of_road, edge_ends)
+    for lane in lanes.vehicular:
+        if lane.getEdge().getFunction() == "internal":
+            rec.add(
+                "lane_connector",
+                {
+                    "token": lanes.token[lane.getID()],
+                    "polygon_token": rec.polygon(f"connector/{lane.getID()}", lanes.polygon[lane.getID()]),
+                },
+            )
+    _add_stop_lines_and_lights(
+        rec,
+        net,
+        normal_edges,
+        lanes.token,
+        block_of_edge,
+        crossings.token,
+        crossings.polygon,
+        crossings.over_edge,
+    )
+    return rec.to_json()
 
-    # --- centrelines, lanes, connectors, connectivity -----------------------------------------------
-    lane_token: dict[str, str] = {}
-    lane_poly: dict[str, Polygon] = {}
+
+def _export_lanes(rec: MapRecords, normal_edges: list, internal_edges: list) -> _Lanes:
+    """Centrelines (arcline paths) and connectivity of every vehicular lane."""
     vehicular = [
         lane for e in (*normal_edges, *internal_edges) for lane in e.getLanes() if _is_vehicular(lane)
     ]
+    lanes = _Lanes(
+        vehicular,
+        {lane.getID(): make_token("lane", lane.getID()) for lane in vehicular},
+        {lane.getID(): _lane_polygon(lane) for lane in vehicular},
+    )
+    outgoing: dict[str, list[str]] = {t: [] for t in lanes.token.values()}
+    incoming: dict[str, list[str]] = {t: [] for t in lanes.token.values()}
     for lane in vehicular:
-        lane_token[lane.getID()] = make_token("lane", lane.getID())
-        lane_poly[lane.getID()] = _lane_polygon(lane)
-    outgoing: dict[str, list[str]] = {t: [] for t in lane_token.values()}
-    incoming: dict[str, list[str]] = {t: [] for t in lane_token.values()}
-    for lane in vehicular:
-        src = lane_token[lane.getID()]
+        src = lanes.token[lane.getID()]
         for conn in lane.getOutgoing():
             nxt = conn.getViaLaneID() or conn.getToLane().getID()
-            dst = lane_token.get(nxt)
+            dst = lanes.token.get(nxt)
             if dst is not None and dst not in outgoing[src]:
                 outgoing[src].append(dst)
                 incoming[dst].append(src)
     for lane in vehicular:
-        tok = lane_token[lane.getID()]
+        tok = lanes.token[lane.getID()]
         rec.data["arcline_path_3"][tok] = arcline_paths(lane.getShape())
         rec.data["connectivity"][tok] = {"incoming": incoming[tok], "outgoing": outgoing[tok]}
+    return lanes
 
-    # --- walking areas, sidewalks, crossings ----------------------------------------------------------
+
+def _export_walkways(rec: MapRecords, net, normal_edges: list):
+    """Walking areas and sidewalks as walkways; returns the walking areas' union."""
     walking_polys: list[Polygon] = []
     for edge in _sorted_edges(net, "walkingarea"):
         poly = _walkingarea_polygon(edge.getLanes()[0])
@@ -104,37 +164,44 @@ def export_map(net_path: Path, layout: TownLayout = town.TOWN_LAYOUT) -> dict:
             if not _is_vehicular(lane) and lane.allows("pedestrian"):
                 tok = rec.polygon(f"sidewalk/{lane.getID()}", _lane_polygon(lane))
                 rec.add("walkway", {"token": make_token("walkway", lane.getID()), "polygon_token": tok})
-    walking_area = ops.unary_union(walking_polys)
+    return ops.unary_union(walking_polys)
 
-    crossing_token: dict[str, str] = {}  # crossing edge id -> ped_crossing token
-    crossing_poly: dict[str, Polygon] = {}
-    crossings_over_edge: dict[str, list[str]] = defaultdict(list)
+
+def _crossings(net) -> _Crossings:
+    crossings = _Crossings({}, {}, defaultdict(list))
     for edge in _sorted_edges(net, "crossing"):
-        lane = edge.getLanes()[0]
-        poly = _lane_polygon(lane)
-        crossing_poly[edge.getID()] = poly
-        crossing_token[edge.getID()] = make_token("ped_crossing", edge.getID())
+        crossings.polygon[edge.getID()] = _lane_polygon(edge.getLanes()[0])
+        crossings.token[edge.getID()] = make_token("ped_crossing", edge.getID())
         for crossed in edge.getCrossingEdges():
-            crossings_over_edge[crossed.getID()].append(edge.getID())
+            crossings.over_edge[crossed.getID()].append(edge.getID())
+    return crossings
 
-    # --- junction areas, road segments, road blocks -----------------------------------------------
-    named = layout.junction_names()
-    edge_ends = layout.edge_ends()
+
+def _export_road_segments(
+    rec: MapRecords,
+    net,
+    normal_edges: list,
+    lanes: _Lanes,
+    walking_area,
+    named: set,
+    edge_ends: dict,
+) -> tuple[dict[str, str], dict[str, str]]:
+    """The drivable area and the road segments (roads, and named junctions as intersections); returns
+    (road key -> its first segment token, junction id -> its first segment token)."""
     junction_area: dict[str, Polygon] = {}
     for node in sorted(net.getNodes(), key=lambda n: n.getID()):
         shape = node.getShape()
         if len(shape) >= 3:
             junction_area[node.getID()] = Polygon(shape).buffer(0).difference(walking_area)
     # A small closing (grow then shrink by 2 cm) fuses lanes that touch along their edges.
-    road_area = ops.unary_union([*lane_poly.values(), *junction_area.values()]).buffer(0.02).buffer(-0.02)
+    road_area = ops.unary_union([*lanes.polygon.values(), *junction_area.values()]).buffer(0.02).buffer(-0.02)
     drivable_tokens = rec.polygons("drivable_area", road_area)
     drivable_token = make_token("drivable_area", "town")
     rec.add("drivable_area", {"token": drivable_token, "polygon_tokens": drivable_tokens})
 
     road_parts: dict[str, list[Polygon]] = defaultdict(list)
-    block_of_edge: dict[str, str] = {}
     for edge in normal_edges:
-        polys = [lane_poly[lane.getID()] for lane in edge.getLanes() if lane.getID() in lane_poly]
+        polys = [lanes.polygon[lane.getID()] for lane in edge.getLanes() if lane.getID() in lanes.polygon]
         if polys:
             road_parts[_road_key(edge.getID(), edge_ends)].append(ops.unary_union(polys))
     for node_id, area in junction_area.items():
@@ -146,56 +213,46 @@ def export_map(net_path: Path, layout: TownLayout = town.TOWN_LAYOUT) -> dict:
         for i, tok in enumerate(rec.polygons(f"road_segment/{road}", geom)):
             seg = make_token("road_segment", road, i)
             segment_of_road.setdefault(road, seg)
-            rec.add(
-                "road_segment",
-                {
-                    "token": seg,
-                    "polygon_token": tok,
-                    "is_intersection": False,
-                    "drivable_area_token": drivable_token,
-                },
-            )
+            rec.add("road_segment", _segment(seg, tok, False, drivable_token))
     segment_of_junction: dict[str, str] = {}
     for node_id, area in junction_area.items():
         if node_id in named and not area.is_empty:
             for i, tok in enumerate(rec.polygons(f"junction/{node_id}", area)):
                 seg = make_token("road_segment", "junction", node_id, i)
                 segment_of_junction.setdefault(node_id, seg)
-                rec.add(
-                    "road_segment",
-                    {
-                        "token": seg,
-                        "polygon_token": tok,
-                        "is_intersection": True,
-                        "drivable_area_token": drivable_token,
-                    },
-                )
-    for edge_id, tok in sorted(crossing_token.items()):
-        node_id = edge_id[1:].split("_")[0]
-        for poly_tok in rec.polygons(f"ped_crossing/{edge_id}", crossing_poly[edge_id])[:1]:
-            rec.add(
-                "ped_crossing",
-                {
-                    "token": tok,
-                    "polygon_token": poly_tok,
-                    "road_segment_token": segment_of_junction.get(node_id, ""),
-                },
-            )
+                rec.add("road_segment", _segment(seg, tok, True, drivable_token))
+    return segment_of_road, segment_of_junction
 
+
+def _segment(token: str, polygon_token: str, intersection: bool, drivable_token: str) -> dict:
+    return {
+        "token": token,
+        "polygon_token": polygon_token,
+        "is_intersection": intersection,
+        "drivable_area_token": drivable_token,
+    }
+
+
+def _export_road_blocks(
+    rec: MapRecords, normal_edges: list, lanes: _Lanes, segment_of_road: dict[str, str], edge_ends: dict
+) -> dict[str, str]:
+    """A road block per edge with its lanes and dividers; returns edge id -> road block token."""
+    block_of_edge: dict[str, str] = {}
     for edge in normal_edges:
-        lanes = [lane for lane in edge.getLanes() if lane.getID() in lane_poly]
-        if not lanes:
+        mine = [lane for lane in edge.getLanes() if lane.getID() in lanes.polygon]
+        if not mine:
             continue
-        geom = ops.unary_union([lane_poly[lane.getID()] for lane in lanes])
-        shape = LineString(lanes[0].getShape())
-        width = sum(lane.getWidth() for lane in lanes)
-        start_line = _across(shape, 0.0, width, lanes[0].getWidth())
-        end_line = _across(shape, shape.length, width, lanes[0].getWidth())
+        geom = ops.unary_union([lanes.polygon[lane.getID()] for lane in mine])
+        shape = LineString(mine[0].getShape())
+        width = sum(lane.getWidth() for lane in mine)
+        start_line = _across(shape, 0.0, width, mine[0].getWidth())
+        end_line = _across(shape, shape.length, width, mine[0].getWidth())
         from_tok = rec.line(f"edge_start/{edge.getID()}", start_line)
         to_tok = rec.line(f"edge_end/{edge.getID()}", end_line)
         block = make_token("road_block", edge.getID())
         block_of_edge[edge.getID()] = block
         poly_tok = rec.polygons(f"road_block/{edge.getID()}", geom)[0]
+        segment = segment_of_road.get(_road_key(edge.getID(), edge_ends), "")
         rec.add(
             "road_block",
             {
@@ -203,36 +260,22 @@ def export_map(net_path: Path, layout: TownLayout = town.TOWN_LAYOUT) -> dict:
                 "polygon_token": poly_tok,
                 "from_edge_line_token": from_tok,
                 "to_edge_line_token": to_tok,
-                "road_segment_token": segment_of_road.get(_road_key(edge.getID(), edge_ends), ""),
+                "road_segment_token": segment,
             },
         )
-        _add_lanes_and_dividers(rec, edge, lanes, lane_token, lane_poly, from_tok, to_tok)
+        _add_lanes_and_dividers(rec, edge, mine, lanes.token, lanes.polygon, from_tok, to_tok)
         ends = edge_ends.get(edge.getID().split(".")[0])
         if ends is not None and ends[0] < ends[1]:  # one divider per two-way road, drawn along a -> b
-            left = LineString(lanes[-1].getShape()).offset_curve(lanes[-1].getWidth() / 2.0)
+            left = LineString(mine[-1].getShape()).offset_curve(mine[-1].getWidth() / 2.0)
             rec.add(
                 "road_divider",
                 {
                     "token": make_token("road_divider", edge.getID()),
                     "line_token": rec.line(f"road_divider/{edge.getID()}", left),
-                    "road_segment_token": segment_of_road.get(_road_key(edge.getID(), edge_ends), ""),
+                    "road_segment_token": segment,
                 },
             )
-
-    for lane in vehicular:
-        if lane.getEdge().getFunction() == "internal":
-            rec.add(
-                "lane_connector",
-                {
-                    "token": lane_token[lane.getID()],
-                    "polygon_token": rec.polygon(f"connector/{lane.getID()}", lane_poly[lane.getID()]),
-                },
-            )
-
-    _add_stop_lines_and_lights(
-        rec, net, normal_edges, lane_token, block_of_edge, crossing_token, crossing_poly, crossings_over_edge
-    )
-    return rec.to_json()
+    return block_of_edge
 
 
 def _across(shape: LineString, at: float, width: float, first_width: float) -> LineString:
