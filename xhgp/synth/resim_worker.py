@@ -21,11 +21,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from xhgp.constants import FUTURE_FRAMES
 from xhgp.synth.agent_types import BY_SUMO_ID
 from xhgp.synth.simulate import PEDESTRIAN_MAX_SPEED, STEP_S, body_along_path, smooth_jumps
 from xhgp.synth.world_edits import InsertPerson, InsertVehicle, RemoveAgent, WorldEdit
 
-FUTURE_STEPS = 12
+FUTURE_STEPS = FUTURE_FRAMES
 FCD_DECIMALS = 2
 ROUTE_AHEAD_M = 300.0  # an inserted moving vehicle's route: its lane's continuation for this far
 PLACEMENT_TOLERANCE_M = 1.0  # an inserted vehicle further than this from where it was asked for is refused

@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from xhgp.constants import wrap_angle
+from xhgp.constants import FRAME_S, wrap_angle
 from xhgp.synth.agent_types import BY_SUMO_ID, AgentType
 from xhgp.synth.sumo_tools import run_sumo_tool
 
-STEP_S = 0.5
+STEP_S = FRAME_S  # SUMO steps on the dataset's 2 Hz grid
 TELEPORT_AFTER_S = 300  # SUMO's last resort against gridlock; the gap splits the track (see read_tracks)
 JUNCTION_BLOCKER_S = 20  # a vehicle stuck inside a junction this long stops blocking cross traffic
 LANE_CHANGE_S = 3.0  # SUMO's lane changes are instantaneous jumps unless given a duration

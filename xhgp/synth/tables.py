@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from xhgp.constants import FUTURE_FRAMES, HISTORY_FRAMES
 from xhgp.synth import town
 from xhgp.synth.agent_types import AGENT_TYPES, ATTRIBUTES, CATEGORY_DESCRIPTIONS
 from xhgp.synth.scenes import Box, SceneWindow
@@ -20,7 +21,7 @@ from xhgp.synth.tokens import make_token
 
 BASE_TIMESTAMP_US = 1_600_000_000_000_000
 MAP_PNG = "maps/53992ee3023e5494b90c316c183be829.png"  # onenorth's real file name (devkit bitmap.py)
-PAST_SAMPLES, FUTURE_SAMPLES = 4, 12  # 2 s of past and 6 s of future at 2 Hz
+PAST_SAMPLES, FUTURE_SAMPLES = HISTORY_FRAMES - 1, FUTURE_FRAMES  # 2 s of past, 6 s of future
 MOVING_SPEED = 0.3  # m/s
 PARKED_AFTER_S = 30.0  # stationary for longer than this (before or after) reads as parked
 VISIBILITY = (("1", "v0-40"), ("2", "v40-60"), ("3", "v60-80"), ("4", "v80-100"))
