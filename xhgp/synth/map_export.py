@@ -330,41 +330,8 @@ def _add_stop_lines_and_lights(
         lanes = [lane for lane in edge.getLanes() if lane.getID() in lane_token]
         if not lanes or node.getType() == "dead_end" or "." in node.getID():
             continue
-        light_token = ""
-        if node.getType() == "traffic_light":
-            width = sum(lane.getWidth() for lane in lanes)
-            shape = LineString(lanes[0].getShape())
-            light_token = make_token("traffic_light", edge.getID())
-            end = shape.interpolate(shape.length)
-            rec.add(
-                "traffic_light",
-                {
-                    "token": light_token,
-                    "line_token": rec.line(
-                        f"traffic_light/{edge.getID()}",
-                        _across(shape, shape.length, width, lanes[0].getWidth()),
-                    ),
-                    "traffic_light_type": "VERTICAL",
-                    "from_road_block_token": block_of_edge.get(edge.getID(), ""),
-                    "items": [
-                        {
-                            "color": c,
-                            "shape": "CIRCLE",
-                            "rel_pos": {"tx": 0.0, "ty": 0.0, "tz": 0.3 * k, "rx": 0.0, "ry": 0.0, "rz": 0.0},
-                            "to_road_block_tokens": [],
-                        }
-                        for k, c in enumerate(("GREEN", "YELLOW", "RED"))
-                    ],
-                    "pose": {
-                        "tx": round(end.x, 3),
-                        "ty": round(end.y, 3),
-                        "tz": 3.0,
-                        "rx": 0.0,
-                        "ry": 0.0,
-                        "rz": 0.0,
-                    },
-                },
-            )
+        signalled = node.getType() == "traffic_light"
+        light_token = _add_traffic_light(rec, edge, lanes, block_of_edge) if signalled else ""
         own_crossings = [
             c for c in crossings_over_edge.get(edge.getID(), []) if c[1:].split("_")[0] == node.getID()
         ]
@@ -372,17 +339,8 @@ def _add_stop_lines_and_lights(
             states = {
                 conn.getState() for conn in lane.getOutgoing() if conn.getToLane().getID() in lane_token
             }
-            if not states:
-                continue
-            if node.getType() == "traffic_light":
-                kind = "TRAFFIC_LIGHT"
-            elif node.getType() == "allway_stop" or "s" in states or "w" in states:
-                kind = "STOP_SIGN"
-            elif states & {"m", "="}:
-                kind = "YIELD"
-            elif own_crossings:
-                kind = "PED_CROSSING"
-            else:
+            kind = _stop_line_kind(node.getType(), states, bool(own_crossings)) if states else None
+            if kind is None:
                 continue
             tok = rec.polygon(f"stop_line/{lane.getID()}", _end_strip(lane, STOP_LINE_DEPTH_M))
             rec.add(
@@ -398,34 +356,89 @@ def _add_stop_lines_and_lights(
                     "road_block_token": block_of_edge.get(edge.getID(), ""),
                 },
             )
-            if node.getType() != "traffic_light":
+            if signalled:
+                _add_turn_stops(
+                    rec, net, lane, lane_token, crossing_token, crossing_poly, crossings_over_edge
+                )
+
+
+def _stop_line_kind(node_type: str, states: set[str], crossed: bool) -> str | None:
+    """The stop line at a lane's end from the junction's control and the lane's link states (None: none)."""
+    if node_type == "traffic_light":
+        return "TRAFFIC_LIGHT"
+    if node_type == "allway_stop" or "s" in states or "w" in states:
+        return "STOP_SIGN"
+    if states & {"m", "="}:
+        return "YIELD"
+    return "PED_CROSSING" if crossed else None
+
+
+def _add_traffic_light(rec, edge, lanes: list, block_of_edge: dict[str, str]) -> str:
+    """A traffic light across the end of `edge`; returns its token."""
+    width = sum(lane.getWidth() for lane in lanes)
+    shape = LineString(lanes[0].getShape())
+    light_token = make_token("traffic_light", edge.getID())
+    end = shape.interpolate(shape.length)
+    rec.add(
+        "traffic_light",
+        {
+            "token": light_token,
+            "line_token": rec.line(
+                f"traffic_light/{edge.getID()}",
+                _across(shape, shape.length, width, lanes[0].getWidth()),
+            ),
+            "traffic_light_type": "VERTICAL",
+            "from_road_block_token": block_of_edge.get(edge.getID(), ""),
+            "items": [
+                {
+                    "color": c,
+                    "shape": "CIRCLE",
+                    "rel_pos": {"tx": 0.0, "ty": 0.0, "tz": 0.3 * k, "rx": 0.0, "ry": 0.0, "rz": 0.0},
+                    "to_road_block_tokens": [],
+                }
+                for k, c in enumerate(("GREEN", "YELLOW", "RED"))
+            ],
+            "pose": {
+                "tx": round(end.x, 3),
+                "ty": round(end.y, 3),
+                "tz": 3.0,
+                "rx": 0.0,
+                "ry": 0.0,
+                "rz": 0.0,
+            },
+        },
+    )
+    return light_token
+
+
+def _add_turn_stops(rec, net, lane, lane_token, crossing_token, crossing_poly, crossings_over_edge) -> None:
+    """TURN_STOP lines where a signalled right turn from `lane` meets a crossing (the first one only)."""
+    for conn in lane.getOutgoing():
+        via = conn.getViaLaneID()
+        if conn.getDirection() != "r" or not via or via not in lane_token:
+            continue
+        via_lane = net.getLane(via)
+        path = LineString(via_lane.getShape())
+        for cid in sorted(crossings_over_edge.get(conn.getToLane().getEdge().getID(), [])):
+            hit = path.intersection(crossing_poly[cid])
+            if hit.is_empty:
                 continue
-            for conn in lane.getOutgoing():
-                via = conn.getViaLaneID()
-                if conn.getDirection() != "r" or not via or via not in lane_token:
-                    continue
-                via_lane = net.getLane(via)
-                path = LineString(via_lane.getShape())
-                for cid in sorted(crossings_over_edge.get(conn.getToLane().getEdge().getID(), [])):
-                    hit = path.intersection(crossing_poly[cid])
-                    if hit.is_empty:
-                        continue
-                    at = min(path.project(Point(c)) for c in _coords(hit))
-                    strip = ops.substring(path, max(at - STOP_LINE_DEPTH_M, 0.0), max(at, 0.05))
-                    rec.add(
-                        "stop_line",
-                        {
-                            "token": make_token("stop_line", "turn", via),
-                            "polygon_token": rec.polygon(
-                                f"turn_stop/{via}", strip.buffer(via_lane.getWidth() / 2.0, cap_style="flat")
-                            ),
-                            "stop_line_type": "TURN_STOP",
-                            "ped_crossing_tokens": [crossing_token[cid]],
-                            "traffic_light_tokens": [],
-                            "road_block_token": "",
-                        },
-                    )
-                    break
+            at = min(path.project(Point(c)) for c in _coords(hit))
+            strip = ops.substring(path, max(at - STOP_LINE_DEPTH_M, 0.0), max(at, 0.05))
+            rec.add(
+                "stop_line",
+                {
+                    "token": make_token("stop_line", "turn", via),
+                    "polygon_token": rec.polygon(
+                        f"turn_stop/{via}", strip.buffer(via_lane.getWidth() / 2.0, cap_style="flat")
+                    ),
+                    "stop_line_type": "TURN_STOP",
+                    "ped_crossing_tokens": [crossing_token[cid]],
+                    "traffic_light_tokens": [],
+                    "road_block_token": "",
+                },
+            )
+            break
 
 
 def _coords(geom) -> list[tuple[float, float]]:
