@@ -154,17 +154,31 @@ class _Context:
 
 
 def _write_scene(ctx: _Context, window: SceneWindow, scene_boxes: list[list[Box]]) -> None:
-    r, prediction_scenes, tracks, stationary, seed = (
-        ctx.records,
-        ctx.prediction_scenes,
-        ctx.tracks,
-        ctx.stationary,
-        ctx.seed,
+    """One scene's log, calibration, instances, annotations, samples, ego poses and sample data."""
+    log_token, calib_token = _write_log_and_calibration(ctx, window)
+    seed = ctx.seed
+    scene_token = make_token("scene", seed, window.name)
+    sample_tokens = [make_token("sample", seed, window.name, k) for k in range(len(window.steps))]
+    _write_annotations(ctx, window, _instance_runs(ctx, window, scene_boxes), sample_tokens)
+    _write_samples(ctx, window, scene_token, sample_tokens, calib_token)
+    ctx.records["scene"].append(
+        {
+            "token": scene_token,
+            "log_token": log_token,
+            "nbr_samples": len(window.steps),
+            "first_sample_token": sample_tokens[0],
+            "last_sample_token": sample_tokens[-1],
+            "name": window.name,
+            "description": f"synthetic town, ego {window.ego_id}, t={window.start_step * STEP_S:.1f}s",
+        }
     )
-    category_token, attribute_token, sensor_token = ctx.category_token, ctx.attribute_token, ctx.sensor_token
-    ego = tracks[window.ego_id]
+
+
+def _write_log_and_calibration(ctx: _Context, window: SceneWindow) -> tuple[str, str]:
+    """The scene's log and its lidar's calibration; returns (log token, calibrated sensor token)."""
+    seed = ctx.seed
     log_token = make_token("log", seed, window.name)
-    r["log"].append(
+    ctx.records["log"].append(
         {
             "token": log_token,
             "logfile": f"synthetic-town-seed{seed}-{window.ego_id}",
@@ -174,10 +188,10 @@ def _write_scene(ctx: _Context, window: SceneWindow, scene_boxes: list[list[Box]
         }
     )
     calib_token = make_token("calibrated_sensor", seed, window.name)
-    r["calibrated_sensor"].append(
+    ctx.records["calibrated_sensor"].append(
         {
             "token": calib_token,
-            "sensor_token": sensor_token,
+            "sensor_token": ctx.sensor_token,
             "translation": [0.943713, 0.0, 1.84023],
             "rotation": [
                 0.7077955119163518,
@@ -188,13 +202,15 @@ def _write_scene(ctx: _Context, window: SceneWindow, scene_boxes: list[list[Box]
             "camera_intrinsic": [],
         }
     )
-    scene_token = make_token("scene", seed, window.name)
-    sample_tokens = [make_token("sample", seed, window.name, k) for k in range(len(window.steps))]
-    sd_tokens = [make_token("sample_data", seed, window.name, k) for k in range(len(window.steps))]
+    return log_token, calib_token
 
-    # Instances: one per agent per contiguous run of annotated samples in this scene.
+
+def _instance_runs(
+    ctx: _Context, window: SceneWindow, scene_boxes: list[list[Box]]
+) -> dict[str, list[tuple[int, Box]]]:
+    """Instances: one per agent per contiguous run of annotated samples in this scene, {instance token:
+    [(sample index, box)]} in order of first appearance."""
     runs: dict[str, list[tuple[int, Box]]] = {}
-    instance_of: dict[tuple[int, str], str] = {}
     last_seen: dict[str, int] = {}
     run_count: dict[str, int] = {}
     for k, sample_boxes in enumerate(scene_boxes):
@@ -202,10 +218,17 @@ def _write_scene(ctx: _Context, window: SceneWindow, scene_boxes: list[list[Box]
             if last_seen.get(box.agent_id) != k - 1:
                 run_count[box.agent_id] = run_count.get(box.agent_id, -1) + 1
             last_seen[box.agent_id] = k
-            inst = make_token("instance", seed, window.name, box.agent_id, run_count[box.agent_id])
-            instance_of[(k, box.agent_id)] = inst
+            inst = make_token("instance", ctx.seed, window.name, box.agent_id, run_count[box.agent_id])
             runs.setdefault(inst, []).append((k, box))
+    return runs
 
+
+def _write_annotations(
+    ctx: _Context, window: SceneWindow, runs: dict[str, list[tuple[int, Box]]], sample_tokens: list[str]
+) -> None:
+    """The instances and their sample annotations (grouped by sample), and the scene's prediction tokens
+    (vehicles with 2 s of past and 6 s of future annotated)."""
+    r, tracks, stationary = ctx.records, ctx.tracks, ctx.stationary
     ann_token = {
         (k, inst): make_token("sample_annotation", inst, k) for inst, items in runs.items() for k, _ in items
     }
@@ -226,7 +249,7 @@ def _write_scene(ctx: _Context, window: SceneWindow, scene_boxes: list[list[Box]
                     "sample_token": sample_tokens[k],
                     "instance_token": inst,
                     "visibility_token": "4",
-                    "attribute_tokens": [attribute_token[_attribute(track, box.index, stationary[aid])]],
+                    "attribute_tokens": [ctx.attribute_token[_attribute(track, box.index, stationary[aid])]],
                     "translation": [round(float(x), 3), round(float(y), 3), round(t.height / 2.0, 3)],
                     "size": [t.width, t.length, t.height],
                     "rotation": quaternion_from_yaw(yaw),
@@ -245,7 +268,7 @@ def _write_scene(ctx: _Context, window: SceneWindow, scene_boxes: list[list[Box]
         inst_rows.append(
             {
                 "token": inst,
-                "category_token": category_token[t.category],
+                "category_token": ctx.category_token[t.category],
                 "nbr_annotations": len(items),
                 "first_annotation_token": ann_token[(items[0][0], inst)],
                 "last_annotation_token": ann_token[(items[-1][0], inst)],
@@ -254,8 +277,18 @@ def _write_scene(ctx: _Context, window: SceneWindow, scene_boxes: list[list[Box]
     r["instance"] += inst_rows
     for per_sample in annotations_per_sample:
         r["sample_annotation"] += per_sample
-    prediction_scenes[window.name] = [tok for _, tok in sorted(tokens_for_prediction, key=lambda kt: kt[0])]
+    ctx.prediction_scenes[window.name] = [
+        tok for _, tok in sorted(tokens_for_prediction, key=lambda kt: kt[0])
+    ]
 
+
+def _write_samples(
+    ctx: _Context, window: SceneWindow, scene_token: str, sample_tokens: list[str], calib_token: str
+) -> None:
+    """The scene's samples with the ego's pose and a (file-less) lidar sample_data each."""
+    r, seed = ctx.records, ctx.seed
+    ego = ctx.tracks[window.ego_id]
+    sd_tokens = [make_token("sample_data", seed, window.name, k) for k in range(len(window.steps))]
     n = len(window.steps)
     for k, step in enumerate(window.steps):
         timestamp = BASE_TIMESTAMP_US + step * int(STEP_S * 1_000_000)
@@ -294,14 +327,3 @@ def _write_scene(ctx: _Context, window: SceneWindow, scene_boxes: list[list[Box]
                 "next": sd_tokens[k + 1] if k + 1 < n else "",
             }
         )
-    r["scene"].append(
-        {
-            "token": scene_token,
-            "log_token": log_token,
-            "nbr_samples": n,
-            "first_sample_token": sample_tokens[0],
-            "last_sample_token": sample_tokens[-1],
-            "name": window.name,
-            "description": f"synthetic town, ego {window.ego_id}, t={window.start_step * STEP_S:.1f}s",
-        }
-    )
