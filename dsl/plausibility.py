@@ -98,21 +98,9 @@ def check_scene(
             )
             continue
         if areas is not None:
-            xy = edited.to_global(a.position)
-            far = areas.distance_to_map(xy)
-            if far > OFF_MAP_M:
-                where = (
-                    "off the map's canvas"
-                    if not areas.on_canvas(xy)
-                    else f"{far:.0f} m from any road or walkway"
-                )
-                report(
-                    "off_map", f"{name} ({a.category}) stands {where} (global {xy[0]:.1f}, {xy[1]:.1f})", edit
-                )
-            elif a.node_type == "vehicle" and not areas.on_drivable(xy):
-                report("off_road", f"{name} stands off the drivable area", edit)
-            elif a.node_type == "pedestrian" and not (areas.on_walkable(xy) or areas.on_drivable(xy)):
-                report("off_road", f"{name} stands off walkways, crossings and the drivable area", edit)
+            problem = _placement_problem(a, name, edited, areas)
+            if problem:
+                report(*problem, edit)
         for b in everyone:
             already = (
                 a.instance_token in before
@@ -122,18 +110,9 @@ def check_scene(
             if b is not a and not already and boxes[id(a)].intersects(boxes[id(b)]):
                 other = "focal" if b is edited.focal else b.instance_token[:12]
                 report("overlap", f"{name} overlaps {other} at the prediction instant", edit)
-        vmax, amax, wmax = _limits(a.category)
-        if len(h) and (
-            h[:, 2].max() > vmax
-            or np.abs(h[:, 3]).max() > amax
-            or np.abs(h[h[:, 2] > 2.0, 4]).max(initial=0) > wmax
-        ):
-            report(
-                "kinematics",
-                f"{name} ({a.category}) exceeds {vmax:g} m/s, {amax:g} m/s^2 or {wmax:g} rad/s: "
-                f"max speed {h[:, 2].max():.1f}, |accel| {np.abs(h[:, 3]).max():.1f}, |yaw rate| {np.abs(h[:, 4]).max():.2f}",
-                edit,
-            )
+        too_fast = _kinematics_problem(a, name, h)
+        if too_fast:
+            report("kinematics", too_fast, edit)
     if _lane_near_focal(base) and not _lane_near_focal(edited):
         report(
             "focal_without_lane",
@@ -141,6 +120,35 @@ def check_scene(
             lane_edit,
         )
     return problems
+
+
+def _placement_problem(a, name: str, edited: Scene, areas: Areas) -> tuple[str, str] | None:
+    """(check, message) when the agent stands off the map or off where its kind may be; None when fine."""
+    xy = edited.to_global(a.position)
+    far = areas.distance_to_map(xy)
+    if far > OFF_MAP_M:
+        where = "off the map's canvas" if not areas.on_canvas(xy) else f"{far:.0f} m from any road or walkway"
+        return "off_map", f"{name} ({a.category}) stands {where} (global {xy[0]:.1f}, {xy[1]:.1f})"
+    if a.node_type == "vehicle" and not areas.on_drivable(xy):
+        return "off_road", f"{name} stands off the drivable area"
+    if a.node_type == "pedestrian" and not (areas.on_walkable(xy) or areas.on_drivable(xy)):
+        return "off_road", f"{name} stands off walkways, crossings and the drivable area"
+    return None
+
+
+def _kinematics_problem(a, name: str, h: np.ndarray) -> str | None:
+    """The message when the agent's valid history `h` [n, 5] exceeds its category's limits; None when not."""
+    vmax, amax, wmax = _limits(a.category)
+    if len(h) and (
+        h[:, 2].max() > vmax
+        or np.abs(h[:, 3]).max() > amax
+        or np.abs(h[h[:, 2] > 2.0, 4]).max(initial=0) > wmax
+    ):
+        return (
+            f"{name} ({a.category}) exceeds {vmax:g} m/s, {amax:g} m/s^2 or {wmax:g} rad/s: "
+            f"max speed {h[:, 2].max():.1f}, |accel| {np.abs(h[:, 3]).max():.1f}, |yaw rate| {np.abs(h[:, 4]).max():.2f}"
+        )
+    return None
 
 
 def _lane_near_focal(scene: Scene) -> bool:
