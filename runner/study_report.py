@@ -91,9 +91,19 @@ def compact_summary(result: StudyResult, metrics: tuple[str, ...] = ("minADE_5",
 
 
 def write_tables(result: StudyResult, out: Path) -> list[Path]:
+    """variants.csv (a row per variant and metric), changes.csv (a row per sample and variant) and
+    variants.md."""
     labels = variant_labels(result.spec)
     metrics = list(result.spec.aggregates)
-    variants_csv = out / "variants.csv"
+    paths = [
+        _write_variants_csv(result, out / "variants.csv", labels, metrics),
+        _write_changes_csv(result, out / "changes.csv", labels, metrics),
+    ]
+    (out / "variants.md").write_text(variant_table_markdown(result))
+    return [*paths, out / "variants.md"]
+
+
+def _write_variants_csv(result: StudyResult, variants_csv: Path, labels: dict, metrics: list[str]) -> Path:
     with open(variants_csv, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(
@@ -143,7 +153,10 @@ def write_tables(result: StudyResult, out: Path) -> list[Path]:
                         rel.high,
                     ]
                 )
-    changes_csv = out / "changes.csv"
+    return variants_csv
+
+
+def _write_changes_csv(result: StudyResult, changes_csv: Path, labels: dict, metrics: list[str]) -> Path:
     factual = {r.sample: r for r in result.rows if r.variant == FACTUAL}
     with open(changes_csv, "w", newline="") as f:
         w = csv.writer(f)
@@ -170,8 +183,7 @@ def write_tables(result: StudyResult, out: Path) -> list[Path]:
                 for a, m in zip(fv, metrics, strict=True)
             ]
             w.writerow([r.sample, scenario, r.variant, label, r.status, r.error or "", *fv, *dv])
-    (out / "variants.md").write_text(variant_table_markdown(result))
-    return [variants_csv, changes_csv, out / "variants.md"]
+    return changes_csv
 
 
 def write_figure(result: StudyResult, out: Path) -> Path | None:
