@@ -53,7 +53,9 @@ def point_on_future(scene: Scene, t: float) -> tuple[np.ndarray, float]:
     return xy, yaw
 
 
-def lane_polyline(scene: Scene, start_xy: np.ndarray, start_yaw: float, length: float, forward: bool):
+def lane_polyline(
+    scene: Scene, start_xy: np.ndarray, start_yaw: float, length: float, forward: bool
+) -> np.ndarray | None:
     """Poses [n, 3] along the lane graph from the node under (start_xy, start_yaw), at least `length` metres
     where the graph goes that far (following the focal agent's recorded path where it can, else the
     straightest successor / predecessor), starting at the pose nearest start_xy; None when no lane is under it."""
@@ -120,7 +122,9 @@ def arclength(xy: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
 
 
-def walk_lanes(scene: Scene, start_xy: np.ndarray, start_yaw: float, distance: float, forward: bool):
+def walk_lanes(
+    scene: Scene, start_xy: np.ndarray, start_yaw: float, distance: float, forward: bool
+) -> tuple[np.ndarray, float] | None:
     """(position, lane heading) `distance` metres along the lane graph from the node under (start_xy,
     start_yaw), or None when there is no lane there or it ends sooner."""
     pts = lane_polyline(scene, start_xy, start_yaw, distance, forward)

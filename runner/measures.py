@@ -32,7 +32,7 @@ def mode_speeds(modes: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.diff(path, axis=1), axis=-1) / FRAME_S
 
 
-def speed_change_sign(change):
+def speed_change_sign(change: np.ndarray | float) -> np.ndarray:
     """-1, 0 or +1 per element of a speed change (m/s), 0 within SPEED_SIGN_DEADBAND_MPS (scalars too)."""
     return np.where(np.abs(change) < SPEED_SIGN_DEADBAND_MPS, 0, np.sign(change))
 

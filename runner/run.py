@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from dsl.compiler import CompiledVariant, SceneProvider, compile_variant
 from dsl.compose import load_document
@@ -35,6 +36,9 @@ from xhgp.inference import InferenceInput, Prediction
 from xhgp.inference.predictor import Capability, Predictor, PredictorInfo, XHGPPredictor, info_of
 from xhgp.inference.predictor_spec import check_distinct_names, checkpoint_predictor, load_predictor
 from xhgp.synth.resim_bundle import ResimBundle, open_bundle
+
+if TYPE_CHECKING:
+    from xhgp.model.xhgp import XHGP
 
 
 @dataclass
@@ -95,7 +99,7 @@ class Runner:
         return self.predictors[0]
 
     @property
-    def model(self):
+    def model(self) -> XHGP:
         """The XHGP model of the runner's one predictor."""
         return _unwrapped(self.predictor).model
 

@@ -21,7 +21,7 @@ PREDICTION_SPLITS = ("mini_train", "mini_val", "train", "train_val", "val")
 SCENE_EXTENT = (-50.0, 50.0, -20.0, 80.0)
 
 
-def wrap_angle(a):
+def wrap_angle(a: np.ndarray | float) -> np.ndarray:
     """Angles (radians, scalar or array) wrapped into [-pi, pi)."""
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 

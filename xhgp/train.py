@@ -177,6 +177,19 @@ def plot_curves(rows: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+@dataclass
+class _RunState:
+    """What a run carries from epoch to epoch (and a resume restores from last.pt)."""
+
+    model: XHGP
+    optimiser: torch.optim.Optimizer
+    scheduler: torch.optim.lr_scheduler.StepLR
+    generator: torch.Generator
+    rows: list[dict]
+    best: dict
+    start_epoch: int
+
+
 def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool = True) -> dict:
     """Train (or resume) into `out_dir`; returns the best validation metrics.
 
@@ -194,104 +207,130 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
     nusc = open_nuscenes(cfg.dataroot, cfg.version)
     train_loader = _loader(nusc, cfg.train_split, cfg.limit_train, cfg, True, progress, ranks)
     val_loader = _loader(nusc, cfg.val_split, cfg.limit_val, cfg, False, progress, ranks)
-
-    model = XHGP(cfg.model)
-    optimiser = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    scheduler = torch.optim.lr_scheduler.StepLR(optimiser, cfg.lr_step_epochs, cfg.lr_gamma)
-    generator = torch.Generator().manual_seed(cfg.seed + 1000 * ranks.rank)  # flips, traversals, z per rank
-    rows: list[dict] = []
-    best = {"val_min_ade_5": float("inf")}
-    start_epoch = 0
     last = out_dir / "last.pt"
-    if last.is_file():
-        model, record = load_checkpoint(last, cfg.model)
-        optimiser = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-        optimiser.load_state_dict(record["optimiser"])
-        scheduler = torch.optim.lr_scheduler.StepLR(optimiser, cfg.lr_step_epochs, cfg.lr_gamma)
-        scheduler.load_state_dict(record["scheduler"])
-        generator.set_state(record["generator"])
-        rows, best, start_epoch = record["rows"], record["best"], record["epoch"] + 1
-        if progress:
-            print(f"resuming from {last} at epoch {start_epoch}")
-    model.to(device)
+    state = _start_or_resume(cfg, last, ranks, progress)
+    state.model.to(device)
+    model = state.model
     step_model = DistributedDataParallel(model, find_unused_parameters=True) if ranks.world > 1 else model
 
-    for epoch in range(start_epoch, cfg.epochs):
+    for epoch in range(state.start_epoch, cfg.epochs):
         if isinstance(train_loader.sampler, DistributedSampler):
             train_loader.sampler.set_epoch(epoch)
         else:
             train_loader.generator.manual_seed(cfg.seed + epoch)  # the epoch's order: the same after a resume
-        model.train()
         t0 = time.perf_counter()
-        sums = {"min_ade": 0.0, "bc": 0.0, "interaction": 0.0, "off_lane": 0.0}
-        batches = skipped = 0
-        bar = tqdm(train_loader, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="batch", disable=not progress)
-        for batch in bar:
-            batch = flip_horizontal(batch, cfg.flip_probability, generator)
-            road = road_reference(batch).to(device) if cfg.off_lane_weight else None
-            batch = augment_perception(batch, cfg.augment, generator).to(device)
-            out = step_model(batch, generator)
-            loss, parts = training_loss(
-                out,
-                batch,
-                cfg.bc_weight,
-                cfg.interaction_weight,
-                off_lane_weight=cfg.off_lane_weight,
-                road=road,
-                off_lane_margin_m=cfg.off_lane_margin_m,
-            )
-            optimiser.zero_grad()
-            loss.backward()
-            norm = torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
-            if not (torch.isfinite(loss) and torch.isfinite(norm)):
-                # one bad step would turn every weight into NaN (clipping an inf norm gives 0 x inf)
-                skipped += 1
-                continue
-            optimiser.step()
-            for k in sums:
-                sums[k] += parts.get(k, 0.0)
-            batches += 1
-            bar.set_postfix({k: f"{v:.2f}" for k, v in parts.items()})
-        scheduler.step()
+        means, skipped = _train_epoch(cfg, step_model, state, train_loader, epoch, device, progress)
+        state.scheduler.step()
         if not ranks.main:
             ranks.barrier()  # rank 0 validates and writes; the others wait for it
             continue
         val = validate(model, val_loader, cfg.seed)
         row = {
             "epoch": epoch + 1,
-            "lr": optimiser.param_groups[0]["lr"],
+            "lr": state.optimiser.param_groups[0]["lr"],
             "seconds": time.perf_counter() - t0,
             "train_samples_per_s": len(train_loader.dataset) / (time.perf_counter() - t0),
-            "train_min_ade": sums["min_ade"] / max(batches, 1),
-            "train_bc": sums["bc"] / max(batches, 1),
-            "train_interaction": sums["interaction"] / max(batches, 1),
-            "train_off_lane": sums["off_lane"] / max(batches, 1),
+            **{f"train_{k}": v for k, v in means.items()},
             "skipped_steps": skipped,
             **{f"val_{k}": v for k, v in val.items()},
         }
-        rows.append(row)
-        if row["val_min_ade_5"] < best["val_min_ade_5"]:
-            best = dict(row)
-            save_checkpoint(out_dir / "best.pt", model, epoch=epoch, best=best, train_config=asdict(cfg))
-        save_checkpoint(
-            last,
-            model,
-            epoch=epoch,
-            best=best,
-            rows=rows,
-            optimiser=optimiser.state_dict(),
-            scheduler=scheduler.state_dict(),
-            generator=generator.get_state(),
-            train_config=asdict(cfg),
-        )
-        _write_logs(out_dir, rows)
+        state.rows.append(row)
+        _save_epoch(cfg, state, out_dir, row, epoch)
         ranks.barrier()
         if progress:
             print(
                 f"epoch {epoch + 1}: train minADE {row['train_min_ade']:.2f} BC {row['train_bc']:.2f} | "
                 f"val minADE5 {val['min_ade_5']:.2f} minADE10 {val['min_ade_10']:.2f} MR10 {val['miss_rate_10']:.2f}"
             )
-    return best
+    return state.best
+
+
+def _start_or_resume(cfg: TrainConfig, last: Path, ranks: Ranks, progress: bool) -> _RunState:
+    """A new run's model, optimiser, scheduler and generator, or those of `last` when it exists."""
+    model = XHGP(cfg.model)  # built on a resume too: the global random state moves as in a fresh run
+    generator = torch.Generator().manual_seed(cfg.seed + 1000 * ranks.rank)  # flips, traversals, z per rank
+    if not last.is_file():
+        optimiser = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+        scheduler = torch.optim.lr_scheduler.StepLR(optimiser, cfg.lr_step_epochs, cfg.lr_gamma)
+        return _RunState(model, optimiser, scheduler, generator, [], {"val_min_ade_5": float("inf")}, 0)
+    model, record = load_checkpoint(last, cfg.model)
+    optimiser = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    optimiser.load_state_dict(record["optimiser"])
+    scheduler = torch.optim.lr_scheduler.StepLR(optimiser, cfg.lr_step_epochs, cfg.lr_gamma)
+    scheduler.load_state_dict(record["scheduler"])
+    generator.set_state(record["generator"])
+    if progress:
+        print(f"resuming from {last} at epoch {record['epoch'] + 1}")
+    return _RunState(
+        model, optimiser, scheduler, generator, record["rows"], record["best"], record["epoch"] + 1
+    )
+
+
+LOSS_PARTS = ("min_ade", "bc", "interaction", "off_lane")
+
+
+def _train_epoch(
+    cfg: TrainConfig,
+    step_model,
+    state: _RunState,
+    loader: DataLoader,
+    epoch: int,
+    device: str,
+    progress: bool,
+) -> tuple[dict[str, float], int]:
+    """One pass over the training data: ({loss part: mean over the steps taken}, steps skipped)."""
+    state.model.train()
+    sums = dict.fromkeys(LOSS_PARTS, 0.0)
+    batches = skipped = 0
+    bar = tqdm(loader, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="batch", disable=not progress)
+    for batch in bar:
+        batch = flip_horizontal(batch, cfg.flip_probability, state.generator)
+        road = road_reference(batch).to(device) if cfg.off_lane_weight else None
+        batch = augment_perception(batch, cfg.augment, state.generator).to(device)
+        out = step_model(batch, state.generator)
+        loss, parts = training_loss(
+            out,
+            batch,
+            cfg.bc_weight,
+            cfg.interaction_weight,
+            off_lane_weight=cfg.off_lane_weight,
+            road=road,
+            off_lane_margin_m=cfg.off_lane_margin_m,
+        )
+        state.optimiser.zero_grad()
+        loss.backward()
+        norm = torch.nn.utils.clip_grad_norm_(state.model.parameters(), cfg.grad_clip)
+        if not (torch.isfinite(loss) and torch.isfinite(norm)):
+            # one bad step would turn every weight into NaN (clipping an inf norm gives 0 x inf)
+            skipped += 1
+            continue
+        state.optimiser.step()
+        for k in sums:
+            sums[k] += parts.get(k, 0.0)
+        batches += 1
+        bar.set_postfix({k: f"{v:.2f}" for k, v in parts.items()})
+    return {k: v / max(batches, 1) for k, v in sums.items()}, skipped
+
+
+def _save_epoch(cfg: TrainConfig, state: _RunState, out_dir: Path, row: dict, epoch: int) -> None:
+    """best.pt when the validation minADE_5 improved, last.pt (everything a resume needs) and the logs."""
+    if row["val_min_ade_5"] < state.best["val_min_ade_5"]:
+        state.best = dict(row)
+        save_checkpoint(
+            out_dir / "best.pt", state.model, epoch=epoch, best=state.best, train_config=asdict(cfg)
+        )
+    save_checkpoint(
+        out_dir / "last.pt",
+        state.model,
+        epoch=epoch,
+        best=state.best,
+        rows=state.rows,
+        optimiser=state.optimiser.state_dict(),
+        scheduler=state.scheduler.state_dict(),
+        generator=state.generator.get_state(),
+        train_config=asdict(cfg),
+    )
+    _write_logs(out_dir, state.rows)
 
 
 def _write_logs(out_dir: Path, rows: list[dict]) -> None:

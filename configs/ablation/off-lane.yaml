@@ -2,18 +2,20 @@
 # weight 5) plus the off-lane term (xhgp/model/off_lane.py): every sampled trajectory's distance beyond 2 m
 # from the nearest lane pose of the un-augmented graph, at weight 5 - the interaction term alone pushed
 # samples out of other agents' boxes and off the road (val OffRoadRate 0.045 -> 0.199, MODEL.md "Ablation").
-# Same data and 24-epoch schedule. Make the town and the counterfactual samples first
-# (see configs/town-counterfactual.yaml).
+# Same data and augmentation, on a 12-epoch schedule (StepLR every 3): the 24 epochs of town-interaction.yaml
+# take 2.4 batches/s here, about 4.3 min an epoch and 104 min in all, which with the extraction and the
+# counterfactual samples passes the 2-hour budget of issue 18. Make the town and the counterfactual samples
+# first (see configs/town-counterfactual.yaml).
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train
 val_split: train_val
 counterfactual_data: [data/town-train-counterfactuals]
-epochs: 24
+epochs: 12
 batch_size: 32
 lr: 0.001
 weight_decay: 0.01
-lr_step_epochs: 6
+lr_step_epochs: 3
 lr_gamma: 0.5
 bc_weight: 0.5
 interaction_weight: 5.0

@@ -16,7 +16,7 @@ SCENE_EDITS: dict[str, SceneEdit] = {}
 GRAPH_EDITS: dict[str, Callable] = {}
 
 
-def register(name: str, graph: bool = False):
+def register(name: str, graph: bool = False) -> Callable[[Callable], Callable]:
     """Decorator: add an edit under `name`; a duplicate name is a programming error."""
     table = GRAPH_EDITS if graph else SCENE_EDITS
 

@@ -7,6 +7,7 @@ import json
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from xhgp.cli.common import (
     add_data_args,
@@ -17,6 +18,9 @@ from xhgp.cli.common import (
     positive_int,
 )
 from xhgp.errors import UserError
+
+if TYPE_CHECKING:
+    from xhgp.synth.layout import LayoutOptions
 
 
 def register(sub) -> None:
@@ -201,7 +205,7 @@ def _add_layout_args(p: argparse.ArgumentParser) -> None:
     )
 
 
-def layout_options(args: argparse.Namespace):
+def layout_options(args: argparse.Namespace) -> LayoutOptions:
     """The preset of --layout with the command line's changes (a LayoutOptions; UserError if impossible)."""
     from dataclasses import replace
 

@@ -144,7 +144,7 @@ class FrozenSample:
         replicas: Replicas | int = 1,
         decode: bool = True,
         policy: bool = True,
-    ):
+    ) -> tuple[torch.Tensor | None, torch.Tensor | None, torch.Tensor | None]:
         """(modes [R, K, 12, 2] - [R, 1, 12, 2], the one mode, for `Replicas` of one mode; None without
         `decode` -, the policy's edge log-probabilities [R, E_policy] and goal log-probabilities [R, N_lanes],
         None without `policy`) with the given per-edge weights ([R * E_t] per edge type, replica-major)."""

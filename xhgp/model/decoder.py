@@ -35,7 +35,9 @@ class PathAttention(nn.Module):
         self.attention = nn.MultiheadAttention(size, heads, batch_first=True)
         self.register_buffer("pe", positional_encoding(max_steps, node), persistent=False)
 
-    def forward(self, focal: torch.Tensor, path_nodes: torch.Tensor, padding: torch.Tensor):
+    def forward(
+        self, focal: torch.Tensor, path_nodes: torch.Tensor, padding: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """focal: [U, F]; path_nodes: [U, T, C]; padding: [U, T] bool, True = no node (boolean mask, never a
         float one). Returns (context [U, size], weights [U, T])."""
         x = path_nodes + self.pe[: path_nodes.shape[1]]

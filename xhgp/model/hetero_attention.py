@@ -80,7 +80,9 @@ class TypeAttention(nn.Module):
         self.w_q = RowLinear(channels, 1, bias=False)
         self.w_k = RowLinear(channels, 1, bias=False)
 
-    def forward(self, x: torch.Tensor, candidates: list[torch.Tensor], present: list[torch.Tensor]):
+    def forward(
+        self, x: torch.Tensor, candidates: list[torch.Tensor], present: list[torch.Tensor]
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """x: [N, C]; candidates: per relation [N, C]; present: per relation [N] bool (has an incoming edge).
 
         Returns (new features [N, C], weights [N, 1 + relations]: column 0 is self).
@@ -109,7 +111,7 @@ class HeteroAttentionLayer(nn.Module):
         x: dict[str, torch.Tensor],
         edge_index: dict[EdgeType, torch.Tensor],
         edge_weight: dict[EdgeType, torch.Tensor] | None = None,
-    ):
+    ) -> tuple[dict[str, torch.Tensor], dict]:
         """Returns (new x, attention): attention = {"object": {edge type: [E]}, "type": {node type: [N, 1+R]}}.
         edge_weight: optional [E_t] weights per edge type (see ObjectAttention)."""
         incoming: dict[str, list[tuple[EdgeType, torch.Tensor, torch.Tensor]]] = {

@@ -62,7 +62,7 @@ def cluster_modes(
     u: torch.Tensor,
     probabilities: str = "fraction",
     return_assignment: bool = False,
-):
+) -> tuple[torch.Tensor, ...]:
     """traj: [B, S, 12, 2] sampled trajectories; u: [B, k] uniforms for the seeding. Returns (modes
     [B, k, 12, 2] as cluster means of the full trajectories (differentiable), probabilities [B, k]) and, with
     `return_assignment`, each trajectory's mode [B, S]."""
@@ -72,7 +72,9 @@ def cluster_modes(
     return (modes, probs, assign) if return_assignment else (modes, probs)
 
 
-def modes_of_assignment(traj: torch.Tensor, assign: torch.Tensor, k: int, probabilities: str = "fraction"):
+def modes_of_assignment(
+    traj: torch.Tensor, assign: torch.Tensor, k: int, probabilities: str = "fraction"
+) -> tuple[torch.Tensor, torch.Tensor]:
     """(modes [B, k, 12, 2], probabilities [B, k]) of trajectories [B, S, 12, 2] already assigned to modes."""
     b, s = traj.shape[:2]
     sums, counts = cluster_sums(traj.flatten(2), assign, k)

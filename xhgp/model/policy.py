@@ -27,7 +27,7 @@ class TraversalPolicy(nn.Module):
 
     def forward(
         self, focal_per_node: torch.Tensor, nodes: torch.Tensor, edges: torch.Tensor, edge_type: torch.Tensor
-    ):
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """focal_per_node: [N, F] the focal encoding of each node's graph; nodes: [N, C]; edges: [2, E]
         (succ and prox); edge_type: [E] 0 = succ, 1 = prox. Returns (edge log-prob [E], goal log-prob [N])."""
         src, dst = edges

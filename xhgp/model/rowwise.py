@@ -32,7 +32,7 @@ def _pad(x: torch.Tensor, rows: int) -> torch.Tensor:
     return torch.cat([x, x.new_zeros(rows - x.shape[0], *x.shape[1:])])
 
 
-def padded(fn: Callable, *tensors: torch.Tensor):
+def padded(fn: Callable, *tensors: torch.Tensor) -> torch.Tensor | tuple:
     """fn(*tensors) computed on at least MIN_ROWS rows (zero rows appended), sliced back to the real rows.
     Every tensor must have the same number of rows (dim 0); `fn` must treat rows independently."""
     n = tensors[0].shape[0]

@@ -9,7 +9,9 @@ import torch
 from xhgp.model.streams import SampleStreams, categorical
 
 
-def option_table(num_nodes: int, edges: torch.Tensor, edge_log_p: torch.Tensor, goal_log_p: torch.Tensor):
+def option_table(
+    num_nodes: int, edges: torch.Tensor, edge_log_p: torch.Tensor, goal_log_p: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Per node, its options padded to the largest out-degree + 1: destinations [N, D+1] (-1 = goal) and
     probabilities [N, D+1] (0 for padding)."""
     src, dst = (
@@ -39,7 +41,7 @@ def sample_traversals(
     samples: int,
     max_steps: int,
     streams: SampleStreams,
-):
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Sample `samples` traversals per graph, all graphs of the batch at once (lane nodes are grouped by graph,
     as PyG batches them). Returns sequences [B, S, max_steps] of node indices (-1 after the goal), and which
     graphs could start anywhere [B] (graphs without lane nodes cannot).

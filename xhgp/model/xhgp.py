@@ -93,7 +93,9 @@ class XHGP(nn.Module):
         self.decoder = LatentDecoder(config.path_attention + 2 * h, config.latent)
 
     # --- encoding ----------------------------------------------------------------------------------------
-    def encode_nodes(self, x: dict[str, torch.Tensor], masks: dict[str, torch.Tensor], focal: torch.Tensor):
+    def encode_nodes(
+        self, x: dict[str, torch.Tensor], masks: dict[str, torch.Tensor], focal: torch.Tensor
+    ) -> tuple[dict[str, torch.Tensor], torch.Tensor]:
         """The GRU encoders: (node encodings per type [N_t, h], focal history encoding [B, h]). They do not
         depend on the edges, so an explanation computes them once."""
         lanes = x[LANE].view(-1, *LANE_SHAPE)
@@ -113,7 +115,7 @@ class XHGP(nn.Module):
         focal: torch.Tensor,
         edge_weight: dict | None = None,
         nodes: tuple | None = None,
-    ):
+    ) -> tuple[dict[str, torch.Tensor], torch.Tensor, list[dict]]:
         """x: 2-D node features per type; masks per type; focal: [B] vehicle index of each graph's focal agent;
         edge_weight: optional per-edge-type message weights (explanations); nodes: `encode_nodes`' output,
         when already computed.
@@ -180,7 +182,9 @@ class XHGP(nn.Module):
             enc, focal_enc, attention, lane_batch, num_graphs, policy_edges, edge_log_p, goal_log_p
         )
 
-    def decode(self, e: Encoded, paths: UniqueTraversals, z: torch.Tensor, samples: int):
+    def decode(
+        self, e: Encoded, paths: UniqueTraversals, z: torch.Tensor, samples: int
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Trajectories [B, S, 12, 2] of the sampled traversals `paths` with latents z [B * S, latent], and the
         path attention [U, T]."""
         device = e.enc[LANE].device

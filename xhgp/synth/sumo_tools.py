@@ -7,6 +7,7 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from types import ModuleType
 
 from xhgp.errors import UserError
 
@@ -32,7 +33,7 @@ def sumo_binary(name: str) -> str:
     raise UserError(f"SUMO's `{name}` was not found: {INSTALL_HINT}")
 
 
-def require_sumolib():
+def require_sumolib() -> ModuleType:
     """Import sumolib, or raise a UserError saying how to install it."""
     try:
         import sumolib

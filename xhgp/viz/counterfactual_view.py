@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib import cm, colors
 from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
 from xhgp.constants import SCENE_EXTENT
 from xhgp.data.scene import Scene
@@ -69,7 +70,7 @@ def counterfactual_figure(
     title: str = "",
     subtitles=("factual", "counterfactual"),
     simulated_future: np.ndarray | None = None,
-):
+) -> tuple[Figure, np.ndarray]:
     """(figure, axes) of the two predictions on their Scenes; simulated_future [12, 2] m agent frame."""
     ids = set(edited_ids)
     edited_xy = [a.position for a in counterfactual.agents if a.instance_token in ids]

@@ -13,6 +13,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Polygon as MplPolygon
 
@@ -178,7 +179,7 @@ def scene_figure(
     extent=(-50.0, 50.0, -20.0, 80.0),
     title: str | None = None,
     label_ids: bool = False,
-):
+) -> tuple[Figure, Axes]:
     """A matplotlib (figure, axes) of the Scene; later figures add predictions on the same axes."""
     fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
     draw_scene(ax, scene, graph, extent, title, label_ids=label_ids)
@@ -193,7 +194,7 @@ def wrap_title(text: str, width: int = 110) -> str:
 
 def comparison_figure(
     factual: Scene, edited: Scene, title: str, edited_ids=(), extent=(-50.0, 50.0, -20.0, 80.0)
-):
+) -> tuple[Figure, np.ndarray]:
     """Factual and counterfactual Scenes side by side, same axes limits, lane node ids labelled; agents an
     edit inserted or moved outlined, lane nodes it dropped as faded red circles."""
     fig, axes = plt.subplots(1, 2, figsize=(12, 6.8), dpi=100)
