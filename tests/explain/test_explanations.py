@@ -105,11 +105,28 @@ def test_the_frozen_sample_reproduces_the_prediction_and_its_one_mode_decode(pla
     f = frozen[1]
     prediction = predict_samples(model, [f.scene], seed=0)[0]
     np.testing.assert_array_equal(f.modes.numpy(), prediction.modes)
+    np.testing.assert_array_equal(f.prediction.modes, prediction.modes)  # the Prediction of the same forward
+    assert f.prediction.traversals == prediction.traversals and f.prediction.bc_loss == prediction.bc_loss
     target = Target.parse("best", f)
     with torch.no_grad():
         one_mode = target.evaluate(f, target.replicate(f, 3))
     for row in one_mode:
         torch.testing.assert_close(row.view(12, 2), f.modes[target.mode], atol=1e-4, rtol=0)
+
+
+def test_a_frozen_sample_is_one_forward_of_the_model(planted, monkeypatch):
+    model, frozen = planted
+    calls = []
+    forward = type(model).forward
+
+    def counted(self, *args, **kwargs):
+        calls.append(1)
+        return forward(self, *args, **kwargs)
+
+    monkeypatch.setattr(type(model), "forward", counted)
+    again = FrozenSample.of(model, frozen[0].scene, frozen[0].graph, frozen[0].seed)
+    assert len(calls) == 1
+    np.testing.assert_array_equal(again.modes.numpy(), frozen[0].modes.numpy())
 
 
 def test_explaining_leaves_the_model_exactly_as_it_was(planted):

@@ -18,7 +18,6 @@ from xhgp.explain.metrics import CURVE_THRESHOLDS, THRESHOLD, FidelitySummary, f
 from xhgp.explain.registry import METHODS, explain_frozen
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import EDGE_TYPES
-from xhgp.inference import InferenceInput, predict_samples
 from xhgp.model.xhgp import XHGP
 
 RANDOM_CONTROL = "random edges"  # as many as GNNExplainer selects, per sample
@@ -80,8 +79,8 @@ def evaluate_explanations(
     control = [] if "gnnexplainer" in methods else None
     for scene in tqdm(scenes, desc="explain", unit="sample", disable=not progress):
         graph = build_heterograph(scene)
-        original = predict_samples(model, [InferenceInput(scene, graph)], seed=seed)[0]
-        frozen = FrozenSample.of(model, scene, graph, seed)
+        frozen = FrozenSample.of(model, scene, graph, seed)  # one forward: the prediction and what is held fixed
+        original = frozen.prediction
         for m in methods:
             explanation = explain_frozen(frozen, m, target, seed)
             seconds[m].append(explanation.seconds)

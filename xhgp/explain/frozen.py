@@ -21,9 +21,10 @@ from torch_geometric.data import Batch, HeteroData
 from xhgp.data.scene import Scene
 from xhgp.graph import node_ids
 from xhgp.graph_schema import EDGE_TYPES, FOCAL_INDEX, LANE, NODE_TYPES, PROX, SUCC
+from xhgp.inference.predict import ForwardPass, InferenceInput, predict_samples
+from xhgp.inference.prediction import Prediction
 from xhgp.model.kmeans import modes_of_assignment
 from xhgp.model.sampler import UniqueTraversals
-from xhgp.model.streams import SampleStreams
 from xhgp.model.xhgp import XHGP
 
 
@@ -65,6 +66,7 @@ class FrozenSample:
     edge_log_p: torch.Tensor
     goal_log_p: torch.Tensor
     nodes: tuple  # `XHGP.encode_nodes` of the graph: the encoders before any message passing
+    prediction: Prediction | None = None  # the typed prediction of the same forward (`predict_samples`')
 
     @classmethod
     def of(
@@ -76,15 +78,18 @@ class FrozenSample:
         samples: int | None = None,
         stream: str | None = None,
     ) -> FrozenSample:
-        """Run the model once (its own number of samples unless given) with the sample's random stream (keyed
-        by `stream`, default the Scene's token: an edited copy passes its factual sample's token)."""
-        model.eval()
-        batch = Batch.from_data_list([graph])
+        """Run the model once through `predict_samples` (its own number of samples unless given) with the
+        sample's random stream (keyed by `stream`, default the Scene's token: an edited copy passes its factual
+        sample's token); `prediction` is that forward's Prediction."""
+        forwards: list[ForwardPass] = []
+        prediction = predict_samples(
+            model, [InferenceInput(scene, graph, stream)], seed, samples, batch_size=1, forwards=forwards
+        )[0]
+        batch, out = forwards[0].batch, forwards[0].output
         with torch.no_grad():
-            out = model(batch, SampleStreams.for_tokens(seed, [stream or scene.token]), samples=samples)
             x = {nt: batch[nt].x for nt in NODE_TYPES}
             masks = {nt: batch[nt].mask for nt in NODE_TYPES}
-            nodes = model.encode_nodes(x, masks, torch.tensor([FOCAL_INDEX]))
+            nodes = model.encode_nodes(x, masks, torch.tensor([FOCAL_INDEX], device=batch[LANE].x.device))
         probs = out.probabilities[0]
         order = torch.argsort(-probs, stable=True)
         return cls(
@@ -104,6 +109,7 @@ class FrozenSample:
             out.edge_log_p,
             out.goal_log_p,
             nodes,
+            prediction,
         )
 
     @property

@@ -57,6 +57,15 @@ def check_inputs(scene: Scene, graph: HeteroData) -> None:
             )
 
 
+@dataclass(frozen=True, eq=False)
+class ForwardPass:
+    """One forward of the model over a chunk of inputs: the batch it saw (on the model's device) and its raw
+    outputs (sampled traversals, latents, mode assignment, attention: what an explanation holds fixed)."""
+
+    batch: HeteroData
+    output: ModelOutput
+
+
 def predict_samples(
     model: XHGP,
     inputs: Sequence[InferenceInput | Scene],
@@ -65,8 +74,11 @@ def predict_samples(
     batch_size: int = 32,
     progress: bool = False,
     desc: str = "predict",
+    forwards: list[ForwardPass] | None = None,
 ) -> list[Prediction]:
-    """Predictions for `inputs` (Scenes or `InferenceInput`s), in order, `batch_size` graphs per forward."""
+    """Predictions for `inputs` (Scenes or `InferenceInput`s), in order, `batch_size` graphs per forward.
+    `forwards`, when given, receives each forward's `ForwardPass` in order (explanations build their
+    `FrozenSample` from it instead of running the model again)."""
     model.eval()
     items = [i if isinstance(i, InferenceInput) else InferenceInput(i) for i in inputs]
     device = next(model.parameters()).device
@@ -87,6 +99,8 @@ def predict_samples(
                 )
             )
             out = model(batch, streams, samples=samples)
+            if forwards is not None:
+                forwards.append(ForwardPass(batch, out))
             results += _split(out, batch.cpu(), [it.scene for it in chunk], seeds)
             bar.update(len(chunk))
     bar.close()
