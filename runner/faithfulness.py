@@ -37,13 +37,13 @@ from dsl.compiler import CompiledVariant, compile_on
 from dsl.errors import ScenarioError
 from dsl.study_file import StudySpec, load_study
 from runner.accuracy import AccuracyScorer
+from runner.factual_and_variants import predict_factual_and_variants
 from runner.ground_truth import SIMULATED, GroundTruth, ground_truths
 from runner.measures import clearance, mean_speed, speed_change_sign
 from runner.study import select_samples
 from xhgp.checkpoint import resolve_checkpoint
 from xhgp.data.provider import SceneProvider
 from xhgp.errors import UserError
-from xhgp.inference import InferenceInput, Prediction
 from xhgp.inference.predictor_spec import check_distinct_names, load_predictor
 from xhgp.synth.resim_bundle import open_bundle
 from xhgp.synth.resimulate import Resimulator
@@ -139,15 +139,13 @@ def run_faithfulness(
         else:
             missing[vid][truth.reason] += 1
     bases = {c.base.token: c.base for _, c, _ in kept}
-    inputs = [InferenceInput(b) for b in bases.values()] + [
-        InferenceInput(c.scene, c.graph, stream=c.base.token) for _, c, _ in kept
-    ]
     kept_pairs = [_Pair(truth, {}, {}, {}) for _, _, truth in kept]  # filled per predictor below
     for predictor in loaded:
-        predictions = _predict(predictor, inputs, spec.model_seed, progress)
-        factual: dict[str, Prediction] = dict(zip(bases, predictions[: len(bases)], strict=True))
-        for (_, c, truth), pair, cf in zip(kept, kept_pairs, predictions[len(bases) :], strict=True):
-            f = factual[c.base.token]
+        paired = predict_factual_and_variants(
+            predictor, bases, [c for _, c, _ in kept], spec.model_seed, chunk=32, progress=progress
+        )
+        for (_, c, truth), pair, cf in zip(kept, kept_pairs, paired.variants, strict=True):
+            f = paired.factual[c.base.token]
             fa, ca = scorer.score(c.base, f, truth.future), scorer.score(c.base, cf, truth.future)
             pair.ade[predictor.name] = {
                 (k, side): acc[f"minADE_{k}"]
@@ -168,18 +166,6 @@ def run_faithfulness(
         for vid, _ in spec.variants
         for p in loaded
     ]
-
-
-def _predict(predictor, inputs: list[InferenceInput], seed: int, progress: bool) -> list[Prediction]:
-    """The predictor's predictions in batches of 32 inputs (a progress bar counts them)."""
-    out: list[Prediction] = []
-    with tqdm(
-        total=len(inputs), desc=f"predict {predictor.name}", unit="sample", disable=not progress
-    ) as bar:
-        for start in range(0, len(inputs), 32):
-            out += predictor.predict(inputs[start : start + 32], seed)
-            bar.update(min(32, len(inputs) - start))
-    return out
 
 
 def _near_probability(modes: np.ndarray, probabilities: np.ndarray, agents: list) -> float:

@@ -26,13 +26,14 @@ from runner.defaults import DEFAULT_NOISE_SEEDS, MAX_NOISE_SEEDS
 from runner.diff import agent_clearances, diff, identical, noise_spread, summarize
 from runner.expect import Evaluation, Side, evaluate
 from runner.explanations import explanation_diff
+from runner.factual_and_variants import predict_factual_and_variants
 from runner.ground_truth import NONE, GroundTruth, ground_truths
 from runner.results import GroundTruthResult, NoiseFloor, RunResult, SampleResult, VariantResult
 from xhgp.data.provider import Dataset
 from xhgp.errors import UserError
 from xhgp.explain import Explanation, FrozenSample, explain_frozen
 from xhgp.graph import build_heterograph
-from xhgp.inference import InferenceInput, Prediction
+from xhgp.inference import Prediction
 from xhgp.inference.predictor import Capability, Predictor, PredictorInfo, XHGPPredictor, info_of
 from xhgp.inference.predictor_spec import check_distinct_names, checkpoint_predictor, load_predictor
 from xhgp.synth.resim_bundle import ResimBundle, open_bundle
@@ -158,17 +159,17 @@ class Runner:
         bases = {c.base.token: c for c in ready}  # one factual per distinct sample, first variant's view
         noise_seeds = tuple(model_seed + 1 + i for i in range(self.noise_seeds))
         graphs = {t: build_heterograph(c.base) for t, c in bases.items()}
-        inputs = [
-            InferenceInput(c.base, graphs[t], seed=s)
-            for s in (model_seed, *noise_seeds)
-            for t, c in bases.items()
-        ]
-        inputs += [InferenceInput(c.scene, c.graph, stream=c.base.token) for c in ready]
-        predictions, failures = self._predict(predictor, inputs, model_seed, ready, len(inputs) - len(ready))
-        by_seed = [
-            dict(zip(bases, predictions[k * len(bases) : (k + 1) * len(bases)], strict=True))
-            for k in range(1 + len(noise_seeds))
-        ]
+        paired = predict_factual_and_variants(
+            predictor,
+            {t: c.base for t, c in bases.items()},
+            ready,
+            model_seed,
+            noise_seeds,
+            graphs,
+            keep_going=self.keep_going,
+        )
+        failures = {ready[i].variant.id: message for i, message in paired.failures.items()}
+        by_seed = [paired.factual, *paired.noise]
         samples, sides = [], {}
         for token, c in bases.items():
             sample, sides[token] = self._factual(
@@ -176,7 +177,7 @@ class Runner:
             )
             samples.append(sample)
         info = info_of(predictor)
-        results, cf = [], iter(predictions[len(inputs) - len(ready) :])
+        results, cf = [], iter(paired.variants)
         for c in compiled:
             if isinstance(c, VariantResult):
                 results.append(c)
@@ -330,25 +331,6 @@ class Runner:
                 raise UserError(f"--explain-target {self.explain_target}: {exc}") from None
             out.append(replace(r, explanation=explanation_diff(factual[token], counterfactual)))
         return out
-
-    def _predict(self, predictor: Predictor, inputs, seed, ready, n_bases: int):
-        """Predictions in input order; with keep_going a variant that cannot be predicted gets None (and its
-        message in the failures); a factual sample that cannot be predicted is always an error."""
-        try:
-            return predictor.predict(inputs, seed), {}
-        except UserError:
-            if not self.keep_going:
-                raise
-        out, failures = [], {}
-        for i, item in enumerate(inputs):
-            try:
-                out.append(predictor.predict([item], seed)[0])
-            except UserError as exc:
-                if i < n_bases:
-                    raise
-                out.append(None)
-                failures[ready[i - n_bases].variant.id] = str(exc)
-        return out, failures
 
 
 def _unwrapped(predictor: Predictor) -> Predictor:

@@ -19,10 +19,10 @@ from dsl.errors import ScenarioError
 from dsl.study_file import load_study
 from runner.accuracy import AccuracyScorer
 from runner.diff import diff, identical, summarize
+from runner.factual_and_variants import predict_factual_and_variants
 from runner.results import PredictionSummary
 from runner.store import ResultRow
 from xhgp.errors import UserError
-from xhgp.inference import InferenceInput
 from xhgp.inference.predictor_spec import load_predictor
 
 FACTUAL = "factual"
@@ -86,14 +86,14 @@ class StudyWorker:
             except ScenarioError as exc:
                 errors = [p for p in exc.problems if p.severity == "error"] or exc.problems
                 failed[vid] = f"{len(errors)} problem(s): " + "; ".join(p.message for p in errors[:3])
-        inputs = [InferenceInput(base)] + [
-            InferenceInput(c.scene, c.graph, base.token) for c in compiled.values()
-        ]
         out = []
         for index in wanted:
             t0 = time.perf_counter()
             try:
-                predictions = self.predictors[index].predict(inputs, self.spec.model_seed)
+                paired = predict_factual_and_variants(
+                    self.predictors[index], {token: base}, list(compiled.values()), self.spec.model_seed
+                )
+                predictions = [paired.factual[token], *paired.variants]
             except UserError as exc:
                 out.append(self._failed(token, f"cannot be predicted: {exc}"))
                 continue
