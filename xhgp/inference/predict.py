@@ -168,24 +168,10 @@ def _split(out: ModelOutput, batch: HeteroData, scenes: list[Scene], seeds: list
                 traversals.append((keys, int(counts[row])))
         traversals.sort(key=lambda kc: (-kc[1], kc[0]))
         starts = tuple(lane_ids[i - lane_off] for i in lanes[init[lanes]].tolist())
-        layers = []
-        for objects, types in attention:
-            edges = {}
-            for et in EDGE_TYPES:
-                rows = edge_groups[et][b]
-                ei = edge_index[et][:, rows]
-                s_ids, d_ids = ids[et[0]], ids[et[2]]
-                s_off, d_off = int(ptr[et[0]][b]), int(ptr[et[2]][b])
-                edges[et[1]] = EdgeWeights(
-                    tuple(s_ids[i] for i in (ei[0] - s_off).tolist()),
-                    tuple(d_ids[i] for i in (ei[1] - d_off).tolist()),
-                    objects[et][rows] if len(rows) else np.zeros(0, np.float32),
-                )
-            per_type = {
-                nt: TypeWeights(tuple(ids[nt]), type_columns[nt], w[int(ptr[nt][b]) : int(ptr[nt][b + 1])])
-                for nt, w in types.items()
-            }
-            layers.append(LayerAttention(edges, per_type))
+        layers = [
+            _layer_attention(objects, types, b, ids, ptr, edge_index, edge_groups, type_columns)
+            for objects, types in attention
+        ]
         modes = modes_all[b]
         predictions.append(
             Prediction(
@@ -204,3 +190,33 @@ def _split(out: ModelOutput, batch: HeteroData, scenes: list[Scene], seeds: list
             )
         )
     return predictions
+
+
+def _layer_attention(
+    objects: dict,
+    types: dict,
+    b: int,
+    ids: dict,
+    ptr: dict,
+    edge_index: dict,
+    edge_groups: dict,
+    columns: dict,
+) -> LayerAttention:
+    """Graph `b`'s share of one layer's attention (batch arrays `objects` per edge type, `types` per node
+    type), keyed by stable ids."""
+    edges = {}
+    for et in EDGE_TYPES:
+        rows = edge_groups[et][b]
+        ei = edge_index[et][:, rows]
+        s_ids, d_ids = ids[et[0]], ids[et[2]]
+        s_off, d_off = int(ptr[et[0]][b]), int(ptr[et[2]][b])
+        edges[et[1]] = EdgeWeights(
+            tuple(s_ids[i] for i in (ei[0] - s_off).tolist()),
+            tuple(d_ids[i] for i in (ei[1] - d_off).tolist()),
+            objects[et][rows] if len(rows) else np.zeros(0, np.float32),
+        )
+    per_type = {
+        nt: TypeWeights(tuple(ids[nt]), columns[nt], w[int(ptr[nt][b]) : int(ptr[nt][b + 1])])
+        for nt, w in types.items()
+    }
+    return LayerAttention(edges, per_type)
