@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from runner.bootstrap import Interval, bootstrap_interval, mean, mean_change, relative_change
+from runner.bootstrap import Interval, bootstrap_interval, mean_change, relative_change
 from runner.store import ResultRow
 
 FACTUAL = "factual"
@@ -73,7 +73,7 @@ def aggregate(
     f_values, f_ok, f_failed = table(FACTUAL)
 
     def stats(variant: str, values, ok, failed, paired: bool) -> VariantStats:
-        means = {m: interval((values[ok[:, j], j],), mean) for j, m in enumerate(metrics)}
+        means = {m: interval((values[ok[:, j], j],), np.mean) for j, m in enumerate(metrics)}
         change, relative, factual = {}, {}, {}
         if paired:
             for j, m in enumerate(metrics):
@@ -81,7 +81,7 @@ def aggregate(
                 pair = (f_values[both, j], values[both, j])
                 change[m] = interval(pair, mean_change)
                 relative[m] = interval(pair, relative_change)
-                factual[m] = interval(pair[:1], mean)
+                factual[m] = interval(pair[:1], np.mean)
         return VariantStats(variant, int(ok.any(1).sum()), failed, means, change, relative, factual)
 
     factual = stats(FACTUAL, f_values, f_ok, f_failed, paired=False)

@@ -55,10 +55,6 @@ def bootstrap_interval(
     return Interval(point, point, point)  # every resample gives the same value
 
 
-def mean(values: np.ndarray, axis: int = -1) -> np.ndarray:
-    return np.mean(values, axis=axis)
-
-
 def mean_change(factual: np.ndarray, variant: np.ndarray, axis: int = -1) -> np.ndarray:
     """The mean per-sample change, variant - factual."""
     return np.mean(variant - factual, axis=axis)
