@@ -22,13 +22,13 @@ import torch
 from timing import timed  # benchmarks/timing.py
 from torch_geometric.data import Batch
 
-from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 from xhgp.data.cache import load_scenes
 from xhgp.data.dataset import open_nuscenes
 from xhgp.explain import METHODS, FrozenSample, Target, explain_frozen
 from xhgp.explain.gnn_explainer import EDGE_SIZES, gnn_explainer_edges
 from xhgp.graph import build_heterograph
 from xhgp.inference import predict_samples
+from xhgp.model.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 from xhgp.model.streams import SampleStreams
 
 

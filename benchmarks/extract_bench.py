@@ -26,11 +26,11 @@ CHILD = textwrap.dedent(
     import json, resource, sys, time
     from pathlib import Path
     from nuscenes import NuScenes
-    from xhgp.data.cache import extract_split, load_split
+    from xhgp.packed_graphs import extract_and_pack, load_split
     root, version, split, limit, workers, out = json.loads(sys.argv[1])
     nusc = NuScenes(version, root, verbose=False)
     t0 = time.perf_counter()
-    r = extract_split(nusc, split, Path(out), workers=workers, progress=False, limit=limit)
+    r = extract_and_pack(nusc, split, Path(out), workers=workers, progress=False, limit=limit)
     seconds = time.perf_counter() - t0
     entries = sum(p.stat().st_size for p in (r.directory / "entries").glob("*.json.gz"))
     packed = (r.directory / "packed.pt").stat().st_size

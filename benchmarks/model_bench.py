@@ -24,11 +24,11 @@ import torch
 from nuscenes.eval.prediction.splits import get_prediction_challenge_split
 from torch_geometric.loader import DataLoader
 
-from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 from xhgp.data.dataset import open_nuscenes
 from xhgp.data.nuscenes import SceneExtractor
 from xhgp.graph import build_heterograph
 from xhgp.inference import predict_samples
+from xhgp.model.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 from xhgp.model.kmeans import kmeans
 from xhgp.model.streams import SampleStreams
 

@@ -21,7 +21,7 @@ from pathlib import Path
 from runner_bench import sweep_file  # benchmarks/runner_bench.py
 from timing import timed  # benchmarks/timing.py
 
-from runner.run import Runner
+from runner.single.run import Runner
 from xhgp.inference import InferenceInput
 from xhgp.inference.predictor_spec import load_predictor
 

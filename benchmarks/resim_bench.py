@@ -1,4 +1,4 @@
-"""Benchmark re-simulation (`xhgp.synth.resimulate`) on a town dataroot (the demo by default).
+"""Benchmark re-simulation (`xhgp.resim.resimulate`) on a town dataroot (the demo by default).
 
     python benchmarks/resim_bench.py [--dataroot D] [--split mini_val] [--batches 1,8,32,128]
 
@@ -24,12 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-from xhgp.synth.resim_bundle import open_bundle
-from xhgp.synth.resim_worker import _Recorder, completed_step
-from xhgp.synth.resimulate import ResimQuery, Resimulator, identity_errors, near_of, sample_step
+from xhgp.resim.bundle import open_bundle
+from xhgp.resim.resimulate import ResimQuery, Resimulator, identity_errors, near_of, sample_step
+from xhgp.resim.worker import _Recorder, completed_step
+from xhgp.resim.world_edits import InsertVehicle
 from xhgp.synth.simulate import STEP_S
 from xhgp.synth.sumo_tools import sumo_binary
-from xhgp.synth.world_edits import InsertVehicle
 
 
 def binary_run(bundle, end_step: int) -> float:

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from timing import timed  # benchmarks/timing.py
 
-from runner.run import Runner
+from runner.single.run import Runner
 from xhgp.inference import InferenceInput, predict_samples
 
 TOKEN = "ea9a9914e4e0efb8c1271f6f34121266_04f4487d336a5b846613d8458dc5e9f5"

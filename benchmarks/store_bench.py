@@ -25,8 +25,8 @@ from timing import timed  # benchmarks/timing.py
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from runner.store import COLUMNS, ResultStore
-from tests.runner.test_store_integrity import KEY, VARIANTS, made_rows
+from runner.studies.store import COLUMNS, ResultStore
+from tests.runner.studies.test_store_integrity import KEY, VARIANTS, made_rows
 
 
 def main() -> None:

@@ -40,7 +40,7 @@ scenarios:
 
 CHILD = """
 import json, resource, sys, time
-from runner.study import run_study
+from runner.studies.study import run_study
 t0 = time.perf_counter()
 r = run_study(sys.argv[1], sys.argv[2], workers=int(sys.argv[3]), executor=sys.argv[4], progress=False)
 wall = time.perf_counter() - t0

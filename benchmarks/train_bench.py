@@ -22,11 +22,11 @@ from nuscenes.eval.prediction.splits import get_prediction_challenge_split
 from timing import timed  # benchmarks/timing.py
 from torch_geometric.loader import DataLoader
 
-from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 from xhgp.data.dataset import open_nuscenes
 from xhgp.data.nuscenes import SceneExtractor
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import LANE, PROX, SUCC
+from xhgp.model.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 from xhgp.model.sampler import option_table, sample_traversals, unique_traversals
 from xhgp.model.streams import SampleStreams
 from xhgp.model.xhgp import XHGP, training_loss

@@ -5,7 +5,7 @@
 For a file without world edits (scenarios/examples/identity_edits.yaml) and one with a world edit that is
 re-simulated (scenarios/paper/stopped_vehicle_ahead.yaml): the first run (start-up of the warm state
 included: model, dataset, maps, the re-simulation worker), then each simulated save's re-run as
-`runner.watch` does it - the summary and report first (compile, predict, re-simulate, score, write
+`runner.single.watch` does it - the summary and report first (compile, predict, re-simulate, score, write
 report.json and report.md), then the figure; and, for the re-simulated file, the re-simulation of its one
 variant alone on the warm worker.
 """
@@ -19,9 +19,9 @@ from contextlib import redirect_stdout
 from io import StringIO
 from pathlib import Path
 
-from runner.outputs import add_figures
-from runner.run import Runner
-from runner.run_files import run_files
+from runner.single.outputs import add_figures
+from runner.single.run import Runner
+from runner.single.run_files import run_files
 
 ROOT = Path(__file__).resolve().parents[1]
 FILES = (

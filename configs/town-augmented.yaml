@@ -1,7 +1,7 @@
 # configs/town.yaml plus perception augmentation (issue 18): lane-node dropout (a graph's lane nodes kept
 # with a recall drawn from [0.5, 1], and now and then one node of the recorded path dropped), agent dropout
 # and history noise. The behaviour-cloning target when a node of the recorded path is dropped: the path as
-# far as the perceived lanes carry it, the goal at its last node (xhgp/augment.py). Make the town first:
+# far as the perceived lanes carry it, the goal at its last node (xhgp/training/augment.py). Make the town first:
 #   xhgp synth --out data/town-train --seed 1 --train-scenes 80 --train-val-scenes 12 --val-scenes 24 --mini-train-scenes 0 --mini-val-scenes 0
 dataroot: data/town-train
 version: v1.0-trainval

@@ -3,7 +3,7 @@
 The schema checks the shape (keys, the quantity's name, which comparison); this module checks what the
 schema cannot - units of the threshold, times on the 2 Hz grid within the 6 s horizon, which keys a
 quantity needs - and reports each problem located at the expectation's own line. The runner evaluates them
-(`runner.expect`). See docs/dsl.md, "Expectations".
+(`runner.single.expect`). See docs/dsl.md, "Expectations".
 """
 
 from __future__ import annotations

@@ -13,8 +13,11 @@ import math
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from runner.accuracy import ACCURACY_METRICS
-from runner.measures import (
+from runner.results import AgentClearance, Diff, ModePair, PredictionSummary
+from xhgp.data.scene import Scene
+from xhgp.inference import Prediction
+from xhgp.metrics.accuracy import ACCURACY_METRICS
+from xhgp.metrics.prediction_measures import (
     MANOEUVRES,
     clearance,
     find_agent,
@@ -27,9 +30,6 @@ from runner.measures import (
     total_variation,
     traversal_distributions,
 )
-from runner.results import AgentClearance, Diff, ModePair, PredictionSummary
-from xhgp.data.scene import Scene
-from xhgp.inference import Prediction
 
 LANE_CHANGES_SHOWN = 10
 SLOWER_MARGIN_MPS = 0.5  # a counterfactual mode is "slower" than its factual match by at least this much

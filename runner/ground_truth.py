@@ -1,7 +1,7 @@
 """Counterfactual ground truth: what the focal agent would really have done after the edit.
 
 On the synthetic town the world edits of a variant (remove an agent, insert a vehicle or a pedestrian) are
-applied to the simulation at the sample's time and the 6 s are simulated again (xhgp.synth.resimulate).
+applied to the simulation at the sample's time and the 6 s are simulated again (xhgp.resim.resimulate).
 Perception edits change what the model sees, not the world, so their ground truth is the recorded future. An
 edit that SUMO cannot express (an agent's changed past, a vehicle placed off its lanes, a pedestrian off the
 footways and crossings) gives no ground truth, and the report says why; nothing falls back silently.
@@ -16,12 +16,12 @@ import numpy as np
 
 from dsl.compiler import CompiledVariant
 from dsl.placement import _dir
-from runner.measures import manoeuvre, mode_speeds
 from xhgp.data.scene import Scene
-from xhgp.synth.resim_bundle import ResimBundle
-from xhgp.synth.resim_worker import FUTURE_STEPS
-from xhgp.synth.resimulate import ResimQuery, Resimulator, SimulatedFuture, near_of, sample_step
-from xhgp.synth.world_edits import InsertPerson, InsertVehicle, RemoveAgent, WorldEdit
+from xhgp.metrics.prediction_measures import manoeuvre, mode_speeds
+from xhgp.resim.bundle import ResimBundle
+from xhgp.resim.resimulate import ResimQuery, Resimulator, SimulatedFuture, near_of, sample_step
+from xhgp.resim.worker import FUTURE_STEPS
+from xhgp.resim.world_edits import InsertPerson, InsertVehicle, RemoveAgent, WorldEdit
 
 SIMULATED, RECORDED, NONE = "simulated", "recorded", "none"
 VTYPE_OF_CATEGORY = {

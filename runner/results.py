@@ -2,7 +2,7 @@
 results, one `VariantResult` per variant and the `RunResult` of a scenario file.
 
 Arrays are numpy (shapes in the field comments); ids are stable ids (lane `token:piece`, agent instance
-token or inserted id), never graph indices. `runner.report` turns these into the published JSON.
+token or inserted id), never graph indices. `runner.single.report` turns these into the published JSON.
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ import numpy as np
 
 from runner.explanations import ExplanationDiff
 from runner.ground_truth import GroundTruth
-from runner.measures import Traversals
 from xhgp.data.scene import Scene
 from xhgp.inference.predictor import PredictorInfo
+from xhgp.metrics.prediction_measures import Traversals
 
 
 @dataclass(frozen=True, eq=False)

@@ -97,6 +97,6 @@ def pytest_addoption(parser):
 @pytest.fixture(scope="session")
 def shipped_runner(demo_cache):
     """The runner with the shipped checkpoint on the demo town (one per test session)."""
-    from runner.run import Runner
+    from runner.single.run import Runner
 
     return Runner.from_checkpoint()

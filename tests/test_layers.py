@@ -1,8 +1,10 @@
 """Imports point one way: data -> graph -> model -> inference -> explain -> dsl -> runner -> cli.
 
-Each module of the project gets the rank of its layer (the longest matching prefix below); it may import
-modules of its own or a lower rank only. Figures (`xhgp.viz`) import data and the graph schema, never the
-model, the DSL or the runner; only the command line chooses a matplotlib backend.
+Each module of the project gets the rank of its layer (the longest matching prefix below, no exceptions);
+it may import modules of its own or a lower rank only. Relative imports are resolved and checked like the
+others. DESIGN's specific rules on top of the ranks: nothing in `xhgp` but the command line imports `dsl` or
+`runner`; `dsl` never imports the model, the explainers, the figures or training; figures (`xhgp.viz`)
+import data and result types only; only the command line chooses a matplotlib backend.
 """
 
 from __future__ import annotations
@@ -18,23 +20,19 @@ RANKS = {
     "xhgp.errors": 0,
     "xhgp.data": 0,
     "xhgp.synth": 0,
-    "xhgp.metrics": 0,
+    "xhgp.resim": 0,
     "xhgp.graph_schema": 1,
     "xhgp.graph": 1,
-    "xhgp.augment": 1,
-    "xhgp.data.cache": 1,
-    "xhgp.viz": 1,
+    "xhgp.packed_graphs": 1,
     "xhgp.model": 2,
-    "xhgp.checkpoint": 2,
-    "xhgp.train": 2,
-    "xhgp.train_config": 2,
     "xhgp.inference": 3,
-    "xhgp.evaluate": 3,
     "xhgp.explain": 4,
-    "xhgp.viz.explanation_view": 4,  # figures of explanations draw on that layer
-    "dsl": 5,
-    "runner": 6,
-    "xhgp.cli": 7,
+    "xhgp.metrics": 4,
+    "xhgp.viz": 5,
+    "xhgp.training": 6,
+    "dsl": 7,
+    "runner": 8,
+    "xhgp.cli": 9,
 }
 
 
@@ -50,14 +48,29 @@ def project_modules():
             yield ".".join(p for p in parts if p != "__init__"), path
 
 
-def imports_of(path: Path) -> set[str]:
+def imports_of(path: Path, module: str) -> set[str]:
+    """Every project or library module `path` imports, at module level or inside functions; a relative
+    import is resolved against `module` (a package's `__init__` is the package itself)."""
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
     out = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
             out |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            out.add(node.module)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - (node.level - 1)]
+                base = ".".join([*anchor, *([base] if base else [])])
+            out |= {f"{base}.{a.name}" for a in node.names} if not node.module else {base}
     return out
+
+
+def test_relative_imports_are_resolved(tmp_path):
+    """`from . import x` inside `runner.studies` is `runner.studies.x`, so it cannot hide an upward import."""
+    probe = tmp_path / "probe.py"
+    probe.write_text("from . import worker\nfrom ..single.report import write\nfrom xhgp.data import scene\n")
+    resolved = imports_of(probe, "runner.studies.probe")
+    assert resolved == {"runner.studies.worker", "runner.single.report", "xhgp.data"}
 
 
 def test_every_module_has_a_layer():
@@ -69,11 +82,65 @@ def test_imports_point_downwards():
     upward = []
     for module, path in project_modules():
         mine = rank(module)
-        for imported in imports_of(path):
+        for imported in imports_of(path, module):
             theirs = rank(imported)
             if theirs is not None and theirs > mine:
                 upward.append(f"{module} (layer {mine}) imports {imported} (layer {theirs})")
     assert upward == []
+
+
+FORBIDDEN = (
+    # (importer prefix, imported prefix, why) - DESIGN's rules beyond the ranks
+    ("xhgp", "dsl", "nothing in xhgp but the command line imports the DSL"),
+    ("xhgp", "runner", "nothing in xhgp but the command line imports the runner"),
+    ("dsl", "xhgp.model", "the DSL never imports the model"),
+    ("dsl", "xhgp.inference", "the DSL never runs a predictor"),
+    ("dsl", "xhgp.explain", "the DSL never imports the explainers"),
+    ("dsl", "xhgp.viz", "the DSL never imports the figures"),
+    ("dsl", "xhgp.training", "the DSL never imports training"),
+)
+FIGURES_MAY_IMPORT = (
+    # data and result types: what a figure draws, never what computes it
+    "xhgp.constants",
+    "xhgp.errors",
+    "xhgp.data.scene",
+    "xhgp.data.geometry",
+    "xhgp.graph_schema",
+    "xhgp.inference.prediction",
+    "xhgp.explain.explanation",
+    "xhgp.viz",
+)
+
+
+def _within(module: str, prefix: str) -> bool:
+    return module == prefix or module.startswith(prefix + ".")
+
+
+def test_designs_specific_rules_hold():
+    broken = []
+    for module, path in project_modules():
+        for imported in imports_of(path, module):
+            for importer, target, why in FORBIDDEN:
+                if (
+                    _within(module, importer)
+                    and not _within(module, "xhgp.cli")
+                    and _within(imported, target)
+                ):
+                    broken.append(f"{module} imports {imported}: {why}")
+            figure_reaching_out = _within(module, "xhgp.viz") and rank(imported) is not None
+            if figure_reaching_out and not any(_within(imported, ok) for ok in FIGURES_MAY_IMPORT):
+                broken.append(f"{module} imports {imported}: figures import data and result types only")
+    assert broken == []
+
+
+def test_the_rules_catch_what_they_forbid():
+    """The checks above can fail: an upward import, a DSL module importing the model, a figure importing
+    the inference code are each reported."""
+    assert rank("xhgp.data.cache") < rank("xhgp.graph")
+    assert rank("xhgp.training.train") > rank("xhgp.inference.predict")
+    assert _within("dsl.compiler", "dsl") and _within("xhgp.model.xhgp", "xhgp.model")
+    assert not any(_within("xhgp.inference.predict", allowed) for allowed in FIGURES_MAY_IMPORT)
+    assert any(_within("xhgp.inference.prediction", allowed) for allowed in FIGURES_MAY_IMPORT)
 
 
 def _chooses_a_backend(node: ast.AST) -> bool:

@@ -35,14 +35,14 @@ def test_schema_quantities_are_the_expectation_quantities():
 
 
 def test_every_expectation_quantity_has_one_measure_of_its_kind():
-    from runner.expect import PAIRWISE_MEASURES, SINGLE_MEASURES
+    from runner.single.expect import PAIRWISE_MEASURES, SINGLE_MEASURES
 
     assert set(PAIRWISE_MEASURES) == {q for q, spec in QUANTITIES.items() if spec.pairwise}
     assert set(SINGLE_MEASURES) == {q for q, spec in QUANTITIES.items() if not spec.pairwise}
 
 
 def test_what_quantities_need_of_a_predictor_names_quantities_and_capabilities():
-    from runner.expect import QUANTITY_NEEDS
+    from runner.single.expect import QUANTITY_NEEDS
     from xhgp.inference import Capability
 
     assert set(QUANTITY_NEEDS) <= set(QUANTITIES)
@@ -50,7 +50,7 @@ def test_what_quantities_need_of_a_predictor_names_quantities_and_capabilities()
 
 
 def test_the_default_checkpoint_name_is_the_shipped_default():
-    from xhgp.checkpoint import SHIPPED_CHECKPOINT
+    from xhgp.model.checkpoint import SHIPPED_CHECKPOINT
     from xhgp.names import DEFAULT_CHECKPOINT_NAME
 
     assert SHIPPED_CHECKPOINT.stem == DEFAULT_CHECKPOINT_NAME and SHIPPED_CHECKPOINT.is_file()

@@ -22,7 +22,7 @@ HEAVY = (
     "xhgp.synth.pipeline",
     "xhgp.model",
     "dsl.compiler",
-    "runner.run",
+    "runner.single.run",
 )
 
 PROBE = """

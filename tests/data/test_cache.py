@@ -9,17 +9,18 @@ from dataclasses import replace
 import pytest
 import torch
 
-from xhgp.data.cache import PackedSplit, extract_split, load_split, split_directory
+from xhgp.data.cache import extract_split, split_directory
 from xhgp.data.nuscenes import DEFAULT_SETTINGS, SceneExtractor
 from xhgp.errors import UserError
 from xhgp.graph import build_heterograph
+from xhgp.packed_graphs import PackedSplit, extract_and_pack, load_split
 
 LIMIT = 24
 
 
 @pytest.fixture()
 def extracted(demo_nusc, tmp_path):
-    result = extract_split(demo_nusc, "mini_val", tmp_path, workers=2, progress=False, limit=LIMIT)
+    result = extract_and_pack(demo_nusc, "mini_val", tmp_path, workers=2, progress=False, limit=LIMIT)
     return result
 
 
@@ -43,12 +44,21 @@ def test_extract_writes_entries_and_a_packed_split(extracted, demo_nusc, tmp_pat
         assert torch.equal(cached.y, direct.y)
 
 
+def test_the_data_layer_writes_scene_entries_and_no_graphs(demo_nusc, tmp_path):
+    """Evaluation reads Scenes only: extracting entries builds no graph and writes no packed file; packing
+    them afterwards reuses every entry."""
+    entries_only = extract_split(demo_nusc, "mini_val", tmp_path, progress=False, limit=8)
+    assert entries_only.extracted == 8 and not (entries_only.directory / "packed.pt").exists()
+    packed = extract_and_pack(demo_nusc, "mini_val", tmp_path, progress=False, limit=8)
+    assert packed.extracted == 0 and packed.reused == 8 and len(PackedSplit(packed.directory)) == 8
+
+
 def test_a_changed_setting_never_reuses_the_cache(extracted, demo_nusc, tmp_path):
     other = replace(DEFAULT_SETTINGS, proximal_distance_m=3.0)
-    again = extract_split(demo_nusc, "mini_val", tmp_path, other, progress=False, limit=LIMIT)
+    again = extract_and_pack(demo_nusc, "mini_val", tmp_path, other, progress=False, limit=LIMIT)
     assert again.directory != extracted.directory
     assert again.extracted == LIMIT and again.reused == 0
-    same = extract_split(demo_nusc, "mini_val", tmp_path, DEFAULT_SETTINGS, progress=False, limit=LIMIT)
+    same = extract_and_pack(demo_nusc, "mini_val", tmp_path, DEFAULT_SETTINGS, progress=False, limit=LIMIT)
     assert same.directory == extracted.directory and same.reused == LIMIT and same.extracted == 0
 
 
@@ -57,7 +67,7 @@ def test_an_interrupted_run_resumes(extracted, demo_nusc, tmp_path):
     for path in entries[:5]:
         path.unlink()
     (extracted.directory / "packed.pt").unlink()
-    again = extract_split(demo_nusc, "mini_val", tmp_path, progress=False, limit=LIMIT)
+    again = extract_and_pack(demo_nusc, "mini_val", tmp_path, progress=False, limit=LIMIT)
     assert again.extracted == 5 and again.reused == LIMIT - 5
     assert len(load_split(demo_nusc, "mini_val", tmp_path, limit=LIMIT)) == LIMIT
 
@@ -67,7 +77,7 @@ def test_a_corrupt_entry_is_reported_and_extracted_again(extracted, demo_nusc, t
     good = victim.read_bytes()
     victim.write_bytes(good[: len(good) // 2])  # a truncated write
     (extracted.directory / "packed.pt").unlink()
-    again = extract_split(demo_nusc, "mini_val", tmp_path, progress=False, limit=LIMIT)
+    again = extract_and_pack(demo_nusc, "mini_val", tmp_path, progress=False, limit=LIMIT)
     assert again.corrupt == 1 and not again.failed
     assert victim.read_bytes() == good
 
@@ -76,13 +86,13 @@ def test_a_corrupt_packed_file_is_a_clear_error_and_rebuilt(extracted, demo_nusc
     (extracted.directory / "packed.pt").write_bytes(b"not a torch file")
     with pytest.raises(UserError, match="unreadable"):
         PackedSplit(extracted.directory)
-    extract_split(demo_nusc, "mini_val", tmp_path, progress=False, limit=LIMIT)
+    extract_and_pack(demo_nusc, "mini_val", tmp_path, progress=False, limit=LIMIT)
     assert len(PackedSplit(extracted.directory)) == LIMIT
 
 
 def test_unknown_split_and_missing_cache_are_clear_errors(demo_nusc, tmp_path):
     with pytest.raises(UserError, match="unknown split"):
-        extract_split(demo_nusc, "test", tmp_path, progress=False)
+        extract_and_pack(demo_nusc, "test", tmp_path, progress=False)
     with pytest.raises(UserError, match="run `xhgp extract`"):
         load_split(demo_nusc, "mini_train", tmp_path)
 
@@ -93,7 +103,7 @@ def test_a_limited_split_reuses_the_whole_splits_entries(extracted, demo_nusc, t
     for entry in (extracted.directory / "entries").glob("*.json.gz"):
         shutil.copyfile(entry, whole / entry.name)
 
-    fewer = extract_split(demo_nusc, "mini_val", tmp_path, progress=False, limit=LIMIT // 2)
+    fewer = extract_and_pack(demo_nusc, "mini_val", tmp_path, progress=False, limit=LIMIT // 2)
     assert fewer.directory != extracted.directory
     assert fewer.extracted == 0 and fewer.reused == LIMIT // 2
     assert (
@@ -112,7 +122,7 @@ def test_a_truncated_entry_behind_an_intact_packed_file_is_extracted_again(extra
     victim = sorted((extracted.directory / "entries").glob("*.json.gz"))[3]
     good = victim.read_bytes()
     victim.write_bytes(good[: len(good) // 2])
-    again = extract_split(demo_nusc, "mini_val", tmp_path, progress=False, limit=LIMIT)
+    again = extract_and_pack(demo_nusc, "mini_val", tmp_path, progress=False, limit=LIMIT)
     assert again.corrupt == 1 and again.extracted == 1 and not again.failed
     assert victim.read_bytes() == good  # the same bytes as the first extraction
     victim.write_bytes(b"\x1f\x8b garbage of the right size..."[: len(good)].ljust(len(good), b"x"))
@@ -127,8 +137,8 @@ def test_two_concurrent_extractions_of_one_split_both_succeed(demo_root, tmp_pat
     import sys
 
     code = (
-        "import sys; from xhgp.data.dataset import open_nuscenes; from xhgp.data.cache import extract_split; "
-        f"r = extract_split(open_nuscenes({str(demo_root)!r}), 'mini_val', {str(tmp_path)!r}, workers=1, "
+        "import sys; from xhgp.data.dataset import open_nuscenes; from xhgp.packed_graphs import extract_and_pack; "
+        f"r = extract_and_pack(open_nuscenes({str(demo_root)!r}), 'mini_val', {str(tmp_path)!r}, workers=1, "
         "progress=False, limit=40); print(r.extracted, r.reused, len(r.failed))"
     )
     procs = [

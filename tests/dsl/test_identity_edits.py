@@ -9,10 +9,10 @@ import pytest
 import torch
 
 from dsl.compiler import SceneProvider, compile_file
-from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import EDGE_TYPES, NODE_TYPES
 from xhgp.inference import InferenceInput, predict_samples
+from xhgp.model.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 
 TOKENS = (
     "ddc989004eb890ae55b3187e929ab47e_e1e5e821781ef19658655311b68d83a5",  # moving car, cyclist near a junction

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from dsl.compiler import SceneProvider, compile_file
-from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 from xhgp.inference import InferenceInput, predict_samples
+from xhgp.model.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 
 TOKEN = "ddc989004eb890ae55b3187e929ab47e_e1e5e821781ef19658655311b68d83a5"
 

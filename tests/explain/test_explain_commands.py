@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from runner.report import report_json, validate_report
-from runner.run import Runner
+from runner.single.report import report_json, validate_report
+from runner.single.run import Runner
 from tests.test_cli import _run
 from xhgp.explain.evaluation import PAPER_TABLE_2
 

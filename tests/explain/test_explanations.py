@@ -14,10 +14,10 @@ from tests.explain.planted import WALKER, planted_scenes, train_planted_model
 from xhgp.explain import METHODS, FrozenSample, Target, explain_frozen
 from xhgp.explain.explanation import EdgeImportance, Explanation
 from xhgp.explain.integrated_gradients import integrated_gradients_edges
-from xhgp.explain.metrics import SampleFidelity, changed, end_lane, fidelity, summarize, with_messages
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import EDGE_TYPES, FOCAL_INDEX, P2V
 from xhgp.inference import InferenceInput, predict_samples
+from xhgp.metrics.explanation import SampleFidelity, changed, end_lane, fidelity, summarize, with_messages
 
 pytestmark = pytest.mark.kernel_sensitive  # .ci/run runs these again on the AVX2 kernel path
 
@@ -157,7 +157,7 @@ def test_the_same_seed_gives_the_same_explanation(planted):
 
 
 def test_integrated_gradients_are_complete_for_trajectories_and_routes(planted, demo_scenes):
-    from xhgp.checkpoint import load_checkpoint, resolve_checkpoint
+    from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint
 
     model, _ = load_checkpoint(resolve_checkpoint(None))
     scene = demo_scenes[0]

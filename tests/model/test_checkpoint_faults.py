@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 from xhgp.errors import UserError
+from xhgp.model.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +67,7 @@ def test_garbage_and_pickles_are_refused(tmp_path):
 
 
 def test_a_shipped_checkpoint_is_found_by_its_name(tmp_path, monkeypatch):
-    from xhgp.checkpoint import resolve_checkpoint, shipped_checkpoints
+    from xhgp.model.checkpoint import resolve_checkpoint, shipped_checkpoints
 
     names = shipped_checkpoints()
     assert names["xhgp-town"] == SHIPPED_CHECKPOINT

@@ -12,10 +12,10 @@ import torch
 from torch_geometric.data import Batch
 
 from tests.scene_builders import agent, straight_road
-from xhgp.augment import flip_horizontal
 from xhgp.graph import build_heterograph, ensure_agent_futures, with_agent_futures
 from xhgp.graph_schema import VEHICLE
 from xhgp.model.interaction import box_penetration, interaction_loss
+from xhgp.training.augment import flip_horizontal
 
 
 def test_box_penetration_is_the_smaller_depth_and_follows_the_heading():

@@ -8,12 +8,12 @@ import torch
 from torch_geometric.data import Batch
 
 from tests.scene_builders import straight_road, t_junction
-from xhgp.augment import PerceptionAugmentation, augment_perception
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import LANE
 from xhgp.model.config import ModelConfig
 from xhgp.model.off_lane import POSE_STRIDE, SCORED_SAMPLES, off_lane_distance, off_lane_loss, road_reference
 from xhgp.model.xhgp import XHGP, training_loss
+from xhgp.training.augment import PerceptionAugmentation, augment_perception
 
 
 def _straight_samples(offsets_x: list[float]) -> torch.Tensor:

@@ -7,8 +7,8 @@ import pytest
 import torch
 from torch_geometric.loader import DataLoader
 
-from xhgp.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint, shipped_checkpoints
 from xhgp.graph import build_heterograph
+from xhgp.model.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint, shipped_checkpoints
 from xhgp.model.streams import SampleStreams
 
 MAX_BYTES = 5 * 1024 * 1024

@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from runner.diff import diff, identical, match_modes, summarize
-from runner.measures import (
+from tests import scene_builders as sb
+from xhgp.inference import LayerAttention, Prediction, TypeWeights
+from xhgp.metrics.prediction_measures import (
     manoeuvre,
     mean_speed,
     mode_speeds,
@@ -13,8 +15,6 @@ from runner.measures import (
     total_variation,
     traversal_distributions,
 )
-from tests import scene_builders as sb
-from xhgp.inference import LayerAttention, Prediction, TypeWeights
 
 K = 3
 ACCURACY = dict.fromkeys(

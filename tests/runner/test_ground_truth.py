@@ -12,8 +12,8 @@ import pytest
 
 from dsl.compiler import compile_file
 from dsl.errors import ScenarioError
-from runner.faithfulness import faithfulness_markdown, run_faithfulness
-from runner.report import report_json, text_summary, validate_report
+from runner.single.report import report_json, text_summary, validate_report
+from runner.studies.faithfulness import faithfulness_markdown, run_faithfulness
 from tests.test_cli import _run
 
 ROOT = Path(__file__).resolve().parents[2]

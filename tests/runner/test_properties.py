@@ -12,9 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dsl.units import DIMENSIONS, quantity
-from runner.aggregate import aggregate
 from runner.diff import diff, identical, summarize
-from runner.store import ResultRow
+from runner.studies.aggregate import aggregate
+from runner.studies.store import ResultRow
 from tests import scene_builders as sb
 from tests.runner.test_diff import ACCURACY, prediction, straight
 

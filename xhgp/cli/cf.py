@@ -310,7 +310,7 @@ def add_executor_args(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_cf_training_data(args: argparse.Namespace) -> int:
-    from runner.counterfactual_data import build_training_data, summary_markdown
+    from runner.studies.training_data import build_training_data, summary_markdown
 
     if args.variants_per_sample < 0:
         raise UserError(f"--variants-per-sample must be 0 (all) or more, found {args.variants_per_sample}")
@@ -330,8 +330,8 @@ def cmd_cf_training_data(args: argparse.Namespace) -> int:
 
 def cmd_cf_faithfulness(args: argparse.Namespace) -> int:
     from dsl.study_file import load_study
-    from runner.faithfulness import faithfulness_markdown, run_faithfulness, write_faithfulness
     from runner.output_folder import check_writable
+    from runner.studies.faithfulness import faithfulness_markdown, run_faithfulness, write_faithfulness
 
     out = args.out or Path("outputs/studies") / load_study(args.file).name
     check_writable(out, "the faithfulness tables")
@@ -346,8 +346,13 @@ def cmd_cf_faithfulness(args: argparse.Namespace) -> int:
 def cmd_cf_study(args: argparse.Namespace) -> int:
     from dsl.study_file import load_study
     from runner.output_folder import FolderLock
-    from runner.study import run_study_all
-    from runner.study_report import compact_summary, predictor_differences, predictors_summary, write_studies
+    from runner.studies.report import (
+        compact_summary,
+        predictor_differences,
+        predictors_summary,
+        write_studies,
+    )
+    from runner.studies.study import run_study_all
 
     out = args.out or Path("outputs/studies") / load_study(args.file).name
     with FolderLock(out, "cf study"):  # held over the computation and the writing of the report
@@ -450,8 +455,8 @@ def cmd_cf_show(args: argparse.Namespace) -> int:
 def cmd_cf_run(args: argparse.Namespace) -> int:
     from dsl.compiler import SceneProvider
     from runner.output_folder import check_writable
-    from runner.run import Runner
-    from runner.run_files import run_files
+    from runner.single.run import Runner
+    from runner.single.run_files import run_files
 
     if args.update and args.golden is None:
         raise UserError("--update needs --golden DIR (the directory of the golden reports)")
@@ -474,7 +479,7 @@ def cmd_cf_run(args: argparse.Namespace) -> int:
     )
     try:
         if args.watch:
-            from runner.watch import file_changes, watch
+            from runner.single.watch import file_changes, watch
 
             return watch(args.files, args.out, runner, file_changes(args.files), args.format, args.figures)
         return run_files(

@@ -290,8 +290,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(summary_markdown(summary))
     print(f"wrote {picture}, {args.out / 'summary.md'} and {args.out / 'summary.json'}")
     if args.scenarios and args.dataroot is None:
-        from runner.run_files import run_files
         from runner.shipped import shipped_scenarios
+        from runner.single.run_files import run_files
         from xhgp.data.provider import SceneProvider
 
         files = shipped_scenarios("paper")
@@ -301,11 +301,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_extract(args: argparse.Namespace) -> int:
-    from xhgp.data.cache import extract_split
     from xhgp.data.dataset import open_nuscenes
+    from xhgp.packed_graphs import extract_and_pack
 
     nusc = open_nuscenes(args.dataroot, args.version)
-    result = extract_split(
+    result = extract_and_pack(
         nusc, args.split, args.out, workers=max(1, args.workers), progress=not args.quiet, limit=args.limit
     )
     rate = result.extracted / result.seconds if result.seconds > 0 else 0.0

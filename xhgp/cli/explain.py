@@ -82,8 +82,8 @@ def register(sub) -> None:
 
 
 def cmd_explain(args: argparse.Namespace) -> int:
-    from xhgp.checkpoint import load_checkpoint, resolve_checkpoint
     from xhgp.data.dataset import open_nuscenes
+    from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint
 
     model, _ = load_checkpoint(resolve_checkpoint(args.checkpoint))
     nusc = open_nuscenes(args.dataroot, args.version)

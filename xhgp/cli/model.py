@@ -69,8 +69,8 @@ def register(sub) -> None:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from xhgp.train import train
-    from xhgp.train_config import load_train_config
+    from xhgp.training.config import load_train_config
+    from xhgp.training.train import train
 
     best = train(load_train_config(args.config), args.out, args.device, progress=not args.quiet)
     print(json.dumps({"run": str(args.out), "best": best}, indent=2))
@@ -78,9 +78,9 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from xhgp.checkpoint import load_checkpoint, resolve_checkpoint
     from xhgp.data.dataset import open_nuscenes
-    from xhgp.evaluate import evaluate, table_markdown
+    from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint
+    from xhgp.training.evaluate import evaluate, table_markdown
 
     model, _ = load_checkpoint(resolve_checkpoint(args.checkpoint))
     nusc = open_nuscenes(args.dataroot, args.version)
@@ -99,10 +99,10 @@ def cmd_eval(args: argparse.Namespace) -> int:
 def cmd_predict(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from xhgp.checkpoint import load_checkpoint, resolve_checkpoint
     from xhgp.data.dataset import open_nuscenes
     from xhgp.data.nuscenes import SceneExtractor
     from xhgp.inference import predict_samples
+    from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint
     from xhgp.viz.prediction_view import render_prediction
     from xhgp.viz.scene_picker import pick_token
 

@@ -14,10 +14,10 @@ from tqdm import tqdm
 from xhgp.data.scene import Scene
 from xhgp.explain.explanation import EdgeImportance, Explanation
 from xhgp.explain.frozen import FrozenSample
-from xhgp.explain.metrics import CURVE_THRESHOLDS, THRESHOLD, FidelitySummary, fidelity, summarize
 from xhgp.explain.registry import METHODS, explain_frozen
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import EDGE_TYPES
+from xhgp.metrics.explanation import CURVE_THRESHOLDS, THRESHOLD, FidelitySummary, fidelity, summarize
 from xhgp.model.xhgp import XHGP
 
 RANDOM_CONTROL = "random edges"  # as many as GNNExplainer selects, per sample
@@ -79,7 +79,9 @@ def evaluate_explanations(
     control = [] if "gnnexplainer" in methods else None
     for scene in tqdm(scenes, desc="explain", unit="sample", disable=not progress):
         graph = build_heterograph(scene)
-        frozen = FrozenSample.of(model, scene, graph, seed)  # one forward: the prediction and what is held fixed
+        frozen = FrozenSample.of(
+            model, scene, graph, seed
+        )  # one forward: the prediction and what is held fixed
         original = frozen.prediction
         for m in methods:
             explanation = explain_frozen(frozen, m, target, seed)

@@ -27,7 +27,6 @@ from pathlib import Path
 
 import numpy as np
 
-from xhgp.checkpoint import load_checkpoint, resolve_checkpoint, shipped_checkpoints
 from xhgp.constants import FUTURE_FRAMES
 from xhgp.data.demo import file_digest
 from xhgp.errors import UserError
@@ -35,6 +34,7 @@ from xhgp.inference.physics import PHYSICS_KINDS, PhysicsPredictor
 from xhgp.inference.predict import InferenceInput
 from xhgp.inference.prediction import Prediction
 from xhgp.inference.predictor import Capability, Predictor, XHGPPredictor
+from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint, shipped_checkpoints
 
 ENTRY_POINT_GROUP = "xhgp.predictors"
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")

@@ -1,0 +1,252 @@
+"""Counterfactual faithfulness (`xhgp cf faithfulness STUDY_FILE`): does a predictor change its prediction the
+way traffic really changes when the world is edited?
+
+A study file (docs/studies.md) names the samples and the scenarios; each scenario's world edits are applied
+to every sample where they compile (a selector that finds no leading vehicle leaves the sample out: the
+edit is not meaningful there), the town is re-simulated with them (one replay for all samples), and each
+predictor is scored on the pairs that got a simulated future:
+
+- corr: Pearson correlation, over samples, of the predicted change of mean speed at 3 s and 6 s
+  (counterfactual minus factual prediction, probability-weighted) with the simulated change (simulated minus
+  recorded future);
+- sign: the share of samples where the two changes have the same sign (`speed_change_sign`: |change| under
+  0.1 m/s counts as 0);
+- minADE_k of the factual and of the counterfactual prediction against the simulated future (devkit metric);
+- near_inserted: where the edit inserts an agent, the probability of the counterfactual modes that pass
+  within NEAR_M (0.5 m) of its box at the same step (a stopped agent stays put, a moving one keeps its
+  velocity: `xhgp.metrics.prediction_measures.clearance`), averaged over samples.
+
+Any predictor can be scored (`--predictor`, docs/predictors.md); by default the checkpoint and the devkit's
+physics baselines (`physics:cv`, `physics:oracle`), which read the focal agent's own history only, so a
+world edit leaves their prediction unchanged: their predicted change is 0 (correlation undefined), the
+floor any interaction-aware model must beat.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import Counter
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from dsl.compiler import CompiledVariant, compile_on
+from dsl.errors import ScenarioError
+from dsl.study_file import StudySpec, load_study
+from runner.factual_and_variants import predict_factual_and_variants
+from runner.ground_truth import SIMULATED, GroundTruth, ground_truths
+from runner.studies.study import select_samples
+from xhgp.data.provider import SceneProvider
+from xhgp.errors import UserError
+from xhgp.inference.predictor_spec import check_distinct_names, load_predictor
+from xhgp.metrics.accuracy import AccuracyScorer
+from xhgp.metrics.prediction_measures import clearance, mean_speed, speed_change_sign
+from xhgp.model.checkpoint import resolve_checkpoint
+from xhgp.resim.bundle import open_bundle
+from xhgp.resim.resimulate import Resimulator
+
+STEPS = {"3s": 5, "6s": 11}  # future step index of each reported time
+NEAR_M = 0.5  # a mode this close to an inserted agent's box drives into it
+DEFAULT_BASELINES = ("physics:cv", "physics:oracle")  # scored next to the checkpoint by default
+
+
+@dataclass(frozen=True)
+class FaithfulnessRow:
+    """One (scenario variant, predictor): how many samples took part and the scores (NaN where undefined)."""
+
+    variant: str
+    predictor: str
+    applicable: int  # samples the edit compiled on
+    simulated: int  # of those, samples with a simulated future
+    corr_3s: float
+    corr_6s: float
+    sign_3s: float
+    sign_6s: float
+    true_change_6s: float  # mean simulated change of speed at 6 s, m/s
+    predicted_change_6s: float
+    min_ade_5_factual: float
+    min_ade_5_counterfactual: float
+    min_ade_10_factual: float
+    min_ade_10_counterfactual: float
+    no_ground_truth: dict  # {reason: samples}
+    near_inserted: float = math.nan  # probability within NEAR_M of an inserted agent (NaN: none inserted)
+
+
+@dataclass
+class _Pair:
+    """One sample under one variant with its simulated future, and per predictor its scores against it."""
+
+    truth: GroundTruth
+    ade: dict  # {predictor: {(k, "factual"|"counterfactual"): minADE_k}}
+    predicted_change: dict  # {predictor: [12] m/s}
+    near: dict  # {predictor: probability of modes within NEAR_M of an inserted agent, NaN: none inserted}
+
+
+def _corr(a: np.ndarray, b: np.ndarray) -> float:
+    if len(a) < 3 or np.std(a) < 1e-9 or np.std(b) < 1e-9:
+        return math.nan
+    return float(np.corrcoef(a, b)[0, 1])
+
+
+def run_faithfulness(
+    path: str | Path,
+    checkpoint: Path | None = None,
+    progress: bool = True,
+    predictors: list[str] | None = None,
+) -> list[FaithfulnessRow]:
+    """Every (variant, predictor) row of a faithfulness study file. predictors: `--predictor` SPECs
+    (docs/predictors.md); default: the checkpoint (`checkpoint`, else the file's, else the shipped one) and
+    the devkit's physics baselines."""
+    spec: StudySpec = load_study(path)
+    provider = SceneProvider()
+    dataset = provider.dataset(spec.dataroot, spec.version)
+    bundle = open_bundle(dataset.nusc.dataroot)
+    if bundle is None:
+        raise UserError(
+            f"{dataset.nusc.dataroot} has no re-simulation folder (xhgp-resim/): counterfactual "
+            "faithfulness needs a town built by `xhgp synth`"
+        )
+    if not predictors:
+        chosen = checkpoint or (
+            Path(spec.checkpoint) if spec.checkpoint else None
+        )  # --checkpoint over the file's
+        predictors = [str(resolve_checkpoint(chosen)), *DEFAULT_BASELINES]
+    loaded = [load_predictor(p, spec.samples_per_prediction) for p in predictors]
+    check_distinct_names(loaded)
+    scorer = AccuracyScorer(dataset.extractor.helper)
+    tokens = select_samples(spec, provider)
+    compiled: list[tuple[str, CompiledVariant]] = []
+    applicable: Counter = Counter()
+    for token in tqdm(tokens, desc="compile", disable=not progress):
+        base = dataset.scene(token)
+        for vid, variant in spec.variants:
+            try:
+                compiled.append((vid, compile_on(variant, base, dataset)))
+            except ScenarioError:
+                continue  # the edit does not apply to this sample (no leading vehicle, no room, ...)
+            applicable[vid] += 1
+    root = dataset.nusc.dataroot
+    with Resimulator(bundle) as resim:
+        truths = ground_truths([c for _, c in compiled], {root: bundle}, {root: resim}, progress=progress)
+    missing: dict[str, Counter] = {vid: Counter() for vid, _ in spec.variants}
+    kept: list[tuple[str, CompiledVariant, GroundTruth]] = []
+    for (vid, c), truth in zip(compiled, truths, strict=True):
+        if truth.source == SIMULATED:
+            kept.append((vid, c, truth))
+        else:
+            missing[vid][truth.reason] += 1
+    bases = {c.base.token: c.base for _, c, _ in kept}
+    kept_pairs = [_Pair(truth, {}, {}, {}) for _, _, truth in kept]  # filled per predictor below
+    for predictor in loaded:
+        paired = predict_factual_and_variants(
+            predictor, bases, [c for _, c, _ in kept], spec.model_seed, chunk=32, progress=progress
+        )
+        for (_, c, truth), pair, cf in zip(kept, kept_pairs, paired.variants, strict=True):
+            f = paired.factual[c.base.token]
+            fa, ca = scorer.score(c.base, f, truth.future), scorer.score(c.base, cf, truth.future)
+            pair.ade[predictor.name] = {
+                (k, side): acc[f"minADE_{k}"]
+                for k in (5, 10)
+                for side, acc in (("factual", fa), ("counterfactual", ca))
+            }
+            fm, fp = np.asarray(f.modes, float), np.asarray(f.probabilities, float)
+            cm, cp = np.asarray(cf.modes, float), np.asarray(cf.probabilities, float)
+            pair.predicted_change[predictor.name] = mean_speed(cm, cp) - mean_speed(fm, fp)
+            inserted = [a for a in c.scene.agents if c.edited_agents.get(a.instance_token) == "inserted"]
+            pair.near[predictor.name] = _near_probability(cm, cp, inserted)
+    pairs = {
+        vid: [p for (v, _, _), p in zip(kept, kept_pairs, strict=True) if v == vid]
+        for vid, _ in spec.variants
+    }
+    return [
+        _row(vid, p.name, applicable[vid], pairs[vid], dict(missing[vid]))
+        for vid, _ in spec.variants
+        for p in loaded
+    ]
+
+
+def _near_probability(modes: np.ndarray, probabilities: np.ndarray, agents: list) -> float:
+    """Probability of the modes [K, 12, 2] passing within NEAR_M of any of `agents` (NaN without agents)."""
+    if not agents:
+        return math.nan
+    gap = np.min([clearance(modes, a) for a in agents], axis=0)  # [K] metres
+    return float(probabilities[gap < NEAR_M].sum())
+
+
+def _row(vid: str, name: str, applicable: int, pairs: list[_Pair], missing: dict) -> FaithfulnessRow:
+    if not pairs:
+        nan = math.nan
+        return FaithfulnessRow(
+            vid, name, applicable, 0, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, missing
+        )
+    true = np.stack([p.truth.speed - p.truth.recorded_speed for p in pairs])
+    pred = np.stack([p.predicted_change[name] for p in pairs])
+    scores = {}
+    for label, step in STEPS.items():
+        scores[f"corr_{label}"] = _corr(pred[:, step], true[:, step])
+        scores[f"sign_{label}"] = float(
+            np.mean(speed_change_sign(pred[:, step]) == speed_change_sign(true[:, step]))
+        )
+    mean = {key: float(np.mean([p.ade[name][key] for p in pairs])) for key in pairs[0].ade[name]}
+    near = [p.near[name] for p in pairs if not math.isnan(p.near[name])]
+    return FaithfulnessRow(
+        vid,
+        name,
+        applicable,
+        len(pairs),
+        scores["corr_3s"],
+        scores["corr_6s"],
+        scores["sign_3s"],
+        scores["sign_6s"],
+        float(true[:, 11].mean()),
+        float(pred[:, 11].mean()),
+        mean[(5, "factual")],
+        mean[(5, "counterfactual")],
+        mean[(10, "factual")],
+        mean[(10, "counterfactual")],
+        dict(missing),
+        float(np.mean(near)) if near else math.nan,
+    )
+
+
+def _f(x: float, digits: int = 2) -> str:
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+def faithfulness_markdown(rows: list[FaithfulnessRow]) -> str:
+    """The table, one row per (variant, predictor), and each variant's samples without a simulated future."""
+    out = [
+        "| variant | predictor | samples (simulated) | corr 3 s | corr 6 s | sign 3 s | sign 6 s | "
+        "true / predicted change 6 s (m/s) | minADE_5 factual -> cf | minADE_10 factual -> cf | "
+        f"p within {NEAR_M} m of the inserted agent |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        out.append(
+            f"| {r.variant} | {r.predictor} | {r.applicable} ({r.simulated}) | {_f(r.corr_3s)} | {_f(r.corr_6s)} | "
+            f"{_f(r.sign_3s)} | {_f(r.sign_6s)} | {_f(r.true_change_6s)} / {_f(r.predicted_change_6s)} | "
+            f"{_f(r.min_ade_5_factual)} -> {_f(r.min_ade_5_counterfactual)} | "
+            f"{_f(r.min_ade_10_factual)} -> {_f(r.min_ade_10_counterfactual)} | {_f(r.near_inserted)} |"
+        )
+    notes = {r.variant: r.no_ground_truth for r in rows if r.no_ground_truth}
+    for vid, reasons in notes.items():
+        out.append("")
+        out.append(
+            f"{vid}: no simulated future for "
+            + "; ".join(f"{n} sample(s): {why}" for why, n in reasons.items())
+        )
+    return "\n".join(out) + "\n"
+
+
+def write_faithfulness(rows: list[FaithfulnessRow], out: Path) -> Path:
+    """OUT/faithfulness.md and OUT/faithfulness.json; returns the Markdown file."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "faithfulness.json").write_text(
+        json.dumps([asdict(r) for r in rows], indent=1, allow_nan=True) + "\n"
+    )
+    md = out / "faithfulness.md"
+    md.write_text(faithfulness_markdown(rows))
+    return md

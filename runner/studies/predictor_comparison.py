@@ -1,0 +1,151 @@
+"""Paired differences between predictors on the same samples of a study: "minADE_5 change under lanes 95 %:
+B - A = -0.31 m [-0.35, -0.27]".
+
+For a variant and a metric, each predictor's per-sample change (variant - factual) is taken on the samples
+where every row involved (both predictors, factual and variant) went through; B - A is the mean of the
+per-sample differences of those changes, and the relative changes mean(variant) / mean(factual) - 1 of the
+two are compared the same way. Intervals: `scipy.stats.bootstrap` over samples, paired (one resampling of
+the samples serves all four columns), BCa, seeded; percentile where BCa cannot be computed (a constant
+difference).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from runner.studies.aggregate import FACTUAL
+from runner.studies.bootstrap import Interval, bootstrap_interval
+from runner.studies.store import ResultRow
+
+NAN = float("nan")
+
+
+@dataclass(frozen=True)
+class PredictorDifference:
+    """B - A for one variant and metric: the mean per-sample change of each, their difference and the
+    difference of their relative changes (fractions), over `samples` samples."""
+
+    variant: str
+    metric: str
+    baseline: str  # A
+    other: str  # B
+    samples: int
+    change_baseline: float
+    change_other: float
+    change_difference: Interval  # metric units (m, a rate)
+    relative_baseline: float
+    relative_other: float
+    relative_difference: Interval  # fraction (0.01 = 1 percentage point)
+
+
+def _values(rows: list[ResultRow], metric: str) -> dict[tuple[str, str], float]:
+    out = {}
+    for r in rows:
+        value = getattr(r, metric, None)
+        if r.status == "ok" and value is not None and math.isfinite(value):
+            out[(r.sample, r.variant)] = float(value)
+    return out
+
+
+def _mean_difference(fa, ca, fb, cb, axis=-1):
+    return np.mean((cb - fb) - (ca - fa), axis=axis)
+
+
+def _relative_difference(fa, ca, fb, cb, axis=-1):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = np.mean(ca, axis=axis) / np.mean(fa, axis=axis) - 1.0
+        b = np.mean(cb, axis=axis) / np.mean(fb, axis=axis) - 1.0
+    return b - a
+
+
+def compare_predictors(
+    rows: dict[str, list[ResultRow]],
+    variants: list[str],
+    metrics: tuple[str, ...],
+    resamples: int = 2000,
+    confidence: float = 0.95,
+    seed: int = 0,
+) -> list[PredictorDifference]:
+    """Every other predictor against the first of `rows` ({predictor name: its study rows}), per variant and
+    metric."""
+    names = list(rows)
+    baseline, others = names[0], names[1:]
+    values = {n: {m: _values(rows[n], m) for m in metrics} for n in names}
+    out = []
+    for other in others:
+        for variant in variants:
+            for metric in metrics:
+                a, b = values[baseline][metric], values[other][metric]
+                samples = sorted(
+                    s
+                    for (s, v) in a
+                    if v == variant and (s, FACTUAL) in a and (s, variant) in b and (s, FACTUAL) in b
+                )
+                fa, ca, fb, cb = (
+                    np.array([table[(s, key)] for s in samples], dtype=np.float64)
+                    for table, key in ((a, FACTUAL), (a, variant), (b, FACTUAL), (b, variant))
+                )
+                if not samples:
+                    empty = Interval(NAN, NAN, NAN)
+                    out.append(
+                        PredictorDifference(
+                            variant, metric, baseline, other, 0, NAN, NAN, empty, NAN, NAN, empty
+                        )
+                    )
+                    continue
+                data = (fa, ca, fb, cb)
+                change = bootstrap_interval(data, _mean_difference, confidence, resamples, seed)
+                relative = bootstrap_interval(data, _relative_difference, confidence, resamples, seed)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    rel_a, rel_b = ca.mean() / fa.mean() - 1.0, cb.mean() / fb.mean() - 1.0
+                out.append(
+                    PredictorDifference(
+                        variant,
+                        metric,
+                        baseline,
+                        other,
+                        len(samples),
+                        float((ca - fa).mean()),
+                        float((cb - fb).mean()),
+                        change,
+                        float(rel_a),
+                        float(rel_b),
+                        relative,
+                    )
+                )
+    return out
+
+
+def _i(x: Interval, scale: float = 1.0, digits: int = 3, unit: str = "") -> str:
+    if not math.isfinite(x.value):
+        return "-"
+    bounds = (
+        "" if not math.isfinite(x.low) else f" [{x.low * scale:+.{digits}f}, {x.high * scale:+.{digits}f}]"
+    )
+    return f"{x.value * scale:+.{digits}f}{unit}{bounds}"
+
+
+def comparison_markdown(differences: list[PredictorDifference], labels: dict[str, str] | None = None) -> str:
+    """One table per other predictor: per variant and metric, each predictor's change and B - A."""
+    labels = labels or {}
+    out = []
+    for other in dict.fromkeys(d.other for d in differences):
+        mine = [d for d in differences if d.other == other]
+        a = mine[0].baseline
+        out += [
+            f"### {other} - {a} (paired over the same samples, 95 % bootstrap intervals, BCa)",
+            "",
+            f"| variant | metric | samples | change {a} | change {other} | B - A | relative {a} | relative {other} | B - A (points) |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for d in mine:
+            out.append(
+                f"| {labels.get(d.variant, d.variant)} | {d.metric} | {d.samples} | {d.change_baseline:+.3f} | "
+                f"{d.change_other:+.3f} | {_i(d.change_difference)} | {d.relative_baseline * 100:+.1f} % | "
+                f"{d.relative_other * 100:+.1f} % | {_i(d.relative_difference, 100, 1)} |"
+            )
+        out.append("")
+    return "\n".join(out)

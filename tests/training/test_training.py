@@ -1,0 +1,171 @@
+"""Training: logs and checkpoints, resume after an interruption, safe loading, clear config errors; eval."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+import torch
+
+from xhgp.errors import UserError
+from xhgp.model.checkpoint import load_checkpoint, save_checkpoint
+from xhgp.model.config import ModelConfig
+from xhgp.model.xhgp import XHGP
+from xhgp.training.augment import flip_horizontal
+from xhgp.training.config import TrainConfig, load_train_config
+from xhgp.training.evaluate import evaluate
+from xhgp.training.train import train
+
+ROOT = Path(__file__).resolve().parents[2]
+QUICK = TrainConfig(
+    train_split="mini_train",
+    val_split="mini_val",
+    limit_train=32,
+    limit_val=16,
+    epochs=2,
+    batch_size=16,
+    workers=1,
+    model=ModelConfig(samples_train=16, samples_eval=24),
+)
+
+
+def test_a_short_run_logs_checkpoints_and_resumes(demo_cache, tmp_path):
+    one = replace(QUICK, epochs=1)
+    train(one, tmp_path, progress=False)
+    assert {p.name for p in tmp_path.iterdir()} >= {"last.pt", "best.pt", "log.csv", "log.json", "curves.png"}
+    rows = json.loads((tmp_path / "log.json").read_text())
+    assert [r["epoch"] for r in rows] == [1] and rows[0]["val_min_ade_5"] > 0
+    train(QUICK, tmp_path, progress=False)  # the same run directory: resumes at epoch 2
+    rows = json.loads((tmp_path / "log.json").read_text())
+    assert [r["epoch"] for r in rows] == [1, 2]
+    model, record = load_checkpoint(tmp_path / "last.pt", QUICK.model)
+    assert record["epoch"] == 1 and isinstance(model, XHGP)
+
+
+def test_checkpoints_load_safely_and_refuse_another_config(tmp_path):
+    model = XHGP(ModelConfig(samples_train=16))
+    save_checkpoint(tmp_path / "m.pt", model, epoch=0)
+    loaded, _ = load_checkpoint(tmp_path / "m.pt")
+    for a, b in zip(model.state_dict().values(), loaded.state_dict().values(), strict=True):
+        assert torch.equal(a, b)
+    with pytest.raises(UserError, match="another config"):
+        load_checkpoint(tmp_path / "m.pt", ModelConfig(hidden=64))
+    (tmp_path / "bad.pt").write_bytes(b"garbage")
+    with pytest.raises(UserError, match="unreadable"):
+        load_checkpoint(tmp_path / "bad.pt")
+    torch.save(
+        {"format": 1, "model_config": {"hidden": 32}, "state_dict": {}, "obj": object()},
+        tmp_path / "pickle.pt",
+    )
+    with pytest.raises(UserError, match="unreadable or not a plain checkpoint"):
+        load_checkpoint(tmp_path / "pickle.pt")  # weights_only refuses arbitrary objects
+
+
+def test_config_errors_name_the_key(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("epochs: 3\nlr: fast\n")
+    with pytest.raises(UserError, match="lr must be a number"):
+        load_train_config(path)
+    path.write_text("epoch: 3\n")
+    with pytest.raises(UserError, match="did you mean epochs"):
+        load_train_config(path)
+    path.write_text("model: {hiden: 8}\n")
+    with pytest.raises(UserError, match=r"unknown key model\.'hiden'"):
+        load_train_config(path)
+    path.write_text("model: {path_heads: 5}\n")
+    with pytest.raises(
+        UserError, match=r"model: path_attention \(128\) must be a multiple of path_heads \(5\)"
+    ):
+        load_train_config(path)
+    path.write_text("model: {samples_train: 4, probabilities: best}\n")
+    with pytest.raises(UserError, match=r"samples_train \(4\) must be at least modes.*'fraction' or 'rank'"):
+        load_train_config(path)
+    path.write_text("model: {hidden: 16}\nepochs: 2\n")
+    assert load_train_config(path).model.hidden == 16
+
+
+def test_flip_mirrors_x_lane_yaw_yaw_rate_and_future():
+    from torch_geometric.loader import DataLoader
+
+    from tests import scene_builders as sb
+    from xhgp.graph import build_heterograph
+
+    scene = sb.scene(sb.t_junction().lanes, [sb.agent("a", 3, 10, speed=4, heading=0.3)])
+    batch = next(iter(DataLoader([build_heterograph(scene)], batch_size=1)))
+    flipped = flip_horizontal(batch, 1.0, torch.Generator().manual_seed(0))
+    lanes, lanes_f = batch["lane"].x.view(-1, 20, 7), flipped["lane"].x.view(-1, 20, 7)
+    torch.testing.assert_close(lanes_f[..., 0], -lanes[..., 0])
+    torch.testing.assert_close(lanes_f[..., 1], lanes[..., 1])
+    torch.testing.assert_close(lanes_f[..., 2], -lanes[..., 2])
+    torch.testing.assert_close(flipped.y[..., 0], -batch.y[..., 0])
+    assert torch.equal(flip_horizontal(batch, 0.0, torch.Generator()).y, batch.y)
+
+
+def test_eval_uses_the_devkit_metrics_and_baselines(demo_nusc, tmp_path):
+    model = XHGP(ModelConfig(samples_eval=24))
+    table = evaluate(model, demo_nusc, "mini_val", limit=12, submission=tmp_path / "sub.json", progress=False)
+    assert table["tokens"] == 12
+    for name in ("model", "ConstantVelocityHeading", "PhysicsOracle"):
+        row = table[name]
+        assert 0 <= row["MissRate_10"] <= 1 and row["minADE_10"] <= row["minADE_5"] + 1e-9
+    assert table["PhysicsOracle"]["minADE_5"] <= table["ConstantVelocityHeading"]["minADE_5"] + 1e-9
+    sub = json.loads((tmp_path / "sub.json").read_text())
+    assert len(sub) == 12 and len(sub[0]["prediction"]) == 10 and len(sub[0]["prediction"][0]) == 12
+
+
+def test_the_off_lane_term_is_trained_on_and_logged(demo_cache, tmp_path):
+    lanes_hidden = replace(QUICK.augment, lane_dropout=1.0, lane_recall_min=0.5)
+    run = replace(QUICK, epochs=1, off_lane_weight=2.0, off_lane_margin_m=0.0, augment=lanes_hidden)
+    train(run, tmp_path, progress=False)
+    row = json.loads((tmp_path / "log.json").read_text())[0]
+    assert row["train_off_lane"] > 0.0  # at margin 0 every sampled point off a lane pose counts
+    train(replace(QUICK, epochs=1), tmp_path / "plain", progress=False)
+    assert json.loads((tmp_path / "plain" / "log.json").read_text())[0]["train_off_lane"] == 0.0
+
+
+def test_a_step_with_a_non_finite_loss_is_skipped_not_taken(demo_cache, tmp_path, monkeypatch):
+    import xhgp.training.train as training
+
+    calls = []
+    original = training.training_loss
+
+    def sometimes_nan(out, batch, *weights, **options):
+        loss, parts = original(out, batch, *weights, **options)
+        calls.append(1)
+        return (loss * float("nan"), parts) if len(calls) == 1 else (loss, parts)
+
+    monkeypatch.setattr(training, "training_loss", sometimes_nan)
+    train(replace(QUICK, epochs=1), tmp_path, progress=False)
+    rows = json.loads((tmp_path / "log.json").read_text())
+    assert rows[0]["skipped_steps"] == 1
+    model, _ = load_checkpoint(tmp_path / "last.pt", QUICK.model)
+    assert all(torch.isfinite(p).all() for p in model.parameters())  # the NaN step never reached the weights
+
+
+def test_extra_dataroots_add_their_train_split_and_validation_stays_on_the_main_town(
+    demo_cache, demo_nusc, small_town, tmp_path
+):
+    from xhgp.training.train import Ranks, _loader
+
+    cfg = replace(QUICK, extra_dataroots=(str(small_town),))
+    train_loader = _loader(demo_nusc, "mini_train", 8, cfg, True, False, Ranks())
+    demo_part, town_part = train_loader.dataset.datasets
+    assert len(demo_part) == len(town_part) == 8
+    assert set(demo_part.tokens).isdisjoint(town_part.tokens)
+    val_loader = _loader(demo_nusc, "mini_val", 8, cfg, False, False, Ranks())
+    assert len(val_loader.dataset) == 8
+    path = tmp_path / "c.yaml"
+    path.write_text("extra_dataroots: [data/town-grid3x4, data/other]\n")
+    assert load_train_config(path).extra_dataroots == ("data/town-grid3x4", "data/other")
+
+
+@pytest.mark.parametrize(
+    "path",
+    sorted(str(p.relative_to(ROOT)) for p in (ROOT / "configs").rglob("*.yaml")),
+)
+def test_every_shipped_training_config_loads(path):
+    cfg = load_train_config(ROOT / path)
+    assert cfg.epochs > 0 and cfg.model.modes == 10
+    assert "heldout" not in " ".join(cfg.extra_dataroots)  # the held-out layout is only measured on

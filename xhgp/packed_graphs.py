@@ -1,0 +1,223 @@
+"""Packed graphs: a split's heterographs as a few concatenated tensors (`packed.pt` in the split's cache
+directory), so training slices graphs out of tensors instead of parsing JSON and building graphs.
+
+`extract_and_pack` is what `xhgp extract` and training call: the Scene entries of the data layer's cache
+(`xhgp.data.cache`), then the graphs built from them, each with the other agents' recorded futures (the
+interaction term of the training loss reads them). The packed file keeps each entry's size in bytes; an
+entry of another size (truncated, overwritten) is extracted again, and so is one that cannot be read while
+packing. Loaded with `torch.load(weights_only=True)`.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import torch
+from nuscenes import NuScenes
+from torch_geometric.data import HeteroData
+from tqdm import tqdm
+
+from xhgp.data.cache import (
+    ExtractResult,
+    entry_path,
+    extract_split,
+    locked,
+    read_entry,
+    split_directory,
+    split_tokens,
+    temporary_path,
+)
+from xhgp.data.extraction_settings import DEFAULT_SETTINGS, ExtractionSettings
+from xhgp.data.nuscenes import SceneExtractor
+from xhgp.errors import UserError
+from xhgp.graph import build_heterograph, with_agent_futures
+from xhgp.graph_schema import EDGE_TYPES, NODE_TYPES, edge_key
+
+PACKED_FORMAT = 1
+PACKED_FILE = "packed.pt"
+
+
+def extract_and_pack(
+    nusc: NuScenes,
+    split: str,
+    out: Path | None = None,
+    settings: ExtractionSettings = DEFAULT_SETTINGS,
+    workers: int = 1,
+    progress: bool = True,
+    limit: int | None = None,
+) -> ExtractResult:
+    """Extract (or resume) a split into the cache and pack its graphs; returns what was done (the entries
+    packed again because they changed or could not be read count as corrupt)."""
+    start = time.perf_counter()
+    directory, _ = split_directory(nusc, split, settings, out, limit)
+    directory.mkdir(parents=True, exist_ok=True)
+    with locked(directory, name=".pack-lock"):  # one packer; the entries' own lock is the extractor's
+        result = extract_split(nusc, split, out, settings, workers, progress, limit)
+        every = split_tokens(nusc, split)
+        tokens = [t for t in every[:limit] if t not in result.failed]
+        changed = _changed_since_packed(directory, tokens)
+        if changed == []:
+            return replace(result, seconds=time.perf_counter() - start)
+        if changed:
+            if progress:
+                print(f"{len(changed)} cache entries changed since they were packed: extracting them again")
+            result = _merged(result, extract_split(nusc, split, out, settings, 1, progress, limit, changed))
+        for attempt in range(2):  # the second pass re-extracts entries found unreadable while packing
+            bad = _pack(directory, tokens, progress, SceneExtractor(nusc, settings))
+            if not bad:
+                break
+            if attempt == 1:
+                failed = {**result.failed, **dict.fromkeys(bad, "entry unreadable after re-extraction")}
+                result = replace(result, failed=failed)
+                break
+            if progress:
+                print(f"{len(bad)} corrupt cache entries in {directory / 'entries'}: extracting them again")
+            result = _merged(result, extract_split(nusc, split, out, settings, 1, progress, limit, bad))
+    return replace(result, seconds=time.perf_counter() - start)
+
+
+def _merged(first: ExtractResult, again: ExtractResult) -> ExtractResult:
+    """Counts of an extraction and the re-extraction of some of its entries."""
+    return replace(
+        first,
+        extracted=first.extracted + again.extracted,
+        reused=first.reused - again.extracted,
+        corrupt=first.corrupt + again.corrupt,
+        failed={**first.failed, **again.failed},
+    )
+
+
+def _changed_since_packed(directory: Path, tokens: list[str]) -> list[str] | None:
+    """The tokens whose entry changed size since the packed file was written ([]: it is current), or None
+    when it must be packed again (absent, unreadable, of other tokens, or written before graphs carried
+    the agents' recorded futures)."""
+    try:
+        packed = torch.load(directory / PACKED_FILE, weights_only=True)
+        if not packed.get("agent_futures") or list(packed["tokens"]) != tokens:
+            return None
+        sizes = [int(b) for b in packed["entry_bytes"]]
+    except Exception:  # absent, unreadable or written before entry sizes were kept: pack again
+        return None
+    return [
+        t for t, size in zip(tokens, sizes, strict=True) if entry_path(directory, t).stat().st_size != size
+    ]
+
+
+def _pack(directory: Path, tokens: list[str], progress: bool, extractor: SceneExtractor) -> list[str]:
+    """Write packed.pt from the entries; returns the tokens whose entry could not be read (then nothing
+    is written)."""
+    graphs, bad = [], []
+    for token in tqdm(tokens, desc="pack", unit="sample", disable=not progress, leave=False):
+        try:
+            scene = read_entry(entry_path(directory, token))
+        except (OSError, EOFError, ValueError, KeyError, TypeError):
+            bad.append(token)
+            continue
+        graphs.append(
+            with_agent_futures(build_heterograph(scene), scene, extractor.recorded_agent_futures(scene))
+        )
+    if bad:
+        return bad
+    pack_graphs(
+        directory / PACKED_FILE,
+        tokens,
+        graphs,
+        agent_futures=True,
+        entry_bytes=[entry_path(directory, t).stat().st_size for t in tokens],
+    )
+    return []
+
+
+def _fields(graph: HeteroData) -> dict[str, tuple[torch.Tensor, int]]:
+    """name -> (tensor, concatenation dim) for every tensor of a graph."""
+    out = {"y": (graph.y, 0)}
+    for nt in NODE_TYPES:
+        for attr, value in graph[nt].items():
+            out[f"{nt}/{attr}"] = (value, 0)
+    for et in EDGE_TYPES:
+        for attr, value in graph[et].items():
+            out[f"{edge_key(et)}/{attr}"] = (value, 1 if attr == "edge_index" else 0)
+    return out
+
+
+def pack_graphs(path: Path, tokens: list[str], graphs: list[HeteroData], **extra) -> None:
+    """Write graphs as one packed file (concatenated tensors + counts) that `PackedSplit` reads; `extra`
+    entries (lists, numbers, strings) are stored beside them. Written atomically."""
+    columns: dict[str, list[torch.Tensor]] = {}
+    dims: dict[str, int] = {}
+    for graph in graphs:
+        for name, (tensor, dim) in _fields(graph).items():
+            columns.setdefault(name, []).append(tensor)
+            dims[name] = dim
+    packed = {
+        "format": PACKED_FORMAT,
+        "tokens": list(tokens),
+        **extra,
+        "dims": dims,
+        "counts": {
+            k: torch.tensor([t.shape[dims[k]] for t in v], dtype=torch.long) for k, v in columns.items()
+        },
+        "data": {k: torch.cat(v, dim=dims[k]) for k, v in columns.items()},
+    }
+    tmp = temporary_path(path)
+    torch.save(packed, tmp)
+    os.replace(tmp, path)
+
+
+class PackedSplit(torch.utils.data.Dataset):
+    """A cached split as a Dataset of HeteroData, sliced out of the packed tensors (no JSON parsing)."""
+
+    def __init__(self, directory: Path) -> None:
+        path = Path(directory) / "packed.pt"
+        try:
+            packed = torch.load(path, weights_only=True)
+            if packed.get("format") != PACKED_FORMAT:
+                raise ValueError(f"format {packed.get('format')!r}")
+        except FileNotFoundError:
+            raise UserError(f"no packed split in {directory}: run `xhgp extract` for it") from None
+        except Exception as exc:
+            raise UserError(
+                f"the packed split {path} is unreadable ({exc}): run `xhgp extract` again to rebuild it"
+            ) from None
+        self.directory = Path(directory)
+        self.tokens: list[str] = packed["tokens"]
+        self.meta = {
+            k: v for k, v in packed.items() if isinstance(v, str)
+        }  # what made it (pack_graphs extras)
+        self._dims = packed["dims"]
+        self._data = packed["data"]
+        self._offsets = {
+            k: torch.cat([torch.zeros(1, dtype=torch.long), c.cumsum(0)]) for k, c in packed["counts"].items()
+        }
+
+    def __len__(self) -> int:
+        return len(self.tokens)
+
+    def __getitem__(self, i: int) -> HeteroData:
+        graph = HeteroData()
+        for name, data in self._data.items():
+            lo, hi = int(self._offsets[name][i]), int(self._offsets[name][i + 1])
+            value = data.narrow(self._dims[name], lo, hi - lo)
+            if name == "y":
+                graph.y = value
+                continue
+            owner, attr = name.split("/")
+            key = tuple(owner.split("__")) if "__" in owner else owner
+            graph[key][attr] = value
+        graph.token = self.tokens[i]
+        return graph
+
+
+def load_split(
+    nusc: NuScenes,
+    split: str,
+    out: Path | None = None,
+    settings: ExtractionSettings = DEFAULT_SETTINGS,
+    limit: int | None = None,
+) -> PackedSplit:
+    """The packed graphs of a split extracted before with the same dataset, settings and code."""
+    directory, _ = split_directory(nusc, split, settings, out, limit)
+    return PackedSplit(directory)

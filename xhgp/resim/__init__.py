@@ -1,0 +1,2 @@
+"""Re-simulation: an edited town scene run again in SUMO from its recorded state, for the focal agent's
+counterfactual future (the bundle a synthesized town ships, the worker process, the client)."""

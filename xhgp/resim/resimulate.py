@@ -1,0 +1,142 @@
+"""Re-simulating town samples: `Resimulator(bundle).run(queries)` gives every agent's simulated 6 s future.
+
+A query names the sample's simulation step (from its timestamp: `sample_step`) and the world edits to apply
+there. The work happens in one spawned worker process per Resimulator (resim_worker.py), started on first
+use and kept for the next batch. The worker keeps its replay of the recorded run between calls: samples later
+than the last one continue it, an earlier one starts it again.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+
+import numpy as np
+from tqdm import tqdm
+
+from xhgp.errors import UserError
+from xhgp.resim.bundle import ResimBundle, sumo_release
+from xhgp.resim.worker import ReplayFailed, ResimQuery, SimulatedFuture, run_batch
+from xhgp.synth.simulate import STEP_S
+from xhgp.synth.tables import BASE_TIMESTAMP_US
+
+__all__ = [
+    "IdentityError",
+    "ResimQuery",
+    "Resimulator",
+    "SimulatedFuture",
+    "identity_errors",
+    "near_of",
+    "sample_step",
+]
+
+
+def sample_step(nusc, sample_token: str) -> int:
+    """The simulation step of a town sample (its timestamp is the step's time after BASE_TIMESTAMP_US)."""
+    timestamp = int(nusc.get("sample", sample_token)["timestamp"])
+    return round((timestamp - BASE_TIMESTAMP_US) / (STEP_S * 1e6))
+
+
+def near_of(scene) -> tuple[float, float]:
+    """The focal agent's map position: queries keep the agents around it (a Scene reaches 80 m ahead)."""
+    x, y = scene.focal.translation[:2]
+    return float(x), float(y)
+
+
+class Resimulator:
+    """Re-simulation of one town dataroot; use as a context manager (or call `close`)."""
+
+    def __init__(self, bundle: ResimBundle) -> None:
+        self.bundle = bundle
+        self._pool: ProcessPoolExecutor | None = None
+        release = sumo_release()
+        self.release_note = (
+            None
+            if release in (bundle.sumo_release, "unknown")
+            else f"recorded with SUMO {bundle.sumo_release}, re-simulated with {release}: replays may differ"
+        )
+
+    def run(
+        self, queries: list[ResimQuery], progress: bool = False, chunk: int = 64
+    ) -> list[SimulatedFuture]:
+        """Every query's simulated future, in the order given. Queries go to the worker in time order, `chunk`
+        at a time (a progress bar counts them); the worker continues one replay across chunks and calls."""
+        if not queries:
+            return []
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+        order = sorted(range(len(queries)), key=lambda i: queries[i].step)
+        answers: dict[int, SimulatedFuture] = {}
+        with tqdm(total=len(queries), desc="resimulate", unit="sample", disable=not progress) as bar:
+            for start in range(0, len(order), chunk):
+                part = order[start : start + chunk]
+                batch = [queries[i] for i in part]
+                for i, answer in zip(part, self._batch(batch), strict=True):
+                    answers[i] = answer
+                bar.update(len(part))
+        return [answers[i] for i in range(len(queries))]
+
+    def _batch(self, batch: list[ResimQuery]) -> list[SimulatedFuture]:
+        try:
+            return self._pool.submit(run_batch, self.bundle.options(), batch).result()
+        except (ReplayFailed, BrokenProcessPool) as exc:
+            self.close()
+            why = (
+                str(exc)
+                if isinstance(exc, ReplayFailed)
+                else "the worker died (SUMO crashed while replaying)"
+            )
+            raise UserError(
+                f"re-simulating {self.bundle.folder}: {why}; rebuild the dataroot with `xhgp synth`, "
+                "or run without re-simulation (xhgp cf run --no-resim)"
+            ) from None
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def __enter__(self) -> Resimulator:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+@dataclass(frozen=True)
+class IdentityError:
+    """An unedited re-simulation against the recorded future: the largest and mean distance (metres) of the
+    focal agent's box centre over the 12 future frames."""
+
+    token: str
+    max_m: float
+    mean_m: float
+
+
+def identity_errors(
+    dataset, bundle: ResimBundle, tokens: list[str], resim: Resimulator | None = None, progress: bool = False
+) -> list[IdentityError]:
+    """Re-simulate each token with no edit and compare the focal future with the dataset's annotations."""
+    own = resim is None
+    resim = resim or Resimulator(bundle)
+    scenes = [dataset.scene(t) for t in tokens]
+    queries = [
+        ResimQuery(t, sample_step(dataset.nusc, s.sample_token), near=near_of(s))
+        for t, s in zip(tokens, scenes, strict=True)
+    ]
+    try:
+        answers = resim.run(queries, progress=progress)
+    finally:
+        if own:
+            resim.close()
+    out: list[IdentityError] = []
+    for token, scene, sim in zip(tokens, scenes, answers, strict=True):
+        focal = sim.agents.get(bundle.sumo_id(scene.instance_token) or "")
+        if sim.refused or focal is None or not np.isfinite(focal.xy).all():
+            out.append(IdentityError(token, float("inf"), float("inf")))
+            continue
+        d = np.linalg.norm(focal.xy - scene.to_global(scene.focal.future), axis=1)
+        out.append(IdentityError(token, float(d.max()), float(d.mean())))
+    return out

@@ -1,0 +1,342 @@
+"""`xhgp train --config C`: min-ADE + behaviour cloning, AdamW, step learning rate, horizontal flips and,
+when the config's `augment:` asks for them, perception errors (lane and agent dropout, history noise).
+
+Every epoch writes `last.pt` (model, optimiser, scheduler, epoch, generator state: an interrupted run resumes
+from it) and, when the validation minADE_5 improves, `best.pt`; `log.csv` / `log.json` hold the losses and
+metrics per epoch and `curves.png` the learning curves. Data comes from the Scene cache (`xhgp extract`),
+extracted first if needed.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import torch
+import torch.distributed as dist
+from torch.nn.parallel import DistributedDataParallel
+from torch.utils.data.distributed import DistributedSampler
+from torch_geometric.loader import DataLoader
+from tqdm import tqdm
+
+from xhgp.constants import MEASURED_SPLITS
+from xhgp.data.dataset import open_nuscenes
+from xhgp.errors import UserError
+from xhgp.graph import ensure_agent_futures
+from xhgp.metrics.displacement import displacement_metrics
+from xhgp.model.checkpoint import load_checkpoint, save_checkpoint
+from xhgp.model.off_lane import road_reference
+from xhgp.model.streams import SampleStreams
+from xhgp.model.xhgp import XHGP, training_loss
+from xhgp.packed_graphs import PackedSplit, extract_and_pack, load_split
+from xhgp.training.augment import augment_perception, flip_horizontal
+from xhgp.training.config import TrainConfig
+
+
+@dataclass(frozen=True)
+class Ranks:
+    """Where this process stands in a torchrun launch (world 1, rank 0 without one)."""
+
+    rank: int = 0
+    world: int = 1
+
+    @classmethod
+    def from_env(cls) -> Ranks:
+        return cls(int(os.environ.get("RANK", "0")), int(os.environ.get("WORLD_SIZE", "1")))
+
+    @property
+    def main(self) -> bool:
+        return self.rank == 0
+
+    def barrier(self) -> None:
+        if self.world > 1:
+            dist.barrier()
+
+
+def _loader(
+    nusc, split: str, limit, cfg: TrainConfig, train: bool, progress: bool, ranks: Ranks
+) -> DataLoader:
+    if ranks.main:
+        extract_and_pack(nusc, split, workers=cfg.workers, progress=progress, limit=limit)
+    ranks.barrier()  # the other ranks read what rank 0 extracted
+    data = load_split(nusc, split, limit=limit)
+    if len(data) == 0:
+        raise UserError(f"split {split} has no samples")
+    if train and cfg.extra_dataroots:
+        other_towns = [
+            _extra_town_split(root, split, limit, cfg, progress, ranks) for root in cfg.extra_dataroots
+        ]
+        if progress:
+            parts = [f"{len(d)} of {root}" for d, root in zip(other_towns, cfg.extra_dataroots, strict=True)]
+            print(f"training on {len(data)} samples of {split} and {', '.join(parts)}")
+        data = torch.utils.data.ConcatDataset([data, *other_towns])
+    if train and cfg.counterfactual_data:
+        extra = [counterfactual_split(folder, nusc, cfg) for folder in cfg.counterfactual_data]
+        if progress:
+            print(
+                f"training on {len(data)} samples of {split} and "
+                + ", ".join(f"{len(d)} counterfactual samples from {d.directory}" for d in extra)
+            )
+        data = WithAgentFutures(torch.utils.data.ConcatDataset([data, *extra]))
+    if train and ranks.world > 1:
+        sampler = DistributedSampler(
+            data, num_replicas=ranks.world, rank=ranks.rank, shuffle=True, seed=cfg.seed
+        )
+        return DataLoader(data, batch_size=cfg.batch_size, sampler=sampler)
+    generator = torch.Generator().manual_seed(cfg.seed)
+    return DataLoader(data, batch_size=cfg.batch_size, shuffle=train, generator=generator)
+
+
+def _extra_town_split(root: str, split: str, limit, cfg: TrainConfig, progress: bool, ranks: Ranks):
+    """`split` of another town dataroot (extracted on rank 0 like the main one)."""
+    other = open_nuscenes(root, cfg.version)
+    if ranks.main:
+        extract_and_pack(other, split, workers=cfg.workers, progress=progress, limit=limit)
+    ranks.barrier()
+    data = load_split(other, split, limit=limit)
+    if len(data) == 0:
+        raise UserError(f"extra_dataroots: {root} has no samples in its {split} split")
+    return data
+
+
+class WithAgentFutures(torch.utils.data.Dataset):
+    """Graphs that all carry agent futures (NaN where unknown), so factual and counterfactual ones batch."""
+
+    def __init__(self, data: torch.utils.data.Dataset) -> None:
+        self.data = data
+
+    def __len__(self) -> int:
+        return len(self.data)
+
+    def __getitem__(self, i: int):
+        return ensure_agent_futures(self.data[i])
+
+
+def counterfactual_split(folder: str, nusc, cfg: TrainConfig) -> PackedSplit:
+    """A folder of `xhgp cf training-data`, checked to come from this dataroot and not from the split that
+    chooses the best epoch."""
+    data = PackedSplit(Path(folder))
+    made_from = Path(data.meta.get("dataroot") or ".").resolve()
+    if made_from != Path(nusc.dataroot).resolve():
+        raise UserError(
+            f"counterfactual_data {folder} was made from {made_from}, not the training dataroot "
+            f"{Path(nusc.dataroot).resolve()}"
+        )
+    if data.meta.get("split") in (cfg.val_split, *MEASURED_SPLITS):
+        raise UserError(
+            f"counterfactual_data {folder} was made from the {data.meta.get('split')} split, which the "
+            "lab measures on: make it from the training split"
+        )
+    return data
+
+
+@torch.no_grad()
+def validate(model: XHGP, loader: DataLoader, seed: int, samples: int | None = None) -> dict[str, float]:
+    """Mean displacement metrics and BC loss over a loader; each sample's stream from (seed, its token)."""
+    model.eval()
+    totals: dict[str, float] = {}
+    n = 0
+    for batch in loader:
+        out = model(batch, SampleStreams.for_tokens(seed, batch.token), samples=samples)
+        _, parts = training_loss(out, batch)
+        metrics = displacement_metrics(out.modes, out.probabilities, batch.y)
+        b = out.modes.shape[0]
+        for k, v in metrics.items():
+            totals[k] = totals.get(k, 0.0) + float(v.sum())
+        totals["bc"] = totals.get("bc", 0.0) + parts["bc"] * b
+        n += b
+    return {k: v / n for k, v in totals.items()}
+
+
+def plot_curves(rows: list[dict], path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), dpi=100)
+    epochs = [r["epoch"] for r in rows]
+    axes[0].plot(epochs, [r["train_min_ade"] for r in rows], label="train minADE_10 (modes)")
+    axes[0].plot(epochs, [r["val_min_ade_5"] for r in rows], label="val minADE_5")
+    axes[0].plot(epochs, [r["val_min_ade_10"] for r in rows], label="val minADE_10")
+    axes[0].set_ylabel("m")
+    axes[1].plot(epochs, [r["train_bc"] for r in rows], label="train BC")
+    axes[1].plot(epochs, [r["val_bc"] for r in rows], label="val BC")
+    if any(r.get("train_interaction") for r in rows):
+        axes[1].plot(epochs, [r.get("train_interaction", 0.0) for r in rows], label="train interaction (m)")
+    if any(r.get("train_off_lane") for r in rows):
+        axes[1].plot(epochs, [r.get("train_off_lane", 0.0) for r in rows], label="train off-lane (m)")
+    axes[2].plot(epochs, [r["val_miss_rate_5"] for r in rows], label="val miss rate 5")
+    axes[2].plot(epochs, [r["val_miss_rate_10"] for r in rows], label="val miss rate 10")
+    for ax in axes:
+        ax.set_xlabel("epoch")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+@dataclass
+class _RunState:
+    """What a run carries from epoch to epoch (and a resume restores from last.pt)."""
+
+    model: XHGP
+    optimiser: torch.optim.Optimizer
+    scheduler: torch.optim.lr_scheduler.StepLR
+    generator: torch.Generator
+    rows: list[dict]
+    best: dict
+    start_epoch: int
+
+
+def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool = True) -> dict:
+    """Train (or resume) into `out_dir`; returns the best validation metrics.
+
+    Under `torchrun --nproc_per_node N` it trains with DistributedDataParallel (gloo on CPU, nccl on CUDA):
+    each rank sees 1/N of every epoch; rank 0 validates and writes checkpoints and logs.
+    """
+    if device != "cpu" and not torch.cuda.is_available():
+        raise UserError(f"--device {device}: no CUDA device here; use --device cpu")
+    ranks = Ranks.from_env()
+    if ranks.world > 1 and not dist.is_initialized():
+        dist.init_process_group("gloo" if device == "cpu" else "nccl")
+    progress = progress and ranks.main
+    torch.manual_seed(cfg.seed)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    nusc = open_nuscenes(cfg.dataroot, cfg.version)
+    train_loader = _loader(nusc, cfg.train_split, cfg.limit_train, cfg, True, progress, ranks)
+    val_loader = _loader(nusc, cfg.val_split, cfg.limit_val, cfg, False, progress, ranks)
+    last = out_dir / "last.pt"
+    state = _start_or_resume(cfg, last, ranks, progress)
+    state.model.to(device)
+    model = state.model
+    step_model = DistributedDataParallel(model, find_unused_parameters=True) if ranks.world > 1 else model
+
+    for epoch in range(state.start_epoch, cfg.epochs):
+        if isinstance(train_loader.sampler, DistributedSampler):
+            train_loader.sampler.set_epoch(epoch)
+        else:
+            train_loader.generator.manual_seed(cfg.seed + epoch)  # the epoch's order: the same after a resume
+        t0 = time.perf_counter()
+        means, skipped = _train_epoch(cfg, step_model, state, train_loader, epoch, device, progress)
+        state.scheduler.step()
+        if not ranks.main:
+            ranks.barrier()  # rank 0 validates and writes; the others wait for it
+            continue
+        val = validate(model, val_loader, cfg.seed)
+        row = {
+            "epoch": epoch + 1,
+            "lr": state.optimiser.param_groups[0]["lr"],
+            "seconds": time.perf_counter() - t0,
+            "train_samples_per_s": len(train_loader.dataset) / (time.perf_counter() - t0),
+            **{f"train_{k}": v for k, v in means.items()},
+            "skipped_steps": skipped,
+            **{f"val_{k}": v for k, v in val.items()},
+        }
+        state.rows.append(row)
+        _save_epoch(cfg, state, out_dir, row, epoch)
+        ranks.barrier()
+        if progress:
+            print(
+                f"epoch {epoch + 1}: train minADE {row['train_min_ade']:.2f} BC {row['train_bc']:.2f} | "
+                f"val minADE5 {val['min_ade_5']:.2f} minADE10 {val['min_ade_10']:.2f} MR10 {val['miss_rate_10']:.2f}"
+            )
+    return state.best
+
+
+def _start_or_resume(cfg: TrainConfig, last: Path, ranks: Ranks, progress: bool) -> _RunState:
+    """A new run's model, optimiser, scheduler and generator, or those of `last` when it exists."""
+    model = XHGP(cfg.model)  # built on a resume too: the global random state moves as in a fresh run
+    generator = torch.Generator().manual_seed(cfg.seed + 1000 * ranks.rank)  # flips, traversals, z per rank
+    if not last.is_file():
+        optimiser = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+        scheduler = torch.optim.lr_scheduler.StepLR(optimiser, cfg.lr_step_epochs, cfg.lr_gamma)
+        return _RunState(model, optimiser, scheduler, generator, [], {"val_min_ade_5": float("inf")}, 0)
+    model, record = load_checkpoint(last, cfg.model)
+    optimiser = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    optimiser.load_state_dict(record["optimiser"])
+    scheduler = torch.optim.lr_scheduler.StepLR(optimiser, cfg.lr_step_epochs, cfg.lr_gamma)
+    scheduler.load_state_dict(record["scheduler"])
+    generator.set_state(record["generator"])
+    if progress:
+        print(f"resuming from {last} at epoch {record['epoch'] + 1}")
+    return _RunState(
+        model, optimiser, scheduler, generator, record["rows"], record["best"], record["epoch"] + 1
+    )
+
+
+LOSS_PARTS = ("min_ade", "bc", "interaction", "off_lane")
+
+
+def _train_epoch(
+    cfg: TrainConfig,
+    step_model,
+    state: _RunState,
+    loader: DataLoader,
+    epoch: int,
+    device: str,
+    progress: bool,
+) -> tuple[dict[str, float], int]:
+    """One pass over the training data: ({loss part: mean over the steps taken}, steps skipped)."""
+    state.model.train()
+    sums = dict.fromkeys(LOSS_PARTS, 0.0)
+    batches = skipped = 0
+    bar = tqdm(loader, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="batch", disable=not progress)
+    for batch in bar:
+        batch = flip_horizontal(batch, cfg.flip_probability, state.generator)
+        road = road_reference(batch).to(device) if cfg.off_lane_weight else None
+        batch = augment_perception(batch, cfg.augment, state.generator).to(device)
+        out = step_model(batch, state.generator)
+        loss, parts = training_loss(
+            out,
+            batch,
+            cfg.bc_weight,
+            cfg.interaction_weight,
+            off_lane_weight=cfg.off_lane_weight,
+            road=road,
+            off_lane_margin_m=cfg.off_lane_margin_m,
+        )
+        state.optimiser.zero_grad()
+        loss.backward()
+        norm = torch.nn.utils.clip_grad_norm_(state.model.parameters(), cfg.grad_clip)
+        if not (torch.isfinite(loss) and torch.isfinite(norm)):
+            # one bad step would turn every weight into NaN (clipping an inf norm gives 0 x inf)
+            skipped += 1
+            continue
+        state.optimiser.step()
+        for k in sums:
+            sums[k] += parts.get(k, 0.0)
+        batches += 1
+        bar.set_postfix({k: f"{v:.2f}" for k, v in parts.items()})
+    return {k: v / max(batches, 1) for k, v in sums.items()}, skipped
+
+
+def _save_epoch(cfg: TrainConfig, state: _RunState, out_dir: Path, row: dict, epoch: int) -> None:
+    """best.pt when the validation minADE_5 improved, last.pt (everything a resume needs) and the logs."""
+    if row["val_min_ade_5"] < state.best["val_min_ade_5"]:
+        state.best = dict(row)
+        save_checkpoint(
+            out_dir / "best.pt", state.model, epoch=epoch, best=state.best, train_config=asdict(cfg)
+        )
+    save_checkpoint(
+        out_dir / "last.pt",
+        state.model,
+        epoch=epoch,
+        best=state.best,
+        rows=state.rows,
+        optimiser=state.optimiser.state_dict(),
+        scheduler=state.scheduler.state_dict(),
+        generator=state.generator.get_state(),
+        train_config=asdict(cfg),
+    )
+    _write_logs(out_dir, state.rows)
+
+
+def _write_logs(out_dir: Path, rows: list[dict]) -> None:
+    (out_dir / "log.json").write_text(json.dumps(rows, indent=1))
+    with open(out_dir / "log.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    plot_curves(rows, out_dir / "curves.png")
