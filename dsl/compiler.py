@@ -21,7 +21,7 @@ from dsl.edits.registry import GRAPH_EDITS, SCENE_EDITS
 from dsl.errors import Problem, ScenarioError
 from dsl.expectations import Expectation, parse_expectations
 from dsl.plausibility import check_scene
-from dsl.seeds import edit_seed_of, model_seed_of
+from dsl.scenario import Scenario
 from dsl.source import Source, path_problem
 from dsl.sweeps import Variant, expand
 from dsl.world import WorldChange, world_change
@@ -43,7 +43,7 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class CompiledVariant:
     """One variant ready for the model: the factual base, the edited Scene and its graph, and what happened.
 
@@ -76,10 +76,15 @@ class CompiledVariant:
         """Every edit's line, in the order they were applied (scene edits, then graph edits)."""
         return (*self.scene.provenance, *self.graph_provenance)
 
+    @cached_property
+    def scenario(self) -> Scenario:
+        """The variant, typed (`dsl.scenario`)."""
+        return Scenario.of(self.variant)
+
     @property
     def model_seed(self) -> int:
         """The run seed of the model's sampling (the file's `model_seed`, default 0)."""
-        return model_seed_of(self.variant.source.data)
+        return self.scenario.model_seed
 
 
 def bind(source: Source, provider: SceneProvider) -> tuple[Scene, Dataset]:
@@ -126,18 +131,17 @@ LANE_OPS = ("drop_lanes", "lane_recall")
 
 
 def apply_edits(
-    base: Scene, variant: Variant, world: list[WorldChange] | None = None
+    base: Scene, scenario: Scenario, world: list[WorldChange] | None = None
 ) -> tuple[Scene, list, list[Problem], dict[str, int], int | None]:
     """Scene edits in order; returns (scene, graph edits to apply after building, problems, moved agents ->
     the edit that moved them, the last lane edit that dropped nodes). Each edit's effect on the world is
     appended to `world` when given."""
-    data = variant.source.data
     scene, graph_edits, problems, moved, lane_edit = base, [], [], {}, None
-    for i, spec in enumerate(data.get("edits", [])):
+    for edit in scenario.edits:
+        i, op, spec = edit.index, edit.op, edit.args
         ctx = EditContext(
-            variant.source, ("edits", i), edit_seed_of(data), variant.id, moved=moved, sample=base.token
+            scenario.source, edit.path, scenario.seed, scenario.variant_id, moved=moved, sample=base.token
         )
-        op = spec["op"]
         if op in GRAPH_EDITS:
             graph_edits.append((spec, ctx))
             if world is not None:
@@ -167,7 +171,8 @@ def compile_on(variant: Variant, base: Scene, dataset: Dataset) -> CompiledVaria
     """A variant's edits applied to `base`, any factual Scene of `dataset` (a study applies one file's edits
     to every sample of a split); raises ScenarioError with every problem."""
     world: list[WorldChange] = []
-    scene, graph_edits, problems, moved, lane_edit = apply_edits(base, variant, world)
+    scenario = Scenario.of(variant)
+    scene, graph_edits, problems, moved, lane_edit = apply_edits(base, scenario, world)
     graph = None
     if graph_edits:
         from xhgp.graph import build_heterograph
@@ -183,9 +188,7 @@ def compile_on(variant: Variant, base: Scene, dataset: Dataset) -> CompiledVaria
         areas = dataset.areas(base.map_name)
     except UserError as exc:
         raise ScenarioError([variant.source.problem(("scene",), str(exc))]) from None
-    problems += check_scene(
-        base, scene, moved, variant.source, variant.source.data.get("checks", {}), areas, lane_edit
-    )
+    problems += check_scene(base, scene, moved, variant.source, scenario.checks, areas, lane_edit)
     expectations, expectation_problems = parse_expectations(variant.source)
     problems += expectation_problems
     errors = [p for p in problems if p.severity == "error"]
@@ -194,16 +197,16 @@ def compile_on(variant: Variant, base: Scene, dataset: Dataset) -> CompiledVaria
     present = {a.instance_token for a in (base.focal, *base.agents)}
     edited = {a: "moved" if a in present else "inserted" for a in sorted(moved)}
     return CompiledVariant(
-        variant,
-        base,
-        scene,
-        graph,
-        tuple(provenance),
-        tuple(problems),
-        edited,
-        tuple(expectations),
-        dataset,
-        tuple(sorted(world, key=lambda w: w.edit)),
+        variant=variant,
+        base=base,
+        scene=scene,
+        edited_graph=graph,
+        graph_provenance=tuple(provenance),
+        warnings=tuple(problems),
+        edited_agents=edited,
+        expectations=tuple(expectations),
+        dataset=dataset,
+        world=tuple(sorted(world, key=lambda w: w.edit)),
     )
 
 

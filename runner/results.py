@@ -8,6 +8,7 @@ token or inserted id), never graph indices. `runner.single.report` turns these i
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
@@ -95,7 +96,37 @@ class Diff:
     clearance: tuple[AgentClearance, ...] = ()
 
 
-@dataclass(frozen=True)
+class RunStatus(StrEnum):
+    """Whether a variant (a study row) was compiled, predicted and scored ("ok") or not ("failed", with the
+    message)."""
+
+    OK = "ok"
+    FAILED = "failed"
+
+
+class ExpectationStatus(StrEnum):
+    """The outcome of one expectation (the strings of the JSON report)."""
+
+    PASSED = "passed"
+    FAILED = "failed"
+    KNOWN_FAILURE = "known failure"  # failed, declared with `known_failure`
+    UNEXPECTEDLY_PASSED = "unexpectedly passed"  # declared a known failure, and it held
+    ERROR = "error"  # could not be measured
+    NOT_AVAILABLE = "not available"  # needs what the predictor cannot give: neither passed nor failed
+
+
+def coerce_status(instance: object, name: str, kind: type[StrEnum]) -> None:
+    """A frozen dataclass's status given as its string (a report read back, a store row) becomes the enum;
+    an unknown string is a ValueError naming the field."""
+    value = getattr(instance, name)
+    if not isinstance(value, kind):
+        try:
+            object.__setattr__(instance, name, kind(value))
+        except ValueError:
+            raise ValueError(f"{name}: {value!r} is not one of {', '.join(map(str, kind))}") from None
+
+
+@dataclass(frozen=True, kw_only=True)
 class ExpectationResult:
     """One expectation of the file on one variant: status is "passed", "failed", "known failure" (failed,
     declared with `known_failure`), "unexpectedly passed" (declared known failure that held), "error"
@@ -105,7 +136,7 @@ class ExpectationResult:
 
     name: str
     where: str  # file:line of the expectation
-    status: str
+    status: ExpectationStatus
     description: str
     measured: float | None
     threshold: str
@@ -113,12 +144,15 @@ class ExpectationResult:
     message: str | None = None
     parts: tuple[ExpectationResult, ...] = ()
 
+    def __post_init__(self) -> None:
+        coerce_status(self, "status", ExpectationStatus)
+
     @property
     def counts_as_failure(self) -> bool:
-        return self.status in ("failed", "error")
+        return self.status in (ExpectationStatus.FAILED, ExpectationStatus.ERROR)
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class VariantResult:
     """One variant of a file: what was edited, the counterfactual summary, the diff and the expectations;
     or, when the variant could not be compiled or predicted, status "failed" with the message."""
@@ -130,7 +164,7 @@ class VariantResult:
     provenance: tuple[str, ...]
     warnings: tuple[str, ...]
     edited_agents: dict[str, str]  # id -> "inserted" | "moved"
-    status: str
+    status: RunStatus
     error: str | None = None
     summary: PredictionSummary | None = None
     diff: Diff | None = None
@@ -139,6 +173,9 @@ class VariantResult:
     scene: Scene | None = None
     explanation: ExplanationDiff | None = None  # with `cf run --explain`
     ground_truth: GroundTruthResult | None = None  # the true counterfactual future, where there is one
+
+    def __post_init__(self) -> None:
+        coerce_status(self, "status", RunStatus)
 
 
 @dataclass(frozen=True, eq=False)
@@ -199,6 +236,6 @@ class RunResult:
     @property
     def passed(self) -> bool:
         """No failed expectation and no failed variant (declared known failures do not count)."""
-        return all(v.status == "ok" for v in self.variants) and not any(
+        return all(v.status == RunStatus.OK for v in self.variants) and not any(
             e.counts_as_failure for e in self.expectations
         )

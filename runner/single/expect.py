@@ -19,13 +19,11 @@ from dsl.placement import frame_to_focal
 from dsl.selectors import select
 from dsl.source import Source
 from dsl.units import quantity
-from runner.results import Diff, ExpectationResult, GroundTruthResult, PredictionSummary
+from runner.results import Diff, ExpectationResult, ExpectationStatus, GroundTruthResult, PredictionSummary
 from xhgp.constants import FRAME_S
 from xhgp.data.scene import Scene
 from xhgp.inference.predictor import Capability
 from xhgp.metrics.prediction_measures import clearance, speed_change_sign
-
-NOT_AVAILABLE = "not available"
 
 # What a quantity reads beyond modes and probabilities; a predictor without it gets "not available".
 QUANTITY_NEEDS: dict[str, tuple[Capability, ...]] = {
@@ -66,12 +64,12 @@ def evaluate(expectation: Expectation, ev: Evaluation) -> ExpectationResult:
     result = _evaluate(expectation, ev)
     declared_for = expectation.known_failure_for
     if expectation.known_failure and (not declared_for or ev.predictor in declared_for):
-        if result.status == "failed":
-            return _with(result, status="known failure", message=expectation.known_failure)
-        if result.status == "passed":
+        if result.status == ExpectationStatus.FAILED:
+            return _with(result, status=ExpectationStatus.KNOWN_FAILURE, message=expectation.known_failure)
+        if result.status == ExpectationStatus.PASSED:
             return _with(
                 result,
-                status="unexpectedly passed",
+                status=ExpectationStatus.UNEXPECTEDLY_PASSED,
                 message=f"declared a known failure ({expectation.known_failure}) but it held",
             )
     return result
@@ -84,44 +82,68 @@ def _with(result: ExpectationResult, **changes) -> ExpectationResult:
 def _evaluate(e: Expectation, ev: Evaluation) -> ExpectationResult:
     if e.combine:
         parts = tuple(_evaluate(p, ev) for p in e.parts)
-        available = [p for p in parts if p.status != NOT_AVAILABLE]
+        available = [p for p in parts if p.status != ExpectationStatus.NOT_AVAILABLE]
         decided = (
-            any(p.status == "passed" for p in available)
+            any(p.status == ExpectationStatus.PASSED for p in available)
             if e.combine == "any"
-            else any(p.status != "passed" for p in available)
+            else any(p.status != ExpectationStatus.PASSED for p in available)
         )  # a passing part decides `any`, a failing one `all`, whatever the parts not available say
-        if any(p.status == "error" for p in parts):
-            status = "error"
+        if any(p.status == ExpectationStatus.ERROR for p in parts):
+            status = ExpectationStatus.ERROR
         elif len(available) < len(parts) and not decided:
-            status = NOT_AVAILABLE
+            status = ExpectationStatus.NOT_AVAILABLE
         else:
-            holds = [p.status == "passed" for p in available]
-            status = "passed" if (any(holds) if e.combine == "any" else all(holds)) else "failed"
-        return ExpectationResult(e.name, e.where, status, e.describe(), None, e.combine, parts=parts)
+            holds = [p.status == ExpectationStatus.PASSED for p in available]
+            status = _passed_or_failed(any(holds) if e.combine == "any" else all(holds))
+        return ExpectationResult(
+            name=e.name,
+            where=e.where,
+            status=status,
+            description=e.describe(),
+            measured=None,
+            threshold=e.combine,
+            parts=parts,
+        )
     missing = [c.value for c in QUANTITY_NEEDS.get(e.quantity, ()) if c not in ev.capabilities]
     if missing:
         return ExpectationResult(
-            e.name,
-            e.where,
-            NOT_AVAILABLE,
-            e.describe(),
-            None,
-            e.threshold_text,
+            name=e.name,
+            where=e.where,
+            status=ExpectationStatus.NOT_AVAILABLE,
+            description=e.describe(),
+            measured=None,
+            threshold=e.threshold_text,
             message=f"needs {', '.join(missing)}, which predictor {ev.predictor} does not give",
         )
     try:
         measured, noise = _measure(e, ev)
     except NotMeasurable as exc:
         return ExpectationResult(
-            e.name, e.where, "error", e.describe(), None, e.threshold_text, message=str(exc)
+            name=e.name,
+            where=e.where,
+            status=ExpectationStatus.ERROR,
+            description=e.describe(),
+            measured=None,
+            threshold=e.threshold_text,
+            message=str(exc),
         )
     holds = _compare(e, measured)
     if e.beyond_noise is not None:
         beyond = abs(measured) > noise
         holds = holds and (beyond if e.beyond_noise else not beyond)
     return ExpectationResult(
-        e.name, e.where, "passed" if holds else "failed", e.describe(), measured, e.threshold_text, noise
+        name=e.name,
+        where=e.where,
+        status=_passed_or_failed(holds),
+        description=e.describe(),
+        measured=measured,
+        threshold=e.threshold_text,
+        noise=noise,
     )
+
+
+def _passed_or_failed(holds: bool) -> ExpectationStatus:
+    return ExpectationStatus.PASSED if holds else ExpectationStatus.FAILED
 
 
 def _compare(e: Expectation, value: float) -> bool:

@@ -16,7 +16,15 @@ from pathlib import Path
 import jsonschema
 import numpy as np
 
-from runner.results import Diff, ExpectationResult, PredictionSummary, RunResult, VariantResult
+from runner.results import (
+    Diff,
+    ExpectationResult,
+    ExpectationStatus,
+    PredictionSummary,
+    RunResult,
+    RunStatus,
+    VariantResult,
+)
 from xhgp.constants import FUTURE_FRAMES, future_times
 
 REPORT_VERSION = 2
@@ -32,7 +40,7 @@ NOTES = (
     f"Clearance: each mode's smallest distance to an agent's box over 6 s, the agent moving at its current velocity; "
     f"'through' is the probability of modes closer than {THROUGH_M} m.",
 )
-STATUSES = ("passed", "failed", "known failure", "unexpectedly passed", "error", "not available")
+STATUSES = tuple(ExpectationStatus)  # the order of the report's counts
 
 
 def _r(x) -> float:
@@ -325,7 +333,7 @@ def _noise_of(result: RunResult, token: str) -> dict:
 
 def variant_lines(v: VariantResult, result: RunResult) -> list[str]:
     """A few plain lines per variant (shared by the terminal and Markdown summaries)."""
-    if v.status != "ok":
+    if v.status != RunStatus.OK:
         return [f"FAILED: {v.error}"]
     d, s = v.diff, v.summary
     f = result.sample(v.token).factual

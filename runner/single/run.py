@@ -19,14 +19,14 @@ from typing import TYPE_CHECKING
 from dsl.compiler import CompiledVariant, SceneProvider, compile_variant
 from dsl.compose import load_document
 from dsl.errors import ScenarioError
-from dsl.seeds import model_seed_of
+from dsl.scenario import Scenario
 from dsl.sweeps import Variant, expand
 from runner.defaults import DEFAULT_NOISE_SEEDS, MAX_NOISE_SEEDS
 from runner.diff import agent_clearances, diff, identical, noise_spread, summarize
 from runner.explanations import explanation_diff
 from runner.factual_and_variants import predict_factual_and_variants
 from runner.ground_truth import NONE, GroundTruth, ground_truths
-from runner.results import GroundTruthResult, NoiseFloor, RunResult, SampleResult, VariantResult
+from runner.results import GroundTruthResult, NoiseFloor, RunResult, RunStatus, SampleResult, VariantResult
 from runner.single.expect import Evaluation, Side, evaluate
 from xhgp.data.provider import Dataset
 from xhgp.errors import UserError
@@ -123,8 +123,21 @@ class Runner:
                 if not self.keep_going:
                     problems += [p for p in exc.problems if p not in problems]
                     continue
-                token = str((v.source.data.get("scene") or {}).get("token", ""))
-                compiled.append(VariantResult(v.id, v.label, v.params, token, (), (), {}, "failed", str(exc)))
+                scene = Scenario.of(v).scene
+                token = scene.token if scene is not None else ""
+                compiled.append(
+                    VariantResult(
+                        id=v.id,
+                        label=v.label,
+                        params=v.params,
+                        token=token,
+                        provenance=(),
+                        warnings=(),
+                        edited_agents={},
+                        status=RunStatus.FAILED,
+                        error=str(exc),
+                    )
+                )
         if problems:
             raise ScenarioError(problems)
         return variants, compiled
@@ -141,16 +154,18 @@ class Runner:
         path = Path(path)
         variants, compiled = self.compile(path)
         ready = [c for c in compiled if isinstance(c, CompiledVariant)]
-        data = variants[0].source.data
-        model_seed = self.seed if self.seed is not None else model_seed_of(data)
+        scenario = Scenario.of(variants[0])
+        model_seed = self.seed if self.seed is not None else scenario.model_seed
         truths = dict(zip((c.variant.id for c in ready), self._ground_truths(ready), strict=True))
-        return tuple(self._run_with(p, path, data, compiled, ready, truths, model_seed) for p in predictors)
+        return tuple(
+            self._run_with(p, path, scenario, compiled, ready, truths, model_seed) for p in predictors
+        )
 
     def _run_with(
         self,
         predictor: Predictor,
         path: Path,
-        data: dict,
+        scenario: Scenario,
         compiled: list,
         ready: list[CompiledVariant],
         truths: dict,
@@ -204,8 +219,8 @@ class Runner:
         per_prediction = getattr(predictor, "samples_per_prediction", None) or 1
         return RunResult(
             str(path),
-            str(data.get("name", path.stem)),
-            str(data.get("description", "")),
+            scenario.name if scenario.name is not None else path.stem,
+            scenario.description,
             model_seed,
             per_prediction,
             checkpoint,
@@ -275,17 +290,17 @@ class Runner:
         truth: GroundTruth | None,
         predictor: PredictorInfo,
     ) -> VariantResult:
-        meta = (
-            c.variant.id,
-            c.variant.label,
-            c.variant.params,
-            c.base.token,
-            c.provenance,
-            tuple(str(w) for w in c.warnings),
-            c.edited_agents,
-        )
+        meta = {
+            "id": c.variant.id,
+            "label": c.variant.label,
+            "params": c.variant.params,
+            "token": c.base.token,
+            "provenance": c.provenance,
+            "warnings": tuple(str(w) for w in c.warnings),
+            "edited_agents": c.edited_agents,
+        }
         if prediction is None:
-            return VariantResult(*meta, "failed", failures[c.variant.id])
+            return VariantResult(**meta, status=RunStatus.FAILED, error=failures[c.variant.id])
         f_side, noise = side
         summary = summarize(c.scene, prediction, self.scorer(c.dataset).score(c.scene, prediction))
         clear = agent_clearances(c.edited_agents, c.scene, f_side.summary, summary)
@@ -304,7 +319,14 @@ class Runner:
         )
         checks = tuple(evaluate(e, ev) for e in c.expectations)
         return VariantResult(
-            *meta, "ok", None, summary, d, checks, c.base, c.scene, ground_truth=truth_result
+            **meta,
+            status=RunStatus.OK,
+            summary=summary,
+            diff=d,
+            expectations=checks,
+            factual_scene=c.base,
+            scene=c.scene,
+            ground_truth=truth_result,
         )
 
     def _explain(
@@ -314,7 +336,7 @@ class Runner:
         factual: dict[str, Explanation] = {}
         out = []
         for c, r in zip(compiled, results, strict=True):
-            if r.status != "ok" or not isinstance(c, CompiledVariant):
+            if r.status != RunStatus.OK or not isinstance(c, CompiledVariant):
                 out.append(r)
                 continue
             token = c.base.token

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from dsl.errors import ScenarioError
 from runner.output_folder import check_writable
-from runner.results import RunResult
+from runner.results import RunResult, RunStatus
 from runner.single.golden import check_golden, write_golden
 from runner.single.matrix import expectation_matrix, matrix_json, matrix_markdown, matrix_text
 from runner.single.outputs import write_outputs
@@ -140,12 +140,12 @@ def _comparison_figures(results: tuple[RunResult, ...], folder: Path) -> None:
 
     first = results[0]
     for i, v in enumerate(first.variants):
-        if v.status != "ok" or v.scene is None:
+        if v.status != RunStatus.OK or v.scene is None:
             continue
         panels = []
         for r in results:
             other = r.variants[i]
-            if other.status == "ok":
+            if other.status == RunStatus.OK:
                 factual = r.sample(other.token).factual
                 panels.append(
                     (predictor_label(r), factual.modes, other.summary.modes, other.summary.probabilities)

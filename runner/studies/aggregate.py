@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from runner.results import RunStatus
 from runner.studies.bootstrap import Interval, bootstrap_interval, mean_change, relative_change
 from runner.studies.store import ResultRow
 
@@ -58,7 +59,7 @@ def aggregate(
         for r in rows:
             if r.variant != variant:
                 continue
-            if r.status != "ok":
+            if r.status != RunStatus.OK:
                 failed += 1
                 continue
             values[index[r.sample]] = [np.nan if getattr(r, m) is None else getattr(r, m) for m in metrics]

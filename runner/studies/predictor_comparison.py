@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from runner.results import RunStatus
 from runner.studies.aggregate import FACTUAL
 from runner.studies.bootstrap import Interval, bootstrap_interval
 from runner.studies.store import ResultRow
@@ -45,7 +46,7 @@ def _values(rows: list[ResultRow], metric: str) -> dict[tuple[str, str], float]:
     out = {}
     for r in rows:
         value = getattr(r, metric, None)
-        if r.status == "ok" and value is not None and math.isfinite(value):
+        if r.status == RunStatus.OK and value is not None and math.isfinite(value):
             out[(r.sample, r.variant)] = float(value)
     return out
 

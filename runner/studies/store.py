@@ -23,20 +23,21 @@ import sqlite3
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
+from runner.results import RunStatus, coerce_status
 from xhgp.errors import UserError
 
 STORE_FORMAT = 2  # 2: every row has a checksum
 TEXT_COLUMNS = ("sample", "variant", "status", "error", "routes")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ResultRow:
     """One (sample, variant) of a study; `variant` is "factual" for the sample itself. Metrics are None when
     status is "failed" (then `error` says why)."""
 
     sample: str
     variant: str
-    status: str
+    status: RunStatus
     error: str | None = None
     minADE_5: float | None = None  # the devkit's metric names
     minADE_10: float | None = None
@@ -53,6 +54,9 @@ class ResultRow:
     stop: float | None = None
     routes: str | None = None  # JSON: the most probable routes {"a>b": p}
     seconds: float | None = None
+
+    def __post_init__(self) -> None:
+        coerce_status(self, "status", RunStatus)
 
 
 COLUMNS = tuple(f.name for f in fields(ResultRow))
@@ -146,7 +150,7 @@ def _verified(raw: tuple) -> tuple[str, ResultRow] | None:
     _, study, *values, checksum = decoded
     if checksum != row_checksum(study, tuple(values)):
         return None
-    return study, ResultRow(*values)
+    return study, ResultRow(**dict(zip(COLUMNS, values, strict=True)))
 
 
 def _identity(raw: tuple) -> tuple[str, str]:

@@ -19,6 +19,7 @@ from tqdm import tqdm
 
 from dsl.study_file import StudySpec, load_study
 from runner.output_folder import FolderLock
+from runner.results import RunStatus
 from runner.studies.aggregate import FACTUAL, VariantStats, aggregate
 from runner.studies.executors import make_executor
 from runner.studies.store import ResultRow, ResultStore, StoreIntegrity
@@ -54,7 +55,7 @@ class StudyResult:
 
     @property
     def failed_rows(self) -> list[ResultRow]:
-        return [r for r in self.rows if r.status != "ok"]
+        return [r for r in self.rows if r.status != RunStatus.OK]
 
 
 def select_samples(spec: StudySpec, provider: SceneProvider) -> list[str]:
@@ -216,7 +217,7 @@ def _evaluate(
     for per_predictor in runner.run(args, items):  # in the order samples finish
         for i, rows in per_predictor:
             pending[keys[i]] += rows
-            failed += sum(r.status != "ok" for r in rows)
+            failed += sum(r.status != RunStatus.OK for r in rows)
         bar.update()
         bar.set_postfix(failed=failed)
         waiting = sum(len(v) for v in pending.values())
@@ -245,13 +246,15 @@ def variant_labels(spec: StudySpec) -> dict[str, tuple[str, str, dict]]:
 
 def most_affected(result: StudyResult, metric: str, count: int) -> list[tuple[str, str, float]]:
     """The (sample, variant, change of `metric`) pairs with the largest absolute change, largest first."""
-    factual = {r.sample: getattr(r, metric) for r in result.rows if r.variant == FACTUAL and r.status == "ok"}
+    factual = {
+        r.sample: getattr(r, metric) for r in result.rows if r.variant == FACTUAL and r.status == RunStatus.OK
+    }
     changes = []
     for r in result.rows:
         value = getattr(r, metric)
         if (
             r.variant != FACTUAL
-            and r.status == "ok"
+            and r.status == RunStatus.OK
             and value is not None
             and factual.get(r.sample) is not None
         ):

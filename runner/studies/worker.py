@@ -19,7 +19,7 @@ from dsl.errors import ScenarioError
 from dsl.study_file import load_study
 from runner.diff import diff, identical, summarize
 from runner.factual_and_variants import predict_factual_and_variants
-from runner.results import PredictionSummary
+from runner.results import PredictionSummary, RunStatus
 from runner.studies.store import ResultRow
 from xhgp.errors import UserError
 from xhgp.inference.predictor_spec import load_predictor
@@ -70,7 +70,8 @@ class StudyWorker:
         return list(zip(wanted, self._rows(token, tuple(wanted)), strict=True))
 
     def _failed(self, token: str, message: str) -> list[ResultRow]:
-        return [ResultRow(token, v, "failed", message) for v in (FACTUAL, *(vid for vid, _ in self.variants))]
+        variants = (FACTUAL, *(vid for vid, _ in self.variants))
+        return [ResultRow(sample=token, variant=v, status=RunStatus.FAILED, error=message) for v in variants]
 
     def _rows(self, token: str, wanted: tuple[int, ...]) -> list[list[ResultRow]]:
         start = time.perf_counter()
@@ -106,10 +107,9 @@ class StudyWorker:
         factual = summarize(base, predictions[0], self.scorer.score(base, predictions[0]))
         rows = [
             ResultRow(
-                token,
-                FACTUAL,
-                "ok",
-                None,
+                sample=token,
+                variant=FACTUAL,
+                status=RunStatus.OK,
                 **_metrics(factual),
                 route_change=0.0,
                 end_lane_change=0.0,
@@ -119,17 +119,16 @@ class StudyWorker:
         by_id = dict(zip(compiled, predictions[1:], strict=True))
         for vid, _ in self.variants:
             if vid in failed:
-                rows.append(ResultRow(token, vid, "failed", failed[vid]))
+                rows.append(ResultRow(sample=token, variant=vid, status=RunStatus.FAILED, error=failed[vid]))
                 continue
             c, p = compiled[vid], by_id[vid]
             summary = summarize(c.scene, p, self.scorer.score(c.scene, p))
             d = diff(factual, summary, identical(predictions[0], p))
             rows.append(
                 ResultRow(
-                    token,
-                    vid,
-                    "ok",
-                    None,
+                    sample=token,
+                    variant=vid,
+                    status=RunStatus.OK,
                     **_metrics(summary),
                     route_change=d.route_tv,
                     end_lane_change=d.end_lane_tv,

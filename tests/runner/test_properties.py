@@ -79,11 +79,11 @@ def test_a_quantity_written_in_any_unit_is_its_si_value(dimension, si_value):
 def test_aggregate_changes_are_the_means_over_the_samples_both_have(samples):
     rows = []
     for i, (f, v, ok) in enumerate(samples):
-        rows.append(ResultRow(f"s{i:02d}", "factual", "ok", minADE_5=f))
+        rows.append(ResultRow(sample=f"s{i:02d}", variant="factual", status="ok", minADE_5=f))
         rows.append(
-            ResultRow(f"s{i:02d}", "a/x", "ok", minADE_5=v)
+            ResultRow(sample=f"s{i:02d}", variant="a/x", status="ok", minADE_5=v)
             if ok
-            else ResultRow(f"s{i:02d}", "a/x", "failed", "no")
+            else ResultRow(sample=f"s{i:02d}", variant="a/x", status="failed", error="no")
         )
     both = [(f, v) for f, v, ok in samples if ok]
     _, (stats,) = aggregate(rows, ["a/x"], ("minADE_5",), resamples=200, seed=3)

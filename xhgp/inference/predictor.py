@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
@@ -27,7 +27,7 @@ from xhgp.inference.predict import InferenceInput, predict_samples
 from xhgp.inference.prediction import Prediction
 
 
-class Capability(str, Enum):
+class Capability(StrEnum):
     """What a predictor's `Prediction`s carry beyond modes and probabilities."""
 
     TRAVERSALS = "traversals"  # sampled lane-graph traversals, policy and goal probabilities, BC loss

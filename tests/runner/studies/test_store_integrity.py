@@ -17,7 +17,7 @@ import pytest
 
 from runner.output_folder import LOCK_NAME
 from runner.studies.report import write_study
-from runner.studies.store import ResultRow, ResultStore
+from runner.studies.store import COLUMNS, ResultRow, ResultStore
 from runner.studies.study import run_study
 from tests.runner.studies.test_study import small_study, values
 from xhgp.errors import UserError
@@ -31,13 +31,21 @@ def made_rows(samples: int = 100, variants: int = 9) -> list[ResultRow]:
     rng = random.Random(0)
     return [
         ResultRow(
-            f"{i:04d}{'ab' * 16}_{'cd' * 16}",
-            VARIANTS[j],
-            "ok",
-            None,
-            *[rng.uniform(0.1, 12.0) for _ in range(13)],
-            json.dumps({f"a{j}>b": rng.random()}),
-            rng.random(),
+            **dict(
+                zip(
+                    COLUMNS,
+                    (
+                        f"{i:04d}{'ab' * 16}_{'cd' * 16}",
+                        VARIANTS[j],
+                        "ok",
+                        None,
+                        *[rng.uniform(0.1, 12.0) for _ in range(13)],
+                        json.dumps({f"a{j}>b": rng.random()}),
+                        rng.random(),
+                    ),
+                    strict=True,
+                )
+            )
         )
         for i in range(samples)
         for j in range(variants)
@@ -60,9 +68,15 @@ def reopened(path: Path) -> tuple[ResultStore, list[ResultRow]]:
 def test_rows_round_trip_with_their_checksums_nan_and_signed_zero_included(tmp_path):
     rows = [
         ResultRow(
-            "s", "factual", "ok", minADE_5=float("nan"), minADE_10=-0.0, MissRate_5=1, minFDE_1=float("inf")
+            sample="s",
+            variant="factual",
+            status="ok",
+            minADE_5=float("nan"),
+            minADE_10=-0.0,
+            MissRate_5=1,
+            minFDE_1=float("inf"),
         ),
-        ResultRow("s", "a/b", "failed", "no bicycle é漢字"),
+        ResultRow(sample="s", variant="a/b", status="failed", error="no bicycle é漢字"),
     ]
     stored(tmp_path / "r.sqlite", rows)
     store, back = reopened(tmp_path / "r.sqlite")

@@ -177,10 +177,10 @@ def test_two_local_worker_processes_give_the_same_results(tmp_path, demo_cache):
 def test_aggregates_on_hand_made_rows():
     rows = []
     for i, (f, v) in enumerate([(1.0, 2.0), (2.0, 2.0), (3.0, 5.0), (2.0, 3.0)]):
-        rows.append(ResultRow(f"s{i}", "factual", "ok", minADE_5=f))
-        rows.append(ResultRow(f"s{i}", "a/x", "ok", minADE_5=v))
-    rows.append(ResultRow("s4", "factual", "ok", minADE_5=10.0))
-    rows.append(ResultRow("s4", "a/x", "failed", "no bicycle"))
+        rows.append(ResultRow(sample=f"s{i}", variant="factual", status="ok", minADE_5=f))
+        rows.append(ResultRow(sample=f"s{i}", variant="a/x", status="ok", minADE_5=v))
+    rows.append(ResultRow(sample="s4", variant="factual", status="ok", minADE_5=10.0))
+    rows.append(ResultRow(sample="s4", variant="a/x", status="failed", error="no bicycle"))
     factual, (stats,) = aggregate(rows, ["a/x"], ("minADE_5",), resamples=4000, confidence=0.9, seed=1)
     assert factual.means["minADE_5"].value == pytest.approx(18.0 / 5)
     assert stats.samples == 4 and stats.failed == 1
@@ -200,8 +200,13 @@ def test_aggregate_intervals_are_scipys_paired_bca_bootstrap():
     rng = np.random.default_rng(4)
     f = rng.gamma(2.0, 1.0, size=40)
     v = f * 1.3 + rng.normal(0.0, 0.2, size=40)
-    rows = [ResultRow(f"s{i:02d}", "factual", "ok", minADE_5=float(x)) for i, x in enumerate(f)]
-    rows += [ResultRow(f"s{i:02d}", "a/x", "ok", minADE_5=float(x)) for i, x in enumerate(v)]
+    rows = [
+        ResultRow(sample=f"s{i:02d}", variant="factual", status="ok", minADE_5=float(x))
+        for i, x in enumerate(f)
+    ]
+    rows += [
+        ResultRow(sample=f"s{i:02d}", variant="a/x", status="ok", minADE_5=float(x)) for i, x in enumerate(v)
+    ]
     _, (stats,) = aggregate(rows, ["a/x"], ("minADE_5",), resamples=999, confidence=0.9, seed=7)
     expected = scipy_stats.bootstrap(
         (f, v),

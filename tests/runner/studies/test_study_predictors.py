@@ -59,9 +59,15 @@ def _rows(name_shift: float, n: int = 40, seed: int = 0) -> list[ResultRow]:
     rows = []
     for i in range(n):
         f = 1.0 + rng.random()
-        rows.append(ResultRow(f"s{i}", "factual", "ok", None, minADE_5=f))
+        rows.append(ResultRow(sample=f"s{i}", variant="factual", status="ok", error=None, minADE_5=f))
         rows.append(
-            ResultRow(f"s{i}", "v", "ok", None, minADE_5=f + name_shift + 0.01 * rng.standard_normal())
+            ResultRow(
+                sample=f"s{i}",
+                variant="v",
+                status="ok",
+                error=None,
+                minADE_5=f + name_shift + 0.01 * rng.standard_normal(),
+            )
         )
     return rows
 
@@ -76,6 +82,9 @@ def test_paired_differences_recover_a_known_shift_with_an_interval_around_it():
 
 def test_paired_differences_use_only_samples_both_predictors_have():
     a, b = _rows(0.5), _rows(0.2)
-    b = [r if r.sample != "s3" else ResultRow("s3", r.variant, "failed", "boom") for r in b]
+    b = [
+        r if r.sample != "s3" else ResultRow(sample="s3", variant=r.variant, status="failed", error="boom")
+        for r in b
+    ]
     (d,) = compare_predictors({"a": a, "b": b}, ["v"], ("minADE_5",), resamples=200)
     assert d.samples == 39
