@@ -3,9 +3,11 @@
     python benchmarks/contention_bench.py [--study scenarios/studies/recall-demo.yaml] [--repeats 1]
 
 Each job is `xhgp cf study STUDY --out <fresh folder>` in its own process (nothing reused between runs).
-For each OpenMP wait policy (the default, which spins, and PASSIVE, which sleeps) and torch thread count (the
-default: every core; 1), it times one job alone and two started together, and prints the wall time of the
-pair over the one alone: 2.0 is fair sharing of the cores, more is the collapse the issue measured.
+For each OpenMP waiting setting - the default (libgomp spins about 300,000 times before it sleeps),
+OMP_WAIT_POLICY=PASSIVE (sleeps at once), and GOMP_SPINCOUNT=N (libgomp's own bound on the spinning: `--spins`)
+- and torch thread count (the default: every core; 1), it times one job alone and two started together, and
+prints the wall time of the pair over the one alone: 2.0 is fair sharing of the cores, more is the collapse
+the issue measured.
 """
 
 from __future__ import annotations
@@ -49,16 +51,23 @@ def main() -> None:
     )
     parser.add_argument("--study", default=str(ROOT / "scenarios" / "studies" / "recall-demo.yaml"))
     parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument(
+        "--spins", type=int, nargs="*", default=[1000, 30000], help="GOMP_SPINCOUNT values to try"
+    )
+    parser.add_argument(
+        "--threads", nargs="*", default=["", "1"], help="XHGP_THREADS values ('' = all cores)"
+    )
     args = parser.parse_args()
     print(f"{os.cpu_count()} cores; study {args.study}")
-    print("| OMP_WAIT_POLICY | torch threads | one alone (s) | two together (s) | ratio |")
+    print("| waiting | torch threads | one alone (s) | two together (s) | ratio |")
     print("|---|---|---|---|---|")
+    waiting = [{}, {"OMP_WAIT_POLICY": "PASSIVE"}, *({"GOMP_SPINCOUNT": str(n)} for n in args.spins)]
+    ours = ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT", "XHGP_THREADS")
     with tempfile.TemporaryDirectory() as tmp:
-        for policy in ("", "PASSIVE"):
-            for threads in ("", "1"):
-                env = {k: v for k, v in os.environ.items() if k not in ("OMP_WAIT_POLICY", "XHGP_THREADS")}
-                if policy:
-                    env["OMP_WAIT_POLICY"] = policy
+        for wait in waiting:
+            for threads in args.threads:
+                env = {k: v for k, v in os.environ.items() if k not in ours} | wait
+                policy = " ".join(f"{k}={v}" for k, v in wait.items())
                 if threads:
                     env["XHGP_THREADS"] = threads
                 alone = min(_jobs(args.study, 1, env, Path(tmp)) for _ in range(args.repeats))

@@ -5,6 +5,10 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from xhgp.cli import bound_spinning
+
+bound_spinning(os.environ)  # the suite's own torch, and the commands it starts, as the command line runs them
+
 import pytest
 from nuscenes import NuScenes
 from nuscenes.eval.prediction.splits import get_prediction_challenge_split

@@ -18,9 +18,22 @@ EPILOG = """\
 Every command that reads data takes --dataroot/--version and defaults to the shipped demo town
 (v1.0-mini, unpacked on first use into ~/.cache/xhgp or $XHGP_CACHE). XHGP_THREADS=N sizes the torch
 threads of every process a command starts (default: the cores, shared out between a study's workers).
+OpenMP threads spin at most GOMP_SPINCOUNT=1000 times before they sleep (set it, or OMP_WAIT_POLICY, to
+choose otherwise), so jobs sharing the cores do not slow each other down.
 """
 GROUPS = (data, model, explain, cf, resim)
 THREADS_VARIABLE = "XHGP_THREADS"  # torch threads of every process a command starts (default: its cores)
+# libgomp (torch's OpenMP) spins ~300,000 times before a waiting thread sleeps; two jobs on the same cores
+# then took 1.25-5x one alone. Bounded at 1,000 the pair takes 1.0x and a job alone within noise
+# (benchmarks/contention_bench.py, benchmarks/README.md). The user's own GOMP_SPINCOUNT or OMP_WAIT_POLICY wins.
+SPIN_COUNT = "1000"
+
+
+def bound_spinning(environ: dict[str, str]) -> None:
+    """Set libgomp's spin bound for this process and its children, unless the user chose a waiting policy.
+    Must run before torch is imported (libgomp reads it when it loads)."""
+    if "GOMP_SPINCOUNT" not in environ and "OMP_WAIT_POLICY" not in environ:
+        environ["GOMP_SPINCOUNT"] = SPIN_COUNT
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -39,6 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)  # `--help` and usage errors end here, before anything heavy is imported
+    bound_spinning(os.environ)
     threads = os.environ.get(THREADS_VARIABLE)
     if threads:  # before torch is imported, so its pools (and spawned workers') start with this size
         os.environ["OMP_NUM_THREADS"] = threads
