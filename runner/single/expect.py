@@ -95,50 +95,42 @@ def _evaluate(e: Expectation, ev: Evaluation) -> ExpectationResult:
         else:
             holds = [p.status == ExpectationStatus.PASSED for p in available]
             status = _passed_or_failed(any(holds) if e.combine == "any" else all(holds))
-        return ExpectationResult(
-            name=e.name,
-            where=e.where,
-            status=status,
-            description=e.describe(),
-            measured=None,
-            threshold=e.combine,
-            parts=parts,
-        )
+        return _result(e, status, threshold=e.combine, parts=parts)
     missing = [c.value for c in QUANTITY_NEEDS.get(e.quantity, ()) if c not in ev.capabilities]
     if missing:
-        return ExpectationResult(
-            name=e.name,
-            where=e.where,
-            status=ExpectationStatus.NOT_AVAILABLE,
-            description=e.describe(),
-            measured=None,
-            threshold=e.threshold_text,
+        return _result(
+            e,
+            ExpectationStatus.NOT_AVAILABLE,
             message=f"needs {', '.join(missing)}, which predictor {ev.predictor} does not give",
         )
     try:
         measured, noise = _measure(e, ev)
     except NotMeasurable as exc:
-        return ExpectationResult(
-            name=e.name,
-            where=e.where,
-            status=ExpectationStatus.ERROR,
-            description=e.describe(),
-            measured=None,
-            threshold=e.threshold_text,
-            message=str(exc),
-        )
+        return _result(e, ExpectationStatus.ERROR, message=str(exc))
     holds = _compare(e, measured)
     if e.beyond_noise is not None:
         beyond = abs(measured) > noise
         holds = holds and (beyond if e.beyond_noise else not beyond)
+    return _result(e, _passed_or_failed(holds), measured=measured, noise=noise)
+
+
+def _result(
+    e: Expectation,
+    status: ExpectationStatus,
+    measured: float | None = None,
+    threshold: str | None = None,
+    **rest,
+) -> ExpectationResult:
+    """The result of `e` with its own name, place, description and threshold (`threshold`: a combined
+    expectation's "any" / "all"); `rest`: noise, message, parts."""
     return ExpectationResult(
         name=e.name,
         where=e.where,
-        status=_passed_or_failed(holds),
+        status=status,
         description=e.describe(),
         measured=measured,
-        threshold=e.threshold_text,
-        noise=noise,
+        threshold=e.threshold_text if threshold is None else threshold,
+        **rest,
     )
 
 
