@@ -150,7 +150,10 @@ def _verified(raw: tuple) -> tuple[str, ResultRow] | None:
     _, study, *values, checksum = decoded
     if checksum != row_checksum(study, tuple(values)):
         return None
-    return study, ResultRow(**dict(zip(COLUMNS, values, strict=True)))
+    try:
+        return study, ResultRow(**dict(zip(COLUMNS, values, strict=True)))
+    except ValueError:  # a status this code does not know (a row of another version): not vouched for
+        return None
 
 
 def _identity(raw: tuple) -> tuple[str, str]:

@@ -16,8 +16,9 @@ from pathlib import Path
 import pytest
 
 from runner.output_folder import LOCK_NAME
+from runner.results import RunStatus
 from runner.studies.report import write_study
-from runner.studies.store import COLUMNS, ResultRow, ResultStore
+from runner.studies.store import COLUMNS, ResultRow, ResultStore, row_checksum
 from runner.studies.study import run_study
 from tests.runner.studies.test_study import small_study, values
 from xhgp.errors import UserError
@@ -115,6 +116,32 @@ def test_a_damaged_row_fails_its_check_is_dropped_and_the_rest_is_served(tmp_pat
     )
     assert all(reference[(r.sample, r.variant)] == r for r in back) and len(back) == len(rows) - 1
     assert any("failed their checksum and were recomputed" in line for line in store.integrity.lines())
+
+
+def test_a_row_with_a_status_this_code_does_not_know_is_dropped_not_a_crash(tmp_path):
+    """A row whose checksum holds but whose status is not one of RunStatus (written by another version):
+    not vouched for, so dropped and recomputed like a damaged one."""
+    path = tmp_path / "r.sqlite"
+    rows = made_rows(4, 2)
+    stored(path, rows)
+    victim = rows[3]
+    db = sqlite3.connect(path)
+    where = "WHERE sample = ? AND variant = ?"
+    values = list(
+        db.execute(
+            f"SELECT {', '.join(COLUMNS)} FROM results {where}", (victim.sample, victim.variant)
+        ).fetchone()
+    )
+    values[COLUMNS.index("status")] = "skipped"
+    db.execute(
+        f"UPDATE results SET status = 'skipped', checksum = ? {where}",
+        (row_checksum(KEY, tuple(values)), victim.sample, victim.variant),
+    )
+    db.commit()
+    db.close()
+    store, back = reopened(path)
+    assert store.integrity.dropped == [(victim.sample, victim.variant)]
+    assert len(back) == len(rows) - 1 and all(r.status == RunStatus.OK for r in back)
 
 
 CORRUPTIONS = {
