@@ -65,8 +65,9 @@ def extract_and_pack(
             if progress:
                 print(f"{len(changed)} cache entries changed since they were packed: extracting them again")
             result = _merged(result, extract_split(nusc, split, out, settings, 1, progress, limit, changed))
+        extractor = SceneExtractor(nusc, settings)  # the agents' recorded futures of each graph
         for attempt in range(2):  # the second pass re-extracts entries found unreadable while packing
-            bad = _pack(directory, tokens, progress, SceneExtractor(nusc, settings))
+            bad = _pack(directory, tokens, progress, extractor)
             if not bad:
                 break
             if attempt == 1:
