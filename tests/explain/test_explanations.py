@@ -136,6 +136,7 @@ def test_explaining_leaves_the_model_exactly_as_it_was(planted):
     state = {k: v.clone() for k, v in model.state_dict().items()}
     for method in METHODS:
         explain_frozen(f, method, "best")
+        assert not model.training, method  # eval mode: the row-exact products of the prediction it explains
     explain_frozen(f, "ig", "best")  # IG after GNNExplainer: no mask left behind to cut its gradients
     after = predict_samples(model, [f.scene], seed=3)[0]
     np.testing.assert_array_equal(before.modes, after.modes)

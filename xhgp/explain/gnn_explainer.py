@@ -111,7 +111,9 @@ def gnn_explainer_edges(
     batch = replicas.batch
     edges = {et: batch[et].edge_index for et in EDGE_TYPES if batch[et].edge_index.shape[1] > 0}
     x = {nt: batch[nt].x for nt in batch.node_types}
-    wrapper = _Masked(frozen, target, replicas)
+    was_training = frozen.model.training
+    # PyG's Explainer ends by setting the wrapper's own mode on the model: give it the model's
+    wrapper = _Masked(frozen, target, replicas).train(was_training)
     algorithm = TrajectoryGNNExplainer(
         target,
         no_message_distance(frozen, target),
@@ -134,6 +136,7 @@ def gnn_explainer_edges(
             explanation = explainer(x, edges)
     finally:
         remove_masks(frozen.model)
+        frozen.model.train(was_training)
     out = {}
     for et in EDGE_TYPES:
         n = frozen.graph[et].edge_index.shape[1]

@@ -13,7 +13,7 @@ import torch
 from torch import nn
 
 from xhgp.constants import FUTURE_FRAMES
-from xhgp.model.rowwise import RowLinear, padded
+from xhgp.model.rowwise import RowLinear, linear
 
 
 def positional_encoding(steps: int, channels: int) -> torch.Tensor:
@@ -44,14 +44,28 @@ class PathAttention(nn.Module):
         padding = padding.clone()
         empty = padding.all(1)
         padding[empty, 0] = False  # a path with no node attends to one zero vector instead of nothing
-        ctx, w = padded(
-            lambda q, k, v, m: self.attention(q, k, v, key_padding_mask=m),
-            self.query(focal).unsqueeze(1),
-            self.key(x),
-            self.value(x),
-            padding,
-        )
-        return ctx.squeeze(1), w.squeeze(1)
+        return self._attend(self.query(focal), self.key(x), self.value(x), padding)
+
+    def _attend(
+        self, query: torch.Tensor, key: torch.Tensor, value: torch.Tensor, padding: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """`nn.MultiheadAttention` (its parameters) for one query per row, with row-exact products in eval
+        mode. query: [U, E]; key, value: [U, T, E]; padding: [U, T] bool. Returns (context [U, E], weights
+        [U, T] averaged over heads)."""
+        mha, exact = self.attention, not self.training
+        heads, size = mha.num_heads, mha.embed_dim
+        per_head = size // heads
+        w_q, w_k, w_v = mha.in_proj_weight.chunk(3)
+        b_q, b_k, b_v = mha.in_proj_bias.chunk(3)
+        u, t = key.shape[:2]
+        q = linear(query, w_q, b_q, exact=exact).view(u, heads, 1, per_head)
+        k = linear(key, w_k, b_k, exact=exact).view(u, t, heads, per_head).transpose(1, 2)
+        v = linear(value, w_v, b_v, exact=exact).view(u, t, heads, per_head).transpose(1, 2)
+        scores = (q * k).sum(-1) / math.sqrt(per_head)  # [U, heads, T]
+        weights = torch.softmax(scores.masked_fill(padding.unsqueeze(1), float("-inf")), dim=-1)
+        context = (weights.unsqueeze(-1) * v).sum(2).reshape(u, size)  # [U, E]
+        context = linear(context, mha.out_proj.weight, mha.out_proj.bias, exact=exact)
+        return context, weights.mean(1)
 
 
 class LatentDecoder(nn.Module):
@@ -63,7 +77,16 @@ class LatentDecoder(nn.Module):
             RowLinear(context + latent, hidden), nn.LeakyReLU(), RowLinear(hidden, horizon * 2)
         )
 
-    def forward(self, context: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
-        """context: [S, C] one row per sample; z: [S, latent] standard normal. Returns trajectories [S, 12, 2]
-        (agent frame, metres)."""
-        return self.mlp(torch.cat([context, z.to(context)], -1)).view(-1, self.horizon, 2)
+    def forward(self, context: torch.Tensor, path: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        """context: [U, C] one row per distinct path; path: [S] long, each sample's row of `context`; z:
+        [S, latent] standard normal. Returns trajectories [S, 12, 2] (agent frame, metres).
+
+        The first layer's product is split by its input: the context part once per path, the latent part
+        once per sample (the same affine map as on the concatenation, a fraction of the work)."""
+        first, activation, last = self.mlp
+        exact = not self.training
+        c = context.shape[1]
+        per_path = linear(context, first.weight[:, :c], exact=exact)
+        per_sample = linear(z.to(context), first.weight[:, c:], first.bias, exact=exact)
+        hidden = activation(per_path[path] + per_sample)
+        return last(hidden).view(-1, self.horizon, 2)

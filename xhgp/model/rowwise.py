@@ -1,57 +1,102 @@
-"""Row-wise layers whose output for a row does not depend on how many other rows share the call.
+"""Row-exact layers: a row's output does not depend on how many other rows share the call, or where it sits.
 
-On the CPU, MKL picks other kernels for matrix products with few rows (here up to 15 rows, depending on the
-shape) and computes a product with one output column as a matrix-vector product whose rounding depends on
-the row's position. A graph predicted alone would then get other float roundings than the same graph inside
-a batch, and a rounding can tip a discrete choice (a traversal step, a k-means assignment). These helpers
-make every row's arithmetic the same however it is batched:
+On the CPU, MKL chooses its matrix-product kernel by the shape of the whole call and splits a call between
+threads by rows. On its AVX2 path (every CPU without AVX-512, and `MKL_ENABLE_INSTRUCTIONS=AVX2`) a row's
+rounding then depends on the number of rows in the call and, with two or more threads, on the row's
+position; on the AVX-512 path it did so for calls of up to 15 rows. A graph predicted alone would get other
+roundings than the same graph inside a batch, and one rounding can tip a discrete choice (a traversal step,
+a k-means assignment).
 
-- `padded(fn, *tensors)` runs `fn` on inputs padded with zero rows to at least `MIN_ROWS` (dim 0) and
-  returns the real rows;
-- `RowLinear` is an `nn.Linear` (same parameters and state-dict keys) that pads its input, and computes a
-  single output column as an element-wise product summed per row;
-- `elu` is ELU computed the same way at every position.
+`linear(x, weight, bias, exact=True)` therefore computes every row the same way: the rows are cut into
+blocks of exactly `BLOCK_ROWS` (zero rows complete the last), all blocks go through one batched product
+whose blocks each see the same kernel, and MKL runs it on one thread of the calling thread
+(`mkl_set_num_threads_local`), so no block is split between threads. A product with one output column is an
+element-wise product summed per row. Measured (benchmarks/rowwise_bench.py): 1.8-3x the time of
+`F.linear` for the products alone. Training does not need this and passes `exact=False` (`F.linear`).
 
-Measured on torch 2.13 (MKL 2024.2, AVX-512): with these, a sample's modes, probabilities and traversals
-are bit-identical alone and anywhere in a batch (tests/model/test_batch_independence.py).
+`elu` is ELU computed the same way at every position (`F.elu`'s vectorised and scalar tail paths round
+differently, so its result depends on where an element sits in the tensor).
+
+Verified by tests/model/test_batch_independence.py on both kernel paths (.ci/run runs it again with
+`ATEN_CPU_CAPABILITY=avx2 MKL_ENABLE_INSTRUCTIONS=AVX2`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import ctypes
+import functools
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 
 import torch
 from torch import nn
 
-MIN_ROWS = 16
+BLOCK_ROWS = 64
 
 
-def _pad(x: torch.Tensor, rows: int) -> torch.Tensor:
-    if x.shape[0] >= rows:
-        return x
-    return torch.cat([x, x.new_zeros(rows - x.shape[0], *x.shape[1:])])
+@functools.cache
+def _mkl_set_num_threads_local() -> ctypes._CFuncPtr | None:
+    """MKL's thread-local thread count setter in torch's own library, or None (a torch without MKL).
+    The exported symbol is MKL's Fortran entry point: it takes a pointer to the count."""
+    library = Path(torch.__file__).parent / "lib" / "libtorch_cpu.so"
+    try:
+        setter = ctypes.CDLL(str(library)).mkl_set_num_threads_local
+    except (OSError, AttributeError):
+        return None
+    setter.restype = ctypes.c_int
+    setter.argtypes = [ctypes.POINTER(ctypes.c_int)]
+    return setter
 
 
-def padded(fn: Callable, *tensors: torch.Tensor) -> torch.Tensor | tuple:
-    """fn(*tensors) computed on at least MIN_ROWS rows (zero rows appended), sliced back to the real rows.
-    Every tensor must have the same number of rows (dim 0); `fn` must treat rows independently."""
-    n = tensors[0].shape[0]
-    if n >= MIN_ROWS:
-        return fn(*tensors)
-    out = fn(*(_pad(t, MIN_ROWS) for t in tensors))
-    if isinstance(out, tuple):
-        return tuple(o[:n] if isinstance(o, torch.Tensor) else o for o in out)
-    return out[:n]
+@contextmanager
+def one_blas_thread() -> Iterator[None]:
+    """MKL uses one thread for calls made by this thread inside the block (other threads and ATen's own
+    parallel loops are untouched). Without MKL, nothing changes."""
+    setter = _mkl_set_num_threads_local()
+    if setter is None:
+        yield
+        return
+    previous = setter(ctypes.byref(ctypes.c_int(1)))  # 0 = no thread-local setting
+    try:
+        yield
+    finally:
+        setter(ctypes.byref(ctypes.c_int(previous)))
+
+
+def linear(
+    x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None = None, *, exact: bool = True
+) -> torch.Tensor:
+    """x @ weight.T + bias. x: [..., F_in]; weight: [F_out, F_in]; bias: [F_out]. Returns [..., F_out].
+
+    exact: every row computed alike however many rows share the call (see the module docstring); CPU
+    tensors only (elsewhere, and with exact=False, it is `F.linear`)."""
+    if not exact or x.device.type != "cpu":
+        return nn.functional.linear(x, weight, bias)
+    lead, f_in = x.shape[:-1], x.shape[-1]
+    rows = x.reshape(-1, f_in)
+    if weight.shape[0] == 1:
+        out = (rows * weight[0]).sum(-1, keepdim=True)
+    else:
+        n = rows.shape[0]
+        blocks = -(-n // BLOCK_ROWS)
+        if blocks * BLOCK_ROWS != n:
+            rows = torch.cat([rows, rows.new_zeros(blocks * BLOCK_ROWS - n, f_in)])
+        with one_blas_thread():
+            out = torch.bmm(
+                rows.view(blocks, BLOCK_ROWS, f_in), weight.t().unsqueeze(0).expand(blocks, -1, -1)
+            )
+        out = out.view(blocks * BLOCK_ROWS, weight.shape[0])[:n]
+    if bias is not None:
+        out = out + bias
+    return out.view(*lead, weight.shape[0])
 
 
 class RowLinear(nn.Linear):
-    """`nn.Linear` whose result for a row is independent of the other rows of the call. x: [N, ..., F_in]."""
+    """`nn.Linear` (same parameters and state-dict keys) that is row-exact in eval mode. x: [..., F_in]."""
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if self.out_features == 1:
-            out = (x * self.weight[0]).sum(-1, keepdim=True)
-            return out + self.bias if self.bias is not None else out
-        return padded(super().forward, x)
+        return linear(x, self.weight, self.bias, exact=not self.training)
 
 
 def elu(x: torch.Tensor) -> torch.Tensor:

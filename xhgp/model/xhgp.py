@@ -194,8 +194,9 @@ class XHGP(nn.Module):
         nodes[valid] = e.enc[LANE][sequences[valid]]
         path_focal = e.focal_enc[paths.graph.to(device)]
         ctx, weights = self.path_attention(path_focal, nodes, ~valid)
-        contexts = torch.cat([ctx, path_focal], -1)[paths.inverse.flatten().to(device)]  # one row per sample
-        traj = self.decoder(contexts, z).view(e.num_graphs, samples, self.decoder.horizon, 2)
+        contexts = torch.cat([ctx, path_focal], -1)  # one row per distinct path
+        traj = self.decoder(contexts, paths.inverse.flatten().to(device), z)
+        traj = traj.view(e.num_graphs, samples, self.decoder.horizon, 2)
         return traj, weights
 
     # --- the whole forward ---------------------------------------------------------------------------------

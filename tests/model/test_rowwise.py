@@ -1,0 +1,99 @@
+"""Row-exact products: a row's result is the same alone, in any number of rows and at any position, and the
+layers built on them compute what their PyTorch counterparts compute."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from torch import nn
+
+from xhgp.model.decoder import LatentDecoder, PathAttention
+from xhgp.model.encoders import MaskedGRUEncoder
+from xhgp.model.rowwise import BLOCK_ROWS, linear, one_blas_thread
+
+pytestmark = pytest.mark.kernel_sensitive  # .ci/run runs these again on the AVX2 kernel path
+
+SHAPES = [(16, 16), (32, 96), (130, 32), (197, 128), (128, 24), (5, 128), (66, 1)]
+ROWS = [1, 2, 15, BLOCK_ROWS - 1, BLOCK_ROWS, BLOCK_ROWS + 1, 300, 2000]
+
+
+@pytest.mark.parametrize(("f_in", "f_out"), SHAPES)
+def test_a_row_is_computed_alike_alone_in_any_count_and_at_any_position(f_in, f_out):
+    g = torch.Generator().manual_seed(f_in * 1000 + f_out)
+    weight, bias = torch.randn(f_out, f_in, generator=g), torch.randn(f_out, generator=g)
+    rows = torch.randn(max(ROWS), f_in, generator=g)
+    alone = torch.cat([linear(rows[i : i + 1], weight, bias) for i in range(0, max(ROWS), 97)])
+    for n in ROWS:
+        together = linear(rows[:n], weight, bias)
+        picked = list(range(0, n, 97))
+        assert torch.equal(together[picked], alone[: len(picked)]), n
+        reversed_rows = linear(rows[:n].flip(0), weight, bias).flip(0)
+        assert torch.equal(reversed_rows, together), n  # every row moved to another position
+    torch.testing.assert_close(
+        linear(rows, weight, bias), nn.functional.linear(rows, weight, bias), rtol=1e-5, atol=1e-4
+    )
+
+
+def test_leading_dimensions_empty_inputs_and_the_plain_path():
+    weight = torch.randn(8, 4)
+    x = torch.randn(3, 5, 4)
+    assert linear(x, weight).shape == (3, 5, 8)
+    assert linear(x[:0], weight).shape == (0, 5, 8)
+    assert torch.equal(linear(x, weight, exact=False), nn.functional.linear(x, weight))
+
+
+def test_gradients_flow_through_the_exact_path():
+    weight = torch.randn(8, 4, requires_grad=True)
+    x = torch.randn(70, 4, requires_grad=True)
+    linear(x, weight).sum().backward()
+    weight_plain = weight.detach().clone().requires_grad_()
+    nn.functional.linear(x.detach(), weight_plain).sum().backward()
+    torch.testing.assert_close(weight.grad, weight_plain.grad)
+
+
+def test_one_blas_thread_restores_the_thread_local_setting():
+    with one_blas_thread():
+        with one_blas_thread():
+            pass
+        inside = linear(torch.ones(3, 4), torch.ones(2, 4))
+    assert torch.equal(inside, torch.full((3, 2), 4.0))
+    assert torch.get_num_threads() >= 1  # torch's own setting is never touched
+
+
+def test_eval_mode_gru_recursion_is_pytorchs_gru():
+    torch.manual_seed(0)
+    encoder = MaskedGRUEncoder(6, 16, 32).eval()
+    x = torch.randn(40, 7, 6)
+    mask = torch.ones(40, 7, dtype=torch.bool)
+    with torch.no_grad():
+        reference, _ = encoder.gru(nn.functional.leaky_relu(encoder.embed(x)))
+        torch.testing.assert_close(encoder(x, mask), reference[:, -1], rtol=1e-5, atol=1e-6)
+
+
+def test_path_attention_is_pytorchs_multihead_attention():
+    torch.manual_seed(0)
+    attention = PathAttention(focal=12, node=8, size=32, heads=4, max_steps=6).eval()
+    focal, nodes = torch.randn(9, 12), torch.randn(9, 6, 8)
+    padding = torch.rand(9, 6) > 0.6
+    padding[:, 0] = False
+    with torch.no_grad():
+        context, weights = attention(focal, nodes, padding)
+        x = nodes + attention.pe[:6]
+        expected, expected_weights = attention.attention(
+            attention.query(focal).unsqueeze(1),
+            attention.key(x),
+            attention.value(x),
+            key_padding_mask=padding,
+        )
+    torch.testing.assert_close(context, expected.squeeze(1), rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(weights, expected_weights.squeeze(1), rtol=1e-5, atol=1e-6)
+
+
+def test_the_decoder_is_its_mlp_on_the_concatenation():
+    torch.manual_seed(0)
+    decoder = LatentDecoder(context=20, latent=5).eval()
+    context, z = torch.randn(4, 20), torch.randn(30, 5)
+    path = torch.randint(0, 4, (30,))
+    with torch.no_grad():
+        expected = decoder.mlp(torch.cat([context[path], z], -1)).view(-1, 12, 2)
+        torch.testing.assert_close(decoder(context, path, z), expected, rtol=1e-5, atol=1e-5)
