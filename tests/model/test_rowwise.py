@@ -70,23 +70,25 @@ def test_eval_mode_gru_recursion_is_pytorchs_gru():
         torch.testing.assert_close(encoder(x, mask), reference[:, -1], rtol=1e-5, atol=1e-6)
 
 
-def test_path_attention_is_pytorchs_multihead_attention():
+@pytest.mark.parametrize("training", [False, True])
+def test_path_attention_is_pgps_layers_then_pytorchs_multihead_attention(training):
     torch.manual_seed(0)
-    attention = PathAttention(focal=12, node=8, size=32, heads=4, max_steps=6).eval()
-    focal, nodes = torch.randn(9, 12), torch.randn(9, 6, 8)
-    padding = torch.rand(9, 6) > 0.6
-    padding[:, 0] = False
+    attention = PathAttention(focal=12, node=8, size=32, heads=4, max_steps=6).train(training)
+    focal, nodes = torch.randn(9, 12), torch.randn(20, 8)
+    sequences = torch.randint(0, 20, (9, 6))
+    sequences[torch.rand(9, 6) > 0.6] = -1
+    sequences[2] = -1  # a path with no node attends to one zero node
     with torch.no_grad():
-        context, weights = attention(focal, nodes, padding)
-        x = nodes + attention.pe[:6]
+        context, weights = attention(focal, nodes, sequences)
+        padding = sequences < 0
+        padding[2, 0] = False
+        path_nodes = torch.where((sequences < 0).unsqueeze(-1), 0.0, nodes[sequences.clamp_min(0)])
+        x = path_nodes + attention.pe[:6]
         expected, expected_weights = attention.attention(
-            attention.query(focal).unsqueeze(1),
-            attention.key(x),
-            attention.value(x),
-            key_padding_mask=padding,
+            attention.query(focal).unsqueeze(1), attention.key(x), attention.value(x), key_padding_mask=padding
         )
-    torch.testing.assert_close(context, expected.squeeze(1), rtol=1e-5, atol=1e-6)
-    torch.testing.assert_close(weights, expected_weights.squeeze(1), rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(context, expected.squeeze(1), rtol=1e-4, atol=1e-5)
+    torch.testing.assert_close(weights, expected_weights.squeeze(1), rtol=1e-4, atol=1e-5)
 
 
 def test_the_decoder_is_its_mlp_on_the_concatenation():

@@ -27,6 +27,14 @@ def positional_encoding(steps: int, channels: int) -> torch.Tensor:
 
 
 class PathAttention(nn.Module):
+    """The focal agent's attention over the lane nodes of each distinct path: PGP's query / key / value
+    layers followed by `nn.MultiheadAttention` (their parameters and state-dict keys), one query per path.
+
+    The key (and value) of a path's step t on node j is in_proj(key(node_j + pe_t)): two affine maps of a
+    sum, so it is computed as one folded map of node_j, once per lane node, plus the same map of pe_t, once
+    per step, and gathered per path - instead of two products per path and step. Products are row-exact in
+    eval mode (`rowwise.linear`)."""
+
     def __init__(self, focal: int, node: int, size: int, heads: int, max_steps: int) -> None:
         super().__init__()
         self.query = RowLinear(focal, size)
@@ -35,36 +43,48 @@ class PathAttention(nn.Module):
         self.attention = nn.MultiheadAttention(size, heads, batch_first=True)
         self.register_buffer("pe", positional_encoding(max_steps, node), persistent=False)
 
+    def _folded(self, layer: nn.Linear, index: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """in_proj part `index` (0 query, 1 key, 2 value) applied after `layer`, as one weight and bias."""
+        size = self.attention.embed_dim
+        w_in = self.attention.in_proj_weight[index * size : (index + 1) * size]
+        b_in = self.attention.in_proj_bias[index * size : (index + 1) * size]
+        return w_in @ layer.weight, w_in @ layer.bias + b_in
+
     def forward(
-        self, focal: torch.Tensor, path_nodes: torch.Tensor, padding: torch.Tensor
+        self, focal: torch.Tensor, nodes: torch.Tensor, sequences: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """focal: [U, F]; path_nodes: [U, T, C]; padding: [U, T] bool, True = no node (boolean mask, never a
-        float one). Returns (context [U, size], weights [U, T])."""
-        x = path_nodes + self.pe[: path_nodes.shape[1]]
-        padding = padding.clone()
-        empty = padding.all(1)
-        padding[empty, 0] = False  # a path with no node attends to one zero vector instead of nothing
-        return self._attend(self.query(focal), self.key(x), self.value(x), padding)
+        """focal: [U, F] the focal encoding of each path's graph; nodes: [N, C] lane node encodings;
+        sequences: [U, T] long, each path's node per step (-1 = none). Returns (context [U, size], weights
+        [U, T] averaged over heads)."""
+        exact = not self.training
+        padding = sequences < 0
+        padding[padding.all(1), 0] = False  # a path with no node attends to one zero node instead of nothing
+        table = torch.cat([nodes, nodes.new_zeros(1, nodes.shape[1])])  # row N: no node
+        index = sequences.masked_fill(sequences < 0, nodes.shape[0])
+        steps = self.pe[: sequences.shape[1]]
+        w_q, b_q = self._folded(self.query, 0)
+        projected = []
+        for layer, part in ((self.key, 1), (self.value, 2)):
+            w, b = self._folded(layer, part)
+            projected.append(linear(table, w, exact=exact)[index] + linear(steps, w, b, exact=exact))
+        return self._attend(linear(focal, w_q, b_q, exact=exact), *projected, padding)
 
     def _attend(
         self, query: torch.Tensor, key: torch.Tensor, value: torch.Tensor, padding: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """`nn.MultiheadAttention` (its parameters) for one query per row, with row-exact products in eval
-        mode. query: [U, E]; key, value: [U, T, E]; padding: [U, T] bool. Returns (context [U, E], weights
-        [U, T] averaged over heads)."""
-        mha, exact = self.attention, not self.training
+        """Multi-head attention of one projected query per row. query: [U, E]; key, value: [U, T, E]
+        (projected); padding: [U, T] bool. Returns (context [U, E], weights [U, T] averaged over heads)."""
+        mha = self.attention
         heads, size = mha.num_heads, mha.embed_dim
         per_head = size // heads
-        w_q, w_k, w_v = mha.in_proj_weight.chunk(3)
-        b_q, b_k, b_v = mha.in_proj_bias.chunk(3)
         u, t = key.shape[:2]
-        q = linear(query, w_q, b_q, exact=exact).view(u, heads, 1, per_head)
-        k = linear(key, w_k, b_k, exact=exact).view(u, t, heads, per_head).transpose(1, 2)
-        v = linear(value, w_v, b_v, exact=exact).view(u, t, heads, per_head).transpose(1, 2)
+        q = query.view(u, heads, 1, per_head)
+        k = key.view(u, t, heads, per_head).transpose(1, 2)
+        v = value.view(u, t, heads, per_head).transpose(1, 2)
         scores = (q * k).sum(-1) / math.sqrt(per_head)  # [U, heads, T]
         weights = torch.softmax(scores.masked_fill(padding.unsqueeze(1), float("-inf")), dim=-1)
         context = (weights.unsqueeze(-1) * v).sum(2).reshape(u, size)  # [U, E]
-        context = linear(context, mha.out_proj.weight, mha.out_proj.bias, exact=exact)
+        context = linear(context, mha.out_proj.weight, mha.out_proj.bias, exact=not self.training)
         return context, weights.mean(1)
 
 

@@ -188,12 +188,8 @@ class XHGP(nn.Module):
         """Trajectories [B, S, 12, 2] of the sampled traversals `paths` with latents z [B * S, latent], and the
         path attention [U, T]."""
         device = e.enc[LANE].device
-        sequences = paths.sequences.to(device)
-        valid = sequences >= 0
-        nodes = e.enc[LANE].new_zeros(*sequences.shape, e.enc[LANE].shape[1])
-        nodes[valid] = e.enc[LANE][sequences[valid]]
         path_focal = e.focal_enc[paths.graph.to(device)]
-        ctx, weights = self.path_attention(path_focal, nodes, ~valid)
+        ctx, weights = self.path_attention(path_focal, e.enc[LANE], paths.sequences.to(device))
         contexts = torch.cat([ctx, path_focal], -1)  # one row per distinct path
         traj = self.decoder(contexts, paths.inverse.flatten().to(device), z)
         traj = traj.view(e.num_graphs, samples, self.decoder.horizon, 2)
