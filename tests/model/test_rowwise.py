@@ -85,7 +85,10 @@ def test_path_attention_is_pgps_layers_then_pytorchs_multihead_attention(trainin
         path_nodes = torch.where((sequences < 0).unsqueeze(-1), 0.0, nodes[sequences.clamp_min(0)])
         x = path_nodes + attention.pe[:6]
         expected, expected_weights = attention.attention(
-            attention.query(focal).unsqueeze(1), attention.key(x), attention.value(x), key_padding_mask=padding
+            attention.query(focal).unsqueeze(1),
+            attention.key(x),
+            attention.value(x),
+            key_padding_mask=padding,
         )
     torch.testing.assert_close(context, expected.squeeze(1), rtol=1e-4, atol=1e-5)
     torch.testing.assert_close(weights, expected_weights.squeeze(1), rtol=1e-4, atol=1e-5)
