@@ -20,7 +20,7 @@ from torch_geometric.data import Batch, HeteroData
 
 from xhgp.data.scene import Scene
 from xhgp.graph import node_ids
-from xhgp.graph_schema import EDGE_TYPES, FOCAL_INDEX, LANE, NODE_TYPES, PROX, SUCC
+from xhgp.graph_schema import EDGE_TYPES, LANE, PROX, SUCC
 from xhgp.inference.predict import ForwardPass, InferenceInput, predict_samples
 from xhgp.inference.prediction import Prediction
 from xhgp.model.kmeans import modes_of_assignment
@@ -85,11 +85,7 @@ class FrozenSample:
         prediction = predict_samples(
             model, [InferenceInput(scene, graph, stream)], seed, samples, batch_size=1, forwards=forwards
         )[0]
-        batch, out = forwards[0].batch, forwards[0].output
-        with torch.no_grad():
-            x = {nt: batch[nt].x for nt in NODE_TYPES}
-            masks = {nt: batch[nt].mask for nt in NODE_TYPES}
-            nodes = model.encode_nodes(x, masks, torch.tensor([FOCAL_INDEX], device=batch[LANE].x.device))
+        out = forwards[0].output
         probs = out.probabilities[0]
         order = torch.argsort(-probs, stable=True)
         return cls(
@@ -108,7 +104,7 @@ class FrozenSample:
             out.attention,
             out.edge_log_p,
             out.goal_log_p,
-            nodes,
+            out.nodes,
             prediction,
         )
 

@@ -45,7 +45,8 @@ class ModelOutput:
     the goal) and `paths`, the same de-duplicated with counts; attention per layer {"object": {edge type:
     [E_t]}, "type": {node type: [N, 1 + R]}}; path_weights [U, T] the focal agent's attention over each
     distinct path's nodes (mean over heads); latents [B * S, latent] the decoder's z; assignment [B, S] each
-    sampled trajectory's mode. (The last three let an explanation hold the decoder fixed.)"""
+    sampled trajectory's mode. (The last three let an explanation hold the decoder fixed.) nodes: the GRU
+    encoders' output (`XHGP.encode_nodes`), which an explanation reuses."""
 
     modes: torch.Tensor
     probabilities: torch.Tensor
@@ -59,6 +60,7 @@ class ModelOutput:
     latents: torch.Tensor | None = None
     assignment: torch.Tensor | None = None
     trajectories: torch.Tensor | None = None  # [B, S, 12, 2] every sampled trajectory (the modes' input)
+    nodes: tuple | None = None
 
 
 @dataclass
@@ -73,6 +75,7 @@ class Encoded:
     policy_edges: torch.Tensor  # [2, E] succ then prox
     edge_log_p: torch.Tensor
     goal_log_p: torch.Tensor
+    nodes: tuple  # `encode_nodes`' output: the encoders before any message passing
 
 
 class XHGP(nn.Module):
@@ -115,14 +118,15 @@ class XHGP(nn.Module):
         focal: torch.Tensor,
         edge_weight: dict | None = None,
         nodes: tuple | None = None,
-    ) -> tuple[dict[str, torch.Tensor], torch.Tensor, list[dict]]:
+    ) -> tuple[dict[str, torch.Tensor], torch.Tensor, list[dict], tuple]:
         """x: 2-D node features per type; masks per type; focal: [B] vehicle index of each graph's focal agent;
         edge_weight: optional per-edge-type message weights (explanations); nodes: `encode_nodes`' output,
         when already computed.
 
-        Returns (node encodings per type, focal encoding [B, 2h], attention per layer).
+        Returns (node encodings per type, focal encoding [B, 2h], attention per layer, `encode_nodes`' output).
         """
-        enc, target = nodes if nodes is not None else self.encode_nodes(x, masks, focal)
+        nodes = nodes if nodes is not None else self.encode_nodes(x, masks, focal)
+        enc, target = nodes
         attention = []
         for layer in self.layers:
             new, att = layer(enc, edge_index, edge_weight)
@@ -130,7 +134,7 @@ class XHGP(nn.Module):
                 new = {nt: new[nt] + enc[nt] if nt in layer.node_types else new[nt] for nt in new}
             enc = new
             attention.append(att)
-        return enc, torch.cat([target, enc[VEHICLE][focal]], -1), attention
+        return enc, torch.cat([target, enc[VEHICLE][focal]], -1), attention, nodes
 
     # --- the stages of a forward ---------------------------------------------------------------------------
     def encode_batch(
@@ -159,7 +163,7 @@ class XHGP(nn.Module):
         for et in EDGE_TYPES:
             if "message_mask" in batch[et]:
                 edge_index[et] = edge_index[et][:, batch[et].message_mask]
-        enc, focal_enc, attention = self.encode(x, edge_index, masks, focal, edge_weight, nodes)
+        enc, focal_enc, attention, nodes = self.encode(x, edge_index, masks, focal, edge_weight, nodes)
         for et in EDGE_TYPES:
             if "message_mask" in batch[et]:  # removed edges report attention 0, so edges keep their positions
                 keep = batch[et].message_mask
@@ -179,7 +183,7 @@ class XHGP(nn.Module):
         if policy:
             edge_log_p, goal_log_p = self.policy(focal_enc[lane_batch], enc[LANE], policy_edges, edge_type)
         return Encoded(
-            enc, focal_enc, attention, lane_batch, num_graphs, policy_edges, edge_log_p, goal_log_p
+            enc, focal_enc, attention, lane_batch, num_graphs, policy_edges, edge_log_p, goal_log_p, nodes
         )
 
     def decode(
@@ -231,6 +235,7 @@ class XHGP(nn.Module):
             z,
             assign,
             traj,
+            e.nodes,
         )
 
 
