@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import zlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -10,6 +9,7 @@ import numpy as np
 from dsl.errors import Path_, Problem
 from dsl.source import Source
 from dsl.units import UnitError, quantity
+from xhgp.seeds import derived_seed
 
 
 class EditFailed(Exception):
@@ -36,12 +36,7 @@ class EditContext:
         """A generator seeded from (scenario seed, variant, sample, edit index): independent of run order, and
         of the other samples of a study."""
         return np.random.default_rng(
-            [
-                self.seed,
-                zlib.crc32(self.variant_id.encode()),
-                zlib.crc32(self.sample.encode()),
-                int(self.path[-1]),
-            ]
+            derived_seed("edit", int(self.seed), self.variant_id, self.sample, int(self.path[-1]))
         )
 
     def fail(self, rel: Path_, message: str, **kwargs) -> EditFailed:

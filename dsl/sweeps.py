@@ -15,7 +15,6 @@ import json
 import math
 import re
 import sys
-import zlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,6 +23,7 @@ from dsl.errors import Problem, ScenarioError, suggest
 from dsl.seeds import edit_seed_of
 from dsl.source import Source
 from dsl.validate import validate
+from xhgp.seeds import derived_seed
 
 _REF = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)\}")
 
@@ -111,7 +111,7 @@ def _axis_values(name: str, axis, seed: int) -> list:
         r = axis["range"]
         n = int(np.floor((r["stop"] - r["start"]) / r["step"] + 1e-9)) + 1
         return [round(r["start"] + k * r["step"], 12) for k in range(n)]
-    rng = np.random.default_rng([seed, zlib.crc32(name.encode())])
+    rng = np.random.default_rng(derived_seed("sweep", int(seed), name))
     if "uniform" in axis:
         return [
             float(v) for v in rng.uniform(axis["uniform"]["low"], axis["uniform"]["high"], axis["samples"])

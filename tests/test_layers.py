@@ -18,6 +18,7 @@ RANKS = {
     "xhgp.constants": 0,
     "xhgp.names": 0,
     "xhgp.errors": 0,
+    "xhgp.seeds": 0,
     "xhgp.data": 0,
     "xhgp.synth": 0,
     "xhgp.resim": 0,

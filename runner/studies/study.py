@@ -10,7 +10,6 @@ does no work; with another checkpoint or setting it starts a new study key.
 from __future__ import annotations
 
 import time
-import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,6 +28,7 @@ from xhgp.errors import UserError
 from xhgp.inference.predictor import PredictorInfo, info_of
 from xhgp.inference.predictor_spec import check_distinct_names, load_predictor
 from xhgp.model.checkpoint import resolve_checkpoint
+from xhgp.seeds import derived_seed
 
 STUDY_CODE_VERSION = 1  # bump when what a worker computes for a (sample, variant) changes
 WRITE_EVERY_S = 5.0  # the pending rows go to the store at least this often, whatever `commit_every` says
@@ -236,7 +236,7 @@ def _evaluate(
 
 def bootstrap_seed(spec: StudySpec) -> int:
     """The seed of a study's bootstrap resampling: its name, so a study's intervals are the same every run."""
-    return zlib.crc32(spec.name.encode())
+    return derived_seed("bootstrap", spec.name)
 
 
 def variant_labels(spec: StudySpec) -> dict[str, tuple[str, str, dict]]:

@@ -48,10 +48,10 @@ from xhgp.data.scene import Scene
 from xhgp.data.traversal import ground_truth_traversal
 from xhgp.errors import UserError
 from xhgp.graph import build_heterograph, with_agent_futures
-from xhgp.model.streams import sample_seed
 from xhgp.packed_graphs import pack_graphs
 from xhgp.resim.bundle import open_bundle
 from xhgp.resim.resimulate import Resimulator, sample_step
+from xhgp.seeds import derived_seed
 
 CODE_VERSION = 2  # bump when what a sample's entry holds changes
 BLOCK_SAMPLES = 32  # samples per work item: one re-simulation batch
@@ -99,7 +99,7 @@ def chosen_variants(spec: StudySpec, token: str, count: int) -> list[tuple[str, 
     variants = list(spec.variants)
     if count <= 0:
         return variants
-    rng = np.random.default_rng(sample_seed(spec.model_seed, f"training-data/{token}"))
+    rng = np.random.default_rng(derived_seed(int(spec.model_seed), f"training-data/{token}"))
     return [variants[i] for i in rng.permutation(len(variants))]
 
 

@@ -3,7 +3,6 @@ Sparsity at 0.8 and over a curve of thresholds, and which relations and node typ
 
 from __future__ import annotations
 
-import hashlib
 from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -19,6 +18,7 @@ from xhgp.graph import build_heterograph
 from xhgp.graph_schema import EDGE_TYPES
 from xhgp.metrics.explanation import CURVE_THRESHOLDS, THRESHOLD, FidelitySummary, fidelity, summarize
 from xhgp.model.xhgp import XHGP
+from xhgp.seeds import derived_seed
 
 RANDOM_CONTROL = "random edges"  # as many as GNNExplainer selects, per sample
 PAPER_TABLE_2 = {"gnnexplainer": (0.47, 0.97, 0.81), "attention": (0.57, 0.96, 0.64)}  # Fid+, Fid-, Sparsity
@@ -123,7 +123,7 @@ def random_like(explanation: Explanation, seed: int) -> Explanation:
     control that tells what removing that many edges does by itself."""
     flat = [(r, i) for r, e in explanation.edges.items() for i in range(e.values.size)]
     n = sum(int(m.sum()) for m in explanation.important(THRESHOLD).values())
-    rng = np.random.default_rng([seed, int(hashlib.sha256(explanation.token.encode()).hexdigest()[:8], 16)])
+    rng = np.random.default_rng(derived_seed("random-control", int(seed), explanation.token))
     chosen = rng.choice(len(flat), size=min(n, len(flat)), replace=False) if flat else []
     values = {r: np.zeros(e.values.size) for r, e in explanation.edges.items()}
     for k in chosen:

@@ -13,17 +13,17 @@ factual scene, so what differs between them comes from the edit, not from sampli
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import torch
 
+from xhgp.seeds import derived_seed
+
 
 def sample_seed(run_seed: int, key: str) -> int:
     """A 63-bit seed from (run seed, sample key), the same on every machine and in every process."""
-    digest = hashlib.sha256(f"xhgp/{int(run_seed)}/{key}".encode()).digest()
-    return int.from_bytes(digest[:8], "little") & (2**63 - 1)
+    return derived_seed(int(run_seed), key)
 
 
 @dataclass(frozen=True)
