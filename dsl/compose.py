@@ -12,7 +12,14 @@ from dsl.validate import validate
 MAX_DEPTH = 8
 
 
-def _merge(parent, child, path, positions: Positions, parent_pos: Positions, child_pos: Positions):
+def _merge(
+    parent: object,
+    child: object,
+    path: tuple,
+    positions: Positions,
+    parent_pos: Positions,
+    child_pos: Positions,
+):
     if isinstance(parent, dict) and isinstance(child, dict):
         out = {}
         for key in list(parent) + [k for k in child if k not in parent]:

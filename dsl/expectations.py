@@ -252,7 +252,7 @@ def _arguments(source: Source, item: dict, path: Path_, q: str, problems: list[P
     return args
 
 
-def _time_on_grid(source: Source, raw, path: Path_, problems: list[Problem]) -> float | None:
+def _time_on_grid(source: Source, raw: object, path: Path_, problems: list[Problem]) -> float | None:
     """`at:` in seconds, rounded onto the 2 Hz grid (a problem when outside the horizon or off the grid);
     None when it is not a time."""
     try:
@@ -327,7 +327,7 @@ def _comparison(
         return None, ""
 
 
-def _threshold(value, dimension: str) -> float:
+def _threshold(value: object, dimension: str) -> float:
     if dimension == "count":
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise UnitError(f"{value!r} is not a count", "a plain number")

@@ -29,7 +29,7 @@ def _dir(yaw: float) -> np.ndarray:
 
 
 def frame_to_focal(
-    scene: Scene, frame: str, xy: np.ndarray, yaw: float, ctx: EditContext, rel
+    scene: Scene, frame: str, xy: np.ndarray, yaw: float, ctx: EditContext, rel: tuple
 ) -> tuple[np.ndarray, float]:
     """A pose given in `frame` as (focal-frame position, Scene heading)."""
     if frame == "focal":

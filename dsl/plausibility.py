@@ -22,7 +22,7 @@ import shapely
 from dsl.errors import Problem
 from dsl.source import Source
 from xhgp.data.geometry import agent_box
-from xhgp.data.scene import Scene
+from xhgp.data.scene import AgentState, Scene
 
 DEFAULT_SEVERITY = {
     "off_map": "error",
@@ -122,7 +122,7 @@ def check_scene(
     return problems
 
 
-def _placement_problem(a, name: str, edited: Scene, areas: Areas) -> tuple[str, str] | None:
+def _placement_problem(a: AgentState, name: str, edited: Scene, areas: Areas) -> tuple[str, str] | None:
     """(check, message) when the agent stands off the map or off where its kind may be; None when fine."""
     xy = edited.to_global(a.position)
     far = areas.distance_to_map(xy)
@@ -136,7 +136,7 @@ def _placement_problem(a, name: str, edited: Scene, areas: Areas) -> tuple[str, 
     return None
 
 
-def _kinematics_problem(a, name: str, h: np.ndarray) -> str | None:
+def _kinematics_problem(a: AgentState, name: str, h: np.ndarray) -> str | None:
     """The message when the agent's valid history `h` [n, 5] exceeds its category's limits; None when not."""
     vmax, amax, wmax = _limits(a.category)
     if len(h) and (

@@ -69,7 +69,7 @@ ScenarioLoader.add_implicit_resolver(
 ScenarioLoader.add_implicit_resolver("tag:yaml.org,2002:float", re.compile(_FLOAT), list("-+0123456789."))
 
 
-def _yaml_int(loader, node) -> int:
+def _yaml_int(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> int:
     text = loader.construct_scalar(node).strip()
     digits = text.lstrip("+-")
     if not digits.isdigit():
@@ -79,7 +79,7 @@ def _yaml_int(loader, node) -> int:
     return int(text)
 
 
-def _yaml_bool(loader, node) -> bool:
+def _yaml_bool(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> bool:
     text = loader.construct_scalar(node)
     if text not in ("true", "True", "TRUE", "false", "False", "FALSE"):
         raise ValueError(f"{text!r} is not true or false")
@@ -105,7 +105,7 @@ def _mark(node: yaml.Node) -> tuple[int, int]:
     return node.start_mark.line + 1, node.start_mark.column + 1
 
 
-def _scalar(node: yaml.Node, path: Path_, problems: list[Problem], file: str, loader):
+def _scalar(node: yaml.Node, path: Path_, problems: list[Problem], file: str, loader: yaml.SafeLoader):
     try:
         return loader.construct_object(node)
     except (ValueError, KeyError, IndexError, TypeError, OverflowError, yaml.YAMLError) as exc:
@@ -128,7 +128,7 @@ def _convert(
     positions: Positions,
     problems: list[Problem],
     file: str,
-    loader,
+    loader: yaml.SafeLoader,
     budget: _Budget,
     depth: int = 0,
 ):

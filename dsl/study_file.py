@@ -259,7 +259,9 @@ def load_study(path: str | Path) -> StudySpec:
     )
 
 
-def _scenarios(source, items: list, here: Path, problems: list) -> tuple[list[StudyScenario], list[dict]]:
+def _scenarios(
+    source: Source, items: list, here: Path, problems: list
+) -> tuple[list[StudyScenario], list[dict]]:
     """Each scenario of the study (a file or inline) expanded into its variants, and its settings document;
     the problems of every one of them are added to `problems` (checked even when the rest has problems)."""
     scenarios, settings_docs = [], []
@@ -282,7 +284,7 @@ def _scenarios(source, items: list, here: Path, problems: list) -> tuple[list[St
     return scenarios, settings_docs
 
 
-def _scenario_source(source, i: int, item: dict, here: Path, problems: list):
+def _scenario_source(source: Source, i: int, item: dict, here: Path, problems: list):
     """The Source of scenario `i` (its file, or its inline `scenario:` as a document of its own); None when
     there is none (a problem is added where that is an error)."""
     if isinstance(item.get("file"), str):
@@ -310,7 +312,7 @@ def _scenario_source(source, i: int, item: dict, here: Path, problems: list):
     return doc
 
 
-def _sample_speeds_and_confidence(source, data: dict, problems: list) -> tuple[dict, float]:
+def _sample_speeds_and_confidence(source: Source, data: dict, problems: list) -> tuple[dict, float]:
     """(`samples:`' min_speed / max_speed in m/s, the bootstrap confidence level), problems added."""
     samples = data["samples"]
     speeds = {}

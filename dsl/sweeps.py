@@ -41,7 +41,7 @@ class Variant:
 MAX_VARIANTS = 2_000  # a file's sweep; studies over whole splits apply files to many samples instead
 
 
-def _axis_problems(name: str, axis, source: Source) -> list[Problem]:
+def _axis_problems(name: str, axis: list | dict, source: Source) -> list[Problem]:
     """What makes an axis impossible to expand (the schema checks types; finiteness is checked on load)."""
     path = ("sweep", name)
     if isinstance(axis, list):
@@ -95,7 +95,7 @@ def _axis_problems(name: str, axis, source: Source) -> list[Problem]:
     return []
 
 
-def _axis_size(axis) -> float:
+def _axis_size(axis: list | dict) -> float:
     if isinstance(axis, list):
         return len(axis)
     if "range" in axis:
@@ -104,7 +104,7 @@ def _axis_size(axis) -> float:
     return axis["samples"]
 
 
-def _axis_values(name: str, axis, seed: int) -> list:
+def _axis_values(name: str, axis: list | dict, seed: int) -> list:
     if isinstance(axis, list):
         return list(axis)
     if "range" in axis:
@@ -119,7 +119,9 @@ def _axis_values(name: str, axis, seed: int) -> list:
     return [float(v) for v in rng.normal(axis["normal"]["mean"], axis["normal"]["std"], axis["samples"])]
 
 
-def _substitute(value, params: dict, path: tuple, source: Source, problems: list[Problem], touched: set):
+def _substitute(
+    value: object, params: dict, path: tuple, source: Source, problems: list[Problem], touched: set
+):
     if isinstance(value, dict):
         return {k: _substitute(v, params, (*path, k), source, problems, touched) for k, v in value.items()}
     if isinstance(value, list):
@@ -144,7 +146,7 @@ def _substitute(value, params: dict, path: tuple, source: Source, problems: list
 
 
 def _label(params: dict) -> str:
-    def fmt(v):
+    def fmt(v: object) -> str:
         return f"{v:.4g}" if isinstance(v, float) else str(v)
 
     return ", ".join(f"{k}={fmt(v)}" for k, v in params.items()) or "base"

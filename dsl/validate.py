@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from collections.abc import Callable
 from functools import cache
 from pathlib import Path
 
@@ -61,7 +62,9 @@ def _leaf_errors(error: jsonschema.ValidationError) -> list[jsonschema.Validatio
     return [error]
 
 
-def _describe(error: jsonschema.ValidationError, source: Source, remap=None) -> Problem:
+def _describe(
+    error: jsonschema.ValidationError, source: Source, remap: Callable[[tuple], tuple] | None = None
+) -> Problem:
     path = tuple(error.absolute_path) if remap is None else remap(tuple(error.absolute_path))
     v, instance, sub = error.validator, error.instance, error.schema
     if v == "required":
@@ -121,7 +124,7 @@ NOT_SUBSTITUTED = ("sweep", "sweep_mode", "params", "extends", "seed")  # keys a
 _WHOLE_REF = re.compile(r"^\$\{[A-Za-z_][A-Za-z0-9_]*\}$")
 
 
-def _non_finite(value, path, source: Source) -> list[Problem]:
+def _non_finite(value: object, path: tuple, source: Source) -> list[Problem]:
     """NaN and infinite numbers anywhere (JSON Schema's bounds let NaN through: every comparison is false)."""
     if isinstance(value, float) and not math.isfinite(value):
         return [source.problem(path, "not a finite number", found=repr(value), expected="a finite number")]

@@ -145,7 +145,7 @@ def noise_spread(diffs: list[Diff]) -> dict[str, object]:
     if not diffs:
         return {}
 
-    def worst(values) -> float:
+    def worst(values: list[float]) -> float:
         return float(max(abs(v) for v in values))
 
     return {

@@ -26,7 +26,7 @@ class ExplanationDiff:
         return {r: b.get(r, 0.0) - a.get(r, 0.0) for r in sorted(set(a) | set(b))}
 
     def to_dict(self) -> dict:
-        def edge(c):
+        def edge(c: tuple[str, str, str, float, float]) -> dict:
             return {
                 "relation": c[0],
                 "source": c[1],

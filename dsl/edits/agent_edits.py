@@ -37,7 +37,14 @@ DEFAULT_SIZE = {  # (width, length, height) m, typical nuScenes boxes
 }
 
 
-def _state(token, category, xy, heading, size, mask=None) -> AgentState:
+def _state(
+    token: str,
+    category: str,
+    xy: np.ndarray,
+    heading: np.ndarray,
+    size: tuple[float, float, float],
+    mask: np.ndarray | None = None,
+) -> AgentState:
     mask = np.ones(len(xy), bool) if mask is None else mask
     node_type = node_type_of(category)
     return AgentState(
@@ -67,7 +74,7 @@ def _replace(scene: Scene, old: AgentState, new: AgentState) -> Scene:
     return replace(scene, agents=tuple(new if a is old else a for a in scene.agents))
 
 
-def _waypoint_positions(scene, spec_list, ctx, rel) -> np.ndarray:
+def _waypoint_positions(scene: Scene, spec_list: list, ctx: EditContext, rel: tuple) -> np.ndarray:
     ts, xs = [], []
     for i, wp in enumerate(spec_list):
         t = ctx.quantity(wp, "t", "time", rel=(*rel, i))

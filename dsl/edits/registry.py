@@ -20,7 +20,7 @@ def register(name: str, graph: bool = False) -> Callable[[Callable], Callable]:
     """Decorator: add an edit under `name`; a duplicate name is a programming error."""
     table = GRAPH_EDITS if graph else SCENE_EDITS
 
-    def wrap(fn):
+    def wrap(fn: Callable) -> Callable:
         if name in SCENE_EDITS or name in GRAPH_EDITS:
             raise ValueError(f"edit {name!r} registered twice")
         table[name] = fn

@@ -37,7 +37,7 @@ def write_golden(directory: Path, report: dict) -> Path:
     return path
 
 
-def compare(expected, actual, path: str = "") -> list[str]:
+def compare(expected: object, actual: object, path: str = "") -> list[str]:
     """Every difference between two JSON values beyond the tolerances, as 'path: expected X, found Y'."""
     here = path or "(report)"
     if isinstance(expected, bool) or isinstance(actual, bool) or expected is None or actual is None:

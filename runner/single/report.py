@@ -12,6 +12,7 @@ import json
 from collections import Counter
 from functools import cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import jsonschema
 import numpy as np
@@ -26,6 +27,10 @@ from runner.results import (
     VariantResult,
 )
 from xhgp.constants import FUTURE_FRAMES, future_times
+
+if TYPE_CHECKING:
+    from runner.explanations import ExplanationDiff
+
 
 REPORT_VERSION = 2
 SCHEMA_PATH = Path(__file__).resolve().parents[1] / "schema" / f"run-report-{REPORT_VERSION}.schema.json"
@@ -43,7 +48,7 @@ NOTES = (
 STATUSES = tuple(ExpectationStatus)  # the order of the report's counts
 
 
-def _r(x) -> float:
+def _r(x: float) -> float:
     return round(float(x), 6)
 
 
@@ -280,7 +285,7 @@ def _predictor_json(result: RunResult) -> dict:
     return {"name": p.name, "kind": p.kind, "identity": p.identity, "capabilities": list(p.capabilities)}
 
 
-def _is_flat(value) -> bool:
+def _is_flat(value: object) -> bool:
     """A list of numbers (or of lists of numbers): written on one line."""
     return isinstance(value, list) and all(
         isinstance(v, (int, float, type(None)))
@@ -293,7 +298,7 @@ def _is_flat(value) -> bool:
     )
 
 
-def _dump(value, indent: int) -> str:
+def _dump(value: object, indent: int) -> str:
     pad = " " * indent
     if isinstance(value, dict):
         if not value:
@@ -323,7 +328,7 @@ def validate_report(report: dict) -> None:
 
 
 # --- Markdown and terminal ---------------------------------------------------------------------------
-def _speed_row(values) -> str:
+def _speed_row(values: list[float]) -> str:
     return " | ".join(f"{v:.2f}" for v in values)
 
 
@@ -369,7 +374,7 @@ def variant_lines(v: VariantResult, result: RunResult) -> list[str]:
     return lines
 
 
-def explanation_line(x) -> str:
+def explanation_line(x: ExplanationDiff) -> str:
     """Which relations gained or lost importance, and the edges that changed most."""
     shares = ", ".join(
         f"{r} {d:+.2f}" for r, d in sorted(x.share_change().items(), key=lambda kv: -abs(kv[1]))

@@ -330,7 +330,12 @@ class Runner:
         )
 
     def _explain(
-        self, predictor: XHGPPredictor, compiled, results: list[VariantResult], graphs: dict, seed: int
+        self,
+        predictor: XHGPPredictor,
+        compiled: list[CompiledVariant | VariantResult],
+        results: list[VariantResult],
+        graphs: dict,
+        seed: int,
     ) -> list[VariantResult]:
         """The results with the factual and counterfactual explanations of every predicted variant."""
         factual: dict[str, Explanation] = {}

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from dsl.errors import ScenarioError
 from runner.output_folder import check_writable
@@ -24,12 +25,15 @@ from runner.single.report import markdown_summary, predictor_label, text_summary
 from runner.single.run import Runner
 from xhgp.errors import UserError
 
+if TYPE_CHECKING:
+    from dsl.compiler import SceneProvider
+
 
 def run_files(
-    files,
+    files: list[Path],
     out: Path,
     runner: Runner | None = None,
-    provider=None,
+    provider: SceneProvider | None = None,
     fmt: str = "text",
     figures: bool = True,
     golden: Path | None = None,
@@ -55,7 +59,7 @@ def run_files(
 
 
 def _run_and_write(
-    files,
+    files: list[Path],
     out: Path,
     runner: Runner,
     fmt: str,

@@ -14,12 +14,17 @@ import sys
 import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from dsl.errors import ScenarioError
 from runner.single.outputs import add_figures
 from runner.single.run import Runner
 from runner.single.run_files import run_files
 from xhgp.errors import UserError
+
+if TYPE_CHECKING:
+    import threading
+    from typing import TextIO
 
 
 def extended_files(path: Path) -> set[Path]:
@@ -42,7 +47,7 @@ def extended_files(path: Path) -> set[Path]:
     return out
 
 
-def file_changes(files: list[Path], stop_event=None) -> Iterator[set[Path]]:
+def file_changes(files: list[Path], stop_event: threading.Event | None = None) -> Iterator[set[Path]]:
     """Sets of changed paths (resolved) among `files` and what they extend, from watchfiles."""
     import watchfiles
 
@@ -90,7 +95,7 @@ def watch(
     return max(status.values(), default=0)
 
 
-def _run_one(path: Path, out: Path, runner: Runner, fmt: str, figures: bool, stream) -> int:
+def _run_one(path: Path, out: Path, runner: Runner, fmt: str, figures: bool, stream: TextIO) -> int:
     """One file's run: the report and the summary first, then the figures (the slow part: about 0.3-1.4 s a
     PNG), so a save's numbers show as soon as they exist. A file with errors prints them and gives 2."""
     written: list = []

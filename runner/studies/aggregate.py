@@ -10,6 +10,7 @@ together).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,7 +66,7 @@ def aggregate(
             values[index[r.sample]] = [np.nan if getattr(r, m) is None else getattr(r, m) for m in metrics]
         return values, np.isfinite(values), failed
 
-    def interval(data: tuple[np.ndarray, ...], statistic) -> Interval:
+    def interval(data: tuple[np.ndarray, ...], statistic: Callable) -> Interval:
         if len(data[0]) == 0:
             return Interval(math.nan, math.nan, math.nan)
         found = bootstrap_interval(data, statistic, confidence, resamples, seed)
@@ -73,7 +74,9 @@ def aggregate(
 
     f_values, f_ok, f_failed = table(FACTUAL)
 
-    def stats(variant: str, values, ok, failed, paired: bool) -> VariantStats:
+    def stats(
+        variant: str, values: np.ndarray, ok: np.ndarray, failed: np.ndarray, paired: bool
+    ) -> VariantStats:
         means = {m: interval((values[ok[:, j], j],), np.mean) for j, m in enumerate(metrics)}
         change, relative, factual = {}, {}, {}
         if paired:

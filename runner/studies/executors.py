@@ -31,10 +31,10 @@ IN_FLIGHT_PER_WORKER = 2  # items submitted ahead per worker: it never waits for
 class Executor(Protocol):
     name: str
 
-    def run(self, args, items: list, worker: type = StudyWorker) -> Iterator[Any]: ...
+    def run(self, args: object, items: list, worker: type = StudyWorker) -> Iterator[Any]: ...
 
 
-def _init(worker: type, args) -> None:
+def _init(worker: type, args: object) -> None:
     global _WORKER
     _WORKER = worker(args)
     close = getattr(_WORKER, "close", None)
@@ -42,7 +42,7 @@ def _init(worker: type, args) -> None:
         mp.util.Finalize(_WORKER, close, exitpriority=100)  # before the queues (10)
 
 
-def _evaluate(item):
+def _evaluate(item: object) -> object:
     return _WORKER.evaluate(item)
 
 
@@ -59,7 +59,7 @@ class LocalExecutor:
     def __init__(self, workers: int = 1) -> None:
         self.workers = max(1, workers)
 
-    def run(self, args, items: list, worker: type = StudyWorker) -> Iterator[Any]:
+    def run(self, args: object, items: list, worker: type = StudyWorker) -> Iterator[Any]:
         if not items:
             return
         if self.workers == 1:
@@ -96,7 +96,7 @@ class RayExecutor:
         self.workers = max(1, workers)
         self.address = address
 
-    def run(self, args, items: list, worker: type = StudyWorker) -> Iterator[Any]:
+    def run(self, args: object, items: list, worker: type = StudyWorker) -> Iterator[Any]:
         if not items:
             return
         try:

@@ -51,11 +51,15 @@ def _values(rows: list[ResultRow], metric: str) -> dict[tuple[str, str], float]:
     return out
 
 
-def _mean_difference(fa, ca, fb, cb, axis=-1):
+def _mean_difference(
+    fa: np.ndarray, ca: np.ndarray, fb: np.ndarray, cb: np.ndarray, axis: int = -1
+) -> np.ndarray:
     return np.mean((cb - fb) - (ca - fa), axis=axis)
 
 
-def _relative_difference(fa, ca, fb, cb, axis=-1):
+def _relative_difference(
+    fa: np.ndarray, ca: np.ndarray, fb: np.ndarray, cb: np.ndarray, axis: int = -1
+) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         a = np.mean(ca, axis=axis) / np.mean(fa, axis=axis) - 1.0
         b = np.mean(cb, axis=axis) / np.mean(fb, axis=axis) - 1.0

@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -16,6 +17,10 @@ import yaml
 from runner.studies.aggregate import FACTUAL, Interval
 from runner.studies.predictor_comparison import compare_predictors, comparison_markdown
 from runner.studies.study import StudyResult, bootstrap_seed, most_affected, variant_labels
+
+if TYPE_CHECKING:
+    from dsl.study_file import StudySpec
+
 
 TABLE_METRICS = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "OffRoadRate", "bc_loss")
 SHIFT_METRICS = ("mean_speed_6s", "route_change", "mass_moved")
@@ -356,7 +361,7 @@ def predictor_differences(results: tuple[StudyResult, ...], metrics: tuple[str, 
     )
 
 
-def _variant_titles(spec) -> dict[str, str]:
+def _variant_titles(spec: StudySpec) -> dict[str, str]:
     """{study variant id: "scenario [variant label]"}."""
     return {vid: f"{name} [{label}]" for vid, (name, label, _) in variant_labels(spec).items()}
 

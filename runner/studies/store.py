@@ -105,7 +105,7 @@ def row_checksum(study: str, values: tuple) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
-def _stored(column: str, value):
+def _stored(column: str, value: object) -> object:
     """A value as SQLite gives it back: floats for metrics (NaN is stored as NULL, -0.0 as 0.0)."""
     if column in TEXT_COLUMNS or value is None:
         return value
@@ -159,7 +159,7 @@ def _verified(raw: tuple) -> tuple[str, ResultRow] | None:
 def _identity(raw: tuple) -> tuple[str, str]:
     """A damaged row's (sample, variant), as far as it can be read."""
 
-    def text(v) -> str:
+    def text(v: object) -> str:
         decoded = v.decode("utf-8", "replace") if isinstance(v, bytes) else str(v)
         return "".join(c if c.isprintable() else "?" for c in decoded)[:80]
 

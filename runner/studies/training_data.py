@@ -29,6 +29,7 @@ import time
 from collections import Counter
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from tqdm import tqdm
@@ -52,6 +53,12 @@ from xhgp.packed_graphs import pack_graphs
 from xhgp.resim.bundle import open_bundle
 from xhgp.resim.resimulate import Resimulator, sample_step
 from xhgp.seeds import derived_seed
+
+if TYPE_CHECKING:
+    from nuscenes import NuScenes
+
+    from xhgp.data.provider import Dataset
+
 
 CODE_VERSION = 2  # bump when what a sample's entry holds changes
 BLOCK_SAMPLES = 32  # samples per work item: one re-simulation batch
@@ -178,7 +185,7 @@ def labelled(scene: Scene, future: np.ndarray) -> Scene:
     return replace(scene, focal=focal, traversal=traversal)
 
 
-def data_key(spec: StudySpec, nusc, variants_per_sample: int) -> tuple[str, dict]:
+def data_key(spec: StudySpec, nusc: NuScenes, variants_per_sample: int) -> tuple[str, dict]:
     """(short hash, the inputs it hashes) of a run's output."""
     inputs = {
         "study": spec.settings,
@@ -213,7 +220,7 @@ def _read_entry(path: Path) -> dict | None:
     return payload if isinstance(payload, dict) else None
 
 
-def _check_inputs(spec: StudySpec, dataset) -> None:
+def _check_inputs(spec: StudySpec, dataset: Dataset) -> None:
     split = spec.samples.split
     if split in MEASURED_SPLITS:
         raise UserError(

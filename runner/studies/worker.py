@@ -13,6 +13,7 @@ import json
 import math
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from dsl.compiler import CompiledVariant, SceneProvider, compile_on
 from dsl.errors import ScenarioError
@@ -24,6 +25,10 @@ from runner.studies.store import ResultRow
 from xhgp.errors import UserError
 from xhgp.inference.predictor_spec import load_predictor
 from xhgp.metrics.accuracy import AccuracyScorer
+
+if TYPE_CHECKING:
+    from xhgp.data.scene import Scene
+
 
 FACTUAL = "factual"
 ROUTES_KEPT = 5
@@ -103,7 +108,9 @@ class StudyWorker:
             out.append([ResultRow(**{**r.__dict__, "seconds": elapsed / len(rows)}) for r in rows])
         return out
 
-    def _scored(self, token: str, base, compiled: dict, failed: dict, predictions: list) -> list[ResultRow]:
+    def _scored(
+        self, token: str, base: Scene, compiled: dict, failed: dict, predictions: list
+    ) -> list[ResultRow]:
         factual = summarize(base, predictions[0], self.scorer.score(base, predictions[0]))
         rows = [
             ResultRow(

@@ -19,8 +19,8 @@ class MaskedGRUEncoder(nn.Module):
 
     Skipping a masked step is the same as leaving it out of the sequence, so the valid steps are moved to the
     front (in order) and one GRU recursion runs over all rows; each row's state is read after its last valid
-    step. The recursion is PyTorch's GRU (the parameters of the `nn.GRU` it holds) with row-exact products
-    in eval mode (`rowwise.linear`).
+    step. In eval mode the recursion is PyTorch's GRU (the parameters of the `nn.GRU` it holds) written
+    with row-exact products (`rowwise.linear`); training calls the fused `nn.GRU`.
     """
 
     def __init__(self, in_features: int, embed: int = 16, hidden: int = 32) -> None:
@@ -35,21 +35,20 @@ class MaskedGRUEncoder(nn.Module):
         order = torch.argsort((~mask).to(torch.int8), dim=1, stable=True)  # valid steps first, in order
         e = nn.functional.leaky_relu(self.embed(x))
         e = torch.gather(e, 1, order.unsqueeze(-1).expand(-1, -1, e.shape[-1]))
-        out = self._recursion(e)
+        out = self.gru(e)[0] if self.training else self._recursion(e)  # training: the fused kernel
         length = mask.sum(1)
         last = torch.gather(out, 1, (length - 1).clamp_min(0).view(-1, 1, 1).expand(-1, 1, self.hidden))
         return torch.where((length > 0).unsqueeze(1), last.squeeze(1), 0.0)
 
     def _recursion(self, e: torch.Tensor) -> torch.Tensor:
         """The GRU's hidden state after each step, from a zero state. e: [N, T, embed]. Returns [N, T, hidden]."""
-        exact = not self.training
         gru = self.gru
-        gates_in = linear(e, gru.weight_ih_l0, gru.bias_ih_l0, exact=exact)  # [N, T, 3 hidden]: r, z, n
+        gates_in = linear(e, gru.weight_ih_l0, gru.bias_ih_l0)  # [N, T, 3 hidden]: r, z, n
         h = e.new_zeros(e.shape[0], self.hidden)
         states = []
         for step in range(e.shape[1]):
             in_r, in_z, in_n = gates_in[:, step].chunk(3, -1)
-            h_r, h_z, h_n = linear(h, gru.weight_hh_l0, gru.bias_hh_l0, exact=exact).chunk(3, -1)
+            h_r, h_z, h_n = linear(h, gru.weight_hh_l0, gru.bias_hh_l0).chunk(3, -1)
             reset = torch.sigmoid(in_r + h_r)
             update = torch.sigmoid(in_z + h_z)
             candidate = torch.tanh(in_n + reset * h_n)
