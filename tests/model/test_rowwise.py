@@ -3,13 +3,15 @@ layers built on them compute what their PyTorch counterparts compute."""
 
 from __future__ import annotations
 
+import ctypes
+
 import pytest
 import torch
 from torch import nn
 
 from xhgp.model.decoder import LatentDecoder, PathAttention
 from xhgp.model.encoders import MaskedGRUEncoder
-from xhgp.model.rowwise import BLOCK_ROWS, linear, one_blas_thread
+from xhgp.model.rowwise import BLOCK_ROWS, _mkl_set_num_threads_local, linear, one_blas_thread
 
 pytestmark = pytest.mark.kernel_sensitive  # .ci/run runs these again on the AVX2 kernel path
 
@@ -51,13 +53,26 @@ def test_gradients_flow_through_the_exact_path():
     torch.testing.assert_close(weight.grad, weight_plain.grad)
 
 
-def test_one_blas_thread_restores_the_thread_local_setting():
+def _thread_local_setting() -> int:
+    """MKL's thread-local thread count of this thread (0: none), read by setting it back to itself."""
+    setter = _mkl_set_num_threads_local()
+    current = setter(ctypes.byref(ctypes.c_int(0)))
+    setter(ctypes.byref(ctypes.c_int(current)))
+    return current
+
+
+def test_one_blas_thread_sets_one_thread_and_restores_the_thread_local_setting():
+    if _mkl_set_num_threads_local() is None:
+        pytest.skip("this torch has no MKL")
+    threads = torch.get_num_threads()
+    assert _thread_local_setting() == 0
     with one_blas_thread():
+        assert _thread_local_setting() == 1
         with one_blas_thread():
             pass
-        inside = linear(torch.ones(3, 4), torch.ones(2, 4))
-    assert torch.equal(inside, torch.full((3, 2), 4.0))
-    assert torch.get_num_threads() >= 1  # torch's own setting is never touched
+        assert _thread_local_setting() == 1  # the inner block restored the outer one's setting
+    assert _thread_local_setting() == 0
+    assert torch.get_num_threads() == threads  # torch's own setting is never touched
 
 
 def test_eval_mode_gru_recursion_is_pytorchs_gru():

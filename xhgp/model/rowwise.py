@@ -11,8 +11,9 @@ a k-means assignment).
 blocks of exactly `BLOCK_ROWS` (zero rows complete the last), all blocks go through one batched product
 whose blocks each see the same kernel, and MKL runs it on one thread of the calling thread
 (`mkl_set_num_threads_local`), so no block is split between threads. A product with one output column is an
-element-wise product summed per row. Measured (benchmarks/rowwise_bench.py): 1.8-3x the time of
-`F.linear` for the products alone. Training does not need this and passes `exact=False` (`F.linear`).
+element-wise product summed per row. Measured (benchmarks/rowwise_bench.py): 1.5-3x the time of
+`F.linear` for the model's larger products (12.5x for 32,000 rows of 5 inputs), 1.07x for a whole batch-32
+forward. Training does not need this and passes `exact=False` (`F.linear`).
 
 `elu` is ELU computed the same way at every position (`F.elu`'s vectorised and scalar tail paths round
 differently, so its result depends on where an element sits in the tensor).
