@@ -7,7 +7,7 @@ import pytest
 import torch
 from torch_geometric.data import Batch
 
-from xhgp.graph import build_heterograph
+from xhgp.graph import build_heterograph, ensure_agent_futures
 from xhgp.graph_schema import AGENT_SHAPE, LANE, NODE_TYPES, PEDESTRIAN, PROX, SUCC, VEHICLE
 from xhgp.model.config import ModelConfig
 from xhgp.model.xhgp import XHGP, training_loss
@@ -85,6 +85,30 @@ def test_agent_dropout_and_history_noise_never_touch_the_focal_agent(batch):
     if kept.num_nodes:  # noise only on the frames a pedestrian was seen
         seq = kept.x.view(-1, *AGENT_SHAPE)
         assert torch.all(seq[~kept.mask.bool()][:, :2] == 0)
+
+
+def test_agent_dropout_can_spare_the_counterfactual_graphs(demo_scenes):
+    graphs = [ensure_agent_futures(build_heterograph(s)) for s in demo_scenes[:6]]
+    for g, graph in enumerate(graphs):
+        graph.counterfactual = torch.tensor([g % 2 == 1])
+    marked = Batch.from_data_list(graphs)
+    aug = PerceptionAugmentation(agent_dropout=1.0, agent_recall_min=0.0, agent_dropout_on_counterfactuals=False)
+    out = augment_perception(marked, aug, torch.Generator().manual_seed(5))
+    assert torch.equal(out.counterfactual, marked.counterfactual)
+    for nt in (VEHICLE, PEDESTRIAN):
+        before = torch.bincount(marked[nt].batch, minlength=6)
+        after = torch.bincount(out[nt].batch, minlength=6)
+        cf = marked.counterfactual.bool()
+        assert torch.equal(after[cf], before[cf])  # every agent of a counterfactual graph kept
+    before = torch.bincount(marked[VEHICLE].batch, minlength=6)
+    after = torch.bincount(out[VEHICLE].batch, minlength=6)
+    factual = ~marked.counterfactual.bool()
+    assert torch.all(after[factual] <= before[factual]) and after[factual].sum() < before[factual].sum()
+    everywhere = augment_perception(
+        marked, PerceptionAugmentation(agent_dropout=1.0), torch.Generator().manual_seed(5)
+    )
+    cf = marked.counterfactual.bool()
+    assert torch.bincount(everywhere[VEHICLE].batch, minlength=6)[cf].sum() < before[cf].sum()
 
 
 def test_the_model_trains_on_an_augmented_batch(batch):

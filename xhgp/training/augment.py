@@ -69,6 +69,10 @@ class PerceptionAugmentation:
         0.0  # a graph loses agents (never the focal one), each kept with [agent_recall_min, 1]
     )
     agent_recall_min: float = 0.0
+    # whether agent dropout also hides agents of re-simulated counterfactual graphs, whose label is the
+    # simulated reaction to those agents (a stopped car dropped from perception would teach stopping for
+    # nothing); factual graphs keep their recorded future either way
+    agent_dropout_on_counterfactuals: bool = True
     history_noise: float = 0.0  # the other agents' past positions get Gaussian noise of history_noise_std_m
     history_noise_std_m: float = 0.3
 
@@ -171,6 +175,8 @@ def augment_perception(
     focal = torch.zeros_like(veh_owner, dtype=torch.bool)
     focal[out[VEHICLE].ptr[:-1] + FOCAL_INDEX] = True
     agents_chosen = _per_graph(aug.agent_dropout, graphs, generator)
+    if not aug.agent_dropout_on_counterfactuals and "counterfactual" in out:
+        agents_chosen &= ~out.counterfactual.bool()
     keep = {
         LANE: keep_lane,
         VEHICLE: _keep_nodes(veh_owner, agents_chosen, aug.agent_recall_min, generator) | focal,

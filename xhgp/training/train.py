@@ -81,7 +81,10 @@ def _loader(
                 f"training on {len(data)} samples of {split} and "
                 + ", ".join(f"{len(d)} counterfactual samples from {d.directory}" for d in extra)
             )
-        data = WithAgentFutures(torch.utils.data.ConcatDataset([data, *extra]))
+        data = torch.utils.data.ConcatDataset(
+            [WithAgentFutures(data, counterfactual=False)]
+            + [WithAgentFutures(d, counterfactual=True) for d in extra]
+        )
     if train and ranks.world > 1:
         sampler = DistributedSampler(
             data, num_replicas=ranks.world, rank=ranks.rank, shuffle=True, seed=cfg.seed
@@ -104,16 +107,20 @@ def _extra_town_split(root: str, split: str, limit, cfg: TrainConfig, progress: 
 
 
 class WithAgentFutures(torch.utils.data.Dataset):
-    """Graphs that all carry agent futures (NaN where unknown), so factual and counterfactual ones batch."""
+    """Graphs that all carry agent futures (NaN where unknown), so factual and counterfactual ones batch,
+    and a graph-level `counterfactual` flag ([1] bool; [B] once batched) saying which they are."""
 
-    def __init__(self, data: torch.utils.data.Dataset) -> None:
+    def __init__(self, data: torch.utils.data.Dataset, counterfactual: bool) -> None:
         self.data = data
+        self.counterfactual = counterfactual
 
     def __len__(self) -> int:
         return len(self.data)
 
     def __getitem__(self, i: int):
-        return ensure_agent_futures(self.data[i])
+        graph = ensure_agent_futures(self.data[i])
+        graph.counterfactual = torch.tensor([self.counterfactual])
+        return graph
 
 
 def counterfactual_split(folder: str, nusc, cfg: TrainConfig) -> PackedSplit:
