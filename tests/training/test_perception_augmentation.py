@@ -92,7 +92,9 @@ def test_agent_dropout_can_spare_the_counterfactual_graphs(demo_scenes):
     for g, graph in enumerate(graphs):
         graph.counterfactual = torch.tensor([g % 2 == 1])
     marked = Batch.from_data_list(graphs)
-    aug = PerceptionAugmentation(agent_dropout=1.0, agent_recall_min=0.0, agent_dropout_on_counterfactuals=False)
+    aug = PerceptionAugmentation(
+        agent_dropout=1.0, agent_recall_min=0.0, agent_dropout_on_counterfactuals=False
+    )
     out = augment_perception(marked, aug, torch.Generator().manual_seed(5))
     assert torch.equal(out.counterfactual, marked.counterfactual)
     for nt in (VEHICLE, PEDESTRIAN):
