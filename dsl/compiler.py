@@ -136,27 +136,27 @@ def apply_edits(
     """Scene edits in order; returns (scene, graph edits to apply after building, problems, moved agents ->
     the edit that moved them, the last lane edit that dropped nodes). Each edit's effect on the world is
     appended to `world` when given."""
-    scene, graph_edits, problems, moved, lane_edit = base, [], [], {}, None
+    scene, graph_edits, problems, moved, lane_edit = base, [], list(scenario.problems), {}, None
     for edit in scenario.edits:
-        i, op, spec = edit.index, edit.op, edit.args
+        i, op = edit.index, edit.op
         ctx = EditContext(
             scenario.source, edit.path, scenario.seed, scenario.variant_id, moved=moved, sample=base.token
         )
         if op in GRAPH_EDITS:
-            graph_edits.append((spec, ctx))
+            graph_edits.append((edit, ctx))
             if world is not None:
                 world.append(WorldChange(i, op, "perception"))
             continue
         before = scene
         try:
-            scene = SCENE_EDITS[op](scene, spec, ctx)
+            scene = SCENE_EDITS[op](scene, edit, ctx)
         except EditFailed:  # its problems are in ctx.problems; later edits still run
             problems += ctx.problems
             continue
         if op in LANE_OPS and len(scene.lanes) < len(before.lanes):
             lane_edit = i
         if world is not None:
-            world.append(world_change(i, spec, before, scene))
+            world.append(world_change(edit, before, scene))
         problems += ctx.problems
     return scene, graph_edits, problems, moved, lane_edit
 
@@ -179,9 +179,9 @@ def compile_on(variant: Variant, base: Scene, dataset: Dataset) -> CompiledVaria
 
         graph = build_heterograph(scene)
     provenance = []
-    for spec, ctx in graph_edits:
+    for edit, ctx in graph_edits:
         with contextlib.suppress(EditFailed):
-            graph, line = GRAPH_EDITS[spec["op"]](graph, spec, ctx)
+            graph, line = GRAPH_EDITS[edit.op](graph, edit, ctx)
             provenance.append(line)
         problems += ctx.problems
     try:

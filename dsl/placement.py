@@ -15,12 +15,12 @@ import math
 import numpy as np
 
 from dsl.context import EditContext
+from dsl.edit_ops import AtPose, OnCrosswalk, OnPathOf, Placement
 from dsl.selectors import lane_nodes_at, predecessors, resolve_agent
-from xhgp.constants import FRAME_S, HORIZON_S
+from xhgp.constants import FRAME_S
 from xhgp.data.scene import Scene
 
 FUTURE_DT = FRAME_S
-CROSSWALK_SEARCH_M = 40.0  # on_crosswalk's default `within`
 ON_CROSSWALK_M = 0.75  # a lane point this close to a pose flagged ped_crossing is on the crosswalk
 
 
@@ -139,70 +139,49 @@ def walk_lanes(
     return xy, yaw
 
 
-def place(scene: Scene, spec: dict, ctx: EditContext) -> tuple[np.ndarray, float]:
-    """(position [2] focal frame, heading) of a placement spec at `ctx.path + ('placement',)`."""
-    rel = ("placement",)
-    if "at" in spec:
-        at = spec["at"]
-        xy = np.array(
-            [
-                ctx.quantity(at, "x", "length", rel=(*rel, "at")),
-                ctx.quantity(at, "y", "length", rel=(*rel, "at")),
-            ]
-        )
-        yaw = ctx.quantity(at, "yaw", "angle", 0.0, (*rel, "at"))
-        pos, heading = frame_to_focal(scene, at.get("frame", "focal"), xy, yaw, ctx, (*rel, "at", "frame"))
-    elif "on_path_of" in spec:
-        ref = spec["on_path_of"]["agent"]
-        if resolve_agent(scene, ref, ctx, (*rel, "on_path_of", "agent")) is not scene.focal:
+def place(scene: Scene, placement: Placement, ctx: EditContext) -> tuple[np.ndarray, float]:
+    """(position [2] focal frame, heading) of an inserted agent's placement; problems at `ctx.path +
+    ('placement', ...)`."""
+    rel: tuple = ("placement",)
+    where = placement.where
+    if isinstance(where, AtPose):
+        xy = np.array([where.x, where.y])
+        pos, heading = frame_to_focal(scene, where.frame, xy, where.yaw, ctx, (*rel, "at", "frame"))
+    elif isinstance(where, OnPathOf):
+        if resolve_agent(scene, where.agent, ctx, (*rel, "on_path_of", "agent")) is not scene.focal:
             raise ctx.fail(
                 (*rel, "on_path_of", "agent"),
                 "only the focal agent has a recorded future in a Scene",
                 expected="focal",
-                found=ref,
+                found=where.agent,
             )
-        t = ctx.grid_time(spec["on_path_of"], "at", rel=(*rel, "on_path_of"))
-        if not 0.0 < t <= HORIZON_S:
-            raise ctx.fail(
-                (*rel, "on_path_of", "at"),
-                "time outside the recorded future",
-                expected="0 s < t <= 6 s",
-                found=f"{t} s",
-            )
-        pos, heading = point_on_future(scene, t)
-    elif "on_crosswalk" in spec:
-        pos, heading = _on_crosswalk(scene, spec["on_crosswalk"], ctx, (*rel, "on_crosswalk"))
+        pos, heading = point_on_future(scene, where.at)
+    elif isinstance(where, OnCrosswalk):
+        pos, heading = _on_crosswalk(scene, where, ctx, (*rel, "on_crosswalk"))
     else:
-        key = "ahead_of" if "ahead_of" in spec else "behind"
-        rel_spec = spec[key]
-        ref = resolve_agent(scene, rel_spec["agent"], ctx, (*rel, key, "agent"))
-        d = ctx.quantity(rel_spec, "distance", "length", rel=(*rel, key))
-        if d < 0:
-            raise ctx.fail((*rel, key, "distance"), "distance must be positive", found=str(d))
-        forward = key == "ahead_of"
-        if rel_spec.get("along", "lane") == "lane":
+        ref = resolve_agent(scene, where.agent, ctx, (*rel, where.key, "agent"))
+        d, forward = where.distance, where.forward
+        if where.along == "lane":
             walked = walk_lanes(scene, ref.position, ref.current_heading, d, forward)
             if walked is None:
                 raise ctx.fail(
-                    (*rel, key),
-                    f"no lane continues {d:.1f} m {'ahead of' if forward else 'behind'} {rel_spec['agent']}",
+                    (*rel, where.key),
+                    f"no lane continues {d:.1f} m {'ahead of' if forward else 'behind'} {where.agent}",
                     suggestion="along: straight, or a shorter distance",
                 )
             pos, heading = walked
         else:
             pos = ref.position + (d if forward else -d) * _dir(ref.current_heading)
             heading = ref.current_heading
-    offset = ctx.quantity(spec, "lateral_offset", "length", 0.0, rel)
     left = np.array([-_dir(heading)[1], _dir(heading)[0]])
-    return pos + offset * left, float(math.remainder(heading, 2 * math.pi))
+    return pos + placement.lateral_offset * left, float(math.remainder(heading, 2 * math.pi))
 
 
-def _on_crosswalk(scene: Scene, spec: dict, ctx: EditContext, rel: tuple) -> tuple[np.ndarray, float]:
+def _on_crosswalk(scene: Scene, where: OnCrosswalk, ctx: EditContext, rel: tuple) -> tuple[np.ndarray, float]:
     """Where the agent's lane walk ahead first meets a lane pose flagged ped_crossing (within `within`),
-    and a heading across the lane there, from the `from` side (default right) to the other."""
-    name = spec.get("agent", "focal")
-    ref = resolve_agent(scene, name, ctx, (*rel, "agent"))
-    within = ctx.quantity(spec, "within", "length", CROSSWALK_SEARCH_M, rel)
+    and a heading across the lane there, from the `side` given (default right) to the other."""
+    ref = resolve_agent(scene, where.agent, ctx, (*rel, "agent"))
+    within = where.within
     flagged = [n.poses[n.flags[:, 2], :2] for n in scene.lanes if len(n.poses) and n.flags[:, 2].any()]
     pts = lane_polyline(scene, ref.position, ref.current_heading, within, forward=True)
     if pts is not None and flagged:
@@ -212,12 +191,10 @@ def _on_crosswalk(scene: Scene, spec: dict, ctx: EditContext, rel: tuple) -> tup
         hits = np.flatnonzero((near <= ON_CROSSWALK_M) & (s <= within))
         if len(hits):
             point = pts[hits[0]]
-            side = (
-                1.0 if spec.get("from", "right") == "right" else -1.0
-            )  # from the right: facing left (+90 deg)
+            side = 1.0 if where.side == "right" else -1.0  # from the right: facing left (+90 deg)
             return point[:2].copy(), float(point[2]) + side * math.pi / 2
     raise ctx.fail(
         rel,
-        f"no pedestrian crossing on the lanes within {within:.0f} m ahead of {name}",
+        f"no pedestrian crossing on the lanes within {within:.0f} m ahead of {where.agent}",
         suggestion="a larger `within`, or a sample that approaches a junction",
     )

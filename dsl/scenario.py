@@ -2,10 +2,10 @@
 runner, studies) reads instead of the YAML mapping.
 
 `Scenario.of(variant)` reads one variant of a file (its sweep parameters substituted): the base scene it
-names, its two seeds, its edits in the file's order, each with its source location, and its plausibility
-check settings. The edits' arguments stay the validated mappings the edit functions of `dsl.edits` read
-(read-only here); their positions come from the `Source`, so an edit's problem still names the file, line
-and column of the value at fault.
+names, its two seeds, its edits in the file's order as typed ops (`dsl.edit_ops`, one class per `op`,
+quantities in SI units), each with its source location, and its plausibility check settings. An edit that
+does not parse (a length given in seconds, a recall of 1.5) is left out and its located problem kept in
+`problems`, so the compiler reports it with the problems of the other edits.
 """
 
 from __future__ import annotations
@@ -14,25 +14,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
+from dsl.edit_ops import Edit, parse_edits
+from dsl.errors import Problem
+from dsl.location import Location
 from dsl.seeds import edit_seed_of, model_seed_of
-from dsl.source import Path_, Source
+from dsl.source import Source
 from dsl.sweeps import Variant
-
-
-@dataclass(frozen=True)
-class Location:
-    """Where a value stands in its file (1-based line and column; 0 where the value has no position)."""
-
-    file: str
-    line: int
-    column: int
-
-    @classmethod
-    def of(cls, source: Source, path: Path_) -> Location:
-        return cls(*source.where(path))
-
-    def __str__(self) -> str:
-        return f"{self.file}:{self.line}:{self.column}"
 
 
 @dataclass(frozen=True)
@@ -47,22 +34,6 @@ class SceneRef:
 
 
 @dataclass(frozen=True)
-class EditSpec:
-    """One entry of `edits:`: its index in the list, its operation and its validated arguments (read-only;
-    `args["op"]` is `op`)."""
-
-    index: int
-    op: str
-    args: Mapping[str, object]
-    location: Location
-
-    @property
-    def path(self) -> tuple[str, int]:
-        """Its path in the document, for problems located at the edit or below it."""
-        return ("edits", self.index)
-
-
-@dataclass(frozen=True)
 class Scenario:
     """One variant of a scenario file, typed. seed: every random draw of its edits and sweeps; model_seed:
     the run seed of the model's sampling (both 0 when the file does not say, `dsl.seeds`)."""
@@ -74,9 +45,10 @@ class Scenario:
     scene: SceneRef | None  # None: the file names no scene (a study applies it to every sample it chooses)
     seed: int
     model_seed: int
-    edits: tuple[EditSpec, ...]
+    edits: tuple[Edit, ...]  # those that parse, in file order
     checks: Mapping[str, object]
     source: Source
+    problems: tuple[Problem, ...] = ()  # of the edits that do not parse
 
     @property
     def file(self) -> str:
@@ -87,6 +59,7 @@ class Scenario:
         source = variant.source
         data = source.data
         scene = data.get("scene") or None
+        edits, problems = parse_edits(source, data.get("edits", []))
         return cls(
             variant_id=variant.id,
             label=variant.label,
@@ -102,15 +75,8 @@ class Scenario:
             ),
             seed=edit_seed_of(data),
             model_seed=model_seed_of(data),
-            edits=tuple(
-                EditSpec(
-                    index=i,
-                    op=spec["op"],
-                    args=MappingProxyType(spec),
-                    location=Location.of(source, ("edits", i)),
-                )
-                for i, spec in enumerate(data.get("edits", []))
-            ),
+            edits=edits,
             checks=MappingProxyType(data.get("checks", {})),
             source=source,
+            problems=problems,
         )

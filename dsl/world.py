@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from dsl.edit_ops import EDIT_TYPES, Edit, InsertAgent, Stopped
 from xhgp.data.scene import AgentState, Scene
 
-PERCEPTION_OPS = frozenset({"lane_recall", "agent_recall", "drop_lanes", "history_noise", "drop_edges"})
+PERCEPTION_OPS = frozenset(op for op, op_type in EDIT_TYPES.items() if op_type.perception)
 
 
 @dataclass(frozen=True)
@@ -32,9 +33,9 @@ class WorldChange:
     stopped: bool = False
 
 
-def world_change(index: int, spec: dict, before: Scene, after: Scene) -> WorldChange:
-    """The effect of edit `index` (its `spec`) that turned `before` into `after`."""
-    op = spec["op"]
+def world_change(edit: Edit, before: Scene, after: Scene) -> WorldChange:
+    """The effect of `edit` that turned `before` into `after`."""
+    index, op = edit.index, edit.op
     if op in PERCEPTION_OPS:
         return WorldChange(index, op, "perception")
     old = {a.instance_token: a for a in before.agents}
@@ -44,7 +45,7 @@ def world_change(index: int, spec: dict, before: Scene, after: Scene) -> WorldCh
         return WorldChange(index, op, "remove" if removed else "none", removed)
     if op == "insert_agent":
         (token,) = set(new) - set(old)
-        stopped = "stopped" in spec.get("motion", {"stopped": True})
+        stopped = isinstance(edit, InsertAgent) and isinstance(edit.motion, Stopped)
         return WorldChange(index, op, "insert", (token,), new[token], stopped)
     moved = [t for t, a in new.items() if t in old and a is not old[t]]
     if after.focal is not before.focal:

@@ -14,14 +14,32 @@ import numpy as np
 import shapely
 
 from dsl.context import EditContext
+from dsl.edit_ops import (
+    ConstantSpeed,
+    CopyOf,
+    CrossPath,
+    InsertAgent,
+    ModifyTrajectory,
+    Point,
+    RemoveAgents,
+    Stopped,
+    ThroughWaypoints,
+    Waypoint,
+)
 from dsl.edits.registry import register, with_provenance
 from dsl.kinematics import derived_history, headings_from_motion
 from dsl.placement import _dir, arclength, frame_to_focal, lane_polyline, place, point_on_future, walk_lanes
 from dsl.selectors import resolve_agent, select
-from xhgp.constants import FRAME_S, HORIZON_S, history_times, wrap_angle
+from xhgp.constants import FRAME_S, history_times, wrap_angle
 from xhgp.data.scene import AgentState, Scene, node_type_of
 
 TIMES = history_times()  # history frame times, s
+MOTION_NAMES = {
+    Stopped: "stopped",
+    ConstantSpeed: "constant_speed",
+    ThroughWaypoints: "waypoints",
+    CopyOf: "copy_of",
+}
 DEFAULT_SIZE = {  # (width, length, height) m, typical nuScenes boxes
     "vehicle.car": (1.9, 4.6, 1.6),
     "vehicle.truck": (2.5, 8.0, 3.3),
@@ -74,27 +92,18 @@ def _replace(scene: Scene, old: AgentState, new: AgentState) -> Scene:
     return replace(scene, agents=tuple(new if a is old else a for a in scene.agents))
 
 
-def _waypoint_positions(scene: Scene, spec_list: list, ctx: EditContext, rel: tuple) -> np.ndarray:
+def _waypoint_positions(
+    scene: Scene, waypoints: tuple[Waypoint, ...], ctx: EditContext, rel: tuple
+) -> np.ndarray:
+    """[5, 2] focal-frame positions at the history times, interpolated between the waypoints (whose times
+    differ and cover the history: checked when the edit was parsed)."""
     ts, xs = [], []
-    for i, wp in enumerate(spec_list):
-        t = ctx.quantity(wp, "t", "time", rel=(*rel, i))
-        xy = np.array(
-            [ctx.quantity(wp, "x", "length", rel=(*rel, i)), ctx.quantity(wp, "y", "length", rel=(*rel, i))]
-        )
-        xy, _ = frame_to_focal(scene, wp.get("frame", "focal"), xy, 0.0, ctx, (*rel, i, "frame"))
-        ts.append(t)
+    for i, wp in enumerate(waypoints):
+        xy, _ = frame_to_focal(scene, wp.frame, np.array([wp.x, wp.y]), 0.0, ctx, (*rel, i, "frame"))
+        ts.append(wp.t)
         xs.append(xy)
     order = np.argsort(ts)
     ts, xs = np.asarray(ts)[order], np.asarray(xs)[order]
-    if np.any(np.diff(ts) <= 0):
-        raise ctx.fail(rel, "waypoint times must differ", found=str(list(ts)))
-    if ts[0] > TIMES[0] + 1e-9 or ts[-1] < 0.0 - 1e-9:
-        raise ctx.fail(
-            rel,
-            "waypoints must cover the history",
-            expected="times from -2 s to 0 s",
-            found=f"{ts[0]} s to {ts[-1]} s",
-        )
     return np.stack([np.interp(TIMES, ts, xs[:, 0]), np.interp(TIMES, ts, xs[:, 1])], axis=1)
 
 
@@ -112,42 +121,35 @@ def _behind_along_lane(scene: Scene, pos: np.ndarray, heading: float, speed: flo
     return np.array(out[::-1])
 
 
-@register("insert_agent")
-def insert_agent(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
-    category = spec["category"]
-    token = spec.get("id") or f"inserted{ctx.path[-1]}"
+@register(InsertAgent)
+def insert_agent(scene: Scene, edit: InsertAgent, ctx: EditContext) -> Scene:
+    category = edit.category
+    token = edit.id or f"inserted{ctx.path[-1]}"
     if token == "focal" or any(a.instance_token == token for a in scene.agents):
         raise ctx.fail(("id",), f"an agent {token!r} already exists", expected="a new id")
     default = DEFAULT_SIZE.get(
         category,
         DEFAULT_SIZE["human.pedestrian.adult" if node_type_of(category) == "pedestrian" else "vehicle.car"],
     )
-    size_spec = spec.get("size", {})
-    size = tuple(
-        ctx.quantity(size_spec, k, "length", default[i], ("size",))
-        for i, k in enumerate(("width", "length", "height"))
-    )
-    pos, heading = place(scene, spec["placement"], ctx)
-    motion = spec.get("motion", {"stopped": True})
-    if "stopped" in motion:
+    size = tuple(given if given is not None else default[i] for i, given in enumerate(edit.size))
+    pos, heading = place(scene, edit.placement, ctx)
+    motion = edit.motion
+    if isinstance(motion, Stopped):
         xy = np.repeat(pos[None], len(TIMES), axis=0)
-    elif "constant_speed" in motion:
-        v = ctx.quantity(motion, "constant_speed", "speed", rel=("motion",))
+    elif isinstance(motion, ConstantSpeed):
+        v = motion.speed
         xy = _behind_along_lane(scene, pos, heading, v)
         if xy is None:  # no lane under it: straight back along its heading
             xy = pos + TIMES[:, None] * v * _dir(heading)
-    elif "waypoints" in motion:
-        xy = _waypoint_positions(scene, motion["waypoints"], ctx, ("motion", "waypoints"))
+    elif isinstance(motion, ThroughWaypoints):
+        xy = _waypoint_positions(scene, motion.waypoints, ctx, ("motion", "waypoints"))
         xy = xy - xy[-1] + pos  # the placement says where it is now
     else:
-        src = resolve_agent(scene, motion["copy_of"]["agent"], ctx, ("motion", "copy_of", "agent"))
-        shift_spec = motion["copy_of"].get("shift", {})
-        shift = np.array(
-            [ctx.quantity(shift_spec, k, "length", 0.0, ("motion", "copy_of", "shift")) for k in ("x", "y")]
-        )
+        src = resolve_agent(scene, motion.agent, ctx, ("motion", "copy_of", "agent"))
+        shift = np.array([motion.shift.x, motion.shift.y])
         xy = src.history[:, :2] - src.position + pos + shift
     headings = headings_from_motion(xy, heading)
-    headings[-1] = heading if "stopped" in motion else headings[-1]
+    headings[-1] = heading if isinstance(motion, Stopped) else headings[-1]
     agent = _state(token, category, xy, headings, size)
     ctx.mark_moved(token)
     out = replace(scene, agents=(*scene.agents, agent))
@@ -156,35 +158,27 @@ def insert_agent(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
         ctx,
         "insert_agent",
         f"{category} {token!r} at ({pos[0]:.1f}, {pos[1]:.1f}) m, "
-        f"heading {math.degrees(heading):.0f} deg, {next(iter(motion))}",
+        f"heading {math.degrees(heading):.0f} deg, {MOTION_NAMES[type(motion)]}",
     )
 
 
-@register("remove_agents")
-def remove_agents(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
-    chosen = select(scene, spec["agents"], ctx, ("agents",), allow_focal=False)
+@register(RemoveAgents)
+def remove_agents(scene: Scene, edit: RemoveAgents, ctx: EditContext) -> Scene:
+    chosen = select(scene, edit.agents, ctx, ("agents",), allow_focal=False)
     ids = {id(a) for a in chosen}
     out = replace(scene, agents=tuple(a for a in scene.agents if id(a) not in ids))
     names = ", ".join(a.instance_token[:12] for a in chosen) or "none"
     return with_provenance(out, ctx, "remove_agents", f"removed {len(chosen)}: {names}")
 
 
-@register("modify_trajectory")
-def modify_trajectory(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
-    chosen = select(scene, spec["agents"], ctx, ("agents",))
-    changes = [
-        k for k in ("waypoints", "cross_path_of", "shift_time", "scale_speed", "rotate", "shift") if k in spec
-    ]
-    if not changes:
-        raise ctx.fail(
-            (),
-            "modify_trajectory needs at least one change",
-            expected="shift, rotate, scale_speed, shift_time, waypoints or cross_path_of",
-        )
+@register(ModifyTrajectory)
+def modify_trajectory(scene: Scene, edit: ModifyTrajectory, ctx: EditContext) -> Scene:
+    chosen = select(scene, edit.agents, ctx, ("agents",))
+    changes = edit.changes
     out = scene
     notes: list[str] = []
     for agent in chosen:
-        new = _modified(scene, agent, spec, ctx, notes)
+        new = _modified(scene, agent, edit, ctx, notes)
         if new is not agent:  # an identity change (shift 0, rotate 0, ...) leaves the agent as it was
             out = _replace(out, agent, new)
             ctx.mark_moved(agent.instance_token)
@@ -193,8 +187,10 @@ def modify_trajectory(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
     return with_provenance(out, ctx, "modify_trajectory", f"{'+'.join(changes)} on {names}{detail}")
 
 
-def _modified(scene: Scene, agent: AgentState, spec: dict, ctx: EditContext, notes: list[str]) -> AgentState:
-    """The agent after the changes of a modify_trajectory spec (the same object when nothing changes).
+def _modified(
+    scene: Scene, agent: AgentState, edit: ModifyTrajectory, ctx: EditContext, notes: list[str]
+) -> AgentState:
+    """The agent after the changes of a modify_trajectory edit (the same object when nothing changes).
 
     Shifts, rotations and speed scaling transform the recorded kinematics exactly (a shift keeps speeds,
     accelerations, yaw rates and headings; a rotation turns the headings; a speed scale multiplies speeds and
@@ -205,36 +201,36 @@ def _modified(scene: Scene, agent: AgentState, spec: dict, ctx: EditContext, not
     heading = agent.heading.copy()
     now = agent.position.copy()
     recompute = False
-    if "waypoints" in spec:
+    if edit.waypoints is not None:
         xy, mask = (
-            _waypoint_positions(scene, spec["waypoints"], ctx, ("waypoints",)),
+            _waypoint_positions(scene, edit.waypoints, ctx, ("waypoints",)),
             np.ones(len(TIMES), bool),
         )
         now, recompute = xy[-1], True
-    if "scale_speed" in spec:
-        s = float(spec["scale_speed"])
+    if edit.scale_speed is not None:
+        s = edit.scale_speed
         if s != 1.0:
             xy = np.where(mask[:, None], now + s * (xy - now), xy)
             kinematics[:, :2] *= s
             kinematics[:, 2] *= s > 0  # standing still: no turning
-    if "shift_time" in spec:
-        dt = ctx.grid_time(spec, "shift_time")
+    if edit.shift_time is not None:
+        dt = edit.shift_time
         if dt != 0.0:
             xy = _time_shifted(agent, xy, mask, dt)
             now, recompute = xy[-1], True
-    if "rotate" in spec:
-        a = ctx.quantity(spec, "rotate", "angle")
+    if edit.rotate is not None:
+        a = edit.rotate
         if a != 0.0:
             c, s_ = math.cos(a), math.sin(a)
             d = xy - now
             xy = now + np.stack([c * d[:, 0] - s_ * d[:, 1], s_ * d[:, 0] + c * d[:, 1]], axis=1)
             heading = np.where(mask, wrap_angle(heading + a), 0.0)
-    if "shift" in spec:
-        delta = _shift_delta(scene, spec["shift"], ctx)
+    if edit.shift is not None:
+        delta = _shift_delta(scene, edit.shift, ctx)
         if np.any(delta != 0.0):
             xy = xy + delta
-    if "cross_path_of" in spec:
-        xy, retimed = _crossing_path(scene, agent, xy, mask, spec["cross_path_of"], ctx, notes)
+    if edit.cross_path_of is not None:
+        xy, retimed = _crossing_path(scene, agent, xy, mask, edit.cross_path_of, ctx, notes)
         recompute = recompute or retimed
     if recompute:
         heading = headings_from_motion(xy, agent.current_heading, mask)
@@ -266,12 +262,12 @@ def _time_shifted(agent: AgentState, xy: np.ndarray, mask: np.ndarray, dt: float
     return xy
 
 
-def _shift_delta(scene: Scene, shift: dict, ctx: EditContext) -> np.ndarray:
-    """The `shift:` of a spec as a focal-frame displacement [2] metres."""
-    delta = np.array([ctx.quantity(shift, k, "length", 0.0, ("shift",)) for k in ("x", "y")])
-    if shift.get("frame", "focal") != "focal":
-        origin, _ = frame_to_focal(scene, shift["frame"], np.zeros(2), 0.0, ctx, ("shift", "frame"))
-        moved, _ = frame_to_focal(scene, shift["frame"], delta, 0.0, ctx, ("shift", "frame"))
+def _shift_delta(scene: Scene, shift: Point, ctx: EditContext) -> np.ndarray:
+    """A `shift:` as a focal-frame displacement [2] metres."""
+    delta = np.array([shift.x, shift.y])
+    if shift.frame != "focal":
+        origin, _ = frame_to_focal(scene, shift.frame, np.zeros(2), 0.0, ctx, ("shift", "frame"))
+        moved, _ = frame_to_focal(scene, shift.frame, delta, 0.0, ctx, ("shift", "frame"))
         delta = moved - origin
     return delta
 
@@ -281,13 +277,13 @@ def _crossing_path(
     agent: AgentState,
     xy: np.ndarray,
     mask: np.ndarray,
-    cross: dict,
+    cross: CrossPath,
     ctx: EditContext,
     notes: list[str],
 ) -> tuple[np.ndarray, bool]:
     """`cross_path_of`: (the agent's new [5, 2] history positions, whether they were retimed, so the
     kinematics must be derived again)."""
-    target_ref = resolve_agent(scene, cross["agent"], ctx, ("cross_path_of", "agent"))
+    target_ref = resolve_agent(scene, cross.agent, ctx, ("cross_path_of", "agent"))
     if target_ref is not scene.focal:
         raise ctx.fail(
             ("cross_path_of", "agent"),
@@ -296,15 +292,8 @@ def _crossing_path(
         )
     if agent is scene.focal:
         raise ctx.fail(("agents",), "the focal agent cannot cross its own path")
-    t = ctx.grid_time(cross, "at", rel=("cross_path_of",))
-    if not 0.0 < t <= HORIZON_S:
-        raise ctx.fail(
-            ("cross_path_of", "at"),
-            "time outside the recorded future",
-            expected="0 s < t <= 6 s",
-            found=f"{t} s",
-        )
-    if cross.get("method", "translate") == "retime":
+    t = cross.at
+    if cross.method == "retime":
         xy, speed = _retimed_to_cross(scene, agent, xy, mask, t, ctx)
         notes.append(f"retimed along its own path to {speed:.1f} m/s")
         return xy, True

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from dsl.context import EditContext
+from dsl.edit_ops import DropEdges
 from dsl.edits.registry import register
 from xhgp.graph_schema import EDGE_TYPES
 
@@ -12,12 +13,10 @@ if TYPE_CHECKING:
     from torch_geometric.data import HeteroData
 
 
-@register("drop_edges", graph=True)
-def drop_edges(graph: HeteroData, spec: dict, ctx: EditContext) -> tuple[HeteroData, str]:
-    edge_type = next(et for et in EDGE_TYPES if et[1] == spec["relation"])
-    fraction = ctx.quantity(spec, "fraction", "fraction", 1.0)
-    if not 0.0 <= fraction <= 1.0:
-        raise ctx.fail(("fraction",), "fraction must be between 0 and 1", found=str(fraction))
+@register(DropEdges, graph=True)
+def drop_edges(graph: HeteroData, edit: DropEdges, ctx: EditContext) -> tuple[HeteroData, str]:
+    edge_type = next(et for et in EDGE_TYPES if et[1] == edit.relation)
+    fraction = edit.fraction
     out = graph.clone()
     store = out[edge_type]
     n = store.edge_index.shape[1]
@@ -29,5 +28,5 @@ def drop_edges(graph: HeteroData, spec: dict, ctx: EditContext) -> tuple[HeteroD
         store[key] = value[:, keep] if key == "edge_index" else value[keep]
     return (
         out,
-        f"edits[{ctx.path[-1]}] drop_edges: dropped {int((~keep).sum())} of {n} {spec['relation']} edges",
+        f"edits[{ctx.path[-1]}] drop_edges: dropped {int((~keep).sum())} of {n} {edit.relation} edges",
     )

@@ -9,6 +9,7 @@ from dataclasses import replace
 import numpy as np
 
 from dsl.context import EditContext
+from dsl.edit_ops import DropLanes, LaneRecall
 from dsl.edits.registry import register, with_provenance
 from dsl.selectors import resolve_agent
 from xhgp.data.scene import LaneNode, Scene, Traversal
@@ -49,37 +50,31 @@ def keep_lanes(scene: Scene, keep: set[int]) -> Scene:
     return replace(scene, lanes=lanes, traversal=traversal)
 
 
-@register("drop_lanes")
-def drop_lanes(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
+@register(DropLanes)
+def drop_lanes(scene: Scene, edit: DropLanes, ctx: EditContext) -> Scene:
     drop: set[int] = set()
-    if "ids" in spec:
-        unknown = [i for i in spec["ids"] if i >= len(scene.lanes)]
+    if edit.ids is not None:
+        unknown = [i for i in edit.ids if i >= len(scene.lanes)]
         if unknown:
             raise ctx.fail(("ids",), f"no lane node {unknown[0]}", expected=f"ids 0..{len(scene.lanes) - 1}")
-        drop |= set(spec["ids"])
-    if "radius" in spec:
-        centre = resolve_agent(
-            scene, spec["radius"].get("around", "focal"), ctx, ("radius", "around")
-        ).position
-        r = ctx.quantity(spec["radius"], "distance", "length", rel=("radius",))
+        drop |= set(edit.ids)
+    if edit.radius is not None:
+        centre = resolve_agent(scene, edit.radius.around, ctx, ("radius", "around")).position
+        r = edit.radius.distance
         drop |= {n.node_id for n in scene.lanes if np.min(np.hypot(*(n.poses[:, :2] - centre).T)) <= r}
-    if "on_focal_path" in spec:
+    if edit.on_focal_path is not None:
         seq = scene.traversal.node_sequence
         if not seq:
             raise ctx.fail(("on_focal_path",), "the focal agent has no recorded path on the lane graph")
-        on = spec["on_focal_path"]
-        drop |= set(seq if on == "all" else seq[: on["first"]])
-    if not any(k in spec for k in ("ids", "radius", "on_focal_path")):
-        raise ctx.fail((), "drop_lanes needs ids, radius or on_focal_path")
+        on = edit.on_focal_path
+        drop |= set(seq if on == "all" else seq[:on])
     out = keep_lanes(scene, {n.node_id for n in scene.lanes} - drop)
     return with_provenance(out, ctx, "drop_lanes", f"dropped {len(drop)} of {len(scene.lanes)} lane nodes")
 
 
-@register("lane_recall")
-def lane_recall(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
-    p = ctx.quantity(spec, "recall", "fraction")
-    if not 0.0 <= p <= 1.0:
-        raise ctx.fail(("recall",), "recall must be between 0 and 1", found=str(p))
+@register(LaneRecall)
+def lane_recall(scene: Scene, edit: LaneRecall, ctx: EditContext) -> Scene:
+    p = edit.recall
     keep = {
         n.node_id for n, u in zip(scene.lanes, ctx.rng().uniform(size=len(scene.lanes)), strict=True) if u < p
     }

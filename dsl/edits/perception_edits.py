@@ -8,6 +8,7 @@ from dataclasses import replace
 import numpy as np
 
 from dsl.context import EditContext
+from dsl.edit_ops import AgentRecall, HistoryNoise
 from dsl.edits.registry import register, with_provenance
 from dsl.selectors import select
 from xhgp.data.scene import AgentState, Scene
@@ -18,14 +19,12 @@ def _interacting(scene: Scene) -> list[AgentState]:
     return [a for a in scene.agents if np.hypot(*a.position) < INTERACTION_RADIUS_M]
 
 
-@register("agent_recall")
-def agent_recall(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
-    p = ctx.quantity(spec, "recall", "fraction")
-    if not 0.0 <= p <= 1.0:
-        raise ctx.fail(("recall",), "recall must be between 0 and 1", found=str(p))
+@register(AgentRecall)
+def agent_recall(scene: Scene, edit: AgentRecall, ctx: EditContext) -> Scene:
+    p = edit.recall
     targets = (
-        select(scene, spec["agents"], ctx, ("agents",), allow_focal=False)
-        if "agents" in spec
+        select(scene, edit.agents, ctx, ("agents",), allow_focal=False)
+        if edit.agents is not None
         else _interacting(scene)
     )
     rng = ctx.rng()
@@ -57,12 +56,10 @@ def agent_recall(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
     )
 
 
-@register("history_noise")
-def history_noise(scene: Scene, spec: dict, ctx: EditContext) -> Scene:
-    std = ctx.quantity(spec, "std", "length")
-    if std < 0:
-        raise ctx.fail(("std",), "std must be >= 0", found=str(std))
-    targets = select(scene, spec["agents"], ctx, ("agents",)) if "agents" in spec else list(scene.agents)
+@register(HistoryNoise)
+def history_noise(scene: Scene, edit: HistoryNoise, ctx: EditContext) -> Scene:
+    std = edit.std
+    targets = select(scene, edit.agents, ctx, ("agents",)) if edit.agents is not None else list(scene.agents)
     if std == 0:  # no noise: the Scene as it was
         return with_provenance(scene, ctx, "history_noise", f"std 0 m on {len(targets)} agents' positions")
     ids = {id(a) for a in targets}

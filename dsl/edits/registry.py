@@ -1,4 +1,5 @@
-"""The one registry of edit operations: name -> pure function (Scene, spec, context) -> Scene.
+"""The one registry of edit operations: typed op class (`dsl.edit_ops`) -> pure function (Scene, op,
+context) -> Scene, keyed by the op's name.
 
 Graph-level operations (acting on the built HeteroData) are registered separately, in GRAPH_EDITS.
 """
@@ -9,21 +10,23 @@ from collections.abc import Callable
 from dataclasses import replace
 
 from dsl.context import EditContext
+from dsl.edit_ops import Edit
 from xhgp.data.scene import Scene
 
-SceneEdit = Callable[[Scene, dict, EditContext], Scene]
+SceneEdit = Callable[[Scene, Edit, EditContext], Scene]
 SCENE_EDITS: dict[str, SceneEdit] = {}
 GRAPH_EDITS: dict[str, Callable] = {}
 
 
-def register(name: str, graph: bool = False) -> Callable[[Callable], Callable]:
-    """Decorator: add an edit under `name`; a duplicate name is a programming error."""
+def register(op_type: type[Edit], graph: bool = False) -> Callable[[Callable], Callable]:
+    """Decorator: the function that applies edits of `op_type`; a second one for an op is a programming
+    error."""
     table = GRAPH_EDITS if graph else SCENE_EDITS
 
     def wrap(fn: Callable) -> Callable:
-        if name in SCENE_EDITS or name in GRAPH_EDITS:
-            raise ValueError(f"edit {name!r} registered twice")
-        table[name] = fn
+        if op_type.op in SCENE_EDITS or op_type.op in GRAPH_EDITS:
+            raise ValueError(f"edit {op_type.op!r} registered twice")
+        table[op_type.op] = fn
         return fn
 
     return wrap

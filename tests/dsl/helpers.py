@@ -6,6 +6,7 @@ import yaml
 
 import dsl.edits  # noqa: F401
 from dsl.context import EditContext
+from dsl.edit_ops import parse_edit
 from dsl.edits.registry import GRAPH_EDITS, SCENE_EDITS
 from dsl.source import parse_yaml
 
@@ -15,5 +16,6 @@ def run_edit(scene, edit_yaml: str, seed: int = 0, variant: str = "v0", moved=No
     spec = yaml.safe_load(edit_yaml)
     source = parse_yaml(yaml.safe_dump({"version": 1, "edits": [spec]}), "test.yaml")
     ctx = EditContext(source, ("edits", 0), seed, variant, moved=moved if moved is not None else {})
-    fn = GRAPH_EDITS.get(spec["op"]) or SCENE_EDITS[spec["op"]]
-    return fn(scene, source.data["edits"][0], ctx)
+    edit = parse_edit(source.data["edits"][0], ctx)  # raises EditFailed for what needs no Scene
+    fn = GRAPH_EDITS.get(edit.op) or SCENE_EDITS[edit.op]
+    return fn(scene, edit, ctx)

@@ -11,16 +11,11 @@ from pathlib import Path
 
 import pytest
 
-from dsl.compiler import SceneProvider, compile_file
+from dsl.compiler import compile_file
 from dsl.errors import MAX_SHOWN, ScenarioError
 from tests.dsl.fuzzing import CORPUS, FuzzStats, check_input, corpus_inputs, make_inputs
 
 EXAMPLES = int(os.environ.get("XHGP_FUZZ_EXAMPLES", "600"))
-
-
-@pytest.fixture(scope="module")
-def provider(demo_cache):
-    return SceneProvider()
 
 
 def _report(stats: FuzzStats) -> str:

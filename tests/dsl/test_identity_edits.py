@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from dsl.compiler import SceneProvider, compile_file
+from dsl.compiler import compile_file
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import EDGE_TYPES, NODE_TYPES
 from xhgp.inference import InferenceInput, predict_samples
@@ -37,11 +37,6 @@ def _content(scene) -> dict:
     data = json.loads(scene.to_json())
     data.pop("provenance")
     return data
-
-
-@pytest.fixture(scope="module")
-def provider(demo_cache):
-    return SceneProvider()
 
 
 @pytest.fixture(scope="module")

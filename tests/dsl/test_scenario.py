@@ -22,7 +22,7 @@ edits:
   - op: insert_agent
     id: stopped_car
     category: vehicle.car
-    placement: {{ahead_of: focal, distance: 30 m}}
+    placement: {{ahead_of: {{agent: focal, distance: 30 m}}}}
 checks: {{overlap: warn}}
 """
 
@@ -39,8 +39,8 @@ def test_a_variant_reads_as_typed_fields_with_their_locations():
     assert first.seed == 7 and first.model_seed == 0  # model_seed not given: the default
     assert [e.op for e in first.edits] == ["lane_recall", "insert_agent"]
     assert [str(e.location) for e in first.edits] == ["s.yaml:7:5", "s.yaml:9:5"]
-    assert first.edits[1].path == ("edits", 1) and first.edits[1].args["id"] == "stopped_car"
-    assert [e.args["recall"] for e in (first.edits[0], second.edits[0])] == [0.9, 0.5]  # the sweep's values
+    assert first.edits[1].path == ("edits", 1) and first.edits[1].id == "stopped_car"
+    assert [e.recall for e in (first.edits[0], second.edits[0])] == [0.9, 0.5]  # the sweep's values
     assert first.variant_id != second.variant_id and first.checks["overlap"] == "warn"
 
 
@@ -54,5 +54,5 @@ def test_a_scenario_is_read_only():
     [scenario, _] = _scenarios()
     with pytest.raises(dataclasses.FrozenInstanceError):
         scenario.seed = 1  # type: ignore[misc]
-    with pytest.raises(TypeError):
-        scenario.edits[0].args["recall"] = 0.1  # type: ignore[index]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        scenario.edits[0].recall = 0.1  # type: ignore[misc]

@@ -88,11 +88,6 @@ def test_extends_merges_and_appends_edits(tmp_path):
         load_document(tmp_path / "loop.yaml")
 
 
-@pytest.fixture(scope="module")
-def provider(demo_cache):
-    return SceneProvider()
-
-
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: str(p.relative_to(p.parents[1])))
 def test_every_shipped_scenario_compiles(path, provider):
     compiled = compile_file(path, provider)

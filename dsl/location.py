@@ -1,0 +1,23 @@
+"""Where a value stands in its scenario file."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from dsl.source import Path_, Source
+
+
+@dataclass(frozen=True)
+class Location:
+    """Where a value stands in its file (1-based line and column; 0 where the value has no position)."""
+
+    file: str
+    line: int
+    column: int
+
+    @classmethod
+    def of(cls, source: Source, path: Path_) -> Location:
+        return cls(*source.where(path))
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}:{self.column}"
