@@ -28,8 +28,8 @@ from xhgp.explain import METHODS, FrozenSample, Target, explain_frozen
 from xhgp.explain.gnn_explainer import EDGE_SIZES, gnn_explainer_edges
 from xhgp.graph import build_heterograph
 from xhgp.inference import predict_samples
+from xhgp.inference.predict import forward_pass
 from xhgp.model.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
-from xhgp.model.streams import SampleStreams
 
 
 def main() -> None:
@@ -74,8 +74,7 @@ def main() -> None:
     batch = Batch.from_data_list([f.graph])
 
     def full_forward():
-        with torch.no_grad():
-            model(batch, SampleStreams.for_tokens(0, [f.scene.token]))
+        forward_pass(model, batch, [0], [f.scene.token])
 
     step, full = timed(mask_step, 20), timed(full_forward, 10)
     print(

@@ -28,9 +28,9 @@ from xhgp.data.dataset import open_nuscenes
 from xhgp.data.nuscenes import SceneExtractor
 from xhgp.graph import build_heterograph
 from xhgp.inference import predict_samples
+from xhgp.inference.predict import forward_pass
 from xhgp.model.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 from xhgp.model.kmeans import kmeans
-from xhgp.model.streams import SampleStreams
 
 
 def main() -> None:
@@ -65,10 +65,10 @@ def main() -> None:
     batch = next(iter(DataLoader(graphs[:32], batch_size=32)))
     runs = 3
     with torch.no_grad():
-        model(batch, SampleStreams.for_tokens(0, batch.token), samples=args.samples)
+        forward_pass(model, batch, [0] * 32, batch.token, args.samples)
         t0 = time.perf_counter()
         for r in range(runs):
-            model(batch, SampleStreams.for_tokens(r, batch.token), samples=args.samples)
+            forward_pass(model, batch, [r] * 32, batch.token, args.samples)
     dt = (time.perf_counter() - t0) / runs
     print(
         f"batch 32, 2 threads, {args.samples} traversals, forward: {32 / dt:.0f} samples/s ({dt / 32 * 1000:.1f} ms/sample)"

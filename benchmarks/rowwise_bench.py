@@ -28,8 +28,8 @@ import xhgp.model.rowwise
 from xhgp.data.dataset import open_nuscenes
 from xhgp.data.nuscenes import SceneExtractor
 from xhgp.graph import build_heterograph
+from xhgp.inference.predict import forward_pass
 from xhgp.model.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
-from xhgp.model.streams import SampleStreams
 
 MODULES = (xhgp.model.rowwise, xhgp.model.encoders, xhgp.model.decoder)
 EXACT = xhgp.model.rowwise.linear
@@ -73,8 +73,7 @@ def main() -> None:
         return EXACT(x, weight, bias, exact=exact)
 
     def forward():
-        with torch.no_grad():
-            return model(batch, SampleStreams.for_tokens(0, batch.token), samples=1000)
+        return forward_pass(model, batch, [0] * len(batch.token), batch.token, 1000)
 
     use(recording)
     forward()

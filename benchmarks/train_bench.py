@@ -26,6 +26,7 @@ from xhgp.data.dataset import open_nuscenes
 from xhgp.data.nuscenes import SceneExtractor
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import LANE, PROX, SUCC
+from xhgp.inference.predict import forward_pass
 from xhgp.model.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 from xhgp.model.sampler import option_table, sample_traversals, unique_traversals
 from xhgp.model.streams import SampleStreams
@@ -89,9 +90,7 @@ def main() -> None:
     print(f"training, batch 32, 2 threads, {args.samples} traversals: {args.steps * 32 / dt:.0f} samples/s")
 
     batch = batches[0]
-    model.eval()
-    with torch.no_grad():
-        out = model(batch, torch.Generator().manual_seed(0), samples=10)
+    out = forward_pass(model, batch, [0] * len(batch.token), batch.token, samples=10)
     edges = torch.cat([batch[SUCC].edge_index, batch[PROX].edge_index], 1)
     dest, prob = option_table(batch[LANE].num_nodes, edges, out.edge_log_p, out.goal_log_p)
     init, lane_batch = batch[LANE].init, batch[LANE].batch

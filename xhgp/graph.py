@@ -10,6 +10,8 @@ recorded future ends), `visited` on the succ / prox edges walked, and `y` [1, 12
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import torch
 from torch_geometric.data import HeteroData
@@ -32,8 +34,11 @@ from xhgp.graph_schema import (
     VEHICLE,
 )
 
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
-def _agent_arrays(agents) -> tuple[torch.Tensor, torch.Tensor, np.ndarray]:
+
+def _agent_arrays(agents: Sequence[AgentState]) -> tuple[torch.Tensor, torch.Tensor, np.ndarray]:
     n = len(agents)
     x = np.zeros((n, *AGENT_SHAPE), dtype=np.float32)
     mask = np.zeros((n, AGENT_SHAPE[0]), dtype=bool)
@@ -45,7 +50,7 @@ def _agent_arrays(agents) -> tuple[torch.Tensor, torch.Tensor, np.ndarray]:
     return torch.from_numpy(x.reshape(n, AGENT_SHAPE[0] * AGENT_SHAPE[1])), torch.from_numpy(mask), pos
 
 
-def _edges(pairs) -> torch.Tensor:
+def _edges(pairs: Sequence[tuple[int, int]] | np.ndarray) -> torch.Tensor:
     if len(pairs) == 0:
         return torch.zeros((2, 0), dtype=torch.long)
     return torch.as_tensor(np.asarray(pairs, dtype=np.int64).T.copy())

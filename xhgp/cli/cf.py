@@ -35,7 +35,7 @@ examples:
 """
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
     cf = sub.add_parser(
         "cf",
         help="counterfactual scenario files: check, expand, show, run (see docs/dsl.md)",
@@ -54,7 +54,7 @@ def register(sub) -> None:
         add(cf_sub)
 
 
-def _add_check(cf_sub) -> None:
+def _add_check(cf_sub: argparse._SubParsersAction) -> None:
     """`xhgp cf check`."""
     p = cf_sub.add_parser(
         "check",
@@ -68,7 +68,7 @@ def _add_check(cf_sub) -> None:
     p.set_defaults(func=cmd_cf_check)
 
 
-def _add_expand(cf_sub) -> None:
+def _add_expand(cf_sub: argparse._SubParsersAction) -> None:
     """`xhgp cf expand`."""
     p = cf_sub.add_parser(
         "expand",
@@ -80,7 +80,7 @@ def _add_expand(cf_sub) -> None:
     p.set_defaults(func=cmd_cf_expand)
 
 
-def _add_show(cf_sub) -> None:
+def _add_show(cf_sub: argparse._SubParsersAction) -> None:
     """`xhgp cf show`."""
     p = cf_sub.add_parser(
         "show",
@@ -95,7 +95,7 @@ def _add_show(cf_sub) -> None:
     p.set_defaults(func=cmd_cf_show)
 
 
-def _add_run(cf_sub) -> None:
+def _add_run(cf_sub: argparse._SubParsersAction) -> None:
     """`xhgp cf run`."""
     p = cf_sub.add_parser(
         "run",
@@ -186,7 +186,7 @@ def _add_run_modes(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_study(cf_sub) -> None:
+def _add_study(cf_sub: argparse._SubParsersAction) -> None:
     """`xhgp cf study`."""
     p = cf_sub.add_parser(
         "study",
@@ -230,7 +230,7 @@ def _add_study(cf_sub) -> None:
     p.set_defaults(func=cmd_cf_study)
 
 
-def _add_faithfulness(cf_sub) -> None:
+def _add_faithfulness(cf_sub: argparse._SubParsersAction) -> None:
     """`xhgp cf faithfulness`."""
     p = cf_sub.add_parser(
         "faithfulness",
@@ -264,7 +264,7 @@ def _add_faithfulness(cf_sub) -> None:
     p.set_defaults(func=cmd_cf_faithfulness)
 
 
-def _add_training_data(cf_sub) -> None:
+def _add_training_data(cf_sub: argparse._SubParsersAction) -> None:
     """`xhgp cf training-data`."""
     p = cf_sub.add_parser(
         "training-data",

@@ -5,8 +5,12 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from xhgp.errors import UserError
+
+if TYPE_CHECKING:
+    from nuscenes import NuScenes
 
 
 def positive_int(text: str) -> int:
@@ -97,7 +101,7 @@ def add_quiet_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
-def check_token(nusc, token: str) -> tuple[str, str]:
+def check_token(nusc: NuScenes, token: str) -> tuple[str, str]:
     """(instance, sample) of a prediction token of this dataset, or one clear error."""
     parts = token.split("_")
     if len(parts) != 2:

@@ -23,12 +23,12 @@ if TYPE_CHECKING:
     from xhgp.synth.layout import LayoutOptions
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
     for add in (_add_synth, _add_demo, _add_extract, _add_show):
         add(sub)
 
 
-def _add_synth(sub) -> None:
+def _add_synth(sub: argparse._SubParsersAction) -> None:
     """`xhgp synth`."""
     p = sub.add_parser(
         "synth",
@@ -77,7 +77,7 @@ def _add_synth(sub) -> None:
     p.set_defaults(func=cmd_synth)
 
 
-def _add_demo(sub) -> None:
+def _add_demo(sub: argparse._SubParsersAction) -> None:
     """`xhgp demo`."""
     p = sub.add_parser(
         "demo",
@@ -98,7 +98,7 @@ def _add_demo(sub) -> None:
     p.set_defaults(func=cmd_demo)
 
 
-def _add_extract(sub) -> None:
+def _add_extract(sub: argparse._SubParsersAction) -> None:
     """`xhgp extract`."""
     p = sub.add_parser(
         "extract",
@@ -124,7 +124,7 @@ def _add_extract(sub) -> None:
     p.set_defaults(func=cmd_extract)
 
 
-def _add_show(sub) -> None:
+def _add_show(sub: argparse._SubParsersAction) -> None:
     """`xhgp show`."""
     p = sub.add_parser(
         "show",

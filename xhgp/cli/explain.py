@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from xhgp.cli.common import (
     add_checkpoint_arg,
@@ -17,6 +18,12 @@ from xhgp.cli.common import (
 )
 from xhgp.errors import UserError
 from xhgp.names import EXPLANATION_METHODS
+
+if TYPE_CHECKING:
+    from nuscenes import NuScenes
+
+    from xhgp.data.nuscenes import SceneExtractor
+    from xhgp.model.xhgp import XHGP
 
 DESCRIPTION = """\
 Which edges of a sample's heterograph its prediction depends on, by three methods:
@@ -34,7 +41,7 @@ recorded future), route or route:LANE (the probability of the most sampled trave
 """
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "explain",
         help="explain a prediction (attention, GNNExplainer, IG) or score the methods (eval)",
@@ -92,7 +99,7 @@ def cmd_explain(args: argparse.Namespace) -> int:
     return _sample(args, model, nusc)
 
 
-def _sample(args, model, nusc) -> int:
+def _sample(args: argparse.Namespace, model: XHGP, nusc: NuScenes) -> int:
     from xhgp.data.nuscenes import SceneExtractor
     from xhgp.explain import FrozenSample, explain_frozen
     from xhgp.graph import build_heterograph
@@ -170,7 +177,9 @@ def _sample(args, model, nusc) -> int:
     return 0
 
 
-def _sequence(model, nusc, extractor, token: str, n: int, target: str, seed: int):
+def _sequence(
+    model: XHGP, nusc: NuScenes, extractor: SceneExtractor, token: str, n: int, target: str, seed: int
+):
     """Explanations of the focal agent at `n` consecutive samples from `token` (fewer where its track ends)."""
     from xhgp.explain import FrozenSample, explain_frozen
     from xhgp.graph import build_heterograph
@@ -192,7 +201,7 @@ def _sequence(model, nusc, extractor, token: str, n: int, target: str, seed: int
     return rows, exported
 
 
-def _eval(args, model, nusc) -> int:
+def _eval(args: argparse.Namespace, model: XHGP, nusc: NuScenes) -> int:
     from xhgp.data.cache import load_scenes
     from xhgp.explain.evaluation import evaluate_explanations, table_markdown
 

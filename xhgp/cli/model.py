@@ -17,7 +17,7 @@ from xhgp.cli.common import (
 )
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "train",
         help="train XHGP from a YAML config (checkpoints every epoch, resumable)",

@@ -10,7 +10,7 @@ from xhgp.cli.common import add_data_args, positive_int
 from xhgp.errors import UserError
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("resim", help="re-simulate town samples with SUMO (the counterfactual ground truth)")
     resim_sub = p.add_subparsers(dest="resim_command", required=True, metavar="SUBCOMMAND")
     p = resim_sub.add_parser(

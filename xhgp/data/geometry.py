@@ -8,7 +8,7 @@ import numpy as np
 from xhgp.data.scene import AgentState
 
 
-def direction(yaw) -> np.ndarray:
+def direction(yaw: float | np.ndarray) -> np.ndarray:
     """Unit vectors [..., 2] of Scene yaws (0 = +y, positive to the left)."""
     yaw = np.asarray(yaw, dtype=float)
     return np.stack([-np.sin(yaw), np.cos(yaw)], axis=-1)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import fields
+from typing import TYPE_CHECKING
 
 import numpy as np
 import shapely
@@ -35,6 +36,11 @@ from xhgp.data.scene import (
 )
 from xhgp.data.traversal import ground_truth_traversal
 from xhgp.errors import UserError
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    ToLocal = Callable[[np.ndarray], np.ndarray]  # global [..., 2] m -> the focal agent's frame
 
 
 def _yaw(record: dict) -> float:
@@ -78,7 +84,9 @@ class SceneExtractor:
         return self._maps[map_name]
 
     # --- agents ---------------------------------------------------------------------------------------
-    def _history(self, instance: str, sample: str, current: dict, to_local, focal_yaw: float):
+    def _history(
+        self, instance: str, sample: str, current: dict, to_local: ToLocal, focal_yaw: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """history [5, 5], mask [5], heading [5] of one agent, oldest first (slot 4 = now)."""
         history = np.zeros((HISTORY_FRAMES, 5))
         mask = np.zeros(HISTORY_FRAMES, dtype=bool)
@@ -101,7 +109,7 @@ class SceneExtractor:
             heading[slot] = float(wrap_angle(_yaw(rec) - focal_yaw))
         return history, mask, heading
 
-    def _agent_state(self, ann: dict, sample: str, to_local, focal_yaw: float) -> AgentState:
+    def _agent_state(self, ann: dict, sample: str, to_local: ToLocal, focal_yaw: float) -> AgentState:
         history, mask, heading = self._history(ann["instance_token"], sample, ann, to_local, focal_yaw)
         return AgentState(
             instance_token=ann["instance_token"],
@@ -183,7 +191,9 @@ class SceneExtractor:
             out[agent.instance_token] = scene.to_local(future)
         return out
 
-    def _lanes(self, map_name, to_local, focal_yaw, translation) -> tuple[LaneNode, ...]:
+    def _lanes(
+        self, map_name: str, to_local: ToLocal, focal_yaw: float, translation: np.ndarray
+    ) -> tuple[LaneNode, ...]:
         index = self.map_index(map_name)
         x_min, x_max, y_min, y_max = self.settings.extent
         corners = np.array([[x_min, y_min], [x_max, y_min], [x_max, y_max], [x_min, y_max]])

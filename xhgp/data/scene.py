@@ -15,10 +15,14 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field, fields
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from xhgp.constants import FUTURE_FRAMES, SCENE_EXTENT
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 LANE_POSES = 20
 HISTORY_FEATURES = ("x", "y", "speed", "acceleration", "yaw_rate")
@@ -40,7 +44,7 @@ def _rotate(xy: np.ndarray, angle: float) -> np.ndarray:
     return np.stack([c * x - s * y, s * x + c * y], axis=-1)
 
 
-def global_to_agent(xy, translation, yaw: float) -> np.ndarray:
+def global_to_agent(xy: ArrayLike, translation: ArrayLike, yaw: float) -> np.ndarray:
     """Global points [..., 2] -> the frame of an agent at `translation` with global `yaw` (the devkit's
     convert_global_coords_to_local: rotation by pi/2 - yaw, so the heading becomes +y)."""
     return _rotate(
@@ -48,7 +52,7 @@ def global_to_agent(xy, translation, yaw: float) -> np.ndarray:
     )
 
 
-def agent_to_global(xy, translation, yaw: float) -> np.ndarray:
+def agent_to_global(xy: ArrayLike, translation: ArrayLike, yaw: float) -> np.ndarray:
     """Inverse of `global_to_agent`."""
     return (
         _rotate(np.asarray(xy, dtype=np.float64), yaw - math.pi / 2.0)
@@ -211,7 +215,7 @@ _ARRAY_DTYPES = {
 }
 
 
-def _encode(obj):
+def _encode(obj: object) -> object:
     if isinstance(obj, np.ndarray):
         return {"shape": list(obj.shape), "data": obj.ravel().tolist()}
     if hasattr(obj, "__dataclass_fields__"):

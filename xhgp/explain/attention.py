@@ -59,7 +59,7 @@ def edge_importance(frozen: FrozenSample) -> dict[tuple, np.ndarray]:
     return importance
 
 
-def attention_edges(frozen: FrozenSample, target=None) -> dict[tuple, np.ndarray]:
+def attention_edges(frozen: FrozenSample, target: object = None) -> dict[tuple, np.ndarray]:
     """Importance in [0, 1] per edge type (one scale for every relation). The model's attention does not
     depend on the target: every target of a sample gets the same explanation."""
     raw = edge_importance(frozen)

@@ -72,7 +72,7 @@ class _Masked(torch.nn.Module):
         self.frozen, self.target, self.replicas = frozen, target, replicas
         self.model = frozen.model  # PyG finds the MessagePassing modules to mask through this attribute
 
-    def forward(self, x_dict, edge_index_dict):
+    def forward(self, x_dict: dict, edge_index_dict: dict) -> torch.Tensor:
         return self.target.evaluate(self.frozen, self.replicas)
 
 

@@ -1,4 +1,5 @@
-"""`predict_samples`: the single function from compiled inputs to typed `Prediction`s.
+"""`predict_samples`: the single function from compiled inputs to typed `Prediction`s, and `forward_pass`,
+its forward on a batch (what training's validation and the benchmarks call on batches without Scenes).
 
 A sample's prediction depends on its graph, the run seed and its stream key only: every sample draws from
 its own random stream, seeded by (run seed, stream key) (`xhgp.model.streams`), and the model's arithmetic
@@ -57,6 +58,26 @@ def check_inputs(scene: Scene, graph: HeteroData) -> None:
             )
 
 
+def forward_pass(
+    model: XHGP,
+    batch: HeteroData,
+    seeds: Sequence[int],
+    stream_keys: Sequence[str],
+    samples: int | None = None,
+) -> ModelOutput:
+    """The model on a batch in eval mode, without gradients, graph i drawing from its own random stream
+    seeded by (seeds[i], stream_keys[i]); `samples` traversals per graph (None: the model's own number)."""
+    model.eval()
+    streams = SampleStreams(
+        tuple(
+            SampleStreams.for_tokens(s, [key]).generators[0]
+            for s, key in zip(seeds, stream_keys, strict=True)
+        )
+    )
+    with torch.no_grad():
+        return model(batch, streams, samples=samples)
+
+
 @dataclass(frozen=True, eq=False)
 class ForwardPass:
     """One forward of the model over a chunk of inputs: the batch it saw (on the model's device) and its raw
@@ -92,13 +113,7 @@ def predict_samples(
                 check_inputs(it.scene, g)
             batch = Batch.from_data_list(graphs).to(device)
             seeds = [seed if it.seed is None else it.seed for it in chunk]
-            streams = SampleStreams(
-                tuple(
-                    SampleStreams.for_tokens(s, [it.stream_key]).generators[0]
-                    for s, it in zip(seeds, chunk, strict=True)
-                )
-            )
-            out = model(batch, streams, samples=samples)
+            out = forward_pass(model, batch, seeds, [it.stream_key for it in chunk], samples)
             if forwards is not None:
                 forwards.append(ForwardPass(batch, out))
             results += _split(out, batch.cpu(), [it.scene for it in chunk], seeds)

@@ -21,10 +21,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from xhgp.inference.predict import InferenceInput, predict_samples
 from xhgp.inference.prediction import Prediction
+
+if TYPE_CHECKING:
+    from xhgp.model.xhgp import XHGP
 
 
 class Capability(StrEnum):
@@ -76,7 +79,7 @@ class XHGPPredictor:
 
     def __init__(
         self,
-        model,
+        model: XHGP,
         checkpoint: Path,
         digest: str,
         name: str | None = None,

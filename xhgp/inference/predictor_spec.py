@@ -45,7 +45,7 @@ class PredictorError(UserError):
     """A predictor that cannot be loaded, or that returned a prediction the lab cannot use."""
 
 
-def check_distinct_names(predictors) -> None:
+def check_distinct_names(predictors: Sequence[Predictor]) -> None:
     """One UserError when two predictors share a name (their reports, goldens and rows would collide)."""
     names = [p.name for p in predictors]
     twice = sorted({n for n in names if names.count(n) > 1})
@@ -123,7 +123,7 @@ def _import(module_name: str):
     return importlib.import_module(module_name)
 
 
-def _made(spec: str, factory) -> Predictor:
+def _made(spec: str, factory: object) -> Predictor:
     """The predictor `factory()` makes, checked against the protocol."""
     if not callable(factory):
         raise PredictorError(

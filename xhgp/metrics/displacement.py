@@ -14,7 +14,7 @@ def displacement_metrics(
     modes: torch.Tensor,
     probabilities: torch.Tensor,
     future: torch.Tensor,
-    ks=(1, 5, 10),
+    ks: tuple[int, ...] = (1, 5, 10),
     tolerance: float = 2.0,
 ) -> dict[str, torch.Tensor]:
     """modes [B, K, 12, 2], probabilities [B, K], future [B, 12, 2] -> per-sample metrics [B] by name."""

@@ -56,7 +56,7 @@ class MaskedGRUEncoder(nn.Module):
             states.append(h)
         return torch.stack(states, 1)
 
-    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
+    def _load_from_state_dict(self, state_dict: dict, prefix: str, *args, **kwargs) -> None:
         for name in ("weight_ih", "weight_hh", "bias_ih", "bias_hh"):  # checkpoints of the GRUCell version
             old = f"{prefix}cell.{name}"
             if old in state_dict:

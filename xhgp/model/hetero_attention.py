@@ -56,7 +56,7 @@ class ObjectAttention(MessagePassing):
         x_j: torch.Tensor,
         x_i: torch.Tensor,
         index: torch.Tensor,
-        ptr,
+        ptr: torch.Tensor | None,
         size_i: int,
         edge_weight: torch.Tensor | None = None,
     ) -> torch.Tensor:

@@ -41,7 +41,7 @@ class RoadReference:
     points: torch.Tensor
     valid: torch.Tensor
 
-    def to(self, device) -> RoadReference:
+    def to(self, device: torch.device | str) -> RoadReference:
         return RoadReference(self.points.to(device), self.valid.to(device))
 
 

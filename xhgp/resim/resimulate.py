@@ -12,6 +12,7 @@ import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from tqdm import tqdm
@@ -21,6 +22,12 @@ from xhgp.resim.bundle import ResimBundle, sumo_release
 from xhgp.resim.worker import ReplayFailed, ResimQuery, SimulatedFuture, run_batch
 from xhgp.synth.simulate import STEP_S
 from xhgp.synth.tables import BASE_TIMESTAMP_US
+
+if TYPE_CHECKING:
+    from nuscenes import NuScenes
+
+    from xhgp.data.provider import Dataset
+    from xhgp.data.scene import Scene
 
 __all__ = [
     "IdentityError",
@@ -33,13 +40,13 @@ __all__ = [
 ]
 
 
-def sample_step(nusc, sample_token: str) -> int:
+def sample_step(nusc: NuScenes, sample_token: str) -> int:
     """The simulation step of a town sample (its timestamp is the step's time after BASE_TIMESTAMP_US)."""
     timestamp = int(nusc.get("sample", sample_token)["timestamp"])
     return round((timestamp - BASE_TIMESTAMP_US) / (STEP_S * 1e6))
 
 
-def near_of(scene) -> tuple[float, float]:
+def near_of(scene: Scene) -> tuple[float, float]:
     """The focal agent's map position: queries keep the agents around it (a Scene reaches 80 m ahead)."""
     x, y = scene.focal.translation[:2]
     return float(x), float(y)
@@ -116,7 +123,11 @@ class IdentityError:
 
 
 def identity_errors(
-    dataset, bundle: ResimBundle, tokens: list[str], resim: Resimulator | None = None, progress: bool = False
+    dataset: Dataset,
+    bundle: ResimBundle,
+    tokens: list[str],
+    resim: Resimulator | None = None,
+    progress: bool = False,
 ) -> list[IdentityError]:
     """Re-simulate each token with no edit and compare the focal future with the dataset's annotations."""
     own = resim is None

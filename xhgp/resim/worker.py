@@ -18,6 +18,7 @@ import math
 import os
 import pickle
 from dataclasses import dataclass, field
+from types import ModuleType
 
 import numpy as np
 
@@ -78,7 +79,7 @@ class SimulatedFuture:
 class _Recorder:
     """Every agent's FCD frames since it entered: {id: [(step, x, y, angle, speed)]}, and its vType."""
 
-    def __init__(self, sumo) -> None:
+    def __init__(self, sumo: ModuleType) -> None:
         self.sumo = sumo
         self.frames: dict[str, list[tuple[int, float, float, float, float]]] = {}
         self.vtype: dict[str, str] = {}
@@ -107,12 +108,12 @@ class _Recorder:
                 self.vtype.setdefault(aid, v[_TYPE])
 
 
-def completed_step(sumo) -> int:
+def completed_step(sumo: ModuleType) -> int:
     """The last step whose positions the simulation holds (FCD time = step * 0.5 s)."""
     return round(sumo.simulation.getTime() / STEP_S) - 1
 
 
-def _route_ahead(sumo, lane_id: str) -> list[str]:
+def _route_ahead(sumo: ModuleType, lane_id: str) -> list[str]:
     """The normal edges from `lane_id` on (its own edge first unless it is a junction's internal lane),
     following straight-on links first, for ROUTE_AHEAD_M metres."""
     edges, lane, length = [], lane_id, 0.0
@@ -134,7 +135,7 @@ def _route_ahead(sumo, lane_id: str) -> list[str]:
     return edges
 
 
-def _entry_edge(sumo, internal_lane: str) -> str | None:
+def _entry_edge(sumo: ModuleType, internal_lane: str) -> str | None:
     """The normal edge whose connection runs through a junction's internal lane."""
     for lane in sumo.lane.getIDList():
         if lane.startswith(":"):
@@ -157,7 +158,7 @@ def _front(edit: InsertVehicle) -> tuple[float, float]:
     return edit.xy[0] + half * math.cos(edit.yaw), edit.xy[1] + half * math.sin(edit.yaw)
 
 
-def _insert(sumo, edit: InsertVehicle) -> str | None:
+def _insert(sumo: ModuleType, edit: InsertVehicle) -> str | None:
     """Add the vehicle where it was asked for (inserted there at the next step, junctions included); None,
     or why SUMO cannot put it there.
 
@@ -201,7 +202,7 @@ def _insert(sumo, edit: InsertVehicle) -> str | None:
     return None
 
 
-def _insert_person(sumo, edit: InsertPerson) -> str | None:
+def _insert_person(sumo: ModuleType, edit: InsertPerson) -> str | None:
     """Add the pedestrian on the footway or crossing under it; None, or why SUMO cannot put it there."""
     try:
         edge, pos, lane_index = sumo.simulation.convertRoad(edit.xy[0], edit.xy[1], False, "pedestrian")
@@ -223,7 +224,7 @@ def _insert_person(sumo, edit: InsertPerson) -> str | None:
     return None
 
 
-def _apply(sumo, edits: tuple[WorldEdit, ...], persons: set[str]) -> str | None:
+def _apply(sumo: ModuleType, edits: tuple[WorldEdit, ...], persons: set[str]) -> str | None:
     vehicles = set(sumo.vehicle.getIDList())
     people = set(sumo.person.getIDList())
     for edit in edits:
@@ -301,7 +302,7 @@ def _near(frames: list[tuple], query: ResimQuery) -> bool:
     return math.dist(here[1:3], query.near) <= query.radius_m
 
 
-def _branch(sumo, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
+def _branch(sumo: ModuleType, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
     """In the forked child: edit, simulate the horizon, convert."""
     refused = _apply(sumo, query.edits, recorder.persons)
     if refused:
@@ -396,7 +397,7 @@ def run_batch(options: list[str], queries: list[ResimQuery]) -> list[SimulatedFu
     return [answers[i] for i in range(len(queries))]
 
 
-def _forked(sumo, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
+def _forked(sumo: ModuleType, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
     read_end, write_end = os.pipe()
     pid = os.fork()
     if pid == 0:  # the child: everything it does dies with it

@@ -8,11 +8,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from xhgp.synth.agent_types import PEDESTRIAN, VEHICLE_TYPES
 from xhgp.synth.sumo_tools import require_sumolib
+
+if TYPE_CHECKING:
+    from sumolib.net.edge import Edge
 
 
 @dataclass(frozen=True)
@@ -43,10 +47,12 @@ def write_demand(net_path: Path, out_path: Path, seed: int, settings: DemandSett
     def edges_for(vclass: str) -> list:
         return [e for e in normal if any(lane.allows(vclass) for lane in e.getLanes())]
 
-    def departs(edge, vclass: str) -> bool:  # traffic can leave it (not the last stretch to a dead end)
+    def departs(edge: Edge, vclass: str) -> bool:  # traffic can leave it (not the last stretch to a dead end)
         return any(c.getToLane().allows(vclass) for lane in edge.getLanes() for c in lane.getOutgoing())
 
-    def arrives(edge, vclass: str) -> bool:  # traffic can reach it (not the first stretch from a dead end)
+    def arrives(
+        edge: Edge, vclass: str
+    ) -> bool:  # traffic can reach it (not the first stretch from a dead end)
         return any(lane.allows(vclass) for e in edge.getIncoming() for lane in e.getLanes())
 
     # A kerb stop goes on the rightmost vehicle lane of a multi-lane road (traffic passes in the next lane;

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from shapely import ops
 from shapely.geometry import LineString, Point, Polygon
@@ -22,25 +23,31 @@ from xhgp.synth.map_records import MapRecords, arcline_paths
 from xhgp.synth.sumo_tools import require_sumolib
 from xhgp.synth.tokens import make_token
 
+if TYPE_CHECKING:
+    from shapely.geometry.base import BaseGeometry
+    from sumolib.net import Net
+    from sumolib.net.edge import Edge
+    from sumolib.net.lane import Lane
+
 VEHICLE_CLASSES = ("passenger", "truck", "bus", "motorcycle", "bicycle")
 STOP_LINE_DEPTH_M = 2.0  # deep enough that lane poses 1 m apart always land in one
 
 
-def _is_vehicular(lane) -> bool:
+def _is_vehicular(lane: Lane) -> bool:
     return any(lane.allows(c) for c in VEHICLE_CLASSES)
 
 
-def _lane_polygon(lane) -> Polygon:
+def _lane_polygon(lane: Lane) -> Polygon:
     line = LineString(lane.getShape())
     return line.buffer(lane.getWidth() / 2.0, cap_style="flat", join_style="mitre", mitre_limit=3.0)
 
 
-def _walkingarea_polygon(lane) -> Polygon:
+def _walkingarea_polygon(lane: Lane) -> Polygon:
     shape = Polygon(lane.getShape())
     return shape if shape.is_valid else shape.buffer(0)
 
 
-def _end_strip(lane, depth: float, offset_from_end: float = 0.0) -> Polygon:
+def _end_strip(lane: Lane, depth: float, offset_from_end: float = 0.0) -> Polygon:
     """A rectangle across the lane, `depth` long, ending `offset_from_end` before the lane's end."""
     line = LineString(lane.getShape())
     end = max(line.length - offset_from_end, 0.0)
@@ -57,7 +64,7 @@ def _road_key(edge_id: str, edge_ends: dict[str, tuple[str, str]]) -> str:
     return base  # ring edges of the roundabout are one-way roads of their own
 
 
-def _sorted_edges(net, function: str) -> list:
+def _sorted_edges(net: Net, function: str) -> list[Edge]:
     return sorted((e for e in net.getEdges() if e.getFunction() == function), key=lambda e: e.getID())
 
 
@@ -151,7 +158,7 @@ def _export_lanes(rec: MapRecords, normal_edges: list, internal_edges: list) -> 
     return lanes
 
 
-def _export_walkways(rec: MapRecords, net, normal_edges: list):
+def _export_walkways(rec: MapRecords, net: Net, normal_edges: list[Edge]) -> BaseGeometry:
     """Walking areas and sidewalks as walkways; returns the walking areas' union."""
     walking_polys: list[Polygon] = []
     for edge in _sorted_edges(net, "walkingarea"):
@@ -167,7 +174,7 @@ def _export_walkways(rec: MapRecords, net, normal_edges: list):
     return ops.unary_union(walking_polys)
 
 
-def _crossings(net) -> _Crossings:
+def _crossings(net: Net) -> _Crossings:
     crossings = _Crossings({}, {}, defaultdict(list))
     for edge in _sorted_edges(net, "crossing"):
         crossings.polygon[edge.getID()] = _lane_polygon(edge.getLanes()[0])
@@ -179,10 +186,10 @@ def _crossings(net) -> _Crossings:
 
 def _export_road_segments(
     rec: MapRecords,
-    net,
-    normal_edges: list,
+    net: Net,
+    normal_edges: list[Edge],
     lanes: _Lanes,
-    walking_area,
+    walking_area: BaseGeometry,
     named: set,
     edge_ends: dict,
 ) -> tuple[dict[str, str], dict[str, str]]:
@@ -291,7 +298,15 @@ def _across(shape: LineString, at: float, width: float, first_width: float) -> L
     )
 
 
-def _add_lanes_and_dividers(rec, edge, lanes, lane_token, lane_poly, from_tok, to_tok) -> None:
+def _add_lanes_and_dividers(
+    rec: MapRecords,
+    edge: Edge,
+    lanes: list[Lane],
+    lane_token: dict[str, str],
+    lane_poly: dict[str, Polygon],
+    from_tok: str,
+    to_tok: str,
+) -> None:
     divider_nodes: list[list[dict]] = []
     for left_lane in lanes[1:]:
         right_lane_shape = LineString(lanes[lanes.index(left_lane) - 1].getShape())
@@ -322,7 +337,14 @@ def _add_lanes_and_dividers(rec, edge, lanes, lane_token, lane_poly, from_tok, t
 
 
 def _add_stop_lines_and_lights(
-    rec, net, normal_edges, lane_token, block_of_edge, crossing_token, crossing_poly, crossings_over_edge
+    rec: MapRecords,
+    net: Net,
+    normal_edges: list[Edge],
+    lane_token: dict[str, str],
+    block_of_edge: dict[str, str],
+    crossing_token: dict[str, str],
+    crossing_poly: dict[str, Polygon],
+    crossings_over_edge: dict[str, list[str]],
 ) -> None:
     """Stop lines at lane ends, typed by the junction's control; TURN_STOP on signalled right turns."""
     for edge in normal_edges:
@@ -373,7 +395,7 @@ def _stop_line_kind(node_type: str, states: set[str], crossed: bool) -> str | No
     return "PED_CROSSING" if crossed else None
 
 
-def _add_traffic_light(rec, edge, lanes: list, block_of_edge: dict[str, str]) -> str:
+def _add_traffic_light(rec: MapRecords, edge: Edge, lanes: list[Lane], block_of_edge: dict[str, str]) -> str:
     """A traffic light across the end of `edge`; returns its token."""
     width = sum(lane.getWidth() for lane in lanes)
     shape = LineString(lanes[0].getShape())
@@ -411,7 +433,15 @@ def _add_traffic_light(rec, edge, lanes: list, block_of_edge: dict[str, str]) ->
     return light_token
 
 
-def _add_turn_stops(rec, net, lane, lane_token, crossing_token, crossing_poly, crossings_over_edge) -> None:
+def _add_turn_stops(
+    rec: MapRecords,
+    net: Net,
+    lane: Lane,
+    lane_token: dict[str, str],
+    crossing_token: dict[str, str],
+    crossing_poly: dict[str, Polygon],
+    crossings_over_edge: dict[str, list[str]],
+) -> None:
     """TURN_STOP lines where a signalled right turn from `lane` meets a crossing (the first one only)."""
     for conn in lane.getOutgoing():
         via = conn.getViaLaneID()
@@ -441,7 +471,7 @@ def _add_turn_stops(rec, net, lane, lane_token, crossing_token, crossing_poly, c
             break
 
 
-def _coords(geom) -> list[tuple[float, float]]:
+def _coords(geom: BaseGeometry) -> list[tuple[float, float]]:
     if hasattr(geom, "geoms"):
         return [c for g in geom.geoms for c in g.coords]
     return list(geom.coords)

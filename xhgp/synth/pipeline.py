@@ -164,7 +164,7 @@ def move_into_place(root: Path, out: Path) -> None:
     shutil.move(str(root), str(out))
 
 
-def _dump(path: Path, obj) -> None:
+def _dump(path: Path, obj: object) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w") as f:
         json.dump(obj, f, indent=None, separators=(",", ":"))

@@ -44,7 +44,7 @@ class TrainConfig:
     extra_dataroots: tuple[str, ...] = ()
 
 
-def _typed(name: str, value, default, path: str):
+def _typed(name: str, value: object, default: object, path: str) -> object:
     """`value` checked against the type of the field's default."""
     if isinstance(default, bool):
         if not isinstance(value, bool):
@@ -61,7 +61,7 @@ def _typed(name: str, value, default, path: str):
     return value
 
 
-def _folders(value, path: str, name: str) -> tuple[str, ...]:
+def _folders(value: object, path: str, name: str) -> tuple[str, ...]:
     if isinstance(value, str):
         value = [value]
     if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
@@ -69,7 +69,7 @@ def _folders(value, path: str, name: str) -> tuple[str, ...]:
     return tuple(value)
 
 
-def _build(cls, data: dict, path: str, prefix: str = ""):
+def _build(cls: type, data: dict, path: str, prefix: str = "") -> object:
     if not isinstance(data, dict):
         raise UserError(
             f"{path}: {prefix or 'the file'} must be a mapping of keys, found {type(data).__name__}"

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from nuscenes.eval.prediction.compute_metrics import compute_metrics
@@ -21,6 +22,13 @@ from xhgp.data.cache import load_scenes
 from xhgp.inference import predict_samples
 from xhgp.metrics.offroad import light_prediction_config
 from xhgp.model.xhgp import XHGP
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from nuscenes import NuScenes
+
+    from xhgp.data.scene import Scene
 
 COLUMNS = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "minFDE_1", "OffRoadRate")
 
@@ -43,7 +51,7 @@ def _table_row(metrics: dict) -> dict[str, float]:
 
 def model_predictions(
     model: XHGP,
-    scenes,
+    scenes: Sequence[Scene],
     seed: int = 0,
     samples: int | None = None,
     batch_size: int = 32,
@@ -61,7 +69,7 @@ def model_predictions(
 
 def evaluate(
     model: XHGP,
-    nusc,
+    nusc: NuScenes,
     split: str,
     limit: int | None = None,
     seed: int = 0,

@@ -15,6 +15,7 @@ import os
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import torch
 import torch.distributed as dist
@@ -27,14 +28,17 @@ from xhgp.constants import MEASURED_SPLITS
 from xhgp.data.dataset import open_nuscenes
 from xhgp.errors import UserError
 from xhgp.graph import ensure_agent_futures
+from xhgp.inference.predict import forward_pass
 from xhgp.metrics.displacement import displacement_metrics
 from xhgp.model.checkpoint import load_checkpoint, save_checkpoint
 from xhgp.model.off_lane import road_reference
-from xhgp.model.streams import SampleStreams
 from xhgp.model.xhgp import XHGP, training_loss
 from xhgp.packed_graphs import PackedSplit, extract_and_pack, load_split
 from xhgp.training.augment import augment_perception, flip_horizontal
 from xhgp.training.config import TrainConfig
+
+if TYPE_CHECKING:
+    from nuscenes import NuScenes
 
 
 @dataclass(frozen=True)
@@ -58,7 +62,13 @@ class Ranks:
 
 
 def _loader(
-    nusc, split: str, limit, cfg: TrainConfig, train: bool, progress: bool, ranks: Ranks
+    nusc: NuScenes,
+    split: str,
+    limit: int | None,
+    cfg: TrainConfig,
+    train: bool,
+    progress: bool,
+    ranks: Ranks,
 ) -> DataLoader:
     if ranks.main:
         extract_and_pack(nusc, split, workers=cfg.workers, progress=progress, limit=limit)
@@ -94,7 +104,9 @@ def _loader(
     return DataLoader(data, batch_size=cfg.batch_size, shuffle=train, generator=generator)
 
 
-def _extra_town_split(root: str, split: str, limit, cfg: TrainConfig, progress: bool, ranks: Ranks):
+def _extra_town_split(
+    root: str, split: str, limit: int | None, cfg: TrainConfig, progress: bool, ranks: Ranks
+) -> PackedSplit:
     """`split` of another town dataroot (extracted on rank 0 like the main one)."""
     other = open_nuscenes(root, cfg.version)
     if ranks.main:
@@ -123,7 +135,7 @@ class WithAgentFutures(torch.utils.data.Dataset):
         return graph
 
 
-def counterfactual_split(folder: str, nusc, cfg: TrainConfig) -> PackedSplit:
+def counterfactual_split(folder: str, nusc: NuScenes, cfg: TrainConfig) -> PackedSplit:
     """A folder of `xhgp cf training-data`, checked to come from this dataroot and not from the split that
     chooses the best epoch."""
     data = PackedSplit(Path(folder))
@@ -144,11 +156,10 @@ def counterfactual_split(folder: str, nusc, cfg: TrainConfig) -> PackedSplit:
 @torch.no_grad()
 def validate(model: XHGP, loader: DataLoader, seed: int, samples: int | None = None) -> dict[str, float]:
     """Mean displacement metrics and BC loss over a loader; each sample's stream from (seed, its token)."""
-    model.eval()
     totals: dict[str, float] = {}
     n = 0
     for batch in loader:
-        out = model(batch, SampleStreams.for_tokens(seed, batch.token), samples=samples)
+        out = forward_pass(model, batch, [seed] * len(batch.token), batch.token, samples)
         _, parts = training_loss(out, batch)
         metrics = displacement_metrics(out.modes, out.probabilities, batch.y)
         b = out.modes.shape[0]
@@ -278,7 +289,7 @@ LOSS_PARTS = ("min_ade", "bc", "interaction", "off_lane")
 
 def _train_epoch(
     cfg: TrainConfig,
-    step_model,
+    step_model: torch.nn.Module,
     state: _RunState,
     loader: DataLoader,
     epoch: int,

@@ -9,6 +9,7 @@ the simulated counterfactual future dashed red on the counterfactual panel. Axes
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -20,10 +21,15 @@ from xhgp.constants import SCENE_EXTENT
 from xhgp.data.scene import Scene
 from xhgp.viz.scene_view import draw_dropped_lanes, draw_scene, highlight_agents, wrap_title
 
+if TYPE_CHECKING:
+    from collections.abc import Collection, Sequence
+
 MARGIN_M = 12.0
 
 
-def draw_modes(ax: Axes, modes: np.ndarray, probabilities: np.ndarray, norm, cmap) -> None:
+def draw_modes(
+    ax: Axes, modes: np.ndarray, probabilities: np.ndarray, norm: colors.Normalize, cmap: colors.Colormap
+) -> None:
     """modes [K, 12, 2] agent frame (m), probabilities [K]; the most probable drawn last, on top."""
     for k in np.argsort(probabilities, kind="stable"):
         path = np.concatenate([np.zeros((1, 2)), modes[k]])
@@ -42,7 +48,7 @@ def draw_modes(ax: Axes, modes: np.ndarray, probabilities: np.ndarray, norm, cma
 
 
 def focus_extent(
-    scenes: list[Scene], modes: list[np.ndarray], points=()
+    scenes: list[Scene], modes: list[np.ndarray], points: Sequence[np.ndarray] = ()
 ) -> tuple[float, float, float, float]:
     """A square view around everything that matters (modes, recorded future, given points), within the Scene."""
     xy = [m.reshape(-1, 2) for m in modes] + [s.focal.future for s in scenes] + [np.zeros((1, 2))]
@@ -66,9 +72,9 @@ def counterfactual_figure(
     factual_probabilities: np.ndarray,
     cf_modes: np.ndarray,
     cf_probabilities: np.ndarray,
-    edited_ids=(),
+    edited_ids: Collection[str] = (),
     title: str = "",
-    subtitles=("factual", "counterfactual"),
+    subtitles: tuple[str, str] = ("factual", "counterfactual"),
     simulated_future: np.ndarray | None = None,
 ) -> tuple[Figure, np.ndarray]:
     """(figure, axes) of the two predictions on their Scenes; simulated_future [12, 2] m agent frame."""

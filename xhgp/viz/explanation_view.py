@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -18,6 +19,9 @@ from matplotlib.lines import Line2D
 from xhgp.data.scene import Scene
 from xhgp.explain.explanation import Explanation
 from xhgp.viz.scene_view import draw_agents, draw_lanes, wrap_title
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 EDGE_COLOURS = {"v2v": "#d62728", "p2v": "#ff69b4", "v2l": "#bcbd22", "succ": "#7f7f7f", "prox": "#17becf"}
 LANE_MAP = plt.get_cmap("Blues")
@@ -40,7 +44,7 @@ def draw_explanation(
     explanation: Explanation,
     mode: np.ndarray | None = None,
     title: str | None = None,
-    extent=EXTENT,
+    extent: tuple[float, float, float, float] = EXTENT,
     legend: bool = True,
 ) -> None:
     """One explanation on `ax`; `mode` [12, 2] (metres, agent frame) is the explained trajectory."""
@@ -108,7 +112,7 @@ def draw_explanation(
         ax.legend(handles=handles, loc="upper right", fontsize=6.5, framealpha=0.9)
 
 
-def _finish(fig, out_path: Path, colourbar_axes=None) -> Path:
+def _finish(fig: Figure, out_path: Path, colourbar_axes: Axes | None = None) -> Path:
     if colourbar_axes is not None:
         fig.colorbar(
             cm.ScalarMappable(norm=colors.Normalize(0, 1), cmap=LANE_MAP),

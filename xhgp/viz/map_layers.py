@@ -6,12 +6,17 @@ drawn here as matplotlib patches. Works on real nuScenes maps and on the synthet
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.patches import PathPatch
 from matplotlib.path import Path as MplPath
 from nuscenes.map_expansion.map_api import NuScenesMap
 from shapely.geometry import MultiPolygon, Polygon
+
+if TYPE_CHECKING:
+    from shapely.geometry.base import BaseGeometry
 
 LAYER_STYLE = {  # layer: (face colour, edge colour, z-order)
     "drivable_area": ("#d9d9d9", "none", 0),
@@ -30,7 +35,9 @@ def _polygon_path(poly: Polygon) -> MplPath:
     return MplPath(np.concatenate(verts), codes)
 
 
-def draw_polygon(ax: Axes, geom, face: str, edge: str = "none", z: int = 0, alpha: float = 1.0) -> None:
+def draw_polygon(
+    ax: Axes, geom: BaseGeometry, face: str, edge: str = "none", z: int = 0, alpha: float = 1.0
+) -> None:
     parts = geom.geoms if isinstance(geom, MultiPolygon) else [geom]
     for poly in parts:
         if isinstance(poly, Polygon) and not poly.is_empty:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -16,13 +17,16 @@ from xhgp.data.scene import Scene
 from xhgp.viz.counterfactual_view import draw_modes, focus_extent
 from xhgp.viz.scene_view import draw_dropped_lanes, draw_scene, highlight_agents, wrap_title
 
+if TYPE_CHECKING:
+    from collections.abc import Collection
+
 
 def render_predictor_comparison(
     out_path: Path,
     factual: Scene,
     counterfactual: Scene,
     panels: Sequence[tuple[str, np.ndarray, np.ndarray, np.ndarray]],
-    edited_ids=(),
+    edited_ids: Collection[str] = (),
     title: str = "",
     simulated_future: np.ndarray | None = None,
 ) -> Path:

@@ -8,6 +8,7 @@ recorded future dashed.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -17,6 +18,9 @@ from nuscenes.eval.common.utils import quaternion_yaw
 from nuscenes.map_expansion.map_api import NuScenesMap
 from nuscenes.prediction import PredictHelper
 from pyquaternion import Quaternion
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 COLOURS = {
     "ego": "#d62728",
@@ -42,7 +46,17 @@ def box_corners(x: float, y: float, yaw: float, length: float, width: float) -> 
     return local @ np.array([[c, s], [-s, c]]) + [x, y]
 
 
-def draw_box(ax, x, y, yaw, length, width, colour, z=6, alpha=0.9) -> None:
+def draw_box(
+    ax: Axes,
+    x: float,
+    y: float,
+    yaw: float,
+    length: float,
+    width: float,
+    colour: str,
+    z: int = 6,
+    alpha: float = 0.9,
+) -> None:
     ax.add_patch(
         MplPolygon(
             box_corners(x, y, yaw, length, width),

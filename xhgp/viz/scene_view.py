@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import textwrap
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -20,6 +21,11 @@ from matplotlib.patches import Polygon as MplPolygon
 from xhgp.data.geometry import agent_box
 from xhgp.data.scene import Scene
 from xhgp.viz.sample_view import COLOURS, agent_colour
+
+if TYPE_CHECKING:
+    from collections.abc import Collection
+
+    from torch_geometric.data import HeteroData
 
 FLAG_STYLE = (  # per LANE_FLAGS index: marker, colour, label
     ("s", "#d62728", "stop line"),
@@ -84,7 +90,7 @@ def draw_dropped_lanes(ax: Axes, base: Scene, edited: Scene) -> int:
     return len(dropped)
 
 
-def highlight_agents(ax: Axes, scene: Scene, ids) -> None:
+def highlight_agents(ax: Axes, scene: Scene, ids: Collection[str]) -> None:
     """Outline the agents with these ids (inserted or moved by an edit) and write their ids."""
     for agent in (scene.focal, *scene.agents):
         if agent.instance_token in ids:
@@ -124,7 +130,7 @@ def draw_agents(ax: Axes, scene: Scene, focal_colour: str = COLOURS["focal"]) ->
     ax.plot(future[:, 0], future[:, 1], "--", color="#444444", lw=1.4, zorder=8)
 
 
-def draw_edges(ax: Axes, scene: Scene, graph) -> None:
+def draw_edges(ax: Axes, scene: Scene, graph: HeteroData) -> None:
     """Heterograph edges by type, between node positions (lanes: middle pose; agents: position now)."""
     from xhgp.graph_schema import EDGE_TYPES
 
@@ -143,8 +149,8 @@ def draw_edges(ax: Axes, scene: Scene, graph) -> None:
 def draw_scene(
     ax: Axes,
     scene: Scene,
-    graph=None,
-    extent=(-50.0, 50.0, -20.0, 80.0),
+    graph: HeteroData | None = None,
+    extent: tuple[float, float, float, float] = (-50.0, 50.0, -20.0, 80.0),
     title: str | None = None,
     legend: bool = True,
     label_ids: bool = False,
@@ -175,8 +181,8 @@ def draw_scene(
 
 def scene_figure(
     scene: Scene,
-    graph=None,
-    extent=(-50.0, 50.0, -20.0, 80.0),
+    graph: HeteroData | None = None,
+    extent: tuple[float, float, float, float] = (-50.0, 50.0, -20.0, 80.0),
     title: str | None = None,
     label_ids: bool = False,
 ) -> tuple[Figure, Axes]:
@@ -193,7 +199,11 @@ def wrap_title(text: str, width: int = 110) -> str:
 
 
 def comparison_figure(
-    factual: Scene, edited: Scene, title: str, edited_ids=(), extent=(-50.0, 50.0, -20.0, 80.0)
+    factual: Scene,
+    edited: Scene,
+    title: str,
+    edited_ids: Collection[str] = (),
+    extent: tuple[float, float, float, float] = (-50.0, 50.0, -20.0, 80.0),
 ) -> tuple[Figure, np.ndarray]:
     """Factual and counterfactual Scenes side by side, same axes limits, lane node ids labelled; agents an
     edit inserted or moved outlined, lane nodes it dropped as faded red circles."""
@@ -207,7 +217,7 @@ def comparison_figure(
     return fig, axes
 
 
-def render_scene(scene: Scene, out_path: Path, graph=None, **kwargs) -> Path:
+def render_scene(scene: Scene, out_path: Path, graph: HeteroData | None = None, **kwargs) -> Path:
     fig, _ = scene_figure(scene, graph, **kwargs)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_path)
