@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import itertools
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import ClassVar, Literal
@@ -261,20 +261,6 @@ class DropEdges(Edit):
     fraction: float = 1.0
 
 
-EDIT_TYPES: dict[str, type[Edit]] = {
-    cls.op: cls
-    for cls in (
-        InsertAgent,
-        RemoveAgents,
-        ModifyTrajectory,
-        DropLanes,
-        LaneRecall,
-        AgentRecall,
-        HistoryNoise,
-        DropEdges,
-    )
-}
-
 # --- parsing ---
 
 
@@ -293,7 +279,7 @@ def parse_edit(spec: Mapping, at: Located) -> Edit:
     """One validated edit mapping as its typed op; raises EditFailed with its problem recorded in `at`."""
     index = int(at.path[-1])
     common = {"index": index, "location": Location.of(at.source, at.path)}
-    return _PARSERS[spec["op"]](spec, at, common)
+    return _PARSERS[EDIT_TYPES[spec["op"]]](spec, at, common)
 
 
 def _selector(spec: Mapping, key: str = "agents") -> Selector | None:
@@ -472,13 +458,14 @@ def _drop_edges(spec: Mapping, at: Located, common: dict) -> DropEdges:
     )
 
 
-_PARSERS = {
-    "insert_agent": _insert_agent,
-    "remove_agents": _remove_agents,
-    "modify_trajectory": _modify_trajectory,
-    "drop_lanes": _drop_lanes,
-    "lane_recall": _lane_recall,
-    "agent_recall": _agent_recall,
-    "history_noise": _history_noise,
-    "drop_edges": _drop_edges,
+_PARSERS: dict[type[Edit], Callable[[Mapping, Located, dict], Edit]] = {
+    InsertAgent: _insert_agent,
+    RemoveAgents: _remove_agents,
+    ModifyTrajectory: _modify_trajectory,
+    DropLanes: _drop_lanes,
+    LaneRecall: _lane_recall,
+    AgentRecall: _agent_recall,
+    HistoryNoise: _history_noise,
+    DropEdges: _drop_edges,
 }
+EDIT_TYPES: dict[str, type[Edit]] = {op_type.op: op_type for op_type in _PARSERS}
