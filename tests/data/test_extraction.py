@@ -7,8 +7,10 @@ import math
 import numpy as np
 import pytest
 from nuscenes.map_expansion.map_api import NuScenesMap
+from nuscenes.prediction import PredictHelper
 
 from xhgp.constants import HISTORY_FRAMES
+from xhgp.data.nuscenes import SceneExtractor
 from xhgp.data.scene import LANE_POSES, node_type_of
 from xhgp.errors import UserError
 from xhgp.synth.situations import DatasetView, right_turn_at_t_junction
@@ -98,3 +100,32 @@ def test_traversal_of_a_right_turn_follows_the_right_turn_connector(demo_nusc, d
     assert min(turned) < -0.5  # a right turn: yaw decreases (clockwise) along the connector
     for a, b in s.traversal.edges:
         assert b in s.lanes[a].successors or b in s.lanes[a].proximal
+
+
+def test_remembered_kinematics_are_the_devkits_in_any_order(demo_nusc, demo_tokens):
+    plain = PredictHelper(demo_nusc)
+    extractor = SceneExtractor(demo_nusc)
+    pairs = [
+        (ann["instance_token"], ann["sample_token"])
+        for token in demo_tokens[::50]
+        for ann in plain.get_annotations_for_sample(token.split("_")[1])
+    ]
+    assert len(pairs) > 100
+    for instance, sample in [*pairs, *reversed(pairs)]:  # the second pass reads what the first remembered
+        expected = np.nan_to_num(
+            [
+                plain.get_velocity_for_agent(instance, sample),
+                plain.get_acceleration_for_agent(instance, sample),
+                plain.get_heading_change_rate_for_agent(instance, sample),
+            ],
+            nan=0.0,
+        )
+        assert extractor.helper.kinematics(instance, sample) == tuple(expected)
+
+
+def test_a_scene_does_not_depend_on_what_was_extracted_before(demo_nusc, demo_tokens):
+    tokens = demo_tokens[::60][:6]
+    forward = [SceneExtractor(demo_nusc).scene(t).to_json() for t in tokens]
+    shared = SceneExtractor(demo_nusc)
+    backward = [shared.scene(t).to_json() for t in reversed(tokens)]
+    assert backward[::-1] == forward

@@ -10,8 +10,9 @@ and the ground-truth traversal.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import fields
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 import shapely
@@ -38,13 +39,84 @@ from xhgp.data.traversal import ground_truth_traversal
 from xhgp.errors import UserError
 
 if TYPE_CHECKING:
-    from collections.abc import Callable
-
     ToLocal = Callable[[np.ndarray], np.ndarray]  # global [..., 2] m -> the focal agent's frame
 
 
 def _yaw(record: dict) -> float:
     return quaternion_yaw(Quaternion(record["rotation"]))
+
+
+T = TypeVar("T")
+
+
+class _MemoHelper(PredictHelper):
+    """The devkit's PredictHelper with its per-annotation velocity, acceleration and heading change rate
+    remembered: the same functions, each run once per (instance, sample) for the whole extraction, where
+    every agent's history asks for them again in each of the five samples it appears in (and the devkit's
+    acceleration asks for two velocities). The values are the devkit's own."""
+
+    MAX_ENTRIES = 400_000  # about 60 MB; cleared when full (samples come scene by scene)
+
+    def __init__(self, nusc: NuScenes) -> None:
+        super().__init__(nusc)
+        self._memo: dict[tuple, object] = {}
+
+    def _remembered(self, key: tuple, compute: Callable[[], T]) -> T:
+        """What `compute()` gives for `key`, computed once."""
+        value = self._memo.get(key)
+        if value is None:
+            if len(self._memo) >= self.MAX_ENTRIES:
+                self._memo.clear()
+            value = self._memo[key] = compute()
+        return value
+
+    def kinematics(self, instance_token: str, sample_token: str) -> tuple[float, float, float]:
+        """(speed m/s, acceleration m/s^2, yaw rate rad/s) of the agent at that sample, by the devkit's
+        definitions (differences to its previous annotation); 0 where the devkit gives none."""
+
+        def compute() -> tuple[float, float, float]:
+            kin = [
+                self.get_velocity_for_agent(instance_token, sample_token),
+                self.get_acceleration_for_agent(instance_token, sample_token),
+                self.get_heading_change_rate_for_agent(instance_token, sample_token),
+            ]
+            return tuple(float(v) for v in np.nan_to_num(kin, nan=0.0))
+
+        return self._remembered(("k", instance_token, sample_token), compute)
+
+    def yaw(self, annotation: dict) -> float:
+        """The annotation's global yaw (rad), as the devkit computes it."""
+        return self._remembered(("y", annotation["token"]), lambda: _yaw(annotation))
+
+    def get_velocity_for_agent(
+        self, instance_token: str, sample_token: str, max_time_diff: float = 1.5
+    ) -> float:
+        return self._remembered(
+            ("v", instance_token, sample_token, max_time_diff),
+            lambda: super(_MemoHelper, self).get_velocity_for_agent(
+                instance_token, sample_token, max_time_diff
+            ),
+        )
+
+    def get_acceleration_for_agent(
+        self, instance_token: str, sample_token: str, max_time_diff: float = 1.5
+    ) -> float:
+        return self._remembered(
+            ("a", instance_token, sample_token, max_time_diff),
+            lambda: super(_MemoHelper, self).get_acceleration_for_agent(
+                instance_token, sample_token, max_time_diff
+            ),
+        )
+
+    def get_heading_change_rate_for_agent(
+        self, instance_token: str, sample_token: str, max_time_diff: float = 1.5
+    ) -> float:
+        return self._remembered(
+            ("h", instance_token, sample_token, max_time_diff),
+            lambda: super(_MemoHelper, self).get_heading_change_rate_for_agent(
+                instance_token, sample_token, max_time_diff
+            ),
+        )
 
 
 def load_map(dataroot: str, map_name: str) -> NuScenesMap:
@@ -74,7 +146,7 @@ class SceneExtractor:
 
     def __init__(self, nusc: NuScenes, settings: ExtractionSettings = DEFAULT_SETTINGS) -> None:
         self.nusc = nusc
-        self.helper = PredictHelper(nusc)
+        self.helper = _MemoHelper(nusc)
         self.settings = settings
         self._maps: dict[str, MapIndex] = {}
 
@@ -84,33 +156,40 @@ class SceneExtractor:
         return self._maps[map_name]
 
     # --- agents ---------------------------------------------------------------------------------------
-    def _history(
-        self, instance: str, sample: str, current: dict, to_local: ToLocal, focal_yaw: float
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """history [5, 5], mask [5], heading [5] of one agent, oldest first (slot 4 = now)."""
-        history = np.zeros((HISTORY_FRAMES, 5))
-        mask = np.zeros(HISTORY_FRAMES, dtype=bool)
-        heading = np.zeros(HISTORY_FRAMES)
+    def _frames(
+        self, instance: str, sample: str, current: dict, to_local: ToLocal
+    ) -> list[tuple[int, dict, np.ndarray]]:
+        """(slot, annotation, position [2] in the focal frame) of each observed history frame of one agent
+        (slot 4 = now, 0 = 2 s ago)."""
         t_now = self.nusc.get("sample", sample)["timestamp"]
         past = self.helper.get_past_for_agent(instance, sample, 2, in_agent_frame=False, just_xy=False)
+        observed = []
         for rec in [current, *past]:
             dt = t_now - self.nusc.get("sample", rec["sample_token"])["timestamp"]
             slot = HISTORY_FRAMES - 1 - round(dt / FRAME_US)
-            if not 0 <= slot < HISTORY_FRAMES:
-                continue
-            xy = to_local(np.asarray(rec["translation"][:2]))
-            kin = [
-                self.helper.get_velocity_for_agent(instance, rec["sample_token"]),
-                self.helper.get_acceleration_for_agent(instance, rec["sample_token"]),
-                self.helper.get_heading_change_rate_for_agent(instance, rec["sample_token"]),
-            ]
-            history[slot] = [xy[0], xy[1], *np.nan_to_num(kin, nan=0.0)]
+            if 0 <= slot < HISTORY_FRAMES:
+                observed.append((slot, rec))
+        xy = to_local(np.array([rec["translation"][:2] for _, rec in observed], dtype=np.float64))
+        return [(slot, rec, xy[i]) for i, (slot, rec) in enumerate(observed)]
+
+    def _history(
+        self, instance: str, frames: list[tuple[int, dict, np.ndarray]], focal_yaw: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """history [5, 5] (x, y m; speed m/s, acceleration m/s^2, yaw rate rad/s: the devkit's, 0 where it
+        has none), mask [5], heading [5] rad of one agent, oldest first (slot 4 = now)."""
+        history = np.zeros((HISTORY_FRAMES, 5))
+        mask = np.zeros(HISTORY_FRAMES, dtype=bool)
+        heading = np.zeros(HISTORY_FRAMES)
+        for slot, rec, xy in frames:
+            history[slot] = [xy[0], xy[1], *self.helper.kinematics(instance, rec["sample_token"])]
             mask[slot] = True
-            heading[slot] = float(wrap_angle(_yaw(rec) - focal_yaw))
+            heading[slot] = float(wrap_angle(self.helper.yaw(rec) - focal_yaw))
         return history, mask, heading
 
-    def _agent_state(self, ann: dict, sample: str, to_local: ToLocal, focal_yaw: float) -> AgentState:
-        history, mask, heading = self._history(ann["instance_token"], sample, ann, to_local, focal_yaw)
+    def _agent_state(
+        self, ann: dict, frames: list[tuple[int, dict, np.ndarray]], focal_yaw: float
+    ) -> AgentState:
+        history, mask, heading = self._history(ann["instance_token"], frames, focal_yaw)
         return AgentState(
             instance_token=ann["instance_token"],
             category=ann["category_name"],
@@ -143,7 +222,7 @@ class SceneExtractor:
         def to_local(xy: np.ndarray) -> np.ndarray:
             return global_to_agent(xy, translation, focal_yaw)
 
-        base = self._agent_state(focal_ann, sample, to_local, focal_yaw)
+        base = self._agent_state(focal_ann, self._frames(instance, sample, focal_ann, to_local), focal_yaw)
         future = self.helper.get_future_for_agent(instance, sample, 6, in_agent_frame=True)
         focal = FocalAgent(
             **{f.name: getattr(base, f.name) for f in fields(AgentState)},
@@ -157,9 +236,9 @@ class SceneExtractor:
                 self.settings.categories
             ):
                 continue
-            agent = self._agent_state(ann, sample, to_local, focal_yaw)
-            if self._inside(agent.history[agent.history_mask, :2]).any():
-                agents.append(agent)
+            frames = self._frames(ann["instance_token"], sample, ann, to_local)
+            if self._inside(np.array([xy for _, _, xy in frames]).reshape(-1, 2)).any():
+                agents.append(self._agent_state(ann, frames, focal_yaw))
 
         lanes = self._lanes(map_name, to_local, focal_yaw, translation)
         traversal = ground_truth_traversal(lanes, future, self.settings.extent, self.settings.traversal)
