@@ -311,9 +311,11 @@ class SceneExtractor:
         owner = np.concatenate([np.full(len(p), i) for i, p in enumerate(poses)])
         mean_yaw = np.array([math.atan2(np.sin(p[:, 2]).mean(), np.cos(p[:, 2]).mean()) for p in poses])
         pairs = cKDTree(xy).query_pairs(self.settings.proximal_distance_m, output_type="ndarray")
-        near = {
-            (int(a), int(b)) for a, b in zip(owner[pairs[:, 0]], owner[pairs[:, 1]], strict=True) if a != b
-        }
+        first, second = owner[pairs[:, 0]], owner[pairs[:, 1]]
+        apart = first != second
+        low, high = np.minimum(first[apart], second[apart]), np.maximum(first[apart], second[apart])
+        n = len(poses)
+        near = [divmod(int(code), n) for code in np.unique(low * n + high)]  # node pairs, each once
         linked = {(i, j) for i, succ in enumerate(successors) for j in succ}
         out: list[set[int]] = [set() for _ in poses]
         for a, b in near:
