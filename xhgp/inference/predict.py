@@ -58,6 +58,13 @@ def check_inputs(scene: Scene, graph: HeteroData) -> None:
             )
 
 
+def in_eval_mode(model: torch.nn.Module) -> None:
+    """Put every module of `model` in eval mode, unless all of them are already (`Module.eval()` sets the
+    flag on every submodule through `__setattr__`, a cost a batch-1 prediction paid twice per call)."""
+    if any(m.training for m in model.modules()):
+        model.eval()
+
+
 def forward_pass(
     model: XHGP,
     batch: HeteroData,
@@ -67,7 +74,7 @@ def forward_pass(
 ) -> ModelOutput:
     """The model on a batch in eval mode, without gradients, graph i drawing from its own random stream
     seeded by (seeds[i], stream_keys[i]); `samples` traversals per graph (None: the model's own number)."""
-    model.eval()
+    in_eval_mode(model)
     streams = SampleStreams(
         tuple(
             SampleStreams.for_tokens(s, [key]).generators[0]
@@ -100,7 +107,7 @@ def predict_samples(
     """Predictions for `inputs` (Scenes or `InferenceInput`s), in order, `batch_size` graphs per forward.
     `forwards`, when given, receives each forward's `ForwardPass` in order (explanations build their
     `FrozenSample` from it instead of running the model again)."""
-    model.eval()
+    in_eval_mode(model)
     items = [i if isinstance(i, InferenceInput) else InferenceInput(i) for i in inputs]
     device = next(model.parameters()).device
     results: list[Prediction] = []
