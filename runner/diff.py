@@ -16,7 +16,7 @@ from scipy.optimize import linear_sum_assignment
 from runner.results import AgentClearance, Diff, ModePair, PredictionSummary
 from xhgp.data.scene import Scene
 from xhgp.inference import Prediction
-from xhgp.metrics.accuracy import ACCURACY_METRICS
+from xhgp.metrics.accuracy import ACCURACY_METRICS, AccuracyScorer
 from xhgp.metrics.prediction_measures import (
     MANOEUVRES,
     clearance,
@@ -51,6 +51,12 @@ def summarize(scene: Scene, prediction: Prediction, accuracy: dict[str, float]) 
         attention=focal_attention(prediction, scene.focal.instance_token),
         bc_loss=float(prediction.bc_loss),
     )
+
+
+def scored(scene: Scene, prediction: Prediction, scorer: AccuracyScorer) -> PredictionSummary:
+    """`summarize` with the devkit's metrics of the prediction against the scene's recorded future: how
+    every caller scores a factual or a counterfactual prediction."""
+    return summarize(scene, prediction, scorer.score(scene, prediction))
 
 
 def match_modes(factual: PredictionSummary, counterfactual: PredictionSummary) -> tuple[ModePair, ...]:

@@ -22,7 +22,7 @@ from dsl.errors import ScenarioError
 from dsl.scenario import Scenario
 from dsl.sweeps import Variant, expand
 from runner.defaults import DEFAULT_NOISE_SEEDS, MAX_NOISE_SEEDS
-from runner.diff import agent_clearances, diff, identical, noise_spread, summarize
+from runner.diff import agent_clearances, diff, identical, noise_spread, scored
 from runner.explanations import explanation_diff
 from runner.factual_and_variants import predict_factual_and_variants
 from runner.ground_truth import NONE, GroundTruth, ground_truths
@@ -240,10 +240,10 @@ class Runner:
     ) -> tuple[SampleResult, tuple]:
         """A factual sample's summary and noise floor, and what its variants' expectations read of it."""
         scorer = self.scorer(c.dataset)
-        summary = summarize(c.base, prediction, scorer.score(c.base, prediction))
+        summary = scored(c.base, prediction, scorer)
         noise = []
         for p in noise_predictions:
-            other = summarize(c.base, p, scorer.score(c.base, p))
+            other = scored(c.base, p, scorer)
             noise.append((Side(other, c.base), diff(summary, other, identical(prediction, p))))
         floor = NoiseFloor(noise_seeds, tuple(d for _, d in noise), noise_spread([d for _, d in noise]))
         return SampleResult(c.base.token, c.base.map_name, summary, floor), (
@@ -302,7 +302,7 @@ class Runner:
         if prediction is None:
             return VariantResult(**meta, status=RunStatus.FAILED, error=failures[c.variant.id])
         f_side, noise = side
-        summary = summarize(c.scene, prediction, self.scorer(c.dataset).score(c.scene, prediction))
+        summary = scored(c.scene, prediction, self.scorer(c.dataset))
         clear = agent_clearances(c.edited_agents, c.scene, f_side.summary, summary)
         d = diff(f_side.summary, summary, identical(factual, prediction), clear)
         truth_result = self._truth_result(c, truth, factual, prediction)

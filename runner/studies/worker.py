@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 from dsl.compiler import CompiledVariant, SceneProvider, compile_on
 from dsl.errors import ScenarioError
 from dsl.study_file import load_study
-from runner.diff import diff, identical, summarize
+from runner.diff import diff, identical, scored
 from runner.factual_and_variants import predict_factual_and_variants
 from runner.results import PredictionSummary, RunStatus
 from runner.studies.store import ResultRow
@@ -111,7 +111,7 @@ class StudyWorker:
     def _scored(
         self, token: str, base: Scene, compiled: dict, failed: dict, predictions: list
     ) -> list[ResultRow]:
-        factual = summarize(base, predictions[0], self.scorer.score(base, predictions[0]))
+        factual = scored(base, predictions[0], self.scorer)
         rows = [
             ResultRow(
                 sample=token,
@@ -129,7 +129,7 @@ class StudyWorker:
                 rows.append(ResultRow(sample=token, variant=vid, status=RunStatus.FAILED, error=failed[vid]))
                 continue
             c, p = compiled[vid], by_id[vid]
-            summary = summarize(c.scene, p, self.scorer.score(c.scene, p))
+            summary = scored(c.scene, p, self.scorer)
             d = diff(factual, summary, identical(predictions[0], p))
             rows.append(
                 ResultRow(

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
-import numpy as np
+from dataclasses import replace
 
-from runner.diff import diff, identical, match_modes, summarize
+import numpy as np
+from nuscenes.prediction import PredictHelper
+
+from runner.diff import diff, identical, match_modes, scored, summarize
 from tests import scene_builders as sb
 from xhgp.inference import LayerAttention, Prediction, TypeWeights
+from xhgp.metrics.accuracy import AccuracyScorer
 from xhgp.metrics.prediction_measures import (
     manoeuvre,
     mean_speed,
@@ -104,3 +108,22 @@ def test_routes_merge_pieces_of_one_lane_and_total_variation_is_known():
     assert t.lane_visits == {"a": 1.0, "b": 0.6, "c": 0.4}
     assert t.node_visits["a:0"] == 1.0 and t.node_visits["a:1"] == 0.6
     assert abs(total_variation(t.routes, {("a", "b"): 0.1, ("a", "d"): 0.9}) - 0.9) < 1e-12
+
+
+def test_scored_is_summarize_with_the_devkit_metrics(demo_nusc, demo_scenes):
+    scene = demo_scenes[0]
+    modes = np.stack([scene.focal.future, scene.focal.future + np.array([1.5, 0.0])])
+    focal = scene.focal.instance_token
+    attention = LayerAttention(
+        {}, {"vehicle": TypeWeights((focal,), ("self", "v2v", "p2v"), np.array([[1.0, 0, 0]]))}
+    )
+    predicted = replace(
+        prediction(modes, [0.6, 0.4], token=scene.token),
+        modes_global=scene.to_global(modes),
+        attention=(attention,),
+    )
+    scorer = AccuracyScorer(PredictHelper(demo_nusc))
+    expected = summarize(scene, predicted, scorer.score(scene, predicted))
+    got = scored(scene, predicted, scorer)
+    assert got.accuracy == expected.accuracy and set(got.accuracy) >= {"minADE_5", "MissRate_10"}
+    np.testing.assert_array_equal(got.modes, expected.modes)
