@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -20,6 +22,7 @@ from runner.studies.study import StudyResult, bootstrap_seed, most_affected, var
 
 if TYPE_CHECKING:
     from dsl.study_file import StudySpec
+    from runner.results import RunResult
 
 
 TABLE_METRICS = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "OffRoadRate", "bc_loss")
@@ -310,12 +313,42 @@ def study_markdown(result: StudyResult, figure: Path | None, affected: list[tupl
     return "\n".join(lines) + "\n"
 
 
-def write_study(
-    result: StudyResult, out: Path, export: bool = False, figures: bool = True
-) -> dict[str, Path]:
-    """Every output of a study into `out` (next to its store); returns the paths by kind."""
-    from runner.single.outputs import write_outputs
+@dataclass(frozen=True, eq=False)
+class AffectedRun:
+    """One of a study's most affected (sample, variant) pairs, run as a scenario file: `path` (written under
+    `most-affected/`) and its `cf run` result."""
+
+    path: Path
+    run: RunResult
+
+
+def run_most_affected(result: StudyResult, out: Path) -> tuple[AffectedRun, ...]:
+    """Write the most affected pairs of `result` as scenario files under `out/most-affected/` and run each
+    with the study's predictor (the report links their outputs; `write_study` writes them)."""
     from runner.single.run import Runner
+
+    paths = affected_scenarios(result, out)
+    if not paths:
+        return ()
+    runner = Runner.from_specs(
+        [result.predictor_spec], result.spec.samples_per_prediction, seed=result.spec.model_seed
+    )
+    try:
+        return tuple(AffectedRun(path, runner.run(path)) for path in paths)
+    finally:
+        runner.close()
+
+
+def write_study(
+    result: StudyResult,
+    out: Path,
+    export: bool = False,
+    figures: bool = True,
+    affected: Sequence[AffectedRun] = (),
+) -> dict[str, Path]:
+    """Every output of a study into `out` (next to its store), with the reports of its most affected pairs
+    already run (`run_most_affected`); returns the paths by kind. It writes only: it runs no model."""
+    from runner.single.outputs import write_outputs
     from runner.studies.store import ResultStore
 
     out.mkdir(parents=True, exist_ok=True)
@@ -323,21 +356,11 @@ def write_study(
     figure = write_figure(result, out) if figures else None
     if figure:
         written["figure"] = figure
-    affected = []
-    scenario_files = affected_scenarios(result, out)
-    if scenario_files:
-        runner = Runner.from_specs(
-            [result.predictor_spec], result.spec.samples_per_prediction, seed=result.spec.model_seed
-        )
-        try:
-            for path in scenario_files:
-                run = runner.run(path)
-                write_outputs(run, path.parent / path.stem, figures)
-                affected.append((path, path.stem))
-        finally:
-            runner.close()
+    for a in affected:
+        write_outputs(a.run, a.path.parent / a.path.stem, figures)
     report = out / "report.md"
-    report.write_text(study_markdown(result, figure, affected))
+    links = [(a.path, f"{a.path.parent.name}/{a.path.stem}") for a in affected]  # relative to report.md
+    report.write_text(study_markdown(result, figure, links))
     written["report"] = report
     if export:
         store = ResultStore(result.store)
@@ -345,6 +368,11 @@ def write_study(
             written[p.name] = p
         store.close()
     return written
+
+
+def study_folder(results: Sequence[StudyResult], result: StudyResult, out: Path) -> Path:
+    """Where one predictor's outputs go: `out` itself for a study of one predictor, else `out/<predictor>/`."""
+    return out if len(results) == 1 else out / result.predictor.name
 
 
 def predictor_differences(results: tuple[StudyResult, ...], metrics: tuple[str, ...] | None = None) -> list:
@@ -372,15 +400,19 @@ def write_studies(
     export: bool = False,
     figures: bool = True,
     differences: list | None = None,
+    affected: dict[str, Sequence[AffectedRun]] | None = None,
 ) -> dict[str, Path]:
-    """One predictor: `write_study` into `out`. Several: each predictor's outputs into `out/<predictor>/`,
+    """`affected`: the most affected pairs' runs by study key (`run_most_affected`). One predictor:
+    `write_study` into `out`. Several: each predictor's outputs into `out/<predictor>/`,
     and the paired differences of every other predictor against the first (`predictor_differences`, unless
     given) in `out/predictors.md` and `predictors.csv`."""
+    affected = affected or {}
     if len(results) == 1:
-        return write_study(results[0], out, export, figures)
+        return write_study(results[0], out, export, figures, affected.get(results[0].key, ()))
     written = {}
     for r in results:
-        for kind, path in write_study(r, out / r.predictor.name, export, figures).items():
+        folder = study_folder(results, r, out)
+        for kind, path in write_study(r, folder, export, figures, affected.get(r.key, ())).items():
             written[f"{r.predictor.name}/{kind}"] = path
     spec = results[0].spec
     differences = differences if differences is not None else predictor_differences(results)

@@ -350,6 +350,8 @@ def cmd_cf_study(args: argparse.Namespace) -> int:
         compact_summary,
         predictor_differences,
         predictors_summary,
+        run_most_affected,
+        study_folder,
         write_studies,
     )
     from runner.studies.study import run_study_all
@@ -367,8 +369,14 @@ def cmd_cf_study(args: argparse.Namespace) -> int:
             predictors=args.predictor,
         )
         differences = predictor_differences(results) if len(results) > 1 else []
+        affected = {r.key: run_most_affected(r, study_folder(results, r, out)) for r in results}
         written = write_studies(
-            results, out, export=args.export, figures=args.figures, differences=differences
+            results,
+            out,
+            export=args.export,
+            figures=args.figures,
+            differences=differences,
+            affected=affected,
         )
     for line in results[0].integrity.lines():
         print(f"store: {line}", file=sys.stderr)

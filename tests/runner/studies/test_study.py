@@ -18,7 +18,7 @@ from scipy import stats as scipy_stats
 from dsl.errors import ScenarioError
 from dsl.study_file import load_study
 from runner.studies.aggregate import aggregate
-from runner.studies.report import write_study
+from runner.studies.report import run_most_affected, write_study
 from runner.studies.store import ResultRow, ResultStore
 from runner.studies.study import run_study
 
@@ -235,3 +235,22 @@ def test_a_store_that_is_not_sqlite_is_a_clear_error(tmp_path):
     bad.write_text("not a database")
     with pytest.raises(UserError, match="not a readable SQLite database"):
         ResultStore(bad)
+
+
+def test_the_most_affected_pairs_are_run_before_the_report_and_writing_it_runs_no_model(
+    tmp_path, demo_cache, monkeypatch
+):
+    study = small_study(tmp_path, name="affected")
+    out = tmp_path / "out"
+    result = run_study(study, out, progress=False)
+    runs = run_most_affected(result, out)
+    assert len(runs) == 1 and runs[0].path.parent == out / "most-affected"
+    assert runs[0].run.samples[0].token in runs[0].path.read_text()  # the scenario names its sample
+
+    def no_model(*args, **kwargs):
+        raise AssertionError("write_study ran a model")
+
+    monkeypatch.setattr("runner.single.run.Runner.from_specs", no_model)
+    report = write_study(result, out, figures=False, affected=runs)["report"].read_text()
+    link = f"most-affected/{runs[0].path.stem}/report.md"
+    assert f"[report]({link})" in report and (out / link).is_file()  # the link leads to the written report
