@@ -1,4 +1,7 @@
-"""The registry of explanation methods and `explain`, the one call that runs any of them."""
+"""The registry of explanation methods and `explain`, the one call that runs any of them.
+
+GNNExplainer (PyG's explain package) and Integrated Gradients (Captum) are imported when first used: a run
+that explains nothing does not pay for them."""
 
 from __future__ import annotations
 
@@ -11,8 +14,6 @@ from xhgp.data.scene import Scene
 from xhgp.explain.attention import attention_edges, to_edge_importance
 from xhgp.explain.explanation import Explanation, normalised
 from xhgp.explain.frozen import FrozenSample
-from xhgp.explain.gnn_explainer import gnn_explainer_edges
-from xhgp.explain.integrated_gradients import integrated_gradients_edges
 from xhgp.explain.targets import Target
 from xhgp.graph import build_heterograph
 from xhgp.model.xhgp import XHGP
@@ -23,10 +24,14 @@ def _attention(frozen: FrozenSample, target: Target, seed: int) -> tuple[dict, d
 
 
 def _gnnexplainer(frozen: FrozenSample, target: Target, seed: int) -> tuple[dict, dict]:
+    from xhgp.explain.gnn_explainer import gnn_explainer_edges
+
     return gnn_explainer_edges(frozen, target, seed=seed), {}
 
 
 def _ig(frozen: FrozenSample, target: Target, seed: int) -> tuple[dict, dict]:
+    from xhgp.explain.integrated_gradients import integrated_gradients_edges
+
     raw, details = integrated_gradients_edges(frozen, target)
     top = max((float(v.max()) for v in raw.values() if v.size), default=0.0)
     return {et: normalised(v, top) for et, v in raw.items()}, details
