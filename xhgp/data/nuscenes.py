@@ -50,10 +50,10 @@ T = TypeVar("T")
 
 
 class _MemoHelper(PredictHelper):
-    """The devkit's PredictHelper with its per-annotation velocity, acceleration and heading change rate
-    remembered: the same functions, each run once per (instance, sample) for the whole extraction, where
-    every agent's history asks for them again in each of the five samples it appears in (and the devkit's
-    acceleration asks for two velocities). The values are the devkit's own."""
+    """The devkit's PredictHelper remembering what extraction asks of it again and again: each (instance,
+    sample)'s kinematics, which every agent's history asks for in each of the five samples it appears in,
+    its velocity (the devkit's acceleration asks for the current and the previous one) and each annotation's
+    yaw. The values are the devkit's own functions' results."""
 
     MAX_ENTRIES = 400_000  # about 60 MB; cleared when full (samples come scene by scene)
 
@@ -94,26 +94,6 @@ class _MemoHelper(PredictHelper):
         return self._remembered(
             ("v", instance_token, sample_token, max_time_diff),
             lambda: super(_MemoHelper, self).get_velocity_for_agent(
-                instance_token, sample_token, max_time_diff
-            ),
-        )
-
-    def get_acceleration_for_agent(
-        self, instance_token: str, sample_token: str, max_time_diff: float = 1.5
-    ) -> float:
-        return self._remembered(
-            ("a", instance_token, sample_token, max_time_diff),
-            lambda: super(_MemoHelper, self).get_acceleration_for_agent(
-                instance_token, sample_token, max_time_diff
-            ),
-        )
-
-    def get_heading_change_rate_for_agent(
-        self, instance_token: str, sample_token: str, max_time_diff: float = 1.5
-    ) -> float:
-        return self._remembered(
-            ("h", instance_token, sample_token, max_time_diff),
-            lambda: super(_MemoHelper, self).get_heading_change_rate_for_agent(
                 instance_token, sample_token, max_time_diff
             ),
         )
