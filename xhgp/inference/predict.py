@@ -60,7 +60,7 @@ def check_inputs(scene: Scene, graph: HeteroData) -> None:
 
 def in_eval_mode(model: torch.nn.Module) -> None:
     """Put every module of `model` in eval mode, unless all of them are already (`Module.eval()` sets the
-    flag on every submodule through `__setattr__`, a cost a batch-1 prediction paid twice per call)."""
+    flag on every submodule through `__setattr__`, a cost a batch-1 prediction would pay on every call)."""
     if any(m.training for m in model.modules()):
         model.eval()
 
@@ -107,7 +107,6 @@ def predict_samples(
     """Predictions for `inputs` (Scenes or `InferenceInput`s), in order, `batch_size` graphs per forward.
     `forwards`, when given, receives each forward's `ForwardPass` in order (explanations build their
     `FrozenSample` from it instead of running the model again)."""
-    in_eval_mode(model)
     items = [i if isinstance(i, InferenceInput) else InferenceInput(i) for i in inputs]
     device = next(model.parameters()).device
     results: list[Prediction] = []
