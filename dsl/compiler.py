@@ -53,6 +53,7 @@ class CompiledVariant:
     factual sample came from."""
 
     variant: Variant
+    scenario: Scenario  # the variant, typed (`dsl.scenario`): what the edits were applied from
     base: Scene
     scene: Scene
     edited_graph: HeteroData | None = None  # what graph-level edits made; None: none ran
@@ -75,11 +76,6 @@ class CompiledVariant:
     def provenance(self) -> tuple[str, ...]:
         """Every edit's line, in the order they were applied (scene edits, then graph edits)."""
         return (*self.scene.provenance, *self.graph_provenance)
-
-    @cached_property
-    def scenario(self) -> Scenario:
-        """The variant, typed (`dsl.scenario`)."""
-        return Scenario.of(self.variant)
 
     @property
     def model_seed(self) -> int:
@@ -198,6 +194,7 @@ def compile_on(variant: Variant, base: Scene, dataset: Dataset) -> CompiledVaria
     edited = {a: "moved" if a in present else "inserted" for a in sorted(moved)}
     return CompiledVariant(
         variant=variant,
+        scenario=scenario,
         base=base,
         scene=scene,
         edited_graph=graph,
