@@ -107,10 +107,14 @@ class Placement:
 class Stopped:
     """Standing where it is placed, all history."""
 
+    key: ClassVar[str] = "stopped"  # its key under `motion:`
+
 
 @dataclass(frozen=True)
 class ConstantSpeed:
     """Driving at `speed` m/s along its lane (straight back along its heading off the lanes)."""
+
+    key: ClassVar[str] = "constant_speed"  # its key under `motion:`
 
     speed: float
 
@@ -119,12 +123,16 @@ class ConstantSpeed:
 class ThroughWaypoints:
     """Through the waypoints (file order), moved so the last history frame is where it is placed."""
 
+    key: ClassVar[str] = "waypoints"  # its key under `motion:`
+
     waypoints: tuple[Waypoint, ...]
 
 
 @dataclass(frozen=True)
 class CopyOf:
     """The history of another agent, moved to the placement, plus `shift`."""
+
+    key: ClassVar[str] = "copy_of"  # its key under `motion:`
 
     agent: str
     shift: Point

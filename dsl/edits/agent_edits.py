@@ -16,7 +16,6 @@ import shapely
 from dsl.context import EditContext
 from dsl.edit_ops import (
     ConstantSpeed,
-    CopyOf,
     CrossPath,
     InsertAgent,
     ModifyTrajectory,
@@ -34,12 +33,6 @@ from xhgp.constants import FRAME_S, history_times, wrap_angle
 from xhgp.data.scene import AgentState, Scene, node_type_of
 
 TIMES = history_times()  # history frame times, s
-MOTION_NAMES = {
-    Stopped: "stopped",
-    ConstantSpeed: "constant_speed",
-    ThroughWaypoints: "waypoints",
-    CopyOf: "copy_of",
-}
 DEFAULT_SIZE = {  # (width, length, height) m, typical nuScenes boxes
     "vehicle.car": (1.9, 4.6, 1.6),
     "vehicle.truck": (2.5, 8.0, 3.3),
@@ -158,7 +151,7 @@ def insert_agent(scene: Scene, edit: InsertAgent, ctx: EditContext) -> Scene:
         ctx,
         "insert_agent",
         f"{category} {token!r} at ({pos[0]:.1f}, {pos[1]:.1f}) m, "
-        f"heading {math.degrees(heading):.0f} deg, {MOTION_NAMES[type(motion)]}",
+        f"heading {math.degrees(heading):.0f} deg, {motion.key}",
     )
 
 
