@@ -149,11 +149,16 @@ def with_agent_futures(graph: HeteroData, scene: Scene, futures: dict[str, np.nd
     futures = futures or {}
     for node_type, agents in graph_agents(scene).items():
         future = np.full((len(agents), FUTURE_FRAMES, 2), np.nan, dtype=np.float32)
-        heading = np.zeros((len(agents), FUTURE_FRAMES), dtype=np.float32)
+        known = np.zeros(len(agents), dtype=bool)
         for i, agent in enumerate(agents):
             if agent is not scene.focal and agent.instance_token in futures:
                 future[i] = np.asarray(futures[agent.instance_token], dtype=np.float32)[:FUTURE_FRAMES]
-                heading[i] = _headings(agent.position, agent.current_heading, future[i])
+                known[i] = True
+        heading = np.zeros((len(agents), FUTURE_FRAMES), dtype=np.float32)
+        if known.any():
+            positions = np.array([a.position for a in agents], dtype=np.float64).reshape(-1, 2)[known]
+            current = np.array([a.current_heading for a in agents], dtype=np.float64)[known]
+            heading[known] = _headings(positions, current, future[known])
         graph[node_type].future = torch.from_numpy(future)
         graph[node_type].future_heading = torch.from_numpy(heading)
         graph[node_type].box = torch.tensor([a.size[:2] for a in agents], dtype=torch.float32).reshape(-1, 2)
@@ -163,17 +168,24 @@ def with_agent_futures(graph: HeteroData, scene: Scene, futures: dict[str, np.nd
 MOVING_M = 0.05  # a step shorter than this keeps the previous heading (a stopped agent keeps its own)
 
 
-def _headings(position: np.ndarray, heading: float, future: np.ndarray) -> np.ndarray:
-    """[12] headings (radians, agent frame, 0 along +y, positive left) of a future [12, 2] from its motion."""
-    out = np.zeros(len(future), dtype=np.float32)
-    previous, current = np.asarray(position, dtype=np.float64), heading
-    for t, point in enumerate(future):
-        step = point - previous
-        if np.isfinite(step).all() and np.hypot(*step) >= MOVING_M:
-            current = float(np.arctan2(-step[0], step[1]))
-        out[t] = current
-        previous = point if np.isfinite(point).all() else previous
-    return out
+def _headings(positions: np.ndarray, headings: np.ndarray, futures: np.ndarray) -> np.ndarray:
+    """[N, 12] float32 headings (radians, agent frame, 0 along +y, positive left) of futures [N, 12, 2] from
+    their motion, for agents at `positions` [N, 2] heading `headings` [N]: each step is taken from the last
+    known point (the current position before the first); a step shorter than MOVING_M or to an unknown
+    point keeps the heading before it."""
+    points = np.asarray(futures, dtype=np.float64)
+    n, frames = points.shape[:2]
+    known = np.isfinite(points).all(axis=2)
+    anchors = np.concatenate([np.asarray(positions, dtype=np.float64).reshape(n, 1, 2), points], axis=1)
+    last_known = np.maximum.accumulate(np.where(known, np.arange(1, frames + 1), 0), axis=1)
+    previous = np.concatenate([np.zeros((n, 1), dtype=int), last_known[:, :-1]], axis=1)
+    step = points - np.take_along_axis(anchors, previous[..., None], axis=1)
+    with np.errstate(invalid="ignore"):
+        moving = known & np.isfinite(step).all(axis=2) & (np.hypot(step[..., 0], step[..., 1]) >= MOVING_M)
+    latest = np.maximum.accumulate(np.where(moving, np.arange(frames), -1), axis=1)
+    angles = np.arctan2(-step[..., 0], step[..., 1])
+    moved = np.take_along_axis(angles, np.maximum(latest, 0), axis=1)
+    return np.where(latest >= 0, moved, np.asarray(headings, dtype=np.float64)[:, None]).astype(np.float32)
 
 
 def ensure_agent_futures(graph: HeteroData) -> HeteroData:

@@ -10,11 +10,13 @@ packing. Loaded with `torch.load(weights_only=True)`.
 
 from __future__ import annotations
 
+import multiprocessing as mp
 import os
 import time
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import torch
 from nuscenes import NuScenes
 from torch_geometric.data import HeteroData
@@ -67,7 +69,7 @@ def extract_and_pack(
             result = _merged(result, extract_split(nusc, split, out, settings, 1, progress, limit, changed))
         extractor = SceneExtractor(nusc, settings)  # the agents' recorded futures of each graph
         for attempt in range(2):  # the second pass re-extracts entries found unreadable while packing
-            bad = _pack(directory, tokens, progress, extractor)
+            bad = _pack(directory, tokens, progress, extractor, workers)
             if not bad:
                 break
             if attempt == 1:
@@ -107,22 +109,31 @@ def _changed_since_packed(directory: Path, tokens: list[str]) -> list[str] | Non
     ]
 
 
-def _pack(directory: Path, tokens: list[str], progress: bool, extractor: SceneExtractor) -> list[str]:
-    """Write packed.pt from the entries; returns the tokens whose entry could not be read (then nothing
-    is written)."""
+def _pack(
+    directory: Path, tokens: list[str], progress: bool, extractor: SceneExtractor, workers: int = 1
+) -> list[str]:
+    """Write packed.pt from the entries, their graphs built by `workers` forked processes (in split order
+    whatever the number); returns the tokens whose entry could not be read (then nothing is written)."""
+    global _PACKER
+    _PACKER = (directory, extractor)
     graphs, bad = [], []
-    for token in tqdm(tokens, desc="pack", unit="sample", disable=not progress, leave=False):
-        try:
-            scene = read_entry(entry_path(directory, token))
-        except (OSError, EOFError, ValueError, KeyError, TypeError):
-            bad.append(token)
-            continue
-        graphs.append(
-            with_agent_futures(build_heterograph(scene), scene, extractor.recorded_agent_futures(scene))
-        )
+    bar = tqdm(total=len(tokens), desc="pack", unit="sample", disable=not progress, leave=False)
+    try:
+        if workers > 1:
+            with mp.get_context("fork").Pool(workers, initializer=_one_thread) as pool:
+                for token, fields in pool.imap(_graph_fields, tokens, chunksize=16):
+                    _collect(token, fields, graphs, bad)
+                    bar.update()
+        else:
+            for token in tokens:
+                _collect(*_graph_fields(token), graphs, bad)
+                bar.update()
+    finally:
+        bar.close()
+        _PACKER = None
     if bad:
         return bad
-    pack_graphs(
+    pack_fields(
         directory / PACKED_FILE,
         tokens,
         graphs,
@@ -130,6 +141,34 @@ def _pack(directory: Path, tokens: list[str], progress: bool, extractor: SceneEx
         entry_bytes=[entry_path(directory, t).stat().st_size for t in tokens],
     )
     return []
+
+
+# --- parallel packing (fork: workers inherit the parent's devkit; one torch thread each) ----------------
+_PACKER: tuple[Path, SceneExtractor] | None = None
+
+
+def _one_thread() -> None:
+    torch.set_num_threads(1)
+
+
+def _graph_fields(token: str) -> tuple[str, dict[str, tuple[np.ndarray, int]] | None]:
+    """A token's graph with its agents' recorded futures, as numpy fields (None: its entry is unreadable)."""
+    directory, extractor = _PACKER
+    try:
+        scene = read_entry(entry_path(directory, token))
+    except (OSError, EOFError, ValueError, KeyError, TypeError):
+        return token, None
+    graph = with_agent_futures(build_heterograph(scene), scene, extractor.recorded_agent_futures(scene))
+    return token, {name: (t.numpy(), dim) for name, (t, dim) in _fields(graph).items()}
+
+
+def _collect(
+    token: str, fields: dict[str, tuple[np.ndarray, int]] | None, graphs: list, bad: list[str]
+) -> None:
+    if fields is None:
+        bad.append(token)
+    else:
+        graphs.append({name: (torch.from_numpy(a), dim) for name, (a, dim) in fields.items()})
 
 
 def _fields(graph: HeteroData) -> dict[str, tuple[torch.Tensor, int]]:
@@ -147,10 +186,17 @@ def _fields(graph: HeteroData) -> dict[str, tuple[torch.Tensor, int]]:
 def pack_graphs(path: Path, tokens: list[str], graphs: list[HeteroData], **extra) -> None:
     """Write graphs as one packed file (concatenated tensors + counts) that `PackedSplit` reads; `extra`
     entries (lists, numbers, strings) are stored beside them. Written atomically."""
+    pack_fields(path, tokens, [_fields(graph) for graph in graphs], **extra)
+
+
+def pack_fields(
+    path: Path, tokens: list[str], graphs: list[dict[str, tuple[torch.Tensor, int]]], **extra
+) -> None:
+    """`pack_graphs` of graphs given as their fields (`_fields`: name -> (tensor, concatenation dim))."""
     columns: dict[str, list[torch.Tensor]] = {}
     dims: dict[str, int] = {}
-    for graph in graphs:
-        for name, (tensor, dim) in _fields(graph).items():
+    for fields in graphs:
+        for name, (tensor, dim) in fields.items():
             columns.setdefault(name, []).append(tensor)
             dims[name] = dim
     packed = {

@@ -178,3 +178,19 @@ def test_packed_graphs_carry_the_other_agents_recorded_futures(extracted, demo_n
                 assert np.isnan(future[n:]).all()  # the agent left the recording
                 checked += 1
     assert checked > 10
+
+
+def test_packing_in_workers_gives_the_one_process_packed_file(demo_nusc, tmp_path):
+    """Graphs built by forked workers (after this process ran multi-threaded torch ops, which a fork must
+    survive) are packed in split order, tensor for tensor as one process packs them."""
+    torch.set_num_threads(2)
+    torch.arange(1 << 20, dtype=torch.float32).sin().sum()  # an OpenMP region in the parent before forking
+    one = extract_and_pack(demo_nusc, "mini_val", tmp_path / "one", workers=1, progress=False, limit=LIMIT)
+    two = extract_and_pack(demo_nusc, "mini_val", tmp_path / "two", workers=2, progress=False, limit=LIMIT)
+    a = torch.load(one.directory / "packed.pt", weights_only=True)
+    b = torch.load(two.directory / "packed.pt", weights_only=True)
+    assert a["tokens"] == b["tokens"] and a["dims"] == b["dims"] and a["data"].keys() == b["data"].keys()
+    assert any(name.endswith("/future_heading") for name in a["data"])
+    for name in a["data"]:
+        assert torch.equal(a["counts"][name], b["counts"][name]), name
+        assert torch.equal(a["data"][name].nan_to_num(-99), b["data"][name].nan_to_num(-99)), name

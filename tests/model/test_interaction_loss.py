@@ -95,3 +95,40 @@ def test_a_flip_mirrors_the_known_futures_and_their_headings():
         -graph[VEHICLE].future[row, :, 0].numpy()
     )
     assert flipped[VEHICLE].future_heading[row].numpy() == pytest.approx(np.full(12, -0.3), abs=1e-5)
+
+
+def test_future_headings_follow_the_motion_and_keep_the_last_one_when_stopped_or_unknown():
+    """A mover turning left, stopping, then unannotated for two steps and moving on: each heading is that
+    of the step from the last known point; a stopped step or an unknown point keeps the heading before it,
+    and an agent that never moves keeps its own."""
+    base = straight_road()
+    turner = agent("turner", 0.0, 10.0, speed=2.0, heading=0.0)
+    parked = agent("parked", 4.0, 20.0, speed=0.0, heading=1.0)
+    scene = replace(base, agents=(*base.agents, turner, parked))
+    path = np.array(
+        [
+            [0.0, 11.0],
+            [0.0, 12.0],
+            [-1.0, 12.0],
+            [-1.0, 12.0],
+            [np.nan, np.nan],
+            [np.nan, np.nan],
+            [-1.0, 13.0],
+            [-1.0, 13.01],
+            [-2.0, 13.01],
+            [-2.0, 13.01],
+            [-2.0, 13.01],
+            [-2.0, 13.01],
+        ]
+    )
+    futures = {"turner": path, "parked": np.tile([4.0, 20.0], (12, 1))}
+    graph = with_agent_futures(build_heterograph(scene), scene, futures)
+    rows = [a.instance_token for a in scene.vehicles()]
+    turning = graph[VEHICLE].future_heading[rows.index("turner") + 1].numpy()
+    left = math.pi / 2  # a step along -x, 0 along +y, positive left
+    expected = [0.0, 0.0, left, left, left, left, 0.0, 0.0, left, left, left, left]
+    assert turning == pytest.approx(expected, abs=1e-6)
+    assert graph[VEHICLE].future_heading[rows.index("parked") + 1].numpy() == pytest.approx(np.full(12, 1.0))
+    assert graph[VEHICLE].future_heading[0].numpy() == pytest.approx(
+        np.zeros(12)
+    )  # the focal: its future is y

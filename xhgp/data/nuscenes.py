@@ -129,6 +129,7 @@ class SceneExtractor:
         self.helper = _MemoHelper(nusc)
         self.settings = settings
         self._maps: dict[str, MapIndex] = {}
+        self._tracks: dict[str, tuple[np.ndarray, np.ndarray]] = {}
 
     def map_index(self, map_name: str) -> MapIndex:
         if map_name not in self._maps:
@@ -229,26 +230,42 @@ class SceneExtractor:
     def recorded_agent_futures(self, scene: Scene) -> dict[str, np.ndarray]:
         """{instance token: [12, 2] float64} the recorded future of every other agent of a factual Scene, in
         its agent frame (metres), NaN at the steps it was not annotated (placed by timestamp, as the
-        history is). The training loss's interaction term reads them (`graph.with_agent_futures`). Walks
-        the annotations' `next` links, as `PredictHelper.get_future_for_agent` does, without its per-call
-        overhead."""
-        t_now = self.nusc.get("sample", scene.sample_token)["timestamp"]
-        out = {}
-        for agent in scene.agents:
-            future = np.full((FUTURE_FRAMES, 2), np.nan)
-            token = self.helper.get_sample_annotation(agent.instance_token, scene.sample_token)["next"]
-            while token:
-                rec = self.nusc.get("sample_annotation", token)
-                slot = (
-                    round((self.nusc.get("sample", rec["sample_token"])["timestamp"] - t_now) / FRAME_US) - 1
-                )
+        history is). The training loss's interaction term reads them (`graph.with_agent_futures`). The
+        annotations after the prediction instant, as `PredictHelper.get_future_for_agent` walks them, read
+        from each instance's track (`_track`)."""
+        t_now = self._sample_time(scene.sample_token)
+        futures = np.full((len(scene.agents), FUTURE_FRAMES, 2), np.nan)
+        for i, agent in enumerate(scene.agents):
+            times, xy = self._track(agent.instance_token)
+            after = int(np.searchsorted(times, t_now, side="right"))
+            for time_us, point in zip(times[after:], xy[after:], strict=True):
+                slot = round((int(time_us) - t_now) / FRAME_US) - 1
                 if slot >= FUTURE_FRAMES:
                     break
                 if slot >= 0:
-                    future[slot] = rec["translation"][:2]
+                    futures[i, slot] = point
+        local = scene.to_local(futures)
+        return {agent.instance_token: local[i] for i, agent in enumerate(scene.agents)}
+
+    def _sample_time(self, sample_token: str) -> int:
+        return int(self.nusc.get("sample", sample_token)["timestamp"])
+
+    def _track(self, instance_token: str) -> tuple[np.ndarray, np.ndarray]:
+        """An instance's annotations in order: timestamps [M] microseconds, global xy [M, 2] metres
+        (remembered per instance: a split's samples share their agents)."""
+        if instance_token not in self._tracks:
+            times, xy = [], []
+            token = self.nusc.get("instance", instance_token)["first_annotation_token"]
+            while token:
+                rec = self.nusc.get("sample_annotation", token)
+                times.append(self._sample_time(rec["sample_token"]))
+                xy.append(rec["translation"][:2])
                 token = rec["next"]
-            out[agent.instance_token] = scene.to_local(future)
-        return out
+            self._tracks[instance_token] = (
+                np.asarray(times, dtype=np.int64),
+                np.asarray(xy, dtype=np.float64).reshape(-1, 2),
+            )
+        return self._tracks[instance_token]
 
     def _lanes(
         self, map_name: str, to_local: ToLocal, focal_yaw: float, translation: np.ndarray
