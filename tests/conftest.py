@@ -6,8 +6,10 @@ import os
 from pathlib import Path
 
 from xhgp.cli import bound_spinning
+from xhgp.deferred_imports import defer_heavy_imports
 
 bound_spinning(os.environ)  # the suite's own torch, and the commands it starts, as the command line runs them
+defer_heavy_imports()  # and its imports as the command line arranges them
 
 import pytest
 from nuscenes import NuScenes

@@ -19,6 +19,7 @@ RANKS = {
     "xhgp.names": 0,
     "xhgp.errors": 0,
     "xhgp.seeds": 0,
+    "xhgp.deferred_imports": 0,
     "xhgp.data": 0,
     "xhgp.synth": 0,
     "xhgp.resim": 0,

@@ -12,6 +12,7 @@ import os
 import sys
 
 from xhgp.cli import cf, data, explain, model, resim
+from xhgp.deferred_imports import defer_heavy_imports
 from xhgp.errors import UserError
 
 EPILOG = """\
@@ -53,6 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)  # `--help` and usage errors end here, before anything heavy is imported
     bound_spinning(os.environ)
+    defer_heavy_imports()
     threads = os.environ.get(THREADS_VARIABLE)
     if threads:  # before torch is imported, so its pools (and spawned workers') start with this size
         os.environ["OMP_NUM_THREADS"] = threads

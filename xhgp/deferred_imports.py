@@ -1,0 +1,82 @@
+"""Dependencies' heavy modules loaded when first used rather than when imported.
+
+PyG imports `torch._dynamo` (about a third of its own import time) only so that `is_torch_instance` can
+recognise a `torch.compile`d module; no command of this lab compiles a model. The command line registers
+a finder (`defer_heavy_imports`) that answers `import torch._dynamo` with a module whose code runs when an
+attribute it does not yet have is first read: the module attributes the import system sets (`__file__`,
+`__spec__`, `__path__`, ...) are there at once, so tools that walk `sys.modules` (`inspect.getmodule`,
+which torch's custom-op registration calls) do not load it (importlib's own `LazyLoader` loads on any
+attribute, those included); importing one of its submodules runs the package's code first, as an
+ordinary import does. Not thread-safe on the first access; the command line loads it, if at all,
+from its main thread.
+"""
+
+from __future__ import annotations
+
+import importlib.abc
+import importlib.machinery
+import sys
+import types
+from collections.abc import Sequence
+from importlib.machinery import ModuleSpec
+
+DEFERRED_MODULES = frozenset({"torch._dynamo"})
+
+
+class _DeferredModule(types.ModuleType):
+    """A module whose code has not run yet; the first missing attribute runs it (then it is a module). A
+    missing dunder does not: the import system probes them while it sets the module up."""
+
+    def __getattr__(self, name: str) -> object:
+        if name.startswith("__") and name.endswith("__"):
+            raise AttributeError(name)
+        self._run()
+        return getattr(self, name)
+
+    def _run(self) -> None:
+        """Run the module's code now, as the import would have (a failure removes it from sys.modules)."""
+        spec = self.__spec__
+        loader = spec.loader_state
+        self.__class__ = types.ModuleType  # from here on a missing attribute is a plain AttributeError
+        spec.loader, spec.loader_state = loader, None
+        self.__loader__ = loader
+        try:
+            loader.exec_module(self)
+        except BaseException as exc:
+            sys.modules.pop(spec.name, None)
+            raise ImportError(f"deferred import of {spec.name} failed: {exc}") from exc
+
+
+class _DeferredLoader(importlib.abc.Loader):
+    def create_module(self, spec: ModuleSpec) -> types.ModuleType:
+        return _DeferredModule(spec.name)
+
+    def exec_module(self, module: types.ModuleType) -> None:
+        """Nothing yet: `_DeferredModule.__getattr__` runs the real loader."""
+
+
+class _DeferredFinder(importlib.abc.MetaPathFinder):
+    """The usual spec of a deferred module, with its loader kept aside until the module is used."""
+
+    def find_spec(
+        self, fullname: str, path: Sequence[str] | None, target: types.ModuleType | None = None
+    ) -> ModuleSpec | None:
+        parent = fullname.rpartition(".")[0]
+        if parent in DEFERRED_MODULES:  # a submodule first: its package's code runs before it, as usual
+            package = sys.modules.get(parent)
+            if isinstance(package, _DeferredModule):
+                package._run()
+            return None
+        if fullname not in DEFERRED_MODULES:
+            return None
+        spec = importlib.machinery.PathFinder.find_spec(fullname, path, target)
+        if spec is None or spec.loader is None or spec.loader_state is not None:
+            return None
+        spec.loader_state, spec.loader = spec.loader, _DeferredLoader()
+        return spec
+
+
+def defer_heavy_imports() -> None:
+    """Register the finder (once; before the deferred modules are first imported, or it changes nothing)."""
+    if not any(isinstance(finder, _DeferredFinder) for finder in sys.meta_path):
+        sys.meta_path.insert(0, _DeferredFinder())
