@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Polygon as MplPolygon
@@ -48,20 +49,33 @@ DROPPED = "#d62728"  # lane nodes an edit removed
 
 def draw_lanes(ax: Axes, scene: Scene, label_ids: bool = False) -> None:
     """Lane centrelines with direction arrows and flags; `label_ids` writes each node's id (as `drop_lanes:
-    {ids: [...]}` takes them) at its middle pose."""
-    for node in scene.lanes:
-        xy = node.poses[:, :2]
-        ax.plot(xy[:, 0], xy[:, 1], color="#9a9a9a", lw=1.0, zorder=2)
-        if len(xy) >= 3:
-            mid = len(xy) // 2
-            ax.annotate(
-                "",
-                xy=xy[mid + 1],
-                xytext=xy[mid],
-                zorder=2,
-                arrowprops={"arrowstyle": "-|>", "color": "#9a9a9a", "lw": 0.8},
-            )
-        if label_ids:
+    {ids: [...]}` takes them) at its middle pose. One artist per kind (centrelines, arrows, each flag), not
+    per lane node: a figure is redrawn on every save under `cf run --watch`."""
+    lines = [node.poses[:, :2] for node in scene.lanes]
+    ax.add_collection(LineCollection(lines, colors="#9a9a9a", linewidths=1.0, zorder=2))
+    arrows = np.array(
+        [[*xy[len(xy) // 2], *(xy[len(xy) // 2 + 1] - xy[len(xy) // 2])] for xy in lines if len(xy) >= 3]
+    )
+    if len(arrows):
+        step = arrows[:, 2:] / np.maximum(np.linalg.norm(arrows[:, 2:], axis=1, keepdims=True), 1e-9)
+        ax.quiver(
+            arrows[:, 0],
+            arrows[:, 1],
+            step[:, 0],
+            step[:, 1],
+            color="#9a9a9a",
+            zorder=2,
+            angles="xy",
+            scale_units="xy",
+            scale=0.5,
+            width=0.003,
+            headwidth=5.5,
+            headlength=6.0,
+            headaxislength=5.5,
+            pivot="tail",
+        )
+    if label_ids:
+        for node, xy in zip(scene.lanes, lines, strict=True):
             ax.text(
                 *xy[len(xy) // 2],
                 str(node.node_id),
@@ -72,10 +86,11 @@ def draw_lanes(ax: Axes, scene: Scene, label_ids: bool = False) -> None:
                 va="bottom",
                 clip_on=True,
             )
-        for k, (marker, colour, _) in enumerate(FLAG_STYLE):
-            on = node.flags[:, k]
-            if on.any():
-                ax.scatter(xy[on, 0], xy[on, 1], marker=marker, s=14, color=colour, zorder=3, linewidths=0)
+    for k, (marker, colour, _) in enumerate(FLAG_STYLE):
+        flagged = [node.poses[node.flags[:, k], :2] for node in scene.lanes]
+        points = np.concatenate(flagged) if flagged else np.zeros((0, 2))
+        if len(points):
+            ax.scatter(points[:, 0], points[:, 1], marker=marker, s=14, color=colour, zorder=3, linewidths=0)
 
 
 def draw_dropped_lanes(ax: Axes, base: Scene, edited: Scene) -> int:
@@ -108,24 +123,29 @@ def highlight_agents(ax: Axes, scene: Scene, ids: Collection[str]) -> None:
 
 
 def draw_agents(ax: Axes, scene: Scene, focal_colour: str = COLOURS["focal"]) -> None:
-    for agent in (*scene.agents, scene.focal):
-        is_focal = agent is scene.focal
-        colour = focal_colour if is_focal else agent_colour(agent.category)
-        ax.add_patch(
-            MplPolygon(
-                agent_box(agent), closed=True, fc=colour, ec="k", lw=0.4, zorder=6 if not is_focal else 7
-            )
+    """Agents as oriented boxes coloured by type (the focal agent above the others), their 2 s histories
+    dashed, the focal agent's recorded future dashed grey; one collection per layer."""
+    others = scene.agents
+    colours = [agent_colour(a.category) for a in others]
+    ax.add_collection(
+        PolyCollection(
+            [agent_box(a) for a in others], facecolors=colours, edgecolors="k", linewidths=0.4, zorder=6
         )
-        hist = agent.history[agent.history_mask, :2]
-        if len(hist) > 1:
-            ax.plot(
-                hist[:, 0],
-                hist[:, 1],
-                "--",
-                color="k" if is_focal else colour,
-                lw=1.2 if is_focal else 0.8,
+    )
+    ax.add_patch(MplPolygon(agent_box(scene.focal), closed=True, fc=focal_colour, ec="k", lw=0.4, zorder=7))
+    histories = [(a.history[a.history_mask, :2], c, 0.8) for a, c in zip(others, colours, strict=True)]
+    histories.append((scene.focal.history[scene.focal.history_mask, :2], "k", 1.2))
+    drawn = [(xy, c, w) for xy, c, w in histories if len(xy) > 1]
+    if drawn:
+        ax.add_collection(
+            LineCollection(
+                [xy for xy, _, _ in drawn],
+                colors=[c for _, c, _ in drawn],
+                linewidths=[w for _, _, w in drawn],
+                linestyles="--",
                 zorder=5,
             )
+        )
     future = np.concatenate([np.zeros((1, 2)), scene.focal.future])
     ax.plot(future[:, 0], future[:, 1], "--", color="#444444", lw=1.4, zorder=8)
 
