@@ -1,5 +1,6 @@
-"""PyG's eager `import torch._dynamo` is deferred under the command line: a cf run never runs dynamo's
-code, and a user who compiles a model still gets the real module (issue 21, start-up)."""
+"""PyG's eager `import torch._dynamo` and the devkit's `import sklearn.metrics` are deferred under the
+command line: a cf run never runs their code, and whoever uses them (compiles a model, scores an AUC) gets
+the real modules (issue 21, start-up)."""
 
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ from xhgp.cli import main
 code = main(["cf", "run", "scenarios/examples/identity_edits.yaml", "--no-resim", "--no-figures",
              "--out", sys.argv[1]])
 print(json.dumps({"code": code, "modules": sorted(sys.modules),
-                  "kind": type(sys.modules.get("torch._dynamo")).__name__}))
+                  "kinds": [type(sys.modules.get(m)).__name__ for m in ("torch._dynamo", "sklearn", "sklearn.metrics")]}))
 """
 
 COMPILE = """
@@ -31,24 +32,33 @@ model = torch.compile(torch.nn.Linear(2, 2))
 print(json.dumps({"before": before, "after": type(sys.modules["torch._dynamo"]).__name__,
                   "recognised": torch_geometric.is_torch_instance(model, torch.nn.Linear),
                   "compiled": type(model).__name__, "ran": "torch._dynamo.convert_frame" in sys.modules}))
+import nuscenes.nuscenes
+from sklearn.metrics import roc_auc_score
+print(json.dumps({"auc": roc_auc_score([0, 1, 1, 0], [0.1, 0.8, 0.5, 0.6]),
+                  "devkit": float(nuscenes.nuscenes.sklearn.metrics.pairwise.euclidean_distances([[0, 0]], [[3, 4]])[0, 0]),
+                  "kind": type(sys.modules["sklearn"]).__name__}))
 """
 
 
-def _run(code: str, *argv: str) -> dict:
+def _run(code: str, *argv: str, line: int = -1) -> dict:
     out = subprocess.run(
         [sys.executable, "-c", code, *argv], capture_output=True, text=True, check=True, cwd=ROOT
     )
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return json.loads(out.stdout.strip().splitlines()[line])
 
 
 def test_a_cf_run_never_runs_dynamo(tmp_path):
     result = _run(CF_RUN, str(tmp_path))
     assert result["code"] == 0
     assert "torch_geometric" in result["modules"] and "torch._dynamo" in result["modules"]
-    assert DYNAMO_RAN not in result["modules"] and result["kind"] == "_DeferredModule"
+    assert "nuscenes.nuscenes" in result["modules"] and "sklearn.metrics" in result["modules"]
+    assert DYNAMO_RAN not in result["modules"] and "scipy.stats" not in result["modules"]
+    assert result["kinds"] == ["_DeferredModule"] * 3
 
 
-def test_compiling_a_model_gets_the_real_module():
-    result = _run(COMPILE)
+def test_compiling_a_model_or_scoring_with_sklearn_gets_the_real_modules():
+    result = _run(COMPILE, line=-2)
     assert result["before"] == "_DeferredModule" and result["after"] == "module"
     assert result["compiled"] == "OptimizedModule" and result["recognised"] and result["ran"]
+    used = _run(COMPILE)
+    assert used["auc"] == 0.75 and used["devkit"] == 5.0 and used["kind"] == "module"

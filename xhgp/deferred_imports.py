@@ -1,7 +1,9 @@
 """Dependencies' heavy modules loaded when first used rather than when imported.
 
 PyG imports `torch._dynamo` (about a third of its own import time) only so that `is_torch_instance` can
-recognise a `torch.compile`d module; no command of this lab compiles a model. The command line registers
+recognise a `torch.compile`d module, and no command of this lab compiles a model; the devkit's `nuscenes`
+package imports `sklearn.metrics` (with scikit-learn, scipy.stats) for one drawing method of its map
+explorer that the lab never calls. The command line registers
 a finder (`defer_heavy_imports`) that answers `import torch._dynamo` with a module whose code runs when an
 attribute it does not yet have is first read: the module attributes the import system sets (`__file__`,
 `__spec__`, `__path__`, ...) are there at once, so tools that walk `sys.modules` (`inspect.getmodule`,
@@ -20,7 +22,7 @@ import types
 from collections.abc import Sequence
 from importlib.machinery import ModuleSpec
 
-DEFERRED_MODULES = frozenset({"torch._dynamo"})
+DEFERRED_MODULES = frozenset({"torch._dynamo", "sklearn", "sklearn.metrics"})
 
 
 class _DeferredModule(types.ModuleType):
@@ -61,13 +63,10 @@ class _DeferredFinder(importlib.abc.MetaPathFinder):
     def find_spec(
         self, fullname: str, path: Sequence[str] | None, target: types.ModuleType | None = None
     ) -> ModuleSpec | None:
-        parent = fullname.rpartition(".")[0]
-        if parent in DEFERRED_MODULES:  # a submodule first: its package's code runs before it, as usual
-            package = sys.modules.get(parent)
-            if isinstance(package, _DeferredModule):
-                package._run()
-            return None
         if fullname not in DEFERRED_MODULES:
+            package = sys.modules.get(fullname.rpartition(".")[0])
+            if isinstance(package, _DeferredModule):  # its package's code runs before it, as usual
+                package._run()
             return None
         spec = importlib.machinery.PathFinder.find_spec(fullname, path, target)
         if spec is None or spec.loader is None or spec.loader_state is not None:

@@ -183,7 +183,6 @@ def test_packed_graphs_carry_the_other_agents_recorded_futures(extracted, demo_n
 def test_packing_in_workers_gives_the_one_process_packed_file(demo_nusc, tmp_path):
     """Graphs built by forked workers (after this process ran multi-threaded torch ops, which a fork must
     survive) are packed in split order, tensor for tensor as one process packs them."""
-    torch.set_num_threads(2)
     torch.arange(1 << 20, dtype=torch.float32).sin().sum()  # an OpenMP region in the parent before forking
     one = extract_and_pack(demo_nusc, "mini_val", tmp_path / "one", workers=1, progress=False, limit=LIMIT)
     two = extract_and_pack(demo_nusc, "mini_val", tmp_path / "two", workers=2, progress=False, limit=LIMIT)
