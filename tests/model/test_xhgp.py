@@ -121,6 +121,33 @@ def test_batched_kmeans_separates_clusters_and_counts_fractions():
     assert ends == [[0.0, 12.0], [12.0, 0.0]]  # each mode is the mean of its cluster's trajectories
 
 
+def test_kmeans_stopping_at_a_fixed_point_is_every_step_run(monkeypatch):
+    """The Lloyd steps stop once no row's assignment changes: the same assignment and centres as running
+    every step, alone or batched with a row that converges at another step."""
+    import xhgp.model.kmeans as kmeans_module
+
+    steps = []
+    counted = kmeans_module.cluster_sums
+    monkeypatch.setattr(kmeans_module, "cluster_sums", lambda *a: steps.append(1) or counted(*a))
+    g = torch.Generator().manual_seed(1)
+    easy = torch.tensor([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])[torch.arange(300) % 3]
+    points = torch.stack(
+        [easy + 0.1 * torch.randn(300, 2, generator=g), 3.0 * torch.randn(300, 2, generator=g)]
+    )
+    u = torch.rand(2, 5, generator=g)
+    early, centres = kmeans(points, 5, 40, u)
+    early_steps = len(steps)
+    assert early_steps < 40  # it did stop early
+    monkeypatch.setattr(torch, "equal", lambda a, b: False)  # the early exit's test never holds
+    full, full_centres = kmeans(points, 5, 40, u)
+    monkeypatch.undo()
+    assert len(steps) - early_steps == 40  # every step run
+    assert torch.equal(early, full) and torch.equal(centres, full_centres)
+    for row in range(2):
+        alone, alone_centres = kmeans(points[row : row + 1], 5, 40, u[row : row + 1])
+        assert torch.equal(alone[0], full[row]) and torch.equal(alone_centres[0], full_centres[row])
+
+
 def test_typed_prediction_per_sample_in_stable_ids():
     from xhgp.inference import predict_samples
 

@@ -1,8 +1,10 @@
 """Batched k-means in torch: the sampled trajectories of every agent of a batch clustered at once.
 
 Replaces the reference's sklearn call per sample (dispatched through ray). Initialisation is k-means++ from
-per-row uniforms (each agent's own random stream, see `streams.py`); `iterations` Lloyd steps; empty clusters
-keep their previous centre.
+per-row uniforms (each agent's own random stream, see `streams.py`); at most `iterations` Lloyd steps; empty
+clusters keep their previous centre. The steps stop early once no row's assignment changes: the centres of
+an unchanged assignment are the same numbers, so every later step would repeat it exactly (a row that
+converged earlier than the others is at its fixed point, whichever rows share its batch).
 
 Every row is clustered on its own, with arithmetic that does not depend on the other rows: distances are
 computed from differences (`cdist` without its matrix-product path) and cluster sums are sequential
@@ -48,10 +50,14 @@ def kmeans(
         centres.append(x[rows, pick])
         nearest = torch.minimum(nearest, distances(x, centres[-1].unsqueeze(1)).squeeze(2))
     c = torch.stack(centres, 1)
+    previous = None
     for _ in range(iterations):
         assign = distances(x, c).argmin(-1)  # [B, S]
+        if previous is not None and torch.equal(assign, previous):
+            return assign.to(points.device), c.to(points.device)  # every row at its fixed point
         sums, counts = cluster_sums(x, assign, k)
         c = torch.where(counts.unsqueeze(-1) > 0, sums / counts.clamp_min(1).unsqueeze(-1), c)
+        previous = assign
     return distances(x, c).argmin(-1).to(points.device), c.to(points.device)
 
 
