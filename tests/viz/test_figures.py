@@ -31,7 +31,7 @@ def test_the_comparison_figure_labels_lanes_fades_dropped_nodes_and_outlines_edi
     red = [
         c
         for c in axes[1].collections
-        if np.allclose(c.get_edgecolor()[0][:3], matplotlib.colors.to_rgb(DROPPED))
+        if len(c.get_edgecolor()) and np.allclose(c.get_edgecolor()[0][:3], matplotlib.colors.to_rgb(DROPPED))
     ]
     assert len(red) == 1 and len(red[0].get_offsets()) == 10  # node 2 (20 poses), every second one drawn
     outlined = [

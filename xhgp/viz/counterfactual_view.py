@@ -85,7 +85,19 @@ def counterfactual_figure(
     extent = focus_extent([factual, counterfactual], [factual_modes, cf_modes], edited_xy)
     vmax = max(float(factual_probabilities.max()), float(cf_probabilities.max()), 1e-6)
     norm, cmap = colors.Normalize(vmin=0.0, vmax=vmax), plt.get_cmap("viridis")
-    fig, axes = plt.subplots(1, 2, figsize=(12.5, 6.6), dpi=110)
+    title = wrap_title(title, 130) if title else ""
+    title_lines = len(title.splitlines())
+    height = 5.9 + 0.17 * title_lines  # inches: the panels, then a line of title each
+    fig, axes = plt.subplots(1, 2, figsize=(12.5, height), dpi=110)
+    # A fixed layout, so saving draws the figure once (bbox_inches="tight" draws it twice: a third of a
+    # save under cf run --watch); the top margin leaves room for the title's lines.
+    fig.subplots_adjust(
+        left=0.055,
+        right=0.905,
+        bottom=0.5 / height,
+        top=1.0 - (0.35 + 0.17 * title_lines) / height,
+        wspace=0.16,
+    )
     for ax, scene, modes, probs, sub in (
         (axes[0], factual, factual_modes, factual_probabilities, subtitles[0]),
         (axes[1], counterfactual, cf_modes, cf_probabilities, subtitles[1]),
@@ -105,21 +117,16 @@ def counterfactual_figure(
     draw_dropped_lanes(axes[1], factual, counterfactual)
     highlight_agents(axes[1], counterfactual, ids)
     highlight_agents(axes[0], factual, ids)
-    fig.colorbar(
-        cm.ScalarMappable(norm=norm, cmap=cmap),
-        ax=list(axes),
-        fraction=0.025,
-        pad=0.02,
-        label="mode probability",
-    )
+    bar = fig.add_axes((0.925, axes[1].get_position().y0, 0.013, axes[1].get_position().height))
+    fig.colorbar(cm.ScalarMappable(norm=norm, cmap=cmap), cax=bar, label="mode probability")
     if title:
-        fig.suptitle(wrap_title(title, 130), fontsize=8.5)
+        fig.suptitle(title, fontsize=8.5, y=0.995, va="top")
     return fig, axes
 
 
 def render_counterfactual(out_path: Path, *args, **kwargs) -> Path:
     fig, _ = counterfactual_figure(*args, **kwargs)
     out_path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_path, bbox_inches="tight")
+    fig.savefig(out_path)
     plt.close(fig)
     return out_path
