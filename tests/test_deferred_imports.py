@@ -33,8 +33,11 @@ print(json.dumps({"before": before, "after": type(sys.modules["torch._dynamo"]).
                   "recognised": torch_geometric.is_torch_instance(model, torch.nn.Linear),
                   "compiled": type(model).__name__, "ran": "torch._dynamo.convert_frame" in sys.modules}))
 import nuscenes.nuscenes
+import sklearn
+deferred = type(sys.modules["sklearn"]).__name__
+version = sklearn.__version__  # a dunder the import did not set: runs the package's code
 from sklearn.metrics import roc_auc_score
-print(json.dumps({"auc": roc_auc_score([0, 1, 1, 0], [0.1, 0.8, 0.5, 0.6]),
+print(json.dumps({"deferred": deferred, "version": version, "auc": roc_auc_score([0, 1, 1, 0], [0.1, 0.8, 0.5, 0.6]),
                   "devkit": float(nuscenes.nuscenes.sklearn.metrics.pairwise.euclidean_distances([[0, 0]], [[3, 4]])[0, 0]),
                   "kind": type(sys.modules["sklearn"]).__name__}))
 """
@@ -61,4 +64,5 @@ def test_compiling_a_model_or_scoring_with_sklearn_gets_the_real_modules():
     assert result["before"] == "_DeferredModule" and result["after"] == "module"
     assert result["compiled"] == "OptimizedModule" and result["recognised"] and result["ran"]
     used = _run(COMPILE)
+    assert used["deferred"] == "_DeferredModule" and used["version"].count(".") >= 1
     assert used["auc"] == 0.75 and used["devkit"] == 5.0 and used["kind"] == "module"

@@ -2,15 +2,14 @@
 
 PyG imports `torch._dynamo` (about a third of its own import time) only so that `is_torch_instance` can
 recognise a `torch.compile`d module, and no command of this lab compiles a model; the devkit's `nuscenes`
-package imports `sklearn.metrics` (with scikit-learn, scipy.stats) for one drawing method of its map
-explorer that the lab never calls. The command line registers
-a finder (`defer_heavy_imports`) that answers `import torch._dynamo` with a module whose code runs when an
-attribute it does not yet have is first read: the module attributes the import system sets (`__file__`,
-`__spec__`, `__path__`, ...) are there at once, so tools that walk `sys.modules` (`inspect.getmodule`,
-which torch's custom-op registration calls) do not load it (importlib's own `LazyLoader` loads on any
-attribute, those included); importing one of its submodules runs the package's code first, as an
-ordinary import does. Not thread-safe on the first access; the command line loads it, if at all,
-from its main thread.
+package imports `sklearn.metrics` (and with it scikit-learn and scipy.stats) for one drawing method of its
+map explorer that the lab never calls. The command line registers a finder (`defer_heavy_imports`) that
+answers an import of these modules with a module whose code runs when an attribute it does not have is
+first read. The attributes the import system sets (`__file__`, `__spec__`, `__path__`, ...) are there at
+once, so tools that walk `sys.modules` (`inspect.getmodule`, which torch's custom-op registration calls)
+do not load it, where importlib's own `LazyLoader` loads on any attribute; importing one of its
+submodules runs the package's code first, as an ordinary import does. Not thread-safe on the first
+access: the command line loads them, if at all, from its main thread.
 """
 
 from __future__ import annotations
@@ -23,14 +22,15 @@ from collections.abc import Sequence
 from importlib.machinery import ModuleSpec
 
 DEFERRED_MODULES = frozenset({"torch._dynamo", "sklearn", "sklearn.metrics"})
+_IMPORTED: set[str] = set()  # deferred modules whose import has finished (their code has not run)
 
 
 class _DeferredModule(types.ModuleType):
-    """A module whose code has not run yet; the first missing attribute runs it (then it is a module). A
-    missing dunder does not: the import system probes them while it sets the module up."""
+    """A module whose code has not run yet; the first missing attribute runs it (then it is a module). While
+    the import system sets the module up it probes dunders it has not set yet: those stay missing."""
 
     def __getattr__(self, name: str) -> object:
-        if name.startswith("__") and name.endswith("__"):
+        if name.startswith("__") and name.endswith("__") and self.__name__ not in _IMPORTED:
             raise AttributeError(name)
         self._run()
         return getattr(self, name)
@@ -55,6 +55,7 @@ class _DeferredLoader(importlib.abc.Loader):
 
     def exec_module(self, module: types.ModuleType) -> None:
         """Nothing yet: `_DeferredModule.__getattr__` runs the real loader."""
+        _IMPORTED.add(module.__name__)
 
 
 class _DeferredFinder(importlib.abc.MetaPathFinder):
