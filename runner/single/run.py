@@ -12,6 +12,7 @@ cannot be compiled or predicted becomes a failed `VariantResult` instead.
 
 from __future__ import annotations
 
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -156,10 +157,16 @@ class Runner:
         ready = [c for c in compiled if isinstance(c, CompiledVariant)]
         scenario = Scenario.of(variants[0])
         model_seed = self.seed if self.seed is not None else scenario.model_seed
-        truths = dict(zip((c.variant.id for c in ready), self._ground_truths(ready), strict=True))
-        return tuple(
-            self._run_with(p, path, scenario, compiled, ready, truths, model_seed) for p in predictors
-        )
+        # SUMO replays in the re-simulation worker's process while the predictors run here; a thread
+        # waits for it (the truths depend on the compiled variants only, never on a prediction).
+        with ThreadPoolExecutor(1, thread_name_prefix="xhgp-resim") as waiting:
+            truths = waiting.submit(self._ground_truths_by_variant, ready)
+            return tuple(
+                self._run_with(p, path, scenario, compiled, ready, truths, model_seed) for p in predictors
+            )
+
+    def _ground_truths_by_variant(self, ready: list[CompiledVariant]) -> dict[str, GroundTruth | None]:
+        return dict(zip((c.variant.id for c in ready), self._ground_truths(ready), strict=True))
 
     def _run_with(
         self,
@@ -168,7 +175,7 @@ class Runner:
         scenario: Scenario,
         compiled: list,
         ready: list[CompiledVariant],
-        truths: dict,
+        truths: Future[dict[str, GroundTruth | None]],
         model_seed: int,
     ) -> RunResult:
         bases = {c.base.token: c for c in ready}  # one factual per distinct sample, first variant's view
@@ -192,6 +199,7 @@ class Runner:
             )
             samples.append(sample)
         info = info_of(predictor)
+        truth_of = truths.result()
         results, cf = [], iter(paired.variants)
         for c in compiled:
             if isinstance(c, VariantResult):
@@ -204,7 +212,7 @@ class Runner:
                         by_seed[0][c.base.token],
                         sides[c.base.token],
                         failures,
-                        truths[c.variant.id],
+                        truth_of[c.variant.id],
                         info,
                     )
                 )
