@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 from nuscenes.eval.prediction.data_classes import Prediction
 from nuscenes.eval.prediction.metrics import OffRoadRate, RowMean
@@ -55,3 +57,39 @@ def test_light_config_has_the_stock_metric_names(demo_nusc):
     config = light_prediction_config(PredictHelper(demo_nusc))
     assert [m.name for m in config.metrics] == ["MinFDEK", "MinADEK", "MissRateTopK_2", "OffRoadRate"]
     assert isinstance(config.metrics[-1], LightOffRoadRate) and config.seconds == 6
+
+
+def test_the_cached_raster_is_the_rasterised_one_and_follows_the_map_file(demo_root, tmp_path, monkeypatch):
+    """The raster comes back from the cache equal to a fresh rasterisation; a map file changed since is
+    rasterised again under another key (keyed by content, so a copy of the map shares it); an unreadable
+    cache file is rebuilt, not an error."""
+    from xhgp.metrics.offroad import _rasterise, drivable_mask, raster_path
+
+    monkeypatch.setenv("XHGP_CACHE", str(tmp_path / "cache"))
+    root = tmp_path / "dataroot"
+    (root / "maps" / "expansion").mkdir(parents=True)
+    source = demo_root / "maps" / "expansion" / "singapore-onenorth.json"
+    copy = root / "maps" / "expansion" / source.name
+    copy.write_bytes(source.read_bytes())
+    fresh = _rasterise(str(root), "singapore-onenorth")
+    assert fresh.any() and not fresh.all()
+
+    first = drivable_mask(str(root), "singapore-onenorth")
+    cached = raster_path(str(root), "singapore-onenorth")
+    assert cached.is_file() and cached.stat().st_size * 4 < fresh.nbytes  # bit-packed
+    again = drivable_mask(str(root), "singapore-onenorth")
+    assert first.dtype == again.dtype == fresh.dtype
+    assert np.array_equal(first, fresh) and np.array_equal(again, fresh)
+
+    assert raster_path(str(demo_root), "singapore-onenorth") == cached  # the same map elsewhere
+    edited = json.loads(copy.read_text())
+    edited["version"] = f"{edited.get('version', '')}-edited"
+    copy.write_text(json.dumps(edited))
+    assert raster_path(str(root), "singapore-onenorth") != cached
+    assert np.array_equal(drivable_mask(str(root), "singapore-onenorth"), fresh)
+
+    rebuilt = raster_path(str(root), "singapore-onenorth")
+    rebuilt.write_bytes(b"not a raster")
+    assert np.array_equal(drivable_mask(str(root), "singapore-onenorth"), fresh)
+    with np.load(rebuilt, allow_pickle=False) as f:
+        assert tuple(f["shape"]) == fresh.shape
