@@ -28,6 +28,7 @@ from nuscenes.eval.prediction.metrics import OffRoadRate, deserialize_aggregator
 from nuscenes.map_expansion.map_api import NuScenesMap
 from nuscenes.prediction import PredictHelper
 
+from xhgp.data.cache import temporary_path
 from xhgp.data.demo import cache_root, file_digest
 
 MARGIN_M = 1.0
@@ -55,7 +56,7 @@ def drivable_mask(dataroot: str, map_name: str) -> np.ndarray:
     mask = _rasterise(dataroot, map_name)
     if cached is not None and np.array_equal(mask, mask.astype(bool)):
         cached.parent.mkdir(parents=True, exist_ok=True)
-        tmp = cached.with_name(f".{cached.name}.{os.getpid()}.tmp")
+        tmp = temporary_path(cached)
         with open(tmp, "wb") as f:
             np.savez(f, bits=np.packbits(mask), shape=np.array(mask.shape))
         os.replace(tmp, cached)
