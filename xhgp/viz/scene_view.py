@@ -53,14 +53,14 @@ def draw_lanes(ax: Axes, scene: Scene, label_ids: bool = False) -> None:
     per lane node: a figure is redrawn on every save under `cf run --watch`."""
     lines = [node.poses[:, :2] for node in scene.lanes]
     ax.add_collection(LineCollection(lines, colors="#9a9a9a", linewidths=1.0, zorder=2))
-    arrows = np.array(
-        [[*xy[len(xy) // 2], *(xy[len(xy) // 2 + 1] - xy[len(xy) // 2])] for xy in lines if len(xy) >= 3]
-    )
-    if len(arrows):
-        step = arrows[:, 2:] / np.maximum(np.linalg.norm(arrows[:, 2:], axis=1, keepdims=True), 1e-9)
+    middles = [xy[len(xy) // 2 : len(xy) // 2 + 2] for xy in lines if len(xy) >= 3]  # [2, 2] each
+    if middles:
+        tails = np.array([m[0] for m in middles])
+        step = np.array([m[1] - m[0] for m in middles])
+        step /= np.maximum(np.linalg.norm(step, axis=1, keepdims=True), 1e-9)
         ax.quiver(
-            arrows[:, 0],
-            arrows[:, 1],
+            tails[:, 0],
+            tails[:, 1],
             step[:, 0],
             step[:, 1],
             color="#9a9a9a",
