@@ -86,6 +86,30 @@ def test_config_errors_name_the_key(tmp_path):
     assert load_train_config(path).model.hidden == 16
 
 
+def test_a_fine_tune_starts_from_the_init_checkpoints_weights(demo_cache, tmp_path):
+    torch.manual_seed(123)  # weights that a fresh model of the run's seed would not have
+    start = XHGP(QUICK.model)
+    save_checkpoint(tmp_path / "start.pt", start, epoch=0)
+    frozen = replace(QUICK, epochs=1, lr=0.0, init_checkpoint=str(tmp_path / "start.pt"))
+    train(frozen, tmp_path / "fine", progress=False)  # lr 0: the weights stay where they started
+    tuned, _ = load_checkpoint(tmp_path / "fine" / "best.pt", QUICK.model)
+    for name, value in start.state_dict().items():
+        assert torch.equal(tuned.state_dict()[name], value), name
+    train(replace(frozen, init_checkpoint=None), tmp_path / "fresh", progress=False)
+    fresh, _ = load_checkpoint(tmp_path / "fresh" / "best.pt", QUICK.model)
+    assert not all(torch.equal(fresh.state_dict()[k], v) for k, v in start.state_dict().items())
+
+    other = XHGP(replace(QUICK.model, hidden=16))
+    save_checkpoint(tmp_path / "other.pt", other, epoch=0)
+    with pytest.raises(UserError, match="another config"):
+        train(replace(frozen, init_checkpoint=str(tmp_path / "other.pt")), tmp_path / "x", progress=False)
+    assert not (tmp_path / "x").exists()  # refused before anything is written
+    path = tmp_path / "c.yaml"
+    path.write_text("init_checkpoint: 3\n")
+    with pytest.raises(UserError, match="init_checkpoint must be a checkpoint file or name"):
+        load_train_config(path)
+
+
 def test_flip_mirrors_x_lane_yaw_yaw_rate_and_future():
     from torch_geometric.loader import DataLoader
 

@@ -42,6 +42,9 @@ class TrainConfig:
     # more town dataroots (other street layouts, `xhgp synth --layout`) whose train_split joins training;
     # validation stays on `dataroot`'s val_split
     extra_dataroots: tuple[str, ...] = ()
+    # fine-tuning: a checkpoint (a file or a shipped name, `xhgp-town`) whose weights start a new run; its
+    # model config must equal `model`. The optimiser and the learning-rate schedule start afresh.
+    init_checkpoint: str | None = None
 
 
 def _typed(name: str, value: object, default: object, path: str) -> object:
@@ -88,6 +91,8 @@ def _build(cls: type, data: dict, path: str, prefix: str = "") -> object:
         if name in ("counterfactual_data", "extra_dataroots"):
             values[name] = _folders(value, path, f"{prefix}{name}")
             continue
+        if name == "init_checkpoint" and value is not None and not isinstance(value, str):
+            raise UserError(f"{path}: init_checkpoint must be a checkpoint file or name, found {value!r}")
         default = known[name].default if known[name].default is not dataclasses.MISSING else None
         factory = known[name].default_factory
         if factory is not dataclasses.MISSING and dataclasses.is_dataclass(factory):

@@ -30,7 +30,7 @@ from xhgp.errors import UserError
 from xhgp.graph import ensure_agent_futures
 from xhgp.inference.predict import forward_pass
 from xhgp.metrics.displacement import displacement_metrics
-from xhgp.model.checkpoint import load_checkpoint, save_checkpoint
+from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint, save_checkpoint
 from xhgp.model.off_lane import road_reference
 from xhgp.model.xhgp import XHGP, training_loss
 from xhgp.packed_graphs import PackedSplit, extract_and_pack, load_split
@@ -221,11 +221,13 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
         dist.init_process_group("gloo" if device == "cpu" else "nccl")
     progress = progress and ranks.main
     torch.manual_seed(cfg.seed)
+    last = out_dir / "last.pt"
+    if cfg.init_checkpoint is not None and not last.is_file():
+        load_checkpoint(resolve_checkpoint(cfg.init_checkpoint), cfg.model)  # refused before extraction
     out_dir.mkdir(parents=True, exist_ok=True)
     nusc = open_nuscenes(cfg.dataroot, cfg.version)
     train_loader = _loader(nusc, cfg.train_split, cfg.limit_train, cfg, True, progress, ranks)
     val_loader = _loader(nusc, cfg.val_split, cfg.limit_val, cfg, False, progress, ranks)
-    last = out_dir / "last.pt"
     state = _start_or_resume(cfg, last, ranks, progress)
     state.model.to(device)
     model = state.model
@@ -264,10 +266,16 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
 
 
 def _start_or_resume(cfg: TrainConfig, last: Path, ranks: Ranks, progress: bool) -> _RunState:
-    """A new run's model, optimiser, scheduler and generator, or those of `last` when it exists."""
+    """A new run's model (from `cfg.init_checkpoint`'s weights when set), optimiser, scheduler and
+    generator, or those of `last` when it exists."""
     model = XHGP(cfg.model)  # built on a resume too: the global random state moves as in a fresh run
     generator = torch.Generator().manual_seed(cfg.seed + 1000 * ranks.rank)  # flips, traversals, z per rank
     if not last.is_file():
+        if cfg.init_checkpoint is not None:
+            start, _ = load_checkpoint(resolve_checkpoint(cfg.init_checkpoint), cfg.model)
+            model.load_state_dict(start.state_dict())
+            if progress:
+                print(f"starting from the weights of {cfg.init_checkpoint}")
         optimiser = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
         scheduler = torch.optim.lr_scheduler.StepLR(optimiser, cfg.lr_step_epochs, cfg.lr_gamma)
         return _RunState(model, optimiser, scheduler, generator, [], {"val_min_ade_5": float("inf")}, 0)
