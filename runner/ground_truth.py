@@ -19,7 +19,7 @@ from dsl.placement import _dir
 from xhgp.data.scene import Scene
 from xhgp.metrics.prediction_measures import manoeuvre, mode_speeds
 from xhgp.resim.bundle import ResimBundle
-from xhgp.resim.resimulate import ResimQuery, Resimulator, SimulatedFuture, near_of, sample_step
+from xhgp.resim.resimulate import ResimQuery, Resimulator, SimulatedFuture, near_of, timestamp_step
 from xhgp.resim.worker import FUTURE_STEPS
 from xhgp.resim.world_edits import InsertPerson, InsertVehicle, RemoveAgent, WorldEdit
 
@@ -177,19 +177,19 @@ def ground_truths(
     """Every variant's ground truth; the simulated ones of one dataroot in one batch (one replay).
 
     bundles: {dataroot: its bundle or None}; resimulators: {dataroot: Resimulator}, filled as needed."""
-    plans = [plan(c, bundles[c.dataset.nusc.dataroot]) for c in compiled]
+    plans = [plan(c, bundles[c.dataset.dataroot]) for c in compiled]
     answers: dict[int, SimulatedFuture] = {}
     by_root: dict[str, list[int]] = {}
     for i, (c, p) in enumerate(zip(compiled, plans, strict=True)):
         if p.source == SIMULATED:
-            by_root.setdefault(c.dataset.nusc.dataroot, []).append(i)
+            by_root.setdefault(c.dataset.dataroot, []).append(i)
     for root, indices in by_root.items():
         if root not in resimulators:
             resimulators[root] = Resimulator(bundles[root])
         queries = [
             ResimQuery(
                 str(i),
-                sample_step(compiled[i].dataset.nusc, compiled[i].base.sample_token),
+                timestamp_step(compiled[i].dataset.sample_timestamp(compiled[i].base.sample_token)),
                 plans[i].edits,
                 near_of(compiled[i].base),
             )
@@ -202,7 +202,7 @@ def ground_truths(
                 plans[i] = replace(plans[i], reason=f"{plans[i].reason} ({note})")
     out = []
     for i, (c, p) in enumerate(zip(compiled, plans, strict=True)):
-        bundle = bundles[c.dataset.nusc.dataroot]
+        bundle = bundles[c.dataset.dataroot]
         focal_id = bundle.sumo_id(c.base.instance_token) if bundle else None
         truth = ground_truth(p, c.base, answers.get(i), focal_id)
         if truth.source == SIMULATED and p.source == SIMULATED:

@@ -53,7 +53,8 @@ class Runner:
     give the noise floor; explain: an explanation method (`xhgp.explain.METHODS`) that explains the factual
     and every counterfactual prediction's `explain_target` (predictors that can be explained only), None for
     none; resimulate: give variants with world edits their true counterfactual future by re-simulating the
-    town (runner.ground_truth) where the dataroot allows."""
+    town (runner.ground_truth) where the dataroot allows; resimulators: {dataroot: Resimulator}, kept across
+    runs (`runner.resim_warmup.warm_resimulators` gives ones already replaying) and stopped by `close`."""
 
     predictors: tuple[Predictor, ...]
     provider: SceneProvider = field(default_factory=SceneProvider)
@@ -65,7 +66,7 @@ class Runner:
     resimulate: bool = True
     _scorers: dict = field(default_factory=dict, repr=False)
     _bundles: dict[str, ResimBundle | None] = field(default_factory=dict, repr=False)
-    _resimulators: dict = field(default_factory=dict, repr=False)  # dataroot -> Resimulator, kept across runs
+    resimulators: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         if not 0 <= self.noise_seeds <= MAX_NOISE_SEEDS:
@@ -264,16 +265,16 @@ class Runner:
         if not self.resimulate:
             return [None] * len(ready)
         for c in ready:
-            root = c.dataset.nusc.dataroot
+            root = c.dataset.dataroot
             if root not in self._bundles:
                 self._bundles[root] = open_bundle(root)
-        return ground_truths(ready, self._bundles, self._resimulators)
+        return ground_truths(ready, self._bundles, self.resimulators)
 
     def close(self) -> None:
         """Stop the re-simulation workers (they also stop when the process exits)."""
-        for r in self._resimulators.values():
+        for r in self.resimulators.values():
             r.close()
-        self._resimulators.clear()
+        self.resimulators.clear()
 
     def _truth_result(
         self, c: CompiledVariant, truth: GroundTruth | None, factual: Prediction, prediction: Prediction

@@ -65,6 +65,23 @@ def test_a_query_alone_and_in_a_batch_give_the_same_future(demo):
             np.testing.assert_array_equal(future.xy, expected.agents[aid].xy)
 
 
+def test_a_warmed_replay_answers_as_a_cold_one(demo):
+    dataset, bundle, _ = demo
+    steps = sorted(
+        sample_step(dataset.nusc, dataset.scene(t).sample_token) for t in dataset.splits["mini_val"][:400:80]
+    )
+    queries = [ResimQuery("a", steps[1]), ResimQuery("b", steps[3])]
+    with Resimulator(bundle) as cold:
+        expected = cold.run(queries)
+    for warm_to in (steps[1], steps[2], steps[4]):  # at the first sample, between, past both (starts again)
+        with Resimulator(bundle) as warm:
+            assert warm.warm(warm_to).result() == warm_to
+            for answer, want in zip(warm.run(queries), expected, strict=True):
+                assert set(answer.agents) == set(want.agents)
+                for aid, future in answer.agents.items():
+                    np.testing.assert_array_equal(future.xy, want.agents[aid].xy)
+
+
 def test_removing_the_car_a_queued_focal_car_waits_behind_lets_it_move_off(demo):
     dataset, bundle, resim = demo
     scene = dataset.scene(QUEUED)

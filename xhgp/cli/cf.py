@@ -463,8 +463,7 @@ def cmd_cf_show(args: argparse.Namespace) -> int:
 def cmd_cf_run(args: argparse.Namespace) -> int:
     from dsl.compiler import SceneProvider
     from runner.output_folder import check_writable
-    from runner.single.run import Runner
-    from runner.single.run_files import run_files
+    from runner.resim_warmup import warm_resimulators
 
     if args.update and args.golden is None:
         raise UserError("--update needs --golden DIR (the directory of the golden reports)")
@@ -474,17 +473,29 @@ def cmd_cf_run(args: argparse.Namespace) -> int:
         )
     check_writable(args.out, "the reports")  # before the model is loaded
     specs = predictor_specs(args)
-    runner = Runner.from_specs(
-        specs,
-        args.samples,
-        provider=SceneProvider(args.dataroot, args.version),
-        noise_seeds=args.noise_seeds,
-        seed=args.seed,
-        keep_going=args.keep_going,
-        explain=args.explain,
-        explain_target=args.explain_target,
-        resimulate=args.resim,
-    )
+    provider = SceneProvider(args.dataroot, args.version)
+    # SUMO replays towards each file's sample in its worker while torch and the predictors load
+    warm = warm_resimulators(args.files, provider) if args.resim else {}
+    try:
+        from runner.single.run import Runner
+        from runner.single.run_files import run_files
+
+        runner = Runner.from_specs(
+            specs,
+            args.samples,
+            provider=provider,
+            resimulators=warm,
+            noise_seeds=args.noise_seeds,
+            seed=args.seed,
+            keep_going=args.keep_going,
+            explain=args.explain,
+            explain_target=args.explain_target,
+            resimulate=args.resim,
+        )
+    except BaseException:
+        for resim in warm.values():
+            resim.close()
+        raise
     try:
         if args.watch:
             from runner.single.watch import file_changes, watch

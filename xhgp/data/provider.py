@@ -13,6 +13,7 @@ imports nor loads the devkit. What the devkit makes is stored in the index for t
 from __future__ import annotations
 
 import difflib
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -58,6 +59,7 @@ class Dataset:
     _maps: dict[str, NuScenesMap] = field(default_factory=dict, repr=False)
     _areas: dict[str, MapAreas] = field(default_factory=dict, repr=False)
     _scenes: dict[str, Scene] = field(default_factory=dict, repr=False)
+    _timestamps: dict[str, int] | None = field(default=None, repr=False)
 
     @classmethod
     def of_nusc(cls, nusc: NuScenes, index: SceneIndex | None = None) -> Dataset:
@@ -125,6 +127,22 @@ class Dataset:
                     self.index.store_scene(scene)
             self._scenes[token] = scene
         return self._scenes[token]
+
+    def sample_timestamp(self, sample_token: str) -> int:
+        """A sample's timestamp (microseconds), from the devkit's tables when they are loaded, else from the
+        sample table's file alone (re-simulation needs no more of the devkit)."""
+        if self._nusc is not None:
+            return int(self._nusc.get("sample", sample_token)["timestamp"])
+        if self._timestamps is None:
+            path = Path(self.dataroot) / self.version / "sample.json"
+            try:
+                rows = json.loads(path.read_text())
+                self._timestamps = {r["token"]: int(r["timestamp"]) for r in rows}
+            except (OSError, ValueError, KeyError, TypeError) as exc:
+                raise UserError(f"{path} cannot be read as the nuScenes sample table ({exc})") from None
+        if sample_token not in self._timestamps:
+            raise UserError(f"no sample {sample_token!r} in {Path(self.dataroot) / self.version}/sample.json")
+        return self._timestamps[sample_token]
 
     def map(self, map_name: str) -> NuScenesMap:
         """The map expansion of `map_name` (e.g. a Scene's `map_name`), loaded once."""

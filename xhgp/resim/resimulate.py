@@ -9,7 +9,7 @@ than the last one continue it, an earlier one starts it again.
 from __future__ import annotations
 
 import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -19,7 +19,7 @@ from tqdm import tqdm
 
 from xhgp.errors import UserError
 from xhgp.resim.bundle import ResimBundle, sumo_release
-from xhgp.resim.worker import ReplayFailed, ResimQuery, SimulatedFuture, run_batch
+from xhgp.resim.worker import ReplayFailed, ResimQuery, SimulatedFuture, advance_to, run_batch
 from xhgp.synth.simulate import STEP_S
 from xhgp.synth.tables import BASE_TIMESTAMP_US
 
@@ -37,13 +37,18 @@ __all__ = [
     "identity_errors",
     "near_of",
     "sample_step",
+    "timestamp_step",
 ]
 
 
+def timestamp_step(timestamp_us: int) -> int:
+    """The simulation step of a town sample's timestamp (the step's time after BASE_TIMESTAMP_US)."""
+    return round((int(timestamp_us) - BASE_TIMESTAMP_US) / (STEP_S * 1e6))
+
+
 def sample_step(nusc: NuScenes, sample_token: str) -> int:
-    """The simulation step of a town sample (its timestamp is the step's time after BASE_TIMESTAMP_US)."""
-    timestamp = int(nusc.get("sample", sample_token)["timestamp"])
-    return round((timestamp - BASE_TIMESTAMP_US) / (STEP_S * 1e6))
+    """The simulation step of a town sample."""
+    return timestamp_step(nusc.get("sample", sample_token)["timestamp"])
 
 
 def near_of(scene: Scene) -> tuple[float, float]:
@@ -72,8 +77,6 @@ class Resimulator:
         at a time (a progress bar counts them); the worker continues one replay across chunks and calls."""
         if not queries:
             return []
-        if self._pool is None:
-            self._pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
         order = sorted(range(len(queries)), key=lambda i: queries[i].step)
         answers: dict[int, SimulatedFuture] = {}
         with tqdm(total=len(queries), desc="resimulate", unit="sample", disable=not progress) as bar:
@@ -85,9 +88,21 @@ class Resimulator:
                 bar.update(len(part))
         return [answers[i] for i in range(len(queries))]
 
+    def warm(self, step: int) -> Future[int]:
+        """Start the worker replaying up to simulation step `step` and return at once (the future gives the
+        step reached): a `run` whose first sample is at `step` then branches without replaying, one before
+        it replays from the start. A failed warm-up raises only from its future; the next `run` replays
+        again and reports."""
+        return self._worker().submit(advance_to, self.bundle.options(), step)
+
+    def _worker(self) -> ProcessPoolExecutor:
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+        return self._pool
+
     def _batch(self, batch: list[ResimQuery]) -> list[SimulatedFuture]:
         try:
-            return self._pool.submit(run_batch, self.bundle.options(), batch).result()
+            return self._worker().submit(run_batch, self.bundle.options(), batch).result()
         except (ReplayFailed, BrokenProcessPool) as exc:
             self.close()
             why = (
@@ -102,7 +117,7 @@ class Resimulator:
 
     def close(self) -> None:
         if self._pool is not None:
-            self._pool.shutdown()
+            self._pool.shutdown(cancel_futures=True)
             self._pool = None
 
     def __enter__(self) -> Resimulator:

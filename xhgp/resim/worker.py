@@ -379,6 +379,18 @@ class _Replay:
 _REPLAY = _Replay()
 
 
+def advance_to(options: list[str], step: int) -> int:
+    """Replay up to simulation step `step` and stop there, so that a later batch whose first sample is at
+    `step` branches at once (a warm-up started before the queries are known); returns the step reached."""
+    _REPLAY.at(options, step)
+    try:
+        _REPLAY.advance(step)
+    except BaseException:
+        _REPLAY.close()
+        raise
+    return completed_step(_REPLAY.sumo)
+
+
 def run_batch(options: list[str], queries: list[ResimQuery]) -> list[SimulatedFuture]:
     """Answer every query (in the order given) from one replay, continued from the last batch's where it
     can be (see _Replay)."""
