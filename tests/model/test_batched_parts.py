@@ -41,8 +41,14 @@ def test_gru_encoder_loads_checkpoints_of_the_gru_cell_version():
     assert torch.equal(encoder.gru.weight_hh_l0, torch.full((96, 32), 0.5))
 
 
-def test_unique_traversals_match_torch_unique_per_graph():
-    seq = torch.randint(-1, 4, (5, 300, 6), generator=torch.Generator().manual_seed(0))
+@pytest.mark.parametrize(
+    ("high", "steps"),
+    [(4, 6), (3000, 15), (2**40, 3)],  # one packed key; several (batch-sized node indices); one column each
+)
+def test_unique_traversals_match_torch_unique_per_graph(high, steps):
+    seq = torch.randint(-1, high, (5, 300, steps), generator=torch.Generator().manual_seed(0))
+    seq[:, ::2, steps // 2 :] = seq[:, 1::2, steps // 2 :]  # shared tails: rows that differ only early
+    seq[:, :100] = seq[:, 100:200]  # duplicates
     paths = unique_traversals(seq)
     for b in range(5):
         expected, counts = torch.unique(seq[b], dim=0, return_counts=True)

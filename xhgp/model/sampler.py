@@ -94,19 +94,38 @@ class UniqueTraversals:
         return self.sequences[mine], self.counts[mine]
 
 
+def _sort_keys(rows: torch.Tensor) -> list[torch.Tensor]:
+    """Rows of integers >= -1 ([N, C]) as int64 keys, each packing consecutive columns most significant
+    first in at most 62 bits: the rows' lexicographic order is that of their key tuples, with fewer
+    columns to sort by."""
+    shifted = rows + 1
+    bits = max(int(shifted.max()).bit_length(), 1) if shifted.numel() else 1
+    per_key = max(62 // bits, 1)
+    keys = []
+    for start in range(0, rows.shape[1], per_key):
+        key = torch.zeros(rows.shape[0], dtype=torch.long)
+        for column in range(start, min(start + per_key, rows.shape[1])):
+            key = (key << bits) | shifted[:, column]
+        keys.append(key)
+    return keys
+
+
 def unique_traversals(seq: torch.Tensor) -> UniqueTraversals:
     """De-duplicate the traversals of every graph of a batch in one pass. seq: [B, S, T].
 
     Rows are sorted lexicographically by (graph, node at step 0, step 1, ...) with one stable argsort per
-    column, which is much faster on the CPU than `torch.unique(dim=0)`; the result is the same."""
+    key of packed columns (`_sort_keys`), which is much faster on the CPU than `torch.unique(dim=0)`; the
+    result is the same."""
     b, s, _ = seq.shape
     keyed = torch.cat([torch.arange(b).repeat_interleave(s)[:, None], seq.reshape(b * s, -1)], 1)
+    keys = _sort_keys(keyed)
     order = torch.arange(keyed.shape[0])
-    for column in reversed(range(keyed.shape[1])):
-        order = order[torch.argsort(keyed[order, column], stable=True)]
+    for key in reversed(keys):
+        order = order[torch.argsort(key[order], stable=True)]
     ordered = keyed[order]
+    packed = torch.stack([key[order] for key in keys], 1)
     starts_group = torch.ones(len(order), dtype=torch.bool)
-    starts_group[1:] = (ordered[1:] != ordered[:-1]).any(1)
+    starts_group[1:] = (packed[1:] != packed[:-1]).any(1)
     group = torch.cumsum(starts_group, 0) - 1
     inverse = torch.empty_like(group)
     inverse[order] = group
