@@ -75,3 +75,38 @@ def test_cf_run_hands_the_warmed_resimulators_to_its_runner(monkeypatch, tmp_pat
         cmd_cf_run(args)
     assert seen["resimulators"] is warmed and seen["resimulate"] is True
     assert closed == [True], "a runner that failed to start stops the warm worker"
+
+
+def test_the_demo_warms_the_paper_scenarios_before_drawing(monkeypatch, tmp_path, demo_cache):
+    import runner.resim_warmup as warmup
+    import runner.single.run as run_module
+    from runner.shipped import shipped_scenarios
+    from xhgp.cli import build_parser
+    from xhgp.cli.data import cmd_demo
+
+    class Stop(Exception):
+        pass
+
+    asked, seen, closed = [], {}, []
+
+    class Warm:
+        def close(self) -> None:
+            closed.append(True)
+
+    warmed = {"/some/town": Warm()}
+
+    def warm(files, provider):
+        asked.append(list(files))
+        assert not (tmp_path / "scene.png").exists(), "warmed before the scene is drawn"
+        return warmed
+
+    def from_checkpoint(*args, **kwargs):
+        seen.update(kwargs)
+        raise Stop
+
+    monkeypatch.setattr(warmup, "warm_resimulators", warm)
+    monkeypatch.setattr(run_module.Runner, "from_checkpoint", staticmethod(from_checkpoint))
+    with pytest.raises(Stop):
+        cmd_demo(build_parser().parse_args(["demo", "--out", str(tmp_path)]))
+    assert asked == [shipped_scenarios("paper")] and seen["resimulators"] is warmed
+    assert (tmp_path / "scene.png").is_file() and closed == [True]

@@ -20,6 +20,8 @@ from xhgp.cli.common import (
 from xhgp.errors import UserError
 
 if TYPE_CHECKING:
+    from xhgp.data.provider import SceneProvider
+    from xhgp.resim.resimulate import Resimulator
     from xhgp.synth.layout import LayoutOptions
 
 
@@ -263,6 +265,24 @@ def cmd_synth(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
+    from runner.resim_warmup import warm_resimulators
+    from runner.shipped import shipped_scenarios
+    from xhgp.data.provider import SceneProvider
+
+    scenarios = args.scenarios and args.dataroot is None
+    files = shipped_scenarios("paper") if scenarios else []
+    provider = SceneProvider()
+    warm = warm_resimulators(files, provider)  # SUMO replays while the dataset is summarised and drawn
+    try:
+        return _demo(args, files, provider, warm)
+    finally:
+        for resim in warm.values():
+            resim.close()
+
+
+def _demo(
+    args: argparse.Namespace, files: list[Path], provider: SceneProvider, warm: dict[str, Resimulator]
+) -> int:
     from xhgp.data.dataset import map_name_of_sample, open_nuscenes
     from xhgp.data.summary import summarize_dataset, summary_markdown
     from xhgp.viz.sample_view import render_sample
@@ -289,14 +309,16 @@ def cmd_demo(args: argparse.Namespace) -> int:
     (args.out / "summary.md").write_text(summary_markdown(summary))
     print(summary_markdown(summary))
     print(f"wrote {picture}, {args.out / 'summary.md'} and {args.out / 'summary.json'}")
-    if args.scenarios and args.dataroot is None:
-        from runner.shipped import shipped_scenarios
+    if files:
+        from runner.single.run import Runner
         from runner.single.run_files import run_files
-        from xhgp.data.provider import SceneProvider
 
-        files = shipped_scenarios("paper")
         print(f"\nrunning the {len(files)} shipped paper scenarios with the shipped checkpoint:")
-        run_files(files, out=args.out / "scenarios", provider=SceneProvider(), quiet=True)
+        runner = Runner.from_checkpoint(provider=provider, resimulators=warm)
+        try:
+            run_files(files, out=args.out / "scenarios", runner=runner, quiet=True)
+        finally:
+            runner.close()
     return 0
 
 
