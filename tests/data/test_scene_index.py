@@ -108,3 +108,19 @@ def test_a_second_cf_check_imports_neither_torch_nor_pyg_nor_the_devkit(tmp_path
     assert "nuscenes" in modules()  # the first start fills the index through the devkit
     heavy = {"torch", "torch_geometric", "nuscenes", "matplotlib"}
     assert heavy.isdisjoint(m.split(".")[0] for m in modules())
+
+
+def test_sample_timestamps_come_from_the_sample_table_without_the_devkit(demo_root, demo_nusc, tmp_path):
+    from xhgp.errors import UserError
+
+    dataset = SceneProvider().dataset(demo_root)
+    samples = demo_nusc.sample[::50]
+    assert [dataset.sample_timestamp(s["token"]) for s in samples] == [s["timestamp"] for s in samples]
+    assert dataset._nusc is None, "the devkit's tables were not loaded"
+    with pytest.raises(UserError, match="no sample 'nope'"):
+        dataset.sample_timestamp("nope")
+    broken = tmp_path / "town"
+    shutil.copytree(demo_root, broken, symlinks=True)
+    (broken / dataset.version / "sample.json").write_text("[{")
+    with pytest.raises(UserError, match=r"sample\.json cannot be read as the nuScenes sample table"):
+        SceneProvider().dataset(broken).sample_timestamp(samples[0]["token"])
