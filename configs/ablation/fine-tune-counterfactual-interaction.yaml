@@ -1,0 +1,42 @@
+# Issue 18 (MODEL.md): configs/ablation/fine-tune-counterfactual.yaml with the interaction term on every sample
+# at weight 5 (configs/town-interaction.yaml's), measured at its last epoch (last.pt), chosen before it ran.
+# There: the shipped default `xhgp-town` (32 epochs, configs/town.yaml) fine-tuned for 9 epochs
+# on the recipe of configs/ablation/counterfactual-dense-augmented-24.yaml (the dense re-simulated
+# counterfactual samples, agent dropout on factual graphs only, history noise, lane dropout). Training from
+# scratch on that recipe took 94 min and lost accuracy to the default; a fine-tune keeps the default's 41 min
+# as its first stage and adds about a third of that. Make the counterfactual samples first:
+#   xhgp cf training-data scenarios/training/counterfactuals-dense.yaml --variants-per-sample 2 --workers 2 --out data/town-train-counterfactuals-dense
+dataroot: data/town-train
+version: v1.0-trainval
+train_split: train
+val_split: train_val
+counterfactual_data: [data/town-train-counterfactuals-dense]
+init_checkpoint: xhgp-town
+epochs: 9
+batch_size: 32
+lr: 0.0005
+weight_decay: 0.01
+lr_step_epochs: 3
+lr_gamma: 0.5
+bc_weight: 0.5
+interaction_weight: 5.0
+grad_clip: 10.0
+flip_probability: 0.5
+seed: 0
+model:
+  hidden: 32
+  layers: 2
+  samples_train: 100
+  samples_eval: 1000
+  modes: 10
+  residual: true
+  path_heads: 32
+augment:
+  lane_dropout: 0.3
+  lane_recall_min: 0.7
+  path_node_dropout: 0.1
+  agent_dropout: 0.3
+  agent_recall_min: 0.0
+  agent_dropout_on_counterfactuals: false
+  history_noise: 0.3
+  history_noise_std_m: 0.3
