@@ -16,7 +16,7 @@ from dsl.compose import load_document
 from dsl.errors import ScenarioError
 from dsl.sweeps import expand
 from xhgp.errors import UserError
-from xhgp.resim.bundle import open_bundle
+from xhgp.resim.bundle import ResimBundle, open_bundle
 from xhgp.resim.resimulate import Resimulator, timestamp_step
 
 RESIMULATED_OPS = frozenset({"insert_agent", "remove_agents"})  # runner.ground_truth.plan simulates these
@@ -29,37 +29,46 @@ def _needs_resimulation(data: dict) -> bool:
     )
 
 
-def first_replay_steps(files: list[Path], provider: SceneProvider) -> dict[str, int]:
-    """{dataroot: the earliest simulation step among the variants with world edits of the first file that
-    re-simulates on that dataroot} (files run in order and a replay only goes forward)."""
-    steps: dict[str, int] = {}
+def _replay_plan(files: list[Path], provider: SceneProvider) -> dict[str, tuple[ResimBundle, int]]:
+    """{dataroot: (its bundle, the earliest simulation step among the variants with world edits of the first
+    file that re-simulates on that dataroot)} (files run in order and a replay only goes forward)."""
+    plan: dict[str, tuple[ResimBundle, int]] = {}
+    bundles: dict[str, ResimBundle | None] = {}
     for path in files:
         try:
             variants = expand(load_document(path))
         except (ScenarioError, UserError, OSError):
             continue
-        this_file: dict[str, int] = {}
+        this_file: dict[str, tuple[ResimBundle, int]] = {}
         for v in variants:
             if not _needs_resimulation(v.source.data):
                 continue
             try:
                 scene, dataset = bind(v.source, provider)
-                if dataset.dataroot in steps or open_bundle(dataset.dataroot) is None:
+                root = dataset.dataroot
+                if root not in bundles:
+                    bundles[root] = open_bundle(root)
+                if root in plan or bundles[root] is None:
                     continue
                 step = timestamp_step(dataset.sample_timestamp(scene.sample_token))
             except (ScenarioError, UserError):
                 continue
-            this_file[dataset.dataroot] = min(step, this_file.get(dataset.dataroot, step))
-        steps.update(this_file)
-    return steps
+            earlier = this_file.get(root, (None, step))[1]
+            this_file[root] = (bundles[root], min(step, earlier))
+        plan.update(this_file)
+    return plan
+
+
+def first_replay_steps(files: list[Path], provider: SceneProvider) -> dict[str, int]:
+    """{dataroot: the step its replay is warmed to} (see `_replay_plan`)."""
+    return {root: step for root, (_, step) in _replay_plan(files, provider).items()}
 
 
 def warm_resimulators(files: list[Path], provider: SceneProvider) -> dict[str, Resimulator]:
     """{dataroot: a Resimulator whose worker is already replaying towards the first step it will need}, for
     `Runner(resimulators=...)`; empty when no file re-simulates."""
     warm = {}
-    for root, step in first_replay_steps(files, provider).items():
-        bundle = open_bundle(root)
+    for root, (bundle, step) in _replay_plan(files, provider).items():
         warm[root] = Resimulator(bundle)
         warm[root].warm(step)
     return warm

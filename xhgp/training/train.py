@@ -222,13 +222,14 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
     progress = progress and ranks.main
     torch.manual_seed(cfg.seed)
     last = out_dir / "last.pt"
+    start = None  # the weights a fine-tune starts from, read (and a wrong config refused) before extraction
     if cfg.init_checkpoint is not None and not last.is_file():
-        load_checkpoint(resolve_checkpoint(cfg.init_checkpoint), cfg.model)  # refused before extraction
+        start, _ = load_checkpoint(resolve_checkpoint(cfg.init_checkpoint), cfg.model)
     out_dir.mkdir(parents=True, exist_ok=True)
     nusc = open_nuscenes(cfg.dataroot, cfg.version)
     train_loader = _loader(nusc, cfg.train_split, cfg.limit_train, cfg, True, progress, ranks)
     val_loader = _loader(nusc, cfg.val_split, cfg.limit_val, cfg, False, progress, ranks)
-    state = _start_or_resume(cfg, last, ranks, progress)
+    state = _start_or_resume(cfg, last, ranks, progress, start)
     state.model.to(device)
     model = state.model
     step_model = DistributedDataParallel(model, find_unused_parameters=True) if ranks.world > 1 else model
@@ -265,14 +266,15 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
     return state.best
 
 
-def _start_or_resume(cfg: TrainConfig, last: Path, ranks: Ranks, progress: bool) -> _RunState:
-    """A new run's model (from `cfg.init_checkpoint`'s weights when set), optimiser, scheduler and
+def _start_or_resume(
+    cfg: TrainConfig, last: Path, ranks: Ranks, progress: bool, start: XHGP | None = None
+) -> _RunState:
+    """A new run's model (from `start`'s weights, `cfg.init_checkpoint`, when given), optimiser, scheduler and
     generator, or those of `last` when it exists."""
     model = XHGP(cfg.model)  # built on a resume too: the global random state moves as in a fresh run
     generator = torch.Generator().manual_seed(cfg.seed + 1000 * ranks.rank)  # flips, traversals, z per rank
     if not last.is_file():
-        if cfg.init_checkpoint is not None:
-            start, _ = load_checkpoint(resolve_checkpoint(cfg.init_checkpoint), cfg.model)
+        if start is not None:
             model.load_state_dict(start.state_dict())
             if progress:
                 print(f"starting from the weights of {cfg.init_checkpoint}")
