@@ -30,7 +30,9 @@ from xhgp.inference.predictor_spec import check_distinct_names, load_predictor
 from xhgp.model.checkpoint import resolve_checkpoint
 from xhgp.seeds import derived_seed
 
-STUDY_CODE_VERSION = 1  # bump when what a worker computes for a (sample, variant) changes
+# Bump when what a worker computes for a (sample, variant) changes; 2: a moving inserted vehicle keeps its
+# declared speed as its top speed in re-simulation.
+STUDY_CODE_VERSION = 2
 WRITE_EVERY_S = 5.0  # the pending rows go to the store at least this often, whatever `commit_every` says
 WRITE_EVERY_SAMPLES = 16
 

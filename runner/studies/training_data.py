@@ -60,7 +60,9 @@ if TYPE_CHECKING:
     from xhgp.data.provider import Dataset
 
 
-CODE_VERSION = 2  # bump when what a sample's entry holds changes
+# Bump when what a sample's entry holds changes; 3: a moving inserted vehicle keeps its declared speed as its
+# top speed in re-simulation.
+CODE_VERSION = 3
 BLOCK_SAMPLES = 32  # samples per work item: one re-simulation batch
 ENTRY_SUFFIX = ".json.gz"
 SEPARATOR = "|"  # between the variant id and the sample token in a packed training token

@@ -24,7 +24,11 @@ expect:
       the shipped checkpoint predicts the focal car faster, not slower, behind the slow car (+17 % at 6 s with
       consistent kinematics of the inserted car; -30 % when its oldest frame read 0 m/s, before issue 12's fix)
   - name: changes speed the way the re-simulated traffic does
-    # SUMO drives the inserted car on from 3 m/s with its own car-following, and the focal car ends a little
-    # faster too (6.85 -> 7.03 m/s at 6 s): the recorded-future expectation above asks for the opposite
+    # SUMO keeps the inserted car at 3 m/s at most and the focal car slows behind it (6.85 -> 2.67 m/s at
+    # 6 s). Until 2026-12-20 the re-simulation let SUMO speed the inserted car up to the street's limit, the
+    # focal car ended a little faster (7.03 m/s) and this expectation passed for the wrong reason.
     quantity: speed_change_agrees_with_simulation
     at: 6 s
+    known_failure: >-
+      the shipped checkpoint predicts the focal car faster behind the slow car (4.48 -> 5.26 m/s at 6 s), the
+      re-simulated car slows (6.85 -> 2.67 m/s)

@@ -120,6 +120,30 @@ def test_a_stopped_car_inserted_ahead_makes_the_focal_car_stop_behind_it(demo):
     np.testing.assert_allclose(blocker, np.tile([0.0, 15.0], (12, 1)), atol=0.05)
 
 
+def test_a_slow_car_inserted_ahead_stays_slow_and_the_focal_car_follows_it(demo):
+    dataset, bundle, resim = demo
+    scene = dataset.scene(MOVING)
+    on_path = int(np.argmax(np.linalg.norm(scene.focal.future, axis=1) > 15.0))  # on the recorded lane
+    ahead = scene.to_global(scene.focal.future[on_path - 1 : on_path + 1])
+    yaw = float(np.arctan2(*(ahead[1] - ahead[0])[::-1]))
+    slow = 3.0
+    car = InsertVehicle("slow", "car", (float(ahead[1, 0]), float(ahead[1, 1])), yaw, slow, stopped=False)
+    step = sample_step(dataset.nusc, scene.sample_token)
+    (answer,) = resim.run([ResimQuery("slow", step, (car,))])
+    assert answer.refused is None
+    track = scene.to_local(answer.agents["slow"].xy)
+    track_speed = np.linalg.norm(np.diff(track, axis=0), axis=1) / 0.5
+    assert track_speed.max() <= slow + 0.05, f"it never speeds up past its declared speed: {track_speed}"
+    assert track_speed.mean() > 0.6 * slow, f"it drives on: {track_speed}"
+    _, future = _focal(dataset, bundle, answer, MOVING)
+    speed = np.linalg.norm(np.diff(future, axis=0), axis=1) / 0.5
+    recorded = np.linalg.norm(np.diff(scene.focal.future, axis=0), axis=1) / 0.5
+    assert recorded[-1] > 2 * slow, f"recorded: it drives faster than the slow car ({recorded[-1]:.1f} m/s)"
+    assert speed[-1] < slow + 0.5, f"simulated: it follows at the slow car's speed ({speed})"
+    gap = np.linalg.norm(track - future, axis=1)
+    assert gap.min() > 4.6, f"it keeps more than a car's length behind the slow car: {gap}"
+
+
 def test_an_impossible_insertion_is_refused_with_the_reason(demo):
     dataset, _bundle, resim = demo
     scene = dataset.scene(MOVING)

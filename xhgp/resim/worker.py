@@ -34,6 +34,7 @@ PLACEMENT_TOLERANCE_M = 1.0  # an inserted vehicle further than this from where 
 FOOTWAY_TOLERANCE_M = 4.0  # a pedestrian: crossings are 4 m wide, SUMO puts walkers on stripes across them
 WAIT_S = 10.0  # a standing pedestrian waits longer than the horizon
 ARRIVAL_MARGIN_M = 0.3  # an inserted walker walks to this near its footway's or crossing's end (and leaves)
+MIN_MOVING_SPEED = 0.1  # m/s: the top speed given to an inserted moving vehicle declared slower than this
 
 # libsumo's variable ids (libsumo.constants): position, angle, speed, type
 _POSITION, _ANGLE, _SPEED, _TYPE = 0x42, 0x43, 0x40, 0x4F
@@ -105,7 +106,7 @@ class _Recorder:
                 self.frames.setdefault(aid, []).append(
                     (step, round(x, r), round(y, r), round(v[_ANGLE], r), round(v[_SPEED], r))
                 )
-                self.vtype.setdefault(aid, v[_TYPE])
+                self.vtype.setdefault(aid, v[_TYPE].split("@", 1)[0])  # car@slow: a vehicle's own copy of car
 
 
 def completed_step(sumo: ModuleType) -> int:
@@ -199,6 +200,8 @@ def _insert(sumo: ModuleType, edit: InsertVehicle) -> str | None:
     if edit.stopped:
         sumo.vehicle.setSpeedMode(edit.sumo_id, 0)
         sumo.vehicle.setSpeed(edit.sumo_id, 0.0)
+    else:  # its declared speed is its top speed: it still brakes for what is ahead, never speeds up past it
+        sumo.vehicle.setMaxSpeed(edit.sumo_id, max(speed, MIN_MOVING_SPEED))
     return None
 
 
@@ -327,7 +330,7 @@ def _branch(sumo: ModuleType, recorder: _Recorder, query: ResimQuery) -> Simulat
                 return SimulatedFuture(
                     query.key,
                     query.step,
-                    refused=f"SUMO put {edit.sumo_id} more than {tolerance:g} m from where it was asked for",
+                    refused=f"SUMO put {edit.sumo_id} {off:.1f} m from where it was asked for (at most {tolerance:g} m)",
                 )
     agents = {}
     for aid, frames in recorder.frames.items():
