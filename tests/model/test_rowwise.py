@@ -85,6 +85,18 @@ def test_eval_mode_gru_recursion_is_pytorchs_gru():
         torch.testing.assert_close(encoder(x, mask), reference[:, -1], rtol=1e-5, atol=1e-6)
 
 
+def test_eval_mode_gru_encodes_a_row_alike_alone_or_among_others():
+    """XHGP encodes vehicles and pedestrians in one call: a row's encoding must not see the others."""
+    torch.manual_seed(0)
+    encoder = MaskedGRUEncoder(6, 16, 32).eval()
+    x = torch.randn(131, 5, 6)
+    mask = torch.rand(131, 5) > 0.3
+    with torch.no_grad():
+        together = encoder(x, mask)
+        for rows in (slice(0, 1), slice(3, 70), slice(70, 131)):
+            assert torch.equal(encoder(x[rows], mask[rows]), together[rows])
+
+
 @pytest.mark.parametrize("training", [False, True])
 def test_path_attention_is_pgps_layers_then_pytorchs_multihead_attention(training):
     torch.manual_seed(0)

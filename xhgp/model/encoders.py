@@ -9,7 +9,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from xhgp.model.rowwise import RowLinear, linear
+from xhgp.model.rowwise import RowLinear, block_product, linear, one_blas_thread, padded_rows
 
 
 class MaskedGRUEncoder(nn.Module):
@@ -41,20 +41,28 @@ class MaskedGRUEncoder(nn.Module):
         return torch.where((length > 0).unsqueeze(1), last.squeeze(1), 0.0)
 
     def _recursion(self, e: torch.Tensor) -> torch.Tensor:
-        """The GRU's hidden state after each step, from a zero state. e: [N, T, embed]. Returns [N, T, hidden]."""
-        gru = self.gru
+        """The GRU's hidden state after each step, from a zero state. e: [N, T, embed]. Returns [N, T, hidden].
+
+        Row-exact like `rowwise.linear`, with its padding done once: the state keeps `padded_rows(N)` rows
+        for the whole recursion (the extra rows are never read), so a step is one batched product and the
+        gate arithmetic, with no padding, slicing or MKL setting of its own."""
+        gru, h_size = self.gru, self.hidden
+        n = e.shape[0]
         gates_in = linear(e, gru.weight_ih_l0, gru.bias_ih_l0)  # [N, T, 3 hidden]: r, z, n
-        h = e.new_zeros(e.shape[0], self.hidden)
+        rows = padded_rows(n)
+        gates_in = torch.cat([gates_in, gates_in.new_zeros(rows - n, *gates_in.shape[1:])])
+        h = e.new_zeros(rows, h_size)
         states = []
-        for step in range(e.shape[1]):
-            in_r, in_z, in_n = gates_in[:, step].chunk(3, -1)
-            h_r, h_z, h_n = linear(h, gru.weight_hh_l0, gru.bias_hh_l0).chunk(3, -1)
-            reset = torch.sigmoid(in_r + h_r)
-            update = torch.sigmoid(in_z + h_z)
-            candidate = torch.tanh(in_n + reset * h_n)
-            h = candidate + update * (h - candidate)
-            states.append(h)
-        return torch.stack(states, 1)
+        with one_blas_thread():
+            for step in range(e.shape[1]):
+                gi = gates_in[:, step]
+                hh = block_product(h, gru.weight_hh_l0) + gru.bias_hh_l0
+                reset_update = torch.sigmoid(gi[:, : 2 * h_size] + hh[:, : 2 * h_size])
+                reset, update = reset_update[:, :h_size], reset_update[:, h_size:]
+                candidate = torch.tanh(gi[:, 2 * h_size :] + reset * hh[:, 2 * h_size :])
+                h = candidate + update * (h - candidate)
+                states.append(h)
+        return torch.stack(states, 1)[:n]
 
     def _load_from_state_dict(self, state_dict: dict, prefix: str, *args, **kwargs) -> None:
         for name in ("weight_ih", "weight_hh", "bias_ih", "bias_hh"):  # checkpoints of the GRUCell version

@@ -65,6 +65,21 @@ def one_blas_thread() -> Iterator[None]:
         setter(ctypes.byref(ctypes.c_int(previous)))
 
 
+def padded_rows(n: int) -> int:
+    """The rows of a row-exact product of `n` rows: whole blocks of BLOCK_ROWS."""
+    return -(-n // BLOCK_ROWS) * BLOCK_ROWS
+
+
+def block_product(rows: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+    """rows @ weight.T, row-exact. rows: [padded_rows(n), F_in] (whole blocks); weight: [F_out, F_in].
+    Returns [rows, F_out]. The caller holds `one_blas_thread()`."""
+    blocks = rows.shape[0] // BLOCK_ROWS
+    out = torch.bmm(
+        rows.view(blocks, BLOCK_ROWS, weight.shape[1]), weight.t().unsqueeze(0).expand(blocks, -1, -1)
+    )
+    return out.view(rows.shape[0], weight.shape[0])
+
+
 def linear(
     x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None = None, *, exact: bool = True
 ) -> torch.Tensor:
@@ -80,14 +95,10 @@ def linear(
         out = (rows * weight[0]).sum(-1, keepdim=True)
     else:
         n = rows.shape[0]
-        blocks = -(-n // BLOCK_ROWS)
-        if blocks * BLOCK_ROWS != n:
-            rows = torch.cat([rows, rows.new_zeros(blocks * BLOCK_ROWS - n, f_in)])
+        if padded_rows(n) != n:
+            rows = torch.cat([rows, rows.new_zeros(padded_rows(n) - n, f_in)])
         with one_blas_thread():
-            out = torch.bmm(
-                rows.view(blocks, BLOCK_ROWS, f_in), weight.t().unsqueeze(0).expand(blocks, -1, -1)
-            )
-        out = out.view(blocks * BLOCK_ROWS, weight.shape[0])[:n]
+            out = block_product(rows, weight)[:n]
     if bias is not None:
         out = out + bias
     return out.view(*lead, weight.shape[0])

@@ -103,10 +103,13 @@ class XHGP(nn.Module):
         depend on the edges, so an explanation computes them once."""
         lanes = x[LANE].view(-1, *LANE_SHAPE)
         enc = {LANE: self.lane_encoder(lanes, masks[LANE])}
-        for nt, flag in ((VEHICLE, 0.0), (PEDESTRIAN, 1.0)):
-            seq = x[nt].view(-1, *AGENT_SHAPE)
-            seq = torch.cat([seq, torch.full_like(seq[..., :1], flag)], -1)
-            enc[nt] = self.agent_encoder(seq, masks[nt])
+        agents = [x[nt].view(-1, *AGENT_SHAPE) for nt in (VEHICLE, PEDESTRIAN)]
+        flags = [torch.full_like(seq[..., :1], flag) for seq, flag in zip(agents, (0.0, 1.0), strict=True)]
+        both = self.agent_encoder(  # one recursion for both types (row-exact: as if encoded apart)
+            torch.cat([torch.cat(agents), torch.cat(flags)], -1),
+            torch.cat([masks[VEHICLE], masks[PEDESTRIAN]]),
+        )
+        enc[VEHICLE], enc[PEDESTRIAN] = both.split([agents[0].shape[0], agents[1].shape[0]])
         target = self.focal_encoder(x[VEHICLE].view(-1, *AGENT_SHAPE)[focal], masks[VEHICLE][focal])
         return enc, target
 
