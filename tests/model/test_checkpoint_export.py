@@ -1,0 +1,42 @@
+"""Exporting a training checkpoint for shipping: the weights and the row of its epoch, nothing to resume with."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from xhgp.errors import UserError
+from xhgp.model.checkpoint import export_checkpoint, load_checkpoint, save_checkpoint
+from xhgp.model.config import ModelConfig
+from xhgp.model.xhgp import XHGP
+
+
+def _last_pt(path, epoch=3):
+    torch.manual_seed(0)
+    model = XHGP(ModelConfig(hidden=8, path_attention=16, path_heads=2))
+    rows = [{"epoch": e, "val_min_ade_5": 2.0 - 0.1 * e} for e in range(1, epoch + 1)]
+    optimiser = torch.optim.AdamW(model.parameters())
+    save_checkpoint(
+        path, model, epoch=epoch, best=rows[0], rows=rows, optimiser=optimiser.state_dict(), train_config={}
+    )
+    return model
+
+
+def test_an_exported_last_epoch_keeps_its_weights_and_its_own_row(tmp_path):
+    model = _last_pt(tmp_path / "last.pt")
+    record = export_checkpoint(tmp_path / "last.pt", tmp_path / "ship.pt", "the last epoch, fixed in advance")
+    assert {"optimiser", "rows", "scheduler", "generator"}.isdisjoint(record)
+    assert record["epoch"] == 3 and record["best"] == {"epoch": 3, "val_min_ade_5": pytest.approx(1.7)}
+    assert record["selected_by"] == "the last epoch, fixed in advance"
+    exported, _ = load_checkpoint(tmp_path / "ship.pt")
+    for name, tensor in model.state_dict().items():
+        assert torch.equal(exported.state_dict()[name], tensor), name
+    assert (tmp_path / "ship.pt").stat().st_size < (tmp_path / "last.pt").stat().st_size
+
+
+def test_a_checkpoint_without_the_row_of_its_epoch_is_refused(tmp_path):
+    model = XHGP(ModelConfig(hidden=8, path_attention=16, path_heads=2))
+    save_checkpoint(tmp_path / "odd.pt", model, epoch=5, best={"epoch": 2})
+    with pytest.raises(UserError, match="no logged row for its epoch 5"):
+        export_checkpoint(tmp_path / "odd.pt", tmp_path / "ship.pt", "last")
+    assert not (tmp_path / "ship.pt").exists()
