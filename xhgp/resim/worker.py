@@ -330,7 +330,7 @@ def _branch(sumo: ModuleType, recorder: _Recorder, query: ResimQuery) -> Simulat
                 return SimulatedFuture(
                     query.key,
                     query.step,
-                    refused=f"SUMO put {edit.sumo_id} {off:.1f} m from where it was asked for (at most {tolerance:g} m)",
+                    refused=f"SUMO put {edit.sumo_id} {off:.2f} m from where it was asked for (at most {tolerance:g} m)",
                 )
     agents = {}
     for aid, frames in recorder.frames.items():

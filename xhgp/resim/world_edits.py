@@ -21,8 +21,8 @@ class InsertVehicle:
     """Put a vehicle on the lane under `xy` (its box centre) at the sample's time.
 
     stopped: it stays at standstill for the whole horizon (a broken-down or parked car); otherwise it starts
-    at `speed` (its history's last), which stays its top speed (a slow car stays slow), and SUMO's car-following drives it on
-    along its lane, slower where what is ahead asks for it."""
+    at `speed` (its history's last), which stays its top speed (a slow car stays slow), and SUMO's
+    car-following drives it on along its lane, slower where what is ahead asks for it."""
 
     sumo_id: str
     vtype: str  # a vType of the town (car, truck, bus, moto, bike)
