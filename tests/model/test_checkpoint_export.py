@@ -24,7 +24,8 @@ def _last_pt(path, epoch=3):
 
 def test_an_exported_last_epoch_keeps_its_weights_and_its_own_row(tmp_path):
     model = _last_pt(tmp_path / "last.pt")
-    record = export_checkpoint(tmp_path / "last.pt", tmp_path / "ship.pt", "the last epoch, fixed in advance")
+    export_checkpoint(tmp_path / "last.pt", tmp_path / "ship.pt", "the last epoch, fixed in advance")
+    record = torch.load(tmp_path / "ship.pt", weights_only=True)
     assert {"optimiser", "rows", "scheduler", "generator"}.isdisjoint(record)
     assert record["epoch"] == 3 and record["best"] == {"epoch": 3, "val_min_ade_5": pytest.approx(1.7)}
     assert record["selected_by"] == "the last epoch, fixed in advance"

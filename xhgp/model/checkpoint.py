@@ -111,10 +111,10 @@ def load_checkpoint(path: str | Path, expect: ModelConfig | None = None) -> tupl
     return model.eval(), record
 
 
-def export_checkpoint(src: str | Path, dst: str | Path, selected_by: str) -> dict:
+def export_checkpoint(src: str | Path, dst: str | Path, selected_by: str) -> None:
     """Write `src` (a `last.pt` or `best.pt` of `xhgp train`) as a checkpoint to ship: its weights, model and
     training configuration, its epoch and, as `best`, the logged row of that epoch - no optimiser, scheduler
-    or generator state. selected_by: how that epoch was chosen, kept in the file. Returns the new record."""
+    or generator state. selected_by: how that epoch was chosen, kept in the file."""
     model, record = load_checkpoint(src)
     epoch = record.get("epoch")
     rows = record.get("rows") or []
@@ -131,7 +131,6 @@ def export_checkpoint(src: str | Path, dst: str | Path, selected_by: str) -> dic
         train_config=record.get("train_config"),
         selected_by=selected_by,
     )
-    return torch.load(dst, weights_only=True, map_location="cpu")
 
 
 MAX_PARAMETERS = 50_000_000  # far above any XHGP (the shipped one has 169,258); guards against absurd configs
