@@ -131,6 +131,71 @@ def test_bad_probabilities_are_refused():
         PerceptionAugmentation(lane_dropout=1.5)
     with pytest.raises(ValueError, match="history_noise_std_m must be >= 0"):
         PerceptionAugmentation(history_noise_std_m=-1)
+    with pytest.raises(ValueError, match="agent_frame_recall_min must be between 0 and 1"):
+        PerceptionAugmentation(agent_frame_recall_min=-0.1)
+
+
+def _with_masks_like(scene, graph):
+    """The Scene as the DSL's agent_recall leaves it when it keeps exactly the frames each agent node of
+    `graph` still has (nodes in the Scene's graph order): missed frames zeroed and unmasked."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from xhgp.graph import graph_agents
+
+    masks = {
+        a.instance_token: mask
+        for nt, agents in graph_agents(scene).items()
+        for a, mask in zip(agents, graph[nt].mask.bool().numpy(), strict=True)
+    }
+
+    def masked(a):
+        mask = masks[a.instance_token]
+        return replace(
+            a,
+            history=np.where(mask[:, None], a.history, 0.0),
+            history_mask=mask,
+            heading=np.where(mask, a.heading, 0.0),
+        )
+
+    return replace(scene, agents=tuple(masked(a) for a in scene.agents))
+
+
+def test_agent_frame_dropout_masks_frames_as_the_dsl_agent_recall_does(demo_scenes):
+    scene = max(demo_scenes, key=lambda s: len(s.agents))
+    graph = ensure_agent_futures(build_heterograph(scene))
+    graph.counterfactual = torch.tensor([True])  # spared: every agent keeps a frame, so rows stay aligned
+    aug = PerceptionAugmentation(
+        agent_frame_dropout=1.0, agent_frame_recall_min=0.3, agent_dropout_on_counterfactuals=False
+    )
+    out = augment_perception(Batch.from_data_list([graph]), aug, torch.Generator().manual_seed(7))
+    seen = graph[VEHICLE].mask.bool()
+    assert torch.equal(out[VEHICLE].x[0], graph[VEHICLE].x[0])  # the focal agent as it was
+    assert torch.equal(out[VEHICLE].mask[0], graph[VEHICLE].mask[0])
+    assert 0 < out[VEHICLE].mask[1:].sum() < seen[1:].sum()  # some frames of the others missed, not all
+    assert torch.all(out[VEHICLE].mask.bool() <= seen)  # a frame never seen is never made up
+    rebuilt = build_heterograph(_with_masks_like(scene, out))
+    for nt in (VEHICLE, PEDESTRIAN):
+        assert out[nt].num_nodes == graph[nt].num_nodes and out[nt].mask.any(dim=1).all()
+        assert torch.equal(out[nt].mask.bool(), rebuilt[nt].mask.bool()), nt
+        assert torch.equal(out[nt].x, rebuilt[nt].x), nt  # what the model sees at test time, frame for frame
+
+
+def test_agent_frame_dropout_removes_agents_left_without_frames(batch):
+    aug = PerceptionAugmentation(agent_frame_dropout=1.0, agent_frame_recall_min=0.0)
+    out = augment_perception(batch, aug, torch.Generator().manual_seed(8))
+    graphs = int(batch.num_graphs)
+    assert torch.equal(out[VEHICLE].x[out[VEHICLE].ptr[:-1]], batch[VEHICLE].x[batch[VEHICLE].ptr[:-1]])
+    assert graphs <= out[VEHICLE].num_nodes < batch[VEHICLE].num_nodes  # some agents lost every frame
+    for nt in (VEHICLE, PEDESTRIAN):
+        assert out[nt].mask.bool().any(dim=1).all()  # no node without an observed frame
+        seq = out[nt].x.view(-1, *AGENT_SHAPE)
+        assert torch.all(seq[~out[nt].mask.bool()] == 0)  # a missed frame carries nothing
+    untouched = augment_perception(
+        batch, PerceptionAugmentation(agent_frame_dropout=0.0), torch.Generator().manual_seed(8)
+    )
+    assert untouched[VEHICLE].num_nodes == batch[VEHICLE].num_nodes
 
 
 def test_visited_edges_exist_only_between_kept_nodes(batch):

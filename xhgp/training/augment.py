@@ -56,9 +56,11 @@ def flip_horizontal(batch: HeteroData, probability: float, generator: torch.Gene
 @dataclass(frozen=True)
 class PerceptionAugmentation:
     """What a perception stack gets wrong, simulated on training graphs (all off by default). Each
-    probability is per graph; the recorded future stays the label. Lane and agent dropout remove nodes as
-    the DSL's `lane_recall` / `agent_recall` do (their edges go with them); history noise moves the other
-    agents' past positions as `history_noise` does (the edges stay those of the true positions)."""
+    probability is per graph; the recorded future stays the label. Lane dropout removes lane nodes as the
+    DSL's `lane_recall` does and agent dropout removes whole agents (their edges go with them); agent frame
+    dropout masks history frames of the other agents as the DSL's `agent_recall` does (a missed frame is
+    zero and unmasked, an agent with no frame left is gone); history noise moves the other agents' past
+    positions as `history_noise` does. Masking and noise keep the edges of the true positions."""
 
     lane_dropout: float = (
         0.0  # a graph loses lane nodes, each kept with a recall drawn from [lane_recall_min, 1]
@@ -75,6 +77,11 @@ class PerceptionAugmentation:
     agent_dropout_on_counterfactuals: bool = True
     history_noise: float = 0.0  # the other agents' past positions get Gaussian noise of history_noise_std_m
     history_noise_std_m: float = 0.3
+    # a graph's other agents lose history frames, each frame kept with a recall drawn from
+    # [agent_frame_recall_min, 1] (what the agent-recall sweep of Table 3 does at test time); on spared
+    # counterfactual graphs (agent_dropout_on_counterfactuals false) no agent loses its most recent frame
+    agent_frame_dropout: float = 0.0
+    agent_frame_recall_min: float = 0.2
 
     def __post_init__(self) -> None:
         for name in (
@@ -84,6 +91,8 @@ class PerceptionAugmentation:
             "agent_dropout",
             "agent_recall_min",
             "history_noise",
+            "agent_frame_dropout",
+            "agent_frame_recall_min",
         ):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be between 0 and 1, found {getattr(self, name)}")
@@ -92,7 +101,15 @@ class PerceptionAugmentation:
 
     @property
     def active(self) -> bool:
-        return any((self.lane_dropout, self.path_node_dropout, self.agent_dropout, self.history_noise))
+        return any(
+            (
+                self.lane_dropout,
+                self.path_node_dropout,
+                self.agent_dropout,
+                self.history_noise,
+                self.agent_frame_dropout,
+            )
+        )
 
 
 def recorded_paths(batch: HeteroData) -> list[list[tuple[int, int | None, int | None]]]:
@@ -150,6 +167,42 @@ def _keep_nodes(
     return kept | ~chosen[owner]
 
 
+def _drop_agent_frames(
+    batch: HeteroData,
+    aug: PerceptionAugmentation,
+    spared: torch.Tensor,
+    focal: torch.Tensor,
+    keep: dict[str, torch.Tensor],
+    generator: torch.Generator,
+) -> None:
+    """In place: in each chosen graph, every other agent's observed frames are kept with that graph's recall;
+    a missed frame's features become zero and its mask false; an agent left without frames is marked gone in
+    `keep` unless its graph is `spared` [graphs], where it keeps its most recent frame."""
+    graphs = spared.numel()
+    chosen = _per_graph(aug.agent_frame_dropout, graphs, generator)
+    recall = aug.agent_frame_recall_min + (1.0 - aug.agent_frame_recall_min) * torch.rand(
+        graphs, generator=generator
+    )
+    for nt, others in (
+        (VEHICLE, ~focal),
+        (PEDESTRIAN, torch.ones_like(batch[PEDESTRIAN].batch, dtype=torch.bool)),
+    ):
+        owner = batch[nt].batch
+        seen = batch[nt].mask.bool()  # [N, frames]
+        hit = chosen[owner] & others & seen.any(dim=1)
+        draw = torch.rand(seen.shape, generator=generator) < recall[owner][:, None]
+        kept = torch.where(hit[:, None], seen & draw, seen)
+        emptied = hit & ~kept.any(dim=1)
+        frames = torch.arange(1, seen.shape[1] + 1)
+        most_recent = (seen * frames).argmax(dim=1)
+        rescued = emptied & spared[owner]
+        kept[rescued, most_recent[rescued]] = True
+        seq = batch[nt].x.view(-1, *AGENT_SHAPE) * kept[..., None]
+        batch[nt].x = seq.view(batch[nt].x.shape)
+        batch[nt].mask = kept.to(batch[nt].mask.dtype)
+        keep[nt] = keep[nt] & ~(emptied & ~rescued)
+
+
 def augment_perception(
     batch: HeteroData, aug: PerceptionAugmentation, generator: torch.Generator
 ) -> HeteroData:
@@ -174,9 +227,12 @@ def augment_perception(
     veh_owner = out[VEHICLE].batch
     focal = torch.zeros_like(veh_owner, dtype=torch.bool)
     focal[out[VEHICLE].ptr[:-1] + FOCAL_INDEX] = True
-    agents_chosen = _per_graph(aug.agent_dropout, graphs, generator)
-    if not aug.agent_dropout_on_counterfactuals and "counterfactual" in out:
-        agents_chosen &= ~out.counterfactual.bool()
+    spared = (
+        out.counterfactual.bool()
+        if not aug.agent_dropout_on_counterfactuals and "counterfactual" in out
+        else torch.zeros(graphs, dtype=torch.bool)
+    )
+    agents_chosen = _per_graph(aug.agent_dropout, graphs, generator) & ~spared
     keep = {
         LANE: keep_lane,
         VEHICLE: _keep_nodes(veh_owner, agents_chosen, aug.agent_recall_min, generator) | focal,
@@ -193,6 +249,8 @@ def augment_perception(
             noise = torch.randn((*seq.shape[:2], 2), generator=generator) * aug.history_noise_std_m
             seq[..., :2] = torch.where(moved[..., None], seq[..., :2] + noise, seq[..., :2])
             out[nt].x = seq.view(out[nt].x.shape)
+    if aug.agent_frame_dropout > 0:
+        _drop_agent_frames(out, aug, spared, focal, keep, generator)
     for nt in NODE_TYPES:
         if "ptr" in out[nt]:
             del out[nt].ptr  # not a node attribute: subgraph must not index it
