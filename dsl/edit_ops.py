@@ -159,6 +159,15 @@ class LaneRadius:
     distance: float
 
 
+@dataclass(frozen=True)
+class RandomLanes:
+    """`count` lane nodes drawn at random among those with every pose farther than `farther_than` metres from
+    the focal agent's recorded path (its position now and its 6 s future)."""
+
+    count: int
+    farther_than: float
+
+
 # --- the operations ---
 
 
@@ -220,13 +229,15 @@ class ModifyTrajectory(Edit):
 
 @dataclass(frozen=True, kw_only=True)
 class DropLanes(Edit):
-    """Lane nodes dropped by id, radius and/or on the focal path (`all`, or its first n nodes)."""
+    """Lane nodes dropped by id, radius, on the focal path (`all`, or its first n nodes) and/or at random
+    away from it."""
 
     op: ClassVar[str] = "drop_lanes"
     perception: ClassVar[bool] = True
     ids: tuple[int, ...] | None = None
     radius: LaneRadius | None = None
     on_focal_path: Literal["all"] | int | None = None
+    random: RandomLanes | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -426,10 +437,11 @@ def _modify_trajectory(spec: Mapping, at: Located, common: dict) -> ModifyTrajec
 
 
 def _drop_lanes(spec: Mapping, at: Located, common: dict) -> DropLanes:
-    if not any(k in spec for k in ("ids", "radius", "on_focal_path")):
-        raise at.fail((), "drop_lanes needs ids, radius or on_focal_path")
+    if not any(k in spec for k in ("ids", "radius", "on_focal_path", "random")):
+        raise at.fail((), "drop_lanes needs ids, radius, on_focal_path or random")
     radius = spec.get("radius")
     on = spec.get("on_focal_path")
+    drawn = spec.get("random")
     return DropLanes(
         **common,
         ids=tuple(int(i) for i in spec["ids"]) if "ids" in spec else None,
@@ -440,6 +452,12 @@ def _drop_lanes(spec: Mapping, at: Located, common: dict) -> DropLanes:
             at.quantity(radius, "distance", "length", rel=("radius",)),
         ),
         on_focal_path=None if on is None else ("all" if on == "all" else int(on["first"])),
+        random=None
+        if drawn is None
+        else RandomLanes(
+            int(drawn["count"]),
+            at.quantity(drawn, "farther_than", "length", default=0.0, rel=("random",)),
+        ),
     )
 
 

@@ -1,4 +1,5 @@
-"""Edits that remove lane nodes: `drop_lanes` (by id, radius, or on the focal agent's recorded path) and
+"""Edits that remove lane nodes: `drop_lanes` (by id, radius, on the focal agent's recorded path, or drawn at
+random away from it) and
 `lane_recall` (each node kept with probability p, the paper's Table 3). Node ids are renumbered, edges to
 removed nodes disappear, and the behaviour-cloning traversal is recomputed on what is left."""
 
@@ -9,7 +10,7 @@ from dataclasses import replace
 import numpy as np
 
 from dsl.context import EditContext
-from dsl.edit_ops import DropLanes, LaneRecall
+from dsl.edit_ops import DropLanes, LaneRecall, RandomLanes
 from dsl.edits.registry import register, with_provenance
 from dsl.selectors import resolve_agent
 from xhgp.data.scene import LaneNode, Scene, Traversal
@@ -68,8 +69,37 @@ def drop_lanes(scene: Scene, edit: DropLanes, ctx: EditContext) -> Scene:
             raise ctx.fail(("on_focal_path",), "the focal agent has no recorded path on the lane graph")
         on = edit.on_focal_path
         drop |= set(seq if on == "all" else seq[:on])
+    if edit.random is not None:
+        drop |= _drawn_away_from_the_path(scene, edit.random, ctx)
     out = keep_lanes(scene, {n.node_id for n in scene.lanes} - drop)
     return with_provenance(out, ctx, "drop_lanes", f"dropped {len(drop)} of {len(scene.lanes)} lane nodes")
+
+
+def distance_to_recorded_path(points: np.ndarray, scene: Scene) -> np.ndarray:
+    """[P] metres from each of `points` [P, 2] (agent frame) to the focal agent's recorded path: the polyline
+    from its position now through its 12 future positions."""
+    path = np.vstack([scene.focal.position[None], scene.focal.future])  # [13, 2]
+    start, step = path[:-1], np.diff(path, axis=0)  # [S, 2]
+    length2 = np.maximum((step**2).sum(1), 1e-12)
+    along = np.clip(((points[:, None] - start[None]) * step[None]).sum(-1) / length2, 0.0, 1.0)  # [P, S]
+    nearest = start[None] + along[..., None] * step[None]
+    return np.hypot(*(points[:, None] - nearest).transpose(2, 0, 1)).min(axis=1)
+
+
+def _drawn_away_from_the_path(scene: Scene, drawn: RandomLanes, ctx: EditContext) -> set[int]:
+    far = [
+        n.node_id
+        for n in scene.lanes
+        if distance_to_recorded_path(n.poses[:, :2], scene).min() > drawn.farther_than
+    ]
+    if len(far) < drawn.count:
+        raise ctx.fail(
+            ("random",),
+            f"{len(far)} lane nodes lie farther than {drawn.farther_than:g} m from the focal agent's recorded "
+            f"path, {drawn.count} asked",
+            expected=f"count at most {len(far)}, or a smaller farther_than",
+        )
+    return {int(i) for i in ctx.rng().choice(far, size=drawn.count, replace=False)}
 
 
 @register(LaneRecall)

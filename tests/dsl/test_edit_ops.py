@@ -99,7 +99,7 @@ def test_motions_and_placements_are_typed():
     [
         ("  - {op: lane_recall, recall: 1.5}", 4, "recall must be between 0 and 1"),
         ("  - {op: history_noise, std: 2 s}", 4, "std"),
-        ("  - {op: drop_lanes}", 4, "drop_lanes needs ids, radius or on_focal_path"),
+        ("  - {op: drop_lanes}", 4, "drop_lanes needs ids, radius, on_focal_path or random"),
         ("  - op: modify_trajectory\n    agents: {token: x}", 4, "needs at least one change"),
         ("  - op: modify_trajectory\n    agents: {token: x}\n    shift_time: 0.3 s", 6, "2 Hz grid"),
         (

@@ -269,3 +269,33 @@ def test_on_crosswalk_puts_a_walker_where_the_lane_ahead_crosses_it_facing_acros
         run_edit(scene, edit % ", within: 15 m")  # the crosswalk is 22 m ahead
     with pytest.raises(EditFailed):
         run_edit(sb.straight_road(), edit % "")  # no crosswalk at all
+
+
+def test_drop_lanes_at_random_away_from_the_recorded_path():
+    from dsl.edits.lane_edits import distance_to_recorded_path
+
+    junction = sb.t_junction()  # the focal agent drives straight up x = 0 to y = 30
+    np.testing.assert_allclose(
+        distance_to_recorded_path(np.array([[3.0, 10.0], [0.0, 40.0], [0.0, -4.0]]), junction), [3.0, 10.0, 4.0]
+    )
+    far = {2, 4}  # the two roads beyond the connectors: 9 m and more from the path; 0, 1 and 3 touch it
+    drawn = set()
+    for seed in range(12):
+        s = run_edit(junction, "op: drop_lanes\nrandom: {count: 1, farther_than: 5 m}\n", seed=seed)
+        [gone] = {n.source_token for n in junction.lanes} - {n.source_token for n in s.lanes}
+        drawn.add(next(n.node_id for n in junction.lanes if n.source_token == gone))
+        again = run_edit(junction, "op: drop_lanes\nrandom: {count: 1, farther_than: 5 m}\n", seed=seed)
+        assert [n.source_token for n in again.lanes] == [n.source_token for n in s.lanes]  # seeded
+    assert drawn == far  # each far node drawn on some seed, no other ever
+    both = run_edit(junction, "op: drop_lanes\nrandom: {count: 2, farther_than: 5 m}\n")
+    assert len(both.lanes) == 3
+    with pytest.raises(EditFailed, match="0 lane nodes lie farther than 10 m"):
+        run_edit(junction, "op: drop_lanes\nrandom: {count: 1, farther_than: 10 m}\n")
+
+
+def test_the_nodes_of_the_one_lane_node_scenario_are_far_from_the_recorded_path(demo_extractor):
+    from dsl.edits.lane_edits import distance_to_recorded_path
+
+    scene = demo_extractor.scene("ea9a9914e4e0efb8c1271f6f34121266_04f4487d336a5b846613d8458dc5e9f5")
+    for node in (8, 22, 42, 56):  # scenarios/robustness/one_lane_node_dropped.yaml: "more than 15 m"
+        assert distance_to_recorded_path(scene.lanes[node].poses[:, :2], scene).min() > 15.0, node
