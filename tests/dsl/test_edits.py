@@ -276,7 +276,8 @@ def test_drop_lanes_at_random_away_from_the_recorded_path():
 
     junction = sb.t_junction()  # the focal agent drives straight up x = 0 to y = 30
     np.testing.assert_allclose(
-        distance_to_recorded_path(np.array([[3.0, 10.0], [0.0, 40.0], [0.0, -4.0]]), junction), [3.0, 10.0, 4.0]
+        distance_to_recorded_path(np.array([[3.0, 10.0], [0.0, 40.0], [0.0, -4.0]]), junction),
+        [3.0, 10.0, 4.0],
     )
     far = {2, 4}  # the two roads beyond the connectors: 9 m and more from the path; 0, 1 and 3 touch it
     drawn = set()
