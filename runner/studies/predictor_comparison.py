@@ -57,13 +57,18 @@ def _mean_difference(
     return np.mean((cb - fb) - (ca - fa), axis=axis)
 
 
+def _relative(counterfactual: np.ndarray, factual: np.ndarray, axis: int = -1) -> np.ndarray:
+    """mean(counterfactual) / mean(factual) - 1; NaN where the factual mean is 0 (a route change, say: its
+    factual value is 0 by definition, so a relative change has no meaning)."""
+    f = np.mean(factual, axis=axis)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(f != 0, np.mean(counterfactual, axis=axis) / f - 1.0, np.nan)
+
+
 def _relative_difference(
     fa: np.ndarray, ca: np.ndarray, fb: np.ndarray, cb: np.ndarray, axis: int = -1
 ) -> np.ndarray:
-    with np.errstate(divide="ignore", invalid="ignore"):
-        a = np.mean(ca, axis=axis) / np.mean(fa, axis=axis) - 1.0
-        b = np.mean(cb, axis=axis) / np.mean(fb, axis=axis) - 1.0
-    return b - a
+    return _relative(cb, fb, axis) - _relative(ca, fa, axis)
 
 
 def compare_predictors(
@@ -104,8 +109,7 @@ def compare_predictors(
                 data = (fa, ca, fb, cb)
                 change = bootstrap_interval(data, _mean_difference, confidence, resamples, seed)
                 relative = bootstrap_interval(data, _relative_difference, confidence, resamples, seed)
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    rel_a, rel_b = ca.mean() / fa.mean() - 1.0, cb.mean() / fb.mean() - 1.0
+                rel_a, rel_b = _relative(ca, fa), _relative(cb, fb)
                 out.append(
                     PredictorDifference(
                         variant,
@@ -133,6 +137,10 @@ def _i(x: Interval, scale: float = 1.0, digits: int = 3, unit: str = "") -> str:
     return f"{x.value * scale:+.{digits}f}{unit}{bounds}"
 
 
+def _percent(fraction: float) -> str:
+    return f"{fraction * 100:+.1f} %" if math.isfinite(fraction) else "-"
+
+
 def comparison_markdown(differences: list[PredictorDifference], labels: dict[str, str] | None = None) -> str:
     """One table per other predictor: per variant and metric, each predictor's change and B - A."""
     labels = labels or {}
@@ -149,8 +157,8 @@ def comparison_markdown(differences: list[PredictorDifference], labels: dict[str
         for d in mine:
             out.append(
                 f"| {labels.get(d.variant, d.variant)} | {d.metric} | {d.samples} | {d.change_baseline:+.3f} | "
-                f"{d.change_other:+.3f} | {_i(d.change_difference)} | {d.relative_baseline * 100:+.1f} % | "
-                f"{d.relative_other * 100:+.1f} % | {_i(d.relative_difference, 100, 1)} |"
+                f"{d.change_other:+.3f} | {_i(d.change_difference)} | {_percent(d.relative_baseline)} | "
+                f"{_percent(d.relative_other)} | {_i(d.relative_difference, 100, 1)} |"
             )
         out.append("")
     return "\n".join(out)

@@ -3,6 +3,8 @@ reused when another is added, and the paired differences between predictors (sci
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from runner.studies.predictor_comparison import compare_predictors
@@ -88,3 +90,20 @@ def test_paired_differences_use_only_samples_both_predictors_have():
     ]
     (d,) = compare_predictors({"a": a, "b": b}, ["v"], ("minADE_5",), resamples=200)
     assert d.samples == 39
+
+
+def test_a_metric_whose_factual_mean_is_zero_has_no_relative_change():
+    from runner.studies.predictor_comparison import comparison_markdown
+
+    def routes(shift):
+        rows = []
+        for i in range(20):
+            rows.append(ResultRow(sample=f"s{i}", variant="factual", status="ok", route_change=0.0))
+            rows.append(ResultRow(sample=f"s{i}", variant="v", status="ok", route_change=shift * (i % 3)))
+        return rows
+
+    (d,) = compare_predictors({"a": routes(0.1), "b": routes(0.05)}, ["v"], ("route_change",), resamples=200)
+    assert math.isnan(d.relative_baseline) and math.isnan(d.relative_other)
+    assert d.change_difference.value < 0  # the change itself is still compared
+    row = comparison_markdown([d]).splitlines()[-1]
+    assert "inf" not in row and row.endswith("| - | - | - |"), row
