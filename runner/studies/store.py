@@ -340,6 +340,14 @@ class ResultStore:
             out.append(verified[1])
         return out
 
+    def registered(self) -> dict[str, dict]:
+        """{study key: its registration}: the study's name and settings, with the predictor behind the key
+        where the study registered it (stores written before 2026-12-21 lack it)."""
+        return {
+            _text(key): {"name": _text(name), **json.loads(settings)}
+            for key, name, settings in self.db.execute("SELECT study, name, settings FROM studies")
+        }
+
     def count(self, study: str) -> int:
         return self.db.execute("SELECT COUNT(*) FROM results WHERE study = ?", (study,)).fetchone()[0]
 

@@ -138,7 +138,17 @@ def run_study_all(
         store = ResultStore(out / "results.sqlite")
         try:
             rows, todo = _evaluate(
-                spec, store, keys, tokens, specs, executor, workers, address, progress, commit_every
+                spec,
+                store,
+                keys,
+                [info_of(p) for p in loaded],
+                tokens,
+                specs,
+                executor,
+                workers,
+                address,
+                progress,
+                commit_every,
             )
         finally:
             store.close()
@@ -182,6 +192,7 @@ def _evaluate(
     spec: StudySpec,
     store: ResultStore,
     keys: list[str],
+    predictors: list[PredictorInfo],
     tokens: list[str],
     specs: list[str],
     executor: str,
@@ -191,13 +202,19 @@ def _evaluate(
     commit_every: int,
 ) -> tuple[list[list[ResultRow]], list[list[str]]]:
     """Every (sample, variant) row the store lacks, per predictor, computed and written; returns (each
-    predictor's rows, the samples computed now for each)."""
+    predictor's rows, the samples computed now for each). Each key is registered with its settings and the
+    predictor behind it (name, kind, identity), so the store alone says whose rows it holds."""
     variant_ids = [vid for vid, _ in spec.variants]
     wanted = set(tokens)
     missing: dict[str, list[int]] = {}
     todo: list[list[str]] = []
     for i, key in enumerate(keys):
-        store.register(key, spec.name, spec.settings)
+        p = predictors[i]
+        store.register(
+            key,
+            spec.name,
+            {**spec.settings, "predictor": {"name": p.name, "kind": p.kind, "identity": p.identity}},
+        )
         store.verify(key)
         done = store.done_samples(key, len(variant_ids)) & wanted
         todo.append([t for t in tokens if t not in done])

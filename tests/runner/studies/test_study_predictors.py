@@ -9,7 +9,7 @@ import numpy as np
 
 from runner.studies.predictor_comparison import compare_predictors
 from runner.studies.report import write_studies
-from runner.studies.store import ResultRow
+from runner.studies.store import ResultRow, ResultStore
 from runner.studies.study import run_study, run_study_all
 from tests.runner.studies.test_study import small_study, values
 from tests.test_cli import _run
@@ -30,6 +30,14 @@ def test_a_second_predictor_gets_its_own_rows_and_the_first_is_reused(tmp_path, 
     assert "### physics-cv - xhgp-town" in text and "| lanes [recall=0.9] | minADE_5 | " in text
     assert (tmp_path / "out" / "physics-cv" / "report.md").is_file()
     assert (tmp_path / "out" / "xhgp-town" / "variants.csv").is_file()
+    store = ResultStore(tmp_path / "out" / "results.sqlite")
+    registered = store.registered()
+    store.close()
+    assert {k: v["predictor"]["name"] for k, v in registered.items()} == {
+        xhgp.key: "xhgp-town",
+        cv.key: "physics-cv",
+    }  # the store alone says whose rows it holds
+    assert registered[cv.key]["predictor"]["identity"] == cv.predictor.identity
 
 
 def test_cf_study_with_two_predictors_prints_the_paired_differences(tmp_path, demo_cache):
