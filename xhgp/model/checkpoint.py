@@ -116,12 +116,13 @@ def export_checkpoint(src: str | Path, dst: str | Path, selected_by: str) -> Non
     training configuration, its epoch and, as `best`, the logged row of that epoch - no optimiser, scheduler
     or generator state. selected_by: how that epoch was chosen, kept in the file."""
     model, record = load_checkpoint(src)
-    epoch = record.get("epoch")
+    epoch = record.get("epoch")  # xhgp train's loop index: its logged rows count epochs from 1
+    logged = epoch + 1 if isinstance(epoch, int) else None
     rows = record.get("rows") or []
-    row = next((r for r in rows if r.get("epoch") == epoch), None) or record.get("best")
-    if not isinstance(row, dict) or row.get("epoch") != epoch:
+    row = next((r for r in rows if r.get("epoch") == logged), None) or record.get("best")
+    if not isinstance(row, dict) or row.get("epoch") != logged:
         raise UserError(
-            f"checkpoint {src} has no logged row for its epoch {epoch}: export a last.pt or best.pt"
+            f"checkpoint {src} has no logged row for its epoch {logged}: export a last.pt or best.pt"
         )
     save_checkpoint(
         Path(dst),
