@@ -24,10 +24,12 @@ expect:
     of: relative_change
     below: -10 %
     known_failure: >-
-      the shipped checkpoint does not react to the crossing bicycle: the mean speed at 3 s changes by less
-      than the noise floor (see the closing note of issue 9)
+      no shipped checkpoint reacts to the crossing bicycle: the mean speed at 3 s changes by less than the
+      noise floor (the default +0.3 %, noise 2 %; xhgp-town +1.3 %, noise 3 %; see the closing note of issue 9)
   - name: the modes move more than sampling alone moves them
     quantity: mass_moved
     beyond_noise: true
     above: 0 %
-    known_failure: the probability mass moved is within the noise floor of the shipped checkpoint
+    known_failure: >-
+      the probability mass moved is within the noise floor of the shipped checkpoints (the default 0.074,
+      noise 0.154; xhgp-town 0.101, noise 0.179)

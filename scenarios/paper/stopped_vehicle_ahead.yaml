@@ -25,7 +25,9 @@ expect:
     quantity: slower_modes
     at: 6 s
     at_least: 6
-    known_failure: only 5 of the 10 matched modes are 0.5 m/s or more slower at 6 s (the mean speed falls 75 %)
+    known_failure: >-
+      only 4 of the 10 matched modes of the default are 0.5 m/s or more slower at 6 s (noise 3; its mean speed
+      falls 81 %); xhgp-town's 5 of 10 (its mean speed falls 75 %)
   - name: stopping gains probability
     quantity: manoeuvre_probability
     manoeuvre: stop
@@ -37,8 +39,11 @@ expect:
     agents: {token: stopped_car}
     min_probability: 10 %
     at_least: 0.5 m
+    # held for the default since 2026-12-21 (its likely modes 0.87 m clear of the car's box)
     known_failure: >-
-      the shipped checkpoint slows down but its most probable modes still end inside the stopped car's box
+      xhgp-town slows down but its most probable modes still end inside the stopped car's box; the physics
+      baselines read the focal agent's history only
+    known_failure_for: [xhgp-town, physics-cv, physics-oracle]
   - name: slows down as the re-simulated traffic does
     quantity: speed_change_agrees_with_simulation
     at: 6 s

@@ -21,8 +21,9 @@ expect:
     below: -10 %
     beyond_noise: true
     known_failure: >-
-      the shipped checkpoint predicts the focal car faster, not slower, behind the slow car (+17 % at 6 s with
-      consistent kinematics of the inserted car; -30 % when its oldest frame read 0 m/s, before issue 12's fix)
+      the default checkpoint hardly changes its speed behind the slow car (+1.8 % at 6 s, noise 7.5 %);
+      xhgp-town predicts the focal car faster, not slower (+17 % at 6 s with consistent kinematics of the
+      inserted car; -30 % when its oldest frame read 0 m/s, before issue 12's fix)
   - name: changes speed the way the re-simulated traffic does
     # SUMO keeps the inserted car at 3 m/s at most and the focal car slows behind it (6.85 -> 2.67 m/s at
     # 6 s). Until 2026-12-20 the re-simulation let SUMO speed the inserted car up to the street's limit, the
@@ -30,5 +31,5 @@ expect:
     quantity: speed_change_agrees_with_simulation
     at: 6 s
     known_failure: >-
-      the shipped checkpoint predicts the focal car faster behind the slow car (4.48 -> 5.26 m/s at 6 s), the
-      re-simulated car slows (6.85 -> 2.67 m/s)
+      the default checkpoint predicts 3.11 -> 3.16 m/s at 6 s behind the slow car and xhgp-town 4.48 -> 5.26
+      m/s, while the re-simulated car slows (6.85 -> 2.67 m/s)

@@ -9,6 +9,7 @@ import torch
 
 from xhgp.errors import UserError
 from xhgp.model.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
+from xhgp.names import DEFAULT_CHECKPOINT_NAME
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +71,7 @@ def test_a_shipped_checkpoint_is_found_by_its_name(tmp_path, monkeypatch):
     from xhgp.model.checkpoint import resolve_checkpoint, shipped_checkpoints
 
     names = shipped_checkpoints()
-    assert names["xhgp-town"] == SHIPPED_CHECKPOINT
+    assert names[DEFAULT_CHECKPOINT_NAME] == SHIPPED_CHECKPOINT and "xhgp-town" in names
     for name, path in names.items():
         assert resolve_checkpoint(name) == path
     monkeypatch.chdir(tmp_path)

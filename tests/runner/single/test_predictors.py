@@ -12,6 +12,7 @@ from runner.single.golden import check_golden, golden_path
 from runner.single.report import validate_report
 from runner.single.run import run_file
 from tests.test_cli import _run
+from xhgp.names import DEFAULT_CHECKPOINT_NAME
 
 ROOT = Path(__file__).resolve().parents[3]
 STOPPED = ROOT / "scenarios" / "paper" / "stopped_vehicle_ahead.yaml"
@@ -29,7 +30,7 @@ def test_several_predictors_give_a_report_each_the_matrix_and_side_by_side_figur
             str(STOPPED),
             str(DROP_LANES),
             "--predictor",
-            "xhgp-town",
+            DEFAULT_CHECKPOINT_NAME,
             "--predictor",
             "physics:oracle",
             "--predictor",
@@ -41,21 +42,23 @@ def test_several_predictors_give_a_report_each_the_matrix_and_side_by_side_figur
     )
     assert proc.returncode == 1, proc.stderr  # the physics oracle does not slow down for the stopped car
     header = next(line for line in proc.stdout.splitlines() if line.startswith("expectation"))
-    assert header.split()[1:] == ["xhgp-town", "physics-oracle", "const-accel-lane"]
+    assert header.split()[1:] == [DEFAULT_CHECKPOINT_NAME, "physics-oracle", "const-accel-lane"]
     for name in ("stopped-vehicle-ahead", "drop-lanes-on-gt-path"):
-        for predictor in ("xhgp-town", "physics-oracle", "const-accel-lane"):
+        for predictor in (DEFAULT_CHECKPOINT_NAME, "physics-oracle", "const-accel-lane"):
             report = json.loads((out / name / predictor / "report.json").read_text())
             validate_report(report)
             assert report["predictor"]["name"] == predictor
         assert list((out / name).glob(f"{name}-*-predictors.png"))
-    xhgp = json.loads((out / "stopped-vehicle-ahead" / "xhgp-town" / "report.json").read_text())
+    xhgp = json.loads((out / "stopped-vehicle-ahead" / DEFAULT_CHECKPOINT_NAME / "report.json").read_text())
     assert check_golden(GOLDEN_DIR, xhgp) == []  # one predictor among several: the same report as alone
     matrix = json.loads((out / "matrix.json").read_text())
     cells = {(r["scenario"], r["expectation"]): r["cells"] for r in matrix["rows"]}
     slows = cells[("stopped-vehicle-ahead", "the predictions slow down")]
-    assert slows["xhgp-town"]["status"] == "passed" and slows["physics-oracle"]["status"] == "failed"
+    assert (
+        slows[DEFAULT_CHECKPOINT_NAME]["status"] == "passed" and slows["physics-oracle"]["status"] == "failed"
+    )
     routes = cells[("drop-lanes-on-gt-path", "the route distribution moves")]
-    assert routes["xhgp-town"]["status"] == "passed"
+    assert routes[DEFAULT_CHECKPOINT_NAME]["status"] == "passed"
     assert routes["physics-oracle"] == {"status": "not available", "measured": None}
     assert routes["const-accel-lane"]["status"] == "not available"
     assert "| stopped-vehicle-ahead | base | the predictions slow down" in (out / "matrix.md").read_text()
@@ -112,11 +115,15 @@ def test_goldens_are_per_scenario_and_predictor(tmp_path, demo_cache):
     ]
     assert _run([*args, "--update"], demo_cache).returncode == 0
     assert sorted(p.name for p in (tmp_path / "golden").iterdir()) == [
-        "stopped-vehicle-ahead.json",
         "stopped-vehicle-ahead.physics-cv.json",
+        "stopped-vehicle-ahead.xhgp-town.json",  # no longer the default: its goldens carry its name
     ]
     assert _run(args, demo_cache).returncode == 0
-    assert golden_path(Path("g"), {"name": "s", "predictor": {"name": "xhgp-town"}}) == Path("g/s.json")
+    default = {"name": "s", "predictor": {"name": DEFAULT_CHECKPOINT_NAME}}
+    assert golden_path(Path("g"), default) == Path("g/s.json")
+    assert golden_path(Path("g"), {"name": "s", "predictor": {"name": "xhgp-town"}}) == Path(
+        "g/s.xhgp-town.json"
+    )
 
 
 @pytest.mark.parametrize(
