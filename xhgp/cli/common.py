@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from xhgp.errors import UserError
+from xhgp.names import DEFAULT_CHECKPOINT_NAME
 
 if TYPE_CHECKING:
     from nuscenes import NuScenes
@@ -59,13 +60,14 @@ def add_checkpoint_arg(p: argparse.ArgumentParser) -> None:
         "--checkpoint",
         type=Path,
         default=None,
-        help="a checkpoint file, or the name of a shipped one (MODEL.md; default: xhgp-town)",
+        help=f"a checkpoint file, or the name of a shipped one (MODEL.md; default: {DEFAULT_CHECKPOINT_NAME})",
     )
 
 
 PREDICTOR_HELP = (
     "what predicts (repeatable; each gets its own reports and a column of the matrix): a checkpoint "
-    "file, a shipped checkpoint's name (xhgp-town), physics:cv, physics:oracle, module:callable (a "
+    f"file, a shipped checkpoint's name ({DEFAULT_CHECKPOINT_NAME}, xhgp-town), physics:cv, physics:oracle, "
+    "module:callable (a "
     "user's model, docs/predictors.md) or an entry point of the group xhgp.predictors; default: the "
     "shipped checkpoint"
 )
