@@ -15,6 +15,7 @@ from dsl.errors import ScenarioError
 from runner.single.report import report_json, text_summary, validate_report
 from runner.studies.faithfulness import faithfulness_markdown, run_faithfulness
 from tests.test_cli import _run
+from xhgp.names import DEFAULT_CHECKPOINT_NAME
 
 ROOT = Path(__file__).resolve().parents[2]
 STOPPED = ROOT / "scenarios" / "paper" / "stopped_vehicle_ahead.yaml"
@@ -180,7 +181,7 @@ def _faithfulness_demo(tmp_path: Path, every: int, limit: int) -> Path:
 def test_faithfulness_scores_the_model_against_the_physics_floor(tmp_path, demo_cache):
     rows = run_faithfulness(_faithfulness_demo(tmp_path, 40, 12), progress=False)
     by = {(r.variant.split("/")[0], r.predictor): r for r in rows}
-    stopped = by[("stopped_ahead", "xhgp-town")]
+    stopped = by[("stopped_ahead", DEFAULT_CHECKPOINT_NAME)]  # run_faithfulness scores the default
     assert stopped.simulated >= 8 and stopped.true_change_6s < -1.0, "stopped cars ahead slow traffic down"
     assert math.isfinite(stopped.corr_3s) and 0.0 <= stopped.sign_6s <= 1.0
     for name in ("physics-cv", "physics-oracle"):

@@ -13,12 +13,15 @@ from runner.studies.store import ResultRow, ResultStore
 from runner.studies.study import run_study, run_study_all
 from tests.runner.studies.test_study import small_study, values
 from tests.test_cli import _run
+from xhgp.names import DEFAULT_CHECKPOINT_NAME
 
 
 def test_a_second_predictor_gets_its_own_rows_and_the_first_is_reused(tmp_path, demo_cache):
     study = small_study(tmp_path)
     alone = run_study(study, tmp_path / "out", progress=False)
-    xhgp, cv = run_study_all(study, tmp_path / "out", progress=False, predictors=["xhgp-town", "physics:cv"])
+    xhgp, cv = run_study_all(
+        study, tmp_path / "out", progress=False, predictors=[DEFAULT_CHECKPOINT_NAME, "physics:cv"]
+    )
     assert xhgp.key == alone.key and xhgp.evaluated == 0 and values(xhgp.rows) == values(alone.rows)
     assert cv.key != xhgp.key and cv.evaluated == 4 and cv.predictor.name == "physics-cv"
     factual = {r.sample: r for r in cv.rows if r.variant == "factual"}
@@ -27,14 +30,16 @@ def test_a_second_predictor_gets_its_own_rows_and_the_first_is_reused(tmp_path, 
     assert all(r.bc_loss is None and r.routes == "{}" for r in cv.rows if r.status == "ok")
     written = write_studies((xhgp, cv), tmp_path / "out", figures=False)
     text = written["predictors"].read_text()
-    assert "### physics-cv - xhgp-town" in text and "| lanes [recall=0.9] | minADE_5 | " in text
+    assert (
+        f"### physics-cv - {DEFAULT_CHECKPOINT_NAME}" in text and "| lanes [recall=0.9] | minADE_5 | " in text
+    )
     assert (tmp_path / "out" / "physics-cv" / "report.md").is_file()
-    assert (tmp_path / "out" / "xhgp-town" / "variants.csv").is_file()
+    assert (tmp_path / "out" / DEFAULT_CHECKPOINT_NAME / "variants.csv").is_file()
     store = ResultStore(tmp_path / "out" / "results.sqlite")
     registered = store.registered()
     store.close()
     assert {k: v["predictor"]["name"] for k, v in registered.items()} == {
-        xhgp.key: "xhgp-town",
+        xhgp.key: DEFAULT_CHECKPOINT_NAME,
         cv.key: "physics-cv",
     }  # the store alone says whose rows it holds
     assert registered[cv.key]["predictor"]["identity"] == cv.predictor.identity
