@@ -58,8 +58,8 @@ class PerceptionAugmentation:
     """What a perception stack gets wrong, simulated on training graphs (all off by default). Each
     probability is per graph; the recorded future stays the label. Lane dropout removes lane nodes as the
     DSL's `lane_recall` does and agent dropout removes whole agents (their edges go with them); agent frame
-    dropout masks history frames of the other agents as the DSL's `agent_recall` does (a missed frame is
-    zero and unmasked, an agent with no frame left is gone); history noise moves the other agents' past
+    dropout masks history frames of every other agent as the DSL's `agent_recall` masks those within 20 m
+    (a missed frame is zero and unmasked, an agent with no frame left is gone); history noise moves the other agents' past
     positions as `history_noise` does. Masking and noise keep the edges of the true positions."""
 
     lane_dropout: float = (
@@ -158,11 +158,24 @@ def _per_graph(probability: float, n: int, generator: torch.Generator) -> torch.
     return torch.rand(n, generator=generator) < probability
 
 
+def _graph_recalls(recall_min: float, n: int, generator: torch.Generator) -> torch.Tensor:
+    """[n] one recall per graph, uniform in [recall_min, 1]."""
+    return recall_min + (1.0 - recall_min) * torch.rand(n, generator=generator)
+
+
+def _other_agents(batch: HeteroData, focal: torch.Tensor) -> tuple[tuple[str, torch.Tensor], ...]:
+    """(node type, [N] bool: not a focal agent) for the vehicles and the pedestrians of `batch`."""
+    return (
+        (VEHICLE, ~focal),
+        (PEDESTRIAN, torch.ones_like(batch[PEDESTRIAN].batch, dtype=torch.bool)),
+    )
+
+
 def _keep_nodes(
     owner: torch.Tensor, chosen: torch.Tensor, recall_min: float, generator: torch.Generator
 ) -> torch.Tensor:
     """[N] keep mask: nodes of unchosen graphs stay; in a chosen graph each is kept with its graph's recall."""
-    recall = recall_min + (1.0 - recall_min) * torch.rand(chosen.numel(), generator=generator)
+    recall = _graph_recalls(recall_min, chosen.numel(), generator)
     kept = torch.rand(owner.numel(), generator=generator) < recall[owner]
     return kept | ~chosen[owner]
 
@@ -180,13 +193,8 @@ def _drop_agent_frames(
     `keep` unless its graph is `spared` [graphs], where it keeps its most recent frame."""
     graphs = spared.numel()
     chosen = _per_graph(aug.agent_frame_dropout, graphs, generator)
-    recall = aug.agent_frame_recall_min + (1.0 - aug.agent_frame_recall_min) * torch.rand(
-        graphs, generator=generator
-    )
-    for nt, others in (
-        (VEHICLE, ~focal),
-        (PEDESTRIAN, torch.ones_like(batch[PEDESTRIAN].batch, dtype=torch.bool)),
-    ):
+    recall = _graph_recalls(aug.agent_frame_recall_min, graphs, generator)
+    for nt, others in _other_agents(batch, focal):
         owner = batch[nt].batch
         seen = batch[nt].mask.bool()  # [N, frames]
         hit = chosen[owner] & others & seen.any(dim=1)
@@ -240,10 +248,7 @@ def augment_perception(
     }
     if aug.history_noise > 0:
         noisy = _per_graph(aug.history_noise, graphs, generator)
-        for nt, others in (
-            (VEHICLE, ~focal),
-            (PEDESTRIAN, torch.ones_like(out[PEDESTRIAN].batch, dtype=torch.bool)),
-        ):
+        for nt, others in _other_agents(out, focal):
             seq = out[nt].x.view(-1, *AGENT_SHAPE).clone()
             moved = (noisy[out[nt].batch] & others)[:, None] & out[nt].mask.bool()  # [N, frames]
             noise = torch.randn((*seq.shape[:2], 2), generator=generator) * aug.history_noise_std_m
