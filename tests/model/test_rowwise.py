@@ -10,7 +10,7 @@ import torch
 from torch import nn
 
 from xhgp.model.decoder import LatentDecoder, PathAttention
-from xhgp.model.encoders import MaskedGRUEncoder
+from xhgp.model.encoders import MaskedGRUEncoder, encode_jointly
 from xhgp.model.rowwise import BLOCK_ROWS, _mkl_set_num_threads_local, linear, one_blas_thread
 
 pytestmark = pytest.mark.kernel_sensitive  # .ci/run runs these again on the AVX2 kernel path
@@ -95,6 +95,36 @@ def test_eval_mode_gru_encodes_a_row_alike_alone_or_among_others():
         together = encoder(x, mask)
         for rows in (slice(0, 1), slice(3, 70), slice(70, 131)):
             assert torch.equal(encoder(x[rows], mask[rows]), together[rows])
+
+
+def test_encoders_in_one_recursion_give_each_row_what_its_encoder_gives_alone():
+    """XHGP runs its lane, agent and focal encoders (20, 5 and 5 steps) in one recursion."""
+    torch.manual_seed(1)
+    lanes, agents, focal = (
+        MaskedGRUEncoder(7, 16, 32),
+        MaskedGRUEncoder(6, 16, 32),
+        MaskedGRUEncoder(5, 16, 32),
+    )
+    inputs = [
+        (lanes, torch.randn(70, 20, 7), torch.rand(70, 20) > 0.2),
+        (agents, torch.randn(9, 5, 6), torch.rand(9, 5) > 0.4),
+        (focal, torch.randn(1, 5, 5), torch.ones(1, 5, dtype=torch.bool)),
+        (agents, torch.randn(0, 5, 6), torch.ones(0, 5, dtype=torch.bool)),
+    ]
+    for module in (lanes, agents, focal):
+        module.eval()
+    with torch.no_grad():
+        together = encode_jointly(inputs)
+        for (encoder, x, mask), joint in zip(inputs, together, strict=True):
+            assert torch.equal(encoder(x, mask), joint)
+            for rows in (slice(0, 1), slice(2, 66)):
+                assert torch.equal(encoder(x[rows], mask[rows]), joint[rows])
+    for module in (lanes, agents, focal):
+        module.train()
+    with torch.no_grad():
+        fused = encode_jointly(inputs)  # training mode: each encoder's own fused nn.GRU
+    for joint, reference in zip(together, fused, strict=True):
+        torch.testing.assert_close(joint, reference, rtol=1e-5, atol=1e-6)
 
 
 @pytest.mark.parametrize("training", [False, True])

@@ -71,9 +71,14 @@ def forward_pass(
     seeds: Sequence[int],
     stream_keys: Sequence[str],
     samples: int | None = None,
+    for_autograd: bool = False,
 ) -> ModelOutput:
     """The model on a batch in eval mode, without gradients, graph i drawing from its own random stream
-    seeded by (seeds[i], stream_keys[i]); `samples` traversals per graph (None: the model's own number)."""
+    seeded by (seeds[i], stream_keys[i]); `samples` traversals per graph (None: the model's own number).
+
+    It runs in `torch.inference_mode` (about a sixth faster than `no_grad` at batch 1: no view or version
+    tracking), so its outputs cannot enter a computation that records gradients later; `for_autograd`
+    runs it under `no_grad` instead, for callers that do that (explanations hold its outputs fixed)."""
     in_eval_mode(model)
     streams = SampleStreams(
         tuple(
@@ -81,7 +86,7 @@ def forward_pass(
             for s, key in zip(seeds, stream_keys, strict=True)
         )
     )
-    with torch.no_grad():
+    with torch.no_grad() if for_autograd else torch.inference_mode():
         return model(batch, streams, samples=samples)
 
 
@@ -111,7 +116,8 @@ def predict_samples(
     device = next(model.parameters()).device
     results: list[Prediction] = []
     bar = tqdm(total=len(items), desc=desc, unit="sample", disable=not progress)
-    with torch.no_grad():
+    for_autograd = forwards is not None
+    with torch.no_grad() if for_autograd else torch.inference_mode():
         for start in range(0, len(items), max(1, batch_size)):
             chunk = items[start : start + max(1, batch_size)]
             graphs = [it.graph if it.graph is not None else build_heterograph(it.scene) for it in chunk]
@@ -119,7 +125,7 @@ def predict_samples(
                 check_inputs(it.scene, g)
             batch = Batch.from_data_list(graphs).to(device)
             seeds = [seed if it.seed is None else it.seed for it in chunk]
-            out = forward_pass(model, batch, seeds, [it.stream_key for it in chunk], samples)
+            out = forward_pass(model, batch, seeds, [it.stream_key for it in chunk], samples, for_autograd)
             if forwards is not None:
                 forwards.append(ForwardPass(batch, out))
             results += _split(out, batch.cpu(), [it.scene for it in chunk], seeds)

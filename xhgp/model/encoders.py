@@ -9,7 +9,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from xhgp.model.rowwise import RowLinear, block_product, linear, one_blas_thread, padded_rows
+from xhgp.model.rowwise import BLOCK_ROWS, RowLinear, linear, one_blas_thread, padded_rows
 
 
 class MaskedGRUEncoder(nn.Module):
@@ -20,7 +20,8 @@ class MaskedGRUEncoder(nn.Module):
     Skipping a masked step is the same as leaving it out of the sequence, so the valid steps are moved to the
     front (in order) and one GRU recursion runs over all rows; each row's state is read after its last valid
     step. In eval mode the recursion is PyTorch's GRU (the parameters of the `nn.GRU` it holds) written
-    with row-exact products (`rowwise.linear`); training calls the fused `nn.GRU`.
+    with row-exact products (`rowwise.linear`), and `encode_jointly` runs several encoders in one
+    recursion; training calls the fused `nn.GRU`.
     """
 
     def __init__(self, in_features: int, embed: int = 16, hidden: int = 32) -> None:
@@ -30,39 +31,19 @@ class MaskedGRUEncoder(nn.Module):
         self.hidden = hidden
 
     def forward(self, x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        if x.shape[0] == 0:
-            return x.new_zeros(0, self.hidden)
-        order = torch.argsort((~mask).to(torch.int8), dim=1, stable=True)  # valid steps first, in order
+        return encode_jointly([(self, x, mask)])[0]
+
+    def embedded(self, x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """The embedded steps [N, T, embed], valid steps first (in order)."""
+        order = torch.argsort((~mask).to(torch.int8), dim=1, stable=True)
         e = nn.functional.leaky_relu(self.embed(x))
-        e = torch.gather(e, 1, order.unsqueeze(-1).expand(-1, -1, e.shape[-1]))
-        out = self.gru(e)[0] if self.training else self._recursion(e)  # training: the fused kernel
+        return torch.gather(e, 1, order.unsqueeze(-1).expand(-1, -1, e.shape[-1]))
+
+    def last_state(self, states: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """Each row's state [N, hidden] after its last valid step (zeros without one). states: [N, T, hidden]."""
         length = mask.sum(1)
-        last = torch.gather(out, 1, (length - 1).clamp_min(0).view(-1, 1, 1).expand(-1, 1, self.hidden))
+        last = torch.gather(states, 1, (length - 1).clamp_min(0).view(-1, 1, 1).expand(-1, 1, self.hidden))
         return torch.where((length > 0).unsqueeze(1), last.squeeze(1), 0.0)
-
-    def _recursion(self, e: torch.Tensor) -> torch.Tensor:
-        """The GRU's hidden state after each step, from a zero state. e: [N, T, embed]. Returns [N, T, hidden].
-
-        Row-exact like `rowwise.linear`, with its padding done once: the state keeps `padded_rows(N)` rows
-        for the whole recursion (the extra rows are never read), so a step is one batched product and the
-        gate arithmetic, with no padding, slicing or MKL setting of its own."""
-        gru, h_size = self.gru, self.hidden
-        n = e.shape[0]
-        gates_in = linear(e, gru.weight_ih_l0, gru.bias_ih_l0)  # [N, T, 3 hidden]: r, z, n
-        rows = padded_rows(n)
-        gates_in = torch.cat([gates_in, gates_in.new_zeros(rows - n, *gates_in.shape[1:])])
-        h = e.new_zeros(rows, h_size)
-        states = []
-        with one_blas_thread():
-            for step in range(e.shape[1]):
-                gi = gates_in[:, step]
-                hh = block_product(h, gru.weight_hh_l0) + gru.bias_hh_l0
-                reset_update = torch.sigmoid(gi[:, : 2 * h_size] + hh[:, : 2 * h_size])
-                reset, update = reset_update[:, :h_size], reset_update[:, h_size:]
-                candidate = torch.tanh(gi[:, 2 * h_size :] + reset * hh[:, 2 * h_size :])
-                h = candidate + update * (h - candidate)
-                states.append(h)
-        return torch.stack(states, 1)[:n]
 
     def _load_from_state_dict(self, state_dict: dict, prefix: str, *args, **kwargs) -> None:
         for name in ("weight_ih", "weight_hh", "bias_ih", "bias_hh"):  # checkpoints of the GRUCell version
@@ -70,3 +51,80 @@ class MaskedGRUEncoder(nn.Module):
             if old in state_dict:
                 state_dict[f"{prefix}gru.{name}_l0"] = state_dict.pop(old)
         super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
+
+
+def encode_jointly(
+    inputs: list[tuple[MaskedGRUEncoder, torch.Tensor, torch.Tensor]],
+) -> list[torch.Tensor]:
+    """Each (encoder, x [N, T, F], mask [N, T]) encoded: [N, hidden] per input, in order.
+
+    In eval mode all inputs share one recursion (`_joint_recursion`), each row with its own encoder's
+    weights, so a row gets the same numbers as encoded alone; in training each encoder runs `nn.GRU`."""
+    out: list[torch.Tensor | None] = [None] * len(inputs)
+    pending = []
+    for i, (encoder, x, mask) in enumerate(inputs):
+        if x.shape[0] == 0:
+            out[i] = x.new_zeros(0, encoder.hidden)
+        elif encoder.training:
+            out[i] = encoder.last_state(encoder.gru(encoder.embedded(x, mask))[0], mask)
+        else:
+            pending.append(i)
+    if pending:
+        gates = [
+            linear(
+                inputs[i][0].embedded(inputs[i][1], inputs[i][2]),
+                inputs[i][0].gru.weight_ih_l0,
+                inputs[i][0].gru.bias_ih_l0,
+            )
+            for i in pending
+        ]
+        states = _joint_recursion([inputs[i][0].gru for i in pending], gates)
+        for i, state in zip(pending, states, strict=True):
+            out[i] = inputs[i][0].last_state(state, inputs[i][2])
+    return out
+
+
+def _joint_recursion(grus: list[nn.GRU], gates_in: list[torch.Tensor]) -> list[torch.Tensor]:
+    """The hidden states after each step, from a zero state, of several GRUs (one hidden size) in one
+    recursion. gates_in: per GRU [N_i, T_i, 3 hidden] (the input products, r, z, n). Returns per GRU
+    [N_i, T_i, hidden].
+
+    Row-exact like `rowwise.linear`: each GRU's rows are padded once to whole blocks (the extra rows are
+    never read) and every step is one batched product in which each block sees its own GRU's weights.
+    The GRUs with the most steps come first, so the rows still stepping are always a prefix and a GRU
+    that has finished simply drops out."""
+    h_size = grus[0].hidden_size
+    order = sorted(range(len(grus)), key=lambda i: -gates_in[i].shape[1])
+    rows = [padded_rows(gates_in[i].shape[0]) for i in order]
+    steps = [gates_in[i].shape[1] for i in order]
+    starts = [sum(rows[:j]) for j in range(len(order))]
+    total, horizon = sum(rows), steps[0]
+    gates = gates_in[0].new_zeros(total, horizon, 3 * h_size)
+    for j, i in enumerate(order):
+        gates[starts[j] : starts[j] + gates_in[i].shape[0], : steps[j]] = gates_in[i]
+    weights = torch.cat(
+        [
+            grus[i].weight_hh_l0.t().unsqueeze(0).expand(rows[j] // BLOCK_ROWS, -1, -1)
+            for j, i in enumerate(order)
+        ]
+    )
+    bias = torch.cat([grus[i].bias_hh_l0.expand(rows[j], -1) for j, i in enumerate(order)])
+    states = gates.new_zeros(total, horizon, h_size)
+    h = gates.new_zeros(total, h_size)
+    with one_blas_thread():
+        for step in range(horizon):
+            active = sum(r for r, t in zip(rows, steps, strict=True) if t > step)
+            h = h[:active]
+            gi = gates[:active, step]
+            hh = torch.bmm(h.view(-1, BLOCK_ROWS, h_size), weights[: active // BLOCK_ROWS])
+            hh = hh.view(active, 3 * h_size) + bias[:active]
+            reset_update = torch.sigmoid(gi[:, : 2 * h_size] + hh[:, : 2 * h_size])
+            reset, update = reset_update[:, :h_size], reset_update[:, h_size:]
+            candidate = torch.tanh(gi[:, 2 * h_size :] + reset * hh[:, 2 * h_size :])
+            h = candidate + update * (h - candidate)
+            states[:active, step] = h
+    by_input = {i: j for j, i in enumerate(order)}
+    return [
+        states[starts[by_input[i]] : starts[by_input[i]] + gates_in[i].shape[0], : gates_in[i].shape[1]]
+        for i in range(len(grus))
+    ]

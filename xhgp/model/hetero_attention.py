@@ -7,6 +7,11 @@ over i's neighbours j of relation r; z_i^r = sum_j alpha_ij W z_j. Each relation
 explainers can mask its messages. Type level (eqs. 2-4): a score per candidate c in {self, r...}:
 s_c = ELU(w_k . K z_c + w_q . Q z_self), softmax over the candidates a node actually has (a relation with no
 incoming edge at that node is left out, not averaged in as zeros), and z_i' = ELU(sum_c a_c z_c).
+
+In eval mode, without explanation masks, a layer computes the same numbers with all relations at once
+(`HeteroAttentionLayer._all_relations_at_once`): one row-exact product per node type for every weight that
+reads it, one gather, softmax and scatter over the edges of all relations. Per relation PyG's `propagate`
+costs about a hundred small operations, which is most of a batch-1 forward's time (benchmarks/README.md).
 """
 
 from __future__ import annotations
@@ -14,10 +19,10 @@ from __future__ import annotations
 import torch
 from torch import nn
 from torch_geometric.nn import MessagePassing
-from torch_geometric.utils import softmax
+from torch_geometric.utils import scatter, softmax
 
 from xhgp.graph_schema import edge_key
-from xhgp.model.rowwise import RowLinear, elu
+from xhgp.model.rowwise import RowLinear, elu, linear
 
 EdgeType = tuple[str, str, str]
 
@@ -87,10 +92,15 @@ class TypeAttention(nn.Module):
 
         Returns (new features [N, C], weights [N, 1 + relations]: column 0 is self).
         """
-        z_self = self.w_self(x)
+        return self.combine(self.w_self(x), candidates, present)
+
+    def combine(
+        self, z_self: torch.Tensor, candidates: list[torch.Tensor], present: list[torch.Tensor]
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """`forward` from z_self = w_self(x) [N, C] on."""
         z = torch.stack([z_self, *candidates], dim=1)  # [N, 1 + R, C]
         scores = elu(self.w_k(self.k(z)).squeeze(-1) + self.w_q(self.q(z_self)))  # [N, 1 + R]
-        self_col = torch.ones(x.shape[0], 1, dtype=torch.bool, device=x.device)
+        self_col = torch.ones(z_self.shape[0], 1, dtype=torch.bool, device=z_self.device)
         valid = torch.cat([self_col, torch.stack(present, dim=1)], dim=1) if present else self_col
         weights = torch.softmax(scores.masked_fill(~valid, float("-inf")), dim=1)
         return elu((weights.unsqueeze(-1) * z).sum(1)), weights
@@ -114,6 +124,18 @@ class HeteroAttentionLayer(nn.Module):
     ) -> tuple[dict[str, torch.Tensor], dict]:
         """Returns (new x, attention): attention = {"object": {edge type: [E]}, "type": {node type: [N, 1+R]}}.
         edge_weight: optional [E_t] weights per edge type (see ObjectAttention)."""
+        explaining = any(module.explain for module in self.relations.values())
+        if not self.training and edge_weight is None and not explaining:
+            return self._all_relations_at_once(x, edge_index)
+        return self._per_relation(x, edge_index, edge_weight)
+
+    def _per_relation(
+        self,
+        x: dict[str, torch.Tensor],
+        edge_index: dict[EdgeType, torch.Tensor],
+        edge_weight: dict[EdgeType, torch.Tensor] | None,
+    ) -> tuple[dict[str, torch.Tensor], dict]:
+        """`forward` one relation module at a time (PyG's `propagate`: what training and explanations use)."""
         incoming: dict[str, list[tuple[EdgeType, torch.Tensor, torch.Tensor]]] = {
             nt: [] for nt in self.node_types
         }
@@ -134,4 +156,91 @@ class HeteroAttentionLayer(nn.Module):
             cands = [o for _, o, _ in incoming[nt]]
             present = [h for _, _, h in incoming[nt]]
             new_x[nt], type_att[nt] = self.types[nt](x[nt], cands, present)
+        return new_x, {"object": object_att, "type": type_att}
+
+    def _relations_present(self, edge_index: dict[EdgeType, torch.Tensor]) -> list[EdgeType]:
+        return [et for et in self.edge_types if et in edge_index and et[2] in self.node_types]
+
+    def _all_relations_at_once(
+        self, x: dict[str, torch.Tensor], edge_index: dict[EdgeType, torch.Tensor]
+    ) -> tuple[dict[str, torch.Tensor], dict]:
+        """`forward` in eval mode without edge weights or explanation masks, every relation in one pass:
+        the same operations on every element as the per-relation path (tests/model/test_hetero_attention.py
+        compares them), in a few dozen operations instead of a few hundred.
+
+        Layout: each node type's features go through one product with every weight that reads them
+        (w_src of the relations leaving it, w_dst of those arriving, the type attention's w_self), viewed as
+        a table of C-wide rows (node n, block b -> row n * blocks + b); the edges of all relations index that
+        table at once, and each (relation, destination node) is one softmax group."""
+        relations = self._relations_present(edge_index)
+        if not relations:
+            return self._per_relation(x, edge_index, None)
+        channels = next(iter(x.values())).shape[1]
+        blocks: dict[str, list[torch.Tensor]] = {nt: [] for nt in x}
+        src_block, dst_block = {}, {}
+        for et in relations:
+            module = self.relations[edge_key(et)]
+            src_block[et] = len(blocks[et[0]])
+            blocks[et[0]].append(module.w_src.weight)
+            dst_block[et] = len(blocks[et[2]])
+            blocks[et[2]].append(module.w_dst.weight)
+        self_block = {}
+        for nt in self.node_types:
+            self_block[nt] = len(blocks[nt])
+            blocks[nt].append(self.types[nt].w_self.weight)
+        base, tables, offset = {}, [], 0
+        for nt, weights in blocks.items():
+            if weights:
+                base[nt] = offset
+                tables.append(linear(x[nt], torch.cat(weights)).view(-1, channels))
+                offset += x[nt].shape[0] * len(weights)
+        table = torch.cat(tables)
+
+        counts = [edge_index[et].shape[1] for et in relations]
+        groups = [x[et[2]].shape[0] for et in relations]
+        group_base = torch.tensor([0, *groups[:-1]]).cumsum(0)
+        per_edge = torch.tensor(
+            [
+                [
+                    len(blocks[et[0]]),
+                    base[et[0]] + src_block[et],
+                    len(blocks[et[2]]),
+                    base[et[2]] + dst_block[et],
+                ]
+                for et in relations
+            ]
+        ).repeat_interleave(torch.tensor(counts), dim=0)
+        rel = torch.arange(len(relations)).repeat_interleave(torch.tensor(counts))
+        src, dst = torch.cat([edge_index[et] for et in relations], 1)
+        x_j = table[src * per_edge[:, 0] + per_edge[:, 1]]
+        x_i = table[dst * per_edge[:, 2] + per_edge[:, 3]]
+        attention = torch.stack([self.relations[edge_key(et)].att.weight[0] for et in relations])
+        negative_slope = [self.relations[edge_key(et)].negative_slope for et in relations]
+        if len(set(negative_slope)) != 1:
+            raise ValueError("the relations of a layer must share one negative slope")
+        hidden = nn.functional.leaky_relu(torch.cat([x_i, x_j], dim=-1), negative_slope[0])
+        score = (hidden * attention[rel]).sum(-1)
+        group = dst + group_base[rel]
+        total = sum(groups)
+        alpha = softmax(score, group, None, total)
+        messages = scatter(alpha.unsqueeze(-1) * x_j, group, 0, total, reduce="sum")
+        present = torch.bincount(group, minlength=total) > 0
+
+        incoming: dict[str, list[tuple[torch.Tensor, torch.Tensor]]] = {nt: [] for nt in self.node_types}
+        object_att = {}
+        edge_start = group_start = 0
+        for et, count, size in zip(relations, counts, groups, strict=True):
+            incoming[et[2]].append(
+                (messages[group_start : group_start + size], present[group_start : group_start + size])
+            )
+            object_att[et] = alpha[edge_start : edge_start + count]
+            edge_start, group_start = edge_start + count, group_start + size
+        new_x, type_att = dict(x), {}
+        for nt in self.node_types:
+            n, width = x[nt].shape[0], len(blocks[nt])
+            z_self = table[base[nt] : base[nt] + n * width].view(n, width, channels)[:, self_block[nt]]
+            z_self = z_self + self.types[nt].w_self.bias
+            new_x[nt], type_att[nt] = self.types[nt].combine(
+                z_self, [m for m, _ in incoming[nt]], [h for _, h in incoming[nt]]
+            )
         return new_x, {"object": object_att, "type": type_att}

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -34,6 +35,7 @@ import torch
 from torch import nn
 
 BLOCK_ROWS = 64
+_held = threading.local()  # `.depth`: how many `one_blas_thread` blocks this thread is inside
 
 
 @functools.cache
@@ -53,15 +55,24 @@ def _mkl_set_num_threads_local() -> ctypes._CFuncPtr | None:
 @contextmanager
 def one_blas_thread() -> Iterator[None]:
     """MKL uses one thread for calls made by this thread inside the block (other threads and ATen's own
-    parallel loops are untouched). Without MKL, nothing changes."""
+    parallel loops are untouched). Without MKL, nothing changes. Nested blocks cost nothing: only the
+    outermost sets and restores MKL's thread-local count, so a forward can hold it once for all its
+    products."""
     setter = _mkl_set_num_threads_local()
-    if setter is None:
-        yield
+    depth = getattr(_held, "depth", 0)
+    if setter is None or depth:
+        _held.depth = depth + 1
+        try:
+            yield
+        finally:
+            _held.depth = depth
         return
     previous = setter(ctypes.byref(ctypes.c_int(1)))  # 0 = no thread-local setting
+    _held.depth = 1
     try:
         yield
     finally:
+        _held.depth = 0
         setter(ctypes.byref(ctypes.c_int(previous)))
 
 
@@ -96,7 +107,7 @@ def linear(
     else:
         n = rows.shape[0]
         if padded_rows(n) != n:
-            rows = torch.cat([rows, rows.new_zeros(padded_rows(n) - n, f_in)])
+            rows = nn.functional.pad(rows, (0, 0, 0, padded_rows(n) - n))
         with one_blas_thread():
             out = block_product(rows, weight)[:n]
     if bias is not None:

@@ -9,6 +9,7 @@ pass one `torch.Generator` instead: per-graph streams are then spawned from it.)
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from dataclasses import dataclass
 
 import torch
@@ -28,12 +29,13 @@ from xhgp.graph_schema import (
 )
 from xhgp.model.config import ModelConfig
 from xhgp.model.decoder import LatentDecoder, PathAttention
-from xhgp.model.encoders import MaskedGRUEncoder
+from xhgp.model.encoders import MaskedGRUEncoder, encode_jointly
 from xhgp.model.hetero_attention import HeteroAttentionLayer
 from xhgp.model.interaction import interaction_loss
 from xhgp.model.kmeans import cluster_modes
 from xhgp.model.off_lane import DEFAULT_MARGIN_M, RoadReference, off_lane_loss
 from xhgp.model.policy import TraversalPolicy, behaviour_cloning_loss
+from xhgp.model.rowwise import one_blas_thread
 from xhgp.model.sampler import UniqueTraversals, option_table, sample_traversals, unique_traversals
 from xhgp.model.streams import SampleStreams
 
@@ -102,15 +104,21 @@ class XHGP(nn.Module):
         """The GRU encoders: (node encodings per type [N_t, h], focal history encoding [B, h]). They do not
         depend on the edges, so an explanation computes them once."""
         lanes = x[LANE].view(-1, *LANE_SHAPE)
-        enc = {LANE: self.lane_encoder(lanes, masks[LANE])}
         agents = [x[nt].view(-1, *AGENT_SHAPE) for nt in (VEHICLE, PEDESTRIAN)]
         flags = [torch.full_like(seq[..., :1], flag) for seq, flag in zip(agents, (0.0, 1.0), strict=True)]
-        both = self.agent_encoder(  # one recursion for both types (row-exact: as if encoded apart)
-            torch.cat([torch.cat(agents), torch.cat(flags)], -1),
-            torch.cat([masks[VEHICLE], masks[PEDESTRIAN]]),
+        lane_enc, both, target = encode_jointly(  # one recursion (row-exact: as if encoded apart)
+            [
+                (self.lane_encoder, lanes, masks[LANE]),
+                (
+                    self.agent_encoder,  # vehicles and pedestrians, told apart by the flag
+                    torch.cat([torch.cat(agents), torch.cat(flags)], -1),
+                    torch.cat([masks[VEHICLE], masks[PEDESTRIAN]]),
+                ),
+                (self.focal_encoder, x[VEHICLE].view(-1, *AGENT_SHAPE)[focal], masks[VEHICLE][focal]),
+            ]
         )
+        enc = {LANE: lane_enc}
         enc[VEHICLE], enc[PEDESTRIAN] = both.split([agents[0].shape[0], agents[1].shape[0]])
-        target = self.focal_encoder(x[VEHICLE].view(-1, *AGENT_SHAPE)[focal], masks[VEHICLE][focal])
         return enc, target
 
     def encode(
@@ -213,6 +221,14 @@ class XHGP(nn.Module):
             streams = SampleStreams.spawn(streams, num_graphs)
         if len(streams) != num_graphs:
             raise ValueError(f"{len(streams)} random streams for a batch of {num_graphs} graphs")
+        # eval: every product is row-exact on one MKL thread; holding that once saves setting it per product
+        with nullcontext() if self.training else one_blas_thread():
+            return self._forward(batch, streams, samples, num_graphs)
+
+    def _forward(
+        self, batch: HeteroData, streams: SampleStreams, samples: int, num_graphs: int
+    ) -> ModelOutput:
+        cfg = self.config
         e = self.encode_batch(batch)
         dest, prob = option_table(e.enc[LANE].shape[0], e.policy_edges, e.edge_log_p, e.goal_log_p)
         seq, _ = sample_traversals(
