@@ -15,6 +15,7 @@ Predictions keyed by stable ids).
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import statistics
 import time
@@ -24,6 +25,7 @@ import torch
 from nuscenes.eval.prediction.splits import get_prediction_challenge_split
 from torch_geometric.loader import DataLoader
 
+from xhgp.allocator import keep_freed_memory
 from xhgp.data.dataset import open_nuscenes
 from xhgp.data.nuscenes import SceneExtractor
 from xhgp.graph import build_heterograph
@@ -39,6 +41,7 @@ def main() -> None:
     )
     parser.add_argument("--samples", type=int, default=1000, help="traversals sampled per agent")
     args = parser.parse_args()
+    keep_freed_memory(os.environ)  # as the command line runs (GLIBC_TUNABLES= keeps glibc's defaults)
     torch.manual_seed(0)
     nusc = open_nuscenes()
     extractor = SceneExtractor(nusc)

@@ -22,6 +22,7 @@ Figures: the median per-sample latency at batch 1 on one thread over 30 samples,
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -32,6 +33,7 @@ import torch
 import yaml
 from nuscenes.eval.prediction.splits import get_prediction_challenge_split
 
+from xhgp.allocator import keep_freed_memory
 from xhgp.data.dataset import open_nuscenes
 from xhgp.data.nuscenes import SceneExtractor
 from xhgp.data.scene import Scene
@@ -160,6 +162,7 @@ def main() -> None:
     parser.add_argument("--pgp", type=Path, required=True, help="a checkout of github.com/nachiket92/PGP")
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
+    keep_freed_memory(os.environ)  # as the command line runs (GLIBC_TUNABLES= keeps glibc's defaults)
     nusc = open_nuscenes()
     extractor = SceneExtractor(nusc)
     tokens = get_prediction_challenge_split("mini_train", dataroot=nusc.dataroot)[::20][:64]

@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import subprocess
 import sys
@@ -24,6 +25,7 @@ from pathlib import Path
 from timing import timed  # benchmarks/timing.py
 
 from runner.single.run import Runner
+from xhgp.allocator import keep_freed_memory
 from xhgp.inference import InferenceInput, predict_samples
 
 TOKEN = "ea9a9914e4e0efb8c1271f6f34121266_04f4487d336a5b846613d8458dc5e9f5"
@@ -49,6 +51,7 @@ def main() -> None:
     parser.add_argument("--variants", type=int, default=13)
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
+    keep_freed_memory(os.environ)  # as the command line runs (GLIBC_TUNABLES= keeps glibc's defaults)
     with tempfile.TemporaryDirectory() as tmp:
         path = sweep_file(Path(tmp), args.variants)
         for noise in (3, 0):

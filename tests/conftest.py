@@ -5,10 +5,12 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from xhgp.allocator import keep_freed_memory
 from xhgp.cli import bound_spinning
 from xhgp.deferred_imports import defer_heavy_imports
 
 bound_spinning(os.environ)  # the suite's own torch, and the commands it starts, as the command line runs them
+keep_freed_memory(os.environ)
 defer_heavy_imports()  # and its imports as the command line arranges them
 
 import pytest

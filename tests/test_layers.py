@@ -20,6 +20,7 @@ RANKS = {
     "xhgp.errors": 0,
     "xhgp.seeds": 0,
     "xhgp.deferred_imports": 0,
+    "xhgp.allocator": 0,
     "xhgp.data": 0,
     "xhgp.synth": 0,
     "xhgp.resim": 0,

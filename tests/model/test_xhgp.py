@@ -122,8 +122,8 @@ def test_batched_kmeans_separates_clusters_and_counts_fractions():
 
 
 def test_kmeans_stopping_at_a_fixed_point_is_every_step_run(monkeypatch):
-    """The Lloyd steps stop once no row's assignment changes: the same assignment and centres as running
-    every step, alone or batched with a row that converges at another step."""
+    """A row's Lloyd steps stop once its assignment no longer changes: the same assignment and centres as
+    running every step, alone or batched with a row that converges at another step."""
     import xhgp.model.kmeans as kmeans_module
 
     steps = []
@@ -138,8 +138,7 @@ def test_kmeans_stopping_at_a_fixed_point_is_every_step_run(monkeypatch):
     early, centres = kmeans(points, 5, 40, u)
     early_steps = len(steps)
     assert early_steps < 40  # it did stop early
-    monkeypatch.setattr(torch, "equal", lambda a, b: False)  # the early exit's test never holds
-    full, full_centres = kmeans(points, 5, 40, u)
+    full, full_centres = kmeans(points, 5, 40, u, stop_at_fixed_points=False)
     monkeypatch.undo()
     assert len(steps) - early_steps == 40  # every step run
     assert torch.equal(early, full) and torch.equal(centres, full_centres)

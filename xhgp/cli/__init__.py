@@ -11,6 +11,7 @@ import argparse
 import os
 import sys
 
+from xhgp.allocator import keep_freed_memory
 from xhgp.cli import cf, data, explain, model, resim
 from xhgp.deferred_imports import defer_heavy_imports
 from xhgp.errors import UserError
@@ -20,7 +21,9 @@ Every command that reads data takes --dataroot/--version and defaults to the shi
 (v1.0-mini, unpacked on first use into ~/.cache/xhgp or $XHGP_CACHE). XHGP_THREADS=N sizes the torch
 threads of every process a command starts (default: the cores, shared out between a study's workers).
 OpenMP threads spin at most GOMP_SPINCOUNT=1000 times before they sleep (set it, or OMP_WAIT_POLICY, to
-choose otherwise), so jobs sharing the cores do not slow each other down.
+choose otherwise), so jobs sharing the cores do not slow each other down. Freed memory stays with the
+process for reuse (glibc's MALLOC_MMAP_THRESHOLD_ and MALLOC_TRIM_THRESHOLD_; set either, or
+GLIBC_TUNABLES, to choose otherwise): a forward then does not page-fault its buffers in again.
 """
 GROUPS = (data, model, explain, cf, resim)
 THREADS_VARIABLE = "XHGP_THREADS"  # torch threads of every process a command starts (default: its cores)
@@ -54,6 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)  # `--help` and usage errors end here, before anything heavy is imported
     bound_spinning(os.environ)
+    keep_freed_memory(os.environ)
     defer_heavy_imports()
     threads = os.environ.get(THREADS_VARIABLE)
     if threads:  # before torch is imported, so its pools (and spawned workers') start with this size

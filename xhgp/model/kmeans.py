@@ -2,9 +2,9 @@
 
 Replaces the reference's sklearn call per sample (dispatched through ray). Initialisation is k-means++ from
 per-row uniforms (each agent's own random stream, see `streams.py`); at most `iterations` Lloyd steps; empty
-clusters keep their previous centre. The steps stop early once no row's assignment changes: the centres of
-an unchanged assignment are the same numbers, so every later step would repeat it exactly (a row that
-converged earlier than the others is at its fixed point, whichever rows share its batch).
+clusters keep their previous centre. A row stops once its assignment no longer changes: the centres of an
+unchanged assignment are the same numbers, so every later step would repeat it exactly; the steps go on
+for the rows still moving only.
 
 Every row is clustered on its own, with arithmetic that does not depend on the other rows: distances are
 computed from differences (`cdist` without its matrix-product path) and cluster sums are sequential
@@ -34,10 +34,11 @@ def cluster_sums(values: torch.Tensor, assign: torch.Tensor, k: int) -> tuple[to
 
 
 def kmeans(
-    points: torch.Tensor, k: int, iterations: int, u: torch.Tensor
+    points: torch.Tensor, k: int, iterations: int, u: torch.Tensor, stop_at_fixed_points: bool = True
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """points: [B, S, F]; u: [B, k] uniforms in [0, 1) (row b: agent b's stream). Returns (assignment [B, S]
-    in 0..k-1, centres [B, k, F]); k <= S."""
+    in 0..k-1, centres [B, k, F]); k <= S. `stop_at_fixed_points=False` runs every step for every row (the
+    same result, slower: what the early stop is tested against)."""
     b, s, _ = points.shape
     x = points.detach().cpu()  # the seeding is drawn on the CPU, whatever the device of the points
     u = u.cpu()
@@ -50,15 +51,35 @@ def kmeans(
         centres.append(x[rows, pick])
         nearest = torch.minimum(nearest, distances(x, centres[-1].unsqueeze(1)).squeeze(2))
     c = torch.stack(centres, 1)
+    return _lloyd(x, c, iterations, points.device, stop_at_fixed_points)
+
+
+def _lloyd(
+    x: torch.Tensor, c: torch.Tensor, iterations: int, device: torch.device, stop: bool = True
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """At most `iterations` Lloyd steps from centres c [B, k, F] on points x [B, S, F]; a row whose
+    assignment did not change is at its fixed point and leaves the batch (its later steps would repeat it
+    exactly), so the rows still moving are the only ones computed. Returns (assignment [B, S], centres)."""
+    k = c.shape[1]
+    assignment = torch.empty(x.shape[:2], dtype=torch.long)
+    centres = c.clone()
+    rows = torch.arange(x.shape[0])  # the rows still moving, in batch order
     previous = None
     for _ in range(iterations):
-        assign = distances(x, c).argmin(-1)  # [B, S]
-        if previous is not None and torch.equal(assign, previous):
-            return assign.to(points.device), c.to(points.device)  # every row at its fixed point
+        assign = distances(x, c).argmin(-1)  # [A, S]
+        if stop and previous is not None:
+            settled = (assign == previous).all(1)
+            if bool(settled.any()):
+                assignment[rows[settled]], centres[rows[settled]] = assign[settled], c[settled]
+                moving = ~settled
+                rows, x, c, assign = rows[moving], x[moving], c[moving], assign[moving]
+                if rows.numel() == 0:
+                    return assignment.to(device), centres.to(device)
         sums, counts = cluster_sums(x, assign, k)
         c = torch.where(counts.unsqueeze(-1) > 0, sums / counts.clamp_min(1).unsqueeze(-1), c)
         previous = assign
-    return distances(x, c).argmin(-1).to(points.device), c.to(points.device)
+    assignment[rows], centres[rows] = distances(x, c).argmin(-1), c
+    return assignment.to(device), centres.to(device)
 
 
 def cluster_modes(
