@@ -108,5 +108,8 @@ class LatentDecoder(nn.Module):
         c = context.shape[1]
         per_path = linear(context, first.weight[:, :c], exact=exact)
         per_sample = linear(z.to(context), first.weight[:, c:], first.bias, exact=exact)
-        hidden = activation(per_path[path] + per_sample)
+        if torch.is_grad_enabled():
+            hidden = activation(per_path[path] + per_sample)
+        else:  # the same numbers in one buffer ([S, 128]: 16 MB at batch 32) instead of three
+            hidden = nn.functional.leaky_relu_(per_sample.add_(per_path[path]), activation.negative_slope)
         return last(hidden).view(-1, self.horizon, 2)
