@@ -127,8 +127,8 @@ def test_kmeans_stopping_at_a_fixed_point_is_every_step_run(monkeypatch):
     import xhgp.model.kmeans as kmeans_module
 
     steps = []
-    counted = kmeans_module.cluster_sums
-    monkeypatch.setattr(kmeans_module, "cluster_sums", lambda *a: steps.append(1) or counted(*a))
+    counted = kmeans_module.feature_sums
+    monkeypatch.setattr(kmeans_module, "feature_sums", lambda *a: steps.append(1) or counted(*a))
     g = torch.Generator().manual_seed(1)
     easy = torch.tensor([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])[torch.arange(300) % 3]
     points = torch.stack(
@@ -178,3 +178,17 @@ def test_typed_prediction_per_sample_in_stable_ids():
         assert p.attention[0].types["lane"].nodes == tuple(n.key for n in scene.lanes)
         np.testing.assert_allclose(vehicles.weights.sum(1), 1.0, atol=1e-6)
         assert np.isfinite(p.bc_loss) and p.bc_loss > 0
+
+
+def test_feature_sums_are_cluster_sums():
+    """The Lloyd steps sum along a transposed view (faster); the numbers are those of `cluster_sums`."""
+    from xhgp.model.kmeans import cluster_sums, feature_sums
+
+    g = torch.Generator().manual_seed(3)
+    for b, s, f, k in ((1, 1000, 8, 10), (32, 1000, 8, 10), (5, 37, 3, 4)):
+        x = torch.randn(b, s, f, generator=g) * 7
+        assign = torch.randint(0, k, (b, s), generator=g)
+        assign[0] = 0  # clusters without points
+        sums, counts = feature_sums(x, assign, k, torch.arange(b)[:, None] * k)
+        expected_sums, expected_counts = cluster_sums(x, assign, k)
+        assert torch.equal(sums, expected_sums) and torch.equal(counts, expected_counts)

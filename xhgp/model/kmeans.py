@@ -33,6 +33,19 @@ def cluster_sums(values: torch.Tensor, assign: torch.Tensor, k: int) -> tuple[to
     return sums.view(b, k, d), counts.view(b, k)
 
 
+def feature_sums(
+    x: torch.Tensor, assign: torch.Tensor, k: int, offsets: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """`cluster_sums` of few features (x [B, S, F], F about 8), the same numbers: summed along the points
+    of a [F, B * S] view, where `index_add` runs about 6x faster than along the rows of [B * S, F] (both add
+    each cluster's points in point order). offsets: [B, 1] = arange(B) * k. Not differentiable."""
+    b, s, f = x.shape
+    index = (offsets + assign).flatten()
+    sums = x.new_zeros(f, b * k).index_add_(1, index, x.reshape(b * s, f).t())
+    counts = torch.bincount(index, minlength=b * k).to(x.dtype)
+    return sums.t().reshape(b, k, f), counts.view(b, k)
+
+
 def kmeans(
     points: torch.Tensor, k: int, iterations: int, u: torch.Tensor, stop_at_fixed_points: bool = True
 ) -> tuple[torch.Tensor, torch.Tensor]:
@@ -61,6 +74,7 @@ def _lloyd(
     assignment did not change is at its fixed point and leaves the batch (its later steps would repeat it
     exactly), so the rows still moving are the only ones computed. Returns (assignment [B, S], centres)."""
     k = c.shape[1]
+    offsets = torch.arange(x.shape[0])[:, None] * k
     assignment = torch.empty(x.shape[:2], dtype=torch.long)
     centres = c.clone()
     rows = torch.arange(x.shape[0])  # the rows still moving, in batch order
@@ -73,9 +87,10 @@ def _lloyd(
                 assignment[rows[settled]], centres[rows[settled]] = assign[settled], c[settled]
                 moving = ~settled
                 rows, x, c, assign = rows[moving], x[moving], c[moving], assign[moving]
+                offsets = offsets[: rows.numel()]
                 if rows.numel() == 0:
                     return assignment.to(device), centres.to(device)
-        sums, counts = cluster_sums(x, assign, k)
+        sums, counts = feature_sums(x, assign, k, offsets)
         c = torch.where(counts.unsqueeze(-1) > 0, sums / counts.clamp_min(1).unsqueeze(-1), c)
         previous = assign
     assignment[rows], centres[rows] = distances(x, c).argmin(-1), c
