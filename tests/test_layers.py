@@ -26,6 +26,7 @@ RANKS = {
     "xhgp.resim": 0,
     "xhgp.graph_schema": 1,
     "xhgp.graph": 1,
+    "xhgp.graph_batch": 1,
     "xhgp.packed_graphs": 1,
     "xhgp.model": 2,
     "xhgp.inference": 3,

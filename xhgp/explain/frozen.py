@@ -16,10 +16,11 @@ import itertools
 from dataclasses import dataclass
 
 import torch
-from torch_geometric.data import Batch, HeteroData
+from torch_geometric.data import HeteroData
 
 from xhgp.data.scene import Scene
 from xhgp.graph import node_ids
+from xhgp.graph_batch import batch_graphs
 from xhgp.graph_schema import EDGE_TYPES, LANE, PROX, SUCC
 from xhgp.inference.predict import ForwardPass, InferenceInput, predict_samples
 from xhgp.inference.prediction import Prediction
@@ -114,7 +115,7 @@ class FrozenSample:
 
     def replicate(self, count: int, mode: int | None = None) -> Replicas:
         """`count` copies of the graph, with the kept traversals, latents and assignment (of `mode` only)."""
-        batch = Batch.from_data_list([self.graph] * count)
+        batch = batch_graphs([self.graph] * count)
         p = self.paths
         keep = torch.arange(self.samples) if mode is None else torch.nonzero(self.assignment[0] == mode)[:, 0]
         used, inverse = torch.unique(p.inverse[0, keep], return_inverse=True)

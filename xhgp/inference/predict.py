@@ -14,12 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-from torch_geometric.data import Batch, HeteroData
+from torch_geometric.data import HeteroData
 from tqdm import tqdm
 
 from xhgp.data.scene import Scene
 from xhgp.errors import UserError
 from xhgp.graph import build_heterograph, node_ids
+from xhgp.graph_batch import batch_graphs
 from xhgp.graph_schema import EDGE_TYPES, LANE, NODE_TYPES, PROX, SUCC, VEHICLE
 from xhgp.inference.prediction import EdgeWeights, LayerAttention, Prediction, TypeWeights
 from xhgp.model.streams import SampleStreams
@@ -123,7 +124,7 @@ def predict_samples(
             graphs = [it.graph if it.graph is not None else build_heterograph(it.scene) for it in chunk]
             for it, g in zip(chunk, graphs, strict=True):
                 check_inputs(it.scene, g)
-            batch = Batch.from_data_list(graphs).to(device)
+            batch = batch_graphs(graphs).to(device)
             seeds = [seed if it.seed is None else it.seed for it in chunk]
             out = forward_pass(model, batch, seeds, [it.stream_key for it in chunk], samples, for_autograd)
             if forwards is not None:
