@@ -38,16 +38,45 @@ if TYPE_CHECKING:
     from collections.abc import Sequence
 
 
+def _lane_arrays(scene: Scene) -> tuple[torch.Tensor, torch.Tensor]:
+    """(x [N, poses * features] float32, zero past a node's poses; mask [N, poses]) of the lane nodes."""
+    n_lanes = len(scene.lanes)
+    lane_x = np.zeros((n_lanes, *LANE_SHAPE), dtype=np.float32)
+    lane_mask = np.zeros((n_lanes, LANE_SHAPE[0]), dtype=bool)
+    if n_lanes:
+        lengths = np.array([len(node.poses) for node in scene.lanes])
+        node_of_pose = np.repeat(np.arange(n_lanes), lengths)
+        step_of_pose = np.arange(lengths.sum()) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+        lane_x[node_of_pose, step_of_pose, :3] = np.concatenate([node.poses for node in scene.lanes])
+        lane_x[node_of_pose, step_of_pose, 3:] = np.concatenate([node.flags for node in scene.lanes])
+        lane_mask[node_of_pose, step_of_pose] = True
+    x = torch.from_numpy(lane_x.reshape(n_lanes, LANE_SHAPE[0] * LANE_SHAPE[1]))
+    return x, torch.from_numpy(lane_mask)
+
+
 def _agent_arrays(agents: Sequence[AgentState]) -> tuple[torch.Tensor, torch.Tensor, np.ndarray]:
+    """(x [N, frames * features] float32, zero where unobserved; mask [N, frames]; each agent's most recent
+    observed position [N, 2] float64, zeros without one)."""
     n = len(agents)
-    x = np.zeros((n, *AGENT_SHAPE), dtype=np.float32)
-    mask = np.zeros((n, AGENT_SHAPE[0]), dtype=bool)
-    pos = np.zeros((n, 2))
-    for i, a in enumerate(agents):
-        x[i] = a.history * a.history_mask[:, None]
-        mask[i] = a.history_mask
-        pos[i] = a.position
+    if n == 0:
+        x = np.zeros((0, AGENT_SHAPE[0] * AGENT_SHAPE[1]), dtype=np.float32)
+        return torch.from_numpy(x), torch.zeros((0, AGENT_SHAPE[0]), dtype=torch.bool), np.zeros((0, 2))
+    history = np.stack([a.history for a in agents])  # [N, frames, features]
+    mask = np.stack([a.history_mask for a in agents]).astype(bool)
+    x = (history * mask[..., None]).astype(np.float32)
+    last = mask.shape[1] - 1 - np.argmax(mask[:, ::-1], axis=1)  # the last observed frame
+    pos = np.where(mask.any(1)[:, None], history[np.arange(n), last, :2], 0.0).astype(np.float64)
     return torch.from_numpy(x.reshape(n, AGENT_SHAPE[0] * AGENT_SHAPE[1])), torch.from_numpy(mask), pos
+
+
+def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """[len(a), len(b)] Euclidean distances between points a [A, 2] and b [B, 2] (metres)."""
+    return np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+
+
+def _edge_array(pairs: np.ndarray) -> torch.Tensor:
+    """[2, E] int64 edge index of a [2, E] integer array."""
+    return torch.from_numpy(np.ascontiguousarray(pairs, dtype=np.int64))
 
 
 def _edges(pairs: Sequence[tuple[int, int]] | np.ndarray) -> torch.Tensor:
@@ -77,17 +106,8 @@ def build_heterograph(scene: Scene) -> HeteroData:
     agents = graph_agents(scene)
     vehicles, pedestrians = agents[VEHICLE], agents[PEDESTRIAN]
 
-    # lanes
     n_lanes = len(scene.lanes)
-    lane_x = np.zeros((n_lanes, *LANE_SHAPE), dtype=np.float32)
-    lane_mask = np.zeros((n_lanes, LANE_SHAPE[0]), dtype=bool)
-    for i, node in enumerate(scene.lanes):
-        k = len(node.poses)
-        lane_x[i, :k, :3] = node.poses
-        lane_x[i, :k, 3:] = node.flags
-        lane_mask[i, :k] = True
-    data[LANE].x = torch.from_numpy(lane_x.reshape(n_lanes, LANE_SHAPE[0] * LANE_SHAPE[1]))
-    data[LANE].mask = torch.from_numpy(lane_mask)
+    data[LANE].x, data[LANE].mask = _lane_arrays(scene)
     ids = {node.node_id: i for i, node in enumerate(scene.lanes)}
 
     positions = {}
@@ -101,26 +121,21 @@ def build_heterograph(scene: Scene) -> HeteroData:
     data[PROX].edge_index = _edges(prox)
 
     # vehicles -> lanes: within 10 m of any pose; the focal agent to every lane
-    v2l = [(FOCAL_INDEX, j) for j in range(n_lanes)]
+    v2l = [np.stack([np.full(n_lanes, FOCAL_INDEX), np.arange(n_lanes)])]
     if n_lanes and len(vehicles) > 1:
         poses = np.concatenate([n.poses[:, :2] for n in scene.lanes])
         starts = np.cumsum([0] + [len(n.poses) for n in scene.lanes[:-1]])
-        near = (
-            np.hypot(*(poses[None] - veh_pos[1:, None]).transpose(2, 0, 1)) <= AGENT_LANE_RADIUS_M
-        )  # [V-1, P]
+        near = _distances(veh_pos[1:], poses) <= AGENT_LANE_RADIUS_M  # [V-1, P]
         close = np.logical_or.reduceat(near, starts, axis=1)  # [V-1, lanes]: any pose within the radius
-        v2l += [(int(i) + 1, int(j)) for i, j in zip(*np.nonzero(close), strict=True)]
-    data[V2L].edge_index = _edges(v2l)
+        vehicle, lane = np.nonzero(close)
+        v2l.append(np.stack([vehicle + 1, lane]))
+    data[V2L].edge_index = _edge_array(np.concatenate(v2l, axis=1))
 
-    d_vv = np.hypot(*(veh_pos[:, None, :] - veh_pos[None, :, :]).transpose(2, 0, 1))
-    v2v = [(i, j) for i, j in zip(*np.nonzero(d_vv < INTERACTION_RADIUS_M), strict=True) if i != j]
-    data[V2V].edge_index = _edges(v2v)
-    d_pv = (
-        np.hypot(*(ped_pos[:, None, :] - veh_pos[None, :, :]).transpose(2, 0, 1))
-        if len(ped_pos)
-        else np.zeros((0, len(veh_pos)))
-    )
-    data[P2V].edge_index = _edges(list(zip(*np.nonzero(d_pv < INTERACTION_RADIUS_M), strict=True)))
+    d_vv = _distances(veh_pos, veh_pos)
+    v2v = np.stack(np.nonzero(d_vv < INTERACTION_RADIUS_M))
+    data[V2V].edge_index = _edge_array(v2v[:, v2v[0] != v2v[1]])
+    d_pv = _distances(ped_pos, veh_pos) if len(ped_pos) else np.zeros((0, len(veh_pos)))
+    data[P2V].edge_index = _edge_array(np.stack(np.nonzero(d_pv < INTERACTION_RADIUS_M)))
 
     # behaviour-cloning labels
     init = torch.zeros(n_lanes, dtype=torch.bool)
