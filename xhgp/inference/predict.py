@@ -196,9 +196,9 @@ def _split(out: ModelOutput, batch: HeteroData, scenes: list[Scene], seeds: list
                 traversals.append((keys, int(counts[row])))
         traversals.sort(key=lambda kc: (-kc[1], kc[0]))
         starts = tuple(lane_ids[i - lane_off] for i in lanes[init[lanes]].tolist())
+        edges = _graph_edges(b, ids, ptr, edge_index, edge_groups)  # the same in every layer
         layers = [
-            _layer_attention(objects, types, b, ids, ptr, edge_index, edge_groups, type_columns)
-            for objects, types in attention
+            _layer_attention(objects, types, b, ids, ptr, edges, type_columns) for objects, types in attention
         ]
         modes = modes_all[b]
         predictions.append(
@@ -220,31 +220,35 @@ def _split(out: ModelOutput, batch: HeteroData, scenes: list[Scene], seeds: list
     return predictions
 
 
-def _layer_attention(
-    objects: dict,
-    types: dict,
-    b: int,
-    ids: dict,
-    ptr: dict,
-    edge_index: dict,
-    edge_groups: dict,
-    columns: dict,
-) -> LayerAttention:
-    """Graph `b`'s share of one layer's attention (batch arrays `objects` per edge type, `types` per node
-    type), keyed by stable ids."""
+def _graph_edges(
+    b: int, ids: dict, ptr: dict, edge_index: dict, edge_groups: dict
+) -> dict[tuple, tuple[np.ndarray, tuple[str, ...], tuple[str, ...]]]:
+    """Graph `b`'s edges per edge type: (their rows in the batch, source ids, destination ids)."""
     edges = {}
     for et in EDGE_TYPES:
         rows = edge_groups[et][b]
         ei = edge_index[et][:, rows]
         s_ids, d_ids = ids[et[0]], ids[et[2]]
         s_off, d_off = int(ptr[et[0]][b]), int(ptr[et[2]][b])
-        edges[et[1]] = EdgeWeights(
+        edges[et] = (
+            rows,
             tuple(s_ids[i] for i in (ei[0] - s_off).tolist()),
             tuple(d_ids[i] for i in (ei[1] - d_off).tolist()),
-            objects[et][rows] if len(rows) else np.zeros(0, np.float32),
         )
+    return edges
+
+
+def _layer_attention(
+    objects: dict, types: dict, b: int, ids: dict, ptr: dict, edges: dict, columns: dict
+) -> LayerAttention:
+    """Graph `b`'s share of one layer's attention (batch arrays `objects` per edge type, `types` per node
+    type), keyed by stable ids; `edges` from `_graph_edges`."""
+    weights = {
+        et[1]: EdgeWeights(sources, destinations, objects[et][rows] if len(rows) else np.zeros(0, np.float32))
+        for et, (rows, sources, destinations) in edges.items()
+    }
     per_type = {
         nt: TypeWeights(tuple(ids[nt]), columns[nt], w[int(ptr[nt][b]) : int(ptr[nt][b + 1])])
         for nt, w in types.items()
     }
-    return LayerAttention(edges, per_type)
+    return LayerAttention(weights, per_type)

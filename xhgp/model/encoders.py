@@ -99,9 +99,12 @@ def _joint_recursion(grus: list[nn.GRU], gates_in: list[torch.Tensor]) -> list[t
     steps = [gates_in[i].shape[1] for i in order]
     starts = [sum(rows[:j]) for j in range(len(order))]
     total, horizon = sum(rows), steps[0]
-    gates = gates_in[0].new_zeros(total, horizon, 3 * h_size)
+    # Only what a step reads is written: each GRU's rows (real and padding) up to its own last step.
+    gates = gates_in[0].new_empty(total, horizon, 3 * h_size)
     for j, i in enumerate(order):
-        gates[starts[j] : starts[j] + gates_in[i].shape[0], : steps[j]] = gates_in[i]
+        n = gates_in[i].shape[0]
+        gates[starts[j] : starts[j] + n, : steps[j]] = gates_in[i]
+        gates[starts[j] + n : starts[j] + rows[j], : steps[j]] = 0.0
     weights = torch.cat(
         [
             grus[i].weight_hh_l0.t().unsqueeze(0).expand(rows[j] // BLOCK_ROWS, -1, -1)
@@ -109,7 +112,7 @@ def _joint_recursion(grus: list[nn.GRU], gates_in: list[torch.Tensor]) -> list[t
         ]
     )
     bias = torch.cat([grus[i].bias_hh_l0.expand(rows[j], -1) for j, i in enumerate(order)])
-    states = gates.new_zeros(total, horizon, h_size)
+    states = gates.new_empty(total, horizon, h_size)  # row r is written at every step it steps
     h = gates.new_zeros(total, h_size)
     with one_blas_thread():
         for step in range(horizon):
