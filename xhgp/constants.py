@@ -31,6 +31,10 @@ def future_times() -> np.ndarray:
     return np.arange(1, FUTURE_FRAMES + 1) * FRAME_S
 
 
+# Cached Scenes' gzip level: zlib's default, 1.7 % larger than level 9 in half the time (benchmarks/README.md).
+GZIP_LEVEL = 6
+
+
 def history_times() -> np.ndarray:
     """[5] the history frame times, -2 s ... 0 s (oldest first)."""
     return np.arange(-(HISTORY_FRAMES - 1), 1) * FRAME_S

@@ -29,7 +29,7 @@ from nuscenes import NuScenes
 from nuscenes.eval.prediction.splits import get_prediction_challenge_split
 from tqdm import tqdm
 
-from xhgp.constants import PREDICTION_SPLITS
+from xhgp.constants import GZIP_LEVEL, PREDICTION_SPLITS
 from xhgp.data.demo import cache_root
 from xhgp.data.extraction_settings import (
     DEFAULT_SETTINGS,
@@ -101,7 +101,10 @@ def entry_path(directory: Path, token: str) -> Path:
 def write_entry(path: Path, text: str) -> None:
     """Gzip-compressed Scene JSON (exact, about 5x smaller), written atomically; mtime 0 for stable bytes."""
     tmp = temporary_path(path)
-    with open(tmp, "wb") as raw, gzip.GzipFile(fileobj=raw, mode="wb", mtime=0) as f:
+    with (
+        open(tmp, "wb") as raw,
+        gzip.GzipFile(fileobj=raw, mode="wb", compresslevel=GZIP_LEVEL, mtime=0) as f,
+    ):
         f.write(text.encode())
     os.replace(tmp, path)
 

@@ -215,13 +215,20 @@ _ARRAY_DTYPES = {
 }
 
 
+_PLAIN = (str, int, float, bool, type(None))
+_FIELD_NAMES: dict[type, tuple[str, ...]] = {}  # per dataclass, its field names (`fields` is slow)
+
+
 def _encode(obj: object) -> object:
     if isinstance(obj, np.ndarray):
         return {"shape": list(obj.shape), "data": obj.ravel().tolist()}
-    if hasattr(obj, "__dataclass_fields__"):
-        return {f.name: _encode(getattr(obj, f.name)) for f in fields(obj)}
+    names = _FIELD_NAMES.get(type(obj))
+    if names is None and hasattr(obj, "__dataclass_fields__"):
+        names = _FIELD_NAMES.setdefault(type(obj), tuple(f.name for f in fields(obj)))
+    if names is not None:
+        return {name: _encode(getattr(obj, name)) for name in names}
     if isinstance(obj, (tuple, list)):
-        return [_encode(v) for v in obj]
+        return [v if type(v) in _PLAIN else _encode(v) for v in obj]
     return obj
 
 

@@ -21,6 +21,7 @@ import json
 import os
 from pathlib import Path
 
+from xhgp.constants import GZIP_LEVEL
 from xhgp.data.demo import cache_root
 from xhgp.data.extraction_settings import (
     DEFAULT_SETTINGS,
@@ -92,7 +93,10 @@ class SceneIndex:
             return None
 
     def store_scene(self, scene: Scene) -> None:
-        _write_atomic(self._scene_path(scene.token), gzip.compress(scene.to_json().encode(), mtime=0))
+        _write_atomic(
+            self._scene_path(scene.token),
+            gzip.compress(scene.to_json().encode(), compresslevel=GZIP_LEVEL, mtime=0),
+        )
 
     def _areas_path(self, map_name: str) -> Path:
         return self.directory / "areas" / f"{map_name}.json"

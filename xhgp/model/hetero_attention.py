@@ -161,6 +161,32 @@ class HeteroAttentionLayer(nn.Module):
     def _relations_present(self, edge_index: dict[EdgeType, torch.Tensor]) -> list[EdgeType]:
         return [et for et in self.edge_types if et in edge_index and et[2] in self.node_types]
 
+    def _node_products(
+        self, x: dict[str, torch.Tensor], relations: list[EdgeType]
+    ) -> tuple[torch.Tensor, dict[str, int], dict[str, int], dict]:
+        """Every weight that reads a node type's features applied in one row-exact product per type: w_src of
+        the relations leaving it, w_dst of those arriving, the type attention's w_self. Returns (table
+        [sum_t N_t * width_t, C]: node n of type t, block b at row base_t + n * width_t + b; width per type;
+        base per type; block: {(edge type, "src" | "dst"): b, node type: b of w_self})."""
+        weights: dict[str, list[torch.Tensor]] = {nt: [] for nt in x}
+        block: dict = {}
+        for et in relations:
+            module = self.relations[edge_key(et)]
+            for end, node_type, layer in (("src", et[0], module.w_src), ("dst", et[2], module.w_dst)):
+                block[et, end] = len(weights[node_type])
+                weights[node_type].append(layer.weight)
+        for nt in self.node_types:
+            block[nt] = len(weights[nt])
+            weights[nt].append(self.types[nt].w_self.weight)
+        channels = next(iter(x.values())).shape[1]
+        base, tables, offset = {}, [], 0
+        for nt, stacked in weights.items():
+            if stacked:
+                base[nt] = offset
+                tables.append(linear(x[nt], torch.cat(stacked)).view(-1, channels))
+                offset += x[nt].shape[0] * len(stacked)
+        return torch.cat(tables), {nt: len(w) for nt, w in weights.items()}, base, block
+
     def _all_relations_at_once(
         self, x: dict[str, torch.Tensor], edge_index: dict[EdgeType, torch.Tensor]
     ) -> tuple[dict[str, torch.Tensor], dict]:
@@ -176,41 +202,20 @@ class HeteroAttentionLayer(nn.Module):
         if not relations:
             return self._per_relation(x, edge_index, None)
         channels = next(iter(x.values())).shape[1]
-        blocks: dict[str, list[torch.Tensor]] = {nt: [] for nt in x}
-        src_block, dst_block = {}, {}
-        for et in relations:
-            module = self.relations[edge_key(et)]
-            src_block[et] = len(blocks[et[0]])
-            blocks[et[0]].append(module.w_src.weight)
-            dst_block[et] = len(blocks[et[2]])
-            blocks[et[2]].append(module.w_dst.weight)
-        self_block = {}
-        for nt in self.node_types:
-            self_block[nt] = len(blocks[nt])
-            blocks[nt].append(self.types[nt].w_self.weight)
-        base, tables, offset = {}, [], 0
-        for nt, weights in blocks.items():
-            if weights:
-                base[nt] = offset
-                tables.append(linear(x[nt], torch.cat(weights)).view(-1, channels))
-                offset += x[nt].shape[0] * len(weights)
-        table = torch.cat(tables)
-
+        table, width, base, block = self._node_products(x, relations)
+        device = table.device
         counts = [edge_index[et].shape[1] for et in relations]
+        repeats = torch.tensor(counts, device=device)
         groups = [x[et[2]].shape[0] for et in relations]
-        group_base = torch.tensor([0, *groups[:-1]]).cumsum(0)
+        group_base = torch.tensor([0, *groups[:-1]], device=device).cumsum(0)
         per_edge = torch.tensor(
             [
-                [
-                    len(blocks[et[0]]),
-                    base[et[0]] + src_block[et],
-                    len(blocks[et[2]]),
-                    base[et[2]] + dst_block[et],
-                ]
+                [width[et[0]], base[et[0]] + block[et, "src"], width[et[2]], base[et[2]] + block[et, "dst"]]
                 for et in relations
-            ]
-        ).repeat_interleave(torch.tensor(counts), dim=0)
-        rel = torch.arange(len(relations)).repeat_interleave(torch.tensor(counts))
+            ],
+            device=device,
+        ).repeat_interleave(repeats, dim=0)
+        rel = torch.arange(len(relations), device=device).repeat_interleave(repeats)
         src, dst = torch.cat([edge_index[et] for et in relations], 1)
         x_j = table[src * per_edge[:, 0] + per_edge[:, 1]]
         x_i = table[dst * per_edge[:, 2] + per_edge[:, 3]]
@@ -237,8 +242,8 @@ class HeteroAttentionLayer(nn.Module):
             edge_start, group_start = edge_start + count, group_start + size
         new_x, type_att = dict(x), {}
         for nt in self.node_types:
-            n, width = x[nt].shape[0], len(blocks[nt])
-            z_self = table[base[nt] : base[nt] + n * width].view(n, width, channels)[:, self_block[nt]]
+            n = x[nt].shape[0]
+            z_self = table[base[nt] : base[nt] + n * width[nt]].view(n, width[nt], channels)[:, block[nt]]
             z_self = z_self + self.types[nt].w_self.bias
             new_x[nt], type_att[nt] = self.types[nt].combine(
                 z_self, [m for m, _ in incoming[nt]], [h for _, h in incoming[nt]]
