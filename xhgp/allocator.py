@@ -15,7 +15,6 @@ processes it starts, unless the user chose their own malloc settings. Elsewhere 
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 from collections.abc import MutableMapping
 
 MMAP_THRESHOLD_BYTES = 32 * 1024 * 1024  # glibc's largest: buffers up to this size come from the heap
@@ -30,8 +29,8 @@ def keep_freed_memory(environ: MutableMapping[str, str]) -> bool:
     if any(name in environ for name in USER_SETTINGS):
         return False
     try:
-        mallopt = ctypes.CDLL(ctypes.util.find_library("c")).mallopt
-    except (OSError, AttributeError, TypeError):
+        mallopt = ctypes.CDLL(None).mallopt  # the process's own C library (find_library costs 20 ms)
+    except (OSError, AttributeError):
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
     if not (
