@@ -312,13 +312,17 @@ class SceneExtractor:
         apart = first != second
         low, high = np.minimum(first[apart], second[apart]), np.maximum(first[apart], second[apart])
         n = len(poses)
-        near = [divmod(int(code), n) for code in np.unique(low * n + high)]  # node pairs, each once
-        linked = {(i, j) for i, succ in enumerate(successors) for j in succ}
-        out: list[set[int]] = [set() for _ in poses]
-        for a, b in near:
-            if (a, b) in linked or (b, a) in linked:
-                continue
-            if wrap_angle(mean_yaw[a] - mean_yaw[b]).__abs__() <= self.settings.proximal_yaw_rad:
-                out[a].add(b)
-                out[b].add(a)
-        return [tuple(sorted(s)) for s in out]
+        codes = np.unique(low * n + high)  # node pairs a < b, each once
+        linked = np.array(
+            sorted({min(i, j) * n + max(i, j) for i, succ in enumerate(successors) for j in succ}),
+            dtype=np.int64,
+        )
+        codes = codes[~np.isin(codes, linked)]
+        a, b = codes // n, codes % n
+        aligned = np.abs(wrap_angle(mean_yaw[a] - mean_yaw[b])) <= self.settings.proximal_yaw_rad
+        a, b = a[aligned], b[aligned]
+        src, dst = np.concatenate([a, b]), np.concatenate([b, a])
+        order = np.lexsort((dst, src))  # by node, then neighbour
+        bounds = np.searchsorted(src[order], np.arange(n + 1))
+        neighbours = dst[order].tolist()
+        return [tuple(neighbours[bounds[i] : bounds[i + 1]]) for i in range(n)]
