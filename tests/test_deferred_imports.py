@@ -1,6 +1,6 @@
-"""PyG's eager `import torch._dynamo` and the devkit's `import sklearn.metrics` are deferred under the
-command line: a cf run never runs their code, and whoever uses them (compiles a model, scores an AUC) gets
-the real modules (issue 21, start-up)."""
+"""PyG's eager `import torch._dynamo` and `import torch_geometric.datasets` and the devkit's `import
+sklearn.metrics` are deferred under the command line: a cf run never runs their code, and whoever uses them
+(compiles a model, scores an AUC, loads a PyG dataset) gets the real modules (issue 21, start-up)."""
 
 from __future__ import annotations
 
@@ -18,7 +18,8 @@ from xhgp.cli import main
 code = main(["cf", "run", "scenarios/examples/identity_edits.yaml", "--no-resim", "--no-figures",
              "--out", sys.argv[1]])
 print(json.dumps({"code": code, "modules": sorted(sys.modules),
-                  "kinds": [type(sys.modules.get(m)).__name__ for m in ("torch._dynamo", "sklearn", "sklearn.metrics")]}))
+                  "kinds": [type(sys.modules.get(m)).__name__
+                            for m in ("torch._dynamo", "sklearn", "sklearn.metrics", "torch_geometric.datasets")]}))
 """
 
 COMPILE = """
@@ -40,6 +41,11 @@ from sklearn.metrics import roc_auc_score
 print(json.dumps({"deferred": deferred, "version": version, "auc": roc_auc_score([0, 1, 1, 0], [0.1, 0.8, 0.5, 0.6]),
                   "devkit": float(nuscenes.nuscenes.sklearn.metrics.pairwise.euclidean_distances([[0, 0]], [[3, 4]])[0, 0]),
                   "kind": type(sys.modules["sklearn"]).__name__}))
+datasets = type(sys.modules["torch_geometric.datasets"]).__name__
+from torch_geometric.datasets import FakeDataset
+graph = FakeDataset(num_graphs=1, avg_num_nodes=5)[0]
+print(json.dumps({"deferred": datasets, "nodes": graph.num_nodes,
+                  "kind": type(sys.modules["torch_geometric.datasets"]).__name__}))
 """
 
 
@@ -56,13 +62,18 @@ def test_a_cf_run_never_runs_dynamo(tmp_path):
     assert "torch_geometric" in result["modules"] and "torch._dynamo" in result["modules"]
     assert "nuscenes.nuscenes" in result["modules"] and "sklearn.metrics" in result["modules"]
     assert DYNAMO_RAN not in result["modules"] and "scipy.stats" not in result["modules"]
-    assert result["kinds"] == ["_DeferredModule"] * 3
+    assert result["kinds"] == ["_DeferredModule"] * 4
+    assert "torch_geometric.datasets.planetoid" not in result["modules"]
 
 
-def test_compiling_a_model_or_scoring_with_sklearn_gets_the_real_modules():
-    result = _run(COMPILE, line=-2)
+def test_compiling_a_model_scoring_with_sklearn_or_loading_a_pyg_dataset_gets_the_real_modules():
+    out = subprocess.run(
+        [sys.executable, "-c", COMPILE], capture_output=True, text=True, check=True, cwd=ROOT
+    )
+    result, used, datasets = (json.loads(line) for line in out.stdout.strip().splitlines()[-3:])
     assert result["before"] == "_DeferredModule" and result["after"] == "module"
     assert result["compiled"] == "OptimizedModule" and result["recognised"] and result["ran"]
-    used = _run(COMPILE)
     assert used["deferred"] == "_DeferredModule" and used["version"].count(".") >= 1
     assert used["auc"] == 0.75 and used["devkit"] == 5.0 and used["kind"] == "module"
+    assert datasets["deferred"] == "_DeferredModule" and datasets["kind"] == "module"
+    assert datasets["nodes"] > 0

@@ -3,7 +3,8 @@
 PyG imports `torch._dynamo` (about a third of its own import time) only so that `is_torch_instance` can
 recognise a `torch.compile`d module, and no command of this lab compiles a model; the devkit's `nuscenes`
 package imports `sklearn.metrics` (and with it scikit-learn and scipy.stats) for one drawing method of its
-map explorer that the lab never calls. The command line registers a finder (`defer_heavy_imports`) that
+map explorer that the lab never calls; PyG imports its ~100 benchmark datasets (`torch_geometric.datasets`,
+0.35-0.5 s of a `cf run`'s start on the AMD machine) and the lab uses none. The command line registers a finder (`defer_heavy_imports`) that
 answers an import of these modules with a module whose code runs when an attribute it does not have is
 first read. The attributes the import system sets (`__file__`, `__spec__`, `__path__`, ...) are there at
 once, so tools that walk `sys.modules` (`inspect.getmodule`, which torch's custom-op registration calls)
@@ -21,7 +22,7 @@ import types
 from collections.abc import Sequence
 from importlib.machinery import ModuleSpec
 
-DEFERRED_MODULES = frozenset({"torch._dynamo", "sklearn", "sklearn.metrics"})
+DEFERRED_MODULES = frozenset({"torch._dynamo", "sklearn", "sklearn.metrics", "torch_geometric.datasets"})
 _IMPORTED: set[str] = set()  # deferred modules whose import has finished (their code has not run)
 
 
