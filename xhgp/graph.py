@@ -79,10 +79,9 @@ def _edge_array(pairs: np.ndarray) -> torch.Tensor:
     return torch.from_numpy(np.ascontiguousarray(pairs, dtype=np.int64))
 
 
-def _edges(pairs: Sequence[tuple[int, int]] | np.ndarray) -> torch.Tensor:
-    if len(pairs) == 0:
-        return torch.zeros((2, 0), dtype=torch.long)
-    return torch.as_tensor(np.asarray(pairs, dtype=np.int64).T.copy())
+def _edges(pairs: Sequence[tuple[int, int]]) -> torch.Tensor:
+    """[2, E] int64 edge index of (source, destination) pairs."""
+    return _edge_array(np.asarray(pairs, dtype=np.int64).reshape(-1, 2).T)
 
 
 def graph_agents(scene: Scene) -> dict[str, tuple[AgentState, ...]]:

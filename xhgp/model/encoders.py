@@ -61,26 +61,20 @@ def encode_jointly(
     In eval mode all inputs share one recursion (`_joint_recursion`), each row with its own encoder's
     weights, so a row gets the same numbers as encoded alone; in training each encoder runs `nn.GRU`."""
     out: list[torch.Tensor | None] = [None] * len(inputs)
-    pending = []
+    pending: list[tuple[int, torch.Tensor]] = []  # (input, its input products [N, T, 3 hidden])
     for i, (encoder, x, mask) in enumerate(inputs):
         if x.shape[0] == 0:
             out[i] = x.new_zeros(0, encoder.hidden)
         elif encoder.training:
             out[i] = encoder.last_state(encoder.gru(encoder.embedded(x, mask))[0], mask)
         else:
-            pending.append(i)
+            gru = encoder.gru
+            pending.append((i, linear(encoder.embedded(x, mask), gru.weight_ih_l0, gru.bias_ih_l0)))
     if pending:
-        gates = [
-            linear(
-                inputs[i][0].embedded(inputs[i][1], inputs[i][2]),
-                inputs[i][0].gru.weight_ih_l0,
-                inputs[i][0].gru.bias_ih_l0,
-            )
-            for i in pending
-        ]
-        states = _joint_recursion([inputs[i][0].gru for i in pending], gates)
-        for i, state in zip(pending, states, strict=True):
-            out[i] = inputs[i][0].last_state(state, inputs[i][2])
+        states = _joint_recursion([inputs[i][0].gru for i, _ in pending], [gates for _, gates in pending])
+        for (i, _), state in zip(pending, states, strict=True):
+            encoder, _, mask = inputs[i]
+            out[i] = encoder.last_state(state, mask)
     return out
 
 
