@@ -8,6 +8,7 @@ study, faithfulness), `resim` (check). Shared options live in `common`.
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 
@@ -78,3 +79,18 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"xhgp {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+def run() -> None:
+    """The `xhgp` executable (and `python -m xhgp.cli`): `main`, then exit with its status.
+
+    What a command leaves at exit (torch's, PyG's and the devkit's modules: millions of objects) is walked
+    once more by the interpreter's last cyclic garbage collection, 0.4-0.7 s of every command that loaded
+    torch (benchmarks/README.md). Frozen, those objects are left to the operating system; atexit handlers
+    (the re-simulation workers' shutdown among them) and reference-count finalisation still run, and
+    every file a command writes is closed before `main` returns. A library caller of `main` keeps its
+    collector as it was."""
+    code = main()
+    sys.stdout.flush()
+    gc.freeze()
+    sys.exit(code)

@@ -1,5 +1,3 @@
-import sys
+from xhgp.cli import run
 
-from xhgp.cli import main
-
-sys.exit(main())
+run()
