@@ -42,6 +42,9 @@ from xhgp.resim.bundle import ResimBundle, open_bundle
 if TYPE_CHECKING:
     from xhgp.model.xhgp import XHGP
 
+# scored against a re-simulated future: the off-road rate does not read the truth (it is the prediction's own)
+TRUTH_METRICS = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "minFDE_1")
+
 
 @dataclass
 class Runner:
@@ -284,10 +287,9 @@ class Runner:
         if truth.source == NONE or truth.future is None:
             return GroundTruthResult(truth)
         scorer = self.scorer(c.dataset)
-        keep = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "minFDE_1")
-        f = scorer.score(c.base, factual, truth.future)
-        cf = scorer.score(c.base, prediction, truth.future)
-        return GroundTruthResult(truth, {k: f[k] for k in keep}, {k: cf[k] for k in keep})
+        f = scorer.score(c.base, factual, truth.future, TRUTH_METRICS)
+        cf = scorer.score(c.base, prediction, truth.future, TRUTH_METRICS)
+        return GroundTruthResult(truth, f, cf)
 
     def _variant(
         self,

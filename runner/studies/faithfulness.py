@@ -146,7 +146,8 @@ def run_faithfulness(
         )
         for (_, c, truth), pair, cf in zip(kept, kept_pairs, paired.variants, strict=True):
             f = paired.factual[c.base.token]
-            fa, ca = scorer.score(c.base, f, truth.future), scorer.score(c.base, cf, truth.future)
+            ade = ("minADE_5", "minADE_10")
+            fa, ca = (scorer.score(c.base, p, truth.future, ade) for p in (f, cf))
             pair.ade[predictor.name] = {
                 (k, side): acc[f"minADE_{k}"]
                 for k in (5, 10)

@@ -5,12 +5,13 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import pytest
 from nuscenes.prediction import PredictHelper
 
 from runner.diff import diff, identical, match_modes, scored, summarize
 from tests import scene_builders as sb
 from xhgp.inference import LayerAttention, Prediction, TypeWeights
-from xhgp.metrics.accuracy import AccuracyScorer
+from xhgp.metrics.accuracy import ACCURACY_METRICS, AccuracyScorer
 from xhgp.metrics.prediction_measures import (
     manoeuvre,
     mean_speed,
@@ -127,3 +128,18 @@ def test_scored_is_summarize_with_the_devkit_metrics(demo_nusc, demo_scenes):
     got = scored(scene, predicted, scorer)
     assert got.accuracy == expected.accuracy and set(got.accuracy) >= {"minADE_5", "MissRate_10"}
     np.testing.assert_array_equal(got.modes, expected.modes)
+
+
+def test_a_chosen_subset_of_the_accuracy_metrics_has_the_same_numbers(demo_nusc, demo_scenes):
+    scene = demo_scenes[0]
+    modes = np.stack([scene.focal.future + np.array([0.0, 3.0]), scene.focal.future + np.array([40.0, 0.0])])
+    predicted = replace(prediction(modes, [0.6, 0.4], token=scene.token), modes_global=scene.to_global(modes))
+    scorer = AccuracyScorer(PredictHelper(demo_nusc))
+    shifted = scene.focal.future + np.array([0.5, 0.0])
+    every = scorer.score(scene, predicted, shifted)
+    assert tuple(every) == ACCURACY_METRICS
+    assert every["OffRoadRate"] == 0.5  # the mode 40 m aside leaves the road
+    some = scorer.score(scene, predicted, shifted, ("minADE_5", "MissRate_10"))
+    assert some == {"minADE_5": every["minADE_5"], "MissRate_10": every["MissRate_10"]}
+    with pytest.raises(ValueError, match="unknown accuracy metric"):
+        scorer.score(scene, predicted, shifted, ("minADE_3",))

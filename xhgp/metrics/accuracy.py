@@ -8,6 +8,8 @@ numbers then measure distance to what happened in the factual world, not error.
 
 from __future__ import annotations
 
+from collections.abc import Collection
+
 import numpy as np
 from nuscenes.eval.prediction.data_classes import Prediction as DevkitPrediction
 from nuscenes.prediction import PredictHelper
@@ -26,10 +28,18 @@ class AccuracyScorer:
         self.metrics = {m.name: m for m in light_prediction_config(helper).metrics}
 
     def score(
-        self, scene: Scene, prediction: Prediction, truth: np.ndarray | None = None
+        self,
+        scene: Scene,
+        prediction: Prediction,
+        truth: np.ndarray | None = None,
+        metrics: Collection[str] = ACCURACY_METRICS,
     ) -> dict[str, float]:
-        """{metric name: value} for one sample against `truth` ([12, 2] metres, agent frame; by default the
-        Scene's recorded future)."""
+        """{metric name: value} of `metrics` (names of ACCURACY_METRICS, all by default) for one sample against
+        `truth` ([12, 2] metres, agent frame; by default the Scene's recorded future). The off-road rate, a
+        spline fit per mode that does not read the truth, is computed only when asked for."""
+        unknown = sorted(set(metrics) - set(ACCURACY_METRICS))
+        if unknown:
+            raise ValueError(f"unknown accuracy metric(s) {unknown}; known: {list(ACCURACY_METRICS)}")
         truth = scene.to_global(scene.focal.future if truth is None else truth)
         ours = DevkitPrediction(
             scene.instance_token,
@@ -40,12 +50,13 @@ class AccuracyScorer:
         ade = self.metrics["MinADEK"](truth, ours)[0]  # k = 1, 5, 10
         fde = self.metrics["MinFDEK"](truth, ours)[0]
         miss = self.metrics["MissRateTopK_2"](truth, ours)[0]
-        off = np.asarray(self.metrics["OffRoadRate"](truth, ours)).ravel()
-        return {
+        values = {
             "minADE_5": float(ade[1]),
             "minADE_10": float(ade[2]),
             "MissRate_5": float(miss[1]),
             "MissRate_10": float(miss[2]),
             "minFDE_1": float(fde[0]),
-            "OffRoadRate": float(off[0]),
         }
+        if "OffRoadRate" in metrics:
+            values["OffRoadRate"] = float(np.asarray(self.metrics["OffRoadRate"](truth, ours)).ravel()[0])
+        return {m: values[m] for m in metrics}
