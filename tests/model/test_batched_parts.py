@@ -85,6 +85,14 @@ def test_categorical_follows_the_weights_and_never_picks_a_zero_weight_option():
     assert edge.item() == 1  # rounding at the top never falls onto the zero-weight padding
 
 
+def test_categorical_of_positive_weights_draws_the_same_without_looking_for_the_last_positive_one():
+    g = torch.Generator().manual_seed(1)
+    weights = torch.rand(5000, 7, generator=g) ** 4 + 1e-12
+    u = torch.rand(5000, generator=g)
+    u[:10] = 0.9999999  # at the top, where rounding could reach past the last option
+    assert torch.equal(categorical(weights, u, positive=True), categorical(weights, u))
+
+
 def test_sample_streams_depend_on_seed_and_token_only():
     a = SampleStreams.for_tokens(3, ["x", "y"]).uniform(5)
     b = SampleStreams.for_tokens(3, ["y"]).uniform(5)

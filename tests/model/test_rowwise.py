@@ -127,28 +127,57 @@ def test_encoders_in_one_recursion_give_each_row_what_its_encoder_gives_alone():
         torch.testing.assert_close(joint, reference, rtol=1e-5, atol=1e-6)
 
 
+def _paths_of_three_graphs(count: int, generator: torch.Generator) -> tuple[torch.Tensor, ...]:
+    """(focal [3, 12], nodes [20, 8], node_graph [20], sequences [count, 6], path_graph [count]): each path
+    visits nodes of its own graph, with padding; path 2 has no node at all."""
+    focal, nodes = torch.randn(3, 12, generator=generator), torch.randn(20, 8, generator=generator)
+    node_graph = torch.tensor([0] * 7 + [1] * 5 + [2] * 8)
+    path_graph = torch.arange(count) % 3
+    first = torch.tensor([0, 7, 12])[path_graph]
+    size = torch.tensor([7, 5, 8])[path_graph]
+    sequences = first[:, None] + (torch.rand(count, 6, generator=generator) * size[:, None]).long()
+    sequences[torch.rand(count, 6, generator=generator) > 0.6] = -1
+    sequences[2] = -1  # a path with no node attends to one zero node
+    return focal, nodes, node_graph, sequences, path_graph
+
+
 @pytest.mark.parametrize("training", [False, True])
 def test_path_attention_is_pgps_layers_then_pytorchs_multihead_attention(training):
     torch.manual_seed(0)
     attention = PathAttention(focal=12, node=8, size=32, heads=4, max_steps=6).train(training)
-    focal, nodes = torch.randn(9, 12), torch.randn(20, 8)
-    sequences = torch.randint(0, 20, (9, 6))
-    sequences[torch.rand(9, 6) > 0.6] = -1
-    sequences[2] = -1  # a path with no node attends to one zero node
-    with torch.no_grad():
-        context, weights = attention(focal, nodes, sequences)
-        padding = sequences < 0
-        padding[2, 0] = False
-        path_nodes = torch.where((sequences < 0).unsqueeze(-1), 0.0, nodes[sequences.clamp_min(0)])
-        x = path_nodes + attention.pe[:6]
-        expected, expected_weights = attention.attention(
-            attention.query(focal).unsqueeze(1),
-            attention.key(x),
-            attention.value(x),
-            key_padding_mask=padding,
+    for count in (9, 40):  # fewer paths than (node, step) rows, then more: scored per path, then per node
+        focal, nodes, node_graph, sequences, path_graph = _paths_of_three_graphs(
+            count, torch.Generator().manual_seed(count)
         )
-    torch.testing.assert_close(context, expected.squeeze(1), rtol=1e-4, atol=1e-5)
-    torch.testing.assert_close(weights, expected_weights.squeeze(1), rtol=1e-4, atol=1e-5)
+        with torch.no_grad():
+            context, weights = attention(focal, nodes, sequences, path_graph, node_graph)
+            padding = sequences < 0
+            padding[2, 0] = False
+            path_nodes = torch.where((sequences < 0).unsqueeze(-1), 0.0, nodes[sequences.clamp_min(0)])
+            x = path_nodes + attention.pe[:6]
+            expected, expected_weights = attention.attention(
+                attention.query(focal[path_graph]).unsqueeze(1),
+                attention.key(x),
+                attention.value(x),
+                key_padding_mask=padding,
+            )
+        torch.testing.assert_close(context, expected.squeeze(1), rtol=1e-4, atol=1e-5)
+        torch.testing.assert_close(weights, expected_weights.squeeze(1), rtol=1e-4, atol=1e-5)
+
+
+def test_path_attention_scored_per_node_or_per_path_gives_the_same_numbers():
+    """Many paths are scored once per (node, step) and gathered, few paths one by one: the same numbers,
+    so a path's context does not depend on how many others share the batch."""
+    torch.manual_seed(1)
+    attention = PathAttention(focal=12, node=8, size=32, heads=4, max_steps=6).eval()
+    focal, nodes, node_graph, sequences, path_graph = _paths_of_three_graphs(
+        200, torch.Generator().manual_seed(5)
+    )
+    with torch.no_grad():
+        many = attention(focal, nodes, sequences, path_graph, node_graph)  # 200 paths > 20 nodes + 3
+        for rows in (slice(0, 9), slice(2, 3), slice(100, 112)):  # at most 23 paths: per path
+            few = attention(focal, nodes, sequences[rows], path_graph[rows], node_graph)
+            assert torch.equal(few[0], many[0][rows]) and torch.equal(few[1], many[1][rows])
 
 
 def test_the_decoder_is_its_mlp_on_the_concatenation():

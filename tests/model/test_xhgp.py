@@ -127,8 +127,8 @@ def test_kmeans_stopping_at_a_fixed_point_is_every_step_run(monkeypatch):
     import xhgp.model.kmeans as kmeans_module
 
     steps = []
-    counted = kmeans_module.feature_sums
-    monkeypatch.setattr(kmeans_module, "feature_sums", lambda *a: steps.append(1) or counted(*a))
+    counted = kmeans_module.cluster_means
+    monkeypatch.setattr(kmeans_module, "cluster_means", lambda *a: steps.append(1) or counted(*a))
     g = torch.Generator().manual_seed(1)
     easy = torch.tensor([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])[torch.arange(300) % 3]
     points = torch.stack(
@@ -180,15 +180,55 @@ def test_typed_prediction_per_sample_in_stable_ids():
         assert np.isfinite(p.bc_loss) and p.bc_loss > 0
 
 
-def test_feature_sums_are_cluster_sums():
-    """The Lloyd steps sum along a transposed view (faster); the numbers are those of `cluster_sums`."""
-    from xhgp.model.kmeans import cluster_sums, feature_sums
+def test_the_lloyd_steps_centres_are_the_cluster_means_of_cluster_sums():
+    """The Lloyd steps sum along a transposed view with the counts among the sums (faster); the centres
+    are those of `cluster_sums`, and an empty cluster keeps its previous centre."""
+    from xhgp.model.kmeans import cluster_means, cluster_sums, with_counts
 
     g = torch.Generator().manual_seed(3)
     for b, s, f, k in ((1, 1000, 8, 10), (32, 1000, 8, 10), (5, 37, 3, 4)):
         x = torch.randn(b, s, f, generator=g) * 7
         assign = torch.randint(0, k, (b, s), generator=g)
         assign[0] = 0  # clusters without points
-        sums, counts = feature_sums(x, assign, k, torch.arange(b)[:, None] * k)
-        expected_sums, expected_counts = cluster_sums(x, assign, k)
-        assert torch.equal(sums, expected_sums) and torch.equal(counts, expected_counts)
+        previous = torch.randn(b, k, f, generator=g)
+        centres = cluster_means(with_counts(x), assign, torch.arange(b)[:, None] * k, previous)
+        sums, counts = cluster_sums(x, assign, k)
+        expected = torch.where(counts.unsqueeze(-1) > 0, sums / counts.clamp_min(1).unsqueeze(-1), previous)
+        assert torch.equal(centres, expected)
+        assert torch.equal(centres[0, 1:], previous[0, 1:])
+
+
+def test_kmeans_seeding_and_steps_match_a_plain_per_row_reference():
+    """k-means++ from the row's uniforms, then Lloyd steps until the assignment repeats: written plainly,
+    one row at a time, with the generic `categorical`; the batched kmeans gives the same numbers."""
+    from xhgp.model.kmeans import cluster_sums, distances
+    from xhgp.model.streams import categorical
+
+    def reference(points: torch.Tensor, k: int, iterations: int, u: torch.Tensor):
+        s = points.shape[0]
+        centres = [points[min(int(u[0] * s), s - 1)]]
+        nearest = distances(points[None], centres[0][None, None])[0, :, 0]
+        for j in range(1, k):
+            pick = int(categorical((nearest**2 + 1e-12)[None], u[j : j + 1])[0])
+            centres.append(points[pick])
+            nearest = torch.minimum(nearest, distances(points[None], points[pick][None, None])[0, :, 0])
+        c = torch.stack(centres)[None]
+        previous = None
+        for _ in range(iterations):
+            assign = distances(points[None], c).argmin(-1)
+            if previous is not None and torch.equal(assign, previous):
+                return assign[0], c[0]
+            sums, counts = cluster_sums(points[None], assign, k)
+            c = torch.where(counts.unsqueeze(-1) > 0, sums / counts.clamp_min(1).unsqueeze(-1), c)
+            previous = assign
+        return distances(points[None], c).argmin(-1)[0], c[0]
+
+    g = torch.Generator().manual_seed(4)
+    points = torch.randn(6, 400, 8, generator=g) * 4
+    points[2] = points[2].round()  # repeated points: ties in the seeding and the steps
+    u = torch.rand(6, 10, generator=g)
+    assignment, centres = kmeans(points, 10, 15, u)
+    for row in range(6):
+        expected_assignment, expected_centres = reference(points[row], 10, 15, u[row])
+        assert torch.equal(assignment[row], expected_assignment)
+        assert torch.equal(centres[row], expected_centres)

@@ -51,11 +51,22 @@ class PathAttention(nn.Module):
         return w_in @ layer.weight, w_in @ layer.bias + b_in
 
     def forward(
-        self, focal: torch.Tensor, nodes: torch.Tensor, sequences: torch.Tensor
+        self,
+        focal: torch.Tensor,
+        nodes: torch.Tensor,
+        sequences: torch.Tensor,
+        path_graph: torch.Tensor,
+        node_graph: torch.Tensor,
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """focal: [U, F] the focal encoding of each path's graph; nodes: [N, C] lane node encodings;
-        sequences: [U, T] long, each path's node per step (-1 = none). Returns (context [U, size], weights
-        [U, T] averaged over heads)."""
+        """focal: [B, F] the focal encoding of each graph; nodes: [N, C] lane node encodings; sequences:
+        [U, T] long, each path's node per step (-1 = none); path_graph [U], node_graph [N]: the graph of each
+        path and of each node (a path visits its own graph's nodes). Returns (context [U, size], weights
+        [U, T] averaged over heads).
+
+        A step's score depends on its node, its step and its graph's query only, so when the batch has
+        fewer (node, step) pairs than (path, step) pairs (many distinct paths: untrained weights, a batch of
+        one) the scores are computed once per (node, step) and gathered per path, with the same operations
+        on the same numbers as per path (the same result, tests/model/test_rowwise.py)."""
         exact = not self.training
         padding = sequences < 0
         padding[padding.all(1), 0] = False  # a path with no node attends to one zero node instead of nothing
@@ -63,25 +74,57 @@ class PathAttention(nn.Module):
         index = sequences.masked_fill(sequences < 0, nodes.shape[0])
         steps = self.pe[: sequences.shape[1]]
         w_q, b_q = self._folded(self.query, 0)
-        projected = []
+        query = linear(focal, w_q, b_q, exact=exact)  # [B, E]: one query per graph
+        parts = []
         for layer, part in ((self.key, 1), (self.value, 2)):
             w, b = self._folded(layer, part)
-            projected.append(linear(table, w, exact=exact)[index] + linear(steps, w, b, exact=exact))
-        return self._attend(linear(focal, w_q, b_q, exact=exact), *projected, padding)
+            parts.append((linear(table, w, exact=exact), linear(steps, w, b, exact=exact)))
+        (key_nodes, key_steps), (value_nodes, value_steps) = parts
+        if exact and nodes.shape[0] + focal.shape[0] < sequences.shape[0]:
+            scores = self._scores_per_node(query, key_nodes, key_steps, index, path_graph, node_graph)
+        else:
+            scores = self._scores(query[path_graph], key_nodes[index] + key_steps)
+        return self._attend(scores, value_nodes[index] + value_steps, padding)
+
+    def _scores(self, query: torch.Tensor, key: torch.Tensor) -> torch.Tensor:
+        """Scaled dot products [R, heads, T] of query [R, E] with its row's keys [R, T, E] (projected)."""
+        heads, per_head = self.attention.num_heads, self.attention.embed_dim // self.attention.num_heads
+        r, t = key.shape[:2]
+        q = query.view(r, heads, 1, per_head)
+        k = key.view(r, t, heads, per_head).transpose(1, 2)
+        return (q * k).sum(-1) / math.sqrt(per_head)
+
+    def _scores_per_node(
+        self,
+        query: torch.Tensor,
+        key_nodes: torch.Tensor,
+        key_steps: torch.Tensor,
+        index: torch.Tensor,
+        path_graph: torch.Tensor,
+        node_graph: torch.Tensor,
+    ) -> torch.Tensor:
+        """`_scores` of every path [U, heads, T] from the scores of every (node, step) with its graph's
+        query: rows 0..N-1 the nodes, row N + g graph g's zero node (a path's padding)."""
+        n, b = key_nodes.shape[0] - 1, query.shape[0]
+        rows = torch.cat([key_nodes[:n], key_nodes[n:].expand(b, -1)])  # [N + B, E]
+        row_graph = torch.cat([node_graph, torch.arange(b, device=node_graph.device)])
+        per_row = self._scores(query[row_graph], rows.unsqueeze(1) + key_steps)  # [N + B, heads, T]
+        row = torch.where(index < n, index, n + path_graph.unsqueeze(1))  # [U, T]
+        heads, t = per_row.shape[1:]
+        head = torch.arange(heads, device=row.device).view(1, heads, 1)
+        step = torch.arange(t, device=row.device).view(1, 1, t)
+        return per_row[row.unsqueeze(1), head, step]
 
     def _attend(
-        self, query: torch.Tensor, key: torch.Tensor, value: torch.Tensor, padding: torch.Tensor
+        self, scores: torch.Tensor, value: torch.Tensor, padding: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Multi-head attention of one projected query per row. query: [U, E]; key, value: [U, T, E]
-        (projected); padding: [U, T] bool. Returns (context [U, E], weights [U, T] averaged over heads)."""
+        """Multi-head attention of one query per row from its scores [U, heads, T] (scaled) over its values
+        [U, T, E] (projected); padding: [U, T] bool. Returns (context [U, E], weights [U, T] averaged over
+        heads)."""
         mha = self.attention
         heads, size = mha.num_heads, mha.embed_dim
-        per_head = size // heads
-        u, t = key.shape[:2]
-        q = query.view(u, heads, 1, per_head)
-        k = key.view(u, t, heads, per_head).transpose(1, 2)
-        v = value.view(u, t, heads, per_head).transpose(1, 2)
-        scores = (q * k).sum(-1) / math.sqrt(per_head)  # [U, heads, T]
+        u, t = value.shape[:2]
+        v = value.view(u, t, heads, size // heads).transpose(1, 2)
         weights = torch.softmax(scores.masked_fill(padding.unsqueeze(1), float("-inf")), dim=-1)
         context = (weights.unsqueeze(-1) * v).sum(2).reshape(u, size)  # [U, E]
         context = linear(context, mha.out_proj.weight, mha.out_proj.bias, exact=not self.training)

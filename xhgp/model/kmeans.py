@@ -33,17 +33,28 @@ def cluster_sums(values: torch.Tensor, assign: torch.Tensor, k: int) -> tuple[to
     return sums.view(b, k, d), counts.view(b, k)
 
 
-def feature_sums(
-    x: torch.Tensor, assign: torch.Tensor, k: int, offsets: torch.Tensor
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """`cluster_sums` of few features (x [B, S, F], F about 8), the same numbers: summed along the points
-    of a [F, B * S] view, where `index_add` runs about 6x faster than along the rows of [B * S, F] (both add
-    each cluster's points in point order). offsets: [B, 1] = arange(B) * k. Not differentiable."""
-    b, s, f = x.shape
+def with_counts(x: torch.Tensor) -> torch.Tensor:
+    """x [B, S, F] as the Lloyd steps sum it: [B * S, F + 1], each point's features and then a 1 (summed,
+    the cluster's count)."""
+    rows = x.reshape(-1, x.shape[-1])
+    return torch.cat([rows, rows.new_ones(rows.shape[0], 1)], 1)
+
+
+def cluster_means(
+    points: torch.Tensor, assign: torch.Tensor, offsets: torch.Tensor, previous: torch.Tensor
+) -> torch.Tensor:
+    """A Lloyd step's centres [B, k, F]: the mean of each cluster's points, `previous` [B, k, F] for an empty
+    cluster. points: `with_counts` of the B rows; assign: [B, S]; offsets: [B, 1] = arange(B) * k.
+
+    The numbers of `cluster_sums`: each cluster's points added in point order (`index_add` along the points
+    of the transposed view, where every point's F + 1 numbers lie together: about 6x faster than along
+    the rows of [B * S, F]), the counts among them. Not differentiable."""
+    b, k, f = previous.shape
     index = (offsets + assign).flatten()
-    sums = x.new_zeros(f, b * k).index_add_(1, index, x.reshape(b * s, f).t())
-    counts = torch.bincount(index, minlength=b * k).to(x.dtype)
-    return sums.t().reshape(b, k, f), counts.view(b, k)
+    sums = points.new_zeros(f + 1, b * k).index_add_(1, index, points.t())
+    counts = sums[f]
+    means = (sums[:f] / counts.clamp_min(1)).t().view(b, k, f)
+    return torch.where((counts > 0).view(b, k, 1), means, previous)
 
 
 def kmeans(
@@ -56,11 +67,11 @@ def kmeans(
     x = points.detach().cpu()  # the seeding is drawn on the CPU, whatever the device of the points
     u = u.cpu()
     rows = torch.arange(b)
-    first = torch.minimum((u[:, 0] * s).long(), torch.tensor(s - 1))
+    first = (u[:, 0] * s).long().clamp_max_(s - 1)
     centres = [x[rows, first]]
     nearest = distances(x, centres[0].unsqueeze(1)).squeeze(2)  # [B, S]
     for j in range(1, k):
-        pick = categorical(nearest**2 + 1e-12, u[:, j])
+        pick = categorical(nearest**2 + 1e-12, u[:, j], positive=True)
         centres.append(x[rows, pick])
         nearest = torch.minimum(nearest, distances(x, centres[-1].unsqueeze(1)).squeeze(2))
     c = torch.stack(centres, 1)
@@ -78,6 +89,7 @@ def _lloyd(
     assignment = torch.empty(x.shape[:2], dtype=torch.long)
     centres = c.clone()
     rows = torch.arange(x.shape[0])  # the rows still moving, in batch order
+    summed = with_counts(x)
     previous = None
     for _ in range(iterations):
         assign = distances(x, c).argmin(-1)  # [A, S]
@@ -87,11 +99,10 @@ def _lloyd(
                 assignment[rows[settled]], centres[rows[settled]] = assign[settled], c[settled]
                 moving = ~settled
                 rows, x, c, assign = rows[moving], x[moving], c[moving], assign[moving]
-                offsets = offsets[: rows.numel()]
                 if rows.numel() == 0:
                     return assignment.to(device), centres.to(device)
-        sums, counts = feature_sums(x, assign, k, offsets)
-        c = torch.where(counts.unsqueeze(-1) > 0, sums / counts.clamp_min(1).unsqueeze(-1), c)
+                offsets, summed = offsets[: rows.numel()], with_counts(x)
+        c = cluster_means(summed, assign, offsets, c)
         previous = assign
     assignment[rows], centres[rows] = distances(x, c).argmin(-1), c
     return assignment.to(device), centres.to(device)

@@ -203,9 +203,11 @@ class XHGP(nn.Module):
         """Trajectories [B, S, 12, 2] of the sampled traversals `paths` with latents z [B * S, latent], and the
         path attention [U, T]."""
         device = e.enc[LANE].device
-        path_focal = e.focal_enc[paths.graph.to(device)]
-        ctx, weights = self.path_attention(path_focal, e.enc[LANE], paths.sequences.to(device))
-        contexts = torch.cat([ctx, path_focal], -1)  # one row per distinct path
+        path_graph = paths.graph.to(device)
+        ctx, weights = self.path_attention(
+            e.focal_enc, e.enc[LANE], paths.sequences.to(device), path_graph, e.lane_batch.to(device)
+        )
+        contexts = torch.cat([ctx, e.focal_enc[path_graph]], -1)  # one row per distinct path
         traj = self.decoder(contexts, paths.inverse.flatten().to(device), z)
         traj = traj.view(e.num_graphs, samples, self.decoder.horizon, 2)
         return traj, weights
