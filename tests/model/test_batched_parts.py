@@ -8,7 +8,7 @@ from torch import nn
 
 from xhgp.model.encoders import MaskedGRUEncoder
 from xhgp.model.sampler import sample_traversals, unique_traversals
-from xhgp.model.streams import SampleStreams, categorical
+from xhgp.model.streams import SampleStreams, categorical, last_positive
 
 pytestmark = pytest.mark.kernel_sensitive  # .ci/run runs these again on the AVX2 kernel path
 
@@ -85,12 +85,17 @@ def test_categorical_follows_the_weights_and_never_picks_a_zero_weight_option():
     assert edge.item() == 1  # rounding at the top never falls onto the zero-weight padding
 
 
-def test_categorical_of_positive_weights_draws_the_same_without_looking_for_the_last_positive_one():
+def test_categorical_draws_the_same_when_told_each_rows_last_positive_option():
     g = torch.Generator().manual_seed(1)
     weights = torch.rand(5000, 7, generator=g) ** 4 + 1e-12
     u = torch.rand(5000, generator=g)
     u[:10] = 0.9999999  # at the top, where rounding could reach past the last option
-    assert torch.equal(categorical(weights, u, positive=True), categorical(weights, u))
+    assert torch.equal(categorical(weights, u, last=6), categorical(weights, u))
+    weights[::3, 4:] = 0.0  # padding: zero options at the end of some rows
+    weights[1::3, 2] = 0.0
+    last = last_positive(weights)
+    assert last[::3].eq(3).all() and last[1::3].eq(6).all()
+    assert torch.equal(categorical(weights, u, last), categorical(weights, u))
 
 
 def test_sample_streams_depend_on_seed_and_token_only():

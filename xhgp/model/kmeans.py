@@ -71,7 +71,7 @@ def kmeans(
     centres = [x[rows, first]]
     nearest = distances(x, centres[0].unsqueeze(1)).squeeze(2)  # [B, S]
     for j in range(1, k):
-        pick = categorical(nearest**2 + 1e-12, u[:, j], positive=True)
+        pick = categorical(nearest**2 + 1e-12, u[:, j], last=s - 1)  # every weight positive
         centres.append(x[rows, pick])
         nearest = torch.minimum(nearest, distances(x, centres[-1].unsqueeze(1)).squeeze(2))
     c = torch.stack(centres, 1)

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import torch
 
-from xhgp.model.streams import SampleStreams, categorical
+from xhgp.model.streams import SampleStreams, categorical, last_positive
 
 
 def option_table(
@@ -67,13 +67,14 @@ def sample_traversals(
     seq = torch.full((num_graphs * samples, max_steps), -1, dtype=torch.long)
     walking = torch.nonzero(has_start.repeat_interleave(samples)).flatten()  # samples not at their goal yet
     current = starts[pick.flatten()[walking]]
+    last = last_positive(prob)  # per node, once: each step's draw needs it for the nodes it is on
     for t in range(max_steps):
         if walking.numel() == 0:
             break
         seq[walking, t] = current
-        choice = categorical(prob[current], steps[walking, t])
+        choice = categorical(prob[current], steps[walking, t], last[current])
         nxt = dest[current, choice]
-        going_on = nxt >= 0
+        going_on = torch.nonzero(nxt >= 0).squeeze(1)
         walking, current = walking[going_on], nxt[going_on]
     return seq.view(num_graphs, samples, max_steps), has_start
 
@@ -103,10 +104,10 @@ def _sort_keys(rows: torch.Tensor) -> list[torch.Tensor]:
     per_key = max(62 // bits, 1)
     keys = []
     for start in range(0, rows.shape[1], per_key):
-        key = torch.zeros(rows.shape[0], dtype=torch.long)
-        for column in range(start, min(start + per_key, rows.shape[1])):
-            key = (key << bits) | shifted[:, column]
-        keys.append(key)
+        columns = shifted[:, start : start + per_key]
+        # disjoint bit fields: their sum is their bitwise or
+        offsets = torch.arange(columns.shape[1] - 1, -1, -1, device=rows.device) * bits
+        keys.append((columns << offsets).sum(1))
     return keys
 
 

@@ -59,17 +59,26 @@ class SampleStreams:
         return torch.stack([torch.randn(shape, generator=g) for g in self.generators])
 
 
-def categorical(weights: torch.Tensor, u: torch.Tensor, positive: bool = False) -> torch.Tensor:
+def last_positive(weights: torch.Tensor) -> torch.Tensor:
+    """[M] the index of each row's last positive weight (the last index for a row without one). weights:
+    [M, D]."""
+    return weights.shape[1] - 1 - torch.argmax((weights.flip(1) > 0).to(torch.int8), dim=1)
+
+
+def categorical(
+    weights: torch.Tensor, u: torch.Tensor, last: torch.Tensor | int | None = None
+) -> torch.Tensor:
     """Index drawn from each row of non-negative `weights` [M, D] with uniforms `u` [M] in [0, 1).
 
     Option j is chosen when u * total falls in [cdf_{j-1}, cdf_j), so zero-weight options are never chosen
-    and the draw depends on the row's own weights and uniform only (no batch-wide state). `positive`: the
-    caller knows every weight is above zero (then the last option is the last one with weight, and finding
-    it is skipped: the same draw)."""
+    and the draw depends on the row's own weights and uniform only (no batch-wide state). `last`: each
+    row's `last_positive` option ([M], or one int for all rows), when the caller already knows it (the
+    sampler's option table, k-means' positive weights): the same draw without searching for it."""
     cdf = torch.cumsum(weights, dim=1)
     target = (u * cdf[:, -1]).unsqueeze(1)
     choice = torch.searchsorted(cdf, target, right=True).squeeze(1)
-    if positive:
-        return choice.clamp_max_(weights.shape[1] - 1)
-    last_positive = weights.shape[1] - 1 - torch.argmax((weights.flip(1) > 0).to(torch.int8), dim=1)
-    return torch.minimum(choice, last_positive)
+    if last is None:
+        last = last_positive(weights)
+    if isinstance(last, int):
+        return choice.clamp_max_(last)
+    return torch.minimum(choice, last)
