@@ -274,15 +274,20 @@ class SceneExtractor:
         x_min, x_max, y_min, y_max = self.settings.extent
         corners = np.array([[x_min, y_min], [x_max, y_min], [x_max, y_max], [x_min, y_max]])
         region = shapely.Polygon(agent_to_global(corners, translation, focal_yaw))
+        candidates = [int(m) for m in index.query(region)]
         kept: list[int] = []
         local_poses: dict[int, np.ndarray] = {}
-        for map_id in index.query(region):
-            node = index.nodes[int(map_id)]
-            xy = to_local(node.poses[:, :2])
-            if self._inside(xy).any():
-                kept.append(int(map_id))
-                local_poses[int(map_id)] = np.concatenate(
-                    [xy, wrap_angle(node.poses[:, 2:3] - focal_yaw)], axis=1
+        if candidates:  # every candidate's poses in one transform (element-wise: the same numbers)
+            global_poses = np.concatenate([index.nodes[m].poses for m in candidates])
+            lengths = np.array([len(index.nodes[m].poses) for m in candidates])
+            starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+            xy_all = to_local(global_poses[:, :2])
+            inside = np.logical_or.reduceat(self._inside(xy_all), starts)
+            for j in np.flatnonzero(inside).tolist():
+                m, pose_rows = candidates[j], slice(starts[j], starts[j] + lengths[j])
+                kept.append(m)
+                local_poses[m] = np.concatenate(
+                    [xy_all[pose_rows], wrap_angle(global_poses[pose_rows, 2:3] - focal_yaw)], axis=1
                 )
         scene_id = {m: i for i, m in enumerate(kept)}
         successors = [tuple(scene_id[n] for n in index.successors(m) if n in scene_id) for m in kept]
@@ -306,7 +311,13 @@ class SceneExtractor:
             return []
         xy = np.concatenate([p[:, :2] for p in poses])
         owner = np.concatenate([np.full(len(p), i) for i, p in enumerate(poses)])
-        mean_yaw = np.array([math.atan2(np.sin(p[:, 2]).mean(), np.cos(p[:, 2]).mean()) for p in poses])
+        yaw = np.concatenate([p[:, 2] for p in poses])
+        starts = np.concatenate([[0], np.cumsum([len(p) for p in poses])[:-1]])
+        counts = np.diff(np.append(starts, len(yaw)))
+        # per node np.mean's numbers: reduceat sums each node's poses with the same pairwise summation
+        sines = (np.add.reduceat(np.sin(yaw), starts) / counts).tolist()
+        cosines = (np.add.reduceat(np.cos(yaw), starts) / counts).tolist()
+        mean_yaw = np.array([math.atan2(y, x) for y, x in zip(sines, cosines, strict=True)])
         pairs = cKDTree(xy).query_pairs(self.settings.proximal_distance_m, output_type="ndarray")
         first, second = owner[pairs[:, 0]], owner[pairs[:, 1]]
         apart = first != second
