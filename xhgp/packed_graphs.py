@@ -34,6 +34,7 @@ from xhgp.data.cache import (
 )
 from xhgp.data.extraction_settings import DEFAULT_SETTINGS, ExtractionSettings
 from xhgp.data.nuscenes import SceneExtractor
+from xhgp.data.scene import Scene
 from xhgp.errors import UserError
 from xhgp.graph import build_heterograph, with_agent_futures
 from xhgp.graph_schema import EDGE_TYPES, NODE_TYPES, edge_key
@@ -57,19 +58,22 @@ def extract_and_pack(
     directory, _ = split_directory(nusc, split, settings, out, limit)
     directory.mkdir(parents=True, exist_ok=True)
     with locked(directory, name=".pack-lock"):  # one packer; the entries' own lock is the extractor's
-        result = extract_split(nusc, split, out, settings, workers, progress, limit)
+        # each extracted Scene's graph is built where it was extracted: packing reads back only the entries
+        # an earlier run wrote
+        result = extract_split(nusc, split, out, settings, workers, progress, limit, derive=graph_fields)
         every = split_tokens(nusc, split)
         tokens = [t for t in every[:limit] if t not in result.failed]
         changed = _changed_since_packed(directory, tokens)
         if changed == []:
-            return replace(result, seconds=time.perf_counter() - start)
+            return replace(result, seconds=time.perf_counter() - start, derived={})
         if changed:
             if progress:
                 print(f"{len(changed)} cache entries changed since they were packed: extracting them again")
-            result = _merged(result, extract_split(nusc, split, out, settings, 1, progress, limit, changed))
+            again = extract_split(nusc, split, out, settings, 1, progress, limit, changed, graph_fields)
+            result = _merged(result, again)
         extractor = SceneExtractor(nusc, settings)  # the agents' recorded futures of each graph
         for attempt in range(2):  # the second pass re-extracts entries found unreadable while packing
-            bad = _pack(directory, tokens, progress, extractor, workers)
+            bad = _pack(directory, tokens, progress, extractor, workers, result.derived)
             if not bad:
                 break
             if attempt == 1:
@@ -78,8 +82,9 @@ def extract_and_pack(
                 break
             if progress:
                 print(f"{len(bad)} corrupt cache entries in {directory / 'entries'}: extracting them again")
-            result = _merged(result, extract_split(nusc, split, out, settings, 1, progress, limit, bad))
-    return replace(result, seconds=time.perf_counter() - start)
+            again = extract_split(nusc, split, out, settings, 1, progress, limit, bad, graph_fields)
+            result = _merged(result, again)
+    return replace(result, seconds=time.perf_counter() - start, derived={})
 
 
 def _merged(first: ExtractResult, again: ExtractResult) -> ExtractResult:
@@ -90,6 +95,7 @@ def _merged(first: ExtractResult, again: ExtractResult) -> ExtractResult:
         reused=first.reused - again.extracted,
         corrupt=first.corrupt + again.corrupt,
         failed={**first.failed, **again.failed},
+        derived={**first.derived, **again.derived},
     )
 
 
@@ -110,27 +116,40 @@ def _changed_since_packed(directory: Path, tokens: list[str]) -> list[str] | Non
 
 
 def _pack(
-    directory: Path, tokens: list[str], progress: bool, extractor: SceneExtractor, workers: int = 1
+    directory: Path,
+    tokens: list[str],
+    progress: bool,
+    extractor: SceneExtractor,
+    workers: int = 1,
+    known: dict[str, dict[str, tuple[np.ndarray, int]]] | None = None,
 ) -> list[str]:
     """Write packed.pt from the entries, their graphs built by `workers` forked processes (in split order
-    whatever the number); returns the tokens whose entry could not be read (then nothing is written)."""
+    whatever the number), except the tokens whose graph fields are `known` (built from the Scene just
+    extracted, the same numbers); returns the tokens whose entry could not be read (then nothing is
+    written)."""
     global _PACKER
     _PACKER = (directory, extractor)
-    graphs, bad = [], []
+    known = known or {}
+    fields_of: dict[str, dict[str, tuple[np.ndarray, int]] | None] = dict(known)
+    unread = [t for t in tokens if t not in known]
     bar = tqdm(total=len(tokens), desc="pack", unit="sample", disable=not progress, leave=False)
+    bar.update(len(tokens) - len(unread))
     try:
-        if workers > 1:
+        if workers > 1 and len(unread) > 1:
             with mp.get_context("fork").Pool(workers, initializer=_one_thread) as pool:
-                for token, fields in pool.imap(_graph_fields, tokens, chunksize=16):
-                    _collect(token, fields, graphs, bad)
+                for token, fields in pool.imap(_entry_graph_fields, unread, chunksize=16):
+                    fields_of[token] = fields
                     bar.update()
         else:
-            for token in tokens:
-                _collect(*_graph_fields(token), graphs, bad)
+            for token in unread:
+                fields_of[token] = _entry_graph_fields(token)[1]
                 bar.update()
     finally:
         bar.close()
         _PACKER = None
+    graphs, bad = [], []
+    for token in tokens:
+        _collect(token, fields_of[token], graphs, bad)
     if bad:
         return bad
     pack_fields(
@@ -151,15 +170,20 @@ def _one_thread() -> None:
     torch.set_num_threads(1)
 
 
-def _graph_fields(token: str) -> tuple[str, dict[str, tuple[np.ndarray, int]] | None]:
-    """A token's graph with its agents' recorded futures, as numpy fields (None: its entry is unreadable)."""
+def _entry_graph_fields(token: str) -> tuple[str, dict[str, tuple[np.ndarray, int]] | None]:
+    """`graph_fields` of a token's cache entry (None: the entry is unreadable)."""
     directory, extractor = _PACKER
     try:
         scene = read_entry(entry_path(directory, token))
     except (OSError, EOFError, ValueError, KeyError, TypeError):
         return token, None
+    return token, graph_fields(scene, extractor)
+
+
+def graph_fields(scene: Scene, extractor: SceneExtractor) -> dict[str, tuple[np.ndarray, int]]:
+    """A Scene's graph with its agents' recorded futures, as numpy fields (name -> (array, dim))."""
     graph = with_agent_futures(build_heterograph(scene), scene, extractor.recorded_agent_futures(scene))
-    return token, {name: (t.numpy(), dim) for name, (t, dim) in _fields(graph).items()}
+    return {name: (t.numpy(), dim) for name, (t, dim) in _fields(graph).items()}
 
 
 def _collect(

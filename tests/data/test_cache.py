@@ -193,3 +193,19 @@ def test_packing_in_workers_gives_the_one_process_packed_file(demo_nusc, tmp_pat
     for name in a["data"]:
         assert torch.equal(a["counts"][name], b["counts"][name]), name
         assert torch.equal(a["data"][name].nan_to_num(-99), b["data"][name].nan_to_num(-99)), name
+
+
+def test_graphs_packed_from_the_scenes_just_extracted_are_those_of_the_entries_read_back(demo_nusc, tmp_path):
+    """A first run packs the graphs its extraction built from each Scene in memory; packing again after the
+    packed file is gone reads every entry back: the same file, tensor for tensor."""
+    first = extract_and_pack(demo_nusc, "mini_val", tmp_path, workers=2, progress=False, limit=LIMIT)
+    assert first.extracted == LIMIT and first.derived == {}  # what was derived is packed, not returned
+    fresh = torch.load(first.directory / "packed.pt", weights_only=True)
+    (first.directory / "packed.pt").unlink()
+    again = extract_and_pack(demo_nusc, "mini_val", tmp_path, workers=1, progress=False, limit=LIMIT)
+    assert again.extracted == 0 and again.reused == LIMIT
+    read_back = torch.load(again.directory / "packed.pt", weights_only=True)
+    assert fresh["tokens"] == read_back["tokens"] and fresh["entry_bytes"] == read_back["entry_bytes"]
+    for name in fresh["data"]:
+        assert torch.equal(fresh["counts"][name], read_back["counts"][name]), name
+        assert torch.equal(fresh["data"][name].nan_to_num(-99), read_back["data"][name].nan_to_num(-99)), name

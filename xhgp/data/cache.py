@@ -20,10 +20,12 @@ import json
 import multiprocessing as mp
 import os
 import shutil
+import sys
 import time
-from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from nuscenes import NuScenes
 from nuscenes.eval.prediction.splits import get_prediction_challenge_split
@@ -72,6 +74,8 @@ class ExtractResult:
     corrupt: int
     failed: dict[str, str]
     seconds: float
+    # token -> what `extract_split`'s `derive` returned for each Scene this call extracted
+    derived: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
 
 def split_directory(
@@ -84,14 +88,25 @@ def split_directory(
 
 
 # --- parallel extraction (fork: workers inherit the parent's loaded devkit and map index) ---------------
-_WORKER: SceneExtractor | None = None
+Derive = Callable[[Scene, SceneExtractor], Any]  # computed where a Scene is extracted (`extract_split`)
+_WORKER: tuple[SceneExtractor, Derive | None] | None = None
 
 
-def _extract_one(token: str) -> tuple[str, str | None, str | None]:
+def _one_torch_thread() -> None:
+    """A forked worker's torch (when its parent loaded it: `derive` may build tensors) runs one thread."""
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(1)
+
+
+def _extract_one(token: str) -> tuple[str, str | None, str | None, Any]:
+    """(token, the Scene's JSON, None, derived) or (token, None, the error, None)."""
+    extractor, derive = _WORKER
     try:
-        return token, _WORKER.scene(token).to_json(), None
+        scene = extractor.scene(token)
+        return token, scene.to_json(), None, None if derive is None else derive(scene, extractor)
     except Exception as exc:  # reported per token; one bad sample must not stop a split
-        return token, None, f"{type(exc).__name__}: {exc}"
+        return token, None, f"{type(exc).__name__}: {exc}", None
 
 
 def entry_path(directory: Path, token: str) -> Path:
@@ -165,11 +180,14 @@ def extract_split(
     progress: bool = True,
     limit: int | None = None,
     redo: Sequence[str] = (),
+    derive: Derive | None = None,
 ) -> ExtractResult:
     """Extract (or resume) a split's Scene entries into the cache; returns what was done.
 
     `limit` keeps the split's first N tokens (a quick look at a big split); it is part of the cache key.
     `redo`: tokens whose entries were found damaged (by whoever read them): extracted again, counted corrupt.
+    `derive(scene, extractor)`: run on each Scene extracted in this call, in the process that extracted it;
+    its results come back in `ExtractResult.derived` (so a caller need not read those entries back).
     """
     start = time.perf_counter()
     tokens = split_tokens(nusc, split)
@@ -186,10 +204,14 @@ def extract_split(
         for token in redo:
             entry_path(directory, token).unlink(missing_ok=True)
         todo = [t for t in tokens if not entry_path(directory, t).is_file()]
-        failed = _extract_tokens(nusc, split, directory, todo, settings, workers, progress) if todo else {}
+        failed, derived = (
+            _extract_tokens(nusc, split, directory, todo, settings, workers, progress, derive)
+            if todo
+            else ({}, {})
+        )
     reused = len(tokens) - len(todo)
     return ExtractResult(
-        directory, len(tokens), len(todo), reused, len(redo), failed, time.perf_counter() - start
+        directory, len(tokens), len(todo), reused, len(redo), failed, time.perf_counter() - start, derived
     )
 
 
@@ -201,26 +223,32 @@ def _extract_tokens(
     settings: ExtractionSettings,
     workers: int,
     progress: bool,
-) -> dict[str, str]:
-    """Extract `todo` into entries (forked workers share the parent's devkit); returns token -> error."""
+    derive: Derive | None = None,
+) -> tuple[dict[str, str], dict[str, Any]]:
+    """Extract `todo` into entries (forked workers share the parent's devkit); returns (token -> error,
+    token -> derived)."""
     global _WORKER
     entries = directory / "entries"
-    _WORKER = SceneExtractor(nusc, settings)
-    _WORKER.map_index(_WORKER.helper.get_map_name_from_sample_token(todo[0].split("_")[1]))
+    extractor = SceneExtractor(nusc, settings)
+    extractor.map_index(extractor.helper.get_map_name_from_sample_token(todo[0].split("_")[1]))
+    _WORKER = (extractor, derive)
     failed: dict[str, str] = {}
+    derived: dict[str, Any] = {}
     bar = tqdm(total=len(todo), desc=f"extract {split}", unit="sample", disable=not progress)
-    if workers > 1:
-        with mp.get_context("fork").Pool(workers) as pool:
-            for token, text, error in pool.imap_unordered(_extract_one, todo, chunksize=8):
-                _store(entries, token, text, error, failed)
+    try:
+        if workers > 1:
+            with mp.get_context("fork").Pool(workers, initializer=_one_torch_thread) as pool:
+                for token, text, error, value in pool.imap_unordered(_extract_one, todo, chunksize=8):
+                    _store(entries, token, text, error, value, failed, derived)
+                    bar.update()
+        else:
+            for token in todo:
+                _store(entries, *_extract_one(token), failed, derived)
                 bar.update()
-    else:
-        for token in todo:
-            _store(entries, *_extract_one(token), failed)
-            bar.update()
-    bar.close()
-    _WORKER = None
-    return failed
+    finally:
+        bar.close()
+        _WORKER = None
+    return failed, derived
 
 
 def _reuse_full_split_entries(directory: Path, full: Path, tokens: list[str]) -> None:
@@ -234,11 +262,21 @@ def _reuse_full_split_entries(directory: Path, full: Path, tokens: list[str]) ->
             shutil.copyfile(src, dst)
 
 
-def _store(entries: Path, token: str, text: str | None, error: str | None, failed: dict[str, str]) -> None:
+def _store(
+    entries: Path,
+    token: str,
+    text: str | None,
+    error: str | None,
+    value: Any,
+    failed: dict[str, str],
+    derived: dict[str, Any],
+) -> None:
     if text is None:
         failed[token] = error or "unknown error"
     else:
         write_entry(entries / f"{token}{ENTRY_SUFFIX}", text)
+        if value is not None:
+            derived[token] = value
 
 
 def load_scenes(
