@@ -111,9 +111,9 @@ class PathAttention(nn.Module):
         per_row = self._scores(query[row_graph], rows.unsqueeze(1) + key_steps)  # [N + B, heads, T]
         row = torch.where(index < n, index, n + path_graph.unsqueeze(1))  # [U, T]
         heads, t = per_row.shape[1:]
-        head = torch.arange(heads, device=row.device).view(1, heads, 1)
-        step = torch.arange(t, device=row.device).view(1, 1, t)
-        return per_row[row.unsqueeze(1), head, step]
+        by_step = per_row.transpose(1, 2).reshape(-1, heads)  # row r * T + t: (row r, step t)
+        picked = by_step.index_select(0, (row * t + torch.arange(t, device=row.device)).flatten())
+        return picked.view(-1, t, heads).transpose(1, 2).contiguous()
 
     def _attend(
         self, scores: torch.Tensor, value: torch.Tensor, padding: torch.Tensor
