@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import islice
 
 import numpy as np
 import torch
@@ -189,12 +190,7 @@ def _split(out: ModelOutput, batch: HeteroData, scenes: list[Scene], seeds: list
             edge_log_p[mine][visited[mine]].sum(dtype=np.float64)
             + goal_log_p[lanes][goal[lanes]].sum(dtype=np.float64)
         )
-        traversals = []
-        for row in path_groups[b]:
-            keys = tuple(lane_ids[n - lane_off] for n in sequences[row].tolist() if n >= 0)
-            if keys:
-                traversals.append((keys, int(counts[row])))
-        traversals.sort(key=lambda kc: (-kc[1], kc[0]))
+        traversals = _traversals(sequences[path_groups[b]], counts[path_groups[b]], lane_ids, lane_off)
         starts = tuple(lane_ids[i - lane_off] for i in lanes[init[lanes]].tolist())
         edges = _graph_edges(b, ids, ptr, edge_index, edge_groups)  # the same in every layer
         layers = [
@@ -220,6 +216,21 @@ def _split(out: ModelOutput, batch: HeteroData, scenes: list[Scene], seeds: list
     return predictions
 
 
+def _traversals(
+    sequences: np.ndarray, counts: np.ndarray, lane_ids: list, lane_off: int
+) -> list[tuple[tuple, int]]:
+    """One graph's distinct traversals as (lane node ids, samples), most taken first (ties by ids); a
+    traversal with no node is left out. sequences: [U, T] batch node indices, -1 after the goal."""
+    on_node = sequences >= 0
+    ids = iter([lane_ids[i] for i in (sequences[on_node] - lane_off).tolist()])  # row by row, in order
+    traversals = [
+        (tuple(islice(ids, n)), c) for n, c in zip(on_node.sum(1).tolist(), counts.tolist(), strict=True)
+    ]
+    traversals = [(keys, c) for keys, c in traversals if keys]
+    traversals.sort(key=lambda kc: (-kc[1], kc[0]))
+    return traversals
+
+
 def _graph_edges(
     b: int, ids: dict, ptr: dict, edge_index: dict, edge_groups: dict
 ) -> dict[tuple, tuple[np.ndarray, tuple[str, ...], tuple[str, ...]]]:
@@ -232,8 +243,8 @@ def _graph_edges(
         s_off, d_off = int(ptr[et[0]][b]), int(ptr[et[2]][b])
         edges[et] = (
             rows,
-            tuple(s_ids[i] for i in (ei[0] - s_off).tolist()),
-            tuple(d_ids[i] for i in (ei[1] - d_off).tolist()),
+            tuple([s_ids[i] for i in (ei[0] - s_off).tolist()]),
+            tuple([d_ids[i] for i in (ei[1] - d_off).tolist()]),
         )
     return edges
 
