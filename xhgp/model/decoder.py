@@ -65,8 +65,8 @@ class PathAttention(nn.Module):
 
         A step's score depends on its node, its step and its graph's query only, so when the batch has
         fewer (node, step) pairs than (path, step) pairs (many distinct paths: untrained weights, a batch of
-        one) the scores are computed once per (node, step) and gathered per path, with the same operations
-        on the same numbers as per path (the same result, tests/model/test_rowwise.py)."""
+        one) the scores and the values are computed once per (node, step) and gathered per path, with the
+        same operations on the same numbers as per path (the same result, tests/model/test_rowwise.py)."""
         exact = not self.training
         padding = sequences < 0
         padding[padding.all(1), 0] = False  # a path with no node attends to one zero node instead of nothing
@@ -84,7 +84,13 @@ class PathAttention(nn.Module):
             scores = self._scores_per_node(query, key_nodes, key_steps, index, path_graph, node_graph)
         else:
             scores = self._scores(query[path_graph], key_nodes[index] + key_steps)
-        return self._attend(scores, value_nodes[index] + value_steps, padding)
+        if exact and nodes.shape[0] + 1 < sequences.shape[0]:  # each (node, step)'s value added once
+            by_step = (value_nodes.unsqueeze(1) + value_steps).view(-1, value_nodes.shape[1])
+            at = (index * index.shape[1] + torch.arange(index.shape[1], device=index.device)).flatten()
+            values = by_step.index_select(0, at).view(*index.shape, -1)
+        else:
+            values = value_nodes[index] + value_steps
+        return self._attend(scores, values, padding)
 
     def _scores(self, query: torch.Tensor, key: torch.Tensor) -> torch.Tensor:
         """Scaled dot products [R, heads, T] of query [R, E] with its row's keys [R, T, E] (projected)."""
