@@ -17,7 +17,7 @@ import numpy as np
 from dsl.compiler import CompiledVariant
 from dsl.placement import _dir
 from xhgp.data.scene import Scene
-from xhgp.metrics.prediction_measures import manoeuvre, mode_speeds
+from xhgp.metrics.prediction_measures import manoeuvre, mode_speeds, nearest_lane
 from xhgp.resim.bundle import ResimBundle
 from xhgp.resim.resimulate import ResimQuery, Resimulator, SimulatedFuture, near_of, timestamp_step
 from xhgp.resim.worker import FUTURE_STEPS
@@ -126,12 +126,8 @@ class GroundTruth:
 
 def end_lane(scene: Scene, point: np.ndarray) -> str | None:
     """The lane record whose node poses come nearest to `point` [2] (agent frame), within END_LANE_RADIUS_M."""
-    best, best_d = None, END_LANE_RADIUS_M
-    for node in scene.lanes:
-        d = float(np.min(np.linalg.norm(node.poses[:, :2] - point, axis=1))) if len(node.poses) else math.inf
-        if d < best_d:
-            best, best_d = node.source_token, d
-    return best
+    nearest = nearest_lane(scene, point)
+    return nearest[0] if nearest is not None and nearest[1] < END_LANE_RADIUS_M else None
 
 
 def ground_truth(

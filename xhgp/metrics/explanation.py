@@ -29,6 +29,7 @@ from xhgp.data.scene import Scene
 from xhgp.explain.explanation import Explanation
 from xhgp.graph_schema import EDGE_TYPES
 from xhgp.inference import InferenceInput, Prediction, predict_samples
+from xhgp.metrics.prediction_measures import nearest_lane
 from xhgp.model.xhgp import XHGP
 
 CHANGE_DISTANCE_M = 2.0
@@ -73,12 +74,8 @@ class FidelitySummary:
 def end_lane(scene: Scene, trajectory: np.ndarray) -> str | None:
     """The lane record (token) whose pose is nearest the trajectory's last point ([12, 2] metres, agent
     frame), None without lanes."""
-    if not scene.lanes:
-        return None
-    poses = np.concatenate([n.poses[:, :2] for n in scene.lanes])
-    owner = np.concatenate([[i] * len(n.poses) for i, n in enumerate(scene.lanes)])
-    nearest = int(np.argmin(np.linalg.norm(poses - trajectory[-1], axis=1)))
-    return scene.lanes[int(owner[nearest])].source_token
+    nearest = nearest_lane(scene, trajectory[-1])
+    return None if nearest is None else nearest[0]
 
 
 def target_mode_of(prediction: Prediction, scene: Scene, target: str) -> int:

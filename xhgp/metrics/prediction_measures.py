@@ -64,6 +64,19 @@ def manoeuvre_shares(modes: np.ndarray, probabilities: np.ndarray) -> dict[str, 
     return shares
 
 
+def nearest_lane(scene: Scene, point: np.ndarray) -> tuple[str, float] | None:
+    """(lane record token, metres) of the lane node whose poses come nearest to `point` [2] (agent frame);
+    the first such node on a tie; None for a Scene without lane poses."""
+    nodes = [n for n in scene.lanes if len(n.poses)]
+    if not nodes:
+        return None
+    poses = np.concatenate([n.poses[:, :2] for n in nodes])
+    owner = np.repeat(np.arange(len(nodes)), [len(n.poses) for n in nodes])
+    distance = np.linalg.norm(poses - point, axis=1)
+    nearest = int(np.argmin(distance))
+    return nodes[int(owner[nearest])].source_token, float(distance[nearest])
+
+
 def route_of(keys: tuple[str, ...]) -> tuple[str, ...]:
     """A traversal's route: its lane-record tokens in order, consecutive pieces of one record merged."""
     route: list[str] = []
