@@ -14,6 +14,8 @@ from xhgp.inference import LayerAttention, Prediction, TypeWeights
 from xhgp.metrics.accuracy import ACCURACY_METRICS, AccuracyScorer
 from xhgp.metrics.prediction_measures import (
     manoeuvre,
+    manoeuvre_shares,
+    manoeuvres,
     mean_speed,
     mode_speeds,
     route_of,
@@ -64,6 +66,18 @@ def test_speeds_and_manoeuvres_of_known_modes():
     assert manoeuvre(left) == "left"
     left[-1] = left[-2] + [3.0, 1.0]
     assert manoeuvre(left) == "right"
+
+
+def test_the_manoeuvres_of_many_modes_are_each_modes_own():
+    g = np.random.default_rng(0)
+    modes = np.cumsum(g.normal(0.0, 1.5, size=(40, 12, 2)), axis=1).astype(np.float32)
+    modes[::5] *= 0.01  # stopped
+    kinds = manoeuvres(modes)
+    assert kinds == [manoeuvre(m) for m in modes] and set(kinds) == {"straight", "left", "right", "stop"}
+    p = g.dirichlet(np.ones(40)).astype(np.float32)
+    shares = manoeuvre_shares(modes, p)
+    for kind in shares:
+        assert shares[kind] == sum(float(q) for q, k in zip(p, kinds, strict=True) if k == kind)
 
 
 def test_a_shifted_mode_is_matched_to_its_factual_mode_with_the_known_numbers():

@@ -44,23 +44,32 @@ def mean_speed(modes: np.ndarray, probabilities: np.ndarray) -> np.ndarray:
 
 def manoeuvre(mode: np.ndarray) -> str:
     """straight / left / right / stop of one mode [12, 2] (thresholds above)."""
-    speeds = mode_speeds(mode[None])[0]
-    if speeds[-2:].mean() < STOP_SPEED_MPS:
-        return "stop"
-    d = mode[-1] - mode[-2]
-    heading = math.atan2(-d[0], d[1])  # 0 = straight ahead, + left
-    if heading > TURN_ANGLE_RAD:
-        return "left"
-    if heading < -TURN_ANGLE_RAD:
-        return "right"
-    return "straight"
+    return manoeuvres(mode[None])[0]
+
+
+def manoeuvres(modes: np.ndarray) -> list[str]:
+    """`manoeuvre` of each mode of [K, 12, 2], in order."""
+    stopped = (mode_speeds(modes)[:, -2:].mean(1) < STOP_SPEED_MPS).tolist()
+    last = (modes[:, -1] - modes[:, -2]).tolist()
+    out = []
+    for stop, (dx, dy) in zip(stopped, last, strict=True):
+        heading = math.atan2(-dx, dy)  # 0 = straight ahead, + left
+        if stop:
+            out.append("stop")
+        elif heading > TURN_ANGLE_RAD:
+            out.append("left")
+        elif heading < -TURN_ANGLE_RAD:
+            out.append("right")
+        else:
+            out.append("straight")
+    return out
 
 
 def manoeuvre_shares(modes: np.ndarray, probabilities: np.ndarray) -> dict[str, float]:
     """Probability of each manoeuvre (the four sum to the total probability, 1)."""
     shares = dict.fromkeys(MANOEUVRES, 0.0)
-    for mode, p in zip(modes, probabilities, strict=True):
-        shares[manoeuvre(mode)] += float(p)
+    for kind, p in zip(manoeuvres(modes), probabilities.tolist(), strict=True):
+        shares[kind] += p
     return shares
 
 
