@@ -21,6 +21,7 @@ RANKS = {
     "xhgp.seeds": 0,
     "xhgp.deferred_imports": 0,
     "xhgp.allocator": 0,
+    "xhgp.process_exit": 0,
     "xhgp.data": 0,
     "xhgp.synth": 0,
     "xhgp.resim": 0,

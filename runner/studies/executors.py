@@ -23,6 +23,7 @@ from typing import Any, Protocol
 
 from runner.studies.worker import StudyWorker
 from xhgp.errors import UserError
+from xhgp.process_exit import freeze_when_worker_exits
 
 _WORKER: Any = None
 IN_FLIGHT_PER_WORKER = 2  # items submitted ahead per worker: it never waits for the driver
@@ -36,6 +37,7 @@ class Executor(Protocol):
 
 def _init(worker: type, args: object) -> None:
     global _WORKER
+    freeze_when_worker_exits()
     _WORKER = worker(args)
     close = getattr(_WORKER, "close", None)
     if close:  # before the process joins its children at exit: a worker's own pool must be told to end first

@@ -8,7 +8,6 @@ study, faithfulness), `resim` (check). Shared options live in `common`.
 from __future__ import annotations
 
 import argparse
-import gc
 import os
 import sys
 
@@ -16,6 +15,7 @@ from xhgp.allocator import keep_freed_memory
 from xhgp.cli import cf, data, explain, model, resim
 from xhgp.deferred_imports import defer_heavy_imports
 from xhgp.errors import UserError
+from xhgp.process_exit import exit_now
 
 EPILOG = """\
 Every command that reads data takes --dataroot/--version and defaults to the shipped demo town
@@ -82,15 +82,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run() -> None:
-    """The `xhgp` executable (and `python -m xhgp.cli`): `main`, then exit with its status.
-
-    What a command leaves at exit (torch's, PyG's and the devkit's modules: millions of objects) is walked
-    once more by the interpreter's last cyclic garbage collection, 0.4-0.7 s of every command that loaded
-    torch (benchmarks/README.md). Frozen, those objects are left to the operating system; atexit handlers
-    (the re-simulation workers' shutdown among them) and reference-count finalisation still run, and
-    every file a command writes is closed before `main` returns. A library caller of `main` keeps its
-    collector as it was."""
-    code = main()
-    sys.stdout.flush()
-    gc.freeze()
-    sys.exit(code)
+    """The `xhgp` executable (and `python -m xhgp.cli`): `main`, then exit with its status, skipping the
+    interpreter's last walk over torch's objects (`xhgp.process_exit`). A library caller of `main` keeps
+    its collector as it was."""
+    exit_now(main())

@@ -18,6 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from xhgp.errors import UserError
+from xhgp.process_exit import freeze_when_worker_exits
 from xhgp.resim.bundle import ResimBundle, sumo_release
 from xhgp.resim.worker import ReplayFailed, ResimQuery, SimulatedFuture, advance_to, run_batch
 from xhgp.synth.simulate import STEP_S
@@ -97,7 +98,9 @@ class Resimulator:
 
     def _worker(self) -> ProcessPoolExecutor:
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+            self._pool = ProcessPoolExecutor(
+                1, mp_context=multiprocessing.get_context("spawn"), initializer=freeze_when_worker_exits
+            )
         return self._pool
 
     def _batch(self, batch: list[ResimQuery]) -> list[SimulatedFuture]:
