@@ -27,6 +27,7 @@ from xhgp.data.cache import (
     entry_path,
     extract_split,
     locked,
+    one_torch_thread,
     read_entry,
     split_directory,
     split_tokens,
@@ -136,7 +137,7 @@ def _pack(
     bar.update(len(tokens) - len(unread))
     try:
         if workers > 1 and len(unread) > 1:
-            with mp.get_context("fork").Pool(workers, initializer=_one_thread) as pool:
+            with mp.get_context("fork").Pool(workers, initializer=one_torch_thread) as pool:
                 for token, fields in pool.imap(_entry_graph_fields, unread, chunksize=16):
                     fields_of[token] = fields
                     bar.update()
@@ -164,10 +165,6 @@ def _pack(
 
 # --- parallel packing (fork: workers inherit the parent's devkit; one torch thread each) ----------------
 _PACKER: tuple[Path, SceneExtractor] | None = None
-
-
-def _one_thread() -> None:
-    torch.set_num_threads(1)
 
 
 def _entry_graph_fields(token: str) -> tuple[str, dict[str, tuple[np.ndarray, int]] | None]:

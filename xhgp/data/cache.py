@@ -92,8 +92,9 @@ Derive = Callable[[Scene, SceneExtractor], Any]  # computed where a Scene is ext
 _WORKER: tuple[SceneExtractor, Derive | None] | None = None
 
 
-def _one_torch_thread() -> None:
-    """A forked worker's torch (when its parent loaded it: `derive` may build tensors) runs one thread."""
+def one_torch_thread() -> None:
+    """A forked worker's torch runs one thread (when its parent loaded torch: extraction's `derive` and
+    packing build tensors); the pools' initializer."""
     torch = sys.modules.get("torch")
     if torch is not None:
         torch.set_num_threads(1)
@@ -237,7 +238,7 @@ def _extract_tokens(
     bar = tqdm(total=len(todo), desc=f"extract {split}", unit="sample", disable=not progress)
     try:
         if workers > 1:
-            with mp.get_context("fork").Pool(workers, initializer=_one_torch_thread) as pool:
+            with mp.get_context("fork").Pool(workers, initializer=one_torch_thread) as pool:
                 for token, text, error, value in pool.imap_unordered(_extract_one, todo, chunksize=8):
                     _store(entries, token, text, error, value, failed, derived)
                     bar.update()
