@@ -85,9 +85,7 @@ class PathAttention(nn.Module):
         else:
             scores = self._scores(query[path_graph], key_nodes[index] + key_steps)
         if exact and nodes.shape[0] + 1 < sequences.shape[0]:  # each (node, step)'s value added once
-            by_step = (value_nodes.unsqueeze(1) + value_steps).view(-1, value_nodes.shape[1])
-            at = (index * index.shape[1] + torch.arange(index.shape[1], device=index.device)).flatten()
-            values = by_step.index_select(0, at).view(*index.shape, -1)
+            values = _at_steps(value_nodes.unsqueeze(1) + value_steps, index)
         else:
             values = value_nodes[index] + value_steps
         return self._attend(scores, values, padding)
@@ -116,10 +114,7 @@ class PathAttention(nn.Module):
         row_graph = torch.cat([node_graph, torch.arange(b, device=node_graph.device)])
         per_row = self._scores(query[row_graph], rows.unsqueeze(1) + key_steps)  # [N + B, heads, T]
         row = torch.where(index < n, index, n + path_graph.unsqueeze(1))  # [U, T]
-        heads, t = per_row.shape[1:]
-        by_step = per_row.transpose(1, 2).reshape(-1, heads)  # row r * T + t: (row r, step t)
-        picked = by_step.index_select(0, (row * t + torch.arange(t, device=row.device)).flatten())
-        return picked.view(-1, t, heads).transpose(1, 2).contiguous()
+        return _at_steps(per_row.transpose(1, 2), row).transpose(1, 2).contiguous()
 
     def _attend(
         self, scores: torch.Tensor, value: torch.Tensor, padding: torch.Tensor
@@ -135,6 +130,14 @@ class PathAttention(nn.Module):
         context = (weights.unsqueeze(-1) * v).sum(2).reshape(u, size)  # [U, E]
         context = linear(context, mha.out_proj.weight, mha.out_proj.bias, exact=not self.training)
         return context, weights.mean(1)
+
+
+def _at_steps(table: torch.Tensor, row: torch.Tensor) -> torch.Tensor:
+    """[U, T, C]: at path u's step t, `table[row[u, t], t]`. table: [R, T, C] per (row, step); row: [U, T]
+    long (one `index_select` of the flattened table)."""
+    t = table.shape[1]
+    at = (row * t + torch.arange(t, device=row.device)).flatten()
+    return table.reshape(-1, table.shape[2]).index_select(0, at).view(*row.shape, -1)
 
 
 class LatentDecoder(nn.Module):
