@@ -1,8 +1,9 @@
 """Leaving a process without the interpreter's last walk over everything it loaded.
 
 At exit CPython runs a last cyclic garbage collection over every object still alive. A process holding
-torch, PyG and the devkit has millions, and that walk took 0.4-0.7 s of every `xhgp` command and 1.0-1.1 s
-of every spawned worker's exit (benchmarks/README.md), time in which nothing is left to do: the process's
+torch, PyG and the devkit has millions: an `xhgp` command's exit took 0.6-0.7 s after `cf run`'s imports
+(torch alone 0.4 s), a spawned worker's 1.2-1.3 s, frozen 0.2-0.3 s (benchmarks/README.md), time in which
+nothing is left to do: the process's
 memory goes back to the operating system anyway. `gc.freeze()` moves the objects alive at that moment out
 of the collector's reach. Everything else of an exit still happens: atexit handlers and multiprocessing's
 finalizers (a pool's workers told to stop, queues flushed), reference-count finalisation of what is freed.

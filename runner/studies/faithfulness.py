@@ -51,6 +51,7 @@ from xhgp.resim.resimulate import Resimulator
 STEPS = {"3s": 5, "6s": 11}  # future step index of each reported time
 NEAR_M = 0.5  # a mode this close to an inserted agent's box drives into it
 DEFAULT_BASELINES = ("physics:cv", "physics:oracle")  # scored next to the checkpoint by default
+ADE_METRICS = ("minADE_5", "minADE_10")  # what a pair reads of its accuracy against the simulated future
 
 
 @dataclass(frozen=True)
@@ -146,8 +147,7 @@ def run_faithfulness(
         )
         for (_, c, truth), pair, cf in zip(kept, kept_pairs, paired.variants, strict=True):
             f = paired.factual[c.base.token]
-            ade = ("minADE_5", "minADE_10")
-            fa, ca = (scorer.score(c.base, p, truth.future, ade) for p in (f, cf))
+            fa, ca = (scorer.score(c.base, p, truth.future, ADE_METRICS) for p in (f, cf))
             pair.ade[predictor.name] = {
                 (k, side): acc[f"minADE_{k}"]
                 for k in (5, 10)

@@ -312,8 +312,8 @@ class SceneExtractor:
         xy = np.concatenate([p[:, :2] for p in poses])
         owner = np.concatenate([np.full(len(p), i) for i, p in enumerate(poses)])
         yaw = np.concatenate([p[:, 2] for p in poses])
-        starts = np.concatenate([[0], np.cumsum([len(p) for p in poses])[:-1]])
-        counts = np.diff(np.append(starts, len(yaw)))
+        counts = np.array([len(p) for p in poses])
+        starts = np.cumsum(counts) - counts
         # per node np.mean's numbers: reduceat sums each node's poses with the same pairwise summation
         sines = (np.add.reduceat(np.sin(yaw), starts) / counts).tolist()
         cosines = (np.add.reduceat(np.cos(yaw), starts) / counts).tolist()
