@@ -81,12 +81,14 @@ def encode_jointly(
 def _joint_recursion(grus: list[nn.GRU], gates_in: list[torch.Tensor]) -> list[torch.Tensor]:
     """The hidden states after each step, from a zero state, of several GRUs (one hidden size) in one
     recursion. gates_in: per GRU [N_i, T_i, 3 hidden] (the input products, r, z, n). Returns per GRU
-    [N_i, T_i, hidden].
+    [N_i, T_i, hidden] (a view of step-major storage).
 
     Row-exact like `rowwise.linear`: each GRU's rows are padded once to whole blocks (the extra rows are
     never read) and every step is one batched product in which each block sees its own GRU's weights.
     The GRUs with the most steps come first, so the rows still stepping are always a prefix and a GRU
-    that has finished simply drops out."""
+    that has finished simply drops out. Gates and states are stored step by step ([T, rows, ...]), so a
+    step reads and writes contiguous rows: each new state is written where it is kept and read from there
+    by the next step."""
     h_size = grus[0].hidden_size
     order = sorted(range(len(grus)), key=lambda i: -gates_in[i].shape[1])
     rows = [padded_rows(gates_in[i].shape[0]) for i in order]
@@ -94,11 +96,11 @@ def _joint_recursion(grus: list[nn.GRU], gates_in: list[torch.Tensor]) -> list[t
     starts = [sum(rows[:j]) for j in range(len(order))]
     total, horizon = sum(rows), steps[0]
     # Only what a step reads is written: each GRU's rows (real and padding) up to its own last step.
-    gates = gates_in[0].new_empty(total, horizon, 3 * h_size)
+    gates = gates_in[0].new_empty(horizon, total, 3 * h_size)
     for j, i in enumerate(order):
         n = gates_in[i].shape[0]
-        gates[starts[j] : starts[j] + n, : steps[j]] = gates_in[i]
-        gates[starts[j] + n : starts[j] + rows[j], : steps[j]] = 0.0
+        gates[: steps[j], starts[j] : starts[j] + n] = gates_in[i].transpose(0, 1)
+        gates[: steps[j], starts[j] + n : starts[j] + rows[j]] = 0.0
     weights = torch.cat(
         [
             grus[i].weight_hh_l0.t().unsqueeze(0).expand(rows[j] // BLOCK_ROWS, -1, -1)
@@ -106,22 +108,35 @@ def _joint_recursion(grus: list[nn.GRU], gates_in: list[torch.Tensor]) -> list[t
         ]
     )
     bias = torch.cat([grus[i].bias_hh_l0.expand(rows[j], -1) for j, i in enumerate(order)])
-    states = gates.new_empty(total, horizon, h_size)  # row r is written at every step it steps
+    states = gates.new_empty(horizon, total, h_size)  # states[t, r]: row r after step t, where it steps
     h = gates.new_zeros(total, h_size)
     with one_blas_thread():
-        for step in range(horizon):
-            active = sum(r for r, t in zip(rows, steps, strict=True) if t > step)
+        for first, last, active in _phases(rows, steps):  # the steps with the same rows stepping
+            w, b = weights[: active // BLOCK_ROWS], bias[:active]
             h = h[:active]
-            gi = gates[:active, step]
-            hh = torch.bmm(h.view(-1, BLOCK_ROWS, h_size), weights[: active // BLOCK_ROWS])
-            hh = hh.view(active, 3 * h_size) + bias[:active]
-            reset_update = torch.sigmoid(gi[:, : 2 * h_size] + hh[:, : 2 * h_size])
-            reset, update = reset_update[:, :h_size], reset_update[:, h_size:]
-            candidate = torch.tanh(gi[:, 2 * h_size :] + reset * hh[:, 2 * h_size :])
-            h = candidate + update * (h - candidate)
-            states[:active, step] = h
+            step_gates = gates[first:last, :active].split([2 * h_size, h_size], 2)
+            rz_steps, n_steps = (g.unbind(0) for g in step_gates)
+            for step, gi_rz, gi_n in zip(range(first, last), rz_steps, n_steps, strict=True):
+                hh = torch.bmm(h.view(-1, BLOCK_ROWS, h_size), w).view(active, 3 * h_size).add_(b)
+                hh_rz, hh_n = hh.split([2 * h_size, h_size], 1)
+                reset, update = torch.sigmoid(gi_rz + hh_rz).chunk(2, 1)
+                candidate = torch.tanh(gi_n + reset * hh_n)
+                h = torch.add(candidate, (h - candidate).mul_(update), out=states[step, :active])
     by_input = {i: j for j, i in enumerate(order)}
     return [
-        states[starts[by_input[i]] : starts[by_input[i]] + gates_in[i].shape[0], : gates_in[i].shape[1]]
+        states[
+            : gates_in[i].shape[1], starts[by_input[i]] : starts[by_input[i]] + gates_in[i].shape[0]
+        ].transpose(0, 1)
         for i in range(len(grus))
     ]
+
+
+def _phases(rows: list[int], steps: list[int]) -> list[tuple[int, int, int]]:
+    """(first step, end step, rows stepping) of each run of steps with the same rows stepping; `rows` and
+    `steps` per GRU, most steps first."""
+    ends = sorted(set(steps))
+    phases, first = [], 0
+    for end in ends:
+        phases.append((first, end, sum(r for r, t in zip(rows, steps, strict=True) if t >= end)))
+        first = end
+    return phases
