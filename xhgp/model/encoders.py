@@ -110,6 +110,7 @@ def _joint_recursion(grus: list[nn.GRU], gates_in: list[torch.Tensor]) -> list[t
     bias = torch.cat([grus[i].bias_hh_l0.expand(rows[j], -1) for j, i in enumerate(order)])
     states = gates.new_empty(horizon, total, h_size)  # states[t, r]: row r after step t, where it steps
     h = gates.new_zeros(total, h_size)
+    recording = torch.is_grad_enabled()
     with one_blas_thread():
         for first, last, active in _phases(rows, steps):  # the steps with the same rows stepping
             w, b = weights[: active // BLOCK_ROWS], bias[:active]
@@ -117,11 +118,15 @@ def _joint_recursion(grus: list[nn.GRU], gates_in: list[torch.Tensor]) -> list[t
             step_gates = gates[first:last, :active].split([2 * h_size, h_size], 2)
             rz_steps, n_steps = (g.unbind(0) for g in step_gates)
             for step, gi_rz, gi_n in zip(range(first, last), rz_steps, n_steps, strict=True):
-                hh = torch.bmm(h.view(-1, BLOCK_ROWS, h_size), w).view(active, 3 * h_size).add_(b)
+                hh = torch.bmm(h.view(-1, BLOCK_ROWS, h_size), w).view(active, 3 * h_size) + b
                 hh_rz, hh_n = hh.split([2 * h_size, h_size], 1)
                 reset, update = torch.sigmoid(gi_rz + hh_rz).chunk(2, 1)
                 candidate = torch.tanh(gi_n + reset * hh_n)
-                h = torch.add(candidate, (h - candidate).mul_(update), out=states[step, :active])
+                if recording:  # (an explanation's gradients flow through the encoders in eval mode)
+                    h = candidate + update * (h - candidate)
+                    states[step, :active] = h
+                else:
+                    h = torch.add(candidate, (h - candidate).mul_(update), out=states[step, :active])
     by_input = {i: j for j, i in enumerate(order)}
     return [
         states[
