@@ -50,7 +50,7 @@ def cluster_means(
     of the transposed view, where every point's F + 1 numbers lie together: about 6x faster than along
     the rows of [B * S, F]), the counts among them. Not differentiable."""
     b, k, f = previous.shape
-    index = (offsets + assign).flatten()
+    index = assign.flatten() if b == 1 else (offsets + assign).flatten()  # one row: offsets [[0]]
     sums = points.new_zeros(f + 1, b * k).index_add_(1, index, points.t())
     counts = sums[f]
     means = (sums[:f] / counts.clamp_min(1)).t().view(b, k, f)
@@ -94,14 +94,19 @@ def _lloyd(
     for _ in range(iterations):
         assign = distances(x, c).argmin(-1)  # [A, S]
         if stop and previous is not None:
-            settled = (assign == previous).all(1)
-            if bool(settled.any()):
-                assignment[rows[settled]], centres[rows[settled]] = assign[settled], c[settled]
-                moving = ~settled
-                rows, x, c, assign = rows[moving], x[moving], c[moving], assign[moving]
-                if rows.numel() == 0:
+            if rows.numel() == 1:  # one row left: its fixed point is one comparison
+                if torch.equal(assign, previous):
+                    assignment[rows], centres[rows] = assign, c
                     return assignment.to(device), centres.to(device)
-                offsets, summed = offsets[: rows.numel()], with_counts(x)
+            else:
+                settled = (assign == previous).all(1)
+                if bool(settled.any()):
+                    assignment[rows[settled]], centres[rows[settled]] = assign[settled], c[settled]
+                    moving = ~settled
+                    rows, x, c, assign = rows[moving], x[moving], c[moving], assign[moving]
+                    if rows.numel() == 0:
+                        return assignment.to(device), centres.to(device)
+                    offsets, summed = offsets[: rows.numel()], with_counts(x)
         c = cluster_means(summed, assign, offsets, c)
         previous = assign
     assignment[rows], centres[rows] = distances(x, c).argmin(-1), c
