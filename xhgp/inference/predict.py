@@ -116,6 +116,7 @@ def predict_samples(
     `FrozenSample` from it instead of running the model again)."""
     items = [i if isinstance(i, InferenceInput) else InferenceInput(i) for i in inputs]
     device = next(model.parameters()).device
+    on_cpu = device.type == "cpu"  # then PyG's `to` and `cpu` would visit every tensor to change nothing
     results: list[Prediction] = []
     bar = tqdm(total=len(items), desc=desc, unit="sample", disable=not progress)
     for_autograd = forwards is not None
@@ -125,15 +126,20 @@ def predict_samples(
             graphs = [it.graph if it.graph is not None else build_heterograph(it.scene) for it in chunk]
             for it, g in zip(chunk, graphs, strict=True):
                 check_inputs(it.scene, g)
-            batch = batch_graphs(graphs).to(device)
+            batch = batch_graphs(graphs) if on_cpu else batch_graphs(graphs).to(device)
             seeds = [seed if it.seed is None else it.seed for it in chunk]
             out = forward_pass(model, batch, seeds, [it.stream_key for it in chunk], samples, for_autograd)
             if forwards is not None:
                 forwards.append(ForwardPass(batch, out))
-            results += _split(out, batch.cpu(), [it.scene for it in chunk], seeds)
+            results += _split(out, batch if on_cpu else batch.cpu(), [it.scene for it in chunk], seeds)
             bar.update(len(chunk))
     bar.close()
     return results
+
+
+def _array(t: torch.Tensor) -> np.ndarray:
+    """`t` as a numpy array (sharing its memory when it is on the CPU and records no gradient)."""
+    return t.numpy() if t.device.type == "cpu" and not t.requires_grad else t.detach().cpu().numpy()
 
 
 def _groups(graph_of: np.ndarray, num_graphs: int) -> list[np.ndarray]:
@@ -148,9 +154,9 @@ def _split(out: ModelOutput, batch: HeteroData, scenes: list[Scene], seeds: list
     num_graphs = len(scenes)
     ptr = {nt: batch[nt].ptr.numpy() for nt in NODE_TYPES}
     lane_graph = batch[LANE].batch.numpy()
-    src, dst = out.policy_edges.cpu().numpy()
-    edge_p, goal_p = out.edge_log_p.detach().cpu().exp().numpy(), out.goal_log_p.detach().cpu().exp().numpy()
-    edge_log_p, goal_log_p = out.edge_log_p.detach().cpu().numpy(), out.goal_log_p.detach().cpu().numpy()
+    src, dst = _array(out.policy_edges)
+    edge_p, goal_p = _array(out.edge_log_p.exp()), _array(out.goal_log_p.exp())
+    edge_log_p, goal_log_p = _array(out.edge_log_p), _array(out.goal_log_p)
     policy_groups = _groups(lane_graph[src], num_graphs)
     visited = torch.cat([batch[SUCC].visited, batch[PROX].visited]).numpy()
     init, goal = batch[LANE].init.numpy(), batch[LANE].goal.numpy()
@@ -162,13 +168,13 @@ def _split(out: ModelOutput, batch: HeteroData, scenes: list[Scene], seeds: list
     type_columns = {nt: ("self", *(et[1] for et in EDGE_TYPES if et[2] == nt)) for nt in (LANE, VEHICLE)}
     attention = [
         (
-            {et: layer["object"][et].detach().cpu().numpy() for et in EDGE_TYPES},
-            {nt: w.detach().cpu().numpy() for nt, w in layer["type"].items()},
+            {et: _array(layer["object"][et]) for et in EDGE_TYPES},
+            {nt: _array(w) for nt, w in layer["type"].items()},
         )
         for layer in out.attention
     ]
     samples = int(out.traversals.shape[1])
-    modes_all, probs_all = out.modes.detach().cpu().numpy(), out.probabilities.detach().cpu().numpy()
+    modes_all, probs_all = _array(out.modes), _array(out.probabilities)
     path_groups = _groups(out.paths.graph.numpy(), num_graphs)
     sequences, counts = out.paths.sequences.numpy(), out.paths.counts.numpy()
 
