@@ -45,11 +45,11 @@ def batch_graphs(graphs: Sequence[HeteroData]) -> Batch:
                 sizes = [v.shape[dim] for v in values]
                 slices = torch.tensor([0, *accumulate(sizes)])
                 if isinstance(stores[0], EdgeStorage) and "index" in attr:
-                    shapes = [s.size() for s in stores]
-                    src = [0, *accumulate(n for n, _ in shapes[:-1])]
-                    dst = [0, *accumulate(n for _, n in shapes[:-1])]
+                    shapes = [s.size() for s in stores[:-1]]  # graph i's increment: the nodes before it
+                    src = [0, *accumulate(n for n, _ in shapes)]
+                    dst = [0, *accumulate(n for _, n in shapes)]
                     incs = torch.tensor([[[a], [b]] for a, b in zip(src, dst, strict=True)])
-                    values = [v + inc for v, inc in zip(values, incs, strict=True)]
+                    values = values[:1] + [v + inc for v, inc in zip(values[1:], incs[1:], strict=True)]
                 else:
                     incs = torch.zeros(count, dtype=torch.long)
                 out_store[attr] = torch.cat(values, dim=dim)
@@ -59,7 +59,11 @@ def batch_graphs(graphs: Sequence[HeteroData]) -> Batch:
                 slice_dict.setdefault(key, {})[attr] = slices
                 inc_dict.setdefault(key, {})[attr] = incs
         if nodes is not None:
-            out_store.batch = torch.repeat_interleave(torch.arange(count), torch.tensor(nodes))
+            out_store.batch = (
+                torch.zeros(nodes[0], dtype=torch.long)
+                if count == 1
+                else torch.repeat_interleave(torch.arange(count), torch.tensor(nodes))
+            )
             out_store.ptr = torch.tensor([0, *accumulate(nodes)])
     out._num_graphs = count
     out._slice_dict = slice_dict

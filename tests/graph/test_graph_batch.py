@@ -39,6 +39,11 @@ def test_the_batch_is_pygs_for_one_and_for_many_graphs(demo_scenes):
     for chunk in (graphs[:1], graphs):
         batch = batch_graphs(chunk)
         assert_same_batch(batch, Batch.from_data_list(chunk))
+        for store, first in zip(batch.stores, chunk[0].stores, strict=True):  # copies, as PyG's
+            attrs = first.keys()  # PyG storages: keys() is their API
+            for attr in attrs:
+                if isinstance(first[attr], torch.Tensor):
+                    assert store[attr].data_ptr() != first[attr].data_ptr(), f"{store._key}.{attr}"
         for graph, back in zip(chunk, batch.to_data_list(), strict=True):
             for store, restored in zip(graph.stores, back.stores, strict=True):
                 attrs = store.keys()
