@@ -45,8 +45,9 @@ class InferenceInput:
         return self.stream if self.stream is not None else self.scene.token
 
 
-def check_inputs(scene: Scene, graph: HeteroData) -> None:
-    """The graph must be the Scene's (same nodes) and finite everywhere; else one clear error."""
+def check_inputs(scene: Scene, graph: HeteroData) -> dict[str, list[str]]:
+    """The graph must be the Scene's (same nodes) and finite everywhere; else one clear error. Returns the
+    Scene's `node_ids`."""
     ids = node_ids(scene)
     for nt in NODE_TYPES:
         n = graph[nt].num_nodes or 0
@@ -58,6 +59,7 @@ def check_inputs(scene: Scene, graph: HeteroData) -> None:
                 f"sample {scene.token}: non-finite {nt} features (NaN or inf) for {', '.join(bad[:5])}; "
                 "an edit produced an impossible value - check its numbers"
             )
+    return ids
 
 
 def in_eval_mode(model: torch.nn.Module) -> None:
@@ -124,14 +126,13 @@ def predict_samples(
         for start in range(0, len(items), max(1, batch_size)):
             chunk = items[start : start + max(1, batch_size)]
             graphs = [it.graph if it.graph is not None else build_heterograph(it.scene) for it in chunk]
-            for it, g in zip(chunk, graphs, strict=True):
-                check_inputs(it.scene, g)
+            ids = [check_inputs(it.scene, g) for it, g in zip(chunk, graphs, strict=True)]
             batch = batch_graphs(graphs) if on_cpu else batch_graphs(graphs).to(device)
             seeds = [seed if it.seed is None else it.seed for it in chunk]
             out = forward_pass(model, batch, seeds, [it.stream_key for it in chunk], samples, for_autograd)
             if forwards is not None:
                 forwards.append(ForwardPass(batch, out))
-            results += _split(out, batch if on_cpu else batch.cpu(), [it.scene for it in chunk], seeds)
+            results += _split(out, batch if on_cpu else batch.cpu(), [it.scene for it in chunk], ids, seeds)
             bar.update(len(chunk))
     bar.close()
     return results
@@ -149,8 +150,11 @@ def _groups(graph_of: np.ndarray, num_graphs: int) -> list[np.ndarray]:
     return np.split(order, bounds)
 
 
-def _split(out: ModelOutput, batch: HeteroData, scenes: list[Scene], seeds: list[int]) -> list[Prediction]:
-    """Per-graph Predictions from a batch's outputs (numpy and Python lists: no per-element tensor access)."""
+def _split(
+    out: ModelOutput, batch: HeteroData, scenes: list[Scene], node_ids_of: list[dict], seeds: list[int]
+) -> list[Prediction]:
+    """Per-graph Predictions from a batch's outputs (numpy and Python lists: no per-element tensor access);
+    node_ids_of: each Scene's `node_ids`."""
     num_graphs = len(scenes)
     ptr = {nt: batch[nt].ptr.numpy() for nt in NODE_TYPES}
     lane_graph = batch[LANE].batch.numpy()
@@ -179,8 +183,7 @@ def _split(out: ModelOutput, batch: HeteroData, scenes: list[Scene], seeds: list
     sequences, counts = out.paths.sequences.numpy(), out.paths.counts.numpy()
 
     predictions = []
-    for b, scene in enumerate(scenes):
-        ids = node_ids(scene)
+    for b, (scene, ids) in enumerate(zip(scenes, node_ids_of, strict=True)):
         lane_off = int(ptr[LANE][b])
         lane_ids = ids[LANE]
         mine, lanes = policy_groups[b], lane_groups[b]
