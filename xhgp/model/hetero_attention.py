@@ -19,9 +19,10 @@ from __future__ import annotations
 import torch
 from torch import nn
 from torch_geometric.nn import MessagePassing
-from torch_geometric.utils import scatter, softmax
+from torch_geometric.utils import softmax
 
 from xhgp.graph_schema import edge_key
+from xhgp.model.groups import group_softmax, group_sum
 from xhgp.model.rowwise import RowLinear, elu, linear
 
 EdgeType = tuple[str, str, str]
@@ -227,8 +228,8 @@ class HeteroAttentionLayer(nn.Module):
         score = (hidden * attention[rel]).sum(-1)
         group = dst + group_base[rel]
         total = sum(groups)
-        alpha = softmax(score, group, None, total)
-        messages = scatter(alpha.unsqueeze(-1) * x_j, group, 0, total, reduce="sum")
+        alpha = group_softmax(score, group, total)
+        messages = group_sum(alpha.unsqueeze(-1) * x_j, group, total)
         present = torch.bincount(group, minlength=total) > 0
 
         incoming: dict[str, list[tuple[torch.Tensor, torch.Tensor]]] = {nt: [] for nt in self.node_types}

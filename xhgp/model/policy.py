@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import torch
 from torch import nn
-from torch_geometric.utils import softmax
 
+from xhgp.model.groups import group_softmax
 from xhgp.model.rowwise import RowLinear
 
 
@@ -38,7 +38,7 @@ class TraversalPolicy(nn.Module):
         goal_score = self.goal_mlp(torch.cat([focal_per_node, nodes], -1)).squeeze(-1)
         n = nodes.shape[0]
         index = torch.cat([src, torch.arange(n, device=nodes.device)])
-        log_p = torch.log(softmax(torch.cat([edge_score, goal_score]), index, num_nodes=n).clamp_min(1e-12))
+        log_p = torch.log(group_softmax(torch.cat([edge_score, goal_score]), index, n).clamp_min(1e-12))
         return log_p[: src.shape[0]], log_p[src.shape[0] :]
 
 
