@@ -234,13 +234,12 @@ class HeteroAttentionLayer(nn.Module):
 
         incoming: dict[str, list[tuple[torch.Tensor, torch.Tensor]]] = {nt: [] for nt in self.node_types}
         object_att = {}
-        edge_start = group_start = 0
-        for et, count, size in zip(relations, counts, groups, strict=True):
-            incoming[et[2]].append(
-                (messages[group_start : group_start + size], present[group_start : group_start + size])
-            )
-            object_att[et] = alpha[edge_start : edge_start + count]
-            edge_start, group_start = edge_start + count, group_start + size
+        per_relation = zip(
+            relations, messages.split(groups), present.split(groups), alpha.split(counts), strict=True
+        )
+        for et, relation_messages, relation_present, relation_alpha in per_relation:
+            incoming[et[2]].append((relation_messages, relation_present))
+            object_att[et] = relation_alpha
         new_x, type_att = dict(x), {}
         for nt in self.node_types:
             n = x[nt].shape[0]
