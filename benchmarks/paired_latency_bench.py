@@ -8,8 +8,9 @@ driver asks them in turn for the same batch-1 prediction (`predict_samples`, one
 goes first every sample. A host whose speed drifts between minutes (this project's shared machines: the
 same figure 1.5-2x apart in consecutive runs) slows both alike, so the median of the per-sample ratios is
 far steadier than two medians taken minutes apart. Prints, per weights: each tree's median ms and the
-median of first / second (above 1: the second tree is faster). Run it from outside both trees (a child
-started in a checkout's root imports that checkout whatever PYTHONPATH says).
+median of first / second (above 1: the second tree is faster). The workers start in `/` (a child started
+in a checkout's root would import that checkout whatever PYTHONPATH says), and each reports the `xhgp` it
+imported: a tree that is not the one asked for stops the run.
 """
 
 from __future__ import annotations
@@ -50,7 +51,9 @@ def worker() -> None:
     for model in models.values():  # warm-up
         for i in range(3):
             predict_samples(model, [inputs[i]], seed=i, batch_size=1)
-    print("ready", flush=True)
+    import xhgp
+
+    print("ready", os.path.dirname(os.path.dirname(os.path.abspath(xhgp.__file__))), flush=True)
     for line in sys.stdin:
         index, weights = line.split()
         t0 = time.perf_counter()
@@ -71,6 +74,9 @@ def main() -> None:
         return
     if len(args.tree) != 2:
         parser.error("give --tree twice: the two checkouts to compare")
+    for tree in args.tree:  # else the worker would silently import the installed checkout instead
+        if not os.path.isfile(os.path.join(tree, "xhgp", "__init__.py")):
+            parser.error(f"--tree {tree}: not a checkout of this project (no xhgp/__init__.py there)")
     workers = [  # one per --tree, by position (a tree given twice gets two workers: an A/A check)
         subprocess.Popen(
             [sys.executable, os.path.abspath(__file__), "--worker", "--tree", tree],
@@ -83,8 +89,11 @@ def main() -> None:
         for tree in args.tree
     ]
     for tree, process in zip(args.tree, workers, strict=True):
-        if process.stdout.readline().strip() != "ready":
+        reply = process.stdout.readline().split(maxsplit=1)
+        if not reply or reply[0] != "ready":
             sys.exit(f"the worker for {tree} did not start (run it alone to see why)")
+        if os.path.realpath(reply[1].strip()) != os.path.realpath(tree):
+            sys.exit(f"the worker for {tree} imported xhgp from {reply[1].strip()}, not from that tree")
     times = {(k, w): [] for k in (0, 1) for w in WEIGHTS}
     ratios = {w: [] for w in WEIGHTS}
     for round_ in range(args.rounds):
