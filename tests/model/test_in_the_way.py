@@ -1,0 +1,141 @@
+"""The first agent in the way of a sampled path, case by case, on hand-built scenes."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from tests.scene_builders import agent, lane, scene, straight_road, t_junction
+from xhgp.graph import build_heterograph
+from xhgp.graph_schema import FOCAL_INDEX, LANE, PEDESTRIAN, VEHICLE
+from xhgp.model.in_the_way import CAR_LENGTH_M, PEDESTRIAN_CLEARANCE_M, first_in_the_way, scene_geometry
+from xhgp.model.path_geometry import path_polylines
+
+PEDESTRIAN_CATEGORY = "human.pedestrian.adult"
+WEST = math.pi / 2  # heading of an agent moving towards -x (Scene yaw: 0 along +y, positive to the left)
+
+
+def leaders_of(sc, paths: list[list[int]]):
+    """The leader of each path (lists of lane node ids) of one Scene's graph."""
+    g = build_heterograph(sc)
+    agents = [
+        (g[nt].x, g[nt].mask, torch.zeros(g[nt].num_nodes, dtype=torch.long)) for nt in (VEHICLE, PEDESTRIAN)
+    ]
+    lane_graph = torch.zeros(g[LANE].num_nodes, dtype=torch.long)
+    geometry = scene_geometry(g[LANE].x, g[LANE].mask, lane_graph, agents, torch.tensor([FOCAL_INDEX]))
+    width = max(len(p) for p in paths)
+    seq = torch.full((len(paths), width), -1, dtype=torch.long)
+    for i, p in enumerate(paths):
+        seq[i, : len(p)] = torch.tensor(p)
+    polylines = path_polylines(geometry.lane_poses, geometry.lane_mask, seq, 400.0)
+    graph_of_path = torch.zeros(len(paths), dtype=torch.long)
+    return first_in_the_way(geometry, seq, graph_of_path, polylines)
+
+
+def with_agents(base, *agents):
+    return scene(base.lanes, agents)
+
+
+def test_a_car_stopped_in_the_same_lane_is_the_leader_with_its_bumper_gap():
+    leaders = leaders_of(with_agents(straight_road(), agent("stopped", 0.0, 30.0)), [[0, 1, 2]])
+    assert leaders.agent.tolist() == [1]  # vehicle 0 is the focal agent
+    assert leaders.gap.item() == pytest.approx(30.0 - CAR_LENGTH_M, abs=1e-4)
+    assert leaders.speed.item() == 0.0
+    assert not leaders.is_pedestrian.item()
+
+
+def test_the_nearest_of_two_cars_ahead_leads_and_its_speed_along_the_path_is_kept():
+    sc = with_agents(straight_road(), agent("far", 0.0, 40.0), agent("near", 0.3, 20.0, speed=6.0))
+    leaders = leaders_of(sc, [[0, 1, 2]])
+    assert leaders.agent.tolist() == [2]
+    assert leaders.gap.item() == pytest.approx(20.0 - CAR_LENGTH_M, abs=1e-4)
+    assert leaders.speed.item() == pytest.approx(6.0, abs=1e-4)
+
+
+def test_a_car_in_the_adjacent_lane_is_in_nobodys_way():
+    leaders = leaders_of(with_agents(straight_road(), agent("beside", 3.5, 30.0)), [[0, 1, 2]])
+    assert leaders.agent.tolist() == [-1]
+    assert math.isinf(leaders.gap.item())
+
+
+def test_a_car_behind_the_focal_agent_is_not_in_its_way():
+    leaders = leaders_of(with_agents(straight_road(), agent("behind", 0.0, -8.0, speed=5.0)), [[0, 1, 2]])
+    assert leaders.agent.tolist() == [-1]
+
+
+def test_a_car_straight_across_the_junction_is_not_in_the_way_of_a_right_turn_but_one_on_the_turn_is():
+    across = with_agents(t_junction(), agent("across", 0.0, 40.0))
+    assert leaders_of(across, [[0, 1, 2], [0, 3, 4]]).agent.tolist() == [-1, -1]
+    on_turn = with_agents(t_junction(), agent("turning", 4.0, 24.0))
+    leaders = leaders_of(on_turn, [[0, 1, 2], [0, 3, 4]])
+    assert leaders.agent.tolist() == [1, -1]
+    along_the_turn = 20.0 + math.hypot(4.0, 4.0)  # the approach, then half the connector
+    assert leaders.gap[0].item() == pytest.approx(along_the_turn - CAR_LENGTH_M, abs=0.6)
+
+
+def crossing_road() -> tuple:
+    """The straight road with a pedestrian crossing on node 1 between y = 24 and y = 28."""
+    base = straight_road()
+    node = base.lanes[1]
+    flags = np.zeros_like(node.flags)
+    on_crossing = (node.poses[:, 1] >= 24.0) & (node.poses[:, 1] <= 28.0)
+    flags[on_crossing, 2] = True  # ped_crossing
+    crossing = dataclasses.replace(node, flags=flags)
+    return (base.lanes[0], crossing, base.lanes[2])
+
+
+def test_a_pedestrian_on_the_crossing_is_in_the_way():
+    sc = scene(crossing_road(), [agent("walker", 1.0, 26.0, category=PEDESTRIAN_CATEGORY)])
+    leaders = leaders_of(sc, [[0, 1, 2]])
+    assert leaders.agent.tolist() == [1]  # vehicles (the focal agent) first, then the pedestrian
+    assert leaders.is_pedestrian.item()
+    assert leaders.gap.item() == pytest.approx(26.0 - PEDESTRIAN_CLEARANCE_M, abs=1e-4)
+    assert leaders.speed.item() == 0.0
+
+
+def test_a_pedestrian_standing_on_the_sidewalk_is_not_but_one_walking_onto_the_crossing_is():
+    standing = scene(crossing_road(), [agent("standing", 5.0, 26.0, category=PEDESTRIAN_CATEGORY)])
+    assert leaders_of(standing, [[0, 1, 2]]).agent.tolist() == [-1]
+    walking = agent("walking", 5.0, 26.0, category=PEDESTRIAN_CATEGORY, speed=1.4, heading=WEST)
+    assert leaders_of(scene(crossing_road(), [walking]), [[0, 1, 2]]).agent.tolist() == [1]
+
+
+def test_a_pedestrian_beside_the_road_away_from_any_crossing_is_not_in_the_way():
+    sc = scene(crossing_road(), [agent("walker", 1.0, 40.0, category=PEDESTRIAN_CATEGORY)])
+    assert leaders_of(sc, [[0, 1, 2]]).agent.tolist() == [-1]
+
+
+def test_an_agent_the_perception_lost_is_in_nobodys_way():
+    lost = dataclasses.replace(agent("stopped", 0.0, 30.0), history_mask=np.zeros(5, bool))
+    assert leaders_of(with_agents(straight_road(), lost), [[0, 1, 2]]).agent.tolist() == [-1]
+
+
+def test_a_car_past_a_paths_last_node_is_in_the_way_of_the_straight_run_beyond_it():
+    sc = with_agents(straight_road(), agent("stopped", 0.0, 40.0), agent("aside", 4.0, 45.0))
+    leaders = leaders_of(sc, [[0], [0, 1], [0, 1, 2]])
+    assert leaders.agent.tolist() == [1, 1, 1]
+    assert leaders.gap.tolist() == pytest.approx([40.0 - CAR_LENGTH_M] * 3, abs=1e-3)
+
+
+def test_leaders_do_not_depend_on_the_other_paths_or_the_lane_order():
+    sc = with_agents(straight_road(), agent("stopped", 0.0, 30.0), agent("beside", 3.5, 12.0))
+    one = leaders_of(sc, [[0, 1, 2]])
+    many = leaders_of(sc, [[0], [0, 1], [0, 1, 2], [1, 2]])
+    assert one.gap[0].item() == many.gap[2].item()
+    assert one.agent[0].item() == many.agent[2].item()
+
+
+def test_lane_change_nodes_carry_an_adjacent_leader():
+    lanes = [
+        lane(0, (0, -10), (0, 9), successors=(1,), proximal=(2,)),
+        lane(1, (0, 10), (0, 29)),
+        lane(2, (3.5, -10), (3.5, 9), successors=(3,), proximal=(0,)),
+        lane(3, (3.5, 10), (3.5, 29)),
+    ]
+    sc = scene(lanes, [agent("beside", 3.5, 20.0)])
+    leaders = leaders_of(sc, [[0, 1], [0, 2, 3]])
+    assert leaders.agent.tolist() == [-1, 1]

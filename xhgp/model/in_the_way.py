@@ -1,0 +1,247 @@
+"""Who is in the way of each sampled path: the first agent ahead of the focal car along the path's arc length.
+
+Computed from the graph the model sees (the agents' observed histories, the lane nodes' poses), so a DSL edit
+or a perception mask acts through it, and an agent the perception lost is in nobody's way. An agent is in the
+way of a path when, on one of the path's lane nodes and ahead of the focal agent's projection,
+
+- a vehicle (bicycles and motorcycles included): its centre lies within `VEHICLE_BAND_M` of the node's
+  centreline - a 1.8 m wide car whose box reaches within about half a lane of the path;
+- a pedestrian: the nearest pose of the node is on a pedestrian crossing, and the pedestrian is within
+  `PEDESTRIAN_BAND_M` of it now or will be in `PEDESTRIAN_LOOKAHEAD_S` at its current velocity (on, or
+  walking onto, a crossing the path crosses).
+
+Work is done per (lane node, agent of the node's graph) and gathered per path, so a path's leader depends on
+its own graph only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from xhgp.data.scene import HISTORY_FEATURES
+from xhgp.graph_schema import AGENT_SHAPE, LANE_SHAPE
+from xhgp.model.path_geometry import CROSSING_FLAG, PathPolylines, lateral_normal
+
+VEHICLE_BAND_M = 2.0
+PEDESTRIAN_BAND_M = 2.5
+PEDESTRIAN_LOOKAHEAD_S = 2.0
+ALONG_TOLERANCE_M = 1.0  # past a node's first or last pose, an agent still counts as on the node
+CAR_LENGTH_M = 4.5  # centre-to-centre distance of two cars bumper to bumper (no box sizes in the graph)
+PEDESTRIAN_CLEARANCE_M = 2.75  # half a car and half a pedestrian
+MIN_MOVING_M = 0.05  # a displacement between frames below this gives no direction of motion
+SPEED = HISTORY_FEATURES.index("speed")  # a column of an agent history frame
+
+
+@dataclass(frozen=True)
+class SceneGeometry:
+    """What the rollout needs of a batch's raw inputs. lane_poses [N, 20, 2] m, lane_mask [N, 20],
+    lane_crossing [N, 20] bool, lane_graph [N]; agents (vehicles then pedestrians of the batch) agent_position
+    [A, 2] m at each agent's last observed frame, agent_velocity [A, 2] m/s (0 where unknown), agent_speed
+    [A] m/s, agent_graph [A], agent_is_pedestrian [A], agent_present [A] (observed at least once and not
+    the focal agent); focal_speed [B] m/s."""
+
+    lane_poses: torch.Tensor
+    lane_mask: torch.Tensor
+    lane_crossing: torch.Tensor
+    lane_graph: torch.Tensor
+    agent_position: torch.Tensor
+    agent_velocity: torch.Tensor
+    agent_speed: torch.Tensor
+    agent_graph: torch.Tensor
+    agent_is_pedestrian: torch.Tensor
+    agent_present: torch.Tensor
+    focal_speed: torch.Tensor
+    num_graphs: int
+
+
+@dataclass(frozen=True)
+class PathLeaders:
+    """The first agent in the way of each path [U]: gap (m, bumper to bumper along the path, inf when none),
+    speed (m/s along the path, >= 0), agent (index into the batch's vehicles then pedestrians, -1 when
+    none), is_pedestrian."""
+
+    gap: torch.Tensor
+    speed: torch.Tensor
+    agent: torch.Tensor
+    is_pedestrian: torch.Tensor
+
+
+def scene_geometry(
+    lane_x: torch.Tensor,
+    lane_mask: torch.Tensor,
+    lane_graph: torch.Tensor,
+    agents: list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]],
+    focal: torch.Tensor,
+) -> SceneGeometry:
+    """From the graph's node features: lane_x [N, 20 * 7], lane_mask [N, 20], lane_graph [N]; `agents`:
+    (x [A_t, 5 * 5], mask [A_t, 5], graph [A_t]) for vehicles, then pedestrians; focal [B] vehicle index of
+    each graph's focal agent."""
+    lanes = lane_x.view(-1, *LANE_SHAPE)
+    positions, velocities, speeds, graphs, is_ped, present = [], [], [], [], [], []
+    focal_speed = None
+    for kind, (x, mask, graph) in enumerate(agents):
+        h = x.view(-1, *AGENT_SHAPE)
+        frames = mask.shape[1]
+        order = torch.arange(frames, device=mask.device)
+        last = torch.where(mask, order, -1).max(1).values  # -1: never observed
+        prev = torch.where(mask & (order < last.unsqueeze(1)), order, -1).max(1).values
+        rows = torch.arange(h.shape[0], device=h.device)
+        at_last = h[rows, last.clamp(min=0)]
+        at_prev = h[rows, prev.clamp(min=0)]
+        step = at_last[:, :2] - at_prev[:, :2]
+        moving = (prev >= 0) & (step.norm(dim=-1) > MIN_MOVING_M)
+        direction = step / step.norm(dim=-1, keepdim=True).clamp(min=1e-6)
+        speed = at_last[:, SPEED].clamp(min=0)
+        velocity = torch.where(moving.unsqueeze(1), direction * speed.unsqueeze(1), torch.zeros_like(step))
+        here = last >= 0
+        if kind == 0:
+            here = here.clone()
+            here[focal] = False
+            focal_speed = at_last[focal, SPEED].clamp(min=0)
+        positions.append(at_last[:, :2])
+        velocities.append(velocity)
+        speeds.append(speed)
+        graphs.append(graph)
+        is_ped.append(torch.full_like(graph, kind, dtype=torch.bool))
+        present.append(here)
+    return SceneGeometry(
+        lanes[..., :2],
+        lane_mask,
+        lanes[..., CROSSING_FLAG] > 0.5,
+        lane_graph,
+        torch.cat(positions),
+        torch.cat(velocities),
+        torch.cat(speeds),
+        torch.cat(graphs),
+        torch.cat(is_ped),
+        torch.cat(present),
+        focal_speed,
+        int(focal.shape[0]),
+    )
+
+
+def first_in_the_way(
+    geometry: SceneGeometry, sequences: torch.Tensor, path_graph: torch.Tensor, polylines: PathPolylines
+) -> PathLeaders:
+    """The leader of each path. sequences [U, T] lane node per step (-1 = none); path_graph [U]; polylines:
+    the paths' `PathPolylines` (each step's arc length, the focal agent's, and the straight run past the
+    path's last pose, where a vehicle is in the way as on a node)."""
+    g = geometry
+    start = polylines.start
+    arc_in_node, speed_on_node, slots = _agents_on_nodes(g)  # [N, K] (inf: not in the way), [N, K], [B, K]
+    u, t = sequences.shape
+    node = sequences.clamp(min=0)
+    arc = polylines.step_arc.unsqueeze(-1) + arc_in_node[node]  # [U, T, K]
+    arc = arc.masked_fill((sequences < 0).unsqueeze(-1), float("inf"))
+    beyond, speed_beyond = _agents_beyond_the_end(g, slots[path_graph], polylines)  # [U, K]
+    arc = torch.cat([arc, beyond.unsqueeze(1)], 1)  # [U, T + 1, K]: the run past the end as a last step
+    arc = arc.masked_fill(arc <= start.view(-1, 1, 1), float("inf"))  # behind or beside the focal centre
+    flat = arc.reshape(u, -1)
+    best, where = flat.min(1)
+    found = torch.isfinite(best)
+    step, slot = where // arc.shape[2], where % arc.shape[2]
+    agent = torch.where(found, slots[path_graph, slot], -1)
+    rows = torch.arange(u, device=step.device)
+    on_node = speed_on_node[node[rows, step.clamp(max=t - 1)], slot]
+    speed = torch.where(step < t, on_node, speed_beyond[rows, slot])
+    is_ped = g.agent_is_pedestrian[agent.clamp(min=0)] & found
+    clearance = torch.where(is_ped, PEDESTRIAN_CLEARANCE_M, CAR_LENGTH_M).to(best.dtype)
+    gap = torch.where(found, best - start - clearance, torch.full_like(best, float("inf")))
+    speed = torch.where(found, speed, torch.zeros_like(speed))
+    return PathLeaders(gap, speed, agent, is_ped)
+
+
+def _agents_on_nodes(g: SceneGeometry) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """For each lane node and each agent slot of its graph: (the agent's arc length from the node's first
+    pose where it is in the way of a path through the node, else inf, [N, K]; its speed along the node, m/s
+    >= 0, [N, K]; the slot table [B, K] of agent indices, -1 = padding)."""
+    slots = _slot_table(g.agent_graph, g.agent_present, g.num_graphs)  # [B, K]
+    k = slots.shape[1]
+    n = g.lane_mask.shape[0]
+    agent = slots[g.lane_graph]  # [N, K]
+    real = agent >= 0
+    a = agent.clamp(min=0)
+    pos = g.agent_position[a]  # [N, K, 2]
+    poses = g.lane_poses  # [N, P, 2]
+    tangent = _pose_tangents(poses, g.lane_mask)  # [N, P, 2]
+    d = pos.unsqueeze(2) - poses.unsqueeze(1)  # [N, K, P, 2]
+    dist = d.norm(dim=-1).masked_fill(~g.lane_mask.unsqueeze(1), float("inf"))
+    j = dist.argmin(2)  # [N, K] nearest pose
+    rows = torch.arange(n, device=j.device).unsqueeze(1).expand(-1, k)
+    tan = tangent[rows, j]  # [N, K, 2]
+    rel = pos - poses[rows, j]
+    along = (rel * tan).sum(-1)
+    lateral = (rel * lateral_normal(tan)).sum(-1)
+    pose_arc = _pose_arcs(poses, g.lane_mask)[rows, j]
+    inside = along.abs() <= ALONG_TOLERANCE_M
+    is_ped = g.agent_is_pedestrian[a]
+    vehicle_hit = ~is_ped & (lateral.abs() < VEHICLE_BAND_M)
+    later = rel + PEDESTRIAN_LOOKAHEAD_S * g.agent_velocity[a]
+    lateral_later = (later * lateral_normal(tan)).sum(-1)
+    crossing = g.lane_crossing[rows, j]
+    ped_hit = (
+        is_ped & crossing & ((lateral.abs() < PEDESTRIAN_BAND_M) | (lateral_later.abs() < PEDESTRIAN_BAND_M))
+    )
+    hit = real & inside & (vehicle_hit | ped_hit) & g.lane_mask.any(1, keepdim=True)
+    arc = torch.where(hit, pose_arc + along, torch.full_like(along, float("inf")))
+    velocity = g.agent_velocity[a]
+    moving = velocity.norm(dim=-1) > 0
+    along_speed = torch.where(moving, (velocity * tan).sum(-1), g.agent_speed[a]).clamp(min=0)
+    along_speed = torch.where(is_ped, torch.zeros_like(along_speed), along_speed)
+    return arc, along_speed, slots
+
+
+def _agents_beyond_the_end(
+    g: SceneGeometry, slots: torch.Tensor, polylines: PathPolylines
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """For each path and each agent slot of its graph ([U, K], slots: [U, K] agent indices, -1 = padding): the
+    arc length of a vehicle on the straight run past the path's last pose (inf where none), and its speed
+    along it (m/s >= 0). Pedestrians are in the way on crossings only, which the run has none of."""
+    u = slots.shape[0]
+    rows = torch.arange(u, device=slots.device)
+    end, tangent = polylines.at(rows, polylines.length.unsqueeze(1))  # [U, 1, 2]
+    a = slots.clamp(min=0)
+    rel = g.agent_position[a] - end  # [U, K, 2]
+    along = (rel * tangent).sum(-1)
+    lateral = (rel * lateral_normal(tangent)).sum(-1)
+    hit = (slots >= 0) & ~g.agent_is_pedestrian[a] & (along > 0) & (lateral.abs() < VEHICLE_BAND_M)
+    arc = torch.where(hit, polylines.length.unsqueeze(1) + along, torch.full_like(along, float("inf")))
+    velocity = g.agent_velocity[a]
+    moving = velocity.norm(dim=-1) > 0
+    speed = torch.where(moving, (velocity * tangent).sum(-1), g.agent_speed[a]).clamp(min=0)
+    return arc, speed
+
+
+def _slot_table(agent_graph: torch.Tensor, keep: torch.Tensor, num_graphs: int) -> torch.Tensor:
+    """[B, K] the indices of each graph's kept agents, in index order, padded with -1 (K: the most any
+    graph has, at least 1)."""
+    index = torch.nonzero(keep).flatten()
+    graph = agent_graph[index]
+    counts = torch.bincount(graph, minlength=num_graphs)
+    k = max(int(counts.max()) if counts.numel() else 0, 1)
+    order = torch.argsort(graph, stable=True)
+    index, graph = index[order], graph[order]
+    rank = torch.arange(index.numel(), device=index.device) - (counts.cumsum(0) - counts)[graph]
+    table = torch.full((num_graphs, k), -1, dtype=torch.long, device=agent_graph.device)
+    table[graph, rank] = index
+    return table
+
+
+def _pose_tangents(poses: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """[N, P, 2] unit tangents of each node's poses from their neighbours (forward difference, backward at
+    the last pose; +y for a node with one pose)."""
+    forward = torch.cat([poses[:, 1:] - poses[:, :-1], torch.zeros_like(poses[:, :1])], 1)
+    has_next = torch.cat([mask[:, 1:], torch.zeros_like(mask[:, :1])], 1) & mask
+    backward = torch.cat([torch.zeros_like(poses[:, :1]), poses[:, 1:] - poses[:, :-1]], 1)
+    step = torch.where(has_next.unsqueeze(-1), forward, backward)
+    length = step.norm(dim=-1, keepdim=True)
+    up = poses.new_tensor([0.0, 1.0]).expand_as(step)
+    return torch.where(length > 1e-6, step / length.clamp(min=1e-6), up)
+
+
+def _pose_arcs(poses: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """[N, P] arc length (m) of each pose from its node's first pose."""
+    seg = (poses[:, 1:] - poses[:, :-1]).norm(dim=-1) * mask[:, 1:]
+    return torch.cat([seg.new_zeros(seg.shape[0], 1), seg.cumsum(1)], 1)
