@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+DECODERS = ("latent", "car_following")
+
 
 @dataclass(frozen=True)
 class ModelConfig:
@@ -19,6 +21,7 @@ class ModelConfig:
     samples_eval: int = 1000  # ... at inference
     kmeans_iterations: int = 15
     probabilities: str = "fraction"  # "fraction" of samples per cluster, or "rank" (the reference's 1/rank)
+    decoder: str = "latent"  # "latent": the paper's MLP decoder; "car_following": IDM along each path
 
     def __post_init__(self) -> None:
         problems = []
@@ -36,5 +39,7 @@ class ModelConfig:
                 )
         if self.probabilities not in ("fraction", "rank"):
             problems.append(f"probabilities must be 'fraction' or 'rank', found {self.probabilities!r}")
+        if self.decoder not in DECODERS:
+            problems.append(f"decoder must be one of {', '.join(DECODERS)}, found {self.decoder!r}")
         if problems:
             raise ValueError("; ".join(problems))

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 from torch_geometric.data import HeteroData
+from torch_geometric.data.storage import NodeStorage
 
 from xhgp.graph_schema import (
     AGENT_SHAPE,
@@ -27,13 +28,16 @@ from xhgp.graph_schema import (
     SUCC,
     VEHICLE,
 )
+from xhgp.model.car_following import CarFollowingDecoder
 from xhgp.model.config import ModelConfig
 from xhgp.model.decoder import LatentDecoder, PathAttention
 from xhgp.model.encoders import MaskedGRUEncoder, encode_jointly
 from xhgp.model.hetero_attention import HeteroAttentionLayer
+from xhgp.model.in_the_way import PathLeaders, SceneGeometry, first_in_the_way, scene_geometry
 from xhgp.model.interaction import interaction_loss
 from xhgp.model.kmeans import cluster_modes
 from xhgp.model.off_lane import DEFAULT_MARGIN_M, RoadReference, off_lane_loss
+from xhgp.model.path_geometry import path_polylines
 from xhgp.model.policy import TraversalPolicy, behaviour_cloning_loss
 from xhgp.model.rowwise import one_blas_thread
 from xhgp.model.sampler import UniqueTraversals, option_table, sample_traversals, unique_traversals
@@ -63,6 +67,7 @@ class ModelOutput:
     assignment: torch.Tensor | None = None
     trajectories: torch.Tensor | None = None  # [B, S, 12, 2] every sampled trajectory (the modes' input)
     nodes: tuple | None = None
+    leaders: PathLeaders | None = None  # the car-following decoder's first agent in the way of each path [U]
 
 
 @dataclass
@@ -78,6 +83,7 @@ class Encoded:
     edge_log_p: torch.Tensor
     goal_log_p: torch.Tensor
     nodes: tuple  # `encode_nodes`' output: the encoders before any message passing
+    geometry: SceneGeometry | None = None  # the raw positions the car-following decoder reads
 
 
 class XHGP(nn.Module):
@@ -95,7 +101,8 @@ class XHGP(nn.Module):
         self.path_attention = PathAttention(
             2 * h, h, config.path_attention, config.path_heads, config.max_steps
         )
-        self.decoder = LatentDecoder(config.path_attention + 2 * h, config.latent)
+        decoder = CarFollowingDecoder if config.decoder == "car_following" else LatentDecoder
+        self.decoder = decoder(config.path_attention + 2 * h, config.latent)
 
     # --- encoding ----------------------------------------------------------------------------------------
     def encode_nodes(
@@ -193,8 +200,26 @@ class XHGP(nn.Module):
         edge_log_p = goal_log_p = None  # `policy=False`: a caller that only decodes kept traversals
         if policy:
             edge_log_p, goal_log_p = self.policy(focal_enc[lane_batch], enc[LANE], policy_edges, edge_type)
+        geometry = None
+        if self.config.decoder == "car_following":
+            geometry = scene_geometry(
+                x[LANE],
+                masks[LANE],
+                lane_batch,
+                [(x[nt], masks[nt], _graph_of(batch[nt])) for nt in (VEHICLE, PEDESTRIAN)],
+                focal,
+            )
         return Encoded(
-            enc, focal_enc, attention, lane_batch, num_graphs, policy_edges, edge_log_p, goal_log_p, nodes
+            enc,
+            focal_enc,
+            attention,
+            lane_batch,
+            num_graphs,
+            policy_edges,
+            edge_log_p,
+            goal_log_p,
+            nodes,
+            geometry,
         )
 
     def decode(
@@ -202,15 +227,37 @@ class XHGP(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Trajectories [B, S, 12, 2] of the sampled traversals `paths` with latents z [B * S, latent], and the
         path attention [U, T]."""
+        traj, weights, _ = self.decode_with_leaders(e, paths, z, samples)
+        return traj, weights
+
+    def decode_with_leaders(
+        self, e: Encoded, paths: UniqueTraversals, z: torch.Tensor, samples: int
+    ) -> tuple[torch.Tensor, torch.Tensor, PathLeaders | None]:
+        """`decode`, and the car-following decoder's first agent in the way of each path (None for the
+        paper's decoder)."""
         device = e.enc[LANE].device
         path_graph = paths.graph.to(device)
+        sequences = paths.sequences.to(device)
         ctx, weights = self.path_attention(
-            e.focal_enc, e.enc[LANE], paths.sequences.to(device), path_graph, e.lane_batch.to(device)
+            e.focal_enc, e.enc[LANE], sequences, path_graph, e.lane_batch.to(device)
         )
         contexts = torch.cat([ctx, e.focal_enc[path_graph]], -1)  # one row per distinct path
-        traj = self.decoder(contexts, paths.inverse.flatten().to(device), z)
+        sample_path = paths.inverse.flatten().to(device)
+        leaders = None
+        if e.geometry is None:
+            traj = self.decoder(contexts, sample_path, z)
+        else:
+            g = e.geometry
+            polylines = path_polylines(g.lane_poses, g.lane_mask, sequences, self.max_path_length_m)
+            leaders = first_in_the_way(g, sequences, path_graph, polylines)
+            traj = self.decoder(contexts, sample_path, z, polylines, leaders, g.focal_speed[path_graph])
         traj = traj.view(e.num_graphs, samples, self.decoder.horizon, 2)
-        return traj, weights
+        return traj, weights, leaders
+
+    @property
+    def max_path_length_m(self) -> float:
+        """How far a path's polyline is resampled: its nodes' poses and a straight run beyond (m)."""
+        return float(self.config.max_steps * LANE_SHAPE[0] + 100)
 
     # --- the whole forward ---------------------------------------------------------------------------------
     def forward(
@@ -238,7 +285,7 @@ class XHGP(nn.Module):
         )
         paths = unique_traversals(seq)  # on the CPU, like the sampling; the model's tensors may be elsewhere
         z = streams.normal(samples, self.decoder.latent).view(num_graphs * samples, -1)
-        traj, path_weights = self.decode(e, paths, z, samples)
+        traj, path_weights, leaders = self.decode_with_leaders(e, paths, z, samples)
         seeding = streams.uniform(cfg.modes)
         modes, probs, assign = cluster_modes(
             traj, cfg.modes, cfg.kmeans_iterations, seeding, cfg.probabilities, return_assignment=True
@@ -257,7 +304,15 @@ class XHGP(nn.Module):
             assign,
             traj,
             e.nodes,
+            leaders,
         )
+
+
+def _graph_of(store: NodeStorage) -> torch.Tensor:
+    """[N] the graph of each node of a node store (zeros for an unbatched graph)."""
+    if "batch" in store:
+        return store.batch
+    return torch.zeros(store.num_nodes, dtype=torch.long)
 
 
 def min_ade_loss(modes: torch.Tensor, future: torch.Tensor) -> torch.Tensor:

@@ -1,0 +1,110 @@
+"""The car-following decoder: IDM rollouts, and the XHGP forward that drives each path by them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from tests.scene_builders import agent, focal, scene, straight_road
+from xhgp.inference import predict_samples
+from xhgp.model.car_following import IDM_RANGES, LONGITUDINAL_RESIDUAL_M, idm_rollout
+from xhgp.model.config import ModelConfig
+from xhgp.model.xhgp import XHGP
+
+pytestmark = pytest.mark.kernel_sensitive  # .ci/run runs these again on the AVX2 kernel path
+
+
+def typical(rows: int, **overrides: float) -> dict[str, torch.Tensor]:
+    values = {name: initial for name, (_, _, initial) in IDM_RANGES.items()} | overrides
+    return {name: torch.full((rows,), float(v)) for name, v in values.items()}
+
+
+def test_a_car_approaching_a_stopped_leader_stops_behind_it():
+    gaps = torch.tensor([10.0, 25.0, 40.0, 60.0])
+    travelled, speed = idm_rollout(torch.full((4,), 13.0), gaps, torch.zeros(4), typical(4))
+    assert (travelled[:, -1] < gaps).all()  # never reaches the leader's bumper
+    assert (travelled.diff(dim=1) >= 0).all()  # never backwards
+    assert speed[:3, -1].max() < 1.0  # the three nearer ones have stopped within 6 s
+    assert speed[0, -1] <= speed[1, -1] <= speed[3, -1]
+
+
+def test_without_a_leader_the_speed_goes_to_the_desired_speed_and_a_moving_leader_is_followed():
+    free, speed = idm_rollout(
+        torch.tensor([5.0]), torch.tensor([float("inf")]), torch.zeros(1), typical(1, desired_speed=10.0)
+    )
+    assert speed[0, -1] == pytest.approx(10.0, abs=1.0)
+    assert free[0, -1] > 5.0 * 6.0
+    followed, _ = idm_rollout(
+        torch.tensor([10.0]), torch.tensor([20.0]), torch.tensor([10.0]), typical(1, desired_speed=20.0)
+    )
+    assert followed[0, -1] < 20.0 + 10.0 * 6.0  # the gap stays open
+    assert followed[0, -1] > 10.0 * 6.0 * 0.8  # and the follower keeps moving
+
+
+def test_the_rollout_is_differentiable_in_its_parameters():
+    params = {k: v.requires_grad_() for k, v in typical(1).items()}
+    travelled, _ = idm_rollout(torch.tensor([8.0]), torch.tensor([30.0]), torch.zeros(1), params)
+    travelled[0, -1].backward()
+    assert params["desired_speed"].grad.abs().item() > 0
+    assert params["time_headway"].grad.abs().item() > 0
+
+
+@pytest.fixture(scope="module")
+def model():
+    torch.manual_seed(0)
+    return XHGP(ModelConfig(decoder="car_following", samples_train=20, samples_eval=60)).eval()
+
+
+def stopped_car_ahead(distance: float):
+    return scene(straight_road().lanes, [agent("stopped", 0.0, distance)], focal_agent=focal(speed=12.0))
+
+
+def test_no_sampled_trajectory_drives_through_a_stopped_car_in_the_way(model):
+    sc = stopped_car_ahead(25.0)
+    out = predict_samples(model, [sc], seed=0)[0]
+    assert out.modes[..., 1].max() < 25.0 - 4.5 + LONGITUDINAL_RESIDUAL_M
+    free = predict_samples(model, [scene(straight_road().lanes, [], focal_agent=focal(speed=12.0))], seed=0)[
+        0
+    ]
+    assert (
+        free.modes[:, -1, 1].max() > out.modes[:, -1, 1].max() + 5.0
+    )  # the same weights drive on without it
+
+
+def test_a_car_following_prediction_does_not_depend_on_its_batch(model):
+    scenes = [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)]
+    batched = predict_samples(model, scenes, seed=3, batch_size=3)
+    for i, sc in enumerate(scenes):
+        alone = predict_samples(model, [sc], seed=3, batch_size=1)[0]
+        np.testing.assert_array_equal(alone.modes, batched[i].modes)
+        np.testing.assert_array_equal(alone.probabilities, batched[i].probabilities)
+
+
+def test_the_training_forward_gives_gradients_to_the_decoder(model):
+    from xhgp.graph import build_heterograph
+    from xhgp.model.streams import SampleStreams
+
+    model.train()
+    try:
+        graph = build_heterograph(stopped_car_ahead(30.0))
+        out = model(graph, SampleStreams.spawn(torch.Generator().manual_seed(0), 1))
+        out.modes.sum().backward()
+        grads = [p.grad for p in model.decoder.parameters()]
+        assert all(g is not None and torch.isfinite(g).all() for g in grads)
+        assert out.leaders is not None and (out.leaders.agent == 1).any()
+    finally:
+        model.zero_grad()
+        model.eval()
+
+
+def test_each_mode_names_the_agent_in_its_way_by_its_stable_id(model):
+    out = predict_samples(model, [stopped_car_ahead(25.0)], seed=0)[0]
+    assert len(out.mode_leaders) == len(out.modes)
+    named = [m for m in out.mode_leaders if m is not None]
+    assert named and all(m.agent == "stopped" for m in named)
+    assert all(0.5 <= m.share <= 1.0 and m.gap_m == pytest.approx(25.0 - 4.5, abs=1e-3) for m in named)
+    free = predict_samples(model, [scene(straight_road().lanes, [], focal_agent=focal(speed=12.0))], seed=0)[
+        0
+    ]
+    assert free.mode_leaders == (None,) * len(free.modes)

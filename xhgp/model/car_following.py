@@ -1,0 +1,179 @@
+"""The car-following decoder: each sampled trajectory drives along its path by the Intelligent Driver Model.
+
+Why IDM (Treiber, Hennecke, Helbing 2000): it is a published car-following model calibrated on real
+traffic, its five parameters mean something a researcher can read (desired speed, time headway, maximum
+acceleration, comfortable deceleration, minimum gap), it is collision-free for sane parameters, and it is
+smooth, so it trains by back-propagation. It is not SUMO's Krauss model, which made the town's ground
+truth: the prior is one a model trained on real traffic could use.
+
+For each sample, an MLP of (its path's context and leader features, its latent z) gives the IDM parameters
+and a bounded residual, longitudinal (+-`LONGITUDINAL_RESIDUAL_M` along the path) and lateral
+(+-`LATERAL_RESIDUAL_M`, plus the focal agent's offset from the path decaying at a predicted rate), so a mode
+can still stop at a stop line or a light, or change lane. The rollout runs 12 steps of 0.5 s, the leader (the
+first agent in the way, `in_the_way.py`) moving at its current speed along the path.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+from xhgp.constants import FRAME_S, FUTURE_FRAMES
+from xhgp.model.in_the_way import PathLeaders
+from xhgp.model.path_geometry import PathPolylines, lateral_normal
+from xhgp.model.rowwise import RowLinear, linear
+
+LONGITUDINAL_RESIDUAL_M = 3.0
+LATERAL_RESIDUAL_M = 2.0
+MAX_DECELERATION = 9.0  # m/s^2, an emergency stop
+MIN_GAP_M = 0.25  # the gap IDM's interaction term divides by is never below this
+NO_LEADER_GAP_M = 1e4
+LEADER_FEATURES = 6  # has a leader, gap, leader speed, leader is a pedestrian, focal speed, lateral offset
+
+# IDM parameters: (lowest, highest, initial value) of each; a sigmoid maps the MLP's output onto the range
+IDM_RANGES = {
+    "desired_speed": (0.5, 30.0, 14.0),  # m/s
+    "time_headway": (0.5, 3.0, 1.2),  # s
+    "max_acceleration": (0.3, 4.0, 1.5),  # m/s^2
+    "comfortable_deceleration": (0.5, 5.0, 2.5),  # m/s^2
+    "minimum_gap": (0.5, 5.0, 2.0),  # m
+}
+INITIAL_MERGE_RATE = 0.5  # 1/s: how fast the focal agent's offset from its path decays, at initialisation
+
+
+def leader_features(leaders: PathLeaders, focal_speed: torch.Tensor, offset: torch.Tensor) -> torch.Tensor:
+    """[U, LEADER_FEATURES] per path, scaled to about unit range: focal_speed [U] m/s and offset [U] m are
+    the path's graph's focal speed and the focal agent's lateral offset from the path."""
+    has = torch.isfinite(leaders.gap)
+    gap = torch.where(has, leaders.gap.clamp(0.0, 100.0), torch.full_like(leaders.gap, 100.0))
+    return torch.stack(
+        [
+            has.to(gap.dtype),
+            gap / 50.0,
+            leaders.speed / 10.0,
+            leaders.is_pedestrian.to(gap.dtype),
+            focal_speed / 10.0,
+            offset.clamp(-10.0, 10.0) / 3.5,
+        ],
+        -1,
+    )
+
+
+def idm_rollout(
+    speed: torch.Tensor,
+    gap: torch.Tensor,
+    leader_speed: torch.Tensor,
+    params: dict[str, torch.Tensor],
+    steps: int = FUTURE_FRAMES,
+    dt: float = FRAME_S,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Distance travelled (m) [R, steps] and speed (m/s) [R, steps] after each step, from speed [R] (m/s),
+    the bumper gap to the leader [R] (m, inf: none) moving at leader_speed [R] (m/s, constant), with IDM's
+    parameters [R] each. Ballistic update; speeds never negative; accelerations within
+    [-MAX_DECELERATION, max_acceleration]."""
+    v0, headway = params["desired_speed"], params["time_headway"]
+    a, b, s0 = params["max_acceleration"], params["comfortable_deceleration"], params["minimum_gap"]
+    has_leader = torch.isfinite(gap)
+    g = torch.where(has_leader, gap, torch.full_like(gap, NO_LEADER_GAP_M))
+    vl = torch.where(has_leader, leader_speed, torch.zeros_like(leader_speed))
+    root = 2.0 * torch.sqrt(a * b)
+    v, travelled = speed, torch.zeros_like(speed)
+    distances, speeds = [], []
+    for _ in range(steps):
+        desired_gap = s0 + (v * headway + v * (v - vl) / root).clamp(min=0.0)
+        interaction = torch.where(
+            has_leader, (desired_gap / g.clamp(min=MIN_GAP_M)) ** 2, torch.zeros_like(g)
+        )
+        acceleration = a * (1.0 - (v / v0) ** 4 - interaction)
+        acceleration = torch.maximum(torch.minimum(acceleration, a), torch.full_like(a, -MAX_DECELERATION))
+        v_next = (v + acceleration * dt).clamp(min=0.0)
+        step = 0.5 * (v + v_next) * dt
+        travelled = travelled + step
+        g = g + vl * dt - step
+        v = v_next
+        distances.append(travelled)
+        speeds.append(v)
+    return torch.stack(distances, 1), torch.stack(speeds, 1)
+
+
+class CarFollowingDecoder(nn.Module):
+    """Trajectories from IDM rollouts along each sample's path, with bounded residuals."""
+
+    def __init__(self, context: int, latent: int, hidden: int = 128, horizon: int = FUTURE_FRAMES) -> None:
+        super().__init__()
+        self.latent = latent
+        self.horizon = horizon
+        outputs = len(IDM_RANGES) + 1 + 2 * horizon  # IDM, merge rate, residuals along and across
+        self.mlp = nn.Sequential(
+            RowLinear(context + LEADER_FEATURES + latent, hidden), nn.LeakyReLU(), RowLinear(hidden, outputs)
+        )
+        last = self.mlp[2]
+        with torch.no_grad():
+            last.weight.mul_(0.1)
+            last.bias.zero_()
+            for i, (low, high, initial) in enumerate(IDM_RANGES.values()):
+                x = (initial - low) / (high - low)
+                last.bias[i] = math.log(x / (1 - x))
+            last.bias[len(IDM_RANGES)] = math.log(math.expm1(INITIAL_MERGE_RATE))
+
+    def forward(
+        self,
+        context: torch.Tensor,
+        path: torch.Tensor,
+        z: torch.Tensor,
+        polylines: PathPolylines,
+        leaders: PathLeaders,
+        focal_speed: torch.Tensor,
+    ) -> torch.Tensor:
+        """context: [U, C] one row per distinct path; path: [S] long, each sample's path row; z: [S, latent];
+        polylines and leaders of the U paths; focal_speed [U] m/s (the path's graph's focal agent). Returns
+        trajectories [S, 12, 2] (agent frame, metres)."""
+        raw = self.raw_outputs(context, path, z, leaders, polylines, focal_speed)
+        params, merge_rate, along, across = self.split_outputs(raw)
+        travelled, _ = idm_rollout(
+            focal_speed[path], leaders.gap[path], leaders.speed[path], params, self.horizon
+        )
+        arc = polylines.start[path].unsqueeze(1) + travelled + along
+        point, tangent = polylines.at(path, arc)
+        t = torch.arange(1, self.horizon + 1, dtype=raw.dtype, device=raw.device) * FRAME_S
+        merge = polylines.offset[path].unsqueeze(1) * torch.exp(-merge_rate.unsqueeze(1) * t)
+        return point + (merge + across).unsqueeze(-1) * lateral_normal(tangent)
+
+    def raw_outputs(
+        self,
+        context: torch.Tensor,
+        path: torch.Tensor,
+        z: torch.Tensor,
+        leaders: PathLeaders,
+        polylines: PathPolylines,
+        focal_speed: torch.Tensor,
+    ) -> torch.Tensor:
+        """The MLP's outputs [S, outputs]; the first layer's product split by input: the per-path part (context
+        and leader features) once per path, the latent part once per sample."""
+        first, activation, last = self.mlp
+        exact = not self.training
+        per_path_input = torch.cat(
+            [context, leader_features(leaders, focal_speed, polylines.offset).to(context)], -1
+        )
+        c = per_path_input.shape[1]
+        per_path = linear(per_path_input, first.weight[:, :c], exact=exact)
+        per_sample = linear(z.to(context), first.weight[:, c:], first.bias, exact=exact)
+        hidden = activation(per_path[path] + per_sample)
+        return last(hidden)
+
+    def split_outputs(
+        self, raw: torch.Tensor
+    ) -> tuple[dict[str, torch.Tensor], torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(IDM parameters {name: [S]} in their units, merge rate [S] 1/s, longitudinal residual [S, 12] m,
+        lateral residual [S, 12] m) of the MLP's outputs [S, outputs]."""
+        n = len(IDM_RANGES)
+        params = {
+            name: low + (high - low) * torch.sigmoid(raw[:, i])
+            for i, (name, (low, high, _)) in enumerate(IDM_RANGES.items())
+        }
+        merge_rate = nn.functional.softplus(raw[:, n])
+        along = LONGITUDINAL_RESIDUAL_M * torch.tanh(raw[:, n + 1 : n + 1 + self.horizon])
+        across = LATERAL_RESIDUAL_M * torch.tanh(raw[:, n + 1 + self.horizon :])
+        return params, merge_rate, along, across
