@@ -174,6 +174,17 @@ def _sample(args: argparse.Namespace, model: XHGP, nusc: NuScenes) -> int:
         )
         + f"; top edges {'; '.join(top[:6])}"
     )
+    if "in_the_way" in explanation.details:
+        leader = explanation.details["in_the_way"]
+        print(
+            "in the way of the explained mode: "
+            + (
+                "nothing"
+                if leader is None
+                else f"{leader['agent']} ({leader['gap_m']:.1f} m ahead along the path at "
+                f"{leader['speed_mps']:.1f} m/s, for {leader['share']:.0%} of the mode's samples)"
+            )
+        )
     return 0
 
 

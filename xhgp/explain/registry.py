@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import asdict
 
 from torch_geometric.data import HeteroData
 
@@ -55,6 +56,10 @@ def explain_frozen(
     values, details = METHODS[method](frozen, parsed, seed)
     seconds = time.perf_counter() - start
     details = {"mode": int(parsed.mode), "probability": float(frozen.probabilities[parsed.mode]), **details}
+    leaders = frozen.prediction.mode_leaders  # the car-following decoder's agent in the way of each mode
+    if leaders:
+        leader = leaders[parsed.mode]
+        details["in_the_way"] = None if leader is None else asdict(leader)
     return Explanation(
         frozen.scene.token, method, target, to_edge_importance(frozen, values), seconds, details
     )

@@ -7,7 +7,7 @@ the runner reads every model - XHGP, the devkit's physics baselines, a user's mo
 """
 
 from xhgp.inference.predict import InferenceInput, forward_pass, predict_samples
-from xhgp.inference.prediction import EdgeWeights, LayerAttention, Prediction, TypeWeights
+from xhgp.inference.prediction import EdgeWeights, LayerAttention, ModeLeader, Prediction, TypeWeights
 from xhgp.inference.predictor import Capability, Predictor, PredictorInfo, XHGPPredictor
 
 __all__ = [
@@ -15,6 +15,7 @@ __all__ = [
     "EdgeWeights",
     "InferenceInput",
     "LayerAttention",
+    "ModeLeader",
     "Prediction",
     "Predictor",
     "PredictorInfo",

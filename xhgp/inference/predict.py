@@ -22,8 +22,8 @@ from xhgp.data.scene import Scene
 from xhgp.errors import UserError
 from xhgp.graph import build_heterograph, node_ids
 from xhgp.graph_batch import batch_graphs
-from xhgp.graph_schema import EDGE_TYPES, LANE, NODE_TYPES, PROX, SUCC, VEHICLE
-from xhgp.inference.prediction import EdgeWeights, LayerAttention, Prediction, TypeWeights
+from xhgp.graph_schema import EDGE_TYPES, LANE, NODE_TYPES, PEDESTRIAN, PROX, SUCC, VEHICLE
+from xhgp.inference.prediction import EdgeWeights, LayerAttention, ModeLeader, Prediction, TypeWeights
 from xhgp.model.streams import SampleStreams
 from xhgp.model.xhgp import XHGP, ModelOutput
 
@@ -179,6 +179,7 @@ def _split(
     ]
     samples = int(out.traversals.shape[1])
     modes_all, probs_all = _array(out.modes), _array(out.probabilities)
+    leaders = _leader_arrays(out, ptr) if out.leaders is not None else None
     path_groups = _groups(out.paths.graph.numpy(), num_graphs)
     sequences, counts = out.paths.sequences.numpy(), out.paths.counts.numpy()
 
@@ -220,9 +221,52 @@ def _split(
                 goals_p,
                 tuple(layers),
                 bc,
+                _mode_leaders(leaders, b, ids, ptr, len(modes)) if leaders is not None else (),
             )
         )
     return predictions
+
+
+def _leader_arrays(out: ModelOutput, ptr: dict) -> dict[str, np.ndarray]:
+    """Per sampled trajectory [B, S]: its path's leader (`out.leaders`) as node type (0 vehicle, 1 pedestrian,
+    -1 none) and batch index of that type, gap and speed; and each trajectory's mode."""
+    path = out.paths.inverse.numpy()
+    agent = out.leaders.agent.numpy()[path]
+    vehicles = int(ptr[VEHICLE][-1])
+    kind = np.where(agent < 0, -1, (agent >= vehicles).astype(int))
+    return {
+        "kind": kind,
+        "index": np.where(kind == 1, agent - vehicles, agent),
+        "gap": _array(out.leaders.gap)[path],
+        "speed": _array(out.leaders.speed)[path],
+        "mode": out.assignment.numpy(),
+    }
+
+
+def _mode_leaders(arrays: dict, b: int, ids: dict, ptr: dict, modes: int) -> tuple[ModeLeader | None, ...]:
+    """Graph `b`'s ModeLeader per mode: the most frequent leader among the mode's sampled trajectories."""
+    out = []
+    for k in range(modes):
+        mine = arrays["mode"][b] == k
+        kinds, index = arrays["kind"][b][mine], arrays["index"][b][mine]
+        if not mine.any() or (kinds < 0).sum() * 2 >= mine.sum():
+            out.append(None)
+            continue
+        keys, counts = np.unique(
+            np.stack([kinds[kinds >= 0], index[kinds >= 0]], 1), axis=0, return_counts=True
+        )
+        kind, node = keys[np.argmax(counts)]
+        node_type = PEDESTRIAN if kind == 1 else VEHICLE
+        same = (kinds == kind) & (index == node)
+        out.append(
+            ModeLeader(
+                ids[node_type][int(node) - int(ptr[node_type][b])],
+                float(same.sum() / mine.sum()),
+                float(arrays["gap"][b][mine][same].mean()),
+                float(arrays["speed"][b][mine][same].mean()),
+            )
+        )
+    return tuple(out)
 
 
 def _traversals(

@@ -54,6 +54,18 @@ class LayerAttention:
     types: dict[str, TypeWeights]
 
 
+@dataclass(frozen=True)
+class ModeLeader:
+    """The agent in the way of one mode (the car-following decoder): `agent` its stable id, `share` the
+    fraction of the mode's sampled trajectories whose path it blocks, `gap_m` their mean bumper gap along the
+    path now (m), `speed_mps` its speed along the path (m/s)."""
+
+    agent: str
+    share: float
+    gap_m: float
+    speed_mps: float
+
+
 @dataclass(frozen=True, eq=False)
 class Prediction:
     """One sample's prediction.
@@ -69,6 +81,8 @@ class Prediction:
     goal_probabilities: {lane key: the policy's probability of stopping at that node}.
     attention: one `LayerAttention` per layer.
     bc_loss: -log-likelihood of the Scene's recorded traversal under the policy (its edges and goal).
+    mode_leaders: per mode (in the modes' order), the agent in the way of most of its samples, None where
+        most have none; empty for a model without a car-following decoder.
     """
 
     token: str
@@ -83,6 +97,7 @@ class Prediction:
     goal_probabilities: dict[str, float]
     attention: tuple[LayerAttention, ...]
     bc_loss: float
+    mode_leaders: tuple[ModeLeader | None, ...] = ()
 
     @classmethod
     def of_modes(
