@@ -15,7 +15,7 @@ from xhgp.model.config import ModelConfig
 from xhgp.model.xhgp import XHGP
 from xhgp.training.augment import flip_horizontal
 from xhgp.training.config import TrainConfig, load_train_config
-from xhgp.training.evaluate import evaluate
+from xhgp.training.evaluate import evaluate, table_markdown
 from xhgp.training.train import train
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -134,6 +134,10 @@ def test_eval_uses_the_devkit_metrics_and_baselines(demo_nusc, tmp_path):
     for name in ("model", "ConstantVelocityHeading", "PhysicsOracle"):
         row = table[name]
         assert 0 <= row["MissRate_10"] <= 1 and row["minADE_10"] <= row["minADE_5"] + 1e-9
+        assert row["moving_samples"] == table["model"]["moving_samples"] > 0
+        assert 0 <= row["stop_probability"] <= 1 and 0 <= row["top_mode_stops"] <= 1
+    assert abs(table["PhysicsOracle"]["top_speed_error"]) < 1.0  # it extrapolates the speed it saw
+    assert "False stops, on the" in table_markdown(table)
     assert table["PhysicsOracle"]["minADE_5"] <= table["ConstantVelocityHeading"]["minADE_5"] + 1e-9
     sub = json.loads((tmp_path / "sub.json").read_text())
     assert len(sub) == 12 and len(sub[0]["prediction"]) == 10 and len(sub[0]["prediction"][0]) == 12

@@ -20,6 +20,7 @@ from nuscenes.prediction.models.physics import ConstantVelocityHeading, PhysicsO
 
 from xhgp.data.cache import load_scenes
 from xhgp.inference import predict_samples
+from xhgp.metrics.false_stops import MOVING_MPS, FalseStops, false_stops
 from xhgp.metrics.offroad import light_prediction_config
 from xhgp.model.xhgp import XHGP
 
@@ -31,6 +32,7 @@ if TYPE_CHECKING:
     from xhgp.data.scene import Scene
 
 COLUMNS = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "minFDE_1", "OffRoadRate")
+FALSE_STOP_COLUMNS = ("stop_probability", "top_mode_stops", "top_speed_error")  # xhgp.metrics.false_stops
 
 
 def _table_row(metrics: dict) -> dict[str, float]:
@@ -87,14 +89,24 @@ def evaluate(
         "model": {**_table_row(compute_metrics([p.serialize() for p in preds], helper, config)), "BC": bc},
     }
     tokens = [s.token for s in scenes]
+    futures = np.stack([s.to_global(s.focal.future) for s in scenes]) if scenes else np.zeros((0, 12, 2))
+    table["model"].update(_false_stop_row(preds, futures))
     for baseline in (ConstantVelocityHeading(6, helper), PhysicsOracle(6, helper)):
-        table[type(baseline).__name__] = _table_row(
-            compute_metrics([baseline(t).serialize() for t in tokens], helper, config)
-        )
+        theirs = [baseline(t) for t in tokens]
+        table[type(baseline).__name__] = {
+            **_table_row(compute_metrics([p.serialize() for p in theirs], helper, config)),
+            **_false_stop_row(theirs, futures),
+        }
     if submission is not None:
         submission.parent.mkdir(parents=True, exist_ok=True)
         submission.write_text(json.dumps([p.serialize() for p in preds]))
     return table
+
+
+def _false_stop_row(preds: list[Prediction], futures: np.ndarray) -> dict[str, float]:
+    """The false-stop figures (`xhgp.metrics.false_stops`) of devkit Predictions against global futures."""
+    found: FalseStops = false_stops([p.prediction for p in preds], [p.probabilities for p in preds], futures)
+    return {"moving_samples": found.samples, **{c: getattr(found, c) for c in FALSE_STOP_COLUMNS}}
 
 
 def table_markdown(table: dict) -> str:
@@ -109,5 +121,21 @@ def table_markdown(table: dict) -> str:
             f"| {'XHGP' if name == 'model' else name} | "
             + " | ".join(f"{row[c]:.3f}" for c in COLUMNS)
             + f" | {bc} |"
+        )
+    moving = table["model"]["moving_samples"]
+    lines += [
+        "",
+        f"False stops, on the {moving} samples whose recorded car drives faster than {MOVING_MPS:g} m/s at 6 s:",
+        "",
+        "| method | probability on modes slower than 1 m/s at 6 s | most likely mode stops | "
+        "its speed at 6 s - recorded (m/s) |",
+        "|---|---|---|---|",
+    ]
+    for name in ("model", "ConstantVelocityHeading", "PhysicsOracle"):
+        row = table[name]
+        lines.append(
+            f"| {'XHGP' if name == 'model' else name} | "
+            + " | ".join(f"{row[c]:.3f}" for c in FALSE_STOP_COLUMNS)
+            + " |"
         )
     return "\n".join(lines) + "\n"

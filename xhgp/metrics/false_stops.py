@@ -1,0 +1,62 @@
+"""False stops: how much a predictor stops where traffic does not.
+
+On the samples whose true future (recorded, or re-simulated) still drives faster than `MOVING_MPS` at 6 s:
+
+- stop_probability: the mean probability of the modes slower than `STOPPED_MPS` at 6 s;
+- top_mode_stops: the share of samples whose most likely mode is slower than `STOPPED_MPS` at 6 s;
+- top_speed_error: the mean of (most likely mode's speed at 6 s - the true speed at 6 s), m/s (negative:
+  too slow).
+
+A speed at 6 s is the distance covered over the last 0.5 s step divided by 0.5 s, so any frame works
+(agent or global coordinates) as long as modes and truth share it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from xhgp.constants import FRAME_S
+
+MOVING_MPS = 5.0  # a true future faster than this at 6 s is a moving car
+STOPPED_MPS = 1.0  # a mode slower than this at 6 s stops
+
+
+@dataclass(frozen=True)
+class FalseStops:
+    """The three figures above over `samples` moving-car samples (NaN when there are none)."""
+
+    samples: int
+    stop_probability: float
+    top_mode_stops: float
+    top_speed_error: float
+
+
+def speed_at_end(trajectories: np.ndarray) -> np.ndarray:
+    """[...] m/s over the last 0.5 s step of trajectories [..., T, 2] (metres, any frame)."""
+    return np.linalg.norm(trajectories[..., -1, :] - trajectories[..., -2, :], axis=-1) / FRAME_S
+
+
+def false_stops(
+    modes: list[np.ndarray] | np.ndarray, probabilities: list[np.ndarray] | np.ndarray, futures: np.ndarray
+) -> FalseStops:
+    """modes: per sample [K, 12, 2]; probabilities: per sample [K]; futures [N, 12, 2] the true futures, in
+    the modes' frame (metres)."""
+    futures = np.asarray(futures, dtype=float)
+    moving = speed_at_end(futures) > MOVING_MPS
+    if not moving.any():
+        return FalseStops(0, math.nan, math.nan, math.nan)
+    stop_p, top_stops, errors = [], [], []
+    for i in np.flatnonzero(moving):
+        m = np.asarray(modes[i], dtype=float)
+        p = np.asarray(probabilities[i], dtype=float)
+        speeds = speed_at_end(m)
+        top = int(np.argmax(p))
+        stop_p.append(float(p[speeds < STOPPED_MPS].sum() / max(p.sum(), 1e-12)))
+        top_stops.append(bool(speeds[top] < STOPPED_MPS))
+        errors.append(float(speeds[top] - speed_at_end(futures[i])))
+    return FalseStops(
+        int(moving.sum()), float(np.mean(stop_p)), float(np.mean(top_stops)), float(np.mean(errors))
+    )
