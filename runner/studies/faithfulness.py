@@ -14,7 +14,14 @@ predictor is scored on the pairs that got a simulated future:
 - minADE_k of the factual and of the counterfactual prediction against the simulated future (devkit metric);
 - near_inserted: where the edit inserts an agent, the probability of the counterfactual modes that pass
   within NEAR_M (0.5 m) of its box at the same step (a stopped agent stays put, a moving one keeps its
-  velocity: `xhgp.metrics.prediction_measures.clearance`), averaged over samples.
+  velocity: `xhgp.metrics.prediction_measures.clearance`), averaged over samples;
+- false stops of the counterfactual prediction against the simulated future, on the samples whose simulated
+  car drives faster than 5 m/s at 6 s (`xhgp.metrics.false_stops`): a model that slows everywhere fails here;
+- no_effect_within_noise: of the samples whose simulated change of speed is within the sign dead band at 3 s
+  and 6 s (the edit changed nothing for traffic), the share whose predicted change at 3 s and 6 s stays within
+  the noise floor: the largest change the factual prediction shows at NOISE_SEEDS other run seeds;
+- corr_6s_by_distance: where the edit inserts an agent, the correlation at 6 s within bins of the inserted
+  agent's distance from the focal agent (DISTANCE_BINS_M), each with its sample count.
 
 Any predictor can be scored (`--predictor`, docs/predictors.md); by default the checkpoint and the devkit's
 physics baselines (`physics:cv`, `physics:oracle`), which read the focal agent's own history only, so a
@@ -27,7 +34,7 @@ from __future__ import annotations
 import json
 import math
 from collections import Counter
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -41,8 +48,10 @@ from runner.ground_truth import SIMULATED, GroundTruth, ground_truths
 from runner.studies.study import select_samples
 from xhgp.data.provider import SceneProvider
 from xhgp.errors import UserError
+from xhgp.inference import Prediction
 from xhgp.inference.predictor_spec import check_distinct_names, load_predictor
 from xhgp.metrics.accuracy import AccuracyScorer
+from xhgp.metrics.false_stops import MOVING_MPS, false_stops
 from xhgp.metrics.prediction_measures import clearance, mean_speed, speed_change_sign
 from xhgp.model.checkpoint import resolve_checkpoint
 from xhgp.resim.bundle import open_bundle
@@ -52,6 +61,13 @@ STEPS = {"3s": 5, "6s": 11}  # future step index of each reported time
 NEAR_M = 0.5  # a mode this close to an inserted agent's box drives into it
 DEFAULT_BASELINES = ("physics:cv", "physics:oracle")  # scored next to the checkpoint by default
 ADE_METRICS = ("minADE_5", "minADE_10")  # what a pair reads of its accuracy against the simulated future
+NOISE_SEEDS = 3  # other run seeds of each factual sample: the noise floor of its predicted change
+DISTANCE_BINS_M = (
+    (0.0, 20.0),
+    (20.0, 35.0),
+    (35.0, 60.0),
+    (60.0, math.inf),
+)  # inserted agent, from the focal
 
 
 @dataclass(frozen=True)
@@ -74,6 +90,13 @@ class FaithfulnessRow:
     min_ade_10_counterfactual: float
     no_ground_truth: dict  # {reason: samples}
     near_inserted: float = math.nan  # probability within NEAR_M of an inserted agent (NaN: none inserted)
+    moving_samples: int = 0  # simulated car faster than MOVING_MPS at 6 s: the false-stop samples
+    stop_probability: float = math.nan  # counterfactual modes slower than 1 m/s at 6 s (false_stops)
+    top_mode_stops: float = math.nan
+    top_speed_error: float = math.nan  # m/s, most likely counterfactual mode at 6 s - simulated
+    no_effect_samples: int = 0  # simulated change within the sign dead band at 3 s and 6 s
+    no_effect_within_noise: float = math.nan  # of those, predicted change within the noise floor
+    corr_6s_by_distance: dict = field(default_factory=dict)  # {"20-35 m": [samples, corr]}
 
 
 @dataclass
@@ -84,6 +107,9 @@ class _Pair:
     ade: dict  # {predictor: {(k, "factual"|"counterfactual"): minADE_k}}
     predicted_change: dict  # {predictor: [12] m/s}
     near: dict  # {predictor: probability of modes within NEAR_M of an inserted agent, NaN: none inserted}
+    counterfactual: dict = field(default_factory=dict)  # {predictor: (modes [K, 12, 2], probabilities [K])}
+    noise_floor: dict = field(default_factory=dict)  # {predictor: [12] m/s, largest |change| at noise seeds}
+    inserted_distance: float = math.nan  # m, the nearest inserted agent's distance from the focal agent
 
 
 def _corr(a: np.ndarray, b: np.ndarray) -> float:
@@ -141,10 +167,20 @@ def run_faithfulness(
             missing[vid][truth.reason] += 1
     bases = {c.base.token: c.base for _, c, _ in kept}
     kept_pairs = [_Pair(truth, {}, {}, {}) for _, _, truth in kept]  # filled per predictor below
+    noise_seeds = tuple(spec.model_seed + 1 + i for i in range(NOISE_SEEDS))
     for predictor in loaded:
         paired = predict_factual_and_variants(
-            predictor, bases, [c for _, c, _ in kept], spec.model_seed, chunk=32, progress=progress
+            predictor,
+            bases,
+            [c for _, c, _ in kept],
+            spec.model_seed,
+            noise_seeds,
+            chunk=32,
+            progress=progress,
         )
+        floors = {
+            token: _noise_floor(f, [n[token] for n in paired.noise]) for token, f in paired.factual.items()
+        }
         for (_, c, truth), pair, cf in zip(kept, kept_pairs, paired.variants, strict=True):
             f = paired.factual[c.base.token]
             fa, ca = (scorer.score(c.base, p, truth.future, ADE_METRICS) for p in (f, cf))
@@ -158,6 +194,10 @@ def run_faithfulness(
             pair.predicted_change[predictor.name] = mean_speed(cm, cp) - mean_speed(fm, fp)
             inserted = [a for a in c.scene.agents if c.edited_agents.get(a.instance_token) == "inserted"]
             pair.near[predictor.name] = _near_probability(cm, cp, inserted)
+            pair.counterfactual[predictor.name] = (cm, cp)
+            pair.noise_floor[predictor.name] = floors[c.base.token]
+            if inserted:
+                pair.inserted_distance = min(float(np.linalg.norm(a.position)) for a in inserted)
     pairs = {
         vid: [p for (v, _, _), p in zip(kept, kept_pairs, strict=True) if v == vid]
         for vid, _ in spec.variants
@@ -167,6 +207,17 @@ def run_faithfulness(
         for vid, _ in spec.variants
         for p in loaded
     ]
+
+
+def _noise_floor(factual: Prediction, others: list[Prediction]) -> np.ndarray:
+    """[12] m/s: the largest |change of mean speed| between a factual prediction and the same sample at other
+    run seeds (0 without any: a deterministic predictor has no noise)."""
+    base = mean_speed(np.asarray(factual.modes, float), np.asarray(factual.probabilities, float))
+    changes = [
+        np.abs(mean_speed(np.asarray(o.modes, float), np.asarray(o.probabilities, float)) - base)
+        for o in others
+    ]
+    return np.max(changes, axis=0) if changes else np.zeros_like(base)
 
 
 def _near_probability(modes: np.ndarray, probabilities: np.ndarray, agents: list) -> float:
@@ -193,6 +244,22 @@ def _row(vid: str, name: str, applicable: int, pairs: list[_Pair], missing: dict
         )
     mean = {key: float(np.mean([p.ade[name][key] for p in pairs])) for key in pairs[0].ade[name]}
     near = [p.near[name] for p in pairs if not math.isnan(p.near[name])]
+    stops = false_stops(
+        [p.counterfactual[name][0] for p in pairs],
+        [p.counterfactual[name][1] for p in pairs],
+        np.stack([p.truth.future for p in pairs]),
+    )
+    steps = list(STEPS.values())
+    no_effect = np.all(speed_change_sign(true[:, steps]) == 0, axis=1)
+    floor = np.stack([p.noise_floor[name] for p in pairs])
+    within = np.all(np.abs(pred[:, steps]) <= floor[:, steps] + 1e-9, axis=1)
+    distance = np.array([p.inserted_distance for p in pairs])
+    by_distance = {}
+    for low, high in DISTANCE_BINS_M:
+        sel = (distance >= low) & (distance < high)
+        if sel.any():
+            label = f"{low:g}-{high:g} m" if math.isfinite(high) else f">= {low:g} m"
+            by_distance[label] = [int(sel.sum()), _corr(pred[sel, STEPS["6s"]], true[sel, STEPS["6s"]])]
     return FaithfulnessRow(
         vid,
         name,
@@ -210,6 +277,13 @@ def _row(vid: str, name: str, applicable: int, pairs: list[_Pair], missing: dict
         mean[(10, "counterfactual")],
         dict(missing),
         float(np.mean(near)) if near else math.nan,
+        stops.samples,
+        stops.stop_probability,
+        stops.top_mode_stops,
+        stops.top_speed_error,
+        int(no_effect.sum()),
+        float(within[no_effect].mean()) if no_effect.any() else math.nan,
+        by_distance,
     )
 
 
@@ -231,6 +305,23 @@ def faithfulness_markdown(rows: list[FaithfulnessRow]) -> str:
             f"{_f(r.sign_3s)} | {_f(r.sign_6s)} | {_f(r.true_change_6s)} / {_f(r.predicted_change_6s)} | "
             f"{_f(r.min_ade_5_factual)} -> {_f(r.min_ade_5_counterfactual)} | "
             f"{_f(r.min_ade_10_factual)} -> {_f(r.min_ade_10_counterfactual)} | {_f(r.near_inserted)} |"
+        )
+    out += [
+        "",
+        f"Guards against a model that slows everywhere: false stops of the counterfactual prediction on the samples "
+        f"whose simulated car drives faster than {MOVING_MPS:g} m/s at 6 s, and, where the simulated change is "
+        f"nil, the share of predicted changes within the noise floor ({NOISE_SEEDS} other run seeds).",
+        "",
+        "| variant | predictor | moving samples | p on stopping | most likely mode stops | its speed error 6 s "
+        "(m/s) | nil simulated change: samples, within noise | corr 6 s by inserted agent's distance |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        bins = "; ".join(f"{k}: {_f(c)} ({n})" for k, (n, c) in r.corr_6s_by_distance.items()) or "-"
+        out.append(
+            f"| {r.variant} | {r.predictor} | {r.moving_samples} | {_f(r.stop_probability, 3)} | "
+            f"{_f(r.top_mode_stops, 3)} | {_f(r.top_speed_error)} | {r.no_effect_samples}, "
+            f"{_f(r.no_effect_within_noise)} | {bins} |"
         )
     notes = {r.variant: r.no_ground_truth for r in rows if r.no_ground_truth}
     for vid, reasons in notes.items():

@@ -7,7 +7,8 @@ version: 1
 name: faithfulness-demo
 description: >-
   Remove the vehicle ahead on the focal lane (within 30 m), put a stopped car 30 m ahead on the focal
-  lane (a car at up to 12 m/s stops in about 21 m at 3.5 m/s^2), or a pedestrian walking onto the first
+  lane (a car at up to 12 m/s stops in about 21 m at 3.5 m/s^2), two edits that should change nothing (a
+  stopped car 30 m ahead one lane to the left, one 15 m behind), or a pedestrian walking onto the first
   crosswalk within 40 m ahead, on every 6th demo mini_train sample whose focal agent
   drives at most 12 m/s.
 samples:
@@ -30,6 +31,25 @@ scenarios:
           category: vehicle.car
           placement:
             ahead_of: {agent: focal, distance: 30 m, along: lane}
+          motion: {stopped: true}
+  - name: stopped_adjacent_lane
+    scenario:
+      edits:
+        - op: insert_agent
+          id: stopped_beside
+          category: vehicle.car
+          placement:
+            ahead_of: {agent: focal, distance: 30 m, along: lane}
+            lateral_offset: 3.5 m
+          motion: {stopped: true}
+  - name: stopped_behind
+    scenario:
+      edits:
+        - op: insert_agent
+          id: stopped_behind
+          category: vehicle.car
+          placement:
+            behind: {agent: focal, distance: 15 m, along: lane}
           motion: {stopped: true}
   - name: pedestrian_crossing
     scenario:

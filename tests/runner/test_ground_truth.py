@@ -195,6 +195,17 @@ def test_faithfulness_scores_the_model_against_the_physics_floor(tmp_path, demo_
     cv = by[("stopped_ahead", "physics-cv")].near_inserted
     assert 0.0 < cv <= 1.0, "constant velocity drives into some of the stopped cars (one mode per sample)"
     assert "| stopped_ahead/" in faithfulness_markdown(rows)
+    assert "Guards against a model that slows everywhere" in faithfulness_markdown(rows)
+    (binned,) = stopped.corr_6s_by_distance.items()  # every stopped car is inserted 30 m ahead
+    assert binned[0] == "20-35 m" and binned[1][0] == stopped.simulated
+    for r in rows:
+        assert r.no_effect_samples <= r.simulated and r.moving_samples <= r.simulated
+        if r.predictor.startswith("physics") and r.no_effect_samples:
+            assert r.no_effect_within_noise == 1.0, "no change at all is within any noise floor"
+        if r.moving_samples:
+            assert 0.0 <= r.stop_probability <= 1.0 and 0.0 <= r.top_mode_stops <= 1.0
+    behind = by[("stopped_behind", DEFAULT_CHECKPOINT_NAME)]
+    assert behind.no_effect_samples > 0, "a car stopped behind changes nothing for the simulated traffic"
 
 
 def test_faithfulness_scores_any_predictor(tmp_path, demo_cache):
