@@ -31,6 +31,13 @@ class TrainConfig:
     interaction_weight: float = 0.0  # every sampled trajectory's overlap with agents whose future is known
     off_lane_weight: float = 0.0  # every sampled trajectory's metres beyond off_lane_margin_m from the lanes
     off_lane_margin_m: float = 2.0  # from a lane centreline pose (half a 3.5 m lane + the poses' spacing)
+    # the paired counterfactual loss (xhgp/model/paired_loss.py): per step, pairs_per_step factual samples
+    # with one of their counterfactuals from counterfactual_data; paired_weight x the Huber loss of the
+    # predicted against the simulated change of expected speed at 2/4/6 s, paired_overlap_weight x the
+    # counterfactuals' sampled trajectories driving into agents whose simulated future is known
+    paired_weight: float = 0.0
+    paired_overlap_weight: float = 0.0
+    pairs_per_step: int = 8
     grad_clip: float = 10.0
     flip_probability: float = 0.5  # horizontal-flip augmentation, training only
     seed: int = 0
@@ -45,6 +52,9 @@ class TrainConfig:
     # fine-tuning: a checkpoint (a file or a shipped name, `xhgp-town`) whose weights start a new run; its
     # model config must equal `model`. The optimiser and the learning-rate schedule start afresh.
     init_checkpoint: str | None = None
+    # false: every part but the decoder starts from init_checkpoint, the decoder afresh, so a run can swap the
+    # decoder (model.decoder may then differ from the checkpoint's; nothing else may)
+    init_decoder: bool = True
 
 
 def _typed(name: str, value: object, default: object, path: str) -> object:

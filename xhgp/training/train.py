@@ -13,7 +13,7 @@ import csv
 import json
 import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -31,14 +31,20 @@ from xhgp.graph import ensure_agent_futures
 from xhgp.inference.predict import forward_pass
 from xhgp.metrics.displacement import displacement_metrics
 from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint, save_checkpoint
+from xhgp.model.interaction import interaction_loss
 from xhgp.model.off_lane import road_reference
+from xhgp.model.paired_loss import paired_change_loss
 from xhgp.model.xhgp import XHGP, training_loss
 from xhgp.packed_graphs import PackedSplit, extract_and_pack, load_split
 from xhgp.training.augment import augment_perception, flip_horizontal
 from xhgp.training.config import TrainConfig
+from xhgp.training.paired import CounterfactualPairs, endless_pairs
 
 if TYPE_CHECKING:
+    from collections.abc import Iterator
+
     from nuscenes import NuScenes
+    from torch_geometric.data import Batch
 
 
 @dataclass(frozen=True)
@@ -224,11 +230,12 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
     last = out_dir / "last.pt"
     start = None  # the weights a fine-tune starts from, read (and a wrong config refused) before extraction
     if cfg.init_checkpoint is not None and not last.is_file():
-        start, _ = load_checkpoint(resolve_checkpoint(cfg.init_checkpoint), cfg.model)
+        start = _initial_weights(cfg)
     out_dir.mkdir(parents=True, exist_ok=True)
     nusc = open_nuscenes(cfg.dataroot, cfg.version)
     train_loader = _loader(nusc, cfg.train_split, cfg.limit_train, cfg, True, progress, ranks)
     val_loader = _loader(nusc, cfg.val_split, cfg.limit_val, cfg, False, progress, ranks)
+    pairs = _pairs(nusc, cfg, ranks, progress)
     state = _start_or_resume(cfg, last, ranks, progress, start)
     state.model.to(device)
     model = state.model
@@ -240,7 +247,7 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
         else:
             train_loader.generator.manual_seed(cfg.seed + epoch)  # the epoch's order: the same after a resume
         t0 = time.perf_counter()
-        means, skipped = _train_epoch(cfg, step_model, state, train_loader, epoch, device, progress)
+        means, skipped = _train_epoch(cfg, step_model, state, train_loader, epoch, device, progress, pairs)
         state.scheduler.step()
         if not ranks.main:
             ranks.barrier()  # rank 0 validates and writes; the others wait for it
@@ -266,6 +273,18 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
     return state.best
 
 
+def _initial_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
+    """The state dict a fine-tune starts from: all of `cfg.init_checkpoint`'s, or (`init_decoder: false`)
+    all but its decoder's, whose config may then differ from `cfg.model` in the decoder only."""
+    path = resolve_checkpoint(cfg.init_checkpoint)
+    if cfg.init_decoder:
+        return load_checkpoint(path, cfg.model)[0].state_dict()
+    model, _ = load_checkpoint(path)
+    if replace(model.config, decoder=cfg.model.decoder) != cfg.model:
+        load_checkpoint(path, replace(cfg.model, decoder=model.config.decoder))  # names the difference
+    return {k: v for k, v in model.state_dict().items() if not k.startswith("decoder.")}
+
+
 def _start_or_resume(
     cfg: TrainConfig, last: Path, ranks: Ranks, progress: bool, start: XHGP | None = None
 ) -> _RunState:
@@ -275,7 +294,7 @@ def _start_or_resume(
     generator = torch.Generator().manual_seed(cfg.seed + 1000 * ranks.rank)  # flips, traversals, z per rank
     if not last.is_file():
         if start is not None:
-            model.load_state_dict(start.state_dict())
+            model.load_state_dict(start, strict=cfg.init_decoder)
             if progress:
                 print(f"starting from the weights of {cfg.init_checkpoint}")
         optimiser = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
@@ -294,7 +313,25 @@ def _start_or_resume(
     )
 
 
-LOSS_PARTS = ("min_ade", "bc", "interaction", "off_lane")
+LOSS_PARTS = ("min_ade", "bc", "interaction", "off_lane", "paired", "overlap")
+
+
+def _pairs(nusc: NuScenes, cfg: TrainConfig, ranks: Ranks, progress: bool) -> Iterator[Batch] | None:
+    """Endless batches of (factual, counterfactual) pairs for the paired loss, None when it is off."""
+    if not (cfg.paired_weight or cfg.paired_overlap_weight):
+        return None
+    if not cfg.counterfactual_data:
+        raise UserError("paired_weight / paired_overlap_weight need counterfactual_data to pair samples with")
+    factual = load_split(nusc, cfg.train_split, limit=cfg.limit_train)
+    data = CounterfactualPairs(factual, [counterfactual_split(f, nusc, cfg) for f in cfg.counterfactual_data])
+    if len(data) < cfg.pairs_per_step:
+        raise UserError(
+            f"only {len(data)} counterfactual samples have their factual sample in {cfg.train_split}: "
+            f"fewer than pairs_per_step ({cfg.pairs_per_step})"
+        )
+    if progress:
+        print(f"paired loss: {len(data)} (factual, counterfactual) pairs, {cfg.pairs_per_step} a step")
+    return endless_pairs(data, cfg.pairs_per_step, cfg.seed + 1000 * ranks.rank)
 
 
 def _train_epoch(
@@ -305,8 +342,10 @@ def _train_epoch(
     epoch: int,
     device: str,
     progress: bool,
+    pairs: Iterator[Batch] | None = None,
 ) -> tuple[dict[str, float], int]:
-    """One pass over the training data: ({loss part: mean over the steps taken}, steps skipped)."""
+    """One pass over the training data: ({loss part: mean over the steps taken}, steps skipped); with `pairs`,
+    every step adds the paired counterfactual loss of one pair batch."""
     state.model.train()
     sums = dict.fromkeys(LOSS_PARTS, 0.0)
     batches = skipped = 0
@@ -325,6 +364,10 @@ def _train_epoch(
             road=road,
             off_lane_margin_m=cfg.off_lane_margin_m,
         )
+        if pairs is not None:
+            paired_loss, paired_parts = _paired_step(cfg, step_model, state, next(pairs), device)
+            loss = loss + paired_loss
+            parts.update(paired_parts)
         state.optimiser.zero_grad()
         loss.backward()
         norm = torch.nn.utils.clip_grad_norm_(state.model.parameters(), cfg.grad_clip)
@@ -338,6 +381,20 @@ def _train_epoch(
         batches += 1
         bar.set_postfix({k: f"{v:.2f}" for k, v in parts.items()})
     return {k: v / max(batches, 1) for k, v in sums.items()}, skipped
+
+
+def _paired_step(
+    cfg: TrainConfig, step_model: torch.nn.Module, state: _RunState, batch: Batch, device: str
+) -> tuple[torch.Tensor, dict[str, float]]:
+    """The weighted paired terms of one pair batch (flipped like any batch; no perception augmentation, which
+    could hide the very agent the counterfactual is about) and their values for the log."""
+    pairs = int(batch.pairs)
+    batch = flip_horizontal(batch, cfg.flip_probability, state.generator).to(device)
+    out = step_model(batch, state.generator)
+    change = paired_change_loss(out.trajectories, batch.y, pairs)
+    overlap = interaction_loss(out.trajectories, batch)
+    loss = cfg.paired_weight * change + cfg.paired_overlap_weight * overlap
+    return loss, {"paired": change.item(), "overlap": overlap.item()}
 
 
 def _save_epoch(cfg: TrainConfig, state: _RunState, out_dir: Path, row: dict, epoch: int) -> None:

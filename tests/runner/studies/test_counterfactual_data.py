@@ -176,3 +176,46 @@ def test_the_shipped_training_study_validates_and_names_the_train_split():
     }
     distances = [v.params["distance"] for v in spec.scenarios[0].variants]
     assert len(distances) == 6 and all(8 <= d <= 45 for d in distances)
+
+
+def test_each_counterfactual_pairs_with_its_factual_sample_and_the_paired_loss_trains(
+    built, small_town, small_nusc, tmp_path, demo_cache
+):
+    from dataclasses import replace
+
+    from xhgp.model.config import ModelConfig
+    from xhgp.packed_graphs import extract_and_pack, load_split
+    from xhgp.training.paired import CounterfactualPairs, collate_pairs
+    from xhgp.training.train import train
+
+    _, out, result = built
+    extract_and_pack(small_nusc, "train", workers=1, progress=False)
+    factual = load_split(small_nusc, "train")
+    cf = PackedSplit(out)
+    pairs = CounterfactualPairs(factual, [cf])
+    assert len(pairs) == result.total  # every counterfactual of the train split has its factual sample
+    batch = collate_pairs([pairs[0], pairs[1]])
+    assert batch.pairs == 2 and batch.num_graphs == 4
+    assert batch.token[2].endswith(SEPARATOR + batch.token[0])  # factuals first, their counterfactuals after
+    assert batch.token[3].endswith(SEPARATOR + batch.token[1])
+
+    cfg = TrainConfig(
+        dataroot=str(small_town),
+        version="v1.0-trainval",
+        train_split="train",
+        val_split="train_val",
+        limit_val=4,
+        epochs=1,
+        batch_size=4,
+        workers=1,
+        counterfactual_data=(str(out),),
+        paired_weight=1.0,
+        paired_overlap_weight=1.0,
+        pairs_per_step=2,
+        model=ModelConfig(samples_train=12, samples_eval=12, decoder="car_following"),
+    )
+    train(cfg, tmp_path / "paired", progress=False)
+    row = json.loads((tmp_path / "paired" / "log.json").read_text())[0]
+    assert row["train_paired"] > 0.0 and row["train_overlap"] >= 0.0
+    with pytest.raises(UserError, match="need counterfactual_data"):
+        train(replace(cfg, counterfactual_data=()), tmp_path / "unpaired", progress=False)

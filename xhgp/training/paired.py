@@ -1,0 +1,63 @@
+"""Pairs of a factual training sample and one of its re-simulated counterfactuals, for the paired loss.
+
+A counterfactual sample of `xhgp cf training-data` is packed under `variant|sample_token`; its factual
+sample is the train split's graph of `sample_token`. A pair batch holds P factual graphs, then their P
+counterfactuals in the same order (`xhgp.model.paired_loss`), each with agent futures so the two kinds
+batch (a factual graph's are unknown: NaN).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+
+import torch
+from torch_geometric.data import Batch, HeteroData
+
+from xhgp.graph import ensure_agent_futures
+from xhgp.packed_graphs import PackedSplit
+
+SEPARATOR = "|"  # runner.studies.training_data packs a counterfactual as variant|sample_token
+
+
+class CounterfactualPairs(torch.utils.data.Dataset):
+    """(factual graph, counterfactual graph) for every counterfactual whose factual sample is in `factual`."""
+
+    def __init__(self, factual: PackedSplit, counterfactuals: Sequence[PackedSplit]) -> None:
+        index_of = {token: i for i, token in enumerate(factual.tokens)}
+        self.factual = factual
+        self.counterfactuals = list(counterfactuals)
+        self.pairs: list[tuple[int, int, int]] = []  # (factual index, counterfactual split, its index)
+        for s, split in enumerate(self.counterfactuals):
+            for j, token in enumerate(split.tokens):
+                sample = token.split(SEPARATOR, 1)[-1]
+                if sample in index_of:
+                    self.pairs.append((index_of[sample], s, j))
+
+    def __len__(self) -> int:
+        return len(self.pairs)
+
+    def __getitem__(self, i: int) -> tuple[HeteroData, HeteroData]:
+        f, s, j = self.pairs[i]
+        return ensure_agent_futures(self.factual[f]), ensure_agent_futures(self.counterfactuals[s][j])
+
+
+def collate_pairs(items: list[tuple[HeteroData, HeteroData]]) -> Batch:
+    """One batch: the P factual graphs, then the P counterfactuals (graph-level `pairs` = P)."""
+    batch = Batch.from_data_list([f for f, _ in items] + [c for _, c in items])
+    batch.pairs = len(items)
+    return batch
+
+
+def endless_pairs(data: CounterfactualPairs, pairs_per_step: int, seed: int) -> Iterator[Batch]:
+    """Pair batches for ever, reshuffled by a seeded generator at every pass."""
+    generator = torch.Generator().manual_seed(seed)
+    loader = torch.utils.data.DataLoader(
+        data,
+        batch_size=pairs_per_step,
+        shuffle=True,
+        generator=generator,
+        collate_fn=collate_pairs,
+        drop_last=True,
+    )
+    while True:
+        yield from loader
