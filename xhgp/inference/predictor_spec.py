@@ -9,19 +9,28 @@ SPEC is one of:
 - the name of an entry point in the group `xhgp.predictors` (a package's
   `[project.entry-points."xhgp.predictors"]`), loaded and called the same way.
 
-Whatever it names is wrapped in `CheckedPredictor`: a prediction with the wrong shape, NaN or infinite
-modes, probabilities that are not a distribution, or another sample's token is one `PredictorError` naming
-the predictor and the sample - before anything is written.
+Whatever it names is wrapped in `CheckedPredictor`: a prediction with the wrong shape or dtype, more modes
+than the devkit's metrics take, NaN or infinite modes, probabilities that are not a distribution, or another
+sample's token is one `PredictorError` naming the predictor and the sample - before anything is written.
+A user's predictor gets read-only copies of its inputs (it cannot change what another predictor sees),
+anything it prints goes to stderr (never into `--format json` on stdout), each call has a time limit
+(`XHGP_PREDICTOR_TIMEOUT_S`, default PREDICT_TIMEOUT_S), and whatever it raises - SystemExit included - is
+one PredictorError; Ctrl-C still stops the run.
 """
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import importlib
 import importlib.util
 import os
 import re
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager, redirect_stdout
 from importlib.metadata import entry_points
 from pathlib import Path
 
@@ -34,11 +43,14 @@ from xhgp.inference.physics import PHYSICS_KINDS, PhysicsPredictor
 from xhgp.inference.predict import InferenceInput
 from xhgp.inference.prediction import Prediction
 from xhgp.inference.predictor import Capability, Predictor, XHGPPredictor
-from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint, shipped_checkpoints
+from xhgp.model.checkpoint import load_checkpoint, path_exists, resolve_checkpoint, shipped_checkpoints
 
 ENTRY_POINT_GROUP = "xhgp.predictors"
-NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")  # matched in full (fullmatch)
 PROBABILITY_TOLERANCE = 1e-3
+MAX_MODES = 25  # the devkit's metrics refuse a prediction with more
+PREDICT_TIMEOUT_S = 600.0  # one predict call of a user's predictor
+TIMEOUT_VARIABLE = "XHGP_PREDICTOR_TIMEOUT_S"
 
 
 class PredictorError(UserError):
@@ -80,13 +92,17 @@ def load_predictor(spec: str, samples: int | None = None, batch_size: int = 32) 
                 f"{' or '.join('physics:' + k for k in PHYSICS_KINDS)}"
             )
         return CheckedPredictor(PhysicsPredictor(which), spec)
-    if Path(spec).exists() or spec in shipped_checkpoints() or spec.endswith((".pt", ".pth")):
+    if path_exists(Path(spec)) or spec in shipped_checkpoints() or spec.endswith((".pt", ".pth")):
         return CheckedPredictor(checkpoint_predictor(spec, samples, batch_size), spec)
     if ":" in spec:
         module_name, _, attr = spec.rpartition(":")
         try:
-            module = _import(module_name)
-        except Exception as exc:  # a user's module: ImportError, or whatever its own code raises on import
+            with _user_code():
+                module = _import(module_name)
+        except (
+            Exception,
+            SystemExit,
+        ) as exc:  # a user's module: ImportError, or whatever it raises on import
             raise PredictorError(
                 f"--predictor {spec}: cannot import {module_name!r} ({type(exc).__name__}: {exc}); "
                 "is it on PYTHONPATH or installed, and does it import cleanly?"
@@ -131,35 +147,119 @@ def _made(spec: str, factory: object) -> Predictor:
             "that returns a predictor"
         )
     try:
-        predictor = factory()
-    except Exception as exc:  # a user's constructor: whatever it raises, say so in one line
-        raise PredictorError(
-            f"--predictor {spec}: making the predictor raised {type(exc).__name__}: {exc}"
-        ) from None
-    missing = [a for a in ("name", "capabilities", "identity", "predict") if not hasattr(predictor, a)]
+        with _user_code():
+            predictor = factory()
+    except (Exception, SystemExit) as exc:  # a user's constructor: whatever it raises, say so in one line
+        raise PredictorError(f"--predictor {spec}: making the predictor raised {_described(exc)}") from None
+    try:
+        missing = [a for a in ("name", "capabilities", "identity", "predict") if not hasattr(predictor, a)]
+    except (Exception, SystemExit) as exc:  # hasattr runs a property: whatever it raises
+        raise PredictorError(f"--predictor {spec}: reading its attributes raised {_described(exc)}") from None
     if missing:
         raise PredictorError(
             f"--predictor {spec}: the object it made lacks {', '.join(missing)} "
             "(docs/predictors.md: the Predictor protocol)"
         )
-    if not isinstance(predictor.name, str) or not NAME_PATTERN.match(predictor.name):
+    if not isinstance(predictor.name, str) or not NAME_PATTERN.fullmatch(predictor.name):
         raise PredictorError(
             f"--predictor {spec}: name {predictor.name!r} must be 1-64 letters, digits, '.', '-' "
             "or '_' (it names report folders and golden files)"
         )
     try:
-        capabilities = frozenset(Capability(c) for c in predictor.capabilities)
+        with _user_code():
+            capabilities = frozenset(Capability(c) for c in predictor.capabilities)
     except ValueError as exc:
         raise PredictorError(
             f"--predictor {spec}: {exc}; capabilities are {', '.join(c.value for c in Capability)}"
         ) from None
+    except (Exception, SystemExit) as exc:
+        raise PredictorError(f"--predictor {spec}: its capabilities raised {_described(exc)}") from None
+    try:
+        with _user_code():
+            str(predictor.identity)
+    except (Exception, SystemExit) as exc:
+        raise PredictorError(f"--predictor {spec}: its identity raised {_described(exc)}") from None
     if Capability.EXPLANATIONS in capabilities and not isinstance(predictor, XHGPPredictor):
         raise PredictorError(f"--predictor {spec}: only an XHGP model can be explained; drop 'explanations'")
     return predictor
 
 
+def _described(exc: BaseException) -> str:
+    """`Type: message` of what a user's code raised (SystemExit says its exit status)."""
+    if isinstance(exc, SystemExit):
+        return f"SystemExit({exc.code!r}): a predictor must raise an exception, not exit"
+    return f"{type(exc).__name__}: {exc}"
+
+
+@contextmanager
+def _user_code() -> Iterator[None]:
+    """Run a user's code with its prints on stderr: stdout carries reports (`--format json`)."""
+    with redirect_stdout(sys.stderr):
+        yield
+
+
+@contextmanager
+def _time_limit(seconds: float, what: str) -> Iterator[None]:
+    """A PredictorError when the block runs longer than `seconds` (on the main thread; elsewhere no limit)."""
+    if seconds <= 0 or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def expired(signum: int, frame: object) -> None:
+        raise PredictorError(
+            f"{what} did not return within {seconds:g} s; set {TIMEOUT_VARIABLE} to allow longer"
+        )
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def predict_timeout_s() -> float:
+    """The time limit of one predict call of a user's predictor (s; 0 = none)."""
+    raw = os.environ.get(TIMEOUT_VARIABLE, "")
+    try:
+        value = float(raw) if raw else PREDICT_TIMEOUT_S
+    except ValueError:
+        raise UserError(f"{TIMEOUT_VARIABLE}={raw!r}: give a number of seconds (0: no limit)") from None
+    if not value >= 0:
+        raise UserError(f"{TIMEOUT_VARIABLE}={raw!r}: give a number of seconds >= 0 (0: no limit)")
+    return value
+
+
+def _read_only(value: object) -> object:
+    """A deep copy of `value` whose numpy arrays are read-only: a user's predictor cannot change its inputs
+    for the predictors after it."""
+    copied = copy.deepcopy(value)
+    seen: set[int] = set()
+
+    def freeze(x: object) -> None:
+        if id(x) in seen:
+            return
+        seen.add(id(x))
+        if isinstance(x, np.ndarray):
+            x.flags.writeable = False
+        elif dataclasses.is_dataclass(x) and not isinstance(x, type):
+            for f in dataclasses.fields(x):
+                freeze(getattr(x, f.name))
+        elif isinstance(x, (list, tuple)):
+            for item in x:
+                freeze(item)
+        elif isinstance(x, dict):
+            for item in x.values():
+                freeze(item)
+
+    freeze(copied)
+    return copied
+
+
 class CheckedPredictor:
-    """A predictor whose every prediction is checked (shapes, finite values, a distribution, the token)."""
+    """A predictor whose every prediction is checked (shapes, dtypes, finite values, a distribution, the
+    token); a user's one gets read-only copies of its inputs, a time limit and its prints on stderr."""
 
     def __init__(self, inner: Predictor, spec: str) -> None:
         self.inner = inner
@@ -168,21 +268,14 @@ class CheckedPredictor:
         self.kind = getattr(inner, "kind", "user")
         self.identity = str(inner.identity)
         self.capabilities = frozenset(Capability(c) for c in inner.capabilities)
+        self.trusted = isinstance(inner, (XHGPPredictor, PhysicsPredictor))
 
     @property
     def samples_per_prediction(self) -> int | None:
         return getattr(self.inner, "samples_per_prediction", None)
 
     def predict(self, inputs: Sequence[InferenceInput], seed: int) -> list[Prediction]:
-        try:
-            out = self.inner.predict(inputs, seed)
-        except UserError:
-            raise
-        except Exception as exc:
-            raise PredictorError(
-                f"predictor {self.name} ({self.spec}) raised {type(exc).__name__}: {exc}"
-            ) from None
-        out = list(out) if out is not None else []
+        out = self._predict_trusted(inputs, seed) if self.trusted else self._predict_user(inputs, seed)
         if len(out) != len(inputs):
             raise PredictorError(
                 f"predictor {self.name} ({self.spec}): {len(out)} predictions for {len(inputs)} inputs"
@@ -191,6 +284,30 @@ class CheckedPredictor:
             self._check(item, p)
         return out
 
+    def _predict_trusted(self, inputs: Sequence[InferenceInput], seed: int) -> list:
+        """The lab's own predictors (XHGP, physics): what they raise beyond a UserError is a PredictorError."""
+        try:
+            return list(self.inner.predict(inputs, seed))
+        except UserError:
+            raise
+        except Exception as exc:
+            raise PredictorError(
+                f"predictor {self.name} ({self.spec}) raised {type(exc).__name__}: {exc}"
+            ) from None
+
+    def _predict_user(self, inputs: Sequence[InferenceInput], seed: int) -> list:
+        """A user's predictions, its failures (SystemExit included) one PredictorError; Ctrl-C passes."""
+        what = f"predictor {self.name} ({self.spec})"
+        given = _read_only(list(inputs))
+        try:
+            with _user_code(), _time_limit(predict_timeout_s(), what):
+                out = self.inner.predict(given, seed)
+                return list(out) if out is not None else []  # a generator runs here, inside the limits
+        except UserError:
+            raise
+        except (Exception, SystemExit) as exc:
+            raise PredictorError(f"{what} raised {_described(exc)}") from None
+
     def _check(self, item: InferenceInput, p: Prediction) -> None:
         where = f"predictor {self.name} ({self.spec}), sample {item.scene.token}"
         if not isinstance(p, Prediction):
@@ -198,19 +315,32 @@ class CheckedPredictor:
                 f"{where}: returned {type(p).__name__}, not a Prediction "
                 "(make one with Prediction.of_modes; docs/predictors.md)"
             )
-        modes, probs = np.asarray(p.modes), np.asarray(p.probabilities)
+        try:
+            modes, probs = np.asarray(p.modes), np.asarray(p.probabilities)
+            modes_global = np.asarray(p.modes_global)
+        except (Exception, SystemExit) as exc:
+            raise PredictorError(f"{where}: its modes cannot be read as arrays ({_described(exc)})") from None
+        for label, array in (("modes", modes), ("modes_global", modes_global), ("probabilities", probs)):
+            if not (np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)):
+                raise PredictorError(
+                    f"{where}: {label} have dtype {array.dtype}; expected real numbers (float32 or float64)"
+                )
         if modes.ndim != 3 or modes.shape[0] < 1 or modes.shape[1:] != (FUTURE_FRAMES, 2):
             raise PredictorError(
                 f"{where}: modes have shape {list(modes.shape)}; expected [K, {FUTURE_FRAMES}, 2] "
                 "(K >= 1 modes, 6 s at 2 Hz, metres in the agent frame)"
             )
-        if np.asarray(p.modes_global).shape != modes.shape:
+        if modes.shape[0] > MAX_MODES:
             raise PredictorError(
-                f"{where}: modes_global has shape {list(np.shape(p.modes_global))}, modes {list(modes.shape)}"
+                f"{where}: {modes.shape[0]} modes; the devkit's metrics take at most {MAX_MODES}"
+            )
+        if modes_global.shape != modes.shape:
+            raise PredictorError(
+                f"{where}: modes_global has shape {list(modes_global.shape)}, modes {list(modes.shape)}"
             )
         if probs.shape != (modes.shape[0],):
             raise PredictorError(f"{where}: {probs.size} probabilities for {modes.shape[0]} modes")
-        if not (np.isfinite(modes).all() and np.isfinite(p.modes_global).all()):
+        if not (np.isfinite(modes).all() and np.isfinite(modes_global).all()):
             raise PredictorError(f"{where}: the modes hold NaN or infinite values")
         if (
             not np.isfinite(probs).all()

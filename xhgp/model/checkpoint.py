@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import errno
+import stat
 from dataclasses import asdict, fields
 from pathlib import Path
 
@@ -28,7 +30,7 @@ def resolve_checkpoint(path: Path | str | None) -> Path:
     if path is not None:
         path = Path(path)
         shipped = shipped_checkpoints()
-        if not path.exists() and str(path) in shipped:
+        if not path_exists(path) and str(path) in shipped:
             return shipped[str(path)]
         return path
     if not SHIPPED_CHECKPOINT.is_file():
@@ -36,6 +38,31 @@ def resolve_checkpoint(path: Path | str | None) -> Path:
             f"no shipped checkpoint at {SHIPPED_CHECKPOINT}: pass --checkpoint (see configs/ and xhgp train)"
         )
     return SHIPPED_CHECKPOINT
+
+
+def path_exists(path: Path) -> bool:
+    """Whether anything is at `path` (False, not an OSError, for a name the filesystem cannot hold)."""
+    try:
+        return path.exists()
+    except OSError:
+        return False
+
+
+def _regular_file(path: Path) -> Path:
+    """`path` when it is a regular file; one UserError saying what it is otherwise (torch.load would block on
+    a pipe, read a device for ever, or fail on a folder)."""
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        raise UserError(f"checkpoint {path} not found") from None
+    except OSError as exc:
+        longest = max((len(part) for part in path.parts), default=0)
+        what = f" (its longest name has {longest} characters)" if exc.errno == errno.ENAMETOOLONG else ""
+        raise UserError(f"checkpoint {path}: {exc.strerror}{what}; pass a checkpoint file") from None
+    if not stat.S_ISREG(mode):
+        kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file (a device, a pipe or a socket)"
+        raise UserError(f"checkpoint {path} is {kind}: pass a checkpoint file written by `xhgp train`")
+    return path
 
 
 def save_checkpoint(path: Path, model: XHGP, **extra) -> None:
@@ -51,7 +78,7 @@ def save_checkpoint(path: Path, model: XHGP, **extra) -> None:
 
 def load_checkpoint(path: str | Path, expect: ModelConfig | None = None) -> tuple[XHGP, dict]:
     """The model of a checkpoint and the whole record; a different `expect`ed config is a clear error."""
-    path = Path(path)
+    path = _regular_file(Path(path))
     try:
         record = torch.load(path, weights_only=True, map_location="cpu")
     except FileNotFoundError:
