@@ -18,16 +18,16 @@ import dsl.edits  # noqa: F401  (registers every edit)
 from dsl.compose import load_document
 from dsl.context import EditContext, EditFailed
 from dsl.edits.registry import GRAPH_EDITS, SCENE_EDITS
-from dsl.errors import Problem, ScenarioError
 from dsl.expectations import Expectation, parse_expectations
 from dsl.plausibility import check_scene
 from dsl.scenario import Scenario
-from dsl.source import Source, path_problem
 from dsl.sweeps import Variant, expand
 from dsl.world import WorldChange, world_change
 from xhgp.data.provider import Dataset, SceneProvider, UnknownToken
 from xhgp.data.scene import Scene
 from xhgp.errors import UserError
+from xhgp.problems import Problem, ScenarioError
+from xhgp.yaml_source import Source, path_problem
 
 if TYPE_CHECKING:
     from torch_geometric.data import HeteroData

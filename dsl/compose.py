@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from dsl.errors import Problem, ScenarioError
-from dsl.source import Positions, Source, load_source
 from dsl.validate import validate
+from xhgp.problems import Problem, ScenarioError
+from xhgp.yaml_source import Positions, Source, load_source
 
 MAX_DEPTH = 8
 

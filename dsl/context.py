@@ -10,10 +10,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dsl.errors import Path_, Problem
-from dsl.source import Source
 from dsl.units import UnitError, quantity
+from xhgp.problems import Path_, Problem
 from xhgp.seeds import derived_seed
+from xhgp.yaml_source import Source
 
 
 class EditFailed(Exception):

@@ -18,10 +18,10 @@ from types import MappingProxyType
 from typing import ClassVar, Literal
 
 from dsl.context import EditFailed, Located
-from dsl.errors import Path_, Problem
 from dsl.location import Location
-from dsl.source import Source
 from xhgp.constants import HORIZON_S, history_times
+from xhgp.problems import Path_, Problem
+from xhgp.yaml_source import Source
 
 Selector = Mapping[str, object]  # a validated agent selector (dsl.selectors), read-only
 Frame = str  # "focal" (the agent frame), "global" or "agent:<id>"

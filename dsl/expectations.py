@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from dsl.errors import Path_, Problem
-from dsl.source import Source
 from dsl.units import UnitError, quantity
 from xhgp.constants import FRAME_S, HORIZON_S
+from xhgp.problems import Path_, Problem
+from xhgp.yaml_source import Source
 
 OF = ("factual", "counterfactual", "change", "relative_change")
 COMPARISONS = {"below": "<", "above": ">", "at_most": "<=", "at_least": ">=", "between": "in"}

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from dsl.source import Path_, Source
+from xhgp.yaml_source import Path_, Source
 
 
 @dataclass(frozen=True)

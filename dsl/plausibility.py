@@ -19,10 +19,10 @@ from typing import Protocol
 import numpy as np
 import shapely
 
-from dsl.errors import Problem
-from dsl.source import Source
 from xhgp.data.geometry import agent_box
 from xhgp.data.scene import AgentState, Scene
+from xhgp.problems import Problem
+from xhgp.yaml_source import Source
 
 DEFAULT_SEVERITY = {
     "off_map": "error",

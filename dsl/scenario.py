@@ -15,11 +15,11 @@ from dataclasses import dataclass
 from types import MappingProxyType
 
 from dsl.edit_ops import Edit, parse_edits
-from dsl.errors import Problem
 from dsl.location import Location
 from dsl.seeds import edit_seed_of, model_seed_of
-from dsl.source import Source
 from dsl.sweeps import Variant
+from xhgp.problems import Problem
+from xhgp.yaml_source import Source
 
 
 @dataclass(frozen=True)

@@ -14,9 +14,9 @@ import fnmatch
 import numpy as np
 
 from dsl.context import EditContext
-from dsl.errors import Path_, suggest
 from xhgp.constants import wrap_angle
 from xhgp.data.scene import AgentState, Scene
+from xhgp.problems import Path_, suggest
 
 SAME_LANE_LATERAL_M = 2.0
 ON_PATH_M = 2.0

@@ -16,13 +16,13 @@ from pathlib import Path
 import numpy as np
 
 from dsl.compose import load_document
-from dsl.errors import Problem, ScenarioError
 from dsl.expectations import parse_expectations
 from dsl.seeds import model_seed_of
-from dsl.source import Source, load_source, path_problem
 from dsl.sweeps import Variant, expand
 from dsl.units import UnitError, quantity
 from dsl.validate import validate
+from xhgp.problems import Problem, ScenarioError
+from xhgp.yaml_source import Source, load_source, path_problem
 
 STUDY_SCHEMA = "study-1.schema.json"
 METRICS = (

@@ -19,11 +19,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dsl.errors import Problem, ScenarioError, suggest
 from dsl.seeds import edit_seed_of
-from dsl.source import Source
 from dsl.validate import validate
+from xhgp.problems import Problem, ScenarioError, suggest
 from xhgp.seeds import derived_seed
+from xhgp.yaml_source import Source
 
 _REF = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)\}")
 

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import jsonschema
 
-from dsl.errors import Problem, suggest
-from dsl.source import Source
+from xhgp.problems import Problem, suggest
+from xhgp.yaml_source import Source
 
 SCHEMA_VERSION = 1
 SCHEMA_FILE = f"scenario-{SCHEMA_VERSION}.schema.json"

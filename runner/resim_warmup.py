@@ -13,9 +13,9 @@ from pathlib import Path
 
 from dsl.compiler import SceneProvider, bind
 from dsl.compose import load_document
-from dsl.errors import ScenarioError
 from dsl.sweeps import expand
 from xhgp.errors import UserError
+from xhgp.problems import ScenarioError
 from xhgp.resim.bundle import ResimBundle, open_bundle
 from xhgp.resim.resimulate import Resimulator, timestamp_step
 

@@ -22,6 +22,8 @@ RANKS = {
     "xhgp.deferred_imports": 0,
     "xhgp.allocator": 0,
     "xhgp.process_exit": 0,
+    "xhgp.problems": 0,
+    "xhgp.yaml_source": 0,
     "xhgp.data": 0,
     "xhgp.synth": 0,
     "xhgp.resim": 0,

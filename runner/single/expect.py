@@ -17,13 +17,13 @@ from dsl.context import EditContext, EditFailed
 from dsl.expectations import QUANTITIES, Expectation
 from dsl.placement import frame_to_focal
 from dsl.selectors import select
-from dsl.source import Source
 from dsl.units import quantity
 from runner.results import Diff, ExpectationResult, ExpectationStatus, GroundTruthResult, PredictionSummary
 from xhgp.constants import FRAME_S
 from xhgp.data.scene import Scene
 from xhgp.inference.predictor import Capability
 from xhgp.metrics.prediction_measures import clearance, speed_change_sign
+from xhgp.yaml_source import Source
 
 # What a quantity reads beyond modes and probabilities; a predictor without it gets "not available".
 QUANTITY_NEEDS: dict[str, tuple[Capability, ...]] = {

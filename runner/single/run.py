@@ -19,7 +19,6 @@ from typing import TYPE_CHECKING
 
 from dsl.compiler import CompiledVariant, SceneProvider, compile_variant
 from dsl.compose import load_document
-from dsl.errors import ScenarioError
 from dsl.scenario import Scenario
 from dsl.sweeps import Variant, expand
 from runner.defaults import DEFAULT_NOISE_SEEDS, MAX_NOISE_SEEDS
@@ -37,6 +36,7 @@ from xhgp.inference import Prediction
 from xhgp.inference.predictor import Capability, Predictor, PredictorInfo, XHGPPredictor, info_of
 from xhgp.inference.predictor_spec import check_distinct_names, checkpoint_predictor, load_predictor
 from xhgp.metrics.accuracy import AccuracyScorer
+from xhgp.problems import ScenarioError
 from xhgp.resim.bundle import ResimBundle, open_bundle
 
 if TYPE_CHECKING:

@@ -15,7 +15,6 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from dsl.errors import ScenarioError
 from runner.output_folder import check_writable
 from runner.results import RunResult, RunStatus
 from runner.single.golden import check_golden, write_golden
@@ -24,6 +23,7 @@ from runner.single.outputs import write_outputs
 from runner.single.report import markdown_summary, predictor_label, text_summary
 from runner.single.run import Runner
 from xhgp.errors import UserError
+from xhgp.problems import ScenarioError
 
 if TYPE_CHECKING:
     from dsl.compiler import SceneProvider

@@ -16,11 +16,11 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from dsl.errors import ScenarioError
 from runner.single.outputs import add_figures
 from runner.single.run import Runner
 from runner.single.run_files import run_files
 from xhgp.errors import UserError
+from xhgp.problems import ScenarioError
 
 if TYPE_CHECKING:
     import threading

@@ -41,7 +41,6 @@ import numpy as np
 from tqdm import tqdm
 
 from dsl.compiler import CompiledVariant, compile_on
-from dsl.errors import ScenarioError
 from dsl.study_file import StudySpec, load_study
 from runner.factual_and_variants import predict_factual_and_variants
 from runner.ground_truth import SIMULATED, GroundTruth, ground_truths
@@ -54,6 +53,7 @@ from xhgp.metrics.accuracy import AccuracyScorer
 from xhgp.metrics.false_stops import MOVING_MPS, false_stops
 from xhgp.metrics.prediction_measures import clearance, mean_speed, speed_change_sign
 from xhgp.model.checkpoint import resolve_checkpoint
+from xhgp.problems import ScenarioError
 from xhgp.resim.bundle import open_bundle
 from xhgp.resim.resimulate import Resimulator
 

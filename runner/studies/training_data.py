@@ -35,7 +35,6 @@ import numpy as np
 from tqdm import tqdm
 
 from dsl.compiler import CompiledVariant, compile_on
-from dsl.errors import ScenarioError
 from dsl.study_file import StudySpec, load_study
 from runner.ground_truth import SIMULATED, ground_truths, plan
 from runner.output_folder import FolderLock
@@ -50,6 +49,7 @@ from xhgp.data.traversal import ground_truth_traversal
 from xhgp.errors import UserError
 from xhgp.graph import build_heterograph, with_agent_futures
 from xhgp.packed_graphs import pack_graphs
+from xhgp.problems import ScenarioError
 from xhgp.resim.bundle import open_bundle
 from xhgp.resim.resimulate import Resimulator, sample_step
 from xhgp.seeds import derived_seed

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from dsl.compiler import CompiledVariant, SceneProvider, compile_on
-from dsl.errors import ScenarioError
 from dsl.study_file import load_study
 from runner.diff import diff, identical, scored
 from runner.factual_and_variants import predict_factual_and_variants
@@ -25,6 +24,7 @@ from runner.studies.store import ResultRow
 from xhgp.errors import UserError
 from xhgp.inference.predictor_spec import load_predictor
 from xhgp.metrics.accuracy import AccuracyScorer
+from xhgp.problems import ScenarioError
 
 if TYPE_CHECKING:
     from xhgp.data.scene import Scene

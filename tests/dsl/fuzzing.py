@@ -27,8 +27,8 @@ import yaml
 import xhgp.graph  # noqa: F401
 from dsl.compiler import SceneProvider, compile_file
 from dsl.compose import load_document
-from dsl.errors import ScenarioError
 from dsl.study_file import is_study_file
+from xhgp.problems import ScenarioError
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = sorted(

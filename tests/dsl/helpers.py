@@ -8,7 +8,7 @@ import dsl.edits  # noqa: F401
 from dsl.context import EditContext
 from dsl.edit_ops import parse_edit
 from dsl.edits.registry import GRAPH_EDITS, SCENE_EDITS
-from dsl.source import parse_yaml
+from xhgp.yaml_source import parse_yaml
 
 
 def run_edit(scene, edit_yaml: str, seed: int = 0, variant: str = "v0", moved=None):

@@ -24,12 +24,12 @@ from dsl.edit_ops import (
     ThroughWaypoints,
 )
 from dsl.edits.registry import GRAPH_EDITS, SCENE_EDITS
-from dsl.errors import ScenarioError
 from dsl.scenario import Scenario
-from dsl.source import parse_yaml
 from dsl.sweeps import expand
 from dsl.validate import schema
 from dsl.world import PERCEPTION_OPS
+from xhgp.problems import ScenarioError
+from xhgp.yaml_source import parse_yaml
 
 TOKEN = "ddc989004eb890ae55b3187e929ab47e_e1e5e821781ef19658655311b68d83a5"
 

@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from dsl.compiler import compile_file
-from dsl.errors import MAX_SHOWN, ScenarioError
 from tests.dsl.fuzzing import CORPUS, FuzzStats, check_input, corpus_inputs, make_inputs
+from xhgp.problems import MAX_SHOWN, ScenarioError
 
 EXAMPLES = int(os.environ.get("XHGP_FUZZ_EXAMPLES", "600"))
 
@@ -75,7 +75,7 @@ def test_long_values_are_cut_in_messages(provider, tmp_path):
 
 
 def test_yaml_1_2_numbers_and_words(tmp_path):
-    from dsl.source import parse_yaml
+    from xhgp.yaml_source import parse_yaml
 
     data = parse_yaml("a: 1e-1\nb: 1e3\nc: off\nd: 010\ne: 1:30\nf: yes\ng: True\n").data
     assert data == {"a": 0.1, "b": 1000.0, "c": "off", "d": 10, "e": "1:30", "f": "yes", "g": True}

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from dsl.compiler import SceneProvider, compile_file
-from dsl.errors import ScenarioError
 from dsl.plausibility import check_scene
-from dsl.source import parse_yaml
 from tests import scene_builders as sb
 from tests.dsl.helpers import run_edit
+from xhgp.problems import ScenarioError
+from xhgp.yaml_source import parse_yaml
 
 SOURCE = parse_yaml("version: 1\nedits:\n  - {op: a}\n  - {op: b}\n", "p.yaml")
 TOKEN = "ddc989004eb890ae55b3187e929ab47e_e1e5e821781ef19658655311b68d83a5"

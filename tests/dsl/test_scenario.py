@@ -7,8 +7,8 @@ import dataclasses
 import pytest
 
 from dsl.scenario import Location, Scenario
-from dsl.source import parse_yaml
 from dsl.sweeps import expand
+from xhgp.yaml_source import parse_yaml
 
 TOKEN = "ddc989004eb890ae55b3187e929ab47e_e1e5e821781ef19658655311b68d83a5"
 TEXT = f"""version: 1

@@ -6,8 +6,8 @@ import pytest
 
 from dsl.context import EditContext, EditFailed
 from dsl.selectors import select
-from dsl.source import parse_yaml
 from tests import scene_builders as sb
+from xhgp.yaml_source import parse_yaml
 
 
 def _scene():

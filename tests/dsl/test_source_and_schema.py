@@ -9,10 +9,10 @@ from pathlib import Path
 import jsonschema
 import pytest
 
-from dsl.errors import ScenarioError
-from dsl.source import MAX_BYTES, load_source, parse_yaml
 from dsl.units import UnitError, quantity
 from dsl.validate import schema, validate
+from xhgp.problems import ScenarioError
+from xhgp.yaml_source import MAX_BYTES, load_source, parse_yaml
 
 
 def _problems(text: str):

@@ -9,10 +9,10 @@ import yaml
 
 from dsl.compiler import SceneProvider, compile_file
 from dsl.compose import load_document
-from dsl.errors import ScenarioError
-from dsl.source import parse_yaml
 from dsl.study_file import is_study_file
 from dsl.sweeps import expand
+from xhgp.problems import ScenarioError
+from xhgp.yaml_source import parse_yaml
 
 SCENARIOS = sorted(
     p

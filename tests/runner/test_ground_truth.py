@@ -11,11 +11,11 @@ from pathlib import Path
 import pytest
 
 from dsl.compiler import compile_file
-from dsl.errors import ScenarioError
 from runner.single.report import report_json, text_summary, validate_report
 from runner.studies.faithfulness import faithfulness_markdown, run_faithfulness
 from tests.test_cli import _run
 from xhgp.names import DEFAULT_CHECKPOINT_NAME
+from xhgp.problems import ScenarioError
 
 ROOT = Path(__file__).resolve().parents[2]
 STOPPED = ROOT / "scenarios" / "paper" / "stopped_vehicle_ahead.yaml"

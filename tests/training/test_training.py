@@ -72,18 +72,87 @@ def test_config_errors_name_the_key(tmp_path):
     with pytest.raises(UserError, match="did you mean epochs"):
         load_train_config(path)
     path.write_text("model: {hiden: 8}\n")
-    with pytest.raises(UserError, match=r"unknown key model\.'hiden'"):
+    with pytest.raises(
+        UserError,
+        match=r"c\.yaml:1:9: error: model\.hiden: unknown key 'model\.hiden' \(did you mean hidden\?\)",
+    ):
         load_train_config(path)
     path.write_text("model: {path_heads: 5}\n")
     with pytest.raises(
         UserError, match=r"model: path_attention \(128\) must be a multiple of path_heads \(5\)"
     ):
         load_train_config(path)
-    path.write_text("model: {samples_train: 4, probabilities: best}\n")
-    with pytest.raises(UserError, match=r"samples_train \(4\) must be at least modes.*'fraction' or 'rank'"):
+    path.write_text("model: {samples_train: 4, probabilities: rank}\n")
+    with pytest.raises(UserError, match=r"samples_train \(4\) must be at least modes"):
+        load_train_config(path)
+    path.write_text("model: {samples_train: 20, probabilities: best}\n")
+    with pytest.raises(UserError, match=r"c\.yaml:1:.*model\.probabilities must be one of fraction, rank"):
         load_train_config(path)
     path.write_text("model: {hidden: 16}\nepochs: 2\n")
     assert load_train_config(path).model.hidden == 16
+
+
+def test_a_run_refused_for_its_dataroot_leaves_no_empty_folder(demo_cache, tmp_path):
+    with pytest.raises(UserError):
+        train(replace(QUICK, dataroot=str(tmp_path / "no-such-town")), tmp_path / "out", progress=False)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("epochs: 0\n", r"c\.yaml:1:1: error: epochs: epochs must be at least 1, found 0"),
+        ("epochs: -1\n", "epochs must be at least 1, found -1"),
+        ("lr: .nan\n", "lr must be a finite number, found nan"),
+        ("lr: -1\n", "lr must be above 0, found -1"),
+        ("batch_size: 0\n", "batch_size must be at least 1, found 0"),
+        ("limit_train: -5\n", "limit_train must be at least 0, found -5"),
+        ("limit_val: 2.5\n", "limit_val must be a whole number"),
+        ("flip_probability: 1.5\n", "flip_probability must be at most 1"),
+        ("epochs: 3\nlr: 0.1\nepochs: 4\n", r"c\.yaml:3:1: .*duplicate key 'epochs'"),
+        ("model: {decoder: idm}\n", "model.decoder must be one of latent, car_following"),
+        ("augment: {lane_dropout: 2}\n", "augment.lane_dropout must be at most 1"),
+        ('dataroot: "data/x\\n"\n', "dataroot holds a control character"),
+        ("init_checkpoint: " + "x" * 300 + "\n", "a file or folder name of 300 characters; the limit is 255"),
+        ("- epochs\n", "the file must be a mapping of keys, found list"),
+    ],
+)
+def test_every_number_is_in_range_and_every_problem_located(tmp_path, text, message):
+    path = tmp_path / "c.yaml"
+    path.write_text(text)
+    with pytest.raises(UserError, match=message):
+        load_train_config(path)
+
+
+def test_all_the_problems_of_a_config_come_at_once_and_unreadable_files_are_one_error(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("epochs: 0\nlr: -1\nbatch_size: 0\n")
+    with pytest.raises(UserError, match="3 error") as caught:
+        load_train_config(path)
+    assert [line.split(":")[1] for line in str(caught.value).splitlines()[:3]] == ["1", "2", "3"]
+    path.write_bytes(b"epochs: 3\nlr: \xff\n")
+    with pytest.raises(UserError, match=r"c\.yaml:2:5: .*byte 0xff is not UTF-8"):
+        load_train_config(path)
+    path.write_text("model: " + "[" * 100_000 + "]" * 100_000 + "\n")
+    with pytest.raises(UserError, match="nest"):
+        load_train_config(path)
+    with pytest.raises(UserError, match="not a regular file \\(a folder\\)"):
+        load_train_config(tmp_path)
+    with pytest.raises(UserError, match="file not found"):
+        load_train_config(tmp_path / "missing.yaml")
+
+
+def test_the_published_schema_is_the_one_the_dataclasses_make_and_accepts_every_shipped_config():
+    import jsonschema
+    import yaml
+
+    from xhgp.training.config import SCHEMA_FILE, train_config_schema
+
+    assert json.loads(SCHEMA_FILE.read_text()) == train_config_schema(), "run python -m xhgp.training.config"
+    for path in sorted((ROOT / "configs").rglob("*.yaml")):
+        jsonschema.validate(yaml.safe_load(path.read_text()), train_config_schema())
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate({"epochs": 0}, train_config_schema())
 
 
 def test_a_fine_tune_starts_from_the_init_checkpoints_weights(demo_cache, tmp_path):

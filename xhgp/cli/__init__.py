@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except UserError as exc:
-        from dsl.errors import ScenarioError
+        from xhgp.problems import ScenarioError
 
         if isinstance(exc, ScenarioError):
             print(str(exc), file=sys.stderr)  # already located, one line per problem

@@ -398,8 +398,8 @@ def cmd_cf_study(args: argparse.Namespace) -> int:
 
 def cmd_cf_check(args: argparse.Namespace) -> int:
     from dsl.compiler import SceneProvider, compile_file
-    from dsl.errors import ScenarioError
     from dsl.study_file import is_study_file, load_study
+    from xhgp.problems import ScenarioError
 
     provider = SceneProvider(args.dataroot, args.version)
     failed = 0

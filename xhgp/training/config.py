@@ -1,16 +1,24 @@
-"""The training configuration: every hyper-parameter in one YAML file (see configs/town.yaml)."""
+"""The training configuration: every hyper-parameter in one YAML file (see configs/town.yaml).
+
+A config is read like a scenario file (`xhgp.yaml_source`: the safe loader, duplicate keys refused, size and
+nesting bounded, every value located) and checked against the dataclasses below: every problem of a file is
+reported at once, each with its file:line:column, and every number must lie in its range (`RANGES`). The
+published schema for editors, `configs/train-config.schema.json`, is made from the same tables
+(`train_config_schema`, written by `python -m xhgp.training.config`; a test holds the two equal).
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import json
+import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-import yaml
-
-from xhgp.errors import UserError, suggest
-from xhgp.model.config import ModelConfig
+from xhgp.model.config import DECODERS, ModelConfig
+from xhgp.problems import Path_, Problem, ScenarioError, suggest
 from xhgp.training.augment import PerceptionAugmentation
+from xhgp.yaml_source import Source, load_source
 
 
 @dataclass(frozen=True)
@@ -57,73 +65,208 @@ class TrainConfig:
     init_decoder: bool = True
 
 
-def _typed(name: str, value: object, default: object, path: str) -> object:
-    """`value` checked against the type of the field's default."""
+# (lowest, highest, whether the lowest is excluded) of every number of a config; None: unbounded
+RANGES: dict[str, tuple[float | None, float | None, bool]] = {
+    "limit_train": (0, None, False),
+    "limit_val": (0, None, False),
+    "epochs": (1, None, False),
+    "batch_size": (1, None, False),
+    "lr": (0, None, True),
+    "weight_decay": (0, None, False),
+    "lr_step_epochs": (1, None, False),
+    "lr_gamma": (0, None, True),
+    "bc_weight": (0, None, False),
+    "interaction_weight": (0, None, False),
+    "off_lane_weight": (0, None, False),
+    "off_lane_margin_m": (0, None, False),
+    "paired_weight": (0, None, False),
+    "paired_overlap_weight": (0, None, False),
+    "pairs_per_step": (1, None, False),
+    "grad_clip": (0, None, True),
+    "flip_probability": (0, 1, False),
+    "seed": (0, None, False),
+    "workers": (1, None, False),
+    "model.hidden": (1, None, False),
+    "model.layers": (0, None, False),
+    "model.path_attention": (1, None, False),
+    "model.path_heads": (1, None, False),
+    "model.latent": (1, None, False),
+    "model.modes": (1, 25, False),
+    "model.max_steps": (1, None, False),
+    "model.samples_train": (1, None, False),
+    "model.samples_eval": (1, None, False),
+    "model.kmeans_iterations": (1, None, False),
+    **{f"augment.{f.name}": (0, 1, False) for f in fields(PerceptionAugmentation) if f.type == "float"},
+    "augment.history_noise_std_m": (0, None, False),
+}
+CHOICES = {"model.probabilities": ("fraction", "rank"), "model.decoder": DECODERS}
+FOLDER_LISTS = ("counterfactual_data", "extra_dataroots")
+TEXTS = {
+    "dataroot": "a folder",
+    "version": "a dataset version",
+    "init_checkpoint": "a checkpoint file or name",
+}
+MAX_NAME = 255  # characters of one file or folder name on the usual filesystems
+
+
+def _number_problem(key: str, value: float) -> str | None:
+    """Why `value` is out of `key`'s range, or None."""
+    low, high, exclusive = RANGES.get(key, (None, None, False))
+    if not math.isfinite(value):
+        return f"{key} must be a finite number, found {value!r}"
+    if low is not None and (value <= low if exclusive else value < low):
+        return f"{key} must be {'above' if exclusive else 'at least'} {low:g}, found {value!r}"
+    if high is not None and value > high:
+        return f"{key} must be at most {high:g}, found {value!r}"
+    return None
+
+
+def _typed(key: str, value: object, default: object) -> tuple[object, str | None]:
+    """(`value` as the field's type, None) or (None, what is wrong with it), for a field whose default is
+    `default` (None: an optional whole number, or an optional text)."""
     if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise UserError(f"{path}: {name} must be true or false, found {value!r}")
-        return value
-    if isinstance(default, (int, float)):
+        return (
+            (value, None)
+            if isinstance(value, bool)
+            else (None, f"{key} must be true or false, found {value!r}")
+        )
+    whole = isinstance(default, int) or (default is None and key.startswith("limit_"))
+    if isinstance(default, (int, float)) or whole:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise UserError(f"{path}: {name} must be a number, found {value!r}")
-        if isinstance(default, int) and not isinstance(value, int):
-            raise UserError(f"{path}: {name} must be a whole number, found {value!r}")
-        return float(value) if isinstance(default, float) else value
-    if isinstance(default, str) and not isinstance(value, str):
-        raise UserError(f"{path}: {name} must be text, found {value!r}")
-    return value
+            return None, f"{key} must be a number, found {value!r}"
+        if whole and not isinstance(value, int):
+            return None, f"{key} must be a whole number, found {value!r}"
+        return (float(value) if isinstance(default, float) else value), _number_problem(key, value)
+    if isinstance(default, str) or default is None:
+        if not isinstance(value, str):
+            return None, f"{key} must be {TEXTS.get(key, 'text')}, found {value!r}"
+        if key in CHOICES and value not in CHOICES[key]:
+            return None, f"{key} must be one of {', '.join(CHOICES[key])}, found {value!r}"
+        return value, _path_problem(key, value)
+    return value, None
 
 
-def _folders(value: object, path: str, name: str) -> tuple[str, ...]:
+def _path_problem(key: str, value: str) -> str | None:
+    """Why a text that names a file or folder cannot name one (NUL, control characters, an overlong name)."""
+    if any(ord(c) < 32 for c in value):
+        return f"{key} holds a control character (a newline?): {value!r}"
+    longest = max((len(part) for part in Path(value).parts), default=0)
+    if longest > MAX_NAME:
+        return f"{key}: a file or folder name of {longest} characters; the limit is {MAX_NAME}"
+    return None
+
+
+def _folders(value: object, key: str) -> tuple[tuple[str, ...] | None, str | None]:
     if isinstance(value, str):
         value = [value]
     if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-        raise UserError(f"{path}: {name} must be a folder or a list of folders, found {value!r}")
-    return tuple(value)
+        return None, f"{key} must be a folder or a list of folders, found {value!r}"
+    for v in value:
+        problem = _path_problem(key, v)
+        if problem:
+            return None, problem
+    return tuple(value), None
 
 
-def _build(cls: type, data: dict, path: str, prefix: str = "") -> object:
+def _build(cls: type, data: object, source: Source, problems: list[Problem], at: Path_ = ()) -> object:
+    """`cls` from the mapping `data` found at `at` in `source`; every problem is added to `problems` (the
+    result is then None)."""
+    prefix = "".join(f"{p}." for p in at)
     if not isinstance(data, dict):
-        raise UserError(
-            f"{path}: {prefix or 'the file'} must be a mapping of keys, found {type(data).__name__}"
-        )
+        what = prefix.rstrip(".") or "the file"
+        problems.append(source.problem(at, f"{what} must be a mapping of keys, found {type(data).__name__}"))
+        return None
     known = {f.name: f for f in fields(cls)}
-    unknown = [k for k in data if k not in known]
-    if unknown:
-        hint = suggest(unknown[0], known)
-        raise UserError(
-            f"{path}: unknown key {prefix}{unknown[0]!r}"
-            + (f" (did you mean {hint}?)" if hint else "")
-            + f"; keys: {', '.join(known)}"
-        )
-    values = {}
+    values, bad = {}, False
     for name, value in data.items():
-        if name in ("counterfactual_data", "extra_dataroots"):
-            values[name] = _folders(value, path, f"{prefix}{name}")
+        key = f"{prefix}{name}"
+        if name not in known:
+            problems.append(
+                source.problem((*at, name), f"unknown key {key!r}", suggestion=suggest(str(name), known))
+            )
+            bad = True
             continue
-        if name == "init_checkpoint" and value is not None and not isinstance(value, str):
-            raise UserError(f"{path}: init_checkpoint must be a checkpoint file or name, found {value!r}")
         default = known[name].default if known[name].default is not dataclasses.MISSING else None
         factory = known[name].default_factory
         if factory is not dataclasses.MISSING and dataclasses.is_dataclass(factory):
-            values[name] = _build(factory, value, path, f"{name}.")  # a nested section: model, augment
-        elif default is not None and value is not None:
-            values[name] = _typed(f"{prefix}{name}", value, default, path)
+            built = _build(factory, value, source, problems, (*at, name))  # a nested section: model, augment
+            bad |= built is None
+            values[name] = built
+            continue
+        if name in FOLDER_LISTS:
+            typed, problem = _folders(value, key)
+        elif value is None and default is None:
+            typed, problem = None, None
         else:
-            values[name] = value
+            typed, problem = _typed(key, value, default)
+        if problem:
+            problems.append(source.problem((*at, name), problem))
+            bad = True
+        values[name] = typed
+    if bad:
+        return None
     try:
         return cls(**values)
-    except ValueError as exc:  # a value the type allows but the model cannot use
-        raise UserError(f"{path}: {prefix.rstrip('.') or 'the file'}: {exc}") from None
+    except ValueError as exc:  # a value the type allows but the model cannot use (path_heads, modes, ...)
+        problems.append(source.problem(at, f"{prefix.rstrip('.') or 'the file'}: {exc}"))
+        return None
 
 
 def load_train_config(path: str | Path) -> TrainConfig:
-    """A TrainConfig from YAML (safe loader); a bad file gives one clear error naming the key."""
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except FileNotFoundError:
-        raise UserError(f"config {path} not found") from None
-    except yaml.YAMLError as exc:
-        raise UserError(f"config {path} is not valid YAML: {exc}") from None
-    return _build(TrainConfig, data, str(path))
+    """A TrainConfig from YAML; every problem of the file at once, each located (one ScenarioError)."""
+    source = load_source(path)
+    data = {} if source.data is None else source.data
+    problems: list[Problem] = []
+    config = _build(TrainConfig, data, source, problems)
+    if problems or config is None:
+        raise ScenarioError(problems)
+    return config
+
+
+def train_config_schema() -> dict:
+    """The JSON Schema (draft 2020-12) of a training config, made from the dataclasses and RANGES."""
+
+    def section(cls: type, prefix: str) -> dict:
+        props = {}
+        for f in fields(cls):
+            key = f"{prefix}{f.name}"
+            factory = f.default_factory
+            if factory is not dataclasses.MISSING and dataclasses.is_dataclass(factory):
+                props[f.name] = section(factory, f"{key}.")
+                continue
+            props[f.name] = _field_schema(key, f.default)
+        return {"type": "object", "additionalProperties": False, "properties": props}
+
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "$id": "https://xhgp.example/schema/train-config-1.schema.json",
+        "title": "xhgp train --config",
+        **section(TrainConfig, ""),
+    }
+
+
+def _field_schema(key: str, default: object) -> dict:
+    if key.split(".")[-1] in FOLDER_LISTS:
+        return {"anyOf": [{"type": "string"}, {"type": "array", "items": {"type": "string"}}]}
+    if isinstance(default, bool):
+        return {"type": "boolean"}
+    whole = isinstance(default, int) or (default is None and key.startswith("limit_"))
+    if isinstance(default, (int, float)) or whole:
+        out: dict = {"type": "integer" if whole else "number"}
+        low, high, exclusive = RANGES.get(key, (None, None, False))
+        if low is not None:
+            out["exclusiveMinimum" if exclusive else "minimum"] = low
+        if high is not None:
+            out["maximum"] = high
+        return {"anyOf": [out, {"type": "null"}]} if default is None else out
+    if key in CHOICES:
+        return {"enum": list(CHOICES[key])}
+    return {"type": ["string", "null"]} if default is None else {"type": "string"}
+
+
+SCHEMA_FILE = Path(__file__).resolve().parents[2] / "configs" / "train-config.schema.json"
+
+
+if __name__ == "__main__":  # python -m xhgp.training.config: write the published schema
+    SCHEMA_FILE.write_text(json.dumps(train_config_schema(), indent=2) + "\n")
+    print(f"wrote {SCHEMA_FILE}")

@@ -231,7 +231,6 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
     start = None  # the weights a fine-tune starts from, read (and a wrong config refused) before extraction
     if cfg.init_checkpoint is not None and not last.is_file():
         start = _initial_weights(cfg)
-    out_dir.mkdir(parents=True, exist_ok=True)
     nusc = open_nuscenes(cfg.dataroot, cfg.version)
     train_loader = _loader(nusc, cfg.train_split, cfg.limit_train, cfg, True, progress, ranks)
     val_loader = _loader(nusc, cfg.val_split, cfg.limit_val, cfg, False, progress, ranks)
@@ -239,6 +238,7 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
     state = _start_or_resume(cfg, last, ranks, progress, start)
     state.model.to(device)
     model = state.model
+    out_dir.mkdir(parents=True, exist_ok=True)  # only now: a refused run leaves no empty folder behind
     step_model = DistributedDataParallel(model, find_unused_parameters=True) if ranks.world > 1 else model
 
     for epoch in range(state.start_epoch, cfg.epochs):

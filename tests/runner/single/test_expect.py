@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dsl.errors import ScenarioError
 from dsl.expectations import parse_expectations
-from dsl.source import parse_yaml
 from dsl.sweeps import expand
 from dsl.validate import validate
 from runner.diff import diff, identical, summarize
 from runner.single.expect import Evaluation, Side, evaluate
 from tests import scene_builders as sb
 from tests.runner.test_diff import ACCURACY, prediction, straight
+from xhgp.problems import ScenarioError
+from xhgp.yaml_source import parse_yaml
 
 HEADER = "version: 1\nname: e\nscene: {token: aa_bb}\n"
 

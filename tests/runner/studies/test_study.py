@@ -15,12 +15,12 @@ import numpy as np
 import pytest
 from scipy import stats as scipy_stats
 
-from dsl.errors import ScenarioError
 from dsl.study_file import load_study
 from runner.studies.aggregate import aggregate
 from runner.studies.report import run_most_affected, write_study
 from runner.studies.store import ResultRow, ResultStore
 from runner.studies.study import run_study
+from xhgp.problems import ScenarioError
 
 ROOT = Path(__file__).resolve().parents[3]
 DEMO_STUDY = ROOT / "scenarios" / "studies" / "recall-demo.yaml"

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import yaml
 
-from dsl.errors import Path_, Problem, ScenarioError
+from xhgp.problems import Path_, Problem, ScenarioError
 
 Positions = dict[Path_, tuple[str, int, int]]  # path -> (file, line, column), 1-based
 
@@ -284,7 +284,7 @@ def parse_yaml(text: str, file: str = "<string>") -> Source:
 
 
 def load_source(path: str | Path) -> Source:
-    """Read and parse a scenario file; a missing, unreadable, oversized or undecodable file, or one that is
+    """Read and parse a YAML file (scenario, study, training config); a missing, unreadable, oversized or undecodable file, or one that is
     not a regular file (a device such as /dev/zero, a FIFO, a folder), is one clear error."""
     path = Path(path)
     limit = MAX_BYTES * 4  # UTF-8 takes at most 4 bytes a character

@@ -1,4 +1,4 @@
-"""Located problems of a scenario file: file:line:column, the path inside the document, what was expected,
+"""Located problems of a file the project reads (scenario, study, training config): file:line:column, the path inside the document, what was expected,
 what was found and, where one exists, a suggestion. A stage collects every problem before it stops."""
 
 from __future__ import annotations
