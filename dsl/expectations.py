@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 from dsl.units import UnitError, quantity
 from xhgp.constants import FRAME_S, HORIZON_S
+from xhgp.names import builtin_predictor_names
 from xhgp.problems import Path_, Problem
 from xhgp.yaml_source import Source
 
@@ -147,11 +148,31 @@ def parse_expectations(source: Source) -> tuple[list[Expectation], list[Problem]
     return parsed, problems
 
 
+def _builtin_spelled_otherwise(name: str) -> str | None:
+    """The built-in predictor `name` means but does not spell (another case, stray spaces), else None; a
+    user's predictor names itself, so any other name may be one."""
+    builtin = builtin_predictor_names()
+    if name in builtin:
+        return None
+    folded = {b.casefold(): b for b in builtin}
+    return folded.get(name.strip().casefold())
+
+
 def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top: bool) -> Expectation | None:
     file, line, _ = source.where(path)
     name = item.get("name") or ""
     known = item.get("known_failure") if top else None
     known_for = tuple(item.get("known_failure_for", ())) if top else ()
+    for j, predictor in enumerate(known_for):
+        near = _builtin_spelled_otherwise(predictor)
+        if near:
+            problems.append(
+                source.problem(
+                    (*path, "known_failure_for", j),
+                    f"no predictor is named {predictor!r}: names match exactly",
+                    suggestion=near,
+                )
+            )
     for key in ("known_failure", "known_failure_for"):
         if key in item and not top:
             problems.append(

@@ -116,7 +116,8 @@ def _axis_values(name: str, axis: list | dict, seed: int) -> list:
         return [
             float(v) for v in rng.uniform(axis["uniform"]["low"], axis["uniform"]["high"], axis["samples"])
         ]
-    return [float(v) for v in rng.normal(axis["normal"]["mean"], axis["normal"]["std"], axis["samples"])]
+    std = float(axis["normal"]["std"]) + 0.0  # -0.0 is 0 (numpy refuses a negative zero scale)
+    return [float(v) for v in rng.normal(axis["normal"]["mean"], std, axis["samples"])]
 
 
 def _substitute(

@@ -14,6 +14,10 @@ import jsonschema
 from xhgp.problems import Problem, suggest
 from xhgp.yaml_source import Source
 
+FULL_MATCH = (
+    "(?!\\n)"  # before a pattern's final $: the whole text, no trailing newline (Python's $ allows one)
+)
+
 SCHEMA_VERSION = 1
 SCHEMA_FILE = f"scenario-{SCHEMA_VERSION}.schema.json"
 SCHEMA_PATH = Path(__file__).resolve().parent / "schema" / SCHEMA_FILE  # shipped in the package
@@ -114,7 +118,7 @@ def _describe(
         return source.problem(
             path,
             "badly formed",
-            expected=sub.get("description") or f"to match {sub['pattern']}",
+            expected=sub.get("description") or f"to match {sub['pattern'].replace(FULL_MATCH, '')}",
             found=repr(instance),
         )
     return source.problem(path, error.message)
@@ -175,7 +179,7 @@ def validate(
             if (
                 allow_refs
                 and isinstance(leaf.instance, str)
-                and _WHOLE_REF.match(leaf.instance)
+                and _WHOLE_REF.fullmatch(leaf.instance)
                 and leaf.absolute_path
                 and leaf.absolute_path[0] not in NOT_SUBSTITUTED
             ):
