@@ -114,6 +114,12 @@ def _describe(
             else (sub.get("description") or "one of the allowed forms")
         )
         return source.problem(path, "value not allowed", expected=expected, found=repr(instance))
+    if v == "maxLength":
+        return source.problem(
+            path,
+            f"longer than {sub['maxLength']} characters ({len(instance)})",
+            expected=sub.get("description") or f"at most {sub['maxLength']} characters",
+        )
     if v == "pattern":
         return source.problem(
             path,

@@ -5,13 +5,14 @@ computes and writes there. A second `xhgp cf study` on the same folder says who 
 finds the first one's rows in the store and reuses them instead of computing them again.
 
 The lock is released by the kernel when its holder exits, however it exits (kill -9 included), so a crashed
-study never leaves a stale lock behind. Taking it again in the same process (the CLI around `run_study` and
+study never leaves a stale lock behind; a clean exit (a refusal included) also removes the lock file. Taking it again in the same process (the CLI around `run_study` and
 `write_study`, `run_study` itself) nests.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import os
 import sys
@@ -22,7 +23,7 @@ from typing import TextIO
 from xhgp.errors import UserError
 
 LOCK_NAME = ".xhgp-lock"
-_held: dict[Path, tuple[TextIO, int]] = {}  # folder -> (lock file, nesting depth) in this process
+_held: dict[Path, tuple[TextIO, int, bool]] = {}  # folder -> (lock file, nesting depth, made it) here
 
 
 def check_writable(directory: Path, what: str = "outputs") -> None:
@@ -54,6 +55,26 @@ def check_writable(directory: Path, what: str = "outputs") -> None:
                 folder.rmdir()
 
 
+_WHY = {
+    errno.ENOSPC: "the disk is full",
+    errno.EDQUOT: "the disk quota is used up",
+    errno.ENAMETOOLONG: "a name is longer than the file system allows (255 bytes a name)",
+    errno.EROFS: "the file system is read-only",
+    errno.EACCES: "permission denied",
+    errno.EIO: "an input/output error (a failing disk or a lost network mount)",
+}
+
+
+def write_failure(exc: OSError, what: str, where: Path) -> UserError:
+    """One clear UserError for an OSError met while writing `what` to `where`: what happened in words
+    (ENOSPC: "the disk is full") and that nothing half-written was kept."""
+    why = _WHY.get(exc.errno, exc.strerror or str(exc))
+    return UserError(
+        f"could not write {what} to {where}: {why}; nothing half-written was kept - free space or pass "
+        "another --out, then run again"
+    )
+
+
 class FolderLock:
     """`with FolderLock(out, "study"):` - wait until no other process works in `out`, then hold it."""
 
@@ -64,38 +85,52 @@ class FolderLock:
 
     def __enter__(self) -> FolderLock:
         if self.folder in _held:
-            handle, depth = _held[self.folder]
-            _held[self.folder] = (handle, depth + 1)
+            handle, depth, created = _held[self.folder]
+            _held[self.folder] = (handle, depth + 1, created)
             return self
         check_writable(self.folder, f"the {self.what}")
+        created = not self.folder.exists()
         self.folder.mkdir(parents=True, exist_ok=True)
-        handle = open(self.folder / LOCK_NAME, "a+")
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.seek(0)
-            holder = handle.read().strip() or "another process"
-            print(
-                f"{self.folder}: {holder} is working here; waiting for it to finish (what it stored is "
-                "reused, not computed again)",
-                file=self.announce,
-                flush=True,
-            )
-            fcntl.flock(handle, fcntl.LOCK_EX)
+        path = self.folder / LOCK_NAME
+        while True:  # the holder removes the file as it leaves: lock again if what we hold was removed
+            handle = open(path, "a+")
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                handle.seek(0)
+                holder = handle.read().strip() or "another process"
+                print(
+                    f"{self.folder}: {holder} is working here; waiting for it to finish (what it stored is "
+                    "reused, not computed again)",
+                    file=self.announce,
+                    flush=True,
+                )
+                fcntl.flock(handle, fcntl.LOCK_EX)
+            try:
+                if os.fstat(handle.fileno()).st_ino == os.stat(path).st_ino:
+                    break
+            except FileNotFoundError:
+                pass
+            handle.close()
         handle.seek(0)
         handle.truncate()
         handle.write(f"xhgp {self.what} (pid {os.getpid()})\n")
         handle.flush()
-        _held[self.folder] = (handle, 1)
+        _held[self.folder] = (handle, 1, created)
         return self
 
     def __exit__(self, *exc) -> None:
-        handle, depth = _held[self.folder]
+        """Release the lock, removing its file - and the folder when the lock made it and nothing else was
+        written there (a refused run leaves no trace)."""
+        handle, depth, created = _held[self.folder]
         if depth > 1:
-            _held[self.folder] = (handle, depth - 1)
+            _held[self.folder] = (handle, depth - 1, created)
             return
         del _held[self.folder]
-        handle.seek(0)
-        handle.truncate()
+        with contextlib.suppress(OSError):
+            os.unlink(self.folder / LOCK_NAME)
         fcntl.flock(handle, fcntl.LOCK_UN)
         handle.close()
+        if created:
+            with contextlib.suppress(OSError):
+                self.folder.rmdir()  # only when empty

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import sys
 import time
+import traceback
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -34,16 +35,17 @@ def extended_files(path: Path) -> set[Path]:
     out: set[Path] = set()
     current = path.resolve()
     while current not in out and len(out) < 16:
-        try:
-            data = yaml.safe_load(current.read_text()) or {}
-        except (OSError, yaml.YAMLError):
+        try:  # whatever a half-saved file holds: its run reports the located problem
+            data = yaml.safe_load(current.read_bytes()[:1_000_000]) or {}
+            parent = data.get("extends") if isinstance(data, dict) else None
+            if not isinstance(parent, str):
+                break
+            current = (current.parent / parent).resolve()
+            if not current.is_file():
+                break
+        except (OSError, ValueError, RecursionError, yaml.YAMLError):
             break
-        parent = data.get("extends") if isinstance(data, dict) else None
-        if not isinstance(parent, str):
-            break
-        current = (current.parent / parent).resolve()
-        if current.is_file():
-            out.add(current)
+        out.add(current)
     return out
 
 
@@ -104,8 +106,20 @@ def _run_one(path: Path, out: Path, runner: Runner, fmt: str, figures: bool, str
     except (ScenarioError, UserError) as exc:
         print(f"{path}: {exc}; still watching", file=sys.stderr, flush=True)
         return 2
+    except Exception:  # a bug must not end a long watch: say so, with the traceback to report
+        print(
+            f"{path}: internal error (a bug in xhgp, please report it with the traceback below); still "
+            f"watching\n{traceback.format_exc()}",
+            file=sys.stderr,
+            flush=True,
+        )
+        return 3
     if figures:
         start = time.perf_counter()
-        count = sum(len(add_figures(result, target)) for result, target in written)
+        try:
+            count = sum(len(add_figures(result, target)) for result, target in written)
+        except UserError as exc:
+            print(f"{path}: {exc}; still watching", file=sys.stderr, flush=True)
+            return 2
         print(f"  wrote {count} figure(s) in {time.perf_counter() - start:.2f} s", file=stream, flush=True)
     return status

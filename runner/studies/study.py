@@ -21,6 +21,7 @@ from runner.output_folder import FolderLock
 from runner.results import RunStatus
 from runner.studies.aggregate import FACTUAL, VariantStats, aggregate
 from runner.studies.executors import make_executor
+from runner.studies.preflight import check_study
 from runner.studies.store import ResultRow, ResultStore, StoreIntegrity
 from runner.studies.worker import WorkerArgs
 from xhgp.data.provider import SceneProvider
@@ -125,12 +126,13 @@ def run_study_all(
     rows in the store are dropped and computed again (`StudyResult.integrity`)."""
     start = time.perf_counter()
     spec = load_study(path)
+    provider = SceneProvider()
+    check_study(spec, provider)
     out = Path(out) if out is not None else Path("outputs/studies") / spec.name
     specs = _predictor_specs(spec, predictors)
     loaded = [load_predictor(p, spec.samples_per_prediction) for p in specs]
     check_distinct_names(loaded)
     keys = [spec.settings_key(p.identity, STUDY_CODE_VERSION) for p in loaded]
-    provider = SceneProvider()
     tokens = select_samples(spec, provider)
     if not tokens:
         raise UserError(f"{spec.file}: no sample of split {spec.samples.split} passes the study's filters")

@@ -399,6 +399,7 @@ def cmd_cf_study(args: argparse.Namespace) -> int:
 def cmd_cf_check(args: argparse.Namespace) -> int:
     from dsl.compiler import SceneProvider, compile_file
     from dsl.study_file import is_study_file, load_study
+    from runner.studies.preflight import check_study
     from xhgp.problems import ScenarioError
 
     provider = SceneProvider(args.dataroot, args.version)
@@ -407,6 +408,7 @@ def cmd_cf_check(args: argparse.Namespace) -> int:
         try:
             if is_study_file(path):
                 spec = load_study(path)
+                check_study(spec, SceneProvider())
                 print(
                     f"{path}: ok, a study file: {len(spec.scenarios)} scenario(s), {len(spec.variants)} "
                     f"variant(s) applied to split {spec.samples.split}"

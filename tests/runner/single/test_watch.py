@@ -9,6 +9,8 @@ import threading
 import time
 from pathlib import Path
 
+import pytest
+
 from runner.single.run import Runner
 from runner.single.watch import extended_files, file_changes, watch
 
@@ -78,3 +80,67 @@ def test_watch_and_golden_do_not_go_together(tmp_path, demo_cache):
 
     proc = _run(["cf", "run", str(IDENTITY), "--watch", "--golden", str(tmp_path)], demo_cache)
     assert proc.returncode == 2 and "--watch re-runs files" in proc.stderr
+
+
+BAD_SAVES = {
+    "an undecodable byte": (IDENTITY.read_bytes() + b"\n# \xff\xfe\n", "is not UTF-8"),
+    "nesting 100k deep": (b"version: 1\nx: " + b"[" * 100_000 + b"]" * 100_000 + b"\n", "nested more than"),
+    "a NUL in extends": (b'version: 1\nextends: "a\\0b"\nname: x\n', "cannot use this path"),
+    "an overlong extends": (b'version: 1\nextends: "' + b"a" * 300 + b'.yaml"\nname: x\n', "too long"),
+    "a -0.0 deviation": (
+        IDENTITY.read_bytes() + b"sweep: {n: {normal: {mean: 0, std: -0.0}, samples: 2}}\n",
+        None,  # valid: a deviation of zero
+    ),
+    "a 250-character name": (
+        IDENTITY.read_bytes().replace(b"name: identity-edits", b"name: " + b"a" * 250),
+        "longer than 128 characters",
+    ),
+}
+
+
+@pytest.fixture(scope="module")
+def quick_runner(demo_cache):
+    return Runner.from_checkpoint(noise_seeds=0, resimulate=False)
+
+
+@pytest.mark.parametrize("kind", sorted(BAD_SAVES))
+def test_no_saved_file_ends_the_watch(tmp_path, quick_runner, capsys, kind):
+    data, message = BAD_SAVES[kind]
+    path = tmp_path / "mine.yaml"
+    path.write_bytes(IDENTITY.read_bytes())
+
+    def saves():
+        path.write_bytes(data)
+        assert isinstance(extended_files(path), set)  # what the watcher asks of every save
+        yield {path.resolve()}
+        path.write_bytes(IDENTITY.read_bytes())
+        yield {path.resolve()}
+
+    status = watch([path], tmp_path / "out", quick_runner, saves(), figures=False)
+    out, err = capsys.readouterr()
+    assert out.count("ran again in") == 2 and status == 0  # the watch went on to the good save
+    if message is not None:
+        assert message in err and "still watching" in err and "mine.yaml:" in err, err
+
+
+def test_a_bug_met_by_one_save_is_reported_and_the_watch_goes_on(tmp_path, quick_runner, capsys, monkeypatch):
+    from runner.single import watch as watch_module
+
+    path = tmp_path / "mine.yaml"
+    path.write_bytes(IDENTITY.read_bytes())
+    real = watch_module.run_files
+    calls = []
+
+    def flaky(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise RuntimeError("a bug")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(watch_module, "run_files", flaky)
+    status = watch(
+        [path], tmp_path / "out", quick_runner, iter([{path.resolve()}, {path.resolve()}]), figures=False
+    )
+    err = capsys.readouterr().err
+    assert "internal error" in err and "RuntimeError: a bug" in err and "still watching" in err
+    assert len(calls) == 3 and status == 0
