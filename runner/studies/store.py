@@ -75,10 +75,18 @@ class StoreIntegrity:
     kept: int = 0
     unreadable: int = 0
     dropped: list[tuple[str, str]] = field(default_factory=list)
+    missing: list[tuple[str, str]] = field(default_factory=list)
+    foreign: list[tuple[str, str]] = field(default_factory=list)
 
     @property
     def clean(self) -> bool:
-        return self.salvaged_from is None and not self.dropped and not self.unreadable
+        return (
+            self.salvaged_from is None
+            and not self.dropped
+            and not self.unreadable
+            and not self.missing
+            and not self.foreign
+        )
 
     def lines(self) -> list[str]:
         """Plain sentences for the report and the terminal."""
@@ -90,12 +98,15 @@ class StoreIntegrity:
                 f"were kept in a fresh database, {self.unreadable} unreadable rows lost, and the damaged "
                 f"file moved to {self.salvaged_from.name}"
             )
-        if self.dropped:
-            shown = ", ".join(f"{s}/{v}" for s, v in self.dropped[:5])
-            more = f" and {len(self.dropped) - 5} more" if len(self.dropped) > 5 else ""
-            out.append(
-                f"{len(self.dropped)} stored rows failed their checksum and were recomputed: {shown}{more}"
-            )
+        for pairs, what in (
+            (self.dropped, "stored rows failed their checksum and were recomputed"),
+            (self.missing, "rows were missing from partly stored samples and were recomputed"),
+            (self.foreign, "stored rows name variants this study does not have and were ignored"),
+        ):
+            if pairs:
+                shown = ", ".join(f"{s}/{v}" for s, v in pairs[:5])
+                more = f" and {len(pairs) - 5} more" if len(pairs) > 5 else ""
+                out.append(f"{len(pairs)} {what}: {shown}{more}")
         return out
 
 
@@ -317,13 +328,23 @@ class ResultStore:
         self.integrity.dropped += found
         return found
 
-    def done_samples(self, study: str, variants: int) -> set[str]:
-        """Samples whose factual row and every variant's row are stored (`variants` = the variant count);
-        call `verify` first, so that every row counted is one that holds (the study driver does)."""
-        rows = self.db.execute(
-            "SELECT sample, COUNT(*) FROM results NOT INDEXED WHERE study = ? GROUP BY sample", (study,)
-        )
-        return {_text(sample) for sample, n in rows if n >= variants + 1}
+    def done_samples(self, study: str, variants: list[str], samples: set[str] | None = None) -> set[str]:
+        """Samples holding a row for every one of `variants` (the factual included); call `verify` first, so
+        that every row counted is one that holds (the study driver does). With `samples` (those the study
+        wants), each missing row of a partly stored sample and each row under a variant id the study does
+        not have is recorded in `integrity` (`missing`, `foreign`)."""
+        wanted = set(variants)
+        stored: dict[str, set[str]] = {}
+        for sample, variant in self.db.execute(
+            "SELECT sample, variant FROM results NOT INDEXED WHERE study = ?", (study,)
+        ):
+            stored.setdefault(_text(sample), set()).add(_text(variant))
+        if samples is not None:
+            for sample in sorted(set(stored) & samples):
+                have = stored[sample]
+                self.integrity.missing += [(sample, v) for v in variants if v not in have]
+                self.integrity.foreign += [(sample, v) for v in sorted(have - wanted)]
+        return {sample for sample, have in stored.items() if wanted <= have}
 
     def rows(self, study: str) -> list[ResultRow]:
         """Every verified row of a study, by sample and variant; a row that fails its check raises (call

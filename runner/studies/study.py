@@ -218,7 +218,7 @@ def _evaluate(
             {**spec.settings, "predictor": {"name": p.name, "kind": p.kind, "identity": p.identity}},
         )
         store.verify(key)
-        done = store.done_samples(key, len(variant_ids)) & wanted
+        done = store.done_samples(key, [FACTUAL, *variant_ids], wanted) & wanted
         todo.append([t for t in tokens if t not in done])
         for t in todo[-1]:
             missing.setdefault(t, []).append(i)
@@ -252,7 +252,8 @@ def _evaluate(
     for key, rows in pending.items():
         store.write(key, rows)
     bar.close()
-    return [[r for r in store.rows(key) if r.sample in wanted] for key in keys], todo
+    known = {FACTUAL, *variant_ids}
+    return [[r for r in store.rows(key) if r.sample in wanted and r.variant in known] for key in keys], todo
 
 
 def bootstrap_seed(spec: StudySpec) -> int:

@@ -4,6 +4,7 @@ time; `--commit-every` is honoured."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import random
 import sqlite3
@@ -167,7 +168,7 @@ def test_a_damaged_store_keeps_its_verified_rows_and_says_what_it_lost(tmp_path,
     assert len(back) <= len(reference)
     served = {(r.sample, r.variant) for r in back}
     whole = {sample for sample in {s for s, _ in reference} if all((sample, v) in served for v in VARIANTS)}
-    assert store.done_samples(KEY, len(VARIANTS) - 1) == whole  # a sample missing any row is computed again
+    assert store.done_samples(KEY, VARIANTS) == whole  # a sample missing any row is computed again
     if integrity.salvaged_from is not None:  # the damaged file is kept beside the fresh one
         assert (
             integrity.salvaged_from.is_file() and integrity.salvaged_from.name == "results.sqlite.corrupt-1"
@@ -219,6 +220,32 @@ def test_a_study_recomputes_the_damaged_row_and_its_report_says_so(tmp_path, dem
     report = write_study(again, out, figures=False)["report"].read_text()
     assert "## Store integrity" in report and victim.sample in report
     assert run_study(study, out, progress=False).integrity.clean  # recomputed and whole again
+
+
+def test_a_missing_row_and_a_row_of_a_variant_the_study_lacks_are_found_and_reported(tmp_path, demo_cache):
+    study = small_study(tmp_path, limit=3, every=40, name="holes")
+    out = tmp_path / "out"
+    reference = run_study(study, out, progress=False)
+    victim = next(r for r in reference.rows if r.variant != "factual")
+    other = next(r for r in reference.rows if r.sample != victim.sample and r.variant == victim.variant)
+    db = sqlite3.connect(out / "results.sqlite")
+    db.execute("DELETE FROM results WHERE sample = ? AND variant = ?", (victim.sample, victim.variant))
+    db.execute("DELETE FROM results WHERE sample = ? AND variant = ?", (other.sample, other.variant))
+    db.commit()
+    db.close()
+    store = ResultStore(out / "results.sqlite")  # a checksum-valid row under a variant id not in the study
+    store.write(reference.key, [dataclasses.replace(other, variant="lanes/not-a-variant")])
+    store.close()
+    again = run_study(study, out, progress=False)
+    assert sorted(again.integrity.missing) == sorted(
+        [(victim.sample, victim.variant), (other.sample, other.variant)]
+    )
+    assert again.integrity.foreign == [(other.sample, "lanes/not-a-variant")]
+    assert again.evaluated == 2 and values(again.rows) == values(
+        reference.rows
+    )  # the stray row is not served
+    lines = " ".join(again.integrity.lines())
+    assert "2 rows were missing" in lines and "1 stored rows name variants this study does not have" in lines
 
 
 def test_commit_every_sets_the_rows_per_transaction(tmp_path, demo_cache, monkeypatch):
