@@ -27,6 +27,7 @@ from runner.results import (
     VariantResult,
 )
 from xhgp.constants import FUTURE_FRAMES, future_times
+from xhgp.finite_json import strict_dumps, with_reasons
 
 if TYPE_CHECKING:
     from runner.explanations import ExplanationDiff
@@ -309,12 +310,13 @@ def _dump(value: object, indent: int) -> str:
         return "{\n" + ",\n".join(items) + f"\n{pad}}}"
     if isinstance(value, list) and value and not _is_flat(value):
         return "[\n" + ",\n".join(f"{pad} {_dump(v, indent + 1)}" for v in value) + f"\n{pad}]"
-    return json.dumps(value, ensure_ascii=False, separators=(", ", ": "))
+    return strict_dumps(value, ensure_ascii=False, separators=(", ", ": "))
 
 
 def dumps(report: dict) -> str:
-    """JSON with sorted keys, one key per line and lists of numbers on one line (readable diffs, small files)."""
-    return _dump(report, 0) + "\n"
+    """JSON with sorted keys, one key per line and lists of numbers on one line (readable diffs, small files);
+    a NaN or infinity is written as null and listed under `non_finite` (JSON holds neither)."""
+    return _dump(with_reasons(report), 0) + "\n"
 
 
 @cache

@@ -10,7 +10,6 @@ Goldens are per (scenario, predictor) (`runner.single.golden.golden_path`).
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -23,6 +22,7 @@ from runner.single.outputs import write_outputs
 from runner.single.report import markdown_summary, predictor_label, text_summary
 from runner.single.run import Runner
 from xhgp.errors import UserError
+from xhgp.finite_json import strict_dumps, with_reasons
 from xhgp.problems import ScenarioError
 
 if TYPE_CHECKING:
@@ -103,12 +103,13 @@ def _run_and_write(
         names, rows = expectation_matrix(per_file)
         (out / "matrix.md").write_text(matrix_markdown(names, rows))
         (out / "matrix.json").write_text(
-            json.dumps(matrix_json(names, rows), indent=1, sort_keys=True) + "\n"
+            strict_dumps(with_reasons(matrix_json(names, rows)), indent=1, sort_keys=True) + "\n"
         )
         if fmt == "text":
             print("\n" + matrix_text(names, rows) + f"wrote {out / 'matrix.md'} and matrix.json")
     if fmt == "json":
-        print(json.dumps(reports[0] if len(reports) == 1 else reports, indent=1, sort_keys=True))
+        safe = [with_reasons(r) for r in reports]
+        print(strict_dumps(safe[0] if len(safe) == 1 else safe, indent=1, sort_keys=True))
     elif fmt == "md":
         for results in per_file:
             for result in results:

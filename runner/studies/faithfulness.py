@@ -31,7 +31,6 @@ floor any interaction-aware model must beat.
 
 from __future__ import annotations
 
-import json
 import math
 from collections import Counter
 from dataclasses import asdict, dataclass, field
@@ -47,6 +46,7 @@ from runner.ground_truth import SIMULATED, GroundTruth, ground_truths
 from runner.studies.study import select_samples
 from xhgp.data.provider import SceneProvider
 from xhgp.errors import UserError
+from xhgp.finite_json import strict_dumps, with_reasons
 from xhgp.inference import Prediction
 from xhgp.inference.predictor_spec import check_distinct_names, load_predictor
 from xhgp.metrics.accuracy import AccuracyScorer
@@ -337,7 +337,7 @@ def write_faithfulness(rows: list[FaithfulnessRow], out: Path) -> Path:
     """OUT/faithfulness.md and OUT/faithfulness.json; returns the Markdown file."""
     out.mkdir(parents=True, exist_ok=True)
     (out / "faithfulness.json").write_text(
-        json.dumps([asdict(r) for r in rows], indent=1, allow_nan=True) + "\n"
+        strict_dumps([with_reasons(asdict(r)) for r in rows], indent=1) + "\n"
     )
     md = out / "faithfulness.md"
     md.write_text(faithfulness_markdown(rows))

@@ -47,6 +47,7 @@ from xhgp.data.provider import SceneProvider
 from xhgp.data.scene import Scene
 from xhgp.data.traversal import ground_truth_traversal
 from xhgp.errors import UserError
+from xhgp.finite_json import strict_dumps, with_reasons
 from xhgp.graph import build_heterograph, with_agent_futures
 from xhgp.packed_graphs import pack_graphs
 from xhgp.problems import ScenarioError
@@ -337,7 +338,7 @@ def _pack(
         "refused": result.refused,
         "seconds_this_run": round(seconds, 1),
     }
-    (directory / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    (directory / "summary.json").write_text(strict_dumps(with_reasons(summary), indent=1) + "\n")
     return result
 
 

@@ -15,6 +15,7 @@ from xhgp.cli.common import (
     add_token_arg,
     positive_int,
 )
+from xhgp.finite_json import strict_dumps, with_reasons
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -92,7 +93,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "eval.md").write_text(text)
-        (args.out / "eval.json").write_text(json.dumps(table, indent=2))
+        (args.out / "eval.json").write_text(strict_dumps(with_reasons(table), indent=2))
     return 0
 
 

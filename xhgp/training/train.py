@@ -10,7 +10,6 @@ extracted first if needed.
 from __future__ import annotations
 
 import csv
-import json
 import os
 import time
 from dataclasses import asdict, dataclass, replace
@@ -27,6 +26,7 @@ from tqdm import tqdm
 from xhgp.constants import MEASURED_SPLITS
 from xhgp.data.dataset import open_nuscenes
 from xhgp.errors import UserError
+from xhgp.finite_json import strict_dumps, with_reasons
 from xhgp.graph import ensure_agent_futures
 from xhgp.inference.predict import forward_pass
 from xhgp.metrics.displacement import displacement_metrics
@@ -419,7 +419,7 @@ def _save_epoch(cfg: TrainConfig, state: _RunState, out_dir: Path, row: dict, ep
 
 
 def _write_logs(out_dir: Path, rows: list[dict]) -> None:
-    (out_dir / "log.json").write_text(json.dumps(rows, indent=1))
+    (out_dir / "log.json").write_text(strict_dumps([with_reasons(r) for r in rows], indent=1))
     with open(out_dir / "log.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()

@@ -4,14 +4,17 @@ is kept: no temporary folder, no partial PNG, the previous outputs untouched."""
 from __future__ import annotations
 
 import errno
+import json
 from pathlib import Path
 
 import pytest
 
 from runner.single import outputs
 from runner.single.outputs import add_figures, write_outputs
+from runner.single.report import report_json, validate_report
 from runner.single.run import Runner
 from xhgp.errors import UserError
+from xhgp.finite_json import finite_only
 
 IDENTITY = Path(__file__).resolve().parents[3] / "scenarios" / "examples" / "identity_edits.yaml"
 
@@ -58,3 +61,35 @@ def test_a_full_disk_while_drawing_figures_leaves_no_partial_png(tmp_path, resul
         add_figures(result, target)
     assert sorted(p.name for p in target.iterdir()) == ["report.json", "report.md"]
     assert (target / "report.md").read_text() == report
+
+
+def _strict(text: str) -> dict:
+    def refuse(name):
+        raise AssertionError(f"{name} is not JSON")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_a_report_with_an_infinite_loss_is_valid_json_with_the_reason(tmp_path, result, monkeypatch):
+    def with_infinity(run):
+        report = report_json(run)
+        report["variants"][0]["counterfactual"]["bc_loss"] = float("inf")
+        report["variants"][0]["counterfactual"]["accuracy"]["minADE_5"] = float("nan")
+        return report
+
+    monkeypatch.setattr(outputs, "report_json", with_infinity)
+    write_outputs(result, tmp_path / "r", figures=False)
+    written = _strict((tmp_path / "r" / "report.json").read_text())
+    written_cf = written["variants"][0]["counterfactual"]
+    assert written_cf["bc_loss"] is None and written_cf["accuracy"]["minADE_5"] is None
+    assert written["non_finite"] == {
+        "variants[0].counterfactual.bc_loss": "inf",
+        "variants[0].counterfactual.accuracy.minADE_5": "nan",
+    }
+    validate_report(written)  # the published schema allows the reasons
+
+
+def test_finite_only_finds_every_non_finite_number_and_touches_nothing_else():
+    clean, found = finite_only({"a": [1.0, -float("inf"), {"b": float("nan")}], "c": "inf", "d": 0})
+    assert clean == {"a": [1.0, None, {"b": None}], "c": "inf", "d": 0}
+    assert found == {"a[1]": "-inf", "a[2].b": "nan"}
