@@ -24,6 +24,8 @@ RANKS = {
     "xhgp.process_exit": 0,
     "xhgp.problems": 0,
     "xhgp.yaml_source": 0,
+    "xhgp.atomic_files": 0,
+    "xhgp.finite_json": 0,
     "xhgp.data": 0,
     "xhgp.synth": 0,
     "xhgp.resim": 0,

@@ -5,9 +5,12 @@ several predictors, those per predictor and their paired differences (`runner.st
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import io
 import math
-from collections.abc import Sequence
+import os
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -16,9 +19,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 import yaml
 
+from runner.output_folder import write_failure
 from runner.studies.aggregate import FACTUAL, Interval
 from runner.studies.predictor_comparison import compare_predictors, comparison_markdown
 from runner.studies.study import StudyResult, bootstrap_seed, most_affected, variant_labels
+from xhgp.atomic_files import temporary_path, write_atomic
 
 if TYPE_CHECKING:
     from dsl.study_file import StudySpec
@@ -98,6 +103,14 @@ def compact_summary(result: StudyResult, metrics: tuple[str, ...] = ("minADE_5",
     return "\n".join(lines) + "\n"
 
 
+@contextlib.contextmanager
+def _atomic_csv(path: Path) -> Iterator:
+    """A csv.writer whose rows reach `path` whole, when the block ends without an error."""
+    buffer = io.StringIO(newline="")
+    yield csv.writer(buffer)
+    write_atomic(path, buffer.getvalue())
+
+
 def write_tables(result: StudyResult, out: Path) -> list[Path]:
     """variants.csv (a row per variant and metric), changes.csv (a row per sample and variant) and
     variants.md."""
@@ -107,13 +120,12 @@ def write_tables(result: StudyResult, out: Path) -> list[Path]:
         _write_variants_csv(result, out / "variants.csv", labels, metrics),
         _write_changes_csv(result, out / "changes.csv", labels, metrics),
     ]
-    (out / "variants.md").write_text(variant_table_markdown(result))
+    write_atomic(out / "variants.md", variant_table_markdown(result))
     return [*paths, out / "variants.md"]
 
 
 def _write_variants_csv(result: StudyResult, variants_csv: Path, labels: dict, metrics: list[str]) -> Path:
-    with open(variants_csv, "w", newline="") as f:
-        w = csv.writer(f)
+    with _atomic_csv(variants_csv) as w:
         w.writerow(
             [
                 "scenario",
@@ -166,8 +178,7 @@ def _write_variants_csv(result: StudyResult, variants_csv: Path, labels: dict, m
 
 def _write_changes_csv(result: StudyResult, changes_csv: Path, labels: dict, metrics: list[str]) -> Path:
     factual = {r.sample: r for r in result.rows if r.variant == FACTUAL}
-    with open(changes_csv, "w", newline="") as f:
-        w = csv.writer(f)
+    with _atomic_csv(changes_csv) as w:
         w.writerow(
             [
                 "sample",
@@ -235,8 +246,13 @@ def write_figure(result: StudyResult, out: Path) -> Path | None:
     ax.grid(alpha=0.3)
     fig.tight_layout()
     path = out / f"{spec.name}-{metric}.png"
-    fig.savefig(path)
-    plt.close(fig)
+    tmp = temporary_path(path)
+    try:
+        fig.savefig(tmp, format="png")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+        plt.close(fig)
     return path
 
 
@@ -268,8 +284,9 @@ def affected_scenarios(result: StudyResult, out: Path) -> list[Path]:
             },
         }
         path = directory / f"{k + 1:02d}-{sample[:8]}.yaml"
-        path.write_text(
-            "# written by xhgp cf study: run it with xhgp cf run\n" + yaml.safe_dump(doc, sort_keys=False)
+        write_atomic(
+            path,
+            "# written by xhgp cf study: run it with xhgp cf run\n" + yaml.safe_dump(doc, sort_keys=False),
         )
         paths.append(path)
     return paths
@@ -360,7 +377,7 @@ def write_study(
         write_outputs(a.run, a.path.parent / a.path.stem, figures)
     report = out / "report.md"
     links = [(a.path, f"{a.path.parent.name}/{a.path.stem}") for a in affected]  # relative to report.md
-    report.write_text(study_markdown(result, figure, links))
+    write_atomic(report, study_markdown(result, figure, links))
     written["report"] = report
     if export:
         store = ResultStore(result.store)
@@ -405,8 +422,22 @@ def write_studies(
     """`affected`: the most affected pairs' runs by study key (`run_most_affected`). One predictor:
     `write_study` into `out`. Several: each predictor's outputs into `out/<predictor>/`,
     and the paired differences of every other predictor against the first (`predictor_differences`, unless
-    given) in `out/predictors.md` and `predictors.csv`."""
-    affected = affected or {}
+    given) in `out/predictors.md` and `predictors.csv`. Every file is written whole or not at all; an I/O
+    error (a full disk) is one UserError (the rows stay in the store: running again only writes)."""
+    try:
+        return _write_studies(results, out, export, figures, differences, affected or {})
+    except OSError as exc:
+        raise write_failure(exc, "the study's report", out) from None
+
+
+def _write_studies(
+    results: tuple[StudyResult, ...],
+    out: Path,
+    export: bool,
+    figures: bool,
+    differences: list | None,
+    affected: dict[str, Sequence[AffectedRun]],
+) -> dict[str, Path]:
     if len(results) == 1:
         return write_study(results[0], out, export, figures, affected.get(results[0].key, ()))
     written = {}
@@ -417,18 +448,18 @@ def write_studies(
     spec = results[0].spec
     differences = differences if differences is not None else predictor_differences(results)
     md = out / "predictors.md"
-    md.write_text(
+    write_atomic(
+        md,
         f"# Study {spec.name}: predictors compared\n\n"
         + "".join(
             f"- {r.predictor.name}: {r.predictor.kind}, {r.predictor.identity} (study key `{r.key}`)\n"
             for r in results
         )
         + "\n"
-        + comparison_markdown(differences, _variant_titles(spec))
+        + comparison_markdown(differences, _variant_titles(spec)),
     )
     csv_path = out / "predictors.csv"
-    with csv_path.open("w", newline="") as f:
-        w = csv.writer(f)
+    with _atomic_csv(csv_path) as w:
         w.writerow(
             [
                 "variant",

@@ -187,8 +187,16 @@ class ResultStore:
         existed = self.path.exists()
         if existed and not self.path.is_file():
             raise UserError(f"the study store {self.path} is not a file: move it away or pass another --out")
-        check = self._integrity_check() if existed and self.path.stat().st_size > 0 else "ok"
-        self.db = self._salvaged(check) if check != "ok" else self._open()
+        companions = [Path(f"{self.path}{suffix}") for suffix in ("-wal", "-shm")]
+        before = {c for c in companions if c.exists()}
+        try:
+            check = self._integrity_check() if existed and self.path.stat().st_size > 0 else "ok"
+            self.db = self._salvaged(check) if check != "ok" else self._open()
+        except UserError:  # a refused store is left as it was found: no -wal / -shm of ours beside it
+            for c in companions:
+                if c not in before:
+                    c.unlink(missing_ok=True)
+            raise
 
     def _connect(self) -> sqlite3.Connection:
         db = sqlite3.connect(self.path, timeout=60)
@@ -196,6 +204,8 @@ class ResultStore:
         return db
 
     def _unreadable(self, exc: Exception) -> UserError:
+        if _disk_problem(exc):
+            return self._disk_error(exc, "open")
         return UserError(
             f"the study store {self.path} is not a readable SQLite database ({exc}): nothing in it "
             "can be vouched for; move it away (or delete it) and run the study again, or pass "
@@ -290,22 +300,45 @@ class ResultStore:
             n += 1
         return Path(f"{self.path}.corrupt-{n}")
 
-    def register(self, study: str, name: str, settings: dict) -> None:
-        self.db.execute(
-            "INSERT OR IGNORE INTO studies VALUES (?, ?, ?)", (study, name, json.dumps(settings, default=str))
+    def _disk_error(self, exc: Exception, doing: str) -> UserError:
+        kept = (
+            "nothing was computed"
+            if doing == "open"
+            else "the batch was rolled back and every row stored before it is kept"
         )
-        self.db.commit()
+        return UserError(
+            f"could not {doing} the study store {self.path}: {exc} (SQLite: the disk is full, or an I/O "
+            f"error); {kept} - free space (or pass another --out) and run the study again: nothing "
+            "stored is computed twice"
+        )
+
+    def register(self, study: str, name: str, settings: dict) -> None:
+        try:
+            with self.db:
+                self.db.execute(
+                    "INSERT OR IGNORE INTO studies VALUES (?, ?, ?)",
+                    (study, name, json.dumps(settings, default=str)),
+                )
+        except sqlite3.DatabaseError as exc:
+            if _disk_problem(exc):
+                raise self._disk_error(exc, "write to") from None
+            raise
 
     def write(self, study: str, rows: list[ResultRow]) -> None:
-        """One transaction: every row of the batch, or none."""
+        """One transaction: every row of the batch, or none (a full disk: none, and one UserError)."""
         records = []
         for r in rows:
             values = tuple(_stored(c, getattr(r, c)) for c in COLUMNS)
             records.append((study, *values, row_checksum(study, values)))
-        with self.db:
-            self.db.executemany(
-                f"INSERT OR REPLACE INTO results VALUES (?, {', '.join('?' * len(COLUMNS))}, ?)", records
-            )
+        try:
+            with self.db:
+                self.db.executemany(
+                    f"INSERT OR REPLACE INTO results VALUES (?, {', '.join('?' * len(COLUMNS))}, ?)", records
+                )
+        except sqlite3.DatabaseError as exc:
+            if _disk_problem(exc):
+                raise self._disk_error(exc, "write to") from None
+            raise
 
     def verify(self, study: str) -> list[tuple[str, str]]:
         """Check every row of a study; rows that fail are deleted (the study computes them again) and
@@ -393,6 +426,15 @@ class ResultStore:
 
     def close(self) -> None:
         self.db.close()
+
+
+_DISK_CODES = (8, 10, 13, 14)  # SQLITE_READONLY, SQLITE_IOERR, SQLITE_FULL, SQLITE_CANTOPEN (primary codes)
+
+
+def _disk_problem(exc: Exception) -> bool:
+    """Whether an SQLite error is the disk's (full, read-only, failing), not the database file's content."""
+    code = getattr(exc, "sqlite_errorcode", None)
+    return code is not None and code & 0xFF in _DISK_CODES
 
 
 def _text(value: bytes) -> str:

@@ -31,6 +31,7 @@ from nuscenes import NuScenes
 from nuscenes.eval.prediction.splits import get_prediction_challenge_split
 from tqdm import tqdm
 
+from xhgp.atomic_files import temporary_path, write_atomic
 from xhgp.constants import GZIP_LEVEL, PREDICTION_SPLITS
 from xhgp.data.demo import cache_root
 from xhgp.data.extraction_settings import (
@@ -130,17 +131,6 @@ def read_entry(path: Path) -> Scene:
         return Scene.from_json(f.read())
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = temporary_path(path)
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
-def temporary_path(path: Path) -> Path:
-    """A temporary name of this process next to `path` (two processes never write the same temporary)."""
-    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
-
-
 @contextlib.contextmanager
 def locked(directory: Path, name: str = ".lock") -> Iterator[None]:
     """One extraction of a split at a time: a second process waits here, then reuses what the first wrote
@@ -197,7 +187,7 @@ def extract_split(
     directory, inputs = split_directory(nusc, split, settings, out, limit)
     (directory / "entries").mkdir(parents=True, exist_ok=True)
     with locked(directory):
-        _write_atomic(
+        write_atomic(
             directory / "manifest.json", json.dumps({**inputs, "tokens": tokens}, indent=1, sort_keys=True)
         )
         if limit is not None:

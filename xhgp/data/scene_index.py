@@ -18,9 +18,9 @@ from __future__ import annotations
 import gzip
 import hashlib
 import json
-import os
 from pathlib import Path
 
+from xhgp.atomic_files import write_atomic
 from xhgp.constants import GZIP_LEVEL
 from xhgp.data.demo import cache_root
 from xhgp.data.extraction_settings import (
@@ -47,13 +47,6 @@ def index_key(dataroot: Path, version: str, settings: ExtractionSettings = DEFAU
     return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-
-
 class SceneIndex:
     """One dataset's index directory. Reads return None for what is not there (or unreadable)."""
 
@@ -77,7 +70,7 @@ class SceneIndex:
         return data
 
     def store_splits(self, splits: dict[str, list[str]]) -> None:
-        _write_atomic(self.directory / "splits.json", json.dumps(splits).encode())
+        write_atomic(self.directory / "splits.json", json.dumps(splits).encode())
 
     def _scene_path(self, token: str) -> Path:
         return self.directory / "scenes" / f"{token}.json.gz"
@@ -93,7 +86,7 @@ class SceneIndex:
             return None
 
     def store_scene(self, scene: Scene) -> None:
-        _write_atomic(
+        write_atomic(
             self._scene_path(scene.token),
             gzip.compress(scene.to_json().encode(), compresslevel=GZIP_LEVEL, mtime=0),
         )
@@ -112,4 +105,4 @@ class SceneIndex:
             return None
 
     def store_areas(self, areas: MapAreas) -> None:
-        _write_atomic(self._areas_path(areas.map_name), json.dumps(areas.to_dict()).encode())
+        write_atomic(self._areas_path(areas.map_name), json.dumps(areas.to_dict()).encode())

@@ -28,7 +28,7 @@ from nuscenes.eval.prediction.metrics import OffRoadRate, deserialize_aggregator
 from nuscenes.map_expansion.map_api import NuScenesMap
 from nuscenes.prediction import PredictHelper
 
-from xhgp.data.cache import temporary_path
+from xhgp.atomic_files import temporary_path
 from xhgp.data.demo import cache_root, file_digest
 
 MARGIN_M = 1.0

@@ -248,6 +248,31 @@ def test_a_missing_row_and_a_row_of_a_variant_the_study_lacks_are_found_and_repo
     assert "2 rows were missing" in lines and "1 stored rows name variants this study does not have" in lines
 
 
+def test_a_full_store_rolls_the_batch_back_keeps_what_it_had_and_says_so(tmp_path):
+    path = tmp_path / "results.sqlite"
+    rows = made_rows(samples=40)
+    store = ResultStore(path)
+    store.write(KEY, rows[:9])
+    pages = store.db.execute("PRAGMA page_count").fetchone()[0]
+    store.db.execute(f"PRAGMA max_page_count = {pages + 1}")  # SQLite's own SQLITE_FULL, as a full disk gives
+    with pytest.raises(UserError, match=r"database or disk is full.*rolled back and every row stored before"):
+        store.write(KEY, rows[9:])
+    assert store.count(KEY) == 9
+    store.close()
+    again, back = reopened(path)
+    assert again.integrity.clean and len(back) == 9
+
+
+def test_a_refused_store_is_left_without_companions_of_ours(tmp_path):
+    path = tmp_path / "results.sqlite"
+    stored(path, made_rows())
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(UserError, match="not a readable SQLite database"):
+        ResultStore(path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results.sqlite"]
+
+
 def test_commit_every_sets_the_rows_per_transaction(tmp_path, demo_cache, monkeypatch):
     study = small_study(tmp_path, limit=4, every=30, name="commits")
     monkeypatch.setattr(
