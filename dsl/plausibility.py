@@ -19,7 +19,7 @@ from typing import Protocol
 import numpy as np
 import shapely
 
-from xhgp.data.geometry import agent_box
+from xhgp.data.geometry import agent_box, agent_boxes
 from xhgp.data.scene import AgentState, Scene
 from xhgp.problems import Problem
 from xhgp.yaml_source import Source
@@ -79,12 +79,16 @@ def check_scene(
 
     everyone = (edited.focal, *edited.agents)
     changed = [a for a in everyone if a.instance_token in moved]
-    boxes = {id(a): shapely.Polygon(agent_box(a)) for a in everyone} if changed else {}
-    before = (
-        {a.instance_token: shapely.Polygon(agent_box(a)) for a in (base.focal, *base.agents)}
-        if changed
-        else {}
-    )
+    boxes = shapely.polygons(agent_boxes(everyone)) if changed else None
+    factual = (base.focal, *base.agents)
+    factual_index = {a.instance_token: i for i, a in enumerate(factual)}
+    factual_boxes: dict[int, shapely.Polygon] = {}
+
+    def factual_box(i: int) -> shapely.Polygon:
+        if i not in factual_boxes:
+            factual_boxes[i] = shapely.Polygon(agent_box(factual[i]))
+        return factual_boxes[i]
+
     for a in changed:
         edit = moved[a.instance_token]
         name = "focal" if a is edited.focal else a.instance_token[:12]
@@ -101,13 +105,12 @@ def check_scene(
             problem = _placement_problem(a, name, edited, areas)
             if problem:
                 report(*problem, edit)
-        for b in everyone:
-            already = (
-                a.instance_token in before
-                and b.instance_token in before
-                and before[a.instance_token].intersects(before[b.instance_token])
-            )
-            if b is not a and not already and boxes[id(a)].intersects(boxes[id(b)]):
+        i = next(k for k, b in enumerate(everyone) if b is a)
+        for j in np.flatnonzero(shapely.intersects(boxes[i], boxes)):
+            b = everyone[j]
+            fa, fb = factual_index.get(a.instance_token), factual_index.get(b.instance_token)
+            already = fa is not None and fb is not None and factual_box(fa).intersects(factual_box(fb))
+            if b is not a and not already:
                 other = "focal" if b is edited.focal else b.instance_token[:12]
                 report("overlap", f"{name} overlaps {other} at the prediction instant", edit)
         too_fast = _kinematics_problem(a, name, h)

@@ -209,7 +209,7 @@ def _check_nesting(text: str, file: str) -> None:
                             m.column + 1,
                             (),
                             f"nested more than {MAX_DEPTH} levels deep",
-                            hint="a scenario file needs a few levels; flatten the structure",
+                            hint="a project file (scenario, study, config) needs a few levels; flatten the structure",
                         )
                     ]
                 )
@@ -292,11 +292,7 @@ def load_source(path: str | Path) -> Source:
         kind = _not_regular(path.stat().st_mode)
         if kind:
             raise ScenarioError(
-                [
-                    Problem(
-                        str(path), 0, 0, (), f"not a regular file ({kind})", expected="a YAML scenario file"
-                    )
-                ]
+                [Problem(str(path), 0, 0, (), f"not a regular file ({kind})", expected="a YAML file")]
             )
         with open(path, "rb") as f:
             raw = f.read(limit + 1)  # never more than the limit, whatever the file claims its size is

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 
 from dsl.study_file import StudySpec
 from xhgp.errors import UserError
-from xhgp.model.checkpoint import path_exists, resolve_checkpoint
+from xhgp.model.checkpoint_files import path_exists, resolve_checkpoint
 from xhgp.problems import Problem, ScenarioError
 from xhgp.yaml_source import load_source
 

@@ -399,7 +399,6 @@ def cmd_cf_study(args: argparse.Namespace) -> int:
 def cmd_cf_check(args: argparse.Namespace) -> int:
     from dsl.compiler import SceneProvider, compile_file
     from dsl.study_file import is_study_file, load_study
-    from runner.studies.preflight import check_study
     from xhgp.problems import ScenarioError
 
     provider = SceneProvider(args.dataroot, args.version)
@@ -407,6 +406,8 @@ def cmd_cf_check(args: argparse.Namespace) -> int:
     for path in args.files:
         try:
             if is_study_file(path):
+                from runner.studies.preflight import check_study
+
                 spec = load_study(path)
                 check_study(spec, SceneProvider())
                 print(

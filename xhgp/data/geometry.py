@@ -34,3 +34,17 @@ def agent_box_at(position: np.ndarray, heading: float, size: tuple[float, float,
 def agent_box(agent: AgentState) -> np.ndarray:
     """[4, 2] corners of the agent's box now, agent frame."""
     return agent_box_at(agent.position, agent.current_heading, agent.size)
+
+
+def agent_boxes(agents: list[AgentState] | tuple[AgentState, ...]) -> np.ndarray:
+    """[N, 4, 2] corners of each agent's box now, agent frame (the same numbers as `agent_box`, at once)."""
+    if not agents:
+        return np.zeros((0, 4, 2))
+    c = np.array([a.position for a in agents], dtype=float)[:, None, :]
+    fwd = direction(np.array([a.current_heading for a in agents], dtype=float))[:, None, :]
+    left = np.stack([-fwd[..., 1], fwd[..., 0]], axis=-1)
+    sizes = np.array([a.size[:2] for a in agents], dtype=float)
+    half_w, half_l = (sizes[:, 0] / 2)[:, None, None], (sizes[:, 1] / 2)[:, None, None]
+    along = np.array([1.0, 1.0, -1.0, -1.0])[None, :, None]
+    across = np.array([1.0, -1.0, -1.0, 1.0])[None, :, None]
+    return c + along * (fwd * half_l) + across * (left * half_w)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field, fields
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -79,16 +80,22 @@ class AgentState:
     heading: np.ndarray
     size: tuple[float, float, float]
 
+    @cached_property
+    def _last_observed(self) -> int | None:
+        """Index of the most recent observed frame (None when none was); the arrays are never written in place."""
+        valid = np.flatnonzero(self.history_mask)
+        return int(valid[-1]) if len(valid) else None
+
     @property
     def position(self) -> np.ndarray:
         """[2] the most recent observed position (agent frame)."""
-        valid = np.flatnonzero(self.history_mask)
-        return self.history[valid[-1], :2] if len(valid) else np.zeros(2)
+        last = self._last_observed
+        return self.history[last, :2] if last is not None else np.zeros(2)
 
     @property
     def current_heading(self) -> float:
-        valid = np.flatnonzero(self.history_mask)
-        return float(self.heading[valid[-1]]) if len(valid) else 0.0
+        last = self._last_observed
+        return float(self.heading[last]) if last is not None else 0.0
 
 
 @dataclass(frozen=True, eq=False)
