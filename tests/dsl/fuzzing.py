@@ -431,9 +431,143 @@ def make_study_inputs(count: int, seed: int) -> list[str]:
 
 
 def check_study_input(text: str, directory: Path, stats: FuzzStats) -> None:
-    """Load one study file the way `xhgp cf study` does before it runs anything."""
+    """Load one study file the way `xhgp cf check` and `xhgp cf study` do before they run anything: the
+    file, then what it needs from outside (checkpoint, dataroot, tokens)."""
     from dsl.study_file import load_study
+    from runner.studies.preflight import check_study
 
     path = directory / "study.yaml"
     path.write_text(text, encoding="utf-8", errors="surrogatepass")
-    _record(text, stats, lambda: load_study(path))
+    _record(text, stats, lambda: check_study(load_study(path), _study_provider()))
+
+
+_PROVIDERS: list = []
+
+
+def _study_provider():
+    """One SceneProvider for every study input (datasets opened once, as a long `cf check` would)."""
+    if not _PROVIDERS:
+        from xhgp.data.provider import SceneProvider
+
+        _PROVIDERS.append(SceneProvider())
+    return _PROVIDERS[0]
+
+
+# Names that become paths or are matched against registries: too long for a file system, a trailing
+# newline, a registry name in another case, control bytes.
+NAMES = [
+    "a" * 129,
+    "a" * 300,
+    "x\n",
+    "xhgp-town\n",
+    "XHGP-TOWN",
+    " xhgp-town",
+    "physics:cv",
+    "v1.0-mini\n",
+    "v1.0-" + "m" * 300,
+    "../" * 100 + "x",
+    "a/b",
+    "\x00",
+    "ok-name",
+]
+NAME_KEYS = [
+    ("name",),
+    ("scene", "version"),
+    ("scene", "dataroot"),
+    ("extends",),
+    ("expect", 0, "known_failure_for"),
+    ("samples", "version"),
+    ("samples", "dataroot"),
+    ("checkpoint",),
+]
+
+
+def mutate_names(doc: dict, rng: random.Random) -> dict:
+    """One name-like value (a name, version, dataroot, extends, checkpoint, known_failure_for) replaced by
+    one of NAMES."""
+    doc = copy.deepcopy(doc)
+    key = rng.choice(NAME_KEYS)
+    value = rng.choice(NAMES)
+    if key[0] == "expect":
+        items = doc.get("expect") if isinstance(doc.get("expect"), list) else []
+        if items and isinstance(items[0], dict):
+            items[0]["known_failure"] = items[0].get("known_failure") or "fuzzed"
+            items[0]["known_failure_for"] = [value]
+        return doc
+    parent = doc
+    for k in key[:-1]:
+        if not isinstance(parent.get(k), dict):
+            parent[k] = {}
+        parent = parent[k]
+    parent[key[-1]] = value
+    return doc
+
+
+def make_name_inputs(count: int, seed: int) -> list[str]:
+    """Scenario files whose names, versions and paths are too long, end in a newline or miss a registry."""
+    return _mutated(base_documents(), count, seed, mutate_names, (0.1, 0.9))
+
+
+def check_name_input(text: str, directory: Path, provider: SceneProvider, stats: FuzzStats) -> None:
+    """Compile one input as `cf check` does; a file that compiles with a name that cannot be a folder (over
+    128 characters, a newline) or a built-in predictor spelled otherwise is silently wrong: an escape."""
+    from xhgp.names import builtin_predictor_names
+
+    path = directory / "f.yaml"
+    path.write_text(text, encoding="utf-8", errors="surrogatepass")
+    compiled: list = []
+    _record(text, stats, lambda: compiled.extend(compile_file(path, provider)))
+    builtin = {b.casefold(): b for b in builtin_predictor_names()}
+    for c in compiled[:1]:
+        name = c.scenario.name or ""
+        wrong = len(name) > 128 or "\n" in name
+        for e in c.expectations:
+            wrong |= any(builtin.get(k.strip().casefold(), k) != k for k in e.known_failure_for)
+        if wrong:
+            stats.compiled -= 1
+            stats.escaped.append((text, f"compiled although silently wrong: name {name[:40]!r}"))
+
+
+def config_documents() -> list[dict]:
+    configs = sorted((ROOT / "configs").glob("*.yaml")) + sorted(
+        (ROOT / "configs" / "ablation").glob("*.yaml")
+    )
+    return [yaml.safe_load(p.read_text()) for p in configs]
+
+
+CONFIG_NUMBERS = [0, -1, -5, 0.0, -0.0, 1e-320, 1e308, float("nan"), float("inf"), 2**63, "1e-3", "8", True]
+
+
+def mutate_config(doc: dict, rng: random.Random) -> dict:
+    """A training config's number out of range (epochs 0, lr NaN, batch size -1, ...), a path replaced by
+    a device, folder or overlong name, or a model key renamed."""
+    doc = copy.deepcopy(doc)
+    kind = rng.choice(["number", "number", "path", "model"])
+    numbers = [k for k, v in doc.items() if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    if kind == "number" and numbers:
+        doc[rng.choice(numbers)] = rng.choice(CONFIG_NUMBERS)
+    elif kind == "path":
+        key = rng.choice(["dataroot", "init_checkpoint", "counterfactual_data", "version", "train_split"])
+        doc[key] = rng.choice([*PATHS, *NAMES])
+    elif isinstance(doc.get("model"), dict) and doc["model"]:
+        model = doc["model"]
+        key = rng.choice(sorted(model))
+        if rng.random() < 0.5:
+            model[key + "_"] = model.pop(key)
+        else:
+            model[key] = rng.choice([*CONFIG_NUMBERS, *JUNK[:20]])
+    return doc
+
+
+def make_config_inputs(count: int, seed: int) -> list[str]:
+    """Mutated training configs (the generic mutations, config-specific ones and text mutations)."""
+    return _mutated(config_documents(), count, seed, mutate_config, (0.35, 0.75))
+
+
+def check_config_input(text: str, directory: Path, stats: FuzzStats) -> None:
+    """Load one training config the way `xhgp train --config` does before it trains anything."""
+    from xhgp.training.config import load_train_config
+
+    path = directory / "config.yaml"
+    path.write_text(text, encoding="utf-8", errors="surrogatepass")
+    _record(text, stats, lambda: load_train_config(path))

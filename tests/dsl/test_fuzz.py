@@ -127,3 +127,23 @@ def test_cf_check_of_a_device_exits_2_with_one_line(demo_cache):
         proc.returncode == 2
         and "/dev/zero: error: (document): not a regular file (a character device)" in proc.stderr
     )
+
+
+def test_fuzzed_training_configs_load_or_are_reported(tmp_path):
+    from tests.dsl.fuzzing import check_config_input, make_config_inputs
+
+    stats = FuzzStats()
+    for text in make_config_inputs(300, seed=0):
+        check_config_input(text, tmp_path, stats)
+    assert stats.inputs == 300 and stats.compiled > 0 and stats.reported > 0
+    assert stats.escaped == [] and stats.without_line == 0, _report(stats)
+
+
+def test_fuzzed_names_never_become_a_bad_folder_or_miss_a_registry(provider, tmp_path):
+    from tests.dsl.fuzzing import check_name_input, make_name_inputs
+
+    stats = FuzzStats()
+    for text in make_name_inputs(150, seed=0):
+        check_name_input(text, tmp_path, provider, stats)
+    assert stats.inputs == 150 and stats.compiled > 0 and stats.reported > 100
+    assert stats.escaped == [], _report(stats)

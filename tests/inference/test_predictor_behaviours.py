@@ -103,6 +103,10 @@ BEHAVIOURS = textwrap.dedent("""
 
     class TrailingNewline(Base):
         name = "x\\n"
+
+    class NoIdentity(Base):
+        name = "no-identity"
+        identity = None
 """)
 
 
@@ -157,6 +161,10 @@ def test_a_prediction_the_lab_cannot_use_is_one_error_naming_the_predictor(behav
         ("behaviours:BadCapabilities", "raised RuntimeError: no capabilities"),
         ("behaviours:BadIdentity", "its identity raised RuntimeError: no identity"),
         ("behaviours:TrailingNewline", r"name 'x\\n' must be 1-64 letters"),
+        (
+            "behaviours:NoIdentity",
+            "identity None must be a non-empty string .* a study keys its stored rows by it",
+        ),
     ],
 )
 def test_a_predictor_that_cannot_be_made_is_one_error(behaviours, spec, message):
@@ -184,3 +192,17 @@ def test_a_spec_naming_a_pipe_a_folder_or_a_device_is_refused_without_blocking(t
         load_predictor("/dev/zero")
     with pytest.raises(UserError, match="File name too long"):
         load_predictor("x" * 300 + ".pt")
+
+
+def test_seeded_predictor_fuzzing_finds_no_escape(tmp_path, inputs):
+    from tests.inference.predictor_fuzzing import (
+        PredictorFuzzStats,
+        check_predictor_case,
+        make_predictor_cases,
+    )
+
+    stats = PredictorFuzzStats()
+    for case in make_predictor_cases(120, seed=0):
+        check_predictor_case(case, tmp_path, inputs, stats)
+    assert stats.cases == 120 and stats.predicted > 0 and stats.refused > 0
+    assert stats.escaped == [], stats.escaped[:5]

@@ -51,6 +51,7 @@ PROBABILITY_TOLERANCE = 1e-3
 MAX_MODES = 25  # the devkit's metrics refuse a prediction with more
 PREDICT_TIMEOUT_S = 600.0  # one predict call of a user's predictor
 TIMEOUT_VARIABLE = "XHGP_PREDICTOR_TIMEOUT_S"
+MAX_IDENTITY = 256  # characters: a digest or a version, stored with every study row
 
 
 class PredictorError(UserError):
@@ -176,9 +177,16 @@ def _made(spec: str, factory: object) -> Predictor:
         raise PredictorError(f"--predictor {spec}: its capabilities raised {_described(exc)}") from None
     try:
         with _user_code():
-            str(predictor.identity)
+            identity = predictor.identity
+            str(identity)
     except (Exception, SystemExit) as exc:
         raise PredictorError(f"--predictor {spec}: its identity raised {_described(exc)}") from None
+    if not isinstance(identity, str) or not identity.strip() or len(identity) > MAX_IDENTITY:
+        raise PredictorError(
+            f"--predictor {spec}: identity {repr(identity)[:40]} must be a "
+            f"non-empty string of at most {MAX_IDENTITY} characters that changes whenever its predictions "
+            "may (a digest, a version): a study keys its stored rows by it"
+        )
     if Capability.EXPLANATIONS in capabilities and not isinstance(predictor, XHGPPredictor):
         raise PredictorError(f"--predictor {spec}: only an XHGP model can be explained; drop 'explanations'")
     return predictor
