@@ -26,6 +26,7 @@ def _report(stats: FuzzStats) -> str:
 
 VALID = {
     "negative-zero-std",
+    "normal-sweep-negative-zero-std",
     "token-focal-selector",
     "yaml-1-1-numbers",
 }  # these compile now; the rest are errors

@@ -1,0 +1,6 @@
+version: 1
+name: corpus-study
+checkpoint: cccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccc.pt
+samples: {split: mini_val}
+scenarios:
+- {name: a, scenario: {edits: [{op: lane_recall, recall: 0.5}]}}
