@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-DECODERS = ("latent", "car_following")
+DECODERS = ("latent", "car_following", "yielding")
 
 
 @dataclass(frozen=True)
@@ -21,7 +21,8 @@ class ModelConfig:
     samples_eval: int = 1000  # ... at inference
     kmeans_iterations: int = 15
     probabilities: str = "fraction"  # "fraction" of samples per cluster, or "rank" (the reference's 1/rank)
-    decoder: str = "latent"  # "latent": the paper's MLP decoder; "car_following": IDM along each path
+    decoder: str = "latent"  # "latent": the paper's MLP decoder; "car_following": IDM along each path;
+    # "yielding": the paper's decoder slowed by IDM for the agent in the way (model/yielding_decoder.py)
 
     def __post_init__(self) -> None:
         problems = []

@@ -42,6 +42,7 @@ from xhgp.model.policy import TraversalPolicy, behaviour_cloning_loss
 from xhgp.model.rowwise import one_blas_thread
 from xhgp.model.sampler import UniqueTraversals, option_table, sample_traversals, unique_traversals
 from xhgp.model.streams import SampleStreams
+from xhgp.model.yielding_decoder import YieldingDecoder
 
 
 @dataclass
@@ -86,6 +87,9 @@ class Encoded:
     geometry: SceneGeometry | None = None  # the raw positions the car-following decoder reads
 
 
+LEADER_DECODERS = ("car_following", "yielding")  # decoders that see the agent in the way of each path
+
+
 class XHGP(nn.Module):
     def __init__(self, config: ModelConfig = ModelConfig()) -> None:  # noqa: B008 (a frozen dataclass)
         super().__init__()
@@ -101,7 +105,9 @@ class XHGP(nn.Module):
         self.path_attention = PathAttention(
             2 * h, h, config.path_attention, config.path_heads, config.max_steps
         )
-        decoder = CarFollowingDecoder if config.decoder == "car_following" else LatentDecoder
+        decoder = {"car_following": CarFollowingDecoder, "yielding": YieldingDecoder}.get(
+            config.decoder, LatentDecoder
+        )
         self.decoder = decoder(config.path_attention + 2 * h, config.latent)
 
     # --- encoding ----------------------------------------------------------------------------------------
@@ -201,7 +207,7 @@ class XHGP(nn.Module):
         if policy:
             edge_log_p, goal_log_p = self.policy(focal_enc[lane_batch], enc[LANE], policy_edges, edge_type)
         geometry = None
-        if self.config.decoder == "car_following":
+        if self.config.decoder in LEADER_DECODERS:
             geometry = scene_geometry(
                 x[LANE],
                 masks[LANE],

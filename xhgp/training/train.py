@@ -273,16 +273,33 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
     return state.best
 
 
+FRESH_WHEN_GROWN = {("latent", "yielding"): "decoder.idm."}  # (checkpoint's, new decoder): what starts afresh
+
+
 def _initial_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
     """The state dict a fine-tune starts from: all of `cfg.init_checkpoint`'s, or (`init_decoder: false`)
-    all but its decoder's, whose config may then differ from `cfg.model` in the decoder only."""
+    all but its decoder's, whose config may then differ from `cfg.model` in the decoder only. A decoder
+    that grows the checkpoint's (the yielding decoder on the paper's) keeps its weights with
+    `init_decoder: true`; only its new part starts afresh."""
     path = resolve_checkpoint(cfg.init_checkpoint)
-    if cfg.init_decoder:
-        return load_checkpoint(path, cfg.model)[0].state_dict()
     model, _ = load_checkpoint(path)
+    grown = (model.config.decoder, cfg.model.decoder) in FRESH_WHEN_GROWN
+    if cfg.init_decoder and not grown:
+        return load_checkpoint(path, cfg.model)[0].state_dict()
     if replace(model.config, decoder=cfg.model.decoder) != cfg.model:
         load_checkpoint(path, replace(cfg.model, decoder=model.config.decoder))  # names the difference
+    if cfg.init_decoder:
+        return model.state_dict()
     return {k: v for k, v in model.state_dict().items() if not k.startswith("decoder.")}
+
+
+def _load_start(model: XHGP, start: dict[str, torch.Tensor], cfg: TrainConfig) -> None:
+    """Load a fine-tune's starting weights; only the parts meant to start afresh may be missing."""
+    missing, unexpected = model.load_state_dict(start, strict=False)
+    fresh = ("decoder.",) if not cfg.init_decoder else tuple(FRESH_WHEN_GROWN.values())
+    wrong = [k for k in missing if not k.startswith(fresh)] + list(unexpected)
+    if wrong:
+        raise UserError(f"{cfg.init_checkpoint}: its weights do not fit the model ({', '.join(wrong[:5])})")
 
 
 def _start_or_resume(
@@ -294,7 +311,7 @@ def _start_or_resume(
     generator = torch.Generator().manual_seed(cfg.seed + 1000 * ranks.rank)  # flips, traversals, z per rank
     if not last.is_file():
         if start is not None:
-            model.load_state_dict(start, strict=cfg.init_decoder)
+            _load_start(model, start, cfg)
             if progress:
                 print(f"starting from the weights of {cfg.init_checkpoint}")
         optimiser = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)

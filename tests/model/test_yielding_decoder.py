@@ -1,0 +1,88 @@
+"""The yielding decoder: the paper's decoder, each trajectory slowed along itself by what the agent in the way
+of its path costs an IDM driver. Nobody in the way: the paper decoder's numbers, bit for bit."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from tests.scene_builders import agent, focal, scene, straight_road
+from xhgp.inference import predict_samples
+from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint
+from xhgp.model.xhgp import XHGP
+from xhgp.model.yielding_decoder import slowed_along
+
+pytestmark = pytest.mark.kernel_sensitive  # .ci/run runs these again on the AVX2 kernel path
+
+
+def straight(speed: float, rows: int = 1) -> torch.Tensor:
+    """[rows, 12, 2] driving along +y at `speed` m/s."""
+    y = torch.arange(1, 13, dtype=torch.float32) * 0.5 * speed
+    return torch.stack([torch.zeros(12), y], -1).expand(rows, -1, -1).clone()
+
+
+def test_nothing_lost_leaves_the_trajectory_as_it_is():
+    traj = torch.randn(4, 12, 2).cumsum(1)
+    assert torch.equal(slowed_along(traj, torch.zeros(4, 12)), traj)
+
+
+def test_a_lost_distance_moves_points_back_along_the_trajectory_never_past_the_start_or_back_in_time():
+    traj = straight(10.0)
+    lost = torch.tensor([[0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 20.0, 40.0, 50.0, 60.0, 60.0]])
+    y = slowed_along(traj, lost)[0, :, 1]
+    expected = torch.cummax((traj[0, :, 1] - lost[0]).clamp(min=0.0), 0).values
+    torch.testing.assert_close(y, expected, atol=1e-4, rtol=0)
+    assert (y.diff() >= 0).all() and y.min() >= 0.0
+
+
+def test_slowing_follows_a_bend():
+    angle = torch.linspace(0.1, 1.2, 12)
+    traj = torch.stack([20 * (1 - torch.cos(angle)), 20 * torch.sin(angle)], -1)[None]
+    out = slowed_along(traj, torch.full((1, 12), 2.0))[0]
+    radius = (out - torch.tensor([20.0, 0.0])).norm(dim=-1)
+    torch.testing.assert_close(radius[1:], torch.full((11,), 20.0), atol=0.05, rtol=0)  # stays on the bend
+
+
+@pytest.fixture(scope="module")
+def models(demo_cache):
+    paper, _ = load_checkpoint(resolve_checkpoint("xhgp-town"))
+    yielding = XHGP(dataclasses.replace(paper.config, decoder="yielding", samples_eval=200))
+    missing, unexpected = yielding.load_state_dict(paper.state_dict(), strict=False)
+    assert not unexpected and all(k.startswith("decoder.idm.") for k in missing)
+    paper = XHGP(dataclasses.replace(paper.config, samples_eval=200))
+    paper.load_state_dict(yielding.state_dict(), strict=False)
+    return paper.eval(), yielding.eval()
+
+
+def stopped_car_ahead(distance: float):
+    return scene(straight_road().lanes, [agent("stopped", 0.0, distance)], focal_agent=focal(speed=13.0))
+
+
+def test_with_nobody_in_the_way_it_is_the_paper_decoder_bit_for_bit(models):
+    free = scene(straight_road().lanes, [agent("behind", 0.0, -20.0)], focal_agent=focal(speed=13.0))
+    a, b = (predict_samples(m, [free], seed=4)[0] for m in models)
+    np.testing.assert_array_equal(a.modes, b.modes)
+    np.testing.assert_array_equal(a.probabilities, b.probabilities)
+
+
+def test_a_car_stopped_ahead_is_stopped_for_where_the_paper_decoder_drives_on(models):
+    paper, yielding = models
+    sc = stopped_car_ahead(30.0)
+    drives_on = predict_samples(paper, [sc], seed=0)[0]
+    yields = predict_samples(yielding, [sc], seed=0)[0]
+    assert yields.modes[:, -1, 1].max() < 30.0 - 2.0  # every mode ends behind the car's back (length 4.5 m)
+    assert drives_on.modes[:, -1, 1].max() > yields.modes[:, -1, 1].max() + 5.0
+    assert {leader.agent for leader in yields.mode_leaders if leader is not None} == {"stopped"}
+
+
+def test_a_yielding_prediction_does_not_depend_on_its_batch(models):
+    _, yielding = models
+    scenes = [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)]
+    batched = predict_samples(yielding, scenes, seed=3, batch_size=3)
+    for i, sc in enumerate(scenes):
+        alone = predict_samples(yielding, [sc], seed=3, batch_size=1)[0]
+        np.testing.assert_array_equal(alone.modes, batched[i].modes)
+        np.testing.assert_array_equal(alone.probabilities, batched[i].probabilities)
