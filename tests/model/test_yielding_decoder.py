@@ -4,6 +4,7 @@ of its path costs an IDM driver. Nobody in the way: the paper decoder's numbers,
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -86,3 +87,16 @@ def test_a_yielding_prediction_does_not_depend_on_its_batch(models):
         alone = predict_samples(yielding, [sc], seed=3, batch_size=1)[0]
         np.testing.assert_array_equal(alone.modes, batched[i].modes)
         np.testing.assert_array_equal(alone.probabilities, batched[i].probabilities)
+
+
+def test_a_fine_tune_keeps_the_paper_decoder_and_starts_only_the_idm_head_afresh(demo_cache):
+    from xhgp.training.config import load_train_config
+    from xhgp.training.train import _initial_weights, _load_start
+
+    cfg = load_train_config(Path(__file__).resolve().parents[2] / "configs" / "yielding-finetune.yaml")
+    model = XHGP(cfg.model)
+    _load_start(model, _initial_weights(cfg), cfg)
+    paper, _ = load_checkpoint(resolve_checkpoint("xhgp-town"))
+    for key, value in paper.state_dict().items():
+        assert torch.equal(model.state_dict()[key], value), key
+    assert any(k.startswith("decoder.idm.") for k in model.state_dict())
