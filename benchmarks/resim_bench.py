@@ -24,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from xhgp.resim.bundle import open_bundle
 from xhgp.resim.resimulate import ResimQuery, Resimulator, identity_errors, near_of, sample_step
 from xhgp.resim.worker import _Recorder, completed_step
 from xhgp.resim.world_edits import InsertVehicle
+from xhgp.synth.resim_bundle import open_bundle
 from xhgp.synth.simulate import STEP_S
 from xhgp.synth.sumo_tools import sumo_binary
 

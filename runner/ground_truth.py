@@ -18,10 +18,10 @@ from dsl.compiler import CompiledVariant
 from dsl.placement import _dir
 from xhgp.data.scene import Scene
 from xhgp.metrics.prediction_measures import manoeuvre, mode_speeds, nearest_lane
-from xhgp.resim.bundle import ResimBundle
 from xhgp.resim.resimulate import ResimQuery, Resimulator, SimulatedFuture, near_of, timestamp_step
 from xhgp.resim.worker import FUTURE_STEPS
 from xhgp.resim.world_edits import InsertPerson, InsertVehicle, RemoveAgent, WorldEdit
+from xhgp.synth.resim_bundle import ResimBundle
 
 SIMULATED, RECORDED, NONE = "simulated", "recorded", "none"
 VTYPE_OF_CATEGORY = {

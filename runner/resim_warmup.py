@@ -16,8 +16,8 @@ from dsl.compose import load_document
 from dsl.sweeps import expand
 from xhgp.errors import UserError
 from xhgp.problems import ScenarioError
-from xhgp.resim.bundle import ResimBundle, open_bundle
 from xhgp.resim.resimulate import Resimulator, timestamp_step
+from xhgp.synth.resim_bundle import ResimBundle, open_bundle
 
 RESIMULATED_OPS = frozenset({"insert_agent", "remove_agents"})  # runner.ground_truth.plan simulates these
 

@@ -185,3 +185,59 @@ def test_the_architecture_page_lists_the_enforced_layers():
     ]
     documented = {module: layer for layer, module in cells}
     assert documented == RANKS
+
+
+def _cycles(edges: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one node (Tarjan), each sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(edges.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in sorted(edges):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def _package(module: str) -> str:
+    """The unit a cycle is looked for between: xhgp's subpackages and top modules (`xhgp.synth`,
+    `xhgp.graph`), and the subpackages of dsl and runner (`runner.studies`; their top modules: `dsl`)."""
+    parts = module.split(".")
+    if parts[0] == "xhgp":
+        return ".".join(parts[:2])
+    return ".".join(parts[:2]) if len(parts) > 2 else parts[0]
+
+
+def test_no_import_cycles_between_modules_or_packages():
+    modules = dict(project_modules())
+    between_modules: dict[str, set[str]] = {}
+    between_packages: dict[str, set[str]] = {}
+    for module, path in modules.items():
+        for imported in imports_of(path, module):
+            if imported in modules and imported != module:
+                between_modules.setdefault(module, set()).add(imported)
+            a, b = _package(module), _package(imported)
+            if imported.split(".")[0] in ("xhgp", "dsl", "runner") and a != b and not b.startswith(a + "."):
+                between_packages.setdefault(a, set()).add(b)  # a package may use its own subpackages
+    assert _cycles(between_modules) == []
+    assert _cycles(between_packages) == []

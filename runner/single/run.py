@@ -37,7 +37,7 @@ from xhgp.inference.predictor import Capability, Predictor, PredictorInfo, XHGPP
 from xhgp.inference.predictor_spec import check_distinct_names, checkpoint_predictor, load_predictor
 from xhgp.metrics.accuracy import AccuracyScorer
 from xhgp.problems import ScenarioError
-from xhgp.resim.bundle import ResimBundle, open_bundle
+from xhgp.synth.resim_bundle import ResimBundle, open_bundle
 
 if TYPE_CHECKING:
     from xhgp.model.xhgp import XHGP

@@ -54,8 +54,8 @@ from xhgp.metrics.false_stops import MOVING_MPS, false_stops
 from xhgp.metrics.prediction_measures import clearance, mean_speed, speed_change_sign
 from xhgp.model.checkpoint import resolve_checkpoint
 from xhgp.problems import ScenarioError
-from xhgp.resim.bundle import open_bundle
 from xhgp.resim.resimulate import Resimulator
+from xhgp.synth.resim_bundle import open_bundle
 
 STEPS = {"3s": 5, "6s": 11}  # future step index of each reported time
 NEAR_M = 0.5  # a mode this close to an inserted agent's box drives into it

@@ -51,9 +51,9 @@ from xhgp.finite_json import strict_dumps, with_reasons
 from xhgp.graph import build_heterograph, with_agent_futures
 from xhgp.packed_graphs import pack_graphs
 from xhgp.problems import ScenarioError
-from xhgp.resim.bundle import open_bundle
 from xhgp.resim.resimulate import Resimulator, sample_step
 from xhgp.seeds import derived_seed
+from xhgp.synth.resim_bundle import open_bundle
 
 if TYPE_CHECKING:
     from nuscenes import NuScenes

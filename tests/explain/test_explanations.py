@@ -13,11 +13,11 @@ from sklearn.metrics import roc_auc_score
 from tests.explain.planted import WALKER, planted_scenes, train_planted_model
 from xhgp.explain import METHODS, FrozenSample, Target, explain_frozen
 from xhgp.explain.explanation import EdgeImportance, Explanation
+from xhgp.explain.fidelity import SampleFidelity, changed, end_lane, fidelity, summarize, with_messages
 from xhgp.explain.integrated_gradients import integrated_gradients_edges
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import EDGE_TYPES, FOCAL_INDEX, P2V
 from xhgp.inference import InferenceInput, predict_samples
-from xhgp.metrics.explanation import SampleFidelity, changed, end_lane, fidelity, summarize, with_messages
 
 pytestmark = pytest.mark.kernel_sensitive  # .ci/run runs these again on the AVX2 kernel path
 

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from xhgp.errors import UserError
-from xhgp.resim.bundle import RESIM_DIR, open_bundle
 from xhgp.resim.resimulate import ResimQuery, Resimulator, identity_errors, sample_step
 from xhgp.resim.world_edits import InsertVehicle, RemoveAgent
+from xhgp.synth.resim_bundle import RESIM_DIR, open_bundle
 
 QUEUED = "7831ec094637ae038e044c5db423b6c3_6e3698223dfd086ae8a3a4aeb50b33e3"  # waits 7 m behind a stopped car
 QUEUE_LEADER = "a13725589bb2"

@@ -14,9 +14,9 @@ from pathlib import Path
 import pytest
 
 from xhgp.errors import UserError
-from xhgp.resim.bundle import NET, RESIM_DIR, read_layout
 from xhgp.synth import town
 from xhgp.synth.layout import LAYOUTS, TOWN_OPTIONS, LayoutOptions, grid_layout, layout_options_from_dict
+from xhgp.synth.resim_bundle import NET, RESIM_DIR, read_layout
 
 DEGREE = {"four_way": 4, "t_junction": 3, "corner": 2, "dead_end": 1}
 

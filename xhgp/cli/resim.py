@@ -33,8 +33,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def cmd_resim_check(args: argparse.Namespace) -> int:
     from xhgp.data.provider import SceneProvider
-    from xhgp.resim.bundle import open_bundle
     from xhgp.resim.resimulate import Resimulator, identity_errors
+    from xhgp.synth.resim_bundle import open_bundle
 
     dataset = SceneProvider(args.dataroot, args.version).dataset(None, None)
     bundle = open_bundle(dataset.nusc.dataroot)

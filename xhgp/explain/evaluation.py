@@ -12,11 +12,11 @@ from tqdm import tqdm
 
 from xhgp.data.scene import Scene
 from xhgp.explain.explanation import EdgeImportance, Explanation
+from xhgp.explain.fidelity import CURVE_THRESHOLDS, THRESHOLD, FidelitySummary, fidelity, summarize
 from xhgp.explain.frozen import FrozenSample
 from xhgp.explain.registry import METHODS, explain_frozen
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import EDGE_TYPES
-from xhgp.metrics.explanation import CURVE_THRESHOLDS, THRESHOLD, FidelitySummary, fidelity, summarize
 from xhgp.model.xhgp import XHGP
 from xhgp.seeds import derived_seed
 

@@ -19,8 +19,8 @@ from tqdm import tqdm
 
 from xhgp.errors import UserError
 from xhgp.process_exit import freeze_when_worker_exits
-from xhgp.resim.bundle import ResimBundle, sumo_release
 from xhgp.resim.worker import ReplayFailed, ResimQuery, SimulatedFuture, advance_to, run_batch
+from xhgp.synth.resim_bundle import ResimBundle, sumo_release
 from xhgp.synth.simulate import STEP_S
 from xhgp.synth.tables import BASE_TIMESTAMP_US
 

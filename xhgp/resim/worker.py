@@ -4,7 +4,7 @@ It runs in a process of its own (spawned, never importing torch: libsumo is one 
 forking a process that runs torch's thread pools is unsafe). One replay serves every query of a batch:
 queries are taken in time order, and at each one the process forks; the child applies the edits, simulates
 the horizon, converts the futures and sends them back through a pipe, and the parent replays on. A fork
-copies the simulation exactly, which SUMO's own state files do not (see resim_bundle.py).
+copies the simulation exactly, which SUMO's own state files do not (see xhgp/synth/resim_bundle.py).
 
 Every frame is rounded as SUMO's FCD output writes it (2 decimals) and converted as the export converts it
 (`body_along_path` for vehicles, on the stretch of their path the horizon needs, which gives the same

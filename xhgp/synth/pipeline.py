@@ -19,7 +19,6 @@ import numpy as np
 from tqdm import tqdm
 
 from xhgp.errors import UserError
-from xhgp.resim.bundle import write_bundle
 from xhgp.synth import town
 from xhgp.synth.agent_types import vtypes_xml
 from xhgp.synth.defaults import DEFAULT_SCENES
@@ -27,6 +26,7 @@ from xhgp.synth.demand import DemandSettings, write_demand
 from xhgp.synth.layout import TOWN_OPTIONS, LayoutOptions, TownLayout, grid_layout
 from xhgp.synth.map_export import export_map
 from xhgp.synth.map_records import empty_map
+from xhgp.synth.resim_bundle import write_bundle
 from xhgp.synth.scenes import SAMPLES_PER_SCENE, SceneWindow, agents_by_step, annotate, candidate_windows
 from xhgp.synth.simulate import STEP_S, Track, read_tracks, run_simulation
 from xhgp.synth.splits import SPLITS, assign_scene_names

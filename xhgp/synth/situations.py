@@ -19,9 +19,9 @@ from pyquaternion import Quaternion
 from shapely import ops
 
 from xhgp.constants import wrap_angle
-from xhgp.resim.bundle import read_layout
 from xhgp.synth import town
 from xhgp.synth.layout import TownLayout
+from xhgp.synth.resim_bundle import read_layout
 
 NEAR_M = 30.0
 

@@ -14,7 +14,7 @@ from runner.output_folder import check_writable
 from tests.runner.studies.test_study import small_study
 from tests.test_cli import _run
 from xhgp.errors import UserError
-from xhgp.resim.bundle import FORMAT, NET, RESIM_DIR, ROUTES, VTYPES, open_bundle
+from xhgp.synth.resim_bundle import FORMAT, NET, RESIM_DIR, ROUTES, VTYPES, open_bundle
 
 ROOT = Path(__file__).resolve().parents[3]
 IDENTITY = ROOT / "scenarios" / "examples" / "identity_edits.yaml"
