@@ -1,9 +1,10 @@
-"""The yielding decoder: the paper's decoder, each trajectory slowed along itself by what the agent in the way
-of its path costs an IDM driver. Nobody in the way: the paper decoder's numbers, bit for bit."""
+"""The yielding decoder: the paper's decoder, each trajectory held back along itself behind the agent in the
+way of its path, as far as an IDM driver gets. Nobody in the way: the paper decoder's numbers, bit for bit."""
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ from tests.scene_builders import agent, focal, scene, straight_road
 from xhgp.inference import predict_samples
 from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint
 from xhgp.model.xhgp import XHGP
-from xhgp.model.yielding_decoder import slowed_along
+from xhgp.model.yielding_decoder import held_back
 
 pytestmark = pytest.mark.kernel_sensitive  # .ci/run runs these again on the AVX2 kernel path
 
@@ -25,26 +26,25 @@ def straight(speed: float, rows: int = 1) -> torch.Tensor:
     return torch.stack([torch.zeros(12), y], -1).expand(rows, -1, -1).clone()
 
 
-def test_nothing_lost_leaves_the_trajectory_as_it_is():
+def test_a_trajectory_within_reach_is_left_as_it_is():
     traj = torch.randn(4, 12, 2).cumsum(1)
-    assert torch.equal(slowed_along(traj, torch.zeros(4, 12)), traj)
+    assert torch.equal(held_back(traj, torch.full((4, 12), math.inf)), traj)
 
 
-def test_a_lost_distance_moves_points_back_along_the_trajectory_never_past_the_start_or_back_in_time():
+def test_points_beyond_reach_are_moved_back_along_the_trajectory_never_back_in_time():
     traj = straight(10.0)
-    lost = torch.tensor([[0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 20.0, 40.0, 50.0, 60.0, 60.0]])
-    y = slowed_along(traj, lost)[0, :, 1]
-    expected = torch.cummax((traj[0, :, 1] - lost[0]).clamp(min=0.0), 0).values
-    torch.testing.assert_close(y, expected, atol=1e-4, rtol=0)
-    assert (y.diff() >= 0).all() and y.min() >= 0.0
+    reach = torch.tensor([[3.0, 4.0, 6.0, 8.0, 9.0, 9.5, 9.8, 9.9, 10.0, 10.0, 10.0, 10.0]])
+    y = held_back(traj, reach)[0, :, 1]
+    torch.testing.assert_close(y, torch.minimum(traj[0, :, 1], reach[0]), atol=1e-4, rtol=0)
+    assert (y.diff() >= 0).all() and y.max() <= 10.0 + 1e-4
 
 
-def test_slowing_follows_a_bend():
+def test_holding_back_follows_a_bend():
     angle = torch.linspace(0.1, 1.2, 12)
     traj = torch.stack([20 * (1 - torch.cos(angle)), 20 * torch.sin(angle)], -1)[None]
-    out = slowed_along(traj, torch.full((1, 12), 2.0))[0]
+    out = held_back(traj, torch.full((1, 12), 10.0))[0]
     radius = (out - torch.tensor([20.0, 0.0])).norm(dim=-1)
-    torch.testing.assert_close(radius[1:], torch.full((11,), 20.0), atol=0.05, rtol=0)  # stays on the bend
+    torch.testing.assert_close(radius, torch.full((12,), 20.0), atol=0.05, rtol=0)  # stays on the bend
 
 
 @pytest.fixture(scope="module")

@@ -1,17 +1,20 @@
-"""The yielding decoder (`model.decoder: yielding`): the paper's decoder, each trajectory then slowed along
-itself by what the agent in the way of its path costs an IDM driver.
+"""The yielding decoder (`model.decoder: yielding`): the paper's decoder, each trajectory then held back
+along itself so that it never gets further than an IDM driver could behind the agent in the way of its path.
 
 For each sample, the paper's latent decoder gives a trajectory; a small MLP of (its path's context and
-leader features, its latent z) gives IDM's parameters (`car_following.IDM_RANGES`); two rollouts from the
-focal car's speed - one behind the path's leader (`in_the_way.py`), one on a free road - give the distance
-the leader costs at each step, `lost = free - behind >= 0` [S, 12] m; each trajectory point is moved back
-along the trajectory's own polyline by that distance (never backwards in time). With no agent in the way the
-two rollouts are the same numbers, `lost` is exactly 0 and the trajectory is the paper decoder's, bit for
-bit: the decoder starts from a checkpoint of the paper's decoder (`decoder.mlp.*`), only `decoder.idm.*` new.
+leader features, its latent z) gives IDM's parameters (`car_following.IDM_RANGES`); a rollout from the focal
+car's speed behind the path's leader (`in_the_way.py`, moving at its current speed) gives how far the car can
+get at each step, `reach` [S, 12] m. Where the trajectory's own arc length would pass it, the point is moved
+back along the trajectory's polyline to `reach`. IDM never reaches the leader's bumper (its gap term), so no
+mode drives through the agent in the way, whatever the learned parameters; with nobody in the way `reach` is
+infinite and the trajectory is the paper decoder's, bit for bit: the decoder starts from a checkpoint of the
+paper's decoder (`decoder.mlp.*`), only `decoder.idm.*` new.
 
-Why: the paper's decoder slows for a car ahead only as far as its attention context says so; here the
-slowing for the first agent in the way is structural - a stopped car 30 m ahead of a car at 13 m/s brakes
-it to a stop behind the car - and an edit that puts nobody in the way changes nothing.
+Why: the paper's decoder slows for a car ahead only as far as its attention context says so; here slowing
+for the first agent in the way is structural, and an edit that puts nobody in the way changes nothing. (A
+first version subtracted the distance the leader costs against a free-road rollout; trained on recorded
+traffic only, it learned parameters that made the two rollouts equal and so switched itself off -
+docs/experiments/2026-12-23-decoders.md.)
 """
 
 from __future__ import annotations
@@ -31,27 +34,28 @@ from xhgp.model.rowwise import RowLinear, linear
 IDM_HIDDEN = 64
 
 
-def slowed_along(traj: torch.Tensor, lost: torch.Tensor) -> torch.Tensor:
-    """Trajectories [S, T, 2] (m, agent frame, starting from the origin) with each point moved back along the
-    trajectory's own polyline by `lost` [S, T] m (>= 0; clamped at the start, never moving back in time).
-    Points with lost == 0 are returned as they are."""
+def held_back(traj: torch.Tensor, reach: torch.Tensor) -> torch.Tensor:
+    """Trajectories [S, T, 2] (m, agent frame, starting from the origin) with each point whose arc length
+    along the trajectory passes `reach` [S, T] m (non-decreasing in T; inf: no limit) moved back along the
+    trajectory's polyline to that arc length. Points within reach are returned as they are."""
     s, t, _ = traj.shape
     points = torch.cat([traj.new_zeros(s, 1, 2), traj], 1)  # [S, T + 1, 2]
     segment = points[:, 1:] - points[:, :-1]  # [S, T, 2]
     length = torch.sqrt((segment * segment).sum(-1) + 1e-12)  # no infinite gradient for a stopped step
     arc = torch.cat([traj.new_zeros(s, 1), length.cumsum(1)], 1)  # [S, T + 1]
-    target = torch.cummax((arc[:, 1:] - lost).clamp(min=0.0), 1).values  # [S, T]
+    beyond = arc[:, 1:] > reach
+    target = torch.cummax(torch.minimum(arc[:, 1:], reach.clamp(min=0.0)), 1).values  # [S, T]
     index = torch.searchsorted(arc.detach().contiguous(), target.detach().contiguous(), right=True) - 1
     index = index.clamp(0, t - 1)
     start = arc.gather(1, index)
     frac = ((target - start) / length.gather(1, index)).clamp(0.0, 1.0).unsqueeze(-1)
     at = index.unsqueeze(-1).expand(-1, -1, 2)
     moved = points.gather(1, at) + frac * segment.gather(1, at)
-    return torch.where((lost > 0).unsqueeze(-1), moved, traj)
+    return torch.where(beyond.unsqueeze(-1), moved, traj)
 
 
 class YieldingDecoder(LatentDecoder):
-    """The paper's decoder (its `mlp`), slowed for the agent in the way of each path (`idm`)."""
+    """The paper's decoder (its `mlp`), held back behind the agent in the way of each path (`idm`)."""
 
     def __init__(self, context: int, latent: int, hidden: int = 128, horizon: int = FUTURE_FRAMES) -> None:
         super().__init__(context, latent, hidden, horizon)
@@ -80,10 +84,9 @@ class YieldingDecoder(LatentDecoder):
         polylines and leaders of the U paths; focal_speed [U] m/s. Returns trajectories [S, 12, 2] (agent
         frame, metres)."""
         traj = super().forward(context, path, z)
-        lost = self.lost_distance(context, path, z, polylines, leaders, focal_speed)
-        return slowed_along(traj, lost)
+        return held_back(traj, self.reach(context, path, z, polylines, leaders, focal_speed))
 
-    def lost_distance(
+    def reach(
         self,
         context: torch.Tensor,
         path: torch.Tensor,
@@ -92,7 +95,7 @@ class YieldingDecoder(LatentDecoder):
         leaders: PathLeaders,
         focal_speed: torch.Tensor,
     ) -> torch.Tensor:
-        """[S, 12] m: how much less an IDM driver covers behind the path's leader than on a free road."""
+        """[S, 12] m: how far an IDM driver gets behind the path's leader (inf where there is none)."""
         first, activation, last = self.idm
         exact = not self.training
         per_path_input = torch.cat(
@@ -106,9 +109,6 @@ class YieldingDecoder(LatentDecoder):
             name: low + (high - low) * torch.sigmoid(raw[:, i])
             for i, (name, (low, high, _)) in enumerate(IDM_RANGES.items())
         }
-        speed, gap = focal_speed[path], leaders.gap[path]
-        behind, _ = idm_rollout(speed, gap, leaders.speed[path], params, self.horizon)
-        free, _ = idm_rollout(
-            speed, torch.full_like(gap, math.inf), torch.zeros_like(gap), params, self.horizon
-        )
-        return (free - behind).clamp(min=0.0)
+        gap = leaders.gap[path]
+        behind, _ = idm_rollout(focal_speed[path], gap, leaders.speed[path], params, self.horizon)
+        return torch.where(torch.isfinite(gap).unsqueeze(1), behind, torch.full_like(behind, math.inf))
