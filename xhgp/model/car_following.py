@@ -61,6 +61,46 @@ def leader_features(leaders: PathLeaders, focal_speed: torch.Tensor, offset: tor
     )
 
 
+def idm_parameters(raw: torch.Tensor) -> dict[str, torch.Tensor]:
+    """IDM's parameters {name: [S]} in their units from an MLP's raw outputs [S, >= len(IDM_RANGES)] (the
+    first columns, each mapped by a sigmoid onto its range)."""
+    return {
+        name: low + (high - low) * torch.sigmoid(raw[:, i])
+        for i, (name, (low, high, _)) in enumerate(IDM_RANGES.items())
+    }
+
+
+def start_at_typical_idm(layer: nn.Linear) -> None:
+    """A last layer whose outputs start near IDM's typical values (`IDM_RANGES`' third column)."""
+    with torch.no_grad():
+        layer.weight.mul_(0.1)
+        for i, (low, high, initial) in enumerate(IDM_RANGES.values()):
+            x = (initial - low) / (high - low)
+            layer.bias[i] = math.log(x / (1 - x))
+
+
+def leader_mlp(
+    mlp: nn.Sequential,
+    context: torch.Tensor,
+    path: torch.Tensor,
+    z: torch.Tensor,
+    leaders: PathLeaders,
+    polylines: PathPolylines,
+    focal_speed: torch.Tensor,
+    exact: bool,
+) -> torch.Tensor:
+    """A (RowLinear, activation, RowLinear) MLP over (each path's context and leader features, each sample's
+    latent) [S, outputs]: the first layer's product split by input, the per-path part once per path."""
+    first, activation, last = mlp
+    per_path_input = torch.cat(
+        [context, leader_features(leaders, focal_speed, polylines.offset).to(context)], -1
+    )
+    c = per_path_input.shape[1]
+    per_path = linear(per_path_input, first.weight[:, :c], exact=exact)
+    per_sample = linear(z.to(context), first.weight[:, c:], first.bias, exact=exact)
+    return last(activation(per_path[path] + per_sample))
+
+
 def idm_rollout(
     speed: torch.Tensor,
     gap: torch.Tensor,
@@ -109,14 +149,11 @@ class CarFollowingDecoder(nn.Module):
         self.mlp = nn.Sequential(
             RowLinear(context + LEADER_FEATURES + latent, hidden), nn.LeakyReLU(), RowLinear(hidden, outputs)
         )
-        last = self.mlp[2]
         with torch.no_grad():
-            last.weight.mul_(0.1)
-            last.bias.zero_()
-            for i, (low, high, initial) in enumerate(IDM_RANGES.values()):
-                x = (initial - low) / (high - low)
-                last.bias[i] = math.log(x / (1 - x))
-            last.bias[len(IDM_RANGES)] = math.log(math.expm1(INITIAL_MERGE_RATE))
+            self.mlp[2].bias.zero_()  # residuals start at nought
+        start_at_typical_idm(self.mlp[2])
+        with torch.no_grad():
+            self.mlp[2].bias[len(IDM_RANGES)] = math.log(math.expm1(INITIAL_MERGE_RATE))
 
     def forward(
         self,
@@ -150,18 +187,10 @@ class CarFollowingDecoder(nn.Module):
         polylines: PathPolylines,
         focal_speed: torch.Tensor,
     ) -> torch.Tensor:
-        """The MLP's outputs [S, outputs]; the first layer's product split by input: the per-path part (context
-        and leader features) once per path, the latent part once per sample."""
-        first, activation, last = self.mlp
-        exact = not self.training
-        per_path_input = torch.cat(
-            [context, leader_features(leaders, focal_speed, polylines.offset).to(context)], -1
+        """The MLP's outputs [S, outputs] (`leader_mlp`)."""
+        return leader_mlp(
+            self.mlp, context, path, z, leaders, polylines, focal_speed, exact=not self.training
         )
-        c = per_path_input.shape[1]
-        per_path = linear(per_path_input, first.weight[:, :c], exact=exact)
-        per_sample = linear(z.to(context), first.weight[:, c:], first.bias, exact=exact)
-        hidden = activation(per_path[path] + per_sample)
-        return last(hidden)
 
     def split_outputs(
         self, raw: torch.Tensor
@@ -169,10 +198,7 @@ class CarFollowingDecoder(nn.Module):
         """(IDM parameters {name: [S]} in their units, merge rate [S] 1/s, longitudinal residual [S, 12] m,
         lateral residual [S, 12] m) of the MLP's outputs [S, outputs]."""
         n = len(IDM_RANGES)
-        params = {
-            name: low + (high - low) * torch.sigmoid(raw[:, i])
-            for i, (name, (low, high, _)) in enumerate(IDM_RANGES.items())
-        }
+        params = idm_parameters(raw)
         merge_rate = nn.functional.softplus(raw[:, n])
         along = LONGITUDINAL_RESIDUAL_M * torch.tanh(raw[:, n + 1 : n + 1 + self.horizon])
         across = LATERAL_RESIDUAL_M * torch.tanh(raw[:, n + 1 + self.horizon :])

@@ -25,11 +25,18 @@ import torch
 from torch import nn
 
 from xhgp.constants import FUTURE_FRAMES
-from xhgp.model.car_following import IDM_RANGES, LEADER_FEATURES, idm_rollout, leader_features
+from xhgp.model.car_following import (
+    IDM_RANGES,
+    LEADER_FEATURES,
+    idm_parameters,
+    idm_rollout,
+    leader_mlp,
+    start_at_typical_idm,
+)
 from xhgp.model.decoder import LatentDecoder
 from xhgp.model.in_the_way import PathLeaders
 from xhgp.model.path_geometry import PathPolylines
-from xhgp.model.rowwise import RowLinear, linear
+from xhgp.model.rowwise import RowLinear
 
 IDM_HIDDEN = 64
 
@@ -64,12 +71,7 @@ class YieldingDecoder(LatentDecoder):
             nn.LeakyReLU(),
             RowLinear(IDM_HIDDEN, len(IDM_RANGES)),
         )
-        last = self.idm[2]
-        with torch.no_grad():
-            last.weight.mul_(0.1)
-            for i, (low, high, initial) in enumerate(IDM_RANGES.values()):
-                x = (initial - low) / (high - low)
-                last.bias[i] = math.log(x / (1 - x))
+        start_at_typical_idm(self.idm[2])
 
     def forward(
         self,
@@ -96,19 +98,8 @@ class YieldingDecoder(LatentDecoder):
         focal_speed: torch.Tensor,
     ) -> torch.Tensor:
         """[S, 12] m: how far an IDM driver gets behind the path's leader (inf where there is none)."""
-        first, activation, last = self.idm
-        exact = not self.training
-        per_path_input = torch.cat(
-            [context, leader_features(leaders, focal_speed, polylines.offset).to(context)], -1
-        )
-        c = per_path_input.shape[1]
-        per_path = linear(per_path_input, first.weight[:, :c], exact=exact)
-        per_sample = linear(z.to(context), first.weight[:, c:], first.bias, exact=exact)
-        raw = last(activation(per_path[path] + per_sample))
-        params = {
-            name: low + (high - low) * torch.sigmoid(raw[:, i])
-            for i, (name, (low, high, _)) in enumerate(IDM_RANGES.items())
-        }
+        raw = leader_mlp(self.idm, context, path, z, leaders, polylines, focal_speed, exact=not self.training)
+        params = idm_parameters(raw)
         gap = leaders.gap[path]
         behind, _ = idm_rollout(focal_speed[path], gap, leaders.speed[path], params, self.horizon)
         return torch.where(torch.isfinite(gap).unsqueeze(1), behind, torch.full_like(behind, math.inf))
