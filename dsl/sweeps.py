@@ -191,6 +191,7 @@ def expand(source: Source) -> list[Variant]:
         combos = list(itertools.product(*axes.values()))
     body = {k: v for k, v in data.items() if k not in ("sweep", "sweep_mode", "params")}
     variants, problems = [], []
+    checked: dict[tuple, list[Problem]] = {}
     for combo in combos:
         params = {**defaults, **dict(zip(axes, combo, strict=True))}
         touched: set[tuple] = set()
@@ -198,7 +199,11 @@ def expand(source: Source) -> list[Variant]:
         if problems:
             raise ScenarioError(_unique(problems))
         variant_source = Source(source.file, resolved, source.positions)
-        after = validate(variant_source, only=touched) if touched else []
+        # the variants differ only where values were filled in: the same values, the same problems
+        filled = tuple(sorted((path, repr(_at(resolved, path))) for path in touched))
+        if filled not in checked:
+            checked[filled] = validate(variant_source, only=touched) if touched else []
+        after = checked[filled]
         if after:
             raise ScenarioError(
                 [
@@ -221,6 +226,13 @@ def expand(source: Source) -> list[Variant]:
         vid = hashlib.sha256(key.encode()).hexdigest()[:12]
         variants.append(Variant(vid, _label({k: params[k] for k in axes}), params, variant_source))
     return variants
+
+
+def _at(data: object, path: tuple) -> object:
+    """The value at `path` (keys and indices) of a document."""
+    for key in path:
+        data = data[key]
+    return data
 
 
 def _unique(problems: list[Problem]) -> list[Problem]:
