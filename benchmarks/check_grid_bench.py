@@ -47,8 +47,12 @@ def grid_file(directory: Path) -> Path:
 def seconds(tree: Path, file: Path) -> float:
     env = {**os.environ, "PYTHONPATH": str(tree)}
     start = time.perf_counter()
-    proc = subprocess.run(
-        [sys.executable, "-m", "xhgp.cli", "cf", "check", str(file)], env=env, capture_output=True, text=True
+    proc = subprocess.run(  # started in / so that `-m` finds `tree`'s xhgp, not the current folder's
+        [sys.executable, "-m", "xhgp.cli", "cf", "check", str(file)],
+        env=env,
+        capture_output=True,
+        text=True,
+        cwd="/",
     )
     elapsed = time.perf_counter() - start
     if proc.returncode != 0:
