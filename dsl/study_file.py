@@ -111,6 +111,7 @@ class StudySpec:
     figure_title: str
     most_affected: int
     settings: dict = field(default_factory=dict, repr=False)
+    source: Source | None = field(default=None, repr=False, compare=False)  # the file, with positions
 
     @property
     def variants(self) -> list[tuple[str, Variant]]:
@@ -256,6 +257,7 @@ def load_study(path: str | Path) -> StudySpec:
         figure.get("title", ""),
         int(data.get("most_affected", 5)),
         settings,
+        source,
     )
 
 

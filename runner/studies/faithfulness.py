@@ -43,6 +43,7 @@ from dsl.compiler import CompiledVariant, compile_on
 from dsl.study_file import StudySpec, load_study
 from runner.factual_and_variants import predict_factual_and_variants
 from runner.ground_truth import SIMULATED, GroundTruth, ground_truths
+from runner.studies.preflight import check_study
 from runner.studies.study import select_samples
 from xhgp.data.provider import SceneProvider
 from xhgp.errors import UserError
@@ -129,6 +130,7 @@ def run_faithfulness(
     the devkit's physics baselines."""
     spec: StudySpec = load_study(path)
     provider = SceneProvider()
+    check_study(spec, provider)
     dataset = provider.dataset(spec.dataroot, spec.version)
     bundle = open_bundle(dataset.nusc.dataroot)
     if bundle is None:

@@ -1,6 +1,7 @@
 """What a study needs from outside its file, checked before any work and located at its key: the
-checkpoint, the dataroot and version, the listed tokens in the split, and at least one sample selected.
-`xhgp cf check` and `run_study_all` both ask it, so a file `cf check` calls ok does not stop a study later.
+checkpoint, the dataroot and version, a split with samples, and the listed tokens in it. `xhgp cf check`,
+`cf study`, `cf faithfulness` and `cf training-data` all ask it, so a file `cf check` calls ok does not stop
+one of them later.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ if TYPE_CHECKING:
 
 def study_problems(spec: StudySpec, provider: SceneProvider) -> list[Problem]:
     """Every problem of `spec` that needs the file system; [] when it can run."""
-    source = load_source(Path(spec.file))
+    source = spec.source if spec.source is not None else load_source(Path(spec.file))
     data = source.data if isinstance(source.data, dict) else {}
     problems = []
     if spec.checkpoint is not None:

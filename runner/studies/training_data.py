@@ -39,6 +39,7 @@ from dsl.study_file import StudySpec, load_study
 from runner.ground_truth import SIMULATED, ground_truths, plan
 from runner.output_folder import FolderLock
 from runner.studies.executors import make_executor
+from runner.studies.preflight import check_study
 from runner.studies.study import select_samples
 from xhgp.constants import MEASURED_SPLITS
 from xhgp.data.cache import dataset_fingerprint
@@ -267,6 +268,7 @@ def build_training_data(
     start = time.perf_counter()
     spec = load_study(path)
     provider = SceneProvider()
+    check_study(spec, provider)
     dataset = provider.dataset(spec.dataroot, spec.version)
     _check_inputs(spec, dataset)
     key, inputs = data_key(spec, dataset.nusc, variants_per_sample)

@@ -46,3 +46,14 @@ def test_a_finished_study_leaves_no_lock_file(tmp_path, demo_cache):
     out = tmp_path / "out"
     run_study(small_study(tmp_path, limit=1), out, progress=False)
     assert (out / "results.sqlite").is_file() and not (out / ".xhgp-lock").exists()
+
+
+@pytest.mark.parametrize("command", [["cf", "faithfulness"], ["cf", "training-data"]])
+def test_the_other_study_commands_locate_the_same_problems(tmp_path, demo_cache, command):
+    study = small_study(tmp_path)
+    study.write_text(
+        study.read_text().replace("split: mini_train,", "split: mini_train, tokens: [abc_def],", 1)
+    )
+    refused = _run([*command, str(study), "--out", str(tmp_path / "out")], demo_cache)
+    assert refused.returncode == 2 and "samples.tokens[0]: token 'abc_def' is not in" in refused.stderr
+    assert not (tmp_path / "out").exists()
