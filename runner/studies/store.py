@@ -14,12 +14,14 @@ and what was lost is reported (`StoreIntegrity`), so that the study recomputes e
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import json
 import math
 import os
 import sqlite3
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
@@ -312,17 +314,23 @@ class ResultStore:
             "stored is computed twice"
         )
 
-    def register(self, study: str, name: str, settings: dict) -> None:
+    @contextlib.contextmanager
+    def _transaction(self) -> Iterator[None]:
+        """One transaction: committed whole, or rolled back (a full disk: one UserError saying so)."""
         try:
             with self.db:
-                self.db.execute(
-                    "INSERT OR IGNORE INTO studies VALUES (?, ?, ?)",
-                    (study, name, json.dumps(settings, default=str)),
-                )
+                yield
         except sqlite3.DatabaseError as exc:
             if _disk_problem(exc):
                 raise self._disk_error(exc, "write to") from None
             raise
+
+    def register(self, study: str, name: str, settings: dict) -> None:
+        with self._transaction():
+            self.db.execute(
+                "INSERT OR IGNORE INTO studies VALUES (?, ?, ?)",
+                (study, name, json.dumps(settings, default=str)),
+            )
 
     def write(self, study: str, rows: list[ResultRow]) -> None:
         """One transaction: every row of the batch, or none (a full disk: none, and one UserError)."""
@@ -330,15 +338,10 @@ class ResultStore:
         for r in rows:
             values = tuple(_stored(c, getattr(r, c)) for c in COLUMNS)
             records.append((study, *values, row_checksum(study, values)))
-        try:
-            with self.db:
-                self.db.executemany(
-                    f"INSERT OR REPLACE INTO results VALUES (?, {', '.join('?' * len(COLUMNS))}, ?)", records
-                )
-        except sqlite3.DatabaseError as exc:
-            if _disk_problem(exc):
-                raise self._disk_error(exc, "write to") from None
-            raise
+        with self._transaction():
+            self.db.executemany(
+                f"INSERT OR REPLACE INTO results VALUES (?, {', '.join('?' * len(COLUMNS))}, ?)", records
+            )
 
     def verify(self, study: str) -> list[tuple[str, str]]:
         """Check every row of a study; rows that fail are deleted (the study computes them again) and
