@@ -78,8 +78,9 @@ def check_scene(
             problems.append(Problem(file, line, col, path, f"{check}: {message}", severity=level))
 
     everyone = (edited.focal, *edited.agents)
-    changed = [a for a in everyone if a.instance_token in moved]
-    boxes = shapely.polygons(agent_boxes(everyone)) if changed else None
+    boxes = (
+        shapely.polygons(agent_boxes(everyone)) if any(a.instance_token in moved for a in everyone) else None
+    )
     factual = (base.focal, *base.agents)
     factual_index = {a.instance_token: i for i, a in enumerate(factual)}
     factual_boxes: dict[int, shapely.Polygon] = {}
@@ -89,7 +90,9 @@ def check_scene(
             factual_boxes[i] = shapely.Polygon(agent_box(factual[i]))
         return factual_boxes[i]
 
-    for a in changed:
+    for i, a in enumerate(everyone):
+        if a.instance_token not in moved:
+            continue
         edit = moved[a.instance_token]
         name = "focal" if a is edited.focal else a.instance_token[:12]
         h = a.history[a.history_mask]
@@ -105,7 +108,6 @@ def check_scene(
             problem = _placement_problem(a, name, edited, areas)
             if problem:
                 report(*problem, edit)
-        i = next(k for k, b in enumerate(everyone) if b is a)
         for j in np.flatnonzero(shapely.intersects(boxes[i], boxes)):
             b = everyone[j]
             fa, fb = factual_index.get(a.instance_token), factual_index.get(b.instance_token)

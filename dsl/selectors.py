@@ -10,6 +10,7 @@ and `count` demands exactly N. Matching nothing is an error unless `allow_empty:
 from __future__ import annotations
 
 import fnmatch
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -70,48 +71,59 @@ def _forward(agent: AgentState) -> np.ndarray:
     return np.array([-np.sin(h), np.cos(h)])
 
 
-_LANE_POSES: dict[int, tuple] = {}  # id(scene.lanes) -> (lanes, poses, starts, node ids); lanes kept alive
-_NODES_AT: dict[tuple, list[int]] = {}  # (id(lanes), x, y, heading) -> lane nodes there
-_CACHE_LIMIT = 4096  # entries of each (a sweep's variants share their lanes and most agents' poses)
+_LANES: dict[int, tuple] = {}  # id(scene.lanes) -> (the lanes, kept alive so the id is theirs, _LanePoses)
+_CACHE_LIMIT = 4096  # lane graphs, and poses asked of each (a sweep's variants share lanes and most poses)
 
 
-def _lane_poses(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Every lane node's poses stacked ([P, 3]), where each node's run starts ([N]) and the node ids ([N])."""
-    held = _LANE_POSES.get(id(scene.lanes))
+@dataclass
+class _LanePoses:
+    """Every lane node's poses stacked ([P, 3]), where each node's run starts ([N]), the node ids ([N]), and
+    the answers of `lane_nodes_at` so far ({(x, y, heading): node ids})."""
+
+    poses: np.ndarray
+    starts: np.ndarray
+    ids: np.ndarray
+    answers: dict = field(default_factory=dict)
+
+
+def _lane_poses(scene: Scene) -> _LanePoses:
+    held = _LANES.get(id(scene.lanes))
     if held is None or held[0] is not scene.lanes:
         nodes = [n for n in scene.lanes if len(n.poses)]
         poses = np.concatenate([n.poses for n in nodes]) if nodes else np.zeros((0, 3))
         starts = np.cumsum([0, *(len(n.poses) for n in nodes[:-1])]) if nodes else np.zeros(0, int)
-        held = (scene.lanes, poses, starts.astype(int), np.array([n.node_id for n in nodes], dtype=int))
-        if len(_LANE_POSES) >= _CACHE_LIMIT:
-            _LANE_POSES.clear()  # freed lanes' ids may be reused: their answers go too
-            _NODES_AT.clear()
-        _LANE_POSES[id(scene.lanes)] = held
-    return held[1:]
+        held = (
+            scene.lanes,
+            _LanePoses(poses, starts.astype(int), np.array([n.node_id for n in nodes], dtype=int)),
+        )
+        if len(_LANES) >= _CACHE_LIMIT:
+            _LANES.clear()
+        _LANES[id(scene.lanes)] = held
+    return held[1]
 
 
 def lane_nodes_at(scene: Scene, xy: np.ndarray, heading: float) -> list[int]:
     """Lane nodes under a pose: one of their poses within 2 m, with a heading within 45 deg (the nearest
     pose of each node decides, the first of equals)."""
-    poses, starts, ids = _lane_poses(scene)  # first: it ties the lanes' id to the lanes while cached
-    key = (id(scene.lanes), float(xy[0]), float(xy[1]), float(heading))
-    found = _NODES_AT.get(key)
-    if found is not None:
-        return list(found)
-    if not len(ids):
-        return []
-    d = np.hypot(poses[:, 0] - xy[0], poses[:, 1] - xy[1])
-    nearest = np.minimum.reduceat(d, starts)
-    owner = np.repeat(np.arange(len(ids)), np.diff(np.append(starts, len(d))))
+    lanes = _lane_poses(scene)
+    key = (float(xy[0]), float(xy[1]), float(heading))
+    answer = lanes.answers.get(key)
+    if answer is None:
+        if len(lanes.answers) >= _CACHE_LIMIT:
+            lanes.answers.clear()
+        answer = lanes.answers[key] = _nodes_at(lanes, xy, heading) if len(lanes.ids) else []
+    return list(answer)
+
+
+def _nodes_at(lanes: _LanePoses, xy: np.ndarray, heading: float) -> list[int]:
+    d = np.hypot(lanes.poses[:, 0] - xy[0], lanes.poses[:, 1] - xy[1])
+    nearest = np.minimum.reduceat(d, lanes.starts)
+    owner = np.repeat(np.arange(len(lanes.ids)), np.diff(np.append(lanes.starts, len(d))))
     at_min = np.flatnonzero(d == nearest[owner])
     _, first = np.unique(owner[at_min], return_index=True)
     k = at_min[first]  # per node, the first pose at its minimum distance (np.argmin's choice)
-    dyaw = np.abs(wrap_angle(poses[k, 2] - heading))
-    found = [int(i) for i in ids[(nearest <= SAME_LANE_LATERAL_M) & (dyaw <= np.pi / 4)]]
-    if len(_NODES_AT) >= _CACHE_LIMIT:
-        _NODES_AT.clear()
-    _NODES_AT[key] = found
-    return list(found)
+    dyaw = np.abs(wrap_angle(lanes.poses[k, 2] - heading))
+    return [int(i) for i in lanes.ids[(nearest <= SAME_LANE_LATERAL_M) & (dyaw <= np.pi / 4)]]
 
 
 def _lane_nodes_of(scene: Scene, agent: AgentState) -> list[int]:
