@@ -6,7 +6,7 @@
 # xhgp-town's (<= 1.202), its demo mini_val minADE_5 is no worse than xhgp-town's (<= 0.829), its
 # probability on stopping for cars still moving at 6 s is at most 4 % on the demo's mini_val and 8 % on the
 # held-out layout, and on faithfulness-demo's stopped car ahead it predicts at least 80 % of the simulated
-# change at 6 s; every other figure of issue 37's goals is reported, met or not (MODEL.md).
+# change at 6 s; every other figure of the goals is reported, met or not (docs/experiments/).
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

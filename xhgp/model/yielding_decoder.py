@@ -11,10 +11,10 @@ infinite and the trajectory is the paper decoder's, bit for bit: the decoder sta
 paper's decoder (`decoder.mlp.*`), only `decoder.idm.*` new.
 
 Why: the paper's decoder slows for a car ahead only as far as its attention context says so; here slowing
-for the first agent in the way is structural, and an edit that puts nobody in the way changes nothing. (A
-first version subtracted the distance the leader costs against a free-road rollout; trained on recorded
-traffic only, it learned parameters that made the two rollouts equal and so switched itself off -
-docs/experiments/2026-12-23-decoders.md.)
+for the first agent in the way is structural, and an edit that puts nobody in the way changes nothing. It is
+a cap, not a subtracted distance: subtracting what the leader costs against a free-road rollout can be
+learned away on recorded traffic (parameters that make the two rollouts equal); a cap below the leader's
+bumper cannot.
 """
 
 from __future__ import annotations
