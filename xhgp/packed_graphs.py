@@ -13,7 +13,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -235,6 +235,25 @@ def pack_fields(
     os.replace(tmp, path)
 
 
+@dataclass(frozen=True)
+class PackedField:
+    """One attribute of a packed split: every graph's tensor concatenated along `dim`; graph i's part is
+    `offsets[i]:offsets[i + 1]`; key: its store (a node type, an edge type, None for graph-level)."""
+
+    data: torch.Tensor
+    dim: int
+    offsets: list[int]
+    key: str | tuple[str, str, str] | None
+    attr: str
+
+    def size(self, i: int) -> int:
+        return self.offsets[i + 1] - self.offsets[i]
+
+    def slice(self, i: int) -> torch.Tensor:
+        """Graph i's tensor (a view of the packed one)."""
+        return self.data.narrow(self.dim, self.offsets[i], self.size(i))
+
+
 class PackedSplit(torch.utils.data.Dataset):
     """A cached split as a Dataset of HeteroData, sliced out of the packed tensors (no JSON parsing)."""
 
@@ -255,26 +274,24 @@ class PackedSplit(torch.utils.data.Dataset):
         self.meta = {
             k: v for k, v in packed.items() if isinstance(v, str)
         }  # what made it (pack_graphs extras)
-        self._dims = packed["dims"]
-        self._data = packed["data"]
-        self._offsets = {
-            k: torch.cat([torch.zeros(1, dtype=torch.long), c.cumsum(0)]) for k, c in packed["counts"].items()
-        }
+        self.fields: list[PackedField] = []
+        for name, data in packed["data"].items():
+            owner, _, attr = name.rpartition("/")
+            key = (tuple(owner.split("__")) if "__" in owner else owner) if owner else None
+            offsets = [0, *packed["counts"][name].cumsum(0).tolist()]
+            self.fields.append(PackedField(data, packed["dims"][name], offsets, key, attr))
 
     def __len__(self) -> int:
         return len(self.tokens)
 
     def __getitem__(self, i: int) -> HeteroData:
         graph = HeteroData()
-        for name, data in self._data.items():
-            lo, hi = int(self._offsets[name][i]), int(self._offsets[name][i + 1])
-            value = data.narrow(self._dims[name], lo, hi - lo)
-            if name == "y":
-                graph.y = value
-                continue
-            owner, attr = name.split("/")
-            key = tuple(owner.split("__")) if "__" in owner else owner
-            graph[key][attr] = value
+        for field in self.fields:
+            value = field.slice(i)
+            if field.key is None:
+                graph[field.attr] = value
+            else:
+                graph[field.key][field.attr] = value
         graph.token = self.tokens[i]
         return graph
 

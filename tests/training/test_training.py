@@ -248,7 +248,7 @@ def test_extra_dataroots_add_their_train_split_and_validation_stays_on_the_main_
 
     cfg = replace(QUICK, extra_dataroots=(str(small_town),))
     train_loader = _loader(demo_nusc, "mini_train", 8, cfg, True, False, Ranks())
-    demo_part, town_part = train_loader.dataset.datasets
+    demo_part, town_part = (source.split for source in train_loader.dataset.samples.sources)
     assert len(demo_part) == len(town_part) == 8
     assert set(demo_part.tokens).isdisjoint(town_part.tokens)
     val_loader = _loader(demo_nusc, "mini_val", 8, cfg, False, False, Ranks())

@@ -21,6 +21,7 @@ import torch
 from torch import nn
 
 from xhgp.constants import FRAME_S, FUTURE_FRAMES
+from xhgp.model.gather import rows_at
 from xhgp.model.in_the_way import PathLeaders
 from xhgp.model.path_geometry import PathPolylines, lateral_normal
 from xhgp.model.rowwise import RowLinear, linear
@@ -98,7 +99,7 @@ def leader_mlp(
     c = per_path_input.shape[1]
     per_path = linear(per_path_input, first.weight[:, :c], exact=exact)
     per_sample = linear(z.to(context), first.weight[:, c:], first.bias, exact=exact)
-    return last(activation(per_path[path] + per_sample))
+    return last(activation(rows_at(per_path, path) + per_sample))
 
 
 def idm_rollout(

@@ -13,6 +13,7 @@ import torch
 from torch import nn
 
 from xhgp.constants import FUTURE_FRAMES
+from xhgp.model.gather import rows_at
 from xhgp.model.rowwise import RowLinear, linear
 
 
@@ -80,15 +81,22 @@ class PathAttention(nn.Module):
             w, b = self._folded(layer, part)
             parts.append((linear(table, w, exact=exact), linear(steps, w, b, exact=exact)))
         (key_nodes, key_steps), (value_nodes, value_steps) = parts
-        if exact and nodes.shape[0] + focal.shape[0] < sequences.shape[0]:
+        if not exact:
+            scores = self._scores_split(query, key_nodes, key_steps, index, path_graph, node_graph)
+            weights = self._weights(scores, padding)
+            return self._project(self._context_split(weights, value_nodes, value_steps, index), weights)
+        if nodes.shape[0] + focal.shape[0] < sequences.shape[0]:
             scores = self._scores_per_node(query, key_nodes, key_steps, index, path_graph, node_graph)
         else:
-            scores = self._scores(query[path_graph], key_nodes[index] + key_steps)
-        if exact and nodes.shape[0] + 1 < sequences.shape[0]:  # each (node, step)'s value added once
+            scores = self._scores(rows_at(query, path_graph), rows_at(key_nodes, index) + key_steps)
+        if nodes.shape[0] + 1 < sequences.shape[0]:  # each (node, step)'s value added once
             values = _at_steps(value_nodes.unsqueeze(1) + value_steps, index)
         else:
-            values = value_nodes[index] + value_steps
-        return self._attend(scores, values, padding)
+            values = rows_at(value_nodes, index) + value_steps
+        weights = self._weights(scores, padding)
+        u, t = values.shape[:2]
+        v = values.view(u, t, self.attention.num_heads, -1).transpose(1, 2)
+        return self._project((weights.unsqueeze(-1) * v).sum(2).reshape(u, -1), weights)
 
     def _scores(self, query: torch.Tensor, key: torch.Tensor) -> torch.Tensor:
         """Scaled dot products [R, heads, T] of query [R, E] with its row's keys [R, T, E] (projected)."""
@@ -97,6 +105,31 @@ class PathAttention(nn.Module):
         q = query.view(r, heads, 1, per_head)
         k = key.view(r, t, heads, per_head).transpose(1, 2)
         return (q * k).sum(-1) / math.sqrt(per_head)
+
+    def _scores_split(
+        self,
+        query: torch.Tensor,
+        key_nodes: torch.Tensor,
+        key_steps: torch.Tensor,
+        index: torch.Tensor,
+        path_graph: torch.Tensor,
+        node_graph: torch.Tensor,
+    ) -> torch.Tensor:
+        """`_scores` [U, heads, T] as (query . key of the node) + (query . key of the step): each term once
+        per node and once per (graph, step), then gathered per path, instead of a product per (path, step)
+        and channel. The same sums in another order; training's way (its backward is a fraction of the
+        per-path one), while inference keeps the row-exact order."""
+        n, b = key_nodes.shape[0] - 1, query.shape[0]
+        heads, per_head = self.attention.num_heads, self.attention.embed_dim // self.attention.num_heads
+        node_query = rows_at(query, node_graph).view(n, heads, per_head)
+        per_node = (node_query * key_nodes[:n].view(n, heads, per_head)).sum(-1)  # [N, heads]
+        per_node = torch.cat([per_node, per_node.new_zeros(1, heads)])  # row N: no node
+        t = key_steps.shape[0]
+        per_step = torch.einsum(
+            "bhd,thd->bht", query.view(b, heads, per_head), key_steps.view(t, heads, per_head)
+        )
+        scores = rows_at(per_node, index).transpose(1, 2) + rows_at(per_step, path_graph)  # [U, heads, T]
+        return scores / math.sqrt(per_head)
 
     def _scores_per_node(
         self,
@@ -112,24 +145,31 @@ class PathAttention(nn.Module):
         n, b = key_nodes.shape[0] - 1, query.shape[0]
         rows = torch.cat([key_nodes[:n], key_nodes[n:].expand(b, -1)])  # [N + B, E]
         row_graph = torch.cat([node_graph, torch.arange(b, device=node_graph.device)])
-        per_row = self._scores(query[row_graph], rows.unsqueeze(1) + key_steps)  # [N + B, heads, T]
+        per_row = self._scores(rows_at(query, row_graph), rows.unsqueeze(1) + key_steps)  # [N + B, heads, T]
         row = torch.where(index < n, index, n + path_graph.unsqueeze(1))  # [U, T]
         return _at_steps(per_row.transpose(1, 2), row).transpose(1, 2).contiguous()
 
-    def _attend(
-        self, scores: torch.Tensor, value: torch.Tensor, padding: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Multi-head attention of one query per row from its scores [U, heads, T] (scaled) over its values
-        [U, T, E] (projected); padding: [U, T] bool. Returns (context [U, E], weights [U, T] averaged over
-        heads)."""
-        mha = self.attention
-        heads, size = mha.num_heads, mha.embed_dim
-        u, t = value.shape[:2]
-        v = value.view(u, t, heads, size // heads).transpose(1, 2)
-        weights = torch.softmax(scores.masked_fill(padding.unsqueeze(1), float("-inf")), dim=-1)
-        context = (weights.unsqueeze(-1) * v).sum(2).reshape(u, size)  # [U, E]
-        context = linear(context, mha.out_proj.weight, mha.out_proj.bias, exact=not self.training)
-        return context, weights.mean(1)
+    def _context_split(
+        self, weights: torch.Tensor, value_nodes: torch.Tensor, value_steps: torch.Tensor, index: torch.Tensor
+    ) -> torch.Tensor:
+        """Context [U, E] before the output map: each head's weights [U, heads, T] over the values of its
+        path's nodes plus those over the steps' values (training's way: no [U, T, E] sum of the two)."""
+        heads = self.attention.num_heads
+        (u, t), per_head = index.shape, value_nodes.shape[1] // heads
+        nodes = rows_at(value_nodes, index).view(u, t, heads, per_head)
+        context = torch.einsum("uht,uthd->uhd", weights, nodes)
+        context = context + torch.einsum("uht,thd->uhd", weights, value_steps.view(t, heads, per_head))
+        return context.reshape(u, heads * per_head)
+
+    @staticmethod
+    def _weights(scores: torch.Tensor, padding: torch.Tensor) -> torch.Tensor:
+        """Attention weights [U, heads, T] from scaled scores [U, heads, T]; padding: [U, T] bool."""
+        return torch.softmax(scores.masked_fill(padding.unsqueeze(1), float("-inf")), dim=-1)
+
+    def _project(self, context: torch.Tensor, weights: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(The output map of context [U, E], the weights [U, heads, T] averaged over heads [U, T])."""
+        out = self.attention.out_proj
+        return linear(context, out.weight, out.bias, exact=not self.training), weights.mean(1)
 
 
 def _at_steps(table: torch.Tensor, row: torch.Tensor) -> torch.Tensor:
@@ -161,7 +201,7 @@ class LatentDecoder(nn.Module):
         per_path = linear(context, first.weight[:, :c], exact=exact)
         per_sample = linear(z.to(context), first.weight[:, c:], first.bias, exact=exact)
         if torch.is_grad_enabled():
-            hidden = activation(per_path[path] + per_sample)
+            hidden = activation(rows_at(per_path, path) + per_sample)
         else:  # the same numbers in one buffer ([S, 128]: 16 MB at batch 32) instead of three
             hidden = nn.functional.leaky_relu_(per_sample.add_(per_path[path]), activation.negative_slope)
         return last(hidden).view(-1, self.horizon, 2)

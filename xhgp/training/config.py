@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from xhgp.model.config import DECODERS, ModelConfig
-from xhgp.problems import Path_, Problem, ScenarioError, suggest
+from xhgp.problems import DocumentPath, Problem, ScenarioError, suggest
 from xhgp.training.augment import PerceptionAugmentation
 from xhgp.yaml_source import Source, load_source
 
@@ -168,7 +168,7 @@ def _folders(value: object, key: str) -> tuple[tuple[str, ...] | None, str | Non
     return tuple(value), None
 
 
-def _build(cls: type, data: object, source: Source, problems: list[Problem], at: Path_ = ()) -> object:
+def _build(cls: type, data: object, source: Source, problems: list[Problem], at: DocumentPath = ()) -> object:
     """`cls` from the mapping `data` found at `at` in `source`; every problem is added to `problems` (the
     result is then None)."""
     prefix = "".join(f"{p}." for p in at)

@@ -14,6 +14,7 @@ import torch
 from torch_geometric.data import Batch, HeteroData
 
 from xhgp.graph import ensure_agent_futures
+from xhgp.packed_batches import PackedBatcher, PackedSource
 from xhgp.packed_graphs import PackedSplit
 
 SEPARATOR = "|"  # runner.studies.training_data packs a counterfactual as variant|sample_token
@@ -33,6 +34,11 @@ class CounterfactualPairs(torch.utils.data.Dataset):
                 if sample in index_of:
                     self.pairs.append((index_of[sample], s, j))
 
+        self.batcher = PackedBatcher(
+            [PackedSource(factual, with_futures=True)]
+            + [PackedSource(split, with_futures=True) for split in self.counterfactuals]
+        )
+
     def __len__(self) -> int:
         return len(self.pairs)
 
@@ -40,23 +46,24 @@ class CounterfactualPairs(torch.utils.data.Dataset):
         f, s, j = self.pairs[i]
         return ensure_agent_futures(self.factual[f]), ensure_agent_futures(self.counterfactuals[s][j])
 
-
-def collate_pairs(items: list[tuple[HeteroData, HeteroData]]) -> Batch:
-    """One batch: the P factual graphs, then the P counterfactuals (graph-level `pairs` = P)."""
-    batch = Batch.from_data_list([f for f, _ in items] + [c for _, c in items])
-    batch.pairs = len(items)
-    return batch
+    def batch(self, pairs: Sequence[int]) -> Batch:
+        """One batch of the pairs `pairs`: the P factual graphs, then the P counterfactuals (graph-level
+        `pairs` = P), as PyG collates their graphs."""
+        chosen = [self.pairs[i] for i in pairs]
+        batch = self.batcher.batch([(0, f) for f, _, _ in chosen] + [(1 + s, j) for _, s, j in chosen])
+        batch.pairs = len(chosen)
+        return batch
 
 
 def endless_pairs(data: CounterfactualPairs, pairs_per_step: int, seed: int) -> Iterator[Batch]:
     """Pair batches for ever, reshuffled by a seeded generator at every pass."""
     generator = torch.Generator().manual_seed(seed)
     loader = torch.utils.data.DataLoader(
-        data,
+        range(len(data)),
         batch_size=pairs_per_step,
         shuffle=True,
         generator=generator,
-        collate_fn=collate_pairs,
+        collate_fn=data.batch,
         drop_last=True,
     )
     while True:

@@ -20,14 +20,12 @@ import torch
 import torch.distributed as dist
 from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data.distributed import DistributedSampler
-from torch_geometric.loader import DataLoader
 from tqdm import tqdm
 
 from xhgp.constants import MEASURED_SPLITS
 from xhgp.data.dataset import open_nuscenes
 from xhgp.errors import UserError
 from xhgp.finite_json import strict_dumps, with_reasons
-from xhgp.graph import ensure_agent_futures
 from xhgp.inference.predict import forward_pass
 from xhgp.metrics.displacement import displacement_metrics
 from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint, save_checkpoint
@@ -35,6 +33,7 @@ from xhgp.model.interaction import interaction_loss
 from xhgp.model.off_lane import road_reference
 from xhgp.model.paired_loss import paired_change_loss
 from xhgp.model.xhgp import XHGP, training_loss
+from xhgp.packed_batches import PackedSource, PackedTrainingSet
 from xhgp.packed_graphs import PackedSplit, extract_and_pack, load_split
 from xhgp.training.augment import augment_perception, flip_horizontal
 from xhgp.training.config import TrainConfig
@@ -44,6 +43,7 @@ if TYPE_CHECKING:
     from collections.abc import Iterator
 
     from nuscenes import NuScenes
+    from torch.utils.data import DataLoader
     from torch_geometric.data import Batch
 
 
@@ -76,12 +76,15 @@ def _loader(
     progress: bool,
     ranks: Ranks,
 ) -> DataLoader:
+    """The batches of a split (for training, with the other towns' and the counterfactual samples: all with
+    agent futures and a `counterfactual` flag when there are counterfactuals)."""
     if ranks.main:
         extract_and_pack(nusc, split, workers=cfg.workers, progress=progress, limit=limit)
     ranks.barrier()  # the other ranks read what rank 0 extracted
     data = load_split(nusc, split, limit=limit)
     if len(data) == 0:
         raise UserError(f"split {split} has no samples")
+    factual = [data]
     if train and cfg.extra_dataroots:
         other_towns = [
             _extra_town_split(root, split, limit, cfg, progress, ranks) for root in cfg.extra_dataroots
@@ -89,25 +92,27 @@ def _loader(
         if progress:
             parts = [f"{len(d)} of {root}" for d, root in zip(other_towns, cfg.extra_dataroots, strict=True)]
             print(f"training on {len(data)} samples of {split} and {', '.join(parts)}")
-        data = torch.utils.data.ConcatDataset([data, *other_towns])
+        factual += other_towns
+    counterfactual = []
     if train and cfg.counterfactual_data:
-        extra = [counterfactual_split(folder, nusc, cfg) for folder in cfg.counterfactual_data]
+        counterfactual = [counterfactual_split(folder, nusc, cfg) for folder in cfg.counterfactual_data]
         if progress:
             print(
-                f"training on {len(data)} samples of {split} and "
-                + ", ".join(f"{len(d)} counterfactual samples from {d.directory}" for d in extra)
+                f"training on {sum(len(d) for d in factual)} samples of {split} and "
+                + ", ".join(f"{len(d)} counterfactual samples from {d.directory}" for d in counterfactual)
             )
-        data = torch.utils.data.ConcatDataset(
-            [WithAgentFutures(data, counterfactual=False)]
-            + [WithAgentFutures(d, counterfactual=True) for d in extra]
-        )
+    mixed = bool(counterfactual)  # factual and counterfactual samples batch with futures and a flag
+    samples = PackedTrainingSet(
+        [PackedSource(d, mixed, False if mixed else None) for d in factual]
+        + [PackedSource(d, True, True) for d in counterfactual]
+    )
     if train and ranks.world > 1:
         sampler = DistributedSampler(
-            data, num_replicas=ranks.world, rank=ranks.rank, shuffle=True, seed=cfg.seed
+            samples, num_replicas=ranks.world, rank=ranks.rank, shuffle=True, seed=cfg.seed
         )
-        return DataLoader(data, batch_size=cfg.batch_size, sampler=sampler)
+        return samples.loader(cfg.batch_size, sampler=sampler)
     generator = torch.Generator().manual_seed(cfg.seed)
-    return DataLoader(data, batch_size=cfg.batch_size, shuffle=train, generator=generator)
+    return samples.loader(cfg.batch_size, shuffle=train, generator=generator)
 
 
 def _extra_town_split(
@@ -122,23 +127,6 @@ def _extra_town_split(
     if len(data) == 0:
         raise UserError(f"extra_dataroots: {root} has no samples in its {split} split")
     return data
-
-
-class WithAgentFutures(torch.utils.data.Dataset):
-    """Graphs that all carry agent futures (NaN where unknown), so factual and counterfactual ones batch,
-    and a graph-level `counterfactual` flag ([1] bool; [B] once batched) saying which they are."""
-
-    def __init__(self, data: torch.utils.data.Dataset, counterfactual: bool) -> None:
-        self.data = data
-        self.counterfactual = counterfactual
-
-    def __len__(self) -> int:
-        return len(self.data)
-
-    def __getitem__(self, i: int):
-        graph = ensure_agent_futures(self.data[i])
-        graph.counterfactual = torch.tensor([self.counterfactual])
-        return graph
 
 
 def counterfactual_split(folder: str, nusc: NuScenes, cfg: TrainConfig) -> PackedSplit:
@@ -314,11 +302,11 @@ def _start_or_resume(
             _load_start(model, start, cfg)
             if progress:
                 print(f"starting from the weights of {cfg.init_checkpoint}")
-        optimiser = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+        optimiser = _optimiser(model, cfg)
         scheduler = torch.optim.lr_scheduler.StepLR(optimiser, cfg.lr_step_epochs, cfg.lr_gamma)
         return _RunState(model, optimiser, scheduler, generator, [], {"val_min_ade_5": float("inf")}, 0)
     model, record = load_checkpoint(last, cfg.model)
-    optimiser = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    optimiser = _optimiser(model, cfg)
     optimiser.load_state_dict(record["optimiser"])
     scheduler = torch.optim.lr_scheduler.StepLR(optimiser, cfg.lr_step_epochs, cfg.lr_gamma)
     scheduler.load_state_dict(record["scheduler"])
@@ -327,6 +315,15 @@ def _start_or_resume(
         print(f"resuming from {last} at epoch {record['epoch'] + 1}")
     return _RunState(
         model, optimiser, scheduler, generator, record["rows"], record["best"], record["epoch"] + 1
+    )
+
+
+def _optimiser(model: XHGP, cfg: TrainConfig) -> torch.optim.AdamW:
+    """AdamW with PyTorch's fused kernel on the CPU: one call for all the parameters instead of a loop over
+    them (benchmarks/README.md)."""
+    fused = all(p.device.type == "cpu" for p in model.parameters())
+    return torch.optim.AdamW(
+        model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay, fused=fused or None
     )
 
 

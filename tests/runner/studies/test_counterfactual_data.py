@@ -183,9 +183,12 @@ def test_each_counterfactual_pairs_with_its_factual_sample_and_the_paired_loss_t
 ):
     from dataclasses import replace
 
+    from torch_geometric.data import Batch
+
+    from tests.graph.test_graph_batch import assert_same_batch
     from xhgp.model.config import ModelConfig
     from xhgp.packed_graphs import extract_and_pack, load_split
-    from xhgp.training.paired import CounterfactualPairs, collate_pairs
+    from xhgp.training.paired import CounterfactualPairs
     from xhgp.training.train import train
 
     _, out, result = built
@@ -194,7 +197,10 @@ def test_each_counterfactual_pairs_with_its_factual_sample_and_the_paired_loss_t
     cf = PackedSplit(out)
     pairs = CounterfactualPairs(factual, [cf])
     assert len(pairs) == result.total  # every counterfactual of the train split has its factual sample
-    batch = collate_pairs([pairs[0], pairs[1]])
+    batch = pairs.batch([0, 1])
+    expected = Batch.from_data_list([pairs[0][0], pairs[1][0], pairs[0][1], pairs[1][1]])
+    expected.pairs = 2
+    assert_same_batch(batch, expected)
     assert batch.pairs == 2 and batch.num_graphs == 4
     assert batch.token[2].endswith(SEPARATOR + batch.token[0])  # factuals first, their counterfactuals after
     assert batch.token[3].endswith(SEPARATOR + batch.token[1])
