@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dsl.units import UnitError, quantity
-from xhgp.problems import Path_, Problem
+from xhgp.problems import DocumentPath, Problem
 from xhgp.seeds import derived_seed
 from xhgp.yaml_source import Source
 
@@ -25,14 +25,14 @@ class Located:
     """Problems located at `path` of `source` or below it (`rel`)."""
 
     source: Source
-    path: Path_  # ("edits", i)
+    path: DocumentPath  # ("edits", i)
     problems: list[Problem] = field(default_factory=list, kw_only=True)
 
-    def fail(self, rel: Path_, message: str, **kwargs) -> EditFailed:
+    def fail(self, rel: DocumentPath, message: str, **kwargs) -> EditFailed:
         self.problems.append(self.source.problem((*self.path, *rel), message, **kwargs))
         return EditFailed(message)
 
-    def grid_time(self, spec: Mapping, key: str, rel: Path_ = ()) -> float:
+    def grid_time(self, spec: Mapping, key: str, rel: DocumentPath = ()) -> float:
         """A time that must lie on the 2 Hz grid (a multiple of 0.5 s)."""
         t = self.quantity(spec, key, "time", rel=rel)
         if abs(t * 2 - round(t * 2)) > 1e-6:
@@ -46,7 +46,7 @@ class Located:
         return t
 
     def quantity(
-        self, spec: Mapping, key: str, dimension: str, default: float | None = None, rel: Path_ = ()
+        self, spec: Mapping, key: str, dimension: str, default: float | None = None, rel: DocumentPath = ()
     ) -> float:
         """spec[key] in SI units of `dimension` (metres, seconds, radians, m/s, a fraction)."""
         if key not in spec:

@@ -20,7 +20,7 @@ from typing import ClassVar, Literal
 from dsl.context import EditFailed, Located
 from dsl.location import Location
 from xhgp.constants import HORIZON_S, history_times
-from xhgp.problems import Path_, Problem
+from xhgp.problems import DocumentPath, Problem
 from xhgp.yaml_source import Source
 
 Selector = Mapping[str, object]  # a validated agent selector (dsl.selectors), read-only
@@ -181,7 +181,7 @@ class Edit:
     location: Location
 
     @property
-    def path(self) -> Path_:
+    def path(self) -> DocumentPath:
         """Its path in the document, for problems located at the edit or below it."""
         return ("edits", self.index)
 
@@ -312,7 +312,7 @@ def _fraction_between_0_and_1(spec: Mapping, key: str, at: Located, default: flo
     return value
 
 
-def _point(spec: Mapping, at: Located, rel: Path_, default: float | None = None) -> Point:
+def _point(spec: Mapping, at: Located, rel: DocumentPath, default: float | None = None) -> Point:
     return Point(
         at.quantity(spec, "x", "length", default, rel),
         at.quantity(spec, "y", "length", default, rel),
@@ -320,7 +320,7 @@ def _point(spec: Mapping, at: Located, rel: Path_, default: float | None = None)
     )
 
 
-def _future_time(spec: Mapping, key: str, at: Located, rel: Path_) -> float:
+def _future_time(spec: Mapping, key: str, at: Located, rel: DocumentPath) -> float:
     t = at.grid_time(spec, key, rel=rel)
     if not 0.0 < t <= HORIZON_S:
         raise at.fail(
@@ -329,7 +329,7 @@ def _future_time(spec: Mapping, key: str, at: Located, rel: Path_) -> float:
     return t
 
 
-def _waypoints(items: list, at: Located, rel: Path_) -> tuple[Waypoint, ...]:
+def _waypoints(items: list, at: Located, rel: DocumentPath) -> tuple[Waypoint, ...]:
     """Waypoints in file order; their times must differ and cover the history (-2 s to 0 s)."""
     waypoints = tuple(
         Waypoint(
@@ -354,7 +354,7 @@ def _waypoints(items: list, at: Located, rel: Path_) -> tuple[Waypoint, ...]:
 
 
 def _placement(spec: Mapping, at: Located) -> Placement:
-    rel: Path_ = ("placement",)
+    rel: DocumentPath = ("placement",)
     where: AtPose | AlongFrom | OnPathOf | OnCrosswalk
     if "at" in spec:
         pose = spec["at"]
@@ -379,7 +379,7 @@ def _placement(spec: Mapping, at: Located) -> Placement:
 
 
 def _motion(spec: Mapping, at: Located) -> Motion:
-    rel: Path_ = ("motion",)
+    rel: DocumentPath = ("motion",)
     if "stopped" in spec:
         return Stopped()
     if "constant_speed" in spec:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from dsl.units import UnitError, quantity
 from xhgp.constants import FRAME_S, HORIZON_S
 from xhgp.names import builtin_predictor_names
-from xhgp.problems import Path_, Problem
+from xhgp.problems import DocumentPath, Problem
 from xhgp.yaml_source import Source
 
 OF = ("factual", "counterfactual", "change", "relative_change")
@@ -92,7 +92,7 @@ class Expectation:
 
     file: str
     line: int
-    path: Path_
+    path: DocumentPath
     name: str
     quantity: str | None = None
     of: str = "counterfactual"
@@ -158,7 +158,9 @@ def _builtin_spelled_otherwise(name: str) -> str | None:
     return folded.get(name.strip().casefold())
 
 
-def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top: bool) -> Expectation | None:
+def _parse(
+    source: Source, item: dict, path: DocumentPath, problems: list[Problem], top: bool
+) -> Expectation | None:
     file, line, _ = source.where(path)
     name = item.get("name") or ""
     known = item.get("known_failure") if top else None
@@ -226,7 +228,7 @@ def _parse(source: Source, item: dict, path: Path_, problems: list[Problem], top
     return exp if name else Expectation(**{**exp.__dict__, "name": exp.describe()})
 
 
-def _arguments(source: Source, item: dict, path: Path_, q: str, problems: list[Problem]) -> dict:
+def _arguments(source: Source, item: dict, path: DocumentPath, q: str, problems: list[Problem]) -> dict:
     """The quantity's arguments (`at` on the 2 Hz grid, `k`, selectors, `min_probability`), checked."""
     spec = QUANTITIES[q]
     args: dict = {}
@@ -273,7 +275,7 @@ def _arguments(source: Source, item: dict, path: Path_, q: str, problems: list[P
     return args
 
 
-def _time_on_grid(source: Source, raw: object, path: Path_, problems: list[Problem]) -> float | None:
+def _time_on_grid(source: Source, raw: object, path: DocumentPath, problems: list[Problem]) -> float | None:
     """`at:` in seconds, rounded onto the 2 Hz grid (a problem when outside the horizon or off the grid);
     None when it is not a time."""
     try:
@@ -305,7 +307,7 @@ def _time_on_grid(source: Source, raw: object, path: Path_, problems: list[Probl
 
 
 def _comparison(
-    source: Source, item: dict, path: Path_, q: str, of: str, problems: list[Problem]
+    source: Source, item: dict, path: DocumentPath, q: str, of: str, problems: list[Problem]
 ) -> tuple[tuple | None, str]:
     """(the comparison and its threshold in SI units, the threshold as text), or (None, "") for a quantity
     without one (or a problem)."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from xhgp.yaml_source import Path_, Source
+from xhgp.yaml_source import DocumentPath, Source
 
 
 @dataclass(frozen=True)
@@ -16,7 +16,7 @@ class Location:
     column: int
 
     @classmethod
-    def of(cls, source: Source, path: Path_) -> Location:
+    def of(cls, source: Source, path: DocumentPath) -> Location:
         return cls(*source.where(path))
 
     def __str__(self) -> str:

@@ -17,7 +17,7 @@ import numpy as np
 from dsl.context import EditContext
 from xhgp.constants import wrap_angle
 from xhgp.data.scene import AgentState, Scene
-from xhgp.problems import Path_, suggest
+from xhgp.problems import DocumentPath, suggest
 
 SAME_LANE_LATERAL_M = 2.0
 ON_PATH_M = 2.0
@@ -39,7 +39,7 @@ def candidates(scene: Scene, limit: int = 8) -> str:
     return ", ".join(describe(a, scene) for a in others) or "no other agents"
 
 
-def resolve_agent(scene: Scene, ref: str, ctx: EditContext, rel: Path_) -> AgentState:
+def resolve_agent(scene: Scene, ref: str, ctx: EditContext, rel: DocumentPath) -> AgentState:
     """The one agent that `ref` names."""
     if ref == "focal":
         return scene.focal
@@ -152,7 +152,7 @@ def _lane_corridor(scene: Scene, start: list[int], depth: int = 4) -> set[int]:
 
 
 def select(
-    scene: Scene, spec: dict, ctx: EditContext, rel: Path_, allow_focal: bool = True
+    scene: Scene, spec: dict, ctx: EditContext, rel: DocumentPath, allow_focal: bool = True
 ) -> list[AgentState]:
     """The agents matched by selector `spec` (at `rel` inside the edit), focal included only if named."""
     pool = _all(scene) if spec.get("role") == "focal" or spec.get("token") == "focal" else list(scene.agents)

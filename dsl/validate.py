@@ -167,6 +167,16 @@ def validate(
                 found=_type_name(source.data),
             )
         ]
+    if schema_file == SCHEMA_FILE and only is None and {"samples", "scenarios"} <= source.data.keys():
+        return [
+            source.problem(
+                ("samples",),
+                "this is a study file (samples: and scenarios:), not a scenario file",
+                hint="run it with `xhgp cf study FILE`, or `xhgp cf faithfulness FILE` to score the edits "
+                "against the re-simulated traffic, or `xhgp cf training-data FILE` to make counterfactual "
+                "training samples of them",
+            )
+        ]
     document, remap = source.data, None
     if only is not None:
         document, remap = _parts(source.data, only)

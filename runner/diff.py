@@ -113,7 +113,7 @@ def diff(
     )
     return Diff(
         pairs=pairs,
-        mass_moved=0.5 * sum(abs(p.dp) for p in pairs),
+        mass_moved=0.5 * sum(abs(p.probability_change) for p in pairs),
         mean_speed_change=counterfactual.mean_speed - factual.mean_speed,
         slower_modes=slower,
         manoeuvre_change={m: counterfactual.manoeuvres[m] - factual.manoeuvres[m] for m in MANOEUVRES},

@@ -55,7 +55,7 @@ class ModePair:
     p_counterfactual: float
 
     @property
-    def dp(self) -> float:
+    def probability_change(self) -> float:
         return self.p_counterfactual - self.p_factual
 
 

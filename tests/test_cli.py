@@ -149,3 +149,35 @@ def test_cf_check_recognises_a_study_file_and_checks_it_as_one(demo_cache, tmp_p
     )
     proc = _run(["cf", "check", str(bad)], demo_cache)
     assert proc.returncode == 2 and "bad-study.yaml:5:" in proc.stderr and "no such file" in proc.stderr
+
+
+def test_cf_run_of_a_study_file_names_the_commands_that_run_one(demo_cache, tmp_path):
+    study = Path(__file__).resolve().parents[1] / "scenarios" / "studies" / "recall-demo.yaml"
+    proc = _run(["cf", "run", str(study), "--out", str(tmp_path / "out")], demo_cache)
+    assert proc.returncode == 2, proc.stderr
+    assert "recall-demo.yaml:" in proc.stderr and "this is a study file" in proc.stderr
+    for command in ("xhgp cf study FILE", "xhgp cf faithfulness FILE", "xhgp cf training-data FILE"):
+        assert command in proc.stderr
+    assert "unknown key" not in proc.stderr and not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("town", ["town-train", "town-heldout", "town-grid3x4"])
+def test_a_missing_project_town_is_answered_with_the_command_that_makes_it(demo_cache, tmp_path, town):
+    from xhgp.data.project_towns import TOWN_COMMANDS
+
+    root = tmp_path / "data" / town
+    study = tmp_path / "study.yaml"
+    study.write_text(
+        f"version: 1\nname: s\nsamples: {{dataroot: {root}, split: val}}\n"
+        "scenarios:\n  - {name: a, scenario: {edits: []}}\n"
+    )
+    proc = _run(["cf", "check", str(study)], demo_cache)
+    command = TOWN_COMMANDS[town].replace(f"data/{town}", str(root))
+    assert proc.returncode == 2 and "study.yaml:3:" in proc.stderr
+    assert f"make it with `{command}`" in proc.stderr
+    proc = _run(["cf", "study", str(study), "--out", str(tmp_path / "out")], demo_cache)
+    assert proc.returncode == 2 and f"make it with `{command}`" in proc.stderr
+    other = tmp_path / "elsewhere"
+    study.write_text(study.read_text().replace(str(root), str(other)))
+    proc = _run(["cf", "check", str(study)], demo_cache)
+    assert proc.returncode == 2 and "does not exist" in proc.stderr and "make it with" not in proc.stderr

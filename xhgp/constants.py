@@ -12,7 +12,6 @@ FRAME_US = 500_000
 HISTORY_FRAMES = 5  # the current frame and 4 past ones: 2 s
 FUTURE_FRAMES = 12  # 6 s
 HORIZON_S = FUTURE_FRAMES * FRAME_S
-HISTORY_S = (HISTORY_FRAMES - 1) * FRAME_S
 
 MEASURED_SPLITS = ("val", "train_val", "mini_val")  # the lab scores on these: never trained on
 PREDICTION_SPLITS = ("mini_train", "mini_val", "train", "train_val", "val")

@@ -7,12 +7,12 @@ from dataclasses import dataclass, field
 
 from xhgp.errors import UserError, suggest
 
-__all__ = ["Path_", "Problem", "ScenarioError", "format_path", "suggest"]
+__all__ = ["DocumentPath", "Problem", "ScenarioError", "format_path", "suggest"]
 
-Path_ = tuple[str | int, ...]
+DocumentPath = tuple[str | int, ...]  # keys and list indices from the top of a YAML document
 
 
-def format_path(path: Path_) -> str:
+def format_path(path: DocumentPath) -> str:
     """('edits', 2, 'placement', 'distance') -> 'edits[2].placement.distance'."""
     out = ""
     for part in path:
@@ -27,7 +27,7 @@ class Problem:
     file: str
     line: int  # 1-based; 0 when unknown
     column: int  # 1-based; 0 when unknown
-    path: Path_
+    path: DocumentPath
     message: str
     expected: str | None = None
     found: str | None = None

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import yaml
 
-from xhgp.problems import Path_, Problem, ScenarioError
+from xhgp.problems import DocumentPath, Problem, ScenarioError
 
-Positions = dict[Path_, tuple[str, int, int]]  # path -> (file, line, column), 1-based
+Positions = dict[DocumentPath, tuple[str, int, int]]  # path -> (file, line, column), 1-based
 
 
 @dataclass(frozen=True)
@@ -26,14 +26,14 @@ class Source:
     data: object
     positions: Positions
 
-    def where(self, path: Path_) -> tuple[str, int, int]:
+    def where(self, path: DocumentPath) -> tuple[str, int, int]:
         """(file, line, column) of `path`, or of its nearest located ancestor."""
         path = tuple(path)
         while path and path not in self.positions:
             path = path[:-1]
         return self.positions.get(path, (self.file, 0, 0))
 
-    def problem(self, path: Path_, message: str, **kwargs) -> Problem:
+    def problem(self, path: DocumentPath, message: str, **kwargs) -> Problem:
         file, line, column = self.where(path)
         return Problem(file, line, column, tuple(path), message, **kwargs)
 
@@ -105,7 +105,7 @@ def _mark(node: yaml.Node) -> tuple[int, int]:
     return node.start_mark.line + 1, node.start_mark.column + 1
 
 
-def _scalar(node: yaml.Node, path: Path_, problems: list[Problem], file: str, loader: yaml.SafeLoader):
+def _scalar(node: yaml.Node, path: DocumentPath, problems: list[Problem], file: str, loader: yaml.SafeLoader):
     try:
         return loader.construct_object(node)
     except (ValueError, KeyError, IndexError, TypeError, OverflowError, yaml.YAMLError) as exc:
@@ -124,7 +124,7 @@ def _scalar(node: yaml.Node, path: Path_, problems: list[Problem], file: str, lo
 
 def _convert(
     node: yaml.Node,
-    path: Path_,
+    path: DocumentPath,
     positions: Positions,
     problems: list[Problem],
     file: str,
@@ -347,7 +347,7 @@ def _not_regular(mode: int) -> str:
     return next((name for test, name in kinds if test(mode)), "not a regular file")
 
 
-def path_problem(source: Source, path: Path_, value: object) -> Problem | None:
+def path_problem(source: Source, path: DocumentPath, value: object) -> Problem | None:
     """A file or folder name given in a document that no operating system accepts (a NUL byte in it)."""
     if isinstance(value, str) and "\0" in value:
         return source.problem(path, "a path cannot hold a NUL byte", found=repr(value)[:80])

@@ -49,36 +49,38 @@ NOTES = (
 STATUSES = tuple(ExpectationStatus)  # the order of the report's counts
 
 
-def _r(x: float) -> float:
+def _rounded(x: float) -> float:
     return round(float(x), 6)
 
 
-def _arr(a: np.ndarray, decimals: int = 6):
+def _rounded_list(a: np.ndarray, decimals: int = 6):
     return np.round(np.asarray(a, dtype=float), decimals).tolist()
 
 
 def summary_json(s: PredictionSummary) -> dict:
     t = s.traversals
     return {
-        "modes": _arr(s.modes, 3),
-        "probabilities": _arr(s.probabilities),
-        "mode_speeds": _arr(s.mode_speeds, 3),
+        "modes": _rounded_list(s.modes, 3),
+        "probabilities": _rounded_list(s.probabilities),
+        "mode_speeds": _rounded_list(s.mode_speeds, 3),
         "mode_manoeuvres": list(s.mode_manoeuvres),
-        "mean_speed": _arr(s.mean_speed),
-        "manoeuvres": {k: _r(v) for k, v in s.manoeuvres.items()},
-        "accuracy": {k: _r(v) for k, v in s.accuracy.items()},
-        "bc_loss": None if np.isnan(s.bc_loss) else _r(s.bc_loss),
-        "routes": [{"lanes": list(r), "probability": _r(p)} for r, p in list(t.routes.items())[:TOP_ROUTES]],
+        "mean_speed": _rounded_list(s.mean_speed),
+        "manoeuvres": {k: _rounded(v) for k, v in s.manoeuvres.items()},
+        "accuracy": {k: _rounded(v) for k, v in s.accuracy.items()},
+        "bc_loss": None if np.isnan(s.bc_loss) else _rounded(s.bc_loss),
+        "routes": [
+            {"lanes": list(r), "probability": _rounded(p)} for r, p in list(t.routes.items())[:TOP_ROUTES]
+        ],
         "route_count": len(t.routes),
-        "end_lanes": {k: _r(v) for k, v in t.end_lanes.items()},
-        "lane_visits": {k: _r(v) for k, v in t.lane_visits.items()},
-        "node_visits": {k: _r(v) for k, v in t.node_visits.items()},
-        "start_policy": {k: {o: _r(p) for o, p in v.items()} for k, v in s.start_policy.items()},
+        "end_lanes": {k: _rounded(v) for k, v in t.end_lanes.items()},
+        "lane_visits": {k: _rounded(v) for k, v in t.lane_visits.items()},
+        "node_visits": {k: _rounded(v) for k, v in t.node_visits.items()},
+        "start_policy": {k: {o: _rounded(p) for o, p in v.items()} for k, v in s.start_policy.items()},
         "attention": [
             {
-                "type": {k: _r(v) for k, v in layer["type"].items()},
+                "type": {k: _rounded(v) for k, v in layer["type"].items()},
                 "incoming": [
-                    {**e, "weight": _r(e["weight"]), "importance": _r(e["importance"])}
+                    {**e, "weight": _rounded(e["weight"]), "importance": _rounded(e["importance"])}
                     for e in layer["incoming"][:TOP_EDGES]
                 ],
             }
@@ -98,39 +100,39 @@ def diff_json(d: Diff, factual: PredictionSummary, counterfactual: PredictionSum
             {
                 "factual": p.factual,
                 "counterfactual": p.counterfactual,
-                "ade": _r(p.ade),
-                "fde": _r(p.fde),
-                "p_factual": _r(p.p_factual),
-                "p_counterfactual": _r(p.p_counterfactual),
-                "dp": _r(p.dp),
+                "ade": _rounded(p.ade),
+                "fde": _rounded(p.fde),
+                "p_factual": _rounded(p.p_factual),
+                "p_counterfactual": _rounded(p.p_counterfactual),
+                "dp": _rounded(p.probability_change),
             }
             for p in d.pairs
         ],
-        "mass_moved": _r(d.mass_moved),
-        "mean_speed_change": _arr(d.mean_speed_change),
+        "mass_moved": _rounded(d.mass_moved),
+        "mean_speed_change": _rounded_list(d.mean_speed_change),
         "slower_modes": [int(v) for v in d.slower_modes],
-        "manoeuvre_change": {k: _r(v) for k, v in d.manoeuvre_change.items()},
-        "accuracy_change": {k: _r(v) for k, v in d.accuracy_change.items()},
-        "route_change": _r(d.route_tv),
-        "end_lane_change": _r(d.end_lane_tv),
+        "manoeuvre_change": {k: _rounded(v) for k, v in d.manoeuvre_change.items()},
+        "accuracy_change": {k: _rounded(v) for k, v in d.accuracy_change.items()},
+        "route_change": _rounded(d.route_tv),
+        "end_lane_change": _rounded(d.end_lane_tv),
         "lane_changes": [
-            {"lane": t, "factual": _r(f), "counterfactual": _r(c)} for t, f, c in d.lane_changes
+            {"lane": t, "factual": _rounded(f), "counterfactual": _rounded(c)} for t, f, c in d.lane_changes
         ],
         "clearance": [
             {
                 "agent": c.agent,
                 "edit": c.edit,
-                "factual": _arr(c.factual, 3),
-                "counterfactual": _arr(c.counterfactual, 3),
-                "factual_min": _r(c.factual.min()),
-                "counterfactual_min": _r(c.counterfactual.min()),
-                "through_factual": _r(_through(c.factual, factual.probabilities)),
-                "through_counterfactual": _r(_through(c.counterfactual, counterfactual.probabilities)),
+                "factual": _rounded_list(c.factual, 3),
+                "counterfactual": _rounded_list(c.counterfactual, 3),
+                "factual_min": _rounded(c.factual.min()),
+                "counterfactual_min": _rounded(c.counterfactual.min()),
+                "through_factual": _rounded(_through(c.factual, factual.probabilities)),
+                "through_counterfactual": _rounded(_through(c.counterfactual, counterfactual.probabilities)),
             }
             for c in d.clearance
         ],
         "attention": [
-            {"type": {k: [_r(v), _r(lc["type"].get(k, 0.0))] for k, v in lf["type"].items()}}
+            {"type": {k: [_rounded(v), _rounded(lc["type"].get(k, 0.0))] for k, v in lf["type"].items()}}
             for lf, lc in zip(factual.attention, counterfactual.attention, strict=True)
         ],
     }
@@ -143,9 +145,9 @@ def expectation_json(e: ExpectationResult) -> dict:
         "where": f"{Path(file).name}:{line}",
         "status": e.status,
         "description": e.description,
-        "measured": None if e.measured is None else _r(e.measured),
+        "measured": None if e.measured is None else _rounded(e.measured),
         "threshold": e.threshold,
-        "noise": None if e.noise is None else _r(e.noise),
+        "noise": None if e.noise is None else _rounded(e.noise),
         "message": e.message,
     }
     if e.parts:
@@ -183,7 +185,7 @@ def ground_truth_json(v: VariantResult, result: RunResult) -> dict:
     out = {
         "source": t.source,
         "reason": t.reason,
-        "recorded_speed": _arr(t.recorded_speed),
+        "recorded_speed": _rounded_list(t.recorded_speed),
         "recorded_manoeuvre": t.recorded_manoeuvre,
         "recorded_end_lane": t.recorded_end_lane,
         "future": None,
@@ -191,24 +193,24 @@ def ground_truth_json(v: VariantResult, result: RunResult) -> dict:
         "manoeuvre": None,
         "end_lane": None,
         "true_speed_change": None,
-        "factual_accuracy": {k: _r(x) for k, x in g.factual_accuracy.items()},
-        "counterfactual_accuracy": {k: _r(x) for k, x in g.counterfactual_accuracy.items()},
+        "factual_accuracy": {k: _rounded(x) for k, x in g.factual_accuracy.items()},
+        "counterfactual_accuracy": {k: _rounded(x) for k, x in g.counterfactual_accuracy.items()},
         "end_lane_probability": None,
     }
     if t.future is None:
         return out
     f = result.sample(v.token).factual
     out.update(
-        future=_arr(t.future),
-        speed=_arr(t.speed),
+        future=_rounded_list(t.future),
+        speed=_rounded_list(t.speed),
         manoeuvre=t.manoeuvre,
         end_lane=t.end_lane,
-        true_speed_change=_arr(t.speed - t.recorded_speed),
+        true_speed_change=_rounded_list(t.speed - t.recorded_speed),
     )
     if v.summary is not None and t.end_lane is not None:
         out["end_lane_probability"] = {
-            "factual": _r(f.traversals.end_lanes.get(t.end_lane, 0.0)),
-            "counterfactual": _r(v.summary.traversals.end_lanes.get(t.end_lane, 0.0)),
+            "factual": _rounded(f.traversals.end_lanes.get(t.end_lane, 0.0)),
+            "counterfactual": _rounded(v.summary.traversals.end_lanes.get(t.end_lane, 0.0)),
         }
     return out
 
@@ -237,11 +239,11 @@ def _noise_json(spread: dict) -> dict:
     out = {}
     for k, v in spread.items():
         if isinstance(v, dict):
-            out[k] = {a: _r(b) for a, b in v.items()}
+            out[k] = {a: _rounded(b) for a, b in v.items()}
         elif isinstance(v, np.ndarray):
-            out[k] = _arr(v)
+            out[k] = _rounded_list(v)
         else:
-            out[k] = _r(v)
+            out[k] = _rounded(v)
     return out
 
 

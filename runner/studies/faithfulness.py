@@ -289,7 +289,7 @@ def _row(vid: str, name: str, applicable: int, pairs: list[_Pair], missing: dict
     )
 
 
-def _f(x: float, digits: int = 2) -> str:
+def _number_text(x: float, digits: int = 2) -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
 
 
@@ -303,10 +303,10 @@ def faithfulness_markdown(rows: list[FaithfulnessRow]) -> str:
     ]
     for r in rows:
         out.append(
-            f"| {r.variant} | {r.predictor} | {r.applicable} ({r.simulated}) | {_f(r.corr_3s)} | {_f(r.corr_6s)} | "
-            f"{_f(r.sign_3s)} | {_f(r.sign_6s)} | {_f(r.true_change_6s)} / {_f(r.predicted_change_6s)} | "
-            f"{_f(r.min_ade_5_factual)} -> {_f(r.min_ade_5_counterfactual)} | "
-            f"{_f(r.min_ade_10_factual)} -> {_f(r.min_ade_10_counterfactual)} | {_f(r.near_inserted)} |"
+            f"| {r.variant} | {r.predictor} | {r.applicable} ({r.simulated}) | {_number_text(r.corr_3s)} | {_number_text(r.corr_6s)} | "
+            f"{_number_text(r.sign_3s)} | {_number_text(r.sign_6s)} | {_number_text(r.true_change_6s)} / {_number_text(r.predicted_change_6s)} | "
+            f"{_number_text(r.min_ade_5_factual)} -> {_number_text(r.min_ade_5_counterfactual)} | "
+            f"{_number_text(r.min_ade_10_factual)} -> {_number_text(r.min_ade_10_counterfactual)} | {_number_text(r.near_inserted)} |"
         )
     out += [
         "",
@@ -319,11 +319,13 @@ def faithfulness_markdown(rows: list[FaithfulnessRow]) -> str:
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        bins = "; ".join(f"{k}: {_f(c)} ({n})" for k, (n, c) in r.corr_6s_by_distance.items()) or "-"
+        bins = (
+            "; ".join(f"{k}: {_number_text(c)} ({n})" for k, (n, c) in r.corr_6s_by_distance.items()) or "-"
+        )
         out.append(
-            f"| {r.variant} | {r.predictor} | {r.moving_samples} | {_f(r.stop_probability, 3)} | "
-            f"{_f(r.top_mode_stops, 3)} | {_f(r.top_speed_error)} | {r.no_effect_samples}, "
-            f"{_f(r.no_effect_within_noise)} | {bins} |"
+            f"| {r.variant} | {r.predictor} | {r.moving_samples} | {_number_text(r.stop_probability, 3)} | "
+            f"{_number_text(r.top_mode_stops, 3)} | {_number_text(r.top_speed_error)} | {r.no_effect_samples}, "
+            f"{_number_text(r.no_effect_within_noise)} | {bins} |"
         )
     notes = {r.variant: r.no_ground_truth for r in rows if r.no_ground_truth}
     for vid, reasons in notes.items():

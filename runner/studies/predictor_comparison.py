@@ -128,7 +128,7 @@ def compare_predictors(
     return out
 
 
-def _i(x: Interval, scale: float = 1.0, digits: int = 3, unit: str = "") -> str:
+def _interval_text(x: Interval, scale: float = 1.0, digits: int = 3, unit: str = "") -> str:
     if not math.isfinite(x.value):
         return "-"
     bounds = (
@@ -157,8 +157,8 @@ def comparison_markdown(differences: list[PredictorDifference], labels: dict[str
         for d in mine:
             out.append(
                 f"| {labels.get(d.variant, d.variant)} | {d.metric} | {d.samples} | {d.change_baseline:+.3f} | "
-                f"{d.change_other:+.3f} | {_i(d.change_difference)} | {_percent(d.relative_baseline)} | "
-                f"{_percent(d.relative_other)} | {_i(d.relative_difference, 100, 1)} |"
+                f"{d.change_other:+.3f} | {_interval_text(d.change_difference)} | {_percent(d.relative_baseline)} | "
+                f"{_percent(d.relative_other)} | {_interval_text(d.relative_difference, 100, 1)} |"
             )
         out.append("")
     return "\n".join(out)

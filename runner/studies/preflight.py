@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from dsl.study_file import StudySpec
+from xhgp.data.dataset import MissingDataroot
 from xhgp.errors import UserError
 from xhgp.model.checkpoint_files import path_exists, resolve_checkpoint
 from xhgp.problems import Problem, ScenarioError
@@ -43,7 +44,14 @@ def study_problems(spec: StudySpec, provider: SceneProvider) -> list[Problem]:
         split = list(dataset.splits.get(spec.samples.split, []))
     except (UserError, OSError) as exc:
         key = ("samples", "version") if "version" in samples and "dataroot" not in samples else where
-        problems.append(source.problem(key, f"cannot open the dataset: {exc}"))
+        if isinstance(exc, MissingDataroot) and exc.command:
+            message, hint = (
+                f"cannot open the dataset: {exc.root} does not exist",
+                f"make it with `{exc.command}`",
+            )
+            problems.append(source.problem(key, message, hint=hint))
+        else:
+            problems.append(source.problem(key, f"cannot open the dataset: {exc}"))
         return problems
     if not split:
         problems.append(

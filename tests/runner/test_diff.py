@@ -91,7 +91,7 @@ def test_a_shifted_mode_is_matched_to_its_factual_mode_with_the_known_numbers():
     assert [(p.factual, p.counterfactual) for p in pairs] == [(0, 1), (1, 2), (2, 0)]
     np.testing.assert_allclose([p.ade for p in pairs], [1.0, 0.0, 0.0], atol=1e-6)
     np.testing.assert_allclose([p.fde for p in pairs], [1.0, 0.0, 0.0], atol=1e-6)
-    np.testing.assert_allclose([p.dp for p in pairs], [-0.2, 0.0, 0.2], atol=1e-6)
+    np.testing.assert_allclose([p.probability_change for p in pairs], [-0.2, 0.0, 0.2], atol=1e-6)
     d = diff(f, c, identical(factual, cf))
     assert abs(d.mass_moved - 0.2) < 1e-6
     # mean speed 0.5 x 10 + 0.3 x 5 = 6.5 -> 0.3 x 10 + 0.3 x 5 = 4.5; the shifted mode's first step also
@@ -111,7 +111,7 @@ def test_identical_predictions_give_exactly_zero_difference():
     d = diff(summarize(scene, p, ACCURACY), summarize(scene, q, ACCURACY), identical(p, q))
     assert d.identical and d.mass_moved == 0.0 and d.route_tv == 0.0
     assert np.all(d.mean_speed_change == 0.0) and all(v == 0.0 for v in d.accuracy_change.values())
-    assert all(pair.ade == 0.0 and pair.dp == 0.0 for pair in d.pairs)
+    assert all(pair.ade == 0.0 and pair.probability_change == 0.0 for pair in d.pairs)
 
 
 def test_routes_merge_pieces_of_one_lane_and_total_variation_is_known():

@@ -14,6 +14,7 @@ from xhgp.cli.common import (
     add_out_arg,
     add_predictor_args,
     bounded_int,
+    non_negative_int,
     positive_int,
     predictor_specs,
 )
@@ -119,7 +120,7 @@ def _add_run(cf_sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--seed",
-        type=positive_int,
+        type=non_negative_int,
         default=None,
         help="run seed of the model's sampling (default: each file's model_seed, else 0)",
     )

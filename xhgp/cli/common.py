@@ -14,13 +14,26 @@ if TYPE_CHECKING:
     from nuscenes import NuScenes
 
 
-def positive_int(text: str) -> int:
+def _whole_number(text: str) -> int:
     try:
-        value = int(text)
+        return int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+
+
+def non_negative_int(text: str) -> int:
+    """An argparse type: a whole number >= 0 (a seed, a count that may be zero)."""
+    value = _whole_number(text)
     if value < 0:
         raise argparse.ArgumentTypeError(f"expected a number >= 0, got {value}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: a whole number >= 1 (workers, a limit, a stride)."""
+    value = _whole_number(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number >= 1, got {value}")
     return value
 
 
@@ -28,7 +41,7 @@ def bounded_int(low: int, high: int) -> Callable[[str], int]:
     """An argparse type: a whole number from `low` to `high`."""
 
     def parse(text: str) -> int:
-        value = positive_int(text)
+        value = _whole_number(text)
         if not low <= value <= high:
             raise argparse.ArgumentTypeError(f"expected a number from {low} to {high}, got {value}")
         return value
@@ -87,7 +100,7 @@ def predictor_specs(args: argparse.Namespace) -> list[str]:
 def add_seed_arg(p: argparse.ArgumentParser, default: int | None = 0, what: str = "") -> None:
     p.add_argument(
         "--seed",
-        type=positive_int,
+        type=non_negative_int,
         default=default,
         help=what
         or "run seed of the model's sampling: each sample's random stream is seeded by (seed, sample token)",

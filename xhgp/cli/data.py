@@ -15,6 +15,7 @@ from xhgp.cli.common import (
     add_quiet_arg,
     add_token_arg,
     check_token,
+    non_negative_int,
     positive_int,
 )
 from xhgp.errors import UserError
@@ -45,7 +46,7 @@ def _add_synth(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, type=Path, help="output dataroot (must not exist, or be empty)")
     p.add_argument(
         "--seed",
-        type=positive_int,
+        type=non_negative_int,
         default=None,
         help="random seed of the traffic (default 0; with --demo, 7: the shipped demo's seed)",
     )
@@ -57,7 +58,7 @@ def _add_synth(sub: argparse._SubParsersAction) -> None:
     for split, n in DEFAULT_SCENES.items():
         p.add_argument(
             f"--{split.replace('_', '-')}-scenes",
-            type=positive_int,
+            type=non_negative_int,
             default=n,
             dest=f"scenes_{split}",
             metavar="N",
@@ -200,7 +201,7 @@ def _add_layout_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--t-controls", default=None, metavar="C,C", help="controls drawn for T-junctions")
     g.add_argument(
         "--control-seed",
-        type=positive_int,
+        type=non_negative_int,
         default=None,
         metavar="N",
         help="seed of the drawn junction controls",

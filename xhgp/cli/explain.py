@@ -14,6 +14,7 @@ from xhgp.cli.common import (
     add_seed_arg,
     add_token_arg,
     check_token,
+    non_negative_int,
     positive_int,
 )
 from xhgp.errors import UserError
@@ -68,7 +69,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--target", default="best", help="best (default), mode:K, minade, route or route:LANE")
     p.add_argument(
         "--sequence",
-        type=positive_int,
+        type=non_negative_int,
         default=0,
         help="also draw N consecutive samples of the focal agent's scene, gnnexplainer over attention (Fig. 5)",
     )

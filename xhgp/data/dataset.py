@@ -7,10 +7,20 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from xhgp.data.demo import DEMO_VERSION, demo_dataroot
+from xhgp.data.project_towns import making_command
 from xhgp.errors import UserError
 
 if TYPE_CHECKING:
     from nuscenes import NuScenes
+
+
+class MissingDataroot(UserError):
+    """A dataroot that is not a directory; `command` makes it when it is one of the project's towns."""
+
+    def __init__(self, root: Path, command: str | None) -> None:
+        self.root, self.command = root, command
+        made_by = f": make it with `{command}`" if command else ""
+        super().__init__(f"dataroot {root} does not exist or is not a directory{made_by}")
 
 
 def resolve_dataroot(dataroot: str | Path | None, version: str | None) -> tuple[Path, str]:
@@ -32,7 +42,7 @@ def resolve_dataroot(dataroot: str | Path | None, version: str | None) -> tuple[
     ) as exc:  # NUL byte, a name too long, a symlink loop, no permission
         raise UserError(f"dataroot {str(dataroot)[:200]!r} cannot be used ({exc})") from None
     if not is_dir:
-        raise UserError(f"dataroot {root} does not exist or is not a directory")
+        raise MissingDataroot(root, making_command(root) if not root.exists() else None)
     if version is None:
         if not found:
             raise UserError(

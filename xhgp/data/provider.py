@@ -61,11 +61,6 @@ class Dataset:
     _scenes: dict[str, Scene] = field(default_factory=dict, repr=False)
     _timestamps: dict[str, int] | None = field(default=None, repr=False)
 
-    @classmethod
-    def of_nusc(cls, nusc: NuScenes, index: SceneIndex | None = None) -> Dataset:
-        """A Dataset over tables already loaded."""
-        return cls(nusc.dataroot, nusc.version, index, _nusc=nusc)
-
     @property
     def nusc(self) -> NuScenes:
         return self.load_tables()

@@ -45,7 +45,7 @@ def _pose_table(lanes: tuple[LaneNode, ...]) -> tuple[np.ndarray, np.ndarray]:
     return poses, owner
 
 
-def _best_node(dist: np.ndarray, yaw_ok: np.ndarray, owner: np.ndarray, n_nodes: int, radius: float) -> int:
+def _best_node(dist: np.ndarray, yaw_ok: np.ndarray, owner: np.ndarray, radius: float) -> int:
     """Nearest node among poses within `radius` with a compatible yaw, else the nearest node overall."""
     ok = yaw_ok & (dist <= radius)
     pool = np.flatnonzero(ok) if ok.any() else np.arange(len(dist))
@@ -96,10 +96,10 @@ def ground_truth_traversal(
 
     def best(k: int) -> int:
         if len(columns) and dist[k].min() <= NEAR_M:
-            return _best_node(dist[k], yaw_ok[k], near_owner, len(lanes), settings.assign_distance_m)
+            return _best_node(dist[k], yaw_ok[k], near_owner, settings.assign_distance_m)
         d = np.hypot(points[k, 0] - poses[:, 0], points[k, 1] - poses[:, 1])
         ok = _angle_diff(poses[:, 2], yaw[k]) <= settings.assign_yaw_rad
-        return _best_node(d, ok, owner, len(lanes), settings.assign_distance_m)
+        return _best_node(d, ok, owner, settings.assign_distance_m)
 
     x_min, x_max, y_min, y_max = extent
     pad = settings.pad_m
