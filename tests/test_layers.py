@@ -1,4 +1,6 @@
-"""Imports point one way: data -> graph -> model -> inference -> explain -> dsl -> runner -> cli.
+"""Imports point one way: data -> synth -> resim -> graph -> packed graphs -> model -> inference -> metrics ->
+explain -> viz -> training -> dsl -> runner -> cli, each package a layer of its own above the shared
+foundation modules (layer 0).
 
 Each module of the project gets the rank of its layer (the longest matching prefix below, no exceptions);
 it may import modules of its own or a lower rank only. Relative imports are resolved and checked like the
@@ -26,22 +28,23 @@ RANKS = {
     "xhgp.yaml_source": 0,
     "xhgp.atomic_files": 0,
     "xhgp.finite_json": 0,
-    "xhgp.data": 0,
-    "xhgp.synth": 0,
-    "xhgp.resim": 0,
-    "xhgp.graph_schema": 1,
-    "xhgp.graph": 1,
-    "xhgp.graph_batch": 1,
-    "xhgp.packed_graphs": 1,
-    "xhgp.model": 2,
-    "xhgp.inference": 3,
-    "xhgp.explain": 4,
-    "xhgp.metrics": 4,
-    "xhgp.viz": 5,
-    "xhgp.training": 6,
-    "dsl": 7,
-    "runner": 8,
-    "xhgp.cli": 9,
+    "xhgp.data": 1,
+    "xhgp.synth": 2,
+    "xhgp.resim": 3,
+    "xhgp.graph_schema": 4,
+    "xhgp.graph": 4,
+    "xhgp.graph_batch": 4,
+    "xhgp.packed_graphs": 5,
+    "xhgp.packed_batches": 5,
+    "xhgp.model": 6,
+    "xhgp.inference": 7,
+    "xhgp.metrics": 8,
+    "xhgp.explain": 9,
+    "xhgp.viz": 10,
+    "xhgp.training": 11,
+    "dsl": 12,
+    "runner": 13,
+    "xhgp.cli": 14,
 }
 
 
@@ -185,6 +188,18 @@ def test_the_architecture_page_lists_the_enforced_layers():
     ]
     documented = {module: layer for layer, module in cells}
     assert documented == RANKS
+
+
+def test_every_package_has_a_layer_of_its_own():
+    """Two packages share a layer only as the foundation's modules (layer 0) or the graph's three modules."""
+    by_layer: dict[int, set[str]] = {}
+    for module, layer in RANKS.items():
+        by_layer.setdefault(layer, set()).add(module)
+    shared = {layer: modules for layer, modules in by_layer.items() if len(modules) > 1}
+    assert set(shared) == {0, 4, 5}
+    assert shared[4] == {"xhgp.graph_schema", "xhgp.graph", "xhgp.graph_batch"}
+    assert shared[5] == {"xhgp.packed_graphs", "xhgp.packed_batches"}
+    assert all((ROOT / m.replace(".", "/")).with_suffix(".py").is_file() for m in shared[0] - {"xhgp"})
 
 
 def _cycles(edges: dict[str, set[str]]) -> list[list[str]]:

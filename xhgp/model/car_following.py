@@ -71,12 +71,14 @@ def idm_parameters(raw: torch.Tensor) -> dict[str, torch.Tensor]:
     }
 
 
-def start_at_typical_idm(layer: nn.Linear) -> None:
-    """A last layer whose outputs start near IDM's typical values (`IDM_RANGES`' third column)."""
+def start_at_typical_idm(layer: nn.Linear, initial: dict[str, float] | None = None) -> None:
+    """A last layer whose outputs start near IDM's typical values (`IDM_RANGES`' third column), or near
+    `initial`'s values for the parameters it names."""
+    initial = initial or {}
     with torch.no_grad():
         layer.weight.mul_(0.1)
-        for i, (low, high, initial) in enumerate(IDM_RANGES.values()):
-            x = (initial - low) / (high - low)
+        for i, (name, (low, high, typical)) in enumerate(IDM_RANGES.items()):
+            x = (initial.get(name, typical) - low) / (high - low)
             layer.bias[i] = math.log(x / (1 - x))
 
 

@@ -39,6 +39,15 @@ from xhgp.model.path_geometry import PathPolylines
 from xhgp.model.rowwise import RowLinear
 
 IDM_HIDDEN = 64
+# Where the IDM head starts: the recorded town's drivers (SUMO's Krauss model, xhgp/synth/agent_types.py:
+# headway tau 1 s, minimum gap 2.5 m, acceleration 2.6 m/s^2, braking 3.5 m/s^2 for cars), so that the cap
+# starts where recorded traffic follows rather than at IDM's more cautious textbook values.
+RECORDED_TRAFFIC_IDM = {
+    "time_headway": 1.0,
+    "minimum_gap": 2.5,
+    "max_acceleration": 2.6,
+    "comfortable_deceleration": 3.5,
+}
 
 
 def held_back(traj: torch.Tensor, reach: torch.Tensor) -> torch.Tensor:
@@ -71,7 +80,7 @@ class YieldingDecoder(LatentDecoder):
             nn.LeakyReLU(),
             RowLinear(IDM_HIDDEN, len(IDM_RANGES)),
         )
-        start_at_typical_idm(self.idm[2])
+        start_at_typical_idm(self.idm[2], RECORDED_TRAFFIC_IDM)
 
     def forward(
         self,
