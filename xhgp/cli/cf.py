@@ -345,40 +345,22 @@ def cmd_cf_faithfulness(args: argparse.Namespace) -> int:
 
 
 def cmd_cf_study(args: argparse.Namespace) -> int:
-    from dsl.study_file import load_study
-    from runner.output_folder import FolderLock
-    from runner.studies.report import (
-        compact_summary,
-        predictor_differences,
-        predictors_summary,
-        run_most_affected,
-        study_folder,
-        write_studies,
-    )
-    from runner.studies.study import run_study_all
+    from runner.studies.pipeline import study_and_reports
+    from runner.studies.report import compact_summary, predictors_summary
 
-    out = args.out or Path("outputs/studies") / load_study(args.file).name
-    with FolderLock(out, "cf study"):  # held over the computation and the writing of the report
-        results = run_study_all(
-            args.file,
-            out,
-            args.workers,
-            args.executor,
-            args.address,
-            progress=not args.quiet,
-            commit_every=args.commit_every,
-            predictors=args.predictor,
-        )
-        differences = predictor_differences(results) if len(results) > 1 else []
-        affected = {r.key: run_most_affected(r, study_folder(results, r, out)) for r in results}
-        written = write_studies(
-            results,
-            out,
-            export=args.export,
-            figures=args.figures,
-            differences=differences,
-            affected=affected,
-        )
+    done = study_and_reports(
+        args.file,
+        args.out,
+        args.workers,
+        args.executor,
+        args.address,
+        progress=not args.quiet,
+        commit_every=args.commit_every,
+        predictors=args.predictor,
+        export=args.export,
+        figures=args.figures,
+    )
+    results, differences, out, written = done.results, done.differences, done.out, done.written
     for line in results[0].integrity.lines():
         print(f"store: {line}", file=sys.stderr)
     for result in results:

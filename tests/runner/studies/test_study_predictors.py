@@ -120,3 +120,20 @@ def test_a_metric_whose_factual_mean_is_zero_has_no_relative_change():
     assert d.change_difference.value < 0  # the change itself is still compared
     row = comparison_markdown([d]).splitlines()[-1]
     assert "inf" not in row and row.endswith("| - | - | - |"), row
+
+
+def test_the_study_pipeline_is_one_library_call_as_the_command_runs_it(tmp_path, demo_cache):
+    from runner.output_folder import LOCK_NAME
+    from runner.studies.pipeline import study_and_reports
+
+    study = small_study(tmp_path, name="library")
+    done = study_and_reports(
+        study, tmp_path / "out", progress=False, predictors=["physics:cv", "physics:oracle"], figures=False
+    )
+    assert [r.predictor.name for r in done.results] == ["physics-cv", "physics-oracle"]
+    assert done.out == tmp_path / "out" and done.written["predictors"].is_file() and done.differences
+    assert not (tmp_path / "out" / LOCK_NAME).exists()  # the folder's lock went with the call
+    again = study_and_reports(
+        study, tmp_path / "out", progress=False, predictors=["physics:cv", "physics:oracle"], figures=False
+    )
+    assert [r.evaluated for r in again.results] == [0, 0]  # resumed from the store
