@@ -51,6 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         _add_study,
         _add_faithfulness,
         _add_training_data,
+        _add_search,
     ):
         add(cf_sub)
 
@@ -308,6 +309,117 @@ def add_executor_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--address", default=None, help="with --executor ray: the cluster's address (default: a local Ray)"
     )
+
+
+SEARCH_EPILOG = """\
+exit status: 0 when no evaluation fails, 1 when some do (their files are under OUT/failures/), 2 for a bad
+file or bad arguments (nothing is written then).
+
+examples:
+  xhgp cf search scenarios/search/stopped-car-distance.yaml --budget 24          # find failures (TPE)
+  xhgp cf search FILE --sampler random --budget 24 --seed 3                     # the baseline sampler
+  xhgp cf search scenarios/search/stopped-car-distance.yaml --boundary distance --tolerance 1
+                                                          # where the outcome flips, to within 1 m
+  xhgp cf run OUT/failures/*.yaml                         # each failure again, the same numbers
+"""
+
+
+def _add_search(cf_sub: argparse._SubParsersAction) -> None:
+    """`xhgp cf search`."""
+    from runner.search.search import SAMPLERS
+
+    p = cf_sub.add_parser(
+        "search",
+        help="search a scenario file's sweep parameters for variants that violate its expectations",
+        description=textwrap.fill(
+            "A falsification search: the file's sweep axes (a range, a uniform or normal draw, a list) are the "
+            "space; each evaluation is a variant with its parameters fixed, run as `cf run` runs it; the "
+            "objective is the smallest margin of the file's plain expectations in noise floors (negative: "
+            "it fails). Writes OUT/report.json, report.md, search.png, and each failure as a scenario file "
+            "under OUT/failures/. Resumable: the trials are kept in OUT/search.sqlite (docs/search.md).",
+            100,
+        ),
+        epilog=SEARCH_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("file", type=Path, help="a scenario file with a sweep")
+    add_predictor_args(p)
+    add_out_arg(p, None, "output directory (default outputs/cf-search/<scenario>)")
+    p.add_argument("--budget", type=positive_int, default=24, help="evaluations per predictor (default 24)")
+    p.add_argument("--sampler", choices=SAMPLERS, default="tpe", help="optuna's sampler (default tpe)")
+    p.add_argument("--seed", type=non_negative_int, default=0, help="the sampler's seed (default 0)")
+    p.add_argument("--objective", metavar="NAME", help="one expectation's name (default: all plain ones)")
+    p.add_argument("--boundary", metavar="PARAM", help="locate where the outcome flips along PARAM instead")
+    p.add_argument(
+        "--tolerance",
+        type=float,
+        default=1.0,
+        help="--boundary: the interval's width, PARAM's units (default 1)",
+    )
+    p.add_argument("--batch", type=positive_int, default=8, help="evaluations run together (default 8)")
+    p.add_argument(
+        "--noise-seeds",
+        type=bounded_int(0, MAX_NOISE_SEEDS),
+        default=DEFAULT_NOISE_SEEDS,
+        help=f"seeds of the noise floor, the margins' unit (default {DEFAULT_NOISE_SEEDS})",
+    )
+    p.add_argument(
+        "--resim", action=argparse.BooleanOptionalAction, default=True, help="re-simulate (default yes)"
+    )
+    p.add_argument(
+        "--figures",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="write search.png (default yes)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_data_args(p)
+    p.set_defaults(func=cmd_cf_search)
+
+
+def cmd_cf_search(args: argparse.Namespace) -> int:
+    from dsl.compiler import SceneProvider
+    from runner.output_folder import check_writable
+    from runner.search.run_search import SearchRequest, search
+    from runner.search.search import SearchFile
+
+    if not args.tolerance > 0:
+        raise UserError(f"--tolerance {args.tolerance}: give a positive width")
+    file = SearchFile(args.file, args.objective)  # a bad file is refused before anything is loaded
+    out = args.out or Path("outputs/cf-search") / (file.source.data.get("name") or args.file.stem)
+    check_writable(out, "the search report")
+    request = SearchRequest(
+        args.budget, args.sampler, args.seed, args.objective, args.boundary, args.tolerance, args.batch
+    )
+    done = search(
+        args.file,
+        out,
+        predictor_specs(args),
+        request,
+        noise_seeds=args.noise_seeds,
+        provider=SceneProvider(args.dataroot, args.version),
+        resimulate=args.resim,
+        figures=args.figures,
+        progress=not args.quiet,
+    )
+    failing = 0
+    for o in done.outcomes:
+        failing += len(o.failures)
+        line = f"{o.predictor}: {len(o.failures)} of {len(o.evaluations)} evaluations fail"
+        if o.failures:
+            worst = o.failures[0]
+            line += f"; smallest margin {worst.margin:.3g} ({worst.deciding}) at " + ", ".join(
+                f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in worst.params.items()
+            )
+        if o.boundary_axis is not None:
+            line += (
+                f"; boundary of {o.boundary_axis} in [{o.boundary[0]:.4g}, {o.boundary[1]:.4g}]"
+                if o.boundary
+                else f"; the outcome does not flip along {o.boundary_axis}"
+            )
+        print(line)
+    print(f"wrote {done.written['report']} and {done.written['markdown']}")
+    return 1 if failing else 0
 
 
 def cmd_cf_training_data(args: argparse.Namespace) -> int:

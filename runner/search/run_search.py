@@ -1,0 +1,110 @@
+"""A search as one call, what `xhgp cf search` runs: each predictor's search (find or boundary) with the
+same Runner as `xhgp cf run`, then the report, the figure and the failure files, under the output folder's
+lock."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from dsl.compiler import SceneProvider
+from runner.defaults import DEFAULT_NOISE_SEEDS
+from runner.output_folder import FolderLock
+from runner.search.report import SearchSettings, write_search_report
+from runner.search.search import SearchFile, SearchOutcome, boundary, find
+
+
+@dataclass(frozen=True)
+class SearchRun:
+    """A finished search: the file, what was asked, each predictor's outcome and the files written."""
+
+    file: SearchFile
+    settings: SearchSettings
+    outcomes: list[SearchOutcome]
+    written: dict[str, Path]
+
+
+@dataclass(frozen=True)
+class SearchRequest:
+    """What to search for: with `boundary_axis`, where along it the objective's sign flips (to `tolerance`,
+    in its units); else `budget` evaluations proposed by `sampler` (seeded by `seed`), `batch` run together.
+    `objective`: an expectation's name (default: the smallest margin of the file's plain expectations)."""
+
+    budget: int = 24
+    sampler: str = "tpe"
+    seed: int = 0
+    objective: str | None = None
+    boundary_axis: str | None = None
+    tolerance: float = 1.0
+    batch: int = 8
+
+
+def search(
+    path: str | Path,
+    out: Path,
+    predictors: list[str] | None = None,
+    request: SearchRequest = SearchRequest(),
+    noise_seeds: int = DEFAULT_NOISE_SEEDS,
+    provider: SceneProvider | None = None,
+    resimulate: bool = True,
+    figures: bool = True,
+    progress: bool = True,
+) -> SearchRun:
+    """Search the scenario file at `path` with each predictor SPEC (default: the shipped checkpoint) and
+    write the report into `out`; resumes what `out/search.sqlite` holds."""
+    from tqdm import tqdm
+
+    from runner.single.run import Runner
+    from xhgp.inference.predictor import info_of
+
+    r = request
+    file = SearchFile(Path(path), r.objective)
+    if r.budget < 1 or r.batch < 1:
+        raise ValueError("budget and batch must be at least 1")
+    settings = SearchSettings(
+        "boundary" if r.boundary_axis else "find",
+        None if r.boundary_axis else r.sampler,
+        None if r.boundary_axis else r.budget,
+        r.seed,
+        r.objective,
+        r.boundary_axis,
+        r.tolerance if r.boundary_axis else None,
+    )
+    out = Path(out)
+    outcomes = []
+    with FolderLock(out, "cf search"):
+        runner = Runner.from_specs(
+            list(predictors or []),
+            provider=provider or SceneProvider(),
+            noise_seeds=noise_seeds,
+            resimulate=resimulate,
+        )
+        try:
+            for predictor in runner.predictors:
+                one = Runner(
+                    (predictor,), provider=runner.provider, noise_seeds=noise_seeds, resimulate=resimulate
+                )
+                info = info_of(predictor)
+                name = info.name
+                if r.boundary_axis:
+                    outcomes.append(boundary(file, one.run, name, out, r.boundary_axis, r.tolerance))
+                    continue
+                with tqdm(total=r.budget, desc=f"search {name}", unit="eval", disable=not progress) as bar:
+                    outcomes.append(
+                        find(
+                            file,
+                            one.run,
+                            name,
+                            out,
+                            r.budget,
+                            r.sampler,
+                            r.seed,
+                            r.batch,
+                            lambda done, _total, bar=bar: bar.update(done - bar.n),
+                            info.identity,
+                        )
+                    )
+        finally:
+            runner.close()
+        written = write_search_report(file, settings, outcomes, out, figures)
+    return SearchRun(file, settings, outcomes, written)

@@ -1,0 +1,326 @@
+"""`xhgp cf search FILE`: find the variants of a scenario file that violate its expectations, or where along
+one parameter the outcome flips.
+
+The file's sweep axes are the search space (`space.py`); each evaluation is a variant of the file with the
+parameters fixed, run by the same `Runner` as `xhgp cf run` (factual and counterfactual predicted with the
+same per-sample streams, noise seeds, re-simulation). The objective is the smallest margin
+(`margin.py`, in units of the noise floor) over the file's plain expectations, or the one named by
+`objective`; expectations declared as known failures of the predictor do not count.
+
+*find*: optuna's samplers (TPE, CMA-ES, random, grid) propose the parameters, `batch` at a time; the
+evaluations of a batch are one file (a zip sweep), so their factual prediction is shared. Trials live in
+an optuna RDB store in the output folder (`search.sqlite`), so a killed search resumes where it stopped.
+*boundary*: bisection along one axis (the others held at their middle) until the interval where the
+objective's sign flips is narrower than `tolerance`.
+
+Every evaluated batch file and every failure is a scenario file without a sweep (`params:` holds the
+values) that `xhgp cf run` runs to the same numbers.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import yaml
+
+from dsl.compose import load_document
+from dsl.expectations import Expectation, parse_expectations
+from runner.results import ExpectationStatus, RunResult, VariantResult
+from runner.search.margin import in_noise_units, margin
+from runner.search.space import Axis, search_space
+from xhgp.atomic_files import write_atomic
+from xhgp.errors import UserError
+from xhgp.problems import ScenarioError
+
+if TYPE_CHECKING:
+    import optuna
+
+SAMPLERS = ("tpe", "cmaes", "random", "grid")
+COUNTED = (ExpectationStatus.PASSED, ExpectationStatus.FAILED)  # plain expectations, not declared failures
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One evaluated point: its parameters, the objective's margin (None: not measured), which expectation
+    gave it, whether that margin is in noise floors (else in the quantity's units: its noise floor was 0),
+    and every counted expectation's status and margin."""
+
+    params: dict
+    margin: float | None
+    deciding: str | None
+    statuses: dict[str, str]
+    margins: dict[str, float | None]
+    variant: str  # the variant id: the same as `xhgp cf run` gives the failure file's variant
+    error: str | None = None
+    in_noise_floors: bool = True
+
+    @property
+    def unit(self) -> str:
+        return "noise floors" if self.in_noise_floors else "the quantity's units"
+
+    @property
+    def failed(self) -> bool:
+        return self.margin is not None and self.margin < 0
+
+
+@dataclass
+class SearchOutcome:
+    """A finished search for one predictor: every evaluation in order, and for `boundary` the interval
+    [low, high] of the axis where the objective's sign flips (None when it does not flip in the bounds)."""
+
+    predictor: str
+    evaluations: list[Evaluation] = field(default_factory=list)
+    boundary: tuple[float, float] | None = None
+    boundary_axis: str | None = None
+
+    @property
+    def failures(self) -> list[Evaluation]:
+        """Failing evaluations, smallest margin first."""
+        return sorted((e for e in self.evaluations if e.failed), key=lambda e: e.margin)
+
+
+class SearchFile:
+    """A scenario file prepared for searching: its document, axes, expectations and the writing of variant
+    files with fixed parameters."""
+
+    def __init__(self, path: Path, objective: str | None) -> None:
+        self.path = Path(path)
+        self.source = load_document(self.path)
+        self.axes = search_space(self.source)
+        expectations, problems = parse_expectations(self.source)
+        if problems:
+            raise ScenarioError(problems)
+        self.expectations: dict[str, Expectation] = {e.name: e for e in expectations}
+        if objective is not None and objective not in self.expectations:
+            names = ", ".join(repr(n) for n in self.expectations) or "none"
+            raise UserError(
+                f"--objective {objective!r}: {self.path} has no such expectation (it has {names})"
+            )
+        if not self.expectations:
+            raise ScenarioError(
+                [self.source.problem((), "nothing to falsify: the file has no expectation (`expect:`)")]
+            )
+        self.objective = objective
+
+    def document(self, rows: Sequence[dict]) -> dict:
+        """The file's document with each row of parameters one variant (no sweep left with one row)."""
+        data = copy.deepcopy(self.source.data)
+        data.pop("sweep", None)
+        data.pop("sweep_mode", None)
+        scene = data.get("scene") or {}
+        if scene.get("dataroot") and not Path(scene["dataroot"]).is_absolute():
+            scene["dataroot"] = str((self.path.parent / scene["dataroot"]).resolve())
+        names = [a.name for a in self.axes]
+        if len(rows) == 1:
+            data["params"] = {**data.get("params", {}), **{n: rows[0][n] for n in names}}
+        else:
+            data["sweep"] = {n: [row[n] for row in rows] for n in names}
+            data["sweep_mode"] = "zip"
+        return data
+
+    def write(self, rows: Sequence[dict], path: Path, note: str = "") -> Path:
+        header = f"# {note}\n" if note else ""
+        text = header + yaml.safe_dump(self.document(rows), sort_keys=False, allow_unicode=True)
+        write_atomic(path, text)
+        return path
+
+    def evaluation(self, params: dict, variant: VariantResult) -> Evaluation:
+        """The objective's margin of one variant's result (the smallest over the counted expectations)."""
+        statuses, margins, scored, scaled = {}, {}, [], {}
+        for result in variant.expectations:
+            if result.status not in COUNTED or result.name not in self.expectations:
+                continue
+            if self.objective is not None and result.name != self.objective:
+                continue
+            m, scaled[result.name] = in_noise_units(margin(self.expectations[result.name], result), result)
+            statuses[result.name], margins[result.name] = str(result.status), m
+            if m is not None:
+                scored.append((m, result.name))
+        best = min(scored) if scored else (None, None)
+        return Evaluation(
+            params, best[0], best[1], statuses, margins, variant.id, variant.error, scaled.get(best[1], True)
+        )
+
+
+def _key(*parts: object) -> str:
+    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def _distribution(axis: Axis):
+    import optuna
+
+    if axis.kind == "choice":
+        return optuna.distributions.CategoricalDistribution(list(axis.choices))
+    return optuna.distributions.FloatDistribution(axis.low, axis.high, step=axis.step)
+
+
+def _sampler(name: str, axes: list[Axis], seed: int, budget: int):
+    import optuna
+
+    if name == "tpe":
+        return optuna.samplers.TPESampler(seed=seed, n_startup_trials=min(8, max(2, budget // 3)))
+    if name == "cmaes":
+        if any(a.kind == "choice" for a in axes):
+            raise UserError("--sampler cmaes searches numbers only: this file has a list axis (use tpe)")
+        return optuna.samplers.CmaEsSampler(seed=seed, warn_independent_sampling=False)
+    if name == "random":
+        return optuna.samplers.RandomSampler(seed=seed)
+    per_axis = max(2, round(budget ** (1 / len(axes))))
+    grid = {a.name: a.grid(per_axis) for a in axes}
+    return optuna.samplers.GridSampler(grid, seed=seed)
+
+
+def _run_rows(run: Callable[[Path], RunResult], file: SearchFile, rows: list[dict], path: Path) -> list:
+    """The variant results of `rows`, in order, run as one file written at `path`."""
+    file.write(rows, path, "evaluations of xhgp cf search (one variant per row of parameters)")
+    result = run(path)
+    by_params = {
+        json.dumps(_axis_values(file, v.params), sort_keys=True, default=str): v for v in result.variants
+    }
+    return [by_params[json.dumps(_axis_values(file, r), sort_keys=True, default=str)] for r in rows]
+
+
+def _axis_values(file: SearchFile, params: dict) -> dict:
+    return {a.name: params[a.name] for a in file.axes}
+
+
+def find(
+    file: SearchFile,
+    run: Callable[[Path], RunResult],
+    predictor: str,
+    out: Path,
+    budget: int,
+    sampler: str = "tpe",
+    seed: int = 0,
+    batch: int = 8,
+    progress: Callable[[int, int], None] | None = None,
+    identity: str = "",
+) -> SearchOutcome:
+    """`budget` evaluations proposed by `sampler` (resumed from `out/search.sqlite`), smallest margin sought.
+    The store keys the search by the file's document, the objective, the predictor (`identity`: its
+    weights), the sampler, seed and budget: a changed file or model starts afresh."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    storage = optuna.storages.RDBStorage(f"sqlite:///{(out / 'search.sqlite').resolve()}")
+    name = _key("find", file.source.data, file.objective, predictor, identity, sampler, seed, budget)
+    study = optuna.create_study(
+        study_name=name,
+        storage=storage,
+        sampler=_sampler(sampler, file.axes, seed, budget),
+        direction="minimize",
+        load_if_exists=True,
+    )
+    for trial in study.get_trials(states=(optuna.trial.TrialState.RUNNING,)):
+        storage.set_trial_state_values(trial._trial_id, optuna.trial.TrialState.FAIL)  # killed mid-batch
+    distributions = {a.name: _distribution(a) for a in file.axes}
+    while (done := len(_complete(study))) < budget:
+        trials = [study.ask(distributions) for _ in range(min(batch, budget - done))]
+        rows = [dict(t.params) for t in trials]
+        results = _run_rows(run, file, rows, out / "trials" / f"batch-{done:05d}.yaml")
+        for trial, row, variant in zip(trials, rows, results, strict=True):
+            e = file.evaluation(row, variant)
+            trial.set_user_attr("evaluation", _evaluation_json(e))
+            value = e.margin if e.margin is not None else math.inf
+            study.tell(trial, value)
+        if progress:
+            progress(len(_complete(study)), budget)
+    outcome = SearchOutcome(predictor)
+    for t in sorted(_complete(study), key=lambda t: t.number)[:budget]:
+        outcome.evaluations.append(_evaluation_of(t.user_attrs["evaluation"]))
+    return outcome
+
+
+def _complete(study: optuna.Study) -> list:
+    import optuna
+
+    return study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+
+
+def _evaluation_json(e: Evaluation) -> dict:
+    return {
+        "params": e.params,
+        "margin": e.margin,
+        "deciding": e.deciding,
+        "statuses": e.statuses,
+        "margins": e.margins,
+        "variant": e.variant,
+        "error": e.error,
+        "in_noise_floors": e.in_noise_floors,
+    }
+
+
+def _evaluation_of(data: dict) -> Evaluation:
+    return Evaluation(
+        data["params"],
+        data["margin"],
+        data["deciding"],
+        data["statuses"],
+        data["margins"],
+        data["variant"],
+        data["error"],
+        data["in_noise_floors"],
+    )
+
+
+def boundary(
+    file: SearchFile,
+    run: Callable[[Path], RunResult],
+    predictor: str,
+    out: Path,
+    axis_name: str,
+    tolerance: float,
+    held: dict | None = None,
+    max_evaluations: int = 32,
+) -> SearchOutcome:
+    """Bisection along `axis_name` (the other axes at their middle, or `held`) for where the objective's
+    margin changes sign, to within `tolerance` in the axis's units."""
+    axes = {a.name: a for a in file.axes}
+    if axis_name not in axes:
+        raise UserError(f"--boundary {axis_name!r}: not a sweep parameter of {file.path} ({', '.join(axes)})")
+    axis = axes[axis_name]
+    if axis.kind != "float":
+        raise UserError(f"--boundary {axis_name!r}: a list of values has no boundary to bisect")
+    if not tolerance > 0:
+        raise UserError(f"--tolerance {tolerance}: give a positive width")
+    base = {a.name: a.middle() for a in file.axes if a.name != axis_name} | dict(held or {})
+    outcome = SearchOutcome(predictor, boundary_axis=axis_name)
+    counter = [0]
+
+    def evaluate(values: list[float]) -> list[Evaluation]:
+        rows = [{**base, axis_name: v} for v in values]
+        results = _run_rows(run, file, rows, out / "trials" / f"boundary-{counter[0]:05d}.yaml")
+        counter[0] += 1
+        found = [file.evaluation(r, v) for r, v in zip(rows, results, strict=True)]
+        outcome.evaluations.extend(found)
+        return found
+
+    low, high = axis.low, axis.high
+    ends = evaluate([low, high])
+    signs = [_sign(e) for e in ends]
+    if None in signs or signs[0] == signs[1]:
+        return outcome  # no flip within the bounds (or not measured at an end)
+    low_sign = signs[0]
+    while high - low > tolerance and len(outcome.evaluations) < max_evaluations:
+        middle = 0.5 * (low + high)
+        if axis.step is not None:
+            middle = axis.low + round((middle - axis.low) / axis.step) * axis.step
+            if middle in (low, high):
+                break
+        s = _sign(evaluate([middle])[0])
+        if s is None:
+            break
+        low, high = (middle, high) if s == low_sign else (low, middle)
+    outcome.boundary = (low, high)
+    return outcome
+
+
+def _sign(e: Evaluation) -> bool | None:
+    return None if e.margin is None else e.margin < 0

@@ -1,0 +1,145 @@
+"""`xhgp cf search`: margins that agree with the expectations' statuses, failures written as scenario files
+that `cf run` reproduces, a boundary located by bisection, a killed search resumed to the same table, and
+bad input refused before anything is written."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import jsonschema
+import pytest
+
+from runner.search.report import SCHEMA_PATH
+from runner.search.run_search import SearchRequest, search
+from runner.search.search import SearchFile
+from tests.test_cli import _run
+
+ROOT = Path(__file__).resolve().parents[3]
+STOPPED = ROOT / "scenarios" / "search" / "stopped-car-distance.yaml"
+FIND = SearchRequest(budget=6, batch=3, seed=0)
+
+
+def _table(run) -> list[tuple]:
+    return [(e.params["distance"], e.margin, e.deciding) for o in run.outcomes for e in o.evaluations]
+
+
+@pytest.fixture(scope="module")
+def found(tmp_path_factory, demo_cache):
+    out = tmp_path_factory.mktemp("search") / "out"
+    return search(STOPPED, out, request=FIND, progress=False)
+
+
+def test_margins_agree_with_the_statuses_and_the_report_has_its_schema(found):
+    evaluations = found.outcomes[0].evaluations
+    assert len(evaluations) == FIND.budget
+    for e in evaluations:
+        for name, status in e.statuses.items():
+            m = e.margins[name]
+            assert (m is not None and (m < 0) == (status == "failed")) or m == 0, (e.params, name, m, status)
+    report = json.loads(found.written["report"].read_text())
+    jsonschema.validate(report, json.loads(SCHEMA_PATH.read_text()))
+    assert report["space"] == [
+        {"name": "distance", "kind": "float", "low": 8.0, "high": 60.0, "step": None, "choices": []}
+    ]
+    assert "| distance | margin | status |" in found.written["markdown"].read_text()
+    assert found.written["figure"].read_bytes().startswith(b"\x89PNG")
+
+
+def test_each_failure_is_a_scenario_file_that_cf_run_reproduces(found, tmp_path, demo_cache):
+    failures = found.outcomes[0].failures
+    assert failures, "the default drives through a car stopped close ahead on this sample"
+    files = sorted((found.written["report"].parent / "failures").glob("*.yaml"))
+    assert len(files) == len(failures)
+    first = failures[0]
+    proc = _run(["cf", "run", str(files[0]), "--out", str(tmp_path / "run"), "--format", "json"], demo_cache)
+    assert proc.returncode == 1, proc.stderr  # the expectation fails again
+    variant = json.loads(proc.stdout)["variants"][0]
+    assert variant["id"] == first.variant and variant["params"]["distance"] == first.params["distance"]
+    result = next(r for r in variant["expectations"] if r["name"] == first.deciding)
+    assert result["status"] == "failed"
+
+
+def test_a_search_killed_after_its_first_batch_resumes_to_the_same_table(
+    found, tmp_path, monkeypatch, demo_cache
+):
+    import runner.search.search as search_module
+
+    original = search_module._run_rows
+    calls = []
+
+    def dies_on_the_second(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt  # the process dies mid-search: the first batch is in the store
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(search_module, "_run_rows", dies_on_the_second)
+    with pytest.raises(KeyboardInterrupt):
+        search(STOPPED, tmp_path / "out", request=FIND, progress=False)
+    monkeypatch.setattr(search_module, "_run_rows", original)
+    resumed = search(STOPPED, tmp_path / "out", request=FIND, progress=False)
+    assert _table(resumed) == _table(found)
+
+
+def test_the_boundary_is_located_to_the_tolerance_by_bisection(tmp_path, demo_cache):
+    done = search(
+        STOPPED,
+        tmp_path / "out",
+        request=SearchRequest(boundary_axis="distance", tolerance=1.0),
+        progress=False,
+    )
+    outcome = done.outcomes[0]
+    low, high = outcome.boundary
+    assert 0 < high - low <= 1.0 and len(outcome.evaluations) <= 16
+    at = {e.params["distance"]: e for e in outcome.evaluations}
+    assert at[low].failed != at[high].failed  # the outcome differs at the interval's two ends
+
+
+def test_bad_input_is_one_located_error_and_nothing_is_written(tmp_path, demo_cache):
+    no_sweep = tmp_path / "no-sweep.yaml"
+    no_sweep.write_text(
+        STOPPED.read_text().replace(
+            "sweep:\n  distance: {uniform: {low: 8, high: 60}, samples: 1}\n", "params: {distance: 20}\n"
+        )
+    )
+    out = tmp_path / "out"
+    proc = _run(["cf", "search", str(no_sweep), "--out", str(out)], demo_cache)
+    assert proc.returncode == 2 and "no-sweep.yaml:6:1:" in proc.stderr and "no sweep parameter" in proc.stderr
+    proc = _run(["cf", "search", str(STOPPED), "--objective", "stays calm", "--out", str(out)], demo_cache)
+    assert (
+        proc.returncode == 2 and "has no such expectation" in proc.stderr and "no likely mode" in proc.stderr
+    )
+    proc = _run(["cf", "search", str(STOPPED), "--budget", "0", "--out", str(out)], demo_cache)
+    assert proc.returncode == 2 and "expected a number >= 1" in proc.stderr
+    proc = _run(["cf", "search", str(STOPPED), "--boundary", "speed", "--out", str(out)], demo_cache)
+    assert proc.returncode == 2 and "not a sweep parameter" in proc.stderr
+    no_expectation = tmp_path / "no-expect.yaml"
+    no_expectation.write_text(STOPPED.read_text().split("expect:")[0])
+    proc = _run(["cf", "search", str(no_expectation), "--out", str(out)], demo_cache)
+    assert proc.returncode == 2 and "no expectation" in proc.stderr
+    assert not out.exists()
+
+
+def test_the_space_of_each_kind_of_axis(tmp_path):
+    from runner.search.space import search_space
+    from xhgp.yaml_source import Source
+
+    data = {
+        "sweep": {
+            "a": {"range": {"start": 0, "stop": 1, "step": 0.25}},
+            "b": {"normal": {"mean": 10, "std": 2}, "samples": 3},
+            "c": ["left", "right"],
+        }
+    }
+    a, b, c = search_space(Source("f.yaml", data, {}))
+    assert (a.kind, a.low, a.high, a.step) == ("float", 0.0, 1.0, 0.25) and a.grid(99) == [
+        0,
+        0.25,
+        0.5,
+        0.75,
+        1.0,
+    ]
+    assert (b.low, b.high) == (4.0, 16.0) and b.middle() == 10.0
+    assert c.kind == "choice" and c.grid(5) == ["left", "right"] and c.middle() == "left"
+    assert isinstance(SearchFile, type)
