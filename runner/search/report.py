@@ -144,7 +144,8 @@ def report_markdown(report: dict) -> str:
             )
             lines += ["| " + " | ".join([*values, m, e["status"], e["deciding"] or "-"]) + " |"]
         lines += [""]
-    lines += ["\\* in the quantity's units (its noise floor was 0), not in noise floors."]
+    if any(e["margin_unit"] != "noise floors" for p in report["predictors"] for e in p["evaluations"]):
+        lines += ["\\* in the quantity's units (its noise floor was 0), not in noise floors."]
     return "\n".join(lines)
 
 

@@ -81,8 +81,12 @@ def search(
         )
         try:
             for predictor in runner.predictors:
-                one = Runner(
-                    (predictor,), provider=runner.provider, noise_seeds=noise_seeds, resimulate=resimulate
+                one = Runner(  # keep_going: a variant that cannot be compiled is an evaluation with its error
+                    (predictor,),
+                    provider=runner.provider,
+                    noise_seeds=noise_seeds,
+                    resimulate=resimulate,
+                    keep_going=True,
                 )
                 info = info_of(predictor)
                 name = info.name

@@ -221,21 +221,29 @@ def find(
     for trial in study.get_trials(states=(optuna.trial.TrialState.RUNNING,)):
         storage.set_trial_state_values(trial._trial_id, optuna.trial.TrialState.FAIL)  # killed mid-batch
     distributions = {a.name: _distribution(a) for a in file.axes}
+    seen = {_row_key(t.params): t.user_attrs["evaluation"] for t in _complete(study)}
     while (done := len(_complete(study))) < budget:
         trials = [study.ask(distributions) for _ in range(min(batch, budget - done))]
         rows = [dict(t.params) for t in trials]
-        results = _run_rows(run, file, rows, out / "trials" / f"batch-{done:05d}.yaml")
-        for trial, row, variant in zip(trials, rows, results, strict=True):
-            e = file.evaluation(row, variant)
-            trial.set_user_attr("evaluation", _evaluation_json(e))
-            value = e.margin if e.margin is not None else math.inf
-            study.tell(trial, value)
+        fresh = list({_row_key(r): r for r in rows if _row_key(r) not in seen}.values())
+        if fresh:  # a point proposed again (a small discrete space) is told its earlier value, not re-run
+            results = _run_rows(run, file, fresh, out / "trials" / f"batch-{done:05d}.yaml")
+            for row, variant in zip(fresh, results, strict=True):
+                seen[_row_key(row)] = _evaluation_json(file.evaluation(row, variant))
+        for trial, row in zip(trials, rows, strict=True):
+            evaluation = seen[_row_key(row)]
+            trial.set_user_attr("evaluation", evaluation)
+            study.tell(trial, evaluation["margin"] if evaluation["margin"] is not None else math.inf)
         if progress:
             progress(len(_complete(study)), budget)
     outcome = SearchOutcome(predictor)
     for t in sorted(_complete(study), key=lambda t: t.number)[:budget]:
         outcome.evaluations.append(_evaluation_of(t.user_attrs["evaluation"]))
     return outcome
+
+
+def _row_key(params: dict) -> str:
+    return json.dumps(params, sort_keys=True, default=str)
 
 
 def _complete(study: optuna.Study) -> list:
