@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import itertools
 import json
 import math
 from collections.abc import Callable, Sequence
@@ -170,11 +171,22 @@ def _sampler(name: str, axes: list[Axis], seed: int, budget: int):
         if any(a.kind == "choice" for a in axes):
             raise UserError("--sampler cmaes searches numbers only: this file has a list axis (use tpe)")
         return optuna.samplers.CmaEsSampler(seed=seed, warn_independent_sampling=False)
-    if name == "random":
-        return optuna.samplers.RandomSampler(seed=seed)
-    per_axis = max(2, round(budget ** (1 / len(axes))))
-    grid = {a.name: a.grid(per_axis) for a in axes}
-    return optuna.samplers.GridSampler(grid, seed=seed)
+    return optuna.samplers.RandomSampler(seed=seed)  # random, and grid's evaluations after its points
+
+
+def grid_points(axes: list[Axis], budget: int) -> list[dict]:
+    """At most `budget` points of a regular grid over the axes (the same count on each numeric axis; a range
+    or a list on its own values, thinned evenly where they are more)."""
+    per_axis = max(1, int(budget ** (1 / len(axes)) + 1e-9))
+    values = []
+    for a in axes:
+        own = a.grid(per_axis)
+        if len(own) > per_axis:
+            own = [own[round(k * (len(own) - 1) / max(per_axis - 1, 1))] for k in range(per_axis)]
+        values.append(own)
+    return [dict(zip([a.name for a in axes], combo, strict=True)) for combo in itertools.product(*values)][
+        :budget
+    ]
 
 
 def _run_rows(run: Callable[[Path], RunResult], file: SearchFile, rows: list[dict], path: Path) -> list:
@@ -218,6 +230,9 @@ def find(
         direction="minimize",
         load_if_exists=True,
     )
+    if sampler == "grid" and not study.get_trials(deepcopy=False):
+        for point in grid_points(file.axes, budget):  # optuna's grid sampler cannot run through ask/tell
+            study.enqueue_trial(point)
     for trial in study.get_trials(states=(optuna.trial.TrialState.RUNNING,)):
         storage.set_trial_state_values(trial._trial_id, optuna.trial.TrialState.FAIL)  # killed mid-batch
     distributions = {a.name: _distribution(a) for a in file.axes}

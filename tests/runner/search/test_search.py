@@ -105,7 +105,9 @@ def test_bad_input_is_one_located_error_and_nothing_is_written(tmp_path, demo_ca
     )
     out = tmp_path / "out"
     proc = _run(["cf", "search", str(no_sweep), "--out", str(out)], demo_cache)
-    assert proc.returncode == 2 and "no-sweep.yaml:6:1:" in proc.stderr and "no sweep parameter" in proc.stderr
+    assert (
+        proc.returncode == 2 and "no-sweep.yaml:6:1:" in proc.stderr and "no sweep parameter" in proc.stderr
+    )
     proc = _run(["cf", "search", str(STOPPED), "--objective", "stays calm", "--out", str(out)], demo_cache)
     assert (
         proc.returncode == 2 and "has no such expectation" in proc.stderr and "no likely mode" in proc.stderr
@@ -143,3 +145,21 @@ def test_the_space_of_each_kind_of_axis(tmp_path):
     assert (b.low, b.high) == (4.0, 16.0) and b.middle() == 10.0
     assert c.kind == "choice" and c.grid(5) == ["left", "right"] and c.middle() == "left"
     assert isinstance(SearchFile, type)
+
+
+def test_the_grid_spreads_its_points_and_a_grid_search_runs_them_first(tmp_path, demo_cache):
+    from runner.search.search import grid_points
+    from runner.search.space import Axis
+
+    assert [p["t"] for p in grid_points([Axis("t", "float", 1, 5, 0.5)], 24)] == [
+        1 + 0.5 * k for k in range(9)
+    ]
+    two = grid_points([Axis("a", "float", 0, 1), Axis("b", "choice", choices=("x", "y"))], 9)
+    assert len(two) == 6 and {p["b"] for p in two} == {"x", "y"}
+    done = search(STOPPED, tmp_path / "out", request=SearchRequest(budget=4, sampler="grid"), progress=False)
+    assert [e.params["distance"] for e in done.outcomes[0].evaluations] == [
+        8.0,
+        8 + 52 / 3,
+        8 + 104 / 3,
+        60.0,
+    ]
