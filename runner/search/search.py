@@ -43,7 +43,6 @@ from xhgp.problems import ScenarioError
 if TYPE_CHECKING:
     import optuna
 
-SAMPLERS = ("tpe", "cmaes", "random", "grid")
 COUNTED = (ExpectationStatus.PASSED, ExpectationStatus.FAILED)  # plain expectations, not declared failures
 
 

@@ -52,6 +52,7 @@ def test_help_of_every_command_group_imports_no_heavy_module():
         ["--help"],
         ["cf", "--help"],
         ["cf", "study", "--help"],
+        ["cf", "search", "--help"],
         ["train", "--help"],
         ["synth", "--help"],
     ):
