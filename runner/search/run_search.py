@@ -10,6 +10,7 @@ from pathlib import Path
 from dsl.compiler import SceneProvider
 from runner.defaults import DEFAULT_NOISE_SEEDS
 from runner.output_folder import FolderLock
+from runner.search import SAMPLERS
 from runner.search.report import SearchSettings, write_search_report
 from runner.search.search import SearchFile, SearchOutcome, boundary, find
 
@@ -61,6 +62,8 @@ def search(
     file = SearchFile(Path(path), r.objective)
     if r.budget < 1 or r.batch < 1:
         raise ValueError("budget and batch must be at least 1")
+    if r.sampler not in SAMPLERS:
+        raise ValueError(f"sampler {r.sampler!r}: one of {', '.join(SAMPLERS)}")
     settings = SearchSettings(
         "boundary" if r.boundary_axis else "find",
         None if r.boundary_axis else r.sampler,

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from xhgp.problems import ScenarioError
 from xhgp.yaml_source import Source
 
-SAMPLERS = ("tpe", "cmaes", "random", "grid")  # optuna's TPE, CMA-ES and random samplers; grid: enqueued points
 NORMAL_SPAN_STD = 3.0  # a normal axis is searched over mean +- 3 std
 
 

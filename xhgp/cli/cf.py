@@ -326,7 +326,7 @@ examples:
 
 def _add_search(cf_sub: argparse._SubParsersAction) -> None:
     """`xhgp cf search`."""
-    from runner.search.space import SAMPLERS
+    from runner.search import SAMPLERS
 
     p = cf_sub.add_parser(
         "search",
