@@ -163,3 +163,17 @@ def test_the_grid_spreads_its_points_and_a_grid_search_runs_them_first(tmp_path,
         8 + 104 / 3,
         60.0,
     ]
+
+
+def test_the_command_exits_1_when_it_finds_failures_and_names_the_smallest(tmp_path, demo_cache):
+    out = tmp_path / "out"
+    proc = _run(
+        ["cf", "search", str(STOPPED), "--sampler", "grid", "--budget", "2", "--out", str(out), "--quiet"],
+        demo_cache,
+    )
+    assert proc.returncode == 1, proc.stderr  # distance 8 m: a likely mode drives through the car
+    assert (
+        "1 of 2 evaluations fail; smallest margin -0.5 (no likely mode drives through the stopped car)"
+        in (proc.stdout)
+    )
+    assert (out / "report.json").is_file() and len(list((out / "failures").glob("*.yaml"))) == 1
