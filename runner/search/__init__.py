@@ -1,3 +1,4 @@
 """`xhgp cf search`: a falsification search over a scenario file's sweep parameters (docs/search.md)."""
 
-SAMPLERS = ("tpe", "cmaes", "random", "grid")  # optuna's TPE, CMA-ES and random samplers; grid: enqueued points
+# optuna's TPE, CMA-ES and random samplers; grid: a regular grid's points enqueued as trials
+SAMPLERS = ("tpe", "cmaes", "random", "grid")
