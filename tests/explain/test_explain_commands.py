@@ -105,3 +105,18 @@ def test_cf_run_explain_reports_which_interactions_changed(shipped_runner):
     }
     # without --explain the report is as before (the goldens do not change)
     assert "explanation" not in report_json(shipped_runner.run(PAPER))["variants"][0]
+
+
+def test_one_sample_explained_by_one_library_call_as_the_command_does(demo_cache, demo_nusc, tmp_path):
+    from runner.explain_sample import explain_sample
+    from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint
+    from xhgp.viz.scene_picker import pick_token
+
+    model, _ = load_checkpoint(resolve_checkpoint(None))
+    token = pick_token(demo_nusc)
+    done = explain_sample(model, demo_nusc, token, "attention", "best", 0, tmp_path / "ex", per_mode=True)
+    assert [p.suffix for p in done.written] == [".png", ".png", ".json"] and all(
+        p.is_file() for p in done.written
+    )
+    assert json.loads(done.written[-1].read_text()) == done.exported
+    assert done.exported[0]["method"] == "attention" and done.explanation.relation_share()

@@ -23,7 +23,6 @@ from xhgp.names import EXPLANATION_METHODS
 if TYPE_CHECKING:
     from nuscenes import NuScenes
 
-    from xhgp.data.nuscenes import SceneExtractor
     from xhgp.model.xhgp import XHGP
 
 DESCRIPTION = """\
@@ -101,73 +100,23 @@ def cmd_explain(args: argparse.Namespace) -> int:
 
 
 def _sample(args: argparse.Namespace, model: XHGP, nusc: NuScenes) -> int:
-    from xhgp.data.nuscenes import SceneExtractor
-    from xhgp.explain import FrozenSample, explain_frozen
-    from xhgp.graph import build_heterograph
-    from xhgp.viz.explanation_view import render_explanation, render_per_mode, render_sequence
+    from runner.explain_sample import explain_sample
     from xhgp.viz.scene_picker import pick_token
 
     args.method = args.method or "gnnexplainer"
     token = args.token or pick_token(nusc)
     check_token(nusc, token)
-    extractor = SceneExtractor(nusc)
-    scene = extractor.scene(token)
-    frozen = FrozenSample.of(model, scene, build_heterograph(scene), args.seed)
-    try:
-        explanation = explain_frozen(frozen, args.method, args.target, args.seed)
-    except ValueError as exc:
-        raise UserError(f"--target {args.target}: {exc}") from None
-    args.out.mkdir(parents=True, exist_ok=True)
-    stem = f"{token[:8]}-{args.method}-{args.target.replace(':', '_')}"
-    mode = frozen.modes[explanation.details["mode"]].numpy()
-    picture = render_explanation(
-        scene,
-        explanation,
-        mode,
-        args.out / f"{stem}.png",
-        f"{token[:8]}…  {args.method}, target {args.target} "
-        f"(mode p = {explanation.details['probability']:.2f}, {explanation.seconds:.2f} s)",
+    done = explain_sample(
+        model, nusc, token, args.method, args.target, args.seed, args.out, args.per_mode, args.sequence
     )
-    exported = [explanation.to_dict()]
-    written = [picture]
-    if args.per_mode:
-        order = frozen.order.tolist()
-        per_mode = [
-            explain_frozen(frozen, args.method, f"mode:{k + 1}", args.seed)
-            for k in range(len(order))
-            if float(frozen.probabilities[order[k]]) > 0
-        ]
-        modes = frozen.modes[order[: len(per_mode)]].numpy()
-        probs = frozen.probabilities[order[: len(per_mode)]].numpy()
-        written.append(
-            render_per_mode(
-                scene,
-                per_mode,
-                modes,
-                probs,
-                args.out / f"{token[:8]}-{args.method}-modes.png",
-                f"{token[:8]}…  {args.method}: every mode explained",
-            )
-        )
-        exported += [e.to_dict() for e in per_mode]
-    if args.sequence:
-        rows, more = _sequence(model, nusc, extractor, token, args.sequence, args.target, args.seed)
-        written.append(
-            render_sequence(
-                rows,
-                args.out / f"{token[:8]}-sequence.png",
-                f"{token[:8]}…  {len(rows['gnnexplainer'])} consecutive samples, target {args.target}",
-            )
-        )
-        exported += more
-    (args.out / f"{stem}.json").write_text(json.dumps(exported, indent=1, sort_keys=True))
+    explanation = done.explanation
     top = [
         f"{r}:{s[:8]}->{d[:12]} {v:.2f}"
         for r, e in explanation.edges.items()
         for s, d, v in e.top(2)
         if v > 0
     ]
-    print(f"wrote {', '.join(str(p) for p in written)} and {args.out / (stem + '.json')}")
+    print(f"wrote {', '.join(str(p) for p in done.written[:-1])} and {done.written[-1]}")
     print(
         f"{args.method} in {explanation.seconds:.2f} s; relation shares "
         + ", ".join(
@@ -187,30 +136,6 @@ def _sample(args: argparse.Namespace, model: XHGP, nusc: NuScenes) -> int:
             )
         )
     return 0
-
-
-def _sequence(
-    model: XHGP, nusc: NuScenes, extractor: SceneExtractor, token: str, n: int, target: str, seed: int
-):
-    """Explanations of the focal agent at `n` consecutive samples from `token` (fewer where its track ends)."""
-    from xhgp.explain import FrozenSample, explain_frozen
-    from xhgp.graph import build_heterograph
-
-    instance, sample = token.split("_")
-    rows: dict[str, list] = {"gnnexplainer": [], "attention": []}
-    exported = []
-    while sample and len(rows["attention"]) < n:
-        try:
-            scene = extractor.scene(f"{instance}_{sample}")
-        except (KeyError, ValueError, UserError):
-            break  # the agent is not annotated there, or has no 6 s future
-        frozen = FrozenSample.of(model, scene, build_heterograph(scene), seed)
-        for m in rows:
-            e = explain_frozen(frozen, m, target, seed)
-            rows[m].append((scene, e, frozen.modes[e.details["mode"]].numpy()))
-            exported.append(e.to_dict())
-        sample = nusc.get("sample", sample)["next"]
-    return rows, exported
 
 
 def _eval(args: argparse.Namespace, model: XHGP, nusc: NuScenes) -> int:
