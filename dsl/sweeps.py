@@ -189,7 +189,7 @@ def expand(source: Source) -> list[Variant]:
         combos = list(zip(*axes.values(), strict=True)) if axes else [()]
     else:
         combos = list(itertools.product(*axes.values()))
-    body = {k: v for k, v in data.items() if k not in ("sweep", "sweep_mode", "params")}
+    body = {k: v for k, v in data.items() if k not in ("sweep", "sweep_mode", "search", "params")}
     variants, problems = [], []
     checked: dict[tuple, list[Problem]] = {}
     for combo in combos:

@@ -112,8 +112,8 @@ class SearchFile:
     def document(self, rows: Sequence[dict]) -> dict:
         """The file's document with each row of parameters one variant (no sweep left with one row)."""
         data = copy.deepcopy(self.source.data)
-        data.pop("sweep", None)
-        data.pop("sweep_mode", None)
+        for key in ("sweep", "sweep_mode", "search"):
+            data.pop(key, None)
         scene = data.get("scene") or {}
         if scene.get("dataroot") and not Path(scene["dataroot"]).is_absolute():
             scene["dataroot"] = str((self.path.parent / scene["dataroot"]).resolve())

@@ -1,4 +1,4 @@
-"""The search space of a scenario file: its sweep axes, each with bounds.
+"""The search space of a scenario file: its `search:` block's and its sweep's axes, each with bounds.
 
 `range: {start, stop, step}` is a grid of its own (a stepped number), `uniform: {low, high}` a continuous
 interval, `normal: {mean, std}` the interval mean +- 3 std, and a list of values a choice among them. A file
@@ -46,22 +46,24 @@ class Axis:
 
 
 def search_space(source: Source) -> list[Axis]:
-    """The axes of a (schema-valid) scenario document's sweep, in file order."""
-    sweep = source.data.get("sweep") or {}
+    """The axes of a (schema-valid) scenario document: its `search:` block's, then its sweep's (a name in
+    both is searched over the search block's bounds), in file order."""
+    block = source.data.get("search") or {}
+    sweep = {**{k: v for k, v in (source.data.get("sweep") or {}).items() if k not in block}, **block}
     if not sweep:
         raise ScenarioError(
             [
                 source.problem(
                     ("sweep",) if "sweep" in source.data else (),
-                    "nothing to search: the file has no sweep parameter",
-                    hint="give the searched parameters a range or a distribution under `sweep:` "
+                    "nothing to search: the file has no sweep parameter and no search block",
+                    hint="give the searched parameters a range or a distribution under `search:` (or `sweep:`) "
                     "(e.g. `distance: {uniform: {low: 8, high: 60}, samples: 1}`) and refer to them as ${name}",
                 )
             ]
         )
     axes, problems = [], []
     for name, axis in sweep.items():
-        where = ("sweep", name)
+        where = ("search" if name in block else "sweep", name)
         if isinstance(axis, list):
             axes.append(Axis(name, "choice", choices=tuple(axis)))
             continue

@@ -177,3 +177,19 @@ def test_the_command_exits_1_when_it_finds_failures_and_names_the_smallest(tmp_p
         in (proc.stdout)
     )
     assert (out / "report.json").is_file() and len(list((out / "failures").glob("*.yaml"))) == 1
+
+
+def test_a_search_block_gives_bounds_without_a_sweep_and_cf_run_uses_the_default(tmp_path, demo_cache):
+    text = STOPPED.read_text().replace(
+        "sweep:\n  distance: {uniform: {low: 8, high: 60}, samples: 1}\n",
+        "params: {distance: 30}\nsearch:\n  distance: {uniform: {low: 8, high: 60}, samples: 1}\n",
+    )
+    path = tmp_path / "block.yaml"
+    path.write_text(text)
+    proc = _run(["cf", "check", str(path)], demo_cache)
+    assert proc.returncode == 0 and "1 variant(s)" in proc.stdout, proc.stderr  # cf run: the default, 30 m
+    done = search(path, tmp_path / "out", request=SearchRequest(budget=2, sampler="grid"), progress=False)
+    assert [e.params["distance"] for e in done.outcomes[0].evaluations] == [8.0, 60.0]
+    assert done.outcomes[0].evaluations[0].failed and "search:" not in done.written["markdown"].read_text()
+    [failure] = (tmp_path / "out" / "failures").glob("*.yaml")
+    assert "search:" not in failure.read_text() and "distance: 8.0" in failure.read_text()
