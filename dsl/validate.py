@@ -130,7 +130,14 @@ def _describe(
     return source.problem(path, error.message)
 
 
-NOT_SUBSTITUTED = ("sweep", "sweep_mode", "search", "params", "extends", "seed")  # keys a sweep never fills in
+NOT_SUBSTITUTED = (
+    "sweep",
+    "sweep_mode",
+    "search",
+    "params",
+    "extends",
+    "seed",
+)  # keys a sweep never fills in
 _WHOLE_REF = re.compile(r"^\$\{[A-Za-z_][A-Za-z0-9_]*\}$")
 
 

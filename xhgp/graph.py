@@ -202,13 +202,20 @@ def _headings(positions: np.ndarray, headings: np.ndarray, futures: np.ndarray) 
     return np.where(latest >= 0, moved, np.asarray(headings, dtype=np.float64)[:, None]).astype(np.float32)
 
 
+# What an agent store without futures is given: (attribute, shape after the rows, fill value).
+UNKNOWN_FUTURES = (
+    ("future", (FUTURE_FRAMES, 2), float("nan")),
+    ("future_heading", (FUTURE_FRAMES,), 0.0),
+    ("box", (2,), 0.0),
+)
+
+
 def ensure_agent_futures(graph: HeteroData) -> HeteroData:
     """A graph without agent futures (a factual sample) given unknown ones (NaN) and zero boxes, so it
     batches with graphs that have them."""
     for node_type in (VEHICLE, PEDESTRIAN):
         if "future" not in graph[node_type]:
             n = graph[node_type].x.shape[0]
-            graph[node_type].future = torch.full((n, FUTURE_FRAMES, 2), float("nan"))
-            graph[node_type].future_heading = torch.zeros(n, FUTURE_FRAMES)
-            graph[node_type].box = torch.zeros(n, 2)
+            for attr, shape, value in UNKNOWN_FUTURES:
+                graph[node_type][attr] = torch.full((n, *shape), value)
     return graph

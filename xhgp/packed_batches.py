@@ -20,17 +20,9 @@ from itertools import accumulate
 import torch
 from torch_geometric.data import Batch, HeteroData
 
-from xhgp.constants import FUTURE_FRAMES
-from xhgp.graph import ensure_agent_futures
+from xhgp.graph import UNKNOWN_FUTURES, ensure_agent_futures
 from xhgp.graph_schema import PEDESTRIAN, VEHICLE
 from xhgp.packed_graphs import PackedField, PackedSplit
-
-# What `ensure_agent_futures` gives an agent store without futures: (attribute, shape after the rows, fill).
-UNKNOWN_FUTURES = (
-    ("future", (FUTURE_FRAMES, 2), float("nan")),
-    ("future_heading", (FUTURE_FRAMES,), 0.0),
-    ("box", (2,), 0.0),
-)
 
 
 @dataclass(frozen=True)

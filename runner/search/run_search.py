@@ -64,6 +64,7 @@ def search(
         raise ValueError("budget and batch must be at least 1")
     if r.sampler not in SAMPLERS:
         raise ValueError(f"sampler {r.sampler!r}: one of {', '.join(SAMPLERS)}")
+    axis = file.axis_to_bisect(r.boundary_axis, r.tolerance) if r.boundary_axis else None
     settings = SearchSettings(
         "boundary" if r.boundary_axis else "find",
         None if r.boundary_axis else r.sampler,
@@ -90,11 +91,12 @@ def search(
                     noise_seeds=noise_seeds,
                     resimulate=resimulate,
                     keep_going=True,
+                    resimulators=runner.resimulators,  # one replay worker per town, closed below
                 )
                 info = info_of(predictor)
                 name = info.name
-                if r.boundary_axis:
-                    outcomes.append(boundary(file, one.run, name, out, r.boundary_axis, r.tolerance))
+                if axis is not None:
+                    outcomes.append(boundary(file, one.run, name, out, axis, r.tolerance))
                     continue
                 with tqdm(total=r.budget, desc=f"search {name}", unit="eval", disable=not progress) as bar:
                     outcomes.append(

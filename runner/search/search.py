@@ -25,7 +25,7 @@ import itertools
 import json
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -108,6 +108,17 @@ class SearchFile:
                 [self.source.problem((), "nothing to falsify: the file has no expectation (`expect:`)")]
             )
         self.objective = objective
+
+    def axis_to_bisect(self, name: str, tolerance: float) -> Axis:
+        """The numeric axis `name`, for a boundary to within `tolerance` (> 0) of its units."""
+        axes = {a.name: a for a in self.axes}
+        if name not in axes:
+            raise UserError(f"--boundary {name!r}: not a sweep parameter of {self.path} ({', '.join(axes)})")
+        if axes[name].kind != "float":
+            raise UserError(f"--boundary {name!r}: a list of values has no boundary to bisect")
+        if not tolerance > 0:
+            raise UserError(f"--tolerance {tolerance}: give a positive width")
+        return axes[name]
 
     def document(self, rows: Sequence[dict]) -> dict:
         """The file's document with each row of parameters one variant (no sweep left with one row)."""
@@ -192,10 +203,8 @@ def _run_rows(run: Callable[[Path], RunResult], file: SearchFile, rows: list[dic
     """The variant results of `rows`, in order, run as one file written at `path`."""
     file.write(rows, path, "evaluations of xhgp cf search (one variant per row of parameters)")
     result = run(path)
-    by_params = {
-        json.dumps(_axis_values(file, v.params), sort_keys=True, default=str): v for v in result.variants
-    }
-    return [by_params[json.dumps(_axis_values(file, r), sort_keys=True, default=str)] for r in rows]
+    by_params = {_row_key(_axis_values(file, v.params)): v for v in result.variants}
+    return [by_params[_row_key(_axis_values(file, r))] for r in rows]
 
 
 def _axis_values(file: SearchFile, params: dict) -> dict:
@@ -243,7 +252,7 @@ def find(
         if fresh:  # a point proposed again (a small discrete space) is told its earlier value, not re-run
             results = _run_rows(run, file, fresh, out / "trials" / f"batch-{done:05d}.yaml")
             for row, variant in zip(fresh, results, strict=True):
-                seen[_row_key(row)] = _evaluation_json(file.evaluation(row, variant))
+                seen[_row_key(row)] = asdict(file.evaluation(row, variant))
         for trial, row in zip(trials, rows, strict=True):
             evaluation = seen[_row_key(row)]
             trial.set_user_attr("evaluation", evaluation)
@@ -252,7 +261,7 @@ def find(
             progress(len(_complete(study)), budget)
     outcome = SearchOutcome(predictor)
     for t in sorted(_complete(study), key=lambda t: t.number)[:budget]:
-        outcome.evaluations.append(_evaluation_of(t.user_attrs["evaluation"]))
+        outcome.evaluations.append(Evaluation(**t.user_attrs["evaluation"]))
     return outcome
 
 
@@ -266,61 +275,25 @@ def _complete(study: optuna.Study) -> list:
     return study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
 
 
-def _evaluation_json(e: Evaluation) -> dict:
-    return {
-        "params": e.params,
-        "margin": e.margin,
-        "deciding": e.deciding,
-        "statuses": e.statuses,
-        "margins": e.margins,
-        "variant": e.variant,
-        "error": e.error,
-        "in_noise_floors": e.in_noise_floors,
-    }
-
-
-def _evaluation_of(data: dict) -> Evaluation:
-    return Evaluation(
-        data["params"],
-        data["margin"],
-        data["deciding"],
-        data["statuses"],
-        data["margins"],
-        data["variant"],
-        data["error"],
-        data["in_noise_floors"],
-    )
-
-
 def boundary(
     file: SearchFile,
     run: Callable[[Path], RunResult],
     predictor: str,
     out: Path,
-    axis_name: str,
+    axis: Axis,
     tolerance: float,
     held: dict | None = None,
     max_evaluations: int = 32,
 ) -> SearchOutcome:
-    """Bisection along `axis_name` (the other axes at their middle, or `held`) for where the objective's
-    margin changes sign, to within `tolerance` in the axis's units."""
-    axes = {a.name: a for a in file.axes}
-    if axis_name not in axes:
-        raise UserError(f"--boundary {axis_name!r}: not a sweep parameter of {file.path} ({', '.join(axes)})")
-    axis = axes[axis_name]
-    if axis.kind != "float":
-        raise UserError(f"--boundary {axis_name!r}: a list of values has no boundary to bisect")
-    if not tolerance > 0:
-        raise UserError(f"--tolerance {tolerance}: give a positive width")
-    base = {a.name: a.middle() for a in file.axes if a.name != axis_name} | dict(held or {})
-    outcome = SearchOutcome(predictor, boundary_axis=axis_name)
-    counter = [0]
+    """Bisection along `axis` (`SearchFile.axis_to_bisect`; the other axes at their middle, or `held`) for
+    where the objective's margin changes sign, to within `tolerance` in the axis's units."""
+    base = {a.name: a.middle() for a in file.axes if a.name != axis.name} | dict(held or {})
+    outcome = SearchOutcome(predictor, boundary_axis=axis.name)
 
     def evaluate(values: list[float]) -> list[Evaluation]:
-        rows = [{**base, axis_name: v} for v in values]
-        results = _run_rows(run, file, rows, out / "trials" / f"boundary-{counter[0]:05d}.yaml")
-        counter[0] += 1
-        found = [file.evaluation(r, v) for r, v in zip(rows, results, strict=True)]
+        rows = [{**base, axis.name: v} for v in values]
+        path = out / "trials" / f"boundary-{len(outcome.evaluations):05d}.yaml"
+        found = [file.evaluation(r, v) for r, v in zip(rows, _run_rows(run, file, rows, path), strict=True)]
         outcome.evaluations.extend(found)
         return found
 

@@ -15,6 +15,7 @@ from xhgp.cli.common import (
     add_predictor_args,
     bounded_int,
     non_negative_int,
+    positive_float,
     positive_int,
     predictor_specs,
 )
@@ -125,13 +126,7 @@ def _add_run(cf_sub: argparse._SubParsersAction) -> None:
         default=None,
         help="run seed of the model's sampling (default: each file's model_seed, else 0)",
     )
-    p.add_argument(
-        "--noise-seeds",
-        type=bounded_int(0, MAX_NOISE_SEEDS),
-        default=DEFAULT_NOISE_SEEDS,
-        help=f"other seeds the factual sample is predicted at, for the noise floor (default "
-        f"{DEFAULT_NOISE_SEEDS}, at most {MAX_NOISE_SEEDS})",
-    )
+    _add_noise_seeds(p, "for the noise floor")
     p.add_argument(
         "--samples",
         type=positive_int,
@@ -148,6 +143,16 @@ def _add_run(cf_sub: argparse._SubParsersAction) -> None:
     _add_run_modes(p)
     add_data_args(p)
     p.set_defaults(func=cmd_cf_run)
+
+
+def _add_noise_seeds(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument(
+        "--noise-seeds",
+        type=bounded_int(0, MAX_NOISE_SEEDS),
+        default=DEFAULT_NOISE_SEEDS,
+        help=f"other seeds the factual sample is predicted at, {what} (default {DEFAULT_NOISE_SEEDS}, at "
+        f"most {MAX_NOISE_SEEDS})",
+    )
 
 
 def _add_run_modes(p: argparse.ArgumentParser) -> None:
@@ -352,17 +357,12 @@ def _add_search(cf_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--boundary", metavar="PARAM", help="locate where the outcome flips along PARAM instead")
     p.add_argument(
         "--tolerance",
-        type=float,
+        type=positive_float,
         default=1.0,
         help="--boundary: the interval's width, PARAM's units (default 1)",
     )
     p.add_argument("--batch", type=positive_int, default=8, help="evaluations run together (default 8)")
-    p.add_argument(
-        "--noise-seeds",
-        type=bounded_int(0, MAX_NOISE_SEEDS),
-        default=DEFAULT_NOISE_SEEDS,
-        help=f"seeds of the noise floor, the margins' unit (default {DEFAULT_NOISE_SEEDS})",
-    )
+    _add_noise_seeds(p, "for the noise floor, the margins' unit")
     p.add_argument(
         "--resim", action=argparse.BooleanOptionalAction, default=True, help="re-simulate (default yes)"
     )
@@ -383,9 +383,9 @@ def cmd_cf_search(args: argparse.Namespace) -> int:
     from runner.search.run_search import SearchRequest, search
     from runner.search.search import SearchFile
 
-    if not args.tolerance > 0:
-        raise UserError(f"--tolerance {args.tolerance}: give a positive width")
     file = SearchFile(args.file, args.objective)  # a bad file is refused before anything is loaded
+    if args.boundary:
+        file.axis_to_bisect(args.boundary, args.tolerance)
     out = args.out or Path("outputs/cf-search") / (file.source.data.get("name") or args.file.stem)
     check_writable(out, "the search report")
     request = SearchRequest(

@@ -13,7 +13,6 @@ from collections.abc import Iterator, Sequence
 import torch
 from torch_geometric.data import Batch, HeteroData
 
-from xhgp.graph import ensure_agent_futures
 from xhgp.packed_batches import PackedBatcher, PackedSource
 from xhgp.packed_graphs import PackedSplit
 
@@ -44,7 +43,8 @@ class CounterfactualPairs(torch.utils.data.Dataset):
 
     def __getitem__(self, i: int) -> tuple[HeteroData, HeteroData]:
         f, s, j = self.pairs[i]
-        return ensure_agent_futures(self.factual[f]), ensure_agent_futures(self.counterfactuals[s][j])
+        sources = self.batcher.sources
+        return sources[0].graph(f), sources[1 + s].graph(j)
 
     def batch(self, pairs: Sequence[int]) -> Batch:
         """One batch of the pairs `pairs`: the P factual graphs, then the P counterfactuals (graph-level
