@@ -47,10 +47,12 @@ STANDING_MPS = 0.5
 
 @dataclass(frozen=True)
 class StudyScenario:
-    """One scenario of a study: its group name and its variants (scene-less: applied to every sample)."""
+    """One scenario of a study: its group name, its variants, and the samples it applies to (empty: every
+    selected sample; a search's failure file applies to its own sample only)."""
 
     name: str
     variants: tuple[Variant, ...]
+    tokens: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -117,6 +119,15 @@ class StudySpec:
     def variants(self) -> list[tuple[str, Variant]]:
         """(study variant id `scenario/variant-id`, variant) of every scenario, in file order."""
         return [(f"{s.name}/{v.id}", v) for s in self.scenarios for v in s.variants]
+
+    def variants_of(self, token: str) -> list[tuple[str, Variant]]:
+        """The variants that apply to the sample `token`, as `variants` names them."""
+        return [
+            (f"{s.name}/{v.id}", v)
+            for s in self.scenarios
+            if not s.tokens or token in s.tokens
+            for v in s.variants
+        ]
 
     def settings_key(self, checkpoint_digest: str, code_version: int) -> str:
         blob = json.dumps(

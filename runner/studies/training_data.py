@@ -3,7 +3,8 @@ training samples of the town, each labelled with the re-simulated future of its 
 
 A study file names the samples (a town dataroot and a training split; never val, train_val or mini_val:
 they are what the lab measures on) and the scenarios (world edits: remove the leader, insert a stopped or a
-slower vehicle ahead, a pedestrian on the crosswalk, ...). For every sample the driver takes its variants
+slower vehicle ahead, a pedestrian on the crosswalk, ...); the failure files of `xhgp cf search` can stand in
+for it, each applied to its own sample (`runner.studies.training_inputs`). For every sample the driver takes its variants
 (all, or `variants_per_sample` of them drawn per sample from a stream seeded by the study seed and the
 token), compiles each onto the factual Scene with the DSL (so the plausibility checks hold), re-simulates
 the edited world with SUMO (one replay per worker, forked at each sample) and keeps the edited Scene with
@@ -27,6 +28,7 @@ import os
 import re
 import time
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -35,15 +37,16 @@ import numpy as np
 from tqdm import tqdm
 
 from dsl.compiler import CompiledVariant, compile_on
-from dsl.study_file import StudySpec, load_study
+from dsl.study_file import StudySpec
 from runner.ground_truth import SIMULATED, ground_truths, plan
 from runner.output_folder import FolderLock
 from runner.studies.executors import make_executor
 from runner.studies.preflight import check_study
 from runner.studies.study import select_samples
+from runner.studies.training_inputs import training_spec
 from xhgp.constants import MEASURED_SPLITS
 from xhgp.data.cache import dataset_fingerprint
-from xhgp.data.demo import cache_root
+from xhgp.data.demo import cache_root, is_demo_dataroot
 from xhgp.data.provider import SceneProvider
 from xhgp.data.scene import Scene
 from xhgp.data.traversal import ground_truth_traversal
@@ -74,7 +77,7 @@ SEPARATOR = "|"  # between the variant id and the sample token in a packed train
 class DataArgs:
     """What a worker process needs (picklable)."""
 
-    study_file: str
+    files: tuple[str, ...]  # one study file, or failure files (`runner.studies.training_inputs`)
     variants_per_sample: int = 0  # 0: every variant of the file on every sample
     threads: int = 0
 
@@ -107,7 +110,7 @@ def _reason(text: str) -> str:
 def chosen_variants(spec: StudySpec, token: str, count: int) -> list[tuple[str, object]]:
     """The variants tried on one sample, in order: every one (count 0), or all in an order drawn from the
     stream of (study seed, token); the first `count` that compile are kept."""
-    variants = list(spec.variants)
+    variants = spec.variants_of(token)
     if count <= 0:
         return variants
     rng = np.random.default_rng(derived_seed(int(spec.model_seed), f"training-data/{token}"))
@@ -123,7 +126,7 @@ class CounterfactualWorker:
         if args.threads:
             torch.set_num_threads(args.threads)
         self.args = args
-        self.spec = load_study(args.study_file)
+        self.spec = training_spec(args.files)
         self.dataset = SceneProvider().dataset(self.spec.dataroot, self.spec.version)
         self.root = self.dataset.nusc.dataroot
         self.bundle = open_bundle(self.root)
@@ -231,6 +234,11 @@ def _check_inputs(spec: StudySpec, dataset: Dataset) -> None:
             f"{spec.file}: samples.split is {split}: counterfactual training data is never built "
             f"from {', '.join(MEASURED_SPLITS)} (the lab measures on them); use train or mini_train"
         )
+    if is_demo_dataroot(dataset.nusc.dataroot):
+        raise UserError(
+            f"{spec.file}: {dataset.nusc.dataroot} is the demo dataroot: counterfactual training data is never "
+            "made from it (the lab measures on it); use a town made by `xhgp synth`"
+        )
     if open_bundle(dataset.nusc.dataroot) is None:
         raise UserError(
             f"{dataset.nusc.dataroot} has no re-simulation folder (xhgp-resim/): counterfactual "
@@ -255,7 +263,7 @@ def _prepare(directory: Path, inputs: dict) -> None:
 
 
 def build_training_data(
-    path: str | Path,
+    path: str | Path | Sequence[str | Path],
     out: Path | None = None,
     workers: int = 1,
     executor: str = "local",
@@ -264,11 +272,14 @@ def build_training_data(
     progress: bool = True,
     block: int = BLOCK_SAMPLES,
 ) -> CounterfactualData:
-    """Make (or resume) the counterfactual training samples of a study file; returns what the folder holds."""
+    """Make (or resume) the counterfactual training samples of a study file, or of the failure files (or
+    output folders) of `xhgp cf search`; returns what the folder holds."""
     start = time.perf_counter()
-    spec = load_study(path)
+    paths = [path] if isinstance(path, str | Path) else list(path)
     provider = SceneProvider()
-    check_study(spec, provider)
+    spec = training_spec(paths, provider)
+    if spec.source is not None:  # a study file: its dataroot, split and tokens located in it
+        check_study(spec, provider)
     dataset = provider.dataset(spec.dataroot, spec.version)
     _check_inputs(spec, dataset)
     key, inputs = data_key(spec, dataset.nusc, variants_per_sample)
@@ -280,7 +291,7 @@ def build_training_data(
         todo = [t for t in tokens if _read_entry(_entry(directory, t)) is None]
         todo.sort(key=lambda t: sample_step(dataset.nusc, t.split("_")[1]))  # one replay runs forward
         blocks = [tuple(todo[i : i + block]) for i in range(0, len(todo), block)]
-        args = DataArgs(str(Path(spec.file).resolve()), variants_per_sample)
+        args = DataArgs(tuple(str(Path(p).resolve()) for p in paths), variants_per_sample)
         runner = make_executor(executor, workers, address)
         with tqdm(total=len(todo), desc="counterfactual samples", unit="sample", disable=not progress) as bar:
             for result in runner.run(args, blocks, worker=CounterfactualWorker):

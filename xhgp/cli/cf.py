@@ -282,14 +282,23 @@ def _add_training_data(cf_sub: argparse._SubParsersAction) -> None:
             "training split, compiled by the DSL, and label each edited sample with the re-simulated future of its focal "
             "agent and the traversal along it. Never built from val, train_val or mini_val. Cached in a folder keyed "
             "by its inputs and resumable; refusals are counted with their reasons. Train on it with "
-            "`counterfactual_data: [FOLDER]` in a training config.",
+            "`counterfactual_data: [FOLDER]` in a training config. Instead of a study file, give the failure "
+            "files that `xhgp cf search` wrote on a town's train samples (or its output folder): each one's "
+            "edits are applied to its own sample, so hard counterfactuals found by the search are trained on.",
             100,
         ),
-        epilog="example:\n  xhgp cf training-data scenarios/training/counterfactuals.yaml --workers 2 "
-        "--out data/town-train-counterfactuals",
+        epilog="examples:\n  xhgp cf training-data scenarios/training/counterfactuals.yaml --workers 2 "
+        "--out data/town-train-counterfactuals\n"
+        "  xhgp cf training-data outputs/search/stopped-car-train --out data/town-train-found",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("file", type=Path, help="a study file of world edits on a training split")
+    p.add_argument(
+        "files",
+        type=Path,
+        nargs="+",
+        metavar="FILE",
+        help="a study file of world edits on a training split, or failure files / output folders of cf search",
+    )
     add_out_arg(p, None, "output folder (default ~/.cache/xhgp/counterfactuals/<study name>-<key>)")
     p.add_argument(
         "--variants-per-sample",
@@ -428,7 +437,7 @@ def cmd_cf_training_data(args: argparse.Namespace) -> int:
     if args.variants_per_sample < 0:
         raise UserError(f"--variants-per-sample must be 0 (all) or more, found {args.variants_per_sample}")
     result = build_training_data(
-        args.file,
+        args.files,
         args.out,
         args.workers,
         args.executor,

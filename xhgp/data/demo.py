@@ -39,6 +39,11 @@ def file_digest(path: Path) -> str:
     return h.hexdigest()[:16]
 
 
+def is_demo_dataroot(root: str | Path) -> bool:
+    """Whether `root` is an unpacking of the demo archive (wherever it lies: the marker travels with it)."""
+    return (Path(root) / _COMPLETE).is_file()
+
+
 def demo_dataroot(archive: Path = DEMO_ARCHIVE) -> Path:
     """Path of the unpacked demo dataroot, unpacking it first if needed."""
     if not archive.is_file():

@@ -94,7 +94,7 @@ def test_every_selected_sample_has_an_entry_and_every_attempt_is_counted(built):
 
 def test_the_labels_are_the_re_simulated_futures_with_their_traversal(built, small_town):
     study, out, _ = built
-    worker = CounterfactualWorker(DataArgs(str(study)))
+    worker = CounterfactualWorker(DataArgs((str(study),)))
     try:
         token = worker.dataset.splits["train"][0]
         base = worker.dataset.scene(token)
@@ -143,8 +143,13 @@ def test_a_second_run_does_no_work_and_resumes_a_lost_entry(built):
     assert resumed.evaluated == 1 and resumed.made == first.made
 
 
-def test_measured_splits_and_other_inputs_are_refused(small_town, tmp_path, built):
+def test_measured_splits_and_other_inputs_are_refused(small_town, tmp_path, built, demo_root):
     _, out, _ = built
+    with pytest.raises(UserError, match="is the demo dataroot"):
+        build_training_data(
+            _study(tmp_path, demo_root, split="mini_train"), tmp_path / "demo", progress=False
+        )
+    assert not (tmp_path / "demo").exists()
     for split in ("val", "train_val", "mini_val"):
         with pytest.raises(UserError, match="never built"):
             build_training_data(_study(tmp_path, small_town, split=split), tmp_path / split, progress=False)
