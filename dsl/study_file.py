@@ -297,6 +297,22 @@ def _scenarios(
     return scenarios, settings_docs
 
 
+def scenario_documents(spec: StudySpec) -> list[tuple[str, Source]]:
+    """(name, document) of each scenario of a loaded study as written: its sweep not expanded, positions
+    kept (an inline scenario's at its place in the study file)."""
+    source = spec.source if spec.source is not None else load_source(Path(spec.file))
+    here = Path(spec.file).resolve().parent
+    found: list[Problem] = []
+    documents = []
+    for i, item in enumerate(source.data.get("scenarios", [])):
+        doc = _scenario_source(source, i, item, here, found)
+        if doc is not None:
+            documents.append((item["name"], doc))
+    if found:
+        raise ScenarioError(found)
+    return documents
+
+
 def _scenario_source(source: Source, i: int, item: dict, here: Path, problems: list):
     """The Source of scenario `i` (its file, or its inline `scenario:` as a document of its own); None when
     there is none (a problem is added where that is an error)."""

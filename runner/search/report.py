@@ -43,6 +43,7 @@ def _evaluation(e: Evaluation) -> dict:
         "statuses": e.statuses,
         "margins": e.margins,
         "variant": e.variant,
+        "error": e.error,
     }
 
 

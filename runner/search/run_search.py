@@ -13,6 +13,7 @@ from runner.output_folder import FolderLock
 from runner.search import SAMPLERS
 from runner.search.report import SearchSettings, write_search_report
 from runner.search.search import SearchFile, SearchOutcome, boundary, find
+from runner.single.run import Runner
 
 
 @dataclass(frozen=True)
@@ -40,22 +41,27 @@ class SearchRequest:
     batch: int = 8
 
 
+DEFAULT_REQUEST = SearchRequest()
+
+
 def search(
     path: str | Path,
     out: Path,
     predictors: list[str] | None = None,
-    request: SearchRequest = SearchRequest(),
+    request: SearchRequest = DEFAULT_REQUEST,
     noise_seeds: int = DEFAULT_NOISE_SEEDS,
     provider: SceneProvider | None = None,
     resimulate: bool = True,
     figures: bool = True,
     progress: bool = True,
+    runner: Runner | None = None,
 ) -> SearchRun:
     """Search the scenario file at `path` with each predictor SPEC (default: the shipped checkpoint) and
-    write the report into `out`; resumes what `out/search.sqlite` holds."""
+    write the report into `out`; resumes what `out/search.sqlite` holds. `runner`: one built already (its
+    predictors, noise seeds and re-simulation then stand for `predictors`, `noise_seeds` and `resimulate`;
+    it is left open), as a study's worker keeps one across samples."""
     from tqdm import tqdm
 
-    from runner.single.run import Runner
     from xhgp.inference.predictor import info_of
 
     r = request
@@ -77,26 +83,28 @@ def search(
     out = Path(out)
     outcomes = []
     with FolderLock(out, "cf search"):
-        runner = Runner.from_specs(
-            list(predictors or []),
-            provider=provider or SceneProvider(),
-            noise_seeds=noise_seeds,
-            resimulate=resimulate,
-        )
+        own = runner is None
+        if runner is None:
+            runner = Runner.from_specs(
+                list(predictors or []),
+                provider=provider or SceneProvider(),
+                noise_seeds=noise_seeds,
+                resimulate=resimulate,
+            )
         try:
             for predictor in runner.predictors:
                 one = Runner(  # keep_going: a variant that cannot be compiled is an evaluation with its error
                     (predictor,),
                     provider=runner.provider,
-                    noise_seeds=noise_seeds,
-                    resimulate=resimulate,
+                    noise_seeds=runner.noise_seeds,
+                    resimulate=runner.resimulate,
                     keep_going=True,
-                    resimulators=runner.resimulators,  # one replay worker per town, closed below
+                    resimulators=runner.resimulators,  # one replay worker per town, closed with `runner`
                 )
                 info = info_of(predictor)
                 name = info.name
                 if axis is not None:
-                    outcomes.append(boundary(file, one.run, name, out, axis, r.tolerance))
+                    outcomes.append(boundary(file, one.run, name, out, axis, r.tolerance, info.identity))
                     continue
                 with tqdm(total=r.budget, desc=f"search {name}", unit="eval", disable=not progress) as bar:
                     outcomes.append(
@@ -114,6 +122,7 @@ def search(
                         )
                     )
         finally:
-            runner.close()
+            if own:
+                runner.close()
         written = write_search_report(file, settings, outcomes, out, figures)
     return SearchRun(file, settings, outcomes, written)

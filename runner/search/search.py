@@ -43,7 +43,12 @@ from xhgp.problems import ScenarioError
 if TYPE_CHECKING:
     import optuna
 
-COUNTED = (ExpectationStatus.PASSED, ExpectationStatus.FAILED)  # plain expectations, not declared failures
+COUNTED = (ExpectationStatus.PASSED, ExpectationStatus.FAILED)
+SPLIT_POINTS = (
+    0.5,
+    0.375,
+    0.625,
+)  # where bisection splits an interval, in order of preference  # plain expectations, not declared failures
 
 
 @dataclass(frozen=True)
@@ -282,18 +287,29 @@ def boundary(
     out: Path,
     axis: Axis,
     tolerance: float,
+    identity: str = "",
     held: dict | None = None,
     max_evaluations: int = 32,
 ) -> SearchOutcome:
     """Bisection along `axis` (`SearchFile.axis_to_bisect`; the other axes at their middle, or `held`) for
-    where the objective's margin changes sign, to within `tolerance` in the axis's units."""
+    where the objective's margin changes sign, to within `tolerance` in the axis's units. Each step's
+    evaluations are kept beside its trial file, keyed like `find`'s store (`identity`: the predictor's
+    weights), so a killed bisection resumes without running a step again."""
     base = {a.name: a.middle() for a in file.axes if a.name != axis.name} | dict(held or {})
     outcome = SearchOutcome(predictor, boundary_axis=axis.name)
 
     def evaluate(values: list[float]) -> list[Evaluation]:
         rows = [{**base, axis.name: v} for v in values]
         path = out / "trials" / f"boundary-{len(outcome.evaluations):05d}.yaml"
-        found = [file.evaluation(r, v) for r, v in zip(rows, _run_rows(run, file, rows, path), strict=True)]
+        key = _key("boundary", file.source.data, file.objective, predictor, identity, rows)
+        found = _kept_evaluations(path, key)
+        if found is None:
+            found = [
+                file.evaluation(r, v) for r, v in zip(rows, _run_rows(run, file, rows, path), strict=True)
+            ]
+            write_atomic(
+                path.with_suffix(".json"), json.dumps({"key": key, "evaluations": [asdict(e) for e in found]})
+            )
         outcome.evaluations.extend(found)
         return found
 
@@ -304,17 +320,34 @@ def boundary(
         return outcome  # no flip within the bounds (or not measured at an end)
     low_sign = signs[0]
     while high - low > tolerance and len(outcome.evaluations) < max_evaluations:
-        middle = 0.5 * (low + high)
-        if axis.step is not None:
-            middle = axis.low + round((middle - axis.low) / axis.step) * axis.step
-            if middle in (low, high):
+        s = None
+        for (
+            share
+        ) in SPLIT_POINTS:  # the middle; where it is not measured (the edit does not compile), beside it
+            point = low + share * (high - low)
+            if axis.step is not None:
+                point = axis.low + round((point - axis.low) / axis.step) * axis.step
+            if point in (low, high):
+                continue
+            s = _sign(evaluate([point])[0])
+            if s is not None:
                 break
-        s = _sign(evaluate([middle])[0])
         if s is None:
-            break
-        low, high = (middle, high) if s == low_sign else (low, middle)
+            break  # nothing measurable inside: the flip is somewhere in [low, high]
+        low, high = (point, high) if s == low_sign else (low, point)
     outcome.boundary = (low, high)
     return outcome
+
+
+def _kept_evaluations(trial: Path, key: str) -> list[Evaluation] | None:
+    """The evaluations kept beside a boundary step's trial file when they were made for `key`, else None."""
+    try:
+        kept = json.loads(trial.with_suffix(".json").read_text())
+        if kept.get("key") == key:
+            return [Evaluation(**e) for e in kept["evaluations"]]
+    except (OSError, ValueError, TypeError, KeyError, AttributeError):
+        pass  # absent or damaged: the step runs again
+    return None
 
 
 def _sign(e: Evaluation) -> bool | None:

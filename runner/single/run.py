@@ -28,6 +28,7 @@ from runner.factual_and_variants import predict_factual_and_variants
 from runner.ground_truth import NONE, GroundTruth, ground_truths
 from runner.results import GroundTruthResult, NoiseFloor, RunResult, RunStatus, SampleResult, VariantResult
 from runner.single.expect import Evaluation, Side, evaluate
+from runner.true_futures import true_futures
 from xhgp.data.provider import Dataset
 from xhgp.errors import UserError
 from xhgp.explain import Explanation, FrozenSample, explain_frozen
@@ -185,15 +186,25 @@ class Runner:
         bases = {c.base.token: c for c in ready}  # one factual per distinct sample, first variant's view
         noise_seeds = tuple(model_seed + 1 + i for i in range(self.noise_seeds))
         graphs = {t: build_heterograph(c.base) for t, c in bases.items()}
-        paired = predict_factual_and_variants(
-            predictor,
-            {t: c.base for t, c in bases.items()},
-            ready,
-            model_seed,
-            noise_seeds,
-            graphs,
-            keep_going=self.keep_going,
-        )
+        if Capability.TRUE_FUTURE in predictor.capabilities:
+            paired = true_futures(
+                {t: c.base for t, c in bases.items()},
+                ready,
+                truths.result(),
+                model_seed,
+                noise_seeds,
+                keep_going=self.keep_going,
+            )
+        else:
+            paired = predict_factual_and_variants(
+                predictor,
+                {t: c.base for t, c in bases.items()},
+                ready,
+                model_seed,
+                noise_seeds,
+                graphs,
+                keep_going=self.keep_going,
+            )
         failures = {ready[i].variant.id: message for i, message in paired.failures.items()}
         by_seed = [paired.factual, *paired.noise]
         samples, sides = [], {}

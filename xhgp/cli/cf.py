@@ -356,9 +356,13 @@ def _add_search(cf_sub: argparse._SubParsersAction) -> None:
         epilog=SEARCH_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("file", type=Path, help="a scenario file with a sweep")
+    p.add_argument(
+        "file",
+        type=Path,
+        help="a scenario file with a sweep, or a study file: each scenario with a sweep searched on every sample",
+    )
     add_predictor_args(p)
-    add_out_arg(p, None, "output directory (default outputs/cf-search/<scenario>)")
+    add_out_arg(p, None, "output directory (default outputs/cf-search/<scenario or study>)")
     p.add_argument("--budget", type=positive_int, default=24, help="evaluations per predictor (default 24)")
     p.add_argument("--sampler", choices=SAMPLERS, default="tpe", help="optuna's sampler (default tpe)")
     p.add_argument("--seed", type=non_negative_int, default=0, help="the sampler's seed (default 0)")
@@ -383,15 +387,56 @@ def _add_search(cf_sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_data_args(p)
+    add_executor_args(p)
     p.set_defaults(func=cmd_cf_search)
+
+
+def _search_study(args: argparse.Namespace) -> int:
+    """`xhgp cf search STUDY_FILE`: each searched scenario on every sample of the study."""
+    from dsl.study_file import load_study
+    from runner.output_folder import check_writable
+    from runner.search.run_search import SearchRequest
+    from runner.search.study_search import read_study_report, search_study
+
+    out = args.out or Path("outputs/cf-search") / load_study(args.file).name
+    check_writable(out, "the search report")
+    request = SearchRequest(
+        args.budget, args.sampler, args.seed, args.objective, args.boundary, args.tolerance, args.batch
+    )
+    done = search_study(
+        args.file,
+        out,
+        predictor_specs(args),
+        request,
+        noise_seeds=args.noise_seeds,
+        resimulate=args.resim,
+        workers=args.workers,
+        executor=args.executor,
+        address=args.address,
+        progress=not args.quiet,
+        figures=args.figures,
+    )
+    for s in read_study_report(out)["summary"]:
+        line = f"{s['scenario']} / {s['predictor']}: {s['with_failure']} of {s['samples']} samples fail"
+        if args.boundary:
+            b = s["boundary"]
+            line += f"; a flip on {s['with_flip']}, located on {s['with_boundary']}" + (
+                f", median {b['median']:.4g} (q25 {b['q25']:.4g}, q75 {b['q75']:.4g})" if b else ""
+            )
+        print(line)
+    print(f"wrote {done.written['report']} and {done.written['markdown']}")
+    return 1 if any(o.failures for o in done.outcomes) else 0
 
 
 def cmd_cf_search(args: argparse.Namespace) -> int:
     from dsl.compiler import SceneProvider
+    from dsl.study_file import is_study_file
     from runner.output_folder import check_writable
     from runner.search.run_search import SearchRequest, search
     from runner.search.search import SearchFile
 
+    if is_study_file(args.file):
+        return _search_study(args)
     file = SearchFile(args.file, args.objective)  # a bad file is refused before anything is loaded
     if args.boundary:
         file.axis_to_bisect(args.boundary, args.tolerance)

@@ -37,6 +37,7 @@ class Capability(StrEnum):
     ATTENTION = "attention"  # object- and type-level attention weights
     EXPLANATIONS = "explanations"  # a differentiable model `xhgp.explain` can explain (XHGP only)
     STOCHASTIC = "stochastic"  # predictions depend on the run seed (else the noise floor is 0)
+    TRUE_FUTURE = "true_future"  # the ground truth itself, filled in by the runner (inference.true_future)
 
 
 @runtime_checkable
@@ -75,7 +76,9 @@ class XHGPPredictor:
     """An XHGP checkpoint as a predictor: `predict_samples` with this predictor's sample count and batch size."""
 
     kind = "xhgp"
-    capabilities = frozenset(Capability)
+    capabilities = frozenset(
+        {Capability.TRAVERSALS, Capability.ATTENTION, Capability.EXPLANATIONS, Capability.STOCHASTIC}
+    )
 
     def __init__(
         self,

@@ -3,6 +3,8 @@
 SPEC is one of:
 - a checkpoint file, or the name of a shipped checkpoint (`xhgp-town`): XHGP;
 - `physics:cv` or `physics:oracle`: the devkit's ConstantVelocityHeading / PhysicsOracle;
+- `true-future`: the recorded (factual) or re-simulated (counterfactual) future as one mode, a reference that
+  `cf run` and `cf search` fill in from their ground truth;
 - `module:callable` (`examples.constant_acceleration:ConstantAcceleration`, the module found from the
   working directory as `python -m` finds it) or `path/to/file.py:callable`: a user's predictor, made by
   calling `callable()` (a class or a factory) with no arguments;
@@ -43,6 +45,7 @@ from xhgp.inference.physics import PHYSICS_KINDS, PhysicsPredictor
 from xhgp.inference.predict import InferenceInput
 from xhgp.inference.prediction import Prediction
 from xhgp.inference.predictor import Capability, Predictor, XHGPPredictor
+from xhgp.inference.true_future import TRUE_FUTURE_SPEC, TrueFuturePredictor
 from xhgp.model.checkpoint import load_checkpoint, path_exists, resolve_checkpoint, shipped_checkpoints
 
 ENTRY_POINT_GROUP = "xhgp.predictors"
@@ -85,6 +88,8 @@ def load_predictor(spec: str, samples: int | None = None, batch_size: int = 32) 
     """The checked predictor `spec` names (see the module docstring); one PredictorError if it cannot be
     loaded. `samples` and `batch_size` apply to XHGP checkpoints."""
     spec = str(spec).strip()
+    if spec == TRUE_FUTURE_SPEC:
+        return CheckedPredictor(TrueFuturePredictor(), spec)
     if spec.startswith("physics:"):
         which = spec.split(":", 1)[1]
         if which not in PHYSICS_KINDS:
@@ -120,7 +125,7 @@ def load_predictor(spec: str, samples: int | None = None, batch_size: int = 32) 
     shipped = ", ".join(shipped_checkpoints()) or "none"
     raise PredictorError(
         f"--predictor {spec}: not a checkpoint file, a shipped checkpoint ({shipped}), physics:cv, "
-        f"physics:oracle, module:callable or an entry point of the group {ENTRY_POINT_GROUP}"
+        f"physics:oracle, {TRUE_FUTURE_SPEC}, module:callable or an entry point of the group {ENTRY_POINT_GROUP}"
     )
 
 
@@ -189,6 +194,10 @@ def _made(spec: str, factory: object) -> Predictor:
         )
     if Capability.EXPLANATIONS in capabilities and not isinstance(predictor, XHGPPredictor):
         raise PredictorError(f"--predictor {spec}: only an XHGP model can be explained; drop 'explanations'")
+    if Capability.TRUE_FUTURE in capabilities and not isinstance(predictor, TrueFuturePredictor):
+        raise PredictorError(
+            f"--predictor {spec}: only `{TRUE_FUTURE_SPEC}` is the true future; drop 'true_future'"
+        )
     return predictor
 
 

@@ -46,3 +46,34 @@ def render_search(points: Sequence[SearchPoints], path: Path, title: str) -> Pat
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def render_boundary_distribution(boundaries: dict[str, list[float | None]], path: Path, title: str) -> Path:
+    """The share of samples whose boundary lies at or below each value (an empirical CDF), one line per
+    `scenario / predictor`; samples with no boundary located are counted in the legend."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.0, 3.8), dpi=100)
+    for label, values in boundaries.items():
+        found = np.sort([v for v in values if v is not None])
+        missing = len(values) - len(found)
+        if len(found):
+            share = np.r_[0.0, np.arange(1, len(found) + 1) / len(values)]
+            ax.step(
+                np.r_[found[0], found],
+                share,
+                where="post",
+                label=f"{label} ({missing} of {len(values)} not located)",
+            )
+        else:
+            ax.plot([], [], label=f"{label} (none located on {len(values)} samples)")
+    ax.set_xlabel("boundary (midpoint of the located interval)")
+    ax.set_ylabel("share of samples")
+    ax.set_ylim(0.0, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path

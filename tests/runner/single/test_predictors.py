@@ -208,3 +208,39 @@ def test_two_predictors_of_one_name_are_refused():
     with pytest.raises(PredictorError, match="physics-cv given twice"):
         Runner((load_predictor("physics:cv"), load_predictor("physics:cv")))
     check_distinct_names([load_predictor("physics:cv"), load_predictor("physics:oracle")])  # distinct: fine
+
+
+def test_the_true_future_is_the_re_simulated_future_of_each_variant_and_the_recorded_one_of_the_factual(
+    demo_cache,
+):
+    import numpy as np
+
+    from runner.single.run import Runner
+
+    runner = Runner.from_specs(["true-future"])
+    try:
+        result = runner.run(STOPPED)
+    finally:
+        runner.close()
+    variant = result.variants[0]
+    truth = variant.ground_truth.truth
+    assert truth.source == "simulated"
+    np.testing.assert_allclose(variant.summary.modes[0], truth.future, atol=1e-5)
+    np.testing.assert_allclose(
+        result.samples[0].factual.modes[0], variant.factual_scene.focal.future, atol=1e-5
+    )
+    assert variant.summary.probabilities.tolist() == [1.0]
+    assert not np.allclose(truth.future, variant.factual_scene.focal.future)  # the stopped car changes it
+
+
+def test_the_true_future_needs_re_simulation_and_is_refused_where_nothing_gives_it(tmp_path, demo_cache):
+    proc = _run(
+        ["cf", "run", str(STOPPED), "--predictor", "true-future", "--no-resim", "--out", str(tmp_path)],
+        demo_cache,
+    )
+    assert proc.returncode == 2 and "re-simulation is off" in proc.stderr, proc.stderr
+    from xhgp.errors import UserError
+    from xhgp.inference.predictor_spec import load_predictor
+
+    with pytest.raises(UserError, match="given by `xhgp cf run` and `xhgp cf search`"):
+        load_predictor("true-future").predict([], 0)
