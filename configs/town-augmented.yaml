@@ -1,8 +1,9 @@
-# configs/town.yaml plus perception augmentation (issue 18): lane-node dropout (a graph's lane nodes kept
+# configs/town.yaml plus perception augmentation: lane-node dropout (a graph's lane nodes kept
 # with a recall drawn from [0.5, 1], and now and then one node of the recorded path dropped), agent dropout
 # and history noise. The behaviour-cloning target when a node of the recorded path is dropped: the path as
 # far as the perceived lanes carry it, the goal at its last node (xhgp/training/augment.py). Make the town first:
 #   xhgp synth --out data/town-train --seed 1 --train-scenes 80 --train-val-scenes 12 --val-scenes 24 --mini-train-scenes 0 --mini-val-scenes 0
+# Its runs and figures: docs/experiments/2026-12-17-perception-augmentation.md.
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

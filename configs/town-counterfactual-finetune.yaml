@@ -1,4 +1,4 @@
-# Issue 18: the candidate default `xhgp-town-counterfactual-finetune` - configs/ablation/fine-tune-counterfactual.yaml
+# the candidate default `xhgp-town-counterfactual-finetune` - configs/ablation/fine-tune-counterfactual.yaml
 # (the shipped `xhgp-town` fine-tuned for 9 epochs, lr 5e-4 halved every 3, on the dense re-simulated
 # counterfactual samples with perception augmentation), on samples made after the re-simulation keeps an
 # inserted moving vehicle at its declared speed (training-data code version 3; before, SUMO sped the "slower
@@ -6,9 +6,10 @@
 # stay slow). Chosen before it ran: its last epoch (last.pt) is the candidate, and it is shipped as the
 # default only if every plain expectation of the shipped scenarios passes with it, its val minADE_5 is within
 # 1 % of the default's (<= 1.202) and it beats the default on the stopped car's probability within 0.5 m and
-# on Table 3's lanes 95 %; the other figures (MR_10, off-road, held-out) are reported, met or not (MODEL.md).
+# on Table 3's lanes 95 %; the other figures (MR_10, off-road, held-out) are reported, met or not (docs/experiments/).
 # Make the counterfactual samples first (22 min with 2 workers):
 #   xhgp cf training-data scenarios/training/counterfactuals-dense.yaml --variants-per-sample 2 --workers 2 --out data/town-train-counterfactuals-dense
+# Its runs and figures: docs/experiments/2026-12-20-fine-tune-remade-counterfactuals.md.
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

@@ -1,4 +1,4 @@
-# configs/town.yaml plus issue 18's changes: re-simulated counterfactual training samples
+# configs/town.yaml plus three changes: re-simulated counterfactual training samples
 # (counterfactual_data, made by `xhgp cf training-data scenarios/training/counterfactuals.yaml`), the
 # interaction term on every sampled trajectory (interaction_weight) and perception augmentation (lane-node
 # dropout, history noise; no agent dropout: a perceived agent dropped while the label still reacts to it
@@ -6,6 +6,7 @@
 # epoch 15 % longer, and the recipe must fit 2 hours on the 2-core machine. Make the town and the counterfactual samples first:
 #   xhgp synth --out data/town-train --seed 1 --train-scenes 80 --train-val-scenes 12 --val-scenes 24 --mini-train-scenes 0 --mini-val-scenes 0
 #   xhgp cf training-data scenarios/training/counterfactuals.yaml --variants-per-sample 2 --workers 2 --out data/town-train-counterfactuals
+# Its runs and figures: docs/experiments/2026-12-17-counterfactual-training.md.
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

@@ -3,6 +3,7 @@
 # trajectories that drive into any agent's box, recorded or re-simulated, at weight 5 (at 1 it stayed flat at
 # 0.02 m per batch when only the counterfactual samples had futures). Same data, augmentation and 24-epoch
 # schedule. Make the town and the counterfactual samples first (see configs/town-counterfactual.yaml).
+# Its runs and figures: docs/experiments/2026-12-18-ablation-issue-18.md.
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

@@ -4,6 +4,7 @@
 # never trained on. Make the second town first:
 #   xhgp synth --out data/town-grid3x4 --layout grid-3x4 --seed 21 --train-scenes 60 --train-val-scenes 0 \
 #     --val-scenes 0 --mini-train-scenes 0 --mini-val-scenes 0
+# Its runs and figures: docs/experiments/2026-12-21-street-layouts.md.
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

@@ -1,5 +1,6 @@
-# Ablation of issue 18 (MODEL.md): configs/town-counterfactual.yaml with only the perception augmentation -
+# configs/town-counterfactual.yaml with only the perception augmentation -
 # no counterfactual samples, no interaction term. Same 24-epoch schedule.
+# Its runs and figures: docs/experiments/2026-12-18-ablation-issue-18.md.
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

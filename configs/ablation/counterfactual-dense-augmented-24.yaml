@@ -1,6 +1,7 @@
-# Issue 18 (MODEL.md): configs/ablation/counterfactual-dense-augmented.yaml on the 24-epoch schedule
+# configs/ablation/counterfactual-dense-augmented.yaml on the 24-epoch schedule
 # (StepLR every 6) of the other counterfactual runs, to separate the recipe from the 12-epoch schedule
 # its first run was confounded with.
+# Its runs and figures: docs/experiments/2026-12-20-24-epoch-schedule.md.
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

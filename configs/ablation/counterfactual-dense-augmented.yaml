@@ -1,8 +1,9 @@
-# Issue 18 (MODEL.md): the 4x counterfactual data (configs/ablation/counterfactual-dense.yaml) with perception
+# the 4x counterfactual data (configs/ablation/counterfactual-dense.yaml) with perception
 # augmentation aimed at its weak point - it leaned on perceived agents (all agents hidden: minADE_5 +75 %).
 # Agent dropout hides agents of the factual graphs only (a re-simulated graph's label is the reaction to
 # its agents), history noise on every graph, mild lane dropout (recall from [0.7, 1]). Same 12-epoch
 # schedule as the run it is compared with.
+# Its runs and figures: docs/experiments/2026-12-19-4x-data-augmentation.md.
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

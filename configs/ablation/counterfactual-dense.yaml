@@ -1,6 +1,7 @@
-# Issue 18 (MODEL.md): the counterfactual-data recipe with 4x the re-simulated samples (every 2nd train sample
+# the counterfactual-data recipe with 4x the re-simulated samples (every 2nd train sample
 # instead of every 8th) - no interaction term, no perception augmentation. 12 epochs (StepLR every 3): what
 # fits the 2-hour recipe budget on the 2-core machine (about 70 % of the 24-epoch runs' sample-steps).
+# Its runs and figures: docs/experiments/2026-12-19-4x-counterfactual-data.md.
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

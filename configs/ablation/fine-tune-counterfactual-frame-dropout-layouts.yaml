@@ -1,4 +1,4 @@
-# Issue 18, item 4: fine-tune-counterfactual-frame-dropout.yaml (the same recipe, seed and schedule) on two
+# fine-tune-counterfactual-frame-dropout.yaml (the same recipe, seed and schedule) on two
 # street layouts: the town's train split and a 3 x 4 grid without a roundabout and with a three-lane avenue
 # (data/town-grid3x4, 60 train scenes, 10,569 samples). Validation and every lab measure stay on the town's own
 # splits; the held-out layout (data/town-heldout) is never trained on, so its accuracy says what a second
@@ -9,6 +9,7 @@
 # conditions as the one-layout run (every plain expectation of the 12 shipped scenario files passes, val
 # minADE_5 <= 1.202, better than the default on the stopped car's probability within 0.5 m and on Table 3's
 # lanes 95 %).
+# Its runs and figures: docs/experiments/2026-12-21-street-layouts.md.
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

@@ -1,4 +1,4 @@
-# Issue 18: the half-augmentation fine-tune (fine-tune-counterfactual-light-augmentation.yaml) plus agent frame
+# the half-augmentation fine-tune (fine-tune-counterfactual-light-augmentation.yaml) plus agent frame
 # dropout. That run failed the agent-recall sweep's "missing agent frames barely move the routes" at recall
 # 0.4 (route TV 0.102, at most 0.10). The sweep masks single history frames of the other agents, which no
 # augmentation did before (agent dropout removes whole agents): a model that reacts to agents met gappy
@@ -7,6 +7,7 @@
 # frame. Chosen before it ran: its last epoch (last.pt) is the candidate, shipped as the default under the same
 # conditions as there (every plain expectation of the 12 shipped scenario files passes, val minADE_5 <= 1.202,
 # better than the default on the stopped car's probability within 0.5 m and on Table 3's lanes 95 %).
+# Its runs and figures: docs/experiments/2026-12-21-agent-frame-dropout.md.
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

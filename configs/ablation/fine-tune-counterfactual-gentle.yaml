@@ -1,4 +1,4 @@
-# Issue 18 (MODEL.md): configs/ablation/fine-tune-counterfactual.yaml at a fifth of its learning rate (1e-4, the
+# configs/ablation/fine-tune-counterfactual.yaml at a fifth of its learning rate (1e-4, the
 # default run's own rate in its last 8 epochs is 1.25e-4), to see how much of the fine-tune's gain a gentler
 # step keeps and how much accuracy it gives up. There: the shipped default `xhgp-town` fine-tuned for 9 epochs
 # on the recipe of configs/ablation/counterfactual-dense-augmented-24.yaml (the dense re-simulated
@@ -6,6 +6,7 @@
 # scratch on that recipe took 94 min and lost accuracy to the default; a fine-tune keeps the default's 41 min
 # as its first stage and adds about a third of that. Make the counterfactual samples first:
 #   xhgp cf training-data scenarios/training/counterfactuals-dense.yaml --variants-per-sample 2 --workers 2 --out data/town-train-counterfactuals-dense
+# Its runs and figures: docs/experiments/2026-12-20-fine-tune-counterfactual.md.
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

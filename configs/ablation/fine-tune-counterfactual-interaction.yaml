@@ -1,4 +1,4 @@
-# Issue 18 (MODEL.md): configs/ablation/fine-tune-counterfactual.yaml with the interaction term on every sample
+# configs/ablation/fine-tune-counterfactual.yaml with the interaction term on every sample
 # at weight 5 (configs/town-interaction.yaml's), measured at its last epoch (last.pt), chosen before it ran.
 # There: the shipped default `xhgp-town` (32 epochs, configs/town.yaml) fine-tuned for 9 epochs
 # on the recipe of configs/ablation/counterfactual-dense-augmented-24.yaml (the dense re-simulated
@@ -6,6 +6,7 @@
 # scratch on that recipe took 94 min and lost accuracy to the default; a fine-tune keeps the default's 41 min
 # as its first stage and adds about a third of that. Make the counterfactual samples first:
 #   xhgp cf training-data scenarios/training/counterfactuals-dense.yaml --variants-per-sample 2 --workers 2 --out data/town-train-counterfactuals-dense
+# Its runs and figures: docs/experiments/2026-12-20-fine-tune-counterfactual.md.
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

@@ -1,10 +1,11 @@
-# Issue 18: configs/town-counterfactual-finetune.yaml with half the perception augmentation (lane dropout 0.15,
+# configs/town-counterfactual-finetune.yaml with half the perception augmentation (lane dropout 0.15,
 # agent dropout 0.15, history noise 0.15; recall ranges and the rest as there). The run with the full
-# augmentation (MODEL.md, 2026-12-20) lost val accuracy (minADE_5 1.245, MR_10 0.347) and the agent-recall
+# augmentation (docs/experiments/2026-12-20-fine-tune-counterfactual.md) lost val accuracy (minADE_5 1.245, MR_10 0.347) and the agent-recall
 # sweep's route expectation; the ablation puts the accuracy cost on the augmentation. Chosen before it ran:
 # its last epoch (last.pt) is the candidate, shipped as the default under the same conditions as there (every
 # plain expectation of the shipped scenarios passes, val minADE_5 <= 1.202, better than the default on the
 # stopped car's probability within 0.5 m and on Table 3's lanes 95 %).
+# Its runs and figures: docs/experiments/2026-12-20-fine-tune-remade-counterfactuals.md.
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

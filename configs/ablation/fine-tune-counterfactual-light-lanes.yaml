@@ -1,8 +1,9 @@
-# Issue 18: configs/ablation/fine-tune-counterfactual-light-augmentation.yaml with agent dropout back at 0.3
+# configs/ablation/fine-tune-counterfactual-light-augmentation.yaml with agent dropout back at 0.3
 # (lane dropout and history noise stay at 0.15). That run met the accuracy rule (val minADE_5 1.201) and failed
 # two robustness expectations, one of them agent-recall-sweep's routes at recall 0.4 (route TV 0.102, at
 # most 0.10); more agent dropout on the factual graphs asks whether it buys that back. The last epoch and the
 # shipping rule of configs/town-counterfactual-finetune.yaml, fixed before it ran.
+# Its runs and figures: docs/experiments/2026-12-20-fine-tune-remade-counterfactuals.md.
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

@@ -1,11 +1,12 @@
 # configs/town-interaction.yaml (counterfactual data, augmentation, the interaction term on every sample at
 # weight 5) plus the off-lane term (xhgp/model/off_lane.py): every sampled trajectory's distance beyond 2 m
 # from the nearest lane pose of the un-augmented graph, at weight 5 - the interaction term alone pushed
-# samples out of other agents' boxes and off the road (val OffRoadRate 0.045 -> 0.199, MODEL.md "Ablation").
+# samples out of other agents' boxes and off the road (val OffRoadRate 0.045 -> 0.199, docs/experiments/2026-12-18-ablation-issue-18.md).
 # Same data and augmentation, on a 12-epoch schedule (StepLR every 3): the 24 epochs of town-interaction.yaml
 # take 2.4 batches/s here, about 4.3 min an epoch and 104 min in all, which with the extraction and the
-# counterfactual samples passes the 2-hour budget of issue 18. Make the town and the counterfactual samples
+# counterfactual samples passes the recipe's 2-hour budget. Make the town and the counterfactual samples
 # first (see configs/town-counterfactual.yaml).
+# Its runs and figures: docs/experiments/2026-12-18-ablation-issue-18.md.
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

@@ -1,6 +1,6 @@
 """Where a batch-1 prediction's time goes, and how much of it does not depend on the sampling (issue 21).
 
-    python benchmarks/latency_floor_bench.py [--samples 31] [--rounds 2]
+    python benchmarks/investigations/latency_floor_bench.py [--samples 31] [--rounds 2]
 
 - per stage of one batch-1 `predict_samples` (the shipped checkpoint, prebuilt demo graphs, one thread):
   its wall time under the profiler (the stages it calls included) and the top-level ATen calls made in it

@@ -1,7 +1,7 @@
 """Candidates for a row-exact product of few inputs (the decoder's latent part: 32,000 rows x 5 -> 128).
 
-    python benchmarks/rowwise_small_inputs_bench.py
-    ATEN_CPU_CAPABILITY=avx2 MKL_ENABLE_INSTRUCTIONS=AVX2 python benchmarks/rowwise_small_inputs_bench.py
+    python benchmarks/investigations/rowwise_small_inputs_bench.py
+    ATEN_CPU_CAPABILITY=avx2 MKL_ENABLE_INSTRUCTIONS=AVX2 python benchmarks/investigations/rowwise_small_inputs_bench.py
 
 For each candidate: ms (median of 9, all candidates interleaved, 2 threads), the ratio to `F.linear` in the
 same run, and whether a row comes out alike alone, in any number of rows and at any position.

@@ -1,6 +1,6 @@
 """Batch-1 latency of two checkouts, interleaved sample by sample, for a noisy machine.
 
-    python benchmarks/paired_latency_bench.py --tree /tmp/before --tree /tmp/after [--rounds 3]
+    python benchmarks/investigations/paired_latency_bench.py --tree /tmp/before --tree /tmp/after [--rounds 3]
 
 Two warm worker processes (one per tree: `PYTHONPATH=TREE`, this script in worker mode) each hold the
 demo samples' prebuilt graphs, the shipped checkpoint and untrained weights of its configuration; the
