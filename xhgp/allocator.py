@@ -3,9 +3,8 @@
 glibc's malloc serves a large buffer (a batch-32 forward allocates and frees dozens of 4-16 MB tensors)
 from its heap only after its adaptive threshold has grown, and gives the heap's free top back to the system
 whenever it exceeds the trim threshold; the next forward then touches fresh pages, and on these virtual
-machines a page fault costs microseconds (a 16 MB tensor: about 4,000 of them). Measured with
-benchmarks/model_bench.py: the batch-32 forward 150-172 samples/s without, 180-214 with these settings
-(benchmarks/README.md). Freed memory then stays with the process, so its resident size stays at its peak
+machines a page fault costs microseconds (a 16 MB tensor: about 4,000 of them); benchmarks/model_bench.py
+measures the batch-32 forward with and without these settings (benchmarks/README.md). Freed memory then stays with the process, so its resident size stays at its peak
 (which is what its peak memory already was).
 
 `keep_freed_memory` sets both thresholds for this process (`mallopt`) and, through the environment, for the

@@ -4,7 +4,7 @@ PyG imports `torch._dynamo` (about a third of its own import time) only so that 
 recognise a `torch.compile`d module, and no command of this lab compiles a model; the devkit's `nuscenes`
 package imports `sklearn.metrics` (and with it scikit-learn and scipy.stats) for one drawing method of its
 map explorer that the lab never calls; PyG imports its ~100 benchmark datasets (`torch_geometric.datasets`,
-0.35-0.5 s of a `cf run`'s start on the AMD machine) and the lab uses none. The command line registers a finder (`defer_heavy_imports`) that
+a large share of a `cf run`'s start: benchmarks/startup_bench.py) and the lab uses none. The command line registers a finder (`defer_heavy_imports`) that
 answers an import of these modules with a module whose code runs when an attribute it does not have is
 first read. The attributes the import system sets (`__file__`, `__spec__`, `__path__`, ...) are there at
 once, so tools that walk `sys.modules` (`inspect.getmodule`, which torch's custom-op registration calls)

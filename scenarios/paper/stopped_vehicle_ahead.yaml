@@ -39,7 +39,7 @@ expect:
     agents: {token: stopped_car}
     min_probability: 10 %
     at_least: 0.5 m
-    # held for the default since 2026-12-21 (its likely modes 0.87 m clear of the car's box)
+    # holds for the default (its likely modes 0.87 m clear of the car's box)
     known_failure: >-
       xhgp-town slows down but its most probable modes still end inside the stopped car's box; the physics
       baselines read the focal agent's history only

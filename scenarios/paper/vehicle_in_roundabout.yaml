@@ -26,8 +26,8 @@ expect:
       inserted car; -30 % when its oldest frame read 0 m/s, before issue 12's fix)
   - name: changes speed the way the re-simulated traffic does
     # SUMO keeps the inserted car at 3 m/s at most and the focal car slows behind it (6.85 -> 2.67 m/s at
-    # 6 s). Until 2026-12-20 the re-simulation let SUMO speed the inserted car up to the street's limit, the
-    # focal car ended a little faster (7.03 m/s) and this expectation passed for the wrong reason.
+    # 6 s): the re-simulation keeps an inserted moving car's declared speed as its top speed, so the focal
+    # car's slowing is the slow car's (docs/experiments/2026-12-20-slow-car-fix.md).
     quantity: speed_change_agrees_with_simulation
     at: 6 s
     known_failure: >-

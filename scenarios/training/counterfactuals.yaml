@@ -1,5 +1,5 @@
 # yaml-language-server: $schema=../../dsl/schema/study-1.schema.json
-# Counterfactual training data (issue 18): world edits on the town's *train* split, each edited sample
+# Counterfactual training data: world edits on the town's *train* split, each edited sample
 # labelled with the re-simulated future of its focal agent (docs/resimulation.md). Distances, speeds and
 # places are drawn here independently of the measured edits (scenarios/studies/faithfulness.yaml: a
 # stopped car at 30 m, the leader within 30 m, a pedestrian within 40 m, on val samples).

@@ -47,7 +47,7 @@ def cluster_means(
     cluster. points: `with_counts` of the B rows; assign: [B, S]; offsets: [B, 1] = arange(B) * k.
 
     The numbers of `cluster_sums`: each cluster's points added in point order (`index_add` along the points
-    of the transposed view, where every point's F + 1 numbers lie together: about 6x faster than along
+    of the transposed view, where every point's F + 1 numbers lie together, which is faster than along
     the rows of [B * S, F]), the counts among them. Not differentiable."""
     b, k, f = previous.shape
     index = assign.flatten() if b == 1 else (offsets + assign).flatten()  # one row: offsets [[0]]

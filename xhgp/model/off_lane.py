@@ -9,7 +9,7 @@ be. The term is that excess distance in metres, averaged over steps and samples 
 graphs.
 
 Cost: the distance from every sampled point to every lane pose is a [B, S x 12, P] block (32 graphs, 100
-samples and about 500 kept poses: 19 M distances, 0.2-0.4 s a batch on this machine's CPU), so the term
+samples and about 500 kept poses: 19 M distances, the largest part of a training step), so the term
 reads the first `SCORED_SAMPLES` samples of each graph only. The samples are drawn independently, so these
 are a random subset and the term an unbiased estimate of the mean over all of them.
 
