@@ -21,25 +21,12 @@ from dsl.seeds import model_seed_of
 from dsl.sweeps import Variant, expand
 from dsl.units import UnitError, quantity
 from dsl.validate import validate
+from xhgp.metrics.measures import STUDY_METRICS
 from xhgp.problems import Problem, ScenarioError
 from xhgp.yaml_source import Source, load_source, path_problem
 
 STUDY_SCHEMA = "study-1.schema.json"
-METRICS = (
-    "minADE_5",
-    "minADE_10",
-    "MissRate_5",
-    "MissRate_10",
-    "minFDE_1",
-    "OffRoadRate",
-    "bc_loss",
-    "mean_speed_3s",
-    "mean_speed_6s",
-    "route_change",
-    "end_lane_change",
-    "mass_moved",
-    "stop",
-)
+METRICS = STUDY_METRICS  # a study's aggregates (xhgp.metrics.measures)
 LATERAL_TURN_M = 2.0  # the recorded future ends this far to the side: a turn
 MOVING_M = 2.0  # moves at least this far in 6 s
 STANDING_MPS = 0.5

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import jsonschema
 
+from xhgp.metrics.measures import one_spelling
 from xhgp.problems import Problem, suggest
 from xhgp.yaml_source import Source
 
@@ -87,7 +88,11 @@ def _describe(
     if v in ("enum", "const"):
         options = sub["enum"] if v == "enum" else [sub["const"]]
         found = json.dumps(instance) if not isinstance(instance, (dict, list)) else _type_name(instance)
-        hint = suggest(instance, [str(o) for o in options]) if isinstance(instance, str) else None
+        hint = (
+            (one_spelling(instance, tuple(map(str, options))) or suggest(instance, [str(o) for o in options]))
+            if isinstance(instance, str)
+            else None
+        )
         return source.problem(
             path,
             "value not allowed",

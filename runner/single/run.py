@@ -37,14 +37,12 @@ from xhgp.inference import Prediction
 from xhgp.inference.predictor import Capability, Predictor, PredictorInfo, XHGPPredictor, info_of
 from xhgp.inference.predictor_spec import check_distinct_names, checkpoint_predictor, load_predictor
 from xhgp.metrics.accuracy import AccuracyScorer
+from xhgp.metrics.measures import TRUTH_METRICS  # the off-road rate reads no truth
 from xhgp.problems import ScenarioError
 from xhgp.synth.resim_bundle import ResimBundle, open_bundle
 
 if TYPE_CHECKING:
     from xhgp.model.xhgp import XHGP
-
-# scored against a re-simulated future: the off-road rate does not read the truth (it is the prediction's own)
-TRUTH_METRICS = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "minFDE_1")
 
 
 @dataclass

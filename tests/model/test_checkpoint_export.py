@@ -15,7 +15,7 @@ def _last_pt(path, epochs=3):
     """A last.pt as xhgp train writes it after `epochs` epochs: `epoch` its loop index, rows from 1."""
     torch.manual_seed(0)
     model = XHGP(ModelConfig(hidden=8, path_attention=16, path_heads=2))
-    rows = [{"epoch": e, "val_min_ade_5": 2.0 - 0.1 * e} for e in range(1, epochs + 1)]
+    rows = [{"epoch": e, "val_minADE_5": 2.0 - 0.1 * e} for e in range(1, epochs + 1)]
     optimiser = torch.optim.AdamW(model.parameters())
     save_checkpoint(
         path,
@@ -34,7 +34,7 @@ def test_an_exported_last_epoch_keeps_its_weights_and_its_own_row(tmp_path):
     export_checkpoint(tmp_path / "last.pt", tmp_path / "ship.pt", "the last epoch, fixed in advance")
     record = torch.load(tmp_path / "ship.pt", weights_only=True)
     assert {"optimiser", "rows", "scheduler", "generator"}.isdisjoint(record)
-    assert record["epoch"] == 2 and record["best"] == {"epoch": 3, "val_min_ade_5": pytest.approx(1.7)}
+    assert record["epoch"] == 2 and record["best"] == {"epoch": 3, "val_minADE_5": pytest.approx(1.7)}
     assert record["selected_by"] == "the last epoch, fixed in advance"
     exported, _ = load_checkpoint(tmp_path / "ship.pt")
     for name, tensor in model.state_dict().items():
@@ -61,4 +61,4 @@ def test_the_last_pt_of_a_training_run_exports_with_its_last_logged_row(demo_cac
     export_checkpoint(tmp_path / "run" / "last.pt", tmp_path / "ship.pt", "last")
     record = torch.load(tmp_path / "ship.pt", weights_only=True)
     assert record["best"]["epoch"] == QUICK.epochs  # the row of the epoch whose weights these are
-    assert record["best"]["val_min_ade_5"] == pytest.approx(logged[-1]["val_min_ade_5"])
+    assert record["best"]["val_minADE_5"] == pytest.approx(logged[-1]["val_minADE_5"])

@@ -220,4 +220,4 @@ def test_a_short_training_run_with_every_augmentation_on(demo_cache, tmp_path):
     )
     best = train(replace(QUICK, epochs=1, augment=aug), tmp_path, progress=False)
     rows = json.loads((tmp_path / "log.json").read_text())
-    assert rows[0]["train_min_ade"] > 0 and best["val_min_ade_5"] > 0
+    assert rows[0]["train_min_ade"] > 0 and best["val_minADE_5"] > 0

@@ -36,7 +36,7 @@ def test_a_short_run_logs_checkpoints_and_resumes(demo_cache, tmp_path):
     train(one, tmp_path, progress=False)
     assert {p.name for p in tmp_path.iterdir()} >= {"last.pt", "best.pt", "log.csv", "log.json", "curves.png"}
     rows = json.loads((tmp_path / "log.json").read_text())
-    assert [r["epoch"] for r in rows] == [1] and rows[0]["val_min_ade_5"] > 0
+    assert [r["epoch"] for r in rows] == [1] and rows[0]["val_minADE_5"] > 0
     train(QUICK, tmp_path, progress=False)  # the same run directory: resumes at epoch 2
     rows = json.loads((tmp_path / "log.json").read_text())
     assert [r["epoch"] for r in rows] == [1, 2]

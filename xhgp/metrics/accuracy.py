@@ -16,9 +16,8 @@ from nuscenes.prediction import PredictHelper
 
 from xhgp.data.scene import Scene
 from xhgp.inference import Prediction
+from xhgp.metrics.measures import ACCURACY_METRICS, BY_NAME, DEVKIT, devkit_values
 from xhgp.metrics.offroad import light_prediction_config
-
-ACCURACY_METRICS = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "minFDE_1", "OffRoadRate")
 
 
 class AccuracyScorer:
@@ -37,9 +36,10 @@ class AccuracyScorer:
         """{metric name: value} of `metrics` (names of ACCURACY_METRICS, all by default) for one sample against
         `truth` ([12, 2] metres, agent frame; by default the Scene's recorded future). The off-road rate, a
         spline fit per mode that does not read the truth, is computed only when asked for."""
-        unknown = sorted(set(metrics) - set(ACCURACY_METRICS))
+        known = {m.name for m in DEVKIT}
+        unknown = sorted(set(metrics) - known)
         if unknown:
-            raise ValueError(f"unknown accuracy metric(s) {unknown}; known: {list(ACCURACY_METRICS)}")
+            raise ValueError(f"unknown accuracy metric(s) {unknown}; known: {sorted(known)}")
         truth = scene.to_global(scene.focal.future if truth is None else truth)
         ours = DevkitPrediction(
             scene.instance_token,
@@ -47,16 +47,9 @@ class AccuracyScorer:
             prediction.modes_global,
             prediction.probabilities.astype(float),
         )
-        ade = self.metrics["MinADEK"](truth, ours)[0]  # k = 1, 5, 10
-        fde = self.metrics["MinFDEK"](truth, ours)[0]
-        miss = self.metrics["MissRateTopK_2"](truth, ours)[0]
-        values = {
-            "minADE_5": float(ade[1]),
-            "minADE_10": float(ade[2]),
-            "MissRate_5": float(miss[1]),
-            "MissRate_10": float(miss[2]),
-            "minFDE_1": float(fde[0]),
-        }
-        if "OffRoadRate" in metrics:
-            values["OffRoadRate"] = float(np.asarray(self.metrics["OffRoadRate"](truth, ours)).ravel()[0])
-        return {m: values[m] for m in metrics}
+        rows = {}
+        for name in metrics:  # each devkit metric once: one row holds every k (xhgp.metrics.measures)
+            metric = BY_NAME[name].devkit[0]
+            if metric not in rows:
+                rows[metric] = np.asarray(self.metrics[metric](truth, ours)).reshape(-1)
+        return devkit_values(rows, tuple(metrics))

@@ -17,7 +17,8 @@ def displacement_metrics(
     ks: tuple[int, ...] = (1, 5, 10),
     tolerance: float = 2.0,
 ) -> dict[str, torch.Tensor]:
-    """modes [B, K, 12, 2], probabilities [B, K], future [B, 12, 2] -> per-sample metrics [B] by name."""
+    """modes [B, K, 12, 2], probabilities [B, K], future [B, 12, 2] -> per-sample metrics [B] by measure name
+    (`minADE_k`, `minFDE_k`, `MissRate_k`: xhgp.metrics.measures)."""
     order = torch.argsort(probabilities, dim=1, descending=True)
     ranked = torch.gather(modes, 1, order[:, :, None, None].expand_as(modes))
     dist = (ranked - future[:, None]).norm(dim=-1)  # [B, K, 12]
@@ -25,7 +26,7 @@ def displacement_metrics(
     out = {}
     for k in ks:
         k_ = min(k, modes.shape[1])
-        out[f"min_ade_{k}"] = ade[:, :k_].min(1).values
-        out[f"min_fde_{k}"] = fde[:, :k_].min(1).values
-        out[f"miss_rate_{k}"] = miss[:, :k_].all(1).float()
+        out[f"minADE_{k}"] = ade[:, :k_].min(1).values
+        out[f"minFDE_{k}"] = fde[:, :k_].min(1).values
+        out[f"MissRate_{k}"] = miss[:, :k_].all(1).float()
     return out

@@ -21,6 +21,7 @@ from nuscenes.prediction.models.physics import ConstantVelocityHeading, PhysicsO
 from xhgp.data.cache import load_scenes
 from xhgp.inference import predict_samples
 from xhgp.metrics.false_stops import MOVING_MPS, FalseStops, false_stops
+from xhgp.metrics.measures import ACCURACY_METRICS, FALSE_STOP_METRICS, devkit_values
 from xhgp.metrics.offroad import light_prediction_config
 from xhgp.model.xhgp import XHGP
 
@@ -31,24 +32,13 @@ if TYPE_CHECKING:
 
     from xhgp.data.scene import Scene
 
-COLUMNS = ("minADE_5", "minADE_10", "MissRate_5", "MissRate_10", "minFDE_1", "OffRoadRate")
-FALSE_STOP_COLUMNS = ("stop_probability", "top_mode_stops", "top_speed_error")  # xhgp.metrics.false_stops
+COLUMNS = ACCURACY_METRICS
+FALSE_STOP_COLUMNS = FALSE_STOP_METRICS
 
 
 def _table_row(metrics: dict) -> dict[str, float]:
-    ade, fde, miss = (
-        metrics["MinADEK"]["RowMean"],
-        metrics["MinFDEK"]["RowMean"],
-        metrics["MissRateTopK_2"]["RowMean"],
-    )
-    return {
-        "minADE_5": ade[1],
-        "minADE_10": ade[2],
-        "MissRate_5": miss[1],
-        "MissRate_10": miss[2],
-        "minFDE_1": fde[0],
-        "OffRoadRate": metrics["OffRoadRate"]["RowMean"][0],
-    }
+    """The table's columns from the devkit's `compute_metrics` output (each metric's `RowMean`)."""
+    return devkit_values({name: row["RowMean"] for name, row in metrics.items()}, COLUMNS)
 
 
 def model_predictions(

@@ -28,6 +28,7 @@ from xhgp.errors import UserError
 from xhgp.finite_json import strict_dumps, with_reasons
 from xhgp.inference.predict import forward_pass
 from xhgp.metrics.displacement import displacement_metrics
+from xhgp.metrics.measures import OLD_SPELLINGS
 from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint, save_checkpoint
 from xhgp.model.interaction import interaction_loss
 from xhgp.model.off_lane import road_reference
@@ -159,7 +160,7 @@ def validate(model: XHGP, loader: DataLoader, seed: int, samples: int | None = N
         b = out.modes.shape[0]
         for k, v in metrics.items():
             totals[k] = totals.get(k, 0.0) + float(v.sum())
-        totals["bc"] = totals.get("bc", 0.0) + parts["bc"] * b
+        totals["bc_loss"] = totals.get("bc_loss", 0.0) + parts["bc"] * b
         n += b
     return {k: v / n for k, v in totals.items()}
 
@@ -170,17 +171,17 @@ def plot_curves(rows: list[dict], path: Path) -> None:
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), dpi=100)
     epochs = [r["epoch"] for r in rows]
     axes[0].plot(epochs, [r["train_min_ade"] for r in rows], label="train minADE_10 (modes)")
-    axes[0].plot(epochs, [r["val_min_ade_5"] for r in rows], label="val minADE_5")
-    axes[0].plot(epochs, [r["val_min_ade_10"] for r in rows], label="val minADE_10")
+    axes[0].plot(epochs, [r["val_minADE_5"] for r in rows], label="val minADE_5")
+    axes[0].plot(epochs, [r["val_minADE_10"] for r in rows], label="val minADE_10")
     axes[0].set_ylabel("m")
     axes[1].plot(epochs, [r["train_bc"] for r in rows], label="train BC")
-    axes[1].plot(epochs, [r["val_bc"] for r in rows], label="val BC")
+    axes[1].plot(epochs, [r["val_bc_loss"] for r in rows], label="val BC")
     if any(r.get("train_interaction") for r in rows):
         axes[1].plot(epochs, [r.get("train_interaction", 0.0) for r in rows], label="train interaction (m)")
     if any(r.get("train_off_lane") for r in rows):
         axes[1].plot(epochs, [r.get("train_off_lane", 0.0) for r in rows], label="train off-lane (m)")
-    axes[2].plot(epochs, [r["val_miss_rate_5"] for r in rows], label="val miss rate 5")
-    axes[2].plot(epochs, [r["val_miss_rate_10"] for r in rows], label="val miss rate 10")
+    axes[2].plot(epochs, [r["val_MissRate_5"] for r in rows], label="val miss rate 5")
+    axes[2].plot(epochs, [r["val_MissRate_10"] for r in rows], label="val miss rate 10")
     for ax in axes:
         ax.set_xlabel("epoch")
         ax.legend(fontsize=8)
@@ -256,7 +257,7 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
         if progress:
             print(
                 f"epoch {epoch + 1}: train minADE {row['train_min_ade']:.2f} BC {row['train_bc']:.2f} | "
-                f"val minADE5 {val['min_ade_5']:.2f} minADE10 {val['min_ade_10']:.2f} MR10 {val['miss_rate_10']:.2f}"
+                f"val minADE5 {val['minADE_5']:.2f} minADE10 {val['minADE_10']:.2f} MR10 {val['MissRate_10']:.2f}"
             )
     return state.best
 
@@ -304,7 +305,7 @@ def _start_or_resume(
                 print(f"starting from the weights of {cfg.init_checkpoint}")
         optimiser = _optimiser(model, cfg)
         scheduler = torch.optim.lr_scheduler.StepLR(optimiser, cfg.lr_step_epochs, cfg.lr_gamma)
-        return _RunState(model, optimiser, scheduler, generator, [], {"val_min_ade_5": float("inf")}, 0)
+        return _RunState(model, optimiser, scheduler, generator, [], {BEST_BY: float("inf")}, 0)
     model, record = load_checkpoint(last, cfg.model)
     optimiser = _optimiser(model, cfg)
     optimiser.load_state_dict(record["optimiser"])
@@ -314,7 +315,13 @@ def _start_or_resume(
     if progress:
         print(f"resuming from {last} at epoch {record['epoch'] + 1}")
     return _RunState(
-        model, optimiser, scheduler, generator, record["rows"], record["best"], record["epoch"] + 1
+        model,
+        optimiser,
+        scheduler,
+        generator,
+        [current_log_row(r) for r in record["rows"]],
+        current_log_row(record["best"]),
+        record["epoch"] + 1,
     )
 
 
@@ -328,6 +335,17 @@ def _optimiser(model: XHGP, cfg: TrainConfig) -> torch.optim.AdamW:
 
 
 LOSS_PARTS = ("min_ade", "bc", "interaction", "off_lane", "paired", "overlap")
+BEST_BY = "val_minADE_5"  # the logged column best.pt is chosen by
+
+
+def current_log_row(row: dict) -> dict:
+    """A logged row with its validation columns in their one spelling (`val_` + measure name): a run logged
+    before the measure table (`val_min_ade_5`, `val_bc`) resumes under today's names."""
+    out = {}
+    for key, value in row.items():
+        old = key[len("val_") :] if key.startswith("val_") else None
+        out[f"val_{OLD_SPELLINGS[old]}" if old in OLD_SPELLINGS else key] = value
+    return out
 
 
 def _pairs(nusc: NuScenes, cfg: TrainConfig, ranks: Ranks, progress: bool) -> Iterator[Batch] | None:
@@ -413,7 +431,7 @@ def _paired_step(
 
 def _save_epoch(cfg: TrainConfig, state: _RunState, out_dir: Path, row: dict, epoch: int) -> None:
     """best.pt when the validation minADE_5 improved, last.pt (everything a resume needs) and the logs."""
-    if row["val_min_ade_5"] < state.best["val_min_ade_5"]:
+    if row[BEST_BY] < state.best[BEST_BY]:
         state.best = dict(row)
         save_checkpoint(
             out_dir / "best.pt", state.model, epoch=epoch, best=state.best, train_config=asdict(cfg)
