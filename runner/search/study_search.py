@@ -22,6 +22,7 @@ import yaml
 
 from dsl.study_file import StudySpec, load_study, scenario_documents
 from runner.defaults import DEFAULT_NOISE_SEEDS
+from runner.number_text import significant_text
 from runner.output_folder import FolderLock
 from runner.search.run_search import DEFAULT_REQUEST, SearchRequest, search
 from runner.search.space import search_space
@@ -285,10 +286,6 @@ def study_report_json(spec: StudySpec, request: SearchRequest, outcomes: list[Pa
     }
 
 
-def _number(value: float | None) -> str:
-    return "-" if value is None else f"{value:.3g}"
-
-
 def study_report_markdown(report: dict) -> str:
     """The summary table per (scenario, predictor), then every pair."""
     r = report["request"]
@@ -321,7 +318,9 @@ def study_report_markdown(report: dict) -> str:
             )
             continue
         b = s["boundary"]
-        spread = " / ".join(_number(b[k]) for k in ("min", "q25", "median", "q75", "max")) if b else "-"
+        spread = (
+            " / ".join(significant_text(b[k]) for k in ("min", "q25", "median", "q75", "max")) if b else "-"
+        )
         lines.append(
             f"| {s['scenario']} | {s['predictor']} | {s['samples']} | {s['with_failure']} | "
             f"{s['with_flip']} | {s['with_boundary']} | {spread} |"
@@ -335,7 +334,7 @@ def study_report_markdown(report: dict) -> str:
         b = "-" if p["boundary"] is None else f"[{p['boundary'][0]:.3g}, {p['boundary'][1]:.3g}]"
         lines.append(
             f"| {p['scenario']} | {p['token']} | {p['predictor']} | {p['evaluations']} | {p['failures']} | "
-            f"{_number(p['smallest_margin'])} | {b} |"
+            f"{significant_text(p['smallest_margin'])} | {b} |"
         )
     return "\n".join(lines) + "\n"
 

@@ -43,6 +43,7 @@ from dsl.compiler import CompiledVariant, compile_on
 from dsl.study_file import StudySpec, load_study
 from runner.factual_and_variants import predict_factual_and_variants
 from runner.ground_truth import SIMULATED, GroundTruth, ground_truths
+from runner.number_text import number_text
 from runner.studies.preflight import check_study
 from runner.studies.study import select_samples
 from xhgp.data.provider import SceneProvider
@@ -289,10 +290,6 @@ def _row(vid: str, name: str, applicable: int, pairs: list[_Pair], missing: dict
     )
 
 
-def _number_text(x: float, digits: int = 2) -> str:
-    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
-
-
 def faithfulness_markdown(rows: list[FaithfulnessRow]) -> str:
     """The table, one row per (variant, predictor), and each variant's samples without a simulated future."""
     out = [
@@ -303,10 +300,10 @@ def faithfulness_markdown(rows: list[FaithfulnessRow]) -> str:
     ]
     for r in rows:
         out.append(
-            f"| {r.variant} | {r.predictor} | {r.applicable} ({r.simulated}) | {_number_text(r.corr_3s)} | {_number_text(r.corr_6s)} | "
-            f"{_number_text(r.sign_3s)} | {_number_text(r.sign_6s)} | {_number_text(r.true_change_6s)} / {_number_text(r.predicted_change_6s)} | "
-            f"{_number_text(r.min_ade_5_factual)} -> {_number_text(r.min_ade_5_counterfactual)} | "
-            f"{_number_text(r.min_ade_10_factual)} -> {_number_text(r.min_ade_10_counterfactual)} | {_number_text(r.near_inserted)} |"
+            f"| {r.variant} | {r.predictor} | {r.applicable} ({r.simulated}) | {number_text(r.corr_3s)} | {number_text(r.corr_6s)} | "
+            f"{number_text(r.sign_3s)} | {number_text(r.sign_6s)} | {number_text(r.true_change_6s)} / {number_text(r.predicted_change_6s)} | "
+            f"{number_text(r.min_ade_5_factual)} -> {number_text(r.min_ade_5_counterfactual)} | "
+            f"{number_text(r.min_ade_10_factual)} -> {number_text(r.min_ade_10_counterfactual)} | {number_text(r.near_inserted)} |"
         )
     out += [
         "",
@@ -319,13 +316,11 @@ def faithfulness_markdown(rows: list[FaithfulnessRow]) -> str:
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        bins = (
-            "; ".join(f"{k}: {_number_text(c)} ({n})" for k, (n, c) in r.corr_6s_by_distance.items()) or "-"
-        )
+        bins = "; ".join(f"{k}: {number_text(c)} ({n})" for k, (n, c) in r.corr_6s_by_distance.items()) or "-"
         out.append(
-            f"| {r.variant} | {r.predictor} | {r.moving_samples} | {_number_text(r.stop_probability, 3)} | "
-            f"{_number_text(r.top_mode_stops, 3)} | {_number_text(r.top_speed_error)} | {r.no_effect_samples}, "
-            f"{_number_text(r.no_effect_within_noise)} | {bins} |"
+            f"| {r.variant} | {r.predictor} | {r.moving_samples} | {number_text(r.stop_probability, 3)} | "
+            f"{number_text(r.top_mode_stops, 3)} | {number_text(r.top_speed_error)} | {r.no_effect_samples}, "
+            f"{number_text(r.no_effect_within_noise)} | {bins} |"
         )
     notes = {r.variant: r.no_ground_truth for r in rows if r.no_ground_truth}
     for vid, reasons in notes.items():

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from runner.number_text import interval_text, number_text
 from runner.results import RunStatus
 from runner.studies.aggregate import FACTUAL
 from runner.studies.bootstrap import Interval, bootstrap_interval
@@ -128,17 +129,9 @@ def compare_predictors(
     return out
 
 
-def _interval_text(x: Interval, scale: float = 1.0, digits: int = 3, unit: str = "") -> str:
-    if not math.isfinite(x.value):
-        return "-"
-    bounds = (
-        "" if not math.isfinite(x.low) else f" [{x.low * scale:+.{digits}f}, {x.high * scale:+.{digits}f}]"
-    )
-    return f"{x.value * scale:+.{digits}f}{unit}{bounds}"
-
-
 def _percent(fraction: float) -> str:
-    return f"{fraction * 100:+.1f} %" if math.isfinite(fraction) else "-"
+    text = number_text(fraction * 100, 1, signed=True)
+    return text if text == "-" else f"{text} %"
 
 
 def comparison_markdown(differences: list[PredictorDifference], labels: dict[str, str] | None = None) -> str:
@@ -157,8 +150,8 @@ def comparison_markdown(differences: list[PredictorDifference], labels: dict[str
         for d in mine:
             out.append(
                 f"| {labels.get(d.variant, d.variant)} | {d.metric} | {d.samples} | {d.change_baseline:+.3f} | "
-                f"{d.change_other:+.3f} | {_interval_text(d.change_difference)} | {_percent(d.relative_baseline)} | "
-                f"{_percent(d.relative_other)} | {_interval_text(d.relative_difference, 100, 1)} |"
+                f"{d.change_other:+.3f} | {interval_text(d.change_difference, signed=True)} | {_percent(d.relative_baseline)} | "
+                f"{_percent(d.relative_other)} | {interval_text(d.relative_difference, 100, 1, signed=True)} |"
             )
         out.append("")
     return "\n".join(out)

@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import yaml
 
+from runner.number_text import interval_text
 from runner.output_folder import write_failure
 from runner.studies.aggregate import FACTUAL, Interval
 from runner.studies.predictor_comparison import compare_predictors, comparison_markdown
@@ -35,11 +36,7 @@ SHIFT_METRICS = ("mean_speed_6s", "route_change", "mass_moved")
 
 
 def _fmt(i: Interval, percent: bool = False) -> str:
-    if not math.isfinite(i.value):
-        return "-"
-    if percent:
-        return f"{i.value * 100:+.1f} % [{i.low * 100:+.1f}, {i.high * 100:+.1f}]"
-    return f"{i.value:.3f} [{i.low:.3f}, {i.high:.3f}]"
+    return interval_text(i, 100.0, 1, " %", signed=True) if percent else interval_text(i)
 
 
 def _metrics(result: StudyResult, wanted: tuple[str, ...]) -> list[str]:
