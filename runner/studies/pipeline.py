@@ -14,7 +14,9 @@ from pathlib import Path
 
 from dsl.study_file import load_study
 from runner.output_folder import FolderLock
-from runner.studies.report import predictor_differences, run_most_affected, study_folder, write_studies
+from runner.studies.most_affected import run_most_affected
+from runner.studies.predictor_comparison import predictor_differences
+from runner.studies.report import study_folder, write_studies
 from runner.studies.study import WRITE_EVERY_SAMPLES, StudyResult, run_study_all
 
 

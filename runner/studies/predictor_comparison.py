@@ -21,6 +21,7 @@ from runner.results import RunStatus
 from runner.studies.aggregate import FACTUAL
 from runner.studies.bootstrap import Interval, bootstrap_interval
 from runner.studies.store import ResultRow
+from runner.studies.study import StudyResult, bootstrap_seed
 
 NAN = float("nan")
 
@@ -155,3 +156,17 @@ def comparison_markdown(differences: list[PredictorDifference], labels: dict[str
             )
         out.append("")
     return "\n".join(out)
+
+
+def predictor_differences(results: tuple[StudyResult, ...], metrics: tuple[str, ...] | None = None) -> list:
+    """Every other predictor's paired differences against the first (`runner.studies.predictor_comparison`), per
+    variant and metric (default: the study's aggregates)."""
+    spec = results[0].spec
+    return compare_predictors(
+        {r.predictor.name: list(r.rows) for r in results},
+        [vid for vid, _ in spec.variants],
+        metrics or spec.aggregates,
+        spec.resamples,
+        spec.confidence,
+        bootstrap_seed(spec),
+    )

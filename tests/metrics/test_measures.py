@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_every_table_of_the_lab_names_its_figures_from_the_table():
     from dsl.study_file import METRICS
     from runner.studies.faithfulness import ADE_METRICS
-    from runner.studies.report import SHIFT_METRICS, TABLE_METRICS
+    from runner.studies.report_text import SHIFT_METRICS, TABLE_METRICS
     from xhgp.metrics.false_stops import FalseStops
     from xhgp.training.evaluate import COLUMNS, FALSE_STOP_COLUMNS
 

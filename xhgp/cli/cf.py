@@ -512,7 +512,7 @@ def cmd_cf_faithfulness(args: argparse.Namespace) -> int:
 
 def cmd_cf_study(args: argparse.Namespace) -> int:
     from runner.studies.pipeline import study_and_reports
-    from runner.studies.report import compact_summary, predictors_summary
+    from runner.studies.report_text import compact_summary, predictors_summary
 
     done = study_and_reports(
         args.file,

@@ -17,7 +17,8 @@ from scipy import stats as scipy_stats
 
 from dsl.study_file import load_study
 from runner.studies.aggregate import aggregate
-from runner.studies.report import run_most_affected, write_study
+from runner.studies.most_affected import run_most_affected
+from runner.studies.report import write_study
 from runner.studies.store import ResultRow, ResultStore
 from runner.studies.study import run_study
 from xhgp.problems import ScenarioError

@@ -8,6 +8,7 @@ import errno
 import pytest
 
 from runner.studies import report as study_report
+from runner.studies import report_tables
 from runner.studies.report import write_studies
 from runner.studies.study import run_study
 from tests.runner.studies.test_study import small_study
@@ -26,10 +27,12 @@ def test_a_full_disk_while_writing_a_study_report_leaves_only_whole_files(tmp_pa
             raise OSError(errno.ENOSPC, "No space left on device")
         return real(path, data)
 
-    monkeypatch.setattr(study_report, "write_atomic", fills_up)
+    for module in (study_report, report_tables):  # every module the report writes through
+        monkeypatch.setattr(module, "write_atomic", fills_up)
     with pytest.raises(UserError, match=r"could not write the study's report .* the disk is full"):
         write_studies((result,), out, figures=False)
     assert sorted(p.name for p in out.iterdir()) == ["results.sqlite", "variants.csv"]
-    monkeypatch.setattr(study_report, "write_atomic", real)
+    for module in (study_report, report_tables):
+        monkeypatch.setattr(module, "write_atomic", real)
     written = write_studies((result,), out, figures=False)
     assert written["report"].is_file() and (out / "changes.csv").stat().st_size > 0
