@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from runner.results import RunResult
-from runner.single.report import predictor_label
+from runner.single.report_text import predictor_label
 
 MARKS = {
     "passed": "pass",

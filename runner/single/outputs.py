@@ -10,7 +10,8 @@ from pathlib import Path
 from runner.output_folder import write_failure
 from runner.results import RunResult
 from runner.single.figures import variant_figures
-from runner.single.report import dumps, markdown_summary, report_json
+from runner.single.report import dumps, report_json
+from runner.single.report_text import markdown_summary
 
 
 def write_outputs(result: RunResult, target: Path, figures: bool = True) -> tuple[dict, dict[str, str]]:

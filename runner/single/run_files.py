@@ -19,7 +19,7 @@ from runner.results import RunResult, RunStatus
 from runner.single.golden import check_golden, write_golden
 from runner.single.matrix import expectation_matrix, matrix_json, matrix_markdown, matrix_text
 from runner.single.outputs import write_outputs
-from runner.single.report import markdown_summary, predictor_label, text_summary
+from runner.single.report_text import markdown_summary, predictor_label, text_summary
 from runner.single.run import Runner
 from xhgp.errors import UserError
 from xhgp.finite_json import strict_dumps, with_reasons

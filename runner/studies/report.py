@@ -4,6 +4,7 @@ several predictors, those per predictor and their paired differences (`runner.st
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -13,7 +14,7 @@ from runner.studies.predictor_comparison import comparison_markdown, predictor_d
 from runner.studies.report_tables import write_predictors_csv, write_tables
 from runner.studies.report_text import study_markdown, variant_titles
 from runner.studies.study import StudyResult, variant_labels
-from xhgp.atomic_files import write_atomic
+from xhgp.atomic_files import temporary_path, write_atomic
 
 
 def write_figure(result: StudyResult, out: Path) -> Path | None:
@@ -37,7 +38,14 @@ def write_figure(result: StudyResult, out: Path) -> Path | None:
         or f"{spec.name}: {metric} against the factual scenes "
         f"({result.factual.samples} samples, {spec.confidence * 100:g} % intervals)"
     )
-    return render_study_figure(series, out / f"{spec.name}-{metric}.png", param, metric, title)
+    path = out / f"{spec.name}-{metric}.png"
+    tmp = temporary_path(path)
+    try:
+        render_study_figure(series, tmp, param, metric, title)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
 
 
 def write_study(

@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 from dsl.compiler import compile_file
-from runner.single.report import report_json, text_summary, validate_report
+from runner.single.report import report_json, validate_report
+from runner.single.report_text import text_summary
 from runner.studies.faithfulness import faithfulness_markdown, run_faithfulness
 from tests.test_cli import _run
 from xhgp.names import DEFAULT_CHECKPOINT_NAME

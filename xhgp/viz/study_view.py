@@ -3,12 +3,9 @@ scenario with its bootstrap intervals; a parameter within [0, 1] (a recall) is d
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
-
-from xhgp.atomic_files import temporary_path
 
 
 def render_study_figure(
@@ -18,8 +15,8 @@ def render_study_figure(
     metric: str,
     title: str,
 ) -> Path:
-    """series: {scenario: [(parameter value, relative change, its low, its high)]} (fractions); written
-    atomically to `path` (PNG)."""
+    """series: {scenario: [(parameter value, relative change, its low, its high)]} (fractions); the PNG is
+    written to `path` (the caller makes it atomic)."""
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120)
@@ -45,11 +42,8 @@ def render_study_figure(
     ax.legend()
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    tmp = temporary_path(path)
     try:
-        fig.savefig(tmp, format="png")
-        os.replace(tmp, path)
+        fig.savefig(path, format="png")
     finally:
-        tmp.unlink(missing_ok=True)
         plt.close(fig)
     return path
