@@ -28,6 +28,7 @@ RANKS = {
     "xhgp.yaml_source": 0,
     "xhgp.atomic_files": 0,
     "xhgp.finite_json": 0,
+    "xhgp.public_api": 0,
     "xhgp.data": 1,
     "xhgp.synth": 2,
     "xhgp.resim": 3,
@@ -115,6 +116,7 @@ FIGURES_MAY_IMPORT = (
     # data and result types: what a figure draws, never what computes it
     "xhgp.constants",
     "xhgp.errors",
+    "xhgp.public_api",  # the package's lazy public surface (its __init__), nothing it computes
     "xhgp.data.scene",
     "xhgp.data.geometry",
     "xhgp.graph_schema",

@@ -112,6 +112,8 @@ def predictor_label(result: RunResult) -> str:
 
 
 def text_summary(result: RunResult) -> str:
+    """The terminal summary of a run: per variant its edits, speeds, routes, accuracy, clearances, the true
+    future and each expectation with its file:line."""
     out = [
         f"{result.file}: {result.name} - {len(result.variants)} variant(s), predictor {predictor_label(result)}, "
         f"seed {result.model_seed}, {'passed' if result.passed else 'FAILED'}"
@@ -141,6 +143,8 @@ def _predictor_line(result: RunResult) -> str:
 
 
 def markdown_summary(result: RunResult, figures: dict[str, str] | None = None) -> str:
+    """report.md of a run: the predictor, the notes, every variant's measures and expectations, and the
+    figures (`figures`: {variant id: PNG file name})."""
     figures = figures or {}
     out = [
         f"# {result.name}",

@@ -141,6 +141,8 @@ class RayExecutor:
 
 
 def make_executor(name: str, workers: int, address: str | None) -> Executor:
+    """The executor `name` names: "local" (`workers` processes; 1: this process) or "ray" (`address`: a
+    running cluster, None: a local Ray instance)."""
     if name == "local":
         return LocalExecutor(workers)
     if name == "ray":

@@ -125,6 +125,7 @@ def counterfactual_figure(
 
 
 def render_counterfactual(out_path: Path, *args, **kwargs) -> Path:
+    """`counterfactual_figure(*args, **kwargs)` written to `out_path` (PNG)."""
     fig, _ = counterfactual_figure(*args, **kwargs)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_path)

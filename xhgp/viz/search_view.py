@@ -22,6 +22,7 @@ class SearchPoints:
 
 
 def render_search(points: Sequence[SearchPoints], path: Path, title: str) -> Path:
+    """Each predictor's margins against each searched parameter (a row per predictor), written to `path`."""
     import matplotlib.pyplot as plt
 
     names = list(points[0].values)
