@@ -34,6 +34,7 @@ RANKS = {
     "xhgp.resim": 3,
     "xhgp.graph_schema": 4,
     "xhgp.graph": 4,
+    "xhgp.graph_digest": 4,
     "xhgp.graph_batch": 4,
     "xhgp.packed_graphs": 5,
     "xhgp.packed_batches": 5,
@@ -193,13 +194,13 @@ def test_the_architecture_page_lists_the_enforced_layers():
 
 
 def test_every_package_has_a_layer_of_its_own():
-    """Two packages share a layer only as the foundation's modules (layer 0) or the graph's three modules."""
+    """Two packages share a layer only as the foundation's modules (layer 0) or the graph's four modules."""
     by_layer: dict[int, set[str]] = {}
     for module, layer in RANKS.items():
         by_layer.setdefault(layer, set()).add(module)
     shared = {layer: modules for layer, modules in by_layer.items() if len(modules) > 1}
     assert set(shared) == {0, 4, 5}
-    assert shared[4] == {"xhgp.graph_schema", "xhgp.graph", "xhgp.graph_batch"}
+    assert shared[4] == {"xhgp.graph_schema", "xhgp.graph", "xhgp.graph_batch", "xhgp.graph_digest"}
     assert shared[5] == {"xhgp.packed_graphs", "xhgp.packed_batches"}
     assert all((ROOT / m.replace(".", "/")).with_suffix(".py").is_file() for m in shared[0] - {"xhgp"})
 

@@ -36,6 +36,7 @@ from xhgp.seeds import derived_seed
 STUDY_CODE_VERSION = 2
 WRITE_EVERY_S = 5.0  # the pending rows go to the store at least this often, whatever `commit_every` says
 WRITE_EVERY_SAMPLES = 16
+SAMPLES_PER_ITEM = 4  # samples a worker predicts together: 4 x 9 predictions fill a batch of 32
 
 
 @dataclass(frozen=True, eq=False)
@@ -222,7 +223,9 @@ def _evaluate(
         todo.append([t for t in tokens if t not in done])
         for t in todo[-1]:
             missing.setdefault(t, []).append(i)
-    items = [(t, tuple(missing[t])) for t in tokens if t in missing]
+    items = _blocks(
+        [(t, tuple(missing[t])) for t in tokens if t in missing], min(SAMPLES_PER_ITEM, commit_every)
+    )
     runner = make_executor(executor, workers, address)
     bar = tqdm(
         total=len(tokens),
@@ -239,7 +242,7 @@ def _evaluate(
         for i, rows in per_predictor:
             pending[keys[i]] += rows
             failed += sum(r.status != RunStatus.OK for r in rows)
-        bar.update()
+        bar.update(len({r.sample for _, rows in per_predictor for r in rows}))
         bar.set_postfix(failed=failed)
         waiting = sum(len(v) for v in pending.values())
         if (
@@ -254,6 +257,21 @@ def _evaluate(
     bar.close()
     known = {FACTUAL, *variant_ids}
     return [[r for r in store.rows(key) if r.sample in wanted and r.variant in known] for key in keys], todo
+
+
+def _blocks(
+    items: list[tuple[str, tuple[int, ...]]], size: int
+) -> list[tuple[tuple[str, ...], tuple[int, ...]]]:
+    """Consecutive samples that need the same predictors, `size` at a time: one work item, whose factual
+    samples and variants a worker predicts in one call (a prediction does not depend on its batch); never
+    more than a transaction's samples, so `commit_every` still sets the rows of each."""
+    blocks: list[tuple[list[str], tuple[int, ...]]] = []
+    for token, wanted in items:
+        if blocks and blocks[-1][1] == wanted and len(blocks[-1][0]) < size:
+            blocks[-1][0].append(token)
+        else:
+            blocks.append(([token], wanted))
+    return [(tuple(tokens), wanted) for tokens, wanted in blocks]
 
 
 def bootstrap_seed(spec: StudySpec) -> int:

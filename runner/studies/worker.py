@@ -15,6 +15,8 @@ import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from dsl.compiler import CompiledVariant, SceneProvider, compile_on
 from dsl.study_file import load_study
 from runner.diff import diff, identical, scored
@@ -55,6 +57,19 @@ def _metrics(s: PredictionSummary) -> dict:
     }
 
 
+def _same_focal(scene: Scene, base: Scene) -> bool:
+    """Whether an edited Scene keeps its factual's focal agent as scoring reads it (tokens, pose, recorded
+    future): then one Prediction scores alike on both."""
+    f, g = scene.focal, base.focal
+    return (
+        scene.token == base.token
+        and np.array_equal(f.future, g.future)
+        and f.translation == g.translation
+        and f.rotation == g.rotation
+        and f.instance_token == g.instance_token
+    )
+
+
 class StudyWorker:
     def __init__(self, args: WorkerArgs) -> None:
         import torch
@@ -68,22 +83,19 @@ class StudyWorker:
         self.scorer = AccuracyScorer(self.dataset.extractor.helper)
         self.variants = self.spec.variants
 
-    def evaluate(self, item: tuple[str, tuple[int, ...]]) -> list[tuple[int, list[ResultRow]]]:
-        """A sample's rows for each predictor asked for (item: (token, predictor indices)) as (predictor
-        index, rows), the rows the factual one first, then one per variant (failed ones included)."""
-        token, wanted = item
-        return list(zip(wanted, self._rows(token, tuple(wanted)), strict=True))
+    def evaluate(self, item: tuple[tuple[str, ...], tuple[int, ...]]) -> list[tuple[int, list[ResultRow]]]:
+        """The rows of a block of samples for each predictor asked for (item: (tokens, predictor indices))
+        as (predictor index, rows): per sample its factual row first, then one per variant (failed ones
+        included). The block's factual samples and variants go to each predictor in one call."""
+        tokens, wanted = item
+        return list(zip(wanted, self._rows(tuple(tokens), tuple(wanted)), strict=True))
 
     def _failed(self, token: str, message: str) -> list[ResultRow]:
         variants = (FACTUAL, *(vid for vid, _ in self.variants))
         return [ResultRow(sample=token, variant=v, status=RunStatus.FAILED, error=message) for v in variants]
 
-    def _rows(self, token: str, wanted: tuple[int, ...]) -> list[list[ResultRow]]:
-        start = time.perf_counter()
-        try:
-            base = self.dataset.scene(token)
-        except UserError as exc:
-            return [self._failed(token, f"the sample cannot be extracted: {exc}") for _ in wanted]
+    def _compiled(self, base: Scene) -> tuple[dict[str, CompiledVariant], dict[str, str]]:
+        """Every variant of the study on one factual Scene, or why it cannot be."""
         compiled: dict[str, CompiledVariant] = {}
         failed: dict[str, str] = {}
         for vid, variant in self.variants:
@@ -92,21 +104,63 @@ class StudyWorker:
             except ScenarioError as exc:
                 errors = [p for p in exc.problems if p.severity == "error"] or exc.problems
                 failed[vid] = f"{len(errors)} problem(s): " + "; ".join(p.message for p in errors[:3])
+        return compiled, failed
+
+    def _rows(self, tokens: tuple[str, ...], wanted: tuple[int, ...]) -> list[list[ResultRow]]:
+        start = time.perf_counter()
+        bases: dict[str, Scene] = {}
+        variants: dict[str, tuple[dict[str, CompiledVariant], dict[str, str]]] = {}
+        lost: dict[str, str] = {}
+        for token in tokens:
+            try:
+                bases[token] = self.dataset.scene(token)
+            except UserError as exc:
+                lost[token] = f"the sample cannot be extracted: {exc}"
+                continue
+            variants[token] = self._compiled(bases[token])
         out = []
         for index in wanted:
             t0 = time.perf_counter()
-            try:
-                paired = predict_factual_and_variants(
-                    self.predictors[index], {token: base}, list(compiled.values()), self.spec.model_seed
-                )
-                predictions = [paired.factual[token], *paired.variants]
-            except UserError as exc:
-                out.append(self._failed(token, f"cannot be predicted: {exc}"))
-                continue
-            rows = self._scored(token, base, compiled, failed, predictions)
+            predicted = self._predicted(index, bases, variants)
+            rows: list[ResultRow] = []
+            for token in tokens:
+                if token in lost or isinstance(predicted[token], str):
+                    rows += self._failed(token, lost.get(token) or predicted[token])
+                    continue
+                compiled, failed = variants[token]
+                rows += self._scored(token, bases[token], compiled, failed, predicted[token])
             elapsed = time.perf_counter() - t0 + (t0 - start) / len(wanted)  # compiling shared out
             out.append([ResultRow(**{**r.__dict__, "seconds": elapsed / len(rows)}) for r in rows])
         return out
+
+    def _predicted(self, index: int, bases: dict, variants: dict) -> dict[str, list | str]:
+        """{token: [factual prediction, one per compiled variant]} of predictor `index`, the block in one
+        call; where that fails, sample by sample, so one sample that cannot be predicted loses only itself
+        ({token: why})."""
+        predictor, seed = self.predictors[index], self.spec.model_seed
+        try:
+            paired = predict_factual_and_variants(
+                predictor, bases, [c for t in bases for c in variants[t][0].values()], seed
+            )
+        except UserError:
+            if len(bases) == 1:
+                token = next(iter(bases))
+                try:
+                    paired = predict_factual_and_variants(
+                        predictor, bases, list(variants[token][0].values()), seed
+                    )
+                except UserError as exc:
+                    return {token: f"cannot be predicted: {exc}"}
+            else:
+                out: dict[str, list | str] = {}
+                for token in bases:
+                    out.update(self._predicted(index, {token: bases[token]}, variants))
+                return out
+        found: dict[str, list | str] = {}
+        rest = iter(paired.variants)
+        for token in bases:
+            found[token] = [paired.factual[token], *(next(rest) for _ in variants[token][0])]
+        return found
 
     def _scored(
         self, token: str, base: Scene, compiled: dict, failed: dict, predictions: list
@@ -124,12 +178,15 @@ class StudyWorker:
             )
         ]
         by_id = dict(zip(compiled, predictions[1:], strict=True))
+        summaries = {id(predictions[0]): factual}  # a Prediction shared by inputs of one graph is scored once
         for vid, _ in self.variants:
             if vid in failed:
                 rows.append(ResultRow(sample=token, variant=vid, status=RunStatus.FAILED, error=failed[vid]))
                 continue
             c, p = compiled[vid], by_id[vid]
-            summary = scored(c.scene, p, self.scorer)
+            summary = summaries.get(id(p)) if _same_focal(c.scene, base) else None
+            if summary is None:
+                summary = summaries[id(p)] = scored(c.scene, p, self.scorer)
             d = diff(factual, summary, identical(predictions[0], p))
             rows.append(
                 ResultRow(

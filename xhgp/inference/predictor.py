@@ -18,11 +18,13 @@ random draws.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
+from xhgp.graph import build_heterograph
+from xhgp.graph_digest import graph_digest
 from xhgp.inference.predict import InferenceInput, predict_samples
 from xhgp.inference.prediction import Prediction
 
@@ -101,4 +103,23 @@ class XHGPPredictor:
         return self.samples or self.model.config.samples_eval
 
     def predict(self, inputs: Sequence[InferenceInput], seed: int) -> list[Prediction]:
-        return predict_samples(self.model, inputs, seed, self.samples, self.batch_size)
+        """Predictions of `inputs` in order. Inputs of one sample whose graphs hold the same content
+        (`graph_digest`), on the same stream at the same seed, are predicted once and share that Prediction: XHGP reads only its
+        graph, stream and seed, so the numbers are those it would give each of them."""
+        graphs = [i.graph if i.graph is not None else build_heterograph(i.scene) for i in inputs]
+        first: dict[tuple, int] = {}
+        unique: list[InferenceInput] = []
+        where = []
+        for item, graph in zip(inputs, graphs, strict=True):
+            key = (
+                graph_digest(graph),
+                item.scene.token,
+                item.stream_key,
+                seed if item.seed is None else item.seed,
+            )
+            if key not in first:
+                first[key] = len(unique)
+                unique.append(replace(item, graph=graph))
+            where.append(first[key])
+        predicted = predict_samples(self.model, unique, seed, self.samples, self.batch_size)
+        return [predicted[k] for k in where]
