@@ -9,7 +9,13 @@ import math
 import numpy as np
 import pytest
 
-from runner.studies.bootstrap import Interval, _scipy_interval, bootstrap_interval, mean_change, relative_change
+from runner.studies.bootstrap import (
+    Interval,
+    _scipy_interval,
+    bootstrap_interval,
+    mean_change,
+    relative_change,
+)
 
 
 def _cases():
