@@ -9,6 +9,7 @@ from pathlib import Path
 
 import jsonschema
 import pytest
+import yaml
 
 from runner.search.report import SCHEMA_PATH
 from runner.search.run_search import SearchRequest, search
@@ -193,3 +194,21 @@ def test_a_search_block_gives_bounds_without_a_sweep_and_cf_run_uses_the_default
     assert done.outcomes[0].evaluations[0].failed and "search:" not in done.written["markdown"].read_text()
     [failure] = (tmp_path / "out" / "failures").glob("*.yaml")
     assert "search:" not in failure.read_text() and "distance: 8.0" in failure.read_text()
+
+
+def test_a_faithfulness_error_is_an_objective_through_the_re_simulated_future(tmp_path, demo_cache):
+    doc = yaml.safe_load(STOPPED.read_text())
+    doc["expect"] = [
+        {
+            "name": "the modes stay near the re-simulated future",
+            "quantity": "simulated_min_ade",
+            "k": 5,
+            "at_most": "2 m",
+        }
+    ]
+    path = tmp_path / "faithful.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    run = search(path, tmp_path / "out", request=SearchRequest(budget=2, batch=2, seed=0), progress=False)
+    evaluations = run.outcomes[0].evaluations
+    assert len(evaluations) == 2 and all(e.margin is not None for e in evaluations)
+    assert {e.deciding for e in evaluations} == {"the modes stay near the re-simulated future"}
