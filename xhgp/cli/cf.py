@@ -6,6 +6,7 @@ import argparse
 import sys
 import textwrap
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from runner.defaults import DEFAULT_NOISE_SEEDS, MAX_NOISE_SEEDS
 from xhgp.cli.common import (
@@ -21,6 +22,9 @@ from xhgp.cli.common import (
 )
 from xhgp.errors import UserError
 from xhgp.names import EXPLANATION_METHODS
+
+if TYPE_CHECKING:
+    from runner.search.run_search import SearchRequest
 
 RUN_EPILOG = """\
 exit status: 0 when every expectation holds (declared known failures included), 1 when an expectation,
@@ -391,18 +395,24 @@ def _add_search(cf_sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_cf_search)
 
 
+def _search_request(args: argparse.Namespace) -> SearchRequest:
+    """What `cf search`'s flags ask for."""
+    from runner.search.run_search import SearchRequest
+
+    return SearchRequest(
+        args.budget, args.sampler, args.seed, args.objective, args.boundary, args.tolerance, args.batch
+    )
+
+
 def _search_study(args: argparse.Namespace) -> int:
     """`xhgp cf search STUDY_FILE`: each searched scenario on every sample of the study."""
     from dsl.study_file import load_study
     from runner.output_folder import check_writable
-    from runner.search.run_search import SearchRequest
     from runner.search.study_search import read_study_report, search_study
 
     out = args.out or Path("outputs/cf-search") / load_study(args.file).name
     check_writable(out, "the search report")
-    request = SearchRequest(
-        args.budget, args.sampler, args.seed, args.objective, args.boundary, args.tolerance, args.batch
-    )
+    request = _search_request(args)
     done = search_study(
         args.file,
         out,
@@ -432,7 +442,7 @@ def cmd_cf_search(args: argparse.Namespace) -> int:
     from dsl.compiler import SceneProvider
     from dsl.study_file import is_study_file
     from runner.output_folder import check_writable
-    from runner.search.run_search import SearchRequest, search
+    from runner.search.run_search import search
     from runner.search.search import SearchFile
 
     if is_study_file(args.file):
@@ -442,9 +452,7 @@ def cmd_cf_search(args: argparse.Namespace) -> int:
         file.axis_to_bisect(args.boundary, args.tolerance)
     out = args.out or Path("outputs/cf-search") / (file.source.data.get("name") or args.file.stem)
     check_writable(out, "the search report")
-    request = SearchRequest(
-        args.budget, args.sampler, args.seed, args.objective, args.boundary, args.tolerance, args.batch
-    )
+    request = _search_request(args)
     done = search(
         args.file,
         out,
