@@ -31,6 +31,7 @@ class QuantitySpec:
     allows: tuple[str, ...] = ()
     pairwise: bool = False
     description: str = ""
+    measure: str = ""  # its name in the table of measures (xhgp.metrics.measures), `{k}` filled from `k`
 
 
 QUANTITIES: dict[str, QuantitySpec] = {
@@ -47,12 +48,21 @@ QUANTITIES: dict[str, QuantitySpec] = {
     "manoeuvre_probability": QuantitySpec(
         "fraction", ("manoeuvre",), description="probability of the modes doing a manoeuvre"
     ),
-    "min_ade": QuantitySpec("length", ("k",), description="minADE_k against the recorded future"),
-    "miss_rate": QuantitySpec(
-        "fraction", ("k",), description="miss rate k (2 m) against the recorded future"
+    "min_ade": QuantitySpec(
+        "length", ("k",), description="minADE_k against the recorded future", measure="minADE_{k}"
     ),
-    "min_fde": QuantitySpec("length", (), ("k",), description="minFDE_1 against the recorded future"),
-    "off_road_rate": QuantitySpec("fraction", description="share of modes leaving the drivable area"),
+    "miss_rate": QuantitySpec(
+        "fraction",
+        ("k",),
+        description="miss rate k (2 m) against the recorded future",
+        measure="MissRate_{k}",
+    ),
+    "min_fde": QuantitySpec(
+        "length", (), ("k",), description="minFDE_1 against the recorded future", measure="minFDE_{k}"
+    ),
+    "off_road_rate": QuantitySpec(
+        "fraction", description="share of modes leaving the drivable area", measure="OffRoadRate"
+    ),
     "clearance": QuantitySpec(
         "length",
         ("agents",),
@@ -60,10 +70,16 @@ QUANTITIES: dict[str, QuantitySpec] = {
         description="smallest distance of a mode to the chosen agents' boxes",
     ),
     "mass_moved": QuantitySpec(
-        "fraction", pairwise=True, description="probability mass moved between matched modes"
+        "fraction",
+        pairwise=True,
+        description="probability mass moved between matched modes",
+        measure="mass_moved",
     ),
     "route_change": QuantitySpec(
-        "fraction", pairwise=True, description="total-variation distance between the route distributions"
+        "fraction",
+        pairwise=True,
+        description="total-variation distance between the route distributions",
+        measure="route_change",
     ),
     "identical_to_factual": QuantitySpec(
         "", pairwise=True, description="every number equal to the factual prediction"

@@ -211,12 +211,7 @@ def _pairwise(e: Expectation, d: Diff, ev: Evaluation) -> float:
     return PAIRWISE_MEASURES[e.quantity](e, d, ev)
 
 
-ACCURACY_NAMES = {
-    "min_ade": "minADE_{k}",
-    "miss_rate": "MissRate_{k}",
-    "min_fde": "minFDE_1",
-    "off_road_rate": "OffRoadRate",
-}
+ACCURACY_QUANTITIES = ("min_ade", "miss_rate", "min_fde", "off_road_rate")  # read off the devkit's accuracy
 
 
 def _simulated_min_ade(e: Expectation, s: PredictionSummary, ev: Evaluation) -> float:
@@ -226,7 +221,7 @@ def _simulated_min_ade(e: Expectation, s: PredictionSummary, ev: Evaluation) -> 
 
 
 def _accuracy(e: Expectation, s: PredictionSummary, ev: Evaluation) -> float:
-    return s.accuracy[ACCURACY_NAMES[e.quantity].format(k=e.args.get("k", 1))]
+    return s.accuracy[QUANTITIES[e.quantity].measure.format(k=int(e.args.get("k", 1)))]
 
 
 def _manoeuvre_probability(e: Expectation, s: PredictionSummary, ev: Evaluation) -> float:
@@ -258,7 +253,7 @@ def _clearance(e: Expectation, s: PredictionSummary, ev: Evaluation) -> float:
 SINGLE_MEASURES: dict[str, Callable[[Expectation, PredictionSummary, Evaluation], float]] = {
     "simulated_min_ade": _simulated_min_ade,
     "mean_speed": lambda e, s, ev: float(s.mean_speed[_step(e)]),
-    **dict.fromkeys(ACCURACY_NAMES, _accuracy),
+    **dict.fromkeys(ACCURACY_QUANTITIES, _accuracy),
     "manoeuvre_probability": _manoeuvre_probability,
     "route_probability": _route_probability,
     "clearance": _clearance,

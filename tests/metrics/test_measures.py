@@ -107,3 +107,16 @@ def test_an_old_spelling_in_a_study_file_is_refused_with_the_one_spelling(tmp_pa
         load_study(study)
     text = str(error.value)
     assert "s.yaml:4" in text and "did you mean minADE_5?" in text
+
+
+def test_the_dsl_quantities_name_their_measures():
+    from dsl.expectations import K_VALUES, QUANTITIES
+
+    units = {"length": "m", "fraction": "fraction", "speed": "m/s"}
+    linked = {q: spec for q, spec in QUANTITIES.items() if spec.measure}
+    assert {"min_ade", "miss_rate", "min_fde", "off_road_rate", "mass_moved", "route_change"} <= set(linked)
+    for q, spec in linked.items():
+        for k in K_VALUES.get(q, (1,)):
+            m = measure(spec.measure.format(k=k))
+            assert units[spec.dimension] == m.unit, (q, m)
+            assert spec.pairwise == m.compares, q
