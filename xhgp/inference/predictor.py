@@ -17,6 +17,7 @@ random draws.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from enum import StrEnum
@@ -122,4 +123,9 @@ class XHGPPredictor:
                 unique.append(replace(item, graph=graph))
             where.append(first[key])
         predicted = predict_samples(self.model, unique, seed, self.samples, self.batch_size)
+        for k, uses in Counter(where).items():  # a shared Prediction: nobody may change it for the others
+            if uses == 1:
+                continue
+            for array in (predicted[k].modes, predicted[k].modes_global, predicted[k].probabilities):
+                array.flags.writeable = False
         return [predicted[k] for k in where]
