@@ -105,8 +105,8 @@ class XHGPPredictor:
 
     def predict(self, inputs: Sequence[InferenceInput], seed: int) -> list[Prediction]:
         """Predictions of `inputs` in order. Inputs of one sample whose graphs hold the same content
-        (`graph_digest`), on the same stream at the same seed, are predicted once and share that Prediction: XHGP reads only its
-        graph, stream and seed, so the numbers are those it would give each of them."""
+        (`graph_digest`), on the same stream at the same seed, are predicted once and share that (read-only)
+        Prediction: XHGP reads only its graph, stream and seed, so the numbers are those of each alone."""
         graphs = [i.graph if i.graph is not None else build_heterograph(i.scene) for i in inputs]
         first: dict[tuple, int] = {}
         unique: list[InferenceInput] = []
