@@ -339,6 +339,9 @@ examples:
   xhgp cf search scenarios/search/stopped-car-distance.yaml --boundary distance --tolerance 1
                                                           # where the outcome flips, to within 1 m
   xhgp cf run OUT/failures/*.yaml                         # each failure again, the same numbers
+  xhgp cf search scenarios/search/stopped-car-over-samples.yaml --boundary distance --predictor xhgp-town
+      --predictor true-future --workers 2       # over samples (one line), against the re-simulated traffic
+  xhgp cf training-data OUT                               # failures found on a town's train split as data
 """
 
 
@@ -354,7 +357,10 @@ def _add_search(cf_sub: argparse._SubParsersAction) -> None:
             "space; each evaluation is a variant with its parameters fixed, run as `cf run` runs it; the "
             "objective is the smallest margin of the file's plain expectations in noise floors (negative: "
             "it fails). Writes OUT/report.json, report.md, search.png, and each failure as a scenario file "
-            "under OUT/failures/. Resumable: the trials are kept in OUT/search.sqlite (docs/search.md).",
+            "under OUT/failures/. Resumable: the trials are kept in OUT/search.sqlite (docs/search.md). Given "
+            "a study file, each of its scenarios with a sweep is searched on every sample it selects, on the "
+            "study executors, with the distribution of the boundaries over the samples in OUT/report.md; "
+            "`--predictor true-future` adds the re-simulated traffic's own outcome as a reference.",
             100,
         ),
         epilog=SEARCH_EPILOG,
