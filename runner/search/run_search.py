@@ -4,6 +4,7 @@ lock."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,6 +15,8 @@ from runner.search import SAMPLERS
 from runner.search.report import SearchSettings, write_search_report
 from runner.search.search import SearchFile, SearchOutcome, boundary, find
 from runner.single.run import Runner
+from xhgp.errors import UserError
+from xhgp.inference.true_future import TRUE_FUTURE_SPEC
 
 
 @dataclass(frozen=True)
@@ -44,6 +47,12 @@ class SearchRequest:
 DEFAULT_REQUEST = SearchRequest()
 
 
+def check_true_future(predictors: Sequence[str], resimulate: bool) -> None:
+    """`--predictor true-future` without re-simulation would give every evaluation an error: refused first."""
+    if not resimulate and TRUE_FUTURE_SPEC in [str(p).strip() for p in predictors]:
+        raise UserError(f"--predictor {TRUE_FUTURE_SPEC} needs re-simulation: drop --no-resim")
+
+
 def search(
     path: str | Path,
     out: Path,
@@ -71,6 +80,7 @@ def search(
     if r.sampler not in SAMPLERS:
         raise ValueError(f"sampler {r.sampler!r}: one of {', '.join(SAMPLERS)}")
     axis = file.axis_to_bisect(r.boundary_axis, r.tolerance) if r.boundary_axis else None
+    check_true_future(predictors if runner is None else [], resimulate if runner is None else True)
     settings = SearchSettings(
         "boundary" if r.boundary_axis else "find",
         None if r.boundary_axis else r.sampler,

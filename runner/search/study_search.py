@@ -24,7 +24,7 @@ from dsl.study_file import StudySpec, load_study, scenario_documents
 from runner.defaults import DEFAULT_NOISE_SEEDS
 from runner.number_text import significant_text
 from runner.output_folder import FolderLock
-from runner.search.run_search import DEFAULT_REQUEST, SearchRequest, search
+from runner.search.run_search import DEFAULT_REQUEST, SearchRequest, check_true_future, search
 from runner.search.space import search_space
 from runner.studies.executors import make_executor
 from runner.studies.preflight import check_study
@@ -205,6 +205,7 @@ def search_study(
     scenarios = searched_scenarios(spec)
     tokens = select_samples(spec, provider)
     _check_request(scenarios, spec, tokens[0], request)
+    check_true_future(predictors or [], resimulate)
     out = Path(out)
     with FolderLock(out, "cf search"):
         pairs = []

@@ -36,6 +36,7 @@ from xhgp.graph import build_heterograph
 from xhgp.inference import Prediction
 from xhgp.inference.predictor import Capability, Predictor, PredictorInfo, XHGPPredictor, info_of
 from xhgp.inference.predictor_spec import check_distinct_names, checkpoint_predictor, load_predictor
+from xhgp.inference.true_future import TRUE_FUTURE_SPEC
 from xhgp.metrics.accuracy import AccuracyScorer
 from xhgp.metrics.measures import TRUTH_METRICS  # the off-road rate reads no truth
 from xhgp.problems import ScenarioError
@@ -79,6 +80,8 @@ class Runner:
         if not self.predictors:
             raise UserError("no predictor to run")
         check_distinct_names(self.predictors)
+        if not self.resimulate and any(Capability.TRUE_FUTURE in p.capabilities for p in self.predictors):
+            raise UserError(f"--predictor {TRUE_FUTURE_SPEC} needs re-simulation: drop --no-resim")
 
     @classmethod
     def from_checkpoint(

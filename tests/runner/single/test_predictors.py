@@ -17,6 +17,7 @@ from xhgp.names import DEFAULT_CHECKPOINT_NAME
 ROOT = Path(__file__).resolve().parents[3]
 STOPPED = ROOT / "scenarios" / "paper" / "stopped_vehicle_ahead.yaml"
 DROP_LANES = ROOT / "scenarios" / "paper" / "drop_lanes_on_gt_path.yaml"
+SEARCHED = ROOT / "scenarios" / "search" / "stopped-car-distance.yaml"
 GOLDEN_DIR = ROOT / "tests" / "golden"
 USER = "examples.constant_acceleration:ConstantAcceleration"
 
@@ -238,7 +239,13 @@ def test_the_true_future_needs_re_simulation_and_is_refused_where_nothing_gives_
         ["cf", "run", str(STOPPED), "--predictor", "true-future", "--no-resim", "--out", str(tmp_path)],
         demo_cache,
     )
-    assert proc.returncode == 2 and "re-simulation is off" in proc.stderr, proc.stderr
+    assert proc.returncode == 2 and "needs re-simulation: drop --no-resim" in proc.stderr, proc.stderr
+    search_out = tmp_path / "search"
+    proc = _run(
+        ["cf", "search", str(SEARCHED), "--predictor", "true-future", "--no-resim", "--out", str(search_out)],
+        demo_cache,
+    )
+    assert proc.returncode == 2 and "needs re-simulation" in proc.stderr and not search_out.exists()
     from xhgp.errors import UserError
     from xhgp.inference.predictor_spec import load_predictor
 
