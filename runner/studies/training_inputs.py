@@ -26,13 +26,12 @@ FAILURES_FOLDER = "failures"  # where `xhgp cf search` writes them in its output
 
 
 def failure_files(paths: Sequence[str | Path]) -> list[Path]:
-    """The scenario files named by `paths`: files as given; a folder's `failures/*.yaml` (a search's output
-    folder) or else its `*.yaml`, sorted."""
+    """The scenario files named by `paths`: files as given; in a folder, the `failures/*.yaml` of every search
+    below it (a search's output folder, or a study search's with one per sample), or else its `*.yaml`."""
     files: list[Path] = []
     for path in map(Path, paths):
         if path.is_dir():
-            folder = path / FAILURES_FOLDER if (path / FAILURES_FOLDER).is_dir() else path
-            found = sorted(folder.glob("*.yaml"))
+            found = sorted(path.rglob(f"{FAILURES_FOLDER}/*.yaml")) or sorted(path.glob("*.yaml"))
             if not found:
                 raise UserError(
                     f"{path}: no failure files in it (*.yaml, or {FAILURES_FOLDER}/*.yaml of a search's output "

@@ -137,3 +137,41 @@ def test_the_command_refuses_a_study_file_among_failure_files_and_writes_nothing
     proc = _run(["cf", "training-data", str(failure), str(study), "--out", str(out)], demo_cache)
     assert proc.returncode == 2 and "is a study file" in proc.stderr, proc.stderr
     assert not out.exists()
+
+
+def test_a_study_searchs_folder_gives_every_samples_failures(small_town, tmp_path):
+    from runner.search.study_search import search_study
+
+    doc = yaml.safe_load(_scenario(tmp_path / "s.yaml", "0123abcd_4567ef89", None).read_text())
+    scenario = {k: v for k, v in doc.items() if k not in ("version", "name", "scene")}
+    study = tmp_path / "study.yaml"
+    study.write_text(
+        yaml.safe_dump(
+            {
+                "version": 1,
+                "name": "mined-over-samples",
+                "samples": {
+                    "dataroot": str(small_town),
+                    "split": "train",
+                    "category": "vehicle.car",
+                    "min_speed": f"{MOVING_MPS} m/s",
+                    "limit": 2,
+                },
+                "scenarios": [{"name": "stopped", "scenario": scenario}],
+            },
+            sort_keys=False,
+        )
+    )
+    run = search_study(
+        study,
+        tmp_path / "search",
+        ["physics:cv"],
+        SearchRequest(budget=2, batch=2, sampler="random"),
+        resimulate=False,
+        progress=False,
+        figures=False,
+    )
+    failing = {o.token for o in run.outcomes if o.failures}
+    assert failing, "constant velocity drives through a car stopped 15-25 m ahead"
+    result = build_training_data(tmp_path / "search", tmp_path / "data", progress=False)
+    assert result.samples == len(failing) and result.total == sum(o.failures for o in run.outcomes)
