@@ -75,6 +75,9 @@ def info_of(predictor: Predictor) -> PredictorInfo:
     )
 
 
+SHARING_WINDOW = 256  # inputs whose graphs are built and compared together (a sample's variants lie together)
+
+
 class XHGPPredictor:
     """An XHGP checkpoint as a predictor: `predict_samples` with this predictor's sample count and batch size."""
 
@@ -106,7 +109,14 @@ class XHGPPredictor:
     def predict(self, inputs: Sequence[InferenceInput], seed: int) -> list[Prediction]:
         """Predictions of `inputs` in order. Inputs of one sample whose graphs hold the same content
         (`graph_digest`), on the same stream at the same seed, are predicted once and share that (read-only)
-        Prediction: XHGP reads only its graph, stream and seed, so the numbers are those of each alone."""
+        Prediction: XHGP reads only its graph, stream and seed, so the numbers are those of each alone.
+        Inputs are taken SHARING_WINDOW at a time, so a long sweep holds that many graphs, not all."""
+        out: list[Prediction] = []
+        for start in range(0, len(inputs), SHARING_WINDOW):
+            out += self._predict_sharing(inputs[start : start + SHARING_WINDOW], seed)
+        return out
+
+    def _predict_sharing(self, inputs: Sequence[InferenceInput], seed: int) -> list[Prediction]:
         graphs = [i.graph if i.graph is not None else build_heterograph(i.scene) for i in inputs]
         first: dict[tuple, int] = {}
         unique: list[InferenceInput] = []

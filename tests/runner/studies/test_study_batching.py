@@ -94,3 +94,20 @@ def test_a_sample_that_cannot_be_predicted_loses_only_itself_in_its_block(tmp_pa
         else:  # the others of its block as they were (a variant that does not compile stays failed)
             assert r.status == before[(r.sample, r.variant)]
     assert sum(r.status == "ok" for r in result.rows if r.sample != victim) > 0
+
+
+def test_the_sharing_window_changes_no_number(demo_scenes, monkeypatch):
+    import xhgp.inference.predictor as predictor_module
+    from xhgp.inference import InferenceInput
+
+    predictor = load_predictor("xhgp-town").inner
+    inputs = [InferenceInput(s) for s in demo_scenes[:3] for _ in range(2)]
+    whole = predictor.predict(inputs, 0)
+    monkeypatch.setattr(predictor_module, "SHARING_WINDOW", 3)  # a window ends between a sample's two copies
+    windowed = predictor.predict(inputs, 0)
+    for a, b in zip(whole, windowed, strict=True):
+        np.testing.assert_array_equal(a.modes, b.modes)
+        assert a.traversals == b.traversals
+    assert (
+        whole[0] is whole[1] and windowed[2] is not windowed[3]
+    )  # copies apart in two windows: predicted twice
