@@ -152,8 +152,9 @@ def report_markdown(report: dict) -> str:
 
 def write_search_report(
     file: SearchFile, settings: SearchSettings, outcomes: list[SearchOutcome], out: Path, figures: bool = True
-) -> dict[str, Path]:
-    """report.json, report.md, search.png and the failure files under `out`."""
+) -> tuple[dict[str, Path], dict[str, list[Path]]]:
+    """report.json, report.md, search.png and the failure files under `out`: (the report files by kind, each
+    predictor's failure files)."""
     failures = {o.predictor: write_failures(file, o, out / "failures") for o in outcomes}
     report = report_json(file, settings, outcomes, failures)
     written = {"report": out / "report.json", "markdown": out / "report.md"}
@@ -176,7 +177,7 @@ def write_search_report(
         written["figure"] = render_search(
             points, out / "search.png", f"{file.path.name}: {settings.question}"
         )
-    return written
+    return written, failures
 
 
 def load_report(path: Path) -> dict:

@@ -21,12 +21,14 @@ from xhgp.inference.true_future import TRUE_FUTURE_SPEC
 
 @dataclass(frozen=True)
 class SearchRun:
-    """A finished search: the file, what was asked, each predictor's outcome and the files written."""
+    """A finished search: the file, what was asked, each predictor's outcome, the report files written and
+    each predictor's failure files."""
 
     file: SearchFile
     settings: SearchSettings
     outcomes: list[SearchOutcome]
     written: dict[str, Path]
+    failures: dict[str, list[Path]]
 
 
 @dataclass(frozen=True)
@@ -134,5 +136,5 @@ def search(
         finally:
             if own:
                 runner.close()
-        written = write_search_report(file, settings, outcomes, out, figures)
-    return SearchRun(file, settings, outcomes, written)
+        written, failures = write_search_report(file, settings, outcomes, out, figures)
+    return SearchRun(file, settings, outcomes, written, failures)

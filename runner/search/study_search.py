@@ -106,10 +106,7 @@ class StudySearchWorker:
                 len(o.failures),
                 min((e.margin for e in o.evaluations if e.margin is not None), default=None),
                 o.boundary,
-                tuple(
-                    str(p.relative_to(root))
-                    for p in sorted((folder / "failures").glob(f"*-{o.predictor}-*.yaml"))
-                ),
+                tuple(str(p.relative_to(root)) for p in run.failures[o.predictor]),
             )
             for o in run.outcomes
         ]

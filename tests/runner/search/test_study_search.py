@@ -144,3 +144,20 @@ def test_bad_input_is_refused_before_anything_is_written(tmp_path, demo_cache):
             _study(tmp_path), tmp_path / "c", request=SearchRequest(boundary_axis="speed"), resimulate=False
         )
     assert not any((tmp_path / name).exists() for name in "abc")
+
+
+def test_each_predictors_failure_files_are_its_own_when_one_name_begins_another(tmp_path, demo_cache):
+    study = _study(tmp_path)
+    run = search_study(
+        study,
+        tmp_path / "out",
+        ["xhgp-town", "xhgp-town-counterfactual"],
+        BOUNDARY,
+        resimulate=False,
+        progress=False,
+        figures=False,
+    )
+    for o in run.outcomes:
+        assert len(o.failure_files) == o.failures
+        assert all(f"-{o.predictor}-" in Path(name).name for name in o.failure_files)
+    assert any(o.failures for o in run.outcomes if o.predictor == "xhgp-town")
