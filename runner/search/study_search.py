@@ -12,7 +12,6 @@ The driver writes `OUT/report.json`, `report.md` and `boundaries.png` from the p
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -117,11 +116,13 @@ class StudySearchWorker:
 
 @dataclass(frozen=True)
 class StudySearchRun:
-    """A finished study search: every pair's outcome (sorted by scenario, sample, predictor) and the files."""
+    """A finished study search: every pair's outcome (sorted by scenario, sample, predictor), the report
+    (`study_report_json`) and the files."""
 
     spec: StudySpec
     request: SearchRequest
     outcomes: list[PairOutcome]
+    report: dict
     written: dict[str, Path]
 
 
@@ -229,7 +230,7 @@ def search_study(
                 out / "boundaries.png",
                 f"{spec.name}: {request.boundary_axis}",
             )
-    return StudySearchRun(spec, request, outcomes, written)
+    return StudySearchRun(spec, request, outcomes, report, written)
 
 
 def _boundaries(outcomes: list[PairOutcome], tolerance: float) -> dict[str, list[float | None]]:
@@ -335,11 +336,3 @@ def study_report_markdown(report: dict) -> str:
             f"{significant_text(p['smallest_margin'])} | {b} |"
         )
     return "\n".join(lines) + "\n"
-
-
-def read_study_report(out: Path) -> dict:
-    """The report.json of a finished study search in `out`."""
-    try:
-        return json.loads((Path(out) / "report.json").read_text())
-    except (OSError, ValueError) as exc:
-        raise UserError(f"{out}: no readable study search report ({exc})") from None

@@ -414,7 +414,7 @@ def _search_study(args: argparse.Namespace) -> int:
     """`xhgp cf search STUDY_FILE`: each searched scenario on every sample of the study."""
     from dsl.study_file import load_study
     from runner.output_folder import check_writable
-    from runner.search.study_search import read_study_report, search_study
+    from runner.search.study_search import search_study
 
     out = args.out or Path("outputs/cf-search") / load_study(args.file).name
     check_writable(out, "the search report")
@@ -432,7 +432,7 @@ def _search_study(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         figures=args.figures,
     )
-    for s in read_study_report(out)["summary"]:
+    for s in done.report["summary"]:
         line = f"{s['scenario']} / {s['predictor']}: {s['with_failure']} of {s['samples']} samples fail"
         if args.boundary:
             b = s["boundary"]
