@@ -100,7 +100,6 @@ def failure_study(files: Sequence[Path], provider: SceneProvider) -> StudySpec:
     sources = [load_document(f) for f in files]
     scenes = [_scene_of(s) for s in sources]
     roots = [_dataroot_of(s, scene) for s, scene in zip(sources, scenes, strict=True)]
-    versions = {scene.get("version") for scene in scenes}
     for source, root, scene in zip(sources, roots, scenes, strict=True):
         if root != roots[0] or scene.get("version") != scenes[0].get("version"):
             raise ScenarioError(
@@ -113,7 +112,7 @@ def failure_study(files: Sequence[Path], provider: SceneProvider) -> StudySpec:
                     )
                 ]
             )
-    version = next(iter(versions))
+    version = scenes[0].get("version")  # every file's, as checked above
     dataset = provider.dataset(roots[0], version)
     split_of = {t: name for name, tokens in dataset.splits.items() for t in tokens}
     splits = set()

@@ -137,25 +137,20 @@ class StudyWorker:
         """{token: [factual prediction, one per compiled variant]} of predictor `index`, the block in one
         call; where that fails, sample by sample, so one sample that cannot be predicted loses only itself
         ({token: why})."""
+        if not bases:
+            return {}
         predictor, seed = self.predictors[index], self.spec.model_seed
         try:
             paired = predict_factual_and_variants(
                 predictor, bases, [c for t in bases for c in variants[t][0].values()], seed
             )
-        except UserError:
+        except UserError as exc:
             if len(bases) == 1:
-                token = next(iter(bases))
-                try:
-                    paired = predict_factual_and_variants(
-                        predictor, bases, list(variants[token][0].values()), seed
-                    )
-                except UserError as exc:
-                    return {token: f"cannot be predicted: {exc}"}
-            else:
-                out: dict[str, list | str] = {}
-                for token in bases:
-                    out.update(self._predicted(index, {token: bases[token]}, variants))
-                return out
+                return {token: f"cannot be predicted: {exc}" for token in bases}
+            out: dict[str, list | str] = {}
+            for token in bases:
+                out.update(self._predicted(index, {token: bases[token]}, variants))
+            return out
         found: dict[str, list | str] = {}
         rest = iter(paired.variants)
         for token in bases:
