@@ -161,3 +161,11 @@ def test_each_predictors_failure_files_are_its_own_when_one_name_begins_another(
         assert len(o.failure_files) == o.failures
         assert all(f"-{o.predictor}-" in Path(name).name for name in o.failure_files)
     assert any(o.failures for o in run.outcomes if o.predictor == "xhgp-town")
+
+
+def test_the_command_refuses_dataroot_flags_for_a_study_file(tmp_path, demo_cache):
+    from tests.test_cli import _run
+
+    out = tmp_path / "out"
+    proc = _run(["cf", "search", str(SHIPPED), "--dataroot", str(tmp_path), "--out", str(out)], demo_cache)
+    assert proc.returncode == 2 and "under `samples:`" in proc.stderr and not out.exists()
