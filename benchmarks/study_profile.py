@@ -7,8 +7,8 @@ The study file's scenarios on the first `--samples` samples of its split (every 
 cProfile; its time is split into stages by the cumulative time of the functions that make them
 (extraction, compile, graph building, the model, scoring and diffing, the store, the bootstrap). The
 baseline in the same run: `predict_samples` at batch 32 on the same inputs (every factual sample and every
-compiled variant), predictions/s. The study's evaluations/s over that is the ratio issue 40 asks to bring
-to 0.85.
+compiled variant), predictions/s. The study's evaluations/s over that is the ratio the
+study goal in benchmarks/README.md asks to be at least 0.85.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from dsl.study_file import load_study
 from runner.studies.study import run_study, select_samples
 from xhgp.data.provider import SceneProvider
 from xhgp.inference import InferenceInput, predict_samples
-from xhgp.inference.predictor_spec import load_predictor
+from xhgp.model.checkpoint import SHIPPED_CHECKPOINT, load_checkpoint
 from xhgp.problems import ScenarioError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -83,8 +83,9 @@ def main() -> None:
     tokens = select_samples(spec, provider)
 
     # the baseline: the same inputs through predict_samples at batch 32
-    predictor = load_predictor(str(ROOT / "xhgp" / "checkpoints" / "xhgp-layouts-counterfactual.pt"))
-    model = predictor.inner.model if hasattr(predictor, "inner") else predictor.model
+    model = load_checkpoint(SHIPPED_CHECKPOINT)[
+        0
+    ]  # what the study predicts with (no checkpoint: in its file)
     inputs = []
     for token in tokens:
         base = dataset.scene(token)
