@@ -42,6 +42,22 @@ def test_without_a_leader_the_speed_goes_to_the_desired_speed_and_a_moving_leade
     assert followed[0, -1] > 10.0 * 6.0 * 0.8  # and the follower keeps moving
 
 
+def test_with_two_leaders_the_follower_brakes_for_the_one_that_binds():
+    """A bicycle 8 m ahead at 5 m/s and a car stopped 25 m ahead: the bicycle alone lets the follower cover
+    more than 25 m in 6 s; with both it stops behind the car, and each one alone is the one-leader rollout."""
+    gaps, speeds = torch.tensor([[8.0, 25.0]]), torch.tensor([[5.0, 0.0]])
+    bicycle, _ = idm_rollout(torch.tensor([10.0]), gaps[:, 0], speeds[:, 0], typical(1))
+    both, speed = idm_rollout(torch.tensor([10.0]), gaps, speeds, typical(1))
+    assert bicycle[0, -1] > 25.0
+    assert both[0, -1] < 25.0 and speed[0, -1] < 1.0
+    alone, _ = idm_rollout(torch.tensor([10.0]), gaps[:, :1], speeds[:, :1], typical(1))
+    assert torch.equal(alone, bicycle)
+    no_second, _ = idm_rollout(
+        torch.tensor([10.0]), torch.tensor([[8.0, float("inf")]]), torch.tensor([[5.0, 0.0]]), typical(1)
+    )
+    assert torch.equal(no_second, bicycle)  # a leader slot with nobody in it changes nothing
+
+
 def test_the_rollout_is_differentiable_in_its_parameters():
     params = {k: v.requires_grad_() for k, v in typical(1).items()}
     travelled, _ = idm_rollout(torch.tensor([8.0]), torch.tensor([30.0]), torch.zeros(1), params)
@@ -54,6 +70,27 @@ def test_the_rollout_is_differentiable_in_its_parameters():
 def model():
     torch.manual_seed(0)
     return XHGP(ModelConfig(decoder="car_following", samples_train=20, samples_eval=60)).eval()
+
+
+def test_the_binding_follower_brakes_for_a_stopped_car_behind_a_faster_bicycle():
+    """follow: binding on the same weights: the car stopped 30 m ahead behind a bicycle at 5 m/s slows every
+    mode more than following the bicycle alone does; with nobody behind the bicycle the two agree."""
+    torch.manual_seed(0)
+    first = XHGP(ModelConfig(decoder="car_following", samples_train=20, samples_eval=60)).eval()
+    binding = XHGP(ModelConfig(decoder="car_following", samples_train=20, samples_eval=60, follow="binding"))
+    binding.load_state_dict(first.state_dict())
+    binding.eval()
+    lanes = straight_road().lanes
+    bicycle = agent("bicycle", 0.0, 12.0, speed=5.0, category="vehicle.bicycle")
+    queue = scene(lanes, [bicycle, agent("stopped", 0.0, 30.0)], focal_agent=focal(speed=10.0))
+    alone = scene(lanes, [bicycle], focal_agent=focal(speed=10.0))
+    far = {}
+    for name, m in (("first", first), ("binding", binding)):
+        for label, sc in (("queue", queue), ("alone", alone)):
+            (p,) = predict_samples(m, [sc], seed=0)
+            far[name, label] = np.linalg.norm(p.modes[:, -1], axis=-1)
+    assert (far["binding", "queue"] < far["first", "queue"] - 1.0).all()
+    assert np.allclose(far["binding", "alone"], far["first", "alone"])
 
 
 def stopped_car_ahead(distance: float):

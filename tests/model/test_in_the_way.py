@@ -19,7 +19,7 @@ PEDESTRIAN_CATEGORY = "human.pedestrian.adult"
 WEST = math.pi / 2  # heading of an agent moving towards -x (Scene yaw: 0 along +y, positive to the left)
 
 
-def leaders_of(sc, paths: list[list[int]]):
+def leaders_of(sc, paths: list[list[int]], binding: bool = False):
     """The leader of each path (lists of lane node ids) of one Scene's graph."""
     g = build_heterograph(sc)
     agents = [
@@ -33,7 +33,7 @@ def leaders_of(sc, paths: list[list[int]]):
         seq[i, : len(p)] = torch.tensor(p)
     polylines = path_polylines(geometry.lane_poses, geometry.lane_mask, seq, 400.0)
     graph_of_path = torch.zeros(len(paths), dtype=torch.long)
-    return first_in_the_way(geometry, seq, graph_of_path, polylines)
+    return first_in_the_way(geometry, seq, graph_of_path, polylines, binding)
 
 
 def with_agents(base, *agents):
@@ -54,6 +54,25 @@ def test_the_nearest_of_two_cars_ahead_leads_and_its_speed_along_the_path_is_kep
     assert leaders.agent.tolist() == [2]
     assert leaders.gap.item() == pytest.approx(20.0 - CAR_LENGTH_M, abs=1e-4)
     assert leaders.speed.item() == pytest.approx(6.0, abs=1e-4)
+
+
+def test_a_stopped_car_behind_a_faster_bicycle_binds_and_the_bicycle_stays_the_first():
+    bicycle = agent("bicycle", 0.0, 12.0, speed=5.0, category="vehicle.bicycle")
+    leaders = leaders_of(
+        with_agents(straight_road(), bicycle, agent("stopped", 0.0, 30.0)), [[0, 1, 2]], True
+    )
+    assert leaders.agent.tolist() == [1]  # the first in the way: the bicycle
+    assert leaders.binding.agent.tolist() == [2]  # 25.5 m of room against the bicycle's 7.5 + 5 x 6
+    assert leaders.binding.gap.item() == pytest.approx(30.0 - CAR_LENGTH_M, abs=1e-4)
+    assert leaders.binding.speed.item() == 0.0
+    assert leaders_of(with_agents(straight_road(), bicycle), [[0, 1, 2]]).binding is None  # not asked for
+
+
+def test_the_first_agent_binds_when_nobody_further_leaves_less_room():
+    sc = with_agents(straight_road(), agent("slow", 0.0, 20.0, speed=1.0), agent("stopped", 0.0, 60.0))
+    leaders = leaders_of(sc, [[0, 1, 2], [0]], True)
+    assert leaders.binding.agent.tolist() == leaders.agent.tolist()
+    assert torch.equal(leaders.binding.gap, leaders.gap)
 
 
 def test_a_car_in_the_adjacent_lane_is_in_nobodys_way():

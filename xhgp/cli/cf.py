@@ -417,7 +417,9 @@ def _search_study(args: argparse.Namespace) -> int:
     from runner.search.study_search import search_study
 
     if args.dataroot or args.version:
-        raise UserError(f"{args.file} is a study file: its dataroot and version are under `samples:`, not flags")
+        raise UserError(
+            f"{args.file} is a study file: its dataroot and version are under `samples:`, not flags"
+        )
     out = args.out or Path("outputs/cf-search") / load_study(args.file).name
     check_writable(out, "the search report")
     request = _search_request(args)

@@ -114,31 +114,47 @@ def idm_rollout(
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Distance travelled (m) [R, steps] and speed (m/s) [R, steps] after each step, from speed [R] (m/s),
     the bumper gap to the leader [R] (m, inf: none) moving at leader_speed [R] (m/s, constant), with IDM's
-    parameters [R] each. Ballistic update; speeds never negative; accelerations within
+    parameters [R] each. gap and leader_speed may be [R, L], L leaders each: the follower takes the least
+    of the L accelerations. Ballistic update; speeds never negative; accelerations within
     [-MAX_DECELERATION, max_acceleration]."""
     v0, headway = params["desired_speed"], params["time_headway"]
     a, b, s0 = params["max_acceleration"], params["comfortable_deceleration"], params["minimum_gap"]
+    if gap.dim() == 1:
+        gap, leader_speed = gap.unsqueeze(1), leader_speed.unsqueeze(1)
     has_leader = torch.isfinite(gap)
     g = torch.where(has_leader, gap, torch.full_like(gap, NO_LEADER_GAP_M))
     vl = torch.where(has_leader, leader_speed, torch.zeros_like(leader_speed))
-    root = 2.0 * torch.sqrt(a * b)
+    root = (2.0 * torch.sqrt(a * b)).unsqueeze(1)
     v, travelled = speed, torch.zeros_like(speed)
     distances, speeds = [], []
     for _ in range(steps):
-        desired_gap = s0 + (v * headway + v * (v - vl) / root).clamp(min=0.0)
+        vv = v.unsqueeze(1)
+        desired_gap = s0.unsqueeze(1) + (vv * headway.unsqueeze(1) + vv * (vv - vl) / root).clamp(min=0.0)
         interaction = torch.where(
             has_leader, (desired_gap / g.clamp(min=MIN_GAP_M)) ** 2, torch.zeros_like(g)
-        )
+        ).amax(1)
         acceleration = a * (1.0 - (v / v0) ** 4 - interaction)
         acceleration = torch.maximum(torch.minimum(acceleration, a), torch.full_like(a, -MAX_DECELERATION))
         v_next = (v + acceleration * dt).clamp(min=0.0)
         step = 0.5 * (v + v_next) * dt
         travelled = travelled + step
-        g = g + vl * dt - step
+        g = g + vl * dt - step.unsqueeze(1)
         v = v_next
         distances.append(travelled)
         speeds.append(v)
     return torch.stack(distances, 1), torch.stack(speeds, 1)
+
+
+def followed(leaders: PathLeaders, path: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The gaps [S, L] and speeds [S, L] an IDM follower on each sample's path (`path` [S]) brakes for: the
+    first agent in the way, and the binding one when the leaders carry it (L = 2, else 1)."""
+    if leaders.binding is None:
+        return leaders.gap[path].unsqueeze(1), leaders.speed[path].unsqueeze(1)
+    bound = leaders.binding
+    return (
+        torch.stack([leaders.gap[path], bound.gap[path]], 1),
+        torch.stack([leaders.speed[path], bound.speed[path]], 1),
+    )
 
 
 class CarFollowingDecoder(nn.Module):
@@ -172,9 +188,8 @@ class CarFollowingDecoder(nn.Module):
         trajectories [S, 12, 2] (agent frame, metres)."""
         raw = self.raw_outputs(context, path, z, leaders, polylines, focal_speed)
         params, merge_rate, along, across = self.split_outputs(raw)
-        travelled, _ = idm_rollout(
-            focal_speed[path], leaders.gap[path], leaders.speed[path], params, self.horizon
-        )
+        gap, leader_speed = followed(leaders, path)
+        travelled, _ = idm_rollout(focal_speed[path], gap, leader_speed, params, self.horizon)
         arc = polylines.start[path].unsqueeze(1) + travelled + along
         point, tangent = polylines.at(path, arc)
         t = torch.arange(1, self.horizon + 1, dtype=raw.dtype, device=raw.device) * FRAME_S

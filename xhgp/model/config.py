@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 DECODERS = ("latent", "car_following", "yielding")
+FOLLOWS = ("first", "binding")
+DECODER_FIELDS = ("decoder", "follow")  # what a fine-tune with a fresh decoder may change
 
 
 @dataclass(frozen=True)
@@ -23,6 +25,8 @@ class ModelConfig:
     probabilities: str = "fraction"  # "fraction" of samples per cluster, or "rank" (the reference's 1/rank)
     decoder: str = "latent"  # "latent": the paper's MLP decoder; "car_following": IDM along each path;
     # "yielding": the paper's decoder slowed by IDM for the agent in the way (model/yielding_decoder.py)
+    follow: str = "first"  # whom the IDM decoders brake for: "first" agent in the way of a path, or
+    # "binding": the first and the one that leaves the least room at the horizon (model/in_the_way.py)
 
     def __post_init__(self) -> None:
         problems = []
@@ -42,5 +46,7 @@ class ModelConfig:
             problems.append(f"probabilities must be 'fraction' or 'rank', found {self.probabilities!r}")
         if self.decoder not in DECODERS:
             problems.append(f"decoder must be one of {', '.join(DECODERS)}, found {self.decoder!r}")
+        if self.follow not in FOLLOWS:
+            problems.append(f"follow must be one of {', '.join(FOLLOWS)}, found {self.follow!r}")
         if problems:
             raise ValueError("; ".join(problems))

@@ -10,6 +10,13 @@ way of a path when, on one of the path's lane nodes and ahead of the focal agent
   `PEDESTRIAN_BAND_M` of it now or will be in `PEDESTRIAN_LOOKAHEAD_S` at its current velocity (on, or
   walking onto, a crossing the path crosses).
 
+The first agent is not always the one a driver brakes for: a bicycle 8 m ahead at 5 m/s, held at its speed,
+would ride through a car stopped 25 m ahead. The binding agent of a path is the one in the way that leaves
+the focal car the least room at the horizon - the smallest arc length plus speed x `BINDING_HORIZON_S` - so
+a follower can brake for both (the first and the binding agent are the same where nobody further binds
+more; a multi-anticipative driver as in Treiber, Kesting, Helbing 2006, "Delays, inaccuracies and
+anticipation in microscopic traffic models").
+
 Work is done per (lane node, agent of the node's graph) and gathered per path, so a path's leader depends on
 its own graph only.
 """
@@ -20,6 +27,7 @@ from dataclasses import dataclass
 
 import torch
 
+from xhgp.constants import FRAME_S, FUTURE_FRAMES
 from xhgp.data.scene import HISTORY_FEATURES
 from xhgp.graph_schema import AGENT_SHAPE, LANE_SHAPE
 from xhgp.model.path_geometry import CROSSING_FLAG, PathPolylines, lateral_normal
@@ -31,6 +39,7 @@ ALONG_TOLERANCE_M = 1.0  # past a node's first or last pose, an agent still coun
 CAR_LENGTH_M = 4.5  # centre-to-centre distance of two cars bumper to bumper (no box sizes in the graph)
 PEDESTRIAN_CLEARANCE_M = 2.75  # half a car and half a pedestrian
 MIN_MOVING_M = 0.05  # a displacement between frames below this gives no direction of motion
+BINDING_HORIZON_S = FUTURE_FRAMES * FRAME_S  # the prediction horizon, 6 s
 SPEED = HISTORY_FEATURES.index("speed")  # a column of an agent history frame
 
 
@@ -60,12 +69,13 @@ class SceneGeometry:
 class PathLeaders:
     """The first agent in the way of each path [U]: gap (m, bumper to bumper along the path, inf when none),
     speed (m/s along the path, >= 0), agent (index into the batch's vehicles then pedestrians, -1 when
-    none), is_pedestrian."""
+    none), is_pedestrian; binding: when asked for, the same of the agent that binds each path most."""
 
     gap: torch.Tensor
     speed: torch.Tensor
     agent: torch.Tensor
     is_pedestrian: torch.Tensor
+    binding: PathLeaders | None = None
 
 
 def scene_geometry(
@@ -123,34 +133,56 @@ def scene_geometry(
 
 
 def first_in_the_way(
-    geometry: SceneGeometry, sequences: torch.Tensor, path_graph: torch.Tensor, polylines: PathPolylines
+    geometry: SceneGeometry,
+    sequences: torch.Tensor,
+    path_graph: torch.Tensor,
+    polylines: PathPolylines,
+    binding: bool = False,
 ) -> PathLeaders:
     """The leader of each path. sequences [U, T] lane node per step (-1 = none); path_graph [U]; polylines:
     the paths' `PathPolylines` (each step's arc length, the focal agent's, and the straight run past the
-    path's last pose, where a vehicle is in the way as on a node)."""
+    path's last pose, where a vehicle is in the way as on a node). With `binding`, the leaders' `binding`
+    holds each path's binding agent (`BINDING_HORIZON_S`)."""
     g = geometry
     start = polylines.start
     arc_in_node, speed_on_node, slots = _agents_on_nodes(g)  # [N, K] (inf: not in the way), [N, K], [B, K]
-    u, t = sequences.shape
+    u = sequences.shape[0]
     node = sequences.clamp(min=0)
     arc = polylines.step_arc.unsqueeze(-1) + arc_in_node[node]  # [U, T, K]
     arc = arc.masked_fill((sequences < 0).unsqueeze(-1), float("inf"))
     beyond, speed_beyond = _agents_beyond_the_end(g, slots[path_graph], polylines)  # [U, K]
     arc = torch.cat([arc, beyond.unsqueeze(1)], 1)  # [U, T + 1, K]: the run past the end as a last step
     arc = arc.masked_fill(arc <= start.view(-1, 1, 1), float("inf"))  # behind or beside the focal centre
-    flat = arc.reshape(u, -1)
-    best, where = flat.min(1)
+    speed = torch.cat([speed_on_node[node], speed_beyond.unsqueeze(1)], 1)  # [U, T + 1, K]
+    agents = slots[path_graph].unsqueeze(1).expand_as(arc)  # [U, T + 1, K]
+    arc, speed, agents = arc.reshape(u, -1), speed.reshape(u, -1), agents.reshape(u, -1)
+    first = _leader_at(g, arc, speed, agents, start, arc.argmin(1))
+    if not binding:
+        return first
+    reach = arc + speed * BINDING_HORIZON_S  # inf stays inf: an agent not in the way binds nothing
+    bound = _leader_at(g, arc, speed, agents, start, reach.argmin(1))
+    return PathLeaders(first.gap, first.speed, first.agent, first.is_pedestrian, bound)
+
+
+def _leader_at(
+    g: SceneGeometry,
+    arc: torch.Tensor,
+    speed: torch.Tensor,
+    agents: torch.Tensor,
+    start: torch.Tensor,
+    where: torch.Tensor,
+) -> PathLeaders:
+    """The leaders at candidate `where` [U] of each path's candidates: arc [U, C] (m along the path, inf:
+    not in the way), speed [U, C] m/s along it, agents [U, C] agent indices; start [U] the focal agent's arc."""
+    rows = torch.arange(arc.shape[0], device=arc.device)
+    best = arc[rows, where]
     found = torch.isfinite(best)
-    step, slot = where // arc.shape[2], where % arc.shape[2]
-    agent = torch.where(found, slots[path_graph, slot], -1)
-    rows = torch.arange(u, device=step.device)
-    on_node = speed_on_node[node[rows, step.clamp(max=t - 1)], slot]
-    speed = torch.where(step < t, on_node, speed_beyond[rows, slot])
+    agent = torch.where(found, agents[rows, where], -1)
     is_ped = g.agent_is_pedestrian[agent.clamp(min=0)] & found
     clearance = torch.where(is_ped, PEDESTRIAN_CLEARANCE_M, CAR_LENGTH_M).to(best.dtype)
     gap = torch.where(found, best - start - clearance, torch.full_like(best, float("inf")))
-    speed = torch.where(found, speed, torch.zeros_like(speed))
-    return PathLeaders(gap, speed, agent, is_ped)
+    along = torch.where(found, speed[rows, where], torch.zeros_like(best))
+    return PathLeaders(gap, along, agent, is_ped)
 
 
 def _agents_on_nodes(g: SceneGeometry) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:

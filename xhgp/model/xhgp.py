@@ -255,7 +255,8 @@ class XHGP(nn.Module):
         else:
             g = e.geometry
             polylines = path_polylines(g.lane_poses, g.lane_mask, sequences, self.max_path_length_m)
-            leaders = first_in_the_way(g, sequences, path_graph, polylines)
+            binding = self.config.follow == "binding"
+            leaders = first_in_the_way(g, sequences, path_graph, polylines, binding)
             traj = self.decoder(contexts, sample_path, z, polylines, leaders, g.focal_speed[path_graph])
         traj = traj.view(e.num_graphs, samples, self.decoder.horizon, 2)
         return traj, weights, leaders

@@ -28,6 +28,7 @@ from xhgp.constants import FUTURE_FRAMES
 from xhgp.model.car_following import (
     IDM_RANGES,
     LEADER_FEATURES,
+    followed,
     idm_parameters,
     idm_rollout,
     leader_mlp,
@@ -109,6 +110,8 @@ class YieldingDecoder(LatentDecoder):
         """[S, 12] m: how far an IDM driver gets behind the path's leader (inf where there is none)."""
         raw = leader_mlp(self.idm, context, path, z, leaders, polylines, focal_speed, exact=not self.training)
         params = idm_parameters(raw)
-        gap = leaders.gap[path]
-        behind, _ = idm_rollout(focal_speed[path], gap, leaders.speed[path], params, self.horizon)
-        return torch.where(torch.isfinite(gap).unsqueeze(1), behind, torch.full_like(behind, math.inf))
+        gap, leader_speed = followed(leaders, path)
+        behind, _ = idm_rollout(focal_speed[path], gap, leader_speed, params, self.horizon)
+        return torch.where(
+            torch.isfinite(gap).any(1, keepdim=True), behind, torch.full_like(behind, math.inf)
+        )

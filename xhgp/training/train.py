@@ -30,6 +30,7 @@ from xhgp.inference.predict import forward_pass
 from xhgp.metrics.displacement import displacement_metrics
 from xhgp.metrics.measures import OLD_SPELLINGS
 from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint, save_checkpoint
+from xhgp.model.config import DECODER_FIELDS
 from xhgp.model.interaction import interaction_loss
 from xhgp.model.off_lane import road_reference
 from xhgp.model.paired_loss import paired_change_loss
@@ -267,7 +268,7 @@ FRESH_WHEN_GROWN = {("latent", "yielding"): "decoder.idm."}  # (checkpoint's, ne
 
 def _initial_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
     """The state dict a fine-tune starts from: all of `cfg.init_checkpoint`'s, or (`init_decoder: false`)
-    all but its decoder's, whose config may then differ from `cfg.model` in the decoder only. A decoder
+    all but its decoder's, whose config may then differ from `cfg.model` in the decoder's fields only. A decoder
     that grows the checkpoint's (the yielding decoder on the paper's) keeps its weights with
     `init_decoder: true`; only its new part starts afresh."""
     path = resolve_checkpoint(cfg.init_checkpoint)
@@ -275,8 +276,10 @@ def _initial_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
     grown = (model.config.decoder, cfg.model.decoder) in FRESH_WHEN_GROWN
     if cfg.init_decoder and not grown:
         return load_checkpoint(path, cfg.model)[0].state_dict()
-    if replace(model.config, decoder=cfg.model.decoder) != cfg.model:
-        load_checkpoint(path, replace(cfg.model, decoder=model.config.decoder))  # names the difference
+    decoder_of = {name: getattr(cfg.model, name) for name in DECODER_FIELDS}
+    if replace(model.config, **decoder_of) != cfg.model:
+        checkpoint_decoder = {name: getattr(model.config, name) for name in DECODER_FIELDS}
+        load_checkpoint(path, replace(cfg.model, **checkpoint_decoder))  # names the difference
     if cfg.init_decoder:
         return model.state_dict()
     return {k: v for k, v in model.state_dict().items() if not k.startswith("decoder.")}

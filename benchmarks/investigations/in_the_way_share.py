@@ -1,0 +1,132 @@
+"""Where a car-following checkpoint's reaction to an inserted agent goes: for one variant of a study file
+(default: faithfulness-demo's stopped car ahead), the counterfactual probability on modes whose agent in
+the way is the inserted agent, those modes' speed at 6 s, and the other modes' - so a shortfall of the
+predicted slowing can be told apart: paths that miss the agent (the policy) or modes that see it and do not
+brake (the decoder's IDM parameters and residuals). `--simulate` adds the recorded and the re-simulated
+speed at 6 s beside the predicted ones, and splits the samples by what leads the sample's most likely mode.
+
+    python benchmarks/investigations/in_the_way_share.py --checkpoint outputs/car-following-paired/last.pt \
+        --simulate
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from dsl.compiler import compile_on
+from dsl.study_file import load_study
+from runner.factual_and_variants import predict_factual_and_variants
+from runner.ground_truth import SIMULATED, ground_truths
+from runner.studies.study import select_samples
+from xhgp.data.provider import SceneProvider
+from xhgp.inference.predictor_spec import load_predictor
+from xhgp.metrics.prediction_measures import mode_speeds
+from xhgp.problems import ScenarioError
+from xhgp.resim.resimulate import Resimulator
+from xhgp.synth.resim_bundle import open_bundle
+
+SIX_S = 11  # future step index at 6 s
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--checkpoint", required=True, help="a checkpoint with a car-following decoder")
+    parser.add_argument("--study", default="scenarios/studies/faithfulness-demo.yaml")
+    parser.add_argument("--variant", default="stopped_ahead", help="the study's scenario name")
+    parser.add_argument("--simulate", action="store_true", help="re-simulate each variant (minutes)")
+    args = parser.parse_args()
+    rows, leads, vid = _measure(args)
+    _print(rows, leads, vid, args)
+
+
+def _measure(args: argparse.Namespace) -> tuple[np.ndarray, list[str], str]:
+    """Per sample: (p blocked by the inserted agent, speed 6 s of those modes, of the others, p led by another
+    agent, factual and counterfactual expected speed 6 s, the inserted agent's gap, recorded and simulated
+    speed 6 s), and what leads each sample's most likely mode."""
+    spec = load_study(args.study)
+    provider = SceneProvider()
+    dataset = provider.dataset(spec.dataroot, spec.version)
+    chosen = [(vid, v) for vid, v in spec.variants if vid.split("/")[0] == args.variant]
+    if not chosen:
+        raise SystemExit(f"{args.study} has no scenario {args.variant!r}")
+    vid, variant = chosen[0]
+    compiled = []
+    for token in select_samples(spec, provider):
+        try:
+            compiled.append(compile_on(variant, dataset.scene(token), dataset))
+        except ScenarioError:
+            continue
+    predictor = load_predictor(str(Path(args.checkpoint)), spec.samples_per_prediction)
+    bases = {c.base.token: c.base for c in compiled}
+    paired = predict_factual_and_variants(predictor, bases, compiled, spec.model_seed, chunk=32)
+
+    truths = [None] * len(compiled)
+    if args.simulate:
+        root = dataset.nusc.dataroot
+        bundle = open_bundle(root)
+        with Resimulator(bundle) as resim:
+            truths = ground_truths(compiled, {root: bundle}, {root: resim}, progress=True)
+
+    rows, leads = [], []
+    for c, cf, truth in zip(compiled, paired.variants, truths, strict=True):
+        if not cf.mode_leaders:
+            raise SystemExit(f"{args.checkpoint} has no car-following decoder: no agent in the way per mode")
+        inserted = {t for t, how in c.edited_agents.items() if how == "inserted"}
+        factual = paired.factual[c.base.token]
+        p = np.asarray(cf.probabilities, float)
+        v6 = mode_speeds(np.asarray(cf.modes, float))[:, SIX_S]
+        blocked = np.array([m is not None and m.agent in inserted for m in cf.mode_leaders])
+        other_leader = np.array([m is not None and m.agent not in inserted for m in cf.mode_leaders])
+        fv6 = mode_speeds(np.asarray(factual.modes, float))[:, SIX_S]
+        rows.append(
+            (
+                p[blocked].sum(),
+                (p[blocked] * v6[blocked]).sum() / max(p[blocked].sum(), 1e-9) if blocked.any() else np.nan,
+                (p[~blocked] * v6[~blocked]).sum() / max(p[~blocked].sum(), 1e-9)
+                if (~blocked).any()
+                else np.nan,
+                p[other_leader].sum(),
+                (np.asarray(factual.probabilities, float) * fv6).sum(),
+                (p * v6).sum(),
+                np.mean([m.gap_m for m in cf.mode_leaders if m is not None and m.agent in inserted])
+                if blocked.any()
+                else np.nan,
+                truth.recorded_speed[SIX_S] if truth is not None and truth.source == SIMULATED else np.nan,
+                truth.speed[SIX_S] if truth is not None and truth.source == SIMULATED else np.nan,
+            )
+        )
+        top = cf.mode_leaders[int(np.argmax(p))]
+        leads.append("none" if top is None else "inserted" if top.agent in inserted else "another agent")
+    return np.array(rows, float), leads, vid
+
+
+def _print(a: np.ndarray, leads: list[str], vid: str, args: argparse.Namespace) -> None:
+    print(f"{vid}: {len(a)} samples, {args.checkpoint}")
+    print(f"  factual expected speed at 6 s       {np.nanmean(a[:, 4]):6.2f} m/s")
+    print(f"  counterfactual expected speed 6 s   {np.nanmean(a[:, 5]):6.2f} m/s")
+    print(
+        f"  p on modes blocked by the inserted  {np.mean(a[:, 0]):6.1%} (samples with none: {np.mean(a[:, 0] == 0):.0%})"
+    )
+    print(f"  p on modes led by another agent     {np.mean(a[:, 3]):6.1%}")
+    print(
+        f"  speed 6 s of blocked modes          {np.nanmean(a[:, 1]):6.2f} m/s (gap now {np.nanmean(a[:, 6]):.1f} m)"
+    )
+    print(f"  speed 6 s of the other modes        {np.nanmean(a[:, 2]):6.2f} m/s")
+    if not args.simulate:
+        return
+    print("  by what leads the most likely mode: samples, speed at 6 s recorded -> simulated, predicted")
+    for lead in ("inserted", "another agent", "none"):
+        mine = np.array([x == lead for x in leads]) & np.isfinite(a[:, 8])
+        if mine.any():
+            r = a[mine]
+            print(
+                f"    {lead:14s} {mine.sum():4d}  {r[:, 7].mean():5.2f} -> {r[:, 8].mean():5.2f} m/s,"
+                f"  {r[:, 4].mean():5.2f} -> {r[:, 5].mean():5.2f} m/s"
+            )
+
+
+if __name__ == "__main__":
+    main()
