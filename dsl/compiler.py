@@ -66,6 +66,7 @@ class CompiledVariant:
 
     @cached_property
     def graph(self) -> HeteroData:
+        """The variant's heterograph: the graph edits' result, else built from the edited Scene once."""
         if self.edited_graph is not None:
             return self.edited_graph
         from xhgp.graph import build_heterograph

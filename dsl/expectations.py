@@ -123,9 +123,11 @@ class Expectation:
 
     @property
     def where(self) -> str:
+        """`file:line` of the expectation in its scenario file."""
         return f"{self.file}:{self.line}"
 
     def describe(self) -> str:
+        """One line saying what it checks (its quantity, arguments and bound, or its parts)."""
         if self.combine:
             return f"{self.combine} of: " + "; ".join(p.describe() for p in self.parts)
         bits = [self.quantity or "?"]

@@ -52,10 +52,12 @@ class Scenario:
 
     @property
     def file(self) -> str:
+        """The scenario file's path, as given."""
         return self.source.file
 
     @classmethod
     def of(cls, variant: Variant) -> Scenario:
+        """The typed scenario of one expanded variant (its edits parsed, their problems kept)."""
         source = variant.source
         data = source.data
         scene = data.get("scene") or None

@@ -117,6 +117,8 @@ class StudySpec:
         ]
 
     def settings_key(self, checkpoint_digest: str, code_version: int) -> str:
+        """A 16-hex-digit key of the settings that change a study's numbers, with the checkpoint's digest and
+        the code version."""
         blob = json.dumps(
             {**self.settings, "checkpoint": checkpoint_digest, "code": code_version},
             sort_keys=True,

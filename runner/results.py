@@ -56,6 +56,7 @@ class ModePair:
 
     @property
     def probability_change(self) -> float:
+        """p_counterfactual - p_factual of the matched pair."""
         return self.p_counterfactual - self.p_factual
 
 
@@ -149,6 +150,7 @@ class ExpectationResult:
 
     @property
     def counts_as_failure(self) -> bool:
+        """Whether it fails its run: failed or error (a known failure does not)."""
         return self.status in (ExpectationStatus.FAILED, ExpectationStatus.ERROR)
 
 
@@ -227,10 +229,12 @@ class RunResult:
     not_available: tuple[str, ...] = ()  # report sections this predictor cannot give (e.g. explanations)
 
     def sample(self, token: str) -> SampleResult:
+        """The sample of prediction token `token` (one of this run's)."""
         return next(s for s in self.samples if s.token == token)
 
     @property
     def expectations(self) -> list[ExpectationResult]:
+        """Every variant's expectation results, in variant order."""
         return [e for v in self.variants for e in v.expectations]
 
     @property

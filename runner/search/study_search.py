@@ -85,6 +85,8 @@ class StudySearchWorker:
         )
 
     def evaluate(self, pair: tuple[str, str]) -> list[PairOutcome]:
+        """Search one (scenario name, sample token) pair into OUT/<scenario>/<token>/; its outcome per
+        predictor."""
         scenario, token = pair
         root = Path(self.args.out)
         folder = root / scenario / token
@@ -111,6 +113,7 @@ class StudySearchWorker:
         ]
 
     def close(self) -> None:
+        """Close the worker's Runner (its re-simulators)."""
         self.runner.close()
 
 

@@ -67,6 +67,8 @@ def _rounded_list(a: np.ndarray, decimals: int = 6):
 
 
 def summary_json(s: PredictionSummary) -> dict:
+    """The JSON of one prediction summary (modes, probabilities, speeds, manoeuvres, accuracy, routes,
+    policy, attention), rounded."""
     t = s.traversals
     return {
         "modes": _rounded_list(s.modes, 3),
@@ -99,10 +101,12 @@ def summary_json(s: PredictionSummary) -> dict:
 
 
 def through_probability(distances: np.ndarray, probabilities: np.ndarray) -> float:
+    """Probability of the modes whose smallest distance (m, [K]) to an agent's box is under THROUGH_M."""
     return float(probabilities[distances < THROUGH_M].sum())
 
 
 def diff_json(d: Diff, factual: PredictionSummary, counterfactual: PredictionSummary) -> dict:
+    """The JSON of a factual-counterfactual diff: matched modes, distances, probability changes."""
     return {
         "identical": d.identical,
         "modes": [
@@ -150,6 +154,7 @@ def diff_json(d: Diff, factual: PredictionSummary, counterfactual: PredictionSum
 
 
 def expectation_json(e: ExpectationResult) -> dict:
+    """The JSON of one expectation's outcome, its place as `file:line`."""
     file, _, line = e.where.rpartition(":")
     out = {
         "name": e.name,
@@ -167,6 +172,7 @@ def expectation_json(e: ExpectationResult) -> dict:
 
 
 def variant_json(v: VariantResult, result: RunResult) -> dict:
+    """The JSON of one variant of `result`: edits, summaries, diff, accuracy, clearances and expectations."""
     out = {
         "id": v.id,
         "label": v.label,
@@ -239,6 +245,7 @@ def _noise_json(spread: dict) -> dict:
 
 
 def expectation_counts(result: RunResult) -> dict[str, int]:
+    """{status: count} over every expectation of the run, every status present."""
     counts = Counter(e.status for e in result.expectations)
     return {s: counts.get(s, 0) for s in STATUSES}
 
@@ -314,6 +321,7 @@ def dumps(report: dict) -> str:
 
 @cache
 def report_schema() -> dict:
+    """The published run-report JSON schema (runner/schema/), read once."""
     return json.loads(SCHEMA_PATH.read_text())
 
 

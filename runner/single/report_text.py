@@ -93,6 +93,7 @@ def explanation_line(x: ExplanationDiff) -> str:
 
 
 def expectation_line(e: ExpectationResult) -> str:
+    """One terminal line of an expectation: PASS / FAIL / XFAIL / XPASS / ERROR, name, where, and why."""
     mark = {
         "passed": "PASS",
         "failed": "FAIL",
@@ -108,6 +109,7 @@ def expectation_line(e: ExpectationResult) -> str:
 
 
 def predictor_label(result: RunResult) -> str:
+    """The name the report gives the run's predictor."""
     return result.predictor.name
 
 

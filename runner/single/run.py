@@ -87,6 +87,7 @@ class Runner:
     def from_checkpoint(
         cls, checkpoint: Path | None = None, samples: int | None = None, batch_size: int = 32, **kwargs
     ) -> Runner:
+        """A Runner predicting with one checkpoint (None: the shipped default); `kwargs` go to the Runner."""
         return cls((checkpoint_predictor(checkpoint, samples, batch_size),), **kwargs)
 
     @classmethod
@@ -112,6 +113,7 @@ class Runner:
         return _unwrapped(self.predictor).model
 
     def scorer(self, dataset: Dataset) -> AccuracyScorer:
+        """The devkit accuracy scorer of `dataset`, made once per dataset."""
         key = id(dataset)
         if key not in self._scorers:
             self._scorers[key] = AccuracyScorer(dataset.extractor.helper)

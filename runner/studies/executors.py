@@ -30,9 +30,12 @@ IN_FLIGHT_PER_WORKER = 2  # items submitted ahead per worker: it never waits for
 
 
 class Executor(Protocol):
+    """Runs a study's work items on workers built once each from `args`; results in any order."""
+
     name: str
 
-    def run(self, args: object, items: list, worker: type = StudyWorker) -> Iterator[Any]: ...
+    def run(self, args: object, items: list, worker: type = StudyWorker) -> Iterator[Any]:
+        """Each item's `worker.evaluate` result, as the items finish."""
 
 
 def _init(worker: type, args: object) -> None:
@@ -56,12 +59,15 @@ def _threads(workers: int) -> int:
 
 
 class LocalExecutor:
+    """Local worker processes (one in this process when `workers` is 1)."""
+
     name = "local"
 
     def __init__(self, workers: int = 1) -> None:
         self.workers = max(1, workers)
 
     def run(self, args: object, items: list, worker: type = StudyWorker) -> Iterator[Any]:
+        """Each item's `worker.evaluate` result, as the items finish."""
         if not items:
             return
         if self.workers == 1:
@@ -92,6 +98,8 @@ class LocalExecutor:
 
 
 class RayExecutor:
+    """Ray actors on a cluster (`address`) or a local Ray started for the run."""
+
     name = "ray"
 
     def __init__(self, workers: int = 1, address: str | None = None) -> None:
@@ -99,6 +107,7 @@ class RayExecutor:
         self.address = address
 
     def run(self, args: object, items: list, worker: type = StudyWorker) -> Iterator[Any]:
+        """Each item's `worker.evaluate` result, as the items finish."""
         if not items:
             return
         try:

@@ -59,6 +59,7 @@ class StudyResult:
 
     @property
     def failed_rows(self) -> list[ResultRow]:
+        """The rows whose variant failed to compile, predict or score (status failed, with the message)."""
         return [r for r in self.rows if r.status != RunStatus.OK]
 
 

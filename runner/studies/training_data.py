@@ -98,6 +98,7 @@ class CounterfactualData:
 
     @property
     def total(self) -> int:
+        """Labelled samples made, over every scenario."""
         return sum(self.made.values())
 
 
@@ -181,6 +182,7 @@ class CounterfactualWorker:
         return None
 
     def close(self) -> None:
+        """Stop the worker's re-simulator."""
         self.resim.close()
 
 

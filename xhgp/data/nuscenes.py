@@ -132,6 +132,7 @@ class SceneExtractor:
         self._tracks: dict[str, tuple[np.ndarray, np.ndarray]] = {}
 
     def map_index(self, map_name: str) -> MapIndex:
+        """The `MapIndex` of `map_name` (lane nodes, spatial index, successors), loaded once."""
         if map_name not in self._maps:
             self._maps[map_name] = MapIndex(load_map(self.nusc.dataroot, map_name))
         return self._maps[map_name]

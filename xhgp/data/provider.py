@@ -63,6 +63,7 @@ class Dataset:
 
     @property
     def nusc(self) -> NuScenes:
+        """The devkit's tables (`load_tables`)."""
         return self.load_tables()
 
     def load_tables(self) -> NuScenes:
@@ -75,6 +76,7 @@ class Dataset:
 
     @property
     def extractor(self) -> SceneExtractor:
+        """The Scene extractor over the devkit's tables, made on first use."""
         if self._extractor is None:
             from xhgp.data.nuscenes import SceneExtractor
 
@@ -108,6 +110,7 @@ class Dataset:
 
     @property
     def tokens(self) -> set[str]:
+        """Every prediction token of the dataset's splits."""
         return {t for tokens in self.splits.values() for t in tokens}
 
     def scene(self, token: str) -> Scene:
@@ -177,6 +180,7 @@ class SceneProvider:
     _datasets: dict = field(default_factory=dict, repr=False)
 
     def dataset(self, dataroot: str | Path | None = None, version: str | None = None) -> Dataset:
+        """The Dataset of (dataroot, version) (None: the provider's defaults), opened once and kept."""
         dataroot = self.default_dataroot if dataroot is None else str(dataroot)
         version = self.default_version if version is None else version
         key = (dataroot, version)
@@ -191,4 +195,5 @@ class SceneProvider:
         return self._datasets[key]
 
     def scene(self, token: str, dataroot: str | Path | None = None, version: str | None = None) -> Scene:
+        """The factual Scene of prediction token `token` in (dataroot, version)."""
         return self.dataset(dataroot, version).scene(token)

@@ -94,6 +94,7 @@ class AgentState:
 
     @property
     def current_heading(self) -> float:
+        """Heading (rad, agent frame) at the last observed frame, 0 when never observed."""
         last = self._last_observed
         return float(self.heading[last]) if last is not None else 0.0
 
@@ -112,6 +113,7 @@ class FocalAgent(AgentState):
 
     @property
     def global_yaw(self) -> float:
+        """The focal agent's global yaw (rad) from its rotation quaternion."""
         w, x, y, z = self.rotation  # scale-invariant form: stored quaternions are not exactly unit
         return math.atan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z)
 
@@ -180,9 +182,11 @@ class Scene:
         return f"{self.instance_token}_{self.sample_token}"
 
     def vehicles(self) -> tuple[AgentState, ...]:
+        """The other agents that are vehicles (bicycles and motorcycles included)."""
         return tuple(a for a in self.agents if a.node_type == "vehicle")
 
     def pedestrians(self) -> tuple[AgentState, ...]:
+        """The other agents that are pedestrians."""
         return tuple(a for a in self.agents if a.node_type == "pedestrian")
 
     def to_global(self, xy: np.ndarray) -> np.ndarray:
@@ -195,13 +199,16 @@ class Scene:
 
     # --- JSON ---------------------------------------------------------------------------------------
     def to_dict(self) -> dict:
+        """The Scene as plain JSON types, with its schema version."""
         return {"schema_version": SCHEMA_VERSION, **_encode(self)}
 
     def to_json(self) -> str:
+        """The Scene as compact JSON text, keys sorted (the form its digest is taken of)."""
         return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
 
     @classmethod
     def from_dict(cls, data: dict) -> Scene:
+        """The Scene of `to_dict`'s output; ValueError on another schema version."""
         version = data.get("schema_version")
         if version != SCHEMA_VERSION:
             raise ValueError(f"Scene schema version {version!r}, expected {SCHEMA_VERSION}")
@@ -209,6 +216,7 @@ class Scene:
 
     @classmethod
     def from_json(cls, text: str) -> Scene:
+        """The Scene of `to_json`'s output."""
         return cls.from_dict(json.loads(text))
 
 

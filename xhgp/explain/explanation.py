@@ -18,6 +18,7 @@ class EdgeImportance:
     values: np.ndarray  # [E] float64
 
     def top(self, n: int = 5) -> list[tuple[str, str, float]]:
+        """The `n` most important edges as (source id, destination id, importance), most important first."""
         order = np.argsort(-self.values, kind="stable")[:n]
         return [(self.sources[i], self.destinations[i], float(self.values[i])) for i in order]
 
@@ -39,6 +40,7 @@ class Explanation:
 
     @property
     def nodes(self) -> dict[str, float]:
+        """{node id: its largest incident edge importance} over every relation."""
         out: dict[str, float] = {}
         for e in self.edges.values():
             for s, d, v in zip(e.sources, e.destinations, e.values, strict=True):
@@ -57,6 +59,7 @@ class Explanation:
         return {r: e.values >= threshold for r, e in self.edges.items()}
 
     def to_dict(self) -> dict:
+        """The explanation as plain JSON types."""
         return {
             "token": self.token,
             "method": self.method,
@@ -73,6 +76,7 @@ class Explanation:
         }
 
     def to_json(self) -> str:
+        """The explanation as indented JSON text, keys sorted."""
         return json.dumps(self.to_dict(), indent=1, sort_keys=True)
 
 

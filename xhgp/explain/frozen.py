@@ -111,6 +111,7 @@ class FrozenSample:
 
     @property
     def edge_counts(self) -> dict[tuple, int]:
+        """{edge type: number of edges} of the frozen graph."""
         return {et: int(self.graph[et].edge_index.shape[1]) for et in EDGE_TYPES}
 
     def replicate(self, count: int, mode: int | None = None) -> Replicas:

@@ -13,6 +13,9 @@ from xhgp.explain.frozen import FrozenSample, Replicas
 
 @dataclass(frozen=True)
 class Target:
+    """What an explanation explains: a mode's trajectory, or a route's edges (and its stop node) under the
+    policy."""
+
     name: str
     mode: int  # the mode a trajectory target reads (the most probable one for a route target)
     route: torch.Tensor | None = None  # policy edge indices of a route target
@@ -20,6 +23,7 @@ class Target:
 
     @classmethod
     def parse(cls, name: str, frozen: FrozenSample) -> Target:
+        """The target named `name` (best, mode:K, minade, route or route:LANE) on one frozen sample."""
         if name == "route" or name.startswith("route:"):
             edges, stop = frozen.route(name.split(":", 1)[1] if ":" in name else None)
             return cls(name, frozen.target_mode(name), edges, stop)
@@ -27,6 +31,7 @@ class Target:
 
     @property
     def is_route(self) -> bool:
+        """Whether it explains a route of the policy rather than a trajectory."""
         return self.route is not None
 
     def replicate(self, frozen: FrozenSample, count: int) -> Replicas:

@@ -42,6 +42,7 @@ class InferenceInput:
 
     @property
     def stream_key(self) -> str:
+        """The key of the input's random stream: `stream`, else its Scene's token."""
         return self.stream if self.stream is not None else self.scene.token
 
 

@@ -69,6 +69,7 @@ class PredictorInfo:
 
 
 def info_of(predictor: Predictor) -> PredictorInfo:
+    """The report's description of `predictor`: name, kind, identity and capabilities."""
     kind = getattr(predictor, "kind", "user")
     return PredictorInfo(
         predictor.name, kind, predictor.identity, tuple(sorted(c.value for c in predictor.capabilities))
@@ -104,6 +105,7 @@ class XHGPPredictor:
 
     @property
     def samples_per_prediction(self) -> int:
+        """Trajectories sampled per prediction: the predictor's `samples`, else the model's samples_eval."""
         return self.samples or self.model.config.samples_eval
 
     def predict(self, inputs: Sequence[InferenceInput], seed: int) -> list[Prediction]:

@@ -11,6 +11,8 @@ DECODER_FIELDS = ("decoder", "follow")  # what a fine-tune with a fresh decoder 
 
 @dataclass(frozen=True)
 class ModelConfig:
+    """The model's hyper-parameters (a training config's `model:` section); invalid values raise ValueError."""
+
     hidden: int = 32  # encoder and aggregation size
     layers: int = 2  # heterogeneous attention layers
     residual: bool = False  # add each attention layer's input to its output (lanes and vehicles)

@@ -91,6 +91,8 @@ LEADER_DECODERS = ("car_following", "yielding")  # decoders that see the agent i
 
 
 class XHGP(nn.Module):
+    """The heterogeneous-graph motion predictor: encoders, attention, traversal policy and decoder."""
+
     def __init__(self, config: ModelConfig = ModelConfig()) -> None:  # noqa: B008 (a frozen dataclass)
         super().__init__()
         self.config = config
@@ -270,6 +272,8 @@ class XHGP(nn.Module):
     def forward(
         self, batch: HeteroData, streams: SampleStreams | torch.Generator, samples: int | None = None
     ) -> ModelOutput:
+        """Modes, probabilities, traversals and attention of every graph of `batch`, sampled from `streams`
+        (`samples` traversals each, default the config's)."""
         cfg = self.config
         samples = samples or (cfg.samples_train if self.training else cfg.samples_eval)
         num_graphs = int(batch.num_graphs) if hasattr(batch, "num_graphs") else 1

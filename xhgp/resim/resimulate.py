@@ -119,6 +119,7 @@ class Resimulator:
             ) from None
 
     def close(self) -> None:
+        """Stop the worker processes; later calls start them again."""
         if self._pool is not None:
             self._pool.shutdown(cancel_futures=True)
             self._pool = None

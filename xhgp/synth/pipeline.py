@@ -79,6 +79,7 @@ class TownRun:
 
 
 def check_output_dir(out: Path) -> None:
+    """Refuse an output folder that exists and is not empty (nothing is overwritten)."""
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise UserError(f"output directory {out} exists and is not empty: choose a new path or remove it")
 
@@ -129,6 +130,7 @@ def export_dataroot(
 
 
 def default_demand(n_scenes: int) -> DemandSettings:
+    """Traffic demand long enough for `n_scenes` scene windows after the warm-up."""
     return DemandSettings(end_s=WARMUP_S + max(300.0, 6.0 * n_scenes))
 
 
@@ -159,6 +161,7 @@ def synthesize(out: Path, settings: SynthSettings, progress: bool = True) -> dic
 
 
 def move_into_place(root: Path, out: Path) -> None:
+    """Move the finished dataroot `root` to `out` (replacing its empty folder)."""
     if out.exists():
         out.rmdir()
     shutil.move(str(root), str(out))
@@ -184,6 +187,7 @@ def write_dataroot(root: Path, version: str, tables: Tables, town_map: dict) -> 
 
 
 def summarize(tables: Tables, windows: list[SceneWindow]) -> dict:
+    """Scene and prediction token counts per split."""
     per_split: dict[str, dict[str, int]] = {s: {"scenes": 0, "prediction_tokens": 0} for s in SPLITS}
     for w in windows:
         per_split[w.split]["scenes"] += 1

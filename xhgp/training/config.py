@@ -23,6 +23,8 @@ from xhgp.yaml_source import Source, load_source
 
 @dataclass(frozen=True)
 class TrainConfig:
+    """Every hyper-parameter of a training run (a config file's keys); `load_config` reads and checks one."""
+
     dataroot: str | None = None  # None: the shipped demo town
     version: str | None = None
     train_split: str = "train"
