@@ -1,7 +1,7 @@
 """What an edit works with: the document (for positions), its path, a seeded generator, and problem lists.
 
 `Located` reads values at a path of the document and records located problems (the typed edit ops are
-parsed with it, `dsl.edit_ops`); `EditContext` adds what applying an edit to a Scene needs."""
+parsed with it, `dsl.edits`); `EditContext` adds what applying an edit to a Scene needs."""
 
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 runner, studies) reads instead of the YAML mapping.
 
 `Scenario.of(variant)` reads one variant of a file (its sweep parameters substituted): the base scene it
-names, its two seeds, its edits in the file's order as typed ops (`dsl.edit_ops`, one class per `op`,
+names, its two seeds, its edits in the file's order as typed ops (`dsl.edits`, one class per `op`,
 quantities in SI units), each with its source location, and its plausibility check settings. An edit that
 does not parse (a length given in seconds, a recall of 1.5) is left out and its located problem kept in
 `problems`, so the compiler reports it with the problems of the other edits.
@@ -14,7 +14,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
-from dsl.edit_ops import Edit, parse_edits
+from dsl.edit_ops import Edit
+from dsl.edits import parse_edits
 from dsl.location import Location
 from dsl.seeds import edit_seed_of, model_seed_of
 from dsl.sweeps import Variant

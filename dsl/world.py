@@ -10,7 +10,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from dsl.edit_ops import EDIT_TYPES, Edit, InsertAgent, Stopped
+from dsl.edit_ops import Edit
+from dsl.edits import EDIT_TYPES
+from dsl.edits.insert_agent import InsertAgent, Stopped
 from xhgp.data.scene import AgentState, Scene
 
 PERCEPTION_OPS = frozenset(op for op, op_type in EDIT_TYPES.items() if op_type.perception)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 from dsl.edits.registry import GRAPH_EDITS, SCENE_EDITS
 from dsl.expectations import MANOEUVRE_NAMES, OF, QUANTITIES
 from dsl.plausibility import DEFAULT_SEVERITY
@@ -73,3 +75,16 @@ def test_the_command_line_offers_the_registered_explanation_methods():
     from xhgp.names import EXPLANATION_METHODS
 
     assert tuple(METHODS) == EXPLANATION_METHODS
+
+
+def test_the_published_scenario_schema_holds_the_op_definitions_the_op_types_make():
+    """Each op's file format is declared with its type (dsl/edits/<op>.py); `python -m dsl.edits.schema`
+    writes them into the published schema, which must be what it writes, byte for byte."""
+    from dsl.edits.schema import scenario_schema, schema_text
+    from dsl.validate import SCHEMA_PATH
+
+    published = SCHEMA_PATH.read_text()
+    made = schema_text(scenario_schema(json.loads(published)))
+    assert published == made, "the op definitions changed: run `python -m dsl.edits.schema` and commit the file"
+    defs = json.loads(published)["$defs"]
+    assert {k for k in defs if k.startswith("op_")} == {f"op_{op}" for op in SCENE_EDITS | GRAPH_EDITS}

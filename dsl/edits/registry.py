@@ -1,5 +1,5 @@
-"""The one registry of edit operations: typed op class (`dsl.edit_ops`) -> pure function (Scene, op,
-context) -> Scene, keyed by the op's name.
+"""The one registry of edit operations: each op's typed class (`dsl.edit_ops.Edit`, with its parsing and its
+schema) and the pure function that applies it, (Scene, op, context) -> Scene, keyed by the op's name.
 
 Graph-level operations (acting on the built HeteroData) are registered separately, in GRAPH_EDITS.
 """
@@ -16,16 +16,18 @@ from xhgp.data.scene import Scene
 SceneEdit = Callable[[Scene, Edit, EditContext], Scene]
 SCENE_EDITS: dict[str, SceneEdit] = {}
 GRAPH_EDITS: dict[str, Callable] = {}
+EDIT_TYPES: dict[str, type[Edit]] = {}  # op name -> its class, in registration order
 
 
 def register(op_type: type[Edit], graph: bool = False) -> Callable[[Callable], Callable]:
-    """Decorator: the function that applies edits of `op_type`; a second one for an op is a programming
-    error."""
+    """Decorator: the function that applies edits of `op_type` (a second one for an op is a programming
+    error); registers the op's class in EDIT_TYPES too."""
     table = GRAPH_EDITS if graph else SCENE_EDITS
 
     def wrap(fn: Callable) -> Callable:
-        if op_type.op in SCENE_EDITS or op_type.op in GRAPH_EDITS:
+        if op_type.op in EDIT_TYPES:
             raise ValueError(f"edit {op_type.op!r} registered twice")
+        EDIT_TYPES[op_type.op] = op_type
         table[op_type.op] = fn
         return fn
 
@@ -33,4 +35,5 @@ def register(op_type: type[Edit], graph: bool = False) -> Callable[[Callable], C
 
 
 def with_provenance(scene: Scene, ctx: EditContext, op: str, summary: str) -> Scene:
+    """`scene` with one more provenance line: `edits[i] op: summary`."""
     return replace(scene, provenance=(*scene.provenance, f"edits[{ctx.path[-1]}] {op}: {summary}"))

@@ -6,7 +6,7 @@ import yaml
 
 import dsl.edits  # noqa: F401
 from dsl.context import EditContext
-from dsl.edit_ops import parse_edit
+from dsl.edits import parse_edit
 from dsl.edits.registry import GRAPH_EDITS, SCENE_EDITS
 from xhgp.yaml_source import parse_yaml
 

@@ -10,20 +10,12 @@ import pytest
 
 import dsl.edits  # noqa: F401  (registers every edit)
 from dsl.compiler import compile_file
-from dsl.edit_ops import (
-    EDIT_TYPES,
-    AlongFrom,
-    ConstantSpeed,
-    CopyOf,
-    DropEdges,
-    DropLanes,
-    InsertAgent,
-    ModifyTrajectory,
-    OnCrosswalk,
-    Point,
-    ThroughWaypoints,
-)
-from dsl.edits.registry import GRAPH_EDITS, SCENE_EDITS
+from dsl.edit_ops import AlongFrom, OnCrosswalk, Point
+from dsl.edits.drop_edges import DropEdges
+from dsl.edits.drop_lanes import DropLanes
+from dsl.edits.insert_agent import ConstantSpeed, CopyOf, InsertAgent, ThroughWaypoints
+from dsl.edits.modify_trajectory import ModifyTrajectory
+from dsl.edits.registry import EDIT_TYPES, GRAPH_EDITS, SCENE_EDITS
 from dsl.scenario import Scenario
 from dsl.sweeps import expand
 from dsl.validate import schema

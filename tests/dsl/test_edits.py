@@ -272,7 +272,7 @@ def test_on_crosswalk_puts_a_walker_where_the_lane_ahead_crosses_it_facing_acros
 
 
 def test_drop_lanes_at_random_away_from_the_recorded_path():
-    from dsl.edits.lane_edits import distance_to_recorded_path
+    from dsl.edits.lane_nodes import distance_to_recorded_path
 
     junction = sb.t_junction()  # the focal agent drives straight up x = 0 to y = 30
     np.testing.assert_allclose(
@@ -295,7 +295,7 @@ def test_drop_lanes_at_random_away_from_the_recorded_path():
 
 
 def test_the_nodes_of_the_one_lane_node_scenario_are_far_from_the_recorded_path(demo_extractor):
-    from dsl.edits.lane_edits import distance_to_recorded_path
+    from dsl.edits.lane_nodes import distance_to_recorded_path
 
     scene = demo_extractor.scene("ea9a9914e4e0efb8c1271f6f34121266_04f4487d336a5b846613d8458dc5e9f5")
     for node in (8, 22, 42, 56):  # scenarios/robustness/one_lane_node_dropped.yaml: "more than 15 m"

@@ -1,21 +1,47 @@
-"""Edits that degrade what the model observes: `agent_recall` (random masking of history frames of agents
-interacting with the focal agent, the paper's Table 3: a frame kept keeps its recorded values) and `history_noise` (Gaussian position noise)."""
+"""`agent_recall`: random masking of the history frames of the selected agents (default: those interacting
+with the focal agent), the paper's Table 3; a frame kept keeps its recorded values."""
 
 from __future__ import annotations
 
-from dataclasses import replace
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import ClassVar
 
 import numpy as np
 
-from dsl.context import EditContext
-from dsl.edit_ops import AgentRecall, HistoryNoise
+from dsl.context import EditContext, Located
+from dsl.edit_ops import Edit, Selector, fraction_between_0_and_1, selector
 from dsl.edits.registry import register, with_provenance
+from dsl.edits.schema_parts import SELECTOR, op_schema, quantity
 from dsl.selectors import select
 from xhgp.data.scene import AgentState, Scene
 from xhgp.graph_schema import INTERACTION_RADIUS_M
 
 
-def _interacting(scene: Scene) -> list[AgentState]:
+@dataclass(frozen=True, kw_only=True)
+class AgentRecall(Edit):
+    """Each history frame of the selected agents (None: those interacting with the focal agent) kept with
+    probability `recall`."""
+
+    op: ClassVar[str] = "agent_recall"
+    perception: ClassVar[bool] = True
+    schema: ClassVar[dict] = op_schema(
+        "agent_recall",
+        "mask history frames of agents interacting with the focal agent",
+        {"recall": quantity("fraction", "probability that a history frame is kept"), "agents": SELECTOR},
+        ("recall",),
+    )
+    recall: float
+    agents: Selector | None = None
+
+    @classmethod
+    def parse(cls, spec: Mapping, at: Located, common: dict) -> AgentRecall:
+        """The op of one validated `agent_recall` mapping (`Edit.parse`)."""
+        return cls(**common, recall=fraction_between_0_and_1(spec, "recall", at), agents=selector(spec))
+
+
+def interacting(scene: Scene) -> list[AgentState]:
+    """The other agents within the interaction radius of the focal agent now."""
     return [a for a in scene.agents if np.hypot(*a.position) < INTERACTION_RADIUS_M]
 
 
@@ -25,7 +51,7 @@ def agent_recall(scene: Scene, edit: AgentRecall, ctx: EditContext) -> Scene:
     targets = (
         select(scene, edit.agents, ctx, ("agents",), allow_focal=False)
         if edit.agents is not None
-        else _interacting(scene)
+        else interacting(scene)
     )
     rng = ctx.rng()
     ids = {id(a) for a in targets}
@@ -54,25 +80,3 @@ def agent_recall(scene: Scene, edit: AgentRecall, ctx: EditContext) -> Scene:
         f"recall {p:.3g}: masked {masked} of {frames} frames of "
         f"{len(targets)} agents; {gone} left unobserved",
     )
-
-
-@register(HistoryNoise)
-def history_noise(scene: Scene, edit: HistoryNoise, ctx: EditContext) -> Scene:
-    std = edit.std
-    targets = select(scene, edit.agents, ctx, ("agents",)) if edit.agents is not None else list(scene.agents)
-    if std == 0:  # no noise: the Scene as it was
-        return with_provenance(scene, ctx, "history_noise", f"std 0 m on {len(targets)} agents' positions")
-    ids = {id(a) for a in targets}
-    rng = ctx.rng()
-
-    def noisy(a: AgentState) -> AgentState:
-        if id(a) not in ids:
-            return a
-        h = a.history.copy()
-        h[:, :2] += np.where(a.history_mask[:, None], rng.normal(0.0, std, size=(len(h), 2)), 0.0)
-        return replace(a, history=h)
-
-    out = replace(scene, agents=tuple(noisy(a) for a in scene.agents))
-    if id(scene.focal) in ids:
-        out = replace(out, focal=noisy(scene.focal))
-    return with_provenance(out, ctx, "history_noise", f"std {std:.3g} m on {len(targets)} agents' positions")

@@ -1,167 +1,139 @@
-"""Edits of agents: `insert_agent`, `remove_agents`, `modify_trajectory` (with `cross_path_of`).
+"""`modify_trajectory`: the selected agents' histories changed - through waypoints, speed scaled, shifted in
+time, rotated, moved, or made to cross the focal agent's recorded path - their kinematics kept consistent.
 
-Histories are rebuilt from positions so speed, acceleration and yaw rate stay consistent (dsl.kinematics).
 Other agents have no recorded future in a Scene: where an edit needs one (cross_path_of, shift_time) the
-agent is extrapolated at its current velocity, which is also what the model can infer from its history.
-"""
+agent is extrapolated at its current velocity, which is also what the model can infer from its history."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import ClassVar, Literal
 
 import numpy as np
 import shapely
 
-from dsl.context import EditContext
-from dsl.edit_ops import (
-    ConstantSpeed,
-    CrossPath,
-    InsertAgent,
-    ModifyTrajectory,
-    Point,
-    RemoveAgents,
-    Stopped,
-    ThroughWaypoints,
-    Waypoint,
-)
+from dsl.context import EditContext, Located
+from dsl.edit_ops import Edit, Point, Selector, Waypoint, future_time, point, selector, waypoints
+from dsl.edits.agent_states import TIMES, replace_agent, velocity_now, waypoint_positions
 from dsl.edits.registry import register, with_provenance
+from dsl.edits.schema_parts import (
+    AGENT_REFERENCE,
+    PARAM_REF,
+    SELECTOR,
+    WAYPOINTS,
+    closed,
+    op_schema,
+    quantity,
+)
+from dsl.edits.schema_parts import point as point_schema
 from dsl.kinematics import derived_history, headings_from_motion
-from dsl.placement import _dir, arclength, frame_to_focal, lane_polyline, place, point_on_future, walk_lanes
+from dsl.placement import _dir, arclength, frame_to_focal, lane_polyline, point_on_future
 from dsl.selectors import resolve_agent, select
-from xhgp.constants import FRAME_S, history_times, wrap_angle
-from xhgp.data.scene import AgentState, Scene, node_type_of
+from xhgp.constants import FRAME_S, wrap_angle
+from xhgp.data.scene import AgentState, Scene
 
-TIMES = history_times()  # history frame times, s
-DEFAULT_SIZE = {  # (width, length, height) m, typical nuScenes boxes
-    "vehicle.car": (1.9, 4.6, 1.6),
-    "vehicle.truck": (2.5, 8.0, 3.3),
-    "vehicle.bus.rigid": (2.55, 11.5, 3.2),
-    "vehicle.bus.bendy": (2.9, 17.0, 3.4),
-    "vehicle.motorcycle": (0.8, 2.1, 1.5),
-    "vehicle.bicycle": (0.65, 1.8, 1.7),
-    "vehicle.trailer": (2.3, 10.0, 3.8),
-    "vehicle.construction": (2.8, 6.5, 3.2),
-    "vehicle.emergency.police": (2.0, 5.0, 1.8),
-    "human.pedestrian.adult": (0.67, 0.72, 1.76),
-    "human.pedestrian.child": (0.5, 0.5, 1.3),
-}
+CHANGE_KEYS = ("waypoints", "cross_path_of", "shift_time", "scale_speed", "rotate", "shift")
 
 
-def _state(
-    token: str,
-    category: str,
-    xy: np.ndarray,
-    heading: np.ndarray,
-    size: tuple[float, float, float],
-    mask: np.ndarray | None = None,
-) -> AgentState:
-    mask = np.ones(len(xy), bool) if mask is None else mask
-    node_type = node_type_of(category)
-    return AgentState(
-        token,
-        category,
-        node_type,
-        derived_history(xy, heading, mask),
-        mask,
-        np.where(mask, heading, 0.0),
-        size,
+@dataclass(frozen=True)
+class CrossPath:
+    """Make the agent cross `agent`'s recorded path at time `at` s: by moving it (translate) or changing its
+    speed along its own path (retime)."""
+
+    agent: str
+    at: float
+    method: Literal["translate", "retime"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ModifyTrajectory(Edit):
+    """Changes to the selected agents' histories, applied in this order: waypoints, scale_speed (a factor),
+    shift_time (s), rotate (rad, about the current position, counter-clockwise), shift, cross_path_of."""
+
+    op: ClassVar[str] = "modify_trajectory"
+    schema: ClassVar[dict] = op_schema(
+        "modify_trajectory",
+        "change the selected agents' motion; history and derived features recomputed",
+        {
+            "agents": SELECTOR,
+            "shift": point_schema(),
+            "rotate": quantity("angle", "about the agent's current position, counter-clockwise"),
+            "scale_speed": {
+                "anyOf": [
+                    {
+                        "type": "number",
+                        "minimum": 0,
+                        "maximum": 100,
+                        "description": "a factor of the speed, 0 ... 100",
+                    },
+                    PARAM_REF,
+                ]
+            },
+            "shift_time": quantity(
+                "time",
+                "delay in time",
+                ": +1 s runs the agent 1 s late, x'(t) = x(t - 1 s); negative runs it early, extrapolated at"
+                " constant velocity",
+            ),
+            "waypoints": WAYPOINTS,
+            "cross_path_of": closed(
+                {
+                    "agent": AGENT_REFERENCE,
+                    "at": quantity("time", "when the agent should reach the other's recorded path"),
+                    "method": {
+                        "enum": ["translate", "retime"],
+                        "description": "translate (default): the smallest shift of the whole trajectory that puts"
+                        " its constant-velocity extrapolation on the path at `at`; retime: the agent stays on its"
+                        " own path (its lane ahead, its recorded positions behind) and its speed changes so that it"
+                        " reaches the crossing at `at`",
+                    },
+                },
+                ("agent", "at"),
+            ),
+        },
+        ("agents",),
     )
+    agents: Selector
+    waypoints: tuple[Waypoint, ...] | None = None
+    scale_speed: float | None = None
+    shift_time: float | None = None
+    rotate: float | None = None
+    shift: Point | None = None
+    cross_path_of: CrossPath | None = None
 
+    @property
+    def changes(self) -> list[str]:
+        """The changes it asks for, by their file keys."""
+        return [k for k in CHANGE_KEYS if getattr(self, k) is not None]
 
-def _velocity(agent: AgentState) -> np.ndarray:
-    """Current velocity [2] m/s from the last two observed frames (0 if there are not two)."""
-    valid = np.flatnonzero(agent.history_mask)
-    if len(valid) < 2:
-        return np.zeros(2)
-    a, b = valid[-2], valid[-1]
-    return (agent.history[b, :2] - agent.history[a, :2]) / ((b - a) * FRAME_S)
-
-
-def _replace(scene: Scene, old: AgentState, new: AgentState) -> Scene:
-    if old is scene.focal:
-        fields = {k: getattr(new, k) for k in ("history", "history_mask", "heading")}
-        return replace(scene, focal=replace(scene.focal, **fields))
-    return replace(scene, agents=tuple(new if a is old else a for a in scene.agents))
-
-
-def _waypoint_positions(
-    scene: Scene, waypoints: tuple[Waypoint, ...], ctx: EditContext, rel: tuple
-) -> np.ndarray:
-    """[5, 2] focal-frame positions at the history times, interpolated between the waypoints (whose times
-    differ and cover the history: checked when the edit was parsed)."""
-    ts, xs = [], []
-    for i, wp in enumerate(waypoints):
-        xy, _ = frame_to_focal(scene, wp.frame, np.array([wp.x, wp.y]), 0.0, ctx, (*rel, i, "frame"))
-        ts.append(wp.t)
-        xs.append(xy)
-    order = np.argsort(ts)
-    ts, xs = np.asarray(ts)[order], np.asarray(xs)[order]
-    return np.stack([np.interp(TIMES, ts, xs[:, 0]), np.interp(TIMES, ts, xs[:, 1])], axis=1)
-
-
-def _behind_along_lane(scene: Scene, pos: np.ndarray, heading: float, speed: float) -> np.ndarray | None:
-    """History positions [5, 2] of an agent that drove at `speed` along the lane it is on now, or None."""
-    out = [pos]
-    for t in TIMES[-2::-1]:  # -0.5, -1.0, ... -2.0 s
-        if speed * -t < 1e-6:
-            out.append(pos)
-            continue
-        walked = walk_lanes(scene, pos, heading, speed * -t, forward=False)
-        if walked is None:
-            return None
-        out.append(walked[0])
-    return np.array(out[::-1])
-
-
-@register(InsertAgent)
-def insert_agent(scene: Scene, edit: InsertAgent, ctx: EditContext) -> Scene:
-    category = edit.category
-    token = edit.id or f"inserted{ctx.path[-1]}"
-    if token == "focal" or any(a.instance_token == token for a in scene.agents):
-        raise ctx.fail(("id",), f"an agent {token!r} already exists", expected="a new id")
-    default = DEFAULT_SIZE.get(
-        category,
-        DEFAULT_SIZE["human.pedestrian.adult" if node_type_of(category) == "pedestrian" else "vehicle.car"],
-    )
-    size = tuple(given if given is not None else default[i] for i, given in enumerate(edit.size))
-    pos, heading = place(scene, edit.placement, ctx)
-    motion = edit.motion
-    if isinstance(motion, Stopped):
-        xy = np.repeat(pos[None], len(TIMES), axis=0)
-    elif isinstance(motion, ConstantSpeed):
-        v = motion.speed
-        xy = _behind_along_lane(scene, pos, heading, v)
-        if xy is None:  # no lane under it: straight back along its heading
-            xy = pos + TIMES[:, None] * v * _dir(heading)
-    elif isinstance(motion, ThroughWaypoints):
-        xy = _waypoint_positions(scene, motion.waypoints, ctx, ("motion", "waypoints"))
-        xy = xy - xy[-1] + pos  # the placement says where it is now
-    else:
-        src = resolve_agent(scene, motion.agent, ctx, ("motion", "copy_of", "agent"))
-        shift = np.array([motion.shift.x, motion.shift.y])
-        xy = src.history[:, :2] - src.position + pos + shift
-    headings = headings_from_motion(xy, heading)
-    headings[-1] = heading if isinstance(motion, Stopped) else headings[-1]
-    agent = _state(token, category, xy, headings, size)
-    ctx.mark_moved(token)
-    out = replace(scene, agents=(*scene.agents, agent))
-    return with_provenance(
-        out,
-        ctx,
-        "insert_agent",
-        f"{category} {token!r} at ({pos[0]:.1f}, {pos[1]:.1f}) m, "
-        f"heading {math.degrees(heading):.0f} deg, {motion.key}",
-    )
-
-
-@register(RemoveAgents)
-def remove_agents(scene: Scene, edit: RemoveAgents, ctx: EditContext) -> Scene:
-    chosen = select(scene, edit.agents, ctx, ("agents",), allow_focal=False)
-    ids = {id(a) for a in chosen}
-    out = replace(scene, agents=tuple(a for a in scene.agents if id(a) not in ids))
-    names = ", ".join(a.instance_token[:12] for a in chosen) or "none"
-    return with_provenance(out, ctx, "remove_agents", f"removed {len(chosen)}: {names}")
+    @classmethod
+    def parse(cls, spec: Mapping, at: Located, common: dict) -> ModifyTrajectory:
+        """The op of one validated `modify_trajectory` mapping (`Edit.parse`)."""
+        if not any(k in spec for k in CHANGE_KEYS):
+            raise at.fail(
+                (),
+                "modify_trajectory needs at least one change",
+                expected="shift, rotate, scale_speed, shift_time, waypoints or cross_path_of",
+            )
+        cross = spec.get("cross_path_of")
+        return cls(
+            **common,
+            agents=selector(spec),
+            waypoints=waypoints(spec["waypoints"], at, ("waypoints",)) if "waypoints" in spec else None,
+            scale_speed=float(spec["scale_speed"]) if "scale_speed" in spec else None,
+            shift_time=at.grid_time(spec, "shift_time") if "shift_time" in spec else None,
+            rotate=at.quantity(spec, "rotate", "angle") if "rotate" in spec else None,
+            shift=point(spec["shift"], at, ("shift",), default=0.0) if "shift" in spec else None,
+            cross_path_of=None
+            if cross is None
+            else CrossPath(
+                str(cross["agent"]),
+                future_time(cross, "at", at, ("cross_path_of",)),
+                cross.get("method", "translate"),
+            ),
+        )
 
 
 @register(ModifyTrajectory)
@@ -173,7 +145,7 @@ def modify_trajectory(scene: Scene, edit: ModifyTrajectory, ctx: EditContext) ->
     for agent in chosen:
         new = _modified(scene, agent, edit, ctx, notes)
         if new is not agent:  # an identity change (shift 0, rotate 0, ...) leaves the agent as it was
-            out = _replace(out, agent, new)
+            out = replace_agent(out, agent, new)
             ctx.mark_moved(agent.instance_token)
     names = ", ".join("focal" if a is scene.focal else a.instance_token[:12] for a in chosen)
     detail = f" ({'; '.join(notes)})" if notes else ""
@@ -196,7 +168,7 @@ def _modified(
     recompute = False
     if edit.waypoints is not None:
         xy, mask = (
-            _waypoint_positions(scene, edit.waypoints, ctx, ("waypoints",)),
+            waypoint_positions(scene, edit.waypoints, ctx, ("waypoints",)),
             np.ones(len(TIMES), bool),
         )
         now, recompute = xy[-1], True
@@ -245,7 +217,7 @@ def _modified(
 
 def _time_shifted(agent: AgentState, xy: np.ndarray, mask: np.ndarray, dt: float) -> np.ndarray:
     """[5, 2] positions of an agent `dt` s later along its own path (constant velocity beyond its ends)."""
-    vel = _velocity(agent)
+    vel = velocity_now(agent)
     valid = np.flatnonzero(mask)
     t_obs = TIMES[valid]
     shifted = TIMES - dt  # the agent is later along its own path: where it was dt earlier
@@ -290,7 +262,7 @@ def _crossing_path(
         xy, speed = _retimed_to_cross(scene, agent, xy, mask, t, ctx)
         notes.append(f"retimed along its own path to {speed:.1f} m/s")
         return xy, True
-    vel = (xy[-1] - xy[-2]) / FRAME_S if mask[-1] and mask[-2] else _velocity(agent)
+    vel = (xy[-1] - xy[-2]) / FRAME_S if mask[-1] and mask[-2] else velocity_now(agent)
     if np.hypot(*vel) < 0.3:
         raise ctx.fail(
             ("agents",),
