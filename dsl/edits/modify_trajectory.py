@@ -183,13 +183,8 @@ def _modified(
         if dt != 0.0:
             xy = _time_shifted(agent, xy, mask, dt)
             now, recompute = xy[-1], True
-    if edit.rotate is not None:
-        a = edit.rotate
-        if a != 0.0:
-            c, s_ = math.cos(a), math.sin(a)
-            d = xy - now
-            xy = now + np.stack([c * d[:, 0] - s_ * d[:, 1], s_ * d[:, 0] + c * d[:, 1]], axis=1)
-            heading = np.where(mask, wrap_angle(heading + a), 0.0)
+    if edit.rotate is not None and edit.rotate != 0.0:
+        xy, heading = _rotated(xy, heading, mask, now, edit.rotate)
     if edit.shift is not None:
         delta = _shift_delta(scene, edit.shift, ctx)
         if np.any(delta != 0.0):
@@ -213,6 +208,16 @@ def _modified(
     return AgentState(
         agent.instance_token, agent.category, agent.node_type, history, mask, heading, agent.size
     )
+
+
+def _rotated(
+    xy: np.ndarray, heading: np.ndarray, mask: np.ndarray, now: np.ndarray, angle: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Positions [5, 2] and headings [5] turned by `angle` rad counter-clockwise about `now` [2]."""
+    c, s = math.cos(angle), math.sin(angle)
+    d = xy - now
+    turned = now + np.stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1]], axis=1)
+    return turned, np.where(mask, wrap_angle(heading + angle), 0.0)
 
 
 def _time_shifted(agent: AgentState, xy: np.ndarray, mask: np.ndarray, dt: float) -> np.ndarray:
