@@ -85,6 +85,8 @@ def test_the_published_scenario_schema_holds_the_op_definitions_the_op_types_mak
 
     published = SCHEMA_PATH.read_text()
     made = schema_text(scenario_schema(json.loads(published)))
-    assert published == made, "the op definitions changed: run `python -m dsl.edits.schema` and commit the file"
+    assert published == made, (
+        "the op definitions changed: run `python -m dsl.edits.schema` and commit the file"
+    )
     defs = json.loads(published)["$defs"]
     assert {k for k in defs if k.startswith("op_")} == {f"op_{op}" for op in SCENE_EDITS | GRAPH_EDITS}

@@ -145,3 +145,57 @@ def test_each_mode_names_the_agent_in_its_way_by_its_stable_id(model):
         0
     ]
     assert free.mode_leaders == (None,) * len(free.modes)
+
+
+def test_a_leader_that_drives_off_lets_the_follower_go_farther_and_none_changes_nothing():
+    gap, still = torch.tensor([[10.0]]), torch.tensor([[0.0]])
+    stays, _ = idm_rollout(torch.tensor([8.0]), gap, still, typical(1))
+    zero, _ = idm_rollout(torch.tensor([8.0]), gap, still, typical(1), leader_acceleration=torch.zeros(1, 1))
+    off, _ = idm_rollout(
+        torch.tensor([8.0]), gap, still, typical(1), leader_acceleration=torch.full((1, 1), 2.0)
+    )
+    assert torch.allclose(zero, stays)
+    assert off[0, -1] > stays[0, -1] + 10.0  # the head of a queue that drives off
+    assert stays[0, -1] < 10.0  # one that stays put is never passed
+
+
+@pytest.fixture(scope="module")
+def predicted_leader_model():
+    torch.manual_seed(0)
+    config = ModelConfig(
+        decoder="car_following",
+        samples_train=20,
+        samples_eval=60,
+        follow="binding",
+        leader_motion="predicted",
+    )
+    return XHGP(config).eval()
+
+
+def test_a_predicted_leader_model_trains_its_leader_head_and_keeps_batch_independence(predicted_leader_model):
+    from xhgp.graph import build_heterograph
+    from xhgp.model.streams import SampleStreams
+
+    model = predicted_leader_model
+    scenes = [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)]
+    batched = predict_samples(model, scenes, seed=3, batch_size=3)
+    for i, sc in enumerate(scenes):
+        alone = predict_samples(model, [sc], seed=3, batch_size=1)[0]
+        np.testing.assert_array_equal(alone.modes, batched[i].modes)
+    model.train()
+    try:
+        out = model(
+            build_heterograph(stopped_car_ahead(20.0)),
+            SampleStreams.spawn(torch.Generator().manual_seed(0), 1),
+        )
+        out.modes.sum().backward()
+        grads = [p.grad for p in model.decoder.leader_motion.parameters()]
+        assert all(g is not None and g.abs().sum() > 0 for g in grads)
+    finally:
+        model.zero_grad()
+        model.eval()
+
+
+def test_leader_motion_predicted_is_refused_without_the_car_following_decoder():
+    with pytest.raises(ValueError, match="leader_motion: predicted needs decoder: car_following"):
+        ModelConfig(decoder="yielding", leader_motion="predicted")

@@ -31,6 +31,9 @@ LATERAL_RESIDUAL_M = 2.0
 MAX_DECELERATION = 9.0  # m/s^2, an emergency stop
 MIN_GAP_M = 0.25  # the gap IDM's interaction term divides by is never below this
 NO_LEADER_GAP_M = 1e4
+LEADER_MAX_SPEED = 20.0  # m/s, a predicted leader's speed is held within [0, this]
+LEADER_MAX_ACCELERATION = 3.0  # m/s^2, the predicted leader's |acceleration| at most
+LEADER_MOTION_FEATURES = 4  # gap, speed, is a pedestrian, focal speed
 LEADER_FEATURES = 6  # has a leader, gap, leader speed, leader is a pedestrian, focal speed, lateral offset
 
 # IDM parameters: (lowest, highest, initial value) of each; a sigmoid maps the MLP's output onto the range
@@ -111,16 +114,20 @@ def idm_rollout(
     params: dict[str, torch.Tensor],
     steps: int = FUTURE_FRAMES,
     dt: float = FRAME_S,
+    leader_acceleration: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Distance travelled (m) [R, steps] and speed (m/s) [R, steps] after each step, from speed [R] (m/s),
-    the bumper gap to the leader [R] (m, inf: none) moving at leader_speed [R] (m/s, constant), with IDM's
-    parameters [R] each. gap and leader_speed may be [R, L], L leaders each: the follower takes the least
-    of the L accelerations. Ballistic update; speeds never negative; accelerations within
+    the bumper gap to the leader [R] (m, inf: none) moving at leader_speed [R] (m/s), with IDM's parameters
+    [R] each. gap and leader_speed may be [R, L], L leaders each: the follower takes the least of the L
+    accelerations. The leaders keep their speed, or change it at leader_acceleration [R, L] (m/s^2) within
+    [0, LEADER_MAX_SPEED]. Ballistic update; speeds never negative; accelerations within
     [-MAX_DECELERATION, max_acceleration]."""
     v0, headway = params["desired_speed"], params["time_headway"]
     a, b, s0 = params["max_acceleration"], params["comfortable_deceleration"], params["minimum_gap"]
     if gap.dim() == 1:
         gap, leader_speed = gap.unsqueeze(1), leader_speed.unsqueeze(1)
+    if leader_acceleration is not None and leader_acceleration.dim() == 1:
+        leader_acceleration = leader_acceleration.unsqueeze(1)
     has_leader = torch.isfinite(gap)
     g = torch.where(has_leader, gap, torch.full_like(gap, NO_LEADER_GAP_M))
     vl = torch.where(has_leader, leader_speed, torch.zeros_like(leader_speed))
@@ -138,11 +145,66 @@ def idm_rollout(
         v_next = (v + acceleration * dt).clamp(min=0.0)
         step = 0.5 * (v + v_next) * dt
         travelled = travelled + step
-        g = g + vl * dt - step.unsqueeze(1)
+        if leader_acceleration is None:
+            g = g + vl * dt - step.unsqueeze(1)
+        else:
+            vl_next = (vl + leader_acceleration * dt).clamp(0.0, LEADER_MAX_SPEED)
+            g = g + 0.5 * (vl + vl_next) * dt - step.unsqueeze(1)
+            vl = torch.where(has_leader, vl_next, vl)
         v = v_next
         distances.append(travelled)
         speeds.append(v)
     return torch.stack(distances, 1), torch.stack(speeds, 1)
+
+
+class LeaderMotion(nn.Module):
+    """Each path's leaders' acceleration over the horizon (m/s^2, within +-LEADER_MAX_ACCELERATION), from the
+    leader's encoding after message passing and its gap and speed: a queue's head that will drive off, a car
+    that will brake. Starts at nought, the constant-speed leader."""
+
+    def __init__(self, hidden: int, width: int = 32) -> None:
+        super().__init__()
+        self.mlp = nn.Sequential(
+            RowLinear(hidden + LEADER_MOTION_FEATURES, width), nn.LeakyReLU(), RowLinear(width, 1)
+        )
+        with torch.no_grad():
+            self.mlp[2].weight.mul_(0.1)
+            self.mlp[2].bias.zero_()
+
+    def forward(
+        self, encodings: torch.Tensor, leaders: PathLeaders, focal_speed: torch.Tensor
+    ) -> torch.Tensor:
+        """[U, L] m/s^2 for the U paths' L leaders (`followed`'s order); encodings [U, L, hidden] (zeros where a
+        path has no leader), focal_speed [U] m/s."""
+        gaps, speeds, pedestrians = _leader_columns(leaders)
+        has = torch.isfinite(gaps)
+        features = torch.stack(
+            [
+                torch.where(has, gaps.clamp(0.0, 100.0), torch.full_like(gaps, 100.0)) / 50.0,
+                speeds / 10.0,
+                pedestrians.to(gaps.dtype),
+                focal_speed.unsqueeze(1).expand_as(gaps) / 10.0,
+            ],
+            -1,
+        )
+        raw = self.mlp(torch.cat([encodings.to(gaps), features], -1)).squeeze(-1)
+        return torch.where(has, LEADER_MAX_ACCELERATION * torch.tanh(raw), torch.zeros_like(raw))
+
+
+def _leader_columns(leaders: PathLeaders) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Gaps, speeds and is-pedestrian [U, L] of each path's first (and binding, when present) leader."""
+    chosen = [leaders] if leaders.binding is None else [leaders, leaders.binding]
+    return (
+        torch.stack([c.gap for c in chosen], 1),
+        torch.stack([c.speed for c in chosen], 1),
+        torch.stack([c.is_pedestrian for c in chosen], 1),
+    )
+
+
+def leader_agents(leaders: PathLeaders) -> torch.Tensor:
+    """[U, L] the batch agent index of each path's first (and binding) leader, -1 where none."""
+    chosen = [leaders] if leaders.binding is None else [leaders, leaders.binding]
+    return torch.stack([c.agent for c in chosen], 1)
 
 
 def followed(leaders: PathLeaders, path: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -160,10 +222,20 @@ def followed(leaders: PathLeaders, path: torch.Tensor) -> tuple[torch.Tensor, to
 class CarFollowingDecoder(nn.Module):
     """Trajectories from IDM rollouts along each sample's path, with bounded residuals."""
 
-    def __init__(self, context: int, latent: int, hidden: int = 128, horizon: int = FUTURE_FRAMES) -> None:
+    def __init__(
+        self,
+        context: int,
+        latent: int,
+        hidden: int = 128,
+        horizon: int = FUTURE_FRAMES,
+        agent_encoding: int | None = None,
+    ) -> None:
+        """agent_encoding: the size of an agent's encoding, to predict the leaders' motion from (None: the
+        leaders keep their speed)."""
         super().__init__()
         self.latent = latent
         self.horizon = horizon
+        self.leader_motion = None if agent_encoding is None else LeaderMotion(agent_encoding)
         outputs = len(IDM_RANGES) + 1 + 2 * horizon  # IDM, merge rate, residuals along and across
         self.mlp = nn.Sequential(
             RowLinear(context + LEADER_FEATURES + latent, hidden), nn.LeakyReLU(), RowLinear(hidden, outputs)
@@ -182,14 +254,21 @@ class CarFollowingDecoder(nn.Module):
         polylines: PathPolylines,
         leaders: PathLeaders,
         focal_speed: torch.Tensor,
+        leader_encodings: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """context: [U, C] one row per distinct path; path: [S] long, each sample's path row; z: [S, latent];
-        polylines and leaders of the U paths; focal_speed [U] m/s (the path's graph's focal agent). Returns
-        trajectories [S, 12, 2] (agent frame, metres)."""
+        polylines and leaders of the U paths; focal_speed [U] m/s (the path's graph's focal agent);
+        leader_encodings [U, L, agent_encoding] (with a leader-motion head: `leader_agents`' encodings).
+        Returns trajectories [S, 12, 2] (agent frame, metres)."""
         raw = self.raw_outputs(context, path, z, leaders, polylines, focal_speed)
         params, merge_rate, along, across = self.split_outputs(raw)
         gap, leader_speed = followed(leaders, path)
-        travelled, _ = idm_rollout(focal_speed[path], gap, leader_speed, params, self.horizon)
+        acceleration = None
+        if self.leader_motion is not None:
+            acceleration = self.leader_motion(leader_encodings, leaders, focal_speed)[path]
+        travelled, _ = idm_rollout(
+            focal_speed[path], gap, leader_speed, params, self.horizon, leader_acceleration=acceleration
+        )
         arc = polylines.start[path].unsqueeze(1) + travelled + along
         point, tangent = polylines.at(path, arc)
         t = torch.arange(1, self.horizon + 1, dtype=raw.dtype, device=raw.device) * FRAME_S

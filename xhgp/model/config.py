@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 DECODERS = ("latent", "car_following", "yielding")
 FOLLOWS = ("first", "binding")
-DECODER_FIELDS = ("decoder", "follow")  # what a fine-tune with a fresh decoder may change
+LEADER_MOTIONS = ("constant", "predicted")
+DECODER_FIELDS = ("decoder", "follow", "leader_motion")  # what a fine-tune with a fresh decoder may change
 
 
 @dataclass(frozen=True)
@@ -29,6 +30,8 @@ class ModelConfig:
     # "yielding": the paper's decoder slowed by IDM for the agent in the way (model/yielding_decoder.py)
     follow: str = "first"  # whom the IDM decoders brake for: "first" agent in the way of a path, or
     # "binding": the first and the one that leaves the least room at the horizon (model/in_the_way.py)
+    leader_motion: str = "constant"  # the car-following decoder's leaders keep their speed ("constant") or
+    # change it at an acceleration predicted from their encoding ("predicted", model/car_following.py)
 
     def __post_init__(self) -> None:
         problems = []
@@ -48,6 +51,12 @@ class ModelConfig:
             problems.append(f"probabilities must be 'fraction' or 'rank', found {self.probabilities!r}")
         if self.decoder not in DECODERS:
             problems.append(f"decoder must be one of {', '.join(DECODERS)}, found {self.decoder!r}")
+        if self.leader_motion not in LEADER_MOTIONS:
+            problems.append(
+                f"leader_motion must be one of {', '.join(LEADER_MOTIONS)}, found {self.leader_motion!r}"
+            )
+        elif self.leader_motion == "predicted" and self.decoder != "car_following":
+            problems.append("leader_motion: predicted needs decoder: car_following")
         if self.follow not in FOLLOWS:
             problems.append(f"follow must be one of {', '.join(FOLLOWS)}, found {self.follow!r}")
         if problems:

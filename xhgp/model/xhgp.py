@@ -28,7 +28,7 @@ from xhgp.graph_schema import (
     SUCC,
     VEHICLE,
 )
-from xhgp.model.car_following import CarFollowingDecoder
+from xhgp.model.car_following import CarFollowingDecoder, leader_agents
 from xhgp.model.config import ModelConfig
 from xhgp.model.decoder import LatentDecoder, PathAttention
 from xhgp.model.encoders import MaskedGRUEncoder, encode_jointly
@@ -110,7 +110,10 @@ class XHGP(nn.Module):
         decoder = {"car_following": CarFollowingDecoder, "yielding": YieldingDecoder}.get(
             config.decoder, LatentDecoder
         )
-        self.decoder = decoder(config.path_attention + 2 * h, config.latent)
+        if config.leader_motion == "predicted":
+            self.decoder = CarFollowingDecoder(config.path_attention + 2 * h, config.latent, agent_encoding=h)
+        else:
+            self.decoder = decoder(config.path_attention + 2 * h, config.latent)
 
     # --- encoding ----------------------------------------------------------------------------------------
     def encode_nodes(
@@ -259,9 +262,23 @@ class XHGP(nn.Module):
             polylines = path_polylines(g.lane_poses, g.lane_mask, sequences, self.max_path_length_m)
             binding = self.config.follow == "binding"
             leaders = first_in_the_way(g, sequences, path_graph, polylines, binding)
-            traj = self.decoder(contexts, sample_path, z, polylines, leaders, g.focal_speed[path_graph])
+            extra = {}
+            if self.config.leader_motion == "predicted":
+                extra["leader_encodings"] = self.leader_encodings(e, leaders)
+            traj = self.decoder(
+                contexts, sample_path, z, polylines, leaders, g.focal_speed[path_graph], **extra
+            )
         traj = traj.view(e.num_graphs, samples, self.decoder.horizon, 2)
         return traj, weights, leaders
+
+    @staticmethod
+    def leader_encodings(e: Encoded, leaders: PathLeaders) -> torch.Tensor:
+        """[U, L, h] the encoding after message passing of each path's leaders (`leader_agents`; zeros where a
+        path has none): vehicles then pedestrians, as the leaders index them."""
+        agents = torch.cat([e.enc[VEHICLE], e.enc[PEDESTRIAN]])
+        index = leader_agents(leaders)
+        found = (index >= 0).unsqueeze(-1)
+        return torch.where(found, agents[index.clamp(min=0)], torch.zeros_like(agents[:1]))
 
     @property
     def max_path_length_m(self) -> float:

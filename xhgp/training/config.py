@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-from xhgp.model.config import DECODERS, FOLLOWS, ModelConfig
+from xhgp.model.config import DECODERS, FOLLOWS, LEADER_MOTIONS, ModelConfig
 from xhgp.problems import DocumentPath, Problem, ScenarioError, suggest
 from xhgp.training.augment import PerceptionAugmentation
 from xhgp.yaml_source import Source, load_source
@@ -101,7 +101,12 @@ RANGES: dict[str, tuple[float | None, float | None, bool]] = {
     **{f"augment.{f.name}": (0, 1, False) for f in fields(PerceptionAugmentation) if f.type == "float"},
     "augment.history_noise_std_m": (0, None, False),
 }
-CHOICES = {"model.probabilities": ("fraction", "rank"), "model.decoder": DECODERS, "model.follow": FOLLOWS}
+CHOICES = {
+    "model.probabilities": ("fraction", "rank"),
+    "model.decoder": DECODERS,
+    "model.follow": FOLLOWS,
+    "model.leader_motion": LEADER_MOTIONS,
+}
 FOLDER_LISTS = ("counterfactual_data", "extra_dataroots")
 TEXTS = {
     "dataroot": "a folder",
