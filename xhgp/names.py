@@ -8,8 +8,8 @@ PHYSICS_PREDICTOR_NAMES = (
     "physics-cv",
     "physics-oracle",
 )  # xhgp.inference.physics, as `--predictor` names them
-# xhgp.model.checkpoint.SHIPPED_CHECKPOINT's stem: its goldens carry no suffix (MODEL.md: the default since
-# 2026-12-21; `xhgp-town`, the default before, stays shipped under its name)
+# xhgp.model.checkpoint.SHIPPED_CHECKPOINT's stem: its goldens carry no suffix (MODEL.md's card; the other
+# shipped checkpoints, `xhgp-town` among them, are named by their own stems)
 DEFAULT_CHECKPOINT_NAME = "xhgp-layouts-counterfactual"
 
 

@@ -399,7 +399,7 @@ class ResultStore:
 
     def registered(self) -> dict[str, dict]:
         """{study key: its registration}: the study's name and settings, with the predictor behind the key
-        where the study registered it (stores written before 2026-12-21 lack it)."""
+        where the study registered it (a store of an older format lacks it)."""
         return {
             _text(key): {"name": _text(name), **json.loads(settings)}
             for key, name, settings in self.db.execute("SELECT study, name, settings FROM studies")

@@ -25,7 +25,7 @@ expect:
     below: -10 %
     known_failure: >-
       no shipped checkpoint reacts to the crossing bicycle: the mean speed at 3 s changes by less than the
-      noise floor (the default +0.3 %, noise 2 %; xhgp-town +1.3 %, noise 3 %; see the closing note of issue 9)
+      noise floor (the default +0.3 %, noise 2 %; xhgp-town +1.3 %, noise 3 %)
   - name: the modes move more than sampling alone moves them
     quantity: mass_moved
     beyond_noise: true

@@ -21,9 +21,9 @@ expect:
     below: -10 %
     beyond_noise: true
     known_failure: >-
-      the default checkpoint hardly changes its speed behind the slow car (+1.8 % at 6 s, noise 7.5 %);
-      xhgp-town predicts the focal car faster, not slower (+17 % at 6 s with consistent kinematics of the
-      inserted car; -30 % when its oldest frame read 0 m/s, before issue 12's fix)
+      the default checkpoint hardly changes its speed behind the slow car
+      (+1.8 % at 6 s, noise 7.5 %); xhgp-town predicts the focal car faster,
+      not slower (+17 % at 6 s)
   - name: changes speed the way the re-simulated traffic does
     # SUMO keeps the inserted car at 3 m/s at most and the focal car slows behind it (6.85 -> 2.67 m/s at
     # 6 s): the re-simulation keeps an inserted moving car's declared speed as its top speed, so the focal
