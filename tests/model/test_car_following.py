@@ -199,3 +199,19 @@ def test_a_predicted_leader_model_trains_its_leader_head_and_keeps_batch_indepen
 def test_leader_motion_predicted_is_refused_without_the_car_following_decoder():
     with pytest.raises(ValueError, match="leader_motion: predicted needs decoder: car_following"):
         ModelConfig(decoder="yielding", leader_motion="predicted")
+
+
+def test_each_mode_names_the_agent_it_brakes_for_beyond_the_first_and_its_predicted_motion(
+    predicted_leader_model,
+):
+    bicycle = agent("bicycle", 0.0, 12.0, speed=5.0, category="vehicle.bicycle")
+    queue = scene(
+        straight_road().lanes, [bicycle, agent("stopped", 0.0, 30.0)], focal_agent=focal(speed=10.0)
+    )
+    out = predict_samples(predicted_leader_model, [queue], seed=0)[0]
+    named = [m for m in out.mode_leaders if m is not None]
+    assert named and all(m.agent == "bicycle" and m.binding_agent == "stopped" for m in named)
+    assert all(abs(m.acceleration_mps2) <= 3.0 for m in named)
+    alone = scene(straight_road().lanes, [bicycle], focal_agent=focal(speed=10.0))
+    named = [m for m in predict_samples(predicted_leader_model, [alone], seed=0)[0].mode_leaders if m]
+    assert named and all(m.binding_agent is None for m in named)  # the first agent binds: named once

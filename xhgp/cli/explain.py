@@ -133,6 +133,12 @@ def _sample(args: argparse.Namespace, model: XHGP, nusc: NuScenes) -> int:
                 if leader is None
                 else f"{leader['agent']} ({leader['gap_m']:.1f} m ahead along the path at "
                 f"{leader['speed_mps']:.1f} m/s, for {leader['share']:.0%} of the mode's samples)"
+                + (
+                    f", predicted to change speed at {leader['acceleration_mps2']:+.1f} m/s^2"
+                    if leader.get("acceleration_mps2")
+                    else ""
+                )
+                + (f"; it brakes for {leader['binding_agent']} too" if leader.get("binding_agent") else "")
             )
         )
     return 0

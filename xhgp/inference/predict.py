@@ -232,16 +232,28 @@ def _leader_arrays(out: ModelOutput, ptr: dict) -> dict[str, np.ndarray]:
     """Per sampled trajectory [B, S]: its path's leader (`out.leaders`) as node type (0 vehicle, 1 pedestrian,
     -1 none) and batch index of that type, gap and speed; and each trajectory's mode."""
     path = out.paths.inverse.numpy()
-    agent = out.leaders.agent.numpy()[path]
     vehicles = int(ptr[VEHICLE][-1])
-    kind = np.where(agent < 0, -1, (agent >= vehicles).astype(int))
-    return {
+
+    def kind_and_index(agents: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
+        agent = agents.numpy()[path]
+        kind = np.where(agent < 0, -1, (agent >= vehicles).astype(int))
+        return kind, np.where(kind == 1, agent - vehicles, agent)
+
+    leaders = out.leaders
+    kind, index = kind_and_index(leaders.agent)
+    arrays = {
         "kind": kind,
-        "index": np.where(kind == 1, agent - vehicles, agent),
-        "gap": _array(out.leaders.gap)[path],
-        "speed": _array(out.leaders.speed)[path],
+        "index": index,
+        "gap": _array(leaders.gap)[path],
+        "speed": _array(leaders.speed)[path],
+        "acceleration": np.zeros(path.shape, np.float32)
+        if leaders.acceleration is None
+        else _array(leaders.acceleration)[path],
         "mode": out.assignment.numpy(),
     }
+    if leaders.binding is not None:
+        arrays["binding_kind"], arrays["binding_index"] = kind_and_index(leaders.binding.agent)
+    return arrays
 
 
 def _mode_leaders(arrays: dict, b: int, ids: dict, ptr: dict, modes: int) -> tuple[ModeLeader | None, ...]:
@@ -257,17 +269,35 @@ def _mode_leaders(arrays: dict, b: int, ids: dict, ptr: dict, modes: int) -> tup
             np.stack([kinds[kinds >= 0], index[kinds >= 0]], 1), axis=0, return_counts=True
         )
         kind, node = keys[np.argmax(counts)]
-        node_type = PEDESTRIAN if kind == 1 else VEHICLE
         same = (kinds == kind) & (index == node)
+        agent = _agent_id(int(kind), int(node), b, ids, ptr)
+        binding = None
+        if "binding_kind" in arrays:
+            bound_kind = arrays["binding_kind"][b][mine][same]
+            bound_index = arrays["binding_index"][b][mine][same]
+            bound_keys, bound_counts = np.unique(
+                np.stack([bound_kind, bound_index], 1), axis=0, return_counts=True
+            )
+            bk, bn = bound_keys[np.argmax(bound_counts)]
+            bound = _agent_id(int(bk), int(bn), b, ids, ptr) if bk >= 0 else None
+            binding = bound if bound != agent else None
         out.append(
             ModeLeader(
-                ids[node_type][int(node) - int(ptr[node_type][b])],
+                agent,
                 float(same.sum() / mine.sum()),
                 float(arrays["gap"][b][mine][same].mean()),
                 float(arrays["speed"][b][mine][same].mean()),
+                float(arrays["acceleration"][b][mine][same].mean()),
+                binding,
             )
         )
     return tuple(out)
+
+
+def _agent_id(kind: int, node: int, b: int, ids: dict, ptr: dict) -> str:
+    """The stable id of batch agent `node` of `kind` (0 vehicle, 1 pedestrian) in graph `b`."""
+    node_type = PEDESTRIAN if kind == 1 else VEHICLE
+    return ids[node_type][node - int(ptr[node_type][b])]
 
 
 def _traversals(

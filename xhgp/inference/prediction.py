@@ -58,12 +58,16 @@ class LayerAttention:
 class ModeLeader:
     """The agent in the way of one mode (the car-following decoder): `agent` its stable id, `share` the
     fraction of the mode's sampled trajectories whose path it blocks, `gap_m` their mean bumper gap along the
-    path now (m), `speed_mps` its speed along the path (m/s)."""
+    path now (m), `speed_mps` its speed along the path (m/s); `acceleration_mps2` the speed change the model
+    predicts for it (m/s^2, 0 when leaders keep their speed); `binding_agent` the agent those trajectories
+    brake for as well, when it is another (a model that follows the binding agent, `model.follow`)."""
 
     agent: str
     share: float
     gap_m: float
     speed_mps: float
+    acceleration_mps2: float = 0.0
+    binding_agent: str | None = None
 
 
 @dataclass(frozen=True, eq=False)

@@ -16,6 +16,7 @@ first agent in the way, `in_the_way.py`) moving at its current speed along the p
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import torch
 from torch import nn
@@ -207,16 +208,26 @@ def leader_agents(leaders: PathLeaders) -> torch.Tensor:
     return torch.stack([c.agent for c in chosen], 1)
 
 
-def followed(leaders: PathLeaders, path: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """The gaps [S, L] and speeds [S, L] an IDM follower on each sample's path (`path` [S]) brakes for: the
-    first agent in the way, and the binding one when the leaders carry it (L = 2, else 1)."""
-    if leaders.binding is None:
-        return leaders.gap[path].unsqueeze(1), leaders.speed[path].unsqueeze(1)
-    bound = leaders.binding
-    return (
-        torch.stack([leaders.gap[path], bound.gap[path]], 1),
-        torch.stack([leaders.speed[path], bound.speed[path]], 1),
-    )
+def followed(
+    leaders: PathLeaders, path: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+    """The gaps [S, L], speeds [S, L] and accelerations [S, L] (None: held at their speed) of the leaders an
+    IDM follower on each sample's path (`path` [S]) brakes for: the first agent in the way, and the binding
+    one when the leaders carry it (L = 2, else 1)."""
+    chosen = [leaders] if leaders.binding is None else [leaders, leaders.binding]
+    gap = torch.stack([c.gap[path] for c in chosen], 1)
+    speed = torch.stack([c.speed[path] for c in chosen], 1)
+    if leaders.acceleration is None:
+        return gap, speed, None
+    return gap, speed, torch.stack([c.acceleration[path] for c in chosen], 1)
+
+
+def with_motion(leaders: PathLeaders, acceleration: torch.Tensor) -> PathLeaders:
+    """`leaders` whose first (and binding) agent changes speed at `acceleration` [U, L] m/s^2."""
+    binding = leaders.binding
+    if binding is not None:
+        binding = replace(binding, acceleration=acceleration[:, 1])
+    return replace(leaders, binding=binding, acceleration=acceleration[:, 0])
 
 
 class CarFollowingDecoder(nn.Module):
@@ -254,18 +265,14 @@ class CarFollowingDecoder(nn.Module):
         polylines: PathPolylines,
         leaders: PathLeaders,
         focal_speed: torch.Tensor,
-        leader_encodings: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """context: [U, C] one row per distinct path; path: [S] long, each sample's path row; z: [S, latent];
-        polylines and leaders of the U paths; focal_speed [U] m/s (the path's graph's focal agent);
-        leader_encodings [U, L, agent_encoding] (with a leader-motion head: `leader_agents`' encodings).
-        Returns trajectories [S, 12, 2] (agent frame, metres)."""
+        polylines and leaders of the U paths (with their predicted accelerations when the decoder has a
+        leader-motion head, `with_motion`); focal_speed [U] m/s (the path's graph's focal agent). Returns
+        trajectories [S, 12, 2] (agent frame, metres)."""
         raw = self.raw_outputs(context, path, z, leaders, polylines, focal_speed)
         params, merge_rate, along, across = self.split_outputs(raw)
-        gap, leader_speed = followed(leaders, path)
-        acceleration = None
-        if self.leader_motion is not None:
-            acceleration = self.leader_motion(leader_encodings, leaders, focal_speed)[path]
+        gap, leader_speed, acceleration = followed(leaders, path)
         travelled, _ = idm_rollout(
             focal_speed[path], gap, leader_speed, params, self.horizon, leader_acceleration=acceleration
         )

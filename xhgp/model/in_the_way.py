@@ -69,13 +69,15 @@ class SceneGeometry:
 class PathLeaders:
     """The first agent in the way of each path [U]: gap (m, bumper to bumper along the path, inf when none),
     speed (m/s along the path, >= 0), agent (index into the batch's vehicles then pedestrians, -1 when
-    none), is_pedestrian; binding: when asked for, the same of the agent that binds each path most."""
+    none), is_pedestrian; binding: when asked for, the same of the agent that binds each path most;
+    acceleration: the leader's predicted acceleration over the horizon (m/s^2; None: it keeps its speed)."""
 
     gap: torch.Tensor
     speed: torch.Tensor
     agent: torch.Tensor
     is_pedestrian: torch.Tensor
     binding: PathLeaders | None = None
+    acceleration: torch.Tensor | None = None
 
 
 def scene_geometry(

@@ -28,7 +28,7 @@ from xhgp.graph_schema import (
     SUCC,
     VEHICLE,
 )
-from xhgp.model.car_following import CarFollowingDecoder, leader_agents
+from xhgp.model.car_following import CarFollowingDecoder, leader_agents, with_motion
 from xhgp.model.config import ModelConfig
 from xhgp.model.decoder import LatentDecoder, PathAttention
 from xhgp.model.encoders import MaskedGRUEncoder, encode_jointly
@@ -262,12 +262,11 @@ class XHGP(nn.Module):
             polylines = path_polylines(g.lane_poses, g.lane_mask, sequences, self.max_path_length_m)
             binding = self.config.follow == "binding"
             leaders = first_in_the_way(g, sequences, path_graph, polylines, binding)
-            extra = {}
+            focal_speed = g.focal_speed[path_graph]
             if self.config.leader_motion == "predicted":
-                extra["leader_encodings"] = self.leader_encodings(e, leaders)
-            traj = self.decoder(
-                contexts, sample_path, z, polylines, leaders, g.focal_speed[path_graph], **extra
-            )
+                motion = self.decoder.leader_motion(self.leader_encodings(e, leaders), leaders, focal_speed)
+                leaders = with_motion(leaders, motion)
+            traj = self.decoder(contexts, sample_path, z, polylines, leaders, focal_speed)
         traj = traj.view(e.num_graphs, samples, self.decoder.horizon, 2)
         return traj, weights, leaders
 

@@ -110,7 +110,7 @@ class YieldingDecoder(LatentDecoder):
         """[S, 12] m: how far an IDM driver gets behind the path's leader (inf where there is none)."""
         raw = leader_mlp(self.idm, context, path, z, leaders, polylines, focal_speed, exact=not self.training)
         params = idm_parameters(raw)
-        gap, leader_speed = followed(leaders, path)
+        gap, leader_speed, _ = followed(leaders, path)
         behind, _ = idm_rollout(focal_speed[path], gap, leader_speed, params, self.horizon)
         return torch.where(
             torch.isfinite(gap).any(1, keepdim=True), behind, torch.full_like(behind, math.inf)
