@@ -1,5 +1,6 @@
 """Explanations of a car-following XHGP: every method runs through the rollout, the frozen decode reproduces
-the modes, and each explanation names the agent in the way of the explained mode."""
+the modes, and each explanation names the agent in the way of the explained mode - with the first leader
+only, and with the binding leader and the leaders' predicted motion."""
 
 from __future__ import annotations
 
@@ -16,10 +17,15 @@ from xhgp.model.xhgp import XHGP
 pytestmark = pytest.mark.kernel_sensitive  # .ci/run runs these again on the AVX2 kernel path
 
 
-@pytest.fixture(scope="module")
-def frozen():
+@pytest.fixture(
+    scope="module",
+    params=[{}, {"follow": "binding", "leader_motion": "predicted"}],
+    ids=["first-leader", "binding-predicted-leader"],
+)
+def frozen(request):
     torch.manual_seed(0)
-    model = XHGP(ModelConfig(decoder="car_following", samples_train=20, samples_eval=60)).eval()
+    config = ModelConfig(decoder="car_following", samples_train=20, samples_eval=60, **request.param)
+    model = XHGP(config).eval()
     walker = agent("walker", 4.0, 12.0, category="human.pedestrian.adult")
     sc = scene(straight_road().lanes, [agent("stopped", 0.0, 25.0), walker], focal_agent=focal(speed=12.0))
     return FrozenSample.of(model, sc, build_heterograph(sc), seed=0)
