@@ -38,14 +38,15 @@ def main() -> None:
     parser.add_argument("--variant", default="stopped_ahead", help="the study's scenario name")
     parser.add_argument("--simulate", action="store_true", help="re-simulate each variant (minutes)")
     args = parser.parse_args()
-    rows, leads, vid = _measure(args)
-    _print(rows, leads, vid, args)
+    rows, leads, vid, motions = _measure(args)
+    _print(rows, leads, vid, motions, args)
 
 
 def _measure(args: argparse.Namespace) -> tuple[np.ndarray, list[str], str]:
     """Per sample: (p blocked by the inserted agent, speed 6 s of those modes, of the others, p led by another
     agent, factual and counterfactual expected speed 6 s, the inserted agent's gap, recorded and simulated
-    speed 6 s), and what leads each sample's most likely mode."""
+    speed 6 s), what leads each sample's most likely mode, and per counterfactual mode led by a stopped agent
+    (the agent is the inserted one, the mode's probability, the leader's predicted acceleration)."""
     spec = load_study(args.study)
     provider = SceneProvider()
     dataset = provider.dataset(spec.dataroot, spec.version)
@@ -70,7 +71,7 @@ def _measure(args: argparse.Namespace) -> tuple[np.ndarray, list[str], str]:
         with Resimulator(bundle) as resim:
             truths = ground_truths(compiled, {root: bundle}, {root: resim}, progress=True)
 
-    rows, leads = [], []
+    rows, leads, motions = [], [], []
     for c, cf, truth in zip(compiled, paired.variants, truths, strict=True):
         if not cf.mode_leaders:
             raise SystemExit(f"{args.checkpoint} has no car-following decoder: no agent in the way per mode")
@@ -98,12 +99,15 @@ def _measure(args: argparse.Namespace) -> tuple[np.ndarray, list[str], str]:
                 truth.speed[SIX_S] if truth is not None and truth.source == SIMULATED else np.nan,
             )
         )
+        for m, share in zip(cf.mode_leaders, p, strict=True):
+            if m is not None and m.speed_mps < 0.5:
+                motions.append((m.agent in inserted, share, m.acceleration_mps2))
         top = cf.mode_leaders[int(np.argmax(p))]
         leads.append("none" if top is None else "inserted" if top.agent in inserted else "another agent")
-    return np.array(rows, float), leads, vid
+    return np.array(rows, float), leads, vid, np.array(motions, float).reshape(-1, 3)
 
 
-def _print(a: np.ndarray, leads: list[str], vid: str, args: argparse.Namespace) -> None:
+def _print(a: np.ndarray, leads: list[str], vid: str, motions: np.ndarray, args: argparse.Namespace) -> None:
     print(f"{vid}: {len(a)} samples, {args.checkpoint}")
     print(f"  factual expected speed at 6 s       {np.nanmean(a[:, 4]):6.2f} m/s")
     print(f"  counterfactual expected speed 6 s   {np.nanmean(a[:, 5]):6.2f} m/s")
@@ -115,6 +119,15 @@ def _print(a: np.ndarray, leads: list[str], vid: str, args: argparse.Namespace) 
         f"  speed 6 s of blocked modes          {np.nanmean(a[:, 1]):6.2f} m/s (gap now {np.nanmean(a[:, 6]):.1f} m)"
     )
     print(f"  speed 6 s of the other modes        {np.nanmean(a[:, 2]):6.2f} m/s")
+    for inserted, label in ((1.0, "the inserted agent"), (0.0, "another agent")):
+        mine = motions[:, 0] == inserted
+        if mine.any() and np.any(motions[mine, 2] != 0):
+            w = motions[mine, 1]
+            print(
+                f"  predicted acceleration of a stopped leader, {label}: "
+                f"{np.average(motions[mine, 2], weights=np.maximum(w, 1e-9)):+.2f} m/s^2 "
+                f"(probability-weighted over {mine.sum()} modes)"
+            )
     if not args.simulate:
         return
     print("  by what leads the most likely mode: samples, speed at 6 s recorded -> simulated, predicted")
