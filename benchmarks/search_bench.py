@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from runner.search.run_search import SearchRequest, search
+from runner.search.run_search import SearchRequest, search_file
 from runner.single.run import Runner
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "scenarios" / "search"
@@ -47,7 +47,7 @@ def main() -> None:
             for seed in seeds:
                 out = tmp / f"{name}-{sampler}-{seed}"
                 request = SearchRequest(budget=args.budget, sampler=sampler, seed=seed)
-                done = search(EXAMPLES / f"{name}.yaml", out, request=request, progress=False)
+                done = search_file(EXAMPLES / f"{name}.yaml", out, request=request, progress=False)
                 evaluations = done.outcomes[0].evaluations
                 failing = [i for i, e in enumerate(evaluations) if e.failed]
                 found += bool(failing)
@@ -64,7 +64,9 @@ def main() -> None:
     print("\nboundary:")
     for name, axis, tolerance, span in BOUNDARIES:
         request = SearchRequest(boundary_axis=axis, tolerance=tolerance)
-        done = search(EXAMPLES / f"{name}.yaml", tmp / f"{name}-boundary", request=request, progress=False)
+        done = search_file(
+            EXAMPLES / f"{name}.yaml", tmp / f"{name}-boundary", request=request, progress=False
+        )
         o = done.outcomes[0]
         grid = int(span / tolerance) + 1
         where = f"[{o.boundary[0]:.4g}, {o.boundary[1]:.4g}]" if o.boundary else "no flip"

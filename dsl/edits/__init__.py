@@ -15,10 +15,12 @@ from dsl.edits import (  # noqa: F401  (registration, in the order of the publis
     modify_trajectory,
     remove_agents,
 )
-from dsl.edits.registry import EDIT_TYPES
+from dsl.edits.registry import EDIT_TYPES, GRAPH_EDITS, SCENE_EDITS
 from dsl.location import Location
 from xhgp.problems import Problem
 from xhgp.yaml_source import Source
+
+__all__ = ["EDIT_TYPES", "GRAPH_EDITS", "SCENE_EDITS", "parse_edit", "parse_edits"]
 
 
 def parse_edits(source: Source, edits: list) -> tuple[tuple[Edit, ...], tuple[Problem, ...]]:

@@ -55,7 +55,7 @@ def check_true_future(predictors: Sequence[str], resimulate: bool) -> None:
         raise UserError(f"--predictor {TRUE_FUTURE_SPEC} needs re-simulation: drop --no-resim")
 
 
-def search(
+def search_file(
     path: str | Path,
     out: Path,
     predictors: list[str] | None = None,

@@ -23,7 +23,7 @@ from dsl.study_file import StudySpec, load_study, scenario_documents
 from runner.defaults import DEFAULT_NOISE_SEEDS
 from runner.number_text import significant_text
 from runner.output_folder import FolderLock
-from runner.search.run_search import DEFAULT_REQUEST, SearchRequest, check_true_future, search
+from runner.search.run_search import DEFAULT_REQUEST, SearchRequest, check_true_future, search_file
 from runner.search.space import search_space
 from runner.studies.executors import make_executor
 from runner.studies.preflight import check_study
@@ -90,7 +90,7 @@ class StudySearchWorker:
         scenario, token = pair
         root = Path(self.args.out)
         folder = root / scenario / token
-        run = search(
+        run = search_file(
             folder / SCENARIO_FILE,
             folder,
             request=self.args.request,

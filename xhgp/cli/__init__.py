@@ -26,6 +26,7 @@ choose otherwise), so jobs sharing the cores do not slow each other down. Freed 
 process for reuse (glibc's MALLOC_MMAP_THRESHOLD_ and MALLOC_TRIM_THRESHOLD_; set either, or
 GLIBC_TUNABLES, to choose otherwise): a forward then does not page-fault its buffers in again.
 """
+__all__ = ["build_parser", "main", "run"]
 GROUPS = (data, model, explain, cf, resim)
 THREADS_VARIABLE = "XHGP_THREADS"  # torch threads of every process a command starts (default: its cores)
 # libgomp (torch's OpenMP) spins ~300,000 times before a waiting thread sleeps; two jobs on the same cores
@@ -42,6 +43,7 @@ def bound_spinning(environ: dict[str, str]) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The `xhgp` argument parser with every command group's sub-commands."""
     parser = argparse.ArgumentParser(
         prog="xhgp",
         description="XHGP counterfactual laboratory: explainable heterograph motion prediction on nuScenes-format data.",
@@ -55,6 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one `xhgp` command (`argv`, default the process's) and return its exit status: the command's own
+    (0, or 1 where it reports failures), 2 for a user error (printed on stderr, one line or one located line
+    per problem), 130 when interrupted."""
     parser = build_parser()
     args = parser.parse_args(argv)  # `--help` and usage errors end here, before anything heavy is imported
     bound_spinning(os.environ)

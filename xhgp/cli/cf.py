@@ -452,7 +452,7 @@ def cmd_cf_search(args: argparse.Namespace) -> int:
     from dsl.compiler import SceneProvider
     from dsl.study_file import is_study_file
     from runner.output_folder import check_writable
-    from runner.search.run_search import search
+    from runner.search.run_search import search_file
     from runner.search.search import SearchFile
 
     if is_study_file(args.file):
@@ -463,7 +463,7 @@ def cmd_cf_search(args: argparse.Namespace) -> int:
     out = args.out or Path("outputs/cf-search") / (file.source.data.get("name") or args.file.stem)
     check_writable(out, "the search report")
     request = _search_request(args)
-    done = search(
+    done = search_file(
         args.file,
         out,
         predictor_specs(args),

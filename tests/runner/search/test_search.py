@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from runner.search.report import SCHEMA_PATH
-from runner.search.run_search import SearchRequest, search
+from runner.search.run_search import SearchRequest, search_file
 from runner.search.search import SearchFile
 from tests.test_cli import _run
 
@@ -28,7 +28,7 @@ def _table(run) -> list[tuple]:
 @pytest.fixture(scope="module")
 def found(tmp_path_factory, demo_cache):
     out = tmp_path_factory.mktemp("search") / "out"
-    return search(STOPPED, out, request=FIND, progress=False)
+    return search_file(STOPPED, out, request=FIND, progress=False)
 
 
 def test_margins_agree_with_the_statuses_and_the_report_has_its_schema(found):
@@ -77,14 +77,14 @@ def test_a_search_killed_after_its_first_batch_resumes_to_the_same_table(
 
     monkeypatch.setattr(search_module, "_run_rows", dies_on_the_second)
     with pytest.raises(KeyboardInterrupt):
-        search(STOPPED, tmp_path / "out", request=FIND, progress=False)
+        search_file(STOPPED, tmp_path / "out", request=FIND, progress=False)
     monkeypatch.setattr(search_module, "_run_rows", original)
-    resumed = search(STOPPED, tmp_path / "out", request=FIND, progress=False)
+    resumed = search_file(STOPPED, tmp_path / "out", request=FIND, progress=False)
     assert _table(resumed) == _table(found)
 
 
 def test_the_boundary_is_located_to_the_tolerance_by_bisection(tmp_path, demo_cache):
-    done = search(
+    done = search_file(
         STOPPED,
         tmp_path / "out",
         request=SearchRequest(boundary_axis="distance", tolerance=1.0),
@@ -157,7 +157,9 @@ def test_the_grid_spreads_its_points_and_a_grid_search_runs_them_first(tmp_path,
     ]
     two = grid_points([Axis("a", "float", 0, 1), Axis("b", "choice", choices=("x", "y"))], 9)
     assert len(two) == 6 and {p["b"] for p in two} == {"x", "y"}
-    done = search(STOPPED, tmp_path / "out", request=SearchRequest(budget=4, sampler="grid"), progress=False)
+    done = search_file(
+        STOPPED, tmp_path / "out", request=SearchRequest(budget=4, sampler="grid"), progress=False
+    )
     assert [e.params["distance"] for e in done.outcomes[0].evaluations] == [
         8.0,
         8 + 52 / 3,
@@ -189,7 +191,9 @@ def test_a_search_block_gives_bounds_without_a_sweep_and_cf_run_uses_the_default
     path.write_text(text)
     proc = _run(["cf", "check", str(path)], demo_cache)
     assert proc.returncode == 0 and "1 variant(s)" in proc.stdout, proc.stderr  # cf run: the default, 30 m
-    done = search(path, tmp_path / "out", request=SearchRequest(budget=2, sampler="grid"), progress=False)
+    done = search_file(
+        path, tmp_path / "out", request=SearchRequest(budget=2, sampler="grid"), progress=False
+    )
     assert [e.params["distance"] for e in done.outcomes[0].evaluations] == [8.0, 60.0]
     assert done.outcomes[0].evaluations[0].failed and "search:" not in done.written["markdown"].read_text()
     [failure] = (tmp_path / "out" / "failures").glob("*.yaml")
@@ -208,7 +212,9 @@ def test_a_faithfulness_error_is_an_objective_through_the_re_simulated_future(tm
     ]
     path = tmp_path / "faithful.yaml"
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
-    run = search(path, tmp_path / "out", request=SearchRequest(budget=2, batch=2, seed=0), progress=False)
+    run = search_file(
+        path, tmp_path / "out", request=SearchRequest(budget=2, batch=2, seed=0), progress=False
+    )
     evaluations = run.outcomes[0].evaluations
     assert len(evaluations) == 2 and all(e.margin is not None for e in evaluations)
     assert {e.deciding for e in evaluations} == {"the modes stay near the re-simulated future"}

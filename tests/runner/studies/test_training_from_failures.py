@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from runner.search.run_search import SearchRequest, search
+from runner.search.run_search import SearchRequest, search_file
 from runner.studies.training_data import build_training_data
 from runner.studies.training_inputs import training_spec
 from xhgp.data.provider import SceneProvider
@@ -74,7 +74,7 @@ def searched(small_town, tmp_path_factory):
     token = _moving_car(small_town, "train")
     path = _scenario(tmp / "stopped-car-train.yaml", token, small_town)
     request = SearchRequest(budget=3, batch=3, seed=0, sampler="random")
-    run = search(
+    run = search_file(
         path, tmp / "search", ["physics:cv"], request, resimulate=False, figures=False, progress=False
     )
     return token, run, tmp
