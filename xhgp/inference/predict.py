@@ -230,7 +230,8 @@ def _split(
 
 def _leader_arrays(out: ModelOutput, ptr: dict) -> dict[str, np.ndarray]:
     """Per sampled trajectory [B, S]: its path's leader (`out.leaders`) as node type (0 vehicle, 1 pedestrian,
-    -1 none) and batch index of that type, gap and speed; and each trajectory's mode."""
+    -1 none) and batch index of that type, gap, speed and predicted acceleration (0 when leaders keep their
+    speed), the binding leader's type and index when the model follows it; and each trajectory's mode."""
     path = out.paths.inverse.numpy()
     vehicles = int(ptr[VEHICLE][-1])
 
@@ -265,21 +266,15 @@ def _mode_leaders(arrays: dict, b: int, ids: dict, ptr: dict, modes: int) -> tup
         if not mine.any() or (kinds < 0).sum() * 2 >= mine.sum():
             out.append(None)
             continue
-        keys, counts = np.unique(
-            np.stack([kinds[kinds >= 0], index[kinds >= 0]], 1), axis=0, return_counts=True
-        )
-        kind, node = keys[np.argmax(counts)]
+        kind, node = _most_frequent(kinds[kinds >= 0], index[kinds >= 0])
         same = (kinds == kind) & (index == node)
-        agent = _agent_id(int(kind), int(node), b, ids, ptr)
+        agent = _agent_id(kind, node, b, ids, ptr)
         binding = None
         if "binding_kind" in arrays:
-            bound_kind = arrays["binding_kind"][b][mine][same]
-            bound_index = arrays["binding_index"][b][mine][same]
-            bound_keys, bound_counts = np.unique(
-                np.stack([bound_kind, bound_index], 1), axis=0, return_counts=True
+            bk, bn = _most_frequent(
+                arrays["binding_kind"][b][mine][same], arrays["binding_index"][b][mine][same]
             )
-            bk, bn = bound_keys[np.argmax(bound_counts)]
-            bound = _agent_id(int(bk), int(bn), b, ids, ptr) if bk >= 0 else None
+            bound = _agent_id(bk, bn, b, ids, ptr) if bk >= 0 else None
             binding = bound if bound != agent else None
         out.append(
             ModeLeader(
@@ -292,6 +287,13 @@ def _mode_leaders(arrays: dict, b: int, ids: dict, ptr: dict, modes: int) -> tup
             )
         )
     return tuple(out)
+
+
+def _most_frequent(kinds: np.ndarray, index: np.ndarray) -> tuple[int, int]:
+    """The most frequent (node type, batch index) pair of equally long arrays (the smallest on a tie)."""
+    keys, counts = np.unique(np.stack([kinds, index], 1), axis=0, return_counts=True)
+    kind, node = keys[np.argmax(counts)]
+    return int(kind), int(node)
 
 
 def _agent_id(kind: int, node: int, b: int, ids: dict, ptr: dict) -> str:

@@ -177,7 +177,10 @@ class LeaderMotion(nn.Module):
     ) -> torch.Tensor:
         """[U, L] m/s^2 for the U paths' L leaders (`followed`'s order); encodings [U, L, hidden] (zeros where a
         path has no leader), focal_speed [U] m/s."""
-        gaps, speeds, pedestrians = _leader_columns(leaders)
+        chosen = leaders.each()
+        gaps = torch.stack([c.gap for c in chosen], 1)
+        speeds = torch.stack([c.speed for c in chosen], 1)
+        pedestrians = torch.stack([c.is_pedestrian for c in chosen], 1)
         has = torch.isfinite(gaps)
         features = torch.stack(
             [
@@ -192,20 +195,9 @@ class LeaderMotion(nn.Module):
         return torch.where(has, LEADER_MAX_ACCELERATION * torch.tanh(raw), torch.zeros_like(raw))
 
 
-def _leader_columns(leaders: PathLeaders) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Gaps, speeds and is-pedestrian [U, L] of each path's first (and binding, when present) leader."""
-    chosen = [leaders] if leaders.binding is None else [leaders, leaders.binding]
-    return (
-        torch.stack([c.gap for c in chosen], 1),
-        torch.stack([c.speed for c in chosen], 1),
-        torch.stack([c.is_pedestrian for c in chosen], 1),
-    )
-
-
 def leader_agents(leaders: PathLeaders) -> torch.Tensor:
     """[U, L] the batch agent index of each path's first (and binding) leader, -1 where none."""
-    chosen = [leaders] if leaders.binding is None else [leaders, leaders.binding]
-    return torch.stack([c.agent for c in chosen], 1)
+    return torch.stack([c.agent for c in leaders.each()], 1)
 
 
 def followed(
@@ -214,7 +206,7 @@ def followed(
     """The gaps [S, L], speeds [S, L] and accelerations [S, L] (None: held at their speed) of the leaders an
     IDM follower on each sample's path (`path` [S]) brakes for: the first agent in the way, and the binding
     one when the leaders carry it (L = 2, else 1)."""
-    chosen = [leaders] if leaders.binding is None else [leaders, leaders.binding]
+    chosen = leaders.each()
     gap = torch.stack([c.gap[path] for c in chosen], 1)
     speed = torch.stack([c.speed[path] for c in chosen], 1)
     if leaders.acceleration is None:

@@ -23,7 +23,7 @@ its own graph only.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import torch
 
@@ -78,6 +78,10 @@ class PathLeaders:
     is_pedestrian: torch.Tensor
     binding: PathLeaders | None = None
     acceleration: torch.Tensor | None = None
+
+    def each(self) -> tuple[PathLeaders, ...]:
+        """The leaders a follower brakes for, in order: the first agent, then the binding one when present."""
+        return (self,) if self.binding is None else (self, self.binding)
 
 
 def scene_geometry(
@@ -163,7 +167,7 @@ def first_in_the_way(
         return first
     reach = arc + speed * BINDING_HORIZON_S  # inf stays inf: an agent not in the way binds nothing
     bound = _leader_at(g, arc, speed, agents, start, reach.argmin(1))
-    return PathLeaders(first.gap, first.speed, first.agent, first.is_pedestrian, bound)
+    return replace(first, binding=bound)
 
 
 def _leader_at(

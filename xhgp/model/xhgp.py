@@ -110,10 +110,8 @@ class XHGP(nn.Module):
         decoder = {"car_following": CarFollowingDecoder, "yielding": YieldingDecoder}.get(
             config.decoder, LatentDecoder
         )
-        if config.leader_motion == "predicted":
-            self.decoder = CarFollowingDecoder(config.path_attention + 2 * h, config.latent, agent_encoding=h)
-        else:
-            self.decoder = decoder(config.path_attention + 2 * h, config.latent)
+        leader_motion = {"agent_encoding": h} if config.leader_motion == "predicted" else {}  # car_following
+        self.decoder = decoder(config.path_attention + 2 * h, config.latent, **leader_motion)
 
     # --- encoding ----------------------------------------------------------------------------------------
     def encode_nodes(
