@@ -3,7 +3,7 @@
 
     python benchmarks/decoder_speed_bench.py --candidate outputs/car-following-leader-motion-16/best.pt
 
-The baseline defaults to the shipped default checkpoint (the paper's decoder); the goal of the model issue
+The baseline defaults to the shipped default checkpoint (the paper's decoder); the goal for a new decoder
 is a candidate at >= 0.8x its samples/s.
 """
 
