@@ -188,6 +188,7 @@ def ground_truths(
                 timestamp_step(compiled[i].dataset.sample_timestamp(compiled[i].base.sample_token)),
                 plans[i].edits,
                 near_of(compiled[i].base),
+                agents=_asked_for(compiled[i], bundles[root]),
             )
             for i in indices
         ]
@@ -207,13 +208,26 @@ def ground_truths(
     return out
 
 
+def _sumo_id(token: str, bundle: ResimBundle) -> str:
+    """The SUMO agent of an instance token: the town's, or `xhgp-<token>` for an inserted one."""
+    return bundle.sumo_id(token) or f"xhgp-{token}"
+
+
+def _asked_for(c: CompiledVariant, bundle: ResimBundle) -> tuple[str, ...]:
+    """The SUMO agents whose futures a variant's ground truth reads: the focal agent's, and every other agent
+    of the edited Scene (`agent_futures`)."""
+    return (
+        _sumo_id(c.base.instance_token, bundle),
+        *(_sumo_id(a.instance_token, bundle) for a in c.scene.agents),
+    )
+
+
 def agent_futures(scene: Scene, sim: SimulatedFuture, bundle: ResimBundle) -> dict[str, np.ndarray]:
     """Every other agent's simulated future in `scene`'s agent frame ([12, 2] m, NaN where it is absent); an
     inserted agent is the SUMO agent `xhgp-<its id>`."""
     out = {}
     nan = np.full((FUTURE_STEPS, 2), np.nan)
     for agent in scene.agents:
-        sumo_id = bundle.sumo_id(agent.instance_token) or f"xhgp-{agent.instance_token}"
-        future = sim.agents.get(sumo_id)
+        future = sim.agents.get(_sumo_id(agent.instance_token, bundle))
         out[agent.instance_token] = scene.to_local(future.xy) if future is not None else nan
     return out

@@ -55,7 +55,7 @@ from xhgp.finite_json import strict_dumps, with_reasons
 from xhgp.graph import build_heterograph, with_agent_futures
 from xhgp.packed_graphs import pack_graphs
 from xhgp.problems import ScenarioError
-from xhgp.resim.resimulate import Resimulator, sample_step
+from xhgp.resim.resimulate import Resimulator, sample_step, usable_cores
 from xhgp.seeds import derived_seed
 from xhgp.synth.resim_bundle import open_bundle
 
@@ -80,6 +80,7 @@ class DataArgs:
     files: tuple[str, ...]  # one study file, or failure files (`runner.studies.training_inputs`)
     variants_per_sample: int = 0  # 0: every variant of the file on every sample
     threads: int = 0
+    branches: int = 1  # re-simulations at once in this worker's replay (the cores shared out over workers)
 
 
 @dataclass(frozen=True)
@@ -131,7 +132,7 @@ class CounterfactualWorker:
         self.dataset = SceneProvider().dataset(self.spec.dataroot, self.spec.version)
         self.root = self.dataset.nusc.dataroot
         self.bundle = open_bundle(self.root)
-        self.resim = Resimulator(self.bundle)
+        self.resim = Resimulator(self.bundle, args.branches)
 
     def evaluate(self, block: tuple[str, ...]) -> dict[str, dict[str, dict]]:
         """{token: {variant id: {"scene": labelled Scene JSON, "agent_futures": {instance token: [12, 2]}}
@@ -293,7 +294,8 @@ def build_training_data(
         todo = [t for t in tokens if _read_entry(_entry(directory, t)) is None]
         todo.sort(key=lambda t: sample_step(dataset.nusc, t.split("_")[1]))  # one replay runs forward
         blocks = [tuple(todo[i : i + block]) for i in range(0, len(todo), block)]
-        args = DataArgs(tuple(str(Path(p).resolve()) for p in paths), variants_per_sample)
+        branches = max(1, usable_cores() // max(1, workers)) if executor == "local" else 1
+        args = DataArgs(tuple(str(Path(p).resolve()) for p in paths), variants_per_sample, branches=branches)
         runner = make_executor(executor, workers, address)
         with tqdm(total=len(todo), desc="counterfactual samples", unit="sample", disable=not progress) as bar:
             for result in runner.run(args, blocks, worker=CounterfactualWorker):

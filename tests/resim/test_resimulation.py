@@ -120,6 +120,27 @@ def test_a_stopped_car_inserted_ahead_makes_the_focal_car_stop_behind_it(demo):
     np.testing.assert_allclose(blocker, np.tile([0.0, 15.0], (12, 1)), atol=0.05)
 
 
+def test_branches_simulated_at_once_answer_as_one_at_a_time(demo):
+    dataset, bundle, _ = demo
+    tokens = dataset.splits["mini_val"][:300:37]
+    queries = []
+    for token in tokens:
+        scene = dataset.scene(token)
+        step = sample_step(dataset.nusc, scene.sample_token)
+        ahead = scene.to_global(np.array([[0.0, 0.0], [0.0, 20.0]]))
+        yaw = float(np.arctan2(*(ahead[1] - ahead[0])[::-1]))
+        car = InsertVehicle(f"x-{token[:6]}", "car", (float(ahead[1, 0]), float(ahead[1, 1])), yaw, 0.0, True)
+        queries += [ResimQuery(f"{token}/none", step), ResimQuery(f"{token}/car", step, (car,))]
+    with Resimulator(bundle, branches=1) as one, Resimulator(bundle, branches=3) as three:
+        expected, answers = one.run(queries), three.run(queries)
+    assert sum(a.refused is None for a in expected) >= 12
+    for answer, want in zip(answers, expected, strict=True):
+        assert (answer.key, answer.refused, set(answer.agents)) == (want.key, want.refused, set(want.agents))
+        for aid, future in answer.agents.items():
+            np.testing.assert_array_equal(future.xy, want.agents[aid].xy)
+            np.testing.assert_array_equal(future.speed, want.agents[aid].speed)
+
+
 def test_a_slow_car_inserted_ahead_stays_slow_and_the_focal_car_follows_it(demo):
     dataset, bundle, resim = demo
     scene = dataset.scene(MOVING)

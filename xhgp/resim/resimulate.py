@@ -1,14 +1,16 @@
 """Re-simulating town samples: `Resimulator(bundle).run(queries)` gives every agent's simulated 6 s future.
 
 A query names the sample's simulation step (from its timestamp: `sample_step`) and the world edits to apply
-there. The work happens in one spawned worker process per Resimulator (resim_worker.py), started on first
+there. The work happens in one spawned worker process per Resimulator (worker.py), started on first
 use and kept for the next batch. The worker keeps its replay of the recorded run between calls: samples later
-than the last one continue it, an earlier one starts it again.
+than the last one continue it, an earlier one starts it again; `branches` queries are simulated at once, in
+forked branches of the replay (one a core by default).
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import os
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -39,6 +41,7 @@ __all__ = [
     "near_of",
     "sample_step",
     "timestamp_step",
+    "usable_cores",
 ]
 
 
@@ -58,11 +61,19 @@ def near_of(scene: Scene) -> tuple[float, float]:
     return float(x), float(y)
 
 
-class Resimulator:
-    """Re-simulation of one town dataroot; use as a context manager (or call `close`)."""
+def usable_cores() -> int:
+    """The cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
-    def __init__(self, bundle: ResimBundle) -> None:
+
+class Resimulator:
+    """Re-simulation of one town dataroot; use as a context manager (or call `close`).
+
+    branches: queries simulated at once (forked branches of the one replay; default one a usable core)."""
+
+    def __init__(self, bundle: ResimBundle, branches: int | None = None) -> None:
         self.bundle = bundle
+        self.branches = max(1, branches if branches is not None else usable_cores())
         self._pool: ProcessPoolExecutor | None = None
         release = sumo_release()
         self.release_note = (
@@ -105,7 +116,7 @@ class Resimulator:
 
     def _batch(self, batch: list[ResimQuery]) -> list[SimulatedFuture]:
         try:
-            return self._worker().submit(run_batch, self.bundle.options(), batch).result()
+            return self._worker().submit(run_batch, self.bundle.options(), batch, self.branches).result()
         except (ReplayFailed, BrokenProcessPool) as exc:
             self.close()
             why = (

@@ -14,9 +14,13 @@ annotations.
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import math
 import os
 import pickle
+import signal
+from collections import deque
 from dataclasses import dataclass, field
 from types import ModuleType
 
@@ -35,6 +39,10 @@ FOOTWAY_TOLERANCE_M = 4.0  # a pedestrian: crossings are 4 m wide, SUMO puts wal
 WAIT_S = 10.0  # a standing pedestrian waits longer than the horizon
 ARRIVAL_MARGIN_M = 0.3  # an inserted walker walks to this near its footway's or crossing's end (and leaves)
 MIN_MOVING_SPEED = 0.1  # m/s: the top speed given to an inserted moving vehicle declared slower than this
+TRIM_EVERY = 20  # replay steps between trims of the recorded frames
+TRIM_MARGIN = (
+    2  # frames kept before the first one a conversion reads (a horizon can need one more; one spare)
+)
 
 # libsumo's variable ids (libsumo.constants): position, angle, speed, type
 _POSITION, _ANGLE, _SPEED, _TYPE = 0x42, 0x43, 0x40, 0x4F
@@ -44,13 +52,14 @@ _POSITION, _ANGLE, _SPEED, _TYPE = 0x42, 0x43, 0x40, 0x4F
 class ResimQuery:
     """Branch the replay after simulation step `step` (the sample's time) and apply `edits` there; the
     answer holds every agent's future, or those within `radius_m` of `near` at the sample's time (an agent
-    that appears later, an inserted one say: where it first appears)."""
+    that appears later, an inserted one say: where it first appears), or only `agents` of those."""
 
     key: str
     step: int
     edits: tuple[WorldEdit, ...] = ()
     near: tuple[float, float] | None = None  # only agents within radius_m of this map point (None: all)
     radius_m: float = 120.0
+    agents: tuple[str, ...] | None = None  # only these SUMO agents (None: every one)
 
 
 @dataclass(frozen=True)
@@ -78,35 +87,65 @@ class SimulatedFuture:
 
 
 class _Recorder:
-    """Every agent's FCD frames since it entered: {id: [(step, x, y, angle, speed)]}, and its vType."""
+    """The FCD frames of every agent in the simulation that a conversion can still read: {id: [(step, x, y,
+    angle, speed)]} (`trim` drops the older ones), and each agent's vType.
+
+    `only`: record just these agents and those that enter later, of `named` if set (a branch's: the agents
+    its query asks for)."""
 
     def __init__(self, sumo: ModuleType) -> None:
         self.sumo = sumo
         self.frames: dict[str, list[tuple[int, float, float, float, float]]] = {}
         self.vtype: dict[str, str] = {}
         self.persons: set[str] = set()
+        self.only: set[str] | None = None
+        self.named: set[str] | None = None
+        self.arrived: set[str] = set()  # since the last trim
 
     def watch(self) -> None:
         s = self.sumo
         for vid in s.simulation.getDepartedIDList():
             s.vehicle.subscribe(vid, [_POSITION, _ANGLE, _SPEED, _TYPE])
+            self._entered(vid)
         for pid in s.simulation.getDepartedPersonIDList():
             s.person.subscribe(pid, [_POSITION, _ANGLE, _SPEED, _TYPE])
             self.persons.add(pid)
+            self._entered(pid)
+        self.arrived.update(s.simulation.getArrivedIDList())
+        self.arrived.update(s.simulation.getArrivedPersonIDList())
+
+    def _entered(self, aid: str) -> None:
+        if self.only is not None and (self.named is None or aid in self.named):
+            self.only.add(aid)
 
     def collect(self, step: int) -> None:
         self.watch()
         r = FCD_DECIMALS
+        only = self.only
         for results in (
             self.sumo.vehicle.getAllSubscriptionResults(),
             self.sumo.person.getAllSubscriptionResults(),
         ):
             for aid, v in results.items():
+                if only is not None and aid not in only:
+                    continue
                 x, y = v[_POSITION][:2]
                 self.frames.setdefault(aid, []).append(
                     (step, round(x, r), round(y, r), round(v[_ANGLE], r), round(v[_SPEED], r))
                 )
                 self.vtype.setdefault(aid, v[_TYPE].split("@", 1)[0])  # car@slow: a vehicle's own copy of car
+
+    def trim(self, step: int) -> None:
+        """Drop the frames no conversion of a horizon starting after `step` reads (`_needed`) and those of
+        agents that arrived (a SUMO id never comes back): the same frames reach `_convert`, so answers do not
+        change, and a fork copies less."""
+        for aid in self.arrived:
+            self.frames.pop(aid, None)
+        self.arrived.clear()
+        for aid, frames in self.frames.items():
+            unread = _needed(frames, step + 1, BY_SUMO_ID[self.vtype[aid]].length, aid in self.persons)
+            if unread > TRIM_MARGIN:  # a horizon's first frame can shorten the tail a vehicle reads by one
+                del frames[: unread - TRIM_MARGIN]
 
 
 def completed_step(sumo: ModuleType) -> int:
@@ -272,14 +311,25 @@ def _tail(frames: list[tuple], first_future: int, length: float) -> list[tuple]:
         chunk *= 4
 
 
+def _horizon_start(frames: list[tuple], first_future: int) -> int:
+    """The index of the first frame at or after step `first_future` (len(frames) if none)."""
+    i = len(frames)
+    while i > 0 and frames[i - 1][0] >= first_future:
+        i -= 1
+    return i
+
+
+def _needed(frames: list[tuple], first_future: int, length: float, pedestrian: bool) -> int:
+    """How many leading frames a conversion of a horizon starting at `first_future` (or later) does not read."""
+    if pedestrian:
+        return max(_horizon_start(frames, first_future) - PEDESTRIAN_TAIL, 0)
+    return len(frames) - len(_tail(frames, first_future, length))
+
+
 def _convert(frames: list[tuple], vtype: str, steps: range, pedestrian: bool) -> AgentFuture:
     """An agent's horizon frames converted as the export converts its track (simulate.read_tracks)."""
     length = BY_SUMO_ID[vtype].length
-    if pedestrian:
-        start = next((i for i, f in enumerate(frames) if f[0] >= steps[0]), len(frames))
-        used = frames[max(start - PEDESTRIAN_TAIL, 0) :]
-    else:
-        used = _tail(frames, steps[0], length)
+    used = frames[_needed(frames, steps[0], length, pedestrian) :]
     arr = np.asarray(used, dtype=np.float64)
     yaw = np.radians(90.0 - arr[:, 3])
     if pedestrian:
@@ -305,11 +355,32 @@ def _near(frames: list[tuple], query: ResimQuery) -> bool:
     return math.dist(here[1:3], query.near) <= query.radius_m
 
 
+def _unsubscribe_all_but(sumo: ModuleType, kept: set[str]) -> None:
+    """Stop SUMO reporting the agents not in `kept` (a third of a branch's time otherwise); a subscription
+    only reads, so the simulation goes on exactly as before."""
+    for vid in sumo.vehicle.getIDList():
+        if vid not in kept:
+            sumo.vehicle.unsubscribe(vid)
+    for pid in sumo.person.getIDList():
+        if pid not in kept:
+            sumo.person.unsubscribe(pid)
+
+
 def _branch(sumo: ModuleType, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
     """In the forked child: edit, simulate the horizon, convert."""
+    if query.near is not None or query.agents is not None:  # only the agents asked for need their frames
+        inserted = {e.sumo_id for e in query.edits if isinstance(e, (InsertVehicle, InsertPerson))}
+        recorder.named = None if query.agents is None else set(query.agents) | inserted  # checked below
+        recorder.only = {
+            aid
+            for aid, frames in recorder.frames.items()
+            if _near(frames, query) and (recorder.named is None or aid in recorder.named)
+        }
     refused = _apply(sumo, query.edits, recorder.persons)
     if refused:
         return SimulatedFuture(query.key, query.step, refused=refused)
+    if recorder.only is not None:
+        _unsubscribe_all_but(sumo, recorder.only)
     steps = range(query.step + 1, query.step + 1 + FUTURE_STEPS)
     for step in steps:
         sumo.simulationStep()
@@ -333,7 +404,8 @@ def _branch(sumo: ModuleType, recorder: _Recorder, query: ResimQuery) -> Simulat
                     refused=f"SUMO put {edit.sumo_id} {off:.2f} m from where it was asked for (at most {tolerance:g} m)",
                 )
     agents = {}
-    for aid, frames in recorder.frames.items():
+    for aid in recorder.frames if recorder.only is None else recorder.only:
+        frames = recorder.frames[aid]
         if frames[-1][0] < steps[0] or not _near(frames, query):
             continue
         agents[aid] = _convert(frames, recorder.vtype[aid], steps, aid in recorder.persons)
@@ -371,7 +443,10 @@ class _Replay:
     def advance(self, step: int) -> None:
         while completed_step(self.sumo) < step:
             self.sumo.simulationStep()
-            self.recorder.collect(completed_step(self.sumo))
+            done = completed_step(self.sumo)
+            self.recorder.collect(done)
+            if done % TRIM_EVERY == 0:
+                self.recorder.trim(done)
 
     def close(self) -> None:
         if self.sumo is not None:
@@ -394,51 +469,87 @@ def advance_to(options: list[str], step: int) -> int:
     return completed_step(_REPLAY.sumo)
 
 
-def run_batch(options: list[str], queries: list[ResimQuery]) -> list[SimulatedFuture]:
+def run_batch(options: list[str], queries: list[ResimQuery], branches: int = 1) -> list[SimulatedFuture]:
     """Answer every query (in the order given) from one replay, continued from the last batch's where it
-    can be (see _Replay)."""
+    can be (see _Replay); up to `branches` forked branches simulate at once while the replay goes on."""
     if not queries:
         return []
     order = sorted(range(len(queries)), key=lambda i: queries[i].step)
     sumo = _REPLAY.at(options, queries[order[0]].step)
     answers: dict[int, SimulatedFuture] = {}
+    running: deque[tuple[int, _Branch]] = deque()
     try:
         for i in order:
             _REPLAY.advance(queries[i].step)
-            answers[i] = _forked(sumo, _REPLAY.recorder, queries[i])
+            if len(running) >= max(branches, 1):
+                j, branch = running.popleft()
+                answers[j] = branch.answer()
+            running.append((i, _Branch(sumo, _REPLAY.recorder, queries[i])))
+        while running:
+            j, branch = running.popleft()
+            answers[j] = branch.answer()
     except BaseException:
+        for _, branch in running:
+            branch.kill()
         _REPLAY.close()  # a replay that failed half-way is not continued
         raise
+    finally:
+        gc.unfreeze()
     return [answers[i] for i in range(len(queries))]
 
 
-def _forked(sumo: ModuleType, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
-    read_end, write_end = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # the child: everything it does dies with it
-        os.close(read_end)
-        try:
-            payload = pickle.dumps(_branch(sumo, recorder, query))
-        except BaseException as exc:  # reported to the parent, never raised in a fork
-            message = exc.getString() if hasattr(exc, "getString") else str(exc)  # libsumo's TraCIException
-            refused = f"SUMO: {message or type(exc).__name__}"
-            payload = pickle.dumps(SimulatedFuture(query.key, query.step, refused=refused))
-        with os.fdopen(write_end, "wb") as out:
-            out.write(payload)
-        os._exit(0)
-    os.close(write_end)
-    with os.fdopen(read_end, "rb") as inp:
-        data = inp.read()
-    _, status = os.waitpid(pid, 0)
-    if (
-        not data
-    ):  # SUMO itself died in the branch (a segfault, say): that query has no answer, the replay goes on
+class _Branch:
+    """One query simulated in a forked child of the replay; `answer` waits for it."""
+
+    def __init__(self, sumo: ModuleType, recorder: _Recorder, query: ResimQuery) -> None:
+        self.query = query
+        read_end, write_end = os.pipe()
+        gc.freeze()  # the collector would otherwise touch, and so copy, every page of the parent's objects
+        self.pid = os.fork()
+        if self.pid == 0:  # the child: everything it does dies with it
+            gc.disable()
+            os.close(read_end)
+            try:
+                payload = pickle.dumps(_branch(sumo, recorder, query))
+            except BaseException as exc:  # reported to the parent, never raised in a fork
+                message = (
+                    exc.getString() if hasattr(exc, "getString") else str(exc)
+                )  # libsumo's TraCIException
+                refused = f"SUMO: {message or type(exc).__name__}"
+                payload = pickle.dumps(SimulatedFuture(query.key, query.step, refused=refused))
+            with os.fdopen(write_end, "wb") as out:
+                out.write(payload)
+            os._exit(0)
+        os.close(write_end)
+        self.read_end = read_end
+
+    def answer(self) -> SimulatedFuture:
+        """The child's answer; a child that died gives a refused one (the replay goes on)."""
+        with os.fdopen(self.read_end, "rb") as inp:
+            data = inp.read()
+        _, status = os.waitpid(self.pid, 0)
+        if data:
+            return pickle.loads(data)
         why = (
             f"signal {os.WTERMSIG(status)}"
             if os.WIFSIGNALED(status)
             else f"exit status {os.waitstatus_to_exitcode(status)}"
         )
         return SimulatedFuture(
-            query.key, query.step, refused=f"SUMO crashed while simulating this edit ({why})"
+            self.query.key, self.query.step, refused=f"SUMO crashed while simulating this edit ({why})"
         )
-    return pickle.loads(data)
+
+    def kill(self) -> None:
+        """Stop the child and reap it."""
+        os.close(self.read_end)
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(self.pid, signal.SIGKILL)
+        os.waitpid(self.pid, 0)
+
+
+def _forked(sumo: ModuleType, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
+    """One query's answer from a forked branch."""
+    try:
+        return _Branch(sumo, recorder, query).answer()
+    finally:
+        gc.unfreeze()
