@@ -8,7 +8,7 @@ import torch
 
 from tests.scene_builders import agent, focal, scene, straight_road
 from xhgp.inference import predict_samples
-from xhgp.model.car_following import IDM_RANGES, LONGITUDINAL_RESIDUAL_M, idm_rollout
+from xhgp.model.car_following import IDM_RANGES, idm_rollout
 from xhgp.model.config import ModelConfig
 from xhgp.model.xhgp import XHGP
 
@@ -100,7 +100,7 @@ def stopped_car_ahead(distance: float):
 def test_no_sampled_trajectory_drives_through_a_stopped_car_in_the_way(model):
     sc = stopped_car_ahead(25.0)
     out = predict_samples(model, [sc], seed=0)[0]
-    assert out.modes[..., 1].max() < 25.0 - 4.5 + LONGITUDINAL_RESIDUAL_M
+    assert out.modes[..., 1].max() < 25.0 - 4.5 + model.config.residual_along_m
     free = predict_samples(model, [scene(straight_road().lanes, [], focal_agent=focal(speed=12.0))], seed=0)[
         0
     ]
@@ -215,3 +215,13 @@ def test_each_mode_names_the_agent_it_brakes_for_beyond_the_first_and_its_predic
     alone = scene(straight_road().lanes, [bicycle], focal_agent=focal(speed=10.0))
     named = [m for m in predict_samples(predicted_leader_model, [alone], seed=0)[0].mode_leaders if m]
     assert named and all(m.binding_agent is None for m in named)  # the first agent binds: named once
+
+
+def test_the_residual_bounds_come_from_the_config_and_must_be_positive():
+    wide = XHGP(ModelConfig(decoder="car_following", residual_along_m=6.0, residual_across_m=3.0))
+    raw = torch.full((2, wide.decoder.mlp[2].out_features), 50.0)  # tanh saturates
+    _, _, along, across = wide.decoder.split_outputs(raw)
+    assert torch.allclose(along, torch.full_like(along, 6.0))
+    assert torch.allclose(across, torch.full_like(across, 3.0))
+    with pytest.raises(ValueError, match="residual_across_m must be above 0"):
+        ModelConfig(decoder="car_following", residual_across_m=0.0)

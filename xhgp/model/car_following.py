@@ -7,8 +7,8 @@ smooth, so it trains by back-propagation. It is not SUMO's Krauss model, which m
 truth: the prior is one a model trained on real traffic could use.
 
 For each sample, an MLP of (its path's context and leader features, its latent z) gives the IDM parameters
-and a bounded residual, longitudinal (+-`LONGITUDINAL_RESIDUAL_M` along the path) and lateral
-(+-`LATERAL_RESIDUAL_M`, plus the focal agent's offset from the path decaying at a predicted rate), so a mode
+and a bounded residual, longitudinal (+-`residual_along_m` along the path, 3 m unless the config says) and
+lateral (+-`residual_across_m`, 2 m, plus the focal agent's offset from the path decaying at a predicted rate), so a mode
 can still stop at a stop line or a light, or change lane. The rollout runs 12 steps of 0.5 s, the leader (the
 first agent in the way, `in_the_way.py`) moving at its current speed along the path.
 """
@@ -27,8 +27,6 @@ from xhgp.model.in_the_way import PathLeaders
 from xhgp.model.path_geometry import PathPolylines, lateral_normal
 from xhgp.model.rowwise import RowLinear, linear
 
-LONGITUDINAL_RESIDUAL_M = 3.0
-LATERAL_RESIDUAL_M = 2.0
 MAX_DECELERATION = 9.0  # m/s^2, an emergency stop
 MIN_GAP_M = 0.25  # the gap IDM's interaction term divides by is never below this
 NO_LEADER_GAP_M = 1e4
@@ -232,10 +230,12 @@ class CarFollowingDecoder(nn.Module):
         hidden: int = 128,
         horizon: int = FUTURE_FRAMES,
         agent_encoding: int | None = None,
+        residual_m: tuple[float, float] = (3.0, 2.0),
     ) -> None:
         """agent_encoding: the size of an agent's encoding, to predict the leaders' motion from (None: the
-        leaders keep their speed)."""
+        leaders keep their speed); residual_m: the bounds (along, across the path) of the residuals, metres."""
         super().__init__()
+        self.residual_along_m, self.residual_across_m = residual_m
         self.latent = latent
         self.horizon = horizon
         self.leader_motion = None if agent_encoding is None else LeaderMotion(agent_encoding)
@@ -296,6 +296,6 @@ class CarFollowingDecoder(nn.Module):
         n = len(IDM_RANGES)
         params = idm_parameters(raw)
         merge_rate = nn.functional.softplus(raw[:, n])
-        along = LONGITUDINAL_RESIDUAL_M * torch.tanh(raw[:, n + 1 : n + 1 + self.horizon])
-        across = LATERAL_RESIDUAL_M * torch.tanh(raw[:, n + 1 + self.horizon :])
+        along = self.residual_along_m * torch.tanh(raw[:, n + 1 : n + 1 + self.horizon])
+        across = self.residual_across_m * torch.tanh(raw[:, n + 1 + self.horizon :])
         return params, merge_rate, along, across

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 DECODERS = ("latent", "car_following", "yielding")
 FOLLOWS = ("first", "binding")
 LEADER_MOTIONS = ("constant", "predicted")
-DECODER_FIELDS = ("decoder", "follow", "leader_motion")  # what a fine-tune with a fresh decoder may change
+DECODER_FIELDS = ("decoder", "follow", "leader_motion", "residual_along_m", "residual_across_m")  # what a fine-tune with a fresh decoder may change
 
 
 @dataclass(frozen=True)
@@ -32,6 +32,8 @@ class ModelConfig:
     # "binding": the first and the one that leaves the least room at the horizon (model/in_the_way.py)
     leader_motion: str = "constant"  # the car-following decoder's leaders keep their speed ("constant") or
     # change it at an acceleration predicted from their encoding ("predicted", model/car_following.py)
+    residual_along_m: float = 3.0  # the car-following decoder's bounded residuals, metres along and across
+    residual_across_m: float = 2.0  # its path (a tanh scaled to +-this)
 
     def __post_init__(self) -> None:
         problems = []
@@ -57,6 +59,9 @@ class ModelConfig:
             )
         elif self.leader_motion == "predicted" and self.decoder != "car_following":
             problems.append("leader_motion: predicted needs decoder: car_following")
+        for name in ("residual_along_m", "residual_across_m"):
+            if not getattr(self, name) > 0:
+                problems.append(f"{name} must be above 0, found {getattr(self, name)}")
         if self.follow not in FOLLOWS:
             problems.append(f"follow must be one of {', '.join(FOLLOWS)}, found {self.follow!r}")
         if problems:

@@ -110,8 +110,12 @@ class XHGP(nn.Module):
         decoder = {"car_following": CarFollowingDecoder, "yielding": YieldingDecoder}.get(
             config.decoder, LatentDecoder
         )
-        leader_motion = {"agent_encoding": h} if config.leader_motion == "predicted" else {}  # car_following
-        self.decoder = decoder(config.path_attention + 2 * h, config.latent, **leader_motion)
+        options = {}  # the car-following decoder's
+        if config.decoder == "car_following":
+            options["residual_m"] = (config.residual_along_m, config.residual_across_m)
+            if config.leader_motion == "predicted":
+                options["agent_encoding"] = h
+        self.decoder = decoder(config.path_attention + 2 * h, config.latent, **options)
 
     # --- encoding ----------------------------------------------------------------------------------------
     def encode_nodes(

@@ -98,6 +98,8 @@ RANGES: dict[str, tuple[float | None, float | None, bool]] = {
     "model.samples_train": (1, None, False),
     "model.samples_eval": (1, None, False),
     "model.kmeans_iterations": (1, None, False),
+    "model.residual_along_m": (0, None, True),
+    "model.residual_across_m": (0, None, True),
     **{f"augment.{f.name}": (0, 1, False) for f in fields(PerceptionAugmentation) if f.type == "float"},
     "augment.history_noise_std_m": (0, None, False),
 }
