@@ -70,6 +70,7 @@ if TYPE_CHECKING:
 CODE_VERSION = 3
 BLOCK_SAMPLES = 32  # samples per work item: one re-simulation batch
 ENTRY_SUFFIX = ".json.gz"
+ENTRY_COMPRESSION = 1  # gzip level of an entry: 1 ms an entry, where level 9 takes 5.5 ms for 18 % less space
 SEPARATOR = "|"  # between the variant id and the sample token in a packed training token
 
 
@@ -215,7 +216,10 @@ def _entry(directory: Path, token: str) -> Path:
 
 def _write_entry(path: Path, payload: dict) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as raw, gzip.GzipFile(fileobj=raw, mode="wb", mtime=0) as f:
+    with (
+        open(tmp, "wb") as raw,
+        gzip.GzipFile(fileobj=raw, mode="wb", mtime=0, compresslevel=ENTRY_COMPRESSION) as f,
+    ):
         f.write(json.dumps(payload, sort_keys=True).encode())
     os.replace(tmp, path)
 

@@ -133,7 +133,8 @@ class _Recorder:
                 self.frames.setdefault(aid, []).append(
                     (step, round(x, r), round(y, r), round(v[_ANGLE], r), round(v[_SPEED], r))
                 )
-                self.vtype.setdefault(aid, v[_TYPE].split("@", 1)[0])  # car@slow: a vehicle's own copy of car
+                if aid not in self.vtype:
+                    self.vtype[aid] = v[_TYPE].split("@", 1)[0]  # car@slow: a vehicle's own copy of car
 
     def trim(self, step: int) -> None:
         """Drop the frames no conversion of a horizon starting after `step` reads (`_needed`) and those of
