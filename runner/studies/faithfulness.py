@@ -33,15 +33,17 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
+import torch
 from tqdm import tqdm
 
 from dsl.compiler import CompiledVariant, compile_on
 from dsl.study_file import StudySpec, load_study
-from runner.factual_and_variants import predict_factual_and_variants
+from runner.factual_and_variants import PairedPredictions, predict_factual_and_variants
 from runner.ground_truth import SIMULATED, GroundTruth, ground_truths
 from runner.number_text import number_text
 from runner.studies.preflight import check_study
@@ -50,6 +52,7 @@ from xhgp.data.provider import SceneProvider
 from xhgp.errors import UserError
 from xhgp.finite_json import strict_dumps, with_reasons
 from xhgp.inference import Prediction
+from xhgp.inference.predictor import Predictor
 from xhgp.inference.predictor_spec import check_distinct_names, load_predictor
 from xhgp.metrics.accuracy import AccuracyScorer
 from xhgp.metrics.false_stops import MOVING_MPS, false_stops
@@ -57,7 +60,7 @@ from xhgp.metrics.prediction_measures import clearance, mean_speed, speed_change
 from xhgp.model.checkpoint import resolve_checkpoint
 from xhgp.problems import ScenarioError
 from xhgp.resim.resimulate import Resimulator
-from xhgp.synth.resim_bundle import open_bundle
+from xhgp.synth.resim_bundle import ResimBundle, open_bundle
 
 STEPS = {"3s": 5, "6s": 11}  # future step index of each reported time
 NEAR_M = 0.5  # a mode this close to an inserted agent's box drives into it
@@ -158,33 +161,25 @@ def run_faithfulness(
             except ScenarioError:
                 continue  # the edit does not apply to this sample (no leading vehicle, no room, ...)
             applicable[vid] += 1
-    root = dataset.nusc.dataroot
-    with Resimulator(bundle) as resim:
-        truths = ground_truths([c for _, c in compiled], {root: bundle}, {root: resim}, progress=progress)
+    predicted, truths = _predict_beside_resimulation(
+        loaded, [c for _, c in compiled], spec.model_seed, bundle, progress
+    )
     missing: dict[str, Counter] = {vid: Counter() for vid, _ in spec.variants}
     kept: list[tuple[str, CompiledVariant, GroundTruth]] = []
-    for (vid, c), truth in zip(compiled, truths, strict=True):
+    kept_index: list[int] = []
+    for i, ((vid, c), truth) in enumerate(zip(compiled, truths, strict=True)):
         if truth.source == SIMULATED:
             kept.append((vid, c, truth))
+            kept_index.append(i)
         else:
             missing[vid][truth.reason] += 1
-    bases = {c.base.token: c.base for _, c, _ in kept}
     kept_pairs = [_Pair(truth, {}, {}, {}) for _, _, truth in kept]  # filled per predictor below
-    noise_seeds = tuple(spec.model_seed + 1 + i for i in range(NOISE_SEEDS))
-    for predictor in loaded:
-        paired = predict_factual_and_variants(
-            predictor,
-            bases,
-            [c for _, c, _ in kept],
-            spec.model_seed,
-            noise_seeds,
-            chunk=32,
-            progress=progress,
-        )
+    for predictor, paired in zip(loaded, predicted, strict=True):
+        variants = [paired.variants[i] for i in kept_index]
         floors = {
             token: _noise_floor(f, [n[token] for n in paired.noise]) for token, f in paired.factual.items()
         }
-        for (_, c, truth), pair, cf in zip(kept, kept_pairs, paired.variants, strict=True):
+        for (_, c, truth), pair, cf in zip(kept, kept_pairs, variants, strict=True):
             f = paired.factual[c.base.token]
             fa, ca = (scorer.score(c.base, p, truth.future, ADE_METRICS) for p in (f, cf))
             pair.ade[predictor.name] = {
@@ -210,6 +205,37 @@ def run_faithfulness(
         for vid, _ in spec.variants
         for p in loaded
     ]
+
+
+def _predict_beside_resimulation(
+    loaded: list[Predictor], compiled: list[CompiledVariant], seed: int, bundle: ResimBundle, progress: bool
+) -> tuple[list[PairedPredictions], list[GroundTruth]]:
+    """(each predictor's PairedPredictions of every compiled variant and its factual sample, at the run seed
+    and the noise seeds; every variant's ground truth). The re-simulation waits on its worker process in a
+    thread while the predictors run here: a prediction does not depend on its ground truth, so every compiled
+    variant is predicted and the caller drops those without one."""
+    root = compiled[0].dataset.dataroot if compiled else ""
+    with Resimulator(bundle) as resim, ThreadPoolExecutor(1) as beside:
+        simulating = beside.submit(ground_truths, compiled, {root: bundle}, {root: resim}, progress=progress)
+        bases = {c.base.token: c.base for c in compiled}
+        noise_seeds = tuple(seed + 1 + i for i in range(NOISE_SEEDS))
+        threads = torch.get_num_threads()
+        torch.set_num_threads(
+            1
+        )  # the re-simulation's branches hold the cores; spinning pools would starve them
+        try:
+            predicted = [
+                predict_factual_and_variants(
+                    predictor, bases, compiled, seed, noise_seeds, chunk=32, progress=progress
+                )
+                for predictor in loaded
+            ]
+        except BaseException:
+            resim.stop()  # the re-simulation beside ends after its current chunk, not after every query
+            raise
+        finally:
+            torch.set_num_threads(threads)
+        return predicted, simulating.result()
 
 
 def _noise_floor(factual: Prediction, others: list[Prediction]) -> np.ndarray:

@@ -15,6 +15,7 @@ from runner.single.report import report_json, validate_report
 from runner.single.report_text import text_summary
 from runner.studies.faithfulness import faithfulness_markdown, run_faithfulness
 from tests.test_cli import _run
+from xhgp.errors import UserError
 from xhgp.names import DEFAULT_CHECKPOINT_NAME
 from xhgp.problems import ScenarioError
 
@@ -218,3 +219,28 @@ def test_faithfulness_scores_any_predictor(tmp_path, demo_cache):
     assert {r.predictor for r in rows} == {"const-accel-lane", "physics-cv"}
     mine = [r for r in rows if r.predictor == "const-accel-lane" and r.simulated]
     assert mine and all(r.predicted_change_6s == 0.0 for r in mine), "it reads the focal agent's history only"
+
+
+BROKEN_PREDICTOR = """
+from xhgp.inference import Capability
+
+
+class Broken:
+    name = "broken"
+    capabilities = frozenset[Capability]()
+    identity = "broken v1"
+
+    def predict(self, inputs, seed):
+        raise RuntimeError("the user's predictor fails")
+"""
+
+
+def test_a_predictor_that_fails_beside_the_resimulation_stops_it_and_says_why(
+    tmp_path, demo_cache, monkeypatch
+):
+    (tmp_path / "broken_predictor.py").write_text(BROKEN_PREDICTOR)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(UserError, match="the user's predictor fails"):
+        run_faithfulness(
+            _faithfulness_demo(tmp_path, 10, 60), progress=False, predictors=["broken_predictor:Broken"]
+        )

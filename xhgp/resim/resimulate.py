@@ -74,6 +74,7 @@ class Resimulator:
     def __init__(self, bundle: ResimBundle, branches: int | None = None) -> None:
         self.bundle = bundle
         self.branches = max(1, branches if branches is not None else usable_cores())
+        self._stopped = False
         self._pool: ProcessPoolExecutor | None = None
         release = sumo_release()
         self.release_note = (
@@ -93,6 +94,8 @@ class Resimulator:
         answers: dict[int, SimulatedFuture] = {}
         with tqdm(total=len(queries), desc="resimulate", unit="sample", disable=not progress) as bar:
             for start in range(0, len(order), chunk):
+                if self._stopped:
+                    raise UserError(f"re-simulating {self.bundle.folder}: stopped")
                 part = order[start : start + chunk]
                 batch = [queries[i] for i in part]
                 for i, answer in zip(part, self._batch(batch), strict=True):
@@ -128,6 +131,11 @@ class Resimulator:
                 f"re-simulating {self.bundle.folder}: {why}; rebuild the dataroot with `xhgp synth`, "
                 "or run without re-simulation (xhgp cf run --no-resim)"
             ) from None
+
+    def stop(self) -> None:
+        """Make a `run` in another thread end after its current chunk of queries (raising UserError); for a
+        caller whose other work failed. Later runs are refused too."""
+        self._stopped = True
 
     def close(self) -> None:
         """Stop the worker processes; later calls start them again."""
