@@ -12,8 +12,8 @@
 
 `--tree PATH` is another checkout (a `git worktree` of an older commit), run with the same interpreter
 (PYTHONPATH); rounds alternate the two so a busy host slows both alike. Both must give the same labels:
-the script compares the training data's entries (labelled Scenes, agent futures, refusals) and the
-faithfulness rows of the two trees.
+the script compares the training data's entries (labelled Scenes, agent futures, refusals) and packed
+graphs, and the faithfulness rows, of the two trees.
 """
 
 from __future__ import annotations
@@ -67,6 +67,14 @@ def labels(folder: Path) -> dict:
     return out
 
 
+def packed(folder: Path) -> dict:
+    """{tensor name: its bytes} of a training-data folder's packed.pt (the graphs training reads)."""
+    import torch
+
+    data = torch.load(folder / "packed.pt", weights_only=True)
+    return {"tokens": data["tokens"], **{k: v.numpy().tobytes() for k, v in data["data"].items()}}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--tree", type=Path, required=True, help="the baseline checkout")
@@ -100,7 +108,7 @@ def main() -> None:
             )
             made = json.loads((out / "summary.json").read_text())["total"]
             rates.setdefault((name, "training data"), []).append(made / seconds)
-            kept[name, "training data"] = labels(out)
+            kept[name, "training data"] = (labels(out), packed(out))
             print(f"round {round_} {name}: training data {made} samples in {seconds:.1f} s", flush=True)
             shutil.rmtree(out)
             out = work / f"faith-{name}-{round_}"

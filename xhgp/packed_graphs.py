@@ -179,8 +179,19 @@ def _entry_graph_fields(token: str) -> tuple[str, dict[str, tuple[np.ndarray, in
 
 def graph_fields(scene: Scene, extractor: SceneExtractor) -> dict[str, tuple[np.ndarray, int]]:
     """A Scene's graph with its agents' recorded futures, as numpy fields (name -> (array, dim))."""
-    graph = with_agent_futures(build_heterograph(scene), scene, extractor.recorded_agent_futures(scene))
+    return graph_fields_with(scene, extractor.recorded_agent_futures(scene))
+
+
+def graph_fields_with(scene: Scene, futures: dict[str, np.ndarray]) -> dict[str, tuple[np.ndarray, int]]:
+    """A Scene's graph with these agent futures ({instance token: [12, 2] metres, agent frame}), as numpy
+    fields (name -> (array, dim)), which `pack_fields` writes once made tensors again (`field_tensors`)."""
+    graph = with_agent_futures(build_heterograph(scene), scene, futures)
     return {name: (t.numpy(), dim) for name, (t, dim) in _fields(graph).items()}
+
+
+def field_tensors(fields: dict[str, tuple[np.ndarray, int]]) -> dict[str, tuple[torch.Tensor, int]]:
+    """`graph_fields` as the tensors `pack_fields` takes (the same memory)."""
+    return {name: (torch.from_numpy(a), dim) for name, (a, dim) in fields.items()}
 
 
 def _collect(
@@ -189,7 +200,7 @@ def _collect(
     if fields is None:
         bad.append(token)
     else:
-        graphs.append({name: (torch.from_numpy(a), dim) for name, (a, dim) in fields.items()})
+        graphs.append(field_tensors(fields))
 
 
 def _fields(graph: HeteroData) -> dict[str, tuple[torch.Tensor, int]]:

@@ -52,8 +52,7 @@ from xhgp.data.scene import Scene
 from xhgp.data.traversal import ground_truth_traversal
 from xhgp.errors import UserError
 from xhgp.finite_json import strict_dumps, with_reasons
-from xhgp.graph import build_heterograph, with_agent_futures
-from xhgp.packed_graphs import pack_graphs
+from xhgp.packed_graphs import field_tensors, graph_fields_with, pack_fields
 from xhgp.problems import ScenarioError
 from xhgp.resim.resimulate import Resimulator, sample_step, usable_cores
 from xhgp.seeds import derived_seed
@@ -135,9 +134,8 @@ class CounterfactualWorker:
         self.bundle = open_bundle(self.root)
         self.resim = Resimulator(self.bundle, args.branches)
 
-    def evaluate(self, block: tuple[str, ...]) -> dict[str, dict[str, dict]]:
-        """{token: {variant id: {"scene": labelled Scene JSON, "agent_futures": {instance token: [12, 2]}}
-        or {"refused": reason}}} for a block."""
+    def evaluate(self, block: tuple[str, ...]) -> LabelledBlock:
+        """Every sample's entry and the graph fields of its labelled variants, for a block."""
         out: dict[str, dict[str, dict]] = {t: {} for t in block}
         compiled: list[tuple[str, str, CompiledVariant]] = []
         for token in block:
@@ -170,7 +168,13 @@ class CounterfactualWorker:
                 continue
             futures = {k: v.round(3).tolist() for k, v in (truth.agent_futures or {}).items()}
             out[token][vid] = {"scene": labelled(c.scene, truth.future).to_json(), "agent_futures": futures}
-        return out
+        fields = {
+            (token, vid): labelled_fields(item)
+            for token, variants in out.items()
+            for vid, item in variants.items()
+            if "scene" in item
+        }
+        return LabelledBlock(out, fields)
 
     def _label_refusal(self, c: CompiledVariant) -> str | None:
         if c.graph_provenance:
@@ -186,6 +190,24 @@ class CounterfactualWorker:
     def close(self) -> None:
         """Stop the worker's re-simulator."""
         self.resim.close()
+
+
+@dataclass(frozen=True)
+class LabelledBlock:
+    """What a worker made of a block of samples: entries {token: {variant id: {"scene": labelled Scene JSON,
+    "agent_futures": {instance token: [12, 2]}} or {"refused": reason}}}, and the graph fields
+    (`labelled_fields`) of every labelled variant by (token, variant id), so the parent packs without
+    building them again."""
+
+    entries: dict[str, dict[str, dict]]
+    fields: dict[tuple[str, str], dict[str, tuple[np.ndarray, int]]]
+
+
+def labelled_fields(item: dict) -> dict[str, tuple[np.ndarray, int]]:
+    """The packed graph fields of an entry's labelled variant, from its JSON as the entry file holds it."""
+    scene = Scene.from_json(item["scene"])
+    futures = {k: np.asarray(v, dtype=np.float64) for k, v in item["agent_futures"].items()}
+    return graph_fields_with(scene, futures)
 
 
 def labelled(scene: Scene, future: np.ndarray) -> Scene:
@@ -302,16 +324,27 @@ def build_training_data(
         args = DataArgs(tuple(str(Path(p).resolve()) for p in paths), variants_per_sample, branches=branches)
         runner = make_executor(executor, workers, address)
         with tqdm(total=len(todo), desc="counterfactual samples", unit="sample", disable=not progress) as bar:
+            known: dict[tuple[str, str], dict] = {}
             for result in runner.run(args, blocks, worker=CounterfactualWorker):
-                for token, payload in result.items():
+                for token, payload in result.entries.items():
                     _write_entry(_entry(directory, token), payload)
-                bar.update(len(result))
-        return _pack(directory, spec, tokens, len(todo), time.perf_counter() - start, progress)
+                known.update(result.fields)
+                bar.update(len(result.entries))
+        return _pack(directory, spec, tokens, len(todo), time.perf_counter() - start, progress, known)
 
 
 def _pack(
-    directory: Path, spec: StudySpec, tokens: list[str], evaluated: int, seconds: float, progress: bool
+    directory: Path,
+    spec: StudySpec,
+    tokens: list[str],
+    evaluated: int,
+    seconds: float,
+    progress: bool,
+    known: dict[tuple[str, str], dict] | None = None,
 ) -> CounterfactualData:
+    """Write packed.pt and summary.json from the entries; `known`: graph fields the workers built this run
+    (the rest, from an earlier run, are built here from their entries: the same numbers)."""
+    known = known or {}
     made: Counter = Counter()
     refused: dict[str, Counter] = {}
     names, graphs = [], []
@@ -321,9 +354,8 @@ def _pack(
             raise UserError(f"{_entry(directory, token)} cannot be read after it was written: run again")
         for vid, item in sorted(payload.items()):
             if "scene" in item:
-                scene = Scene.from_json(item["scene"])
-                futures = {k: np.asarray(v, dtype=np.float64) for k, v in item["agent_futures"].items()}
-                graphs.append(with_agent_futures(build_heterograph(scene), scene, futures))
+                fields = known.get((token, vid)) or labelled_fields(item)
+                graphs.append(field_tensors(fields))
                 names.append(f"{vid}{SEPARATOR}{token}")
                 made[vid] += 1
             else:
@@ -334,7 +366,7 @@ def _pack(
             f"samples; refusals: {_refusal_lines(refused) or 'none'}"
         )
     packed = directory / "packed.pt"
-    pack_graphs(
+    pack_fields(
         packed,
         names,
         graphs,
