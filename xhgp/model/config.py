@@ -51,6 +51,12 @@ class ModelConfig:
                 )
         if self.probabilities not in ("fraction", "rank"):
             problems.append(f"probabilities must be 'fraction' or 'rank', found {self.probabilities!r}")
+        problems += self._decoder_problems()
+        if problems:
+            raise ValueError("; ".join(problems))
+
+    def _decoder_problems(self) -> list[str]:
+        problems = []
         if self.decoder not in DECODERS:
             problems.append(f"decoder must be one of {', '.join(DECODERS)}, found {self.decoder!r}")
         if self.leader_motion not in LEADER_MOTIONS:
@@ -64,5 +70,4 @@ class ModelConfig:
                 problems.append(f"{name} must be above 0, found {getattr(self, name)}")
         if self.follow not in FOLLOWS:
             problems.append(f"follow must be one of {', '.join(FOLLOWS)}, found {self.follow!r}")
-        if problems:
-            raise ValueError("; ".join(problems))
+        return problems

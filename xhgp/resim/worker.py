@@ -40,9 +40,7 @@ WAIT_S = 10.0  # a standing pedestrian waits longer than the horizon
 ARRIVAL_MARGIN_M = 0.3  # an inserted walker walks to this near its footway's or crossing's end (and leaves)
 MIN_MOVING_SPEED = 0.1  # m/s: the top speed given to an inserted moving vehicle declared slower than this
 TRIM_EVERY = 20  # replay steps between trims of the recorded frames
-TRIM_MARGIN = (
-    2  # frames kept before the first one a conversion reads (a horizon can need one more; one spare)
-)
+TRIM_MARGIN = 2  # frames kept before the first one a conversion reads: one a horizon can add, one spare
 
 # libsumo's variable ids (libsumo.constants): position, angle, speed, type
 _POSITION, _ANGLE, _SPEED, _TYPE = 0x42, 0x43, 0x40, 0x4F
@@ -406,8 +404,8 @@ def _branch(sumo: ModuleType, recorder: _Recorder, query: ResimQuery) -> Simulat
                 )
     agents = {}
     for aid in recorder.frames if recorder.only is None else recorder.only:
-        frames = recorder.frames[aid]
-        if frames[-1][0] < steps[0] or not _near(frames, query):
+        frames = recorder.frames.get(aid)
+        if not frames or frames[-1][0] < steps[0] or not _near(frames, query):
             continue
         agents[aid] = _convert(frames, recorder.vtype[aid], steps, aid in recorder.persons)
     return SimulatedFuture(query.key, query.step, agents)
