@@ -7,7 +7,13 @@ from dataclasses import dataclass
 DECODERS = ("latent", "car_following", "yielding")
 FOLLOWS = ("first", "binding")
 LEADER_MOTIONS = ("constant", "predicted")
-DECODER_FIELDS = ("decoder", "follow", "leader_motion", "residual_along_m", "residual_across_m")  # what a fine-tune with a fresh decoder may change
+DECODER_FIELDS = (
+    "decoder",
+    "follow",
+    "leader_motion",
+    "residual_along_m",
+    "residual_across_m",
+)  # what a fine-tune with a fresh decoder may change
 
 
 @dataclass(frozen=True)
