@@ -225,3 +225,43 @@ def test_the_residual_bounds_come_from_the_config_and_must_be_positive():
     assert torch.allclose(across, torch.full_like(across, 3.0))
     with pytest.raises(ValueError, match="residual_across_m must be above 0"):
         ModelConfig(decoder="car_following", residual_across_m=0.0)
+
+
+def test_an_acceleration_residual_acts_on_speed_within_its_bounds():
+    free = torch.tensor([float("inf")])
+    start = torch.tensor([8.0])
+    base, base_speed = idm_rollout(start, free, torch.zeros(1), typical(1, desired_speed=8.0))
+    faster, faster_speed = idm_rollout(
+        start,
+        free,
+        torch.zeros(1),
+        typical(1, desired_speed=8.0),
+        acceleration_residual=torch.full((1, 12), 1.0),
+    )
+    braking, braking_speed = idm_rollout(
+        start,
+        free,
+        torch.zeros(1),
+        typical(1, desired_speed=8.0),
+        acceleration_residual=torch.full((1, 12), -3.0),
+    )
+    # IDM's free term pulls back above the desired speed: +1 m/s^2 settles where a (1 - (v/v0)^4) = -1
+    expected = 8.0 * (1.0 + 1.0 / IDM_RANGES["max_acceleration"][2]) ** 0.25
+    assert faster_speed[0, -1] == pytest.approx(expected, abs=0.1) and faster[0, -1] > base[0, -1] + 3.0
+    assert braking_speed[0, -1] == 0.0 and (braking_speed >= 0).all(), "it stops, never reverses"
+    assert braking[0, -1] < base[0, -1]
+
+
+def test_the_acceleration_longitudinal_is_bounded_keeps_batch_independence_and_needs_its_decoder():
+    config = ModelConfig(decoder="car_following", longitudinal="acceleration", residual_acceleration_mps2=1.5)
+    model = XHGP(config).eval()
+    raw = torch.full((2, model.decoder.mlp[2].out_features), 50.0)
+    _, _, along, _ = model.decoder.split_outputs(raw)
+    assert torch.allclose(along, torch.full_like(along, 1.5))
+    scenes = [stopped_car_ahead(25.0), scene(straight_road().lanes, [], focal_agent=focal(speed=12.0))]
+    together = predict_samples(model, scenes, seed=0)
+    for sc, joint in zip(scenes, together, strict=True):
+        (alone,) = predict_samples(model, [sc], seed=0)
+        np.testing.assert_array_equal(alone.modes, joint.modes)
+    with pytest.raises(ValueError, match="longitudinal: acceleration needs decoder: car_following"):
+        ModelConfig(decoder="latent", longitudinal="acceleration")

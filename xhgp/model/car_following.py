@@ -28,6 +28,7 @@ from xhgp.model.path_geometry import PathPolylines, lateral_normal
 from xhgp.model.rowwise import RowLinear, linear
 
 MAX_DECELERATION = 9.0  # m/s^2, an emergency stop
+MAX_ACCELERATION = 5.0  # m/s^2, the most a residual can add up to
 MIN_GAP_M = 0.25  # the gap IDM's interaction term divides by is never below this
 NO_LEADER_GAP_M = 1e4
 LEADER_MAX_SPEED = 20.0  # m/s, a predicted leader's speed is held within [0, this]
@@ -114,13 +115,16 @@ def idm_rollout(
     steps: int = FUTURE_FRAMES,
     dt: float = FRAME_S,
     leader_acceleration: torch.Tensor | None = None,
+    acceleration_residual: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Distance travelled (m) [R, steps] and speed (m/s) [R, steps] after each step, from speed [R] (m/s),
     the bumper gap to the leader [R] (m, inf: none) moving at leader_speed [R] (m/s), with IDM's parameters
     [R] each. gap and leader_speed may be [R, L], L leaders each: the follower takes the least of the L
     accelerations. The leaders keep their speed, or change it at leader_acceleration [R, L] (m/s^2) within
     [0, LEADER_MAX_SPEED]. Ballistic update; speeds never negative; accelerations within
-    [-MAX_DECELERATION, max_acceleration]."""
+    [-MAX_DECELERATION, max_acceleration], then `acceleration_residual` [R, steps] (m/s^2) added to each
+    step's (the decoder's longitudinal freedom in `longitudinal: acceleration`), within
+    [-MAX_DECELERATION, MAX_ACCELERATION]."""
     v0, headway = params["desired_speed"], params["time_headway"]
     a, b, s0 = params["max_acceleration"], params["comfortable_deceleration"], params["minimum_gap"]
     if gap.dim() == 1:
@@ -133,7 +137,7 @@ def idm_rollout(
     root = (2.0 * torch.sqrt(a * b)).unsqueeze(1)
     v, travelled = speed, torch.zeros_like(speed)
     distances, speeds = [], []
-    for _ in range(steps):
+    for k in range(steps):
         vv = v.unsqueeze(1)
         desired_gap = s0.unsqueeze(1) + (vv * headway.unsqueeze(1) + vv * (vv - vl) / root).clamp(min=0.0)
         interaction = torch.where(
@@ -141,6 +145,10 @@ def idm_rollout(
         ).amax(1)
         acceleration = a * (1.0 - (v / v0) ** 4 - interaction)
         acceleration = torch.maximum(torch.minimum(acceleration, a), torch.full_like(a, -MAX_DECELERATION))
+        if acceleration_residual is not None:
+            acceleration = (acceleration + acceleration_residual[:, k]).clamp(
+                -MAX_DECELERATION, MAX_ACCELERATION
+            )
         v_next = (v + acceleration * dt).clamp(min=0.0)
         step = 0.5 * (v + v_next) * dt
         travelled = travelled + step
@@ -231,11 +239,15 @@ class CarFollowingDecoder(nn.Module):
         horizon: int = FUTURE_FRAMES,
         agent_encoding: int | None = None,
         residual_m: tuple[float, float] = (3.0, 2.0),
+        acceleration_residual: float | None = None,
     ) -> None:
         """agent_encoding: the size of an agent's encoding, to predict the leaders' motion from (None: the
-        leaders keep their speed); residual_m: the bounds (along, across the path) of the residuals, metres."""
+        leaders keep their speed); residual_m: the bounds (along, across the path) of the residuals, metres;
+        acceleration_residual: the longitudinal residual is an acceleration added to IDM's at each step,
+        within +-this (m/s^2), instead of a distance along the path."""
         super().__init__()
         self.residual_along_m, self.residual_across_m = residual_m
+        self.acceleration_residual = acceleration_residual
         self.latent = latent
         self.horizon = horizon
         self.leader_motion = None if agent_encoding is None else LeaderMotion(agent_encoding)
@@ -265,8 +277,17 @@ class CarFollowingDecoder(nn.Module):
         raw = self.raw_outputs(context, path, z, leaders, polylines, focal_speed)
         params, merge_rate, along, across = self.split_outputs(raw)
         gap, leader_speed, acceleration = followed(leaders, path)
+        own = None
+        if self.acceleration_residual is not None:  # the longitudinal freedom acts on speed, not position
+            own, along = along, torch.zeros_like(along)
         travelled, _ = idm_rollout(
-            focal_speed[path], gap, leader_speed, params, self.horizon, leader_acceleration=acceleration
+            focal_speed[path],
+            gap,
+            leader_speed,
+            params,
+            self.horizon,
+            leader_acceleration=acceleration,
+            acceleration_residual=own,
         )
         arc = polylines.start[path].unsqueeze(1) + travelled + along
         point, tangent = polylines.at(path, arc)
@@ -291,11 +312,12 @@ class CarFollowingDecoder(nn.Module):
     def split_outputs(
         self, raw: torch.Tensor
     ) -> tuple[dict[str, torch.Tensor], torch.Tensor, torch.Tensor, torch.Tensor]:
-        """(IDM parameters {name: [S]} in their units, merge rate [S] 1/s, longitudinal residual [S, 12] m,
-        lateral residual [S, 12] m) of the MLP's outputs [S, outputs]."""
+        """(IDM parameters {name: [S]} in their units, merge rate [S] 1/s, longitudinal residual [S, 12] m, or
+        m/s^2 with `acceleration_residual`, lateral residual [S, 12] m) of the MLP's outputs [S, outputs]."""
         n = len(IDM_RANGES)
         params = idm_parameters(raw)
         merge_rate = nn.functional.softplus(raw[:, n])
-        along = self.residual_along_m * torch.tanh(raw[:, n + 1 : n + 1 + self.horizon])
+        bound = self.residual_along_m if self.acceleration_residual is None else self.acceleration_residual
+        along = bound * torch.tanh(raw[:, n + 1 : n + 1 + self.horizon])
         across = self.residual_across_m * torch.tanh(raw[:, n + 1 + self.horizon :])
         return params, merge_rate, along, across

@@ -7,12 +7,15 @@ from dataclasses import dataclass
 DECODERS = ("latent", "car_following", "yielding")
 FOLLOWS = ("first", "binding")
 LEADER_MOTIONS = ("constant", "predicted")
+LONGITUDINALS = ("position", "acceleration")
 DECODER_FIELDS = (
     "decoder",
     "follow",
     "leader_motion",
     "residual_along_m",
     "residual_across_m",
+    "longitudinal",
+    "residual_acceleration_mps2",
 )  # what a fine-tune with a fresh decoder may change
 
 
@@ -40,6 +43,9 @@ class ModelConfig:
     # change it at an acceleration predicted from their encoding ("predicted", model/car_following.py)
     residual_along_m: float = 3.0  # the car-following decoder's bounded residuals, metres along and across
     residual_across_m: float = 2.0  # its path (a tanh scaled to +-this)
+    longitudinal: str = "position"  # the car-following decoder's longitudinal residual: a distance along the
+    # path ("position", +-residual_along_m) or an acceleration added to IDM's at each step ("acceleration")
+    residual_acceleration_mps2: float = 2.0  # its bound with longitudinal: acceleration
 
     def __post_init__(self) -> None:
         problems = []
@@ -71,7 +77,13 @@ class ModelConfig:
             )
         elif self.leader_motion == "predicted" and self.decoder != "car_following":
             problems.append("leader_motion: predicted needs decoder: car_following")
-        for name in ("residual_along_m", "residual_across_m"):
+        if self.longitudinal not in LONGITUDINALS:
+            problems.append(
+                f"longitudinal must be one of {', '.join(LONGITUDINALS)}, found {self.longitudinal!r}"
+            )
+        elif self.longitudinal == "acceleration" and self.decoder != "car_following":
+            problems.append("longitudinal: acceleration needs decoder: car_following")
+        for name in ("residual_along_m", "residual_across_m", "residual_acceleration_mps2"):
             if not getattr(self, name) > 0:
                 problems.append(f"{name} must be above 0, found {getattr(self, name)}")
         if self.follow not in FOLLOWS:

@@ -113,6 +113,8 @@ class XHGP(nn.Module):
         options = {}  # the car-following decoder's
         if config.decoder == "car_following":
             options["residual_m"] = (config.residual_along_m, config.residual_across_m)
+            if config.longitudinal == "acceleration":
+                options["acceleration_residual"] = config.residual_acceleration_mps2
             if config.leader_motion == "predicted":
                 options["agent_encoding"] = h
         self.decoder = decoder(config.path_attention + 2 * h, config.latent, **options)

@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-from xhgp.model.config import DECODERS, FOLLOWS, LEADER_MOTIONS, ModelConfig
+from xhgp.model.config import DECODERS, FOLLOWS, LEADER_MOTIONS, LONGITUDINALS, ModelConfig
 from xhgp.problems import DocumentPath, Problem, ScenarioError, suggest
 from xhgp.training.augment import PerceptionAugmentation
 from xhgp.yaml_source import Source, load_source
@@ -100,6 +100,7 @@ RANGES: dict[str, tuple[float | None, float | None, bool]] = {
     "model.kmeans_iterations": (1, None, False),
     "model.residual_along_m": (0, None, True),
     "model.residual_across_m": (0, None, True),
+    "model.residual_acceleration_mps2": (0, None, True),
     **{f"augment.{f.name}": (0, 1, False) for f in fields(PerceptionAugmentation) if f.type == "float"},
     "augment.history_noise_std_m": (0, None, False),
 }
@@ -108,6 +109,7 @@ CHOICES = {
     "model.decoder": DECODERS,
     "model.follow": FOLLOWS,
     "model.leader_motion": LEADER_MOTIONS,
+    "model.longitudinal": LONGITUDINALS,
 }
 FOLDER_LISTS = ("counterfactual_data", "extra_dataroots")
 TEXTS = {
