@@ -230,7 +230,7 @@ def test_the_residual_bounds_come_from_the_config_and_must_be_positive():
 def test_an_acceleration_residual_acts_on_speed_within_its_bounds():
     free = torch.tensor([float("inf")])
     start = torch.tensor([8.0])
-    base, base_speed = idm_rollout(start, free, torch.zeros(1), typical(1, desired_speed=8.0))
+    base, _ = idm_rollout(start, free, torch.zeros(1), typical(1, desired_speed=8.0))
     faster, faster_speed = idm_rollout(
         start,
         free,
