@@ -220,9 +220,8 @@ def _predict_beside_resimulation(
         bases = {c.base.token: c.base for c in compiled}
         noise_seeds = tuple(seed + 1 + i for i in range(NOISE_SEEDS))
         threads = torch.get_num_threads()
-        torch.set_num_threads(
-            1
-        )  # the re-simulation's branches hold the cores; spinning pools would starve them
+        # the re-simulation's branches hold the cores; torch's spinning thread pools would starve them
+        torch.set_num_threads(1)
         try:
             predicted = [
                 predict_factual_and_variants(

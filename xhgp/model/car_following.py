@@ -7,9 +7,10 @@ smooth, so it trains by back-propagation. It is not SUMO's Krauss model, which m
 truth: the prior is one a model trained on real traffic could use.
 
 For each sample, an MLP of (its path's context and leader features, its latent z) gives the IDM parameters
-and a bounded residual, longitudinal (+-`residual_along_m` along the path, 3 m unless the config says) and
-lateral (+-`residual_across_m`, 2 m, plus the focal agent's offset from the path decaying at a predicted rate), so a mode
-can still stop at a stop line or a light, or change lane. The rollout runs 12 steps of 0.5 s, the leader (the
+and a bounded residual, longitudinal (+-`residual_along_m` along the path, 3 m unless the config says; or,
+with `longitudinal: acceleration`, an acceleration added to IDM's at each step) and lateral
+(+-`residual_across_m`, 2 m, plus the focal agent's offset from the path decaying at a predicted rate), so a
+mode can still stop at a stop line or a light, or change lane. The rollout runs 12 steps of 0.5 s, the leader (the
 first agent in the way, `in_the_way.py`) moving at its current speed along the path.
 """
 

@@ -492,8 +492,6 @@ def run_batch(options: list[str], queries: list[ResimQuery], branches: int = 1) 
             branch.kill()
         _REPLAY.close()  # a replay that failed half-way is not continued
         raise
-    finally:
-        gc.unfreeze()
     return [answers[i] for i in range(len(queries))]
 
 
@@ -503,10 +501,9 @@ class _Branch:
     def __init__(self, sumo: ModuleType, recorder: _Recorder, query: ResimQuery) -> None:
         self.query = query
         read_end, write_end = os.pipe()
-        gc.freeze()  # the collector would otherwise touch, and so copy, every page of the parent's objects
         self.pid = os.fork()
         if self.pid == 0:  # the child: everything it does dies with it
-            gc.disable()
+            gc.disable()  # a collection would touch, and so copy, the pages of the parent's objects
             os.close(read_end)
             try:
                 payload = pickle.dumps(_branch(sumo, recorder, query))
@@ -548,7 +545,4 @@ class _Branch:
 
 def _forked(sumo: ModuleType, recorder: _Recorder, query: ResimQuery) -> SimulatedFuture:
     """One query's answer from a forked branch."""
-    try:
-        return _Branch(sumo, recorder, query).answer()
-    finally:
-        gc.unfreeze()
+    return _Branch(sumo, recorder, query).answer()
