@@ -69,7 +69,7 @@ if TYPE_CHECKING:
 CODE_VERSION = 3
 BLOCK_SAMPLES = 32  # samples per work item: one re-simulation batch
 ENTRY_SUFFIX = ".json.gz"
-ENTRY_COMPRESSION = 1  # gzip level of an entry: 1 ms an entry, where level 9 takes 5.5 ms for 18 % less space
+ENTRY_COMPRESSION = 1  # gzip level of an entry: level 9 takes about five times as long for 18 % less space
 SEPARATOR = "|"  # between the variant id and the sample token in a packed training token
 
 
