@@ -196,9 +196,9 @@ def test_a_predicted_leader_model_trains_its_leader_head_and_keeps_batch_indepen
         model.eval()
 
 
-def test_leader_motion_predicted_is_refused_without_the_car_following_decoder():
-    with pytest.raises(ValueError, match="leader_motion: predicted needs decoder: car_following"):
-        ModelConfig(decoder="yielding", leader_motion="predicted")
+def test_leader_motion_predicted_is_refused_without_an_idm_decoder():
+    with pytest.raises(ValueError, match="leader_motion: predicted needs decoder: car_following or yielding"):
+        ModelConfig(decoder="latent", leader_motion="predicted")
 
 
 def test_each_mode_names_the_agent_it_brakes_for_beyond_the_first_and_its_predicted_motion(
@@ -265,3 +265,18 @@ def test_the_acceleration_longitudinal_is_bounded_keeps_batch_independence_and_n
         np.testing.assert_array_equal(alone.modes, joint.modes)
     with pytest.raises(ValueError, match="longitudinal: acceleration needs decoder: car_following"):
         ModelConfig(decoder="latent", longitudinal="acceleration")
+
+
+def test_a_stopped_leader_predicted_to_brake_still_tells_its_head_that_driving_off_lets_the_follower_on():
+    acceleration = torch.full((1, 1), -1.0, requires_grad=True)  # below nought: the leader stays at 0 m/s
+    travelled, _ = idm_rollout(
+        torch.tensor([8.0]),
+        torch.tensor([[20.0]]),
+        torch.tensor([[0.0]]),
+        typical(1),
+        leader_acceleration=acceleration,
+    )
+    held, _ = idm_rollout(torch.tensor([8.0]), torch.tensor([[20.0]]), torch.tensor([[0.0]]), typical(1))
+    assert torch.equal(travelled.detach(), held)  # the clamp holds it at a standstill, as before
+    travelled[0, -1].backward()
+    assert acceleration.grad[0, 0] > 0  # more acceleration: the follower gets farther

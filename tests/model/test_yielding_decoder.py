@@ -100,3 +100,80 @@ def test_a_fine_tune_keeps_the_paper_decoder_and_starts_only_the_idm_head_afresh
     for key, value in paper.state_dict().items():
         assert torch.equal(model.state_dict()[key], value), key
     assert any(k.startswith("decoder.idm.") for k in model.state_dict())
+
+
+@pytest.fixture(scope="module")
+def moving_leader_model(models):
+    """The yielding decoder with the binding agent and predicted leader motion, on xhgp-town's weights."""
+    paper, _ = models
+    config = dataclasses.replace(
+        paper.config, decoder="yielding", follow="binding", leader_motion="predicted"
+    )
+    model = XHGP(config)
+    missing, unexpected = model.load_state_dict(paper.state_dict(), strict=False)
+    assert not unexpected and all(k.startswith(("decoder.idm.", "decoder.leader_motion.")) for k in missing)
+    return model.eval()
+
+
+def leader_driving_off(model: XHGP, acceleration: float) -> None:
+    """Make the leader-motion head predict `acceleration` (m/s^2) for every leader."""
+    last = model.decoder.leader_motion.mlp[2]
+    with torch.no_grad():
+        last.weight.zero_()
+        last.bias.fill_(math.atanh(acceleration / 3.0))  # LEADER_MAX_ACCELERATION * tanh
+
+
+def test_the_cap_behind_a_queue_head_predicted_to_drive_off_opens(moving_leader_model):
+    model = moving_leader_model
+    sc = stopped_car_ahead(20.0)
+    head = {k: v.clone() for k, v in model.decoder.leader_motion.state_dict().items()}
+    try:
+        leader_driving_off(model, 0.0)
+        stays = predict_samples(model, [sc], seed=0)[0]
+        leader_driving_off(model, 2.5)
+        drives_off = predict_samples(model, [sc], seed=0)[0]
+    finally:
+        model.decoder.leader_motion.load_state_dict(head)
+    assert stays.modes[:, -1, 1].max() < 20.0 - 2.0  # behind the back of a leader that stays put
+    assert drives_off.modes[:, -1, 1].max() > stays.modes[:, -1, 1].max() + 5.0
+    assert {leader.agent for leader in drives_off.mode_leaders if leader is not None} == {"stopped"}
+
+
+def test_a_yielding_model_with_leader_motion_trains_its_head_and_keeps_batch_independence(
+    moving_leader_model,
+):
+    from xhgp.graph import build_heterograph
+    from xhgp.model.streams import SampleStreams
+
+    model = moving_leader_model
+    scenes = [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)]
+    batched = predict_samples(model, scenes, seed=3, batch_size=3)
+    for i, sc in enumerate(scenes):
+        alone = predict_samples(model, [sc], seed=3, batch_size=1)[0]
+        np.testing.assert_array_equal(alone.modes, batched[i].modes)
+    model.train()
+    try:
+        out = model(
+            build_heterograph(stopped_car_ahead(20.0)),
+            SampleStreams.spawn(torch.Generator().manual_seed(0), 1),
+        )
+        out.modes.sum().backward()
+        grads = [p.grad for p in model.decoder.leader_motion.parameters()]
+        assert all(g is not None and g.abs().sum() > 0 for g in grads)
+    finally:
+        model.zero_grad()
+        model.eval()
+
+
+def test_a_fine_tune_with_leader_motion_starts_only_the_new_heads_afresh(demo_cache):
+    from xhgp.training.config import load_train_config
+    from xhgp.training.train import _initial_weights, _load_start
+
+    config = "yielding-leader-motion-balanced-finetune.yaml"
+    cfg = load_train_config(Path(__file__).resolve().parents[2] / "configs" / config)
+    model = XHGP(cfg.model)
+    _load_start(model, _initial_weights(cfg), cfg)
+    paper, _ = load_checkpoint(resolve_checkpoint("xhgp-town"))
+    for key, value in paper.state_dict().items():
+        assert torch.equal(model.state_dict()[key], value), key
+    assert any(k.startswith("decoder.leader_motion.") for k in model.state_dict())

@@ -39,8 +39,8 @@ class ModelConfig:
     # "yielding": the paper's decoder slowed by IDM for the agent in the way (model/yielding_decoder.py)
     follow: str = "first"  # whom the IDM decoders brake for: "first" agent in the way of a path, or
     # "binding": the first and the one that leaves the least room at the horizon (model/in_the_way.py)
-    leader_motion: str = "constant"  # the car-following decoder's leaders keep their speed ("constant") or
-    # change it at an acceleration predicted from their encoding ("predicted", model/car_following.py)
+    leader_motion: str = "constant"  # the IDM decoders' leaders keep their speed ("constant") or change it
+    # at an acceleration predicted from their encoding ("predicted", model/car_following.py)
     residual_along_m: float = 3.0  # the car-following decoder's bounded residuals, metres along and across
     residual_across_m: float = 2.0  # its path (a tanh scaled to +-this)
     longitudinal: str = "position"  # the car-following decoder's longitudinal residual: a distance along the
@@ -75,8 +75,8 @@ class ModelConfig:
             problems.append(
                 f"leader_motion must be one of {', '.join(LEADER_MOTIONS)}, found {self.leader_motion!r}"
             )
-        elif self.leader_motion == "predicted" and self.decoder != "car_following":
-            problems.append("leader_motion: predicted needs decoder: car_following")
+        elif self.leader_motion == "predicted" and self.decoder not in ("car_following", "yielding"):
+            problems.append("leader_motion: predicted needs decoder: car_following or yielding")
         if self.longitudinal not in LONGITUDINALS:
             problems.append(
                 f"longitudinal must be one of {', '.join(LONGITUDINALS)}, found {self.longitudinal!r}"

@@ -110,13 +110,13 @@ class XHGP(nn.Module):
         decoder = {"car_following": CarFollowingDecoder, "yielding": YieldingDecoder}.get(
             config.decoder, LatentDecoder
         )
-        options = {}  # the car-following decoder's
+        options = {}  # the IDM decoders'
         if config.decoder == "car_following":
             options["residual_m"] = (config.residual_along_m, config.residual_across_m)
             if config.longitudinal == "acceleration":
                 options["acceleration_residual"] = config.residual_acceleration_mps2
-            if config.leader_motion == "predicted":
-                options["agent_encoding"] = h
+        if config.leader_motion == "predicted":  # the car-following or the yielding decoder
+            options["agent_encoding"] = h
         self.decoder = decoder(config.path_attention + 2 * h, config.latent, **options)
 
     # --- encoding ----------------------------------------------------------------------------------------

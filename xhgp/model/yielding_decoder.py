@@ -9,6 +9,9 @@ back along the trajectory's polyline to `reach`. IDM never reaches the leader's 
 mode drives through the agent in the way, whatever the learned parameters; with nobody in the way `reach` is
 infinite and the trajectory is the paper decoder's, bit for bit: the decoder starts from a checkpoint of the
 paper's decoder (`decoder.mlp.*`), only `decoder.idm.*` new.
+With `leader_motion: predicted` the leaders change speed at an acceleration predicted from their encoding
+(`car_following.LeaderMotion`, `decoder.leader_motion.*`, new as well), so the cap behind the head of a
+queue that drives off opens instead of holding every mode at its bumper.
 
 Why: the paper's decoder slows for a car ahead only as far as its attention context says so; here slowing
 for the first agent in the way is structural, and an edit that puts nobody in the way changes nothing. It is
@@ -28,6 +31,7 @@ from xhgp.constants import FUTURE_FRAMES
 from xhgp.model.car_following import (
     IDM_RANGES,
     LEADER_FEATURES,
+    LeaderMotion,
     followed,
     idm_parameters,
     idm_rollout,
@@ -74,8 +78,18 @@ def held_back(traj: torch.Tensor, reach: torch.Tensor) -> torch.Tensor:
 class YieldingDecoder(LatentDecoder):
     """The paper's decoder (its `mlp`), held back behind the agent in the way of each path (`idm`)."""
 
-    def __init__(self, context: int, latent: int, hidden: int = 128, horizon: int = FUTURE_FRAMES) -> None:
+    def __init__(
+        self,
+        context: int,
+        latent: int,
+        hidden: int = 128,
+        horizon: int = FUTURE_FRAMES,
+        agent_encoding: int | None = None,
+    ) -> None:
+        """agent_encoding: the size of an agent's encoding, to predict the leaders' motion from (None: the
+        leaders keep their speed)."""
         super().__init__(context, latent, hidden, horizon)
+        self.leader_motion = None if agent_encoding is None else LeaderMotion(agent_encoding)
         self.idm = nn.Sequential(
             RowLinear(context + LEADER_FEATURES + latent, IDM_HIDDEN),
             nn.LeakyReLU(),
@@ -93,7 +107,8 @@ class YieldingDecoder(LatentDecoder):
         focal_speed: torch.Tensor,
     ) -> torch.Tensor:
         """context: [U, C] one row per distinct path; path: [S] long, each sample's path row; z: [S, latent];
-        polylines and leaders of the U paths; focal_speed [U] m/s. Returns trajectories [S, 12, 2] (agent
+        polylines and leaders of the U paths (with their predicted accelerations when the decoder has a
+        leader-motion head); focal_speed [U] m/s. Returns trajectories [S, 12, 2] (agent
         frame, metres)."""
         traj = super().forward(context, path, z)
         return held_back(traj, self.reach(context, path, z, polylines, leaders, focal_speed))
@@ -107,11 +122,14 @@ class YieldingDecoder(LatentDecoder):
         leaders: PathLeaders,
         focal_speed: torch.Tensor,
     ) -> torch.Tensor:
-        """[S, 12] m: how far an IDM driver gets behind the path's leader (inf where there is none)."""
+        """[S, 12] m: how far an IDM driver gets behind the path's leader (inf where there is none), the
+        leader keeping its speed or changing it at its predicted acceleration."""
         raw = leader_mlp(self.idm, context, path, z, leaders, polylines, focal_speed, exact=not self.training)
         params = idm_parameters(raw)
-        gap, leader_speed, _ = followed(leaders, path)
-        behind, _ = idm_rollout(focal_speed[path], gap, leader_speed, params, self.horizon)
+        gap, leader_speed, acceleration = followed(leaders, path)
+        behind, _ = idm_rollout(
+            focal_speed[path], gap, leader_speed, params, self.horizon, leader_acceleration=acceleration
+        )
         return torch.where(
             torch.isfinite(gap).any(1, keepdim=True), behind, torch.full_like(behind, math.inf)
         )

@@ -263,7 +263,8 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
     return state.best
 
 
-FRESH_WHEN_GROWN = {("latent", "yielding"): "decoder.idm."}  # (checkpoint's, new decoder): what starts afresh
+# (checkpoint's decoder, the new one): the new one's parts that start afresh
+FRESH_WHEN_GROWN = {("latent", "yielding"): ("decoder.idm.", "decoder.leader_motion.")}
 
 
 def _initial_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
@@ -288,7 +289,7 @@ def _initial_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
 def _load_start(model: XHGP, start: dict[str, torch.Tensor], cfg: TrainConfig) -> None:
     """Load a fine-tune's starting weights; only the parts meant to start afresh may be missing."""
     missing, unexpected = model.load_state_dict(start, strict=False)
-    fresh = ("decoder.",) if not cfg.init_decoder else tuple(FRESH_WHEN_GROWN.values())
+    fresh = ("decoder.",) if not cfg.init_decoder else tuple(p for ps in FRESH_WHEN_GROWN.values() for p in ps)
     wrong = [k for k in missing if not k.startswith(fresh)] + list(unexpected)
     if wrong:
         raise UserError(f"{cfg.init_checkpoint}: its weights do not fit the model ({', '.join(wrong[:5])})")
