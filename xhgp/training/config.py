@@ -40,6 +40,9 @@ class TrainConfig:
     bc_weight: float = 0.5
     interaction_weight: float = 0.0  # every sampled trajectory's overlap with agents whose future is known
     off_lane_weight: float = 0.0  # every sampled trajectory's metres beyond off_lane_margin_m from the lanes
+    # the leaders' predicted acceleration against their known futures' (model.leader_motion: predicted;
+    # xhgp/model/leader_motion_loss.py)
+    leader_motion_weight: float = 0.0
     off_lane_margin_m: float = 2.0  # from a lane centreline pose (half a 3.5 m lane + the poses' spacing)
     # the paired counterfactual loss (xhgp/model/paired_loss.py): per step, pairs_per_step factual samples
     # with one of their counterfactuals from counterfactual_data; paired_weight x the Huber loss of the
@@ -80,6 +83,7 @@ RANGES: dict[str, tuple[float | None, float | None, bool]] = {
     "bc_weight": (0, None, False),
     "interaction_weight": (0, None, False),
     "off_lane_weight": (0, None, False),
+    "leader_motion_weight": (0, None, False),
     "off_lane_margin_m": (0, None, False),
     "paired_weight": (0, None, False),
     "paired_overlap_weight": (0, None, False),

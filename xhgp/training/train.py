@@ -32,6 +32,7 @@ from xhgp.metrics.measures import OLD_SPELLINGS
 from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint, save_checkpoint
 from xhgp.model.config import DECODER_FIELDS
 from xhgp.model.interaction import interaction_loss
+from xhgp.model.leader_motion_loss import leader_motion_loss
 from xhgp.model.off_lane import road_reference
 from xhgp.model.paired_loss import paired_change_loss
 from xhgp.model.xhgp import XHGP, training_loss
@@ -212,6 +213,10 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
     """
     if device != "cpu" and not torch.cuda.is_available():
         raise UserError(f"--device {device}: no CUDA device here; use --device cpu")
+    if cfg.leader_motion_weight and cfg.model.leader_motion != "predicted":
+        raise UserError(
+            "leader_motion_weight needs model.leader_motion: predicted (a head to hold to the futures)"
+        )
     ranks = Ranks.from_env()
     if ranks.world > 1 and not dist.is_initialized():
         dist.init_process_group("gloo" if device == "cpu" else "nccl")
@@ -289,7 +294,9 @@ def _initial_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
 def _load_start(model: XHGP, start: dict[str, torch.Tensor], cfg: TrainConfig) -> None:
     """Load a fine-tune's starting weights; only the parts meant to start afresh may be missing."""
     missing, unexpected = model.load_state_dict(start, strict=False)
-    fresh = ("decoder.",) if not cfg.init_decoder else tuple(p for ps in FRESH_WHEN_GROWN.values() for p in ps)
+    fresh = (
+        ("decoder.",) if not cfg.init_decoder else tuple(p for ps in FRESH_WHEN_GROWN.values() for p in ps)
+    )
     wrong = [k for k in missing if not k.startswith(fresh)] + list(unexpected)
     if wrong:
         raise UserError(f"{cfg.init_checkpoint}: its weights do not fit the model ({', '.join(wrong[:5])})")
@@ -338,7 +345,7 @@ def _optimiser(model: XHGP, cfg: TrainConfig) -> torch.optim.AdamW:
     )
 
 
-LOSS_PARTS = ("min_ade", "bc", "interaction", "off_lane", "paired", "overlap")
+LOSS_PARTS = ("min_ade", "bc", "interaction", "off_lane", "leader_motion", "paired", "overlap")
 BEST_BY = "val_minADE_5"  # the logged column best.pt is chosen by
 
 
@@ -400,6 +407,10 @@ def _train_epoch(
             road=road,
             off_lane_margin_m=cfg.off_lane_margin_m,
         )
+        if cfg.leader_motion_weight:
+            motion = leader_motion_loss(out.leaders, batch)
+            loss = loss + cfg.leader_motion_weight * motion
+            parts["leader_motion"] = motion.item()
         if pairs is not None:
             paired_loss, paired_parts = _paired_step(cfg, step_model, state, next(pairs), device)
             loss = loss + paired_loss
