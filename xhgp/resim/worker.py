@@ -370,11 +370,8 @@ def _branch(sumo: ModuleType, recorder: _Recorder, query: ResimQuery) -> Simulat
     if query.near is not None or query.agents is not None:  # only the agents asked for need their frames
         inserted = {e.sumo_id for e in query.edits if isinstance(e, (InsertVehicle, InsertPerson))}
         recorder.named = None if query.agents is None else set(query.agents) | inserted  # checked below
-        recorder.only = {
-            aid
-            for aid, frames in recorder.frames.items()
-            if _near(frames, query) and (recorder.named is None or aid in recorder.named)
-        }
+        candidates = recorder.frames if recorder.named is None else recorder.named & recorder.frames.keys()
+        recorder.only = {aid for aid in candidates if _near(recorder.frames[aid], query)}
     refused = _apply(sumo, query.edits, recorder.persons)
     if refused:
         return SimulatedFuture(query.key, query.step, refused=refused)
