@@ -177,3 +177,61 @@ def test_a_fine_tune_with_leader_motion_starts_only_the_new_heads_afresh(demo_ca
     for key, value in paper.state_dict().items():
         assert torch.equal(model.state_dict()[key], value), key
     assert any(k.startswith("decoder.leader_motion.") for k in model.state_dict())
+
+
+def test_behind_leaders_keeps_the_margin_to_the_nearest_back_as_each_leader_moves():
+    from xhgp.model.yielding_decoder import behind_leaders
+
+    t = torch.arange(1, 13, dtype=torch.float32) * 0.5
+    gap = torch.tensor([[20.0], [20.0], [20.0], [math.inf], [0.5]])
+    speed = torch.tensor([[0.0], [5.0], [0.0], [0.0], [0.0]])
+    acceleration = torch.tensor([[0.0], [0.0], [2.0], [0.0], [-1.0]])
+    room = behind_leaders(gap, speed, acceleration, margin_m=1.0)
+    torch.testing.assert_close(room[0], torch.full((12,), 19.0))  # a stopped car: its back less 1 m
+    torch.testing.assert_close(room[1], 19.0 + 5.0 * t)  # one driving on at 5 m/s
+    torch.testing.assert_close(room[2], 19.0 + t**2)  # one driving off at 2 m/s^2
+    assert torch.isinf(room[3]).all()  # nobody in the way
+    assert torch.equal(room[4], torch.zeros(12))  # already closer than the margin: stay put
+    two = behind_leaders(torch.tensor([[30.0, 20.0]]), torch.tensor([[0.0, 5.0]]), None, margin_m=1.0)
+    torch.testing.assert_close(two[0], torch.minimum(torch.full((12,), 29.0), 19.0 + 5.0 * t))
+
+
+@pytest.fixture(scope="module")
+def leader_cap_model(models):
+    paper, _ = models
+    config = dataclasses.replace(
+        paper.config, decoder="yielding", follow="binding", leader_motion="predicted", yielding_cap="leader"
+    )
+    model = XHGP(config)
+    missing, unexpected = model.load_state_dict(paper.state_dict(), strict=False)
+    assert not unexpected and all(k.startswith("decoder.leader_motion.") for k in missing)
+    return model.eval()
+
+
+def test_with_the_leader_cap_no_mode_passes_a_stopped_cars_back_and_free_roads_are_the_paper_decoders(
+    models, leader_cap_model
+):
+    paper, _ = models
+    sc = stopped_car_ahead(20.0)
+    capped = predict_samples(leader_cap_model, [sc], seed=0)[0]
+    free = predict_samples(paper, [sc], seed=0)[0]
+    back = 20.0 - 4.5 / 2  # the stopped car's back (a 4.5 m car); the focal box centre stays behind it
+    assert capped.modes[:, -1, 1].max() < back - 1.0
+    assert free.modes[:, -1, 1].max() > back
+    nobody = scene(straight_road().lanes, [agent("behind", 0.0, -20.0)], focal_agent=focal(speed=13.0))
+    a, b = (predict_samples(m, [nobody], seed=4)[0] for m in (paper, leader_cap_model))
+    np.testing.assert_array_equal(a.modes, b.modes)
+    scenes = [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)]
+    batched = predict_samples(leader_cap_model, scenes, seed=3, batch_size=3)
+    for i, one in enumerate(scenes):
+        alone = predict_samples(leader_cap_model, [one], seed=3, batch_size=1)[0]
+        np.testing.assert_array_equal(alone.modes, batched[i].modes)
+
+
+def test_the_leader_cap_needs_the_yielding_decoder():
+    from xhgp.model.config import ModelConfig
+
+    with pytest.raises(ValueError, match="yielding_cap: leader needs decoder: yielding"):
+        ModelConfig(decoder="car_following", yielding_cap="leader")
+    with pytest.raises(ValueError, match="yielding_cap must be one of idm, leader"):
+        ModelConfig(decoder="yielding", yielding_cap="wall")

@@ -156,7 +156,7 @@ def idm_rollout(
         if leader_acceleration is None:
             g = g + vl * dt - step.unsqueeze(1)
         else:
-            vl_next = _clamped_passing_gradient(vl + leader_acceleration * dt, 0.0, LEADER_MAX_SPEED)
+            vl_next = clamped_passing_gradient(vl + leader_acceleration * dt, 0.0, LEADER_MAX_SPEED)
             g = g + 0.5 * (vl + vl_next) * dt - step.unsqueeze(1)
             vl = torch.where(has_leader, vl_next, vl)
         v = v_next
@@ -165,7 +165,7 @@ def idm_rollout(
     return torch.stack(distances, 1), torch.stack(speeds, 1)
 
 
-def _clamped_passing_gradient(x: torch.Tensor, low: float, high: float) -> torch.Tensor:
+def clamped_passing_gradient(x: torch.Tensor, low: float, high: float) -> torch.Tensor:
     """x clamped to [low, high], its gradient passed as if unclamped: a stopped leader whose predicted
     acceleration is negative still tells the leader-motion head which way to move (a plain clamp gives it
     nothing, so a head that starts below nought for a queue's head never learns that it drives off)."""

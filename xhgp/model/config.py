@@ -8,6 +8,7 @@ DECODERS = ("latent", "car_following", "yielding")
 FOLLOWS = ("first", "binding")
 LEADER_MOTIONS = ("constant", "predicted")
 LONGITUDINALS = ("position", "acceleration")
+YIELDING_CAPS = ("idm", "leader")
 DECODER_FIELDS = (
     "decoder",
     "follow",
@@ -16,6 +17,7 @@ DECODER_FIELDS = (
     "residual_across_m",
     "longitudinal",
     "residual_acceleration_mps2",
+    "yielding_cap",
 )  # what a fine-tune with a fresh decoder may change
 
 
@@ -46,6 +48,8 @@ class ModelConfig:
     longitudinal: str = "position"  # the car-following decoder's longitudinal residual: a distance along the
     # path ("position", +-residual_along_m) or an acceleration added to IDM's at each step ("acceleration")
     residual_acceleration_mps2: float = 2.0  # its bound with longitudinal: acceleration
+    yielding_cap: str = "idm"  # how far the yielding decoder lets a mode get behind its leader: as far as an
+    # IDM driver gets ("idm"), or up to the leader's back less a margin ("leader", model/yielding_decoder.py)
 
     def __post_init__(self) -> None:
         problems = []
@@ -86,6 +90,12 @@ class ModelConfig:
         for name in ("residual_along_m", "residual_across_m", "residual_acceleration_mps2"):
             if not getattr(self, name) > 0:
                 problems.append(f"{name} must be above 0, found {getattr(self, name)}")
+        if self.yielding_cap not in YIELDING_CAPS:
+            problems.append(
+                f"yielding_cap must be one of {', '.join(YIELDING_CAPS)}, found {self.yielding_cap!r}"
+            )
+        elif self.yielding_cap != "idm" and self.decoder != "yielding":
+            problems.append(f"yielding_cap: {self.yielding_cap} needs decoder: yielding")
         if self.follow not in FOLLOWS:
             problems.append(f"follow must be one of {', '.join(FOLLOWS)}, found {self.follow!r}")
         return problems

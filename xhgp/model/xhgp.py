@@ -115,6 +115,8 @@ class XHGP(nn.Module):
             options["residual_m"] = (config.residual_along_m, config.residual_across_m)
             if config.longitudinal == "acceleration":
                 options["acceleration_residual"] = config.residual_acceleration_mps2
+        if config.decoder == "yielding":
+            options["cap"] = config.yielding_cap
         if config.leader_motion == "predicted":  # the car-following or the yielding decoder
             options["agent_encoding"] = h
         self.decoder = decoder(config.path_attention + 2 * h, config.latent, **options)

@@ -11,7 +11,9 @@ infinite and the trajectory is the paper decoder's, bit for bit: the decoder sta
 paper's decoder (`decoder.mlp.*`), only `decoder.idm.*` new.
 With `leader_motion: predicted` the leaders change speed at an acceleration predicted from their encoding
 (`car_following.LeaderMotion`, `decoder.leader_motion.*`, new as well), so the cap behind the head of a
-queue that drives off opens instead of holding every mode at its bumper.
+queue that drives off opens instead of holding every mode at its bumper. With `yielding_cap: leader` there is
+no IDM head: a mode may get up to its leaders' backs less a margin (`behind_leaders`), so following a car at
+the recorded traffic's short headways costs nothing, and still no mode drives through the agent in the way.
 
 Why: the paper's decoder slows for a car ahead only as far as its attention context says so; here slowing
 for the first agent in the way is structural, and an edit that puts nobody in the way changes nothing. It is
@@ -27,11 +29,13 @@ import math
 import torch
 from torch import nn
 
-from xhgp.constants import FUTURE_FRAMES
+from xhgp.constants import FRAME_S, FUTURE_FRAMES
 from xhgp.model.car_following import (
     IDM_RANGES,
     LEADER_FEATURES,
+    LEADER_MAX_SPEED,
     LeaderMotion,
+    clamped_passing_gradient,
     followed,
     idm_parameters,
     idm_rollout,
@@ -44,6 +48,7 @@ from xhgp.model.path_geometry import PathPolylines
 from xhgp.model.rowwise import RowLinear
 
 IDM_HIDDEN = 64
+LEADER_CAP_MARGIN_M = 1.0  # cap "leader": the least bumper-to-bumper gap a mode keeps to its leader
 # Where the IDM head starts: the recorded town's drivers (SUMO's Krauss model, xhgp/synth/agent_types.py:
 # headway tau 1 s, minimum gap 2.5 m, acceleration 2.6 m/s^2, braking 3.5 m/s^2 for cars), so that the cap
 # starts where recorded traffic follows rather than at IDM's more cautious textbook values.
@@ -75,8 +80,36 @@ def held_back(traj: torch.Tensor, reach: torch.Tensor) -> torch.Tensor:
     return torch.where(beyond.unsqueeze(-1), moved, traj)
 
 
+def behind_leaders(
+    gap: torch.Tensor,
+    speed: torch.Tensor,
+    acceleration: torch.Tensor | None,
+    margin_m: float = LEADER_CAP_MARGIN_M,
+    steps: int = FUTURE_FRAMES,
+    dt: float = FRAME_S,
+) -> torch.Tensor:
+    """[S, steps] m: how far a follower may travel by each step and stay `margin_m` behind the nearest of its
+    leaders' backs: gap [S, L] m bumper to bumper (inf: no leader), each leader at speed [S, L] m/s,
+    changing it at acceleration [S, L] m/s^2 (None: it keeps it) within [0, LEADER_MAX_SPEED], as the IDM
+    rollout moves them. Inf where no leader."""
+    has = torch.isfinite(gap)
+    v = torch.where(has, speed, torch.zeros_like(speed))
+    travelled, out = torch.zeros_like(v), []
+    for _ in range(steps):
+        if acceleration is None:
+            v_next = v
+        else:
+            v_next = clamped_passing_gradient(v + acceleration * dt, 0.0, LEADER_MAX_SPEED)
+        travelled = travelled + 0.5 * (v + v_next) * dt
+        v = v_next
+        room = torch.where(has, gap + travelled - margin_m, torch.full_like(gap, math.inf))
+        out.append(room.amin(1).clamp(min=0.0))
+    return torch.stack(out, 1)
+
+
 class YieldingDecoder(LatentDecoder):
-    """The paper's decoder (its `mlp`), held back behind the agent in the way of each path (`idm`)."""
+    """The paper's decoder (its `mlp`), held back behind the agent in the way of each path: as far as an IDM
+    driver gets (`idm`, cap "idm"), or up to the leader's back less a margin (cap "leader")."""
 
     def __init__(
         self,
@@ -85,17 +118,21 @@ class YieldingDecoder(LatentDecoder):
         hidden: int = 128,
         horizon: int = FUTURE_FRAMES,
         agent_encoding: int | None = None,
+        cap: str = "idm",
     ) -> None:
         """agent_encoding: the size of an agent's encoding, to predict the leaders' motion from (None: the
-        leaders keep their speed)."""
+        leaders keep their speed); cap: "idm" or "leader" (`behind_leaders`, no IDM head)."""
         super().__init__(context, latent, hidden, horizon)
         self.leader_motion = None if agent_encoding is None else LeaderMotion(agent_encoding)
-        self.idm = nn.Sequential(
-            RowLinear(context + LEADER_FEATURES + latent, IDM_HIDDEN),
-            nn.LeakyReLU(),
-            RowLinear(IDM_HIDDEN, len(IDM_RANGES)),
-        )
-        start_at_typical_idm(self.idm[2], RECORDED_TRAFFIC_IDM)
+        self.cap = cap
+        self.idm = None
+        if cap == "idm":
+            self.idm = nn.Sequential(
+                RowLinear(context + LEADER_FEATURES + latent, IDM_HIDDEN),
+                nn.LeakyReLU(),
+                RowLinear(IDM_HIDDEN, len(IDM_RANGES)),
+            )
+            start_at_typical_idm(self.idm[2], RECORDED_TRAFFIC_IDM)
 
     def forward(
         self,
@@ -122,8 +159,12 @@ class YieldingDecoder(LatentDecoder):
         leaders: PathLeaders,
         focal_speed: torch.Tensor,
     ) -> torch.Tensor:
-        """[S, 12] m: how far an IDM driver gets behind the path's leader (inf where there is none), the
-        leader keeping its speed or changing it at its predicted acceleration."""
+        """[S, 12] m: how far an IDM driver gets behind the path's leader (inf where there is none), or with
+        cap "leader" how far the path's leaders' backs less the margin are, the leader keeping its speed or
+        changing it at its predicted acceleration."""
+        if self.idm is None:
+            gap, leader_speed, acceleration = followed(leaders, path)
+            return behind_leaders(gap, leader_speed, acceleration, steps=self.horizon)
         raw = leader_mlp(self.idm, context, path, z, leaders, polylines, focal_speed, exact=not self.training)
         params = idm_parameters(raw)
         gap, leader_speed, acceleration = followed(leaders, path)

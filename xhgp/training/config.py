@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-from xhgp.model.config import DECODERS, FOLLOWS, LEADER_MOTIONS, LONGITUDINALS, ModelConfig
+from xhgp.model.config import DECODERS, FOLLOWS, LEADER_MOTIONS, LONGITUDINALS, YIELDING_CAPS, ModelConfig
 from xhgp.problems import DocumentPath, Problem, ScenarioError, suggest
 from xhgp.training.augment import PerceptionAugmentation
 from xhgp.yaml_source import Source, load_source
@@ -114,6 +114,7 @@ CHOICES = {
     "model.follow": FOLLOWS,
     "model.leader_motion": LEADER_MOTIONS,
     "model.longitudinal": LONGITUDINALS,
+    "model.yielding_cap": YIELDING_CAPS,
 }
 FOLDER_LISTS = ("counterfactual_data", "extra_dataroots")
 TEXTS = {
