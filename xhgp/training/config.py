@@ -68,6 +68,9 @@ class TrainConfig:
     # false: every part but the decoder starts from init_checkpoint, the decoder afresh, so a run can swap the
     # decoder (model.decoder may then differ from the checkpoint's; nothing else may)
     init_decoder: bool = True
+    # the parameters trained, by name prefix (decoder.leader_motion); empty: all. The others keep the weights
+    # they start with, so a fine-tune can grow a checkpoint by one part and leave the rest as it was
+    train_only: tuple[str, ...] = ()
 
 
 # (lowest, highest, whether the lowest is excluded) of every number of a config; None: unbounded
@@ -117,6 +120,7 @@ CHOICES = {
     "model.yielding_cap": YIELDING_CAPS,
 }
 FOLDER_LISTS = ("counterfactual_data", "extra_dataroots")
+TEXT_LISTS = ("train_only",)
 TEXTS = {
     "dataroot": "a folder",
     "version": "a dataset version",
@@ -184,6 +188,14 @@ def _folders(value: object, key: str) -> tuple[tuple[str, ...] | None, str | Non
     return tuple(value), None
 
 
+def _texts(value: object, key: str) -> tuple[tuple[str, ...] | None, str | None]:
+    if isinstance(value, str):
+        value = [value]
+    if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
+        return None, f"{key} must be a name or a list of names, found {value!r}"
+    return tuple(value), None
+
+
 def _build(cls: type, data: object, source: Source, problems: list[Problem], at: DocumentPath = ()) -> object:
     """`cls` from the mapping `data` found at `at` in `source`; every problem is added to `problems` (the
     result is then None)."""
@@ -211,6 +223,8 @@ def _build(cls: type, data: object, source: Source, problems: list[Problem], at:
             continue
         if name in FOLDER_LISTS:
             typed, problem = _folders(value, key)
+        elif name in TEXT_LISTS:
+            typed, problem = _texts(value, key)
         elif value is None and default is None:
             typed, problem = None, None
         else:
@@ -262,7 +276,7 @@ def train_config_schema() -> dict:
 
 
 def _field_schema(key: str, default: object) -> dict:
-    if key.split(".")[-1] in FOLDER_LISTS:
+    if key.split(".")[-1] in FOLDER_LISTS + TEXT_LISTS:
         return {"anyOf": [{"type": "string"}, {"type": "array", "items": {"type": "string"}}]}
     if isinstance(default, bool):
         return {"type": "boolean"}

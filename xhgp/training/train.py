@@ -338,11 +338,28 @@ def _start_or_resume(
 
 def _optimiser(model: XHGP, cfg: TrainConfig) -> torch.optim.AdamW:
     """AdamW with PyTorch's fused kernel on the CPU: one call for all the parameters instead of a loop over
-    them (benchmarks/README.md)."""
-    fused = all(p.device.type == "cpu" for p in model.parameters())
-    return torch.optim.AdamW(
-        model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay, fused=fused or None
-    )
+    them (benchmarks/README.md); with `train_only`, over those parameters alone (the rest frozen)."""
+    trained = _trained_parameters(model, cfg.train_only)
+    fused = all(p.device.type == "cpu" for p in trained)
+    return torch.optim.AdamW(trained, lr=cfg.lr, weight_decay=cfg.weight_decay, fused=fused or None)
+
+
+def _trained_parameters(model: XHGP, prefixes: tuple[str, ...]) -> list[torch.nn.Parameter]:
+    """The parameters whose names start with one of `prefixes` (every one when there are none); the others
+    stop taking gradients. A prefix that names no parameter is refused."""
+    named = dict(model.named_parameters())
+    unmatched = [p for p in prefixes if not any(name.startswith(p) for name in named)]
+    if unmatched:
+        parts = sorted({".".join(name.split(".")[:2]) for name in named})
+        raise UserError(
+            f"train_only: {', '.join(unmatched)} names no parameter of this model; its parts: {', '.join(parts)}"
+        )
+    trained = []
+    for name, parameter in named.items():
+        parameter.requires_grad_(not prefixes or name.startswith(prefixes))
+        if parameter.requires_grad:
+            trained.append(parameter)
+    return trained
 
 
 LOSS_PARTS = ("min_ade", "bc", "interaction", "off_lane", "leader_motion", "paired", "overlap")
