@@ -12,7 +12,13 @@ import torch
 from tests.scene_builders import agent, lane, scene, straight_road, t_junction
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import FOCAL_INDEX, LANE, PEDESTRIAN, VEHICLE
-from xhgp.model.in_the_way import CAR_LENGTH_M, PEDESTRIAN_CLEARANCE_M, first_in_the_way, scene_geometry
+from xhgp.model.in_the_way import (
+    CAR_LENGTH_M,
+    PEDESTRIAN_BAND_M,
+    PEDESTRIAN_CLEARANCE_M,
+    first_in_the_way,
+    scene_geometry,
+)
 from xhgp.model.path_geometry import path_polylines
 
 PEDESTRIAN_CATEGORY = "human.pedestrian.adult"
@@ -158,3 +164,22 @@ def test_lane_change_nodes_carry_an_adjacent_leader():
     sc = scene(lanes, [agent("beside", 3.5, 20.0)])
     leaders = leaders_of(sc, [[0, 1], [0, 2, 3]])
     assert leaders.agent.tolist() == [-1, 1]
+
+
+def test_a_pedestrian_walking_across_clears_the_way_when_it_has_walked_out_of_the_band_and_others_never():
+    across = agent("across", 1.0, 26.0, category=PEDESTRIAN_CATEGORY, speed=1.4, heading=WEST)
+    onto = agent("onto", 5.0, 26.0, category=PEDESTRIAN_CATEGORY, speed=1.4, heading=WEST)
+    standing = agent("standing", 1.0, 26.0, category=PEDESTRIAN_CATEGORY)
+    car = agent("car", 0.0, 26.0)
+    expected = {
+        "across": (1.0 + PEDESTRIAN_BAND_M) / 1.4,  # from x = 1 to x = -2.5 at 1.4 m/s
+        "onto": (5.0 + PEDESTRIAN_BAND_M) / 1.4,
+        "standing": math.inf,
+        "car": math.inf,
+    }
+    for who in (across, onto, standing, car):
+        leaders = leaders_of(scene(crossing_road(), [who]), [[0, 1, 2]])
+        assert leaders.agent.tolist() == [1], who.instance_token
+        assert leaders.clear_s.item() == pytest.approx(expected[who.instance_token], rel=1e-5)
+    nobody = leaders_of(scene(crossing_road(), []), [[0, 1, 2]])
+    assert math.isinf(nobody.clear_s.item())

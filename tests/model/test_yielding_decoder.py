@@ -235,3 +235,31 @@ def test_the_leader_cap_needs_the_yielding_decoder():
         ModelConfig(decoder="car_following", yielding_cap="leader")
     with pytest.raises(ValueError, match="yielding_cap must be one of idm, leader"):
         ModelConfig(decoder="yielding", yielding_cap="wall")
+
+
+def test_until_clear_a_walker_holds_modes_back_only_while_it_crosses_and_a_standing_one_not_at_all(models):
+    from tests.model.test_in_the_way import PEDESTRIAN_CATEGORY, WEST, crossing_road
+
+    paper, _ = models
+
+    def capped(cap: str):
+        config = dataclasses.replace(paper.config, decoder="yielding", yielding_cap=cap)
+        model = XHGP(config)
+        model.load_state_dict(paper.state_dict(), strict=True)
+        return model.eval()
+
+    whole, until_clear = capped("leader"), capped("leader_until_clear")
+    fast = focal(speed=13.0)
+    walker = agent("walker", 1.0, 26.0, category=PEDESTRIAN_CATEGORY, speed=1.4, heading=WEST)
+    standing = agent("standing", 1.0, 26.0, category=PEDESTRIAN_CATEGORY)
+    crossing = scene(crossing_road(), [walker], focal_agent=fast)
+    held = predict_samples(whole, [crossing], seed=0)[0].modes[:, :, 1]
+    released = predict_samples(until_clear, [crossing], seed=0)[0].modes[:, :, 1]
+    before_crossing = 26.0 - 2.75  # the walker's clearance: half a car and half a pedestrian
+    assert held.max() < before_crossing  # held back for the whole horizon
+    clears = 4  # it walks out at (1 + 2.5 m) / 1.4 m/s = 2.5 s: the steps at 0.5 ... 2 s are held
+    assert released[:, :clears].max() == pytest.approx(held.max(), abs=1e-3)  # the same cap until then
+    assert released[:, -1].max() > before_crossing + 10.0  # after it the modes drive on
+    on_the_crossing = scene(crossing_road(), [standing], focal_agent=fast)
+    a, b = (predict_samples(m, [on_the_crossing], seed=0)[0] for m in (paper, until_clear))
+    np.testing.assert_array_equal(a.modes, b.modes)  # a standing pedestrian holds nobody back

@@ -8,7 +8,7 @@ DECODERS = ("latent", "car_following", "yielding")
 FOLLOWS = ("first", "binding")
 LEADER_MOTIONS = ("constant", "predicted")
 LONGITUDINALS = ("position", "acceleration")
-YIELDING_CAPS = ("idm", "leader")
+YIELDING_CAPS = ("idm", "leader", "leader_until_clear")
 DECODER_FIELDS = (
     "decoder",
     "follow",
@@ -49,7 +49,8 @@ class ModelConfig:
     # path ("position", +-residual_along_m) or an acceleration added to IDM's at each step ("acceleration")
     residual_acceleration_mps2: float = 2.0  # its bound with longitudinal: acceleration
     yielding_cap: str = "idm"  # how far the yielding decoder lets a mode get behind its leader: as far as an
-    # IDM driver gets ("idm"), or up to the leader's back less a margin ("leader", model/yielding_decoder.py)
+    # IDM driver gets ("idm"), up to the leader's back less a margin ("leader", model/yielding_decoder.py),
+    # the same with a pedestrian walking across holding it back only until it has left ("leader_until_clear")
 
     def __post_init__(self) -> None:
         problems = []

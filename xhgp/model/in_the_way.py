@@ -35,6 +35,7 @@ from xhgp.model.path_geometry import CROSSING_FLAG, PathPolylines, lateral_norma
 VEHICLE_BAND_M = 2.0
 PEDESTRIAN_BAND_M = 2.5
 PEDESTRIAN_LOOKAHEAD_S = 2.0
+PEDESTRIAN_MIN_WALK_MPS = 0.2  # slower across the path than this, a pedestrian stands: it never clears
 ALONG_TOLERANCE_M = 1.0  # past a node's first or last pose, an agent still counts as on the node
 CAR_LENGTH_M = 4.5  # centre-to-centre distance of two cars bumper to bumper (no box sizes in the graph)
 PEDESTRIAN_CLEARANCE_M = 2.75  # half a car and half a pedestrian
@@ -70,7 +71,9 @@ class PathLeaders:
     """The first agent in the way of each path [U]: gap (m, bumper to bumper along the path, inf when none),
     speed (m/s along the path, >= 0), agent (index into the batch's vehicles then pedestrians, -1 when
     none), is_pedestrian; binding: when asked for, the same of the agent that binds each path most;
-    acceleration: the leader's predicted acceleration over the horizon (m/s^2; None: it keeps its speed)."""
+    acceleration: the leader's predicted acceleration over the horizon (m/s^2; None: it keeps its speed);
+    clear_s: when the leader will have left the path's way (s; inf for a vehicle or a standing pedestrian,
+    and where there is no leader): a pedestrian walking across at its current velocity."""
 
     gap: torch.Tensor
     speed: torch.Tensor
@@ -78,6 +81,7 @@ class PathLeaders:
     is_pedestrian: torch.Tensor
     binding: PathLeaders | None = None
     acceleration: torch.Tensor | None = None
+    clear_s: torch.Tensor | None = None
 
     def each(self) -> tuple[PathLeaders, ...]:
         """The leaders a follower brakes for, in order: the first agent, then the binding one when present."""
@@ -151,7 +155,7 @@ def first_in_the_way(
     holds each path's binding agent (`BINDING_HORIZON_S`)."""
     g = geometry
     start = polylines.start
-    arc_in_node, speed_on_node, slots = _agents_on_nodes(g)  # [N, K] (inf: not in the way), [N, K], [B, K]
+    arc_in_node, speed_on_node, clear_on_node, slots = _agents_on_nodes(g)  # [N, K] (inf: not in the way)
     u = sequences.shape[0]
     node = sequences.clamp(min=0)
     arc = polylines.step_arc.unsqueeze(-1) + arc_in_node[node]  # [U, T, K]
@@ -160,13 +164,15 @@ def first_in_the_way(
     arc = torch.cat([arc, beyond.unsqueeze(1)], 1)  # [U, T + 1, K]: the run past the end as a last step
     arc = arc.masked_fill(arc <= start.view(-1, 1, 1), float("inf"))  # behind or beside the focal centre
     speed = torch.cat([speed_on_node[node], speed_beyond.unsqueeze(1)], 1)  # [U, T + 1, K]
+    clear = torch.cat([clear_on_node[node], torch.full_like(speed_beyond, float("inf")).unsqueeze(1)], 1)
     agents = slots[path_graph].unsqueeze(1).expand_as(arc)  # [U, T + 1, K]
     arc, speed, agents = arc.reshape(u, -1), speed.reshape(u, -1), agents.reshape(u, -1)
-    first = _leader_at(g, arc, speed, agents, start, arc.argmin(1))
+    clear = clear.reshape(u, -1)
+    first = _leader_at(g, arc, speed, agents, start, arc.argmin(1), clear)
     if not binding:
         return first
     reach = arc + speed * BINDING_HORIZON_S  # inf stays inf: an agent not in the way binds nothing
-    bound = _leader_at(g, arc, speed, agents, start, reach.argmin(1))
+    bound = _leader_at(g, arc, speed, agents, start, reach.argmin(1), clear)
     return replace(first, binding=bound)
 
 
@@ -177,9 +183,11 @@ def _leader_at(
     agents: torch.Tensor,
     start: torch.Tensor,
     where: torch.Tensor,
+    clear: torch.Tensor,
 ) -> PathLeaders:
     """The leaders at candidate `where` [U] of each path's candidates: arc [U, C] (m along the path, inf:
-    not in the way), speed [U, C] m/s along it, agents [U, C] agent indices; start [U] the focal agent's arc."""
+    not in the way), speed [U, C] m/s along it, agents [U, C] agent indices, clear [U, C] s until each has
+    left the way; start [U] the focal agent's arc."""
     rows = torch.arange(arc.shape[0], device=arc.device)
     best = arc[rows, where]
     found = torch.isfinite(best)
@@ -188,13 +196,15 @@ def _leader_at(
     clearance = torch.where(is_ped, PEDESTRIAN_CLEARANCE_M, CAR_LENGTH_M).to(best.dtype)
     gap = torch.where(found, best - start - clearance, torch.full_like(best, float("inf")))
     along = torch.where(found, speed[rows, where], torch.zeros_like(best))
-    return PathLeaders(gap, along, agent, is_ped)
+    clear_s = torch.where(found, clear[rows, where], torch.full_like(best, float("inf")))
+    return PathLeaders(gap, along, agent, is_ped, clear_s=clear_s)
 
 
 def _agents_on_nodes(g: SceneGeometry) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """For each lane node and each agent slot of its graph: (the agent's arc length from the node's first
     pose where it is in the way of a path through the node, else inf, [N, K]; its speed along the node, m/s
-    >= 0, [N, K]; the slot table [B, K] of agent indices, -1 = padding)."""
+    >= 0, [N, K]; the seconds until it has left the way, [N, K] (`_clearing_time`); the slot table [B, K] of
+    agent indices, -1 = padding)."""
     slots = _slot_table(g.agent_graph, g.agent_present, g.num_graphs)  # [B, K]
     k = slots.shape[1]
     n = g.lane_mask.shape[0]
@@ -228,7 +238,17 @@ def _agents_on_nodes(g: SceneGeometry) -> tuple[torch.Tensor, torch.Tensor, torc
     moving = velocity.norm(dim=-1) > 0
     along_speed = torch.where(moving, (velocity * tan).sum(-1), g.agent_speed[a]).clamp(min=0)
     along_speed = torch.where(is_ped, torch.zeros_like(along_speed), along_speed)
-    return arc, along_speed, slots
+    return arc, along_speed, _clearing_time(lateral, (velocity * lateral_normal(tan)).sum(-1), is_ped), slots
+
+
+def _clearing_time(lateral: torch.Tensor, lateral_speed: torch.Tensor, is_ped: torch.Tensor) -> torch.Tensor:
+    """Seconds until a pedestrian at `lateral` m from a crossing path, walking across it at `lateral_speed`
+    m/s, is beyond PEDESTRIAN_BAND_M on the side it walks to (0 when it already is; inf when it stands, and
+    for vehicles)."""
+    crossing = lateral_speed.abs() > PEDESTRIAN_MIN_WALK_MPS
+    towards = torch.where(lateral_speed > 0, PEDESTRIAN_BAND_M - lateral, PEDESTRIAN_BAND_M + lateral)
+    t = (towards / lateral_speed.abs().clamp(min=PEDESTRIAN_MIN_WALK_MPS)).clamp(min=0.0)
+    return torch.where(is_ped & crossing, t, torch.full_like(t, float("inf")))
 
 
 def _agents_beyond_the_end(

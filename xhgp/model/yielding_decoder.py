@@ -14,6 +14,9 @@ With `leader_motion: predicted` the leaders change speed at an acceleration pred
 queue that drives off opens instead of holding every mode at its bumper. With `yielding_cap: leader` there is
 no IDM head: a mode may get up to its leaders' backs less a margin (`behind_leaders`), so following a car at
 the recorded traffic's short headways costs nothing, and still no mode drives through the agent in the way.
+With `leader_until_clear`, a pedestrian walking across the path holds it back only until it has walked out of
+the path's way (`in_the_way.PathLeaders.clear_s`) and one standing not at all (`walking_until`); with
+`leader` a pedestrian in the way holds it back for the whole horizon.
 
 Why: the paper's decoder slows for a car ahead only as far as its attention context says so; here slowing
 for the first agent in the way is structural, and an edit that puts nobody in the way changes nothing. It is
@@ -87,24 +90,36 @@ def behind_leaders(
     margin_m: float = LEADER_CAP_MARGIN_M,
     steps: int = FUTURE_FRAMES,
     dt: float = FRAME_S,
+    clear_s: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """[S, steps] m: how far a follower may travel by each step and stay `margin_m` behind the nearest of its
     leaders' backs: gap [S, L] m bumper to bumper (inf: no leader), each leader at speed [S, L] m/s,
     changing it at acceleration [S, L] m/s^2 (None: it keeps it) within [0, LEADER_MAX_SPEED], as the IDM
-    rollout moves them. Inf where no leader."""
+    rollout moves them, and holding the follower back only until clear_s [S, L] s (a pedestrian that has
+    walked across; None: the whole horizon). Inf where no leader holds it."""
     has = torch.isfinite(gap)
     v = torch.where(has, speed, torch.zeros_like(speed))
     travelled, out = torch.zeros_like(v), []
-    for _ in range(steps):
+    for k in range(steps):
         if acceleration is None:
             v_next = v
         else:
             v_next = clamped_passing_gradient(v + acceleration * dt, 0.0, LEADER_MAX_SPEED)
         travelled = travelled + 0.5 * (v + v_next) * dt
         v = v_next
-        room = torch.where(has, gap + travelled - margin_m, torch.full_like(gap, math.inf))
+        holds = has if clear_s is None else has & (clear_s > (k + 1) * dt)
+        room = torch.where(holds, gap + travelled - margin_m, torch.full_like(gap, math.inf))
         out.append(room.amin(1).clamp(min=0.0))
     return torch.stack(out, 1)
+
+
+def walking_until(leaders: PathLeaders) -> torch.Tensor:
+    """[U] s: how long each path's leader holds a mode back with cap "leader_until_clear": a vehicle the
+    whole horizon (inf), a pedestrian walking across until it has walked out of the way, a pedestrian
+    standing not at all (0): in the town's recorded traffic cars drive past pedestrians standing on a
+    crossing (held for them, the zero-shot cap cost 3.8 m of minADE_5 on the val samples they lead)."""
+    standing = leaders.is_pedestrian & torch.isinf(leaders.clear_s)
+    return torch.where(standing, torch.zeros_like(leaders.clear_s), leaders.clear_s)
 
 
 class YieldingDecoder(LatentDecoder):
@@ -121,12 +136,13 @@ class YieldingDecoder(LatentDecoder):
         cap: str = "idm",
     ) -> None:
         """agent_encoding: the size of an agent's encoding, to predict the leaders' motion from (None: the
-        leaders keep their speed); cap: "idm" or "leader" (`behind_leaders`, no IDM head)."""
+        leaders keep their speed); cap: "idm", or "leader" / "leader_until_clear" (`behind_leaders`, no IDM
+        head)."""
         super().__init__(context, latent, hidden, horizon)
         self.leader_motion = None if agent_encoding is None else LeaderMotion(agent_encoding)
         self.cap = cap
         self.idm = None
-        if cap == "idm":
+        if cap == "idm":  # "leader", "leader_until_clear": no IDM head
             self.idm = nn.Sequential(
                 RowLinear(context + LEADER_FEATURES + latent, IDM_HIDDEN),
                 nn.LeakyReLU(),
@@ -164,7 +180,10 @@ class YieldingDecoder(LatentDecoder):
         changing it at its predicted acceleration."""
         if self.idm is None:
             gap, leader_speed, acceleration = followed(leaders, path)
-            return behind_leaders(gap, leader_speed, acceleration, steps=self.horizon)
+            clear = None
+            if self.cap == "leader_until_clear" and leaders.clear_s is not None:
+                clear = torch.stack([walking_until(c)[path] for c in leaders.each()], 1)
+            return behind_leaders(gap, leader_speed, acceleration, steps=self.horizon, clear_s=clear)
         raw = leader_mlp(self.idm, context, path, z, leaders, polylines, focal_speed, exact=not self.training)
         params = idm_parameters(raw)
         gap, leader_speed, acceleration = followed(leaders, path)
