@@ -41,8 +41,8 @@ class ModelConfig:
     # "yielding": the paper's decoder slowed by IDM for the agent in the way (model/yielding_decoder.py)
     follow: str = "first"  # whom the IDM decoders brake for: "first" agent in the way of a path, or
     # "binding": the first and the one that leaves the least room at the horizon (model/in_the_way.py)
-    leader_motion: str = "constant"  # the IDM decoders' leaders keep their speed ("constant") or change it
-    # at an acceleration predicted from their encoding ("predicted", model/car_following.py)
+    leader_motion: str = "constant"  # the car-following and yielding decoders' leaders keep their speed
+    # ("constant") or change it at an acceleration predicted from their encoding ("predicted", car_following.py)
     residual_along_m: float = 3.0  # the car-following decoder's bounded residuals, metres along and across
     residual_across_m: float = 2.0  # its path (a tanh scaled to +-this)
     longitudinal: str = "position"  # the car-following decoder's longitudinal residual: a distance along the

@@ -124,7 +124,8 @@ def walking_until(leaders: PathLeaders) -> torch.Tensor:
 
 class YieldingDecoder(LatentDecoder):
     """The paper's decoder (its `mlp`), held back behind the agent in the way of each path: as far as an IDM
-    driver gets (`idm`, cap "idm"), or up to the leader's back less a margin (cap "leader")."""
+    driver gets (`idm`, cap "idm"), or up to the leader's back less a margin (caps "leader",
+    "leader_until_clear")."""
 
     def __init__(
         self,
