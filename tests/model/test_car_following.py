@@ -173,10 +173,15 @@ def predicted_leader_model():
 
 
 def test_a_predicted_leader_model_trains_its_leader_head_and_keeps_batch_independence(predicted_leader_model):
+    leader_head_trains_and_the_batch_does_not_matter(predicted_leader_model, stopped_car_ahead)
+
+
+def leader_head_trains_and_the_batch_does_not_matter(model: XHGP, stopped_car_ahead) -> None:
+    """A model with a leader-motion head: each Scene (`stopped_car_ahead(distance)`) predicted alone as in a
+    batch, and a training forward gives every parameter of the head a gradient."""
     from xhgp.graph import build_heterograph
     from xhgp.model.streams import SampleStreams
 
-    model = predicted_leader_model
     scenes = [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)]
     batched = predict_samples(model, scenes, seed=3, batch_size=3)
     for i, sc in enumerate(scenes):

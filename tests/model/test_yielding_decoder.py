@@ -89,17 +89,24 @@ def test_a_yielding_prediction_does_not_depend_on_its_batch(models):
         np.testing.assert_array_equal(alone.probabilities, batched[i].probabilities)
 
 
-def test_a_fine_tune_keeps_the_paper_decoder_and_starts_only_the_idm_head_afresh(demo_cache):
+@pytest.mark.parametrize(
+    ("config", "fresh"),
+    [
+        ("yielding-finetune.yaml", "decoder.idm."),
+        ("yielding-leader-motion-balanced-finetune.yaml", "decoder.leader_motion."),
+    ],
+)
+def test_a_fine_tune_keeps_the_paper_decoder_and_starts_only_the_new_heads_afresh(demo_cache, config, fresh):
     from xhgp.training.config import load_train_config
     from xhgp.training.train import _initial_weights, _load_start
 
-    cfg = load_train_config(Path(__file__).resolve().parents[2] / "configs" / "yielding-finetune.yaml")
+    cfg = load_train_config(Path(__file__).resolve().parents[2] / "configs" / config)
     model = XHGP(cfg.model)
     _load_start(model, _initial_weights(cfg), cfg)
     paper, _ = load_checkpoint(resolve_checkpoint("xhgp-town"))
     for key, value in paper.state_dict().items():
         assert torch.equal(model.state_dict()[key], value), key
-    assert any(k.startswith("decoder.idm.") for k in model.state_dict())
+    assert any(k.startswith(fresh) for k in model.state_dict())
 
 
 @pytest.fixture(scope="module")
@@ -142,41 +149,9 @@ def test_the_cap_behind_a_queue_head_predicted_to_drive_off_opens(moving_leader_
 def test_a_yielding_model_with_leader_motion_trains_its_head_and_keeps_batch_independence(
     moving_leader_model,
 ):
-    from xhgp.graph import build_heterograph
-    from xhgp.model.streams import SampleStreams
+    from tests.model.test_car_following import leader_head_trains_and_the_batch_does_not_matter
 
-    model = moving_leader_model
-    scenes = [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)]
-    batched = predict_samples(model, scenes, seed=3, batch_size=3)
-    for i, sc in enumerate(scenes):
-        alone = predict_samples(model, [sc], seed=3, batch_size=1)[0]
-        np.testing.assert_array_equal(alone.modes, batched[i].modes)
-    model.train()
-    try:
-        out = model(
-            build_heterograph(stopped_car_ahead(20.0)),
-            SampleStreams.spawn(torch.Generator().manual_seed(0), 1),
-        )
-        out.modes.sum().backward()
-        grads = [p.grad for p in model.decoder.leader_motion.parameters()]
-        assert all(g is not None and g.abs().sum() > 0 for g in grads)
-    finally:
-        model.zero_grad()
-        model.eval()
-
-
-def test_a_fine_tune_with_leader_motion_starts_only_the_new_heads_afresh(demo_cache):
-    from xhgp.training.config import load_train_config
-    from xhgp.training.train import _initial_weights, _load_start
-
-    config = "yielding-leader-motion-balanced-finetune.yaml"
-    cfg = load_train_config(Path(__file__).resolve().parents[2] / "configs" / config)
-    model = XHGP(cfg.model)
-    _load_start(model, _initial_weights(cfg), cfg)
-    paper, _ = load_checkpoint(resolve_checkpoint("xhgp-town"))
-    for key, value in paper.state_dict().items():
-        assert torch.equal(model.state_dict()[key], value), key
-    assert any(k.startswith("decoder.leader_motion.") for k in model.state_dict())
+    leader_head_trains_and_the_batch_does_not_matter(moving_leader_model, stopped_car_ahead)
 
 
 def test_behind_leaders_keeps_the_margin_to_the_nearest_back_as_each_leader_moves():
