@@ -238,3 +238,43 @@ def test_until_clear_a_walker_holds_modes_back_only_while_it_crosses_and_a_stand
     on_the_crossing = scene(crossing_road(), [standing], focal_agent=fast)
     a, b = (predict_samples(m, [on_the_crossing], seed=0)[0] for m in (paper, until_clear))
     np.testing.assert_array_equal(a.modes, b.modes)  # a standing pedestrian holds nobody back
+
+
+def test_a_leader_spread_starts_as_none_then_gives_each_sample_its_own_leader_acceleration(models):
+    paper, _ = models
+    base = dataclasses.replace(
+        paper.config,
+        decoder="yielding",
+        follow="binding",
+        leader_motion="predicted",
+        yielding_cap="leader_until_clear",
+    )
+    torch.manual_seed(0)
+    plain = XHGP(base)
+    plain.load_state_dict(paper.state_dict(), strict=False)
+    spread = XHGP(dataclasses.replace(base, leader_spread=True))
+    missing, _ = spread.load_state_dict(plain.state_dict(), strict=False)
+    assert missing == ["decoder.leader_spread.weight", "decoder.leader_spread.bias"]
+    plain.eval(), spread.eval()
+    scenes = [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)]
+    a, b = (predict_samples(m, scenes, seed=3) for m in (plain, spread))
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x.modes, y.modes)  # nought at the start: the same model
+    with torch.no_grad():
+        spread.decoder.leader_spread.weight.fill_(1.0)
+    z = torch.tensor([[1.0, 0.0, 0.0, 0.0, 0.0], [-0.5, 0.0, 0.0, 0.0, 0.0], [5.0, 5.0, 5.0, 5.0, 5.0]])
+    own = spread.decoder.spread(torch.full((3, 2), 0.5), z)
+    torch.testing.assert_close(own, torch.tensor([[3.0, 3.0], [-1.0, -1.0], [3.0, 3.0]]))  # within +-3
+    batched = predict_samples(spread, scenes, seed=3, batch_size=3)
+    for i, one in enumerate(scenes):
+        alone = predict_samples(spread, [one], seed=3, batch_size=1)[0]
+        np.testing.assert_array_equal(alone.modes, batched[i].modes)
+
+
+def test_a_leader_spread_needs_the_yielding_decoder_with_predicted_leader_motion():
+    from xhgp.model.config import ModelConfig
+
+    with pytest.raises(
+        ValueError, match="leader_spread needs decoder: yielding and leader_motion: predicted"
+    ):
+        ModelConfig(decoder="yielding", leader_spread=True)

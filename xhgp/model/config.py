@@ -18,6 +18,7 @@ DECODER_FIELDS = (
     "longitudinal",
     "residual_acceleration_mps2",
     "yielding_cap",
+    "leader_spread",
 )  # what a fine-tune with a fresh decoder may change
 
 
@@ -51,6 +52,8 @@ class ModelConfig:
     yielding_cap: str = "idm"  # how far the yielding decoder lets a mode get behind its leader: as far as an
     # IDM driver gets ("idm"), up to the leader's back less a margin ("leader", model/yielding_decoder.py),
     # the same with a pedestrian walking across holding it back only until it has left ("leader_until_clear")
+    leader_spread: bool = False  # the yielding decoder's leaders change speed by the head's prediction plus a
+    # per-sample part drawn from the latent: some modes see a queue's head drive off, others not
 
     def __post_init__(self) -> None:
         problems = []
@@ -97,6 +100,8 @@ class ModelConfig:
             )
         elif self.yielding_cap != "idm" and self.decoder != "yielding":
             problems.append(f"yielding_cap: {self.yielding_cap} needs decoder: yielding")
+        if self.leader_spread and (self.decoder != "yielding" or self.leader_motion != "predicted"):
+            problems.append("leader_spread needs decoder: yielding and leader_motion: predicted")
         if self.follow not in FOLLOWS:
             problems.append(f"follow must be one of {', '.join(FOLLOWS)}, found {self.follow!r}")
         return problems

@@ -117,6 +117,7 @@ class XHGP(nn.Module):
                 options["acceleration_residual"] = config.residual_acceleration_mps2
         if config.decoder == "yielding":
             options["cap"] = config.yielding_cap
+            options["leader_spread"] = config.leader_spread
         if config.leader_motion == "predicted":  # the car-following or the yielding decoder
             options["agent_encoding"] = h
         self.decoder = decoder(config.path_attention + 2 * h, config.latent, **options)

@@ -36,6 +36,7 @@ from xhgp.constants import FRAME_S, FUTURE_FRAMES
 from xhgp.model.car_following import (
     IDM_RANGES,
     LEADER_FEATURES,
+    LEADER_MAX_ACCELERATION,
     LEADER_MAX_SPEED,
     LeaderMotion,
     clamped_passing_gradient,
@@ -135,12 +136,20 @@ class YieldingDecoder(LatentDecoder):
         horizon: int = FUTURE_FRAMES,
         agent_encoding: int | None = None,
         cap: str = "idm",
+        leader_spread: bool = False,
     ) -> None:
         """agent_encoding: the size of an agent's encoding, to predict the leaders' motion from (None: the
         leaders keep their speed); cap: "idm", or "leader" / "leader_until_clear" (`behind_leaders`, no IDM
-        head)."""
+        head); leader_spread: each sample's leaders change speed by the head's prediction plus a part of its
+        own from its latent (`spread`, starting at nought)."""
         super().__init__(context, latent, hidden, horizon)
         self.leader_motion = None if agent_encoding is None else LeaderMotion(agent_encoding)
+        self.leader_spread = None
+        if leader_spread:
+            self.leader_spread = RowLinear(latent, 1)
+            with torch.no_grad():
+                self.leader_spread.weight.zero_()
+                self.leader_spread.bias.zero_()
         self.cap = cap
         self.idm = None
         if cap == "idm":  # "leader", "leader_until_clear": no IDM head
@@ -167,6 +176,12 @@ class YieldingDecoder(LatentDecoder):
         traj = super().forward(context, path, z)
         return held_back(traj, self.reach(context, path, z, polylines, leaders, focal_speed))
 
+    def spread(self, acceleration: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        """[S, L] m/s^2: each sample's leaders' accelerations [S, L] (the head's, per path) plus the sample's own
+        part from its latent z [S, latent], within +-LEADER_MAX_ACCELERATION."""
+        own = self.leader_spread(z.to(acceleration)) * LEADER_MAX_ACCELERATION
+        return (acceleration + own).clamp(-LEADER_MAX_ACCELERATION, LEADER_MAX_ACCELERATION)
+
     def reach(
         self,
         context: torch.Tensor,
@@ -181,6 +196,8 @@ class YieldingDecoder(LatentDecoder):
         changing it at its predicted acceleration."""
         if self.idm is None:
             gap, leader_speed, acceleration = followed(leaders, path)
+            if self.leader_spread is not None and acceleration is not None:
+                acceleration = self.spread(acceleration, z)
             clear = None
             if self.cap == "leader_until_clear" and leaders.clear_s is not None:
                 clear = torch.stack([walking_until(c)[path] for c in leaders.each()], 1)

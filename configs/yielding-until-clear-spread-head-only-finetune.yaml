@@ -1,0 +1,46 @@
+# configs/yielding-until-clear-head-only-finetune.yaml with each sampled trajectory's leader changing speed by
+# the head's prediction plus a part of its own drawn from the decoder's latent (model.leader_spread). With one
+# acceleration per path, the head of a queue at a light drives off in every mode or in none; what was left of
+# the cap's cost on the town's val was there (the best mode -1.34 m behind the recorded car at 6 s on
+# straights, xhgp-town -1.11 m). The leader-motion head and the spread are trained, every other weight is
+# xhgp-town's. Make the town (configs/town.yaml) and:
+#   xhgp cf training-data scenarios/training/counterfactuals-balanced.yaml --variants-per-sample 2 --workers 2 \
+#       --out data/town-train-counterfactuals-balanced
+# Chosen before it ran: the epoch best on train_val (best.pt) is the candidate; shipped as the default only
+# if every plain expectation of the shipped scenario files passes with it, its town val minADE_5 is within 1 % of
+# xhgp-town's (<= 1.202), its demo mini_val minADE_5 is no worse than xhgp-town's (<= 0.829), its
+# probability on stopping for cars still moving at 6 s is at most 4 % on the demo's mini_val and 8 % on the
+# held-out layout, and on faithfulness-demo's stopped car ahead it predicts at least 80 % of the simulated
+# change at 6 s; every other figure of the goals is reported, met or not (docs/experiments/).
+dataroot: data/town-train
+version: v1.0-trainval
+train_split: train
+val_split: train_val
+init_checkpoint: xhgp-town
+init_decoder: true
+train_only: [decoder.leader_motion, decoder.leader_spread]
+counterfactual_data: [data/town-train-counterfactuals-balanced]
+epochs: 6
+batch_size: 32
+lr: 0.001
+weight_decay: 0.01
+lr_step_epochs: 2
+lr_gamma: 0.5
+bc_weight: 0.5
+grad_clip: 10.0
+flip_probability: 0.5
+leader_motion_weight: 1.0
+seed: 0
+model:
+  hidden: 32
+  layers: 2
+  samples_train: 100
+  samples_eval: 1000
+  modes: 10
+  residual: true
+  path_heads: 32
+  decoder: yielding
+  follow: binding
+  leader_motion: predicted
+  yielding_cap: leader_until_clear
+  leader_spread: true
