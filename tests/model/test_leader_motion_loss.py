@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import replace
 
 import pytest
@@ -93,3 +94,15 @@ def test_the_term_is_trained_on_and_logged_and_refused_without_a_leader_head(dem
     assert row["train_leader_motion"] > 0.0
     with pytest.raises(UserError, match=r"leader_motion_weight needs model\.leader_motion: predicted"):
         train(replace(QUICK, leader_motion_weight=1.0, model=ModelConfig(decoder="yielding")), tmp_path / "x")
+
+
+def test_with_a_predicted_uncertainty_the_loss_is_the_gaussian_likelihood():
+    stays = along_y(torch.zeros(1, 12))[0]
+    batch = graph_with_futures([stays], None)
+    led = replace(
+        leaders([1], [0.0], [1.0], [False]), acceleration_std=torch.tensor([2.0], requires_grad=True)
+    )
+    loss = leader_motion_loss(led, batch)
+    torch.testing.assert_close(loss, torch.tensor(0.5 * (1.0 / 2.0) ** 2 + math.log(2.0)))
+    loss.backward()
+    assert led.acceleration_std.grad[0] > 0  # 1 m/s^2 off: a narrower spread is more likely

@@ -278,3 +278,39 @@ def test_a_leader_spread_needs_the_yielding_decoder_with_predicted_leader_motion
         ValueError, match="leader_spread needs decoder: yielding and leader_motion: predicted"
     ):
         ModelConfig(decoder="yielding", leader_spread=True)
+
+
+def test_an_uncertain_leader_head_starts_at_one_and_scales_each_samples_own_part(models):
+    from xhgp.model.config import ModelConfig
+
+    paper, _ = models
+    config = dataclasses.replace(
+        paper.config,
+        decoder="yielding",
+        follow="binding",
+        leader_motion="predicted",
+        yielding_cap="leader_until_clear",
+        leader_spread=True,
+        leader_uncertainty=True,
+    )
+    torch.manual_seed(0)
+    model = XHGP(config)
+    missing, _ = model.load_state_dict(paper.state_dict(), strict=False)
+    assert {k.split(".")[1] for k in missing} == {"leader_motion", "leader_spread", "leader_uncertainty"}
+    model.eval()
+    sc = stopped_car_ahead(20.0)
+    pred = predict_samples(model, [sc], seed=0)[0]
+    assert {leader.agent for leader in pred.mode_leaders if leader is not None} == {"stopped"}
+    encodings = torch.zeros(3, 2, config.hidden)
+    from tests.model.test_in_the_way import leaders_of
+
+    led = leaders_of(sc, [[0, 1, 2]] * 3, binding=True)
+    std = model.decoder.leader_uncertainty(encodings, led, torch.full((3,), 13.0))
+    torch.testing.assert_close(std, torch.ones(3, 2), atol=0.1, rtol=0)  # about 1 m/s^2 at the start
+    with torch.no_grad():
+        model.decoder.leader_spread.weight.fill_(1.0)
+    z = torch.tensor([[0.5, 0.0, 0.0, 0.0, 0.0]])
+    own = model.decoder.spread(torch.zeros(1, 2), z, torch.tensor([[0.2, 2.0]]))
+    torch.testing.assert_close(own, torch.tensor([[0.1, 1.0]]))  # the latent's part times each leader's std
+    with pytest.raises(ValueError, match="leader_uncertainty needs leader_spread: true"):
+        ModelConfig(decoder="yielding", leader_motion="predicted", leader_uncertainty=True)

@@ -34,6 +34,7 @@ MIN_GAP_M = 0.25  # the gap IDM's interaction term divides by is never below thi
 NO_LEADER_GAP_M = 1e4
 LEADER_MAX_SPEED = 20.0  # m/s, a predicted leader's speed is held within [0, this]
 LEADER_MAX_ACCELERATION = 3.0  # m/s^2, the predicted leader's |acceleration| at most
+MIN_LEADER_STD_MPS2 = 0.05  # the least uncertainty of a leader's acceleration (`LeaderUncertainty`)
 LEADER_MOTION_FEATURES = 4  # gap, speed, is a pedestrian, focal speed
 LEADER_FEATURES = 6  # has a leader, gap, leader speed, leader is a pedestrian, focal speed, lateral offset
 
@@ -191,6 +192,13 @@ class LeaderMotion(nn.Module):
     ) -> torch.Tensor:
         """[U, L] m/s^2 for the U paths' L leaders (`followed`'s order); encodings [U, L, hidden] (zeros where a
         path has no leader), focal_speed [U] m/s."""
+        raw, has = self.raw(encodings, leaders, focal_speed)
+        return torch.where(has, LEADER_MAX_ACCELERATION * torch.tanh(raw), torch.zeros_like(raw))
+
+    def raw(
+        self, encodings: torch.Tensor, leaders: PathLeaders, focal_speed: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The MLP's output [U, L] and whether each path has that leader [U, L] (`forward`'s arguments)."""
         chosen = leaders.each()
         gaps = torch.stack([c.gap for c in chosen], 1)
         speeds = torch.stack([c.speed for c in chosen], 1)
@@ -205,8 +213,26 @@ class LeaderMotion(nn.Module):
             ],
             -1,
         )
-        raw = self.mlp(torch.cat([encodings.to(gaps), features], -1)).squeeze(-1)
-        return torch.where(has, LEADER_MAX_ACCELERATION * torch.tanh(raw), torch.zeros_like(raw))
+        return self.mlp(torch.cat([encodings.to(gaps), features], -1)).squeeze(-1), has
+
+
+class LeaderUncertainty(LeaderMotion):
+    """How uncertain each path's leaders' acceleration is (m/s^2, a standard deviation >= MIN_LEADER_STD_MPS2),
+    from the same inputs as `LeaderMotion`: a queue's head at a light may drive off or stay, a car stopped in
+    the lane stays. Starts at 1 m/s^2 for every leader."""
+
+    def __init__(self, hidden: int, width: int = 32) -> None:
+        super().__init__(hidden, width)
+        with torch.no_grad():
+            self.mlp[2].bias.fill_(math.log(math.expm1(1.0 - MIN_LEADER_STD_MPS2)))
+
+    def forward(
+        self, encodings: torch.Tensor, leaders: PathLeaders, focal_speed: torch.Tensor
+    ) -> torch.Tensor:
+        """[U, L] m/s^2 (0 where a path has no such leader); the arguments as `LeaderMotion`'s."""
+        raw, has = self.raw(encodings, leaders, focal_speed)
+        std = nn.functional.softplus(raw) + MIN_LEADER_STD_MPS2
+        return torch.where(has, std, torch.zeros_like(std))
 
 
 def leader_agents(leaders: PathLeaders) -> torch.Tensor:
@@ -228,12 +254,18 @@ def followed(
     return gap, speed, torch.stack([c.acceleration[path] for c in chosen], 1)
 
 
-def with_motion(leaders: PathLeaders, acceleration: torch.Tensor) -> PathLeaders:
-    """`leaders` whose first (and binding) agent changes speed at `acceleration` [U, L] m/s^2."""
+def with_motion(
+    leaders: PathLeaders, acceleration: torch.Tensor, std: torch.Tensor | None = None
+) -> PathLeaders:
+    """`leaders` whose first (and binding) agent changes speed at `acceleration` [U, L] m/s^2, uncertain by
+    `std` [U, L] m/s^2 when given."""
     binding = leaders.binding
+    first_std = None if std is None else std[:, 0]
     if binding is not None:
-        binding = replace(binding, acceleration=acceleration[:, 1])
-    return replace(leaders, binding=binding, acceleration=acceleration[:, 0])
+        binding = replace(
+            binding, acceleration=acceleration[:, 1], acceleration_std=None if std is None else std[:, 1]
+        )
+    return replace(leaders, binding=binding, acceleration=acceleration[:, 0], acceleration_std=first_std)
 
 
 class CarFollowingDecoder(nn.Module):

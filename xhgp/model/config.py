@@ -19,6 +19,7 @@ DECODER_FIELDS = (
     "residual_acceleration_mps2",
     "yielding_cap",
     "leader_spread",
+    "leader_uncertainty",
 )  # what a fine-tune with a fresh decoder may change
 
 
@@ -54,6 +55,8 @@ class ModelConfig:
     # the same with a pedestrian walking across holding it back only until it has left ("leader_until_clear")
     leader_spread: bool = False  # the yielding decoder's leaders change speed by the head's prediction plus a
     # per-sample part drawn from the latent: some modes see a queue's head drive off, others not
+    leader_uncertainty: bool = False  # that part scaled by a head's per-leader standard deviation, which the
+    # leader-motion loss holds to the known futures as a Gaussian likelihood (model/leader_motion_loss.py)
 
     def __post_init__(self) -> None:
         problems = []
@@ -100,8 +103,14 @@ class ModelConfig:
             )
         elif self.yielding_cap != "idm" and self.decoder != "yielding":
             problems.append(f"yielding_cap: {self.yielding_cap} needs decoder: yielding")
-        if self.leader_spread and (self.decoder != "yielding" or self.leader_motion != "predicted"):
-            problems.append("leader_spread needs decoder: yielding and leader_motion: predicted")
         if self.follow not in FOLLOWS:
             problems.append(f"follow must be one of {', '.join(FOLLOWS)}, found {self.follow!r}")
+        return problems + self._leader_problems()
+
+    def _leader_problems(self) -> list[str]:
+        problems = []
+        if self.leader_spread and (self.decoder != "yielding" or self.leader_motion != "predicted"):
+            problems.append("leader_spread needs decoder: yielding and leader_motion: predicted")
+        if self.leader_uncertainty and not self.leader_spread:
+            problems.append("leader_uncertainty needs leader_spread: true")
         return problems

@@ -73,7 +73,8 @@ class PathLeaders:
     none), is_pedestrian; binding: when asked for, the same of the agent that binds each path most;
     acceleration: the leader's predicted acceleration over the horizon (m/s^2; None: it keeps its speed);
     clear_s: when the leader will have left the path's way (s; inf for a vehicle or a standing pedestrian,
-    and where there is no leader): a pedestrian walking across at its current velocity."""
+    and where there is no leader): a pedestrian walking across at its current velocity; acceleration_std:
+    how uncertain the predicted acceleration is (m/s^2; None: not predicted)."""
 
     gap: torch.Tensor
     speed: torch.Tensor
@@ -82,6 +83,7 @@ class PathLeaders:
     binding: PathLeaders | None = None
     acceleration: torch.Tensor | None = None
     clear_s: torch.Tensor | None = None
+    acceleration_std: torch.Tensor | None = None
 
     def each(self) -> tuple[PathLeaders, ...]:
         """The leaders a follower brakes for, in order: the first agent, then the binding one when present."""

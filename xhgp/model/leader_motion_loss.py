@@ -9,7 +9,8 @@ so the head can be told directly. The realised acceleration of a leader is the c
 speed along the path now (as the rollout starts it), covers the distance it travels from 0.5 s to 6 s:
 a = 2 (d - v (6 - 0.5)) / (6^2 - 0.5^2), held within the head's range. Vehicles only (a pedestrian's walk
 is mostly across the path, which its speed along the path does not describe); leaders whose future is
-not known at every step are left out.
+not known at every step are left out. A model that predicts how uncertain the acceleration is
+(`leader_uncertainty`) is held to it by the Gaussian negative log-likelihood instead of the Huber loss.
 """
 
 from __future__ import annotations
@@ -36,8 +37,8 @@ def realised_acceleration(future: torch.Tensor, speed: torch.Tensor) -> torch.Te
 
 
 def leader_motion_loss(leaders: PathLeaders | None, batch: HeteroData) -> torch.Tensor:
-    """The Huber loss (m/s^2) of each path's predicted vehicle-leader acceleration against its realised one,
-    mean over the paths' leaders (first and binding) whose future is known; 0 when there is none, or no
+    """The Huber loss (m/s^2) of each path's predicted vehicle-leader acceleration against its realised one
+    (or its negative log-likelihood under the predicted `acceleration_std`), mean over the paths' leaders (first and binding) whose future is known; 0 when there is none, or no
     prediction (`leaders.acceleration` None). Agent futures: the batch's vehicle then pedestrian nodes'
     `future` [N, 12, 2] (NaN where unknown), as `leaders.agent` indexes them."""
     device = batch.y.device
@@ -51,8 +52,12 @@ def leader_motion_loss(leaders: PathLeaders | None, batch: HeteroData) -> torch.
         if not known.any():
             continue
         target = realised_acceleration(future[known], chosen.speed[known].detach())
-        loss = torch.nn.functional.huber_loss(
-            chosen.acceleration[known], target, reduction="sum", delta=HUBER_DELTA_MPS2
-        )
+        if chosen.acceleration_std is None:
+            loss = torch.nn.functional.huber_loss(
+                chosen.acceleration[known], target, reduction="sum", delta=HUBER_DELTA_MPS2
+            )
+        else:  # the Gaussian negative log-likelihood, its constant left out
+            std = chosen.acceleration_std[known]
+            loss = (0.5 * ((chosen.acceleration[known] - target) / std) ** 2 + torch.log(std)).sum()
         total, count = total + loss, count + int(known.sum())
     return total / max(count, 1)

@@ -118,6 +118,7 @@ class XHGP(nn.Module):
         if config.decoder == "yielding":
             options["cap"] = config.yielding_cap
             options["leader_spread"] = config.leader_spread
+            options["leader_uncertainty"] = config.leader_uncertainty
         if config.leader_motion == "predicted":  # the car-following or the yielding decoder
             options["agent_encoding"] = h
         self.decoder = decoder(config.path_attention + 2 * h, config.latent, **options)
@@ -271,8 +272,12 @@ class XHGP(nn.Module):
             leaders = first_in_the_way(g, sequences, path_graph, polylines, binding)
             focal_speed = g.focal_speed[path_graph]
             if self.config.leader_motion == "predicted":
-                motion = self.decoder.leader_motion(self.leader_encodings(e, leaders), leaders, focal_speed)
-                leaders = with_motion(leaders, motion)
+                encodings = self.leader_encodings(e, leaders)
+                motion = self.decoder.leader_motion(encodings, leaders, focal_speed)
+                std = None
+                if self.config.leader_uncertainty:
+                    std = self.decoder.leader_uncertainty(encodings, leaders, focal_speed)
+                leaders = with_motion(leaders, motion, std)
             traj = self.decoder(contexts, sample_path, z, polylines, leaders, focal_speed)
         traj = traj.view(e.num_graphs, samples, self.decoder.horizon, 2)
         return traj, weights, leaders

@@ -39,6 +39,7 @@ from xhgp.model.car_following import (
     LEADER_MAX_ACCELERATION,
     LEADER_MAX_SPEED,
     LeaderMotion,
+    LeaderUncertainty,
     clamped_passing_gradient,
     followed,
     idm_parameters,
@@ -137,11 +138,13 @@ class YieldingDecoder(LatentDecoder):
         agent_encoding: int | None = None,
         cap: str = "idm",
         leader_spread: bool = False,
+        leader_uncertainty: bool = False,
     ) -> None:
         """agent_encoding: the size of an agent's encoding, to predict the leaders' motion from (None: the
         leaders keep their speed); cap: "idm", or "leader" / "leader_until_clear" (`behind_leaders`, no IDM
         head); leader_spread: each sample's leaders change speed by the head's prediction plus a part of its
-        own from its latent (`spread`, starting at nought)."""
+        own from its latent (`spread`, starting at nought); leader_uncertainty: that part scaled by a head's
+        standard deviation per leader (`LeaderUncertainty`) instead of LEADER_MAX_ACCELERATION."""
         super().__init__(context, latent, hidden, horizon)
         self.leader_motion = None if agent_encoding is None else LeaderMotion(agent_encoding)
         self.leader_spread = None
@@ -150,6 +153,9 @@ class YieldingDecoder(LatentDecoder):
             with torch.no_grad():
                 self.leader_spread.weight.zero_()
                 self.leader_spread.bias.zero_()
+        self.leader_uncertainty = (
+            LeaderUncertainty(agent_encoding) if leader_uncertainty and agent_encoding is not None else None
+        )
         self.cap = cap
         self.idm = None
         if cap == "idm":  # "leader", "leader_until_clear": no IDM head
@@ -176,10 +182,14 @@ class YieldingDecoder(LatentDecoder):
         traj = super().forward(context, path, z)
         return held_back(traj, self.reach(context, path, z, polylines, leaders, focal_speed))
 
-    def spread(self, acceleration: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+    def spread(
+        self, acceleration: torch.Tensor, z: torch.Tensor, std: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """[S, L] m/s^2: each sample's leaders' accelerations [S, L] (the head's, per path) plus the sample's own
-        part from its latent z [S, latent], within +-LEADER_MAX_ACCELERATION."""
-        own = self.leader_spread(z.to(acceleration)) * LEADER_MAX_ACCELERATION
+        part from its latent z [S, latent] - scaled by std [S, L] m/s^2 when given, else by
+        LEADER_MAX_ACCELERATION - within +-LEADER_MAX_ACCELERATION."""
+        scale = LEADER_MAX_ACCELERATION if std is None else std
+        own = self.leader_spread(z.to(acceleration)) * scale
         return (acceleration + own).clamp(-LEADER_MAX_ACCELERATION, LEADER_MAX_ACCELERATION)
 
     def reach(
@@ -197,7 +207,10 @@ class YieldingDecoder(LatentDecoder):
         if self.idm is None:
             gap, leader_speed, acceleration = followed(leaders, path)
             if self.leader_spread is not None and acceleration is not None:
-                acceleration = self.spread(acceleration, z)
+                std = None
+                if leaders.acceleration_std is not None:
+                    std = torch.stack([c.acceleration_std[path] for c in leaders.each()], 1)
+                acceleration = self.spread(acceleration, z, std)
             clear = None
             if self.cap == "leader_until_clear" and leaders.clear_s is not None:
                 clear = torch.stack([walking_until(c)[path] for c in leaders.each()], 1)

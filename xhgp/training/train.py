@@ -270,7 +270,12 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
 
 # (checkpoint's decoder, the new one): the new one's parts that start afresh
 FRESH_WHEN_GROWN = {
-    ("latent", "yielding"): ("decoder.idm.", "decoder.leader_motion.", "decoder.leader_spread.")
+    ("latent", "yielding"): (
+        "decoder.idm.",
+        "decoder.leader_motion.",
+        "decoder.leader_spread.",
+        "decoder.leader_uncertainty.",
+    )
 }
 
 
