@@ -16,7 +16,9 @@ no IDM head: a mode may get up to its leaders' backs less a margin (`behind_lead
 the recorded traffic's short headways costs nothing, and still no mode drives through the agent in the way.
 With `leader_until_clear`, a pedestrian walking across the path holds it back only until it has walked out of
 the path's way (`in_the_way.PathLeaders.clear_s`) and one standing not at all (`walking_until`); with
-`leader` a pedestrian in the way holds it back for the whole horizon.
+`leader` a pedestrian in the way holds it back for the whole horizon. `leader_spread` adds to each sampled
+trajectory's leader acceleration a part of its own from its latent (scaled, with `leader_uncertainty`, by a
+head's standard deviation for that leader); `Prediction.mode_leaders` reports the head's value per path.
 
 Why: the paper's decoder slows for a car ahead only as far as its attention context says so; here slowing
 for the first agent in the way is structural, and an edit that puts nobody in the way changes nothing. It is
