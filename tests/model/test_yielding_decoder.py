@@ -240,15 +240,22 @@ def test_until_clear_a_walker_holds_modes_back_only_while_it_crosses_and_a_stand
     np.testing.assert_array_equal(a.modes, b.modes)  # a standing pedestrian holds nobody back
 
 
-def test_a_leader_spread_starts_as_none_then_gives_each_sample_its_own_leader_acceleration(models):
-    paper, _ = models
-    base = dataclasses.replace(
-        paper.config,
+def until_clear_with_moving_leaders(config, **more):
+    """`config` with the yielding decoder, its cap at the leader's back (walkers until they clear), the
+    binding agent and predicted leader motion, and `more`."""
+    return dataclasses.replace(
+        config,
         decoder="yielding",
         follow="binding",
         leader_motion="predicted",
         yielding_cap="leader_until_clear",
+        **more,
     )
+
+
+def test_a_leader_spread_starts_as_none_then_gives_each_sample_its_own_leader_acceleration(models):
+    paper, _ = models
+    base = until_clear_with_moving_leaders(paper.config)
     torch.manual_seed(0)
     plain = XHGP(base)
     plain.load_state_dict(paper.state_dict(), strict=False)
@@ -284,15 +291,7 @@ def test_an_uncertain_leader_head_starts_at_one_and_scales_each_samples_own_part
     from xhgp.model.config import ModelConfig
 
     paper, _ = models
-    config = dataclasses.replace(
-        paper.config,
-        decoder="yielding",
-        follow="binding",
-        leader_motion="predicted",
-        yielding_cap="leader_until_clear",
-        leader_spread=True,
-        leader_uncertainty=True,
-    )
+    config = until_clear_with_moving_leaders(paper.config, leader_spread=True, leader_uncertainty=True)
     torch.manual_seed(0)
     model = XHGP(config)
     missing, _ = model.load_state_dict(paper.state_dict(), strict=False)
