@@ -135,11 +135,12 @@ def idm_rollout(
         leader_acceleration = leader_acceleration.unsqueeze(1)
     has_leader = torch.isfinite(gap)
     g = torch.where(has_leader, gap, torch.full_like(gap, NO_LEADER_GAP_M))
-    vl = torch.where(has_leader, leader_speed, torch.zeros_like(leader_speed))
+    leader_speeds, leader_distances = leader_steps(leader_speed, leader_acceleration, has_leader, steps, dt)
     root = (2.0 * torch.sqrt(a * b)).unsqueeze(1)
     v, travelled = speed, torch.zeros_like(speed)
     distances, speeds = [], []
     for k in range(steps):
+        vl = leader_speeds[k]
         vv = v.unsqueeze(1)
         desired_gap = s0.unsqueeze(1) + (vv * headway.unsqueeze(1) + vv * (vv - vl) / root).clamp(min=0.0)
         interaction = torch.where(
@@ -154,16 +155,34 @@ def idm_rollout(
         v_next = (v + acceleration * dt).clamp(min=0.0)
         step = 0.5 * (v + v_next) * dt
         travelled = travelled + step
-        if leader_acceleration is None:
-            g = g + vl * dt - step.unsqueeze(1)
-        else:
-            vl_next = clamped_passing_gradient(vl + leader_acceleration * dt, 0.0, LEADER_MAX_SPEED)
-            g = g + 0.5 * (vl + vl_next) * dt - step.unsqueeze(1)
-            vl = torch.where(has_leader, vl_next, vl)
+        g = g + leader_distances[k] - step.unsqueeze(1)
         v = v_next
         distances.append(travelled)
         speeds.append(v)
     return torch.stack(distances, 1), torch.stack(speeds, 1)
+
+
+def leader_steps(
+    speed: torch.Tensor,
+    acceleration: torch.Tensor | None,
+    has: torch.Tensor,
+    steps: int = FUTURE_FRAMES,
+    dt: float = FRAME_S,
+) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
+    """How leaders move over a rollout: each one's speed at the start of each step ([steps] of [R, L] m/s) and
+    the distance it covers in that step ([steps] of [R, L] m), from speed [R, L] (0 where `has` is false),
+    keeping it (acceleration None) or changing it at acceleration [R, L] m/s^2 within [0, LEADER_MAX_SPEED]."""
+    v = torch.where(has, speed, torch.zeros_like(speed))
+    speeds, distances = [], []
+    for _ in range(steps):
+        speeds.append(v)
+        if acceleration is None:
+            distances.append(v * dt)
+        else:
+            v_next = clamped_passing_gradient(v + acceleration * dt, 0.0, LEADER_MAX_SPEED)
+            distances.append(0.5 * (v + v_next) * dt)
+            v = torch.where(has, v_next, v)
+    return speeds, distances
 
 
 def clamped_passing_gradient(x: torch.Tensor, low: float, high: float) -> torch.Tensor:

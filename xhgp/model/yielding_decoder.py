@@ -39,14 +39,13 @@ from xhgp.model.car_following import (
     IDM_RANGES,
     LEADER_FEATURES,
     LEADER_MAX_ACCELERATION,
-    LEADER_MAX_SPEED,
     LeaderMotion,
     LeaderUncertainty,
-    clamped_passing_gradient,
     followed,
     idm_parameters,
     idm_rollout,
     leader_mlp,
+    leader_steps,
     start_at_typical_idm,
 )
 from xhgp.model.decoder import LatentDecoder
@@ -98,19 +97,14 @@ def behind_leaders(
 ) -> torch.Tensor:
     """[S, steps] m: how far a follower may travel by each step and stay `margin_m` behind the nearest of its
     leaders' backs: gap [S, L] m bumper to bumper (inf: no leader), each leader at speed [S, L] m/s,
-    changing it at acceleration [S, L] m/s^2 (None: it keeps it) within [0, LEADER_MAX_SPEED], as the IDM
-    rollout moves them, and holding the follower back only until clear_s [S, L] s (a pedestrian that has
+    changing it at acceleration [S, L] m/s^2 (None: it keeps it) as the IDM rollout moves them
+    (`leader_steps`), and holding the follower back only until clear_s [S, L] s (a pedestrian that has
     walked across; None: the whole horizon). Inf where no leader holds it."""
     has = torch.isfinite(gap)
-    v = torch.where(has, speed, torch.zeros_like(speed))
-    travelled, out = torch.zeros_like(v), []
-    for k in range(steps):
-        if acceleration is None:
-            v_next = v
-        else:
-            v_next = clamped_passing_gradient(v + acceleration * dt, 0.0, LEADER_MAX_SPEED)
-        travelled = travelled + 0.5 * (v + v_next) * dt
-        v = v_next
+    _, distances = leader_steps(speed, acceleration, has, steps, dt)
+    travelled, out = torch.zeros_like(gap), []
+    for k, distance in enumerate(distances):
+        travelled = travelled + distance
         holds = has if clear_s is None else has & (clear_s > (k + 1) * dt)
         room = torch.where(holds, gap + travelled - margin_m, torch.full_like(gap, math.inf))
         out.append(room.amin(1).clamp(min=0.0))
