@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 DECODERS = ("latent", "car_following", "yielding")
+LEADER_DECODERS = ("car_following", "yielding")  # decoders that see the agent in the way of each path
 FOLLOWS = ("first", "binding")
 LEADER_MOTIONS = ("constant", "predicted")
 LONGITUDINALS = ("position", "acceleration")
@@ -86,8 +87,8 @@ class ModelConfig:
             problems.append(
                 f"leader_motion must be one of {', '.join(LEADER_MOTIONS)}, found {self.leader_motion!r}"
             )
-        elif self.leader_motion == "predicted" and self.decoder not in ("car_following", "yielding"):
-            problems.append("leader_motion: predicted needs decoder: car_following or yielding")
+        elif self.leader_motion == "predicted" and self.decoder not in LEADER_DECODERS:
+            problems.append(f"leader_motion: predicted needs decoder: {' or '.join(LEADER_DECODERS)}")
         if self.longitudinal not in LONGITUDINALS:
             problems.append(
                 f"longitudinal must be one of {', '.join(LONGITUDINALS)}, found {self.longitudinal!r}"

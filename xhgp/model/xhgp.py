@@ -29,7 +29,7 @@ from xhgp.graph_schema import (
     VEHICLE,
 )
 from xhgp.model.car_following import CarFollowingDecoder, leader_agents, with_motion
-from xhgp.model.config import ModelConfig
+from xhgp.model.config import LEADER_DECODERS, ModelConfig
 from xhgp.model.decoder import LatentDecoder, PathAttention
 from xhgp.model.encoders import MaskedGRUEncoder, encode_jointly
 from xhgp.model.hetero_attention import HeteroAttentionLayer
@@ -85,9 +85,6 @@ class Encoded:
     goal_log_p: torch.Tensor
     nodes: tuple  # `encode_nodes`' output: the encoders before any message passing
     geometry: SceneGeometry | None = None  # the raw positions the car-following decoder reads
-
-
-LEADER_DECODERS = ("car_following", "yielding")  # decoders that see the agent in the way of each path
 
 
 class XHGP(nn.Module):
