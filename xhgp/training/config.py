@@ -177,23 +177,30 @@ def _path_problem(key: str, value: str) -> str | None:
 
 
 def _folders(value: object, key: str) -> tuple[tuple[str, ...] | None, str | None]:
-    if isinstance(value, str):
-        value = [value]
-    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+    folders = _text_list(value)
+    if folders is None:
         return None, f"{key} must be a folder or a list of folders, found {value!r}"
-    for v in value:
+    for v in folders:
         problem = _path_problem(key, v)
         if problem:
             return None, problem
-    return tuple(value), None
+    return folders, None
 
 
 def _texts(value: object, key: str) -> tuple[tuple[str, ...] | None, str | None]:
-    if isinstance(value, str):
-        value = [value]
-    if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
+    texts = _text_list(value)
+    if texts is None or not all(texts):
         return None, f"{key} must be a name or a list of names, found {value!r}"
-    return tuple(value), None
+    return texts, None
+
+
+def _text_list(value: object) -> tuple[str, ...] | None:
+    """A text or a list of texts as a tuple, or None when `value` is neither."""
+    if isinstance(value, str):
+        return (value,)
+    if isinstance(value, list) and all(isinstance(v, str) for v in value):
+        return tuple(value)
+    return None
 
 
 def _build(cls: type, data: object, source: Source, problems: list[Problem], at: DocumentPath = ()) -> object:
