@@ -115,7 +115,7 @@ def walking_until(leaders: PathLeaders) -> torch.Tensor:
     """[U] s: how long each path's leader holds a mode back with cap "leader_until_clear": a vehicle the
     whole horizon (inf), a pedestrian walking across until it has walked out of the way, a pedestrian
     standing not at all (0): in the town's recorded traffic cars drive past pedestrians standing on a
-    crossing (held for them, the zero-shot cap cost 3.8 m of minADE_5 on the val samples they lead)."""
+    crossing (docs/experiments/2026-12-24-yielding-with-leader-motion.md)."""
     standing = leaders.is_pedestrian & torch.isinf(leaders.clear_s)
     return torch.where(standing, torch.zeros_like(leaders.clear_s), leaders.clear_s)
 
