@@ -213,10 +213,7 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
     """
     if device != "cpu" and not torch.cuda.is_available():
         raise UserError(f"--device {device}: no CUDA device here; use --device cpu")
-    if cfg.leader_motion_weight and cfg.model.leader_motion != "predicted":
-        raise UserError(
-            "leader_motion_weight needs model.leader_motion: predicted (a head to hold to the futures)"
-        )
+    _refuse_what_the_model_lacks(cfg)
     ranks = Ranks.from_env()
     if ranks.world > 1 and not dist.is_initialized():
         dist.init_process_group("gloo" if device == "cpu" else "nccl")
@@ -349,6 +346,17 @@ def _optimiser(model: XHGP, cfg: TrainConfig) -> torch.optim.AdamW:
     trained = _trained_parameters(model, cfg.train_only)
     fused = all(p.device.type == "cpu" for p in trained)
     return torch.optim.AdamW(trained, lr=cfg.lr, weight_decay=cfg.weight_decay, fused=fused or None)
+
+
+def _refuse_what_the_model_lacks(cfg: TrainConfig) -> None:
+    """A loss term or `train_only` prefix the model has nothing for, refused before any extraction."""
+    if cfg.leader_motion_weight and cfg.model.leader_motion != "predicted":
+        raise UserError(
+            "leader_motion_weight needs model.leader_motion: predicted (a head to hold to the futures)"
+        )
+    if cfg.train_only:
+        with torch.random.fork_rng():  # the run's model is built later from the same random state
+            _trained_parameters(XHGP(cfg.model), cfg.train_only)
 
 
 def _trained_parameters(model: XHGP, prefixes: tuple[str, ...]) -> list[torch.nn.Parameter]:
