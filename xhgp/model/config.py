@@ -21,6 +21,7 @@ DECODER_FIELDS = (
     "yielding_cap",
     "leader_spread",
     "leader_uncertainty",
+    "stop_calibration",
 )  # what a fine-tune with a fresh decoder may change
 
 
@@ -58,6 +59,8 @@ class ModelConfig:
     # per-sample part drawn from the latent: some modes see a queue's head drive off, others not
     leader_uncertainty: bool = False  # that part scaled by a head's per-leader standard deviation, which the
     # leader-motion loss holds to the known futures as a Gaussian likelihood (model/leader_motion_loss.py)
+    stop_calibration: bool = False  # a head gives each path's stopping samples the probability it predicts
+    # of being stopped at 6 s; the modes' probabilities follow (model/stop_calibration.py)
 
     def __post_init__(self) -> None:
         problems = []
@@ -114,4 +117,6 @@ class ModelConfig:
             problems.append("leader_spread needs decoder: yielding and leader_motion: predicted")
         if self.leader_uncertainty and not self.leader_spread:
             problems.append("leader_uncertainty needs leader_spread: true")
+        if self.stop_calibration and self.probabilities != "fraction":
+            problems.append("stop_calibration needs probabilities: fraction (it re-weights the samples)")
         return problems

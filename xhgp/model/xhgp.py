@@ -35,12 +35,13 @@ from xhgp.model.encoders import MaskedGRUEncoder, encode_jointly
 from xhgp.model.hetero_attention import HeteroAttentionLayer
 from xhgp.model.in_the_way import PathLeaders, SceneGeometry, first_in_the_way, scene_geometry
 from xhgp.model.interaction import interaction_loss
-from xhgp.model.kmeans import cluster_modes
+from xhgp.model.kmeans import cluster_modes, cluster_sums
 from xhgp.model.off_lane import DEFAULT_MARGIN_M, RoadReference, off_lane_loss
 from xhgp.model.path_geometry import path_polylines
 from xhgp.model.policy import TraversalPolicy, behaviour_cloning_loss
 from xhgp.model.rowwise import one_blas_thread
 from xhgp.model.sampler import UniqueTraversals, option_table, sample_traversals, unique_traversals
+from xhgp.model.stop_calibration import StopHead, leader_features, stop_weights
 from xhgp.model.streams import SampleStreams
 from xhgp.model.yielding_decoder import YieldingDecoder
 
@@ -68,7 +69,8 @@ class ModelOutput:
     assignment: torch.Tensor | None = None
     trajectories: torch.Tensor | None = None  # [B, S, 12, 2] every sampled trajectory (the modes' input)
     nodes: tuple | None = None
-    leaders: PathLeaders | None = None  # the car-following decoder's first agent in the way of each path [U]
+    leaders: PathLeaders | None = None  # the first agent in the way of each path [U] (leader decoders, stop head)
+    stop_logits: torch.Tensor | None = None  # [U] logit of each path's P(stopped at 6 s) (stop_calibration)
 
 
 @dataclass
@@ -119,6 +121,8 @@ class XHGP(nn.Module):
         if config.leader_motion == "predicted":  # the car-following or the yielding decoder
             options["agent_encoding"] = h
         self.decoder = decoder(config.path_attention + 2 * h, config.latent, **options)
+        if config.stop_calibration:
+            self.stop_head = StopHead(config.path_attention + 2 * h)
 
     # --- encoding ----------------------------------------------------------------------------------------
     def encode_nodes(
@@ -217,7 +221,7 @@ class XHGP(nn.Module):
         if policy:
             edge_log_p, goal_log_p = self.policy(focal_enc[lane_batch], enc[LANE], policy_edges, edge_type)
         geometry = None
-        if self.config.decoder in LEADER_DECODERS:
+        if self.config.decoder in LEADER_DECODERS or self.config.stop_calibration:
             geometry = scene_geometry(
                 x[LANE],
                 masks[LANE],
@@ -243,14 +247,14 @@ class XHGP(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Trajectories [B, S, 12, 2] of the sampled traversals `paths` with latents z [B * S, latent], and the
         path attention [U, T]."""
-        traj, weights, _ = self.decode_with_leaders(e, paths, z, samples)
+        traj, weights, _, _ = self.decode_with_leaders(e, paths, z, samples)
         return traj, weights
 
     def decode_with_leaders(
         self, e: Encoded, paths: UniqueTraversals, z: torch.Tensor, samples: int
-    ) -> tuple[torch.Tensor, torch.Tensor, PathLeaders | None]:
-        """`decode`, and the car-following decoder's first agent in the way of each path (None for the
-        paper's decoder)."""
+    ) -> tuple[torch.Tensor, torch.Tensor, PathLeaders | None, torch.Tensor | None]:
+        """`decode`, the first agent in the way of each path (None for the paper's decoder without the stop
+        head) and the stop head's logits [U] (None without it)."""
         device = e.enc[LANE].device
         path_graph = paths.graph.to(device)
         sequences = paths.sequences.to(device)
@@ -259,10 +263,8 @@ class XHGP(nn.Module):
         )
         contexts = torch.cat([ctx, e.focal_enc[path_graph]], -1)  # one row per distinct path
         sample_path = paths.inverse.flatten().to(device)
-        leaders = None
-        if e.geometry is None:
-            traj = self.decoder(contexts, sample_path, z)
-        else:
+        leaders = polylines = focal_speed = None
+        if e.geometry is not None:
             g = e.geometry
             polylines = path_polylines(g.lane_poses, g.lane_mask, sequences, self.max_path_length_m)
             binding = self.config.follow == "binding"
@@ -275,9 +277,16 @@ class XHGP(nn.Module):
                 if self.config.leader_uncertainty:
                     std = self.decoder.leader_uncertainty(encodings, leaders, focal_speed)
                 leaders = with_motion(leaders, motion, std)
+        if self.config.decoder in LEADER_DECODERS:
             traj = self.decoder(contexts, sample_path, z, polylines, leaders, focal_speed)
+        else:
+            traj = self.decoder(contexts, sample_path, z)
+        stop_logits = None
+        if self.config.stop_calibration:
+            features = leader_features(leaders, focal_speed, contexts.shape[0])
+            stop_logits = self.stop_head(contexts, features)
         traj = traj.view(e.num_graphs, samples, self.decoder.horizon, 2)
-        return traj, weights, leaders
+        return traj, weights, leaders, stop_logits
 
     @staticmethod
     def leader_encodings(e: Encoded, leaders: PathLeaders) -> torch.Tensor:
@@ -321,11 +330,15 @@ class XHGP(nn.Module):
         )
         paths = unique_traversals(seq)  # on the CPU, like the sampling; the model's tensors may be elsewhere
         z = streams.normal(samples, self.decoder.latent).view(num_graphs * samples, -1)
-        traj, path_weights, leaders = self.decode_with_leaders(e, paths, z, samples)
+        traj, path_weights, leaders, stop_logits = self.decode_with_leaders(e, paths, z, samples)
         seeding = streams.uniform(cfg.modes)
         modes, probs, assign = cluster_modes(
             traj, cfg.modes, cfg.kmeans_iterations, seeding, cfg.probabilities, return_assignment=True
         )
+        if stop_logits is not None:  # each mode's probability: its samples' calibrated weights
+            sample_path = paths.inverse.flatten().to(traj.device)
+            weights = stop_weights(traj, sample_path, stop_logits, stop_logits.shape[0])
+            probs = cluster_sums(weights.unsqueeze(-1), assign, cfg.modes)[0].squeeze(-1) / samples
         return ModelOutput(
             modes,
             probs,
@@ -341,6 +354,7 @@ class XHGP(nn.Module):
             traj,
             e.nodes,
             leaders,
+            stop_logits,
         )
 
 

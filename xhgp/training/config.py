@@ -43,6 +43,9 @@ class TrainConfig:
     # the leaders' predicted acceleration against their known futures' (model.leader_motion: predicted;
     # xhgp/model/leader_motion_loss.py)
     leader_motion_weight: float = 0.0
+    # the stop head's cross-entropy against the known outcome (model.stop_calibration;
+    # xhgp/model/stop_calibration.py)
+    stop_weight: float = 0.0
     off_lane_margin_m: float = 2.0  # from a lane centreline pose (half a 3.5 m lane + the poses' spacing)
     # the paired counterfactual loss (xhgp/model/paired_loss.py): per step, pairs_per_step factual samples
     # with one of their counterfactuals from counterfactual_data; paired_weight x the Huber loss of the
@@ -87,6 +90,7 @@ RANGES: dict[str, tuple[float | None, float | None, bool]] = {
     "interaction_weight": (0, None, False),
     "off_lane_weight": (0, None, False),
     "leader_motion_weight": (0, None, False),
+    "stop_weight": (0, None, False),
     "off_lane_margin_m": (0, None, False),
     "paired_weight": (0, None, False),
     "paired_overlap_weight": (0, None, False),

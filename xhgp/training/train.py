@@ -35,6 +35,7 @@ from xhgp.model.interaction import interaction_loss
 from xhgp.model.leader_motion_loss import leader_motion_loss
 from xhgp.model.off_lane import road_reference
 from xhgp.model.paired_loss import paired_change_loss
+from xhgp.model.stop_calibration import stop_loss
 from xhgp.model.xhgp import XHGP, training_loss
 from xhgp.packed_batches import PackedSource, PackedTrainingSet
 from xhgp.packed_graphs import PackedSplit, extract_and_pack, load_split
@@ -274,6 +275,7 @@ FRESH_WHEN_GROWN = {
         "decoder.leader_uncertainty.",
     )
 }
+STOP_HEAD = "stop_head."  # starts afresh when a fine-tune adds model.stop_calibration
 
 
 def _initial_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
@@ -283,7 +285,9 @@ def _initial_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
     `init_decoder: true`; only its new part starts afresh."""
     path = resolve_checkpoint(cfg.init_checkpoint)
     model, _ = load_checkpoint(path)
-    grown = (model.config.decoder, cfg.model.decoder) in FRESH_WHEN_GROWN
+    grown = (model.config.decoder, cfg.model.decoder) in FRESH_WHEN_GROWN or (
+        cfg.model.stop_calibration and not model.config.stop_calibration
+    )
     if cfg.init_decoder and not grown:
         return load_checkpoint(path, cfg.model)[0].state_dict()
     decoder_of = {name: getattr(cfg.model, name) for name in DECODER_FIELDS}
@@ -300,7 +304,7 @@ def _load_start(model: XHGP, start: dict[str, torch.Tensor], cfg: TrainConfig) -
     missing, unexpected = model.load_state_dict(start, strict=False)
     fresh = (
         ("decoder.",) if not cfg.init_decoder else tuple(p for ps in FRESH_WHEN_GROWN.values() for p in ps)
-    )
+    ) + (STOP_HEAD,)
     wrong = [k for k in missing if not k.startswith(fresh)] + list(unexpected)
     if wrong:
         raise UserError(f"{cfg.init_checkpoint}: its weights do not fit the model ({', '.join(wrong[:5])})")
@@ -354,6 +358,8 @@ def _refuse_what_the_model_lacks(cfg: TrainConfig) -> None:
         raise UserError(
             "leader_motion_weight needs model.leader_motion: predicted (a head to hold to the futures)"
         )
+    if cfg.stop_weight and not cfg.model.stop_calibration:
+        raise UserError("stop_weight needs model.stop_calibration: true (a stop head to train)")
     if cfg.train_only:
         with torch.random.fork_rng():  # the run's model is built later from the same random state
             _trained_parameters(XHGP(cfg.model), cfg.train_only)
@@ -377,7 +383,7 @@ def _trained_parameters(model: XHGP, prefixes: tuple[str, ...]) -> list[torch.nn
     return trained
 
 
-LOSS_PARTS = ("min_ade", "bc", "interaction", "off_lane", "leader_motion", "paired", "overlap")
+LOSS_PARTS = ("min_ade", "bc", "interaction", "off_lane", "leader_motion", "stop", "paired", "overlap")
 BEST_BY = "val_minADE_5"  # the logged column best.pt is chosen by
 
 
@@ -443,6 +449,10 @@ def _train_epoch(
             motion = leader_motion_loss(out.leaders, batch)
             loss = loss + cfg.leader_motion_weight * motion
             parts["leader_motion"] = motion.item()
+        if cfg.stop_weight:
+            stopping = stop_loss(out.trajectories, out.paths.inverse.flatten(), out.stop_logits, batch.y)
+            loss = loss + cfg.stop_weight * stopping
+            parts["stop"] = stopping.item()
         if pairs is not None:
             paired_loss, paired_parts = _paired_step(cfg, step_model, state, next(pairs), device)
             loss = loss + paired_loss
