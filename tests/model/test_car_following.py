@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import torch
 
+from tests.model.batch_checks import assert_alone_as_in_a_batch
 from tests.scene_builders import agent, focal, scene, straight_road
 from xhgp.inference import predict_samples
 from xhgp.model.car_following import IDM_RANGES, idm_rollout
@@ -110,12 +111,7 @@ def test_no_sampled_trajectory_drives_through_a_stopped_car_in_the_way(model):
 
 
 def test_a_car_following_prediction_does_not_depend_on_its_batch(model):
-    scenes = [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)]
-    batched = predict_samples(model, scenes, seed=3, batch_size=3)
-    for i, sc in enumerate(scenes):
-        alone = predict_samples(model, [sc], seed=3, batch_size=1)[0]
-        np.testing.assert_array_equal(alone.modes, batched[i].modes)
-        np.testing.assert_array_equal(alone.probabilities, batched[i].probabilities)
+    assert_alone_as_in_a_batch(model, [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)])
 
 
 def test_the_training_forward_gives_gradients_to_the_decoder(model):
@@ -182,11 +178,7 @@ def leader_head_trains_and_the_batch_does_not_matter(model: XHGP, stopped_car_ah
     from xhgp.graph import build_heterograph
     from xhgp.model.streams import SampleStreams
 
-    scenes = [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)]
-    batched = predict_samples(model, scenes, seed=3, batch_size=3)
-    for i, sc in enumerate(scenes):
-        alone = predict_samples(model, [sc], seed=3, batch_size=1)[0]
-        np.testing.assert_array_equal(alone.modes, batched[i].modes)
+    assert_alone_as_in_a_batch(model, [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)])
     model.train()
     try:
         out = model(

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import torch
 
+from tests.model.batch_checks import assert_alone_as_in_a_batch
 from tests.scene_builders import agent, focal, scene, straight_road
 from tests.training.test_training import QUICK
 from xhgp.errors import UserError
@@ -92,12 +93,7 @@ def test_the_modes_are_the_models_own_and_their_probabilities_follow_the_head(ca
 
 def test_a_calibrated_prediction_does_not_depend_on_its_batch(calibrated):
     _, model = calibrated
-    scenes = [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)]
-    batched = predict_samples(model, scenes, seed=3, batch_size=3)
-    for i, sc in enumerate(scenes):
-        alone = predict_samples(model, [sc], seed=3, batch_size=1)[0]
-        np.testing.assert_array_equal(alone.modes, batched[i].modes)
-        np.testing.assert_array_equal(alone.probabilities, batched[i].probabilities)
+    assert_alone_as_in_a_batch(model, [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)])
 
 
 def test_a_fine_tune_adds_the_head_to_a_checkpoint_and_trains_only_it(demo_cache, tmp_path):

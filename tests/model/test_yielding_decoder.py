@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import torch
 
+from tests.model.batch_checks import assert_alone_as_in_a_batch
 from tests.scene_builders import agent, focal, scene, straight_road
 from xhgp.inference import predict_samples
 from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint
@@ -81,12 +82,7 @@ def test_a_car_stopped_ahead_is_stopped_for_where_the_paper_decoder_drives_on(mo
 
 def test_a_yielding_prediction_does_not_depend_on_its_batch(models):
     _, yielding = models
-    scenes = [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)]
-    batched = predict_samples(yielding, scenes, seed=3, batch_size=3)
-    for i, sc in enumerate(scenes):
-        alone = predict_samples(yielding, [sc], seed=3, batch_size=1)[0]
-        np.testing.assert_array_equal(alone.modes, batched[i].modes)
-        np.testing.assert_array_equal(alone.probabilities, batched[i].probabilities)
+    assert_alone_as_in_a_batch(yielding, [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)])
 
 
 @pytest.mark.parametrize(
@@ -196,11 +192,7 @@ def test_with_the_leader_cap_no_mode_passes_a_stopped_cars_back_and_free_roads_a
     nobody = scene(straight_road().lanes, [agent("behind", 0.0, -20.0)], focal_agent=focal(speed=13.0))
     a, b = (predict_samples(m, [nobody], seed=4)[0] for m in (paper, leader_cap_model))
     np.testing.assert_array_equal(a.modes, b.modes)
-    scenes = [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)]
-    batched = predict_samples(leader_cap_model, scenes, seed=3, batch_size=3)
-    for i, one in enumerate(scenes):
-        alone = predict_samples(leader_cap_model, [one], seed=3, batch_size=1)[0]
-        np.testing.assert_array_equal(alone.modes, batched[i].modes)
+    assert_alone_as_in_a_batch(leader_cap_model, [stopped_car_ahead(d) for d in (15.0, 25.0, 40.0)])
 
 
 def test_the_leader_cap_needs_the_yielding_decoder():
@@ -272,10 +264,7 @@ def test_a_leader_spread_starts_as_none_then_gives_each_sample_its_own_leader_ac
     z = torch.tensor([[1.0, 0.0, 0.0, 0.0, 0.0], [-0.5, 0.0, 0.0, 0.0, 0.0], [5.0, 5.0, 5.0, 5.0, 5.0]])
     own = spread.decoder.spread(torch.full((3, 2), 0.5), z)
     torch.testing.assert_close(own, torch.tensor([[3.0, 3.0], [-1.0, -1.0], [3.0, 3.0]]))  # within +-3
-    batched = predict_samples(spread, scenes, seed=3, batch_size=3)
-    for i, one in enumerate(scenes):
-        alone = predict_samples(spread, [one], seed=3, batch_size=1)[0]
-        np.testing.assert_array_equal(alone.modes, batched[i].modes)
+    assert_alone_as_in_a_batch(spread, scenes)
 
 
 def test_a_leader_spread_needs_the_yielding_decoder_with_predicted_leader_motion():

@@ -31,7 +31,9 @@ def speed_at_horizon(traj: torch.Tensor) -> torch.Tensor:
     return (traj[..., -1, :] - traj[..., -2, :]).norm(dim=-1) / FRAME_S
 
 
-def leader_features(leaders: PathLeaders | None, focal_speed: torch.Tensor | None, paths: int) -> torch.Tensor:
+def leader_features(
+    leaders: PathLeaders | None, focal_speed: torch.Tensor | None, paths: int
+) -> torch.Tensor:
     """[U, LEADER_FEATURES] of each path's first agent in the way (zeros where the model has no geometry)."""
     if leaders is None or focal_speed is None:
         return torch.zeros(paths, LEADER_FEATURES)
