@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from xhgp.metrics.false_stops import false_stops, speed_at_end
+from xhgp.metrics.false_stops import false_stops, speed_at_end, stopping_calibration
 
 
 def straight(speed: float, decelerate_to: float | None = None) -> np.ndarray:
@@ -37,3 +37,29 @@ def test_only_moving_cars_count_and_each_figure_is_what_it_says():
 def test_without_a_moving_car_the_figures_are_undefined():
     found = false_stops([straight(1.0)[None]], [np.ones(1)], straight(1.0)[None])
     assert found.samples == 0 and math.isnan(found.stop_probability)
+
+
+def test_stopping_calibration_weighs_every_sample_against_whether_its_true_car_stopped():
+    modes = np.stack([straight(10.0), straight(10.0, 0.0)])  # one driving mode, one stopping mode
+    futures = np.stack([straight(10.0), straight(10.0, 0.0), straight(3.0)])
+    probabilities = [np.array([0.8, 0.2]), np.array([0.4, 0.6]), np.array([1.0, 0.0])]
+    found = stopping_calibration([modes] * 3, probabilities, futures)
+    assert found.samples == 3
+    assert found.stopping_predicted == pytest.approx((0.2 + 0.6 + 0.0) / 3)
+    assert found.stopping_recorded == pytest.approx(1 / 3)
+    assert found.stopping_brier == pytest.approx((0.2**2 + 0.4**2 + 0.0) / 3)
+
+
+def test_a_model_that_slows_everywhere_predicts_more_stopping_than_is_recorded():
+    modes = np.stack([straight(10.0), straight(10.0, 0.0)])
+    futures = np.stack([straight(10.0)] * 3 + [straight(10.0, 0.0)])
+    hedging = stopping_calibration([modes] * 4, [np.array([0.75, 0.25])] * 4, futures)
+    slowing = stopping_calibration([modes] * 4, [np.array([0.4, 0.6])] * 4, futures)
+    assert hedging.stopping_predicted == pytest.approx(hedging.stopping_recorded)
+    assert slowing.stopping_predicted > slowing.stopping_recorded + 0.3
+    assert slowing.stopping_brier > hedging.stopping_brier
+
+
+def test_stopping_calibration_without_samples_is_undefined():
+    found = stopping_calibration([], [], np.zeros((0, 12, 2)))
+    assert found.samples == 0 and math.isnan(found.stopping_brier)

@@ -16,6 +16,7 @@ from xhgp.metrics.measures import (
     BY_NAME,
     FALSE_STOP_METRICS,
     MEASURES,
+    STOPPING_METRICS,
     STUDY_METRICS,
     TRUTH_METRICS,
     devkit_values,
@@ -30,8 +31,8 @@ def test_every_table_of_the_lab_names_its_figures_from_the_table():
     from dsl.study_file import METRICS
     from runner.studies.faithfulness import ADE_METRICS
     from runner.studies.report_text import SHIFT_METRICS, TABLE_METRICS
-    from xhgp.metrics.false_stops import FalseStops
-    from xhgp.training.evaluate import COLUMNS, FALSE_STOP_COLUMNS
+    from xhgp.metrics.false_stops import FalseStops, StoppingCalibration
+    from xhgp.training.evaluate import COLUMNS, FALSE_STOP_COLUMNS, STOPPING_COLUMNS
 
     for names in (
         METRICS,
@@ -40,11 +41,13 @@ def test_every_table_of_the_lab_names_its_figures_from_the_table():
         TABLE_METRICS,
         COLUMNS,
         FALSE_STOP_COLUMNS,
+        STOPPING_COLUMNS,
         TRUTH_METRICS,
     ):
         assert set(names) <= set(BY_NAME), names
     assert METRICS == STUDY_METRICS and COLUMNS == ACCURACY_METRICS
     assert {f.name for f in fields(FalseStops)} - {"samples"} == set(FALSE_STOP_METRICS)
+    assert {f.name for f in fields(StoppingCalibration)} - {"samples"} == set(STOPPING_METRICS)
     assert "OffRoadRate" in ACCURACY_METRICS and "OffRoadRate" not in TRUTH_METRICS  # it reads no truth
     assert len({m.name for m in MEASURES}) == len(MEASURES)
     spellings = [s for m in MEASURES for s in m.old_spellings]

@@ -205,8 +205,10 @@ def test_eval_uses_the_devkit_metrics_and_baselines(demo_nusc, tmp_path):
         assert 0 <= row["MissRate_10"] <= 1 and row["minADE_10"] <= row["minADE_5"] + 1e-9
         assert row["moving_samples"] == table["model"]["moving_samples"] > 0
         assert 0 <= row["stop_probability"] <= 1 and 0 <= row["top_mode_stops"] <= 1
+        assert 0 <= row["stopping_brier"] <= 1
+        assert row["stopping_recorded"] == table["model"]["stopping_recorded"]  # one truth for all three
     assert abs(table["PhysicsOracle"]["top_speed_error"]) < 1.0  # it extrapolates the speed it saw
-    assert "False stops, on the" in table_markdown(table)
+    assert "False stops, on the" in table_markdown(table) and "Stopping, on all 12" in table_markdown(table)
     assert table["PhysicsOracle"]["minADE_5"] <= table["ConstantVelocityHeading"]["minADE_5"] + 1e-9
     sub = json.loads((tmp_path / "sub.json").read_text())
     assert len(sub) == 12 and len(sub[0]["prediction"]) == 10 and len(sub[0]["prediction"][0]) == 12

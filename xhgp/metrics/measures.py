@@ -184,6 +184,30 @@ MEASURES: tuple[Measure, ...] = (
         reads_truth=True,
         how="on those samples, the most likely mode's speed at 6 s minus the true speed (negative: too slow)",
     ),
+    Measure(
+        "stopping_predicted",
+        "fraction",
+        MODES,
+        compares=False,
+        reads_truth=False,
+        how="on every sample, the probability of the modes slower than 1 m/s at 6 s",
+    ),
+    Measure(
+        "stopping_recorded",
+        "fraction",
+        MODES,
+        compares=False,
+        reads_truth=True,
+        how="the share of samples whose true car is slower than 1 m/s at 6 s",
+    ),
+    Measure(
+        "stopping_brier",
+        "fraction",
+        MODES,
+        compares=False,
+        reads_truth=True,
+        how="the mean squared difference of the probability on stopping and the true car's stop (1 or 0)",
+    ),
 )
 
 BY_NAME: dict[str, Measure] = {m.name: m for m in MEASURES}
@@ -192,6 +216,7 @@ ACCURACY_METRICS = tuple(m.name for m in MEASURES if m.reported)  # xhgp eval's 
 TRUTH_METRICS = tuple(m.name for m in MEASURES if m.reported and m.reads_truth)  # scored against a truth
 STUDY_METRICS = tuple(m.name for m in MEASURES if m.study)  # a study's aggregates, in order
 FALSE_STOP_METRICS = ("stop_probability", "top_mode_stops", "top_speed_error")  # xhgp.metrics.false_stops
+STOPPING_METRICS = ("stopping_predicted", "stopping_recorded", "stopping_brier")  # ... StoppingCalibration
 OLD_SPELLINGS: dict[str, str] = {old: m.name for m in MEASURES for old in m.old_spellings}
 
 

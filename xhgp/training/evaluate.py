@@ -20,13 +20,13 @@ from nuscenes.prediction.models.physics import ConstantVelocityHeading, PhysicsO
 
 from xhgp.data.cache import load_scenes
 from xhgp.inference import predict_samples
-from xhgp.metrics.false_stops import MOVING_MPS, FalseStops, false_stops
-from xhgp.metrics.measures import ACCURACY_METRICS, FALSE_STOP_METRICS, devkit_values
+from xhgp.metrics.false_stops import MOVING_MPS, STOPPED_MPS, FalseStops, false_stops, stopping_calibration
+from xhgp.metrics.measures import ACCURACY_METRICS, FALSE_STOP_METRICS, STOPPING_METRICS, devkit_values
 from xhgp.metrics.offroad import light_prediction_config
 from xhgp.model.xhgp import XHGP
 
 if TYPE_CHECKING:
-    from collections.abc import Sequence
+    from collections.abc import Callable, Sequence
 
     from nuscenes import NuScenes
 
@@ -34,6 +34,7 @@ if TYPE_CHECKING:
 
 COLUMNS = ACCURACY_METRICS
 FALSE_STOP_COLUMNS = FALSE_STOP_METRICS
+STOPPING_COLUMNS = STOPPING_METRICS
 
 
 def _table_row(metrics: dict) -> dict[str, float]:
@@ -94,38 +95,54 @@ def evaluate(
 
 
 def _false_stop_row(preds: list[Prediction], futures: np.ndarray) -> dict[str, float]:
-    """The false-stop figures (`xhgp.metrics.false_stops`) of devkit Predictions against global futures."""
-    found: FalseStops = false_stops([p.prediction for p in preds], [p.probabilities for p in preds], futures)
-    return {"moving_samples": found.samples, **{c: getattr(found, c) for c in FALSE_STOP_COLUMNS}}
+    """The false-stop and stopping-calibration figures (`xhgp.metrics.false_stops`) of devkit Predictions
+    against global futures."""
+    modes, probabilities = [p.prediction for p in preds], [p.probabilities for p in preds]
+    found: FalseStops = false_stops(modes, probabilities, futures)
+    calibration = stopping_calibration(modes, probabilities, futures)
+    return {
+        "moving_samples": found.samples,
+        **{c: getattr(found, c) for c in FALSE_STOP_COLUMNS},
+        **{c: getattr(calibration, c) for c in STOPPING_COLUMNS},
+    }
+
+
+METHODS = ("model", "ConstantVelocityHeading", "PhysicsOracle")  # a table's rows, in order
+
+
+def _method_rows(
+    table: dict, columns: tuple[str, ...], tail: Callable[[dict], str] = lambda row: ""
+) -> list[str]:
+    """One Markdown row per method of `table`: its `columns` to 3 decimals, then `tail(row)`."""
+    return [
+        f"| {'XHGP' if name == 'model' else name} | "
+        + " | ".join(f"{table[name][c]:.3f}" for c in columns)
+        + f" |{tail(table[name])}"
+        for name in METHODS
+    ]
 
 
 def table_markdown(table: dict) -> str:
+    """`xhgp eval`'s tables: accuracy, false stops on moving cars, stopping on every sample."""
     lines = [
         f"| method ({table['tokens']} samples) | " + " | ".join(COLUMNS) + " | BC |",
         "|---|" + "---|" * (len(COLUMNS) + 1),
-    ]
-    for name in ("model", "ConstantVelocityHeading", "PhysicsOracle"):
-        row = table[name]
-        bc = f"{row['BC']:.2f}" if "BC" in row else "-"
-        lines.append(
-            f"| {'XHGP' if name == 'model' else name} | "
-            + " | ".join(f"{row[c]:.3f}" for c in COLUMNS)
-            + f" | {bc} |"
-        )
-    moving = table["model"]["moving_samples"]
-    lines += [
+        *_method_rows(table, COLUMNS, lambda row: f" {row['BC']:.2f} |" if "BC" in row else " - |"),
         "",
-        f"False stops, on the {moving} samples whose recorded car drives faster than {MOVING_MPS:g} m/s at 6 s:",
+        f"False stops, on the {table['model']['moving_samples']} samples whose recorded car drives faster than "
+        f"{MOVING_MPS:g} m/s at 6 s:",
         "",
-        "| method | probability on modes slower than 1 m/s at 6 s | most likely mode stops | "
+        f"| method | probability on modes slower than {STOPPED_MPS:g} m/s at 6 s | most likely mode stops | "
         "its speed at 6 s - recorded (m/s) |",
         "|---|---|---|---|",
+        *_method_rows(table, FALSE_STOP_COLUMNS),
+        "",
+        f"Stopping, on all {table['tokens']} samples (a model that slows everywhere predicts more than is "
+        "recorded):",
+        "",
+        f"| method | probability on modes slower than {STOPPED_MPS:g} m/s at 6 s | recorded share slower | "
+        "Brier score |",
+        "|---|---|---|---|",
+        *_method_rows(table, STOPPING_COLUMNS),
     ]
-    for name in ("model", "ConstantVelocityHeading", "PhysicsOracle"):
-        row = table[name]
-        lines.append(
-            f"| {'XHGP' if name == 'model' else name} | "
-            + " | ".join(f"{row[c]:.3f}" for c in FALSE_STOP_COLUMNS)
-            + " |"
-        )
     return "\n".join(lines) + "\n"
