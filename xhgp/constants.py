@@ -12,6 +12,8 @@ FRAME_US = 500_000
 HISTORY_FRAMES = 5  # the current frame and 4 past ones: 2 s
 FUTURE_FRAMES = 12  # 6 s
 HORIZON_S = FUTURE_FRAMES * FRAME_S
+STOPPED_MPS = 1.0  # slower than this at 6 s, a mode (or a true car) has stopped (the false-stop measures)
+MOVING_MPS = 5.0  # faster than this at 6 s, a true car still drives on
 
 MEASURED_SPLITS = ("val", "train_val", "mini_val")  # the lab scores on these: never trained on
 PREDICTION_SPLITS = ("mini_train", "mini_val", "train", "train_val", "val")

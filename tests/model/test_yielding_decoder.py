@@ -48,6 +48,34 @@ def test_holding_back_follows_a_bend():
     torch.testing.assert_close(radius, torch.full((12,), 20.0), atol=0.05, rtol=0)  # stays on the bend
 
 
+def test_a_held_mode_that_resumes_goes_on_from_its_held_speed_and_keeps_the_time_it_lost():
+    traj = straight(10.0)  # 5 m a step
+    reach = torch.full((1, 12), math.inf)
+    reach[0, :4] = 3.0  # held 3 m on for 2 s, then nothing holds it
+    jumped = held_back(traj, reach)[0, :, 1]
+    resumed = held_back(traj, reach, resume_acceleration=2.6)[0, :, 1]
+    assert jumped[4] == traj[0, 4, 1]  # today's rule: back on its own trajectory in one step (20 m in 0.5 s)
+    torch.testing.assert_close(resumed[:4], torch.full((4,), 3.0))
+    speed = torch.diff(resumed, prepend=torch.zeros(1)) / 0.5
+    assert (speed[4:].diff() <= 2.6 * 0.5 + 1e-4).all() and (speed <= 10.0 + 1e-4).all()
+    assert (resumed <= traj[0, :, 1] + 1e-4).all() and resumed[-1] < traj[0, -1, 1] - 10.0  # still behind
+
+
+def test_resuming_changes_nothing_for_a_mode_never_held():
+    traj = torch.randn(4, 12, 2).cumsum(1)
+    out = held_back(traj, torch.full((4, 12), math.inf), resume_acceleration=2.6)
+    assert torch.equal(out, traj)
+
+
+def test_resuming_needs_the_yielding_decoder():
+    from xhgp.model.config import ModelConfig
+
+    with pytest.raises(ValueError, match="yielding_resume: accelerate needs decoder: yielding"):
+        ModelConfig(yielding_resume="accelerate")
+    with pytest.raises(ValueError, match="yielding_resume must be one of jump, accelerate"):
+        ModelConfig(decoder="yielding", yielding_resume="teleport")
+
+
 @pytest.fixture(scope="module")
 def models(demo_cache):
     paper, _ = load_checkpoint(resolve_checkpoint("xhgp-town"))

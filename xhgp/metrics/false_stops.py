@@ -23,10 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from xhgp.constants import FRAME_S
-
-MOVING_MPS = 5.0  # a true future faster than this at 6 s is a moving car
-STOPPED_MPS = 1.0  # a mode slower than this at 6 s stops
+from xhgp.constants import FRAME_S, MOVING_MPS, STOPPED_MPS
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,15 @@ FOLLOWS = ("first", "binding")
 LEADER_MOTIONS = ("constant", "predicted")
 LONGITUDINALS = ("position", "acceleration")
 YIELDING_CAPS = ("idm", "leader", "leader_until_clear")
+YIELDING_RESUMES = ("jump", "accelerate")
+# a choice field: (its values, the value that needs no particular decoder, the decoders any other value needs)
+CHOICE_FIELDS = {
+    "leader_motion": (LEADER_MOTIONS, "constant", LEADER_DECODERS),
+    "longitudinal": (LONGITUDINALS, "position", ("car_following",)),
+    "yielding_cap": (YIELDING_CAPS, "idm", ("yielding",)),
+    "yielding_resume": (YIELDING_RESUMES, "jump", ("yielding",)),
+    "follow": (FOLLOWS, None, ()),
+}
 DECODER_FIELDS = (
     "decoder",
     "follow",
@@ -22,6 +31,7 @@ DECODER_FIELDS = (
     "leader_spread",
     "leader_uncertainty",
     "stop_calibration",
+    "yielding_resume",
 )  # what a fine-tune with a fresh decoder may change
 
 
@@ -59,6 +69,9 @@ class ModelConfig:
     # per-sample part drawn from the latent: some modes see a queue's head drive off, others not
     leader_uncertainty: bool = False  # that part scaled by a head's per-leader standard deviation, which the
     # leader-motion loss holds to the known futures as a Gaussian likelihood (model/leader_motion_loss.py)
+    yielding_resume: str = "jump"  # how the yielding decoder's held mode goes on once its leader has left:
+    # back onto its own trajectory in one step ("jump"), or from the speed it was held at, gaining at most
+    # the recorded drivers' 2.6 m/s^2 and never faster than its own steps ("accelerate", held_back)
     stop_calibration: bool = False  # a head gives each path's stopping samples the probability it predicts
     # of being stopped at 6 s; the modes' probabilities follow (model/stop_calibration.py)
 
@@ -86,29 +99,15 @@ class ModelConfig:
         problems = []
         if self.decoder not in DECODERS:
             problems.append(f"decoder must be one of {', '.join(DECODERS)}, found {self.decoder!r}")
-        if self.leader_motion not in LEADER_MOTIONS:
-            problems.append(
-                f"leader_motion must be one of {', '.join(LEADER_MOTIONS)}, found {self.leader_motion!r}"
-            )
-        elif self.leader_motion == "predicted" and self.decoder not in LEADER_DECODERS:
-            problems.append(f"leader_motion: predicted needs decoder: {' or '.join(LEADER_DECODERS)}")
-        if self.longitudinal not in LONGITUDINALS:
-            problems.append(
-                f"longitudinal must be one of {', '.join(LONGITUDINALS)}, found {self.longitudinal!r}"
-            )
-        elif self.longitudinal == "acceleration" and self.decoder != "car_following":
-            problems.append("longitudinal: acceleration needs decoder: car_following")
+        for name, (choices, plain, needs) in CHOICE_FIELDS.items():
+            value = getattr(self, name)
+            if value not in choices:
+                problems.append(f"{name} must be one of {', '.join(choices)}, found {value!r}")
+            elif needs and value != plain and self.decoder not in needs:
+                problems.append(f"{name}: {value} needs decoder: {' or '.join(needs)}")
         for name in ("residual_along_m", "residual_across_m", "residual_acceleration_mps2"):
             if not getattr(self, name) > 0:
                 problems.append(f"{name} must be above 0, found {getattr(self, name)}")
-        if self.yielding_cap not in YIELDING_CAPS:
-            problems.append(
-                f"yielding_cap must be one of {', '.join(YIELDING_CAPS)}, found {self.yielding_cap!r}"
-            )
-        elif self.yielding_cap != "idm" and self.decoder != "yielding":
-            problems.append(f"yielding_cap: {self.yielding_cap} needs decoder: yielding")
-        if self.follow not in FOLLOWS:
-            problems.append(f"follow must be one of {', '.join(FOLLOWS)}, found {self.follow!r}")
         return problems + self._leader_problems()
 
     def _leader_problems(self) -> list[str]:

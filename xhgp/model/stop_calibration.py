@@ -16,8 +16,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from xhgp.constants import FRAME_S
-from xhgp.metrics.false_stops import STOPPED_MPS
+from xhgp.constants import FRAME_S, STOPPED_MPS
 from xhgp.model.in_the_way import PathLeaders
 from xhgp.model.rowwise import RowLinear
 

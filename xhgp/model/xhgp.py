@@ -43,7 +43,7 @@ from xhgp.model.rowwise import one_blas_thread
 from xhgp.model.sampler import UniqueTraversals, option_table, sample_traversals, unique_traversals
 from xhgp.model.stop_calibration import StopHead, leader_features, stop_weights
 from xhgp.model.streams import SampleStreams
-from xhgp.model.yielding_decoder import YieldingDecoder
+from xhgp.model.yielding_decoder import RECORDED_TRAFFIC_IDM, HoldRule, YieldingDecoder
 
 
 @dataclass
@@ -69,7 +69,9 @@ class ModelOutput:
     assignment: torch.Tensor | None = None
     trajectories: torch.Tensor | None = None  # [B, S, 12, 2] every sampled trajectory (the modes' input)
     nodes: tuple | None = None
-    leaders: PathLeaders | None = None  # the first agent in the way of each path [U] (leader decoders, stop head)
+    leaders: PathLeaders | None = (
+        None  # the first agent in the way of each path [U] (leader decoders, stop head)
+    )
     stop_logits: torch.Tensor | None = None  # [U] logit of each path's P(stopped at 6 s) (stop_calibration)
 
 
@@ -115,7 +117,10 @@ class XHGP(nn.Module):
             if config.longitudinal == "acceleration":
                 options["acceleration_residual"] = config.residual_acceleration_mps2
         if config.decoder == "yielding":
-            options["cap"] = config.yielding_cap
+            resume = (
+                RECORDED_TRAFFIC_IDM["max_acceleration"] if config.yielding_resume == "accelerate" else None
+            )
+            options["hold"] = HoldRule(config.yielding_cap, resume)
             options["leader_spread"] = config.leader_spread
             options["leader_uncertainty"] = config.leader_uncertainty
         if config.leader_motion == "predicted":  # the car-following or the yielding decoder

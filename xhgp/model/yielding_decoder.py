@@ -30,6 +30,7 @@ bumper cannot.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import torch
 from torch import nn
@@ -66,17 +67,28 @@ RECORDED_TRAFFIC_IDM = {
 }
 
 
-def held_back(traj: torch.Tensor, reach: torch.Tensor) -> torch.Tensor:
+def held_back(
+    traj: torch.Tensor, reach: torch.Tensor, resume_acceleration: float | None = None, dt: float = FRAME_S
+) -> torch.Tensor:
     """Trajectories [S, T, 2] (m, agent frame, starting from the origin) with each point whose arc length
     along the trajectory passes `reach` [S, T] m (non-decreasing in T; inf: no limit) moved back along the
-    trajectory's polyline to that arc length. Points within reach are returned as they are."""
+    trajectory's polyline to that arc length. Points within reach are returned as they are.
+
+    resume_acceleration (m/s^2): None, a point is held only while its reach binds, so a mode whose leader
+    leaves (a pedestrian that has crossed) jumps back to its own trajectory in one step; given, a mode once
+    held goes on from the speed it was held at, gaining at most this much speed a second and never going
+    faster than its own trajectory's step, so the time it waited stays lost (`resumed_arc`)."""
     s, t, _ = traj.shape
     points = torch.cat([traj.new_zeros(s, 1, 2), traj], 1)  # [S, T + 1, 2]
     segment = points[:, 1:] - points[:, :-1]  # [S, T, 2]
     length = torch.sqrt((segment * segment).sum(-1) + 1e-12)  # no infinite gradient for a stopped step
     arc = torch.cat([traj.new_zeros(s, 1), length.cumsum(1)], 1)  # [S, T + 1]
-    beyond = arc[:, 1:] > reach
-    target = torch.cummax(torch.minimum(arc[:, 1:], reach.clamp(min=0.0)), 1).values  # [S, T]
+    if resume_acceleration is None:
+        beyond = arc[:, 1:] > reach
+        target = torch.cummax(torch.minimum(arc[:, 1:], reach.clamp(min=0.0)), 1).values  # [S, T]
+    else:
+        target = resumed_arc(arc, reach, resume_acceleration, dt)
+        beyond = target < arc[:, 1:]
     index = torch.searchsorted(arc.detach().contiguous(), target.detach().contiguous(), right=True) - 1
     index = index.clamp(0, t - 1)
     start = arc.gather(1, index)
@@ -84,6 +96,26 @@ def held_back(traj: torch.Tensor, reach: torch.Tensor) -> torch.Tensor:
     at = index.unsqueeze(-1).expand(-1, -1, 2)
     moved = points.gather(1, at) + frac * segment.gather(1, at)
     return torch.where(beyond.unsqueeze(-1), moved, traj)
+
+
+def resumed_arc(arc: torch.Tensor, reach: torch.Tensor, acceleration: float, dt: float) -> torch.Tensor:
+    """[S, T] m: the arc length reached at each step by a mode whose own trajectory has arc lengths
+    arc [S, T + 1] (from 0) and that may not pass reach [S, T]: until it is first held it follows its own
+    steps; once held, each step is at most its own step and at most the last step's speed plus
+    `acceleration` x dt, and never backwards."""
+    own = arc[:, 1:] - arc[:, :-1]  # [S, T] its own step lengths
+    limit = reach.clamp(min=0.0)
+    done = arc.new_zeros(arc.shape[0])
+    speed = own[:, 0] / dt
+    held = torch.zeros_like(done, dtype=torch.bool)
+    out = []
+    for k in range(own.shape[1]):
+        step = torch.where(held, torch.minimum(own[:, k], (speed + acceleration * dt) * dt), own[:, k])
+        reached = torch.maximum(torch.minimum(done + step, limit[:, k]), done)
+        held = held | (reached < arc[:, k + 1])
+        speed, done = (reached - done) / dt, reached
+        out.append(reached)
+    return torch.stack(out, 1)
 
 
 def behind_leaders(
@@ -120,6 +152,17 @@ def walking_until(leaders: PathLeaders) -> torch.Tensor:
     return torch.where(standing, torch.zeros_like(leaders.clear_s), leaders.clear_s)
 
 
+@dataclass(frozen=True)
+class HoldRule:
+    """How the yielding decoder holds a mode back. cap: "idm" (as far as an IDM driver gets), "leader" or
+    "leader_until_clear" (up to the leaders' backs, `behind_leaders`); resume_acceleration: None, a mode goes
+    back onto its own trajectory as soon as nothing holds it, else it goes on from the speed it was held at
+    (`held_back`), m/s^2."""
+
+    cap: str = "idm"
+    resume_acceleration: float | None = None
+
+
 class YieldingDecoder(LatentDecoder):
     """The paper's decoder (its `mlp`), held back behind the agent in the way of each path: as far as an IDM
     driver gets (`idm`, cap "idm"), or up to the leader's back less a margin (caps "leader",
@@ -132,13 +175,12 @@ class YieldingDecoder(LatentDecoder):
         hidden: int = 128,
         horizon: int = FUTURE_FRAMES,
         agent_encoding: int | None = None,
-        cap: str = "idm",
+        hold: HoldRule = HoldRule(),
         leader_spread: bool = False,
         leader_uncertainty: bool = False,
     ) -> None:
         """agent_encoding: the size of an agent's encoding, to predict the leaders' motion from (None: the
-        leaders keep their speed); cap: "idm", or "leader" / "leader_until_clear" (`behind_leaders`, no IDM
-        head); leader_spread: each sample's leaders change speed by the head's prediction plus a part of its
+        leaders keep their speed); hold: how a mode is held back (`HoldRule`); leader_spread: each sample's leaders change speed by the head's prediction plus a part of its
         own from its latent (`spread`, starting at nought); leader_uncertainty: that part scaled by a head's
         standard deviation per leader (`LeaderUncertainty`) instead of LEADER_MAX_ACCELERATION."""
         super().__init__(context, latent, hidden, horizon)
@@ -152,9 +194,10 @@ class YieldingDecoder(LatentDecoder):
         self.leader_uncertainty = (
             LeaderUncertainty(agent_encoding) if leader_uncertainty and agent_encoding is not None else None
         )
-        self.cap = cap
+        self.cap = hold.cap
+        self.resume_acceleration = hold.resume_acceleration
         self.idm = None
-        if cap == "idm":  # "leader", "leader_until_clear": no IDM head
+        if hold.cap == "idm":  # "leader", "leader_until_clear": no IDM head
             self.idm = nn.Sequential(
                 RowLinear(context + LEADER_FEATURES + latent, IDM_HIDDEN),
                 nn.LeakyReLU(),
@@ -176,7 +219,8 @@ class YieldingDecoder(LatentDecoder):
         leader-motion head); focal_speed [U] m/s. Returns trajectories [S, 12, 2] (agent
         frame, metres)."""
         traj = super().forward(context, path, z)
-        return held_back(traj, self.reach(context, path, z, polylines, leaders, focal_speed))
+        reach = self.reach(context, path, z, polylines, leaders, focal_speed)
+        return held_back(traj, reach, self.resume_acceleration)
 
     def spread(
         self, acceleration: torch.Tensor, z: torch.Tensor, std: torch.Tensor | None = None

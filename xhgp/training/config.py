@@ -15,7 +15,15 @@ import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-from xhgp.model.config import DECODERS, FOLLOWS, LEADER_MOTIONS, LONGITUDINALS, YIELDING_CAPS, ModelConfig
+from xhgp.model.config import (
+    DECODERS,
+    FOLLOWS,
+    LEADER_MOTIONS,
+    LONGITUDINALS,
+    YIELDING_CAPS,
+    YIELDING_RESUMES,
+    ModelConfig,
+)
 from xhgp.problems import DocumentPath, Problem, ScenarioError, suggest
 from xhgp.training.augment import PerceptionAugmentation
 from xhgp.yaml_source import Source, load_source
@@ -122,6 +130,7 @@ CHOICES = {
     "model.leader_motion": LEADER_MOTIONS,
     "model.longitudinal": LONGITUDINALS,
     "model.yielding_cap": YIELDING_CAPS,
+    "model.yielding_resume": YIELDING_RESUMES,
 }
 FOLDER_LISTS = ("counterfactual_data", "extra_dataroots")
 TEXT_LISTS = ("train_only",)
