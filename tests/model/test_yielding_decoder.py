@@ -70,6 +70,10 @@ def test_resuming_changes_nothing_for_a_mode_never_held():
 def test_resuming_needs_the_yielding_decoder():
     from xhgp.model.config import ModelConfig
 
+    held = XHGP(ModelConfig(decoder="yielding", yielding_cap="leader_until_clear", yielding_resume="accelerate"))
+    assert held.decoder.resume_acceleration == 2.6 and held.decoder.cap == "leader_until_clear"
+    assert XHGP(ModelConfig(decoder="yielding")).decoder.resume_acceleration is None
+
     with pytest.raises(ValueError, match="yielding_resume: accelerate needs decoder: yielding"):
         ModelConfig(yielding_resume="accelerate")
     with pytest.raises(ValueError, match="yielding_resume must be one of jump, accelerate"):
