@@ -2,8 +2,12 @@
 (default: faithfulness-demo's stopped car ahead), the counterfactual probability on modes whose agent in
 the way is the inserted agent, those modes' speed at 6 s, and the other modes' - so a shortfall of the
 predicted slowing can be told apart: paths that miss the agent (the policy) or modes that see it and do not
-brake (the decoder's IDM parameters and residuals). `--simulate` adds the recorded and the re-simulated
-speed at 6 s beside the predicted ones, and splits the samples by what leads the sample's most likely mode.
+brake (the decoder's IDM parameters and residuals). The counterfactual probability is also split four
+ways: modes held by the inserted agent (their first or binding agent in the way), modes that stop without
+it, and moving modes behind another agent or with nobody in the way. `--simulate` adds the recorded and
+the re-simulated speed at 6 s beside the predicted ones (how much of a shortfall is the factual
+prediction's own slowness), and splits the samples by what leads the sample's most likely mode. Any
+checkpoint that reports its modes' leaders works (the car-following or yielding decoder, or a stop head).
 
     python benchmarks/investigations/in_the_way_share.py --checkpoint outputs/car-following-paired/last.pt \
         --simulate
@@ -23,6 +27,7 @@ from runner.ground_truth import SIMULATED, ground_truths
 from runner.studies.study import select_samples
 from xhgp.data.provider import SceneProvider
 from xhgp.inference.predictor_spec import load_predictor
+from xhgp.metrics.false_stops import STOPPED_MPS
 from xhgp.metrics.prediction_measures import mode_speeds
 from xhgp.problems import ScenarioError
 from xhgp.resim.resimulate import Resimulator
@@ -33,7 +38,7 @@ SIX_S = 11  # future step index at 6 s
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--checkpoint", required=True, help="a checkpoint with a car-following decoder")
+    parser.add_argument("--checkpoint", required=True, help="a checkpoint that reports its modes' leaders")
     parser.add_argument("--study", default="scenarios/studies/faithfulness-demo.yaml")
     parser.add_argument("--variant", default="stopped_ahead", help="the study's scenario name")
     parser.add_argument("--simulate", action="store_true", help="re-simulate each variant (minutes)")
@@ -74,13 +79,18 @@ def _measure(args: argparse.Namespace) -> tuple[np.ndarray, list[str], str]:
     rows, leads, motions = [], [], []
     for c, cf, truth in zip(compiled, paired.variants, truths, strict=True):
         if not cf.mode_leaders:
-            raise SystemExit(f"{args.checkpoint} has no car-following decoder: no agent in the way per mode")
+            raise SystemExit(f"{args.checkpoint} reports no agent in the way per mode (the paper's decoder)")
         inserted = {t for t, how in c.edited_agents.items() if how == "inserted"}
         factual = paired.factual[c.base.token]
         p = np.asarray(cf.probabilities, float)
         v6 = mode_speeds(np.asarray(cf.modes, float))[:, SIX_S]
         blocked = np.array([m is not None and m.agent in inserted for m in cf.mode_leaders])
         other_leader = np.array([m is not None and m.agent not in inserted for m in cf.mode_leaders])
+        held = np.array(
+            [m is not None and bool({m.agent, m.binding_agent} & inserted) for m in cf.mode_leaders]
+        )
+        nobody = np.array([m is None for m in cf.mode_leaders])
+        moving = v6 >= STOPPED_MPS
         fv6 = mode_speeds(np.asarray(factual.modes, float))[:, SIX_S]
         rows.append(
             (
@@ -97,6 +107,10 @@ def _measure(args: argparse.Namespace) -> tuple[np.ndarray, list[str], str]:
                 else np.nan,
                 truth.recorded_speed[SIX_S] if truth is not None and truth.source == SIMULATED else np.nan,
                 truth.speed[SIX_S] if truth is not None and truth.source == SIMULATED else np.nan,
+                p[held].sum(),
+                p[~held & ~moving].sum(),
+                p[~held & moving & ~nobody].sum(),
+                p[~held & moving & nobody].sum(),
             )
         )
         for m, share in zip(cf.mode_leaders, p, strict=True):
@@ -119,6 +133,11 @@ def _print(a: np.ndarray, leads: list[str], vid: str, motions: np.ndarray, args:
         f"  speed 6 s of blocked modes          {np.nanmean(a[:, 1]):6.2f} m/s (gap now {np.nanmean(a[:, 6]):.1f} m)"
     )
     print(f"  speed 6 s of the other modes        {np.nanmean(a[:, 2]):6.2f} m/s")
+    print(
+        f"  p held by it (first or binding agent) {np.mean(a[:, 9]):.1%}; stopping without it "
+        f"{np.mean(a[:, 10]):.1%}; moving behind another agent {np.mean(a[:, 11]):.1%}; moving, nobody in "
+        f"the way {np.mean(a[:, 12]):.1%}"
+    )
     for inserted, label in ((1.0, "the inserted agent"), (0.0, "another agent")):
         mine = motions[:, 0] == inserted
         if mine.any() and np.any(motions[mine, 2] != 0):
@@ -130,6 +149,12 @@ def _print(a: np.ndarray, leads: list[str], vid: str, motions: np.ndarray, args:
             )
     if not args.simulate:
         return
+    known = np.isfinite(a[:, 8])
+    print(
+        f"  on the {known.sum()} re-simulated samples, speed at 6 s: factual recorded {a[known, 7].mean():.2f}, "
+        f"predicted {a[known, 4].mean():.2f}; counterfactual simulated {a[known, 8].mean():.2f}, predicted "
+        f"{a[known, 5].mean():.2f} m/s"
+    )
     print("  by what leads the most likely mode: samples, speed at 6 s recorded -> simulated, predicted")
     for lead in ("inserted", "another agent", "none"):
         mine = np.array([x == lead for x in leads]) & np.isfinite(a[:, 8])
