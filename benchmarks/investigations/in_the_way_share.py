@@ -34,6 +34,25 @@ from xhgp.resim.resimulate import Resimulator
 from xhgp.synth.resim_bundle import open_bundle
 
 SIX_S = 11  # future step index at 6 s
+ON_ROUTE_M = 2.5  # a mode whose every point is this near the recorded path's lane poses follows that path
+
+
+def on_route(scene, modes: np.ndarray) -> np.ndarray:
+    """[K] bool: the modes [K, 12, 2] (agent frame) whose every point lies within ON_ROUTE_M of the lane
+    poses of the focal car's recorded path (its traversal's nodes)."""
+    poses = np.concatenate([scene.lanes[n].poses[:, :2] for n in scene.traversal.node_sequence])
+    dist = np.linalg.norm(modes[:, :, None, :] - poses[None, None], axis=-1).min(-1)  # [K, 12]
+    return (dist <= ON_ROUTE_M).all(1)
+
+
+def on_route_speed(scene, prediction) -> tuple[float, float]:
+    """(probability on the modes that follow the recorded path, their probability-weighted speed at 6 s;
+    NaN when none does)."""
+    modes, p = np.asarray(prediction.modes, float), np.asarray(prediction.probabilities, float)
+    mine = on_route(scene, modes)
+    if not mine.any() or p[mine].sum() <= 0:
+        return float(p[mine].sum()), float("nan")
+    return float(p[mine].sum()), float((p[mine] * mode_speeds(modes[mine])[:, SIX_S]).sum() / p[mine].sum())
 
 
 def main() -> None:
@@ -111,6 +130,9 @@ def _measure(args: argparse.Namespace) -> tuple[np.ndarray, list[str], str]:
                 p[~held & ~moving].sum(),
                 p[~held & moving & ~nobody].sum(),
                 p[~held & moving & nobody].sum(),
+                *on_route_speed(c.base, factual),
+                *on_route_speed(c.base, cf),
+                p[~held & moving & on_route(c.base, np.asarray(cf.modes, float))].sum(),
             )
         )
         for m, share in zip(cf.mode_leaders, p, strict=True):
@@ -136,7 +158,8 @@ def _print(a: np.ndarray, leads: list[str], vid: str, motions: np.ndarray, args:
     print(
         f"  p held by it (first or binding agent) {np.mean(a[:, 9]):.1%}; stopping without it "
         f"{np.mean(a[:, 10]):.1%}; moving behind another agent {np.mean(a[:, 11]):.1%}; moving, nobody in "
-        f"the way {np.mean(a[:, 12]):.1%}"
+        f"the way {np.mean(a[:, 12]):.1%} (of these moving modes not held, {np.mean(a[:, 17]):.1%} follow the "
+        "recorded path)"
     )
     for inserted, label in ((1.0, "the inserted agent"), (0.0, "another agent")):
         mine = motions[:, 0] == inserted
@@ -147,6 +170,17 @@ def _print(a: np.ndarray, leads: list[str], vid: str, motions: np.ndarray, args:
                 f"{np.average(motions[mine, 2], weights=np.maximum(w, 1e-9)):+.2f} m/s^2 "
                 f"(probability-weighted over {mine.sum()} modes)"
             )
+    both = np.isfinite(a[:, 14]) & np.isfinite(a[:, 16])
+    print(
+        f"  on the recorded path (modes within {ON_ROUTE_M:g} m of its lanes): probability factual "
+        f"{np.mean(a[:, 13]):.1%}, counterfactual {np.mean(a[:, 15]):.1%}; on the {both.sum()} samples with "
+        f"such modes in both, their expected speed at 6 s {np.mean(a[both, 14]):.2f} -> {np.mean(a[both, 16]):.2f} m/s"
+        + (
+            f" (simulated {np.nanmean(a[both, 7]):.2f} -> {np.nanmean(a[both, 8]):.2f})"
+            if args.simulate
+            else ""
+        )
+    )
     if not args.simulate:
         return
     known = np.isfinite(a[:, 8])

@@ -69,9 +69,7 @@ class ModelOutput:
     assignment: torch.Tensor | None = None
     trajectories: torch.Tensor | None = None  # [B, S, 12, 2] every sampled trajectory (the modes' input)
     nodes: tuple | None = None
-    leaders: PathLeaders | None = (
-        None  # the first agent in the way of each path [U] (leader decoders, stop head)
-    )
+    leaders: PathLeaders | None = None  # [U] each path's first agent in the way (leader decoders, stop head)
     stop_logits: torch.Tensor | None = None  # [U] logit of each path's P(stopped at 6 s) (stop_calibration)
 
 

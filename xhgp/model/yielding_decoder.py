@@ -16,7 +16,9 @@ no IDM head: a mode may get up to its leaders' backs less a margin (`behind_lead
 the recorded traffic's short headways costs nothing, and still no mode drives through the agent in the way.
 With `leader_until_clear`, a pedestrian walking across the path holds it back only until it has walked out of
 the path's way (`in_the_way.PathLeaders.clear_s`) and one standing not at all (`walking_until`); with
-`leader` a pedestrian in the way holds it back for the whole horizon. `leader_spread` adds to each sampled
+`leader` a pedestrian in the way holds it back for the whole horizon. With `yielding_resume: accelerate` a
+mode once held goes on from the speed it was held at (`held_back`) instead of jumping back onto its own
+trajectory when nothing holds it any more. `leader_spread` adds to each sampled
 trajectory's leader acceleration a part of its own from its latent (scaled, with `leader_uncertainty`, by a
 head's standard deviation for that leader); `Prediction.mode_leaders` reports the head's value per path.
 
@@ -180,9 +182,10 @@ class YieldingDecoder(LatentDecoder):
         leader_uncertainty: bool = False,
     ) -> None:
         """agent_encoding: the size of an agent's encoding, to predict the leaders' motion from (None: the
-        leaders keep their speed); hold: how a mode is held back (`HoldRule`); leader_spread: each sample's leaders change speed by the head's prediction plus a part of its
-        own from its latent (`spread`, starting at nought); leader_uncertainty: that part scaled by a head's
-        standard deviation per leader (`LeaderUncertainty`) instead of LEADER_MAX_ACCELERATION."""
+        leaders keep their speed); hold: how a mode is held back (`HoldRule`); leader_spread: each
+        sample's leaders change speed by the head's prediction plus a part of its own from its latent
+        (`spread`, starting at nought); leader_uncertainty: that part scaled by a head's standard deviation
+        per leader (`LeaderUncertainty`) instead of LEADER_MAX_ACCELERATION."""
         super().__init__(context, latent, hidden, horizon)
         self.leader_motion = None if agent_encoding is None else LeaderMotion(agent_encoding)
         self.leader_spread = None
