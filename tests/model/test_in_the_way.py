@@ -16,6 +16,7 @@ from xhgp.model.in_the_way import (
     CAR_LENGTH_M,
     PEDESTRIAN_BAND_M,
     PEDESTRIAN_CLEARANCE_M,
+    QUEUE_JAM_GAP_M,
     first_in_the_way,
     scene_geometry,
 )
@@ -25,7 +26,7 @@ PEDESTRIAN_CATEGORY = "human.pedestrian.adult"
 WEST = math.pi / 2  # heading of an agent moving towards -x (Scene yaw: 0 along +y, positive to the left)
 
 
-def leaders_of(sc, paths: list[list[int]], binding: bool = False):
+def leaders_of(sc, paths: list[list[int]], binding: bool = False, queue: bool = False):
     """The leader of each path (lists of lane node ids) of one Scene's graph."""
     g = build_heterograph(sc)
     agents = [
@@ -39,7 +40,7 @@ def leaders_of(sc, paths: list[list[int]], binding: bool = False):
         seq[i, : len(p)] = torch.tensor(p)
     polylines = path_polylines(geometry.lane_poses, geometry.lane_mask, seq, 400.0)
     graph_of_path = torch.zeros(len(paths), dtype=torch.long)
-    return first_in_the_way(geometry, seq, graph_of_path, polylines, binding)
+    return first_in_the_way(geometry, seq, graph_of_path, polylines, binding or queue, queue)
 
 
 def with_agents(base, *agents):
@@ -183,3 +184,23 @@ def test_a_pedestrian_walking_across_clears_the_way_when_it_has_walked_out_of_th
         assert leaders.clear_s.item() == pytest.approx(expected[who.instance_token], rel=1e-5)
     nobody = leaders_of(scene(crossing_road(), []), [[0, 1, 2]])
     assert math.isinf(nobody.clear_s.item())
+
+
+def test_a_car_standing_beyond_the_first_agent_ends_its_queue_and_leaves_room_for_the_first():
+    queue = (agent("crawling", 0.0, 9.0, speed=0.3), agent("stopped", 0.0, 30.0))
+    leaders = leaders_of(with_agents(straight_road(), *queue), [[0, 1, 2]], queue=True)
+    assert leaders.agent.tolist() == [1] and leaders.queue.agent.tolist() == [2]  # the first: the crawler
+    assert leaders.queue.gap.item() == pytest.approx(30.0 - CAR_LENGTH_M, abs=1e-4)
+    assert leaders.queue.room_offset.item() == pytest.approx(CAR_LENGTH_M + QUEUE_JAM_GAP_M)
+    assert [c.agent.item() for c in leaders.each()] == [1, leaders.binding.agent.item(), 2]
+    assert leaders_of(with_agents(straight_road(), *queue), [[0, 1, 2]], True).queue is None  # not asked for
+
+
+def test_a_moving_car_or_a_pedestrian_beyond_the_first_agent_ends_no_queue():
+    ahead = agent("ahead", 0.0, 9.0, speed=0.3)
+    moving = leaders_of(
+        with_agents(straight_road(), ahead, agent("driving", 0.0, 30.0, speed=8.0)), [[0, 1, 2]], queue=True
+    )
+    assert math.isinf(moving.queue.gap.item()) and moving.queue.room_offset.item() == 0.0
+    alone = leaders_of(with_agents(straight_road(), ahead), [[0, 1, 2]], queue=True)
+    assert alone.queue.agent.tolist() == [-1]  # the first agent is not its own queue's end

@@ -61,6 +61,30 @@ def test_a_held_mode_that_resumes_goes_on_from_its_held_speed_and_keeps_the_time
     assert (resumed <= traj[0, :, 1] + 1e-4).all() and resumed[-1] < traj[0, -1, 1] - 10.0  # still behind
 
 
+def test_a_queue_that_drives_off_holds_a_mode_behind_the_car_standing_at_its_end():
+    from xhgp.model.car_following import followed
+    from xhgp.model.in_the_way import PathLeaders
+    from xhgp.model.yielding_decoder import LEADER_CAP_MARGIN_M, behind_leaders
+
+    def one(gap, agent, offset=None):
+        t = torch.tensor
+        return PathLeaders(t([gap]), t([0.0]), t([agent]), t([False]), room_offset=offset)
+
+    first = dataclasses.replace(one(4.5, 1), acceleration=torch.tensor([2.0]))  # a queue's head driving off
+    end = one(25.5, 2, torch.tensor([7.0]))  # the first car's length and a jam gap in front of the end
+    leaders = dataclasses.replace(
+        first, binding=first, queue=dataclasses.replace(end, acceleration=torch.zeros(1))
+    )
+    gap, speed, acceleration = followed(leaders, torch.tensor([0]))
+    torch.testing.assert_close(gap, torch.tensor([[4.5, 4.5, 18.5]]))
+    reach = behind_leaders(gap, speed, acceleration)
+    assert reach[0, -1].item() == pytest.approx(
+        18.5 - LEADER_CAP_MARGIN_M
+    )  # the first drives off; the end stays
+    alone = behind_leaders(gap[:, :2], speed[:, :2], acceleration[:, :2])
+    assert alone[0, -1].item() > 30.0  # without the queue's end the mode follows the first car away
+
+
 def test_resuming_changes_nothing_for_a_mode_never_held():
     traj = torch.randn(4, 12, 2).cumsum(1)
     out = held_back(traj, torch.full((4, 12), math.inf), resume_acceleration=2.6)
@@ -70,7 +94,9 @@ def test_resuming_changes_nothing_for_a_mode_never_held():
 def test_resuming_needs_the_yielding_decoder():
     from xhgp.model.config import ModelConfig
 
-    held = XHGP(ModelConfig(decoder="yielding", yielding_cap="leader_until_clear", yielding_resume="accelerate"))
+    held = XHGP(
+        ModelConfig(decoder="yielding", yielding_cap="leader_until_clear", yielding_resume="accelerate")
+    )
     assert held.decoder.resume_acceleration == 2.6 and held.decoder.cap == "leader_until_clear"
     assert XHGP(ModelConfig(decoder="yielding")).decoder.resume_acceleration is None
 

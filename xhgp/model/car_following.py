@@ -255,7 +255,7 @@ class LeaderUncertainty(LeaderMotion):
 
 
 def leader_agents(leaders: PathLeaders) -> torch.Tensor:
-    """[U, L] the batch agent index of each path's first (and binding) leader, -1 where none."""
+    """[U, L] the batch agent index of each path's first (binding, queue's end) leader, -1 where none."""
     return torch.stack([c.agent for c in leaders.each()], 1)
 
 
@@ -263,10 +263,11 @@ def followed(
     leaders: PathLeaders, path: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
     """The gaps [S, L], speeds [S, L] and accelerations [S, L] (None: held at their speed) of the leaders an
-    IDM follower on each sample's path (`path` [S]) brakes for: the first agent in the way, and the binding
-    one when the leaders carry it (L = 2, else 1)."""
+    IDM follower on each sample's path (`path` [S]) brakes for: the first agent in the way, the binding one
+    and the queue's end when the leaders carry them (`PathLeaders.each`). A gap is the room the leader
+    leaves: its bumper gap less its `room_offset`."""
     chosen = leaders.each()
-    gap = torch.stack([c.gap[path] for c in chosen], 1)
+    gap = torch.stack([(c.gap if c.room_offset is None else c.gap - c.room_offset)[path] for c in chosen], 1)
     speed = torch.stack([c.speed[path] for c in chosen], 1)
     if leaders.acceleration is None:
         return gap, speed, None
@@ -276,15 +277,21 @@ def followed(
 def with_motion(
     leaders: PathLeaders, acceleration: torch.Tensor, std: torch.Tensor | None = None
 ) -> PathLeaders:
-    """`leaders` whose first (and binding) agent changes speed at `acceleration` [U, L] m/s^2, uncertain by
-    `std` [U, L] m/s^2 when given."""
-    binding = leaders.binding
-    first_std = None if std is None else std[:, 0]
-    if binding is not None:
-        binding = replace(
-            binding, acceleration=acceleration[:, 1], acceleration_std=None if std is None else std[:, 1]
+    """`leaders` whose first (binding, queue's end) agent changes speed at `acceleration` [U, L] m/s^2 (`each`'s
+    order), uncertain by `std` [U, L] m/s^2 when given."""
+
+    def moving(c: PathLeaders, i: int) -> PathLeaders:
+        return replace(
+            c, acceleration=acceleration[:, i], acceleration_std=None if std is None else std[:, i]
         )
-    return replace(leaders, binding=binding, acceleration=acceleration[:, 0], acceleration_std=first_std)
+
+    i = 1
+    binding = queue = None
+    if leaders.binding is not None:
+        binding, i = moving(leaders.binding, i), i + 1
+    if leaders.queue is not None:
+        queue = moving(leaders.queue, i)
+    return replace(moving(leaders, 0), binding=binding, queue=queue)
 
 
 class CarFollowingDecoder(nn.Module):

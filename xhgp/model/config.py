@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 DECODERS = ("latent", "car_following", "yielding")
 LEADER_DECODERS = ("car_following", "yielding")  # decoders that see the agent in the way of each path
-FOLLOWS = ("first", "binding")
+FOLLOWS = ("first", "binding", "queue")
 LEADER_MOTIONS = ("constant", "predicted")
 LONGITUDINALS = ("position", "acceleration")
 YIELDING_CAPS = ("idm", "leader", "leader_until_clear")
@@ -54,7 +54,8 @@ class ModelConfig:
     decoder: str = "latent"  # "latent": the paper's MLP decoder; "car_following": IDM along each path;
     # "yielding": the paper's decoder slowed by IDM for the agent in the way (model/yielding_decoder.py)
     follow: str = "first"  # whom the IDM decoders brake for: "first" agent in the way of a path, or
-    # "binding": the first and the one that leaves the least room at the horizon (model/in_the_way.py)
+    # "binding": the first and the one that leaves the least room at the horizon (model/in_the_way.py), or
+    # "queue": those and the nearest vehicle standing beyond the first (the end of its queue, `queue_end`)
     leader_motion: str = "constant"  # the car-following and yielding decoders' leaders keep their speed
     # ("constant") or change it at an acceleration predicted from their encoding ("predicted", car_following.py)
     residual_along_m: float = 3.0  # the car-following decoder's bounded residuals, metres along and across

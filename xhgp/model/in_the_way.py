@@ -41,6 +41,8 @@ CAR_LENGTH_M = 4.5  # centre-to-centre distance of two cars bumper to bumper (no
 PEDESTRIAN_CLEARANCE_M = 2.75  # half a car and half a pedestrian
 MIN_MOVING_M = 0.05  # a displacement between frames below this gives no direction of motion
 BINDING_HORIZON_S = FUTURE_FRAMES * FRAME_S  # the prediction horizon, 6 s
+QUEUE_STANDING_MPS = 0.5  # slower along the path than this, a vehicle beyond the first agent ends a queue
+QUEUE_JAM_GAP_M = 2.5  # the gap a car keeps to the one in front in a standing queue (the town's min gap)
 SPEED = HISTORY_FEATURES.index("speed")  # a column of an agent history frame
 
 
@@ -74,7 +76,10 @@ class PathLeaders:
     acceleration: the leader's predicted acceleration over the horizon (m/s^2; None: it keeps its speed);
     clear_s: when the leader will have left the path's way (s; inf for a vehicle or a standing pedestrian,
     and where there is no leader): a pedestrian walking across at its current velocity; acceleration_std:
-    how uncertain the predicted acceleration is (m/s^2; None: not predicted)."""
+    how uncertain the predicted acceleration is (m/s^2; None: not predicted); queue: when asked for, the same
+    of the nearest vehicle standing beyond the first agent (the end of the queue the first agent is in);
+    room_offset [U] m: how much less room than its gap this leader leaves (the queue's end: the first agent's
+    length and a jam gap in front of it; None: none)."""
 
     gap: torch.Tensor
     speed: torch.Tensor
@@ -84,10 +89,13 @@ class PathLeaders:
     acceleration: torch.Tensor | None = None
     clear_s: torch.Tensor | None = None
     acceleration_std: torch.Tensor | None = None
+    queue: PathLeaders | None = None
+    room_offset: torch.Tensor | None = None
 
     def each(self) -> tuple[PathLeaders, ...]:
-        """The leaders a follower brakes for, in order: the first agent, then the binding one when present."""
-        return (self,) if self.binding is None else (self, self.binding)
+        """The leaders a follower brakes for, in order: the first agent, then the binding one and the queue's
+        end when present."""
+        return (self, *(c for c in (self.binding, self.queue) if c is not None))
 
 
 def scene_geometry(
@@ -150,11 +158,13 @@ def first_in_the_way(
     path_graph: torch.Tensor,
     polylines: PathPolylines,
     binding: bool = False,
+    queue: bool = False,
 ) -> PathLeaders:
     """The leader of each path. sequences [U, T] lane node per step (-1 = none); path_graph [U]; polylines:
     the paths' `PathPolylines` (each step's arc length, the focal agent's, and the straight run past the
     path's last pose, where a vehicle is in the way as on a node). With `binding`, the leaders' `binding`
-    holds each path's binding agent (`BINDING_HORIZON_S`)."""
+    holds each path's binding agent (`BINDING_HORIZON_S`); with `queue` (and `binding`), `queue` holds the
+    nearest vehicle standing beyond the first agent (`queue_end`)."""
     g = geometry
     start = polylines.start
     arc_in_node, speed_on_node, clear_on_node, slots = _agents_on_nodes(g)  # [N, K] (inf: not in the way)
@@ -175,7 +185,32 @@ def first_in_the_way(
         return first
     reach = arc + speed * BINDING_HORIZON_S  # inf stays inf: an agent not in the way binds nothing
     bound = _leader_at(g, arc, speed, agents, start, reach.argmin(1), clear)
-    return replace(first, binding=bound)
+    if not queue:
+        return replace(first, binding=bound)
+    return replace(first, binding=bound, queue=queue_end(g, arc, speed, agents, start, clear, first))
+
+
+def queue_end(
+    g: SceneGeometry,
+    arc: torch.Tensor,
+    speed: torch.Tensor,
+    agents: torch.Tensor,
+    start: torch.Tensor,
+    clear: torch.Tensor,
+    first: PathLeaders,
+) -> PathLeaders:
+    """The nearest vehicle standing (slower than QUEUE_STANDING_MPS) beyond each path's first agent in the way
+    (`_leader_at`'s candidates and `first`): however the first agent is predicted to move, it cannot pass
+    this one's back, so neither can the follower. Its `room_offset` is the first agent's length and a jam
+    gap when the first agent is a vehicle (nothing when a pedestrian is first: it walks off the path)."""
+    rows = torch.arange(arc.shape[0], device=arc.device)
+    first_arc = arc[rows, arc.argmin(1)].unsqueeze(1)
+    is_vehicle = ~g.agent_is_pedestrian[agents.clamp(min=0)]
+    standing = is_vehicle & (speed < QUEUE_STANDING_MPS) & (agents != first.agent.unsqueeze(1))
+    beyond = torch.where(standing & (arc > first_arc), arc, torch.full_like(arc, float("inf")))
+    end = _leader_at(g, beyond, speed, agents, start, beyond.argmin(1), clear)
+    offset = torch.where(first.is_pedestrian, 0.0, CAR_LENGTH_M + QUEUE_JAM_GAP_M).to(end.gap.dtype)
+    return replace(end, room_offset=torch.where(torch.isfinite(end.gap), offset, torch.zeros_like(offset)))
 
 
 def _leader_at(

@@ -270,8 +270,8 @@ class XHGP(nn.Module):
         if e.geometry is not None:
             g = e.geometry
             polylines = path_polylines(g.lane_poses, g.lane_mask, sequences, self.max_path_length_m)
-            binding = self.config.follow == "binding"
-            leaders = first_in_the_way(g, sequences, path_graph, polylines, binding)
+            binding, queue = self.config.follow in ("binding", "queue"), self.config.follow == "queue"
+            leaders = first_in_the_way(g, sequences, path_graph, polylines, binding, queue)
             focal_speed = g.focal_speed[path_graph]
             if self.config.leader_motion == "predicted":
                 encodings = self.leader_encodings(e, leaders)
