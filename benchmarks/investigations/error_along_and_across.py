@@ -14,12 +14,11 @@ straight, left, right; `xhgp.metrics.prediction_measures.manoeuvre`).
 
 from __future__ import annotations
 
-import argparse
 from collections import defaultdict
 
 import numpy as np
+from split_samples import split_arguments, split_scenes
 
-from xhgp.data.provider import SceneProvider
 from xhgp.inference import predict_samples
 from xhgp.metrics.prediction_measures import manoeuvre
 from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint
@@ -46,15 +45,8 @@ def split_error(
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--checkpoint", action="append", required=True)
-    parser.add_argument("--dataroot", default=None)
-    parser.add_argument("--split", default="val")
-    parser.add_argument("--every", type=int, default=4, help="every n-th sample of the split")
-    args = parser.parse_args()
-    dataset = SceneProvider().dataset(args.dataroot, None)
-    tokens = dataset.splits[args.split][:: args.every]
-    scenes = [dataset.scene(t) for t in tokens]
+    args = split_arguments(__doc__.split("\n\n")[0]).parse_args()
+    scenes = split_scenes(args)
     kinds = [manoeuvre(s.focal.future) for s in scenes]
     print(
         f"{len(scenes)} samples of {args.split}: "

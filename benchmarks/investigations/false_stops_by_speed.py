@@ -15,12 +15,10 @@ Printed per checkpoint, on every `--every`-th sample of the split:
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 import torch
+from split_samples import split_arguments, split_scenes
 
-from xhgp.data.provider import SceneProvider
 from xhgp.inference import predict_samples
 from xhgp.metrics.false_stops import MOVING_MPS, STOPPED_MPS, speed_at_end
 from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint
@@ -62,14 +60,8 @@ def per_sample(model, scenes) -> dict[str, np.ndarray]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--checkpoint", action="append", required=True)
-    parser.add_argument("--dataroot", default=None)
-    parser.add_argument("--split", default="val")
-    parser.add_argument("--every", type=int, default=4, help="every n-th sample of the split")
-    args = parser.parse_args()
-    dataset = SceneProvider().dataset(args.dataroot, None)
-    scenes = [dataset.scene(t) for t in dataset.splits[args.split][:: args.every]]
+    args = split_arguments(__doc__.split("\n\n")[0]).parse_args()
+    scenes = split_scenes(args)
     now = np.array([float(s.focal.history[-1, 2]) for s in scenes])
     at_6 = np.array([speed_at_end(np.asarray(s.focal.future, float)) for s in scenes])
     moving, stopped = at_6 > MOVING_MPS, at_6 < STOPPED_MPS
