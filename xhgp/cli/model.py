@@ -38,7 +38,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Predict every token of a split, score the predictions with nuscenes-devkit's own "
         "compute_metrics (minADE_5/10, miss rate 5/10 at 2 m, minFDE_1, off-road rate via the memory-light "
         "version) and put the devkit's ConstantVelocityHeading and PhysicsOracle baselines in the same "
-        "table, from the same run.",
+        "table, from the same run. Two more tables: the false stops (probability on modes slower than 1 m/s "
+        "at 6 s for cars still driving faster than 5 m/s) and, on every sample, that probability against "
+        "the recorded share of cars that stop, with its Brier score (a model that slows everywhere predicts "
+        "more than is recorded).",
     )
     add_data_args(p)
     add_checkpoint_arg(p)
