@@ -15,6 +15,7 @@ from tests.model.batch_checks import assert_alone_as_in_a_batch
 from tests.scene_builders import agent, focal, scene, straight_road
 from xhgp.inference import predict_samples
 from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint
+from xhgp.model.in_the_way import CAR_LENGTH_M
 from xhgp.model.xhgp import XHGP
 from xhgp.model.yielding_decoder import held_back
 
@@ -360,3 +361,18 @@ def test_an_uncertain_leader_head_starts_at_one_and_scales_each_samples_own_part
     torch.testing.assert_close(own, torch.tensor([[0.1, 1.0]]))  # the latent's part times each leader's std
     with pytest.raises(ValueError, match="leader_uncertainty needs leader_spread: true"):
         ModelConfig(decoder="yielding", leader_motion="predicted", leader_uncertainty=True)
+
+
+def test_each_mode_names_the_car_standing_at_the_end_of_its_queue(models):
+    paper, _ = models
+    queued = XHGP(dataclasses.replace(paper.config, decoder="yielding", follow="queue"))
+    queued.load_state_dict(paper.state_dict(), strict=False)
+    sc = scene(
+        straight_road().lanes,
+        [agent("crawling", 0.0, 9.0, speed=0.3), agent("stopped", 0.0, 30.0)],
+        focal_agent=focal(speed=2.0),
+    )
+    out = predict_samples(queued.eval(), [sc], seed=0)[0]
+    named = [m for m in out.mode_leaders if m is not None]
+    assert named and all(m.agent == "crawling" and m.queue_agent == "stopped" for m in named)
+    assert out.modes[:, :, 1].max() < 30.0 - CAR_LENGTH_M - 4.5 - 2.5 + 1e-3  # behind the queue's room

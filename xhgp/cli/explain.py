@@ -139,6 +139,11 @@ def _sample(args: argparse.Namespace, model: XHGP, nusc: NuScenes) -> int:
                     else ""
                 )
                 + (f"; it brakes for {leader['binding_agent']} too" if leader.get("binding_agent") else "")
+                + (
+                    f"; it stays behind {leader['queue_agent']}, standing at the end of the queue"
+                    if leader.get("queue_agent")
+                    else ""
+                )
             )
         )
     return 0

@@ -254,6 +254,8 @@ def _leader_arrays(out: ModelOutput, ptr: dict) -> dict[str, np.ndarray]:
     }
     if leaders.binding is not None:
         arrays["binding_kind"], arrays["binding_index"] = kind_and_index(leaders.binding.agent)
+    if leaders.queue is not None:
+        arrays["queue_kind"], arrays["queue_index"] = kind_and_index(leaders.queue.agent)
     return arrays
 
 
@@ -269,13 +271,8 @@ def _mode_leaders(arrays: dict, b: int, ids: dict, ptr: dict, modes: int) -> tup
         kind, node = _most_frequent(kinds[kinds >= 0], index[kinds >= 0])
         same = (kinds == kind) & (index == node)
         agent = _agent_id(kind, node, b, ids, ptr)
-        binding = None
-        if "binding_kind" in arrays:
-            bk, bn = _most_frequent(
-                arrays["binding_kind"][b][mine][same], arrays["binding_index"][b][mine][same]
-            )
-            bound = _agent_id(bk, bn, b, ids, ptr) if bk >= 0 else None
-            binding = bound if bound != agent else None
+        binding = _other_leader(arrays, "binding", (b, mine, same), ids, ptr, (agent,))
+        queue = _other_leader(arrays, "queue", (b, mine, same), ids, ptr, (agent, binding))
         out.append(
             ModeLeader(
                 agent,
@@ -284,9 +281,24 @@ def _mode_leaders(arrays: dict, b: int, ids: dict, ptr: dict, modes: int) -> tup
                 float(arrays["speed"][b][mine][same].mean()),
                 float(arrays["acceleration"][b][mine][same].mean()),
                 binding,
+                queue,
             )
         )
     return tuple(out)
+
+
+def _other_leader(
+    arrays: dict, role: str, where: tuple[int, np.ndarray, np.ndarray], ids: dict, ptr: dict, named: tuple
+) -> str | None:
+    """The stable id of the most frequent `role` leader ("binding", "queue") of graph b's trajectories of one
+    mode (`where`: b, the mode's trajectories, those of them that share its first leader), None where the
+    model has none or it is one of `named`."""
+    if f"{role}_kind" not in arrays:
+        return None
+    b, mine, same = where
+    kind, node = _most_frequent(arrays[f"{role}_kind"][b][mine][same], arrays[f"{role}_index"][b][mine][same])
+    found = _agent_id(kind, node, b, ids, ptr) if kind >= 0 else None
+    return None if found in named else found
 
 
 def _most_frequent(kinds: np.ndarray, index: np.ndarray) -> tuple[int, int]:

@@ -60,7 +60,9 @@ class ModeLeader:
     fraction of the mode's sampled trajectories whose path it blocks, `gap_m` their mean bumper gap along the
     path now (m), `speed_mps` its speed along the path (m/s); `acceleration_mps2` the speed change the model
     predicts for it (m/s^2, 0 when leaders keep their speed); `binding_agent` the agent those trajectories
-    brake for as well, when it is another (a model that follows the binding agent, `model.follow`)."""
+    brake for as well, when it is another (a model that follows the binding agent, `model.follow`);
+    `queue_agent` the vehicle standing at the end of the first agent's queue that they stay behind, when it is
+    another (`model.follow: queue`)."""
 
     agent: str
     share: float
@@ -68,6 +70,7 @@ class ModeLeader:
     speed_mps: float
     acceleration_mps2: float = 0.0
     binding_agent: str | None = None
+    queue_agent: str | None = None
 
 
 @dataclass(frozen=True, eq=False)
