@@ -180,14 +180,17 @@ def first_in_the_way(
     agents = slots[path_graph].unsqueeze(1).expand_as(arc)  # [U, T + 1, K]
     arc, speed, agents = arc.reshape(u, -1), speed.reshape(u, -1), agents.reshape(u, -1)
     clear = clear.reshape(u, -1)
-    first = _leader_at(g, arc, speed, agents, start, arc.argmin(1), clear)
+    nearest = arc.argmin(1)
+    first = _leader_at(g, arc, speed, agents, start, nearest, clear)
     if not binding:
         return first
     reach = arc + speed * BINDING_HORIZON_S  # inf stays inf: an agent not in the way binds nothing
     bound = _leader_at(g, arc, speed, agents, start, reach.argmin(1), clear)
     if not queue:
         return replace(first, binding=bound)
-    return replace(first, binding=bound, queue=queue_end(g, arc, speed, agents, start, clear, first))
+    first_arc = arc[torch.arange(u, device=arc.device), nearest]
+    end = queue_end(g, arc, speed, agents, start, clear, first, first_arc)
+    return replace(first, binding=bound, queue=end)
 
 
 def queue_end(
@@ -198,16 +201,16 @@ def queue_end(
     start: torch.Tensor,
     clear: torch.Tensor,
     first: PathLeaders,
+    first_arc: torch.Tensor,
 ) -> PathLeaders:
     """The nearest vehicle standing (slower than QUEUE_STANDING_MPS) beyond each path's first agent in the way
-    (`_leader_at`'s candidates and `first`): however the first agent is predicted to move, it cannot pass
-    this one's back, so neither can the follower. Its `room_offset` is the first agent's length and a jam
-    gap when the first agent is a vehicle (nothing when a pedestrian is first: it walks off the path)."""
-    rows = torch.arange(arc.shape[0], device=arc.device)
-    first_arc = arc[rows, arc.argmin(1)].unsqueeze(1)
+    (`_leader_at`'s candidates, `first` and its arc along the path [U]): however the first agent is predicted
+    to move, it cannot pass this one's back, so neither can the follower. Its `room_offset` is the first
+    agent's length and a jam gap when the first agent is a vehicle (nothing when a pedestrian is first: it
+    walks off the path)."""
     is_vehicle = ~g.agent_is_pedestrian[agents.clamp(min=0)]
     standing = is_vehicle & (speed < QUEUE_STANDING_MPS) & (agents != first.agent.unsqueeze(1))
-    beyond = torch.where(standing & (arc > first_arc), arc, torch.full_like(arc, float("inf")))
+    beyond = torch.where(standing & (arc > first_arc.unsqueeze(1)), arc, torch.full_like(arc, float("inf")))
     end = _leader_at(g, beyond, speed, agents, start, beyond.argmin(1), clear)
     offset = torch.where(first.is_pedestrian, 0.0, CAR_LENGTH_M + QUEUE_JAM_GAP_M).to(end.gap.dtype)
     return replace(end, room_offset=torch.where(torch.isfinite(end.gap), offset, torch.zeros_like(offset)))

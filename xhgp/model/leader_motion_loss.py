@@ -38,7 +38,8 @@ def realised_acceleration(future: torch.Tensor, speed: torch.Tensor) -> torch.Te
 
 def leader_motion_loss(leaders: PathLeaders | None, batch: HeteroData) -> torch.Tensor:
     """The Huber loss (m/s^2) of each path's predicted vehicle-leader acceleration against its realised one
-    (or its negative log-likelihood under the predicted `acceleration_std`), mean over the paths' leaders (first and binding) whose future is known; 0 when there is none, or no
+    (or its negative log-likelihood under the predicted `acceleration_std`), mean over the paths' leaders
+    (`PathLeaders.each`: first, binding, queue's end) whose future is known; 0 when there is none, or no
     prediction (`leaders.acceleration` None). Agent futures: the batch's vehicle then pedestrian nodes'
     `future` [N, 12, 2] (NaN where unknown), as `leaders.agent` indexes them."""
     device = batch.y.device

@@ -1,12 +1,10 @@
 """Calibrated stopping: how likely the focal car is to have stopped at the horizon on each sampled path, and
 sample weights that give the stopping modes that probability.
 
-The decoder is trained best-of-K (min-ADE), which keeps some stopping samples alive in every scene as cheap
-insurance, and k-means gives a mode the share of the samples it holds: so about a sixth of every
-prediction stops, whatever the scene says (the false stops, xhgp/metrics/false_stops.py). A head on each
-distinct path's context, and on who is in its way, predicts P(speed at 6 s < `STOPPED_MPS` | path); it is
-trained by the cross-entropy of the known outcome on the path of the sample nearest the known future. Each
-path's samples are then re-weighted so that its stopping ones carry that share of the path's mass: the
+The decoder is trained best-of-K (min-ADE), and k-means gives a mode the share of the samples it holds:
+nothing in either is told how likely stopping is. A head on each distinct path's context, and on who is in
+its way, predicts P(speed at 6 s < `STOPPED_MPS` | path); it is trained by the cross-entropy of the known
+outcome on the path of the sample nearest the known future. Each path's samples are then re-weighted so that its stopping ones carry that share of the path's mass: the
 traversal policy's probabilities of the paths, the sampled trajectories and so every mode stay as they are;
 only the probabilities of the modes change.
 """
