@@ -22,8 +22,9 @@ from xhgp.data.scene import Scene
 from xhgp.errors import UserError
 from xhgp.graph import build_heterograph, node_ids
 from xhgp.graph_batch import batch_graphs
-from xhgp.graph_schema import EDGE_TYPES, LANE, NODE_TYPES, PEDESTRIAN, PROX, SUCC, VEHICLE
-from xhgp.inference.prediction import EdgeWeights, LayerAttention, ModeLeader, Prediction, TypeWeights
+from xhgp.graph_schema import EDGE_TYPES, LANE, NODE_TYPES, PROX, SUCC, VEHICLE
+from xhgp.inference.mode_leaders import leader_arrays, mode_leaders
+from xhgp.inference.prediction import EdgeWeights, LayerAttention, Prediction, TypeWeights
 from xhgp.model.streams import SampleStreams
 from xhgp.model.xhgp import XHGP, ModelOutput
 
@@ -180,7 +181,16 @@ def _split(
     ]
     samples = int(out.traversals.shape[1])
     modes_all, probs_all = _array(out.modes), _array(out.probabilities)
-    leaders = _leader_arrays(out, ptr) if out.leaders is not None else None
+    leaders = (
+        mode_leaders(
+            leader_arrays(out.leaders, out.paths.inverse, out.assignment, ptr),
+            node_ids_of,
+            ptr,
+            int(modes_all.shape[1]),
+        )
+        if out.leaders is not None
+        else None
+    )
     path_groups = _groups(out.paths.graph.numpy(), num_graphs)
     sequences, counts = out.paths.sequences.numpy(), out.paths.counts.numpy()
 
@@ -222,96 +232,10 @@ def _split(
                 goals_p,
                 tuple(layers),
                 bc,
-                _mode_leaders(leaders, b, ids, ptr, len(modes)) if leaders is not None else (),
+                leaders[b] if leaders is not None else (),
             )
         )
     return predictions
-
-
-def _leader_arrays(out: ModelOutput, ptr: dict) -> dict[str, np.ndarray]:
-    """Per sampled trajectory [B, S]: its path's leader (`out.leaders`) as node type (0 vehicle, 1 pedestrian,
-    -1 none) and batch index of that type, gap, speed and predicted acceleration (0 when leaders keep their
-    speed), the binding leader's type and index when the model follows it; and each trajectory's mode."""
-    path = out.paths.inverse.numpy()
-    vehicles = int(ptr[VEHICLE][-1])
-
-    def kind_and_index(agents: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
-        agent = agents.numpy()[path]
-        kind = np.where(agent < 0, -1, (agent >= vehicles).astype(int))
-        return kind, np.where(kind == 1, agent - vehicles, agent)
-
-    leaders = out.leaders
-    kind, index = kind_and_index(leaders.agent)
-    arrays = {
-        "kind": kind,
-        "index": index,
-        "gap": _array(leaders.gap)[path],
-        "speed": _array(leaders.speed)[path],
-        "acceleration": np.zeros(path.shape, np.float32)
-        if leaders.acceleration is None
-        else _array(leaders.acceleration)[path],
-        "mode": out.assignment.numpy(),
-    }
-    if leaders.binding is not None:
-        arrays["binding_kind"], arrays["binding_index"] = kind_and_index(leaders.binding.agent)
-    if leaders.queue is not None:
-        arrays["queue_kind"], arrays["queue_index"] = kind_and_index(leaders.queue.agent)
-    return arrays
-
-
-def _mode_leaders(arrays: dict, b: int, ids: dict, ptr: dict, modes: int) -> tuple[ModeLeader | None, ...]:
-    """Graph `b`'s ModeLeader per mode: the most frequent leader among the mode's sampled trajectories."""
-    out = []
-    for k in range(modes):
-        mine = arrays["mode"][b] == k
-        kinds, index = arrays["kind"][b][mine], arrays["index"][b][mine]
-        if not mine.any() or (kinds < 0).sum() * 2 >= mine.sum():
-            out.append(None)
-            continue
-        kind, node = _most_frequent(kinds[kinds >= 0], index[kinds >= 0])
-        same = (kinds == kind) & (index == node)
-        agent = _agent_id(kind, node, b, ids, ptr)
-        binding = _other_leader(arrays, "binding", (b, mine, same), ids, ptr, (agent,))
-        queue = _other_leader(arrays, "queue", (b, mine, same), ids, ptr, (agent, binding))
-        out.append(
-            ModeLeader(
-                agent,
-                float(same.sum() / mine.sum()),
-                float(arrays["gap"][b][mine][same].mean()),
-                float(arrays["speed"][b][mine][same].mean()),
-                float(arrays["acceleration"][b][mine][same].mean()),
-                binding,
-                queue,
-            )
-        )
-    return tuple(out)
-
-
-def _other_leader(
-    arrays: dict, role: str, where: tuple[int, np.ndarray, np.ndarray], ids: dict, ptr: dict, named: tuple
-) -> str | None:
-    """The stable id of the most frequent `role` leader ("binding", "queue") of graph b's trajectories of one
-    mode (`where`: b, the mode's trajectories, those of them that share its first leader), None where the
-    model has none or it is one of `named`."""
-    if f"{role}_kind" not in arrays:
-        return None
-    b, mine, same = where
-    kind, node = _most_frequent(arrays[f"{role}_kind"][b][mine][same], arrays[f"{role}_index"][b][mine][same])
-    found = _agent_id(kind, node, b, ids, ptr) if kind >= 0 else None
-    return None if found in named else found
-
-
-def _most_frequent(kinds: np.ndarray, index: np.ndarray) -> tuple[int, int]:
-    """The most frequent (node type, batch index) pair of equally long arrays (the smallest on a tie)."""
-    keys, counts = np.unique(np.stack([kinds, index], 1), axis=0, return_counts=True)
-    kind, node = keys[np.argmax(counts)]
-    return int(kind), int(node)
-
-
-def _agent_id(kind: int, node: int, b: int, ids: dict, ptr: dict) -> str:
-    """The stable id of batch agent `node` of `kind` (0 vehicle, 1 pedestrian) in graph `b`."""
-    node_type = PEDESTRIAN if kind == 1 else VEHICLE
-    return ids[node_type][node - int(ptr[node_type][b])]
 
 
 def _traversals(
