@@ -13,7 +13,8 @@
 #   - its false stops (probability on modes slower than 1 m/s at 6 s for cars faster than 5 m/s then) are no
 #     worse than xhgp-town's on the demo (<= 8.2 %) and on the held-out layout (<= 18.0 %);
 #   - on faithfulness-demo's stopped car ahead it predicts at least 50 % of the simulated change at 6 s with
-#     at most 5 % of the probability within 0.5 m of the car (the default: 40 %, 16 %).
+#     at most 5 % of the probability within 0.5 m of the car (the default on faithfulness-demo: 30 %, 12.7 %;
+#     40 %, 16 % was its val figure).
 # Every figure of issue 37's goals is reported beside these, met or not (docs/experiments/).
 dataroot: data/town-train
 version: v1.0-trainval
