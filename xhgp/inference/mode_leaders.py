@@ -4,8 +4,9 @@ A batch's leaders come per distinct path (`ModelOutput.leaders`); each sampled t
 leaders and a mode. Per (graph, mode) the summary is the most frequent first agent in the way (the smallest
 (node type, batch index) on a tie), the share of the mode's trajectories it leads, their mean gap, its speed
 and predicted acceleration, and among those trajectories the most frequent binding agent and queue's end.
-All graphs of a batch are summarised at once with array operations: a Python loop per mode was a fifth of
-the yielding decoder's inference time (benchmarks/README.md, "Decoders").
+All graphs of a batch are summarised at once with array operations: a Python loop per mode was more than a
+quarter of the yielding decoder's inference time (benchmarks/README.md, "The mode leaders summarised at
+once").
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from xhgp.graph_schema import PEDESTRIAN, VEHICLE
 from xhgp.inference.prediction import ModeLeader
 from xhgp.model.in_the_way import PathLeaders
 
-NO_PAIR = -1  # a (graph, mode) with no candidate pair
+NO_PAIR = -1  # the code of a (graph, mode) with no candidate pair
 
 
 def leader_arrays(
@@ -69,10 +70,7 @@ def mode_leaders(
     kind, index = arrays["kind"].ravel(), arrays["index"].ravel()
     in_mode = np.bincount(group, minlength=groups)
     without = np.bincount(group[kind < 0], minlength=groups)
-    scale = int(index.max()) + 2 if index.size else 1
-    first = _most_frequent(group, (kind + 1) * scale + index + 1, kind >= 0, groups)
-    first_kind = np.where(first == NO_PAIR, -1, first // scale - 1)
-    first_index = np.where(first == NO_PAIR, -1, first % scale - 1)
+    first_kind, first_index = _most_frequent_pair(group, kind, index, kind >= 0, groups)
     same = (kind == first_kind[group]) & (index == first_index[group]) & (kind >= 0)
     led = np.bincount(group[same], minlength=groups)
     mean = {
@@ -108,17 +106,22 @@ def mode_leaders(
     return out
 
 
-def _most_frequent(group: np.ndarray, key: np.ndarray, valid: np.ndarray, groups: int) -> np.ndarray:
-    """[groups] the most frequent non-negative `key` among the `valid` rows of each group (the smallest on a
-    tie), NO_PAIR for a group with no valid row."""
+def _most_frequent_pair(
+    group: np.ndarray, kind: np.ndarray, index: np.ndarray, valid: np.ndarray, groups: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """([groups] kind, [groups] index): the most frequent (kind, index) pair among the `valid` rows of each
+    group, the smallest pair on a tie; (-1, -1) for a group with no valid row. kind and index are >= -1."""
+    scale = int(index.max()) + 2 if index.size else 1  # pairs coded so that their order is the code's
+    key = (kind + 1) * scale + index + 1
     span = int(key.max()) + 1 if key.size else 1
     code, counts = np.unique(group[valid].astype(np.int64) * span + key[valid], return_counts=True)
     owner = code // span
-    order = np.lexsort((code, -counts, owner))  # per group: most frequent first, then the smallest key
+    order = np.lexsort((code, -counts, owner))  # per group: most frequent first, then the smallest pair
     lead = order[np.r_[True, owner[order][1:] != owner[order][:-1]]] if order.size else order
-    result = np.full(groups, NO_PAIR, dtype=np.int64)
-    result[owner[lead]] = code[lead] % span
-    return result
+    pair = np.full(groups, NO_PAIR, dtype=np.int64)
+    pair[owner[lead]] = code[lead] % span
+    found = pair != NO_PAIR
+    return np.where(found, pair // scale - 1, -1), np.where(found, pair % scale - 1, -1)
 
 
 def _other(arrays: dict, role: str, group: np.ndarray, same: np.ndarray, groups: int) -> tuple | None:
@@ -128,9 +131,7 @@ def _other(arrays: dict, role: str, group: np.ndarray, same: np.ndarray, groups:
     if f"{role}_kind" not in arrays:
         return None
     kind, index = arrays[f"{role}_kind"].ravel(), arrays[f"{role}_index"].ravel()
-    scale = int(index.max()) + 2 if index.size else 1
-    pair = _most_frequent(group, (kind + 1) * scale + index + 1, same, groups)
-    return np.where(pair == NO_PAIR, -1, pair // scale - 1), np.where(pair == NO_PAIR, -1, pair % scale - 1)
+    return _most_frequent_pair(group, kind, index, same, groups)
 
 
 def _named(other: tuple | None, at: int, g: int, ids: dict, ptr: dict, named: tuple) -> str | None:
