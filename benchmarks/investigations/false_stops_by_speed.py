@@ -19,8 +19,9 @@ import numpy as np
 import torch
 from split_samples import split_arguments, split_scenes
 
+from xhgp.constants import MOVING_MPS, STOPPED_MPS
 from xhgp.inference import predict_samples
-from xhgp.metrics.false_stops import MOVING_MPS, STOPPED_MPS, speed_at_end
+from xhgp.metrics.false_stops import speed_at_end
 from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint
 from xhgp.model.stop_calibration import speed_at_horizon
 

@@ -25,9 +25,9 @@ from dsl.study_file import load_study
 from runner.factual_and_variants import predict_factual_and_variants
 from runner.ground_truth import SIMULATED, ground_truths
 from runner.studies.study import select_samples
+from xhgp.constants import STOPPED_MPS
 from xhgp.data.provider import SceneProvider
 from xhgp.inference.predictor_spec import load_predictor
-from xhgp.metrics.false_stops import STOPPED_MPS
 from xhgp.metrics.prediction_measures import mode_speeds
 from xhgp.problems import ScenarioError
 from xhgp.resim.resimulate import Resimulator

@@ -15,15 +15,7 @@ import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-from xhgp.model.config import (
-    DECODERS,
-    FOLLOWS,
-    LEADER_MOTIONS,
-    LONGITUDINALS,
-    YIELDING_CAPS,
-    YIELDING_RESUMES,
-    ModelConfig,
-)
+from xhgp.model.config import CHOICE_FIELDS, DECODERS, ModelConfig
 from xhgp.problems import DocumentPath, Problem, ScenarioError, suggest
 from xhgp.training.augment import PerceptionAugmentation
 from xhgp.yaml_source import Source, load_source
@@ -126,11 +118,7 @@ RANGES: dict[str, tuple[float | None, float | None, bool]] = {
 CHOICES = {
     "model.probabilities": ("fraction", "rank"),
     "model.decoder": DECODERS,
-    "model.follow": FOLLOWS,
-    "model.leader_motion": LEADER_MOTIONS,
-    "model.longitudinal": LONGITUDINALS,
-    "model.yielding_cap": YIELDING_CAPS,
-    "model.yielding_resume": YIELDING_RESUMES,
+    **{f"model.{name}": values for name, (values, _, _) in CHOICE_FIELDS.items()},
 }
 FOLDER_LISTS = ("counterfactual_data", "extra_dataroots")
 TEXT_LISTS = ("train_only",)
