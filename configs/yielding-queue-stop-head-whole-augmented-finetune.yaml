@@ -13,8 +13,8 @@
 # recipe's last (1.25e-4), so that the weights move from G's rather than away from it.
 # Run G's two configs first (to outputs/yielding-until-clear-queue-then-stop-head).
 # Chosen before it ran: the epoch best on train_val (best.pt) is the candidate, judged by the rule in
-# configs/layouts-counterfactual-queue-then-stop-head-finetune.yaml (fixed before either of this session's
-# runs): it replaces xhgp-layouts-counterfactual as the default only if every plain expectation of the
+# configs/layouts-counterfactual-queue-then-stop-head-finetune.yaml (fixed before that config and this one
+# ran): it replaces xhgp-layouts-counterfactual as the default only if every plain expectation of the
 # shipped scenario files passes with it; held-out MR_10 <= 0.393; Table 3 lanes 95 % <= +23.4 % and 80 % <=
 # +100.6 %, agents 0 % within +9 %; town val minADE_5 <= 1.207 and MR_10 <= 0.310; demo minADE_5 <= 0.829 and
 # minFDE_1 <= 5.03; false stops <= 8.2 % (demo) and <= 18.0 % (held-out); faithfulness-demo's stopped car

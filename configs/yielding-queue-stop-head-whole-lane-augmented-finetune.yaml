@@ -7,7 +7,7 @@
 # changes what the model sees of every car's speed (docs/experiments/2026-12-24-heads-on-the-default-and-
 # whole-fine-tunes.md).
 # Chosen before it ran: the epoch best on train_val (best.pt) is the candidate, judged by the rule in
-# configs/layouts-counterfactual-queue-then-stop-head-finetune.yaml, as this session's other cells were.
+# configs/layouts-counterfactual-queue-then-stop-head-finetune.yaml, as the cells beside it were.
 dataroot: data/town-train
 version: v1.0-trainval
 train_split: train

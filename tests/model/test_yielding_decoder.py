@@ -55,7 +55,7 @@ def test_a_held_mode_that_resumes_goes_on_from_its_held_speed_and_keeps_the_time
     reach[0, :4] = 3.0  # held 3 m on for 2 s, then nothing holds it
     jumped = held_back(traj, reach)[0, :, 1]
     resumed = held_back(traj, reach, resume_acceleration=2.6)[0, :, 1]
-    assert jumped[4] == traj[0, 4, 1]  # today's rule: back on its own trajectory in one step (20 m in 0.5 s)
+    assert jumped[4] == traj[0, 4, 1]  # the default: back on its trajectory in one step (20 m in 0.5 s)
     torch.testing.assert_close(resumed[:4], torch.full((4,), 3.0))
     speed = torch.diff(resumed, prepend=torch.zeros(1)) / 0.5
     assert (speed[4:].diff() <= 2.6 * 0.5 + 1e-4).all() and (speed <= 10.0 + 1e-4).all()
@@ -79,9 +79,8 @@ def test_a_queue_that_drives_off_holds_a_mode_behind_the_car_standing_at_its_end
     gap, speed, acceleration = followed(leaders, torch.tensor([0]))
     torch.testing.assert_close(gap, torch.tensor([[4.5, 4.5, 18.5]]))
     reach = behind_leaders(gap, speed, acceleration)
-    assert reach[0, -1].item() == pytest.approx(
-        18.5 - LEADER_CAP_MARGIN_M
-    )  # the first drives off; the end stays
+    # the first drives off; the end stays
+    assert reach[0, -1].item() == pytest.approx(18.5 - LEADER_CAP_MARGIN_M)
     alone = behind_leaders(gap[:, :2], speed[:, :2], acceleration[:, :2])
     assert alone[0, -1].item() > 30.0  # without the queue's end the mode follows the first car away
 

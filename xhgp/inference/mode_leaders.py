@@ -4,8 +4,8 @@ A batch's leaders come per distinct path (`ModelOutput.leaders`); each sampled t
 leaders and a mode. Per (graph, mode) the summary is the most frequent first agent in the way (the smallest
 (node type, batch index) on a tie), the share of the mode's trajectories it leads, their mean gap, its speed
 and predicted acceleration, and among those trajectories the most frequent binding agent and queue's end.
-All graphs of a batch are summarised at once with array operations: a Python loop per mode was more than a
-quarter of the yielding decoder's inference time (benchmarks/README.md, "The mode leaders summarised at
+All graphs of a batch are summarised at once with array operations, not a loop per mode: the summary runs
+on every prediction of a leader decoder (its cost: benchmarks/README.md, "The mode leaders summarised at
 once").
 """
 

@@ -4,9 +4,10 @@ sample weights that give the stopping modes that probability.
 The decoder is trained best-of-K (min-ADE), and k-means gives a mode the share of the samples it holds:
 nothing in either is told how likely stopping is. A head on each distinct path's context, and on who is in
 its way, predicts P(speed at 6 s < `STOPPED_MPS` | path); it is trained by the cross-entropy of the known
-outcome on the path of the sample nearest the known future. Each path's samples are then re-weighted so that its stopping ones carry that share of the path's mass: the
-traversal policy's probabilities of the paths, the sampled trajectories and so every mode stay as they are;
-only the probabilities of the modes change.
+outcome on the path of the sample nearest the known future. Each path's samples are then re-weighted so
+that its stopping ones carry that share of the path's mass: the traversal policy's probabilities of the
+paths, the sampled trajectories and so every mode stay as they are; only the probabilities of the modes
+change.
 """
 
 from __future__ import annotations
