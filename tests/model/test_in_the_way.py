@@ -204,3 +204,52 @@ def test_a_moving_car_or_a_pedestrian_beyond_the_first_agent_ends_no_queue():
     assert math.isinf(moving.queue.gap.item()) and moving.queue.room_offset.item() == 0.0
     alone = leaders_of(with_agents(straight_road(), ahead), [[0, 1, 2]], queue=True)
     assert alone.queue.agent.tolist() == [-1]  # the first agent is not its own queue's end
+
+
+def walkers_of(sc, paths: list[list[int]]):
+    """`leaders_of` with the queue's end and the walker beyond each leader."""
+    g = build_heterograph(sc)
+    agents = [
+        (g[nt].x, g[nt].mask, torch.zeros(g[nt].num_nodes, dtype=torch.long)) for nt in (VEHICLE, PEDESTRIAN)
+    ]
+    lane_graph = torch.zeros(g[LANE].num_nodes, dtype=torch.long)
+    geometry = scene_geometry(g[LANE].x, g[LANE].mask, lane_graph, agents, torch.tensor([FOCAL_INDEX]))
+    seq = torch.tensor(paths)
+    polylines = path_polylines(geometry.lane_poses, geometry.lane_mask, seq, 400.0)
+    return first_in_the_way(
+        geometry, seq, torch.zeros(len(paths), dtype=torch.long), polylines, True, True, True
+    )
+
+
+def test_a_walker_crossing_beyond_the_car_ahead_is_what_that_car_waits_for():
+    walker = agent("walker", 1.0, 26.0, category=PEDESTRIAN_CATEGORY, speed=1.4, heading=WEST)
+    leaders = walkers_of(scene(crossing_road(), [agent("car", 0.0, 12.0), walker]), [[0, 1, 2]])
+    assert leaders.agent.tolist() == [1]  # the car leads; the walker (index 2) is beyond it
+    assert leaders.walker_gap.item() == pytest.approx(26.0 - 12.0 - PEDESTRIAN_CLEARANCE_M, abs=1e-4)
+    assert leaders.walker_clear_s.item() == pytest.approx((1.0 + PEDESTRIAN_BAND_M) / 1.4, rel=1e-5)
+    assert leaders.binding.agent.tolist() == [1] and torch.isfinite(leaders.binding.walker_gap).all()
+    assert math.isinf(leaders.queue.walker_gap.item())  # nobody stands beyond the car: no queue's end
+    asked_not = leaders_of(scene(crossing_road(), [agent("car", 0.0, 12.0), walker]), [[0, 1, 2]], queue=True)
+    assert asked_not.walker_gap is None
+
+
+def test_a_standing_walker_a_walker_behind_the_leader_or_the_walker_leading_is_beyond_nobody():
+    car, far_car = agent("car", 0.0, 12.0), agent("far", 0.0, 40.0)
+    standing = agent("standing", 1.0, 26.0, category=PEDESTRIAN_CATEGORY)
+    walking = agent("walking", 1.0, 26.0, category=PEDESTRIAN_CATEGORY, speed=1.4, heading=WEST)
+    for agents in ((car, standing), (walking, far_car), (car,)):
+        leaders = walkers_of(scene(crossing_road(), list(agents)), [[0, 1, 2]])
+        assert math.isinf(leaders.walker_gap.item()), [a.instance_token for a in agents]
+        assert math.isinf(leaders.walker_clear_s.item())
+    walker_first = walkers_of(scene(crossing_road(), [walking, far_car]), [[0, 1, 2]])
+    assert walker_first.is_pedestrian.item()  # it leads, and nobody walks beyond it
+    nobody = walkers_of(scene(crossing_road(), []), [[0, 1, 2]])
+    assert nobody.agent.tolist() == [-1] and math.isinf(nobody.walker_gap.item())
+
+
+def test_the_walker_beyond_is_per_path():
+    walker = agent("walker", 1.0, 26.0, category=PEDESTRIAN_CATEGORY, speed=1.4, heading=WEST)
+    sc = scene(crossing_road(), [agent("car", 0.0, 12.0), walker])
+    both = walkers_of(sc, [[0, 1, 2], [0, -1, -1]])
+    assert both.agent.tolist() == [1, 1]  # the car on node 0 leads both paths
+    assert math.isfinite(both.walker_gap[0].item()) and math.isinf(both.walker_gap[1].item())  # node 1 only

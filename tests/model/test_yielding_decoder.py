@@ -375,3 +375,49 @@ def test_each_mode_names_the_car_standing_at_the_end_of_its_queue(models):
     named = [m for m in out.mode_leaders if m is not None]
     assert named and all(m.agent == "crawling" and m.queue_agent == "stopped" for m in named)
     assert out.modes[:, :, 1].max() < 30.0 - CAR_LENGTH_M - 4.5 - 2.5 + 1e-3  # behind the queue's room
+
+
+def test_a_car_ahead_waiting_for_a_walker_beyond_it_holds_the_queue_once_the_walker_head_learns_it(
+    moving_leader_model,
+):
+    from tests.model.test_in_the_way import PEDESTRIAN_CATEGORY, WEST, crossing_road
+
+    plain = moving_leader_model
+    config = dataclasses.replace(plain.config, follow="queue", yielding_cap="leader_until_clear")
+    weights = {k: v for k, v in plain.state_dict().items() if not k.startswith("decoder.idm.")}  # no IDM cap
+    without = XHGP(config)
+    without.load_state_dict(weights, strict=True)
+    seeing = XHGP(dataclasses.replace(config, leader_sees_walkers=True))
+    missing, unexpected = seeing.load_state_dict(weights, strict=False)
+    assert not unexpected and all(k.startswith("decoder.walker_ahead.") for k in missing)
+    without.eval(), seeing.eval()
+    walker = agent("walker", 1.0, 26.0, category=PEDESTRIAN_CATEGORY, speed=1.4, heading=WEST)
+    queue = scene(crossing_road(), [agent("car", 0.0, 12.0, speed=3.0), walker], focal_agent=focal(speed=6.0))
+    free = scene(crossing_road(), [agent("car", 0.0, 12.0, speed=3.0)], focal_agent=focal(speed=6.0))
+    for sc in (queue, free):  # at nought: the head as it was, bit for bit
+        a, b = (predict_samples(m, [sc], seed=2)[0] for m in (without, seeing))
+        np.testing.assert_array_equal(a.modes, b.modes)
+        assert a.mode_leaders == b.mode_leaders
+    leader_driving_off(seeing, 2.0)
+    leader_driving_off(without, 2.0)
+    with torch.no_grad():
+        seeing.decoder.walker_ahead.mlp[2].bias.fill_(-5.0)  # brake hard for a walker beyond
+    braking = predict_samples(seeing, [queue], seed=2)[0]
+    driving_off = predict_samples(without, [queue], seed=2)[0]
+    assert {m.agent for m in braking.mode_leaders if m is not None} == {"car"}
+    assert all(m.acceleration_mps2 < -2.0 for m in braking.mode_leaders if m is not None)
+    assert all(m.acceleration_mps2 > 1.9 for m in driving_off.mode_leaders if m is not None)
+    assert braking.modes[:, -1, 1].max() < driving_off.modes[:, -1, 1].max() - 5.0  # the queue is held
+    a, b = (predict_samples(m, [free], seed=2)[0] for m in (without, seeing))
+    np.testing.assert_array_equal(a.modes, b.modes)  # no walker beyond the car: nothing changes
+    assert_alone_as_in_a_batch(seeing, [queue, free, stopped_car_ahead(25.0)])
+
+
+def test_seeing_walkers_needs_predicted_leader_motion():
+    from xhgp.model.config import ModelConfig
+
+    with pytest.raises(ValueError, match="leader_sees_walkers needs leader_motion: predicted"):
+        ModelConfig(decoder="yielding", leader_sees_walkers=True)
+    config = ModelConfig(decoder="car_following", leader_motion="predicted", leader_sees_walkers=True)
+    assert XHGP(config).decoder.walker_ahead is not None
+    assert XHGP(dataclasses.replace(config, leader_sees_walkers=False)).decoder.walker_ahead is None

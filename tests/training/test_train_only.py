@@ -35,6 +35,28 @@ def test_only_the_named_parameters_move(demo_cache, tmp_path):
     assert moved and all(k.startswith("decoder.leader_motion.") for k in moved)
 
 
+def test_a_fine_tune_grows_the_walker_head_onto_a_checkpoint_without_it_and_trains_only_it(
+    demo_cache, tmp_path
+):
+    torch.manual_seed(0)
+    start = XHGP(MOVING)
+    save_checkpoint(tmp_path / "start.pt", start, epoch=0)
+    run = replace(
+        QUICK,
+        epochs=1,
+        model=replace(MOVING, leader_sees_walkers=True),
+        init_checkpoint=str(tmp_path / "start.pt"),
+        train_only=("decoder.walker_ahead",),
+        leader_motion_weight=1.0,
+    )
+    train(run, tmp_path / "run", progress=False)
+    after, _ = load_checkpoint(tmp_path / "run" / "last.pt")
+    kept = {k: v for k, v in after.state_dict().items() if not k.startswith("decoder.walker_ahead.")}
+    assert kept.keys() == start.state_dict().keys()
+    assert all(torch.equal(v, start.state_dict()[k]) for k, v in kept.items())
+    assert after.state_dict()["decoder.walker_ahead.mlp.2.bias"].abs().item() > 0  # it starts at nought
+
+
 def test_a_prefix_that_names_no_parameter_is_refused_with_the_parts_there_are(demo_cache, tmp_path):
     with pytest.raises(UserError, match=r"train_only: decoder\.wings names no parameter.*decoder\.mlp"):
         train(replace(QUICK, train_only=("decoder.wings",)), tmp_path, progress=False)

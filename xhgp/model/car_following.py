@@ -207,11 +207,18 @@ class LeaderMotion(nn.Module):
             self.mlp[2].bias.zero_()
 
     def forward(
-        self, encodings: torch.Tensor, leaders: PathLeaders, focal_speed: torch.Tensor
+        self,
+        encodings: torch.Tensor,
+        leaders: PathLeaders,
+        focal_speed: torch.Tensor,
+        offset: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """[U, L] m/s^2 for the U paths' L leaders (`followed`'s order); encodings [U, L, hidden] (zeros where a
-        path has no leader), focal_speed [U] m/s."""
+        path has no leader), focal_speed [U] m/s; offset [U, L]: added to the MLP's output before its tanh
+        (`WalkerAhead`; None: nothing)."""
         raw, has = self.raw(encodings, leaders, focal_speed)
+        if offset is not None:
+            raw = raw + offset
         return torch.where(has, LEADER_MAX_ACCELERATION * torch.tanh(raw), torch.zeros_like(raw))
 
     def raw(
@@ -233,6 +240,44 @@ class LeaderMotion(nn.Module):
             -1,
         )
         return self.mlp(torch.cat([encodings.to(gaps), features], -1)).squeeze(-1), has
+
+
+WALKER_FEATURES = 4  # WalkerAhead's inputs per leader
+
+
+class WalkerAhead(nn.Module):
+    """What the nearest pedestrian walking across beyond each leader (`in_the_way.walker_beyond`) changes of
+    the leader's predicted acceleration, before `LeaderMotion`'s tanh: a car that must wait for a walker on
+    the crossing in front of it brakes, and the queue behind it with it. From whether there is one, the room
+    the leader has before it, when it clears the way and the leader's speed; starts at nought (the head as it
+    was, bit for bit)."""
+
+    def __init__(self, width: int = 16) -> None:
+        super().__init__()
+        self.mlp = nn.Sequential(RowLinear(WALKER_FEATURES, width), nn.LeakyReLU(), RowLinear(width, 1))
+        with torch.no_grad():
+            self.mlp[2].weight.zero_()
+            self.mlp[2].bias.zero_()
+
+    def forward(self, leaders: PathLeaders) -> torch.Tensor:
+        """[U, L] the offset for the U paths' L leaders (`PathLeaders.each`' order; 0 where a leader has no
+        walker beyond it); `leaders` carry `walker_gap` and `walker_clear_s`."""
+        chosen = leaders.each()
+        gap = torch.stack([c.walker_gap for c in chosen], 1)
+        clear = torch.stack([c.walker_clear_s for c in chosen], 1)
+        speed = torch.stack([c.speed for c in chosen], 1)
+        has = torch.isfinite(gap)
+        features = torch.stack(
+            [
+                has.to(gap.dtype),
+                torch.where(has, gap.clamp(0.0, 50.0), torch.full_like(gap, 50.0)) / 50.0,
+                torch.where(has, clear.clamp(0.0, 6.0), torch.zeros_like(clear)) / 6.0,
+                speed / 10.0,
+            ],
+            -1,
+        )
+        out = self.mlp(features).squeeze(-1)
+        return torch.where(has, out, torch.zeros_like(out))
 
 
 class LeaderUncertainty(LeaderMotion):
@@ -306,17 +351,20 @@ class CarFollowingDecoder(nn.Module):
         agent_encoding: int | None = None,
         residual_m: tuple[float, float] = (3.0, 2.0),
         acceleration_residual: float | None = None,
+        walker_ahead: bool = False,
     ) -> None:
         """agent_encoding: the size of an agent's encoding, to predict the leaders' motion from (None: the
         leaders keep their speed); residual_m: the bounds (along, across the path) of the residuals, metres;
         acceleration_residual: the longitudinal residual is an acceleration added to IDM's at each step,
-        within +-this (m/s^2), instead of a distance along the path."""
+        within +-this (m/s^2), instead of a distance along the path; walker_ahead: the leaders' motion also
+        from the walker beyond each (`WalkerAhead`)."""
         super().__init__()
         self.residual_along_m, self.residual_across_m = residual_m
         self.acceleration_residual = acceleration_residual
         self.latent = latent
         self.horizon = horizon
         self.leader_motion = None if agent_encoding is None else LeaderMotion(agent_encoding)
+        self.walker_ahead = WalkerAhead() if walker_ahead else None
         outputs = len(IDM_RANGES) + 1 + 2 * horizon  # IDM, merge rate, residuals along and across
         self.mlp = nn.Sequential(
             RowLinear(context + LEADER_FEATURES + latent, hidden), nn.LeakyReLU(), RowLinear(hidden, outputs)

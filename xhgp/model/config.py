@@ -32,6 +32,7 @@ DECODER_FIELDS = (
     "leader_uncertainty",
     "stop_calibration",
     "yielding_resume",
+    "leader_sees_walkers",
 )  # what a fine-tune with a fresh decoder may change
 
 
@@ -73,6 +74,11 @@ class ModelConfig:
     yielding_resume: str = "jump"  # how the yielding decoder's held mode goes on once its leader has left:
     # back onto its own trajectory in one step ("jump"), or from the speed it was held at, gaining at most
     # the recorded drivers' 2.6 m/s^2 and never faster than its own steps ("accelerate", held_back)
+    leader_sees_walkers: bool = (
+        False  # the leader-motion head also sees the nearest pedestrian walking across
+    )
+    # the path beyond each leader (how far beyond it, when it clears the way): a car ahead that must wait
+    # for a walker holds its queue back (`in_the_way.walker_beyond`, `car_following.WalkerAhead`)
     stop_calibration: bool = False  # a head gives each path's stopping samples the probability it predicts
     # of being stopped at 6 s; the modes' probabilities follow (model/stop_calibration.py)
 
@@ -115,6 +121,8 @@ class ModelConfig:
         problems = []
         if self.leader_spread and (self.decoder != "yielding" or self.leader_motion != "predicted"):
             problems.append("leader_spread needs decoder: yielding and leader_motion: predicted")
+        if self.leader_sees_walkers and self.leader_motion != "predicted":
+            problems.append("leader_sees_walkers needs leader_motion: predicted")
         if self.leader_uncertainty and not self.leader_spread:
             problems.append("leader_uncertainty needs leader_spread: true")
         if self.stop_calibration and self.probabilities != "fraction":

@@ -79,7 +79,9 @@ class PathLeaders:
     how uncertain the predicted acceleration is (m/s^2; None: not predicted); queue: when asked for, the same
     of the nearest vehicle standing beyond the first agent (the end of the queue the first agent is in);
     room_offset [U] m: how much less room than its gap this leader leaves (the queue's end: the first agent's
-    length and a jam gap in front of it; None: none)."""
+    length and a jam gap in front of it; None: none); walker_gap [U] m and walker_clear_s [U] s: when asked
+    for, the room this leader has before the nearest pedestrian walking across the path beyond it (inf: none)
+    and when that pedestrian will have left the way (`walker_beyond`)."""
 
     gap: torch.Tensor
     speed: torch.Tensor
@@ -91,6 +93,8 @@ class PathLeaders:
     acceleration_std: torch.Tensor | None = None
     queue: PathLeaders | None = None
     room_offset: torch.Tensor | None = None
+    walker_gap: torch.Tensor | None = None
+    walker_clear_s: torch.Tensor | None = None
 
     def each(self) -> tuple[PathLeaders, ...]:
         """The leaders a follower brakes for, in order: the first agent, then the binding one and the queue's
@@ -159,12 +163,14 @@ def first_in_the_way(
     polylines: PathPolylines,
     binding: bool = False,
     queue: bool = False,
+    walkers: bool = False,
 ) -> PathLeaders:
     """The leader of each path. sequences [U, T] lane node per step (-1 = none); path_graph [U]; polylines:
     the paths' `PathPolylines` (each step's arc length, the focal agent's, and the straight run past the
     path's last pose, where a vehicle is in the way as on a node). With `binding`, the leaders' `binding`
     holds each path's binding agent (`BINDING_HORIZON_S`); with `queue` (and `binding`), `queue` holds the
-    nearest vehicle standing beyond the first agent (`queue_end`)."""
+    nearest vehicle standing beyond the first agent (`queue_end`); with `walkers`, each of them carries the
+    nearest pedestrian walking across beyond it (`walker_beyond`)."""
     g = geometry
     start = polylines.start
     arc_in_node, speed_on_node, clear_on_node, slots = _agents_on_nodes(g)  # [N, K] (inf: not in the way)
@@ -182,14 +188,17 @@ def first_in_the_way(
     clear = clear.reshape(u, -1)
     nearest = arc.argmin(1)
     first = _leader_at(g, arc, speed, agents, start, nearest, clear)
-    if not binding:
-        return first
-    reach = arc + speed * BINDING_HORIZON_S  # inf stays inf: an agent not in the way binds nothing
-    bound = _leader_at(g, arc, speed, agents, start, reach.argmin(1), clear)
-    if not queue:
-        return replace(first, binding=bound)
-    first_arc = arc[torch.arange(u, device=arc.device), nearest]
-    end = queue_end(g, arc, speed, agents, start, clear, first, first_arc)
+    bound = end = None
+    if binding:
+        reach = arc + speed * BINDING_HORIZON_S  # inf stays inf: an agent not in the way binds nothing
+        bound = _leader_at(g, arc, speed, agents, start, reach.argmin(1), clear)
+    if binding and queue:
+        first_arc = arc[torch.arange(u, device=arc.device), nearest]
+        end = queue_end(g, arc, speed, agents, start, clear, first, first_arc)
+    if walkers:
+        first, bound, end = (
+            None if c is None else walker_beyond(g, arc, agents, start, clear, c) for c in (first, bound, end)
+        )
     return replace(first, binding=bound, queue=end)
 
 
@@ -214,6 +223,33 @@ def queue_end(
     end = _leader_at(g, beyond, speed, agents, start, beyond.argmin(1), clear)
     offset = torch.where(first.is_pedestrian, 0.0, CAR_LENGTH_M + QUEUE_JAM_GAP_M).to(end.gap.dtype)
     return replace(end, room_offset=torch.where(torch.isfinite(end.gap), offset, torch.zeros_like(offset)))
+
+
+def walker_beyond(
+    g: SceneGeometry,
+    arc: torch.Tensor,
+    agents: torch.Tensor,
+    start: torch.Tensor,
+    clear: torch.Tensor,
+    leader: PathLeaders,
+) -> PathLeaders:
+    """`leader` with the nearest pedestrian walking across its path beyond it (`_leader_at`'s candidates: arc,
+    agents, clear [U, C]; start [U] the focal agent's arc): `walker_gap`, the room the leader has before it
+    (centre to centre along the path less PEDESTRIAN_CLEARANCE_M, m; inf where none or no leader), and
+    `walker_clear_s`, when it will have left the way (s). A car ahead that must wait for a walker holds the
+    queue behind it; a pedestrian standing, or one already out of the way, holds nobody."""
+    clearance = torch.where(leader.is_pedestrian, PEDESTRIAN_CLEARANCE_M, CAR_LENGTH_M).to(arc.dtype)
+    leader_arc = leader.gap + start + clearance  # inf where there is no leader
+    is_ped = g.agent_is_pedestrian[agents.clamp(min=0)]
+    walking = is_ped & torch.isfinite(clear) & (clear > 0) & (agents != leader.agent.unsqueeze(1))
+    beyond = torch.where(walking & (arc > leader_arc.unsqueeze(1)), arc, torch.full_like(arc, float("inf")))
+    rows = torch.arange(arc.shape[0], device=arc.device)
+    nearest = beyond.argmin(1)
+    best = beyond[rows, nearest]
+    found = torch.isfinite(best)
+    inf = torch.full_like(best, float("inf"))
+    gap = torch.where(found, best - leader_arc - PEDESTRIAN_CLEARANCE_M, inf)
+    return replace(leader, walker_gap=gap, walker_clear_s=torch.where(found, clear[rows, nearest], inf))
 
 
 def _leader_at(

@@ -43,7 +43,7 @@ from xhgp.model.rowwise import one_blas_thread
 from xhgp.model.sampler import UniqueTraversals, option_table, sample_traversals, unique_traversals
 from xhgp.model.stop_calibration import StopHead, leader_features, stop_weights
 from xhgp.model.streams import SampleStreams
-from xhgp.model.yielding_decoder import RECORDED_TRAFFIC_IDM, HoldRule, YieldingDecoder
+from xhgp.model.yielding_decoder import RECORDED_TRAFFIC_IDM, HoldRule, LeaderHeads, YieldingDecoder
 
 
 @dataclass
@@ -110,19 +110,21 @@ class XHGP(nn.Module):
             config.decoder, LatentDecoder
         )
         options = {}  # the IDM decoders'
+        encoding = h if config.leader_motion == "predicted" else None  # the leaders' motion predicted
         if config.decoder == "car_following":
             options["residual_m"] = (config.residual_along_m, config.residual_across_m)
             if config.longitudinal == "acceleration":
                 options["acceleration_residual"] = config.residual_acceleration_mps2
+            options["agent_encoding"] = encoding
+            options["walker_ahead"] = config.leader_sees_walkers
         if config.decoder == "yielding":
             resume = (
                 RECORDED_TRAFFIC_IDM["max_acceleration"] if config.yielding_resume == "accelerate" else None
             )
             options["hold"] = HoldRule(config.yielding_cap, resume)
-            options["leader_spread"] = config.leader_spread
-            options["leader_uncertainty"] = config.leader_uncertainty
-        if config.leader_motion == "predicted":  # the car-following or the yielding decoder
-            options["agent_encoding"] = h
+            options["leaders"] = LeaderHeads(
+                encoding, config.leader_spread, config.leader_uncertainty, config.leader_sees_walkers
+            )
         self.decoder = decoder(config.path_attention + 2 * h, config.latent, **options)
         if config.stop_calibration:
             self.stop_head = StopHead(config.path_attention + 2 * h)
@@ -271,11 +273,13 @@ class XHGP(nn.Module):
             g = e.geometry
             polylines = path_polylines(g.lane_poses, g.lane_mask, sequences, self.max_path_length_m)
             binding, queue = self.config.follow in ("binding", "queue"), self.config.follow == "queue"
-            leaders = first_in_the_way(g, sequences, path_graph, polylines, binding, queue)
+            walkers = self.config.leader_sees_walkers
+            leaders = first_in_the_way(g, sequences, path_graph, polylines, binding, queue, walkers)
             focal_speed = g.focal_speed[path_graph]
             if self.config.leader_motion == "predicted":
                 encodings = self.leader_encodings(e, leaders)
-                motion = self.decoder.leader_motion(encodings, leaders, focal_speed)
+                offset = self.decoder.walker_ahead(leaders) if walkers else None
+                motion = self.decoder.leader_motion(encodings, leaders, focal_speed, offset)
                 std = None
                 if self.config.leader_uncertainty:
                     std = self.decoder.leader_uncertainty(encodings, leaders, focal_speed)

@@ -44,6 +44,7 @@ from xhgp.model.car_following import (
     LEADER_MAX_ACCELERATION,
     LeaderMotion,
     LeaderUncertainty,
+    WalkerAhead,
     followed,
     idm_parameters,
     idm_rollout,
@@ -165,6 +166,21 @@ class HoldRule:
     resume_acceleration: float | None = None
 
 
+@dataclass(frozen=True)
+class LeaderHeads:
+    """The yielding decoder's heads for its leaders' motion. agent_encoding: the size of an agent's encoding,
+    to predict the leaders' motion from (None: the leaders keep their speed); spread: each sample's leaders
+    change speed by the head's prediction plus a part of its own from its latent (`spread`, starting at
+    nought); uncertainty: that part scaled by a head's standard deviation per leader (`LeaderUncertainty`)
+    instead of LEADER_MAX_ACCELERATION; walker_ahead: the leaders' motion also from the walker beyond each
+    (`WalkerAhead`)."""
+
+    agent_encoding: int | None = None
+    spread: bool = False
+    uncertainty: bool = False
+    walker_ahead: bool = False
+
+
 class YieldingDecoder(LatentDecoder):
     """The paper's decoder (its `mlp`), held back behind the agent in the way of each path: as far as an IDM
     driver gets (`idm`, cap "idm"), or up to the leader's back less a margin (caps "leader",
@@ -176,26 +192,22 @@ class YieldingDecoder(LatentDecoder):
         latent: int,
         hidden: int = 128,
         horizon: int = FUTURE_FRAMES,
-        agent_encoding: int | None = None,
         hold: HoldRule = HoldRule(),
-        leader_spread: bool = False,
-        leader_uncertainty: bool = False,
+        leaders: LeaderHeads = LeaderHeads(),
     ) -> None:
-        """agent_encoding: the size of an agent's encoding, to predict the leaders' motion from (None: the
-        leaders keep their speed); hold: how a mode is held back (`HoldRule`); leader_spread: each
-        sample's leaders change speed by the head's prediction plus a part of its own from its latent
-        (`spread`, starting at nought); leader_uncertainty: that part scaled by a head's standard deviation
-        per leader (`LeaderUncertainty`) instead of LEADER_MAX_ACCELERATION."""
+        """hold: how a mode is held back (`HoldRule`); leaders: the heads for the leaders' motion."""
         super().__init__(context, latent, hidden, horizon)
-        self.leader_motion = None if agent_encoding is None else LeaderMotion(agent_encoding)
+        encoding = leaders.agent_encoding
+        self.leader_motion = None if encoding is None else LeaderMotion(encoding)
+        self.walker_ahead = WalkerAhead() if leaders.walker_ahead else None
         self.leader_spread = None
-        if leader_spread:
+        if leaders.spread:
             self.leader_spread = RowLinear(latent, 1)
             with torch.no_grad():
                 self.leader_spread.weight.zero_()
                 self.leader_spread.bias.zero_()
         self.leader_uncertainty = (
-            LeaderUncertainty(agent_encoding) if leader_uncertainty and agent_encoding is not None else None
+            LeaderUncertainty(encoding) if leaders.uncertainty and encoding is not None else None
         )
         self.cap = hold.cap
         self.resume_acceleration = hold.resume_acceleration

@@ -276,6 +276,7 @@ FRESH_WHEN_GROWN = {
     )
 }
 STOP_HEAD = "stop_head."  # starts afresh when a fine-tune adds model.stop_calibration
+WALKER_HEAD = "decoder.walker_ahead."  # starts afresh when a fine-tune adds model.leader_sees_walkers
 
 
 def _initial_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
@@ -285,8 +286,10 @@ def _initial_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
     `init_decoder: true`; only its new part starts afresh."""
     path = resolve_checkpoint(cfg.init_checkpoint)
     model, _ = load_checkpoint(path)
-    grown = (model.config.decoder, cfg.model.decoder) in FRESH_WHEN_GROWN or (
-        cfg.model.stop_calibration and not model.config.stop_calibration
+    grown = (
+        (model.config.decoder, cfg.model.decoder) in FRESH_WHEN_GROWN
+        or (cfg.model.stop_calibration and not model.config.stop_calibration)
+        or (cfg.model.leader_sees_walkers and not model.config.leader_sees_walkers)
     )
     if cfg.init_decoder and not grown:
         return load_checkpoint(path, cfg.model)[0].state_dict()
@@ -304,7 +307,7 @@ def _load_start(model: XHGP, start: dict[str, torch.Tensor], cfg: TrainConfig) -
     missing, unexpected = model.load_state_dict(start, strict=False)
     fresh = (
         ("decoder.",) if not cfg.init_decoder else tuple(p for ps in FRESH_WHEN_GROWN.values() for p in ps)
-    ) + (STOP_HEAD,)
+    ) + (STOP_HEAD, WALKER_HEAD)
     wrong = [k for k in missing if not k.startswith(fresh)] + list(unexpected)
     if wrong:
         raise UserError(f"{cfg.init_checkpoint}: its weights do not fit the model ({', '.join(wrong[:5])})")
