@@ -3,9 +3,10 @@
 # dropout 0.15 with recall from [0.7, 1], one node of the recorded path dropped 0.1): 6 epochs from lr 2.5e-4.
 # Why: K (every weight of G trained under the same augmentation) has Table 3's lanes 95 % at +18 % (G +39 %)
 # and loses the demo town's accuracy (0.930 against 0.821). Putting each group of K's weights alone into G
-# (no training; docs/experiments/2026-12-24-lane-robustness-parts-and-walkers-beyond-the-leader.md) gave the robustness with
-# the path attention's weights (lanes 95 % +24 %) and none with the lane encoder's or the policy's; the lane
-# encoder's kept the demo's accuracy (0.809). So train the path's side of the decoder, keep the rest.
+# (no training; docs/experiments/2026-12-24-lane-robustness-parts-and-walkers-beyond-the-leader.md) gave
+# the robustness with the path attention's weights (lanes 95 % +24 %) and none with the lane encoder's or
+# the policy's; the lane encoder's kept the demo's accuracy (0.809). So train the path's side of the
+# decoder, keep the rest.
 # Chosen before it ran: the epoch best on train_val (best.pt) is the candidate, judged by the rule in
 # configs/layouts-counterfactual-queue-then-stop-head-finetune.yaml, as the cells beside it were.
 dataroot: data/town-train

@@ -4,10 +4,11 @@
 # `car_following.WalkerAhead`, starting at nought): only that head trained, on the town's train split and
 # the balanced counterfactuals (their walkers onto a crosswalk from either side, 8-45 m ahead), by the
 # leader-motion loss on the leaders' known futures and the focal car's minADE. Every other weight is G's.
-# Why: on faithfulness-demo's walker onto the crosswalk (104 samples), 65 of the walkers stand beyond another
-# agent that leads every mode, and those samples carry 74 % of the simulated slowing (-0.68 m/s at 6 s;
+# Why: on faithfulness-demo's walker onto the crosswalk (104 samples), 64 of the walkers stand beyond another
+# agent that leads every mode, and those samples carry 74 % of the simulated slowing (-0.69 m/s at 6 s;
 # predicted +0.01): the car in front waits for the walker and the queue with it, and the head predicts each
-# leader's motion from its own encoding and gap only (docs/experiments/2026-12-24-lane-robustness-parts-and-walkers-beyond-the-leader.md).
+# leader's motion from its own encoding and gap only
+# (docs/experiments/2026-12-24-lane-robustness-parts-and-walkers-beyond-the-leader.md).
 # Chosen before it ran: the epoch best on train_val (best.pt) is the candidate, judged by the rule in
 # configs/layouts-counterfactual-queue-then-stop-head-finetune.yaml, as the cells beside it were; the
 # pedestrian's goal (>= 50 % of the simulated change, correlation >= 0.5) is reported, met or not.

@@ -4,8 +4,8 @@
 # Why: trained by the leader-motion loss alone, the head learned that a walker beyond a leader goes with the
 # leader speeding up (+0.44 m/s^2 realised against +0.02 without one, on the balanced counterfactuals as on
 # the town's recorded traffic: standing leaders at a crossing the walkers are clearing), and the prediction
-# did not move (docs/experiments/2026-12-24-lane-robustness-parts-and-walkers-beyond-the-leader.md); the paired
-# loss asks for the difference the inserted walker makes, which is what faithfulness measures.
+# did not move (docs/experiments/2026-12-24-lane-robustness-parts-and-walkers-beyond-the-leader.md); the
+# paired loss asks for the difference the inserted walker makes, which is what faithfulness measures.
 # Chosen before it ran: the epoch best on train_val (best.pt) is the candidate, judged by the rule in
 # configs/layouts-counterfactual-queue-then-stop-head-finetune.yaml, as the cells beside it were; the
 # pedestrian's goal (>= 50 % of the simulated change, correlation >= 0.5) is reported, met or not.

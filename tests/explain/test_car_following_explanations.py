@@ -4,6 +4,8 @@ only, and with the binding leader and the leaders' predicted motion."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -49,3 +51,39 @@ def test_every_method_explains_a_car_following_model_and_names_the_agent_in_the_
     assert (leader is None) == (expected is None)
     if leader is not None:
         assert leader["agent"] == "stopped" and leader["gap_m"] == pytest.approx(20.5, abs=1e-3)
+
+
+def test_an_explanation_names_the_walker_the_leader_of_the_mode_has_beyond_it():
+    from tests.model.test_in_the_way import PEDESTRIAN_CATEGORY, WEST, crossing_road
+    from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint
+
+    paper, _ = load_checkpoint(resolve_checkpoint("xhgp-town"))  # trained paths reach the crossing
+    config = dataclasses.replace(
+        paper.config,
+        decoder="yielding",
+        follow="queue",
+        leader_motion="predicted",
+        yielding_cap="leader_until_clear",
+        leader_sees_walkers=True,
+        samples_eval=60,
+    )
+    torch.manual_seed(0)
+    model = XHGP(config)
+    model.load_state_dict(paper.state_dict(), strict=False)
+    model.eval()
+    walker = agent("walker", 1.0, 26.0, category=PEDESTRIAN_CATEGORY, speed=1.4, heading=WEST)
+    sc = scene(crossing_road(), [agent("car", 0.0, 12.0), walker], focal_agent=focal(speed=6.0))
+    e = explain_frozen(FrozenSample.of(model, sc, build_heterograph(sc), seed=0), "attention", "best", seed=0)
+    leader = e.details["in_the_way"]
+    assert leader["agent"] == "car" and leader["walker_agent"] == "walker"
+
+
+def test_the_explain_command_says_who_is_in_the_way_and_what_its_leader_waits_for():
+    from xhgp.cli.explain import in_the_way_line
+
+    assert in_the_way_line(None) == "in the way of the explained mode: nothing"
+    leader = {"agent": "car", "gap_m": 7.5, "speed_mps": 0.0, "share": 0.9, "acceleration_mps2": -1.25}
+    assert in_the_way_line({**leader, "walker_agent": "walker", "queue_agent": None}) == (
+        "in the way of the explained mode: car (7.5 m ahead along the path at 0.0 m/s, for 90% of the mode's "
+        "samples), predicted to change speed at -1.2 m/s^2; its leader has walker walking across beyond it"
+    )

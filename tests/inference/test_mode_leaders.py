@@ -16,7 +16,7 @@ MODES = 4
 def _arrays(rng: np.random.Generator, graphs: int, samples: int, roles: bool) -> dict:
     """Random leaders: kinds -1 / 0 / 1 with few candidate agents, so that ties and leaderless modes occur."""
     arrays = {"mode": rng.integers(0, MODES, (graphs, samples))}
-    for prefix in ("", "binding_", "queue_") if roles else ("",):
+    for prefix in ("", "binding_", "queue_", "walker_") if roles else ("",):
         kind = rng.choice([-1, 0, 1], (graphs, samples), p=[0.4, 0.4, 0.2])
         arrays[prefix + "kind"] = kind
         arrays[prefix + "index"] = np.where(
@@ -55,7 +55,7 @@ def _expected(arrays: dict, g: int, k: int) -> tuple | None:
     same = (kinds == kind) & (index == node)
     agent = _name(kind, node, g)
     others = []
-    for role in ("binding", "queue"):
+    for role in ("binding", "queue", "walker"):
         if f"{role}_kind" not in arrays:
             others.append(None)
             continue
@@ -64,7 +64,8 @@ def _expected(arrays: dict, g: int, k: int) -> tuple | None:
         )
         other_kind, other_node = _most_frequent([(int(a), int(b)) for a, b in pairs])
         found = _name(other_kind, other_node, g) if other_kind >= 0 else None
-        others.append(None if found in (agent, *others) else found)
+        named = (agent,) if role == "walker" else (agent, *others)  # a walker is never the binding agent's
+        others.append(None if found in named else found)
     means = [
         float(arrays[n][g][mine][same].astype(np.float64).mean()) for n in ("gap", "speed", "acceleration")
     ]
@@ -95,6 +96,7 @@ def test_each_mode_gets_its_most_frequent_leader_as_defined(seed, roles):
                 leader.acceleration_mps2,
                 leader.binding_agent,
                 leader.queue_agent,
+                leader.walker_agent,
             )
             assert values[0] == want[0] and values[5:] == want[5:]
             assert values[1:5] == pytest.approx(want[1:5], rel=1e-9, abs=1e-9)

@@ -397,7 +397,8 @@ def test_a_car_ahead_waiting_for_a_walker_beyond_it_holds_the_queue_once_the_wal
     for sc in (queue, free):  # at nought: the head as it was, bit for bit
         a, b = (predict_samples(m, [sc], seed=2)[0] for m in (without, seeing))
         np.testing.assert_array_equal(a.modes, b.modes)
-        assert a.mode_leaders == b.mode_leaders
+        unnamed = tuple(m and dataclasses.replace(m, walker_agent=None) for m in b.mode_leaders)
+        assert a.mode_leaders == unnamed  # the same, the walker beyond named besides
     leader_driving_off(seeing, 2.0)
     leader_driving_off(without, 2.0)
     with torch.no_grad():
@@ -405,6 +406,7 @@ def test_a_car_ahead_waiting_for_a_walker_beyond_it_holds_the_queue_once_the_wal
     braking = predict_samples(seeing, [queue], seed=2)[0]
     driving_off = predict_samples(without, [queue], seed=2)[0]
     assert {m.agent for m in braking.mode_leaders if m is not None} == {"car"}
+    assert {m.walker_agent for m in braking.mode_leaders if m is not None} == {"walker"}
     assert all(m.acceleration_mps2 < -2.0 for m in braking.mode_leaders if m is not None)
     assert all(m.acceleration_mps2 > 1.9 for m in driving_off.mode_leaders if m is not None)
     assert braking.modes[:, -1, 1].max() < driving_off.modes[:, -1, 1].max() - 5.0  # the queue is held

@@ -125,28 +125,28 @@ def _sample(args: argparse.Namespace, model: XHGP, nusc: NuScenes) -> int:
         + f"; top edges {'; '.join(top[:6])}"
     )
     if "in_the_way" in explanation.details:
-        leader = explanation.details["in_the_way"]
-        print(
-            "in the way of the explained mode: "
-            + (
-                "nothing"
-                if leader is None
-                else f"{leader['agent']} ({leader['gap_m']:.1f} m ahead along the path at "
-                f"{leader['speed_mps']:.1f} m/s, for {leader['share']:.0%} of the mode's samples)"
-                + (
-                    f", predicted to change speed at {leader['acceleration_mps2']:+.1f} m/s^2"
-                    if leader.get("acceleration_mps2")
-                    else ""
-                )
-                + (f"; it brakes for {leader['binding_agent']} too" if leader.get("binding_agent") else "")
-                + (
-                    f"; it stays behind {leader['queue_agent']}, standing at the end of the queue"
-                    if leader.get("queue_agent")
-                    else ""
-                )
-            )
-        )
+        print(in_the_way_line(explanation.details["in_the_way"]))
     return 0
+
+
+def in_the_way_line(leader: dict | None) -> str:
+    """The line `xhgp explain` prints of the agent in the way of the explained mode (`ModeLeader` as a dict;
+    None: nobody)."""
+    if leader is None:
+        return "in the way of the explained mode: nothing"
+    parts = [
+        f"{leader['agent']} ({leader['gap_m']:.1f} m ahead along the path at {leader['speed_mps']:.1f} m/s, "
+        f"for {leader['share']:.0%} of the mode's samples)"
+    ]
+    if leader.get("acceleration_mps2"):
+        parts.append(f", predicted to change speed at {leader['acceleration_mps2']:+.1f} m/s^2")
+    if leader.get("binding_agent"):
+        parts.append(f"; it brakes for {leader['binding_agent']} too")
+    if leader.get("queue_agent"):
+        parts.append(f"; it stays behind {leader['queue_agent']}, standing at the end of the queue")
+    if leader.get("walker_agent"):
+        parts.append(f"; its leader has {leader['walker_agent']} walking across beyond it")
+    return "in the way of the explained mode: " + "".join(parts)
 
 
 def _eval(args: argparse.Namespace, model: XHGP, nusc: NuScenes) -> int:

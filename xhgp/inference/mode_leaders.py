@@ -3,7 +3,7 @@
 A batch's leaders come per distinct path (`ModelOutput.leaders`); each sampled trajectory has its path's
 leaders and a mode. Per (graph, mode) the summary is the most frequent first agent in the way (the smallest
 (node type, batch index) on a tie), the share of the mode's trajectories it leads, their mean gap, its speed
-and predicted acceleration, and among those trajectories the most frequent binding agent and queue's end.
+and predicted acceleration, and among those trajectories the most frequent binding agent, queue's end and walker beyond the leader.
 All graphs of a batch are summarised at once with array operations, not a loop per mode: the summary runs
 on every prediction of a leader decoder (its cost: benchmarks/README.md, "The mode leaders summarised at
 once").
@@ -27,7 +27,8 @@ def leader_arrays(
     """Per sampled trajectory [B, S]: its path's leader (`PathLeaders` of the batch's distinct paths; path of
     each trajectory: paths_inverse) as node type (0 vehicle, 1 pedestrian, -1 none) and batch index of that
     type, gap, speed and predicted acceleration (0 when leaders keep their speed), the binding leader's and
-    the queue's end's type and index when the model follows them; and each trajectory's mode (assignment)."""
+    the queue's end's type and index when the model follows them, the walker's beyond the leader when it
+    sees them; and each trajectory's mode (assignment)."""
     path = _numpy(paths_inverse)
     vehicles = int(ptr[VEHICLE][-1])
 
@@ -51,6 +52,8 @@ def leader_arrays(
         arrays["binding_kind"], arrays["binding_index"] = kind_and_index(leaders.binding.agent)
     if leaders.queue is not None:
         arrays["queue_kind"], arrays["queue_index"] = kind_and_index(leaders.queue.agent)
+    if leaders.walker_agent is not None:
+        arrays["walker_kind"], arrays["walker_index"] = kind_and_index(leaders.walker_agent)
     return arrays
 
 
@@ -78,7 +81,7 @@ def mode_leaders(
         / np.maximum(led, 1)
         for name in ("gap", "speed", "acceleration")
     }
-    others = {role: _other(arrays, role, group, same, groups) for role in ("binding", "queue")}
+    others = {role: _other(arrays, role, group, same, groups) for role in ("binding", "queue", "walker")}
 
     out = []
     for g in range(b):
@@ -91,6 +94,7 @@ def mode_leaders(
             agent = _agent_id(int(first_kind[at]), int(first_index[at]), g, ids_of[g], ptr)
             binding = _named(others["binding"], at, g, ids_of[g], ptr, (agent,))
             queue = _named(others["queue"], at, g, ids_of[g], ptr, (agent, binding))
+            walker = _named(others["walker"], at, g, ids_of[g], ptr, (agent,))
             leaders.append(
                 ModeLeader(
                     agent,
@@ -100,6 +104,7 @@ def mode_leaders(
                     float(mean["acceleration"][at]),
                     binding,
                     queue,
+                    walker,
                 )
             )
         out.append(tuple(leaders))
@@ -125,7 +130,7 @@ def _most_frequent_pair(
 
 
 def _other(arrays: dict, role: str, group: np.ndarray, same: np.ndarray, groups: int) -> tuple | None:
-    """The most frequent `role` leader ("binding", "queue") of each group's trajectories that share its
+    """The most frequent `role` leader ("binding", "queue", "walker") of each group's trajectories that share its
     first leader, as ([groups] kind, [groups] index), kind -1 where it is nobody; None where the model has
     no such leaders."""
     if f"{role}_kind" not in arrays:

@@ -62,7 +62,8 @@ class ModeLeader:
     predicts for it (m/s^2, 0 when leaders keep their speed); `binding_agent` the agent those trajectories
     brake for as well, when it is another (a model that follows the binding agent, `model.follow`);
     `queue_agent` the vehicle standing at the end of the first agent's queue that they stay behind, when it is
-    another (`model.follow: queue`)."""
+    another (`model.follow: queue`); `walker_agent` the pedestrian walking across beyond the leader that the
+    leader waits for (`model.leader_sees_walkers`), when there is one."""
 
     agent: str
     share: float
@@ -71,6 +72,7 @@ class ModeLeader:
     acceleration_mps2: float = 0.0
     binding_agent: str | None = None
     queue_agent: str | None = None
+    walker_agent: str | None = None
 
 
 @dataclass(frozen=True, eq=False)

@@ -79,9 +79,9 @@ class PathLeaders:
     how uncertain the predicted acceleration is (m/s^2; None: not predicted); queue: when asked for, the same
     of the nearest vehicle standing beyond the first agent (the end of the queue the first agent is in);
     room_offset [U] m: how much less room than its gap this leader leaves (the queue's end: the first agent's
-    length and a jam gap in front of it; None: none); walker_gap [U] m and walker_clear_s [U] s: when asked
-    for, the room this leader has before the nearest pedestrian walking across the path beyond it (inf: none)
-    and when that pedestrian will have left the way (`walker_beyond`)."""
+    length and a jam gap in front of it; None: none); walker_agent [U], walker_gap [U] m and walker_clear_s
+    [U] s: when asked for, the nearest pedestrian walking across the path beyond this leader (-1: none), the
+    room the leader has before it (inf: none) and when it will have left the way (`walker_beyond`)."""
 
     gap: torch.Tensor
     speed: torch.Tensor
@@ -93,6 +93,7 @@ class PathLeaders:
     acceleration_std: torch.Tensor | None = None
     queue: PathLeaders | None = None
     room_offset: torch.Tensor | None = None
+    walker_agent: torch.Tensor | None = None
     walker_gap: torch.Tensor | None = None
     walker_clear_s: torch.Tensor | None = None
 
@@ -234,7 +235,8 @@ def walker_beyond(
     leader: PathLeaders,
 ) -> PathLeaders:
     """`leader` with the nearest pedestrian walking across its path beyond it (`_leader_at`'s candidates: arc,
-    agents, clear [U, C]; start [U] the focal agent's arc): `walker_gap`, the room the leader has before it
+    agents, clear [U, C]; start [U] the focal agent's arc): `walker_agent` (-1 where none), `walker_gap`, the
+    room the leader has before it
     (centre to centre along the path less PEDESTRIAN_CLEARANCE_M, m; inf where none or no leader), and
     `walker_clear_s`, when it will have left the way (s). A car ahead that must wait for a walker holds the
     queue behind it; a pedestrian standing, or one already out of the way, holds nobody."""
@@ -249,7 +251,12 @@ def walker_beyond(
     found = torch.isfinite(best)
     inf = torch.full_like(best, float("inf"))
     gap = torch.where(found, best - leader_arc - PEDESTRIAN_CLEARANCE_M, inf)
-    return replace(leader, walker_gap=gap, walker_clear_s=torch.where(found, clear[rows, nearest], inf))
+    return replace(
+        leader,
+        walker_agent=torch.where(found, agents[rows, nearest], -1),
+        walker_gap=gap,
+        walker_clear_s=torch.where(found, clear[rows, nearest], inf),
+    )
 
 
 def _leader_at(
