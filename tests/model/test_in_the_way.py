@@ -253,3 +253,123 @@ def test_the_walker_beyond_is_per_path():
     both = walkers_of(sc, [[0, 1, 2], [0, -1, -1]])
     assert both.agent.tolist() == [1, 1]  # the car on node 0 leads both paths
     assert math.isfinite(both.walker_gap[0].item()) and math.isinf(both.walker_gap[1].item())  # node 1 only
+
+
+def _dense_agents_on_nodes(g):
+    """The definition, every (node, agent) pair measured against every pose of the node: the reference the
+    pair-filtered `_agents_on_nodes` must match."""
+    from xhgp.model.in_the_way import (
+        ALONG_TOLERANCE_M,
+        PEDESTRIAN_LOOKAHEAD_S,
+        VEHICLE_BAND_M,
+        _clearing_time,
+        _pose_arcs,
+        _pose_tangents,
+        _slot_table,
+    )
+    from xhgp.model.path_geometry import lateral_normal
+
+    slots = _slot_table(g.agent_graph, g.agent_present, g.num_graphs)
+    n, k = g.lane_mask.shape[0], slots.shape[1]
+    agent = slots[g.lane_graph]
+    a = agent.clamp(min=0)
+    pos = g.agent_position[a]
+    d = pos.unsqueeze(2) - g.lane_poses.unsqueeze(1)
+    j = d.norm(dim=-1).masked_fill(~g.lane_mask.unsqueeze(1), float("inf")).argmin(2)
+    rows = torch.arange(n).unsqueeze(1).expand(-1, k)
+    tan = _pose_tangents(g.lane_poses, g.lane_mask)[rows, j]
+    rel = pos - g.lane_poses[rows, j]
+    along, lateral = (rel * tan).sum(-1), (rel * lateral_normal(tan)).sum(-1)
+    is_ped = g.agent_is_pedestrian[a]
+    velocity = g.agent_velocity[a]
+    lateral_later = ((rel + PEDESTRIAN_LOOKAHEAD_S * velocity) * lateral_normal(tan)).sum(-1)
+    ped_hit = is_ped & g.lane_crossing[rows, j]
+    ped_hit &= (lateral.abs() < PEDESTRIAN_BAND_M) | (lateral_later.abs() < PEDESTRIAN_BAND_M)
+    hit = (agent >= 0) & (along.abs() <= ALONG_TOLERANCE_M) & g.lane_mask.any(1, keepdim=True)
+    hit &= (~is_ped & (lateral.abs() < VEHICLE_BAND_M)) | ped_hit
+    arc = torch.where(hit, _pose_arcs(g.lane_poses, g.lane_mask)[rows, j] + along, float("inf"))
+    moving = velocity.norm(dim=-1) > 0
+    speed = torch.where(moving, (velocity * tan).sum(-1), g.agent_speed[a]).clamp(min=0)
+    speed = torch.where(is_ped, 0.0, speed)
+    return arc, speed, _clearing_time(lateral, (velocity * lateral_normal(tan)).sum(-1), is_ped)
+
+
+def test_measuring_only_the_nearby_pairs_finds_every_agent_in_the_way_the_definition_does(demo_scenes):
+    from torch_geometric.data import Batch
+
+    from xhgp.model.in_the_way import _agents_on_nodes
+    from xhgp.model.xhgp import _graph_of
+
+    batch = Batch.from_data_list([build_heterograph(sc) for sc in demo_scenes])
+    agents = [(batch[nt].x, batch[nt].mask, _graph_of(batch[nt])) for nt in (VEHICLE, PEDESTRIAN)]
+    focal = batch[VEHICLE].ptr[:-1] + FOCAL_INDEX
+    g = scene_geometry(batch[LANE].x, batch[LANE].mask, batch[LANE].batch, agents, focal)
+    arc, speed, seconds, _ = _agents_on_nodes(g)
+    want_arc, want_speed, want_seconds = _dense_agents_on_nodes(g)
+    found = torch.isfinite(want_arc)
+    assert found.sum() > 50  # the demo's batch has agents in the way of many nodes
+    torch.testing.assert_close(arc, want_arc, rtol=0, atol=0)  # the same pairs, bit for bit
+    torch.testing.assert_close(speed[found], want_speed[found], rtol=0, atol=0)
+    torch.testing.assert_close(seconds[found], want_seconds[found], rtol=0, atol=0)
+
+
+def _random_geometry(seed: int, graphs: int = 3, nodes: int = 6, agents: int = 40):
+    """Straight lane nodes of random direction, length and pose count, and agents put near their poses (most
+    near an end, along and across the edges of the bands), pedestrians walking at up to 2.5 m/s."""
+    from xhgp.model.in_the_way import SceneGeometry
+
+    rng = np.random.default_rng(seed)
+    n = graphs * nodes
+    poses, mask = np.zeros((n, 20, 2)), np.zeros((n, 20), bool)
+    for i in range(n):
+        count = int(rng.integers(1, 21))
+        heading = rng.uniform(0, 2 * np.pi)
+        steps = (
+            np.arange(count)[:, None] * rng.uniform(0.5, 1.5) * np.array([np.cos(heading), np.sin(heading)])
+        )
+        poses[i, :count] = rng.uniform(-30, 30, 2) + steps
+        mask[i, :count] = True
+    lane_graph = np.repeat(np.arange(graphs), nodes)
+    agent_graph = rng.integers(0, graphs, agents)
+    position = np.zeros((agents, 2))
+    for a in range(agents):
+        node = int(rng.choice(np.flatnonzero(lane_graph == agent_graph[a])))
+        last = int(mask[node].sum()) - 1
+        j = int(rng.choice([0, last, int(rng.integers(0, last + 1))]))
+        tangent = poses[node, min(j + 1, last)] - poses[node, max(j - 1, 0)] if last else np.array([0.0, 1.0])
+        tangent = tangent / max(np.linalg.norm(tangent), 1e-9)
+        normal = np.array([-tangent[1], tangent[0]])
+        position[a] = poses[node, j] + rng.uniform(-1.1, 1.1) * tangent + rng.uniform(-8, 8) * normal
+    is_ped = rng.random(agents) < 0.5
+    velocity = np.where(
+        is_ped[:, None], rng.uniform(-2.5, 2.5, (agents, 2)), rng.uniform(-10, 10, (agents, 2))
+    )
+    f = torch.float32
+    return SceneGeometry(
+        torch.tensor(poses, dtype=f),
+        torch.tensor(mask),
+        torch.tensor(rng.random((n, 20)) < 0.5) & torch.tensor(mask),
+        torch.tensor(lane_graph),
+        torch.tensor(position, dtype=f),
+        torch.tensor(velocity, dtype=f),
+        torch.tensor(np.linalg.norm(velocity, axis=1), dtype=f),
+        torch.tensor(agent_graph),
+        torch.tensor(is_ped),
+        torch.tensor(rng.random(agents) < 0.9),
+        torch.zeros(graphs),
+        graphs,
+    )
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_no_agent_at_the_edge_of_a_band_or_walking_in_from_afar_is_left_out(seed):
+    from xhgp.model.in_the_way import _agents_on_nodes
+
+    g = _random_geometry(seed)
+    arc, speed, seconds, _ = _agents_on_nodes(g)
+    want_arc, want_speed, want_seconds = _dense_agents_on_nodes(g)
+    found = torch.isfinite(want_arc)
+    assert found.any()
+    torch.testing.assert_close(arc, want_arc, rtol=0, atol=0)
+    torch.testing.assert_close(speed[found], want_speed[found], rtol=0, atol=0)
+    torch.testing.assert_close(seconds[found], want_seconds[found], rtol=0, atol=0)

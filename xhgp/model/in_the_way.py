@@ -287,41 +287,71 @@ def _agents_on_nodes(g: SceneGeometry) -> tuple[torch.Tensor, torch.Tensor, torc
     """For each lane node and each agent slot of its graph: (the agent's arc length from the node's first
     pose where it is in the way of a path through the node, else inf, [N, K]; its speed along the node, m/s
     >= 0, [N, K]; the seconds until it has left the way, [N, K] (`_clearing_time`); the slot table [B, K] of
-    agent indices, -1 = padding)."""
+    agent indices, -1 = padding). Speed and seconds are only meaningful where the arc is finite (0 and inf
+    elsewhere). Only the (node, agent) pairs `_may_be_in_the_way` keeps are measured against the node's
+    poses: most agents of a graph are far from most of its nodes."""
     slots = _slot_table(g.agent_graph, g.agent_present, g.num_graphs)  # [B, K]
-    k = slots.shape[1]
-    n = g.lane_mask.shape[0]
     agent = slots[g.lane_graph]  # [N, K]
-    real = agent >= 0
     a = agent.clamp(min=0)
-    pos = g.agent_position[a]  # [N, K, 2]
-    poses = g.lane_poses  # [N, P, 2]
-    tangent = _pose_tangents(poses, g.lane_mask)  # [N, P, 2]
-    d = pos.unsqueeze(2) - poses.unsqueeze(1)  # [N, K, P, 2]
-    dist = d.norm(dim=-1).masked_fill(~g.lane_mask.unsqueeze(1), float("inf"))
-    j = dist.argmin(2)  # [N, K] nearest pose
-    rows = torch.arange(n, device=j.device).unsqueeze(1).expand(-1, k)
-    tan = tangent[rows, j]  # [N, K, 2]
+    candidate = (agent >= 0) & _may_be_in_the_way(g, a) & g.lane_mask.any(1, keepdim=True)
+    node, slot = candidate.nonzero(as_tuple=True)  # [M] pairs
+    who = a[node, slot]
+    pos = g.agent_position[who]  # [M, 2]
+    poses = g.lane_poses[node]  # [M, P, 2]
+    mask = g.lane_mask[node]
+    dist = (pos.unsqueeze(1) - poses).norm(dim=-1).masked_fill(~mask, float("inf"))
+    j = dist.argmin(1)  # [M] nearest pose
+    rows = torch.arange(node.numel(), device=j.device)
+    tan = _pose_tangents(g.lane_poses, g.lane_mask)[node, j]  # [M, 2]
     rel = pos - poses[rows, j]
     along = (rel * tan).sum(-1)
     lateral = (rel * lateral_normal(tan)).sum(-1)
-    pose_arc = _pose_arcs(poses, g.lane_mask)[rows, j]
+    pose_arc = _pose_arcs(g.lane_poses, g.lane_mask)[node, j]
     inside = along.abs() <= ALONG_TOLERANCE_M
-    is_ped = g.agent_is_pedestrian[a]
+    is_ped = g.agent_is_pedestrian[who]
     vehicle_hit = ~is_ped & (lateral.abs() < VEHICLE_BAND_M)
-    later = rel + PEDESTRIAN_LOOKAHEAD_S * g.agent_velocity[a]
+    velocity = g.agent_velocity[who]
+    later = rel + PEDESTRIAN_LOOKAHEAD_S * velocity
     lateral_later = (later * lateral_normal(tan)).sum(-1)
-    crossing = g.lane_crossing[rows, j]
+    crossing = g.lane_crossing[node, j]
     ped_hit = (
         is_ped & crossing & ((lateral.abs() < PEDESTRIAN_BAND_M) | (lateral_later.abs() < PEDESTRIAN_BAND_M))
     )
-    hit = real & inside & (vehicle_hit | ped_hit) & g.lane_mask.any(1, keepdim=True)
-    arc = torch.where(hit, pose_arc + along, torch.full_like(along, float("inf")))
-    velocity = g.agent_velocity[a]
+    hit = inside & (vehicle_hit | ped_hit)
     moving = velocity.norm(dim=-1) > 0
-    along_speed = torch.where(moving, (velocity * tan).sum(-1), g.agent_speed[a]).clamp(min=0)
+    along_speed = torch.where(moving, (velocity * tan).sum(-1), g.agent_speed[who]).clamp(min=0)
     along_speed = torch.where(is_ped, torch.zeros_like(along_speed), along_speed)
-    return arc, along_speed, _clearing_time(lateral, (velocity * lateral_normal(tan)).sum(-1), is_ped), slots
+    clear = _clearing_time(lateral, (velocity * lateral_normal(tan)).sum(-1), is_ped)
+    inf = float("inf")
+    arc = torch.full(agent.shape, inf, dtype=along.dtype, device=along.device)
+    arc[node, slot] = torch.where(hit, pose_arc + along, torch.full_like(along, inf))
+    speed = torch.zeros_like(arc)
+    speed[node, slot] = along_speed
+    seconds = torch.full_like(arc, inf)
+    seconds[node, slot] = clear
+    return arc, speed, seconds, slots
+
+
+def _may_be_in_the_way(g: SceneGeometry, agent: torch.Tensor) -> torch.Tensor:
+    """[N, K] False where agent [N, K] (batch indices) cannot be in the way of a path through the node: its
+    distance to the node's centre exceeds the node's radius plus the farthest an agent in the way can be from
+    its nearest pose (along at most ALONG_TOLERANCE_M; across, a vehicle less than VEHICLE_BAND_M, a
+    pedestrian less than PEDESTRIAN_BAND_M now or in PEDESTRIAN_LOOKAHEAD_S at its velocity), with a
+    millimetre to spare for rounding."""
+    count = g.lane_mask.sum(1, keepdim=True).clamp(min=1)
+    weights = g.lane_mask.unsqueeze(-1).to(g.lane_poses.dtype)
+    centre = (g.lane_poses * weights).sum(1) / count  # [N, 2]
+    spread = (g.lane_poses - centre.unsqueeze(1)).norm(dim=-1).masked_fill(~g.lane_mask, 0.0)
+    radius = spread.amax(1)  # [N]
+    speed = g.agent_velocity[agent].norm(dim=-1)
+    across = torch.where(
+        g.agent_is_pedestrian[agent],
+        PEDESTRIAN_BAND_M + PEDESTRIAN_LOOKAHEAD_S * speed,
+        torch.full_like(speed, VEHICLE_BAND_M),
+    )
+    reach = torch.sqrt(ALONG_TOLERANCE_M**2 + across**2) + 1e-3
+    distance = (g.agent_position[agent] - centre.unsqueeze(1)).norm(dim=-1)
+    return distance <= radius.unsqueeze(1) + reach
 
 
 def _clearing_time(lateral: torch.Tensor, lateral_speed: torch.Tensor, is_ped: torch.Tensor) -> torch.Tensor:
