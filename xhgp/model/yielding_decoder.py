@@ -92,13 +92,15 @@ def held_back(
     else:
         target = resumed_arc(arc, reach, resume_acceleration, dt)
         beyond = target < arc[:, 1:]
+    rows = beyond.any(1).nonzero().squeeze(1)  # held at some step: the others stay as they are
+    arc, target, length, points, segment = (x[rows] for x in (arc, target, length, points, segment))
     index = torch.searchsorted(arc.detach().contiguous(), target.detach().contiguous(), right=True) - 1
     index = index.clamp(0, t - 1)
     start = arc.gather(1, index)
     frac = ((target - start) / length.gather(1, index)).clamp(0.0, 1.0).unsqueeze(-1)
     at = index.unsqueeze(-1).expand(-1, -1, 2)
     moved = points.gather(1, at) + frac * segment.gather(1, at)
-    return torch.where(beyond.unsqueeze(-1), moved, traj)
+    return traj.index_put((rows,), torch.where(beyond[rows].unsqueeze(-1), moved, traj[rows]))
 
 
 def resumed_arc(arc: torch.Tensor, reach: torch.Tensor, acceleration: float, dt: float) -> torch.Tensor:
