@@ -86,8 +86,9 @@ def test_a_queue_that_drives_off_holds_a_mode_behind_the_car_standing_at_its_end
 
 
 def test_resuming_changes_nothing_for_a_mode_never_held():
-    traj = torch.randn(4, 12, 2).cumsum(1)
-    out = held_back(traj, torch.full((4, 12), math.inf), resume_acceleration=2.6)
+    generator = torch.Generator().manual_seed(0)
+    traj = torch.randn(400, 12, 2, generator=generator).cumsum(1)  # some round an accumulated arc off by an ulp
+    out = held_back(traj, torch.full((400, 12), math.inf), resume_acceleration=2.6)
     assert torch.equal(out, traj)
 
 

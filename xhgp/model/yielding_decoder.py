@@ -115,8 +115,10 @@ def resumed_arc(arc: torch.Tensor, reach: torch.Tensor, acceleration: float, dt:
     held = torch.zeros_like(done, dtype=torch.bool)
     out = []
     for k in range(own.shape[1]):
-        step = torch.where(held, torch.minimum(own[:, k], (speed + acceleration * dt) * dt), own[:, k])
-        reached = torch.maximum(torch.minimum(done + step, limit[:, k]), done)
+        # not held yet: its own arc itself (done + own step would round away from it by an ulp)
+        step = torch.minimum(own[:, k], (speed + acceleration * dt) * dt)
+        goes = torch.where(held, done + step, arc[:, k + 1])
+        reached = torch.maximum(torch.minimum(goes, limit[:, k]), done)
         held = held | (reached < arc[:, k + 1])
         speed, done = (reached - done) / dt, reached
         out.append(reached)
@@ -262,7 +264,10 @@ class YieldingDecoder(LatentDecoder):
         cap "leader" how far the path's leaders' backs less the margin are, the leader keeping its speed or
         changing it at its predicted acceleration."""
         if self.idm is None:
-            gap, leader_speed, acceleration = followed(leaders, path)
+            # without a spread every sample of a path has the same leaders: one row per path, then per sample
+            per_path = self.leader_spread is None
+            rows = torch.arange(leaders.gap.shape[0], device=path.device) if per_path else path
+            gap, leader_speed, acceleration = followed(leaders, rows)
             if self.leader_spread is not None and acceleration is not None:
                 std = None
                 if leaders.acceleration_std is not None:
@@ -270,8 +275,9 @@ class YieldingDecoder(LatentDecoder):
                 acceleration = self.spread(acceleration, z, std)
             clear = None
             if self.cap == "leader_until_clear" and leaders.clear_s is not None:
-                clear = torch.stack([walking_until(c)[path] for c in leaders.each()], 1)
-            return behind_leaders(gap, leader_speed, acceleration, steps=self.horizon, clear_s=clear)
+                clear = torch.stack([walking_until(c)[rows] for c in leaders.each()], 1)
+            room = behind_leaders(gap, leader_speed, acceleration, steps=self.horizon, clear_s=clear)
+            return room[path] if per_path else room
         raw = leader_mlp(self.idm, context, path, z, leaders, polylines, focal_speed, exact=not self.training)
         params = idm_parameters(raw)
         gap, leader_speed, acceleration = followed(leaders, path)
