@@ -11,7 +11,16 @@ from torch import nn
 
 from xhgp.model.decoder import LatentDecoder, PathAttention
 from xhgp.model.encoders import MaskedGRUEncoder, encode_jointly
-from xhgp.model.rowwise import BLOCK_ROWS, _mkl_set_num_threads_local, linear, one_blas_thread
+from xhgp.model.rowwise import (
+    BLOCK_ROWS,
+    _mkl_set_num_threads_local,
+    elu,
+    fourth_power,
+    linear,
+    one_blas_thread,
+    sigmoid,
+    softplus,
+)
 
 pytestmark = pytest.mark.kernel_sensitive  # .ci/run runs these again on the AVX2 kernel path
 
@@ -34,6 +43,26 @@ def test_a_row_is_computed_alike_alone_in_any_count_and_at_any_position(f_in, f_
     torch.testing.assert_close(
         linear(rows, weight, bias), nn.functional.linear(rows, weight, bias), rtol=1e-5, atol=1e-4
     )
+
+
+@pytest.mark.parametrize(
+    ("function", "reference"),
+    [
+        (elu, nn.functional.elu),
+        (sigmoid, torch.sigmoid),
+        (softplus, nn.functional.softplus),
+        (fourth_power, lambda x: x**4),
+    ],
+)
+def test_an_element_wise_function_gives_an_element_the_same_value_wherever_it_sits(function, reference):
+    x = torch.randn(4099, generator=torch.Generator().manual_seed(0)) * 8.0
+    x[:3] = torch.tensor([30.0, -30.0, 0.0])  # softplus' linear part, sigmoid's saturated ends
+    whole = function(x)
+    one_by_one = torch.cat([function(x[i : i + 1]) for i in range(x.shape[0])])
+    assert torch.equal(whole, one_by_one)
+    assert torch.equal(function(x[1:])[:-1], whole[1:-1])  # shifted by one
+    assert torch.equal(function(x.view(-1, 1).expand(-1, 2)[:, 0]), whole)  # a strided column
+    torch.testing.assert_close(whole, reference(x), rtol=2e-6, atol=1e-6)
 
 
 def test_leading_dimensions_empty_inputs_and_the_plain_path():

@@ -235,6 +235,7 @@ def leader_cap_model(models):
     model = XHGP(config)
     missing, unexpected = model.load_state_dict(paper.state_dict(), strict=False)
     assert not unexpected and all(k.startswith("decoder.leader_motion.") for k in missing)
+    leader_driving_off(model, 0.0)  # a fresh head moves the stopped car by chance: it stays
     return model.eval()
 
 

@@ -26,7 +26,7 @@ from xhgp.constants import FRAME_S, FUTURE_FRAMES
 from xhgp.model.gather import rows_at
 from xhgp.model.in_the_way import PathLeaders
 from xhgp.model.path_geometry import PathPolylines, lateral_normal
-from xhgp.model.rowwise import RowLinear, linear
+from xhgp.model.rowwise import RowLinear, fourth_power, linear, sigmoid, softplus
 
 MAX_DECELERATION = 9.0  # m/s^2, an emergency stop
 MAX_ACCELERATION = 5.0  # m/s^2, the most a residual can add up to
@@ -71,7 +71,7 @@ def idm_parameters(raw: torch.Tensor) -> dict[str, torch.Tensor]:
     """IDM's parameters {name: [S]} in their units from an MLP's raw outputs [S, >= len(IDM_RANGES)] (the
     first columns, each mapped by a sigmoid onto its range)."""
     return {
-        name: low + (high - low) * torch.sigmoid(raw[:, i])
+        name: low + (high - low) * sigmoid(raw[:, i])
         for i, (name, (low, high, _)) in enumerate(IDM_RANGES.items())
     }
 
@@ -146,7 +146,7 @@ def idm_rollout(
         interaction = torch.where(
             has_leader, (desired_gap / g.clamp(min=MIN_GAP_M)) ** 2, torch.zeros_like(g)
         ).amax(1)
-        acceleration = a * (1.0 - (v / v0) ** 4 - interaction)
+        acceleration = a * (1.0 - fourth_power(v / v0) - interaction)
         acceleration = torch.maximum(torch.minimum(acceleration, a), torch.full_like(a, -MAX_DECELERATION))
         if acceleration_residual is not None:
             acceleration = (acceleration + acceleration_residual[:, k]).clamp(
@@ -295,7 +295,7 @@ class LeaderUncertainty(LeaderMotion):
     ) -> torch.Tensor:
         """[U, L] m/s^2 (0 where a path has no such leader); the arguments as `LeaderMotion`'s."""
         raw, has = self.raw(encodings, leaders, focal_speed)
-        std = nn.functional.softplus(raw) + MIN_LEADER_STD_MPS2
+        std = softplus(raw) + MIN_LEADER_STD_MPS2
         return torch.where(has, std, torch.zeros_like(std))
 
 
@@ -430,7 +430,7 @@ class CarFollowingDecoder(nn.Module):
         m/s^2 with `acceleration_residual`, lateral residual [S, 12] m) of the MLP's outputs [S, outputs]."""
         n = len(IDM_RANGES)
         params = idm_parameters(raw)
-        merge_rate = nn.functional.softplus(raw[:, n])
+        merge_rate = softplus(raw[:, n])
         bound = self.residual_along_m if self.acceleration_residual is None else self.acceleration_residual
         along = bound * torch.tanh(raw[:, n + 1 : n + 1 + self.horizon])
         across = self.residual_across_m * torch.tanh(raw[:, n + 1 + self.horizon :])

@@ -120,6 +120,8 @@ def _joint_recursion(grus: list[nn.GRU], gates_in: list[torch.Tensor]) -> list[t
             for step, gi_rz, gi_n in zip(range(first, last), rz_steps, n_steps, strict=True):
                 hh = torch.bmm(h.view(-1, BLOCK_ROWS, h_size), w).view(active, 3 * h_size) + b
                 hh_rz, hh_n = hh.split([2 * h_size, h_size], 1)
+                # torch.sigmoid's scalar tail rounds apart from its vectors (rowwise.sigmoid), but `active` is
+                # whole blocks of BLOCK_ROWS rows: the tensor has no tail, on either kernel path
                 reset, update = torch.sigmoid(gi_rz + hh_rz).chunk(2, 1)
                 candidate = torch.tanh(gi_n + reset * hh_n)
                 if recording:  # (an explanation's gradients flow through the encoders in eval mode)

@@ -15,8 +15,12 @@ element-wise product summed per row. Measured (benchmarks/rowwise_bench.py): 1.5
 `F.linear` for the model's larger products (12.5x for 32,000 rows of 5 inputs), 1.07x for a whole batch-32
 forward. Training does not need this and passes `exact=False` (`F.linear`).
 
-`elu` is ELU computed the same way at every position (`F.elu`'s vectorised and scalar tail paths round
-differently, so its result depends on where an element sits in the tensor).
+`elu`, `sigmoid`, `softplus` and `fourth_power` are computed the same way at every position. ATen runs an
+element-wise function over a contiguous tensor in vectors and the last few elements one by one; for
+`F.elu`, `torch.sigmoid`, `F.softplus` and `x ** 4` the two paths round differently, so an element's value
+depends on whether the tensor's length puts it in the tail - on its batch. These are built from functions
+whose tail goes through the same vector code (`exp`, `expm1`, `log1p`, `tanh`) or that round exactly
+(products, sums). A strided input, such as a column, goes one by one everywhere and is safe either way.
 
 Verified by tests/model/test_batch_independence.py on both kernel paths (.ci/run runs it again with
 `ATEN_CPU_CAPABILITY=avx2 MKL_ENABLE_INSTRUCTIONS=AVX2`).
@@ -126,3 +130,25 @@ def elu(x: torch.Tensor) -> torch.Tensor:
     """ELU (alpha 1) computed the same way at every position (`F.elu`'s vectorised and scalar tail paths
     round differently, so its result depends on where an element sits in the tensor)."""
     return torch.where(x > 0, x, torch.expm1(x))
+
+
+def sigmoid(x: torch.Tensor) -> torch.Tensor:
+    """The logistic function, the same at every position (see the module docstring): (1 + tanh(x / 2)) / 2,
+    finite with a finite gradient everywhere."""
+    return 0.5 * (torch.tanh(0.5 * x) + 1.0)
+
+
+SOFTPLUS_LINEAR_ABOVE = 20.0  # F.softplus' threshold: above it softplus(x) is x to float precision
+
+
+def softplus(x: torch.Tensor) -> torch.Tensor:
+    """log(1 + e^x), the same at every position (see the module docstring); x itself above
+    SOFTPLUS_LINEAR_ABOVE, as `F.softplus`."""
+    below = torch.log1p(torch.exp(x.clamp(max=SOFTPLUS_LINEAR_ABOVE)))
+    return torch.where(x > SOFTPLUS_LINEAR_ABOVE, x, below)
+
+
+def fourth_power(x: torch.Tensor) -> torch.Tensor:
+    """x ** 4, the same at every position (see the module docstring)."""
+    squared = x * x
+    return squared * squared

@@ -17,7 +17,7 @@ from torch import nn
 
 from xhgp.constants import FRAME_S, STOPPED_MPS
 from xhgp.model.in_the_way import PathLeaders
-from xhgp.model.rowwise import RowLinear
+from xhgp.model.rowwise import RowLinear, sigmoid
 
 LEADER_FEATURES = 5  # has a leader, its gap, its speed, is a pedestrian, the focal car's speed
 GAP_SCALE_M = 80.0  # gaps beyond this read as no leader
@@ -68,7 +68,7 @@ def stop_weights(
     count = torch.zeros(paths, dtype=traj.dtype).index_add_(0, sample_path, torch.ones_like(stops))
     stopping = torch.zeros(paths, dtype=traj.dtype).index_add_(0, sample_path, stops)
     share = stopping / count.clamp_min(1)  # of each path's samples that stop
-    q = torch.sigmoid(stop_logits.detach().to(traj.dtype))
+    q = sigmoid(stop_logits.detach().to(traj.dtype))
     mixed = (share > 0) & (share < 1)
     up = torch.where(mixed, q / share.clamp_min(1e-12), torch.ones_like(q))
     down = torch.where(mixed, (1 - q) / (1 - share).clamp_min(1e-12), torch.ones_like(q))
