@@ -15,9 +15,9 @@ from tests.model.batch_checks import assert_alone_as_in_a_batch
 from tests.scene_builders import agent, focal, scene, straight_road
 from xhgp.inference import predict_samples
 from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint
-from xhgp.model.in_the_way import CAR_LENGTH_M
+from xhgp.model.in_the_way import CAR_LENGTH_M, PEDESTRIAN_CLEARANCE_M
 from xhgp.model.xhgp import XHGP
-from xhgp.model.yielding_decoder import held_back
+from xhgp.model.yielding_decoder import LEADER_CAP_MARGIN_M, held_back
 
 pytestmark = pytest.mark.kernel_sensitive  # .ci/run runs these again on the AVX2 kernel path
 
@@ -87,7 +87,9 @@ def test_a_queue_that_drives_off_holds_a_mode_behind_the_car_standing_at_its_end
 
 def test_resuming_changes_nothing_for_a_mode_never_held():
     generator = torch.Generator().manual_seed(0)
-    traj = torch.randn(400, 12, 2, generator=generator).cumsum(1)  # some round an accumulated arc off by an ulp
+    traj = torch.randn(400, 12, 2, generator=generator).cumsum(
+        1
+    )  # some round an accumulated arc off by an ulp
     out = held_back(traj, torch.full((400, 12), math.inf), resume_acceleration=2.6)
     assert torch.equal(out, traj)
 
@@ -425,3 +427,71 @@ def test_seeing_walkers_needs_predicted_leader_motion():
     config = ModelConfig(decoder="car_following", leader_motion="predicted", leader_sees_walkers=True)
     assert XHGP(config).decoder.walker_ahead is not None
     assert XHGP(dataclasses.replace(config, leader_sees_walkers=False)).decoder.walker_ahead is None
+
+
+def test_a_leader_waits_within_its_room_until_the_walker_beyond_it_has_cleared_then_goes_on():
+    from xhgp.model.car_following import leader_steps
+    from xhgp.model.yielding_decoder import WalkersBeyond, waited_for_walkers
+
+    speed = torch.tensor([[0.0, 0.0, 8.0]])  # driving off from standing (twice), and driving on at 8 m/s
+    acceleration = torch.tensor([[2.0, 2.0, 0.0]])
+    own = leader_steps(speed, acceleration, torch.ones(1, 3, dtype=torch.bool))[1]
+    walkers = WalkersBeyond(torch.tensor([[0.5, math.inf, 3.0]]), torch.tensor([[2.0, math.inf, 1.0]]))
+    got = torch.stack(waited_for_walkers(own, walkers), -1)[0]  # [3 leaders, 12 steps] m
+    steps = torch.stack(own, -1)[0]
+    # the first: its own first step (0.25 m), then held at its 0.5 m of room until the walker clears at 2 s,
+    # then its own steps from the one it could not take whole
+    torch.testing.assert_close(got[0, :3], torch.tensor([0.25, 0.5, 0.5]))
+    torch.testing.assert_close(torch.diff(got[0, 2:]), steps[0, 1:10])
+    # no walker beyond it: its own steps summed, bit for bit
+    summed, travelled = [], torch.zeros(())
+    for d in steps[1]:
+        travelled = travelled + d
+        summed.append(travelled)
+    assert torch.equal(got[1], torch.stack(summed))
+    # the one driving on: held at 3 m in the first step, then on at 8 m/s again
+    torch.testing.assert_close(got[2], 3.0 + 4.0 * torch.arange(12, dtype=torch.float32))
+
+
+def test_a_queue_waits_behind_a_car_that_waits_for_a_walker_crossing_beyond_it(moving_leader_model):
+    from tests.model.test_in_the_way import PEDESTRIAN_CATEGORY, WEST, crossing_road
+
+    plain = moving_leader_model
+    config = dataclasses.replace(plain.config, follow="queue", yielding_cap="leader_until_clear")
+    weights = {k: v for k, v in plain.state_dict().items() if not k.startswith("decoder.idm.")}  # no IDM cap
+    without, waiting = XHGP(config), XHGP(dataclasses.replace(config, leader_waits_for_walkers=True))
+    without.load_state_dict(weights, strict=True)
+    waiting.load_state_dict(weights, strict=True)  # a rule: no weights of its own
+    for model in (without, waiting):
+        leader_driving_off(model, 2.0)
+        model.eval()
+    walker = agent("walker", 1.0, 26.0, category=PEDESTRIAN_CATEGORY, speed=0.6, heading=WEST)
+    queue = scene(crossing_road(), [agent("car", 0.0, 12.0, speed=3.0), walker], focal_agent=focal(speed=6.0))
+    free = scene(crossing_road(), [agent("car", 0.0, 12.0, speed=3.0)], focal_agent=focal(speed=6.0))
+    waits = predict_samples(waiting, [queue], seed=2)[0]
+    drives_off = predict_samples(without, [queue], seed=2)[0]
+    assert {m.agent for m in waits.mode_leaders if m is not None} == {"car"}
+    assert {m.walker_agent for m in waits.mode_leaders if m is not None} == {"walker"}
+    # while the walker crosses (until 5.5 s at 0.6 m/s) the car waits in front of it, the modes behind the car
+    held = 26.0 - PEDESTRIAN_CLEARANCE_M - CAR_LENGTH_M - LEADER_CAP_MARGIN_M
+    assert waits.modes[:, :11, 1].max() < held + 1e-3
+    assert drives_off.modes[:, 5, 1].max() > held + 3.0
+    assert waits.modes[:, -1, 1].max() > held + 1.0  # then it goes, and the queue with it
+    assert waits.modes[:, -1, 1].max() < drives_off.modes[:, -1, 1].max() - 5.0
+    a, b = (predict_samples(m, [free], seed=2)[0] for m in (without, waiting))
+    np.testing.assert_array_equal(a.modes, b.modes)  # no walker beyond the car: nothing changes
+    assert_alone_as_in_a_batch(waiting, [queue, free, stopped_car_ahead(25.0)])
+
+
+def test_waiting_for_walkers_needs_the_yielding_decoder_with_a_leader_cap():
+    from xhgp.model.config import ModelConfig
+
+    for config in (
+        dict(decoder="yielding", leader_waits_for_walkers=True),
+        dict(decoder="car_following", leader_waits_for_walkers=True),
+    ):
+        with pytest.raises(
+            ValueError, match="leader_waits_for_walkers needs decoder: yielding with yielding_cap"
+        ):
+            ModelConfig(**config)
+    ModelConfig(decoder="yielding", yielding_cap="leader", leader_waits_for_walkers=True)

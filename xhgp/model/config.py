@@ -33,6 +33,7 @@ DECODER_FIELDS = (
     "stop_calibration",
     "yielding_resume",
     "leader_sees_walkers",
+    "leader_waits_for_walkers",
 )  # what a fine-tune with a fresh decoder may change
 
 
@@ -79,6 +80,10 @@ class ModelConfig:
     )
     # the path beyond each leader (how far beyond it, when it clears the way): a car ahead that must wait
     # for a walker holds its queue back (`in_the_way.walker_beyond`, `car_following.WalkerAhead`)
+    leader_waits_for_walkers: bool = False  # the yielding decoder's vehicle leaders (caps "leader",
+    # "leader_until_clear") stay behind the nearest pedestrian walking across the path beyond each until it
+    # has cleared the way, then go on with their own motion from where they waited; the mode behind waits
+    # with them (`yielding_decoder.waited_for_walkers`). A rule, no weights
     stop_calibration: bool = False  # a head gives each path's stopping samples the probability it predicts
     # of being stopped at 6 s; the modes' probabilities follow (model/stop_calibration.py)
 
@@ -123,6 +128,10 @@ class ModelConfig:
             problems.append("leader_spread needs decoder: yielding and leader_motion: predicted")
         if self.leader_sees_walkers and self.leader_motion != "predicted":
             problems.append("leader_sees_walkers needs leader_motion: predicted")
+        if self.leader_waits_for_walkers and (self.decoder != "yielding" or self.yielding_cap == "idm"):
+            problems.append(
+                "leader_waits_for_walkers needs decoder: yielding with yielding_cap: leader or leader_until_clear"
+            )
         if self.leader_uncertainty and not self.leader_spread:
             problems.append("leader_uncertainty needs leader_spread: true")
         if self.stop_calibration and self.probabilities != "fraction":

@@ -121,7 +121,7 @@ class XHGP(nn.Module):
             resume = (
                 RECORDED_TRAFFIC_IDM["max_acceleration"] if config.yielding_resume == "accelerate" else None
             )
-            options["hold"] = HoldRule(config.yielding_cap, resume)
+            options["hold"] = HoldRule(config.yielding_cap, resume, config.leader_waits_for_walkers)
             options["leaders"] = LeaderHeads(
                 encoding, config.leader_spread, config.leader_uncertainty, config.leader_sees_walkers
             )
@@ -273,12 +273,12 @@ class XHGP(nn.Module):
             g = e.geometry
             polylines = path_polylines(g.lane_poses, g.lane_mask, sequences, self.max_path_length_m)
             binding, queue = self.config.follow in ("binding", "queue"), self.config.follow == "queue"
-            walkers = self.config.leader_sees_walkers
+            walkers = self.config.leader_sees_walkers or self.config.leader_waits_for_walkers
             leaders = first_in_the_way(g, sequences, path_graph, polylines, binding, queue, walkers)
             focal_speed = g.focal_speed[path_graph]
             if self.config.leader_motion == "predicted":
                 encodings = self.leader_encodings(e, leaders)
-                offset = self.decoder.walker_ahead(leaders) if walkers else None
+                offset = self.decoder.walker_ahead(leaders) if self.config.leader_sees_walkers else None
                 motion = self.decoder.leader_motion(encodings, leaders, focal_speed, offset)
                 std = None
                 if self.config.leader_uncertainty:

@@ -18,7 +18,9 @@ With `leader_until_clear`, a pedestrian walking across the path holds it back on
 the path's way (`in_the_way.PathLeaders.clear_s`) and one standing not at all (`walking_until`); with
 `leader` a pedestrian in the way holds it back for the whole horizon. With `yielding_resume: accelerate` a
 mode once held goes on from the speed it was held at (`held_back`) instead of jumping back onto its own
-trajectory when nothing holds it any more. `leader_spread` adds to each sampled
+trajectory when nothing holds it any more. With `leader_waits_for_walkers` a vehicle leader stays behind the
+pedestrian walking across the path beyond it until the walker has cleared (`waited_for_walkers`), so the
+mode behind waits too. `leader_spread` adds to each sampled
 trajectory's leader acceleration a part of its own from its latent (scaled, with `leader_uncertainty`, by a
 head's standard deviation for that leader); `Prediction.mode_leaders` reports the head's value per path.
 
@@ -125,6 +127,38 @@ def resumed_arc(arc: torch.Tensor, reach: torch.Tensor, acceleration: float, dt:
     return torch.stack(out, 1)
 
 
+@dataclass(frozen=True)
+class WalkersBeyond:
+    """The nearest pedestrian walking across the path beyond each of a follower's leaders [S, L]: room (m,
+    how far the leader may go before it; inf: none, or the leader is a pedestrian) and clear_s (s, when it
+    will have left the way)."""
+
+    room: torch.Tensor
+    clear_s: torch.Tensor
+
+
+def waited_for_walkers(
+    distances: list[torch.Tensor], walkers: WalkersBeyond, dt: float = FRAME_S
+) -> list[torch.Tensor]:
+    """How far leaders have got by each step ([steps] of [S, L] m) when each moves by its own steps
+    `distances` ([steps] of [S, L] m, `leader_steps`) but stays within `walkers.room` while its walker is in
+    the way: a step it could not take whole it takes again once the walker has cleared, so a car that waited
+    drives off from where it stood as it would have from the start. Where no walker holds a leader, its own
+    steps summed, bit for bit."""
+    own = torch.stack(distances, -1)  # [S, L, steps]
+    taken = torch.zeros_like(walkers.room, dtype=torch.long)  # [S, L] how many of its own steps it has made
+    travelled, out = torch.zeros_like(walkers.room), []
+    for k in range(len(distances)):
+        wants = travelled + own.gather(-1, taken.unsqueeze(-1)).squeeze(-1)
+        waiting = walkers.clear_s > (k + 1) * dt
+        limit = torch.where(waiting, torch.maximum(walkers.room.clamp(min=0.0), travelled), math.inf)
+        reached = torch.minimum(wants, limit)
+        taken = taken + (reached >= wants).long()
+        travelled = reached
+        out.append(travelled)
+    return out
+
+
 def behind_leaders(
     gap: torch.Tensor,
     speed: torch.Tensor,
@@ -133,17 +167,25 @@ def behind_leaders(
     steps: int = FUTURE_FRAMES,
     dt: float = FRAME_S,
     clear_s: torch.Tensor | None = None,
+    walkers: WalkersBeyond | None = None,
 ) -> torch.Tensor:
     """[S, steps] m: how far a follower may travel by each step and stay `margin_m` behind the nearest of its
     leaders' backs: gap [S, L] m bumper to bumper (inf: no leader), each leader at speed [S, L] m/s,
     changing it at acceleration [S, L] m/s^2 (None: it keeps it) as the IDM rollout moves them
     (`leader_steps`), and holding the follower back only until clear_s [S, L] s (a pedestrian that has
-    walked across; None: the whole horizon). Inf where no leader holds it."""
+    walked across; None: the whole horizon); with `walkers`, each leader waits for the walker beyond it
+    (`waited_for_walkers`). Inf where no leader holds it."""
     has = torch.isfinite(gap)
     _, distances = leader_steps(speed, acceleration, has, steps, dt)
-    travelled, out = torch.zeros_like(gap), []
-    for k, distance in enumerate(distances):
-        travelled = travelled + distance
+    if walkers is None:
+        travelled, progress = torch.zeros_like(gap), []
+        for distance in distances:
+            travelled = travelled + distance
+            progress.append(travelled)
+    else:
+        progress = waited_for_walkers(distances, walkers, dt)
+    out = []
+    for k, travelled in enumerate(progress):
         holds = has if clear_s is None else has & (clear_s > (k + 1) * dt)
         room = torch.where(holds, gap + travelled - margin_m, torch.full_like(gap, math.inf))
         out.append(room.amin(1).clamp(min=0.0))
@@ -168,6 +210,7 @@ class HoldRule:
 
     cap: str = "idm"
     resume_acceleration: float | None = None
+    waits_for_walkers: bool = False
 
 
 @dataclass(frozen=True)
@@ -215,6 +258,7 @@ class YieldingDecoder(LatentDecoder):
         )
         self.cap = hold.cap
         self.resume_acceleration = hold.resume_acceleration
+        self.waits_for_walkers = hold.waits_for_walkers
         self.idm = None
         if hold.cap == "idm":  # "leader", "leader_until_clear": no IDM head
             self.idm = nn.Sequential(
@@ -276,7 +320,18 @@ class YieldingDecoder(LatentDecoder):
             clear = None
             if self.cap == "leader_until_clear" and leaders.clear_s is not None:
                 clear = torch.stack([walking_until(c)[rows] for c in leaders.each()], 1)
-            room = behind_leaders(gap, leader_speed, acceleration, steps=self.horizon, clear_s=clear)
+            walkers = None
+            if self.waits_for_walkers and leaders.walker_gap is not None:
+                walkers = WalkersBeyond(
+                    torch.stack(
+                        [torch.where(c.is_pedestrian, math.inf, c.walker_gap)[rows] for c in leaders.each()],
+                        1,
+                    ),
+                    torch.stack([c.walker_clear_s[rows] for c in leaders.each()], 1),
+                )
+            room = behind_leaders(
+                gap, leader_speed, acceleration, steps=self.horizon, clear_s=clear, walkers=walkers
+            )
             return room[path] if per_path else room
         raw = leader_mlp(self.idm, context, path, z, leaders, polylines, focal_speed, exact=not self.training)
         params = idm_parameters(raw)
