@@ -9,7 +9,9 @@ where the inserted walker is for the checkpoint's counterfactual prediction: it 
 in the way of some), it stands on the focal lane ahead (|x| < 3 m, y > 0, agent frame) beyond another agent
 that leads every mode, or elsewhere. Printed per group: samples, the simulated and predicted change of the
 probability-weighted speed at 3 and 6 s (m/s, counterfactual - factual, as `xhgp cf faithfulness` scores
-it), and the group's share of the simulated change at 6 s; first the mean simulated change over all the
+it), the group's share of the simulated change at 6 s and the mean probability on modes whose leader has
+the walker beyond it (`ModeLeader.walker_agent`: 0 for a checkpoint that does not look beyond its
+leaders), and the factual prediction's probability-weighted speed at 6 s beside the recorded car's (m/s); first the mean simulated change over all the
 samples, the faithfulness report's `true_change_6s` for that variant.
 """
 
@@ -85,15 +87,24 @@ def main() -> None:
             else "elsewhere"
         )
         simulated = truth.speed - truth.recorded_speed
-        rows.append((group, simulated, _speed_change(cf, paired.factual[c.base.token])))
+        beyond = sum(  # probability on modes whose leader has this walker beyond it
+            float(p)
+            for m, p in zip(cf.mode_leaders, cf.probabilities, strict=True)
+            if m is not None and m.walker_agent == walker.instance_token
+        )
+        factual = paired.factual[c.base.token]
+        factual_speed = mean_speed(np.asarray(factual.modes, float), np.asarray(factual.probabilities, float))
+        speeds = (factual_speed[STEPS["6s"]], truth.recorded_speed[STEPS["6s"]])
+        rows.append((group, simulated, _speed_change(cf, factual), beyond, speeds))
     if not rows:
         raise SystemExit("no sample with a simulated future")
     total = sum(r[1][STEPS["6s"]] for r in rows)
     print(f"{args.predictor}: {len(rows)} samples; simulated change at 6 s {total / len(rows):+.2f} m/s")
     print(
-        "| where the walker is | samples | simulated 3 s / 6 s | predicted 3 s / 6 s | share of the simulated change |"
+        "| where the walker is | samples | simulated 3 s / 6 s | predicted 3 s / 6 s | share of the simulated change "
+        "| probability on modes whose leader has it beyond | factual speed at 6 s: predicted / recorded |"
     )
-    print("|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|")
     for group in ("the walker leads modes", "on the lane, beyond an agent leading every mode", "elsewhere"):
         mine = [r for r in rows if r[0] == group]
         if not mine:
@@ -101,7 +112,12 @@ def main() -> None:
         sim, pred = np.stack([r[1] for r in mine]), np.stack([r[2] for r in mine])
         s3, s6, p3, p6 = (a[:, STEPS[t]].mean() for a in (sim, pred) for t in ("3s", "6s"))
         share = sim[:, STEPS["6s"]].sum() / total if total else float("nan")
-        print(f"| {group} | {len(mine)} | {s3:+.2f} / {s6:+.2f} | {p3:+.2f} / {p6:+.2f} | {share:.0%} |")
+        beyond = np.mean([r[3] for r in mine])
+        predicted_now, recorded_now = np.mean([r[4] for r in mine], 0)
+        print(
+            f"| {group} | {len(mine)} | {s3:+.2f} / {s6:+.2f} | {p3:+.2f} / {p6:+.2f} | {share:.0%} | {beyond:.0%} "
+            f"| {predicted_now:.2f} / {recorded_now:.2f} |"
+        )
 
 
 if __name__ == "__main__":

@@ -206,8 +206,9 @@ def test_a_moving_car_or_a_pedestrian_beyond_the_first_agent_ends_no_queue():
     assert alone.queue.agent.tolist() == [-1]  # the first agent is not its own queue's end
 
 
-def walkers_of(sc, paths: list[list[int]]):
-    """`leaders_of` with the queue's end and the walker beyond each leader."""
+def walkers_of(sc, paths: list[list[int]], past_the_end: bool = False):
+    """`leaders_of` with the queue's end and the walker beyond each leader (walkers crossing the straight run
+    past a path's end too, with `past_the_end`)."""
     g = build_heterograph(sc)
     agents = [
         (g[nt].x, g[nt].mask, torch.zeros(g[nt].num_nodes, dtype=torch.long)) for nt in (VEHICLE, PEDESTRIAN)
@@ -217,7 +218,7 @@ def walkers_of(sc, paths: list[list[int]]):
     seq = torch.tensor(paths)
     polylines = path_polylines(geometry.lane_poses, geometry.lane_mask, seq, 400.0)
     return first_in_the_way(
-        geometry, seq, torch.zeros(len(paths), dtype=torch.long), polylines, True, True, True
+        geometry, seq, torch.zeros(len(paths), dtype=torch.long), polylines, True, True, True, past_the_end
     )
 
 
@@ -253,6 +254,26 @@ def test_the_walker_beyond_is_per_path():
     both = walkers_of(sc, [[0, 1, 2], [0, -1, -1]])
     assert both.agent.tolist() == [1, 1]  # the car on node 0 leads both paths
     assert math.isfinite(both.walker_gap[0].item()) and math.isinf(both.walker_gap[1].item())  # node 1 only
+
+
+def test_a_walker_crossing_past_a_short_paths_end_is_in_its_way_when_asked_and_one_walking_along_never():
+    car = agent("car", 0.0, 12.0)
+    crossing = agent("walker", 1.0, 26.0, category=PEDESTRIAN_CATEGORY, speed=1.4, heading=WEST)
+    short = [[0, -1, -1]]  # node 0 ends at y = 20, before the crossing on node 1
+    assert math.isinf(walkers_of(scene(crossing_road(), [car, crossing]), short).walker_gap.item())
+    past = walkers_of(scene(crossing_road(), [car, crossing]), short, past_the_end=True)
+    assert past.agent.tolist() == [1]  # the car leads, the walker beyond it as on the crossing node
+    assert past.walker_gap.item() == pytest.approx(26.0 - 12.0 - PEDESTRIAN_CLEARANCE_M, abs=1e-3)
+    assert past.walker_clear_s.item() == pytest.approx((1.0 + PEDESTRIAN_BAND_M) / 1.4, rel=1e-4)
+    alone = walkers_of(scene(crossing_road(), [crossing]), short, past_the_end=True)
+    assert alone.agent.tolist() == [1] and alone.is_pedestrian.item()  # nobody before it: it leads
+    assert alone.speed.item() == 0.0 and alone.clear_s.item() == pytest.approx(past.walker_clear_s.item())
+    along = agent("along", 1.0, 26.0, category=PEDESTRIAN_CATEGORY, speed=1.4)  # walking up the road
+    standing = agent("standing", 1.0, 26.0, category=PEDESTRIAN_CATEGORY)
+    aside = agent("aside", 6.0, 26.0, category=PEDESTRIAN_CATEGORY, speed=1.4, heading=-WEST)  # walking off
+    for walker in (along, standing, aside):
+        leaders = walkers_of(scene(crossing_road(), [car, walker]), short, past_the_end=True)
+        assert leaders.agent.tolist() == [1] and math.isinf(leaders.walker_gap.item()), walker.instance_token
 
 
 def _dense_agents_on_nodes(g):

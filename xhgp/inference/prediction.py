@@ -63,7 +63,7 @@ class ModeLeader:
     brake for as well, when it is another (a model that follows the binding agent, `model.follow`);
     `queue_agent` the vehicle standing at the end of the first agent's queue that they stay behind, when it is
     another (`model.follow: queue`); `walker_agent` the pedestrian walking across beyond the leader that the
-    leader waits for (`model.leader_sees_walkers`), when there is one."""
+    leader waits for (`model.leader_sees_walkers` or `leader_waits_for_walkers`), when there is one."""
 
     agent: str
     share: float

@@ -165,13 +165,16 @@ def first_in_the_way(
     binding: bool = False,
     queue: bool = False,
     walkers: bool = False,
+    walkers_past_the_end: bool = False,
 ) -> PathLeaders:
     """The leader of each path. sequences [U, T] lane node per step (-1 = none); path_graph [U]; polylines:
     the paths' `PathPolylines` (each step's arc length, the focal agent's, and the straight run past the
     path's last pose, where a vehicle is in the way as on a node). With `binding`, the leaders' `binding`
     holds each path's binding agent (`BINDING_HORIZON_S`); with `queue` (and `binding`), `queue` holds the
     nearest vehicle standing beyond the first agent (`queue_end`); with `walkers`, each of them carries the
-    nearest pedestrian walking across beyond it (`walker_beyond`)."""
+    nearest pedestrian walking across beyond it (`walker_beyond`); with `walkers_past_the_end`, a pedestrian
+    walking across the straight run past a path's last pose is in its way as well as one on a crossing node
+    (a short path, of a car standing in a queue, often ends before the crosswalk beyond its leader)."""
     g = geometry
     start = polylines.start
     arc_in_node, speed_on_node, clear_on_node, slots = _agents_on_nodes(g)  # [N, K] (inf: not in the way)
@@ -179,11 +182,13 @@ def first_in_the_way(
     node = sequences.clamp(min=0)
     arc = polylines.step_arc.unsqueeze(-1) + arc_in_node[node]  # [U, T, K]
     arc = arc.masked_fill((sequences < 0).unsqueeze(-1), float("inf"))
-    beyond, speed_beyond = _agents_beyond_the_end(g, slots[path_graph], polylines)  # [U, K]
+    beyond, speed_beyond, clear_beyond = _agents_beyond_the_end(  # [U, K]
+        g, slots[path_graph], polylines, walkers_past_the_end
+    )
     arc = torch.cat([arc, beyond.unsqueeze(1)], 1)  # [U, T + 1, K]: the run past the end as a last step
     arc = arc.masked_fill(arc <= start.view(-1, 1, 1), float("inf"))  # behind or beside the focal centre
     speed = torch.cat([speed_on_node[node], speed_beyond.unsqueeze(1)], 1)  # [U, T + 1, K]
-    clear = torch.cat([clear_on_node[node], torch.full_like(speed_beyond, float("inf")).unsqueeze(1)], 1)
+    clear = torch.cat([clear_on_node[node], clear_beyond.unsqueeze(1)], 1)
     agents = slots[path_graph].unsqueeze(1).expand_as(arc)  # [U, T + 1, K]
     arc, speed, agents = arc.reshape(u, -1), speed.reshape(u, -1), agents.reshape(u, -1)
     clear = clear.reshape(u, -1)
@@ -365,11 +370,13 @@ def _clearing_time(lateral: torch.Tensor, lateral_speed: torch.Tensor, is_ped: t
 
 
 def _agents_beyond_the_end(
-    g: SceneGeometry, slots: torch.Tensor, polylines: PathPolylines
-) -> tuple[torch.Tensor, torch.Tensor]:
+    g: SceneGeometry, slots: torch.Tensor, polylines: PathPolylines, walkers: bool = False
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """For each path and each agent slot of its graph ([U, K], slots: [U, K] agent indices, -1 = padding): the
-    arc length of a vehicle on the straight run past the path's last pose (inf where none), and its speed
-    along it (m/s >= 0). Pedestrians are in the way on crossings only, which the run has none of."""
+    arc length of a vehicle on the straight run past the path's last pose (inf where none), its speed along
+    it (m/s >= 0) and the seconds until it has left the way (inf). Pedestrians are in the way on crossings,
+    which the run has none of; with `walkers`, also one walking across the run within PEDESTRIAN_BAND_M of
+    it, until it has crossed (`_clearing_time`)."""
     u = slots.shape[0]
     rows = torch.arange(u, device=slots.device)
     end, tangent = polylines.at(rows, polylines.length.unsqueeze(1))  # [U, 1, 2]
@@ -377,12 +384,24 @@ def _agents_beyond_the_end(
     rel = g.agent_position[a] - end  # [U, K, 2]
     along = (rel * tangent).sum(-1)
     lateral = (rel * lateral_normal(tangent)).sum(-1)
-    hit = (slots >= 0) & ~g.agent_is_pedestrian[a] & (along > 0) & (lateral.abs() < VEHICLE_BAND_M)
-    arc = torch.where(hit, polylines.length.unsqueeze(1) + along, torch.full_like(along, float("inf")))
+    is_ped = g.agent_is_pedestrian[a]
+    hit = (slots >= 0) & ~is_ped & (along > 0) & (lateral.abs() < VEHICLE_BAND_M)
     velocity = g.agent_velocity[a]
+    inf = torch.full_like(along, float("inf"))
+    clear = inf
+    if walkers:  # as on a crossing node: within the band now or in PEDESTRIAN_LOOKAHEAD_S, and walking
+        normal = lateral_normal(tangent)
+        lateral_later = ((rel + PEDESTRIAN_LOOKAHEAD_S * velocity) * normal).sum(-1)
+        near = (lateral.abs() < PEDESTRIAN_BAND_M) | (lateral_later.abs() < PEDESTRIAN_BAND_M)
+        crossing = _clearing_time(lateral, (velocity * normal).sum(-1), is_ped)
+        walking = (slots >= 0) & (along > 0) & near & torch.isfinite(crossing) & (crossing > 0)
+        hit = hit | walking
+        clear = torch.where(walking, crossing, inf)
+    arc = torch.where(hit, polylines.length.unsqueeze(1) + along, inf)
     moving = velocity.norm(dim=-1) > 0
     speed = torch.where(moving, (velocity * tangent).sum(-1), g.agent_speed[a]).clamp(min=0)
-    return arc, speed
+    speed = torch.where(is_ped, torch.zeros_like(speed), speed)  # a walker crosses, it does not lead along
+    return arc, speed, clear
 
 
 def _slot_table(agent_graph: torch.Tensor, keep: torch.Tensor, num_graphs: int) -> torch.Tensor:

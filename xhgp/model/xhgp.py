@@ -274,7 +274,10 @@ class XHGP(nn.Module):
             polylines = path_polylines(g.lane_poses, g.lane_mask, sequences, self.max_path_length_m)
             binding, queue = self.config.follow in ("binding", "queue"), self.config.follow == "queue"
             walkers = self.config.leader_sees_walkers or self.config.leader_waits_for_walkers
-            leaders = first_in_the_way(g, sequences, path_graph, polylines, binding, queue, walkers)
+            past_the_end = self.config.leader_waits_for_walkers
+            leaders = first_in_the_way(
+                g, sequences, path_graph, polylines, binding, queue, walkers, past_the_end
+            )
             focal_speed = g.focal_speed[path_graph]
             if self.config.leader_motion == "predicted":
                 encodings = self.leader_encodings(e, leaders)
