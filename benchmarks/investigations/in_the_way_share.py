@@ -19,17 +19,13 @@ import argparse
 from pathlib import Path
 
 import numpy as np
+from study_variant import compiled_variant
 
-from dsl.compiler import compile_on
-from dsl.study_file import load_study
 from runner.factual_and_variants import predict_factual_and_variants
 from runner.ground_truth import SIMULATED, ground_truths
-from runner.studies.study import select_samples
 from xhgp.constants import STOPPED_MPS
-from xhgp.data.provider import SceneProvider
 from xhgp.inference.predictor_spec import load_predictor
 from xhgp.metrics.prediction_measures import mode_speeds
-from xhgp.problems import ScenarioError
 from xhgp.resim.resimulate import Resimulator
 from xhgp.synth.resim_bundle import open_bundle
 
@@ -71,19 +67,7 @@ def _measure(args: argparse.Namespace) -> tuple[np.ndarray, list[str], str]:
     agent, factual and counterfactual expected speed 6 s, the inserted agent's gap, recorded and simulated
     speed 6 s), what leads each sample's most likely mode, and per counterfactual mode led by a stopped agent
     (the agent is the inserted one, the mode's probability, the leader's predicted acceleration)."""
-    spec = load_study(args.study)
-    provider = SceneProvider()
-    dataset = provider.dataset(spec.dataroot, spec.version)
-    chosen = [(vid, v) for vid, v in spec.variants if vid.split("/")[0] == args.variant]
-    if not chosen:
-        raise SystemExit(f"{args.study} has no scenario {args.variant!r}")
-    vid, variant = chosen[0]
-    compiled = []
-    for token in select_samples(spec, provider):
-        try:
-            compiled.append(compile_on(variant, dataset.scene(token), dataset))
-        except ScenarioError:
-            continue
+    spec, dataset, vid, compiled = compiled_variant(args.study, args.variant)
     predictor = load_predictor(str(Path(args.checkpoint)), spec.samples_per_prediction)
     bases = {c.base.token: c.base for c in compiled}
     paired = predict_factual_and_variants(predictor, bases, compiled, spec.model_seed, chunk=32)

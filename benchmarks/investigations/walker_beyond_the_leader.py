@@ -20,16 +20,12 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+from study_variant import compiled_variant
 
-from dsl.compiler import compile_on
-from dsl.study_file import load_study
 from runner.ground_truth import SIMULATED
 from runner.studies.faithfulness import STEPS, _predict_beside_resimulation
-from runner.studies.study import select_samples
-from xhgp.data.provider import SceneProvider
 from xhgp.inference.predictor_spec import load_predictor
 from xhgp.metrics.prediction_measures import mean_speed
-from xhgp.problems import ScenarioError
 from xhgp.synth.resim_bundle import open_bundle
 
 LANE_HALF_WIDTH_M = 3.0  # |x| below this, ahead of the focal car: on its lane
@@ -53,19 +49,7 @@ def main() -> None:
     )
     args = parser.parse_args()
 
-    spec = load_study(args.study)
-    provider = SceneProvider()
-    dataset = provider.dataset(spec.dataroot, spec.version)
-    chosen = [(vid, v) for vid, v in spec.variants if vid.split("/")[0] == args.variant]
-    if not chosen:
-        parser.error(f"{args.study} has no variant {args.variant}: {', '.join(v for v, _ in spec.variants)}")
-    _, variant = chosen[0]
-    compiled = []
-    for token in select_samples(spec, provider):
-        try:
-            compiled.append(compile_on(variant, dataset.scene(token), dataset))
-        except ScenarioError:
-            continue  # no crosswalk ahead, or no room on it
+    spec, dataset, _, compiled = compiled_variant(args.study, args.variant)
     predictor = load_predictor(args.predictor, spec.samples_per_prediction)
     bundle = open_bundle(dataset.nusc.dataroot)
     (paired,), truths = _predict_beside_resimulation([predictor], compiled, spec.model_seed, bundle, True)

@@ -17,20 +17,26 @@ from xhgp.training.train import train
 MOVING = replace(QUICK.model, decoder="yielding", follow="binding", leader_motion="predicted")
 
 
-def test_only_the_named_parameters_move(demo_cache, tmp_path):
+def fine_tuned(tmp_path, model, train_only: str) -> tuple[XHGP, XHGP]:
+    """(a fresh `MOVING` model, then one epoch of QUICK from it with `model`'s config training only the
+    parameters named `train_only`)."""
     torch.manual_seed(0)
     start = XHGP(MOVING)
     save_checkpoint(tmp_path / "start.pt", start, epoch=0)
     run = replace(
         QUICK,
         epochs=1,
-        model=MOVING,
+        model=model,
         init_checkpoint=str(tmp_path / "start.pt"),
-        train_only=("decoder.leader_motion",),
+        train_only=(train_only,),
         leader_motion_weight=1.0,
     )
     train(run, tmp_path / "run", progress=False)
-    after, _ = load_checkpoint(tmp_path / "run" / "last.pt")
+    return start, load_checkpoint(tmp_path / "run" / "last.pt")[0]
+
+
+def test_only_the_named_parameters_move(demo_cache, tmp_path):
+    start, after = fine_tuned(tmp_path, MOVING, "decoder.leader_motion")
     moved = {k for k, v in after.state_dict().items() if not torch.equal(v, start.state_dict()[k])}
     assert moved and all(k.startswith("decoder.leader_motion.") for k in moved)
 
@@ -38,19 +44,7 @@ def test_only_the_named_parameters_move(demo_cache, tmp_path):
 def test_a_fine_tune_grows_the_walker_head_onto_a_checkpoint_without_it_and_trains_only_it(
     demo_cache, tmp_path
 ):
-    torch.manual_seed(0)
-    start = XHGP(MOVING)
-    save_checkpoint(tmp_path / "start.pt", start, epoch=0)
-    run = replace(
-        QUICK,
-        epochs=1,
-        model=replace(MOVING, leader_sees_walkers=True),
-        init_checkpoint=str(tmp_path / "start.pt"),
-        train_only=("decoder.walker_ahead",),
-        leader_motion_weight=1.0,
-    )
-    train(run, tmp_path / "run", progress=False)
-    after, _ = load_checkpoint(tmp_path / "run" / "last.pt")
+    start, after = fine_tuned(tmp_path, replace(MOVING, leader_sees_walkers=True), "decoder.walker_ahead")
     kept = {k: v for k, v in after.state_dict().items() if not k.startswith("decoder.walker_ahead.")}
     assert kept.keys() == start.state_dict().keys()
     assert all(torch.equal(v, start.state_dict()[k]) for k, v in kept.items())

@@ -225,10 +225,8 @@ class LeaderMotion(nn.Module):
         self, encodings: torch.Tensor, leaders: PathLeaders, focal_speed: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """The MLP's output [U, L] and whether each path has that leader [U, L] (`forward`'s arguments)."""
-        chosen = leaders.each()
-        gaps = torch.stack([c.gap for c in chosen], 1)
-        speeds = torch.stack([c.speed for c in chosen], 1)
-        pedestrians = torch.stack([c.is_pedestrian for c in chosen], 1)
+        gaps, speeds = leaders.stacked("gap"), leaders.stacked("speed")
+        pedestrians = leaders.stacked("is_pedestrian")
         has = torch.isfinite(gaps)
         features = torch.stack(
             [
@@ -262,10 +260,8 @@ class WalkerAhead(nn.Module):
     def forward(self, leaders: PathLeaders) -> torch.Tensor:
         """[U, L] the offset for the U paths' L leaders (`PathLeaders.each`' order; 0 where a leader has no
         walker beyond it); `leaders` carry `walker_gap` and `walker_clear_s`."""
-        chosen = leaders.each()
-        gap = torch.stack([c.walker_gap for c in chosen], 1)
-        clear = torch.stack([c.walker_clear_s for c in chosen], 1)
-        speed = torch.stack([c.speed for c in chosen], 1)
+        gap, clear = leaders.stacked("walker_gap"), leaders.stacked("walker_clear_s")
+        speed = leaders.stacked("speed")
         has = torch.isfinite(gap)
         features = torch.stack(
             [
@@ -301,7 +297,7 @@ class LeaderUncertainty(LeaderMotion):
 
 def leader_agents(leaders: PathLeaders) -> torch.Tensor:
     """[U, L] the batch agent index of each path's first (binding, queue's end) leader, -1 where none."""
-    return torch.stack([c.agent for c in leaders.each()], 1)
+    return leaders.stacked("agent")
 
 
 def followed(

@@ -102,6 +102,10 @@ class PathLeaders:
         end when present."""
         return (self, *(c for c in (self.binding, self.queue) if c is not None))
 
+    def stacked(self, field: str) -> torch.Tensor:
+        """[U, L] one of the fields of the L leaders of `each`, side by side."""
+        return torch.stack([getattr(c, field) for c in self.each()], 1)
+
 
 def scene_geometry(
     lane_x: torch.Tensor,
