@@ -17,6 +17,7 @@ from xhgp.model.in_the_way import (
     PEDESTRIAN_BAND_M,
     PEDESTRIAN_CLEARANCE_M,
     QUEUE_JAM_GAP_M,
+    WhoLeads,
     first_in_the_way,
     scene_geometry,
 )
@@ -40,7 +41,7 @@ def leaders_of(sc, paths: list[list[int]], binding: bool = False, queue: bool = 
         seq[i, : len(p)] = torch.tensor(p)
     polylines = path_polylines(geometry.lane_poses, geometry.lane_mask, seq, 400.0)
     graph_of_path = torch.zeros(len(paths), dtype=torch.long)
-    return first_in_the_way(geometry, seq, graph_of_path, polylines, binding or queue, queue)
+    return first_in_the_way(geometry, seq, graph_of_path, polylines, WhoLeads(binding or queue, queue))
 
 
 def with_agents(base, *agents):
@@ -206,9 +207,10 @@ def test_a_moving_car_or_a_pedestrian_beyond_the_first_agent_ends_no_queue():
     assert alone.queue.agent.tolist() == [-1]  # the first agent is not its own queue's end
 
 
-def walkers_of(sc, paths: list[list[int]], past_the_end: bool = False):
+def walkers_of(sc, paths: list[list[int]], past_the_end: bool = False, beyond_walker: bool = False):
     """`leaders_of` with the queue's end and the walker beyond each leader (walkers crossing the straight run
-    past a path's end too, with `past_the_end`)."""
+    past a path's end too, with `past_the_end`; any vehicle beyond a walker leading as the queue's end, with
+    `beyond_walker`)."""
     g = build_heterograph(sc)
     agents = [
         (g[nt].x, g[nt].mask, torch.zeros(g[nt].num_nodes, dtype=torch.long)) for nt in (VEHICLE, PEDESTRIAN)
@@ -217,9 +219,8 @@ def walkers_of(sc, paths: list[list[int]], past_the_end: bool = False):
     geometry = scene_geometry(g[LANE].x, g[LANE].mask, lane_graph, agents, torch.tensor([FOCAL_INDEX]))
     seq = torch.tensor(paths)
     polylines = path_polylines(geometry.lane_poses, geometry.lane_mask, seq, 400.0)
-    return first_in_the_way(
-        geometry, seq, torch.zeros(len(paths), dtype=torch.long), polylines, True, True, True, past_the_end
-    )
+    who = WhoLeads(True, True, True, past_the_end, beyond_walker)
+    return first_in_the_way(geometry, seq, torch.zeros(len(paths), dtype=torch.long), polylines, who)
 
 
 def test_a_walker_crossing_beyond_the_car_ahead_is_what_that_car_waits_for():
@@ -254,6 +255,22 @@ def test_the_walker_beyond_is_per_path():
     both = walkers_of(sc, [[0, 1, 2], [0, -1, -1]])
     assert both.agent.tolist() == [1, 1]  # the car on node 0 leads both paths
     assert math.isfinite(both.walker_gap[0].item()) and math.isinf(both.walker_gap[1].item())  # node 1 only
+
+
+def test_the_car_beyond_a_walker_that_leads_ends_its_queue_at_any_speed_when_asked():
+    walker = agent("walker", 1.0, 26.0, category=PEDESTRIAN_CATEGORY, speed=1.4, heading=WEST)
+    driving = agent("driving", 0.0, 40.0, speed=8.0)
+    sc = scene(crossing_road(), [walker, driving])
+    plain = walkers_of(sc, [[0, 1, 2]])
+    assert plain.is_pedestrian.item() and plain.queue.agent.tolist() == [-1]  # a moving car ends no queue
+    asked = walkers_of(sc, [[0, 1, 2]], beyond_walker=True)
+    assert asked.is_pedestrian.item() and asked.queue.agent.tolist() == [1]  # after the focal, the first vehicle
+    assert asked.queue.gap.item() == pytest.approx(40.0 - CAR_LENGTH_M, abs=1e-3)
+    assert asked.queue.speed.item() == pytest.approx(8.0) and asked.queue.room_offset.item() == 0.0
+    car_first = walkers_of(
+        scene(crossing_road(), [agent("car", 0.0, 12.0, speed=3.0), driving]), [[0, 1, 2]], beyond_walker=True
+    )
+    assert car_first.queue.agent.tolist() == [-1]  # a vehicle first: a moving one beyond still ends no queue
 
 
 def test_a_walker_crossing_past_a_short_paths_end_is_in_its_way_when_asked_and_one_walking_along_never():

@@ -84,7 +84,8 @@ class ModelConfig:
     # "leader_until_clear") stay behind the nearest pedestrian walking across the path beyond each until it
     # has cleared the way, then go on with their own motion from where they waited; the mode behind waits
     # with them (`yielding_decoder.waited_for_walkers`); a pedestrian walking across the straight run past
-    # a path's last pose is in its way too (`in_the_way.first_in_the_way`). A rule, no weights
+    # a path's last pose is in its way too, and where one leads a path the nearest vehicle beyond it is the
+    # end of its queue at any speed (`in_the_way.WhoLeads`). A rule, no weights
     stop_calibration: bool = False  # a head gives each path's stopping samples the probability it predicts
     # of being stopped at 6 s; the modes' probabilities follow (model/stop_calibration.py)
 

@@ -161,24 +161,34 @@ def scene_geometry(
     )
 
 
+@dataclass(frozen=True)
+class WhoLeads:
+    """Which leaders `first_in_the_way` finds besides each path's first agent. binding: the binding agent
+    (`BINDING_HORIZON_S`); queue (with binding): the nearest vehicle standing beyond the first agent
+    (`queue_end`); walkers: the nearest pedestrian walking across beyond each leader (`walker_beyond`);
+    walkers_past_the_end: a pedestrian walking across the straight run past a path's last pose is in its way
+    as one on a crossing node is (a short path, of a car standing in a queue, often ends before the crosswalk
+    beyond its leader); vehicle_beyond_walker (with queue): where a pedestrian is first, the queue's end is the
+    nearest vehicle beyond it whatever its speed (the walker crosses and walks off; that car is then in front)."""
+
+    binding: bool = False
+    queue: bool = False
+    walkers: bool = False
+    walkers_past_the_end: bool = False
+    vehicle_beyond_walker: bool = False
+
+
 def first_in_the_way(
     geometry: SceneGeometry,
     sequences: torch.Tensor,
     path_graph: torch.Tensor,
     polylines: PathPolylines,
-    binding: bool = False,
-    queue: bool = False,
-    walkers: bool = False,
-    walkers_past_the_end: bool = False,
+    who: WhoLeads = WhoLeads(),
 ) -> PathLeaders:
-    """The leader of each path. sequences [U, T] lane node per step (-1 = none); path_graph [U]; polylines:
-    the paths' `PathPolylines` (each step's arc length, the focal agent's, and the straight run past the
-    path's last pose, where a vehicle is in the way as on a node). With `binding`, the leaders' `binding`
-    holds each path's binding agent (`BINDING_HORIZON_S`); with `queue` (and `binding`), `queue` holds the
-    nearest vehicle standing beyond the first agent (`queue_end`); with `walkers`, each of them carries the
-    nearest pedestrian walking across beyond it (`walker_beyond`); with `walkers_past_the_end`, a pedestrian
-    walking across the straight run past a path's last pose is in its way as well as one on a crossing node
-    (a short path, of a car standing in a queue, often ends before the crosswalk beyond its leader)."""
+    """The leader of each path, and the others `who` asks for (`PathLeaders.binding`, `queue`, `walker_*`).
+    sequences [U, T] lane node per step (-1 = none); path_graph [U]; polylines: the paths' `PathPolylines`
+    (each step's arc length, the focal agent's, and the straight run past the path's last pose, where a
+    vehicle is in the way as on a node)."""
     g = geometry
     start = polylines.start
     arc_in_node, speed_on_node, clear_on_node, slots = _agents_on_nodes(g)  # [N, K] (inf: not in the way)
@@ -187,7 +197,7 @@ def first_in_the_way(
     arc = polylines.step_arc.unsqueeze(-1) + arc_in_node[node]  # [U, T, K]
     arc = arc.masked_fill((sequences < 0).unsqueeze(-1), float("inf"))
     beyond, speed_beyond, clear_beyond = _agents_beyond_the_end(  # [U, K]
-        g, slots[path_graph], polylines, walkers_past_the_end
+        g, slots[path_graph], polylines, who.walkers_past_the_end
     )
     arc = torch.cat([arc, beyond.unsqueeze(1)], 1)  # [U, T + 1, K]: the run past the end as a last step
     arc = arc.masked_fill(arc <= start.view(-1, 1, 1), float("inf"))  # behind or beside the focal centre
@@ -199,13 +209,13 @@ def first_in_the_way(
     nearest = arc.argmin(1)
     first = _leader_at(g, arc, speed, agents, start, nearest, clear)
     bound = end = None
-    if binding:
+    if who.binding:
         reach = arc + speed * BINDING_HORIZON_S  # inf stays inf: an agent not in the way binds nothing
         bound = _leader_at(g, arc, speed, agents, start, reach.argmin(1), clear)
-    if binding and queue:
+    if who.binding and who.queue:
         first_arc = arc[torch.arange(u, device=arc.device), nearest]
-        end = queue_end(g, arc, speed, agents, start, clear, first, first_arc)
-    if walkers:
+        end = queue_end(g, arc, speed, agents, start, clear, first, first_arc, who.vehicle_beyond_walker)
+    if who.walkers:
         first, bound, end = (
             None if c is None else walker_beyond(g, arc, agents, start, clear, c) for c in (first, bound, end)
         )
@@ -221,14 +231,19 @@ def queue_end(
     clear: torch.Tensor,
     first: PathLeaders,
     first_arc: torch.Tensor,
+    vehicle_beyond_walker: bool = False,
 ) -> PathLeaders:
     """The nearest vehicle standing (slower than QUEUE_STANDING_MPS) beyond each path's first agent in the way
     (`_leader_at`'s candidates, `first` and its arc along the path [U]): however the first agent is predicted
     to move, it cannot pass this one's back, so neither can the follower. Its `room_offset` is the first
     agent's length and a jam gap when the first agent is a vehicle (nothing when a pedestrian is first: it
-    walks off the path)."""
+    walks off the path). With `vehicle_beyond_walker`, where a pedestrian is first, the nearest vehicle
+    beyond it at any speed."""
     is_vehicle = ~g.agent_is_pedestrian[agents.clamp(min=0)]
-    standing = is_vehicle & (speed < QUEUE_STANDING_MPS) & (agents != first.agent.unsqueeze(1))
+    slow = speed < QUEUE_STANDING_MPS
+    if vehicle_beyond_walker:
+        slow = slow | first.is_pedestrian.unsqueeze(1)
+    standing = is_vehicle & slow & (agents != first.agent.unsqueeze(1))
     beyond = torch.where(standing & (arc > first_arc.unsqueeze(1)), arc, torch.full_like(arc, float("inf")))
     end = _leader_at(g, beyond, speed, agents, start, beyond.argmin(1), clear)
     offset = torch.where(first.is_pedestrian, 0.0, CAR_LENGTH_M + QUEUE_JAM_GAP_M).to(end.gap.dtype)

@@ -33,7 +33,7 @@ from xhgp.model.config import LEADER_DECODERS, ModelConfig
 from xhgp.model.decoder import LatentDecoder, PathAttention
 from xhgp.model.encoders import MaskedGRUEncoder, encode_jointly
 from xhgp.model.hetero_attention import HeteroAttentionLayer
-from xhgp.model.in_the_way import PathLeaders, SceneGeometry, first_in_the_way, scene_geometry
+from xhgp.model.in_the_way import PathLeaders, SceneGeometry, WhoLeads, first_in_the_way, scene_geometry
 from xhgp.model.interaction import interaction_loss
 from xhgp.model.kmeans import cluster_modes, cluster_sums
 from xhgp.model.off_lane import DEFAULT_MARGIN_M, RoadReference, off_lane_loss
@@ -272,12 +272,16 @@ class XHGP(nn.Module):
         if e.geometry is not None:
             g = e.geometry
             polylines = path_polylines(g.lane_poses, g.lane_mask, sequences, self.max_path_length_m)
-            binding, queue = self.config.follow in ("binding", "queue"), self.config.follow == "queue"
-            walkers = self.config.leader_sees_walkers or self.config.leader_waits_for_walkers
-            past_the_end = self.config.leader_waits_for_walkers
-            leaders = first_in_the_way(
-                g, sequences, path_graph, polylines, binding, queue, walkers, past_the_end
+            cfg = self.config
+            waits = cfg.leader_waits_for_walkers
+            who = WhoLeads(
+                binding=cfg.follow in ("binding", "queue"),
+                queue=cfg.follow == "queue",
+                walkers=cfg.leader_sees_walkers or waits,
+                walkers_past_the_end=waits,
+                vehicle_beyond_walker=waits,
             )
+            leaders = first_in_the_way(g, sequences, path_graph, polylines, who)
             focal_speed = g.focal_speed[path_graph]
             if self.config.leader_motion == "predicted":
                 encodings = self.leader_encodings(e, leaders)
