@@ -264,7 +264,8 @@ def test_the_car_beyond_a_walker_that_leads_ends_its_queue_at_any_speed_when_ask
     plain = walkers_of(sc, [[0, 1, 2]])
     assert plain.is_pedestrian.item() and plain.queue.agent.tolist() == [-1]  # a moving car ends no queue
     asked = walkers_of(sc, [[0, 1, 2]], beyond_walker=True)
-    assert asked.is_pedestrian.item() and asked.queue.agent.tolist() == [1]  # after the focal, the first vehicle
+    # the focal car is vehicle 0, the driving car vehicle 1: the queue's end
+    assert asked.is_pedestrian.item() and asked.queue.agent.tolist() == [1]
     assert asked.queue.gap.item() == pytest.approx(40.0 - CAR_LENGTH_M, abs=1e-3)
     assert asked.queue.speed.item() == pytest.approx(8.0) and asked.queue.room_offset.item() == 0.0
     car_first = walkers_of(

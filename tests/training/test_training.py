@@ -31,6 +31,15 @@ QUICK = TrainConfig(
 )
 
 
+def test_a_damaged_machine_record_is_replaced_not_fatal(tmp_path):
+    from xhgp.training.machine import record_machine
+
+    (tmp_path / "machine.json").write_text("{not json")
+    record_machine(tmp_path)
+    record_machine(tmp_path)
+    assert len(json.loads((tmp_path / "machine.json").read_text())) == 2
+
+
 def test_a_short_run_logs_checkpoints_and_resumes(demo_cache, tmp_path):
     one = replace(QUICK, epochs=1)
     train(one, tmp_path, progress=False)
@@ -40,6 +49,9 @@ def test_a_short_run_logs_checkpoints_and_resumes(demo_cache, tmp_path):
     train(QUICK, tmp_path, progress=False)  # the same run directory: resumes at epoch 2
     rows = json.loads((tmp_path / "log.json").read_text())
     assert [r["epoch"] for r in rows] == [1, 2]
+    starts = json.loads((tmp_path / "machine.json").read_text())  # one record per start
+    assert len(starts) == 2 and starts[0]["cpu"] and starts[0]["torch"] == torch.__version__
+    assert starts[0]["aten_cpu_capability"] == torch.backends.cpu.get_cpu_capability()
     model, record = load_checkpoint(tmp_path / "last.pt", QUICK.model)
     assert record["epoch"] == 1 and isinstance(model, XHGP)
 

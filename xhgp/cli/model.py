@@ -24,7 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="train XHGP from a YAML config (checkpoints every epoch, resumable)",
         description="Train the model: min-ADE over the K modes + behaviour cloning of the lane-graph "
         "traversal, AdamW with a step learning rate, horizontal flips. Writes last.pt every epoch (a rerun "
-        "resumes from it), best.pt by validation minADE_5, log.csv, log.json and curves.png.",
+        "resumes from it), best.pt by validation minADE_5, log.csv, log.json, curves.png and machine.json "
+        "(the CPU and kernel path of each start: two CPUs need not train alike).",
     )
     p.add_argument("--config", required=True, type=Path, help="YAML training config (see configs/)")
     add_out_arg(p, Path("outputs/train"), "run directory")

@@ -3,8 +3,9 @@ when the config's `augment:` asks for them, perception errors (lane and agent dr
 
 Every epoch writes `last.pt` (model, optimiser, scheduler, epoch, generator state: an interrupted run resumes
 from it) and, when the validation minADE_5 improves, `best.pt`; `log.csv` / `log.json` hold the losses and
-metrics per epoch and `curves.png` the learning curves. Data comes from the Scene cache (`xhgp extract`),
-extracted first if needed.
+metrics per epoch, `curves.png` the learning curves and `machine.json` what each start ran on (the CPU and
+its kernel path: two CPUs need not train alike). Data comes from the Scene cache (`xhgp extract`), extracted
+first if needed.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from xhgp.packed_batches import PackedSource, PackedTrainingSet
 from xhgp.packed_graphs import PackedSplit, extract_and_pack, load_split
 from xhgp.training.augment import augment_perception, flip_horizontal
 from xhgp.training.config import TrainConfig
+from xhgp.training.machine import record_machine
 from xhgp.training.paired import CounterfactualPairs, endless_pairs
 
 if TYPE_CHECKING:
@@ -231,7 +233,7 @@ def train(cfg: TrainConfig, out_dir: Path, device: str = "cpu", progress: bool =
     state = _start_or_resume(cfg, last, ranks, progress, start)
     state.model.to(device)
     model = state.model
-    out_dir.mkdir(parents=True, exist_ok=True)  # only now: a refused run leaves no empty folder behind
+    _open_run_dir(out_dir, ranks)
     step_model = DistributedDataParallel(model, find_unused_parameters=True) if ranks.world > 1 else model
 
     for epoch in range(state.start_epoch, cfg.epochs):
@@ -487,6 +489,14 @@ def _paired_step(
     overlap = interaction_loss(out.trajectories, batch)
     loss = cfg.paired_weight * change + cfg.paired_overlap_weight * overlap
     return loss, {"paired": change.item(), "overlap": overlap.item()}
+
+
+def _open_run_dir(out_dir: Path, ranks: Ranks) -> None:
+    """Only once the run is accepted (a refused run leaves no empty folder behind); the main rank records the
+    machine (`machine.json`)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if ranks.main:
+        record_machine(out_dir)
 
 
 def _save_epoch(cfg: TrainConfig, state: _RunState, out_dir: Path, row: dict, epoch: int) -> None:
