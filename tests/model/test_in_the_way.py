@@ -27,8 +27,11 @@ PEDESTRIAN_CATEGORY = "human.pedestrian.adult"
 WEST = math.pi / 2  # heading of an agent moving towards -x (Scene yaw: 0 along +y, positive to the left)
 
 
-def leaders_of(sc, paths: list[list[int]], binding: bool = False, queue: bool = False):
-    """The leader of each path (lists of lane node ids) of one Scene's graph."""
+def leaders_of(
+    sc, paths: list[list[int]], binding: bool = False, queue: bool = False, who: WhoLeads | None = None
+):
+    """The leader of each path (lists of lane node ids, -1 = none) of one Scene's graph, and the others `who`
+    asks for (default: the binding agent and the queue's end as `binding` and `queue` say)."""
     g = build_heterograph(sc)
     agents = [
         (g[nt].x, g[nt].mask, torch.zeros(g[nt].num_nodes, dtype=torch.long)) for nt in (VEHICLE, PEDESTRIAN)
@@ -41,7 +44,7 @@ def leaders_of(sc, paths: list[list[int]], binding: bool = False, queue: bool = 
         seq[i, : len(p)] = torch.tensor(p)
     polylines = path_polylines(geometry.lane_poses, geometry.lane_mask, seq, 400.0)
     graph_of_path = torch.zeros(len(paths), dtype=torch.long)
-    return first_in_the_way(geometry, seq, graph_of_path, polylines, WhoLeads(binding or queue, queue))
+    return first_in_the_way(geometry, seq, graph_of_path, polylines, who or WhoLeads(binding or queue, queue))
 
 
 def with_agents(base, *agents):
@@ -211,16 +214,7 @@ def walkers_of(sc, paths: list[list[int]], past_the_end: bool = False, beyond_wa
     """`leaders_of` with the queue's end and the walker beyond each leader (walkers crossing the straight run
     past a path's end too, with `past_the_end`; any vehicle beyond a walker leading as the queue's end, with
     `beyond_walker`)."""
-    g = build_heterograph(sc)
-    agents = [
-        (g[nt].x, g[nt].mask, torch.zeros(g[nt].num_nodes, dtype=torch.long)) for nt in (VEHICLE, PEDESTRIAN)
-    ]
-    lane_graph = torch.zeros(g[LANE].num_nodes, dtype=torch.long)
-    geometry = scene_geometry(g[LANE].x, g[LANE].mask, lane_graph, agents, torch.tensor([FOCAL_INDEX]))
-    seq = torch.tensor(paths)
-    polylines = path_polylines(geometry.lane_poses, geometry.lane_mask, seq, 400.0)
-    who = WhoLeads(True, True, True, past_the_end, beyond_walker)
-    return first_in_the_way(geometry, seq, torch.zeros(len(paths), dtype=torch.long), polylines, who)
+    return leaders_of(sc, paths, who=WhoLeads(True, True, True, past_the_end, beyond_walker))
 
 
 def test_a_walker_crossing_beyond_the_car_ahead_is_what_that_car_waits_for():

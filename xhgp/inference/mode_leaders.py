@@ -3,7 +3,8 @@
 A batch's leaders come per distinct path (`ModelOutput.leaders`); each sampled trajectory has its path's
 leaders and a mode. Per (graph, mode) the summary is the most frequent first agent in the way (the smallest
 (node type, batch index) on a tie), the share of the mode's trajectories it leads, their mean gap, its speed
-and predicted acceleration, and among those trajectories the most frequent binding agent, queue's end and walker beyond the leader.
+and predicted acceleration, and among those trajectories the most frequent binding agent, queue's end and
+walker beyond the leader.
 All graphs of a batch are summarised at once with array operations, not a loop per mode: the summary runs
 on every prediction of a leader decoder (its cost: benchmarks/README.md, "The mode leaders summarised at
 once").

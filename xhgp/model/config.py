@@ -75,11 +75,9 @@ class ModelConfig:
     yielding_resume: str = "jump"  # how the yielding decoder's held mode goes on once its leader has left:
     # back onto its own trajectory in one step ("jump"), or from the speed it was held at, gaining at most
     # the recorded drivers' 2.6 m/s^2 and never faster than its own steps ("accelerate", held_back)
-    leader_sees_walkers: bool = (
-        False  # the leader-motion head also sees the nearest pedestrian walking across
-    )
-    # the path beyond each leader (how far beyond it, when it clears the way): a car ahead that must wait
-    # for a walker holds its queue back (`in_the_way.walker_beyond`, `car_following.WalkerAhead`)
+    leader_sees_walkers: bool = False  # the leader-motion head also sees the nearest pedestrian walking
+    # across the path beyond each leader (how far beyond it, when it clears the way): a car ahead that must
+    # wait for a walker holds its queue back (`in_the_way.walker_beyond`, `car_following.WalkerAhead`)
     leader_waits_for_walkers: bool = False  # the yielding decoder's vehicle leaders (caps "leader",
     # "leader_until_clear") stay behind the nearest pedestrian walking across the path beyond each until it
     # has cleared the way, then go on with their own motion from where they waited; the mode behind waits

@@ -322,13 +322,8 @@ class YieldingDecoder(LatentDecoder):
                 clear = torch.stack([walking_until(c)[rows] for c in leaders.each()], 1)
             walkers = None
             if self.waits_for_walkers and leaders.walker_gap is not None:
-                walkers = WalkersBeyond(
-                    torch.stack(
-                        [torch.where(c.is_pedestrian, math.inf, c.walker_gap)[rows] for c in leaders.each()],
-                        1,
-                    ),
-                    torch.stack([c.walker_clear_s[rows] for c in leaders.each()], 1),
-                )
+                room = torch.where(leaders.stacked("is_pedestrian"), math.inf, leaders.stacked("walker_gap"))
+                walkers = WalkersBeyond(room[rows], leaders.stacked("walker_clear_s")[rows])
             room = behind_leaders(
                 gap, leader_speed, acceleration, steps=self.horizon, clear_s=clear, walkers=walkers
             )
