@@ -17,7 +17,8 @@ from pathlib import Path
 
 import yaml
 
-from xhgp.model.checkpoint import load_checkpoint, save_checkpoint
+from xhgp.errors import UserError
+from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint, save_checkpoint
 from xhgp.model.xhgp import XHGP
 
 
@@ -33,12 +34,23 @@ def main() -> None:
         if not sep:
             parser.error(f"{change!r} is not FIELD=VALUE")
         changes[field] = yaml.safe_load(value)
-    model, _ = load_checkpoint(args.source)
+    try:
+        model, _ = load_checkpoint(resolve_checkpoint(args.source))
+    except UserError as exc:
+        parser.error(str(exc))
     unknown = set(changes) - {f.name for f in dataclasses.fields(model.config)}
     if unknown:
         parser.error(f"no model config field {', '.join(sorted(unknown))}")
-    changed = XHGP(dataclasses.replace(model.config, **changes))
-    changed.load_state_dict(model.state_dict(), strict=True)
+    try:
+        changed = XHGP(dataclasses.replace(model.config, **changes))
+    except ValueError as exc:
+        parser.error(f"the changed config is refused: {exc}")
+    missing, unexpected = changed.load_state_dict(model.state_dict(), strict=False)
+    if missing or unexpected:
+        parser.error(
+            f"the weights do not fit the changed config (missing {len(missing)}, unexpected {len(unexpected)}: "
+            f"{', '.join([*missing, *unexpected][:3])}): a field that adds or drops a head needs a fine-tune"
+        )
     save_checkpoint(args.out, changed)
     print(f"wrote {args.out}: the weights of {args.source} with {changes}")
 
