@@ -41,14 +41,21 @@ def test_only_the_named_parameters_move(demo_cache, tmp_path):
     assert moved and all(k.startswith("decoder.leader_motion.") for k in moved)
 
 
-def test_a_fine_tune_grows_the_walker_head_onto_a_checkpoint_without_it_and_trains_only_it(
-    demo_cache, tmp_path
+@pytest.mark.parametrize(
+    ("field", "head", "starts_at_nought"),
+    [
+        ("leader_sees_walkers", "decoder.walker_ahead", "decoder.walker_ahead.mlp.2.bias"),
+        ("decoder_sees_leaders", "decoder.leader_context", "decoder.leader_context.layer.weight"),
+    ],
+)
+def test_a_fine_tune_grows_a_head_onto_a_checkpoint_without_it_and_trains_only_it(
+    demo_cache, tmp_path, field, head, starts_at_nought
 ):
-    start, after = fine_tuned(tmp_path, replace(MOVING, leader_sees_walkers=True), "decoder.walker_ahead")
-    kept = {k: v for k, v in after.state_dict().items() if not k.startswith("decoder.walker_ahead.")}
+    start, after = fine_tuned(tmp_path, replace(MOVING, **{field: True}), head)
+    kept = {k: v for k, v in after.state_dict().items() if not k.startswith(head + ".")}
     assert kept.keys() == start.state_dict().keys()
     assert all(torch.equal(v, start.state_dict()[k]) for k, v in kept.items())
-    assert after.state_dict()["decoder.walker_ahead.mlp.2.bias"].abs().item() > 0  # it starts at nought
+    assert after.state_dict()[starts_at_nought].abs().max().item() > 0
 
 
 def test_a_prefix_that_names_no_parameter_is_refused_with_the_parts_there_are(demo_cache, tmp_path):

@@ -34,6 +34,8 @@ DECODER_FIELDS = (
     "yielding_resume",
     "leader_sees_walkers",
     "leader_waits_for_walkers",
+    "decoder_sees_leaders",
+    "decoder_sees_controls",
 )  # what a fine-tune with a fresh decoder may change
 
 
@@ -84,6 +86,13 @@ class ModelConfig:
     # with them (`yielding_decoder.waited_for_walkers`); a pedestrian walking across the straight run past
     # a path's last pose is in its way too, and where one leads a path the nearest vehicle beyond it is the
     # end of its queue at any speed (`in_the_way.WhoLeads`). A rule, no weights
+    decoder_sees_leaders: bool = False  # the yielding decoder's trajectory network also sees each path's
+    # first agent in the way (whether there is one, its gap, speed, predicted acceleration, whether it is a
+    # pedestrian, the focal speed and offset) through a layer added to its per-path part, starting at nought
+    # (`yielding_decoder.LeaderContext`): removing the leader ahead changes an input of the trajectory itself
+    decoder_sees_controls: bool = False  # ... and how far along each path the first stop line or traffic
+    # light is (`path_geometry.PathPolylines.control_gap`), through a layer of its own starting at nought: a
+    # car standing short of the line with nobody ahead will move up, one at the line may be held by the light
     stop_calibration: bool = False  # a head gives each path's stopping samples the probability it predicts
     # of being stopped at 6 s; the modes' probabilities follow (model/stop_calibration.py)
 
@@ -132,6 +141,10 @@ class ModelConfig:
             problems.append(
                 "leader_waits_for_walkers needs decoder: yielding with yielding_cap: leader or leader_until_clear"
             )
+        if self.decoder_sees_leaders and self.decoder != "yielding":
+            problems.append("decoder_sees_leaders needs decoder: yielding")
+        if self.decoder_sees_controls and not self.decoder_sees_leaders:
+            problems.append("decoder_sees_controls needs decoder_sees_leaders: true")
         if self.leader_uncertainty and not self.leader_spread:
             problems.append("leader_uncertainty needs leader_spread: true")
         if self.stop_calibration and self.probabilities != "fraction":

@@ -189,9 +189,16 @@ class LatentDecoder(nn.Module):
             RowLinear(context + latent, hidden), nn.LeakyReLU(), RowLinear(hidden, horizon * 2)
         )
 
-    def forward(self, context: torch.Tensor, path: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self,
+        context: torch.Tensor,
+        path: torch.Tensor,
+        z: torch.Tensor,
+        per_path_offset: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         """context: [U, C] one row per distinct path; path: [S] long, each sample's row of `context`; z:
-        [S, latent] standard normal. Returns trajectories [S, 12, 2] (agent frame, metres).
+        [S, latent] standard normal; per_path_offset [U, hidden]: added to the first layer's per-path part
+        (None: nothing). Returns trajectories [S, 12, 2] (agent frame, metres).
 
         The first layer's product is split by its input: the context part once per path, the latent part
         once per sample (the same affine map as on the concatenation, a fraction of the work)."""
@@ -199,6 +206,8 @@ class LatentDecoder(nn.Module):
         exact = not self.training
         c = context.shape[1]
         per_path = linear(context, first.weight[:, :c], exact=exact)
+        if per_path_offset is not None:
+            per_path = per_path + per_path_offset
         per_sample = linear(z.to(context), first.weight[:, c:], first.bias, exact=exact)
         if torch.is_grad_enabled():
             hidden = activation(rows_at(per_path, path) + per_sample)

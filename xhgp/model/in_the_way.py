@@ -30,7 +30,7 @@ import torch
 from xhgp.constants import FRAME_S, FUTURE_FRAMES
 from xhgp.data.scene import HISTORY_FEATURES
 from xhgp.graph_schema import AGENT_SHAPE, LANE_SHAPE
-from xhgp.model.path_geometry import CROSSING_FLAG, PathPolylines, lateral_normal
+from xhgp.model.path_geometry import CONTROL_FLAGS, CROSSING_FLAG, PathPolylines, lateral_normal
 
 VEHICLE_BAND_M = 2.0
 PEDESTRIAN_BAND_M = 2.5
@@ -52,7 +52,8 @@ class SceneGeometry:
     lane_crossing [N, 20] bool, lane_graph [N]; agents (vehicles then pedestrians of the batch) agent_position
     [A, 2] m at each agent's last observed frame, agent_velocity [A, 2] m/s (0 where unknown), agent_speed
     [A] m/s, agent_graph [A], agent_is_pedestrian [A], agent_present [A] (observed at least once and not
-    the focal agent); focal_speed [B] m/s."""
+    the focal agent); focal_speed [B] m/s; lane_control [N, 20] bool, a pose on a stop line or at a traffic
+    light (`path_geometry.CONTROL_FLAGS`)."""
 
     lane_poses: torch.Tensor
     lane_mask: torch.Tensor
@@ -66,6 +67,7 @@ class SceneGeometry:
     agent_present: torch.Tensor
     focal_speed: torch.Tensor
     num_graphs: int
+    lane_control: torch.Tensor | None = None
 
 
 @dataclass(frozen=True)
@@ -158,6 +160,7 @@ def scene_geometry(
         torch.cat(present),
         focal_speed,
         int(focal.shape[0]),
+        (lanes[..., CONTROL_FLAGS] > 0.5).any(-1),
     )
 
 

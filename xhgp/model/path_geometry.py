@@ -8,6 +8,7 @@ row alone: a path's polyline does not depend on the other paths or graphs of the
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import torch
@@ -16,6 +17,8 @@ from xhgp.data.scene import LANE_FLAGS
 
 SPACING_M = 1.0
 CROSSING_FLAG = 3 + LANE_FLAGS.index("ped_crossing")  # the flag's column in a lane pose's features
+CONTROL_FLAGS = [3 + LANE_FLAGS.index(f) for f in ("stop_line", "turn_stop", "traffic_light")]  # a pose where
+# traffic may have to stop: a stop or yield line, a turn's stop area, a traffic light's stop area
 
 
 @dataclass(frozen=True)
@@ -24,7 +27,9 @@ class PathPolylines:
     0, SPACING_M, ...; tangent [U, L, 2] unit, of the segment starting at each point; length [U] metres of
     real poses (past it the polyline goes straight on); start [U] the arc length of the focal agent's
     projection (the agent frame's origin); offset [U] its signed lateral distance (m, positive to the left);
-    step_arc [U, T] the arc length (m) of each step's first pose (past the path's last node: its length)."""
+    step_arc [U, T] the arc length (m) of each step's first pose (past the path's last node: its length);
+    control_gap [U] m: along the path from that projection to its first pose on a stop line or at a
+    traffic light (inf: none on the path; None: not asked for)."""
 
     points: torch.Tensor
     tangent: torch.Tensor
@@ -32,6 +37,7 @@ class PathPolylines:
     start: torch.Tensor
     offset: torch.Tensor
     step_arc: torch.Tensor
+    control_gap: torch.Tensor | None = None
 
     def at(self, path: torch.Tensor, arc: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(points [R, T, 2], unit tangents [R, T, 2]) at arc lengths `arc` [R, T] (m) on rows `path` [R] of
@@ -47,11 +53,16 @@ class PathPolylines:
 
 
 def path_polylines(
-    lane_poses: torch.Tensor, lane_mask: torch.Tensor, sequences: torch.Tensor, max_length_m: float
+    lane_poses: torch.Tensor,
+    lane_mask: torch.Tensor,
+    sequences: torch.Tensor,
+    max_length_m: float,
+    lane_control: torch.Tensor | None = None,
 ) -> PathPolylines:
     """The polylines of `sequences` [U, T] (lane node per step, -1 = none) over the lane nodes' poses
     `lane_poses` [N, P, 2] (m, agent frame) with `lane_mask` [N, P] (True = a real pose). Resampled up to
-    `max_length_m` of arc length (a fixed number of samples, so it does not depend on the batch)."""
+    `max_length_m` of arc length (a fixed number of samples, so it does not depend on the batch). With
+    `lane_control` [N, P] bool (a pose on a stop line or at a traffic light), each path's `control_gap`."""
     u, t = sequences.shape
     p = lane_poses.shape[1]
     node = sequences.clamp(min=0)
@@ -87,7 +98,12 @@ def path_polylines(
     per_step = (lane_mask[node].sum(-1) * (sequences >= 0)).long()  # [U, T] real poses of each step
     first_pose = (per_step.cumsum(1) - per_step).clamp(max=t * p - 1)
     step_arc = cum.gather(1, first_pose)
-    return PathPolylines(points, direction, length, start, offset, step_arc)
+    control_gap = None
+    if lane_control is not None:
+        flagged = (lane_control[node] & (sequences >= 0).unsqueeze(-1)).reshape(u, t * p).gather(1, order)
+        ahead = flagged & valid.gather(1, order) & (cum >= start.unsqueeze(1))
+        control_gap = torch.where(ahead, cum, torch.full_like(cum, math.inf)).amin(1) - start
+    return PathPolylines(points, direction, length, start, offset, step_arc, control_gap)
 
 
 def _forward(like: torch.Tensor) -> torch.Tensor:

@@ -123,7 +123,12 @@ class XHGP(nn.Module):
             )
             options["hold"] = HoldRule(config.yielding_cap, resume, config.leader_waits_for_walkers)
             options["leaders"] = LeaderHeads(
-                encoding, config.leader_spread, config.leader_uncertainty, config.leader_sees_walkers
+                encoding,
+                config.leader_spread,
+                config.leader_uncertainty,
+                config.leader_sees_walkers,
+                config.decoder_sees_leaders,
+                config.decoder_sees_controls,
             )
         self.decoder = decoder(config.path_attention + 2 * h, config.latent, **options)
         if config.stop_calibration:
@@ -271,7 +276,8 @@ class XHGP(nn.Module):
         leaders = polylines = focal_speed = None
         if e.geometry is not None:
             g = e.geometry
-            polylines = path_polylines(g.lane_poses, g.lane_mask, sequences, self.max_path_length_m)
+            control = g.lane_control if self.config.decoder_sees_controls else None
+            polylines = path_polylines(g.lane_poses, g.lane_mask, sequences, self.max_path_length_m, control)
             cfg = self.config
             waits = cfg.leader_waits_for_walkers
             who = WhoLeads(

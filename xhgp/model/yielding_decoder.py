@@ -23,6 +23,8 @@ pedestrian walking across the path beyond it until the walker has cleared (`wait
 mode behind waits too. `leader_spread` adds to each sampled
 trajectory's leader acceleration a part of its own from its latent (scaled, with `leader_uncertainty`, by a
 head's standard deviation for that leader); `Prediction.mode_leaders` reports the head's value per path.
+With `decoder_sees_leaders` the trajectory network itself also sees each path's first agent in the way
+(`leader_context.LeaderContext`), so that a mode's own speed can depend on whether anyone is ahead.
 
 Why: the paper's decoder slows for a car ahead only as far as its attention context says so; here slowing
 for the first agent in the way is structural, and an edit that puts nobody in the way changes nothing. It is
@@ -56,6 +58,7 @@ from xhgp.model.car_following import (
 )
 from xhgp.model.decoder import LatentDecoder
 from xhgp.model.in_the_way import PathLeaders
+from xhgp.model.leader_context import ControlContext, LeaderContext
 from xhgp.model.path_geometry import PathPolylines
 from xhgp.model.rowwise import RowLinear
 
@@ -220,12 +223,15 @@ class LeaderHeads:
     change speed by the head's prediction plus a part of its own from its latent (`spread`, starting at
     nought); uncertainty: that part scaled by a head's standard deviation per leader (`LeaderUncertainty`)
     instead of LEADER_MAX_ACCELERATION; walker_ahead: the leaders' motion also from the walker beyond each
-    (`WalkerAhead`)."""
+    (`WalkerAhead`); in_trajectory: the trajectory network also sees each path's first agent in the way
+    (`LeaderContext`); controls_in_trajectory: and its first stop line or traffic light (`ControlContext`)."""
 
     agent_encoding: int | None = None
     spread: bool = False
     uncertainty: bool = False
     walker_ahead: bool = False
+    in_trajectory: bool = False
+    controls_in_trajectory: bool = False
 
 
 class YieldingDecoder(LatentDecoder):
@@ -247,6 +253,8 @@ class YieldingDecoder(LatentDecoder):
         encoding = leaders.agent_encoding
         self.leader_motion = None if encoding is None else LeaderMotion(encoding)
         self.walker_ahead = WalkerAhead() if leaders.walker_ahead else None
+        self.leader_context = LeaderContext(hidden) if leaders.in_trajectory else None
+        self.control_context = ControlContext(hidden) if leaders.controls_in_trajectory else None
         self.leader_spread = None
         if leaders.spread:
             self.leader_spread = RowLinear(latent, 1)
@@ -281,7 +289,10 @@ class YieldingDecoder(LatentDecoder):
         polylines and leaders of the U paths (with their predicted accelerations when the decoder has a
         leader-motion head); focal_speed [U] m/s. Returns trajectories [S, 12, 2] (agent
         frame, metres)."""
-        traj = super().forward(context, path, z)
+        offset = None if self.leader_context is None else self.leader_context(leaders, focal_speed, polylines)
+        if self.control_context is not None:
+            offset = offset + self.control_context(polylines)
+        traj = super().forward(context, path, z, offset)
         reach = self.reach(context, path, z, polylines, leaders, focal_speed)
         return held_back(traj, reach, self.resume_acceleration)
 

@@ -277,8 +277,13 @@ FRESH_WHEN_GROWN = {
         "decoder.leader_uncertainty.",
     )
 }
-STOP_HEAD = "stop_head."  # starts afresh when a fine-tune adds model.stop_calibration
-WALKER_HEAD = "decoder.walker_ahead."  # starts afresh when a fine-tune adds model.leader_sees_walkers
+# a model field that adds a head: the head's parameters, which start afresh when a fine-tune adds it
+HEAD_OF_FIELD = {
+    "stop_calibration": "stop_head.",
+    "leader_sees_walkers": "decoder.walker_ahead.",
+    "decoder_sees_leaders": "decoder.leader_context.",
+    "decoder_sees_controls": "decoder.control_context.",
+}
 
 
 def _initial_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
@@ -288,10 +293,8 @@ def _initial_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
     `init_decoder: true`; only its new part starts afresh."""
     path = resolve_checkpoint(cfg.init_checkpoint)
     model, _ = load_checkpoint(path)
-    grown = (
-        (model.config.decoder, cfg.model.decoder) in FRESH_WHEN_GROWN
-        or (cfg.model.stop_calibration and not model.config.stop_calibration)
-        or (cfg.model.leader_sees_walkers and not model.config.leader_sees_walkers)
+    grown = (model.config.decoder, cfg.model.decoder) in FRESH_WHEN_GROWN or any(
+        getattr(cfg.model, field) and not getattr(model.config, field) for field in HEAD_OF_FIELD
     )
     if cfg.init_decoder and not grown:
         return load_checkpoint(path, cfg.model)[0].state_dict()
@@ -309,7 +312,7 @@ def _load_start(model: XHGP, start: dict[str, torch.Tensor], cfg: TrainConfig) -
     missing, unexpected = model.load_state_dict(start, strict=False)
     fresh = (
         ("decoder.",) if not cfg.init_decoder else tuple(p for ps in FRESH_WHEN_GROWN.values() for p in ps)
-    ) + (STOP_HEAD, WALKER_HEAD)
+    ) + tuple(HEAD_OF_FIELD.values())
     wrong = [k for k in missing if not k.startswith(fresh)] + list(unexpected)
     if wrong:
         raise UserError(f"{cfg.init_checkpoint}: its weights do not fit the model ({', '.join(wrong[:5])})")
