@@ -1,6 +1,6 @@
 """How the vehicles standing now in a packed split move over the next 6 s, and whether a leader-motion
 target that waits and then accelerates would describe them better than the constant acceleration the
-leader-motion loss fits (`leader_motion_loss.realised_acceleration`): the share that drives off, when they
+leader-motion loss fits (`leader_motion_loss.constant_acceleration`): the share that drives off, when they
 start, and their speed at 6 s as recorded, under the constant fit and under the best wait-then-accelerate
 fit (least squares over the 12 steps, the wait on a 0.25 s grid).
 
@@ -12,10 +12,12 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+import torch
 
 from xhgp.constants import FRAME_S, FUTURE_FRAMES
 from xhgp.graph_schema import AGENT_SHAPE, VEHICLE
 from xhgp.model.car_following import LEADER_MAX_ACCELERATION
+from xhgp.model.leader_motion_loss import constant_acceleration
 from xhgp.packed_graphs import PackedSplit
 
 STANDING_MPS = 0.5
@@ -71,8 +73,10 @@ def main() -> None:
     print(
         f"  those that drive off start at (s, 10/25/50/75/90 %): {np.quantile(start, [0.1, 0.25, 0.5, 0.75, 0.9])}"
     )
-    first, last = t[0], t[-1]
-    constant = np.clip(2 * ((d[off, -1] - d[off, 0]) - v[off] * (last - first)) / (last**2 - first**2), -3, 3)
+    last = t[-1]
+    constant = constant_acceleration(
+        torch.from_numpy(d[off, -1] - d[off, 0]), torch.from_numpy(v[off])
+    ).numpy()
     fits = np.array([wait_then_accelerate(x, s, t) for x, s in zip(d[off], v[off], strict=True)])
     recorded_6s = (d[off, -1] - d[off, -2]) / FRAME_S
     constant_6s = np.clip(v[off] + constant * last, 0, None)

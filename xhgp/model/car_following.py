@@ -26,7 +26,7 @@ from xhgp.constants import FRAME_S, FUTURE_FRAMES
 from xhgp.model.gather import rows_at
 from xhgp.model.in_the_way import PathLeaders
 from xhgp.model.path_geometry import PathPolylines, lateral_normal
-from xhgp.model.rowwise import RowLinear, fourth_power, linear, sigmoid, softplus
+from xhgp.model.rowwise import RowLinear, fourth_power, linear, sigmoid, softplus, zero_layer
 
 MAX_DECELERATION = 9.0  # m/s^2, an emergency stop
 MAX_ACCELERATION = 5.0  # m/s^2, the most a residual can add up to
@@ -252,10 +252,7 @@ class WalkerAhead(nn.Module):
 
     def __init__(self, width: int = 16) -> None:
         super().__init__()
-        self.mlp = nn.Sequential(RowLinear(WALKER_FEATURES, width), nn.LeakyReLU(), RowLinear(width, 1))
-        with torch.no_grad():
-            self.mlp[2].weight.zero_()
-            self.mlp[2].bias.zero_()
+        self.mlp = nn.Sequential(RowLinear(WALKER_FEATURES, width), nn.LeakyReLU(), zero_layer(width, 1))
 
     def forward(self, leaders: PathLeaders) -> torch.Tensor:
         """[U, L] the offset for the U paths' L leaders (`PathLeaders.each`' order; 0 where a leader has no

@@ -89,7 +89,7 @@ class ModelConfig:
     decoder_sees_leaders: bool = False  # the yielding decoder's trajectory network also sees each path's
     # first agent in the way (whether there is one, its gap, speed, predicted acceleration, whether it is a
     # pedestrian, the focal speed and offset) through a layer added to its per-path part, starting at nought
-    # (`yielding_decoder.LeaderContext`): removing the leader ahead changes an input of the trajectory itself
+    # (`leader_context.LeaderContext`): removing the leader ahead changes an input of the trajectory itself
     decoder_sees_controls: bool = False  # ... and how far along each path the first stop line or traffic
     # light is (`path_geometry.PathPolylines.control_gap`), through a layer of its own starting at nought: a
     # car standing short of the line with nobody ahead will move up, one at the line may be held by the light

@@ -20,20 +20,11 @@ from torch import nn
 from xhgp.model.car_following import LEADER_FEATURES, LEADER_MAX_ACCELERATION, leader_features
 from xhgp.model.in_the_way import PathLeaders
 from xhgp.model.path_geometry import PathPolylines
-from xhgp.model.rowwise import RowLinear
+from xhgp.model.rowwise import zero_layer
 
 LEADER_CONTEXT_FEATURES = LEADER_FEATURES + 1  # `leader_features` and the leader's predicted acceleration
 CONTROL_FEATURES = 2  # a stop line or light on the path within CONTROL_RANGE_M, its distance
 CONTROL_RANGE_M = 100.0
-
-
-def zero_layer(inputs: int, outputs: int) -> RowLinear:
-    """A row-exact linear layer whose weights and bias start at nought (its output: exactly 0)."""
-    layer = RowLinear(inputs, outputs)
-    with torch.no_grad():
-        layer.weight.zero_()
-        layer.bias.zero_()
-    return layer
 
 
 def leader_context_features(

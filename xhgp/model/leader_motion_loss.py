@@ -30,7 +30,12 @@ def realised_acceleration(future: torch.Tensor, speed: torch.Tensor) -> torch.Te
     """[R] m/s^2: the constant acceleration from `speed` [R] m/s that covers the distance along `future`
     [R, 12, 2] m (its points at 0.5 s ... 6 s) from its first point to its last, within
     +-LEADER_MAX_ACCELERATION."""
-    travelled = (future[:, 1:] - future[:, :-1]).norm(dim=-1).sum(1)
+    return constant_acceleration((future[:, 1:] - future[:, :-1]).norm(dim=-1).sum(1), speed)
+
+
+def constant_acceleration(travelled: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
+    """[R] m/s^2: the constant acceleration from `speed` [R] m/s that covers `travelled` [R] m between the
+    future's first step (0.5 s) and its last (6 s), within +-LEADER_MAX_ACCELERATION."""
     first, last = FRAME_S, FUTURE_FRAMES * FRAME_S
     acceleration = 2.0 * (travelled - speed * (last - first)) / (last**2 - first**2)
     return acceleration.clamp(-LEADER_MAX_ACCELERATION, LEADER_MAX_ACCELERATION)

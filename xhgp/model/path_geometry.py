@@ -100,8 +100,8 @@ def path_polylines(
     step_arc = cum.gather(1, first_pose)
     control_gap = None
     if lane_control is not None:
-        flagged = (lane_control[node] & (sequences >= 0).unsqueeze(-1)).reshape(u, t * p).gather(1, order)
-        ahead = flagged & valid.gather(1, order) & (cum >= start.unsqueeze(1))
+        flagged = (lane_control[node].reshape(u, t * p) & valid).gather(1, order)  # in `cum`'s order
+        ahead = flagged & (cum >= start.unsqueeze(1))
         control_gap = torch.where(ahead, cum, torch.full_like(cum, math.inf)).amin(1) - start
     return PathPolylines(points, direction, length, start, offset, step_arc, control_gap)
 

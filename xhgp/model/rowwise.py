@@ -126,6 +126,16 @@ class RowLinear(nn.Linear):
         return linear(x, self.weight, self.bias, exact=not self.training)
 
 
+def zero_layer(inputs: int, outputs: int) -> RowLinear:
+    """A RowLinear whose weights and bias start at nought (its output: exactly 0), for a head that must leave
+    the model it is added to as it was, bit for bit, until trained."""
+    layer = RowLinear(inputs, outputs)
+    with torch.no_grad():
+        layer.weight.zero_()
+        layer.bias.zero_()
+    return layer
+
+
 def elu(x: torch.Tensor) -> torch.Tensor:
     """ELU (alpha 1) computed the same way at every position (`F.elu`'s vectorised and scalar tail paths
     round differently, so its result depends on where an element sits in the tensor)."""

@@ -60,7 +60,7 @@ from xhgp.model.decoder import LatentDecoder
 from xhgp.model.in_the_way import PathLeaders
 from xhgp.model.leader_context import ControlContext, LeaderContext
 from xhgp.model.path_geometry import PathPolylines
-from xhgp.model.rowwise import RowLinear
+from xhgp.model.rowwise import RowLinear, zero_layer
 
 IDM_HIDDEN = 64
 LEADER_CAP_MARGIN_M = 1.0  # cap "leader": the least bumper-to-bumper gap a mode keeps to its leader
@@ -255,12 +255,7 @@ class YieldingDecoder(LatentDecoder):
         self.walker_ahead = WalkerAhead() if leaders.walker_ahead else None
         self.leader_context = LeaderContext(hidden) if leaders.in_trajectory else None
         self.control_context = ControlContext(hidden) if leaders.controls_in_trajectory else None
-        self.leader_spread = None
-        if leaders.spread:
-            self.leader_spread = RowLinear(latent, 1)
-            with torch.no_grad():
-                self.leader_spread.weight.zero_()
-                self.leader_spread.bias.zero_()
+        self.leader_spread = zero_layer(latent, 1) if leaders.spread else None
         self.leader_uncertainty = (
             LeaderUncertainty(encoding) if leaders.uncertainty and encoding is not None else None
         )
