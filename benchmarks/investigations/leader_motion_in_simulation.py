@@ -20,6 +20,7 @@ from study_variant import compiled_variant
 
 from runner.factual_and_variants import predict_factual_and_variants
 from runner.ground_truth import SIMULATED, ground_truths
+from xhgp.errors import UserError
 from xhgp.inference.predictor_spec import load_predictor
 from xhgp.metrics.prediction_measures import mode_speeds
 from xhgp.model.leader_motion_loss import realised_acceleration
@@ -58,7 +59,10 @@ def main() -> None:
     parser.add_argument("--variant", default="remove_leader", help="the study's scenario name")
     args = parser.parse_args()
     spec, dataset, vid, compiled = compiled_variant(args.study, args.variant)
-    predictor = load_predictor(str(Path(args.checkpoint)), spec.samples_per_prediction)
+    try:
+        predictor = load_predictor(str(Path(args.checkpoint)), spec.samples_per_prediction)
+    except UserError as exc:
+        parser.error(str(exc))
     bases = {c.base.token: c.base for c in compiled}
     paired = predict_factual_and_variants(predictor, bases, compiled, spec.model_seed, chunk=32)
     root = dataset.nusc.dataroot

@@ -15,6 +15,7 @@ import numpy as np
 import torch
 
 from xhgp.constants import FRAME_S, FUTURE_FRAMES
+from xhgp.errors import UserError
 from xhgp.graph_schema import AGENT_SHAPE, VEHICLE
 from xhgp.model.car_following import LEADER_MAX_ACCELERATION
 from xhgp.model.leader_motion_loss import constant_acceleration
@@ -61,7 +62,11 @@ def main() -> None:
     parser.add_argument("packed", help="a packed split's directory (the one holding packed.pt)")
     parser.add_argument("--every", type=int, default=2, help="every n-th graph of the split")
     args = parser.parse_args()
-    speeds, distances = travelled(PackedSplit(args.packed), args.every)
+    try:
+        split = PackedSplit(args.packed)
+    except UserError as exc:
+        parser.error(str(exc))
+    speeds, distances = travelled(split, args.every)
     t = np.arange(1, FUTURE_FRAMES + 1) * FRAME_S
     standing = speeds < STANDING_MPS
     d, v = distances[standing], speeds[standing]
