@@ -71,7 +71,9 @@ def main() -> None:
         truths = ground_truths(compiled, {root: bundle}, {root: resim}, progress=True)
     sides: dict[str, list[tuple]] = {"factual (recorded)": [], "counterfactual (re-simulated)": []}
     for c, cf, truth in zip(compiled, paired.variants, truths, strict=True):
-        if truth.source != SIMULATED or not cf.mode_leaders:
+        if not cf.mode_leaders:
+            parser.error(f"{args.checkpoint} reports no agent in the way per mode (the paper's decoder)")
+        if truth.source != SIMULATED:
             continue
         walkers = {a.instance_token for a in c.base.agents if a.category.startswith("human")}
         recorded = dataset.extractor.recorded_agent_futures(c.base)
