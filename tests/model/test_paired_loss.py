@@ -34,3 +34,17 @@ def test_a_prediction_that_ignores_the_edit_pays_the_huber_loss_of_the_missed_ch
     assert loss.item() == pytest.approx((0.0 + 2.5 + 2.5) / 3, abs=1e-5)
     with pytest.raises(ValueError, match="pairs"):
         paired_change_loss(unchanged, futures, pairs=2)
+
+
+def test_sample_weights_set_the_expected_speed_as_the_modes_probabilities_do():
+    factual, slowed = drive([10.0] * 12), drive([10.0] * 6 + [4.0] * 6)
+    futures = torch.stack([factual, slowed])
+    # the counterfactual samples one slowed and one unchanged trajectory; the factual both unchanged
+    trajectories = torch.stack([torch.stack([factual, factual]), torch.stack([slowed, factual])])
+    even = paired_change_loss(trajectories, futures, pairs=1)
+    torch.testing.assert_close(even, paired_change_loss(trajectories, futures, 1, weights=torch.ones(2, 2)))
+    # all of the counterfactual's weight on its slowed sample: its change is the simulated one
+    weights = torch.tensor([[1.0, 1.0], [2.0, 0.0]])
+    matched = paired_change_loss(trajectories, futures, 1, weights=weights)
+    assert matched.item() == pytest.approx(0.0, abs=1e-6)
+    assert even.item() > 0.5  # half the change missed at 4 s and 6 s: 3 m/s each

@@ -51,6 +51,16 @@ def test_each_paths_stopping_samples_carry_the_heads_probability_of_its_mass():
         torch.testing.assert_close(w[path == p].sum(), (path == p).sum().float())  # a path keeps its mass
 
 
+def test_the_weights_carry_the_logits_gradient_only_when_asked():
+    traj = torch.stack([stopping(), driving(9)])[None]  # one path, one sample stopping of two
+    path = torch.tensor([0, 0])
+    logits = torch.zeros(1, requires_grad=True)
+    assert not stop_weights(traj, path, logits, 1).requires_grad  # the modes' probabilities at inference
+    w = stop_weights(traj, path, logits, 1, through_logits=True)
+    w[0, 0].backward()  # more weight on stopping: a higher logit
+    assert logits.grad.item() == pytest.approx(2 * 0.25)  # d(2 q)/dx at q = 0.5
+
+
 def test_the_loss_reads_the_outcome_on_the_path_nearest_the_known_future():
     traj = torch.stack([stopping(), driving(10.0)])[None]  # [1, 2, 12, 2], sample i on path i
     path = torch.tensor([0, 1])

@@ -3,8 +3,10 @@ predicted change of expected speed held to the simulated one.
 
 Faithfulness measures how a prediction changes when the world is edited; nothing in min-ADE looks at that
 difference. Here each pair's expected speed at 2, 4 and 6 s - the mean over the sampled trajectories, which
-with `probabilities: fraction` is the probability-weighted speed of the modes before clustering - is taken
-on both sides, and the Huber loss compares (counterfactual - factual) with (simulated - recorded).
+with `probabilities: fraction` is the probability-weighted speed of the modes before clustering; with a stop
+head, the mean under its sample weights (`stop_calibration.stop_weights`), which give the modes their
+probabilities - is taken on both sides, and the Huber loss compares (counterfactual - factual) with
+(simulated - recorded).
 """
 
 from __future__ import annotations
@@ -24,18 +26,28 @@ def trajectory_speeds(trajectories: torch.Tensor) -> torch.Tensor:
 
 
 def paired_change_loss(
-    trajectories: torch.Tensor, futures: torch.Tensor, pairs: int, steps: tuple[int, ...] = CHANGE_STEPS
+    trajectories: torch.Tensor,
+    futures: torch.Tensor,
+    pairs: int,
+    steps: tuple[int, ...] = CHANGE_STEPS,
+    weights: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """The mean Huber loss (m/s) between predicted and true changes of expected speed at `steps`.
 
     trajectories [2P, S, 12, 2]: every sampled trajectory of P factual graphs, then of their P
-    counterfactuals in the same order; futures [2P, 12, 2]: their labels (recorded, then simulated)."""
+    counterfactuals in the same order; futures [2P, 12, 2]: their labels (recorded, then simulated);
+    weights [2P, S] (optional, >= 0): each sample's weight in its graph's expected speed (default equal)."""
     if trajectories.shape[0] != 2 * pairs or futures.shape[0] != 2 * pairs:
         raise ValueError(
             f"{trajectories.shape[0]} graphs for {pairs} pairs: expected factuals then counterfactuals"
         )
     index = list(steps)
-    expected = trajectory_speeds(trajectories).mean(1)[:, index]  # [2P, len(steps)]
+    speeds = trajectory_speeds(trajectories)[..., index]  # [2P, S, len(steps)]
+    if weights is None:
+        expected = speeds.mean(1)
+    else:
+        w = weights.to(speeds).unsqueeze(-1)
+        expected = (w * speeds).sum(1) / w.sum(1).clamp_min(1e-12)
     true = trajectory_speeds(futures)[:, index]
     predicted_change = expected[pairs:] - expected[:pairs]
     true_change = true[pairs:] - true[:pairs]

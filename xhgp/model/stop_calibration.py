@@ -57,18 +57,23 @@ class StopHead(nn.Module):
 
 
 def stop_weights(
-    traj: torch.Tensor, sample_path: torch.Tensor, stop_logits: torch.Tensor, paths: int
+    traj: torch.Tensor,
+    sample_path: torch.Tensor,
+    stop_logits: torch.Tensor,
+    paths: int,
+    through_logits: bool = False,
 ) -> torch.Tensor:
     """[B, S] weights of the sampled trajectories traj [B, S, 12, 2] (path of each: sample_path [B * S] into
     the U = `paths` distinct paths; stop_logits [U]) such that, per path, the stopping samples carry the
     head's probability of the path's samples and the moving ones the rest; a path whose samples all stop or
-    all move keeps weight 1. The weights of a path sum to its sample count."""
+    all move keeps weight 1. The weights of a path sum to its sample count. `through_logits`: the weights
+    carry the logits' gradient (a loss on the weighted prediction then trains the head), else none."""
     b, s = traj.shape[:2]
     stops = (speed_at_horizon(traj.detach()) < STOPPED_MPS).flatten().to(traj.dtype)  # [B * S]
     count = torch.zeros(paths, dtype=traj.dtype).index_add_(0, sample_path, torch.ones_like(stops))
     stopping = torch.zeros(paths, dtype=traj.dtype).index_add_(0, sample_path, stops)
     share = stopping / count.clamp_min(1)  # of each path's samples that stop
-    q = sigmoid(stop_logits.detach().to(traj.dtype))
+    q = sigmoid((stop_logits if through_logits else stop_logits.detach()).to(traj.dtype))
     mixed = (share > 0) & (share < 1)
     up = torch.where(mixed, q / share.clamp_min(1e-12), torch.ones_like(q))
     down = torch.where(mixed, (1 - q) / (1 - share).clamp_min(1e-12), torch.ones_like(q))

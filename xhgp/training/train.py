@@ -36,7 +36,7 @@ from xhgp.model.interaction import interaction_loss
 from xhgp.model.leader_motion_loss import leader_motion_loss
 from xhgp.model.off_lane import road_reference
 from xhgp.model.paired_loss import paired_change_loss
-from xhgp.model.stop_calibration import stop_loss
+from xhgp.model.stop_calibration import stop_loss, stop_weights
 from xhgp.model.xhgp import XHGP, training_loss
 from xhgp.packed_batches import PackedSource, PackedTrainingSet
 from xhgp.packed_graphs import PackedSplit, extract_and_pack, load_split
@@ -488,7 +488,12 @@ def _paired_step(
     pairs = int(batch.pairs)
     batch = flip_horizontal(batch, cfg.flip_probability, state.generator).to(device)
     out = step_model(batch, state.generator)
-    change = paired_change_loss(out.trajectories, batch.y, pairs)
+    weights = None  # with a stop head: the expected speed as the modes' probabilities give it
+    if out.stop_logits is not None:
+        paths = out.stop_logits.shape[0]
+        sample_path = out.paths.inverse.flatten().to(out.trajectories.device)
+        weights = stop_weights(out.trajectories, sample_path, out.stop_logits, paths, through_logits=True)
+    change = paired_change_loss(out.trajectories, batch.y, pairs, weights=weights)
     overlap = interaction_loss(out.trajectories, batch)
     loss = cfg.paired_weight * change + cfg.paired_overlap_weight * overlap
     return loss, {"paired": change.item(), "overlap": overlap.item()}

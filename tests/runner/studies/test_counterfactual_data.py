@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 import yaml
 
 from dsl.compiler import compile_on
@@ -26,6 +27,7 @@ from xhgp.data.scene import Scene
 from xhgp.data.traversal import ground_truth_traversal
 from xhgp.errors import UserError
 from xhgp.graph_schema import VEHICLE
+from xhgp.model.checkpoint import load_checkpoint
 from xhgp.packed_graphs import PackedSplit
 from xhgp.training.config import TrainConfig, load_train_config
 from xhgp.training.train import counterfactual_split
@@ -230,3 +232,15 @@ def test_each_counterfactual_pairs_with_its_factual_sample_and_the_paired_loss_t
     assert row["train_paired"] > 0.0 and row["train_overlap"] >= 0.0
     with pytest.raises(UserError, match="need counterfactual_data"):
         train(replace(cfg, counterfactual_data=()), tmp_path / "unpaired", progress=False)
+
+    # with a stop head the paired loss reads the modes' probabilities: of the losses here, it alone trains
+    # the head (min-ADE trains the decoder beside it; the head's own stop loss is off)
+    calibrated = replace(cfg.model, decoder="yielding", stop_calibration=True)
+    heads = {}
+    for weight in (0.0, 1.0):
+        run = tmp_path / f"stop-head-paired-{weight:g}"
+        parts = dict(train_only=("stop_head", "decoder"), bc_weight=0.0, paired_overlap_weight=0.0)
+        train(replace(cfg, model=calibrated, paired_weight=weight, **parts), run, progress=False)
+        model, _ = load_checkpoint(run / "last.pt")
+        heads[weight] = torch.cat([p.flatten() for p in model.stop_head.parameters()])
+    assert not torch.equal(heads[0.0], heads[1.0])
