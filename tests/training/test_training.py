@@ -208,6 +208,51 @@ def test_flip_mirrors_x_lane_yaw_yaw_rate_and_future():
     assert torch.equal(flip_horizontal(batch, 0.0, torch.Generator()).y, batch.y)
 
 
+def test_a_pair_is_mirrored_together():
+    from torch_geometric.data import Batch
+    from torch_geometric.loader import DataLoader
+
+    from tests import scene_builders as sb
+    from xhgp.graph import build_heterograph
+
+    graphs = [build_heterograph(sb.scene(sb.t_junction().lanes, [], focal_agent=sb.focal(v))) for v in (4, 8)]
+    batch = next(iter(DataLoader(graphs * 2, batch_size=4)))  # two factuals, then the same as counterfactuals
+    seen = set()
+    for seed in range(8):
+        flipped = flip_horizontal(batch, 0.5, torch.Generator().manual_seed(seed), pairs=2)
+        mirrored = (flipped["lane"].x != batch["lane"].x).any(1)  # [N] a lane node mirrored
+        per_graph = [bool(mirrored[flipped["lane"].batch == g].any()) for g in range(4)]
+        assert per_graph[:2] == per_graph[2:]
+        seen.update(per_graph)
+    assert seen == {True, False}  # some pairs mirrored, some not
+    with pytest.raises(ValueError, match="pairs"):
+        flip_horizontal(Batch.from_data_list(graphs), 0.5, torch.Generator(), pairs=2)
+
+
+def test_a_counterfactual_that_is_its_factual_costs_the_paired_loss_nothing():
+    """Common random numbers: the pair's two graphs draw the same samples, so an edit that changes nothing
+    predicts no change; drawn independently (as before), sampling noise alone costs the loss."""
+    from torch_geometric.loader import DataLoader
+
+    from tests import scene_builders as sb
+    from xhgp.graph import build_heterograph
+    from xhgp.model.paired_loss import paired_change_loss
+    from xhgp.model.streams import SampleStreams
+    from xhgp.training import train as training
+
+    torch.manual_seed(0)
+    model = XHGP(ModelConfig(samples_train=16)).train()
+    scenes = [sb.scene(sb.t_junction().lanes, [sb.agent("a", 3, 10 + d, speed=4)]) for d in (0, 8)]
+    batch = next(iter(DataLoader([build_heterograph(s) for s in scenes] * 2, batch_size=4)))
+    batch.pairs = 2
+    state = training._RunState(model, None, None, torch.Generator().manual_seed(3), [], {}, 0)
+    cfg = TrainConfig(paired_weight=1.0, flip_probability=0.5)
+    loss, parts = training._paired_step(cfg, model, state, batch, "cpu")
+    assert loss.item() == 0.0 and parts["paired"] == 0.0
+    independent = model(batch, SampleStreams.spawn(torch.Generator().manual_seed(3), 4))
+    assert paired_change_loss(independent.trajectories, batch.y, 2).item() > 0.0
+
+
 def test_eval_uses_the_devkit_metrics_and_baselines(demo_nusc, tmp_path):
     model = XHGP(ModelConfig(samples_eval=24))
     table = evaluate(model, demo_nusc, "mini_val", limit=12, submission=tmp_path / "sub.json", progress=False)

@@ -43,6 +43,14 @@ class SampleStreams:
         seeds = torch.randint(0, 2**62, (count,), generator=generator)
         return cls(tuple(torch.Generator().manual_seed(int(s)) for s in seeds))
 
+    @classmethod
+    def paired(cls, generator: torch.Generator, pairs: int) -> SampleStreams:
+        """2 x `pairs` streams for P factual graphs then their P counterfactuals, counterfactual i seeded as
+        factual i (training's common random numbers: a pair's difference comes from the edit, as at
+        inference, where both are keyed by the factual's token)."""
+        seeds = torch.randint(0, 2**62, (pairs,), generator=generator).repeat(2)
+        return cls(tuple(torch.Generator().manual_seed(int(s)) for s in seeds))
+
     def __len__(self) -> int:
         return len(self.generators)
 

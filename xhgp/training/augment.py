@@ -22,11 +22,19 @@ from xhgp.graph_schema import (
 )
 
 
-def flip_horizontal(batch: HeteroData, probability: float, generator: torch.Generator) -> HeteroData:
+def flip_horizontal(
+    batch: HeteroData, probability: float, generator: torch.Generator, pairs: int | None = None
+) -> HeteroData:
     """Mirror each graph with `probability`: negate x, lane yaw and yaw rate, and the futures' x (the focal
-    agent's and, where a graph has them, the other agents'). Returns a copy."""
+    agent's and, where a graph has them, the other agents'). With `pairs` (a batch of P factual graphs then
+    their P counterfactuals), graphs i and P + i are mirrored together, one draw each pair. Returns a copy."""
     out = batch.clone()
-    flip = torch.rand(int(out.num_graphs), generator=generator) < probability
+    if pairs is None:
+        flip = torch.rand(int(out.num_graphs), generator=generator) < probability
+    else:
+        if int(out.num_graphs) != 2 * pairs:
+            raise ValueError(f"{int(out.num_graphs)} graphs for {pairs} pairs")
+        flip = (torch.rand(pairs, generator=generator) < probability).repeat(2)
     if not flip.any():
         return out
     lanes = out[LANE].x.view(-1, *LANE_SHAPE).clone()

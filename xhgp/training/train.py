@@ -37,6 +37,7 @@ from xhgp.model.leader_motion_loss import leader_motion_loss
 from xhgp.model.off_lane import road_reference
 from xhgp.model.paired_loss import paired_change_loss
 from xhgp.model.stop_calibration import stop_loss, stop_weights
+from xhgp.model.streams import SampleStreams
 from xhgp.model.xhgp import XHGP, training_loss
 from xhgp.packed_batches import PackedSource, PackedTrainingSet
 from xhgp.packed_graphs import PackedSplit, extract_and_pack, load_split
@@ -483,11 +484,12 @@ def _train_epoch(
 def _paired_step(
     cfg: TrainConfig, step_model: torch.nn.Module, state: _RunState, batch: Batch, device: str
 ) -> tuple[torch.Tensor, dict[str, float]]:
-    """The weighted paired terms of one pair batch (flipped like any batch; no perception augmentation, which
-    could hide the very agent the counterfactual is about) and their values for the log."""
+    """The weighted paired terms of one pair batch and their values for the log. A factual and its
+    counterfactual are mirrored together and sampled from one random stream, so their difference is the
+    edit's; no perception augmentation, which could hide the very agent the counterfactual is about."""
     pairs = int(batch.pairs)
-    batch = flip_horizontal(batch, cfg.flip_probability, state.generator).to(device)
-    out = step_model(batch, state.generator)
+    batch = flip_horizontal(batch, cfg.flip_probability, state.generator, pairs=pairs).to(device)
+    out = step_model(batch, SampleStreams.paired(state.generator, pairs))
     weights = None  # with a stop head: the expected speed as the modes' probabilities give it
     if out.stop_logits is not None:
         paths = out.stop_logits.shape[0]
