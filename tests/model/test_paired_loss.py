@@ -48,3 +48,14 @@ def test_sample_weights_set_the_expected_speed_as_the_modes_probabilities_do():
     matched = paired_change_loss(trajectories, futures, 1, weights=weights)
     assert matched.item() == pytest.approx(0.0, abs=1e-6)
     assert even.item() > 0.5  # half the change missed at 4 s and 6 s: 3 m/s each
+
+
+def test_a_smaller_threshold_pulls_a_small_missed_change_as_hard_as_a_large_one():
+    factual = drive([10.0] * 12)
+    futures = torch.stack([factual, factual])  # the edit changed nothing for traffic
+    for delta, pull in ((1.0, 0.1), (0.05, 1.0)):  # the gradient of a 0.1 m/s miss
+        slowed = drive([10.0] * 6 + [9.9] * 6).requires_grad_()
+        loss = paired_change_loss(torch.stack([factual, slowed])[:, None], futures, pairs=1, delta=delta)
+        (grad,) = torch.autograd.grad(loss, slowed)
+        # the miss at 4 s and 6 s: d loss / d change = pull / 3 steps, change = -(last step's y) / 0.5 s
+        assert grad[11, 1].item() == pytest.approx(-pull / 3 / 0.5, rel=1e-3)

@@ -31,12 +31,15 @@ def paired_change_loss(
     pairs: int,
     steps: tuple[int, ...] = CHANGE_STEPS,
     weights: torch.Tensor | None = None,
+    delta: float = HUBER_DELTA_MPS,
 ) -> torch.Tensor:
     """The mean Huber loss (m/s) between predicted and true changes of expected speed at `steps`.
 
     trajectories [2P, S, 12, 2]: every sampled trajectory of P factual graphs, then of their P
     counterfactuals in the same order; futures [2P, 12, 2]: their labels (recorded, then simulated);
-    weights [2P, S] (optional, >= 0): each sample's weight in its graph's expected speed (default equal)."""
+    weights [2P, S] (optional, >= 0): each sample's weight in its graph's expected speed (default equal);
+    delta: where the loss turns from squared to absolute (m/s); it is the Huber loss divided by delta, so at
+    the default 1 m/s the plain Huber loss."""
     if trajectories.shape[0] != 2 * pairs or futures.shape[0] != 2 * pairs:
         raise ValueError(
             f"{trajectories.shape[0]} graphs for {pairs} pairs: expected factuals then counterfactuals"
@@ -51,4 +54,5 @@ def paired_change_loss(
     true = trajectory_speeds(futures)[:, index]
     predicted_change = expected[pairs:] - expected[:pairs]
     true_change = true[pairs:] - true[:pairs]
-    return torch.nn.functional.huber_loss(predicted_change, true_change, delta=HUBER_DELTA_MPS)
+    # the Huber loss over its threshold (smooth L1): a miss beyond `delta` pulls with gradient 1 whatever delta
+    return torch.nn.functional.smooth_l1_loss(predicted_change, true_change, beta=delta)

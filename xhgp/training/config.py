@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from xhgp.model.config import CHOICE_FIELDS, DECODERS, ModelConfig
+from xhgp.model.paired_loss import HUBER_DELTA_MPS
 from xhgp.problems import DocumentPath, Problem, ScenarioError, suggest
 from xhgp.training.augment import PerceptionAugmentation
 from xhgp.yaml_source import Source, load_source
@@ -54,6 +55,10 @@ class TrainConfig:
     paired_weight: float = 0.0
     paired_overlap_weight: float = 0.0
     pairs_per_step: int = 8
+    # where the paired loss turns from squared to absolute (m/s; the Huber loss over it): at the default a
+    # missed change of 0.1 m/s pulls a tenth as hard as one of 1 m/s, so edits that should change nothing
+    # barely count; at 0.1 both pull alike
+    paired_huber_delta_mps: float = HUBER_DELTA_MPS
     grad_clip: float = 10.0
     flip_probability: float = 0.5  # horizontal-flip augmentation, training only
     seed: int = 0
@@ -95,6 +100,7 @@ RANGES: dict[str, tuple[float | None, float | None, bool]] = {
     "paired_weight": (0, None, False),
     "paired_overlap_weight": (0, None, False),
     "pairs_per_step": (1, None, False),
+    "paired_huber_delta_mps": (0, None, True),
     "grad_clip": (0, None, True),
     "flip_probability": (0, 1, False),
     "seed": (0, None, False),

@@ -495,7 +495,9 @@ def _paired_step(
         paths = out.stop_logits.shape[0]
         sample_path = out.paths.inverse.flatten().to(out.trajectories.device)
         weights = stop_weights(out.trajectories, sample_path, out.stop_logits, paths, through_logits=True)
-    change = paired_change_loss(out.trajectories, batch.y, pairs, weights=weights)
+    change = paired_change_loss(
+        out.trajectories, batch.y, pairs, weights=weights, delta=cfg.paired_huber_delta_mps
+    )
     overlap = interaction_loss(out.trajectories, batch)
     loss = cfg.paired_weight * change + cfg.paired_overlap_weight * overlap
     return loss, {"paired": change.item(), "overlap": overlap.item()}
