@@ -16,15 +16,13 @@ checkpoint that reports its modes' leaders works (the car-following or yielding 
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import numpy as np
-from study_variant import compiled_variant
+from study_variant import variant_and_predictor, variant_parser
 
 from runner.factual_and_variants import predict_factual_and_variants
 from runner.ground_truth import SIMULATED, ground_truths
 from xhgp.constants import STOPPED_MPS
-from xhgp.inference.predictor_spec import load_predictor
 from xhgp.metrics.prediction_measures import mode_speeds
 from xhgp.resim.resimulate import Resimulator
 from xhgp.synth.resim_bundle import open_bundle
@@ -52,23 +50,19 @@ def on_route_speed(scene, prediction) -> tuple[float, float]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--checkpoint", required=True, help="a checkpoint that reports its modes' leaders")
-    parser.add_argument("--study", default="scenarios/studies/faithfulness-demo.yaml")
-    parser.add_argument("--variant", default="stopped_ahead", help="the study's scenario name")
+    parser = variant_parser(__doc__, "a checkpoint that reports its modes' leaders", "stopped_ahead")
     parser.add_argument("--simulate", action="store_true", help="re-simulate each variant (minutes)")
     args = parser.parse_args()
-    rows, leads, vid, motions = _measure(args)
+    rows, leads, vid, motions = _measure(parser, args)
     _print(rows, leads, vid, motions, args)
 
 
-def _measure(args: argparse.Namespace) -> tuple[np.ndarray, list[str], str]:
+def _measure(parser: argparse.ArgumentParser, args: argparse.Namespace) -> tuple[np.ndarray, list[str], str]:
     """Per sample: (p blocked by the inserted agent, speed 6 s of those modes, of the others, p led by another
     agent, factual and counterfactual expected speed 6 s, the inserted agent's gap, recorded and simulated
     speed 6 s), what leads each sample's most likely mode, and per counterfactual mode led by a stopped agent
     (the agent is the inserted one, the mode's probability, the leader's predicted acceleration)."""
-    spec, dataset, vid, compiled = compiled_variant(args.study, args.variant)
-    predictor = load_predictor(str(Path(args.checkpoint)), spec.samples_per_prediction)
+    spec, dataset, vid, compiled, predictor = variant_and_predictor(parser, args)
     bases = {c.base.token: c.base for c in compiled}
     paired = predict_factual_and_variants(predictor, bases, compiled, spec.model_seed, chunk=32)
 

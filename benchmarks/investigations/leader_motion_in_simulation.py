@@ -11,17 +11,12 @@ off, cannot show the speed the edit gives back.
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
-
 import numpy as np
 import torch
-from study_variant import compiled_variant
+from study_variant import variant_and_predictor, variant_parser
 
 from runner.factual_and_variants import predict_factual_and_variants
 from runner.ground_truth import SIMULATED, ground_truths
-from xhgp.errors import UserError
-from xhgp.inference.predictor_spec import load_predictor
 from xhgp.metrics.prediction_measures import mode_speeds
 from xhgp.model.leader_motion_loss import realised_acceleration
 from xhgp.resim.resimulate import Resimulator
@@ -53,16 +48,9 @@ def leader_row(prediction, futures: dict[str, np.ndarray], pedestrians: set[str]
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--checkpoint", required=True, help="a checkpoint that predicts its leaders' motion")
-    parser.add_argument("--study", default="scenarios/studies/faithfulness-demo.yaml")
-    parser.add_argument("--variant", default="remove_leader", help="the study's scenario name")
+    parser = variant_parser(__doc__, "a checkpoint that predicts its leaders' motion", "remove_leader")
     args = parser.parse_args()
-    spec, dataset, vid, compiled = compiled_variant(args.study, args.variant)
-    try:
-        predictor = load_predictor(str(Path(args.checkpoint)), spec.samples_per_prediction)
-    except UserError as exc:
-        parser.error(str(exc))
+    spec, dataset, vid, compiled, predictor = variant_and_predictor(parser, args)
     bases = {c.base.token: c.base for c in compiled}
     paired = predict_factual_and_variants(predictor, bases, compiled, spec.model_seed, chunk=32)
     root = dataset.nusc.dataroot

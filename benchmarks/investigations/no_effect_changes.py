@@ -14,16 +14,13 @@ them for these edits).
 
 from __future__ import annotations
 
-import argparse
 from collections import Counter
-from pathlib import Path
 
 import numpy as np
-from study_variant import compiled_variant
+from study_variant import variant_and_predictor, variant_parser
 
 from runner.factual_and_variants import predict_factual_and_variants
 from runner.studies.faithfulness import NOISE_SEEDS, STEPS
-from xhgp.inference.predictor_spec import load_predictor
 from xhgp.metrics.prediction_measures import mean_speed
 
 
@@ -40,14 +37,9 @@ def traversal_distance(a, b) -> float:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--checkpoint", required=True, help="a checkpoint (or any predictor spec)")
-    parser.add_argument("--study", default="scenarios/studies/faithfulness-demo.yaml")
-    parser.add_argument("--variant", default="stopped_behind", help="the study's scenario name")
+    parser = variant_parser(__doc__, "a checkpoint (or any predictor spec)", "stopped_behind")
     args = parser.parse_args()
-    spec, _, vid, compiled = compiled_variant(args.study, args.variant)
-    name = args.checkpoint if ":" in args.checkpoint else str(Path(args.checkpoint))
-    predictor = load_predictor(name, spec.samples_per_prediction)
+    spec, _, vid, compiled, predictor = variant_and_predictor(parser, args)
     bases = {c.base.token: c.base for c in compiled}
     noise_seeds = [spec.model_seed + 1 + k for k in range(NOISE_SEEDS)]
     paired = predict_factual_and_variants(predictor, bases, compiled, spec.model_seed, noise_seeds, chunk=32)
