@@ -1,0 +1,52 @@
+# configs/yielding-queue-decoder-sees-leaders-paired-finetune.yaml's checkpoint (demo mini_val minADE_5 0.788)
+# with every weight trained (at a quarter of the learning rate, with the leader-motion and stop losses that
+# keep those heads), under the paired loss with common random numbers (a pair sampled from one stream and
+# mirrored together) and its threshold at 0.1 m/s instead of 1. Why: on faithfulness-demo's car stopped
+# behind, half the samples change by more than their noise floor, 3.2x it at the median, and 60 % of those
+# with the traversals moved beyond the run seeds' spread
+# (benchmarks/investigations/no_effect_changes.py): the edit reaches the policy and the encoding, which a
+# head-only cell does not train; and at a 1 m/s threshold a missed change of 0.1 m/s pulls a tenth as hard
+# as a missed 1 m/s, so the edits that should change nothing barely counted. Its control, the threshold at
+# 1 m/s: configs/yielding-queue-decoder-sees-leaders-whole-paired-finetune.yaml.
+# Chosen before it ran: the epoch best on train_val (best.pt) is the candidate; shipped as the default only
+# if every plain expectation of the shipped scenario files passes with it, its town val minADE_5 is within 1 % of
+# xhgp-town's (<= 1.202), its demo mini_val minADE_5 is no worse than xhgp-town's (<= 0.829), its
+# probability on stopping for cars still moving at 6 s is at most 4 % on the demo's mini_val and 8 % on the
+# held-out layout, and on faithfulness-demo's stopped car ahead it predicts at least 80 % of the simulated
+# change at 6 s; every other figure of the goals is reported, met or not (docs/experiments/).
+dataroot: data/town-train
+version: v1.0-trainval
+train_split: train
+val_split: train_val
+init_checkpoint: outputs/yielding-queue-decoder-sees-leaders-paired/best.pt
+init_decoder: true
+counterfactual_data: [data/town-train-counterfactuals-balanced]
+paired_weight: 1.0
+paired_huber_delta_mps: 0.1
+pairs_per_step: 8
+epochs: 6
+batch_size: 32
+lr: 0.00025
+weight_decay: 0.01
+lr_step_epochs: 2
+lr_gamma: 0.5
+bc_weight: 0.5
+grad_clip: 10.0
+flip_probability: 0.5
+leader_motion_weight: 1.0
+stop_weight: 1.0
+seed: 0
+model:
+  hidden: 32
+  layers: 2
+  samples_train: 100
+  samples_eval: 1000
+  modes: 10
+  residual: true
+  path_heads: 32
+  decoder: yielding
+  follow: queue
+  leader_motion: predicted
+  yielding_cap: leader_until_clear
+  stop_calibration: true
+  decoder_sees_leaders: true
