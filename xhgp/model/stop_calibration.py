@@ -70,8 +70,10 @@ def stop_weights(
     carry the logits' gradient (a loss on the weighted prediction then trains the head), else none."""
     b, s = traj.shape[:2]
     stops = (speed_at_horizon(traj.detach()) < STOPPED_MPS).flatten().to(traj.dtype)  # [B * S]
-    count = torch.zeros(paths, dtype=traj.dtype).index_add_(0, sample_path, torch.ones_like(stops))
-    stopping = torch.zeros(paths, dtype=traj.dtype).index_add_(0, sample_path, stops)
+    count = torch.zeros(paths, dtype=traj.dtype, device=traj.device).index_add_(
+        0, sample_path, torch.ones_like(stops)
+    )
+    stopping = torch.zeros(paths, dtype=traj.dtype, device=traj.device).index_add_(0, sample_path, stops)
     share = stopping / count.clamp_min(1)  # of each path's samples that stop
     q = sigmoid((stop_logits if through_logits else stop_logits.detach()).to(traj.dtype))
     mixed = (share > 0) & (share < 1)
