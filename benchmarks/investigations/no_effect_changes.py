@@ -4,12 +4,14 @@ file (default: faithfulness-demo's car stopped behind), per sample the predicted
 takes it), and how far the traversals the policy samples moved (total variation between the factual and the
 counterfactual distribution over distinct paths) against how far they move between run seeds alone. A
 change outside the noise with the traversals inside theirs comes from the trajectories (the encoding the
-decoder reads), one with the traversals outside from the policy. Every sample the edit compiles on is
-counted (no re-simulation: the faithfulness report keeps only those whose simulated change is nil, most of
-them for these edits).
+decoder reads), one with the traversals outside from the policy. With `--channels` (a checkpoint), the
+counterfactual again with the edited agents' edges of one relation removed from the graph (vehicle-to-lane,
+vehicle-to-vehicle, both with pedestrian-to-vehicle): which relation carries the reaction. Every sample the
+edit compiles on is counted (no re-simulation: the faithfulness report keeps only those whose simulated
+change is nil, most of them for these edits).
 
     python benchmarks/investigations/no_effect_changes.py --checkpoint outputs/ck/G-remade.pt \
-        --variant stopped_behind
+        --variant stopped_behind --channels
 """
 
 from __future__ import annotations
@@ -17,11 +19,22 @@ from __future__ import annotations
 from collections import Counter
 
 import numpy as np
+import torch
 from study_variant import variant_and_predictor, variant_parser
 
 from runner.factual_and_variants import predict_factual_and_variants
 from runner.studies.faithfulness import NOISE_SEEDS, STEPS
+from xhgp.graph import build_heterograph, node_ids
+from xhgp.graph_schema import NODE_TYPES
+from xhgp.inference.predict import InferenceInput, predict_samples
 from xhgp.metrics.prediction_measures import mean_speed
+from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint
+
+CHANNELS = {  # what `--channels` removes of the edited agents' edges
+    "vehicle-to-lane": ("v2l",),
+    "vehicle-to-vehicle": ("v2v",),
+    "all three relations": ("v2l", "v2v", "p2v"),
+}
 
 
 def expected_speed(prediction) -> np.ndarray:
@@ -36,8 +49,29 @@ def traversal_distance(a, b) -> float:
     return 0.5 * sum(abs(pa[k] - pb[k]) for k in set(pa) | set(pb))
 
 
+def without_edges(compiled, relations: tuple[str, ...]) -> InferenceInput:
+    """The counterfactual of a compiled variant with every edge of `relations` that starts or ends at an
+    agent the edit inserted or moved removed (its nodes stay), keyed by the factual's stream."""
+    graph = build_heterograph(compiled.scene)
+    ids = node_ids(compiled.scene)
+    edited = {nt: [i for i, t in enumerate(ids[nt]) if t in compiled.edited_agents] for nt in NODE_TYPES}
+    for src, rel, dst in graph.edge_types:
+        if rel not in relations:
+            continue
+        store = graph[src, rel, dst]
+        keep = torch.ones(store.edge_index.shape[1], dtype=torch.bool)
+        for i in edited[src]:
+            keep &= store.edge_index[0] != i
+        for i in edited[dst]:
+            keep &= store.edge_index[1] != i
+        for key, value in list(store.items()):
+            store[key] = value[:, keep] if key == "edge_index" else value[keep]
+    return InferenceInput(compiled.scene, graph=graph, stream=compiled.base.token)
+
+
 def main() -> None:
     parser = variant_parser(__doc__, "a checkpoint (or any predictor spec)", "stopped_behind")
+    parser.add_argument("--channels", action="store_true", help="also with the edited agents' edges removed")
     args = parser.parse_args()
     spec, _, vid, compiled, predictor = variant_and_predictor(parser, args)
     bases = {c.base.token: c.base for c in compiled}
@@ -80,6 +114,24 @@ def main() -> None:
     for label, sel in (("within the noise", within), ("outside it", ~within)):
         if sel.any():
             print(f"    {label}: {sel.sum()} samples, traversals moved in {paths_moved[sel].mean():.0%}")
+    if args.channels:
+        model, _ = load_checkpoint(resolve_checkpoint(args.checkpoint))
+        model.eval()
+        print("  the edited agents' edges removed:")
+        for label, relations in CHANNELS.items():
+            inputs = [without_edges(c, relations) for c in compiled]
+            cut = predict_samples(model, inputs, spec.model_seed, spec.samples_per_prediction)
+            change = np.array(
+                [
+                    np.abs(expected_speed(p) - expected_speed(paired.factual[c.base.token]))[steps]
+                    for c, p in zip(compiled, cut, strict=True)
+                ]
+            )
+            inside = np.all(change <= floor + 1e-9, axis=1)
+            print(
+                f"    {label:20s} within the noise floor {inside.mean():4.0%}, median |change| at 6 s "
+                f"{np.median(change[:, 1]):.3f} m/s"
+            )
 
 
 if __name__ == "__main__":
