@@ -37,6 +37,8 @@ from xhgp.graph_schema import (
 if TYPE_CHECKING:
     from collections.abc import Sequence
 
+    from torch_geometric.data.storage import EdgeStorage
+
 
 def _lane_arrays(scene: Scene) -> tuple[torch.Tensor, torch.Tensor]:
     """(x [N, poses * features] float32, zero past a node's poses; mask [N, poses]) of the lane nodes."""
@@ -153,6 +155,13 @@ def build_heterograph(scene: Scene) -> HeteroData:
     data.y = torch.from_numpy(future)
     data.token = scene.token
     return data
+
+
+def keep_edges(store: EdgeStorage, keep: torch.Tensor) -> None:
+    """Keep the edges of one relation's edge store where `keep` [E] bool is True, every per-edge attribute
+    (`visited`, ...) with them; in place."""
+    for key, value in list(store.items()):
+        store[key] = value[:, keep] if key == "edge_index" else value[keep]
 
 
 def with_agent_futures(graph: HeteroData, scene: Scene, futures: dict[str, np.ndarray] | None) -> HeteroData:

@@ -24,7 +24,7 @@ from study_variant import variant_and_predictor, variant_parser
 
 from runner.factual_and_variants import predict_factual_and_variants
 from runner.studies.faithfulness import NOISE_SEEDS, STEPS
-from xhgp.graph import build_heterograph, node_ids
+from xhgp.graph import build_heterograph, keep_edges, node_ids
 from xhgp.graph_schema import NODE_TYPES
 from xhgp.inference.predict import InferenceInput, predict_samples
 from xhgp.metrics.prediction_measures import mean_speed
@@ -64,8 +64,7 @@ def without_edges(compiled, relations: tuple[str, ...]) -> InferenceInput:
             keep &= store.edge_index[0] != i
         for i in edited[dst]:
             keep &= store.edge_index[1] != i
-        for key, value in list(store.items()):
-            store[key] = value[:, keep] if key == "edge_index" else value[keep]
+        keep_edges(store, keep)
     return InferenceInput(compiled.scene, graph=graph, stream=compiled.base.token)
 
 
@@ -78,11 +77,12 @@ def main() -> None:
     noise_seeds = [spec.model_seed + 1 + k for k in range(NOISE_SEEDS)]
     paired = predict_factual_and_variants(predictor, bases, compiled, spec.model_seed, noise_seeds, chunk=32)
     steps = list(STEPS.values())
+    factual_speed = {token: expected_speed(p) for token, p in paired.factual.items()}
     rows = []
     for c, cf in zip(compiled, paired.variants, strict=True):
         factual = paired.factual[c.base.token]
         noise = [n[c.base.token] for n in paired.noise]
-        base = expected_speed(factual)
+        base = factual_speed[c.base.token]
         change = np.abs(expected_speed(cf) - base)[steps]
         floor = np.max([np.abs(expected_speed(n) - base)[steps] for n in noise], axis=0)
         moved = traversal_distance(factual, cf)
@@ -121,16 +121,16 @@ def main() -> None:
         for label, relations in CHANNELS.items():
             inputs = [without_edges(c, relations) for c in compiled]
             cut = predict_samples(model, inputs, spec.model_seed, spec.samples_per_prediction)
-            change = np.array(
+            cut_change = np.array(
                 [
-                    np.abs(expected_speed(p) - expected_speed(paired.factual[c.base.token]))[steps]
+                    np.abs(expected_speed(p) - factual_speed[c.base.token])[steps]
                     for c, p in zip(compiled, cut, strict=True)
                 ]
             )
-            inside = np.all(change <= floor + 1e-9, axis=1)
+            inside = np.all(cut_change <= floor + 1e-9, axis=1)
             print(
                 f"    {label:20s} within the noise floor {inside.mean():4.0%}, median |change| at 6 s "
-                f"{np.median(change[:, 1]):.3f} m/s"
+                f"{np.median(cut_change[:, 1]):.3f} m/s"
             )
 
 

@@ -11,6 +11,7 @@ from dsl.context import EditContext, Located
 from dsl.edit_ops import Edit, fraction_between_0_and_1
 from dsl.edits.registry import register
 from dsl.edits.schema_parts import op_schema, quantity
+from xhgp.graph import keep_edges
 from xhgp.graph_schema import EDGE_TYPES, RELATIONS
 
 if TYPE_CHECKING:
@@ -56,8 +57,7 @@ def drop_edges(graph: HeteroData, edit: DropEdges, ctx: EditContext) -> tuple[He
 
     generator = torch.Generator().manual_seed(int(ctx.rng().integers(2**31)))
     keep = torch.rand(n, generator=generator) >= fraction
-    for key, value in list(store.items()):
-        store[key] = value[:, keep] if key == "edge_index" else value[keep]
+    keep_edges(store, keep)
     return (
         out,
         f"edits[{ctx.path[-1]}] drop_edges: dropped {int((~keep).sum())} of {n} {edit.relation} edges",

@@ -231,7 +231,7 @@ def test_a_pair_is_mirrored_together():
 
 def test_a_counterfactual_that_is_its_factual_costs_the_paired_loss_nothing():
     """Common random numbers: the pair's two graphs draw the same samples, so an edit that changes nothing
-    predicts no change; drawn independently (as before), sampling noise alone costs the loss."""
+    predicts no change; drawn independently, sampling noise alone costs the loss."""
     from torch_geometric.loader import DataLoader
 
     from tests import scene_builders as sb
