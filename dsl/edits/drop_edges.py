@@ -11,7 +11,6 @@ from dsl.context import EditContext, Located
 from dsl.edit_ops import Edit, fraction_between_0_and_1
 from dsl.edits.registry import register
 from dsl.edits.schema_parts import op_schema, quantity
-from xhgp.graph import keep_edges
 from xhgp.graph_schema import EDGE_TYPES, RELATIONS
 
 if TYPE_CHECKING:
@@ -53,7 +52,9 @@ def drop_edges(graph: HeteroData, edit: DropEdges, ctx: EditContext) -> tuple[He
     out = graph.clone()
     store = out[edge_type]
     n = store.edge_index.shape[1]
-    import torch
+    import torch  # here, not at the top: `cf check` loads every edit and must not import torch
+
+    from xhgp.graph import keep_edges
 
     generator = torch.Generator().manual_seed(int(ctx.rng().integers(2**31)))
     keep = torch.rand(n, generator=generator) >= fraction
