@@ -19,6 +19,7 @@ CHOICE_FIELDS = {
     "yielding_resume": (YIELDING_RESUMES, "jump", ("yielding",)),
     "follow": (FOLLOWS, None, ()),
 }
+RULE_FIELDS = ("silence_vehicles_behind",)  # switches without weights that a fine-tune may turn on or off
 DECODER_FIELDS = (
     "decoder",
     "follow",
@@ -93,6 +94,8 @@ class ModelConfig:
     decoder_sees_controls: bool = False  # ... and how far along each path the first stop line or traffic
     # light is (`path_geometry.PathPolylines.control_gap`), through a layer of its own starting at nought: a
     # car standing short of the line with nobody ahead will move up, one at the line may be held by the light
+    silence_vehicles_behind: bool = False  # vehicles more than 5 m behind the focal car send no vehicle-to-lane
+    # or vehicle-to-vehicle message (the graph keeps its edges; model/vehicles_behind.py). A rule, no weights
     stop_calibration: bool = False  # a head gives each path's stopping samples the probability it predicts
     # of being stopped at 6 s; the modes' probabilities follow (model/stop_calibration.py)
 

@@ -43,6 +43,7 @@ from xhgp.model.rowwise import one_blas_thread
 from xhgp.model.sampler import UniqueTraversals, option_table, sample_traversals, unique_traversals
 from xhgp.model.stop_calibration import StopHead, leader_features, stop_weights
 from xhgp.model.streams import SampleStreams
+from xhgp.model.vehicles_behind import silenced_edges, vehicles_behind_focal
 from xhgp.model.yielding_decoder import RECORDED_TRAFFIC_IDM, HoldRule, LeaderHeads, YieldingDecoder
 
 
@@ -208,18 +209,17 @@ class XHGP(nn.Module):
         x = {nt: batch[nt].x for nt in (LANE, VEHICLE, PEDESTRIAN)}
         masks = {nt: batch[nt].mask for nt in (LANE, VEHICLE, PEDESTRIAN)}
         edge_index = {et: batch[et].edge_index for et in EDGE_TYPES}
-        for et in EDGE_TYPES:
-            if "message_mask" in batch[et]:
-                edge_index[et] = edge_index[et][:, batch[et].message_mask]
-        enc, focal_enc, attention, nodes = self.encode(x, edge_index, masks, focal, edge_weight, nodes)
-        for et in EDGE_TYPES:
-            if "message_mask" in batch[et]:  # removed edges report attention 0, so edges keep their positions
-                keep = batch[et].message_mask
-                for layer in attention:
-                    alpha = layer["object"][et]
-                    layer["object"][et] = alpha.new_zeros((keep.shape[0], *alpha.shape[1:])).index_put(
-                        (keep,), alpha
-                    )
+        keep = self._messages_kept(batch, edge_index, x, masks, focal)
+        messages = {et: ei[:, keep[et]] if et in keep else ei for et, ei in edge_index.items()}
+        if edge_weight is not None:
+            edge_weight = {et: w[keep[et]] if et in keep else w for et, w in edge_weight.items()}
+        enc, focal_enc, attention, nodes = self.encode(x, messages, masks, focal, edge_weight, nodes)
+        for et, kept in keep.items():  # removed edges report attention 0, so edges keep their positions
+            for layer in attention:
+                alpha = layer["object"][et]
+                layer["object"][et] = alpha.new_zeros((kept.shape[0], *alpha.shape[1:])).index_put(
+                    (kept,), alpha
+                )
         policy_edges = torch.cat([batch[SUCC].edge_index, batch[PROX].edge_index], 1)
         edge_type = torch.cat(
             [
@@ -251,6 +251,24 @@ class XHGP(nn.Module):
             nodes,
             geometry,
         )
+
+    def _messages_kept(
+        self,
+        batch: HeteroData,
+        edge_index: dict[tuple[str, str, str], torch.Tensor],
+        x: dict[str, torch.Tensor],
+        masks: dict[str, torch.Tensor],
+        focal: torch.Tensor,
+    ) -> dict[tuple[str, str, str], torch.Tensor]:
+        """{edge type: [E_t] bool} the edges that pass messages, for the edge types that lose some: those
+        off an explanation's `message_mask`, and (`silence_vehicles_behind`) those from vehicles behind the
+        focal car (`vehicles_behind`)."""
+        keep = {et: batch[et].message_mask for et in EDGE_TYPES if "message_mask" in batch[et]}
+        if self.config.silence_vehicles_behind:
+            behind = vehicles_behind_focal(x[VEHICLE], masks[VEHICLE], _graph_of(batch[VEHICLE]), focal)
+            for et, kept in silenced_edges(edge_index, behind).items():
+                keep[et] = keep[et] & kept if et in keep else kept
+        return keep
 
     def decode(
         self, e: Encoded, paths: UniqueTraversals, z: torch.Tensor, samples: int

@@ -31,7 +31,7 @@ from xhgp.inference.predict import forward_pass
 from xhgp.metrics.displacement import displacement_metrics
 from xhgp.metrics.measures import OLD_SPELLINGS
 from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint, save_checkpoint
-from xhgp.model.config import DECODER_FIELDS
+from xhgp.model.config import DECODER_FIELDS, RULE_FIELDS
 from xhgp.model.interaction import interaction_loss
 from xhgp.model.leader_motion_loss import leader_motion_loss
 from xhgp.model.off_lane import road_reference
@@ -289,7 +289,8 @@ HEAD_OF_FIELD = {
 
 def _initial_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
     """The state dict a fine-tune starts from: all of `cfg.init_checkpoint`'s, or (`init_decoder: false`)
-    all but its decoder's, whose config may then differ from `cfg.model` in the decoder's fields only. A decoder
+    all but its decoder's, whose config may then differ from `cfg.model` in the decoder's fields only (and,
+    either way, in the switches without weights, RULE_FIELDS). A decoder
     that grows the checkpoint's (the yielding decoder on the paper's) keeps its weights with
     `init_decoder: true`; only its new part starts afresh."""
     path = resolve_checkpoint(cfg.init_checkpoint)
@@ -297,12 +298,13 @@ def _initial_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
     grown = (model.config.decoder, cfg.model.decoder) in FRESH_WHEN_GROWN or any(
         getattr(cfg.model, field) and not getattr(model.config, field) for field in HEAD_OF_FIELD
     )
+    rules = {name: getattr(model.config, name) for name in RULE_FIELDS}
     if cfg.init_decoder and not grown:
-        return load_checkpoint(path, cfg.model)[0].state_dict()
-    decoder_of = {name: getattr(cfg.model, name) for name in DECODER_FIELDS}
+        return load_checkpoint(path, replace(cfg.model, **rules))[0].state_dict()
+    decoder_of = {name: getattr(cfg.model, name) for name in DECODER_FIELDS + RULE_FIELDS}
     if replace(model.config, **decoder_of) != cfg.model:
         checkpoint_decoder = {name: getattr(model.config, name) for name in DECODER_FIELDS}
-        load_checkpoint(path, replace(cfg.model, **checkpoint_decoder))  # names the difference
+        load_checkpoint(path, replace(cfg.model, **checkpoint_decoder, **rules))  # names the difference
     if cfg.init_decoder:
         return model.state_dict()
     return {k: v for k, v in model.state_dict().items() if not k.startswith("decoder.")}
