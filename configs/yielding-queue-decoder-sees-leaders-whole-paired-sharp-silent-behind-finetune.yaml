@@ -1,6 +1,6 @@
 # configs/yielding-queue-decoder-sees-leaders-whole-paired-sharp-finetune.yaml (WPS) with one change: vehicles
 # more than 5 m behind the focal car send no vehicle-to-lane or vehicle-to-vehicle message
-# (`silence_vehicles_behind`, model/vehicles_behind.py; the graph keeps the paper's edges). Why: WPS still
+# (`silence_vehicles_behind`, model/vehicle_messages.py; the graph keeps the paper's edges). Why: WPS still
 # reacts to a car stopped 15 m behind in about half of faithfulness-demo's samples, and
 # benchmarks/investigations/no_effect_changes.py --channels traced that to the car's vehicle-to-lane edges
 # (every vehicle joins every lane node within 10 m, the focal lane's among them) and its vehicle-to-vehicle

@@ -26,6 +26,7 @@ from xhgp.graph_schema import (
     PEDESTRIAN,
     PROX,
     SUCC,
+    V2L,
     VEHICLE,
 )
 from xhgp.model.car_following import CarFollowingDecoder, leader_agents, with_motion
@@ -43,7 +44,7 @@ from xhgp.model.rowwise import one_blas_thread
 from xhgp.model.sampler import UniqueTraversals, option_table, sample_traversals, unique_traversals
 from xhgp.model.stop_calibration import StopHead, leader_features, stop_weights
 from xhgp.model.streams import SampleStreams
-from xhgp.model.vehicles_behind import silenced_edges, vehicles_behind_focal
+from xhgp.model.vehicle_messages import last_positions, on_own_lanes, silenced_edges, vehicles_behind_focal
 from xhgp.model.yielding_decoder import RECORDED_TRAFFIC_IDM, HoldRule, LeaderHeads, YieldingDecoder
 
 
@@ -261,13 +262,24 @@ class XHGP(nn.Module):
         focal: torch.Tensor,
     ) -> dict[tuple[str, str, str], torch.Tensor]:
         """{edge type: [E_t] bool} the edges that pass messages, for the edge types that lose some: those
-        off an explanation's `message_mask`, and (`silence_vehicles_behind`) those from vehicles behind the
-        focal car (`vehicles_behind`)."""
+        off an explanation's `message_mask`, those from vehicles behind the focal car
+        (`silence_vehicles_behind`) and from vehicles to lanes they are not on (`vehicles_join_own_lanes`; both
+        in `vehicle_messages`)."""
         keep = {et: batch[et].message_mask for et in EDGE_TYPES if "message_mask" in batch[et]}
+
+        def also(et: tuple[str, str, str], kept: torch.Tensor) -> None:
+            keep[et] = keep[et] & kept if et in keep else kept
+
         if self.config.silence_vehicles_behind:
             behind = vehicles_behind_focal(x[VEHICLE], masks[VEHICLE], _graph_of(batch[VEHICLE]), focal)
             for et, kept in silenced_edges(edge_index, behind).items():
-                keep[et] = keep[et] & kept if et in keep else kept
+                also(et, kept)
+        if self.config.vehicles_join_own_lanes:
+            is_focal = torch.zeros(x[VEHICLE].shape[0], dtype=torch.bool, device=focal.device)
+            is_focal[focal] = True
+            poses = x[LANE].view(-1, *LANE_SHAPE)[..., :2]
+            position = last_positions(x[VEHICLE], masks[VEHICLE])[0]
+            also(V2L, on_own_lanes(edge_index[V2L], position, poses, masks[LANE], is_focal))
         return keep
 
     def decode(

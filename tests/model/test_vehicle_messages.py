@@ -1,4 +1,5 @@
-"""`silence_vehicles_behind`: a car behind the focal car sends no messages, so it changes no prediction."""
+"""The rules of `vehicle_messages`: a car behind the focal car sends no messages, so it changes no prediction
+(`silence_vehicles_behind`); a vehicle joins only the lanes it is on (`vehicles_join_own_lanes`)."""
 
 from __future__ import annotations
 
@@ -13,10 +14,10 @@ from torch_geometric.loader import DataLoader
 from tests import scene_builders as sb
 from tests.model.batch_checks import assert_alone_as_in_a_batch
 from xhgp.graph import build_heterograph
-from xhgp.graph_schema import FOCAL_INDEX, V2L, V2V, VEHICLE
+from xhgp.graph_schema import FOCAL_INDEX, LANE, LANE_SHAPE, V2L, V2V, VEHICLE
 from xhgp.inference import predict_samples
 from xhgp.model.config import ModelConfig
-from xhgp.model.vehicles_behind import BEHIND_FOCAL_M, vehicles_behind_focal
+from xhgp.model.vehicle_messages import BEHIND_FOCAL_M, last_positions, on_own_lanes, vehicles_behind_focal
 from xhgp.model.xhgp import XHGP
 
 SILENT = ModelConfig(samples_train=40, samples_eval=60, silence_vehicles_behind=True)
@@ -103,14 +104,15 @@ def test_silenced_edges_keep_their_places_and_report_attention_nought():
             assert torch.all(alpha[~from_behind].sum(-1) > 0)
 
 
-def test_a_prediction_with_the_switch_does_not_depend_on_its_batch():
+@pytest.mark.parametrize("own_lanes", [False, True])
+def test_a_prediction_with_the_rules_does_not_depend_on_its_batch(own_lanes):
     scenes = [
         _road(sb.agent("stopped", 0.0, -15.0)),
         _road(sb.agent("ahead", 0.0, 25.0, speed=4), sb.agent("behind", 3.5, -12.0, speed=7)),
         sb.t_junction(),
     ]
     torch.manual_seed(0)
-    assert_alone_as_in_a_batch(XHGP(SILENT).eval(), scenes)
+    assert_alone_as_in_a_batch(XHGP(replace(SILENT, vehicles_join_own_lanes=own_lanes)).eval(), scenes)
 
 
 def test_a_fine_tune_may_turn_the_switch_on_and_keeps_every_weight():
@@ -133,3 +135,43 @@ def test_a_fine_tune_may_turn_the_switch_on_and_keeps_every_weight():
     other = replace(cfg, model=replace(cfg.model, hidden=16))
     with pytest.raises(UserError, match="hidden"):
         _initial_weights(other)
+
+
+def _two_lanes(*agents):
+    """The straight road's three nodes (x = 0) and a parallel lane one lane to the left (x = -3.5, node 3)."""
+    lanes = [*sb.straight_road().lanes, sb.lane(3, (-3.5, -10), (-3.5, 9))]
+    return sb.scene(lanes, agents)
+
+
+def _own_lane_edges(scene) -> set[tuple[int, int]]:
+    g = build_heterograph(scene)
+    is_focal = torch.zeros(g[VEHICLE].num_nodes, dtype=torch.bool)
+    is_focal[FOCAL_INDEX] = True
+    position = last_positions(g[VEHICLE].x, g[VEHICLE].mask)[0]
+    poses = g[LANE].x.view(-1, *LANE_SHAPE)[..., :2]
+    kept = on_own_lanes(g[V2L].edge_index, position, poses, g[LANE].mask, is_focal)
+    return {tuple(e) for e in g[V2L].edge_index[:, kept].T.tolist()}
+
+
+def test_a_vehicle_joins_only_the_lane_it_is_on_and_the_focal_car_every_lane():
+    scene = _two_lanes(sb.agent("left lane", -3.5, 5.0), sb.agent("off centre", 1.5, 15.0))
+    all_edges = {tuple(e) for e in build_heterograph(scene)[V2L].edge_index.T.tolist()}
+    assert (1, 0) in all_edges and (1, 1) in all_edges  # the graph's 10 m radius joins it to the road too
+    kept = _own_lane_edges(scene)
+    assert {e for e in kept if e[0] == FOCAL_INDEX} == {(0, n) for n in range(4)}
+    assert {e for e in kept if e[0] == 1} == {(1, 3)}
+    assert {e for e in kept if e[0] == 2} == {(2, 1)}  # 1.5 m off the centreline is still on it
+
+
+def test_a_car_in_the_adjacent_lane_sends_no_message_to_the_focal_lane():
+    scene = _two_lanes(sb.agent("left lane", -3.5, 5.0))
+    g = build_heterograph(scene)
+    batch = next(iter(DataLoader([g], batch_size=1)))
+    torch.manual_seed(0)
+    out = XHGP(replace(SILENT, vehicles_join_own_lanes=True)).eval()(batch, torch.Generator().manual_seed(0))
+    edges = g[V2L].edge_index.T.tolist()
+    for layer in out.attention:
+        alpha = layer["object"][V2L]
+        for e, a in zip(edges, alpha, strict=True):
+            heard = e[0] == FOCAL_INDEX or e == [1, 3]
+            assert bool(torch.all(a > 0)) if heard else bool(torch.all(a == 0)), e

@@ -1,0 +1,73 @@
+"""Two rules that keep vehicles' messages from encodings they cannot matter to; each a model switch, no weights.
+
+`silence_vehicles_behind`:
+The graph joins every vehicle to every lane node within 10 m (the paper's rule), so a car stopped 15 m
+behind the focal car reaches the focal lane's encoding that the policy and the path attention read, and
+through it the prediction (benchmarks/investigations/no_effect_changes.py --channels). A car behind cannot
+be in the way of the focal car's next 6 s except by overtaking it, which the encoding of the focal car's own
+past does not need it for. With the switch on, a vehicle whose last observed position lies more than
+`BEHIND_FOCAL_M` behind the focal car's, along the focal car's heading (+y of the agent frame), sends no
+vehicle-to-lane or vehicle-to-vehicle message; the graph itself keeps the paper's edges, so DSL edits and
+explanations see the same graph, and the silenced edges report attention 0.
+
+`vehicles_join_own_lanes`: the same graph's 10 m radius joins a car one lane over to the focal car's lane
+nodes (--channels: a car stopped in the adjacent lane stays within the noise floor in 53 % of the samples,
+71 % without its vehicle-to-lane edges). With the switch a vehicle other than the focal car sends its
+vehicle-to-lane messages only to the lane nodes with a pose within `ON_LANE_M` of it: the lane it is on.
+The lanes beside still hear of it through the lane-to-lane edges, and the focal car through vehicle-to-vehicle.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from xhgp.graph_schema import AGENT_SHAPE, V2L, V2V
+from xhgp.model.hetero_attention import EdgeType
+
+BEHIND_FOCAL_M = 5.0  # a car's centre this far behind the focal car's has its front about at the focal's rear
+ON_LANE_M = 2.0  # a car on a 3.5 m lane is within 1.75 m of its centreline, 0.5 m of a pose along it
+SILENCED_RELATIONS: tuple[EdgeType, ...] = (V2L, V2V)  # the relations whose source a silenced vehicle is
+
+
+def last_positions(x: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(position [V, 2] m, agent frame, at each agent's last observed frame; observed [V] bool) of histories
+    x [V, 5 * 5] with mask [V, 5]."""
+    h = x.view(-1, *AGENT_SHAPE)
+    order = torch.arange(mask.shape[1], device=mask.device)
+    last = torch.where(mask, order, -1).max(1).values
+    return h[torch.arange(h.shape[0], device=h.device), last.clamp(min=0), :2], last >= 0
+
+
+def vehicles_behind_focal(
+    x: torch.Tensor, mask: torch.Tensor, graph: torch.Tensor, focal: torch.Tensor
+) -> torch.Tensor:
+    """[V] bool: the vehicles more than BEHIND_FOCAL_M behind their graph's focal car along its heading (agent
+    frame, +y ahead). x [V, 5 * 5] histories, mask [V, 5], graph [V] each vehicle's graph, focal [B] the focal
+    vehicles' indices. A vehicle never observed, and the focal car itself, is not behind."""
+    position, observed = last_positions(x, mask)
+    ahead_m = position[:, 1]
+    return observed & (ahead_m < ahead_m[focal][graph] - BEHIND_FOCAL_M)
+
+
+def silenced_edges(
+    edge_index: dict[EdgeType, torch.Tensor], behind: torch.Tensor
+) -> dict[EdgeType, torch.Tensor]:
+    """{relation: [E] bool, True for the edges kept} for the relations a vehicle behind loses its messages on
+    (SILENCED_RELATIONS), given behind [V] bool."""
+    return {et: ~behind[edge_index[et][0]] for et in SILENCED_RELATIONS if et in edge_index}
+
+
+def on_own_lanes(
+    edge_index: torch.Tensor,
+    vehicle_position: torch.Tensor,
+    lane_poses: torch.Tensor,
+    lane_mask: torch.Tensor,
+    is_focal: torch.Tensor,
+) -> torch.Tensor:
+    """[E] bool, True for the vehicle-to-lane edges `vehicles_join_own_lanes` keeps: the focal car's, and those
+    whose vehicle lies within ON_LANE_M of one of the lane node's poses. edge_index [2, E] (vehicle, lane);
+    vehicle_position [V, 2] m; lane_poses [N, 20, 2] m with lane_mask [N, 20]; is_focal [V] bool."""
+    vehicle, lane = edge_index
+    gap = (vehicle_position[vehicle].unsqueeze(1) - lane_poses[lane]).norm(dim=-1)  # [E, 20]
+    nearest = gap.masked_fill(~lane_mask[lane], float("inf")).min(1).values
+    return is_focal[vehicle] | (nearest <= ON_LANE_M)
