@@ -175,3 +175,23 @@ def test_a_car_in_the_adjacent_lane_sends_no_message_to_the_focal_lane():
         for e, a in zip(edges, alpha, strict=True):
             heard = e[0] == FOCAL_INDEX or e == [1, 3]
             assert bool(torch.all(a > 0)) if heard else bool(torch.all(a == 0)), e
+
+
+@pytest.mark.parametrize("method", ["attention", "gnnexplainer", "ig"])
+def test_every_explanation_gives_the_messages_the_model_does_not_pass_importance_nought(method):
+    from xhgp.explain import FrozenSample, explain_frozen
+
+    scene = _two_lanes(sb.agent("behind", 0.0, -15.0), sb.agent("left lane", -3.5, 5.0, speed=3))
+    torch.manual_seed(0)
+    model = XHGP(replace(SILENT, vehicles_join_own_lanes=True)).eval()
+    frozen = FrozenSample.of(model, scene, build_heterograph(scene), seed=0)
+    e = explain_frozen(frozen, method, "best", seed=0)
+    v2l, v2v = e.edges["v2l"], e.edges["v2v"]
+    unheard = [
+        v
+        for s, d, v in zip(v2l.sources, v2l.destinations, v2l.values, strict=True)
+        if s == "behind" or (s == "left lane" and d != "lane3:0")
+    ]
+    assert len(unheard) >= 3 and all(v == 0 for v in unheard)
+    assert all(v == 0 for s, v in zip(v2v.sources, v2v.values, strict=True) if s == "behind")
+    assert any(v > 0 for s, v in zip(v2v.sources, v2v.values, strict=True) if s == "left lane")

@@ -104,12 +104,16 @@ def gnn_explainer_edges(
     edge_sizes: tuple[float, ...] = EDGE_SIZES,
     seed: int = 0,
 ) -> dict[tuple, np.ndarray]:
-    """Mask values in [0, 1] per edge type (0 for edges the target does not depend on), averaged over one
-    copy per size coefficient, optimised together."""
+    """Mask values in [0, 1] per edge type (0 for edges the target does not depend on, and for those the
+    model passes no message along), averaged over one copy per size coefficient, optimised together."""
     restarts = len(edge_sizes)
     replicas = target.replicate(frozen, restarts)
     batch = replicas.batch
-    edges = {et: batch[et].edge_index for et in EDGE_TYPES if batch[et].edge_index.shape[1] > 0}
+    kept = frozen.model.messages_kept(batch)  # the edges the model passes messages along: those it masks
+    edges = {
+        et: batch[et].edge_index[:, kept[et]] if et in kept else batch[et].edge_index for et in EDGE_TYPES
+    }
+    edges = {et: ei for et, ei in edges.items() if ei.shape[1] > 0}
     x = {nt: batch[nt].x for nt in batch.node_types}
     was_training = frozen.model.training
     # PyG's Explainer ends by setting the wrapper's own mode on the model: give it the model's
@@ -140,9 +144,9 @@ def gnn_explainer_edges(
     out = {}
     for et in EDGE_TYPES:
         n = frozen.graph[et].edge_index.shape[1]
+        out[et] = np.zeros(n)
         if et in edges:
-            mask = explanation[et].edge_mask.detach().cpu().numpy().reshape(restarts, n)
-            out[et] = mask.mean(0).astype(np.float64)
-        else:
-            out[et] = np.zeros(n)
+            mask = explanation[et].edge_mask.detach().cpu().numpy().reshape(restarts, -1)
+            passing = kept[et][:n].cpu().numpy() if et in kept else slice(None)  # every copy keeps the same
+            out[et][passing] = mask.mean(0)
     return out

@@ -198,19 +198,12 @@ class XHGP(nn.Module):
         boolean `message_mask` [E] passes messages only along its True edges (the policy still traverses every
         lane edge): that is how an explanation's edges are removed."""
         num_graphs = int(batch.num_graphs) if hasattr(batch, "num_graphs") else 1
-        veh_ptr = (
-            batch[VEHICLE].ptr if "ptr" in batch[VEHICLE] else torch.tensor([0, batch[VEHICLE].num_nodes])
-        )
-        lane_batch = (
-            batch[LANE].batch
-            if "batch" in batch[LANE]
-            else torch.zeros(batch[LANE].num_nodes, dtype=torch.long)
-        )
-        focal = veh_ptr[:-1] + FOCAL_INDEX
+        lane_batch = _graph_of(batch[LANE])
+        focal = _focal_vehicles(batch)
         x = {nt: batch[nt].x for nt in (LANE, VEHICLE, PEDESTRIAN)}
         masks = {nt: batch[nt].mask for nt in (LANE, VEHICLE, PEDESTRIAN)}
         edge_index = {et: batch[et].edge_index for et in EDGE_TYPES}
-        keep = self._messages_kept(batch, edge_index, x, masks, focal)
+        keep = self.messages_kept(batch)
         messages = {et: ei[:, keep[et]] if et in keep else ei for et, ei in edge_index.items()}
         if edge_weight is not None:
             edge_weight = {et: w[keep[et]] if et in keep else w for et, w in edge_weight.items()}
@@ -253,19 +246,18 @@ class XHGP(nn.Module):
             geometry,
         )
 
-    def _messages_kept(
-        self,
-        batch: HeteroData,
-        edge_index: dict[tuple[str, str, str], torch.Tensor],
-        x: dict[str, torch.Tensor],
-        masks: dict[str, torch.Tensor],
-        focal: torch.Tensor,
-    ) -> dict[tuple[str, str, str], torch.Tensor]:
-        """{edge type: [E_t] bool} the edges that pass messages, for the edge types that lose some: those
-        off an explanation's `message_mask`, those from vehicles behind the focal car
+    def messages_kept(self, batch: HeteroData) -> dict[tuple[str, str, str], torch.Tensor]:
+        """{edge type: [E_t] bool} the edges of a (batched) heterograph that pass messages, for the edge types
+        that lose some: those off an explanation's `message_mask`, those from vehicles behind the focal car
         (`silence_vehicles_behind`) and from vehicles to lanes they are not on (`vehicles_join_own_lanes`; both
-        in `vehicle_messages`)."""
+        in `vehicle_messages`). An explainer that masks messages masks these edges only."""
         keep = {et: batch[et].message_mask for et in EDGE_TYPES if "message_mask" in batch[et]}
+        if not (self.config.silence_vehicles_behind or self.config.vehicles_join_own_lanes):
+            return keep
+        x = {nt: batch[nt].x for nt in (LANE, VEHICLE)}
+        masks = {nt: batch[nt].mask for nt in (LANE, VEHICLE)}
+        edge_index = {et: batch[et].edge_index for et in EDGE_TYPES}
+        focal = _focal_vehicles(batch)
 
         def also(et: tuple[str, str, str], kept: torch.Tensor) -> None:
             keep[et] = keep[et] & kept if et in keep else kept
@@ -406,6 +398,13 @@ class XHGP(nn.Module):
             leaders,
             stop_logits,
         )
+
+
+def _focal_vehicles(batch: HeteroData) -> torch.Tensor:
+    """[B] the vehicle index of each graph's focal agent in a (batched) heterograph."""
+    vehicles = batch[VEHICLE]
+    ptr = vehicles.ptr if "ptr" in vehicles else torch.tensor([0, vehicles.num_nodes])
+    return ptr[:-1] + FOCAL_INDEX
 
 
 def _graph_of(store: NodeStorage) -> torch.Tensor:
