@@ -196,7 +196,8 @@ class XHGP(nn.Module):
     ) -> Encoded:
         """Encoders, attention layers and the traversal policy of a (batched) heterograph. An edge type with a
         boolean `message_mask` [E] passes messages only along its True edges (the policy still traverses every
-        lane edge): that is how an explanation's edges are removed."""
+        lane edge): that is how an explanation's edges are removed; the config's message rules remove more
+        (`messages_kept`). Full-size `edge_weight`s are cut to the edges kept."""
         num_graphs = int(batch.num_graphs) if hasattr(batch, "num_graphs") else 1
         lane_batch = _graph_of(batch[LANE])
         focal = _focal_vehicles(batch)
