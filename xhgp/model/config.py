@@ -19,10 +19,8 @@ CHOICE_FIELDS = {
     "yielding_resume": (YIELDING_RESUMES, "jump", ("yielding",)),
     "follow": (FOLLOWS, None, ()),
 }
-RULE_FIELDS = (
-    "silence_vehicles_behind",
-    "vehicles_join_own_lanes",
-)  # switches without weights that a fine-tune may turn on or off
+# switches without weights that a fine-tune may turn on or off
+RULE_FIELDS = ("silence_vehicles_behind", "vehicles_join_own_lanes")
 DECODER_FIELDS = (
     "decoder",
     "follow",
@@ -97,14 +95,12 @@ class ModelConfig:
     decoder_sees_controls: bool = False  # ... and how far along each path the first stop line or traffic
     # light is (`path_geometry.PathPolylines.control_gap`), through a layer of its own starting at nought: a
     # car standing short of the line with nobody ahead will move up, one at the line may be held by the light
-    silence_vehicles_behind: bool = (
-        False  # vehicles more than 5 m behind the focal car send no vehicle-to-lane
-    )
-    # or vehicle-to-vehicle message (the graph keeps its edges; model/vehicle_messages.py). A rule, no weights
-    vehicles_join_own_lanes: bool = (
-        False  # a vehicle other than the focal car sends vehicle-to-lane messages only
-    )
-    # to the lane nodes it is on (a pose within 2 m), not to every one within the graph's 10 m. A rule, no weights
+    silence_vehicles_behind: bool = False  # vehicles more than 5 m behind the focal car send no
+    # vehicle-to-lane or vehicle-to-vehicle message (the graph keeps its edges; model/vehicle_messages.py).
+    # A rule, no weights
+    vehicles_join_own_lanes: bool = False  # a vehicle other than the focal car sends vehicle-to-lane
+    # messages only to the lane nodes it is on (a pose within 2 m), not to every one within the graph's 10 m.
+    # A rule, no weights
     stop_calibration: bool = False  # a head gives each path's stopping samples the probability it predicts
     # of being stopped at 6 s; the modes' probabilities follow (model/stop_calibration.py)
 
