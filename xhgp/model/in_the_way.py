@@ -109,6 +109,12 @@ class PathLeaders:
         return torch.stack([getattr(c, field) for c in self.each()], 1)
 
 
+def last_observed_frame(mask: torch.Tensor) -> torch.Tensor:
+    """[A] the index of each row's last True frame of mask [A, frames] (-1: never observed)."""
+    order = torch.arange(mask.shape[1], device=mask.device)
+    return torch.where(mask, order, -1).max(1).values
+
+
 def scene_geometry(
     lane_x: torch.Tensor,
     lane_mask: torch.Tensor,
@@ -124,10 +130,9 @@ def scene_geometry(
     focal_speed = None
     for kind, (x, mask, graph) in enumerate(agents):
         h = x.view(-1, *AGENT_SHAPE)
-        frames = mask.shape[1]
-        order = torch.arange(frames, device=mask.device)
-        last = torch.where(mask, order, -1).max(1).values  # -1: never observed
-        prev = torch.where(mask & (order < last.unsqueeze(1)), order, -1).max(1).values
+        order = torch.arange(mask.shape[1], device=mask.device)
+        last = last_observed_frame(mask)
+        prev = last_observed_frame(mask & (order < last.unsqueeze(1)))
         rows = torch.arange(h.shape[0], device=h.device)
         at_last = h[rows, last.clamp(min=0)]
         at_prev = h[rows, prev.clamp(min=0)]

@@ -23,6 +23,7 @@ import torch
 
 from xhgp.graph_schema import AGENT_SHAPE, V2L, V2V
 from xhgp.model.hetero_attention import EdgeType
+from xhgp.model.in_the_way import last_observed_frame
 
 BEHIND_FOCAL_M = 5.0  # a car's centre this far behind the focal car's has its front about at the focal's rear
 ON_LANE_M = 2.0  # a car on a 3.5 m lane is within 1.75 m of its centreline, 0.5 m of a pose along it
@@ -33,18 +34,16 @@ def last_positions(x: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, t
     """(position [V, 2] m, agent frame, at each agent's last observed frame; observed [V] bool) of histories
     x [V, 5 * 5] with mask [V, 5]."""
     h = x.view(-1, *AGENT_SHAPE)
-    order = torch.arange(mask.shape[1], device=mask.device)
-    last = torch.where(mask, order, -1).max(1).values
+    last = last_observed_frame(mask)
     return h[torch.arange(h.shape[0], device=h.device), last.clamp(min=0), :2], last >= 0
 
 
 def vehicles_behind_focal(
-    x: torch.Tensor, mask: torch.Tensor, graph: torch.Tensor, focal: torch.Tensor
+    position: torch.Tensor, observed: torch.Tensor, graph: torch.Tensor, focal: torch.Tensor
 ) -> torch.Tensor:
     """[V] bool: the vehicles more than BEHIND_FOCAL_M behind their graph's focal car along its heading (agent
-    frame, +y ahead). x [V, 5 * 5] histories, mask [V, 5], graph [V] each vehicle's graph, focal [B] the focal
-    vehicles' indices. A vehicle never observed, and the focal car itself, is not behind."""
-    position, observed = last_positions(x, mask)
+    frame, +y ahead). position [V, 2] m and observed [V] of `last_positions`, graph [V] each vehicle's graph,
+    focal [B] the focal vehicles' indices. A vehicle never observed, and the focal car itself, is not behind."""
     ahead_m = position[:, 1]
     return observed & (ahead_m < ahead_m[focal][graph] - BEHIND_FOCAL_M)
 
@@ -62,12 +61,13 @@ def on_own_lanes(
     vehicle_position: torch.Tensor,
     lane_poses: torch.Tensor,
     lane_mask: torch.Tensor,
-    is_focal: torch.Tensor,
+    focal: torch.Tensor,
 ) -> torch.Tensor:
-    """[E] bool, True for the vehicle-to-lane edges `vehicles_join_own_lanes` keeps: the focal car's, and those
+    """[E] bool, True for the vehicle-to-lane edges `vehicles_join_own_lanes` keeps: the focal cars', and those
     whose vehicle lies within ON_LANE_M of one of the lane node's poses. edge_index [2, E] (vehicle, lane);
-    vehicle_position [V, 2] m; lane_poses [N, 20, 2] m with lane_mask [N, 20]; is_focal [V] bool."""
+    vehicle_position [V, 2] m; lane_poses [N, 20, 2] m with lane_mask [N, 20]; focal [B] the focal vehicles'
+    indices."""
     vehicle, lane = edge_index
     gap = (vehicle_position[vehicle].unsqueeze(1) - lane_poses[lane]).norm(dim=-1)  # [E, 20]
     nearest = gap.masked_fill(~lane_mask[lane], float("inf")).min(1).values
-    return is_focal[vehicle] | (nearest <= ON_LANE_M)
+    return torch.isin(vehicle, focal) | (nearest <= ON_LANE_M)

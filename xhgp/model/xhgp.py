@@ -255,24 +255,19 @@ class XHGP(nn.Module):
         keep = {et: batch[et].message_mask for et in EDGE_TYPES if "message_mask" in batch[et]}
         if not (self.config.silence_vehicles_behind or self.config.vehicles_join_own_lanes):
             return keep
-        x = {nt: batch[nt].x for nt in (LANE, VEHICLE)}
-        masks = {nt: batch[nt].mask for nt in (LANE, VEHICLE)}
-        edge_index = {et: batch[et].edge_index for et in EDGE_TYPES}
+        vehicles, lanes = batch[VEHICLE], batch[LANE]
+        position, observed = last_positions(vehicles.x, vehicles.mask)
         focal = _focal_vehicles(batch)
-
-        def also(et: tuple[str, str, str], kept: torch.Tensor) -> None:
-            keep[et] = keep[et] & kept if et in keep else kept
-
+        ruled = {}
         if self.config.silence_vehicles_behind:
-            behind = vehicles_behind_focal(x[VEHICLE], masks[VEHICLE], _graph_of(batch[VEHICLE]), focal)
-            for et, kept in silenced_edges(edge_index, behind).items():
-                also(et, kept)
+            behind = vehicles_behind_focal(position, observed, _graph_of(vehicles), focal)
+            ruled = silenced_edges({et: batch[et].edge_index for et in EDGE_TYPES}, behind)
         if self.config.vehicles_join_own_lanes:
-            is_focal = torch.zeros(x[VEHICLE].shape[0], dtype=torch.bool, device=focal.device)
-            is_focal[focal] = True
-            poses = x[LANE].view(-1, *LANE_SHAPE)[..., :2]
-            position = last_positions(x[VEHICLE], masks[VEHICLE])[0]
-            also(V2L, on_own_lanes(edge_index[V2L], position, poses, masks[LANE], is_focal))
+            poses = lanes.x.view(-1, *LANE_SHAPE)[..., :2]
+            own = on_own_lanes(batch[V2L].edge_index, position, poses, lanes.mask, focal)
+            ruled[V2L] = ruled[V2L] & own if V2L in ruled else own
+        for et, kept in ruled.items():
+            keep[et] = keep[et] & kept if et in keep else kept
         return keep
 
     def decode(
