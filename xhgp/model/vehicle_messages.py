@@ -11,8 +11,7 @@ vehicle-to-lane or vehicle-to-vehicle message; the graph itself keeps the paper'
 explanations see the same graph, and the silenced edges report attention 0.
 
 `vehicles_join_own_lanes`: the same graph's 10 m radius joins a car one lane over to the focal car's lane
-nodes (--channels: a car stopped in the adjacent lane stays within the noise floor in 53 % of the samples,
-71 % without its vehicle-to-lane edges). With the switch a vehicle other than the focal car sends its
+nodes, so a car standing in the next lane changes the focal lane's encoding. With the switch a vehicle other than the focal car sends its
 vehicle-to-lane messages only to the lane nodes with a pose within `ON_LANE_M` of it: the lane it is on.
 The lanes beside still hear of it through the lane-to-lane edges, and the focal car through vehicle-to-vehicle.
 """
