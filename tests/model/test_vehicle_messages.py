@@ -1,5 +1,7 @@
 """The rules of `vehicle_messages`: a car behind the focal car sends no messages, so it changes no prediction
-(`silence_vehicles_behind`); a vehicle joins only the lanes it is on (`vehicles_join_own_lanes`)."""
+(`silence_vehicles_behind`); a vehicle joins only the lanes it is on (`vehicles_join_own_lanes`); a vehicle
+standing on no lane the focal car can reach sends no vehicle-to-vehicle message
+(`silence_standing_vehicles_aside`)."""
 
 from __future__ import annotations
 
@@ -13,11 +15,23 @@ from torch_geometric.loader import DataLoader
 
 from tests import scene_builders as sb
 from tests.model.batch_checks import assert_alone_as_in_a_batch
+from xhgp.data.scene import Traversal
+from xhgp.data.traversal import initial_nodes
 from xhgp.graph import build_heterograph
-from xhgp.graph_schema import FOCAL_INDEX, LANE, LANE_SHAPE, V2L, V2V, VEHICLE
+from xhgp.graph_schema import FOCAL_INDEX, LANE, LANE_SHAPE, SUCC, V2L, V2V, VEHICLE
 from xhgp.inference import predict_samples
+from xhgp.inference.predict import InferenceInput
 from xhgp.model.config import ModelConfig
-from xhgp.model.vehicle_messages import BEHIND_FOCAL_M, last_positions, on_own_lanes, vehicles_behind_focal
+from xhgp.model.sampler import start_nodes
+from xhgp.model.vehicle_messages import (
+    BEHIND_FOCAL_M,
+    last_frames,
+    last_positions,
+    on_own_lanes,
+    reachable_lanes,
+    vehicles_aside,
+    vehicles_behind_focal,
+)
 from xhgp.model.xhgp import XHGP
 
 SILENT = ModelConfig(samples_train=40, samples_eval=60, silence_vehicles_behind=True)
@@ -196,3 +210,95 @@ def test_every_explanation_gives_the_messages_the_model_does_not_pass_importance
     assert len(unheard) >= 3 and all(v == 0 for v in unheard)
     assert all(v == 0 for s, v in zip(v2v.sources, v2v.values, strict=True) if s == "behind")
     assert any(v > 0 for s, v in zip(v2v.sources, v2v.values, strict=True) if s == "left lane")
+
+
+def _two_lanes_from_the_start(*agents):
+    """`_two_lanes` with the focal car's start nodes found as extraction finds them (node 0)."""
+    scene = _two_lanes(*agents)
+    return replace(scene, traversal=Traversal(initial_nodes(scene.lanes), (), ()))
+
+
+def _aside(scene) -> list[bool]:
+    g = build_heterograph(scene)
+    frame, observed = last_frames(g[VEHICLE].x, g[VEHICLE].mask)
+    poses = g[LANE].x.view(-1, *LANE_SHAPE)[..., :2]
+    focal = torch.tensor([FOCAL_INDEX])
+    own = on_own_lanes(g[V2L].edge_index, frame[:, :2], poses, g[LANE].mask, focal)
+    lanes = torch.zeros(g[LANE].num_nodes, dtype=torch.long)
+    reach = reachable_lanes(start_nodes(g[LANE].init, lanes, 1), g[SUCC].edge_index, hops=14)
+    return vehicles_aside(g[V2L].edge_index, own, reach, frame[:, 2], observed, focal).tolist()
+
+
+def test_the_lanes_a_traversal_can_reach_follow_successors_from_its_start_for_so_many_hops():
+    g = build_heterograph(sb.t_junction())
+    succ = g[SUCC].edge_index
+    start = torch.tensor([True, False, False, False, False])
+    assert reachable_lanes(start, succ, hops=14).tolist() == [True] * 5
+    assert reachable_lanes(start, succ, hops=1).tolist() == [True, True, False, True, False]
+    assert reachable_lanes(torch.tensor([False, False, True, False, False]), succ, hops=14).tolist() == [
+        False,
+        False,
+        True,
+        False,
+        False,
+    ]
+
+
+def test_only_standing_vehicles_on_no_lane_the_focal_car_can_reach_are_aside():
+    scene = _two_lanes_from_the_start(
+        sb.agent("stopped left lane", -3.5, 5.0),
+        sb.agent("moving left lane", -3.5, -5.0, speed=6),
+        sb.agent("stopped ahead", 0.0, 25.0),
+        sb.agent("parked off the road", 8.0, 12.0),
+        sb.agent("creeping left lane", -3.5, 8.0, speed=0.6),
+    )
+    assert _aside(scene) == [False, True, False, False, True, False]  # vehicle 0 is the focal car
+    standing_focal = replace(scene, focal=sb.focal(speed=0.0))
+    assert not _aside(standing_focal)[0]
+
+
+def _model_with(**rules) -> XHGP:
+    torch.manual_seed(0)
+    return XHGP(replace(SILENT, silence_vehicles_behind=False, **rules)).eval()
+
+
+def test_a_vehicle_aside_predicts_as_if_its_vehicle_to_vehicle_edges_were_not_in_the_graph():
+    from xhgp.graph import keep_edges
+
+    scene = _two_lanes_from_the_start(
+        sb.agent("stopped left lane", -3.5, 12.0), sb.agent("leader", 0.0, 14.0, speed=4)
+    )
+    ruled = _model_with(vehicles_join_own_lanes=True, silence_standing_vehicles_aside=True)
+    plain = _model_with(vehicles_join_own_lanes=True)
+    plain.load_state_dict(ruled.state_dict())
+    g = build_heterograph(scene)
+    from_aside = g[V2V].edge_index[0] == 1
+    assert from_aside.any()
+    cut = build_heterograph(scene)
+    keep_edges(cut[V2V], ~from_aside)
+    with_rule = predict_samples(ruled, [scene], seed=4)[0]
+    edges_cut = predict_samples(plain, [InferenceInput(scene, graph=cut)], seed=4)[0]
+    heard = predict_samples(plain, [scene], seed=4)[0]
+    np.testing.assert_array_equal(with_rule.modes, edges_cut.modes)
+    np.testing.assert_array_equal(with_rule.probabilities, edges_cut.probabilities)
+    assert not np.array_equal(with_rule.modes, heard.modes)
+
+
+def test_a_standing_vehicle_on_the_focal_lane_still_sends_its_messages():
+    scene = _two_lanes_from_the_start(sb.agent("stopped ahead", 0.0, 12.0))
+    batch = next(iter(DataLoader([build_heterograph(scene)], batch_size=1)))
+    model = _model_with(silence_standing_vehicles_aside=True)
+    out = model(batch, torch.Generator().manual_seed(0))
+    from_it = batch[V2V].edge_index[0] == 1
+    assert from_it.any()
+    for layer in out.attention:
+        assert torch.all(layer["object"][V2V][from_it].sum(-1) > 0)
+
+
+def test_a_prediction_with_vehicles_aside_silenced_does_not_depend_on_its_batch():
+    scenes = [
+        _two_lanes_from_the_start(sb.agent("stopped left lane", -3.5, 5.0)),
+        _two_lanes_from_the_start(sb.agent("ahead", 0.0, 12.0), sb.agent("parked", 8.0, 6.0)),
+        replace(sb.t_junction(), traversal=Traversal((0,), (), ())),
+    ]
+    assert_alone_as_in_a_batch(_model_with(silence_standing_vehicles_aside=True), scenes)

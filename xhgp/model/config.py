@@ -20,7 +20,7 @@ CHOICE_FIELDS = {
     "follow": (FOLLOWS, None, ()),
 }
 # switches without weights that a fine-tune may turn on or off
-RULE_FIELDS = ("silence_vehicles_behind", "vehicles_join_own_lanes")
+RULE_FIELDS = ("silence_vehicles_behind", "vehicles_join_own_lanes", "silence_standing_vehicles_aside")
 DECODER_FIELDS = (
     "decoder",
     "follow",
@@ -101,6 +101,10 @@ class ModelConfig:
     vehicles_join_own_lanes: bool = False  # a vehicle other than the focal car sends vehicle-to-lane
     # messages only to the lane nodes it is on (a pose within 2 m), not to every one within the graph's 10 m.
     # A rule, no weights
+    silence_standing_vehicles_aside: bool = False  # a vehicle standing (under 0.5 m/s) on no lane node the
+    # focal car's traversals can reach (its start nodes and their successors) sends no vehicle-to-vehicle
+    # message: a car parked or queued one lane over reaches neither the focal car nor its leader's
+    # encoding; it still joins its own lane. A rule, no weights
     stop_calibration: bool = False  # a head gives each path's stopping samples the probability it predicts
     # of being stopped at 6 s; the modes' probabilities follow (model/stop_calibration.py)
 

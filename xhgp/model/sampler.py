@@ -32,6 +32,18 @@ def option_table(
     return dest, prob
 
 
+def start_nodes(init_mask: torch.Tensor, lane_batch: torch.Tensor, num_graphs: int) -> torch.Tensor:
+    """[N] bool: the lane nodes a traversal may start on - each graph's `init` nodes (init_mask [N] bool), or
+    its first node where it has none; lane_batch [N] each node's graph, sorted."""
+    has_init = torch.zeros(num_graphs, dtype=torch.bool, device=init_mask.device)
+    has_init[lane_batch[init_mask]] = True
+    has_start = torch.bincount(lane_batch, minlength=num_graphs) > 0
+    is_start = init_mask.clone()
+    fallback = torch.nonzero(has_start & ~has_init).flatten()  # graphs that start on their first node
+    is_start[torch.searchsorted(lane_batch, fallback)] = True
+    return is_start
+
+
 def sample_traversals(
     init_mask: torch.Tensor,
     lane_batch: torch.Tensor,
@@ -52,12 +64,7 @@ def sample_traversals(
     a traversal is still walking), so its traversals do not depend on the other graphs of the batch."""
     init_mask, lane_batch = init_mask.cpu(), lane_batch.cpu()
     has_start = torch.bincount(lane_batch, minlength=num_graphs) > 0
-    has_init = torch.zeros(num_graphs, dtype=torch.bool)
-    has_init[lane_batch[init_mask]] = True
-    is_start = init_mask.clone()
-    fallback = torch.nonzero(has_start & ~has_init).flatten()  # graphs that start on their first node
-    is_start[torch.searchsorted(lane_batch, fallback)] = True
-    starts = torch.nonzero(is_start).flatten()  # sorted, so grouped by graph
+    starts = torch.nonzero(start_nodes(init_mask, lane_batch, num_graphs)).flatten()  # grouped by graph
     count = torch.bincount(lane_batch[starts], minlength=num_graphs)
     offset = torch.cumsum(count, 0) - count
     draw = streams.uniform(samples)  # [B, S]

@@ -27,6 +27,7 @@ from xhgp.graph_schema import (
     PROX,
     SUCC,
     V2L,
+    V2V,
     VEHICLE,
 )
 from xhgp.model.car_following import CarFollowingDecoder, leader_agents, with_motion
@@ -41,10 +42,23 @@ from xhgp.model.off_lane import DEFAULT_MARGIN_M, RoadReference, off_lane_loss
 from xhgp.model.path_geometry import path_polylines
 from xhgp.model.policy import TraversalPolicy, behaviour_cloning_loss
 from xhgp.model.rowwise import one_blas_thread
-from xhgp.model.sampler import UniqueTraversals, option_table, sample_traversals, unique_traversals
+from xhgp.model.sampler import (
+    UniqueTraversals,
+    option_table,
+    sample_traversals,
+    start_nodes,
+    unique_traversals,
+)
 from xhgp.model.stop_calibration import StopHead, leader_features, stop_weights
 from xhgp.model.streams import SampleStreams
-from xhgp.model.vehicle_messages import last_positions, on_own_lanes, silenced_edges, vehicles_behind_focal
+from xhgp.model.vehicle_messages import (
+    last_frames,
+    on_own_lanes,
+    reachable_lanes,
+    silenced_edges,
+    vehicles_aside,
+    vehicles_behind_focal,
+)
 from xhgp.model.yielding_decoder import RECORDED_TRAFFIC_IDM, HoldRule, LeaderHeads, YieldingDecoder
 
 
@@ -250,22 +264,38 @@ class XHGP(nn.Module):
     def messages_kept(self, batch: HeteroData) -> dict[tuple[str, str, str], torch.Tensor]:
         """{edge type: [E_t] bool} the edges of a (batched) heterograph that pass messages, for the edge types
         that lose some: those off an explanation's `message_mask`, those from vehicles behind the focal car
-        (`silence_vehicles_behind`) and from vehicles to lanes they are not on (`vehicles_join_own_lanes`; both
-        in `vehicle_messages`). An explainer that masks messages masks these edges only."""
+        (`silence_vehicles_behind`), from vehicles to lanes they are not on (`vehicles_join_own_lanes`) and
+        from standing vehicles to vehicles when they stand on no lane the focal car can reach
+        (`silence_standing_vehicles_aside`; all three in `vehicle_messages`). An explainer that masks messages
+        masks these edges only."""
         keep = {et: batch[et].message_mask for et in EDGE_TYPES if "message_mask" in batch[et]}
-        if not (self.config.silence_vehicles_behind or self.config.vehicles_join_own_lanes):
+        cfg = self.config
+        if not (
+            cfg.silence_vehicles_behind or cfg.vehicles_join_own_lanes or cfg.silence_standing_vehicles_aside
+        ):
             return keep
         vehicles, lanes = batch[VEHICLE], batch[LANE]
-        position, observed = last_positions(vehicles.x, vehicles.mask)
+        frame, observed = last_frames(vehicles.x, vehicles.mask)
+        position = frame[:, :2]
         focal = _focal_vehicles(batch)
         ruled = {}
-        if self.config.silence_vehicles_behind:
+        if cfg.silence_vehicles_behind:
             behind = vehicles_behind_focal(position, observed, _graph_of(vehicles), focal)
             ruled = silenced_edges({et: batch[et].edge_index for et in EDGE_TYPES}, behind)
-        if self.config.vehicles_join_own_lanes:
+        if cfg.vehicles_join_own_lanes or cfg.silence_standing_vehicles_aside:
             poses = lanes.x.view(-1, *LANE_SHAPE)[..., :2]
             own = on_own_lanes(batch[V2L].edge_index, position, poses, lanes.mask, focal)
-            ruled[V2L] = ruled[V2L] & own if V2L in ruled else own
+            if cfg.vehicles_join_own_lanes:
+                ruled[V2L] = ruled[V2L] & own if V2L in ruled else own
+            if cfg.silence_standing_vehicles_aside:
+                reach = reachable_lanes(
+                    start_nodes(lanes.init, _graph_of(lanes), len(focal)),
+                    batch[SUCC].edge_index,
+                    cfg.max_steps - 1,
+                )
+                aside = vehicles_aside(batch[V2L].edge_index, own, reach, frame[:, 2], observed, focal)
+                talks = ~aside[batch[V2V].edge_index[0]]
+                ruled[V2V] = ruled[V2V] & talks if V2V in ruled else talks
         for et, kept in ruled.items():
             keep[et] = keep[et] & kept if et in keep else kept
         return keep
