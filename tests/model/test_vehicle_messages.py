@@ -18,7 +18,7 @@ from tests.model.batch_checks import assert_alone_as_in_a_batch
 from xhgp.data.scene import Traversal
 from xhgp.data.traversal import initial_nodes
 from xhgp.graph import build_heterograph
-from xhgp.graph_schema import FOCAL_INDEX, LANE, LANE_SHAPE, SUCC, V2L, V2V, VEHICLE
+from xhgp.graph_schema import FOCAL_INDEX, LANE, LANE_SHAPE, PROX, SUCC, V2L, V2V, VEHICLE
 from xhgp.inference import predict_samples
 from xhgp.inference.predict import InferenceInput
 from xhgp.model.config import ModelConfig
@@ -213,8 +213,11 @@ def test_every_explanation_gives_the_messages_the_model_does_not_pass_importance
 
 
 def _two_lanes_from_the_start(*agents):
-    """`_two_lanes` with the focal car's start nodes found as extraction finds them (node 0)."""
-    scene = _two_lanes(*agents)
+    """`_two_lanes` with a lane change between node 0 and the left lane (node 3) both ways, and the focal
+    car's start nodes found as extraction finds them (node 0)."""
+    road = sb.straight_road().lanes
+    lanes = [replace(road[0], proximal=(3,)), *road[1:], sb.lane(3, (-3.5, -10), (-3.5, 9), proximal=(0,))]
+    scene = sb.scene(lanes, agents)
     return replace(scene, traversal=Traversal(initial_nodes(scene.lanes), (), ()))
 
 
@@ -252,6 +255,7 @@ def test_only_standing_vehicles_on_no_lane_the_focal_car_can_reach_are_aside():
         sb.agent("parked off the road", 8.0, 12.0),
         sb.agent("creeping left lane", -3.5, 8.0, speed=0.6),
     )
+    assert build_heterograph(scene)[PROX].edge_index.shape[1] == 2  # the left lane is a lane change away
     assert _aside(scene) == [False, True, False, False, True, False]  # vehicle 0 is the focal car
     standing_focal = replace(scene, focal=sb.focal(speed=0.0))
     assert not _aside(standing_focal)[0]

@@ -102,9 +102,9 @@ class ModelConfig:
     # messages only to the lane nodes it is on (a pose within 2 m), not to every one within the graph's 10 m.
     # A rule, no weights
     silence_standing_vehicles_aside: bool = False  # a vehicle standing (under 0.5 m/s) on no lane node the
-    # focal car's traversals can reach (its start nodes and their successors) sends no vehicle-to-vehicle
-    # message: a car parked or queued one lane over reaches neither the focal car nor its leader's
-    # encoding; it still joins its own lane. A rule, no weights
+    # focal car can drive onto without changing lanes (its start nodes and their successors) sends no
+    # vehicle-to-vehicle message: a car parked or queued one lane over reaches neither the focal car's nor
+    # its leader's encoding; it still joins its own lane and the decoder's in-the-way search. A rule, no weights
     stop_calibration: bool = False  # a head gives each path's stopping samples the probability it predicts
     # of being stopped at 6 s; the modes' probabilities follow (model/stop_calibration.py)
 

@@ -19,10 +19,10 @@ the focal car through vehicle-to-vehicle.
 `silence_standing_vehicles_aside`: a car stopped one lane over still reaches the focal car's encoding, and
 its leader's (which the decoder's leader-motion head reads), through vehicle-to-vehicle edges. With the
 switch a vehicle standing (under `STANDING_MPS` at its last observed frame) on no lane node that the focal
-car's traversals can reach - its start nodes and their successors, lane changes not included - sends no
-vehicle-to-vehicle message: it stands on no lane of a path the policy may sample (the decoder's in-the-way
-search still sees it where its box reaches one), and where it waits in a queue of its own the lane it joins
-still carries that. A moving vehicle keeps its messages (it may cut in), and so does a standing one on a
+car can drive onto without changing lanes - its start nodes and their successors - sends no
+vehicle-to-vehicle message, so it changes no encoding that every path shares; on a path that does change
+lanes towards it, or that its box reaches, the decoder's in-the-way search still finds it, and where it
+waits in a queue of its own the lane it joins still carries that. A moving vehicle keeps its messages (it may cut in), and so does a standing one on a
 reachable lane (a queue ahead, a car stopped on the road the focal car turns into).
 """
 
@@ -90,8 +90,9 @@ def on_own_lanes(
 
 
 def reachable_lanes(init: torch.Tensor, succ: torch.Tensor, hops: int) -> torch.Tensor:
-    """[N] bool: the lane nodes a traversal can visit - the start nodes init [N] bool and every node within
-    `hops` successor edges succ [2, E] of one (a batch of graphs at once: their edges do not cross)."""
+    """[N] bool: the lane nodes a traversal can visit without changing lanes - the start nodes init [N] bool
+    and every node within `hops` successor edges succ [2, E] of one (a batch of graphs at once: their edges
+    do not cross)."""
     reach = init.clone()
     for _ in range(hops):
         grown = reach.clone()
@@ -111,7 +112,7 @@ def vehicles_aside(
     focal: torch.Tensor,
 ) -> torch.Tensor:
     """[V] bool: the vehicles standing (slower than STANDING_MPS at their last observed frame, speed [V] m/s)
-    on no lane node the focal car can reach (reachable [N] of `reachable_lanes`): v2l [2, E] the
+    on no lane node the focal car can drive onto (reachable [N] of `reachable_lanes`): v2l [2, E] the
     vehicle-to-lane edges and on_lane [E] those whose vehicle is on the lane (`on_own_lanes`). A vehicle on no
     lane at all is aside; the focal car and a vehicle never observed are not."""
     on_route = torch.zeros(speed.shape[0], dtype=torch.bool, device=speed.device)
