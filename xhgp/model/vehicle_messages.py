@@ -22,8 +22,9 @@ switch a vehicle standing (under `STANDING_MPS` at its last observed frame) on n
 car can drive onto without changing lanes - its start nodes and their successors - sends no
 vehicle-to-vehicle message, so it changes no encoding that every path shares; on a path that does change
 lanes towards it, or that its box reaches, the decoder's in-the-way search still finds it, and where it
-waits in a queue of its own the lane it joins still carries that. A moving vehicle keeps its messages (it may cut in), and so does a standing one on a
-reachable lane (a queue ahead, a car stopped on the road the focal car turns into).
+waits in a queue of its own the lane it joins still carries that. A moving vehicle keeps its messages (it
+may cut in), and so does a standing one on a reachable lane (a queue ahead, a car stopped on the road the
+focal car turns into).
 """
 
 from __future__ import annotations
