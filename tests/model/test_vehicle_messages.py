@@ -26,7 +26,6 @@ from xhgp.model.sampler import start_nodes
 from xhgp.model.vehicle_messages import (
     BEHIND_FOCAL_M,
     last_frames,
-    last_positions,
     on_own_lanes,
     reachable_lanes,
     vehicles_aside,
@@ -44,8 +43,8 @@ def _road(*agents):
 def _behind(scene) -> list[bool]:
     g = build_heterograph(scene)
     graph = torch.zeros(g[VEHICLE].num_nodes, dtype=torch.long)
-    position, observed = last_positions(g[VEHICLE].x, g[VEHICLE].mask)
-    return vehicles_behind_focal(position, observed, graph, torch.tensor([FOCAL_INDEX])).tolist()
+    frame, observed = last_frames(g[VEHICLE].x, g[VEHICLE].mask)
+    return vehicles_behind_focal(frame[:, :2], observed, graph, torch.tensor([FOCAL_INDEX])).tolist()
 
 
 def test_only_vehicles_beyond_the_margin_behind_the_focal_car_are_behind():
@@ -68,8 +67,8 @@ def test_behind_is_measured_from_each_graphs_own_focal_car():
     ]
     batch = next(iter(DataLoader(graphs, batch_size=2)))
     focal = batch[VEHICLE].ptr[:-1] + FOCAL_INDEX
-    position, observed = last_positions(batch[VEHICLE].x, batch[VEHICLE].mask)
-    behind = vehicles_behind_focal(position, observed, batch[VEHICLE].batch, focal)
+    frame, observed = last_frames(batch[VEHICLE].x, batch[VEHICLE].mask)
+    behind = vehicles_behind_focal(frame[:, :2], observed, batch[VEHICLE].batch, focal)
     assert behind.tolist() == [False, True, False, False]  # in the second graph the car is 15 m ahead
 
 
@@ -78,8 +77,8 @@ def test_a_vehicle_never_observed_is_not_behind():
     g = build_heterograph(scene)
     g[VEHICLE].mask[1] = False
     graph = torch.zeros(2, dtype=torch.long)
-    position, observed = last_positions(g[VEHICLE].x, g[VEHICLE].mask)
-    assert not vehicles_behind_focal(position, observed, graph, torch.tensor([0]))[1]
+    frame, observed = last_frames(g[VEHICLE].x, g[VEHICLE].mask)
+    assert not vehicles_behind_focal(frame[:, :2], observed, graph, torch.tensor([0]))[1]
 
 
 def _predict(config, scenes):
@@ -162,7 +161,7 @@ def _two_lanes(*agents):
 
 def _own_lane_edges(scene) -> set[tuple[int, int]]:
     g = build_heterograph(scene)
-    position = last_positions(g[VEHICLE].x, g[VEHICLE].mask)[0]
+    position = last_frames(g[VEHICLE].x, g[VEHICLE].mask)[0][:, :2]
     poses = g[LANE].x.view(-1, *LANE_SHAPE)[..., :2]
     kept = on_own_lanes(g[V2L].edge_index, position, poses, g[LANE].mask, torch.tensor([FOCAL_INDEX]))
     return {tuple(e) for e in g[V2L].edge_index[:, kept].T.tolist()}

@@ -49,17 +49,11 @@ def last_frames(x: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torc
     return h[torch.arange(h.shape[0], device=h.device), last.clamp(min=0)], last >= 0
 
 
-def last_positions(x: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """(position [V, 2] m, agent frame, at each agent's last observed frame; observed [V] bool)."""
-    frame, observed = last_frames(x, mask)
-    return frame[:, :2], observed
-
-
 def vehicles_behind_focal(
     position: torch.Tensor, observed: torch.Tensor, graph: torch.Tensor, focal: torch.Tensor
 ) -> torch.Tensor:
     """[V] bool: the vehicles more than BEHIND_FOCAL_M behind their graph's focal car along its heading (agent
-    frame, +y ahead). position [V, 2] m and observed [V] of `last_positions`, graph [V] each vehicle's graph,
+    frame, +y ahead). position [V, 2] m and observed [V] from `last_frames`, graph [V] each vehicle's graph,
     focal [B] the focal vehicles' indices. A vehicle never observed, and the focal car itself, is not behind."""
     ahead_m = position[:, 1]
     return observed & (ahead_m < ahead_m[focal][graph] - BEHIND_FOCAL_M)

@@ -278,26 +278,24 @@ class XHGP(nn.Module):
         frame, observed = last_frames(vehicles.x, vehicles.mask)
         position = frame[:, :2]
         focal = _focal_vehicles(batch)
-        ruled = {}
+
+        def also(et: tuple[str, str, str], kept: torch.Tensor) -> None:
+            keep[et] = keep[et] & kept if et in keep else kept
+
         if cfg.silence_vehicles_behind:
             behind = vehicles_behind_focal(position, observed, _graph_of(vehicles), focal)
-            ruled = silenced_edges({et: batch[et].edge_index for et in EDGE_TYPES}, behind)
+            for et, kept in silenced_edges({et: batch[et].edge_index for et in EDGE_TYPES}, behind).items():
+                also(et, kept)
         if cfg.vehicles_join_own_lanes or cfg.silence_standing_vehicles_aside:
             poses = lanes.x.view(-1, *LANE_SHAPE)[..., :2]
             own = on_own_lanes(batch[V2L].edge_index, position, poses, lanes.mask, focal)
             if cfg.vehicles_join_own_lanes:
-                ruled[V2L] = ruled[V2L] & own if V2L in ruled else own
+                also(V2L, own)
             if cfg.silence_standing_vehicles_aside:
-                reach = reachable_lanes(
-                    start_nodes(lanes.init, _graph_of(lanes), len(focal)),
-                    batch[SUCC].edge_index,
-                    cfg.max_steps - 1,
-                )
+                starts = start_nodes(lanes.init, _graph_of(lanes), len(focal))
+                reach = reachable_lanes(starts, batch[SUCC].edge_index, cfg.max_steps - 1)
                 aside = vehicles_aside(batch[V2L].edge_index, own, reach, frame[:, 2], observed, focal)
-                talks = ~aside[batch[V2V].edge_index[0]]
-                ruled[V2V] = ruled[V2V] & talks if V2V in ruled else talks
-        for et, kept in ruled.items():
-            keep[et] = keep[et] & kept if et in keep else kept
+                also(V2V, ~aside[batch[V2V].edge_index[0]])
         return keep
 
     def decode(
