@@ -265,6 +265,9 @@ def test_eval_uses_the_devkit_metrics_and_baselines(demo_nusc, tmp_path):
         assert 0 <= row["stopping_brier"] <= 1
         assert row["stopping_recorded"] == table["model"]["stopping_recorded"]  # one truth for all three
     assert abs(table["PhysicsOracle"]["top_speed_error"]) < 1.0  # it extrapolates the speed it saw
+    for row in (table[name] for name in ("model", "ConstantVelocityHeading", "PhysicsOracle")):
+        assert row["minADE_5_trimmed"] <= row["minADE_5"] + 1e-9 and row["minADE_5_median"] > 0
+    assert "| mean | median | mean without the worst 1 % |" in table_markdown(table)
     assert "False stops, on the" in table_markdown(table) and "Stopping, on all 12" in table_markdown(table)
     assert table["PhysicsOracle"]["minADE_5"] <= table["ConstantVelocityHeading"]["minADE_5"] + 1e-9
     sub = json.loads((tmp_path / "sub.json").read_text())

@@ -24,8 +24,10 @@ MODES, TRAVERSALS = "modes", "traversals"
 @dataclass(frozen=True)
 class Measure:
     """One measure. `devkit`: (metric of the devkit's prediction config, index in its per-sample row) for the
-    ones nuscenes-devkit computes; `reported`: in `xhgp eval`'s table and the default accuracy set; `study`:
-    aggregated by a study (`aggregates:`); `old_spellings`: names files used before, answered with this one."""
+    ones nuscenes-devkit computes, over the samples by `aggregator` (the devkit's `RowMean`, or
+    `xhgp.metrics.robust_aggregators`); `reported`: in `xhgp eval`'s table and the default accuracy set;
+    `study`: aggregated by a study (`aggregates:`); `old_spellings`: names files used before, answered with
+    this one."""
 
     name: str
     unit: str
@@ -34,6 +36,7 @@ class Measure:
     reads_truth: bool
     how: str
     devkit: tuple[str, int] | None = None
+    aggregator: str = "RowMean"
     reported: bool = False
     study: bool = False
     old_spellings: tuple[str, ...] = ()
@@ -73,6 +76,11 @@ def _displacement(kind: str, k: int, reported: bool, study: bool) -> Measure:
     )
 
 
+def _robust_min_ade_5(suffix: str, aggregator: str, how: str) -> Measure:
+    """minADE_5 over the samples by another aggregator than the mean (`xhgp.metrics.robust_aggregators`)."""
+    return Measure(f"minADE_5_{suffix}", "m", MODES, False, True, how, ("MinADEK", 1), aggregator)
+
+
 MEASURES: tuple[Measure, ...] = (
     _displacement("minADE", 1, False, False),
     _displacement("minADE", 5, True, True),
@@ -83,6 +91,14 @@ MEASURES: tuple[Measure, ...] = (
     _displacement("minFDE", 1, True, True),
     _displacement("minFDE", 5, False, False),
     _displacement("minFDE", 10, False, False),
+    _robust_min_ade_5(
+        "median", "RowMedian", "the median over the samples of minADE_5 (whatever the tail does)"
+    ),
+    _robust_min_ade_5(
+        "trimmed",
+        "RowMeanWithoutWorst0.01",
+        "the mean minADE_5 without the worst 1 % of the samples (a few flipped routes do not move it)",
+    ),
     Measure(
         "OffRoadRate",
         "fraction",
@@ -211,7 +227,8 @@ MEASURES: tuple[Measure, ...] = (
 )
 
 BY_NAME: dict[str, Measure] = {m.name: m for m in MEASURES}
-DEVKIT = tuple(m for m in MEASURES if m.devkit is not None)
+DEVKIT = tuple(m for m in MEASURES if m.devkit is not None and m.aggregator == "RowMean")  # per sample too
+ROBUST_METRICS = tuple(m.name for m in MEASURES if m.devkit is not None and m.aggregator != "RowMean")
 ACCURACY_METRICS = tuple(m.name for m in MEASURES if m.reported)  # xhgp eval's table, in order
 TRUTH_METRICS = tuple(m.name for m in MEASURES if m.reported and m.reads_truth)  # scored against a truth
 STUDY_METRICS = tuple(m.name for m in MEASURES if m.study)  # a study's aggregates, in order

@@ -19,12 +19,20 @@ import hashlib
 import json
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 from nuscenes.eval.prediction import config as devkit_config
 from nuscenes.eval.prediction.config import PredictionConfig
-from nuscenes.eval.prediction.metrics import OffRoadRate, deserialize_aggregator, deserialize_metric
+from nuscenes.eval.prediction.metrics import (
+    Aggregator,
+    MinADEK,
+    MinFDEK,
+    OffRoadRate,
+    deserialize_aggregator,
+    deserialize_metric,
+)
 from nuscenes.map_expansion.map_api import NuScenesMap
 from nuscenes.prediction import PredictHelper
 
@@ -87,9 +95,13 @@ def _rasterise(dataroot: str, map_name: str) -> np.ndarray:
 
 
 def light_prediction_config(
-    helper: PredictHelper, config_name: str = "predict_2020_icra.json"
+    helper: PredictHelper,
+    config_name: str = "predict_2020_icra.json",
+    displacement_aggregators: Sequence[Aggregator] = (),
 ) -> PredictionConfig:
-    """The devkit's named prediction config with `OffRoadRate` replaced by `LightOffRoadRate`.
+    """The devkit's named prediction config with `OffRoadRate` replaced by `LightOffRoadRate`, and
+    `displacement_aggregators` added to the config's own on `MinADEK` and `MinFDEK`
+    (`xhgp.metrics.robust_aggregators`).
 
     Built without ever constructing the stock `OffRoadRate` (whose constructor allocates the 3 GB).
     """
@@ -101,5 +113,8 @@ def light_prediction_config(
         if cfg["name"] == "OffRoadRate":
             metrics.append(LightOffRoadRate(helper, [deserialize_aggregator(a) for a in cfg["aggregators"]]))
         else:
-            metrics.append(deserialize_metric(cfg, helper))
+            metric = deserialize_metric(cfg, helper)
+            if isinstance(metric, MinADEK | MinFDEK) and displacement_aggregators:
+                metric = type(metric)(cfg["k_to_report"], [*metric.aggregators, *displacement_aggregators])
+            metrics.append(metric)
     return PredictionConfig(metrics, seconds=content["seconds"])

@@ -2,7 +2,8 @@
 
 Predictions go to global coordinates (the devkit's ground truth is global), are scored with the devkit's
 `predict_2020_icra` metrics (minADE_k, minFDE_k, MissRateTopK_2, OffRoadRate through the memory-light
-`LightOffRoadRate`), next to the devkit's `ConstantVelocityHeading` and `PhysicsOracle` baselines on the same
+`LightOffRoadRate`), with the median and the trimmed mean of minADE_5 beside its mean (the devkit's
+per-sample values, `xhgp.metrics.robust_aggregators`), next to the devkit's `ConstantVelocityHeading` and `PhysicsOracle` baselines on the same
 tokens in the same run. `--submission` writes the serialised devkit `Prediction`s (the challenge format).
 """
 
@@ -21,8 +22,15 @@ from nuscenes.prediction.models.physics import ConstantVelocityHeading, PhysicsO
 from xhgp.data.cache import load_scenes
 from xhgp.inference import predict_samples
 from xhgp.metrics.false_stops import MOVING_MPS, STOPPED_MPS, FalseStops, false_stops, stopping_calibration
-from xhgp.metrics.measures import ACCURACY_METRICS, FALSE_STOP_METRICS, STOPPING_METRICS, devkit_values
+from xhgp.metrics.measures import (
+    ACCURACY_METRICS,
+    BY_NAME,
+    FALSE_STOP_METRICS,
+    ROBUST_METRICS,
+    STOPPING_METRICS,
+)
 from xhgp.metrics.offroad import light_prediction_config
+from xhgp.metrics.robust_aggregators import ROBUST_AGGREGATORS
 from xhgp.model.xhgp import XHGP
 
 if TYPE_CHECKING:
@@ -33,13 +41,20 @@ if TYPE_CHECKING:
     from xhgp.data.scene import Scene
 
 COLUMNS = ACCURACY_METRICS
+ROBUST_COLUMNS = ROBUST_METRICS
 FALSE_STOP_COLUMNS = FALSE_STOP_METRICS
 STOPPING_COLUMNS = STOPPING_METRICS
 
 
 def _table_row(metrics: dict) -> dict[str, float]:
-    """The table's columns from the devkit's `compute_metrics` output (each metric's `RowMean`)."""
-    return devkit_values({name: row["RowMean"] for name, row in metrics.items()}, COLUMNS)
+    """The table's columns and the robust figures from the devkit's `compute_metrics` output (each measure's
+    metric, by its aggregator: `xhgp.metrics.measures`)."""
+    row = {}
+    for name in COLUMNS + ROBUST_COLUMNS:
+        measure = BY_NAME[name]
+        metric, index = measure.devkit
+        row[name] = float(metrics[metric][measure.aggregator][index])
+    return row
 
 
 def model_predictions(
@@ -73,7 +88,8 @@ def evaluate(
     """{'model': row, 'ConstantVelocityHeading': row, 'PhysicsOracle': row, 'tokens': n} on `split`."""
     scenes = load_scenes(nusc, split, limit=limit, progress=progress)
     helper = PredictHelper(nusc)
-    config = light_prediction_config(helper)
+    robust = [ROBUST_AGGREGATORS[BY_NAME[name].aggregator] for name in ROBUST_COLUMNS]
+    config = light_prediction_config(helper, displacement_aggregators=robust)
     preds, bc = model_predictions(model, scenes, seed, samples, progress=progress)
     table = {
         "tokens": len(scenes),
@@ -128,6 +144,12 @@ def table_markdown(table: dict) -> str:
         f"| method ({table['tokens']} samples) | " + " | ".join(COLUMNS) + " | BC |",
         "|---|" + "---|" * (len(COLUMNS) + 1),
         *_method_rows(table, COLUMNS, lambda row: f" {row['BC']:.2f} |" if "BC" in row else " - |"),
+        "",
+        "minADE_5 over the samples, by the bulk and without the tail (a few flipped routes move the mean):",
+        "",
+        "| method | mean | median | mean without the worst 1 % |",
+        "|---|---|---|---|",
+        *_method_rows(table, ("minADE_5", *ROBUST_COLUMNS)),
         "",
         f"False stops, on the {table['model']['moving_samples']} samples whose recorded car drives faster than "
         f"{MOVING_MPS:g} m/s at 6 s:",
