@@ -16,6 +16,7 @@ tables.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 MODES, TRAVERSALS = "modes", "traversals"
@@ -254,8 +255,17 @@ def one_spelling(text: str, allowed: tuple[str, ...]) -> str | None:
 def devkit_values(rows: dict[str, object], names: tuple[str, ...]) -> dict[str, float]:
     """{name: value} of devkit measures from the devkit's {metric name: row} (one sample's row, or a
     `RowMean`), for `names` in order."""
-    out = {}
-    for name in names:
-        metric, index = BY_NAME[name].devkit
-        out[name] = float(rows[metric][index])
-    return out
+    return {name: _devkit_value(rows[BY_NAME[name].devkit[0]], name) for name in names}
+
+
+def devkit_aggregates(metrics: dict[str, dict], names: tuple[str, ...]) -> dict[str, float]:
+    """{name: value} of devkit measures from `compute_metrics`' {metric name: {aggregator name: row}}, each
+    measure read through its own `aggregator`, for `names` in order."""
+    return {
+        name: _devkit_value(metrics[BY_NAME[name].devkit[0]][BY_NAME[name].aggregator], name)
+        for name in names
+    }
+
+
+def _devkit_value(row: Sequence[float], name: str) -> float:
+    return float(row[BY_NAME[name].devkit[1]])

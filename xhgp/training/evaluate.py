@@ -3,8 +3,8 @@
 Predictions go to global coordinates (the devkit's ground truth is global), are scored with the devkit's
 `predict_2020_icra` metrics (minADE_k, minFDE_k, MissRateTopK_2, OffRoadRate through the memory-light
 `LightOffRoadRate`), with the median and the trimmed mean of minADE_5 beside its mean (the devkit's
-per-sample values, `xhgp.metrics.robust_aggregators`), next to the devkit's `ConstantVelocityHeading` and `PhysicsOracle` baselines on the same
-tokens in the same run. `--submission` writes the serialised devkit `Prediction`s (the challenge format).
+per-sample values, `xhgp.metrics.robust_aggregators`), next to the devkit's `ConstantVelocityHeading` and
+`PhysicsOracle` baselines on the same tokens in the same run. `--submission` writes the serialised devkit `Prediction`s (the challenge format).
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from xhgp.metrics.measures import (
     FALSE_STOP_METRICS,
     ROBUST_METRICS,
     STOPPING_METRICS,
+    devkit_aggregates,
 )
 from xhgp.metrics.offroad import light_prediction_config
 from xhgp.metrics.robust_aggregators import ROBUST_AGGREGATORS
@@ -49,12 +50,7 @@ STOPPING_COLUMNS = STOPPING_METRICS
 def _table_row(metrics: dict) -> dict[str, float]:
     """The table's columns and the robust figures from the devkit's `compute_metrics` output (each measure's
     metric, by its aggregator: `xhgp.metrics.measures`)."""
-    row = {}
-    for name in COLUMNS + ROBUST_COLUMNS:
-        measure = BY_NAME[name]
-        metric, index = measure.devkit
-        row[name] = float(metrics[metric][measure.aggregator][index])
-    return row
+    return devkit_aggregates(metrics, COLUMNS + ROBUST_COLUMNS)
 
 
 def model_predictions(
