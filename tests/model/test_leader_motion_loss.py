@@ -106,3 +106,46 @@ def test_with_a_predicted_uncertainty_the_loss_is_the_gaussian_likelihood():
     torch.testing.assert_close(loss, torch.tensor(0.5 * (1.0 / 2.0) ** 2 + math.log(2.0)))
     loss.backward()
     assert led.acceleration_std.grad[0] > 0  # 1 m/s^2 off: a narrower spread is more likely
+
+
+def two_graphs_one_counterfactual() -> tuple[HeteroData, PathLeaders]:
+    """Two graphs, each a focal vehicle and one leader that stays; the second graph is a counterfactual.
+    The first graph's leader is predicted 1 m/s^2 off, the second's 2 m/s^2 off."""
+    stays = along_y(torch.zeros(1, 12))[0].float()
+    nan = torch.full((12, 2), float("nan"))
+    batch = HeteroData()
+    batch[VEHICLE].future = torch.stack([nan, stays, nan, stays])
+    batch[VEHICLE].batch = torch.tensor([0, 0, 1, 1])
+    batch[PEDESTRIAN].future = torch.zeros(0, 12, 2)
+    batch[PEDESTRIAN].batch = torch.zeros(0, dtype=torch.long)
+    batch.y = torch.zeros(2, 12, 2)
+    batch.counterfactual = torch.tensor([False, True])
+    return batch, leaders([1, 3], [0.0, 0.0], [1.0, 2.0], [False, False])
+
+
+def test_counterfactual_leaders_weigh_as_configured_in_a_weighted_mean():
+    batch, led = two_graphs_one_counterfactual()
+    recorded, counterfactual = 0.5 * 1.0**2, 2.0 - 0.5  # the Huber loss (delta 1) of 1 and 2 m/s^2
+    torch.testing.assert_close(leader_motion_loss(led, batch), torch.tensor((recorded + counterfactual) / 2))
+    torch.testing.assert_close(
+        leader_motion_loss(led, batch, counterfactual_weight=3.0),
+        torch.tensor((recorded + 3.0 * counterfactual) / 4),
+    )
+    torch.testing.assert_close(
+        leader_motion_loss(led, batch, counterfactual_weight=0.0), torch.tensor(recorded)
+    )
+    del batch.counterfactual  # no flag: every leader is a recorded one
+    torch.testing.assert_close(
+        leader_motion_loss(led, batch, counterfactual_weight=3.0),
+        torch.tensor((recorded + counterfactual) / 2),
+    )
+
+
+def test_a_counterfactual_weight_without_counterfactuals_to_weigh_is_refused(tmp_path):
+    model = replace(QUICK.model, decoder="yielding", follow="binding", leader_motion="predicted")
+    cfg = replace(QUICK, leader_motion_weight=1.0, leader_motion_counterfactual_weight=3.0, model=model)
+    with pytest.raises(
+        UserError, match=r"leader_motion_counterfactual_weight .* needs .* counterfactual_data"
+    ):
+        train(cfg, tmp_path / "run")
+    assert not (tmp_path / "run").exists()

@@ -44,6 +44,8 @@ class TrainConfig:
     # the leaders' predicted acceleration against their known futures' (model.leader_motion: predicted;
     # xhgp/model/leader_motion_loss.py)
     leader_motion_weight: float = 0.0
+    # each counterfactual sample's leaders in that term, against a recorded sample's 1
+    leader_motion_counterfactual_weight: float = 1.0
     # the stop head's cross-entropy against the known outcome (model.stop_calibration;
     # xhgp/model/stop_calibration.py)
     stop_weight: float = 0.0
@@ -95,6 +97,7 @@ RANGES: dict[str, tuple[float | None, float | None, bool]] = {
     "interaction_weight": (0, None, False),
     "off_lane_weight": (0, None, False),
     "leader_motion_weight": (0, None, False),
+    "leader_motion_counterfactual_weight": (0, None, False),
     "stop_weight": (0, None, False),
     "off_lane_margin_m": (0, None, False),
     "paired_weight": (0, None, False),

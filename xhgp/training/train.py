@@ -371,6 +371,13 @@ def _refuse_what_the_model_lacks(cfg: TrainConfig) -> None:
         )
     if cfg.stop_weight and not cfg.model.stop_calibration:
         raise UserError("stop_weight needs model.stop_calibration: true (a stop head to train)")
+    if cfg.leader_motion_counterfactual_weight != 1.0 and not (
+        cfg.leader_motion_weight and cfg.counterfactual_data
+    ):
+        raise UserError(
+            "leader_motion_counterfactual_weight weighs the counterfactual samples' leaders in the "
+            "leader-motion term: it needs leader_motion_weight > 0 and counterfactual_data"
+        )
     if cfg.train_only:
         with torch.random.fork_rng():  # the run's model is built later from the same random state
             _trained_parameters(XHGP(cfg.model), cfg.train_only)
@@ -457,7 +464,7 @@ def _train_epoch(
             off_lane_margin_m=cfg.off_lane_margin_m,
         )
         if cfg.leader_motion_weight:
-            motion = leader_motion_loss(out.leaders, batch)
+            motion = leader_motion_loss(out.leaders, batch, cfg.leader_motion_counterfactual_weight)
             loss = loss + cfg.leader_motion_weight * motion
             parts["leader_motion"] = motion.item()
         if cfg.stop_weight:
