@@ -17,6 +17,7 @@ import torch
 from torch_geometric.data import HeteroData
 
 from xhgp.constants import FUTURE_FRAMES
+from xhgp.data.agent_attributes import attribute_code
 from xhgp.data.scene import AgentState, Scene
 from xhgp.graph_schema import (
     AGENT_LANE_RADIUS_M,
@@ -114,6 +115,9 @@ def build_heterograph(scene: Scene) -> HeteroData:
     positions = {}
     for node_type, agents in ((VEHICLE, vehicles), (PEDESTRIAN, pedestrians)):
         data[node_type].x, data[node_type].mask, positions[node_type] = _agent_arrays(agents)
+        data[node_type].attribute = torch.tensor(
+            [attribute_code(a.attribute) for a in agents], dtype=torch.long
+        )
     veh_pos, ped_pos = positions[VEHICLE], positions[PEDESTRIAN]
 
     succ = [(ids[n.node_id], ids[s]) for n in scene.lanes for s in n.successors if s in ids]

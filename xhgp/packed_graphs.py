@@ -40,7 +40,7 @@ from xhgp.errors import UserError
 from xhgp.graph import build_heterograph, with_agent_futures
 from xhgp.graph_schema import EDGE_TYPES, NODE_TYPES, edge_key
 
-PACKED_FORMAT = 1
+PACKED_FORMAT = 2  # 2: agent nodes carry their nuScenes attribute (`attribute`)
 PACKED_FILE = "packed.pt"
 
 
@@ -106,7 +106,8 @@ def _changed_since_packed(directory: Path, tokens: list[str]) -> list[str] | Non
     the agents' recorded futures)."""
     try:
         packed = torch.load(directory / PACKED_FILE, weights_only=True)
-        if not packed.get("agent_futures") or list(packed["tokens"]) != tokens:
+        current = packed.get("format") == PACKED_FORMAT and packed.get("agent_futures")
+        if not current or list(packed["tokens"]) != tokens:
             return None
         sizes = [int(b) for b in packed["entry_bytes"]]
     except Exception:  # absent, unreadable or written before entry sizes were kept: pack again
@@ -272,14 +273,19 @@ class PackedSplit(torch.utils.data.Dataset):
         path = Path(directory) / "packed.pt"
         try:
             packed = torch.load(path, weights_only=True)
-            if packed.get("format") != PACKED_FORMAT:
-                raise ValueError(f"format {packed.get('format')!r}")
         except FileNotFoundError:
             raise UserError(f"no packed split in {directory}: run `xhgp extract` for it") from None
         except Exception as exc:
             raise UserError(
                 f"the packed split {path} is unreadable ({exc}): run `xhgp extract` again to rebuild it"
             ) from None
+        if not isinstance(packed, dict) or packed.get("format") != PACKED_FORMAT:
+            found = packed.get("format") if isinstance(packed, dict) else None
+            raise UserError(
+                f"the packed graphs in {path} are of format {found!r}, this xhgp reads {PACKED_FORMAT} "
+                "(graphs now carry each agent's nuScenes attribute): make them again - `xhgp extract` for "
+                "a split's cache, `xhgp cf training-data` for counterfactual samples"
+            )
         self.directory = Path(directory)
         self.tokens: list[str] = packed["tokens"]
         self.meta = {

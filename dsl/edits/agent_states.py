@@ -13,6 +13,7 @@ from dsl.edit_ops import Waypoint
 from dsl.kinematics import derived_history
 from dsl.placement import frame_to_focal
 from xhgp.constants import FRAME_S, history_times
+from xhgp.data.agent_attributes import MOVING_NOW_MPS, UNKNOWN, attribute_after_motion
 from xhgp.data.scene import AgentState, Scene, node_type_of
 
 TIMES = history_times()  # history frame times, s
@@ -25,18 +26,17 @@ def agent_state(
     heading: np.ndarray,
     size: tuple[float, float, float],
     mask: np.ndarray | None = None,
+    attribute: str | None = None,
 ) -> AgentState:
-    """An agent of `category` at positions xy [5, 2] with headings [5] (rad), its kinematics derived."""
+    """An agent of `category` at positions xy [5, 2] with headings [5] (rad), its kinematics derived;
+    attribute None: the one its motion now gives (`attribute_after_motion`)."""
     mask = np.ones(len(xy), bool) if mask is None else mask
     node_type = node_type_of(category)
+    history = derived_history(xy, heading, mask)
+    if attribute is None:
+        attribute = attribute_after_motion(UNKNOWN, category, bool(history[-1, 2] > MOVING_NOW_MPS))
     return AgentState(
-        token,
-        category,
-        node_type,
-        derived_history(xy, heading, mask),
-        mask,
-        np.where(mask, heading, 0.0),
-        size,
+        token, category, node_type, history, mask, np.where(mask, heading, 0.0), size, attribute
     )
 
 

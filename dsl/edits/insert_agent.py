@@ -33,6 +33,7 @@ from dsl.edits.schema_parts import point as point_schema
 from dsl.kinematics import headings_from_motion
 from dsl.placement import _dir, place, walk_lanes
 from dsl.selectors import resolve_agent
+from xhgp.data.agent_attributes import ATTRIBUTE_NAMES, check_attribute, standing_attribute
 from xhgp.data.scene import Scene, node_type_of
 from xhgp.problems import DocumentPath
 
@@ -160,7 +161,8 @@ MOTION_SCHEMA = closed(
 
 @dataclass(frozen=True, kw_only=True)
 class InsertAgent(Edit):
-    """A new agent of `category`; size (width, length, height) metres, None: the category's typical box."""
+    """A new agent of `category`; size (width, length, height) metres, None: the category's typical box;
+    attribute: nuScenes' attribute the perception gives it (None: from its motion, `default_attribute`)."""
 
     op: ClassVar[str] = "insert_agent"
     schema: ClassVar[dict] = op_schema(
@@ -172,6 +174,12 @@ class InsertAgent(Edit):
             "size": closed({k: quantity("length", k) for k in ("width", "length", "height")}),
             "placement": PLACEMENT_SCHEMA,
             "motion": MOTION_SCHEMA,
+            "attribute": {
+                "type": "string",
+                "enum": list(ATTRIBUTE_NAMES),
+                "description": "nuScenes' attribute now; default: vehicle.parked for a stopped vehicle "
+                "(the re-simulator keeps it standing), else what its motion says",
+            },
         },
         ("category", "placement"),
     )
@@ -180,6 +188,7 @@ class InsertAgent(Edit):
     size: tuple[float | None, float | None, float | None]
     placement: Placement
     motion: Motion
+    attribute: str | None = None
 
     @classmethod
     def parse(cls, spec: Mapping, at: Located, common: dict) -> InsertAgent:
@@ -195,6 +204,7 @@ class InsertAgent(Edit):
             ),
             placement=_placement(spec["placement"], at),
             motion=_motion(spec.get("motion", {"stopped": True}), at),
+            attribute=spec.get("attribute"),
         )
 
 
@@ -279,7 +289,12 @@ def insert_agent(scene: Scene, edit: InsertAgent, ctx: EditContext) -> Scene:
         xy = src.history[:, :2] - src.position + pos + shift
     headings = headings_from_motion(xy, heading)
     headings[-1] = heading if isinstance(motion, Stopped) else headings[-1]
-    agent = agent_state(token, category, xy, headings, size)
+    attribute = edit.attribute
+    if attribute is not None and (problem := check_attribute(attribute, category)):
+        raise ctx.fail(("attribute",), problem, expected="an attribute of the agent's category")
+    if attribute is None and isinstance(motion, Stopped):
+        attribute = standing_attribute(category)
+    agent = agent_state(token, category, xy, headings, size, attribute=attribute)
     ctx.mark_moved(token)
     out = replace(scene, agents=(*scene.agents, agent))
     return with_provenance(

@@ -32,6 +32,7 @@ from dsl.kinematics import derived_history, headings_from_motion
 from dsl.placement import _dir, arclength, frame_to_focal, lane_polyline, point_on_future
 from dsl.selectors import resolve_agent, select
 from xhgp.constants import FRAME_S, wrap_angle
+from xhgp.data.agent_attributes import MOVING_NOW_MPS, attribute_after_motion
 from xhgp.data.scene import AgentState, Scene
 
 CHANGE_KEYS = ("waypoints", "cross_path_of", "shift_time", "scale_speed", "rotate", "shift")
@@ -205,8 +206,10 @@ def _modified(
         and np.array_equal(heading, agent.heading)
     ):
         return agent
+    moving = bool(mask[-1] and history[-1, 2] > MOVING_NOW_MPS)
+    attribute = agent.attribute and attribute_after_motion(agent.attribute, agent.category, moving)
     return AgentState(
-        agent.instance_token, agent.category, agent.node_type, history, mask, heading, agent.size
+        agent.instance_token, agent.category, agent.node_type, history, mask, heading, agent.size, attribute
     )
 
 

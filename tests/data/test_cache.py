@@ -209,3 +209,17 @@ def test_graphs_packed_from_the_scenes_just_extracted_are_those_of_the_entries_r
     for name in fresh["data"]:
         assert torch.equal(fresh["counts"][name], read_back["counts"][name]), name
         assert torch.equal(fresh["data"][name].nan_to_num(-99), read_back["data"][name].nan_to_num(-99)), name
+
+
+def test_graphs_packed_before_they_carried_attributes_are_refused_by_name_and_packed_again(
+    extracted, demo_nusc, tmp_path
+):
+    path = extracted.directory / "packed.pt"
+    packed = torch.load(path, weights_only=True)
+    packed["format"] = 1  # what this xhgp wrote before agent nodes carried their attribute
+    torch.save(packed, path)
+    with pytest.raises(UserError, match=r"of format 1, this xhgp reads 2 .*`xhgp cf training-data`"):
+        PackedSplit(extracted.directory)
+    extract_and_pack(demo_nusc, "mini_val", tmp_path, progress=False, limit=LIMIT)
+    graph = PackedSplit(extracted.directory)[0]
+    assert graph["vehicle"].attribute.dtype == torch.long and (graph["vehicle"].attribute > 0).any()

@@ -129,3 +129,24 @@ def test_a_scene_does_not_depend_on_what_was_extracted_before(demo_nusc, demo_to
     shared = SceneExtractor(demo_nusc)
     backward = [shared.scene(t).to_json() for t in reversed(tokens)]
     assert backward[::-1] == forward
+
+
+def test_each_agent_carries_its_annotations_attribute_now_and_the_graph_its_code(demo_nusc, demo_scenes):
+    from xhgp.data.agent_attributes import ATTRIBUTE_NAMES, attribute_code
+    from xhgp.graph import build_heterograph, graph_agents
+
+    seen = set()
+    for s in demo_scenes:
+        for a in (s.focal, *s.agents):
+            ann = next(
+                demo_nusc.get("sample_annotation", t)
+                for t in demo_nusc.get("sample", s.sample_token)["anns"]
+                if demo_nusc.get("sample_annotation", t)["instance_token"] == a.instance_token
+            )
+            names = [demo_nusc.get("attribute", t)["name"] for t in ann["attribute_tokens"]]
+            assert a.attribute == (names[0] if names else "")
+            seen.add(a.attribute)
+        graph = build_heterograph(s)
+        for node_type, agents in graph_agents(s).items():
+            assert graph[node_type].attribute.tolist() == [attribute_code(a.attribute) for a in agents]
+    assert {"vehicle.moving", "vehicle.parked", "vehicle.stopped"} <= seen <= set(ATTRIBUTE_NAMES)

@@ -495,3 +495,66 @@ def test_waiting_for_walkers_needs_the_yielding_decoder_with_a_leader_cap():
         ):
             ModelConfig(**config)
     ModelConfig(decoder="yielding", yielding_cap="leader", leader_waits_for_walkers=True)
+
+
+def test_a_parked_leader_stays_where_a_stopped_one_drives_off_once_the_attribute_head_learns_it(
+    moving_leader_model,
+):
+    from xhgp.data.agent_attributes import attribute_code
+
+    plain = moving_leader_model
+    config = dataclasses.replace(plain.config, yielding_cap="leader_until_clear")
+    weights = {k: v for k, v in plain.state_dict().items() if not k.startswith("decoder.idm.")}
+    without = XHGP(config)
+    without.load_state_dict(weights, strict=True)
+    seeing = XHGP(dataclasses.replace(config, leader_sees_attribute=True))
+    missing, unexpected = seeing.load_state_dict(weights, strict=False)
+    assert not unexpected and missing and all(k.startswith("decoder.leader_attribute.") for k in missing)
+    without.eval(), seeing.eval()
+
+    def standing(attribute: str):
+        car = dataclasses.replace(agent("car", 0.0, 20.0), attribute=attribute)
+        return scene(straight_road().lanes, [car], focal_agent=focal(speed=13.0))
+
+    parked, stopped = standing("vehicle.parked"), standing("vehicle.stopped")
+    for sc in (parked, stopped):  # at nought: the head as it was, bit for bit
+        a, b = (predict_samples(m, [sc], seed=2)[0] for m in (without, seeing))
+        np.testing.assert_array_equal(a.modes, b.modes)
+        assert a.mode_leaders == b.mode_leaders
+    leader_driving_off(seeing, 2.0)  # every leader drives off, as a queue's head at a light does
+    parked_code = attribute_code("vehicle.parked")
+    with torch.no_grad():  # unless it is parked: a large negative offset for that one-hot input
+        first, last = seeing.decoder.leader_attribute.mlp[0], seeing.decoder.leader_attribute.mlp[2]
+        first.weight.zero_(), first.bias.zero_()
+        first.weight[0, parked_code] = 1.0
+        last.weight.zero_()
+        last.weight[0, 0] = -1.0 * math.atanh(2.0 / 3.0)  # cancels the drive-off for a parked leader
+    stays, drives_off = (predict_samples(seeing, [sc], seed=2)[0] for sc in (parked, stopped))
+    assert all(abs(m.acceleration_mps2) < 1e-5 for m in stays.mode_leaders if m is not None)
+    assert all(m.acceleration_mps2 > 1.9 for m in drives_off.mode_leaders if m is not None)
+    behind_parked = 20.0 - CAR_LENGTH_M - LEADER_CAP_MARGIN_M
+    assert stays.modes[:, -1, 1].max() <= behind_parked + 1e-3  # every mode stays behind the parked car
+    assert drives_off.modes[:, -1, 1].max() > behind_parked + 5.0
+    assert_alone_as_in_a_batch(seeing, [parked, stopped, stopped_car_ahead(25.0)])
+
+
+def test_seeing_the_attribute_needs_the_yielding_decoder_with_predicted_leader_motion_and_graphs_with_it(
+    moving_leader_model,
+):
+    from xhgp.errors import UserError
+    from xhgp.graph import build_heterograph
+    from xhgp.model.config import ModelConfig
+
+    for config in (
+        dict(decoder="yielding", leader_sees_attribute=True),
+        dict(decoder="car_following", leader_motion="predicted", leader_sees_attribute=True),
+    ):
+        with pytest.raises(
+            ValueError, match="leader_sees_attribute needs decoder: yielding and leader_motion"
+        ):
+            ModelConfig(**config)
+    seeing = XHGP(dataclasses.replace(moving_leader_model.config, leader_sees_attribute=True)).eval()
+    graph = build_heterograph(stopped_car_ahead(20.0))
+    del graph["vehicle"].attribute
+    with pytest.raises(UserError, match="reads each agent's nuScenes attribute, which this graph lacks"):
+        seeing(graph, torch.Generator().manual_seed(0))

@@ -12,7 +12,7 @@ from pathlib import Path
 from xhgp.constants import SCENE_EXTENT
 from xhgp.data.traversal import TraversalSettings
 
-EXTRACTION_CODE_VERSION = 3  # bump when extraction or graph code changes what it produces
+EXTRACTION_CODE_VERSION = 4  # bump when extraction or graph code changes what it produces
 FINGERPRINT_TABLES = ("sample", "sample_annotation", "instance", "scene", "log")
 
 

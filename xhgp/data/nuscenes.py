@@ -24,6 +24,7 @@ from pyquaternion import Quaternion
 from scipy.spatial import cKDTree
 
 from xhgp.constants import FRAME_US, FUTURE_FRAMES, HISTORY_FRAMES, wrap_angle
+from xhgp.data.agent_attributes import UNKNOWN as UNKNOWN_ATTRIBUTE
 from xhgp.data.extraction_settings import DEFAULT_SETTINGS, ExtractionSettings
 from xhgp.data.map_index import MapIndex
 from xhgp.data.scene import (
@@ -180,7 +181,13 @@ class SceneExtractor:
             history_mask=mask,
             heading=heading,
             size=tuple(float(v) for v in ann["size"]),
+            attribute=self._attribute(ann),
         )
+
+    def _attribute(self, ann: dict) -> str:
+        """The annotation's attribute name now ("" when it has none)."""
+        tokens = ann.get("attribute_tokens") or ()
+        return self.nusc.get("attribute", tokens[0])["name"] if tokens else UNKNOWN_ATTRIBUTE
 
     def _inside(self, xy: np.ndarray) -> np.ndarray:
         x_min, x_max, y_min, y_max = self.settings.extent

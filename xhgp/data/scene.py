@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from xhgp.constants import FUTURE_FRAMES, SCENE_EXTENT
+from xhgp.data.agent_attributes import UNKNOWN as UNKNOWN_ATTRIBUTE
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
@@ -70,6 +71,7 @@ class AgentState:
     history_mask: [5] bool, True where the frame was observed.
     heading: [5] float64, yaw relative to the focal heading (0 where unobserved).
     size: (width, length, height) metres.
+    attribute: nuScenes' attribute now (`agent_attributes`: vehicle.parked, ...; "" unknown).
     """
 
     instance_token: str
@@ -79,6 +81,7 @@ class AgentState:
     history_mask: np.ndarray
     heading: np.ndarray
     size: tuple[float, float, float]
+    attribute: str = UNKNOWN_ATTRIBUTE
 
     @cached_property
     def _last_observed(self) -> int | None:
@@ -260,6 +263,7 @@ def _agent_kwargs(d: dict) -> dict:
         "history_mask": _array(d["history_mask"], "history_mask"),
         "heading": _array(d["heading"], "heading"),
         "size": tuple(d["size"]),
+        "attribute": d.get("attribute", UNKNOWN_ATTRIBUTE),
     }
 
 

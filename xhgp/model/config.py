@@ -35,6 +35,7 @@ DECODER_FIELDS = (
     "stop_calibration",
     "yielding_resume",
     "leader_sees_walkers",
+    "leader_sees_attribute",
     "leader_waits_for_walkers",
     "decoder_sees_leaders",
     "decoder_sees_controls",
@@ -82,6 +83,9 @@ class ModelConfig:
     leader_sees_walkers: bool = False  # the leader-motion head also sees the nearest pedestrian walking
     # across the path beyond each leader (how far beyond it, when it clears the way): a car ahead that must
     # wait for a walker holds its queue back (`in_the_way.walker_beyond`, `car_following.WalkerAhead`)
+    leader_sees_attribute: bool = False  # the yielding decoder's leader-motion head also reads each leader's
+    # nuScenes attribute now (parked, stopped, moving; the graph's `attribute`): a parked car stays where a
+    # queue's head drives off (`leader_attribute.LeaderAttribute`)
     leader_waits_for_walkers: bool = False  # the yielding decoder's vehicle leaders (caps "leader",
     # "leader_until_clear") stay behind the nearest pedestrian walking across the path beyond each until it
     # has cleared the way, then go on with their own motion from where they waited; the mode behind waits
@@ -149,6 +153,8 @@ class ModelConfig:
             problems.append("leader_spread needs decoder: yielding and leader_motion: predicted")
         if self.leader_sees_walkers and self.leader_motion != "predicted":
             problems.append("leader_sees_walkers needs leader_motion: predicted")
+        if self.leader_sees_attribute and (self.decoder != "yielding" or self.leader_motion != "predicted"):
+            problems.append("leader_sees_attribute needs decoder: yielding and leader_motion: predicted")
         if self.leader_waits_for_walkers and (self.decoder != "yielding" or self.yielding_cap == "idm"):
             problems.append(
                 "leader_waits_for_walkers needs decoder: yielding with yielding_cap: leader or leader_until_clear"

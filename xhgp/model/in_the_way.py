@@ -53,7 +53,8 @@ class SceneGeometry:
     [A, 2] m at each agent's last observed frame, agent_velocity [A, 2] m/s (0 where unknown), agent_speed
     [A] m/s, agent_graph [A], agent_is_pedestrian [A], agent_present [A] (observed at least once and not
     the focal agent); focal_speed [B] m/s; lane_control [N, 20] bool, a pose on a stop line or at a traffic
-    light (`path_geometry.CONTROL_FLAGS`)."""
+    light (`path_geometry.CONTROL_FLAGS`); agent_attribute [A] long, each agent's nuScenes attribute code
+    (`agent_attributes`; None: not read)."""
 
     lane_poses: torch.Tensor
     lane_mask: torch.Tensor
@@ -68,6 +69,7 @@ class SceneGeometry:
     focal_speed: torch.Tensor
     num_graphs: int
     lane_control: torch.Tensor | None = None
+    agent_attribute: torch.Tensor | None = None
 
 
 @dataclass(frozen=True)
@@ -121,10 +123,11 @@ def scene_geometry(
     lane_graph: torch.Tensor,
     agents: list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]],
     focal: torch.Tensor,
+    attributes: torch.Tensor | None = None,
 ) -> SceneGeometry:
     """From the graph's node features: lane_x [N, 20 * 7], lane_mask [N, 20], lane_graph [N]; `agents`:
     (x [A_t, 5 * 5], mask [A_t, 5], graph [A_t]) for vehicles, then pedestrians; focal [B] vehicle index of
-    each graph's focal agent."""
+    each graph's focal agent; attributes [A] the agents' attribute codes (None: not read)."""
     lanes = lane_x.view(-1, *LANE_SHAPE)
     positions, velocities, speeds, graphs, is_ped, present = [], [], [], [], [], []
     focal_speed = None
@@ -166,6 +169,7 @@ def scene_geometry(
         focal_speed,
         int(focal.shape[0]),
         (lanes[..., CONTROL_FLAGS] > 0.5).any(-1),
+        attributes,
     )
 
 

@@ -17,6 +17,7 @@ from torch import nn
 from torch_geometric.data import HeteroData
 from torch_geometric.data.storage import NodeStorage
 
+from xhgp.errors import UserError
 from xhgp.graph_schema import (
     AGENT_SHAPE,
     EDGE_TYPES,
@@ -145,6 +146,7 @@ class XHGP(nn.Module):
                 config.leader_sees_walkers,
                 config.decoder_sees_leaders,
                 config.decoder_sees_controls,
+                config.leader_sees_attribute,
             )
         self.decoder = decoder(config.path_attention + 2 * h, config.latent, **options)
         if config.stop_calibration:
@@ -247,6 +249,7 @@ class XHGP(nn.Module):
                 lane_batch,
                 [(x[nt], masks[nt], _graph_of(batch[nt])) for nt in (VEHICLE, PEDESTRIAN)],
                 focal,
+                _agent_attributes(batch, self.config.leader_sees_attribute),
             )
         return Encoded(
             enc,
@@ -338,6 +341,9 @@ class XHGP(nn.Module):
             if self.config.leader_motion == "predicted":
                 encodings = self.leader_encodings(e, leaders)
                 offset = self.decoder.walker_ahead(leaders) if self.config.leader_sees_walkers else None
+                if self.config.leader_sees_attribute:
+                    seen = self.decoder.leader_attribute(leaders, g.agent_attribute)
+                    offset = seen if offset is None else offset + seen
                 motion = self.decoder.leader_motion(encodings, leaders, focal_speed, offset)
                 std = None
                 if self.config.leader_uncertainty:
@@ -429,6 +435,23 @@ def _focal_vehicles(batch: HeteroData) -> torch.Tensor:
     vehicles = batch[VEHICLE]
     ptr = vehicles.ptr if "ptr" in vehicles else torch.tensor([0, vehicles.num_nodes])
     return ptr[:-1] + FOCAL_INDEX
+
+
+def _agent_attributes(batch: HeteroData, wanted: bool) -> torch.Tensor | None:
+    """[A] long the attribute code of the batch's vehicles then pedestrians (`agent_attributes`), when the
+    model reads it (`wanted`); None otherwise."""
+    if not wanted:
+        return None
+    if any("attribute" not in batch[nt] for nt in (VEHICLE, PEDESTRIAN) if batch[nt].num_nodes):
+        raise UserError(
+            "model.leader_sees_attribute reads each agent's nuScenes attribute, which this graph lacks: "
+            "build it again with this xhgp (`xhgp extract`, `xhgp cf training-data`)"
+        )
+    codes = [
+        batch[nt].attribute if batch[nt].num_nodes else torch.zeros(0, dtype=torch.long)
+        for nt in (VEHICLE, PEDESTRIAN)
+    ]
+    return torch.cat(codes).to(batch[VEHICLE].x.device)
 
 
 def _graph_of(store: NodeStorage) -> torch.Tensor:

@@ -58,6 +58,7 @@ from xhgp.model.car_following import (
 )
 from xhgp.model.decoder import LatentDecoder
 from xhgp.model.in_the_way import PathLeaders
+from xhgp.model.leader_attribute import LeaderAttribute
 from xhgp.model.leader_context import ControlContext, LeaderContext
 from xhgp.model.path_geometry import PathPolylines
 from xhgp.model.rowwise import RowLinear, zero_layer
@@ -224,7 +225,8 @@ class LeaderHeads:
     nought); uncertainty: that part scaled by a head's standard deviation per leader (`LeaderUncertainty`)
     instead of LEADER_MAX_ACCELERATION; walker_ahead: the leaders' motion also from the walker beyond each
     (`WalkerAhead`); in_trajectory: the trajectory network also sees each path's first agent in the way
-    (`LeaderContext`); controls_in_trajectory: and its first stop line or traffic light (`ControlContext`)."""
+    (`LeaderContext`); controls_in_trajectory: and its first stop line or traffic light (`ControlContext`);
+    attribute: the leaders' motion also from their nuScenes attribute (`LeaderAttribute`)."""
 
     agent_encoding: int | None = None
     spread: bool = False
@@ -232,6 +234,7 @@ class LeaderHeads:
     walker_ahead: bool = False
     in_trajectory: bool = False
     controls_in_trajectory: bool = False
+    attribute: bool = False
 
 
 class YieldingDecoder(LatentDecoder):
@@ -253,6 +256,7 @@ class YieldingDecoder(LatentDecoder):
         encoding = leaders.agent_encoding
         self.leader_motion = None if encoding is None else LeaderMotion(encoding)
         self.walker_ahead = WalkerAhead() if leaders.walker_ahead else None
+        self.leader_attribute = LeaderAttribute() if leaders.attribute else None
         self.leader_context = LeaderContext(hidden) if leaders.in_trajectory else None
         self.control_context = ControlContext(hidden) if leaders.controls_in_trajectory else None
         self.leader_spread = zero_layer(latent, 1) if leaders.spread else None

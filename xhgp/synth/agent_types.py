@@ -32,23 +32,6 @@ BY_SUMO_ID = {t.sumo_id: t for t in AGENT_TYPES}
 VEHICLE_TYPES = tuple(t for t in AGENT_TYPES if t.vclass != "pedestrian")
 PEDESTRIAN = BY_SUMO_ID["ped"]
 
-# nuScenes' attribute table (the 8 real names).
-ATTRIBUTES = (
-    ("vehicle.moving", "Vehicle is moving."),
-    (
-        "vehicle.stopped",
-        "Vehicle, with a driver/rider in/on it, is currently stationary but has an intent to move.",
-    ),
-    (
-        "vehicle.parked",
-        "Vehicle is stationary (usually for longer duration) with no immediate intent to move.",
-    ),
-    ("cycle.with_rider", "There is a rider on the bicycle or motorcycle."),
-    ("cycle.without_rider", "There is NO rider on the bicycle or motorcycle."),
-    ("pedestrian.sitting_lying_down", "The human is sitting or lying down."),
-    ("pedestrian.standing", "The human is standing."),
-    ("pedestrian.moving", "The human is moving."),
-)
 
 CATEGORY_DESCRIPTIONS = {
     "vehicle.car": "Vehicle designed primarily for personal use, e.g. sedans, hatch-backs, wagons, vans.",

@@ -13,8 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from xhgp.constants import FUTURE_FRAMES, HISTORY_FRAMES
+from xhgp.data.agent_attributes import ATTRIBUTES
 from xhgp.synth import town
-from xhgp.synth.agent_types import AGENT_TYPES, ATTRIBUTES, CATEGORY_DESCRIPTIONS
+from xhgp.synth.agent_types import AGENT_TYPES, CATEGORY_DESCRIPTIONS
 from xhgp.synth.scenes import Box, SceneWindow
 from xhgp.synth.simulate import STEP_S, Track
 from xhgp.synth.tokens import make_token

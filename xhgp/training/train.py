@@ -282,6 +282,7 @@ FRESH_WHEN_GROWN = {
 HEAD_OF_FIELD = {
     "stop_calibration": "stop_head.",
     "leader_sees_walkers": "decoder.walker_ahead.",
+    "leader_sees_attribute": "decoder.leader_attribute.",
     "decoder_sees_leaders": "decoder.leader_context.",
     "decoder_sees_controls": "decoder.control_context.",
 }
