@@ -20,6 +20,13 @@ from torch_geometric.data import Batch, HeteroData
 from torch_geometric.data.storage import EdgeStorage, NodeStorage
 
 
+def node_graphs(store: NodeStorage) -> torch.Tensor:
+    """[N] the graph each node of a node store belongs to (zeros for an unbatched graph)."""
+    if "batch" in store:
+        return store.batch
+    return torch.zeros(store.num_nodes, dtype=torch.long)
+
+
 def batch_graphs(graphs: Sequence[HeteroData]) -> Batch:
     """One `Batch` of `graphs` (at least one), as `Batch.from_data_list(graphs)` makes it."""
     graphs = list(graphs)

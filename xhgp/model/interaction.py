@@ -13,6 +13,7 @@ from __future__ import annotations
 import torch
 from torch_geometric.data import HeteroData
 
+from xhgp.graph_batch import node_graphs
 from xhgp.graph_schema import FOCAL_INDEX, PEDESTRIAN, VEHICLE
 
 
@@ -42,7 +43,7 @@ def interaction_loss(trajectories: torch.Tensor, batch: HeteroData) -> torch.Ten
         store = batch[node_type]
         if store.num_nodes == 0:
             continue
-        graph = store.batch if "batch" in store else torch.zeros(store.num_nodes, dtype=torch.long)
+        graph = node_graphs(store)
         known = torch.isfinite(store.future).all(-1)  # [N, 12]
         if node_type == VEHICLE:
             known[ptr[:-1] + FOCAL_INDEX] = False

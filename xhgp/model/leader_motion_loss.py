@@ -22,9 +22,9 @@ from __future__ import annotations
 
 import torch
 from torch_geometric.data import HeteroData
-from torch_geometric.data.storage import NodeStorage
 
 from xhgp.constants import FRAME_S, FUTURE_FRAMES
+from xhgp.graph_batch import node_graphs
 from xhgp.graph_schema import PEDESTRIAN, VEHICLE
 from xhgp.model.car_following import LEADER_MAX_ACCELERATION
 from xhgp.model.in_the_way import PathLeaders
@@ -87,12 +87,6 @@ def _agent_weights(batch: HeteroData, counterfactual_weight: float) -> torch.Ten
     nodes = batch[VEHICLE].future.shape[0] + batch[PEDESTRIAN].future.shape[0]
     if counterfactual_weight == 1.0 or "counterfactual" not in batch:
         return torch.ones(nodes)
-    graph = torch.cat([_graph_of(batch[VEHICLE]), _graph_of(batch[PEDESTRIAN])])
+    graph = torch.cat([node_graphs(batch[VEHICLE]), node_graphs(batch[PEDESTRIAN])])
     flagged = batch.counterfactual.flatten().bool()[graph]
     return torch.where(flagged, torch.tensor(float(counterfactual_weight)), torch.tensor(1.0))
-
-
-def _graph_of(store: NodeStorage) -> torch.Tensor:
-    """[n] the graph each of a node store's nodes belongs to (0 for a single graph)."""
-    n = store.future.shape[0]
-    return store.batch if "batch" in store else torch.zeros(n, dtype=torch.long)

@@ -26,6 +26,7 @@ import torch
 from torch_geometric.data import HeteroData
 from torch_geometric.utils import to_dense_batch
 
+from xhgp.graph_batch import node_graphs
 from xhgp.graph_schema import LANE, LANE_SHAPE
 
 DEFAULT_MARGIN_M = 2.0
@@ -51,7 +52,7 @@ def road_reference(batch: HeteroData) -> RoadReference:
     num_graphs = int(batch.num_graphs) if hasattr(batch, "num_graphs") else 1
     poses = store.x.view(-1, *LANE_SHAPE)[:, ::POSE_STRIDE, :2]  # [N, 10, 2]
     mask = store.mask.bool()[:, ::POSE_STRIDE]  # [N, 10]
-    graph = store.batch if "batch" in store else torch.zeros(store.num_nodes, dtype=torch.long)
+    graph = node_graphs(store)
     point_graph = graph[:, None].expand_as(mask)[mask]
     points, valid = to_dense_batch(poses[mask], point_graph, batch_size=num_graphs)
     return RoadReference(points.detach(), valid)

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 from torch_geometric.data import HeteroData
-from torch_geometric.data.storage import NodeStorage
 
 from xhgp.errors import UserError
+from xhgp.graph_batch import node_graphs
 from xhgp.graph_schema import (
     AGENT_SHAPE,
     EDGE_TYPES,
@@ -215,7 +215,7 @@ class XHGP(nn.Module):
         lane edge): that is how an explanation's edges are removed; the config's message rules remove more
         (`messages_kept`). Full-size `edge_weight`s are cut to the edges kept."""
         num_graphs = int(batch.num_graphs) if hasattr(batch, "num_graphs") else 1
-        lane_batch = _graph_of(batch[LANE])
+        lane_batch = node_graphs(batch[LANE])
         focal = _focal_vehicles(batch)
         x = {nt: batch[nt].x for nt in (LANE, VEHICLE, PEDESTRIAN)}
         masks = {nt: batch[nt].mask for nt in (LANE, VEHICLE, PEDESTRIAN)}
@@ -247,7 +247,7 @@ class XHGP(nn.Module):
                 x[LANE],
                 masks[LANE],
                 lane_batch,
-                [(x[nt], masks[nt], _graph_of(batch[nt])) for nt in (VEHICLE, PEDESTRIAN)],
+                [(x[nt], masks[nt], node_graphs(batch[nt])) for nt in (VEHICLE, PEDESTRIAN)],
                 focal,
                 _agent_attributes(batch, self.config.leader_sees_attribute),
             )
@@ -286,7 +286,7 @@ class XHGP(nn.Module):
             keep[et] = keep[et] & kept if et in keep else kept
 
         if cfg.silence_vehicles_behind:
-            behind = vehicles_behind_focal(position, observed, _graph_of(vehicles), focal)
+            behind = vehicles_behind_focal(position, observed, node_graphs(vehicles), focal)
             for et, kept in silenced_edges({et: batch[et].edge_index for et in EDGE_TYPES}, behind).items():
                 also(et, kept)
         if cfg.vehicles_join_own_lanes or cfg.silence_standing_vehicles_aside:
@@ -295,7 +295,7 @@ class XHGP(nn.Module):
             if cfg.vehicles_join_own_lanes:
                 also(V2L, own)
             if cfg.silence_standing_vehicles_aside:
-                starts = start_nodes(lanes.init, _graph_of(lanes), len(focal))
+                starts = start_nodes(lanes.init, node_graphs(lanes), len(focal))
                 reach = reachable_lanes(starts, batch[SUCC].edge_index, cfg.max_steps - 1)
                 aside = vehicles_aside(batch[V2L].edge_index, own, reach, frame[:, 2], observed, focal)
                 also(V2V, ~aside[batch[V2V].edge_index[0]])
@@ -452,13 +452,6 @@ def _agent_attributes(batch: HeteroData, wanted: bool) -> torch.Tensor | None:
         for nt in (VEHICLE, PEDESTRIAN)
     ]
     return torch.cat(codes).to(batch[VEHICLE].x.device)
-
-
-def _graph_of(store: NodeStorage) -> torch.Tensor:
-    """[N] the graph of each node of a node store (zeros for an unbatched graph)."""
-    if "batch" in store:
-        return store.batch
-    return torch.zeros(store.num_nodes, dtype=torch.long)
 
 
 def min_ade_loss(modes: torch.Tensor, future: torch.Tensor) -> torch.Tensor:
