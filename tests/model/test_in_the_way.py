@@ -330,11 +330,11 @@ def _dense_agents_on_nodes(g):
 def test_measuring_only_the_nearby_pairs_finds_every_agent_in_the_way_the_definition_does(demo_scenes):
     from torch_geometric.data import Batch
 
+    from xhgp.graph_batch import node_graphs
     from xhgp.model.in_the_way import _agents_on_nodes
-    from xhgp.model.xhgp import _graph_of
 
     batch = Batch.from_data_list([build_heterograph(sc) for sc in demo_scenes])
-    agents = [(batch[nt].x, batch[nt].mask, _graph_of(batch[nt])) for nt in (VEHICLE, PEDESTRIAN)]
+    agents = [(batch[nt].x, batch[nt].mask, node_graphs(batch[nt])) for nt in (VEHICLE, PEDESTRIAN)]
     focal = batch[VEHICLE].ptr[:-1] + FOCAL_INDEX
     g = scene_geometry(batch[LANE].x, batch[LANE].mask, batch[LANE].batch, agents, focal)
     arc, speed, seconds, _ = _agents_on_nodes(g)
