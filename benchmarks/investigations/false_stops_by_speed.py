@@ -10,7 +10,9 @@ Printed per checkpoint, on every `--every`-th sample of the split:
 - the false stops of a predictor that knows only the speed now and the split's own recorded share stopping
   from that speed (fitted on the very samples it is scored on: a generous reference, not a model);
 - the separation (AUC, moving against stopped cars) of the probability on stopping, of the share of the
-  sampled trajectories that stop and, for a model with a stop head, of the head's own P(stop).
+  sampled trajectories that stop and, for a model with a stop head, of the head's own P(stop);
+- for a model that names the agent in the way of its modes, the false stops by the nuScenes attribute of the
+  agent leading the most likely mode (`AgentState.attribute`; "no leader" where none leads it).
 """
 
 from __future__ import annotations
@@ -36,11 +38,22 @@ def auc(positive: np.ndarray, negative: np.ndarray) -> float:
     return float(greater + 0.5 * (positive[:, None] == negative[None, :]).mean())
 
 
+def top_leader_attribute(prediction, scene) -> str:
+    """The attribute of the agent leading `prediction`'s most likely mode ("no leader", "(unknown)")."""
+    leaders = prediction.mode_leaders
+    top = leaders[int(np.argmax(prediction.probabilities))] if leaders else None
+    if top is None:
+        return "no leader"
+    attribute = {a.instance_token: a.attribute for a in scene.agents}.get(top.agent, "")
+    return attribute or "(unknown)"
+
+
 def per_sample(model, scenes) -> dict[str, np.ndarray]:
-    """Each sample's probability on stopping modes, share of stopping samples and head's path-weighted P(stop)
-    (NaN without a stop head)."""
+    """Each sample's probability on stopping modes, share of stopping samples, head's path-weighted P(stop)
+    (NaN without a stop head) and the attribute of the agent leading its most likely mode."""
     forwards = []
     predictions = predict_samples(model, scenes, seed=0, forwards=forwards)
+    leader = np.array([top_leader_attribute(p, s) for p, s in zip(predictions, scenes, strict=True)])
     stop_p = np.array(
         [
             float(np.asarray(p.probabilities)[speed_at_end(np.asarray(p.modes, float)) < STOPPED_MPS].sum())
@@ -57,7 +70,7 @@ def per_sample(model, scenes) -> dict[str, np.ndarray]:
         else:  # the head's P(stop) of each sample's path, averaged over the samples
             q = torch.sigmoid(out.stop_logits)[out.paths.inverse]
             head += q.mean(1).tolist()
-    return {"stop_p": stop_p, "share": np.array(share), "head": np.array(head)}
+    return {"stop_p": stop_p, "share": np.array(share), "head": np.array(head), "leader": leader}
 
 
 def main() -> None:
@@ -100,6 +113,15 @@ def main() -> None:
             + ((("head", "stop head"),) if not np.isnan(found["head"]).all() else ())
         )
         print(f"AUC stopped against moving: {separation}")
+        if (found["leader"] != "no leader").any():
+            print("| leader of the most likely mode | moving samples | false stops | share of them |")
+            print("|---|---|---|---|")
+            for attribute in sorted(set(found["leader"][moving])):
+                on = moving & (found["leader"] == attribute)
+                print(
+                    f"| {attribute} | {on.sum()} | {stop_p[on].mean():.3f} | "
+                    f"{stop_p[on].sum() / max(total, 1e-12):.0%} |"
+                )
 
 
 if __name__ == "__main__":
