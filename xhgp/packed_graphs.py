@@ -283,7 +283,7 @@ class PackedSplit(torch.utils.data.Dataset):
             found = packed.get("format") if isinstance(packed, dict) else None
             raise UserError(
                 f"the packed graphs in {path} are of format {found!r}, this xhgp reads {PACKED_FORMAT} "
-                "(graphs now carry each agent's nuScenes attribute): make them again - `xhgp extract` for "
+                "(its graphs carry each agent's nuScenes attribute): make them again - `xhgp extract` for "
                 "a split's cache, `xhgp cf training-data` for counterfactual samples"
             )
         self.directory = Path(directory)

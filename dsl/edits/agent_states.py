@@ -34,10 +34,17 @@ def agent_state(
     node_type = node_type_of(category)
     history = derived_history(xy, heading, mask)
     if attribute is None:
-        attribute = attribute_after_motion(UNKNOWN, category, bool(history[-1, 2] > MOVING_NOW_MPS))
+        attribute = attribute_of_motion(UNKNOWN, category, history, mask)
     return AgentState(
         token, category, node_type, history, mask, np.where(mask, heading, 0.0), size, attribute
     )
+
+
+def attribute_of_motion(attribute: str, category: str, history: np.ndarray, mask: np.ndarray) -> str:
+    """`attribute_after_motion` for an agent an edit made or rebuilt with this history [5, 5] (mask [5]): it
+    moves now when observed now faster than MOVING_NOW_MPS."""
+    moving = bool(mask[-1] and history[-1, 2] > MOVING_NOW_MPS)
+    return attribute_after_motion(attribute, category, moving)
 
 
 def velocity_now(agent: AgentState) -> np.ndarray:

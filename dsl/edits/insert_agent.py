@@ -162,7 +162,8 @@ MOTION_SCHEMA = closed(
 @dataclass(frozen=True, kw_only=True)
 class InsertAgent(Edit):
     """A new agent of `category`; size (width, length, height) metres, None: the category's typical box;
-    attribute: nuScenes' attribute the perception gives it (None: from its motion, `default_attribute`)."""
+    attribute: nuScenes' attribute the perception gives it (None: `vehicle.parked` for a stopped vehicle,
+    `standing_attribute`, else from its motion, `agent_states.attribute_of_motion`)."""
 
     op: ClassVar[str] = "insert_agent"
     schema: ClassVar[dict] = op_schema(

@@ -16,7 +16,7 @@ import shapely
 
 from dsl.context import EditContext, Located
 from dsl.edit_ops import Edit, Point, Selector, Waypoint, future_time, point, selector, waypoints
-from dsl.edits.agent_states import TIMES, replace_agent, velocity_now, waypoint_positions
+from dsl.edits.agent_states import TIMES, attribute_of_motion, replace_agent, velocity_now, waypoint_positions
 from dsl.edits.registry import register, with_provenance
 from dsl.edits.schema_parts import (
     AGENT_REFERENCE,
@@ -32,7 +32,6 @@ from dsl.kinematics import derived_history, headings_from_motion
 from dsl.placement import _dir, arclength, frame_to_focal, lane_polyline, point_on_future
 from dsl.selectors import resolve_agent, select
 from xhgp.constants import FRAME_S, wrap_angle
-from xhgp.data.agent_attributes import MOVING_NOW_MPS, attribute_after_motion
 from xhgp.data.scene import AgentState, Scene
 
 CHANGE_KEYS = ("waypoints", "cross_path_of", "shift_time", "scale_speed", "rotate", "shift")
@@ -206,8 +205,7 @@ def _modified(
         and np.array_equal(heading, agent.heading)
     ):
         return agent
-    moving = bool(mask[-1] and history[-1, 2] > MOVING_NOW_MPS)
-    attribute = agent.attribute and attribute_after_motion(agent.attribute, agent.category, moving)
+    attribute = agent.attribute and attribute_of_motion(agent.attribute, agent.category, history, mask)
     return AgentState(
         agent.instance_token, agent.category, agent.node_type, history, mask, heading, agent.size, attribute
     )
