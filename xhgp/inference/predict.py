@@ -127,7 +127,10 @@ def predict_samples(
     with torch.no_grad() if for_autograd else torch.inference_mode():
         for start in range(0, len(items), max(1, batch_size)):
             chunk = items[start : start + max(1, batch_size)]
-            graphs = [it.graph if it.graph is not None else build_heterograph(it.scene) for it in chunk]
+            graphs = [
+                model.prepared_graph(it.graph if it.graph is not None else build_heterograph(it.scene))
+                for it in chunk
+            ]
             ids = [check_inputs(it.scene, g) for it, g in zip(chunk, graphs, strict=True)]
             batch = batch_graphs(graphs) if on_cpu else batch_graphs(graphs).to(device)
             seeds = [seed if it.seed is None else it.seed for it in chunk]

@@ -20,7 +20,12 @@ CHOICE_FIELDS = {
     "follow": (FOLLOWS, None, ()),
 }
 # switches without weights that a fine-tune may turn on or off
-RULE_FIELDS = ("silence_vehicles_behind", "vehicles_join_own_lanes", "silence_standing_vehicles_aside")
+RULE_FIELDS = (
+    "silence_vehicles_behind",
+    "vehicles_join_own_lanes",
+    "silence_standing_vehicles_aside",
+    "bridge_lane_gaps_m",
+)
 DECODER_FIELDS = (
     "decoder",
     "follow",
@@ -109,6 +114,10 @@ class ModelConfig:
     # focal car can drive onto without changing lanes (its start nodes and their successors) sends no
     # vehicle-to-vehicle message: a car parked or queued one lane over reaches neither the focal car's nor
     # its leader's encoding; it still joins its own lane and the decoder's in-the-way search. A rule, no weights
+    bridge_lane_gaps_m: float = 0.0  # a graph that lost lane nodes is repaired before the model reads it: a
+    # node with no successor is joined to the node starting straight ahead of it within this many metres that
+    # has no predecessor, and a focal agent on no lane node starts on the node ahead of it
+    # (`lane_gaps.bridge_lane_gaps`); nothing changes on a complete map. 0: off. A rule, no weights
     stop_calibration: bool = False  # a head gives each path's stopping samples the probability it predicts
     # of being stopped at 6 s; the modes' probabilities follow (model/stop_calibration.py)
 
@@ -128,6 +137,10 @@ class ModelConfig:
                 )
         if self.probabilities not in ("fraction", "rank"):
             problems.append(f"probabilities must be 'fraction' or 'rank', found {self.probabilities!r}")
+        if not 0.0 <= self.bridge_lane_gaps_m <= 100.0:
+            problems.append(
+                f"bridge_lane_gaps_m must be between 0 (off) and 100 m, found {self.bridge_lane_gaps_m}"
+            )
         problems += self._decoder_problems()
         if problems:
             raise ValueError("; ".join(problems))

@@ -39,6 +39,7 @@ from xhgp.model.hetero_attention import HeteroAttentionLayer
 from xhgp.model.in_the_way import PathLeaders, SceneGeometry, WhoLeads, first_in_the_way, scene_geometry
 from xhgp.model.interaction import interaction_loss
 from xhgp.model.kmeans import cluster_modes, cluster_sums
+from xhgp.model.lane_gaps import bridge_lane_gaps
 from xhgp.model.off_lane import DEFAULT_MARGIN_M, RoadReference, off_lane_loss
 from xhgp.model.path_geometry import path_polylines
 from xhgp.model.policy import TraversalPolicy, behaviour_cloning_loss
@@ -263,6 +264,13 @@ class XHGP(nn.Module):
             nodes,
             geometry,
         )
+
+    def prepared_graph(self, graph: HeteroData) -> HeteroData:
+        """One sample's graph as this model reads it: with `bridge_lane_gaps_m`, the gaps lost lane nodes left
+        bridged (`lane_gaps.bridge_lane_gaps`); otherwise `graph` itself. Every inference path calls it before
+        batching (`predict_samples`, `FrozenSample.of`); a prepared graph is its own preparation."""
+        gap = self.config.bridge_lane_gaps_m
+        return bridge_lane_gaps(graph, gap) if gap > 0 else graph
 
     def messages_kept(self, batch: HeteroData) -> dict[tuple[str, str, str], torch.Tensor]:
         """{edge type: [E_t] bool} the edges of a (batched) heterograph that pass messages, for the edge types

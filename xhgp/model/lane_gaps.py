@@ -1,0 +1,124 @@
+"""Lane-graph gaps left by lost lane nodes, bridged before the model reads a graph (`bridge_lane_gaps_m`).
+
+A lane node the perception lost (Table 3's lane recall, `drop_lanes`) cuts every path through it: the node
+before it has no successor, so a traversal must end there, and the trajectory decoder reads a short path as a
+car that stops - on the town's val split at lane recall 95 % the minADE_5 of the samples whose recorded path
+lost a node grows three- to fourfold and makes all of Table 3's cost. Two rules repair what a complete map
+never needs (`benchmarks/investigations/lane_gaps.py` measures both):
+
+- a node with no successor is joined, by a `succ` edge, to the node that starts nearest straight ahead of its
+  last pose - within `max_gap_m`, laterally within 1.5 m plus a tenth of the distance, heading within pi/4 -
+  among the nodes with no predecessor (the far side of a lost node has lost its predecessor too);
+- a focal agent on no lane node (none with a pose within 3 m heading within pi/4 of its own: its own node was
+  lost) starts on the node with the nearest pose heading its way within 2 m of its line of travel (behind or
+  ahead, within `max_gap_m`), instead of the nearest node of any heading (an oncoming lane's).
+
+Each graph is repaired alone, so a prediction still depends only on its own graph, and a repaired graph is its
+own repair. On a complete map the rules find little: about 1 % of the town's graphs, each a lane that leaves
+the map's crop and comes back into it, joined across the part cropped away.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import torch
+from torch_geometric.data import HeteroData
+
+from xhgp.graph_schema import LANE, LANE_SHAPE, SUCC
+
+BRIDGE_LATERAL_M = 1.5  # how far beside the straight line ahead a bridged node may start, plus...
+BRIDGE_LATERAL_PER_M = 0.1  # ... this much per metre ahead (a lost node on a bend)
+BRIDGE_YAW_RAD = math.pi / 4
+START_DISTANCE_M = 3.0  # the traversal labels' own start rule (`traversal.TraversalSettings.init_*`)
+START_YAW_RAD = math.pi / 4
+START_LATERAL_M = 2.0  # a start node ahead: its pose within this of the agent's line of travel
+
+
+def _poses(graph: HeteroData) -> tuple[torch.Tensor, torch.Tensor]:
+    """(poses [N, 20, 3] x, y metres and yaw radians, agent frame; mask [N, 20] True = a real pose)."""
+    lanes = graph[LANE]
+    return lanes.x.view(-1, *LANE_SHAPE)[..., :3], lanes.mask
+
+
+def _wrap(angle: torch.Tensor) -> torch.Tensor:
+    return torch.remainder(angle + math.pi, 2 * math.pi) - math.pi
+
+
+def gap_bridges(graph: HeteroData, max_gap_m: float) -> torch.Tensor:
+    """[2, B] long: the `succ` edges (from, to) that bridge a lost lane node, by the first rule above."""
+    poses, mask = _poses(graph)
+    n = poses.shape[0]
+    edges = graph[SUCC].edge_index
+    if n == 0:
+        return edges.new_zeros((2, 0))
+    has_successor = torch.zeros(n, dtype=torch.bool)
+    has_successor[edges[0]] = True
+    has_predecessor = torch.zeros(n, dtype=torch.bool)
+    has_predecessor[edges[1]] = True
+    real = mask.any(1)
+    ends = torch.nonzero(~has_successor & real).flatten()
+    starts = torch.nonzero(~has_predecessor & real).flatten()
+    if not len(ends) or not len(starts):
+        return edges.new_zeros((2, 0))
+    last = mask.long().sum(1).sub(1).clamp(min=0)
+    end_pose = poses[ends, last[ends]].double()  # [D, 3]
+    start_pose = poses[starts, 0].double()  # [S, 3]
+    d = start_pose[None, :, :2] - end_pose[:, None, :2]  # [D, S, 2]
+    yaw = end_pose[:, 2:3]  # heading 0 along +y, positive to the left: forward is (-sin, cos)
+    along = -torch.sin(yaw) * d[..., 0] + torch.cos(yaw) * d[..., 1]
+    across = (torch.cos(yaw) * d[..., 0] + torch.sin(yaw) * d[..., 1]).abs()
+    turn = _wrap(start_pose[None, :, 2] - end_pose[:, None, 2]).abs()
+    fits = (
+        (along > 0)
+        & (along <= max_gap_m)
+        & (across <= BRIDGE_LATERAL_M + BRIDGE_LATERAL_PER_M * along)
+        & (turn <= BRIDGE_YAW_RAD)
+        & (ends[:, None] != starts[None, :])
+    )
+    score = torch.where(fits, across + 0.05 * along, torch.full_like(along, math.inf))
+    best = score.argmin(1)
+    found = torch.isfinite(score.gather(1, best[:, None]).squeeze(1))
+    return torch.stack([ends[found], starts[best[found]]]).to(edges.dtype)
+
+
+def start_heading_its_way(graph: HeteroData, max_gap_m: float) -> torch.Tensor | None:
+    """[N] bool: the node a focal agent on no lane node starts on by the second rule above, or None where the
+    rule does not apply (the agent is on a lane node, or no pose heading its way is near its line of travel)."""
+    poses, mask = _poses(graph)
+    if poses.shape[0] == 0:
+        return None
+    x, y, yaw = poses[..., 0].double(), poses[..., 1].double(), poses[..., 2].double()
+    distance = torch.hypot(x, y)
+    heading_ok = (_wrap(yaw).abs() <= START_YAW_RAD) & mask
+    if ((distance <= START_DISTANCE_M) & heading_ok).any():
+        return None
+    near_line = heading_ok & (x.abs() <= START_LATERAL_M) & (distance <= max_gap_m)
+    if not near_line.any():
+        return None
+    nearest = torch.where(near_line, distance, torch.full_like(distance, math.inf)).flatten().argmin()
+    start = torch.zeros(poses.shape[0], dtype=torch.bool)
+    start[nearest // poses.shape[1]] = True
+    return start
+
+
+def bridge_lane_gaps(graph: HeteroData, max_gap_m: float) -> HeteroData:
+    """`graph` with its lost lane nodes bridged (module docstring): a copy with the bridging `succ` edges
+    appended (every per-edge attribute extended: `visited` False) and `init` moved ahead where the focal agent
+    is on no lane node; `graph` itself unchanged, and returned as it is when nothing applies."""
+    bridges = gap_bridges(graph, max_gap_m)
+    start = start_heading_its_way(graph, max_gap_m)
+    if not bridges.shape[1] and start is None:
+        return graph
+    out = copy.copy(graph)
+    store = out[SUCC]
+    count = graph[SUCC].edge_index.shape[1]
+    for key, value in list(graph[SUCC].items()):
+        if key == "edge_index":
+            store[key] = torch.cat([value, bridges], 1)
+        elif torch.is_tensor(value) and value.shape[:1] == (count,):
+            store[key] = torch.cat([value, value.new_zeros((bridges.shape[1], *value.shape[1:]))])
+    if start is not None:
+        out[LANE].init = start
+    return out
