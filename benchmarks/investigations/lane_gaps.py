@@ -4,18 +4,20 @@
     python benchmarks/investigations/lane_gaps.py --checkpoint outputs/ck/TDAW.pt --recall 0.95 --bridge 45
 
 On every `--every`-th val sample of the town (the samples of `scenarios/studies/recall-quarter.yaml`, its
-seed), the lane-recall variant is predicted by the checkpoint as it is and with the gaps bridged, and the
-samples are split by what the edit did to the focal car's recorded lane-graph path (`Scene.traversal`, nodes
-compared by their stable keys): nothing lost, the path intact, its start node lost (the car is on no lane),
-a later node lost. Printed per group: samples, factual minADE_5, its change with the lanes lost, as it is
-and bridged, and the group's share of the whole change. Then, on the complete maps of each `--split`
-(DATAROOT:SPLIT, `demo` for the shipped town), how many graphs the bridging changes at all (none, by design).
+seed), the lane-recall variant and its factual sample are predicted by the checkpoint's weights without and
+with the gaps bridged, and the samples are split by what the edit did to the focal car's recorded lane-graph
+path (`Scene.traversal`, nodes compared by their stable keys): nothing lost, the path intact, its start node
+lost (the car is on no lane), a later node lost. Printed per group: samples, factual minADE_5, the change the
+lost lanes make without and with the bridges (each against its own factual), and the group's share of the
+whole change, and the later-lost paths by what the bridging made of their gap. Then, on the complete maps of each `--split` (DATAROOT:SPLIT, `demo` for the shipped town), how
+many graphs the bridging changes at all.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+from collections import Counter
 
 import numpy as np
 
@@ -26,6 +28,7 @@ from runner.factual_and_variants import predict_factual_and_variants
 from runner.studies.study import select_samples
 from xhgp.data.provider import SceneProvider
 from xhgp.graph import build_heterograph
+from xhgp.graph_schema import SUCC
 from xhgp.inference.predictor import XHGPPredictor
 from xhgp.metrics.accuracy import AccuracyScorer
 from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint
@@ -36,7 +39,7 @@ STUDY = "scenarios/studies/recall-quarter.yaml"
 
 
 def with_bridging(model: XHGP, gap_m: float) -> XHGP:
-    """The same weights under the config with `bridge_lane_gaps_m` set."""
+    """The same weights under the config with `bridge_lane_gaps_m` set (0: off, whatever the checkpoint says)."""
     bridged = XHGP(dataclasses.replace(model.config, bridge_lane_gaps_m=gap_m))
     bridged.load_state_dict(model.state_dict())
     return bridged.eval()
@@ -53,6 +56,23 @@ def path_group(base, edited) -> str:
     return "start lost" if lost[0] else "later lost"
 
 
+def later_gap_kind(base, edited, gap_m: float) -> str:
+    """For a recorded path that lost a later node: whether the bridge lands on its next perceived node, or why
+    not (the path lost its tail, the lost node was a junction's connector, the dead end went elsewhere)."""
+    kept = {n.key: i for i, n in enumerate(edited.lanes)}
+    keys = [base.lanes[i].key for i in base.traversal.node_sequence]
+    cut = next(i for i, k in enumerate(keys) if k not in kept)
+    before, after = keys[cut - 1], next((k for k in keys[cut:] if k in kept), None)
+    if after is None:
+        return "its tail lost"
+    edges = set(map(tuple, bridge_lane_gaps(build_heterograph(edited), gap_m)[SUCC].edge_index.T.tolist()))
+    if (kept[before], kept[after]) in edges:
+        return "bridged onto the path"
+    if edited.lanes[kept[before]].successors:
+        return "a junction's connector lost"
+    return "bridged elsewhere or not at all"
+
+
 def recall_groups(checkpoint: str, recall: float, gap_m: float, every: int) -> None:
     spec = load_study(STUDY)
     provider = SceneProvider()
@@ -60,50 +80,56 @@ def recall_groups(checkpoint: str, recall: float, gap_m: float, every: int) -> N
     variant = next(v for vid, v in spec.variants if vid.startswith("lanes/") and v.params["recall"] == recall)
     path = resolve_checkpoint(checkpoint)
     model, _ = load_checkpoint(path)
-    plain = XHGPPredictor(model.eval(), path, "plain", samples=spec.samples_per_prediction)
+    plain = XHGPPredictor(with_bridging(model, 0.0), path, "plain", samples=spec.samples_per_prediction)
     bridged = XHGPPredictor(with_bridging(model, gap_m), path, "bridged", samples=spec.samples_per_prediction)
     scorer = AccuracyScorer(dataset.extractor.helper)
     tokens = select_samples(spec, provider)[:: max(1, every // 4)]  # the study takes every 4th already
-    rows = []  # (group, factual, lost as it is, lost bridged)
+    kinds: Counter = Counter()  # the later-lost paths by what the bridging made of their gap
+    rows = []  # (group, factual, lanes lost) without the bridges, then (factual, lanes lost) with them
     for start in range(0, len(tokens), 32):
         bases = {t: dataset.scene(t) for t in tokens[start : start + 32]}
         compiled = [compile_on(variant, base, dataset) for base in bases.values()]
-        ade = {}
-        for name, predictor in (("plain", plain), ("bridged", bridged)):
+        ade = []
+        for predictor in (plain, bridged):
             paired = predict_factual_and_variants(predictor, bases, compiled, spec.model_seed)
-            ade[name] = [
+            factual = [scored(b, paired.factual[t], scorer).accuracy["minADE_5"] for t, b in bases.items()]
+            lost = [
                 scored(c.scene, p, scorer).accuracy["minADE_5"]
                 for c, p in zip(compiled, paired.variants, strict=True)
             ]
-            if name == "plain":
-                ade["factual"] = [
-                    scored(b, paired.factual[t], scorer).accuracy["minADE_5"] for t, b in bases.items()
-                ]
+            ade.append((factual, lost))
         for k, c in enumerate(compiled):
-            rows.append((path_group(c.base, c.scene), ade["factual"][k], ade["plain"][k], ade["bridged"][k]))
+            rows.append((path_group(c.base, c.scene), ade[0][0][k], ade[0][1][k], ade[1][0][k], ade[1][1][k]))
+            if rows[-1][0] == "later lost":
+                kinds[later_gap_kind(c.base, c.scene, gap_m)] += 1
     group = np.array([r[0] for r in rows])
-    factual, plain_ade, bridged_ade = (np.array([r[i] for r in rows]) for i in (1, 2, 3))
+    factual, plain_ade, bridged_factual, bridged_ade = (np.array([r[i] for r in rows]) for i in (1, 2, 3, 4))
+    plain_change, bridged_change = plain_ade - factual, bridged_ade - bridged_factual
     print(
         f"{checkpoint}, lane recall {recall:g} ({STUDY}, {len(rows)} samples), gaps bridged up to {gap_m:g} m"
     )
     print(
-        f"minADE_5 {factual.mean():.3f}: lanes lost {plain_ade.mean():.3f} ({100 * (plain_ade.mean() / factual.mean() - 1):+.1f} %), "
-        f"bridged {bridged_ade.mean():.3f} ({100 * (bridged_ade.mean() / factual.mean() - 1):+.1f} %)"
+        f"minADE_5 without bridges {factual.mean():.3f} -> {plain_ade.mean():.3f} "
+        f"({100 * (plain_ade.mean() / factual.mean() - 1):+.1f} %), bridged {bridged_factual.mean():.3f} -> "
+        f"{bridged_ade.mean():.3f} ({100 * (bridged_ade.mean() / bridged_factual.mean() - 1):+.1f} %)"
     )
     print(
-        "| the recorded path | samples | factual minADE_5 | change, lanes lost | share | change, bridged | share |"
+        "| the recorded path | samples | factual minADE_5 | change, no bridges | share | change, bridged | share |"
     )
     print("|---|---|---|---|---|---|---|")
-    total_plain, total_bridged = (plain_ade - factual).sum(), (bridged_ade - factual).sum()
     for g in ("none lost", "intact", "start lost", "later lost"):
         m = group == g
         if not m.any():
             continue
-        dp, db = (plain_ade - factual)[m], (bridged_ade - factual)[m]
+        dp, db = plain_change[m], bridged_change[m]
         print(
-            f"| {g} | {m.sum()} | {factual[m].mean():.3f} | {dp.mean():+.3f} | {100 * dp.sum() / total_plain:.0f} % "
-            f"| {db.mean():+.3f} | {100 * db.sum() / total_bridged:.0f} % |"
+            f"| {g} | {m.sum()} | {factual[m].mean():.3f} | {dp.mean():+.3f} | "
+            f"{100 * dp.sum() / plain_change.sum():.0f} % | {db.mean():+.3f} | {100 * db.sum() / bridged_change.sum():.0f} % |"
         )
+    print(
+        "later lost, by what the bridging made of the gap:",
+        ", ".join(f"{k} {n}" for k, n in kinds.most_common()),
+    )
 
 
 def complete_maps_changed(splits: list[str], gap_m: float) -> None:

@@ -132,3 +132,18 @@ def test_a_bridged_prediction_does_not_depend_on_its_batch():
 def test_an_impossible_gap_is_refused(gap):
     with pytest.raises(ValueError, match="bridge_lane_gaps_m"):
         ModelConfig(bridge_lane_gaps_m=gap)
+
+
+def test_a_batch_is_bridged_graph_by_graph():
+    from torch_geometric.data import Batch
+
+    graphs = [
+        build_heterograph(_labelled(_road_missing_its_middle())),
+        build_heterograph(_labelled(sb.straight_road().lanes)),
+        build_heterograph(_labelled([sb.lane(1, (0, 12), (0, 31)), sb.lane(4, (-3, 20), (-3, 1))])),
+        build_heterograph(_labelled(_road_missing_its_middle(sb.lane(3, (1.0, 22), (1.0, 41))))),
+    ]
+    batched = bridge_lane_gaps(Batch.from_data_list(graphs), GAP_M)
+    one_by_one = Batch.from_data_list([bridge_lane_gaps(g, GAP_M) for g in graphs])
+    assert _edges(batched) == _edges(one_by_one)  # no bridge from one graph into another
+    assert torch.equal(batched[LANE].init, one_by_one[LANE].init)

@@ -221,3 +221,29 @@ def test_a_short_training_run_with_every_augmentation_on(demo_cache, tmp_path):
     best = train(replace(QUICK, epochs=1, augment=aug), tmp_path, progress=False)
     rows = json.loads((tmp_path / "log.json").read_text())
     assert rows[0]["train_min_ade"] > 0 and best["val_minADE_5"] > 0
+
+
+def test_with_the_gaps_bridged_the_target_walks_each_bridge_that_carries_the_recorded_path(batch):
+    aug = PerceptionAugmentation(path_node_dropout=1.0)  # one node of each recorded path, not its first
+    seed = torch.Generator().manual_seed(1)
+    cut = augment_perception(batch, aug, torch.Generator().manual_seed(1))
+    bridged = augment_perception(batch, aug, seed, bridge_gaps_m=45.0)
+    assert torch.equal(cut[LANE].x, bridged[LANE].x)  # the same nodes lost
+    full, cut_paths, bridged_paths = _paths_by_pose(batch), _paths_by_pose(cut), _paths_by_pose(bridged)
+    walked_a_bridge = 0
+    n_edges = cut[SUCC].edge_index.shape[1]
+    for g, (recorded, short, long) in enumerate(zip(full, cut_paths, bridged_paths, strict=True)):
+        kept = [key for key in recorded if key in {_lane_key(x) for x in bridged[LANE].x}]
+        assert long[: len(short)] == short, g  # the cut target, then as far as bridges carry it
+        assert long == kept[: len(long)], g  # only the recorded path's perceived nodes, in order
+        walked_a_bridge += len(long) > len(short)
+    assert walked_a_bridge > 0  # 3 of the 7 demo paths here cut before their last node
+    assert bridged[SUCC].visited[n_edges:].any()  # the walked bridges are the appended edges
+    assert int(bridged[LANE].goal.sum()) == int(cut[LANE].goal.sum())  # one goal a graph with a target
+
+
+def test_with_the_gaps_bridged_a_complete_batch_keeps_its_labels(batch):
+    out = augment_perception(batch, PerceptionAugmentation(), torch.Generator().manual_seed(0), 45.0)
+    assert torch.equal(out[LANE].goal, batch[LANE].goal)
+    assert out[SUCC].visited[: batch[SUCC].visited.shape[0]].equal(batch[SUCC].visited)
+    assert not out[SUCC].visited[batch[SUCC].visited.shape[0] :].any()

@@ -26,6 +26,7 @@ import math
 import torch
 from torch_geometric.data import HeteroData
 
+from xhgp.graph_batch import node_graphs
 from xhgp.graph_schema import LANE, LANE_SHAPE, SUCC
 
 BRIDGE_LATERAL_M = 1.5  # how far beside the straight line ahead a bridged node may start, plus...
@@ -47,12 +48,14 @@ def _wrap(angle: torch.Tensor) -> torch.Tensor:
 
 
 def gap_bridges(graph: HeteroData, max_gap_m: float) -> torch.Tensor:
-    """[2, B] long: the `succ` edges (from, to) that bridge a lost lane node, by the first rule above."""
+    """[2, B] long: the `succ` edges (from, to) that bridge a lost lane node, by the first rule above, each
+    within its own graph of a batch."""
     poses, mask = _poses(graph)
     n = poses.shape[0]
     edges = graph[SUCC].edge_index
     if n == 0:
         return edges.new_zeros((2, 0))
+    owner = node_graphs(graph[LANE])
     has_successor = torch.zeros(n, dtype=torch.bool)
     has_successor[edges[0]] = True
     has_predecessor = torch.zeros(n, dtype=torch.bool)
@@ -76,6 +79,7 @@ def gap_bridges(graph: HeteroData, max_gap_m: float) -> torch.Tensor:
         & (across <= BRIDGE_LATERAL_M + BRIDGE_LATERAL_PER_M * along)
         & (turn <= BRIDGE_YAW_RAD)
         & (ends[:, None] != starts[None, :])
+        & (owner[ends][:, None] == owner[starts][None, :])
     )
     score = torch.where(fits, across + 0.05 * along, torch.full_like(along, math.inf))
     best = score.argmin(1)
@@ -84,29 +88,42 @@ def gap_bridges(graph: HeteroData, max_gap_m: float) -> torch.Tensor:
 
 
 def start_heading_its_way(graph: HeteroData, max_gap_m: float) -> torch.Tensor | None:
-    """[N] bool: the node a focal agent on no lane node starts on by the second rule above, or None where the
-    rule does not apply (the agent is on a lane node, or no pose heading its way is near its line of travel)."""
+    """[N] bool: `init` with each graph of a batch whose focal agent is on no lane node starting on the node the
+    second rule above gives, or None where no graph is changed (every agent is on a lane node, or no pose
+    heading its way is near its line of travel)."""
     poses, mask = _poses(graph)
-    if poses.shape[0] == 0:
+    n = poses.shape[0]
+    if n == 0:
         return None
+    owner = node_graphs(graph[LANE])
+    graphs = int(owner.max()) + 1
     x, y, yaw = poses[..., 0].double(), poses[..., 1].double(), poses[..., 2].double()
     distance = torch.hypot(x, y)
     heading_ok = (_wrap(yaw).abs() <= START_YAW_RAD) & mask
-    if ((distance <= START_DISTANCE_M) & heading_ok).any():
-        return None
+    on_lane = torch.zeros(graphs, dtype=torch.bool)
+    on_lane[owner[((distance <= START_DISTANCE_M) & heading_ok).any(1)]] = True
     near_line = heading_ok & (x.abs() <= START_LATERAL_M) & (distance <= max_gap_m)
-    if not near_line.any():
+    node_nearest = torch.where(near_line, distance, torch.full_like(distance, math.inf)).amin(1)  # [N]
+    graph_nearest = torch.full((graphs,), math.inf, dtype=torch.float64)
+    graph_nearest = graph_nearest.scatter_reduce(0, owner, node_nearest, "amin")
+    moved = ~on_lane & torch.isfinite(graph_nearest)
+    if not moved.any():
         return None
-    nearest = torch.where(near_line, distance, torch.full_like(distance, math.inf)).flatten().argmin()
-    start = torch.zeros(poses.shape[0], dtype=torch.bool)
-    start[nearest // poses.shape[1]] = True
+    best = torch.isfinite(node_nearest) & (node_nearest == graph_nearest[owner])
+    index = torch.arange(n)
+    first = torch.full((graphs,), n, dtype=torch.long).scatter_reduce(
+        0, owner[best], index[best], "amin"
+    )  # ties: the graph's first node, as a single graph's argmin picks it
+    start = graph[LANE].init.clone()
+    start[moved[owner]] = False
+    start[first[moved]] = True
     return start
 
 
 def bridge_lane_gaps(graph: HeteroData, max_gap_m: float) -> HeteroData:
-    """`graph` with its lost lane nodes bridged (module docstring): a copy with the bridging `succ` edges
-    appended (every per-edge attribute extended: `visited` False) and `init` moved ahead where the focal agent
-    is on no lane node; `graph` itself unchanged, and returned as it is when nothing applies."""
+    """`graph` (one graph or a batch) with its lost lane nodes bridged (module docstring): a copy with the
+    bridging `succ` edges appended (every per-edge attribute extended: `visited` False) and `init` moved where
+    the focal agent is on no lane node; `graph` itself unchanged, and returned as it is when nothing applies."""
     bridges = gap_bridges(graph, max_gap_m)
     start = start_heading_its_way(graph, max_gap_m)
     if not bridges.shape[1] and start is None:

@@ -20,6 +20,7 @@ from xhgp.graph_schema import (
     SUCC,
     VEHICLE,
 )
+from xhgp.model.lane_gaps import bridge_lane_gaps
 
 
 def flip_horizontal(
@@ -219,15 +220,45 @@ def _drop_agent_frames(
         keep[nt] = keep[nt] & ~(emptied & ~rescued)
 
 
+def _walk_across_bridges(batch: HeteroData, paths: list, keep_lane: torch.Tensor) -> None:
+    """The behaviour-cloning target on a bridged lane graph (`lane_gaps.bridge_lane_gaps`, after the lanes
+    were dropped; `paths` and `keep_lane` in the indices before): where the bridge from the last node before
+    a gap lands on the recorded path's next perceived node, the path walks the bridge and goes on along its
+    own edges to the next gap; the goal moves to where it ends. In place."""
+    new_index = torch.cumsum(keep_lane.long(), 0) - 1
+    edge_of: dict[tuple[int, int], tuple[int, int]] = {}
+    for r, et in enumerate((SUCC, PROX)):
+        for e, (s, d) in enumerate(batch[et].edge_index.T.tolist()):
+            edge_of.setdefault((s, d), (r, e))
+    visited = (batch[SUCC].visited, batch[PROX].visited)
+    for path in paths:
+        nodes = [node for node, _, _ in path]
+        if not nodes or not keep_lane[nodes[0]] or bool(keep_lane[nodes].all()):
+            continue  # no target left, or nothing lost
+        at = 0
+        while True:
+            ahead = next((j for j in range(at + 1, len(nodes)) if keep_lane[nodes[j]]), None)
+            if ahead is None:
+                break
+            link = edge_of.get((int(new_index[nodes[at]]), int(new_index[nodes[ahead]])))
+            if link is None:
+                break
+            visited[link[0]][link[1]] = True
+            at = ahead
+        batch[LANE].goal[new_index[[n for n in nodes if keep_lane[n]]]] = False
+        batch[LANE].goal[new_index[nodes[at]]] = True
+
+
 def augment_perception(
-    batch: HeteroData, aug: PerceptionAugmentation, generator: torch.Generator
+    batch: HeteroData, aug: PerceptionAugmentation, generator: torch.Generator, bridge_gaps_m: float = 0.0
 ) -> HeteroData:
     """A copy of a training batch with lane nodes and agents dropped and histories made noisy per `aug`,
     its behaviour-cloning labels following the lanes that are left (`_truncate_at_the_first_gap`). The
-    focal agent (vehicle 0 of each graph) is never dropped and keeps its own history. With nothing asked,
-    the batch itself."""
+    focal agent (vehicle 0 of each graph) is never dropped and keeps its own history. With `bridge_gaps_m`
+    (the model's `bridge_lane_gaps_m`) the gaps are bridged as at inference and the labels walk the bridges
+    that carry the recorded path (`_walk_across_bridges`). With nothing asked, the batch itself."""
     if not aug.active:
-        return batch
+        return bridge_lane_gaps(batch, bridge_gaps_m) if bridge_gaps_m > 0 else batch
     out = batch.clone()
     graphs = int(out.num_graphs)
     lane_owner = out[LANE].batch
@@ -271,4 +302,7 @@ def augment_perception(
     for nt in NODE_TYPES:
         counts = torch.bincount(out[nt].batch, minlength=graphs)
         out[nt].ptr = torch.cat([counts.new_zeros(1), counts.cumsum(0)])
+    if bridge_gaps_m > 0:
+        out = bridge_lane_gaps(out, bridge_gaps_m)
+        _walk_across_bridges(out, paths, keep_lane)
     return out

@@ -453,7 +453,9 @@ def _train_epoch(
     for batch in bar:
         batch = flip_horizontal(batch, cfg.flip_probability, state.generator)
         road = road_reference(batch).to(device) if cfg.off_lane_weight else None
-        batch = augment_perception(batch, cfg.augment, state.generator).to(device)
+        batch = augment_perception(batch, cfg.augment, state.generator, cfg.model.bridge_lane_gaps_m).to(
+            device
+        )
         out = step_model(batch, state.generator)
         loss, parts = training_loss(
             out,
