@@ -230,7 +230,7 @@ def _evaluate(
     runner = make_executor(executor, workers, address)
     bar = tqdm(
         total=len(tokens),
-        initial=len(tokens) - len(items),
+        initial=len(tokens) - len(missing),  # the samples the store already holds (items are blocks of them)
         desc=f"study {spec.name}",
         unit="sample",
         disable=not progress,

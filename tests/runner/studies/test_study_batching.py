@@ -111,3 +111,26 @@ def test_the_sharing_window_changes_no_number(demo_scenes, monkeypatch):
     assert (
         whole[0] is whole[1] and windowed[2] is not windowed[3]
     )  # copies apart in two windows: predicted twice
+
+
+def test_the_progress_bar_counts_samples_from_those_already_done_to_the_total(
+    tmp_path, demo_cache, monkeypatch
+):
+    study = small_study(tmp_path, limit=6, every=20, name="bar", recalls="1.0, 0.0")
+    seen = []
+
+    class Recorded(study_module.tqdm):
+        def close(self):
+            if not getattr(self, "recorded", False):  # tqdm closes again when it is collected
+                self.recorded = True
+                seen.append((self.total, self.n))
+            super().close()
+
+        def __init__(self, *args, **kwargs):
+            seen.append(("initial", kwargs.get("initial", 0)))
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(study_module, "tqdm", Recorded)
+    run_study(study, tmp_path / "bar", progress=True)  # 6 samples in two blocks of SAMPLES_PER_ITEM
+    run_study(study, tmp_path / "bar", progress=True)  # resumed: every sample already in the store
+    assert seen == [("initial", 0), (6, 6), ("initial", 6), (6, 6)]
