@@ -147,3 +147,15 @@ def test_a_batch_is_bridged_graph_by_graph():
     one_by_one = Batch.from_data_list([bridge_lane_gaps(g, GAP_M) for g in graphs])
     assert _edges(batched) == _edges(one_by_one)  # no bridge from one graph into another
     assert torch.equal(batched[LANE].init, one_by_one[LANE].init)
+
+
+@pytest.mark.parametrize("method", ["attention", "gnnexplainer", "ig"])
+def test_an_explanation_explains_the_bridged_graph_the_model_read(method):
+    from xhgp.explain.registry import explain
+
+    torch.manual_seed(0)
+    model = XHGP(ModelConfig(samples_train=40, samples_eval=60, bridge_lane_gaps_m=GAP_M)).eval()
+    explanation = explain(model, _labelled(_road_missing_its_middle()), method=method, target="route")
+    succ = explanation.edges["succ"]
+    assert list(zip(succ.sources, succ.destinations, strict=True)) == [("lane0:0", "lane2:0")]  # the bridge
+    assert len(succ.values) == 1 and np.isfinite(succ.values).all()
