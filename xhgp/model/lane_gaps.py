@@ -4,7 +4,7 @@ A lane node the perception lost (Table 3's lane recall, `drop_lanes`) cuts every
 before it has no successor, so a traversal must end there, and the trajectory decoder reads a short path as a
 car that stops - on the town's val split at lane recall 95 % the minADE_5 of the samples whose recorded path
 lost a node grows three- to fourfold and makes all of Table 3's cost. Two rules repair what a complete map
-never needs (`benchmarks/investigations/lane_gaps.py` measures both):
+rarely needs (`benchmarks/investigations/lane_gaps.py` measures both):
 
 - a node with no successor is joined, by a `succ` edge, to the node that starts nearest straight ahead of its
   last pose - within `max_gap_m`, laterally within 1.5 m plus a tenth of the distance, heading within pi/4 -
@@ -13,9 +13,9 @@ never needs (`benchmarks/investigations/lane_gaps.py` measures both):
   lost) starts on the node with the nearest pose heading its way within 2 m of its line of travel (behind or
   ahead, within `max_gap_m`), instead of the nearest node of any heading (an oncoming lane's).
 
-Each graph is repaired alone, so a prediction still depends only on its own graph, and a repaired graph is its
-own repair. On a complete map the rules find little: about 1 % of the town's graphs, each a lane that leaves
-the map's crop and comes back into it, joined across the part cropped away.
+Each graph, alone or in a batch, is repaired on its own, so a prediction still depends only on its own graph;
+a repaired graph is its own repair. On a complete map the rules find little: 1-3 % of the towns' graphs,
+each a lane that leaves the map's crop and comes back into it, joined across the part cropped away.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ BRIDGE_LATERAL_PER_M = 0.1  # ... this much per metre ahead (a lost node on a be
 BRIDGE_YAW_RAD = math.pi / 4
 START_DISTANCE_M = 3.0  # the traversal labels' own start rule (`traversal.TraversalSettings.init_*`)
 START_YAW_RAD = math.pi / 4
-START_LATERAL_M = 2.0  # a start node ahead: its pose within this of the agent's line of travel
+START_LATERAL_M = 2.0  # a start node's pose lies within this of the agent's line of travel
 
 
 def _poses(graph: HeteroData) -> tuple[torch.Tensor, torch.Tensor]:
