@@ -116,8 +116,8 @@ class ModelConfig:
     # its leader's encoding; it still joins its own lane and the decoder's in-the-way search. A rule, no weights
     bridge_lane_gaps_m: float = 0.0  # a graph that lost lane nodes is repaired before the model reads it: a
     # node with no successor is joined to the node starting straight ahead of it within this many metres that
-    # has no predecessor, and a focal agent on no lane node starts on the node ahead of it
-    # (`lane_gaps.bridge_lane_gaps`); nothing changes on a complete map. 0: off. A rule, no weights
+    # has no predecessor, and a focal agent on no lane node starts on the node heading its way nearest its
+    # line of travel (`lane_gaps.bridge_lane_gaps`); a complete map rarely changes. 0: off. A rule, no weights
     stop_calibration: bool = False  # a head gives each path's stopping samples the probability it predicts
     # of being stopped at 6 s; the modes' probabilities follow (model/stop_calibration.py)
 

@@ -2,9 +2,8 @@
 
 A lane node the perception lost (Table 3's lane recall, `drop_lanes`) cuts every path through it: the node
 before it has no successor, so a traversal must end there, and the trajectory decoder reads a short path as a
-car that stops - on the town's val split at lane recall 95 % the minADE_5 of the samples whose recorded path
-lost a node grows three- to fourfold and makes all of Table 3's cost. Two rules repair what a complete map
-rarely needs (`benchmarks/investigations/lane_gaps.py` measures both):
+car that stops. Two rules repair what a complete map rarely needs (`benchmarks/investigations/lane_gaps.py`
+measures what each gives back):
 
 - a node with no successor is joined, by a `succ` edge, to the node that starts nearest straight ahead of its
   last pose - within `max_gap_m`, laterally within 1.5 m plus a tenth of the distance, heading within pi/4 -
@@ -14,8 +13,8 @@ rarely needs (`benchmarks/investigations/lane_gaps.py` measures both):
   ahead, within `max_gap_m`), instead of the nearest node of any heading (an oncoming lane's).
 
 Each graph, alone or in a batch, is repaired on its own, so a prediction still depends only on its own graph;
-a repaired graph is its own repair. On a complete map the rules find little: 1-3 % of the towns' graphs,
-each a lane that leaves the map's crop and comes back into it, joined across the part cropped away.
+a repaired graph is its own repair. On a complete map the rules rarely apply; one case they do: a lane that
+leaves the map's crop and comes back into it is joined across the part cropped away.
 """
 
 from __future__ import annotations
