@@ -267,8 +267,10 @@ class XHGP(nn.Module):
 
     def prepared_graph(self, graph: HeteroData) -> HeteroData:
         """One sample's graph as this model reads it: with `bridge_lane_gaps_m`, the gaps lost lane nodes left
-        bridged (`lane_gaps.bridge_lane_gaps`); otherwise `graph` itself. Every inference path calls it before
-        batching (`predict_samples`, `FrozenSample.of`); a prepared graph is its own preparation."""
+        bridged (`lane_gaps.bridge_lane_gaps`); otherwise `graph` itself. `predict_samples` and
+        `FrozenSample.of` call it before batching, `augment_perception` does the same for training batches
+        (training's validation forwards take the packed graphs as they are); a prepared graph is its own
+        preparation."""
         gap = self.config.bridge_lane_gaps_m
         return bridge_lane_gaps(graph, gap) if gap > 0 else graph
 
