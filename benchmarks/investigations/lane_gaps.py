@@ -10,7 +10,8 @@ path (`Scene.traversal`, nodes compared by their stable keys): nothing lost, the
 lost (the car is on no lane), a later node lost. Printed per group: samples, factual minADE_5, the change the
 lost lanes make without and with the bridges (each against its own factual), and the group's share of the
 whole change, and the later-lost paths by what the bridging made of their gap. Then, on the complete maps of each `--split` (DATAROOT:SPLIT, `demo` for the shipped town), how
-many graphs the bridging changes at all.
+many graphs the bridging changes at all. `--turns` and `--fill` add `bridge_lost_turns` and `fill_lane_gaps`
+to the bridged predictor (the complete maps: `--turns`).
 """
 
 from __future__ import annotations
@@ -38,9 +39,15 @@ from xhgp.model.xhgp import XHGP
 STUDY = "scenarios/studies/recall-quarter.yaml"
 
 
-def with_bridging(model: XHGP, gap_m: float) -> XHGP:
-    """The same weights under the config with `bridge_lane_gaps_m` set (0: off, whatever the checkpoint says)."""
-    bridged = XHGP(dataclasses.replace(model.config, bridge_lane_gaps_m=gap_m))
+def with_bridging(model: XHGP, gap_m: float, turns: bool = False, fill: bool = False) -> XHGP:
+    """The same weights under the config with `bridge_lane_gaps_m` set (0: off, whatever the checkpoint says)
+    and `bridge_lost_turns` / `fill_lane_gaps` as asked."""
+    rules = {
+        "bridge_lane_gaps_m": gap_m,
+        "bridge_lost_turns": turns and gap_m > 0,
+        "fill_lane_gaps": fill and gap_m > 0,
+    }
+    bridged = XHGP(dataclasses.replace(model.config, **rules))
     bridged.load_state_dict(model.state_dict())
     return bridged.eval()
 
@@ -56,7 +63,7 @@ def path_group(base, edited) -> str:
     return "start lost" if lost[0] else "later lost"
 
 
-def later_gap_kind(base, edited, gap_m: float) -> str:
+def later_gap_kind(base, edited, gap_m: float, turns: bool) -> str:
     """For a recorded path that lost a later node: whether the bridge lands on its next perceived node, or why
     not (the path lost its tail, the lost node was a junction's connector, the dead end went elsewhere)."""
     kept = {n.key: i for i, n in enumerate(edited.lanes)}
@@ -65,7 +72,8 @@ def later_gap_kind(base, edited, gap_m: float) -> str:
     before, after = keys[cut - 1], next((k for k in keys[cut:] if k in kept), None)
     if after is None:
         return "its tail lost"
-    edges = set(map(tuple, bridge_lane_gaps(build_heterograph(edited), gap_m)[SUCC].edge_index.T.tolist()))
+    bridged = bridge_lane_gaps(build_heterograph(edited), gap_m, turns)
+    edges = set(map(tuple, bridged[SUCC].edge_index.T.tolist()))
     if (kept[before], kept[after]) in edges:
         return "bridged onto the path"
     if edited.lanes[kept[before]].successors:
@@ -73,7 +81,7 @@ def later_gap_kind(base, edited, gap_m: float) -> str:
     return "bridged elsewhere or not at all"
 
 
-def recall_groups(checkpoint: str, recall: float, gap_m: float, every: int) -> None:
+def recall_groups(checkpoint: str, recall: float, gap_m: float, every: int, turns: bool, fill: bool) -> None:
     spec = load_study(STUDY)
     provider = SceneProvider()
     dataset = provider.dataset(spec.dataroot, spec.version)
@@ -81,7 +89,9 @@ def recall_groups(checkpoint: str, recall: float, gap_m: float, every: int) -> N
     path = resolve_checkpoint(checkpoint)
     model, _ = load_checkpoint(path)
     plain = XHGPPredictor(with_bridging(model, 0.0), path, "plain", samples=spec.samples_per_prediction)
-    bridged = XHGPPredictor(with_bridging(model, gap_m), path, "bridged", samples=spec.samples_per_prediction)
+    bridged = XHGPPredictor(
+        with_bridging(model, gap_m, turns, fill), path, "bridged", samples=spec.samples_per_prediction
+    )
     scorer = AccuracyScorer(dataset.extractor.helper)
     tokens = select_samples(spec, provider)[:: max(1, every // 4)]  # the study takes every 4th already
     kinds: Counter = Counter()  # the later-lost paths by what the bridging made of their gap
@@ -101,12 +111,13 @@ def recall_groups(checkpoint: str, recall: float, gap_m: float, every: int) -> N
         for k, c in enumerate(compiled):
             rows.append((path_group(c.base, c.scene), ade[0][0][k], ade[0][1][k], ade[1][0][k], ade[1][1][k]))
             if rows[-1][0] == "later lost":
-                kinds[later_gap_kind(c.base, c.scene, gap_m)] += 1
+                kinds[later_gap_kind(c.base, c.scene, gap_m, turns)] += 1
     group = np.array([r[0] for r in rows])
     factual, plain_ade, bridged_factual, bridged_ade = (np.array([r[i] for r in rows]) for i in (1, 2, 3, 4))
     plain_change, bridged_change = plain_ade - factual, bridged_ade - bridged_factual
     print(
         f"{checkpoint}, lane recall {recall:g} ({STUDY}, {len(rows)} samples), gaps bridged up to {gap_m:g} m"
+        f"{', lost turns too' if turns else ''}{', filled' if fill else ''}"
     )
     print(
         f"minADE_5 without bridges {factual.mean():.3f} -> {plain_ade.mean():.3f} "
@@ -132,14 +143,15 @@ def recall_groups(checkpoint: str, recall: float, gap_m: float, every: int) -> N
     )
 
 
-def complete_maps_changed(splits: list[str], gap_m: float) -> None:
+def complete_maps_changed(splits: list[str], gap_m: float, turns: bool) -> None:
     provider = SceneProvider()
     for split in splits:
         dataroot, _, name = split.partition(":")
         dataset = provider.dataset(None if dataroot == "demo" else dataroot, None)
         tokens = dataset.splits[name]
         changed = sum(
-            bridge_lane_gaps(g, gap_m) is not g for g in (build_heterograph(dataset.scene(t)) for t in tokens)
+            bridge_lane_gaps(g, gap_m, turns) is not g
+            for g in (build_heterograph(dataset.scene(t)) for t in tokens)
         )
         print(f"complete maps of {split}: {changed} of {len(tokens)} graphs changed by the bridging")
 
@@ -157,9 +169,11 @@ def main() -> None:
     parser.add_argument(
         "--split", action="append", default=[], help="DATAROOT:SPLIT of complete maps to check"
     )
+    parser.add_argument("--turns", action="store_true", help="bridge_lost_turns as well")
+    parser.add_argument("--fill", action="store_true", help="fill_lane_gaps as well")
     args = parser.parse_args()
-    recall_groups(args.checkpoint, args.recall, args.bridge, args.every)
-    complete_maps_changed(args.split, args.bridge)
+    recall_groups(args.checkpoint, args.recall, args.bridge, args.every, args.turns, args.fill)
+    complete_maps_changed(args.split, args.bridge, args.turns)
 
 
 if __name__ == "__main__":

@@ -159,3 +159,39 @@ def test_an_explanation_explains_the_bridged_graph_the_model_read(method):
     succ = explanation.edges["succ"]
     assert list(zip(succ.sources, succ.destinations, strict=True)) == [("lane0:0", "lane2:0")]  # the bridge
     assert len(succ.values) == 1 and np.isfinite(succ.values).all()
+
+
+def _junction_missing_its_right_turn(end_y: float = 9.0):
+    """The northbound approach ends at `end_y` (its right-turn connector lost); the eastbound exit it led to
+    starts 8 m ahead, 8 m to the right, and keeps its predecessor from the west."""
+    return [
+        sb.lane(0, (0, end_y - 19), (0, end_y)),
+        sb.lane(2, (8, end_y + 8), (27, end_y + 8)),
+        sb.lane(3, (-12, end_y + 8), (7, end_y + 8), successors=(2,)),
+    ]
+
+
+def test_a_dead_end_whose_connector_was_lost_turns_onto_the_exit_lane():
+    graph = build_heterograph(_labelled(_junction_missing_its_right_turn()))
+    assert (
+        bridge_lane_gaps(graph, GAP_M) is graph
+    )  # no straight bridge: the exit is turned and has a predecessor
+    assert _edges(bridge_lane_gaps(graph, GAP_M, turns=True)) == _edges(graph) | {(0, 1)}
+
+
+def test_no_turn_from_a_lane_that_ends_at_the_crops_edge():
+    graph = build_heterograph(_labelled(_junction_missing_its_right_turn(end_y=77.0)))  # 3 m from y = 80
+    assert bridge_lane_gaps(graph, GAP_M, turns=True) is graph
+
+
+@pytest.mark.parametrize(
+    "beyond",
+    [
+        pytest.param(sb.lane(2, (8, 17), (8, -2)), id="a U-turn"),
+        pytest.param(sb.lane(2, (-8, 17), (11, 17)), id="to the left but heading right"),
+        pytest.param(sb.lane(2, (30, 40), (49, 40)), id="farther than a turn reaches"),
+    ],
+)
+def test_no_turn_onto_a_node_no_turn_reaches(beyond):
+    graph = build_heterograph(_labelled([sb.lane(0, (0, -10), (0, 9)), beyond]))
+    assert bridge_lane_gaps(graph, GAP_M, turns=True) is graph

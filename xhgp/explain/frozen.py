@@ -82,7 +82,7 @@ class FrozenSample:
         """Run the model once through `predict_samples` (its own number of samples unless given) with the
         sample's random stream (keyed by `stream`, default the Scene's token: an edited copy passes its factual
         sample's token); `prediction` is that forward's Prediction."""
-        graph = model.prepared_graph(graph)  # the explanations perturb the graph the model read
+        scene, graph = model.prepared(scene, graph)  # the explanations perturb the sample the model read
         forwards: list[ForwardPass] = []
         prediction = predict_samples(
             model, [InferenceInput(scene, graph, stream)], seed, samples, batch_size=1, forwards=forwards

@@ -20,7 +20,7 @@ from tqdm import tqdm
 
 from xhgp.data.scene import Scene
 from xhgp.errors import UserError
-from xhgp.graph import build_heterograph, node_ids
+from xhgp.graph import node_ids
 from xhgp.graph_batch import batch_graphs
 from xhgp.graph_schema import EDGE_TYPES, LANE, NODE_TYPES, PROX, SUCC, VEHICLE
 from xhgp.inference.mode_leaders import leader_arrays, mode_leaders
@@ -127,17 +127,14 @@ def predict_samples(
     with torch.no_grad() if for_autograd else torch.inference_mode():
         for start in range(0, len(items), max(1, batch_size)):
             chunk = items[start : start + max(1, batch_size)]
-            graphs = [
-                model.prepared_graph(it.graph if it.graph is not None else build_heterograph(it.scene))
-                for it in chunk
-            ]
-            ids = [check_inputs(it.scene, g) for it, g in zip(chunk, graphs, strict=True)]
-            batch = batch_graphs(graphs) if on_cpu else batch_graphs(graphs).to(device)
+            scenes, graphs = zip(*(model.prepared(it.scene, it.graph) for it in chunk), strict=True)
+            ids = [check_inputs(s, g) for s, g in zip(scenes, graphs, strict=True)]
+            batch = batch_graphs(list(graphs)) if on_cpu else batch_graphs(list(graphs)).to(device)
             seeds = [seed if it.seed is None else it.seed for it in chunk]
             out = forward_pass(model, batch, seeds, [it.stream_key for it in chunk], samples, for_autograd)
             if forwards is not None:
                 forwards.append(ForwardPass(batch, out))
-            results += _split(out, batch if on_cpu else batch.cpu(), [it.scene for it in chunk], ids, seeds)
+            results += _split(out, batch if on_cpu else batch.cpu(), list(scenes), ids, seeds)
             bar.update(len(chunk))
     bar.close()
     return results

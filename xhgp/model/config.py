@@ -25,6 +25,8 @@ RULE_FIELDS = (
     "vehicles_join_own_lanes",
     "silence_standing_vehicles_aside",
     "bridge_lane_gaps_m",
+    "fill_lane_gaps",
+    "bridge_lost_turns",
 )
 DECODER_FIELDS = (
     "decoder",
@@ -118,6 +120,12 @@ class ModelConfig:
     # node with no successor is joined to the node starting straight ahead of it within this many metres that
     # has no predecessor, and a focal agent on no lane node starts on the node heading its way nearest its
     # line of travel (`lane_gaps.bridge_lane_gaps`); a complete map rarely changes. 0: off. A rule, no weights
+    bridge_lost_turns: bool = False  # with bridge_lane_gaps_m: a node with no successor inside the crop
+    # (5 m from its edge) that no straight bridge joins turns onto the node a turn of up to 100 degrees
+    # reaches within 30 m, even one with other predecessors: a junction connector lost. A rule, no weights
+    fill_lane_gaps: bool = False  # with bridge_lane_gaps_m: each bridged gap is filled with lane nodes along
+    # the curve between its two ends (no flags), in the Scene and the graph, before the model reads them
+    # (`lane_gap_fill`); inference only, a training config that sets it is refused. A rule, no weights
     stop_calibration: bool = False  # a head gives each path's stopping samples the probability it predicts
     # of being stopped at 6 s; the modes' probabilities follow (model/stop_calibration.py)
 
@@ -141,6 +149,11 @@ class ModelConfig:
             problems.append(
                 f"bridge_lane_gaps_m must be between 0 (off) and 100 m, found {self.bridge_lane_gaps_m}"
             )
+        for name in ("fill_lane_gaps", "bridge_lost_turns"):
+            if getattr(self, name) and not self.bridge_lane_gaps_m:
+                problems.append(
+                    f"{name} acts on the gaps bridge_lane_gaps_m finds: set bridge_lane_gaps_m too"
+                )
         problems += self._decoder_problems()
         if problems:
             raise ValueError("; ".join(problems))

@@ -10,7 +10,12 @@ measures what each gives back):
   among the nodes with no predecessor (the far side of a lost node has lost its predecessor too);
 - a focal agent on no lane node (none with a pose within 3 m heading within pi/4 of its own: its own node was
   lost) starts on the node with the nearest pose heading its way within 2 m of its line of travel (behind or
-  ahead, within `max_gap_m`), instead of the nearest node of any heading (an oncoming lane's).
+  ahead, within `max_gap_m`), instead of the nearest node of any heading (an oncoming lane's);
+- with `turns` (`bridge_lost_turns`), a node with no successor left unbridged whose last pose lies at least
+  5 m inside the map's crop (a crop-edge lane ends at the edge; one inside it lost the connector after it) is
+  joined to the node whose first pose a turn of at most 100 degrees from it reaches best, within 30 m,
+  whether or not that node has another predecessor (a junction's exit lane keeps the other approaches'
+  connectors when one is lost).
 
 Each graph, alone or in a batch, is repaired on its own, so a prediction still depends only on its own graph;
 a repaired graph is its own repair. On a complete map the rules rarely apply; one case they do: a lane that
@@ -25,6 +30,7 @@ import math
 import torch
 from torch_geometric.data import HeteroData
 
+from xhgp.constants import SCENE_EXTENT
 from xhgp.graph_batch import node_graphs
 from xhgp.graph_schema import LANE, LANE_SHAPE, SUCC
 
@@ -34,6 +40,12 @@ BRIDGE_YAW_RAD = math.pi / 4
 START_DISTANCE_M = 3.0  # the traversal labels' own start rule (`traversal.TraversalSettings.init_*`)
 START_YAW_RAD = math.pi / 4
 START_LATERAL_M = 2.0  # a start node's pose lies within this of the agent's line of travel
+# the third rule: a dead end inside the crop (its only connector lost) turns onto a node that may have
+# other predecessors
+INTERIOR_MARGIN_M = 5.0  # a dead end this far inside the map's crop lost what came after it
+TURN_BRIDGE_M = 30.0
+TURN_BRIDGE_YAW_RAD = math.radians(100.0)
+TURN_LATERAL_PER_M = 0.2
 
 
 def _poses(graph: HeteroData) -> tuple[torch.Tensor, torch.Tensor]:
@@ -46,9 +58,9 @@ def _wrap(angle: torch.Tensor) -> torch.Tensor:
     return torch.remainder(angle + math.pi, 2 * math.pi) - math.pi
 
 
-def gap_bridges(graph: HeteroData, max_gap_m: float) -> torch.Tensor:
-    """[2, B] long: the `succ` edges (from, to) that bridge a lost lane node, by the first rule above, each
-    within its own graph of a batch."""
+def gap_bridges(graph: HeteroData, max_gap_m: float, turns: bool = False) -> torch.Tensor:
+    """[2, B] long: the `succ` edges (from, to) that bridge a lost lane node, by the first rule above (and,
+    with `turns`, the third), each within its own graph of a batch."""
     poses, mask = _poses(graph)
     n = poses.shape[0]
     edges = graph[SUCC].edge_index
@@ -62,28 +74,69 @@ def gap_bridges(graph: HeteroData, max_gap_m: float) -> torch.Tensor:
     real = mask.any(1)
     ends = torch.nonzero(~has_successor & real).flatten()
     starts = torch.nonzero(~has_predecessor & real).flatten()
-    if not len(ends) or not len(starts):
+    if not len(ends):
         return edges.new_zeros((2, 0))
     last = mask.long().sum(1).sub(1).clamp(min=0)
     end_pose = poses[ends, last[ends]].double()  # [D, 3]
-    start_pose = poses[starts, 0].double()  # [S, 3]
-    d = start_pose[None, :, :2] - end_pose[:, None, :2]  # [D, S, 2]
-    yaw = end_pose[:, 2:3]  # heading 0 along +y, positive to the left: forward is (-sin, cos)
+    found = torch.zeros(len(ends), dtype=torch.bool)
+    bridges = ends.new_zeros((2, 0))
+    if len(starts):
+        start_pose = poses[starts, 0].double()  # [S, 3]
+        d = start_pose[None, :, :2] - end_pose[:, None, :2]  # [D, S, 2]
+        yaw = end_pose[:, 2:3]  # heading 0 along +y, positive to the left: forward is (-sin, cos)
+        along = -torch.sin(yaw) * d[..., 0] + torch.cos(yaw) * d[..., 1]
+        across = (torch.cos(yaw) * d[..., 0] + torch.sin(yaw) * d[..., 1]).abs()
+        turn = _wrap(start_pose[None, :, 2] - end_pose[:, None, 2]).abs()
+        fits = (
+            (along > 0)
+            & (along <= max_gap_m)
+            & (across <= BRIDGE_LATERAL_M + BRIDGE_LATERAL_PER_M * along)
+            & (turn <= BRIDGE_YAW_RAD)
+            & (ends[:, None] != starts[None, :])
+            & (owner[ends][:, None] == owner[starts][None, :])
+        )
+        score = torch.where(fits, across + 0.05 * along, torch.full_like(along, math.inf))
+        best = score.argmin(1)
+        found = torch.isfinite(score.gather(1, best[:, None]).squeeze(1))
+        bridges = torch.stack([ends[found], starts[best[found]]])
+    if turns:
+        bridges = torch.cat([bridges, _turn_bridges(poses, mask, owner, ends[~found], end_pose[~found])], 1)
+    return bridges.to(edges.dtype)
+
+
+def _turn_bridges(
+    poses: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor, ends: torch.Tensor, end_pose: torch.Tensor
+) -> torch.Tensor:
+    """[2, B] the third rule's bridges: from each dead end `ends` [D] (last poses `end_pose` [D, 3], float64)
+    that lies inside the map's crop to the node whose first pose a turn from it reaches best."""
+    x0, x1, y0, y1 = SCENE_EXTENT
+    x, y = end_pose[:, 0], end_pose[:, 1]
+    inside = torch.stack([x - x0, x1 - x, y - y0, y1 - y]).amin(0) >= INTERIOR_MARGIN_M
+    ends, end_pose = ends[inside], end_pose[inside]
+    if not len(ends):
+        return ends.new_zeros((2, 0))
+    real = torch.nonzero(mask.any(1)).flatten()
+    start_pose = poses[real, 0].double()
+    d = start_pose[None, :, :2] - end_pose[:, None, :2]
+    yaw = end_pose[:, 2:3]
     along = -torch.sin(yaw) * d[..., 0] + torch.cos(yaw) * d[..., 1]
-    across = (torch.cos(yaw) * d[..., 0] + torch.sin(yaw) * d[..., 1]).abs()
-    turn = _wrap(start_pose[None, :, 2] - end_pose[:, None, 2]).abs()
+    left = -(torch.cos(yaw) * d[..., 0] + torch.sin(yaw) * d[..., 1])  # positive to the left
+    turn = _wrap(start_pose[None, :, 2] - end_pose[:, None, 2])  # positive: a left turn
+    arc_left = along * torch.tan(turn / 2)  # where a circular arc of that turn ends, sideways
+    miss = (left - arc_left).abs()
+    distance = torch.hypot(d[..., 0], d[..., 1])
     fits = (
         (along > 0)
-        & (along <= max_gap_m)
-        & (across <= BRIDGE_LATERAL_M + BRIDGE_LATERAL_PER_M * along)
-        & (turn <= BRIDGE_YAW_RAD)
-        & (ends[:, None] != starts[None, :])
-        & (owner[ends][:, None] == owner[starts][None, :])
+        & (distance <= TURN_BRIDGE_M)
+        & (turn.abs() <= TURN_BRIDGE_YAW_RAD)
+        & (miss <= BRIDGE_LATERAL_M + TURN_LATERAL_PER_M * distance)
+        & (ends[:, None] != real[None, :])
+        & (owner[ends][:, None] == owner[real][None, :])
     )
-    score = torch.where(fits, across + 0.05 * along, torch.full_like(along, math.inf))
+    score = torch.where(fits, miss + 0.05 * distance, torch.full_like(miss, math.inf))
     best = score.argmin(1)
     found = torch.isfinite(score.gather(1, best[:, None]).squeeze(1))
-    return torch.stack([ends[found], starts[best[found]]]).to(edges.dtype)
+    return torch.stack([ends[found], real[best[found]]])
 
 
 def start_heading_its_way(graph: HeteroData, max_gap_m: float) -> torch.Tensor | None:
@@ -119,11 +172,11 @@ def start_heading_its_way(graph: HeteroData, max_gap_m: float) -> torch.Tensor |
     return start
 
 
-def bridge_lane_gaps(graph: HeteroData, max_gap_m: float) -> HeteroData:
+def bridge_lane_gaps(graph: HeteroData, max_gap_m: float, turns: bool = False) -> HeteroData:
     """`graph` (one graph or a batch) with its lost lane nodes bridged (module docstring): a copy with the
     bridging `succ` edges appended (every per-edge attribute extended: `visited` False) and `init` moved where
     the focal agent is on no lane node; `graph` itself unchanged, and returned as it is when nothing applies."""
-    bridges = gap_bridges(graph, max_gap_m)
+    bridges = gap_bridges(graph, max_gap_m, turns)
     start = start_heading_its_way(graph, max_gap_m)
     if not bridges.shape[1] and start is None:
         return graph

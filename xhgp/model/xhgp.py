@@ -16,7 +16,9 @@ import torch
 from torch import nn
 from torch_geometric.data import HeteroData
 
+from xhgp.data.scene import Scene
 from xhgp.errors import UserError
+from xhgp.graph import build_heterograph
 from xhgp.graph_batch import node_graphs
 from xhgp.graph_schema import (
     AGENT_SHAPE,
@@ -39,6 +41,7 @@ from xhgp.model.hetero_attention import HeteroAttentionLayer
 from xhgp.model.in_the_way import PathLeaders, SceneGeometry, WhoLeads, first_in_the_way, scene_geometry
 from xhgp.model.interaction import interaction_loss
 from xhgp.model.kmeans import cluster_modes, cluster_sums
+from xhgp.model.lane_gap_fill import fill_lane_gaps
 from xhgp.model.lane_gaps import bridge_lane_gaps
 from xhgp.model.off_lane import DEFAULT_MARGIN_M, RoadReference, off_lane_loss
 from xhgp.model.path_geometry import path_polylines
@@ -265,14 +268,25 @@ class XHGP(nn.Module):
             geometry,
         )
 
+    def prepared(self, scene: Scene, graph: HeteroData | None = None) -> tuple[Scene, HeteroData]:
+        """One sample as this model reads it: (its Scene, its graph - built from the Scene when None) with,
+        under `fill_lane_gaps`, the bridged gaps filled with lane nodes in both (`lane_gap_fill`; the Scene
+        then names them), then `prepared_graph`. `predict_samples` and `FrozenSample.of` call it before
+        batching; a prepared sample is its own preparation."""
+        cfg = self.config
+        if cfg.fill_lane_gaps:
+            scene, graph = fill_lane_gaps(scene, graph, cfg.bridge_lane_gaps_m, cfg.bridge_lost_turns)
+        elif graph is None:
+            graph = build_heterograph(scene)
+        return scene, self.prepared_graph(graph)
+
     def prepared_graph(self, graph: HeteroData) -> HeteroData:
         """One sample's graph as this model reads it: with `bridge_lane_gaps_m`, the gaps lost lane nodes left
-        bridged (`lane_gaps.bridge_lane_gaps`); otherwise `graph` itself. `predict_samples` and
-        `FrozenSample.of` call it before batching, `augment_perception` does the same for training batches
-        (training's validation forwards take the packed graphs as they are); a prepared graph is its own
-        preparation."""
+        bridged (`lane_gaps.bridge_lane_gaps`); otherwise `graph` itself. `prepared` calls it,
+        `augment_perception` does the same for training batches (training's validation forwards take the
+        packed graphs as they are); a prepared graph is its own preparation."""
         gap = self.config.bridge_lane_gaps_m
-        return bridge_lane_gaps(graph, gap) if gap > 0 else graph
+        return bridge_lane_gaps(graph, gap, self.config.bridge_lost_turns) if gap > 0 else graph
 
     def messages_kept(self, batch: HeteroData) -> dict[tuple[str, str, str], torch.Tensor]:
         """{edge type: [E_t] bool} the edges of a (batched) heterograph that pass messages, for the edge types

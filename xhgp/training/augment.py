@@ -250,15 +250,20 @@ def _walk_across_bridges(batch: HeteroData, paths: list, keep_lane: torch.Tensor
 
 
 def augment_perception(
-    batch: HeteroData, aug: PerceptionAugmentation, generator: torch.Generator, bridge_gaps_m: float = 0.0
+    batch: HeteroData,
+    aug: PerceptionAugmentation,
+    generator: torch.Generator,
+    bridge_gaps_m: float = 0.0,
+    bridge_turns: bool = False,
 ) -> HeteroData:
     """A copy of a training batch with lane nodes and agents dropped and histories made noisy per `aug`,
     its behaviour-cloning labels following the lanes that are left (`_truncate_at_the_first_gap`). The
     focal agent (vehicle 0 of each graph) is never dropped and keeps its own history. With `bridge_gaps_m`
-    (the model's `bridge_lane_gaps_m`) the gaps are bridged as at inference and the labels walk the bridges
+    (the model's `bridge_lane_gaps_m`, `bridge_turns` its `bridge_lost_turns`) the gaps are bridged as at
+    inference and the labels walk the bridges
     that carry the recorded path (`_walk_across_bridges`). With nothing asked, the batch itself."""
     if not aug.active:
-        return bridge_lane_gaps(batch, bridge_gaps_m) if bridge_gaps_m > 0 else batch
+        return bridge_lane_gaps(batch, bridge_gaps_m, bridge_turns) if bridge_gaps_m > 0 else batch
     out = batch.clone()
     graphs = int(out.num_graphs)
     lane_owner = out[LANE].batch
@@ -303,6 +308,6 @@ def augment_perception(
         counts = torch.bincount(out[nt].batch, minlength=graphs)
         out[nt].ptr = torch.cat([counts.new_zeros(1), counts.cumsum(0)])
     if bridge_gaps_m > 0:
-        out = bridge_lane_gaps(out, bridge_gaps_m)
+        out = bridge_lane_gaps(out, bridge_gaps_m, bridge_turns)
         _walk_across_bridges(out, paths, keep_lane)
     return out

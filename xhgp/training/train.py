@@ -379,6 +379,12 @@ def _refuse_what_the_model_lacks(cfg: TrainConfig) -> None:
             "leader_motion_counterfactual_weight weighs the counterfactual samples' leaders in the "
             "leader-motion term: it needs leader_motion_weight > 0 and counterfactual_data"
         )
+    if cfg.model.fill_lane_gaps:
+        raise UserError(
+            "model.fill_lane_gaps is an inference rule (training's augmentation drops lanes from packed "
+            "batches, where only the bridges apply): train with it off, then turn it on over the trained "
+            "weights (benchmarks/investigations/rule_on_weights.py CK OUT fill_lane_gaps=true)"
+        )
     if cfg.train_only:
         with torch.random.fork_rng():  # the run's model is built later from the same random state
             _trained_parameters(XHGP(cfg.model), cfg.train_only)
@@ -453,9 +459,9 @@ def _train_epoch(
     for batch in bar:
         batch = flip_horizontal(batch, cfg.flip_probability, state.generator)
         road = road_reference(batch).to(device) if cfg.off_lane_weight else None
-        batch = augment_perception(batch, cfg.augment, state.generator, cfg.model.bridge_lane_gaps_m).to(
-            device
-        )
+        batch = augment_perception(
+            batch, cfg.augment, state.generator, cfg.model.bridge_lane_gaps_m, cfg.model.bridge_lost_turns
+        ).to(device)
         out = step_model(batch, state.generator)
         loss, parts = training_loss(
             out,

@@ -1,0 +1,146 @@
+"""Filling bridged gaps with lane nodes (`model.fill_lane_gaps`), on hand-built roads."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from tests import scene_builders as sb
+from tests.model.batch_checks import assert_alone_as_in_a_batch
+from tests.model.test_lane_gaps import GAP_M, _edges, _labelled, _road_missing_its_middle
+from xhgp.errors import UserError
+from xhgp.graph import build_heterograph, node_ids
+from xhgp.graph_schema import LANE, SUCC, V2L
+from xhgp.inference import predict_samples
+from xhgp.model.config import ModelConfig
+from xhgp.model.lane_gap_fill import fill_lane_gaps, filled_scene, is_fill_key
+from xhgp.model.xhgp import XHGP
+from xhgp.training.config import TrainConfig
+from xhgp.training.train import _refuse_what_the_model_lacks
+
+FILL = "gap:lane0:0>lane2:0"
+
+
+def _filling_model(**extra) -> XHGP:
+    config = ModelConfig(
+        samples_train=40, samples_eval=60, bridge_lane_gaps_m=GAP_M, fill_lane_gaps=True, **extra
+    )
+    return XHGP(config).eval()
+
+
+def test_the_lost_node_is_filled_back_along_the_lane():
+    cut = _labelled(_road_missing_its_middle())
+    filled = filled_scene(cut, build_heterograph(cut), GAP_M)
+    assert [n.key for n in filled.lanes] == ["lane0:0", "lane2:0", f"{FILL}:0"]
+    fill = filled.lanes[2]
+    np.testing.assert_allclose(fill.poses[:, 0], 0.0, atol=1e-9)  # on the lane's line, heading along it
+    np.testing.assert_allclose(fill.poses[:, 1], np.arange(10.0, 30.0), atol=1e-6)  # y 9 .. 30, 1 m apart
+    np.testing.assert_allclose(fill.poses[:, 2], 0.0, atol=1e-6)
+    assert not fill.flags.any()  # no stop line, crossing or light is known where the node was lost
+    assert filled.lanes[0].successors == (fill.node_id,) and fill.successors == (filled.lanes[1].node_id,)
+    assert is_fill_key(fill.key) and not is_fill_key("lane0:0")
+    assert len(cut.lanes) == 2 and cut.lanes[0].successors == ()  # the input Scene as it was
+
+
+def test_a_long_gap_is_filled_with_chained_nodes_of_at_most_20_poses():
+    lanes = [sb.lane(0, (0, -10), (0, 9)), sb.lane(2, (0, 50), (0, 69))]  # 41 m: two nodes lost
+    cut = _labelled(lanes)
+    filled = filled_scene(cut, build_heterograph(cut), GAP_M)
+    fills = filled.lanes[2:]
+    assert [len(n.poses) for n in fills] == [20, 20]
+    assert [n.key for n in fills] == [f"{FILL}:0", f"{FILL}:1"]
+    assert fills[0].successors == (fills[1].node_id,) and fills[1].successors == (filled.lanes[1].node_id,)
+    along = np.concatenate([filled.lanes[i].poses[:, :2] for i in (0, 2, 3, 1)])  # the road, in order
+    assert np.hypot(*np.diff(along, axis=0).T).max() < 1.1  # poses about 1 m apart, across the seams too
+
+
+def test_a_turn_is_filled_along_a_bend():
+    # the approach ends at y 9; its connector, a right turn onto the eastbound exit starting at (8, 17), lost
+    lanes = [sb.lane(0, (0, -10), (0, 9)), sb.lane(2, (8, 17), (27, 17))]
+    cut = _labelled(lanes)
+    filled = filled_scene(cut, build_heterograph(cut), GAP_M, turns=True)
+    fill = filled.lanes[2]
+    yaw = fill.poses[:, 2]
+    assert np.all(np.diff(yaw) < 0) and -np.pi / 2 < yaw.min() and yaw.max() < 0  # turning right, smoothly
+    assert np.hypot(*(fill.poses[0, :2] - (0, 9))) < 1.5 and np.hypot(*(fill.poses[-1, :2] - (8, 17))) < 1.5
+    assert filled_scene(cut, build_heterograph(cut), GAP_M) is cut  # without turns: no straight bridge
+
+
+def test_a_complete_road_is_left_as_it_is():
+    road = _labelled(sb.straight_road().lanes)
+    graph = build_heterograph(road)
+    assert fill_lane_gaps(road, graph, GAP_M) == (road, graph)
+
+
+def test_a_car_standing_in_the_gap_starts_on_the_filled_node():
+    lanes = [sb.lane(0, (0, -30), (0, -11)), sb.lane(2, (0, 10), (0, 29))]  # the car's own node lost
+    cut = _labelled(lanes)
+    prediction = predict_samples(_filling_model(), [cut], seed=1)[0]
+    assert prediction.start_nodes == (f"{FILL}:0",)
+    assert all(route[0] == f"{FILL}:0" for route, _ in prediction.traversals)
+
+
+def test_an_edited_graph_gets_the_filled_nodes_as_the_filled_scene_builds_them():
+    cut = _labelled(_road_missing_its_middle(), [sb.agent("near", 3, 20), sb.agent("far", 30, 60)])
+    graph = build_heterograph(cut)
+    graph[SUCC].message_mask = torch.zeros(0, dtype=torch.bool)  # as a graph-level edit would carry
+    scene, extended = fill_lane_gaps(cut, graph, GAP_M)
+    built = build_heterograph(scene)
+    for key in ("x", "mask", "init", "goal"):
+        assert torch.equal(extended[LANE][key], built[LANE][key])
+    assert _edges(extended) == _edges(built)
+    v2l = {et: set(map(tuple, g[V2L].edge_index.T.tolist())) for et, g in (("e", extended), ("b", built))}
+    assert v2l["e"] == v2l["b"] and (1, 2) in v2l["e"]  # the agent 3 m beside the gap joins the filled node
+    assert extended[SUCC].message_mask.tolist() == [True, True]  # an appended edge passes messages
+    assert len(node_ids(scene)[LANE]) == extended[LANE].num_nodes
+
+
+def test_the_model_drives_through_the_filled_gap_and_names_the_node():
+    cut = _labelled(_road_missing_its_middle())
+    torch.manual_seed(0)
+    model = _filling_model()
+    prediction = predict_samples(model, [cut], seed=1)[0]
+    routes = {route for route, _ in prediction.traversals}
+    assert any(r[:3] == ("lane0:0", f"{FILL}:0", "lane2:0") for r in routes)
+    assert (f"{FILL}:0", "lane2:0") in prediction.edge_probabilities
+    scene, graph = model.prepared(cut)
+    assert model.prepared(scene, graph)[0] is scene  # a prepared sample is its own preparation
+
+
+def test_a_filled_prediction_does_not_depend_on_its_batch():
+    torch.manual_seed(0)
+    scenes = [
+        _labelled(_road_missing_its_middle()),
+        _labelled(sb.straight_road().lanes),
+        _labelled([sb.lane(0, (0, -30), (0, -11)), sb.lane(2, (0, 10), (0, 29))]),
+    ]
+    assert_alone_as_in_a_batch(_filling_model(bridge_lost_turns=True), scenes)
+
+
+@pytest.mark.parametrize("method", ["attention", "gnnexplainer", "ig"])
+def test_an_explanation_explains_the_filled_sample(method):
+    from xhgp.explain.registry import explain
+
+    torch.manual_seed(0)
+    explanation = explain(
+        _filling_model(), _labelled(_road_missing_its_middle()), method=method, target="route"
+    )
+    succ = explanation.edges["succ"]
+    pairs = set(zip(succ.sources, succ.destinations, strict=True))
+    assert pairs == {("lane0:0", f"{FILL}:0"), (f"{FILL}:0", "lane2:0")}
+    assert np.isfinite(succ.values).all()
+
+
+def test_filling_needs_the_bridges_and_is_refused_for_training():
+    with pytest.raises(ValueError, match="fill_lane_gaps"):
+        ModelConfig(fill_lane_gaps=True)
+    with pytest.raises(ValueError, match="bridge_lost_turns"):
+        ModelConfig(bridge_lost_turns=True)
+    config = dataclasses.replace(
+        TrainConfig(), model=ModelConfig(bridge_lane_gaps_m=GAP_M, fill_lane_gaps=True)
+    )
+    with pytest.raises(UserError, match="inference rule"):
+        _refuse_what_the_model_lacks(config)
