@@ -33,6 +33,7 @@ from xhgp.graph_schema import SUCC
 from xhgp.inference.predictor import XHGPPredictor
 from xhgp.metrics.accuracy import AccuracyScorer
 from xhgp.model.checkpoint import load_checkpoint, resolve_checkpoint
+from xhgp.model.lane_gap_fill import fill_lane_gaps
 from xhgp.model.lane_gaps import bridge_lane_gaps
 from xhgp.model.xhgp import XHGP
 
@@ -143,17 +144,19 @@ def recall_groups(checkpoint: str, recall: float, gap_m: float, every: int, turn
     )
 
 
-def complete_maps_changed(splits: list[str], gap_m: float, turns: bool) -> None:
+def complete_maps_changed(splits: list[str], gap_m: float, turns: bool, fill: bool) -> None:
     provider = SceneProvider()
     for split in splits:
         dataroot, _, name = split.partition(":")
         dataset = provider.dataset(None if dataroot == "demo" else dataroot, None)
         tokens = dataset.splits[name]
-        changed = sum(
-            bridge_lane_gaps(g, gap_m, turns) is not g
-            for g in (build_heterograph(dataset.scene(t)) for t in tokens)
-        )
-        print(f"complete maps of {split}: {changed} of {len(tokens)} graphs changed by the bridging")
+        bridged = filled = 0
+        for scene in map(dataset.scene, tokens):
+            graph = build_heterograph(scene)
+            bridged += bridge_lane_gaps(graph, gap_m, turns) is not graph
+            filled += fill and fill_lane_gaps(scene, graph, gap_m, turns, lost_start=True)[0] is not scene
+        also = f", {filled} filled (the lost start too)" if fill else ""
+        print(f"complete maps of {split}: {bridged} of {len(tokens)} graphs changed by the bridging{also}")
 
 
 def main() -> None:
@@ -173,7 +176,7 @@ def main() -> None:
     parser.add_argument("--fill", action="store_true", help="fill_lane_gaps as well")
     args = parser.parse_args()
     recall_groups(args.checkpoint, args.recall, args.bridge, args.every, args.turns, args.fill)
-    complete_maps_changed(args.split, args.bridge, args.turns)
+    complete_maps_changed(args.split, args.bridge, args.turns, args.fill)
 
 
 if __name__ == "__main__":

@@ -134,9 +134,44 @@ def test_an_explanation_explains_the_filled_sample(method):
     assert np.isfinite(succ.values).all()
 
 
+def _exit_to_the_right():
+    """The eastbound exit a right turn from the car's pose (the origin, heading north) reaches: 8 m ahead,
+    8 m to the right."""
+    return sb.lane(2, (8, 8), (27, 8))
+
+
+def test_a_car_whose_turning_connector_was_lost_starts_on_a_node_from_where_it_stands():
+    cut = _labelled([_exit_to_the_right()])
+    filled = filled_scene(cut, build_heterograph(cut), GAP_M, lost_start=True)
+    start = filled.lanes[-1]
+    assert start.key == "gap:start>lane2:0:0" and start.successors == (filled.lanes[0].node_id,)
+    np.testing.assert_allclose(start.poses[0], 0.0, atol=1e-12)  # the car stands on its first pose
+    assert filled.traversal.initial_nodes == (start.node_id,)
+    assert filled_scene(cut, build_heterograph(cut), GAP_M) is cut  # not without lost_start
+    prediction = predict_samples(_filling_model(fill_lost_start=True), [cut], seed=1)[0]
+    assert prediction.start_nodes == ("gap:start>lane2:0:0",)
+
+
+def test_a_car_heading_across_the_node_it_stands_on_may_also_start_on_the_turn():
+    across = sb.lane(1, (5, -8.66), (-5, 8.66))  # under the car, heading 30 degrees off its own
+    cut = _labelled([across, _exit_to_the_right()])
+    filled = filled_scene(cut, build_heterograph(cut), GAP_M, lost_start=True)
+    keys = [
+        filled.lanes[[n.node_id for n in filled.lanes].index(i)].key for i in filled.traversal.initial_nodes
+    ]
+    assert sorted(keys) == ["gap:start>lane2:0:0", "lane1:0"]  # the policy chooses; both are there
+
+
+def test_a_car_on_its_own_lane_gets_no_start_node():
+    road = _labelled([*sb.straight_road().lanes, _exit_to_the_right()])
+    assert filled_scene(road, build_heterograph(road), GAP_M, lost_start=True) is road
+
+
 def test_filling_needs_the_bridges_and_is_refused_for_training():
     with pytest.raises(ValueError, match="fill_lane_gaps"):
         ModelConfig(fill_lane_gaps=True)
+    with pytest.raises(ValueError, match="fill_lost_start"):
+        ModelConfig(bridge_lane_gaps_m=GAP_M, fill_lost_start=True)
     with pytest.raises(ValueError, match="bridge_lost_turns"):
         ModelConfig(bridge_lost_turns=True)
     config = dataclasses.replace(

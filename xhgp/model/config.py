@@ -27,6 +27,7 @@ RULE_FIELDS = (
     "bridge_lane_gaps_m",
     "fill_lane_gaps",
     "bridge_lost_turns",
+    "fill_lost_start",
 )
 DECODER_FIELDS = (
     "decoder",
@@ -126,6 +127,10 @@ class ModelConfig:
     fill_lane_gaps: bool = False  # with bridge_lane_gaps_m: each bridged gap is filled with lane nodes along
     # the curve between its two ends (no flags), in the Scene and the graph, before the model reads them
     # (`lane_gap_fill`); inference only, a training config that sets it is refused. A rule, no weights
+    fill_lost_start: bool = False  # with fill_lane_gaps: a focal car on no lane node that fits it (none with
+    # a pose within 3 m heading within 20 degrees of its own: its turning connector lost) gets one from where
+    # it stands to the node a turn of up to 100 degrees from its pose reaches within 30 m, and may start on
+    # it beside the labels' start nodes. A rule, no weights
     stop_calibration: bool = False  # a head gives each path's stopping samples the probability it predicts
     # of being stopped at 6 s; the modes' probabilities follow (model/stop_calibration.py)
 
@@ -154,6 +159,8 @@ class ModelConfig:
                 problems.append(
                     f"{name} acts on the gaps bridge_lane_gaps_m finds: set bridge_lane_gaps_m too"
                 )
+        if self.fill_lost_start and not self.fill_lane_gaps:
+            problems.append("fill_lost_start fills as fill_lane_gaps does: set fill_lane_gaps too")
         problems += self._decoder_problems()
         if problems:
             raise ValueError("; ".join(problems))

@@ -13,7 +13,10 @@ The filled nodes are lane nodes of the Scene as well as of the graph (`LaneNode`
 like any node and its start nodes are recomputed with the labels' own rule (a car standing in the gap starts
 on the node filled there). A graph-level edit's graph (`drop_edges`, an explanation's masks) is extended with
 the same nodes and edges, the rest of it as it was. Only where a bridge is found; a complete map rarely has
-one (`benchmarks/investigations/lane_gaps.py` counts them).
+one (`benchmarks/investigations/lane_gaps.py` counts them). With `lost_start` (`fill_lost_start`) a focal car
+on no lane node that fits it - its own connector lost under it - also gets a node from where it stands
+(its first pose the car's) along the turn to the node a turn from its pose reaches (`lane_gaps.turn_targets`),
+keyed `gap:start><that node's key>:<piece>`; the labels' rule then starts it there as well.
 
 Inference only: training's augmentation drops lanes from packed batches, where only the bridges apply
 (`training.train` refuses a config that fills).
@@ -28,14 +31,15 @@ import torch
 from torch_geometric.data import HeteroData
 
 from xhgp.data.scene import LaneNode, Scene
-from xhgp.data.traversal import initial_nodes
+from xhgp.data.traversal import DEFAULT_TRAVERSAL, initial_nodes
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import LANE, LANE_SHAPE, SUCC, V2L
-from xhgp.model.lane_gaps import gap_bridges
+from xhgp.model.lane_gaps import gap_bridges, turn_targets
 
 FILL_SPACING_M = 1.0  # the poses of a real lane node are 1 m apart
 FILL_KEY_PREFIX = "gap:"
 _CURVE_SAMPLES = 200
+LOST_START_YAW_RAD = float(np.radians(20.0))
 
 
 def _forward(yaw: float) -> np.ndarray:
@@ -62,11 +66,15 @@ def gap_poses(end: np.ndarray, start: np.ndarray) -> np.ndarray:
     return np.stack([x, y, np.arctan2(-dx, dy)], 1)
 
 
-def filled_scene(scene: Scene, graph: HeteroData, max_gap_m: float, turns: bool = False) -> Scene:
+def filled_scene(
+    scene: Scene, graph: HeteroData, max_gap_m: float, turns: bool = False, lost_start: bool = False
+) -> Scene:
     """`scene` with the gaps its `graph` (one graph, the Scene's own or a graph-level edit of it) bridges
-    filled with lane nodes (module docstring); `scene` itself when there is no bridge."""
+    filled with lane nodes (module docstring), and with `lost_start` a focal car left on no lane node given
+    one from where it stands to the node a turn from its pose reaches; `scene` itself when nothing applies."""
     bridges = gap_bridges(graph, max_gap_m, turns).T.tolist()
-    if not bridges:
+    start = _lost_start(scene.lanes) if lost_start else None
+    if not bridges and start is None:
         return scene
     lanes = list(scene.lanes)  # graph order; `bridges` index it
     successors = {n.node_id: list(n.successors) for n in lanes}
@@ -75,17 +83,63 @@ def filled_scene(scene: Scene, graph: HeteroData, max_gap_m: float, turns: bool 
     for end, far in bridges:
         before, after = lanes[end], lanes[far]
         poses = gap_poses(before.poses[-1], after.poses[0])
-        pieces = [poses[i : i + LANE_SHAPE[0]] for i in range(0, len(poses), LANE_SHAPE[0])]
         token = f"{FILL_KEY_PREFIX}{before.key}>{after.key}"
         successors[before.node_id].append(next_id)
-        for k, piece in enumerate(pieces):
-            nxt = next_id + 1 if k + 1 < len(pieces) else after.node_id
-            fills.append(LaneNode(next_id, token, piece, np.zeros((len(piece), 4), bool), (nxt,), (), k))
-            next_id += 1
+        chain = _chain(poses, token, next_id, after.node_id)
+        fills += chain
+        next_id += len(chain)
     kept = tuple(replace(n, successors=tuple(successors[n.node_id])) for n in lanes)
     new_lanes = kept + tuple(fills)
+    start = _lost_start(new_lanes) if lost_start else None  # the gaps' own nodes may carry the car
+    if start is not None:  # from the car's own pose, so that it stands on the node's first pose
+        poses = np.concatenate([np.zeros((1, 3)), gap_poses(np.zeros(3), start.poses[0])])
+        new_lanes += _chain(poses, f"{FILL_KEY_PREFIX}start>{start.key}", next_id, start.node_id)
     traversal = replace(scene.traversal, initial_nodes=initial_nodes(new_lanes))
     return replace(scene, lanes=new_lanes, traversal=traversal)
+
+
+def _chain(poses: np.ndarray, token: str, first_id: int, successor: int) -> tuple[LaneNode, ...]:
+    """Lane nodes of at most 20 of `poses` [P, 3] each, ids from `first_id`, each the next one's predecessor,
+    the last leading to node `successor`; no flags (what stood there is not known), no `prox` edges."""
+    pieces = [poses[i : i + LANE_SHAPE[0]] for i in range(0, len(poses), LANE_SHAPE[0])]
+    return tuple(
+        LaneNode(
+            first_id + k,
+            token,
+            piece,
+            np.zeros((len(piece), 4), bool),
+            (first_id + k + 1 if k + 1 < len(pieces) else successor,),
+            (),
+            k,
+        )
+        for k, piece in enumerate(pieces)
+    )
+
+
+def _lost_start(lanes: tuple[LaneNode, ...]) -> LaneNode | None:
+    """The node a turn from the focal car's pose (the origin, heading 0) reaches best, when the car is on no
+    lane node that fits it (none with a pose within 3 m heading within 20 degrees of its own: tighter than
+    the labels' pi/4, so that a car turning across the straight connector its lost turn overlapped counts);
+    else None."""
+    if not lanes:
+        return None
+    poses = np.zeros((len(lanes), LANE_SHAPE[0], 3))
+    mask = np.zeros((len(lanes), LANE_SHAPE[0]), bool)
+    for i, node in enumerate(lanes):
+        poses[i, : len(node.poses)], mask[i, : len(node.poses)] = node.poses, True
+    heading = np.abs(np.remainder(poses[..., 2] + np.pi, 2 * np.pi) - np.pi) <= LOST_START_YAW_RAD
+    near = np.hypot(poses[..., 0], poses[..., 1]) <= DEFAULT_TRAVERSAL.init_distance_m
+    if (near & heading & mask).any():
+        return None
+    found, node = turn_targets(
+        torch.zeros((1, 3), dtype=torch.float64),
+        torch.zeros(1, dtype=torch.long),
+        torch.full((1,), -1),
+        torch.from_numpy(poses),
+        torch.from_numpy(mask),
+        torch.zeros(len(lanes), dtype=torch.long),
+    )
+    return lanes[int(node[0])] if bool(found[0]) else None
 
 
 def is_fill_key(key: str) -> bool:
@@ -123,11 +177,11 @@ def filled_graph(graph: HeteroData, filled: Scene, lanes_before: int) -> HeteroD
 
 
 def fill_lane_gaps(
-    scene: Scene, graph: HeteroData | None, max_gap_m: float, turns: bool = False
+    scene: Scene, graph: HeteroData | None, max_gap_m: float, turns: bool = False, lost_start: bool = False
 ) -> tuple[Scene, HeteroData]:
     """(Scene, graph) with the bridged gaps filled: `graph` None is the Scene's own graph, built here."""
     base = build_heterograph(scene) if graph is None else graph
-    filled = filled_scene(scene, base, max_gap_m, turns)
+    filled = filled_scene(scene, base, max_gap_m, turns, lost_start)
     if filled is scene:
         return scene, base
     if graph is None:

@@ -113,9 +113,26 @@ def _turn_bridges(
     x, y = end_pose[:, 0], end_pose[:, 1]
     inside = torch.stack([x - x0, x1 - x, y - y0, y1 - y]).amin(0) >= INTERIOR_MARGIN_M
     ends, end_pose = ends[inside], end_pose[inside]
-    if not len(ends):
-        return ends.new_zeros((2, 0))
+    found, target = turn_targets(end_pose, owner[ends], ends, poses, mask, owner)
+    return torch.stack([ends[found], target[found]])
+
+
+def turn_targets(
+    end_pose: torch.Tensor,
+    end_owner: torch.Tensor,
+    exclude: torch.Tensor,
+    poses: torch.Tensor,
+    mask: torch.Tensor,
+    owner: torch.Tensor,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(found [D] bool, node [D] long): for each pose `end_pose` [D, 3] (float64, agent frame) of graph
+    `end_owner` [D], the lane node (not `exclude` [D]) whose first pose a turn of at most 100 degrees from it
+    reaches best within 30 m: its sideways offset within 1.5 m plus a fifth of the distance of where a circular
+    arc of that turn ends. poses [N, 20, 3], mask [N, 20] and owner [N] are the lane nodes'."""
     real = torch.nonzero(mask.any(1)).flatten()
+    if not len(end_pose) or not len(real):
+        none = torch.zeros(len(end_pose), dtype=torch.long)
+        return none.bool(), none
     start_pose = poses[real, 0].double()
     d = start_pose[None, :, :2] - end_pose[:, None, :2]
     yaw = end_pose[:, 2:3]
@@ -130,13 +147,12 @@ def _turn_bridges(
         & (distance <= TURN_BRIDGE_M)
         & (turn.abs() <= TURN_BRIDGE_YAW_RAD)
         & (miss <= BRIDGE_LATERAL_M + TURN_LATERAL_PER_M * distance)
-        & (ends[:, None] != real[None, :])
-        & (owner[ends][:, None] == owner[real][None, :])
+        & (exclude[:, None] != real[None, :])
+        & (end_owner[:, None] == owner[real][None, :])
     )
     score = torch.where(fits, miss + 0.05 * distance, torch.full_like(miss, math.inf))
     best = score.argmin(1)
-    found = torch.isfinite(score.gather(1, best[:, None]).squeeze(1))
-    return torch.stack([ends[found], real[best[found]]])
+    return torch.isfinite(score.gather(1, best[:, None]).squeeze(1)), real[best]
 
 
 def start_heading_its_way(graph: HeteroData, max_gap_m: float) -> torch.Tensor | None:

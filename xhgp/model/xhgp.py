@@ -275,7 +275,9 @@ class XHGP(nn.Module):
         batching; a prepared sample is its own preparation."""
         cfg = self.config
         if cfg.fill_lane_gaps:
-            scene, graph = fill_lane_gaps(scene, graph, cfg.bridge_lane_gaps_m, cfg.bridge_lost_turns)
+            scene, graph = fill_lane_gaps(
+                scene, graph, cfg.bridge_lane_gaps_m, cfg.bridge_lost_turns, cfg.fill_lost_start
+            )
         elif graph is None:
             graph = build_heterograph(scene)
         return scene, self.prepared_graph(graph)
