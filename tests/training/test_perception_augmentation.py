@@ -223,11 +223,12 @@ def test_a_short_training_run_with_every_augmentation_on(demo_cache, tmp_path):
     assert rows[0]["train_min_ade"] > 0 and best["val_minADE_5"] > 0
 
 
-def test_with_the_gaps_bridged_the_target_walks_each_bridge_that_carries_the_recorded_path(batch):
+@pytest.mark.parametrize("turns", [False, True], ids=["straight bridges", "lost turns bridged too"])
+def test_with_the_gaps_bridged_the_target_walks_each_bridge_that_carries_the_recorded_path(batch, turns):
     aug = PerceptionAugmentation(path_node_dropout=1.0)  # one node of each recorded path, not its first
     seed = torch.Generator().manual_seed(1)
     cut = augment_perception(batch, aug, torch.Generator().manual_seed(1))
-    bridged = augment_perception(batch, aug, seed, bridge_gaps_m=45.0)
+    bridged = augment_perception(batch, aug, seed, bridge_gaps_m=45.0, bridge_turns=turns)
     assert torch.equal(cut[LANE].x, bridged[LANE].x)  # the same nodes lost
     full, cut_paths, bridged_paths = _paths_by_pose(batch), _paths_by_pose(cut), _paths_by_pose(bridged)
     walked_a_bridge = 0
