@@ -179,3 +179,16 @@ def test_filling_needs_the_bridges_and_is_refused_for_training():
     )
     with pytest.raises(UserError, match="inference rule"):
         _refuse_what_the_model_lacks(config)
+
+
+def test_the_explanations_are_scored_on_the_filled_sample():
+    from xhgp.explain.evaluation import evaluate_explanations
+
+    torch.manual_seed(0)
+    cut = _labelled(_road_missing_its_middle())
+    results = evaluate_explanations(
+        _filling_model(), [cut], ("attention",), thresholds=(0.5,), progress=False
+    )
+    summary = results["attention"].at_threshold
+    assert summary.samples == 1
+    assert np.isfinite([summary.fid_plus_ade, summary.fid_minus_ade, summary.sparsity]).all()

@@ -83,6 +83,8 @@ def evaluate_explanations(
             model, scene, graph, seed
         )  # one forward: the prediction and what is held fixed
         original = frozen.prediction
+        # the fidelity edits mask the sample as the model read it (its lane rules applied)
+        scene, graph = frozen.scene, frozen.graph
         for m in methods:
             explanation = explain_frozen(frozen, m, target, seed)
             seconds[m].append(explanation.seconds)

@@ -159,6 +159,10 @@ def filled_graph(graph: HeteroData, filled: Scene, lanes_before: int) -> HeteroD
         lanes[key] = torch.cat([graph[LANE][key], full[LANE][key][lanes_before:]])
     lanes.init = full[LANE].init
     lanes.goal = torch.cat([graph[LANE].goal, full[LANE].goal[lanes_before:]])
+    for key, value in list(graph[LANE].items()):  # any other per-node attribute: False / 0 for a filled node
+        if key not in ("x", "mask", "init", "goal") and torch.is_tensor(value) and len(value) == lanes_before:
+            extra = torch.zeros((lanes.x.shape[0] - lanes_before, *value.shape[1:]), dtype=value.dtype)
+            lanes[key] = torch.cat([value, extra])
     for et in (SUCC, V2L):
         index = full[et].edge_index
         new = index[1] >= lanes_before
