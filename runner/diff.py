@@ -50,6 +50,7 @@ def summarize(scene: Scene, prediction: Prediction, accuracy: dict[str, float]) 
         start_policy=start_policy(prediction),
         attention=focal_attention(prediction, scene.focal.instance_token),
         bc_loss=float(prediction.bc_loss),
+        filled_lanes=tuple(n.poses[:, :2] for n in prediction.filled_lanes),
     )
 
 

@@ -27,7 +27,8 @@ class PredictionSummary:
     (probability-weighted); manoeuvres: probability per manoeuvre; mode_manoeuvres [K]; accuracy: devkit
     metrics against the recorded future; traversals: route / end lane / lane / node distributions;
     start_policy: {start node: {option: p}}; attention: per layer {"type": {...}, "incoming": [...]};
-    bc_loss: -log-likelihood of the Scene's recorded traversal.
+    bc_loss: -log-likelihood of the Scene's recorded traversal; filled_lanes: the poses [P, 2] m agent frame
+    of the lane nodes the model's lane rules added before reading the Scene (`fill_lane_gaps`), drawn dashed.
     """
 
     modes: np.ndarray
@@ -41,6 +42,7 @@ class PredictionSummary:
     start_policy: dict[str, dict[str, float]]
     attention: list[dict]
     bc_loss: float
+    filled_lanes: tuple[np.ndarray, ...] = ()
 
 
 @dataclass(frozen=True)

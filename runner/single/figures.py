@@ -37,6 +37,7 @@ def variant_figures(result: RunResult, out_dir: Path) -> dict[str, str]:
             v.edited_agents,
             title,
             simulated_future=simulated,
+            filled_lanes=(factual.filled_lanes, v.summary.filled_lanes),
         )
         written[v.id] = name
         if v.explanation is not None:

@@ -192,3 +192,30 @@ def test_the_explanations_are_scored_on_the_filled_sample():
     summary = results["attention"].at_threshold
     assert summary.samples == 1
     assert np.isfinite([summary.fid_plus_ade, summary.fid_minus_ade, summary.sparsity]).all()
+
+
+def test_the_prediction_carries_the_filled_nodes_and_the_figure_draws_them():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from xhgp.viz.counterfactual_view import counterfactual_figure
+
+    cut = _labelled(_road_missing_its_middle())
+    prediction = predict_samples(_filling_model(), [cut], seed=1)[0]
+    assert [n.key for n in prediction.filled_lanes] == [f"{FILL}:0"]
+    plain = predict_samples(XHGP(ModelConfig(samples_train=40, samples_eval=60)).eval(), [cut], seed=1)[0]
+    assert plain.filled_lanes == ()
+    filled = [n.poses[:, :2] for n in prediction.filled_lanes]
+    fig, axes = counterfactual_figure(
+        cut, cut, plain.modes, plain.probabilities, prediction.modes, prediction.probabilities,
+        filled_lanes=((), filled),
+    )  # fmt: skip
+
+    def drawn(ax) -> bool:
+        paths = [p.vertices for c in ax.collections for p in c.get_paths()]
+        return any(v.shape == filled[0].shape and np.allclose(v, filled[0]) for v in paths)
+
+    assert drawn(axes[1]) and not drawn(axes[0])  # the counterfactual panel's model filled the gap
+    plt.close(fig)

@@ -18,7 +18,7 @@ import torch
 from torch_geometric.data import HeteroData
 from tqdm import tqdm
 
-from xhgp.data.scene import Scene
+from xhgp.data.scene import LaneNode, Scene
 from xhgp.errors import UserError
 from xhgp.graph import node_ids
 from xhgp.graph_batch import batch_graphs
@@ -134,7 +134,8 @@ def predict_samples(
             out = forward_pass(model, batch, seeds, [it.stream_key for it in chunk], samples, for_autograd)
             if forwards is not None:
                 forwards.append(ForwardPass(batch, out))
-            results += _split(out, batch if on_cpu else batch.cpu(), list(scenes), ids, seeds)
+            filled = [s.lanes[len(it.scene.lanes) :] for it, s in zip(chunk, scenes, strict=True)]
+            results += _split(out, batch if on_cpu else batch.cpu(), list(scenes), ids, seeds, filled)
             bar.update(len(chunk))
     bar.close()
     return results
@@ -153,10 +154,15 @@ def _groups(graph_of: np.ndarray, num_graphs: int) -> list[np.ndarray]:
 
 
 def _split(
-    out: ModelOutput, batch: HeteroData, scenes: list[Scene], node_ids_of: list[dict], seeds: list[int]
+    out: ModelOutput,
+    batch: HeteroData,
+    scenes: list[Scene],
+    node_ids_of: list[dict],
+    seeds: list[int],
+    filled: list[tuple[LaneNode, ...]],
 ) -> list[Prediction]:
     """Per-graph Predictions from a batch's outputs (numpy and Python lists: no per-element tensor access);
-    node_ids_of: each Scene's `node_ids`."""
+    node_ids_of: each Scene's `node_ids`; filled: the lane nodes the model's rules added to each Scene."""
     num_graphs = len(scenes)
     ptr = {nt: batch[nt].ptr.numpy() for nt in NODE_TYPES}
     lane_graph = batch[LANE].batch.numpy()
@@ -233,6 +239,7 @@ def _split(
                 tuple(layers),
                 bc,
                 leaders[b] if leaders is not None else (),
+                filled[b],
             )
         )
     return predictions

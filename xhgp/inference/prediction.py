@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from xhgp.data.scene import LaneNode
+
 
 @dataclass(frozen=True, eq=False)
 class EdgeWeights:
@@ -92,6 +94,8 @@ class Prediction:
     bc_loss: -log-likelihood of the Scene's recorded traversal under the policy (its edges and goal).
     mode_leaders: per mode (in the modes' order), the agent in the way of most of its samples, None where
         most have none; empty for a model without a car-following decoder.
+    filled_lanes: the lane nodes the model's lane rules added to the Scene before reading it
+        (`fill_lane_gaps`: keys `gap:...`, poses agent frame), empty for every other model.
     """
 
     token: str
@@ -107,6 +111,7 @@ class Prediction:
     attention: tuple[LayerAttention, ...]
     bc_loss: float
     mode_leaders: tuple[ModeLeader | None, ...] = ()
+    filled_lanes: tuple[LaneNode, ...] = ()
 
     @classmethod
     def of_modes(

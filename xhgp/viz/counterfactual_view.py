@@ -19,7 +19,13 @@ from matplotlib.figure import Figure
 
 from xhgp.constants import SCENE_EXTENT
 from xhgp.data.scene import Scene
-from xhgp.viz.scene_view import draw_dropped_lanes, draw_scene, highlight_agents, wrap_title
+from xhgp.viz.scene_view import (
+    draw_dropped_lanes,
+    draw_filled_lanes,
+    draw_scene,
+    highlight_agents,
+    wrap_title,
+)
 
 if TYPE_CHECKING:
     from collections.abc import Collection, Sequence
@@ -76,8 +82,10 @@ def counterfactual_figure(
     title: str = "",
     subtitles: tuple[str, str] = ("factual", "counterfactual"),
     simulated_future: np.ndarray | None = None,
+    filled_lanes: tuple[Sequence[np.ndarray], Sequence[np.ndarray]] = ((), ()),
 ) -> tuple[Figure, np.ndarray]:
-    """(figure, axes) of the two predictions on their Scenes; simulated_future [12, 2] m agent frame."""
+    """(figure, axes) of the two predictions on their Scenes; simulated_future [12, 2] m agent frame;
+    filled_lanes: per panel, the poses [P, 2] of the lane nodes the model filled in (drawn dashed)."""
     ids = set(edited_ids)
     edited_xy = [a.position for a in counterfactual.agents if a.instance_token in ids]
     if simulated_future is not None:
@@ -104,6 +112,8 @@ def counterfactual_figure(
     ):
         draw_scene(ax, scene, extent=extent, title=sub, legend=ax is axes[1])
         draw_modes(ax, modes, probs, norm, cmap)
+    for ax, lanes in zip(axes, filled_lanes, strict=True):
+        draw_filled_lanes(ax, lanes)
     if simulated_future is not None:
         path = np.concatenate([np.zeros((1, 2)), simulated_future])
         (line,) = axes[1].plot(

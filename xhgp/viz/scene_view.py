@@ -24,7 +24,7 @@ from xhgp.data.scene import Scene
 from xhgp.viz.sample_view import COLOURS, agent_colour
 
 if TYPE_CHECKING:
-    from collections.abc import Collection
+    from collections.abc import Collection, Sequence
 
     from torch_geometric.data import HeteroData
 
@@ -45,6 +45,7 @@ EDGE_STYLE = {
 
 HIGHLIGHT = "#e600e6"  # inserted or moved agents
 DROPPED = "#d62728"  # lane nodes an edit removed
+FILLED = "#1f77b4"  # lane nodes a model's lane rules filled in
 
 
 def draw_lanes(ax: Axes, scene: Scene, label_ids: bool = False) -> None:
@@ -103,6 +104,25 @@ def draw_dropped_lanes(ax: Axes, base: Scene, edited: Scene) -> int:
             xy[::2, 0], xy[::2, 1], s=22, facecolors="none", edgecolors=DROPPED, alpha=0.45, lw=0.9, zorder=3
         )
     return len(dropped)
+
+
+def draw_filled_lanes(ax: Axes, lanes: Sequence[np.ndarray]) -> int:
+    """The lane nodes a model's lane rules filled in (poses [P, 2] each, agent frame) as dashed blue lines,
+    with a note in the panel's corner when there are any; returns how many."""
+    drawn = [xy for xy in lanes if len(xy) > 1]
+    if drawn:
+        ax.add_collection(LineCollection(drawn, colors=FILLED, linestyles="--", linewidths=1.3, zorder=3))
+        ax.text(
+            0.01,
+            0.01,
+            "dashed blue: lanes the model filled in",
+            transform=ax.transAxes,
+            fontsize=6.5,
+            color=FILLED,
+            va="bottom",
+            ha="left",
+        )
+    return len(drawn)
 
 
 def highlight_agents(ax: Axes, scene: Scene, ids: Collection[str]) -> None:
