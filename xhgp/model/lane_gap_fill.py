@@ -34,7 +34,7 @@ from xhgp.data.scene import LaneNode, Scene
 from xhgp.data.traversal import DEFAULT_TRAVERSAL, initial_nodes
 from xhgp.graph import build_heterograph
 from xhgp.graph_schema import LANE, LANE_SHAPE, SUCC, V2L
-from xhgp.model.lane_gaps import gap_bridges, turn_targets
+from xhgp.model.lane_gaps import gap_bridges, graph_lane_poses, turn_targets
 
 FILL_SPACING_M = 1.0  # the poses of a real lane node are 1 m apart
 FILL_KEY_PREFIX = "gap:"
@@ -73,9 +73,10 @@ def filled_scene(
     filled with lane nodes (module docstring), and with `lost_start` a focal car left on no lane node given
     one from where it stands to the node a turn from its pose reaches; `scene` itself when nothing applies."""
     bridges = gap_bridges(graph, max_gap_m, turns).T.tolist()
-    start = _lost_start(scene.lanes) if lost_start else None
-    if not bridges and start is None:
-        return scene
+    if not bridges:
+        start = _lost_start(*graph_lane_poses(graph)) if lost_start else None
+        if start is None:
+            return scene
     lanes = list(scene.lanes)  # graph order; `bridges` index it
     successors = {n.node_id: list(n.successors) for n in lanes}
     next_id = max(successors) + 1
@@ -90,10 +91,12 @@ def filled_scene(
         next_id += len(chain)
     kept = tuple(replace(n, successors=tuple(successors[n.node_id])) for n in lanes)
     new_lanes = kept + tuple(fills)
-    start = _lost_start(new_lanes) if lost_start else None  # the gaps' own nodes may carry the car
+    if bridges:  # the gaps' own nodes may carry the car
+        start = _lost_start(*_lane_poses(new_lanes)) if lost_start else None
     if start is not None:  # from the car's own pose, so that it stands on the node's first pose
-        poses = np.concatenate([np.zeros((1, 3)), gap_poses(np.zeros(3), start.poses[0])])
-        new_lanes += _chain(poses, f"{FILL_KEY_PREFIX}start>{start.key}", next_id, start.node_id)
+        target = new_lanes[start]
+        poses = np.concatenate([np.zeros((1, 3)), gap_poses(np.zeros(3), target.poses[0])])
+        new_lanes += _chain(poses, f"{FILL_KEY_PREFIX}start>{target.key}", next_id, target.node_id)
     traversal = replace(scene.traversal, initial_nodes=initial_nodes(new_lanes))
     return replace(scene, lanes=new_lanes, traversal=traversal)
 
@@ -116,30 +119,29 @@ def _chain(poses: np.ndarray, token: str, first_id: int, successor: int) -> tupl
     )
 
 
-def _lost_start(lanes: tuple[LaneNode, ...]) -> LaneNode | None:
-    """The node a turn from the focal car's pose (the origin, heading 0) reaches best, when the car is on no
-    lane node that fits it (none with a pose within 3 m heading within 20 degrees of its own: tighter than
-    the labels' pi/4, so that a car turning across the straight connector its lost turn overlapped counts);
-    else None."""
-    if not lanes:
-        return None
+def _lane_poses(lanes: tuple[LaneNode, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """(poses [N, 20, 3], mask [N, 20]) of `lanes`, as a graph's lane features hold them."""
     poses = np.zeros((len(lanes), LANE_SHAPE[0], 3))
     mask = np.zeros((len(lanes), LANE_SHAPE[0]), bool)
     for i, node in enumerate(lanes):
         poses[i, : len(node.poses)], mask[i, : len(node.poses)] = node.poses, True
+    return poses, mask
+
+
+def _lost_start(poses: np.ndarray, mask: np.ndarray) -> int | None:
+    """The index of the lane node (poses [N, 20, 3], mask [N, 20]) a turn from the focal car's pose (the
+    origin, heading 0) reaches best, when the car is on no lane node that fits it (none with a pose within
+    3 m heading within 20 degrees of its own: tighter than the labels' pi/4, so that a car turning across
+    the straight connector its lost turn overlapped counts); else None."""
+    if not len(poses):
+        return None
     heading = np.abs(np.remainder(poses[..., 2] + np.pi, 2 * np.pi) - np.pi) <= LOST_START_YAW_RAD
     near = np.hypot(poses[..., 0], poses[..., 1]) <= DEFAULT_TRAVERSAL.init_distance_m
     if (near & heading & mask).any():
         return None
-    found, node = turn_targets(
-        torch.zeros((1, 3), dtype=torch.float64),
-        torch.zeros(1, dtype=torch.long),
-        torch.full((1,), -1),
-        torch.from_numpy(poses),
-        torch.from_numpy(mask),
-        torch.zeros(len(lanes), dtype=torch.long),
-    )
-    return lanes[int(node[0])] if bool(found[0]) else None
+    no_graph = np.zeros(len(poses), np.int64)
+    found, node = turn_targets(np.zeros((1, 3)), no_graph[:1], np.full(1, -1), poses, mask, no_graph)
+    return int(node[0]) if found[0] else None
 
 
 def is_fill_key(key: str) -> bool:

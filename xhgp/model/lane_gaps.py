@@ -27,6 +27,7 @@ from __future__ import annotations
 import copy
 import math
 
+import numpy as np
 import torch
 from torch_geometric.data import HeteroData
 
@@ -48,143 +49,146 @@ TURN_BRIDGE_YAW_RAD = math.radians(100.0)
 TURN_LATERAL_PER_M = 0.2
 
 
-def _poses(graph: HeteroData) -> tuple[torch.Tensor, torch.Tensor]:
-    """(poses [N, 20, 3] x, y metres and yaw radians, agent frame; mask [N, 20] True = a real pose)."""
+def graph_lane_poses(graph: HeteroData) -> tuple[np.ndarray, np.ndarray]:
+    """(poses [N, 20, 3] float64 x, y metres and yaw radians, agent frame; mask [N, 20] True = a real pose).
+    numpy throughout: these graphs are small and on the CPU, where a torch op costs ten numpy ones."""
     lanes = graph[LANE]
-    return lanes.x.view(-1, *LANE_SHAPE)[..., :3], lanes.mask
+    poses = lanes.x.detach().view(-1, *LANE_SHAPE)[..., :3].cpu().numpy().astype(np.float64)
+    return poses, lanes.mask.cpu().numpy()
 
 
-def _wrap(angle: torch.Tensor) -> torch.Tensor:
-    return torch.remainder(angle + math.pi, 2 * math.pi) - math.pi
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    return np.remainder(angle + math.pi, 2 * math.pi) - math.pi
+
+
+def _frame(end_pose: np.ndarray, start_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(along [D, S], left [D, S], turn [D, S]): each start pose [S, 3] in each end pose's [D, 3] frame -
+    metres ahead, metres to the left, and its heading relative (positive: a left turn)."""
+    d = start_pose[None, :, :2] - end_pose[:, None, :2]  # [D, S, 2]
+    sin, cos = np.sin(end_pose[:, 2:3]), np.cos(end_pose[:, 2:3])  # heading 0 along +y: forward (-sin, cos)
+    along = -sin * d[..., 0] + cos * d[..., 1]
+    left = -(cos * d[..., 0] + sin * d[..., 1])
+    return along, left, _wrap(start_pose[None, :, 2] - end_pose[:, None, 2])
+
+
+def _best(fits: np.ndarray, score: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(found [D] bool, column [D]) of the lowest `score` [D, S] where `fits`, per row (ties: the first)."""
+    score = np.where(fits, score, np.inf)
+    best = score.argmin(1) if score.shape[1] else np.zeros(len(score), dtype=np.int64)
+    found = np.isfinite(score[np.arange(len(score)), best]) if score.shape[1] else np.zeros(len(score), bool)
+    return found, best
 
 
 def gap_bridges(graph: HeteroData, max_gap_m: float, turns: bool = False) -> torch.Tensor:
     """[2, B] long: the `succ` edges (from, to) that bridge a lost lane node, by the first rule above (and,
     with `turns`, the third), each within its own graph of a batch."""
-    poses, mask = _poses(graph)
-    n = poses.shape[0]
     edges = graph[SUCC].edge_index
+    poses, mask = graph_lane_poses(graph)
+    n = poses.shape[0]
     if n == 0:
         return edges.new_zeros((2, 0))
-    owner = node_graphs(graph[LANE])
-    has_successor = torch.zeros(n, dtype=torch.bool)
-    has_successor[edges[0]] = True
-    has_predecessor = torch.zeros(n, dtype=torch.bool)
-    has_predecessor[edges[1]] = True
+    owner = node_graphs(graph[LANE]).numpy()
+    index = edges.numpy()
+    has_successor = np.zeros(n, dtype=bool)
+    has_successor[index[0]] = True
+    has_predecessor = np.zeros(n, dtype=bool)
+    has_predecessor[index[1]] = True
     real = mask.any(1)
-    ends = torch.nonzero(~has_successor & real).flatten()
-    starts = torch.nonzero(~has_predecessor & real).flatten()
+    ends = np.flatnonzero(~has_successor & real)
+    starts = np.flatnonzero(~has_predecessor & real)
     if not len(ends):
         return edges.new_zeros((2, 0))
-    last = mask.long().sum(1).sub(1).clamp(min=0)
-    end_pose = poses[ends, last[ends]].double()  # [D, 3]
-    found = torch.zeros(len(ends), dtype=torch.bool)
-    bridges = ends.new_zeros((2, 0))
-    if len(starts):
-        start_pose = poses[starts, 0].double()  # [S, 3]
-        d = start_pose[None, :, :2] - end_pose[:, None, :2]  # [D, S, 2]
-        yaw = end_pose[:, 2:3]  # heading 0 along +y, positive to the left: forward is (-sin, cos)
-        along = -torch.sin(yaw) * d[..., 0] + torch.cos(yaw) * d[..., 1]
-        across = (torch.cos(yaw) * d[..., 0] + torch.sin(yaw) * d[..., 1]).abs()
-        turn = _wrap(start_pose[None, :, 2] - end_pose[:, None, 2]).abs()
-        fits = (
-            (along > 0)
-            & (along <= max_gap_m)
-            & (across <= BRIDGE_LATERAL_M + BRIDGE_LATERAL_PER_M * along)
-            & (turn <= BRIDGE_YAW_RAD)
-            & (ends[:, None] != starts[None, :])
-            & (owner[ends][:, None] == owner[starts][None, :])
-        )
-        score = torch.where(fits, across + 0.05 * along, torch.full_like(along, math.inf))
-        best = score.argmin(1)
-        found = torch.isfinite(score.gather(1, best[:, None]).squeeze(1))
-        bridges = torch.stack([ends[found], starts[best[found]]])
+    last = np.maximum(mask.sum(1) - 1, 0)
+    end_pose = poses[ends, last[ends]]  # [D, 3]
+    along, left, turn = _frame(end_pose, poses[starts, 0])
+    across = np.abs(left)
+    fits = (
+        (along > 0)
+        & (along <= max_gap_m)
+        & (across <= BRIDGE_LATERAL_M + BRIDGE_LATERAL_PER_M * along)
+        & (np.abs(turn) <= BRIDGE_YAW_RAD)
+        & (ends[:, None] != starts[None, :])
+        & (owner[ends][:, None] == owner[starts][None, :])
+    )
+    found, best = _best(fits, across + 0.05 * along)
+    pairs = [np.stack([ends[found], starts[best[found]]])]
     if turns:
-        bridges = torch.cat([bridges, _turn_bridges(poses, mask, owner, ends[~found], end_pose[~found])], 1)
-    return bridges.to(edges.dtype)
+        pairs.append(_turn_bridges(poses, mask, owner, ends[~found], end_pose[~found]))
+    return torch.from_numpy(np.concatenate(pairs, 1)).to(edges.dtype)
 
 
 def _turn_bridges(
-    poses: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor, ends: torch.Tensor, end_pose: torch.Tensor
-) -> torch.Tensor:
-    """[2, B] the third rule's bridges: from each dead end `ends` [D] (last poses `end_pose` [D, 3], float64)
-    that lies inside the map's crop to the node whose first pose a turn from it reaches best."""
+    poses: np.ndarray, mask: np.ndarray, owner: np.ndarray, ends: np.ndarray, end_pose: np.ndarray
+) -> np.ndarray:
+    """[2, B] the third rule's bridges: from each dead end `ends` [D] (last poses `end_pose` [D, 3]) that
+    lies inside the map's crop to the node whose first pose a turn from it reaches best."""
     x0, x1, y0, y1 = SCENE_EXTENT
     x, y = end_pose[:, 0], end_pose[:, 1]
-    inside = torch.stack([x - x0, x1 - x, y - y0, y1 - y]).amin(0) >= INTERIOR_MARGIN_M
+    inside = np.stack([x - x0, x1 - x, y - y0, y1 - y]).min(0) >= INTERIOR_MARGIN_M
     ends, end_pose = ends[inside], end_pose[inside]
     found, target = turn_targets(end_pose, owner[ends], ends, poses, mask, owner)
-    return torch.stack([ends[found], target[found]])
+    return np.stack([ends[found], target[found]])
 
 
 def turn_targets(
-    end_pose: torch.Tensor,
-    end_owner: torch.Tensor,
-    exclude: torch.Tensor,
-    poses: torch.Tensor,
-    mask: torch.Tensor,
-    owner: torch.Tensor,
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """(found [D] bool, node [D] long): for each pose `end_pose` [D, 3] (float64, agent frame) of graph
+    end_pose: np.ndarray,
+    end_owner: np.ndarray,
+    exclude: np.ndarray,
+    poses: np.ndarray,
+    mask: np.ndarray,
+    owner: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(found [D] bool, node [D] int): for each pose `end_pose` [D, 3] (float64, agent frame) of graph
     `end_owner` [D], the lane node (not `exclude` [D]) whose first pose a turn of at most 100 degrees from it
     reaches best within 30 m: its sideways offset within 1.5 m plus a fifth of the distance of where a circular
     arc of that turn ends. poses [N, 20, 3], mask [N, 20] and owner [N] are the lane nodes'."""
-    real = torch.nonzero(mask.any(1)).flatten()
+    real = np.flatnonzero(mask.any(1))
     if not len(end_pose) or not len(real):
-        none = torch.zeros(len(end_pose), dtype=torch.long)
-        return none.bool(), none
-    start_pose = poses[real, 0].double()
-    d = start_pose[None, :, :2] - end_pose[:, None, :2]
-    yaw = end_pose[:, 2:3]
-    along = -torch.sin(yaw) * d[..., 0] + torch.cos(yaw) * d[..., 1]
-    left = -(torch.cos(yaw) * d[..., 0] + torch.sin(yaw) * d[..., 1])  # positive to the left
-    turn = _wrap(start_pose[None, :, 2] - end_pose[:, None, 2])  # positive: a left turn
-    arc_left = along * torch.tan(turn / 2)  # where a circular arc of that turn ends, sideways
-    miss = (left - arc_left).abs()
-    distance = torch.hypot(d[..., 0], d[..., 1])
+        return np.zeros(len(end_pose), bool), np.zeros(len(end_pose), np.int64)
+    start_pose = poses[real, 0]
+    along, left, turn = _frame(end_pose, start_pose)
+    miss = np.abs(left - along * np.tan(turn / 2))  # from where a circular arc of that turn ends, sideways
+    distance = np.hypot(along, left)
     fits = (
         (along > 0)
         & (distance <= TURN_BRIDGE_M)
-        & (turn.abs() <= TURN_BRIDGE_YAW_RAD)
+        & (np.abs(turn) <= TURN_BRIDGE_YAW_RAD)
         & (miss <= BRIDGE_LATERAL_M + TURN_LATERAL_PER_M * distance)
         & (exclude[:, None] != real[None, :])
         & (end_owner[:, None] == owner[real][None, :])
     )
-    score = torch.where(fits, miss + 0.05 * distance, torch.full_like(miss, math.inf))
-    best = score.argmin(1)
-    return torch.isfinite(score.gather(1, best[:, None]).squeeze(1)), real[best]
+    found, best = _best(fits, miss + 0.05 * distance)
+    return found, real[best]
 
 
 def start_heading_its_way(graph: HeteroData, max_gap_m: float) -> torch.Tensor | None:
     """[N] bool: `init` with each graph of a batch whose focal agent is on no lane node starting on the node the
     second rule above gives, or None where no graph is changed (every agent is on a lane node, or no pose
     heading its way is near its line of travel)."""
-    poses, mask = _poses(graph)
+    poses, mask = graph_lane_poses(graph)
     n = poses.shape[0]
     if n == 0:
         return None
-    owner = node_graphs(graph[LANE])
+    owner = node_graphs(graph[LANE]).numpy()
     graphs = int(owner.max()) + 1
-    x, y, yaw = poses[..., 0].double(), poses[..., 1].double(), poses[..., 2].double()
-    distance = torch.hypot(x, y)
-    heading_ok = (_wrap(yaw).abs() <= START_YAW_RAD) & mask
-    on_lane = torch.zeros(graphs, dtype=torch.bool)
+    x, y, yaw = poses[..., 0], poses[..., 1], poses[..., 2]
+    distance = np.hypot(x, y)
+    heading_ok = (np.abs(_wrap(yaw)) <= START_YAW_RAD) & mask
+    on_lane = np.zeros(graphs, dtype=bool)
     on_lane[owner[((distance <= START_DISTANCE_M) & heading_ok).any(1)]] = True
-    near_line = heading_ok & (x.abs() <= START_LATERAL_M) & (distance <= max_gap_m)
-    node_nearest = torch.where(near_line, distance, torch.full_like(distance, math.inf)).amin(1)  # [N]
-    graph_nearest = torch.full((graphs,), math.inf, dtype=torch.float64)
-    graph_nearest = graph_nearest.scatter_reduce(0, owner, node_nearest, "amin")
-    moved = ~on_lane & torch.isfinite(graph_nearest)
+    near_line = heading_ok & (np.abs(x) <= START_LATERAL_M) & (distance <= max_gap_m)
+    node_nearest = np.where(near_line, distance, np.inf).min(1)  # [N]
+    graph_nearest = np.full(graphs, np.inf)
+    np.minimum.at(graph_nearest, owner, node_nearest)
+    moved = ~on_lane & np.isfinite(graph_nearest)
     if not moved.any():
         return None
-    best = torch.isfinite(node_nearest) & (node_nearest == graph_nearest[owner])
-    index = torch.arange(n)
-    first = torch.full((graphs,), n, dtype=torch.long).scatter_reduce(
-        0, owner[best], index[best], "amin"
-    )  # ties: the graph's first node, as a single graph's argmin picks it
+    best = np.isfinite(node_nearest) & (node_nearest == graph_nearest[owner])
+    first = np.full(graphs, n, dtype=np.int64)
+    np.minimum.at(first, owner[best], np.flatnonzero(best))  # ties: the graph's first node, as argmin picks
     start = graph[LANE].init.clone()
-    start[moved[owner]] = False
-    start[first[moved]] = True
+    start[torch.from_numpy(moved[owner])] = False
+    start[torch.from_numpy(first[moved])] = True
     return start
 
 
