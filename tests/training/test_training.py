@@ -91,9 +91,10 @@ def test_config_errors_name_the_key(tmp_path):
         load_train_config(path)
     path.write_text("model: {path_heads: 5}\n")
     with pytest.raises(
-        UserError, match=r"model: path_attention \(128\) must be a multiple of path_heads \(5\)"
-    ):
+        UserError, match=r"error: model: path_attention \(128\) must be a multiple of path_heads \(5\)"
+    ) as refused:
         load_train_config(path)
+    assert "model: model:" not in str(refused.value)  # the section is named once
     path.write_text("model: {samples_train: 4, probabilities: rank}\n")
     with pytest.raises(UserError, match=r"samples_train \(4\) must be at least modes"):
         load_train_config(path)

@@ -255,7 +255,7 @@ def _build(cls: type, data: object, source: Source, problems: list[Problem], at:
     try:
         return cls(**values)
     except ValueError as exc:  # a value the type allows but the model cannot use (path_heads, modes, ...)
-        problems.append(source.problem(at, f"{prefix.rstrip('.') or 'the file'}: {exc}"))
+        problems.append(source.problem(at, str(exc) if at else f"the file: {exc}"))  # `at` names the section
         return None
 
 
