@@ -7,6 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from tests import scene_builders as sb
 from tests.model.batch_checks import assert_alone_as_in_a_batch
@@ -22,6 +24,9 @@ from xhgp.training.config import TrainConfig
 from xhgp.training.train import _refuse_what_the_model_lacks
 
 FILL = "gap:lane0:0>lane2:0"
+RULES_MODEL = XHGP(
+    ModelConfig(bridge_lane_gaps_m=GAP_M, bridge_lost_turns=True, fill_lane_gaps=True, fill_lost_start=True)
+)  # only its `prepared` is called: the lane rules, no weights
 
 
 def _filling_model(**extra) -> XHGP:
@@ -219,3 +224,40 @@ def test_the_prediction_carries_the_filled_nodes_and_the_figure_draws_them():
 
     assert drawn(axes[1]) and not drawn(axes[0])  # the counterfactual panel's model filled the gap
     plt.close(fig)
+
+
+@settings(derandomize=True, max_examples=30, deadline=None)
+@given(scene_index=st.integers(0, 100), recall=st.floats(0.5, 0.95), draw=st.integers(0, 2**16))
+def test_any_lost_lanes_of_a_demo_sample_fill_the_same_built_or_extended(
+    demo_scenes, scene_index, recall, draw
+):
+    from dsl.edits.lane_nodes import keep_lanes
+
+    base = demo_scenes[scene_index % len(demo_scenes)]
+    rng = np.random.default_rng(draw)
+    cut = keep_lanes(base, {n.node_id for n in base.lanes if rng.random() < recall})
+    built, built_graph = fill_lane_gaps(cut, None, GAP_M, turns=True, lost_start=True)
+    extended, extended_graph = fill_lane_gaps(cut, build_heterograph(cut), GAP_M, turns=True, lost_start=True)
+    assert [n.key for n in built.lanes] == [n.key for n in extended.lanes]
+    for key in ("x", "mask", "init", "goal"):
+        assert torch.equal(built_graph[LANE][key], extended_graph[LANE][key])
+    assert _edges(built_graph) == _edges(extended_graph)
+    keys = [n.key for n in built.lanes]
+    assert len(set(keys)) == len(keys)  # stable ids stay unique
+    originals = {n.node_id for n in cut.lanes}
+    for before, after in zip(cut.lanes, built.lanes, strict=False):
+        assert set(before.successors) <= set(after.successors)  # nothing of the map is taken away
+    for node in built.lanes[len(cut.lanes) :]:
+        assert is_fill_key(node.key) and 0 < len(node.poses) <= 20 and np.isfinite(node.poses).all()
+        assert len(node.successors) == 1 and not node.flags.any()
+    fills = {n.node_id: n.successors[0] for n in built.lanes[len(cut.lanes) :]}
+    for node_id in fills:  # every filled chain leads on to a node of the map (a lost start maybe via a gap's)
+        for _ in range(len(fills) + 1):
+            node_id = fills.get(node_id, node_id)
+        assert node_id in originals
+    # a dead end may turn onto a filled node: the model's bridges join it (not filled again), and a prepared
+    # sample is its own preparation
+    scene, graph = RULES_MODEL.prepared(cut)
+    again, again_graph = RULES_MODEL.prepared(scene, graph)
+    assert [n.key for n in again.lanes] == keys
+    assert _edges(again_graph) == _edges(graph) and torch.equal(again_graph[LANE].init, graph[LANE].init)

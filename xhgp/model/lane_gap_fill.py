@@ -16,7 +16,9 @@ the same nodes and edges, the rest of it as it was. Only where a bridge is found
 one (`benchmarks/investigations/lane_gaps.py` counts them). With `lost_start` (`fill_lost_start`) a focal car
 on no lane node that fits it - its own connector lost under it - also gets a node from where it stands
 (its first pose the car's) along the turn to the node a turn from its pose reaches (`lane_gaps.turn_targets`),
-keyed `gap:start><that node's key>:<piece>`; the labels' rule then starts it there as well.
+keyed `gap:start><that node's key>:<piece>`; the labels' rule then starts it there as well. One pass: the gaps
+the map's own nodes leave are filled (a lost start may lead into a filled node), and a dead end that then
+turns onto a filled node is joined by the model's bridges (`XHGP.prepared`), not filled again.
 
 Inference only: training's augmentation drops lanes from packed batches, where only the bridges apply
 (`training.train` refuses a config that fills).
