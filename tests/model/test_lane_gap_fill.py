@@ -115,6 +115,7 @@ def test_the_model_drives_through_the_filled_gap_and_names_the_node():
     assert model.prepared(scene, graph)[0] is scene  # a prepared sample is its own preparation
 
 
+@pytest.mark.kernel_sensitive  # .ci/run runs it again on the AVX2 kernel path
 def test_a_filled_prediction_does_not_depend_on_its_batch():
     torch.manual_seed(0)
     scenes = [
