@@ -55,6 +55,7 @@ def explain_sample(
     extractor = SceneExtractor(nusc)
     scene = extractor.scene(token)
     frozen = FrozenSample.of(model, scene, build_heterograph(scene), seed)
+    scene = frozen.scene  # as the model read it: with its lane rules, the nodes it filled in are drawn
     try:
         explanation = explain_frozen(frozen, method, target, seed)
     except ValueError as exc:
@@ -111,7 +112,7 @@ def _sequence(
         frozen = FrozenSample.of(model, scene, build_heterograph(scene), seed)
         for m in rows:
             e = explain_frozen(frozen, m, target, seed)
-            rows[m].append((scene, e, frozen.modes[e.details["mode"]].numpy()))
+            rows[m].append((frozen.scene, e, frozen.modes[e.details["mode"]].numpy()))  # as the model read it
             exported.append(e.to_dict())
         sample = nusc.get("sample", sample)["next"]
     return rows, exported
