@@ -32,6 +32,7 @@ import numpy as np
 import torch
 from torch_geometric.data import HeteroData
 
+from xhgp.constants import wrap_angle
 from xhgp.data.scene import LaneNode, Scene
 from xhgp.data.traversal import DEFAULT_TRAVERSAL, initial_nodes
 from xhgp.graph import build_heterograph
@@ -137,7 +138,7 @@ def _lost_start(poses: np.ndarray, mask: np.ndarray) -> int | None:
     the straight connector its lost turn overlapped counts); else None."""
     if not len(poses):
         return None
-    heading = np.abs(np.remainder(poses[..., 2] + np.pi, 2 * np.pi) - np.pi) <= LOST_START_YAW_RAD
+    heading = np.abs(wrap_angle(poses[..., 2])) <= LOST_START_YAW_RAD
     near = np.hypot(poses[..., 0], poses[..., 1]) <= DEFAULT_TRAVERSAL.init_distance_m
     if (near & heading & mask).any():
         return None

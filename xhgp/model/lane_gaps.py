@@ -31,7 +31,7 @@ import numpy as np
 import torch
 from torch_geometric.data import HeteroData
 
-from xhgp.constants import SCENE_EXTENT
+from xhgp.constants import SCENE_EXTENT, wrap_angle
 from xhgp.graph_batch import node_graphs
 from xhgp.graph_schema import LANE, LANE_SHAPE, SUCC
 
@@ -57,10 +57,6 @@ def graph_lane_poses(graph: HeteroData) -> tuple[np.ndarray, np.ndarray]:
     return poses, lanes.mask.cpu().numpy()
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return np.remainder(angle + math.pi, 2 * math.pi) - math.pi
-
-
 def _frame(end_pose: np.ndarray, start_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(along [D, S], left [D, S], turn [D, S]): each start pose [S, 3] in each end pose's [D, 3] frame -
     metres ahead, metres to the left, and its heading relative (positive: a left turn)."""
@@ -68,15 +64,15 @@ def _frame(end_pose: np.ndarray, start_pose: np.ndarray) -> tuple[np.ndarray, np
     sin, cos = np.sin(end_pose[:, 2:3]), np.cos(end_pose[:, 2:3])  # heading 0 along +y: forward (-sin, cos)
     along = -sin * d[..., 0] + cos * d[..., 1]
     left = -(cos * d[..., 0] + sin * d[..., 1])
-    return along, left, _wrap(start_pose[None, :, 2] - end_pose[:, None, 2])
+    return along, left, wrap_angle(start_pose[None, :, 2] - end_pose[:, None, 2])
 
 
 def _best(fits: np.ndarray, score: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(found [D] bool, column [D]) of the lowest `score` [D, S] where `fits`, per row (ties: the first)."""
-    score = np.where(fits, score, np.inf)
-    best = score.argmin(1) if score.shape[1] else np.zeros(len(score), dtype=np.int64)
-    found = np.isfinite(score[np.arange(len(score)), best]) if score.shape[1] else np.zeros(len(score), bool)
-    return found, best
+    if not score.shape[1]:
+        return np.zeros(len(score), bool), np.zeros(len(score), np.int64)
+    best = np.where(fits, score, np.inf).argmin(1)
+    return fits[np.arange(len(score)), best], best
 
 
 def gap_bridges(graph: HeteroData, max_gap_m: float, turns: bool = False) -> torch.Tensor:
@@ -173,7 +169,7 @@ def start_heading_its_way(graph: HeteroData, max_gap_m: float) -> torch.Tensor |
     graphs = int(owner.max()) + 1
     x, y, yaw = poses[..., 0], poses[..., 1], poses[..., 2]
     distance = np.hypot(x, y)
-    heading_ok = (np.abs(_wrap(yaw)) <= START_YAW_RAD) & mask
+    heading_ok = (np.abs(wrap_angle(yaw)) <= START_YAW_RAD) & mask
     on_lane = np.zeros(graphs, dtype=bool)
     on_lane[owner[((distance <= START_DISTANCE_M) & heading_ok).any(1)]] = True
     near_line = heading_ok & (np.abs(x) <= START_LATERAL_M) & (distance <= max_gap_m)
