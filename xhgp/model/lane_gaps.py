@@ -51,7 +51,7 @@ TURN_LATERAL_PER_M = 0.2
 
 def graph_lane_poses(graph: HeteroData) -> tuple[np.ndarray, np.ndarray]:
     """(poses [N, 20, 3] float64 x, y metres and yaw radians, agent frame; mask [N, 20] True = a real pose).
-    numpy throughout: these graphs are small and on the CPU, where a torch op costs ten numpy ones."""
+    numpy throughout: these graphs are small and on the CPU, where a torch op's fixed cost outweighs its work."""
     lanes = graph[LANE]
     poses = lanes.x.detach().view(-1, *LANE_SHAPE)[..., :3].cpu().numpy().astype(np.float64)
     return poses, lanes.mask.cpu().numpy()
